@@ -1,0 +1,217 @@
+"""The element library: what each bond-graph element is, as data.
+
+Every element is an ``Element`` record: a name, a ``kind`` (a key of ``KINDS``), and the
+expressions of its constitutive relation. ``KINDS`` says, per kind, how many bonds it takes,
+which way its power bonds must point, and what its causality policy is; the causality and
+equation modules read these records instead of dispatching on classes.
+
+Power conventions (Karnopp, Margolis & Rosenberg): bonds point *into* R, C and I elements and
+*out of* sources. A two-port (TF, GY, MTF, MGY) has one bond in (port 1) and one bond out
+(port 2); TF: e1 = m*e2, f2 = m*f1; GY: e1 = g*f2, e2 = g*f1. Junction signs: a bond pointing
+into a junction counts +, out of it -.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+from bgmodel.expr import Expr, Number, as_expr, symbol
+
+Law = Callable[[Expr], Expr]
+Orientation = Literal["in", "out", "through", "any"]
+CausalPolicy = Literal["effort_out", "flow_out", "storage", "resistor", "two_port", "junction"]
+
+
+@dataclass(frozen=True)
+class Kind:
+    """One element kind of the library.
+
+    Attributes:
+        symbol: the kind's bond-graph symbol (``Se``, ``R``, ``TF``, ``0``...).
+        description: one line for documentation and drawings.
+        ports: number of power bonds (None: any number >= 1, for junctions).
+        orientation: ``in`` (bond points at the element), ``out``, ``through`` (one in, one
+            out) or ``any``.
+        policy: causality policy used by sequential causality assignment.
+    """
+
+    symbol: str
+    description: str
+    ports: int | None
+    orientation: Orientation
+    policy: CausalPolicy
+
+
+KINDS: dict[str, Kind] = {
+    k.symbol: k
+    for k in (
+        Kind("Se", "effort source: imposes e", 1, "out", "effort_out"),
+        Kind("Sf", "flow source: imposes f", 1, "out", "flow_out"),
+        Kind("R", "resistor: e = R(f) or f = R^-1(e), dissipates e*f", 1, "in", "resistor"),
+        Kind("C", "capacitor: e = phi(q), dq/dt = f", 1, "in", "storage"),
+        Kind("I", "inertia: f = phi(p), dp/dt = e", 1, "in", "storage"),
+        Kind("TF", "transformer: e1 = m e2, f2 = m f1", 2, "through", "two_port"),
+        Kind("MTF", "modulated transformer (m a signal)", 2, "through", "two_port"),
+        Kind("GY", "gyrator: e1 = g f2, e2 = g f1", 2, "through", "two_port"),
+        Kind("MGY", "modulated gyrator (g a signal)", 2, "through", "two_port"),
+        Kind("0", "0-junction: common effort, flows sum to zero", None, "any", "junction"),
+        Kind("1", "1-junction: common flow, efforts sum to zero", None, "any", "junction"),
+    )
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Element:
+    """A bond-graph element.
+
+    Attributes:
+        name: unique within its graph; also the name of its parameter symbol.
+        kind: a key of ``KINDS``.
+        value: the source value, linear parameter (R, C, I) or modulus (TF, GY, MTF, MGY);
+            None for junctions and nonlinear elements.
+        law: a nonlinear constitutive law (R: effort of flow; C: effort of displacement;
+            I: flow of momentum), or None for linear elements.
+        inverse_law: for R, flow of effort (lets the R accept either causality).
+        energy: for a nonlinear C or I, stored energy as a function of its state.
+        initial: initial state of a C (displacement) or I (momentum).
+        default: the number behind the element's own parameter symbol, or a source's default
+            input function u(t); None otherwise.
+    """
+
+    name: str
+    kind: str
+    value: Expr | None = None
+    law: Law | None = None
+    inverse_law: Law | None = None
+    energy: Law | None = None
+    initial: float = 0.0
+    default: float | Callable[[float], float] | None = None
+
+    @property
+    def info(self) -> Kind:
+        return KINDS[self.kind]
+
+    @property
+    def label(self) -> str:
+        """``kind:name`` as drawn, e.g. ``I:L1``; junctions are labelled by name."""
+        return self.name if self.kind in ("0", "1") else f"{self.kind}:{self.name}"
+
+
+class Input:
+    """Marks a source value that is supplied at simulation time (``inputs={name: u(t)}``)."""
+
+    def __init__(self, default: Callable[[float], float] | None = None) -> None:
+        self.default = default
+
+
+SourceValue = Number | Expr | Callable[[float], float] | Input
+
+
+def _parameter(name: str, value: Number | Expr, what: str) -> tuple[Expr, float | None]:
+    """A numeric value becomes the parameter symbol ``name`` (with that default value)."""
+    if isinstance(value, Expr):
+        return value, None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{what} {name!r}: value must be a number or an expression, got {value!r}")
+    return symbol(name, "param"), float(value)
+
+
+def _source(kind: str, name: str, value: SourceValue) -> Element:
+    if isinstance(value, Input):
+        return Element(name, kind, symbol(name, "input"), default=value.default)
+    if callable(value) and not isinstance(value, Expr):
+        return Element(name, kind, symbol(name, "input"), default=value)
+    expr, default = _parameter(name, value, kind)
+    return Element(name, kind, expr, default=default)
+
+
+def Se(name: str, effort: SourceValue) -> Element:
+    """Effort source: a number (a parameter), an expression, a function u(t), or ``Input()``."""
+    return _source("Se", name, effort)
+
+
+def Sf(name: str, flow: SourceValue) -> Element:
+    """Flow source: a number (a parameter), an expression, a function u(t), or ``Input()``."""
+    return _source("Sf", name, flow)
+
+
+def R(
+    name: str,
+    resistance: Number | Expr | None = None,
+    *,
+    effort_of_flow: Law | None = None,
+    flow_of_effort: Law | None = None,
+) -> Element:
+    """Resistor: linear ``e = R f`` with ``resistance``, or nonlinear laws (one or both)."""
+    if resistance is not None:
+        if effort_of_flow or flow_of_effort:
+            raise TypeError(f"R {name!r}: give either a resistance or laws, not both")
+        expr, default = _parameter(name, resistance, "R")
+        return Element(name, "R", expr, default=default)
+    if effort_of_flow is None and flow_of_effort is None:
+        raise TypeError(f"R {name!r}: give a resistance or a law")
+    return Element(name, "R", law=effort_of_flow, inverse_law=flow_of_effort)
+
+
+def C(
+    name: str,
+    capacitance: Number | Expr | None = None,
+    *,
+    law: Law | None = None,
+    energy: Law | None = None,
+    initial: float = 0.0,
+) -> Element:
+    """Capacitor: linear ``e = q / C``, or ``law(q) -> e``; ``initial`` is q(0)."""
+    if (capacitance is None) == (law is None):
+        raise TypeError(f"C {name!r}: give exactly one of capacitance or law")
+    expr, default = (None, None) if capacitance is None else _parameter(name, capacitance, "C")
+    return Element(name, "C", expr, law=law, energy=energy, initial=initial, default=default)
+
+
+def I(  # noqa: E743 - the bond-graph name of the element
+    name: str,
+    inertance: Number | Expr | None = None,
+    *,
+    law: Law | None = None,
+    energy: Law | None = None,
+    initial: float = 0.0,
+) -> Element:
+    """Inertia: linear ``f = p / I``, or ``law(p) -> f``; ``initial`` is p(0)."""
+    if (inertance is None) == (law is None):
+        raise TypeError(f"I {name!r}: give exactly one of inertance or law")
+    expr, default = (None, None) if inertance is None else _parameter(name, inertance, "I")
+    return Element(name, "I", expr, law=law, energy=energy, initial=initial, default=default)
+
+
+def TF(name: str, modulus: Number | Expr) -> Element:
+    """Transformer with constant modulus m: e1 = m e2, f2 = m f1."""
+    expr, default = _parameter(name, modulus, "TF")
+    return Element(name, "TF", expr, default=default)
+
+
+def GY(name: str, modulus: Number | Expr) -> Element:
+    """Gyrator with constant modulus g: e1 = g f2, e2 = g f1."""
+    expr, default = _parameter(name, modulus, "GY")
+    return Element(name, "GY", expr, default=default)
+
+
+def MTF(name: str, modulus: Expr) -> Element:
+    """Modulated transformer: the modulus is an expression of states (e.g. cos(theta))."""
+    return Element(name, "MTF", as_expr(modulus))
+
+
+def MGY(name: str, modulus: Expr) -> Element:
+    """Modulated gyrator: the modulus is an expression of states."""
+    return Element(name, "MGY", as_expr(modulus))
+
+
+def ZeroJunction(name: str) -> Element:
+    """0-junction: all bonds share one effort; signed flows sum to zero."""
+    return Element(name, "0")
+
+
+def OneJunction(name: str) -> Element:
+    """1-junction: all bonds share one flow; signed efforts sum to zero."""
+    return Element(name, "1")

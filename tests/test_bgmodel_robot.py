@@ -1,0 +1,134 @@
+"""The paper's robot, built with the engine, against numbers derived by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bgmodel.robot import build_robot_graph, parameter_values, robot_model, simulate_reference
+from bgmodel.simulate import simulate
+from ddxval import PAPER_PARAMETERS, ReferenceOptions, paper_scenario
+
+P = PAPER_PARAMETERS
+# Free-running steady wheel speed U k / (R B + k^2): 10 V -> 10*0.1/(0.05 + 0.01) = 16.667 rad/s.
+W10 = 10 * 0.1 / (0.5 * 0.1 + 0.1**2)
+W15 = 15 * 0.1 / (0.5 * 0.1 + 0.1**2)
+LAWS = ("paper", "coulomb", "rigid")
+
+
+def run(law: str, left: float, right: float, duration: float = 20.0, mu: float = 0.6):
+    scenario = paper_scenario("test", left, right, mu=mu, duration_s=duration)
+    return simulate_reference(scenario.replace(reference=ReferenceOptions(contact_law=law)))
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_equal_voltages_drive_straight_at_the_steady_wheel_speed(law: str) -> None:
+    # At steady state no net force acts on the chassis (no rolling resistance), so each wheel
+    # runs free: w = U k / (R B + k^2) = 16.667 rad/s, i = B w / k = 16.667 A, v = r w.
+    # Symmetry: equal voltages give identical wheels, so y = 0 and theta = 0 for all t.
+    traj = run(law, 10, 10, duration=40.0)
+    assert traj.w1[-1] == pytest.approx(W10, rel=1e-5)
+    assert traj.w2[-1] == pytest.approx(W10, rel=1e-5)
+    assert traj.i1[-1] == pytest.approx(0.1 * W10 / 0.1, rel=1e-5)
+    assert traj.v[-1] == pytest.approx(0.05 * W10, rel=1e-5)
+    assert np.max(np.abs(traj.y)) < 1e-12
+    assert np.max(np.abs(traj.theta)) < 1e-12
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_10_15_volts_turns_anticlockwise_on_a_075_m_circle(law: str) -> None:
+    # Steady wheels w1 = 16.667, w2 = 25 rad/s. Yaw rate r (w2 - w1) / (2 l) = 0.05*8.333/0.3
+    # = 1.3889 rad/s; speed r (w1 + w2) / 2 = 1.0417 m/s; radius v / yaw rate
+    # = l (w1 + w2) / (w2 - w1) = 0.15 * 41.667 / 8.333 = 0.75 m. The paper law's soft yaw mode
+    # settles slowly (time constant ~ Iz / (2 l^2 S) plus the rotor), hence 80 s.
+    traj = run(law, 10, 15, duration=80.0)
+    yaw_rate = 0.05 * (W15 - W10) / (2 * 0.15)
+    assert np.all(traj.theta_dot[1:] > 0)  # anticlockwise from the first step on
+    assert traj.theta_dot[-1] == pytest.approx(yaw_rate, rel=1e-3)
+    assert traj.v[-1] / traj.theta_dot[-1] == pytest.approx(0.75, rel=1e-3)
+    # the CM circles: its distance from the circle's centre settles at 0.75 m
+    centre_x = traj.x[-1] - 0.75 * np.sin(traj.theta[-1])
+    centre_y = traj.y[-1] + 0.75 * np.cos(traj.theta[-1])
+    late = traj.t > 60
+    radius = np.hypot(traj.x[late] - centre_x, traj.y[late] - centre_y)
+    assert np.ptp(radius) < 1e-3
+
+
+def hand_written_rhs(law: str, x: np.ndarray, u1: float, u2: float) -> np.ndarray:
+    """The paper's equations written out by hand (states in the engine's order).
+
+    Paper / Coulomb (states p_m, p_Iz, p_L1, p_J1, p_L2, p_J2, theta, x, y):
+        v = p_m/m, w_z = p_Iz/Iz, i_k = p_Lk/L, w_k = p_Jk/J
+        slip1 = r w1 - (v - l w_z), slip2 = r w2 - (v + l w_z), F_k = contact(slip_k)
+        dp_Lk = U_k - R i_k - k w_k;  dp_Jk = k i_k - B w_k - r F_k
+        dp_m = F1 + F2;  dp_Iz = l (F2 - F1);  dtheta = w_z;  dx = v cos; dy = v sin
+    Rigid (states p_m, p_Iz, p_L1, p_L2, theta, x, y; wheels dependent, w1 = (v - l w_z)/r,
+    w2 = (v + l w_z)/r): with tau_k = k i_k - B w_k and J dw_k/dt = tau_k - r F_k,
+        (m + 2 J / r^2) dv/dt = (tau1 + tau2) / r
+        (Iz + 2 J l^2 / r^2) dw_z/dt = l (tau2 - tau1) / r
+    """
+    m, Iz, L, Rw, k, J, B, r, l_ = 5.0, 1.5, 0.05, 0.5, 0.1, 0.2, 0.1, 0.05, 0.15
+    normal = 5.0 * 9.81 / 2
+    if law == "rigid":
+        p_m, p_Iz, p_L1, p_L2, theta = x[:5]
+        v, wz = p_m / m, p_Iz / Iz
+        w1, w2 = (v - l_ * wz) / r, (v + l_ * wz) / r
+        i1, i2 = p_L1 / L, p_L2 / L
+        tau1, tau2 = k * i1 - B * w1, k * i2 - B * w2
+        dv = (tau1 + tau2) / r / (m + 2 * J / r**2)
+        dwz = l_ * (tau2 - tau1) / r / (Iz + 2 * J * l_**2 / r**2)
+        return np.array([m * dv, Iz * dwz, u1 - Rw * i1 - k * w1, u2 - Rw * i2 - k * w2, wz,
+                         v * np.cos(theta), v * np.sin(theta)])  # fmt: skip
+    p_m, p_Iz, p_L1, p_J1, p_L2, p_J2, theta = x[:7]
+    v, wz = p_m / m, p_Iz / Iz
+    i1, i2, w1, w2 = p_L1 / L, p_L2 / L, p_J1 / J, p_J2 / J
+    slip1, slip2 = r * w1 - (v - l_ * wz), r * w2 - (v + l_ * wz)
+    if law == "paper":
+        F1, F2 = 0.6 * normal * slip1, 0.6 * normal * slip2
+    else:
+        F1, F2 = 0.6 * normal * np.tanh(slip1 / 0.01), 0.6 * normal * np.tanh(slip2 / 0.01)
+    return np.array([F1 + F2, l_ * (F2 - F1), u1 - Rw * i1 - k * w1, k * i1 - B * w1 - r * F1,
+                     u2 - Rw * i2 - k * w2, k * i2 - B * w2 - r * F2, wz, v * np.cos(theta),
+                     v * np.sin(theta)])  # fmt: skip
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_derived_equations_equal_the_hand_written_ones(law: str) -> None:
+    model = robot_model(law)
+    values = parameter_values(P, 0.01)
+    p = [values[name] for name in model.parameter_names]
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        x = rng.normal(scale=[1, 1, 0.5, 3, 0.5, 3, 2, 1, 1][: len(model.state_names)])
+        u1, u2 = rng.uniform(-15, 15, size=2)
+        derived = np.array(model.rhs(0.0, x, p, [u1, u2]), dtype=float)
+        np.testing.assert_allclose(derived, hand_written_rhs(law, x, u1, u2), rtol=1e-10,
+                                   atol=1e-12)  # fmt: skip
+
+
+def test_rigid_contact_makes_the_wheel_inertias_dependent() -> None:
+    eq = robot_model("rigid").equations
+    assert eq.dependent == ["J1", "J2"]
+    assert "p_J1" not in [s.name for s in eq.states]
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_energy_balance_closes(law: str) -> None:
+    # Electrical energy in = stored (inductors, rotors, chassis) + dissipated (R, B, contact).
+    model = robot_model(law)
+    t = np.linspace(0, 20, 201)
+    result = simulate(model, (0, 20), parameters=parameter_values(P, 0.01),
+                      inputs={"U1": 10.0, "U2": 15.0}, t_eval=t, method="LSODA", rtol=1e-10,
+                      atol=1e-10, energy=True)  # fmt: skip
+    energy_in = result.energy_in["U1"] + result.energy_in["U2"]
+    assert energy_in[-1] > 5000  # ~ 2 motors * ~170 W * 20 s
+    assert np.max(np.abs(result.energy_balance_error())) < 1e-6 * energy_in[-1]
+
+
+def test_the_graph_has_the_papers_junctions() -> None:
+    g = build_robot_graph()
+    junctions = {n for n, e in g.elements.items() if e.kind in ("0", "1")}
+    assert {"1_v", "1_theta", "1_i1", "1_w1", "1_v1", "1_i2", "1_w2", "1_v2", "0_F1", "0_F2",
+            "1_x", "1_y"} == junctions  # fmt: skip
+    kinds = sorted(e.kind for e in g.elements.values() if e.kind in ("GY", "TF", "MTF"))
+    assert kinds == ["GY", "GY", "MTF", "MTF", "TF", "TF", "TF", "TF"]
