@@ -95,8 +95,10 @@ class Element:
 
     @property
     def label(self) -> str:
-        """``kind:name`` as drawn, e.g. ``I:L1``; junctions are labelled by name."""
-        return self.name if self.kind in ("0", "1") else f"{self.kind}:{self.name}"
+        """``kind:name`` as drawn, e.g. ``I:L1`` (``TF_r1`` reads ``TF:r1``); junctions: name."""
+        if self.kind in ("0", "1"):
+            return self.name
+        return f"{self.kind}:{self.name.removeprefix(self.kind + '_')}"
 
 
 class Input:

@@ -214,3 +214,38 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
             "nfev": result.nfev,
         },
     )
+
+
+def robot_layout() -> dict[str, tuple[float, float]]:
+    """Drawing positions echoing the paper's Fig. 2: left motor-wheel chain on top, right
+    below, the chassis (1_v, 1_theta) between them, inertial-frame outputs on the right."""
+    where: dict[str, tuple[float, float]] = {}
+    for side, y in (("1", 3.0), ("2", -3.0)):
+        up = 1.0 if y > 0 else -1.0
+        chain = (f"U{side}", f"1_i{side}", f"k{side}", f"1_w{side}", f"TF_r{side}", f"1_v{side}",
+                 f"0_F{side}")  # fmt: skip
+        for i, name in enumerate(chain):
+            where[name] = (1.6 * i, y)
+        where[f"L{side}"] = (1.6 - 0.5, y + 1.1 * up)
+        where[f"R{side}"] = (1.6 + 0.5, y + 1.1 * up)
+        where[f"i{side}"] = (1.6, y - 1.0 * up)
+        where[f"J{side}"] = (4.8 - 0.5, y + 1.1 * up)
+        where[f"B{side}"] = (4.8 + 0.5, y + 1.1 * up)
+        where[f"w{side}"] = (4.8, y - 1.0 * up)
+        where[f"S{side}"] = (9.6, y + 1.2 * up)
+        where[f"F{side}"] = (10.6, y + 0.6 * up)
+    where["TF_l"] = (9.6, 1.4)
+    where["TF_nl"] = (9.6, -1.4)
+    where["1_v"] = (12.0, 1.4)
+    where["1_theta"] = (12.0, -1.4)
+    where["m"] = (12.0, 2.6)
+    where["Iz"] = (12.0, -2.6)
+    where["v"] = (12.0, 0.4)
+    where["theta_dot"] = (13.4, -1.4)
+    where["MTF_cos"] = (13.6, 2.6)
+    where["MTF_sin"] = (13.6, 1.4)
+    where["1_x"] = (15.2, 2.6)
+    where["1_y"] = (15.2, 1.4)
+    where["x_dot"] = (16.6, 2.6)
+    where["y_dot"] = (16.6, 1.4)
+    return where

@@ -1,0 +1,155 @@
+"""Tolerance files: per scenario and metric, the band a divergence must stay in, and why.
+
+A tolerance file is TOML with one table per (scenario, metric)::
+
+    [paper_10_15.position_error_final_m]
+    min = 0.05      # optional lower limit: a divergence that shrinks is a regression too
+    max = 0.12      # optional upper limit (at least one of min, max)
+    why = "paper law vs MuJoCo's near-rigid contact: transient slip; band measured 2026-12-13"
+
+    ["*".frechet_m]  # "*" (quoted): the default for every scenario without its own entry
+    max = 0.05
+    why = "..."
+
+Metric names are the keys of ``compare.metrics.METRICS``; values are in their units. A
+scenario's own entry for a metric replaces the ``"*"`` entry for that metric. ``why`` is
+required: one line on where the numbers come from (e.g. the measured numerical uncertainty).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from compare.metrics import METRICS
+from ddxval.errors import ParameterError
+
+DEFAULT = "*"
+"""The pseudo-scenario whose bounds apply to every scenario without its own."""
+
+BOUND_KEYS = ("min", "max", "why")
+
+
+@dataclass(frozen=True)
+class Bound:
+    """The allowed band min <= value <= max of one metric; ``None`` leaves that side open."""
+
+    why: str
+    min: float | None = None
+    max: float | None = None
+
+    def violation(self, value: float) -> str | None:
+        """Why ``value`` is outside the band, or ``None`` if it is inside."""
+        if not math.isfinite(value):
+            return "is not a finite number"
+        if self.min is not None and value < self.min:
+            return f"< min {self.min:.6g}"
+        if self.max is not None and value > self.max:
+            return f"> max {self.max:.6g}"
+        return None
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Bounds by scenario name (or ``"*"``) and metric name, read from ``source``."""
+
+    source: str
+    bounds: Mapping[str, Mapping[str, Bound]]
+
+    def bound(self, scenario_name: str, metric: str) -> Bound | None:
+        """The bound that applies: the scenario's own, else the ``"*"`` default, else ``None``."""
+        own = self.bounds.get(scenario_name, {})
+        return own.get(metric, self.bounds.get(DEFAULT, {}).get(metric))
+
+    def check(self, scenario_name: str, metrics: Mapping[str, float]) -> list[str]:
+        """One readable line per bounded metric of the scenario outside its band (empty: pass).
+
+        A bounded metric missing from ``metrics``, or not finite, fails too.
+        """
+        failures: list[str] = []
+        for metric in METRICS:
+            bound = self.bound(scenario_name, metric)
+            if bound is None:
+                continue
+            if metric in metrics:
+                reason = bound.violation(metrics[metric])
+                if reason is None:
+                    continue
+                problem = f"= {metrics[metric]:.6g} {reason}"
+            else:
+                problem = "is missing from the metrics"
+            failures.append(f"{scenario_name}: {metric} {problem} ({self.source}: {bound.why})")
+        return failures
+
+    def unbounded(self, scenario_names: Collection[str]) -> dict[str, list[str]]:
+        """For each scenario with a metric that no bound covers, those metrics, in METRICS order."""
+        missing = {
+            name: [metric for metric in METRICS if self.bound(name, metric) is None]
+            for name in scenario_names
+        }
+        return {name: metrics for name, metrics in missing.items() if metrics}
+
+
+def _number(where: str, field: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ParameterError(field, value, "a finite number", where)
+    return float(value)
+
+
+def _bound(where: str, field: str, table: object) -> Bound:
+    if not isinstance(table, dict):
+        raise ParameterError(field, table, "a table with keys " + ", ".join(BOUND_KEYS), where)
+    for key, value in table.items():
+        if key not in BOUND_KEYS:
+            raise ParameterError(f"{field}.{key}", value, "one of " + ", ".join(BOUND_KEYS), where)
+    why = table.get("why")
+    if not isinstance(why, str) or not why.strip() or "\n" in why.strip():
+        allowed = "one non-empty line: where the numbers come from (required)"
+        raise ParameterError(f"{field}.why", why, allowed, where)
+    if "min" not in table and "max" not in table:
+        raise ParameterError(field, table, "at least one of min, max", where)
+    low = _number(where, f"{field}.min", table["min"]) if "min" in table else None
+    high = _number(where, f"{field}.max", table["max"]) if "max" in table else None
+    if low is not None and high is not None and low > high:
+        raise ParameterError(f"{field}.min", low, f"<= max = {high}", where)
+    return Bound(why=why.strip(), min=low, max=high)
+
+
+def load_tolerances(path: str | Path, scenario_names: Collection[str] | None = None) -> Tolerances:
+    """Read and validate a tolerance file.
+
+    Args:
+        path: the TOML file.
+        scenario_names: if given, the scenarios the file may name (besides ``"*"``), so that a
+            misspelt scenario name is an error rather than a bound that is never checked.
+
+    Raises:
+        ParameterError: naming the file and the field, for invalid TOML, an unknown scenario or
+            metric (the known ones are listed), a missing ``why``, a non-numeric limit, a bound
+            with neither limit, or min > max.
+    """
+    path = Path(path)
+    where = str(path)
+    try:
+        document = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as error:
+        raise ParameterError("TOML syntax", str(error), "valid TOML 1.0", where) from error
+    bounds: dict[str, dict[str, Bound]] = {}
+    for scenario_name, metrics in document.items():
+        if scenario_names is not None and scenario_name not in {DEFAULT, *scenario_names}:
+            allowed = "one of " + ", ".join(map(repr, [DEFAULT, *scenario_names]))
+            raise ParameterError(scenario_name, metrics, allowed, where)
+        if not isinstance(metrics, dict):
+            allowed = 'a table per scenario (or "*") of metric bounds, e.g. [paper_10_15.frechet_m]'
+            raise ParameterError(scenario_name, metrics, allowed, where)
+        for metric, table in metrics.items():
+            field = f"{scenario_name}.{metric}"
+            if metric not in METRICS:
+                raise ParameterError(
+                    field, table, "one of the metrics " + ", ".join(METRICS), where
+                )
+            bounds.setdefault(scenario_name, {})[metric] = _bound(where, field, table)
+    return Tolerances(source=where, bounds=bounds)

@@ -1,0 +1,427 @@
+"""Scenario files: mapping TOML onto Scenario, validation messages, and the built-in suite."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from compare.scenario_file import (
+    MUJOCO_KEYS,
+    PARAMETER_KEYS,
+    REFERENCE_KEYS,
+    builtin_scenario,
+    builtin_scenarios,
+    load_scenario_file,
+    scenario_names,
+)
+from ddxval.errors import ParameterError
+from ddxval.parameters import RobotParameters
+from ddxval.scenario import MujocoOptions, ReferenceOptions
+from ddxval.voltage import Constant, PiecewiseLinear, Sine, Step
+
+VALID = """
+[[scenario]]
+name = "demo"
+duration_s = 5.0
+left_voltage = { type = "constant", voltage_V = 10.0 }
+right_voltage = { type = "constant", voltage_V = 15.0 }
+"""
+
+FULL = """
+[[scenario]]
+name = "full"
+description = "every key set"
+duration_s = 12.0
+sample_period_s = 0.02
+mu = 0.7
+left_voltage = { type = "table", times_s = [0.0, 1.0, 4.0], voltages_V = [0.0, 6.0, -3.0] }
+
+[scenario.right_voltage]
+type = "sine"
+offset_V = 5.0
+amplitude_V = 2.0
+frequency_Hz = 0.5
+phase_rad = 0.25
+
+[scenario.parameters]
+mass_kg = 6.0
+half_axle_m = 0.2
+
+[scenario.reference]
+contact_law = "coulomb"
+slip_scale_m_s = 0.02
+method = "Radau"
+rtol = 1e-6
+atol = 1e-9
+
+[scenario.mujoco]
+variant = "free"
+casters = 1
+wheel_geometry = "cylinder"
+timestep_s = 0.002
+integrator = "rk4"
+solref = [0.01, 0.9]
+solimp = [0.8, 0.9, 0.002, 0.4, 3.0]
+impratio = 10.0
+noslip_iterations = 5
+"""
+
+
+def write(directory: Path, text: str, name: str = "scenarios.toml") -> Path:
+    path = directory / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_minimal_file_takes_the_defaults(tmp_path: Path) -> None:
+    (scenario,) = load_scenario_file(write(tmp_path, VALID))
+    assert scenario.name == "demo"
+    assert scenario.description == ""
+    assert scenario.duration_s == 5.0
+    assert scenario.sample_period_s == 0.01
+    assert scenario.left_voltage == Constant(10.0)
+    assert scenario.right_voltage == Constant(15.0)
+    assert scenario.parameters == RobotParameters()
+    assert scenario.reference == ReferenceOptions()
+    assert scenario.mujoco == MujocoOptions()
+
+
+def test_every_key_reaches_its_field(tmp_path: Path) -> None:
+    (scenario,) = load_scenario_file(write(tmp_path, FULL))
+    assert scenario.description == "every key set"
+    assert scenario.duration_s == 12.0
+    assert scenario.sample_period_s == 0.02
+    assert scenario.parameters == RobotParameters(
+        friction_coefficient=0.7, mass_kg=6.0, half_axle_m=0.2
+    )
+    assert scenario.left_voltage == PiecewiseLinear((0.0, 1.0, 4.0), (0.0, 6.0, -3.0))
+    assert scenario.right_voltage == Sine(5.0, 2.0, 0.5, 0.25)
+    assert scenario.reference == ReferenceOptions("coulomb", 0.02, "Radau", 1e-6, 1e-9)
+    assert scenario.mujoco == MujocoOptions(
+        variant="free",
+        casters=1,
+        wheel_geometry="cylinder",
+        timestep_s=0.002,
+        integrator="rk4",
+        solref=(0.01, 0.9),
+        solimp=(0.8, 0.9, 0.002, 0.4, 3.0),
+        impratio=10.0,
+        noslip_iterations=5,
+    )
+
+
+@pytest.mark.parametrize(
+    ("table", "expected"),
+    [
+        ('{ type = "constant", voltage_V = -4 }', Constant(-4.0)),
+        ('{ type = "step", before_V = 0, after_V = 15, time_s = 0.5 }', Step(0.0, 15.0, 0.5)),
+        (
+            '{ type = "ramp", start_V = 0, end_V = 12, start_s = 1, end_s = 3 }',
+            PiecewiseLinear((1.0, 3.0), (0.0, 12.0)),
+        ),
+        (
+            '{ type = "table", times_s = [0, 2], voltages_V = [1, 5] }',
+            PiecewiseLinear((0.0, 2.0), (1.0, 5.0)),
+        ),
+        (
+            '{ type = "sine", offset_V = 1, amplitude_V = 2, frequency_Hz = 3 }',
+            Sine(1.0, 2.0, 3.0, 0.0),
+        ),
+    ],
+)
+def test_each_voltage_type(tmp_path: Path, table: str, expected: object) -> None:
+    text = VALID.replace('{ type = "constant", voltage_V = 10.0 }', table)
+    (scenario,) = load_scenario_file(write(tmp_path, text))
+    assert scenario.left_voltage == expected
+
+
+def test_several_scenarios_keep_file_order(tmp_path: Path) -> None:
+    text = VALID + VALID.replace('"demo"', '"second"') + VALID.replace('"demo"', '"third"')
+    assert [s.name for s in load_scenario_file(write(tmp_path, text))] == [
+        "demo",
+        "second",
+        "third",
+    ]
+
+
+BAD_CASES = [
+    # (replace this, with that, fragments the message must contain)
+    ("duration_s = 5.0", "duraton_s = 5.0", ["duraton_s", "a known key", "duration_s, "]),
+    ("duration_s = 5.0", "duration_s = -5.0", ["duration_s = -5.0", "> 0"]),
+    ("duration_s = 5.0", 'duration_s = "5"', ["duration_s = '5'", "a number"]),
+    ("duration_s = 5.0", "duration_s = 5.0\nmu = 0.0", ["mu = 0.0", "> 0"]),
+    ("duration_s = 5.0", "duration_s = 5.0\nmu = -0.1", ["mu = -0.1", "> 0"]),
+    ('name = "demo"', 'name = "demo 1"', ["name = 'demo 1'", "letters, digits"]),
+    ("right_voltage", "#", ["right_voltage = None", "a table (required key)"]),
+    (
+        "voltage_V = 10.0 }",
+        "volts = 10.0 }",
+        ["left_voltage.volts", "a known key: type, voltage_V"],
+    ),
+    (
+        'type = "constant", voltage_V = 10.0',
+        'type = "square", voltage_V = 10.0',
+        ["left_voltage.type = 'square'", "'constant', 'step', 'ramp', 'table', 'sine'"],
+    ),
+    (
+        'type = "constant", voltage_V = 10.0',
+        'type = "table", times_s = [0, 2, 1], voltages_V = [0, 1, 2]',
+        ["left_voltage.times_s[2] = 1", "strictly increasing"],
+    ),
+    (
+        'type = "constant", voltage_V = 10.0',
+        'type = "table", times_s = [0, 1], voltages_V = [0, 1, 2]',
+        ["left_voltage.voltages_V", "2 values, one per time"],
+    ),
+    (
+        'type = "constant", voltage_V = 10.0',
+        'type = "table", times_s = [0, "one"], voltages_V = [0, 1]',
+        ["left_voltage.times_s", "an array of numbers"],
+    ),
+    (
+        'type = "constant", voltage_V = 10.0',
+        'type = "ramp", start_V = 0, end_V = 1, start_s = 3, end_s = 2',
+        ["left_voltage.end_s = 2", "> start_s = 3"],
+    ),
+    (
+        'type = "constant", voltage_V = 10.0',
+        'type = "step", before_V = 0, after_V = 1',
+        ["left_voltage.time_s = None", "required"],
+    ),
+    (
+        'type = "constant", voltage_V = 10.0',
+        'type = "step", before_V = 0, after_V = 1, time_s = 7.5',
+        ["left_voltage change time = 7.5", "<= duration_s = 5.0"],
+    ),
+    (
+        'type = "constant", voltage_V = 10.0',
+        'type = "sine", offset_V = 0, amplitude_V = 1, frequency_Hz = 0',
+        ["left_voltage.frequency_Hz = 0", "> 0"],
+    ),
+    (
+        "duration_s = 5.0",
+        'duration_s = 5.0\nreference = { contact_law = "stribeck" }',
+        ["reference.contact_law = 'stribeck'", "'paper', 'coulomb', 'rigid'"],
+    ),
+    (
+        "duration_s = 5.0",
+        "duration_s = 5.0\nreference = { tolerance = 1e-6 }",
+        ["reference.tolerance", "contact_law, slip_scale_m_s, method, rtol, atol"],
+    ),
+    (
+        "duration_s = 5.0",
+        'duration_s = 5.0\nmujoco = { variant = "floating" }',
+        ["mujoco.variant = 'floating'", "'planar', 'free'"],
+    ),
+    (
+        "duration_s = 5.0",
+        "duration_s = 5.0\nmujoco = { timestep = 0.001 }",
+        ["mujoco.timestep", "timestep_s"],
+    ),
+    (
+        "duration_s = 5.0",
+        "duration_s = 5.0\nmujoco = { timestep_s = 0.02 }",
+        ["mujoco.timestep_s = 0.02", "0 < timestep_s <= 0.01"],
+    ),
+    (
+        "duration_s = 5.0",
+        "duration_s = 5.0\nmujoco = { casters = true }",
+        ["mujoco.casters = True", "an integer"],
+    ),
+    (
+        "duration_s = 5.0",
+        "duration_s = 5.0\nmujoco = { solref = [0.02] }",
+        ["mujoco.solref", "two numbers"],
+    ),
+    (
+        "duration_s = 5.0",
+        'duration_s = 5.0\nmujoco = { solimp = ["a", 1, 1, 1, 1] }',
+        ["mujoco.solimp", "an array of numbers"],
+    ),
+    (
+        "duration_s = 5.0",
+        "duration_s = 5.0\nsample_period_s = 0.0125",
+        ["sample_period_s = 0.0125", "whole multiple of mujoco.timestep_s = 0.001"],
+    ),
+    (
+        "duration_s = 5.0",
+        "duration_s = 5.0\nparameters = { mass_kg = -5.0 }",
+        ["parameters.mass_kg = -5.0", "> 0"],
+    ),
+    (
+        "duration_s = 5.0",
+        "duration_s = 5.0\nparameters = { friction_coefficient = 0.5 }",
+        ["parameters.friction_coefficient = 0.5", "top-level mu key"],
+    ),
+    ("[[scenario]]", "[scenario]", ["scenario", "[[scenario]] tables"]),
+    ("[[scenario]]", "version = 2\n[[scenario]]", ["version = 2", "only [[scenario]]"]),
+    ("[[scenario]]", "[[scenario]\n", ["TOML syntax", "valid TOML"]),
+]
+
+
+@pytest.mark.parametrize(("old", "new", "fragments"), BAD_CASES)
+def test_invalid_files_name_file_field_and_allowed(
+    tmp_path: Path, old: str, new: str, fragments: list[str]
+) -> None:
+    assert old in VALID
+    path = write(tmp_path, VALID.replace(old, new, 1))
+    with pytest.raises(ParameterError) as caught:
+        load_scenario_file(path)
+    message = str(caught.value)
+    assert str(path) in message
+    for fragment in fragments:
+        assert fragment in message
+
+
+def test_error_names_the_scenario(tmp_path: Path) -> None:
+    path = write(tmp_path, VALID.replace("duration_s = 5.0", "duration_s = 0.0"))
+    with pytest.raises(ParameterError, match="scenario 'demo'"):
+        load_scenario_file(path)
+
+
+def test_a_half_valid_file_never_runs(tmp_path: Path) -> None:
+    """One bad scenario after a good one: nothing is returned, the error points at the second."""
+    bad = VALID.replace('"demo"', '"bad"').replace("voltage_V = 15.0", "voltage_V = inf")
+    with pytest.raises(ParameterError, match=r"scenario 'bad': right_voltage\.voltage_V = inf"):
+        load_scenario_file(write(tmp_path, VALID + bad))
+
+
+def test_unnamed_scenario_is_named_by_position(tmp_path: Path) -> None:
+    text = VALID + VALID.replace('name = "demo"\n', "")
+    with pytest.raises(ParameterError, match=r"scenario #2: name = None"):
+        load_scenario_file(write(tmp_path, text))
+
+
+def test_duplicate_names_in_a_file(tmp_path: Path) -> None:
+    with pytest.raises(ParameterError, match=r"name = 'demo'.*not used before"):
+        load_scenario_file(write(tmp_path, VALID + VALID))
+
+
+def test_key_tables_cover_the_dataclass_fields() -> None:
+    """A field added to an options record must be added to the file format too."""
+    assert set(REFERENCE_KEYS) == {f.name for f in dataclasses.fields(ReferenceOptions)}
+    assert set(MUJOCO_KEYS) == {f.name for f in dataclasses.fields(MujocoOptions)}
+    parameter_fields = {f.name for f in dataclasses.fields(RobotParameters)}
+    assert set(PARAMETER_KEYS) | {"friction_coefficient"} == parameter_fields
+
+
+finite = st.floats(-50.0, 50.0, allow_nan=False)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    duration_s=st.integers(1, 36000).map(lambda n: n / 10.0),
+    mu=st.floats(0.01, 2.0),
+    left_V=finite,
+    right_V=finite,
+)
+def test_round_trip_of_written_values(
+    tmp_path_factory: pytest.TempPathFactory,
+    duration_s: float,
+    mu: float,
+    left_V: float,
+    right_V: float,
+) -> None:
+    """Values written with repr() come back exactly (TOML floats are IEEE doubles)."""
+    text = f"""
+[[scenario]]
+name = "random"
+duration_s = {duration_s!r}
+mu = {mu!r}
+left_voltage = {{ type = "constant", voltage_V = {left_V!r} }}
+right_voltage = {{ type = "step", before_V = {right_V!r}, after_V = {left_V!r}, time_s = 0.1 }}
+"""
+    (scenario,) = load_scenario_file(write(tmp_path_factory.mktemp("round"), text))
+    assert scenario.duration_s == duration_s
+    assert scenario.friction_coefficient == mu
+    assert scenario.left_voltage == Constant(left_V)
+    assert scenario.right_voltage == Step(right_V, left_V, 0.1)
+
+
+# ---- the built-in suite ----------------------------------------------------------------------
+
+PAPER_CASES = {
+    # name suffix: (U1 V, U2 V, mu), from the paper's Sect. 4 (Figs. 4 to 6)
+    "10_10": (10.0, 10.0, 0.6),
+    "10_15": (10.0, 15.0, 0.6),
+    "10_15_mu05": (10.0, 15.0, 0.5),
+    "10_15_mu07": (10.0, 15.0, 0.7),
+    "10_15_mu08": (10.0, 15.0, 0.8),
+}
+BEYOND_PAPER = ["spin_in_place", "reversal", "slalom", "low_friction_step"]
+
+
+def test_builtin_names_in_suite_order() -> None:
+    expected = (
+        [f"paper_{suffix}" for suffix in PAPER_CASES]
+        + [f"coulomb_{suffix}" for suffix in PAPER_CASES]
+        + BEYOND_PAPER
+    )
+    assert scenario_names() == expected
+
+
+@pytest.mark.parametrize("law", ["paper", "coulomb"])
+@pytest.mark.parametrize("suffix", list(PAPER_CASES))
+def test_paper_cases_and_their_coulomb_twins(law: str, suffix: str) -> None:
+    left_V, right_V, mu = PAPER_CASES[suffix]
+    scenario = builtin_scenario(f"{law}_{suffix}")
+    assert scenario.duration_s == 20.0
+    assert scenario.left_voltage == Constant(left_V)
+    assert scenario.right_voltage == Constant(right_V)
+    assert scenario.parameters == RobotParameters(friction_coefficient=mu)
+    assert scenario.reference == ReferenceOptions(contact_law=law)
+    assert scenario.mujoco == MujocoOptions()
+
+
+def test_builtin_suite_sampling_and_durations() -> None:
+    for scenario in builtin_scenarios():
+        assert scenario.sample_period_s == 0.01
+        # 10 steps of the 1 ms MuJoCo timestep per output sample
+        assert scenario.mujoco.timestep_s == 0.001
+        assert scenario.description
+    for name in BEYOND_PAPER:
+        scenario = builtin_scenario(name)
+        assert 10.0 <= scenario.duration_s <= 20.0
+        assert scenario.reference.contact_law == "coulomb"
+
+
+def test_spin_in_place_and_reversal_voltages() -> None:
+    spin = builtin_scenario("spin_in_place")
+    assert (spin.left_voltage, spin.right_voltage) == (Constant(-10.0), Constant(10.0))
+    reversal = builtin_scenario("reversal")
+    t = np.array([0.0, 9.99, 10.0, 20.0])
+    np.testing.assert_array_equal(reversal.left_voltage(t), [10.0, 10.0, -10.0, -10.0])
+    np.testing.assert_array_equal(reversal.right_voltage(t), [15.0, 15.0, -15.0, -15.0])
+
+
+def test_slalom_is_antiphase_about_10_V() -> None:
+    """U1 = 10 + 3 cos(2 pi 0.2 t), U2 = 10 - 3 cos(...): U1 + U2 = 20 V at all times,
+    U1 - U2 = 6 V at t = 0 and -6 V half a period (2.5 s) later."""
+    slalom = builtin_scenario("slalom")
+    t = np.linspace(0.0, 20.0, 2001)
+    np.testing.assert_allclose(slalom.left_voltage(t) + slalom.right_voltage(t), 20.0)
+    difference = slalom.left_voltage(np.array([0.0, 2.5])) - slalom.right_voltage(
+        np.array([0.0, 2.5])
+    )
+    np.testing.assert_allclose(difference, [6.0, -6.0])
+
+
+def test_low_friction_step_force_limit() -> None:
+    """At mu = 0.05 each wheel carries at most mu*m*g/2 = 0.05*5*9.81/2 = 1.22625 N."""
+    scenario = builtin_scenario("low_friction_step")
+    assert scenario.friction_coefficient == 0.05
+    limit_N = scenario.friction_coefficient * scenario.parameters.wheel_normal_load_N
+    assert math.isclose(limit_N, 1.22625)
+    assert scenario.left_voltage == Step(0.0, 10.0, 0.5)
+    assert scenario.right_voltage == Step(0.0, 15.0, 0.5)
+
+
+def test_unknown_builtin_name_lists_the_known_ones() -> None:
+    with pytest.raises(ParameterError, match=r"paper_10_10, paper_10_15, .*low_friction_step"):
+        builtin_scenario("paper_10_20")
