@@ -1,0 +1,131 @@
+"""Run scenarios on both simulators and compare them: the suite's one pipeline.
+
+scenario -> (bgmodel reference, MuJoCo twin) -> Trajectories -> metrics (+ each simulator's own
+numerical uncertainty) -> ComparisonResult. Logging and reporting consume the results.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+
+import numpy as np
+
+import mjcf
+from bgmodel.robot import simulate_reference
+from compare.metrics import divergence
+from compare.results import ComparisonResult
+from compare.tolerances import Tolerances
+from ddxval.scenario import Scenario
+from ddxval.trajectory import Trajectory
+
+LOOSE_RTOL_FACTOR = 100.0
+"""The reference's uncertainty is estimated against a solve at rtol (and atol) x this factor."""
+
+Simulator = Callable[[Scenario], Trajectory]
+Progress = Callable[[str], None]
+
+
+def reference_at_loose_tolerance(scenario: Scenario) -> Trajectory:
+    """The reference re-run with rtol and atol loosened by ``LOOSE_RTOL_FACTOR``."""
+    options = scenario.reference
+    loose = replace(
+        options, rtol=options.rtol * LOOSE_RTOL_FACTOR, atol=options.atol * LOOSE_RTOL_FACTOR
+    )
+    return simulate_reference(scenario.replace(reference=loose))
+
+
+def mujoco_at_half_timestep(scenario: Scenario) -> Trajectory:
+    """The MuJoCo twin re-run at half its timestep."""
+    return mjcf.simulate(scenario, timestep_s=scenario.mujoco.timestep_s / 2)
+
+
+def compare_scenario(
+    scenario: Scenario,
+    *,
+    tolerances: Tolerances | None = None,
+    reference: Simulator = simulate_reference,
+    mujoco: Simulator = mjcf.simulate,
+    uncertainty: bool = True,
+) -> ComparisonResult:
+    """Simulate ``scenario`` on both simulators and measure their divergence.
+
+    ``reference`` and ``mujoco`` can be swapped for other simulators (tests use a deliberately
+    broken one). With ``uncertainty``, each simulator is run a second time (reference at looser
+    tolerances, MuJoCo at dt/2) and the same metrics between its two runs are recorded.
+    """
+    half_axle = scenario.parameters.half_axle_m
+    ref = reference(scenario)
+    muj = mujoco(scenario)
+    metrics = divergence(ref, muj, half_axle_m=half_axle)
+    ref_noise: dict[str, float] = {}
+    muj_noise: dict[str, float] = {}
+    if uncertainty:
+        ref_noise = divergence(ref, reference_at_loose_tolerance(scenario), half_axle_m=half_axle)
+        muj_noise = divergence(muj, mujoco_at_half_timestep(scenario), half_axle_m=half_axle)
+    failures = tolerances.check(scenario.name, metrics) if tolerances else []
+    return ComparisonResult(scenario, ref, muj, metrics, ref_noise, muj_noise, failures)
+
+
+def run_suite(
+    scenarios: Sequence[Scenario],
+    *,
+    tolerances: Tolerances | None = None,
+    progress: Progress | None = None,
+    uncertainty: bool = True,
+) -> list[ComparisonResult]:
+    """``compare_scenario`` for each scenario, reporting progress one line per scenario."""
+    results = []
+    for index, scenario in enumerate(scenarios, start=1):
+        result = compare_scenario(scenario, tolerances=tolerances, uncertainty=uncertainty)
+        if progress:
+            status = "ok" if not result.failures else f"FAILED ({len(result.failures)})"
+            progress(
+                f"[{index}/{len(scenarios)}] {scenario.name}: final position error "
+                f"{result.metrics['position_error_final_m'] * 1000:.2f} mm, {status}"
+            )
+        results.append(result)
+    return results
+
+
+def findings(results: Sequence[ComparisonResult]) -> list[str]:
+    """Sentences worth reporting, computed from the results (only those the suite supports)."""
+    named = {r.scenario.name: r for r in results}
+    sentences = []
+    key = "position_error_final_m"
+    for name, result in named.items():
+        if not name.startswith("paper_"):
+            continue
+        twin = named.get("coulomb_" + name.removeprefix("paper_"))
+        if twin is None or result.metrics[key] <= 0:
+            continue
+        share = 1.0 - twin.metrics[key] / result.metrics[key]
+        sentences.append(
+            f"{name}: the contact law accounts for {share:.1%} of the final position divergence "
+            f"({result.metrics[key] * 1000:.1f} mm with the paper law, "
+            f"{twin.metrics[key] * 1000:.2f} mm with the matched coulomb law)."
+        )
+    for prefix in ("paper_10_15", "coulomb_10_15"):
+        group = [r for n, r in named.items() if n == prefix or n.startswith(prefix + "_mu")]
+        if len(group) < 2:
+            continue
+        mus = sorted(r.scenario.friction_coefficient for r in group)
+        for simulator in ("mujoco", "reference"):
+            spread = max(
+                divergence(getattr(a, simulator), getattr(b, simulator))["position_error_max_m"]
+                for a in group
+                for b in group
+                if a is not b
+            )
+            noise = max(
+                (getattr(r, f"{simulator}_uncertainty").get("position_error_max_m", np.nan)
+                 for r in group),
+                default=np.nan,
+            )  # fmt: skip
+            label = "MuJoCo" if simulator == "mujoco" else "the reference"
+            sentences.append(
+                f"{prefix}, mu = {mus[0]:g} to {mus[-1]:g}: changing mu moves {label}'s "
+                f"trajectory by at most {spread * 1000:.3g} mm (its own numerical uncertainty: "
+                f"{noise * 1000:.3g} mm)."
+            )
+    return sentences

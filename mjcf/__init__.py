@@ -1,0 +1,33 @@
+"""The MuJoCo twin of the paper's robot: an MJCF model driven by MuJoCo's dcmotor actuators.
+
+``build_model`` compiles the twin for any parameter set and options (``mjcf/robot.xml`` edited
+through MjSpec); ``simulate`` runs one scenario with a step loop and ``simulate_batch`` many on
+``mujoco.rollout``, both returning ``ddxval.Trajectory`` results with identical numbers.
+
+Known MuJoCo behaviour that shows in the results:
+- soft normal contact: a resting wheel sinks by ~0.2 mm (default solref/solimp), and rolls about
+  a point half-way into the penetration, so its rolling radius is r - sink/2 (extras
+  ``sink*_m``, ``rolling_radius*_m``); the nominal-r slip is then w sink/2 > 0 without sliding;
+- MuJoCo's convex contact model lets sliding contacts separate (normal velocity of order
+  mu times the slip speed): a skidding wheel lifts and chatters, so N1, N2 fluctuate (down to 0
+  at some samples) around m g / 2 while the friction force stays mu N;
+- the cylinder wheel's line contact slides sideways when turning (scrub), which both slows the
+  turn and triggers that chatter; the sphere (one contact point, the paper's model) is the
+  default.
+"""
+
+from mjcf.build import MassProperties, build_model, build_spec, mass_properties, robot_xml_path
+from mjcf.simulate import Plan, plan_scenario, prepare, simulate, simulate_batch
+
+__all__ = [
+    "MassProperties",
+    "Plan",
+    "build_model",
+    "build_spec",
+    "mass_properties",
+    "plan_scenario",
+    "prepare",
+    "robot_xml_path",
+    "simulate",
+    "simulate_batch",
+]

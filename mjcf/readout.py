@@ -1,0 +1,124 @@
+"""Turn recorded MuJoCo states and sensor rows into the common ``Trajectory``.
+
+Both simulation paths (the step loop and the rollout batch) record, for every output sample,
+the full physics state (``mjSTATE_FULLPHYSICS``: time, qpos, qvel, act) at that instant and the
+contact sensors evaluated at that same state. This one function turns those rows into a
+``Trajectory``, so both paths give identical numbers by construction.
+
+Readout conventions (see ``ddxval.trajectory`` for the shared ones):
+- x, y, v are those of the chassis frame origin, the axle midpoint. It is the centre of mass in
+  the planar variant and in the free variant with two casters; with one caster the CM sits
+  ``mjcf.build.CM_OFFSET_M[1]`` ahead of it.
+- theta is the yaw of the chassis (from the yaw hinge, or from the free joint's quaternion,
+  unwrapped); theta_dot is the vertical component of the chassis angular velocity.
+- w1, w2 are the wheel hinge speeds relative to the chassis; i1, i2 are the dcmotor current
+  states (``act``), A.
+- F1, F2, N1, N2 come from ``contact`` sensors with ``reduce="netforce"``: the net ground force
+  on each wheel in the world frame, projected on the heading (forward) and on +z (normal load).
+- slip is r*w - (v -/+ l*theta_dot) with the nominal r, the planar kinematics of the wheel
+  centres (in the free variant the small tilt of the axle is neglected).
+- extras: ``sink1_m``, ``sink2_m``, the deepest wheel-floor penetration; ``rolling_radius1_m``,
+  ``rolling_radius2_m`` = r - sink/2, the radius at which the wheel rolls without slip (MuJoCo
+  puts the contact point half-way through the penetration); ``lateral1_N``, ``lateral2_N``, the
+  ground force on each wheel along the chassis' left (+y) axis; ``z_m``, the chassis height
+  above its unloaded height r (negative: sunk into the floor).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from ddxval.parameters import RobotParameters
+from ddxval.trajectory import Trajectory
+from mjcf.build import WHEELS
+
+Array = NDArray[np.float64]
+SIMULATOR = "mujoco"
+
+
+def trajectory_from_rows(
+    model: mujoco.MjModel,
+    parameters: RobotParameters,
+    scenario_name: str,
+    t: Array,
+    states: Array,
+    sensors: Array,
+    info: dict[str, float | int | str],
+) -> Trajectory:
+    """A ``Trajectory`` from per-sample rows.
+
+    Args:
+        model: the compiled twin the rows come from.
+        parameters: the robot parameters it was built from (r, l).
+        scenario_name: recorded in the result.
+        t: sample times, s, shape (n,).
+        states: ``mjSTATE_FULLPHYSICS`` rows at those times, shape (n, nstate).
+        sensors: ``sensordata`` evaluated at those states, shape (n, nsensordata).
+        info: facts about the run, copied into ``Trajectory.info``.
+    """
+    nq, nv = model.nq, model.nv
+    qpos = states[:, 1 : 1 + nq]
+    qvel = states[:, 1 + nq : 1 + nq + nv]
+    act = states[:, 1 + nq + nv : 1 + nq + nv + model.na]
+
+    x, y, z, theta, xdot, ydot, theta_dot = _chassis_motion(model, qpos, qvel)
+    heading = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    left = np.stack([-np.sin(theta), np.cos(theta)], axis=1)
+    v = xdot * heading[:, 0] + ydot * heading[:, 1]
+
+    r = parameters.wheel_radius_m
+    half_axle = parameters.half_axle_m
+    series: dict[str, Array] = {}
+    extras: dict[str, Array] = {}
+    for n, (side, sign) in enumerate(zip(WHEELS, (-1.0, 1.0), strict=True), start=1):
+        w = qvel[:, model.joint(f"wheel_{side}").dofadr[0]]
+        force_adr = model.sensor(f"force_{side}").adr[0]
+        force = sensors[:, force_adr + 1 : force_adr + 4]  # after the "found" count
+        sink = -sensors[:, model.sensor(f"dist_{side}").adr[0]]
+        series[f"w{n}"] = w
+        series[f"i{n}"] = act[:, model.actuator(f"motor_{side}").actadr[0]]
+        series[f"F{n}"] = np.sum(force[:, :2] * heading, axis=1)
+        series[f"N{n}"] = force[:, 2]
+        series[f"slip{n}"] = r * w - (v + sign * half_axle * theta_dot)
+        extras[f"sink{n}_m"] = sink
+        extras[f"rolling_radius{n}_m"] = r - 0.5 * sink
+        extras[f"lateral{n}_N"] = np.sum(force[:, :2] * left, axis=1)
+    extras["z_m"] = z - r
+    return Trajectory(
+        simulator=SIMULATOR,
+        scenario=scenario_name,
+        t=t,
+        x=x,
+        y=y,
+        theta=theta,
+        v=v,
+        theta_dot=theta_dot,
+        extras=extras,
+        info=info,
+        **series,
+    )
+
+
+def _chassis_motion(
+    model: mujoco.MjModel, qpos: Array, qvel: Array
+) -> tuple[Array, Array, Array, Array, Array, Array, Array]:
+    """Chassis origin x, y, z (m), yaw theta (rad), world xdot, ydot (m/s), yaw rate (rad/s)."""
+    free = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "free")
+    if free < 0:
+        q = {name: qpos[:, model.joint(name).qposadr[0]] for name in ("x", "y", "z", "yaw")}
+        dq = {name: qvel[:, model.joint(name).dofadr[0]] for name in ("x", "y", "yaw")}
+        z = model.body("chassis").pos[2] + q["z"]
+        return q["x"], q["y"], z, q["yaw"], dq["x"], dq["y"], dq["yaw"]
+    a = model.jnt_qposadr[free]
+    b = model.jnt_dofadr[free]
+    qw, qx, qy, qz = (qpos[:, a + 3 + k] for k in range(4))
+    theta = np.unwrap(np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)))
+    # World z component of the body-frame angular velocity: third row of the rotation matrix.
+    row_z = np.stack(
+        [2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy)],
+        axis=1,
+    )
+    theta_dot = np.sum(row_z * qvel[:, b + 3 : b + 6], axis=1)
+    return qpos[:, a], qpos[:, a + 1], qpos[:, a + 2], theta, qvel[:, b], qvel[:, b + 1], theta_dot

@@ -1,0 +1,261 @@
+"""Run scenarios on the MuJoCo twin: a step loop and a batched path on ``mujoco.rollout``.
+
+Both paths share everything but the loop, and give identical numbers:
+- the model and its initial state (:func:`prepare`): the robot at rest on the floor, settled
+  for ``SETTLE_S`` at zero voltage so the wheels start at their equilibrium sink, time reset
+  to 0, solver warm-start zero (rollout's default);
+- the controls: for step j (t_j -> t_j + dt) the terminal voltages U(t_j) = U(j dt) of the
+  scenario's profiles (zero-order hold), shape (n_steps, 2), volts;
+- the recording: for every output sample at t = k dt, the full physics state at that instant
+  and the sensors evaluated at that state (MuJoCo computes sensors at the start of a step, so
+  they are read after the following step; one extra step past the end provides the last);
+- the readout (``mjcf.readout.trajectory_from_rows``).
+
+Every sample time must be a whole number of timesteps (ParameterError otherwise): there is no
+interpolation. The batch groups scenarios by model sizes and step count, one rollout call per
+group (chunked by memory), so no scenario steps past its end (but one padding step).
+
+A MuJoCo warning (bad qacc, NaN, full contact buffer...) or a non-finite state raises
+``SimulationError`` with the simulated time at the start of the failing step: the step loop
+replays the sample interval in which the warning counters rose, one step at a time; the batch
+sees rows whose time stops increasing (rollout freezes them after a warning) and replays that
+scenario with the step loop, so both paths report the same warning and time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+from numpy.typing import NDArray
+
+from ddxval.errors import ParameterError, SimulationError
+from ddxval.parameters import RobotParameters
+from ddxval.scenario import MujocoOptions, Scenario
+from ddxval.trajectory import Trajectory
+from mjcf.build import build_model
+from mjcf.readout import SIMULATOR, trajectory_from_rows
+
+Array = NDArray[np.float64]
+SETTLE_S = 0.5
+"""Zero-voltage settling before t = 0, s, or 25 contact time constants solref[0] if longer."""
+BATCH_MEMORY_BYTES = 256 * 2**20
+"""Upper bound on the rollout output arrays held at once by :func:`simulate_batch`."""
+_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+_CHECKPOINT = _FULL | mujoco.mjtState.mjSTATE_WARMSTART.value
+
+
+@functools.lru_cache(maxsize=64)
+def prepare(parameters: RobotParameters, options: MujocoOptions) -> tuple[mujoco.MjModel, Array]:
+    """The compiled twin and its settled initial ``mjSTATE_FULLPHYSICS`` state, shape (nstate,).
+
+    Cached: models are shared between calls and must not be modified.
+    """
+    model = build_model(parameters, options)
+    data = mujoco.MjData(model)
+    settle_s = max(SETTLE_S, 25.0 * options.solref[0])
+    mujoco.mj_step(model, data, nstep=round(settle_s / options.timestep_s))
+    if data.warning.number.any():
+        raise SimulationError(SIMULATOR, -SETTLE_S, "MuJoCo warning while settling at rest")
+    data.time = 0.0
+    state = np.empty(mujoco.mj_stateSize(model, _FULL))
+    mujoco.mj_getState(model, data, state, _FULL)
+    return model, state
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One scenario made ready to run: model, initial state and the step index of each sample."""
+
+    scenario: Scenario
+    options: MujocoOptions
+    model: mujoco.MjModel
+    initial_state: Array
+    sample_steps: NDArray[np.int64]
+
+    @property
+    def n_steps(self) -> int:
+        """Steps simulated: to the last sample, plus one whose sensors describe it."""
+        return int(self.sample_steps[-1]) + 1
+
+    def controls(self) -> Array:
+        """Voltages (U1, U2) held over each step, U(j dt), shape (n_steps, 2), V."""
+        t = np.arange(self.n_steps) * self.options.timestep_s
+        return np.stack([self.scenario.left_voltage(t), self.scenario.right_voltage(t)], axis=1)
+
+
+def plan_scenario(scenario: Scenario, timestep_s: float | None = None) -> Plan:
+    """The model, initial state and sample steps of a scenario (``timestep_s`` overrides)."""
+    options = scenario.mujoco
+    if timestep_s is not None:
+        options = dataclasses.replace(options, timestep_s=timestep_s)
+    dt = options.timestep_s
+    t = scenario.sample_times_s
+    steps = np.rint(t / dt)
+    if np.any(np.abs(steps * dt - t) > 1e-9 * np.maximum(1.0, t)):
+        raise ParameterError(
+            "timestep_s",
+            dt,
+            f"a divisor of every sample time (sample_period_s = {scenario.sample_period_s}, "
+            f"duration_s = {scenario.duration_s})",
+            f"scenario {scenario.name!r}",
+        )
+    model, initial_state = prepare(scenario.parameters, options)
+    return Plan(scenario, options, model, initial_state, steps.astype(np.int64))
+
+
+def _info(plan: Plan, path: str, wall_s: float) -> dict[str, float | int | str]:
+    o = plan.options
+    return {
+        "path": path,
+        "variant": o.variant,
+        "casters": o.casters if o.variant == "free" else 0,
+        "wheel_geometry": o.wheel_geometry,
+        "integrator": o.integrator,
+        "timestep_s": o.timestep_s,
+        "steps": plan.n_steps,
+        "wall_time_s": wall_s,
+        "mujoco_version": mujoco.__version__,
+    }
+
+
+def _finish(plan: Plan, states: Array, sensors: Array, path: str, wall_s: float) -> Trajectory:
+    bad = ~np.all(np.isfinite(states), axis=1)
+    if bad.any():
+        first = int(np.argmax(bad))
+        t = float(plan.scenario.sample_times_s[first])
+        raise SimulationError(SIMULATOR, t, f"{plan.scenario.name}: non-finite state")
+    return trajectory_from_rows(
+        plan.model,
+        plan.scenario.parameters,
+        plan.scenario.name,
+        plan.scenario.sample_times_s,
+        states,
+        sensors,
+        _info(plan, path, wall_s),
+    )
+
+
+def simulate(scenario: Scenario, *, timestep_s: float | None = None) -> Trajectory:
+    """Simulate one scenario with a step loop; ``timestep_s`` overrides ``scenario.mujoco``.
+
+    Returns the trajectory on ``scenario.sample_times_s`` (t = 0 included). Raises
+    ``SimulationError`` if MuJoCo warns or the state goes non-finite.
+    """
+    plan = plan_scenario(scenario, timestep_s)
+    start = time.perf_counter()
+    model, controls, steps = plan.model, plan.controls(), plan.sample_steps
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, plan.initial_state, _FULL)
+    n = len(steps)
+    states = np.empty((n, len(plan.initial_state)))
+    sensors = np.empty((n, model.nsensordata))
+    states[0] = plan.initial_state
+    checkpoint = np.empty(mujoco.mj_stateSize(model, _CHECKPOINT))
+    ctrl = data.ctrl
+    step = mujoco.mj_step
+    for i in range(n):
+        first = steps[i]
+        last = steps[i + 1] if i + 1 < n else first + 1
+        mujoco.mj_getState(model, data, checkpoint, _CHECKPOINT)
+        ctrl[:] = controls[first]
+        step(model, data)
+        sensors[i] = data.sensordata
+        for j in range(first + 1, last):
+            ctrl[:] = controls[j]
+            step(model, data)
+        if data.warning.number.any():
+            _raise_at_failing_step(model, data, checkpoint, controls, first, last, scenario.name)
+        if i + 1 < n:
+            mujoco.mj_getState(model, data, states[i + 1], _FULL)
+    return _finish(plan, states, sensors, "step", time.perf_counter() - start)
+
+
+def _raise_at_failing_step(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    checkpoint: Array,
+    controls: Array,
+    first: int,
+    last: int,
+    name: str,
+) -> None:
+    """Replay steps first..last-1 from the checkpoint to find the step MuJoCo warned in."""
+    data.warning.number[:] = 0
+    mujoco.mj_setState(model, data, checkpoint, _CHECKPOINT)
+    for j in range(first, last):
+        t = data.time
+        data.ctrl[:] = controls[j]
+        mujoco.mj_step(model, data)
+        if data.warning.number.any():
+            names = [w.name for w in mujoco.mjtWarning.__members__.values()]
+            raised = ", ".join(names[k] for k in np.flatnonzero(data.warning.number))
+            raise SimulationError(SIMULATOR, float(t), f"{name}: MuJoCo warning {raised}")
+    raise SimulationError(SIMULATOR, float(data.time), f"{name}: MuJoCo warning, not on replay")
+
+
+def simulate_batch(
+    scenarios: Sequence[Scenario], *, nthread: int | None = None
+) -> list[Trajectory]:
+    """Simulate many scenarios on ``mujoco.rollout`` threads; same numbers as :func:`simulate`.
+
+    Scenarios may differ in everything (parameters, mu, timestep, variant...). They are grouped
+    by model size and step count into rollout calls of at most ``BATCH_MEMORY_BYTES`` of output.
+    ``nthread`` defaults to the CPU count. If a rollout diverges, that scenario is replayed
+    with the step loop, which raises its ``SimulationError`` (warning name, failing step's time).
+    """
+    plans = [plan_scenario(s) for s in scenarios]
+    if nthread is None:
+        nthread = os.cpu_count() or 1
+    if isinstance(nthread, bool) or not isinstance(nthread, int) or nthread < 1:
+        raise ParameterError("nthread", nthread, "an integer >= 1")
+    groups: dict[tuple[int, ...], list[int]] = {}
+    for index, plan in enumerate(plans):
+        m = plan.model
+        key = (m.nq, m.nv, m.na, m.nu, m.nbody, m.njnt, m.ngeom, m.nsensordata, plan.n_steps)
+        groups.setdefault(key, []).append(index)
+    results: dict[int, Trajectory] = {}
+    with rollout.Rollout(nthread=nthread if nthread > 1 else 0) as pool:
+        for indices in groups.values():
+            first = plans[indices[0]]
+            row_bytes = 8 * first.n_steps * (len(first.initial_state) + first.model.nsensordata)
+            chunk = max(1, BATCH_MEMORY_BYTES // row_bytes)
+            for begin in range(0, len(indices), chunk):
+                part = indices[begin : begin + chunk]
+                results.update(_rollout_chunk(pool, [plans[i] for i in part], part, nthread))
+    return [results[i] for i in range(len(plans))]
+
+
+def _rollout_chunk(
+    pool: rollout.Rollout, plans: list[Plan], indices: list[int], nthread: int
+) -> dict[int, Trajectory]:
+    """One rollout call over plans of identical sizes; rows mapped to samples as in simulate."""
+    start = time.perf_counter()
+    models = [plan.model for plan in plans]
+    data = [mujoco.MjData(models[0]) for _ in range(nthread)]
+    initial = np.stack([plan.initial_state for plan in plans])
+    controls = np.stack([plan.controls() for plan in plans])
+    # One padding step, so that a warning in the last step shows as a stalled final row.
+    controls = np.concatenate([controls, controls[:, -1:]], axis=1)
+    state, sensordata = pool.rollout(models, data, initial, controls)
+    wall = (time.perf_counter() - start) / len(plans)
+    out: dict[int, Trajectory] = {}
+    for row, (index, plan) in enumerate(zip(indices, plans, strict=True)):
+        times = np.concatenate([[plan.initial_state[0]], state[row, :, 0]])
+        if np.any(np.diff(times) <= 0.0):
+            # Rollout froze the rows after a warning; the step loop replays it and raises
+            # with the warning's name and the start time of the failing step.
+            simulate(plan.scenario)
+            raise SimulationError(SIMULATOR, float(times[-1]), "rollout stopped; replay did not")
+        # Row j holds the state after step j + 1 and the sensors of the state before it.
+        steps = plan.sample_steps
+        states = np.concatenate([plan.initial_state[None, :], state[row, steps[1:] - 1]])
+        out[index] = _finish(plan, states, sensordata[row, steps], "rollout", wall)
+    return out
