@@ -1,0 +1,199 @@
+"""Speed of the bond-graph engine: deriving equations, one robot run, a batch of 1,000 runs.
+
+Usage: python benchmarks/bench_bgmodel.py [--repeat 9] [--batch-repeat 3]
+
+Prints medians (wall time, s) of
+1. ``derive_equations`` + ``compile_model`` on R-L-C ladders of 10, 20, 40 and 80 states;
+2. the robot's 20 s paper scenario (10/15 V, paper contact law, rtol 1e-8) through
+   ``bgmodel.simulate.simulate`` against a hand-written numpy right-hand side of the same
+   equations with ``scipy.integrate.solve_ivp`` (same method, tolerances, output times), and
+   ``simulate_reference`` end to end;
+3. 1,000 scenarios (25 voltage pairs x 40 friction coefficients) in one batched solve, with
+   one batch member checked against its own solve.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from bgmodel.elements import C, I, OneJunction, R, Se, ZeroJunction
+from bgmodel.equations import derive_equations
+from bgmodel.graph import BondGraph
+from bgmodel.robot import parameter_values, robot_model, simulate_reference
+from bgmodel.simulate import compile_model, simulate
+from ddxval import PAPER_PARAMETERS, paper_scenario
+
+Array = np.ndarray
+DURATION_S = 20.0
+T_EVAL = np.linspace(0.0, DURATION_S, 2001)
+ROBOT_STATES = ["p_m", "p_Iz", "p_L1", "p_J1", "p_L2", "p_J2", "theta", "x", "y"]
+
+
+def median_times(repeat: int, *runs: Callable[[], object]) -> list[float]:
+    """Median wall time of ``repeat`` calls of each run, s; runs take turns, so a change in
+    machine load hits them alike."""
+    times: list[list[float]] = [[] for _ in runs]
+    for _ in range(repeat):
+        for run, spent in zip(runs, times, strict=True):
+            start = time.perf_counter()
+            run()
+            spent.append(time.perf_counter() - start)
+    return [statistics.median(spent) for spent in times]
+
+
+def median_time(repeat: int, run: Callable[[], object]) -> float:
+    """Median wall time of ``repeat`` calls, s."""
+    return median_times(repeat, run)[0]
+
+
+def ladder(n_states: int) -> BondGraph:
+    """Se -> 1(R_k, I_k) -> 0(C_k) -> 1(R_k+1, I_k+1) -> ...: n_states / 2 sections."""
+    g = BondGraph(f"RLC ladder, {n_states} states")
+    g.add(Se("U", 1.0))
+    previous = "U"
+    for k in range(1, n_states // 2 + 1):
+        g.add(OneJunction(f"1_{k}"), R(f"R{k}", 1.0), I(f"L{k}", 0.1), ZeroJunction(f"0_{k}"),
+              C(f"C{k}", 0.01))  # fmt: skip
+        g.bond(previous, f"1_{k}")
+        g.bond(f"1_{k}", f"R{k}")
+        g.bond(f"1_{k}", f"L{k}")
+        g.bond(f"1_{k}", f"0_{k}")
+        g.bond(f"0_{k}", f"C{k}")
+        previous = f"0_{k}"
+    return g
+
+
+def bench_derivation(repeat: int) -> None:
+    print("\n1. derive_equations + compile_model, R-L-C ladder (median of", repeat, "runs)")
+    print(f"{'states':>8} {'equations':>10} {'time, s':>10}")
+    times: dict[int, float] = {}
+    for n in (10, 20, 40, 80):
+        graph = ladder(n)
+        count = len(derive_equations(graph).derivatives)
+        assert count == n, f"ladder of {n} states gave {count} equations"
+        times[n] = median_time(repeat, lambda g=graph: compile_model(derive_equations(g)))
+        print(f"{n:>8} {count:>10} {times[n]:>10.4f}")
+    print(f"time(40) = {times[40]:.4f} s (target < 0.1 s); time(80)/time(40) = "
+          f"{times[80] / times[40]:.2f} (linear: 2)")  # fmt: skip
+
+
+def hand_written_rhs(u1: float, u2: float) -> Callable[[float, Array], Array]:
+    """The paper's robot equations (paper contact law) written out, states ``ROBOT_STATES``."""
+    p = PAPER_PARAMETERS
+    m, Iz, L, Rw = p.mass_kg, p.yaw_inertia_kg_m2, p.inductance_H, p.resistance_ohm
+    k, J, B = p.motor_constant_Nm_per_A, p.rotor_inertia_kg_m2, p.viscous_friction_Nm_s_per_rad
+    r, l_, S = p.wheel_radius_m, p.half_axle_m, p.paper_contact_coefficient
+
+    def rhs(t: float, x: Array) -> Array:
+        p_m, p_Iz, p_L1, p_J1, p_L2, p_J2, theta = x[:7]
+        v, wz = p_m / m, p_Iz / Iz
+        i1, i2, w1, w2 = p_L1 / L, p_L2 / L, p_J1 / J, p_J2 / J
+        F1 = S * (r * w1 - v + l_ * wz)
+        F2 = S * (r * w2 - v - l_ * wz)
+        return np.array([F1 + F2, l_ * (F2 - F1), u1 - Rw * i1 - k * w1, k * i1 - B * w1 - r * F1,
+                         u2 - Rw * i2 - k * w2, k * i2 - B * w2 - r * F2, wz, v * np.cos(theta),
+                         v * np.sin(theta)])  # fmt: skip
+
+    return rhs
+
+
+def bench_robot(repeat: int) -> None:
+    model = robot_model("paper")
+    assert model.state_names == ROBOT_STATES, model.state_names
+    values = parameter_values(PAPER_PARAMETERS, 0.01)
+    inputs = {"U1": 10.0, "U2": 15.0}
+    hand = hand_written_rhs(10.0, 15.0)
+    y0 = np.zeros(len(ROBOT_STATES))
+    print(f"\n2. robot, 20 s, U1 = 10 V, U2 = 15 V, paper law, rtol 1e-8, atol 1e-10, "
+          f"{T_EVAL.size} output times (median of {repeat} runs)")  # fmt: skip
+    print(f"{'method':>8} {'engine, s':>10} {'hand, s':>10} {'ratio':>7} {'nfev':>7} "
+          f"{'max |dy|':>9}")  # fmt: skip
+    for method in ("RK45", "DOP853", "LSODA"):
+        options = {"method": method, "rtol": 1e-8, "atol": 1e-10, "t_eval": T_EVAL}
+
+        def engine(o: dict = options) -> object:
+            return simulate(model, (0.0, DURATION_S), parameters=values, inputs=inputs, **o)
+
+        def by_hand(o: dict = options) -> object:
+            return solve_ivp(hand, (0.0, DURATION_S), y0, **o)
+
+        ours, theirs = engine(), by_hand()
+        assert ours.success and theirs.success
+        difference = float(np.max(np.abs(ours.y - theirs.y)))
+        t_engine, t_hand = median_times(repeat, engine, by_hand)
+        print(f"{method:>8} {t_engine:>10.4f} {t_hand:>10.4f} {t_engine / t_hand:>7.2f} "
+              f"{ours.nfev:>7} {difference:>9.1e}")  # fmt: skip
+    scenario = paper_scenario("bench", 10.0, 15.0, duration_s=DURATION_S)
+    t_ref = median_time(repeat, lambda: simulate_reference(scenario))
+    print(f"simulate_reference(paper_scenario(10 V, 15 V)) end to end ({scenario.reference.method}"
+          f", rtol {scenario.reference.rtol:g}): {t_ref:.4f} s")  # fmt: skip
+    print("targets: engine/hand within 1.5x, engine under 0.05 s")
+
+
+def batch_grid() -> tuple[Array, Array, Array]:
+    """U1 = 10 V, U2 in [5, 20] V (25 values) x mu in [0.3, 0.9] (40 values), shape (1000,)."""
+    u2, mu = np.meshgrid(np.linspace(5.0, 20.0, 25), np.linspace(0.3, 0.9, 40), indexing="ij")
+    return np.full(u2.size, 10.0), u2.ravel(), mu.ravel()
+
+
+def bench_batch(repeat: int) -> None:
+    model = robot_model("paper")
+    u1, u2, mu = batch_grid()
+    values = parameter_values(PAPER_PARAMETERS, 0.01) | {"mu": mu}
+    member = 617
+    single = parameter_values(PAPER_PARAMETERS.replace(friction_coefficient=mu[member]), 0.01)
+    member_inputs = {"U1": u1[member], "U2": u2[member]}
+
+    def alone(**options: object) -> Array:
+        result = simulate(model, (0.0, DURATION_S), parameters=single, inputs=member_inputs,
+                          t_eval=T_EVAL, **options)  # fmt: skip
+        assert result.success
+        return result.y
+
+    exact = alone(method="DOP853", rtol=1e-12, atol=1e-12)
+    print(f"\n3. {mu.size} scenarios in one batched solve, 20 s, paper law, {T_EVAL.size} output "
+          f"times (median of {repeat} runs); member {member} (U2 = {u2[member]:g} V, "
+          f"mu = {mu[member]:.4f}) against its own solve at the same settings and against a "
+          "DOP853 rtol 1e-12 solve")  # fmt: skip
+    print(f"{'method':>8} {'rtol':>6} {'time, s':>8} {'nfev':>6} {'|batch-own|':>12} "
+          f"{'|batch-exact|':>14} {'|own-exact|':>12}")  # fmt: skip
+    settings = (("RK45", 1e-6), ("RK45", 1e-8), ("DOP853", 1e-6), ("DOP853", 1e-8),
+                ("RK23", 1e-4), ("LSODA", 1e-6))  # fmt: skip
+    for method, rtol in settings:
+        options = {"method": method, "rtol": rtol, "atol": 1e-9}
+
+        def batch(o: dict = options) -> object:
+            return simulate(model, (0.0, DURATION_S), parameters=values,
+                            inputs={"U1": u1, "U2": u2}, t_eval=T_EVAL, **o)  # fmt: skip
+
+        result = batch()
+        assert result.success and result.y.shape == (9, mu.size, T_EVAL.size)
+        own = alone(**options)
+        pairs = ((result.y[:, member], own), (result.y[:, member], exact), (own, exact))
+        errors = [float(np.max(np.abs(a - b))) for a, b in pairs]
+        elapsed = median_time(repeat, batch)
+        print(f"{method:>8} {rtol:>6.0e} {elapsed:>8.3f} {result.nfev:>6} {errors[0]:>12.1e} "
+              f"{errors[1]:>14.1e} {errors[2]:>12.1e}")  # fmt: skip
+    print("target: under 5 s; |.| is the largest state difference over all output times")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=9, help="runs per median (parts 1, 2)")
+    parser.add_argument("--batch-repeat", type=int, default=3, help="runs per median (part 3)")
+    args = parser.parse_args()
+    print(f"cores: {os.cpu_count()}")
+    bench_derivation(args.repeat)
+    bench_robot(args.repeat)
+    bench_batch(args.batch_repeat)
+
+
+if __name__ == "__main__":
+    main()
