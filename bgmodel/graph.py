@@ -60,6 +60,7 @@ class BondGraph:
         self.parameters: dict[str, float] = {}
         self.detectors: dict[str, Detector] = {}
         self.integrators: dict[str, tuple[Expr, float]] = {}
+        self._attached: dict[str, list[Bond]] = {}
 
     # -- building -------------------------------------------------------------------------
 
@@ -68,6 +69,7 @@ class BondGraph:
         for element in elements:
             self._claim_name(element.name, f"element {element.label}")
             self.elements[element.name] = element
+            self._attached[element.name] = []
             if (
                 element.value is not None
                 and element.default is not None
@@ -94,6 +96,8 @@ class BondGraph:
             raise BondGraphError(f"bond name {name!r} is already used")
         bond = Bond(name, tail, head)
         self.bonds[name] = bond
+        self._attached[tail].append(bond)
+        self._attached[head].append(bond)
         return bond
 
     def detect_flow(self, name: str, junction: str) -> Sym:
@@ -131,7 +135,7 @@ class BondGraph:
 
     def bonds_of(self, element: str) -> list[Bond]:
         """The bonds attached to ``element``, in the order they were made."""
-        return [b for b in self.bonds.values() if element in (b.tail, b.head)]
+        return list(self._attached[element])
 
     def storage(self) -> Iterator[Element]:
         """The C and I elements, in insertion order."""

@@ -236,6 +236,8 @@ def simulate(
     def fun(t: float, y: Array) -> Array:
         x = y.reshape(shape)
         values = function(t, x[:n], p, [_input_at(v, t) for v in u])
+        if not batch:
+            return np.array(values, dtype=float)
         out = np.empty(shape)
         for i, v in enumerate(values):
             out[i] = v
@@ -269,8 +271,8 @@ def simulate(
         if not sol.success:
             break
         y_start = sol.y[:, -1]
-    t = np.concatenate(ts)
-    y = np.concatenate(ys, axis=1).reshape(*shape, t.size)
+    t = ts[0] if len(ts) == 1 else np.concatenate(ts)
+    y = (ys[0] if len(ys) == 1 else np.concatenate(ys, axis=1)).reshape(*shape, t.size)
     names = [*eq.source_power, *eq.dissipated_power] if energy else []
     quadratures = {name: y[n + i] for i, name in enumerate(names)}
     return SimulationResult(
@@ -313,7 +315,10 @@ def _input_values(model: Model, given: Mapping[str, InputValue]) -> list[InputVa
         value = given.get(name, model.equations.inputs[name])
         if value is None:
             raise ValueError(f"input {name!r} has no default: pass inputs={{{name!r}: u(t)}}")
-        values.append(value if callable(value) else np.asarray(value, dtype=float))
+        if callable(value):
+            values.append(value)
+        else:
+            values.append(float(value) if np.ndim(value) == 0 else np.asarray(value, dtype=float))
     return values
 
 

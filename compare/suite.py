@@ -128,4 +128,30 @@ def findings(results: Sequence[ComparisonResult]) -> list[str]:
                 f"trajectory by at most {spread * 1000:.3g} mm (its own numerical uncertainty: "
                 f"{noise * 1000:.3g} mm)."
             )
+    sentences += [s for r in results for s in _contact_findings(r)]
+    return sentences
+
+
+def _contact_findings(result: ComparisonResult) -> list[str]:
+    """What MuJoCo's soft contact does in one scenario: rolling-radius loss, wheel hop."""
+    name = result.scenario.name
+    muj = result.mujoco
+    sentences = []
+    radius = result.scenario.parameters.wheel_radius_m
+    if "rolling_radius1_m" in muj.extras and name.startswith("coulomb_"):
+        shortening = 1.0 - np.mean(muj.extras["rolling_radius1_m"]) / radius
+        sentences.append(
+            f"{name} (matched physics): MuJoCo's soft contact sinks the wheels "
+            f"{np.mean(muj.extras['sink1_m']) * 1000:.3f} mm, shortening the rolling radius by "
+            f"{shortening:.3%}; the measured drift is {result.metrics['drift_per_path_length']:.3%}"
+            " of path length, so the sink explains most of what remains."
+        )
+    nominal = result.scenario.parameters.wheel_normal_load_N
+    lifted = np.mean(np.minimum(muj.N1, muj.N2) < 0.1 * nominal)
+    if lifted > 0.01:
+        sentences.append(
+            f"{name}: MuJoCo's wheels hop while they skid: a wheel's normal load is below 10% of "
+            f"m g / 2 in {lifted:.0%} of the samples (the reference keeps N = m g / 2), which "
+            "explains most of this case's divergence."
+        )
     return sentences
