@@ -128,12 +128,21 @@ def findings(results: Sequence[ComparisonResult]) -> list[str]:
                 f"trajectory by at most {spread * 1000:.3g} mm (its own numerical uncertainty: "
                 f"{noise * 1000:.3g} mm)."
             )
+    planar = named.get("coulomb_10_15")
+    for name, result in named.items():
+        if planar is None or not name.startswith(("free_", "rigid_")):
+            continue
+        sentences.append(
+            f"{name}: final position divergence {result.metrics[key] * 1000:.1f} mm, against "
+            f"{planar.metrics[key] * 1000:.1f} mm for the planar twin with the coulomb law "
+            "(coulomb_10_15): the cost of this change of assumption."
+        )
     sentences += [s for r in results for s in _contact_findings(r)]
     return sentences
 
 
 def _contact_findings(result: ComparisonResult) -> list[str]:
-    """What MuJoCo's soft contact does in one scenario: rolling-radius loss, wheel hop."""
+    """Contact effects in one scenario: rolling-radius loss, side-slip, wheel hop."""
     name = result.scenario.name
     muj = result.mujoco
     sentences = []
@@ -143,15 +152,28 @@ def _contact_findings(result: ComparisonResult) -> list[str]:
         sentences.append(
             f"{name} (matched physics): MuJoCo's soft contact sinks the wheels "
             f"{np.mean(muj.extras['sink1_m']) * 1000:.3f} mm, shortening the rolling radius by "
-            f"{shortening:.3%}; the measured drift is {result.metrics['drift_per_path_length']:.3%}"
-            " of path length, so the sink explains most of what remains."
+            f"{shortening:.3%}; the remaining drift, {result.metrics['drift_per_path_length']:.3%}"
+            " of path length, is of that size."
         )
-    nominal = result.scenario.parameters.wheel_normal_load_N
+    parameters = result.scenario.parameters
+    # The paper's model forbids side-slip (y_b' = 0) with whatever lateral force it takes; a
+    # circle needs the centripetal force m v theta_dot, friction gives at most mu m g.
+    ref = result.reference
+    centripetal = parameters.mass_kg * np.max(np.abs(ref.v * ref.theta_dot))
+    available = parameters.friction_coefficient * parameters.mass_kg * parameters.gravity_m_s2
+    if centripetal > available:
+        sentences.append(
+            f"{name}: the reference's path needs up to {centripetal:.2f} N of centripetal force "
+            f"(m v theta_dot) but friction provides at most mu m g = {available:.2f} N; the "
+            "paper's no-side-slip constraint supplies it anyway, MuJoCo's robot slides outwards: a "
+            "model-form divergence of the reference, not of the twin."
+        )
+    nominal = parameters.wheel_normal_load_N
     lifted = np.mean(np.minimum(muj.N1, muj.N2) < 0.1 * nominal)
     if lifted > 0.01:
         sentences.append(
-            f"{name}: MuJoCo's wheels hop while they skid: a wheel's normal load is below 10% of "
-            f"m g / 2 in {lifted:.0%} of the samples (the reference keeps N = m g / 2), which "
-            "explains most of this case's divergence."
+            f"{name}: while its wheels slide, MuJoCo's soft contact pushes them off the floor: a "
+            f"wheel's normal load is below 10% of m g / 2 in {lifted:.0%} of the samples (the "
+            "reference keeps N = m g / 2 throughout)."
         )
     return sentences

@@ -355,6 +355,7 @@ PAPER_CASES = {
     "10_15_mu08": (10.0, 15.0, 0.8),
 }
 BEYOND_PAPER = ["spin_in_place", "reversal", "slalom", "low_friction_step"]
+ASSUMPTIONS = ["free_two_casters_10_15", "free_one_caster_10_15", "rigid_10_15"]
 
 
 def test_builtin_names_in_suite_order() -> None:
@@ -362,6 +363,7 @@ def test_builtin_names_in_suite_order() -> None:
         [f"paper_{suffix}" for suffix in PAPER_CASES]
         + [f"coulomb_{suffix}" for suffix in PAPER_CASES]
         + BEYOND_PAPER
+        + ASSUMPTIONS
     )
     assert scenario_names() == expected
 
