@@ -8,8 +8,6 @@ caller (a mapping name -> (x, y)) or from a force-directed layout.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -18,6 +16,7 @@ from matplotlib.figure import Figure
 
 from bgmodel.causality import CausalGraph, assign_causality
 from bgmodel.graph import BondGraph
+from ddxval.files import save_figure
 
 Position = tuple[float, float]
 
@@ -97,14 +96,4 @@ def draw(
                 ha="center", va="center")  # fmt: skip
     ax.set_title(title or graph.name)
     ax.margins(0.05)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return save_figure(fig, path, dpi=110)

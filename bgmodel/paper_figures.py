@@ -10,8 +10,6 @@ atomically (a temporary name in the target directory, then renamed).
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -21,6 +19,7 @@ from matplotlib.figure import Figure
 from bgmodel.drawing import draw
 from bgmodel.robot import build_robot_graph, robot_layout, simulate_reference
 from ddxval import ReferenceOptions, Trajectory, paper_scenario
+from ddxval.files import save_figure
 
 DURATION_S = 20.0
 FRICTIONS = (0.5, 0.6, 0.7, 0.8)
@@ -113,21 +112,6 @@ def figure6(sweep: dict[float, Trajectory]) -> Figure:
     return fig
 
 
-def _save(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` as PNG to a temporary name beside ``path``, then rename it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", dpi=DPI)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def write_paper_figures(out_dir: Path) -> list[Path]:
     """Simulate the paper's scenarios and write Figs. 4, 5, 6 as PNG; returns the paths."""
     out_dir = Path(out_dir)
@@ -136,7 +120,7 @@ def write_paper_figures(out_dir: Path) -> list[Path]:
         "fig5_different_voltages.png": figure5(paper_trajectory(10.0, 15.0)),
         "fig6_friction.png": figure6(friction_sweep()),
     }
-    return [_save(fig, out_dir / name) for name, fig in figures.items()]
+    return [save_figure(fig, out_dir / name, dpi=DPI) for name, fig in figures.items()]
 
 
 def write_robot_drawing(out_dir: Path) -> Path:

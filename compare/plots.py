@@ -1,7 +1,7 @@
 """PNG figures of one comparison: a 2x2 panel per scenario and the seed paper's Figs. 4, 5 and 6.
 
 Every function takes ``ComparisonResult``s and a path, draws both simulators overlaid, writes the
-PNG to a temporary name beside ``path``, renames it into place (mode ``FILE_MODE``) and returns
+PNG to a temporary name beside ``path``, renames it into place and returns
 ``path``. The reference (bond graph) is always blue solid and MuJoCo orange dashed, except in
 Fig. 6, where colour is the friction coefficient and line style the simulator. Sizes are fixed,
 ``DPI`` times ``SIZE_2X2_IN`` or ``SIZE_1X2_IN`` (no tight bounding box), so pixel sizes are known.
@@ -9,27 +9,23 @@ Fig. 6, where colour is the friction coefficient and line style the simulator. S
 
 from __future__ import annotations
 
-import io
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from compare.metrics import common_grid, position_error_m
 from compare.results import ComparisonResult
+from ddxval.files import save_figure
 from ddxval.trajectory import SERIES, Trajectory
 
 DPI = 100
 SIZE_2X2_IN = (12.0, 9.0)
 SIZE_1X2_IN = (12.0, 5.0)
-FILE_MODE = 0o644
 """Permissions of a written PNG (a temporary file starts private)."""
 
 REFERENCE_STYLE: dict[str, str] = {"color": "tab:blue", "linestyle": "-"}
@@ -110,22 +106,7 @@ def _draw_position_error(ax: Axes, result: ComparisonResult) -> None:
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    """Render ``fig`` to PNG and write it to a temporary name beside ``path``, then rename."""
-    path = Path(path)
-    FigureCanvasAgg(fig)
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=DPI)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as file:
-            file.write(buffer.getvalue())
-        os.chmod(tmp, FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return save_figure(fig, path, dpi=DPI)
 
 
 def plot_scenario(result: ComparisonResult, path: Path) -> Path:

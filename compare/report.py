@@ -39,6 +39,7 @@ from pathlib import Path
 from compare import plots
 from compare.metrics import METRICS
 from compare.results import ComparisonResult
+from ddxval.files import write_bytes_atomically
 from ddxval.parameters import RobotParameters
 
 PAPER_FIG4 = "paper_10_10"
@@ -132,18 +133,6 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> list[str]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(_cell(value) for value in row) + " |" for row in rows]
     return [*lines, ""]
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as file:
-            file.write(data)
-        os.chmod(tmp, plots.FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _by_name(results: Sequence[ComparisonResult]) -> dict[str, ComparisonResult]:
@@ -464,9 +453,9 @@ def write_report(
         if screenshot_file is not None:
             suffix, data = screenshot_file
             shot_link = f"{FIGURES}/rerun_viewer{suffix}"
-            _write_atomic(built / shot_link, data)
-        _write_atomic(built / "results.json", _results_json(results, extra or {}))
-        _write_atomic(built / "results.csv", _results_csv(results))
+            write_bytes_atomically(built / shot_link, data)
+        write_bytes_atomically(built / "results.json", _results_json(results, extra or {}))
+        write_bytes_atomically(built / "results.csv", _results_csv(results))
         markdown = _markdown(
             results,
             findings=findings,
@@ -476,7 +465,7 @@ def write_report(
             extra=extra or {},
             headline=headline,
         )
-        _write_atomic(built / "report.md", markdown.encode())
+        write_bytes_atomically(built / "report.md", markdown.encode())
         os.chmod(built, DIR_MODE)
         _replace_dir(built, out_dir)
     except BaseException:

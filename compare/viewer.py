@@ -15,7 +15,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import uuid
 from pathlib import Path
 from typing import IO
 
@@ -23,6 +22,7 @@ import numpy as np
 from rerun.experimental import Recording, ViewerClient
 
 from compare.rerun_log import TIMELINE
+from ddxval.files import write_bytes_atomically
 
 VULKAN_ICD_DIRS: tuple[str, ...] = (
     "/usr/share/vulkan/icd.d",
@@ -130,13 +130,7 @@ def screenshot(
             raise
         finally:
             _stop(viewer)
-    tmp = png.with_name(f".{png.name}.{uuid.uuid4().hex}.tmp")
-    try:
-        tmp.write_bytes(image)
-        os.replace(tmp, png)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return png
+    return write_bytes_atomically(png, image)
 
 
 def _existing(rrd: Path) -> Path:

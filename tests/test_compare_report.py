@@ -19,6 +19,7 @@ from matplotlib.image import imread
 from compare import plots, report
 from compare.metrics import METRICS, divergence
 from compare.results import ComparisonResult
+from ddxval.files import FILE_MODE
 from ddxval.scenario import paper_scenario
 from tests.conftest import circle_trajectory
 
@@ -108,7 +109,7 @@ def test_report_has_every_figure(built: tuple[list[ComparisonResult], Path]) -> 
     results, out_dir = built
     figures = out_dir / report.FIGURES
     assert out_dir.stat().st_mode & 0o777 == report.DIR_MODE
-    assert (out_dir / "report.md").stat().st_mode & 0o777 == plots.FILE_MODE
+    assert (out_dir / "report.md").stat().st_mode & 0o777 == FILE_MODE
     for result in results:
         assert_valid_png(figures / f"scenario_{result.scenario.name}.png", plots.SIZE_2X2_IN)
     assert_valid_png(figures / "paper_fig4.png", plots.SIZE_1X2_IN)
