@@ -43,10 +43,6 @@ class CausalGraph:
     storage: dict[str, StorageCausality]
     arbitrary: tuple[str, ...]
 
-    def effort_into(self, bond: Bond, element: str) -> bool:
-        """True if ``element`` receives ``bond``'s effort."""
-        return self.receiver[bond.name] == element
-
 
 class _ConflictError(Exception):
     def __init__(self, element: str, bonds: list[str]) -> None:

@@ -34,7 +34,6 @@ from bgmodel.equations import derive_equations
 from bgmodel.expr import Expr, cos, sin, symbol, tanh
 from bgmodel.graph import BondGraph
 from bgmodel.simulate import Model, compile_model, simulate
-from ddxval.errors import SimulationError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.scenario import CONTACT_LAWS, ContactLaw, Scenario
 from ddxval.trajectory import Trajectory
@@ -177,9 +176,7 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
         atol=options.atol,
         breakpoints=breakpoints,
     )
-    if not result.success or result.t.size != t.size or not np.all(np.isfinite(result.y)):
-        failed_at = float(result.t[-1]) if result.t.size else 0.0
-        raise SimulationError(SIMULATOR, failed_at, result.message or "non-finite state")
+    result.raise_for_status()
     exprs = [eq.signals[name] for name in TRAJECTORY_SIGNALS]
     has_slip = options.contact_law != "rigid"
     if has_slip:

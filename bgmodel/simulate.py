@@ -20,7 +20,8 @@ from scipy.integrate import solve_ivp
 
 from bgmodel.codegen import CompiledFunction, compile_function
 from bgmodel.equations import StateEquations
-from bgmodel.expr import ZERO, Expr, add, diff
+from bgmodel.expr import ZERO, Expr, diff
+from ddxval.errors import SimulationError
 
 Array = NDArray[np.float64]
 InputValue = float | ArrayLike | Callable[[float], float | Array]
@@ -47,6 +48,7 @@ class Model:
         self.parameter_names = list(eq.parameters)
         self.input_names = list(eq.inputs)
         self.rhs = self.function("rhs", eq.derivatives)
+        self._jacobians: dict[bool, tuple[list[tuple[int, int]], CompiledFunction]] = {}
 
     def function(self, name: str, outputs: Sequence[Expr]) -> CompiledFunction:
         """Compile ``outputs`` as ``f(t, x, p, u) -> tuple`` with this model's argument order."""
@@ -61,20 +63,31 @@ class Model:
         powers = [*eq.source_power.values(), *eq.dissipated_power.values()]
         return self.function("rhs_energy", [*eq.derivatives, *powers])
 
-    @cached_property
-    def jacobian_entries(self) -> tuple[list[tuple[int, int]], CompiledFunction]:
-        """Structurally non-zero entries (i, j) of d(dx_i/dt)/dx_j and a function computing them."""
-        eq = self.equations
-        symbols = [s.symbol for s in eq.states]
-        entries: list[tuple[int, int]] = []
-        values: list[Expr] = []
-        for i, d in enumerate(eq.derivatives):
-            for j, x in enumerate(symbols):
-                dij = diff(d, x)
-                if dij is not ZERO:
-                    entries.append((i, j))
-                    values.append(add(dij))
-        return entries, self.function("jacobian", values)
+    def jacobian_entries(
+        self, energy: bool = False
+    ) -> tuple[list[tuple[int, int]], CompiledFunction]:
+        """Structurally non-zero entries (i, j) of d(dx_i/dt)/dx_j and a function computing them.
+
+        With ``energy``, the rows of the energy quadratures (source and resistor powers) follow
+        the state rows; no expression depends on a quadrature, so their columns are zero.
+        """
+        key = bool(energy)
+        if key not in self._jacobians:
+            eq = self.equations
+            rows = list(eq.derivatives)
+            if energy:
+                rows += [*eq.source_power.values(), *eq.dissipated_power.values()]
+            symbols = [s.symbol for s in eq.states]
+            entries: list[tuple[int, int]] = []
+            values: list[Expr] = []
+            for i, d in enumerate(rows):
+                for j, x in enumerate(symbols):
+                    dij = diff(d, x)
+                    if dij is not ZERO:
+                        entries.append((i, j))
+                        values.append(dij)
+            self._jacobians[key] = (entries, self.function("jacobian", values))
+        return self._jacobians[key]
 
 
 def compile_model(equations: StateEquations) -> Model:
@@ -125,9 +138,10 @@ class SimulationResult:
     dissipated: dict[str, Array] = field(default_factory=dict)
 
     def raise_for_status(self) -> SimulationResult:
-        """Raise RuntimeError with the solver's message if the solve failed."""
-        if not self.success:
-            raise RuntimeError(f"simulation failed at t = {self.t[-1]:.6g}: {self.message}")
+        """Raise SimulationError (with the time reached) if the solve failed or went non-finite."""
+        if not self.success or not np.all(np.isfinite(self.y)):
+            reached = float(self.t[-1]) if self.t.size else float("nan")
+            raise SimulationError("bgmodel", reached, self.message or "non-finite state")
         return self
 
     def state(self, name: str) -> Array:
@@ -219,8 +233,9 @@ def simulate(
     p = _parameter_values(model, parameters or {})
     u = _input_values(model, inputs or {})
     y0 = _initial_states(model, x0)
-    constant_inputs = [v for v in u if not callable(v)]
-    batch = np.broadcast_shapes(y0.shape[1:], *map(np.shape, p), *map(np.shape, constant_inputs))
+    t0, t_end = float(t_span[0]), float(t_span[1])
+    input_shapes = [np.shape(_input_at(v, t0)) for v in u]
+    batch = np.broadcast_shapes(y0.shape[1:], *map(np.shape, p), *input_shapes)
     if len(batch) > 1:
         raise ValueError(f"only one trailing batch axis is supported, got batch shape {batch}")
     if y0.ndim == 1:
@@ -245,12 +260,18 @@ def simulate(
 
     options: dict[str, object] = {}
     if method in IMPLICIT_METHODS:
-        options["jac"] = _jacobian(model, p, u, shape, n)
-    t0, t_end = float(t_span[0]), float(t_span[1])
+        if method == "LSODA" and batch:
+            raise ValueError(
+                "LSODA takes only dense Jacobians, too large for a batch: use BDF or Radau for a "
+                "stiff batch, RK45 or DOP853 otherwise"
+            )
+        options["jac"] = _jacobian(model, p, u, shape, n, energy)
     cuts = sorted({float(b) for b in breakpoints if t0 < b < t_end})
     if cuts and t_eval is None:
         raise ValueError("t_eval is required when breakpoints are given")
     t_out = None if t_eval is None else np.asarray(t_eval, dtype=float)
+    if t_out is not None and (np.any(t_out < t0) or np.any(t_out > t_end)):
+        raise ValueError(f"t_eval must lie within t_span = ({t0}, {t_end})")
     edges = [t0, *cuts, t_end]
     ts: list[Array] = []
     ys: list[Array] = []
@@ -340,10 +361,15 @@ def _initial_states(model: Model, x0: ArrayLike | Mapping[str, float] | None) ->
 
 
 def _jacobian(
-    model: Model, p: list[object], u: list[InputValue], shape: tuple[int, ...], n: int
+    model: Model,
+    p: list[object],
+    u: list[InputValue],
+    shape: tuple[int, ...],
+    n: int,
+    energy: bool,
 ) -> Callable[[float, Array], object]:
     """The analytic Jacobian of the (possibly batched, energy-augmented) right-hand side."""
-    entries, function = model.jacobian_entries
+    entries, function = model.jacobian_entries(energy)
     m = shape[0]
     batch = int(np.prod(shape[1:], dtype=int))
     rows = np.array([i for i, _ in entries], dtype=int)

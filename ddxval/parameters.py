@@ -70,11 +70,6 @@ class RobotParameters:
         """The paper's contact coefficient S = mu*m*g/2 (Eq. 8), used as N s/m (see docs)."""
         return self.friction_coefficient * self.wheel_normal_load_N
 
-    def steady_wheel_speed_rad_s(self, voltage_V: float) -> float:
-        """Free-running steady wheel speed U*k/(R*B + k^2): no net wheel force at steady state."""
-        k = self.motor_constant_Nm_per_A
-        return voltage_V * k / (self.resistance_ohm * self.viscous_friction_Nm_s_per_rad + k * k)
-
 
 PAPER_PARAMETERS = RobotParameters()
 """The seed paper's parameter set."""

@@ -6,9 +6,10 @@ contact sensors evaluated at that same state. This one function turns those rows
 ``Trajectory``, so both paths give identical numbers by construction.
 
 Readout conventions (see ``ddxval.trajectory`` for the shared ones):
-- x, y, v are those of the chassis frame origin, the axle midpoint. It is the centre of mass in
-  the planar variant and in the free variant with two casters; with one caster the CM sits
-  ``mjcf.build.CM_OFFSET_M[1]`` ahead of it.
+- x, y are the robot's centre of mass, as the shared convention says. It is the axle midpoint
+  (the chassis frame origin) in the planar variant and in the free variant with two casters;
+  with one caster it sits ``mjcf.build.CM_OFFSET_M[1]`` ahead of the axle, along the heading.
+  v is the forward speed, the same for every point on the chassis' longitudinal axis.
 - theta is the yaw of the chassis (from the yaw hinge, or from the free joint's quaternion,
   unwrapped); theta_dot is the vertical component of the chassis angular velocity.
 - w1, w2 are the wheel hinge speeds relative to the chassis; i1, i2 are the dcmotor current
@@ -65,6 +66,9 @@ def trajectory_from_rows(
 
     x, y, z, theta, xdot, ydot, theta_dot = _chassis_motion(model, qpos, qvel)
     heading = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    cm_ahead = _cm_ahead_of_axle_m(model)
+    x = x + cm_ahead * heading[:, 0]
+    y = y + cm_ahead * heading[:, 1]
     left = np.stack([-np.sin(theta), np.cos(theta)], axis=1)
     v = xdot * heading[:, 0] + ydot * heading[:, 1]
 
@@ -99,6 +103,16 @@ def trajectory_from_rows(
         info=info,
         **series,
     )
+
+
+def _cm_ahead_of_axle_m(model: mujoco.MjModel) -> float:
+    """How far the whole robot's centre of mass lies ahead of the axle midpoint, m."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    chassis = model.body("chassis").id
+    offset = data.subtree_com[chassis] - data.xpos[chassis]
+    return float(offset @ data.xmat[chassis].reshape(3, 3)[:, 0])
 
 
 def _chassis_motion(

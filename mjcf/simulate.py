@@ -63,7 +63,7 @@ def prepare(parameters: RobotParameters, options: MujocoOptions) -> tuple[mujoco
     settle_s = max(SETTLE_S, 25.0 * options.solref[0])
     mujoco.mj_step(model, data, nstep=round(settle_s / options.timestep_s))
     if data.warning.number.any():
-        raise SimulationError(SIMULATOR, -SETTLE_S, "MuJoCo warning while settling at rest")
+        raise SimulationError(SIMULATOR, -settle_s, "MuJoCo warning while settling at rest")
     data.time = 0.0
     state = np.empty(mujoco.mj_stateSize(model, _FULL))
     mujoco.mj_getState(model, data, state, _FULL)
@@ -131,7 +131,9 @@ def _finish(plan: Plan, states: Array, sensors: Array, path: str, wall_s: float)
     if bad.any():
         first = int(np.argmax(bad))
         t = float(plan.scenario.sample_times_s[first])
-        raise SimulationError(SIMULATOR, t, f"{plan.scenario.name}: non-finite state")
+        raise SimulationError(
+            SIMULATOR, t, f"{plan.scenario.name}: non-finite state by this sample"
+        )
     return trajectory_from_rows(
         plan.model,
         plan.scenario.parameters,

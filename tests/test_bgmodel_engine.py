@@ -297,3 +297,31 @@ def test_junction_and_two_port_power_balances_on_random_graphs(graph: BondGraph,
                     for n, el in graph.elements.items() if el.kind == "R")  # fmt: skip
     total = np.abs(storage_power) + np.abs(sources) + np.abs(resistors) + 1.0
     assert np.all(np.abs(sources - resistors - storage_power) <= 1e-9 * total)
+
+
+def test_batch_given_through_a_callable_input_and_its_limits() -> None:
+    # An input function returning shape (k,) defines the batch as a constant array would.
+    eq = derive_equations(dc_motor(10.0, 0.05, 0.5, 0.1, 0.2, 0.1))
+    model = compile_model(eq)
+    g = BondGraph("rl")
+    g.add(Se("U", lambda t: np.array([1.0, 2.0])), OneJunction("1"), I("L", 0.1), R("R", 0.5))
+    g.bond("U", "1")
+    g.bond("1", "L")
+    g.bond("1", "R")
+    # RL: i(t) = U/R (1 - exp(-R t / L)); at t = 2 s, exp(-10) ~ 4.5e-5.
+    result = simulate(derive_equations(g), (0, 2), t_eval=[2.0], rtol=1e-10, atol=1e-12)
+    expected = np.array([2.0, 4.0]) * (1 - np.exp(-10.0))
+    np.testing.assert_allclose(result.y[0, :, -1] / 0.1, expected, rtol=1e-8)
+    with pytest.raises(ValueError, match="LSODA"):
+        simulate(model, (0, 1), parameters={"U": np.array([1.0, 2.0])}, method="LSODA")
+    with pytest.raises(ValueError, match="t_eval"):
+        simulate(model, (0, 1), t_eval=[0.5, 2.0])
+
+
+def test_energy_balance_with_an_implicit_solver_uses_the_full_jacobian() -> None:
+    # Radau with the energy quadratures: the balance closes to the solver's tolerance.
+    eq = derive_equations(dc_motor(10.0, 0.05, 0.5, 0.1, 0.2, 0.1))
+    result = simulate(eq, (0, 10), t_eval=np.linspace(0, 10, 11), method="Radau", rtol=1e-9,
+                      atol=1e-9, energy=True)  # fmt: skip
+    energy_in = result.energy_in["U"][-1]
+    assert np.max(np.abs(result.energy_balance_error())) < 1e-7 * energy_in

@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from ddxval import PAPER_PARAMETERS, MujocoOptions, ParameterError
@@ -74,7 +74,8 @@ def test_bookkeeping_holds_for_any_parameter_set(
     try:
         model = build_model(p, MujocoOptions())
     except ParameterError:
-        return  # wheels alone heavier in yaw or spin than Iz or J: rejected, tested below
+        assume(False)  # wheels alone heavier in yaw or spin than Iz or J: rejected, tested below
+        return
     diag = np.diag(_mass_matrix(model, _forward(model)))
     np.testing.assert_allclose(diag, [mass] * 3 + [yaw_inertia] + [rotor_inertia] * 2, rtol=1e-9)
 

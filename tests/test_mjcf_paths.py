@@ -117,12 +117,14 @@ def test_contact_forces_describe_the_sampled_state_not_the_one_before() -> None:
     mujoco.mj_forward(model, data)
     wheel = model.geom("wheel_left").id
     force = np.zeros(6)
-    for index, contact in enumerate(data.contact):
-        if wheel in (contact.geom1, contact.geom2):
-            mujoco.mj_contactForce(model, data, index, force)
-            world = contact.frame.reshape(3, 3).T @ force[:3]  # contact frame -> world
-            sign = 1.0 if contact.geom2 == wheel else -1.0  # force on geom2, from geom1
-            heading = np.array([np.cos(trajectory.theta[k]), np.sin(trajectory.theta[k]), 0.0])
-            assert trajectory.N1[k] == pytest.approx(sign * world[2], rel=1e-6)
-            assert trajectory.F1[k] == pytest.approx(sign * world @ heading, rel=1e-4)
+    wheel_contacts = [i for i, c in enumerate(data.contact) if wheel in (c.geom1, c.geom2)]
+    assert len(wheel_contacts) == 1  # a sphere wheel touches the floor at one point
+    (index,) = wheel_contacts
+    contact = data.contact[index]
+    mujoco.mj_contactForce(model, data, index, force)
+    world = contact.frame.reshape(3, 3).T @ force[:3]  # contact frame -> world
+    sign = 1.0 if contact.geom2 == wheel else -1.0  # force on geom2, from geom1
+    heading = np.array([np.cos(trajectory.theta[k]), np.sin(trajectory.theta[k]), 0.0])
+    assert trajectory.N1[k] == pytest.approx(sign * world[2], rel=1e-6)
+    assert trajectory.F1[k] == pytest.approx(sign * world @ heading, rel=1e-4)
     assert trajectory.t[k] == pytest.approx(0.3)
