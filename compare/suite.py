@@ -137,24 +137,28 @@ def findings(results: Sequence[ComparisonResult]) -> list[str]:
             f"{planar.metrics[key] * 1000:.1f} mm for the planar twin with the coulomb law "
             "(coulomb_10_15): the cost of this change of assumption."
         )
+    matched = [r for n, r in named.items() if n.startswith("coulomb_")]
+    if matched and all("rolling_radius1_m" in r.mujoco.extras for r in matched):
+        radius = matched[0].scenario.parameters.wheel_radius_m
+        sink = np.mean([np.mean(r.mujoco.extras["sink1_m"]) for r in matched])
+        shortening = np.mean([1 - np.mean(r.mujoco.extras["rolling_radius1_m"]) / radius
+                              for r in matched])  # fmt: skip
+        drifts = [r.metrics["drift_per_path_length"] for r in matched]
+        sentences.append(
+            f"Matched physics ({len(matched)} coulomb cases): MuJoCo's soft contact sinks each "
+            f"wheel {sink * 1000:.3f} mm, so it rolls on r - sink/2, {shortening:.3%} short of r; "
+            f"the remaining drift, {min(drifts):.3%} to {max(drifts):.3%} of path length, is of "
+            "that size."
+        )
     sentences += [s for r in results for s in _contact_findings(r)]
     return sentences
 
 
 def _contact_findings(result: ComparisonResult) -> list[str]:
-    """Contact effects in one scenario: rolling-radius loss, side-slip, wheel hop."""
+    """Contact effects in one scenario: side-slip beyond friction, wheel hop."""
     name = result.scenario.name
     muj = result.mujoco
     sentences = []
-    radius = result.scenario.parameters.wheel_radius_m
-    if "rolling_radius1_m" in muj.extras and name.startswith("coulomb_"):
-        shortening = 1.0 - np.mean(muj.extras["rolling_radius1_m"]) / radius
-        sentences.append(
-            f"{name} (matched physics): MuJoCo's soft contact sinks the wheels "
-            f"{np.mean(muj.extras['sink1_m']) * 1000:.3f} mm, shortening the rolling radius by "
-            f"{shortening:.3%}; the remaining drift, {result.metrics['drift_per_path_length']:.3%}"
-            " of path length, is of that size."
-        )
     parameters = result.scenario.parameters
     # The paper's model forbids side-slip (y_b' = 0) with whatever lateral force it takes; a
     # circle needs the centripetal force m v theta_dot, friction gives at most mu m g.
