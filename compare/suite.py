@@ -35,9 +35,16 @@ def reference_at_loose_tolerance(scenario: Scenario) -> Trajectory:
     return simulate_reference(scenario.replace(reference=loose))
 
 
+def half_timestep(scenario: Scenario) -> Scenario:
+    """The scenario with MuJoCo's timestep halved."""
+    return scenario.replace(
+        mujoco=replace(scenario.mujoco, timestep_s=scenario.mujoco.timestep_s / 2)
+    )
+
+
 def mujoco_at_half_timestep(scenario: Scenario) -> Trajectory:
     """The MuJoCo twin re-run at half its timestep."""
-    return mjcf.simulate(scenario, timestep_s=scenario.mujoco.timestep_s / 2)
+    return mjcf.simulate(half_timestep(scenario))
 
 
 def compare_scenario(
@@ -46,13 +53,15 @@ def compare_scenario(
     tolerances: Tolerances | None = None,
     reference: Simulator = simulate_reference,
     mujoco: Simulator = mjcf.simulate,
+    mujoco_fine: Simulator = mujoco_at_half_timestep,
     uncertainty: bool = True,
 ) -> ComparisonResult:
     """Simulate ``scenario`` on both simulators and measure their divergence.
 
     ``reference`` and ``mujoco`` can be swapped for other simulators (tests use a deliberately
     broken one). With ``uncertainty``, each simulator is run a second time (reference at looser
-    tolerances, MuJoCo at dt/2) and the same metrics between its two runs are recorded.
+    tolerances, MuJoCo at dt/2 through ``mujoco_fine``) and the same metrics between its two runs
+    are recorded.
     """
     half_axle = scenario.parameters.half_axle_m
     ref = reference(scenario)
@@ -62,7 +71,7 @@ def compare_scenario(
     muj_noise: dict[str, float] = {}
     if uncertainty:
         ref_noise = divergence(ref, reference_at_loose_tolerance(scenario), half_axle_m=half_axle)
-        muj_noise = divergence(muj, mujoco_at_half_timestep(scenario), half_axle_m=half_axle)
+        muj_noise = divergence(muj, mujoco_fine(scenario), half_axle_m=half_axle)
     failures = tolerances.check(scenario.name, metrics) if tolerances else []
     return ComparisonResult(scenario, ref, muj, metrics, ref_noise, muj_noise, failures)
 
@@ -74,10 +83,28 @@ def run_suite(
     progress: Progress | None = None,
     uncertainty: bool = True,
 ) -> list[ComparisonResult]:
-    """``compare_scenario`` for each scenario, reporting progress one line per scenario."""
+    """``compare_scenario`` for each scenario, reporting progress one line per scenario.
+
+    The MuJoCo runs go first, all at once on ``mujoco.rollout`` threads (``mjcf.simulate_batch``,
+    the same numbers as the step loop); then each scenario's reference runs and metrics.
+    """
+    if progress:
+        runs = "at dt and dt/2" if uncertainty else "at dt"
+        progress(f"MuJoCo: {len(scenarios)} scenarios {runs}, batched on rollout threads")
+    twins = mjcf.simulate_batch(scenarios)
+    fine = [half_timestep(s) for s in scenarios] if uncertainty else []
+    fine_twins = mjcf.simulate_batch(fine) if uncertainty else []
     results = []
     for index, scenario in enumerate(scenarios, start=1):
-        result = compare_scenario(scenario, tolerances=tolerances, uncertainty=uncertainty)
+        result = compare_scenario(
+            scenario,
+            tolerances=tolerances,
+            mujoco=_computed(twins[index - 1]),
+            mujoco_fine=_computed(fine_twins[index - 1])
+            if uncertainty
+            else mujoco_at_half_timestep,
+            uncertainty=uncertainty,
+        )
         if progress:
             status = "ok" if not result.failures else f"FAILED ({len(result.failures)})"
             progress(
@@ -86,6 +113,11 @@ def run_suite(
             )
         results.append(result)
     return results
+
+
+def _computed(trajectory: Trajectory) -> Simulator:
+    """A stand-in simulator returning a trajectory already computed (by a batched run)."""
+    return lambda _scenario: trajectory
 
 
 def findings(results: Sequence[ComparisonResult]) -> list[str]:
