@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
+import matplotlib.image
 import pytest
 
 import mjcf
@@ -13,6 +15,7 @@ from compare.cli import DEFAULT_TOLERANCES, main
 from compare.scenario_file import builtin_scenario, builtin_scenarios
 from compare.suite import compare_scenario, findings, run_suite
 from compare.tolerances import load_tolerances
+from compare.viewer import vulkan_drivers
 from ddxval.scenario import Scenario
 from ddxval.trajectory import Trajectory
 
@@ -102,6 +105,27 @@ def test_cli_runs_one_scenario_and_writes_report_and_recording(tmp_path: Path) -
     assert [s["name"] for s in data["scenarios"]] == ["coulomb_10_15"]
     assert (tmp_path / "ddxval.rrd").stat().st_size > 10_000
     assert "coulomb_10_15" in (tmp_path / "report" / "report.md").read_text()
+    # `ddxval view --screenshot` renders that recording in the real viewer, headless.
+    if not vulkan_drivers() and not os.environ.get("CI"):
+        pytest.skip("no Vulkan driver here for the headless viewer")
+    png = tmp_path / "view.png"
+    assert (
+        main(["view", str(tmp_path / "ddxval.rrd"), "--screenshot", str(png), "--time", "5"]) == 0
+    )
+    image = matplotlib.image.imread(png)[:, :, :3]
+    assert image.shape == (700, 1200, 3) and image.std() > 0.05  # a real picture, not blank
+
+
+def test_cli_writes_the_papers_figures_from_the_reference(tmp_path: Path, capsys) -> None:
+    assert main(["figures", "--out", str(tmp_path)]) == 0
+    written = capsys.readouterr().out.split()
+    assert sorted(Path(p).name for p in written) == [
+        "fig2_bond_graph.png",
+        "fig4_equal_voltages.png",
+        "fig5_different_voltages.png",
+        "fig6_friction.png",
+    ]
+    assert all(Path(p).stat().st_size > 10_000 for p in written)
 
 
 def test_cli_exit_status_is_nonzero_when_a_tolerance_fails(tmp_path: Path) -> None:
