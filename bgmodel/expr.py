@@ -169,9 +169,13 @@ FUNCTION_BUILDERS: dict[str, Callable[[Expr | Number], Expr]] = {}
 
 
 def register_function(function: Function) -> Callable[[Expr | Number], Expr]:
-    """Add ``function`` to the library; returns a builder ``f(expr) -> Expr``."""
-    if function.name in FUNCTIONS and FUNCTIONS[function.name] != function:
-        raise ValueError(f"function name {function.name!r} is already registered")
+    """Add ``function`` to the library; returns a builder ``f(expr) -> Expr``.
+
+    Registering a name again replaces its definition for code compiled from then on (built-in
+    names cannot be redefined).
+    """
+    if function.name in BUILTIN_FUNCTIONS:
+        raise ValueError(f"{function.name!r} is a built-in function and cannot be redefined")
     FUNCTIONS[function.name] = function
 
     def build(arg: Expr | Number) -> Expr:
@@ -185,6 +189,7 @@ def register_function(function: Function) -> Callable[[Expr | Number], Expr]:
     return build
 
 
+BUILTIN_FUNCTIONS: set[str] = set()
 sin = register_function(Function("sin", np.sin, lambda u: cos(u), r"\sin"))
 cos = register_function(Function("cos", np.cos, lambda u: -sin(u), r"\cos"))
 tanh = register_function(Function("tanh", np.tanh, lambda u: 1 - tanh(u) ** 2, r"\tanh"))
@@ -193,6 +198,7 @@ log = register_function(Function("log", np.log, lambda u: 1 / u, r"\ln"))
 sqrt = register_function(Function("sqrt", np.sqrt, lambda u: 0.5 / sqrt(u), r"\sqrt"))
 sign = register_function(Function("sign", np.sign, lambda u: const(0.0), r"\operatorname{sign}"))
 absolute = register_function(Function("abs", np.abs, lambda u: sign(u), r"\operatorname{abs}"))
+BUILTIN_FUNCTIONS.update(FUNCTIONS)
 
 
 # ----------------------------------------------------------------------------- constructors

@@ -32,11 +32,6 @@ class Detector:
     kind: str
     junction: str
 
-    @property
-    def signal(self) -> Sym:
-        """The detector's output as an expression symbol."""
-        return signal_symbol(self.name)
-
 
 def signal_symbol(name: str) -> Sym:
     """The symbol of detector ``name``'s signal."""

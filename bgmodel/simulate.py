@@ -222,7 +222,8 @@ def simulate(
             shape (k,)) or constants; sources' defaults apply where not given.
         t_eval: output times (default: the solver's own steps; with breakpoints, required).
         method, rtol, atol, max_step: passed to ``solve_ivp``; implicit methods get the
-            analytic Jacobian (sparse, block-diagonal for a batch).
+            analytic Jacobian (sparse, block-diagonal for a batch), or finite differences when a
+            user function has no derivative.
         breakpoints: times where inputs jump; the solver restarts there.
         energy: also integrate each source's delivered and each resistor's dissipated energy.
     """
@@ -265,7 +266,12 @@ def simulate(
                 "LSODA takes only dense Jacobians, too large for a batch: use BDF or Radau for a "
                 "stiff batch, RK45 or DOP853 otherwise"
             )
-        options["jac"] = _jacobian(model, p, u, shape, n, energy)
+        try:
+            options["jac"] = _jacobian(model, p, u, shape, n, energy)
+        except ValueError:  # a user function without a derivative: finite differences then
+            if batch:  # ... grouped by the block-diagonal structure of a batch
+                block = scipy.sparse.kron(np.ones((m, m)), scipy.sparse.identity(batch[0]))
+                options["jac_sparsity"] = block
     cuts = sorted({float(b) for b in breakpoints if t0 < b < t_end})
     if cuts and t_eval is None:
         raise ValueError("t_eval is required when breakpoints are given")

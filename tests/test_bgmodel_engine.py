@@ -25,6 +25,7 @@ from bgmodel import (
     compile_model,
     derive_equations,
     simulate,
+    user_function,
 )
 
 
@@ -325,3 +326,24 @@ def test_energy_balance_with_an_implicit_solver_uses_the_full_jacobian() -> None
                       atol=1e-9, energy=True)  # fmt: skip
     energy_in = result.energy_in["U"][-1]
     assert np.max(np.abs(result.energy_balance_error())) < 1e-7 * energy_in
+
+
+def test_user_function_in_a_resistor_law_prints_compiles_and_runs_stiff() -> None:
+    # A measured friction curve given only numerically (no derivative): printed by name, used by
+    # the compiled code, and implicit solvers fall back to finite-difference Jacobians.
+    # Se:F -> 1 (I:m, R:curve) with curve(v) = 2 tanh(5 v): steady speed where 2 tanh(5 v) = F,
+    # v = atanh(F/2) / 5 = atanh(0.5) / 5 = 0.10986 m/s for F = 1 N.
+    curve = user_function("friction_curve", lambda v: 2.0 * np.tanh(5.0 * v))
+    g = BondGraph("curve")
+    g.add(Se("F", 1.0), OneJunction("1"), I("m", 0.5), R("b", effort_of_flow=curve))
+    g.bond("F", "1")
+    g.bond("1", "m")
+    g.bond("1", "b")
+    eq = derive_equations(g)
+    assert "friction_curve(p_m/m)" in eq.to_text()
+    for method in ("Radau", "BDF"):
+        result = simulate(eq, (0, 10), t_eval=[10.0], method=method, rtol=1e-9, atol=1e-12)
+        assert result.state("p_m")[-1] / 0.5 == pytest.approx(np.arctanh(0.5) / 5, rel=1e-6)
+    batch = simulate(eq, (0, 10), t_eval=[10.0], parameters={"F": np.array([0.5, 1.0])},
+                     method="BDF", rtol=1e-9, atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(batch.y[0, :, -1] / 0.5, np.arctanh([0.25, 0.5]) / 5, rtol=1e-6)
