@@ -296,6 +296,11 @@ class _Derivation:
         signals = dict(zip(signals, everything[start : start + len(signals)], strict=True))
         efforts = {b: bond_values[(b, "e")] for b in graph.bonds}
         flows = {b: bond_values[(b, "f")] for b in graph.bonds}
+
+        def power(element: str) -> Expr:  # a one-port's power along its bond's half-arrow
+            bond = self.attached[element][0].name
+            return efforts[bond] * flows[bond]
+
         return StateEquations(
             name=graph.name,
             states=states,
@@ -305,16 +310,10 @@ class _Derivation:
             signals=signals,
             stored_energy=self._energies(efforts, flows),
             source_power={
-                e.name: efforts[self.attached[e.name][0].name]
-                * flows[self.attached[e.name][0].name]
-                for e in graph.elements.values()
-                if e.kind in ("Se", "Sf")
+                name: power(name) for name, e in graph.elements.items() if e.kind in ("Se", "Sf")
             },
             dissipated_power={
-                e.name: efforts[self.attached[e.name][0].name]
-                * flows[self.attached[e.name][0].name]
-                for e in graph.elements.values()
-                if e.kind == "R"
+                name: power(name) for name, e in graph.elements.items() if e.kind == "R"
             },
             parameters=dict(graph.parameters),
             inputs={
