@@ -45,6 +45,8 @@ COLORS: dict[str, Color] = {"reference": (31, 119, 180), "mujoco": (255, 127, 14
 ERROR_COLOR: Color = (90, 90, 90)
 """Series comparing the two simulators (position and heading error), dark grey."""
 LABELS: dict[str, str] = {"reference": "reference (bond graph)", "mujoco": "MuJoCo"}
+FILL_MODES: dict[str, str] = {"reference": "solid", "mujoco": "densewireframe"}
+"""MuJoCo's robot is drawn as a wireframe so that it stays visible where the two coincide."""
 
 CHASSIS_LENGTH_M = 0.2
 """Drawn chassis: a box 0.2 m long (along x), 0.04 m tall, spanning the axle between the wheels."""
@@ -184,7 +186,9 @@ def _log_result(recording: rr.RecordingStream, result: ComparisonResult) -> None
     recording.log(f"/{scenario}/scene", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     for simulator, trajectory in zip(SIMULATORS, (result.reference, result.mujoco), strict=True):
         base = f"/{scenario}/scene/{simulator}"
-        _log_robot_geometry(recording, base, result.scenario.parameters, COLORS[simulator])
+        _log_robot_geometry(
+            recording, base, result.scenario.parameters, COLORS[simulator], FILL_MODES[simulator]
+        )
         _log_motion(recording, base, trajectory, COLORS[simulator])
         for name in TRAJECTORY_SERIES:
             path = f"/{scenario}/series/{name}/{simulator}"
@@ -211,6 +215,7 @@ def _log_robot_geometry(
     base: str,
     parameters: RobotParameters,
     color: Color,
+    fill_mode: str,
 ) -> None:
     """Chassis box, wheel cylinders and a heading arrow, true size, in the body frame."""
     r = parameters.wheel_radius_m
@@ -222,7 +227,7 @@ def _log_robot_geometry(
             half_sizes=[[CHASSIS_LENGTH_M / 2, l - WHEEL_WIDTH_M, CHASSIS_HEIGHT_M / 2]],
             centers=[[0.0, 0.0, r]],
             colors=[color],
-            fill_mode="solid",
+            fill_mode=fill_mode,
         ),
         static=True,
     )
@@ -235,7 +240,7 @@ def _log_robot_geometry(
                 centers=[[0.0, side * l, r]],
                 rotation_axis_angles=[rr.RotationAxisAngle(axis=[1.0, 0.0, 0.0], degrees=90.0)],
                 colors=[_shade(color, 0.55)],
-                fill_mode="solid",
+                fill_mode=fill_mode,
             ),
             static=True,
         )
