@@ -26,9 +26,11 @@ from scipy.integrate import solve_ivp
 from bgmodel.elements import C, I, OneJunction, R, Se, ZeroJunction
 from bgmodel.equations import derive_equations
 from bgmodel.graph import BondGraph
-from bgmodel.robot import parameter_values, robot_model, simulate_reference
 from bgmodel.simulate import compile_model, simulate
 from ddxval import PAPER_PARAMETERS, paper_scenario
+from reference.options import ReferenceOptions
+from reference.robot import parameter_values, robot_model
+from reference.simulator import simulate_reference
 
 Array = np.ndarray
 DURATION_S = 20.0
@@ -107,7 +109,7 @@ def hand_written_rhs(u1: float, u2: float) -> Callable[[float, Array], Array]:
 def bench_robot(repeat: int) -> None:
     model = robot_model("paper")
     assert model.state_names == ROBOT_STATES, model.state_names
-    values = parameter_values(PAPER_PARAMETERS, 0.01)
+    values = parameter_values(PAPER_PARAMETERS, ReferenceOptions())
     inputs = {"U1": 10.0, "U2": 15.0}
     hand = hand_written_rhs(10.0, 15.0)
     y0 = np.zeros(len(ROBOT_STATES))
@@ -132,7 +134,7 @@ def bench_robot(repeat: int) -> None:
               f"{ours.nfev:>7} {difference:>9.1e}")  # fmt: skip
     scenario = paper_scenario("bench", 10.0, 15.0, duration_s=DURATION_S)
     t_ref = median_time(repeat, lambda: simulate_reference(scenario))
-    print(f"simulate_reference(paper_scenario(10 V, 15 V)) end to end ({scenario.reference.method}"
+    print(f"simulate_reference(paper_scenario(10 V, 15 V)) end to end ({ReferenceOptions().method}"
           f", rtol {scenario.reference.rtol:g}): {t_ref:.4f} s")  # fmt: skip
     print("targets: engine/hand within 1.5x, engine under 0.05 s")
 
@@ -146,9 +148,11 @@ def batch_grid() -> tuple[Array, Array, Array]:
 def bench_batch(repeat: int) -> None:
     model = robot_model("paper")
     u1, u2, mu = batch_grid()
-    values = parameter_values(PAPER_PARAMETERS, 0.01) | {"mu": mu}
+    values = parameter_values(PAPER_PARAMETERS, ReferenceOptions()) | {"mu": mu}
     member = 617
-    single = parameter_values(PAPER_PARAMETERS.replace(friction_coefficient=mu[member]), 0.01)
+    single = parameter_values(
+        PAPER_PARAMETERS.replace(friction_coefficient=mu[member]), ReferenceOptions()
+    )
     member_inputs = {"U1": u1[member], "U2": u2[member]}
 
     def alone(**options: object) -> Array:

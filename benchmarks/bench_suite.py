@@ -1,42 +1,60 @@
-"""Time the whole built-in comparison suite: both simulators (with their uncertainty re-runs),
-metrics, the Rerun recording and the report; the viewer screenshot is left out.
+"""Time the whole built-in comparison suite, stage by stage: every simulator with its converged
+estimates, metrics and error budgets (the run stage), the bundle, the checks, the Rerun
+recording, the findings and the report; the viewer screenshot is left out.
 
-    python benchmarks/bench_suite.py [--repeat 3]
+    python benchmarks/bench_suite.py [--repeat 3] [--no-budget]
 
-Prints each stage's median over the repeats, measured in one run; target: under 30 s in all on
-a 2-core machine.
+Prints each stage's median over the repeats, measured in one run. Targets: the whole suite under
+15 s on a 2-core machine without budgets, and the budgets adding under 30 s.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import statistics
 import tempfile
 import time
 from pathlib import Path
 
+from compare.budget import _PREDICTIONS, _RUNS
+from compare.bundle import write_bundle
+from compare.checks import check
 from compare.cli import DEFAULT_TOLERANCES
+from compare.findings import findings
 from compare.report import write_report
 from compare.rerun_log import write_recording
 from compare.scenario_file import builtin_scenarios
-from compare.suite import findings, run_suite
+from compare.suite import run_suite
 from compare.tolerances import load_tolerances
+from mjcf.simulate import prepare
+from reference.robot import robot_model
 
 
-def one_run(out: Path) -> dict[str, float]:
+def one_run(out: Path, budgets: bool) -> dict[str, float]:
+    for cache in (_RUNS, _PREDICTIONS):  # every repeat pays for its budget runs
+        cache.clear()
+    prepare.cache_clear()
+    robot_model.cache_clear()
     times: dict[str, float] = {}
     start = time.perf_counter()
     scenarios = builtin_scenarios()
     tolerances = load_tolerances(DEFAULT_TOLERANCES, {s.name for s in scenarios})
-    results = run_suite(scenarios, tolerances=tolerances)
-    times["simulate + metrics"] = time.perf_counter() - start
-    mark = time.perf_counter()
-    write_recording(results, out / "suite.rrd")
-    times["recording"] = time.perf_counter() - mark
-    mark = time.perf_counter()
-    write_report(results, out / "report", findings=findings(results))
-    times["report"] = time.perf_counter() - mark
+    result = run_suite(scenarios, budgets=budgets)
+    times["simulate, metrics, budgets"] = time.perf_counter() - start
+    stages = (
+        ("bundle", lambda r: write_bundle(r, out / "bundle")),
+        ("checks", lambda r: dataclasses.replace(r, checks=check(r, [tolerances]))),
+        ("recording", lambda r: write_recording(r, out / "suite.rrd")),
+        ("report", lambda r: write_report(r, out / "report", findings=findings(r))),
+    )
+    for name, stage in stages:
+        mark = time.perf_counter()
+        value = stage(result)
+        if name == "checks":
+            result = value
+        times[name] = time.perf_counter() - mark
     times["total"] = time.perf_counter() - start
     return times
 
@@ -44,15 +62,17 @@ def one_run(out: Path) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--no-budget", action="store_true", help="time the suite without budgets")
     args = parser.parse_args()
     runs = []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(args.repeat):
-            runs.append(one_run(Path(tmp)))
-    print(f"built-in suite ({len(builtin_scenarios())} scenarios), {os.cpu_count()} cores, "
-          f"median of {args.repeat}:")  # fmt: skip
+            runs.append(one_run(Path(tmp), budgets=not args.no_budget))
+    budgets = "without" if args.no_budget else "with"
+    print(f"built-in suite ({len(builtin_scenarios())} scenarios, {budgets} budgets), "
+          f"{os.cpu_count()} cores, median of {args.repeat}:")  # fmt: skip
     for stage in runs[0]:
-        print(f"  {stage:20s} {statistics.median(r[stage] for r in runs):6.2f} s")
+        print(f"  {stage:28s} {statistics.median(r[stage] for r in runs):6.2f} s")
 
 
 if __name__ == "__main__":

@@ -1,30 +1,57 @@
-"""The ``ddxval`` command line: run the comparison suite, list scenarios, view the recording."""
+"""The ``ddxval`` command line.
+
+``ddxval run`` simulates and measures (writing the results bundle), then by default checks,
+records and reports from that bundle; ``check``, ``record`` and ``report`` do one stage each on a
+bundle written earlier, without simulating again. Exit codes: ``EXIT_CODES``.
+"""
 
 from __future__ import annotations
 
 import argparse
-import platform
+import dataclasses
 import sys
 import time
 from collections.abc import Sequence
+from importlib import metadata
 from pathlib import Path
 
-import mujoco
-import rerun
-
-from compare.scenario_file import builtin_scenarios, load_scenario_file
-from compare.tolerances import load_tolerances
+from compare.inputs import output_directory
+from compare.scenario_file import builtin_scenarios, check_scenario_set, load_scenario_file
+from compare.tolerances import Tolerances, load_tolerances
 from ddxval.errors import ParameterError, SimulationError
 from ddxval.scenario import Scenario
 
 DEFAULT_OUT = Path("out")
 DEFAULT_TOLERANCES = Path(__file__).with_name("tolerances.toml")
+BUNDLE = "bundle"
+REPORT = "report"
 RECORDING = "ddxval.rrd"
+SCREENSHOT = "rerun_viewer.png"
 SCREENSHOT_SCENARIO = "paper_10_15"
+
+EXIT_OK = 0
+EXIT_CHECK_FAILED = 1
+EXIT_USAGE = 2
+EXIT_INPUT = 3
+EXIT_SIMULATION_FAILED = 4
+EXIT_CODES = {
+    EXIT_OK: "every check passed",
+    EXIT_CHECK_FAILED: "a physics or regression check failed",
+    EXIT_USAGE: "the command line is wrong (argparse's usage error)",
+    EXIT_INPUT: "an input is wrong: a file missing, unreadable or invalid, a value out of range",
+    EXIT_SIMULATION_FAILED: "a simulator failed on a scenario (recorded; the rest ran)",
+}
 
 
 def _say(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
+
+
+def _version() -> str:
+    try:
+        return metadata.version("ddxval")
+    except metadata.PackageNotFoundError:
+        return "unknown"
 
 
 def _select(files: Sequence[str], names: Sequence[str]) -> list[Scenario]:
@@ -32,7 +59,9 @@ def _select(files: Sequence[str], names: Sequence[str]) -> list[Scenario]:
     pool: list[Scenario] = []
     for file in files:
         pool += load_scenario_file(file)
-    if not files:
+    if files:
+        check_scenario_set(pool, ", ".join(files))
+    else:
         pool = builtin_scenarios()
     if not names:
         return pool
@@ -43,61 +72,73 @@ def _select(files: Sequence[str], names: Sequence[str]) -> list[Scenario]:
     return [by_name[n] for n in names]
 
 
-def cmd_list(args: argparse.Namespace) -> int:
-    for scenario in _select(args.file, ()):
-        law = scenario.reference.contact_law
-        print(f"{scenario.name:24s} {scenario.duration_s:5.1f} s  {law:8s} {scenario.description}")
-    return 0
+def _tolerances(argument: str, names: set[str]) -> list[Tolerances]:
+    if argument == "none":
+        return []
+    known = {s.name for s in builtin_scenarios()} | names
+    return [load_tolerances(argument, scenario_names=known)]
+
+
+def _exit_code(result: object) -> int:
+    checks = result.checks  # type: ignore[attr-defined]
+    if any(c.kind == "run" and not c.passed for c in checks):
+        return EXIT_SIMULATION_FAILED
+    return EXIT_CHECK_FAILED if any(not c.passed for c in checks) else EXIT_OK
+
+
+def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
+    from compare.checks import check
+
+    checked = dataclasses.replace(result, checks=check(result, tolerances))  # type: ignore[type-var]
+    failed = checked.failed_checks
+    kinds = ", ".join(
+        f"{sum(c.kind == k for c in checked.checks)} {k}"
+        for k in ("run", "physics", "regression")
+        if any(c.kind == k for c in checked.checks)
+    )
+    for item in failed:
+        _say(f"FAIL [{item.kind}] {item.scenario}: {item.message}")
+    _say(f"checks: {len(checked.checks) - len(failed)} of {len(checked.checks)} passed ({kinds})")
+    return checked
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from compare.report import write_report
-    from compare.rerun_log import write_recording
-    from compare.suite import findings, run_suite
+    from compare.bundle import write_bundle, write_checks
+    from compare.suite import run_suite
 
     scenarios = _select(args.file, args.scenario)
-    names = [s.name for s in scenarios]
-    tolerances = None
-    if args.tolerances != "none":
-        known = {s.name for s in builtin_scenarios()} | set(names)
-        tolerances = load_tolerances(args.tolerances, scenario_names=known)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    _say(f"ddxval: comparing {len(scenarios)} scenarios on bgmodel and MuJoCo {mujoco.__version__}")
+    tolerances = _tolerances(args.tolerances, {s.name for s in scenarios})
+    out = output_directory(args.out, "--out")
+    _say(f"ddxval {_version()}: {len(scenarios)} scenarios")
     start = time.perf_counter()
-    results = run_suite(
-        scenarios, tolerances=tolerances, progress=_say, uncertainty=not args.no_uncertainty
-    )
-    simulated = time.perf_counter() - start
+    result = run_suite(scenarios, uncertainty=not args.no_uncertainty,
+                       budgets=not args.no_budget, progress=_say)  # fmt: skip
+    bundle = write_bundle(result, out / BUNDLE)
+    _say(f"bundle: {bundle}")
+    result = _check_and_say(result, tolerances)
+    write_checks(bundle, result)
     recording = None
     if not args.no_recording:
-        recording = write_recording(results, out / RECORDING)
+        from compare.rerun_log import write_recording
+
+        recording = write_recording(result, out / RECORDING)
         _say(f"recording: {recording}")
-    shot = None
-    if recording is not None and not args.no_screenshot:
-        shot = _screenshot(recording, out / "rerun_viewer.png", names)
-    extra = {
-        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-        "python": platform.python_version(),
-        "mujoco": mujoco.__version__,
-        "rerun-sdk": rerun.__version__,
-        "simulation and metrics wall time (s)": f"{simulated:.1f}",
-        "tolerances": str(args.tolerances),
-    }
-    report = write_report(results, out / "report", findings=findings(results), screenshot=shot,
-                          extra=extra)  # fmt: skip
+    if not args.no_report:
+        shot = None
+        if recording is not None and not args.no_screenshot:
+            shot = _screenshot(recording, out / SCREENSHOT, [s.name for s in scenarios])
+        _report(result, out / REPORT, shot, bundle)
+    _say(f"{time.perf_counter() - start:.1f} s")
+    return _exit_code(result)
+
+
+def _report(result: object, out: Path, shot: Path | None, bundle: Path) -> None:
+    from compare.findings import findings
+    from compare.report import write_report
+
+    report = write_report(result, out, findings=findings(result), screenshot=shot,  # type: ignore[arg-type]
+                          bundle=bundle)  # fmt: skip
     _say(f"report: {report}")
-    failures = [line for r in results for line in r.failures]
-    if tolerances is not None:
-        uncovered = tolerances.unbounded(names)
-        if uncovered:
-            _say(f"note: {len(uncovered)} scenarios have metrics without bounds")
-    for line in failures:
-        _say(f"FAIL {line}")
-    passed = sum(1 for r in results if not r.failures)
-    elapsed = time.perf_counter() - start
-    _say(f"{passed} of {len(results)} scenarios within tolerance; {elapsed:.1f} s")
-    return 1 if failures else 0
 
 
 def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None:
@@ -113,55 +154,171 @@ def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None
     return png
 
 
+def _bundle(path: str) -> object:
+    from compare.bundle import read_bundle
+
+    return read_bundle(path)
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from compare.bundle import write_checks
+
+    result = _bundle(args.bundle)
+    names = {item.scenario.name for item in result.scenarios}  # type: ignore[attr-defined]
+    result = _check_and_say(result, _tolerances(args.tolerances, names))
+    write_checks(args.bundle, result)
+    return _exit_code(result)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    result = _bundle(args.bundle)
+    out = Path(args.out) if args.out else Path(args.bundle).parent / REPORT
+    output_directory(out.parent, "--out")
+    shot = Path(args.screenshot) if args.screenshot else None
+    if shot is not None and not shot.is_file():
+        raise ParameterError("--screenshot", str(shot), "an existing PNG file")
+    _report(result, out, shot, Path(args.bundle))
+    return EXIT_OK
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from compare.rerun_log import write_recording
+
+    result = _bundle(args.bundle)
+    out = Path(args.out) if args.out else Path(args.bundle).parent / RECORDING
+    if out.is_dir():
+        raise ParameterError("--out", str(out), "a .rrd file path (this is a directory)")
+    output_directory(out.parent, "--out")
+    _say(f"recording: {write_recording(result, out)}")  # type: ignore[arg-type]
+    return EXIT_OK
+
+
+def cmd_tolerances(args: argparse.Namespace) -> int:
+    from compare.measure import measured_tolerances, write_measured_tolerances
+
+    result = _bundle(args.measure)
+    if args.out:
+        out = Path(args.out)
+        if out.is_dir():
+            raise ParameterError("--out", str(out), "a .toml file path (this is a directory)")
+        _say(f"tolerances: {write_measured_tolerances(result, out, args.simulator)}")  # type: ignore[arg-type]
+    else:
+        print(measured_tolerances(result, args.simulator))  # type: ignore[arg-type]
+    return EXIT_OK
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from reference.simulator import reference_options
+
+    for scenario in _select(args.file, ()):
+        law = reference_options(scenario).contact_law
+        budget = scenario.budget or "-"
+        print(f"{scenario.name:24s} {scenario.duration_s:5.1f} s  {law:8s} budget {budget:6s} "
+              f"{scenario.description}")  # fmt: skip
+    return EXIT_OK
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     from compare.viewer import open_viewer, screenshot
 
     recording = Path(args.recording)
-    if not recording.exists():
+    if not recording.is_file():
         raise ParameterError("recording", str(recording), "an existing .rrd (run `ddxval run`)")
     if args.screenshot:
         screenshot(recording, Path(args.screenshot), scenario=args.scenario, time_s=args.time)
         _say(f"screenshot: {args.screenshot}")
     else:
         open_viewer(recording)
-    return 0
+    return EXIT_OK
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    from bgmodel.paper_figures import write_paper_figures, write_robot_drawing
+    from reference.paper_figures import write_paper_figures, write_robot_drawing
 
-    out = Path(args.out)
+    out = output_directory(args.out, "--out")
     for path in [*write_paper_figures(out), write_robot_drawing(out)]:
         print(path)
-    return 0
+    return EXIT_OK
 
 
 def cmd_equations(args: argparse.Namespace) -> int:
-    from bgmodel.robot import robot_model
+    from reference.robot import robot_model
 
     eq = robot_model(args.contact_law).equations
     print(eq.to_latex() if args.latex else eq.to_text())
-    return 0
+    return EXIT_OK
+
+
+def cmd_export_mjcf(args: argparse.Namespace) -> int:
+    from ddxval.files import write_bytes_atomically
+    from mjcf.build import export_xml
+    from mjcf.simulate import mujoco_options
+
+    (scenario,) = _select(args.file, [args.scenario])
+    xml = export_xml(scenario.parameters, mujoco_options(scenario))
+    if args.out is None:
+        print(xml)
+        return EXIT_OK
+    out = Path(args.out)
+    if out.is_dir():
+        raise ParameterError("--out", str(out), "an .xml file path (this is a directory)")
+    output_directory(out.parent, "--out")
+    _say(f"mjcf: {write_bytes_atomically(out, xml.encode())}")
+    _say(f"open it with: python -m mujoco.viewer --mjcf={out}")
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from reference.options import CONTACT_LAWS
+
+    codes = "; ".join(f"{code}: {meaning}" for code, meaning in EXIT_CODES.items())
     parser = argparse.ArgumentParser(
         prog="ddxval",
         description="Cross-validate a differential-drive robot: bond-graph reference vs MuJoCo.",
+        epilog=f"Exit codes: {codes}.",
     )
+    parser.add_argument("--version", action="version", version=f"ddxval {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    run = sub.add_parser("run", help="run the comparison suite (default: the built-in one)")
+    run = sub.add_parser("run", help="simulate, check, record and report (default: built-in suite)")
     run.add_argument("--out", default=str(DEFAULT_OUT), help="output directory (default: out)")
     run.add_argument("--file", action="append", default=[], help="a scenario TOML file")
     run.add_argument("--scenario", action="append", default=[], help="only this scenario")
     run.add_argument("--tolerances", default=str(DEFAULT_TOLERANCES),
-                     help="tolerance TOML file, or 'none'")  # fmt: skip
+                     help="regression tolerance TOML file, or 'none'")  # fmt: skip
     run.add_argument("--no-recording", action="store_true", help="skip the Rerun recording")
     run.add_argument("--no-screenshot", action="store_true", help="skip the viewer screenshot")
-    run.add_argument("--no-uncertainty", action="store_true",
-                     help="skip the second runs that estimate numerical uncertainty")  # fmt: skip
+    run.add_argument("--no-report", action="store_true", help="skip the report")
+    run.add_argument(
+        "--no-uncertainty",
+        action="store_true",
+        help="skip the runs that estimate numerical uncertainty (and budgets)",
+    )
+    run.add_argument("--no-budget", action="store_true", help="skip the error budgets")
     run.set_defaults(handler=cmd_run)
+
+    check = sub.add_parser("check", help="check a results bundle (exit code)")
+    check.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
+    check.add_argument("--tolerances", default=str(DEFAULT_TOLERANCES),
+                       help="regression tolerance TOML file, or 'none'")  # fmt: skip
+    check.set_defaults(handler=cmd_check)
+
+    report = sub.add_parser("report", help="write the report of a results bundle")
+    report.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
+    report.add_argument("--out", help="report directory (default: beside the bundle)")
+    report.add_argument("--screenshot", help="a viewer screenshot PNG to include")
+    report.set_defaults(handler=cmd_report)
+
+    record = sub.add_parser("record", help="write the Rerun recording of a results bundle")
+    record.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
+    record.add_argument("--out", help=f"recording file (default: {RECORDING} beside the bundle)")
+    record.set_defaults(handler=cmd_record)
+
+    tolerances = sub.add_parser("tolerances", help="measure regression bands from a bundle")
+    tolerances.add_argument("--measure", required=True, metavar="BUNDLE")
+    tolerances.add_argument("--out", help="tolerance file to write (default: print)")
+    tolerances.add_argument("--simulator", default="mujoco", help="the comparison to bound")
+    tolerances.set_defaults(handler=cmd_tolerances)
 
     listing = sub.add_parser("list", help="list scenarios")
     listing.add_argument("--file", action="append", default=[], help="a scenario TOML file")
@@ -179,9 +336,15 @@ def build_parser() -> argparse.ArgumentParser:
     figures.set_defaults(handler=cmd_figures)
 
     equations = sub.add_parser("equations", help="print the reference model's state equations")
-    equations.add_argument("--contact-law", default="paper", choices=("paper", "coulomb", "rigid"))
+    equations.add_argument("--contact-law", default="paper", choices=CONTACT_LAWS)
     equations.add_argument("--latex", action="store_true")
     equations.set_defaults(handler=cmd_equations)
+
+    export = sub.add_parser("export-mjcf", help="write the exact MJCF the twin runs")
+    export.add_argument("scenario", help="a scenario name (built-in, or of --file)")
+    export.add_argument("--file", action="append", default=[], help="a scenario TOML file")
+    export.add_argument("--out", help="the .xml file to write (default: print)")
+    export.set_defaults(handler=cmd_export_mjcf)
     return parser
 
 
@@ -189,9 +352,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.handler(args))
-    except (ParameterError, SimulationError, FileNotFoundError) as exc:
+    except ParameterError as exc:
         _say(f"ddxval: error: {exc}")
-        return 2
+        return EXIT_INPUT
+    except SimulationError as exc:
+        _say(f"ddxval: simulation failed: {exc}")
+        return EXIT_SIMULATION_FAILED
+    except OSError as exc:
+        _say(f"ddxval: error: {exc.filename or ''}: {exc.strerror or exc}")
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        _say("ddxval: interrupted")
+        return 130
 
 
 if __name__ == "__main__":

@@ -1,49 +1,30 @@
 """Divergence metrics between two trajectories of the same scenario, on a common time grid.
 
-``divergence(a, b)`` is generic: the suite calls it on (reference, MuJoCo) for the model
-divergence, and on (reference, reference at looser tolerances) and (MuJoCo at dt, MuJoCo at dt/2)
-for each simulator's own numerical uncertainty. By convention ``a`` is the reference; when both
-share one time grid every metric is nevertheless symmetric in ``a`` and ``b``.
+Every metric is one ``Metric`` record in ``METRICS``: its key, unit, meaning, how it is computed
+from a prepared ``Pair`` of trajectories, and when it does not apply (with the reason). Adding a
+metric is adding one record.
+
+``divergence(a, b)`` is generic: the suite calls it on (reference, other simulator) for the model
+divergence, and on (a simulator, its converged estimate) for that simulator's own numerical
+uncertainty. By convention ``a`` is the reference; when both share one time grid every metric is
+nevertheless symmetric in ``a`` and ``b``.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from ddxval.parameters import PAPER_PARAMETERS
 from ddxval.trajectory import Array, Trajectory
 
-METRICS: dict[str, str] = {
-    "position_error_rms_m": "[m] RMS over the common time grid of the centre-of-mass distance.",
-    "position_error_max_m": "[m] Largest centre-of-mass distance at any common sample.",
-    "position_error_final_m": "[m] Centre-of-mass distance at the last common sample.",
-    "heading_error_rms_rad": "[rad] RMS of the heading difference wrapped to [-pi, pi].",
-    "heading_error_max_rad": "[rad] Largest absolute wrapped heading difference.",
-    "final_heading_error_rad": "[rad] Absolute wrapped heading difference at the last sample.",
-    "final_pose_error_m": (
-        "[m] Final pose error: RMS over the two wheel centres of their final position error, "
-        "hypot(dp, 2 l sin(|dtheta|/2))."
-    ),
-    "drift_per_path_length": (
-        "[1] Final position error over the mean of both path lengths; meaningless for a robot "
-        "that hardly travels (inf or NaN for one that does not move at all)."
-    ),
-    "wheel_speed_rms_rad_s": "[rad/s] RMS over time and both wheels of the wheel-speed difference.",
-    "current_rms_A": "[A] RMS over time and both motors of the current difference.",
-    "wheel_force_rms_N": "[N] RMS over time and both wheels of the ground-force difference.",
-    "frechet_m": (
-        "[m] Discrete Frechet distance between the two paths (timing-free path shape), "
-        "each resampled by arc length."
-    ),
-    "frechet_partial_m": (
-        "[m] Discrete Frechet distance between one whole path and the closest-fitting start of "
-        "the other: near zero when one robot only lags behind on the same path."
-    ),
-}
-"""Every key ``divergence`` returns, with its unit in brackets and one line of meaning."""
-
 FRECHET_POINTS = 2000
 """Points per path for the Frechet distances (see ``frechet_distances_m``): about 0.1 s a pair."""
+MIN_PATH_LENGTH_M = 0.1
+"""Below this path length (two wheel diameters) a drift per path length means nothing."""
 
 
 def common_grid(a: Trajectory, b: Trajectory) -> tuple[Trajectory, Trajectory]:
@@ -140,37 +121,148 @@ def frechet_distances_m(
     return discrete_frechet_m(p, q)
 
 
+class Pair:
+    """Two trajectories prepared once for every metric: common grid, errors, path lengths.
+
+    ``a`` and ``b`` are the originals, ``ga`` and ``gb`` on the common grid; ``half_axle_m`` is
+    the robot's l (it turns a heading error into a wheel-centre displacement).
+    """
+
+    def __init__(self, a: Trajectory, b: Trajectory, half_axle_m: float) -> None:
+        self.a, self.b, self.half_axle_m = a, b, half_axle_m
+        self.ga, self.gb = common_grid(a, b)
+        self.position = np.hypot(self.ga.x - self.gb.x, self.ga.y - self.gb.y)
+        self.heading = np.abs((self.gb.theta - self.ga.theta + np.pi) % (2.0 * np.pi) - np.pi)
+        self.path_length_m = 0.5 * (self.ga.path_length_m + self.gb.path_length_m)
+
+    @cached_property
+    def frechet(self) -> tuple[float, float]:
+        return frechet_distances_m(self.a, self.b)
+
+    def short_path(self) -> str | None:
+        """Why a per-path-length metric does not apply here, or None if it does."""
+        if self.path_length_m < MIN_PATH_LENGTH_M:
+            return (
+                f"the robot travels {self.path_length_m:.3g} m, under {MIN_PATH_LENGTH_M:g} m: "
+                "a drift per path length would divide by almost nothing"
+            )
+        return None
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One divergence metric.
+
+    Attributes:
+        key: its name in results, tolerance files and reports.
+        unit: SI unit ("1" for a ratio).
+        description: one line of meaning.
+        value: computes it from a ``Pair``.
+        not_applicable: the reason it means nothing for a pair, or None (it applies).
+        bound: a cheap upper bound of ``value``, or None; ``divergence(..., bounds=True)``
+            uses it, for numerical-uncertainty estimates, where an upper bound is what is needed.
+    """
+
+    key: str
+    unit: str
+    description: str
+    value: Callable[[Pair], float]
+    not_applicable: Callable[[Pair], str | None] = lambda _pair: None
+    bound: Callable[[Pair], float] | None = None
+
+
+def _time_coupling(pair: Pair) -> float:
+    """The largest distance at equal times: pairing the paths' points by time is one coupling
+    of the two, so it bounds the Frechet distances from above (up to their sampling error)."""
+    return float(np.max(pair.position))
+
+
+def _final_pose(pair: Pair) -> float:
+    chord = 2.0 * pair.half_axle_m * np.sin(pair.heading[-1] / 2.0)
+    return float(np.hypot(pair.position[-1], chord))
+
+
+METRICS: dict[str, Metric] = {
+    metric.key: metric
+    for metric in (
+        Metric("position_error_rms_m", "m",
+               "RMS over the common time grid of the centre-of-mass distance.",
+               lambda p: _rms(p.position)),
+        Metric("position_error_max_m", "m", "Largest centre-of-mass distance at any common sample.",
+               lambda p: float(np.max(p.position))),
+        Metric("position_error_final_m", "m", "Centre-of-mass distance at the last common sample.",
+               lambda p: float(p.position[-1])),
+        Metric("heading_error_rms_rad", "rad",
+               "RMS of the heading difference wrapped to [-pi, pi].",
+               lambda p: _rms(p.heading)),
+        Metric("heading_error_max_rad", "rad", "Largest absolute wrapped heading difference.",
+               lambda p: float(np.max(p.heading))),
+        Metric("final_heading_error_rad", "rad",
+               "Absolute wrapped heading difference at the last sample.",
+               lambda p: float(p.heading[-1])),
+        Metric("final_pose_error_m", "m",
+               "Final pose error: RMS over the two wheel centres of their final position error, "
+               "hypot(dp, 2 l sin(|dtheta|/2)).",
+               _final_pose),
+        Metric("drift_per_path_length", "1",
+               "Final position error over the mean of both path lengths.",
+               lambda p: float(p.position[-1] / p.path_length_m), Pair.short_path),
+        Metric("wheel_speed_rms_rad_s", "rad/s",
+               "RMS over time and both wheels of the wheel-speed difference.",
+               lambda p: _rms(p.ga.w1 - p.gb.w1, p.ga.w2 - p.gb.w2)),
+        Metric("current_rms_A", "A", "RMS over time and both motors of the current difference.",
+               lambda p: _rms(p.ga.i1 - p.gb.i1, p.ga.i2 - p.gb.i2)),
+        Metric("wheel_force_rms_N", "N",
+               "RMS over time and both wheels of the ground-force difference.",
+               lambda p: _rms(p.ga.F1 - p.gb.F1, p.ga.F2 - p.gb.F2)),
+        Metric("frechet_m", "m",
+               "Discrete Frechet distance between the two paths (timing-free path shape), "
+               "each resampled by arc length.",
+               lambda p: p.frechet[0], bound=_time_coupling),
+        Metric("frechet_partial_m", "m",
+               "Discrete Frechet distance between one whole path and the closest-fitting start "
+               "of the other: near zero when one robot only lags behind on the same path.",
+               lambda p: p.frechet[1], bound=_time_coupling),
+    )
+}  # fmt: skip
+"""Every metric, by key, in report order."""
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """Every metric between two trajectories: values, and the reasons of those that do not apply.
+
+    ``values`` has every key of ``METRICS``; a metric that does not apply is NaN there and its
+    reason is in ``not_applicable``.
+    """
+
+    values: dict[str, float]
+    not_applicable: dict[str, str]
+
+
 def divergence(
-    a: Trajectory, b: Trajectory, half_axle_m: float = PAPER_PARAMETERS.half_axle_m
-) -> dict[str, float]:
-    """Every metric of ``METRICS`` between trajectories ``a`` and ``b``, keyed as there.
+    a: Trajectory,
+    b: Trajectory,
+    half_axle_m: float = PAPER_PARAMETERS.half_axle_m,
+    *,
+    bounds: bool = False,
+) -> Divergence:
+    """Every metric of ``METRICS`` between trajectories ``a`` and ``b``.
 
     Time-series metrics use ``a``'s samples within the span both cover (``common_grid``);
-    RMS values are sample means, i.e. time RMS on the uniform grid of a scenario. ``half_axle_m``
-    is the robot's l, which turns the heading error into the wheel-centre displacement of
-    ``final_pose_error_m``.
+    RMS values are sample means, i.e. time RMS on the uniform grid of a scenario. With
+    ``bounds``, metrics that have a cheap upper bound give that instead (the Frechet distances,
+    100 ms each, become the largest equal-time distance): for numerical uncertainties.
     """
-    a_grid, b_grid = common_grid(a, b)
-    position = position_error_m(a_grid, b_grid)
-    heading = np.abs(heading_error_rad(a_grid, b_grid))
-    path_length_m = 0.5 * (a_grid.path_length_m + b_grid.path_length_m)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        drift = float(position[-1] / path_length_m)
-    frechet, frechet_partial = frechet_distances_m(a, b)
-    return {
-        "position_error_rms_m": _rms(position),
-        "position_error_max_m": float(np.max(position)),
-        "position_error_final_m": float(position[-1]),
-        "heading_error_rms_rad": _rms(heading),
-        "heading_error_max_rad": float(np.max(heading)),
-        "final_heading_error_rad": float(heading[-1]),
-        "final_pose_error_m": float(
-            np.hypot(position[-1], 2.0 * half_axle_m * np.sin(heading[-1] / 2.0))
-        ),
-        "drift_per_path_length": drift,
-        "wheel_speed_rms_rad_s": _rms(a_grid.w1 - b_grid.w1, a_grid.w2 - b_grid.w2),
-        "current_rms_A": _rms(a_grid.i1 - b_grid.i1, a_grid.i2 - b_grid.i2),
-        "wheel_force_rms_N": _rms(a_grid.F1 - b_grid.F1, a_grid.F2 - b_grid.F2),
-        "frechet_m": frechet,
-        "frechet_partial_m": frechet_partial,
-    }
+    pair = Pair(a, b, half_axle_m)
+    values: dict[str, float] = {}
+    reasons: dict[str, str] = {}
+    for key, metric in METRICS.items():
+        reason = metric.not_applicable(pair)
+        if reason is None:
+            use = metric.bound if bounds and metric.bound is not None else metric.value
+            values[key] = use(pair)
+        else:
+            values[key] = float("nan")
+            reasons[key] = reason
+    return Divergence(values, reasons)

@@ -1,10 +1,11 @@
-"""PNG figures of one comparison: a 2x2 panel per scenario and the seed paper's Figs. 4, 5 and 6.
+"""PNG figures of a run: a panel per scenario (with its error budget), and the seed paper's
+Figs. 4, 5 and 6 with every simulator overlaid.
 
-Every function takes ``ComparisonResult``s and a path, draws both simulators overlaid, writes the
-PNG to a temporary name beside ``path``, renames it into place and returns
-``path``. The reference (bond graph) is always blue solid and MuJoCo orange dashed, except in
-Fig. 6, where colour is the friction coefficient and line style the simulator. Sizes are fixed,
-``DPI`` times ``SIZE_2X2_IN`` or ``SIZE_1X2_IN`` (no tight bounding box), so pixel sizes are known.
+Every function takes results and a path, draws every simulator in its own style
+(``compare.styles``: the reference blue solid, MuJoCo orange dashed, the budget's aligned
+reference green dotted), writes the PNG under a temporary name beside ``path``, renames it into
+place and returns ``path``. Sizes are fixed, ``DPI`` times the ``SIZE_*`` inches, so pixel sizes
+are known; layouts are fixed fractions (no layout engine: it was the report's slowest part).
 """
 
 from __future__ import annotations
@@ -18,21 +19,17 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from compare.metrics import common_grid, position_error_m
-from compare.results import ComparisonResult
+from compare.budget import Budget
+from compare.metrics import common_grid
+from compare.results import ScenarioResult
+from compare.styles import ALIGNED, style
 from ddxval.files import save_figure
 from ddxval.trajectory import SERIES, Trajectory
 
 DPI = 100
+SIZE_SCENARIO_IN = (16.0, 9.0)
 SIZE_2X2_IN = (12.0, 9.0)
 SIZE_1X2_IN = (12.0, 5.0)
-"""Permissions of a written PNG (a temporary file starts private)."""
-
-REFERENCE_STYLE: dict[str, str] = {"color": "tab:blue", "linestyle": "-"}
-MUJOCO_STYLE: dict[str, str] = {"color": "tab:orange", "linestyle": "--"}
-REFERENCE_LABEL = "reference (bond graph)"
-MUJOCO_LABEL = "MuJoCo"
-OVERLAID = "both simulators overlaid"
 
 _LABELS: dict[str, str] = {
     "theta": "heading θ",
@@ -41,150 +38,223 @@ _LABELS: dict[str, str] = {
 }
 
 
-def _simulators(result: ComparisonResult) -> list[tuple[Trajectory, dict[str, str], str]]:
-    return [
-        (result.reference, REFERENCE_STYLE, REFERENCE_LABEL),
-        (result.mujoco, MUJOCO_STYLE, MUJOCO_LABEL),
+def curves(item: ScenarioResult) -> list[tuple[str, Trajectory]]:
+    """(name, trajectory) of every simulator that ran, then the budget's aligned reference."""
+    shown = [
+        (name, run.trajectory) for name, run in item.runs.items() if run.trajectory is not None
     ]
+    if item.budget is not None:
+        shown.append((ALIGNED, item.budget.aligned))
+    return shown
 
 
-def _title(result: ComparisonResult) -> str:
-    scenario = result.scenario
-    return f"{scenario.name}: {scenario.description}" if scenario.description else scenario.name
+def _plot(ax: Axes, name: str, x: np.ndarray, y: np.ndarray, **extra: object) -> None:
+    s = style(name)
+    ax.plot(x, y, color=s.color, linestyle=s.linestyle, label=extra.pop("label", s.label), **extra)
+
+
+def _finish(ax: Axes, title: str, xlabel: str, ylabel: str, legend: bool = False) -> None:
+    ax.set_title(title, fontsize="medium")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    if legend:  # a fixed corner: "best" searches every data point, and is slow
+        ax.legend(loc="upper right", fontsize="x-small")
+
+
+def _figure_legend(fig: Figure, names: Sequence[str]) -> None:
+    """One legend for the whole figure: each curve's style, wheel markers, the start point."""
+    handles = [Line2D([], [], color=style(n).color, linestyle=style(n).linestyle,
+                      label=style(n).label) for n in names]  # fmt: skip
+    handles += [Line2D([], [], color="gray", marker="o", linestyle="", label="w1 (left wheel)"),
+                Line2D([], [], color="gray", marker="^", linestyle="", label="w2 (right wheel)"),
+                Line2D([], [], color="black", marker="o", linestyle="", label="start")]  # fmt: skip
+    fig.legend(handles=handles, loc="upper center", ncols=len(handles), fontsize="small",
+               bbox_to_anchor=(0.5, 0.955), frameon=False)  # fmt: skip
 
 
 def _axis_label(name: str) -> str:
     return f"{_LABELS.get(name, name)} ({SERIES[name]})"
 
 
-def _draw_trajectory(ax: Axes, result: ComparisonResult) -> None:
-    for trajectory, style, label in _simulators(result):
-        ax.plot(trajectory.x, trajectory.y, label=label, **style)
-    ax.plot(result.reference.x[0], result.reference.y[0], "ko", markersize=5, label="start")
+def draw_paths(
+    ax: Axes, shown: Sequence[tuple[str, Trajectory]], title: str = "trajectory"
+) -> None:
+    for name, trajectory in shown:
+        _plot(ax, name, trajectory.x, trajectory.y)
+    first = shown[0][1]
+    ax.plot(first.x[0], first.y[0], "ko", markersize=5)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+    _finish(ax, title, "x (m)", "y (m)")
 
 
-def _draw_series(ax: Axes, result: ComparisonResult, name: str) -> None:
-    for trajectory, style, label in _simulators(result):
-        ax.plot(trajectory.t, trajectory.series(name), label=label, **style)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel(_axis_label(name))
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+def draw_series(ax: Axes, shown: Sequence[tuple[str, Trajectory]], series: str, title: str) -> None:
+    for name, trajectory in shown:
+        _plot(ax, name, trajectory.t, trajectory.series(series))
+    _finish(ax, title, "time (s)", _axis_label(series))
 
 
-def _draw_wheel_speeds(ax: Axes, result: ComparisonResult) -> None:
-    """w1 (left, circles) and w2 (right, triangles) for both simulators."""
-    for trajectory, style, label in _simulators(result):
+def draw_wheel_speeds(ax: Axes, shown: Sequence[tuple[str, Trajectory]], title: str) -> None:
+    """w1 (left, circles) and w2 (right, triangles) of every curve."""
+    for name, trajectory in shown:
         every = max(1, trajectory.t.size // 12)
-        for name, side, marker in (("w1", "left", "o"), ("w2", "right", "^")):
-            ax.plot(
+        for series, marker in (("w1", "o"), ("w2", "^")):
+            _plot(
+                ax,
+                name,
                 trajectory.t,
-                trajectory.series(name),
+                trajectory.series(series),
                 marker=marker,
                 markevery=every,
                 markersize=4,
-                label=f"{label} {name} ({side})",
-                **style,
             )
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("wheel angular speed (rad/s)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
+
+    _finish(ax, title, "time (s)", "wheel angular speed (rad/s)")
 
 
-def _draw_position_error(ax: Axes, result: ComparisonResult) -> None:
-    t = common_grid(result.reference, result.mujoco)[0].t
-    ax.plot(t, position_error_m(result.reference, result.mujoco), color="black")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("position error |MuJoCo - reference| (m)")
-    ax.grid(True, alpha=0.3)
+def _draw_errors(ax: Axes, item: ScenarioResult) -> None:
+    reference = item.trajectory(item.reference)
+    for name in item.comparisons:
+        other = item.trajectory(name)
+        if reference is None or other is None:
+            continue
+        a, b = common_grid(reference, other)
+        _plot(ax, name, a.t, np.hypot(a.x - b.x, a.y - b.y))
+    _finish(ax, "distance from the reference", "time (s)", "position error (m)")
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def draw_budget(ax: Axes, budget: Budget) -> None:
+    """The remaining gap after each step, log scale, with the closure tolerance."""
+    names = ["start", *(step.name for step in budget.steps)]
+    gaps = [float(np.hypot(*budget.divergence_m)), *(s.remaining_norm_m for s in budget.steps)]
+    positions = np.arange(len(names))
+    floor = 1e-10
+    colors = ["tab:gray", *("tab:green" if s.modelled_m > 0 else "tab:gray" for s in budget.steps)]
+    ax.bar(positions, [max(g, floor) for g in gaps], color=colors, width=0.6)
+    for x, gap in zip(positions, gaps, strict=True):
+        ax.text(x, max(gap, floor) * 1.3, _length(gap), ha="center", fontsize="x-small")
+    ax.axhline(budget.tolerance_m, color="tab:red", linestyle="--", linewidth=1,
+               label=f"closure tolerance {_length(budget.tolerance_m)}")  # fmt: skip
+    ax.legend(loc="upper right", fontsize="x-small")
+    ax.set_yscale("log")
+    ax.set_ylim(floor, max(gaps) * 20)
+    ax.set_xticks(positions, names, rotation=30, ha="right", fontsize="x-small")
+    state = "closed" if budget.closed else "OPEN"
+    _finish(ax, f"error budget ({state}): gap left after each step", "", "final gap (m)")
+
+
+def _draw_residual(ax: Axes, item: ScenarioResult) -> None:
+    budget = item.budget
+    run = item.runs.get("mujoco")
+    if (
+        budget is None
+        or run is None
+        or run.convergence is None
+        or not hasattr(run.convergence, "converged")
+    ):
+        ax.axis("off")
+        return
+    target = run.convergence.converged  # type: ignore[union-attr]
+    residual = np.hypot(target.x - budget.aligned.x, target.y - budget.aligned.y)
+    _plot(ax, ALIGNED, target.t, residual * 1e6, label="MuJoCo (dt -> 0) - aligned reference")
+    ax.axhline(budget.tolerance_m * 1e6, color="tab:red", linestyle="--", linewidth=1,
+               label="closure tolerance")  # fmt: skip
+    _finish(ax, "budget residual: MuJoCo (dt -> 0) - aligned reference", "time (s)",
+            "distance (micrometre)", legend=True)  # fmt: skip
+
+
+def _length(meters: float) -> str:
+    if meters >= 1e-3:
+        return f"{meters * 1000:.3g} mm"
+    return f"{meters * 1e6:.2g} µm"
+
+
+def _title(item: ScenarioResult) -> str:
+    s = item.scenario
+    return f"{s.name}: {s.description}" if s.description else s.name
+
+
+def plot_scenario(item: ScenarioResult, path: Path) -> Path:
+    """2x3 panel: path, heading, wheel speeds; errors, budget, budget residual over time."""
+    fig = Figure(figsize=SIZE_SCENARIO_IN)
+    fig.subplots_adjust(left=0.05, right=0.98, bottom=0.12, top=0.88, wspace=0.28, hspace=0.45)
+    (ax_xy, ax_theta, ax_wheels), (ax_error, ax_budget, ax_residual) = fig.subplots(2, 3)
+    shown = curves(item)
+    if shown:
+        draw_paths(ax_xy, shown)
+        draw_series(ax_theta, shown, "theta", "heading")
+        draw_wheel_speeds(ax_wheels, shown, "wheel speeds")
+    _draw_errors(ax_error, item)
+    if item.budget is not None:
+        draw_budget(ax_budget, item.budget)
+    else:
+        ax_budget.axis("off")
+    _draw_residual(ax_residual, item)
+    _figure_legend(fig, [name for name, _ in shown])
+    fig.suptitle(_title(item), wrap=True)
     return save_figure(fig, path, dpi=DPI)
 
 
-def plot_scenario(result: ComparisonResult, path: Path) -> Path:
-    """2x2 panel: x-y trajectory, heading, wheel speeds, position error vs time."""
-    fig = Figure(figsize=SIZE_2X2_IN, layout="constrained")
-    (ax_xy, ax_theta), (ax_wheels, ax_error) = fig.subplots(2, 2)
-    _draw_trajectory(ax_xy, result)
-    ax_xy.set_title("trajectory")
-    _draw_series(ax_theta, result, "theta")
-    ax_theta.set_title("heading")
-    _draw_wheel_speeds(ax_wheels, result)
-    ax_wheels.set_title("wheel speeds")
-    _draw_position_error(ax_error, result)
-    ax_error.set_title("position error")
-    fig.suptitle(_title(result), wrap=True)
-    return _save(fig, path)
-
-
-def plot_paper_fig4(result_10_10: ComparisonResult, path: Path) -> Path:
+def plot_paper_fig4(item: ScenarioResult, path: Path) -> Path:
     """The paper's Fig. 4 (U1 = U2 = 10 V): (a) wheel angular speeds, (b) trajectory."""
-    fig = Figure(figsize=SIZE_1X2_IN, layout="constrained")
+    fig = Figure(figsize=SIZE_1X2_IN)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.12, top=0.82, wspace=0.25)
     ax_wheels, ax_xy = fig.subplots(1, 2)
-    _draw_wheel_speeds(ax_wheels, result_10_10)
-    ax_wheels.set_title("(a) angular velocities")
-    _draw_trajectory(ax_xy, result_10_10)
-    ax_xy.set_title("(b) trajectory")
-    fig.suptitle(f"Paper Fig. 4, {OVERLAID}: {result_10_10.scenario.name}", wrap=True)
-    return _save(fig, path)
+    shown = curves(item)
+    draw_wheel_speeds(ax_wheels, shown, "(a) angular velocities")
+    draw_paths(ax_xy, shown, "(b) trajectory")
+    _figure_legend(fig, [name for name, _ in shown])
+    fig.suptitle(f"Paper Fig. 4, every simulator: {item.scenario.name}")
+    return save_figure(fig, path, dpi=DPI)
 
 
-def plot_paper_fig5(result_10_15: ComparisonResult, path: Path) -> Path:
+def plot_paper_fig5(item: ScenarioResult, path: Path) -> Path:
     """The paper's Fig. 5 (U1 = 10 V, U2 = 15 V): wheel speeds, trajectory, heading, CM speed."""
-    fig = Figure(figsize=SIZE_2X2_IN, layout="constrained")
+    fig = Figure(figsize=SIZE_2X2_IN)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.07, top=0.89, wspace=0.25, hspace=0.3)
     (ax_wheels, ax_xy), (ax_theta, ax_v) = fig.subplots(2, 2)
-    _draw_wheel_speeds(ax_wheels, result_10_15)
-    ax_wheels.set_title("(a) angular velocities")
-    _draw_trajectory(ax_xy, result_10_15)
-    ax_xy.set_title("(b) trajectory")
-    _draw_series(ax_theta, result_10_15, "theta")
-    ax_theta.set_title("(c) orientation")
-    _draw_series(ax_v, result_10_15, "v")
-    ax_v.set_title("(d) velocity of the centre of mass")
-    fig.suptitle(f"Paper Fig. 5, {OVERLAID}: {result_10_15.scenario.name}", wrap=True)
-    return _save(fig, path)
+    shown = curves(item)
+    draw_wheel_speeds(ax_wheels, shown, "(a) angular velocities")
+    draw_paths(ax_xy, shown, "(b) trajectory")
+    draw_series(ax_theta, shown, "theta", "(c) orientation")
+    draw_series(ax_v, shown, "v", "(d) velocity of the centre of mass")
+    _figure_legend(fig, [name for name, _ in shown])
+    fig.suptitle(f"Paper Fig. 5, every simulator: {item.scenario.name}")
+    return save_figure(fig, path, dpi=DPI)
 
 
-def plot_paper_fig6(results_mu: Sequence[ComparisonResult], path: Path) -> Path:
+def plot_paper_fig6(items: Sequence[ScenarioResult], path: Path) -> Path:
     """The paper's Fig. 6: (a) trajectories, (b) left-wheel force F1, one colour per mu.
 
-    Results are drawn in order of increasing friction coefficient; the reference is solid and
-    MuJoCo dashed.
+    Drawn in order of increasing friction coefficient; line style says the simulator.
     """
-    if not results_mu:
+    if not items:
         raise ValueError("plot_paper_fig6 needs at least one result")
-    ordered = sorted(results_mu, key=lambda result: result.scenario.friction_coefficient)
+    ordered = sorted(items, key=lambda item: item.scenario.friction_coefficient)
     colours = matplotlib.colormaps["viridis"](np.linspace(0.0, 0.85, len(ordered)))
-    fig = Figure(figsize=SIZE_1X2_IN, layout="constrained")
+    fig = Figure(figsize=SIZE_1X2_IN)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.12, top=0.86, wspace=0.25)
     ax_xy, ax_force = fig.subplots(1, 2)
     handles: list[Line2D] = []
-    for result, colour in zip(ordered, colours, strict=True):
-        for trajectory, style, _ in _simulators(result):
-            linestyle = style["linestyle"]
+    names: list[str] = []
+    for item, colour in zip(ordered, colours, strict=True):
+        for name, trajectory in curves(item):
+            if name == ALIGNED:
+                continue
+            linestyle = style(name).linestyle
             ax_xy.plot(trajectory.x, trajectory.y, color=colour, linestyle=linestyle)
             ax_force.plot(trajectory.t, trajectory.F1, color=colour, linestyle=linestyle)
-        mu = result.scenario.friction_coefficient
-        handles.append(Line2D([], [], color=colour, label=f"μ = {mu:g}"))
-    handles.append(Line2D([], [], color="black", linestyle="-", label=REFERENCE_LABEL))
-    handles.append(Line2D([], [], color="black", linestyle="--", label=MUJOCO_LABEL))
+            if name not in names:
+                names.append(name)
+        handles.append(
+            Line2D([], [], color=colour, label=f"μ = {item.scenario.friction_coefficient:g}")
+        )
+    handles += [Line2D([], [], color="black", linestyle=style(n).linestyle, label=style(n).label)
+                for n in names]  # fmt: skip
     ax_xy.set_aspect("equal", adjustable="datalim")
-    ax_xy.set_xlabel("x (m)")
-    ax_xy.set_ylabel("y (m)")
-    ax_xy.set_title("(a) trajectories")
-    ax_xy.grid(True, alpha=0.3)
-    ax_xy.legend(handles=handles, loc="best", fontsize="small")
-    ax_force.set_xlabel("time (s)")
-    ax_force.set_ylabel(_axis_label("F1"))
-    ax_force.set_title("(b) left wheel force")
-    ax_force.grid(True, alpha=0.3)
-    names = ", ".join(result.scenario.name for result in ordered)
-    fig.suptitle(f"Paper Fig. 6, {OVERLAID}: {names}", wrap=True)
-    return _save(fig, path)
+    ax_xy.legend(handles=handles, loc="best", fontsize="x-small")
+    _finish(ax_xy, "(a) trajectories", "x (m)", "y (m)", legend=False)
+    _finish(ax_force, "(b) left wheel force", "time (s)", _axis_label("F1"), legend=False)
+    fig.suptitle("Paper Fig. 6, every simulator: " + ", ".join(i.scenario.name for i in ordered),
+                 wrap=True)  # fmt: skip
+    return save_figure(fig, path, dpi=DPI)

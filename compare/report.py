@@ -1,24 +1,17 @@
-"""The comparison report: Markdown with PNG figures, plus every number as JSON and CSV.
+"""The comparison report: Markdown with PNG figures, and every metric as CSV, from a run.
 
 ``write_report`` builds the whole report in a temporary directory beside ``out_dir`` and renames
 it into place only when every file is written, so a crash leaves the previous report untouched.
 Layout of ``out_dir``:
 
-- ``report.md``: parameters, summary, findings, Rerun screenshot, paper figures, one section per
-  scenario with its figure and metrics table (divergence beside both numerical uncertainties);
-- ``results.json``: ``{"extra": {...}, "verdict_rule": str, "scenarios": [...]}``, each scenario
-  with its name, description, duration, voltages, ``parameters`` (mu is
-  ``parameters.friction_coefficient``), ``reference_options`` (``contact_law``, solver),
-  ``mujoco_options`` (``variant``, ``timestep_s``, ...), ``reference_info``, ``mujoco_info``,
-  ``passed``, ``failures`` and ``metrics``: key -> ``{value, reference_uncertainty,
-  mujoco_uncertainty, unit, verdict}``; numbers that are NaN, infinite or missing are ``null``;
-- ``results.csv``: one row per scenario and metric, columns ``CSV_COLUMNS``;
-- ``figures/``: ``scenario_<name>.png`` per scenario, ``paper_fig4.png`` ... when present,
-  and the Rerun screenshot when given.
-
-The paper figures are found by scenario name (``PAPER_FIG4``, ``PAPER_FIG5``, ``PAPER_FIG6``):
-Fig. 4 needs ``paper_10_10``, Fig. 5 ``paper_10_15``, Fig. 6 at least two of the mu variants,
-drawn in order of the scenarios' friction coefficients.
+- ``report.md``: the run (versions, commit), what was compared, a summary, the checks (physics
+  and regression told apart), the error budgets (a table per budget and a summary of
+  residuals), findings, the viewer screenshot, the paper's figures with every simulator, and
+  one section per scenario with its figure and metrics table;
+- ``results.csv``: one row per scenario, compared simulator and metric, columns ``CSV_COLUMNS``
+  (every number of the run, with the rest, is in the bundle's ``results.json``);
+- ``figures/``: ``scenario_<name>.png`` per scenario (its budget's waterfall included),
+  ``paper_fig4.png`` ... for the scenarios that declare ``paper_figures``, and the screenshot.
 """
 
 from __future__ import annotations
@@ -26,103 +19,48 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
-import json
 import math
-import numbers
 import os
 import shutil
 import tempfile
-from collections.abc import Callable, Mapping, Sequence
-from functools import partial
+from collections.abc import Sequence
 from pathlib import Path
 
 from compare import plots
+from compare.budget import CLOSURE_FACTOR, CLOSURE_FLOOR_M, PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
+from compare.bundle import replace_directory
+from compare.checks import KINDS
 from compare.metrics import METRICS
-from compare.results import ComparisonResult
+from compare.results import VERDICT_RULE, Check, ScenarioResult, SuiteResult, metric_unit, verdict
+from compare.styles import style
 from ddxval.files import write_bytes_atomically
 from ddxval.parameters import RobotParameters
-
-PAPER_FIG4 = "paper_10_10"
-PAPER_FIG5 = "paper_10_15"
-PAPER_FIG6 = ("paper_10_15_mu05", "paper_10_15", "paper_10_15_mu07", "paper_10_15_mu08")
+from ddxval.scenario import Scenario
 
 HEADLINE_METRICS = ("position_error_final_m", "drift_per_path_length", "frechet_m")
-"""Metric keys shown in the summary table, where a result has them."""
-
-MODEL_FORM_RATIO = 10.0
-"""A divergence above this many times the larger numerical uncertainty is called model form."""
-
-VERDICT_RULE = (
-    f"model form: divergence > {MODEL_FORM_RATIO:g} x the larger numerical uncertainty; "
-    "numerical noise: divergence <= the larger uncertainty; unclear: in between; "
-    "no uncertainty: neither simulator's uncertainty was measured"
-)
-
-CSV_COLUMNS = (
-    "scenario",
-    "metric",
-    "value",
-    "reference_uncertainty",
-    "mujoco_uncertainty",
-    "unit",
-    "verdict",
-)
-
+"""Metric keys shown in the summary table."""
+CSV_COLUMNS = ("scenario", "simulator", "metric", "value", "reference_uncertainty",
+               "simulator_uncertainty", "unit", "verdict")  # fmt: skip
 FIGURES = "figures"
 DIR_MODE = 0o755
 """Permissions of the report directory (a temporary directory starts private)."""
-
-
-def verdict(divergence: float, reference_uncertainty: float, mujoco_uncertainty: float) -> str:
-    """Whether a divergence is model form or numerical noise (``VERDICT_RULE``); NaN: missing."""
-    if math.isnan(divergence):
-        return "n/a"
-    known = [abs(u) for u in (reference_uncertainty, mujoco_uncertainty) if not math.isnan(u)]
-    if not known:
-        return "no uncertainty"
-    noise = max(known)
-    if abs(divergence) <= noise:
-        return "numerical noise"
-    if abs(divergence) > MODEL_FORM_RATIO * noise:
-        return "model form"
-    return "unclear"
-
-
-def metric_unit_and_description(key: str) -> tuple[str, str]:
-    """A metric's unit and description from ``compare.metrics.METRICS`` ("[unit] description").
-
-    A key not listed there has no unit and is its own description.
-    """
-    text = METRICS.get(key)
-    if text is None:
-        return "", key
-    if text.startswith("[") and "]" in text:
-        unit, _, description = text[1:].partition("]")
-        return unit.strip(), description.strip()
-    return "", text.strip()
-
-
-def _triple(result: ComparisonResult, key: str) -> tuple[float, float, float]:
-    """(divergence, reference uncertainty, MuJoCo uncertainty); NaN where missing."""
-    return (
-        float(result.metrics.get(key, math.nan)),
-        float(result.reference_uncertainty.get(key, math.nan)),
-        float(result.mujoco_uncertainty.get(key, math.nan)),
-    )
-
-
-def _json_value(value: float | int | str) -> float | int | str | None:
-    """A JSON-safe scalar: numpy numbers become Python ones, NaN and infinities null."""
-    if isinstance(value, str):
-        return value
-    if isinstance(value, numbers.Integral):
-        return int(value)
-    number = float(value)
-    return number if math.isfinite(number) else None
+SHOWN_OPTIONS: dict[str, tuple[str, ...]] = {
+    "reference": ("contact_law", "method", "rtol"),
+    "mujoco": ("variant", "integrator", "timestep_s"),
+}
+"""The options that tell runs apart, per simulator, in the scenario table (all for others)."""
 
 
 def _number(value: float) -> str:
     return "n/a" if math.isnan(value) else f"{value:.3g}"
+
+
+def _length(meters: float) -> str:
+    if math.isnan(meters):
+        return "n/a"
+    if abs(meters) >= 1e-3:
+        return f"{meters * 1000:.4g} mm"
+    return f"{meters * 1e6:.3g} µm"
 
 
 def _cell(text: object) -> str:
@@ -135,137 +73,61 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> list[str]
     return [*lines, ""]
 
 
-def _by_name(results: Sequence[ComparisonResult]) -> dict[str, ComparisonResult]:
-    named = {result.scenario.name: result for result in results}
-    if len(named) != len(results):
-        raise ValueError("write_report needs results with distinct scenario names")
-    return named
+def _anchor(name: str) -> str:
+    return f"scenario-{name.lower()}"
 
 
-def _scenario_record(result: ComparisonResult) -> dict[str, object]:
-    scenario = result.scenario
-    record: dict[str, object] = {
-        "name": scenario.name,
-        "description": scenario.description,
-        "duration_s": scenario.duration_s,
-        "sample_period_s": scenario.sample_period_s,
-        "left_voltage": repr(scenario.left_voltage),
-        "right_voltage": repr(scenario.right_voltage),
-        "parameters": dataclasses.asdict(scenario.parameters),
-        "reference_options": dataclasses.asdict(scenario.reference),
-        "mujoco_options": dataclasses.asdict(scenario.mujoco),
-        "reference_info": {k: _json_value(v) for k, v in result.reference.info.items()},
-        "mujoco_info": {k: _json_value(v) for k, v in result.mujoco.info.items()},
-        "passed": not result.failures,
-        "failures": list(result.failures),
-    }
-    table: dict[str, dict[str, object]] = {}
-    for key in result.metrics:
-        value, ref_unc, mj_unc = _triple(result, key)
-        table[key] = {
-            "value": _json_value(value),
-            "reference_uncertainty": _json_value(ref_unc),
-            "mujoco_uncertainty": _json_value(mj_unc),
-            "unit": metric_unit_and_description(key)[0],
-            "verdict": verdict(value, ref_unc, mj_unc),
-        }
-    record["metrics"] = table
-    return record
+def _verdict(item: ScenarioResult, simulator: str, key: str) -> tuple[float, str]:
+    comparison = item.comparisons[simulator]
+    value = float(comparison.metrics.get(key, math.nan))
+    uncertainties = [item.uncertainty(item.reference, key), item.uncertainty(simulator, key)]
+    return value, verdict(value, uncertainties, comparison.not_applicable.get(key))
 
 
-def _results_json(results: Sequence[ComparisonResult], extra: Mapping[str, str]) -> bytes:
-    document = {
-        "extra": dict(extra),
-        "verdict_rule": VERDICT_RULE,
-        "scenarios": [_scenario_record(result) for result in results],
-    }
-    return (json.dumps(document, indent=2, allow_nan=False) + "\n").encode()
+def _checks_of(result: SuiteResult, name: str) -> list[Check]:
+    return [check for check in result.checks if check.scenario == name]
 
 
-def _results_csv(results: Sequence[ComparisonResult]) -> bytes:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(CSV_COLUMNS)
-    for result in results:
-        for key in result.metrics:
-            value, ref_unc, mj_unc = _triple(result, key)
-            writer.writerow(
-                [
-                    result.scenario.name,
-                    key,
-                    repr(value),
-                    "" if math.isnan(ref_unc) else repr(ref_unc),
-                    "" if math.isnan(mj_unc) else repr(mj_unc),
-                    metric_unit_and_description(key)[0],
-                    verdict(value, ref_unc, mj_unc),
-                ]
-            )
-    return buffer.getvalue().encode()
+def _status(result: SuiteResult, item: ScenarioResult) -> str:
+    failed = [c for c in _checks_of(result, item.scenario.name) if not c.passed]
+    return f"FAIL ({len(failed)})" if failed or item.failures else "pass"
 
 
-def _paper_figures(
-    named: Mapping[str, ComparisonResult],
-) -> list[tuple[str, str, Callable[[Path], Path]]]:
-    """(file name, caption, draw into a path) for each paper figure the results allow."""
-    figures: list[tuple[str, str, Callable[[Path], Path]]] = []
-    if PAPER_FIG4 in named:
-        caption = f"Fig. 4 (equal voltages), scenario `{PAPER_FIG4}`."
-        figures.append(
-            ("paper_fig4.png", caption, partial(plots.plot_paper_fig4, named[PAPER_FIG4]))
-        )
-    if PAPER_FIG5 in named:
-        caption = f"Fig. 5 (different voltages), scenario `{PAPER_FIG5}`."
-        figures.append(
-            ("paper_fig5.png", caption, partial(plots.plot_paper_fig5, named[PAPER_FIG5]))
-        )
-    results_mu = [named[name] for name in PAPER_FIG6 if name in named]
-    if len(results_mu) >= 2:
-        names = ", ".join(f"`{result.scenario.name}`" for result in results_mu)
-        caption = (
-            f"Fig. 6 (friction coefficients), scenarios {names}: colour is mu, "
-            "solid the reference, dashed MuJoCo."
-        )
-        figures.append(("paper_fig6.png", caption, partial(plots.plot_paper_fig6, results_mu)))
-    return figures
+def _run_section(result: SuiteResult) -> list[str]:
+    if not result.info:
+        return []
+    rows = [[f"`{key}`", value] for key, value in result.info.items()]
+    return ["## Run", "", *_table(["key", "value"], rows)]
 
 
-def _parameters_section(results: Sequence[ComparisonResult]) -> list[str]:
+def _options_summary(scenario: Scenario, name: str) -> str:
+    options = scenario.options.get(name)
+    if options is None:
+        return f"{name}: defaults"
+    fields = [f.name for f in dataclasses.fields(options)]  # type: ignore[arg-type]
+    keys = [key for key in SHOWN_OPTIONS.get(name, tuple(fields)) if key in fields]
+    return f"{name}: " + ", ".join(f"{key} {getattr(options, key)}" for key in keys)
+
+
+def _parameters_section(result: SuiteResult) -> list[str]:
     rows: list[list[str]] = []
     for field in dataclasses.fields(RobotParameters):
-        values = sorted({getattr(result.scenario.parameters, field.name) for result in results})
+        values = sorted({getattr(i.scenario.parameters, field.name) for i in result.scenarios})
         rows.append([f"`{field.name}`", ", ".join(f"{value:g}" for value in values)])
     scenario_rows = []
-    for result in results:
-        s = result.scenario
-        scenario_rows.append(
-            [
-                f"`{s.name}`",
-                s.description,
-                f"{s.duration_s:g}",
-                s.reference.contact_law,
-                f"{s.reference.method}, rtol {s.reference.rtol:g}",
-                f"{s.friction_coefficient:g}",
-                s.mujoco.variant,
-                s.mujoco.integrator,
-                f"{s.mujoco.timestep_s:g}",
-            ]
-        )
-    header = [
-        "scenario",
-        "description",
-        "duration (s)",
-        "contact law",
-        "reference solver",
-        "mu",
-        "MuJoCo variant",
-        "integrator",
-        "timestep (s)",
-    ]
+    for item in result.scenarios:
+        s = item.scenario
+        options = "; ".join(_options_summary(s, name) for name in result.simulators)
+        scenario_rows.append([f"`{s.name}`", s.description, f"{s.duration_s:g}",
+                              f"{s.friction_coefficient:g}", options, s.budget or "-"])  # fmt: skip
+    header = ["scenario", "description", "duration (s)", "mu", "simulator options", "budget"]
+    simulators = ", ".join(f"**{style(n).label}** (`{n}`)" for n in result.simulators)
     return [
         "## What was compared",
         "",
-        "Each scenario is simulated by the bond-graph reference and by the MuJoCo twin. "
-        "Robot parameters (where a parameter lists several values, they differ between scenarios):",
+        f"Simulators: {simulators}; every other simulator is compared against "
+        f"`{result.reference}`. Robot parameters (where a parameter lists several values, they "
+        "differ between scenarios):",
         "",
         *_table(["parameter", "value"], rows),
         "Scenarios and simulator options:",
@@ -274,200 +136,286 @@ def _parameters_section(results: Sequence[ComparisonResult]) -> list[str]:
     ]
 
 
-def _summary_section(results: Sequence[ComparisonResult], headline: Sequence[str]) -> list[str]:
-    shown = [key for key in headline if any(key in result.metrics for result in results)]
+def _summary_section(result: SuiteResult) -> list[str]:
+    header = ["scenario", "reference law", "mu"]
+    for simulator in result.compared:
+        header += [f"{simulator}: `{key}`" for key in HEADLINE_METRICS]
+    header += ["budget residual", "result"]
     rows = []
-    for result in results:
-        cells: list[str] = [
-            f"[`{result.scenario.name}`](#scenario-{result.scenario.name.lower()})",
-            result.scenario.reference.contact_law,
-            f"{result.scenario.friction_coefficient:g}",
-        ]
-        for key in shown:
-            value, ref_unc, mj_unc = _triple(result, key)
-            if math.isnan(value):
-                cells.append("n/a")
-            else:
-                cells.append(f"{_number(value)} ({verdict(value, ref_unc, mj_unc)})")
-        failed = len(result.failures)
-        cells.append(f"FAIL ({failed})" if failed else "pass")
-        rows.append(cells)
-    header = ["scenario", "contact law", "mu", *(f"`{key}`" for key in shown), "result"]
-    return ["## Summary", "", *_table(header, rows)]
-
-
-def _scenario_section(result: ComparisonResult, figure: str) -> list[str]:
-    s = result.scenario
-    lines = [
-        f"### Scenario `{s.name}`",
-        "",
-        s.description or "(no description)",
-        "",
-        f"![{s.name}: trajectory, heading, wheel speeds, position error]({figure})",
-        "",
-    ]
-    if result.failures:
-        lines += ["Failed checks:", "", *(f"- {failure}" for failure in result.failures), ""]
-    else:
-        lines += ["All checks passed.", ""]
-    rows = []
-    for key in result.metrics:
-        value, ref_unc, mj_unc = _triple(result, key)
-        noise = max((u for u in (ref_unc, mj_unc) if not math.isnan(u)), default=math.nan)
-        ratio = abs(value) / noise if noise > 0 else math.nan
-        rows.append(
-            [
-                f"`{key}`",
-                metric_unit_and_description(key)[0],
-                _number(value),
-                _number(ref_unc),
-                _number(mj_unc),
-                _number(ratio),
-                verdict(value, ref_unc, mj_unc),
-            ]
+    for item in result.scenarios:
+        reference = item.scenario.options.get(result.reference)
+        law = getattr(reference, "contact_law", "default")
+        cells: list[str] = [f"[`{item.scenario.name}`](#{_anchor(item.scenario.name)})", law,
+                            f"{item.scenario.friction_coefficient:g}"]  # fmt: skip
+        for simulator in result.compared:
+            for key in HEADLINE_METRICS:
+                if simulator not in item.comparisons:
+                    cells.append("failed")
+                    continue
+                value, said = _verdict(item, simulator, key)
+                cells.append("n/a" if said == "not applicable" else f"{_number(value)} ({said})")
+        budget = item.budget
+        cells.append(
+            "-"
+            if budget is None
+            else f"{_length(budget.residual_m)} ({'closed' if budget.closed else 'open'})"
         )
-    header = [
-        "metric",
-        "unit",
-        "divergence",
-        "reference numerical uncertainty",
-        "MuJoCo numerical uncertainty",
-        "divergence / larger uncertainty",
-        "model form or noise?",
+        cells.append(_status(result, item))
+        rows.append(cells)
+    return ["## Summary", "", *_table(header, rows), f"Verdict rule: {VERDICT_RULE}.", ""]
+
+
+def _checks_section(result: SuiteResult) -> list[str]:
+    counts = []
+    for kind in KINDS:
+        of_kind = [c for c in result.checks if c.kind == kind]
+        if of_kind:
+            passed = sum(c.passed for c in of_kind)
+            counts.append([kind, str(len(of_kind)), str(passed), str(len(of_kind) - passed)])
+    lines = [
+        "## Checks",
+        "",
+        "Three kinds. **physics**: follows from first principles and holds whatever was measured "
+        'before: every `budget = "check"` scenario\'s error budget closes (residual <= '
+        f"max({CLOSURE_FLOOR_M * 1e6:g} µm, {CLOSURE_FACTOR:g} x the comparison's own "
+        f"uncertainty)) and each of its steps above {PREDICTION_FLOOR_M * 1000:g} mm was "
+        f"predicted in closed form within {PREDICTION_TOLERANCE:.0%}. **regression**: measured "
+        "bands (the tolerance file, regenerated by `ddxval tolerances --measure BUNDLE`), which "
+        "notice any change but cannot say it is right. **run**: every simulator simulated every "
+        "scenario.",
+        "",
     ]
-    return lines + _table(header, rows)
+    if counts:
+        lines += _table(["kind", "checks", "passed", "failed"], counts)
+    failed = result.failed_checks
+    if failed:
+        lines += ["Failed checks:", ""]
+        lines += [f"- [{c.kind}] {c.scenario}: {c.message}" for c in failed]
+        lines.append("")
+    elif result.checks:
+        lines += ["Every check passed.", ""]
+    else:
+        lines += ["No checks were run on this result.", ""]
+    return lines
+
+
+def _budget_summary(result: SuiteResult) -> list[str]:
+    budgets = [item.budget for item in result.scenarios if item.budget is not None]
+    if not budgets:
+        return []
+    rows = [[f"[`{b.scenario}`](#{_anchor(b.scenario)})", b.role,
+             _length(math.hypot(*b.divergence_m)), _length(b.residual_m),
+             _length(b.residual_max_m), _length(b.uncertainty_m), _length(b.tolerance_m),
+             "closed" if b.closed else "**open**"] for b in budgets]  # fmt: skip
+    header = ["scenario", "role", "divergence", "residual (final)", "residual (max over run)",
+              "uncertainty", "tolerance", "state"]  # fmt: skip
+    return [
+        "## Error budgets",
+        "",
+        "Each budget walks from the reference as configured to MuJoCo's equations, one "
+        "modelling difference per step (re-simulated, and predicted beforehand in closed form), "
+        "then moves MuJoCo from its timestep to its dt -> 0 limit; what is left is the residual. "
+        "`check` budgets must close, `report` budgets show how far the explanation gets.",
+        "",
+        *_table(header, rows),
+    ]
+
+
+def budget_table(item: ScenarioResult) -> list[str]:
+    """The steps of a scenario's budget as a Markdown table (empty without a budget)."""
+    budget = item.budget
+    if budget is None:
+        return []
+    rows = [["start", "", "", "", "", _length(math.hypot(*budget.divergence_m)), "", "", ""]]
+    for step in budget.steps:
+        rows.append([
+            step.name,
+            step.cause,
+            _length(step.predicted_m),
+            _length(step.modelled_m),
+            "n/a" if math.isnan(step.prediction_error) else f"{step.prediction_error:.2%}",
+            _length(step.remaining_norm_m),
+            _length(step.remaining_along_m),
+            _length(step.remaining_cross_m),
+            f"{step.heading_gap_rad:.3g}",
+        ])  # fmt: skip
+    header = ["step", "cause", "predicted shift", "modelled shift", "prediction off by",
+              "gap left", "along MuJoCo's heading", "across", "heading gap (rad)"]  # fmt: skip
+    state = "closed" if budget.closed else f"open: {_length(budget.residual_m)} unexplained"
+    return [
+        f"Error budget ({budget.role}, {state}; residual {_length(budget.residual_m)} beside an "
+        f"uncertainty of {_length(budget.uncertainty_m)}):",
+        "",
+        *_table(header, rows),
+    ]
+
+
+def _metrics_table(item: ScenarioResult, simulator: str) -> list[str]:
+    comparison = item.comparisons[simulator]
+    rows = []
+    for key in METRICS:
+        value, said = _verdict(item, simulator, key)
+        ref_unc = item.uncertainty(item.reference, key)
+        own = item.uncertainty(simulator, key)
+        noise = max((u for u in (ref_unc, own) if not math.isnan(u)), default=math.nan)
+        ratio = abs(value) / noise if noise > 0 else math.nan
+        reason = comparison.not_applicable.get(key)
+        rows.append([f"`{key}`", METRICS[key].unit, "n/a" if reason else _number(value),
+                     _number(ref_unc), _number(own), _number(ratio),
+                     f"not applicable: {reason}" if reason else said])  # fmt: skip
+    header = ["metric", "unit", f"{simulator} vs {item.reference}",
+              f"{item.reference} numerical uncertainty", f"{simulator} numerical uncertainty",
+              "divergence / larger uncertainty", "model form or noise?"]  # fmt: skip
+    return _table(header, rows)
+
+
+def _scenario_section(result: SuiteResult, item: ScenarioResult, figure: str) -> list[str]:
+    s = item.scenario
+    lines = [f"### Scenario `{s.name}`", "", s.description or "(no description)", "",
+             f"![{s.name}: every simulator, errors and budget]({figure})", ""]  # fmt: skip
+    if item.failures:
+        lines += ["Simulations that failed:", "", *(f"- {f}" for f in item.failures), ""]
+    failed = [c for c in _checks_of(result, s.name) if not c.passed]
+    if failed:
+        lines += ["Failed checks:", "", *(f"- [{c.kind}] {c.message}" for c in failed), ""]
+    elif _checks_of(result, s.name):
+        lines += ["All checks passed.", ""]
+    for simulator in item.comparisons:
+        lines += _metrics_table(item, simulator)
+    lines += budget_table(item)
+    return lines
+
+
+def _csv(result: SuiteResult) -> bytes:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    for item in result.scenarios:
+        for simulator, comparison in item.comparisons.items():
+            for key, value in comparison.metrics.items():
+                ref_unc = item.uncertainty(item.reference, key)
+                own = item.uncertainty(simulator, key)
+                writer.writerow([item.scenario.name, simulator, key, repr(value),
+                                 "" if math.isnan(ref_unc) else repr(ref_unc),
+                                 "" if math.isnan(own) else repr(own), metric_unit(key),
+                                 _verdict(item, simulator, key)[1]])  # fmt: skip
+    return buffer.getvalue().encode()
+
+
+def _paper_figures(result: SuiteResult, directory: Path) -> list[tuple[str, str]]:
+    """Draw the paper figures the scenarios declare; (relative path, caption) of each."""
+    by_figure: dict[int, list[ScenarioResult]] = {}
+    for item in result.scenarios:
+        if item.runs[item.reference].ok:
+            for number in item.scenario.paper_figures:
+                by_figure.setdefault(number, []).append(item)
+    drawn = []
+    for number, draw in ((4, plots.plot_paper_fig4), (5, plots.plot_paper_fig5)):
+        for item in by_figure.get(number, [])[:1]:
+            path = f"{FIGURES}/paper_fig{number}.png"
+            draw(item, directory / path)
+            drawn.append((path, f"Fig. {number}, scenario `{item.scenario.name}`."))
+    if by_figure.get(6):
+        path = f"{FIGURES}/paper_fig6.png"
+        plots.plot_paper_fig6(by_figure[6], directory / path)
+        names = ", ".join(f"`{i.scenario.name}`" for i in by_figure[6])
+        caption = f"Fig. 6 (friction coefficients), scenarios {names}: colour is mu, line style "
+        drawn.append((path, caption + "the simulator."))
+    return drawn
 
 
 def _markdown(
-    results: Sequence[ComparisonResult],
+    result: SuiteResult,
     *,
     findings: Sequence[str],
     screenshot: str | None,
     paper: Sequence[tuple[str, str]],
-    scenario_figures: Mapping[str, str],
-    extra: Mapping[str, str],
-    headline: Sequence[str],
+    figures: dict[str, str],
+    bundle_link: str | None,
 ) -> str:
-    passed = sum(not result.failures for result in results)
+    passed = sum(_status(result, item) == "pass" for item in result.scenarios)
+    numbers = (
+        f"Every number: [results.json]({bundle_link}) (the results bundle); "
+        if (bundle_link)
+        else ""
+    )
     lines = [
-        "# ddxval cross-validation report: bond-graph reference vs MuJoCo twin",
+        "# ddxval cross-validation report",
         "",
-        f"{len(results)} scenarios, {passed} passed all checks. "
-        "Machine-readable results: [results.json](results.json), [results.csv](results.csv).",
-        "",
-    ]
-    if extra:
-        lines += [
-            "## Run",
-            "",
-            *_table(["key", "value"], [[f"`{k}`", v] for k, v in extra.items()]),
-        ]
-    lines += _parameters_section(results)
-    lines += _summary_section(results, headline)
-    lines += [
-        "A divergence is set beside the numerical uncertainty of each simulator: the same metric "
-        "between the reference at its tolerances and at looser ones, and between MuJoCo at its "
-        f"timestep dt and at dt/2. Verdict rule: {VERDICT_RULE}.",
+        f"{len(result.scenarios)} scenarios on {len(result.simulators)} simulators, {passed} "
+        f"passed every check. {numbers}per metric: [results.csv](results.csv).",
         "",
     ]
+    lines += _run_section(result)
+    lines += _parameters_section(result)
+    lines += _summary_section(result)
+    lines += _checks_section(result)
+    lines += _budget_summary(result)
     if findings:
         lines += ["## Findings", "", *(f"- {finding}" for finding in findings), ""]
     if screenshot is not None:
         lines += ["## Rerun viewer", "", f"![Rerun viewer screenshot]({screenshot})", ""]
     if paper:
-        lines += [
-            "## The paper's figures, both simulators overlaid",
-            "",
-            "Reference: blue solid; MuJoCo: orange dashed (Fig. 6: see its caption).",
-            "",
-        ]
+        lines += ["## The paper's figures, every simulator overlaid", ""]
         for figure, caption in paper:
             lines += [f"![{caption}]({figure})", "", f"*{caption}*", ""]
-    lines += ["## Scenarios", "", "Reference: blue solid; MuJoCo: orange dashed.", ""]
-    for result in results:
-        lines += _scenario_section(result, scenario_figures[result.scenario.name])
-    used = {key for result in results for key in result.metrics}
-    defined = [key for key in METRICS if key in used]
-    if defined:
-        lines += ["## Metric definitions", ""]
-    for key in defined:
-        unit, description = metric_unit_and_description(key)
-        lines.append(f"- `{key}`" + (f" ({unit})" if unit else "") + f": {description}")
+    legend = "; ".join(f"{style(n).label}: {style(n).linestyle!r}" for n in result.simulators)
+    lines += ["## Scenarios", "", f"Line styles: {legend}; the budget's aligned reference "
+              "green dotted.", ""]  # fmt: skip
+    for item in result.scenarios:
+        lines += _scenario_section(result, item, figures[item.scenario.name])
+    lines += ["## Metric definitions", ""]
+    for key, metric in METRICS.items():
+        lines.append(f"- `{key}` ({metric.unit}): {metric.description}")
     return "\n".join(lines) + "\n"
 
 
-def _replace_dir(built: Path, out_dir: Path) -> None:
-    """Rename ``built`` to ``out_dir``, removing an earlier report there.
-
-    Between the two renames the earlier report sits in ``<out_dir>.old-*/``: a crash exactly
-    there leaves it in that directory rather than deleting it.
-    """
-    if not out_dir.exists():
-        os.replace(built, out_dir)
-        return
-    trash = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f"{out_dir.name}.old-"))
-    os.replace(out_dir, trash / out_dir.name)
-    os.replace(built, out_dir)
-    shutil.rmtree(trash)
-
-
 def write_report(
-    results: Sequence[ComparisonResult],
+    result: SuiteResult,
     out_dir: Path,
     *,
     findings: Sequence[str] = (),
     screenshot: Path | None = None,
-    extra: Mapping[str, str] | None = None,
-    headline: Sequence[str] = HEADLINE_METRICS,
+    bundle: Path | None = None,
 ) -> Path:
     """Write the report into ``out_dir`` (replacing any earlier one) and return its report.md.
 
     Args:
-        results: one per scenario, distinct scenario names, in report order.
+        result: the run, its checks included (``compare.checks``).
         out_dir: the report directory; its parent is created if needed.
-        findings: sentences computed by the caller, listed under "Findings".
+        findings: sentences listed under "Findings".
         screenshot: a PNG of the Rerun viewer, copied into ``figures/``.
-        extra: facts about the run (commit, date, versions...), shown and stored in the JSON.
-        headline: metric keys for the summary table (those no result has are left out).
+        bundle: the results bundle the run was written to, linked from the report.
     """
-    if not results:
-        raise ValueError("write_report needs at least one result")
-    named = _by_name(results)
+    if not result.scenarios:
+        raise ValueError("write_report needs at least one scenario")
+    names = [item.scenario.name for item in result.scenarios]
+    if len(set(names)) != len(names):
+        raise ValueError("write_report needs results with distinct scenario names")
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    screenshot_file = None
-    if screenshot is not None:
-        screenshot_file = (Path(screenshot).suffix, Path(screenshot).read_bytes())
-    built = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f"{out_dir.name}.tmp-"))
+    shot = None if screenshot is None else (Path(screenshot).suffix, Path(screenshot).read_bytes())
+    built = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
     try:
         (built / FIGURES).mkdir()
-        scenario_figures: dict[str, str] = {}
-        for name, result in named.items():
-            scenario_figures[name] = f"{FIGURES}/scenario_{name}.png"
-            plots.plot_scenario(result, built / scenario_figures[name])
-        paper: list[tuple[str, str]] = []
-        for file_name, caption, draw in _paper_figures(named):
-            draw(built / FIGURES / file_name)
-            paper.append((f"{FIGURES}/{file_name}", caption))
+        figures = {}
+        for item in result.scenarios:
+            figures[item.scenario.name] = f"{FIGURES}/scenario_{item.scenario.name}.png"
+            plots.plot_scenario(item, built / figures[item.scenario.name])
+        paper = _paper_figures(result, built)
         shot_link = None
-        if screenshot_file is not None:
-            suffix, data = screenshot_file
-            shot_link = f"{FIGURES}/rerun_viewer{suffix}"
-            write_bytes_atomically(built / shot_link, data)
-        write_bytes_atomically(built / "results.json", _results_json(results, extra or {}))
-        write_bytes_atomically(built / "results.csv", _results_csv(results))
-        markdown = _markdown(
-            results,
-            findings=findings,
-            screenshot=shot_link,
-            paper=paper,
-            scenario_figures=scenario_figures,
-            extra=extra or {},
-            headline=headline,
-        )
+        if shot is not None:
+            shot_link = f"{FIGURES}/rerun_viewer{shot[0]}"
+            write_bytes_atomically(built / shot_link, shot[1])
+        link = None
+        if bundle is not None:
+            link = os.path.relpath(Path(bundle).resolve() / "results.json", out_dir.resolve())
+        write_bytes_atomically(built / "results.csv", _csv(result))
+        markdown = _markdown(result, findings=findings, screenshot=shot_link, paper=paper,
+                             figures=figures, bundle_link=link)  # fmt: skip
         write_bytes_atomically(built / "report.md", markdown.encode())
         os.chmod(built, DIR_MODE)
-        _replace_dir(built, out_dir)
+        replace_directory(built, out_dir)
     except BaseException:
         shutil.rmtree(built, ignore_errors=True)
         raise

@@ -1,20 +1,26 @@
-"""One Rerun recording for the whole comparison suite, with a blueprint of one tab per scenario.
+"""One Rerun recording for a whole run, with a blueprint of one tab per scenario.
 
-Entity tree, for each scenario ``<s>`` and simulator ``<sim>`` (``reference`` or ``mujoco``):
+Entity tree, for each scenario ``<s>`` and each robot ``<sim>`` (every simulator that ran, and
+``reference_aligned``, the error budget's fully aligned reference, where there is a budget):
 
 - ``/<s>/scene``: the 3D world, right-handed, z up, metres.
-- ``/<s>/scene/<sim>/robot``: the robot's pose (``Transform3D``, one row per sample).
+- ``/<s>/scene/<sim>/robot``: the robot's pose (``Transform3D``, one row per sample), placed
+  so that its drawn axle sits where the simulator's axle is (a trajectory's x, y is the centre
+  of mass, ``cm_ahead_of_axle_m`` ahead of the axle for a one-caster twin).
 - ``/<s>/scene/<sim>/robot/{chassis,wheel_left,wheel_right,heading}``: static geometry in the
   body frame (x forward, y left, z up, origin on the ground below the axle midpoint).
 - ``/<s>/scene/<sim>/path``: the whole centre-of-mass path, static, thin and dimmed.
 - ``/<s>/scene/<sim>/trail``: the path as one short segment per sample; the 3D view shows every
-  segment up to the time cursor, so the trail grows as time runs (no per-sample line strip).
-- ``/<s>/series/<name>/<sim>``: wheel speeds, currents, wheel forces and heading.
-- ``/<s>/series/position_error``, ``/<s>/series/heading_error``: MuJoCo against the reference.
-- ``/<s>/metrics``: Markdown table of the metrics beside both simulators' numerical uncertainty.
+  segment up to the time cursor, so the trail grows as time runs.
+- ``/<s>/series/<name>/<sim>``: wheel speeds, currents, wheel forces, normal loads, slips,
+  heading, and the extras both kinds of robot report where they have them (lateral velocity,
+  contact sink, rolling radius).
+- ``/<s>/series/position_error/<sim>``: each compared simulator's distance from the reference.
+- ``/<s>/series/budget_residual``: MuJoCo's dt -> 0 limit against the aligned reference, m.
+- ``/<s>/metrics``: Markdown: the metrics beside both numerical uncertainties, and the budget.
 
-Everything that varies is sent in columns on the ``sim_time`` duration timeline (seconds).
-The reference is drawn in blue, MuJoCo in orange, in the 3D scene and in every plot.
+Everything that varies is sent in columns on the ``sim_time`` duration timeline (seconds). Each
+robot has one colour (``compare.styles``) in the 3D scene and in every plot.
 """
 
 from __future__ import annotations
@@ -29,8 +35,11 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from compare.metrics import common_grid, heading_error_rad, position_error_m
-from compare.results import ComparisonResult
+from compare.metrics import common_grid
+from compare.plots import curves
+from compare.report import budget_table
+from compare.results import ScenarioResult, SuiteResult
+from compare.styles import ALIGNED, style
 from ddxval.parameters import RobotParameters
 from ddxval.trajectory import SERIES, Trajectory
 
@@ -38,15 +47,7 @@ TIMELINE = "sim_time"
 """The duration timeline every sample is logged on, seconds of simulated time."""
 
 Color = tuple[int, int, int]
-
-SIMULATORS: tuple[str, ...] = ("reference", "mujoco")
-COLORS: dict[str, Color] = {"reference": (31, 119, 180), "mujoco": (255, 127, 14)}
-"""Reference blue, MuJoCo orange (matplotlib's first two cycle colours)."""
 ERROR_COLOR: Color = (90, 90, 90)
-"""Series comparing the two simulators (position and heading error), dark grey."""
-LABELS: dict[str, str] = {"reference": "reference (bond graph)", "mujoco": "MuJoCo"}
-FILL_MODES: dict[str, str] = {"reference": "solid", "mujoco": "densewireframe"}
-"""MuJoCo's robot is drawn as a wireframe so that it stays visible where the two coincide."""
 
 CHASSIS_LENGTH_M = 0.2
 """Drawn chassis: a box 0.2 m long (along x), 0.04 m tall, spanning the axle between the wheels."""
@@ -54,13 +55,23 @@ CHASSIS_HEIGHT_M = 0.04
 WHEEL_WIDTH_M = 0.02
 """Drawn wheel thickness; the wheel radius and the axle half-length come from the parameters."""
 
-TRAJECTORY_SERIES: tuple[str, ...] = ("w1", "w2", "i1", "i2", "F1", "F2", "theta")
-"""The ``Trajectory`` series plotted for both simulators."""
+LOGGED_SERIES: tuple[str, ...] = ("w1", "w2", "i1", "i2", "F1", "F2", "N1", "N2", "slip1",
+                                  "slip2", "theta")  # fmt: skip
+"""The ``Trajectory`` series logged for every robot."""
+LOGGED_EXTRAS: dict[str, str] = {
+    "lateral_velocity_m_s": "m/s",
+    "sink1_m": "m",
+    "rolling_radius1_m": "m",
+}
+"""Extras logged where a robot has them, with their units."""
 PLOT_ROWS: tuple[tuple[str, ...], ...] = (
     ("w1", "w2"),
     ("i1", "i2"),
     ("F1", "F2"),
-    ("theta", "position_error", "heading_error"),
+    ("N1", "N2"),
+    ("slip1", "slip2"),
+    ("theta", "position_error", "lateral_velocity_m_s"),
+    ("sink1_m", "rolling_radius1_m", "budget_residual"),
 )
 """The time-series views of a scenario tab, row by row."""
 PLOT_TITLES: dict[str, str] = {
@@ -70,58 +81,62 @@ PLOT_TITLES: dict[str, str] = {
     "i2": "right motor current i2",
     "F1": "left wheel force F1",
     "F2": "right wheel force F2",
+    "N1": "left normal load N1",
+    "N2": "right normal load N2",
+    "slip1": "left slip",
+    "slip2": "right slip",
     "theta": "heading",
     "position_error": "pos. error",
-    "heading_error": "head. error",
+    "lateral_velocity_m_s": "side-slip velocity",
+    "sink1_m": "left wheel sink",
+    "rolling_radius1_m": "left rolling radius",
+    "budget_residual": "budget residual",
 }
-ERROR_UNITS: dict[str, str] = {"position_error": "m", "heading_error": "rad"}
+UNITS: dict[str, str] = {**SERIES, **LOGGED_EXTRAS, "position_error": "m", "budget_residual": "m"}
 
 
-def write_recording(
-    results: Sequence[ComparisonResult], path: Path, *, application_id: str = "ddxval"
-) -> Path:
-    """Write one .rrd holding every scenario of ``results`` and the default blueprint.
+def write_recording(result: SuiteResult, path: Path, *, application_id: str = "ddxval") -> Path:
+    """Write one .rrd holding every scenario of ``result`` and the default blueprint.
 
     The file is written under a temporary name next to ``path`` and renamed when complete.
     Returns ``path``.
     """
-    if not results:
-        raise ValueError("write_recording needs at least one ComparisonResult")
-    names = [result.scenario.name for result in results]
+    items = result.scenarios
+    if not items:
+        raise ValueError("write_recording needs at least one scenario")
+    names = [item.scenario.name for item in items]
     if len(set(names)) != len(names):
         raise ValueError(f"scenario names must be unique, got {names}")
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
     try:
-        _save(results, tmp, application_id)
+        _save(items, tmp, application_id)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
     return path
 
 
-def _save(results: Sequence[ComparisonResult], file: Path, application_id: str) -> None:
+def _save(items: Sequence[ScenarioResult], file: Path, application_id: str) -> None:
     """Log everything through a recording stream of our own (not the global one) into ``file``."""
     recording = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
     try:
-        recording.save(file, default_blueprint=suite_blueprint(results))
+        recording.save(file, default_blueprint=suite_blueprint(items))
         recording.send_recording_name("ddxval comparison suite")
-        for result in results:
-            _log_result(recording, result)
+        for item in items:
+            _log_scenario(recording, item)
     finally:
         recording.disconnect()  # flushes and closes the file
 
 
-def suite_blueprint(
-    results: Sequence[ComparisonResult], *, active: str | None = None
-) -> rrb.Blueprint:
+def suite_blueprint(items: Sequence[ScenarioResult], *, active: str | None = None) -> rrb.Blueprint:
     """One tab per scenario, named after it; ``active`` names the tab shown first (default: first).
 
     Side panels start collapsed and the time panel shows ``sim_time``, paused.
     """
-    names = [result.scenario.name for result in results]
+    names = [item.scenario.name for item in items]
     active_index = 0 if active is None else names.index(active)
-    tabs = rrb.Tabs(*(scenario_tab(result) for result in results), active_tab=active_index)
+    tabs = rrb.Tabs(*(scenario_tab(item) for item in items), active_tab=active_index)
     return rrb.Blueprint(
         tabs,
         rrb.TimePanel(timeline=TIMELINE, play_state="paused", state="collapsed"),
@@ -129,20 +144,21 @@ def suite_blueprint(
     )
 
 
-def scenario_tab(result: ComparisonResult) -> rrb.Container:
-    """3D scene over the metrics on the left; wheel, motor and error plots on the right."""
-    scenario = result.scenario.name
+def scenario_tab(item: ScenarioResult) -> rrb.Container:
+    """3D scene over the metrics on the left; the time-series views on the right."""
+    scenario = item.scenario.name
+    robots = ", ".join(f"{style(n).label} {_colour_name(n)}" for n, _ in curves(item))
     scene = rrb.Spatial3DView(
-        name="both robots (reference blue, MuJoCo orange)",
+        name=f"robots ({robots})",
         origin=f"/{scenario}/scene",
-        eye_controls=_overview_eye(result),
+        eye_controls=_overview_eye(item),
         time_ranges=rrb.VisibleTimeRange(
             TIMELINE,
             start=rrb.TimeRangeBoundary.infinite(),
             end=rrb.TimeRangeBoundary.cursor_relative(),
         ),
     )
-    metrics = rrb.TextDocumentView(name="metrics", origin=f"/{scenario}/metrics")
+    metrics = rrb.TextDocumentView(name="metrics and budget", origin=f"/{scenario}/metrics")
     rows = [rrb.Horizontal(*(_plot_view(scenario, name) for name in row)) for row in PLOT_ROWS]
     return rrb.Horizontal(
         rrb.Vertical(scene, metrics, row_shares=[3, 2]),
@@ -152,10 +168,17 @@ def scenario_tab(result: ComparisonResult) -> rrb.Container:
     )
 
 
-def _overview_eye(result: ComparisonResult) -> rrb.EyeControls3D:
-    """An orbit camera south of both paths and above them, looking at their centre."""
-    x = np.concatenate([result.reference.x, result.mujoco.x])
-    y = np.concatenate([result.reference.y, result.mujoco.y])
+def _colour_name(name: str) -> str:
+    return {"reference": "blue", "mujoco": "orange", ALIGNED: "green"}.get(name, "")
+
+
+def _overview_eye(item: ScenarioResult) -> rrb.EyeControls3D:
+    """An orbit camera south of every path and above them, looking at their centre."""
+    shown = curves(item)
+    if not shown:
+        return rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital)
+    x = np.concatenate([t.x for _, t in shown])
+    y = np.concatenate([t.y for _, t in shown])
     centre = [(x.min() + x.max()) / 2, (y.min() + y.max()) / 2, 0.0]
     extent = max(float(np.ptp(x)), float(np.ptp(y)), 0.5)
     return rrb.EyeControls3D(
@@ -167,9 +190,8 @@ def _overview_eye(result: ComparisonResult) -> rrb.EyeControls3D:
 
 
 def _plot_view(scenario: str, name: str) -> rrb.TimeSeriesView:
-    unit = ERROR_UNITS.get(name) or SERIES[name]
     return rrb.TimeSeriesView(
-        name=f"{PLOT_TITLES[name]} ({unit})",
+        name=f"{PLOT_TITLES[name]} ({UNITS[name]})",
         origin=f"/{scenario}/series/{name}",
         plot_legend=rrb.PlotLegend(visible=False),
     )
@@ -181,31 +203,41 @@ def sim_time(t_s: np.ndarray) -> rr.TimeColumn:
     return rr.TimeColumn(TIMELINE, duration=nanoseconds.astype("timedelta64[ns]"))
 
 
-def _log_result(recording: rr.RecordingStream, result: ComparisonResult) -> None:
-    scenario = result.scenario.name
+def _log_scenario(recording: rr.RecordingStream, item: ScenarioResult) -> None:
+    scenario = item.scenario.name
     recording.log(f"/{scenario}/scene", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    for simulator, trajectory in zip(SIMULATORS, (result.reference, result.mujoco), strict=True):
-        base = f"/{scenario}/scene/{simulator}"
-        _log_robot_geometry(
-            recording, base, result.scenario.parameters, COLORS[simulator], FILL_MODES[simulator]
-        )
-        _log_motion(recording, base, trajectory, COLORS[simulator])
-        for name in TRAJECTORY_SERIES:
-            path = f"/{scenario}/series/{name}/{simulator}"
-            values = trajectory.series(name)
-            _log_series(recording, path, trajectory.t, values, COLORS[simulator], LABELS[simulator])
-    reference, _ = common_grid(result.reference, result.mujoco)
-    errors = {
-        "position_error": position_error_m(result.reference, result.mujoco),
-        "heading_error": heading_error_rad(result.reference, result.mujoco),
-    }
-    for name, values in errors.items():
-        label = f"{name.replace('_', ' ')}, MuJoCo vs reference"
-        path = f"/{scenario}/series/{name}"
-        _log_series(recording, path, reference.t, values, ERROR_COLOR, label)
+    for name, trajectory in curves(item):
+        s = style(name)
+        base = f"/{scenario}/scene/{name}"
+        _log_robot_geometry(recording, base, item.scenario.parameters, trajectory, s.rgb,
+                            s.fill_mode)  # fmt: skip
+        _log_motion(recording, base, trajectory, s.rgb)
+        for series in LOGGED_SERIES:
+            _log_series(recording, f"/{scenario}/series/{series}/{name}", trajectory.t,
+                        trajectory.series(series), s.rgb, s.label)  # fmt: skip
+        for extra in LOGGED_EXTRAS:
+            if extra in trajectory.extras:
+                _log_series(recording, f"/{scenario}/series/{extra}/{name}", trajectory.t,
+                            trajectory.extras[extra], s.rgb, s.label)  # fmt: skip
+    reference = item.trajectory(item.reference)
+    for name in item.comparisons:
+        other = item.trajectory(name)
+        if reference is None or other is None:
+            continue
+        a, b = common_grid(reference, other)
+        _log_series(recording, f"/{scenario}/series/position_error/{name}", a.t,
+                    np.hypot(a.x - b.x, a.y - b.y), style(name).rgb,
+                    f"{style(name).label} vs {style(item.reference).label}")  # fmt: skip
+    mujoco = item.runs.get("mujoco")
+    if item.budget is not None and mujoco is not None and hasattr(mujoco.convergence, "converged"):
+        target = mujoco.convergence.converged  # type: ignore[union-attr]
+        aligned = item.budget.aligned
+        _log_series(recording, f"/{scenario}/series/budget_residual", target.t,
+                    np.hypot(target.x - aligned.x, target.y - aligned.y), style(ALIGNED).rgb,
+                    "MuJoCo dt -> 0 vs aligned reference")  # fmt: skip
     recording.log(
         f"/{scenario}/metrics",
-        rr.TextDocument(metrics_markdown(result), media_type=rr.MediaType.MARKDOWN),
+        rr.TextDocument(metrics_markdown(item), media_type=rr.MediaType.MARKDOWN),
         static=True,
     )
 
@@ -214,18 +246,21 @@ def _log_robot_geometry(
     recording: rr.RecordingStream,
     base: str,
     parameters: RobotParameters,
+    trajectory: Trajectory,
     color: Color,
     fill_mode: str,
 ) -> None:
-    """Chassis box, wheel cylinders and a heading arrow, true size, in the body frame."""
+    """Chassis box, wheel cylinders and a heading arrow, true size, in the body frame (its
+    origin the centre of mass, so the axle is drawn ``cm_ahead_of_axle_m`` behind it)."""
     r = parameters.wheel_radius_m
     l = parameters.half_axle_m  # noqa: E741 (the paper's symbol)
+    axle_x = -float(trajectory.info.get("cm_ahead_of_axle_m", 0.0))
     robot = f"{base}/robot"
     recording.log(
         f"{robot}/chassis",
         rr.Boxes3D(
             half_sizes=[[CHASSIS_LENGTH_M / 2, l - WHEEL_WIDTH_M, CHASSIS_HEIGHT_M / 2]],
-            centers=[[0.0, 0.0, r]],
+            centers=[[axle_x, 0.0, r]],
             colors=[color],
             fill_mode=fill_mode,
         ),
@@ -237,7 +272,7 @@ def _log_robot_geometry(
             rr.Cylinders3D(
                 lengths=[WHEEL_WIDTH_M],
                 radii=[r],
-                centers=[[0.0, side * l, r]],
+                centers=[[axle_x, side * l, r]],
                 rotation_axis_angles=[rr.RotationAxisAngle(axis=[1.0, 0.0, 0.0], degrees=90.0)],
                 colors=[_shade(color, 0.55)],
                 fill_mode=fill_mode,
@@ -247,7 +282,7 @@ def _log_robot_geometry(
     recording.log(
         f"{robot}/heading",
         rr.Arrows3D(
-            origins=[[0.0, 0.0, r + CHASSIS_HEIGHT_M / 2]],
+            origins=[[axle_x, 0.0, r + CHASSIS_HEIGHT_M / 2]],
             vectors=[[CHASSIS_LENGTH_M, 0.0, 0.0]],
             radii=[0.006],
             colors=[_shade(color, 0.55)],
@@ -297,40 +332,35 @@ def _log_series(
     label: str,
 ) -> None:
     recording.log(path, rr.SeriesLines(colors=[color], names=[label], widths=[1.5]), static=True)
-    recording.send_columns(
-        path,
-        indexes=[sim_time(t)],
-        columns=rr.Scalars.columns(scalars=values),
-    )
+    recording.send_columns(path, indexes=[sim_time(t)], columns=rr.Scalars.columns(scalars=values))
 
 
-def metrics_markdown(result: ComparisonResult) -> str:
-    """The scenario's metrics as a Markdown table, beside each simulator's own uncertainty."""
-    scenario = result.scenario
+def metrics_markdown(item: ScenarioResult) -> str:
+    """The scenario's metrics beside each simulator's own uncertainty, and its budget."""
+    scenario = item.scenario
     lines = [f"## {scenario.name}", ""]
     if scenario.description:
         lines += [scenario.description, ""]
-    lines += [
-        "| metric | MuJoCo vs reference | reference uncertainty | MuJoCo uncertainty |",
-        "|---|---:|---:|---:|",
-    ]
-    for name, value in result.metrics.items():
-        cells = [
-            _number(value),
-            _number(result.reference_uncertainty.get(name)),
-            _number(result.mujoco_uncertainty.get(name)),
+    for failure in item.failures:
+        lines += [f"**FAILED**: {failure}", ""]
+    for simulator, comparison in item.comparisons.items():
+        lines += [
+            f"| metric | {simulator} vs {item.reference} | {item.reference} uncertainty | "
+            f"{simulator} uncertainty |",
+            "|---|---:|---:|---:|",
         ]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    lines.append("")
-    if result.failures:
-        lines += ["**FAILED**", ""] + [f"- {failure}" for failure in result.failures]
-    else:
-        lines.append("**PASSED**: every tolerance check holds.")
+        for key, value in comparison.metrics.items():
+            shown = "n/a" if key in comparison.not_applicable else _number(value)
+            cells = [shown, _number(item.uncertainty(item.reference, key)),
+                     _number(item.uncertainty(simulator, key))]  # fmt: skip
+            lines.append(f"| {key} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += budget_table(item)
     return "\n".join(lines) + "\n"
 
 
 def _number(value: float | None) -> str:
-    if value is None:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
         return "n/a"
     if not math.isfinite(value):
         return str(value)

@@ -1,32 +1,159 @@
-"""The typed record of one scenario compared across both simulators."""
+"""The typed records of a comparison run: per simulator, per scenario, per check.
+
+One ``SuiteResult`` holds a ``ScenarioResult`` per scenario; each has one ``Run`` per simulator
+(its trajectory or its failure, its converged estimate and its own numerical uncertainty), one
+``Comparison`` per simulator other than the reference, and the scenario's error budget if it
+asked for one. ``Check`` records are added by the check stage (``compare.checks``). Everything
+here is plain data: ``compare.bundle`` writes it to disk and reads it back.
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from compare.budget import Budget
+from compare.metrics import METRICS
 from ddxval.scenario import Scenario
+from ddxval.simulator import Convergence, Failure
 from ddxval.trajectory import Trajectory
+
+MODEL_FORM_RATIO = 10.0
+"""A divergence above this many times the larger numerical uncertainty is called model form."""
+
+VERDICT_RULE = (
+    f"model form: divergence > {MODEL_FORM_RATIO:g} x the larger numerical uncertainty; "
+    "numerical noise: divergence <= the larger uncertainty; unclear: in between; "
+    "not applicable: the metric means nothing for this scenario (reason given)"
+)
 
 
 @dataclass(frozen=True)
-class ComparisonResult:
-    """Both trajectories of one scenario and how far they diverge.
+class Run:
+    """One simulator on one scenario.
 
     Attributes:
-        scenario: what was simulated.
-        reference: the bond-graph reference's trajectory (at the scenario's tolerances).
-        mujoco: the MuJoCo twin's trajectory (at the scenario's timestep).
-        metrics: divergence between ``reference`` and ``mujoco`` (``compare.metrics``).
-        reference_uncertainty: the same metrics between the reference at its tolerances and at
-            looser ones: the reference's own numerical noise.
-        mujoco_uncertainty: the same metrics between MuJoCo at dt and at dt/2.
-        failures: tolerance checks that failed, one readable line each (empty: all passed).
+        simulator: its name.
+        trajectory: what it produced, or None if it failed.
+        failure: why it failed, or None.
+        convergence: its estimate of the exact solution of its own equations (None if not
+            measured, a ``Failure`` if that run failed).
+        uncertainty: every metric between ``trajectory`` and the converged estimate: this
+            simulator's own numerical error, in the units of the metrics.
     """
 
+    simulator: str
+    trajectory: Trajectory | None
+    failure: Failure | None = None
+    convergence: Convergence | Failure | None = None
+    uncertainty: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.trajectory is not None
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One simulator against the reference on one scenario.
+
+    Attributes:
+        simulator: the compared simulator's name.
+        metrics: every metric of ``compare.metrics.METRICS`` (NaN where it does not apply).
+        not_applicable: metric key -> why it means nothing here.
+    """
+
+    simulator: str
+    metrics: Mapping[str, float]
+    not_applicable: Mapping[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check of a result: a physics requirement or a measured regression band.
+
+    Attributes:
+        scenario: the scenario's name.
+        simulator: the compared simulator ("" for checks of the whole scenario).
+        name: what was checked (a metric key, or e.g. "budget closes").
+        kind: ``physics`` (follows from first principles) or ``regression`` (a measured band).
+        passed: whether it holds.
+        message: one line: the value, the bound and where the bound comes from.
+    """
+
+    scenario: str
+    simulator: str
+    name: str
+    kind: str
+    passed: bool
+    message: str
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """Everything measured on one scenario."""
+
     scenario: Scenario
-    reference: Trajectory
-    mujoco: Trajectory
-    metrics: dict[str, float]
-    reference_uncertainty: dict[str, float] = field(default_factory=dict)
-    mujoco_uncertainty: dict[str, float] = field(default_factory=dict)
-    failures: list[str] = field(default_factory=list)
+    reference: str
+    runs: Mapping[str, Run]
+    comparisons: Mapping[str, Comparison]
+    budget: Budget | None = None
+
+    @property
+    def failures(self) -> list[Failure]:
+        """The simulators that could not simulate this scenario."""
+        return [run.failure for run in self.runs.values() if run.failure is not None]
+
+    def trajectory(self, simulator: str) -> Trajectory | None:
+        return self.runs[simulator].trajectory
+
+    def uncertainty(self, simulator: str, metric: str) -> float:
+        """``simulator``'s own numerical uncertainty of ``metric`` (NaN if not measured)."""
+        return float(self.runs[simulator].uncertainty.get(metric, math.nan))
+
+
+@dataclass(frozen=True)
+class SuiteResult:
+    """A whole run: one result per scenario, the checks made, facts about the run."""
+
+    scenarios: list[ScenarioResult]
+    simulators: list[str]
+    reference: str
+    info: Mapping[str, str] = field(default_factory=dict)
+    checks: list[Check] = field(default_factory=list)
+
+    def by_name(self) -> dict[str, ScenarioResult]:
+        return {result.scenario.name: result for result in self.scenarios}
+
+    @property
+    def compared(self) -> list[str]:
+        """The simulators compared against the reference."""
+        return [name for name in self.simulators if name != self.reference]
+
+    @property
+    def failed_checks(self) -> list[Check]:
+        return [check for check in self.checks if not check.passed]
+
+
+def verdict(divergence: float, uncertainties: list[float], reason: str | None = None) -> str:
+    """Whether a divergence is model form or numerical noise (``VERDICT_RULE``)."""
+    if reason is not None:
+        return "not applicable"
+    if math.isnan(divergence):
+        return "n/a"
+    known = [abs(u) for u in uncertainties if not math.isnan(u)]
+    if not known:
+        return "no uncertainty"
+    noise = max(known)
+    if abs(divergence) <= noise:
+        return "numerical noise"
+    if abs(divergence) > MODEL_FORM_RATIO * noise:
+        return "model form"
+    return "unclear"
+
+
+def metric_unit(key: str) -> str:
+    """A metric's unit ("" for keys that are not metrics)."""
+    metric = METRICS.get(key)
+    return metric.unit if metric else ""

@@ -1,4 +1,4 @@
-"""Scenario files: TOML in, validated ``Scenario`` records out.
+"""Scenario files: TOML in, validated ``Scenario`` records out (and back, for results bundles).
 
 A scenario file holds one or more ``[[scenario]]`` tables (a TOML array of tables), each mapped
 onto ``ddxval.scenario.Scenario``::
@@ -11,18 +11,30 @@ onto ``ddxval.scenario.Scenario``::
     mu = 0.6                              # optional (0.6): wheel-ground friction coefficient
     left_voltage = { type = "constant", voltage_V = 10.0 }   # required, U1(t)
     right_voltage = { type = "step", before_V = 0.0, after_V = 15.0, time_s = 0.5 }  # U2(t)
+    budget = "check"                      # optional: explain its divergence step by step; "check":
+                                          # CI requires the budget to close, "report": shown only
+    group = "paper_mu_sweep"              # optional: scenarios sharing a group form one finding
+    baseline = "coulomb_10_15"            # optional: the scenario this one changes one thing of
+    paper_figures = [5, 6]                # optional: the seed paper's figures it reproduces
 
     [scenario.parameters]                 # optional RobotParameters overrides (not mu)
     mass_kg = 5.0
 
-    [scenario.reference]                  # optional ReferenceOptions
-    contact_law = "coulomb"               # paper | coulomb | rigid
+    [scenario.reference]                  # optional: the bond-graph reference's options
+    contact_law = "coulomb"               # paper | coulomb | rigid | soft
     slip_scale_m_s = 0.01
+    soft_effects = ["rolling_radius", "side_slip", "contact_inertia"]   # soft law only
     method = "LSODA"
     rtol = 1e-8
     atol = 1e-10
 
-    [scenario.mujoco]                     # optional MujocoOptions
+    [scenario.reference.soft]             # optional, soft law: the MuJoCo settings it reproduces
+    solref = [0.02, 1.0]                  # default: those of this scenario's [scenario.mujoco]
+    solimp = [0.9, 0.95, 0.001, 0.5, 2.0]
+    impratio = 1.0
+    timestep_s = 0.001
+
+    [scenario.mujoco]                     # optional: the MuJoCo twin's options
     variant = "planar"                    # planar | free
     casters = 2
     wheel_geometry = "sphere"             # sphere | cylinder
@@ -33,6 +45,9 @@ onto ``ddxval.scenario.Scenario``::
     impratio = 1.0
     noslip_iterations = 0
 
+A table named after any other registered simulator (``compare.simulators``) holds that
+simulator's options, checked against the fields of its options record the same way.
+
 Voltage profiles (``ddxval.voltage``), chosen by ``type``:
 ``constant`` (voltage_V), ``step`` (before_V, after_V, time_s), ``ramp`` (start_V, end_V,
 start_s, end_s), ``table`` (times_s, voltages_V: equal-length arrays, times strictly
@@ -41,21 +56,31 @@ which a profile changes must lie within the run, [0, duration_s].
 
 Every key of every table is checked; an unknown or missing key, a value of the wrong type or out
 of range raises ``ParameterError`` naming the file, the scenario, the field and what is allowed.
-The whole file is validated before any scenario is returned.
+The whole file is validated before any scenario is returned; a ``baseline`` must name a
+scenario of the same file (or of the built-in suite, for the built-in files).
+
+``scenario_table`` turns a scenario back into such a table (a dict), and ``scenario_from_table``
+reads one with the same checks: results bundles store their scenarios that way.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import tomllib
-from collections.abc import Callable, Mapping
+import types
+import typing
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TypeVar
+from typing import Literal, TypeVar
 
+from compare.inputs import read_toml
+from compare.matching import twin_constraint
+from compare.simulators import registered
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
-from ddxval.scenario import MujocoOptions, ReferenceOptions, Scenario
+from ddxval.scenario import Scenario
 from ddxval.voltage import Constant, PiecewiseLinear, Ramp, Sine, Step, VoltageProfile
+from reference.options import ReferenceOptions
+from reference.simulator import NAME as REFERENCE
 
 BUILTIN_DIR = Path(__file__).with_name("scenarios")
 """The built-in suite: every ``*.toml`` here, read in file-name order."""
@@ -77,6 +102,10 @@ NUMBERS: Kind = (
     "an array of numbers",
     lambda v: isinstance(v, list) and all(_is_number(x) for x in v),
 )
+STRINGS: Kind = (
+    "an array of strings",
+    lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v),
+)
 
 SCENARIO_KEYS: dict[str, Kind] = {
     "name": STRING,
@@ -87,34 +116,23 @@ SCENARIO_KEYS: dict[str, Kind] = {
     "left_voltage": TABLE,
     "right_voltage": TABLE,
     "parameters": TABLE,
-    "reference": TABLE,
-    "mujoco": TABLE,
+    "budget": STRING,
+    "group": STRING,
+    "baseline": STRING,
+    "paper_figures": (
+        "an array of integers",
+        lambda v: (
+            isinstance(v, list) and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+        ),
+    ),
 }
+"""Top-level keys of a scenario table besides the simulators' option tables."""
 REQUIRED_SCENARIO_KEYS: tuple[str, ...] = ("name", "duration_s", "left_voltage", "right_voltage")
 
 PARAMETER_KEYS: dict[str, Kind] = {
     f.name: NUMBER for f in dataclasses.fields(RobotParameters) if f.name != "friction_coefficient"
 }
 """RobotParameters fields a file may override; mu is set by the top-level ``mu`` key only."""
-
-REFERENCE_KEYS: dict[str, Kind] = {
-    "contact_law": STRING,
-    "slip_scale_m_s": NUMBER,
-    "method": STRING,
-    "rtol": NUMBER,
-    "atol": NUMBER,
-}
-MUJOCO_KEYS: dict[str, Kind] = {
-    "variant": STRING,
-    "casters": INTEGER,
-    "wheel_geometry": STRING,
-    "timestep_s": NUMBER,
-    "integrator": STRING,
-    "solref": NUMBERS,
-    "solimp": NUMBERS,
-    "impratio": NUMBER,
-    "noslip_iterations": INTEGER,
-}
 
 VOLTAGE_TYPES: dict[str, tuple[Callable[..., VoltageProfile], tuple[str, ...], tuple[str, ...]]] = {
     "constant": (Constant, ("voltage_V",), ()),
@@ -171,25 +189,67 @@ def _voltage(where: str, section: str, table: dict[str, object]) -> VoltageProfi
     return _build(where, section, build, **arguments)
 
 
-def _scenario(where: str, table: dict[str, object]) -> Scenario:
-    _check_keys(where, "", table, SCENARIO_KEYS, REQUIRED_SCENARIO_KEYS)
-    sections = {key: table.get(key, {}) for key in ("parameters", "reference", "mujoco")}
-    if "friction_coefficient" in sections["parameters"]:
-        value = sections["parameters"]["friction_coefficient"]
+def _kind_of(hint: object) -> Kind:
+    """The TOML kind of an options field from its type annotation."""
+    origin = typing.get_origin(hint)
+    if hint is bool:
+        return ("true or false", lambda v: isinstance(v, bool))
+    if hint is int:
+        return INTEGER
+    if hint is float:
+        return NUMBER
+    if hint is str or origin is Literal:
+        return STRING
+    if origin is tuple:
+        items = typing.get_args(hint)
+        item = items[0] if items else float
+        is_text = item is str or typing.get_origin(item) is Literal
+        return STRINGS if is_text else NUMBERS
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+        return TABLE
+    raise TypeError(f"options field type {hint!r} has no TOML form")
+
+
+def _options(where: str, section: str, options_type: type[T], table: dict[str, object]) -> T:
+    """An options record from its table: every key checked, nested records read recursively."""
+    hints = typing.get_type_hints(options_type)
+    kinds = {f.name: _kind_of(hints[f.name]) for f in dataclasses.fields(options_type)}  # type: ignore[arg-type]
+    _check_keys(where, section, table, kinds)
+    arguments: dict[str, object] = {}
+    for key, value in table.items():
+        hint = hints[key]
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+            arguments[key] = _options(where, f"{section}.{key}", hint, value)  # type: ignore[arg-type]
+        else:
+            arguments[key] = tuple(value) if isinstance(value, list) else value
+    return _build(where, section, options_type, **arguments)
+
+
+def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
+    """One validated scenario from its table (module docstring); errors name ``where``."""
+    simulators = registered()
+    kinds = SCENARIO_KEYS | dict.fromkeys(simulators, TABLE)
+    _check_keys(where, "", table, kinds, REQUIRED_SCENARIO_KEYS)
+    overrides = table.get("parameters", {})
+    if "friction_coefficient" in overrides:
+        value = overrides["friction_coefficient"]
         allowed = "not here: set the scenario's top-level mu key"
         raise ParameterError("parameters.friction_coefficient", value, allowed, where)
-    _check_keys(where, "parameters", sections["parameters"], PARAMETER_KEYS)
-    _check_keys(where, "reference", sections["reference"], REFERENCE_KEYS)
-    _check_keys(where, "mujoco", sections["mujoco"], MUJOCO_KEYS)
+    _check_keys(where, "parameters", overrides, PARAMETER_KEYS)
     voltages = {
         side: _voltage(where, side, table[side]) for side in ("left_voltage", "right_voltage")
     }
-    parameters = _build(where, "parameters", PAPER_PARAMETERS.replace, **sections["parameters"])
+    parameters = _build(where, "parameters", PAPER_PARAMETERS.replace, **overrides)
     mu = table.get("mu", PAPER_PARAMETERS.friction_coefficient)
     try:
         parameters = parameters.replace(friction_coefficient=mu)
     except ParameterError as error:
         raise ParameterError("mu", mu, error.allowed, where) from error
+    options = {
+        name: _options(where, name, simulator.options_type, table[name])
+        for name, simulator in simulators.items()
+        if name in table
+    }
     scenario = _build(
         where,
         "",
@@ -199,28 +259,48 @@ def _scenario(where: str, table: dict[str, object]) -> Scenario:
         duration_s=table["duration_s"],
         sample_period_s=table.get("sample_period_s", 0.01),
         parameters=parameters,
-        reference=_build(where, "reference", ReferenceOptions, **sections["reference"]),
-        mujoco=_build(where, "mujoco", MujocoOptions, **sections["mujoco"]),
+        options=options,
+        budget=table.get("budget", ""),
+        group=table.get("group", ""),
+        baseline=table.get("baseline", ""),
+        paper_figures=tuple(table.get("paper_figures", ())),
         **voltages,
     )
+    scenario = _match_soft_settings(scenario, table.get(REFERENCE, {}))
     _check_timing(where, scenario)
     return scenario
 
 
+def _match_soft_settings(scenario: Scenario, reference_table: object) -> Scenario:
+    """A soft-law reference without its own ``soft`` table takes the twin's constraint."""
+    options = scenario.options.get(REFERENCE)
+    if not isinstance(options, ReferenceOptions) or options.contact_law != "soft":
+        return scenario
+    if isinstance(reference_table, dict) and "soft" in reference_table:
+        return scenario
+    matched = dataclasses.replace(options, soft=twin_constraint(scenario))
+    return scenario.with_options(REFERENCE, matched)
+
+
 def _check_timing(where: str, scenario: Scenario) -> None:
-    """Voltage changes inside the run; output samples on whole MuJoCo steps."""
+    """Voltage changes inside the run; output samples on whole steps of every fixed-step solver."""
     for side in ("left_voltage", "right_voltage"):
         for time_s in getattr(scenario, side).breakpoints_s:
             if time_s > scenario.duration_s:
                 allowed = f"<= duration_s = {scenario.duration_s} (a later change never acts)"
                 raise ParameterError(f"{side} change time", time_s, allowed, where)
-    steps = scenario.sample_period_s / scenario.mujoco.timestep_s
-    if abs(steps - round(steps)) > 1e-9 * steps:
-        allowed = (
-            f"a whole multiple of mujoco.timestep_s = {scenario.mujoco.timestep_s} "
-            "(MuJoCo's state exists only after whole steps)"
-        )
-        raise ParameterError("sample_period_s", scenario.sample_period_s, allowed, where)
+    for name, simulator in registered().items():
+        options = scenario.options_for(name, simulator.options_type)
+        timestep = getattr(options, "timestep_s", None)
+        if timestep is None:
+            continue
+        steps = scenario.sample_period_s / timestep
+        if abs(steps - round(steps)) > 1e-9 * steps:
+            allowed = (
+                f"a whole multiple of {name}.timestep_s = {timestep} "
+                f"({name}'s state exists only after whole steps)"
+            )
+            raise ParameterError("sample_period_s", scenario.sample_period_s, allowed, where)
 
 
 def _label(index: int, table: dict[str, object]) -> str:
@@ -232,14 +312,17 @@ def load_scenario_file(path: str | Path) -> list[Scenario]:
     """Every scenario of a TOML scenario file, in file order, all validated.
 
     Raises:
-        ParameterError: naming the file, the scenario and the field, for invalid TOML, an unknown
-            or missing key, a wrong value, or two scenarios with one name.
+        ParameterError: naming the file, the scenario and the field, for an unreadable file,
+            invalid TOML, an unknown or missing key, a wrong value, two scenarios with one
+            name, or a baseline the file does not define.
     """
-    path = Path(path)
-    try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as error:
-        raise ParameterError("TOML syntax", str(error), "valid TOML 1.0", str(path)) from error
+    scenarios = _scenarios_of(Path(path))
+    check_scenario_set(scenarios, str(path))
+    return scenarios
+
+
+def _scenarios_of(path: Path) -> list[Scenario]:
+    document = read_toml(path, "scenario")
     tables = document.get("scenario")
     unknown = sorted(set(document) - {"scenario"})
     if unknown:
@@ -248,23 +331,28 @@ def load_scenario_file(path: str | Path) -> list[Scenario]:
     if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
         allowed = "one or more [[scenario]] tables (a TOML array of tables)"
         raise ParameterError("scenario", tables, allowed, str(path))
-    scenarios = [_scenario(f"{path}: {_label(i, t)}", t) for i, t in enumerate(tables)]
-    _check_unique(scenarios, str(path))
-    return scenarios
+    return [scenario_from_table(f"{path}: {_label(i, t)}", t) for i, t in enumerate(tables)]
 
 
-def _check_unique(scenarios: list[Scenario], where: str) -> None:
+def check_scenario_set(scenarios: Sequence[Scenario], where: str) -> None:
+    """Names unique; every baseline names a scenario of the set (and not itself)."""
     seen: set[str] = set()
     for scenario in scenarios:
         if scenario.name in seen:
             raise ParameterError("name", scenario.name, "a name not used before", where)
         seen.add(scenario.name)
+    for scenario in scenarios:
+        if scenario.baseline and scenario.baseline not in seen:
+            allowed = "the name of a scenario defined alongside: " + ", ".join(sorted(seen))
+            raise ParameterError(
+                "baseline", scenario.baseline, allowed, f"{where}: {scenario.name}"
+            )
 
 
 def builtin_scenarios() -> list[Scenario]:
     """The built-in suite: every scenario of ``compare/scenarios/*.toml``, in file-name order."""
-    scenarios = [s for path in sorted(BUILTIN_DIR.glob("*.toml")) for s in load_scenario_file(path)]
-    _check_unique(scenarios, str(BUILTIN_DIR))
+    scenarios = [s for path in sorted(BUILTIN_DIR.glob("*.toml")) for s in _scenarios_of(path)]
+    check_scenario_set(scenarios, str(BUILTIN_DIR))
     return scenarios
 
 
@@ -283,3 +371,62 @@ def builtin_scenario(name: str) -> Scenario:
     if name not in scenarios:
         raise ParameterError("name", name, "one of " + ", ".join(scenarios), "built-in scenarios")
     return scenarios[name]
+
+
+def profile_table(profile: VoltageProfile) -> dict[str, object]:
+    """A voltage profile as its scenario-file table (a ramp is written as its table)."""
+    if isinstance(profile, Constant):
+        return {"type": "constant", "voltage_V": profile.voltage_V}
+    if isinstance(profile, Step):
+        return {"type": "step", "before_V": profile.before_V, "after_V": profile.after_V,
+                "time_s": profile.time_s}  # fmt: skip
+    if isinstance(profile, PiecewiseLinear):
+        return {"type": "table", "times_s": list(profile.times_s),
+                "voltages_V": list(profile.voltages_V)}  # fmt: skip
+    if isinstance(profile, Sine):
+        return {"type": "sine", "offset_V": profile.offset_V, "amplitude_V": profile.amplitude_V,
+                "frequency_Hz": profile.frequency_Hz, "phase_rad": profile.phase_rad}  # fmt: skip
+    raise TypeError(f"no scenario-file form for the voltage profile {profile!r}")
+
+
+def _plain(value: object) -> object:
+    """Dataclasses as dicts and tuples as lists, recursively: TOML and JSON values."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (tuple, list)):
+        return [_plain(item) for item in value]
+    if isinstance(value, types.MappingProxyType | dict):
+        return {key: _plain(item) for key, item in value.items()}
+    return value
+
+
+def scenario_table(scenario: Scenario) -> dict[str, object]:
+    """The scenario as a scenario-file table; ``scenario_from_table`` reads it back equal."""
+    parameters = {
+        f.name: getattr(scenario.parameters, f.name)
+        for f in dataclasses.fields(RobotParameters)
+        if f.name != "friction_coefficient"
+    }
+    table: dict[str, object] = {
+        "name": scenario.name,
+        "description": scenario.description,
+        "duration_s": scenario.duration_s,
+        "sample_period_s": scenario.sample_period_s,
+        "mu": scenario.friction_coefficient,
+        "left_voltage": profile_table(scenario.left_voltage),
+        "right_voltage": profile_table(scenario.right_voltage),
+        "parameters": parameters,
+        "budget": scenario.budget,
+        "group": scenario.group,
+        "baseline": scenario.baseline,
+        "paper_figures": list(scenario.paper_figures),
+    }
+    for name, options in scenario.options.items():
+        table[name] = _plain(options)
+    return {key: value for key, value in table.items() if not _is_empty_default(key, value)}
+
+
+def _is_empty_default(key: str, value: object) -> bool:
+    return (key in ("group", "baseline", "budget") and value == "") or (
+        key == "paper_figures" and value == []
+    )

@@ -1,215 +1,192 @@
-"""Run scenarios on both simulators and compare them: the suite's one pipeline.
+"""Run scenarios on every simulator and compare them: the suite's one pipeline.
 
-scenario -> (bgmodel reference, MuJoCo twin) -> Trajectories -> metrics (+ each simulator's own
-numerical uncertainty) -> ComparisonResult. Logging and reporting consume the results.
+scenarios -> each simulator's batch (a failure is recorded, not raised) -> each simulator's
+converged estimate (its numerical uncertainty) -> metrics of every simulator against the
+reference -> error budgets of the scenarios that ask -> ``SuiteResult``. Checking, recording
+and reporting read that result (or a bundle of it on disk, ``compare.bundle``).
+
+Scenarios that differ only in what a simulator does not read (another simulator's options,
+their names) are simulated by it once (``Simulator.run_key``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import replace
+import dataclasses
+import platform
+import subprocess
+import time
+from collections.abc import Callable, Hashable, Mapping, Sequence
+from importlib import metadata
+from pathlib import Path
 
-import numpy as np
-
-import mjcf
-from bgmodel.robot import simulate_reference
+from compare.budget import Budget, compute_budget
 from compare.metrics import divergence
-from compare.results import ComparisonResult
-from compare.tolerances import Tolerances
+from compare.results import Comparison, Run, ScenarioResult, SuiteResult
+from compare.simulators import REFERENCE, registered
 from ddxval.scenario import Scenario
+from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory
+from mjcf.simulator import NAME as MUJOCO
 
-LOOSE_RTOL_FACTOR = 100.0
-"""The reference's uncertainty is estimated against a solve at rtol (and atol) x this factor."""
-
-Simulator = Callable[[Scenario], Trajectory]
 Progress = Callable[[str], None]
+VERSIONED_PACKAGES = ("ddxval", "numpy", "scipy", "mujoco", "rerun-sdk", "matplotlib", "pyarrow")
+"""Packages whose versions a run records."""
 
 
-def reference_at_loose_tolerance(scenario: Scenario) -> Trajectory:
-    """The reference re-run with rtol and atol loosened by ``LOOSE_RTOL_FACTOR``."""
-    options = scenario.reference
-    loose = replace(
-        options, rtol=options.rtol * LOOSE_RTOL_FACTOR, atol=options.atol * LOOSE_RTOL_FACTOR
-    )
-    return simulate_reference(scenario.replace(reference=loose))
+def _deduplicated(
+    simulator: Simulator,
+    scenarios: Sequence[Scenario],
+    work: Callable[[list[Scenario]], list[object]],
+) -> list[object]:
+    """``work`` on one scenario per distinct ``run_key``, the results handed back to all."""
+    keys: list[Hashable] = [simulator.run_key(scenario) for scenario in scenarios]
+    unique: dict[Hashable, int] = {}
+    for index, key in enumerate(keys):
+        unique.setdefault(key, index)
+    results = dict(zip(unique, work([scenarios[i] for i in unique.values()]), strict=True))
+    return [
+        _renamed(results[key], scenario.name) for key, scenario in zip(keys, scenarios, strict=True)
+    ]
 
 
-def half_timestep(scenario: Scenario) -> Scenario:
-    """The scenario with MuJoCo's timestep halved."""
-    return scenario.replace(
-        mujoco=replace(scenario.mujoco, timestep_s=scenario.mujoco.timestep_s / 2)
-    )
+def _renamed(result: object, name: str) -> object:
+    """A result of one scenario handed to another with the same physics: its name changed."""
+    if isinstance(result, Trajectory | Failure):
+        return dataclasses.replace(result, scenario=name)
+    if isinstance(result, Convergence):
+        return dataclasses.replace(result, converged=_renamed(result.converged, name))
+    return result
 
 
-def mujoco_at_half_timestep(scenario: Scenario) -> Trajectory:
-    """The MuJoCo twin re-run at half its timestep."""
-    return mjcf.simulate(half_timestep(scenario))
+def _simulate(simulator: Simulator, scenarios: Sequence[Scenario], uncertainty: bool) -> list[Run]:
+    """One simulator on every scenario: trajectories, converged estimates, own uncertainty."""
+    outcomes = _deduplicated(simulator, scenarios, simulator.simulate_batch)
+    done = [(s, o) for s, o in zip(scenarios, outcomes, strict=True) if isinstance(o, Trajectory)]
+    converged: dict[str, Convergence | Failure] = {}
+    if uncertainty and done:
+        ok_scenarios = [s for s, _ in done]
+        by_name = {s.name: t for s, t in done}
+
+        def estimates(batch: list[Scenario]) -> list[object]:
+            return list(simulator.convergence(batch, [by_name[s.name] for s in batch]))
+
+        for scenario, estimate in zip(
+            ok_scenarios, _deduplicated(simulator, ok_scenarios, estimates), strict=True
+        ):
+            converged[scenario.name] = estimate  # type: ignore[assignment]
+    runs = []
+    for scenario, outcome in zip(scenarios, outcomes, strict=True):
+        if isinstance(outcome, Failure):
+            runs.append(Run(simulator.name, None, failure=outcome))
+            continue
+        estimate = converged.get(scenario.name)
+        own = {}
+        if isinstance(estimate, Convergence):
+            own = divergence(
+                outcome, estimate.converged, scenario.parameters.half_axle_m, bounds=True
+            ).values
+        runs.append(Run(simulator.name, outcome, convergence=estimate, uncertainty=own))
+    return runs
 
 
-def compare_scenario(
-    scenario: Scenario,
-    *,
-    tolerances: Tolerances | None = None,
-    reference: Simulator = simulate_reference,
-    mujoco: Simulator = mjcf.simulate,
-    mujoco_fine: Simulator = mujoco_at_half_timestep,
-    uncertainty: bool = True,
-) -> ComparisonResult:
-    """Simulate ``scenario`` on both simulators and measure their divergence.
-
-    ``reference`` and ``mujoco`` can be swapped for other simulators (tests use a deliberately
-    broken one). With ``uncertainty``, each simulator is run a second time (reference at looser
-    tolerances, MuJoCo at dt/2 through ``mujoco_fine``) and the same metrics between its two runs
-    are recorded.
-    """
-    half_axle = scenario.parameters.half_axle_m
-    ref = reference(scenario)
-    muj = mujoco(scenario)
-    metrics = divergence(ref, muj, half_axle_m=half_axle)
-    ref_noise: dict[str, float] = {}
-    muj_noise: dict[str, float] = {}
-    if uncertainty:
-        ref_noise = divergence(ref, reference_at_loose_tolerance(scenario), half_axle_m=half_axle)
-        muj_noise = divergence(muj, mujoco_fine(scenario), half_axle_m=half_axle)
-    failures = tolerances.check(scenario.name, metrics) if tolerances else []
-    return ComparisonResult(scenario, ref, muj, metrics, ref_noise, muj_noise, failures)
+def _budget(scenario: Scenario, runs: Mapping[str, Run]) -> Budget | None:
+    """The scenario's error budget, if it asks for one and both runs and estimates exist."""
+    reference, mujoco = runs.get(REFERENCE), runs.get(MUJOCO)
+    if not scenario.budget or reference is None or mujoco is None:
+        return None
+    estimates = (reference.convergence, mujoco.convergence)
+    if not (reference.ok and mujoco.ok and all(isinstance(e, Convergence) for e in estimates)):
+        return None
+    return compute_budget(scenario, reference.trajectory, reference.convergence,  # type: ignore[arg-type]
+                          mujoco.trajectory, mujoco.convergence)  # fmt: skip
 
 
 def run_suite(
     scenarios: Sequence[Scenario],
     *,
-    tolerances: Tolerances | None = None,
-    progress: Progress | None = None,
+    simulators: Sequence[Simulator] | None = None,
     uncertainty: bool = True,
-) -> list[ComparisonResult]:
-    """``compare_scenario`` for each scenario, reporting progress one line per scenario.
+    budgets: bool = True,
+    progress: Progress | None = None,
+) -> SuiteResult:
+    """Simulate, measure and explain ``scenarios`` on ``simulators`` (default: all registered).
 
-    The MuJoCo runs go first, all at once on ``mujoco.rollout`` threads (``mjcf.simulate_batch``,
-    the same numbers as the step loop); then each scenario's reference runs and metrics.
+    Args:
+        scenarios: distinct names.
+        simulators: must include the reference (``compare.simulators.REFERENCE``).
+        uncertainty: also estimate each simulator's numerical uncertainty (needed by budgets).
+        budgets: compute the error budgets of scenarios with a ``budget`` role.
+        progress: called with one line per stage and per scenario.
     """
-    if progress:
-        runs = "at dt and dt/2" if uncertainty else "at dt"
-        progress(f"MuJoCo: {len(scenarios)} scenarios {runs}, batched on rollout threads")
-    twins = mjcf.simulate_batch(scenarios)
-    fine = [half_timestep(s) for s in scenarios] if uncertainty else []
-    fine_twins = mjcf.simulate_batch(fine) if uncertainty else []
+    say = progress or (lambda _line: None)
+    chosen = list(simulators) if simulators is not None else list(registered().values())
+    names = [s.name for s in chosen]
+    if REFERENCE not in names:
+        raise ValueError(f"the simulators must include the reference {REFERENCE!r}, got {names}")
+    started = time.perf_counter()
+    runs: dict[str, list[Run]] = {}
+    for simulator in chosen:
+        mark = time.perf_counter()
+        runs[simulator.name] = _simulate(simulator, scenarios, uncertainty)
+        failed = sum(not run.ok for run in runs[simulator.name])
+        say(
+            f"{simulator.label}: {len(scenarios)} scenarios"
+            + (" and their converged estimates" if uncertainty else "")
+            + f" in {time.perf_counter() - mark:.1f} s"
+            + (f", {failed} failed" if failed else "")
+        )
     results = []
-    for index, scenario in enumerate(scenarios, start=1):
-        result = compare_scenario(
-            scenario,
-            tolerances=tolerances,
-            mujoco=_computed(twins[index - 1]),
-            mujoco_fine=_computed(fine_twins[index - 1])
-            if uncertainty
-            else mujoco_at_half_timestep,
-            uncertainty=uncertainty,
-        )
-        if progress:
-            status = "ok" if not result.failures else f"FAILED ({len(result.failures)})"
-            progress(
-                f"[{index}/{len(scenarios)}] {scenario.name}: final position error "
-                f"{result.metrics['position_error_final_m'] * 1000:.2f} mm, {status}"
-            )
-        results.append(result)
-    return results
+    for index, scenario in enumerate(scenarios):
+        by_simulator = {name: runs[name][index] for name in names}
+        reference = by_simulator[REFERENCE].trajectory
+        comparisons = {}
+        for name in names:
+            other = by_simulator[name].trajectory
+            if name == REFERENCE or reference is None or other is None:
+                continue
+            measured = divergence(reference, other, scenario.parameters.half_axle_m)
+            comparisons[name] = Comparison(name, measured.values, measured.not_applicable)
+        budget = _budget(scenario, by_simulator) if budgets else None
+        results.append(ScenarioResult(scenario, REFERENCE, by_simulator, comparisons, budget))
+        say(_progress_line(index, len(scenarios), results[-1]))
+    info = run_info() | {"simulation wall time (s)": f"{time.perf_counter() - started:.1f}"}
+    return SuiteResult(results, names, REFERENCE, info)
 
 
-def _computed(trajectory: Trajectory) -> Simulator:
-    """A stand-in simulator returning a trajectory already computed (by a batched run)."""
-    return lambda _scenario: trajectory
-
-
-def findings(results: Sequence[ComparisonResult]) -> list[str]:
-    """Sentences worth reporting, computed from the results (only those the suite supports)."""
-    named = {r.scenario.name: r for r in results}
-    sentences = []
-    key = "position_error_final_m"
-    for name, result in named.items():
-        if not name.startswith("paper_"):
-            continue
-        twin = named.get("coulomb_" + name.removeprefix("paper_"))
-        if twin is None or result.metrics[key] <= 0:
-            continue
-        share = 1.0 - twin.metrics[key] / result.metrics[key]
-        sentences.append(
-            f"{name}: the contact law accounts for {share:.1%} of the final position divergence "
-            f"({result.metrics[key] * 1000:.1f} mm with the paper law, "
-            f"{twin.metrics[key] * 1000:.2f} mm with the matched coulomb law)."
-        )
-    for prefix in ("paper_10_15", "coulomb_10_15"):
-        group = [r for n, r in named.items() if n == prefix or n.startswith(prefix + "_mu")]
-        if len(group) < 2:
-            continue
-        mus = sorted(r.scenario.friction_coefficient for r in group)
-        for simulator in ("mujoco", "reference"):
-            spread = max(
-                divergence(getattr(a, simulator), getattr(b, simulator))["position_error_max_m"]
-                for a in group
-                for b in group
-                if a is not b
-            )
-            noise = max(
-                (getattr(r, f"{simulator}_uncertainty").get("position_error_max_m", np.nan)
-                 for r in group),
-                default=np.nan,
-            )  # fmt: skip
-            label = "MuJoCo" if simulator == "mujoco" else "the reference"
-            sentences.append(
-                f"{prefix}, mu = {mus[0]:g} to {mus[-1]:g}: changing mu moves {label}'s "
-                f"trajectory by at most {spread * 1000:.3g} mm (its own numerical uncertainty: "
-                f"{noise * 1000:.3g} mm)."
-            )
-    planar = named.get("coulomb_10_15")
-    for name, result in named.items():
-        if planar is None or not name.startswith(("free_", "rigid_")):
-            continue
-        sentences.append(
-            f"{name}: final position divergence {result.metrics[key] * 1000:.1f} mm, against "
-            f"{planar.metrics[key] * 1000:.1f} mm for the planar twin with the coulomb law "
-            "(coulomb_10_15): the cost of this change of assumption."
-        )
-    matched = [r for n, r in named.items() if n.startswith("coulomb_")]
-    if matched and all("rolling_radius1_m" in r.mujoco.extras for r in matched):
-        radius = matched[0].scenario.parameters.wheel_radius_m
-        sink = np.mean([np.mean(r.mujoco.extras["sink1_m"]) for r in matched])
-        shortening = np.mean([1 - np.mean(r.mujoco.extras["rolling_radius1_m"]) / radius
-                              for r in matched])  # fmt: skip
-        drifts = [r.metrics["drift_per_path_length"] for r in matched]
-        sentences.append(
-            f"Matched physics ({len(matched)} coulomb cases): MuJoCo's soft contact sinks each "
-            f"wheel {sink * 1000:.3f} mm, so it rolls on r - sink/2, {shortening:.3%} short of r; "
-            f"the remaining drift, {min(drifts):.3%} to {max(drifts):.3%} of path length, is of "
-            "that size."
-        )
-    sentences += [s for r in results for s in _contact_findings(r)]
-    return sentences
-
-
-def _contact_findings(result: ComparisonResult) -> list[str]:
-    """Contact effects in one scenario: side-slip beyond friction, wheel hop."""
+def _progress_line(index: int, total: int, result: ScenarioResult) -> str:
     name = result.scenario.name
-    muj = result.mujoco
-    sentences = []
-    parameters = result.scenario.parameters
-    # The paper's model forbids side-slip (y_b' = 0) with whatever lateral force it takes; a
-    # circle needs the centripetal force m v theta_dot, friction gives at most mu m g.
-    ref = result.reference
-    centripetal = parameters.mass_kg * np.max(np.abs(ref.v * ref.theta_dot))
-    available = parameters.friction_coefficient * parameters.mass_kg * parameters.gravity_m_s2
-    if centripetal > available:
-        sentences.append(
-            f"{name}: the reference's path needs up to {centripetal:.2f} N of centripetal force "
-            f"(m v theta_dot) but friction provides at most mu m g = {available:.2f} N; the "
-            "paper's no-side-slip constraint supplies it anyway, MuJoCo's robot slides outwards: a "
-            "model-form divergence of the reference, not of the twin."
-        )
-    nominal = parameters.wheel_normal_load_N
-    lifted = np.mean(np.minimum(muj.N1, muj.N2) < 0.1 * nominal)
-    if lifted > 0.01:
-        sentences.append(
-            f"{name}: while its wheels slide, MuJoCo's soft contact pushes them off the floor: a "
-            f"wheel's normal load is below 10% of m g / 2 in {lifted:.0%} of the samples (the "
-            "reference keeps N = m g / 2 throughout)."
-        )
-    return sentences
+    if result.failures:
+        return f"[{index + 1}/{total}] {name}: FAILED ({'; '.join(map(str, result.failures))})"
+    parts = [f"{sim} {c.metrics['position_error_final_m'] * 1000:.3g} mm"
+             for sim, c in result.comparisons.items()]  # fmt: skip
+    if result.budget is not None:
+        state = "closed" if result.budget.closed else "open"
+        parts.append(f"budget {state}, residual {result.budget.residual_m * 1e6:.2g} um")
+    return f"[{index + 1}/{total}] {name}: final position divergence " + ", ".join(parts)
+
+
+def run_info() -> dict[str, str]:
+    """Facts that make a run reproducible: versions, the git commit, the date, the machine."""
+    info = {"date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "python": platform.python_version()}
+    for package in VERSIONED_PACKAGES:
+        try:
+            info[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            info[package] = "not installed"
+    commit = _git_commit()
+    if commit:
+        info["git commit"] = commit
+    return info
+
+
+def _git_commit() -> str:
+    """The commit of the source tree this package runs from, with "+dirty" for local edits."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=root,
+                              capture_output=True, text=True, timeout=5, check=True)  # fmt: skip
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, capture_output=True, text=True, timeout=5)  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")

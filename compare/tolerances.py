@@ -1,6 +1,12 @@
 """Tolerance files: per scenario and metric, the band a divergence must stay in, and why.
 
+These are regression checks: bands measured around a run (``ddxval tolerances --measure``
+writes them from a results bundle), so that CI notices any change, in either direction. The
+physics checks, which follow from first principles, are the error budgets' (``compare.checks``).
+
 A tolerance file is TOML with one table per (scenario, metric)::
+
+    simulator = "mujoco"   # optional: the simulator whose divergence from the reference it bounds
 
     [paper_10_15.position_error_final_m]
     min = 0.05      # optional lower limit: a divergence that shrinks is a regression too
@@ -19,13 +25,15 @@ required: one line on where the numbers come from (e.g. the measured numerical u
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from compare.inputs import read_toml
 from compare.metrics import METRICS
+from compare.results import Check
 from ddxval.errors import ParameterError
+from mjcf.simulator import NAME as MUJOCO
 
 DEFAULT = "*"
 """The pseudo-scenario whose bounds apply to every scenario without its own."""
@@ -54,35 +62,50 @@ class Bound:
 
 @dataclass(frozen=True)
 class Tolerances:
-    """Bounds by scenario name (or ``"*"``) and metric name, read from ``source``."""
+    """Bounds by scenario name (or ``"*"``) and metric name, read from ``source``, on the
+    divergence of ``simulator`` from the reference."""
 
     source: str
     bounds: Mapping[str, Mapping[str, Bound]]
+    simulator: str = MUJOCO
 
     def bound(self, scenario_name: str, metric: str) -> Bound | None:
         """The bound that applies: the scenario's own, else the ``"*"`` default, else ``None``."""
         own = self.bounds.get(scenario_name, {})
         return own.get(metric, self.bounds.get(DEFAULT, {}).get(metric))
 
-    def check(self, scenario_name: str, metrics: Mapping[str, float]) -> list[str]:
-        """One readable line per bounded metric of the scenario outside its band (empty: pass).
-
-        A bounded metric missing from ``metrics``, or not finite, fails too.
+    def check(
+        self,
+        scenario_name: str,
+        metrics: Mapping[str, float],
+        not_applicable: Collection[str] = (),
+    ) -> list[Check]:
+        """One regression check per bounded metric of the scenario (metrics that do not apply
+        to it are not checked). A bounded metric missing from ``metrics``, or not finite, fails.
         """
-        failures: list[str] = []
+        checks: list[Check] = []
         for metric in METRICS:
             bound = self.bound(scenario_name, metric)
-            if bound is None:
+            if bound is None or metric in not_applicable:
                 continue
             if metric in metrics:
-                reason = bound.violation(metrics[metric])
-                if reason is None:
-                    continue
-                problem = f"= {metrics[metric]:.6g} {reason}"
+                value = metrics[metric]
+                reason = bound.violation(value)
+                problem = f"= {value:.6g}" + (f" {reason}" if reason else " within its band")
             else:
+                reason = "missing"
                 problem = "is missing from the metrics"
-            failures.append(f"{scenario_name}: {metric} {problem} ({self.source}: {bound.why})")
-        return failures
+            checks.append(
+                Check(
+                    scenario_name,
+                    self.simulator,
+                    metric,
+                    "regression",
+                    reason is None,
+                    f"{metric} {problem} ({self.source}: {bound.why})",
+                )
+            )
+        return checks
 
     def unbounded(self, scenario_names: Collection[str]) -> dict[str, list[str]]:
         """For each scenario with a metric that no bound covers, those metrics, in METRICS order."""
@@ -133,11 +156,11 @@ def load_tolerances(path: str | Path, scenario_names: Collection[str] | None = N
     """
     path = Path(path)
     where = str(path)
-    try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as error:
-        raise ParameterError("TOML syntax", str(error), "valid TOML 1.0", where) from error
+    document = read_toml(path, "tolerance")
     bounds: dict[str, dict[str, Bound]] = {}
+    simulator = document.pop("simulator", MUJOCO)
+    if not isinstance(simulator, str):
+        raise ParameterError("simulator", simulator, "a simulator's name", where)
     for scenario_name, metrics in document.items():
         if scenario_names is not None and scenario_name not in {DEFAULT, *scenario_names}:
             allowed = "one of " + ", ".join(map(repr, [DEFAULT, *scenario_names]))
@@ -152,4 +175,4 @@ def load_tolerances(path: str | Path, scenario_names: Collection[str] | None = N
                     field, table, "one of the metrics " + ", ".join(METRICS), where
                 )
             bounds.setdefault(scenario_name, {})[metric] = _bound(where, field, table)
-    return Tolerances(source=where, bounds=bounds)
+    return Tolerances(source=where, bounds=bounds, simulator=simulator)

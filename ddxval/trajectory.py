@@ -13,6 +13,7 @@ Conventions (shared by the bond-graph reference and the MuJoCo twin):
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -118,3 +119,44 @@ class Trajectory:
     def path_length_m(self) -> float:
         """Length of the centre-of-mass path, m."""
         return float(np.sum(np.hypot(np.diff(self.x), np.diff(self.y))))
+
+    @property
+    def final_position_m(self) -> Array:
+        """The centre of mass at the last sample, (x, y), m."""
+        return np.array([self.x[-1], self.y[-1]])
+
+
+def combine(
+    trajectories: Sequence[Trajectory],
+    weights: Sequence[float],
+    *,
+    simulator: str,
+    info: dict[str, float | int | str] | None = None,
+) -> Trajectory:
+    """The trajectory sum_k weights[k] * trajectories[k], series by series (extras included).
+
+    All trajectories must share one time grid and one set of extras; used for Richardson
+    extrapolation, where the weights sum to 1.
+    """
+    if not trajectories or len(trajectories) != len(weights):
+        raise ValueError("combine needs one weight per trajectory, at least one of each")
+    first = trajectories[0]
+    for other in trajectories[1:]:
+        if other.t.shape != first.t.shape or not np.array_equal(other.t, first.t):
+            raise ValueError("combine needs trajectories on one time grid")
+        if set(other.extras) != set(first.extras):
+            raise ValueError("combine needs trajectories with the same extras")
+
+    def mix(series: Sequence[Array]) -> Array:
+        return sum((w * s for w, s in zip(weights, series, strict=True)), np.zeros_like(first.t))
+
+    series = {name: mix([tr.series(name) for tr in trajectories]) for name in SERIES}
+    extras = {name: mix([tr.extras[name] for tr in trajectories]) for name in first.extras}
+    return Trajectory(
+        simulator=simulator,
+        scenario=first.scenario,
+        t=first.t,
+        extras=extras,
+        info=dict(info or {}),
+        **series,
+    )

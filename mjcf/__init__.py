@@ -1,8 +1,10 @@
 """The MuJoCo twin of the paper's robot: an MJCF model driven by MuJoCo's dcmotor actuators.
 
-``build_model`` compiles the twin for any parameter set and options (``mjcf/robot.xml`` edited
-through MjSpec); ``simulate`` runs one scenario with a step loop and ``simulate_batch`` many on
-``mujoco.rollout``, both returning ``ddxval.Trajectory`` results with identical numbers.
+``build_model`` compiles the twin for any parameter set and options (``mjcf.options``,
+``mjcf/robot.xml`` edited through MjSpec); ``simulate`` runs one scenario with a step loop and
+``simulate_batch`` many on ``mujoco.rollout``, both returning ``ddxval.Trajectory`` results
+with identical numbers; ``SIMULATOR`` is the twin as a simulator of the suite
+(``ddxval.simulator``), with Richardson extrapolation as its numerical uncertainty.
 
 Known MuJoCo behaviour that shows in the results:
 - soft normal contact: a resting wheel sinks by ~0.2 mm (default solref/solimp), and rolls about
@@ -17,14 +19,20 @@ Known MuJoCo behaviour that shows in the results:
 """
 
 from mjcf.build import MassProperties, build_model, build_spec, mass_properties, robot_xml_path
-from mjcf.simulate import Plan, plan_scenario, prepare, simulate, simulate_batch
+from mjcf.options import MujocoOptions
+from mjcf.simulate import Plan, mujoco_options, plan_scenario, prepare, simulate, simulate_batch
+from mjcf.simulator import SIMULATOR, MujocoSimulator
 
 __all__ = [
+    "SIMULATOR",
     "MassProperties",
+    "MujocoOptions",
+    "MujocoSimulator",
     "Plan",
     "build_model",
     "build_spec",
     "mass_properties",
+    "mujoco_options",
     "plan_scenario",
     "prepare",
     "robot_xml_path",

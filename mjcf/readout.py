@@ -21,8 +21,10 @@ Readout conventions (see ``ddxval.trajectory`` for the shared ones):
 - extras: ``sink1_m``, ``sink2_m``, the deepest wheel-floor penetration; ``rolling_radius1_m``,
   ``rolling_radius2_m`` = r - sink/2, the radius at which the wheel rolls without slip (MuJoCo
   puts the contact point half-way through the penetration); ``lateral1_N``, ``lateral2_N``, the
-  ground force on each wheel along the chassis' left (+y) axis; ``z_m``, the chassis height
-  above its unloaded height r (negative: sunk into the floor).
+  ground force on each wheel along the chassis' left (+y) axis; ``lateral_velocity_m_s``, the
+  chassis' velocity along its left axis (side-slip); ``z_m``, the chassis height above its
+  unloaded height r (negative: sunk into the floor).
+- info ``cm_ahead_of_axle_m``: where x, y sit relative to the axle midpoint, for drawing.
 """
 
 from __future__ import annotations
@@ -71,6 +73,7 @@ def trajectory_from_rows(
     y = y + cm_ahead * heading[:, 1]
     left = np.stack([-np.sin(theta), np.cos(theta)], axis=1)
     v = xdot * heading[:, 0] + ydot * heading[:, 1]
+    lateral_velocity = xdot * left[:, 0] + ydot * left[:, 1]
 
     r = parameters.wheel_radius_m
     half_axle = parameters.half_axle_m
@@ -89,6 +92,7 @@ def trajectory_from_rows(
         extras[f"sink{n}_m"] = sink
         extras[f"rolling_radius{n}_m"] = r - 0.5 * sink
         extras[f"lateral{n}_N"] = np.sum(force[:, :2] * left, axis=1)
+    extras["lateral_velocity_m_s"] = lateral_velocity
     extras["z_m"] = z - r
     return Trajectory(
         simulator=SIMULATOR,
@@ -100,7 +104,7 @@ def trajectory_from_rows(
         v=v,
         theta_dot=theta_dot,
         extras=extras,
-        info=info,
+        info={**info, "cm_ahead_of_axle_m": cm_ahead},
         **series,
     )
 

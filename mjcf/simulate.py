@@ -15,11 +15,12 @@ Every sample time must be a whole number of timesteps (ParameterError otherwise)
 interpolation. The batch groups scenarios by model sizes and step count, one rollout call per
 group (chunked by memory), so no scenario steps past its end (but one padding step).
 
-A MuJoCo warning (bad qacc, NaN, full contact buffer...) or a non-finite state raises
-``SimulationError`` with the simulated time at the start of the failing step: the step loop
-replays the sample interval in which the warning counters rose, one step at a time; the batch
-sees rows whose time stops increasing (rollout freezes them after a warning) and replays that
-scenario with the step loop, so both paths report the same warning and time.
+A MuJoCo warning (bad qacc, NaN, full contact buffer...) or a non-finite state is a failure
+with the simulated time at the start of the failing step: the step loop raises
+``SimulationError``, after replaying the sample interval in which the warning counters rose one
+step at a time; the batch sees rows whose time stops increasing (rollout freezes them after a
+warning), replays that scenario with the step loop and records its ``Failure`` in place of the
+trajectory, so both paths report the same warning and time and one failure loses nothing else.
 """
 
 from __future__ import annotations
@@ -38,9 +39,11 @@ from numpy.typing import NDArray
 
 from ddxval.errors import ParameterError, SimulationError
 from ddxval.parameters import RobotParameters
-from ddxval.scenario import MujocoOptions, Scenario
+from ddxval.scenario import Scenario
+from ddxval.simulator import Failure
 from ddxval.trajectory import Trajectory
 from mjcf.build import build_model
+from mjcf.options import MujocoOptions
 from mjcf.readout import SIMULATOR, trajectory_from_rows
 
 Array = NDArray[np.float64]
@@ -91,9 +94,14 @@ class Plan:
         return np.stack([self.scenario.left_voltage(t), self.scenario.right_voltage(t)], axis=1)
 
 
+def mujoco_options(scenario: Scenario) -> MujocoOptions:
+    """The scenario's MuJoCo options (defaults if it has none)."""
+    return scenario.options_for(SIMULATOR, MujocoOptions)
+
+
 def plan_scenario(scenario: Scenario, timestep_s: float | None = None) -> Plan:
     """The model, initial state and sample steps of a scenario (``timestep_s`` overrides)."""
-    options = scenario.mujoco
+    options = mujoco_options(scenario)
     if timestep_s is not None:
         options = dataclasses.replace(options, timestep_s=timestep_s)
     dt = options.timestep_s
@@ -146,7 +154,7 @@ def _finish(plan: Plan, states: Array, sensors: Array, path: str, wall_s: float)
 
 
 def simulate(scenario: Scenario, *, timestep_s: float | None = None) -> Trajectory:
-    """Simulate one scenario with a step loop; ``timestep_s`` overrides ``scenario.mujoco``.
+    """Simulate one scenario with a step loop; ``timestep_s`` overrides its MuJoCo options.
 
     Returns the trajectory on ``scenario.sample_times_s`` (t = 0 included). Raises
     ``SimulationError`` if MuJoCo warns or the state goes non-finite.
@@ -205,13 +213,14 @@ def _raise_at_failing_step(
 
 def simulate_batch(
     scenarios: Sequence[Scenario], *, nthread: int | None = None
-) -> list[Trajectory]:
+) -> list[Trajectory | Failure]:
     """Simulate many scenarios on ``mujoco.rollout`` threads; same numbers as :func:`simulate`.
 
     Scenarios may differ in everything (parameters, mu, timestep, variant...). They are grouped
     by model size and step count into rollout calls of at most ``BATCH_MEMORY_BYTES`` of output.
     ``nthread`` defaults to the CPU count. If a rollout diverges, that scenario is replayed
-    with the step loop, which raises its ``SimulationError`` (warning name, failing step's time).
+    with the step loop, and its ``Failure`` (warning name, failing step's time) takes its place
+    in the returned list; the other scenarios are unaffected.
     """
     plans = [plan_scenario(s) for s in scenarios]
     if nthread is None:
@@ -223,7 +232,7 @@ def simulate_batch(
         m = plan.model
         key = (m.nq, m.nv, m.na, m.nu, m.nbody, m.njnt, m.ngeom, m.nsensordata, plan.n_steps)
         groups.setdefault(key, []).append(index)
-    results: dict[int, Trajectory] = {}
+    results: dict[int, Trajectory | Failure] = {}
     with rollout.Rollout(nthread=nthread if nthread > 1 else 0) as pool:
         for indices in groups.values():
             first = plans[indices[0]]
@@ -237,7 +246,7 @@ def simulate_batch(
 
 def _rollout_chunk(
     pool: rollout.Rollout, plans: list[Plan], indices: list[int], nthread: int
-) -> dict[int, Trajectory]:
+) -> dict[int, Trajectory | Failure]:
     """One rollout call over plans of identical sizes; rows mapped to samples as in simulate."""
     start = time.perf_counter()
     models = [plan.model for plan in plans]
@@ -248,16 +257,23 @@ def _rollout_chunk(
     controls = np.concatenate([controls, controls[:, -1:]], axis=1)
     state, sensordata = pool.rollout(models, data, initial, controls)
     wall = (time.perf_counter() - start) / len(plans)
-    out: dict[int, Trajectory] = {}
+    out: dict[int, Trajectory | Failure] = {}
     for row, (index, plan) in enumerate(zip(indices, plans, strict=True)):
+        name = plan.scenario.name
         times = np.concatenate([[plan.initial_state[0]], state[row, :, 0]])
-        if np.any(np.diff(times) <= 0.0):
-            # Rollout froze the rows after a warning; the step loop replays it and raises
-            # with the warning's name and the start time of the failing step.
-            simulate(plan.scenario)
-            raise SimulationError(SIMULATOR, float(times[-1]), "rollout stopped; replay did not")
-        # Row j holds the state after step j + 1 and the sensors of the state before it.
-        steps = plan.sample_steps
-        states = np.concatenate([plan.initial_state[None, :], state[row, steps[1:] - 1]])
-        out[index] = _finish(plan, states, sensordata[row, steps], "rollout", wall)
+        try:
+            if np.any(np.diff(times) <= 0.0):
+                # Rollout froze the rows after a warning; the step loop replays it and raises
+                # with the warning's name and the start time of the failing step.
+                simulate(plan.scenario, timestep_s=plan.options.timestep_s)
+                stopped = float(times[-1])
+                raise SimulationError(
+                    SIMULATOR, stopped, f"{name}: rollout stopped; replay did not"
+                )
+            # Row j holds the state after step j + 1 and the sensors of the state before it.
+            steps = plan.sample_steps
+            states = np.concatenate([plan.initial_state[None, :], state[row, steps[1:] - 1]])
+            out[index] = _finish(plan, states, sensordata[row, steps], "rollout", wall)
+        except SimulationError as error:
+            out[index] = Failure.from_error(SIMULATOR, name, error)
     return out

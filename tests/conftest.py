@@ -2,8 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from compare.budget import Budget, BudgetStep
+from compare.metrics import divergence
+from compare.results import Check, Comparison, Run, ScenarioResult, SuiteResult
+from ddxval.scenario import paper_scenario
+from ddxval.simulator import Convergence
 from ddxval.trajectory import Trajectory
 
 
@@ -46,3 +53,60 @@ def circle_trajectory(
         N1=24.525 * ones,
         N2=24.525 * ones,
     )
+
+
+def synthetic_item(
+    name: str,
+    left_V: float,
+    right_V: float,
+    mu: float,
+    *,
+    paper_figures: tuple[int, ...] = (),
+    budget: bool = False,
+) -> ScenarioResult:
+    """Two circles whose radius and phase differ a little, as a compared scenario: the
+    reference's own uncertainty 1e-6 of each metric, MuJoCo's 0.3 of it, so the verdict is
+    "unclear" (divergence / larger uncertainty = 3.33) for every metric. With ``budget``, a
+    three-step budget whose numbers are chosen by hand (not computed)."""
+    scenario = paper_scenario(name, left_V, right_V, mu=mu, duration_s=10.0).replace(
+        paper_figures=paper_figures, budget="check" if budget else ""
+    )
+    radius = 5.0 if left_V == right_V else 0.75 + 0.1 * mu
+    reference = circle_trajectory("reference", name, radius_m=radius, n_samples=501)
+    reference = dataclasses.replace(reference, F1=mu * 24.5 * np.exp(-reference.t))
+    mujoco = circle_trajectory("mujoco", name, radius_m=radius * 1.05, phase_rad=0.02)
+    mujoco = dataclasses.replace(mujoco, F1=mu * 23.0 * np.exp(-1.2 * mujoco.t))
+    measured = divergence(reference, mujoco)
+    runs = {
+        "reference": Run("reference", reference, convergence=Convergence("tight", reference, 0.0),
+                         uncertainty={k: v * 1e-6 for k, v in measured.values.items()}),
+        "mujoco": Run("mujoco", mujoco, convergence=Convergence("richardson", mujoco, 1e-7),
+                      uncertainty={k: v * 0.3 for k, v in measured.values.items()}),
+    }  # fmt: skip
+    item_budget = None
+    if budget:
+        gap = mujoco.final_position_m - reference.final_position_m
+        steps = (
+            BudgetStep("linear creep", (0.9 * gap[0], 0.9 * gap[1]), (0.9 * gap[0], 0.9 * gap[1]),
+                       (0.1 * gap[0], 0.1 * gap[1]), 0.1, 0.0, 0.01),
+            BudgetStep("rolling radius", (0.1 * gap[0], 0.1 * gap[1]),
+                       (0.1 * gap[0], 0.1 * gap[1]), (1e-9, 0.0), 1e-9, 0.0, 0.0),
+            BudgetStep("MuJoCo dt -> 0", None, (0.0, 0.0), (1e-9, 0.0), 1e-9, 0.0, 0.0),
+        )  # fmt: skip
+        item_budget = Budget(
+            name,
+            "check",
+            (float(gap[0]), float(gap[1])),
+            steps,
+            2e-9,
+            1e-7,
+            dataclasses.replace(mujoco, simulator="reference_aligned"),
+        )
+    comparison = Comparison("mujoco", measured.values, measured.not_applicable)
+    return ScenarioResult(scenario, "reference", runs, {"mujoco": comparison}, item_budget)
+
+
+def synthetic_suite(items: list[ScenarioResult], checks: list[Check] | None = None) -> SuiteResult:
+    """A run of the two built-in simulators over synthetic scenarios."""
+    return SuiteResult(items, ["reference", "mujoco"], "reference", {"git commit": "abc123"},
+                       checks or [])  # fmt: skip

@@ -15,13 +15,14 @@ from hypothesis.extra.numpy import arrays
 from compare.metrics import (
     FRECHET_POINTS,
     METRICS,
+    MIN_PATH_LENGTH_M,
     discrete_frechet_m,
-    divergence,
     frechet_distances_m,
     heading_error_rad,
     position_error_m,
     resample_by_arc_length,
 )
+from compare.metrics import divergence as measure
 from ddxval.trajectory import Trajectory
 from tests.conftest import circle_trajectory
 
@@ -30,6 +31,11 @@ R, V, T, DT = 0.75, 1.0, 10.0, 0.01
 OMEGA = V / R
 # The sampled circle is a polyline of 1000 chords, each 2 R sin(omega dt / 2) long.
 CIRCLE_PATH_M = 1000 * 2.0 * R * math.sin(OMEGA * DT / 2.0)
+
+
+def divergence(a: Trajectory, b: Trajectory, **options: object) -> dict[str, float]:
+    """The metric values of ``compare.metrics.divergence``."""
+    return measure(a, b, **options).values  # type: ignore[arg-type]
 
 
 def moved(trajectory: Trajectory, **changes: object) -> Trajectory:
@@ -48,13 +54,14 @@ def standing(x_m: float, y_m: float) -> Trajectory:
     return moved(a, x=np.full_like(a.t, x_m), y=np.full_like(a.t, y_m))
 
 
-def test_every_metric_is_described_with_the_unit_of_its_key() -> None:
-    units = {"_m": "[m]", "_rad": "[rad]", "_rad_s": "[rad/s]", "_A": "[A]", "_N": "[N]"}
+def test_every_metric_has_the_unit_of_its_key_and_a_description() -> None:
+    units = {"_m": "m", "_rad": "rad", "_rad_s": "rad/s", "_A": "A", "_N": "N"}
     a = circle_trajectory()
     assert list(divergence(a, a)) == list(METRICS)
-    for key, text in METRICS.items():
+    for key, metric in METRICS.items():
         suffix = next((s for s in sorted(units, key=len, reverse=True) if key.endswith(s)), "")
-        assert text.startswith(units.get(suffix, "[1]")), key
+        assert metric.key == key and metric.unit == units.get(suffix, "1"), key
+        assert metric.description.endswith(".") and "\n" not in metric.description
 
 
 def test_a_trajectory_against_itself_is_zero() -> None:
@@ -174,14 +181,21 @@ def test_straight_lines_of_different_length() -> None:
 
 
 def test_paths_of_zero_length() -> None:
-    """Spinning on the spot 0.5 m apart: every distance is 0.5 m; drift per path length is
-    undefined (inf here, NaN for a robot against itself)."""
+    """Spinning on the spot 0.5 m apart: every distance is 0.5 m; drift per path length does
+    not apply (NaN, with the reason), as for any robot travelling under MIN_PATH_LENGTH_M."""
     a, b = standing(0.0, 0.0), standing(0.3, 0.4)
-    d = divergence(a, b)
+    measured = measure(a, b)
+    d = measured.values
     assert d["frechet_m"] == pytest.approx(0.5)
     assert d["frechet_partial_m"] == pytest.approx(0.5)
-    assert d["drift_per_path_length"] == math.inf
-    assert math.isnan(divergence(a, a)["drift_per_path_length"])
+    assert math.isnan(d["drift_per_path_length"])
+    assert list(measured.not_applicable) == ["drift_per_path_length"]
+    assert "travels 0 m" in measured.not_applicable["drift_per_path_length"]
+    # just below and just above the threshold
+    short = moved(a, x=np.linspace(0.0, 0.99 * MIN_PATH_LENGTH_M, a.t.size))
+    longer = moved(a, x=np.linspace(0.0, 1.01 * MIN_PATH_LENGTH_M, a.t.size))
+    assert "drift_per_path_length" in measure(short, a).not_applicable
+    assert measure(longer, moved(longer, y=longer.y + 0.01)).not_applicable == {}
 
 
 def test_resample_by_arc_length() -> None:
@@ -295,6 +309,12 @@ def test_frechet_within_resampling_bound_of_pointwise_distance(
     bound_m = (a.path_length_m + b.path_length_m) / (2 * (FRECHET_POINTS - 1))
     assert d["frechet_m"] <= d["position_error_max_m"] + bound_m
     assert d["frechet_partial_m"] <= d["frechet_m"]
+    # divergence(..., bounds=True) uses exactly that bound for the Frechet metrics
+    bounded = divergence(a, b, bounds=True)
+    assert bounded["frechet_m"] == bounded["frechet_partial_m"] == d["position_error_max_m"]
+    assert {k: v for k, v in bounded.items() if not k.startswith("frechet")} == {
+        k: v for k, v in d.items() if not k.startswith("frechet")
+    }
 
 
 @settings(max_examples=15, deadline=None)

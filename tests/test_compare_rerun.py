@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 from typing import Any
@@ -14,35 +15,35 @@ import pytest
 from rerun.chunk import RrdReader
 
 from compare import rerun_log
-from compare.metrics import heading_error_rad, position_error_m
-from compare.rerun_log import COLORS, metrics_markdown, write_recording
-from compare.results import ComparisonResult
+from compare.metrics import position_error_m
+from compare.plots import curves
+from compare.rerun_log import metrics_markdown, write_recording
+from compare.results import Run, ScenarioResult, SuiteResult
+from compare.styles import style
 from compare.viewer import ViewerUnavailableError, screenshot
-from ddxval.scenario import paper_scenario
-from tests.conftest import circle_trajectory
+from ddxval.simulator import Failure
+from tests.conftest import synthetic_item, synthetic_suite
 
 Columns = dict[str, list[Any]]
+ROBOTS = ("reference", "mujoco", "reference_aligned")
 
 
-def _result(name: str, radius_m: float, duration_s: float, n_samples: int) -> ComparisonResult:
-    """Reference on a circle, MuJoCo on one 5 % wider, with made-up metrics."""
-    return ComparisonResult(
-        scenario=paper_scenario(name, 10.0, 15.0, duration_s=duration_s),
-        reference=circle_trajectory("bgmodel", name, radius_m, 1.0, duration_s, n_samples),
-        mujoco=circle_trajectory("mujoco", name, 1.05 * radius_m, 1.0, duration_s, n_samples),
-        metrics={"final_position_error_m": 0.0375, "max_heading_error_rad": 0.125},
-        reference_uncertainty={"final_position_error_m": 1.5e-7},
-        mujoco_uncertainty={"final_position_error_m": 2.5e-4, "max_heading_error_rad": 3e-3},
+@pytest.fixture(scope="module")
+def results() -> SuiteResult:
+    """A circle with a budget (three robots), and a turn whose twin's CM is 0.1 m ahead of its
+    axle, as a one-caster twin's is."""
+    circle = synthetic_item("circle", 10.0, 15.0, 0.6, budget=True)
+    turn = synthetic_item("wide-turn", 10.0, 15.0, 0.7)
+    twin = turn.runs["mujoco"]
+    offset = dataclasses.replace(twin.trajectory, info={"cm_ahead_of_axle_m": 0.1})
+    turn = dataclasses.replace(
+        turn, runs={**turn.runs, "mujoco": dataclasses.replace(twin, trajectory=offset)}
     )
+    return synthetic_suite([circle, turn])
 
 
 @pytest.fixture(scope="module")
-def results() -> list[ComparisonResult]:
-    return [_result("circle", 0.75, 10.0, 1001), _result("wide-turn", 1.5, 5.0, 401)]
-
-
-@pytest.fixture(scope="module")
-def rrd(results: list[ComparisonResult], tmp_path_factory: pytest.TempPathFactory) -> Path:
+def rrd(results: SuiteResult, tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_recording(results, tmp_path_factory.mktemp("rerun") / "suite.rrd")
 
 
@@ -75,39 +76,43 @@ def test_one_recording_and_one_blueprint(rrd: Path) -> None:
     assert not [p for p in rrd.parent.iterdir() if p.name.endswith(".tmp")]
 
 
-def test_time_series_in_columns_on_sim_time(rrd: Path, results: list[ComparisonResult]) -> None:
+def test_time_series_in_columns_on_sim_time(rrd: Path, results: SuiteResult) -> None:
     table = _read(rrd)
-    for result in results:
-        name = result.scenario.name
-        for simulator, trajectory in (("reference", result.reference), ("mujoco", result.mujoco)):
+    for item in results.scenarios:
+        name = item.scenario.name
+        for simulator, trajectory in curves(item):
             t_ns = np.round(trajectory.t * 1e9)
-            for series in ("w1", "w2", "i1", "i2", "F1", "F2", "theta"):
+            for series in ("w1", "w2", "i1", "i2", "F1", "F2", "N1", "N2", "slip1", "theta"):
                 columns = table[(f"/{name}/series/{series}/{simulator}", False)]
                 assert np.array_equal(columns["sim_time"], t_ns)
                 values = np.concatenate(columns["Scalars:scalars"])
                 np.testing.assert_allclose(values, trajectory.series(series))
-                style = table[(f"/{name}/series/{series}/{simulator}", True)]
-                assert style["SeriesLines:colors"] == [[_rgba(COLORS[simulator])]]
-        position = table[(f"/{name}/series/position_error", False)]
-        assert len(position["sim_time"]) == result.reference.t.size
-        np.testing.assert_allclose(
-            np.concatenate(position["Scalars:scalars"]),
-            position_error_m(result.reference, result.mujoco),
-        )
-        heading = table[(f"/{name}/series/heading_error", False)]
-        np.testing.assert_allclose(
-            np.concatenate(heading["Scalars:scalars"]),
-            heading_error_rad(result.reference, result.mujoco),
-        )
+                lines = table[(f"/{name}/series/{series}/{simulator}", True)]
+                assert lines["SeriesLines:colors"] == [[_rgba(style(simulator).rgb)]]
+        reference, twin = item.trajectory("reference"), item.trajectory("mujoco")
+        position = table[(f"/{name}/series/position_error/mujoco", False)]
+        assert len(position["sim_time"]) == reference.t.size
+        np.testing.assert_allclose(np.concatenate(position["Scalars:scalars"]),
+                                   position_error_m(reference, twin))  # fmt: skip
+    # the budget's residual: MuJoCo's converged estimate against the aligned reference
+    circle = results.by_name()["circle"]
+    residual = table[("/circle/series/budget_residual", False)]
+    target = circle.runs["mujoco"].convergence.converged
+    np.testing.assert_allclose(np.concatenate(residual["Scalars:scalars"]),
+                               np.hypot(target.x - circle.budget.aligned.x,
+                                        target.y - circle.budget.aligned.y))  # fmt: skip
+    assert ("/wide-turn/series/budget_residual", False) not in table
 
 
-def test_poses_trails_and_true_size_geometry(rrd: Path, results: list[ComparisonResult]) -> None:
+def test_poses_trails_and_true_size_geometry(rrd: Path, results: SuiteResult) -> None:
     table = _read(rrd)
-    for result in results:
-        name = result.scenario.name
-        r = result.scenario.parameters.wheel_radius_m
-        l = result.scenario.parameters.half_axle_m  # noqa: E741
-        for simulator, trajectory in (("reference", result.reference), ("mujoco", result.mujoco)):
+    assert {path.split("/")[3] for path, _ in table if path.startswith("/circle/scene/")} == set(
+        ROBOTS)  # fmt: skip
+    for item in results.scenarios:
+        name = item.scenario.name
+        r = item.scenario.parameters.wheel_radius_m
+        l = item.scenario.parameters.half_axle_m  # noqa: E741
+        for simulator, trajectory in curves(item):
             base = f"/{name}/scene/{simulator}"
             pose = table[(f"{base}/robot", False)]
             assert np.array_equal(pose["sim_time"], np.round(trajectory.t * 1e9))
@@ -130,52 +135,63 @@ def test_poses_trails_and_true_size_geometry(rrd: Path, results: list[Comparison
             half_x, half_y, _ = chassis["Boxes3D:half_sizes"][0][0]
             assert half_x == pytest.approx(rerun_log.CHASSIS_LENGTH_M / 2)
             assert half_y < l
-            assert chassis["Boxes3D:colors"] == [[_rgba(COLORS[simulator])]]
+            assert chassis["Boxes3D:colors"] == [[_rgba(style(simulator).rgb)]]
+            # the pose is the CM; the drawn axle sits cm_ahead_of_axle_m behind it
+            axle_x = -trajectory.info.get("cm_ahead_of_axle_m", 0.0)
             for wheel, side in (("wheel_left", 1.0), ("wheel_right", -1.0)):
                 cylinder = table[(f"{base}/robot/{wheel}", True)]
                 assert cylinder["Cylinders3D:radii"][0][0] == pytest.approx(r)
-                np.testing.assert_allclose(cylinder["Cylinders3D:centers"][0][0], [0, side * l, r])
-    assert COLORS["reference"] != COLORS["mujoco"]
+                np.testing.assert_allclose(cylinder["Cylinders3D:centers"][0][0],
+                                           [axle_x, side * l, r])  # fmt: skip
+    wheel = table[("/wide-turn/scene/mujoco/robot/wheel_left", True)]
+    assert wheel["Cylinders3D:centers"][0][0][0] == pytest.approx(-0.1)
+    assert len({style(robot).rgb for robot in ROBOTS}) == 3
 
 
-def test_metrics_panel(rrd: Path, results: list[ComparisonResult]) -> None:
+def test_metrics_panel(rrd: Path, results: SuiteResult) -> None:
     table = _read(rrd)
-    for result in results:
-        document = table[(f"/{result.scenario.name}/metrics", True)]
+    for item in results.scenarios:
+        document = table[(f"/{item.scenario.name}/metrics", True)]
         assert document["TextDocument:media_type"] == [["text/markdown"]]
-        assert document["TextDocument:text"] == [[metrics_markdown(result)]]
-    text = metrics_markdown(results[0])
-    assert "| final_position_error_m | 0.0375 | 1.5e-07 | 0.00025 |" in text
-    assert "| max_heading_error_rad | 0.125 | n/a | 0.003 |" in text
-    assert "PASSED" in text
-    failed = ComparisonResult(
-        results[0].scenario, results[0].reference, results[0].mujoco, {}, failures=["x > 1 m"]
-    )
-    assert "FAILED" in metrics_markdown(failed) and "- x > 1 m" in metrics_markdown(failed)
+        assert document["TextDocument:text"] == [[metrics_markdown(item)]]
+    circle = results.scenarios[0]
+    text = metrics_markdown(circle)
+    value = circle.comparisons["mujoco"].metrics["position_error_final_m"]
+    ref, own = circle.uncertainty("reference", "position_error_final_m"), circle.uncertainty(
+        "mujoco", "position_error_final_m")  # fmt: skip
+    assert f"| position_error_final_m | {value:.4g} | {ref:.4g} | {own:.4g} |" in text
+    assert "Error budget (check, closed" in text and "| rolling radius |" in text
+    failed = ScenarioResult(circle.scenario, "reference",
+                            {"reference": circle.runs["reference"],
+                             "mujoco": Run("mujoco", None, Failure("mujoco", "circle", 2.5,
+                                                                   "mjWARN_BADQACC"))},
+                            {})  # fmt: skip
+    assert "**FAILED**: mujoco failed on circle at t = 2.5 s: mjWARN_BADQACC" in metrics_markdown(
+        failed)  # fmt: skip
 
 
-def test_blueprint_has_a_tab_per_scenario(rrd: Path, results: list[ComparisonResult]) -> None:
+def test_blueprint_has_a_tab_per_scenario(rrd: Path, results: SuiteResult) -> None:
     table = _read(rrd, blueprint=True)
     tabs = [
         columns["ContainerBlueprint:display_name"][0][0]
         for columns in table.values()
         if "ContainerBlueprint:display_name" in columns
     ]
-    assert sorted(tabs) == sorted(result.scenario.name for result in results)
+    assert sorted(tabs) == sorted(item.scenario.name for item in results.scenarios)
     origins = [
         columns["ViewBlueprint:space_origin"][0][0]
         for columns in table.values()
         if "ViewBlueprint:space_origin" in columns
     ]
-    for result in results:
-        name = result.scenario.name
-        assert f"/{name}/scene" in origins
-        assert f"/{name}/metrics" in origins
-        assert f"/{name}/series/position_error" in origins
+    for item in results.scenarios:
+        name = item.scenario.name
+        for origin in ("scene", "metrics", "series/position_error", "series/N1",
+                       "series/slip1", "series/sink1_m", "series/budget_residual"):  # fmt: skip
+            assert f"/{name}/{origin}" in origins
 
 
 def test_failed_write_leaves_no_file(
-    tmp_path: Path, results: list[ComparisonResult], monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, results: SuiteResult, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     target = tmp_path / "suite.rrd"
     target.write_bytes(b"previous")
@@ -183,20 +199,19 @@ def test_failed_write_leaves_no_file(
     def crash(*_: object) -> None:
         raise RuntimeError("simulated crash")
 
-    monkeypatch.setattr(rerun_log, "_log_result", crash)
+    monkeypatch.setattr(rerun_log, "_log_scenario", crash)
     with pytest.raises(RuntimeError, match="simulated crash"):
         write_recording(results, target)
     assert target.read_bytes() == b"previous"
     assert [p.name for p in tmp_path.iterdir()] == ["suite.rrd"]
 
 
-def test_rejects_empty_or_duplicate_scenarios(
-    tmp_path: Path, results: list[ComparisonResult]
-) -> None:
+def test_rejects_empty_or_duplicate_scenarios(tmp_path: Path, results: SuiteResult) -> None:
     with pytest.raises(ValueError, match="at least one"):
-        write_recording([], tmp_path / "a.rrd")
+        write_recording(synthetic_suite([]), tmp_path / "a.rrd")
+    twice = synthetic_suite([results.scenarios[0], results.scenarios[0]])
     with pytest.raises(ValueError, match="unique"):
-        write_recording([results[0], results[0]], tmp_path / "a.rrd")
+        write_recording(twice, tmp_path / "a.rrd")
     assert not list(tmp_path.iterdir())
 
 
@@ -228,7 +243,7 @@ def test_screenshot_of_the_real_viewer_is_not_blank(rrd: Path, tmp_path: Path) -
     assert len(colours) > 100
     assert counts.max() < 0.9 * len(pixels)
     for simulator in ("reference", "mujoco"):
-        distance = np.abs(pixels - np.array(COLORS[simulator])).sum(axis=1)
+        distance = np.abs(pixels - np.array(style(simulator).rgb)).sum(axis=1)
         assert np.count_nonzero(distance < 30) > 200, f"no {simulator} colour drawn"
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -12,18 +13,23 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from compare.scenario_file import (
-    MUJOCO_KEYS,
     PARAMETER_KEYS,
-    REFERENCE_KEYS,
+    _kind_of,
     builtin_scenario,
     builtin_scenarios,
     load_scenario_file,
-    scenario_names,
+    scenario_from_table,
+    scenario_table,
 )
+from compare.simulators import registered
 from ddxval.errors import ParameterError
 from ddxval.parameters import RobotParameters
-from ddxval.scenario import MujocoOptions, ReferenceOptions
+from ddxval.soft_contact import SoftConstraint
 from ddxval.voltage import Constant, PiecewiseLinear, Sine, Step
+from mjcf.options import MujocoOptions
+from mjcf.simulate import mujoco_options
+from reference.options import ReferenceOptions
+from reference.simulator import reference_options
 
 VALID = """
 [[scenario]]
@@ -88,8 +94,10 @@ def test_minimal_file_takes_the_defaults(tmp_path: Path) -> None:
     assert scenario.left_voltage == Constant(10.0)
     assert scenario.right_voltage == Constant(15.0)
     assert scenario.parameters == RobotParameters()
-    assert scenario.reference == ReferenceOptions()
-    assert scenario.mujoco == MujocoOptions()
+    assert scenario.options == {}
+    assert reference_options(scenario) == ReferenceOptions()
+    assert mujoco_options(scenario) == MujocoOptions()
+    assert (scenario.budget, scenario.group, scenario.baseline) == ("", "", "")
 
 
 def test_every_key_reaches_its_field(tmp_path: Path) -> None:
@@ -102,8 +110,10 @@ def test_every_key_reaches_its_field(tmp_path: Path) -> None:
     )
     assert scenario.left_voltage == PiecewiseLinear((0.0, 1.0, 4.0), (0.0, 6.0, -3.0))
     assert scenario.right_voltage == Sine(5.0, 2.0, 0.5, 0.25)
-    assert scenario.reference == ReferenceOptions("coulomb", 0.02, "Radau", 1e-6, 1e-9)
-    assert scenario.mujoco == MujocoOptions(
+    assert reference_options(scenario) == ReferenceOptions(
+        contact_law="coulomb", slip_scale_m_s=0.02, method="Radau", rtol=1e-6, atol=1e-9
+    )
+    assert mujoco_options(scenario) == MujocoOptions(
         variant="free",
         casters=1,
         wheel_geometry="cylinder",
@@ -207,12 +217,12 @@ BAD_CASES = [
     (
         "duration_s = 5.0",
         'duration_s = 5.0\nreference = { contact_law = "stribeck" }',
-        ["reference.contact_law = 'stribeck'", "'paper', 'coulomb', 'rigid'"],
+        ["reference.contact_law = 'stribeck'", "'paper', 'coulomb', 'rigid', 'soft'"],
     ),
     (
         "duration_s = 5.0",
         "duration_s = 5.0\nreference = { tolerance = 1e-6 }",
-        ["reference.tolerance", "contact_law, slip_scale_m_s, method, rtol, atol"],
+        ["reference.tolerance", "contact_law, slip_scale_m_s, soft, soft_effects, method"],
     ),
     (
         "duration_s = 5.0",
@@ -262,6 +272,36 @@ BAD_CASES = [
     ("[[scenario]]", "[scenario]", ["scenario", "[[scenario]] tables"]),
     ("[[scenario]]", "version = 2\n[[scenario]]", ["version = 2", "only [[scenario]]"]),
     ("[[scenario]]", "[[scenario]\n", ["TOML syntax", "valid TOML"]),
+    ("duration_s = 5.0", 'duration_s = 5.0\nbudget = "always"', ["budget = 'always'", "'check'"]),
+    ("duration_s = 5.0", "duration_s = 5.0\nbudget = true", ["budget = True", "a string"]),
+    ("duration_s = 5.0", 'duration_s = 5.0\ngroup = "a b"', ["group = 'a b'", "letters"]),
+    (
+        "duration_s = 5.0",
+        'duration_s = 5.0\nbaseline = "nowhere"',
+        ["baseline = 'nowhere'", "a scenario defined alongside: demo"],
+    ),
+    (
+        "duration_s = 5.0",
+        'duration_s = 5.0\nbaseline = "demo"',
+        ["baseline = 'demo'", "another scenario"],
+    ),
+    ("duration_s = 5.0", "duration_s = 5.0\npaper_figures = [3]", ["paper_figures", "4, 5, 6"]),
+    (
+        "duration_s = 5.0",
+        'duration_s = 5.0\nreference = { soft_effects = ["gravity"] }',
+        ["reference.soft_effects = 'gravity'", "'rolling_radius', 'side_slip'"],
+    ),
+    (
+        "duration_s = 5.0",
+        'duration_s = 5.0\nreference = { soft_effects = ["contact_inertia"] }',
+        ["reference.soft_effects", "only together with side_slip"],
+    ),
+    (
+        "voltage_V = 15.0 }",
+        "voltage_V = 15.0 }\n[scenario.reference.soft]\nsolref = [0.02, -1.0]",
+        ["reference.soft.solref[1] = -1.0", "> 0"],
+    ),
+    ("duration_s = 5.0", "duration_s = 5.0\nthird = { speed = 1 }", ["third", "a known key"]),
 ]
 
 
@@ -303,12 +343,66 @@ def test_duplicate_names_in_a_file(tmp_path: Path) -> None:
         load_scenario_file(write(tmp_path, VALID + VALID))
 
 
-def test_key_tables_cover_the_dataclass_fields() -> None:
-    """A field added to an options record must be added to the file format too."""
-    assert set(REFERENCE_KEYS) == {f.name for f in dataclasses.fields(ReferenceOptions)}
-    assert set(MUJOCO_KEYS) == {f.name for f in dataclasses.fields(MujocoOptions)}
+def test_every_options_field_of_every_simulator_has_a_file_form() -> None:
+    """The file format follows the options records: each field's type maps to a TOML kind."""
+    for simulator in registered().values():
+        hints = typing.get_type_hints(simulator.options_type)
+        for field in dataclasses.fields(simulator.options_type):
+            assert _kind_of(hints[field.name])[0], (simulator.name, field.name)
     parameter_fields = {f.name for f in dataclasses.fields(RobotParameters)}
     assert set(PARAMETER_KEYS) | {"friction_coefficient"} == parameter_fields
+
+
+def test_a_soft_reference_takes_the_twins_constraint_settings(tmp_path: Path) -> None:
+    text = VALID.replace(
+        "duration_s = 5.0",
+        """duration_s = 5.0
+reference = { contact_law = "soft" }
+mujoco = { solref = [0.005, 1.0], impratio = 2.0, timestep_s = 0.0005 }""",
+    )
+    (scenario,) = load_scenario_file(write(tmp_path, text))
+    soft = reference_options(scenario).soft
+    assert soft == SoftConstraint(solref=(0.005, 1.0), impratio=2.0, timestep_s=0.0005)
+    # ... unless the file gives its own
+    own = text.replace(
+        'reference = { contact_law = "soft" }',
+        'reference = { contact_law = "soft", soft = { impratio = 3.0 } }',
+    )
+    (scenario,) = load_scenario_file(write(tmp_path, own))
+    assert reference_options(scenario).soft == SoftConstraint(impratio=3.0)
+
+
+def test_study_keys_reach_their_fields(tmp_path: Path) -> None:
+    text = VALID + VALID.replace('"demo"', '"other"').replace(
+        "duration_s = 5.0",
+        """duration_s = 5.0
+budget = "check"
+group = "pair"
+baseline = "demo"
+paper_figures = [6, 5]""",
+    )
+    _, other = load_scenario_file(write(tmp_path, text))
+    assert (other.budget, other.group, other.baseline) == ("check", "pair", "demo")
+    assert other.paper_figures == (5, 6)
+
+
+def test_files_that_are_not_scenario_text_get_one_line_errors(tmp_path: Path) -> None:
+    binary = tmp_path / "garbage.toml"
+    binary.write_bytes(bytes(range(256)) * 4)
+    cases = [(binary, "UTF-8 text"), (tmp_path / "missing.toml", "an existing scenario file"),
+             (tmp_path, "not a directory")]  # fmt: skip
+    for path, fragment in cases:
+        with pytest.raises(ParameterError) as caught:
+            load_scenario_file(path)
+        message = str(caught.value)
+        assert str(path) in message and fragment in message and "\n" not in message
+
+
+def test_every_builtin_scenario_survives_its_table() -> None:
+    """scenario_table writes what scenario_from_table reads back equal (results bundles)."""
+    for scenario in builtin_scenarios():
+        table = scenario_table(scenario)
+        assert scenario_from_table("round trip", table) == scenario
 
 
 finite = st.floats(-50.0, 50.0, allow_nan=False)
@@ -355,17 +449,20 @@ PAPER_CASES = {
     "10_15_mu08": (10.0, 15.0, 0.8),
 }
 BEYOND_PAPER = ["spin_in_place", "reversal", "slalom", "low_friction_step"]
-ASSUMPTIONS = ["free_two_casters_10_15", "free_one_caster_10_15", "rigid_10_15"]
 
 
-def test_builtin_names_in_suite_order() -> None:
-    expected = (
-        [f"paper_{suffix}" for suffix in PAPER_CASES]
-        + [f"coulomb_{suffix}" for suffix in PAPER_CASES]
-        + BEYOND_PAPER
-        + ASSUMPTIONS
-    )
-    assert scenario_names() == expected
+def test_builtin_suite_declares_its_studies() -> None:
+    """Budgets, groups and baselines are declared in the files, and refer to real scenarios."""
+    scenarios = {s.name: s for s in builtin_scenarios()}
+    assert all(s.baseline in scenarios for s in scenarios.values() if s.baseline)
+    groups: dict[str, list[str]] = {}
+    for s in scenarios.values():
+        if s.group:
+            groups.setdefault(s.group, []).append(s.name)
+    assert all(len(members) >= 2 for members in groups.values())
+    checked = [s for s in scenarios.values() if s.budget == "check"]
+    assert len(checked) >= 10
+    assert {4, 5, 6} <= {f for s in scenarios.values() for f in s.paper_figures}
 
 
 @pytest.mark.parametrize("law", ["paper", "coulomb"])
@@ -377,29 +474,20 @@ def test_paper_cases_and_their_coulomb_twins(law: str, suffix: str) -> None:
     assert scenario.left_voltage == Constant(left_V)
     assert scenario.right_voltage == Constant(right_V)
     assert scenario.parameters == RobotParameters(friction_coefficient=mu)
-    assert scenario.reference == ReferenceOptions(contact_law=law)
-    assert scenario.mujoco == MujocoOptions()
+    assert reference_options(scenario) == ReferenceOptions(contact_law=law)
+    assert mujoco_options(scenario) == MujocoOptions()
 
 
 def test_builtin_suite_sampling_and_durations() -> None:
     for scenario in builtin_scenarios():
         assert scenario.sample_period_s == 0.01
         # 10 steps of the 1 ms MuJoCo timestep per output sample
-        assert scenario.mujoco.timestep_s == 0.001
+        assert mujoco_options(scenario).timestep_s == 0.001
         assert scenario.description
     for name in BEYOND_PAPER:
         scenario = builtin_scenario(name)
         assert 10.0 <= scenario.duration_s <= 20.0
-        assert scenario.reference.contact_law == "coulomb"
-
-
-def test_spin_in_place_and_reversal_voltages() -> None:
-    spin = builtin_scenario("spin_in_place")
-    assert (spin.left_voltage, spin.right_voltage) == (Constant(-10.0), Constant(10.0))
-    reversal = builtin_scenario("reversal")
-    t = np.array([0.0, 9.99, 10.0, 20.0])
-    np.testing.assert_array_equal(reversal.left_voltage(t), [10.0, 10.0, -10.0, -10.0])
-    np.testing.assert_array_equal(reversal.right_voltage(t), [15.0, 15.0, -15.0, -15.0])
+        assert reference_options(scenario).contact_law == "coulomb"
 
 
 def test_slalom_is_antiphase_about_10_V() -> None:

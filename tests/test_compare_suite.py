@@ -1,23 +1,26 @@
-"""The whole pipeline: both simulators, metrics, tolerances, the command line."""
+"""The whole pipeline on the built-in suite: every simulator, metrics, error budgets, checks."""
 
 from __future__ import annotations
 
-import json
-import os
-from pathlib import Path
+import dataclasses
 
-import matplotlib.image
+import numpy as np
 import pytest
 
-import mjcf
-from bgmodel.robot import simulate_reference
-from compare.cli import DEFAULT_TOLERANCES, main
+from compare.budget import BUDGET_RTOL, compute_budget
+from compare.checks import check
+from compare.cli import DEFAULT_TOLERANCES
+from compare.findings import findings
+from compare.results import SuiteResult
 from compare.scenario_file import builtin_scenario, builtin_scenarios
-from compare.suite import compare_scenario, findings, run_suite
+from compare.suite import run_suite
 from compare.tolerances import load_tolerances
-from compare.viewer import vulkan_drivers
 from ddxval.scenario import Scenario
 from ddxval.trajectory import Trajectory
+from mjcf import build as mjcf_build
+from mjcf.simulate import prepare
+from mjcf.simulator import MujocoSimulator
+from reference.simulator import ReferenceSimulator, simulate_reference
 
 
 @pytest.fixture(scope="module")
@@ -26,131 +29,181 @@ def tolerances():
 
 
 @pytest.fixture(scope="module")
-def suite_results(tolerances):
-    """The built-in suite at its default settings (about 20 s on two cores)."""
-    return run_suite(builtin_scenarios(), tolerances=tolerances)
+def suite() -> SuiteResult:
+    """The built-in suite at its default settings, budgets included (about 25 s here)."""
+    return run_suite(builtin_scenarios())
 
 
-def test_every_builtin_scenario_stays_within_its_tolerance_band(suite_results) -> None:
-    failures = [line for r in suite_results for line in r.failures]
-    assert failures == []
+def test_every_builtin_scenario_passes_every_physics_and_regression_check(
+    suite: SuiteResult, tolerances
+) -> None:
+    checks = check(suite, [tolerances])
+    assert [c.message for c in checks if not c.passed] == []
+    kinds = {c.kind for c in checks}
+    assert kinds == {"physics", "regression"}  # no run failed, so no "run" check at all
 
 
-def test_every_scenario_and_headline_metric_has_a_bound(tolerances) -> None:
-    names = [s.name for s in builtin_scenarios()]
-    for name in names:
-        for metric in ("position_error_final_m", "frechet_m", "wheel_speed_rms_rad_s"):
-            assert tolerances.bound(name, metric) is not None, (name, metric)
+def test_every_check_budget_closes_below_a_micrometre(suite: SuiteResult) -> None:
+    # The budget's target: below 1 micrometre on every constant-voltage case (and here also on
+    # the reversal and the slalom); the budget itself allows max(1 um, 10 x its uncertainty).
+    budgets = [i.budget for i in suite.scenarios if i.scenario.budget == "check"]
+    assert len(budgets) == 18 and all(b is not None for b in budgets)
+    for budget in budgets:
+        assert budget.closed, budget.scenario
+        assert budget.residual_m < 1e-6, budget.scenario
+        assert budget.residual_max_m < 1e-6, (
+            budget.scenario
+        )  # over the whole run, not only at the end
 
 
-def test_matched_physics_agrees_within_half_a_percent_of_path_length(suite_results) -> None:
-    matched = [r for r in suite_results if r.scenario.name.startswith("coulomb_")]
-    assert len(matched) == 5
-    for result in matched:
-        assert result.metrics["drift_per_path_length"] < 0.005, result.scenario.name
+def test_budget_steps_add_up_to_the_divergence(suite: SuiteResult) -> None:
+    # gap_k = gap_(k-1) - shift_k, so sum(shifts) = starting gap - residual, as vectors.
+    for item in suite.scenarios:
+        budget = item.budget
+        if budget is None:
+            continue
+        total = np.sum([step.modelled_shift_m for step in budget.steps], axis=0)
+        residual = np.array(budget.steps[-1].remaining_m)
+        np.testing.assert_allclose(total + residual, budget.divergence_m, atol=1e-12)
 
 
-def test_divergences_stand_beside_each_simulators_own_noise(suite_results) -> None:
-    for result in suite_results:
-        assert set(result.reference_uncertainty) == set(result.metrics)
-        assert set(result.mujoco_uncertainty) == set(result.metrics)
-    # The paper law's divergence is model form: far above both simulators' numerical noise.
-    paper = next(r for r in suite_results if r.scenario.name == "paper_10_15")
-    noise = max(
-        paper.reference_uncertainty["position_error_final_m"],
-        paper.mujoco_uncertainty["position_error_final_m"],
-    )
-    assert paper.metrics["position_error_final_m"] > 10 * noise
+def test_the_paper_law_divergence_is_almost_all_contact_law(suite: SuiteResult) -> None:
+    # paper_10_15: the damper S = 14.7 N s/m against MuJoCo's 4863 N s/m creep (a 330x softer
+    # contact) explains metres; the rolling radius r - s/2 (s = 0.212 mm, 0.21% of r) over the
+    # ~19 m path explains ~0.21% of it, ~40 mm of arc; MuJoCo's dt = 1 ms about a millimetre.
+    budget = suite.by_name()["paper_10_15"].budget
+    steps = {step.name: step for step in budget.steps}
+    assert list(steps) == ["reference solver", "linear creep", "rolling radius", "side-slip",
+                           "contact inertia", "MuJoCo dt -> 0"]  # fmt: skip
+    assert steps["linear creep"].modelled_m > 2.0
+    assert 0.030 < steps["rolling radius"].modelled_m < 0.045
+    assert 0.005 < steps["contact inertia"].modelled_m < 0.02
+    assert 5e-4 < steps["MuJoCo dt -> 0"].modelled_m < 2e-3
+    assert steps["reference solver"].modelled_m < 1e-5
 
 
-def test_findings_quantify_the_contact_law_and_friction(suite_results) -> None:
-    sentences = findings(suite_results)
-    assert any("contact law accounts for" in s for s in sentences)
-    assert any("changing mu moves MuJoCo" in s for s in sentences)
+def test_a_straight_run_has_no_side_slip_to_explain(suite: SuiteResult) -> None:
+    # Equal voltages: omega = 0 throughout, so the lateral creep -v omega / B is zero; what is
+    # left is the solver's noise (two models with other state sets, each at rtol 1e-10).
+    budget = suite.by_name()["coulomb_10_10"].budget
+    steps = {step.name: step for step in budget.steps}
+    assert steps["side-slip"].modelled_m < 1e-8 and steps["contact inertia"].modelled_m < 1e-8
+    assert steps["side-slip"].predicted_m < 1e-12  # the closed form has no noise
 
 
-def test_a_wrong_motor_constant_in_one_simulator_fails_the_tolerances(tolerances) -> None:
-    # 10% more motor constant in the twin only: steady speed U k / (R B + k^2) changes by
-    # (1.1 (0.05 + 0.01) / (0.05 + 0.0121) - 1) = +6.3%, far outside the matched-physics band.
+def test_the_skid_and_the_free_chassis_are_reported_not_claimed(suite: SuiteResult) -> None:
+    for name in ("low_friction_step", "free_two_casters_10_15", "free_one_caster_10_15"):
+        budget = suite.by_name()[name].budget
+        assert budget.role == "report" and not budget.closed, name
+
+
+def test_divergences_stand_beside_each_simulators_own_noise(suite: SuiteResult) -> None:
+    for item in suite.scenarios:
+        for simulator in suite.simulators:
+            assert set(item.runs[simulator].uncertainty) == set(item.comparisons["mujoco"].metrics)
+    paper = suite.by_name()["paper_10_15"]
+    noise = max(paper.uncertainty(s, "position_error_final_m") for s in suite.simulators)
+    assert paper.comparisons["mujoco"].metrics["position_error_final_m"] > 10 * noise
+    # MuJoCo's uncertainty is its distance from its own dt -> 0 limit: the budget's dt step
+    budget_dt = paper.budget.steps[-1].modelled_m
+    assert paper.uncertainty("mujoco", "position_error_final_m") == pytest.approx(budget_dt)
+
+
+def test_spin_in_place_drift_per_path_length_does_not_apply(suite: SuiteResult) -> None:
+    comparison = suite.by_name()["spin_in_place"].comparisons["mujoco"]
+    assert "drift_per_path_length" in comparison.not_applicable
+    assert np.isnan(comparison.metrics["drift_per_path_length"])
+
+
+def test_findings_come_from_budgets_groups_and_baselines(suite: SuiteResult) -> None:
+    sentences = findings(suite)
+    (paper,) = [s for s in sentences if s.startswith("paper_10_15: of the")]
+    assert "from linear creep" in paper and "from rolling radius" in paper and "closed" in paper
+    (mu_sweep,) = [s for s in sentences if s.startswith("group paper_mu_sweep") and "mujoco's" in s]
+    assert "varying mu" in mu_sweep
+    (free,) = [s for s in sentences if s.startswith("free_one_caster_10_15 against its baseline")]
+    assert "mujoco.variant default -> free" in free and "mujoco.casters default -> 1" in free
+
+
+def test_a_twin_changed_behind_the_budgets_back_leaves_it_open(
+    tolerances, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # solref 0.01 instead of 0.02 in the MJCF only (the options still say 0.02): the sink drops
+    # about 4x and the creep stiffens about 2x; the budget aligns the reference to the options,
+    # as it must, so it stays open and the physics check fails.
+    original = mjcf_build._set_wheel_geom
+
+    def stiffer(geom, parameters, options):  # type: ignore[no-untyped-def]
+        original(geom, parameters, options)
+        geom.solref = [0.01, 1.0]
+
+    monkeypatch.setattr(mjcf_build, "_set_wheel_geom", stiffer)
+    prepare.cache_clear()
+    try:
+        result = run_suite([builtin_scenario("coulomb_10_15")])
+    finally:
+        prepare.cache_clear()
+    budget = result.scenarios[0].budget
+    assert not budget.closed and budget.residual_m > 1e-3
+    failed = [c for c in check(result) if not c.passed]
+    assert any(c.name == "budget closes" and c.kind == "physics" for c in failed)
+
+
+class _StrongerMotorTwin(MujocoSimulator):
+    """The twin with 10% more motor constant: U k / (R B + k^2) rises by 6.3%."""
+
+    def simulate_batch(self, scenarios):  # type: ignore[no-untyped-def]
+        return super().simulate_batch([_stronger(s) for s in scenarios])
+
+    def convergence(self, scenarios, trajectories):  # type: ignore[no-untyped-def]
+        return super().convergence([_stronger(s) for s in scenarios], trajectories)
+
+
+def _stronger(s: Scenario) -> Scenario:
+    k = s.parameters.motor_constant_Nm_per_A
+    return s.replace(parameters=s.parameters.replace(motor_constant_Nm_per_A=1.1 * k))
+
+
+def test_a_wrong_motor_constant_in_the_twin_fails_physics_and_regression(tolerances) -> None:
     scenario = builtin_scenario("coulomb_10_15")
-
-    def broken_twin(s: Scenario) -> Trajectory:
-        k = s.parameters.motor_constant_Nm_per_A
-        return mjcf.simulate(
-            s.replace(parameters=s.parameters.replace(motor_constant_Nm_per_A=1.1 * k))
-        )
-
-    result = compare_scenario(scenario, tolerances=tolerances, mujoco=broken_twin,
-                              uncertainty=False)  # fmt: skip
-    assert any("position_error_final_m" in line for line in result.failures)
+    result = run_suite([scenario], simulators=[ReferenceSimulator(), _StrongerMotorTwin()])
+    failed = {(c.kind, c.name) for c in check(result, [tolerances]) if not c.passed}
+    assert ("physics", "budget closes") in failed
+    assert ("regression", "position_error_final_m") in failed
 
 
-def test_a_wrong_inertia_in_the_reference_fails_the_tolerances(tolerances) -> None:
+class _HeavyRotorReference(ReferenceSimulator):
+    """The reference with a 50% heavier rotor than the parameters say."""
+
+    def simulate(self, scenario: Scenario) -> Trajectory:
+        p = scenario.parameters
+        return simulate_reference(scenario.replace(parameters=p.replace(rotor_inertia_kg_m2=0.3)))
+
+
+def test_a_wrong_inertia_in_the_reference_fails_the_budgets_prediction(tolerances) -> None:
+    # The budget re-simulates the reference from the scenario's parameters; a reference that is
+    # not that model shows up in the solver step, as a shift its own convergence did not predict.
     scenario = builtin_scenario("coulomb_10_10")
-
-    def broken_reference(s: Scenario) -> Trajectory:
-        return simulate_reference(
-            s.replace(parameters=s.parameters.replace(rotor_inertia_kg_m2=0.3))
-        )
-
-    result = compare_scenario(scenario, tolerances=tolerances, reference=broken_reference,
-                              uncertainty=False)  # fmt: skip
-    assert result.failures
+    result = run_suite([scenario], simulators=[_HeavyRotorReference(), MujocoSimulator()])
+    failed = [c for c in check(result, [tolerances]) if not c.passed]
+    assert any(c.name == "prediction: reference solver" for c in failed)
+    assert any(c.kind == "regression" for c in failed)
 
 
-def test_cli_runs_one_scenario_and_writes_report_and_recording(tmp_path: Path) -> None:
-    code = main(["run", "--scenario", "coulomb_10_15", "--out", str(tmp_path), "--no-screenshot"])
-    assert code == 0
-    data = json.loads((tmp_path / "report" / "results.json").read_text())
-    assert [s["name"] for s in data["scenarios"]] == ["coulomb_10_15"]
-    assert (tmp_path / "ddxval.rrd").stat().st_size > 10_000
-    assert "coulomb_10_15" in (tmp_path / "report" / "report.md").read_text()
-    # `ddxval view --screenshot` renders that recording in the real viewer, headless.
-    if not vulkan_drivers() and not os.environ.get("CI"):
-        pytest.skip("no Vulkan driver here for the headless viewer")
-    png = tmp_path / "view.png"
-    assert (
-        main(["view", str(tmp_path / "ddxval.rrd"), "--screenshot", str(png), "--time", "5"]) == 0
-    )
-    image = matplotlib.image.imread(png)[:, :, :3]
-    assert image.shape == (700, 1200, 3) and image.std() > 0.05  # a real picture, not blank
+def test_budget_runs_are_tight_and_the_aligned_reference_is_the_soft_law(
+    suite: SuiteResult,
+) -> None:
+    aligned = suite.by_name()["coulomb_10_15"].budget.aligned
+    assert aligned.simulator == "reference_aligned"
+    assert aligned.info["contact_law"] == "soft" and aligned.info["rtol"] == BUDGET_RTOL
+    assert aligned.info["soft_effects"] == "rolling_radius, side_slip, contact_inertia"
 
 
-def test_cli_writes_the_papers_figures_from_the_reference(tmp_path: Path, capsys) -> None:
-    assert main(["figures", "--out", str(tmp_path)]) == 0
-    written = capsys.readouterr().out.split()
-    assert sorted(Path(p).name for p in written) == [
-        "fig2_bond_graph.png",
-        "fig4_equal_voltages.png",
-        "fig5_different_voltages.png",
-        "fig6_friction.png",
-    ]
-    assert all(Path(p).stat().st_size > 10_000 for p in written)
-
-
-def test_cli_exit_status_is_nonzero_when_a_tolerance_fails(tmp_path: Path) -> None:
-    tight = tmp_path / "tight.toml"
-    tight.write_text(
-        '[coulomb_10_10.position_error_final_m]\nmax = 1e-9\nwhy = "impossibly tight, on purpose"\n'
-    )
-    code = main(["run", "--scenario", "coulomb_10_10", "--out", str(tmp_path / "o"),
-                 "--tolerances", str(tight), "--no-screenshot", "--no-recording",
-                 "--no-uncertainty"])  # fmt: skip
-    assert code == 1
-
-
-def test_cli_rejects_an_unknown_scenario_naming_the_choices(capsys) -> None:
-    assert main(["run", "--scenario", "nope", "--no-screenshot"]) == 2
-    err = capsys.readouterr().err
-    assert "nope" in err and "paper_10_15" in err
-
-
-def test_cli_lists_the_builtin_suite(capsys) -> None:
-    assert main(["list"]) == 0
-    out = capsys.readouterr().out
-    assert all(s.name in out for s in builtin_scenarios())
-
-
-def test_cli_prints_the_derived_equations(capsys) -> None:
-    assert main(["equations", "--contact-law", "paper"]) == 0
-    assert "dp_L1/dt = U1 - R1*p_L1/L1 - k1*p_J1/J1" in capsys.readouterr().out
+def test_compute_budget_uses_the_runs_it_is_given(suite: SuiteResult) -> None:
+    # Recomputing from the suite's own runs gives the same budget (no hidden state).
+    item = suite.by_name()["coulomb_8_12"]
+    runs = item.runs
+    again = compute_budget(item.scenario, runs["reference"].trajectory,
+                           runs["reference"].convergence, runs["mujoco"].trajectory,
+                           runs["mujoco"].convergence)  # fmt: skip
+    assert dataclasses.replace(again, aligned=item.budget.aligned) == item.budget

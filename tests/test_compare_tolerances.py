@@ -50,27 +50,39 @@ def test_load_and_look_up_bounds(tmp_path: Path) -> None:
     assert tolerances.bound("spin_in_place", "current_rms_A") is None
 
 
+def failed(checks: list) -> list[str]:
+    """The messages of the failed checks, each prefixed with its scenario."""
+    assert all(c.kind == "regression" and c.simulator == "mujoco" for c in checks)
+    return [f"{c.scenario}: {c.message}" for c in checks if not c.passed]
+
+
 def test_check_inside_the_band_passes(tmp_path: Path) -> None:
     tolerances = load_tolerances(write(tmp_path, FILE))
     metrics = {"position_error_final_m": 0.08, "frechet_m": 0.15, "current_rms_A": 99.0}
-    assert tolerances.check("paper_10_15", metrics) == []
+    checks = tolerances.check("paper_10_15", metrics)
+    assert [c.name for c in checks] == ["position_error_final_m", "frechet_m"]
+    assert failed(checks) == []
 
 
 def test_check_catches_both_directions(tmp_path: Path) -> None:
     path = write(tmp_path, FILE)
     tolerances = load_tolerances(path)
-    too_big = tolerances.check("paper_10_15", {"position_error_final_m": 0.13, "frechet_m": 0.1})
+    too_big = failed(
+        tolerances.check("paper_10_15", {"position_error_final_m": 0.13, "frechet_m": 0.1})
+    )
     assert too_big == [
         f"paper_10_15: position_error_final_m = 0.13 > max 0.12 ({path}: "
         "paper law vs near-rigid contact: a measured band)"
     ]
-    too_small = tolerances.check("paper_10_15", {"position_error_final_m": 0.01, "frechet_m": 0})
+    too_small = failed(
+        tolerances.check("paper_10_15", {"position_error_final_m": 0.01, "frechet_m": 0})
+    )
     assert len(too_small) == 1
     assert "position_error_final_m = 0.01 < min 0.05" in too_small[0]
 
 
 def test_check_the_default_bound(tmp_path: Path) -> None:
-    failures = load_tolerances(write(tmp_path, FILE)).check("slalom", {"frechet_m": 0.02})
+    failures = failed(load_tolerances(write(tmp_path, FILE)).check("slalom", {"frechet_m": 0.02}))
     assert failures == [
         f"slalom: frechet_m = 0.02 > max 0.01 ({tmp_path / 'tolerances.toml'}: "
         "default for every scenario)"
@@ -79,12 +91,27 @@ def test_check_the_default_bound(tmp_path: Path) -> None:
 
 def test_missing_or_non_finite_values_fail(tmp_path: Path) -> None:
     tolerances = load_tolerances(write(tmp_path, FILE))
-    (missing,) = tolerances.check("coulomb_10_15", {"frechet_m": 0.0})
+    (missing,) = failed(tolerances.check("coulomb_10_15", {"frechet_m": 0.0}))
     assert missing.startswith("coulomb_10_15: drift_per_path_length is missing from the metrics")
-    (nan,) = tolerances.check(
-        "coulomb_10_15", {"frechet_m": 0.0, "drift_per_path_length": math.nan}
+    (nan,) = failed(
+        tolerances.check("coulomb_10_15", {"frechet_m": 0.0, "drift_per_path_length": math.nan})
     )
     assert "drift_per_path_length = nan is not a finite number" in nan
+
+
+def test_metrics_that_do_not_apply_are_not_checked(tmp_path: Path) -> None:
+    # spin in place: drift per path length means nothing; its bound must not give a verdict
+    tolerances = load_tolerances(write(tmp_path, FILE))
+    metrics = {"frechet_m": 0.0, "drift_per_path_length": math.nan}
+    checks = tolerances.check("coulomb_10_15", metrics, not_applicable={"drift_per_path_length"})
+    assert [c.name for c in checks] == ["frechet_m"] and failed(checks) == []
+
+
+def test_a_file_names_the_simulator_it_bounds(tmp_path: Path) -> None:
+    assert load_tolerances(write(tmp_path, FILE)).simulator == "mujoco"
+    other = load_tolerances(write(tmp_path, 'simulator = "kinematic"\n' + FILE))
+    assert other.simulator == "kinematic"
+    assert {c.simulator for c in other.check("paper_10_15", {})} == {"kinematic"}
 
 
 def test_unbounded_lists_uncovered_metrics(tmp_path: Path) -> None:

@@ -8,8 +8,9 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from ddxval import PAPER_PARAMETERS, MujocoOptions, ParameterError
+from ddxval import PAPER_PARAMETERS, ParameterError
 from mjcf import build_model, mass_properties, robot_xml_path
+from mjcf.options import MujocoOptions
 
 P = PAPER_PARAMETERS
 

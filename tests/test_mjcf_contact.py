@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from ddxval import MujocoOptions, paper_scenario
+from ddxval import paper_scenario
 from mjcf import simulate
+from mjcf.options import MujocoOptions
 
 
 def _impedance(sink_m: float, solimp: tuple[float, float, float, float, float]) -> float:
@@ -51,7 +52,9 @@ def test_soft_contact_sink_matches_mujocos_law_and_shortens_the_rolling_radius(
     options = MujocoOptions(solref=solref)
     expected = _resting_sink_m(solref, options.solimp)
     assert 1e-5 < expected < 1e-3  # a fraction of a millimetre: 0.21 mm at the default solref
-    rest = simulate(paper_scenario("rest", 0.0, 0.0, duration_s=0.1).replace(mujoco=options))
+    rest = simulate(
+        paper_scenario("rest", 0.0, 0.0, duration_s=0.1).with_options("mujoco", options)
+    )
     np.testing.assert_allclose(rest.extras["sink1_m"], expected, rtol=1e-6)
     np.testing.assert_allclose(rest.extras["sink2_m"], expected, rtol=1e-6)
     np.testing.assert_allclose(rest.extras["z_m"], -expected, rtol=1e-6)
@@ -59,7 +62,9 @@ def test_soft_contact_sink_matches_mujocos_law_and_shortens_the_rolling_radius(
     # Driving straight at steady state the wheel rolls without slip about the contact point,
     # which MuJoCo puts half-way through the penetration: v = w (r - s/2), not w r. Nominal
     # slip r w - v is then w s / 2 > 0 although nothing slides.
-    drive = simulate(paper_scenario("drive", 10.0, 10.0, duration_s=12.0).replace(mujoco=options))
+    drive = simulate(
+        paper_scenario("drive", 10.0, 10.0, duration_s=12.0).with_options("mujoco", options)
+    )
     rolling = 0.05 - expected / 2.0
     assert drive.v[-1] / drive.w1[-1] == pytest.approx(rolling, rel=2e-5)
     assert drive.extras["rolling_radius1_m"][-1] == pytest.approx(rolling, rel=2e-5)
@@ -85,7 +90,9 @@ def test_one_caster_free_variant_carries_its_share_by_moments() -> None:
     # Free variant, one caster at x = 0.2 m, centre of mass at x = 0.1 m (mjcf.build): moments
     # about the axle give the caster m g * 0.1 / 0.2 = m g / 2, each wheel m g / 4 = 12.2625 N.
     options = MujocoOptions(variant="free", casters=1)
-    rest = simulate(paper_scenario("rest", 0.0, 0.0, duration_s=0.1).replace(mujoco=options))
+    rest = simulate(
+        paper_scenario("rest", 0.0, 0.0, duration_s=0.1).with_options("mujoco", options)
+    )
     np.testing.assert_allclose(rest.N1, 5.0 * 9.81 / 4.0, rtol=1e-3)
     np.testing.assert_allclose(rest.N2, 5.0 * 9.81 / 4.0, rtol=1e-3)
 
@@ -94,7 +101,9 @@ def test_cylinder_wheel_is_a_line_contact_with_scrub() -> None:
     # A cylinder on its side touches the floor at its two rims: each point carries half the
     # wheel's load, m g / 4 = 12.2625 N, so it sinks by the same law at half the load.
     options = MujocoOptions(wheel_geometry="cylinder")
-    rest = simulate(paper_scenario("rest", 0.0, 0.0, duration_s=0.1).replace(mujoco=options))
+    rest = simulate(
+        paper_scenario("rest", 0.0, 0.0, duration_s=0.1).with_options("mujoco", options)
+    )
     expected = _resting_sink_m(options.solref, options.solimp, load_N=5.0 * 9.81 / 4.0)
     np.testing.assert_allclose(rest.extras["sink1_m"], expected, rtol=1e-6)
     np.testing.assert_allclose(rest.N1, 24.525, rtol=1e-6)  # the wheel's total is still m g / 2
@@ -102,5 +111,5 @@ def test_cylinder_wheel_is_a_line_contact_with_scrub() -> None:
     # torque), so the cylinder robot turns more slowly than the point-contact one.
     turn = paper_scenario("turn", 10.0, 15.0, duration_s=5.0)
     sphere = simulate(turn)
-    cylinder = simulate(turn.replace(mujoco=options))
+    cylinder = simulate(turn.with_options("mujoco", options))
     assert cylinder.theta_dot[-1] < 0.97 * sphere.theta_dot[-1]

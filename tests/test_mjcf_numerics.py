@@ -6,8 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from ddxval import PAPER_PARAMETERS, MujocoOptions, RobotParameters, paper_scenario
+from ddxval import PAPER_PARAMETERS, RobotParameters, paper_scenario
 from mjcf import prepare, simulate
+from mjcf.options import MujocoOptions
 
 
 @pytest.mark.parametrize("integrator", ["implicitfast", "rk4"])
@@ -16,8 +17,8 @@ def test_timestep_convergence_is_first_order_for_every_integrator(integrator: st
     # of q(h/4) is |q(h/2) - q(h/4)| / (2^p - 1). The dcmotor's current update holds the wheel
     # speed fixed over a step (an explicit coupling of the electrical and mechanical states), so
     # the scheme is first order whatever the integrator: p = 1, RK4 included.
-    scenario = paper_scenario("turn", 10.0, 15.0, duration_s=3.0).replace(
-        mujoco=MujocoOptions(integrator=integrator, timestep_s=0.002)
+    scenario = paper_scenario("turn", 10.0, 15.0, duration_s=3.0).with_options(
+        "mujoco", MujocoOptions(integrator=integrator, timestep_s=0.002)
     )
     runs = [simulate(scenario, timestep_s=h) for h in (0.002, 0.001, 0.0005)]
     for name in ("x", "theta", "w1", "i1"):

@@ -7,16 +7,10 @@ import numpy as np
 import pytest
 from mujoco import rollout
 
-from ddxval import (
-    SERIES,
-    MujocoOptions,
-    ParameterError,
-    SimulationError,
-    Trajectory,
-    paper_scenario,
-)
+from ddxval import SERIES, Failure, ParameterError, SimulationError, Trajectory, paper_scenario
 from ddxval.voltage import Sine, Step
-from mjcf import prepare, simulate, simulate_batch
+from mjcf import mujoco_options, prepare, simulate, simulate_batch
+from mjcf.options import MujocoOptions
 
 SLALOM = paper_scenario("slalom", 0.0, 0.0, duration_s=3.0).replace(
     left_voltage=Sine(10.0, 3.0, 0.5), right_voltage=Sine(10.0, 3.0, 0.5, phase_rad=np.pi)
@@ -35,14 +29,17 @@ def test_step_loop_and_batch_agree_bit_for_bit_across_mu_timestep_and_variant() 
     scenarios = [
         SLALOM,
         SLALOM.replace(name="icy", parameters=SLALOM.parameters.replace(friction_coefficient=0.05)),
-        SLALOM.replace(name="fine", mujoco=MujocoOptions(timestep_s=0.0005)),
-        SLALOM.replace(name="free", mujoco=MujocoOptions(variant="free", casters=1)),
+        SLALOM.replace(name="fine").with_options("mujoco", MujocoOptions(timestep_s=0.0005)),
+        SLALOM.replace(name="free").with_options(
+            "mujoco", MujocoOptions(variant="free", casters=1)
+        ),
         paper_scenario("reverse", 0.0, 0.0, duration_s=2.0).replace(
             left_voltage=Step(10.0, -10.0, 1.0), right_voltage=Step(10.0, -10.0, 1.0)
         ),
     ]
     batch = simulate_batch(scenarios, nthread=2)
     for scenario, batched in zip(scenarios, batch, strict=True):
+        assert isinstance(batched, Trajectory)
         looped = simulate(scenario)
         assert batched.scenario == scenario.name
         assert looped.info["path"] == "step" and batched.info["path"] == "rollout"
@@ -53,7 +50,7 @@ def test_sampling_follows_rollout_row_conventions() -> None:
     # A bare rollout from the same initial state with the same zero-order-hold controls:
     # row j is the state after step j + 1 (t = (j + 1) dt), the initial state is not a row.
     scenario = SLALOM.replace(duration_s=0.5, sample_period_s=0.05)
-    model, initial = prepare(scenario.parameters, scenario.mujoco)
+    model, initial = prepare(scenario.parameters, mujoco_options(scenario))
     step_times = np.arange(501) * 0.001  # 500 steps to 0.5 s, one more for the last sensors
     controls = np.stack([SLALOM.left_voltage(step_times), SLALOM.right_voltage(step_times)], 1)
     state, _ = rollout.rollout(model, mujoco.MjData(model), initial, controls[None])
@@ -84,16 +81,17 @@ def test_sample_times_must_be_whole_timesteps() -> None:
         simulate(paper_scenario("ok", 10.0, 10.0, duration_s=1.0), timestep_s=0.003)
 
 
-def test_divergence_is_an_error_with_its_time_in_both_paths() -> None:
+def test_divergence_is_an_error_in_the_loop_and_a_recorded_failure_in_the_batch() -> None:
     # 9e9 V: the wheels reach ~1e10 rad/s, beyond MuJoCo's mjMAXVAL, within about 2 s.
     scenario = paper_scenario("runaway", 9e9, 9e9, duration_s=4.0)
     with pytest.raises(SimulationError) as looped:
         simulate(scenario)
-    with pytest.raises(SimulationError) as batched:
-        simulate_batch([paper_scenario("calm", 1.0, 1.0, duration_s=4.0), scenario])
+    calm, batched = simulate_batch([paper_scenario("calm", 1.0, 1.0, duration_s=4.0), scenario])
     assert 0.5 < looped.value.time_s < 4.0
-    assert looped.value.time_s == batched.value.time_s
-    assert "runaway" in batched.value.reason and "mjWARN" in batched.value.reason
+    assert isinstance(calm, Trajectory) and calm.t[-1] == 4.0  # the other scenario is unharmed
+    assert isinstance(batched, Failure)
+    assert batched.time_s == looped.value.time_s and batched.scenario == "runaway"
+    assert "runaway" in batched.message and "mjWARN" in batched.message
 
 
 def test_batch_rejects_a_bad_thread_count() -> None:
@@ -107,7 +105,7 @@ def test_contact_forces_describe_the_sampled_state_not_the_one_before() -> None:
     # taken mid-acceleration, where F1 changes by 0.25% per step (tolerance here: 0.01%).
     scenario = SLALOM.replace(duration_s=0.5)
     trajectory = simulate(scenario)
-    model, initial = prepare(scenario.parameters, scenario.mujoco)
+    model, initial = prepare(scenario.parameters, mujoco_options(scenario))
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, initial, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     k = 30  # t = 0.3 s

@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ddxval import MujocoOptions, paper_scenario
+from ddxval import paper_scenario
 from mjcf import simulate
+from mjcf.options import MujocoOptions
 
 W_10V = 10.0 * 0.1 / (0.5 * 0.1 + 0.1**2)  # 16.667 rad/s
 W_15V = 15.0 * 0.1 / (0.5 * 0.1 + 0.1**2)  # 25 rad/s
@@ -22,7 +23,7 @@ W_15V = 15.0 * 0.1 / (0.5 * 0.1 + 0.1**2)  # 25 rad/s
 @pytest.mark.parametrize("variant", ["planar", "free"])
 def test_equal_voltages_drive_straight_at_the_free_running_speed(variant: str) -> None:
     scenario = paper_scenario("straight", 10.0, 10.0, duration_s=15.0)
-    trajectory = simulate(scenario.replace(mujoco=MujocoOptions(variant=variant)))
+    trajectory = simulate(scenario.with_options("mujoco", MujocoOptions(variant=variant)))
     assert W_10V == pytest.approx(16.6667, rel=1e-4)
     for w, i in ((trajectory.w1, trajectory.i1), (trajectory.w2, trajectory.i2)):
         assert w[-1] == pytest.approx(W_10V, rel=1e-3)

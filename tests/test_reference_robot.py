@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bgmodel.robot import build_robot_graph, parameter_values, robot_model, simulate_reference
 from bgmodel.simulate import simulate
-from ddxval import PAPER_PARAMETERS, ReferenceOptions, paper_scenario
+from ddxval import PAPER_PARAMETERS, paper_scenario
+from reference.options import ReferenceOptions
+from reference.robot import build_robot_graph, parameter_values, robot_model
+from reference.simulator import simulate_reference
 
 P = PAPER_PARAMETERS
 # Free-running steady wheel speed U k / (R B + k^2): 10 V -> 10*0.1/(0.05 + 0.01) = 16.667 rad/s.
@@ -18,7 +20,7 @@ LAWS = ("paper", "coulomb", "rigid")
 
 def run(law: str, left: float, right: float, duration: float = 20.0, mu: float = 0.6):
     scenario = paper_scenario("test", left, right, mu=mu, duration_s=duration)
-    return simulate_reference(scenario.replace(reference=ReferenceOptions(contact_law=law)))
+    return simulate_reference(scenario.with_options("reference", ReferenceOptions(contact_law=law)))
 
 
 @pytest.mark.parametrize("law", LAWS)
@@ -95,7 +97,7 @@ def hand_written_rhs(law: str, x: np.ndarray, u1: float, u2: float) -> np.ndarra
 @pytest.mark.parametrize("law", LAWS)
 def test_derived_equations_equal_the_hand_written_ones(law: str) -> None:
     model = robot_model(law)
-    values = parameter_values(P, 0.01)
+    values = parameter_values(P, ReferenceOptions())
     p = [values[name] for name in model.parameter_names]
     rng = np.random.default_rng(7)
     for _ in range(20):
@@ -117,7 +119,7 @@ def test_energy_balance_closes(law: str) -> None:
     # Electrical energy in = stored (inductors, rotors, chassis) + dissipated (R, B, contact).
     model = robot_model(law)
     t = np.linspace(0, 20, 201)
-    result = simulate(model, (0, 20), parameters=parameter_values(P, 0.01),
+    result = simulate(model, (0, 20), parameters=parameter_values(P, ReferenceOptions()),
                       inputs={"U1": 10.0, "U2": 15.0}, t_eval=t, method="LSODA", rtol=1e-10,
                       atol=1e-10, energy=True)  # fmt: skip
     energy_in = result.energy_in["U1"] + result.energy_in["U2"]
@@ -132,3 +134,87 @@ def test_the_graph_has_the_papers_junctions() -> None:
             "1_x", "1_y"} == junctions  # fmt: skip
     kinds = sorted(e.kind for e in g.elements.values() if e.kind in ("GY", "TF", "MTF"))
     assert kinds == ["GY", "GY", "MTF", "MTF", "TF", "TF", "TF", "TF"]
+
+
+def hand_written_soft_rhs(x: np.ndarray, u1: float, u2: float, lever: float, creep: float,
+                          contact_mass: float) -> np.ndarray:  # fmt: skip
+    """MuJoCo's soft contact written out by hand, all effects on (``reference.robot``).
+
+    States p_m, p_Iz, p_m_u, p_L1, p_J1, p_L2, p_J2, theta, x, y; velocities
+    nu = (v, w_z, w1, w2, u) = (p_m/m, p_Iz/Iz, p_J1/J, p_J2/J, p_m_u/m). Each wheel's
+    longitudinal contact velocity is c_k = v -+ l w_z - rho w_k (left: -), its lateral one u.
+    MuJoCo's friction on a row: f = -(creep * (row velocity) + m_c * (J qacc of the row)), with
+    J qacc = dc_k/dt - u w_z along the heading and du/dt + v w_z sideways (chassis axes turn at
+    w_z). Newton in the turning axes, with tau_k = k i_k - B w_k:
+        m (dv/dt - u w_z) = f1 + f2,        m (du/dt + v w_z) = g1 + g2,
+        Iz dw_z/dt = l (f2 - f1),            J dw_k/dt = tau_k - rho f_k,
+    f_k = -creep c_k - m_c (dc_k/dt - u w_z),  g_k = -creep u - m_c (du/dt + v w_z).
+    Substituting dc_k/dt = dv/dt -+ l dw_z/dt - rho dw_k/dt gives a 5 x 5 linear system in the
+    accelerations, solved here with numpy; then dp_m = m dv/dt, dp_m_u = m du/dt, ...
+    """
+    m, Iz, L, Rw, k, J, B, l_ = 5.0, 1.5, 0.05, 0.5, 0.1, 0.2, 0.1, 0.15
+    p_m, p_Iz, p_mu, p_L1, p_J1, p_L2, p_J2, theta = x[:8]
+    v, wz, u = p_m / m, p_Iz / Iz, p_mu / m
+    i1, i2, w1, w2 = p_L1 / L, p_L2 / L, p_J1 / J, p_J2 / J
+    c = [v - l_ * wz - lever * w1, v + l_ * wz - lever * w2]
+    dc = [np.array([1.0, -l_, -lever, 0.0, 0.0]), np.array([1.0, l_, 0.0, -lever, 0.0])]
+    # Unknowns a = (dv, dwz, dw1, dw2, du); each equation written as A a = b.
+    a = np.zeros((5, 5))
+    b = np.zeros(5)
+    # m dv - m u wz = sum_k [-creep c_k - m_c (dc_k . a - u wz)]
+    a[0] = m * np.eye(5)[0] + contact_mass * (dc[0] + dc[1])
+    b[0] = m * u * wz - creep * (c[0] + c[1]) + 2 * contact_mass * u * wz
+    # Iz dwz = l (f2 - f1)
+    a[1] = Iz * np.eye(5)[1] + l_ * contact_mass * (dc[1] - dc[0])
+    b[1] = l_ * (-creep * c[1] + creep * c[0])
+    for row, (tau, ck, dck) in enumerate(((k * i1 - B * w1, c[0], dc[0]),
+                                          (k * i2 - B * w2, c[1], dc[1])), start=2):  # fmt: skip
+        # J dw_k = tau_k - rho f_k = tau_k + rho (creep c_k + m_c (dc_k . a - u wz))
+        a[row] = J * np.eye(5)[row] - lever * contact_mass * dck
+        b[row] = tau + lever * (creep * ck - contact_mass * u * wz)
+    # m du + m v wz = 2 [-creep u - m_c (du + v wz)]
+    a[4] = (m + 2 * contact_mass) * np.eye(5)[4]
+    b[4] = -(m + 2 * contact_mass) * v * wz - 2 * creep * u
+    dv, dwz, dw1, dw2, du = np.linalg.solve(a, b)
+    return np.array([m * dv, Iz * dwz, m * du, u1 - Rw * i1 - k * w1, J * dw1,
+                     u2 - Rw * i2 - k * w2, J * dw2, wz,
+                     v * np.cos(theta) - u * np.sin(theta),
+                     v * np.sin(theta) + u * np.cos(theta)])  # fmt: skip
+
+
+def test_soft_law_derived_equations_equal_the_hand_written_ones() -> None:
+    model = robot_model("soft")
+    values = parameter_values(P, ReferenceOptions(contact_law="soft"))
+    assert [s.name for s in model.equations.states] == [
+        "p_m", "p_Iz", "p_m_u", "p_L1", "p_J1", "p_L2", "p_J2", "theta", "x", "y"]  # fmt: skip
+    assert sorted(model.equations.dependent) == ["M_c1", "M_c2", "M_lat1", "M_lat2"]
+    p = [values[name] for name in model.parameter_names]
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        x = rng.normal(scale=[1, 1, 0.2, 0.5, 3, 0.5, 3, 2, 1, 1])
+        u1, u2 = rng.uniform(-15, 15, size=2)
+        derived = np.array(model.rhs(0.0, x, p, [u1, u2]), dtype=float)
+        expected = hand_written_soft_rhs(x, u1, u2, values["rho"], values["c"], values["m_c"])
+        np.testing.assert_allclose(derived, expected, rtol=1e-9, atol=1e-9)
+
+
+def test_soft_law_steady_turn_creeps_outwards_at_the_closed_form_rate() -> None:
+    # In the steady 10/15 V turn, the lateral balance (m + 2 m_c)(du/dt + v w_z) = -2 c u with
+    # du/dt = 0 gives u = -v w_z (m + 2 m_c) / (2 c) = -v w_z (1 + m R_f / 2) / B
+    # (c = B / R_f, m_c = 1 / R_f): outwards (u < 0 for an anticlockwise turn).
+    from ddxval.soft_contact import SoftConstraint, soft_contact
+
+    traj = run("soft", 10, 15, duration=30.0)
+    contact = soft_contact(P, SoftConstraint())
+    u = traj.extras["lateral_velocity_m_s"][-1]
+    expected = -traj.v[-1] * traj.theta_dot[-1] * (
+        1 + P.mass_kg * contact.friction_regulariser_1_kg / 2) / contact.damping_1_s  # fmt: skip
+    assert u < 0
+    assert u == pytest.approx(expected, rel=1e-4)
+
+
+def test_soft_law_without_side_slip_has_no_lateral_state() -> None:
+    model = robot_model("soft", ("rolling_radius",))
+    assert [s.name for s in model.equations.states] == [
+        "p_m", "p_Iz", "p_L1", "p_J1", "p_L2", "p_J2", "theta", "x", "y"]  # fmt: skip
+    assert model.equations.dependent == []

@@ -11,7 +11,7 @@ import pytest
 from matplotlib.image import imread
 
 from bgmodel.drawing import draw
-from bgmodel.paper_figures import (
+from reference.paper_figures import (
     DPI,
     FIGURE_SIZES_IN,
     FRICTIONS,
@@ -20,7 +20,7 @@ from bgmodel.paper_figures import (
     write_paper_figures,
     write_robot_drawing,
 )
-from bgmodel.robot import build_robot_graph, robot_layout
+from reference.robot import build_robot_graph, robot_layout
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -104,7 +104,7 @@ def test_draw_rejects_a_bad_suffix(tmp_path: Path) -> None:
 
 def test_draw_names_an_element_without_position(tmp_path: Path) -> None:
     positions = robot_layout()
-    del positions["TF_l"]
-    with pytest.raises(ValueError, match=r"no position for TF_l$"):
+    del positions["TF_l1"]
+    with pytest.raises(ValueError, match=r"no position for TF_l1$"):
         draw(build_robot_graph(), tmp_path / "robot.png", positions=positions)
     assert not list(tmp_path.iterdir())

@@ -1,7 +1,7 @@
 """The seed paper's result figures (Joshi et al., Figs. 4, 5 and 6) and its bond graph (Fig. 2),
 reproduced from the bond-graph reference alone: paper contact law, 20 s, constant voltages.
 
-Usage: ``python -m bgmodel.paper_figures [--out DIR]`` (default ``out/paper_figures``).
+Usage: ``python -m reference.paper_figures [--out DIR]`` (default ``out/paper_figures``).
 
 Figures are PNG files of fixed pixel size (``FIGURE_SIZES_IN`` times ``DPI``), written
 atomically (a temporary name in the target directory, then renamed).
@@ -17,9 +17,11 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from bgmodel.drawing import draw
-from bgmodel.robot import build_robot_graph, robot_layout, simulate_reference
-from ddxval import ReferenceOptions, Trajectory, paper_scenario
+from ddxval import Trajectory, paper_scenario
 from ddxval.files import save_figure
+from reference.options import ReferenceOptions
+from reference.robot import build_robot_graph, robot_layout
+from reference.simulator import NAME, simulate_reference
 
 DURATION_S = 20.0
 FRICTIONS = (0.5, 0.6, 0.7, 0.8)
@@ -36,7 +38,7 @@ def paper_trajectory(left_V: float, right_V: float, mu: float = 0.6) -> Trajecto
     """The reference trajectory of a 20 s constant-voltage paper scenario (paper contact law)."""
     name = f"paper_{left_V:g}V_{right_V:g}V_mu{mu:g}".replace(".", "p")
     scenario = paper_scenario(name, left_V, right_V, mu=mu, duration_s=DURATION_S)
-    return simulate_reference(scenario.replace(reference=ReferenceOptions(contact_law="paper")))
+    return simulate_reference(scenario.with_options(NAME, ReferenceOptions(contact_law="paper")))
 
 
 def friction_sweep(mus: Sequence[float] = FRICTIONS) -> dict[float, Trajectory]:

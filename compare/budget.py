@@ -1,0 +1,318 @@
+"""The error budget: the divergence between the reference and the MuJoCo twin, cause by cause.
+
+For a scenario with ``budget = "check"`` or ``"report"``, the budget walks from the reference as
+configured to MuJoCo's equations one modelling difference at a time. Each step re-simulates the
+bond-graph reference with one more thing aligned to what MuJoCo computes (``reference.robot``'s
+``soft`` law and its effects), or moves the twin's side from its time step to dt -> 0:
+
+1. ``reference solver``: the reference at its tolerances -> the same law solved to ``BUDGET_RTOL``;
+2. ``linear creep``: the configured contact law -> MuJoCo's friction as a linear damper B/R_f;
+3. ``rolling radius``: the nominal r -> r - sink/2, the lever arm of MuJoCo's contact point;
+4. ``side-slip``: no lateral motion -> lateral creep B/R_f and the rotating chassis frame;
+5. ``contact inertia``: MuJoCo's friction rows also resist J qacc, J-dot v omitted (the
+   outward creep -v omega / B of a turning wheel);
+6. ``MuJoCo dt -> 0``: the twin at its timestep -> its Richardson-extrapolated limit.
+
+A step the reference already takes (a soft law with that effect) is left out. Every step
+records its shift of the gap (MuJoCo - reference final position) as modelled (re-simulated) and
+as predicted beforehand: for the physics steps by ``compare.predict``'s closed-form solution,
+for the MuJoCo step by the leading-order error of dt against dt/2, for the reference's solver
+step by the reference's own convergence estimate (so a reference that is not the model the
+budget re-simulates shows up there, as a prediction that fails). The shifts of a budget add up, as
+vectors, to the divergence minus the residual; ``remaining`` is the gap after the step, also
+along and across MuJoCo's final heading. The budget is closed when the final residual is within
+max(``CLOSURE_FLOOR_M``, ``CLOSURE_FACTOR`` x the uncertainty of the comparison itself: MuJoCo's
+extrapolation and the reference's solve).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from compare.matching import with_matched_soft_law
+from compare.predict import ContactModel, contact_model, predicted_path
+from ddxval.scenario import Scenario
+from ddxval.simulator import Convergence
+from ddxval.trajectory import Array, Trajectory
+from reference.options import SOFT_EFFECTS, ReferenceOptions
+from reference.simulator import NAME as REFERENCE
+from reference.simulator import reference_options, simulate_reference
+
+BUDGET_RTOL = 1e-10
+"""Tolerances of the budget's reference solves: their own error stays near a nanometre."""
+BUDGET_ATOL = 1e-12
+CLOSURE_FLOOR_M = 1e-6
+CLOSURE_FACTOR = 10.0
+PREDICTION_TOLERANCE = 0.05
+"""A step's prediction must be within this fraction of its modelled shift ..."""
+PREDICTION_FLOOR_M = 1e-4
+"""... where the modelled shift exceeds this (smaller steps are reported, not checked)."""
+
+STEP_CAUSES: dict[str, str] = {
+    "reference solver": "the reference's own solver error, at its tolerances",
+    "linear creep": "MuJoCo's friction is a linear damper B/R_f on the contact point's sliding",
+    "rolling radius": "MuJoCo's contact point sits half-way into the sink: the wheel rolls on "
+    "r - sink/2",
+    "side-slip": "the chassis creeps sideways against lateral friction B/R_f in its turning frame",
+    "contact inertia": "MuJoCo's friction rows resist J qacc, which (without J-dot v) carries "
+    "the turn's centripetal v omega: the wheels creep outwards",
+    "MuJoCo dt -> 0": "MuJoCo's first-order time stepping at its timestep",
+}
+"""What each step aligns, one line each, in budget order."""
+
+
+@dataclass(frozen=True)
+class BudgetStep:
+    """One alignment step of a budget (vectors are final (x, y) positions, m).
+
+    Attributes:
+        name: a key of ``STEP_CAUSES``.
+        predicted_shift_m: the change of the gap predicted before re-simulating, or None.
+        modelled_shift_m: the re-simulated change of the gap.
+        remaining_m: the gap MuJoCo - reference after this step.
+        remaining_along_m, remaining_cross_m: ``remaining_m`` along and across (to the left
+            of) MuJoCo's final heading.
+        heading_gap_rad: MuJoCo's final heading minus the reference's, wrapped, after it.
+    """
+
+    name: str
+    predicted_shift_m: tuple[float, float] | None
+    modelled_shift_m: tuple[float, float]
+    remaining_m: tuple[float, float]
+    remaining_along_m: float
+    remaining_cross_m: float
+    heading_gap_rad: float
+
+    @property
+    def cause(self) -> str:
+        return STEP_CAUSES[self.name]
+
+    @property
+    def modelled_m(self) -> float:
+        return float(np.hypot(*self.modelled_shift_m))
+
+    @property
+    def predicted_m(self) -> float:
+        if self.predicted_shift_m is None:
+            return math.nan
+        return float(np.hypot(*self.predicted_shift_m))
+
+    @property
+    def remaining_norm_m(self) -> float:
+        return float(np.hypot(*self.remaining_m))
+
+    @property
+    def prediction_error(self) -> float:
+        """|predicted - modelled| / |modelled| (NaN without a prediction or a shift)."""
+        if self.predicted_shift_m is None or self.modelled_m == 0.0:
+            return math.nan
+        miss = np.subtract(self.predicted_shift_m, self.modelled_shift_m)
+        return float(np.hypot(*miss) / self.modelled_m)
+
+    @property
+    def prediction_checked(self) -> bool:
+        """Whether this step is large enough for its prediction to be held to the tolerance."""
+        return self.predicted_shift_m is not None and self.modelled_m > PREDICTION_FLOOR_M
+
+    @property
+    def prediction_holds(self) -> bool:
+        return not self.prediction_checked or self.prediction_error <= PREDICTION_TOLERANCE
+
+
+@dataclass(frozen=True)
+class Budget:
+    """A scenario's divergence explained step by step.
+
+    Attributes:
+        scenario: its name.
+        role: ``check`` (must close) or ``report`` (shown for how far it gets).
+        divergence_m: the gap MuJoCo - reference at the start, final position, (x, y).
+        steps: in budget order.
+        residual_max_m: the largest residual distance over the whole run, m.
+        uncertainty_m: the comparison's own uncertainty (extrapolation and reference solve).
+        aligned: the fully aligned reference's trajectory.
+    """
+
+    scenario: str
+    role: str
+    divergence_m: tuple[float, float]
+    steps: tuple[BudgetStep, ...]
+    residual_max_m: float
+    uncertainty_m: float
+    aligned: Trajectory
+
+    @property
+    def residual_m(self) -> float:
+        """The final-position gap left after every step."""
+        return (
+            self.steps[-1].remaining_norm_m if self.steps else float(np.hypot(*self.divergence_m))
+        )
+
+    @property
+    def tolerance_m(self) -> float:
+        """The residual a closed budget may leave: max(floor, factor x uncertainty)."""
+        return max(CLOSURE_FLOOR_M, CLOSURE_FACTOR * self.uncertainty_m)
+
+    @property
+    def closed(self) -> bool:
+        return self.residual_m <= self.tolerance_m
+
+
+def _key(scenario: Scenario, options: ReferenceOptions | None) -> Hashable:
+    return (scenario.parameters, scenario.left_voltage, scenario.right_voltage,
+            scenario.duration_s, scenario.sample_period_s, options)  # fmt: skip
+
+
+_RUNS: dict[Hashable, Trajectory] = {}
+MAX_CACHED_RUNS = 256
+
+
+def _reference_run(scenario: Scenario) -> Trajectory:
+    """The reference on ``scenario``, computed once per distinct physics and options (the
+    stages of budgets that differ only in the reference's configured law coincide)."""
+    key = _key(scenario, reference_options(scenario))
+    if key not in _RUNS:
+        if len(_RUNS) >= MAX_CACHED_RUNS:
+            _RUNS.clear()
+        _RUNS[key] = simulate_reference(scenario)
+    return replace(_RUNS[key], scenario=scenario.name)
+
+
+def _stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
+    """(step name, scenario of the reference after that step), in budget order."""
+    options = reference_options(scenario)
+    tight = scenario.with_options(REFERENCE, replace(options, rtol=BUDGET_RTOL, atol=BUDGET_ATOL))
+    stages: list[tuple[str, Scenario]] = [("reference solver", tight)]
+    have = set(options.soft_effects) if options.contact_law == "soft" else set()
+    if options.contact_law != "soft":
+        stages.append(("linear creep", with_matched_soft_law(tight, ())))
+    names = {"rolling_radius": "rolling radius", "side_slip": "side-slip",
+             "contact_inertia": "contact inertia"}  # fmt: skip
+    effects: tuple = tuple(e for e in SOFT_EFFECTS if e in have)
+    for effect in SOFT_EFFECTS:
+        if effect in have:
+            continue
+        effects = tuple(e for e in SOFT_EFFECTS if e in (*effects, effect))
+        stages.append((names[effect], with_matched_soft_law(tight, effects)))
+    return stages
+
+
+def _model_of(scenario: Scenario) -> ContactModel:
+    return contact_model(scenario.parameters, reference_options(scenario))
+
+
+_PREDICTIONS: dict[Hashable, Array] = {}
+
+
+def _predicted_final_position(scenario: Scenario, model: ContactModel) -> Array:
+    """``predicted_path``'s final position, computed once per distinct physics and model."""
+    key = (_key(scenario, None), model)  # type: ignore[arg-type]
+    if key not in _PREDICTIONS:
+        if len(_PREDICTIONS) >= MAX_CACHED_RUNS:
+            _PREDICTIONS.clear()
+        _PREDICTIONS[key] = predicted_path(scenario, model).final_position_m
+    return _PREDICTIONS[key]
+
+
+def _wrapped(angle: float) -> float:
+    return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def compute_budget(
+    scenario: Scenario,
+    reference: Trajectory,
+    reference_convergence: Convergence,
+    mujoco: Trajectory,
+    mujoco_convergence: Convergence,
+) -> Budget:
+    """The budget of ``scenario`` (module docstring), from the suite's runs of both simulators.
+
+    Args:
+        scenario: the scenario as configured (its reference options, its MuJoCo options).
+        reference: the reference's trajectory at its tolerances.
+        reference_convergence: its converged estimate (its uncertainty enters the closure).
+        mujoco: the twin's trajectory at its timestep.
+        mujoco_convergence: the twin's Richardson estimate (``mjcf.simulator``).
+    """
+    target = mujoco_convergence.converged
+    heading = float(target.theta[-1])
+    along = np.array([np.cos(heading), np.sin(heading)])
+    across = np.array([-np.sin(heading), np.cos(heading)])
+
+    def step(name: str, predicted: Array | None, modelled: Array, gap: Array,
+             gap_heading: float) -> BudgetStep:  # fmt: skip
+        return BudgetStep(
+            name=name,
+            predicted_shift_m=None
+            if predicted is None
+            else (float(predicted[0]), float(predicted[1])),
+            modelled_shift_m=(float(modelled[0]), float(modelled[1])),
+            remaining_m=(float(gap[0]), float(gap[1])),
+            remaining_along_m=float(gap @ along),
+            remaining_cross_m=float(gap @ across),
+            heading_gap_rad=_wrapped(gap_heading),
+        )
+
+    start_gap = mujoco.final_position_m - reference.final_position_m
+    steps: list[BudgetStep] = []
+    aligned = reference
+    model = _model_of(scenario)
+    prediction = _predicted_final_position(scenario, model)
+    for name, stage in _stages(scenario):
+        trajectory = _reference_run(stage)
+        stage_model = _model_of(stage)
+        if name == "reference solver":  # the reference's own estimate of its solver error
+            converged = reference_convergence.converged.final_position_m
+            predicted = converged - reference.final_position_m
+        elif stage_model != model:
+            later = _predicted_final_position(stage, stage_model)
+            predicted, prediction, model = later - prediction, later, stage_model
+        else:
+            predicted = np.zeros(2)
+        modelled = trajectory.final_position_m - aligned.final_position_m
+        aligned = trajectory
+        gap = mujoco.final_position_m - aligned.final_position_m
+        steps.append(step(name, predicted, modelled, gap, mujoco.theta[-1] - aligned.theta[-1]))
+    leading = (
+        mujoco_convergence.info.get("leading_error_x_m"),
+        mujoco_convergence.info.get("leading_error_y_m"),
+    )
+    predicted_dt = None if None in leading else np.array(leading, dtype=float)
+    modelled_dt = mujoco.final_position_m - target.final_position_m
+    gap = target.final_position_m - aligned.final_position_m
+    steps.append(step("MuJoCo dt -> 0", predicted_dt, modelled_dt, gap,
+                      target.theta[-1] - aligned.theta[-1]))  # fmt: skip
+    residual_path = np.hypot(target.x - aligned.x, target.y - aligned.y)
+    uncertainty = math.hypot(mujoco_convergence.uncertainty_m, reference_convergence.uncertainty_m)
+    return Budget(
+        scenario=scenario.name,
+        role=scenario.budget or "report",
+        divergence_m=(float(start_gap[0]), float(start_gap[1])),
+        steps=tuple(steps),
+        residual_max_m=float(np.max(residual_path)),
+        uncertainty_m=uncertainty,
+        aligned=replace(aligned, simulator="reference_aligned"),
+    )
+
+
+def budget_sentence(budget: Budget) -> str:
+    """The budget in one sentence: the divergence, each step's share, the residual."""
+    total = float(np.hypot(*budget.divergence_m))
+    parts = [f"{s.modelled_m * 1000:.3g} mm from {s.name}" for s in budget.steps
+             if s.modelled_m >= 1e-7]  # fmt: skip
+    state = "closed" if budget.closed else f"open: {budget.residual_m * 1000:.3g} mm unexplained"
+    return (
+        f"{budget.scenario}: of the {total * 1000:.4g} mm, "
+        + ", ".join(parts)
+        + f"; residual {budget.residual_m * 1e6:.2g} micrometre "
+        f"(uncertainty {budget.uncertainty_m * 1e6:.2g} micrometre): {state}."
+    )
+
+
+def budget_scenarios(scenarios: Sequence[Scenario]) -> list[Scenario]:
+    """The scenarios that ask for a budget."""
+    return [scenario for scenario in scenarios if scenario.budget]

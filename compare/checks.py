@@ -1,0 +1,75 @@
+"""The check stage: what CI holds a run to, as ``Check`` records.
+
+Three kinds, so that a report says which is which:
+
+- ``run``: every simulator simulated every scenario (a failure is a result, and fails here);
+- ``physics``: every scenario with ``budget = "check"`` has an error budget that closes
+  (residual <= max(1 micrometre, 10 x the comparison's own uncertainty)), and every step of it
+  larger than 0.1 mm was predicted, in closed form, within 5% (``compare.budget``);
+- ``regression``: the measured tolerance bands of ``compare/tolerances.toml`` (or the files
+  given), which catch any change in either direction but say nothing about being right.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from compare.budget import CLOSURE_FACTOR, CLOSURE_FLOOR_M, PREDICTION_TOLERANCE
+from compare.results import Check, ScenarioResult, SuiteResult
+from compare.tolerances import Tolerances
+
+KINDS = ("run", "physics", "regression")
+
+
+def run_checks(item: ScenarioResult) -> list[Check]:
+    """One failed ``run`` check per simulator that could not simulate the scenario."""
+    name = item.scenario.name
+    return [Check(name, failure.simulator, "simulation", "run", False, str(failure))
+            for failure in item.failures]  # fmt: skip
+
+
+def physics_checks(item: ScenarioResult) -> list[Check]:
+    """The budget of a ``budget = "check"`` scenario closes, and its predictions hold."""
+    name = item.scenario.name
+    if item.scenario.budget != "check":
+        return []
+    budget = item.budget
+    if budget is None:
+        why = "no budget: a simulator or its converged estimate is missing"
+        return [Check(name, "", "budget closes", "physics", False, why)]
+    rule = f"max({CLOSURE_FLOOR_M * 1e6:g} micrometre, {CLOSURE_FACTOR:g} x uncertainty)"
+    checks = [
+        Check(name, "", "budget closes", "physics", budget.closed,
+              f"residual {budget.residual_m * 1e6:.3g} micrometre "
+              f"{'<=' if budget.closed else '>'} {budget.tolerance_m * 1e6:.3g} micrometre = "
+              f"{rule}, uncertainty {budget.uncertainty_m * 1e6:.3g} micrometre")
+    ]  # fmt: skip
+    for step in budget.steps:
+        if not step.prediction_checked:
+            continue
+        checks.append(
+            Check(name, "", f"prediction: {step.name}", "physics", step.prediction_holds,
+                  f"predicted {step.predicted_m * 1000:.6g} mm, modelled "
+                  f"{step.modelled_m * 1000:.6g} mm: off by {step.prediction_error:.2%} of the "
+                  f"step (allowed {PREDICTION_TOLERANCE:.0%})")
+        )  # fmt: skip
+    return checks
+
+
+def regression_checks(item: ScenarioResult, tolerances: Sequence[Tolerances]) -> list[Check]:
+    """The measured bands of each tolerance file on its simulator's comparison."""
+    checks: list[Check] = []
+    for bands in tolerances:
+        comparison = item.comparisons.get(bands.simulator)
+        if comparison is None:
+            continue
+        checks += bands.check(item.scenario.name, comparison.metrics, comparison.not_applicable)
+    return checks
+
+
+def check(result: SuiteResult, tolerances: Sequence[Tolerances] = ()) -> list[Check]:
+    """Every check of the run, scenario by scenario, in the order of ``KINDS``."""
+    checks: list[Check] = []
+    for item in result.scenarios:
+        checks += run_checks(item) + physics_checks(item) + regression_checks(item, tolerances)
+    return checks

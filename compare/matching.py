@@ -1,0 +1,42 @@
+"""What the bond-graph reference needs to reproduce the MuJoCo twin: the ``soft`` contact law
+with the constraint settings of the scenario's own MuJoCo options.
+
+``compare`` is the one place that knows both simulators; the reference's soft law takes its
+settings from its own options, and these functions fill them in from the twin's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from ddxval.scenario import Scenario
+from ddxval.soft_contact import SoftConstraint
+from mjcf.simulate import mujoco_options
+from reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
+from reference.simulator import NAME as REFERENCE
+from reference.simulator import reference_options
+
+
+def twin_constraint(scenario: Scenario) -> SoftConstraint:
+    """The wheel-floor constraint settings the MuJoCo twin runs this scenario with."""
+    return mujoco_options(scenario).soft_constraint
+
+
+def with_matched_soft_law(
+    scenario: Scenario,
+    effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
+    *,
+    rtol: float | None = None,
+    atol: float | None = None,
+) -> Scenario:
+    """The scenario with the reference on the soft law matched to its MuJoCo options."""
+    options = reference_options(scenario)
+    aligned: ReferenceOptions = replace(
+        options,
+        contact_law="soft",
+        soft=twin_constraint(scenario),
+        soft_effects=effects,
+        rtol=options.rtol if rtol is None else rtol,
+        atol=options.atol if atol is None else atol,
+    )
+    return scenario.with_options(REFERENCE, aligned)

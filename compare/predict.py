@@ -1,0 +1,250 @@
+"""Closed-form predictions of the planar robot's path under each contact model of the budget.
+
+The error budget (``compare.budget``) re-simulates the bond-graph reference with one more
+modelling difference aligned to MuJoCo at each step; before that, this module *predicts* what
+each step will do, from hand-derived linear equations solved in closed form, independently of
+the bond-graph engine. A step whose prediction and re-simulation disagree has a cause nobody
+understood.
+
+The model (planar, chassis axes turning with the heading theta, wheel 1 on the left at +l):
+generalised velocities nu = (v, omega, w1, w2, u): forward and lateral chassis speed v, u, yaw
+rate omega, wheel speeds w1, w2; M = diag(m, Iz, J, J, m). Each wheel contact has a
+longitudinal row J_j nu = v -+ l omega - rho w_j (the contact point's forward sliding velocity,
+minus the slip) and, with side-slip, a lateral row J nu = u. A row's friction force is
+
+    f = -c (J nu) - m_c (J nu' + kappa),   kappa = -u omega (longitudinal), +v omega (lateral),
+
+c the creep damping, m_c the contact mass (MuJoCo's J qacc in chassis axes, see
+``reference.robot``; m_c = 0 without contact inertia). The chassis' own rotating-frame terms are
+g = (m u omega, 0, 0, 0, -m v omega). With the motors' torques tau = k i - B w on w1, w2:
+
+    (M + m_c sum J^T J) nu' = tau - c sum J^T J nu + g - m_c sum J^T kappa,
+    L i' = U - R i - k w.
+
+Without side-slip u is held at 0 (the paper's no-side-slip kinematics); with the rigid law the
+longitudinal rows are constraints J nu = 0 and nu lives in their null space. The coulomb law
+F = mu N tanh(s / v_s) is its slope at zero slip, c = mu N / v_s, plus the remainder
+d = mu N tanh(s / v_s) - c s acting on each wheel's longitudinal row. What remains is linear in
+(i, nu) with inputs U1, U2, the two products q = (u omega, v omega) and the remainders d1, d2:
+the exact response of the linear part to inputs interpolated linearly between samples
+(first-order hold, restarting at voltage jumps) is a matrix exponential per interval. The
+products and remainders are evaluated on the previous solution and the solve repeated until the
+final position moves by less than ``TOLERANCE_M`` (Picard iteration: each is a small correction
+while friction stays well inside saturation; a skid, where tanh saturates, converges slowly or
+not at all, and is not a case the budget claims to explain). The path follows by integrating
+x' = v cos(theta) - u sin(theta), y' = v sin(theta) + u cos(theta), theta' = omega with
+Simpson's rule on the sample grid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import cumulative_simpson
+from scipy.linalg import expm, null_space
+
+from ddxval.parameters import RobotParameters
+from ddxval.scenario import Scenario
+from ddxval.soft_contact import soft_contact
+from reference.options import ReferenceOptions
+
+Array = NDArray[np.float64]
+TOLERANCE_M = 1e-12
+"""Picard iteration stops when the predicted final position moves by less than this."""
+MAX_PASSES = 12
+
+
+@dataclass(frozen=True)
+class ContactModel:
+    """One planar contact model of the budget's chain.
+
+    Attributes:
+        creep_N_s_per_m: longitudinal (and lateral) creep damping c; None: rigid, no slip.
+        lever_m: the wheel's lever arm rho (r, or the rolling radius r - sink/2).
+        side_slip: whether the chassis may move sideways (lateral rows active).
+        contact_mass_kg: m_c, the friction rows' weight on J qacc (0: none).
+        saturation_N: the coulomb law's mu N (the longitudinal force saturates there as
+            mu N tanh(s / v_s), v_s = saturation_N / creep); None: linear.
+    """
+
+    creep_N_s_per_m: float | None
+    lever_m: float
+    side_slip: bool = False
+    contact_mass_kg: float = 0.0
+    saturation_N: float | None = None
+
+
+def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
+    """The linear(ised) contact model of the reference's options, for ``predicted_path``."""
+    p = parameters
+    if options.contact_law == "rigid":
+        return ContactModel(None, p.wheel_radius_m)
+    if options.contact_law == "paper":
+        return ContactModel(p.paper_contact_coefficient, p.wheel_radius_m)
+    if options.contact_law == "coulomb":  # slope d/ds mu N tanh(s / v_s) at s = 0, + remainder
+        saturation = p.friction_coefficient * p.wheel_normal_load_N
+        slope = saturation / options.slip_scale_m_s
+        return ContactModel(slope, p.wheel_radius_m, saturation_N=saturation)
+    contact = soft_contact(p, options.soft)
+    effects = options.soft_effects
+    return ContactModel(
+        creep_N_s_per_m=contact.creep_damping_N_s_per_m,
+        lever_m=contact.rolling_radius_m if "rolling_radius" in effects else p.wheel_radius_m,
+        side_slip="side_slip" in effects,
+        contact_mass_kg=contact.contact_mass_kg if "contact_inertia" in effects else 0.0,
+    )
+
+
+@dataclass(frozen=True)
+class PredictedPath:
+    """The predicted motion on the scenario's sample times: pose and chassis velocities."""
+
+    t: Array
+    x: Array
+    y: Array
+    theta: Array
+    v: Array
+    omega: Array
+    u: Array
+
+    @property
+    def final_position_m(self) -> Array:
+        return np.array([self.x[-1], self.y[-1]])
+
+
+V, OMEGA, W1, W2, U = range(5)
+
+
+def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Array, Array]:
+    """(A, B, N, rows): z' = A z + B (U1, U2, u omega, v omega, d1, d2), z = (i1, i2, eta),
+    nu = N eta, and the longitudinal rows (the contact points' sliding velocities J nu)."""
+    half_axle, rho = p.half_axle_m, model.lever_m
+    rows_long = np.zeros((2, 5))
+    rows_long[0, [V, OMEGA, W1]] = (1.0, -half_axle, -rho)
+    rows_long[1, [V, OMEGA, W2]] = (1.0, half_axle, -rho)
+    row_lat = np.zeros((1, 5))
+    row_lat[0, U] = 1.0
+    free = np.eye(5) if model.side_slip else np.eye(5)[:, :U]  # u = 0 without side-slip
+    if model.creep_N_s_per_m is None:  # rigid: nu in the null space of the longitudinal rows
+        free = free @ null_space(rows_long @ free)
+    friction_rows = [] if model.creep_N_s_per_m is None else [rows_long]
+    if model.side_slip:  # one lateral row per wheel, both J nu = u
+        friction_rows += [row_lat, row_lat]
+    rows = np.vstack(friction_rows) if friction_rows else np.zeros((0, 5))
+    c = model.creep_N_s_per_m or 0.0
+    m_c = model.contact_mass_kg
+    mass = np.diag([p.mass_kg, p.yaw_inertia_kg_m2, p.rotor_inertia_kg_m2,
+                    p.rotor_inertia_kg_m2, p.mass_kg])  # fmt: skip
+    gram = rows.T @ rows
+    reduced_mass = free.T @ (mass + m_c * gram) @ free
+    select_w = np.zeros((2, 5))
+    select_w[0, W1] = select_w[1, W2] = 1.0
+    k, b = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad
+    damping = b * select_w.T @ select_w + c * gram
+    # Columns of the products q1 = u omega and q2 = v omega in the generalised forces.
+    product_u_omega = np.zeros(5)
+    product_u_omega[V] = p.mass_kg
+    product_u_omega += m_c * rows_long.sum(axis=0) if model.side_slip else 0.0
+    product_v_omega = np.zeros(5)
+    product_v_omega[U] = -p.mass_kg
+    product_v_omega -= 2.0 * m_c * row_lat[0] if model.side_slip else 0.0
+    n = free.shape[1]
+    inverse = np.linalg.inv(reduced_mass)
+    a = np.zeros((2 + n, 2 + n))
+    bmat = np.zeros((2 + n, 6))
+    a[:2, :2] = -p.resistance_ohm / p.inductance_H * np.eye(2)
+    a[:2, 2:] = -k / p.inductance_H * select_w @ free
+    bmat[:2, :2] = np.eye(2) / p.inductance_H
+    a[2:, :2] = inverse @ free.T @ (k * select_w.T)
+    a[2:, 2:] = -inverse @ free.T @ damping @ free
+    bmat[2:, 2] = inverse @ free.T @ product_u_omega
+    bmat[2:, 3] = inverse @ free.T @ product_v_omega
+    bmat[2:, 4:] = inverse @ free.T @ rows_long.T  # remainder forces on each row (coulomb)
+    return a, bmat, free, rows_long
+
+
+def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
+    """The path of ``scenario`` under ``model``, from rest, on its sample times."""
+    a, b, free, rows = _system(scenario.parameters, model)
+    samples = scenario.sample_times_s
+    cuts = {*scenario.left_voltage.breakpoints_s, *scenario.right_voltage.breakpoints_s}
+    t = np.union1d(samples, [c for c in cuts if 0.0 < c < samples[-1]])
+    after = _voltages(scenario, t)
+    before = _voltages(scenario, np.nextafter(t, -np.inf))
+    products = np.zeros((t.size, 4))
+    previous = None
+    for _ in range(MAX_PASSES):
+        nu = _velocities(a, b, free, t, after, before, products)
+        path = _integrate_pose(t, nu)
+        moved = (
+            np.inf
+            if previous is None
+            else np.linalg.norm(path.final_position_m - previous.final_position_m)
+        )
+        if moved < TOLERANCE_M:
+            break
+        previous = path
+        products = np.column_stack([nu[:, U] * nu[:, OMEGA], nu[:, V] * nu[:, OMEGA],
+                                    _remainder(model, nu @ rows.T)])  # fmt: skip
+    keep = np.isin(t, samples)
+    return PredictedPath(*(getattr(path, f)[keep] for f in ("t", "x", "y", "theta", "v",
+                                                            "omega", "u")))  # fmt: skip
+
+
+def _remainder(model: ContactModel, sliding: Array) -> Array:
+    """Per wheel, the coulomb law's force beyond its linear part, as a row force (N)."""
+    if model.saturation_N is None or model.creep_N_s_per_m is None:
+        return np.zeros_like(sliding)
+    slip = -sliding  # slip = rho w - (wheel centre speed) = -(contact point's sliding velocity)
+    scale = model.saturation_N / model.creep_N_s_per_m
+    # the row's force is the forward ground force F = c s + (this remainder)
+    return model.saturation_N * np.tanh(slip / scale) - model.creep_N_s_per_m * slip
+
+
+def _voltages(scenario: Scenario, t: Array) -> Array:
+    return np.column_stack([scenario.left_voltage(t), scenario.right_voltage(t)])
+
+
+def _velocities(
+    a: Array, b: Array, free: Array, t: Array, after: Array, before: Array, products: Array
+) -> Array:
+    """nu at the times ``t``: the exact response of z' = A z + B w to inputs w linear within
+    each interval, from w(t_k) (voltages just after t_k) to w(t_k+1) (voltages just before).
+
+    Per interval of length h, with the augmented exponential of ``scipy.signal.lsim``'s
+    first-order hold: z_k+1 = Ad z_k + Bd0 w_k + Bd1 w_k+1 (one matrix exponential per h).
+    """
+    z = np.zeros((t.size, b.shape[0]))
+    steps: dict[float, tuple[Array, Array, Array]] = {}
+    start = np.column_stack([after, products])
+    end = np.column_stack([before, products])
+    for k, h in enumerate(np.diff(t)):
+        key = round(float(h), 15)
+        if key not in steps:
+            steps[key] = _first_order_hold(a, b, float(h))
+        ad, bd0, bd1 = steps[key]
+        z[k + 1] = ad @ z[k] + bd0 @ start[k] + bd1 @ end[k + 1]
+    return z[:, 2:] @ free.T
+
+
+def _first_order_hold(a: Array, b: Array, h: float) -> tuple[Array, Array, Array]:
+    """(Ad, Bd0, Bd1) of one interval h with inputs interpolated linearly across it."""
+    n, m = b.shape
+    block = np.zeros((n + 2 * m, n + 2 * m))
+    block[:n, :n] = a * h
+    block[:n, n : n + m] = b * h
+    block[n : n + m, n + m :] = np.eye(m)
+    exp = expm(block)
+    bd1 = exp[:n, n + m :]
+    return exp[:n, :n], exp[:n, n : n + m] - bd1, bd1
+
+
+def _integrate_pose(t: Array, nu: Array) -> PredictedPath:
+    theta = cumulative_simpson(nu[:, OMEGA], x=t, initial=0.0)
+    cos, sin = np.cos(theta), np.sin(theta)
+    v, u = nu[:, V], nu[:, U]
+    x = cumulative_simpson(v * cos - u * sin, x=t, initial=0.0)
+    y = cumulative_simpson(v * sin + u * cos, x=t, initial=0.0)
+    return PredictedPath(t=t, x=x, y=y, theta=theta, v=v, omega=nu[:, OMEGA], u=u)

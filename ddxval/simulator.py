@@ -1,0 +1,125 @@
+"""The simulator interface: what every engine the comparison suite runs must provide.
+
+A simulator is one object with a ``name`` (the key of its options in scenarios and scenario
+files, and of its results), a human ``label``, an ``options_type`` (a frozen dataclass whose
+defaults are a valid configuration), and three methods:
+
+- ``simulate(scenario) -> Trajectory``, raising ``SimulationError`` when it cannot produce a
+  trustworthy trajectory;
+- ``simulate_batch(scenarios) -> list[Trajectory | Failure]``, the same for many scenarios, a
+  failed one recorded as a ``Failure`` in its place (the default loops over ``simulate``;
+  engines with a faster batched path override it);
+- ``convergence(scenarios, trajectories) -> list[Convergence | Failure]``, its own numerical
+  uncertainty: an estimate of the exact solution of its equations for each scenario, so that a
+  divergence between two simulators can be set beside each one's numerical error.
+
+``run_key(scenario)`` says what a result depends on (by default the physics of the scenario and
+this simulator's own options, not its name or the other simulators' options), so that the
+suite simulates scenarios that differ only elsewhere once.
+
+Adding a simulator to the suite is one module defining such a class, plus its registration in
+``compare.simulators``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Hashable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+from ddxval.errors import SimulationError
+from ddxval.scenario import Scenario
+from ddxval.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class Failure:
+    """A scenario a simulator could not simulate: recorded as a result, not raised.
+
+    Attributes:
+        simulator: the simulator's name.
+        scenario: the scenario's name.
+        time_s: simulated time reached when it failed, s (NaN if it never started).
+        message: why, one line.
+    """
+
+    simulator: str
+    scenario: str
+    time_s: float
+    message: str
+
+    @classmethod
+    def from_error(cls, simulator: str, scenario: str, error: SimulationError) -> Failure:
+        """The record of a ``SimulationError``."""
+        return cls(simulator, scenario, float(error.time_s), error.reason)
+
+    def __str__(self) -> str:
+        return (
+            f"{self.simulator} failed on {self.scenario} at t = {self.time_s:.6g} s: {self.message}"
+        )
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """A simulator's estimate of the exact solution of its own equations for one scenario.
+
+    Attributes:
+        method: one line saying how it was obtained (e.g. "Richardson, dt, dt/2, dt/4").
+        converged: the estimate, on the scenario's sample times.
+        uncertainty_m: how far ``converged`` itself may still be from the exact solution, as a
+            final centre-of-mass position distance, m.
+        info: facts about the estimate (observed order of convergence, tolerances...).
+    """
+
+    method: str
+    converged: Trajectory
+    uncertainty_m: float
+    info: Mapping[str, float | int | str] = field(default_factory=dict)
+
+
+class Simulator(ABC):
+    """Base class of the simulators the suite compares (see the module docstring)."""
+
+    name: ClassVar[str]
+    """Identifier: letters, digits and ``_``; key of its options and results."""
+    label: ClassVar[str]
+    """For legends, reports and the viewer, e.g. "MuJoCo twin"."""
+    options_type: ClassVar[type]
+    """Its options record: a frozen dataclass whose defaults are a valid configuration."""
+
+    def options(self, scenario: Scenario) -> object:
+        """This simulator's options for ``scenario`` (its defaults if the scenario has none)."""
+        return scenario.options_for(self.name, self.options_type)
+
+    def run_key(self, scenario: Scenario) -> Hashable:
+        """Everything this simulator's result depends on: two scenarios with equal keys give
+        equal trajectories (but for their names), so a batch simulates each key once."""
+        return (
+            scenario.parameters,
+            scenario.left_voltage,
+            scenario.right_voltage,
+            scenario.duration_s,
+            scenario.sample_period_s,
+            self.options(scenario),
+        )
+
+    @abstractmethod
+    def simulate(self, scenario: Scenario) -> Trajectory:
+        """The trajectory on ``scenario.sample_times_s``; raises ``SimulationError`` on failure."""
+
+    def simulate_batch(self, scenarios: Sequence[Scenario]) -> list[Trajectory | Failure]:
+        """``simulate`` for each scenario, a ``Failure`` in place of each that raised."""
+        return [self._attempt(scenario) for scenario in scenarios]
+
+    @abstractmethod
+    def convergence(
+        self, scenarios: Sequence[Scenario], trajectories: Sequence[Trajectory]
+    ) -> list[Convergence | Failure]:
+        """For each scenario and its trajectory, the estimate of the exact solution."""
+
+    def _attempt(self, scenario: Scenario) -> Trajectory | Failure:
+        try:
+            return self.simulate(scenario)
+        except SimulationError as error:
+            return Failure.from_error(self.name, scenario.name, error)

@@ -1,0 +1,194 @@
+"""MuJoCo's soft wheel-floor contact, in closed form, for the planar twin.
+
+Both sides use this: the MuJoCo twin validates its constraint settings with ``SoftConstraint``,
+and the bond-graph reference's ``soft`` contact law takes its coefficients from
+``soft_contact``, so that the reference can reproduce, term by term, what MuJoCo's contact does
+to the robot. Nothing here runs MuJoCo; every number follows from the settings and the robot
+parameters by the formulas below.
+
+Where the formulas come from (MuJoCo's "Computation" chapter, section "Soft constraints", and
+its C source, ``engine_core_constraint.c``: ``getimpedance``, ``mj_makeImpedance``,
+``mj_diagApprox``, ``mj_referenceConstraint``; ``engine_setconst.c``: ``body_invweight0``):
+
+- Impedance d(x) of a constraint at violation x (``solimp = dmin, dmax, width, mid, power``):
+  with y = a (x/width)^power for x/width <= mid (a = mid^(1-power)), else
+  y = 1 - b (1 - x/width)^power (b = (1-mid)^(1-power)), d = dmin + y (dmax - dmin); d = dmax
+  from x >= width on.
+- Reference acceleration of a row, aref = -B (J v) - K d(x) x, with (standard ``solref``
+  timeconst, dampratio, timeconst raised to >= 2 timestep unless refsafe is off)
+  B = 2 / (dmax timeconst), K = 1 / (dmax^2 timeconst^2 dampratio^2); friction rows of an
+  elliptic cone have K = 0.
+- Regulariser R = (1 - d)/d * A of each row, A the diagonal approximation of the inverse
+  inertia J M^-1 J^T: for a contact, the sum of both bodies' ``body_invweight0`` translational
+  entries (the floor's is 0). The friction rows then get R_f = R_n / impratio.
+- Inside the friction cone, every row's force solves J qacc = aref - R f (the quadratic zone of
+  the elliptic-cone cost: each row independent), i.e. f = (aref - J qacc) / R.
+
+What that means for the planar twin (slides x, y, z and a yaw hinge at the axle midpoint, which is
+the centre of mass; total mass m and yaw inertia Iz booked exactly):
+
+- ``body_invweight0`` of a wheel is the mean diagonal of the translational J M^-1 J^T at its
+  centre, (0, +-l, 0) from the yaw axis: M = diag(m, m, m, Iz, J, J) there (no cross terms, the
+  masses being symmetric about the axle midpoint), so A = (1/m + l^2/Iz + 1/m + 1/m) / 3 =
+  1/m + l^2 / (3 Iz).
+- At rest, the normal row holds N = m g / 2 per wheel with qacc = 0 and J v = 0, so
+  N = K d(s) s / R_n(s) = K d(s)^2 s / ((1 - d(s)) A): one equation for the sink s (solved
+  here by bracketing; the left side is increasing in s).
+- MuJoCo places the contact point half-way through the penetration, so the wheel rolls about a
+  point r - s/2 from its centre: the rolling radius.
+- A friction row has no stiffness term: a steady tangential force F needs a creep velocity
+  R_f F / B, i.e. friction is a linear damper B / R_f on the contact point's sliding velocity,
+  plus an inertia-like term: the force also resists J qacc with weight 1 / R_f. MuJoCo leaves
+  the J-dot v term out of contact rows, so J qacc is the acceleration of the wheel's material
+  point at the contact, including the chassis' centripetal acceleration v omega while it turns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from scipy.optimize import brentq
+
+from ddxval.errors import ParameterError
+from ddxval.parameters import RobotParameters
+
+
+def _positive(where: str, name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ParameterError(name, value, "a finite number > 0", where)
+    if value <= 0:
+        raise ParameterError(name, value, "a finite number > 0", where)
+    return float(value)
+
+
+@dataclass(frozen=True)
+class SoftConstraint:
+    """MuJoCo's constraint settings of the wheel-floor contact (as in its XML and mjOption).
+
+    Attributes:
+        solref: (timeconst_s, dampratio), MuJoCo's standard reference format.
+        solimp: impedance (dmin, dmax, width_m, midpoint, power).
+        impratio: ratio of frictional to normal constraint impedance (R_f = R_n / impratio).
+        timestep_s: the simulation step; it enters through refsafe (timeconst >= 2 timestep).
+    """
+
+    solref: tuple[float, float] = (0.02, 1.0)
+    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    impratio: float = 1.0
+    timestep_s: float = 0.001
+
+    def __post_init__(self) -> None:
+        where = "soft constraint"
+        if not isinstance(self.solref, (tuple, list)) or len(self.solref) != 2:
+            raise ParameterError(
+                "solref", self.solref, "two numbers (timeconst_s, dampratio)", where
+            )
+        if not isinstance(self.solimp, (tuple, list)) or len(self.solimp) != 5:
+            raise ParameterError("solimp", self.solimp, "five numbers", where)
+        solref = tuple(_positive(where, f"solref[{i}]", v) for i, v in enumerate(self.solref))
+        for i, value in enumerate(self.solimp):
+            _positive(where, f"solimp[{i}]", value)
+        solimp = tuple(float(v) for v in self.solimp)
+        dmin, dmax, width, mid, power = solimp
+        if not (dmin <= dmax < 1):
+            raise ParameterError("solimp", solimp, "0 < dmin <= dmax < 1", where)
+        if not (width > 0 and 0 < mid < 1 and power >= 1):
+            raise ParameterError("solimp", solimp, "width > 0, 0 < midpoint < 1, power >= 1", where)
+        object.__setattr__(self, "solref", solref)
+        object.__setattr__(self, "solimp", solimp)
+        object.__setattr__(self, "impratio", _positive(where, "impratio", self.impratio))
+        object.__setattr__(self, "timestep_s", _positive(where, "timestep_s", self.timestep_s))
+
+    @property
+    def timeconst_s(self) -> float:
+        """solref's time constant after MuJoCo's refsafe rule, max(timeconst, 2 timestep)."""
+        return max(self.solref[0], 2.0 * self.timestep_s)
+
+    @property
+    def damping_1_s(self) -> float:
+        """B = 2 / (dmax timeconst), 1/s: the reference acceleration's velocity gain."""
+        return 2.0 / (self.solimp[1] * self.timeconst_s)
+
+    @property
+    def stiffness_1_s2(self) -> float:
+        """K = 1 / (dmax^2 timeconst^2 dampratio^2), 1/s^2 (normal rows only)."""
+        dmax, (_, dampratio) = self.solimp[1], self.solref
+        return 1.0 / (dmax**2 * self.timeconst_s**2 * dampratio**2)
+
+    def impedance(self, violation_m: float) -> float:
+        """d(x): MuJoCo's impedance at constraint violation ``violation_m`` >= 0 (getimpedance)."""
+        dmin, dmax, width, mid, power = self.solimp
+        if dmin == dmax:
+            return 0.5 * (dmin + dmax)
+        x = abs(violation_m) / width
+        if x >= 1.0:
+            return dmax
+        if x <= mid:
+            y = x**power / mid ** (power - 1.0)
+        else:
+            y = 1.0 - (1.0 - x) ** power / (1.0 - mid) ** (power - 1.0)
+        return dmin + y * (dmax - dmin)
+
+
+@dataclass(frozen=True)
+class SoftContact:
+    """The coefficients of MuJoCo's contact on one wheel of the planar twin at rest.
+
+    Attributes:
+        sink_m: the wheel's penetration into the floor under m g / 2.
+        impedance: d(sink).
+        inverse_inertia_1_kg: A = 1/m + l^2 / (3 Iz), MuJoCo's diagonal approximation.
+        normal_regulariser_1_kg: R_n = (1 - d)/d * A.
+        friction_regulariser_1_kg: R_f = R_n / impratio.
+        damping_1_s: B of the reference acceleration.
+        rolling_radius_m: r - sink/2, the lever arm of the contact point.
+    """
+
+    sink_m: float
+    impedance: float
+    inverse_inertia_1_kg: float
+    normal_regulariser_1_kg: float
+    friction_regulariser_1_kg: float
+    damping_1_s: float
+    rolling_radius_m: float
+
+    @property
+    def creep_damping_N_s_per_m(self) -> float:
+        """B / R_f: the friction force per unit sliding velocity of the contact point."""
+        return self.damping_1_s / self.friction_regulariser_1_kg
+
+    @property
+    def contact_mass_kg(self) -> float:
+        """1 / R_f: how strongly a friction row resists the contact point's acceleration."""
+        return 1.0 / self.friction_regulariser_1_kg
+
+
+def soft_contact(parameters: RobotParameters, constraint: SoftConstraint) -> SoftContact:
+    """MuJoCo's contact coefficients for the planar twin of ``parameters`` (module docstring)."""
+    p = parameters
+    inverse_inertia = 1.0 / p.mass_kg + p.half_axle_m**2 / (3.0 * p.yaw_inertia_kg_m2)
+    stiffness = constraint.stiffness_1_s2
+    load = p.wheel_normal_load_N
+
+    def excess_force(sink: float) -> float:
+        d = constraint.impedance(sink)
+        return stiffness * d * d * sink / ((1.0 - d) * inverse_inertia) - load
+
+    upper = p.wheel_radius_m
+    if excess_force(upper) <= 0.0:
+        raise ParameterError(
+            "solref", constraint.solref, "a contact stiff enough to hold the wheel above its axle"
+        )
+    sink = brentq(excess_force, 0.0, upper, xtol=1e-18, rtol=4 * 2.0**-52, maxiter=200)
+    d = constraint.impedance(sink)
+    normal = (1.0 - d) / d * inverse_inertia
+    return SoftContact(
+        sink_m=sink,
+        impedance=d,
+        inverse_inertia_1_kg=inverse_inertia,
+        normal_regulariser_1_kg=normal,
+        friction_regulariser_1_kg=normal / constraint.impratio,
+        damping_1_s=constraint.damping_1_s,
+        rolling_radius_m=p.wheel_radius_m - 0.5 * sink,
+    )

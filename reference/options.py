@@ -1,0 +1,63 @@
+"""The bond-graph reference's options: its wheel-ground contact law and its solver."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, get_args
+
+from ddxval.errors import ParameterError
+from ddxval.scenario import check_one_of, check_positive
+from ddxval.soft_contact import SoftConstraint
+
+ContactLaw = Literal["paper", "coulomb", "rigid", "soft"]
+CONTACT_LAWS: tuple[str, ...] = get_args(ContactLaw)
+SoftEffect = Literal["rolling_radius", "side_slip", "contact_inertia"]
+SOFT_EFFECTS: tuple[str, ...] = get_args(SoftEffect)
+"""What the ``soft`` law adds to its linear creep, in the order the error budget adds them."""
+METHODS: tuple[str, ...] = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+@dataclass(frozen=True)
+class ReferenceOptions:
+    """How the bond-graph reference simulates a scenario.
+
+    Attributes:
+        contact_law: wheel-ground law. ``paper``: linear damper F = S*slip with the paper's
+            S = mu*m*g/2 read as N s/m (an implied 1 m/s velocity scale). ``coulomb``:
+            F = mu*N*tanh(slip/slip_scale_m_s). ``rigid``: no slip (derivative causality).
+            ``soft``: MuJoCo's soft contact (``reference.robot``), from ``soft``'s settings.
+        slip_scale_m_s: the coulomb law's regularising velocity v_s.
+        soft: the MuJoCo constraint settings the ``soft`` law reproduces.
+        soft_effects: what the ``soft`` law models beyond linear longitudinal creep, a subset
+            of ``SOFT_EFFECTS`` (``contact_inertia`` needs ``side_slip``).
+        method: a ``scipy.integrate.solve_ivp`` method name.
+        rtol, atol: solver tolerances.
+    """
+
+    contact_law: ContactLaw = "paper"
+    slip_scale_m_s: float = 0.01
+    soft: SoftConstraint = field(default_factory=SoftConstraint)
+    soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS
+    method: str = "LSODA"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+
+    def __post_init__(self) -> None:
+        where = "reference options"
+        check_one_of(where, "contact_law", self.contact_law, CONTACT_LAWS)
+        check_one_of(where, "method", self.method, METHODS)
+        for name in ("slip_scale_m_s", "rtol", "atol"):
+            check_positive(where, name, getattr(self, name))
+        if not isinstance(self.soft, SoftConstraint):
+            raise ParameterError("soft", self.soft, "a SoftConstraint", where)
+        effects = tuple(self.soft_effects)
+        for effect in effects:
+            check_one_of(where, "soft_effects", effect, SOFT_EFFECTS)
+        if len(set(effects)) != len(effects):
+            raise ParameterError("soft_effects", effects, "each effect at most once", where)
+        if "contact_inertia" in effects and "side_slip" not in effects:
+            raise ParameterError(
+                "soft_effects", effects, "contact_inertia only together with side_slip", where
+            )
+        ordered = tuple(e for e in SOFT_EFFECTS if e in effects)
+        object.__setattr__(self, "soft_effects", ordered)
