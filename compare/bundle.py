@@ -13,8 +13,8 @@ Layout of a bundle directory::
 A trajectory file has a column ``t`` and one per series and extra (SI units, see
 ``ddxval.trajectory``), and its simulator, scenario and solver facts in the file's metadata.
 ``write_bundle`` builds the whole directory under a temporary name beside the target and renames
-it into place, so a crash leaves the previous bundle as it was; ``read_bundle`` checks every
-scenario again with the scenario-file rules.
+it into place (``ddxval.files.atomic_directory``), so a crash leaves the previous bundle as it
+was; ``read_bundle`` checks every scenario again with the scenario-file rules.
 """
 
 from __future__ import annotations
@@ -22,9 +22,6 @@ from __future__ import annotations
 import json
 import math
 import numbers
-import os
-import shutil
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -44,14 +41,13 @@ from compare.results import (
 )
 from compare.scenario_file import scenario_from_table, scenario_table
 from ddxval.errors import ParameterError
-from ddxval.files import write_bytes_atomically
+from ddxval.files import atomic_directory, write_bytes_atomically
 from ddxval.simulator import Convergence, Failure
 from ddxval.trajectory import SERIES, Trajectory
 
 FORMAT = "ddxval-bundle/1"
 RESULTS = "results.json"
 TRAJECTORIES = "trajectories"
-DIR_MODE = 0o755
 
 
 def json_value(value: object) -> object:
@@ -100,9 +96,17 @@ def trajectory_bytes(trajectory: Trajectory) -> bytes:
 
 
 def read_trajectory(path: Path) -> Trajectory:
-    """A trajectory written by ``trajectory_bytes``."""
-    table = pq.read_table(path)
-    meta = json.loads(table.schema.metadata[b"ddxval"])
+    """A trajectory written by ``trajectory_bytes``.
+
+    Raises:
+        ParameterError: naming the file, if it is missing or not such a Parquet file.
+    """
+    try:
+        table = pq.read_table(path)
+        meta = json.loads(table.schema.metadata[b"ddxval"])
+    except (OSError, pa.ArrowException, KeyError, TypeError, ValueError) as error:
+        allowed = "a trajectory Parquet file written by ddxval run"
+        raise ParameterError("trajectory", str(path), allowed, str(path)) from error
     data = {name: table.column(name).to_numpy() for name in table.column_names}
     info = {k: v for k, v in meta["info"].items() if v is not None}
     return Trajectory(
@@ -243,19 +247,12 @@ def _json_bytes(document: object) -> bytes:
 def write_bundle(result: SuiteResult, directory: str | Path) -> Path:
     """Write ``result`` as a bundle at ``directory`` (replacing any earlier one); its path."""
     directory = Path(directory)
-    directory.parent.mkdir(parents=True, exist_ok=True)
-    built = Path(tempfile.mkdtemp(dir=directory.parent, prefix=f".{directory.name}.tmp-"))
-    try:
+    with atomic_directory(directory) as built:
         files: dict[str, Trajectory] = {}
         document = results_document(result, files)
         for relative, trajectory in files.items():
             write_bytes_atomically(built / relative, trajectory_bytes(trajectory))
         write_bytes_atomically(built / RESULTS, _json_bytes(document))
-        os.chmod(built, DIR_MODE)
-        replace_directory(built, directory)
-    except BaseException:
-        shutil.rmtree(built, ignore_errors=True)
-        raise
     return directory
 
 
@@ -269,23 +266,6 @@ def write_checks(directory: str | Path, result: SuiteResult) -> Path:
     document["checks"], document["passed"] = refreshed["checks"], refreshed["passed"]
     write_bytes_atomically(directory / RESULTS, _json_bytes(document))
     return directory / RESULTS
-
-
-def replace_directory(built: Path, target: Path) -> None:
-    """Rename ``built`` to ``target``, removing an earlier ``target``.
-
-    Between the two renames the earlier one sits in ``<target>.old-*/``: a crash exactly there
-    leaves it in that directory rather than deleting it.
-    """
-    if not target.exists():
-        os.replace(built, target)
-        return
-    if not target.is_dir():
-        raise ParameterError("output", str(target), "a directory (this is an existing file)")
-    trash = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.old-"))
-    os.replace(target, trash / target.name)
-    os.replace(built, target)
-    shutil.rmtree(trash)
 
 
 # -- reading --------------------------------------------------------------------------------

@@ -233,10 +233,18 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    from reference.paper_figures import write_paper_figures, write_robot_drawing
+    from reference.paper_figures import (
+        write_paper_figures,
+        write_robot_drawing,
+        write_soft_robot_drawing,
+    )
 
     out = output_directory(args.out, "--out")
-    for path in [*write_paper_figures(out), write_robot_drawing(out)]:
+    for path in [
+        *write_paper_figures(out),
+        write_robot_drawing(out),
+        write_soft_robot_drawing(out),
+    ]:
         print(path)
     return EXIT_OK
 
@@ -331,7 +339,8 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--time", type=float, default=None, help="sim_time to pause at, s")
     view.set_defaults(handler=cmd_view)
 
-    figures = sub.add_parser("figures", help="the paper's Figs. 2, 4-6 from the reference model")
+    figures = sub.add_parser("figures", help="the paper's Figs. 2, 4-6 from the reference model, "
+                             "and the soft-contact robot's bond graph")  # fmt: skip
     figures.add_argument("--out", default=str(DEFAULT_OUT / "paper_figures"))
     figures.set_defaults(handler=cmd_figures)
 

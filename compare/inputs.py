@@ -53,3 +53,17 @@ def output_directory(path: str | Path, what: str) -> Path:
             what, str(path), f"a directory that can be created ({error.strerror})", str(path)
         ) from error
     return path
+
+
+PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+"""The directory holding the project's packages (the repository, for an editable install)."""
+
+
+def display_path(path: str | Path) -> str:
+    """``path`` as results and reports show it: relative to the package root when inside it
+    (so a report does not carry the machine's directories), else as given."""
+    path = Path(path)
+    try:
+        return path.resolve().relative_to(PACKAGE_ROOT).as_posix()
+    except ValueError:
+        return str(path)

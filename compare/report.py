@@ -1,7 +1,8 @@
 """The comparison report: Markdown with PNG figures, and every metric as CSV, from a run.
 
 ``write_report`` builds the whole report in a temporary directory beside ``out_dir`` and renames
-it into place only when every file is written, so a crash leaves the previous report untouched.
+it into place only when every file is written (``ddxval.files.atomic_directory``), so a crash
+leaves the previous report untouched.
 Layout of ``out_dir``:
 
 - ``report.md``: the run (versions, commit), what was compared, a summary, the checks (physics
@@ -21,19 +22,16 @@ import dataclasses
 import io
 import math
 import os
-import shutil
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 from compare import plots
 from compare.budget import CLOSURE_FACTOR, CLOSURE_FLOOR_M, PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
-from compare.bundle import replace_directory
 from compare.checks import KINDS
 from compare.metrics import METRICS
 from compare.results import VERDICT_RULE, Check, ScenarioResult, SuiteResult, metric_unit, verdict
 from compare.styles import style
-from ddxval.files import write_bytes_atomically
+from ddxval.files import atomic_directory, write_bytes_atomically
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
 
@@ -42,8 +40,6 @@ HEADLINE_METRICS = ("position_error_final_m", "drift_per_path_length", "frechet_
 CSV_COLUMNS = ("scenario", "simulator", "metric", "value", "reference_uncertainty",
                "simulator_uncertainty", "unit", "verdict")  # fmt: skip
 FIGURES = "figures"
-DIR_MODE = 0o755
-"""Permissions of the report directory (a temporary directory starts private)."""
 SHOWN_OPTIONS: dict[str, tuple[str, ...]] = {
     "reference": ("contact_law", "method", "rtol"),
     "mujoco": ("variant", "integrator", "timestep_s"),
@@ -395,8 +391,7 @@ def write_report(
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     shot = None if screenshot is None else (Path(screenshot).suffix, Path(screenshot).read_bytes())
-    built = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
-    try:
+    with atomic_directory(out_dir) as built:
         (built / FIGURES).mkdir()
         figures = {}
         for item in result.scenarios:
@@ -411,12 +406,13 @@ def write_report(
         if bundle is not None:
             link = os.path.relpath(Path(bundle).resolve() / "results.json", out_dir.resolve())
         write_bytes_atomically(built / "results.csv", _csv(result))
-        markdown = _markdown(result, findings=findings, screenshot=shot_link, paper=paper,
-                             figures=figures, bundle_link=link)  # fmt: skip
+        markdown = _markdown(
+            result,
+            findings=findings,
+            screenshot=shot_link,
+            paper=paper,
+            figures=figures,
+            bundle_link=link,
+        )
         write_bytes_atomically(built / "report.md", markdown.encode())
-        os.chmod(built, DIR_MODE)
-        replace_directory(built, out_dir)
-    except BaseException:
-        shutil.rmtree(built, ignore_errors=True)
-        raise
     return out_dir / "report.md"

@@ -26,7 +26,6 @@ robot has one colour (``compare.styles``) in the 3D scene and in every plot.
 from __future__ import annotations
 
 import math
-import os
 import uuid
 from collections.abc import Sequence
 from pathlib import Path
@@ -40,6 +39,7 @@ from compare.plots import curves
 from compare.report import budget_table
 from compare.results import ScenarioResult, SuiteResult
 from compare.styles import ALIGNED, style
+from ddxval.files import atomic_file
 from ddxval.parameters import RobotParameters
 from ddxval.trajectory import SERIES, Trajectory
 
@@ -108,12 +108,8 @@ def write_recording(result: SuiteResult, path: Path, *, application_id: str = "d
     if len(set(names)) != len(names):
         raise ValueError(f"scenario names must be unique, got {names}")
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    try:
+    with atomic_file(path) as tmp:
         _save(items, tmp, application_id)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 

@@ -29,7 +29,7 @@ from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from compare.inputs import read_toml
+from compare.inputs import display_path, read_toml
 from compare.metrics import METRICS
 from compare.results import Check
 from ddxval.errors import ParameterError
@@ -175,4 +175,4 @@ def load_tolerances(path: str | Path, scenario_names: Collection[str] | None = N
                     field, table, "one of the metrics " + ", ".join(METRICS), where
                 )
             bounds.setdefault(scenario_name, {})[metric] = _bound(where, field, table)
-    return Tolerances(source=where, bounds=bounds, simulator=simulator)
+    return Tolerances(source=display_path(path), bounds=bounds, simulator=simulator)

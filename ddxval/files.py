@@ -1,11 +1,19 @@
-"""Writing outputs so that a crash never leaves a half-written file: write a temporary file
-beside the target, then rename it into place (atomic on one filesystem)."""
+"""Writing outputs so that a crash never leaves a half-written file or directory: build under a
+temporary name beside the target, then rename it into place (atomic on one filesystem).
+
+The one place the project does this: ``atomic_file`` (a path to write, renamed when the block
+succeeds), ``write_bytes_atomically`` and ``save_figure`` on top of it, and ``atomic_directory``
+for whole output directories (a report, a results bundle).
+"""
 
 from __future__ import annotations
 
 import io
 import os
+import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -13,22 +21,32 @@ from matplotlib.figure import Figure
 
 FILE_MODE = 0o644
 """Permissions of written files (temporary files start private)."""
+DIR_MODE = 0o755
+"""Permissions of written directories (temporary directories start private)."""
+
+
+@contextmanager
+def atomic_file(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write; renamed to ``path`` if the block succeeds,
+    deleted if it raises (an earlier ``path`` is then untouched)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        yield tmp
+        os.chmod(tmp, FILE_MODE)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def write_bytes_atomically(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` via a temporary file and a rename; returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as file:
-            file.write(data)
-        os.chmod(tmp, FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    with atomic_file(path) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: float = 100) -> Path:
@@ -38,3 +56,30 @@ def save_figure(fig: Figure, path: str | Path, dpi: float = 100) -> Path:
     buffer = io.BytesIO()
     fig.savefig(buffer, format=path.suffix.removeprefix(".") or "png", dpi=dpi)
     return write_bytes_atomically(path, buffer.getvalue())
+
+
+@contextmanager
+def atomic_directory(path: str | Path) -> Iterator[Path]:
+    """A temporary directory beside ``path`` to fill; it replaces ``path`` (and whatever was
+    there) if the block succeeds, and is deleted if it raises.
+
+    Between the two renames the earlier directory sits in ``.<name>.old-*/``: a crash exactly
+    there leaves it in that directory rather than deleting it.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise NotADirectoryError(20, "an existing file is in the way of a directory", str(path))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    built = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.tmp-"))
+    try:
+        yield built
+        os.chmod(built, DIR_MODE)
+        if not path.exists():
+            os.replace(built, path)
+            return
+        trash = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.old-"))
+        os.replace(path, trash / path.name)
+        os.replace(built, path)
+        shutil.rmtree(trash)
+    finally:
+        shutil.rmtree(built, ignore_errors=True)

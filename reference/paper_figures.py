@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from bgmodel.drawing import draw
 from ddxval import Trajectory, paper_scenario
 from ddxval.files import save_figure
-from reference.options import ReferenceOptions
+from reference.options import SOFT_EFFECTS, ReferenceOptions
 from reference.robot import build_robot_graph, robot_layout
 from reference.simulator import NAME, simulate_reference
 
@@ -132,13 +132,23 @@ def write_robot_drawing(out_dir: Path) -> Path:
                 title="Differential-drive robot bond graph (paper Fig. 2)")  # fmt: skip
 
 
+def write_soft_robot_drawing(out_dir: Path) -> Path:
+    """Draw the robot with MuJoCo's soft contact (every effect) to ``fig2_bond_graph_soft.png``."""
+    graph = build_robot_graph(contact_law="soft", soft_effects=SOFT_EFFECTS)
+    return draw(graph, Path(out_dir) / "fig2_bond_graph_soft.png",
+                positions=robot_layout("soft", SOFT_EFFECTS),
+                title="The robot with MuJoCo's soft contact (soft law: creep, rolling radius, "
+                      "side-slip, contact inertia)")  # fmt: skip
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Command line: write Figs. 2, 4, 5, 6 to ``--out`` and print their paths."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/paper_figures"),
                         help="output directory (default: out/paper_figures)")  # fmt: skip
     args = parser.parse_args(argv)
-    for path in [write_robot_drawing(args.out), *write_paper_figures(args.out)]:
+    drawings = [write_robot_drawing(args.out), write_soft_robot_drawing(args.out)]
+    for path in [*drawings, *write_paper_figures(args.out)]:
         print(path)
 
 

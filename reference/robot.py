@@ -45,6 +45,7 @@ Contact laws for the resistor S (``ReferenceOptions.contact_law``):
 
 from __future__ import annotations
 
+import math
 from functools import cache
 
 from bgmodel.elements import GY, MGY, MTF, TF, I, Input, OneJunction, R, Se, ZeroJunction
@@ -222,12 +223,12 @@ def _soft_contact(
         g.bond(f"J_c{side}", f"1_s{side}")
     if "side_slip" in effects:
         g.add(R(f"S_lat{side}", creep))
-        g.bond("1_u", f"S_lat{side}", name=f"lateral_creep{side}")
+        g.bond("1_u", f"S_lat{side}", name=f"lat_c{side}")
         if "contact_inertia" in effects:
             jdot = Se(f"J_lat{side}", -contact_mass * v * theta_dot)
             g.add(I(f"M_lat{side}", contact_mass), jdot)
-            g.bond("1_u", f"M_lat{side}", name=f"lateral_inertia{side}")
-            g.bond(f"J_lat{side}", "1_u", name=f"lateral_jdot{side}")
+            g.bond("1_u", f"M_lat{side}", name=f"lat_m{side}")
+            g.bond(f"J_lat{side}", "1_u", name=f"lat_j{side}")
 
 
 def model_key(options: ReferenceOptions) -> tuple[ContactLaw, tuple[SoftEffect, ...]]:
@@ -289,9 +290,6 @@ def robot_layout(
             where[f"J_c{side}"] = (10.6, y + 2.2 * up)
         else:
             where[f"S{side}"] = (9.6, y + 1.2 * up)
-        where[f"S_lat{side}"] = (14.2, 0.9 * up)
-        where[f"M_lat{side}"] = (15.2, 1.1 * up)
-        where[f"J_lat{side}"] = (16.2, 0.9 * up)
     where["1_v"] = (12.0, 1.4)
     where["1_theta"] = (12.0, -1.4)
     where["m"] = (12.0, 2.6)
@@ -304,14 +302,20 @@ def robot_layout(
     where["1_y"] = (15.2, 1.4)
     where["x_dot"] = (16.6, 2.6)
     where["y_dot"] = (16.6, 1.4)
-    where["MGY_rot"] = (13.4, 0.0)
-    where["1_u"] = (15.2, 0.0)
-    where["m_u"] = (15.2, -0.9)
-    where["u"] = (16.2, -0.4)
-    where["MTF_usin"] = (17.4, 0.6)
-    where["MTF_ucos"] = (17.4, -0.6)
-    where["1_xu"] = (18.8, 0.6)
-    where["1_yu"] = (18.8, -0.6)
-    where["xu_dot"] = (20.0, 0.6)
-    where["yu_dot"] = (20.0, -0.6)
+    # the soft law's lateral junction: 1_u below the outputs, its six contact elements on an
+    # arc beneath it (wheel 1 left, wheel 2 right), its own share of x, y to the right
+    centre = (17.0, -2.2)
+    where["MGY_rot"] = (14.6, -0.6)
+    where["1_u"] = centre
+    where["m_u"] = (17.0, -0.8)
+    where["u"] = (18.4, -1.2)
+    arc = zip(("S_lat1", "M_lat1", "J_lat1", "S_lat2", "M_lat2", "J_lat2"),
+              (190, 222, 254, 286, 318, 350), strict=True)  # fmt: skip
+    for name, degrees in arc:
+        angle = math.radians(degrees)
+        where[name] = (centre[0] + 2.2 * math.cos(angle), centre[1] + 1.8 * math.sin(angle))
+    for axis, y in (("x", -1.0), ("y", -2.2)):
+        where[f"MTF_u{'sin' if axis == 'x' else 'cos'}"] = (20.6, y)
+        where[f"1_{axis}u"] = (22.0, y)
+        where[f"{axis}u_dot"] = (23.2, y)
     return where

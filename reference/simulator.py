@@ -113,9 +113,9 @@ def _slip(radius_m: float, w: Array, wheel_centre_speed: Array) -> Array:
 
 def _lateral_force(efforts: dict[str, Expr], side: str) -> Expr:
     """Ground force on a wheel along the chassis' left axis: jdot source - creep - inertia."""
-    force = -efforts[f"lateral_creep{side}"]
-    if f"lateral_jdot{side}" in efforts:
-        force = force + efforts[f"lateral_jdot{side}"] - efforts[f"lateral_inertia{side}"]
+    force = -efforts[f"lat_c{side}"]
+    if f"lat_j{side}" in efforts:
+        force = force + efforts[f"lat_j{side}"] - efforts[f"lat_m{side}"]
     return force
 
 

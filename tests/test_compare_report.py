@@ -17,7 +17,7 @@ from matplotlib.image import imread
 from compare import plots, report
 from compare.checks import check
 from compare.results import Check, ScenarioResult, SuiteResult, verdict
-from ddxval.files import FILE_MODE
+from ddxval.files import DIR_MODE, FILE_MODE
 from tests.conftest import synthetic_item, synthetic_suite
 
 PAPER_SET = {
@@ -100,7 +100,7 @@ def test_the_aligned_reference_is_drawn_where_there_is_a_budget() -> None:
 def test_report_has_every_figure_the_scenarios_declare(built: tuple[SuiteResult, Path]) -> None:
     result, out_dir = built
     figures = out_dir / report.FIGURES
-    assert out_dir.stat().st_mode & 0o777 == report.DIR_MODE
+    assert out_dir.stat().st_mode & 0o777 == DIR_MODE
     assert (out_dir / "report.md").stat().st_mode & 0o777 == FILE_MODE
     for item in result.scenarios:
         assert_valid_png(figures / f"scenario_{item.scenario.name}.png", plots.SIZE_SCENARIO_IN)

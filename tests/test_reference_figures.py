@@ -76,7 +76,8 @@ def test_main_writes_and_prints_every_figure(
 ) -> None:
     main(["--out", str(tmp_path)])
     printed = capsys.readouterr().out.split()
-    assert [Path(p).name for p in printed] == ["fig2_bond_graph.png", *FIGURE_SIZES_IN]
+    expected = ["fig2_bond_graph.png", "fig2_bond_graph_soft.png", *FIGURE_SIZES_IN]
+    assert [Path(p).name for p in printed] == expected
     assert all(Path(p).is_file() for p in printed)
 
 
