@@ -28,11 +28,12 @@ extrapolation and the reference's solve).
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from compare.formatting import format_length
 from compare.matching import with_matched_soft_law
 from compare.predict import ContactModel, contact_model, predicted_path
 from ddxval.scenario import Scenario
@@ -299,20 +300,19 @@ def compute_budget(
     )
 
 
+SENTENCE_FLOOR_M = 1e-7
+"""Steps that shift the gap by less than this are left out of a budget's sentence."""
+
+
 def budget_sentence(budget: Budget) -> str:
-    """The budget in one sentence: the divergence, each step's share, the residual."""
+    """The budget in one sentence: the divergence, each step's shift, the residual."""
     total = float(np.hypot(*budget.divergence_m))
-    parts = [f"{s.modelled_m * 1000:.3g} mm from {s.name}" for s in budget.steps
-             if s.modelled_m >= 1e-7]  # fmt: skip
-    state = "closed" if budget.closed else f"open: {budget.residual_m * 1000:.3g} mm unexplained"
+    parts = [f"{format_length(s.modelled_m)} from {s.name}" for s in budget.steps
+             if s.modelled_m >= SENTENCE_FLOOR_M]  # fmt: skip
+    residual = format_length(budget.residual_m, 2)
+    state = "closed" if budget.closed else f"open: {residual} unexplained"
+    uncertainty = format_length(budget.uncertainty_m, 2)
     return (
-        f"{budget.scenario}: of the {total * 1000:.4g} mm, "
-        + ", ".join(parts)
-        + f"; residual {budget.residual_m * 1e6:.2g} micrometre "
-        f"(uncertainty {budget.uncertainty_m * 1e6:.2g} micrometre): {state}."
-    )
-
-
-def budget_scenarios(scenarios: Sequence[Scenario]) -> list[Scenario]:
-    """The scenarios that ask for a budget."""
-    return [scenario for scenario in scenarios if scenario.budget]
+        f"{budget.scenario}: of the {format_length(total)}, " + ", ".join(parts)
+        + f"; residual {residual} (uncertainty {uncertainty}): {state}."
+    )  # fmt: skip

@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from compare.budget import Budget
+from compare.formatting import format_length
 from compare.metrics import common_grid
 from compare.results import ScenarioResult
 from compare.styles import ALIGNED, style
@@ -132,12 +133,13 @@ def draw_budget(ax: Axes, budget: Budget) -> None:
     colors = ["tab:gray", *("tab:green" if s.modelled_m > 0 else "tab:gray" for s in budget.steps)]
     ax.bar(positions, [max(g, floor) for g in gaps], color=colors, width=0.6)
     for x, gap in zip(positions, gaps, strict=True):
-        ax.text(x, max(gap, floor) * 1.3, _length(gap), ha="center", fontsize="x-small")
+        ax.text(x, max(gap, floor) * 1.3, format_length(gap, 3), ha="center", fontsize="x-small",
+                rotation=90 if len(gaps) > 6 else 0, va="bottom")  # fmt: skip
     ax.axhline(budget.tolerance_m, color="tab:red", linestyle="--", linewidth=1,
-               label=f"closure tolerance {_length(budget.tolerance_m)}")  # fmt: skip
+               label=f"closure tolerance {format_length(budget.tolerance_m)}")  # fmt: skip
     ax.legend(loc="upper right", fontsize="x-small")
     ax.set_yscale("log")
-    ax.set_ylim(floor, max(gaps) * 20)
+    ax.set_ylim(floor, max(gaps) * 1e3)
     ax.set_xticks(positions, names, rotation=30, ha="right", fontsize="x-small")
     state = "closed" if budget.closed else "OPEN"
     _finish(ax, f"error budget ({state}): gap left after each step", "", "final gap (m)")
@@ -156,17 +158,12 @@ def _draw_residual(ax: Axes, item: ScenarioResult) -> None:
         return
     target = run.convergence.converged  # type: ignore[union-attr]
     residual = np.hypot(target.x - budget.aligned.x, target.y - budget.aligned.y)
-    _plot(ax, ALIGNED, target.t, residual * 1e6, label="MuJoCo (dt -> 0) - aligned reference")
-    ax.axhline(budget.tolerance_m * 1e6, color="tab:red", linestyle="--", linewidth=1,
+    _plot(ax, ALIGNED, target.t, np.maximum(residual, 1e-12),
+          label="MuJoCo (dt -> 0) - aligned reference")  # fmt: skip
+    ax.axhline(budget.tolerance_m, color="tab:red", linestyle="--", linewidth=1,
                label="closure tolerance")  # fmt: skip
-    _finish(ax, "budget residual: MuJoCo (dt -> 0) - aligned reference", "time (s)",
-            "distance (micrometre)", legend=True)  # fmt: skip
-
-
-def _length(meters: float) -> str:
-    if meters >= 1e-3:
-        return f"{meters * 1000:.3g} mm"
-    return f"{meters * 1e6:.2g} µm"
+    ax.set_yscale("log")
+    _finish(ax, "budget residual over the run", "time (s)", "distance (m)", legend=True)
 
 
 def _title(item: ScenarioResult) -> str:

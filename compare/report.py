@@ -28,6 +28,7 @@ from pathlib import Path
 from compare import plots
 from compare.budget import CLOSURE_FACTOR, CLOSURE_FLOOR_M, PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
 from compare.checks import KINDS
+from compare.formatting import format_length
 from compare.metrics import METRICS
 from compare.results import VERDICT_RULE, Check, ScenarioResult, SuiteResult, metric_unit, verdict
 from compare.styles import style
@@ -49,14 +50,6 @@ SHOWN_OPTIONS: dict[str, tuple[str, ...]] = {
 
 def _number(value: float) -> str:
     return "n/a" if math.isnan(value) else f"{value:.3g}"
-
-
-def _length(meters: float) -> str:
-    if math.isnan(meters):
-        return "n/a"
-    if abs(meters) >= 1e-3:
-        return f"{meters * 1000:.4g} mm"
-    return f"{meters * 1e6:.3g} µm"
 
 
 def _cell(text: object) -> str:
@@ -154,7 +147,7 @@ def _summary_section(result: SuiteResult) -> list[str]:
         cells.append(
             "-"
             if budget is None
-            else f"{_length(budget.residual_m)} ({'closed' if budget.closed else 'open'})"
+            else f"{format_length(budget.residual_m)} ({'closed' if budget.closed else 'open'})"
         )
         cells.append(_status(result, item))
         rows.append(cells)
@@ -199,10 +192,13 @@ def _budget_summary(result: SuiteResult) -> list[str]:
     budgets = [item.budget for item in result.scenarios if item.budget is not None]
     if not budgets:
         return []
-    rows = [[f"[`{b.scenario}`](#{_anchor(b.scenario)})", b.role,
-             _length(math.hypot(*b.divergence_m)), _length(b.residual_m),
-             _length(b.residual_max_m), _length(b.uncertainty_m), _length(b.tolerance_m),
-             "closed" if b.closed else "**open**"] for b in budgets]  # fmt: skip
+    rows = []
+    for b in budgets:
+        lengths = (math.hypot(*b.divergence_m), b.residual_m, b.residual_max_m, b.uncertainty_m,
+                   b.tolerance_m)  # fmt: skip
+        state = "closed" if b.closed else "**open**"
+        link = f"[`{b.scenario}`](#{_anchor(b.scenario)})"
+        rows.append([link, b.role, *map(format_length, lengths), state])
     header = ["scenario", "role", "divergence", "residual (final)", "residual (max over run)",
               "uncertainty", "tolerance", "state"]  # fmt: skip
     return [
@@ -222,25 +218,26 @@ def budget_table(item: ScenarioResult) -> list[str]:
     budget = item.budget
     if budget is None:
         return []
-    rows = [["start", "", "", "", "", _length(math.hypot(*budget.divergence_m)), "", "", ""]]
+    rows = [["start", "", "", "", "", format_length(math.hypot(*budget.divergence_m)), "", "", ""]]
     for step in budget.steps:
         rows.append([
             step.name,
             step.cause,
-            _length(step.predicted_m),
-            _length(step.modelled_m),
+            format_length(step.predicted_m),
+            format_length(step.modelled_m),
             "n/a" if math.isnan(step.prediction_error) else f"{step.prediction_error:.2%}",
-            _length(step.remaining_norm_m),
-            _length(step.remaining_along_m),
-            _length(step.remaining_cross_m),
+            format_length(step.remaining_norm_m),
+            format_length(step.remaining_along_m),
+            format_length(step.remaining_cross_m),
             f"{step.heading_gap_rad:.3g}",
         ])  # fmt: skip
     header = ["step", "cause", "predicted shift", "modelled shift", "prediction off by",
               "gap left", "along MuJoCo's heading", "across", "heading gap (rad)"]  # fmt: skip
-    state = "closed" if budget.closed else f"open: {_length(budget.residual_m)} unexplained"
+    residual = format_length(budget.residual_m)
+    state = "closed" if budget.closed else f"open: {residual} unexplained"
     return [
-        f"Error budget ({budget.role}, {state}; residual {_length(budget.residual_m)} beside an "
-        f"uncertainty of {_length(budget.uncertainty_m)}):",
+        f"Error budget ({budget.role}, {state}; residual {residual} beside an uncertainty of "
+        f"{format_length(budget.uncertainty_m)}):",
         "",
         *_table(header, rows),
     ]

@@ -11,6 +11,7 @@ from compare.budget import BUDGET_RTOL, compute_budget
 from compare.checks import check
 from compare.cli import DEFAULT_TOLERANCES
 from compare.findings import findings
+from compare.formatting import format_length
 from compare.results import SuiteResult
 from compare.scenario_file import builtin_scenario, builtin_scenarios
 from compare.suite import run_suite
@@ -117,10 +118,29 @@ def test_spin_in_place_drift_per_path_length_does_not_apply(suite: SuiteResult) 
 
 def test_findings_come_from_budgets_groups_and_baselines(suite: SuiteResult) -> None:
     sentences = findings(suite)
+    named = suite.by_name()
+    # a budget's sentence carries its divergence, every step's shift and the residual
+    budget = named["paper_10_15"].budget
     (paper,) = [s for s in sentences if s.startswith("paper_10_15: of the")]
-    assert "from linear creep" in paper and "from rolling radius" in paper and "closed" in paper
+    assert paper.startswith(f"paper_10_15: of the {format_length(np.hypot(*budget.divergence_m))}")
+    for step in budget.steps:
+        if step.modelled_m >= 1e-7:
+            assert f"{format_length(step.modelled_m)} from {step.name}" in paper
+    assert paper.endswith("closed.")
+    # a group's sentence: the largest distance between its members' MuJoCo runs, and what varies
+    members = [i for i in suite.scenarios if i.scenario.group == "paper_mu_sweep"]
+    assert sorted(i.scenario.friction_coefficient for i in members) == [0.5, 0.6, 0.7, 0.8]
+    spread = max(
+        float(np.max(np.hypot(a.trajectory("mujoco").x - b.trajectory("mujoco").x,
+                              a.trajectory("mujoco").y - b.trajectory("mujoco").y)))
+        for a in members for b in members
+    )  # fmt: skip
     (mu_sweep,) = [s for s in sentences if s.startswith("group paper_mu_sweep") and "mujoco's" in s]
-    assert "varying mu" in mu_sweep
+    assert "varying mu" in mu_sweep and f"at most {spread * 1000:.3g} mm" in mu_sweep
+    # MuJoCo's trajectories hardly move with mu: no wheel slips (J / r^2 = 80 kg per wheel keeps
+    # the traction needed near 1 N, far below mu N >= 12 N)
+    assert spread < 1e-6
+    # a baseline's sentence says what changed
     (free,) = [s for s in sentences if s.startswith("free_one_caster_10_15 against its baseline")]
     assert "mujoco.variant default -> free" in free and "mujoco.casters default -> 1" in free
 
