@@ -39,7 +39,7 @@ from compare.predict import ContactModel, contact_model, predicted_path
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence
 from ddxval.trajectory import Array, Trajectory
-from reference.options import SOFT_EFFECTS, ReferenceOptions
+from reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from reference.simulator import NAME as REFERENCE
 from reference.simulator import reference_options, simulate_reference
 
@@ -183,22 +183,28 @@ def _reference_run(scenario: Scenario) -> Trajectory:
     return replace(_RUNS[key], scenario=scenario.name)
 
 
+EFFECT_STEPS: dict[str, str] = {
+    "rolling_radius": "rolling radius",
+    "side_slip": "side-slip",
+    "contact_inertia": "contact inertia",
+}
+"""The budget step that adds each effect of the reference's soft law."""
+
+
 def _stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     """(step name, scenario of the reference after that step), in budget order."""
     options = reference_options(scenario)
     tight = scenario.with_options(REFERENCE, replace(options, rtol=BUDGET_RTOL, atol=BUDGET_ATOL))
     stages: list[tuple[str, Scenario]] = [("reference solver", tight)]
-    have = set(options.soft_effects) if options.contact_law == "soft" else set()
-    if options.contact_law != "soft":
+    effects: tuple[SoftEffect, ...] = ()
+    if options.contact_law == "soft":
+        effects = options.soft_effects
+    else:
         stages.append(("linear creep", with_matched_soft_law(tight, ())))
-    names = {"rolling_radius": "rolling radius", "side_slip": "side-slip",
-             "contact_inertia": "contact inertia"}  # fmt: skip
-    effects: tuple = tuple(e for e in SOFT_EFFECTS if e in have)
     for effect in SOFT_EFFECTS:
-        if effect in have:
-            continue
-        effects = tuple(e for e in SOFT_EFFECTS if e in (*effects, effect))
-        stages.append((names[effect], with_matched_soft_law(tight, effects)))
+        if effect not in effects:
+            effects = tuple(e for e in SOFT_EFFECTS if e in effects or e == effect)
+            stages.append((EFFECT_STEPS[effect], with_matched_soft_law(tight, effects)))
     return stages
 
 

@@ -89,6 +89,13 @@ def _exit_code(result: object) -> int:
 def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
     from compare.checks import check
 
+    names = [item.scenario.name for item in result.scenarios]  # type: ignore[attr-defined]
+    for bands in tolerances:
+        uncovered = bands.unbounded(names)
+        if uncovered:
+            count = sum(map(len, uncovered.values()))
+            _say(f"note: {count} metrics of {len(uncovered)} scenarios have no band in "
+                 f"{bands.source} (regression checks cover what was measured)")  # fmt: skip
     checked = dataclasses.replace(result, checks=check(result, tolerances))  # type: ignore[type-var]
     failed = checked.failed_checks
     kinds = ", ".join(

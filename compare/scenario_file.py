@@ -97,6 +97,7 @@ def _is_number(value: object) -> bool:
 NUMBER: Kind = ("a number", _is_number)
 INTEGER: Kind = ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool))
 STRING: Kind = ("a string", lambda v: isinstance(v, str))
+BOOLEAN: Kind = ("true or false", lambda v: isinstance(v, bool))
 TABLE: Kind = ("a table", lambda v: isinstance(v, dict))
 NUMBERS: Kind = (
     "an array of numbers",
@@ -193,7 +194,7 @@ def _kind_of(hint: object) -> Kind:
     """The TOML kind of an options field from its type annotation."""
     origin = typing.get_origin(hint)
     if hint is bool:
-        return ("true or false", lambda v: isinstance(v, bool))
+        return BOOLEAN
     if hint is int:
         return INTEGER
     if hint is float:
@@ -354,11 +355,6 @@ def builtin_scenarios() -> list[Scenario]:
     scenarios = [s for path in sorted(BUILTIN_DIR.glob("*.toml")) for s in _scenarios_of(path)]
     check_scenario_set(scenarios, str(BUILTIN_DIR))
     return scenarios
-
-
-def scenario_names() -> list[str]:
-    """Names of the built-in scenarios, in suite order."""
-    return [scenario.name for scenario in builtin_scenarios()]
 
 
 def builtin_scenario(name: str) -> Scenario:
