@@ -32,6 +32,7 @@ from bgmodel.errors import (
     BondGraphError,
     CausalityConflictError,
     DerivativeCausalityError,
+    SimulationFailedError,
 )
 from bgmodel.expr import cos, exp, sin, sqrt, tanh, user_function
 from bgmodel.graph import Bond, BondGraph
@@ -58,6 +59,7 @@ __all__ = [
     "R",
     "Se",
     "Sf",
+    "SimulationFailedError",
     "SimulationResult",
     "StateEquations",
     "StateVariable",

@@ -8,17 +8,41 @@ caller (a mapping name -> (x, y)) or from a force-directed layout.
 
 from __future__ import annotations
 
+import io
+import os
+import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from bgmodel.causality import CausalGraph, assign_causality
 from bgmodel.graph import BondGraph
-from ddxval.files import save_figure
 
 Position = tuple[float, float]
+FILE_MODE = 0o644
+"""Permissions of written drawings (temporary files start private)."""
+
+
+def save_atomically(fig: Figure, path: Path, dpi: float) -> Path:
+    """Render ``fig`` in the format of ``path``'s suffix, write it beside the target under a
+    temporary name and rename it into place, so a crash never leaves half a file."""
+    FigureCanvasAgg(fig)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=path.suffix.removeprefix("."), dpi=dpi)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as file:
+            file.write(buffer.getvalue())
+        os.chmod(tmp, FILE_MODE)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
 
 
 def auto_layout(graph: BondGraph) -> dict[str, Position]:
@@ -96,4 +120,4 @@ def draw(
                 ha="center", va="center")  # fmt: skip
     ax.set_title(title or graph.name)
     ax.margins(0.05)
-    return save_figure(fig, path, dpi=110)
+    return save_atomically(fig, path, dpi=110)

@@ -1,4 +1,8 @@
-"""Errors of the bond-graph engine, each a class users can catch by name."""
+"""Errors of the bond-graph engine, each a class users can catch by name.
+
+The engine stands alone: these are its only errors, and nothing here knows of the projects
+that use it (they translate ``SimulationFailedError`` into their own errors if they wish).
+"""
 
 from __future__ import annotations
 
@@ -29,3 +33,17 @@ class AlgebraicLoopError(BondGraphError):
     def __init__(self, message: str, bonds: tuple[str, ...]) -> None:
         self.bonds = bonds
         super().__init__(message)
+
+
+class SimulationFailedError(RuntimeError):
+    """A simulation that produced no trustworthy result.
+
+    Attributes:
+        time_s: the simulated time reached when it failed.
+        reason: why, in the solver's words or the engine's (e.g. a singular reduction).
+    """
+
+    def __init__(self, time_s: float, reason: str) -> None:
+        self.time_s = time_s
+        self.reason = reason
+        super().__init__(f"simulation failed at t = {time_s:.6g} s: {reason}")

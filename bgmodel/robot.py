@@ -31,9 +31,11 @@ import numpy as np
 
 from bgmodel.elements import GY, MTF, TF, I, Input, OneJunction, R, Se, ZeroJunction
 from bgmodel.equations import derive_equations
+from bgmodel.errors import SimulationFailedError
 from bgmodel.expr import Expr, cos, sin, symbol, tanh
 from bgmodel.graph import BondGraph
 from bgmodel.simulate import Model, compile_model, simulate
+from ddxval.errors import SimulationError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.scenario import CONTACT_LAWS, ContactLaw, Scenario
 from ddxval.trajectory import Trajectory
@@ -176,7 +178,10 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
         atol=options.atol,
         breakpoints=breakpoints,
     )
-    result.raise_for_status()
+    try:
+        result.raise_for_status()
+    except SimulationFailedError as exc:
+        raise SimulationError(SIMULATOR, exc.time_s, exc.reason) from exc
     exprs = [eq.signals[name] for name in TRAJECTORY_SIGNALS]
     has_slip = options.contact_law != "rigid"
     if has_slip:

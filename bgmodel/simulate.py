@@ -20,8 +20,8 @@ from scipy.integrate import solve_ivp
 
 from bgmodel.codegen import CompiledFunction, compile_function
 from bgmodel.equations import StateEquations
+from bgmodel.errors import SimulationFailedError
 from bgmodel.expr import ZERO, Expr, diff
-from ddxval.errors import SimulationError
 
 Array = NDArray[np.float64]
 InputValue = float | ArrayLike | Callable[[float], float | Array]
@@ -138,10 +138,11 @@ class SimulationResult:
     dissipated: dict[str, Array] = field(default_factory=dict)
 
     def raise_for_status(self) -> SimulationResult:
-        """Raise SimulationError (with the time reached) if the solve failed or went non-finite."""
+        """Raise SimulationFailedError (time reached, reason) if the solve failed or went
+        non-finite."""
         if not self.success or not np.all(np.isfinite(self.y)):
             reached = float(self.t[-1]) if self.t.size else float("nan")
-            raise SimulationError("bgmodel", reached, self.message or "non-finite state")
+            raise SimulationFailedError(reached, self.message or "non-finite state")
         return self
 
     def state(self, name: str) -> Array:
