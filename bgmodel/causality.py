@@ -1,30 +1,45 @@
-"""Sequential causality assignment (Karnopp's SCAP).
+"""Causality assignment: sequential (Karnopp's SCAP order) with complete backtracking.
 
 Each bond's causality is which of its two elements *receives the effort* (the end that carries
-the causal stroke); the other end receives the flow. The procedure, in textbook order:
+the causal stroke); the other end receives the flow. The rules: an Se gives effort, an Sf gives
+flow; a 0-junction has exactly one bond that brings its effort in, a 1-junction exactly one
+that brings its flow in; a TF passes effort through (exactly one port receives it), a GY turns
+it over (both ports or neither); a reaction resistor Re receives effort on both ports.
 
-1. sources (and resistors whose nonlinear law allows one causality only) get their required
-   causality, propagated through junctions and two-ports;
-2. each storage element in turn gets integral causality if it is still free (propagated); if
-   that leads to a conflict it gets derivative causality instead; storage already forced by
-   earlier choices keeps what it was given (integral or derivative);
-3. remaining resistors get resistance causality (they receive flow), then any bond still free
-   gets an arbitrary causality: both are places where algebraic loops can appear, which the
-   equation builder detects and solves.
+The procedure, in textbook order of preference:
 
-A conflict that no choice can avoid (two sources imposing one variable) is an error that names
-the elements involved.
+1. requirements: sources, Re, resistors whose causality is fixed (by the user, or a one-way
+   law that cannot be inverted), and storage the user asked to keep a state, propagated through
+   junctions and two-ports. A conflict here can be avoided by no choice: it is reported with
+   the elements involved and the variable they over-determine;
+2. storage elements in turn: integral causality if the rest of the graph still allows one,
+   else derivative;
+3. resistors: their preferred causality (resistance for linear ones, the given law's for
+   nonlinear ones), else the other;
+4. any bond still free: arbitrary. Steps 3 and 4 are where algebraic loops can appear, which
+   the equation builder detects and solves.
+
+Steps 2-4 are a depth-first search with propagation: a choice that leaves no valid completion
+is undone and the other taken, so a graph is refused exactly when it has no valid causality,
+and the first solution found is the most preferred one (storage first, in order). The search
+runs separately on each part of the graph that the requirements leave unconnected, so
+independent parts never multiply each other's backtracking.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from typing import Literal
 
-from bgmodel.errors import CausalityConflictError
+from bgmodel.elements import Element
+from bgmodel.errors import BondGraphError, CausalityConflictError
+from bgmodel.expr import NoDerivativeError, diff, symbol
 from bgmodel.graph import Bond, BondGraph
 
 StorageCausality = Literal["integral", "derivative"]
+ResistorCausality = Literal["resistance", "conductance"]
+TWO_PORTS = ("TF", "MTF", "GY", "MGY", "Re")
 
 
 @dataclass(frozen=True)
@@ -35,174 +50,369 @@ class CausalGraph:
         graph: the bond graph.
         receiver: bond name -> name of the element that receives the bond's effort.
         storage: storage element name -> ``integral`` or ``derivative``.
-        arbitrary: elements and bonds whose causality was a free choice (step 3), in order.
+        arbitrary: elements and bonds whose causality was a free choice (steps 3-4), in order.
+        resistors: resistor name -> ``resistance`` (receives flow) or ``conductance``.
+        fixed: resistors whose one-way law fixed their causality (it cannot be inverted).
     """
 
     graph: BondGraph
     receiver: dict[str, str]
     storage: dict[str, StorageCausality]
     arbitrary: tuple[str, ...]
+    resistors: dict[str, ResistorCausality] = field(default_factory=dict)
+    fixed: tuple[str, ...] = ()
 
 
 class _ConflictError(Exception):
-    def __init__(self, element: str, bonds: list[str]) -> None:
+    """A rule broken at ``element``: ``bonds`` are the bonds that break it; ``problem`` is
+    ``two`` (a junction determined twice), ``none`` (determined by none of its bonds),
+    ``two-port`` (a two-port given the same variable on both ports) or ``clash`` (a bond
+    required both ways; ``wanted`` is the receiver asked for the second time)."""
+
+    def __init__(self, element: str, bonds: list[str], problem: str, wanted: str = "") -> None:
         self.element = element
         self.bonds = bonds
+        self.problem = problem
+        self.wanted = wanted
 
 
 class _Assignment:
-    """Bond causalities under construction, with propagation and the origin of each choice."""
+    """Bond causalities under construction, with propagation, an undo trail and the origin
+    (the requirement or choice) of each bond's causality."""
 
     def __init__(self, graph: BondGraph) -> None:
         self.graph = graph
         self.receiver: dict[str, str] = {}
         self.origin: dict[str, str] = {}
+        self.trail: list[str] = []
         self.attached = {name: graph.bonds_of(name) for name in graph.elements}
 
-    def snapshot(self) -> tuple[dict[str, str], dict[str, str]]:
-        return dict(self.receiver), dict(self.origin)
+    def undo(self, mark: int) -> None:
+        """Forget every bond assigned since the trail had length ``mark``."""
+        while len(self.trail) > mark:
+            name = self.trail.pop()
+            del self.receiver[name]
+            del self.origin[name]
 
-    def restore(self, snapshot: tuple[dict[str, str], dict[str, str]]) -> None:
-        self.receiver, self.origin = dict(snapshot[0]), dict(snapshot[1])
+    def attempt(self, bond: Bond, receiver: str, origin: str) -> _ConflictError | None:
+        """Assign and propagate; on a conflict, undo it all and return the conflict."""
+        mark = len(self.trail)
+        try:
+            self.assign(bond, receiver, origin)
+        except _ConflictError as exc:
+            self.undo(mark)
+            return exc
+        return None
 
     def assign(self, bond: Bond, receiver: str, origin: str) -> None:
         """Set one bond's causality and propagate its consequences (raises _ConflictError)."""
-        pending = [(bond, receiver, origin)]
+        pending = [(bond, receiver)]
         while pending:
-            b, r, by = pending.pop()
+            b, r = pending.pop()
             current = self.receiver.get(b.name)
             if current is not None:
                 if current != r:
-                    raise _ConflictError(by, [b.name])
+                    raise _ConflictError(r, [b.name], "clash", r)
                 continue
             self.receiver[b.name] = r
             self.origin[b.name] = origin
+            self.trail.append(b.name)
             for end in (b.tail, b.head):
-                pending.extend((bb, rr, end) for bb, rr in self._implied(end))
+                pending.extend(self._implied(end))
 
     def _implied(self, name: str) -> list[tuple[Bond, str]]:
         """Causalities forced at element ``name`` by its already-assigned bonds."""
         element = self.graph.elements[name]
-        bonds = self.attached[name]
-        assigned = [b for b in bonds if b.name in self.receiver]
-        free = [b for b in bonds if b.name not in self.receiver]
-        if element.kind in ("TF", "MTF", "GY", "MGY"):
-            same = element.kind in ("GY", "MGY")  # GY: both ports alike; TF: opposite
+        kind = element.kind
+        if kind == "Re":  # receives effort on both ports
+            return [(b, name) for b in self.attached[name] if b.name not in self.receiver]
+        if kind in TWO_PORTS:
+            bonds = self.attached[name]
+            same = kind in ("GY", "MGY")  # GY: both ports alike; TF: opposite
+            assigned = [b for b in bonds if b.name in self.receiver]
             if len(assigned) == 2:
                 into = [self.receiver[b.name] == name for b in assigned]
                 if (into[0] == into[1]) != same:
-                    raise _ConflictError(name, [b.name for b in assigned])
+                    raise _ConflictError(name, [b.name for b in assigned], "two-port")
                 return []
-            if len(assigned) != 1 or not free:
+            if len(assigned) != 1 or len(bonds) != 2:
                 return []
+            free = bonds[1] if assigned[0] is bonds[0] else bonds[0]
             into = self.receiver[assigned[0].name] == name
-            return [(free[0], name if into == same else free[0].other(name))]
-        if element.kind not in ("0", "1"):
+            return [(free, name if into == same else free.other(name))]
+        if kind not in ("0", "1"):
             return []
-
+        bonds = self.attached[name]
         # 0-junction: exactly one bond brings effort in. 1-junction: exactly one brings flow in
         # (its effort goes out). "strong" bonds are those that determine the junction.
-        def is_strong(b: Bond) -> bool:
-            into = self.receiver[b.name] == name
-            return into if element.kind == "0" else not into
-
-        strong = [b for b in assigned if is_strong(b)]
+        zero = kind == "0"
+        strong: list[Bond] = []
+        free: list[Bond] = []
+        for b in bonds:
+            r = self.receiver.get(b.name)
+            if r is None:
+                free.append(b)
+            elif (r == name) == zero:
+                strong.append(b)
         if len(strong) > 1:
-            raise _ConflictError(name, [b.name for b in strong])
-        weak_receiver = (lambda b: b.other(name)) if element.kind == "0" else (lambda b: name)
-        strong_receiver = (lambda b: name) if element.kind == "0" else (lambda b: b.other(name))
+            raise _ConflictError(name, [b.name for b in strong], "two")
         if strong:
-            return [(b, weak_receiver(b)) for b in free]
+            return [(b, b.other(name) if zero else name) for b in free]
         if len(free) == 1:
-            return [(free[0], strong_receiver(free[0]))]
+            return [(free[0], name if zero else free[0].other(name))]
         if not free:  # every bond waits for the junction to be determined: nobody does it
-            raise _ConflictError(name, [b.name for b in bonds])
+            raise _ConflictError(name, [b.name for b in bonds], "none")
         return []
 
 
-def _required_receiver(graph: BondGraph, name: str, bond: Bond) -> str | None:
-    """The receiver a source or one-law resistor demands, else None."""
-    element = graph.elements[name]
-    if element.kind == "Se":
-        return bond.other(name)
-    if element.kind == "Sf":
-        return name
-    if element.kind == "R" and element.value is None:
-        if element.inverse_law is None:  # only e = law(f): the R must receive flow
-            return bond.other(name)
-        if element.law is None:  # only f = law(e): the R must receive effort
-            return name
+def invertible(law: object) -> bool:
+    """Whether a one-variable law can be differentiated (and so inverted numerically)."""
+    z = symbol("_z", "unknown")
+    try:
+        diff(law(z), z)  # type: ignore[operator]
+    except NoDerivativeError:
+        return False
+    return True
+
+
+def _resistor_options(
+    element: Element, bond: Bond, choice: ResistorCausality | None
+) -> tuple[list[str], bool]:
+    """Allowed receivers of a resistor's bond, preferred first, and whether a one-way law
+    fixed them."""
+    resistance, conductance = bond.other(element.name), element.name
+    if choice is not None:
+        return [resistance if choice == "resistance" else conductance], False
+    if element.value is not None or (element.law and element.inverse_law):
+        return [resistance, conductance], False
+    if element.law is not None:  # e = law(f): resistance; conductance needs an inversion
+        return ([resistance, conductance], False) if invertible(element.law) else (
+            [resistance], True)  # fmt: skip
+    return ([conductance, resistance], False) if invertible(element.inverse_law) else (
+        [conductance], True)  # fmt: skip
+
+
+def assign_causality(
+    graph: BondGraph,
+    *,
+    keep_states: Iterable[str] = (),
+    resistor_causality: Mapping[str, ResistorCausality] | None = None,
+) -> CausalGraph:
+    """Assign causality to every bond of ``graph``; see the module docstring.
+
+    Args:
+        keep_states: storage elements that must keep a state (integral causality), e.g. to
+            pick which of two rigidly coupled inertias is independent.
+        resistor_causality: resistor name -> ``resistance`` (receives flow, e = R(f)) or
+            ``conductance`` (receives effort, f = R^-1(e)), fixed instead of chosen.
+
+    Raises:
+        CausalityConflictError: no causal assignment satisfies the graph's requirements.
+    """
+    graph.check()
+    keep = list(keep_states)
+    choices = dict(resistor_causality or {})
+    _check_options(graph, keep, choices)
+    state = _Assignment(graph)
+
+    # 1. Requirements.
+    requirements: list[tuple[Bond, str, str]] = []
+    decisions: list[tuple[Bond, list[str], str]] = []
+    fixed: list[str] = []
+    for name, element in graph.elements.items():
+        bonds = state.attached[name]
+        if element.kind == "Se":
+            requirements.append((bonds[0], bonds[0].other(name), name))
+        elif element.kind == "Sf":
+            requirements.append((bonds[0], name, name))
+        elif element.kind == "Re":
+            requirements += [(b, name, name) for b in bonds]
+        elif element.kind == "R":
+            options, by_law = _resistor_options(element, bonds[0], choices.get(name))
+            if len(options) == 1:
+                requirements.append((bonds[0], options[0], name))
+                fixed += [name] if by_law else []
+    for name in keep:
+        (bond,) = state.attached[name]
+        requirements.append((bond, _integral_receiver(graph.elements[name], bond), name))
+    for bond, receiver, origin in requirements:
+        conflict = state.attempt(bond, receiver, origin)
+        if conflict is not None:
+            raise _conflict_error(graph, state, conflict, origin, keep, fixed)
+
+    # 2-4. Storage, resistors, free bonds: a search over the remaining choices.
+    for element in graph.storage():
+        (bond,) = state.attached[element.name]
+        integral = _integral_receiver(element, bond)
+        decisions.append((bond, [integral, bond.other(integral)], element.name))
+    for name, element in graph.elements.items():
+        if element.kind == "R":
+            options, _ = _resistor_options(element, state.attached[name][0], choices.get(name))
+            decisions.append((state.attached[name][0], options, name))
+    for bond in graph.bonds.values():
+        decisions.append((bond, [bond.head, bond.tail], f"bond {bond.name}"))
+    arbitrary: list[str] = []
+    for part in _parts(graph, state, decisions):
+        failure = _search(state, part, arbitrary)
+        if failure is not None:
+            raise _conflict_error(graph, state, failure[0], failure[1], keep, fixed)
+
+    storage: dict[str, StorageCausality] = {}
+    for element in graph.storage():
+        (bond,) = state.attached[element.name]
+        is_integral = state.receiver[bond.name] == _integral_receiver(element, bond)
+        storage[element.name] = "integral" if is_integral else "derivative"
+    resistors: dict[str, ResistorCausality] = {
+        name: "conductance" if state.receiver[state.attached[name][0].name] == name
+        else "resistance"
+        for name, element in graph.elements.items()
+        if element.kind == "R"
+    }  # fmt: skip
+    return CausalGraph(graph, dict(state.receiver), storage, tuple(arbitrary), resistors,
+                       tuple(fixed))  # fmt: skip
+
+
+def _integral_receiver(element: Element, bond: Bond) -> str:
+    """An integral I receives effort (and gives flow); an integral C receives flow."""
+    return element.name if element.kind == "I" else bond.other(element.name)
+
+
+def _check_options(graph: BondGraph, keep: list[str], choices: dict[str, str]) -> None:
+    for name in keep:
+        element = graph.elements.get(name)
+        if element is None or element.kind not in ("C", "I"):
+            raise BondGraphError(f"keep_states: {name!r} is not a C or I element of {graph.name!r}")
+    for name, choice in choices.items():
+        element = graph.elements.get(name)
+        if element is None or element.kind != "R":
+            raise BondGraphError(f"resistor_causality: {name!r} is no R element of {graph.name!r}")
+        if choice not in ("resistance", "conductance"):
+            raise BondGraphError(
+                f"resistor_causality[{name!r}] = {choice!r}; allowed: 'resistance', 'conductance'"
+            )
+
+
+def _parts(
+    graph: BondGraph, state: _Assignment, decisions: list[tuple[Bond, list[str], str]]
+) -> list[list[tuple[Bond, list[str], str]]]:
+    """The decisions grouped by the part of the graph (connected through bonds still free)
+    they belong to, each part in preference order."""
+    parent = {name: name for name in graph.elements}
+
+    def find(a: str) -> str:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for bond in graph.bonds.values():
+        if bond.name not in state.receiver:
+            parent[find(bond.tail)] = find(bond.head)
+    groups: dict[str, list[tuple[Bond, list[str], str]]] = {}
+    for decision in decisions:
+        if decision[0].name not in state.receiver:
+            groups.setdefault(find(decision[0].tail), []).append(decision)
+    return list(groups.values())
+
+
+def _search(
+    state: _Assignment, decisions: list[tuple[Bond, list[str], str]], arbitrary: list[str]
+) -> tuple[_ConflictError, str] | None:
+    """Depth-first search over ``decisions`` (options in preference order) with propagation.
+
+    Leaves the first complete assignment in ``state`` and returns None, or undoes everything
+    and returns the last conflict met (with the decision that met it).
+    """
+    # Stack entries: (decision index, option index taken or -1 if already set, trail mark).
+    stack: list[tuple[int, int, int]] = []
+    i, start = 0, 0
+    last: tuple[_ConflictError, str] | None = None
+    while i < len(decisions):
+        bond, options, label = decisions[i]
+        if bond.name in state.receiver:
+            stack.append((i, -1, len(state.trail)))
+            i, start = i + 1, 0
+            continue
+        mark = len(state.trail)
+        for k in range(start, len(options)):
+            conflict = state.attempt(bond, options[k], label)
+            if conflict is None:
+                stack.append((i, k, mark))
+                i, start = i + 1, 0
+                break
+            last = (conflict, label)
+        else:  # no option works: back to the latest decision with an untried option
+            while stack:
+                j, k, m = stack.pop()
+                state.undo(m)
+                if k >= 0 and k + 1 < len(decisions[j][1]):
+                    i, start = j, k + 1
+                    break
+            else:
+                return last
+    for j, k, _ in stack:
+        label = decisions[j][2]
+        element = state.graph.elements.get(label)
+        if k >= 0 and (element is None or element.kind == "R"):
+            arbitrary.append(label)
     return None
 
 
-def assign_causality(graph: BondGraph) -> CausalGraph:
-    """Assign causality to every bond of ``graph`` (SCAP); see the module docstring."""
-    graph.check()
-    state = _Assignment(graph)
-    storage: dict[str, StorageCausality] = {}
-    arbitrary: list[str] = []
+def _conflict_error(
+    graph: BondGraph,
+    state: _Assignment,
+    conflict: _ConflictError,
+    trying: str,
+    keep: list[str],
+    fixed: list[str],
+) -> CausalityConflictError:
+    """A refusal that names the elements involved and the variable they over-determine."""
+    elements = graph.elements
 
-    def conflict_error(exc: _ConflictError, trying: str) -> CausalityConflictError:
-        sources = sorted({state.origin.get(b, trying) for b in exc.bonds} | {trying})
-        element = graph.elements[exc.element]
-        what = "effort" if element.kind == "0" else "flow"
-        return CausalityConflictError(
-            f"causality conflict at {element.label}: {what} imposed by "
-            + " and ".join(repr(s) for s in sources),
-            tuple(sources),
+    def label(name: str) -> str:
+        return elements[name].label if name in elements else name
+
+    origins = sorted({state.origin.get(b, trying) for b in conflict.bonds} | {trying})
+    imposers = [o for o in origins if o in elements]
+    at = elements[conflict.element]
+    common = "effort" if at.kind == "0" else "flow"
+    if conflict.problem == "two":
+        message = f"the {common} of {at.label} is imposed twice, by " + " and ".join(
+            map(label, imposers or origins)
         )
-
-    # 1. Sources, and resistors with a one-way law.
-    for name, element in graph.elements.items():
-        if element.kind in ("Se", "Sf", "R"):
-            (bond,) = state.attached[name]
-            required = _required_receiver(graph, name, bond)
-            if required is None:
-                continue
-            try:
-                state.assign(bond, required, name)
-            except _ConflictError as exc:
-                raise conflict_error(exc, name) from None
-
-    # 2. Storage: integral if possible, else derivative.
-    for element in graph.storage():
-        (bond,) = state.attached[element.name]
-        integral = element.name if element.kind == "I" else bond.other(element.name)
-        if bond.name not in state.receiver:
-            saved = state.snapshot()
-            try:
-                state.assign(bond, integral, element.name)
-            except _ConflictError:
-                state.restore(saved)
-                derivative = bond.other(element.name) if element.kind == "I" else element.name
-                try:
-                    state.assign(bond, derivative, element.name)
-                except _ConflictError as exc:
-                    raise conflict_error(exc, element.name) from None
-        storage[element.name] = (
-            "integral" if state.receiver[bond.name] == integral else "derivative"
+    elif conflict.problem == "none":
+        other = "flow" if common == "effort" else "effort"
+        given = " and ".join(map(label, imposers)) or "its bonds"
+        message = (
+            f"nothing takes the {other} imposed by {given} at {at.label}: every bond on it "
+            f"imposes a {other}, so nothing sets its {common}"
         )
-
-    # 3. Resistors (resistance causality first), then any bond still free.
-    choices: list[tuple[Bond, str, str]] = []
-    for name, element in graph.elements.items():
-        if element.kind == "R":
-            (bond,) = state.attached[name]
-            choices.append((bond, bond.other(name), name))
-    for bond in graph.bonds.values():
-        choices.append((bond, bond.head, f"bond {bond.name}"))
-    for bond, preferred, label in choices:
-        if bond.name in state.receiver:
-            continue
-        arbitrary.append(label)
-        saved = state.snapshot()
-        try:
-            state.assign(bond, preferred, label)
-        except _ConflictError:
-            state.restore(saved)
-            try:
-                state.assign(bond, bond.other(preferred), label)
-            except _ConflictError as exc:
-                raise conflict_error(exc, label) from None
-
-    return CausalGraph(graph, dict(state.receiver), storage, tuple(arbitrary))
+    elif conflict.problem == "two-port":
+        variable = "effort" if at.kind in ("TF", "MTF") else "flow"
+        message = f"{at.label} is given the {variable} on both ports, by " + " and ".join(
+            map(label, imposers or origins)
+        )
+    else:  # clash: a requirement meets what earlier ones imposed on its bond
+        bond = graph.bonds[conflict.bonds[0]]
+        holder = trying if trying in (bond.tail, bond.head) else conflict.wanted
+        other = bond.other(holder)
+        variable = "flow" if conflict.wanted == holder else "effort"
+        where = elements[other]
+        place = (
+            where.label
+            if where.kind == ("0" if variable == "effort" else "1")
+            else f"bond {bond.name} ({bond.tail} -> {bond.head})"
+        )
+        message = f"the {variable} of {place} is imposed twice, by " + " and ".join(
+            map(label, imposers or origins)
+        )
+    kept = [n for n in origins if n in keep]
+    if kept:
+        message += f" (keeping a state for {', '.join(map(label, kept))} requires it)"
+    one_way = [n for n in origins if n in fixed]
+    if one_way:
+        message += (
+            f"; {', '.join(map(label, one_way))} has a law for one causality only, which "
+            "cannot be inverted (no derivative): give it the other law too"
+        )
+    return CausalityConflictError("no valid causality: " + message, tuple(imposers or origins))

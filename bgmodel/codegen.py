@@ -1,22 +1,49 @@
-"""Compile expressions to straight-line numpy code.
+"""Compile expressions to straight-line Python code, in two flavours.
 
-``compile_function`` turns a list of expressions into a Python function
-``f(t, x, p, u) -> tuple`` where ``x``, ``p``, ``u`` are sequences of state, parameter and
-input values. Every value may be a float or an array, so one function serves a single
-scenario (x of shape (n,)), a batch of scenarios on a trailing axis (x of shape (n, k)), and
-a whole output time grid at once. Each shared sub-expression is computed once (expressions are
-interned). The generated source is kept on the function as ``__source__`` for inspection.
+``compile_function`` turns a list of expressions into ``Compiled``: a ``prepare(p)`` step that
+computes, once per parameter set, every sub-expression that depends on parameters only
+(products and sums of parameters are folded there, e.g. ``-R/L`` in ``-R*p_L/L``), and an
+``evaluate(t, x, c, u)`` step for the rest, where ``c`` is what ``prepare`` returned.
+
+- ``numpy`` flavour: every value may be a float or an array, so one function serves a single
+  scenario (x of shape (n,)), a batch of scenarios on a trailing axis (x of shape (n, k)), and
+  a whole output time grid at once.
+- ``scalar`` flavour: Python floats and the ``math`` module, for the unbatched right-hand side
+  that solvers call thousands of times (numpy's per-call overhead dominates there). Division by
+  zero and overflow raise there; callers fall back to the numpy flavour, which gives inf/NaN.
+
+Each shared sub-expression is computed once (expressions are interned). The generated sources
+are kept as ``Compiled.source`` for inspection.
 """
 
 from __future__ import annotations
 
 import keyword
+import math
 import re
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Literal
 
-from bgmodel.expr import FUNCTIONS, Add, Const, Expr, Func, Mul, Pow, Sym
+import numpy as np
 
+from bgmodel.expr import Add, Const, Expr, Func, Mul, Piecewise, Pow, Sym, only_parameters
+
+Flavour = Literal["numpy", "scalar"]
 CompiledFunction = Callable[..., tuple]
+
+
+@dataclass(frozen=True)
+class Compiled:
+    """Compiled expressions: ``evaluate(t, x, prepare(p), u)`` returns their values."""
+
+    prepare: Callable[[Sequence[object]], tuple]
+    evaluate: CompiledFunction
+    source: str
+
+    def __call__(self, t: object, x: object, p: Sequence[object], u: Sequence[object]) -> tuple:
+        """All in one call, from raw parameter values."""
+        return self.evaluate(t, x, self.prepare(p), u)
 
 
 def _identifier(name: str, taken: set[str]) -> str:
@@ -31,88 +58,180 @@ def _identifier(name: str, taken: set[str]) -> str:
     return ident
 
 
+def _real_power(base: float, exponent: float) -> float:
+    """base ** exponent on floats, NaN (as numpy) where it is not real."""
+    if base < 0.0:
+        return math.nan
+    if base == 0.0 and exponent < 0.0:
+        return math.inf
+    return math.pow(base, exponent)
+
+
 def compile_function(
     name: str,
     outputs: Sequence[Expr],
     states: Sequence[str],
     parameters: Sequence[str],
     inputs: Sequence[str],
-) -> CompiledFunction:
-    """A function ``name(t, x, p, u)`` returning the values of ``outputs`` as a tuple."""
-    taken = {"t", "x", "p", "u", "np"}
-    names: dict[tuple[str, str], str] = {("t", "time"): "t"}
-    header: list[str] = []
-    for kind, group, source in (("state", states, "x"), ("param", parameters, "p"),
-                                ("input", inputs, "u")):  # fmt: skip
-        idents = [_identifier(n, taken) for n in group]
-        names.update({(n, kind): i for n, i in zip(group, idents, strict=True)})
-        if idents:
-            header.append(f"    {', '.join(idents)}, = {source}")
-    body: list[str] = []
-    refs: dict[int, str] = {}
-    namespace: dict[str, object] = {}
+    flavour: Flavour = "numpy",
+) -> Compiled:
+    """Compile ``outputs`` with the argument order given by ``states``, ``parameters`` and
+    ``inputs`` (names; every symbol used must be one of them, or time ``t``)."""
+    return _Generator(name, states, parameters, inputs, flavour).run(outputs)
 
-    def ref(node: Expr) -> str:
+
+class _Generator:
+    def __init__(
+        self,
+        name: str,
+        states: Sequence[str],
+        parameters: Sequence[str],
+        inputs: Sequence[str],
+        flavour: Flavour,
+    ) -> None:
+        self.name = name
+        self.flavour = flavour
+        self.taken = {"t", "x", "p", "u", "c"}
+        self.names: dict[tuple[str, str], str] = {("t", "time"): "t"}
+        self.unpack: dict[str, list[str]] = {}
+        for kind, group, source in (("state", states, "x"), ("param", parameters, "p"),
+                                    ("input", inputs, "u")):  # fmt: skip
+            idents = [_identifier(n, self.taken) for n in group]
+            self.names.update({(n, kind): i for n, i in zip(group, idents, strict=True)})
+            self.unpack[source] = idents
+        self.namespace: dict[str, object] = {"_where": np.where, "_rpow": _real_power}
+        self.prep_body: list[str] = []  # parameter-only temporaries
+        self.body: list[str] = []  # the rest
+        self.refs: dict[int, str] = {}
+        self.hoisted: list[str] = []  # prepare's temporaries used by evaluate, in order
+
+    # -- classification -------------------------------------------------------------------
+
+    def _is_param(self, node: Expr) -> bool:
+        return only_parameters(node)
+
+    # -- references -----------------------------------------------------------------------
+
+    def ref(self, node: Expr) -> str:
+        """A Python expression naming ``node``'s value, emitting the code that computes it."""
         key = id(node)
-        if key in refs:
-            return refs[key]
+        if key in self.refs:
+            return self.refs[key]
         if isinstance(node, Const):
             code = repr(node.value) if node.value >= 0 else f"({node.value!r})"
-            refs[key] = code
+            self.refs[key] = code
             return code
         if isinstance(node, Sym):
-            ident = names.get((node.name, node.kind))
+            ident = self.names.get((node.name, node.kind))
             if ident is None:
                 raise ValueError(f"expression uses {node.kind} {node.name!r}, which is not given")
-            refs[key] = ident
+            self.refs[key] = ident
             return ident
-        code = _code(node)
-        temp = f"_{len(body)}"
-        body.append(f"    {temp} = {code}")
-        refs[key] = temp
+        prep = self._is_param(node)
+        temp = self._emit(self._code(node), prep)
+        self.refs[key] = temp
         return temp
 
-    def _product(factors: Sequence[Expr]) -> str:
-        num = [ref(f) for f in factors if not (isinstance(f, Pow) and f.exponent < 0)]
+    def _emit(self, code: str, prep: bool) -> str:
+        if prep:
+            temp = f"_c{len(self.prep_body)}"
+            self.prep_body.append(f"    {temp} = {code}")
+        else:
+            temp = f"_{len(self.body)}"
+            self.body.append(f"    {temp} = {code}")
+        return temp
+
+    def _product(self, factors: Sequence[Expr]) -> str:
+        num = [self.ref(f) for f in factors if not (isinstance(f, Pow) and f.exponent < 0)]
         den = [
-            ref(f.base) if f.exponent == -1 else f"{ref(f.base)} ** {-f.exponent}"
+            self.ref(f.base) if f.exponent == -1 else self._power(f.base, -f.exponent)
             for f in factors
             if isinstance(f, Pow) and f.exponent < 0
         ]
         text = " * ".join(num) if num else "1.0"
         return f"{text} / ({' * '.join(den)})" if den else text
 
-    def _code(node: Expr) -> str:
+    def _power(self, base: Expr, exponent: float) -> str:
+        if self.flavour == "scalar" and not isinstance(exponent, int):
+            return f"_rpow({self.ref(base)}, {exponent!r})"
+        return f"{self.ref(base)} ** {exponent!r}"
+
+    def _code(self, node: Expr) -> str:
         if isinstance(node, Add):
-            parts = []
-            for term in node.terms:
-                negated = (
-                    isinstance(term, Mul)
-                    and isinstance(term.factors[0], Const)
-                    and term.factors[0].value == -1.0
-                )
-                if negated:
-                    parts.append(f"- {_product(term.factors[1:])}")
-                else:
-                    parts.append(f"+ {ref(term)}")
-            return " ".join(parts).removeprefix("+ ")
+            terms = list(node.terms)
+            fixed = [t for t in terms if self._is_param(t)]
+            if len(fixed) > 1 and len(fixed) < len(terms):  # fold the parameter-only terms
+                folded = self._emit(self._sum(fixed), prep=True)
+                return f"{folded} + {self._sum([t for t in terms if not self._is_param(t)])}"
+            return self._sum(terms)
         if isinstance(node, Mul):
-            return _product(node.factors)
+            factors = list(node.factors)
+            fixed = [f for f in factors if self._is_param(f)]
+            if len(fixed) > 1 and len(fixed) < len(factors):  # fold the parameter-only factors
+                folded = self._emit(self._product(fixed), prep=True)
+                return f"{folded} * {self._product([f for f in factors if not self._is_param(f)])}"
+            return self._product(factors)
         if isinstance(node, Pow):
-            return f"{ref(node.base)} ** {node.exponent}"
+            return self._power(node.base, node.exponent)
         if isinstance(node, Func):
-            fname = f"_fn_{node.name}"
-            namespace[fname] = FUNCTIONS[node.name].numpy
-            return f"{fname}({ref(node.arg)})"
+            function = node.function
+            fname = _identifier(f"_fn_{function.name}_{function.version}", set())
+            impl = function.numpy
+            if self.flavour == "scalar" and function.scalar is not None:
+                impl = function.scalar
+            self.namespace[fname] = impl
+            return f"{fname}({', '.join(self.ref(a) for a in node.args)})"
+        if isinstance(node, Piecewise):
+            text = self.ref(node.otherwise)
+            for value, cond in reversed(list(zip(node.values, node.conditions, strict=True))):
+                test = f"{self.ref(cond.lhs)} {cond.op} {self.ref(cond.rhs)}"
+                if self.flavour == "scalar":
+                    text = f"({self.ref(value)} if {test} else {text})"
+                else:
+                    text = f"_where({test}, {self.ref(value)}, {text})"
+            return text
         raise TypeError(node)
 
-    results = [ref(e) for e in outputs]
-    source = "\n".join(
-        [f"def {name}(t, x, p, u):", *header, *body, f"    return ({', '.join(results)},)"]
-        if results
-        else [f"def {name}(t, x, p, u):", "    return ()"]
-    )
-    exec(compile(source, f"<bgmodel {name}>", "exec"), namespace)
-    function = namespace[name]
-    function.__source__ = source  # type: ignore[attr-defined]
-    return function  # type: ignore[return-value]
+    def _sum(self, terms: Sequence[Expr]) -> str:
+        parts = []
+        for term in terms:
+            negated = (
+                isinstance(term, Mul)
+                and isinstance(term.factors[0], Const)
+                and term.factors[0].value == -1.0
+                and not any(self._is_param(f) for f in term.factors[1:])
+            )
+            if negated:
+                parts.append(f"- {self._product(term.factors[1:])}")
+            else:
+                parts.append(f"+ {self.ref(term)}")
+        return " ".join(parts).removeprefix("+ ")
+
+    # -- the whole function ---------------------------------------------------------------
+
+    def run(self, outputs: Sequence[Expr]) -> Compiled:
+        results = [self.ref(e) for e in outputs]
+        # Names the evaluate step reads from prepare: parameters and prepared temporaries.
+        body_text = "\n".join([*self.body, f"    return ({', '.join(results)},)"])
+        used = set(re.findall(r"\b\w+\b", body_text))
+        params = [i for i in self.unpack["p"] if i in used]
+        prepared = [f"_c{i}" for i in range(len(self.prep_body)) if f"_c{i}" in used]
+        handed = [*params, *prepared]
+        prep_lines = [f"def prepare_{self.name}(p):"]
+        if self.unpack["p"]:
+            prep_lines.append(f"    {', '.join(self.unpack['p'])}, = p")
+        prep_lines += self.prep_body
+        prep_lines.append(f"    return ({', '.join(handed)},)" if handed else "    return ()")
+        eval_lines = [f"def {self.name}(t, x, c, u):"]
+        for source, idents in (("x", self.unpack["x"]), ("c", handed), ("u", self.unpack["u"])):
+            if idents:
+                eval_lines.append(f"    {', '.join(idents)}, = {source}")
+        eval_lines += self.body
+        eval_lines.append(f"    return ({', '.join(results)},)" if results else "    return ()")
+        source = "\n".join(prep_lines) + "\n\n\n" + "\n".join(eval_lines)
+        exec(compile(source, f"<bgmodel {self.name}>", "exec"), self.namespace)
+        return Compiled(
+            self.namespace[f"prepare_{self.name}"],  # type: ignore[arg-type]
+            self.namespace[self.name],  # type: ignore[arg-type]
+            source,
+        )

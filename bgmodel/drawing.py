@@ -53,7 +53,7 @@ def auto_layout(graph: BondGraph) -> dict[str, Position]:
     nx_graph.add_nodes_from(graph.elements)
     nx_graph.add_edges_from((b.tail, b.head) for b in graph.bonds.values())
     for d in graph.detectors.values():
-        nx_graph.add_edge(d.name, d.junction)
+        nx_graph.add_edge(d.name, graph.detector_bond(d.name).tail if d.at is None else d.at)
     layout = nx.kamada_kawai_layout(nx_graph)
     return {name: (float(x), float(y)) for name, (x, y) in layout.items()}
 
@@ -113,7 +113,12 @@ def draw(
     for detector in graph.detectors.values():
         if detector.name not in where:
             continue
-        a, b = np.array(where[detector.junction]), np.array(where[detector.name])
+        if detector.at is None:  # on a bond: the arrow starts at the bond's middle
+            bond = graph.bonds[detector.bond]  # type: ignore[index]
+            a = (np.array(where[bond.tail]) + np.array(where[bond.head])) / 2
+        else:
+            a = np.array(where[detector.at])
+        b = np.array(where[detector.name])
         ax.annotate("", xy=b, xytext=a, arrowprops={"arrowstyle": "-|>", "color": "tab:blue",
                     "shrinkA": 12, "shrinkB": 12})  # fmt: skip
         ax.text(*b, f"{detector.kind}:{detector.name}", fontsize=8, color="tab:blue",

@@ -6,9 +6,9 @@ which way its power bonds must point, and what its causality policy is; the caus
 equation modules read these records instead of dispatching on classes.
 
 Power conventions (Karnopp, Margolis & Rosenberg): bonds point *into* R, C and I elements and
-*out of* sources. A two-port (TF, GY, MTF, MGY) has one bond in (port 1) and one bond out
-(port 2); TF: e1 = m*e2, f2 = m*f1; GY: e1 = g*f2, e2 = g*f1. Junction signs: a bond pointing
-into a junction counts +, out of it -.
+*out of* sources. A two-port (TF, GY, MTF, MGY, Re) has one bond in (port 1) and one bond out
+(port 2); TF: e1 = m*e2, f2 = m*f1; GY: e1 = g*f2, e2 = g*f1; Re: f1 = f2 = v(e1, e2).
+Junction signs: a bond pointing into a junction counts +, out of it -.
 """
 
 from __future__ import annotations
@@ -17,11 +17,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
-from bgmodel.expr import Expr, Number, as_expr, symbol
+from bgmodel.expr import Expr, Number, as_expr, exp, symbol
 
-Law = Callable[[Expr], Expr]
+Law = Callable[..., Expr]
 Orientation = Literal["in", "out", "through", "any"]
-CausalPolicy = Literal["effort_out", "flow_out", "storage", "resistor", "two_port", "junction"]
+CausalPolicy = Literal[
+    "effort_out", "flow_out", "storage", "resistor", "two_port", "reaction", "junction"
+]
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,7 @@ KINDS: dict[str, Kind] = {
         Kind("MTF", "modulated transformer (m a signal)", 2, "through", "two_port"),
         Kind("GY", "gyrator: e1 = g f2, e2 = g f1", 2, "through", "two_port"),
         Kind("MGY", "modulated gyrator (g a signal)", 2, "through", "two_port"),
+        Kind("Re", "reaction resistor: f1 = f2 = v(e1, e2)", 2, "through", "reaction"),
         Kind("0", "0-junction: common effort, flows sum to zero", None, "any", "junction"),
         Kind("1", "1-junction: common flow, efforts sum to zero", None, "any", "junction"),
     )
@@ -72,7 +75,8 @@ class Element:
         value: the source value, linear parameter (R, C, I) or modulus (TF, GY, MTF, MGY);
             None for junctions and nonlinear elements.
         law: a nonlinear constitutive law (R: effort of flow; C: effort of displacement;
-            I: flow of momentum), or None for linear elements.
+            I: flow of momentum; Re: reaction flow of the two efforts), or None for linear
+            elements. Laws may read detector signals (a modulated resistor).
         inverse_law: for R, flow of effort (lets the R accept either causality).
         energy: for a nonlinear C or I, stored energy as a function of its state.
         initial: initial state of a C (displacement) or I (momentum).
@@ -207,6 +211,32 @@ def MTF(name: str, modulus: Expr) -> Element:
 def MGY(name: str, modulus: Expr) -> Element:
     """Modulated gyrator: the modulus is an expression of states."""
     return Element(name, "MGY", as_expr(modulus))
+
+
+def Re(
+    name: str,
+    rate_constant: Number | Expr | None = None,
+    *,
+    RT: Number | Expr = 1.0,
+    law: Callable[[Expr, Expr], Expr] | None = None,
+) -> Element:
+    """Reaction resistor (a two-port for chemistry-like models): both ports receive effort,
+    e1 the affinity of the forward side (port 1, bond in) and e2 of the reverse side (port 2,
+    bond out), and carry one reaction flow v = f1 = f2.
+
+    Mass action (default): v = kappa (exp(e1/RT) - exp(e2/RT)) with kappa = ``rate_constant``
+    (a number becomes the parameter ``name``); or any ``law(e1, e2) -> v``. The law should have
+    the sign of e1 - e2, so the reaction dissipates (e1 - e2) v >= 0.
+    """
+    if (rate_constant is None) == (law is None):
+        raise TypeError(f"Re {name!r}: give exactly one of rate_constant or law")
+    if law is not None:
+        return Element(name, "Re", law=law)
+    expr, default = _parameter(name, rate_constant, "Re")
+    rt = as_expr(RT)
+    return Element(
+        name, "Re", expr, law=lambda e1, e2: expr * (exp(e1 / rt) - exp(e2 / rt)), default=default
+    )
 
 
 def ZeroJunction(name: str) -> Element:

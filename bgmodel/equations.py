@@ -3,7 +3,9 @@
 Causality says, for every bond, which element computes its effort and which its flow. The
 derivation asks for each state derivative (dp/dt = e of an integral I, dq/dt = f of an integral
 C, d(signal integral)/dt = the signal) and recursively for every bond variable it needs, each
-computed by the element that causality names. Two things need more than substitution:
+computed by the element that causality names. Detector signals are resolved wherever they
+appear, in sources, moduli and constitutive laws alike. Three things need more than
+substitution:
 
 - **Algebraic loops**: a bond variable that, followed through the graph, needs itself. The
   recursion detects the cycle, stands in an unknown z for the variable, and afterwards solves
@@ -13,24 +15,40 @@ computed by the element that causality names. Two things need more than substitu
   rest of the graph is not independent. Its output, e.g. e = I df/dt, depends on accelerations
   zeta = df/dt; with f = f(x) known, zeta = grad f . dx/dt, which is affine in zeta, and is solved
   symbolically. The dependent element keeps no state: the independent state set remains.
+- **Inverted laws**: a resistor given only as e = phi(f) whose causality needs f (or the other
+  way round) is inverted numerically (``bgmodel.inverse``).
+
+Every state-dependent expression the equations divide by is listed in
+``StateEquations.denominators`` with the elements it comes from, so that simulation can watch
+it (a singular choice of independent storage must not give a quietly wrong answer).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Literal
 
-from bgmodel.causality import CausalGraph, assign_causality
+from bgmodel.causality import CausalGraph, ResistorCausality, assign_causality
 from bgmodel.elements import Element
 from bgmodel.errors import AlgebraicLoopError, BondGraphError, DerivativeCausalityError
 from bgmodel.expr import (
     TIME,
+    Const,
     Expr,
+    Mul,
+    Pow,
     Sym,
     add,
-    const,
+    apply,
+    as_expr,
+    denominators,
+    depends_on,
     diff,
     mul,
+    only_parameters,
     power,
+    scale,
     solve_affine,
     substitute,
     symbol,
@@ -39,27 +57,49 @@ from bgmodel.expr import (
     to_text,
 )
 from bgmodel.graph import Bond, BondGraph
+from bgmodel.inverse import inverse_function
+
+Variables = Literal["energy", "co-energy"]
 
 
 @dataclass(frozen=True)
 class StateVariable:
-    """One state: an I's momentum ``p_<name>``, a C's displacement ``q_<name>``, or an integrator.
+    """One state: an I's momentum ``p_<name>`` (or flow ``f_<name>``), a C's displacement
+    ``q_<name>`` (or effort ``e_<name>``), or an integrator.
 
     Attributes:
         name: the state's symbol name.
         element: the storage element or integrator it belongs to.
-        kind: ``momentum``, ``displacement`` or ``integrator``.
-        initial: default initial value.
+        kind: ``momentum``, ``displacement``, ``flow``, ``effort`` or ``integrator``.
+        initial: default initial value: a number, or an expression of parameters (a co-energy
+            state starts at the element's initial p or q divided by its parameter).
     """
 
     name: str
     element: str
     kind: str
-    initial: float
+    initial: float | Expr
 
     @property
     def symbol(self) -> Sym:
         return symbol(self.name, "state")
+
+
+@dataclass(frozen=True)
+class Denominator:
+    """An expression the state equations divide by.
+
+    Attributes:
+        expr: the expression.
+        elements: the elements whose equations divide by it.
+        why: one sentence for error messages (what divides, what the user can do).
+        varies: whether it depends on states, inputs or time (else on parameters only).
+    """
+
+    expr: Expr
+    elements: tuple[str, ...]
+    why: str
+    varies: bool
 
 
 @dataclass
@@ -75,11 +115,15 @@ class StateEquations:
         signals: every detector's signal, by detector name.
         stored_energy: energy in each storage element (None if a nonlinear law gave none).
         source_power: power delivered by each source (out of it).
-        dissipated_power: power into each resistor.
+        dissipated_power: power into each resistor (and reaction resistor).
         parameters: default values of every parameter.
         inputs: the input signals (source values supplied as functions of time) and defaults.
+        storage: each storage element's energy variable (p of an I, q of a C), integral or
+            dependent.
+        denominators: what the derivatives divide by (parameter-only ones included).
         dependent: storage elements in derivative causality (eliminated).
         loops: bonds whose variables formed algebraic loops (solved).
+        inverted: resistors whose law is inverted numerically.
         causality: the causal graph the equations were derived from.
     """
 
@@ -94,15 +138,19 @@ class StateEquations:
     dissipated_power: dict[str, Expr]
     parameters: dict[str, float]
     inputs: dict[str, object]
+    storage: dict[str, Expr] = field(default_factory=dict)
+    denominators: list[Denominator] = field(default_factory=list)
     dependent: list[str] = field(default_factory=list)
     loops: list[str] = field(default_factory=list)
+    inverted: list[str] = field(default_factory=list)
     causality: CausalGraph | None = None
 
     def to_text(self) -> str:
         """The equations in plain text, one line per state."""
         lines = [f"State equations of {self.name!r} ({len(self.states)} states):"]
+        order = [s.symbol for s in self.states]
         lines += [
-            f"  d{s.name}/dt = {to_text(d)}"
+            f"  d{s.name}/dt = {to_text(d, order)}"
             for s, d in zip(self.states, self.derivatives, strict=True)
         ]
         if self.dependent:
@@ -111,32 +159,62 @@ class StateEquations:
             )
         if self.loops:
             lines.append("Algebraic loops solved through bonds: " + ", ".join(self.loops))
+        if self.inverted:
+            lines.append("Resistor laws inverted numerically: " + ", ".join(self.inverted))
         return "\n".join(lines)
 
     def to_latex(self) -> str:
         """The equations as a LaTeX ``aligned`` block."""
+        order = [s.symbol for s in self.states]
         rows = [
-            rf"\dot{{{to_latex(s.symbol)}}} &= {to_latex(d)}"
+            rf"\dot{{{to_latex(s.symbol)}}} &= {to_latex(d, order)}"
             for s, d in zip(self.states, self.derivatives, strict=True)
         ]
         return "\\begin{aligned}\n" + " \\\\\n".join(rows) + "\n\\end{aligned}"
 
+    def to_sympy(self) -> dict[object, object]:
+        """The equations for sympy: state symbol -> its derivative (needs sympy installed)."""
+        from bgmodel.sympy_export import equations_to_sympy
 
-def derive_equations(graph: BondGraph) -> StateEquations:
-    """Assign causality and derive explicit state equations for ``graph``."""
-    return _Derivation(assign_causality(graph)).run()
+        return equations_to_sympy(self)
+
+
+def derive_equations(
+    graph: BondGraph,
+    *,
+    keep_states: Iterable[str] = (),
+    resistor_causality: Mapping[str, ResistorCausality] | None = None,
+    variables: Variables = "energy",
+) -> StateEquations:
+    """Assign causality and derive explicit state equations for ``graph``.
+
+    Args:
+        keep_states: storage elements that must keep a state (see ``assign_causality``).
+        resistor_causality: resistors whose causality is fixed (see ``assign_causality``).
+        variables: ``energy`` (momenta p and displacements q as states) or ``co-energy``
+            (flows f = p/I and efforts e = q/C for linear storage with a parameter value:
+            states of the size of what is measured, which some solvers step better).
+    """
+    if variables not in ("energy", "co-energy"):
+        raise BondGraphError(f"variables = {variables!r}; allowed: 'energy', 'co-energy'")
+    causal = assign_causality(graph, keep_states=keep_states, resistor_causality=resistor_causality)
+    return _Derivation(causal, variables).run()
 
 
 class _Derivation:
-    def __init__(self, causal: CausalGraph) -> None:
+    def __init__(self, causal: CausalGraph, variables: Variables) -> None:
         self.causal = causal
+        self.variables = variables
         self.graph = causal.graph
         self.memo: dict[tuple[str, str], Expr] = {}
         self.visiting: set[tuple[str, str]] = set()
         self.loop_unknowns: dict[tuple[str, str], Sym] = {}
         self.loop_equations: dict[Sym, Expr] = {}
         self.accelerations: dict[str, Sym] = {}
+        self.inverted: dict[str, Expr] = {}
+        self.divisions: dict[Expr, tuple[tuple[str, ...], str]] = {}
         self.attached = {name: self.graph.bonds_of(name) for name in self.graph.elements}
+        self.signal_values: dict[str, Expr] = {}
 
     # -- bond variables -------------------------------------------------------------------
 
@@ -173,50 +251,96 @@ class _Derivation:
             return self._resistor(element, bond, var)
         if kind in ("I", "C"):
             return self._storage(element, bond, var)
+        if kind == "Re":
+            return self._reaction(element)
         if kind in ("TF", "MTF", "GY", "MGY"):
             return self._two_port(element, bond, var)
         return self._junction(element, bond, var)
 
+    def divide(self, numerator: Expr, by: Expr, elements: tuple[str, ...], why: str) -> Expr:
+        """numerator / by, remembering where each factor of ``by`` came from."""
+        for factor in by.factors if isinstance(by, Mul) else (by,):
+            base = factor.base if isinstance(factor, Pow) else factor
+            if not isinstance(base, Const):
+                self.divisions.setdefault(base, (elements, why))
+        return numerator / by
+
     def _resistor(self, element: Element, bond: Bond, var: str) -> Expr:
         if var == "e":  # receives flow
             f = self.value(bond, "f")
-            return element.value * f if element.value is not None else element.law(f)
+            if element.value is not None:
+                return self.resolve(element.value) * f
+            if element.law is not None:
+                return self.resolve(as_expr(element.law(f)))
+            return self._inverse(element, element.inverse_law, f)
         e = self.value(bond, "e")
         if element.value is not None:
-            return e / element.value
-        if element.inverse_law is None:
-            raise BondGraphError(f"{element.label} has no law f = phi(e) for its causality")
-        return element.inverse_law(e)
+            return self.divide(e, self.resolve(element.value), (element.name,),
+                               f"{element.label} in conductance causality")  # fmt: skip
+        if element.inverse_law is not None:
+            return self.resolve(as_expr(element.inverse_law(e)))
+        return self._inverse(element, element.law, e)
+
+    def _inverse(self, element: Element, law: object, argument: Expr) -> Expr:
+        """law^-1(argument), solved numerically (see ``bgmodel.inverse``)."""
+        z = symbol(f"_z_{element.name}", "unknown")
+        body = self.resolve(as_expr(law(z)))  # type: ignore[operator]
+        if symbols_in(body, "unknown") - {z}:
+            raise BondGraphError(f"{element.label}: its law depends on an algebraic loop")
+        function, others = inverse_function(element.name, body, z)
+        node = apply(function, argument, *others)
+        self.inverted[element.name] = node
+        return node
 
     def _storage(self, element: Element, bond: Bond, var: str) -> Expr:
         if self.causal.storage[element.name] == "integral":
             x = self.state_symbol(element)
             if element.value is not None:
-                return x / element.value
-            return element.law(x)
+                return self.divide(x, self.resolve(element.value), (element.name,),
+                                   f"the law of {element.label}")  # fmt: skip
+            return self.resolve(as_expr(element.law(x)))
         if element.value is None:
             raise DerivativeCausalityError(
                 f"{element.label} is in derivative causality with a nonlinear law; "
-                "only linear dependent storage can be eliminated",
+                "only linear dependent storage can be eliminated" + self._why_dependent(),
+                (element.name,),
+            )
+        if not only_parameters(self.resolve(element.value)):
+            raise DerivativeCausalityError(
+                f"{element.label} is in derivative causality with a modulated value; only "
+                "storage with a constant value can be eliminated",
                 (element.name,),
             )
         zeta = symbol(f"d{'f' if element.kind == 'I' else 'e'}_{element.name}/dt", "unknown")
         self.accelerations[element.name] = zeta
         return element.value * zeta  # e = I df/dt, or f = C de/dt
 
-    def _two_port(self, element: Element, bond: Bond, var: str) -> Expr:
+    def _reaction(self, element: Element) -> Expr:
+        port1, port2 = self._ports(element)
+        law = element.law
+        return self.resolve(as_expr(law(self.value(port1, "e"), self.value(port2, "e"))))  # type: ignore[misc]
+
+    def _ports(self, element: Element) -> tuple[Bond, Bond]:
         port1, port2 = self.attached[element.name]
         if port1.head != element.name:
             port1, port2 = port2, port1
+        return port1, port2
+
+    def _two_port(self, element: Element, bond: Bond, var: str) -> Expr:
+        port1, port2 = self._ports(element)
         m = self.resolve(element.value)
-        gyrator = element.kind in ("GY", "MGY")
-        if gyrator:  # e1 = g f2, e2 = g f1
+        why = (element.name,), f"{element.label} is used backwards (its modulus divides)"
+        if element.kind in ("GY", "MGY"):  # e1 = g f2, e2 = g f1
             if var == "e":
                 return m * self.value(port2 if bond is port1 else port1, "f")
-            return self.value(port2 if bond is port1 else port1, "e") / m
+            return self.divide(self.value(port2 if bond is port1 else port1, "e"), m, *why)
         if bond is port1:  # e1 = m e2, f1 = f2 / m
-            return m * self.value(port2, "e") if var == "e" else self.value(port2, "f") / m
-        return self.value(port1, "e") / m if var == "e" else m * self.value(port1, "f")
+            if var == "e":
+                return m * self.value(port2, "e")
+            return self.divide(self.value(port2, "f"), m, *why)
+        if var == "e":
+            return self.divide(self.value(port1, "e"), m, *why)
+        return m * self.value(port1, "f")
 
     def _junction(self, element: Element, bond: Bond, var: str) -> Expr:
         name = element.name
@@ -227,11 +351,8 @@ class _Derivation:
             return self.value(strong, var)
         sign = {b.name: 1.0 if b.head == name else -1.0 for b in bonds}
         # sum(sign_b * v_b) = 0  =>  v_s = -sign_s * sum_{b != s} sign_b v_b
-        terms = [
-            mul(const(-sign[bond.name] * sign[b.name]), self.value(b, var))
-            for b in bonds
-            if b is not bond
-        ]
+        own = -sign[bond.name]
+        terms = [scale(own * sign[b.name], self.value(b, var)) for b in bonds if b is not bond]
         return add(*terms)
 
     def _is_strong(self, bond: Bond, element: Element) -> bool:
@@ -240,23 +361,36 @@ class _Derivation:
 
     # -- signals and states ---------------------------------------------------------------
 
-    def resolve(self, expr: Expr) -> Expr:
-        """Replace detector signals in ``expr`` by the junction variables they measure."""
-        signals = symbols_in(expr, "signal")
-        if not signals:
+    def resolve(self, expr: Expr | None) -> Expr:
+        """Replace detector signals in ``expr`` by the bond variables they measure."""
+        assert expr is not None
+        if not depends_on(expr, "signal"):
             return expr
+        signals = symbols_in(expr, "signal")
         mapping: dict[Expr, Expr] = {s: self.signal(s.name) for s in signals}
         return substitute([expr], mapping)[0]
 
     def signal(self, name: str) -> Expr:
-        detector = self.graph.detectors[name]
-        junction = self.graph.elements[detector.junction]
-        bond = self.attached[junction.name][0]
-        return self.value(bond, "e" if detector.kind == "De" else "f")
+        if name not in self.graph.detectors:
+            raise BondGraphError(f"the signal {name!r} is no detector of {self.graph.name!r}")
+        if name not in self.signal_values:
+            detector = self.graph.detectors[name]
+            bond = self.graph.detector_bond(name)
+            self.signal_values[name] = self.value(bond, "e" if detector.kind == "De" else "f")
+        return self.signal_values[name]
 
     def state_symbol(self, element: Element) -> Sym:
         prefix = "p" if element.kind == "I" else "q"
         return symbol(f"{prefix}_{element.name}", "state")
+
+    def _why_dependent(self) -> str:
+        fixed = self.causal.fixed
+        if not fixed:
+            return ""
+        return (
+            f" (the one-way law of {', '.join(fixed)} fixes its causality, as it cannot be "
+            "inverted: give it the other law too)"
+        )
 
     # -- the whole derivation -------------------------------------------------------------
 
@@ -296,12 +430,7 @@ class _Derivation:
         signals = dict(zip(signals, everything[start : start + len(signals)], strict=True))
         efforts = {b: bond_values[(b, "e")] for b in graph.bonds}
         flows = {b: bond_values[(b, "f")] for b in graph.bonds}
-
-        def power(element: str) -> Expr:  # a one-port's power along its bond's half-arrow
-            bond = self.attached[element][0].name
-            return efforts[bond] * flows[bond]
-
-        return StateEquations(
+        equations = StateEquations(
             name=graph.name,
             states=states,
             derivatives=derivatives,
@@ -310,10 +439,14 @@ class _Derivation:
             signals=signals,
             stored_energy=self._energies(efforts, flows),
             source_power={
-                name: power(name) for name, e in graph.elements.items() if e.kind in ("Se", "Sf")
+                name: self._power(name, efforts, flows)
+                for name, e in graph.elements.items()
+                if e.kind in ("Se", "Sf")
             },
             dissipated_power={
-                name: power(name) for name, e in graph.elements.items() if e.kind == "R"
+                name: self._power(name, efforts, flows)
+                for name, e in graph.elements.items()
+                if e.kind in ("R", "Re")
             },
             parameters=dict(graph.parameters),
             inputs={
@@ -321,9 +454,63 @@ class _Derivation:
                 for e in graph.elements.values()
                 if isinstance(e.value, Sym) and e.value.kind == "input"
             },
+            storage=self._storage_variables(flows, efforts),
             dependent=sorted(self.accelerations),
             loops=sorted({bond for bond, _ in self.loop_unknowns}),
+            inverted=sorted(self.inverted),
             causality=self.causal,
+        )
+        if self.variables == "co-energy":
+            equations = _to_co_energy(equations, graph)
+        equations.denominators = self._denominators(equations.derivatives)
+        return equations
+
+    def _power(self, element: str, efforts: dict[str, Expr], flows: dict[str, Expr]) -> Expr:
+        """Power into a one-port along its bond's half-arrow (out of a source); for a reaction
+        resistor, in through port 1 minus out through port 2."""
+        if self.graph.elements[element].kind == "Re":
+            port1, port2 = self._ports(self.graph.elements[element])
+            return efforts[port1.name] * flows[port1.name] - efforts[port2.name] * flows[port2.name]
+        bond = self.attached[element][0].name
+        return efforts[bond] * flows[bond]
+
+    def _storage_variables(
+        self, flows: dict[str, Expr], efforts: dict[str, Expr]
+    ) -> dict[str, Expr]:
+        variables: dict[str, Expr] = {}
+        for element in self.graph.storage():
+            (bond,) = self.attached[element.name]
+            if self.causal.storage[element.name] == "integral":
+                variables[element.name] = self.state_symbol(element)
+            else:  # linear dependent: p = I f, q = C e
+                v = flows[bond.name] if element.kind == "I" else efforts[bond.name]
+                variables[element.name] = element.value * v  # type: ignore[operator]
+        return variables
+
+    def _denominators(self, derivatives: list[Expr]) -> list[Denominator]:
+        result = []
+        alternatives = self._alternatives()
+        for base in denominators(derivatives):
+            elements, why = self.divisions.get(
+                base, ((), "a division in the elimination of loops or dependent storage")
+            )
+            varies = not only_parameters(base)
+            if varies and self.accelerations:
+                why += (
+                    f"; the dependent storage {', '.join(sorted(self.accelerations))} takes its "
+                    f"motion through it. {alternatives}"
+                )
+            result.append(Denominator(base, tuple(elements), why, varies))
+        return result
+
+    def _alternatives(self) -> str:
+        kept = [e.name for e in self.graph.storage() if self.causal.storage[e.name] == "integral"]
+        dependent = sorted(self.accelerations)
+        return (
+            f"Choose which storage keeps the state, e.g. derive_equations(..., "
+            f"keep_states={dependent[:1]!r}) (states now kept by {', '.join(kept)})"
+            if dependent
+            else ""
         )
 
     def _solve_loops(self, exprs: list[Expr]) -> list[Expr]:
@@ -331,19 +518,37 @@ class _Derivation:
             return exprs
         unknowns = list(self.loop_equations)
         bonds = tuple(sorted({b for b, _ in self.loop_unknowns}))
+        where = f"the algebraic loop through bonds {', '.join(bonds)}"
         try:
             solution = solve_affine([self.loop_equations[z] for z in unknowns], unknowns)
         except ZeroDivisionError:
-            raise AlgebraicLoopError(
-                f"the algebraic loop through bonds {', '.join(bonds)} is singular", bonds
-            ) from None
+            raise AlgebraicLoopError(f"{where} is singular", bonds) from None
         if solution is None:
             raise AlgebraicLoopError(
-                f"the algebraic loop through bonds {', '.join(bonds)} is nonlinear; break it "
-                "with a storage element or give the resistors the other causality",
+                f"{where} is nonlinear in its unknowns; break it with a storage element"
+                + self._loop_advice(bonds),
                 bonds,
             )
+        for base in denominators(solution):
+            self.divisions.setdefault(base, ((), f"the solution of {where}"))
         return substitute(exprs, dict(zip(unknowns, solution, strict=True)))
+
+    def _loop_advice(self, bonds: tuple[str, ...]) -> str:
+        """Which resistors of the loop could take the other causality, and how to ask."""
+        graph = self.graph
+        resistors = sorted(
+            name
+            for name, e in graph.elements.items()
+            if e.kind == "R" and self.attached[name][0].name in bonds
+        )
+        if not resistors:
+            return ""
+        first = resistors[0]
+        other = "conductance" if self.causal.resistors[first] == "resistance" else "resistance"
+        return (
+            f", or give one of its resistors ({', '.join(resistors)}) the other causality, e.g. "
+            f"derive_equations(..., resistor_causality={{{first!r}: {other!r}}})"
+        )
 
     def _imposed(self, name: str) -> Expr:
         """The flow (I) or effort (C) the graph imposes on a dependent storage element."""
@@ -365,13 +570,13 @@ class _Derivation:
             if symbols_in(imposed, "unknown") & unknown_set:
                 raise DerivativeCausalityError(
                     f"the motion imposed on {element.label} depends on accelerations "
-                    "(a higher-index problem); it cannot be eliminated",
+                    "(a higher-index problem); it cannot be eliminated" + self._why_dependent(),
                     names,
                 )
             if symbols_in(imposed, "input"):
                 raise DerivativeCausalityError(
                     f"the motion imposed on {element.label} depends on a time-varying input, "
-                    "whose derivative is unknown",
+                    "whose derivative is unknown" + self._why_dependent(),
                     names,
                 )
             rate = [
@@ -386,8 +591,13 @@ class _Derivation:
         if solution is None:
             raise DerivativeCausalityError(
                 "the dependent storage elements " + ", ".join(names) + " cannot be eliminated "
-                "(their accelerations enter nonlinearly or the system is singular)",
+                "(their accelerations enter nonlinearly or the system is singular)"
+                + self._why_dependent(),
                 names,
+            )
+        for base in denominators(solution):
+            self.divisions.setdefault(
+                base, (names, f"the elimination of the dependent storage {', '.join(names)}")
             )
         return substitute(exprs, dict(zip(zetas, solution, strict=True)))
 
@@ -398,13 +608,70 @@ class _Derivation:
             if self.causal.storage[element.name] == "integral":
                 x = self.state_symbol(element)
                 if element.value is not None:  # p^2/(2 I) or q^2/(2 C)
-                    energies[element.name] = mul(x, x, power(element.value, -1)) * 0.5
+                    value = self.resolve(element.value)
+                    energies[element.name] = mul(x, x, power(value, -1)) * 0.5
                 else:
-                    energies[element.name] = element.energy(x) if element.energy else None
+                    energies[element.name] = (
+                        self.resolve(as_expr(element.energy(x))) if element.energy else None
+                    )
             else:  # linear dependent: I f^2/2 or C e^2/2
                 v = flows[bond.name] if element.kind == "I" else efforts[bond.name]
-                energies[element.name] = mul(element.value, v, v) * 0.5
+                energies[element.name] = mul(element.value, v, v) * 0.5  # type: ignore[arg-type]
         return energies
 
 
-__all__ = ["StateEquations", "StateVariable", "derive_equations"]
+def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
+    """The same equations with f = p/I and e = q/C as states for linear storage whose value
+    depends on parameters only."""
+    mapping: dict[Expr, Expr] = {}
+    states: list[StateVariable] = []
+    scales: list[Expr | None] = []
+    for state in eq.states:
+        element = graph.elements.get(state.element)
+        value = element.value if element is not None and state.kind != "integrator" else None
+        if value is None or not only_parameters(value):
+            states.append(state)
+            scales.append(None)
+            continue
+        prefix, kind = ("f", "flow") if element.kind == "I" else ("e", "effort")  # type: ignore[union-attr]
+        new = symbol(f"{prefix}_{state.element}", "state")
+        mapping[state.symbol] = value * new
+        initial = state.initial
+        if isinstance(initial, Expr) or initial != 0.0:
+            initial = as_expr(initial) / value
+        states.append(StateVariable(new.name, state.element, kind, initial))
+        scales.append(value)
+    if not mapping:
+        return eq
+    derivatives = [
+        d if scale is None else d / scale
+        for d, scale in zip(substitute(eq.derivatives, mapping), scales, strict=True)
+    ]
+
+    def swap(values: dict[str, Expr]) -> dict[str, Expr]:
+        return dict(zip(values, substitute(list(values.values()), mapping), strict=True))
+
+    energies = {
+        k: None if v is None else substitute([v], mapping)[0] for k, v in eq.stored_energy.items()
+    }
+    return StateEquations(
+        name=eq.name,
+        states=states,
+        derivatives=derivatives,
+        efforts=swap(eq.efforts),
+        flows=swap(eq.flows),
+        signals=swap(eq.signals),
+        stored_energy=energies,
+        source_power=swap(eq.source_power),
+        dissipated_power=swap(eq.dissipated_power),
+        parameters=eq.parameters,
+        inputs=eq.inputs,
+        storage=swap(eq.storage),
+        dependent=eq.dependent,
+        loops=eq.loops,
+        inverted=eq.inverted,
+        causality=eq.causality,
+    )
+
+
+__all__ = ["Denominator", "StateEquations", "StateVariable", "derive_equations"]

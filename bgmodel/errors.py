@@ -47,3 +47,23 @@ class SimulationFailedError(RuntimeError):
         self.time_s = time_s
         self.reason = reason
         super().__init__(f"simulation failed at t = {time_s:.6g} s: {reason}")
+
+
+class SingularReductionError(SimulationFailedError):
+    """The state equations divide by an expression that reached zero along the run: the
+    chosen independent states are a singular coordinate there (e.g. a dependent inertia whose
+    flow is recovered through a modulated transformer whose modulus vanishes).
+
+    Attributes:
+        denominator: the expression, as text.
+        elements: the elements whose reduction divides by it.
+    """
+
+    def __init__(self, time_s: float, denominator: object, elements: tuple[str, ...],
+                 why: str) -> None:  # fmt: skip
+        self.denominator = str(denominator)
+        self.elements = elements
+        super().__init__(
+            time_s,
+            f"the state equations divide by {self.denominator}, which reached zero: {why}",
+        )

@@ -1,18 +1,24 @@
 """A small symbolic expression language for bond-graph equations.
 
 Why not sympy: deriving equations here needs only substitution, differentiation, affine solves
-of small systems and printing, and must stay fast for graphs with ~100 states. Nodes are
-*interned*: building the same expression twice returns the same object, so equality is
-identity, substitution is memoised, and code generation gets common-subexpression elimination
-for free (a node used twice is computed once).
+of small systems and printing, and must stay fast for graphs with ~100 states (sympy is
+50-100x slower; ``bgmodel.sympy_export`` converts to sympy for inspection and for tests).
 
-Node kinds: ``Const``, ``Sym`` (state, parameter, input, time or unknown), ``Add``, ``Mul``,
-``Pow`` (integer exponent) and ``Func`` (a named elementwise function). Build expressions with
-Python operators on ``Expr`` objects and the functions ``sin``, ``cos``, ``tanh``... below.
+Nodes are *interned* and *canonical*: the terms of a sum and the factors of a product are kept
+in one fixed order (by ``Expr.key``), so building the same expression twice, in any order of
+operands, returns the same object (``a*b - b*a`` is 0). Equality is identity, substitution is
+memoised, and code generation gets common-subexpression elimination for free. Pickling or
+copying an expression gives back the same interned node, so expressions cross process pools.
+
+Node kinds: ``Const``, ``Sym`` (state, parameter, input, time, signal or unknown), ``Add``,
+``Mul``, ``Pow`` (a real exponent), ``Func`` (a function of one or more arguments, bound to its
+definition) and ``Piecewise``. Build expressions with Python operators on ``Expr`` objects
+(``x < y`` makes a ``Relation`` for ``piecewise``) and the functions below.
 """
 
 from __future__ import annotations
 
+import math
 import weakref
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -22,24 +28,63 @@ import numpy as np
 
 SymKind = Literal["state", "param", "input", "time", "signal", "unknown"]
 Number = int | float
+Key = tuple[object, ...]
 
 _INTERNED: weakref.WeakValueDictionary[tuple[object, ...], Expr] = weakref.WeakValueDictionary()
+_EPS = np.finfo(float).eps
+_RESIDUE = 8 * _EPS  # a sum this small against its largest part is rounding, not a value
 
 
-def _intern(cls: type[Expr], key: tuple[object, ...], *fields: object) -> Expr:
-    full_key = (cls, *key)
-    node = _INTERNED.get(full_key)
+KIND_BITS: dict[str, int] = {
+    "state": 1, "param": 2, "input": 4, "time": 8, "signal": 16, "unknown": 32,
+}  # fmt: skip
+"""One bit per symbol kind: ``Expr.kinds`` has the bits of every kind of symbol inside."""
+
+
+def _intern(
+    cls: type[Expr], identity: tuple[object, ...], key: Key, kinds: int, *fields: object
+) -> Expr:
+    full = (cls, *identity)
+    node = _INTERNED.get(full)
     if node is None:
         node = object.__new__(cls)
+        node.key = key
+        node.kinds = kinds
         node._init(*fields)
-        _INTERNED[full_key] = node
+        _INTERNED[full] = node
     return node
 
 
-class Expr:
-    """Base class of expression nodes (immutable, interned)."""
+def _kinds_of(nodes: Iterable[Expr]) -> int:
+    bits = 0
+    for node in nodes:
+        bits |= node.kinds
+    return bits
 
-    __slots__ = ("__weakref__",)
+
+def depends_on(e: Expr, *kinds: SymKind) -> bool:
+    """Whether ``e`` contains a symbol of any of ``kinds`` (constant time)."""
+    mask = 0
+    for kind in kinds:
+        mask |= KIND_BITS[kind]
+    return bool(e.kinds & mask)
+
+
+def only_parameters(e: Expr) -> bool:
+    """Whether ``e`` depends on parameters (and constants) only (constant time)."""
+    return not e.kinds & ~KIND_BITS["param"]
+
+
+class Expr:
+    """Base class of expression nodes (immutable, interned, canonical).
+
+    ``key`` orders nodes canonically (a nested tuple, computed once); ``kinds`` has a bit per
+    kind of symbol inside (see ``KIND_BITS``); equality is identity.
+    """
+
+    __slots__ = ("__weakref__", "key", "kinds")
+    key: Key
+    kinds: int
 
     def _init(self, *fields: object) -> None:
         raise NotImplementedError
@@ -71,11 +116,32 @@ class Expr:
     def __neg__(self) -> Expr:
         return neg(self)
 
-    def __pow__(self, exponent: int) -> Expr:
+    def __pow__(self, exponent: Number) -> Expr:
         return power(self, exponent)
+
+    def __abs__(self) -> Expr:
+        return absolute(self)
+
+    def __lt__(self, other: Expr | Number) -> Relation:
+        return Relation("<", self, as_expr(other))
+
+    def __le__(self, other: Expr | Number) -> Relation:
+        return Relation("<=", self, as_expr(other))
+
+    def __gt__(self, other: Expr | Number) -> Relation:
+        return Relation("<", as_expr(other), self)
+
+    def __ge__(self, other: Expr | Number) -> Relation:
+        return Relation("<=", as_expr(other), self)
 
     def __repr__(self) -> str:
         return to_text(self)
+
+    def __copy__(self) -> Expr:
+        return self
+
+    def __deepcopy__(self, memo: dict[int, object]) -> Expr:
+        return self
 
     # Interned nodes compare and hash by identity (the default), which is structural equality.
 
@@ -89,6 +155,9 @@ class Const(Expr):
     def _init(self, value: float) -> None:  # type: ignore[override]
         self.value = value
 
+    def __reduce__(self) -> tuple[object, ...]:
+        return const, (self.value,)
+
 
 class Sym(Expr):
     """A named symbol: state, parameter, input, time ``t``, detector signal or solver unknown."""
@@ -101,9 +170,12 @@ class Sym(Expr):
         self.name = name
         self.kind = kind
 
+    def __reduce__(self) -> tuple[object, ...]:
+        return symbol, (self.name, self.kind)
+
 
 class Add(Expr):
-    """A sum of two or more terms."""
+    """A sum of two or more terms, in canonical order (a constant term last)."""
 
     __slots__ = ("terms",)
     terms: tuple[Expr, ...]
@@ -111,9 +183,12 @@ class Add(Expr):
     def _init(self, terms: tuple[Expr, ...]) -> None:  # type: ignore[override]
         self.terms = terms
 
+    def __reduce__(self) -> tuple[object, ...]:
+        return add, self.terms
+
 
 class Mul(Expr):
-    """A product of two or more factors (at most one ``Const``, first)."""
+    """A product of two or more factors in canonical order (at most one ``Const``, first)."""
 
     __slots__ = ("factors",)
     factors: tuple[Expr, ...]
@@ -121,98 +196,244 @@ class Mul(Expr):
     def _init(self, factors: tuple[Expr, ...]) -> None:  # type: ignore[override]
         self.factors = factors
 
+    def __reduce__(self) -> tuple[object, ...]:
+        return mul, self.factors
+
 
 class Pow(Expr):
-    """``base ** exponent`` with an integer exponent other than 0 and 1."""
+    """``base ** exponent``, a real exponent other than 0 and 1 (an int when integral)."""
 
     __slots__ = ("base", "exponent")
     base: Expr
-    exponent: int
+    exponent: Number
 
-    def _init(self, base: Expr, exponent: int) -> None:  # type: ignore[override]
+    def _init(self, base: Expr, exponent: Number) -> None:  # type: ignore[override]
         self.base = base
         self.exponent = exponent
 
+    def __reduce__(self) -> tuple[object, ...]:
+        return power, (self.base, self.exponent)
+
 
 class Func(Expr):
-    """An elementwise function of one argument, looked up by name in ``FUNCTIONS``."""
+    """A function applied to its arguments; ``function`` is the definition it was built with."""
 
-    __slots__ = ("arg", "name")
-    name: str
-    arg: Expr
+    __slots__ = ("args", "function")
+    function: Function
+    args: tuple[Expr, ...]
 
-    def _init(self, name: str, arg: Expr) -> None:  # type: ignore[override]
-        self.name = name
-        self.arg = arg
+    def _init(self, function: Function, args: tuple[Expr, ...]) -> None:  # type: ignore[override]
+        self.function = function
+        self.args = args
+
+    @property
+    def name(self) -> str:
+        return self.function.name
+
+    @property
+    def arg(self) -> Expr:
+        """The first (for most functions the only) argument."""
+        return self.args[0]
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return apply, (self.function, *self.args)
+
+
+class Piecewise(Expr):
+    """``values[i]`` where ``conditions[i]`` is the first that holds, else ``otherwise``."""
+
+    __slots__ = ("conditions", "otherwise", "values")
+    values: tuple[Expr, ...]
+    conditions: tuple[Relation, ...]
+    otherwise: Expr
+
+    def _init(  # type: ignore[override]
+        self, values: tuple[Expr, ...], conditions: tuple[Relation, ...], otherwise: Expr
+    ) -> None:
+        self.values = values
+        self.conditions = conditions
+        self.otherwise = otherwise
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return _piecewise_from_children, (children(self), tuple(c.op for c in self.conditions))
+
+
+@dataclass(frozen=True)
+class Relation:
+    """``lhs < rhs`` or ``lhs <= rhs``, a condition of ``piecewise`` (not a truth value)."""
+
+    op: Literal["<", "<="]
+    lhs: Expr
+    rhs: Expr
+
+    def __bool__(self) -> bool:
+        raise TypeError(
+            f"the relation {self} has no truth value; it is a condition for piecewise()"
+        )
+
+    def __str__(self) -> str:
+        return f"{to_text(self.lhs)} {self.op} {to_text(self.rhs)}"
+
+    def holds(self, lhs: float, rhs: float) -> bool:
+        """The relation between two numbers."""
+        return lhs < rhs if self.op == "<" else lhs <= rhs
 
 
 @dataclass(frozen=True)
 class Function:
-    """An elementwise function usable in expressions.
+    """A function usable in expressions.
 
     Attributes:
         name: printed name (text and LaTeX).
-        numpy: the vectorised implementation used by compiled code.
-        derivative: d/du of the function as an expression builder, or None if unknown
-            (then it cannot appear where the engine must differentiate).
+        numpy: the vectorised implementation (arrays of any shape in, same shape out).
+        derivative: partial derivatives as expression builders: for one argument
+            ``u -> df/du``; for several, ``(*args) -> (df/da, df/db, ...)``. None if unknown
+            (the engine then falls back to finite differences where it must differentiate).
         latex: LaTeX command for the name.
+        scalar: implementation on Python floats (fast path of unbatched simulation); None
+            means ``numpy`` is called on floats.
+        arity: number of arguments.
+        version: how many definitions of this name came before (redefinition makes a new
+            function; expressions built earlier keep theirs).
     """
 
     name: str
-    numpy: Callable[[np.ndarray], np.ndarray]
-    derivative: Callable[[Expr], Expr] | None = None
+    numpy: Callable[..., np.ndarray]
+    derivative: Callable[..., Expr | tuple[Expr, ...]] | None = None
     latex: str = ""
+    scalar: Callable[..., float] | None = None
+    arity: int = 1
+    version: int = 0
+
+    def partials(self, args: tuple[Expr, ...]) -> tuple[Expr, ...] | None:
+        """d f / d arg_i for each argument, or None without a known derivative."""
+        if self.derivative is None:
+            return None
+        result = self.derivative(*args)
+        return (result,) if self.arity == 1 else tuple(result)  # type: ignore[arg-type]
+
+    def __reduce__(self) -> tuple[object, ...]:
+        if self.name in BUILTIN_FUNCTIONS and FUNCTIONS.get(self.name) is self:
+            return _builtin_function, (self.name,)
+        return Function, (self.name, self.numpy, self.derivative, self.latex, self.scalar,
+                          self.arity, self.version)  # fmt: skip
 
 
 FUNCTIONS: dict[str, Function] = {}
-FUNCTION_BUILDERS: dict[str, Callable[[Expr | Number], Expr]] = {}
+"""The current definition of every function name."""
+
+BUILTIN_FUNCTIONS: set[str] = set()
 
 
-def register_function(function: Function) -> Callable[[Expr | Number], Expr]:
-    """Add ``function`` to the library; returns a builder ``f(expr) -> Expr``.
+def _builtin_function(name: str) -> Function:
+    return FUNCTIONS[name]
 
-    Registering a name again replaces its definition for code compiled from then on (built-in
-    names cannot be redefined).
+
+def register_function(function: Function) -> Callable[..., Expr]:
+    """Add ``function`` to the library; returns a builder ``f(*args) -> Expr``.
+
+    Registering a name again defines a new function for expressions built from then on;
+    expressions (and models) built earlier keep the definition they were built with. Built-in
+    names cannot be redefined.
     """
     if function.name in BUILTIN_FUNCTIONS:
         raise ValueError(f"{function.name!r} is a built-in function and cannot be redefined")
+    previous = FUNCTIONS.get(function.name)
+    if previous is not None:
+        function = Function(function.name, function.numpy, function.derivative, function.latex,
+                            function.scalar, function.arity, previous.version + 1)  # fmt: skip
     FUNCTIONS[function.name] = function
 
-    def build(arg: Expr | Number) -> Expr:
-        arg = as_expr(arg)
-        if isinstance(arg, Const):
-            return const(float(function.numpy(np.float64(arg.value))))
-        return _intern(Func, (function.name, id(arg)), function.name, arg)
+    def build(*args: Expr | Number) -> Expr:
+        return apply(function, *args)
 
     build.__name__ = function.name
-    FUNCTION_BUILDERS[function.name] = build
+    build.function = function  # type: ignore[attr-defined]
     return build
 
 
-BUILTIN_FUNCTIONS: set[str] = set()
-sin = register_function(Function("sin", np.sin, lambda u: cos(u), r"\sin"))
-cos = register_function(Function("cos", np.cos, lambda u: -sin(u), r"\cos"))
-tanh = register_function(Function("tanh", np.tanh, lambda u: 1 - tanh(u) ** 2, r"\tanh"))
-exp = register_function(Function("exp", np.exp, lambda u: exp(u), r"\exp"))
-log = register_function(Function("log", np.log, lambda u: 1 / u, r"\ln"))
-sqrt = register_function(Function("sqrt", np.sqrt, lambda u: 0.5 / sqrt(u), r"\sqrt"))
-sign = register_function(Function("sign", np.sign, lambda u: const(0.0), r"\operatorname{sign}"))
-absolute = register_function(Function("abs", np.abs, lambda u: sign(u), r"\operatorname{abs}"))
-BUILTIN_FUNCTIONS.update(FUNCTIONS)
+def apply(function: Function, *args: Expr | Number) -> Expr:
+    """``function(*args)``, folded to a constant when every argument is one."""
+    if len(args) != function.arity:
+        raise TypeError(f"{function.name}() takes {function.arity} argument(s), got {len(args)}")
+    exprs = tuple(as_expr(a) for a in args)
+    if all(isinstance(a, Const) for a in exprs):
+        with np.errstate(all="ignore"):
+            value = function.numpy(*(np.float64(a.value) for a in exprs))  # type: ignore[union-attr]
+        return const(float(value))
+    key = (2, function.name, function.version, tuple(a.key for a in exprs))
+    return _intern(Func, (function, *map(id, exprs)), key, _kinds_of(exprs), function, exprs)
+
+
+def _safe(f: Callable[[float], float]) -> Callable[[float], float]:
+    """A math function returning NaN outside its domain, as numpy does (no exception)."""
+
+    def safe(u: float) -> float:
+        try:
+            return f(u)
+        except ValueError:
+            return math.nan
+
+    safe.__name__ = f.__name__
+    return safe
+
+
+def _scalar_sign(u: float) -> float:
+    return (u > 0.0) - (u < 0.0) if u == u else math.nan
+
+
+def _scalar_log(u: float) -> float:
+    if u > 0.0:
+        return math.log(u)
+    return -math.inf if u == 0.0 else math.nan
+
+
+def _builtin(function: Function) -> Callable[..., Expr]:
+    build = register_function(function)
+    BUILTIN_FUNCTIONS.add(function.name)
+    return build
+
+
+sin = _builtin(Function("sin", np.sin, lambda u: cos(u), r"\sin", math.sin))
+cos = _builtin(Function("cos", np.cos, lambda u: -sin(u), r"\cos", math.cos))
+tanh = _builtin(Function("tanh", np.tanh, lambda u: 1 - tanh(u) ** 2, r"\tanh", math.tanh))
+exp = _builtin(Function("exp", np.exp, lambda u: exp(u), r"\exp", math.exp))
+log = _builtin(Function("log", np.log, lambda u: 1 / u, r"\ln", _scalar_log))
+sqrt = _builtin(Function("sqrt", np.sqrt, lambda u: 0.5 / sqrt(u), r"\sqrt", _safe(math.sqrt)))
+sign = _builtin(
+    Function("sign", np.sign, lambda u: const(0.0), r"\operatorname{sign}", _scalar_sign)
+)
+absolute = _builtin(Function("abs", np.abs, lambda u: sign(u), r"\left|\cdot\right|", abs))
+
+
+def _max_partials(a: Expr, b: Expr) -> tuple[Expr, Expr]:
+    return piecewise((1, a >= b), otherwise=0), piecewise((0, a >= b), otherwise=1)
+
+
+def _min_partials(a: Expr, b: Expr) -> tuple[Expr, Expr]:
+    return piecewise((1, a <= b), otherwise=0), piecewise((0, a <= b), otherwise=1)
+
+
+maximum = _builtin(Function("max", np.maximum, _max_partials, r"\max", max, arity=2))
+minimum = _builtin(Function("min", np.minimum, _min_partials, r"\min", min, arity=2))
 
 
 # ----------------------------------------------------------------------------- constructors
 
 
 def const(value: Number) -> Expr:
-    """The constant ``value``."""
+    """The constant ``value`` (finite)."""
     value = float(value)
-    return _intern(Const, (value,), value)
+    if not math.isfinite(value):
+        raise ValueError(f"constants in expressions must be finite, got {value}")
+    if value == 0.0:
+        value = 0.0  # one zero, not two
+    return _intern(Const, (value,), (0, value), 0, value)
 
 
 def symbol(name: str, kind: SymKind) -> Sym:
     """The symbol ``name`` of the given kind."""
-    node = _intern(Sym, (name, kind), name, kind)
+    node = _intern(Sym, (name, kind), (1, name, kind), KIND_BITS[kind], name, kind)
     assert isinstance(node, Sym)
     return node
 
@@ -226,8 +447,8 @@ def as_expr(value: Expr | Number) -> Expr:
     """Wrap numbers as constants; pass expressions through."""
     if isinstance(value, Expr):
         return value
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return const(value)
+    if isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(value, bool):
+        return const(float(value))
     raise TypeError(f"cannot use {value!r} in an expression")
 
 
@@ -242,28 +463,60 @@ def _split_coefficient(term: Expr) -> tuple[float, Expr]:
 
 
 def _make_mul(factors: tuple[Expr, ...]) -> Expr:
-    return _intern(Mul, tuple(id(f) for f in factors), factors)
+    """A product node of factors already canonical (sorted, constant first)."""
+    key = (5, tuple(f.key for f in factors))
+    return _intern(Mul, tuple(map(id, factors)), key, _kinds_of(factors), factors)
+
+
+def _snap(c: float) -> float:
+    """Coefficients within rounding of +-1 are +-1 (so ``x * (1/3) * 3`` is ``x``)."""
+    if abs(abs(c) - 1.0) <= 4 * _EPS:
+        return math.copysign(1.0, c)
+    return c
 
 
 def add(*terms: Expr) -> Expr:
-    """A simplified sum: nested sums flattened, constants folded, like terms collected."""
+    """A simplified sum: nested sums flattened, like terms collected (a coefficient that is
+    only rounding residue of its parts, e.g. 0.1 + 0.2 - 0.3, is zero), canonical order."""
     coefficients: dict[Expr, float] = {}
+    largest: dict[Expr, float] = {}
     for term in terms:
         for part in term.terms if isinstance(term, Add) else (term,):
             c, rest = _split_coefficient(part)
             coefficients[rest] = coefficients.get(rest, 0.0) + c
-    kept = [scale(c, rest) for rest, c in coefficients.items() if c != 0.0 and rest is not ONE]
-    if coefficients.get(ONE, 0.0) != 0.0:
-        kept.append(const(coefficients[ONE]))
+            largest[rest] = max(largest.get(rest, 0.0), abs(c))
+    ordered: list[tuple[Key, Expr]] = []
+    constant = 0.0
+    for rest, c in coefficients.items():
+        if abs(c) <= _RESIDUE * largest[rest]:
+            continue
+        if rest is ONE:
+            constant = c
+        else:
+            ordered.append((rest.key, scale(_snap(c), rest)))
+    if len(ordered) > 1:
+        ordered.sort(key=lambda pair: pair[0])
+    kept = [term for _, term in ordered]
+    if constant:
+        kept.append(const(constant))
     if not kept:
         return ZERO
     if len(kept) == 1:
         return kept[0]
-    return _intern(Add, tuple(id(t) for t in kept), tuple(kept))
+    key = (4, tuple(t.key for t in kept))
+    return _intern(Add, tuple(map(id, kept)), key, _kinds_of(kept), tuple(kept))
 
 
 def scale(c: float, e: Expr) -> Expr:
-    """c * e."""
+    """c * e (fast for the common shapes of e)."""
+    if c == 1.0:
+        return e
+    if c == 0.0:
+        return ZERO
+    if isinstance(e, (Sym, Func, Pow, Piecewise)):
+        return _make_mul((const(c), e))
+    if isinstance(e, Mul) and not isinstance(e.factors[0], Const):
+        return _make_mul((const(_snap(c)), *e.factors))
     return mul(const(c), e)
 
 
@@ -273,46 +526,120 @@ def neg(e: Expr) -> Expr:
 
 
 def mul(*factors: Expr) -> Expr:
-    """A simplified product: nested products flattened, constants folded, powers collected."""
+    """A simplified product: nested products flattened, constants folded, powers of a common
+    base collected, canonical order."""
     c = 1.0
-    exponents: dict[Expr, int] = {}
+    exponents: dict[Expr, Number] = {}
+    original: dict[Expr, Expr | None] = {}  # the part itself while its base appeared once
     for factor in factors:
         for part in factor.factors if isinstance(factor, Mul) else (factor,):
             if isinstance(part, Const):
                 c *= part.value
-            elif isinstance(part, Pow):
-                exponents[part.base] = exponents.get(part.base, 0) + part.exponent
+                continue
+            base, n = (part.base, part.exponent) if isinstance(part, Pow) else (part, 1)
+            if base in exponents:
+                exponents[base] += n
+                original[base] = None
             else:
-                exponents[part] = exponents.get(part, 0) + 1
+                exponents[base] = n
+                original[base] = part
     if c == 0.0:
         return ZERO
-    kept = tuple(power(base, n) for base, n in exponents.items() if n != 0)
-    if not kept:
+    c = _snap(c)
+    kept_list: list[Expr] = []
+    for base, n in exponents.items():
+        if n == 0:
+            continue
+        p = original[base] or power(base, n)
+        if isinstance(p, (Const, Mul)):  # (x^0.5)^2 collected back to x: combine again
+            return mul(const(c), *(power(b, k) for b, k in exponents.items() if k != 0))
+        kept_list.append(p)
+    if not kept_list:
         return const(c)
-    if c != 1.0 and len(kept) == 1 and isinstance(kept[0], Add):  # c*(a + b) = c*a + c*b
-        return add(*(scale(c, t) for t in kept[0].terms))
-    if c == 1.0 and len(kept) == 1:
-        return kept[0]
-    return _make_mul(kept if c == 1.0 else (const(c), *kept))
+    if c != 1.0 and len(kept_list) == 1 and isinstance(kept_list[0], Add):  # c*(a+b) = ca+cb
+        return add(*(scale(c, t) for t in kept_list[0].terms))
+    if c == 1.0 and len(kept_list) == 1:
+        return kept_list[0]
+    if len(kept_list) > 1:
+        kept_list.sort(key=_key)
+    return _make_mul(tuple(kept_list) if c == 1.0 else (const(c), *kept_list))
 
 
-def power(base: Expr, exponent: int) -> Expr:
-    """base ** exponent for an integer exponent."""
-    if not isinstance(exponent, int):
-        raise TypeError("only integer exponents are supported")
-    if exponent == 0:
+def _key(e: Expr) -> Key:
+    return e.key
+
+
+def _normal_exponent(exponent: Number) -> Number:
+    if isinstance(exponent, bool) or not isinstance(exponent, (int, float, np.number)):
+        raise TypeError(f"exponents must be numbers, got {exponent!r}")
+    value = float(exponent)
+    if not math.isfinite(value):
+        raise ValueError(f"exponents must be finite, got {value}")
+    return int(value) if value.is_integer() else value
+
+
+def power(base: Expr, exponent: Number) -> Expr:
+    """base ** exponent for a real exponent (``x ** 0.5`` is defined for x >= 0)."""
+    n = _normal_exponent(exponent)
+    if n == 0:
         return ONE
-    if exponent == 1:
+    if n == 1:
         return base
+    integral = isinstance(n, int)
     if isinstance(base, Const):
-        if base.value == 0.0 and exponent < 0:
+        if base.value == 0.0 and n < 0:
             raise ZeroDivisionError("division by the constant 0 in an expression")
-        return const(base.value**exponent)
-    if isinstance(base, Pow):
-        return power(base.base, base.exponent * exponent)
-    if isinstance(base, Mul):
-        return mul(*(power(f, exponent) for f in base.factors))
-    return _intern(Pow, (id(base), exponent), base, exponent)
+        if base.value < 0.0 and not integral:
+            raise ValueError(f"({base.value}) ** {n} is not real")
+        return const(base.value**n)
+    if isinstance(base, Pow) and integral:  # (x^a)^n = x^(a n) for integer n
+        return power(base.base, base.exponent * n)
+    if isinstance(base, Mul) and integral:  # (a b)^n = a^n b^n for integer n
+        return mul(*(power(f, n) for f in base.factors))
+    return _intern(Pow, (id(base), n), (*base.key, n), base.kinds, base, n)
+
+
+def piecewise(*pieces: tuple[Expr | Number, Relation], otherwise: Expr | Number) -> Expr:
+    """The value of the first piece whose condition holds, else ``otherwise``.
+
+    Example: ``piecewise((-1.0, x < 0), (x, x < 1), otherwise=1.0)`` clips x to [-1, 1]
+    (as the derivative of a piecewise law, the jumps at the boundaries are ignored).
+    """
+    values: list[Expr] = []
+    conditions: list[Relation] = []
+    for piece in pieces:
+        if not (isinstance(piece, tuple) and len(piece) == 2 and isinstance(piece[1], Relation)):
+            raise TypeError(f"each piece must be (value, condition such as x < 0), got {piece!r}")
+        value, condition = as_expr(piece[0]), piece[1]
+        if isinstance(condition.lhs, Const) and isinstance(condition.rhs, Const):
+            if condition.holds(condition.lhs.value, condition.rhs.value):
+                otherwise = value  # always holds: later pieces never apply
+                break
+            continue  # never holds
+        values.append(value)
+        conditions.append(condition)
+    rest = as_expr(otherwise)
+    while values and values[-1] is rest:  # a last piece equal to the default adds nothing
+        values.pop()
+        conditions.pop()
+    if not values:
+        return rest
+    parts: list[Expr] = []
+    for v, c in zip(values, conditions, strict=True):
+        parts += [v, c.lhs, c.rhs]
+    parts.append(rest)
+    ops = tuple(c.op for c in conditions)
+    key = (3, tuple(p.key for p in parts), ops)
+    return _intern(Piecewise, (*map(id, parts), ops), key, _kinds_of(parts), tuple(values),
+                   tuple(conditions), rest)  # fmt: skip
+
+
+def _piecewise_from_children(kids: tuple[Expr, ...], ops: tuple[str, ...]) -> Expr:
+    pieces = [
+        (kids[3 * i], Relation(op, kids[3 * i + 1], kids[3 * i + 2]))  # type: ignore[arg-type]
+        for i, op in enumerate(ops)
+    ]
+    return piecewise(*pieces, otherwise=kids[-1])
 
 
 # ----------------------------------------------------------------------------- traversal
@@ -327,7 +654,12 @@ def children(e: Expr) -> tuple[Expr, ...]:
     if isinstance(e, Pow):
         return (e.base,)
     if isinstance(e, Func):
-        return (e.arg,)
+        return e.args
+    if isinstance(e, Piecewise):
+        parts: list[Expr] = []
+        for v, c in zip(e.values, e.conditions, strict=True):
+            parts += [v, c.lhs, c.rhs]
+        return (*parts, e.otherwise)
     return ()
 
 
@@ -352,6 +684,8 @@ def postorder(roots: Iterable[Expr]) -> list[Expr]:
 
 def symbols_in(e: Expr, kind: SymKind | None = None) -> set[Sym]:
     """The symbols ``e`` depends on (optionally only those of one kind)."""
+    if kind is not None and not e.kinds & KIND_BITS[kind]:
+        return set()
     return {n for n in postorder([e]) if isinstance(n, Sym) and (kind is None or n.kind == kind)}
 
 
@@ -364,23 +698,35 @@ def rebuild(e: Expr, new_children: tuple[Expr, ...]) -> Expr:
     if isinstance(e, Pow):
         return power(new_children[0], e.exponent)
     if isinstance(e, Func):
-        return FUNCTION_BUILDERS[e.name](new_children[0])
+        return apply(e.function, *new_children)
+    if isinstance(e, Piecewise):
+        return _piecewise_from_children(new_children, tuple(c.op for c in e.conditions))
     return e
 
 
 def user_function(
     name: str,
-    numpy_impl: Callable[[np.ndarray], np.ndarray],
-    derivative: Callable[[Expr], Expr] | None = None,
+    numpy_impl: Callable[..., np.ndarray],
+    derivative: Callable[..., Expr | tuple[Expr, ...]] | None = None,
     latex: str = "",
-) -> Callable[[Expr | Number], Expr]:
-    """Register a user's elementwise function, e.g. a measured friction curve.
+    *,
+    arity: int = 1,
+    scalar: Callable[..., float] | None = None,
+) -> Callable[..., Expr]:
+    """Register a user's function, e.g. a measured friction curve; returns its builder.
 
-    ``numpy_impl`` must accept and return numpy arrays of any shape.
+    ``numpy_impl`` must accept and return numpy arrays of any shape; ``derivative`` gives
+    d/du (one argument) or the tuple of partials (several); ``scalar`` optionally computes
+    it on Python floats faster than numpy does.
     """
-    return register_function(
-        Function(name, numpy_impl, derivative, latex or rf"\operatorname{{{name}}}")
+    if not name.isidentifier():
+        raise ValueError(f"function name {name!r} must be an identifier")
+    if arity < 1:
+        raise ValueError(f"function {name!r}: arity must be >= 1, got {arity}")
+    function = Function(
+        name, numpy_impl, derivative, latex or rf"\operatorname{{{name}}}", scalar, arity
     )
+    return register_function(function)
 
 
 def substitute(roots: list[Expr], mapping: Mapping[Expr, Expr]) -> list[Expr]:
@@ -395,8 +741,12 @@ def substitute(roots: list[Expr], mapping: Mapping[Expr, Expr]) -> list[Expr]:
     return [done.get(r, r) for r in roots]
 
 
+class NoDerivativeError(ValueError):
+    """Differentiation met a function defined without a derivative."""
+
+
 def diff(e: Expr, var: Sym) -> Expr:
-    """d e / d var."""
+    """d e / d var (the jumps of piecewise expressions are ignored)."""
     memo: dict[Expr, Expr] = {}
     for node in postorder([e]):
         memo[node] = _diff_node(node, var, memo)
@@ -424,13 +774,18 @@ def _diff_node(node: Expr, var: Sym, memo: dict[Expr, Expr]) -> Expr:
             return ZERO
         return mul(const(node.exponent), power(node.base, node.exponent - 1), d)
     if isinstance(node, Func):
-        d = memo[node.arg]
-        if d is ZERO:
+        ds = [memo[a] for a in node.args]
+        if all(d is ZERO for d in ds):
             return ZERO
-        derivative = FUNCTIONS[node.name].derivative
-        if derivative is None:
-            raise ValueError(f"function {node.name!r} has no derivative; cannot differentiate it")
-        return mul(derivative(node.arg), d)
+        partials = node.function.partials(node.args)
+        if partials is None:
+            raise NoDerivativeError(
+                f"function {node.name!r} has no derivative; cannot differentiate it"
+            )
+        return add(*(mul(p, d) for p, d in zip(partials, ds, strict=True) if d is not ZERO))
+    if isinstance(node, Piecewise):
+        pieces = [(memo[v], c) for v, c in zip(node.values, node.conditions, strict=True)]
+        return piecewise(*pieces, otherwise=memo[node.otherwise])
     raise TypeError(node)
 
 
@@ -440,7 +795,7 @@ def solve_affine(equations: list[Expr], unknowns: list[Sym]) -> list[Expr] | Non
     Each ``equations[i]`` is G_i (the right side for ``unknowns[i]``). Writes (I - A) z = b with
     A = dG/dz and b = G(0), then eliminates symbolically (Gauss-Jordan, pivoting on entries
     that are not the constant 0). Raises ZeroDivisionError when the system is structurally
-    singular.
+    singular. ``solve_affine.pivots`` lists the pivots divided by (for conditioning checks).
     """
     unknown_set = set(unknowns)
     zero_map: dict[Expr, Expr] = dict.fromkeys(unknowns, ZERO)
@@ -450,7 +805,7 @@ def solve_affine(equations: list[Expr], unknowns: list[Sym]) -> list[Expr] | Non
         row = []
         for j, z in enumerate(unknowns):
             a = diff(g, z)
-            if symbols_in(a, "unknown") & unknown_set:
+            if a.kinds & KIND_BITS["unknown"] and symbols_in(a, "unknown") & unknown_set:
                 return None
             row.append(add(ONE if i == j else ZERO, neg(a)))
         matrix.append(row)
@@ -461,9 +816,11 @@ def solve_affine(equations: list[Expr], unknowns: list[Sym]) -> list[Expr] | Non
 def _gauss_jordan(matrix: list[list[Expr]], rhs: list[Expr]) -> list[Expr]:
     n = len(rhs)
     for col in range(n):
-        pivot = next((r for r in range(col, n) if matrix[r][col] is not ZERO), None)
-        if pivot is None:
+        candidates = [r for r in range(col, n) if matrix[r][col] is not ZERO]
+        if not candidates:
             raise ZeroDivisionError("singular linear system")
+        # prefer a constant pivot, then one free of states: fewer state-dependent divisions
+        pivot = min(candidates, key=lambda r: _pivot_rank(matrix[r][col]))
         matrix[col], matrix[pivot] = matrix[pivot], matrix[col]
         rhs[col], rhs[pivot] = rhs[pivot], rhs[col]
         inv = power(matrix[col][col], -1)
@@ -477,6 +834,21 @@ def _gauss_jordan(matrix: list[list[Expr]], rhs: list[Expr]) -> list[Expr]:
                 ]
                 rhs[r] = add(rhs[r], neg(mul(factor, rhs[col])))
     return rhs
+
+
+def _pivot_rank(entry: Expr) -> int:
+    if isinstance(entry, Const):
+        return 0
+    return 1 if only_parameters(entry) else 2
+
+
+def denominators(roots: Iterable[Expr]) -> list[Expr]:
+    """The bases divided by anywhere in ``roots`` (x in x ** -n), each once, in order."""
+    seen: dict[Expr, None] = {}
+    for node in postorder(roots):
+        if isinstance(node, Pow) and node.exponent < 0 and not isinstance(node.base, Const):
+            seen.setdefault(node.base)
+    return list(seen)
 
 
 # ----------------------------------------------------------------------------- printing
@@ -493,14 +865,31 @@ def _fmt_number(value: float) -> str:
     return f"{value:.6g}"
 
 
-def to_text(e: Expr) -> str:
-    """Plain-text rendering, e.g. ``(U1 - R1*p_L1/L1 - k1*p_J1/J1)``."""
-    return _print(e, _TEXT)
+_ORDER: dict[Sym, int] = {}  # the state order while printing with one, else empty
 
 
-def to_latex(e: Expr) -> str:
-    """LaTeX rendering, e.g. ``U_{1} - \\frac{R_{1} p_{L1}}{L_{1}}``."""
-    return _print(e, _LATEX)
+def to_text(e: Expr, state_order: Iterable[Sym] = ()) -> str:
+    """Plain-text rendering, e.g. ``U1 - R1*p_L1/L1 - k1*p_J1/J1``: the terms of sums in the
+    order of the states they contain when ``state_order`` is given, else canonical."""
+    return _print_ordered(e, _TEXT, state_order)
+
+
+def to_latex(e: Expr, state_order: Iterable[Sym] = ()) -> str:
+    """LaTeX rendering, e.g. ``U_{1} - \\frac{R_{1} p_{L1}}{L_{1}}`` (order as ``to_text``)."""
+    return _print_ordered(e, _LATEX, state_order)
+
+
+def _print_ordered(e: Expr, style: _Style, state_order: Iterable[Sym]) -> str:
+    _ORDER.update({s: i for i, s in enumerate(state_order)})
+    try:
+        return _print(e, style)
+    finally:
+        _ORDER.clear()
+
+
+def _reading_rank(term: Expr) -> int:
+    ranks = [_ORDER[s] for s in symbols_in(term, "state") if s in _ORDER]
+    return min(ranks) if ranks else -1
 
 
 @dataclass(frozen=True)
@@ -508,9 +897,11 @@ class _Style:
     times: str
     symbol: Callable[[str], str]
     frac: Callable[[str, str], str]
-    func: Callable[[str, str], str]
-    power: Callable[[str, int], str]
+    func: Callable[[Function, str], str]
+    power: Callable[[str, Number], str]
     paren: Callable[[str], str]
+    piecewise: Callable[[list[tuple[str, str]], str], str]
+    relation: Callable[[str, str, str], str]
 
 
 def _latex_symbol(name: str) -> str:
@@ -531,21 +922,36 @@ def _latex_symbol(name: str) -> str:
     return head_tex
 
 
+def _latex_func(function: Function, args: str) -> str:
+    if function.name == "abs":
+        return rf"\left|{args}\right|"
+    return rf"{function.latex or function.name}\left({args}\right)"
+
+
+_LATEX_OPS = {"<": "<", "<=": r"\le"}
 _TEXT = _Style(
     times="*",
     symbol=lambda name: name,
     frac=lambda num, den: f"{num}/{den}",
-    func=lambda name, arg: f"{name}({arg})",
-    power=lambda base, n: f"{base}^{n}",
+    func=lambda function, args: f"{function.name}({args})",
+    power=lambda base, n: f"{base}^{_fmt_number(n)}",
     paren=lambda s: f"({s})",
+    piecewise=lambda pieces, rest: "piecewise("
+    + ", ".join(f"({v}, {c})" for v, c in pieces)
+    + f", otherwise={rest})",
+    relation=lambda lhs, op, rhs: f"{lhs} {op} {rhs}",
 )
 _LATEX = _Style(
     times=" ",
     symbol=_latex_symbol,
     frac=lambda num, den: rf"\frac{{{num}}}{{{den}}}",
-    func=lambda name, arg: rf"{FUNCTIONS[name].latex or name}\left({arg}\right)",
-    power=lambda base, n: f"{{{base}}}^{{{n}}}",
+    func=_latex_func,
+    power=lambda base, n: f"{{{base}}}^{{{_fmt_number(n)}}}",
     paren=lambda s: rf"\left({s}\right)",
+    piecewise=lambda pieces, rest: r"\begin{cases} "
+    + r" \\ ".join(f"{v} & {c}" for v, c in pieces)
+    + rf" \\ {rest} & \text{{otherwise}} \end{{cases}}",
+    relation=lambda lhs, op, rhs: f"{lhs} {_LATEX_OPS[op]} {rhs}",
 )
 
 
@@ -556,7 +962,10 @@ def _print(e: Expr, style: _Style) -> str:
         return style.symbol(e.name)
     if isinstance(e, Add):
         out = ""
-        for i, term in enumerate(e.terms):
+        terms = e.terms
+        if _ORDER:  # terms in the order of the states they contain (those with none first)
+            terms = tuple(sorted(terms, key=_reading_rank))
+        for i, term in enumerate(terms):
             c, rest = _split_coefficient(term)
             if c < 0:
                 body = _print_factor(scale(-c, rest), style)
@@ -569,9 +978,15 @@ def _print(e: Expr, style: _Style) -> str:
     if isinstance(e, Pow):
         if e.exponent < 0:
             return style.frac("1", _print_factor(power(e.base, -e.exponent), style))
-        return style.power(_print_factor(e.base, style), e.exponent)
+        return style.power(_print_base(e.base, style), e.exponent)
     if isinstance(e, Func):
-        return style.func(e.name, _print(e.arg, style))
+        return style.func(e.function, ", ".join(_print(a, style) for a in e.args))
+    if isinstance(e, Piecewise):
+        pieces = [
+            (_print(v, style), style.relation(_print(c.lhs, style), c.op, _print(c.rhs, style)))
+            for v, c in zip(e.values, e.conditions, strict=True)
+        ]
+        return style.piecewise(pieces, _print(e.otherwise, style))
     raise TypeError(e)
 
 
@@ -579,6 +994,12 @@ def _print_factor(e: Expr, style: _Style) -> str:
     text = _print(e, style)
     needs = isinstance(e, Add) or (isinstance(e, Const) and e.value < 0)
     return style.paren(text) if needs else text
+
+
+def _print_base(e: Expr, style: _Style) -> str:
+    """A power's base: bracketed unless it is a symbol or a function call."""
+    text = _print(e, style)
+    return text if isinstance(e, (Sym, Func)) else style.paren(text)
 
 
 def _print_mul(e: Mul, style: _Style) -> str:
@@ -615,18 +1036,28 @@ __all__ = [
     "Func",
     "Function",
     "Mul",
+    "NoDerivativeError",
+    "Piecewise",
     "Pow",
+    "Relation",
     "Sym",
     "absolute",
     "add",
+    "apply",
     "as_expr",
     "const",
     "cos",
+    "denominators",
+    "depends_on",
     "diff",
     "exp",
     "log",
+    "maximum",
+    "minimum",
     "mul",
     "neg",
+    "only_parameters",
+    "piecewise",
     "postorder",
     "power",
     "sign",

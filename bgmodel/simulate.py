@@ -1,9 +1,19 @@
 """Numerical simulation of derived state equations with ``scipy.integrate.solve_ivp``.
 
 ``compile_model`` turns ``StateEquations`` into a ``Model`` with fast right-hand sides (and an
-analytic Jacobian for stiff solvers); ``simulate`` integrates it and returns a
-``SimulationResult``. A batch of scenarios is one solve: give any parameter or input as an array
-of shape (k,) (or initial states of shape (n, k)); states then carry a trailing batch axis.
+analytic Jacobian for stiff solvers, compiled once per model); ``simulate`` integrates it and
+returns a ``SimulationResult`` that reads any bond, element, signal or state by name. A batch
+of scenarios is one solve: give any parameter or input as an array of shape (k,) (or initial
+states of shape (n, k)); states then carry a trailing batch axis.
+
+Unbatched solves run the right-hand side on Python floats (numpy's per-call overhead dominates
+small systems); parameter-only sub-expressions are computed once per solve.
+
+Where the state equations divide by an expression of the states (a modulated transformer
+inverted to give a dependent storage element its flow, a state-dependent pivot), the solve
+watches it: if it falls to zero along the run, the reduction is singular there and ``simulate``
+raises ``SingularReductionError`` with the time and the elements, instead of returning a
+quietly wrong answer.
 """
 
 from __future__ import annotations
@@ -11,21 +21,24 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 import scipy.sparse
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
-from bgmodel.codegen import CompiledFunction, compile_function
-from bgmodel.equations import StateEquations
-from bgmodel.errors import SimulationFailedError
-from bgmodel.expr import ZERO, Expr, diff
+from bgmodel.codegen import Compiled, Flavour, compile_function
+from bgmodel.equations import Denominator, StateEquations
+from bgmodel.errors import SimulationFailedError, SingularReductionError
+from bgmodel.expr import ZERO, Expr, NoDerivativeError, diff
 
 Array = NDArray[np.float64]
 InputValue = float | ArrayLike | Callable[[float], float | Array]
 IMPLICIT_METHODS = ("Radau", "BDF", "LSODA")
+SINGULAR_FLOOR = 1.5e-8
+"""A watched denominator below this fraction of its initial size counts as singular
+(about the square root of machine precision: past it, half the digits of what it divides
+are lost)."""
 
 
 @dataclass
@@ -35,6 +48,7 @@ class Model:
     Attributes:
         equations: what was compiled.
         state_names, parameter_names, input_names: the argument order of compiled functions.
+        rhs: dx/dt as ``rhs(t, x, p, u) -> tuple`` (numpy flavour: floats or arrays).
     """
 
     equations: StateEquations
@@ -48,46 +62,75 @@ class Model:
         self.parameter_names = list(eq.parameters)
         self.input_names = list(eq.inputs)
         self.rhs = self.function("rhs", eq.derivatives)
-        self._jacobians: dict[bool, tuple[list[tuple[int, int]], CompiledFunction]] = {}
+        self._cache: dict[tuple[object, ...], Compiled] = {}
+        self._jacobians: dict[tuple[bool, Flavour], tuple[list[tuple[int, int]], Compiled]] = {}
 
-    def function(self, name: str, outputs: Sequence[Expr]) -> CompiledFunction:
+    def function(
+        self, name: str, outputs: Sequence[Expr], flavour: Flavour = "numpy"
+    ) -> Compiled:
         """Compile ``outputs`` as ``f(t, x, p, u) -> tuple`` with this model's argument order."""
         return compile_function(
-            name, outputs, self.state_names, self.parameter_names, self.input_names
+            name, outputs, self.state_names, self.parameter_names, self.input_names, flavour
         )
 
-    @cached_property
-    def rhs_with_energy(self) -> CompiledFunction:
-        """dx/dt followed by each source's and each resistor's power (energy quadratures)."""
+    def cached(self, name: str, outputs: Sequence[Expr], flavour: Flavour = "numpy") -> Compiled:
+        """Like ``function``, compiled once per distinct list of outputs and kept."""
+        key = (name, flavour, *outputs)
+        compiled = self._cache.get(key)
+        if compiled is None:
+            compiled = self._cache[key] = self.function(name, outputs, flavour)
+        return compiled
+
+    def right_hand_side(self, energy: bool, flavour: Flavour) -> Compiled:
+        """dx/dt, with ``energy`` followed by each source's and each resistor's power."""
         eq = self.equations
-        powers = [*eq.source_power.values(), *eq.dissipated_power.values()]
-        return self.function("rhs_energy", [*eq.derivatives, *powers])
+        outputs = list(eq.derivatives)
+        if energy:
+            outputs += [*eq.source_power.values(), *eq.dissipated_power.values()]
+        return self.cached("rhs_energy" if energy else "rhs", outputs, flavour)
 
     def jacobian_entries(
-        self, energy: bool = False
-    ) -> tuple[list[tuple[int, int]], CompiledFunction]:
-        """Structurally non-zero entries (i, j) of d(dx_i/dt)/dx_j and a function computing them.
+        self, energy: bool = False, flavour: Flavour = "numpy"
+    ) -> tuple[list[tuple[int, int]], Compiled]:
+        """Structurally non-zero entries (i, j) of d(dx_i/dt)/dx_j and a function computing them
+        (compiled once per model). Raises NoDerivativeError for a function without derivative.
 
         With ``energy``, the rows of the energy quadratures (source and resistor powers) follow
         the state rows; no expression depends on a quadrature, so their columns are zero.
         """
-        key = bool(energy)
+        key = (bool(energy), flavour)
         if key not in self._jacobians:
-            eq = self.equations
-            rows = list(eq.derivatives)
-            if energy:
-                rows += [*eq.source_power.values(), *eq.dissipated_power.values()]
-            symbols = [s.symbol for s in eq.states]
-            entries: list[tuple[int, int]] = []
-            values: list[Expr] = []
-            for i, d in enumerate(rows):
-                for j, x in enumerate(symbols):
-                    dij = diff(d, x)
-                    if dij is not ZERO:
-                        entries.append((i, j))
-                        values.append(dij)
-            self._jacobians[key] = (entries, self.function("jacobian", values))
+            other = self._jacobians.get((bool(energy), "scalar" if flavour == "numpy" else "numpy"))
+            if other is not None:
+                entries, values = other[0], self._jacobian_values(energy, other[0])
+            else:
+                entries, values = self._jacobian_structure(energy)
+            self._jacobians[key] = (entries, self.function("jacobian", values, flavour))
         return self._jacobians[key]
+
+    def _jacobian_structure(self, energy: bool) -> tuple[list[tuple[int, int]], list[Expr]]:
+        eq = self.equations
+        rows = list(eq.derivatives)
+        if energy:
+            rows += [*eq.source_power.values(), *eq.dissipated_power.values()]
+        symbols = [s.symbol for s in eq.states]
+        entries: list[tuple[int, int]] = []
+        values: list[Expr] = []
+        for i, d in enumerate(rows):
+            for j, x in enumerate(symbols):
+                dij = diff(d, x)
+                if dij is not ZERO:
+                    entries.append((i, j))
+                    values.append(dij)
+        return entries, values
+
+    def _jacobian_values(self, energy: bool, entries: list[tuple[int, int]]) -> list[Expr]:
+        eq = self.equations
+        rows = list(eq.derivatives)
+        if energy:
+            rows += [*eq.source_power.values(), *eq.dissipated_power.values()]
+        symbols = [s.symbol for s in eq.states]
+        return [diff(rows[i], symbols[j]) for i, j in entries]
 
 
 def compile_model(equations: StateEquations) -> Model:
@@ -107,6 +150,28 @@ class BondValues:
         return self.effort * self.flow
 
 
+@dataclass(frozen=True)
+class InputSignal:
+    """An input as validated for one solve: a constant (float or array of shape (k,)) or a
+    function of time; ``vectorised`` says whether the function takes an array of times."""
+
+    name: str
+    value: object
+    vectorised: bool = True
+
+    def at(self, t: float) -> object:
+        """The input's value at time t."""
+        return self.value(t) if callable(self.value) else self.value  # type: ignore[operator]
+
+    def on_grid(self, t: Array) -> object:
+        """The input's values at every time of ``t`` (shape (n_t,), or constant)."""
+        if not callable(self.value):
+            return self.value
+        if self.vectorised:
+            return self.value(t)
+        return np.array([self.value(float(ti)) for ti in t]).T
+
+
 @dataclass
 class SimulationResult:
     """The outcome of ``simulate``, in the manner of ``solve_ivp``'s result.
@@ -120,6 +185,8 @@ class SimulationResult:
         energy_in: per source, energy delivered since t0, J, same shape as a state row
             (only with ``energy=True``).
         dissipated: per resistor, energy dissipated since t0, J (only with ``energy=True``).
+
+    Read values by name with ``state``, ``effort``, ``flow``, ``power`` and ``signal``.
     """
 
     t: Array
@@ -133,7 +200,7 @@ class SimulationResult:
     nlu: int
     model: Model
     parameters: tuple[object, ...]
-    inputs: tuple[InputValue, ...]
+    inputs: tuple[InputSignal, ...]
     energy_in: dict[str, Array] = field(default_factory=dict)
     dissipated: dict[str, Array] = field(default_factory=dict)
 
@@ -145,25 +212,78 @@ class SimulationResult:
             raise SimulationFailedError(reached, self.message or "non-finite state")
         return self
 
-    def state(self, name: str) -> Array:
-        """One state's history by name."""
-        return self.y[self.state_names.index(name)]
-
     def evaluate(self, exprs: Sequence[Expr]) -> list[Array]:
         """Values of expressions (in states, parameters, inputs, t) at every output time."""
-        function = self.model.function("evaluate", exprs)
+        function = self.model.cached("evaluate", exprs)
+        c = function.prepare(self.parameters)
         batched = self.y.ndim == 3
         if not batched:
-            u = [_input_at(v, self.t) for v in self.inputs]
-            values = function(self.t, self.y, self.parameters, u)
+            u = [signal.on_grid(self.t) for signal in self.inputs]
+            values = function.evaluate(self.t, self.y, c, u)
             return [np.broadcast_to(np.asarray(v, float), self.t.shape).copy() for v in values]
         shape = self.y.shape[1:]
         out = [np.empty(shape) for _ in exprs]
         for j, t in enumerate(self.t):
-            u = [_input_at(v, t) for v in self.inputs]
-            for o, v in zip(out, function(t, self.y[:, :, j], self.parameters, u), strict=True):
+            u = [signal.at(t) for signal in self.inputs]
+            for o, v in zip(out, function.evaluate(t, self.y[:, :, j], c, u), strict=True):
                 o[:, j] = v
         return out
+
+    # -- by name ---------------------------------------------------------------------------
+
+    def state(self, name: str) -> Array:
+        """A state's history by state name (``p_m``, ``theta``), or a storage element's energy
+        variable by element name (``m``: its momentum; also for dependent storage)."""
+        if name in self.state_names:
+            return self.y[self.state_names.index(name)]
+        storage = self.model.equations.storage
+        if name in storage:
+            return self.evaluate([storage[name]])[0]
+        raise KeyError(
+            f"no state or storage element {name!r}; states are {', '.join(self.state_names)}"
+            f"; storage elements are {', '.join(storage) or 'none'}"
+        )
+
+    def effort(self, name: str) -> Array:
+        """Effort on a bond, by bond name or by the name of a one-port element (its bond) or
+        of a 0-junction (its common effort)."""
+        return self.evaluate([self.model.equations.efforts[self._bond(name, "effort")]])[0]
+
+    def flow(self, name: str) -> Array:
+        """Flow on a bond, by bond name or by the name of a one-port element (its bond) or of a
+        1-junction (its common flow)."""
+        return self.evaluate([self.model.equations.flows[self._bond(name, "flow")]])[0]
+
+    def power(self, name: str) -> Array:
+        """Power along a bond's half-arrow (effort * flow), named as for ``effort``."""
+        bond = self._bond(name, "power")
+        eq = self.model.equations
+        return self.evaluate([eq.efforts[bond] * eq.flows[bond]])[0]
+
+    def signal(self, name: str) -> Array:
+        """A detector's signal by detector name."""
+        signals = self.model.equations.signals
+        if name not in signals:
+            raise KeyError(f"no detector {name!r}; detectors are {', '.join(signals) or 'none'}")
+        return self.evaluate([signals[name]])[0]
+
+    def _bond(self, name: str, what: str) -> str:
+        eq = self.model.equations
+        graph = eq.causality.graph if eq.causality else None
+        if graph is not None and name in graph.elements:
+            element = graph.elements[name]
+            bonds = graph.bonds_of(name)
+            common = {"effort": "0", "flow": "1"}.get(what)
+            if len(bonds) == 1 or element.kind == common:
+                return bonds[0].name
+            names = ", ".join(b.name for b in bonds)
+            raise KeyError(
+                f"{element.label} has {len(bonds)} bonds with different {what}s; name the bond "
+                f"({names})"
+            )
+        if name in eq.efforts:
+            return name
+        raise KeyError(f"no element or bond named {name!r}")
 
     def bond_values(self) -> dict[str, BondValues]:
         """Every bond's effort, flow and power at the output times."""
@@ -192,10 +312,6 @@ class SimulationResult:
         return energy_in - change - dissipated
 
 
-def _input_at(value: InputValue, t: float | Array) -> float | Array:
-    return value(t) if callable(value) else value  # type: ignore[return-value]
-
-
 def simulate(
     model: Model | StateEquations,
     t_span: tuple[float, float],
@@ -219,46 +335,39 @@ def simulate(
         x0: initial states: an array of shape (n,) or (n, k), or a mapping name -> value;
             missing states take the graph's initial values.
         parameters: overrides of parameter values (floats, or arrays of shape (k,) for a batch).
-        inputs: input signals by name: functions u(t) (vectorised in t, returning float or
-            shape (k,)) or constants; sources' defaults apply where not given.
+        inputs: input signals by name: functions u(t) returning a float or shape (k,), or
+            constants; sources' defaults apply where not given. Each is checked here, at t0.
         t_eval: output times (default: the solver's own steps; with breakpoints, required).
         method, rtol, atol, max_step: passed to ``solve_ivp``; implicit methods get the
             analytic Jacobian (sparse, block-diagonal for a batch), or finite differences when a
             user function has no derivative.
         breakpoints: times where inputs jump; the solver restarts there.
         energy: also integrate each source's delivered and each resistor's dissipated energy.
+
+    Raises:
+        SingularReductionError: a watched denominator of the state equations reached zero.
     """
     if isinstance(model, StateEquations):
         model = compile_model(model)
     eq = model.equations
     n = len(eq.states)
-    p = _parameter_values(model, parameters or {})
-    u = _input_values(model, inputs or {})
-    y0 = _initial_states(model, x0)
     t0, t_end = float(t_span[0]), float(t_span[1])
-    input_shapes = [np.shape(_input_at(v, t0)) for v in u]
+    p = _parameter_values(model, parameters or {})
+    u = _input_signals(model, inputs or {}, t0)
+    y0 = _initial_states(model, x0, p)
+    input_shapes = [np.shape(s.at(t0)) for s in u]
     batch = np.broadcast_shapes(y0.shape[1:], *map(np.shape, p), *input_shapes)
     if len(batch) > 1:
         raise ValueError(f"only one trailing batch axis is supported, got batch shape {batch}")
     if y0.ndim == 1:
         y0 = y0.reshape(n, *[1] * len(batch))
     y0 = np.broadcast_to(y0, (n, *batch)).astype(float)
-    function = model.rhs_with_energy if energy else model.rhs
     extra = (len(eq.source_power) + len(eq.dissipated_power)) if energy else 0
     m = n + extra
     if energy:
         y0 = np.concatenate([y0, np.zeros((extra, *batch))])
     shape = (m, *batch)
-
-    def fun(t: float, y: Array) -> Array:
-        x = y.reshape(shape)
-        values = function(t, x[:n], p, [_input_at(v, t) for v in u])
-        if not batch:
-            return np.array(values, dtype=float)
-        out = np.empty(shape)
-        for i, v in enumerate(values):
-            out[i] = v
-        return out.reshape(-1)
+    fun = _right_hand_side(model, energy, p, u, shape, n)
 
     options: dict[str, object] = {}
     if method in IMPLICIT_METHODS:
@@ -269,10 +378,13 @@ def simulate(
             )
         try:
             options["jac"] = _jacobian(model, p, u, shape, n, energy)
-        except ValueError:  # a user function without a derivative: finite differences then
+        except NoDerivativeError:  # a user function without a derivative: finite differences
             if batch:  # ... grouped by the block-diagonal structure of a batch
                 block = scipy.sparse.kron(np.ones((m, m)), scipy.sparse.identity(batch[0]))
                 options["jac_sparsity"] = block
+    watch = _watch_denominators(model, p, u, y0[:n], t0, shape, n)
+    if watch is not None:
+        options["events"] = watch.event
     cuts = sorted({float(b) for b in breakpoints if t0 < b < t_end})
     if cuts and t_eval is None:
         raise ValueError("t_eval is required when breakpoints are given")
@@ -293,6 +405,8 @@ def simulate(
         sol = solve_ivp(fun, (a, b), y_start, method=method, t_eval=seg_eval, rtol=rtol,
                         atol=atol, max_step=max_step, **options)  # fmt: skip
         counters += (sol.nfev, sol.njev, sol.nlu)
+        if watch is not None and sol.status == 1:  # the watched denominator reached zero
+            raise watch.error(float(sol.t_events[0][0]), sol.y_events[0][0])
         keep = slice(None) if last or not sol.success else slice(0, -1)
         ts.append(sol.t[keep])
         ys.append(sol.y[:, keep])
@@ -321,6 +435,56 @@ def simulate(
     )
 
 
+def _inputs_at(u: Sequence[InputSignal], scalar: bool) -> Callable[[float], Sequence[object]]:
+    """A function t -> input values; constants are built once, not on every call."""
+    if not any(callable(s.value) for s in u):
+        fixed = tuple(float(s.value) if scalar else s.value for s in u)  # type: ignore[arg-type]
+        return lambda t: fixed
+    if scalar:
+        return lambda t: [float(s.at(t)) for s in u]  # type: ignore[arg-type]
+    return lambda t: [s.at(t) for s in u]
+
+
+def _right_hand_side(
+    model: Model,
+    energy: bool,
+    p: list[object],
+    u: list[InputSignal],
+    shape: tuple[int, ...],
+    n: int,
+) -> Callable[[float, Array], Array]:
+    """The function solve_ivp calls: floats for one scenario, arrays for a batch."""
+    vector = model.right_hand_side(energy, "numpy")
+    c_vector = vector.prepare(p)
+    vector_inputs = _inputs_at(u, scalar=False)
+    if len(shape) > 1:
+
+        def batched(t: float, y: Array) -> Array:
+            x = y.reshape(shape)
+            values = vector.evaluate(t, x[:n], c_vector, vector_inputs(t))
+            out = np.empty(shape)
+            for i, v in enumerate(values):
+                out[i] = v
+            return out.reshape(-1)
+
+        return batched
+    scalar = model.right_hand_side(energy, "scalar")
+    c_scalar = scalar.prepare(p)
+    scalar_inputs = _inputs_at(u, scalar=True)
+    evaluate = scalar.evaluate
+    asarray = np.array
+
+    def single(t: float, y: Array) -> Array:
+        try:
+            return asarray(evaluate(t, y.tolist(), c_scalar, scalar_inputs(t)), dtype=float)
+        except (ArithmeticError, ValueError):  # x/0, overflow: numpy gives inf/NaN instead
+            with np.errstate(all="ignore"):
+                values = vector.evaluate(t, y[:n], c_vector, vector_inputs(t))
+            return asarray(values, dtype=float)
+
+    return single
+
+
 def _parameter_values(model: Model, overrides: Mapping[str, ArrayLike]) -> list[object]:
     unknown = sorted(set(overrides) - set(model.parameter_names))
     if unknown:
@@ -330,28 +494,73 @@ def _parameter_values(model: Model, overrides: Mapping[str, ArrayLike]) -> list[
     values = []
     for name in model.parameter_names:
         value = overrides.get(name, model.equations.parameters[name])
-        values.append(float(value) if np.ndim(value) == 0 else np.asarray(value, dtype=float))
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"parameter {name!r} = {value!r}: must be a real number or an array of shape (k,)"
+            ) from None
+        if array.ndim > 1 or not np.all(np.isfinite(array)):
+            raise ValueError(
+                f"parameter {name!r} = {value!r}: must be finite, a number or shape (k,)"
+            )
+        values.append(float(array) if array.ndim == 0 else array)
     return values
 
 
-def _input_values(model: Model, given: Mapping[str, InputValue]) -> list[InputValue]:
+def _input_signals(model: Model, given: Mapping[str, InputValue], t0: float) -> list[InputSignal]:
+    """Each input as given (or its source's default), checked now: callable at t0, returning
+    finite reals of shape () or (k,); whether it also takes an array of times."""
     unknown = sorted(set(given) - set(model.input_names))
     if unknown:
         raise KeyError(f"unknown input {unknown[0]!r}; inputs are: {', '.join(model.input_names)}")
-    values = []
+    signals = []
     for name in model.input_names:
         value = given.get(name, model.equations.inputs[name])
         if value is None:
             raise ValueError(f"input {name!r} has no default: pass inputs={{{name!r}: u(t)}}")
-        if callable(value):
-            values.append(value)
-        else:
-            values.append(float(value) if np.ndim(value) == 0 else np.asarray(value, dtype=float))
-    return values
+        signals.append(_checked_input(name, value, t0))
+    return signals
 
 
-def _initial_states(model: Model, x0: ArrayLike | Mapping[str, float] | None) -> Array:
-    defaults = np.array([s.initial for s in model.equations.states], dtype=float)
+def _checked_input(name: str, value: object, t0: float) -> InputSignal:
+    allowed = "a finite real number, an array of shape (k,), or a function u(t) returning one"
+    sample = value
+    if callable(value):
+        try:
+            sample = value(t0)
+        except Exception as exc:
+            raise ValueError(
+                f"input {name!r}: u({t0:g}) raised {exc!r}; expected {allowed}"
+            ) from exc
+    try:
+        array = np.asarray(sample, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"input {name!r} gave {sample!r}; expected {allowed}") from None
+    if array.ndim > 1 or not np.all(np.isfinite(array)):
+        raise ValueError(f"input {name!r} gave {sample!r} at t = {t0:g}; expected {allowed}")
+    if not callable(value):
+        return InputSignal(name, float(array) if array.ndim == 0 else array)
+    grid = np.array([t0, t0])
+    try:
+        on_grid = np.asarray(value(grid), dtype=float)
+        vectorised = on_grid.shape == (*array.shape, 2) or on_grid.shape == (2,)
+    except Exception:  # a function of one float only: evaluated point by point on grids
+        vectorised = False
+    return InputSignal(name, value, vectorised)
+
+
+def _initial_states(
+    model: Model, x0: ArrayLike | Mapping[str, float] | None, p: list[object]
+) -> Array:
+    """Initial states: x0 where given, else the states' defaults (expressions of parameters
+    evaluated with this solve's values)."""
+    initial = [s.initial for s in model.equations.states]
+    expressions = [v for v in initial if isinstance(v, Expr)]
+    if expressions:
+        values = iter(model.cached("initial", expressions)(0.0, (), p, ()))
+        initial = [next(values) if isinstance(v, Expr) else v for v in initial]
+    defaults = np.array(np.broadcast_arrays(*initial), dtype=float) if initial else np.zeros(0)
     if x0 is None:
         return defaults
     if isinstance(x0, Mapping):
@@ -370,26 +579,38 @@ def _initial_states(model: Model, x0: ArrayLike | Mapping[str, float] | None) ->
 def _jacobian(
     model: Model,
     p: list[object],
-    u: list[InputValue],
+    u: list[InputSignal],
     shape: tuple[int, ...],
     n: int,
     energy: bool,
 ) -> Callable[[float, Array], object]:
     """The analytic Jacobian of the (possibly batched, energy-augmented) right-hand side."""
-    entries, function = model.jacobian_entries(energy)
     m = shape[0]
     batch = int(np.prod(shape[1:], dtype=int))
-    rows = np.array([i for i, _ in entries], dtype=int)
-    cols = np.array([j for _, j in entries], dtype=int)
-    if batch == 1 and len(shape) == 1:
+    if len(shape) == 1:
+        entries, scalar = model.jacobian_entries(energy, "scalar")
+        _, vector = model.jacobian_entries(energy, "numpy")
+        rows = np.array([i for i, _ in entries], dtype=int)
+        cols = np.array([j for _, j in entries], dtype=int)
+        c_scalar, c_vector = scalar.prepare(p), vector.prepare(p)
+        scalar_inputs, vector_inputs = _inputs_at(u, scalar=True), _inputs_at(u, scalar=False)
 
         def dense(t: float, y: Array) -> Array:
             jac = np.zeros((m, m))
-            values = function(t, y[:n], p, [_input_at(v, t) for v in u])
-            jac[rows, cols] = np.array([np.broadcast_to(v, ()) for v in values], dtype=float)
+            try:
+                jac[rows, cols] = scalar.evaluate(t, y.tolist(), c_scalar, scalar_inputs(t))
+            except (ArithmeticError, ValueError):
+                with np.errstate(all="ignore"):
+                    values = vector.evaluate(t, y[:n], c_vector, vector_inputs(t))
+                jac[rows, cols] = [np.broadcast_to(v, ()) for v in values]
             return jac
 
         return dense
+    entries, function = model.jacobian_entries(energy, "numpy")
+    rows = np.array([i for i, _ in entries], dtype=int)
+    cols = np.array([j for _, j in entries], dtype=int)
+    c = function.prepare(p)
+    inputs_at = _inputs_at(u, scalar=False)
     # Flattened index of (state i, batch b) is i * batch + b: block structure per batch member.
     offsets = np.arange(batch)
     sparse_rows = (rows[:, None] * batch + offsets).ravel()
@@ -398,8 +619,81 @@ def _jacobian(
 
     def sparse(t: float, y: Array) -> scipy.sparse.csc_matrix:
         x = y.reshape(m, batch)[:n]
-        values = function(t, x, p, [_input_at(v, t) for v in u])
+        values = function.evaluate(t, x, c, inputs_at(t))
         data = np.concatenate([np.broadcast_to(np.asarray(v, float), (batch,)) for v in values])
         return scipy.sparse.csc_matrix((data, (sparse_rows, sparse_cols)), shape=(size, size))
 
     return sparse
+
+
+@dataclass
+class _Watch:
+    """The state-dependent denominators of the equations, as one solve_ivp event: the smallest
+    of d_i(x) / d_i(x0) falls through ``SINGULAR_FLOOR`` when any of them nears zero."""
+
+    watched: list[Denominator]
+    compiled: Compiled
+    prepared: tuple
+    inputs: Callable[[float], Sequence[object]]
+    scale: Array
+    shape: tuple[int, ...]
+    n: int
+
+    def values(self, t: float, y: Array) -> Array:
+        x = y.reshape(self.shape)[: self.n]
+        with np.errstate(all="ignore"):
+            raw = self.compiled.evaluate(t, x, self.prepared, self.inputs(t))
+        return np.array([np.broadcast_to(v, self.shape[1:]) for v in raw], dtype=float)
+
+    def event(self, t: float, y: Array) -> float:
+        ratio = self.values(t, y) / self.scale
+        return float(np.min(np.nan_to_num(ratio, nan=-1.0))) - SINGULAR_FLOOR
+
+    event.terminal = True  # type: ignore[attr-defined]
+    event.direction = -1  # type: ignore[attr-defined]
+
+    def error(self, t: float, y: Array) -> SingularReductionError:
+        ratio = (self.values(t, y) / self.scale).reshape(len(self.scale), -1).min(axis=1)
+        worst = self.watched[int(np.argmin(ratio))]
+        return SingularReductionError(t, worst.expr, worst.elements, worst.why)
+
+
+def _watch_denominators(
+    model: Model,
+    p: list[object],
+    u: list[InputSignal],
+    x0: Array,
+    t0: float,
+    shape: tuple[int, ...],
+    n: int,
+) -> _Watch | None:
+    """Check the denominators at the start (raise if one is zero) and watch those that change
+    along the run; None if there is nothing to watch."""
+    denominators = model.equations.denominators
+    if not denominators:
+        return None
+    compiled = model.cached("denominators", [d.expr for d in denominators])
+    prepared = compiled.prepare(p)
+    inputs = _inputs_at(u, scalar=False)
+    with np.errstate(all="ignore"):
+        raw = compiled.evaluate(t0, x0, prepared, inputs(t0))
+    start = np.array([np.broadcast_to(v, shape[1:]) for v in raw], dtype=float)
+    for d, value in zip(denominators, start, strict=True):
+        if not np.all(np.abs(value) > 0):
+            raise SingularReductionError(t0, d.expr, d.elements, d.why)
+    watched = [i for i, d in enumerate(denominators) if d.varies]
+    if not watched:
+        return None
+    compiled = model.cached("watch", [denominators[i].expr for i in watched])
+    return _Watch([denominators[i] for i in watched], compiled, compiled.prepare(p), inputs,
+                  start[watched], shape, n)  # fmt: skip
+
+
+__all__ = [
+    "BondValues",
+    "InputSignal",
+    "Model",
+    "SimulationResult",
+    "compile_model",
+    "simulate",
+]
