@@ -1,5 +1,7 @@
-"""bgmodel: a bond-graph engine (elements, causality, state equations, simulation, drawing)
-and, built with it, the seed paper's differential-drive robot as the reference simulator.
+"""bgmodel: a bond-graph engine (elements, causality, state equations, simulation, drawing).
+
+The engine stands alone; the paper's differential-drive robot built with it lives beside it
+(``bgmodel.robot``, ``bgmodel.paper_figures``).
 
 Typical use::
 
@@ -7,7 +9,7 @@ Typical use::
     g = BondGraph("rl"); g.add(Se("U", 1.0), OneJunction("1"), I("L", 0.1), R("R", 2.0))
     g.bond("U", "1"); g.bond("1", "L"); g.bond("1", "R")
     eq = derive_equations(g); print(eq.to_text())
-    result = simulate(eq, (0.0, 1.0))
+    result = simulate(eq, (0.0, 1.0)); result.flow("R")
 """
 
 from bgmodel.causality import CausalGraph, assign_causality
@@ -22,6 +24,7 @@ from bgmodel.elements import (
     Input,
     OneJunction,
     R,
+    Re,
     Se,
     Sf,
     ZeroJunction,
@@ -33,8 +36,22 @@ from bgmodel.errors import (
     CausalityConflictError,
     DerivativeCausalityError,
     SimulationFailedError,
+    SingularReductionError,
 )
-from bgmodel.expr import cos, exp, sin, sqrt, tanh, user_function
+from bgmodel.expr import (
+    absolute,
+    cos,
+    exp,
+    log,
+    maximum,
+    minimum,
+    piecewise,
+    sign,
+    sin,
+    sqrt,
+    tanh,
+    user_function,
+)
 from bgmodel.graph import Bond, BondGraph
 from bgmodel.simulate import Model, SimulationResult, compile_model, simulate
 
@@ -57,18 +74,26 @@ __all__ = [
     "Model",
     "OneJunction",
     "R",
+    "Re",
     "Se",
     "Sf",
     "SimulationFailedError",
     "SimulationResult",
+    "SingularReductionError",
     "StateEquations",
     "StateVariable",
     "ZeroJunction",
+    "absolute",
     "assign_causality",
     "compile_model",
     "cos",
     "derive_equations",
     "exp",
+    "log",
+    "maximum",
+    "minimum",
+    "piecewise",
+    "sign",
     "simulate",
     "sin",
     "sqrt",
