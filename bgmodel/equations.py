@@ -197,8 +197,38 @@ def derive_equations(
     """
     if variables not in ("energy", "co-energy"):
         raise BondGraphError(f"variables = {variables!r}; allowed: 'energy', 'co-energy'")
-    causal = assign_causality(graph, keep_states=keep_states, resistor_causality=resistor_causality)
-    return _Derivation(causal, variables).run()
+    keep = tuple(keep_states)
+    fixed = dict(resistor_causality or {})
+    causal = assign_causality(graph, keep_states=keep, resistor_causality=fixed)
+    try:
+        return _Derivation(causal, variables).run()
+    except _NonlinearLoopError as loop:
+        # Another causality of one of the loop's resistors may leave no nonlinear loop.
+        for name in loop.resistors:
+            if name in fixed:
+                continue
+            other = "conductance" if causal.resistors[name] == "resistance" else "resistance"
+            try:
+                flipped = assign_causality(graph, keep_states=keep,
+                                           resistor_causality={**fixed, name: other})  # fmt: skip
+                return _Derivation(flipped, variables).run()
+            except (BondGraphError, _NonlinearLoopError):
+                continue
+        tried = f" (no other causality of {', '.join(loop.resistors)} removes it)"
+        raise AlgebraicLoopError(
+            f"{loop.where} is nonlinear in its unknowns{tried if loop.resistors else ''}; "
+            "break it with a storage element",
+            loop.bonds,
+        ) from None
+
+
+class _NonlinearLoopError(Exception):
+    """A nonlinear algebraic loop, with the resistors on it (whose causality could change)."""
+
+    def __init__(self, where: str, bonds: tuple[str, ...], resistors: tuple[str, ...]) -> None:
+        self.where = where
+        self.bonds = bonds
+        self.resistors = resistors
 
 
 class _Derivation:
@@ -387,9 +417,10 @@ class _Derivation:
         fixed = self.causal.fixed
         if not fixed:
             return ""
+        labels = ", ".join(self.graph.elements[name].label for name in fixed)
         return (
-            f" (the one-way law of {', '.join(fixed)} fixes its causality, as it cannot be "
-            "inverted: give it the other law too)"
+            f" (the one-way law of {labels} fixes its causality, as it cannot be inverted: "
+            "give it the other law too)"
         )
 
     # -- the whole derivation -------------------------------------------------------------
@@ -524,30 +555,21 @@ class _Derivation:
         except ZeroDivisionError:
             raise AlgebraicLoopError(f"{where} is singular", bonds) from None
         if solution is None:
-            raise AlgebraicLoopError(
-                f"{where} is nonlinear in its unknowns; break it with a storage element"
-                + self._loop_advice(bonds),
-                bonds,
-            )
+            raise _NonlinearLoopError(where, bonds, self._loop_resistors(bonds))
         for base in denominators(solution):
             self.divisions.setdefault(base, ((), f"the solution of {where}"))
         return substitute(exprs, dict(zip(unknowns, solution, strict=True)))
 
-    def _loop_advice(self, bonds: tuple[str, ...]) -> str:
-        """Which resistors of the loop could take the other causality, and how to ask."""
+    def _loop_resistors(self, bonds: tuple[str, ...]) -> tuple[str, ...]:
+        """The resistors on the junctions the loop passes through."""
         graph = self.graph
-        resistors = sorted(
-            name
-            for name, e in graph.elements.items()
-            if e.kind == "R" and self.attached[name][0].name in bonds
-        )
-        if not resistors:
-            return ""
-        first = resistors[0]
-        other = "conductance" if self.causal.resistors[first] == "resistance" else "resistance"
-        return (
-            f", or give one of its resistors ({', '.join(resistors)}) the other causality, e.g. "
-            f"derive_equations(..., resistor_causality={{{first!r}: {other!r}}})"
+        ends = {end for b in bonds for end in (graph.bonds[b].tail, graph.bonds[b].head)}
+        return tuple(
+            sorted(
+                name
+                for name, e in graph.elements.items()
+                if e.kind == "R" and (name in ends or self.attached[name][0].other(name) in ends)
+            )
         )
 
     def _imposed(self, name: str) -> Expr:

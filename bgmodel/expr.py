@@ -310,7 +310,7 @@ class Function:
         if self.derivative is None:
             return None
         result = self.derivative(*args)
-        return (result,) if self.arity == 1 else tuple(result)  # type: ignore[arg-type]
+        return tuple(result) if isinstance(result, tuple) else (result,)
 
     def __reduce__(self) -> tuple[object, ...]:
         if self.name in BUILTIN_FUNCTIONS and FUNCTIONS.get(self.name) is self:

@@ -255,9 +255,13 @@ class SimulationResult:
         return self.evaluate([self.model.equations.flows[self._bond(name, "flow")]])[0]
 
     def power(self, name: str) -> Array:
-        """Power along a bond's half-arrow (effort * flow), named as for ``effort``."""
-        bond = self._bond(name, "power")
+        """Power along a bond's half-arrow (effort * flow), named as for ``effort``; for a
+        source, the power it delivers, for a resistor (also Re), the power it dissipates."""
         eq = self.model.equations
+        for powers in (eq.source_power, eq.dissipated_power):
+            if name in powers:
+                return self.evaluate([powers[name]])[0]
+        bond = self._bond(name, "power")
         return self.evaluate([eq.efforts[bond] * eq.flows[bond]])[0]
 
     def signal(self, name: str) -> Array:
