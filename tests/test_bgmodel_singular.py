@@ -1,0 +1,80 @@
+"""A singular choice of independent storage never gives a quietly wrong answer: the point-mass
+pendulum with x and y inertias behind modulated transformers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.special import ellipk
+
+from bgmodel import (
+    MTF,
+    BondGraph,
+    I,
+    OneJunction,
+    Se,
+    SingularReductionError,
+    cos,
+    derive_equations,
+    simulate,
+    sin,
+)
+
+M, L, G = 1.0, 1.0, 9.81
+
+
+def pendulum(theta0: float) -> BondGraph:
+    """Rod angle theta from the downward vertical; the bob at x = l sin(theta),
+    y = -l cos(theta), so v_x = l cos(theta) w and v_y = l sin(theta) w: 1_w -> MTF -> 1_x
+    (I:m_x) and 1_w -> MTF -> 1_y (I:m_y, gravity -m g). m_y is inserted first."""
+    g = BondGraph("pendulum")
+    g.add(OneJunction("1_w"), OneJunction("1_y"), I("m_y", M), OneJunction("1_x"), I("m_x", M))
+    theta = g.integrate("theta", g.detect_flow("w", "1_w"), initial=theta0)
+    g.add(MTF("MTF_y", L * sin(theta)), MTF("MTF_x", L * cos(theta)), Se("gravity", -M * G))
+    for tail, head in (("1_w", "MTF_y"), ("MTF_y", "1_y"), ("1_y", "m_y"), ("gravity", "1_y"),
+                       ("1_w", "MTF_x"), ("MTF_x", "1_x"), ("1_x", "m_x")):  # fmt: skip
+        g.bond(tail, head)
+    return g
+
+
+def exact_pendulum(theta0: float, t: np.ndarray) -> np.ndarray:
+    """theta'' = -(g/l) sin(theta) from rest, solved to 1e-13."""
+    sol = solve_ivp(lambda _, s: [s[1], -G / L * np.sin(s[0])], (0, t[-1]), [theta0, 0.0],
+                    t_eval=t, method="DOP853", rtol=1e-13, atol=1e-13)  # fmt: skip
+    return sol.y[0]
+
+
+def test_the_default_state_divides_by_sin_theta_and_stops_where_it_vanishes() -> None:
+    # m_y keeps the state: w = p_y / (m l sin(theta)), singular at theta = 0, which the bob
+    # first reaches a quarter period after release from rest: sqrt(l/g) K(sin^2(theta0/2)).
+    eq = derive_equations(pendulum(1.0))
+    assert [s.element for s in eq.states] == ["m_y", "theta"] and eq.dependent == ["m_x"]
+    with pytest.raises(SingularReductionError) as info:
+        simulate(eq, (0.0, 2.0), rtol=1e-10, atol=1e-12)
+    quarter = np.sqrt(L / G) * ellipk(np.sin(0.5) ** 2)
+    assert info.value.time_s == pytest.approx(quarter, abs=1e-6)
+    assert "MTF_y" in info.value.elements
+    assert "sin(theta)" in info.value.denominator
+    assert "keep_states=['m_x']" in str(info.value)
+
+
+def test_choosing_the_other_inertia_gives_the_exact_pendulum() -> None:
+    # m_x keeps the state: w = p_x / (m l cos(theta)), regular for |theta| < pi/2.
+    eq = derive_equations(pendulum(1.0), keep_states=["m_x"])
+    assert [s.element for s in eq.states] == ["m_x", "theta"]
+    t = np.linspace(0.0, 2.0, 41)
+    result = simulate(eq, (0.0, 2.0), t_eval=t, method="DOP853", rtol=1e-11, atol=1e-12)
+    np.testing.assert_allclose(result.state("theta"), exact_pendulum(1.0, t), atol=1e-8)
+    # energy m l^2 w^2 / 2 - m g l cos(theta) stays -m g l cos(theta0)
+    w, theta = result.signal("w"), result.state("theta")
+    energy = 0.5 * M * L**2 * w**2 - M * G * L * np.cos(theta)
+    np.testing.assert_allclose(energy, -M * G * L * np.cos(1.0), atol=1e-8)
+    # the dependent inertia's momentum: p_y = m l sin(theta) w
+    np.testing.assert_allclose(result.state("m_y"), M * L * np.sin(theta) * w, atol=1e-10)
+
+
+def test_a_start_on_the_singular_point_is_refused_at_once() -> None:
+    with pytest.raises(SingularReductionError) as info:
+        simulate(derive_equations(pendulum(0.0)), (0.0, 1.0))
+    assert info.value.time_s == 0.0
