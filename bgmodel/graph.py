@@ -4,7 +4,8 @@ shared parameters, detectors, signal integrators, and named ports for use as a p
 Bonds are checked when they are made: a one-port takes one bond, in the direction its kind
 requires (into R, C, I; out of Se, Sf), a two-port one bond in and one out. A bond between two
 elements that cannot be joined directly either way (R to C, a C to a TF's first port) gets the
-implied 0-junction inserted: both elements then share one effort and exchange one flow.
+implied 0-junction inserted: both elements then share one effort and exchange one flow (the
+direction written still says which port of a two-port is meant).
 
 A graph can be used as a part of another: ``port(name, element)`` names where it connects,
 ``include(part, prefix)`` copies it in with every name prefixed (``left.L``), its ports
@@ -20,7 +21,7 @@ from bgmodel.elements import Element, ZeroJunction
 from bgmodel.errors import BondGraphError
 from bgmodel.expr import Expr, Number, Sym, as_expr, substitute, symbol, symbols_in
 
-JUNCTIONS = ("0", "1")
+JUNCTIONS_KINDS = {"0", "1"}
 
 
 @dataclass(frozen=True)
@@ -102,9 +103,10 @@ class BondGraph:
     def bond(self, tail: str, head: str, name: str | None = None) -> Bond:
         """Connect ``tail`` -> ``head`` (power direction); names may be ports (``left.shaft``).
 
-        Bonds are numbered if unnamed. When neither direction can join the two directly (two
-        one-ports into which power must flow, like R and C), a 0-junction is inserted and
-        the bond from ``tail``'s side returned.
+        Bonds are numbered if unnamed. A bond to a junction in the wrong direction for the other
+        end is refused (write it the other way round). Between two other elements, when the
+        bond cannot be made as written (R and C both take power in; a C on a TF's first port),
+        a 0-junction is inserted and the bond from ``tail``'s side returned.
         """
         tail, head = self._resolve(tail, (tail, head)), self._resolve(head, (tail, head))
         if tail == head:
@@ -120,7 +122,12 @@ class BondGraph:
                 )
         if "out" in self._free_directions(tail) and "in" in self._free_directions(head):
             return self._make_bond(tail, head, name)
-        if "in" in self._free_directions(tail) and "out" in self._free_directions(head):
+        junction_end = JUNCTIONS_KINDS & {self.elements[tail].kind, self.elements[head].kind}
+        if (
+            junction_end
+            and "in" in self._free_directions(tail)
+            and "out" in self._free_directions(head)
+        ):
             raise BondGraphError(
                 f"bond {tail!r} -> {head!r}: power must flow "
                 f"{self._rule(tail)} and {self._rule(head)}; write bond({head!r}, {tail!r})"
@@ -148,6 +155,24 @@ class BondGraph:
             self._attached[gone.head].remove(gone)
         if junction:
             del self.elements[junction], self._attached[junction], self.implied[junction]
+
+    def remove(self, *names: str) -> None:
+        """Remove elements and the bonds attached to them (not ones that detectors read)."""
+        for name in names:
+            if name not in self.elements:
+                raise BondGraphError(f"no element named {name!r} in {self.name!r}")
+            readers = [d.name for d in self.detectors.values() if d.at == name]
+            if readers:
+                raise BondGraphError(
+                    f"{self.elements[name].label} is read by detector(s) {', '.join(readers)}"
+                )
+            for bond in list(self._attached[name]):
+                if bond.name in self.bonds:
+                    self.remove_bond(bond.name)
+            if name in self.elements:
+                del self.elements[name], self._attached[name]
+                self.parameters.pop(name, None)
+                self.ports = {p: e for p, e in self.ports.items() if e != name}
 
     def detect_flow(self, name: str, at: str | None = None, *, bond: str | None = None) -> Sym:
         """A ``Df`` detector on a 1-junction (its common flow), a one-port (its bond) or any
@@ -281,9 +306,13 @@ class BondGraph:
         self.add(ZeroJunction(junction))
         self.implied[junction] = (tail, head)
         bonds = []
-        for k, end in enumerate((tail, head), start=1):
+        # Keep the written direction at each end where that end allows it: power out of the
+        # tail, into the head.
+        for k, (end, wanted) in enumerate(((tail, "out"), (head, "in")), start=1):
             bond_name = None if name is None else f"{name}_{k}"
-            if "out" in self._free_directions(end):
+            direction = wanted if wanted in self._free_directions(end) else (
+                "in" if wanted == "out" else "out")  # fmt: skip
+            if direction == "out":
                 bonds.append(self._make_bond(end, junction, bond_name))
             else:
                 bonds.append(self._make_bond(junction, end, bond_name))

@@ -562,7 +562,9 @@ def _initial_states(
     initial = [s.initial for s in model.equations.states]
     expressions = [v for v in initial if isinstance(v, Expr)]
     if expressions:
-        values = iter(model.cached("initial", expressions)(0.0, (), p, ()))
+        zeros = [0.0] * len(initial)  # the expressions depend on parameters only
+        values = iter(model.cached("initial", expressions)(0.0, zeros, p, [0.0] * len(
+            model.input_names)))  # fmt: skip
         initial = [next(values) if isinstance(v, Expr) else v for v in initial]
     defaults = np.array(np.broadcast_arrays(*initial), dtype=float) if initial else np.zeros(0)
     if x0 is None:
