@@ -3,12 +3,18 @@
 Usage: python benchmarks/bench_bgmodel.py [--repeat 9] [--batch-repeat 3]
 
 Prints medians (wall time, s) of
-1. ``derive_equations`` + ``compile_model`` on R-L-C ladders of 10, 20, 40 and 80 states;
+1. ``derive_equations`` + ``compile_model`` on R-L-C ladders of 10, 20, 40 and 80 states and on
+   the robot's graph for each contact law;
 2. the robot's 20 s paper scenario (10/15 V, paper contact law, rtol 1e-8) through
    ``bgmodel.simulate.simulate`` against a hand-written numpy right-hand side of the same
-   equations with ``scipy.integrate.solve_ivp`` (same method, tolerances, output times), and
-   ``simulate_reference`` end to end;
-3. 1,000 scenarios (25 voltage pairs x 40 friction coefficients) in one batched solve, with
+   equations in momenta with ``scipy.integrate.solve_ivp`` (same method, tolerances, output
+   times);
+3. the same scenario as the suite runs it (rtol 1e-8, atol 1e-10, output every 10 ms, the
+   trajectory's signals included) against a hand-written numpy right-hand side in flows
+   (i, w, v, omega, theta, x, y) given to the same ``solve_ivp`` call: ``simulate_reference``
+   as the robot code calls the engine today, and the engine called as the robot can call it
+   (the graph from ``bgmodel.robot.build_robot_graph``, co-energy states, constant inputs);
+4. 1,000 scenarios (25 voltage pairs x 40 friction coefficients) in one batched solve, with
    one batch member checked against its own solve.
 """
 
@@ -26,9 +32,15 @@ from scipy.integrate import solve_ivp
 from bgmodel.elements import C, I, OneJunction, R, Se, ZeroJunction
 from bgmodel.equations import derive_equations
 from bgmodel.graph import BondGraph
-from bgmodel.robot import parameter_values, robot_model, simulate_reference
-from bgmodel.simulate import compile_model, simulate
-from ddxval import PAPER_PARAMETERS, paper_scenario
+from bgmodel.robot import (
+    TRAJECTORY_SIGNALS,
+    build_robot_graph,
+    parameter_values,
+    robot_model,
+    simulate_reference,
+)
+from bgmodel.simulate import Model, compile_model, simulate
+from ddxval import PAPER_PARAMETERS, ReferenceOptions, paper_scenario
 
 Array = np.ndarray
 DURATION_S = 20.0
@@ -82,6 +94,10 @@ def bench_derivation(repeat: int) -> None:
         print(f"{n:>8} {count:>10} {times[n]:>10.4f}")
     print(f"time(40) = {times[40]:.4f} s (target < 0.1 s); time(80)/time(40) = "
           f"{times[80] / times[40]:.2f} (linear: 2)")  # fmt: skip
+    for law in ("paper", "coulomb", "rigid"):
+        graph = build_robot_graph(contact_law=law)
+        robot = median_time(repeat, lambda g=graph: compile_model(derive_equations(g)))
+        print(f"robot ({law} contact): {robot:.4f} s")
 
 
 def hand_written_rhs(u1: float, u2: float) -> Callable[[float, Array], Array]:
@@ -137,6 +153,95 @@ def bench_robot(repeat: int) -> None:
     print("targets: engine/hand within 1.5x, engine under 0.05 s")
 
 
+FLOW_STATES = ("i1", "w1", "i2", "w2", "v", "omega", "theta", "x", "y")
+
+
+def hand_written_flows(u1: float, u2: float) -> Callable[[float, Array], Array]:
+    """The paper's robot equations (paper contact law) in flows ``FLOW_STATES``:
+    L di/dt = U - R i - k w, J dw/dt = k i - B w - r F, m dv/dt = F1 + F2,
+    Iz domega/dt = l (F2 - F1), with F1 = S (r w1 - v + l omega), F2 = S (r w2 - v - l omega)."""
+    p = PAPER_PARAMETERS
+    m, Iz, L, Rw = p.mass_kg, p.yaw_inertia_kg_m2, p.inductance_H, p.resistance_ohm
+    k, J, B = p.motor_constant_Nm_per_A, p.rotor_inertia_kg_m2, p.viscous_friction_Nm_s_per_rad
+    r, l_, S = p.wheel_radius_m, p.half_axle_m, p.paper_contact_coefficient
+
+    def rhs(t: float, x: Array) -> Array:
+        i1, w1, i2, w2, v, wz, theta = x[:7]
+        F1 = S * (r * w1 - v + l_ * wz)
+        F2 = S * (r * w2 - v - l_ * wz)
+        return np.array([(u1 - Rw * i1 - k * w1) / L, (k * i1 - B * w1 - r * F1) / J,
+                         (u2 - Rw * i2 - k * w2) / L, (k * i2 - B * w2 - r * F2) / J,
+                         (F1 + F2) / m, l_ * (F2 - F1) / Iz, wz, v * np.cos(theta),
+                         v * np.sin(theta)])  # fmt: skip
+
+    return rhs
+
+
+def hand_trajectory(sol: object) -> dict[str, Array]:
+    """The trajectory's signals from the hand solve (flows are states; forces computed)."""
+    p = PAPER_PARAMETERS
+    r, l_, S = p.wheel_radius_m, p.half_axle_m, p.paper_contact_coefficient
+    i1, w1, i2, w2, v, wz, theta, x, y = sol.y  # type: ignore[attr-defined]
+    F1, F2 = S * (r * w1 - v + l_ * wz), S * (r * w2 - v - l_ * wz)
+    return {"x": x, "y": y, "theta": theta, "v": v, "theta_dot": wz, "w1": w1, "w2": w2,
+            "i1": i1, "i2": i2, "F1": F1, "F2": F2}  # fmt: skip
+
+
+def engine_trajectory(model: Model, values: dict[str, float], t: Array, method: str) -> object:
+    """The robot through the engine as its code can call it: constant inputs, the
+    trajectory's signals evaluated on the output grid."""
+    eq = model.equations
+    result = simulate(model, (0.0, DURATION_S), parameters=values, inputs={"U1": 10.0, "U2": 15.0},
+                      t_eval=t, method=method, rtol=1e-8, atol=1e-10)  # fmt: skip
+    result.raise_for_status()
+    signals = result.evaluate([eq.signals[name] for name in TRAJECTORY_SIGNALS])
+    return result, dict(zip(TRAJECTORY_SIGNALS, signals, strict=True))
+
+
+def bench_reference(repeat: int) -> None:
+    scenario = paper_scenario("bench", 10.0, 15.0, duration_s=DURATION_S)
+    t = scenario.sample_times_s
+    values = parameter_values(PAPER_PARAMETERS, 0.01)
+    model = compile_model(derive_equations(build_robot_graph(), variables="co-energy"))
+    hand = hand_written_flows(10.0, 15.0)
+    y0 = np.zeros(len(FLOW_STATES))
+    print(f"\n3. robot as the suite runs it: 20 s, 10/15 V, paper law, rtol 1e-8, atol 1e-10, "
+          f"{t.size} output times, trajectory included (median of {repeat} runs); hand: "
+          "numpy RHS in flows")  # fmt: skip
+    print(f"{'method':>8} {'hand, s':>8} {'reference, s':>13} {'ratio':>6} {'engine, s':>10} "
+          f"{'ratio':>6} {'nfev hand/ref/engine':>21} {'max |dx|':>9}")  # fmt: skip
+    for method in ("LSODA", "RK45", "DOP853"):
+        options = ReferenceOptions(contact_law="paper", method=method)
+        case = scenario.replace(reference=options)
+
+        def by_hand(m: str = method) -> object:
+            sol = solve_ivp(hand, (0.0, DURATION_S), y0, method=m, t_eval=t, rtol=1e-8,
+                            atol=1e-10)  # fmt: skip
+            return sol, hand_trajectory(sol)
+
+        def reference(c: object = case) -> object:
+            return simulate_reference(c)  # type: ignore[arg-type]
+
+        def engine(m: str = method) -> object:
+            return engine_trajectory(model, values, t, m)
+
+        (sol, traj), ref, (ours, _) = by_hand(), reference(), engine()
+        difference = float(np.max(np.abs(ref.x - traj["x"])))
+        difference = max(difference, float(np.max(np.abs(ours.state("x") - traj["x"]))))
+        t_hand, t_ref, t_engine = median_times(repeat, by_hand, reference, engine)
+        counts = f"{sol.nfev}/{ref.info['nfev']}/{ours.nfev}"
+        print(f"{method:>8} {t_hand:>8.4f} {t_ref:>13.4f} {t_ref / t_hand:>6.2f} "
+              f"{t_engine:>10.4f} {t_engine / t_hand:>6.2f} {counts:>21} "
+              f"{difference:>9.1e}")  # fmt: skip
+    first = compile_model(model.equations)
+    start = time.perf_counter()
+    engine_trajectory(first, values, t, "LSODA")
+    once = time.perf_counter() - start
+    again = median_time(repeat, lambda: engine_trajectory(first, values, t, "LSODA"))
+    print(f"LSODA on a fresh model (Jacobian compiled in the first call): first {once:.4f} s, "
+          f"then {again:.4f} s; target: engine/hand within 1.2x")  # fmt: skip
+
+
 def batch_grid() -> tuple[Array, Array, Array]:
     """U1 = 10 V, U2 in [5, 20] V (25 values) x mu in [0.3, 0.9] (40 values), shape (1000,)."""
     u2, mu = np.meshgrid(np.linspace(5.0, 20.0, 25), np.linspace(0.3, 0.9, 40), indexing="ij")
@@ -165,7 +270,7 @@ def bench_batch(repeat: int) -> None:
     print(f"{'method':>8} {'rtol':>6} {'time, s':>8} {'nfev':>6} {'|batch-own|':>12} "
           f"{'|batch-exact|':>14} {'|own-exact|':>12}")  # fmt: skip
     settings = (("RK45", 1e-6), ("RK45", 1e-8), ("DOP853", 1e-6), ("DOP853", 1e-8),
-                ("RK23", 1e-4), ("LSODA", 1e-6))  # fmt: skip
+                ("RK23", 1e-4), ("BDF", 1e-6))  # fmt: skip
     for method, rtol in settings:
         options = {"method": method, "rtol": rtol, "atol": 1e-9}
 
@@ -192,6 +297,7 @@ def main() -> None:
     print(f"cores: {os.cpu_count()}")
     bench_derivation(args.repeat)
     bench_robot(args.repeat)
+    bench_reference(args.repeat)
     bench_batch(args.batch_repeat)
 
 

@@ -120,7 +120,8 @@ class StateEquations:
         inputs: the input signals (source values supplied as functions of time) and defaults.
         storage: each storage element's energy variable (p of an I, q of a C), integral or
             dependent.
-        denominators: what the derivatives divide by (parameter-only ones included).
+        denominators: what the derivatives divide by, and what any output divides by that
+            depends on parameters only (checked once per simulation).
         dependent: storage elements in derivative causality (eliminated).
         loops: bonds whose variables formed algebraic loops (solved).
         inverted: resistors whose law is inverted numerically.
@@ -519,9 +520,15 @@ class _Derivation:
         return variables
 
     def _denominators(self, derivatives: list[Expr]) -> list[Denominator]:
+        """Every base the derivatives divide by, and every parameter-only one divided by
+        anywhere in the derivation (a singular parameter set makes the graph ill-posed even
+        where the states do not see it)."""
         result = []
         alternatives = self._alternatives()
-        for base in denominators(derivatives):
+        bases = denominators(derivatives)
+        seen = set(bases)
+        bases += [d for d in self.divisions if only_parameters(d) and d not in seen]
+        for base in bases:
             elements, why = self.divisions.get(
                 base, ((), "a division in the elimination of loops or dependent storage")
             )

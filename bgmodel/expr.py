@@ -663,11 +663,14 @@ def children(e: Expr) -> tuple[Expr, ...]:
     return ()
 
 
-def postorder(roots: Iterable[Expr]) -> list[Expr]:
-    """Every node reachable from ``roots``, each once, children before parents."""
+def postorder(roots: Iterable[Expr], within: int = -1) -> list[Expr]:
+    """Every node reachable from ``roots``, each once, children before parents; with
+    ``within`` (a mask of ``KIND_BITS``), only nodes containing a symbol of those kinds."""
     order: list[Expr] = []
     seen: set[int] = set()
     for root in roots:
+        if not root.kinds & within and within != -1:
+            continue
         stack: list[tuple[Expr, bool]] = [(root, False)]
         while stack:
             node, expanded = stack.pop()
@@ -678,7 +681,11 @@ def postorder(roots: Iterable[Expr]) -> list[Expr]:
                 order.append(node)
                 continue
             stack.append((node, True))
-            stack.extend((child, False) for child in reversed(children(node)))
+            stack.extend(
+                (child, False)
+                for child in reversed(children(node))
+                if within == -1 or child.kinds & within
+            )
     return order
 
 
@@ -747,10 +754,17 @@ class NoDerivativeError(ValueError):
 
 def diff(e: Expr, var: Sym) -> Expr:
     """d e / d var (the jumps of piecewise expressions are ignored)."""
-    memo: dict[Expr, Expr] = {}
-    for node in postorder([e]):
+    memo: _Derivatives = _Derivatives()
+    for node in postorder([e], within=var.kinds):  # nodes without var's kind: derivative 0
         memo[node] = _diff_node(node, var, memo)
     return memo[e]
+
+
+class _Derivatives(dict):  # type: ignore[type-arg]
+    """Derivatives by node; a node never visited (no symbol of the variable's kind) has 0."""
+
+    def __missing__(self, node: Expr) -> Expr:
+        return ZERO
 
 
 def _diff_node(node: Expr, var: Sym, memo: dict[Expr, Expr]) -> Expr:

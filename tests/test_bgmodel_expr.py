@@ -12,7 +12,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 import sympy
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import bgmodel
@@ -20,6 +20,7 @@ from bgmodel import BondGraph, I, OneJunction, R, Se, compile_model, derive_equa
 from bgmodel.codegen import compile_function
 from bgmodel.expr import (
     ZERO,
+    Const,
     Expr,
     const,
     cos,
@@ -173,6 +174,8 @@ def expression_pairs(draw: st.DrawFn, depth: int = 3) -> tuple[Expr, object]:
         return draw(st.sampled_from(LEAVES))
     op = draw(st.sampled_from(["+", "-", "*", "/", "^", "sin", "exp", "cos"]))
     left, s_left = draw(expression_pairs(depth - 1))
+    if op == "exp" and isinstance(left, Const):
+        assume(abs(left.value) < 50)  # exp(exp(3)) folds to a constant too large for floats
     if op in ("sin", "exp", "cos"):
         ours = {"sin": sin, "exp": exp, "cos": cos}[op](left)
         return ours, getattr(sympy, op)(s_left)

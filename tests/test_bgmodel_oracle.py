@@ -72,8 +72,10 @@ def test_state_equations_of_random_graphs_equal_sympys_solution(
     eqs = [sympy.sympify(q).subs(point).subs(state_values) for q in eqs]
     solution = sympy.solve(eqs, unknowns, dict=True)
     real_point = {sympy.Symbol(str(k), real=True): v for k, v in point.items()}
-    if len(solution) != 1:  # singular at this point (a loop gain of 1): so for the engine too
-        pivots = [to_sympy(d.expr).subs(real_point).subs(state_values) for d in eq.denominators]
+    unique = len(solution) == 1 and len(solution[0]) == len(unknowns)
+    unique = unique and not any(v.free_symbols for v in solution[0].values())
+    pivots = [to_sympy(d.expr).subs(real_point).subs(state_values) for d in eq.denominators]
+    if not unique:  # singular at this point (e.g. a loop gain of 1): so for the engine too
         assert 0 in pivots, "sympy finds the equations singular where the engine divides by none"
         return
     (values,) = solution
@@ -83,4 +85,7 @@ def test_state_equations_of_random_graphs_equal_sympys_solution(
         variable = sympy.Symbol(("e_" if state.kind == "momentum" else "f_") + bond.name)
         expected = values[variable]
         derived = engine[states[state.element]].subs(real_point).subs(state_values)
+        if not derived.is_finite:  # a pivot zero at this point only: simulate refuses it
+            assert 0 in pivots
+            continue
         assert float(derived) == pytest.approx(float(expected), rel=1e-12, abs=1e-12)
