@@ -34,7 +34,7 @@ from typing import Literal
 
 from bgmodel.elements import Element
 from bgmodel.errors import BondGraphError, CausalityConflictError
-from bgmodel.expr import NoDerivativeError, diff, symbol
+from bgmodel.expr import Func, as_expr, postorder, symbol
 from bgmodel.graph import Bond, BondGraph
 
 StorageCausality = Literal["integral", "derivative"]
@@ -166,13 +166,12 @@ class _Assignment:
 
 
 def invertible(law: object) -> bool:
-    """Whether a one-variable law can be differentiated (and so inverted numerically)."""
-    z = symbol("_z", "unknown")
-    try:
-        diff(law(z), z)  # type: ignore[operator]
-    except NoDerivativeError:
-        return False
-    return True
+    """Whether a one-variable law can be differentiated (and so inverted numerically): every
+    function in it has a derivative."""
+    body = as_expr(law(symbol("_z", "unknown")))  # type: ignore[operator]
+    return all(
+        node.function.derivative is not None for node in postorder([body]) if isinstance(node, Func)
+    )
 
 
 def _resistor_options(
@@ -219,6 +218,11 @@ def assign_causality(
     requirements: list[tuple[Bond, str, str]] = []
     decisions: list[tuple[Bond, list[str], str]] = []
     fixed: list[str] = []
+    options_of = {
+        name: _resistor_options(element, state.attached[name][0], choices.get(name))
+        for name, element in graph.elements.items()
+        if element.kind == "R"
+    }
     for name, element in graph.elements.items():
         bonds = state.attached[name]
         if element.kind == "Se":
@@ -228,7 +232,7 @@ def assign_causality(
         elif element.kind == "Re":
             requirements += [(b, name, name) for b in bonds]
         elif element.kind == "R":
-            options, by_law = _resistor_options(element, bonds[0], choices.get(name))
+            options, by_law = options_of[name]
             if len(options) == 1:
                 requirements.append((bonds[0], options[0], name))
                 fixed += [name] if by_law else []
@@ -245,10 +249,8 @@ def assign_causality(
         (bond,) = state.attached[element.name]
         integral = _integral_receiver(element, bond)
         decisions.append((bond, [integral, bond.other(integral)], element.name))
-    for name, element in graph.elements.items():
-        if element.kind == "R":
-            options, _ = _resistor_options(element, state.attached[name][0], choices.get(name))
-            decisions.append((state.attached[name][0], options, name))
+    for name, (options, _) in options_of.items():
+        decisions.append((state.attached[name][0], options, name))
     for bond in graph.bonds.values():
         decisions.append((bond, [bond.head, bond.tail], f"bond {bond.name}"))
     arbitrary: list[str] = []

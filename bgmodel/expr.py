@@ -39,6 +39,8 @@ KIND_BITS: dict[str, int] = {
     "state": 1, "param": 2, "input": 4, "time": 8, "signal": 16, "unknown": 32,
 }  # fmt: skip
 """One bit per symbol kind: ``Expr.kinds`` has the bits of every kind of symbol inside."""
+DIVIDES = 64
+"""A further bit of ``Expr.kinds``: the expression divides by something not constant."""
 
 
 def _intern(
@@ -72,7 +74,7 @@ def depends_on(e: Expr, *kinds: SymKind) -> bool:
 
 def only_parameters(e: Expr) -> bool:
     """Whether ``e`` depends on parameters (and constants) only (constant time)."""
-    return not e.kinds & ~KIND_BITS["param"]
+    return not e.kinds & ~(KIND_BITS["param"] | DIVIDES)
 
 
 class Expr:
@@ -596,7 +598,8 @@ def power(base: Expr, exponent: Number) -> Expr:
         return power(base.base, base.exponent * n)
     if isinstance(base, Mul) and integral:  # (a b)^n = a^n b^n for integer n
         return mul(*(power(f, n) for f in base.factors))
-    return _intern(Pow, (id(base), n), (*base.key, n), base.kinds, base, n)
+    kinds = base.kinds | DIVIDES if n < 0 else base.kinds
+    return _intern(Pow, (id(base), n), (*base.key, n), kinds, base, n)
 
 
 def piecewise(*pieces: tuple[Expr | Number, Relation], otherwise: Expr | Number) -> Expr:
@@ -859,7 +862,7 @@ def _pivot_rank(entry: Expr) -> int:
 def denominators(roots: Iterable[Expr]) -> list[Expr]:
     """The bases divided by anywhere in ``roots`` (x in x ** -n), each once, in order."""
     seen: dict[Expr, None] = {}
-    for node in postorder(roots):
+    for node in postorder(roots, within=DIVIDES):
         if isinstance(node, Pow) and node.exponent < 0 and not isinstance(node.base, Const):
             seen.setdefault(node.base)
     return list(seen)

@@ -380,9 +380,10 @@ class BondGraph:
                 )
         known = {*self.parameters, *self.detectors, *self.integrators}
         for element in self.elements.values():
-            if element.value is None:
+            value = element.value
+            if value is None or (isinstance(value, Sym) and value.name == element.name):
                 continue
-            for s in symbols_in(element.value):
+            for s in symbols_in(value):
                 if s.kind in ("param", "state", "signal") and s.name not in known | {element.name}:
                     raise BondGraphError(
                         f"{element.label} uses {s.name!r}, which is no parameter, detector "

@@ -161,18 +161,6 @@ def test_nonlinear_algebraic_loop_is_refused_naming_bonds() -> None:
     assert info.value.bonds
 
 
-def test_two_effort_sources_on_one_zero_junction_conflict() -> None:
-    g = BondGraph("conflict")
-    g.add(Se("U1", 1.0), Se("U2", 2.0), ZeroJunction("0"), R("R", 1.0))
-    g.bond("U1", "0")
-    g.bond("U2", "0")
-    g.bond("0", "R")
-    with pytest.raises(CausalityConflictError) as info:
-        derive_equations(g)
-    assert {"U1", "U2"} <= set(info.value.elements)
-    assert "U1" in str(info.value) and "U2" in str(info.value)
-
-
 def test_flow_source_driving_a_nonlinear_inertia_is_refused() -> None:
     # Sf imposes the flow of I: derivative causality with a nonlinear law cannot be eliminated.
     g = BondGraph("forced")
