@@ -1,9 +1,8 @@
 """The element library: what each bond-graph element is, as data.
 
 Every element is an ``Element`` record: a name, a ``kind`` (a key of ``KINDS``), and the
-expressions of its constitutive relation. ``KINDS`` says, per kind, how many bonds it takes,
-which way its power bonds must point, and what its causality policy is; the causality and
-equation modules read these records instead of dispatching on classes.
+expressions of its constitutive relation. ``KINDS`` says, per kind, how many bonds it takes and
+which way its power bonds must point (the graph checks bonds against it as they are made).
 
 Power conventions (Karnopp, Margolis & Rosenberg): bonds point *into* R, C and I elements and
 *out of* sources. A two-port (TF, GY, MTF, MGY, Re) has one bond in (port 1) and one bond out
@@ -21,9 +20,6 @@ from bgmodel.expr import Expr, Number, as_expr, exp, symbol
 
 Law = Callable[..., Expr]
 Orientation = Literal["in", "out", "through", "any"]
-CausalPolicy = Literal[
-    "effort_out", "flow_out", "storage", "resistor", "two_port", "reaction", "junction"
-]
 
 
 @dataclass(frozen=True)
@@ -36,31 +32,29 @@ class Kind:
         ports: number of power bonds (None: any number >= 1, for junctions).
         orientation: ``in`` (bond points at the element), ``out``, ``through`` (one in, one
             out) or ``any``.
-        policy: causality policy used by sequential causality assignment.
     """
 
     symbol: str
     description: str
     ports: int | None
     orientation: Orientation
-    policy: CausalPolicy
 
 
 KINDS: dict[str, Kind] = {
     k.symbol: k
     for k in (
-        Kind("Se", "effort source: imposes e", 1, "out", "effort_out"),
-        Kind("Sf", "flow source: imposes f", 1, "out", "flow_out"),
-        Kind("R", "resistor: e = R(f) or f = R^-1(e), dissipates e*f", 1, "in", "resistor"),
-        Kind("C", "capacitor: e = phi(q), dq/dt = f", 1, "in", "storage"),
-        Kind("I", "inertia: f = phi(p), dp/dt = e", 1, "in", "storage"),
-        Kind("TF", "transformer: e1 = m e2, f2 = m f1", 2, "through", "two_port"),
-        Kind("MTF", "modulated transformer (m a signal)", 2, "through", "two_port"),
-        Kind("GY", "gyrator: e1 = g f2, e2 = g f1", 2, "through", "two_port"),
-        Kind("MGY", "modulated gyrator (g a signal)", 2, "through", "two_port"),
-        Kind("Re", "reaction resistor: f1 = f2 = v(e1, e2)", 2, "through", "reaction"),
-        Kind("0", "0-junction: common effort, flows sum to zero", None, "any", "junction"),
-        Kind("1", "1-junction: common flow, efforts sum to zero", None, "any", "junction"),
+        Kind("Se", "effort source: imposes e", 1, "out"),
+        Kind("Sf", "flow source: imposes f", 1, "out"),
+        Kind("R", "resistor: e = R(f) or f = R^-1(e), dissipates e*f", 1, "in"),
+        Kind("C", "capacitor: e = phi(q), dq/dt = f", 1, "in"),
+        Kind("I", "inertia: f = phi(p), dp/dt = e", 1, "in"),
+        Kind("TF", "transformer: e1 = m e2, f2 = m f1", 2, "through"),
+        Kind("MTF", "modulated transformer (m a signal)", 2, "through"),
+        Kind("GY", "gyrator: e1 = g f2, e2 = g f1", 2, "through"),
+        Kind("MGY", "modulated gyrator (g a signal)", 2, "through"),
+        Kind("Re", "reaction resistor: f1 = f2 = v(e1, e2)", 2, "through"),
+        Kind("0", "0-junction: common effort, flows sum to zero", None, "any"),
+        Kind("1", "1-junction: common flow, efforts sum to zero", None, "any"),
     )
 }
 
