@@ -263,7 +263,7 @@ def bench_batch(repeat: int) -> None:
         return result.y
 
     exact = alone(method="DOP853", rtol=1e-12, atol=1e-12)
-    print(f"\n3. {mu.size} scenarios in one batched solve, 20 s, paper law, {T_EVAL.size} output "
+    print(f"\n4. {mu.size} scenarios in one batched solve, 20 s, paper law, {T_EVAL.size} output "
           f"times (median of {repeat} runs); member {member} (U2 = {u2[member]:g} V, "
           f"mu = {mu[member]:.4f}) against its own solve at the same settings and against a "
           "DOP853 rtol 1e-12 solve")  # fmt: skip
