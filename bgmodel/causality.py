@@ -236,6 +236,9 @@ def assign_causality(
             if len(options) == 1:
                 requirements.append((bonds[0], options[0], name))
                 fixed += [name] if by_law else []
+        elif element.kind in ("0", "1") and len(bonds) == 1:  # it alone determines itself
+            bond = bonds[0]
+            requirements.append((bond, name if element.kind == "0" else bond.other(name), name))
     for name in keep:
         (bond,) = state.attached[name]
         requirements.append((bond, _integral_receiver(graph.elements[name], bond), name))
@@ -257,7 +260,15 @@ def assign_causality(
     for part in _parts(graph, state, decisions):
         failure = _search(state, part, arbitrary)
         if failure is not None:
-            raise _conflict_error(graph, state, failure[0], failure[1], keep, fixed)
+            error = _conflict_error(graph, state, failure[0], failure[1], keep, fixed)
+            junctions = sorted({end for bond, _, _ in part for end in (bond.tail, bond.head)
+                                if graph.elements[end].kind in ("0", "1")})  # fmt: skip
+            raise CausalityConflictError(
+                f"no valid causality: every causal assignment of the part around "
+                f"{', '.join(junctions)} breaks a rule; the last one tried: "
+                + str(error).removeprefix("no valid causality: "),
+                error.elements,
+            )
 
     storage: dict[str, StorageCausality] = {}
     for element in graph.storage():
@@ -387,7 +398,8 @@ def _conflict_error(
         given = " and ".join(map(label, imposers)) or "its bonds"
         message = (
             f"nothing takes the {other} imposed by {given} at {at.label}: every bond on it "
-            f"imposes a {other}, so nothing sets its {common}"
+            f"imposes {'an effort' if other == 'effort' else 'a flow'}, so nothing sets its "
+            f"{common}"
         )
     elif conflict.problem == "two-port":
         variable = "effort" if at.kind in ("TF", "MTF") else "flow"
