@@ -26,7 +26,7 @@ def _sympy() -> Any:
 def to_sympy(expr: Expr) -> Any:
     """``expr`` as a sympy expression."""
     sp = _sympy()
-    builtins = {
+    builtins = {  # built-in names cannot be redefined, so a name says which function
         "sin": sp.sin, "cos": sp.cos, "tanh": sp.tanh, "exp": sp.exp, "log": sp.log,
         "sqrt": sp.sqrt, "sign": sp.sign, "abs": sp.Abs, "max": sp.Max, "min": sp.Min,
     }  # fmt: skip
@@ -55,10 +55,7 @@ def _convert(sp: Any, builtins: dict[str, Any], node: Expr, done: dict[int, Any]
         return sp.Pow(done[id(node.base)], rational)
     if isinstance(node, Func):
         args = [done[id(a)] for a in node.args]
-        function = builtins.get(node.name) if node.function.version == 0 else None
-        if function is None or node.name not in builtins:
-            function = sp.Function(node.name)
-        return function(*args)
+        return builtins.get(node.name, sp.Function(node.name))(*args)
     if isinstance(node, Piecewise):
         pieces = []
         for value, c in zip(node.values, node.conditions, strict=True):
