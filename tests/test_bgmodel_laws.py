@@ -19,6 +19,7 @@ from bgmodel import (
     ZeroJunction,
     compile_model,
     derive_equations,
+    exp,
     log,
     simulate,
     user_function,
@@ -113,10 +114,15 @@ def test_a_nonlinear_loop_is_refused_with_accurate_advice() -> None:
     assert "give the resistors the other causality" not in message
 
 
-def test_a_mass_action_reaction_relaxes_to_equilibrium_and_balances_energy() -> None:
+@pytest.mark.parametrize("catalysed", [False, True])
+def test_a_mass_action_reaction_relaxes_to_equilibrium_and_balances_energy(
+    catalysed: bool,
+) -> None:
     # A <=> B with chemical potentials e = RT ln(K q) (RT = 1): exp(e/RT) = K q, so the
     # mass-action flow is v = kappa (K_A a - K_B b); da/dt = -v, db/dt = v. With a + b = N,
     # a(t) = a_eq + (a0 - a_eq) exp(-kappa (K_A + K_B) t), a_eq = K_B N / (K_A + K_B).
+    # Catalysed: the rate reads a detector signal, an enzyme level held at 0.5 by an Se, as
+    # kappa = 0.5 s: the same closed form with kappa = 0.25.
     kappa, K_A, K_B, a0, b0 = 0.5, 2.0, 1.0, 3.0, 1.0
 
     def species(name: str, k: float, initial: float) -> C:
@@ -124,7 +130,15 @@ def test_a_mass_action_reaction_relaxes_to_equilibrium_and_balances_energy() -> 
                  initial=initial)  # fmt: skip
 
     g = BondGraph("A <=> B")
-    g.add(ZeroJunction("0_A"), species("A", K_A, a0), Re("r", kappa), ZeroJunction("0_B"),
+    reaction = Re("r", kappa)
+    if catalysed:
+        g.add(Se("enzyme", 0.5), ZeroJunction("0_e"), R("sink", 1.0))
+        g.bond("enzyme", "0_e")
+        g.bond("0_e", "sink")
+        s = g.detect_effort("s", "0_e")
+        reaction = Re("r", law=lambda e1, e2: 0.5 * s * (exp(e1) - exp(e2)))
+        kappa = 0.25
+    g.add(ZeroJunction("0_A"), species("A", K_A, a0), reaction, ZeroJunction("0_B"),
           species("B", K_B, b0))  # fmt: skip
     for tail, head in (("0_A", "A"), ("0_A", "r"), ("r", "0_B"), ("0_B", "B")):
         g.bond(tail, head)
@@ -132,7 +146,9 @@ def test_a_mass_action_reaction_relaxes_to_equilibrium_and_balances_energy() -> 
     result = simulate(derive_equations(g), (0.0, 3.0), t_eval=t, rtol=1e-11, atol=1e-12,
                       energy=True)  # fmt: skip
     a_eq = K_B * (a0 + b0) / (K_A + K_B)
-    np.testing.assert_allclose(result.state("A"), a_eq + (a0 - a_eq) * np.exp(-1.5 * t),
+    rate = kappa * (K_A + K_B)
+    np.testing.assert_allclose(result.state("A"), a_eq + (a0 - a_eq) * np.exp(-rate * t),
                                rtol=1e-8)  # fmt: skip
     assert np.all(result.power("r") >= 0.0)  # (e_A - e_B) v >= 0: the reaction dissipates
-    assert np.max(np.abs(result.energy_balance_error())) < 1e-8
+    if not catalysed:  # (the enzyme's source and sink add power of their own)
+        assert np.max(np.abs(result.energy_balance_error())) < 1e-8
