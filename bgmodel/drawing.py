@@ -8,17 +8,41 @@ caller (a mapping name -> (x, y)) or from a force-directed layout.
 
 from __future__ import annotations
 
+import io
+import os
+import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from bgmodel.causality import CausalGraph, assign_causality
 from bgmodel.graph import BondGraph
-from ddxval.files import save_figure
 
 Position = tuple[float, float]
+FILE_MODE = 0o644
+"""Permissions of written drawings (temporary files start private)."""
+
+
+def save_atomically(fig: Figure, path: Path, dpi: float) -> Path:
+    """Render ``fig`` in the format of ``path``'s suffix, write it beside the target under a
+    temporary name and rename it into place, so a crash never leaves half a file."""
+    FigureCanvasAgg(fig)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=path.suffix.removeprefix("."), dpi=dpi)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as file:
+            file.write(buffer.getvalue())
+        os.chmod(tmp, FILE_MODE)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
 
 
 def auto_layout(graph: BondGraph) -> dict[str, Position]:
@@ -29,7 +53,7 @@ def auto_layout(graph: BondGraph) -> dict[str, Position]:
     nx_graph.add_nodes_from(graph.elements)
     nx_graph.add_edges_from((b.tail, b.head) for b in graph.bonds.values())
     for d in graph.detectors.values():
-        nx_graph.add_edge(d.name, d.junction)
+        nx_graph.add_edge(d.name, graph.detector_bond(d.name).tail if d.at is None else d.at)
     layout = nx.kamada_kawai_layout(nx_graph)
     return {name: (float(x), float(y)) for name, (x, y) in layout.items()}
 
@@ -89,11 +113,16 @@ def draw(
     for detector in graph.detectors.values():
         if detector.name not in where:
             continue
-        a, b = np.array(where[detector.junction]), np.array(where[detector.name])
+        if detector.at is None:  # on a bond: the arrow starts at the bond's middle
+            bond = graph.bonds[detector.bond]  # type: ignore[index]
+            a = (np.array(where[bond.tail]) + np.array(where[bond.head])) / 2
+        else:
+            a = np.array(where[detector.at])
+        b = np.array(where[detector.name])
         ax.annotate("", xy=b, xytext=a, arrowprops={"arrowstyle": "-|>", "color": "tab:blue",
                     "shrinkA": 12, "shrinkB": 12})  # fmt: skip
         ax.text(*b, f"{detector.kind}:{detector.name}", fontsize=8, color="tab:blue",
                 ha="center", va="center")  # fmt: skip
     ax.set_title(title or graph.name)
     ax.margins(0.05)
-    return save_figure(fig, path, dpi=110)
+    return save_atomically(fig, path, dpi=110)

@@ -1,14 +1,13 @@
 """The element library: what each bond-graph element is, as data.
 
 Every element is an ``Element`` record: a name, a ``kind`` (a key of ``KINDS``), and the
-expressions of its constitutive relation. ``KINDS`` says, per kind, how many bonds it takes,
-which way its power bonds must point, and what its causality policy is; the causality and
-equation modules read these records instead of dispatching on classes.
+expressions of its constitutive relation. ``KINDS`` says, per kind, how many bonds it takes and
+which way its power bonds must point (the graph checks bonds against it as they are made).
 
 Power conventions (Karnopp, Margolis & Rosenberg): bonds point *into* R, C and I elements and
-*out of* sources. A two-port (TF, GY, MTF, MGY) has one bond in (port 1) and one bond out
-(port 2); TF: e1 = m*e2, f2 = m*f1; GY: e1 = g*f2, e2 = g*f1. Junction signs: a bond pointing
-into a junction counts +, out of it -.
+*out of* sources. A two-port (TF, GY, MTF, MGY, Re) has one bond in (port 1) and one bond out
+(port 2); TF: e1 = m*e2, f2 = m*f1; GY: e1 = g*f2, e2 = g*f1; Re: f1 = f2 = v(e1, e2).
+Junction signs: a bond pointing into a junction counts +, out of it -.
 """
 
 from __future__ import annotations
@@ -17,11 +16,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
-from bgmodel.expr import Expr, Number, as_expr, symbol
+from bgmodel.expr import Expr, Number, as_expr, exp, symbol
 
-Law = Callable[[Expr], Expr]
+Law = Callable[..., Expr]
 Orientation = Literal["in", "out", "through", "any"]
-CausalPolicy = Literal["effort_out", "flow_out", "storage", "resistor", "two_port", "junction"]
 
 
 @dataclass(frozen=True)
@@ -34,30 +32,29 @@ class Kind:
         ports: number of power bonds (None: any number >= 1, for junctions).
         orientation: ``in`` (bond points at the element), ``out``, ``through`` (one in, one
             out) or ``any``.
-        policy: causality policy used by sequential causality assignment.
     """
 
     symbol: str
     description: str
     ports: int | None
     orientation: Orientation
-    policy: CausalPolicy
 
 
 KINDS: dict[str, Kind] = {
     k.symbol: k
     for k in (
-        Kind("Se", "effort source: imposes e", 1, "out", "effort_out"),
-        Kind("Sf", "flow source: imposes f", 1, "out", "flow_out"),
-        Kind("R", "resistor: e = R(f) or f = R^-1(e), dissipates e*f", 1, "in", "resistor"),
-        Kind("C", "capacitor: e = phi(q), dq/dt = f", 1, "in", "storage"),
-        Kind("I", "inertia: f = phi(p), dp/dt = e", 1, "in", "storage"),
-        Kind("TF", "transformer: e1 = m e2, f2 = m f1", 2, "through", "two_port"),
-        Kind("MTF", "modulated transformer (m a signal)", 2, "through", "two_port"),
-        Kind("GY", "gyrator: e1 = g f2, e2 = g f1", 2, "through", "two_port"),
-        Kind("MGY", "modulated gyrator (g a signal)", 2, "through", "two_port"),
-        Kind("0", "0-junction: common effort, flows sum to zero", None, "any", "junction"),
-        Kind("1", "1-junction: common flow, efforts sum to zero", None, "any", "junction"),
+        Kind("Se", "effort source: imposes e", 1, "out"),
+        Kind("Sf", "flow source: imposes f", 1, "out"),
+        Kind("R", "resistor: e = R(f) or f = R^-1(e), dissipates e*f", 1, "in"),
+        Kind("C", "capacitor: e = phi(q), dq/dt = f", 1, "in"),
+        Kind("I", "inertia: f = phi(p), dp/dt = e", 1, "in"),
+        Kind("TF", "transformer: e1 = m e2, f2 = m f1", 2, "through"),
+        Kind("MTF", "modulated transformer (m a signal)", 2, "through"),
+        Kind("GY", "gyrator: e1 = g f2, e2 = g f1", 2, "through"),
+        Kind("MGY", "modulated gyrator (g a signal)", 2, "through"),
+        Kind("Re", "reaction resistor: f1 = f2 = v(e1, e2)", 2, "through"),
+        Kind("0", "0-junction: common effort, flows sum to zero", None, "any"),
+        Kind("1", "1-junction: common flow, efforts sum to zero", None, "any"),
     )
 }
 
@@ -72,7 +69,8 @@ class Element:
         value: the source value, linear parameter (R, C, I) or modulus (TF, GY, MTF, MGY);
             None for junctions and nonlinear elements.
         law: a nonlinear constitutive law (R: effort of flow; C: effort of displacement;
-            I: flow of momentum), or None for linear elements.
+            I: flow of momentum; Re: reaction flow of the two efforts), or None for linear
+            elements. Laws may read detector signals (a modulated resistor).
         inverse_law: for R, flow of effort (lets the R accept either causality).
         energy: for a nonlinear C or I, stored energy as a function of its state.
         initial: initial state of a C (displacement) or I (momentum).
@@ -207,6 +205,32 @@ def MTF(name: str, modulus: Expr) -> Element:
 def MGY(name: str, modulus: Expr) -> Element:
     """Modulated gyrator: the modulus is an expression of states."""
     return Element(name, "MGY", as_expr(modulus))
+
+
+def Re(
+    name: str,
+    rate_constant: Number | Expr | None = None,
+    *,
+    RT: Number | Expr = 1.0,
+    law: Callable[[Expr, Expr], Expr] | None = None,
+) -> Element:
+    """Reaction resistor (a two-port for chemistry-like models): both ports receive effort,
+    e1 the affinity of the forward side (port 1, bond in) and e2 of the reverse side (port 2,
+    bond out), and carry one reaction flow v = f1 = f2.
+
+    Mass action (default): v = kappa (exp(e1/RT) - exp(e2/RT)) with kappa = ``rate_constant``
+    (a number becomes the parameter ``name``); or any ``law(e1, e2) -> v``. The law should have
+    the sign of e1 - e2, so the reaction dissipates (e1 - e2) v >= 0.
+    """
+    if (rate_constant is None) == (law is None):
+        raise TypeError(f"Re {name!r}: give exactly one of rate_constant or law")
+    if law is not None:
+        return Element(name, "Re", law=law)
+    expr, default = _parameter(name, rate_constant, "Re")
+    rt = as_expr(RT)
+    return Element(
+        name, "Re", expr, law=lambda e1, e2: expr * (exp(e1 / rt) - exp(e2 / rt)), default=default
+    )
 
 
 def ZeroJunction(name: str) -> Element:

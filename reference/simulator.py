@@ -13,8 +13,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from bgmodel.errors import SimulationFailedError
 from bgmodel.expr import Expr
 from bgmodel.simulate import simulate
+from ddxval.errors import SimulationError
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.soft_contact import soft_contact
@@ -44,18 +46,21 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
         {*scenario.left_voltage.breakpoints_s, *scenario.right_voltage.breakpoints_s}
     )
     t = scenario.sample_times_s
-    result = simulate(
-        model,
-        (0.0, scenario.duration_s),
-        parameters=parameter_values(scenario.parameters, options),
-        inputs={"U1": scenario.left_voltage, "U2": scenario.right_voltage},
-        t_eval=t,
-        method=options.method,
-        rtol=options.rtol,
-        atol=options.atol,
-        breakpoints=breakpoints,
-    )
-    result.raise_for_status()
+    try:
+        result = simulate(
+            model,
+            (0.0, scenario.duration_s),
+            parameters=parameter_values(scenario.parameters, options),
+            inputs={"U1": scenario.left_voltage, "U2": scenario.right_voltage},
+            t_eval=t,
+            method=options.method,
+            rtol=options.rtol,
+            atol=options.atol,
+            breakpoints=breakpoints,
+        )
+        result.raise_for_status()
+    except SimulationFailedError as error:  # the engine's own error, in the suite's words
+        raise SimulationError(NAME, error.time_s, error.reason) from error
     outputs: dict[str, Expr] = {name: eq.signals[name] for name in TRAJECTORY_SIGNALS}
     lateral = "u" in eq.signals
     if lateral:
