@@ -93,10 +93,12 @@ class Element:
 
     @property
     def label(self) -> str:
-        """``kind:name`` as drawn, e.g. ``I:L1`` (``TF_r1`` reads ``TF:r1``); junctions: name."""
+        """``kind:name`` as drawn, e.g. ``I:L1`` (``TF_r1`` reads ``TF:r1``, a part's
+        ``left.TF_r`` reads ``TF:left.r``); junctions: name."""
         if self.kind in ("0", "1"):
             return self.name
-        return f"{self.kind}:{self.name.removeprefix(self.kind + '_')}"
+        part, dot, own = self.name.rpartition(".")
+        return f"{self.kind}:{part}{dot}{own.removeprefix(self.kind + '_')}"
 
 
 class Input:

@@ -50,25 +50,21 @@ from functools import cache
 
 from bgmodel.elements import GY, MGY, MTF, TF, I, Input, OneJunction, R, Se, ZeroJunction
 from bgmodel.equations import derive_equations
-from bgmodel.expr import Expr, cos, sin, symbol, tanh
-from bgmodel.graph import BondGraph
+from bgmodel.expr import Expr, Sym, cos, sin, symbol, tanh
+from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.soft_contact import soft_contact
 from reference.options import CONTACT_LAWS, SOFT_EFFECTS, ContactLaw, ReferenceOptions, SoftEffect
 
-# Graph parameter name -> RobotParameters field (one source of truth for the numbers).
+# Graph parameter name -> RobotParameters field (one source of truth for the numbers). Both
+# motor-and-wheel parts and the chassis part are bound to these shared parameters.
 PARAMETER_FIELDS: dict[str, str] = {
-    "L1": "inductance_H",
-    "L2": "inductance_H",
-    "R1": "resistance_ohm",
-    "R2": "resistance_ohm",
-    "k1": "motor_constant_Nm_per_A",
-    "k2": "motor_constant_Nm_per_A",
-    "J1": "rotor_inertia_kg_m2",
-    "J2": "rotor_inertia_kg_m2",
-    "B1": "viscous_friction_Nm_s_per_rad",
-    "B2": "viscous_friction_Nm_s_per_rad",
+    "L": "inductance_H",
+    "R": "resistance_ohm",
+    "k": "motor_constant_Nm_per_A",
+    "J": "rotor_inertia_kg_m2",
+    "B": "viscous_friction_Nm_s_per_rad",
     "r": "wheel_radius_m",
     "l": "half_axle_m",
     "m": "mass_kg",
@@ -78,7 +74,89 @@ PARAMETER_FIELDS: dict[str, str] = {
 }
 SOFT_PARAMETERS = ("rho", "c", "m_c")
 """The soft law's coefficients: lever arm, creep damping, contact mass (``parameter_values``)."""
-SIDES = ("1", "2")
+SIDES: dict[str, str] = {"1": "left", "2": "right"}
+"""Wheel index (the paper's) -> the name of its motor-and-wheel part."""
+CHASSIS = "chassis"
+
+
+def motor_and_wheel(parameters: RobotParameters = PAPER_PARAMETERS) -> BondGraph:
+    """One side of the paper's Fig. 2, from terminal voltage to wheel rim, as a part::
+
+        Se:U -> 1_i (I:L, R:R) -> GY:k -> 1_w (I:J, R:B) -> TF_r:r -> port rim
+
+    Detectors ``i`` (current, A) and ``w`` (wheel speed, rad/s); parameters L, R, k, J, B, r.
+    """
+    p = parameters
+    part = BondGraph("motor and wheel")
+    lever = part.param("r", p.wheel_radius_m)
+    part.add(
+        Se("U", Input()),
+        OneJunction("1_i"),
+        I("L", p.inductance_H),
+        R("R", p.resistance_ohm),
+        GY("k", p.motor_constant_Nm_per_A),
+        OneJunction("1_w"),
+        I("J", p.rotor_inertia_kg_m2),
+        R("B", p.viscous_friction_Nm_s_per_rad),
+        TF("TF_r", lever),
+    )
+    for tail, head in (("U", "1_i"), ("1_i", "L"), ("1_i", "R"), ("1_i", "k"), ("k", "1_w"),
+                       ("1_w", "J"), ("1_w", "B"), ("1_w", "TF_r")):  # fmt: skip
+        part.bond(tail, head)
+    part.detect_flow("i", "1_i")
+    part.detect_flow("w", "1_w")
+    part.port("rim", "TF_r")
+    return part
+
+
+def chassis(parameters: RobotParameters = PAPER_PARAMETERS, side_slip: bool = False) -> BondGraph:
+    """The chassis of Fig. 2 as a part: forward speed 1_v (I:m) and yaw rate 1_theta (I:Iz),
+    and the inertial-frame kinematics (MTF:cos, MTF:sin, integrators x, y, theta).
+
+    Ports ``forward`` (1_v) and ``yaw`` (1_theta); with ``side_slip``, also ``lateral`` (1_u,
+    the lateral speed along the chassis' left axis, with its own I:m_u = m) and the rotating
+    frame's MGY of modulus -m theta_dot between 1_v and 1_u (module docstring).
+    Detectors v, theta_dot (and u); integrators theta, x, y.
+    """
+    p = parameters
+    part = BondGraph("chassis")
+    part.add(OneJunction("1_v"), I("m", p.mass_kg), OneJunction("1_theta"),
+             I("Iz", p.yaw_inertia_kg_m2))  # fmt: skip
+    part.bond("1_v", "m")
+    part.bond("1_theta", "Iz")
+    mass = symbol("m", "param")  # I:m owns the parameter m
+    part.detect_flow("v", "1_v")
+    theta_dot = part.detect_flow("theta_dot", "1_theta")
+    theta = part.integrate("theta", theta_dot)
+    part.add(OneJunction("1_x"), OneJunction("1_y"))
+    part.add(MTF("MTF_cos", cos(theta)), MTF("MTF_sin", sin(theta)))
+    for axis, mtf in (("x", "MTF_cos"), ("y", "MTF_sin")):
+        part.bond("1_v", mtf)
+        part.bond(mtf, f"1_{axis}")
+    moved = {axis: part.detect_flow(f"{axis}_dot", f"1_{axis}") for axis in ("x", "y")}
+    if side_slip:
+        part.add(OneJunction("1_u"), I("m_u", mass), MGY("MGY_rot", -mass * theta_dot))
+        part.bond("1_u", "m_u")
+        part.bond("1_v", "MGY_rot")
+        part.bond("MGY_rot", "1_u")
+        part.detect_flow("u", "1_u")
+        part.add(OneJunction("1_xu"), OneJunction("1_yu"))
+        part.add(MTF("MTF_usin", -sin(theta)), MTF("MTF_ucos", cos(theta)))
+        for axis, mtf in (("x", "MTF_usin"), ("y", "MTF_ucos")):  # (-u sin, u cos)
+            part.bond("1_u", mtf)
+            part.bond(mtf, f"1_{axis}u")
+            moved[axis] = moved[axis] + part.detect_flow(f"{axis}u_dot", f"1_{axis}u")
+        part.port("lateral", "1_u")
+    for axis in ("x", "y"):
+        part.integrate(axis, moved[axis])
+    part.port("forward", "1_v")
+    part.port("yaw", "1_theta")
+    return part
+
+
+def chassis_signal(name: str) -> Sym:
+    """A detector signal of the chassis part, as the robot's graph names it."""
+    return signal_symbol(f"{CHASSIS}.{name}")
 
 
 def build_robot_graph(
@@ -87,107 +165,47 @@ def build_robot_graph(
     slip_scale_m_s: float = 0.01,
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
 ) -> BondGraph:
-    """The robot's bond graph (paper Fig. 2) with the chosen wheel-ground contact law."""
+    """The robot's bond graph (paper Fig. 2) with the chosen wheel-ground contact law: two
+    motor-and-wheel parts and a chassis part, joined at each wheel's contact junction
+    0_F (the ground force), which meets the chassis through 1_v and, through TF_l (+-l), 1_theta.
+    """
     if contact_law not in CONTACT_LAWS:
         raise ValueError(f"contact_law = {contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}")
     effects = soft_effects if contact_law == "soft" else ()
     p = parameters
     g = BondGraph(_graph_name(contact_law, effects))
-    l_ = g.param("l", p.half_axle_m)
-    mu = g.param("mu", p.friction_coefficient)
-    grav = g.param("g", p.gravity_m_s2)
+    shared = {name: g.param(name, getattr(p, field)) for name, field in PARAMETER_FIELDS.items()}
     vs = g.param("v_s", slip_scale_m_s)
+    lever = shared["r"]
     if contact_law == "soft":
         lever = g.param("rho", p.wheel_radius_m)
         creep = g.param("c", 1.0)
         contact_mass = g.param("m_c", 1.0)
-        g.param("r", p.wheel_radius_m)
-    else:
-        lever = g.param("r", p.wheel_radius_m)
-    g.add(
-        OneJunction("1_v"), I("m", p.mass_kg), OneJunction("1_theta"), I("Iz", p.yaw_inertia_kg_m2)
-    )
-    g.bond("1_v", "m")
-    g.bond("1_theta", "Iz")
-    mass = symbol("m", "param")  # I:m owns the parameter m
-    v = g.detect_flow("v", "1_v")
-    theta_dot = g.detect_flow("theta_dot", "1_theta")
-    theta = g.integrate("theta", theta_dot)
-    u = None
-    if "side_slip" in effects:
-        g.add(OneJunction("1_u"), I("m_u", mass), MGY("MGY_rot", -mass * theta_dot))
-        g.bond("1_u", "m_u")
-        g.bond("1_v", "MGY_rot")
-        g.bond("MGY_rot", "1_u")
-        u = g.detect_flow("u", "1_u")
-
-    for side in SIDES:
-        modulus = l_ if side == "1" else -l_
-        _motor_and_wheel(g, side, p, lever)
-        g.add(ZeroJunction(f"0_F{side}"), TF(f"TF_l{side}", modulus))
+    g.include(chassis(p, side_slip="side_slip" in effects), CHASSIS,
+              bind={"m": shared["m"], "Iz": shared["Iz"]})  # fmt: skip
+    motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")} | {"r": lever}
+    for side, part in SIDES.items():
+        g.include(motor_and_wheel(p), part, bind=motor_bind)
+        lever_arm = shared["l"] if side == "1" else -shared["l"]
+        g.add(OneJunction(f"1_v{side}"), ZeroJunction(f"0_F{side}"), TF(f"TF_l{side}", lever_arm))
+        g.bond(f"{part}.rim", f"1_v{side}")
         g.bond(f"1_v{side}", f"0_F{side}")
-        g.bond("1_theta", f"TF_l{side}")
+        g.bond(f"{CHASSIS}.yaw", f"TF_l{side}")
         g.bond(f"TF_l{side}", f"0_F{side}")
-        g.bond(f"0_F{side}", "1_v")
+        g.bond(f"0_F{side}", f"{CHASSIS}.forward")
         if contact_law == "soft":
-            _soft_contact(g, side, creep, contact_mass, effects, v, u, theta_dot)
+            _soft_contact(g, side, creep, contact_mass, effects)
         elif contact_law != "rigid":
-            max_force = mu * grav * mass / 2  # mu N with N = m g / 2 per wheel
+            max_force = shared["mu"] * shared["g"] * shared["m"] / 2  # mu N, N = m g / 2
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
-
-    g.add(OneJunction("1_x"), OneJunction("1_y"))
-    g.add(MTF("MTF_cos", cos(theta)), MTF("MTF_sin", sin(theta)))
-    for axis, mtf in (("x", "MTF_cos"), ("y", "MTF_sin")):
-        g.bond("1_v", mtf)
-        g.bond(mtf, f"1_{axis}")
-    forward = {axis: g.detect_flow(f"{axis}_dot", f"1_{axis}") for axis in ("x", "y")}
-    if u is not None:  # the lateral velocity's share: (-u sin, u cos)
-        g.add(OneJunction("1_xu"), OneJunction("1_yu"))
-        g.add(MTF("MTF_usin", -sin(theta)), MTF("MTF_ucos", cos(theta)))
-        for axis, mtf in (("x", "MTF_usin"), ("y", "MTF_ucos")):
-            g.bond("1_u", mtf)
-            g.bond(mtf, f"1_{axis}u")
-            forward[axis] = forward[axis] + g.detect_flow(f"{axis}u_dot", f"1_{axis}u")
-    for axis in ("x", "y"):
-        g.integrate(axis, forward[axis])
     return g
 
 
 def _graph_name(contact_law: str, effects: tuple[str, ...]) -> str:
     extra = f": creep + {', '.join(effects)}" if effects else ""
     return f"differential-drive robot ({contact_law} contact{extra})"
-
-
-def _motor_and_wheel(g: BondGraph, side: str, p: RobotParameters, lever: Expr) -> None:
-    """Se:U -> 1_i (I:L, R:R) -> GY:k -> 1_w (I:J, R:B) -> TF:lever -> 1_v<side>."""
-    g.add(
-        Se(f"U{side}", Input()),
-        OneJunction(f"1_i{side}"),
-        I(f"L{side}", p.inductance_H),
-        R(f"R{side}", p.resistance_ohm),
-        GY(f"k{side}", p.motor_constant_Nm_per_A),
-        OneJunction(f"1_w{side}"),
-        I(f"J{side}", p.rotor_inertia_kg_m2),
-        R(f"B{side}", p.viscous_friction_Nm_s_per_rad),
-        TF(f"TF_r{side}", lever),
-        OneJunction(f"1_v{side}"),
-    )
-    for tail, head in (
-        (f"U{side}", f"1_i{side}"),
-        (f"1_i{side}", f"L{side}"),
-        (f"1_i{side}", f"R{side}"),
-        (f"1_i{side}", f"k{side}"),
-        (f"k{side}", f"1_w{side}"),
-        (f"1_w{side}", f"J{side}"),
-        (f"1_w{side}", f"B{side}"),
-        (f"1_w{side}", f"TF_r{side}"),
-        (f"TF_r{side}", f"1_v{side}"),
-    ):
-        g.bond(tail, head)
-    g.detect_flow(f"i{side}", f"1_i{side}")
-    g.detect_flow(f"w{side}", f"1_w{side}")
 
 
 def _slip_resistor(name: str, law: ContactLaw, max_force: Expr, slip_scale: Expr) -> R:
@@ -197,38 +215,32 @@ def _slip_resistor(name: str, law: ContactLaw, max_force: Expr, slip_scale: Expr
 
 
 def _soft_contact(
-    g: BondGraph,
-    side: str,
-    creep: Expr,
-    contact_mass: Expr,
-    effects: tuple[str, ...],
-    v: Expr,
-    u: Expr | None,
-    theta_dot: Expr,
+    g: BondGraph, side: str, creep: Expr, contact_mass: Expr, effects: tuple[str, ...]
 ) -> None:
     """One wheel's soft contact: longitudinal creep, and the effects chosen (module docstring)."""
     g.add(R(f"S{side}", creep))
+    theta_dot = chassis_signal("theta_dot")
     if "contact_inertia" not in effects:
         g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
     else:
-        assert u is not None  # contact_inertia needs side_slip (ReferenceOptions checks)
         g.add(
             OneJunction(f"1_s{side}"),
             I(f"M_c{side}", contact_mass),
-            Se(f"J_c{side}", -contact_mass * u * theta_dot),
+            Se(f"J_c{side}", -contact_mass * chassis_signal("u") * theta_dot),
         )
         g.bond(f"0_F{side}", f"1_s{side}", name=f"slip{side}")
         g.bond(f"1_s{side}", f"S{side}")
         g.bond(f"1_s{side}", f"M_c{side}")
         g.bond(f"J_c{side}", f"1_s{side}")
     if "side_slip" in effects:
+        lateral = f"{CHASSIS}.lateral"
         g.add(R(f"S_lat{side}", creep))
-        g.bond("1_u", f"S_lat{side}", name=f"lat_c{side}")
+        g.bond(lateral, f"S_lat{side}", name=f"lat_c{side}")
         if "contact_inertia" in effects:
-            jdot = Se(f"J_lat{side}", -contact_mass * v * theta_dot)
+            jdot = Se(f"J_lat{side}", -contact_mass * chassis_signal("v") * theta_dot)
             g.add(I(f"M_lat{side}", contact_mass), jdot)
-            g.bond("1_u", f"M_lat{side}", name=f"lat_m{side}")
-            g.bond(f"J_lat{side}", "1_u", name=f"lat_j{side}")
+            g.bond(lateral, f"M_lat{side}", name=f"lat_m{side}")
+            g.bond(f"J_lat{side}", lateral, name=f"lat_j{side}")
 
 
 def model_key(options: ReferenceOptions) -> tuple[ContactLaw, tuple[SoftEffect, ...]]:
@@ -241,9 +253,14 @@ def model_key(options: ReferenceOptions) -> tuple[ContactLaw, tuple[SoftEffect, 
 def robot_model(
     contact_law: ContactLaw, soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS
 ) -> Model:
-    """The compiled reference model for a contact law (parameters are set per simulation)."""
+    """The compiled reference model for a contact law (parameters are set per simulation).
+
+    Its states are co-energy variables, the currents and speeds (i, w, v, theta_dot, u) rather
+    than the momenta: the same equations, better scaled for the solvers (LSODA takes 883
+    right-hand sides for the paper's 20 s turn instead of 1097, and stays non-stiff).
+    """
     graph = build_robot_graph(contact_law=contact_law, soft_effects=soft_effects)
-    return compile_model(derive_equations(graph))
+    return compile_model(derive_equations(graph, variables="co-energy"))
 
 
 def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
@@ -269,18 +286,18 @@ def robot_layout(
     soft law's lateral junction 1_u between the chassis and the outputs."""
     inertia = contact_law == "soft" and "contact_inertia" in soft_effects
     where: dict[str, tuple[float, float]] = {}
-    for side, y in (("1", 3.0), ("2", -3.0)):
+    for (side, part), y in zip(SIDES.items(), (3.0, -3.0), strict=True):
         up = 1.0 if y > 0 else -1.0
-        chain = (f"U{side}", f"1_i{side}", f"k{side}", f"1_w{side}", f"TF_r{side}", f"1_v{side}",
-                 f"0_F{side}")  # fmt: skip
+        own = [f"{part}.{name}" for name in ("U", "1_i", "k", "1_w", "TF_r")]
+        chain = (*own, f"1_v{side}", f"0_F{side}")
         for i, name in enumerate(chain):
             where[name] = (1.6 * i, y)
-        where[f"L{side}"] = (1.6 - 0.5, y + 1.1 * up)
-        where[f"R{side}"] = (1.6 + 0.5, y + 1.1 * up)
-        where[f"i{side}"] = (1.6, y - 1.0 * up)
-        where[f"J{side}"] = (4.8 - 0.5, y + 1.1 * up)
-        where[f"B{side}"] = (4.8 + 0.5, y + 1.1 * up)
-        where[f"w{side}"] = (4.8, y - 1.0 * up)
+        where[f"{part}.L"] = (1.6 - 0.5, y + 1.1 * up)
+        where[f"{part}.R"] = (1.6 + 0.5, y + 1.1 * up)
+        where[f"{part}.i"] = (1.6, y - 1.0 * up)
+        where[f"{part}.J"] = (4.8 - 0.5, y + 1.1 * up)
+        where[f"{part}.B"] = (4.8 + 0.5, y + 1.1 * up)
+        where[f"{part}.w"] = (4.8, y - 1.0 * up)
         where[f"F{side}"] = (10.6, y + 0.6 * up)
         where[f"TF_l{side}"] = (9.6, 1.4 * up)
         if inertia:
@@ -290,32 +307,32 @@ def robot_layout(
             where[f"J_c{side}"] = (10.6, y + 2.2 * up)
         else:
             where[f"S{side}"] = (9.6, y + 1.2 * up)
-    where["1_v"] = (12.0, 1.4)
-    where["1_theta"] = (12.0, -1.4)
-    where["m"] = (12.0, 2.6)
-    where["Iz"] = (12.0, -2.6)
-    where["v"] = (12.0, 0.4)
-    where["theta_dot"] = (13.4, -1.4)
-    where["MTF_cos"] = (13.6, 2.6)
-    where["MTF_sin"] = (13.6, 1.4)
-    where["1_x"] = (15.2, 2.6)
-    where["1_y"] = (15.2, 1.4)
-    where["x_dot"] = (16.6, 2.6)
-    where["y_dot"] = (16.6, 1.4)
+    where["chassis.1_v"] = (12.0, 1.4)
+    where["chassis.1_theta"] = (12.0, -1.4)
+    where["chassis.m"] = (12.0, 2.6)
+    where["chassis.Iz"] = (12.0, -2.6)
+    where["chassis.v"] = (12.0, 0.4)
+    where["chassis.theta_dot"] = (13.4, -1.4)
+    where["chassis.MTF_cos"] = (13.6, 2.6)
+    where["chassis.MTF_sin"] = (13.6, 1.4)
+    where["chassis.1_x"] = (15.2, 2.6)
+    where["chassis.1_y"] = (15.2, 1.4)
+    where["chassis.x_dot"] = (16.6, 2.6)
+    where["chassis.y_dot"] = (16.6, 1.4)
     # the soft law's lateral junction: 1_u below the outputs, its six contact elements on an
     # arc beneath it (wheel 1 left, wheel 2 right), its own share of x, y to the right
     centre = (17.0, -2.2)
-    where["MGY_rot"] = (14.6, -0.6)
-    where["1_u"] = centre
-    where["m_u"] = (17.0, -0.8)
-    where["u"] = (18.4, -1.2)
+    where["chassis.MGY_rot"] = (14.6, -0.6)
+    where["chassis.1_u"] = centre
+    where["chassis.m_u"] = (17.0, -0.8)
+    where["chassis.u"] = (18.4, -1.2)
     arc = zip(("S_lat1", "M_lat1", "J_lat1", "S_lat2", "M_lat2", "J_lat2"),
               (190, 222, 254, 286, 318, 350), strict=True)  # fmt: skip
     for name, degrees in arc:
         angle = math.radians(degrees)
         where[name] = (centre[0] + 2.2 * math.cos(angle), centre[1] + 1.8 * math.sin(angle))
     for axis, y in (("x", -1.0), ("y", -2.2)):
-        where[f"MTF_u{'sin' if axis == 'x' else 'cos'}"] = (20.6, y)
-        where[f"1_{axis}u"] = (22.0, y)
-        where[f"{axis}u_dot"] = (23.2, y)
+        where[f"chassis.MTF_u{'sin' if axis == 'x' else 'cos'}"] = (20.6, y)
+        where[f"chassis.1_{axis}u"] = (22.0, y)
+        where[f"chassis.{axis}u_dot"] = (23.2, y)
     return where

@@ -21,11 +21,24 @@ from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.soft_contact import soft_contact
 from ddxval.trajectory import Array, Trajectory
+from ddxval.voltage import Constant, VoltageProfile
 from reference.options import ReferenceOptions
 from reference.robot import SIDES, model_key, parameter_values, robot_model
 
 NAME = "reference"
-TRAJECTORY_SIGNALS = ("v", "theta_dot", "w1", "w2", "i1", "i2", "F1", "F2")
+TRAJECTORY_SIGNALS: dict[str, str] = {
+    "v": "chassis.v",
+    "theta_dot": "chassis.theta_dot",
+    "w1": "left.w",
+    "w2": "right.w",
+    "i1": "left.i",
+    "i2": "right.i",
+    "F1": "F1",
+    "F2": "F2",
+}
+"""Trajectory series -> the robot graph's detector signal (``reference.robot``)."""
+INPUTS = {"left_voltage": "left.U", "right_voltage": "right.U"}
+"""Scenario voltage profile -> the robot graph's input (the motor parts' effort sources)."""
 TIGHTENING = 100.0
 """The convergence solve runs at rtol / TIGHTENING and atol / TIGHTENING."""
 TIGHTEST_RTOL = 1e-13
@@ -46,12 +59,13 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
         {*scenario.left_voltage.breakpoints_s, *scenario.right_voltage.breakpoints_s}
     )
     t = scenario.sample_times_s
+    inputs = {name: _engine_input(getattr(scenario, profile)) for profile, name in INPUTS.items()}
     try:
         result = simulate(
             model,
             (0.0, scenario.duration_s),
             parameters=parameter_values(scenario.parameters, options),
-            inputs={"U1": scenario.left_voltage, "U2": scenario.right_voltage},
+            inputs=inputs,
             t_eval=t,
             method=options.method,
             rtol=options.rtol,
@@ -61,10 +75,10 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
         result.raise_for_status()
     except SimulationFailedError as error:  # the engine's own error, in the suite's words
         raise SimulationError(NAME, error.time_s, error.reason) from error
-    outputs: dict[str, Expr] = {name: eq.signals[name] for name in TRAJECTORY_SIGNALS}
-    lateral = "u" in eq.signals
+    outputs: dict[str, Expr] = {key: eq.signals[name] for key, name in TRAJECTORY_SIGNALS.items()}
+    lateral = "chassis.u" in eq.signals
     if lateral:
-        outputs["lateral_velocity_m_s"] = eq.signals["u"]
+        outputs["lateral_velocity_m_s"] = eq.signals["chassis.u"]
         for side in SIDES:
             outputs[f"lateral{side}_N"] = _lateral_force(eq.efforts, side)
     values = dict(zip(outputs, result.evaluate(list(outputs.values())), strict=True))
@@ -82,9 +96,9 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
         simulator=NAME,
         scenario=scenario.name,
         t=t,
-        x=result.state("x"),
-        y=result.state("y"),
-        theta=result.state("theta"),
+        x=result.state("chassis.x"),
+        y=result.state("chassis.y"),
+        theta=result.state("chassis.theta"),
         v=v,
         theta_dot=theta_dot,
         w1=values["w1"],
@@ -109,6 +123,11 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
             "nfev": result.nfev,
         },
     )
+
+
+def _engine_input(profile: VoltageProfile) -> float | VoltageProfile:
+    """A constant voltage as the number it is (the engine then builds no input function)."""
+    return float(profile.voltage_V) if isinstance(profile, Constant) else profile
 
 
 def _slip(radius_m: float, w: Array, wheel_centre_speed: Array) -> Array:

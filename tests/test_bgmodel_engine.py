@@ -335,3 +335,19 @@ def test_user_function_in_a_resistor_law_prints_compiles_and_runs_stiff() -> Non
     batch = simulate(eq, (0, 10), t_eval=[10.0], parameters={"F": np.array([0.5, 1.0])},
                      method="BDF", rtol=1e-9, atol=1e-12)  # fmt: skip
     np.testing.assert_allclose(batch.y[0, :, -1] / 0.5, np.arctanh([0.25, 0.5]) / 5, rtol=1e-6)
+
+
+def test_labels_read_as_drawn_also_inside_parts() -> None:
+    # kind:name, the kind's own prefix dropped from the (last part of the) name
+    from bgmodel import BondGraph, OneJunction
+    from bgmodel.elements import TF
+
+    assert TF("TF_r1", 0.05).label == "TF:r1"
+    part = BondGraph("wheel")
+    part.add(OneJunction("1_w"), TF("TF_r", 0.05))
+    part.bond("1_w", "TF_r")
+    part.port("rim", "TF_r")
+    robot = BondGraph("robot")
+    robot.include(part, "left")
+    assert robot.elements["left.TF_r"].label == "TF:left.r"
+    assert robot.elements["left.1_w"].label == "left.1_w"

@@ -200,9 +200,10 @@ def test_cli_lists_the_builtin_suite(capsys: pytest.CaptureFixture[str]) -> None
 
 def test_cli_prints_the_derived_equations(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["equations", "--contact-law", "paper"]) == EXIT_OK
-    assert "dp_L1/dt = U1 - R1*p_L1/L1 - k1*p_J1/J1" in capsys.readouterr().out
+    # L di/dt = U - R i - k w, in the co-energy states (the flows) of the left motor part
+    assert "df_left.L/dt = (left.U - R*f_left.L - f_left.J*k)/L" in capsys.readouterr().out
     assert main(["equations", "--contact-law", "soft"]) == EXIT_OK
-    assert "dp_m_u/dt" in capsys.readouterr().out
+    assert "df_chassis.m_u/dt" in capsys.readouterr().out
 
 
 def test_cli_writes_the_papers_figures_from_the_reference(

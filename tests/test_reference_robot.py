@@ -57,40 +57,36 @@ def test_10_15_volts_turns_anticlockwise_on_a_075_m_circle(law: str) -> None:
 
 
 def hand_written_rhs(law: str, x: np.ndarray, u1: float, u2: float) -> np.ndarray:
-    """The paper's equations written out by hand (states in the engine's order).
+    """The paper's equations written out by hand, in the engine's co-energy states (flows).
 
-    Paper / Coulomb (states p_m, p_Iz, p_L1, p_J1, p_L2, p_J2, theta, x, y):
-        v = p_m/m, w_z = p_Iz/Iz, i_k = p_Lk/L, w_k = p_Jk/J
+    Paper / Coulomb, states (v, w_z, i1, w1, i2, w2, theta, x, y):
         slip1 = r w1 - (v - l w_z), slip2 = r w2 - (v + l w_z), F_k = contact(slip_k)
-        dp_Lk = U_k - R i_k - k w_k;  dp_Jk = k i_k - B w_k - r F_k
-        dp_m = F1 + F2;  dp_Iz = l (F2 - F1);  dtheta = w_z;  dx = v cos; dy = v sin
-    Rigid (states p_m, p_Iz, p_L1, p_L2, theta, x, y; wheels dependent, w1 = (v - l w_z)/r,
-    w2 = (v + l w_z)/r): with tau_k = k i_k - B w_k and J dw_k/dt = tau_k - r F_k,
+        L di_k = U_k - R i_k - k w_k;  J dw_k = k i_k - B w_k - r F_k
+        m dv = F1 + F2;  Iz dw_z = l (F2 - F1);  dtheta = w_z;  dx = v cos; dy = v sin
+    Rigid, states (v, w_z, i1, i2, theta, x, y); the wheels are dependent, w1 = (v - l w_z)/r,
+    w2 = (v + l w_z)/r; with tau_k = k i_k - B w_k and J dw_k/dt = tau_k - r F_k,
         (m + 2 J / r^2) dv/dt = (tau1 + tau2) / r
         (Iz + 2 J l^2 / r^2) dw_z/dt = l (tau2 - tau1) / r
     """
     m, Iz, L, Rw, k, J, B, r, l_ = 5.0, 1.5, 0.05, 0.5, 0.1, 0.2, 0.1, 0.05, 0.15
     normal = 5.0 * 9.81 / 2
     if law == "rigid":
-        p_m, p_Iz, p_L1, p_L2, theta = x[:5]
-        v, wz = p_m / m, p_Iz / Iz
+        v, wz, i1, i2, theta = x[:5]
         w1, w2 = (v - l_ * wz) / r, (v + l_ * wz) / r
-        i1, i2 = p_L1 / L, p_L2 / L
         tau1, tau2 = k * i1 - B * w1, k * i2 - B * w2
         dv = (tau1 + tau2) / r / (m + 2 * J / r**2)
         dwz = l_ * (tau2 - tau1) / r / (Iz + 2 * J * l_**2 / r**2)
-        return np.array([m * dv, Iz * dwz, u1 - Rw * i1 - k * w1, u2 - Rw * i2 - k * w2, wz,
+        return np.array([dv, dwz, (u1 - Rw * i1 - k * w1) / L, (u2 - Rw * i2 - k * w2) / L, wz,
                          v * np.cos(theta), v * np.sin(theta)])  # fmt: skip
-    p_m, p_Iz, p_L1, p_J1, p_L2, p_J2, theta = x[:7]
-    v, wz = p_m / m, p_Iz / Iz
-    i1, i2, w1, w2 = p_L1 / L, p_L2 / L, p_J1 / J, p_J2 / J
+    v, wz, i1, w1, i2, w2, theta = x[:7]
     slip1, slip2 = r * w1 - (v - l_ * wz), r * w2 - (v + l_ * wz)
     if law == "paper":
         F1, F2 = 0.6 * normal * slip1, 0.6 * normal * slip2
     else:
         F1, F2 = 0.6 * normal * np.tanh(slip1 / 0.01), 0.6 * normal * np.tanh(slip2 / 0.01)
-    return np.array([F1 + F2, l_ * (F2 - F1), u1 - Rw * i1 - k * w1, k * i1 - B * w1 - r * F1,
-                     u2 - Rw * i2 - k * w2, k * i2 - B * w2 - r * F2, wz, v * np.cos(theta),
+    return np.array([(F1 + F2) / m, l_ * (F2 - F1) / Iz, (u1 - Rw * i1 - k * w1) / L,
+                     (k * i1 - B * w1 - r * F1) / J, (u2 - Rw * i2 - k * w2) / L,
+                     (k * i2 - B * w2 - r * F2) / J, wz, v * np.cos(theta),
                      v * np.sin(theta)])  # fmt: skip
 
 
@@ -101,17 +97,21 @@ def test_derived_equations_equal_the_hand_written_ones(law: str) -> None:
     p = [values[name] for name in model.parameter_names]
     rng = np.random.default_rng(7)
     for _ in range(20):
-        x = rng.normal(scale=[1, 1, 0.5, 3, 0.5, 3, 2, 1, 1][: len(model.state_names)])
+        x = rng.normal(scale=[1, 1, 10, 15, 10, 15, 2, 1, 1][: len(model.state_names)])
+        if law == "rigid":
+            x = rng.normal(scale=[1, 1, 10, 10, 2, 1, 1])
         u1, u2 = rng.uniform(-15, 15, size=2)
         derived = np.array(model.rhs(0.0, x, p, [u1, u2]), dtype=float)
         np.testing.assert_allclose(derived, hand_written_rhs(law, x, u1, u2), rtol=1e-10,
-                                   atol=1e-12)  # fmt: skip
+                                   atol=1e-10)  # fmt: skip
 
 
 def test_rigid_contact_makes_the_wheel_inertias_dependent() -> None:
     eq = robot_model("rigid").equations
-    assert eq.dependent == ["J1", "J2"]
-    assert "p_J1" not in [s.name for s in eq.states]
+    assert eq.dependent == ["left.J", "right.J"]
+    assert [s.name for s in eq.states] == ["f_chassis.m", "f_chassis.Iz", "f_left.L",
+                                           "f_right.L", "chassis.theta", "chassis.x",
+                                           "chassis.y"]  # fmt: skip
 
 
 @pytest.mark.parametrize("law", LAWS)
@@ -120,28 +120,33 @@ def test_energy_balance_closes(law: str) -> None:
     model = robot_model(law)
     t = np.linspace(0, 20, 201)
     result = simulate(model, (0, 20), parameters=parameter_values(P, ReferenceOptions()),
-                      inputs={"U1": 10.0, "U2": 15.0}, t_eval=t, method="LSODA", rtol=1e-10,
-                      atol=1e-10, energy=True)  # fmt: skip
-    energy_in = result.energy_in["U1"] + result.energy_in["U2"]
+                      inputs={"left.U": 10.0, "right.U": 15.0}, t_eval=t, method="LSODA",
+                      rtol=1e-10, atol=1e-10, energy=True)  # fmt: skip
+    energy_in = result.energy_in["left.U"] + result.energy_in["right.U"]
     assert energy_in[-1] > 5000  # ~ 2 motors * ~170 W * 20 s
     assert np.max(np.abs(result.energy_balance_error())) < 1e-6 * energy_in[-1]
 
 
-def test_the_graph_has_the_papers_junctions() -> None:
+def test_the_graph_is_two_motor_and_wheel_parts_and_a_chassis_part() -> None:
     g = build_robot_graph()
     junctions = {n for n, e in g.elements.items() if e.kind in ("0", "1")}
-    assert {"1_v", "1_theta", "1_i1", "1_w1", "1_v1", "1_i2", "1_w2", "1_v2", "0_F1", "0_F2",
-            "1_x", "1_y"} == junctions  # fmt: skip
+    # the paper's junctions: per side 1_i, 1_w (in the parts), 1_v and 0_F; the chassis' 1_v,
+    # 1_theta and its inertial-frame outputs 1_x, 1_y
+    assert junctions == {"left.1_i", "left.1_w", "right.1_i", "right.1_w", "1_v1", "1_v2",
+                         "0_F1", "0_F2", "chassis.1_v", "chassis.1_theta", "chassis.1_x",
+                         "chassis.1_y"}  # fmt: skip
     kinds = sorted(e.kind for e in g.elements.values() if e.kind in ("GY", "TF", "MTF"))
     assert kinds == ["GY", "GY", "MTF", "MTF", "TF", "TF", "TF", "TF"]
+    # both motors share one parameter each: the parts were bound to the robot's parameters
+    assert {"L", "R", "k", "J", "B", "r"} <= set(g.parameters)
+    assert not any(name.startswith(("left.", "right.")) for name in g.parameters)
 
 
 def hand_written_soft_rhs(x: np.ndarray, u1: float, u2: float, lever: float, creep: float,
                           contact_mass: float) -> np.ndarray:  # fmt: skip
     """MuJoCo's soft contact written out by hand, all effects on (``reference.robot``).
 
-    States p_m, p_Iz, p_m_u, p_L1, p_J1, p_L2, p_J2, theta, x, y; velocities
-    nu = (v, w_z, w1, w2, u) = (p_m/m, p_Iz/Iz, p_J1/J, p_J2/J, p_m_u/m). Each wheel's
+    States (v, w_z, u, i1, w1, i2, w2, theta, x, y) (co-energy: the flows). Each wheel's
     longitudinal contact velocity is c_k = v -+ l w_z - rho w_k (left: -), its lateral one u.
     MuJoCo's friction on a row: f = -(creep * (row velocity) + m_c * (J qacc of the row)), with
     J qacc = dc_k/dt - u w_z along the heading and du/dt + v w_z sideways (chassis axes turn at
@@ -150,12 +155,10 @@ def hand_written_soft_rhs(x: np.ndarray, u1: float, u2: float, lever: float, cre
         Iz dw_z/dt = l (f2 - f1),            J dw_k/dt = tau_k - rho f_k,
     f_k = -creep c_k - m_c (dc_k/dt - u w_z),  g_k = -creep u - m_c (du/dt + v w_z).
     Substituting dc_k/dt = dv/dt -+ l dw_z/dt - rho dw_k/dt gives a 5 x 5 linear system in the
-    accelerations, solved here with numpy; then dp_m = m dv/dt, dp_m_u = m du/dt, ...
+    accelerations, solved here with numpy.
     """
     m, Iz, L, Rw, k, J, B, l_ = 5.0, 1.5, 0.05, 0.5, 0.1, 0.2, 0.1, 0.15
-    p_m, p_Iz, p_mu, p_L1, p_J1, p_L2, p_J2, theta = x[:8]
-    v, wz, u = p_m / m, p_Iz / Iz, p_mu / m
-    i1, i2, w1, w2 = p_L1 / L, p_L2 / L, p_J1 / J, p_J2 / J
+    v, wz, u, i1, w1, i2, w2, theta = x[:8]
     c = [v - l_ * wz - lever * w1, v + l_ * wz - lever * w2]
     dc = [np.array([1.0, -l_, -lever, 0.0, 0.0]), np.array([1.0, l_, 0.0, -lever, 0.0])]
     # Unknowns a = (dv, dwz, dw1, dw2, du); each equation written as A a = b.
@@ -176,9 +179,8 @@ def hand_written_soft_rhs(x: np.ndarray, u1: float, u2: float, lever: float, cre
     a[4] = (m + 2 * contact_mass) * np.eye(5)[4]
     b[4] = -(m + 2 * contact_mass) * v * wz - 2 * creep * u
     dv, dwz, dw1, dw2, du = np.linalg.solve(a, b)
-    return np.array([m * dv, Iz * dwz, m * du, u1 - Rw * i1 - k * w1, J * dw1,
-                     u2 - Rw * i2 - k * w2, J * dw2, wz,
-                     v * np.cos(theta) - u * np.sin(theta),
+    return np.array([dv, dwz, du, (u1 - Rw * i1 - k * w1) / L, dw1, (u2 - Rw * i2 - k * w2) / L,
+                     dw2, wz, v * np.cos(theta) - u * np.sin(theta),
                      v * np.sin(theta) + u * np.cos(theta)])  # fmt: skip
 
 
@@ -186,12 +188,13 @@ def test_soft_law_derived_equations_equal_the_hand_written_ones() -> None:
     model = robot_model("soft")
     values = parameter_values(P, ReferenceOptions(contact_law="soft"))
     assert [s.name for s in model.equations.states] == [
-        "p_m", "p_Iz", "p_m_u", "p_L1", "p_J1", "p_L2", "p_J2", "theta", "x", "y"]  # fmt: skip
+        "f_chassis.m", "f_chassis.Iz", "f_chassis.m_u", "f_left.L", "f_left.J", "f_right.L",
+        "f_right.J", "chassis.theta", "chassis.x", "chassis.y"]  # fmt: skip
     assert sorted(model.equations.dependent) == ["M_c1", "M_c2", "M_lat1", "M_lat2"]
     p = [values[name] for name in model.parameter_names]
     rng = np.random.default_rng(11)
     for _ in range(20):
-        x = rng.normal(scale=[1, 1, 0.2, 0.5, 3, 0.5, 3, 2, 1, 1])
+        x = rng.normal(scale=[1, 1, 0.05, 10, 15, 10, 15, 2, 1, 1])
         u1, u2 = rng.uniform(-15, 15, size=2)
         derived = np.array(model.rhs(0.0, x, p, [u1, u2]), dtype=float)
         expected = hand_written_soft_rhs(x, u1, u2, values["rho"], values["c"], values["m_c"])
@@ -216,5 +219,6 @@ def test_soft_law_steady_turn_creeps_outwards_at_the_closed_form_rate() -> None:
 def test_soft_law_without_side_slip_has_no_lateral_state() -> None:
     model = robot_model("soft", ("rolling_radius",))
     assert [s.name for s in model.equations.states] == [
-        "p_m", "p_Iz", "p_L1", "p_J1", "p_L2", "p_J2", "theta", "x", "y"]  # fmt: skip
+        "f_chassis.m", "f_chassis.Iz", "f_left.L", "f_left.J", "f_right.L", "f_right.J",
+        "chassis.theta", "chassis.x", "chassis.y"]  # fmt: skip
     assert model.equations.dependent == []
