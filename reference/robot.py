@@ -1,14 +1,18 @@
-"""The seed paper's differential-drive robot (Joshi et al., Fig. 2) as a bond graph.
+"""The seed paper's differential-drive robot (Joshi et al., Fig. 2) as a bond graph, built
+from parts as the figure is drawn: a motor-and-wheel part used twice (``left``, ``right``) and
+a chassis part, joined at each wheel's contact junction (left side shown; the right mirrors it
+with index 2 and transformer modulus -l)::
 
-Structure, junction names as in the paper (left side shown; the right mirrors it with
-index 2 and transformer modulus -l)::
+    [left:  Se:U -> 1_i -> GY:k -> 1_w -> TF:r] -> 1_v1 -> 0_F1 -> [chassis: 1_v (I:m)]
+                  |  \\            |  \\                    |  \\
+                I:L  R:R         I:J  R:B            R:S1  TF:l1 <- [chassis: 1_theta (I:Iz)]
 
-    Se:U1 -> 1_i1 -> GY:k1 -> 1_w1 -> TF:r1 -> 1_v1 -> 0_F1 -> 1_v        (I:m)
-             |  \\            |  \\                     |  \\
-           I:L1 R:R1       I:J1 R:B1              R:S1  TF:l <- 1_theta (I:Iz)
+    chassis: 1_v -> MTF:cos(theta) -> 1_x (Df -> integrator x)
+             1_v -> MTF:sin(theta) -> 1_y (Df -> integrator y);  1_theta (Df -> theta)
 
-    1_v -> MTF:cos(theta) -> 1_x (Df -> integrator x)
-    1_v -> MTF:sin(theta) -> 1_y (Df -> integrator y);  1_theta (Df -> integrator theta)
+Both parts' parameters are bound to the robot's shared ones (L, R, k, J, B, r; m, Iz), so the
+two motors are one parameter set, as in the paper. Names inside a part carry its prefix:
+``left.U`` is the left motor's voltage input, ``chassis.v`` the forward-speed signal.
 
 At 0_F1 the flows balance as r*w1 + l*theta_dot = slip1 + v, i.e. slip1 = r*w1 - (v - l*theta_dot):
 the rim speed minus the ground speed of the wheel centre (the paper's v1 = v - l*theta_dot).
@@ -18,9 +22,9 @@ Contact laws for the resistor S (``ReferenceOptions.contact_law``):
 - ``paper``: F = S*slip with S = mu*m*g/2 (Eq. 8). S as printed is a force; used as a damper
   coefficient it carries an implied 1 m/s velocity scale (F = mu*N*slip/(1 m/s)).
 - ``coulomb``: F = mu*N*tanh(slip/v_s), N = m*g/2 per wheel, v_s = ``slip_scale_m_s``.
-- ``rigid``: no slip. The wheel and chassis inertias become dependent (derivative causality),
-  which the engine eliminates: the independent states are the two currents and two wheel
-  momenta (plus x, y, theta).
+- ``rigid``: no slip. The wheel inertias become dependent (derivative causality), which the
+  engine eliminates: the independent states are the two currents and the chassis' speeds
+  (plus x, y, theta).
 - ``soft``: MuJoCo's soft contact (``ddxval.soft_contact`` derives every coefficient from
   MuJoCo's constraint settings). Its base is linear creep, R:S = c = B/R_f on the slip bond;
   ``soft_effects`` adds, in this order:
