@@ -41,7 +41,9 @@ from reference.simulator import TRAJECTORY_SIGNALS, reference_options, simulate_
 Array = np.ndarray
 DURATION_S = 20.0
 T_EVAL = np.linspace(0.0, DURATION_S, 2001)
-ROBOT_STATES = ["p_m", "p_Iz", "p_L1", "p_J1", "p_L2", "p_J2", "theta", "x", "y"]
+ROBOT_STATES = ["p_chassis.m", "p_chassis.Iz", "p_left.L", "p_left.J", "p_right.L", "p_right.J",
+                "chassis.theta", "chassis.x", "chassis.y"]  # fmt: skip
+INPUTS = {"left.U": 10.0, "right.U": 15.0}
 
 
 def median_times(repeat: int, *runs: Callable[[], object]) -> list[float]:
@@ -117,10 +119,10 @@ def hand_written_rhs(u1: float, u2: float) -> Callable[[float, Array], Array]:
 
 
 def bench_robot(repeat: int) -> None:
-    model = robot_model("paper")
+    model = compile_model(derive_equations(build_robot_graph()))  # momenta as states
     assert model.state_names == ROBOT_STATES, model.state_names
     values = parameter_values(PAPER_PARAMETERS, ReferenceOptions())
-    inputs = {"U1": 10.0, "U2": 15.0}
+    inputs = INPUTS
     hand = hand_written_rhs(10.0, 15.0)
     y0 = np.zeros(len(ROBOT_STATES))
     print(f"\n2. robot, 20 s, U1 = 10 V, U2 = 15 V, paper law, rtol 1e-8, atol 1e-10, "
@@ -188,10 +190,10 @@ def engine_trajectory(model: Model, values: dict[str, float], t: Array, method: 
     """The robot through the engine as its code can call it: constant inputs, the
     trajectory's signals evaluated on the output grid."""
     eq = model.equations
-    result = simulate(model, (0.0, DURATION_S), parameters=values, inputs={"U1": 10.0, "U2": 15.0},
-                      t_eval=t, method=method, rtol=1e-8, atol=1e-10)  # fmt: skip
+    result = simulate(model, (0.0, DURATION_S), parameters=values, inputs=INPUTS, t_eval=t,
+                      method=method, rtol=1e-8, atol=1e-10)  # fmt: skip
     result.raise_for_status()
-    signals = result.evaluate([eq.signals[name] for name in TRAJECTORY_SIGNALS])
+    signals = result.evaluate([eq.signals[name] for name in TRAJECTORY_SIGNALS.values()])
     return result, dict(zip(TRAJECTORY_SIGNALS, signals, strict=True))
 
 
@@ -199,7 +201,7 @@ def bench_reference(repeat: int) -> None:
     scenario = paper_scenario("bench", 10.0, 15.0, duration_s=DURATION_S)
     t = scenario.sample_times_s
     values = parameter_values(PAPER_PARAMETERS, ReferenceOptions())
-    model = compile_model(derive_equations(build_robot_graph(), variables="co-energy"))
+    model = robot_model("paper")  # co-energy states, as the reference runs
     hand = hand_written_flows(10.0, 15.0)
     y0 = np.zeros(len(FLOW_STATES))
     print(f"\n3. robot as the suite runs it: 20 s, 10/15 V, paper law, rtol 1e-8, atol 1e-10, "
@@ -224,7 +226,7 @@ def bench_reference(repeat: int) -> None:
 
         (sol, traj), ref, (ours, _) = by_hand(), reference(), engine()
         difference = float(np.max(np.abs(ref.x - traj["x"])))
-        difference = max(difference, float(np.max(np.abs(ours.state("x") - traj["x"]))))
+        difference = max(difference, float(np.max(np.abs(ours.state("chassis.x") - traj["x"]))))
         t_hand, t_ref, t_engine = median_times(repeat, by_hand, reference, engine)
         counts = f"{sol.nfev}/{ref.info['nfev']}/{ours.nfev}"
         print(f"{method:>8} {t_hand:>8.4f} {t_ref:>13.4f} {t_ref / t_hand:>6.2f} "
@@ -253,7 +255,7 @@ def bench_batch(repeat: int) -> None:
     single = parameter_values(
         PAPER_PARAMETERS.replace(friction_coefficient=mu[member]), ReferenceOptions()
     )
-    member_inputs = {"U1": u1[member], "U2": u2[member]}
+    member_inputs = {"left.U": u1[member], "right.U": u2[member]}
 
     def alone(**options: object) -> Array:
         result = simulate(model, (0.0, DURATION_S), parameters=single, inputs=member_inputs,
@@ -275,7 +277,7 @@ def bench_batch(repeat: int) -> None:
 
         def batch(o: dict = options) -> object:
             return simulate(model, (0.0, DURATION_S), parameters=values,
-                            inputs={"U1": u1, "U2": u2}, t_eval=T_EVAL, **o)  # fmt: skip
+                            inputs={"left.U": u1, "right.U": u2}, t_eval=T_EVAL, **o)  # fmt: skip
 
         result = batch()
         assert result.success and result.y.shape == (9, mu.size, T_EVAL.size)
