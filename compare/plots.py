@@ -21,7 +21,6 @@ from matplotlib.lines import Line2D
 
 from compare.budget import Budget
 from compare.formatting import format_length
-from compare.metrics import common_grid
 from compare.results import ScenarioResult
 from compare.styles import ALIGNED, style
 from ddxval.files import save_figure
@@ -114,13 +113,8 @@ def draw_wheel_speeds(ax: Axes, shown: Sequence[tuple[str, Trajectory]], title: 
 
 
 def _draw_errors(ax: Axes, item: ScenarioResult) -> None:
-    reference = item.trajectory(item.reference)
-    for name in item.comparisons:
-        other = item.trajectory(name)
-        if reference is None or other is None:
-            continue
-        a, b = common_grid(reference, other)
-        _plot(ax, name, a.t, np.hypot(a.x - b.x, a.y - b.y))
+    for name, (t, distance) in item.position_errors().items():
+        _plot(ax, name, t, distance)
     _finish(ax, "distance from the reference", "time (s)", "position error (m)")
 
 
@@ -146,21 +140,14 @@ def draw_budget(ax: Axes, budget: Budget) -> None:
 
 
 def _draw_residual(ax: Axes, item: ScenarioResult) -> None:
-    budget = item.budget
-    run = item.runs.get("mujoco")
-    if (
-        budget is None
-        or run is None
-        or run.convergence is None
-        or not hasattr(run.convergence, "converged")
-    ):
+    residual = item.budget_residual()
+    if residual is None or item.budget is None:
         ax.axis("off")
         return
-    target = run.convergence.converged  # type: ignore[union-attr]
-    residual = np.hypot(target.x - budget.aligned.x, target.y - budget.aligned.y)
-    _plot(ax, ALIGNED, target.t, np.maximum(residual, 1e-12),
+    t, distance = residual
+    _plot(ax, ALIGNED, t, np.maximum(distance, 1e-12),
           label="MuJoCo (dt -> 0) - aligned reference")  # fmt: skip
-    ax.axhline(budget.tolerance_m, color="tab:red", linestyle="--", linewidth=1,
+    ax.axhline(item.budget.tolerance_m, color="tab:red", linestyle="--", linewidth=1,
                label="closure tolerance")  # fmt: skip
     ax.set_yscale("log")
     _finish(ax, "budget residual over the run", "time (s)", "distance (m)", legend=True)

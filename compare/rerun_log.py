@@ -34,7 +34,6 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from compare.metrics import common_grid
 from compare.plots import curves
 from compare.report import budget_table
 from compare.results import ScenarioResult, SuiteResult
@@ -215,22 +214,14 @@ def _log_scenario(recording: rr.RecordingStream, item: ScenarioResult) -> None:
             if extra in trajectory.extras:
                 _log_series(recording, f"/{scenario}/series/{extra}/{name}", trajectory.t,
                             trajectory.extras[extra], s.rgb, s.label)  # fmt: skip
-    reference = item.trajectory(item.reference)
-    for name in item.comparisons:
-        other = item.trajectory(name)
-        if reference is None or other is None:
-            continue
-        a, b = common_grid(reference, other)
-        _log_series(recording, f"/{scenario}/series/position_error/{name}", a.t,
-                    np.hypot(a.x - b.x, a.y - b.y), style(name).rgb,
-                    f"{style(name).label} vs {style(item.reference).label}")  # fmt: skip
-    mujoco = item.runs.get("mujoco")
-    if item.budget is not None and mujoco is not None and hasattr(mujoco.convergence, "converged"):
-        target = mujoco.convergence.converged  # type: ignore[union-attr]
-        aligned = item.budget.aligned
-        _log_series(recording, f"/{scenario}/series/budget_residual", target.t,
-                    np.hypot(target.x - aligned.x, target.y - aligned.y), style(ALIGNED).rgb,
-                    "MuJoCo dt -> 0 vs aligned reference")  # fmt: skip
+    for name, (t, distance) in item.position_errors().items():
+        label = f"{style(name).label} vs {style(item.reference).label}"
+        path = f"/{scenario}/series/position_error/{name}"
+        _log_series(recording, path, t, distance, style(name).rgb, label)
+    residual = item.budget_residual()
+    if residual is not None:
+        _log_series(recording, f"/{scenario}/series/budget_residual", *residual,
+                    style(ALIGNED).rgb, "MuJoCo dt -> 0 vs aligned reference")  # fmt: skip
     recording.log(
         f"/{scenario}/metrics",
         rr.TextDocument(metrics_markdown(item), media_type=rr.MediaType.MARKDOWN),

@@ -13,11 +13,14 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from compare.budget import Budget
-from compare.metrics import METRICS
+from compare.metrics import METRICS, common_grid
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure
-from ddxval.trajectory import Trajectory
+from ddxval.trajectory import Array, Trajectory
+from mjcf.readout import SIMULATOR as MUJOCO
 
 MODEL_FORM_RATIO = 10.0
 """A divergence above this many times the larger numerical uncertainty is called model form."""
@@ -111,6 +114,27 @@ class ScenarioResult:
     def uncertainty(self, simulator: str, metric: str) -> float:
         """``simulator``'s own numerical uncertainty of ``metric`` (NaN if not measured)."""
         return float(self.runs[simulator].uncertainty.get(metric, math.nan))
+
+    def position_errors(self) -> dict[str, tuple[Array, Array]]:
+        """Per compared simulator that ran: (t, its distance from the reference), on the
+        reference's samples within the span both cover, s and m."""
+        reference = self.trajectory(self.reference)
+        errors: dict[str, tuple[Array, Array]] = {}
+        for name in self.comparisons:
+            other = self.trajectory(name)
+            if reference is not None and other is not None:
+                a, b = common_grid(reference, other)
+                errors[name] = (a.t, np.hypot(a.x - b.x, a.y - b.y))
+        return errors
+
+    def budget_residual(self) -> tuple[Array, Array] | None:
+        """(t, distance of the budget's aligned reference from MuJoCo's dt -> 0 limit), s and
+        m, or None without a budget."""
+        run = self.runs.get(MUJOCO)
+        if self.budget is None or run is None or not isinstance(run.convergence, Convergence):
+            return None
+        target, aligned = run.convergence.converged, self.budget.aligned
+        return target.t, np.hypot(target.x - aligned.x, target.y - aligned.y)
 
 
 @dataclass(frozen=True)
