@@ -51,6 +51,10 @@ SETTLE_S = 0.5
 """Zero-voltage settling before t = 0, s, or 25 contact time constants solref[0] if longer."""
 BATCH_MEMORY_BYTES = 256 * 2**20
 """Upper bound on the rollout output arrays held at once by :func:`simulate_batch`."""
+THREADS_VARIABLE = "DDXVAL_MUJOCO_THREADS"
+"""Environment variable: rollout threads of :func:`simulate_batch` when ``nthread`` is not given
+(default: the CPU count); a process that shares the machine with others (a Dask worker) sets it
+to its own share."""
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CHECKPOINT = _FULL | mujoco.mjtState.mjSTATE_WARMSTART.value
 
@@ -218,13 +222,16 @@ def simulate_batch(
 
     Scenarios may differ in everything (parameters, mu, timestep, variant...). They are grouped
     by model size and step count into rollout calls of at most ``BATCH_MEMORY_BYTES`` of output.
-    ``nthread`` defaults to the CPU count. If a rollout diverges, that scenario is replayed
-    with the step loop, and its ``Failure`` (warning name, failing step's time) takes its place
-    in the returned list; the other scenarios are unaffected.
+    ``nthread`` defaults to ``$DDXVAL_MUJOCO_THREADS``, else the CPU count. If a rollout
+    diverges, that scenario is replayed with the step loop, and its ``Failure`` (warning name,
+    failing step's time) takes its place in the returned list; the others are unaffected.
     """
     plans = [plan_scenario(s) for s in scenarios]
     if nthread is None:
-        nthread = os.cpu_count() or 1
+        given = os.environ.get(THREADS_VARIABLE, "").strip()
+        if given and not (given.isdigit() and int(given) >= 1):
+            raise ParameterError(THREADS_VARIABLE, given, "an integer >= 1", "the environment")
+        nthread = int(given) if given else (os.cpu_count() or 1)
     if isinstance(nthread, bool) or not isinstance(nthread, int) or nthread < 1:
         raise ParameterError("nthread", nthread, "an integer >= 1")
     groups: dict[tuple[int, ...], list[int]] = {}

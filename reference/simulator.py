@@ -3,19 +3,22 @@
 ``simulate_reference`` integrates the robot's derived state equations (``reference.robot``) with
 ``solve_ivp`` at the scenario's reference options; its numerical uncertainty
 (``ReferenceSimulator.convergence``) is a second solve at tolerances ``TIGHTENING`` times tighter,
-the error of a tolerance-controlled solve scaling with its tolerance.
+the error of a tolerance-controlled solve scaling with its tolerance. ``simulate_batch`` solves
+scenarios that share a model, a batch-capable method and a time grid in one vectorised solve
+(``simulate_together``), the rest one by one.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import replace
 
 import numpy as np
 
 from bgmodel.errors import SimulationFailedError
 from bgmodel.expr import Expr
-from bgmodel.simulate import simulate
+from bgmodel.simulate import Model, SimulationResult, simulate
 from ddxval.errors import SimulationError
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
@@ -43,6 +46,9 @@ TIGHTENING = 100.0
 """The convergence solve runs at rtol / TIGHTENING and atol / TIGHTENING."""
 TIGHTEST_RTOL = 1e-13
 """solve_ivp cannot go much below 100 machine epsilons; tighter requests stop here."""
+BATCH_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF")
+"""Methods whose scenarios ``simulate_batch`` solves together (LSODA takes dense Jacobians
+only, too large for a batch: its scenarios are solved one by one)."""
 
 
 def reference_options(scenario: Scenario) -> ReferenceOptions:
@@ -54,37 +60,121 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
     """Simulate a scenario with the bond-graph reference; raises SimulationError on failure."""
     options = reference_options(scenario)
     model = robot_model(*model_key(options))
-    eq = model.equations
-    breakpoints = sorted(
-        {*scenario.left_voltage.breakpoints_s, *scenario.right_voltage.breakpoints_s}
-    )
-    t = scenario.sample_times_s
     inputs = {name: _engine_input(getattr(scenario, profile)) for profile, name in INPUTS.items()}
-    try:
-        result = simulate(
-            model,
-            (0.0, scenario.duration_s),
-            parameters=parameter_values(scenario.parameters, options),
-            inputs=inputs,
-            t_eval=t,
-            method=options.method,
-            rtol=options.rtol,
-            atol=options.atol,
-            breakpoints=breakpoints,
-        )
-        result.raise_for_status()
-    except SimulationFailedError as error:  # the engine's own error, in the suite's words
-        raise SimulationError(NAME, error.time_s, error.reason) from error
-    outputs: dict[str, Expr] = {key: eq.signals[name] for key, name in TRAJECTORY_SIGNALS.items()}
-    lateral = "chassis.u" in eq.signals
-    if lateral:
-        outputs["lateral_velocity_m_s"] = eq.signals["chassis.u"]
-        for side in SIDES:
-            outputs[f"lateral{side}_N"] = _lateral_force(eq.efforts, side)
+    result = _solve(
+        model,
+        (0.0, scenario.duration_s),
+        parameters=parameter_values(scenario.parameters, options),
+        inputs=inputs,
+        t_eval=scenario.sample_times_s,
+        method=options.method,
+        rtol=options.rtol,
+        atol=options.atol,
+        breakpoints=_breakpoints([scenario]),
+    )
+    outputs = _outputs(model.equations.signals, model.equations.efforts)
     values = dict(zip(outputs, result.evaluate(list(outputs.values())), strict=True))
+    states = {name: result.state(f"chassis.{name}") for name in ("x", "y", "theta")}
+    return _trajectory(scenario, options, states, values, {"nfev": result.nfev})
+
+
+def simulate_together(scenarios: Sequence[Scenario]) -> list[Trajectory]:
+    """Scenarios sharing a compiled model, solver, tolerances and sample times, in one solve.
+
+    The engine solves the batch as one system (parameters and inputs as arrays of shape (k,)),
+    whose step-size control holds the RMS error over all k members to the tolerance: a single
+    member may carry up to sqrt(k) times its share. The batch therefore runs at rtol / sqrt(k)
+    and atol / sqrt(k), so that every member is solved at least as accurately as alone. Raises
+    SimulationError if the solve fails (one member can fail all: see ``simulate_batch``).
+    """
+    first = scenarios[0]
+    options = reference_options(first)
+    if any(_batch_key(s) != _batch_key(first) for s in scenarios):
+        raise ValueError("simulate_together needs one model, solver, tolerance and time grid")
+    model = robot_model(*model_key(options))
+    rtol = max(options.rtol / math.sqrt(len(scenarios)), TIGHTEST_RTOL)
+    per_member = [parameter_values(s.parameters, reference_options(s)) for s in scenarios]
+    parameters = {name: np.array([v[name] for v in per_member]) for name in per_member[0]}
+    inputs = {name: _stacked([getattr(s, profile) for s in scenarios])
+              for profile, name in INPUTS.items()}  # fmt: skip
+    result = _solve(
+        model,
+        (0.0, first.duration_s),
+        parameters=parameters,
+        inputs=inputs,
+        t_eval=first.sample_times_s,
+        method=options.method,
+        rtol=rtol,
+        atol=options.atol * rtol / options.rtol,
+        breakpoints=_breakpoints(scenarios),
+    )
+    outputs = _outputs(model.equations.signals, model.equations.efforts)
+    evaluated = result.evaluate(list(outputs.values()))
+    info = {"nfev": result.nfev, "batch_size": len(scenarios), "batch_rtol": rtol}
+    return [
+        _trajectory(
+            scenario,
+            reference_options(scenario),
+            {name: result.state(f"chassis.{name}")[j] for name in ("x", "y", "theta")},
+            {name: values[j] for name, values in zip(outputs, evaluated, strict=True)},
+            info,
+        )
+        for j, scenario in enumerate(scenarios)
+    ]
+
+
+def _solve(model: Model, t_span: tuple[float, float], **arguments: object) -> SimulationResult:
+    """The engine's solve, its failure restated in the suite's words (``SimulationError``)."""
+    try:
+        return simulate(model, t_span, **arguments).raise_for_status()  # type: ignore[arg-type]
+    except SimulationFailedError as error:
+        raise SimulationError(NAME, error.time_s, error.reason) from error
+
+
+def _batch_key(scenario: Scenario) -> Hashable:
+    """What scenarios solved together must share."""
+    options = reference_options(scenario)
+    return (model_key(options), options.method, options.rtol, options.atol,
+            scenario.duration_s, scenario.sample_period_s)  # fmt: skip
+
+
+def _breakpoints(scenarios: Sequence[Scenario]) -> list[float]:
+    """Every time at which a voltage of one of the scenarios jumps, s (the solver restarts)."""
+    times: set[float] = set()
+    for scenario in scenarios:
+        times |= {*scenario.left_voltage.breakpoints_s, *scenario.right_voltage.breakpoints_s}
+    return sorted(times)
+
+
+def _stacked(profiles: Sequence[VoltageProfile]) -> Array | Callable[[float], Array]:
+    """k voltage profiles as one batch input: their values, shape (k,), V."""
+    if all(isinstance(p, Constant) for p in profiles):
+        return np.array([p.voltage_V for p in profiles])  # type: ignore[attr-defined]
+    return lambda t: np.array([p(t) for p in profiles], dtype=float)
+
+
+def _outputs(signals: dict[str, Expr], efforts: dict[str, Expr]) -> dict[str, Expr]:
+    """The signals a trajectory is read from (and the lateral ones where the model has them)."""
+    outputs: dict[str, Expr] = {key: signals[name] for key, name in TRAJECTORY_SIGNALS.items()}
+    if "chassis.u" in signals:
+        outputs["lateral_velocity_m_s"] = signals["chassis.u"]
+        for side in SIDES:
+            outputs[f"lateral{side}_N"] = _lateral_force(efforts, side)
+    return outputs
+
+
+def _trajectory(
+    scenario: Scenario,
+    options: ReferenceOptions,
+    states: dict[str, Array],
+    values: dict[str, Array],
+    solver: dict[str, float | int],
+) -> Trajectory:
+    """One scenario's trajectory from its solved states (x, y, theta) and output signals."""
+    t = scenario.sample_times_s
     p = scenario.parameters
     normal = p.wheel_normal_load_N * np.ones_like(t)
-    extras = {name: values[name] for name in outputs if name not in TRAJECTORY_SIGNALS}
+    extras = {name: values[name] for name in values if name not in TRAJECTORY_SIGNALS}
     if options.contact_law == "soft":
         contact = soft_contact(p, options.soft)
         radius = parameter_values(p, options)["rho"]
@@ -96,9 +186,9 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
         simulator=NAME,
         scenario=scenario.name,
         t=t,
-        x=result.state("chassis.x"),
-        y=result.state("chassis.y"),
-        theta=result.state("chassis.theta"),
+        x=states["x"],
+        y=states["y"],
+        theta=states["theta"],
         v=v,
         theta_dot=theta_dot,
         w1=values["w1"],
@@ -120,7 +210,7 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
             "method": options.method,
             "rtol": options.rtol,
             "atol": options.atol,
-            "nfev": result.nfev,
+            **solver,
         },
     )
 
@@ -159,6 +249,29 @@ class ReferenceSimulator(Simulator):
 
     def simulate(self, scenario: Scenario) -> Trajectory:
         return simulate_reference(scenario)
+
+    def simulate_batch(self, scenarios: Sequence[Scenario]) -> list[Trajectory | Failure]:
+        """Scenarios on a method that takes batches (``BATCH_METHODS``) and sharing a model,
+        tolerances and time grid are solved together (``simulate_together``), the others one by
+        one; a batch that fails is solved again one by one, so that each failure is its own."""
+        out: list[Trajectory | Failure | None] = [None] * len(scenarios)
+        groups: dict[Hashable, list[int]] = {}
+        for index, scenario in enumerate(scenarios):
+            if reference_options(scenario).method in BATCH_METHODS:
+                groups.setdefault(_batch_key(scenario), []).append(index)
+            else:
+                out[index] = self._attempt(scenario)
+        for indices in groups.values():
+            members = [scenarios[i] for i in indices]
+            try:
+                solved: list[Trajectory | Failure] = (
+                    simulate_together(members) if len(members) > 1 else [self.simulate(members[0])]
+                )
+            except SimulationError:
+                solved = [self._attempt(scenario) for scenario in members]
+            for index, trajectory in zip(indices, solved, strict=True):
+                out[index] = trajectory
+        return out  # type: ignore[return-value]
 
     def convergence(
         self, scenarios: Sequence[Scenario], trajectories: Sequence[Trajectory]
