@@ -12,7 +12,7 @@ nevertheless symmetric in ``a`` and ``b``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -232,8 +232,8 @@ METRICS: dict[str, Metric] = {
 class Divergence:
     """Every metric between two trajectories: values, and the reasons of those that do not apply.
 
-    ``values`` has every key of ``METRICS``; a metric that does not apply is NaN there and its
-    reason is in ``not_applicable``.
+    ``values`` has every key of ``METRICS`` that was asked for (all by default); a metric that
+    does not apply is NaN there and its reason is in ``not_applicable``.
     """
 
     values: dict[str, float]
@@ -246,18 +246,24 @@ def divergence(
     half_axle_m: float = PAPER_PARAMETERS.half_axle_m,
     *,
     bounds: bool = False,
+    keys: Collection[str] | None = None,
 ) -> Divergence:
     """Every metric of ``METRICS`` between trajectories ``a`` and ``b``.
 
     Time-series metrics use ``a``'s samples within the span both cover (``common_grid``);
     RMS values are sample means, i.e. time RMS on the uniform grid of a scenario. With
     ``bounds``, metrics that have a cheap upper bound give that instead (the Frechet distances,
-    100 ms each, become the largest equal-time distance): for numerical uncertainties.
+    100 ms each, become the largest equal-time distance): for numerical uncertainties. With
+    ``keys``, only those metrics are computed (the others are absent from the result).
     """
+    if keys is not None and not set(keys) <= set(METRICS):
+        raise ValueError(f"unknown metrics {sorted(set(keys) - set(METRICS))}")
     pair = Pair(a, b, half_axle_m)
     values: dict[str, float] = {}
     reasons: dict[str, str] = {}
     for key, metric in METRICS.items():
+        if keys is not None and key not in keys:
+            continue
         reason = metric.not_applicable(pair)
         if reason is None:
             use = metric.bound if bounds and metric.bound is not None else metric.value

@@ -15,7 +15,7 @@ import dataclasses
 import platform
 import subprocess
 import time
-from collections.abc import Callable, Hashable, Mapping, Sequence
+from collections.abc import Callable, Collection, Hashable, Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
 
@@ -107,6 +107,7 @@ def run_suite(
     simulators: Sequence[Simulator] | None = None,
     uncertainty: bool = True,
     budgets: bool = True,
+    metrics: Collection[str] | None = None,
     progress: Progress | None = None,
 ) -> SuiteResult:
     """Simulate, measure and explain ``scenarios`` on ``simulators`` (default: all registered).
@@ -116,6 +117,8 @@ def run_suite(
         simulators: must include the reference (``compare.simulators.REFERENCE``).
         uncertainty: also estimate each simulator's numerical uncertainty (needed by budgets).
         budgets: compute the error budgets of scenarios with a ``budget`` role.
+        metrics: the ``compare.metrics.METRICS`` keys of the comparisons (default: all); the
+            others are left out of them, not computed (the Frechet distances cost 0.1 s a pair).
         progress: called with one line per stage and per scenario.
     """
     say = progress or (lambda _line: None)
@@ -144,7 +147,7 @@ def run_suite(
             other = by_simulator[name].trajectory
             if name == REFERENCE or reference is None or other is None:
                 continue
-            measured = divergence(reference, other, scenario.parameters.half_axle_m)
+            measured = divergence(reference, other, scenario.parameters.half_axle_m, keys=metrics)
             comparisons[name] = Comparison(name, measured.values, measured.not_applicable)
         budget = _budget(scenario, by_simulator) if budgets else None
         results.append(ScenarioResult(scenario, REFERENCE, by_simulator, comparisons, budget))
@@ -158,7 +161,8 @@ def _progress_line(index: int, total: int, result: ScenarioResult) -> str:
     if result.failures:
         return f"[{index + 1}/{total}] {name}: FAILED ({'; '.join(map(str, result.failures))})"
     parts = [f"{sim} {c.metrics['position_error_final_m'] * 1000:.3g} mm"
-             for sim, c in result.comparisons.items()]  # fmt: skip
+             for sim, c in result.comparisons.items()
+             if "position_error_final_m" in c.metrics]  # fmt: skip
     if result.budget is not None:
         state = "closed" if result.budget.closed else "open"
         parts.append(f"budget {state}, residual {result.budget.residual_m * 1e6:.2g} um")
