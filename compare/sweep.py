@@ -1,0 +1,684 @@
+"""Sweep files: a base scenario and the axes to vary over it, validated like scenario files.
+
+A sweep file (TOML) declares::
+
+    [sweep]
+    name = "voltage_friction"        # required: letters, digits, '_' and '-'
+    description = "..."              # optional, one sentence for reports
+    chunk_size = 50                  # optional (50): points per task and per Parquet file
+    metrics = ["position_error_final_m", "drift_per_path_length"]
+                                     # optional: compare.metrics keys (default: all but the
+                                     # Frechet distances, 0.1 s a point each)
+    uncertainty = false              # optional: each simulator's own numerical uncertainty
+                                     # (MuJoCo at dt/2 and dt/4: 7x its work)
+    budget = false                   # optional: each point's error-budget residual (needs
+                                     # uncertainty = true; 4-5 reference solves at rtol 1e-10)
+
+    [base]                           # required: one scenario table, as in a scenario file
+    name = "base"                    # (each point is named <sweep name>-<index>)
+    duration_s = 20.0
+    left_voltage = { type = "constant", voltage_V = 10.0 }
+    right_voltage = { type = "constant", voltage_V = 15.0 }
+    reference = { contact_law = "coulomb", method = "BDF" }
+
+    [grid]                           # optional: axes crossed with each other
+    U1_V = { from = -15.0, to = 15.0, steps = 7 }          # steps >= 2, scale "linear"/"log"
+    mu = { values = [0.05, 0.1, 0.3, 0.6, 1.0] }           # or explicit values
+    "reference.contact_law" = { values = ["paper", "coulomb"] }
+
+    [random]                         # optional: a random design, crossed with the grid
+    design = "lhs"                   # lhs (Latin hypercube) | sobol (scrambled, 2^m points)
+    points = 64
+    seed = 0
+    [random.axes]
+    "parameters.mass_kg" = { distribution = "normal", mean = 5.0, std = 0.25 }
+    "parameters.motor_constant_Nm_per_A" = { distribution = "uniform", low = 0.09, high = 0.11 }
+    "parameters.resistance_ohm" = { distribution = "lognormal", median = 0.5, sigma = 0.05,
+                                    low = 0.4, high = 0.6 }
+
+    [tolerance]                      # optional: the user's tolerance per metric, drawn on maps
+    drift_per_path_length = 0.01     # (default: this one, "within 1% of path")
+
+    [[map]]                          # optional: agreement maps over two grid axes
+    x = "U1_V"
+    y = "U2_V"
+    at = { mu = 0.6 }                # optional: other grid axes held at one of their values;
+                                     # axes not held are reduced to their worst case (max)
+    metrics = ["drift_per_path_length"]   # optional (default: position_error_final_m,
+                                     # drift_per_path_length, final_heading_error_rad and, with
+                                     # budgets, budget_residual_m)
+
+Axes name a value of the base table: ``U1_V`` / ``U2_V`` (the left / right voltage, made
+constant), ``mu``, ``duration_s``, ``sample_period_s``, ``parameters.<field>``,
+``left_voltage.<key>`` / ``right_voltage.<key>`` (a number of the base's profile) and
+``<simulator>.<option>`` (``reference.rtol``, ``mujoco.timestep_s``, ``reference.soft.impratio``
+...). A dotted name may be quoted (``"parameters.mass_kg" = {...}``) or written as nested
+tables. Distributions: ``uniform`` (low, high), ``normal`` (mean, std), ``lognormal`` (median,
+sigma of its logarithm); ``low`` and ``high`` bound (truncate) any of them.
+
+The points are the grid's cartesian product (the first axis varying slowest) crossed with the
+random design's samples. Every key is checked, and every value of every axis is tried on the
+base scenario before anything runs: a bad file is refused with the file, the axis, the field and
+what is allowed named. A point that still cannot be built (two axes that clash) is recorded as a
+failed point. Each point has a content hash (``point_hash``): its scenario table without name
+and description, the options that change its results and the package versions.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import typing
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+from scipy.stats import qmc
+
+from compare.inputs import read_toml
+from compare.metrics import METRICS
+from compare.scenario_file import (
+    NUMBER,
+    PARAMETER_KEYS,
+    STRING,
+    TABLE,
+    VOLTAGE_TYPES,
+    Kind,
+    _check_keys,
+    scenario_from_table,
+    scenario_table,
+)
+from compare.simulators import registered
+from ddxval.errors import ParameterError
+from ddxval.scenario import Scenario
+
+DEFAULT_CHUNK_SIZE = 50
+FRECHET_METRICS = ("frechet_m", "frechet_partial_m")
+DEFAULT_METRICS = tuple(key for key in METRICS if key not in FRECHET_METRICS)
+"""Every metric but the Frechet distances (about 0.1 s a point each, as much as MuJoCo's run)."""
+BUDGET_RESIDUAL = "budget_residual_m"
+"""The error budget's final residual, m: a map metric of sweeps with ``budget = true``."""
+MAP_METRICS = ("position_error_final_m", "drift_per_path_length", "final_heading_error_rad")
+DEFAULT_TOLERANCES = {"drift_per_path_length": 0.01}
+VOLTAGE_AXES = {"U1_V": "left_voltage", "U2_V": "right_voltage"}
+"""Axis shorthands: a constant voltage of the left (wheel 1) / right (wheel 2) motor, V."""
+DESIGNS = ("lhs", "sobol")
+DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
+    "uniform": ("low", "high"),
+    "normal": ("mean", "std"),
+    "lognormal": ("median", "sigma"),
+}
+"""Distribution -> its required keys (``low`` and ``high`` are optional bounds for all)."""
+HASHED_VERSIONS = ("ddxval", "mujoco")
+"""Packages whose versions enter every point's hash (a new version computes afresh)."""
+
+BOOL: Kind = ("true or false", lambda v: isinstance(v, bool))
+INTEGER_KIND: Kind = ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool))
+SCALARS: Kind = (
+    "an array of numbers or strings",
+    lambda v: isinstance(v, list) and all(isinstance(x, int | float | str) for x in v),
+)
+SWEEP_KEYS: dict[str, Kind] = {
+    "name": STRING,
+    "description": STRING,
+    "chunk_size": INTEGER_KIND,
+    "metrics": ("an array of strings", lambda v: isinstance(v, list)),
+    "uncertainty": BOOL,
+    "budget": BOOL,
+}
+TOP_KEYS: dict[str, Kind] = {
+    "sweep": TABLE,
+    "base": TABLE,
+    "grid": TABLE,
+    "random": TABLE,
+    "tolerance": TABLE,
+    "map": ("an array of [[map]] tables", lambda v: isinstance(v, list)),
+}
+GRID_KEYS: dict[str, Kind] = {
+    "from": NUMBER,
+    "to": NUMBER,
+    "steps": INTEGER_KIND,
+    "scale": STRING,
+    "values": SCALARS,
+}
+RANDOM_KEYS: dict[str, Kind] = {
+    "design": STRING,
+    "points": INTEGER_KIND,
+    "seed": INTEGER_KIND,
+    "axes": TABLE,
+}
+DISTRIBUTION_KEYS: dict[str, Kind] = {
+    "distribution": STRING,
+    "low": NUMBER,
+    "high": NUMBER,
+    "mean": NUMBER,
+    "std": NUMBER,
+    "median": NUMBER,
+    "sigma": NUMBER,
+}
+MAP_KEYS: dict[str, Kind] = {
+    "x": STRING,
+    "y": STRING,
+    "at": TABLE,
+    "metrics": ("an array of strings", lambda v: isinstance(v, list)),
+}
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """A grid axis: its name (a path into the base table) and its values, in order."""
+
+    name: str
+    values: tuple[float | str, ...]
+
+
+@dataclass(frozen=True)
+class RandomAxis:
+    """A random axis: its distribution, truncated to [low, high].
+
+    Attributes:
+        name: a path into the base table.
+        distribution: a key of ``DISTRIBUTIONS``.
+        parameters: the distribution's own keys (e.g. mean and std), in the axis' unit.
+        low, high: bounds (-inf, inf when not given; lognormal is >= 0 anyway).
+    """
+
+    name: str
+    distribution: str
+    parameters: Mapping[str, float]
+    low: float = -math.inf
+    high: float = math.inf
+
+    @property
+    def frozen(self) -> stats.rv_continuous:
+        p = self.parameters
+        if self.distribution == "uniform":
+            return stats.uniform(loc=p["low"], scale=p["high"] - p["low"])
+        if self.distribution == "normal":
+            return stats.norm(loc=p["mean"], scale=p["std"])
+        return stats.lognorm(s=p["sigma"], scale=p["median"])
+
+    def values(self, unit: np.ndarray) -> np.ndarray:
+        """Samples from points ``unit`` of the unit interval, by the truncated inverse CDF."""
+        law = self.frozen
+        lo, hi = law.cdf(self.low), law.cdf(self.high)
+        return np.asarray(law.ppf(lo + unit * (hi - lo)), dtype=float)
+
+
+@dataclass(frozen=True)
+class RandomDesign:
+    """A Latin hypercube or scrambled Sobol design of ``points`` samples over ``axes``."""
+
+    design: str
+    points: int
+    seed: int
+    axes: tuple[RandomAxis, ...]
+
+    @cached_property
+    def samples(self) -> np.ndarray:
+        """The design's values, shape (points, len(axes)), in the axes' units."""
+        d = len(self.axes)
+        engine = (
+            qmc.LatinHypercube(d, rng=self.seed)
+            if self.design == "lhs"
+            else qmc.Sobol(d, scramble=True, rng=self.seed)
+        )
+        unit = engine.random(self.points)
+        return np.column_stack([axis.values(unit[:, j]) for j, axis in enumerate(self.axes)])
+
+
+@dataclass(frozen=True)
+class MapSpec:
+    """An agreement map: ``metrics`` over grid axes ``x`` and ``y``, others held (``at``) or
+    reduced to their worst case."""
+
+    x: str
+    y: str
+    at: Mapping[str, float | str]
+    metrics: tuple[str, ...]
+
+    @property
+    def title(self) -> str:
+        held = ", ".join(f"{k} = {v}" for k, v in self.at.items())
+        return f"{self.y} over {self.x}" + (f" at {held}" if held else "")
+
+    @property
+    def slug(self) -> str:
+        parts = [self.x, self.y, *(f"{k}-{v}" for k, v in self.at.items())]
+        return "__".join(parts).replace(".", "_")
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of a sweep.
+
+    Attributes:
+        index: its position in the design (grid-major, then random sample).
+        coordinates: axis name -> value.
+        scenario: the validated scenario, or None if it could not be built.
+        error: why it could not be built ("" if it could).
+        hash: its content hash (``point_hash``).
+    """
+
+    index: int
+    coordinates: Mapping[str, float | str]
+    scenario: Scenario | None
+    error: str
+    hash: str
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep file (module docstring)."""
+
+    name: str
+    description: str
+    source: str
+    base: Mapping[str, object]
+    grid: tuple[GridAxis, ...]
+    random: RandomDesign | None
+    chunk_size: int = DEFAULT_CHUNK_SIZE
+    metrics: tuple[str, ...] = DEFAULT_METRICS
+    uncertainty: bool = False
+    budget: bool = False
+    tolerances: Mapping[str, float] = field(default_factory=lambda: dict(DEFAULT_TOLERANCES))
+    maps: tuple[MapSpec, ...] = ()
+
+    @property
+    def axes(self) -> list[str]:
+        """Every axis name: the grid's, then the random design's."""
+        return [a.name for a in self.grid] + [a.name for a in self.random_axes]
+
+    @property
+    def random_axes(self) -> tuple[RandomAxis, ...]:
+        return self.random.axes if self.random else ()
+
+    @property
+    def n_random(self) -> int:
+        return self.random.points if self.random else 1
+
+    @property
+    def size(self) -> int:
+        """Number of points."""
+        return math.prod(len(a.values) for a in self.grid) * self.n_random
+
+    @property
+    def map_metrics(self) -> tuple[str, ...]:
+        """The metrics maps may show: the computed ones, and the budget residual with budgets."""
+        return self.metrics + ((BUDGET_RESIDUAL,) if self.budget else ())
+
+    def options(self) -> dict[str, object]:
+        """What, besides its scenario, a point's results depend on (it enters its hash)."""
+        return {"metrics": list(self.metrics), "uncertainty": self.uncertainty,
+                "budget": self.budget, "simulators": list(registered())}  # fmt: skip
+
+    def coordinates(self, index: int) -> dict[str, float | str]:
+        """Axis values of point ``index``."""
+        grid_index, sample = divmod(index, self.n_random)
+        shape = [len(a.values) for a in self.grid]
+        cell = np.unravel_index(grid_index, shape) if shape else ()
+        values: dict[str, float | str] = {
+            axis.name: axis.values[int(i)] for axis, i in zip(self.grid, cell, strict=True)
+        }
+        if self.random:
+            row = self.random.samples[sample]
+            values |= {a.name: float(v) for a, v in zip(self.random.axes, row, strict=True)}
+        return values
+
+    def point(self, index: int) -> Point:
+        """Point ``index``: its scenario (or why it has none) and its hash."""
+        coordinates = self.coordinates(index)
+        table = point_table(self.base, coordinates, f"{self.name}-{index}", self.budget)
+        try:
+            scenario = scenario_from_table(f"{self.source}: point {index}", table)
+        except ParameterError as error:
+            return Point(index, coordinates, None, str(error), point_hash(table, self.options()))
+        canonical = scenario_table(scenario)
+        return Point(index, coordinates, scenario, "", point_hash(canonical, self.options()))
+
+    def points(self) -> Iterator[Point]:
+        """Every point, in design order, built one at a time."""
+        for index in range(self.size):
+            yield self.point(index)
+
+
+def point_table(
+    base: Mapping[str, object], coordinates: Mapping[str, object], name: str, budget: bool
+) -> dict[str, object]:
+    """The scenario table of a point: the base with each axis value set, named ``name``."""
+    table = copy.deepcopy(dict(base))
+    table["name"] = name
+    table.pop("description", None)
+    if budget and not table.get("budget"):
+        table["budget"] = "report"
+    for axis, value in coordinates.items():
+        if axis in VOLTAGE_AXES:
+            table[VOLTAGE_AXES[axis]] = {"type": "constant", "voltage_V": value}
+            continue
+        *parents, leaf = axis.split(".")
+        node = table
+        for key in parents:
+            node = node.setdefault(key, {})  # type: ignore[assignment]
+        node[leaf] = value
+    return table
+
+
+def point_hash(table: Mapping[str, object], options: Mapping[str, object]) -> str:
+    """A stable content hash of a point: its table (name, description aside), the options and
+    the versions of ``HASHED_VERSIONS``; 32 hex digits of a SHA-256."""
+    physics = {k: v for k, v in table.items() if k not in ("name", "description")}
+    document = {"scenario": physics, "options": options, "versions": _versions()}
+    text = json.dumps(document, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _versions() -> dict[str, str]:
+    versions = {}
+    for package in HASHED_VERSIONS:
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "unknown"
+    return versions
+
+
+# -- reading and validating ------------------------------------------------------------------
+
+
+def _flatten(where: str, table: Mapping[str, object], leaf_keys: set[str],
+             prefix: str = "") -> dict[str, dict[str, object]]:  # fmt: skip
+    """Axis name -> its table; nested tables without an axis key are dotted name groups."""
+    axes: dict[str, dict[str, object]] = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if not isinstance(value, dict):
+            raise ParameterError(name, value, "an axis table, e.g. { from = 0, to = 1, steps = 5 }",
+                                 where)  # fmt: skip
+        if leaf_keys & set(value) or not value:
+            axes[name] = value
+        else:
+            axes |= _flatten(where, value, leaf_keys, f"{name}.")
+    return axes
+
+
+def axis_names(base: Mapping[str, object]) -> list[str]:
+    """The axes a base table can vary (module docstring)."""
+    names = [*VOLTAGE_AXES, "mu", "duration_s", "sample_period_s"]
+    names += [f"parameters.{key}" for key in PARAMETER_KEYS]
+    for side in ("left_voltage", "right_voltage"):
+        profile = base.get(side)
+        kind = profile.get("type") if isinstance(profile, dict) else None
+        if kind in VOLTAGE_TYPES:
+            _, required, optional = VOLTAGE_TYPES[kind]
+            names += [f"{side}.{key}" for key in (*required, *optional)
+                      if key not in ("times_s", "voltages_V")]  # fmt: skip
+    for name, simulator in registered().items():
+        names += [f"{name}.{key}" for key in _option_fields(simulator.options_type)]
+    return names
+
+
+def _option_fields(options_type: type, prefix: str = "") -> list[str]:
+    """Dotted names of an options record's fields, nested records' fields included."""
+    hints = typing.get_type_hints(options_type)
+    names = []
+    for f in dataclasses.fields(options_type):
+        hint = hints[f.name]
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+            names += _option_fields(hint, f"{prefix}{f.name}.")
+        else:
+            names.append(f"{prefix}{f.name}")
+    return names
+
+
+def _check_axis_name(where: str, name: str, known: Sequence[str]) -> None:
+    if name not in known:
+        allowed = "a known axis: " + ", ".join(known)
+        raise ParameterError("axis", name, allowed, where)
+
+
+def _grid_axis(where: str, name: str, table: dict[str, object]) -> GridAxis:
+    _check_keys(where, "", table, GRID_KEYS)
+    if "values" in table:
+        extra = sorted(set(table) & {"from", "to", "steps", "scale"})
+        if extra:
+            raise ParameterError(extra[0], table[extra[0]], "either values or from/to/steps",
+                                 where)  # fmt: skip
+        values = tuple(table["values"])  # type: ignore[arg-type]
+        if not values:
+            raise ParameterError("values", [], "at least one value", where)
+        if len(set(map(repr, values))) != len(values):
+            raise ParameterError("values", list(values), "distinct values", where)
+        return GridAxis(name, tuple(float(v) if isinstance(v, int) else v for v in values))
+    for key in ("from", "to", "steps"):
+        if key not in table:
+            raise ParameterError(key, None, f"{GRID_KEYS[key][0]} (required without values)",
+                                 where)  # fmt: skip
+    steps, low, high = table["steps"], float(table["from"]), float(table["to"])  # type: ignore[arg-type]
+    if steps < 2:  # type: ignore[operator]
+        raise ParameterError("steps", steps, "an integer >= 2 (one value: values = [x])", where)
+    scale = table.get("scale", "linear")
+    if scale not in ("linear", "log"):
+        raise ParameterError("scale", scale, "'linear' or 'log'", where)
+    if low == high:
+        raise ParameterError("to", high, f"a value other than from = {low}", where)
+    if scale == "log":
+        if low <= 0 or high <= 0:
+            raise ParameterError("from" if low <= 0 else "to", low if low <= 0 else high,
+                                 "a number > 0 (scale = 'log')", where)  # fmt: skip
+        values = np.geomspace(low, high, steps)  # type: ignore[arg-type]
+    else:
+        values = np.linspace(low, high, steps)  # type: ignore[arg-type]
+    return GridAxis(name, tuple(float(v) for v in values))
+
+
+def _random_axis(where: str, name: str, table: dict[str, object]) -> RandomAxis:
+    _check_keys(where, "", table, DISTRIBUTION_KEYS, ("distribution",))
+    kind = table["distribution"]
+    if kind not in DISTRIBUTIONS:
+        allowed = "one of " + ", ".join(map(repr, DISTRIBUTIONS))
+        raise ParameterError("distribution", kind, allowed, where)
+    own = DISTRIBUTIONS[kind]  # type: ignore[index]
+    if kind == "uniform":
+        for key in own:
+            if key not in table:
+                raise ParameterError(key, None, "a number (required for uniform)", where)
+        bounds: tuple[str, ...] = ()
+    else:
+        bounds = ("low", "high")
+        for key in own:
+            if key not in table:
+                raise ParameterError(key, None, f"a number (required for {kind})", where)
+    unknown = sorted(set(table) - {"distribution", *own, *bounds})
+    if unknown:
+        allowed = f"the keys of {kind}: " + ", ".join(("distribution", *own, *bounds))
+        raise ParameterError(unknown[0], table[unknown[0]], allowed, where)
+    parameters = {key: float(table[key]) for key in own}  # type: ignore[arg-type]
+    for key in ("std", "sigma", "median"):
+        if key in parameters and not parameters[key] > 0:
+            raise ParameterError(key, parameters[key], "a number > 0", where)
+    low = float(table.get("low", -math.inf))  # type: ignore[arg-type]
+    high = float(table.get("high", math.inf))  # type: ignore[arg-type]
+    if not low < high:
+        raise ParameterError("high", high, f"a number > low = {low}", where)
+    axis = RandomAxis(name, kind, parameters, low, high)  # type: ignore[arg-type]
+    law = axis.frozen
+    if not law.cdf(high) - law.cdf(low) > 1e-9:
+        raise ParameterError("low", low, f"bounds that hold some probability of {kind}", where)
+    return axis
+
+
+def _random_design(where: str, table: dict[str, object]) -> RandomDesign:
+    _check_keys(where, "random", table, RANDOM_KEYS, ("design", "points", "axes"))
+    design, points, seed = table["design"], table["points"], table.get("seed", 0)
+    if design not in DESIGNS:
+        raise ParameterError("random.design", design, "'lhs' or 'sobol'", where)
+    if points < 1:  # type: ignore[operator]
+        raise ParameterError("random.points", points, "an integer >= 1", where)
+    if design == "sobol" and points & (points - 1):  # type: ignore[operator]
+        allowed = "a power of 2 for design = 'sobol' (its balance needs 2^m points)"
+        raise ParameterError("random.points", points, allowed, where)
+    if seed < 0:  # type: ignore[operator]
+        raise ParameterError("random.seed", seed, "an integer >= 0", where)
+    axes = _flatten(f"{where}: [random.axes]", table["axes"], {"distribution"})  # type: ignore[arg-type]
+    if not axes:
+        raise ParameterError("random.axes", {}, "at least one axis with a distribution", where)
+    built = tuple(
+        _random_axis(f"{where}: random axis {name!r}", name, axis) for name, axis in axes.items()
+    )
+    return RandomDesign(design, points, seed, built)  # type: ignore[arg-type]
+
+
+def _try_values(source: str, base: Mapping[str, object], name: str, values: Sequence[object],
+                what: str) -> None:  # fmt: skip
+    """Each value of an axis on the base scenario: a bad one raises naming the axis."""
+    for value in values:
+        table = point_table(base, {name: value}, "check", False)
+        scenario_from_table(f"{source}: {what} {name!r} = {value!r}", table)
+
+
+def _metric_list(where: str, field_name: str, value: object, allowed: Sequence[str]) -> tuple:
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value) or not value:
+        raise ParameterError(field_name, value, "a non-empty array of: " + ", ".join(allowed),
+                             where)  # fmt: skip
+    for item in value:
+        if item not in allowed:
+            raise ParameterError(field_name, item, "one of " + ", ".join(allowed), where)
+    if len(set(value)) != len(value):
+        raise ParameterError(field_name, value, "each metric once", where)
+    return tuple(value)
+
+
+def _map(where: str, table: object, grid: Sequence[GridAxis], metrics: Sequence[str]) -> MapSpec:
+    if not isinstance(table, dict):
+        raise ParameterError("map", table, "[[map]] tables", where)
+    _check_keys(where, "", table, MAP_KEYS, ("x", "y"))
+    axes = {a.name: a for a in grid}
+    usable = [a.name for a in grid if len(a.values) >= 2]
+    for key in ("x", "y"):
+        if table[key] not in usable:
+            allowed = "a grid axis with two or more values: " + (", ".join(usable) or "none")
+            raise ParameterError(key, table[key], allowed, where)
+    if table["x"] == table["y"]:
+        raise ParameterError("y", table["y"], f"an axis other than x = {table['x']!r}", where)
+    at = dict(table.get("at", {}))
+    for name, value in at.items():
+        if name not in axes or name in (table["x"], table["y"]):
+            others = [a for a in axes if a not in (table["x"], table["y"])]
+            raise ParameterError(f"at.{name}", value, "another grid axis: " + ", ".join(others),
+                                 where)  # fmt: skip
+        if value not in axes[name].values:
+            allowed = "one of its grid values: " + ", ".join(map(repr, axes[name].values))
+            raise ParameterError(f"at.{name}", value, allowed, where)
+    default = [m for m in (*MAP_METRICS, BUDGET_RESIDUAL) if m in metrics]
+    chosen = (
+        _metric_list(where, "metrics", table["metrics"], metrics)
+        if "metrics" in table
+        else tuple(default)
+    )
+    if not chosen:
+        raise ParameterError("metrics", [], "metrics this sweep computes: " + ", ".join(metrics),
+                             where)  # fmt: skip
+    return MapSpec(table["x"], table["y"], at, chosen)
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """The validated sweep of a sweep file (module docstring).
+
+    Raises:
+        ParameterError: naming the file, the section or axis, the field and what is allowed.
+    """
+    source = str(path)
+    document = read_toml(path, "sweep")
+    _check_keys(source, "", document, TOP_KEYS, ("sweep", "base"))
+    settings = document["sweep"]
+    _check_keys(f"{source}: [sweep]", "", settings, SWEEP_KEYS, ("name",))  # type: ignore[arg-type]
+    where = f"{source}: [sweep]"
+    name = settings["name"]  # type: ignore[index]
+    if not name or not all(c.isalnum() or c in "_-" for c in name):
+        raise ParameterError("name", name, "letters, digits, '_' and '-' only", where)
+    chunk_size = settings.get("chunk_size", DEFAULT_CHUNK_SIZE)  # type: ignore[union-attr]
+    if chunk_size < 1:
+        raise ParameterError("chunk_size", chunk_size, "an integer >= 1", where)
+    metrics = (
+        _metric_list(where, "metrics", settings["metrics"], list(METRICS))  # type: ignore[index]
+        if "metrics" in settings  # type: ignore[operator]
+        else DEFAULT_METRICS
+    )
+    uncertainty = settings.get("uncertainty", False)  # type: ignore[union-attr]
+    budget = settings.get("budget", False)  # type: ignore[union-attr]
+    if budget and not uncertainty:
+        allowed = "false unless uncertainty = true (a budget needs both converged estimates)"
+        raise ParameterError("budget", budget, allowed, where)
+    base = document["base"]
+    base_scenario = scenario_from_table(f"{source}: [base]", base)  # type: ignore[arg-type]
+    if budget and not base_scenario.budget:
+        scenario_from_table(f"{source}: [base]", {**base, "budget": "report"})  # type: ignore[dict-item]
+    known = axis_names(base)  # type: ignore[arg-type]
+    grid_tables = _flatten(f"{source}: [grid]", document.get("grid", {}), set(GRID_KEYS))  # type: ignore[arg-type]
+    grid = []
+    for axis_name, table in grid_tables.items():
+        axis_where = f"{source}: grid axis {axis_name!r}"
+        _check_axis_name(f"{source}: [grid]", axis_name, known)
+        grid.append(_grid_axis(axis_where, axis_name, table))
+        _try_values(source, base, axis_name, grid[-1].values, "grid axis")  # type: ignore[arg-type]
+    random = None
+    if "random" in document:
+        random = _random_design(source, document["random"])  # type: ignore[arg-type]
+        for axis in random.axes:
+            _check_axis_name(f"{source}: [random.axes]", axis.name, known)
+            if axis.name in grid_tables:
+                raise ParameterError("axis", axis.name, "an axis not also on the grid",
+                                     f"{source}: [random.axes]")  # fmt: skip
+        for j, axis in enumerate(random.axes):
+            column = random.samples[:, j]
+            extremes = sorted({float(column.min()), float(column.max())})
+            _try_values(source, base, axis.name, extremes, "random axis")  # type: ignore[arg-type]
+    if not grid and random is None:
+        raise ParameterError("grid", None, "a [grid] or a [random] design (or both)", source)
+    computed = metrics + ((BUDGET_RESIDUAL,) if budget else ())
+    tolerances = dict(DEFAULT_TOLERANCES) if "tolerance" not in document else {}
+    tolerances = {k: v for k, v in tolerances.items() if k in computed}
+    for key, value in document.get("tolerance", {}).items():  # type: ignore[union-attr]
+        if key not in computed:
+            raise ParameterError(key, value, "a metric this sweep computes: " + ", ".join(computed),
+                                 f"{source}: [tolerance]")  # fmt: skip
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+            raise ParameterError(key, value, "a number > 0", f"{source}: [tolerance]")
+        tolerances[key] = float(value)
+    maps = tuple(
+        _map(f"{source}: map #{i + 1}", table, grid, computed)
+        for i, table in enumerate(document.get("map", []))  # type: ignore[arg-type]
+    )
+    if not maps and len([a for a in grid if len(a.values) >= 2]) >= 2:
+        first, second = [a for a in grid if len(a.values) >= 2][:2]
+        maps = (_map(source, {"x": first.name, "y": second.name}, grid, computed),)
+    spec = SweepSpec(
+        name=name,
+        description=settings.get("description", ""),  # type: ignore[union-attr]
+        source=source,
+        base=base,  # type: ignore[arg-type]
+        grid=tuple(grid),
+        random=random,
+        chunk_size=chunk_size,
+        metrics=metrics,
+        uncertainty=uncertainty,
+        budget=budget,
+        tolerances=tolerances,
+        maps=maps,
+    )
+    return spec
+
+
+def chunks(points: Iterator[Point], size: int) -> Iterator[list[Point]]:
+    """Consecutive lists of ``size`` points (the last may be shorter)."""
+    iterator = iter(points)
+    while chunk := list(itertools.islice(iterator, size)):
+        yield chunk
