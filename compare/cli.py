@@ -283,6 +283,35 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from compare.sweep import load_sweep
+    from compare.sweep_run import run_sweep, sweep_status
+    from compare.sweep_store import SweepStore
+
+    spec = load_sweep(args.spec)
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError("--workers", args.workers, "an integer >= 1")
+    out = output_directory(args.out or DEFAULT_OUT / "sweeps" / spec.name, "--out")
+    store = SweepStore(out)
+    if not args.status:
+        _say(f"ddxval {_version()}: sweep {spec.name}, {spec.size} points, into {out}")
+        outcome = run_sweep(spec, store, local=args.local, workers=args.workers,
+                            scheduler=args.scheduler)  # fmt: skip
+        _say(outcome.summary())
+        if store.files() and not args.no_report:
+            from compare.sweep_report import write_sweep_report
+
+            _say(f"report: {write_sweep_report(spec, store, out / REPORT)}")
+        if store.files() and not args.no_recording:
+            from compare.sweep_rerun import write_sweep_recording
+
+            _say(f"recording: {write_sweep_recording(spec, store, out / 'sweep.rrd')}")
+    status = sweep_status(spec, store)
+    print(f"sweep {spec.name}: {status.summary()}")
+    complete = status.done == status.total and not status.failed
+    return EXIT_OK if complete else EXIT_SIMULATION_FAILED
+
+
 def build_parser() -> argparse.ArgumentParser:
     from reference.options import CONTACT_LAWS
 
@@ -355,6 +384,20 @@ def build_parser() -> argparse.ArgumentParser:
     equations.add_argument("--contact-law", default="paper", choices=CONTACT_LAWS)
     equations.add_argument("--latex", action="store_true")
     equations.set_defaults(handler=cmd_equations)
+
+    sweep = sub.add_parser("sweep", help="run a sweep file: agreement maps over many scenarios")
+    sweep.add_argument("spec", help="a sweep TOML file (e.g. compare/sweeps/voltage_friction.toml)")
+    sweep.add_argument("--out", help="sweep directory (default: out/sweeps/<name>)")
+    sweep.add_argument(
+        "--status", action="store_true", help="say how far the sweep is, run nothing"
+    )
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="LocalCluster worker processes (default: cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler to use")
+    where.add_argument("--local", action="store_true", help="run in this process, without Dask")
+    sweep.add_argument("--no-report", action="store_true", help="skip the report")
+    sweep.add_argument("--no-recording", action="store_true", help="skip the Rerun recording")
+    sweep.set_defaults(handler=cmd_sweep)
 
     export = sub.add_parser("export-mjcf", help="write the exact MJCF the twin runs")
     export.add_argument("scenario", help="a scenario name (built-in, or of --file)")

@@ -1,0 +1,92 @@
+"""Sweep chunks as Dask tasks: a LocalCluster or a running cluster, a bounded queue.
+
+At most ``IN_FLIGHT_PER_THREAD`` chunks per worker thread are queued at once, so the driver's
+memory stays bounded whatever the sweep's size; results come back as they complete. Each
+worker's MuJoCo rollouts use that worker's own thread count (``RolloutThreads``), so workers do
+not compete for cores; models are compiled once per worker process (the reference's
+``robot_model`` and MuJoCo's ``prepare`` caches). On a real cluster every worker needs this
+package installed (and any simulator plugin registered at import).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from distributed import Client, LocalCluster, WorkerPlugin, as_completed
+
+from compare.sweep_run import Job, Outcome, run_chunk
+from compare.sweep_store import Row
+from mjcf.simulate import THREADS_VARIABLE
+
+IN_FLIGHT_PER_THREAD = 2
+"""Chunks queued per worker thread: one running, one ready (bounds the driver's memory)."""
+
+
+class RolloutThreads(WorkerPlugin):
+    """A Dask worker plugin: MuJoCo's rollouts in that worker use its thread count."""
+
+    name = "ddxval-rollout-threads"
+
+    def setup(self, worker: object) -> None:
+        os.environ[THREADS_VARIABLE] = str(worker.state.nthreads)  # type: ignore[attr-defined]
+
+    def teardown(self, worker: object) -> None:
+        """Nothing to undo (the worker process ends)."""
+
+
+def run_on(client: Client, jobs: Iterator[Job]) -> Iterator[Outcome]:
+    """Jobs as Dask tasks, a bounded number queued at once, outcomes as they complete."""
+    threads = sum(client.nthreads().values()) or 1  # type: ignore[attr-defined]
+    window = IN_FLIGHT_PER_THREAD * threads
+    pending: dict[object, Job] = {}
+    done = as_completed()
+
+    def submit(job: Job) -> None:
+        future = client.submit(run_chunk, job, pure=False)  # type: ignore[attr-defined]
+        pending[future] = job
+        done.add(future)
+
+    for job in _take(jobs, window):
+        submit(job)
+    for future in done:
+        job = pending.pop(future)
+        try:
+            outcome: list[Row] | BaseException = future.result()  # type: ignore[attr-defined]
+        except Exception as error:  # a lost worker, a task that could not be sent...
+            outcome = error
+        future.release()  # type: ignore[attr-defined]
+        yield job, outcome
+        for following in _take(jobs, 1):
+            submit(following)
+
+
+def _take(jobs: Iterator[Job], n: int) -> list[Job]:
+    taken = []
+    for job in jobs:
+        taken.append(job)
+        if len(taken) == n:
+            break
+    return taken
+
+
+@contextmanager
+def dask_client(workers: int, scheduler: str | None) -> Iterator[Client]:
+    """A Dask client: of the cluster at ``scheduler``, or of a new LocalCluster of ``workers``
+    single-threaded processes (closed on exit)."""
+    if scheduler:
+        client = Client(scheduler)
+        cluster = None
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)  # fmt: skip
+        client = Client(cluster)
+    try:
+        client.register_plugin(RolloutThreads(), name=RolloutThreads.name)  # type: ignore[arg-type]
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

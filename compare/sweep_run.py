@@ -1,0 +1,302 @@
+"""Running a sweep: chunks of points through the suite's pipeline, here or on Dask workers.
+
+Each chunk of points is one task (``run_chunk``): its scenarios go through ``run_suite``, the
+one pipeline of ``ddxval run`` (each simulator's batched path, metrics, optionally
+uncertainties and budgets), and come back as rows (``compare.sweep_store``). The process that
+runs the sweep writes each chunk's rows as one Parquet file when it completes, skips points the
+store already holds (by content hash), and shows a progress bar (on a terminal only).
+
+Where chunks run:
+
+- ``local``: in this process, one chunk after another; MuJoCo's rollouts use every core.
+- Dask (the default): a ``LocalCluster`` of ``workers`` single-threaded processes, or the
+  cluster whose scheduler is at ``scheduler`` (``compare.sweep_dask``).
+
+A point that fails (a simulator's failure, or any error raised while running it) is a row with
+its message; a chunk whose task is lost (a worker killed) is written nowhere, counted, and run
+again by the next run of the sweep.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import sys
+import time
+from collections.abc import Callable, Collection, Hashable, Iterator, Sequence
+from contextlib import AbstractContextManager, nullcontext
+from dataclasses import dataclass
+
+import pyarrow as pa
+
+from compare.simulators import REFERENCE, registered
+from compare.suite import run_suite
+from compare.sweep import Point, SweepSpec, chunks
+from compare.sweep_store import Row, SweepStore, failed_row, result_row, row_schema
+from ddxval.scenario import Scenario
+from ddxval.simulator import Convergence, Failure, Simulator
+from ddxval.trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class Job:
+    """One chunk of points and what to compute for them: a task's whole input."""
+
+    points: tuple[Point, ...]
+    spec: SweepSpec
+    simulators: tuple[str, ...]
+    schema: pa.Schema
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """What one run of a sweep did.
+
+    Attributes:
+        total: points in the design.
+        before: points the store already held when it started.
+        ran: points run and written now.
+        failed: of those, points that failed (recorded with their message).
+        lost: points of chunks whose task was lost (not written: the next run retries them).
+        wall_s: wall time of the run, s.
+        workers: where the chunks ran, one line.
+    """
+
+    total: int
+    before: int
+    ran: int
+    failed: int
+    lost: int
+    wall_s: float
+    workers: str
+
+    @property
+    def complete(self) -> bool:
+        return self.before + self.ran == self.total
+
+    def summary(self) -> str:
+        rate = self.ran / self.wall_s if self.wall_s > 0 else 0.0
+        parts = [f"{self.ran} points run in {self.wall_s:.1f} s ({rate:.2f} points/s, "
+                 f"{self.workers})", f"{self.failed} failed"]  # fmt: skip
+        if self.before:
+            parts.append(f"{self.before} already done")
+        if self.lost:
+            parts.append(f"{self.lost} lost with their task (run again to retry)")
+        done = self.before + self.ran
+        return f"{done} of {self.total} points done: " + ", ".join(parts)
+
+
+class _Timed(Simulator):
+    """A registered simulator, unchanged, with the wall time of its calls added up."""
+
+    def __init__(self, inner: Simulator) -> None:
+        self.inner = inner
+        self.name = inner.name  # type: ignore[misc]
+        self.label = inner.label  # type: ignore[misc]
+        self.options_type = inner.options_type  # type: ignore[misc]
+        self.wall_s = 0.0
+
+    def _timed(self, call: Callable[[], list]) -> list:
+        start = time.perf_counter()
+        try:
+            return call()
+        finally:
+            self.wall_s += time.perf_counter() - start
+
+    def options(self, scenario: Scenario) -> object:
+        return self.inner.options(scenario)
+
+    def run_key(self, scenario: Scenario) -> Hashable:
+        return self.inner.run_key(scenario)
+
+    def simulate(self, scenario: Scenario) -> Trajectory:
+        return self._timed(lambda: [self.inner.simulate(scenario)])[0]
+
+    def simulate_batch(self, scenarios: Sequence[Scenario]) -> list[Trajectory | Failure]:
+        return self._timed(lambda: self.inner.simulate_batch(scenarios))
+
+    def convergence(
+        self, scenarios: Sequence[Scenario], trajectories: Sequence[Trajectory]
+    ) -> list[Convergence | Failure]:
+        return self._timed(lambda: self.inner.convergence(scenarios, trajectories))
+
+
+def _simulators(names: Collection[str]) -> list[Simulator]:
+    available = registered()
+    missing = [name for name in names if name not in available]
+    if missing:
+        raise RuntimeError(f"simulator {missing[0]!r} is not registered in this process "
+                           f"({socket.gethostname()}, pid {os.getpid()})")  # fmt: skip
+    return [available[name] for name in names]
+
+
+def run_chunk(job: Job) -> list[Row]:
+    """The rows of one chunk: its buildable points through ``run_suite`` in one batch.
+
+    If the batch raises (not a simulator failure, which the suite records), each point is run
+    again alone, so that only the point that raises is recorded as failed, with the error.
+    """
+    rows: dict[int, Row] = {}
+    runnable = []
+    for point in job.points:
+        if point.scenario is None:
+            rows[point.index] = failed_row(point, point.error, job.schema)
+        else:
+            runnable.append(point)
+    try:
+        rows |= _run_points(job, runnable)
+    except Exception as error:
+        if len(runnable) == 1:
+            message = f"{type(error).__name__}: {error}"
+            rows[runnable[0].index] = failed_row(runnable[0], message, job.schema)
+        else:
+            for point in runnable:
+                (row,) = run_chunk(Job((point,), job.spec, job.simulators, job.schema))
+                rows[point.index] = row
+    return [rows[point.index] for point in job.points]
+
+
+def _run_points(job: Job, points: Sequence[Point]) -> dict[int, Row]:
+    if not points:
+        return {}
+    timed = [_Timed(simulator) for simulator in _simulators(job.simulators)]
+    spec = job.spec
+    start = time.perf_counter()
+    result = run_suite([p.scenario for p in points], simulators=timed,  # type: ignore[misc]
+                       uncertainty=spec.uncertainty, budgets=spec.budget,
+                       metrics=spec.metrics)  # fmt: skip
+    share = 1.0 / len(points)
+    wall = (time.perf_counter() - start) * share
+    walls = {t.name: t.wall_s * share for t in timed}
+    return {
+        point.index: result_row(point, item, spec, wall, walls, job.schema)
+        for point, item in zip(points, result.scenarios, strict=True)
+    }
+
+
+# -- executors ------------------------------------------------------------------------------
+
+Outcome = tuple[Job, list[Row] | BaseException]
+
+
+def _run_here(jobs: Iterator[Job]) -> Iterator[Outcome]:
+    for job in jobs:
+        yield job, run_chunk(job)
+
+
+def _progress_bar(total: int, enabled: bool | None) -> object:
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="point", desc="sweep", file=sys.stderr, dynamic_ncols=True,
+                disable=None if enabled is None else not enabled, smoothing=0.1)  # fmt: skip
+
+
+def run_sweep(
+    spec: SweepSpec,
+    store: SweepStore,
+    *,
+    local: bool = False,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool | None = None,
+    client: object | None = None,
+) -> SweepOutcome:
+    """Run every point of ``spec`` that ``store`` does not hold yet (module docstring).
+
+    Args:
+        local: run the chunks in this process instead of on Dask.
+        workers: LocalCluster size (default: the CPU count).
+        scheduler: address of a running Dask scheduler instead of a LocalCluster.
+        progress: show a progress bar (None: only on a terminal).
+        client: an existing Dask client to use (then ``workers`` and ``scheduler`` are unused).
+    """
+    from compare.sweep_dask import dask_client, run_on
+
+    start = time.perf_counter()
+    names = tuple(registered())
+    schema = row_schema(spec, names, REFERENCE)
+    with store.lock():
+        store.remove_partial_files()
+        stored = set(store.hashes())
+        total, todo = _counts(spec, stored)
+        jobs = (Job(tuple(chunk), spec, names, schema)
+                for chunk in chunks(_pending(spec, stored), spec.chunk_size))  # fmt: skip
+        context: AbstractContextManager[object]
+        if local:
+            where, context = f"here, {os.cpu_count()} rollout threads", nullcontext(None)
+        elif client is not None:
+            where, context = "on the given Dask client", nullcontext(client)
+        else:
+            count = workers or os.cpu_count() or 1
+            where = f"Dask at {scheduler}" if scheduler else f"Dask LocalCluster, {count} workers"
+            context = dask_client(count, scheduler)
+        ran = failed = lost = 0
+        bar = _progress_bar(todo, progress)
+        try:
+            with context as active:
+                outcomes = _run_here(jobs) if local else run_on(active, jobs)
+                for job, outcome in outcomes:
+                    if isinstance(outcome, BaseException):
+                        lost += len(job.points)
+                        bar.write(f"sweep: a chunk of {len(job.points)} points was lost: "  # type: ignore[attr-defined]
+                                  f"{type(outcome).__name__}: {outcome}")  # fmt: skip
+                    else:
+                        store.write(outcome, schema)
+                        ran += len(outcome)
+                        failed += sum(bool(row["failed"]) for row in outcome)
+                    bar.update(len(job.points))  # type: ignore[attr-defined]
+                    bar.set_postfix(failed=failed, refresh=False)  # type: ignore[attr-defined]
+        finally:
+            bar.close()  # type: ignore[attr-defined]
+    wall = time.perf_counter() - start
+    return SweepOutcome(total, total - todo, ran, failed, lost, wall, where)
+
+
+def _pending(spec: SweepSpec, stored: set[str]) -> Iterator[Point]:
+    """The design's points the store does not hold, each distinct hash once, in order."""
+    seen: set[str] = set()
+    for point in spec.points():
+        if point.hash in stored or point.hash in seen:
+            continue
+        seen.add(point.hash)
+        yield point
+
+
+def _counts(spec: SweepSpec, stored: set[str]) -> tuple[int, int]:
+    """Distinct points of the design, and how many of them the store does not hold."""
+    design = {point.hash for point in spec.points()}
+    return len(design), len(design - stored)
+
+
+@dataclass(frozen=True)
+class SweepStatus:
+    """How far a sweep is: design points, stored rows, failures."""
+
+    total: int
+    done: int
+    failed: int
+    files: int
+    foreign_rows: int
+
+    def summary(self) -> str:
+        line = (f"{self.done} of {self.total} points done ({self.failed} failed), "
+                f"{self.total - self.done} to run; {self.files} chunk files")  # fmt: skip
+        if self.foreign_rows:
+            line += f", {self.foreign_rows} rows of points not in this design (kept, unused)"
+        return line
+
+
+def sweep_status(spec: SweepSpec, store: SweepStore) -> SweepStatus:
+    """The status of ``spec``'s sweep in ``store`` (reads hashes and failure flags only)."""
+    design = {point.hash for point in spec.points()}
+    failed = done = foreign = 0
+    if store.files():
+        table = store.read(["hash", "failed"])
+        for hash_, flag in zip(table.column("hash").to_pylist(),
+                               table.column("failed").to_pylist(), strict=True):  # fmt: skip
+            if hash_ in design:
+                done += 1
+                failed += bool(flag)
+            else:
+                foreign += 1
+    return SweepStatus(len(design), done, failed, len(store.files()), foreign)

@@ -1,0 +1,186 @@
+"""The results of a sweep on disk: one Parquet row per point, written in atomic chunk files.
+
+Layout of a sweep directory::
+
+    points/chunk-<id>.parquet    the rows of one chunk of points (pyarrow, zstd); written under
+                                 a temporary name and renamed, so a killed run leaves whole
+                                 files only; <id> is a hash of the chunk's point hashes
+    .lock                        held (flock) by the run writing the store: one at a time
+
+A row (``row_schema``) holds the point (``hash``, ``point`` index, ``name``), its inputs (one
+column per axis, named after it), whether it ``failed`` and why (``failure``: every simulator's
+failure, and the numerical-uncertainty runs' that failed, one line each, "" if none), then for
+each simulator compared with the reference every metric the sweep computes
+(``<simulator>.<metric>``, NaN where it does not apply, the reasons as JSON in
+``<simulator>.not_applicable``), with uncertainties each simulator's own uncertainty of each
+metric (``<simulator>.uncertainty.<metric>``, the reference's too), with budgets the error
+budget's ``budget.residual_m``, ``budget.tolerance_m``, ``budget.closed`` and
+``budget.divergence_m``, and the wall times: ``wall_s`` (the point's share of its chunk's whole
+run) and ``<simulator>.wall_s`` (its share of that simulator's batch, convergence runs
+included). Metrics a sweep does not compute have no column: nothing in the store is a value
+that was not computed.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import math
+import os
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from compare.results import ScenarioResult
+from compare.sweep import BUDGET_RESIDUAL, Point, SweepSpec
+from ddxval.files import atomic_file
+from ddxval.simulator import Failure
+
+POINTS = "points"
+CHUNK_GLOB = "chunk-*.parquet"
+FORMAT = "ddxval-sweep/1"
+Row = dict[str, object]
+
+
+def row_schema(spec: SweepSpec, simulators: Sequence[str], reference: str) -> pa.Schema:
+    """The columns of a sweep's rows (module docstring), in order."""
+    fields = [pa.field("hash", pa.string()), pa.field("point", pa.int64()),
+              pa.field("name", pa.string())]  # fmt: skip
+    for axis in spec.grid:
+        text = any(isinstance(v, str) for v in axis.values)
+        fields.append(pa.field(axis.name, pa.string() if text else pa.float64()))
+    fields += [pa.field(axis.name, pa.float64()) for axis in spec.random_axes]
+    fields += [pa.field("failed", pa.bool_()), pa.field("failure", pa.string())]
+    for simulator in simulators:
+        if simulator == reference:
+            continue
+        fields += [pa.field(f"{simulator}.{m}", pa.float64()) for m in spec.metrics]
+        fields.append(pa.field(f"{simulator}.not_applicable", pa.string()))
+    if spec.uncertainty:
+        for simulator in simulators:
+            fields += [pa.field(f"{simulator}.uncertainty.{m}", pa.float64())
+                       for m in spec.metrics]  # fmt: skip
+    if spec.budget:
+        fields += [pa.field(f"budget.{name}", pa.float64())
+                   for name in ("residual_m", "tolerance_m", "divergence_m")]  # fmt: skip
+        fields.append(pa.field("budget.closed", pa.bool_()))
+    fields.append(pa.field("wall_s", pa.float64()))
+    fields += [pa.field(f"{simulator}.wall_s", pa.float64()) for simulator in simulators]
+    return pa.schema(fields, metadata={"ddxval": json.dumps({"format": FORMAT,
+                                                              "sweep": spec.name})})  # fmt: skip
+
+
+def metric_column(simulator: str, metric: str) -> str:
+    """The column of ``metric`` (or ``BUDGET_RESIDUAL``) for ``simulator`` vs the reference."""
+    return "budget.residual_m" if metric == BUDGET_RESIDUAL else f"{simulator}.{metric}"
+
+
+def _base_row(point: Point) -> Row:
+    return {"hash": point.hash, "point": point.index,
+            "name": point.scenario.name if point.scenario else "", **point.coordinates}  # fmt: skip
+
+
+def failed_row(point: Point, message: str, schema: pa.Schema) -> Row:
+    """The row of a point that has no results: NaN metrics, ``failed`` and its message."""
+    row: Row = {name: math.nan for name in schema.names if schema.field(name).type == pa.float64()}
+    row |= _base_row(point) | {"failed": True, "failure": message}
+    return row
+
+
+def result_row(
+    point: Point,
+    result: ScenarioResult,
+    spec: SweepSpec,
+    wall_s: float,
+    simulator_wall_s: Mapping[str, float],
+    schema: pa.Schema,
+) -> Row:
+    """The row of a point from its suite result (module docstring)."""
+    row = failed_row(point, "", schema) | {"failed": bool(result.failures)}
+    problems = [str(failure) for failure in result.failures]
+    for name, run in result.runs.items():
+        if isinstance(run.convergence, Failure):
+            problems.append(f"uncertainty run: {run.convergence}")
+        if spec.uncertainty:
+            for metric in spec.metrics:
+                row[f"{name}.uncertainty.{metric}"] = float(run.uncertainty.get(metric, math.nan))
+    row["failure"] = "\n".join(problems)
+    for name, comparison in result.comparisons.items():
+        for metric in spec.metrics:
+            row[f"{name}.{metric}"] = float(comparison.metrics[metric])
+        reasons = {k: v for k, v in comparison.not_applicable.items() if k in spec.metrics}
+        row[f"{name}.not_applicable"] = json.dumps(reasons, sort_keys=True) if reasons else ""
+    budget = result.budget
+    if spec.budget and budget is not None:
+        row |= {"budget.residual_m": budget.residual_m, "budget.tolerance_m": budget.tolerance_m,
+                "budget.divergence_m": math.hypot(*budget.divergence_m),
+                "budget.closed": budget.closed}  # fmt: skip
+    elif spec.budget:
+        row["budget.closed"] = None
+    row["wall_s"] = wall_s
+    for name, seconds in simulator_wall_s.items():
+        row[f"{name}.wall_s"] = seconds
+    return row
+
+
+class SweepStore:
+    """The Parquet rows of one sweep under ``directory`` (module docstring)."""
+
+    def __init__(self, directory: str | Path) -> None:
+        self.directory = Path(directory)
+        self.points = self.directory / POINTS
+
+    def files(self) -> list[Path]:
+        """The chunk files, in name order (temporary files of a killed run excluded)."""
+        return sorted(self.points.glob(CHUNK_GLOB)) if self.points.is_dir() else []
+
+    def hashes(self) -> list[str]:
+        """The point hash of every stored row (a point written twice would appear twice)."""
+        return [h for path in self.files() for h in pq.read_table(path, columns=["hash"])
+                .column("hash").to_pylist()]  # fmt: skip
+
+    def write(self, rows: Sequence[Row], schema: pa.Schema) -> Path:
+        """One chunk of rows, atomically; returns its file."""
+        digest = hashlib.sha256("".join(str(r["hash"]) for r in rows).encode()).hexdigest()
+        path = self.points / f"chunk-{digest[:20]}.parquet"
+        table = pa.Table.from_pylist(list(rows), schema=schema)
+        with atomic_file(path) as tmp:
+            pq.write_table(table, tmp, compression="zstd")
+        return path
+
+    def read(self, columns: Sequence[str] | None = None) -> pa.Table:
+        """Every stored row (``columns`` only, if given), in file order."""
+        tables = [pq.read_table(path, columns=list(columns) if columns else None)
+                  for path in self.files()]  # fmt: skip
+        if not tables:
+            raise FileNotFoundError(2, "no results yet: run the sweep first", str(self.points))
+        return pa.concat_tables(tables, promote_options="none")
+
+    def remove_partial_files(self) -> int:
+        """Delete temporary files a killed run left (only while holding the lock)."""
+        stale = list(self.points.glob(".chunk-*.tmp")) if self.points.is_dir() else []
+        for path in stale:
+            path.unlink(missing_ok=True)
+        return len(stale)
+
+    @contextmanager
+    def lock(self) -> Iterator[None]:
+        """Hold the store's lock (released by the system even if the process is killed)."""
+        self.points.mkdir(parents=True, exist_ok=True)
+        with open(self.directory / ".lock", "w") as handle:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError as error:
+                raise BlockingIOError(
+                    error.errno, "another run is writing this sweep", str(self.directory)
+                ) from error
+            handle.write(str(os.getpid()))
+            handle.flush()
+            try:
+                yield
+            finally:
+                fcntl.flock(handle, fcntl.LOCK_UN)

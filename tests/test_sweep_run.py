@@ -1,0 +1,305 @@
+"""Running sweeps: the same numbers as `ddxval run`, resuming after kill -9, Dask = local,
+failed points recorded, the store, the report and the recording."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from compare.bundle import read_bundle
+from compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main
+from compare.sweep import load_sweep
+from compare.sweep_run import run_sweep
+from compare.sweep_store import SweepStore
+
+ROOT = Path(__file__).resolve().parent.parent
+GRID = """
+[sweep]
+name = "grid"
+chunk_size = 4
+
+[base]
+name = "base"
+duration_s = 2.0
+left_voltage = { type = "constant", voltage_V = 10.0 }
+right_voltage = { type = "constant", voltage_V = 15.0 }
+reference = { contact_law = "coulomb", method = "BDF" }
+
+[grid]
+U1_V = { values = [4.0, 12.0] }
+mu = { values = [0.1, 0.6] }
+"""
+SAME_SCENARIOS = "".join(
+    f"""
+[[scenario]]
+name = "s{i}"
+duration_s = 2.0
+mu = {mu}
+left_voltage = {{ type = "constant", voltage_V = {u1} }}
+right_voltage = {{ type = "constant", voltage_V = 15.0 }}
+reference = {{ contact_law = "coulomb", method = "BDF" }}
+"""
+    for i, (u1, mu) in enumerate([(4.0, 0.1), (4.0, 0.6), (12.0, 0.1), (12.0, 0.6)])
+)
+"""The grid's four points as a scenario file, in the grid's order (U1 slowest)."""
+
+
+def _spec(tmp_path: Path, text: str, name: str = "sweep.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _rows(directory: Path) -> list[dict]:
+    files = sorted((directory / "points").glob("chunk-*.parquet"))
+    return [row for f in files for row in pq.read_table(f).to_pylist()]
+
+
+@pytest.fixture(scope="module")
+def grid_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """`ddxval sweep --local` on the 2 x 2 grid, report and recording included."""
+    directory = tmp_path_factory.mktemp("grid")
+    spec = _spec(directory, GRID)
+    assert main(["sweep", str(spec), "--local", "--out", str(directory / "out")]) == EXIT_OK
+    return directory
+
+
+def test_a_grid_gives_the_same_metrics_as_ddxval_run_point_by_point(
+    grid_run: Path, tmp_path: Path
+) -> None:
+    scenarios = _spec(tmp_path, SAME_SCENARIOS, "same.toml")
+    code = main(
+        [
+            "run",
+            "--file",
+            str(scenarios),
+            "--out",
+            str(tmp_path / "run"),
+            "--tolerances",
+            "none",
+            "--no-uncertainty",
+            "--no-recording",
+            "--no-report",
+        ]
+    )
+    assert code == EXIT_OK
+    suite = read_bundle(tmp_path / "run" / "bundle")
+    rows = sorted(_rows(grid_run / "out"), key=lambda row: row["point"])
+    assert [row["point"] for row in rows] == [0, 1, 2, 3]
+    spec = load_sweep(grid_run / "sweep.toml")
+    for row, item in zip(rows, suite.scenarios, strict=True):
+        assert (row["U1_V"], row["mu"]) == (
+            item.scenario.left_voltage(0.0),
+            item.scenario.friction_coefficient,
+        )
+        assert not row["failed"] and row["failure"] == ""
+        metrics = item.comparisons["mujoco"].metrics
+        for key in spec.metrics:
+            expected, got = metrics[key], row[f"mujoco.{key}"]
+            assert (math.isnan(expected) and math.isnan(got)) or got == pytest.approx(
+                expected, rel=1e-12, abs=1e-15
+            ), key
+        # the Frechet distances were not asked for: no column claims them
+        assert "mujoco.frechet_m" not in row and "frechet_m" in metrics
+        assert row["wall_s"] > 0 and row["mujoco.wall_s"] > 0 and row["reference.wall_s"] > 0
+
+
+def test_a_sweep_writes_its_report_and_recording(grid_run: Path) -> None:
+    out = grid_run / "out"
+    text = (out / "report" / "report.md").read_text()
+    assert "# Sweep `grid`" in text and "4 of 4 points done, 0 failed." in text
+    assert "drift_per_path_length <= 0.01 at" in text
+    assert "(not computed: frechet_m, frechet_partial_m)" in text
+    figures = sorted(p.name for p in (out / "report" / "figures").iterdir())
+    assert figures == ["distribution__mujoco.png", "map_U1_V__mu__mujoco.png"]
+    header = (out / "report" / "summary.csv").read_text().splitlines()[0]
+    assert header.startswith("simulator,metric,unit,points,min,median")
+    assert (out / "sweep.rrd").stat().st_size > 2_000
+
+
+def test_status_says_how_far_a_sweep_is(grid_run: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = grid_run / "sweep.toml"
+    assert main(["sweep", str(spec), "--status", "--out", str(grid_run / "out")]) == EXIT_OK
+    assert "4 of 4 points done (0 failed), 0 to run; 1 chunk files" in capsys.readouterr().out
+    empty = grid_run / "empty"
+    assert main(["sweep", str(spec), "--status", "--out", str(empty)]) == EXIT_SIMULATION_FAILED
+    assert "0 of 4 points done (0 failed), 4 to run" in capsys.readouterr().out
+
+
+def test_a_sweep_killed_mid_way_resumes_to_exactly_every_row_once(tmp_path: Path) -> None:
+    # 12 one-point chunks of 3 s each; the run is killed (SIGKILL, no cleanup) once two chunk
+    # files exist; the second run must add exactly the missing rows.
+    spec = _spec(
+        tmp_path,
+        GRID.replace("chunk_size = 4", "chunk_size = 1")
+        .replace("duration_s = 2.0", "duration_s = 3.0")
+        .replace(
+            "mu = { values = [0.1, 0.6] }", "mu = { values = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6] }"
+        ),
+    )
+    out = tmp_path / "out"
+    points = out / "points"
+    child = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "compare.cli",
+            "sweep",
+            str(spec),
+            "--local",
+            "--out",
+            str(out),
+            "--no-report",
+            "--no-recording",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list(points.glob("chunk-*.parquet"))) < 2:
+        assert child.poll() is None, "the sweep ended before it could be killed"
+        time.sleep(0.01)
+    os.kill(child.pid, signal.SIGKILL)
+    child.wait()
+    written = len(_rows(out))
+    assert 2 <= written < 12
+    assert (
+        main(["sweep", str(spec), "--local", "--out", str(out), "--no-report", "--no-recording"])
+        == EXIT_OK
+    )
+    rows = _rows(out)
+    assert len(rows) == 12
+    assert len({row["hash"] for row in rows}) == 12
+    assert sorted(row["point"] for row in rows) == list(range(12))
+    assert not list(points.glob(".*"))  # no temporary file left behind
+
+
+def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_path: Path) -> None:
+    spec = load_sweep(_spec(tmp_path, GRID.replace("chunk_size = 4", "chunk_size = 2")))
+    local, dask = SweepStore(tmp_path / "local"), SweepStore(tmp_path / "dask")
+    assert run_sweep(spec, local, local=True, progress=False).complete
+    outcome = run_sweep(spec, dask, workers=2, progress=False)
+    assert outcome.complete and "LocalCluster, 2 workers" in outcome.workers
+    assert [p.name for p in local.files()] == [p.name for p in dask.files()]
+
+    def content(store: SweepStore) -> list[dict]:
+        table = store.read()
+        keep = [name for name in table.column_names if not name.endswith("wall_s")]
+        return sorted(table.select(keep).to_pylist(), key=lambda row: row["point"])
+
+    assert content(local) == content(dask)
+    assert pq.read_schema(local.files()[0]) == pq.read_schema(dask.files()[0])
+
+
+def test_points_that_fail_are_recorded_with_their_message_and_the_sweep_goes_on(
+    tmp_path: Path,
+) -> None:
+    # 9e9 V on both motors sends MuJoCo's wheels beyond mjMAXVAL at t = 1.84 s (as in the
+    # suite's own failure test): the 1 s points are calm, the 3 s points fail. And
+    # mujoco.timestep_s = 0.003 with sample_period_s = 0.01 is a point that cannot be built
+    # (each value alone is valid on the base, which samples every 0.012 s).
+    spec = _spec(
+        tmp_path,
+        """
+[sweep]
+name = "failing"
+chunk_size = 8
+
+[base]
+name = "base"
+duration_s = 3.0
+sample_period_s = 0.012
+left_voltage = { type = "constant", voltage_V = 9e9 }
+right_voltage = { type = "constant", voltage_V = 9e9 }
+
+[grid]
+duration_s = { values = [1.2, 3.0] }
+"mujoco.timestep_s" = { values = [0.001, 0.003] }
+sample_period_s = { values = [0.012, 0.01] }
+""",
+    )
+    out = tmp_path / "out"
+    code = main(["sweep", str(spec), "--local", "--out", str(out), "--no-recording"])
+    assert code == EXIT_SIMULATION_FAILED
+    rows = {(r["duration_s"], r["mujoco.timestep_s"], r["sample_period_s"]): r for r in _rows(out)}
+    assert len(rows) == 8
+    calm = rows[(1.2, 0.001, 0.012)]
+    assert not calm["failed"] and calm["failure"] == ""
+    assert calm["mujoco.position_error_final_m"] >= 0
+    runaway = rows[(3.0, 0.001, 0.012)]
+    assert runaway["failed"] and "mujoco failed on failing-" in runaway["failure"]
+    assert "mjWARN" in runaway["failure"] and math.isnan(runaway["mujoco.position_error_final_m"])
+    clash = rows[(1.2, 0.003, 0.01)]
+    assert clash["failed"] and "sample_period_s = 0.01" in clash["failure"]
+    assert "a whole multiple of mujoco.timestep_s = 0.003" in clash["failure"]
+    failed = sorted(key for key, row in rows.items() if row["failed"])
+    assert failed == [
+        (1.2, 0.003, 0.01),
+        (3.0, 0.001, 0.01),
+        (3.0, 0.001, 0.012),
+        (3.0, 0.003, 0.01),
+        (3.0, 0.003, 0.012),
+    ]
+    report = (out / "report" / "report.md").read_text()
+    assert "5 points failed" in report
+
+
+def test_the_sweep_command_refuses_bad_files_and_arguments_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = _spec(tmp_path, GRID.replace("mu = { values", "mu = { valuez"))
+    assert main(["sweep", str(bad)]) == 3
+    error = capsys.readouterr().err.strip()
+    assert error.count("\n") == 0 and str(bad) in error and "valuez" in error
+    good = _spec(tmp_path, GRID, "good.toml")
+    assert main(["sweep", str(good), "--workers", "0"]) == 3
+    assert "--workers = 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["sweep", str(good), "--local", "--workers", "2"])
+
+
+def test_uncertainty_and_budget_columns_when_asked(tmp_path: Path) -> None:
+    spec = load_sweep(
+        _spec(
+            tmp_path,
+            GRID.replace(
+                "chunk_size = 4",
+                "chunk_size = 2\nuncertainty = true\nbudget = true\n"
+                'metrics = ["position_error_final_m", "frechet_m"]',
+            ).replace("U1_V = { values = [4.0, 12.0] }", "U1_V = { values = [12.0] }"),
+        )
+    )
+    store = SweepStore(tmp_path / "out")
+    assert run_sweep(spec, store, local=True, progress=False).complete
+    rows = store.read().to_pylist()
+    assert len(rows) == 2
+    for row in rows:
+        assert set(row) >= {
+            "mujoco.frechet_m",
+            "mujoco.uncertainty.frechet_m",
+            "reference.uncertainty.position_error_final_m",
+            "budget.residual_m",
+        }
+        assert "mujoco.drift_per_path_length" not in row
+        # the budget closes on the coulomb law where the wheels grip (README: < 0.03 um)
+        closed = row["budget.residual_m"] <= row["budget.tolerance_m"]
+        assert row["budget.closed"] == closed
+        assert row["budget.divergence_m"] == pytest.approx(
+            row["mujoco.position_error_final_m"], rel=1e-9
+        )
+        assert 0 <= row["mujoco.uncertainty.position_error_final_m"] < 1e-3
+    grip = next(row for row in rows if row["mu"] == 0.6)
+    assert grip["budget.closed"] and grip["budget.residual_m"] < 1e-6
+    assert json.loads(rows[0]["mujoco.not_applicable"] or "{}") == {}
+    assert np.isfinite([r["mujoco.frechet_m"] for r in rows]).all()
