@@ -271,7 +271,13 @@ def numeric_axes(spec: SweepSpec) -> list[str]:
 def sensitivities(spec: SweepSpec, rows: Columns, simulator: str,
                   metrics: Sequence[str]) -> dict[str, dict[str, float]]:  # fmt: skip
     """axis -> metric -> Spearman's rank correlation over the points where both are finite
-    (NaN where fewer than 3 points or a constant column)."""
+    (NaN where fewer than 3 points or a constant column).
+
+    A random axis crossed with a grid is correlated within each grid point's samples (ranks
+    taken per grid point, then pooled), so that the grid's own effect does not mask it.
+    """
+    random = {axis.name for axis in spec.random_axes}
+    groups = rows["point"].astype(int) // spec.n_random if spec.grid and random else None
     out: dict[str, dict[str, float]] = {}
     for axis in numeric_axes(spec):
         x = rows[axis].astype(float)
@@ -279,8 +285,27 @@ def sensitivities(spec: SweepSpec, rows: Columns, simulator: str,
         for metric in metrics:
             y = rows[metric_column(simulator, metric)].astype(float)
             ok = np.isfinite(x) & np.isfinite(y)
-            if ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
+            if axis in random and groups is not None:
+                out[axis][metric] = _within_groups(x, y, ok, groups)
+            elif ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
                 out[axis][metric] = math.nan
-                continue
-            out[axis][metric] = float(stats.spearmanr(x[ok], y[ok]).statistic)
+            else:
+                out[axis][metric] = float(stats.spearmanr(x[ok], y[ok]).statistic)
     return out
+
+
+def _within_groups(x: np.ndarray, y: np.ndarray, ok: np.ndarray, groups: np.ndarray) -> float:
+    """Pearson's correlation of the ranks of x and y taken within each group, centred."""
+    xs, ys = [], []
+    for group in np.unique(groups[ok]):
+        member = ok & (groups == group)
+        if member.sum() < 3:
+            continue
+        rx, ry = stats.rankdata(x[member]), stats.rankdata(y[member])
+        xs.append(rx - rx.mean())
+        ys.append(ry - ry.mean())
+    if not xs:
+        return math.nan
+    rx, ry = np.concatenate(xs), np.concatenate(ys)
+    scale = math.sqrt(float(rx @ rx) * float(ry @ ry))
+    return float(rx @ ry) / scale if scale > 0 else math.nan

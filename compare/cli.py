@@ -291,9 +291,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     spec = load_sweep(args.spec)
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "an integer >= 1")
-    out = output_directory(args.out or DEFAULT_OUT / "sweeps" / spec.name, "--out")
+    out = Path(args.out or DEFAULT_OUT / "sweeps" / spec.name)
     store = SweepStore(out)
     if not args.status:
+        output_directory(out, "--out")
         _say(f"ddxval {_version()}: sweep {spec.name}, {spec.size} points, into {out}")
         outcome = run_sweep(spec, store, local=args.local, workers=args.workers,
                             scheduler=args.scheduler)  # fmt: skip
@@ -308,6 +309,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             _say(f"recording: {write_sweep_recording(spec, store, out / 'sweep.rrd')}")
     status = sweep_status(spec, store)
     print(f"sweep {spec.name}: {status.summary()}")
+    if args.status:
+        return EXIT_OK
     complete = status.done == status.total and not status.failed
     return EXIT_OK if complete else EXIT_SIMULATION_FAILED
 

@@ -276,6 +276,15 @@ class Point:
 
 
 @dataclass(frozen=True)
+class PointOptions:
+    """What to compute for each point (all a task needs of its sweep besides the points)."""
+
+    metrics: tuple[str, ...] = DEFAULT_METRICS
+    uncertainty: bool = False
+    budget: bool = False
+
+
+@dataclass(frozen=True)
 class SweepSpec:
     """A validated sweep file (module docstring)."""
 
@@ -309,6 +318,10 @@ class SweepSpec:
     def size(self) -> int:
         """Number of points."""
         return math.prod(len(a.values) for a in self.grid) * self.n_random
+
+    @property
+    def point_options(self) -> PointOptions:
+        return PointOptions(self.metrics, self.uncertainty, self.budget)
 
     @property
     def map_metrics(self) -> tuple[str, ...]:

@@ -296,7 +296,8 @@ def write_sweep_report(spec: SweepSpec, store: SweepStore, out_dir: Path) -> Pat
             lines += [f"![distributions]({figure})", ""]
         lines += ["## Sensitivity", "",
                   "Spearman's rank correlation of each metric with each axis over the points "
-                  "where both have a value (+1: the metric grows with the axis).", ""]  # fmt: skip
+                  "where both have a value (+1: the metric grows with the axis); a random axis "
+                  "crossed with a grid within each grid point's samples.", ""]  # fmt: skip
         sensitivity_rows: list[list[object]] = []
         for simulator in simulators:
             table = sensitivities(spec, rows, simulator, spec.map_metrics)

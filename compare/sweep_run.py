@@ -31,7 +31,7 @@ import pyarrow as pa
 
 from compare.simulators import REFERENCE, registered
 from compare.suite import run_suite
-from compare.sweep import Point, SweepSpec, chunks
+from compare.sweep import Point, PointOptions, SweepSpec, chunks
 from compare.sweep_store import Row, SweepStore, failed_row, result_row, row_schema
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
@@ -43,7 +43,7 @@ class Job:
     """One chunk of points and what to compute for them: a task's whole input."""
 
     points: tuple[Point, ...]
-    spec: SweepSpec
+    options: PointOptions
     simulators: tuple[str, ...]
     schema: pa.Schema
 
@@ -151,7 +151,7 @@ def run_chunk(job: Job) -> list[Row]:
             rows[runnable[0].index] = failed_row(runnable[0], message, job.schema)
         else:
             for point in runnable:
-                (row,) = run_chunk(Job((point,), job.spec, job.simulators, job.schema))
+                (row,) = run_chunk(Job((point,), job.options, job.simulators, job.schema))
                 rows[point.index] = row
     return [rows[point.index] for point in job.points]
 
@@ -160,7 +160,7 @@ def _run_points(job: Job, points: Sequence[Point]) -> dict[int, Row]:
     if not points:
         return {}
     timed = [_Timed(simulator) for simulator in _simulators(job.simulators)]
-    spec = job.spec
+    spec = job.options
     start = time.perf_counter()
     result = run_suite([p.scenario for p in points], simulators=timed,  # type: ignore[misc]
                        uncertainty=spec.uncertainty, budgets=spec.budget,
@@ -219,7 +219,7 @@ def run_sweep(
         store.remove_partial_files()
         stored = set(store.hashes())
         total, todo = _counts(spec, stored)
-        jobs = (Job(tuple(chunk), spec, names, schema)
+        jobs = (Job(tuple(chunk), spec.point_options, names, schema)
                 for chunk in chunks(_pending(spec, stored), spec.chunk_size))  # fmt: skip
         context: AbstractContextManager[object]
         if local:

@@ -36,7 +36,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from compare.results import ScenarioResult
-from compare.sweep import BUDGET_RESIDUAL, Point, SweepSpec
+from compare.sweep import BUDGET_RESIDUAL, Point, PointOptions, SweepSpec
 from ddxval.files import atomic_file
 from ddxval.simulator import Failure
 
@@ -94,7 +94,7 @@ def failed_row(point: Point, message: str, schema: pa.Schema) -> Row:
 def result_row(
     point: Point,
     result: ScenarioResult,
-    spec: SweepSpec,
+    spec: PointOptions,
     wall_s: float,
     simulator_wall_s: Mapping[str, float],
     schema: pa.Schema,

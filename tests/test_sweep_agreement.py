@@ -61,7 +61,8 @@ def _rows(spec) -> dict[str, np.ndarray]:
     mu = np.array([c["mu"] for c in coordinates])
     failed = (u1 == 10.0) & (u2 == 15.0) & (mu == 0.6)
     value = np.where(failed, np.nan, u1 / 10 + u2 / 100 + mu)
-    return {"hash": np.array([str(i) for i in range(spec.size)]), "U1_V": u1, "U2_V": u2,
+    return {"hash": np.array([str(i) for i in range(spec.size)]), "point": np.arange(spec.size),
+            "U1_V": u1, "U2_V": u2,
             "mu": mu, "failed": failed, "mujoco.position_error_final_m": value,
             "mujoco.drift_per_path_length": -value}  # fmt: skip
 
@@ -128,3 +129,38 @@ def test_sensitivities_and_summaries_from_rows(tmp_path: Path) -> None:
     assert summary.count == 11  # one of the 12 failed
     assert summary.minimum == pytest.approx(0.15) and summary.maximum == pytest.approx(1.7)
     assert summary.within == 3  # 0.15, 0.2, 0.25 (U1 = 0, mu = 0.1) are <= 0.5
+
+
+def test_a_random_axis_crossed_with_a_grid_is_ranked_within_each_grid_point(
+    tmp_path: Path,
+) -> None:
+    # metric = 10 mu + mass / 100: across all points mu dominates, but within each mu the
+    # metric grows strictly with the mass, so the within-grid-point rank correlation is +1;
+    # the axis that does nothing (yaw inertia) stays near 0.
+    path = tmp_path / "r.toml"
+    path.write_text(
+        SPEC.split("[grid]")[0]
+        + """
+[grid]
+mu = { values = [0.1, 0.6, 0.9] }
+
+[random]
+design = "lhs"
+points = 16
+[random.axes]
+"parameters.mass_kg" = { distribution = "uniform", low = 4.0, high = 6.0 }
+"parameters.yaw_inertia_kg_m2" = { distribution = "uniform", low = 1.0, high = 2.0 }
+"""
+    )
+    spec = load_sweep(path)
+    coordinates = [spec.coordinates(i) for i in range(spec.size)]
+    mu = np.array([c["mu"] for c in coordinates])
+    mass = np.array([c["parameters.mass_kg"] for c in coordinates])
+    rows = {"point": np.arange(spec.size), "mu": mu, "parameters.mass_kg": mass,
+            "parameters.yaw_inertia_kg_m2": np.array([c["parameters.yaw_inertia_kg_m2"]
+                                                      for c in coordinates]),
+            "mujoco.position_error_final_m": 10 * mu + mass / 100}  # fmt: skip
+    table = sensitivities(spec, rows, "mujoco", ["position_error_final_m"])
+    assert table["parameters.mass_kg"]["position_error_final_m"] == pytest.approx(1.0)
+    assert abs(table["parameters.yaw_inertia_kg_m2"]["position_error_final_m"]) < 0.6
+    assert table["mu"]["position_error_final_m"] > 0.9

@@ -19,8 +19,10 @@ import pytest
 from compare.bundle import read_bundle
 from compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main
 from compare.sweep import load_sweep
+from compare.sweep_dask import dask_client
 from compare.sweep_run import run_sweep
 from compare.sweep_store import SweepStore
+from mjcf.simulate import THREADS_VARIABLE
 
 ROOT = Path(__file__).resolve().parent.parent
 GRID = """
@@ -132,7 +134,7 @@ def test_status_says_how_far_a_sweep_is(grid_run: Path, capsys: pytest.CaptureFi
     assert main(["sweep", str(spec), "--status", "--out", str(grid_run / "out")]) == EXIT_OK
     assert "4 of 4 points done (0 failed), 0 to run; 1 chunk files" in capsys.readouterr().out
     empty = grid_run / "empty"
-    assert main(["sweep", str(spec), "--status", "--out", str(empty)]) == EXIT_SIMULATION_FAILED
+    assert main(["sweep", str(spec), "--status", "--out", str(empty)]) == EXIT_OK
     assert "0 of 4 points done (0 failed), 4 to run" in capsys.readouterr().out
 
 
@@ -186,19 +188,41 @@ def test_a_sweep_killed_mid_way_resumes_to_exactly_every_row_once(tmp_path: Path
 
 
 def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_path: Path) -> None:
-    spec = load_sweep(_spec(tmp_path, GRID.replace("chunk_size = 4", "chunk_size = 2")))
+    path = _spec(tmp_path, GRID.replace("chunk_size = 4", "chunk_size = 2"))
+    spec = load_sweep(path)
     local, dask = SweepStore(tmp_path / "local"), SweepStore(tmp_path / "dask")
     assert run_sweep(spec, local, local=True, progress=False).complete
     outcome = run_sweep(spec, dask, workers=2, progress=False)
     assert outcome.complete and "LocalCluster, 2 workers" in outcome.workers
+    # and a cluster that runs already, reached by its scheduler's address (`--scheduler`);
+    # each worker's MuJoCo rollouts run on its own single thread
+    with dask_client(2, None) as client:
+        address = client.scheduler.address  # type: ignore[attr-defined]
+        code = main(
+            [
+                "sweep",
+                str(path),
+                "--scheduler",
+                address,
+                "--out",
+                str(tmp_path / "remote"),
+                "--no-report",
+                "--no-recording",
+            ]
+        )
+        assert code == EXIT_OK
+        threads = client.run(os.getenv, THREADS_VARIABLE)  # type: ignore[attr-defined]
+    assert list(threads.values()) == ["1", "1"]
+    remote = SweepStore(tmp_path / "remote")
     assert [p.name for p in local.files()] == [p.name for p in dask.files()]
+    assert [p.name for p in local.files()] == [p.name for p in remote.files()]
 
     def content(store: SweepStore) -> list[dict]:
         table = store.read()
         keep = [name for name in table.column_names if not name.endswith("wall_s")]
         return sorted(table.select(keep).to_pylist(), key=lambda row: row["point"])
 
-    assert content(local) == content(dask)
+    assert content(local) == content(dask) == content(remote)
     assert pq.read_schema(local.files()[0]) == pq.read_schema(dask.files()[0])
 
 

@@ -10,6 +10,8 @@ import pytest
 from compare.sweep import DEFAULT_METRICS, load_sweep
 from ddxval.errors import ParameterError
 
+BUILTIN_SWEEPS = Path(__file__).resolve().parent.parent / "compare" / "sweeps"
+
 BASE = """
 [base]
 name = "base"
@@ -206,3 +208,10 @@ def test_a_point_hash_depends_on_physics_and_options_not_names(tmp_path: Path) -
     frechet = load_sweep(_sweep(tmp_path, grid, 'name = "t"\nmetrics = ["frechet_m"]'))
     assert frechet.point(1).hash != first.hash
     assert first.hash != load_sweep(tmp_path / "s.toml").point(0).hash
+
+
+@pytest.mark.parametrize("path", sorted(BUILTIN_SWEEPS.glob("*.toml")), ids=lambda p: p.stem)
+def test_the_builtin_sweeps_are_valid(path: Path) -> None:
+    spec = load_sweep(path)
+    assert spec.name == path.stem and spec.size > 0
+    assert spec.point(0).scenario is not None and spec.point(spec.size - 1).scenario is not None

@@ -1,0 +1,169 @@
+"""Time a sweep against the two engines' batched paths alone, its Dask scaling, its memory.
+
+    python benchmarks/bench_sweep.py [--points 2000] [--duration 20] [--workers 2]
+                                     [--scaling-points 400] [--chunk-size 50]
+
+1. Engines alone: every point's scenario through MuJoCo's ``simulate_batch`` (rollout threads
+   on every core) and the reference's ``simulate_batch`` (one BDF solve per chunk), chunk by
+   chunk as the sweep cuts them, results discarded: the work a sweep cannot avoid.
+2. The sweep (``run_sweep`` on a LocalCluster of ``--workers``, the default path of
+   ``ddxval sweep``): its wall time from start to the last row written, cluster start-up
+   included; throughput against (1), and the projection to 10,000 points. Meanwhile the RSS of
+   this process and of all its children (the workers) is sampled every 0.2 s: the peak of
+   their sum (shared library pages counted once per process, so an upper bound).
+3. Scaling: a ``--scaling-points`` sweep on 1 and on 2 workers, each on an already started
+   cluster (start-up excluded), the ratio of the wall times; with its peak RSS, which beside
+   (2)'s shows whether memory grows with the sweep's size.
+
+Targets (issue "Sweeps at scale"): (2) >= 90% of (1)'s throughput, 10,000 points in under
+15 minutes; (3) >= 1.7x; peak RSS under 2 GB whatever the size. One run measures all three, so
+the ratios share the machine's load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import psutil
+
+from compare.simulators import registered
+from compare.sweep import chunks, load_sweep
+from compare.sweep_dask import dask_client
+from compare.sweep_run import run_sweep
+from compare.sweep_store import SweepStore
+from mjcf.simulate import simulate_batch as mujoco_batch
+from reference.simulator import SIMULATOR as REFERENCE
+
+SPEC = """
+[sweep]
+name = "bench"
+chunk_size = {chunk}
+
+[base]
+name = "base"
+duration_s = {duration}
+left_voltage = {{ type = "constant", voltage_V = 10.0 }}
+right_voltage = {{ type = "constant", voltage_V = 15.0 }}
+reference = {{ contact_law = "coulomb", method = "BDF" }}
+mujoco = {{ timestep_s = 0.001 }}
+
+[grid]
+U1_V = {{ from = -15.0, to = 15.0, steps = 10 }}
+U2_V = {{ from = -15.0, to = 15.0, steps = 10 }}
+mu = {{ from = 0.05, to = 1.0, steps = {mu_steps} }}
+"""
+
+
+def spec_file(directory: Path, points: int, duration: float, chunk: int) -> Path:
+    if points % 100:
+        raise SystemExit("--points must be a multiple of 100 (a 10 x 10 voltage grid x mu)")
+    path = directory / f"bench_{points}.toml"
+    path.write_text(SPEC.format(chunk=chunk, duration=duration, mu_steps=points // 100))
+    return path
+
+
+class PeakRss:
+    """The peak over time of the summed RSS of this process and its descendants, bytes."""
+
+    def __init__(self, period_s: float = 0.2) -> None:
+        self.peak = 0
+        self.largest_single = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(period_s,), daemon=True)
+
+    def _run(self, period_s: float) -> None:
+        me = psutil.Process()
+        while not self._stop.is_set():
+            total = 0
+            for process in [me, *me.children(recursive=True)]:
+                try:
+                    rss = process.memory_info().rss
+                except psutil.Error:
+                    continue
+                total += rss
+                self.largest_single = max(self.largest_single, rss)
+            self.peak = max(self.peak, total)
+            self._stop.wait(period_s)
+
+    def __enter__(self) -> PeakRss:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def engines_alone(path: Path) -> tuple[float, float, int]:
+    """Wall times of MuJoCo's and the reference's batched paths over every point, chunk by
+    chunk (the scenarios built beforehand, outside the timing)."""
+    spec = load_sweep(path)
+    mujoco_s = reference_s = 0.0
+    count = 0
+    for chunk in chunks(spec.points(), spec.chunk_size):
+        scenarios = [point.scenario for point in chunk]
+        start = time.perf_counter()
+        mujoco_batch(scenarios)  # type: ignore[arg-type]
+        middle = time.perf_counter()
+        REFERENCE.simulate_batch(scenarios)  # type: ignore[arg-type]
+        mujoco_s += middle - start
+        reference_s += time.perf_counter() - middle
+        count += len(scenarios)
+    return mujoco_s, reference_s, count
+
+
+def timed_sweep(path: Path, out: Path, workers: int, client: object | None = None) -> float:
+    spec = load_sweep(path)
+    start = time.perf_counter()
+    outcome = run_sweep(spec, SweepStore(out), workers=workers, client=client, progress=False)
+    wall = time.perf_counter() - start
+    if not outcome.complete or outcome.failed:
+        raise SystemExit(f"the benchmark sweep did not complete cleanly: {outcome.summary()}")
+    return wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--points", type=int, default=2000)
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--scaling-points", type=int, default=400)
+    parser.add_argument("--chunk-size", type=int, default=50)
+    args = parser.parse_args()
+    print(f"{os.cpu_count()} cores, simulators {', '.join(registered())}; "
+          f"{args.duration:g} s scenarios at dt = 1 ms, chunks of {args.chunk_size}")  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        directory = Path(tmp)
+        big = spec_file(directory, args.points, args.duration, args.chunk_size)
+        alone, count = engines_alone(big)
+        print(
+            f"engines alone (MuJoCo rollout on {os.cpu_count()} threads + reference BDF "
+            f"batches): {count} points in {alone:.1f} s, {count / alone:.2f} points/s"
+        )
+        with PeakRss() as rss:
+            wall = timed_sweep(big, directory / "big", args.workers)
+        rate = args.points / wall
+        print(f"sweep on a LocalCluster of {args.workers} workers: {args.points} points in "
+              f"{wall:.1f} s, {rate:.2f} points/s = {100 * alone / wall:.1f}% of the engines "
+              f"alone (target >= 90%)")  # fmt: skip
+        print(f"projection: 10,000 points in {10_000 / rate / 60:.1f} min (target < 15 min)")
+        print(f"peak RSS, this process + workers: {rss.peak / 2**20:.0f} MiB (largest single "
+              f"process {rss.largest_single / 2**20:.0f} MiB; target < 2048 MiB)")  # fmt: skip
+        small = spec_file(directory, args.scaling_points, args.duration, args.chunk_size)
+        walls = {}
+        for workers in (1, 2):
+            with dask_client(workers, None) as client, PeakRss() as small_rss:
+                walls[workers] = timed_sweep(small, directory / f"scale{workers}", workers,
+                                             client)  # fmt: skip
+            print(f"{args.scaling_points} points on {workers} worker(s), cluster started: "
+                  f"{walls[workers]:.1f} s, peak RSS {small_rss.peak / 2**20:.0f} MiB")  # fmt: skip
+        print(f"scaling 1 -> 2 workers: {walls[1] / walls[2]:.2f}x (target >= 1.7x)")
+
+
+if __name__ == "__main__":
+    main()
