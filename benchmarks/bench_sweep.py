@@ -15,6 +15,10 @@
    cluster (start-up excluded), the ratio of the wall times; with its peak RSS, which beside
    (2)'s shows whether memory grows with the sweep's size.
 
+4. Options: the cost per point of the Frechet distances, of numerical uncertainties (MuJoCo at
+   dt/2 and dt/4, the reference at rtol / 100) and of error budgets, on ``--options-points``
+   points, each configuration on the same started cluster.
+
 Targets (issue "Sweeps at scale"): (2) >= 90% of (1)'s throughput, 10,000 points in under
 15 minutes; (3) >= 1.7x; peak RSS under 2 GB whatever the size. One run measures all three, so
 the ratios share the machine's load.
@@ -31,6 +35,7 @@ from pathlib import Path
 
 import psutil
 
+from compare.metrics import METRICS
 from compare.simulators import registered
 from compare.sweep import chunks, load_sweep
 from compare.sweep_dask import dask_client
@@ -43,7 +48,7 @@ SPEC = """
 [sweep]
 name = "bench"
 chunk_size = {chunk}
-
+{options}
 [base]
 name = "base"
 duration_s = {duration}
@@ -53,17 +58,30 @@ reference = {{ contact_law = "coulomb", method = "BDF" }}
 mujoco = {{ timestep_s = 0.001 }}
 
 [grid]
-U1_V = {{ from = -15.0, to = 15.0, steps = 10 }}
-U2_V = {{ from = -15.0, to = 15.0, steps = 10 }}
+U1_V = {{ from = -15.0, to = 15.0, steps = {voltage_steps} }}
+U2_V = {{ from = -15.0, to = 15.0, steps = {voltage_steps} }}
 mu = {{ from = 0.05, to = 1.0, steps = {mu_steps} }}
 """
 
 
-def spec_file(directory: Path, points: int, duration: float, chunk: int) -> Path:
-    if points % 100:
-        raise SystemExit("--points must be a multiple of 100 (a 10 x 10 voltage grid x mu)")
-    path = directory / f"bench_{points}.toml"
-    path.write_text(SPEC.format(chunk=chunk, duration=duration, mu_steps=points // 100))
+OPTIONS = {
+    "default (no Frechet, no uncertainty)": "",
+    "+ Frechet distances": f"metrics = {list(METRICS)!r}".replace("'", '"'),
+    "+ uncertainty": "uncertainty = true",
+    "+ uncertainty and budget": "uncertainty = true\nbudget = true",
+}
+
+
+def spec_file(directory: Path, points: int, duration: float, chunk: int, options: str = "",
+              voltage_steps: int = 10) -> Path:  # fmt: skip
+    """A sweep of ``voltage_steps`` x ``voltage_steps`` voltages x mu values, ``points`` in all."""
+    mu_steps, rest = divmod(points, voltage_steps**2)
+    if rest or mu_steps < 2:
+        raise SystemExit(f"points must be a multiple of {voltage_steps**2}, at least twice")
+    path = directory / f"bench_{points}_{abs(hash(options))}.toml"
+    text = SPEC.format(chunk=chunk, duration=duration, mu_steps=mu_steps, options=options,
+                       voltage_steps=voltage_steps)  # fmt: skip
+    path.write_text(text)
     return path
 
 
@@ -140,11 +158,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)
         big = spec_file(directory, args.points, args.duration, args.chunk_size)
-        alone, count = engines_alone(big)
-        print(
-            f"engines alone (MuJoCo rollout on {os.cpu_count()} threads + reference BDF "
-            f"batches): {count} points in {alone:.1f} s, {count / alone:.2f} points/s"
-        )
+        mujoco_s, reference_s, count = engines_alone(big)
+        alone = mujoco_s + reference_s
+        print(f"engines alone: {count} points in {alone:.1f} s, {count / alone:.2f} points/s "
+              f"(MuJoCo rollout on {os.cpu_count()} threads {mujoco_s:.1f} s, reference BDF "
+              f"batches {reference_s:.1f} s)")  # fmt: skip
         with PeakRss() as rss:
             wall = timed_sweep(big, directory / "big", args.workers)
         rate = args.points / wall
@@ -163,6 +181,12 @@ def main() -> None:
             print(f"{args.scaling_points} points on {workers} worker(s), cluster started: "
                   f"{walls[workers]:.1f} s, peak RSS {small_rss.peak / 2**20:.0f} MiB")  # fmt: skip
         print(f"scaling 1 -> 2 workers: {walls[1] / walls[2]:.2f}x (target >= 1.7x)")
+        with dask_client(args.workers, None) as client:
+            for i, (label, options) in enumerate(OPTIONS.items()):  # 2 x 2 voltages x 10 mu
+                path = spec_file(directory, 40, args.duration, 10, options, voltage_steps=2)
+                wall = timed_sweep(path, directory / f"options{i}", args.workers, client)
+                print(f"40 points, {label}: {wall:.1f} s, {wall / 40 * args.workers:.3f} "
+                      f"core-s per point")  # fmt: skip
 
 
 if __name__ == "__main__":

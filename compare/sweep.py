@@ -68,6 +68,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -393,7 +394,9 @@ def point_hash(table: Mapping[str, object], options: Mapping[str, object]) -> st
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
+@functools.cache
 def _versions() -> dict[str, str]:
+    """The versions of ``HASHED_VERSIONS`` (read once: each look-up parses the metadata)."""
     versions = {}
     for package in HASHED_VERSIONS:
         try:
