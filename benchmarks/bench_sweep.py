@@ -1,19 +1,21 @@
 """Time a sweep against the two engines' batched paths alone, its Dask scaling, its memory.
 
-    python benchmarks/bench_sweep.py [--points 2000] [--duration 20] [--workers 2]
-                                     [--scaling-points 400] [--chunk-size 50]
+    python benchmarks/bench_sweep.py [--points 2000] [--duration 20] [--workers 2] [--rounds 5]
+                                     [--scaling-points 200] [--scaling-rounds 3] [--chunk-size 50]
 
 1. Engines alone: every point's scenario through MuJoCo's ``simulate_batch`` (rollout threads
    on every core) and the reference's ``simulate_batch`` (one BDF solve per chunk), chunk by
    chunk as the sweep cuts them, results discarded: the work a sweep cannot avoid.
 2. The sweep (``run_sweep`` on a LocalCluster of ``--workers``, the default path of
-   ``ddxval sweep``): its wall time from start to the last row written, cluster start-up
-   included; throughput against (1), and the projection to 10,000 points. Meanwhile the RSS of
-   this process and of all its children (the workers) is sampled every 0.2 s: the peak of
-   their sum (shared library pages counted once per process, so an upper bound).
+   ``ddxval sweep``): wall time to the last row written, cluster start-up included;
+   throughput against (1), and the projection to 10,000 points. (1) and (2) alternate in
+   ``--rounds`` rounds over interleaved friction values, so that both see the same load of
+   the machine; the median of the rounds' ratios is printed beside the total. Meanwhile the
+   RSS of this process and of all its children (the workers) is sampled every 0.2 s: the peak
+   of their sum (shared library pages counted once per process, so an upper bound).
 3. Scaling: a ``--scaling-points`` sweep on 1 and on 2 workers, each on an already started
-   cluster (start-up excluded), the ratio of the wall times; with its peak RSS, which beside
-   (2)'s shows whether memory grows with the sweep's size.
+   cluster (start-up excluded), in ``--scaling-rounds`` rounds: the median ratio of the wall
+   times; with their peak RSS, which beside (2)'s shows whether memory grows with size.
 
 4. Options: the cost per point of the Frechet distances, of numerical uncertainties (MuJoCo at
    dt/2 and dt/4, the reference at rtol / 100) and of error budgets, on ``--options-points``
@@ -28,11 +30,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import tempfile
 import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import psutil
 
 from compare.metrics import METRICS
@@ -60,7 +64,7 @@ mujoco = {{ timestep_s = 0.001 }}
 [grid]
 U1_V = {{ from = -15.0, to = 15.0, steps = {voltage_steps} }}
 U2_V = {{ from = -15.0, to = 15.0, steps = {voltage_steps} }}
-mu = {{ from = 0.05, to = 1.0, steps = {mu_steps} }}
+mu = {{ values = [{mu_values}] }}
 """
 
 
@@ -72,15 +76,25 @@ OPTIONS = {
 }
 
 
-def spec_file(directory: Path, points: int, duration: float, chunk: int, options: str = "",
-              voltage_steps: int = 10) -> Path:  # fmt: skip
-    """A sweep of ``voltage_steps`` x ``voltage_steps`` voltages x mu values, ``points`` in all."""
-    mu_steps, rest = divmod(points, voltage_steps**2)
-    if rest or mu_steps < 2:
-        raise SystemExit(f"points must be a multiple of {voltage_steps**2}, at least twice")
-    path = directory / f"bench_{points}_{abs(hash(options))}.toml"
-    text = SPEC.format(chunk=chunk, duration=duration, mu_steps=mu_steps, options=options,
-                       voltage_steps=voltage_steps)  # fmt: skip
+def spec_file(
+    directory: Path,
+    duration: float,
+    chunk: int,
+    options: str = "",
+    *,
+    mu_values: np.ndarray,
+    voltage_steps: int = 10,
+) -> Path:
+    """A sweep of ``voltage_steps`` x ``voltage_steps`` voltages x ``mu_values``."""
+    values = ", ".join(f"{v:.6g}" for v in mu_values)
+    text = SPEC.format(
+        chunk=chunk,
+        duration=duration,
+        mu_values=values,
+        options=options,
+        voltage_steps=voltage_steps,
+    )
+    path = directory / f"bench_{abs(hash(text))}.toml"
     path.write_text(text)
     return path
 
@@ -150,43 +164,93 @@ def main() -> None:
     parser.add_argument("--points", type=int, default=2000)
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    parser.add_argument("--scaling-points", type=int, default=400)
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--scaling-points", type=int, default=200)
+    parser.add_argument("--scaling-rounds", type=int, default=3)
     parser.add_argument("--chunk-size", type=int, default=50)
     args = parser.parse_args()
-    print(f"{os.cpu_count()} cores, simulators {', '.join(registered())}; "
-          f"{args.duration:g} s scenarios at dt = 1 ms, chunks of {args.chunk_size}")  # fmt: skip
+    print(
+        f"{os.cpu_count()} cores, simulators {', '.join(registered())}; "
+        f"{args.duration:g} s scenarios at dt = 1 ms, chunks of {args.chunk_size}"
+    )
+    mu = np.linspace(0.05, 1.0, args.points // 100)
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)
-        big = spec_file(directory, args.points, args.duration, args.chunk_size)
-        mujoco_s, reference_s, count = engines_alone(big)
-        alone = mujoco_s + reference_s
-        print(f"engines alone: {count} points in {alone:.1f} s, {count / alone:.2f} points/s "
-              f"(MuJoCo rollout on {os.cpu_count()} threads {mujoco_s:.1f} s, reference BDF "
-              f"batches {reference_s:.1f} s)")  # fmt: skip
-        with PeakRss() as rss:
-            wall = timed_sweep(big, directory / "big", args.workers)
-        rate = args.points / wall
-        print(f"sweep on a LocalCluster of {args.workers} workers: {args.points} points in "
-              f"{wall:.1f} s, {rate:.2f} points/s = {100 * alone / wall:.1f}% of the engines "
-              f"alone (target >= 90%)")  # fmt: skip
-        print(f"projection: 10,000 points in {10_000 / rate / 60:.1f} min (target < 15 min)")
-        print(f"peak RSS, this process + workers: {rss.peak / 2**20:.0f} MiB (largest single "
-              f"process {rss.largest_single / 2**20:.0f} MiB; target < 2048 MiB)")  # fmt: skip
-        small = spec_file(directory, args.scaling_points, args.duration, args.chunk_size)
-        walls = {}
-        for workers in (1, 2):
-            with dask_client(workers, None) as client, PeakRss() as small_rss:
-                walls[workers] = timed_sweep(small, directory / f"scale{workers}", workers,
-                                             client)  # fmt: skip
-            print(f"{args.scaling_points} points on {workers} worker(s), cluster started: "
-                  f"{walls[workers]:.1f} s, peak RSS {small_rss.peak / 2**20:.0f} MiB")  # fmt: skip
-        print(f"scaling 1 -> 2 workers: {walls[1] / walls[2]:.2f}x (target >= 1.7x)")
+        start = time.perf_counter()
         with dask_client(args.workers, None) as client:
-            for i, (label, options) in enumerate(OPTIONS.items()):  # 2 x 2 voltages x 10 mu
-                path = spec_file(directory, 40, args.duration, 10, options, voltage_steps=2)
-                wall = timed_sweep(path, directory / f"options{i}", args.workers, client)
-                print(f"40 points, {label}: {wall:.1f} s, {wall / 40 * args.workers:.3f} "
-                      f"core-s per point")  # fmt: skip
+            startup = time.perf_counter() - start
+            engines, sweeps = [], []
+            with PeakRss() as rss:
+                for r in range(args.rounds):  # interleaved mu values: rounds of equal cost
+                    path = spec_file(
+                        directory, args.duration, args.chunk_size, mu_values=mu[r :: args.rounds]
+                    )
+                    mujoco_s, reference_s, count = engines_alone(path)
+                    engines.append((mujoco_s, reference_s, count))
+                    sweeps.append(timed_sweep(path, directory / f"big{r}", args.workers, client))
+                    print(
+                        f"round {r + 1}: {count} points, engines alone {mujoco_s:.1f} s "
+                        f"MuJoCo + {reference_s:.1f} s reference, sweep {sweeps[-1]:.1f} s: "
+                        f"{100 * (mujoco_s + reference_s) / sweeps[-1]:.1f}%"
+                    )
+        count = sum(e[2] for e in engines)
+        alone = sum(e[0] + e[1] for e in engines)
+        wall = sum(sweeps) + startup
+        ratios = [(e[0] + e[1]) / w for e, w in zip(engines, sweeps, strict=True)]
+        rate = count / wall
+        print(
+            f"engines alone: {count} points in {alone:.1f} s, {count / alone:.2f} points/s "
+            f"(MuJoCo rollout on {os.cpu_count()} threads, reference BDF batches)"
+        )
+        print(
+            f"sweep on a LocalCluster of {args.workers} workers: {count} points in {wall:.1f} s "
+            f"(cluster start {startup:.1f} s included), {rate:.2f} points/s = "
+            f"{100 * alone / wall:.1f}% of the engines alone; median of the rounds "
+            f"{100 * statistics.median(ratios):.1f}% (target >= 90%)"
+        )
+        print(f"projection: 10,000 points in {10_000 / rate / 60:.1f} min (target < 15 min)")
+        print(
+            f"peak RSS, this process + workers: {rss.peak / 2**20:.0f} MiB (largest single "
+            f"process {rss.largest_single / 2**20:.0f} MiB; target < 2048 MiB)"
+        )
+        scaling = []
+        for r in range(args.scaling_rounds):
+            path = spec_file(
+                directory,
+                args.duration,
+                args.chunk_size,
+                mu_values=np.linspace(0.05, 1.0, args.scaling_points // 100) + r * 1e-3,
+            )
+            walls = {}
+            for workers in (1, 2):
+                with dask_client(workers, None) as client, PeakRss() as small_rss:
+                    walls[workers] = timed_sweep(
+                        path, directory / f"scale{r}_{workers}", workers, client
+                    )
+            scaling.append(walls[1] / walls[2])
+            print(
+                f"scaling round {r + 1}: {args.scaling_points} points, 1 worker "
+                f"{walls[1]:.1f} s, 2 workers {walls[2]:.1f} s: {scaling[-1]:.2f}x; peak RSS "
+                f"{small_rss.peak / 2**20:.0f} MiB"
+            )
+        print(f"scaling 1 -> 2 workers: median {statistics.median(scaling):.2f}x (target >= 1.7x)")
+        with dask_client(args.workers, None) as client:
+            for label, options in OPTIONS.items():  # 2 x 2 voltages x 10 mu
+                path = spec_file(
+                    directory,
+                    args.duration,
+                    10,
+                    options,
+                    voltage_steps=2,
+                    mu_values=np.linspace(0.05, 1.0, 10),
+                )
+                wall = timed_sweep(
+                    path, directory / f"options{abs(hash(label))}", args.workers, client
+                )
+                print(
+                    f"40 points, {label}: {wall:.1f} s, {wall / 40 * args.workers:.3f} "
+                    f"core-s per point"
+                )
 
 
 if __name__ == "__main__":

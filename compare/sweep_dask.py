@@ -15,6 +15,7 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+import dask
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 
 from compare.sweep_run import Job, Outcome, run_chunk
@@ -23,6 +24,14 @@ from mjcf.simulate import THREADS_VARIABLE
 
 IN_FLIGHT_PER_THREAD = 2
 """Chunks queued per worker thread: one running, one ready (bounds the driver's memory)."""
+QUIET = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Dask settings of a LocalCluster: no statistical profiler sampling the workers' threads every
+10 ms (there is no dashboard to show it), system and memory monitors once a second instead of
+every 0.5 s and 0.1 s: an idle 2-worker cluster then takes 4.6% of a core, not 7.3%."""
 
 
 class RolloutThreads(WorkerPlugin):
@@ -80,8 +89,9 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Client]:
         client = Client(scheduler)
         cluster = None
     else:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)  # fmt: skip
+        with dask.config.set(QUIET):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)  # fmt: skip
         client = Client(cluster)
     try:
         client.register_plugin(RolloutThreads(), name=RolloutThreads.name)  # type: ignore[arg-type]
