@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from rerun.chunk import RrdReader
 
 from compare.bundle import read_bundle
 from compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main
@@ -327,3 +328,30 @@ def test_uncertainty_and_budget_columns_when_asked(tmp_path: Path) -> None:
     assert grip["budget.closed"] and grip["budget.residual_m"] < 1e-6
     assert json.loads(rows[0]["mujoco.not_applicable"] or "{}") == {}
     assert np.isfinite([r["mujoco.frechet_m"] for r in rows]).all()
+
+
+def test_the_recording_holds_one_entity_per_map_oriented_like_the_axes(grid_run: Path) -> None:
+    reader = RrdReader(grid_run / "out" / "sweep.rrd")
+    assert [store.application_id for store in reader.recordings()] == ["ddxval"]
+    assert len(reader.blueprints()) == 1
+    entities: dict[str, dict[str, list]] = {}
+    for chunk in reader.stream(store=reader.recordings()[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        columns = entities.setdefault(chunk.entity_path, {})
+        for name, column in zip(batch.schema.names, batch.columns, strict=True):
+            columns.setdefault(name, []).extend(column.to_pylist())
+    base = "/sweep/maps/U1_V__mu/mujoco"
+    maps = sorted(p for p in entities if p.startswith(base) and p.endswith("/cells"))
+    assert maps == [f"{base}/{m}/cells" for m in ("drift_per_path_length",
+                    "final_heading_error_rad", "position_error_final_m")]  # fmt: skip
+    assert "/sweep/summary" in entities and "/sweep/distributions/mujoco/current_rms_A" in entities
+    # the image: x (U1 = 4, 12) to the right, y (mu = 0.1, 0.6) up, so row 0 is mu = 0.6; the
+    # cell of the largest divergence has the top colour of viridis, (253, 231, 37)
+    cells = entities[f"{base}/position_error_final_m/cells"]
+    (image_format,) = cells["Image:format"][0]
+    assert (image_format["width"], image_format["height"]) == (2, 2)
+    pixels = np.array(cells["Image:buffer"][0][0], dtype=np.uint8).reshape(2, 2, 3)
+    rows = _rows(grid_run / "out")
+    worst = max(rows, key=lambda row: row["mujoco.position_error_final_m"])
+    column, row = [4.0, 12.0].index(worst["U1_V"]), [0.6, 0.1].index(worst["mu"])
+    assert tuple(pixels[row, column]) == (253, 231, 37)
