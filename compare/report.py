@@ -21,8 +21,10 @@ import csv
 import dataclasses
 import io
 import math
+import multiprocessing
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from compare import plots
@@ -41,6 +43,9 @@ HEADLINE_METRICS = ("position_error_final_m", "drift_per_path_length", "frechet_
 CSV_COLUMNS = ("scenario", "simulator", "metric", "value", "reference_uncertainty",
                "simulator_uncertainty", "unit", "verdict")  # fmt: skip
 FIGURES = "figures"
+Drawing = tuple[Callable[..., Path], tuple[object, ...]]
+"""A figure to draw: a ``compare.plots`` function and its arguments (the path last)."""
+
 SHOWN_OPTIONS: dict[str, tuple[str, ...]] = {
     "reference": ("contact_law", "method", "rtol"),
     "mujoco": ("variant", "integrator", "timestep_s"),
@@ -295,8 +300,10 @@ def _csv(result: SuiteResult) -> bytes:
     return buffer.getvalue().encode()
 
 
-def _paper_figures(result: SuiteResult, directory: Path) -> list[tuple[str, str]]:
-    """Draw the paper figures the scenarios declare; (relative path, caption) of each."""
+def _paper_figures(
+    result: SuiteResult, directory: Path, drawings: list[Drawing]
+) -> list[tuple[str, str]]:
+    """The paper figures the scenarios declare, added to ``drawings``; (path, caption) each."""
     by_figure: dict[int, list[ScenarioResult]] = {}
     for item in result.scenarios:
         if item.runs[item.reference].ok:
@@ -306,15 +313,47 @@ def _paper_figures(result: SuiteResult, directory: Path) -> list[tuple[str, str]
     for number, draw in ((4, plots.plot_paper_fig4), (5, plots.plot_paper_fig5)):
         for item in by_figure.get(number, [])[:1]:
             path = f"{FIGURES}/paper_fig{number}.png"
-            draw(item, directory / path)
+            drawings.append((draw, (item, directory / path)))
             drawn.append((path, f"Fig. {number}, scenario `{item.scenario.name}`."))
     if by_figure.get(6):
         path = f"{FIGURES}/paper_fig6.png"
-        plots.plot_paper_fig6(by_figure[6], directory / path)
+        drawings.append((plots.plot_paper_fig6, (by_figure[6], directory / path)))
         names = ", ".join(f"`{i.scenario.name}`" for i in by_figure[6])
         caption = f"Fig. 6 (friction coefficients), scenarios {names}: colour is mu, line style "
         drawn.append((path, caption + "the simulator."))
     return drawn
+
+
+_FORKED_DRAWINGS: list[Drawing] = []
+"""The drawings of the ``draw_all`` call in progress: forked workers inherit the list and are
+sent only indices into it (the figures' data is never pickled)."""
+
+
+def _draw_forked(index: int) -> None:
+    draw, arguments = _FORKED_DRAWINGS[index]
+    draw(*arguments)
+
+
+def draw_all(drawings: Sequence[Drawing], workers: int | None = None) -> None:
+    """Draw every figure, on ``workers`` processes (default: one per core, at most one per
+    figure). Each figure costs about half a second of matplotlib, which draws in one thread at
+    a time: the figures were the report's slowest part. The processes are forked, so they see
+    the drawings in this process's memory and write their PNGs themselves; where the platform
+    cannot fork, or with one worker, the figures are drawn here one after the other. An
+    exception in any drawing is raised here."""
+    workers = min(len(drawings), workers or os.cpu_count() or 1)
+    if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        for draw, arguments in drawings:
+            draw(*arguments)
+        return
+    _FORKED_DRAWINGS[:] = drawings  # before the pool forks its workers, at the first submit
+    try:
+        context = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            for done in [pool.submit(_draw_forked, i) for i in range(len(drawings))]:
+                done.result()
+    finally:
+        _FORKED_DRAWINGS.clear()
 
 
 def _markdown(
@@ -370,6 +409,7 @@ def write_report(
     findings: Sequence[str] = (),
     screenshot: Path | None = None,
     bundle: Path | None = None,
+    workers: int | None = None,
 ) -> Path:
     """Write the report into ``out_dir`` (replacing any earlier one) and return its report.md.
 
@@ -379,6 +419,7 @@ def write_report(
         findings: sentences listed under "Findings".
         screenshot: a PNG of the Rerun viewer, copied into ``figures/``.
         bundle: the results bundle the run was written to, linked from the report.
+        workers: processes drawing the figures (``draw_all``; default: one per core).
     """
     if not result.scenarios:
         raise ValueError("write_report needs at least one scenario")
@@ -391,10 +432,12 @@ def write_report(
     with atomic_directory(out_dir) as built:
         (built / FIGURES).mkdir()
         figures = {}
+        drawings: list[Drawing] = []
         for item in result.scenarios:
             figures[item.scenario.name] = f"{FIGURES}/scenario_{item.scenario.name}.png"
-            plots.plot_scenario(item, built / figures[item.scenario.name])
-        paper = _paper_figures(result, built)
+            drawings.append((plots.plot_scenario, (item, built / figures[item.scenario.name])))
+        paper = _paper_figures(result, built, drawings)
+        draw_all(drawings, workers)
         shot_link = None
         if shot is not None:
             shot_link = f"{FIGURES}/rerun_viewer{shot[0]}"

@@ -239,3 +239,13 @@ def test_verdict_does_not_depend_on_units(
     scale = 2.0**exponent  # exact in binary floating point
     scaled = verdict(divergence * scale, [reference * scale, mujoco * scale])
     assert scaled == verdict(divergence, [reference, mujoco])
+
+
+def test_figures_drawn_in_parallel_are_the_figures_drawn_one_by_one(tmp_path: Path) -> None:
+    result = synthetic_suite(list(_paper_items())[:3])
+    serial = report.write_report(result, tmp_path / "serial", workers=1).parent
+    parallel = report.write_report(result, tmp_path / "parallel", workers=2).parent
+    files = sorted(p.relative_to(serial) for p in serial.rglob("*.png"))
+    assert files and files == sorted(p.relative_to(parallel) for p in parallel.rglob("*.png"))
+    for name in files:
+        assert (serial / name).read_bytes() == (parallel / name).read_bytes(), name
