@@ -51,8 +51,9 @@ from ddxval.soft_contact import soft_contact
 from reference.options import ReferenceOptions
 
 Array = NDArray[np.float64]
-TOLERANCE_M = 1e-12
-"""Picard iteration stops when the predicted final position moves by less than this."""
+TOLERANCE_M = 1e-10
+"""Picard iteration stops when the predicted final position moves by less than this (a tenth
+of a nanometre: the predictions are held to 5% of steps above 0.1 mm)."""
 MAX_PASSES = 12
 
 
@@ -216,16 +217,19 @@ def _velocities(
     Per interval of length h, with the augmented exponential of ``scipy.signal.lsim``'s
     first-order hold: z_k+1 = Ad z_k + Bd0 w_k + Bd1 w_k+1 (one matrix exponential per h).
     """
-    z = np.zeros((t.size, b.shape[0]))
-    steps: dict[float, tuple[Array, Array, Array]] = {}
     start = np.column_stack([after, products])
     end = np.column_stack([before, products])
-    for k, h in enumerate(np.diff(t)):
-        key = round(float(h), 15)
-        if key not in steps:
-            steps[key] = _first_order_hold(a, b, float(h))
-        ad, bd0, bd1 = steps[key]
-        z[k + 1] = ad @ z[k] + bd0 @ start[k] + bd1 @ end[k + 1]
+    widths = np.round(np.diff(t), 15)
+    unique, which = np.unique(widths, return_inverse=True)
+    holds = [_first_order_hold(a, b, float(h)) for h in unique]
+    drive = np.empty((t.size - 1, b.shape[0]))  # the inputs' share of each step, all at once
+    for index, (_, bd0, bd1) in enumerate(holds):
+        steps = which == index
+        drive[steps] = start[:-1][steps] @ bd0.T + end[1:][steps] @ bd1.T
+    transitions = [ad for ad, _, _ in holds]
+    z = np.zeros((t.size, b.shape[0]))
+    for k in range(t.size - 1):
+        z[k + 1] = transitions[which[k]] @ z[k] + drive[k]
     return z[:, 2:] @ free.T
 
 
