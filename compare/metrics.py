@@ -12,6 +12,7 @@ nevertheless symmetric in ``a`` and ``b``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from functools import cached_property
@@ -71,35 +72,46 @@ def discrete_frechet_m(p: Array, q: Array) -> tuple[float, float]:
 
     The classic coupling recurrence ``c[i, j] = max(d[i, j], min(c[i-1, j], c[i, j-1],
     c[i-1, j-1]))``, computed one anti-diagonal ``i + j = k`` at a time (each cell depends only
-    on the two previous anti-diagonals), O(n m) work in O(n + m) numpy calls.
+    on the two previous anti-diagonals), O(n m) work in O(n + m) numpy calls. It runs on squared
+    distances (max and min commute with squaring, so the coupling is the same) in three rotating
+    buffers, with ``q`` reversed so that every anti-diagonal reads contiguous runs of both.
 
     Returns:
         (full, partial): ``full = c[n-1, m-1]``; ``partial`` is the smallest distance between
         either whole sequence and a leading part of the other, ``min(c[n-1, :], c[:, m-1])``.
     """
     n, m = len(p), len(q)
-    previous = np.full(n + 1, np.inf)  # c on diagonal k-1; slot i+1 holds row i, slot 0 stays inf
-    before = np.full(n + 1, np.inf)  # c on diagonal k-2
+    px, py = np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])
+    qx, qy = q[::-1, 0].copy(), q[::-1, 1].copy()  # cell (i, k - i) pairs p[i] with qx[m-1-k+i]
+    # c on diagonals k-2, k-1, k: slot i+1 holds row i; slot lo (the row before the diagonal's
+    # first) is set to inf, and slots past hi+1 are never written, so they stay inf.
+    diagonals = [np.full(n + 2, np.inf) for _ in range(3)]
+    dx, dy, best = np.empty(n), np.empty(n), np.empty(n)
     last_row = last_column = np.inf
     for k in range(n + m - 1):
         lo, hi = max(0, k - m + 1), min(k, n - 1)
-        i = np.arange(lo, hi + 1)
-        d = np.hypot(p[i, 0] - q[k - i, 0], p[i, 1] - q[k - i, 1])
-        current = np.full(n + 1, np.inf)
+        size, r = hi - lo + 1, m - 1 - k + lo
+        before, previous, current = (diagonals[(k - back) % 3] for back in (2, 1, 0))
+        d2, dy2, out = dx[:size], dy[:size], best[:size]
+        np.subtract(px[lo : hi + 1], qx[r : r + size], out=d2)
+        np.subtract(py[lo : hi + 1], qy[r : r + size], out=dy2)
+        np.multiply(d2, d2, out=d2)
+        np.multiply(dy2, dy2, out=dy2)
+        np.add(d2, dy2, out=d2)
+        current[lo] = np.inf
         if k == 0:
-            current[1] = d[0]
+            current[1] = d2[0]
         else:
             # c[i-1, j] is slot i of diagonal k-1, c[i, j-1] slot i+1, c[i-1, j-1] slot i of k-2.
-            best = np.minimum(
-                np.minimum(previous[lo : hi + 1], previous[lo + 1 : hi + 2]), before[lo : hi + 1]
-            )
-            current[lo + 1 : hi + 2] = np.maximum(d, best)
+            np.minimum(previous[lo : hi + 1], previous[lo + 1 : hi + 2], out=out)
+            np.minimum(out, before[lo : hi + 1], out=out)
+            np.maximum(d2, out, out=current[lo + 1 : hi + 2])
         if hi == n - 1:
             last_row = min(last_row, current[n])
         if k - lo == m - 1:
             last_column = min(last_column, current[lo + 1])
-        before, previous = previous, current
-    return float(previous[n]), float(min(last_row, last_column))
+    full = diagonals[(n + m - 2) % 3][n]
+    return math.sqrt(full), math.sqrt(min(last_row, last_column))
 
 
 def frechet_distances_m(
