@@ -12,8 +12,8 @@ Both paths share everything but the loop, and give identical numbers:
 - the readout (``mjcf.readout.trajectory_from_rows``).
 
 Every sample time must be a whole number of timesteps (ParameterError otherwise): there is no
-interpolation. The batch groups scenarios by model sizes and step count, one rollout call per
-group (chunked by memory), so no scenario steps past its end (but one padding step).
+interpolation. The batch runs one rollout call per scenario, on a pool of threads, so no
+scenario steps past its end (but one padding step).
 
 A MuJoCo warning (bad qacc, NaN, full contact buffer...) or a non-finite state is a failure
 with the simulated time at the start of the failing step: the step loop raises
@@ -30,6 +30,7 @@ import functools
 import os
 import time
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import mujoco
@@ -49,10 +50,8 @@ from mjcf.readout import SIMULATOR, trajectory_from_rows
 Array = NDArray[np.float64]
 SETTLE_S = 0.5
 """Zero-voltage settling before t = 0, s, or 25 contact time constants solref[0] if longer."""
-BATCH_MEMORY_BYTES = 256 * 2**20
-"""Upper bound on the rollout output arrays held at once by :func:`simulate_batch`."""
 THREADS_VARIABLE = "DDXVAL_MUJOCO_THREADS"
-"""Environment variable: rollout threads of :func:`simulate_batch` when ``nthread`` is not given
+"""Environment variable: threads of :func:`simulate_batch` when ``nthread`` is not given
 (default: the CPU count); a process that shares the machine with others (a Dask worker) sets it
 to its own share."""
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
@@ -218,13 +217,16 @@ def _raise_at_failing_step(
 def simulate_batch(
     scenarios: Sequence[Scenario], *, nthread: int | None = None
 ) -> list[Trajectory | Failure]:
-    """Simulate many scenarios on ``mujoco.rollout`` threads; same numbers as :func:`simulate`.
+    """Simulate many scenarios on ``nthread`` threads; same numbers as :func:`simulate`.
 
-    Scenarios may differ in everything (parameters, mu, timestep, variant...). They are grouped
-    by model size and step count into rollout calls of at most ``BATCH_MEMORY_BYTES`` of output.
-    ``nthread`` defaults to ``$DDXVAL_MUJOCO_THREADS``, else the CPU count. If a rollout
-    diverges, that scenario is replayed with the step loop, and its ``Failure`` (warning name,
-    failing step's time) takes its place in the returned list; the others are unaffected.
+    Scenarios may differ in everything (parameters, mu, timestep, variant, duration...). Each is
+    one single-threaded ``mujoco.rollout`` call (rollout releases the GIL), run on a pool of
+    ``nthread`` Python threads, longest first, so that threads stay busy whatever the mix of
+    model sizes and step counts (one rollout call must share both; rollout's own thread pool
+    left a core idle behind every short group). ``nthread`` defaults to
+    ``$DDXVAL_MUJOCO_THREADS``, else the CPU count. If a rollout diverges, that scenario is
+    replayed with the step loop, and its ``Failure`` (warning name, failing step's time) takes
+    its place in the returned list; the others are unaffected.
     """
     plans = [plan_scenario(s) for s in scenarios]
     if nthread is None:
@@ -234,53 +236,43 @@ def simulate_batch(
         nthread = int(given) if given else (os.cpu_count() or 1)
     if isinstance(nthread, bool) or not isinstance(nthread, int) or nthread < 1:
         raise ParameterError("nthread", nthread, "an integer >= 1")
-    groups: dict[tuple[int, ...], list[int]] = {}
-    for index, plan in enumerate(plans):
-        m = plan.model
-        key = (m.nq, m.nv, m.na, m.nu, m.nbody, m.njnt, m.ngeom, m.nsensordata, plan.n_steps)
-        groups.setdefault(key, []).append(index)
-    results: dict[int, Trajectory | Failure] = {}
-    with rollout.Rollout(nthread=nthread if nthread > 1 else 0) as pool:
-        for indices in groups.values():
-            first = plans[indices[0]]
-            row_bytes = 8 * first.n_steps * (len(first.initial_state) + first.model.nsensordata)
-            chunk = max(1, BATCH_MEMORY_BYTES // row_bytes)
-            for begin in range(0, len(indices), chunk):
-                part = indices[begin : begin + chunk]
-                results.update(_rollout_chunk(pool, [plans[i] for i in part], part, nthread))
+    longest_first = sorted(range(len(plans)), key=lambda i: plans[i].n_steps, reverse=True)
+    ordered = [plans[i] for i in longest_first]
+    if nthread == 1 or len(plans) <= 1:
+        outcomes = [_rollout_one(plan) for plan in ordered]
+    else:
+        with ThreadPoolExecutor(min(nthread, len(plans))) as threads:
+            outcomes = list(threads.map(_rollout_one, ordered))
+    results = dict(zip(longest_first, outcomes, strict=True))
     return [results[i] for i in range(len(plans))]
 
 
-def _rollout_chunk(
-    pool: rollout.Rollout, plans: list[Plan], indices: list[int], nthread: int
-) -> dict[int, Trajectory | Failure]:
-    """One rollout call over plans of identical sizes; rows mapped to samples as in simulate."""
+def _rollout_one(plan: Plan) -> Trajectory | Failure:
+    """One scenario in one rollout call on the calling thread, rows mapped to samples as in
+    :func:`simulate`."""
     start = time.perf_counter()
-    models = [plan.model for plan in plans]
-    data = [mujoco.MjData(models[0]) for _ in range(nthread)]
-    initial = np.stack([plan.initial_state for plan in plans])
-    controls = np.stack([plan.controls() for plan in plans])
+    name = plan.scenario.name
+    controls = plan.controls()
     # One padding step, so that a warning in the last step shows as a stalled final row.
-    controls = np.concatenate([controls, controls[:, -1:]], axis=1)
-    state, sensordata = pool.rollout(models, data, initial, controls)
-    wall = (time.perf_counter() - start) / len(plans)
-    out: dict[int, Trajectory | Failure] = {}
-    for row, (index, plan) in enumerate(zip(indices, plans, strict=True)):
-        name = plan.scenario.name
-        times = np.concatenate([[plan.initial_state[0]], state[row, :, 0]])
-        try:
-            if np.any(np.diff(times) <= 0.0):
-                # Rollout froze the rows after a warning; the step loop replays it and raises
-                # with the warning's name and the start time of the failing step.
-                simulate(plan.scenario, timestep_s=plan.options.timestep_s)
-                stopped = float(times[-1])
-                raise SimulationError(
-                    SIMULATOR, stopped, f"{name}: rollout stopped; replay did not"
-                )
-            # Row j holds the state after step j + 1 and the sensors of the state before it.
-            steps = plan.sample_steps
-            states = np.concatenate([plan.initial_state[None, :], state[row, steps[1:] - 1]])
-            out[index] = _finish(plan, states, sensordata[row, steps], "rollout", wall)
-        except SimulationError as error:
-            out[index] = Failure.from_error(SIMULATOR, name, error)
-    return out
+    controls = np.concatenate([controls, controls[-1:]])
+    with rollout.Rollout(nthread=0) as pool:
+        state, sensordata = pool.rollout(
+            plan.model, mujoco.MjData(plan.model), plan.initial_state[None], controls[None]
+        )
+    state, sensordata = state[0], sensordata[0]
+    wall = time.perf_counter() - start
+    times = np.concatenate([[plan.initial_state[0]], state[:, 0]])
+    try:
+        if np.any(np.diff(times) <= 0.0):
+            # Rollout froze the rows after a warning; the step loop replays it and raises
+            # with the warning's name and the start time of the failing step.
+            simulate(plan.scenario, timestep_s=plan.options.timestep_s)
+            raise SimulationError(
+                SIMULATOR, float(times[-1]), f"{name}: rollout stopped; replay did not"
+            )
+        # Row j holds the state after step j + 1 and the sensors of the state before it.
+        steps = plan.sample_steps
+        states = np.concatenate([plan.initial_state[None, :], state[steps[1:] - 1]])
+        return _finish(plan, states, sensordata[steps], "rollout", wall)
+    except SimulationError as error:
+        return Failure.from_error(SIMULATOR, name, error)

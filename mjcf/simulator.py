@@ -92,13 +92,14 @@ class MujocoSimulator(Simulator):
     def convergence(
         self, scenarios: Sequence[Scenario], trajectories: Sequence[Trajectory]
     ) -> list[Convergence | Failure]:
-        runs = {
-            factor: simulate_batch([refined(s, factor) for s in scenarios])
-            for factor in REFINEMENTS
-        }
+        # Every level in one batch, so that its threads share out all the work at once.
+        batch = simulate_batch([refined(s, factor) for factor in REFINEMENTS for s in scenarios])
+        levels = [
+            batch[k * len(scenarios) : (k + 1) * len(scenarios)] for k in range(len(REFINEMENTS))
+        ]
         out: list[Convergence | Failure] = []
         for index, coarse in enumerate(trajectories):
-            finer = [runs[factor][index] for factor in REFINEMENTS]
+            finer = [level[index] for level in levels]
             failed = [run for run in finer if isinstance(run, Failure)]
             out.append(failed[0] if failed else richardson(coarse, *finer))  # type: ignore[arg-type]
         return out
