@@ -123,7 +123,8 @@ def draw_budget(ax: Axes, budget: Budget) -> None:
     names = ["start", *(step.name for step in budget.steps)]
     gaps = [float(np.hypot(*budget.divergence_m)), *(s.remaining_norm_m for s in budget.steps)]
     positions = np.arange(len(names))
-    floor = 1e-10
+    # The axis spans every bar and the tolerance line (a spin in place ends picometres apart).
+    floor = min(1e-10, 0.1 * min([g for g in gaps if g > 0.0] + [budget.tolerance_m]))
     colors = ["tab:gray", *("tab:green" if s.modelled_m > 0 else "tab:gray" for s in budget.steps)]
     ax.bar(positions, [max(g, floor) for g in gaps], color=colors, width=0.6)
     for x, gap in zip(positions, gaps, strict=True):
@@ -133,7 +134,7 @@ def draw_budget(ax: Axes, budget: Budget) -> None:
                label=f"closure tolerance {format_length(budget.tolerance_m)}")  # fmt: skip
     ax.legend(loc="upper right", fontsize="x-small")
     ax.set_yscale("log")
-    ax.set_ylim(floor, max(gaps) * 1e3)
+    ax.set_ylim(floor, max(*gaps, budget.tolerance_m) * 1e3)
     ax.set_xticks(positions, names, rotation=30, ha="right", fontsize="x-small")
     state = "closed" if budget.closed else "OPEN"
     _finish(ax, f"error budget ({state}): gap left after each step", "", "final gap (m)")

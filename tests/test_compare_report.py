@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from matplotlib.figure import Figure
 from matplotlib.image import imread
 
 from compare import plots, report
+from compare.budget import Budget, BudgetStep
 from compare.checks import check
 from compare.results import Check, ScenarioResult, SuiteResult, verdict
 from ddxval.files import DIR_MODE, FILE_MODE
@@ -249,3 +251,20 @@ def test_figures_drawn_in_parallel_are_the_figures_drawn_one_by_one(tmp_path: Pa
     assert files and files == sorted(p.relative_to(parallel) for p in parallel.rglob("*.png"))
     for name in files:
         assert (serial / name).read_bytes() == (parallel / name).read_bytes(), name
+
+
+def test_budget_chart_shows_picometre_gaps_and_the_tolerance() -> None:
+    """A spin in place ends picometres apart: every bar must stand above the axis floor, and the
+    closure tolerance (1 um, far above them all) must lie inside the axis."""
+    item = synthetic_item("tiny", 10.0, 15.0, 0.6, budget=True)
+    assert item.budget is not None
+    steps = tuple(
+        BudgetStep(step.name, None, (0.0, 0.0), (gap_m, 0.0), gap_m, 0.0, 0.0)
+        for step, gap_m in zip(item.budget.steps, (4e-15, 6e-13, 2e-13), strict=True)
+    )
+    budget = Budget("tiny", "check", (2e-12, 0.0), steps, 2e-13, 1e-14, item.budget.aligned)
+    ax = Figure().add_subplot()
+    plots.draw_budget(ax, budget)
+    bottom, top = ax.get_ylim()
+    assert bottom < 4e-15  # the smallest gap
+    assert top > budget.tolerance_m == 1e-6
