@@ -3,8 +3,10 @@
 Usage: python benchmarks/bench_mjcf.py [--scenarios 1000] [--duration 20] [--nthread 2]
 
 Prints steps per second of
-- a bare ``mujoco.rollout`` over the batch (the physical limit: nothing but MuJoCo stepping),
-- ``simulate_batch`` over the same batch (planning, rollout, readout into Trajectory objects),
+- a bare ``mujoco.rollout`` call over the batch on rollout's own thread pool (what one would
+  write by hand: nothing but MuJoCo stepping),
+- ``simulate_batch`` over the same batch (planning, a rollout per scenario on a pool of threads,
+  readout into Trajectory objects): above 100% where its threads share the cores out better,
 - a bare single-thread rollout of one scenario and the ``simulate`` step loop on it,
 and the wall time of ``simulate_batch`` over ``--scenarios`` scenarios of ``--duration`` s at
 1 ms, cold (models built and settled inside the timing) and warm. Best of ``--repeat`` runs.
