@@ -13,7 +13,7 @@ Prints medians (wall time, s) of
    trajectory's signals included) against a hand-written numpy right-hand side in flows
    (i, w, v, omega, theta, x, y) given to the same ``solve_ivp`` call: ``simulate_reference``
    as the robot code calls the engine today, and the engine called as the robot can call it
-   (the graph from ``reference.robot.build_robot_graph``, co-energy states, constant inputs);
+   (the graph from ``ddxval.reference.robot.build_robot_graph``, co-energy states, constant inputs);
 4. 1,000 scenarios (25 voltage pairs x 40 friction coefficients) in one batched solve, with
    one batch member checked against its own solve.
 """
@@ -34,9 +34,9 @@ from bgmodel.equations import derive_equations
 from bgmodel.graph import BondGraph
 from bgmodel.simulate import Model, compile_model, simulate
 from ddxval import PAPER_PARAMETERS, paper_scenario
-from reference.options import ReferenceOptions
-from reference.robot import build_robot_graph, parameter_values, robot_model
-from reference.simulator import TRAJECTORY_SIGNALS, reference_options, simulate_reference
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.robot import build_robot_graph, parameter_values, robot_model
+from ddxval.reference.simulator import TRAJECTORY_SIGNALS, reference_options, simulate_reference
 
 Array = np.ndarray
 DURATION_S = 20.0

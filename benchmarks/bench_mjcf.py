@@ -24,8 +24,8 @@ import numpy as np
 from mujoco import rollout
 
 from ddxval import PAPER_PARAMETERS, Scenario
+from ddxval.mjcf.simulate import plan_scenario, prepare, simulate, simulate_batch
 from ddxval.voltage import Constant, Sine, Step
-from mjcf.simulate import plan_scenario, prepare, simulate, simulate_batch
 
 FRICTIONS = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0)
 

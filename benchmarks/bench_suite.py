@@ -18,18 +18,17 @@ import tempfile
 import time
 from pathlib import Path
 
-from compare.budget import _PREDICTIONS, _RUNS
-from compare.bundle import write_bundle
-from compare.checks import check
-from compare.cli import DEFAULT_TOLERANCES
-from compare.findings import findings
-from compare.report import write_report
-from compare.rerun_log import write_recording
-from compare.scenario_file import builtin_scenarios
-from compare.suite import run_suite
-from compare.tolerances import load_tolerances
-from mjcf.simulate import prepare
-from reference.robot import robot_model
+from ddxval.compare.analysis.budget import _PREDICTIONS, _RUNS
+from ddxval.compare.inputs.scenario_file import builtin_scenarios
+from ddxval.compare.outputs.findings import findings
+from ddxval.compare.outputs.report import write_report
+from ddxval.compare.outputs.rerun_log import write_recording
+from ddxval.compare.pipeline.bundle import write_bundle
+from ddxval.compare.pipeline.checks import check
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, load_tolerances
+from ddxval.mjcf.simulate import prepare
+from ddxval.reference.robot import robot_model
 
 
 def one_run(out: Path, budgets: bool) -> dict[str, float]:
@@ -40,7 +39,7 @@ def one_run(out: Path, budgets: bool) -> dict[str, float]:
     times: dict[str, float] = {}
     start = time.perf_counter()
     scenarios = builtin_scenarios()
-    tolerances = load_tolerances(DEFAULT_TOLERANCES, {s.name for s in scenarios})
+    tolerances = load_tolerances(BUILTIN_TOLERANCES, {s.name for s in scenarios})
     result = run_suite(scenarios, budgets=budgets)
     times["simulate, metrics, budgets"] = time.perf_counter() - start
     stages = (

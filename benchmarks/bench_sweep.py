@@ -39,14 +39,14 @@ from pathlib import Path
 import numpy as np
 import psutil
 
-from compare.metrics import METRICS
-from compare.simulators import registered
-from compare.sweep import chunks, load_sweep
-from compare.sweep_dask import dask_client
-from compare.sweep_run import run_sweep
-from compare.sweep_store import SweepStore
-from mjcf.simulate import simulate_batch as mujoco_batch
-from reference.simulator import SIMULATOR as REFERENCE
+from ddxval.compare.pipeline.metrics import METRICS
+from ddxval.compare.simulators import registered
+from ddxval.compare.sweeps.cluster import dask_client
+from ddxval.compare.sweeps.run import run_sweep
+from ddxval.compare.sweeps.spec import chunks, load_sweep
+from ddxval.compare.sweeps.store import SweepStore
+from ddxval.mjcf.simulate import simulate_batch as mujoco_batch
+from ddxval.reference.simulator import SIMULATOR as REFERENCE
 
 SPEC = """
 [sweep]

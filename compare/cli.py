@@ -15,14 +15,17 @@ from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
 
-from compare.inputs import output_directory
-from compare.scenario_file import builtin_scenarios, check_scenario_set, load_scenario_file
-from compare.tolerances import Tolerances, load_tolerances
+from ddxval.compare.inputs.reading import output_directory
+from ddxval.compare.inputs.scenario_file import (
+    builtin_scenarios,
+    check_scenario_set,
+    load_scenario_file,
+)
+from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, Tolerances, load_tolerances
 from ddxval.errors import ParameterError, SimulationError
 from ddxval.scenario import Scenario
 
 DEFAULT_OUT = Path("out")
-DEFAULT_TOLERANCES = Path(__file__).with_name("tolerances.toml")
 BUNDLE = "bundle"
 REPORT = "report"
 RECORDING = "ddxval.rrd"
@@ -87,7 +90,7 @@ def _exit_code(result: object) -> int:
 
 
 def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
-    from compare.checks import check
+    from ddxval.compare.pipeline.checks import check
 
     names = [item.scenario.name for item in result.scenarios]  # type: ignore[attr-defined]
     for bands in tolerances:
@@ -110,8 +113,8 @@ def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from compare.bundle import write_bundle, write_checks
-    from compare.suite import run_suite
+    from ddxval.compare.pipeline.bundle import write_bundle, write_checks
+    from ddxval.compare.pipeline.suite import run_suite
 
     scenarios = _select(args.file, args.scenario)
     tolerances = _tolerances(args.tolerances, {s.name for s in scenarios})
@@ -126,7 +129,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     write_checks(bundle, result)
     recording = None
     if not args.no_recording:
-        from compare.rerun_log import write_recording
+        from ddxval.compare.outputs.rerun_log import write_recording
 
         recording = write_recording(result, out / RECORDING)
         _say(f"recording: {recording}")
@@ -140,8 +143,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _report(result: object, out: Path, shot: Path | None, bundle: Path) -> None:
-    from compare.findings import findings
-    from compare.report import write_report
+    from ddxval.compare.outputs.findings import findings
+    from ddxval.compare.outputs.report import write_report
 
     report = write_report(result, out, findings=findings(result), screenshot=shot,  # type: ignore[arg-type]
                           bundle=bundle)  # fmt: skip
@@ -149,7 +152,7 @@ def _report(result: object, out: Path, shot: Path | None, bundle: Path) -> None:
 
 
 def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None:
-    from compare.viewer import ViewerUnavailableError, screenshot
+    from ddxval.compare.outputs.viewer import ViewerUnavailableError, screenshot
 
     scenario = SCREENSHOT_SCENARIO if SCREENSHOT_SCENARIO in names else names[0]
     try:
@@ -162,13 +165,13 @@ def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None
 
 
 def _bundle(path: str) -> object:
-    from compare.bundle import read_bundle
+    from ddxval.compare.pipeline.bundle import read_bundle
 
     return read_bundle(path)
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from compare.bundle import write_checks
+    from ddxval.compare.pipeline.bundle import write_checks
 
     result = _bundle(args.bundle)
     names = {item.scenario.name for item in result.scenarios}  # type: ignore[attr-defined]
@@ -189,7 +192,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from compare.rerun_log import write_recording
+    from ddxval.compare.outputs.rerun_log import write_recording
 
     result = _bundle(args.bundle)
     out = Path(args.out) if args.out else Path(args.bundle).parent / RECORDING
@@ -201,7 +204,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_tolerances(args: argparse.Namespace) -> int:
-    from compare.measure import measured_tolerances, write_measured_tolerances
+    from ddxval.compare.pipeline.measure import measured_tolerances, write_measured_tolerances
 
     result = _bundle(args.measure)
     if args.out:
@@ -215,7 +218,7 @@ def cmd_tolerances(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from reference.simulator import reference_options
+    from ddxval.reference.simulator import reference_options
 
     for scenario in _select(args.file, ()):
         law = reference_options(scenario).contact_law
@@ -226,7 +229,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from compare.viewer import open_viewer, screenshot
+    from ddxval.compare.outputs.viewer import open_viewer, screenshot
 
     recording = Path(args.recording)
     if not recording.is_file():
@@ -240,7 +243,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
-    from reference.paper_figures import (
+    from ddxval.reference.paper_figures import (
         write_paper_figures,
         write_robot_drawing,
         write_soft_robot_drawing,
@@ -257,7 +260,7 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
 
 def cmd_equations(args: argparse.Namespace) -> int:
-    from reference.robot import robot_model
+    from ddxval.reference.robot import robot_model
 
     eq = robot_model(args.contact_law).equations
     print(eq.to_latex() if args.latex else eq.to_text())
@@ -266,8 +269,8 @@ def cmd_equations(args: argparse.Namespace) -> int:
 
 def cmd_export_mjcf(args: argparse.Namespace) -> int:
     from ddxval.files import write_bytes_atomically
-    from mjcf.build import export_xml
-    from mjcf.simulate import mujoco_options
+    from ddxval.mjcf.build import export_xml
+    from ddxval.mjcf.simulate import mujoco_options
 
     (scenario,) = _select(args.file, [args.scenario])
     xml = export_xml(scenario.parameters, mujoco_options(scenario))
@@ -284,9 +287,9 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from compare.sweep import load_sweep
-    from compare.sweep_run import run_sweep, sweep_status
-    from compare.sweep_store import SweepStore
+    from ddxval.compare.sweeps.run import run_sweep, sweep_status
+    from ddxval.compare.sweeps.spec import load_sweep
+    from ddxval.compare.sweeps.store import SweepStore
 
     spec = load_sweep(args.spec)
     if args.workers is not None and args.workers < 1:
@@ -300,11 +303,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                             scheduler=args.scheduler)  # fmt: skip
         _say(outcome.summary())
         if store.files() and not args.no_report:
-            from compare.sweep_report import write_sweep_report
+            from ddxval.compare.sweeps.report import write_sweep_report
 
             _say(f"report: {write_sweep_report(spec, store, out / REPORT)}")
         if store.files() and not args.no_recording:
-            from compare.sweep_rerun import write_sweep_recording
+            from ddxval.compare.sweeps.recording import write_sweep_recording
 
             _say(f"recording: {write_sweep_recording(spec, store, out / 'sweep.rrd')}")
     status = sweep_status(spec, store)
@@ -316,7 +319,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from reference.options import CONTACT_LAWS
+    from ddxval.reference.options import CONTACT_LAWS
 
     codes = "; ".join(f"{code}: {meaning}" for code, meaning in EXIT_CODES.items())
     parser = argparse.ArgumentParser(
@@ -331,7 +334,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default=str(DEFAULT_OUT), help="output directory (default: out)")
     run.add_argument("--file", action="append", default=[], help="a scenario TOML file")
     run.add_argument("--scenario", action="append", default=[], help="only this scenario")
-    run.add_argument("--tolerances", default=str(DEFAULT_TOLERANCES),
+    run.add_argument("--tolerances", default=str(BUILTIN_TOLERANCES),
                      help="regression tolerance TOML file, or 'none'")  # fmt: skip
     run.add_argument("--no-recording", action="store_true", help="skip the Rerun recording")
     run.add_argument("--no-screenshot", action="store_true", help="skip the viewer screenshot")
@@ -346,7 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     check = sub.add_parser("check", help="check a results bundle (exit code)")
     check.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
-    check.add_argument("--tolerances", default=str(DEFAULT_TOLERANCES),
+    check.add_argument("--tolerances", default=str(BUILTIN_TOLERANCES),
                        help="regression tolerance TOML file, or 'none'")  # fmt: skip
     check.set_defaults(handler=cmd_check)
 

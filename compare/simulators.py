@@ -10,9 +10,9 @@ and report columns then follow from its name and label.
 from __future__ import annotations
 
 from ddxval.errors import ParameterError
+from ddxval.mjcf.simulator import SIMULATOR as MUJOCO
+from ddxval.reference.simulator import SIMULATOR as BOND_GRAPH
 from ddxval.simulator import Simulator
-from mjcf.simulator import SIMULATOR as MUJOCO
-from reference.simulator import SIMULATOR as BOND_GRAPH
 
 REFERENCE = BOND_GRAPH.name
 """The simulator every other is compared against."""

@@ -18,7 +18,7 @@ this simulator's own options, not its name or the other simulators' options), so
 suite simulates scenarios that differ only elsewhere once.
 
 Adding a simulator to the suite is one module defining such a class, plus its registration in
-``compare.simulators``.
+``ddxval.compare.simulators``.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The MuJoCo twin of the paper's robot: an MJCF model driven by MuJoCo's dcmotor actuators.
 
-``build_model`` compiles the twin for any parameter set and options (``mjcf.options``,
+``build_model`` compiles the twin for any parameter set and options (``ddxval.mjcf.options``,
 ``mjcf/robot.xml`` edited through MjSpec); ``simulate`` runs one scenario with a step loop and
 ``simulate_batch`` many on ``mujoco.rollout``, both returning ``ddxval.Trajectory`` results
 with identical numbers; ``SIMULATOR`` is the twin as a simulator of the suite
@@ -18,10 +18,23 @@ Known MuJoCo behaviour that shows in the results:
   default.
 """
 
-from mjcf.build import MassProperties, build_model, build_spec, mass_properties, robot_xml_path
-from mjcf.options import MujocoOptions
-from mjcf.simulate import Plan, mujoco_options, plan_scenario, prepare, simulate, simulate_batch
-from mjcf.simulator import SIMULATOR, MujocoSimulator
+from ddxval.mjcf.build import (
+    MassProperties,
+    build_model,
+    build_spec,
+    mass_properties,
+    robot_xml_path,
+)
+from ddxval.mjcf.options import MujocoOptions
+from ddxval.mjcf.simulate import (
+    Plan,
+    mujoco_options,
+    plan_scenario,
+    prepare,
+    simulate,
+    simulate_batch,
+)
+from ddxval.mjcf.simulator import SIMULATOR, MujocoSimulator
 
 __all__ = [
     "SIMULATOR",

@@ -19,8 +19,8 @@ from pathlib import Path
 import mujoco
 
 from ddxval.errors import ParameterError
+from ddxval.mjcf.options import MujocoOptions
 from ddxval.parameters import RobotParameters
-from mjcf.options import MujocoOptions
 
 WHEEL_MASS_FRACTION = 0.04
 """Each wheel body's share of the total mass m (0.2 kg of the paper's 5 kg)."""

@@ -8,7 +8,7 @@ contact sensors evaluated at that same state. This one function turns those rows
 Readout conventions (see ``ddxval.trajectory`` for the shared ones):
 - x, y are the robot's centre of mass, as the shared convention says. It is the axle midpoint
   (the chassis frame origin) in the planar variant and in the free variant with two casters;
-  with one caster it sits ``mjcf.build.CM_OFFSET_M[1]`` ahead of the axle, along the heading.
+  with one caster it sits ``ddxval.mjcf.build.CM_OFFSET_M[1]`` ahead of the axle, along the heading.
   v is the forward speed, the same for every point on the chassis' longitudinal axis.
 - theta is the yaw of the chassis (from the yaw hinge, or from the free joint's quaternion,
   unwrapped); theta_dot is the vertical component of the chassis angular velocity.
@@ -33,9 +33,9 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from ddxval.mjcf.build import WHEELS
 from ddxval.parameters import RobotParameters
 from ddxval.trajectory import Trajectory
-from mjcf.build import WHEELS
 
 Array = NDArray[np.float64]
 SIMULATOR = "mujoco"

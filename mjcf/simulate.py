@@ -9,7 +9,7 @@ Both paths share everything but the loop, and give identical numbers:
 - the recording: for every output sample at t = k dt, the full physics state at that instant
   and the sensors evaluated at that state (MuJoCo computes sensors at the start of a step, so
   they are read after the following step; one extra step past the end provides the last);
-- the readout (``mjcf.readout.trajectory_from_rows``).
+- the readout (``ddxval.mjcf.readout.trajectory_from_rows``).
 
 Every sample time must be a whole number of timesteps (ParameterError otherwise): there is no
 interpolation. The batch runs one rollout call per scenario, on a pool of threads, so no
@@ -39,13 +39,13 @@ from mujoco import rollout
 from numpy.typing import NDArray
 
 from ddxval.errors import ParameterError, SimulationError
+from ddxval.mjcf.build import build_model
+from ddxval.mjcf.options import MujocoOptions
+from ddxval.mjcf.readout import SIMULATOR, trajectory_from_rows
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
 from ddxval.simulator import Failure
 from ddxval.trajectory import Trajectory
-from mjcf.build import build_model
-from mjcf.options import MujocoOptions
-from mjcf.readout import SIMULATOR, trajectory_from_rows
 
 Array = NDArray[np.float64]
 SETTLE_S = 0.5

@@ -25,12 +25,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ddxval.mjcf.options import MujocoOptions
+from ddxval.mjcf.readout import SIMULATOR as NAME
+from ddxval.mjcf.simulate import mujoco_options, simulate, simulate_batch
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory, combine
-from mjcf.options import MujocoOptions
-from mjcf.readout import SIMULATOR as NAME
-from mjcf.simulate import mujoco_options, simulate, simulate_batch
 
 REFINEMENTS = (2, 4)
 """The convergence runs use dt / 2 and dt / 4."""

@@ -25,7 +25,7 @@ class ReferenceOptions:
         contact_law: wheel-ground law. ``paper``: linear damper F = S*slip with the paper's
             S = mu*m*g/2 read as N s/m (an implied 1 m/s velocity scale). ``coulomb``:
             F = mu*N*tanh(slip/slip_scale_m_s). ``rigid``: no slip (derivative causality).
-            ``soft``: MuJoCo's soft contact (``reference.robot``), from ``soft``'s settings.
+            ``soft``: MuJoCo's soft contact (``ddxval.reference.robot``), from ``soft``'s settings.
         slip_scale_m_s: the coulomb law's regularising velocity v_s.
         soft: the MuJoCo constraint settings the ``soft`` law reproduces.
         soft_effects: what the ``soft`` law models beyond linear longitudinal creep, a subset

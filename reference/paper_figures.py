@@ -1,7 +1,7 @@
 """The seed paper's result figures (Joshi et al., Figs. 4, 5 and 6) and its bond graph (Fig. 2),
 reproduced from the bond-graph reference alone: paper contact law, 20 s, constant voltages.
 
-Usage: ``python -m reference.paper_figures [--out DIR]`` (default ``out/paper_figures``).
+Usage: ``python -m ddxval.reference.paper_figures [--out DIR]`` (default ``out/paper_figures``).
 
 Figures are PNG files of fixed pixel size (``FIGURE_SIZES_IN`` times ``DPI``), written
 atomically (a temporary name in the target directory, then renamed).
@@ -19,9 +19,9 @@ from matplotlib.figure import Figure
 from bgmodel.drawing import draw
 from ddxval import Trajectory, paper_scenario
 from ddxval.files import save_figure
-from reference.options import SOFT_EFFECTS, ReferenceOptions
-from reference.robot import build_robot_graph, robot_layout
-from reference.simulator import NAME, simulate_reference
+from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
+from ddxval.reference.robot import build_robot_graph, robot_layout
+from ddxval.reference.simulator import NAME, simulate_reference
 
 DURATION_S = 20.0
 FRICTIONS = (0.5, 0.6, 0.7, 0.8)

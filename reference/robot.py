@@ -58,8 +58,14 @@ from bgmodel.expr import Expr, Sym, cos, sin, symbol, tanh
 from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
+from ddxval.reference.options import (
+    CONTACT_LAWS,
+    SOFT_EFFECTS,
+    ContactLaw,
+    ReferenceOptions,
+    SoftEffect,
+)
 from ddxval.soft_contact import soft_contact
-from reference.options import CONTACT_LAWS, SOFT_EFFECTS, ContactLaw, ReferenceOptions, SoftEffect
 
 # Graph parameter name -> RobotParameters field (one source of truth for the numbers). Both
 # motor-and-wheel parts and the chassis part are bound to these shared parameters.

@@ -1,6 +1,6 @@
 """The bond-graph reference as a simulator of the suite: scenario in, ``Trajectory`` out.
 
-``simulate_reference`` integrates the robot's derived state equations (``reference.robot``) with
+``simulate_reference`` integrates the robot's derived state equations (``robot``) with
 ``solve_ivp`` at the scenario's reference options; its numerical uncertainty
 (``ReferenceSimulator.convergence``) is a second solve at tolerances ``TIGHTENING`` times tighter,
 the error of a tolerance-controlled solve scaling with its tolerance. ``simulate_batch`` solves
@@ -20,13 +20,13 @@ from bgmodel.errors import SimulationFailedError
 from bgmodel.expr import Expr
 from bgmodel.simulate import Model, SimulationResult, simulate
 from ddxval.errors import SimulationError
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.robot import SIDES, model_key, parameter_values, robot_model
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.soft_contact import soft_contact
 from ddxval.trajectory import Array, Trajectory
 from ddxval.voltage import Constant, VoltageProfile
-from reference.options import ReferenceOptions
-from reference.robot import SIDES, model_key, parameter_values, robot_model
 
 NAME = "reference"
 TRAJECTORY_SIGNALS: dict[str, str] = {
@@ -39,7 +39,7 @@ TRAJECTORY_SIGNALS: dict[str, str] = {
     "F1": "F1",
     "F2": "F2",
 }
-"""Trajectory series -> the robot graph's detector signal (``reference.robot``)."""
+"""Trajectory series -> the robot graph's detector signal (``ddxval.reference.robot``)."""
 INPUTS = {"left_voltage": "left.U", "right_voltage": "right.U"}
 """Scenario voltage profile -> the robot graph's input (the motor parts' effort sources)."""
 TIGHTENING = 100.0
@@ -241,7 +241,7 @@ def tightened(options: ReferenceOptions) -> ReferenceOptions:
 
 
 class ReferenceSimulator(Simulator):
-    """The bond-graph reference (``reference.robot`` on ``bgmodel``)."""
+    """The bond-graph reference (``ddxval.reference.robot`` on ``bgmodel``)."""
 
     name = NAME
     label = "bond-graph reference"

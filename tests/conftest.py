@@ -6,9 +6,9 @@ import dataclasses
 
 import numpy as np
 
-from compare.budget import Budget, BudgetStep
-from compare.metrics import divergence
-from compare.results import Check, Comparison, Run, ScenarioResult, SuiteResult
+from ddxval.compare.analysis.budget import Budget, BudgetStep
+from ddxval.compare.pipeline.metrics import divergence
+from ddxval.compare.pipeline.results import Check, Comparison, Run, ScenarioResult, SuiteResult
 from ddxval.scenario import paper_scenario
 from ddxval.simulator import Convergence
 from ddxval.trajectory import Trajectory

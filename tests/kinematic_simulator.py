@@ -1,5 +1,5 @@
 """A third simulator, small on purpose: what adding one to the suite takes (one module like this,
-plus ``compare.simulators.register``).
+plus ``ddxval.compare.simulators.register``).
 
 The kinematic unicycle: no slip, no chassis dynamics; each wheel's speed relaxes towards its
 motor's free-running speed U k / (R B + k^2) with a first-order lag of ``time_constant_s``,

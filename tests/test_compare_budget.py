@@ -8,13 +8,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from compare.budget import BUDGET_RTOL, _stages
-from compare.predict import ContactModel, contact_model, predicted_path
 from ddxval import PAPER_PARAMETERS, paper_scenario
+from ddxval.compare.analysis.budget import BUDGET_RTOL, _stages
+from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
+from ddxval.mjcf.simulator import RICHARDSON_WEIGHTS, observed_order, richardson
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.simulator import reference_options
 from ddxval.soft_contact import SoftConstraint, soft_contact
-from mjcf.simulator import RICHARDSON_WEIGHTS, observed_order, richardson
-from reference.options import ReferenceOptions
-from reference.simulator import reference_options
 from tests.conftest import circle_trajectory
 
 P = PAPER_PARAMETERS

@@ -10,10 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare import bundle
-from compare.bundle import read_bundle, read_trajectory, trajectory_bytes, write_bundle
-from compare.checks import check
-from compare.results import Run
+from ddxval.compare.pipeline import bundle
+from ddxval.compare.pipeline.bundle import (
+    read_bundle,
+    read_trajectory,
+    trajectory_bytes,
+    write_bundle,
+)
+from ddxval.compare.pipeline.checks import check
+from ddxval.compare.pipeline.results import Run
 from ddxval.errors import ParameterError
 from ddxval.simulator import Failure
 from ddxval.trajectory import SERIES

@@ -10,9 +10,8 @@ import matplotlib.image
 import mujoco
 import pytest
 
-from compare import cli
-from compare.bundle import read_bundle
-from compare.cli import (
+from ddxval.compare import cli
+from ddxval.compare.cli import (
     EXIT_CHECK_FAILED,
     EXIT_INPUT,
     EXIT_OK,
@@ -20,11 +19,12 @@ from compare.cli import (
     EXIT_USAGE,
     main,
 )
-from compare.scenario_file import builtin_scenarios
-from compare.viewer import vulkan_drivers
+from ddxval.compare.inputs.scenario_file import builtin_scenarios
+from ddxval.compare.outputs.viewer import vulkan_drivers
+from ddxval.compare.pipeline.bundle import read_bundle
+from ddxval.mjcf.build import build_model
+from ddxval.mjcf.options import MujocoOptions
 from ddxval.simulator import Simulator
-from mjcf.build import build_model
-from mjcf.options import MujocoOptions
 
 ONE = ["--scenario", "coulomb_10_15"]
 
@@ -61,10 +61,10 @@ def _no_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
 
     for name in ("simulate", "simulate_batch", "convergence"):
         monkeypatch.setattr(Simulator, name, refuse)
-    from reference import simulator as reference_simulator
+    from ddxval.reference import simulator as reference_simulator
 
     monkeypatch.setattr(reference_simulator, "simulate_reference", refuse)
-    monkeypatch.setattr("compare.budget.simulate_reference", refuse)
+    monkeypatch.setattr("ddxval.compare.analysis.budget.simulate_reference", refuse)
 
 
 def test_check_report_and_record_read_the_bundle_without_simulating(

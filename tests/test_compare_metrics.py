@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from compare.metrics import (
+from ddxval.compare.pipeline.metrics import (
     FRECHET_POINTS,
     METRICS,
     MIN_PATH_LENGTH_M,
@@ -22,7 +22,7 @@ from compare.metrics import (
     position_error_m,
     resample_by_arc_length,
 )
-from compare.metrics import divergence as measure
+from ddxval.compare.pipeline.metrics import divergence as measure
 from ddxval.trajectory import Trajectory
 from tests.conftest import circle_trajectory
 
@@ -34,7 +34,7 @@ CIRCLE_PATH_M = 1000 * 2.0 * R * math.sin(OMEGA * DT / 2.0)
 
 
 def divergence(a: Trajectory, b: Trajectory, **options: object) -> dict[str, float]:
-    """The metric values of ``compare.metrics.divergence``."""
+    """The metric values of ``ddxval.compare.pipeline.metrics.divergence``."""
     return measure(a, b, **options).values  # type: ignore[arg-type]
 
 

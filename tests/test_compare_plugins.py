@@ -9,14 +9,14 @@ from pathlib import Path
 import pytest
 from rerun.chunk import RrdReader
 
-from compare.bundle import read_bundle, write_bundle
-from compare.checks import check
-from compare.report import write_report
-from compare.rerun_log import write_recording
-from compare.scenario_file import load_scenario_file
-from compare.simulators import register, registered, unregister
-from compare.suite import run_suite
-from compare.tolerances import load_tolerances
+from ddxval.compare.inputs.scenario_file import load_scenario_file
+from ddxval.compare.outputs.report import write_report
+from ddxval.compare.outputs.rerun_log import write_recording
+from ddxval.compare.pipeline.bundle import read_bundle, write_bundle
+from ddxval.compare.pipeline.checks import check
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.pipeline.tolerances import load_tolerances
+from ddxval.compare.simulators import register, registered, unregister
 from ddxval.errors import ParameterError
 from tests.kinematic_simulator import SIMULATOR, KinematicOptions
 

@@ -15,10 +15,10 @@ from hypothesis import strategies as st
 from matplotlib.figure import Figure
 from matplotlib.image import imread
 
-from compare import plots, report
-from compare.budget import Budget, BudgetStep
-from compare.checks import check
-from compare.results import Check, ScenarioResult, SuiteResult, verdict
+from ddxval.compare.analysis.budget import Budget, BudgetStep
+from ddxval.compare.outputs import plots, report
+from ddxval.compare.pipeline.checks import check
+from ddxval.compare.pipeline.results import Check, ScenarioResult, SuiteResult, verdict
 from ddxval.files import DIR_MODE, FILE_MODE
 from tests.conftest import synthetic_item, synthetic_suite
 

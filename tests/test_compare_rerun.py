@@ -14,13 +14,13 @@ import pyarrow as pa
 import pytest
 from rerun.chunk import RrdReader
 
-from compare import rerun_log
-from compare.metrics import position_error_m
-from compare.plots import curves
-from compare.rerun_log import metrics_markdown, write_recording
-from compare.results import Run, ScenarioResult, SuiteResult
-from compare.styles import style
-from compare.viewer import ViewerUnavailableError, screenshot
+from ddxval.compare.outputs import rerun_log
+from ddxval.compare.outputs.plots import curves
+from ddxval.compare.outputs.rerun_log import metrics_markdown, write_recording
+from ddxval.compare.outputs.styles import style
+from ddxval.compare.outputs.viewer import ViewerUnavailableError, screenshot
+from ddxval.compare.pipeline.metrics import position_error_m
+from ddxval.compare.pipeline.results import Run, ScenarioResult, SuiteResult
 from ddxval.simulator import Failure
 from tests.conftest import synthetic_item, synthetic_suite
 

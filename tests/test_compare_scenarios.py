@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from compare.scenario_file import (
+from ddxval.compare.inputs.scenario_file import (
     PARAMETER_KEYS,
     _kind_of,
     builtin_scenario,
@@ -21,15 +21,15 @@ from compare.scenario_file import (
     scenario_from_table,
     scenario_table,
 )
-from compare.simulators import registered
+from ddxval.compare.simulators import registered
 from ddxval.errors import ParameterError
+from ddxval.mjcf.options import MujocoOptions
+from ddxval.mjcf.simulate import mujoco_options
 from ddxval.parameters import RobotParameters
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.simulator import reference_options
 from ddxval.soft_contact import SoftConstraint
 from ddxval.voltage import Constant, PiecewiseLinear, Sine, Step
-from mjcf.options import MujocoOptions
-from mjcf.simulate import mujoco_options
-from reference.options import ReferenceOptions
-from reference.simulator import reference_options
 
 VALID = """
 [[scenario]]

@@ -7,26 +7,25 @@ import dataclasses
 import numpy as np
 import pytest
 
-from compare.budget import BUDGET_RTOL, compute_budget
-from compare.checks import check
-from compare.cli import DEFAULT_TOLERANCES
-from compare.findings import findings
-from compare.formatting import format_length
-from compare.results import SuiteResult
-from compare.scenario_file import builtin_scenario, builtin_scenarios
-from compare.suite import run_suite
-from compare.tolerances import load_tolerances
+from ddxval.compare.analysis.budget import BUDGET_RTOL, compute_budget
+from ddxval.compare.inputs.scenario_file import builtin_scenario, builtin_scenarios
+from ddxval.compare.outputs.findings import findings
+from ddxval.compare.outputs.formatting import format_length
+from ddxval.compare.pipeline.checks import check
+from ddxval.compare.pipeline.results import SuiteResult
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, load_tolerances
+from ddxval.mjcf import build as mjcf_build
+from ddxval.mjcf.simulate import prepare
+from ddxval.mjcf.simulator import MujocoSimulator
+from ddxval.reference.simulator import ReferenceSimulator, simulate_reference
 from ddxval.scenario import Scenario
 from ddxval.trajectory import Trajectory
-from mjcf import build as mjcf_build
-from mjcf.simulate import prepare
-from mjcf.simulator import MujocoSimulator
-from reference.simulator import ReferenceSimulator, simulate_reference
 
 
 @pytest.fixture(scope="module")
 def tolerances():
-    return load_tolerances(DEFAULT_TOLERANCES, {s.name for s in builtin_scenarios()})
+    return load_tolerances(BUILTIN_TOLERANCES, {s.name for s in builtin_scenarios()})
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from compare.metrics import METRICS
-from compare.tolerances import Bound, load_tolerances
+from ddxval.compare.pipeline.metrics import METRICS
+from ddxval.compare.pipeline.tolerances import Bound, load_tolerances
 from ddxval.errors import ParameterError
 
 FILE = """

@@ -9,8 +9,8 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from ddxval import PAPER_PARAMETERS, ParameterError
-from mjcf import build_model, mass_properties, robot_xml_path
-from mjcf.options import MujocoOptions
+from ddxval.mjcf import build_model, mass_properties, robot_xml_path
+from ddxval.mjcf.options import MujocoOptions
 
 P = PAPER_PARAMETERS
 
@@ -86,7 +86,7 @@ def test_free_variant_with_one_caster_keeps_m_and_iz_about_the_shifted_cm() -> N
     data = _forward(model)
     chassis = model.body("chassis").id
     assert model.body_subtreemass[chassis] == pytest.approx(5.0, rel=1e-12)
-    # CM half-way (0.1 m) towards the caster at x = 0.2 m (mjcf.build.CM_OFFSET_M).
+    # CM half-way (0.1 m) towards the caster at x = 0.2 m (ddxval.mjcf.build.CM_OFFSET_M).
     np.testing.assert_allclose(data.subtree_com[chassis], [0.1, 0, 0.05], atol=1e-12)
     # Yaw inertia about the CM by parallel axes, summed by hand over the three bodies.
     iz = 0.0

@@ -7,8 +7,8 @@ import pytest
 from scipy.optimize import brentq
 
 from ddxval import paper_scenario
-from mjcf import simulate
-from mjcf.options import MujocoOptions
+from ddxval.mjcf import simulate
+from ddxval.mjcf.options import MujocoOptions
 
 
 def _impedance(sink_m: float, solimp: tuple[float, float, float, float, float]) -> float:
@@ -87,8 +87,9 @@ def test_icy_spin_in_place_is_friction_limited() -> None:
 
 
 def test_one_caster_free_variant_carries_its_share_by_moments() -> None:
-    # Free variant, one caster at x = 0.2 m, centre of mass at x = 0.1 m (mjcf.build): moments
-    # about the axle give the caster m g * 0.1 / 0.2 = m g / 2, each wheel m g / 4 = 12.2625 N.
+    # Free variant, one caster at x = 0.2 m, centre of mass at x = 0.1 m (ddxval.mjcf.build):
+    # moments about the axle give the caster m g * 0.1 / 0.2 = m g / 2, each wheel
+    # m g / 4 = 12.2625 N.
     options = MujocoOptions(variant="free", casters=1)
     rest = simulate(
         paper_scenario("rest", 0.0, 0.0, duration_s=0.1).with_options("mujoco", options)

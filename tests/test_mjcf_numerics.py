@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from ddxval import PAPER_PARAMETERS, RobotParameters, paper_scenario
-from mjcf import prepare, simulate
-from mjcf.options import MujocoOptions
+from ddxval.mjcf import prepare, simulate
+from ddxval.mjcf.options import MujocoOptions
 
 
 @pytest.mark.parametrize("integrator", ["implicitfast", "rk4"])

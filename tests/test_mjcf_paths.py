@@ -8,9 +8,9 @@ import pytest
 from mujoco import rollout
 
 from ddxval import SERIES, Failure, ParameterError, SimulationError, Trajectory, paper_scenario
+from ddxval.mjcf import mujoco_options, prepare, simulate, simulate_batch
+from ddxval.mjcf.options import MujocoOptions
 from ddxval.voltage import Sine, Step
-from mjcf import mujoco_options, prepare, simulate, simulate_batch
-from mjcf.options import MujocoOptions
 
 SLALOM = paper_scenario("slalom", 0.0, 0.0, duration_s=3.0).replace(
     left_voltage=Sine(10.0, 3.0, 0.5), right_voltage=Sine(10.0, 3.0, 0.5, phase_rad=np.pi)

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from ddxval import paper_scenario
-from mjcf import simulate
-from mjcf.options import MujocoOptions
+from ddxval.mjcf import simulate
+from ddxval.mjcf.options import MujocoOptions
 
 W_10V = 10.0 * 0.1 / (0.5 * 0.1 + 0.1**2)  # 16.667 rad/s
 W_15V = 15.0 * 0.1 / (0.5 * 0.1 + 0.1**2)  # 25 rad/s

@@ -11,7 +11,7 @@ import pytest
 from matplotlib.image import imread
 
 from bgmodel.drawing import draw
-from reference.paper_figures import (
+from ddxval.reference.paper_figures import (
     DPI,
     FIGURE_SIZES_IN,
     FRICTIONS,
@@ -20,7 +20,7 @@ from reference.paper_figures import (
     write_paper_figures,
     write_robot_drawing,
 )
-from reference.robot import build_robot_graph, robot_layout
+from ddxval.reference.robot import build_robot_graph, robot_layout
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

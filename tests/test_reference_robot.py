@@ -7,9 +7,9 @@ import pytest
 
 from bgmodel.simulate import simulate
 from ddxval import PAPER_PARAMETERS, paper_scenario
-from reference.options import ReferenceOptions
-from reference.robot import build_robot_graph, parameter_values, robot_model
-from reference.simulator import simulate_reference
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.robot import build_robot_graph, parameter_values, robot_model
+from ddxval.reference.simulator import simulate_reference
 
 P = PAPER_PARAMETERS
 # Free-running steady wheel speed U k / (R B + k^2): 10 V -> 10*0.1/(0.05 + 0.01) = 16.667 rad/s.
@@ -144,7 +144,7 @@ def test_the_graph_is_two_motor_and_wheel_parts_and_a_chassis_part() -> None:
 
 def hand_written_soft_rhs(x: np.ndarray, u1: float, u2: float, lever: float, creep: float,
                           contact_mass: float) -> np.ndarray:  # fmt: skip
-    """MuJoCo's soft contact written out by hand, all effects on (``reference.robot``).
+    """MuJoCo's soft contact written out by hand, all effects on (``ddxval.reference.robot``).
 
     States (v, w_z, u, i1, w1, i2, w2, theta, x, y) (co-energy: the flows). Each wheel's
     longitudinal contact velocity is c_k = v -+ l w_z - rho w_k (left: -), its lateral one u.

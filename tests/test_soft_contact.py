@@ -13,10 +13,10 @@ import pytest
 
 from ddxval import PAPER_PARAMETERS, paper_scenario
 from ddxval.errors import ParameterError
+from ddxval.mjcf import build_model, prepare, simulate
+from ddxval.mjcf.options import MujocoOptions
+from ddxval.mjcf.readout import trajectory_from_rows
 from ddxval.soft_contact import SoftConstraint, soft_contact
-from mjcf import build_model, prepare, simulate
-from mjcf.options import MujocoOptions
-from mjcf.readout import trajectory_from_rows
 
 P = PAPER_PARAMETERS
 SOLREFS = [(0.02, 1.0), (0.005, 1.0)]

@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.agreement import (
+from ddxval.compare.sweeps.agreement import (
     agreement_map,
     metric_summary,
     outline,
     sensitivities,
     side_slip_ratio,
 )
-from compare.sweep import MapSpec, load_sweep
+from ddxval.compare.sweeps.spec import MapSpec, load_sweep
 
 SPEC = """
 [sweep]

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from ddxval.errors import ParameterError, SimulationError
+from ddxval.mjcf.simulate import THREADS_VARIABLE
+from ddxval.mjcf.simulate import simulate_batch as mujoco_batch
+from ddxval.reference import simulator as reference_simulator
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.simulator import SIMULATOR, simulate_reference
 from ddxval.scenario import paper_scenario
 from ddxval.trajectory import Trajectory
-from mjcf.simulate import THREADS_VARIABLE
-from mjcf.simulate import simulate_batch as mujoco_batch
-from reference import simulator as reference_simulator
-from reference.options import ReferenceOptions
-from reference.simulator import SIMULATOR, simulate_reference
 
 BDF = ReferenceOptions(contact_law="coulomb", method="BDF")
 VOLTAGES = ((10.0, 15.0, 0.6), (-12.0, 4.0, 0.3), (15.0, 15.0, 1.0), (3.0, -9.0, 0.05))

@@ -17,13 +17,13 @@ import pyarrow.parquet as pq
 import pytest
 from rerun.chunk import RrdReader
 
-from compare.bundle import read_bundle
-from compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main
-from compare.sweep import load_sweep
-from compare.sweep_dask import dask_client
-from compare.sweep_run import run_sweep
-from compare.sweep_store import SweepStore
-from mjcf.simulate import THREADS_VARIABLE
+from ddxval.compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main
+from ddxval.compare.pipeline.bundle import read_bundle
+from ddxval.compare.sweeps.cluster import dask_client
+from ddxval.compare.sweeps.run import run_sweep
+from ddxval.compare.sweeps.spec import load_sweep
+from ddxval.compare.sweeps.store import SweepStore
+from ddxval.mjcf.simulate import THREADS_VARIABLE
 
 ROOT = Path(__file__).resolve().parent.parent
 GRID = """
@@ -156,7 +156,7 @@ def test_a_sweep_killed_mid_way_resumes_to_exactly_every_row_once(tmp_path: Path
         [
             sys.executable,
             "-m",
-            "compare.cli",
+            "ddxval.compare.cli",
             "sweep",
             str(spec),
             "--local",

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.sweep import DEFAULT_METRICS, load_sweep
+from ddxval.compare.sweeps.spec import DEFAULT_METRICS, load_sweep
 from ddxval.errors import ParameterError
 
 BUILTIN_SWEEPS = Path(__file__).resolve().parent.parent / "compare" / "sweeps"

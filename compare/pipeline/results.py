@@ -3,8 +3,8 @@
 One ``SuiteResult`` holds a ``ScenarioResult`` per scenario; each has one ``Run`` per simulator
 (its trajectory or its failure, its converged estimate and its own numerical uncertainty), one
 ``Comparison`` per simulator other than the reference, and the scenario's error budget if it
-asked for one. ``Check`` records are added by the check stage (``compare.checks``). Everything
-here is plain data: ``compare.bundle`` writes it to disk and reads it back.
+asked for one. ``Check`` records are added by the check stage (``checks``). Everything
+here is plain data: ``bundle`` writes it to disk and reads it back.
 """
 
 from __future__ import annotations
@@ -15,12 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from compare.budget import Budget
-from compare.metrics import METRICS, common_grid
+from ddxval.compare.analysis.budget import Budget
+from ddxval.compare.pipeline.metrics import METRICS, common_grid
+from ddxval.mjcf.readout import SIMULATOR as MUJOCO
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure
 from ddxval.trajectory import Array, Trajectory
-from mjcf.readout import SIMULATOR as MUJOCO
 
 MODEL_FORM_RATIO = 10.0
 """A divergence above this many times the larger numerical uncertainty is called model form."""
@@ -63,7 +63,7 @@ class Comparison:
 
     Attributes:
         simulator: the compared simulator's name.
-        metrics: every metric of ``compare.metrics.METRICS`` (NaN where it does not apply).
+        metrics: every metric of ``metrics.METRICS`` (NaN where it does not apply).
         not_applicable: metric key -> why it means nothing here.
     """
 

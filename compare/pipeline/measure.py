@@ -1,4 +1,5 @@
-"""Regression bands measured from a results bundle: the script behind ``compare/tolerances.toml``.
+"""Regression bands measured from a results bundle: the script behind
+``compare/pipeline/tolerances.toml``.
 
 ``ddxval tolerances --measure BUNDLE [--out F.toml]`` writes, for every scenario and every
 metric of ``BOUNDED_METRICS`` that applies to it, a band around the divergence measured in the
@@ -11,7 +12,7 @@ bundle, with the reason:
   ``FLOOR``): what is noise now must stay noise.
 
 These are regression checks: they say "unchanged", not "right"; the physics checks are the
-error budgets' (``compare.checks``).
+error budgets' (``ddxval.compare.pipeline.checks``).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from compare.results import MODEL_FORM_RATIO, SuiteResult
+from ddxval.compare.pipeline.results import MODEL_FORM_RATIO, SuiteResult
 from ddxval.files import write_bytes_atomically
 
 BOUNDED_METRICS = (
@@ -52,8 +53,8 @@ def measured_tolerances(result: SuiteResult, simulator: str = "mujoco") -> str:
     lines = [
         "# Regression bands for the built-in suite, measured from a results bundle by",
         "#     ddxval run --tolerances none && ddxval tolerances --measure out/bundle "
-        "--out compare/tolerances.toml",
-        f"# (compare/measure.py says how each band is drawn). Measured at {commit}, "
+        "--out compare/pipeline/tolerances.toml",
+        f"# (compare/pipeline/measure.py says how each band is drawn). Measured at {commit}, "
         f"{result.info.get('date', '')}; {versions}.",
         "# These catch change; the physics checks (error budgets) say what is right.",
         "",

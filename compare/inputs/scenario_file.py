@@ -45,7 +45,7 @@ onto ``ddxval.scenario.Scenario``::
     impratio = 1.0
     noslip_iterations = 0
 
-A table named after any other registered simulator (``compare.simulators``) holds that
+A table named after any other registered simulator (``ddxval.compare.simulators``) holds that
 simulator's options, checked against the fields of its options record the same way.
 
 Voltage profiles (``ddxval.voltage``), chosen by ``type``:
@@ -72,15 +72,15 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Literal, TypeVar
 
-from compare.inputs import read_toml
-from compare.matching import twin_constraint
-from compare.simulators import registered
+from ddxval.compare.analysis.matching import twin_constraint
+from ddxval.compare.inputs.reading import read_toml
+from ddxval.compare.simulators import registered
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.scenario import Scenario
 from ddxval.voltage import Constant, PiecewiseLinear, Ramp, Sine, Step, VoltageProfile
-from reference.options import ReferenceOptions
-from reference.simulator import NAME as REFERENCE
 
 BUILTIN_DIR = Path(__file__).with_name("scenarios")
 """The built-in suite: every ``*.toml`` here, read in file-name order."""
@@ -351,7 +351,8 @@ def check_scenario_set(scenarios: Sequence[Scenario], where: str) -> None:
 
 
 def builtin_scenarios() -> list[Scenario]:
-    """The built-in suite: every scenario of ``compare/scenarios/*.toml``, in file-name order."""
+    """The built-in suite: every scenario of ``compare/inputs/scenarios/*.toml``, in file-name
+    order."""
     scenarios = [s for path in sorted(BUILTIN_DIR.glob("*.toml")) for s in _scenarios_of(path)]
     check_scenario_set(scenarios, str(BUILTIN_DIR))
     return scenarios

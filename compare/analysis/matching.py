@@ -9,12 +9,12 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from ddxval.mjcf.simulate import mujoco_options
+from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
+from ddxval.reference.simulator import NAME as REFERENCE
+from ddxval.reference.simulator import reference_options
 from ddxval.scenario import Scenario
 from ddxval.soft_contact import SoftConstraint
-from mjcf.simulate import mujoco_options
-from reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
-from reference.simulator import NAME as REFERENCE
-from reference.simulator import reference_options
 
 
 def twin_constraint(scenario: Scenario) -> SoftConstraint:

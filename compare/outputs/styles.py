@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from compare.simulators import registered
+from ddxval.compare.simulators import registered
 
 ALIGNED = "reference_aligned"
 """The error budget's fully aligned reference, drawn as a third robot."""

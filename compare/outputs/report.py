@@ -27,13 +27,25 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from compare import plots
-from compare.budget import CLOSURE_FACTOR, CLOSURE_FLOOR_M, PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
-from compare.checks import KINDS
-from compare.formatting import format_length
-from compare.metrics import METRICS
-from compare.results import VERDICT_RULE, Check, ScenarioResult, SuiteResult, metric_unit, verdict
-from compare.styles import style
+from ddxval.compare.analysis.budget import (
+    CLOSURE_FACTOR,
+    CLOSURE_FLOOR_M,
+    PREDICTION_FLOOR_M,
+    PREDICTION_TOLERANCE,
+)
+from ddxval.compare.outputs import plots
+from ddxval.compare.outputs.formatting import format_length
+from ddxval.compare.outputs.styles import style
+from ddxval.compare.pipeline.checks import KINDS
+from ddxval.compare.pipeline.metrics import METRICS
+from ddxval.compare.pipeline.results import (
+    VERDICT_RULE,
+    Check,
+    ScenarioResult,
+    SuiteResult,
+    metric_unit,
+    verdict,
+)
 from ddxval.files import atomic_directory, write_bytes_atomically
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
@@ -44,7 +56,7 @@ CSV_COLUMNS = ("scenario", "simulator", "metric", "value", "reference_uncertaint
                "simulator_uncertainty", "unit", "verdict")  # fmt: skip
 FIGURES = "figures"
 Drawing = tuple[Callable[..., Path], tuple[object, ...]]
-"""A figure to draw: a ``compare.plots`` function and its arguments (the path last)."""
+"""A figure to draw: a ``plots`` function and its arguments (the path last)."""
 
 SHOWN_OPTIONS: dict[str, tuple[str, ...]] = {
     "reference": ("contact_law", "method", "rtol"),
@@ -414,7 +426,7 @@ def write_report(
     """Write the report into ``out_dir`` (replacing any earlier one) and return its report.md.
 
     Args:
-        result: the run, its checks included (``compare.checks``).
+        result: the run, its checks included (``ddxval.compare.pipeline.checks``).
         out_dir: the report directory; its parent is created if needed.
         findings: sentences listed under "Findings".
         screenshot: a PNG of the Rerun viewer, copied into ``figures/``.

@@ -20,7 +20,7 @@ Entity tree, for each scenario ``<s>`` and each robot ``<sim>`` (every simulator
 - ``/<s>/metrics``: Markdown: the metrics beside both numerical uncertainties, and the budget.
 
 Everything that varies is sent in columns on the ``sim_time`` duration timeline (seconds). Each
-robot has one colour (``compare.styles``) in the 3D scene and in every plot.
+robot has one colour (``ddxval.compare.outputs.styles``) in the 3D scene and in every plot.
 """
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from compare.plots import curves
-from compare.report import budget_table
-from compare.results import ScenarioResult, SuiteResult
-from compare.styles import ALIGNED, style
+from ddxval.compare.outputs.plots import curves
+from ddxval.compare.outputs.report import budget_table
+from ddxval.compare.outputs.styles import ALIGNED, style
+from ddxval.compare.pipeline.results import ScenarioResult, SuiteResult
 from ddxval.files import atomic_file
 from ddxval.parameters import RobotParameters
 from ddxval.trajectory import SERIES, Trajectory

@@ -28,9 +28,10 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from compare.budget import Budget, BudgetStep
-from compare.metrics import METRICS
-from compare.results import (
+from ddxval.compare.analysis.budget import Budget, BudgetStep
+from ddxval.compare.inputs.scenario_file import scenario_from_table, scenario_table
+from ddxval.compare.pipeline.metrics import METRICS
+from ddxval.compare.pipeline.results import (
     VERDICT_RULE,
     Check,
     Comparison,
@@ -39,7 +40,6 @@ from compare.results import (
     SuiteResult,
     verdict,
 )
-from compare.scenario_file import scenario_from_table, scenario_table
 from ddxval.errors import ParameterError
 from ddxval.files import atomic_directory, write_bytes_atomically
 from ddxval.simulator import Convergence, Failure

@@ -5,8 +5,8 @@ Three kinds, so that a report says which is which:
 - ``run``: every simulator simulated every scenario (a failure is a result, and fails here);
 - ``physics``: every scenario with ``budget = "check"`` has an error budget that closes
   (residual <= max(1 micrometre, 10 x the comparison's own uncertainty)), and every step of it
-  larger than 0.1 mm was predicted, in closed form, within 5% (``compare.budget``);
-- ``regression``: the measured tolerance bands of ``compare/tolerances.toml`` (or the files
+  larger than 0.1 mm was predicted, in closed form, within 5% (``ddxval.compare.analysis.budget``);
+- ``regression``: the measured tolerance bands of ``compare/pipeline/tolerances.toml`` (or the files
   given), which catch any change in either direction but say nothing about being right.
 """
 
@@ -14,9 +14,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from compare.budget import CLOSURE_FACTOR, CLOSURE_FLOOR_M, PREDICTION_TOLERANCE
-from compare.results import Check, ScenarioResult, SuiteResult
-from compare.tolerances import Tolerances
+from ddxval.compare.analysis.budget import CLOSURE_FACTOR, CLOSURE_FLOOR_M, PREDICTION_TOLERANCE
+from ddxval.compare.pipeline.results import Check, ScenarioResult, SuiteResult
+from ddxval.compare.pipeline.tolerances import Tolerances
 
 KINDS = ("run", "physics", "regression")
 

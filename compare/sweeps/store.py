@@ -35,8 +35,8 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from compare.results import ScenarioResult
-from compare.sweep import BUDGET_RESIDUAL, Point, PointOptions, SweepSpec
+from ddxval.compare.pipeline.results import ScenarioResult
+from ddxval.compare.sweeps.spec import BUDGET_RESIDUAL, Point, PointOptions, SweepSpec
 from ddxval.files import atomic_file
 from ddxval.simulator import Failure
 

@@ -2,8 +2,9 @@
 
 For a scenario with ``budget = "check"`` or ``"report"``, the budget walks from the reference as
 configured to MuJoCo's equations one modelling difference at a time. Each step re-simulates the
-bond-graph reference with one more thing aligned to what MuJoCo computes (``reference.robot``'s
-``soft`` law and its effects), or moves the twin's side from its time step to dt -> 0:
+bond-graph reference with one more thing aligned to what MuJoCo computes (the ``soft`` law of
+``ddxval.reference.robot`` and its effects), or moves the twin's side from its time step to
+dt -> 0:
 
 1. ``reference solver``: the reference at its tolerances -> the same law solved to ``BUDGET_RTOL``;
 2. ``linear creep``: the configured contact law -> MuJoCo's friction as a linear damper B/R_f;
@@ -15,7 +16,7 @@ bond-graph reference with one more thing aligned to what MuJoCo computes (``refe
 
 A step the reference already takes (a soft law with that effect) is left out. Every step
 records its shift of the gap (MuJoCo - reference final position) as modelled (re-simulated) and
-as predicted beforehand: for the physics steps by ``compare.predict``'s closed-form solution,
+as predicted beforehand: for the physics steps by ``predict``'s closed-form solution,
 for the MuJoCo step by the leading-order error of dt against dt/2, for the reference's solver
 step by the reference's own convergence estimate (so a reference that is not the model the
 budget re-simulates shows up there, as a prediction that fails). The shifts of a budget add up, as
@@ -33,15 +34,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from compare.formatting import format_length
-from compare.matching import with_matched_soft_law
-from compare.predict import ContactModel, contact_model, predicted_path
+from ddxval.compare.analysis.matching import with_matched_soft_law
+from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
+from ddxval.compare.outputs.formatting import format_length
+from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
+from ddxval.reference.simulator import NAME as REFERENCE
+from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence
 from ddxval.trajectory import Array, Trajectory
-from reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
-from reference.simulator import NAME as REFERENCE
-from reference.simulator import reference_options, simulate_reference
 
 BUDGET_RTOL = 1e-10
 """Tolerances of the budget's reference solves: their own error stays near a nanometre."""
@@ -243,7 +244,7 @@ def compute_budget(
         reference: the reference's trajectory at its tolerances.
         reference_convergence: its converged estimate (its uncertainty enters the closure).
         mujoco: the twin's trajectory at its timestep.
-        mujoco_convergence: the twin's Richardson estimate (``mjcf.simulator``).
+        mujoco_convergence: the twin's Richardson estimate (``ddxval.mjcf.simulator``).
     """
     target = mujoco_convergence.converged
     heading = float(target.theta[-1])

@@ -26,10 +26,16 @@ import rerun as rr
 import rerun.blueprint as rrb
 from matplotlib import colormaps
 
-from compare.agreement import AgreementMap, agreement_map, design_rows, metric_summary, outline
-from compare.sweep import SweepSpec
-from compare.sweep_report import COLORMAP, color_norm, compared, metric_label
-from compare.sweep_store import SweepStore, metric_column
+from ddxval.compare.sweeps.agreement import (
+    AgreementMap,
+    agreement_map,
+    design_rows,
+    metric_summary,
+    outline,
+)
+from ddxval.compare.sweeps.report import COLORMAP, color_norm, compared, metric_label
+from ddxval.compare.sweeps.spec import SweepSpec
+from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.files import atomic_file
 
 NO_VALUE_RGB = (128, 128, 128)

@@ -1,6 +1,6 @@
 """The report of a sweep: agreement maps and distributions as PNG, Markdown and CSV tables.
 
-``write_sweep_report`` reads the sweep's stored rows (``compare.agreement.design_rows``) and
+``write_sweep_report`` reads the sweep's stored rows (``agreement.design_rows``) and
 builds, in a temporary directory renamed into place when complete (``ddxval.files``):
 
 - ``report.md``: the sweep (file, axes, options, versions), how much of the design is done and
@@ -28,7 +28,10 @@ from matplotlib.axes import Axes
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 
-from compare.agreement import (
+from ddxval.compare.pipeline.metrics import METRICS
+from ddxval.compare.pipeline.suite import run_info
+from ddxval.compare.simulators import REFERENCE, registered
+from ddxval.compare.sweeps.agreement import (
     AgreementMap,
     Columns,
     agreement_map,
@@ -37,11 +40,8 @@ from compare.agreement import (
     outline,
     sensitivities,
 )
-from compare.metrics import METRICS
-from compare.simulators import REFERENCE, registered
-from compare.suite import run_info
-from compare.sweep import BUDGET_RESIDUAL, SweepSpec
-from compare.sweep_store import SweepStore, metric_column
+from ddxval.compare.sweeps.spec import BUDGET_RESIDUAL, SweepSpec
+from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.files import atomic_directory, save_figure, write_bytes_atomically
 
 FIGURES = "figures"

@@ -7,7 +7,7 @@ A sweep file (TOML) declares::
     description = "..."              # optional, one sentence for reports
     chunk_size = 50                  # optional (50): points per task and per Parquet file
     metrics = ["position_error_final_m", "drift_per_path_length"]
-                                     # optional: compare.metrics keys (default: all but the
+                                     # optional: metric keys (default: all but the
                                      # Frechet distances, 0.1 s a point each)
     uncertainty = false              # optional: each simulator's own numerical uncertainty
                                      # (MuJoCo at dt/2 and dt/4: 7x its work)
@@ -84,9 +84,8 @@ import numpy as np
 from scipy import stats
 from scipy.stats import qmc
 
-from compare.inputs import read_toml
-from compare.metrics import METRICS
-from compare.scenario_file import (
+from ddxval.compare.inputs.reading import read_toml
+from ddxval.compare.inputs.scenario_file import (
     NUMBER,
     PARAMETER_KEYS,
     STRING,
@@ -97,7 +96,8 @@ from compare.scenario_file import (
     scenario_from_table,
     scenario_table,
 )
-from compare.simulators import registered
+from ddxval.compare.pipeline.metrics import METRICS
+from ddxval.compare.simulators import registered
 from ddxval.errors import ParameterError
 from ddxval.scenario import Scenario
 

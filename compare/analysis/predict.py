@@ -1,6 +1,6 @@
 """Closed-form predictions of the planar robot's path under each contact model of the budget.
 
-The error budget (``compare.budget``) re-simulates the bond-graph reference with one more
+The error budget (``budget``) re-simulates the bond-graph reference with one more
 modelling difference aligned to MuJoCo at each step; before that, this module *predicts* what
 each step will do, from hand-derived linear equations solved in closed form, independently of
 the bond-graph engine. A step whose prediction and re-simulation disagree has a cause nobody
@@ -15,7 +15,8 @@ minus the slip) and, with side-slip, a lateral row J nu = u. A row's friction fo
     f = -c (J nu) - m_c (J nu' + kappa),   kappa = -u omega (longitudinal), +v omega (lateral),
 
 c the creep damping, m_c the contact mass (MuJoCo's J qacc in chassis axes, see
-``reference.robot``; m_c = 0 without contact inertia). The chassis' own rotating-frame terms are
+``ddxval.reference.robot``; m_c = 0 without contact inertia). The chassis' own rotating-frame
+terms are
 g = (m u omega, 0, 0, 0, -m v omega). With the motors' torques tau = k i - B w on w1, w2:
 
     (M + m_c sum J^T J) nu' = tau - c sum J^T J nu + g - m_c sum J^T kappa,
@@ -46,9 +47,9 @@ from scipy.integrate import cumulative_simpson
 from scipy.linalg import expm, null_space
 
 from ddxval.parameters import RobotParameters
+from ddxval.reference.options import ReferenceOptions
 from ddxval.scenario import Scenario
 from ddxval.soft_contact import soft_contact
-from reference.options import ReferenceOptions
 
 Array = NDArray[np.float64]
 TOLERANCE_M = 1e-10

@@ -55,7 +55,7 @@ def output_directory(path: str | Path, what: str) -> Path:
     return path
 
 
-PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 """The directory holding the project's packages (the repository, for an editable install)."""
 
 

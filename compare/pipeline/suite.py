@@ -3,7 +3,7 @@
 scenarios -> each simulator's batch (a failure is recorded, not raised) -> each simulator's
 converged estimate (its numerical uncertainty) -> metrics of every simulator against the
 reference -> error budgets of the scenarios that ask -> ``SuiteResult``. Checking, recording
-and reporting read that result (or a bundle of it on disk, ``compare.bundle``).
+and reporting read that result (or a bundle of it on disk, ``ddxval.compare.pipeline.bundle``).
 
 Scenarios that differ only in what a simulator does not read (another simulator's options,
 their names) are simulated by it once (``Simulator.run_key``).
@@ -19,14 +19,14 @@ from collections.abc import Callable, Collection, Hashable, Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
 
-from compare.budget import Budget, compute_budget
-from compare.metrics import divergence
-from compare.results import Comparison, Run, ScenarioResult, SuiteResult
-from compare.simulators import REFERENCE, registered
+from ddxval.compare.analysis.budget import Budget, compute_budget
+from ddxval.compare.pipeline.metrics import divergence
+from ddxval.compare.pipeline.results import Comparison, Run, ScenarioResult, SuiteResult
+from ddxval.compare.simulators import REFERENCE, registered
+from ddxval.mjcf.simulator import NAME as MUJOCO
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory
-from mjcf.simulator import NAME as MUJOCO
 
 Progress = Callable[[str], None]
 VERSIONED_PACKAGES = ("ddxval", "numpy", "scipy", "mujoco", "rerun-sdk", "matplotlib", "pyarrow")
@@ -114,10 +114,10 @@ def run_suite(
 
     Args:
         scenarios: distinct names.
-        simulators: must include the reference (``compare.simulators.REFERENCE``).
+        simulators: must include the reference (``ddxval.compare.simulators.REFERENCE``).
         uncertainty: also estimate each simulator's numerical uncertainty (needed by budgets).
         budgets: compute the error budgets of scenarios with a ``budget`` role.
-        metrics: the ``compare.metrics.METRICS`` keys of the comparisons (default: all); the
+        metrics: the ``metrics.METRICS`` keys of the comparisons (default: all); the
             others are left out of them, not computed (the Frechet distances cost 0.1 s a pair).
         progress: called with one line per stage and per scenario.
     """
@@ -185,7 +185,7 @@ def run_info() -> dict[str, str]:
 
 def _git_commit() -> str:
     """The commit of the source tree this package runs from, with "+dirty" for local edits."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     try:
         head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=root,
                               capture_output=True, text=True, timeout=5, check=True)  # fmt: skip

@@ -14,10 +14,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from compare.budget import budget_sentence
-from compare.metrics import position_error_m
-from compare.results import ScenarioResult, SuiteResult
-from compare.scenario_file import scenario_table
+from ddxval.compare.analysis.budget import budget_sentence
+from ddxval.compare.inputs.scenario_file import scenario_table
+from ddxval.compare.pipeline.metrics import position_error_m
+from ddxval.compare.pipeline.results import ScenarioResult, SuiteResult
 from ddxval.scenario import Scenario
 
 STUDY_KEYS = ("name", "description", "budget", "group", "baseline", "paper_figures")

@@ -21,7 +21,7 @@ from typing import IO
 import numpy as np
 from rerun.experimental import Recording, ViewerClient
 
-from compare.rerun_log import TIMELINE
+from ddxval.compare.outputs.rerun_log import TIMELINE
 from ddxval.files import write_bytes_atomically
 
 VULKAN_ICD_DIRS: tuple[str, ...] = (
@@ -75,7 +75,7 @@ def screenshot(
     """Render ``rrd`` in the real Rerun viewer, headless, and save the whole window to ``png``.
 
     Args:
-        rrd: the recording (``compare.rerun_log.write_recording``).
+        rrd: the recording (``ddxval.compare.outputs.rerun_log.write_recording``).
         png: where to write the image; written under a temporary name, then renamed.
         time_s: where to pause the ``sim_time`` cursor, s; default: the end of the recording.
         scenario: the scenario whose tab to show; default: the blueprint's first tab.

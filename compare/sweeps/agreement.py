@@ -24,8 +24,8 @@ import contourpy
 import numpy as np
 from scipy import stats
 
-from compare.sweep import VOLTAGE_AXES, MapSpec, SweepSpec
-from compare.sweep_store import SweepStore, metric_column
+from ddxval.compare.sweeps.spec import VOLTAGE_AXES, MapSpec, SweepSpec
+from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.parameters import PAPER_PARAMETERS
 
 Columns = dict[str, np.ndarray]

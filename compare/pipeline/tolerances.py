@@ -2,7 +2,7 @@
 
 These are regression checks: bands measured around a run (``ddxval tolerances --measure``
 writes them from a results bundle), so that CI notices any change, in either direction. The
-physics checks, which follow from first principles, are the error budgets' (``compare.checks``).
+physics checks, which follow from first principles, are the error budgets' (``checks``).
 
 A tolerance file is TOML with one table per (scenario, metric)::
 
@@ -17,7 +17,7 @@ A tolerance file is TOML with one table per (scenario, metric)::
     max = 0.05
     why = "..."
 
-Metric names are the keys of ``compare.metrics.METRICS``; values are in their units. A
+Metric names are the keys of ``metrics.METRICS``; values are in their units. A
 scenario's own entry for a metric replaces the ``"*"`` entry for that metric. ``why`` is
 required: one line on where the numbers come from (e.g. the measured numerical uncertainty).
 """
@@ -29,11 +29,14 @@ from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from compare.inputs import display_path, read_toml
-from compare.metrics import METRICS
-from compare.results import Check
+from ddxval.compare.inputs.reading import display_path, read_toml
+from ddxval.compare.pipeline.metrics import METRICS
+from ddxval.compare.pipeline.results import Check
 from ddxval.errors import ParameterError
-from mjcf.simulator import NAME as MUJOCO
+from ddxval.mjcf.simulator import NAME as MUJOCO
+
+BUILTIN_TOLERANCES = Path(__file__).with_name("tolerances.toml")
+"""The regression bands of the built-in suite (made by ``ddxval tolerances --measure``)."""
 
 DEFAULT = "*"
 """The pseudo-scenario whose bounds apply to every scenario without its own."""

@@ -2,7 +2,7 @@
 Figs. 4, 5 and 6 with every simulator overlaid.
 
 Every function takes results and a path, draws every simulator in its own style
-(``compare.styles``: the reference blue solid, MuJoCo orange dashed, the budget's aligned
+(``styles``: the reference blue solid, MuJoCo orange dashed, the budget's aligned
 reference green dotted), writes the PNG under a temporary name beside ``path``, renames it into
 place and returns ``path``. Sizes are fixed, ``DPI`` times the ``SIZE_*`` inches, so pixel sizes
 are known; layouts are fixed fractions (no layout engine: it was the report's slowest part).
@@ -19,10 +19,10 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from compare.budget import Budget
-from compare.formatting import format_length
-from compare.results import ScenarioResult
-from compare.styles import ALIGNED, style
+from ddxval.compare.analysis.budget import Budget
+from ddxval.compare.outputs.formatting import format_length
+from ddxval.compare.outputs.styles import ALIGNED, style
+from ddxval.compare.pipeline.results import ScenarioResult
 from ddxval.files import save_figure
 from ddxval.trajectory import SERIES, Trajectory
 

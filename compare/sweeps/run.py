@@ -2,7 +2,7 @@
 
 Each chunk of points is one task (``run_chunk``): its scenarios go through ``run_suite``, the
 one pipeline of ``ddxval run`` (each simulator's batched path, metrics, optionally
-uncertainties and budgets), and come back as rows (``compare.sweep_store``). The process that
+uncertainties and budgets), and come back as rows (``store``). The process that
 runs the sweep writes each chunk's rows as one Parquet file when it completes, skips points the
 store already holds (by content hash), and shows a progress bar (on a terminal only).
 
@@ -10,7 +10,7 @@ Where chunks run:
 
 - ``local``: in this process, one chunk after another; MuJoCo's rollouts use every core.
 - Dask (the default): a ``LocalCluster`` of ``workers`` single-threaded processes, or the
-  cluster whose scheduler is at ``scheduler`` (``compare.sweep_dask``).
+  cluster whose scheduler is at ``scheduler`` (``ddxval.compare.sweeps.cluster``).
 
 A point that fails (a simulator's failure, or any error raised while running it) is a row with
 its message; a chunk whose task is lost (a worker killed) is written nowhere, counted, and run
@@ -29,10 +29,10 @@ from dataclasses import dataclass
 
 import pyarrow as pa
 
-from compare.simulators import REFERENCE, registered
-from compare.suite import run_suite
-from compare.sweep import Point, PointOptions, SweepSpec, chunks
-from compare.sweep_store import Row, SweepStore, failed_row, result_row, row_schema
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.simulators import REFERENCE, registered
+from ddxval.compare.sweeps.spec import Point, PointOptions, SweepSpec, chunks
+from ddxval.compare.sweeps.store import Row, SweepStore, failed_row, result_row, row_schema
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory
@@ -210,7 +210,7 @@ def run_sweep(
         progress: show a progress bar (None: only on a terminal).
         client: an existing Dask client to use (then ``workers`` and ``scheduler`` are unused).
     """
-    from compare.sweep_dask import dask_client, run_on
+    from ddxval.compare.sweeps.cluster import dask_client, run_on
 
     start = time.perf_counter()
     names = tuple(registered())

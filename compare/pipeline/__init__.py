@@ -1,0 +1,4 @@
+"""The suite's pipeline and its records: simulate every scenario on every simulator
+(``suite``), measure the divergences (``metrics``) into plain records (``results``), check them
+(``checks``, with the regression bands of ``tolerances`` + ``tolerances.toml``, drawn by
+``measure``) and keep them on disk (``bundle``)."""
