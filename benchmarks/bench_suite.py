@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from ddxval.compare.analysis.budget import _PREDICTIONS, _RUNS
+from ddxval.compare.analysis.budget import clear_caches
 from ddxval.compare.inputs.scenario_file import builtin_scenarios
 from ddxval.compare.outputs.findings import findings
 from ddxval.compare.outputs.report import write_report
@@ -32,8 +32,7 @@ from ddxval.reference.robot import robot_model
 
 
 def one_run(out: Path, budgets: bool) -> dict[str, float]:
-    for cache in (_RUNS, _PREDICTIONS):  # every repeat pays for its budget runs
-        cache.clear()
+    clear_caches()  # every repeat pays for its budget runs
     prepare.cache_clear()
     robot_model.cache_clear()
     times: dict[str, float] = {}

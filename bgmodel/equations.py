@@ -173,12 +173,6 @@ class StateEquations:
         ]
         return "\\begin{aligned}\n" + " \\\\\n".join(rows) + "\n\\end{aligned}"
 
-    def to_sympy(self) -> dict[object, object]:
-        """The equations for sympy: state symbol -> its derivative (needs sympy installed)."""
-        from bgmodel.sympy_export import equations_to_sympy
-
-        return equations_to_sympy(self)
-
 
 def derive_equations(
     graph: BondGraph,

@@ -318,9 +318,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK if complete else EXIT_SIMULATION_FAILED
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from ddxval.reference.options import CONTACT_LAWS
+Subcommands = argparse._SubParsersAction  # type: ignore[type-arg]
+"""What ``add_subparsers`` returns: the commands are added to it."""
 
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line: one subcommand per job, each added by its own function."""
     codes = "; ".join(f"{code}: {meaning}" for code, meaning in EXIT_CODES.items())
     parser = argparse.ArgumentParser(
         prog="ddxval",
@@ -329,7 +332,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"ddxval {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
+    for add in (_add_run, _add_bundle_commands, _add_scenario_commands, _add_reference_commands,
+                _add_sweep):  # fmt: skip
+        add(sub)
+    return parser
 
+
+def _add_run(sub: Subcommands) -> None:
+    """``run``: simulate, check, record and report."""
     run = sub.add_parser("run", help="simulate, check, record and report (default: built-in suite)")
     run.add_argument("--out", default=str(DEFAULT_OUT), help="output directory (default: out)")
     run.add_argument("--file", action="append", default=[], help="a scenario TOML file")
@@ -347,6 +357,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-budget", action="store_true", help="skip the error budgets")
     run.set_defaults(handler=cmd_run)
 
+
+def _add_bundle_commands(sub: Subcommands) -> None:
+    """``check``, ``report``, ``record`` and ``tolerances``: work on a results bundle."""
     check = sub.add_parser("check", help="check a results bundle (exit code)")
     check.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
     check.add_argument("--tolerances", default=str(BUILTIN_TOLERANCES),
@@ -370,6 +383,9 @@ def build_parser() -> argparse.ArgumentParser:
     tolerances.add_argument("--simulator", default="mujoco", help="the comparison to bound")
     tolerances.set_defaults(handler=cmd_tolerances)
 
+
+def _add_scenario_commands(sub: Subcommands) -> None:
+    """``list``, ``view`` and ``export-mjcf``: look at scenarios and recordings."""
     listing = sub.add_parser("list", help="list scenarios")
     listing.add_argument("--file", action="append", default=[], help="a scenario TOML file")
     listing.set_defaults(handler=cmd_list)
@@ -381,6 +397,18 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--time", type=float, default=None, help="sim_time to pause at, s")
     view.set_defaults(handler=cmd_view)
 
+
+    export = sub.add_parser("export-mjcf", help="write the exact MJCF the twin runs")
+    export.add_argument("scenario", help="a scenario name (built-in, or of --file)")
+    export.add_argument("--file", action="append", default=[], help="a scenario TOML file")
+    export.add_argument("--out", help="the .xml file to write (default: print)")
+    export.set_defaults(handler=cmd_export_mjcf)
+
+
+def _add_reference_commands(sub: Subcommands) -> None:
+    """``figures`` and ``equations``: the reference model alone."""
+    from ddxval.reference.options import CONTACT_LAWS
+
     figures = sub.add_parser("figures", help="the paper's Figs. 2, 4-6 from the reference model, "
                              "and the soft-contact robot's bond graph")  # fmt: skip
     figures.add_argument("--out", default=str(DEFAULT_OUT / "paper_figures"))
@@ -391,6 +419,9 @@ def build_parser() -> argparse.ArgumentParser:
     equations.add_argument("--latex", action="store_true")
     equations.set_defaults(handler=cmd_equations)
 
+
+def _add_sweep(sub: Subcommands) -> None:
+    """``sweep``: run a sweep file."""
     sweep = sub.add_parser("sweep", help="run a sweep file: agreement maps over many scenarios")
     sweep.add_argument("spec", help="a sweep TOML file (e.g. compare/sweeps/voltage_friction.toml)")
     sweep.add_argument("--out", help="sweep directory (default: out/sweeps/<name>)")
@@ -404,13 +435,6 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--no-report", action="store_true", help="skip the report")
     sweep.add_argument("--no-recording", action="store_true", help="skip the Rerun recording")
     sweep.set_defaults(handler=cmd_sweep)
-
-    export = sub.add_parser("export-mjcf", help="write the exact MJCF the twin runs")
-    export.add_argument("scenario", help="a scenario name (built-in, or of --file)")
-    export.add_argument("--file", action="append", default=[], help="a scenario TOML file")
-    export.add_argument("--out", help="the .xml file to write (default: print)")
-    export.set_defaults(handler=cmd_export_mjcf)
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -16,6 +16,8 @@ from ddxval.simulator import Simulator
 
 REFERENCE = BOND_GRAPH.name
 """The simulator every other is compared against."""
+TWIN = MUJOCO.name
+"""The built-in twin: the simulator the error budget explains and regression bands default to."""
 
 _REGISTRY: dict[str, Simulator] = {}
 

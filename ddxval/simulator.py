@@ -32,6 +32,11 @@ from ddxval.errors import SimulationError
 from ddxval.scenario import Scenario
 from ddxval.trajectory import Trajectory
 
+THREADS_VARIABLE = "DDXVAL_MUJOCO_THREADS"
+"""Environment variable: the threads a simulator's batch may use in this process (default: the
+CPU count); a process that shares the machine with others (a Dask worker) sets it to its own
+share. Named after the MuJoCo twin, the first simulator to read it."""
+
 
 @dataclass(frozen=True)
 class Failure:

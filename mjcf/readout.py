@@ -41,6 +41,39 @@ Array = NDArray[np.float64]
 SIMULATOR = "mujoco"
 
 
+def _wheel_series(
+    model: mujoco.MjModel,
+    parameters: RobotParameters,
+    qvel: Array,
+    act: Array,
+    sensors: Array,
+    heading: Array,
+    v: Array,
+    theta_dot: Array,
+) -> tuple[dict[str, Array], dict[str, Array]]:
+    """Each wheel's speed, current, contact forces and slip (``Trajectory`` series), and its
+    sink, rolling radius and lateral force (extras)."""
+    left = np.stack([-heading[:, 1], heading[:, 0]], axis=1)
+    r = parameters.wheel_radius_m
+    half_axle = parameters.half_axle_m
+    series: dict[str, Array] = {}
+    extras: dict[str, Array] = {}
+    for n, (side, sign) in enumerate(zip(WHEELS, (-1.0, 1.0), strict=True), start=1):
+        w = qvel[:, model.joint(f"wheel_{side}").dofadr[0]]
+        force_adr = model.sensor(f"force_{side}").adr[0]
+        force = sensors[:, force_adr + 1 : force_adr + 4]  # after the "found" count
+        sink = -sensors[:, model.sensor(f"dist_{side}").adr[0]]
+        series[f"w{n}"] = w
+        series[f"i{n}"] = act[:, model.actuator(f"motor_{side}").actadr[0]]
+        series[f"F{n}"] = np.sum(force[:, :2] * heading, axis=1)
+        series[f"N{n}"] = force[:, 2]
+        series[f"slip{n}"] = r * w - (v + sign * half_axle * theta_dot)
+        extras[f"sink{n}_m"] = sink
+        extras[f"rolling_radius{n}_m"] = r - 0.5 * sink
+        extras[f"lateral{n}_N"] = np.sum(force[:, :2] * left, axis=1)
+    return series, extras
+
+
 def trajectory_from_rows(
     model: mujoco.MjModel,
     parameters: RobotParameters,
@@ -75,23 +108,8 @@ def trajectory_from_rows(
     v = xdot * heading[:, 0] + ydot * heading[:, 1]
     lateral_velocity = xdot * left[:, 0] + ydot * left[:, 1]
 
+    series, extras = _wheel_series(model, parameters, qvel, act, sensors, heading, v, theta_dot)
     r = parameters.wheel_radius_m
-    half_axle = parameters.half_axle_m
-    series: dict[str, Array] = {}
-    extras: dict[str, Array] = {}
-    for n, (side, sign) in enumerate(zip(WHEELS, (-1.0, 1.0), strict=True), start=1):
-        w = qvel[:, model.joint(f"wheel_{side}").dofadr[0]]
-        force_adr = model.sensor(f"force_{side}").adr[0]
-        force = sensors[:, force_adr + 1 : force_adr + 4]  # after the "found" count
-        sink = -sensors[:, model.sensor(f"dist_{side}").adr[0]]
-        series[f"w{n}"] = w
-        series[f"i{n}"] = act[:, model.actuator(f"motor_{side}").actadr[0]]
-        series[f"F{n}"] = np.sum(force[:, :2] * heading, axis=1)
-        series[f"N{n}"] = force[:, 2]
-        series[f"slip{n}"] = r * w - (v + sign * half_axle * theta_dot)
-        extras[f"sink{n}_m"] = sink
-        extras[f"rolling_radius{n}_m"] = r - 0.5 * sink
-        extras[f"lateral{n}_N"] = np.sum(force[:, :2] * left, axis=1)
     extras["lateral_velocity_m_s"] = lateral_velocity
     extras["z_m"] = z - r
     return Trajectory(

@@ -44,16 +44,12 @@ from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.readout import SIMULATOR, trajectory_from_rows
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
-from ddxval.simulator import Failure
+from ddxval.simulator import THREADS_VARIABLE, Failure
 from ddxval.trajectory import Trajectory
 
 Array = NDArray[np.float64]
 SETTLE_S = 0.5
 """Zero-voltage settling before t = 0, s, or 25 contact time constants solref[0] if longer."""
-THREADS_VARIABLE = "DDXVAL_MUJOCO_THREADS"
-"""Environment variable: threads of :func:`simulate_batch` when ``nthread`` is not given
-(default: the CPU count); a process that shares the machine with others (a Dask worker) sets it
-to its own share."""
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CHECKPOINT = _FULL | mujoco.mjtState.mjSTATE_WARMSTART.value
 

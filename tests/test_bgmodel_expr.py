@@ -33,7 +33,7 @@ from bgmodel.expr import (
     tanh,
     user_function,
 )
-from bgmodel.sympy_export import to_sympy
+from bgmodel.sympy_export import equations_to_sympy, to_sympy
 
 a, b, c = (symbol(n, "param") for n in "abc")
 x, y = symbol("x", "state"), symbol("y", "state")
@@ -213,7 +213,7 @@ def test_simplification_and_differentiation_agree_with_sympy(
 def test_state_equations_to_sympy_equal_the_hand_derivation() -> None:
     # L di/dt = U - r i with p = L i: dp/dt = U - r p / L.
     eq = derive_equations(rl_circuit())
-    equations = eq.to_sympy()
+    equations = equations_to_sympy(eq)
     p, U, r, L = (sympy.Symbol(n, real=True) for n in ("p_L", "U", "r", "L"))
     assert list(equations) == [p]
     assert sympy.simplify(equations[p] - (U - r * p / L)) == 0

@@ -17,7 +17,7 @@ from bgmodel import (
     DerivativeCausalityError,
     derive_equations,
 )
-from bgmodel.sympy_export import to_sympy
+from bgmodel.sympy_export import equations_to_sympy, to_sympy
 from tests.test_bgmodel_causality import small_graphs
 
 
@@ -79,7 +79,7 @@ def test_state_equations_of_random_graphs_equal_sympys_solution(
         assert 0 in pivots, "sympy finds the equations singular where the engine divides by none"
         return
     (values,) = solution
-    engine = eq.to_sympy()
+    engine = equations_to_sympy(eq)
     for state in eq.states:
         (bond,) = graph.bonds_of(state.element)
         variable = sympy.Symbol(("e_" if state.kind == "momentum" else "f_") + bond.name)

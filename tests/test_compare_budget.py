@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ddxval import PAPER_PARAMETERS, paper_scenario
-from ddxval.compare.analysis.budget import BUDGET_RTOL, _stages
+from ddxval.compare.analysis.budget import BUDGET_RTOL, budget_stages
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
 from ddxval.mjcf.simulator import RICHARDSON_WEIGHTS, observed_order, richardson
 from ddxval.reference.options import ReferenceOptions
@@ -41,7 +41,7 @@ def _with(law: str, effects: tuple = ()) -> object:
     ],
 )  # fmt: skip
 def test_the_budget_adds_what_the_reference_lacks_in_order(law, effects, steps) -> None:
-    stages = _stages(_with(law, effects))
+    stages = budget_stages(_with(law, effects))
     assert [name for name, _ in stages] == steps
     for _, stage in stages:
         assert reference_options(stage).rtol == BUDGET_RTOL

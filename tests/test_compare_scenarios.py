@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 
 from ddxval.compare.inputs.scenario_file import (
     PARAMETER_KEYS,
-    _kind_of,
     builtin_scenario,
     builtin_scenarios,
+    kind_of,
     load_scenario_file,
     scenario_from_table,
     scenario_table,
@@ -348,7 +348,7 @@ def test_every_options_field_of_every_simulator_has_a_file_form() -> None:
     for simulator in registered().values():
         hints = typing.get_type_hints(simulator.options_type)
         for field in dataclasses.fields(simulator.options_type):
-            assert _kind_of(hints[field.name])[0], (simulator.name, field.name)
+            assert kind_of(hints[field.name])[0], (simulator.name, field.name)
     parameter_fields = {f.name for f in dataclasses.fields(RobotParameters)}
     assert set(PARAMETER_KEYS) | {"friction_coefficient"} == parameter_fields
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from ddxval.errors import ParameterError, SimulationError
-from ddxval.mjcf.simulate import THREADS_VARIABLE
 from ddxval.mjcf.simulate import simulate_batch as mujoco_batch
 from ddxval.reference import simulator as reference_simulator
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.simulator import SIMULATOR, simulate_reference
 from ddxval.scenario import paper_scenario
+from ddxval.simulator import THREADS_VARIABLE
 from ddxval.trajectory import Trajectory
 
 BDF = ReferenceOptions(contact_law="coulomb", method="BDF")

@@ -23,7 +23,7 @@ from ddxval.compare.sweeps.cluster import dask_client
 from ddxval.compare.sweeps.run import run_sweep
 from ddxval.compare.sweeps.spec import load_sweep
 from ddxval.compare.sweeps.store import SweepStore
-from ddxval.mjcf.simulate import THREADS_VARIABLE
+from ddxval.simulator import THREADS_VARIABLE
 
 ROOT = Path(__file__).resolve().parent.parent
 GRID = """

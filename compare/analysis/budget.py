@@ -36,7 +36,6 @@ import numpy as np
 
 from ddxval.compare.analysis.matching import with_matched_soft_law
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
-from ddxval.compare.outputs.formatting import format_length
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options, simulate_reference
@@ -192,7 +191,7 @@ EFFECT_STEPS: dict[str, str] = {
 """The budget step that adds each effect of the reference's soft law."""
 
 
-def _stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
+def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     """(step name, scenario of the reference after that step), in budget order."""
     options = reference_options(scenario)
     tight = scenario.with_options(REFERENCE, replace(options, rtol=BUDGET_RTOL, atol=BUDGET_ATOL))
@@ -226,8 +225,64 @@ def _predicted_final_position(scenario: Scenario, model: ContactModel) -> Array:
     return _PREDICTIONS[key]
 
 
+def clear_caches() -> None:
+    """Forget the budget's cached reference runs and predictions (a benchmark's every round
+    pays for them)."""
+    _RUNS.clear()
+    _PREDICTIONS.clear()
+
+
 def _wrapped(angle: float) -> float:
     return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,
+          gap_heading: float, heading: float) -> BudgetStep:  # fmt: skip
+    """A step's record, its gap left also split along and across the final ``heading``."""
+    along = np.array([np.cos(heading), np.sin(heading)])
+    across = np.array([-np.sin(heading), np.cos(heading)])
+    return BudgetStep(
+        name=name,
+        predicted_shift_m=None
+        if predicted is None
+        else (float(predicted[0]), float(predicted[1])),
+        modelled_shift_m=(float(modelled[0]), float(modelled[1])),
+        remaining_m=(float(gap[0]), float(gap[1])),
+        remaining_along_m=float(gap @ along),
+        remaining_cross_m=float(gap @ across),
+        heading_gap_rad=_wrapped(gap_heading),
+    )
+
+
+def _reference_steps(
+    scenario: Scenario,
+    reference: Trajectory,
+    reference_convergence: Convergence,
+    mujoco: Trajectory,
+    heading: float,
+) -> tuple[list[BudgetStep], Trajectory]:
+    """The steps that re-simulate the reference, and the reference after the last of them."""
+    steps: list[BudgetStep] = []
+    aligned = reference
+    model = _model_of(scenario)
+    prediction = _predicted_final_position(scenario, model)
+    for name, stage in budget_stages(scenario):
+        trajectory = _reference_run(stage)
+        stage_model = _model_of(stage)
+        if name == "reference solver":  # the reference's own estimate of its solver error
+            converged = reference_convergence.converged.final_position_m
+            predicted = converged - reference.final_position_m
+        elif stage_model != model:
+            later = _predicted_final_position(stage, stage_model)
+            predicted, prediction, model = later - prediction, later, stage_model
+        else:
+            predicted = np.zeros(2)
+        modelled = trajectory.final_position_m - aligned.final_position_m
+        aligned = trajectory
+        gap = mujoco.final_position_m - aligned.final_position_m
+        steps.append(_step(name, predicted, modelled, gap, mujoco.theta[-1] - aligned.theta[-1],
+                           heading))  # fmt: skip
+    return steps, aligned
 
 
 def compute_budget(
@@ -248,43 +303,8 @@ def compute_budget(
     """
     target = mujoco_convergence.converged
     heading = float(target.theta[-1])
-    along = np.array([np.cos(heading), np.sin(heading)])
-    across = np.array([-np.sin(heading), np.cos(heading)])
-
-    def step(name: str, predicted: Array | None, modelled: Array, gap: Array,
-             gap_heading: float) -> BudgetStep:  # fmt: skip
-        return BudgetStep(
-            name=name,
-            predicted_shift_m=None
-            if predicted is None
-            else (float(predicted[0]), float(predicted[1])),
-            modelled_shift_m=(float(modelled[0]), float(modelled[1])),
-            remaining_m=(float(gap[0]), float(gap[1])),
-            remaining_along_m=float(gap @ along),
-            remaining_cross_m=float(gap @ across),
-            heading_gap_rad=_wrapped(gap_heading),
-        )
-
     start_gap = mujoco.final_position_m - reference.final_position_m
-    steps: list[BudgetStep] = []
-    aligned = reference
-    model = _model_of(scenario)
-    prediction = _predicted_final_position(scenario, model)
-    for name, stage in _stages(scenario):
-        trajectory = _reference_run(stage)
-        stage_model = _model_of(stage)
-        if name == "reference solver":  # the reference's own estimate of its solver error
-            converged = reference_convergence.converged.final_position_m
-            predicted = converged - reference.final_position_m
-        elif stage_model != model:
-            later = _predicted_final_position(stage, stage_model)
-            predicted, prediction, model = later - prediction, later, stage_model
-        else:
-            predicted = np.zeros(2)
-        modelled = trajectory.final_position_m - aligned.final_position_m
-        aligned = trajectory
-        gap = mujoco.final_position_m - aligned.final_position_m
-        steps.append(step(name, predicted, modelled, gap, mujoco.theta[-1] - aligned.theta[-1]))
+    steps, aligned = _reference_steps(scenario, reference, reference_convergence, mujoco, heading)
     leading = (
         mujoco_convergence.info.get("leading_error_x_m"),
         mujoco_convergence.info.get("leading_error_y_m"),
@@ -292,8 +312,8 @@ def compute_budget(
     predicted_dt = None if None in leading else np.array(leading, dtype=float)
     modelled_dt = mujoco.final_position_m - target.final_position_m
     gap = target.final_position_m - aligned.final_position_m
-    steps.append(step("MuJoCo dt -> 0", predicted_dt, modelled_dt, gap,
-                      target.theta[-1] - aligned.theta[-1]))  # fmt: skip
+    steps.append(_step("MuJoCo dt -> 0", predicted_dt, modelled_dt, gap,
+                       target.theta[-1] - aligned.theta[-1], heading))  # fmt: skip
     residual_path = np.hypot(target.x - aligned.x, target.y - aligned.y)
     uncertainty = math.hypot(mujoco_convergence.uncertainty_m, reference_convergence.uncertainty_m)
     return Budget(
@@ -305,21 +325,3 @@ def compute_budget(
         uncertainty_m=uncertainty,
         aligned=replace(aligned, simulator="reference_aligned"),
     )
-
-
-SENTENCE_FLOOR_M = 1e-7
-"""Steps that shift the gap by less than this are left out of a budget's sentence."""
-
-
-def budget_sentence(budget: Budget) -> str:
-    """The budget in one sentence: the divergence, each step's shift, the residual."""
-    total = float(np.hypot(*budget.divergence_m))
-    parts = [f"{format_length(s.modelled_m)} from {s.name}" for s in budget.steps
-             if s.modelled_m >= SENTENCE_FLOOR_M]  # fmt: skip
-    residual = format_length(budget.residual_m, 2)
-    state = "closed" if budget.closed else f"open: {residual} unexplained"
-    uncertainty = format_length(budget.uncertainty_m, 2)
-    return (
-        f"{budget.scenario}: of the {format_length(total)}, " + ", ".join(parts)
-        + f"; residual {residual} (uncertainty {uncertainty}): {state}."
-    )  # fmt: skip

@@ -22,6 +22,17 @@ def twin_constraint(scenario: Scenario) -> SoftConstraint:
     return mujoco_options(scenario).soft_constraint
 
 
+def with_twin_soft_default(scenario: Scenario, soft_given: bool) -> Scenario:
+    """A soft-law reference without its own ``soft`` settings (``soft_given`` false) takes the
+    twin's constraint; any other scenario is returned as it is."""
+    options = scenario.options.get(REFERENCE)
+    if not isinstance(options, ReferenceOptions) or options.contact_law != "soft":
+        return scenario
+    if soft_given:
+        return scenario
+    return scenario.with_options(REFERENCE, replace(options, soft=twin_constraint(scenario)))
+
+
 def with_matched_soft_law(
     scenario: Scenario,
     effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,

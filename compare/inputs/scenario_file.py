@@ -72,13 +72,11 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Literal, TypeVar
 
-from ddxval.compare.analysis.matching import twin_constraint
+from ddxval.compare.analysis.matching import with_twin_soft_default
 from ddxval.compare.inputs.reading import read_toml
-from ddxval.compare.simulators import registered
+from ddxval.compare.simulators import REFERENCE, registered
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
-from ddxval.reference.options import ReferenceOptions
-from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.scenario import Scenario
 from ddxval.voltage import Constant, PiecewiseLinear, Ramp, Sine, Step, VoltageProfile
 
@@ -148,7 +146,7 @@ VOLTAGE_KINDS: dict[str, Kind] = {"times_s": NUMBERS, "voltages_V": NUMBERS}
 """Kinds of voltage keys that are not a single number."""
 
 
-def _check_keys(
+def check_keys(
     where: str,
     section: str,
     table: Mapping[str, object],
@@ -185,12 +183,12 @@ def _voltage(where: str, section: str, table: dict[str, object]) -> VoltageProfi
         raise ParameterError(f"{section}.type", kind, allowed, where)
     build, required, optional = VOLTAGE_TYPES[kind]
     kinds = {"type": STRING} | {key: VOLTAGE_KINDS.get(key, NUMBER) for key in required + optional}
-    _check_keys(where, section, table, kinds, required)
+    check_keys(where, section, table, kinds, required)
     arguments = {key: value for key, value in table.items() if key != "type"}
     return _build(where, section, build, **arguments)
 
 
-def _kind_of(hint: object) -> Kind:
+def kind_of(hint: object) -> Kind:
     """The TOML kind of an options field from its type annotation."""
     origin = typing.get_origin(hint)
     if hint is bool:
@@ -214,8 +212,8 @@ def _kind_of(hint: object) -> Kind:
 def _options(where: str, section: str, options_type: type[T], table: dict[str, object]) -> T:
     """An options record from its table: every key checked, nested records read recursively."""
     hints = typing.get_type_hints(options_type)
-    kinds = {f.name: _kind_of(hints[f.name]) for f in dataclasses.fields(options_type)}  # type: ignore[arg-type]
-    _check_keys(where, section, table, kinds)
+    kinds = {f.name: kind_of(hints[f.name]) for f in dataclasses.fields(options_type)}  # type: ignore[arg-type]
+    check_keys(where, section, table, kinds)
     arguments: dict[str, object] = {}
     for key, value in table.items():
         hint = hints[key]
@@ -230,13 +228,13 @@ def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
     """One validated scenario from its table (module docstring); errors name ``where``."""
     simulators = registered()
     kinds = SCENARIO_KEYS | dict.fromkeys(simulators, TABLE)
-    _check_keys(where, "", table, kinds, REQUIRED_SCENARIO_KEYS)
+    check_keys(where, "", table, kinds, REQUIRED_SCENARIO_KEYS)
     overrides = table.get("parameters", {})
     if "friction_coefficient" in overrides:
         value = overrides["friction_coefficient"]
         allowed = "not here: set the scenario's top-level mu key"
         raise ParameterError("parameters.friction_coefficient", value, allowed, where)
-    _check_keys(where, "parameters", overrides, PARAMETER_KEYS)
+    check_keys(where, "parameters", overrides, PARAMETER_KEYS)
     voltages = {
         side: _voltage(where, side, table[side]) for side in ("left_voltage", "right_voltage")
     }
@@ -267,20 +265,11 @@ def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
         paper_figures=tuple(table.get("paper_figures", ())),
         **voltages,
     )
-    scenario = _match_soft_settings(scenario, table.get(REFERENCE, {}))
+    reference_table = table.get(REFERENCE, {})
+    soft_given = isinstance(reference_table, dict) and "soft" in reference_table
+    scenario = with_twin_soft_default(scenario, soft_given)
     _check_timing(where, scenario)
     return scenario
-
-
-def _match_soft_settings(scenario: Scenario, reference_table: object) -> Scenario:
-    """A soft-law reference without its own ``soft`` table takes the twin's constraint."""
-    options = scenario.options.get(REFERENCE)
-    if not isinstance(options, ReferenceOptions) or options.contact_law != "soft":
-        return scenario
-    if isinstance(reference_table, dict) and "soft" in reference_table:
-        return scenario
-    matched = dataclasses.replace(options, soft=twin_constraint(scenario))
-    return scenario.with_options(REFERENCE, matched)
 
 
 def _check_timing(where: str, scenario: Scenario) -> None:

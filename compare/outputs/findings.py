@@ -14,8 +14,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ddxval.compare.analysis.budget import budget_sentence
+from ddxval.compare.analysis.budget import Budget
 from ddxval.compare.inputs.scenario_file import scenario_table
+from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import ScenarioResult, SuiteResult
 from ddxval.scenario import Scenario
@@ -129,6 +130,24 @@ def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
             "samples (the reference keeps N = m g / 2 throughout)."
         )
     return sentences
+
+
+SENTENCE_FLOOR_M = 1e-7
+"""Steps that shift the gap by less than this are left out of a budget's sentence."""
+
+
+def budget_sentence(budget: Budget) -> str:
+    """The budget in one sentence: the divergence, each step's shift, the residual."""
+    total = float(np.hypot(*budget.divergence_m))
+    parts = [f"{format_length(s.modelled_m)} from {s.name}" for s in budget.steps
+             if s.modelled_m >= SENTENCE_FLOOR_M]  # fmt: skip
+    residual = format_length(budget.residual_m, 2)
+    state = "closed" if budget.closed else f"open: {residual} unexplained"
+    uncertainty = format_length(budget.uncertainty_m, 2)
+    return (
+        f"{budget.scenario}: of the {format_length(total)}, " + ", ".join(parts)
+        + f"; residual {residual} (uncertainty {uncertainty}): {state}."
+    )  # fmt: skip
 
 
 def findings(result: SuiteResult) -> list[str]:

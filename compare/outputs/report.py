@@ -36,6 +36,7 @@ from ddxval.compare.analysis.budget import (
 from ddxval.compare.outputs import plots
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.outputs.styles import style
+from ddxval.compare.outputs.tables import budget_table, markdown_table
 from ddxval.compare.pipeline.checks import KINDS
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import (
@@ -69,16 +70,6 @@ def _number(value: float) -> str:
     return "n/a" if math.isnan(value) else f"{value:.3g}"
 
 
-def _cell(text: object) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
-
-
-def _table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(_cell(value) for value in row) + " |" for row in rows]
-    return [*lines, ""]
-
-
 def _anchor(name: str) -> str:
     return f"scenario-{name.lower()}"
 
@@ -103,7 +94,7 @@ def _run_section(result: SuiteResult) -> list[str]:
     if not result.info:
         return []
     rows = [[f"`{key}`", value] for key, value in result.info.items()]
-    return ["## Run", "", *_table(["key", "value"], rows)]
+    return ["## Run", "", *markdown_table(["key", "value"], rows)]
 
 
 def _options_summary(scenario: Scenario, name: str) -> str:
@@ -135,10 +126,10 @@ def _parameters_section(result: SuiteResult) -> list[str]:
         f"`{result.reference}`. Robot parameters (where a parameter lists several values, they "
         "differ between scenarios):",
         "",
-        *_table(["parameter", "value"], rows),
+        *markdown_table(["parameter", "value"], rows),
         "Scenarios and simulator options:",
         "",
-        *_table(header, scenario_rows),
+        *markdown_table(header, scenario_rows),
     ]
 
 
@@ -168,7 +159,7 @@ def _summary_section(result: SuiteResult) -> list[str]:
         )
         cells.append(_status(result, item))
         rows.append(cells)
-    return ["## Summary", "", *_table(header, rows), f"Verdict rule: {VERDICT_RULE}.", ""]
+    return ["## Summary", "", *markdown_table(header, rows), f"Verdict rule: {VERDICT_RULE}.", ""]
 
 
 def _checks_section(result: SuiteResult) -> list[str]:
@@ -192,7 +183,7 @@ def _checks_section(result: SuiteResult) -> list[str]:
         "",
     ]
     if counts:
-        lines += _table(["kind", "checks", "passed", "failed"], counts)
+        lines += markdown_table(["kind", "checks", "passed", "failed"], counts)
     failed = result.failed_checks
     if failed:
         lines += ["Failed checks:", ""]
@@ -226,37 +217,7 @@ def _budget_summary(result: SuiteResult) -> list[str]:
         "then moves MuJoCo from its timestep to its dt -> 0 limit; what is left is the residual. "
         "`check` budgets must close, `report` budgets show how far the explanation gets.",
         "",
-        *_table(header, rows),
-    ]
-
-
-def budget_table(item: ScenarioResult) -> list[str]:
-    """The steps of a scenario's budget as a Markdown table (empty without a budget)."""
-    budget = item.budget
-    if budget is None:
-        return []
-    rows = [["start", "", "", "", "", format_length(math.hypot(*budget.divergence_m)), "", "", ""]]
-    for step in budget.steps:
-        rows.append([
-            step.name,
-            step.cause,
-            format_length(step.predicted_m),
-            format_length(step.modelled_m),
-            "n/a" if math.isnan(step.prediction_error) else f"{step.prediction_error:.2%}",
-            format_length(step.remaining_norm_m),
-            format_length(step.remaining_along_m),
-            format_length(step.remaining_cross_m),
-            f"{step.heading_gap_rad:.3g}",
-        ])  # fmt: skip
-    header = ["step", "cause", "predicted shift", "modelled shift", "prediction off by",
-              "gap left", "along MuJoCo's heading", "across", "heading gap (rad)"]  # fmt: skip
-    residual = format_length(budget.residual_m)
-    state = "closed" if budget.closed else f"open: {residual} unexplained"
-    return [
-        f"Error budget ({budget.role}, {state}; residual {residual} beside an uncertainty of "
-        f"{format_length(budget.uncertainty_m)}):",
-        "",
-        *_table(header, rows),
+        *markdown_table(header, rows),
     ]
 
 
@@ -276,7 +237,7 @@ def _metrics_table(item: ScenarioResult, simulator: str) -> list[str]:
     header = ["metric", "unit", f"{simulator} vs {item.reference}",
               f"{item.reference} numerical uncertainty", f"{simulator} numerical uncertainty",
               "divergence / larger uncertainty", "model form or noise?"]  # fmt: skip
-    return _table(header, rows)
+    return markdown_table(header, rows)
 
 
 def _scenario_section(result: SuiteResult, item: ScenarioResult, figure: str) -> list[str]:

@@ -35,8 +35,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ddxval.compare.outputs.plots import curves
-from ddxval.compare.outputs.report import budget_table
 from ddxval.compare.outputs.styles import ALIGNED, style
+from ddxval.compare.outputs.tables import budget_table
 from ddxval.compare.pipeline.results import ScenarioResult, SuiteResult
 from ddxval.files import atomic_file
 from ddxval.parameters import RobotParameters

@@ -62,6 +62,25 @@ def vulkan_drivers() -> list[Path]:
     return sorted(p for d in VULKAN_ICD_DIRS for p in Path(d).glob("*.json"))
 
 
+def _headless_command(rrd: Path, port: int, window_size: tuple[int, int]) -> list[str]:
+    """The viewer's command line: ``rrd`` rendered headless on Vulkan, served on ``port``."""
+    width, height = window_size
+    return [
+        rerun_executable(),
+        str(rrd),
+        "--headless",
+        "--renderer",
+        "vulkan",
+        "--bind",
+        "127.0.0.1",
+        "--port",
+        str(port),
+        "--window-size",
+        f"{width}x{height}",
+        "--hide-welcome-screen",
+    ]
+
+
 def screenshot(
     rrd: Path,
     png: Path,
@@ -97,21 +116,7 @@ def screenshot(
         )
     deadline = time.monotonic() + timeout_s
     port = _free_port()
-    width, height = window_size
-    command = [
-        rerun_executable(),
-        str(rrd),
-        "--headless",
-        "--renderer",
-        "vulkan",
-        "--bind",
-        "127.0.0.1",
-        "--port",
-        str(port),
-        "--window-size",
-        f"{width}x{height}",
-        "--hide-welcome-screen",
-    ]
+    command = _headless_command(rrd, port, window_size)
     with tempfile.TemporaryFile() as log:
         # A new session makes the viewer (and the Python shim in front of it) one process group.
         viewer = subprocess.Popen(

@@ -17,7 +17,7 @@ import numpy as np
 
 from ddxval.compare.analysis.budget import Budget
 from ddxval.compare.pipeline.metrics import METRICS, common_grid
-from ddxval.mjcf.readout import SIMULATOR as MUJOCO
+from ddxval.compare.simulators import TWIN
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure
 from ddxval.trajectory import Array, Trajectory
@@ -130,7 +130,7 @@ class ScenarioResult:
     def budget_residual(self) -> tuple[Array, Array] | None:
         """(t, distance of the budget's aligned reference from MuJoCo's dt -> 0 limit), s and
         m, or None without a budget."""
-        run = self.runs.get(MUJOCO)
+        run = self.runs.get(TWIN)
         if self.budget is None or run is None or not isinstance(run.convergence, Convergence):
             return None
         target, aligned = run.convergence.converged, self.budget.aligned

@@ -22,8 +22,7 @@ from pathlib import Path
 from ddxval.compare.analysis.budget import Budget, compute_budget
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import Comparison, Run, ScenarioResult, SuiteResult
-from ddxval.compare.simulators import REFERENCE, registered
-from ddxval.mjcf.simulator import NAME as MUJOCO
+from ddxval.compare.simulators import REFERENCE, TWIN, registered
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory
@@ -91,7 +90,7 @@ def _simulate(simulator: Simulator, scenarios: Sequence[Scenario], uncertainty: 
 
 def _budget(scenario: Scenario, runs: Mapping[str, Run]) -> Budget | None:
     """The scenario's error budget, if it asks for one and both runs and estimates exist."""
-    reference, mujoco = runs.get(REFERENCE), runs.get(MUJOCO)
+    reference, mujoco = runs.get(REFERENCE), runs.get(TWIN)
     if not scenario.budget or reference is None or mujoco is None:
         return None
     estimates = (reference.convergence, mujoco.convergence)

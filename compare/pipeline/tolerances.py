@@ -32,8 +32,8 @@ from pathlib import Path
 from ddxval.compare.inputs.reading import display_path, read_toml
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import Check
+from ddxval.compare.simulators import TWIN
 from ddxval.errors import ParameterError
-from ddxval.mjcf.simulator import NAME as MUJOCO
 
 BUILTIN_TOLERANCES = Path(__file__).with_name("tolerances.toml")
 """The regression bands of the built-in suite (made by ``ddxval tolerances --measure``)."""
@@ -70,7 +70,7 @@ class Tolerances:
 
     source: str
     bounds: Mapping[str, Mapping[str, Bound]]
-    simulator: str = MUJOCO
+    simulator: str = TWIN
 
     def bound(self, scenario_name: str, metric: str) -> Bound | None:
         """The bound that applies: the scenario's own, else the ``"*"`` default, else ``None``."""
@@ -161,7 +161,7 @@ def load_tolerances(path: str | Path, scenario_names: Collection[str] | None = N
     where = str(path)
     document = read_toml(path, "tolerance")
     bounds: dict[str, dict[str, Bound]] = {}
-    simulator = document.pop("simulator", MUJOCO)
+    simulator = document.pop("simulator", TWIN)
     if not isinstance(simulator, str):
         raise ParameterError("simulator", simulator, "a simulator's name", where)
     for scenario_name, metrics in document.items():

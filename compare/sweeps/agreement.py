@@ -24,6 +24,7 @@ import contourpy
 import numpy as np
 from scipy import stats
 
+from ddxval.compare.simulators import REFERENCE, registered
 from ddxval.compare.sweeps.spec import VOLTAGE_AXES, MapSpec, SweepSpec
 from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.parameters import PAPER_PARAMETERS
@@ -42,6 +43,12 @@ STEADY_QUANTITIES = {
     "g": "gravity_m_s2",
 }
 """Symbols of the steady-state formula -> the RobotParameters fields they are."""
+
+
+def compared(spec: SweepSpec, rows: Columns) -> list[str]:
+    """The simulators compared with the reference in the stored rows."""
+    return [name for name in registered()
+            if name != REFERENCE and metric_column(name, spec.metrics[0]) in rows]  # fmt: skip
 
 
 def design_rows(spec: SweepSpec, store: SweepStore) -> Columns:

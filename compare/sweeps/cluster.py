@@ -18,9 +18,9 @@ from contextlib import contextmanager
 import dask
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 
-from ddxval.compare.sweeps.run import Job, Outcome, run_chunk
+from ddxval.compare.sweeps.chunk import Job, Outcome, run_chunk
 from ddxval.compare.sweeps.store import Row
-from ddxval.mjcf.simulate import THREADS_VARIABLE
+from ddxval.simulator import THREADS_VARIABLE
 
 IN_FLIGHT_PER_THREAD = 2
 """Chunks queued per worker thread: one running, one ready (bounds the driver's memory)."""

@@ -29,11 +29,12 @@ from matplotlib import colormaps
 from ddxval.compare.sweeps.agreement import (
     AgreementMap,
     agreement_map,
+    compared,
     design_rows,
     metric_summary,
     outline,
 )
-from ddxval.compare.sweeps.report import COLORMAP, color_norm, compared, metric_label
+from ddxval.compare.sweeps.scales import COLORMAP, color_norm, metric_label
 from ddxval.compare.sweeps.spec import SweepSpec
 from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.files import atomic_file

@@ -25,22 +25,23 @@ from pathlib import Path
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.axes import Axes
-from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.suite import run_info
-from ddxval.compare.simulators import REFERENCE, registered
+from ddxval.compare.simulators import REFERENCE
 from ddxval.compare.sweeps.agreement import (
     AgreementMap,
     Columns,
     agreement_map,
+    compared,
     design_rows,
     metric_summary,
     outline,
     sensitivities,
 )
-from ddxval.compare.sweeps.spec import BUDGET_RESIDUAL, SweepSpec
+from ddxval.compare.sweeps.scales import COLORMAP, color_norm, metric_label, metric_unit
+from ddxval.compare.sweeps.spec import SweepSpec
 from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.files import atomic_directory, save_figure, write_bytes_atomically
 
@@ -50,40 +51,6 @@ NO_VALUE = "#c8c8c8"
 DPI = 100
 PANEL_IN = (5.2, 4.2)
 MAX_FAILURES_LISTED = 20
-COLORMAP = "viridis"
-
-
-def metric_unit(metric: str) -> str:
-    if metric == BUDGET_RESIDUAL:
-        return "m"
-    return METRICS[metric].unit
-
-
-def metric_label(metric: str) -> str:
-    unit = metric_unit(metric)
-    return f"{metric} ({unit})" if unit != "1" else metric
-
-
-def compared(spec: SweepSpec, rows: Columns) -> list[str]:
-    """The simulators compared with the reference in the stored rows."""
-    return [name for name in registered()
-            if name != REFERENCE and metric_column(name, spec.metrics[0]) in rows]  # fmt: skip
-
-
-LOG_DECADES = 4
-"""A colour scale spanning more than two decades is logarithmic, over at most this many."""
-
-
-def color_norm(values: np.ndarray) -> Normalize:
-    """The colour scale of a map: linear, or logarithmic for values spanning decades (values
-    more than ``LOG_DECADES`` below the largest share the lowest colour)."""
-    finite = values[np.isfinite(values)]
-    if finite.size and finite.max() > 0 and finite.max() / max(finite.min(), 1e-300) > 100:
-        low = max(finite[finite > 0].min(), finite.max() * 10.0**-LOG_DECADES)
-        return LogNorm(vmin=low, vmax=finite.max(), clip=True)
-    if finite.size:
-        return Normalize(vmin=finite.min(), vmax=max(finite.max(), finite.min() + 1e-300))
-    return Normalize(0.0, 1.0)
 
 
 def _positions(values: np.ndarray) -> tuple[np.ndarray, list[str] | None]:
@@ -246,6 +213,55 @@ def _failures(rows: Columns) -> list[str]:
             + (" ..." if failed.size > MAX_FAILURES_LISTED else ""), ""]  # fmt: skip
 
 
+def _agreement_lines(spec: SweepSpec, rows: Columns, simulators: list[str],
+                     built: Path) -> list[str]:  # fmt: skip
+    """Section "Where the twin agrees": the share within tolerance, and the maps drawn."""
+    lines = ["## Where the twin agrees", ""]
+    for simulator in simulators:
+        for metric, tolerance in spec.tolerances.items():
+            s = metric_summary(spec, rows, simulator, metric)
+            share = 100.0 * s.within / s.count if s.count else math.nan
+            lines.append(f"- {simulator}: {metric} <= {tolerance:g} at {s.within} of "
+                         f"{s.count} points with a value ({share:.1f}%)")  # fmt: skip
+    lines.append("")
+    for map_spec in spec.maps:
+        for simulator in simulators:
+            maps = [agreement_map(spec, rows, map_spec, simulator, metric)
+                    for metric in map_spec.metrics]  # fmt: skip
+            figure = f"{FIGURES}/map_{map_spec.slug}__{simulator}.png"
+            plot_map(maps, built / figure)
+            lines += [f"### {simulator}: {map_spec.title}", "", f"![map]({figure})", ""]
+            notes = {m.boundary_note for m in maps if m.boundary_note}
+            for note in sorted(notes):
+                lines.append(f"- no v omega = mu g boundary: {note}")
+            boundary = maps[0].boundary
+            if boundary is not None:
+                beyond = float(np.mean(boundary.ratio > 1.0)) * 100
+                lines.append(f"- the no-side-slip assumption fails (v omega > mu g) on "
+                             f"{beyond:.0f}% of this map's area")  # fmt: skip
+            lines.append("")
+    return lines
+
+
+def _sensitivity_lines(spec: SweepSpec, rows: Columns, simulators: list[str],
+                       built: Path) -> list[str]:  # fmt: skip
+    """Section "Sensitivity" (and its CSV file)."""
+    lines = ["## Sensitivity", "",
+             "Spearman's rank correlation of each metric with each axis over the points "
+             "where both have a value (+1: the metric grows with the axis); a random axis "
+             "crossed with a grid within each grid point's samples.", ""]  # fmt: skip
+    sensitivity_rows: list[list[object]] = []
+    for simulator in simulators:
+        table = sensitivities(spec, rows, simulator, spec.map_metrics)
+        for axis, by_metric in table.items():
+            cells = [_number(by_metric[m]) for m in spec.map_metrics]
+            sensitivity_rows.append([simulator, axis, *cells])
+    header = ("simulator", "axis", *spec.map_metrics)
+    lines += _table(header, sensitivity_rows)
+    write_bytes_atomically(built / "sensitivity.csv", _csv(header, sensitivity_rows))
+    return lines
+
+
 def write_sweep_report(spec: SweepSpec, store: SweepStore, out_dir: Path) -> Path:
     """Write the sweep's report into ``out_dir`` (replacing an earlier one); returns report.md."""
     rows = design_rows(spec, store)
@@ -262,30 +278,7 @@ def write_sweep_report(spec: SweepSpec, store: SweepStore, out_dir: Path) -> Pat
         info = run_info()
         lines += _table(("fact", "value"), [[k, f"`{v}`"] for k, v in info.items()
                                             if k != "date"])  # fmt: skip
-        lines += ["## Where the twin agrees", ""]
-        for simulator in simulators:
-            for metric, tolerance in spec.tolerances.items():
-                s = metric_summary(spec, rows, simulator, metric)
-                share = 100.0 * s.within / s.count if s.count else math.nan
-                lines.append(f"- {simulator}: {metric} <= {tolerance:g} at {s.within} of "
-                             f"{s.count} points with a value ({share:.1f}%)")  # fmt: skip
-        lines.append("")
-        for map_spec in spec.maps:
-            for simulator in simulators:
-                maps = [agreement_map(spec, rows, map_spec, simulator, metric)
-                        for metric in map_spec.metrics]  # fmt: skip
-                figure = f"{FIGURES}/map_{map_spec.slug}__{simulator}.png"
-                plot_map(maps, built / figure)
-                lines += [f"### {simulator}: {map_spec.title}", "", f"![map]({figure})", ""]
-                notes = {m.boundary_note for m in maps if m.boundary_note}
-                for note in sorted(notes):
-                    lines.append(f"- no v omega = mu g boundary: {note}")
-                boundary = maps[0].boundary
-                if boundary is not None:
-                    beyond = float(np.mean(boundary.ratio > 1.0)) * 100
-                    lines.append(f"- the no-side-slip assumption fails (v omega > mu g) on "
-                                 f"{beyond:.0f}% of this map's area")  # fmt: skip
-                lines.append("")
+        lines += _agreement_lines(spec, rows, simulators, built)
         lines += ["## Metrics", ""]
         summary = summary_rows(spec, rows, simulators)
         lines += _table(SUMMARY_HEADER, summary)
@@ -294,19 +287,7 @@ def write_sweep_report(spec: SweepSpec, store: SweepStore, out_dir: Path) -> Pat
             figure = f"{FIGURES}/distribution__{simulator}.png"
             plot_distributions(spec, rows, simulator, built / figure)
             lines += [f"![distributions]({figure})", ""]
-        lines += ["## Sensitivity", "",
-                  "Spearman's rank correlation of each metric with each axis over the points "
-                  "where both have a value (+1: the metric grows with the axis); a random axis "
-                  "crossed with a grid within each grid point's samples.", ""]  # fmt: skip
-        sensitivity_rows: list[list[object]] = []
-        for simulator in simulators:
-            table = sensitivities(spec, rows, simulator, spec.map_metrics)
-            for axis, by_metric in table.items():
-                cells = [_number(by_metric[m]) for m in spec.map_metrics]
-                sensitivity_rows.append([simulator, axis, *cells])
-        header = ("simulator", "axis", *spec.map_metrics)
-        lines += _table(header, sensitivity_rows)
-        write_bytes_atomically(built / "sensitivity.csv", _csv(header, sensitivity_rows))
+        lines += _sensitivity_lines(spec, rows, simulators, built)
         lines += ["## Failures", "", *_failures(rows)]
         write_bytes_atomically(built / "report.md", "\n".join(lines).encode())
     return out_dir / "report.md"

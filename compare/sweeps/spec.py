@@ -92,7 +92,7 @@ from ddxval.compare.inputs.scenario_file import (
     TABLE,
     VOLTAGE_TYPES,
     Kind,
-    _check_keys,
+    check_keys,
     scenario_from_table,
     scenario_table,
 )
@@ -461,7 +461,7 @@ def _check_axis_name(where: str, name: str, known: Sequence[str]) -> None:
 
 
 def _grid_axis(where: str, name: str, table: dict[str, object]) -> GridAxis:
-    _check_keys(where, "", table, GRID_KEYS)
+    check_keys(where, "", table, GRID_KEYS)
     if "values" in table:
         extra = sorted(set(table) & {"from", "to", "steps", "scale"})
         if extra:
@@ -496,7 +496,7 @@ def _grid_axis(where: str, name: str, table: dict[str, object]) -> GridAxis:
 
 
 def _random_axis(where: str, name: str, table: dict[str, object]) -> RandomAxis:
-    _check_keys(where, "", table, DISTRIBUTION_KEYS, ("distribution",))
+    check_keys(where, "", table, DISTRIBUTION_KEYS, ("distribution",))
     kind = table["distribution"]
     if kind not in DISTRIBUTIONS:
         allowed = "one of " + ", ".join(map(repr, DISTRIBUTIONS))
@@ -532,7 +532,7 @@ def _random_axis(where: str, name: str, table: dict[str, object]) -> RandomAxis:
 
 
 def _random_design(where: str, table: dict[str, object]) -> RandomDesign:
-    _check_keys(where, "random", table, RANDOM_KEYS, ("design", "points", "axes"))
+    check_keys(where, "random", table, RANDOM_KEYS, ("design", "points", "axes"))
     design, points, seed = table["design"], table["points"], table.get("seed", 0)
     if design not in DESIGNS:
         raise ParameterError("random.design", design, "'lhs' or 'sobol'", where)
@@ -575,7 +575,7 @@ def _metric_list(where: str, field_name: str, value: object, allowed: Sequence[s
 def _map(where: str, table: object, grid: Sequence[GridAxis], metrics: Sequence[str]) -> MapSpec:
     if not isinstance(table, dict):
         raise ParameterError("map", table, "[[map]] tables", where)
-    _check_keys(where, "", table, MAP_KEYS, ("x", "y"))
+    check_keys(where, "", table, MAP_KEYS, ("x", "y"))
     axes = {a.name: a for a in grid}
     usable = [a.name for a in grid if len(a.values) >= 2]
     for key in ("x", "y"):
@@ -613,62 +613,22 @@ def load_sweep(path: str | Path) -> SweepSpec:
     """
     source = str(path)
     document = read_toml(path, "sweep")
-    _check_keys(source, "", document, TOP_KEYS, ("sweep", "base"))
-    settings = document["sweep"]
-    _check_keys(f"{source}: [sweep]", "", settings, SWEEP_KEYS, ("name",))  # type: ignore[arg-type]
-    where = f"{source}: [sweep]"
-    name = settings["name"]  # type: ignore[index]
-    if not name or not all(c.isalnum() or c in "_-" for c in name):
-        raise ParameterError("name", name, "letters, digits, '_' and '-' only", where)
-    chunk_size = settings.get("chunk_size", DEFAULT_CHUNK_SIZE)  # type: ignore[union-attr]
-    if chunk_size < 1:
-        raise ParameterError("chunk_size", chunk_size, "an integer >= 1", where)
-    metrics = (
-        _metric_list(where, "metrics", settings["metrics"], list(METRICS))  # type: ignore[index]
-        if "metrics" in settings  # type: ignore[operator]
-        else DEFAULT_METRICS
-    )
-    uncertainty = settings.get("uncertainty", False)  # type: ignore[union-attr]
-    budget = settings.get("budget", False)  # type: ignore[union-attr]
-    if budget and not uncertainty:
-        allowed = "false unless uncertainty = true (a budget needs both converged estimates)"
-        raise ParameterError("budget", budget, allowed, where)
+    check_keys(source, "", document, TOP_KEYS, ("sweep", "base"))
+    settings = _sweep_settings(source, document["sweep"])  # type: ignore[arg-type]
     base = document["base"]
     base_scenario = scenario_from_table(f"{source}: [base]", base)  # type: ignore[arg-type]
-    if budget and not base_scenario.budget:
+    if settings.budget and not base_scenario.budget:
         scenario_from_table(f"{source}: [base]", {**base, "budget": "report"})  # type: ignore[dict-item]
     known = axis_names(base)  # type: ignore[arg-type]
     grid_tables = _flatten(f"{source}: [grid]", document.get("grid", {}), set(GRID_KEYS))  # type: ignore[arg-type]
-    grid = []
-    for axis_name, table in grid_tables.items():
-        axis_where = f"{source}: grid axis {axis_name!r}"
-        _check_axis_name(f"{source}: [grid]", axis_name, known)
-        grid.append(_grid_axis(axis_where, axis_name, table))
-        _try_values(source, base, axis_name, grid[-1].values, "grid axis")  # type: ignore[arg-type]
+    grid = _grid(source, base, grid_tables, known)  # type: ignore[arg-type]
     random = None
     if "random" in document:
-        random = _random_design(source, document["random"])  # type: ignore[arg-type]
-        for axis in random.axes:
-            _check_axis_name(f"{source}: [random.axes]", axis.name, known)
-            if axis.name in grid_tables:
-                raise ParameterError("axis", axis.name, "an axis not also on the grid",
-                                     f"{source}: [random.axes]")  # fmt: skip
-        for j, axis in enumerate(random.axes):
-            column = random.samples[:, j]
-            extremes = sorted({float(column.min()), float(column.max())})
-            _try_values(source, base, axis.name, extremes, "random axis")  # type: ignore[arg-type]
+        random = _random(source, base, document["random"], grid_tables, known)  # type: ignore[arg-type]
     if not grid and random is None:
         raise ParameterError("grid", None, "a [grid] or a [random] design (or both)", source)
-    computed = metrics + ((BUDGET_RESIDUAL,) if budget else ())
-    tolerances = dict(DEFAULT_TOLERANCES) if "tolerance" not in document else {}
-    tolerances = {k: v for k, v in tolerances.items() if k in computed}
-    for key, value in document.get("tolerance", {}).items():  # type: ignore[union-attr]
-        if key not in computed:
-            raise ParameterError(key, value, "a metric this sweep computes: " + ", ".join(computed),
-                                 f"{source}: [tolerance]")  # fmt: skip
-        if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
-            raise ParameterError(key, value, "a number > 0", f"{source}: [tolerance]")
-        tolerances[key] = float(value)
+    computed = settings.metrics + ((BUDGET_RESIDUAL,) if settings.budget else ())
+    tolerances = _tolerances(source, document, computed)
     maps = tuple(
         _map(f"{source}: map #{i + 1}", table, grid, computed)
         for i, table in enumerate(document.get("map", []))  # type: ignore[arg-type]
@@ -677,20 +637,100 @@ def load_sweep(path: str | Path) -> SweepSpec:
         first, second = [a for a in grid if len(a.values) >= 2][:2]
         maps = (_map(source, {"x": first.name, "y": second.name}, grid, computed),)
     spec = SweepSpec(
-        name=name,
-        description=settings.get("description", ""),  # type: ignore[union-attr]
+        name=settings.name,
+        description=settings.description,
         source=source,
         base=base,  # type: ignore[arg-type]
         grid=tuple(grid),
         random=random,
-        chunk_size=chunk_size,
-        metrics=metrics,
-        uncertainty=uncertainty,
-        budget=budget,
+        chunk_size=settings.chunk_size,
+        metrics=settings.metrics,
+        uncertainty=settings.uncertainty,
+        budget=settings.budget,
         tolerances=tolerances,
         maps=maps,
     )
     return spec
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """The ``[sweep]`` table, checked."""
+
+    name: str
+    description: str
+    chunk_size: int
+    metrics: tuple[str, ...]
+    uncertainty: bool
+    budget: bool
+
+
+def _sweep_settings(source: str, settings: dict[str, object]) -> _Settings:
+    check_keys(f"{source}: [sweep]", "", settings, SWEEP_KEYS, ("name",))
+    where = f"{source}: [sweep]"
+    name = settings["name"]
+    if not name or not all(c.isalnum() or c in "_-" for c in name):  # type: ignore[union-attr]
+        raise ParameterError("name", name, "letters, digits, '_' and '-' only", where)
+    chunk_size = settings.get("chunk_size", DEFAULT_CHUNK_SIZE)
+    if chunk_size < 1:  # type: ignore[operator]
+        raise ParameterError("chunk_size", chunk_size, "an integer >= 1", where)
+    metrics = (
+        _metric_list(where, "metrics", settings["metrics"], list(METRICS))  # type: ignore[arg-type]
+        if "metrics" in settings
+        else DEFAULT_METRICS
+    )
+    uncertainty = settings.get("uncertainty", False)
+    budget = settings.get("budget", False)
+    if budget and not uncertainty:
+        allowed = "false unless uncertainty = true (a budget needs both converged estimates)"
+        raise ParameterError("budget", budget, allowed, where)
+    description = settings.get("description", "")
+    return _Settings(name, description, chunk_size, metrics, uncertainty, budget)  # type: ignore[arg-type]
+
+
+def _grid(source: str, base: dict[str, object], grid_tables: dict[str, dict[str, object]],
+          known: Sequence[str]) -> list[GridAxis]:  # fmt: skip
+    grid = []
+    for axis_name, table in grid_tables.items():
+        axis_where = f"{source}: grid axis {axis_name!r}"
+        _check_axis_name(f"{source}: [grid]", axis_name, known)
+        grid.append(_grid_axis(axis_where, axis_name, table))
+        _try_values(source, base, axis_name, grid[-1].values, "grid axis")
+    return grid
+
+
+def _random(
+    source: str,
+    base: dict[str, object],
+    table: dict[str, object],
+    grid_tables: dict[str, dict[str, object]],
+    known: Sequence[str],
+) -> RandomDesign:
+    random = _random_design(source, table)
+    for axis in random.axes:
+        _check_axis_name(f"{source}: [random.axes]", axis.name, known)
+        if axis.name in grid_tables:
+            raise ParameterError("axis", axis.name, "an axis not also on the grid",
+                                 f"{source}: [random.axes]")  # fmt: skip
+    for j, axis in enumerate(random.axes):
+        column = random.samples[:, j]
+        extremes = sorted({float(column.min()), float(column.max())})
+        _try_values(source, base, axis.name, extremes, "random axis")
+    return random
+
+
+def _tolerances(source: str, document: dict[str, object],
+                computed: tuple[str, ...]) -> dict[str, float]:  # fmt: skip
+    tolerances = dict(DEFAULT_TOLERANCES) if "tolerance" not in document else {}
+    tolerances = {k: v for k, v in tolerances.items() if k in computed}
+    for key, value in document.get("tolerance", {}).items():  # type: ignore[attr-defined]
+        if key not in computed:
+            raise ParameterError(key, value, "a metric this sweep computes: " + ", ".join(computed),
+                                 f"{source}: [tolerance]")  # fmt: skip
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+            raise ParameterError(key, value, "a number > 0", f"{source}: [tolerance]")
+        tolerances[key] = float(value)
+    return tolerances
 
 
 def chunks(points: Iterator[Point], size: int) -> Iterator[list[Point]]:

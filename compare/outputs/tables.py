@@ -1,0 +1,50 @@
+"""The Markdown tables shared by the report and the Rerun recording."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from ddxval.compare.outputs.formatting import format_length
+from ddxval.compare.pipeline.results import ScenarioResult
+
+
+def _cell(text: object) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> list[str]:
+    """A Markdown table of ``rows`` under ``header``, with the blank line after it."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(_cell(value) for value in row) + " |" for row in rows]
+    return [*lines, ""]
+
+
+def budget_table(item: ScenarioResult) -> list[str]:
+    """The steps of a scenario's budget as a Markdown table (empty without a budget)."""
+    budget = item.budget
+    if budget is None:
+        return []
+    rows = [["start", "", "", "", "", format_length(math.hypot(*budget.divergence_m)), "", "", ""]]
+    for step in budget.steps:
+        rows.append([
+            step.name,
+            step.cause,
+            format_length(step.predicted_m),
+            format_length(step.modelled_m),
+            "n/a" if math.isnan(step.prediction_error) else f"{step.prediction_error:.2%}",
+            format_length(step.remaining_norm_m),
+            format_length(step.remaining_along_m),
+            format_length(step.remaining_cross_m),
+            f"{step.heading_gap_rad:.3g}",
+        ])  # fmt: skip
+    header = ["step", "cause", "predicted shift", "modelled shift", "prediction off by",
+              "gap left", "along MuJoCo's heading", "across", "heading gap (rad)"]  # fmt: skip
+    residual = format_length(budget.residual_m)
+    state = "closed" if budget.closed else f"open: {residual} unexplained"
+    return [
+        f"Error budget ({budget.role}, {state}; residual {residual} beside an uncertainty of "
+        f"{format_length(budget.uncertainty_m)}):",
+        "",
+        *markdown_table(header, rows),
+    ]

@@ -1,0 +1,42 @@
+"""How a sweep's metrics are shown, in its report and in its recording alike: one colour map
+and scale, one label per metric."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.colors import LogNorm, Normalize
+
+from ddxval.compare.pipeline.metrics import METRICS
+from ddxval.compare.sweeps.spec import BUDGET_RESIDUAL
+
+COLORMAP = "viridis"
+"""The colour map of every agreement map."""
+
+
+def metric_unit(metric: str) -> str:
+    """The unit of a metric column (a metric of ``METRICS``, or the budget residual)."""
+    if metric == BUDGET_RESIDUAL:
+        return "m"
+    return METRICS[metric].unit
+
+
+def metric_label(metric: str) -> str:
+    """The metric with its unit, for axes and legends."""
+    unit = metric_unit(metric)
+    return f"{metric} ({unit})" if unit != "1" else metric
+
+
+LOG_DECADES = 4
+"""A colour scale spanning more than two decades is logarithmic, over at most this many."""
+
+
+def color_norm(values: np.ndarray) -> Normalize:
+    """The colour scale of a map: linear, or logarithmic for values spanning decades (values
+    more than ``LOG_DECADES`` below the largest share the lowest colour)."""
+    finite = values[np.isfinite(values)]
+    if finite.size and finite.max() > 0 and finite.max() / max(finite.min(), 1e-300) > 100:
+        low = max(finite[finite > 0].min(), finite.max() * 10.0**-LOG_DECADES)
+        return LogNorm(vmin=low, vmax=finite.max(), clip=True)
+    if finite.size:
+        return Normalize(vmin=finite.min(), vmax=max(finite.max(), finite.min() + 1e-300))
+    return Normalize(0.0, 1.0)
