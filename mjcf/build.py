@@ -140,6 +140,7 @@ def build_spec(parameters: RobotParameters, options: MujocoOptions) -> mujoco.Mj
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = options.impratio
     spec.option.noslip_iterations = options.noslip_iterations
+    spec.option.tolerance = options.tolerance
     spec.option.gravity = [0.0, 0.0, -p.gravity_m_s2]
 
     chassis = spec.body("chassis")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -32,6 +33,10 @@ class MujocoOptions:
         solimp: contact impedance (dmin, dmax, width_m, midpoint, power).
         impratio: frictional-to-normal impedance ratio.
         noslip_iterations: MuJoCo noslip solver iterations (0 disables it).
+        tolerance: MuJoCo's solver tolerance (``mjOption.tolerance``, its default 1e-8): the
+            Newton solver stops early once a step's cost improves by less than this. 0 solves
+            every step's constraint problem exactly (the error budget's runs; about 1.5x the
+            time where friction saturates, nearly free inside the friction cone).
     """
 
     variant: Variant = "planar"
@@ -43,6 +48,7 @@ class MujocoOptions:
     solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     impratio: float = 1.0
     noslip_iterations: int = 0
+    tolerance: float = 1e-8
 
     def __post_init__(self) -> None:
         where = "mujoco options"
@@ -68,6 +74,13 @@ class MujocoOptions:
             raise ParameterError(
                 "noslip_iterations", self.noslip_iterations, "an integer >= 0", where
             )
+
+        tolerance = self.tolerance
+        if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)):
+            raise ParameterError("tolerance", tolerance, "a finite number >= 0", where)
+        if not math.isfinite(tolerance) or tolerance < 0:
+            raise ParameterError("tolerance", tolerance, "a finite number >= 0", where)
+        object.__setattr__(self, "tolerance", float(tolerance))
 
     @property
     def soft_constraint(self) -> SoftConstraint:

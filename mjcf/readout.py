@@ -23,7 +23,9 @@ Readout conventions (see ``ddxval.trajectory`` for the shared ones):
   puts the contact point half-way through the penetration); ``lateral1_N``, ``lateral2_N``, the
   ground force on each wheel along the chassis' left (+y) axis; ``lateral_velocity_m_s``, the
   chassis' velocity along its left axis (side-slip); ``z_m``, the chassis height above its
-  unloaded height r (negative: sunk into the floor).
+  unloaded height r (negative: sunk into the floor); ``off_contact1``, ``off_contact2``, the
+  share (0..1) of MuJoCo's steps from this sample to the next in which the wheel had no
+  contact with the floor (a sliding wheel chatters on and off it: issue 14's contact chatter).
 - info ``cm_ahead_of_axle_m``: where x, y sit relative to the axle midpoint, for drawing.
 """
 
@@ -81,6 +83,7 @@ def trajectory_from_rows(
     t: Array,
     states: Array,
     sensors: Array,
+    off_contact: Array,
     info: dict[str, float | int | str],
 ) -> Trajectory:
     """A ``Trajectory`` from per-sample rows.
@@ -92,6 +95,8 @@ def trajectory_from_rows(
         t: sample times, s, shape (n,).
         states: ``mjSTATE_FULLPHYSICS`` rows at those times, shape (n, nstate).
         sensors: ``sensordata`` evaluated at those states, shape (n, nsensordata).
+        off_contact: per sample and wheel, the share of steps to the next sample without
+            contact (``off_contact_shares``), shape (n, 2).
         info: facts about the run, copied into ``Trajectory.info``.
     """
     nq, nv = model.nq, model.nv
@@ -109,6 +114,8 @@ def trajectory_from_rows(
     lateral_velocity = xdot * left[:, 0] + ydot * left[:, 1]
 
     series, extras = _wheel_series(model, parameters, qvel, act, sensors, heading, v, theta_dot)
+    for n in (1, 2):
+        extras[f"off_contact{n}"] = off_contact[:, n - 1]
     r = parameters.wheel_radius_m
     extras["lateral_velocity_m_s"] = lateral_velocity
     extras["z_m"] = z - r
@@ -125,6 +132,27 @@ def trajectory_from_rows(
         info={**info, "cm_ahead_of_axle_m": cm_ahead},
         **series,
     )
+
+
+def contact_counts(model: mujoco.MjModel, sensors: Array) -> Array:
+    """Contacts found between each wheel and the floor, from ``sensordata`` rows, shape (n, 2)."""
+    columns = [model.sensor(f"force_{side}").adr[0] for side in WHEELS]
+    return sensors[:, columns]
+
+
+def off_contact_shares(counts: Array, sample_steps: NDArray[np.int64]) -> Array:
+    """Per sample, the share of steps to the next sample in which each wheel had no contact.
+
+    Args:
+        counts: ``contact_counts`` of every step's sensors (row j: the state at the start of
+            step j, which decides the step's contacts), shape (n_steps, 2).
+        sample_steps: the step index of each sample, increasing; the last sample's interval is
+            the steps from it to the end of ``counts``.
+    """
+    off = (counts <= 0).astype(float)
+    sums = np.add.reduceat(off, sample_steps, axis=0)
+    lengths = np.diff(np.append(sample_steps, len(counts)))
+    return sums / lengths[:, None]
 
 
 def _cm_ahead_of_axle_m(model: mujoco.MjModel) -> float:

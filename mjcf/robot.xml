@@ -26,7 +26,7 @@
 <mujoco model="ddxval_robot">
   <compiler angle="radian" autolimits="true"/>
 
-  <!-- [built] timestep, integrator, cone, impratio, noslip_iterations; energy on for the
+  <!-- [built] timestep, integrator, cone, impratio, noslip_iterations, tolerance; energy on for the
        energy balance (MuJoCo's kinetic energy includes the rotor armature). -->
   <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="1"
           noslip_iterations="0" gravity="0 0 -9.81">

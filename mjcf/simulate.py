@@ -39,9 +39,14 @@ from mujoco import rollout
 from numpy.typing import NDArray
 
 from ddxval.errors import ParameterError, SimulationError
-from ddxval.mjcf.build import build_model
+from ddxval.mjcf.build import WHEELS, build_model
 from ddxval.mjcf.options import MujocoOptions
-from ddxval.mjcf.readout import SIMULATOR, trajectory_from_rows
+from ddxval.mjcf.readout import (
+    SIMULATOR,
+    contact_counts,
+    off_contact_shares,
+    trajectory_from_rows,
+)
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
 from ddxval.simulator import THREADS_VARIABLE, Failure
@@ -133,7 +138,10 @@ def _info(plan: Plan, path: str, wall_s: float) -> dict[str, float | int | str]:
     }
 
 
-def _finish(plan: Plan, states: Array, sensors: Array, path: str, wall_s: float) -> Trajectory:
+def _finish(
+    plan: Plan, states: Array, sensors: Array, counts: Array, path: str, wall_s: float
+) -> Trajectory:
+    """The trajectory of recorded rows; ``counts``: every step's wheel contacts (n_steps, 2)."""
     bad = ~np.all(np.isfinite(states), axis=1)
     if bad.any():
         first = int(np.argmax(bad))
@@ -148,6 +156,7 @@ def _finish(plan: Plan, states: Array, sensors: Array, path: str, wall_s: float)
         plan.scenario.sample_times_s,
         states,
         sensors,
+        off_contact_shares(counts, plan.sample_steps),
         _info(plan, path, wall_s),
     )
 
@@ -167,6 +176,8 @@ def simulate(scenario: Scenario, *, timestep_s: float | None = None) -> Trajecto
     states = np.empty((n, len(plan.initial_state)))
     sensors = np.empty((n, model.nsensordata))
     states[0] = plan.initial_state
+    counts = np.empty((plan.n_steps, 2))
+    found = [model.sensor(f"force_{side}").adr[0] for side in WHEELS]
     checkpoint = np.empty(mujoco.mj_stateSize(model, _CHECKPOINT))
     ctrl = data.ctrl
     step = mujoco.mj_step
@@ -175,16 +186,18 @@ def simulate(scenario: Scenario, *, timestep_s: float | None = None) -> Trajecto
         last = steps[i + 1] if i + 1 < n else first + 1
         mujoco.mj_getState(model, data, checkpoint, _CHECKPOINT)
         ctrl[:] = controls[first]
-        step(model, data)
+        step(model, data)  # sensordata then holds the sensors of the step's start state
         sensors[i] = data.sensordata
+        counts[first] = data.sensordata[found]
         for j in range(first + 1, last):
             ctrl[:] = controls[j]
             step(model, data)
+            counts[j] = data.sensordata[found]
         if data.warning.number.any():
             _raise_at_failing_step(model, data, checkpoint, controls, first, last, scenario.name)
         if i + 1 < n:
             mujoco.mj_getState(model, data, states[i + 1], _FULL)
-    return _finish(plan, states, sensors, "step", time.perf_counter() - start)
+    return _finish(plan, states, sensors, counts, "step", time.perf_counter() - start)
 
 
 def _raise_at_failing_step(
@@ -269,6 +282,7 @@ def _rollout_one(plan: Plan) -> Trajectory | Failure:
         # Row j holds the state after step j + 1 and the sensors of the state before it.
         steps = plan.sample_steps
         states = np.concatenate([plan.initial_state[None, :], state[steps[1:] - 1]])
-        return _finish(plan, states, sensordata[steps], "rollout", wall)
+        counts = contact_counts(plan.model, sensordata[: plan.n_steps])
+        return _finish(plan, states, sensordata[steps], counts, "rollout", wall)
     except SimulationError as error:
         return Failure.from_error(SIMULATOR, name, error)

@@ -15,6 +15,23 @@ close to but not exactly 1 because of the D term (0.998 at the paper's 10/15 V c
 one-term extrapolation with that order leaves the D term in. The estimate's own uncertainty is
 taken as the size of its second-order correction, |y0 - (2 y(dt/4) - y(dt/2))| at the final
 position: the neglected O(dt^3) remainder is smaller than that by a further factor of order dt.
+
+Two things keep that estimate honest where friction gives out (issue 14):
+
+- MuJoCo's Newton solver stops a step early once its cost improves by less than
+  ``opt.tolerance`` (1e-8 by default): inside the friction cone one iteration solves the
+  step's problem exactly, but in a skid it leaves an error of its own (0.37 um on
+  ``low_friction_step`` at 1 ms), which is not a time-step error and does not extrapolate. So
+  every level of the estimate runs at ``tolerance = 0`` (every step's problem solved exactly),
+  the twin's own run at dt included when it was run with another tolerance; the shift from the
+  twin's tolerance to 0 at dt is reported (``tolerance_shift_x_m``, ``_y_m``), for the budget's
+  "MuJoCo solver tolerance" step.
+- When a wheel chatters on and off the floor, the error is no longer a smooth series in dt
+  (observed orders drop to 0.8-0.9) and the three-level estimate's own uncertainty grows. While
+  it exceeds ``TARGET_UNCERTAINTY_M``, one more level at half the finest step is run and the
+  estimate taken from the finest three, down to dt / ``MAX_REFINEMENT`` at most. The levels
+  run, every successive observed order and the cost (steps run, in units of the twin's own
+  run) are reported in ``info``.
 """
 
 from __future__ import annotations
@@ -33,15 +50,23 @@ from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory, combine
 
 REFINEMENTS = (2, 4)
-"""The convergence runs use dt / 2 and dt / 4."""
+"""The convergence runs use dt / 2 and dt / 4 at least ..."""
+MAX_REFINEMENT = 32
+"""... and halve the finest step while the uncertainty is above target, down to dt / 32."""
+TARGET_UNCERTAINTY_M = 1e-4
+"""The extrapolation's uncertainty it refines towards (issue 14: below 100 um)."""
+EXACT_TOLERANCE = 0.0
+"""MuJoCo's solver tolerance of every convergence level: each step's problem solved exactly."""
 RICHARDSON_WEIGHTS = (1.0 / 3.0, -2.0, 8.0 / 3.0)
-"""Weights of y(dt), y(dt/2), y(dt/4) that cancel the dt and dt^2 error terms (they sum to 1)."""
+"""Weights of y(h), y(h/2), y(h/4) that cancel the h and h^2 error terms (they sum to 1)."""
 
 
 def refined(scenario: Scenario, factor: int) -> Scenario:
-    """The scenario with MuJoCo's timestep divided by ``factor``."""
+    """The scenario with MuJoCo's timestep divided by ``factor``, solved exactly (tolerance 0)."""
     options = mujoco_options(scenario)
-    finer = dataclasses.replace(options, timestep_s=options.timestep_s / factor)
+    finer = dataclasses.replace(
+        options, timestep_s=options.timestep_s / factor, tolerance=EXACT_TOLERANCE
+    )
     return scenario.with_options(NAME, finer)
 
 
@@ -55,7 +80,7 @@ def observed_order(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> 
 
 
 def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Convergence:
-    """The dt -> 0 estimate from runs at dt, dt/2, dt/4 (module docstring)."""
+    """The h -> 0 estimate from runs at h, h/2, h/4 (module docstring)."""
     levels = (coarse, middle, fine)
     timesteps = [float(level.info["timestep_s"]) for level in levels]
     order = observed_order(*levels)
@@ -76,6 +101,36 @@ def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Conv
     )
 
 
+def refined_estimate(levels: Sequence[Trajectory], twin: Trajectory) -> Convergence:
+    """The estimate from the finest three of ``levels`` (runs at dt, dt/2, dt/4, ... solved
+    exactly), with the whole refinement and the twin's tolerance shift in its info.
+
+    Args:
+        levels: the exact-solve runs at dt / 2^j, j = 0, 1, ..., at least three.
+        twin: the twin's own run at dt, at its configured tolerance.
+    """
+    estimate = richardson(*levels[-3:])
+    orders = [observed_order(*levels[j : j + 3]) for j in range(len(levels) - 2)]
+    shift = twin.final_position_m - levels[0].final_position_m
+    leading = 2.0 * (levels[0].final_position_m - levels[1].final_position_m)
+    info: dict[str, float | int | str] = {
+        **estimate.info,
+        "timesteps_s": ", ".join(f"{float(run.info['timestep_s']):g}" for run in levels),
+        "observed_orders": ", ".join(f"{order:.3f}" for order in orders),
+        "leading_error_x_m": float(leading[0]),
+        "leading_error_y_m": float(leading[1]),
+        "tolerance_shift_x_m": float(shift[0]),
+        "tolerance_shift_y_m": float(shift[1]),
+        "tolerance_shift_theta_rad": float(twin.theta[-1] - levels[0].theta[-1]),
+    }
+    finest = 2 ** (len(levels) - 1)
+    method = (
+        f"Richardson extrapolation of the finest three of dt ... dt/{finest} (error terms of "
+        "order 1 and 2), every step solved exactly"
+    )
+    return Convergence(method, estimate.converged, estimate.uncertainty_m, info)
+
+
 class MujocoSimulator(Simulator):
     """The MuJoCo twin (``mjcf``): planar or free chassis, dcmotor wheels."""
 
@@ -92,17 +147,49 @@ class MujocoSimulator(Simulator):
     def convergence(
         self, scenarios: Sequence[Scenario], trajectories: Sequence[Trajectory]
     ) -> list[Convergence | Failure]:
+        exact = [_solved_exactly(s, t) for s, t in zip(scenarios, trajectories, strict=True)]
         # Every level in one batch, so that its threads share out all the work at once.
-        batch = simulate_batch([refined(s, factor) for factor in REFINEMENTS for s in scenarios])
-        levels = [
-            batch[k * len(scenarios) : (k + 1) * len(scenarios)] for k in range(len(REFINEMENTS))
-        ]
-        out: list[Convergence | Failure] = []
-        for index, coarse in enumerate(trajectories):
-            finer = [level[index] for level in levels]
-            failed = [run for run in finer if isinstance(run, Failure)]
-            out.append(failed[0] if failed else richardson(coarse, *finer))  # type: ignore[arg-type]
-        return out
+        first = [(i, 1) for i, run in enumerate(exact) if run is None]
+        first += [(i, f) for f in REFINEMENTS for i in range(len(scenarios))]
+        runs: dict[tuple[int, int], Trajectory | Failure] = dict(
+            zip(first, simulate_batch([refined(scenarios[i], f) for i, f in first]), strict=True)
+        )
+        for i, run in enumerate(exact):
+            if run is not None:
+                runs[i, 1] = run
+        factor = REFINEMENTS[-1]
+        while True:
+            estimates = [_estimate(runs, i, factor, trajectories[i]) for i in range(len(exact))]
+            wanted = [i for i, e in enumerate(estimates) if _needs_refinement(e)]
+            if not wanted or factor >= MAX_REFINEMENT:
+                return estimates
+            factor *= 2
+            finer = simulate_batch([refined(scenarios[i], factor) for i in wanted])
+            runs.update(((i, factor), run) for i, run in zip(wanted, finer, strict=True))
+
+
+def _solved_exactly(scenario: Scenario, trajectory: Trajectory) -> Trajectory | None:
+    """The twin's own run, if it already solved every step exactly (else None: run it so)."""
+    return trajectory if mujoco_options(scenario).tolerance == EXACT_TOLERANCE else None
+
+
+def _estimate(
+    runs: dict[tuple[int, int], Trajectory | Failure], index: int, finest: int, twin: Trajectory
+) -> Convergence | Failure:
+    """Scenario ``index``'s estimate from its levels dt ... dt/``finest`` run so far."""
+    levels = []
+    factor = 1
+    while factor <= finest and (index, factor) in runs:
+        levels.append(runs[index, factor])
+        factor *= 2
+    failed = [run for run in levels if isinstance(run, Failure)]
+    if failed:
+        return failed[0]
+    return refined_estimate(levels, twin)  # type: ignore[arg-type]
+
+
+def _needs_refinement(estimate: Convergence | Failure) -> bool:
+    return isinstance(estimate, Convergence) and estimate.uncertainty_m > TARGET_UNCERTAINTY_M
 
 
 SIMULATOR = MujocoSimulator()

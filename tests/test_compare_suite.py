@@ -74,12 +74,16 @@ def test_the_paper_law_divergence_is_almost_all_contact_law(suite: SuiteResult) 
     budget = suite.by_name()["paper_10_15"].budget
     steps = {step.name: step for step in budget.steps}
     assert list(steps) == ["reference solver", "linear creep", "rolling radius", "side-slip",
-                           "contact inertia", "MuJoCo dt -> 0"]  # fmt: skip
+                           "contact inertia", "MuJoCo solver tolerance",
+                           "MuJoCo dt -> 0"]  # fmt: skip
     assert steps["linear creep"].modelled_m > 2.0
     assert 0.030 < steps["rolling radius"].modelled_m < 0.045
     assert 0.005 < steps["contact inertia"].modelled_m < 0.02
     assert 5e-4 < steps["MuJoCo dt -> 0"].modelled_m < 2e-3
     assert steps["reference solver"].modelled_m < 1e-5
+    # Inside the friction cone every row is in the quadratic zone: MuJoCo's Newton step solves
+    # that exactly in one iteration, so stopping "early" costs nothing (floating-point noise).
+    assert steps["MuJoCo solver tolerance"].modelled_m < 1e-9
 
 
 def test_a_straight_run_has_no_side_slip_to_explain(suite: SuiteResult) -> None:

@@ -65,7 +65,8 @@ def _steady_push(options: MujocoOptions, headwind_m_s2: float) -> object:
     state = np.empty(mujoco.mj_stateSize(model, FULL))
     mujoco.mj_getState(model, data, state, FULL)
     rows, sensors = np.stack([state, state]), np.stack([data.sensordata, data.sensordata])
-    return trajectory_from_rows(model, P, "push", np.array([0.0, 1.0]), rows, sensors, {})
+    on_floor = np.zeros((2, 2))
+    return trajectory_from_rows(model, P, "push", np.array([0.0, 1.0]), rows, sensors, on_floor, {})
 
 
 @pytest.mark.parametrize("solref", SOLREFS)

@@ -12,7 +12,12 @@ dt -> 0:
 4. ``side-slip``: no lateral motion -> lateral creep B/R_f and the rotating chassis frame;
 5. ``contact inertia``: MuJoCo's friction rows also resist J qacc, J-dot v omitted (the
    outward creep -v omega / B of a turning wheel);
-6. ``MuJoCo dt -> 0``: the twin at its timestep -> its Richardson-extrapolated limit.
+6. ``MuJoCo solver tolerance``: the twin as run (its Newton solver stopping a step early at
+   ``opt.tolerance``) -> the twin with every step's problem solved exactly (``mjcf.simulator``
+   runs that for its estimate), at the same timestep; no closed form: how early the solver
+   stops depends on its iterations;
+7. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
+   limit.
 
 A step the reference already takes (a soft law with that effect) is left out. Every step
 records its shift of the gap (MuJoCo - reference final position) as modelled (re-simulated) and
@@ -61,6 +66,8 @@ STEP_CAUSES: dict[str, str] = {
     "side-slip": "the chassis creeps sideways against lateral friction B/R_f in its turning frame",
     "contact inertia": "MuJoCo's friction rows resist J qacc, which (without J-dot v) carries "
     "the turn's centripetal v omega: the wheels creep outwards",
+    "MuJoCo solver tolerance": "MuJoCo's Newton solver stops a step early once its cost improves "
+    "by less than opt.tolerance",
     "MuJoCo dt -> 0": "MuJoCo's first-order time stepping at its timestep",
 }
 """What each step aligns, one line each, in budget order."""
@@ -305,12 +312,19 @@ def compute_budget(
     heading = float(target.theta[-1])
     start_gap = mujoco.final_position_m - reference.final_position_m
     steps, aligned = _reference_steps(scenario, reference, reference_convergence, mujoco, heading)
-    leading = (
-        mujoco_convergence.info.get("leading_error_x_m"),
-        mujoco_convergence.info.get("leading_error_y_m"),
-    )
+    info = mujoco_convergence.info
+    solved = mujoco.final_position_m
+    solved_theta = float(mujoco.theta[-1])
+    if "tolerance_shift_x_m" in info:  # the twin as run -> every step solved exactly
+        shift = np.array([info["tolerance_shift_x_m"], info["tolerance_shift_y_m"]], dtype=float)
+        solved = solved - shift
+        solved_theta -= float(info["tolerance_shift_theta_rad"])
+        gap = solved - aligned.final_position_m
+        steps.append(_step("MuJoCo solver tolerance", None, shift, gap,
+                           solved_theta - aligned.theta[-1], heading))  # fmt: skip
+    leading = (info.get("leading_error_x_m"), info.get("leading_error_y_m"))
     predicted_dt = None if None in leading else np.array(leading, dtype=float)
-    modelled_dt = mujoco.final_position_m - target.final_position_m
+    modelled_dt = solved - target.final_position_m
     gap = target.final_position_m - aligned.final_position_m
     steps.append(_step("MuJoCo dt -> 0", predicted_dt, modelled_dt, gap,
                        target.theta[-1] - aligned.theta[-1], heading))  # fmt: skip

@@ -44,6 +44,7 @@ onto ``ddxval.scenario.Scenario``::
     solimp = [0.9, 0.95, 0.001, 0.5, 2.0]
     impratio = 1.0
     noslip_iterations = 0
+    tolerance = 1e-8                      # Newton stops early below this; 0: exact
 
 A table named after any other registered simulator (``ddxval.compare.simulators``) holds that
 simulator's options, checked against the fields of its options record the same way.
