@@ -103,7 +103,7 @@ def baseline_findings(result: SuiteResult) -> list[str]:
 
 
 def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
-    """Contact effects in one scenario: a turn friction cannot hold, wheel hop."""
+    """Contact effects in one scenario: a turn friction cannot hold, wheels off the floor."""
     reference = item.trajectory(item.reference)
     other = item.trajectory(compared)
     if reference is None or other is None:
@@ -122,12 +122,16 @@ def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
             f"no-side-slip constraint supplies it anyway, {compared}'s robot slides outwards: a "
             "model-form divergence of the reference."
         )
-    lifted = float(np.mean(np.minimum(other.N1, other.N2) < 0.1 * p.wheel_normal_load_N))
-    if lifted > 0.01:
+    extras = other.extras
+    shares = [float(np.mean(extras[key][:-1])) for key in ("off_contact1", "off_contact2")
+              if key in extras]  # fmt: skip
+    share = max(shares, default=0.0)
+    if share > 0.01:
         sentences.append(
             f"{name}: while its wheels slide, {compared}'s soft contact pushes them off the "
-            f"floor: a wheel's normal load is below 10% of m g / 2 in {lifted:.0%} of the "
-            "samples (the reference keeps N = m g / 2 throughout)."
+            f"floor: a wheel is in the air {share:.0%} of the time, so it transmits only "
+            f"{1.0 - share:.0%} of the friction it has while touching (on average still mu "
+            "times its load: it presses harder while down)."
         )
     return sentences
 
