@@ -72,6 +72,17 @@ STEP_CAUSES: dict[str, str] = {
 }
 """What each step aligns, one line each, in budget order."""
 
+UNPREDICTED: dict[str, str] = {
+    "friction cone": "a sliding wheel's force moves between the cone's zones along the run, and "
+    "the predictor's linear solution holds only inside the cone (the steady skid's closed forms "
+    "are held to MuJoCo by the tests instead)",
+    "normal dynamics": "contact is lost and regained along the run (flights and a sliding mode "
+    "on the floor), events no closed-form solution of the planar equations has",
+    "MuJoCo solver tolerance": "how early MuJoCo's Newton solver stops depends on the path of "
+    "its iterations, not on a law of the robot",
+}
+"""Why a step has no closed-form prediction (steps not named here have one)."""
+
 
 @dataclass(frozen=True)
 class BudgetStep:
@@ -98,6 +109,11 @@ class BudgetStep:
     @property
     def cause(self) -> str:
         return STEP_CAUSES[self.name]
+
+    @property
+    def unpredicted_because(self) -> str | None:
+        """Why this step has no closed-form prediction, or None if it has one."""
+        return UNPREDICTED.get(self.name)
 
     @property
     def modelled_m(self) -> float:
@@ -194,6 +210,8 @@ EFFECT_STEPS: dict[str, str] = {
     "rolling_radius": "rolling radius",
     "side_slip": "side-slip",
     "contact_inertia": "contact inertia",
+    "friction_cone": "friction cone",
+    "normal_dynamics": "normal dynamics",
 }
 """The budget step that adds each effect of the reference's soft law."""
 
@@ -279,6 +297,8 @@ def _reference_steps(
         if name == "reference solver":  # the reference's own estimate of its solver error
             converged = reference_convergence.converged.final_position_m
             predicted = converged - reference.final_position_m
+        elif name in UNPREDICTED:
+            predicted = None
         elif stage_model != model:
             later = _predicted_final_position(stage, stage_model)
             predicted, prediction, model = later - prediction, later, stage_model

@@ -42,9 +42,12 @@ def budget_table(item: ScenarioResult) -> list[str]:
               "gap left", "along MuJoCo's heading", "across", "heading gap (rad)"]  # fmt: skip
     residual = format_length(budget.residual_m)
     state = "closed" if budget.closed else f"open: {residual} unexplained"
+    unpredicted = [f"- {step.name}: no closed form, {step.unpredicted_because}."
+                   for step in budget.steps if step.unpredicted_because]  # fmt: skip
     return [
         f"Error budget ({budget.role}, {state}; residual {residual} beside an uncertainty of "
         f"{format_length(budget.uncertainty_m)}):",
         "",
         *markdown_table(header, rows),
+        *(["", *unpredicted] if unpredicted else []),
     ]
