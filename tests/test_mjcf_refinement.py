@@ -10,10 +10,10 @@ import pytest
 
 from ddxval import ParameterError, Trajectory, paper_scenario
 from ddxval.voltage import Constant
-from mjcf import build_model, simulate
-from mjcf import simulator as twin
-from mjcf.options import MujocoOptions
-from mjcf.readout import off_contact_shares
+from ddxval.mjcf import build_model, simulate
+from ddxval.mjcf import simulator as twin
+from ddxval.mjcf.options import MujocoOptions
+from ddxval.mjcf.readout import off_contact_shares
 
 P = paper_scenario("p", 10.0, 10.0).parameters
 
