@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from ddxval import ParameterError, Trajectory, paper_scenario
-from ddxval.voltage import Constant
 from ddxval.mjcf import build_model, simulate
 from ddxval.mjcf import simulator as twin
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.readout import off_contact_shares
+from ddxval.voltage import Constant
 
 P = paper_scenario("p", 10.0, 10.0).parameters
 
