@@ -35,10 +35,13 @@ from bgmodel.errors import (
     BondGraphError,
     CausalityConflictError,
     DerivativeCausalityError,
+    DomainError,
+    ImplicitSolveError,
     SimulationFailedError,
     SingularReductionError,
 )
 from bgmodel.expr import (
+    TIME,
     absolute,
     cos,
     exp,
@@ -49,10 +52,12 @@ from bgmodel.expr import (
     sign,
     sin,
     sqrt,
+    symbol,
     tanh,
     user_function,
 )
 from bgmodel.graph import Bond, BondGraph
+from bgmodel.implicit import implicit_solution
 from bgmodel.simulate import Model, SimulationResult, compile_model, simulate
 
 __all__ = [
@@ -60,6 +65,7 @@ __all__ = [
     "MGY",
     "MTF",
     "TF",
+    "TIME",
     "AlgebraicLoopError",
     "Bond",
     "BondGraph",
@@ -68,8 +74,10 @@ __all__ = [
     "CausalGraph",
     "CausalityConflictError",
     "DerivativeCausalityError",
+    "DomainError",
     "Element",
     "I",
+    "ImplicitSolveError",
     "Input",
     "Model",
     "OneJunction",
@@ -89,6 +97,7 @@ __all__ = [
     "cos",
     "derive_equations",
     "exp",
+    "implicit_solution",
     "log",
     "maximum",
     "minimum",
@@ -97,6 +106,7 @@ __all__ = [
     "simulate",
     "sin",
     "sqrt",
+    "symbol",
     "tanh",
     "user_function",
 ]

@@ -10,11 +10,14 @@ substitution:
 - **Algebraic loops**: a bond variable that, followed through the graph, needs itself. The
   recursion detects the cycle, stands in an unknown z for the variable, and afterwards solves
   z = G(x, z) symbolically when G is affine in z (it is for linear resistors and junction
-  structures); a nonlinear or singular loop is refused with AlgebraicLoopError.
+  structures). A nonlinear loop that no other causality of its resistors avoids is solved by
+  Newton's method inside the right-hand side (``bgmodel.implicit``); a singular one is
+  refused with AlgebraicLoopError.
 - **Derivative causality**: a storage element whose flow (I) or effort (C) is imposed by the
   rest of the graph is not independent. Its output, e.g. e = I df/dt, depends on accelerations
-  zeta = df/dt; with f = f(x) known, zeta = grad f . dx/dt, which is affine in zeta, and is solved
-  symbolically. The dependent element keeps no state: the independent state set remains.
+  zeta = df/dt; with f = f(x) known, zeta = grad f . dx/dt, which is affine in zeta when the
+  laws are, and is then solved symbolically (else by Newton, as a nonlinear loop). The
+  dependent element keeps no state: the independent state set remains.
 - **Inverted laws**: a resistor given only as e = phi(f) whose causality needs f (or the other
   way round) is inverted numerically (``bgmodel.inverse``).
 
@@ -25,6 +28,7 @@ it (a singular choice of independent storage must not give a quietly wrong answe
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
@@ -46,6 +50,7 @@ from bgmodel.expr import (
     depends_on,
     diff,
     mul,
+    neg,
     only_parameters,
     power,
     scale,
@@ -57,9 +62,16 @@ from bgmodel.expr import (
     to_text,
 )
 from bgmodel.graph import Bond, BondGraph
+from bgmodel.implicit import implicit_solution
 from bgmodel.inverse import inverse_function
 
 Variables = Literal["energy", "co-energy"]
+_SYSTEMS = itertools.count()
+
+
+def _system_name(kind: str) -> str:
+    """A name for a Newton-solved system, unique in the process (compiled code keys on it)."""
+    return f"{kind}{next(_SYSTEMS)}"
 
 
 @dataclass(frozen=True)
@@ -125,6 +137,8 @@ class StateEquations:
         dependent: storage elements in derivative causality (eliminated).
         loops: bonds whose variables formed algebraic loops (solved).
         inverted: resistors whose law is inverted numerically.
+        newton: the implicit systems solved by Newton's method inside the equations
+            (nonlinear algebraic loops, nonlinear eliminations of dependent storage).
         causality: the causal graph the equations were derived from.
     """
 
@@ -144,6 +158,7 @@ class StateEquations:
     dependent: list[str] = field(default_factory=list)
     loops: list[str] = field(default_factory=list)
     inverted: list[str] = field(default_factory=list)
+    newton: list[str] = field(default_factory=list)
     causality: CausalGraph | None = None
 
     def to_text(self) -> str:
@@ -162,6 +177,9 @@ class StateEquations:
             lines.append("Algebraic loops solved through bonds: " + ", ".join(self.loops))
         if self.inverted:
             lines.append("Resistor laws inverted numerically: " + ", ".join(self.inverted))
+        if self.newton:
+            lines.append("Solved by Newton's method in the right-hand side: "
+                         + "; ".join(self.newton))  # fmt: skip
         return "\n".join(lines)
 
     def to_latex(self) -> str:
@@ -209,12 +227,8 @@ def derive_equations(
                 return _Derivation(flipped, variables).run()
             except (BondGraphError, _NonlinearLoopError):
                 continue
-        tried = f" (no other causality of {', '.join(loop.resistors)} removes it)"
-        raise AlgebraicLoopError(
-            f"{loop.where} is nonlinear in its unknowns{tried if loop.resistors else ''}; "
-            "break it with a storage element",
-            loop.bonds,
-        ) from None
+        # No causality avoids it: the loop is solved by Newton inside the right-hand side.
+        return _Derivation(causal, variables, newton=True).run()
 
 
 class _NonlinearLoopError(Exception):
@@ -227,9 +241,10 @@ class _NonlinearLoopError(Exception):
 
 
 class _Derivation:
-    def __init__(self, causal: CausalGraph, variables: Variables) -> None:
+    def __init__(self, causal: CausalGraph, variables: Variables, newton: bool = False) -> None:
         self.causal = causal
         self.variables = variables
+        self.newton = newton
         self.graph = causal.graph
         self.memo: dict[tuple[str, str], Expr] = {}
         self.visiting: set[tuple[str, str]] = set()
@@ -240,6 +255,7 @@ class _Derivation:
         self.divisions: dict[Expr, tuple[tuple[str, ...], str]] = {}
         self.attached = {name: self.graph.bonds_of(name) for name in self.graph.elements}
         self.signal_values: dict[str, Expr] = {}
+        self.newton_systems: list[str] = []
 
     # -- bond variables -------------------------------------------------------------------
 
@@ -484,6 +500,7 @@ class _Derivation:
             dependent=sorted(self.accelerations),
             loops=sorted({bond for bond, _ in self.loop_unknowns}),
             inverted=sorted(self.inverted),
+            newton=list(self.newton_systems),
             causality=self.causal,
         )
         if self.variables == "co-energy":
@@ -556,7 +573,12 @@ class _Derivation:
         except ZeroDivisionError:
             raise AlgebraicLoopError(f"{where} is singular", bonds) from None
         if solution is None:
-            raise _NonlinearLoopError(where, bonds, self._loop_resistors(bonds))
+            if not self.newton:
+                raise _NonlinearLoopError(where, bonds, self._loop_resistors(bonds))
+            residuals = [add(self.loop_equations[z], neg(z)) for z in unknowns]
+            solution = implicit_solution(_system_name("loop"), residuals, unknowns,
+                                         description=where)  # fmt: skip
+            self.newton_systems.append(where)
         for base in denominators(solution):
             self.divisions.setdefault(base, ((), f"the solution of {where}"))
         return substitute(exprs, dict(zip(unknowns, solution, strict=True)))
@@ -610,14 +632,17 @@ class _Derivation:
         try:
             solution = solve_affine(equations, zetas)
         except ZeroDivisionError:
-            solution = None
-        if solution is None:
             raise DerivativeCausalityError(
                 "the dependent storage elements " + ", ".join(names) + " cannot be eliminated "
-                "(their accelerations enter nonlinearly or the system is singular)"
-                + self._why_dependent(),
+                "(the system of their accelerations is singular)" + self._why_dependent(),
                 names,
-            )
+            ) from None
+        if solution is None:  # accelerations enter nonlinearly: Newton inside the RHS
+            where = f"the accelerations of the dependent storage {', '.join(names)}"
+            residuals = [add(g, neg(z)) for g, z in zip(equations, zetas, strict=True)]
+            solution = implicit_solution(_system_name("dependent"), residuals, zetas,
+                                         description=where)  # fmt: skip
+            self.newton_systems.append(where)
         for base in denominators(solution):
             self.divisions.setdefault(
                 base, (names, f"the elimination of the dependent storage {', '.join(names)}")
@@ -693,6 +718,7 @@ def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
         dependent=eq.dependent,
         loops=eq.loops,
         inverted=eq.inverted,
+        newton=eq.newton,
         causality=eq.causality,
     )
 

@@ -67,3 +67,52 @@ class SingularReductionError(SimulationFailedError):
             time_s,
             f"the state equations divide by {self.denominator}, which reached zero: {why}",
         )
+
+
+class ImplicitSolveError(SimulationFailedError):
+    """Newton's method found no solution of an implicit system inside the equations (a
+    nonlinear algebraic loop, a nonlinear elimination of dependent storage, an implicit law).
+
+    Attributes:
+        system: what the system is, e.g. "the algebraic loop through bonds b1, b2".
+        arguments: the values of the symbols it depends on where it failed.
+    """
+
+    def __init__(self, system: str, arguments: dict[str, float],
+                 time_s: float = float("nan")) -> None:  # fmt: skip
+        self.system = system
+        self.arguments = dict(arguments)
+        shown = ", ".join(f"{k} = {v:.6g}" for k, v in list(self.arguments.items())[:8])
+        super().__init__(
+            time_s,
+            f"Newton's method did not converge on {system}"
+            + (f" (at {shown})" if shown else "")
+            + "; its residuals may have no root there, or the previous solution is too far",
+        )
+
+    def at(self, time_s: float) -> ImplicitSolveError:
+        """The same error, at the simulated time it happened."""
+        return ImplicitSolveError(self.system, self.arguments, float(time_s))
+
+
+class DomainError(SimulationFailedError):
+    """A law left its domain along a run (the log of a negative amount, the square root of a
+    negative number, a division by zero), so the state equations are NaN or infinite.
+
+    Attributes:
+        element: the element whose law it is ("" if the failing operation is in no law).
+        operation: the failing sub-expression, as text.
+        values: the values of what it depends on (states, inputs) at that time.
+    """
+
+    def __init__(self, time_s: float, element: str, operation: str, detail: str,
+                 values: dict[str, float]) -> None:  # fmt: skip
+        self.element = element
+        self.operation = operation
+        self.values = dict(values)
+        where = f"the law of {element}" if element else "the state equations"
+        shown = ", ".join(f"{k} = {v:.6g}" for k, v in list(self.values.items())[:8])
+        super().__init__(
+            time_s,
+            f"{where} left its domain: {operation} {detail}" + (f" (at {shown})" if shown else ""),
+        )

@@ -29,7 +29,7 @@ from scipy.integrate import solve_ivp
 
 from bgmodel.codegen import Compiled, Flavour, compile_function
 from bgmodel.equations import Denominator, StateEquations
-from bgmodel.errors import SimulationFailedError, SingularReductionError
+from bgmodel.errors import ImplicitSolveError, SimulationFailedError, SingularReductionError
 from bgmodel.expr import ZERO, Expr, NoDerivativeError, diff
 
 Array = NDArray[np.float64]
@@ -465,7 +465,10 @@ def _right_hand_side(
 
         def batched(t: float, y: Array) -> Array:
             x = y.reshape(shape)
-            values = vector.evaluate(t, x[:n], c_vector, vector_inputs(t))
+            try:
+                values = vector.evaluate(t, x[:n], c_vector, vector_inputs(t))
+            except ImplicitSolveError as error:
+                raise error.at(t) from None
             out = np.empty(shape)
             for i, v in enumerate(values):
                 out[i] = v
@@ -485,6 +488,8 @@ def _right_hand_side(
             with np.errstate(all="ignore"):
                 values = vector.evaluate(t, y[:n], c_vector, vector_inputs(t))
             return asarray(values, dtype=float)
+        except ImplicitSolveError as error:
+            raise error.at(t) from None
 
     return single
 

@@ -155,10 +155,20 @@ def test_algebraic_loop_is_detected_and_solved() -> None:
     assert result.state("p_L")[-1] / 0.5 == pytest.approx(12 * 3 / 5 / (6 / 5 + 1), rel=1e-8)
 
 
-def test_nonlinear_algebraic_loop_is_refused_naming_bonds() -> None:
-    with pytest.raises(AlgebraicLoopError, match="nonlinear") as info:
-        derive_equations(resistive_loop(r1_law=lambda f: 2.0 * f + f * f * f))
-    assert info.value.bonds
+def test_nonlinear_algebraic_loop_is_solved_by_newton() -> None:
+    # R1: e = 2 f1 + f1^3 with f1 = e_b / R2 + i through R1, e_b = U - 2 f1 - f1^3: given the
+    # inductor current i = p / L, f1 solves f1^3 + (2 + R2) f1 / R2 ... with R2 = 3:
+    # 3 f1 = U - 2 f1 - f1^3 + 3 i, i.e. f1^3 + 5 f1 - (U + 3 i) = 0 (one real root), and
+    # dp/dt = e_b - R3 i = U - 2 f1 - f1^3 - i.
+    eq = derive_equations(resistive_loop(r1_law=lambda f: 2.0 * f + f * f * f))
+    assert eq.loops and eq.newton
+    model = compile_model(eq)
+    p_values = [eq.parameters[k] for k in model.parameter_names]
+    for p in (-3.0, 0.0, 0.7, 4.2):
+        i = p / 0.5
+        (f1,) = [r.real for r in np.roots([1.0, 0.0, 5.0, -(12.0 + 3 * i)]) if abs(r.imag) < 1e-9]
+        (dp,) = model.rhs(0.0, [p], p_values, [])
+        assert dp == pytest.approx(12.0 - 2 * f1 - f1**3 - i, rel=1e-12)
 
 
 def test_flow_source_driving_a_nonlinear_inertia_is_refused() -> None:

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from bgmodel import (
-    AlgebraicLoopError,
     BondGraph,
     C,
     DerivativeCausalityError,
@@ -97,21 +96,22 @@ def test_a_one_way_law_that_cannot_be_inverted_is_named_with_the_remedy() -> Non
     assert "R:orifice" in message and "give it the other law too" in message
 
 
-def test_a_nonlinear_loop_is_refused_with_accurate_advice() -> None:
+def test_a_nonlinear_loop_no_causality_avoids_is_solved_in_the_run() -> None:
     # Se -> 1_a (R1: e = 2 f + f^3) -> 0_b (R2) -> 1_c (I, R3): R1 and R2 meet without storage
-    # between them; whichever causality they take, the loop stays nonlinear.
+    # between them; whichever causality they take, the loop stays nonlinear, so it is solved
+    # by Newton. Steady state (dp/dt = 0): i through L and R3 with e_b = R3 i = i, the R1 flow
+    # f = e_b / R2 + i = 4 i / 3, and U = 2 f + f^3 + e_b: 12 = 8 i / 3 + (4 i / 3)^3 + i.
     g = BondGraph("loop")
     g.add(Se("U", 12.0), OneJunction("1_a"), R("R1", effort_of_flow=lambda f: 2.0 * f + f**3))
     g.add(ZeroJunction("0_b"), R("R2", 3.0), OneJunction("1_c"), I("L", 0.5), R("R3", 1.0))
     for tail, head in (("U", "1_a"), ("1_a", "R1"), ("1_a", "0_b"), ("0_b", "R2"),
                        ("0_b", "1_c"), ("1_c", "L"), ("1_c", "R3")):  # fmt: skip
         g.bond(tail, head)
-    with pytest.raises(AlgebraicLoopError) as info:
-        derive_equations(g)
-    message = str(info.value)
-    assert "no other causality of R1, R2 removes it" in message
-    assert "break it with a storage element" in message
-    assert "give the resistors the other causality" not in message
+    eq = derive_equations(g)
+    assert "Newton" in eq.to_text()
+    result = simulate(eq, (0.0, 30.0), t_eval=[30.0], rtol=1e-11, atol=1e-12)
+    (i,) = [r.real for r in np.roots([64 / 27, 0.0, 11 / 3, -12.0]) if abs(r.imag) < 1e-9]
+    assert result.state("p_L")[-1] / 0.5 == pytest.approx(i, rel=1e-8)
 
 
 @pytest.mark.parametrize("catalysed", [False, True])
