@@ -36,10 +36,10 @@ from bgmodel.codegen import compile_function
 from bgmodel.errors import ImplicitSolveError
 from bgmodel.expr import (
     Add,
-    _gauss_jordan,
     Expr,
     Function,
     Sym,
+    _gauss_jordan,
     absolute,
     add,
     apply,
