@@ -129,7 +129,10 @@ class StateEquations:
         source_power: power delivered by each source (out of it).
         dissipated_power: power into each resistor (and reaction resistor).
         parameters: default values of every parameter.
-        inputs: the input signals (source values supplied as functions of time) and defaults.
+        inputs: the input signals (source values supplied as functions of time) and defaults
+            (None for the derivative of an input: ``simulate`` takes it from the input).
+        input_rates: inputs that are the time derivative of another input, -> that input
+            (dependent storage driven by a time-varying source needs them).
         storage: each storage element's energy variable (p of an I, q of a C), integral or
             dependent.
         denominators: what the derivatives divide by, and what any output divides by that
@@ -153,6 +156,7 @@ class StateEquations:
     dissipated_power: dict[str, Expr]
     parameters: dict[str, float]
     inputs: dict[str, object]
+    input_rates: dict[str, str] = field(default_factory=dict)
     storage: dict[str, Expr] = field(default_factory=dict)
     denominators: list[Denominator] = field(default_factory=list)
     dependent: list[str] = field(default_factory=list)
@@ -190,6 +194,11 @@ class StateEquations:
             for s, d in zip(self.states, self.derivatives, strict=True)
         ]
         return "\\begin{aligned}\n" + " \\\\\n".join(rows) + "\n\\end{aligned}"
+
+
+def input_rate_name(name: str) -> str:
+    """The name of the input that is the time derivative of input ``name``."""
+    return f"d{name}/dt"
 
 
 def derive_equations(
@@ -256,6 +265,7 @@ class _Derivation:
         self.attached = {name: self.graph.bonds_of(name) for name in self.graph.elements}
         self.signal_values: dict[str, Expr] = {}
         self.newton_systems: list[str] = []
+        self.input_rates: dict[str, str] = {}  # input -> the input of its derivative
 
     # -- bond variables -------------------------------------------------------------------
 
@@ -492,10 +502,14 @@ class _Derivation:
             },
             parameters=dict(graph.parameters),
             inputs={
-                e.name: e.default
-                for e in graph.elements.values()
-                if isinstance(e.value, Sym) and e.value.kind == "input"
+                **{
+                    e.name: e.default
+                    for e in graph.elements.values()
+                    if isinstance(e.value, Sym) and e.value.kind == "input"
+                },
+                **{rate: None for rate in self.input_rates.values()},
             },
+            input_rates={rate: u for u, rate in self.input_rates.items()},
             storage=self._storage_variables(flows, efforts),
             dependent=sorted(self.accelerations),
             loops=sorted({bond for bond, _ in self.loop_unknowns}),
@@ -618,15 +632,11 @@ class _Derivation:
                     "(a higher-index problem); it cannot be eliminated" + self._why_dependent(),
                     names,
                 )
-            if symbols_in(imposed, "input"):
-                raise DerivativeCausalityError(
-                    f"the motion imposed on {element.label} depends on a time-varying input, "
-                    "whose derivative is unknown" + self._why_dependent(),
-                    names,
-                )
             rate = [
                 mul(diff(imposed, x), d) for x, d in zip(state_symbols, derivatives, strict=True)
             ]
+            for u in sorted(symbols_in(imposed, "input"), key=lambda s: s.key):
+                rate.append(mul(diff(imposed, u), self._input_rate(u, element)))
             equations.append(add(diff(imposed, TIME), *rate))
             zetas.append(zeta)
         try:
@@ -648,6 +658,23 @@ class _Derivation:
                 base, (names, f"the elimination of the dependent storage {', '.join(names)}")
             )
         return substitute(exprs, dict(zip(zetas, solution, strict=True)))
+
+    def _input_rate(self, u: Sym, element: Element) -> Sym:
+        """The input d<u>/dt, supplied with u (see ``bgmodel.simulate``): the derivative of a
+        number or of a profile with a ``derivative()`` method; a black-box u(t) is refused."""
+        rate = symbol(input_rate_name(u.name), "input")
+        if u.name not in self.input_rates:
+            default = self.graph.elements[u.name].default
+            if callable(default) and not callable(getattr(default, "derivative", None)):
+                raise DerivativeCausalityError(
+                    f"the motion imposed on {element.label} depends on the input {u.name!r}, "
+                    "a black-box function of time whose derivative is unknown: give it as an "
+                    "expression of t (bgmodel.TIME), or as an object with a derivative() method "
+                    "returning its derivative" + self._why_dependent(),
+                    (element.name,),
+                )
+            self.input_rates[u.name] = rate.name
+        return rate
 
     def _energies(self, efforts: dict[str, Expr], flows: dict[str, Expr]) -> dict[str, Expr | None]:
         energies: dict[str, Expr | None] = {}
@@ -714,6 +741,7 @@ def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
         dissipated_power=swap(eq.dissipated_power),
         parameters=eq.parameters,
         inputs=eq.inputs,
+        input_rates=eq.input_rates,
         storage=swap(eq.storage),
         dependent=eq.dependent,
         loops=eq.loops,
@@ -723,4 +751,5 @@ def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
     )
 
 
-__all__ = ["Denominator", "StateEquations", "StateVariable", "derive_equations"]
+__all__ = ["Denominator", "StateEquations", "StateVariable", "derive_equations",
+           "input_rate_name"]

@@ -21,6 +21,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import scipy.sparse
@@ -28,12 +29,23 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from bgmodel.codegen import Compiled, Flavour, compile_function
-from bgmodel.equations import Denominator, StateEquations
+from bgmodel.equations import Denominator, StateEquations, input_rate_name
 from bgmodel.errors import ImplicitSolveError, SimulationFailedError, SingularReductionError
 from bgmodel.expr import ZERO, Expr, NoDerivativeError, diff
 
 Array = NDArray[np.float64]
 InputValue = float | ArrayLike | Callable[[float], float | Array]
+
+
+class DifferentiableInput(Protocol):
+    """An input that can give its own time derivative (e.g. a voltage profile): a function of
+    time (float or array of times) with ``derivative()`` returning du/dt as another input
+    value (a number, a function of time, or again a ``DifferentiableInput``). A source
+    imposing the motion of dependent storage needs the derivative of its input."""
+
+    def __call__(self, t: ArrayLike) -> float | Array: ...
+
+    def derivative(self) -> object: ...
 IMPLICIT_METHODS = ("Radau", "BDF", "LSODA")
 SINGULAR_FLOOR = 1.5e-8
 """A watched denominator below this fraction of its initial size counts as singular
@@ -524,12 +536,38 @@ def _input_signals(model: Model, given: Mapping[str, InputValue], t0: float) -> 
     if unknown:
         raise KeyError(f"unknown input {unknown[0]!r}; inputs are: {', '.join(model.input_names)}")
     signals = []
+    rates = model.equations.input_rates
     for name in model.input_names:
         value = given.get(name, model.equations.inputs[name])
+        if value is None and name in rates:
+            value = input_derivative(rates[name], given.get(rates[name],
+                                     model.equations.inputs[rates[name]]))  # fmt: skip
         if value is None:
             raise ValueError(f"input {name!r} has no default: pass inputs={{{name!r}: u(t)}}")
         signals.append(_checked_input(name, value, t0))
     return signals
+
+
+def input_derivative(name: str, value: object) -> object:
+    """The time derivative of an input value: 0 for a number or an array (constant in time),
+    ``value.derivative()`` for an input that can give its own (the ``DifferentiableInput``
+    protocol); a black-box function of time is refused."""
+    if value is None:
+        raise ValueError(f"input {name!r} has no default: pass inputs={{{name!r}: u(t)}}")
+    if not callable(value):
+        return np.zeros_like(np.asarray(value, dtype=float)) if np.ndim(value) else 0.0
+    derivative = getattr(value, "derivative", None)
+    if not callable(derivative):
+        raise ValueError(
+            f"input {name!r} is a black-box function of time, but the equations need its "
+            "derivative (a source imposing the motion of dependent storage): give an object "
+            "with a derivative() method returning du/dt (e.g. a profile), or inputs="
+            f"{{{input_rate_name(name)!r}: du/dt}}"
+        )
+    try:
+        return derivative()
+    except Exception as exc:
+        raise ValueError(f"input {name!r}: its derivative() raised {exc}") from exc
 
 
 def _checked_input(name: str, value: object, t0: float) -> InputSignal:
@@ -702,9 +740,11 @@ def _watch_denominators(
 
 __all__ = [
     "BondValues",
+    "DifferentiableInput",
     "InputSignal",
     "Model",
     "SimulationResult",
     "compile_model",
+    "input_derivative",
     "simulate",
 ]

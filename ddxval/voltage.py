@@ -44,6 +44,10 @@ class Constant:
     def __call__(self, t_s: ArrayLike) -> NDArray[np.float64]:
         return np.full(np.shape(t_s), float(self.voltage_V))
 
+    def derivative(self) -> Constant:
+        """dU/dt = 0, V/s."""
+        return Constant(0.0)
+
     @property
     def breakpoints_s(self) -> tuple[float, ...]:
         return ()
@@ -67,6 +71,13 @@ class Step:
     def __call__(self, t_s: ArrayLike) -> NDArray[np.float64]:
         t = np.asarray(t_s, dtype=float)
         return np.where(t < self.time_s, float(self.before_V), float(self.after_V))
+
+    def derivative(self) -> Constant:
+        """Refused unless the step is none: dU/dt is an impulse at time_s."""
+        if self.after_V != self.before_V:
+            raise ValueError(f"a step's derivative is an impulse at t = {self.time_s} s; "
+                             "give a ramp instead")  # fmt: skip
+        return Constant(0.0)
 
     @property
     def breakpoints_s(self) -> tuple[float, ...]:
@@ -107,6 +118,31 @@ class PiecewiseLinear:
     def __call__(self, t_s: ArrayLike) -> NDArray[np.float64]:
         return np.interp(np.asarray(t_s, dtype=float), self.times_s, self.voltages_V)
 
+    def derivative(self) -> Slopes:
+        """dU/dt, V/s: the slope of each segment, 0 outside the table."""
+        t, u = np.array(self.times_s), np.array(self.voltages_V)
+        return Slopes(self.times_s, tuple(float(s) for s in np.diff(u) / np.diff(t)))
+
+
+@dataclass(frozen=True)
+class Slopes:
+    """A piecewise-constant rate, V/s: slopes_V_per_s[i] on [times_s[i], times_s[i+1]), 0
+    outside (the derivative of a ``PiecewiseLinear``)."""
+
+    times_s: tuple[float, ...]
+    slopes_V_per_s: tuple[float, ...]
+
+    def __call__(self, t_s: ArrayLike) -> NDArray[np.float64]:
+        t = np.asarray(t_s, dtype=float)
+        index = np.searchsorted(self.times_s, t, side="right") - 1
+        inside = (index >= 0) & (index < len(self.slopes_V_per_s))
+        slopes = np.array((*self.slopes_V_per_s, 0.0))
+        return np.where(inside, slopes[np.clip(index, 0, len(self.slopes_V_per_s))], 0.0)
+
+    @property
+    def breakpoints_s(self) -> tuple[float, ...]:
+        return tuple(float(t) for t in self.times_s)
+
     @property
     def breakpoints_s(self) -> tuple[float, ...]:
         return tuple(float(t) for t in self.times_s)
@@ -138,6 +174,11 @@ class Sine:
         t = np.asarray(t_s, dtype=float)
         phase = 2.0 * np.pi * self.frequency_Hz * t + self.phase_rad
         return self.offset_V + self.amplitude_V * np.sin(phase)
+
+    def derivative(self) -> Sine:
+        """dU/dt = A 2 pi f cos(2 pi f t + phase), V/s: a sine a quarter turn ahead."""
+        w = 2.0 * np.pi * self.frequency_Hz
+        return Sine(0.0, self.amplitude_V * w, self.frequency_Hz, self.phase_rad + 0.5 * np.pi)
 
     @property
     def breakpoints_s(self) -> tuple[float, ...]:
