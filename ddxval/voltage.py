@@ -118,6 +118,10 @@ class PiecewiseLinear:
     def __call__(self, t_s: ArrayLike) -> NDArray[np.float64]:
         return np.interp(np.asarray(t_s, dtype=float), self.times_s, self.voltages_V)
 
+    @property
+    def breakpoints_s(self) -> tuple[float, ...]:
+        return tuple(float(t) for t in self.times_s)
+
     def derivative(self) -> Slopes:
         """dU/dt, V/s: the slope of each segment, 0 outside the table."""
         t, u = np.array(self.times_s), np.array(self.voltages_V)
@@ -138,10 +142,6 @@ class Slopes:
         inside = (index >= 0) & (index < len(self.slopes_V_per_s))
         slopes = np.array((*self.slopes_V_per_s, 0.0))
         return np.where(inside, slopes[np.clip(index, 0, len(self.slopes_V_per_s))], 0.0)
-
-    @property
-    def breakpoints_s(self) -> tuple[float, ...]:
-        return tuple(float(t) for t in self.times_s)
 
     @property
     def breakpoints_s(self) -> tuple[float, ...]:

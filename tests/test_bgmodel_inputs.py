@@ -94,7 +94,7 @@ def test_a_black_box_input_is_refused_and_the_message_says_so() -> None:
     eq = derive_equations(driven_mass(Input()))
     with pytest.raises(ValueError, match="black-box function of time"):
         simulate(eq, (0.0, 1.0), inputs={"v": lambda t: np.sin(t)})
-    with pytest.raises(ValueError, match="impulse at t = 0.5"):
+    with pytest.raises(ValueError, match=r"impulse at t = 0\.5"):
         simulate(eq, (0.0, 1.0), inputs={"v": Step(0.0, 1.0, 0.5)})
 
 
