@@ -133,6 +133,8 @@ class StateEquations:
             (None for the derivative of an input: ``simulate`` takes it from the input).
         input_rates: inputs that are the time derivative of another input, -> that input
             (dependent storage driven by a time-varying source needs them).
+        laws: what each element's law computes (sources, resistors, storage, two-ports), in
+            states, parameters, inputs and time: where a NaN is traced back to.
         storage: each storage element's energy variable (p of an I, q of a C), integral or
             dependent.
         denominators: what the derivatives divide by, and what any output divides by that
@@ -157,6 +159,7 @@ class StateEquations:
     parameters: dict[str, float]
     inputs: dict[str, object]
     input_rates: dict[str, str] = field(default_factory=dict)
+    laws: dict[str, tuple[Expr, ...]] = field(default_factory=dict)
     storage: dict[str, Expr] = field(default_factory=dict)
     denominators: list[Denominator] = field(default_factory=list)
     dependent: list[str] = field(default_factory=list)
@@ -266,6 +269,7 @@ class _Derivation:
         self.signal_values: dict[str, Expr] = {}
         self.newton_systems: list[str] = []
         self.input_rates: dict[str, str] = {}  # input -> the input of its derivative
+        self.laws: dict[str, list[Expr]] = {}  # element -> what its law computes
 
     # -- bond variables -------------------------------------------------------------------
 
@@ -297,16 +301,19 @@ class _Derivation:
         """What ``element`` computes for ``bond``'s variable ``var`` under its causality."""
         kind = element.kind
         if kind in ("Se", "Sf"):
-            return self.resolve(element.value)
-        if kind == "R":
-            return self._resistor(element, bond, var)
-        if kind in ("I", "C"):
-            return self._storage(element, bond, var)
-        if kind == "Re":
-            return self._reaction(element)
-        if kind in ("TF", "MTF", "GY", "MGY"):
-            return self._two_port(element, bond, var)
-        return self._junction(element, bond, var)
+            expr = self.resolve(element.value)
+        elif kind == "R":
+            expr = self._resistor(element, bond, var)
+        elif kind in ("I", "C"):
+            expr = self._storage(element, bond, var)
+        elif kind == "Re":
+            expr = self._reaction(element)
+        elif kind in ("TF", "MTF", "GY", "MGY"):
+            expr = self._two_port(element, bond, var)
+        else:
+            return self._junction(element, bond, var)
+        self.laws.setdefault(element.name, []).append(expr)
+        return expr
 
     def divide(self, numerator: Expr, by: Expr, elements: tuple[str, ...], why: str) -> Expr:
         """numerator / by, remembering where each factor of ``by`` came from."""
@@ -469,11 +476,17 @@ class _Derivation:
         signals = {name: self.signal(name) for name in graph.detectors}
 
         imposed = [self._imposed(name) for name in self.accelerations]
-        everything = [*derivatives, *self.memo.values(), *signals.values(), *imposed]
+        law_owners = [name for name, exprs in self.laws.items() for _ in exprs]
+        laws = [expr for exprs in self.laws.values() for expr in exprs]
+        everything = [*derivatives, *self.memo.values(), *signals.values(), *laws, *imposed]
         everything = self._solve_loops(everything)
         if imposed:
             solved_imposed = everything[len(everything) - len(imposed) :]
             everything = self._eliminate_dependent(states, everything, solved_imposed)
+        solved_laws: dict[str, tuple[Expr, ...]] = {}
+        start = len(everything) - len(imposed) - len(laws)
+        for owner, expr in zip(law_owners, everything[start : start + len(laws)], strict=True):
+            solved_laws[owner] = (*solved_laws.get(owner, ()), expr)
 
         n = len(derivatives)
         derivatives = everything[:n]
@@ -510,6 +523,7 @@ class _Derivation:
                 **{rate: None for rate in self.input_rates.values()},
             },
             input_rates={rate: u for u, rate in self.input_rates.items()},
+            laws=solved_laws,
             storage=self._storage_variables(flows, efforts),
             dependent=sorted(self.accelerations),
             loops=sorted({bond for bond, _ in self.loop_unknowns}),
@@ -742,6 +756,7 @@ def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
         parameters=eq.parameters,
         inputs=eq.inputs,
         input_rates=eq.input_rates,
+        laws={k: tuple(substitute(list(v), mapping)) for k, v in eq.laws.items()},
         storage=swap(eq.storage),
         dependent=eq.dependent,
         loops=eq.loops,

@@ -19,6 +19,7 @@ quietly wrong answer.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -29,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from bgmodel.codegen import Compiled, Flavour, compile_function
+from bgmodel.domain import domain_error
 from bgmodel.equations import Denominator, StateEquations, input_rate_name
 from bgmodel.errors import ImplicitSolveError, SimulationFailedError, SingularReductionError
 from bgmodel.expr import ZERO, Expr, NoDerivativeError, diff
@@ -478,12 +480,15 @@ def _right_hand_side(
         def batched(t: float, y: Array) -> Array:
             x = y.reshape(shape)
             try:
-                values = vector.evaluate(t, x[:n], c_vector, vector_inputs(t))
+                with np.errstate(all="ignore"):  # a non-finite value is diagnosed below
+                    values = vector.evaluate(t, x[:n], c_vector, vector_inputs(t))
             except ImplicitSolveError as error:
                 raise error.at(t) from None
             out = np.empty(shape)
             for i, v in enumerate(values):
                 out[i] = v
+            if not np.isfinite(out).all():
+                _raise_domain_error(model, t, x[:n], p, u, shape)
             return out.reshape(-1)
 
         return batched
@@ -492,18 +497,38 @@ def _right_hand_side(
     scalar_inputs = _inputs_at(u, scalar=True)
     evaluate = scalar.evaluate
     asarray = np.array
+    isfinite = math.isfinite
 
     def single(t: float, y: Array) -> Array:
         try:
-            return asarray(evaluate(t, y.tolist(), c_scalar, scalar_inputs(t)), dtype=float)
+            values = evaluate(t, y.tolist(), c_scalar, scalar_inputs(t))
         except (ArithmeticError, ValueError):  # x/0, overflow: numpy gives inf/NaN instead
             with np.errstate(all="ignore"):
                 values = vector.evaluate(t, y[:n], c_vector, vector_inputs(t))
-            return asarray(values, dtype=float)
         except ImplicitSolveError as error:
             raise error.at(t) from None
+        if not isfinite(sum(values)):  # NaN or infinite somewhere (one check, no array)
+            _raise_domain_error(model, t, y[:n], p, u, shape)
+        return asarray(values, dtype=float)
 
     return single
+
+
+def _raise_domain_error(model: Model, t: float, x: Array, p: list[object],
+                        u: list[InputSignal], shape: tuple[int, ...]) -> None:  # fmt: skip
+    """Raise the DomainError explaining non-finite derivatives (the first batch member with
+    one, for a batch); return if no single operation is to blame."""
+    member: tuple[int, ...] = ()
+    if len(shape) > 1:
+        with np.errstate(all="ignore"):
+            values = model.rhs(t, x, p, [s.at(t) for s in u])
+        rows = np.array([np.broadcast_to(v, shape[1:]) for v in values])
+        member = (int(np.argmax(~np.all(np.isfinite(rows), axis=0))),)
+    pick = (lambda v: np.asarray(v)[member] if np.ndim(v) else v) if member else (lambda v: v)
+    error = domain_error(model, t, [pick(xi) for xi in x] if member else x,
+                         [pick(pi) for pi in p], [pick(s.at(t)) for s in u])  # fmt: skip
+    if error is not None:
+        raise error
 
 
 def _parameter_values(model: Model, overrides: Mapping[str, ArrayLike]) -> list[object]:
