@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -49,6 +50,9 @@ class DifferentiableInput(Protocol):
 
     def derivative(self) -> object: ...
 IMPLICIT_METHODS = ("Radau", "BDF", "LSODA")
+CACHE_SIZE = 64
+"""Compiled functions a model keeps (``Model.cached``): the right-hand sides, Jacobians and
+watches of a solve are a handful; the rest are outputs evaluated on results."""
 SINGULAR_FLOOR = 1.5e-8
 """A watched denominator below this fraction of its initial size counts as singular
 (about the square root of machine precision: past it, half the digits of what it divides
@@ -76,7 +80,7 @@ class Model:
         self.parameter_names = list(eq.parameters)
         self.input_names = list(eq.inputs)
         self.rhs = self.function("rhs", eq.derivatives)
-        self._cache: dict[tuple[object, ...], Compiled] = {}
+        self._cache: OrderedDict[tuple[object, ...], Compiled] = OrderedDict()
         self._jacobians: dict[tuple[bool, Flavour], tuple[list[tuple[int, int]], Compiled]] = {}
 
     def function(
@@ -88,11 +92,17 @@ class Model:
         )
 
     def cached(self, name: str, outputs: Sequence[Expr], flavour: Flavour = "numpy") -> Compiled:
-        """Like ``function``, compiled once per distinct list of outputs and kept."""
+        """Like ``function``, compiled once per distinct list of outputs and kept, up to
+        ``CACHE_SIZE`` of them (the least recently used is dropped first: a long session
+        evaluating many different expressions does not grow without bound)."""
         key = (name, flavour, *outputs)
         compiled = self._cache.get(key)
         if compiled is None:
             compiled = self._cache[key] = self.function(name, outputs, flavour)
+            while len(self._cache) > CACHE_SIZE:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(key)
         return compiled
 
     def right_hand_side(self, energy: bool, flavour: Flavour) -> Compiled:

@@ -361,3 +361,19 @@ def test_labels_read_as_drawn_also_inside_parts() -> None:
     robot.include(part, "left")
     assert robot.elements["left.TF_r"].label == "TF:left.r"
     assert robot.elements["left.1_w"].label == "left.1_w"
+
+
+def test_the_models_evaluation_cache_is_bounded_and_keeps_what_is_used() -> None:
+    from bgmodel.expr import const
+    from bgmodel.simulate import CACHE_SIZE
+
+    model = compile_model(derive_equations(resistive_loop()))
+    (p_l,) = [s.symbol for s in model.equations.states]
+    first = model.cached("evaluate", [p_l * 1.0])
+    early = model.cached("evaluate", [p_l * 2.0])
+    for k in range(3 * CACHE_SIZE):
+        model.cached("evaluate", [p_l * const(k + 2.0)])
+        assert model.cached("evaluate", [p_l * 1.0]) is first  # used each time: kept
+        assert len(model._cache) <= CACHE_SIZE
+    assert model.cached("evaluate", [p_l * 2.0]) is not early  # dropped long ago: compiled again
+    assert len(model._cache) == CACHE_SIZE
