@@ -145,6 +145,8 @@ class StateEquations:
         newton: the implicit systems solved by Newton's method inside the equations
             (nonlinear algebraic loops, nonlinear eliminations of dependent storage).
         causality: the causal graph the equations were derived from.
+        options: the ``derive_equations`` options they were derived with (``keep_states``,
+            ``resistor_causality``, ``variables``), to derive other choices alike.
     """
 
     name: str
@@ -167,6 +169,7 @@ class StateEquations:
     inverted: list[str] = field(default_factory=list)
     newton: list[str] = field(default_factory=list)
     causality: CausalGraph | None = None
+    options: dict[str, object] = field(default_factory=dict)
 
     def to_text(self) -> str:
         """The equations in plain text, one line per state."""
@@ -224,6 +227,13 @@ def derive_equations(
         raise BondGraphError(f"variables = {variables!r}; allowed: 'energy', 'co-energy'")
     keep = tuple(keep_states)
     fixed = dict(resistor_causality or {})
+    equations = _derive(graph, keep, fixed, variables)
+    equations.options = {"keep_states": keep, "resistor_causality": fixed, "variables": variables}
+    return equations
+
+
+def _derive(graph: BondGraph, keep: tuple[str, ...], fixed: dict[str, ResistorCausality],
+            variables: Variables) -> StateEquations:  # fmt: skip
     causal = assign_causality(graph, keep_states=keep, resistor_causality=fixed)
     try:
         return _Derivation(causal, variables).run()
@@ -763,6 +773,7 @@ def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
         inverted=eq.inverted,
         newton=eq.newton,
         causality=eq.causality,
+        options=eq.options,
     )
 
 

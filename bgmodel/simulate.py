@@ -13,11 +13,17 @@ Where the state equations divide by an expression of the states (a modulated tra
 inverted to give a dependent storage element its flow, a state-dependent pivot), the solve
 watches it: if it falls to zero along the run, the reduction is singular there and ``simulate``
 raises ``SingularReductionError`` with the time and the elements, instead of returning a
-quietly wrong answer.
+quietly wrong answer. Where that division comes from dependent storage and another choice of
+independent storage exists, the solve switches to it before the denominator gets small and
+switches back as needed (``bgmodel.switching``), carrying the state over exactly.
+
+A right-hand side that turns NaN or infinite raises ``DomainError`` naming the law that left
+its domain (``bgmodel.domain``); Newton-solved loops that fail raise ``ImplicitSolveError``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 from collections import OrderedDict
@@ -32,9 +38,15 @@ from scipy.integrate import solve_ivp
 
 from bgmodel.codegen import Compiled, Flavour, compile_function
 from bgmodel.domain import domain_error
-from bgmodel.equations import Denominator, StateEquations, input_rate_name
-from bgmodel.errors import ImplicitSolveError, SimulationFailedError, SingularReductionError
-from bgmodel.expr import ZERO, Expr, NoDerivativeError, diff
+from bgmodel.equations import Denominator, StateEquations, derive_equations, input_rate_name
+from bgmodel.errors import (
+    BondGraphError,
+    ImplicitSolveError,
+    SimulationFailedError,
+    SingularReductionError,
+)
+from bgmodel.expr import ZERO, Expr, NoDerivativeError, diff, substitute
+from bgmodel.switching import MAX_SWITCHES, Switcher, state_map
 
 Array = NDArray[np.float64]
 InputValue = float | ArrayLike | Callable[[float], float | Array]
@@ -82,6 +94,7 @@ class Model:
         self.rhs = self.function("rhs", eq.derivatives)
         self._cache: OrderedDict[tuple[object, ...], Compiled] = OrderedDict()
         self._jacobians: dict[tuple[bool, Flavour], tuple[list[tuple[int, int]], Compiled]] = {}
+        self._switcher: Switcher | bool | None = False  # False: not looked for yet
 
     def function(
         self, name: str, outputs: Sequence[Expr], flavour: Flavour = "numpy"
@@ -104,6 +117,37 @@ class Model:
         else:
             self._cache.move_to_end(key)
         return compiled
+
+    def switcher(self) -> Switcher | None:
+        """The choices of independent storage to switch between along a run: this model and
+        one per dependent storage element kept instead (derived once, with the same options);
+        None if the equations divide by nothing that varies or no other choice exists."""
+        if self._switcher is False:
+            eq = self.equations
+            self._switcher = None
+            graph = eq.causality.graph if eq.causality is not None else None
+            if graph is not None and eq.dependent and any(d.varies for d in eq.denominators):
+                choices = [self]
+                kept = {s.element for s in eq.states}
+                for name in eq.dependent:
+                    try:
+                        other = derive_equations(
+                            graph, keep_states=[name],
+                            resistor_causality=eq.options.get("resistor_causality"),  # type: ignore[arg-type]
+                            variables=eq.options.get("variables", "energy"),  # type: ignore[arg-type]
+                        )  # fmt: skip
+                    except BondGraphError:
+                        continue
+                    elements = {s.element for s in other.states}
+                    same_arguments = (list(other.parameters) == self.parameter_names
+                                      and list(other.inputs) == self.input_names)  # fmt: skip
+                    if elements != kept and same_arguments and all(
+                        elements != {s.element for s in c.equations.states} for c in choices
+                    ):
+                        choices.append(Model(other))
+                if len(choices) > 1:
+                    self._switcher = Switcher(choices)
+        return self._switcher  # type: ignore[return-value]
 
     def right_hand_side(self, energy: bool, flavour: Flavour) -> Compiled:
         """dx/dt, with ``energy`` followed by each source's and each resistor's power."""
@@ -155,6 +199,27 @@ class Model:
             rows += [*eq.source_power.values(), *eq.dissipated_power.values()]
         symbols = [s.symbol for s in eq.states]
         return [diff(rows[i], symbols[j]) for i, j in entries]
+
+
+def _translate(exprs: Sequence[Expr], first: StateEquations,
+               other: StateEquations) -> list[Expr]:  # fmt: skip
+    """Expressions of ``first``'s states as ``other``'s: a named output (bond variable,
+    signal, storage, energy, power) becomes the other's own expression of it, anything else
+    has the first's states substituted by their expressions in the other's."""
+    named: dict[Expr, Expr] = {}
+    for ours, theirs in ((first.efforts, other.efforts), (first.flows, other.flows),
+                         (first.signals, other.signals), (first.storage, other.storage),
+                         (first.source_power, other.source_power),
+                         (first.dissipated_power, other.dissipated_power)):  # fmt: skip
+        for key, value in ours.items():
+            named.setdefault(value, theirs[key])
+    for key, value in first.stored_energy.items():
+        if value is not None and other.stored_energy.get(key) is not None:
+            named.setdefault(value, other.stored_energy[key])  # type: ignore[arg-type]
+    mapping = dict(zip([s.symbol for s in first.states], state_map(other, first), strict=True))
+    rest = [e for e in exprs if e not in named]
+    substituted = dict(zip(rest, substitute(rest, mapping), strict=True))
+    return [named[e] if e in named else substituted[e] for e in exprs]
 
 
 def compile_model(equations: StateEquations) -> Model:
@@ -209,6 +274,10 @@ class SimulationResult:
         energy_in: per source, energy delivered since t0, J, same shape as a state row
             (only with ``energy=True``).
         dissipated: per resistor, energy dissipated since t0, J (only with ``energy=True``).
+        switched: the stretches of output times solved with another choice of independent
+            storage (``switch_storage``): their slice of ``t``, that choice's model and its
+            states there. ``y`` holds the first choice's states throughout; outputs on those
+            stretches are evaluated with the other choice's own equations.
 
     Read values by name with ``state``, ``effort``, ``flow``, ``power`` and ``signal``.
     """
@@ -227,6 +296,7 @@ class SimulationResult:
     inputs: tuple[InputSignal, ...]
     energy_in: dict[str, Array] = field(default_factory=dict)
     dissipated: dict[str, Array] = field(default_factory=dict)
+    switched: list[tuple[slice, Model, Array]] = field(default_factory=list)
 
     def raise_for_status(self) -> SimulationResult:
         """Raise SimulationFailedError (time reached, reason) if the solve failed or went
@@ -243,8 +313,18 @@ class SimulationResult:
         batched = self.y.ndim == 3
         if not batched:
             u = [signal.on_grid(self.t) for signal in self.inputs]
-            values = function.evaluate(self.t, self.y, c, u)
-            return [np.broadcast_to(np.asarray(v, float), self.t.shape).copy() for v in values]
+            with np.errstate(all="ignore") if self.switched else contextlib.nullcontext():
+                values = function.evaluate(self.t, self.y, c, u)
+            out = [np.broadcast_to(np.asarray(v, float), self.t.shape).copy() for v in values]
+            for where, other, states in self.switched:
+                translated = _translate(exprs, self.model.equations, other.equations)
+                times = self.t[where]
+                there = other.cached("evaluate", translated)(
+                    times, states[: len(other.state_names)], self.parameters,
+                    [signal.on_grid(times) for signal in self.inputs])  # fmt: skip
+                for o, v in zip(out, there, strict=True):
+                    o[where] = v
+            return out
         shape = self.y.shape[1:]
         out = [np.empty(shape) for _ in exprs]
         for j, t in enumerate(self.t):
@@ -354,6 +434,7 @@ def simulate(
     max_step: float = np.inf,
     breakpoints: Sequence[float] = (),
     energy: bool = False,
+    switch_storage: bool = True,
 ) -> SimulationResult:
     """Integrate a model over ``t_span``.
 
@@ -371,6 +452,10 @@ def simulate(
             user function has no derivative.
         breakpoints: times where inputs jump; the solver restarts there.
         energy: also integrate each source's delivered and each resistor's dissipated energy.
+        switch_storage: where the equations divide by an expression of the states through
+            dependent storage, switch which storage keeps the state when another choice is
+            better conditioned (``bgmodel.switching``; not for batches). Off, such a run stops
+            with SingularReductionError where the denominator vanishes.
 
     Raises:
         SingularReductionError: a watched denominator of the state equations reached zero.
@@ -395,24 +480,46 @@ def simulate(
     if energy:
         y0 = np.concatenate([y0, np.zeros((extra, *batch))])
     shape = (m, *batch)
-    fun = _right_hand_side(model, energy, p, u, shape, n)
+    if method == "LSODA" and batch:
+        raise ValueError(
+            "LSODA takes only dense Jacobians, too large for a batch: use BDF or Radau for a "
+            "stiff batch, RK45 or DOP853 otherwise"
+        )
+    switcher = model.switcher() if switch_storage and not batch else None
+    choices = switcher.models if switcher is not None else [model]
+    setups: dict[int, tuple[Callable[[float, Array], Array], dict[str, object], _Watch | None]] = {}
 
-    options: dict[str, object] = {}
-    if method in IMPLICIT_METHODS:
-        if method == "LSODA" and batch:
-            raise ValueError(
-                "LSODA takes only dense Jacobians, too large for a batch: use BDF or Radau for a "
-                "stiff batch, RK45 or DOP853 otherwise"
-            )
-        try:
-            options["jac"] = _jacobian(model, p, u, shape, n, energy)
-        except NoDerivativeError:  # a user function without a derivative: finite differences
-            if batch:  # ... grouped by the block-diagonal structure of a batch
-                block = scipy.sparse.kron(np.ones((m, m)), scipy.sparse.identity(batch[0]))
-                options["jac_sparsity"] = block
-    watch = _watch_denominators(model, p, u, y0[:n], t0, shape, n)
-    if watch is not None:
-        options["events"] = watch.event
+    def setup(k: int, x: Array, t: float) -> tuple:
+        if k not in setups:
+            chosen = choices[k]
+            options: dict[str, object] = {}
+            if method in IMPLICIT_METHODS:
+                try:
+                    options["jac"] = _jacobian(chosen, p, u, shape, n, energy)
+                except NoDerivativeError:  # a user function without a derivative: FD
+                    if batch:  # ... grouped by the block-diagonal structure of a batch
+                        block = scipy.sparse.kron(np.ones((m, m)),
+                                                  scipy.sparse.identity(batch[0]))  # fmt: skip
+                        options["jac_sparsity"] = block
+            watch = _watch_denominators(chosen, p, u, x, t, shape, n)
+            setups[k] = (_right_hand_side(chosen, energy, p, u, shape, n), options, watch)
+        return setups[k]
+
+    inputs_now = _inputs_at(u, scalar=False)
+
+    def switch_event(k: int) -> Callable[[float, Array], float]:
+        def margin(t: float, y: Array) -> float:
+            return switcher.margin(k, t, y[:n], p, inputs_now(t))  # type: ignore[union-attr]
+
+        margin.terminal = True  # type: ignore[attr-defined]
+        margin.direction = -1  # type: ignore[attr-defined]
+        return margin
+
+    current = 0
+    if switcher is not None and switcher.margin(0, t0, y0[:n].reshape(-1), p, inputs_now(t0)) < 0:
+        current, x_new = switcher.switch(0, t0, y0[:n].reshape(-1), p, inputs_now(t0))
+        y0 = np.concatenate([x_new, y0[n:].reshape(-1)]).reshape(shape)
+    setup(current, y0[:n], t0)
     cuts = sorted({float(b) for b in breakpoints if t0 < b < t_end})
     if cuts and t_eval is None:
         raise ValueError("t_eval is required when breakpoints are given")
@@ -420,29 +527,66 @@ def simulate(
     if t_out is not None and (np.any(t_out < t0) or np.any(t_out > t_end)):
         raise ValueError(f"t_eval must lie within t_span = ({t0}, {t_end})")
     edges = [t0, *cuts, t_end]
-    ts: list[Array] = []
-    ys: list[Array] = []
+    pieces: list[tuple[Array, Array, int]] = []  # times, states (in their choice), choice
     counters = np.zeros(3, dtype=int)
     y_start = y0.reshape(-1)
+    switches = 0
     for a, b in itertools.pairwise(edges):
         last = b == t_end
         seg_eval = None
         if t_out is not None:  # a sample at a breakpoint belongs to the segment it starts
             inside = t_out[(t_out >= a) & ((t_out <= b) if last else (t_out < b))]
             seg_eval = inside if last else np.append(inside, b)  # b: where the next starts
-        sol = solve_ivp(fun, (a, b), y_start, method=method, t_eval=seg_eval, rtol=rtol,
-                        atol=atol, max_step=max_step, **options)  # fmt: skip
-        counters += (sol.nfev, sol.njev, sol.nlu)
-        if watch is not None and sol.status == 1:  # the watched denominator reached zero
-            raise watch.error(float(sol.t_events[0][0]), sol.y_events[0][0])
-        keep = slice(None) if last or not sol.success else slice(0, -1)
-        ts.append(sol.t[keep])
-        ys.append(sol.y[:, keep])
+        start = a
+        while True:
+            fun, options, watch = setup(current, y_start.reshape(shape)[:n], start)
+            events = [watch.event] if watch is not None else []
+            if switcher is not None:
+                events.append(switch_event(current))
+            piece_eval = None if seg_eval is None else seg_eval[seg_eval >= start]
+            sol = solve_ivp(fun, (start, b), y_start, method=method, t_eval=piece_eval,
+                            rtol=rtol, atol=atol, max_step=max_step, events=events or None,
+                            **options)  # fmt: skip
+            counters += (sol.nfev, sol.njev, sol.nlu)
+            fired = [len(te) > 0 for te in sol.t_events] if sol.status == 1 else []
+            if watch is not None and fired and fired[0]:  # a denominator reached zero
+                raise watch.error(float(sol.t_events[0][0]), sol.y_events[0][0])
+            if fired and fired[-1]:  # the other choice of storage is now the healthier
+                switches += 1
+                if switches > MAX_SWITCHES:
+                    raise SimulationFailedError(start, "the choice of storage keeps switching")
+                t_switch, y_switch = float(sol.t_events[-1][0]), sol.y_events[-1][0]
+                keep = slice(None) if t_out is not None else slice(0, -1)
+                pieces.append((sol.t[keep], sol.y[:, keep], current))
+                old = current
+                current, x_new = switcher.switch(old, t_switch, y_switch[:n], p,  # type: ignore[union-attr]
+                                                 inputs_now(t_switch))  # fmt: skip
+                y_start = np.concatenate([x_new, y_switch[n:]])
+                start = t_switch
+                if piece_eval is not None:
+                    seg_eval = seg_eval[seg_eval > t_switch]  # type: ignore[index]
+                continue
+            keep = slice(None) if last or not sol.success else slice(0, -1)
+            pieces.append((sol.t[keep], sol.y[:, keep], current))
+            break
         if not sol.success:
             break
         y_start = sol.y[:, -1]
-    t = ts[0] if len(ts) == 1 else np.concatenate(ts)
-    y = (ys[0] if len(ys) == 1 else np.concatenate(ys, axis=1)).reshape(*shape, t.size)
+    t = np.concatenate([piece[0] for piece in pieces]) if len(pieces) > 1 else pieces[0][0]
+    others: list[tuple[slice, Model, Array]] = []
+    rows = []
+    offset = 0
+    for times, states, k in pieces:
+        if k != 0:  # in the first choice's states, and kept as solved for outputs
+            others.append((slice(offset, offset + times.size), choices[k], states))
+            mapped = choices[k].cached("to_first", state_map(choices[k].equations, eq))
+            with np.errstate(all="ignore"):
+                values = mapped(times, states[:n], p, [s.on_grid(times) for s in u])
+            states = np.concatenate([np.array([np.broadcast_to(v, times.shape) for v in values])
+                                     .reshape(n, times.size), states[n:]])  # fmt: skip
+        rows.append(states)
+        offset += times.size
+    y = (rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1)).reshape(*shape, t.size)
     names = [*eq.source_power, *eq.dissipated_power] if energy else []
     quadratures = {name: y[n + i] for i, name in enumerate(names)}
     return SimulationResult(
@@ -450,7 +594,7 @@ def simulate(
         y=y[:n],
         state_names=model.state_names,
         success=bool(sol.success),
-        status=int(sol.status),
+        status=0 if sol.success else int(sol.status),
         message=str(sol.message),
         nfev=int(counters[0]),
         njev=int(counters[1]),
@@ -460,6 +604,7 @@ def simulate(
         inputs=tuple(u),
         energy_in={k: v for k, v in quadratures.items() if k in eq.source_power},
         dissipated={k: v for k, v in quadratures.items() if k in eq.dissipated_power},
+        switched=others,
     )
 
 

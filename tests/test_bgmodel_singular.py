@@ -24,12 +24,16 @@ from bgmodel import (
 M, L, G = 1.0, 1.0, 9.81
 
 
-def pendulum(theta0: float) -> BondGraph:
+def pendulum(theta0: float, x_first: bool = False) -> BondGraph:
     """Rod angle theta from the downward vertical; the bob at x = l sin(theta),
     y = -l cos(theta), so v_x = l cos(theta) w and v_y = l sin(theta) w: 1_w -> MTF -> 1_x
-    (I:m_x) and 1_w -> MTF -> 1_y (I:m_y, gravity -m g). m_y is inserted first."""
+    (I:m_x) and 1_w -> MTF -> 1_y (I:m_y, gravity -m g). m_y is inserted first (by default:
+    it keeps the state), or m_x."""
     g = BondGraph("pendulum")
-    g.add(OneJunction("1_w"), OneJunction("1_y"), I("m_y", M), OneJunction("1_x"), I("m_x", M))
+    g.add(OneJunction("1_w"))
+    inertias = [(OneJunction("1_y"), I("m_y", M)), (OneJunction("1_x"), I("m_x", M))]
+    for junction, inertia in inertias[::-1] if x_first else inertias:
+        g.add(junction, inertia)
     theta = g.integrate("theta", g.detect_flow("w", "1_w"), initial=theta0)
     g.add(MTF("MTF_y", L * sin(theta)), MTF("MTF_x", L * cos(theta)), Se("gravity", -M * G))
     for tail, head in (("1_w", "MTF_y"), ("MTF_y", "1_y"), ("1_y", "m_y"), ("gravity", "1_y"),
@@ -51,7 +55,7 @@ def test_the_default_state_divides_by_sin_theta_and_stops_where_it_vanishes() ->
     eq = derive_equations(pendulum(1.0))
     assert [s.element for s in eq.states] == ["m_y", "theta"] and eq.dependent == ["m_x"]
     with pytest.raises(SingularReductionError) as info:
-        simulate(eq, (0.0, 2.0), rtol=1e-10, atol=1e-12)
+        simulate(eq, (0.0, 2.0), rtol=1e-10, atol=1e-12, switch_storage=False)
     quarter = np.sqrt(L / G) * ellipk(np.sin(0.5) ** 2)
     assert info.value.time_s == pytest.approx(quarter, abs=1e-6)
     assert "MTF_y" in info.value.elements
@@ -76,5 +80,30 @@ def test_choosing_the_other_inertia_gives_the_exact_pendulum() -> None:
 
 def test_a_start_on_the_singular_point_is_refused_at_once() -> None:
     with pytest.raises(SingularReductionError) as info:
-        simulate(derive_equations(pendulum(0.0)), (0.0, 1.0))
+        simulate(derive_equations(pendulum(0.0)), (0.0, 1.0), switch_storage=False)
     assert info.value.time_s == 0.0
+
+
+@pytest.mark.parametrize("x_first", [False, True])
+def test_the_pendulum_swings_through_pi_over_2_switching_storage(x_first: bool) -> None:
+    # Released from rest at 2 rad (beyond pi/2), the bob passes theta = 0 (sin = 0: m_y's
+    # choice is singular) and theta = +-pi/2 (cos = 0: m_x's) twice per period, period
+    # 4 sqrt(l/g) K(sin^2(1)) = 2.71 s; over three periods the engine switches which inertia
+    # keeps the state and follows theta'' = -(g/l) sin(theta) to 1e-8 of the amplitude.
+    theta0 = 2.0
+    period = 4 * np.sqrt(L / G) * ellipk(np.sin(theta0 / 2) ** 2)
+    t = np.linspace(0.0, 3 * period, 301)
+    eq = derive_equations(pendulum(theta0, x_first))
+    assert eq.states[0].element == ("m_x" if x_first else "m_y")
+    result = simulate(eq, (0.0, t[-1]), t_eval=t, method="DOP853", rtol=1e-12, atol=1e-12)
+    assert result.success and len(result.switched) >= 6
+    theta = result.state("theta")
+    assert np.max(np.abs(theta)) > np.pi / 2 + 0.3
+    np.testing.assert_allclose(theta, exact_pendulum(theta0, t), rtol=0, atol=1e-8 * theta0)
+    # energy m l^2 w^2 / 2 - m g l cos(theta) stays -m g l cos(theta0), through every switch
+    w = result.signal("w")
+    energy = 0.5 * M * L**2 * w**2 - M * G * L * np.cos(theta)
+    np.testing.assert_allclose(energy, -M * G * L * np.cos(theta0), rtol=0, atol=1e-8 * M * G * L)
+    # both momenta, each read from whichever choice was solving: p = m v of the bob
+    np.testing.assert_allclose(result.state("m_x"), M * L * np.cos(theta) * w, atol=1e-8)
+    np.testing.assert_allclose(result.state("m_y"), M * L * np.sin(theta) * w, atol=1e-8)

@@ -1,0 +1,125 @@
+"""Storage that switches: which storage element keeps the state, changed along a run.
+
+Dependent storage takes its motion through the elements it is joined by (the point-mass
+pendulum's x inertia through MTF:cos(theta) when the y inertia keeps the state, so the
+equations divide by sin(theta)). Each choice of independent storage is singular somewhere; the
+other choice is regular there. A ``Switcher`` holds the choices of one graph (the model as
+derived, and one more per dependent element, derived with ``keep_states=[that element]``)
+and, during a solve, an event per choice that fires when its health
+
+    h(x) = min |d_i(x)| over the denominators d_i of its equations that vary
+
+falls below ``SWITCH_RATIO`` times the health of the best other choice, evaluated at the same
+physical state. At the event the state is carried over exactly: each state of the new choice
+is an energy variable of the old one (a kept momentum, or a dependent element's p = I f from
+the old equations' ``storage``), so the stored energy and the momenta are those of the same
+configuration, and the solve continues with the new equations. The ratio of 1/2 gives a
+hysteresis (switching back needs the new choice to become twice as poorly conditioned), so
+choices do not chatter.
+
+The denominators are compared as they are, in their own units; for dependent storage behind
+modulated transformers they are moduli (or 1 + ratios of them) and compare naturally.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from bgmodel.equations import StateEquations
+from bgmodel.expr import Expr, absolute, minimum, substitute
+
+if TYPE_CHECKING:
+    from bgmodel.simulate import Model
+
+SWITCH_RATIO = 0.5
+MAX_SWITCHES = 100_000
+
+
+def state_map(source: StateEquations, target: StateEquations) -> list[Expr]:
+    """Each state of ``target`` as an expression in the states of ``source`` (same graph)."""
+    graph = source.causality.graph if source.causality is not None else None
+    states = {s.name: s.symbol for s in source.states}
+    result = []
+    for state in target.states:
+        if state.kind == "integrator":
+            result.append(states[state.name])
+            continue
+        energy = source.storage[state.element]  # p of an I, q of a C
+        if state.kind in ("flow", "effort"):  # co-energy: f = p / I, e = q / C
+            value = graph.elements[state.element].value  # type: ignore[union-attr]
+            energy = energy / value
+        result.append(energy)
+    return result
+
+
+def health(equations: StateEquations) -> Expr | None:
+    """min |d| over the varying denominators of ``equations`` (None if there are none)."""
+    varying = [absolute(d.expr) for d in equations.denominators if d.varies]
+    if not varying:
+        return None
+    value = varying[0]
+    for other in varying[1:]:
+        value = minimum(value, other)
+    return value
+
+
+@dataclass
+class _Pair:
+    """From one choice to another: the other's states and health in this one's states."""
+
+    target: int
+    states: object  # Compiled: target states
+    health: object  # Compiled: (own health, the target's health)
+
+
+class Switcher:
+    """The choices of independent storage of one graph, and how to move between them."""
+
+    def __init__(self, models: list[Model]) -> None:
+        self.models = models
+        self.pairs: dict[int, list[_Pair]] = {}
+        for i, model in enumerate(models):
+            own = health(model.equations)
+            pairs = []
+            for j, other in enumerate(models):
+                if j == i:
+                    continue
+                mapped = state_map(model.equations, other.equations)
+                theirs = health(other.equations)
+                if own is None or theirs is None:
+                    continue
+                symbols = [s.symbol for s in other.equations.states]
+                (their_health,) = substitute([theirs], dict(zip(symbols, mapped, strict=True)))
+                pairs.append(_Pair(j, model.function(f"to_{j}", mapped),
+                                   model.function(f"health_{j}", [own, their_health])))  # fmt: skip
+            self.pairs[i] = pairs
+
+    def margin(self, i: int, t: float, x: np.ndarray, p: list[object], u: list[object]) -> float:
+        """h_i(x) - SWITCH_RATIO * max over the others of their health: < 0 means switch."""
+        best = -np.inf
+        own = np.inf
+        with np.errstate(all="ignore"):
+            for pair in self.pairs[i]:
+                h_own, h_other = pair.health(t, x, p, u)  # type: ignore[operator]
+                own = float(h_own)
+                best = max(best, float(h_other) if np.isfinite(h_other) else -np.inf)
+        return own - SWITCH_RATIO * best if np.isfinite(best) else np.inf
+
+    def switch(self, i: int, t: float, x: np.ndarray, p: list[object],
+               u: list[object]) -> tuple[int, np.ndarray]:  # fmt: skip
+        """The healthiest other choice at (t, x) and the state carried over into it."""
+        best, chosen = -np.inf, None
+        with np.errstate(all="ignore"):
+            for pair in self.pairs[i]:
+                _, h_other = pair.health(t, x, p, u)  # type: ignore[operator]
+                if float(h_other) > best:
+                    best, chosen = float(h_other), pair
+        assert chosen is not None
+        states = chosen.states(t, x, p, u)  # type: ignore[operator]
+        return chosen.target, np.array([float(v) for v in states])
+
+
+__all__ = ["MAX_SWITCHES", "SWITCH_RATIO", "Switcher", "health", "state_map"]
