@@ -1,9 +1,23 @@
-"""Draw a bond graph to SVG or PNG with matplotlib (no LaTeX needed).
+"""Draw a bond graph to SVG or PNG with matplotlib (no LaTeX needed), labels that read.
 
 Drawn as in the textbooks: elements as ``kind:name`` labels, junctions as ``0``/``1`` with their
 name as a subscript, bonds as lines with a half-arrow at the head (power direction), a causal
-stroke across the end that receives the effort, detectors as full arrows. Positions come from the
-caller (a mapping name -> (x, y)) or from a force-directed layout.
+stroke across the end that receives the effort, detectors as full arrows to their label.
+Positions come from the caller (a mapping name -> (x, y), e.g. a paper's own arrangement) or
+from networkx's Kamada-Kawai layout, scaled so that bonds are long enough for their labels.
+
+Legibility is by construction, not by luck:
+
+- the figure has a fixed scale (``unit_in`` inches per layout unit), so every label's extent
+  is measured in layout units before anything is drawn;
+- every line (bond, barb, stroke, detector arrow) starts and ends at the border of its end
+  elements' label boxes, with a pad, so no line runs into the label it connects;
+- a bond's name is placed at the first of several candidate spots along either side of the
+  bond whose box touches no other label and no line;
+- the axes span every box, and the title has its own strip above them.
+
+``render`` returns the matplotlib figure (``Drawing.figure``) with the boxes and segments it
+placed, so tests can check the picture for overlaps; ``draw`` writes it atomically.
 """
 
 from __future__ import annotations
@@ -12,18 +26,29 @@ import io
 import os
 import tempfile
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+from matplotlib.text import Text
 
 from bgmodel.causality import CausalGraph, assign_causality
 from bgmodel.graph import BondGraph
 
 Position = tuple[float, float]
+Box = tuple[float, float, float, float]  # x0, y0, x1, y1 in layout units
+Segment = tuple[float, float, float, float]  # x0, y0, x1, y1
 FILE_MODE = 0o644
 """Permissions of written drawings (temporary files start private)."""
+UNIT_IN = 0.8
+"""Inches per layout unit: labels of 10 pt fit between elements 1.6 units apart."""
+DPI = 110
+ELEMENT_PT, BOND_PT, DETECTOR_PT, TITLE_PT = 10.0, 6.5, 8.0, 12.0
+PAD = 0.06  # layout units between a label's box and a line or another label
+TITLE_STRIP_IN = 0.5
 
 
 def save_atomically(fig: Figure, path: Path, dpi: float) -> Path:
@@ -46,7 +71,8 @@ def save_atomically(fig: Figure, path: Path, dpi: float) -> Path:
 
 
 def auto_layout(graph: BondGraph) -> dict[str, Position]:
-    """Force-directed positions (Kamada-Kawai) for every element and detector."""
+    """Kamada-Kawai positions (networkx) for every element and detector, scaled so that the
+    median bond is 2 layout units long (room for two labels and the bond's name)."""
     import networkx as nx
 
     nx_graph = nx.Graph()
@@ -55,15 +81,133 @@ def auto_layout(graph: BondGraph) -> dict[str, Position]:
     for d in graph.detectors.values():
         nx_graph.add_edge(d.name, graph.detector_bond(d.name).tail if d.at is None else d.at)
     layout = nx.kamada_kawai_layout(nx_graph)
-    return {name: (float(x), float(y)) for name, (x, y) in layout.items()}
+    lengths = [np.hypot(*np.subtract(layout[u], layout[v])) for u, v in nx_graph.edges]
+    factor = 2.0 / float(np.median(lengths)) if lengths else 1.0
+    return {name: (float(x) * factor, float(y) * factor) for name, (x, y) in layout.items()}
 
 
 def _label(graph: BondGraph, name: str) -> str:
     element = graph.elements[name]
     if element.kind in ("0", "1"):
-        sub = name.split("_", 1)[1] if "_" in name else name
-        return f"${element.kind}_{{\\mathrm{{{sub}}}}}$".replace("theta", "\\theta")
+        sub = name.split(".")[-1].split("_", 1)
+        sub_text = sub[1] if len(sub) > 1 else sub[0]
+        return f"${element.kind}_{{\\mathrm{{{sub_text}}}}}$".replace("theta", "\\theta")
     return element.label
+
+
+@dataclass
+class Drawing:
+    """A rendered bond graph: the figure, and what was placed on it (layout units).
+
+    Attributes:
+        figure: the matplotlib figure.
+        boxes: every label's box, by the text it shows (element, bond and detector labels).
+        segments: every line drawn (bonds, barbs, causal strokes, detector arrows).
+    """
+
+    figure: Figure
+    boxes: list[tuple[str, Box]] = field(default_factory=list)
+    segments: list[Segment] = field(default_factory=list)
+
+
+def render(
+    graph: BondGraph,
+    *,
+    positions: Mapping[str, Position] | None = None,
+    causality: CausalGraph | None = None,
+    title: str | None = None,
+    unit_in: float = UNIT_IN,
+) -> Drawing:
+    """Lay out and draw ``graph`` (see the module docstring)."""
+    causal = causality or assign_causality(graph)
+    where = {k: np.array(v, dtype=float) for k, v in (
+        auto_layout(graph) if positions is None else positions).items()}  # fmt: skip
+    missing = sorted(set(graph.elements) - set(where))
+    if missing:
+        raise ValueError(f"no position for {', '.join(missing)}")
+    measure = _Measure(unit_in)
+    element_boxes = {name: measure.box(_label(graph, name), where[name], ELEMENT_PT)
+                     for name in graph.elements}  # fmt: skip
+    detector_boxes = {
+        d.name: measure.box(f"{d.kind}:{d.name}", where[d.name], DETECTOR_PT)
+        for d in graph.detectors.values() if d.name in where
+    }  # fmt: skip
+    segments: list[Segment] = []
+    strokes: list[Segment] = []
+    bond_lines: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    tick = 0.09
+    for bond in graph.bonds.values():
+        a, b = where[bond.tail], where[bond.head]
+        start = _exit(a, b, _grow(element_boxes[bond.tail], PAD))
+        end = _exit(b, a, _grow(element_boxes[bond.head], PAD))
+        direction = (end - start) / max(np.linalg.norm(end - start), 1e-12)
+        normal = np.array([-direction[1], direction[0]])
+        barb = end - 1.6 * tick * direction + 1.2 * tick * normal  # half-arrow: one barb
+        stroke_at = end if causal.receiver[bond.name] == bond.head else start
+        stroke_a, stroke_b = stroke_at - tick * normal, stroke_at + tick * normal
+        segments += [(*start, *end), (*end, *barb)]
+        strokes.append((*stroke_a, *stroke_b))
+        bond_lines[bond.name] = (start, end)
+    arrows: list[tuple[np.ndarray, np.ndarray]] = []
+    for detector in graph.detectors.values():
+        if detector.name not in where:
+            continue
+        if detector.at is None:  # on a bond: the arrow starts at the bond's middle
+            start, end = bond_lines[detector.bond]  # type: ignore[index]
+            a = (start + end) / 2
+        else:
+            a = _exit(where[detector.at], where[detector.name],
+                      _grow(element_boxes[detector.at], PAD))  # fmt: skip
+        b = _exit(where[detector.name], a, _grow(detector_boxes[detector.name], PAD))
+        arrows.append((a, b))
+        segments.append((*a, *b))
+    taken = [*element_boxes.values(), *detector_boxes.values()]
+    lines = [*segments, *strokes]
+    bond_boxes: dict[str, Box] = {}
+    for bond in graph.bonds.values():
+        start, end = bond_lines[bond.name]
+        box = _place_beside(measure, bond.name, start, end, taken, lines)
+        if box is not None:
+            bond_boxes[bond.name] = box
+            taken.append(box)
+
+    boxes = [*element_boxes.values(), *detector_boxes.values(), *bond_boxes.values()]
+    x0 = min(min(b[0] for b in boxes), min(min(s[0], s[2]) for s in lines)) - 0.3
+    x1 = max(max(b[2] for b in boxes), max(max(s[0], s[2]) for s in lines)) + 0.3
+    y0 = min(min(b[1] for b in boxes), min(min(s[1], s[3]) for s in lines)) - 0.3
+    y1 = max(max(b[3] for b in boxes), max(max(s[1], s[3]) for s in lines)) + 0.3
+    width_in, height_in = (x1 - x0) * unit_in, (y1 - y0) * unit_in
+    fig = Figure(figsize=(width_in, height_in + TITLE_STRIP_IN), dpi=DPI)
+    ax = fig.add_axes((0.0, 0.0, 1.0, height_in / (height_in + TITLE_STRIP_IN)))
+    ax.set_axis_off()
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    drawing = Drawing(fig)
+    for name, box in element_boxes.items():
+        _text(ax, _label(graph, name), box, ELEMENT_PT, "black")
+        drawing.boxes.append((_label(graph, name), box))
+    for name, box in detector_boxes.items():
+        text = f"{graph.detectors[name].kind}:{name}"
+        _text(ax, text, box, DETECTOR_PT, "tab:blue")
+        drawing.boxes.append((text, box))
+    for name, box in bond_boxes.items():
+        _text(ax, name, box, BOND_PT, "grey")
+        drawing.boxes.append((name, box))
+    for x_0, y_0, x_1, y_1 in segments:
+        ax.plot([x_0, x_1], [y_0, y_1], color="black", lw=1.1, solid_capstyle="butt", zorder=2)
+    for x_0, y_0, x_1, y_1 in strokes:
+        ax.plot([x_0, x_1], [y_0, y_1], color="crimson", lw=2.0, solid_capstyle="butt",
+                zorder=2)  # fmt: skip
+    for a, b in arrows:  # a filled head at b, over the black line drawn above
+        ax.plot([a[0], b[0]], [a[1], b[1]], color="tab:blue", lw=1.1, zorder=3)
+        direction = (b - a) / max(np.linalg.norm(b - a), 1e-12)
+        normal = np.array([-direction[1], direction[0]])
+        head = [b, b - 0.16 * direction + 0.06 * normal, b - 0.16 * direction - 0.06 * normal]
+        ax.add_patch(Polygon(head, closed=True, color="tab:blue", zorder=3))
+    drawing.segments = [*segments, *strokes]
+    fig.text(0.5, 1.0 - 0.5 * TITLE_STRIP_IN / (height_in + TITLE_STRIP_IN), title or graph.name,
+             ha="center", va="center", fontsize=TITLE_PT)  # fmt: skip
+    return drawing
 
 
 def draw(
@@ -72,57 +216,105 @@ def draw(
     *,
     positions: Mapping[str, Position] | None = None,
     causality: CausalGraph | None = None,
-    size_in: tuple[float, float] = (14.0, 9.0),
     title: str | None = None,
+    unit_in: float = UNIT_IN,
 ) -> Path:
     """Render ``graph`` to ``path`` (.svg or .png), written atomically; returns the path."""
     path = Path(path)
     if path.suffix not in (".svg", ".png"):
         raise ValueError(f"path must end in .svg or .png, got {path.name!r}")
-    causal = causality or assign_causality(graph)
-    where = dict(auto_layout(graph) if positions is None else positions)
-    missing = sorted(set(graph.elements) - set(where))
-    if missing:
-        raise ValueError(f"no position for {', '.join(missing)}")
-    fig = Figure(figsize=size_in)
-    ax = fig.add_subplot()
-    ax.set_axis_off()
-    ax.set_aspect("equal")
-    lengths = [np.hypot(*np.subtract(where[b.head], where[b.tail])) for b in graph.bonds.values()]
-    unit = float(np.median(lengths)) if lengths else 1.0
-    gap = 0.3 * unit  # keep bonds clear of the labels
-    tick = 0.07 * unit
+    drawing = render(graph, positions=positions, causality=causality, title=title,
+                     unit_in=unit_in)  # fmt: skip
+    return save_atomically(drawing.figure, path, dpi=DPI)
 
-    for name in graph.elements:
-        x, y = where[name]
-        ax.text(x, y, _label(graph, name), ha="center", va="center", fontsize=10, zorder=3,
-                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "none"})  # fmt: skip
-    for bond in graph.bonds.values():
-        a, b = np.array(where[bond.tail]), np.array(where[bond.head])
-        direction = (b - a) / max(np.linalg.norm(b - a), 1e-12)
-        normal = np.array([-direction[1], direction[0]])
-        start, end = a + gap * direction, b - gap * direction
-        ax.plot(*zip(start, end, strict=True), color="black", lw=1.2, zorder=2)
-        barb = end - 1.6 * tick * direction + 1.2 * tick * normal  # half-arrow: one barb
-        ax.plot(*zip(end, barb, strict=True), color="black", lw=1.2, zorder=2)
-        stroke_at = end if causal.receiver[bond.name] == bond.head else start
-        stroke = [stroke_at - tick * normal, stroke_at + tick * normal]
-        ax.plot(*zip(*stroke, strict=True), color="crimson", lw=2.0, zorder=2)
-        mid = (start + end) / 2 - 1.8 * tick * normal
-        ax.text(*mid, bond.name, fontsize=6, color="grey", ha="center", va="center")
-    for detector in graph.detectors.values():
-        if detector.name not in where:
+
+class _Measure:
+    """Text extents in layout units at a fixed scale (inches per unit)."""
+
+    def __init__(self, unit_in: float) -> None:
+        self.unit_in = unit_in
+        self.figure = Figure(dpi=DPI)
+        self.renderer = FigureCanvasAgg(self.figure).get_renderer()
+
+    def size(self, text: str, points: float) -> tuple[float, float]:
+        artist = Text(0.0, 0.0, text, fontsize=points, figure=self.figure)
+        extent = artist.get_window_extent(self.renderer)
+        scale = DPI * self.unit_in
+        return extent.width / scale + 2 * 0.03, extent.height / scale + 2 * 0.02
+
+    def box(self, text: str, centre: np.ndarray, points: float) -> Box:
+        w, h = self.size(text, points)
+        return (centre[0] - w / 2, centre[1] - h / 2, centre[0] + w / 2, centre[1] + h / 2)
+
+
+def _text(ax: object, text: str, box: Box, points: float, color: str) -> None:
+    x, y = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
+    ax.text(x, y, text, ha="center", va="center", fontsize=points, color=color,  # type: ignore[attr-defined]
+            zorder=4)  # fmt: skip
+
+
+def _grow(box: Box, pad: float) -> Box:
+    return (box[0] - pad, box[1] - pad, box[2] + pad, box[3] + pad)
+
+
+def _exit(inside: np.ndarray, toward: np.ndarray, box: Box) -> np.ndarray:
+    """Where the ray from ``inside`` (in ``box``) toward ``toward`` leaves the box."""
+    d = toward - inside
+    limits = []
+    for axis, (lo, hi) in enumerate(((box[0], box[2]), (box[1], box[3]))):
+        if d[axis] > 0:
+            limits.append((hi - inside[axis]) / d[axis])
+        elif d[axis] < 0:
+            limits.append((lo - inside[axis]) / d[axis])
+    s = min(limits) if limits else 0.0
+    return inside + min(s, 1.0) * d
+
+
+def overlaps(a: Box, b: Box) -> bool:
+    """Whether two boxes share area."""
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def crosses(segment: Segment, box: Box) -> bool:
+    """Whether a line segment passes through a box's interior (Liang-Barsky clipping)."""
+    x0, y0, x1, y1 = segment
+    dx, dy = x1 - x0, y1 - y0
+    lo, hi = 0.0, 1.0
+    for p, q in ((-dx, x0 - box[0]), (dx, box[2] - x0), (-dy, y0 - box[1]), (dy, box[3] - y0)):
+        if p == 0.0:
+            if q <= 0.0:
+                return False
             continue
-        if detector.at is None:  # on a bond: the arrow starts at the bond's middle
-            bond = graph.bonds[detector.bond]  # type: ignore[index]
-            a = (np.array(where[bond.tail]) + np.array(where[bond.head])) / 2
+        r = q / p
+        if p < 0.0:
+            lo = max(lo, r)
         else:
-            a = np.array(where[detector.at])
-        b = np.array(where[detector.name])
-        ax.annotate("", xy=b, xytext=a, arrowprops={"arrowstyle": "-|>", "color": "tab:blue",
-                    "shrinkA": 12, "shrinkB": 12})  # fmt: skip
-        ax.text(*b, f"{detector.kind}:{detector.name}", fontsize=8, color="tab:blue",
-                ha="center", va="center")  # fmt: skip
-    ax.set_title(title or graph.name)
-    ax.margins(0.05)
-    return save_atomically(fig, path, dpi=110)
+            hi = min(hi, r)
+        if lo >= hi:
+            return False
+    return True
+
+
+def _place_beside(measure: _Measure, text: str, start: np.ndarray, end: np.ndarray,
+                  taken: list[Box], lines: list[Segment]) -> Box | None:  # fmt: skip
+    """A box for a bond's name beside the bond, touching no box and no line; the first
+    free one of several spots along either side, else None (the name is left out)."""
+    w, h = measure.size(text, BOND_PT)
+    direction = (end - start) / max(np.linalg.norm(end - start), 1e-12)
+    normal = np.array([-direction[1], direction[0]])
+    clear = 0.5 * (abs(w * normal[0]) + abs(h * normal[1])) + 0.05  # the box's reach across
+    for fraction in (0.5, 0.35, 0.65, 0.2, 0.8):
+        for side in (-1.0, 1.0):
+            for extra in (0.0, 0.12):
+                centre = start + fraction * (end - start) + side * (clear + extra) * normal
+                box = (centre[0] - w / 2, centre[1] - h / 2, centre[0] + w / 2, centre[1] + h / 2)
+                padded = _grow(box, 0.02)
+                if any(overlaps(padded, other) for other in taken):
+                    continue
+                if any(crosses(line, padded) for line in lines):
+                    continue
+                return box
+    return None
+
+
+__all__ = ["Drawing", "auto_layout", "crosses", "draw", "overlaps", "render", "save_atomically"]

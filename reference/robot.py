@@ -292,8 +292,10 @@ def robot_layout(
     contact_law: ContactLaw = "paper", soft_effects: tuple[SoftEffect, ...] = ()
 ) -> dict[str, tuple[float, float]]:
     """Drawing positions echoing the paper's Fig. 2: left motor-wheel chain on top, right
-    below, the chassis (1_v, 1_theta) between them, inertial-frame outputs on the right; the
-    soft law's lateral junction 1_u between the chassis and the outputs."""
+    below; between them the chassis, 1_theta on the left (reached from both contacts through
+    TF:l) and 1_v on the right, so that no bond crosses another; inertial-frame outputs to
+    the right of 1_v; the soft law's lateral junction 1_u below them, its six contact
+    elements on an arc beneath it."""
     inertia = contact_law == "soft" and "contact_inertia" in soft_effects
     where: dict[str, tuple[float, float]] = {}
     for (side, part), y in zip(SIDES.items(), (3.0, -3.0), strict=True):
@@ -309,7 +311,7 @@ def robot_layout(
         where[f"{part}.B"] = (4.8 + 0.5, y + 1.1 * up)
         where[f"{part}.w"] = (4.8, y - 1.0 * up)
         where[f"F{side}"] = (10.6, y + 0.6 * up)
-        where[f"TF_l{side}"] = (9.6, 1.4 * up)
+        where[f"TF_l{side}"] = (8.6, 1.5 * up)
         if inertia:
             where[f"1_s{side}"] = (9.6, y + 1.2 * up)
             where[f"S{side}"] = (8.6, y + 2.2 * up)
@@ -317,32 +319,30 @@ def robot_layout(
             where[f"J_c{side}"] = (10.6, y + 2.2 * up)
         else:
             where[f"S{side}"] = (9.6, y + 1.2 * up)
-    where["chassis.1_v"] = (12.0, 1.4)
-    where["chassis.1_theta"] = (12.0, -1.4)
-    where["chassis.m"] = (12.0, 2.6)
-    where["chassis.Iz"] = (12.0, -2.6)
-    where["chassis.v"] = (12.0, 0.4)
-    where["chassis.theta_dot"] = (13.4, -1.4)
-    where["chassis.MTF_cos"] = (13.6, 2.6)
-    where["chassis.MTF_sin"] = (13.6, 1.4)
-    where["chassis.1_x"] = (15.2, 2.6)
-    where["chassis.1_y"] = (15.2, 1.4)
-    where["chassis.x_dot"] = (16.6, 2.6)
-    where["chassis.y_dot"] = (16.6, 1.4)
-    # the soft law's lateral junction: 1_u below the outputs, its six contact elements on an
-    # arc beneath it (wheel 1 left, wheel 2 right), its own share of x, y to the right
-    centre = (17.0, -2.2)
-    where["chassis.MGY_rot"] = (14.6, -0.6)
+    where["chassis.1_theta"] = (8.0, 0.0)
+    where["chassis.Iz"] = (6.4, 0.0)
+    where["chassis.theta_dot"] = (6.6, -1.0)
+    where["chassis.1_v"] = (12.0, 0.0)
+    where["chassis.m"] = (12.0, 1.2)
+    where["chassis.v"] = (12.0, -1.2)
+    for axis, y in (("x", 1.0), ("y", -0.2)):
+        where[f"chassis.MTF_{'cos' if axis == 'x' else 'sin'}"] = (14.0, y)
+        where[f"chassis.1_{axis}"] = (15.8, y)
+        where[f"chassis.{axis}_dot"] = (17.3, y)
+    # the soft law's lateral junction: 1_u below the outputs, reached through MGY:rot, its
+    # six contact elements on an arc beneath it, its own share of x, y to the right
+    centre = (15.4, -3.0)
+    where["chassis.MGY_rot"] = (13.4, -1.9)
     where["chassis.1_u"] = centre
-    where["chassis.m_u"] = (17.0, -0.8)
-    where["chassis.u"] = (18.4, -1.2)
+    where["chassis.m_u"] = (15.4, -1.8)
+    where["chassis.u"] = (16.7, -2.0)
     arc = zip(("S_lat1", "M_lat1", "J_lat1", "S_lat2", "M_lat2", "J_lat2"),
-              (190, 222, 254, 286, 318, 350), strict=True)  # fmt: skip
+              (200, 224, 248, 272, 296, 320), strict=True)  # fmt: skip
     for name, degrees in arc:
         angle = math.radians(degrees)
-        where[name] = (centre[0] + 2.2 * math.cos(angle), centre[1] + 1.8 * math.sin(angle))
-    for axis, y in (("x", -1.0), ("y", -2.2)):
-        where[f"chassis.MTF_u{'sin' if axis == 'x' else 'cos'}"] = (20.6, y)
-        where[f"chassis.1_{axis}u"] = (22.0, y)
-        where[f"chassis.{axis}u_dot"] = (23.2, y)
+        where[name] = (centre[0] + 2.0 * math.cos(angle), centre[1] + 1.7 * math.sin(angle))
+    for axis, y in (("x", -2.7), ("y", -3.7)):
+        where[f"chassis.MTF_u{'sin' if axis == 'x' else 'cos'}"] = (17.6, y)
+        where[f"chassis.1_{axis}u"] = (19.2, y)
+        where[f"chassis.{axis}u_dot"] = (20.6, y)
     return where

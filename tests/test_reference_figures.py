@@ -84,7 +84,10 @@ def test_main_writes_and_prints_every_figure(
 def test_robot_drawing_is_a_non_blank_png(tmp_path: Path) -> None:
     path = write_robot_drawing(tmp_path)
     assert path == tmp_path / "fig2_bond_graph.png"
-    assert png_size(path) == (14 * 110, 9 * 110)  # draw's default 14 x 9 in at 110 dpi
+    # the size follows the layout at 0.8 in per layout unit (110 dpi): the robot's layout spans
+    # about 19 x 9.5 units with its labels, plus a 0.5 in title strip
+    width, height = png_size(path)
+    assert 1500 < width < 1900 and 750 < height < 1000
     assert_not_blank(path)
 
 
