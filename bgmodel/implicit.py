@@ -161,21 +161,19 @@ class _Newton:
         self.scalar = scalar
         self.vector = vector
         self.guess = guess
-        self.last = list(guess)
-        self.last_args: tuple[float, ...] | None = None
-        self.last_result: list[float] = []
-        self.last_array: np.ndarray | None = None
-        self.array_args: tuple[object, ...] | None = None
-        self.array_result: list[np.ndarray] = []
+        self.last = list(guess)  # warm start of the next solve on floats
+        self.last_array: np.ndarray | None = None  # ... and on arrays
+        self.float_cache: tuple[tuple[float, ...], list[float]] | None = None
+        self.array_cache: tuple[tuple[object, ...], list[np.ndarray]] | None = None
 
     # -- floats ---------------------------------------------------------------------------
 
     def scalar_output(self, i: int) -> object:
         def value(*args: float) -> float:
-            if args != self.last_args:
-                self.last_result = self.solve_floats(args)
-                self.last_args = args
-            return self.last_result[i]
+            cached = self.float_cache  # (arguments, solution), replaced whole: thread-safe
+            if cached is None or cached[0] != args:
+                cached = self.float_cache = (args, self.solve_floats(args))
+            return cached[1][i]
 
         value.__name__ = f"{self.name}_z{i}"
         return value
@@ -258,17 +256,12 @@ class _Newton:
 
     def numpy_output(self, i: int) -> object:
         def value(*args: object) -> np.ndarray:
-            cached = self.array_args
-            if (
-                cached is None
-                or len(cached) != len(args)
-                or not all(
-                    a is b or np.array_equal(a, b) for a, b in zip(cached, args, strict=True)
-                )
+            cached = self.array_cache  # (arguments, solution), replaced whole: thread-safe
+            if cached is None or len(cached[0]) != len(args) or not all(
+                a is b or np.array_equal(a, b) for a, b in zip(cached[0], args, strict=True)
             ):
-                self.array_result = self.solve_arrays(args)
-                self.array_args = args
-            return self.array_result[i]
+                cached = self.array_cache = (args, self.solve_arrays(args))
+            return cached[1][i]
 
         value.__name__ = f"{self.name}_z{i}"
         return value

@@ -16,12 +16,14 @@ from bgmodel import (
     OneJunction,
     R,
     Se,
+    Sf,
     compile_model,
     derive_equations,
     exp,
     implicit_solution,
     simulate,
     symbol,
+    tanh,
 )
 from bgmodel.codegen import compile_function
 from bgmodel.expr import diff
@@ -143,3 +145,31 @@ def test_a_two_unknown_system_is_solved_jointly() -> None:
     (w,) = [v.real for v in np.roots([1.0, 0.0, 1.0, -4.0]) if abs(v.imag) < 1e-12]
     xs, ys = f(0.0, [], [2.0], [])
     assert xs == pytest.approx(np.sqrt(w), rel=1e-14) and ys == pytest.approx(w**1.5, rel=1e-14)
+
+
+def test_a_multiport_law_of_coupled_resistors_is_solved_inside_the_rhs() -> None:
+    # A contact-like law in two resistors that read each other through detectors: friction
+    # F_t = mu N tanh(v / v_s) on the sliding mass, and a normal load N = m g + k F_t^2 that
+    # grows with it (a sliding wheel loading its contact). The loop F_t = a (m g + k F_t^2),
+    # a = mu tanh(v / v_s), has the root continuous at a = 0:
+    # F_t = (1 - sqrt(1 - 4 k a^2 m g)) / (2 k a); and m dv/dt = F - F_t.
+    mass, g_, mu, v_s, k, force = 2.0, 9.81, 0.4, 0.05, 0.01, 3.0
+    g = BondGraph("coupled contact")
+    normal, tangential = symbol("N", "signal"), symbol("Ft", "signal")  # detected below
+    g.add(Se("F", force), OneJunction("1_v"), I("m", mass), OneJunction("1_n"), Sf("still", 0.0),
+          R("friction", effort_of_flow=lambda f: mu * normal * tanh(f / v_s)),
+          R("normal", effort_of_flow=lambda f: mass * g_ + k * tangential**2))  # fmt: skip
+    for tail, head in (("F", "1_v"), ("1_v", "m"), ("1_v", "friction"), ("still", "1_n"),
+                       ("1_n", "normal")):  # fmt: skip
+        g.bond(tail, head)
+    assert g.detect_effort("N", "normal") is normal
+    assert g.detect_effort("Ft", "friction") is tangential
+    eq = derive_equations(g)
+    assert eq.newton, "the two laws form a nonlinear loop"
+    model = compile_model(eq)
+    parameters = [eq.parameters[name] for name in model.parameter_names]
+    for p in (-0.3, -0.01, 0.0, 0.02, 0.5):
+        a = mu * np.tanh(p / mass / v_s)
+        friction = 0.0 if a == 0 else (1 - np.sqrt(1 - 4 * k * a**2 * mass * g_)) / (2 * k * a)
+        (dp,) = model.rhs(0.0, [p], parameters, [])
+        assert dp == pytest.approx(force - friction, rel=1e-13, abs=1e-13)
