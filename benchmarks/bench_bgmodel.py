@@ -1,10 +1,11 @@
 """Speed of the bond-graph engine: deriving equations, one robot run, a batch of 1,000 runs.
 
-Usage: python benchmarks/bench_bgmodel.py [--repeat 9] [--batch-repeat 3]
+Usage: python benchmarks/bench_bgmodel.py [--repeat 9] [--batch-repeat 3] [--baseline DIR]
 
 Prints medians (wall time, s) of
 1. ``derive_equations`` + ``compile_model`` on R-L-C ladders of 10, 20, 40 and 80 states and on
-   the robot's graph for each contact law;
+   the robot's graph for each contact law (with ``--baseline DIR``, also another checkout's,
+   e.g. main's, in alternating rounds, and the ratio);
 2. the robot's 20 s paper scenario (10/15 V, paper contact law, rtol 1e-8) through
    ``bgmodel.simulate.simulate`` against a hand-written numpy right-hand side of the same
    equations in momenta with ``scipy.integrate.solve_ivp`` (same method, tolerances, output
@@ -21,8 +22,11 @@ Prints medians (wall time, s) of
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 
@@ -80,22 +84,57 @@ def ladder(n_states: int) -> BondGraph:
     return g
 
 
-def bench_derivation(repeat: int) -> None:
-    print("\n1. derive_equations + compile_model, R-L-C ladder (median of", repeat, "runs)")
-    print(f"{'states':>8} {'equations':>10} {'time, s':>10}")
-    times: dict[int, float] = {}
+def derive_and_compile(graph: BondGraph) -> Model:
+    return compile_model(derive_equations(graph))
+
+
+def derivation_times(repeat: int) -> dict[str, float]:
+    """Median derive + compile time, s, of each ladder and of the robot for each contact law."""
+    times: dict[str, float] = {}
     for n in (10, 20, 40, 80):
         graph = ladder(n)
         count = len(derive_equations(graph).derivatives)
         assert count == n, f"ladder of {n} states gave {count} equations"
-        times[n] = median_time(repeat, lambda g=graph: compile_model(derive_equations(g)))
-        print(f"{n:>8} {count:>10} {times[n]:>10.4f}")
-    print(f"time(40) = {times[40]:.4f} s (target < 0.1 s); time(80)/time(40) = "
-          f"{times[80] / times[40]:.2f} (linear: 2)")  # fmt: skip
+        times[f"ladder {n}"] = median_time(repeat, lambda g=graph: derive_and_compile(g))
     for law in ("paper", "coulomb", "rigid"):
         graph = build_robot_graph(contact_law=law)
-        robot = median_time(repeat, lambda g=graph: compile_model(derive_equations(g)))
-        print(f"robot ({law} contact): {robot:.4f} s")
+        times[f"robot {law}"] = median_time(repeat, lambda g=graph: derive_and_compile(g))
+    return times
+
+
+def baseline_times(baseline: str, repeat: int) -> dict[str, float]:
+    """``derivation_times`` of another checkout's engine (its ``bgmodel`` and robot first on
+    the path), measured by this script in a subprocess."""
+    path = os.pathsep.join([baseline, os.environ.get("PYTHONPATH", "")])
+    env = {**os.environ, "PYTHONPATH": path}
+    out = subprocess.run([sys.executable, __file__, "--derivation-json", "--repeat", str(repeat)],
+                         env=env, cwd=baseline, capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def bench_derivation(repeat: int, baseline: str | None, rounds: int = 3) -> None:
+    print("\n1. derive_equations + compile_model, R-L-C ladder and robot (median of", repeat,
+          "runs" + (f"; median of {rounds} alternating rounds against {baseline}" if baseline
+                    else "") + ")")  # fmt: skip
+    ours: list[dict[str, float]] = []
+    theirs: list[dict[str, float]] = []
+    for _ in range(rounds if baseline else 1):
+        ours.append(derivation_times(repeat))
+        if baseline:
+            theirs.append(baseline_times(baseline, repeat))
+    print(f"{'graph':>16} {'time, s':>10}" + (f" {'baseline, s':>12} {'ratio':>6}" if baseline
+                                                  else ""))  # fmt: skip
+    for key in ours[0]:
+        mine = statistics.median(t[key] for t in ours)
+        line = f"{key:>16} {mine:>10.4f}"
+        if baseline:
+            base = statistics.median(t[key] for t in theirs)
+            line += f" {base:>12.4f} {mine / base:>6.2f}"
+        print(line)
+    t40 = statistics.median(t["ladder 40"] for t in ours)
+    t80 = statistics.median(t["ladder 80"] for t in ours)
+    print(f"time(40) = {t40:.4f} s (target < 0.1 s); time(80)/time(40) = {t80 / t40:.2f} "
+          "(linear: 2); target against the baseline: within 1.3x")
 
 
 def hand_written_rhs(u1: float, u2: float) -> Callable[[float, Array], Array]:
@@ -294,9 +333,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=9, help="runs per median (parts 1, 2)")
     parser.add_argument("--batch-repeat", type=int, default=3, help="runs per median (part 3)")
+    parser.add_argument("--baseline", help="another checkout (e.g. main) whose derive + compile "
+                        "times part 1 measures alongside, in alternating rounds")  # fmt: skip
+    parser.add_argument("--derivation-json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.derivation_json:  # a baseline's part 1, for the parent run
+        print(json.dumps(derivation_times(args.repeat)))
+        return
     print(f"cores: {os.cpu_count()}")
-    bench_derivation(args.repeat)
+    bench_derivation(args.repeat, args.baseline)
     bench_robot(args.repeat)
     bench_reference(args.repeat)
     bench_batch(args.batch_repeat)
