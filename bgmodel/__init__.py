@@ -10,6 +10,13 @@ Typical use::
     g.bond("U", "1"); g.bond("1", "L"); g.bond("1", "R")
     eq = derive_equations(g); print(eq.to_text())
     result = simulate(eq, (0.0, 1.0)); result.flow("R")
+
+Beyond explicit equations: nonlinear algebraic loops (laws reading each other through
+detectors, a diode in series with a resistor) and nonlinear eliminations of dependent storage
+are solved by Newton inside the right-hand side (``implicit_solution`` is the same mechanism
+for a user's own implicit law); sources of t or profiles with ``derivative()`` may drive
+dependent storage; ``simulate`` switches which storage keeps the state where a choice turns
+singular, and names the law behind a NaN (``DomainError``).
 """
 
 from bgmodel.causality import CausalGraph, assign_causality
