@@ -107,3 +107,12 @@ def test_the_pendulum_swings_through_pi_over_2_switching_storage(x_first: bool) 
     # both momenta, each read from whichever choice was solving: p = m v of the bob
     np.testing.assert_allclose(result.state("m_x"), M * L * np.cos(theta) * w, atol=1e-8)
     np.testing.assert_allclose(result.state("m_y"), M * L * np.sin(theta) * w, atol=1e-8)
+
+
+def test_switching_on_the_solvers_own_steps_keeps_time_increasing() -> None:
+    # Without t_eval the output is the solver's steps: each switch time appears once, and the
+    # states there agree with the exact pendulum.
+    eq = derive_equations(pendulum(2.0))
+    result = simulate(eq, (0.0, 3.0), method="DOP853", rtol=1e-12, atol=1e-12)
+    assert result.switched and np.all(np.diff(result.t) > 0)
+    np.testing.assert_allclose(result.state("theta"), exact_pendulum(2.0, result.t), atol=2e-8)
