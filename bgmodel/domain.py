@@ -13,15 +13,22 @@ failure; the normal path pays one finiteness check of the derivatives per call.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
+from bgmodel.codegen import Compiled
+from bgmodel.equations import StateEquations
 from bgmodel.errors import DomainError
 from bgmodel.expr import Const, Expr, Func, Pow, Sym, children, postorder, to_text
 
-if TYPE_CHECKING:
-    from bgmodel.simulate import Model
+
+class Model(Protocol):
+    """What is needed of a compiled model (``bgmodel.simulate.Model``)."""
+
+    equations: StateEquations
+
+    def cached(self, name: str, outputs: Sequence[Expr]) -> Compiled: ...
 
 
 def domain_error(

@@ -126,86 +126,99 @@ def render(
     if missing:
         raise ValueError(f"no position for {', '.join(missing)}")
     measure = _Measure(unit_in)
-    element_boxes = {name: measure.box(_label(graph, name), where[name], ELEMENT_PT)
-                     for name in graph.elements}  # fmt: skip
-    detector_boxes = {
-        d.name: measure.box(f"{d.kind}:{d.name}", where[d.name], DETECTOR_PT)
-        for d in graph.detectors.values() if d.name in where
-    }  # fmt: skip
-    segments: list[Segment] = []
-    strokes: list[Segment] = []
-    bond_lines: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    labels = {name: _label(graph, name) for name in graph.elements}
+    labels |= {d.name: f"{d.kind}:{d.name}" for d in graph.detectors.values() if d.name in where}
+    sizes = {name: ELEMENT_PT if name in graph.elements else DETECTOR_PT for name in labels}
+    placed = _Placed({name: measure.box(text, where[name], sizes[name])
+                      for name, text in labels.items()})  # fmt: skip
+    _place_lines(graph, causal, where, placed)
+    lines = [*placed.segments, *placed.strokes]
+    taken = list(placed.boxes.values())
+    for bond in graph.bonds.values():
+        start, end = placed.bond_lines[bond.name]
+        box = _place_beside(measure, bond.name, start, end, taken, lines)
+        if box is not None:
+            placed.bond_boxes[bond.name] = box
+            taken.append(box)
+    return _paint(graph, labels, placed, title or graph.name, unit_in)
+
+
+@dataclass
+class _Placed:
+    """Label boxes (by element or detector name), bond-name boxes and lines, layout units."""
+
+    boxes: dict[str, Box]
+    bond_boxes: dict[str, Box] = field(default_factory=dict)
+    segments: list[Segment] = field(default_factory=list)  # bonds, barbs, detector arrows
+    strokes: list[Segment] = field(default_factory=list)  # causal strokes
+    arrows: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    bond_lines: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+
+def _place_lines(graph: BondGraph, causal: CausalGraph, where: dict[str, np.ndarray],
+                 placed: _Placed) -> None:  # fmt: skip
+    """Bonds (line, barb, causal stroke) and detector arrows, clipped to the label boxes."""
     tick = 0.09
+    boxes = placed.boxes
     for bond in graph.bonds.values():
         a, b = where[bond.tail], where[bond.head]
-        start = _exit(a, b, _grow(element_boxes[bond.tail], PAD))
-        end = _exit(b, a, _grow(element_boxes[bond.head], PAD))
+        start = _exit(a, b, _grow(boxes[bond.tail], PAD))
+        end = _exit(b, a, _grow(boxes[bond.head], PAD))
         direction = (end - start) / max(np.linalg.norm(end - start), 1e-12)
         normal = np.array([-direction[1], direction[0]])
         barb = end - 1.6 * tick * direction + 1.2 * tick * normal  # half-arrow: one barb
         stroke_at = end if causal.receiver[bond.name] == bond.head else start
-        stroke_a, stroke_b = stroke_at - tick * normal, stroke_at + tick * normal
-        segments += [(*start, *end), (*end, *barb)]
-        strokes.append((*stroke_a, *stroke_b))
-        bond_lines[bond.name] = (start, end)
-    arrows: list[tuple[np.ndarray, np.ndarray]] = []
+        placed.segments += [(*start, *end), (*end, *barb)]
+        placed.strokes.append((*(stroke_at - tick * normal), *(stroke_at + tick * normal)))
+        placed.bond_lines[bond.name] = (start, end)
     for detector in graph.detectors.values():
-        if detector.name not in where:
+        if detector.name not in boxes:
             continue
         if detector.at is None:  # on a bond: the arrow starts at the bond's middle
-            start, end = bond_lines[detector.bond]  # type: ignore[index]
+            start, end = placed.bond_lines[detector.bond]  # type: ignore[index]
             a = (start + end) / 2
         else:
-            a = _exit(where[detector.at], where[detector.name],
-                      _grow(element_boxes[detector.at], PAD))  # fmt: skip
-        b = _exit(where[detector.name], a, _grow(detector_boxes[detector.name], PAD))
-        arrows.append((a, b))
-        segments.append((*a, *b))
-    taken = [*element_boxes.values(), *detector_boxes.values()]
-    lines = [*segments, *strokes]
-    bond_boxes: dict[str, Box] = {}
-    for bond in graph.bonds.values():
-        start, end = bond_lines[bond.name]
-        box = _place_beside(measure, bond.name, start, end, taken, lines)
-        if box is not None:
-            bond_boxes[bond.name] = box
-            taken.append(box)
+            a = _exit(where[detector.at], where[detector.name], _grow(boxes[detector.at], PAD))
+        b = _exit(where[detector.name], a, _grow(boxes[detector.name], PAD))
+        placed.arrows.append((a, b))
+        placed.segments.append((*a, *b))
 
-    boxes = [*element_boxes.values(), *detector_boxes.values(), *bond_boxes.values()]
-    x0 = min(min(b[0] for b in boxes), min(min(s[0], s[2]) for s in lines)) - 0.3
-    x1 = max(max(b[2] for b in boxes), max(max(s[0], s[2]) for s in lines)) + 0.3
-    y0 = min(min(b[1] for b in boxes), min(min(s[1], s[3]) for s in lines)) - 0.3
-    y1 = max(max(b[3] for b in boxes), max(max(s[1], s[3]) for s in lines)) + 0.3
+
+def _paint(graph: BondGraph, labels: dict[str, str], placed: _Placed, title: str,
+           unit_in: float) -> Drawing:  # fmt: skip
+    """The figure: axes spanning every box and line at ``unit_in``, a title strip above."""
+    boxes = [*placed.boxes.values(), *placed.bond_boxes.values()]
+    lines = [*placed.segments, *placed.strokes]
+    xs = [v for b in boxes for v in (b[0], b[2])] + [v for s in lines for v in (s[0], s[2])]
+    ys = [v for b in boxes for v in (b[1], b[3])] + [v for s in lines for v in (s[1], s[3])]
+    x0, x1, y0, y1 = min(xs) - 0.3, max(xs) + 0.3, min(ys) - 0.3, max(ys) + 0.3
     width_in, height_in = (x1 - x0) * unit_in, (y1 - y0) * unit_in
     fig = Figure(figsize=(width_in, height_in + TITLE_STRIP_IN), dpi=DPI)
     ax = fig.add_axes((0.0, 0.0, 1.0, height_in / (height_in + TITLE_STRIP_IN)))
     ax.set_axis_off()
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
-    drawing = Drawing(fig)
-    for name, box in element_boxes.items():
-        _text(ax, _label(graph, name), box, ELEMENT_PT, "black")
-        drawing.boxes.append((_label(graph, name), box))
-    for name, box in detector_boxes.items():
-        text = f"{graph.detectors[name].kind}:{name}"
-        _text(ax, text, box, DETECTOR_PT, "tab:blue")
-        drawing.boxes.append((text, box))
-    for name, box in bond_boxes.items():
+    drawing = Drawing(fig, segments=lines)
+    for name, box in placed.boxes.items():
+        element = name in graph.elements
+        _text(ax, labels[name], box, ELEMENT_PT if element else DETECTOR_PT,
+              "black" if element else "tab:blue")  # fmt: skip
+        drawing.boxes.append((labels[name], box))
+    for name, box in placed.bond_boxes.items():
         _text(ax, name, box, BOND_PT, "grey")
         drawing.boxes.append((name, box))
-    for x_0, y_0, x_1, y_1 in segments:
+    for x_0, y_0, x_1, y_1 in placed.segments[: 2 * len(graph.bonds)]:
         ax.plot([x_0, x_1], [y_0, y_1], color="black", lw=1.1, solid_capstyle="butt", zorder=2)
-    for x_0, y_0, x_1, y_1 in strokes:
+    for x_0, y_0, x_1, y_1 in placed.strokes:
         ax.plot([x_0, x_1], [y_0, y_1], color="crimson", lw=2.0, solid_capstyle="butt",
                 zorder=2)  # fmt: skip
-    for a, b in arrows:  # a filled head at b, over the black line drawn above
+    for a, b in placed.arrows:  # a line and a filled head at the label
         ax.plot([a[0], b[0]], [a[1], b[1]], color="tab:blue", lw=1.1, zorder=3)
         direction = (b - a) / max(np.linalg.norm(b - a), 1e-12)
         normal = np.array([-direction[1], direction[0]])
         head = [b, b - 0.16 * direction + 0.06 * normal, b - 0.16 * direction - 0.06 * normal]
         ax.add_patch(Polygon(head, closed=True, color="tab:blue", zorder=3))
-    drawing.segments = [*segments, *strokes]
-    fig.text(0.5, 1.0 - 0.5 * TITLE_STRIP_IN / (height_in + TITLE_STRIP_IN), title or graph.name,
+    fig.text(0.5, 1.0 - 0.5 * TITLE_STRIP_IN / (height_in + TITLE_STRIP_IN), title,
              ha="center", va="center", fontsize=TITLE_PT)  # fmt: skip
     return drawing
 

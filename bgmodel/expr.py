@@ -827,10 +827,12 @@ def solve_affine(equations: list[Expr], unknowns: list[Sym]) -> list[Expr] | Non
             row.append(add(ONE if i == j else ZERO, neg(a)))
         matrix.append(row)
         rhs.append(substitute([g], zero_map)[0])
-    return _gauss_jordan(matrix, rhs)
+    return gauss_jordan(matrix, rhs)
 
 
-def _gauss_jordan(matrix: list[list[Expr]], rhs: list[Expr]) -> list[Expr]:
+def gauss_jordan(matrix: list[list[Expr]], rhs: list[Expr]) -> list[Expr]:
+    """Solve matrix z = rhs symbolically (pivoting on entries that are not the constant 0,
+    constant pivots first); ZeroDivisionError when structurally singular."""
     n = len(rhs)
     for col in range(n):
         candidates = [r for r in range(col, n) if matrix[r][col] is not ZERO]
@@ -1068,6 +1070,7 @@ __all__ = [
     "depends_on",
     "diff",
     "exp",
+    "gauss_jordan",
     "log",
     "maximum",
     "minimum",

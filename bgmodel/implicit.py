@@ -39,11 +39,11 @@ from bgmodel.expr import (
     Expr,
     Function,
     Sym,
-    _gauss_jordan,
     absolute,
     add,
     apply,
     diff,
+    gauss_jordan,
     substitute,
     symbol,
     symbols_in,
@@ -89,9 +89,31 @@ def implicit_solution(
                          f"{len(residuals)} and {n}")  # fmt: skip
     if not name.isidentifier():
         raise ValueError(f"implicit system name {name!r} must be an identifier")
-    unknown_set = set(unknowns)
-    args = sorted(set().union(*(symbols_in(r) for r in residuals)) - unknown_set,
+    args = sorted(set().union(*(symbols_in(r) for r in residuals)) - set(unknowns),
                   key=lambda s: s.key)  # fmt: skip
+    solver = _newton_solver(name, description or f"the implicit system {name}", residuals,
+                            unknowns, args, guess)  # fmt: skip
+    functions: list[Function] = []
+    partials = _Partials(residuals, unknowns, args, functions)
+    for i in range(n):
+        functions.append(Function(
+            f"{name}_z{i}",
+            solver.numpy_output(i),
+            (lambda *actual, i=i: partials.of(i, tuple(actual))),
+            rf"\mathrm{{{name}}}_{{{i}}}",
+            solver.scalar_output(i),
+            arity=max(len(args), 1),
+        ))  # fmt: skip
+    if not args:  # nothing varies: a constant, folded at once
+        return [apply(f, 0.0) for f in functions]
+    return [apply(f, *args) for f in functions]
+
+
+def _newton_solver(name: str, description: str, residuals: Sequence[Expr],
+                   unknowns: Sequence[Sym], args: list[Sym],
+                   guess: Sequence[float] | None) -> _Newton:  # fmt: skip
+    """Residuals, their magnitudes and dF/dz compiled on positional variables (z..., a...)."""
+    n = len(unknowns)
     jacobian = [diff(r, z) for r in residuals for z in unknowns]
     magnitudes = [_magnitude(r) for r in residuals]
     plain = [symbol(f"_v{i}", "state") for i in range(n + len(args))]
@@ -100,40 +122,34 @@ def implicit_solution(
     names = [s.name for s in plain]
     scalar = compile_function(f"newton_{name}", renamed, names, [], [], "scalar")
     vector = compile_function(f"newton_{name}", renamed, names, [], [], "numpy")
-    solver = _Newton(name, description or f"the implicit system {name}", n,
-                     [a.name for a in args], scalar.evaluate, vector.evaluate,
-                     [0.0] * n if guess is None else [float(g) for g in guess])  # fmt: skip
-    partials_memo: dict[tuple[Expr, ...], list[list[Expr]]] = {}
+    return _Newton(name, description, n, [a.name for a in args], scalar.evaluate,
+                   vector.evaluate, [0.0] * n if guess is None else [float(g) for g in guess])
 
-    def partials_of(i: int, actual: tuple[Expr, ...]) -> tuple[Expr, ...]:
-        if actual not in partials_memo:
-            roots = [apply(f, *actual) for f in functions]
-            at_root = dict(zip((*unknowns, *args), (*roots, *actual), strict=True))
-            dz = [diff(r, z) for r in residuals for z in unknowns]
-            da = [diff(r, a) for r in residuals for a in args]
+
+class _Partials:
+    """dz/da = -(dF/dz)^-1 dF/da at the root, as expressions of the solution functions."""
+
+    def __init__(self, residuals: Sequence[Expr], unknowns: Sequence[Sym], args: list[Sym],
+                 functions: list[Function]) -> None:  # fmt: skip
+        self.residuals, self.unknowns, self.args = residuals, unknowns, args
+        self.functions = functions  # filled by the caller
+        self.memo: dict[tuple[Expr, ...], list[list[Expr]]] = {}
+
+    def of(self, i: int, actual: tuple[Expr, ...]) -> tuple[Expr, ...]:
+        if actual not in self.memo:
+            n, m = len(self.unknowns), len(self.args)
+            roots = [apply(f, *actual) for f in self.functions]
+            at_root = dict(zip((*self.unknowns, *self.args), (*roots, *actual), strict=True))
+            dz = [diff(r, z) for r in self.residuals for z in self.unknowns]
+            da = [diff(r, a) for r in self.residuals for a in self.args]
             values = substitute([*dz, *da], at_root)
             fz, fa = values[: n * n], values[n * n :]
             columns = []
-            for j in range(len(args)):  # solve dF/dz s = -dF/da_j
+            for j in range(m):  # solve dF/dz s = -dF/da_j
                 matrix = [[fz[r * n + c] for c in range(n)] for r in range(n)]
-                rhs = [-fa[r * len(args) + j] for r in range(n)]
-                columns.append(_solve_symbolic(matrix, rhs))
-            partials_memo[actual] = columns
-        return tuple(column[i] for column in partials_memo[actual])
-
-    functions: list[Function] = []
-    for i in range(n):
-        functions.append(Function(
-            f"{name}_z{i}",
-            solver.numpy_output(i),
-            (lambda *actual, i=i: partials_of(i, tuple(actual))),
-            rf"\mathrm{{{name}}}_{{{i}}}",
-            solver.scalar_output(i),
-            arity=max(len(args), 1),
-        ))  # fmt: skip
-    if not args:  # nothing varies: a constant, folded at once
-        return [apply(f, 0.0) for f in functions]
-    return [apply(f, *args) for f in functions]
+                columns.append(_solve_symbolic(matrix, [-fa[r * m + j] for r in range(n)]))
+            self.memo[actual] = columns
+        return tuple(column[i] for column in self.memo[actual])
 
 
 def _magnitude(residual: Expr) -> Expr:
@@ -146,7 +162,7 @@ def _solve_symbolic(matrix: list[list[Expr]], rhs: list[Expr]) -> list[Expr]:
     """matrix s = rhs by the engine's own symbolic elimination."""
     if len(rhs) == 1:
         return [rhs[0] / matrix[0][0]]
-    return _gauss_jordan(matrix, rhs)
+    return gauss_jordan(matrix, rhs)
 
 
 class _Newton:

@@ -23,16 +23,23 @@ modulated transformers they are moduli (or 1 + ratios of them) and compare natur
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
+from bgmodel.codegen import Compiled
 from bgmodel.equations import StateEquations
 from bgmodel.expr import Expr, absolute, minimum, substitute
 
-if TYPE_CHECKING:
-    from bgmodel.simulate import Model
+
+class Model(Protocol):
+    """What is needed of a compiled model (``bgmodel.simulate.Model``)."""
+
+    equations: StateEquations
+
+    def function(self, name: str, outputs: Sequence[Expr]) -> Compiled: ...
 
 SWITCH_RATIO = 0.5
 MAX_SWITCHES = 100_000
@@ -71,8 +78,8 @@ class _Pair:
     """From one choice to another: the other's states and health in this one's states."""
 
     target: int
-    states: object  # Compiled: target states
-    health: object  # Compiled: (own health, the target's health)
+    states: Compiled  # the target's states
+    health: Compiled  # (own health, the target's health)
 
 
 class Switcher:
@@ -103,7 +110,7 @@ class Switcher:
         own = np.inf
         with np.errstate(all="ignore"):
             for pair in self.pairs[i]:
-                h_own, h_other = pair.health(t, x, p, u)  # type: ignore[operator]
+                h_own, h_other = pair.health(t, x, p, u)
                 own = float(h_own)
                 best = max(best, float(h_other) if np.isfinite(h_other) else -np.inf)
         return own - SWITCH_RATIO * best if np.isfinite(best) else np.inf
@@ -114,11 +121,11 @@ class Switcher:
         best, chosen = -np.inf, None
         with np.errstate(all="ignore"):
             for pair in self.pairs[i]:
-                _, h_other = pair.health(t, x, p, u)  # type: ignore[operator]
+                _, h_other = pair.health(t, x, p, u)
                 if float(h_other) > best:
                     best, chosen = float(h_other), pair
         assert chosen is not None
-        states = chosen.states(t, x, p, u)  # type: ignore[operator]
+        states = chosen.states(t, x, p, u)
         return chosen.target, np.array([float(v) for v in states])
 
 

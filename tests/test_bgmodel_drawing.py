@@ -16,8 +16,8 @@ from matplotlib.text import Text
 from bgmodel import C, I, OneJunction, R, Se, ZeroJunction
 from bgmodel.drawing import draw, render
 from bgmodel.graph import BondGraph
-from reference.paper_figures import SOFT_EFFECTS
-from reference.robot import build_robot_graph, robot_layout
+from ddxval.reference.paper_figures import SOFT_EFFECTS
+from ddxval.reference.robot import build_robot_graph, robot_layout
 
 
 def ladder(sections: int) -> BondGraph:
