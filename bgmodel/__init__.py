@@ -10,6 +10,13 @@ Typical use::
     g.bond("U", "1"); g.bond("1", "L"); g.bond("1", "R")
     eq = derive_equations(g); print(eq.to_text())
     result = simulate(eq, (0.0, 1.0)); result.flow("R")
+
+Beyond explicit equations: nonlinear algebraic loops (laws reading each other through
+detectors, a diode in series with a resistor) and nonlinear eliminations of dependent storage
+are solved by Newton inside the right-hand side (``implicit_solution`` is the same mechanism
+for a user's own implicit law); sources of t or profiles with ``derivative()`` may drive
+dependent storage; ``simulate`` switches which storage keeps the state where a choice turns
+singular, and names the law behind a NaN (``DomainError``).
 """
 
 from bgmodel.causality import CausalGraph, assign_causality
@@ -35,10 +42,13 @@ from bgmodel.errors import (
     BondGraphError,
     CausalityConflictError,
     DerivativeCausalityError,
+    DomainError,
+    ImplicitSolveError,
     SimulationFailedError,
     SingularReductionError,
 )
 from bgmodel.expr import (
+    TIME,
     absolute,
     cos,
     exp,
@@ -49,10 +59,12 @@ from bgmodel.expr import (
     sign,
     sin,
     sqrt,
+    symbol,
     tanh,
     user_function,
 )
 from bgmodel.graph import Bond, BondGraph
+from bgmodel.implicit import implicit_solution
 from bgmodel.simulate import Model, SimulationResult, compile_model, simulate
 
 __all__ = [
@@ -60,6 +72,7 @@ __all__ = [
     "MGY",
     "MTF",
     "TF",
+    "TIME",
     "AlgebraicLoopError",
     "Bond",
     "BondGraph",
@@ -68,8 +81,10 @@ __all__ = [
     "CausalGraph",
     "CausalityConflictError",
     "DerivativeCausalityError",
+    "DomainError",
     "Element",
     "I",
+    "ImplicitSolveError",
     "Input",
     "Model",
     "OneJunction",
@@ -89,6 +104,7 @@ __all__ = [
     "cos",
     "derive_equations",
     "exp",
+    "implicit_solution",
     "log",
     "maximum",
     "minimum",
@@ -97,6 +113,7 @@ __all__ = [
     "simulate",
     "sin",
     "sqrt",
+    "symbol",
     "tanh",
     "user_function",
 ]

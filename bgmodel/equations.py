@@ -10,11 +10,14 @@ substitution:
 - **Algebraic loops**: a bond variable that, followed through the graph, needs itself. The
   recursion detects the cycle, stands in an unknown z for the variable, and afterwards solves
   z = G(x, z) symbolically when G is affine in z (it is for linear resistors and junction
-  structures); a nonlinear or singular loop is refused with AlgebraicLoopError.
+  structures). A nonlinear loop that no other causality of its resistors avoids is solved by
+  Newton's method inside the right-hand side (``bgmodel.implicit``); a singular one is
+  refused with AlgebraicLoopError.
 - **Derivative causality**: a storage element whose flow (I) or effort (C) is imposed by the
   rest of the graph is not independent. Its output, e.g. e = I df/dt, depends on accelerations
-  zeta = df/dt; with f = f(x) known, zeta = grad f . dx/dt, which is affine in zeta, and is solved
-  symbolically. The dependent element keeps no state: the independent state set remains.
+  zeta = df/dt; with f = f(x) known, zeta = grad f . dx/dt, which is affine in zeta when the
+  laws are, and is then solved symbolically (else by Newton, as a nonlinear loop). The
+  dependent element keeps no state: the independent state set remains.
 - **Inverted laws**: a resistor given only as e = phi(f) whose causality needs f (or the other
   way round) is inverted numerically (``bgmodel.inverse``).
 
@@ -25,6 +28,7 @@ it (a singular choice of independent storage must not give a quietly wrong answe
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
@@ -46,6 +50,7 @@ from bgmodel.expr import (
     depends_on,
     diff,
     mul,
+    neg,
     only_parameters,
     power,
     scale,
@@ -57,9 +62,16 @@ from bgmodel.expr import (
     to_text,
 )
 from bgmodel.graph import Bond, BondGraph
+from bgmodel.implicit import implicit_solution
 from bgmodel.inverse import inverse_function
 
 Variables = Literal["energy", "co-energy"]
+_SYSTEMS = itertools.count()
+
+
+def _system_name(kind: str) -> str:
+    """A name for a Newton-solved system, unique in the process (compiled code keys on it)."""
+    return f"{kind}{next(_SYSTEMS)}"
 
 
 @dataclass(frozen=True)
@@ -117,7 +129,12 @@ class StateEquations:
         source_power: power delivered by each source (out of it).
         dissipated_power: power into each resistor (and reaction resistor).
         parameters: default values of every parameter.
-        inputs: the input signals (source values supplied as functions of time) and defaults.
+        inputs: the input signals (source values supplied as functions of time) and defaults
+            (None for the derivative of an input: ``simulate`` takes it from the input).
+        input_rates: inputs that are the time derivative of another input, -> that input
+            (dependent storage driven by a time-varying source needs them).
+        laws: what each element's law computes (sources, resistors, storage, two-ports), in
+            states, parameters, inputs and time: where a NaN is traced back to.
         storage: each storage element's energy variable (p of an I, q of a C), integral or
             dependent.
         denominators: what the derivatives divide by, and what any output divides by that
@@ -125,7 +142,11 @@ class StateEquations:
         dependent: storage elements in derivative causality (eliminated).
         loops: bonds whose variables formed algebraic loops (solved).
         inverted: resistors whose law is inverted numerically.
+        newton: the implicit systems solved by Newton's method inside the equations
+            (nonlinear algebraic loops, nonlinear eliminations of dependent storage).
         causality: the causal graph the equations were derived from.
+        options: the ``derive_equations`` options they were derived with (``keep_states``,
+            ``resistor_causality``, ``variables``), to derive other choices alike.
     """
 
     name: str
@@ -139,12 +160,16 @@ class StateEquations:
     dissipated_power: dict[str, Expr]
     parameters: dict[str, float]
     inputs: dict[str, object]
+    input_rates: dict[str, str] = field(default_factory=dict)
+    laws: dict[str, tuple[Expr, ...]] = field(default_factory=dict)
     storage: dict[str, Expr] = field(default_factory=dict)
     denominators: list[Denominator] = field(default_factory=list)
     dependent: list[str] = field(default_factory=list)
     loops: list[str] = field(default_factory=list)
     inverted: list[str] = field(default_factory=list)
+    newton: list[str] = field(default_factory=list)
     causality: CausalGraph | None = None
+    options: dict[str, object] = field(default_factory=dict)
 
     def to_text(self) -> str:
         """The equations in plain text, one line per state."""
@@ -162,6 +187,9 @@ class StateEquations:
             lines.append("Algebraic loops solved through bonds: " + ", ".join(self.loops))
         if self.inverted:
             lines.append("Resistor laws inverted numerically: " + ", ".join(self.inverted))
+        if self.newton:
+            lines.append("Solved by Newton's method in the right-hand side: "
+                         + "; ".join(self.newton))  # fmt: skip
         return "\n".join(lines)
 
     def to_latex(self) -> str:
@@ -172,6 +200,11 @@ class StateEquations:
             for s, d in zip(self.states, self.derivatives, strict=True)
         ]
         return "\\begin{aligned}\n" + " \\\\\n".join(rows) + "\n\\end{aligned}"
+
+
+def input_rate_name(name: str) -> str:
+    """The name of the input that is the time derivative of input ``name``."""
+    return f"d{name}/dt"
 
 
 def derive_equations(
@@ -194,6 +227,13 @@ def derive_equations(
         raise BondGraphError(f"variables = {variables!r}; allowed: 'energy', 'co-energy'")
     keep = tuple(keep_states)
     fixed = dict(resistor_causality or {})
+    equations = _derive(graph, keep, fixed, variables)
+    equations.options = {"keep_states": keep, "resistor_causality": fixed, "variables": variables}
+    return equations
+
+
+def _derive(graph: BondGraph, keep: tuple[str, ...], fixed: dict[str, ResistorCausality],
+            variables: Variables) -> StateEquations:  # fmt: skip
     causal = assign_causality(graph, keep_states=keep, resistor_causality=fixed)
     try:
         return _Derivation(causal, variables).run()
@@ -209,12 +249,8 @@ def derive_equations(
                 return _Derivation(flipped, variables).run()
             except (BondGraphError, _NonlinearLoopError):
                 continue
-        tried = f" (no other causality of {', '.join(loop.resistors)} removes it)"
-        raise AlgebraicLoopError(
-            f"{loop.where} is nonlinear in its unknowns{tried if loop.resistors else ''}; "
-            "break it with a storage element",
-            loop.bonds,
-        ) from None
+        # No causality avoids it: the loop is solved by Newton inside the right-hand side.
+        return _Derivation(causal, variables, newton=True).run()
 
 
 class _NonlinearLoopError(Exception):
@@ -227,9 +263,10 @@ class _NonlinearLoopError(Exception):
 
 
 class _Derivation:
-    def __init__(self, causal: CausalGraph, variables: Variables) -> None:
+    def __init__(self, causal: CausalGraph, variables: Variables, newton: bool = False) -> None:
         self.causal = causal
         self.variables = variables
+        self.newton = newton
         self.graph = causal.graph
         self.memo: dict[tuple[str, str], Expr] = {}
         self.visiting: set[tuple[str, str]] = set()
@@ -240,6 +277,9 @@ class _Derivation:
         self.divisions: dict[Expr, tuple[tuple[str, ...], str]] = {}
         self.attached = {name: self.graph.bonds_of(name) for name in self.graph.elements}
         self.signal_values: dict[str, Expr] = {}
+        self.newton_systems: list[str] = []
+        self.input_rates: dict[str, str] = {}  # input -> the input of its derivative
+        self.laws: dict[str, list[Expr]] = {}  # element -> what its law computes
 
     # -- bond variables -------------------------------------------------------------------
 
@@ -271,16 +311,19 @@ class _Derivation:
         """What ``element`` computes for ``bond``'s variable ``var`` under its causality."""
         kind = element.kind
         if kind in ("Se", "Sf"):
-            return self.resolve(element.value)
-        if kind == "R":
-            return self._resistor(element, bond, var)
-        if kind in ("I", "C"):
-            return self._storage(element, bond, var)
-        if kind == "Re":
-            return self._reaction(element)
-        if kind in ("TF", "MTF", "GY", "MGY"):
-            return self._two_port(element, bond, var)
-        return self._junction(element, bond, var)
+            expr = self.resolve(element.value)
+        elif kind == "R":
+            expr = self._resistor(element, bond, var)
+        elif kind in ("I", "C"):
+            expr = self._storage(element, bond, var)
+        elif kind == "Re":
+            expr = self._reaction(element)
+        elif kind in ("TF", "MTF", "GY", "MGY"):
+            expr = self._two_port(element, bond, var)
+        else:
+            return self._junction(element, bond, var)
+        self.laws.setdefault(element.name, []).append(expr)
+        return expr
 
     def divide(self, numerator: Expr, by: Expr, elements: tuple[str, ...], why: str) -> Expr:
         """numerator / by, remembering where each factor of ``by`` came from."""
@@ -443,11 +486,17 @@ class _Derivation:
         signals = {name: self.signal(name) for name in graph.detectors}
 
         imposed = [self._imposed(name) for name in self.accelerations]
-        everything = [*derivatives, *self.memo.values(), *signals.values(), *imposed]
+        law_owners = [name for name, exprs in self.laws.items() for _ in exprs]
+        laws = [expr for exprs in self.laws.values() for expr in exprs]
+        everything = [*derivatives, *self.memo.values(), *signals.values(), *laws, *imposed]
         everything = self._solve_loops(everything)
         if imposed:
             solved_imposed = everything[len(everything) - len(imposed) :]
             everything = self._eliminate_dependent(states, everything, solved_imposed)
+        solved_laws: dict[str, tuple[Expr, ...]] = {}
+        start = len(everything) - len(imposed) - len(laws)
+        for owner, expr in zip(law_owners, everything[start : start + len(laws)], strict=True):
+            solved_laws[owner] = (*solved_laws.get(owner, ()), expr)
 
         n = len(derivatives)
         derivatives = everything[:n]
@@ -476,14 +525,20 @@ class _Derivation:
             },
             parameters=dict(graph.parameters),
             inputs={
-                e.name: e.default
-                for e in graph.elements.values()
-                if isinstance(e.value, Sym) and e.value.kind == "input"
+                **{
+                    e.name: e.default
+                    for e in graph.elements.values()
+                    if isinstance(e.value, Sym) and e.value.kind == "input"
+                },
+                **{rate: None for rate in self.input_rates.values()},
             },
+            input_rates={rate: u for u, rate in self.input_rates.items()},
+            laws=solved_laws,
             storage=self._storage_variables(flows, efforts),
             dependent=sorted(self.accelerations),
             loops=sorted({bond for bond, _ in self.loop_unknowns}),
             inverted=sorted(self.inverted),
+            newton=list(self.newton_systems),
             causality=self.causal,
         )
         if self.variables == "co-energy":
@@ -556,7 +611,12 @@ class _Derivation:
         except ZeroDivisionError:
             raise AlgebraicLoopError(f"{where} is singular", bonds) from None
         if solution is None:
-            raise _NonlinearLoopError(where, bonds, self._loop_resistors(bonds))
+            if not self.newton:
+                raise _NonlinearLoopError(where, bonds, self._loop_resistors(bonds))
+            residuals = [add(self.loop_equations[z], neg(z)) for z in unknowns]
+            solution = implicit_solution(_system_name("loop"), residuals, unknowns,
+                                         description=where)  # fmt: skip
+            self.newton_systems.append(where)
         for base in denominators(solution):
             self.divisions.setdefault(base, ((), f"the solution of {where}"))
         return substitute(exprs, dict(zip(unknowns, solution, strict=True)))
@@ -596,33 +656,49 @@ class _Derivation:
                     "(a higher-index problem); it cannot be eliminated" + self._why_dependent(),
                     names,
                 )
-            if symbols_in(imposed, "input"):
-                raise DerivativeCausalityError(
-                    f"the motion imposed on {element.label} depends on a time-varying input, "
-                    "whose derivative is unknown" + self._why_dependent(),
-                    names,
-                )
             rate = [
                 mul(diff(imposed, x), d) for x, d in zip(state_symbols, derivatives, strict=True)
             ]
+            for u in sorted(symbols_in(imposed, "input"), key=lambda s: s.key):
+                rate.append(mul(diff(imposed, u), self._input_rate(u, element)))
             equations.append(add(diff(imposed, TIME), *rate))
             zetas.append(zeta)
         try:
             solution = solve_affine(equations, zetas)
         except ZeroDivisionError:
-            solution = None
-        if solution is None:
             raise DerivativeCausalityError(
                 "the dependent storage elements " + ", ".join(names) + " cannot be eliminated "
-                "(their accelerations enter nonlinearly or the system is singular)"
-                + self._why_dependent(),
+                "(the system of their accelerations is singular)" + self._why_dependent(),
                 names,
-            )
+            ) from None
+        if solution is None:  # accelerations enter nonlinearly: Newton inside the RHS
+            where = f"the accelerations of the dependent storage {', '.join(names)}"
+            residuals = [add(g, neg(z)) for g, z in zip(equations, zetas, strict=True)]
+            solution = implicit_solution(_system_name("dependent"), residuals, zetas,
+                                         description=where)  # fmt: skip
+            self.newton_systems.append(where)
         for base in denominators(solution):
             self.divisions.setdefault(
                 base, (names, f"the elimination of the dependent storage {', '.join(names)}")
             )
         return substitute(exprs, dict(zip(zetas, solution, strict=True)))
+
+    def _input_rate(self, u: Sym, element: Element) -> Sym:
+        """The input d<u>/dt, supplied with u (see ``bgmodel.simulate``): the derivative of a
+        number or of a profile with a ``derivative()`` method; a black-box u(t) is refused."""
+        rate = symbol(input_rate_name(u.name), "input")
+        if u.name not in self.input_rates:
+            default = self.graph.elements[u.name].default
+            if callable(default) and not callable(getattr(default, "derivative", None)):
+                raise DerivativeCausalityError(
+                    f"the motion imposed on {element.label} depends on the input {u.name!r}, "
+                    "a black-box function of time whose derivative is unknown: give it as an "
+                    "expression of t (bgmodel.TIME), or as an object with a derivative() method "
+                    "returning its derivative" + self._why_dependent(),
+                    (element.name,),
+                )
+            self.input_rates[u.name] = rate.name
+        return rate
 
     def _energies(self, efforts: dict[str, Expr], flows: dict[str, Expr]) -> dict[str, Expr | None]:
         energies: dict[str, Expr | None] = {}
@@ -689,12 +765,17 @@ def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
         dissipated_power=swap(eq.dissipated_power),
         parameters=eq.parameters,
         inputs=eq.inputs,
+        input_rates=eq.input_rates,
+        laws={k: tuple(substitute(list(v), mapping)) for k, v in eq.laws.items()},
         storage=swap(eq.storage),
         dependent=eq.dependent,
         loops=eq.loops,
         inverted=eq.inverted,
+        newton=eq.newton,
         causality=eq.causality,
+        options=eq.options,
     )
 
 
-__all__ = ["Denominator", "StateEquations", "StateVariable", "derive_equations"]
+__all__ = ["Denominator", "StateEquations", "StateVariable", "derive_equations",
+           "input_rate_name"]
