@@ -11,9 +11,19 @@ from ddxval.soft_contact import SoftConstraint
 
 ContactLaw = Literal["paper", "coulomb", "rigid", "soft"]
 CONTACT_LAWS: tuple[str, ...] = get_args(ContactLaw)
-SoftEffect = Literal["rolling_radius", "side_slip", "contact_inertia"]
+SoftEffect = Literal[
+    "rolling_radius", "side_slip", "contact_inertia", "friction_cone", "normal_dynamics"
+]
 SOFT_EFFECTS: tuple[str, ...] = get_args(SoftEffect)
 """What the ``soft`` law adds to its linear creep, in the order the error budget adds them."""
+CONE_EFFECTS: tuple[str, ...] = ("friction_cone", "normal_dynamics")
+"""The effects simulated by the numerical cone law (``reference.cone``), not the graph."""
+EFFECT_NEEDS: dict[str, tuple[str, ...]] = {
+    "contact_inertia": ("side_slip",),
+    "friction_cone": ("rolling_radius", "side_slip", "contact_inertia"),
+    "normal_dynamics": ("friction_cone",),
+}
+"""Effects that only exist on top of others."""
 METHODS: tuple[str, ...] = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
@@ -29,7 +39,14 @@ class ReferenceOptions:
         slip_scale_m_s: the coulomb law's regularising velocity v_s.
         soft: the MuJoCo constraint settings the ``soft`` law reproduces.
         soft_effects: what the ``soft`` law models beyond linear longitudinal creep, a subset
-            of ``SOFT_EFFECTS`` (``contact_inertia`` needs ``side_slip``).
+            of ``SOFT_EFFECTS`` (``EFFECT_NEEDS`` says which need which). ``friction_cone``:
+            MuJoCo's elliptic cone couples each wheel's normal and friction rows (the chassis
+            height held at the rest sink); ``normal_dynamics``: the chassis' height moves, the
+            wheels may leave the floor, and MuJoCo's chatter is its sliding mode
+            (``reference.cone``).
+        bounce_speed_m_s: the cone law with normal dynamics enters the sliding mode when a
+            contact reaches the floor's surface slower than this (shorter flights are a Zeno
+            accumulation the sliding mode stands for).
         method: a ``scipy.integrate.solve_ivp`` method name.
         rtol, atol: solver tolerances.
     """
@@ -38,6 +55,7 @@ class ReferenceOptions:
     slip_scale_m_s: float = 0.01
     soft: SoftConstraint = field(default_factory=SoftConstraint)
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS
+    bounce_speed_m_s: float = 1e-4
     method: str = "LSODA"
     rtol: float = 1e-8
     atol: float = 1e-10
@@ -46,7 +64,7 @@ class ReferenceOptions:
         where = "reference options"
         check_one_of(where, "contact_law", self.contact_law, CONTACT_LAWS)
         check_one_of(where, "method", self.method, METHODS)
-        for name in ("slip_scale_m_s", "rtol", "atol"):
+        for name in ("slip_scale_m_s", "bounce_speed_m_s", "rtol", "atol"):
             check_positive(where, name, getattr(self, name))
         if not isinstance(self.soft, SoftConstraint):
             raise ParameterError("soft", self.soft, "a SoftConstraint", where)
@@ -55,9 +73,11 @@ class ReferenceOptions:
             check_one_of(where, "soft_effects", effect, SOFT_EFFECTS)
         if len(set(effects)) != len(effects):
             raise ParameterError("soft_effects", effects, "each effect at most once", where)
-        if "contact_inertia" in effects and "side_slip" not in effects:
-            raise ParameterError(
-                "soft_effects", effects, "contact_inertia only together with side_slip", where
-            )
+        for effect, needs in EFFECT_NEEDS.items():
+            if effect in effects and not set(needs) <= set(effects):
+                raise ParameterError(
+                    "soft_effects", effects, f"{effect} only together with {', '.join(needs)}",
+                    where,
+                )  # fmt: skip
         ordered = tuple(e for e in SOFT_EFFECTS if e in effects)
         object.__setattr__(self, "soft_effects", ordered)

@@ -66,6 +66,14 @@ from ddxval.reference.options import (
     SoftEffect,
 )
 from ddxval.soft_contact import soft_contact
+from ddxval.reference.options import (
+    CONE_EFFECTS,
+    CONTACT_LAWS,
+    SOFT_EFFECTS,
+    ContactLaw,
+    ReferenceOptions,
+    SoftEffect,
+)
 
 # Graph parameter name -> RobotParameters field (one source of truth for the numbers). Both
 # motor-and-wheel parts and the chassis part are bound to these shared parameters.
@@ -181,7 +189,8 @@ def build_robot_graph(
     """
     if contact_law not in CONTACT_LAWS:
         raise ValueError(f"contact_law = {contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}")
-    effects = soft_effects if contact_law == "soft" else ()
+    graph_effects = tuple(e for e in soft_effects if e not in CONE_EFFECTS)
+    effects = graph_effects if contact_law == "soft" else ()
     p = parameters
     g = BondGraph(_graph_name(contact_law, effects))
     shared = {name: g.param(name, getattr(p, field)) for name, field in PARAMETER_FIELDS.items()}
@@ -254,9 +263,17 @@ def _soft_contact(
 
 
 def model_key(options: ReferenceOptions) -> tuple[ContactLaw, tuple[SoftEffect, ...]]:
-    """What selects the compiled model: the law, and the soft effects for the soft law."""
+    """What selects the compiled model: the law, and the soft effects for the soft law (the
+    graph's: the cone law's effects are simulated by ``reference.cone``)."""
     law = options.contact_law
-    return law, options.soft_effects if law == "soft" else ()
+    if law != "soft":
+        return law, ()
+    return law, tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
+
+
+def uses_cone_law(options: ReferenceOptions) -> bool:
+    """Whether the scenario runs on the numerical cone law (``reference.cone``)."""
+    return options.contact_law == "soft" and "friction_cone" in options.soft_effects
 
 
 @cache

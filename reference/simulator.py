@@ -27,6 +27,9 @@ from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.soft_contact import soft_contact
 from ddxval.trajectory import Array, Trajectory
 from ddxval.voltage import Constant, VoltageProfile
+from ddxval.reference.cone import STATES, ConeLaw, run_cone_law
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.robot import SIDES, model_key, parameter_values, robot_model, uses_cone_law
 
 NAME = "reference"
 TRAJECTORY_SIGNALS: dict[str, str] = {
@@ -59,6 +62,8 @@ def reference_options(scenario: Scenario) -> ReferenceOptions:
 def simulate_reference(scenario: Scenario) -> Trajectory:
     """Simulate a scenario with the bond-graph reference; raises SimulationError on failure."""
     options = reference_options(scenario)
+    if uses_cone_law(options):
+        return _simulate_cone(scenario, options)
     model = robot_model(*model_key(options))
     inputs = {name: _engine_input(getattr(scenario, profile)) for profile, name in INPUTS.items()}
     result = _solve(
@@ -76,6 +81,46 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
     values = dict(zip(outputs, result.evaluate(list(outputs.values())), strict=True))
     states = {name: result.state(f"chassis.{name}") for name in ("x", "y", "theta")}
     return _trajectory(scenario, options, states, values, {"nfev": result.nfev})
+
+
+def _simulate_cone(scenario: Scenario, options: ReferenceOptions) -> Trajectory:
+    """A scenario on the numerical cone law (``reference.cone``)."""
+    p = scenario.parameters
+    law = ConeLaw(
+        parameters=p,
+        constraint=options.soft,
+        normal_dynamics="normal_dynamics" in options.soft_effects,
+        bounce_speed_m_s=options.bounce_speed_m_s,
+    )
+    run = run_cone_law(
+        law,
+        lambda t: float(scenario.left_voltage(t)),
+        lambda t: float(scenario.right_voltage(t)),
+        scenario.sample_times_s,
+        _breakpoints([scenario]),
+        options.method,
+        options.rtol,
+        options.atol,
+    )
+    y, force = run.states, run.force
+    column = {name: y[:, k] for k, name in enumerate(STATES)}
+    values = {
+        "v": column["v"], "theta_dot": column["omega"], "w1": column["w1"], "w2": column["w2"],
+        "i1": column["i1"], "i2": column["i2"], "F1": force[:, 0, 1], "F2": force[:, 1, 1],
+        "lateral_velocity_m_s": column["u"], "lateral1_N": force[:, 0, 2],
+        "lateral2_N": force[:, 1, 2],
+    }  # fmt: skip
+    penetration = -column["z"] if law.normal_dynamics else law.rest_sink_m + 0 * column["z"]
+    penetration = np.maximum(penetration, 0.0)
+    for side in SIDES:
+        values[f"sink{side}_m"] = penetration
+        values[f"rolling_radius{side}_m"] = p.wheel_radius_m - 0.5 * penetration
+    values["z_m"] = column["z"]
+    values["contact_share"] = run.share
+    states = {"x": column["x"], "y": column["y"], "theta": column["theta"]}
+    normal = (force[:, 0, 0], force[:, 1, 0])
+    info = {"nfev": run.nfev, "mode_changes": run.mode_changes}
+    return _trajectory(scenario, options, states, values, info, normal)
 
 
 def simulate_together(scenarios: Sequence[Scenario]) -> list[Trajectory]:
@@ -169,13 +214,17 @@ def _trajectory(
     states: dict[str, Array],
     values: dict[str, Array],
     solver: dict[str, float | int],
+    normal: tuple[Array, Array] | None = None,
 ) -> Trajectory:
-    """One scenario's trajectory from its solved states (x, y, theta) and output signals."""
+    """One scenario's trajectory from its solved states (x, y, theta) and output signals
+    (``normal``: the wheels' normal loads where the law computes them, else m g / 2)."""
     t = scenario.sample_times_s
     p = scenario.parameters
-    normal = p.wheel_normal_load_N * np.ones_like(t)
+    if normal is None:
+        load = p.wheel_normal_load_N * np.ones_like(t)
+        normal = (load, load.copy())
     extras = {name: values[name] for name in values if name not in TRAJECTORY_SIGNALS}
-    if options.contact_law == "soft":
+    if options.contact_law == "soft" and not uses_cone_law(options):
         contact = soft_contact(p, options.soft)
         radius = parameter_values(p, options)["rho"]
         for side in SIDES:
@@ -199,8 +248,8 @@ def _trajectory(
         F2=values["F2"],
         slip1=_slip(p.wheel_radius_m, values["w1"], v - p.half_axle_m * theta_dot),
         slip2=_slip(p.wheel_radius_m, values["w2"], v + p.half_axle_m * theta_dot),
-        N1=normal,
-        N2=normal.copy(),
+        N1=normal[0],
+        N2=normal[1],
         extras=extras,
         info={
             "contact_law": options.contact_law,
@@ -257,7 +306,8 @@ class ReferenceSimulator(Simulator):
         out: list[Trajectory | Failure | None] = [None] * len(scenarios)
         groups: dict[Hashable, list[int]] = {}
         for index, scenario in enumerate(scenarios):
-            if reference_options(scenario).method in BATCH_METHODS:
+            options = reference_options(scenario)
+            if options.method in BATCH_METHODS and not uses_cone_law(options):
                 groups.setdefault(_batch_key(scenario), []).append(index)
             else:
                 out[index] = self._attempt(scenario)

@@ -1,0 +1,306 @@
+"""The reference's MuJoCo-equivalent contact with the friction cone and the normal dynamics.
+
+The soft law's effects ``friction_cone`` and ``normal_dynamics`` (``reference.options``) make
+the reference reproduce MuJoCo's continuous-time limit (dt -> 0) where friction gives out. This
+module is a numerical law outside the bond graph: at every right-hand side the accelerations
+come from MuJoCo's convex primal contact problem (``reference.cone_solver``), a nonlinear
+algebraic loop that couples the chassis' height, both wheels' normal rows and their tangential
+rows (and so both motors' wheels) through the cone projection. The engine (``bgmodel``) has no
+Newton-solved multiport laws, modes or sliding modes yet, so the motors and the chassis are
+written here in the same co-energy states as the graph's ``soft`` law (currents, wheel speeds,
+chassis v, u, omega), with the same equations where the contact is inside the cone.
+
+Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones; C source
+``engine_core_constraint.c``: ``getimpedance``, ``mj_makeImpedance``, ``mj_referenceConstraint``,
+``mj_constraintUpdate_impl``; ``engine_solver.c``: Newton on the primal cost):
+
+- Generalised velocities of the planar twin (slides x, y, z, yaw hinge, two wheel hinges)
+  written in the chassis' turning axes: nu = (v, u, vz, omega, w1, w2); the accelerations MuJoCo
+  solves for, qacc, are in the fixed axes, which in chassis axes are
+  a = (v' - u omega, u' + v omega, vz', omega', w1', w2'). M = diag(m, m, m, Iz, J, J) (the
+  centre of mass on the yaw axis, the wheels' inertias booked into m, Iz, J; ``mjcf.build``).
+  Smooth forces: gravity -m g on z, the motors k i_j - B w_j on the wheels;
+  a0 = M^-1 (smooth forces), L i_j' = U_j - R i_j - k w_j.
+- Wheel j (side s_j = +1 left, -1 right) touches the floor where its distance
+  dist = z (the chassis' height above the wheels' touching the floor, both wheels alike: the
+  twin has no roll) is < 0 (margin 0). Penetration x = -z; the contact point sits half-way
+  in, at rho = r - x/2 below the wheel centre. Its rows (contact frame: normal +z, tangents
+  forward and left): J_n a = a_z; J_f a = a_f - s_j l omega' - rho w_j'; J_l a = a_l, with the
+  same rows on nu for the velocities (MuJoCo's J-dot v left out: the turn's centripetal
+  acceleration v omega sits in J_l a).
+- Impedance d(x) (``SoftConstraint.impedance``, d(0) = dmin), regulariser R_n = (1 - d)/d A
+  (A = 1/m + l^2 / (3 Iz), ``soft_contact``), R_t = R_n / impratio; reference accelerations
+  aref_n = -B vz - K d(x) dist, aref_t = -B (J_t nu) (K = 0 for an elliptic cone's friction
+  rows), B and K from solref after refsafe.
+- a minimises 1/2 (a - a0)^T M (a - a0) + sum_j s_j(J_j a - aref_j), s the elliptic-cone cost
+  with mu_f the geom friction and the regularised cone's mu = mu_f / sqrt(impratio)
+  (``reference.cone_solver``): in the middle zone f_n = (mu_f |jar_t| - jar_n) /
+  (R_n (1 + mu^2)), f_t = -mu_f f_n jar_t / |jar_t|.
+
+Modes (``normal_dynamics``):
+
+- ``contact``: z < 0, the problem above;
+- ``flight``: z > 0, no contact: a = a0 (the chassis falls freely, the wheels spin freely);
+- ``sliding``: z = 0 = vz, where the sliding wheels' cone pushes the chassis up (a_on,z > 0
+  at x = 0) while gravity pulls it down (a_off,z = -g). MuJoCo at a finite dt chatters on
+  and off the floor; its dt -> 0 limit is Filippov's sliding mode a = lam a_on + (1 - lam)
+  a_off with lam = g / (a_on,z + g) = m g / (f_n1 + f_n2)_on, the share of time in contact,
+  so only lam of the on-contact friction is transmitted. The mode ends when a_on,z falls to 0
+  (the contact holds: back to ``contact``).
+
+Events (``solve_ivp``): contact -> flight when z crosses 0 upwards; flight -> contact when it
+crosses back. A contact that reaches z = 0 at a speed below ``bounce_speed_m_s`` (the flights
+having shrunk geometrically, a Zeno accumulation) enters the sliding mode directly, at the cost
+of that small vertical speed. With ``friction_cone`` alone the chassis height is held at the
+rest sink (vz = 0, no normal motion): the cone with the wheels kept on the floor.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from ddxval.errors import SimulationError
+from ddxval.parameters import RobotParameters
+from ddxval.soft_contact import SoftConstraint, soft_contact
+from reference.cone_solver import ConeSolveError, solve_cone_problem
+
+Array = NDArray[np.float64]
+STATES = ("i1", "i2", "w1", "w2", "v", "u", "omega", "theta", "x", "y", "z", "vz")
+"""The cone law's states: currents A, wheel speeds rad/s, chassis v, u m/s, omega rad/s,
+heading rad, position x, y m, height z m (0: the wheels touch the floor), vertical speed m/s."""
+SIDE_SIGNS = (1.0, -1.0)
+"""Wheel 1 on the left (+l), wheel 2 on the right (-l)."""
+CONTACT, FLIGHT, SLIDING = "contact", "flight", "sliding"
+MODE_SHARE = {CONTACT: 1.0, FLIGHT: 0.0}
+
+
+@dataclass(frozen=True)
+class ConeLaw:
+    """Every coefficient of the cone law, from the robot parameters and MuJoCo's settings."""
+
+    parameters: RobotParameters
+    constraint: SoftConstraint
+    normal_dynamics: bool
+    bounce_speed_m_s: float
+
+    @property
+    def rest_sink_m(self) -> float:
+        return soft_contact(self.parameters, self.constraint).sink_m
+
+    @property
+    def inverse_inertia_1_kg(self) -> float:
+        return soft_contact(self.parameters, self.constraint).inverse_inertia_1_kg
+
+
+class ConeModel:
+    """The cone law's right-hand sides per mode (module docstring), for one scenario."""
+
+    def __init__(self, law: ConeLaw, left: Callable[[float], float],
+                 right: Callable[[float], float]) -> None:  # fmt: skip
+        p = law.parameters
+        self.law = law
+        self.p = p
+        self.voltages = (left, right)
+        self.mass = np.diag([p.mass_kg, p.mass_kg, p.mass_kg, p.yaw_inertia_kg_m2,
+                             p.rotor_inertia_kg_m2, p.rotor_inertia_kg_m2])  # fmt: skip
+        self.inverse_mass = 1.0 / np.diag(self.mass)
+        self.inverse_inertia = law.inverse_inertia_1_kg
+        self.damping = law.constraint.damping_1_s
+        self.stiffness = law.constraint.stiffness_1_s2
+        self.sink = law.rest_sink_m
+        self.previous: Array | None = None
+
+    def _penetration(self, z: float) -> float:
+        return -z if self.law.normal_dynamics else self.sink
+
+    def forces_and_acceleration(self, t: float, y: Array, mode: str) -> tuple[Array, Array, float]:
+        """(accelerations a, contact forces (2, 3), contact share lam) in ``mode`` at (t, y)."""
+        p = self.p
+        i = y[0:2]
+        w = y[2:4]
+        v, u, omega, z, vz = y[4], y[5], y[6], y[10], y[11]
+        torque = p.motor_constant_Nm_per_A * i - p.viscous_friction_Nm_s_per_rad * w
+        smooth = np.array([0.0, 0.0, -p.mass_kg * p.gravity_m_s2, 0.0, torque[0], torque[1]])
+        a0 = smooth * self.inverse_mass
+        if not self.law.normal_dynamics:
+            a0[2] = 0.0
+        if mode == FLIGHT:
+            return a0, np.zeros((2, 3)), 0.0
+        x = 0.0 if mode == SLIDING else self._penetration(z)
+        if mode == SLIDING:
+            vz = 0.0
+        solution = self._solve(a0, x, v, u, omega, w, vz)
+        a_on, force = solution
+        if mode == CONTACT:
+            return a_on, force, 1.0
+        share = p.gravity_m_s2 / (a_on[2] + p.gravity_m_s2)
+        return share * a_on + (1.0 - share) * a0, share * force, share
+
+    def _solve(self, a0: Array, x: float, v: float, u: float, omega: float, w: Array,
+               vz: float) -> tuple[Array, Array]:  # fmt: skip
+        p, law = self.p, self.law
+        d = law.constraint.impedance(x)
+        r_normal = (1.0 - d) / d * self.inverse_inertia
+        rho = p.wheel_radius_m - 0.5 * x
+        arm = p.half_axle_m
+        jac = np.zeros((2, 3, 6))
+        aref = np.empty((2, 3))
+        for j, s in enumerate(SIDE_SIGNS):
+            if law.normal_dynamics:
+                jac[j, 0, 2] = 1.0
+            jac[j, 1, 0] = 1.0
+            jac[j, 1, 3] = -s * arm
+            jac[j, 1, 4 + j] = -rho
+            jac[j, 2, 1] = 1.0
+            aref[j, 0] = -self.damping * vz + self.stiffness * d * x  # dist = -x
+            aref[j, 1] = -self.damping * (v - s * arm * omega - rho * w[j])
+            aref[j, 2] = -self.damping * u
+        try:
+            solution = solve_cone_problem(
+                a0, self.mass, jac, aref, np.array([r_normal, r_normal]),
+                law.constraint.impratio, p.friction_coefficient, start=self.previous,
+            )  # fmt: skip
+        except ConeSolveError as error:
+            raise SimulationError("reference", math.nan, str(error)) from error
+        self.previous = solution.acceleration
+        return solution.acceleration, solution.force
+
+    def derivative(self, t: float, y: Array, mode: str) -> Array:
+        """dy/dt in ``mode``."""
+        p = self.p
+        a, _, _ = self.forces_and_acceleration(t, y, mode)
+        i, w = y[0:2], y[2:4]
+        v, u, omega, theta = y[4], y[5], y[6], y[7]
+        volts = np.array([self.voltages[0](t), self.voltages[1](t)])
+        di = (volts - p.resistance_ohm * i - p.motor_constant_Nm_per_A * w) / p.inductance_H
+        cos, sin = math.cos(theta), math.sin(theta)
+        vz = 0.0 if mode == SLIDING else y[11]
+        return np.array([
+            di[0], di[1], a[4], a[5], a[0] + u * omega, a[1] - v * omega, a[3], omega,
+            v * cos - u * sin, v * sin + u * cos,
+            vz if self.law.normal_dynamics else 0.0,
+            a[2] if self.law.normal_dynamics and mode != SLIDING else 0.0,
+        ])  # fmt: skip
+
+    def lift(self, t: float, y: Array) -> float:
+        """a_on,z at z = 0 = vz: > 0 while the sliding wheels' cone pushes the chassis up."""
+        p = self.p
+        i, w = y[0:2], y[2:4]
+        torque = p.motor_constant_Nm_per_A * i - p.viscous_friction_Nm_s_per_rad * w
+        a0 = np.array([0.0, 0.0, -p.gravity_m_s2, 0.0, *(torque / p.rotor_inertia_kg_m2)])
+        a_on, _ = self._solve(a0, 0.0, y[4], y[5], y[6], w, 0.0)
+        return float(a_on[2])
+
+
+@dataclass(frozen=True)
+class ConeRun:
+    """The cone law's solution on the sample grid."""
+
+    t: Array
+    states: Array
+    force: Array
+    share: Array
+    mode_changes: int
+    nfev: int
+
+
+def run_cone_law(
+    law: ConeLaw,
+    left: Callable[[float], float],
+    right: Callable[[float], float],
+    sample_times_s: Array,
+    breakpoints_s: list[float],
+    method: str,
+    rtol: float,
+    atol: float,
+) -> ConeRun:
+    """Integrate the cone law over the sample grid (modes and events: module docstring)."""
+    model = ConeModel(law, left, right)
+    y = np.zeros(len(STATES))
+    y[10] = -law.rest_sink_m
+    t_end = float(sample_times_s[-1])
+    stops = sorted({b for b in breakpoints_s if 0.0 < b < t_end} | {t_end})
+    mode = CONTACT
+    t = 0.0
+    pieces: list[tuple[float, float, object, str]] = []
+    nfev = 0
+    changes = 0
+    bounce = law.bounce_speed_m_s
+
+    def upward(t: float, y: Array) -> float:
+        return y[10]
+
+    upward.terminal = True  # type: ignore[attr-defined]
+    upward.direction = 1.0  # type: ignore[attr-defined]
+
+    def downward(t: float, y: Array) -> float:
+        return y[10]
+
+    downward.terminal = True  # type: ignore[attr-defined]
+    downward.direction = -1.0  # type: ignore[attr-defined]
+
+    def holds(t: float, y: Array) -> float:
+        return model.lift(t, y)
+
+    holds.terminal = True  # type: ignore[attr-defined]
+    holds.direction = -1.0  # type: ignore[attr-defined]
+
+    events = {CONTACT: [upward], FLIGHT: [downward], SLIDING: [holds]}
+    for stop in stops:
+        while t < stop:
+            solution = solve_ivp(
+                lambda s, state, m=mode: model.derivative(s, state, m),
+                (t, stop), y, method=method, rtol=rtol, atol=atol, dense_output=True,
+                events=events[mode] if law.normal_dynamics else None,
+            )  # fmt: skip
+            nfev += solution.nfev
+            if solution.status < 0:
+                raise SimulationError("reference", float(solution.t[-1]), solution.message)
+            pieces.append((t, float(solution.t[-1]), solution.sol, mode))
+            y = solution.y[:, -1].copy()
+            t = float(solution.t[-1])
+            if solution.status != 1:
+                break
+            changes += 1
+            if mode == CONTACT:
+                y[10] = 0.0
+                if y[11] <= bounce:
+                    mode = SLIDING if model.lift(t, y) > 0.0 else CONTACT
+                    y[11] = 0.0
+                else:
+                    mode = FLIGHT
+            elif mode == FLIGHT:
+                y[10] = 0.0
+                mode = CONTACT
+            else:
+                mode = CONTACT
+            if changes > 10_000_000:
+                raise SimulationError("reference", t, "cone law: too many contact mode changes")
+    return _sampled(model, pieces, sample_times_s, nfev, changes)
+
+
+def _sampled(model: ConeModel, pieces: list[tuple[float, float, object, str]],
+             times: Array, nfev: int, changes: int) -> ConeRun:  # fmt: skip
+    """States, forces and contact share at the sample times, from each piece's dense output."""
+    n = len(times)
+    states = np.empty((n, len(STATES)))
+    force = np.empty((n, 2, 3))
+    share = np.empty(n)
+    index = 0
+    for number, (start, stop, sol, mode) in enumerate(pieces):
+        last = number == len(pieces) - 1
+        while index < n and (times[index] < stop or (last and times[index] <= stop)):
+            if times[index] < start:
+                index += 1
+                continue
+            state = sol(times[index])  # type: ignore[operator]
+            _, f, lam = model.forces_and_acceleration(float(times[index]), state, mode)
+            states[index], force[index], share[index] = state, f, lam
+            index += 1
+    return ConeRun(times, states, force, share, changes, nfev)

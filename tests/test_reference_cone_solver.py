@@ -1,0 +1,71 @@
+"""MuJoCo's elliptic-cone primal problem on a point mass, against hand-solved closed forms.
+
+One contact, rows = the identity (normal z, tangents x, y), M = m I: the problem separates and
+each zone has a closed-form solution (derivations in each test).
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from reference.cone_solver import BOTTOM, MIDDLE, TOP, solve_cone_problem
+
+MASS = 2.0
+ROWS = np.eye(3)[None, :, :]  # (normal, tangent 1, tangent 2) = (z, x, y)
+
+
+def solve(a0, aref, r_normal, impratio, mu):
+    return solve_cone_problem(
+        np.asarray(a0, float), MASS * np.eye(3), ROWS, np.asarray(aref, float)[None, :],
+        np.array([r_normal]), impratio, mu,
+    )  # fmt: skip
+
+
+def test_bottom_zone_is_a_damper_per_row() -> None:
+    # Inside the cone m (a - a0) = f = -D (a - aref) row by row: a = (m a0 + D aref) / (m + D).
+    a0, aref, r = np.array([0.1, 0.0, -9.81]), np.array([0.0, 0.05, 20.0]), 0.05
+    d = np.array([1 / r, 1 / r, 1 / r])
+    expected = (MASS * a0 + d * aref) / (MASS + d)
+    solution = solve(a0[[2, 0, 1]], aref[[2, 0, 1]], r, 1.0, 0.6)
+    assert solution.zone[0] == BOTTOM
+    assert np.allclose(solution.acceleration, expected[[2, 0, 1]], rtol=1e-13)
+
+
+def test_top_zone_leaves_the_motion_free() -> None:
+    # aref_n far below a0_n: the contact separates (jar_n > mu |jar_t|), no force, a = a0.
+    solution = solve([-9.81, 1.0, 0.0], [-100.0, 0.0, 0.0], 0.05, 1.0, 0.3)
+    assert solution.zone[0] == TOP
+    assert np.array_equal(solution.force, np.zeros((1, 3)))
+    assert np.allclose(solution.acceleration, [-9.81, 1.0, 0.0])
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    mu=st.floats(0.05, 1.0),
+    impratio=st.sampled_from([1.0, 2.0, 10.0]),
+    slide=st.floats(5.0, 50.0),
+    angle=st.floats(0.0, 2 * math.pi),
+)
+def test_middle_zone_closed_form(mu: float, impratio: float, slide: float, angle: float) -> None:
+    # Sliding: with b = a0 - aref, jar = b + f/m and f_t antiparallel to b_t, so
+    # jar_n = b_n + f_n/m, |jar_t| = |b_t| - mu f_n / m. The middle-zone force
+    # f_n = C (mu |jar_t| - jar_n), C = D / (1 + mu^2/impratio), gives
+    # f_n = C (mu |b_t| - b_n) / (1 + C (1 + mu^2) / m), |f_t| = mu f_n.
+    r = 0.05
+    a0 = np.array([-9.81, 0.0, 0.0])
+    aref = np.array([0.0, -slide * math.cos(angle), -slide * math.sin(angle)])
+    b = a0 - aref
+    c = (1 / r) / (1 + mu * mu / impratio)
+    fn = c * (mu * math.hypot(b[1], b[2]) - b[0]) / (1 + c * (1 + mu * mu) / MASS)
+    jar_n, jar_t = b[0] + fn / MASS, math.hypot(b[1], b[2]) - mu * fn / MASS
+    assume(jar_t > 0 and jar_n < mu * jar_t and mu * mu / impratio * jar_n + mu * jar_t > 0)
+    solution = solve(a0, aref, r, impratio, mu)
+    assert solution.zone[0] == MIDDLE
+    f = solution.force[0]
+    assert f[0] == pytest.approx(fn, rel=1e-11)
+    assert math.hypot(f[1], f[2]) == pytest.approx(mu * fn, rel=1e-11)
+    assert np.allclose(f[1:] / math.hypot(f[1], f[2]), -b[1:] / math.hypot(b[1], b[2]))
+    assert np.allclose(solution.acceleration, a0 + f / MASS, rtol=1e-12, atol=1e-12)
