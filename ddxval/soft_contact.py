@@ -192,3 +192,83 @@ def soft_contact(parameters: RobotParameters, constraint: SoftConstraint) -> Sof
         damping_1_s=constraint.damping_1_s,
         rolling_radius_m=p.wheel_radius_m - 0.5 * sink,
     )
+
+
+def contact_regulariser_at_surface_1_kg(
+    parameters: RobotParameters, constraint: SoftConstraint
+) -> float:
+    """R(0) = (1 - dmin)/dmin * A: a wheel's normal regulariser where it just touches the floor."""
+    inverse_inertia = 1.0 / parameters.mass_kg + parameters.half_axle_m**2 / (
+        3.0 * parameters.yaw_inertia_kg_m2
+    )
+    d = constraint.impedance(0.0)
+    return (1.0 - d) / d * inverse_inertia
+
+
+def cone_mu_squared(parameters: RobotParameters, constraint: SoftConstraint) -> float:
+    """mu^2 of MuJoCo's regularised cone: mu_f^2 R_t / R_n = mu_f^2 / impratio."""
+    return parameters.friction_coefficient**2 / constraint.impratio
+
+
+@dataclass(frozen=True)
+class StraightSkid:
+    """Both wheels sliding alike in a straight line at the floor's surface (x = 0, vz = 0),
+    in MuJoCo's elliptic cone (the middle zone; module docstring of ``reference.cone``).
+
+    Attributes:
+        normal_force_N: each wheel's on-contact normal force f_n.
+        lifts: whether the contact cannot hold (2 f_n > m g: the chassis is pushed up).
+        contact_share: lam = m g / (2 f_n), the sliding mode's share of time in contact
+            (1 where the contact holds).
+        transmitted_friction_N: each wheel's time-averaged friction, lam mu_f f_n (= mu_f m g / 2
+            in the sliding mode: the mean normal load is m g / 2).
+    """
+
+    normal_force_N: float
+    lifts: bool
+    contact_share: float
+    transmitted_friction_N: float
+
+
+def straight_skid(
+    parameters: RobotParameters,
+    constraint: SoftConstraint,
+    free_tangential_jar_m_s2: float,
+    contact_point_inverse_mass_1_kg: float,
+) -> StraightSkid:
+    """The straight skid's normal force, lift and contact share, in closed form.
+
+    Derivation, at x = 0 (d = dmin, R_n = R(0), aref_n = 0) and vz = 0, every row of the two
+    wheels alike: jar_n = a_z; the tangential jar_t = q + kappa f_t, with q the value without
+    friction (``free_tangential_jar_m_s2``: the contact point's acceleration from the motors plus
+    B times its sliding velocity) and kappa = ``contact_point_inverse_mass_1_kg`` the contact
+    point's acceleration per unit friction force of each wheel (2/m + rho^2/J on a straight
+    run: both wheels push the chassis). In the middle zone, with c = 1 / (R(0) (1 + mu^2)):
+    f_n = c (mu_f |jar_t| - a_z), f_t = -mu_f f_n sign(q), so |jar_t| = |q| - kappa mu_f f_n and
+    m a_z = 2 f_n - m g. Hence
+
+        f_n = c (mu_f |q| + g) / (1 + c mu_f^2 kappa + 2 c / m),
+
+    and the contact lifts (a_z > 0) iff mu_f |q| > N (R(0) (1 + mu^2) + mu_f^2 kappa),
+    N = m g / 2: with the contact point not accelerating (a steady slide at speed u_t,
+    |jar_t| = B |u_t|) iff mu_f B |u_t| > N R(0) (1 + mu^2). Inside the cone (the bottom zone:
+    mu^2 a_z + mu_f |jar_t| <= 0 at the solution) nothing lifts and this does not apply.
+    """
+    p = parameters
+    c = 1.0 / (contact_regulariser_at_surface_1_kg(p, constraint)
+               * (1.0 + cone_mu_squared(p, constraint)))  # fmt: skip
+    mu, g, m = p.friction_coefficient, p.gravity_m_s2, p.mass_kg
+    kappa = contact_point_inverse_mass_1_kg
+    fn = c * (mu * abs(free_tangential_jar_m_s2) + g) / (1.0 + c * mu * mu * kappa + 2.0 * c / m)
+    lifts = 2.0 * fn > m * g
+    share = m * g / (2.0 * fn) if lifts else 1.0
+    return StraightSkid(fn, lifts, share, share * mu * fn)
+
+
+def steady_lift_slip_speed_m_s(parameters: RobotParameters, constraint: SoftConstraint) -> float:
+    """The sliding speed u_t above which a steady straight slide (contact point not
+    accelerating) lifts the wheels: u* = N R(0) (1 + mu^2) / (mu_f B) (``straight_skid``)."""
+    p = parameters
+    regulariser = contact_regulariser_at_surface_1_kg(p, constraint)
+    return (p.wheel_normal_load_N * regulariser * (1.0 + cone_mu_squared(p, constraint))
+            / (p.friction_coefficient * constraint.damping_1_s))  # fmt: skip

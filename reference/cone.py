@@ -48,11 +48,12 @@ Modes (``normal_dynamics``):
   so only lam of the on-contact friction is transmitted. The mode ends when a_on,z falls to 0
   (the contact holds: back to ``contact``).
 
-Events (``solve_ivp``): contact -> flight when z crosses 0 upwards; flight -> contact when it
-crosses back. A contact that reaches z = 0 at a speed below ``bounce_speed_m_s`` (the flights
-having shrunk geometrically, a Zeno accumulation) enters the sliding mode directly, at the cost
-of that small vertical speed. With ``friction_cone`` alone the chassis height is held at the
-rest sink (vz = 0, no normal motion): the cone with the wheels kept on the floor.
+Events (``solve_ivp``): contact -> flight when z crosses 0 upwards; a flight is ballistic in z
+(a_z = -g), so it lands after 2 vz / g, back in contact at the speed it left. A contact that
+reaches z = 0 at a speed below ``bounce_speed_m_s`` (the flights having shrunk geometrically, a
+Zeno accumulation) enters the sliding mode directly, at the cost of that small vertical speed.
+With ``friction_cone`` alone the chassis height is held at the rest sink (vz = 0, no normal
+motion): the cone with the wheels kept on the floor.
 """
 
 from __future__ import annotations
@@ -77,7 +78,9 @@ heading rad, position x, y m, height z m (0: the wheels touch the floor), vertic
 SIDE_SIGNS = (1.0, -1.0)
 """Wheel 1 on the left (+l), wheel 2 on the right (-l)."""
 CONTACT, FLIGHT, SLIDING = "contact", "flight", "sliding"
-MODE_SHARE = {CONTACT: 1.0, FLIGHT: 0.0}
+START_GUARD_S = 1e-9
+"""A contact entered at the floor's surface ignores crossings in its first nanosecond."""
+MAX_MODE_CHANGES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -219,11 +222,15 @@ def run_cone_law(
     method: str,
     rtol: float,
     atol: float,
+    initial_state: Array | None = None,
 ) -> ConeRun:
-    """Integrate the cone law over the sample grid (modes and events: module docstring)."""
+    """Integrate the cone law over the sample grid (modes and events: module docstring), from
+    rest on the floor at the rest sink unless ``initial_state`` (order ``STATES``) is given."""
     model = ConeModel(law, left, right)
     y = np.zeros(len(STATES))
     y[10] = -law.rest_sink_m
+    if initial_state is not None:
+        y = np.array(initial_state, dtype=float)
     t_end = float(sample_times_s[-1])
     stops = sorted({b for b in breakpoints_s if 0.0 < b < t_end} | {t_end})
     mode = CONTACT
@@ -232,18 +239,17 @@ def run_cone_law(
     nfev = 0
     changes = 0
     bounce = law.bounce_speed_m_s
+    landing = lift_off_speed = 0.0
+
+    entered = [0.0]  # when the current mode began
 
     def upward(t: float, y: Array) -> float:
-        return y[10]
+        # A contact entered at the floor's surface starts at z = 0 going in: the guard keeps
+        # the root finder from returning that start as a crossing.
+        return -1.0 if t - entered[0] < START_GUARD_S else y[10]
 
     upward.terminal = True  # type: ignore[attr-defined]
     upward.direction = 1.0  # type: ignore[attr-defined]
-
-    def downward(t: float, y: Array) -> float:
-        return y[10]
-
-    downward.terminal = True  # type: ignore[attr-defined]
-    downward.direction = -1.0  # type: ignore[attr-defined]
 
     def holds(t: float, y: Array) -> float:
         return model.lift(t, y)
@@ -251,12 +257,16 @@ def run_cone_law(
     holds.terminal = True  # type: ignore[attr-defined]
     holds.direction = -1.0  # type: ignore[attr-defined]
 
-    events = {CONTACT: [upward], FLIGHT: [downward], SLIDING: [holds]}
+    events = {CONTACT: [upward], SLIDING: [holds], FLIGHT: []}
+    g = law.parameters.gravity_m_s2
     for stop in stops:
         while t < stop:
+            end = stop
+            if mode == FLIGHT:  # ballistic: it lands after 2 vz / g (vz at lift-off)
+                end = min(stop, landing)
             solution = solve_ivp(
                 lambda s, state, m=mode: model.derivative(s, state, m),
-                (t, stop), y, method=method, rtol=rtol, atol=atol, dense_output=True,
+                (t, end), y, method=method, rtol=rtol, atol=atol, dense_output=True,
                 events=events[mode] if law.normal_dynamics else None,
             )  # fmt: skip
             nfev += solution.nfev
@@ -265,22 +275,24 @@ def run_cone_law(
             pieces.append((t, float(solution.t[-1]), solution.sol, mode))
             y = solution.y[:, -1].copy()
             t = float(solution.t[-1])
-            if solution.status != 1:
-                break
-            changes += 1
-            if mode == CONTACT:
+            if mode == FLIGHT and t >= landing:
+                y[10], y[11] = 0.0, -lift_off_speed
+                mode, changes = CONTACT, changes + 1
+            elif solution.status == 1 and mode == CONTACT:
                 y[10] = 0.0
+                changes += 1
                 if y[11] <= bounce:
                     mode = SLIDING if model.lift(t, y) > 0.0 else CONTACT
                     y[11] = 0.0
                 else:
-                    mode = FLIGHT
-            elif mode == FLIGHT:
-                y[10] = 0.0
-                mode = CONTACT
+                    mode, lift_off_speed = FLIGHT, float(y[11])
+                    landing = t + 2.0 * lift_off_speed / g
+            elif solution.status == 1:
+                mode, changes = CONTACT, changes + 1
             else:
-                mode = CONTACT
-            if changes > 10_000_000:
+                continue
+            entered[0] = t
+            if changes > MAX_MODE_CHANGES:
                 raise SimulationError("reference", t, "cone law: too many contact mode changes")
     return _sampled(model, pieces, sample_times_s, nfev, changes)
 

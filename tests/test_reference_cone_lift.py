@@ -1,0 +1,116 @@
+"""Where sliding lifts MuJoCo's wheels: the closed forms of ``ddxval.soft_contact`` against the
+cone law (``reference.cone``) and against the MuJoCo twin.
+
+The prescribed slip: wheels of a huge rotor inertia J spun at w0 with the chassis at rest, so
+that the wheel speed stays put while friction acts; the contact point slides at u = rho w0 and
+its free tangential jar is q = B u (the motors' torques divided by a huge J vanish), with
+kappa = 2/m + rho^2/J the contact point's acceleration per unit friction of each wheel.
+``straight_skid`` says the wheels lift iff mu |q| > N (R(0) (1 + mu^2) + mu^2 kappa).
+"""
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from ddxval.parameters import PAPER_PARAMETERS
+from ddxval.soft_contact import (
+    SoftConstraint,
+    contact_regulariser_at_surface_1_kg,
+    soft_contact,
+    steady_lift_slip_speed_m_s,
+    straight_skid,
+)
+from mjcf.build import build_model
+from mjcf.options import MujocoOptions
+from reference.cone import SLIDING, STATES, ConeLaw, ConeModel, run_cone_law
+
+MU = 0.05
+HEAVY = PAPER_PARAMETERS.replace(friction_coefficient=MU, rotor_inertia_kg_m2=1e4)
+CONSTRAINT = SoftConstraint()
+
+
+def lift_slip_speed(p=HEAVY, constraint=CONSTRAINT) -> float:
+    """u* with the contact point's own acceleration: mu B u* = N (R(0)(1 + mu^2) + mu^2 kappa)."""
+    kappa = 2 / p.mass_kg + p.wheel_radius_m**2 / p.rotor_inertia_kg_m2
+    r0 = contact_regulariser_at_surface_1_kg(p, constraint)
+    load = p.mass_kg * p.gravity_m_s2 / 2
+    return load * (r0 * (1 + MU**2) + MU**2 * kappa) / (MU * constraint.damping_1_s)
+
+
+def state(w0: float, z: float) -> np.ndarray:
+    y = np.zeros(len(STATES))
+    y[STATES.index("w1")] = y[STATES.index("w2")] = w0
+    y[STATES.index("z")] = z
+    return y
+
+
+def test_steady_lift_speed_is_the_rough_form_with_impratio() -> None:
+    # mu B u* = N R(0) (1 + mu^2 / impratio), R(0) = (1 - dmin)/dmin (1/m + l^2/(3 Iz)).
+    p = PAPER_PARAMETERS.replace(friction_coefficient=0.1)
+    c = SoftConstraint(impratio=2.0)
+    a = 1 / p.mass_kg + p.half_axle_m**2 / (3 * p.yaw_inertia_kg_m2)
+    expected = (p.mass_kg * p.gravity_m_s2 / 2) * (0.1 / 0.9) * a * (1 + 0.01 / 2) / (
+        0.1 * 2 / (0.95 * 0.02)
+    )
+    assert steady_lift_slip_speed_m_s(p, c) == pytest.approx(expected, rel=1e-14)
+
+
+@pytest.mark.parametrize("factor", [0.98, 1.02])
+def test_cone_law_lifts_above_the_threshold_only(factor: float) -> None:
+    # At the floor's surface the on-contact vertical acceleration changes sign at u*.
+    p = HEAVY
+    w0 = factor * lift_slip_speed() / p.wheel_radius_m
+    model = ConeModel(ConeLaw(p, CONSTRAINT, True, 1e-4), lambda t: 0.0, lambda t: 0.0)
+    assert (model.lift(0.0, state(w0, 0.0)) > 0) == (factor > 1)
+
+
+def test_sliding_mode_share_and_transmitted_friction() -> None:
+    # 30% above u*: lam = m g / (2 f_n) from the closed form, each wheel's mean friction
+    # lam mu f_n = mu m g / 2.
+    p = HEAVY
+    u = 1.3 * lift_slip_speed()
+    kappa = 2 / p.mass_kg + p.wheel_radius_m**2 / p.rotor_inertia_kg_m2
+    skid = straight_skid(p, CONSTRAINT, CONSTRAINT.damping_1_s * u, kappa)
+    model = ConeModel(ConeLaw(p, CONSTRAINT, True, 1e-4), lambda t: 0.0, lambda t: 0.0)
+    # the viscous torque -B w over the huge J is a 1e-8 relative change of q: far below rel
+    _, force, share = model.forces_and_acceleration(0.0, state(u / p.wheel_radius_m, 0.0), SLIDING)
+    assert skid.lifts
+    assert share == pytest.approx(skid.contact_share, rel=1e-6)
+    assert force[0, 0] == pytest.approx(p.mass_kg * p.gravity_m_s2 / 2, rel=1e-6)
+    assert force[0, 1] == pytest.approx(skid.transmitted_friction_N, rel=1e-6)  # forward
+    assert skid.transmitted_friction_N == pytest.approx(MU * p.mass_kg * p.gravity_m_s2 / 2)
+
+
+def _cone_loses_contact(w0: float) -> bool:
+    p = HEAVY
+    law = ConeLaw(p, CONSTRAINT, True, 1e-4)
+    times = np.linspace(0.0, 0.1, 11)
+    run = run_cone_law(law, lambda t: 0.0, lambda t: 0.0, times, [], "RK45", 1e-8, 1e-10,
+                       initial_state=state(w0, -soft_contact(p, CONSTRAINT).sink_m))  # fmt: skip
+    return run.mode_changes > 0
+
+
+def _mujoco_loses_contact(w0: float) -> bool:
+    dt = 2.5e-4
+    model = build_model(HEAVY, MujocoOptions(timestep_s=dt))
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=round(0.5 / dt))  # settle at the rest sink
+    for side in ("left", "right"):
+        data.qvel[model.joint(f"wheel_{side}").dofadr[0]] = w0
+    for _ in range(round(0.1 / dt)):
+        mujoco.mj_step(model, data)
+        if data.ncon == 0:
+            return True
+    return False
+
+
+@pytest.mark.parametrize("factor, lost", [(0.7, False), (1.5, True)])
+def test_prescribed_slip_holds_or_loses_contact(factor: float, lost: bool) -> None:
+    # From rest at the sink, slipping at factor x u*: held below, lost above, in both the cone
+    # law and MuJoCo (the chassis' own speed grows by about mu g t = 0.05 m/s in 0.1 s: the
+    # factors keep clear of it).
+    w0 = factor * lift_slip_speed() / HEAVY.wheel_radius_m
+    assert _cone_loses_contact(w0) == lost
+    assert _mujoco_loses_contact(w0) == lost
