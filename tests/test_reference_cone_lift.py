@@ -114,3 +114,35 @@ def test_prescribed_slip_holds_or_loses_contact(factor: float, lost: bool) -> No
     w0 = factor * lift_slip_speed() / HEAVY.wheel_radius_m
     assert _cone_loses_contact(w0) == lost
     assert _mujoco_loses_contact(w0) == lost
+
+
+def test_mujoco_time_off_contact_in_a_steady_skid_is_one_minus_the_contact_share() -> None:
+    # Heavy wheels slipping at 10 u*: the contact is lost at once and MuJoCo chatters. In the
+    # sliding mode each wheel transmits mu m g / 2 (straight_skid), so the chassis accelerates
+    # at mu g and the slip falls as u(t) = u0 - mu g t; MuJoCo's share of steps without a
+    # contact over a window should be the mean of 1 - lam(u(t)) there (lam from the closed
+    # form with q = B u(t); MuJoCo converges to its dt -> 0 limit slowly, 0.1 ms: a few %).
+    p = HEAVY
+    u0 = 10.0 * lift_slip_speed()
+    w0 = u0 / p.wheel_radius_m
+    kappa = 2 / p.mass_kg + p.wheel_radius_m**2 / p.rotor_inertia_kg_m2
+    dt, start, stop = 1e-4, 0.05, 0.25
+    model = build_model(HEAVY, MujocoOptions(timestep_s=dt))
+    model.opt.tolerance = 0.0
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=round(0.5 / dt))
+    for side in ("left", "right"):
+        data.qvel[model.joint(f"wheel_{side}").dofadr[0]] = w0
+    off = []
+    for k in range(round(stop / dt)):
+        mujoco.mj_step(model, data)
+        if k * dt >= start:
+            off.append(data.ncon == 0)
+    times = np.arange(round(start / dt), round(stop / dt)) * dt
+    slip = u0 - MU * p.gravity_m_s2 * times
+    expected = np.mean(
+        [1 - straight_skid(p, CONSTRAINT, CONSTRAINT.damping_1_s * u, kappa).contact_share
+         for u in slip]
+    )  # fmt: skip
+    assert expected > 0.1  # a real chatter, not a contact held
+    assert np.mean(off) == pytest.approx(expected, rel=0.05)

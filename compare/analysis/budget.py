@@ -12,7 +12,9 @@ dt -> 0:
 4. ``side-slip``: no lateral motion -> lateral creep B/R_f and the rotating chassis frame;
 5. ``contact inertia``: MuJoCo's friction rows also resist J qacc, J-dot v omitted (the
    outward creep -v omega / B of a turning wheel);
-6. ``MuJoCo dt -> 0``: the twin at its timestep -> its Richardson-extrapolated limit.
+6. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
+7. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
+8. ``MuJoCo dt -> 0``: the twin at its timestep -> its Richardson-extrapolated limit.
 
 A step the reference already takes (a soft law with that effect) is left out. Every step
 records its shift of the gap (MuJoCo - reference final position) as modelled (re-simulated) and
@@ -61,6 +63,10 @@ STEP_CAUSES: dict[str, str] = {
     "side-slip": "the chassis creeps sideways against lateral friction B/R_f in its turning frame",
     "contact inertia": "MuJoCo's friction rows resist J qacc, which (without J-dot v) carries "
     "the turn's centripetal v omega: the wheels creep outwards",
+    "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
+    "and the cone's projection raises f_n with the sliding",
+    "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
+    "surface and MuJoCo chatters on and off the floor, transmitting only its share of friction",
     "MuJoCo dt -> 0": "MuJoCo's first-order time stepping at its timestep",
 }
 """What each step aligns, one line each, in budget order."""
@@ -187,6 +193,8 @@ EFFECT_STEPS: dict[str, str] = {
     "rolling_radius": "rolling radius",
     "side_slip": "side-slip",
     "contact_inertia": "contact inertia",
+    "friction_cone": "friction cone",
+    "normal_dynamics": "normal dynamics",
 }
 """The budget step that adds each effect of the reference's soft law."""
 
@@ -211,6 +219,10 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
 def _model_of(scenario: Scenario) -> ContactModel:
     return contact_model(scenario.parameters, reference_options(scenario))
 
+
+UNPREDICTED_STEPS = ("friction cone", "normal dynamics")
+"""Steps without a closed-form path: the cone's zones and the chatter make the path nonlinear
+(``ddxval.soft_contact.straight_skid`` gives their steady lift condition and contact share)."""
 
 _PREDICTIONS: dict[Hashable, Array] = {}
 
@@ -272,6 +284,8 @@ def _reference_steps(
         if name == "reference solver":  # the reference's own estimate of its solver error
             converged = reference_convergence.converged.final_position_m
             predicted = converged - reference.final_position_m
+        elif name in UNPREDICTED_STEPS:
+            predicted = None
         elif stage_model != model:
             later = _predicted_final_position(stage, stage_model)
             predicted, prediction, model = later - prediction, later, stage_model
