@@ -12,7 +12,7 @@ from ddxval import PAPER_PARAMETERS, paper_scenario
 from ddxval.compare.analysis.budget import BUDGET_RTOL, budget_stages
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
 from ddxval.mjcf.simulator import RICHARDSON_WEIGHTS, observed_order, richardson
-from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
 from ddxval.reference.simulator import reference_options
 from ddxval.soft_contact import SoftConstraint, soft_contact
 from tests.conftest import circle_trajectory
@@ -35,9 +35,12 @@ def _with(law: str, effects: tuple = ()) -> object:
     ("law", "effects", "steps"),
     [
         ("coulomb", (), ["reference solver", "linear creep", "rolling radius", "side-slip",
-                         "contact inertia"]),
-        ("soft", ("rolling_radius",), ["reference solver", "side-slip", "contact inertia"]),
-        ("soft", ("rolling_radius", "side_slip", "contact_inertia"), ["reference solver"]),
+                         "contact inertia", "friction cone", "normal dynamics"]),
+        ("soft", ("rolling_radius",), ["reference solver", "side-slip", "contact inertia",
+                                       "friction cone", "normal dynamics"]),
+        ("soft", ("rolling_radius", "side_slip", "contact_inertia"),
+         ["reference solver", "friction cone", "normal dynamics"]),
+        ("soft", SOFT_EFFECTS, ["reference solver"]),
     ],
 )  # fmt: skip
 def test_the_budget_adds_what_the_reference_lacks_in_order(law, effects, steps) -> None:
@@ -48,7 +51,7 @@ def test_the_budget_adds_what_the_reference_lacks_in_order(law, effects, steps) 
     last = reference_options(stages[-1][1])
     if len(stages) > 1:
         assert last.contact_law == "soft" and last.soft == SoftConstraint()
-        assert last.soft_effects == ("rolling_radius", "side_slip", "contact_inertia")
+        assert last.soft_effects == SOFT_EFFECTS
 
 
 @pytest.mark.parametrize("law", ["paper", "coulomb", "rigid"])

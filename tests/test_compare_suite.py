@@ -18,6 +18,7 @@ from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, load_toleranc
 from ddxval.mjcf import build as mjcf_build
 from ddxval.mjcf.simulate import prepare
 from ddxval.mjcf.simulator import MujocoSimulator
+from ddxval.reference.options import SOFT_EFFECTS
 from ddxval.reference.simulator import ReferenceSimulator, simulate_reference
 from ddxval.scenario import Scenario
 from ddxval.trajectory import Trajectory
@@ -215,7 +216,7 @@ def test_budget_runs_are_tight_and_the_aligned_reference_is_the_soft_law(
     aligned = suite.by_name()["coulomb_10_15"].budget.aligned
     assert aligned.simulator == "reference_aligned"
     assert aligned.info["contact_law"] == "soft" and aligned.info["rtol"] == BUDGET_RTOL
-    assert aligned.info["soft_effects"] == "rolling_radius, side_slip, contact_inertia"
+    assert aligned.info["soft_effects"] == ", ".join(SOFT_EFFECTS)
 
 
 def test_compute_budget_uses_the_runs_it_is_given(suite: SuiteResult) -> None:

@@ -8,7 +8,6 @@ kappa = 2/m + rho^2/J the contact point's acceleration per unit friction of each
 ``straight_skid`` says the wheels lift iff mu |q| > N (R(0) (1 + mu^2) + mu^2 kappa).
 """
 
-import dataclasses
 
 import mujoco
 import numpy as np

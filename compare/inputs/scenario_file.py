@@ -23,7 +23,9 @@ onto ``ddxval.scenario.Scenario``::
     [scenario.reference]                  # optional: the bond-graph reference's options
     contact_law = "coulomb"               # paper | coulomb | rigid | soft
     slip_scale_m_s = 0.01
-    soft_effects = ["rolling_radius", "side_slip", "contact_inertia"]   # soft law only
+    soft_effects = ["rolling_radius", "side_slip", "contact_inertia", "friction_cone",
+                    "normal_dynamics"]    # soft law only (the default: all)
+    bounce_speed_m_s = 1e-4               # soft law with normal_dynamics
     method = "LSODA"
     rtol = 1e-8
     atol = 1e-10
