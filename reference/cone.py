@@ -152,6 +152,9 @@ class ConeModel:
         r_normal = (1.0 - d) / d * self.inverse_inertia
         rho = p.wheel_radius_m - 0.5 * x
         arm = p.half_axle_m
+        inside = self._inside_cone(a0, r_normal, rho, d * x, v, u, omega, w, vz)
+        if inside is not None:
+            return inside
         jac = np.zeros((2, 3, 6))
         aref = np.empty((2, 3))
         for j, s in enumerate(SIDE_SIGNS):
@@ -173,6 +176,48 @@ class ConeModel:
             raise SimulationError("reference", math.nan, str(error)) from error
         self.previous = solution.acceleration
         return solution.acceleration, solution.force
+
+    def _inside_cone(
+        self, a0: Array, r_normal: float, rho: float, dx: float, v: float, u: float,
+        omega: float, w: Array, vz: float,
+    ) -> tuple[Array, Array] | None:  # fmt: skip
+        """The solution if both contacts are inside the cone (bottom zone), else None.
+
+        There every row is its own damper, f = D (aref - J a), and the rows separate (scalar
+        closed form): a_z = (m a0_z + D_n sum aref_n) / (m + 2 D_n); a_l = D_t sum aref_l /
+        (m + 2 D_t); eliminating each wheel, w_j' = a0_wj - rho f_j / J, the forward rows give
+        f_j = -G (a_f - s_j l omega' - h_j) with G = D_t / (1 + D_t rho^2 / J),
+        h_j = rho a0_wj + aref_fj, so a_f = G (h_1 + h_2) / (m + 2 G) and
+        omega' = -G l (h_1 - h_2) / (Iz + 2 G l^2). Inside iff |f_t| <= mu_f f_n for both.
+        """
+        p, law = self.p, self.law
+        m, iz, jw, arm = p.mass_kg, p.yaw_inertia_kg_m2, p.rotor_inertia_kg_m2, p.half_axle_m
+        dn = 1.0 / r_normal
+        dt = law.constraint.impratio * dn
+        b = self.damping
+        aref_n = -b * vz + self.stiffness * dx
+        if law.normal_dynamics:
+            a_z = (m * a0[2] + 2.0 * dn * aref_n) / (m + 2.0 * dn)
+        else:
+            a_z = 0.0
+        f_n = dn * (aref_n - a_z)
+        aref_l = -b * u
+        a_l = 2.0 * dt * aref_l / (m + 2.0 * dt)
+        f_l = dt * (aref_l - a_l)
+        g = dt / (1.0 + dt * rho * rho / jw)
+        h1 = rho * a0[4] - b * (v - arm * omega - rho * w[0])
+        h2 = rho * a0[5] - b * (v + arm * omega - rho * w[1])
+        a_f = g * (h1 + h2) / (m + 2.0 * g)
+        yaw = -g * arm * (h1 - h2) / (iz + 2.0 * g * arm * arm)
+        f1 = -g * (a_f - arm * yaw - h1)
+        f2 = -g * (a_f + arm * yaw - h2)
+        cap = p.friction_coefficient * f_n
+        if f_n <= 0.0 or math.hypot(f1, f_l) > cap or math.hypot(f2, f_l) > cap:
+            return None
+        a = np.array([a_f, a_l, a_z, yaw, a0[4] - rho * f1 / jw, a0[5] - rho * f2 / jw])
+        force = np.array([[f_n, f1, f_l], [f_n, f2, f_l]])
+        self.previous = a
+        return a, force
 
     def derivative(self, t: float, y: Array, mode: str) -> Array:
         """dy/dt in ``mode``."""

@@ -222,7 +222,8 @@ BAD_CASES = [
     (
         "duration_s = 5.0",
         "duration_s = 5.0\nreference = { tolerance = 1e-6 }",
-        ["reference.tolerance", "contact_law, slip_scale_m_s, soft, soft_effects, bounce_speed_m_s, method"],
+        ["reference.tolerance",
+         "contact_law, slip_scale_m_s, soft, soft_effects, bounce_speed_m_s, method"],
     ),
     (
         "duration_s = 5.0",

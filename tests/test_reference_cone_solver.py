@@ -69,3 +69,31 @@ def test_middle_zone_closed_form(mu: float, impratio: float, slide: float, angle
     assert math.hypot(f[1], f[2]) == pytest.approx(mu * fn, rel=1e-11)
     assert np.allclose(f[1:] / math.hypot(f[1], f[2]), -b[1:] / math.hypot(b[1], b[2]))
     assert np.allclose(solution.acceleration, a0 + f / MASS, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("normal_dynamics", [True, False])
+def test_the_robots_inside_cone_closed_form_is_the_primal_minimiser(normal_dynamics) -> None:
+    # reference.cone solves the bottom zone by eliminating the wheels (scalar closed form);
+    # wherever it claims the inside of the cone, the generic Newton solve must agree.
+    from ddxval.parameters import PAPER_PARAMETERS
+    from ddxval.soft_contact import SoftConstraint
+    from reference.cone import ConeLaw, ConeModel
+
+    model = ConeModel(ConeLaw(PAPER_PARAMETERS, SoftConstraint(impratio=2.0), normal_dynamics,
+                              1e-4), lambda t: 0.0, lambda t: 0.0)  # fmt: skip
+    rng = np.random.default_rng(7)
+    compared = 0
+    for _ in range(200):
+        a0 = np.array([0.0, 0.0, -9.81 if normal_dynamics else 0.0, 0.0, *rng.normal(0, 20, 2)])
+        v, u, omega = rng.normal(0, 0.5), rng.normal(0, 0.01), rng.normal(0, 1.0)
+        args = (a0, rng.uniform(0, 4e-4), v, u, omega, rng.normal(v / 0.05, 0.3, 2),
+                rng.normal(0, 0.002))  # fmt: skip
+        fast = model._solve(*args)
+        closed_form = model._inside_cone
+        model._inside_cone = lambda *a: None  # type: ignore[method-assign]
+        generic = model._solve(*args)
+        model._inside_cone = closed_form  # type: ignore[method-assign]
+        assert np.allclose(fast[0], generic[0], rtol=1e-12, atol=1e-12)
+        assert np.allclose(fast[1], generic[1], rtol=1e-12, atol=1e-10)
+        compared += 1
+    assert compared == 200
