@@ -171,6 +171,7 @@ class ConeModel:
             solution = solve_cone_problem(
                 a0, self.mass, jac, aref, np.array([r_normal, r_normal]),
                 law.constraint.impratio, p.friction_coefficient, start=self.previous,
+                try_inside=False,
             )  # fmt: skip
         except ConeSolveError as error:
             raise SimulationError("reference", math.nan, str(error)) from error

@@ -115,6 +115,7 @@ def solve_cone_problem(
     impratio: float,
     friction: float,
     start: Array | None = None,
+    try_inside: bool = True,
 ) -> ConeSolution:
     """The accelerations minimising MuJoCo's primal cost (module docstring).
 
@@ -127,6 +128,8 @@ def solve_cone_problem(
         impratio: MuJoCo's impratio.
         friction: the contacts' friction coefficient mu_f (> 0).
         start: a first guess of the accelerations (e.g. the previous solution).
+        try_inside: first try the inside of the cone (every contact in the bottom zone: one
+            linear solve); a caller that has ruled it out skips it.
     """
     d_normal = 1.0 / r_normal
     d_tangent = impratio * d_normal
@@ -134,9 +137,10 @@ def solve_cone_problem(
     mu = friction / np.sqrt(impratio)
     k, _, n = jacobian.shape
     rows = jacobian.reshape(3 * k, n)
-    inside = _inside_cone(a0, mass, jacobian, aref, d_normal, d_tangent, mu_f, mu)
-    if inside is not None:
-        return inside
+    if try_inside:
+        inside = _inside_cone(a0, mass, jacobian, aref, d_normal, d_tangent, mu_f, mu)
+        if inside is not None:
+            return inside
     a = a0.copy() if start is None else start.copy()
 
     def cost_of(acc: Array) -> tuple[float, Array, Array, Array, Array, Array]:
