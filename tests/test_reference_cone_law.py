@@ -4,7 +4,6 @@ identities of its contact, flight and sliding modes."""
 import dataclasses
 
 import numpy as np
-import pytest
 
 from compare.scenario_file import builtin_scenario
 from ddxval.voltage import Constant
