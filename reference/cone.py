@@ -118,6 +118,8 @@ class ConeModel:
         self.stiffness = law.constraint.stiffness_1_s2
         self.sink = law.rest_sink_m
         self.previous: Array | None = None
+        self.last_key: tuple[object, ...] | None = None
+        self.last_solution: tuple[Array, Array] = (np.zeros(6), np.zeros((2, 3)))
 
     def _penetration(self, z: float) -> float:
         return -z if self.law.normal_dynamics else self.sink
@@ -147,6 +149,15 @@ class ConeModel:
 
     def _solve(self, a0: Array, x: float, v: float, u: float, omega: float, w: Array,
                vz: float) -> tuple[Array, Array]:  # fmt: skip
+        key = (a0.tobytes(), x, v, u, omega, w.tobytes(), vz)
+        if key == self.last_key:  # the event function and the step share their end point
+            return self.last_solution
+        self.last_key = key
+        self.last_solution = self._solve_uncached(a0, x, v, u, omega, w, vz)
+        return self.last_solution
+
+    def _solve_uncached(self, a0: Array, x: float, v: float, u: float, omega: float, w: Array,
+                        vz: float) -> tuple[Array, Array]:  # fmt: skip
         p, law = self.p, self.law
         d = law.constraint.impedance(x)
         r_normal = (1.0 - d) / d * self.inverse_inertia

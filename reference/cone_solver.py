@@ -151,10 +151,13 @@ def solve_cone_problem(
 
     cost, jar, zone, force, e, t = cost_of(a)
     gradient = mass @ (a - a0) - rows.T @ force.reshape(-1)
+    inertial = mass @ a0
+    floor = math.sqrt(float(inertial @ inertial))
     for iteration in range(MAX_ITERATIONS):
-        size = float(np.linalg.norm(gradient))
-        scale = float(np.linalg.norm(mass @ (a - a0)) + np.linalg.norm(rows.T @ force.reshape(-1)))
-        if size <= GRADIENT_ROUNDOFF * (scale + float(np.linalg.norm(mass @ a0))):
+        size = math.sqrt(float(gradient @ gradient))
+        push, pull = mass @ (a - a0), rows.T @ force.reshape(-1)
+        scale = math.sqrt(float(push @ push)) + math.sqrt(float(pull @ pull)) + floor
+        if size <= GRADIENT_ROUNDOFF * scale:
             return ConeSolution(a, force, zone, iteration)
         hessian = mass.copy()
         for c in range(k):
@@ -172,7 +175,7 @@ def solve_cone_problem(
             if trial_cost <= cost - 1e-4 * length * decrement:
                 break  # Armijo's sufficient decrease
             resolvable = decrement > COST_ROUNDOFF * (abs(cost) + 1e-300)
-            if not resolvable and np.linalg.norm(trial_gradient) < size:
+            if not resolvable and math.sqrt(float(trial_gradient @ trial_gradient)) < size:
                 break  # the cost is flat to round-off: Newton's own progress decides
             length *= 0.5
             if length < 1e-12:
@@ -216,11 +219,13 @@ def _zone_hessian(
     if zone == BOTTOM:
         return np.diag([dn, dt, dt])
     c = dn / (1.0 + mu * mu)
-    j = jar[1:] / t
-    block = np.empty((3, 3))
-    block[0, 0] = c
-    block[0, 1:] = block[1:, 0] = -c * mu_f * j
-    block[1:, 1:] = c * mu_f * mu_f * np.outer(j, j) - c * e * mu_f / t * (
-        np.eye(2) - np.outer(j, j)
-    )
-    return block
+    j1, j2 = float(jar[1]) / t, float(jar[2]) / t
+    along = c * mu_f * mu_f  # on j j^T
+    across = -c * e * mu_f / t  # on I - j j^T
+    return np.array([
+        [c, -c * mu_f * j1, -c * mu_f * j2],
+        [-c * mu_f * j1, along * j1 * j1 + across * (1.0 - j1 * j1),
+         (along - across) * j1 * j2],
+        [-c * mu_f * j2, (along - across) * j1 * j2,
+         along * j2 * j2 + across * (1.0 - j2 * j2)],
+    ])  # fmt: skip

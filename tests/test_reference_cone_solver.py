@@ -88,10 +88,10 @@ def test_the_robots_inside_cone_closed_form_is_the_primal_minimiser(normal_dynam
         v, u, omega = rng.normal(0, 0.5), rng.normal(0, 0.01), rng.normal(0, 1.0)
         args = (a0, rng.uniform(0, 4e-4), v, u, omega, rng.normal(v / 0.05, 0.3, 2),
                 rng.normal(0, 0.002))  # fmt: skip
-        fast = model._solve(*args)
+        fast = model._solve_uncached(*args)
         closed_form = model._inside_cone
         model._inside_cone = lambda *a: None  # type: ignore[method-assign]
-        generic = model._solve(*args)
+        generic = model._solve_uncached(*args)
         model._inside_cone = closed_form  # type: ignore[method-assign]
         assert np.allclose(fast[0], generic[0], rtol=1e-12, atol=1e-12)
         assert np.allclose(fast[1], generic[1], rtol=1e-12, atol=1e-10)
