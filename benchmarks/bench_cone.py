@@ -16,11 +16,11 @@ import dataclasses
 import statistics
 import time
 
-from compare.budget import BUDGET_ATOL, BUDGET_RTOL
-from compare.scenario_file import builtin_scenario
+from ddxval.compare.analysis.budget import BUDGET_ATOL, BUDGET_RTOL
+from ddxval.compare.inputs.scenario_file import builtin_scenario
+from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
+from ddxval.reference.simulator import simulate_reference
 from ddxval.voltage import Constant
-from reference.options import SOFT_EFFECTS, ReferenceOptions
-from reference.simulator import simulate_reference
 
 CASES = {
     "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6),

@@ -68,8 +68,8 @@ from scipy.integrate import solve_ivp
 
 from ddxval.errors import SimulationError
 from ddxval.parameters import RobotParameters
+from ddxval.reference.cone_solver import ConeSolveError, solve_cone_problem
 from ddxval.soft_contact import SoftConstraint, soft_contact
-from reference.cone_solver import ConeSolveError, solve_cone_problem
 
 Array = NDArray[np.float64]
 STATES = ("i1", "i2", "w1", "w2", "v", "u", "omega", "theta", "x", "y", "z", "vz")
@@ -270,35 +270,9 @@ class ConeRun:
     nfev: int
 
 
-def run_cone_law(
-    law: ConeLaw,
-    left: Callable[[float], float],
-    right: Callable[[float], float],
-    sample_times_s: Array,
-    breakpoints_s: list[float],
-    method: str,
-    rtol: float,
-    atol: float,
-    initial_state: Array | None = None,
-) -> ConeRun:
-    """Integrate the cone law over the sample grid (modes and events: module docstring), from
-    rest on the floor at the rest sink unless ``initial_state`` (order ``STATES``) is given."""
-    model = ConeModel(law, left, right)
-    y = np.zeros(len(STATES))
-    y[10] = -law.rest_sink_m
-    if initial_state is not None:
-        y = np.array(initial_state, dtype=float)
-    t_end = float(sample_times_s[-1])
-    stops = sorted({b for b in breakpoints_s if 0.0 < b < t_end} | {t_end})
-    mode = CONTACT
-    t = 0.0
-    pieces: list[tuple[float, float, object, str]] = []
-    nfev = 0
-    changes = 0
-    bounce = law.bounce_speed_m_s
-    landing = lift_off_speed = 0.0
-
-    entered = [0.0]  # when the current mode began
+def _mode_events(model: ConeModel, entered: list[float]) -> dict[str, list[Callable[..., float]]]:
+    """Each mode's terminal events: contact ends when z crosses 0 upwards, the sliding mode when
+    the on-contact lift a_on,z falls through 0; a flight's end is known (ballistic)."""
 
     def upward(t: float, y: Array) -> float:
         # A contact entered at the floor's surface starts at z = 0 going in: the guard keeps
@@ -313,8 +287,39 @@ def run_cone_law(
 
     holds.terminal = True  # type: ignore[attr-defined]
     holds.direction = -1.0  # type: ignore[attr-defined]
+    return {CONTACT: [upward], SLIDING: [holds], FLIGHT: []}
 
-    events = {CONTACT: [upward], SLIDING: [holds], FLIGHT: []}
+
+def _rest(law: ConeLaw) -> Array:
+    """The robot at rest on the floor, sunk in by the rest sink."""
+    y = np.zeros(len(STATES))
+    y[STATES.index("z")] = -law.rest_sink_m
+    return y
+
+
+def run_cone_law(
+    law: ConeLaw,
+    left: Callable[[float], float],
+    right: Callable[[float], float],
+    sample_times_s: Array,
+    breakpoints_s: list[float],
+    method: str,
+    rtol: float,
+    atol: float,
+    initial_state: Array | None = None,
+) -> ConeRun:
+    """Integrate the cone law over the sample grid (modes and events: module docstring), from
+    rest on the floor at the rest sink unless ``initial_state`` (order ``STATES``) is given."""
+    model = ConeModel(law, left, right)
+    y = _rest(law) if initial_state is None else np.array(initial_state, dtype=float)
+    t_end = float(sample_times_s[-1])
+    stops = sorted({b for b in breakpoints_s if 0.0 < b < t_end} | {t_end})
+    mode, t, nfev, changes = CONTACT, 0.0, 0, 0
+    pieces: list[tuple[float, float, object, str]] = []
+    bounce = law.bounce_speed_m_s
+    landing = lift_off_speed = 0.0
+    entered = [0.0]  # when the current mode began
+    events = _mode_events(model, entered)
     g = law.parameters.gravity_m_s2
     for stop in stops:
         while t < stop:

@@ -135,13 +135,21 @@ def solve_cone_problem(
     d_tangent = impratio * d_normal
     mu_f = friction
     mu = friction / np.sqrt(impratio)
-    k, _, n = jacobian.shape
-    rows = jacobian.reshape(3 * k, n)
     if try_inside:
         inside = _inside_cone(a0, mass, jacobian, aref, d_normal, d_tangent, mu_f, mu)
         if inside is not None:
             return inside
-    a = a0.copy() if start is None else start.copy()
+    return _newton(a0.copy() if start is None else start.copy(), a0, mass, jacobian, aref,
+                   d_normal, d_tangent, mu_f, mu)  # fmt: skip
+
+
+def _newton(
+    a: Array, a0: Array, mass: Array, jacobian: Array, aref: Array, d_normal: Array,
+    d_tangent: Array, mu_f: float, mu: float,
+) -> ConeSolution:  # fmt: skip
+    """Newton's method from ``a`` with a backtracking line search (module docstring)."""
+    k, _, n = jacobian.shape
+    rows = jacobian.reshape(3 * k, n)
 
     def cost_of(acc: Array) -> tuple[float, Array, Array, Array, Array, Array]:
         jar = (rows @ acc).reshape(k, 3) - aref
@@ -163,8 +171,7 @@ def solve_cone_problem(
         for c in range(k):
             block = _zone_hessian(zone[c], jar[c], e[c], t[c], d_normal[c], d_tangent[c], mu_f, mu)
             if block is not None:
-                jc = jacobian[c]
-                hessian += jc.T @ block @ jc
+                hessian += jacobian[c].T @ block @ jacobian[c]
         step = -np.linalg.solve(hessian, gradient)
         decrement = float(-gradient @ step)
         length = 1.0

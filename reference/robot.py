@@ -59,14 +59,6 @@ from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.reference.options import (
-    CONTACT_LAWS,
-    SOFT_EFFECTS,
-    ContactLaw,
-    ReferenceOptions,
-    SoftEffect,
-)
-from ddxval.soft_contact import soft_contact
-from ddxval.reference.options import (
     CONE_EFFECTS,
     CONTACT_LAWS,
     SOFT_EFFECTS,
@@ -74,6 +66,7 @@ from ddxval.reference.options import (
     ReferenceOptions,
     SoftEffect,
 )
+from ddxval.soft_contact import soft_contact
 
 # Graph parameter name -> RobotParameters field (one source of truth for the numbers). Both
 # motor-and-wheel parts and the chassis part are bound to these shared parameters.

@@ -20,16 +20,14 @@ from bgmodel.errors import SimulationFailedError
 from bgmodel.expr import Expr
 from bgmodel.simulate import Model, SimulationResult, simulate
 from ddxval.errors import SimulationError
+from ddxval.reference.cone import STATES, ConeLaw, run_cone_law
 from ddxval.reference.options import ReferenceOptions
-from ddxval.reference.robot import SIDES, model_key, parameter_values, robot_model
+from ddxval.reference.robot import SIDES, model_key, parameter_values, robot_model, uses_cone_law
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.soft_contact import soft_contact
 from ddxval.trajectory import Array, Trajectory
 from ddxval.voltage import Constant, VoltageProfile
-from ddxval.reference.cone import STATES, ConeLaw, run_cone_law
-from ddxval.reference.options import ReferenceOptions
-from ddxval.reference.robot import SIDES, model_key, parameter_values, robot_model, uses_cone_law
 
 NAME = "reference"
 TRAJECTORY_SIGNALS: dict[str, str] = {

@@ -5,10 +5,10 @@ import dataclasses
 
 import numpy as np
 
-from compare.scenario_file import builtin_scenario
+from ddxval.compare.inputs.scenario_file import builtin_scenario
+from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
+from ddxval.reference.simulator import simulate_reference
 from ddxval.voltage import Constant
-from reference.options import SOFT_EFFECTS, ReferenceOptions
-from reference.simulator import simulate_reference
 
 
 def _skid(effects: tuple, duration_s: float = 1.0, mu: float = 0.1):

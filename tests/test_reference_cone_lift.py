@@ -13,7 +13,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from ddxval.mjcf.build import build_model
+from ddxval.mjcf.options import MujocoOptions
 from ddxval.parameters import PAPER_PARAMETERS
+from ddxval.reference.cone import SLIDING, STATES, ConeLaw, ConeModel, run_cone_law
 from ddxval.soft_contact import (
     SoftConstraint,
     contact_regulariser_at_surface_1_kg,
@@ -21,9 +24,6 @@ from ddxval.soft_contact import (
     steady_lift_slip_speed_m_s,
     straight_skid,
 )
-from mjcf.build import build_model
-from mjcf.options import MujocoOptions
-from reference.cone import SLIDING, STATES, ConeLaw, ConeModel, run_cone_law
 
 MU = 0.05
 HEAVY = PAPER_PARAMETERS.replace(friction_coefficient=MU, rotor_inertia_kg_m2=1e4)

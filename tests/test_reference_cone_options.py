@@ -3,8 +3,8 @@
 import pytest
 
 from ddxval.errors import ParameterError
-from reference.options import SOFT_EFFECTS, ReferenceOptions
-from reference.robot import model_key, uses_cone_law
+from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
+from ddxval.reference.robot import model_key, uses_cone_law
 
 
 def test_the_cone_effects_come_last_in_budget_order() -> None:

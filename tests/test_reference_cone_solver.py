@@ -11,7 +11,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from reference.cone_solver import BOTTOM, MIDDLE, TOP, solve_cone_problem
+from ddxval.reference.cone_solver import BOTTOM, MIDDLE, TOP, solve_cone_problem
 
 MASS = 2.0
 ROWS = np.eye(3)[None, :, :]  # (normal, tangent 1, tangent 2) = (z, x, y)
@@ -76,8 +76,8 @@ def test_the_robots_inside_cone_closed_form_is_the_primal_minimiser(normal_dynam
     # reference.cone solves the bottom zone by eliminating the wheels (scalar closed form);
     # wherever it claims the inside of the cone, the generic Newton solve must agree.
     from ddxval.parameters import PAPER_PARAMETERS
+    from ddxval.reference.cone import ConeLaw, ConeModel
     from ddxval.soft_contact import SoftConstraint
-    from reference.cone import ConeLaw, ConeModel
 
     model = ConeModel(ConeLaw(PAPER_PARAMETERS, SoftConstraint(impratio=2.0), normal_dynamics,
                               1e-4), lambda t: 0.0, lambda t: 0.0)  # fmt: skip
