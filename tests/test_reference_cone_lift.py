@@ -145,3 +145,22 @@ def test_mujoco_time_off_contact_in_a_steady_skid_is_one_minus_the_contact_share
     )  # fmt: skip
     assert expected > 0.1  # a real chatter, not a contact held
     assert np.mean(off) == pytest.approx(expected, rel=0.05)
+
+
+@pytest.mark.parametrize("factor", [0.99, 1.01])
+def test_mujocos_own_equations_lift_at_the_closed_form_threshold(factor: float) -> None:
+    # MuJoCo's forward dynamics at the floor's surface (penetration 1e-12 m, chassis at rest,
+    # the heavy wheels spun at factor x u* / r, exact solve): its vertical acceleration changes
+    # sign at the closed form's u*, as the cone law's does.
+    model = build_model(HEAVY, MujocoOptions(timestep_s=1e-4))
+    model.opt.tolerance = 0.0
+    data = mujoco.MjData(model)
+    z = model.joint("z")
+    data.qpos[z.qposadr[0]] = -1e-12
+    for side in ("left", "right"):
+        data.qvel[model.joint(f"wheel_{side}").dofadr[0]] = (
+            factor * lift_slip_speed() / HEAVY.wheel_radius_m
+        )
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 2
+    assert (data.qacc[z.dofadr[0]] > 0) == (factor > 1)
