@@ -75,7 +75,10 @@ def test_the_paper_law_divergence_is_almost_all_contact_law(suite: SuiteResult) 
     budget = suite.by_name()["paper_10_15"].budget
     steps = {step.name: step for step in budget.steps}
     assert list(steps) == ["reference solver", "linear creep", "rolling radius", "side-slip",
-                           "contact inertia", "MuJoCo dt -> 0"]  # fmt: skip
+                           "contact inertia", "friction cone", "normal dynamics",
+                           "MuJoCo dt -> 0"]  # fmt: skip
+    # mu = 0.6 keeps both wheels inside the cone: the cone law is the soft law there
+    assert steps["friction cone"].modelled_m < 1e-6 and steps["normal dynamics"].modelled_m < 1e-6
     assert steps["linear creep"].modelled_m > 2.0
     assert 0.030 < steps["rolling radius"].modelled_m < 0.045
     assert 0.005 < steps["contact inertia"].modelled_m < 0.02
@@ -93,9 +96,15 @@ def test_a_straight_run_has_no_side_slip_to_explain(suite: SuiteResult) -> None:
 
 
 def test_the_skid_and_the_free_chassis_are_reported_not_claimed(suite: SuiteResult) -> None:
-    for name in ("low_friction_step", "free_two_casters_10_15", "free_one_caster_10_15"):
+    for name in ("free_two_casters_10_15", "free_one_caster_10_15"):
         budget = suite.by_name()[name].budget
         assert budget.role == "report" and not budget.closed, name
+    # the skid: the friction cone and the normal dynamics (lift, chatter) explain its metres;
+    # what is left is of the order of MuJoCo's slow dt -> 0 convergence in the chatter
+    skid = suite.by_name()["low_friction_step"].budget
+    steps = {step.name: step for step in skid.steps}
+    assert steps["normal dynamics"].modelled_m > 0.1
+    assert skid.residual_m < 1e-3 < 1.0 < float(np.hypot(*skid.divergence_m))
 
 
 def test_divergences_stand_beside_each_simulators_own_noise(suite: SuiteResult) -> None:
