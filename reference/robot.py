@@ -59,6 +59,7 @@ from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.reference.options import (
+    CONE_EFFECTS,
     CONTACT_LAWS,
     SOFT_EFFECTS,
     ContactLaw,
@@ -181,7 +182,8 @@ def build_robot_graph(
     """
     if contact_law not in CONTACT_LAWS:
         raise ValueError(f"contact_law = {contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}")
-    effects = soft_effects if contact_law == "soft" else ()
+    graph_effects = tuple(e for e in soft_effects if e not in CONE_EFFECTS)
+    effects = graph_effects if contact_law == "soft" else ()
     p = parameters
     g = BondGraph(_graph_name(contact_law, effects))
     shared = {name: g.param(name, getattr(p, field)) for name, field in PARAMETER_FIELDS.items()}
@@ -254,9 +256,17 @@ def _soft_contact(
 
 
 def model_key(options: ReferenceOptions) -> tuple[ContactLaw, tuple[SoftEffect, ...]]:
-    """What selects the compiled model: the law, and the soft effects for the soft law."""
+    """What selects the compiled model: the law, and the soft effects for the soft law (the
+    graph's: the cone law's effects are simulated by ``reference.cone``)."""
     law = options.contact_law
-    return law, options.soft_effects if law == "soft" else ()
+    if law != "soft":
+        return law, ()
+    return law, tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
+
+
+def uses_cone_law(options: ReferenceOptions) -> bool:
+    """Whether the scenario runs on the numerical cone law (``reference.cone``)."""
+    return options.contact_law == "soft" and "friction_cone" in options.soft_effects
 
 
 @cache

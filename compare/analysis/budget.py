@@ -12,11 +12,12 @@ dt -> 0:
 4. ``side-slip``: no lateral motion -> lateral creep B/R_f and the rotating chassis frame;
 5. ``contact inertia``: MuJoCo's friction rows also resist J qacc, J-dot v omitted (the
    outward creep -v omega / B of a turning wheel);
-6. ``MuJoCo solver tolerance``: the twin as run (its Newton solver stopping a step early at
+6. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
+7. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
+8. ``MuJoCo solver tolerance``: the twin as run (its Newton solver stopping a step early at
    ``opt.tolerance``) -> the twin with every step's problem solved exactly (``mjcf.simulator``
-   runs that for its estimate), at the same timestep; no closed form: how early the solver
-   stops depends on its iterations;
-7. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
+   runs that for its estimate), at the same timestep;
+9. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
    limit.
 
 A step the reference already takes (a soft law with that effect) is left out. Every step
@@ -66,6 +67,10 @@ STEP_CAUSES: dict[str, str] = {
     "side-slip": "the chassis creeps sideways against lateral friction B/R_f in its turning frame",
     "contact inertia": "MuJoCo's friction rows resist J qacc, which (without J-dot v) carries "
     "the turn's centripetal v omega: the wheels creep outwards",
+    "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
+    "and the cone's projection raises f_n with the sliding",
+    "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
+    "surface and MuJoCo chatters on and off the floor, transmitting only its share of friction",
     "MuJoCo solver tolerance": "MuJoCo's Newton solver stops a step early once its cost improves "
     "by less than opt.tolerance",
     "MuJoCo dt -> 0": "MuJoCo's first-order time stepping at its timestep",
@@ -75,7 +80,7 @@ STEP_CAUSES: dict[str, str] = {
 UNPREDICTED: dict[str, str] = {
     "friction cone": "a sliding wheel's force moves between the cone's zones along the run, and "
     "the predictor's linear solution holds only inside the cone (the steady skid's closed forms "
-    "are held to MuJoCo by the tests instead)",
+    "(ddxval.soft_contact.straight_skid) are held to MuJoCo by the tests instead)",
     "normal dynamics": "contact is lost and regained along the run (flights and a sliding mode "
     "on the floor), events no closed-form solution of the planar equations has",
     "MuJoCo solver tolerance": "how early MuJoCo's Newton solver stops depends on the path of "
