@@ -320,12 +320,16 @@ def test_uncertainty_and_budget_columns_when_asked(tmp_path: Path) -> None:
         # the budget closes on the coulomb law where the wheels grip (README: < 0.03 um)
         closed = row["budget.residual_m"] <= row["budget.tolerance_m"]
         assert row["budget.closed"] == closed
+        assert row["budget.open"] == (0.0 if closed else 1.0)  # the map metric budget_open
+        # the share of MuJoCo's steps with a wheel off the floor: a fraction, 0 where it grips
+        assert 0.0 <= row["mujoco.off_contact_share"] <= 1.0
         assert row["budget.divergence_m"] == pytest.approx(
             row["mujoco.position_error_final_m"], rel=1e-9
         )
         assert 0 <= row["mujoco.uncertainty.position_error_final_m"] < 1e-3
     grip = next(row for row in rows if row["mu"] == 0.6)
     assert grip["budget.closed"] and grip["budget.residual_m"] < 1e-6
+    assert grip["mujoco.off_contact_share"] == 0.0
     assert json.loads(rows[0]["mujoco.not_applicable"] or "{}") == {}
     assert np.isfinite([r["mujoco.frechet_m"] for r in rows]).all()
 
@@ -343,7 +347,8 @@ def test_the_recording_holds_one_entity_per_map_oriented_like_the_axes(grid_run:
     base = "/sweep/maps/U1_V__mu/mujoco"
     maps = sorted(p for p in entities if p.startswith(base) and p.endswith("/cells"))
     assert maps == [f"{base}/{m}/cells" for m in ("drift_per_path_length",
-                    "final_heading_error_rad", "position_error_final_m")]  # fmt: skip
+                    "final_heading_error_rad", "off_contact_share",
+                    "position_error_final_m")]  # fmt: skip
     assert "/sweep/summary" in entities and "/sweep/distributions/mujoco/current_rms_A" in entities
     # the image: x (U1 = 4, 12) to the right, y (mu = 0.1, 0.6) up, so row 0 is mu = 0.6; the
     # cell of the largest divergence has the top colour of viridis, (253, 231, 37)

@@ -7,7 +7,7 @@ import numpy as np
 from matplotlib.colors import LogNorm, Normalize
 
 from ddxval.compare.pipeline.metrics import METRICS
-from ddxval.compare.sweeps.spec import BUDGET_RESIDUAL
+from ddxval.compare.sweeps.spec import BUDGET_OPEN, BUDGET_RESIDUAL, OFF_CONTACT
 
 COLORMAP = "viridis"
 """The colour map of every agreement map."""
@@ -17,6 +17,8 @@ def metric_unit(metric: str) -> str:
     """The unit of a metric column (a metric of ``METRICS``, or the budget residual)."""
     if metric == BUDGET_RESIDUAL:
         return "m"
+    if metric in (BUDGET_OPEN, OFF_CONTACT):
+        return "1"
     return METRICS[metric].unit
 
 

@@ -107,6 +107,13 @@ DEFAULT_METRICS = tuple(key for key in METRICS if key not in FRECHET_METRICS)
 """Every metric but the Frechet distances (about 0.1 s a point each, as much as MuJoCo's run)."""
 BUDGET_RESIDUAL = "budget_residual_m"
 """The error budget's final residual, m: a map metric of sweeps with ``budget = true``."""
+BUDGET_OPEN = "budget_open"
+"""1 where the error budget is open, 0 where it closes: a map metric of sweeps with budgets
+(a map cell, the worst of its points, is open if any of them is)."""
+OFF_CONTACT = "off_contact_share"
+"""The compared simulator's share of time a wheel is off the floor (the larger of the two
+wheels'; NaN for a simulator that does not report it): a map metric of every sweep."""
+BUDGET_METRICS = (BUDGET_RESIDUAL, BUDGET_OPEN)
 MAP_METRICS = ("position_error_final_m", "drift_per_path_length", "final_heading_error_rad")
 DEFAULT_TOLERANCES = {"drift_per_path_length": 0.01}
 VOLTAGE_AXES = {"U1_V": "left_voltage", "U2_V": "right_voltage"}
@@ -327,7 +334,7 @@ class SweepSpec:
     @property
     def map_metrics(self) -> tuple[str, ...]:
         """The metrics maps may show: the computed ones, and the budget residual with budgets."""
-        return self.metrics + ((BUDGET_RESIDUAL,) if self.budget else ())
+        return point_metrics(self.metrics, self.budget)
 
     def options(self) -> dict[str, object]:
         """What, besides its scenario, a point's results depend on (it enters its hash)."""
@@ -593,7 +600,7 @@ def _map(where: str, table: object, grid: Sequence[GridAxis], metrics: Sequence[
         if value not in axes[name].values:
             allowed = "one of its grid values: " + ", ".join(map(repr, axes[name].values))
             raise ParameterError(f"at.{name}", value, allowed, where)
-    default = [m for m in (*MAP_METRICS, BUDGET_RESIDUAL) if m in metrics]
+    default = [m for m in (*MAP_METRICS, *BUDGET_METRICS, OFF_CONTACT) if m in metrics]
     chosen = (
         _metric_list(where, "metrics", table["metrics"], metrics)
         if "metrics" in table
@@ -603,6 +610,11 @@ def _map(where: str, table: object, grid: Sequence[GridAxis], metrics: Sequence[
         raise ParameterError("metrics", [], "metrics this sweep computes: " + ", ".join(metrics),
                              where)  # fmt: skip
     return MapSpec(table["x"], table["y"], at, chosen)
+
+
+def point_metrics(metrics: tuple[str, ...], budget: bool) -> tuple[str, ...]:
+    """What a sweep's maps may show: its metrics, the off-contact share, with budgets theirs."""
+    return (*metrics, OFF_CONTACT, *(BUDGET_METRICS if budget else ()))
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
@@ -627,7 +639,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         random = _random(source, base, document["random"], grid_tables, known)  # type: ignore[arg-type]
     if not grid and random is None:
         raise ParameterError("grid", None, "a [grid] or a [random] design (or both)", source)
-    computed = settings.metrics + ((BUDGET_RESIDUAL,) if settings.budget else ())
+    computed = point_metrics(settings.metrics, settings.budget)
     tolerances = _tolerances(source, document, computed)
     maps = tuple(
         _map(f"{source}: map #{i + 1}", table, grid, computed)

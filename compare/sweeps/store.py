@@ -14,11 +14,12 @@ each simulator compared with the reference every metric the sweep computes
 (``<simulator>.<metric>``, NaN where it does not apply, the reasons as JSON in
 ``<simulator>.not_applicable``), with uncertainties each simulator's own uncertainty of each
 metric (``<simulator>.uncertainty.<metric>``, the reference's too), with budgets the error
-budget's ``budget.residual_m``, ``budget.tolerance_m``, ``budget.closed`` and
-``budget.divergence_m``, and the wall times: ``wall_s`` (the point's share of its chunk's whole
-run) and ``<simulator>.wall_s`` (its share of that simulator's batch, convergence runs
-included). Metrics a sweep does not compute have no column: nothing in the store is a value
-that was not computed.
+budget's ``budget.residual_m``, ``budget.tolerance_m``, ``budget.closed`` (and as a number for
+maps, ``budget.open``: 1 open, 0 closed) and ``budget.divergence_m``, for every compared
+simulator its share of time off the floor (``<simulator>.off_contact_share``), and the wall
+times: ``wall_s`` (the point's share of its chunk's whole run) and ``<simulator>.wall_s`` (its
+share of that simulator's batch, convergence runs included). Metrics a sweep does not compute
+have no column: nothing in the store is a value that was not computed.
 """
 
 from __future__ import annotations
@@ -32,11 +33,19 @@ from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ddxval.compare.pipeline.results import ScenarioResult
-from ddxval.compare.sweeps.spec import BUDGET_RESIDUAL, Point, PointOptions, SweepSpec
+from ddxval.compare.sweeps.spec import (
+    BUDGET_OPEN,
+    BUDGET_RESIDUAL,
+    OFF_CONTACT,
+    Point,
+    PointOptions,
+    SweepSpec,
+)
 from ddxval.files import atomic_file
 from ddxval.simulator import Failure
 
@@ -58,7 +67,7 @@ def row_schema(spec: SweepSpec, simulators: Sequence[str], reference: str) -> pa
     for simulator in simulators:
         if simulator == reference:
             continue
-        fields += [pa.field(f"{simulator}.{m}", pa.float64()) for m in spec.metrics]
+        fields += [pa.field(f"{simulator}.{m}", pa.float64()) for m in (*spec.metrics, OFF_CONTACT)]
         fields.append(pa.field(f"{simulator}.not_applicable", pa.string()))
     if spec.uncertainty:
         for simulator in simulators:
@@ -66,7 +75,7 @@ def row_schema(spec: SweepSpec, simulators: Sequence[str], reference: str) -> pa
                        for m in spec.metrics]  # fmt: skip
     if spec.budget:
         fields += [pa.field(f"budget.{name}", pa.float64())
-                   for name in ("residual_m", "tolerance_m", "divergence_m")]  # fmt: skip
+                   for name in ("residual_m", "tolerance_m", "divergence_m", "open")]  # fmt: skip
         fields.append(pa.field("budget.closed", pa.bool_()))
     fields.append(pa.field("wall_s", pa.float64()))
     fields += [pa.field(f"{simulator}.wall_s", pa.float64()) for simulator in simulators]
@@ -75,8 +84,19 @@ def row_schema(spec: SweepSpec, simulators: Sequence[str], reference: str) -> pa
 
 
 def metric_column(simulator: str, metric: str) -> str:
-    """The column of ``metric`` (or ``BUDGET_RESIDUAL``) for ``simulator`` vs the reference."""
-    return "budget.residual_m" if metric == BUDGET_RESIDUAL else f"{simulator}.{metric}"
+    """The column of ``metric`` (or a budget's, ``BUDGET_RESIDUAL``, ``BUDGET_OPEN``) for
+    ``simulator`` vs the reference."""
+    budget = {BUDGET_RESIDUAL: "budget.residual_m", BUDGET_OPEN: "budget.open"}
+    return budget.get(metric, f"{simulator}.{metric}")
+
+
+def off_contact_share(trajectory: object) -> float:
+    """The larger of the wheels' mean shares of time off the floor (``off_contact1``, ``2``
+    extras, each sample's share of the interval to the next), NaN without them."""
+    extras = getattr(trajectory, "extras", {})
+    shares = [float(np.mean(extras[key][:-1])) for key in ("off_contact1", "off_contact2")
+              if key in extras]  # fmt: skip
+    return max(shares) if shares else math.nan
 
 
 def _base_row(point: Point) -> Row:
@@ -114,11 +134,13 @@ def result_row(
             row[f"{name}.{metric}"] = float(comparison.metrics[metric])
         reasons = {k: v for k, v in comparison.not_applicable.items() if k in spec.metrics}
         row[f"{name}.not_applicable"] = json.dumps(reasons, sort_keys=True) if reasons else ""
+        row[f"{name}.{OFF_CONTACT}"] = off_contact_share(result.trajectory(name))
     budget = result.budget
     if spec.budget and budget is not None:
         row |= {"budget.residual_m": budget.residual_m, "budget.tolerance_m": budget.tolerance_m,
                 "budget.divergence_m": math.hypot(*budget.divergence_m),
-                "budget.closed": budget.closed}  # fmt: skip
+                "budget.closed": budget.closed,
+                "budget.open": float(not budget.closed)}  # fmt: skip
     elif spec.budget:
         row["budget.closed"] = None
     row["wall_s"] = wall_s
