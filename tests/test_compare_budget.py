@@ -116,3 +116,19 @@ def test_richardson_recovers_the_limit_of_a_first_order_method_exactly() -> None
     # and the a-priori leading error of the run at dt: 2 (y(dt) - y(dt/2))
     leading = 2 * (error_c * h / 2 + 0.75 * error_d * h * h)
     assert estimate.info["leading_error_x_m"] == pytest.approx(leading, rel=1e-9)
+
+
+def test_the_share_of_the_cone_is_the_largest_friction_over_mu_n_of_either_wheel() -> None:
+    from ddxval.compare.analysis.budget import friction_share_of_cone
+
+    run = circle_trajectory()
+    assert np.isnan(friction_share_of_cone(run, 0.6))  # no lateral forces: nothing to judge
+    ones = np.ones_like(run.t)
+    # Wheel 1: 3 N forward, 4 N sideways, |f_t| = 5 N on N = 24.525 N; wheel 2: 6 N forward only.
+    # mu N = 0.5 * 24.525 = 12.2625 N: shares 5 / 12.2625 = 0.4077 and 6 / 12.2625 = 0.4893.
+    run = dataclasses.replace(run, F1=3.0 * ones, F2=6.0 * ones,
+                              extras={"lateral1_N": 4.0 * ones, "lateral2_N": 0.0 * ones})
+    assert friction_share_of_cone(run, 0.5) == pytest.approx(6.0 / 12.2625, rel=1e-12)
+    # A wheel in the air (N = 0) carrying any force is outside every cone.
+    lifted = dataclasses.replace(run, N2=np.where(run.t > 5.0, 0.0, 24.525))
+    assert friction_share_of_cone(lifted, 0.5) == np.inf

@@ -44,13 +44,18 @@ def test_every_builtin_scenario_passes_every_physics_and_regression_check(
     assert kinds == {"physics", "regression"}  # no run failed, so no "run" check at all
 
 
-def test_every_check_budget_closes_below_a_micrometre(suite: SuiteResult) -> None:
-    # The budget's target: below 1 micrometre on every constant-voltage case (and here also on
-    # the reversal and the slalom); the budget itself allows max(1 um, 10 x its uncertainty).
+def test_every_check_budget_closes_below_a_micrometre_inside_the_cone(suite: SuiteResult) -> None:
+    # The budget's target: below 1 micrometre on every case inside the friction cone (and here
+    # also on the reversal and the slalom); the budget itself allows max(1 um, 10 x its
+    # uncertainty), which is what the sliding cases get: MuJoCo's chatter converges slowly.
+    sliding = {"low_friction_step", "skid_low_mu", "spin_low_mu"}
     budgets = [i.budget for i in suite.scenarios if i.scenario.budget == "check"]
-    assert len(budgets) == 18 and all(b is not None for b in budgets)
+    assert len(budgets) == 21 and all(b is not None for b in budgets)
     for budget in budgets:
         assert budget.closed, budget.scenario
+        if budget.scenario in sliding:
+            assert budget.uncertainty_m <= 1e-4, budget.scenario  # issue 14: below 100 um
+            continue
         assert budget.residual_m < 1e-6, budget.scenario
         assert budget.residual_max_m < 1e-6, (
             budget.scenario
@@ -98,16 +103,22 @@ def test_a_straight_run_has_no_side_slip_to_explain(suite: SuiteResult) -> None:
     assert steps["side-slip"].predicted_m < 1e-12  # the closed form has no noise
 
 
-def test_the_skid_and_the_free_chassis_are_reported_not_claimed(suite: SuiteResult) -> None:
+def test_the_free_chassis_is_reported_and_the_skids_are_explained(suite: SuiteResult) -> None:
     for name in ("free_two_casters_10_15", "free_one_caster_10_15"):
         budget = suite.by_name()[name].budget
         assert budget.role == "report" and not budget.closed, name
-    # the skid: the friction cone and the normal dynamics (lift, chatter) explain its metres;
-    # what is left is of the order of MuJoCo's slow dt -> 0 convergence in the chatter
-    skid = suite.by_name()["low_friction_step"].budget
-    steps = {step.name: step for step in skid.steps}
-    assert steps["normal dynamics"].modelled_m > 0.1
-    assert skid.residual_m < 1e-3 < 1.0 < float(np.hypot(*skid.divergence_m))
+    # the skids: the friction cone and the normal dynamics (lift, chatter) explain their
+    # divergence; inside the cone (mu = 0.6) neither is re-simulated: both are exactly 0
+    for name in ("low_friction_step", "skid_low_mu", "spin_low_mu"):
+        skid = suite.by_name()[name].budget
+        steps = {step.name: step for step in skid.steps}
+        assert skid.role == "check" and skid.closed, name
+        assert steps["friction cone"].modelled_m + steps["normal dynamics"].modelled_m > 0, name
+    low = suite.by_name()["low_friction_step"].budget
+    assert {s.name: s for s in low.steps}["normal dynamics"].modelled_m > 0.1
+    assert low.residual_m < 1e-3 < 1.0 < float(np.hypot(*low.divergence_m))
+    paper = {s.name: s for s in suite.by_name()["paper_10_15"].budget.steps}
+    assert paper["friction cone"].modelled_m == 0.0 == paper["normal dynamics"].modelled_m
 
 
 def test_divergences_stand_beside_each_simulators_own_noise(suite: SuiteResult) -> None:

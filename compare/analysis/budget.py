@@ -86,7 +86,12 @@ UNPREDICTED: dict[str, str] = {
     "MuJoCo solver tolerance": "how early MuJoCo's Newton solver stops depends on the path of "
     "its iterations, not on a law of the robot",
 }
-"""Why a step has no closed-form prediction (steps not named here have one)."""
+"""Why a step has no closed-form prediction (steps not named here have one) ..."""
+NOT_CONVERGED = (
+    "the predictor's iteration on the configured law's saturating part did not converge: "
+    "friction saturates along the run (a skid), where only the cone steps below explain it"
+)
+"""... and why another step has none: its closed-form solution did not converge."""
 
 
 @dataclass(frozen=True)
@@ -118,7 +123,9 @@ class BudgetStep:
     @property
     def unpredicted_because(self) -> str | None:
         """Why this step has no closed-form prediction, or None if it has one."""
-        return UNPREDICTED.get(self.name)
+        if self.predicted_shift_m is not None:
+            return None
+        return UNPREDICTED.get(self.name, NOT_CONVERGED)
 
     @property
     def modelled_m(self) -> float:
@@ -251,7 +258,8 @@ def _predicted_final_position(scenario: Scenario, model: ContactModel) -> Array:
     if key not in _PREDICTIONS:
         if len(_PREDICTIONS) >= MAX_CACHED_RUNS:
             _PREDICTIONS.clear()
-        _PREDICTIONS[key] = predicted_path(scenario, model).final_position_m
+        path = predicted_path(scenario, model)
+        _PREDICTIONS[key] = path.final_position_m if path.converged else np.full(2, np.nan)
     return _PREDICTIONS[key]
 
 
@@ -284,6 +292,27 @@ def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,
     )
 
 
+CONE_MARGIN = 0.9
+"""A stage whose every wheel's friction stays below this share of mu N at every sample never
+reaches MuJoCo's cone, where the cone law is the linear law of the stage before it (the cone
+tests hold the two equal to round-off): its cone steps are then zero by that identity, recorded
+as predicted and modelled 0, and not re-simulated. The margin covers the samples' spacing."""
+CONE_STEPS = ("friction cone", "normal dynamics")
+
+
+def friction_share_of_cone(trajectory: Trajectory, mu: float) -> float:
+    """The largest |friction| / (mu N) of any wheel at any sample (forward and lateral force;
+    inf where a wheel carries no load), or NaN if the trajectory has no lateral forces."""
+    if "lateral1_N" not in trajectory.extras:
+        return math.nan
+    shares = []
+    for side, normal in (("1", trajectory.N1), ("2", trajectory.N2)):
+        friction = np.hypot(getattr(trajectory, f"F{side}"), trajectory.extras[f"lateral{side}_N"])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            shares.append(np.max(np.where(normal > 0, friction / (mu * normal), np.inf)))
+    return float(max(shares))
+
+
 def _reference_steps(
     scenario: Scenario,
     reference: Trajectory,
@@ -296,7 +325,13 @@ def _reference_steps(
     aligned = reference
     model = _model_of(scenario)
     prediction = _predicted_final_position(scenario, model)
+    mu = scenario.parameters.friction_coefficient
     for name, stage in budget_stages(scenario):
+        if name in CONE_STEPS and friction_share_of_cone(aligned, mu) <= CONE_MARGIN:
+            steps.append(_step(name, np.zeros(2), np.zeros(2), mujoco.final_position_m
+                               - aligned.final_position_m, mujoco.theta[-1] - aligned.theta[-1],
+                               heading))  # fmt: skip
+            continue
         trajectory = _reference_run(stage)
         stage_model = _model_of(stage)
         if name == "reference solver":  # the reference's own estimate of its solver error
@@ -307,6 +342,7 @@ def _reference_steps(
         elif stage_model != model:
             later = _predicted_final_position(stage, stage_model)
             predicted, prediction, model = later - prediction, later, stage_model
+            predicted = predicted if np.all(np.isfinite(predicted)) else None
         else:
             predicted = np.zeros(2)
         modelled = trajectory.final_position_m - aligned.final_position_m

@@ -110,6 +110,9 @@ class PredictedPath:
     v: Array
     omega: Array
     u: Array
+    converged: bool = True
+    """Whether the Picard passes on the products and the coulomb remainder converged (they do
+    not where the coulomb law saturates: a skid)."""
 
     @property
     def final_position_m(self) -> Array:
@@ -192,7 +195,8 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
                                     _remainder(model, nu @ rows.T)])  # fmt: skip
     keep = np.isin(t, samples)
     return PredictedPath(*(getattr(path, f)[keep] for f in ("t", "x", "y", "theta", "v",
-                                                            "omega", "u")))  # fmt: skip
+                                                            "omega", "u")),
+                         converged=moved < TOLERANCE_M)  # fmt: skip
 
 
 def _remainder(model: ContactModel, sliding: Array) -> Array:
