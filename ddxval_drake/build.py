@@ -188,7 +188,9 @@ def build_twin(parameters: RobotParameters, options: DrakeOptions) -> Twin:
         )
         axle = plant.AddFrame(
             FixedOffsetFrame(
-                f"axle_{side}", chassis.body_frame(), RigidTransform([0.0, sign * p.half_axle_m, 0.0])
+                f"axle_{side}",
+                chassis.body_frame(),
+                RigidTransform([0.0, sign * p.half_axle_m, 0.0]),
             )
         )
         joint = plant.AddJoint(

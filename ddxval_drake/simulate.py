@@ -25,11 +25,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import importlib.metadata
 import time
 
 import numpy as np
-import pydrake
 from numpy.typing import NDArray
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context
@@ -101,7 +102,7 @@ def simulate(scenario: Scenario, *, time_step_s: float | None = None) -> Traject
     """
     options = drake_options(scenario)
     if time_step_s is not None:
-        options = DrakeOptions(**{**options.__dict__, "time_step_s": time_step_s})
+        options = dataclasses.replace(options, time_step_s=time_step_s)
     dt = options.time_step_s
     steps = sample_steps(scenario, dt)
     twin, settled = prepare(scenario.parameters, options)
@@ -139,7 +140,7 @@ def simulate(scenario: Scenario, *, time_step_s: float | None = None) -> Traject
         "timestep_s": dt,
         "steps": int(steps[-1]),
         "wall_time_s": wall,
-        "drake_version": pydrake.__version__ if hasattr(pydrake, "__version__") else "unknown",
+        "drake_version": importlib.metadata.version("drake"),
         "cm_ahead_of_axle_m": 0.0,
     }
     return readout(twin, scenario, states, currents, forces, depths, info)

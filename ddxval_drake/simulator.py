@@ -2,15 +2,20 @@
 
 Drake's discrete plant steps with a fixed dt: SAP solves for the velocities at the end of the
 step with the configuration-dependent terms at its start (first order), and the motors' current
-update sees the wheel speed of the step's start (first order again). So, as for MuJoCo, the
-trajectory at dt is y(dt) = y0 + C dt + D dt^2 + O(dt^3), and ``convergence`` runs each
-scenario again at dt/2 and dt/4 and eliminates both terms:
+update sees the wheel speed of the step's start (first order again): an error C dt. Unlike
+MuJoCo's, Drake's solver adds an error that grows as dt shrinks: SAP stops iterating when the
+momentum residual falls below a fixed fraction of the momentum, and the step's own momentum
+change scales with dt, so near a steady state the robot freezes at an error of order S / dt
+(``ddxval_drake.contact``, item 4). ``convergence`` runs each scenario again at dt/2 and dt/4 and
+eliminates both terms of y(h) = y0 + C h + S / h:
 
-    y0 ~ (8 y(dt/4) - 6 y(dt/2) + y(dt)) / 3,
+    y0 ~ -2 y(dt) + 5 y(dt/2) - 2 y(dt/4),
 
 reporting the observed order log2(|y(dt) - y(dt/2)| / |y(dt/2) - y(dt/4)|) of the final
-position, and as the estimate's own uncertainty the size of its second-order correction,
-|y0 - (2 y(dt/4) - y(dt/2))|.
+position (1 for a pure first-order error, below 0 where the 1/h term dominates), and as the
+estimate's own uncertainty how far it is from the first-order-only extrapolation
+2 y(dt/4) - y(dt/2): what the choice of error model is worth. This estimate is the limit of
+Drake's equations with an exact solver; no run of Drake at any dt reaches it.
 """
 
 from __future__ import annotations
@@ -30,8 +35,9 @@ from ddxval_drake.simulate import drake_options, simulate
 
 REFINEMENTS = (2, 4)
 """The convergence runs use dt / 2 and dt / 4."""
-RICHARDSON_WEIGHTS = (1.0 / 3.0, -2.0, 8.0 / 3.0)
-"""Weights of y(dt), y(dt/2), y(dt/4) that cancel the dt and dt^2 error terms (they sum to 1)."""
+RICHARDSON_WEIGHTS = (-2.0, 5.0, -2.0)
+"""Weights of y(dt), y(dt/2), y(dt/4) that cancel the dt and 1/dt error terms (they sum to 1):
+the solution of y(h) = y0 + C h + S / h at h = dt, dt/2, dt/4 for y0."""
 
 
 def observed_order(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> float:
@@ -44,7 +50,7 @@ def observed_order(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> 
 
 
 def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Convergence:
-    """The dt -> 0 estimate from runs at dt, dt/2, dt/4 (module docstring)."""
+    """The exact-solver dt -> 0 estimate from runs at dt, dt/2, dt/4 (module docstring)."""
     levels = (coarse, middle, fine)
     info: dict[str, float | int | str] = {
         "timesteps_s": ", ".join(f"{float(level.info['timestep_s']):g}" for level in levels),
@@ -53,7 +59,7 @@ def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Conv
     converged = combine(levels, RICHARDSON_WEIGHTS, simulator=NAME, info={**coarse.info, **info})
     one_term = 2.0 * fine.final_position_m - middle.final_position_m
     return Convergence(
-        method="Richardson extrapolation of dt, dt/2, dt/4 (error terms of order 1 and 2)",
+        method="Richardson extrapolation of dt, dt/2, dt/4 (error terms dt and 1/dt)",
         converged=converged,
         uncertainty_m=float(np.linalg.norm(converged.final_position_m - one_term)),
         info=info,
