@@ -1,0 +1,44 @@
+"""How the Drake twin is installed and refused: runs on every Python, with or without pydrake."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
+
+
+def test_the_drake_extra_carries_a_python_marker() -> None:
+    project = tomllib.loads(PYPROJECT.read_text(encoding="utf-8"))["project"]
+    (requirement,) = project["optional-dependencies"]["drake"]
+    assert requirement.replace(" ", "") == "drake>=1.58;python_version>='3.12'"
+
+
+def test_the_drake_entry_point_names_the_simulator() -> None:
+    project = tomllib.loads(PYPROJECT.read_text(encoding="utf-8"))["project"]
+    assert project["entry-points"]["ddxval.simulators"]["drake"] == "ddxval_drake:SIMULATOR"
+
+
+@pytest.mark.skipif(sys.version_info >= (3, 12), reason="the refusal is for Python < 3.12")
+def test_python_3_11_is_refused_in_one_line() -> None:
+    with pytest.raises(ImportError) as refused:
+        importlib.import_module("ddxval_drake")
+    message = str(refused.value)
+    assert message.startswith("Drake needs Python >= 3.12; this is Python 3.")
+    assert "\n" not in message
+    assert "ddxval_drake" not in sys.modules
+
+
+@pytest.mark.skipif(sys.version_info < (3, 12), reason="Drake needs Python >= 3.12")
+def test_the_entry_point_loads_the_drake_simulator() -> None:
+    pytest.importorskip("pydrake", reason="pydrake is not installed: pip install -e '.[drake]'")
+    from importlib.metadata import entry_points
+
+    (point,) = [p for p in entry_points(group="ddxval.simulators") if p.name == "drake"]
+    simulator = point.load()
+    assert (simulator.name, simulator.label) == ("drake", "Drake twin")
+    assert simulator.options_type().time_step_s == 0.001
