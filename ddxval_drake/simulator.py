@@ -12,10 +12,13 @@ eliminates both terms of y(h) = y0 + C h + S / h:
     y0 ~ -2 y(dt) + 5 y(dt/2) - 2 y(dt/4),
 
 reporting the observed order log2(|y(dt) - y(dt/2)| / |y(dt/2) - y(dt/4)|) of the final
-position (1 for a pure first-order error, below 0 where the 1/h term dominates), and as the
-estimate's own uncertainty how far it is from the first-order-only extrapolation
-2 y(dt/4) - y(dt/2): what the choice of error model is worth. This estimate is the limit of
-Drake's equations with an exact solver; no run of Drake at any dt reaches it.
+position (1 for a pure first-order error, below 0 where the 1/h term dominates) and both fitted
+terms at dt, C dt = 2 (y(dt) - y(dt/2)) + 2 S / dt and S / dt = (y(dt) - 3 y(dt/2) + 2 y(dt/4)) / 3
+(``time_step_error_*_m``, ``solver_error_*_m``). Three runs fit three unknowns with nothing to
+spare, so the estimate's own uncertainty is taken as the smaller of the two fitted terms at the
+finest run, min(|C dt| / 4, 4 |S / dt|): an unmodelled term (dt^2, or the freeze not being
+exactly S / h) of that size would move the estimate by about as much. The estimate is the limit
+of Drake's equations with an exact solver; no run of Drake at any dt reaches it.
 """
 
 from __future__ import annotations
@@ -52,16 +55,23 @@ def observed_order(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> 
 def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Convergence:
     """The exact-solver dt -> 0 estimate from runs at dt, dt/2, dt/4 (module docstring)."""
     levels = (coarse, middle, fine)
+    y1, y2, y4 = (level.final_position_m for level in levels)
+    solver = (y1 - 3.0 * y2 + 2.0 * y4) / 3.0
+    time_step = 2.0 * (y1 - y2) + 2.0 * solver
     info: dict[str, float | int | str] = {
         "timesteps_s": ", ".join(f"{float(level.info['timestep_s']):g}" for level in levels),
         "observed_order": observed_order(*levels),
+        "time_step_error_x_m": float(time_step[0]),
+        "time_step_error_y_m": float(time_step[1]),
+        "solver_error_x_m": float(solver[0]),
+        "solver_error_y_m": float(solver[1]),
     }
     converged = combine(levels, RICHARDSON_WEIGHTS, simulator=NAME, info={**coarse.info, **info})
-    one_term = 2.0 * fine.final_position_m - middle.final_position_m
+    uncertainty = min(np.linalg.norm(time_step) / 4.0, 4.0 * np.linalg.norm(solver))
     return Convergence(
         method="Richardson extrapolation of dt, dt/2, dt/4 (error terms dt and 1/dt)",
         converged=converged,
-        uncertainty_m=float(np.linalg.norm(converged.final_position_m - one_term)),
+        uncertainty_m=float(uncertainty),
         info=info,
     )
 

@@ -61,3 +61,29 @@ def test_richardson_weights_cancel_dt_and_one_over_dt() -> None:
     assert w.sum() == pytest.approx(1.0)
     assert w @ h == pytest.approx(0.0, abs=1e-15)
     assert w @ (1.0 / h) == pytest.approx(0.0, abs=1e-15)
+
+
+def test_richardson_recovers_an_exact_c_h_plus_s_over_h_error() -> None:
+    # Synthetic runs y(h) = y0 + C h + S / h: the estimate is y0, and the fitted terms at dt are
+    # C dt and S / dt exactly.
+    from ddxval.trajectory import Trajectory
+    from ddxval_drake.simulator import richardson
+
+    t = np.linspace(0.0, 1.0, 11)
+    y0, c, s = np.array([1.0, -2.0]), np.array([0.3, 0.1]), np.array([-0.02, 0.05])
+
+    def run(h: float) -> Trajectory:
+        x, y = y0 + c * h + s / h
+        zero = np.zeros_like(t)
+        series = {n: zero for n in ("theta", "v", "theta_dot", "w1", "w2", "i1", "i2")}
+        series |= {n: zero for n in ("F1", "F2", "slip1", "slip2", "N1", "N2")}
+        return Trajectory(
+            "drake", "synthetic", t, x + zero, y + zero, info={"timestep_s": h}, **series
+        )
+
+    estimate = richardson(run(1.0), run(0.5), run(0.25))
+    np.testing.assert_allclose(estimate.converged.final_position_m, y0, atol=1e-12)
+    assert estimate.info["time_step_error_x_m"] == pytest.approx(0.3, abs=1e-12)
+    assert estimate.info["solver_error_y_m"] == pytest.approx(0.05, abs=1e-12)
+    # Smaller fitted term at the finest run: |C| / 4 = 0.0791, 4 |S| = 0.2154.
+    assert estimate.uncertainty_m == pytest.approx(np.hypot(0.3, 0.1) / 4.0, rel=1e-12)
