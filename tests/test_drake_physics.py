@@ -27,6 +27,7 @@ from ddxval.scenario import Scenario, paper_scenario
 from ddxval.trajectory import Trajectory
 from ddxval.voltage import Constant
 from ddxval_drake import contact
+from ddxval_drake.budget import straight_budget
 from ddxval_drake.options import DrakeOptions
 from ddxval_drake.simulate import prepare, simulate
 from ddxval_drake.simulator import SIMULATOR
@@ -57,6 +58,11 @@ def straight(dt: float) -> Trajectory:
 @pytest.fixture(scope="module")
 def straight_1ms() -> Trajectory:
     return straight(0.001)
+
+
+@pytest.fixture(scope="module")
+def straight_2ms() -> Trajectory:
+    return straight(0.002)
 
 
 def test_sink_is_the_load_over_the_stiffness() -> None:
@@ -105,9 +111,9 @@ def test_straight_run_settles_where_saps_tolerance_freezes_it(straight_1ms: Traj
     )
 
 
-def test_the_loss_halves_when_the_time_step_doubles() -> None:
+def test_the_loss_halves_when_the_time_step_doubles(straight_2ms: Trajectory) -> None:
     # B_sap ~ 1/dt: at 2 ms the wheels freeze half as far from 16.6667 rad/s (16.6523).
-    run = straight(0.002)
+    run = straight_2ms
     expected = floor_speed(0.002)
     deficit = FREE_SPEED_10V - expected
     assert abs(run.w1[-1] - expected) < 0.04 * deficit
@@ -195,3 +201,54 @@ def test_convergence_reports_the_order_and_an_estimate() -> None:
     # the estimate lies about one dt-step correction from the run (|y(dt) - y(dt/2)| ~ C dt/2).
     gap = np.linalg.norm(estimate.converged.final_position_m - nominal.final_position_m)
     assert gap < 0.01
+
+
+@pytest.fixture(scope="module")
+def reference_10_10() -> Trajectory:
+    from reference.options import ReferenceOptions
+    from reference.simulator import SIMULATOR as REFERENCE
+
+    coulomb = ReferenceOptions(contact_law="coulomb", slip_scale_m_s=0.01, method="BDF")
+    return REFERENCE.simulate(
+        paper_scenario("straight_10_10", 10.0, 10.0).with_options("reference", coulomb)
+    )
+
+
+def test_straight_budget_steps_match_their_hand_derivations() -> None:
+    budget = straight_budget(PAPER_PARAMETERS, DrakeOptions(), 10.0, 20.0, 0.01)
+    x, v = budget.reference.x_m, budget.reference.v_m_s
+    # Creep: each wheel's traction impulse over the run is m v / 2, and it slips F / c while
+    # pushing, so a stiffer creep gains (m v / 2)(1/c_ref - 1/c_drake) of distance:
+    # 2.5 * 0.8333 * (1/1471.5 - 1/147150) = 1.40 mm.
+    creep = 2.5 * v * (1.0 / 1471.5 - 1.0 / 147150.0)
+    assert budget.creep_m == pytest.approx(creep, rel=0.01)
+    # Rolling radius: every metre is rolled on r - sink/2, 0.049% short: -x sink / (2 r).
+    assert budget.rolling_radius_m == pytest.approx(-x * SINK_M / (2.0 * 0.05), rel=0.01)
+    # SAP's freeze at t_f: the unfrozen run would still close its deficit
+    # delta_f = w_free - w_f as delta_f exp(-(t - t_f)/tau), tau = (J + m r^2/2) R / (R B + k^2)
+    # = 1.719 s, so freezing loses r_e delta_f ((T - t_f) - tau (1 - exp(-(T - t_f)/tau))).
+    t_f, tau, r_e = budget.drake.freeze_s, (0.2 + 5.0 * 0.05**2 / 2.0) * 0.5 / 0.06, 0.05
+    delta = FREE_SPEED_10V - budget.drake.w_rad_s
+    lost = r_e * delta * ((20.0 - t_f) - tau * (1.0 - math.exp(-(20.0 - t_f) / tau)))
+    assert budget.sap_tolerance_m == pytest.approx(-lost, rel=0.01)
+    # ... and the freeze sets in where the deficit's own rate delta / tau per step dt is
+    # eps_r of the speed: delta_f = eps_r w tau / dt = 0.0286 rad/s.
+    assert delta == pytest.approx(1e-6 * budget.drake.w_rad_s * tau / 0.001, rel=0.02)
+
+
+def test_straight_budget_closes_on_drakes_time_step(
+    straight_1ms: Trajectory, straight_2ms: Trajectory, reference_10_10: Trajectory
+) -> None:
+    budget = straight_budget(PAPER_PARAMETERS, DrakeOptions(), 10.0, 20.0, 0.01)
+    # The linearised reference is the reference (slips stay far below v_ref = 1 cm/s).
+    assert budget.reference.x_m == pytest.approx(reference_10_10.x[-1], abs=5e-6)
+    divergence = straight_1ms.x[-1] - reference_10_10.x[-1]  # -16.7 mm
+    explained = budget.creep_m + budget.rolling_radius_m + budget.sap_tolerance_m
+    residual = divergence - explained
+    assert abs(residual) < 0.05 * abs(divergence)
+    # What remains is Drake's time discretisation, first order: twice as large at 2 ms.
+    budget_2ms = straight_budget(
+        PAPER_PARAMETERS, DrakeOptions(time_step_s=0.002), 10.0, 20.0, 0.01
+    )
+    residual_2ms = straight_2ms.x[-1] - budget_2ms.drake.x_m
+    assert residual_2ms / (straight_1ms.x[-1] - budget.drake.x_m) == pytest.approx(2.0, rel=0.25)
