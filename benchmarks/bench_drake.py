@@ -11,7 +11,8 @@ Prints
 - with ``--compare``: the final centre-of-mass distances after ``--duration`` s at 10/10 V and
   10/15 V between Drake, MuJoCo (planar, 1 ms) and the reference (coulomb law, the matched
   physics of the built-in suite), and Drake's steady wheel speed against the free-running
-  U k / (R B + k^2) and the SAP-tolerance prediction of ``ddxval_drake.contact``;
+  U k / (R B + k^2) and the SAP-tolerance prediction of ``ddxval_drake.contact``, and the
+  straight-run budget of ``ddxval_drake.budget`` at 10/10 V;
 - with ``--convergence``: Drake's and MuJoCo's extrapolated estimates at 10/15 V, their
   uncertainties, observed orders, and the distances between the estimates.
 """
@@ -29,6 +30,7 @@ from pydrake.systems.analysis import Simulator
 from ddxval import PAPER_PARAMETERS, Scenario, paper_scenario
 from ddxval.trajectory import Trajectory
 from ddxval_drake import contact
+from ddxval_drake.budget import straight_budget
 from ddxval_drake.options import DrakeOptions
 from ddxval_drake.simulate import prepare, simulate, voltage_trajectory
 from ddxval_drake.simulator import SIMULATOR as DRAKE
@@ -100,6 +102,17 @@ def compare(duration_s: float, convergence: bool) -> None:
             print(
                 f"  steady wheel speed {drake.w1[-1]:.4f} rad/s: free-running {free:.4f}, "
                 f"SAP-tolerance prediction {predicted:.4f} (MuJoCo {mujoco.w1[-1]:.4f})"
+            )
+            budget = straight_budget(PAPER_PARAMETERS, DrakeOptions(), left, duration_s, 0.01)
+            divergence = drake.x[-1] - reference.x[-1]
+            residual = drake.x[-1] - budget.drake.x_m
+            print(
+                f"  budget, x: drake - reference {1e3 * divergence:.3f} mm = creep "
+                f"{1e3 * budget.creep_m:.3f} + rolling radius {1e3 * budget.rolling_radius_m:.3f}"
+                f" + SAP tolerance {1e3 * budget.sap_tolerance_m:.3f} (freeze at "
+                f"{budget.drake.freeze_s:.2f} s) + residual {1e3 * residual:.3f} mm (Drake's "
+                f"time step; the linearised reference is "
+                f"{1e6 * (budget.reference.x_m - reference.x[-1]):.2f} um off)"
             )
         if convergence and left != right:
             (d_est,) = DRAKE.convergence([scenario], [drake])
