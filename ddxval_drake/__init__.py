@@ -7,7 +7,10 @@ it, ``ddxval`` (which must import on 3.11 without Drake) does not contain it, an
 mistaken for Drake's own ``pydrake``.
 
 The model (``build``), the run and its readout (``simulate``), the simulator with its
-Richardson uncertainty (``simulator``) and Drake's contact in closed form (``contact``).
+Richardson uncertainty (``simulator``), Drake's contact and SAP solver in closed form
+(``contact``: sink, rolling radius, creep, and the stopping tolerance behind the 0.17%
+wheel-speed loss), and the straight-run budget against the reference built on them
+(``budget``).
 """
 
 from __future__ import annotations
