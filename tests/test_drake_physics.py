@@ -67,9 +67,11 @@ def straight_2ms() -> Trajectory:
 
 def test_sink_is_the_load_over_the_stiffness() -> None:
     # Hunt & Crossley at rest: k_c x = m g / 2 per wheel, whatever the dissipation and dt.
-    for stiffness, dissipation in ((5.0e5, 50.0), (2.0e5, 0.0)):
+    for stiffness, dissipation, approximation in ((5.0e5, 50.0, "lagged"), (2.0e5, 0.0, "similar")):
         options = DrakeOptions(
-            point_contact_stiffness_N_m=stiffness, hunt_crossley_dissipation_s_m=dissipation
+            point_contact_stiffness_N_m=stiffness,
+            hunt_crossley_dissipation_s_m=dissipation,
+            contact_approximation=approximation,
         )
         rest = Scenario("rest", 0.05, Constant(0.0), Constant(0.0), options={"drake": options})
         run = simulate(rest)
