@@ -43,6 +43,7 @@ from pydrake.multibody.tree import (
     PlanarJoint,
     PrismaticJoint,
     RevoluteJoint,
+    RigidBody,
     RotationalInertia,
     SpatialInertia,
 )
@@ -148,66 +149,17 @@ def _contact_properties(parameters: RobotParameters, options: DrakeOptions) -> P
 def build_twin(parameters: RobotParameters, options: DrakeOptions) -> Twin:
     """The plant, the motors and a voltage source wired into one diagram (module docstring)."""
     p = parameters
-    masses = mass_split(p)
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(builder, options.time_step_s)
     plant.set_contact_model(ContactModel.kPoint)
     plant.set_discrete_contact_approximation(_APPROXIMATIONS[options.contact_approximation])
     plant.set_stiction_tolerance(options.stiction_tolerance_m_s)
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -p.gravity_m_s2])
-
-    lift = plant.AddRigidBody("lift", SpatialInertia.Zero())
-    chassis = plant.AddRigidBody(
-        "chassis",
-        SpatialInertia.MakeFromCentralInertia(
-            masses.chassis_mass_kg,
-            [0.0, 0.0, 0.0],
-            RotationalInertia(
-                masses.chassis_yaw_inertia_kg_m2,
-                masses.chassis_yaw_inertia_kg_m2,
-                masses.chassis_yaw_inertia_kg_m2,
-            ),
-        ),
-    )
-    plant.AddJoint(PrismaticJoint("z", plant.world_frame(), lift.body_frame(), [0.0, 0.0, 1.0]))
-    plant.AddJoint(PlanarJoint("planar", lift.body_frame(), chassis.body_frame(), [0.0, 0.0, 0.0]))
-
+    masses = mass_split(p)
+    chassis = _add_chassis(plant, masses)
     properties = _contact_properties(p, options)
     for side, sign in zip(WHEELS, (1.0, -1.0), strict=True):
-        wheel = plant.AddRigidBody(
-            f"wheel_{side}",
-            SpatialInertia.MakeFromCentralInertia(
-                masses.wheel_mass_kg,
-                [0.0, 0.0, 0.0],
-                RotationalInertia(
-                    masses.wheel_diameter_inertia_kg_m2,
-                    masses.wheel_spin_inertia_kg_m2,
-                    masses.wheel_diameter_inertia_kg_m2,
-                ),
-            ),
-        )
-        axle = plant.AddFrame(
-            FixedOffsetFrame(
-                f"axle_{side}",
-                chassis.body_frame(),
-                RigidTransform([0.0, sign * p.half_axle_m, 0.0]),
-            )
-        )
-        joint = plant.AddJoint(
-            RevoluteJoint(
-                f"wheel_{side}",
-                axle,
-                wheel.body_frame(),
-                [0.0, 1.0, 0.0],
-                p.viscous_friction_Nm_s_per_rad,
-            )
-        )
-        actuator = plant.AddJointActuator(f"motor_{side}", joint)
-        actuator.set_default_rotor_inertia(masses.rotor_inertia_kg_m2)
-        actuator.set_default_gear_ratio(1.0)
-        plant.RegisterCollisionGeometry(
-            wheel, RigidTransform(), Sphere(p.wheel_radius_m), f"wheel_{side}", properties
-        )
+        _add_wheel(plant, chassis, side, sign * p.half_axle_m, p, masses, properties)
     plant.RegisterCollisionGeometry(
         plant.world_body(),
         HalfSpace.MakePose([0.0, 0.0, 1.0], [0.0, 0.0, 0.0]),
@@ -216,14 +168,83 @@ def build_twin(parameters: RobotParameters, options: DrakeOptions) -> Twin:
         properties,
     )
     plant.Finalize()
+    motors, source = _add_motors(builder, plant, p, options.time_step_s)
+    return Twin(builder.Build(), plant, motors, source, p, options)
 
+
+def _add_chassis(plant: MultibodyPlant, masses: MassSplit) -> RigidBody:
+    """The chassis on a massless lift: vertical prismatic ``z``, then ``planar`` (x, y, yaw).
+
+    Its roll and pitch inertias are set equal to its yaw inertia; the planar joints give it no
+    roll or pitch, so they never enter the dynamics.
+    """
+    lift = plant.AddRigidBody("lift", SpatialInertia.Zero())
+    yaw = masses.chassis_yaw_inertia_kg_m2
+    chassis = plant.AddRigidBody(
+        "chassis",
+        SpatialInertia.MakeFromCentralInertia(
+            masses.chassis_mass_kg, [0.0, 0.0, 0.0], RotationalInertia(yaw, yaw, yaw)
+        ),
+    )
+    plant.AddJoint(PrismaticJoint("z", plant.world_frame(), lift.body_frame(), [0.0, 0.0, 1.0]))
+    plant.AddJoint(PlanarJoint("planar", lift.body_frame(), chassis.body_frame(), [0.0, 0.0, 0.0]))
+    return chassis
+
+
+def _add_wheel(
+    plant: MultibodyPlant,
+    chassis: RigidBody,
+    side: str,
+    y_m: float,
+    parameters: RobotParameters,
+    masses: MassSplit,
+    properties: ProximityProperties,
+) -> None:
+    """One wheel disc at (0, y_m, 0) on a damped revolute joint, its motor's rotor and sphere."""
+    p = parameters
+    wheel = plant.AddRigidBody(
+        f"wheel_{side}",
+        SpatialInertia.MakeFromCentralInertia(
+            masses.wheel_mass_kg,
+            [0.0, 0.0, 0.0],
+            RotationalInertia(
+                masses.wheel_diameter_inertia_kg_m2,
+                masses.wheel_spin_inertia_kg_m2,
+                masses.wheel_diameter_inertia_kg_m2,
+            ),
+        ),
+    )
+    axle = plant.AddFrame(
+        FixedOffsetFrame(f"axle_{side}", chassis.body_frame(), RigidTransform([0.0, y_m, 0.0]))
+    )
+    joint = plant.AddJoint(
+        RevoluteJoint(
+            f"wheel_{side}",
+            axle,
+            wheel.body_frame(),
+            [0.0, 1.0, 0.0],
+            p.viscous_friction_Nm_s_per_rad,
+        )
+    )
+    actuator = plant.AddJointActuator(f"motor_{side}", joint)
+    actuator.set_default_rotor_inertia(masses.rotor_inertia_kg_m2)
+    actuator.set_default_gear_ratio(1.0)
+    plant.RegisterCollisionGeometry(
+        wheel, RigidTransform(), Sphere(p.wheel_radius_m), f"wheel_{side}", properties
+    )
+
+
+def _add_motors(
+    builder: DiagramBuilder, plant: MultibodyPlant, parameters: RobotParameters, time_step_s: float
+) -> tuple[LinearSystem, TrajectorySource]:
+    """The motors' LinearSystem fed by the voltages and the plant's state, driving the plant."""
     nx = plant.num_multibody_states()
     rows = tuple(
         plant.num_positions() + plant.GetJointByName(f"wheel_{side}").velocity_start()
         for side in WHEELS
     )
-    A, B, C, D = motor_matrices(p, options.time_step_s, rows, nx)  # type: ignore[arg-type]
-    motors = builder.AddSystem(LinearSystem(A, B, C, D, options.time_step_s))
+    A, B, C, D = motor_matrices(parameters, time_step_s, rows, nx)  # type: ignore[arg-type]
+    motors = builder.AddSystem(LinearSystem(A, B, C, D, time_step_s))
     motors.set_name("motors")
     source = builder.AddSystem(TrajectorySource(PiecewisePolynomial(np.zeros((2, 1)))))
     source.set_name("voltages")
@@ -232,4 +253,4 @@ def build_twin(parameters: RobotParameters, options: DrakeOptions) -> Twin:
     builder.Connect(plant.get_state_output_port(), inputs.get_input_port(1))
     builder.Connect(inputs.get_output_port(), motors.get_input_port())
     builder.Connect(motors.get_output_port(), plant.get_actuation_input_port())
-    return Twin(builder.Build(), plant, motors, source, p, options)
+    return motors, source
