@@ -25,7 +25,7 @@ from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS
 from ddxval.scenario import Scenario, paper_scenario
 from ddxval.trajectory import Trajectory
-from ddxval.voltage import Constant
+from ddxval.voltage import Constant, Sine
 from ddxval_drake import contact
 from ddxval_drake.budget import straight_budget
 from ddxval_drake.options import DrakeOptions
@@ -254,3 +254,21 @@ def test_straight_budget_closes_on_drakes_time_step(
     )
     residual_2ms = straight_2ms.x[-1] - budget_2ms.drake.x_m
     assert residual_2ms / (straight_1ms.x[-1] - budget.drake.x_m) == pytest.approx(2.0, rel=0.25)
+
+
+def test_a_sine_voltage_reaches_the_motors_held_at_each_step() -> None:
+    # U(t) = 4 sin(2 pi t) V on both motors for 0.05 s: the robot barely moves, so the current
+    # obeys L di/dt = U - R i - k w with k w < 0.01 V (w < 0.1 rad/s) beside U of up to 4 V;
+    # held at U(j dt) over each step, the
+    # exact update i+ = a i + (1 - a) U_j / R (a = exp(-R dt / L)) sums to the currents below.
+    profile = Sine(0.0, 4.0, 1.0)
+    run = simulate(Scenario("sine", 0.05, profile, profile, sample_period_s=0.01))
+    a = math.exp(-0.5 * 0.001 / 0.05)
+    current, expected = 0.0, []
+    for j in range(50):
+        current = a * current + (1.0 - a) * float(profile(j * 0.001)) / 0.5
+        if (j + 1) % 10 == 0:
+            expected.append(current)
+    np.testing.assert_allclose(run.i1[1:], expected, rtol=2e-3)
+    np.testing.assert_allclose(run.i1, run.i2, rtol=1e-12, atol=1e-12)
+    assert np.max(np.abs(run.y)) < 1e-12
