@@ -259,8 +259,8 @@ def test_straight_budget_closes_on_drakes_time_step(
 def test_a_sine_voltage_reaches_the_motors_held_at_each_step() -> None:
     # U(t) = 4 sin(2 pi t) V on both motors for 0.05 s: the robot barely moves, so the current
     # obeys L di/dt = U - R i - k w with k w < 0.01 V (w < 0.1 rad/s) beside U of up to 4 V;
-    # held at U(j dt) over each step, the
-    # exact update i+ = a i + (1 - a) U_j / R (a = exp(-R dt / L)) sums to the currents below.
+    # held at U(j dt) over each step, the exact update i+ = a i + (1 - a) U_j / R
+    # (a = exp(-R dt / L)) sums to the currents below.
     profile = Sine(0.0, 4.0, 1.0)
     run = simulate(Scenario("sine", 0.05, profile, profile, sample_period_s=0.01))
     a = math.exp(-0.5 * 0.001 / 0.05)
