@@ -28,15 +28,15 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from ddxval import PAPER_PARAMETERS, Scenario, paper_scenario
+from ddxval.mjcf.simulator import SIMULATOR as MUJOCO
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.simulator import SIMULATOR as REFERENCE
 from ddxval.trajectory import Trajectory
 from ddxval_drake import contact
 from ddxval_drake.budget import straight_budget
 from ddxval_drake.options import DrakeOptions
 from ddxval_drake.simulate import prepare, simulate, voltage_trajectory
 from ddxval_drake.simulator import SIMULATOR as DRAKE
-from mjcf.simulator import SIMULATOR as MUJOCO
-from reference.options import ReferenceOptions
-from reference.simulator import SIMULATOR as REFERENCE
 
 
 def drake_alone_s(scenario: Scenario) -> tuple[float, float]:

@@ -207,8 +207,8 @@ def test_convergence_reports_the_order_and_an_estimate() -> None:
 
 @pytest.fixture(scope="module")
 def reference_10_10() -> Trajectory:
-    from reference.options import ReferenceOptions
-    from reference.simulator import SIMULATOR as REFERENCE
+    from ddxval.reference.options import ReferenceOptions
+    from ddxval.reference.simulator import SIMULATOR as REFERENCE
 
     coulomb = ReferenceOptions(contact_law="coulomb", slip_scale_m_s=0.01, method="BDF")
     return REFERENCE.simulate(
