@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import importlib
 import sys
 import tomllib
@@ -42,3 +43,25 @@ def test_the_entry_point_loads_the_drake_simulator() -> None:
     simulator = point.load()
     assert (simulator.name, simulator.label) == ("drake", "Drake twin")
     assert simulator.options_type().time_step_s == 0.001
+
+
+def _imported_modules(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+    return names
+
+
+def test_the_plugin_imports_only_the_core_and_nothing_imports_the_plugin() -> None:
+    root = PYPROJECT.parent
+    for path in sorted((root / "ddxval_drake").glob("*.py")):
+        for name in _imported_modules(path):
+            if name.startswith("ddxval."):
+                assert name.split(".")[1] not in ("compare", "reference", "mjcf"), (path, name)
+    for folder in ("ddxval", "bgmodel", "reference", "mjcf", "compare"):
+        for path in sorted((root / folder).rglob("*.py")):
+            assert not any(n.startswith("ddxval_drake") for n in _imported_modules(path)), path
