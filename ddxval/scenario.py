@@ -34,6 +34,14 @@ BUDGET_ROLES: tuple[str, ...] = ("", "check", "report")
 """``Scenario.budget``: none, a budget that must close, a budget shown for what it reaches."""
 PAPER_FIGURES: tuple[int, ...] = (4, 5, 6)
 """The seed paper's result figures a scenario can reproduce (``Scenario.paper_figures``)."""
+FILE_NAME_MAX_BYTES = 255
+"""The longest file name Linux file systems (ext4, xfs, btrfs, tmpfs) hold: NAME_MAX, bytes."""
+NAME_DECORATION = ".scenario_.png.XXXXXXXX.tmp"
+"""What surrounds a scenario name in the longest file name made from it: the report's figure
+``scenario_<name>.png``, written under the temporary name ``.scenario_<name>.png.<8>.tmp``."""
+MAX_NAME_BYTES = FILE_NAME_MAX_BYTES - len(NAME_DECORATION)
+"""The longest scenario name, in UTF-8 bytes (228: 228 ASCII letters, 76 CJK characters), so
+that every file named after a scenario can be written."""
 
 
 def check_positive(where: str, name: str, value: object) -> None:
@@ -55,6 +63,12 @@ def _check_name(where: str, field_name: str, value: object, *, empty_ok: bool = 
         raise ParameterError(field_name, value, "a non-empty name", where)
     if not all(c.isalnum() or c in "_-" for c in value):
         raise ParameterError(field_name, value, "letters, digits, '_' and '-' only", where)
+    size = len(value.encode())
+    if size > MAX_NAME_BYTES:
+        shown = f"{value[:24]}... ({size} bytes)"
+        allowed = (f"at most {MAX_NAME_BYTES} bytes of UTF-8 (files are named after it and a file "
+                   f"name holds {FILE_NAME_MAX_BYTES})")  # fmt: skip
+        raise ParameterError(field_name, shown, allowed, where)
 
 
 @dataclass(frozen=True)
@@ -91,7 +105,7 @@ class Scenario:
     paper_figures: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
-        where = f"scenario {self.name!r}"
+        where = f"scenario {self.name!r}" if len(str(self.name)) <= 40 else "scenario"
         _check_name(where, "name", self.name)
         check_positive(where, "duration_s", self.duration_s)
         if self.duration_s > 3600:

@@ -164,7 +164,7 @@ BAD_CASES = [
     # (replace this, with that, fragments the message must contain)
     ("duration_s = 5.0", "duraton_s = 5.0", ["duraton_s", "a known key", "duration_s, "]),
     ("duration_s = 5.0", "duration_s = -5.0", ["duration_s = -5.0", "> 0"]),
-    ("duration_s = 5.0", 'duration_s = "5"', ["duration_s = '5'", "a number"]),
+    ("duration_s = 5.0", 'duration_s = "5"', ["duration_s = '5'", "a finite number"]),
     ("duration_s = 5.0", "duration_s = 5.0\nmu = 0.0", ["mu = 0.0", "> 0"]),
     ("duration_s = 5.0", "duration_s = 5.0\nmu = -0.1", ["mu = -0.1", "> 0"]),
     ('name = "demo"', 'name = "demo 1"', ["name = 'demo 1'", "letters, digits"]),
@@ -192,7 +192,7 @@ BAD_CASES = [
     (
         'type = "constant", voltage_V = 10.0',
         'type = "table", times_s = [0, "one"], voltages_V = [0, 1]',
-        ["left_voltage.times_s", "an array of numbers"],
+        ["left_voltage.times_s", "an array of finite numbers"],
     ),
     (
         'type = "constant", voltage_V = 10.0',
@@ -253,7 +253,7 @@ BAD_CASES = [
     (
         "duration_s = 5.0",
         'duration_s = 5.0\nmujoco = { solimp = ["a", 1, 1, 1, 1] }',
-        ["mujoco.solimp", "an array of numbers"],
+        ["mujoco.solimp", "an array of finite numbers"],
     ),
     (
         "duration_s = 5.0",

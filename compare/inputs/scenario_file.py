@@ -69,6 +69,7 @@ reads one with the same checks: results bundles store their scenarios that way.
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from collections.abc import Callable, Mapping, Sequence
@@ -92,16 +93,19 @@ Kind = tuple[str, Callable[[object], bool]]
 
 
 def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+    """A finite int or float (TOML's nan and inf are refused where the user wrote them)."""
+    return (
+        isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    )
 
 
-NUMBER: Kind = ("a number", _is_number)
+NUMBER: Kind = ("a finite number", _is_number)
 INTEGER: Kind = ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool))
 STRING: Kind = ("a string", lambda v: isinstance(v, str))
 BOOLEAN: Kind = ("true or false", lambda v: isinstance(v, bool))
 TABLE: Kind = ("a table", lambda v: isinstance(v, dict))
 NUMBERS: Kind = (
-    "an array of numbers",
+    "an array of finite numbers",
     lambda v: isinstance(v, list) and all(_is_number(x) for x in v),
 )
 STRINGS: Kind = (
@@ -298,7 +302,8 @@ def _check_timing(where: str, scenario: Scenario) -> None:
 
 def _label(index: int, table: dict[str, object]) -> str:
     name = table.get("name")
-    return f"scenario {name!r}" if isinstance(name, str) else f"scenario #{index + 1}"
+    short = isinstance(name, str) and len(name) <= 40
+    return f"scenario {name!r}" if short else f"scenario #{index + 1}"
 
 
 def load_scenario_file(path: str | Path) -> list[Scenario]:
