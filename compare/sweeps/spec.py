@@ -74,6 +74,7 @@ import itertools
 import json
 import math
 import typing
+import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -86,6 +87,7 @@ from scipy.stats import qmc
 
 from ddxval.compare.inputs.reading import read_toml
 from ddxval.compare.inputs.scenario_file import (
+    INTEGER,
     NUMBER,
     PARAMETER_KEYS,
     STRING,
@@ -93,6 +95,7 @@ from ddxval.compare.inputs.scenario_file import (
     VOLTAGE_TYPES,
     Kind,
     check_keys,
+    kind_of,
     scenario_from_table,
     scenario_table,
 )
@@ -124,7 +127,7 @@ HASHED_VERSIONS = ("ddxval", "mujoco")
 BOOL: Kind = ("true or false", lambda v: isinstance(v, bool))
 INTEGER_KIND: Kind = ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool))
 SCALARS: Kind = (
-    "an array of numbers or strings",
+    "an array of numbers, strings or booleans",
     lambda v: isinstance(v, list) and all(isinstance(x, int | float | str) for x in v),
 )
 SWEEP_KEYS: dict[str, Kind] = {
@@ -210,8 +213,10 @@ class RandomAxis:
     def values(self, unit: np.ndarray) -> np.ndarray:
         """Samples from points ``unit`` of the unit interval, by the truncated inverse CDF."""
         law = self.frozen
-        lo, hi = law.cdf(self.low), law.cdf(self.high)
-        return np.asarray(law.ppf(lo + unit * (hi - lo)), dtype=float)
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lo, hi = law.cdf(self.low), law.cdf(self.high)
+            return np.asarray(law.ppf(lo + unit * (hi - lo)), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -454,6 +459,34 @@ def _option_fields(options_type: type, prefix: str = "") -> list[str]:
     return names
 
 
+def axis_kind(name: str) -> Kind:
+    """The TOML kind of the value an axis sets: a number, except for simulator options, whose
+    kind follows their field's type (``mujoco.noslip_iterations`` an integer...)."""
+    simulator, _, option = name.partition(".")
+    options_type = registered()[simulator].options_type if simulator in registered() else None
+    if options_type is None:
+        return NUMBER
+    *parents, leaf = option.split(".")
+    try:
+        for parent in parents:
+            options_type = typing.get_type_hints(options_type)[parent]
+        return kind_of(typing.get_type_hints(options_type)[leaf])
+    except (KeyError, TypeError):  # not an option: refused by name elsewhere
+        return NUMBER
+
+
+def _axis_value(where: str, key: str, value: object, kind: Kind) -> float | int | str | bool:
+    """One value of an axis, checked against the kind of what it sets (a number becomes a float,
+    so that 1 and 1.0 are one point; an integer option keeps its integers)."""
+    if kind is NUMBER:
+        if not NUMBER[1](value):
+            raise ParameterError(key, value, "a finite number (this axis sets a number)", where)
+        return float(value)  # type: ignore[arg-type]
+    if kind is INTEGER and not (isinstance(value, int) and not isinstance(value, bool)):
+        raise ParameterError(key, value, "an integer (this axis sets an integer option)", where)
+    return value  # type: ignore[return-value]
+
+
 def _check_axis_name(where: str, name: str, known: Sequence[str]) -> None:
     if name not in known:
         allowed = "a known axis: " + ", ".join(known)
@@ -462,6 +495,7 @@ def _check_axis_name(where: str, name: str, known: Sequence[str]) -> None:
 
 def _grid_axis(where: str, name: str, table: dict[str, object]) -> GridAxis:
     check_keys(where, "", table, GRID_KEYS)
+    kind = axis_kind(name)
     if "values" in table:
         extra = sorted(set(table) & {"from", "to", "steps", "scale"})
         if extra:
@@ -472,11 +506,22 @@ def _grid_axis(where: str, name: str, table: dict[str, object]) -> GridAxis:
             raise ParameterError("values", [], "at least one value", where)
         if len(set(map(repr, values))) != len(values):
             raise ParameterError("values", list(values), "distinct values", where)
-        return GridAxis(name, tuple(float(v) if isinstance(v, int) else v for v in values))
+        checked = tuple(
+            _axis_value(where, f"values[{i}]", v, kind) for i, v in enumerate(values)
+        )
+        if len(set(map(repr, checked))) != len(checked):
+            raise ParameterError("values", list(values), "distinct values", where)
+        return GridAxis(name, checked)
     for key in ("from", "to", "steps"):
         if key not in table:
             raise ParameterError(key, None, f"{GRID_KEYS[key][0]} (required without values)",
                                  where)  # fmt: skip
+    if kind is not NUMBER and kind is not INTEGER:
+        allowed = f"values = [...] (this axis sets {kind[0]}, not a number)"
+        raise ParameterError("from", table["from"], allowed, where)
+    if kind is INTEGER:
+        for key in ("from", "to"):
+            _axis_value(where, key, table[key], kind)
     steps, low, high = table["steps"], float(table["from"]), float(table["to"])  # type: ignore[arg-type]
     if steps < 2:  # type: ignore[operator]
         raise ParameterError("steps", steps, "an integer >= 2 (one value: values = [x])", where)
@@ -491,7 +536,17 @@ def _grid_axis(where: str, name: str, table: dict[str, object]) -> GridAxis:
                                  "a number > 0 (scale = 'log')", where)  # fmt: skip
         values = np.geomspace(low, high, steps)  # type: ignore[arg-type]
     else:
-        values = np.linspace(low, high, steps)  # type: ignore[arg-type]
+        with np.errstate(over="ignore", invalid="ignore"):
+            values = np.linspace(low, high, steps)  # type: ignore[arg-type]
+    if not np.isfinite(values).all():
+        raise ParameterError("to", high, f"a value whose distance from from = {low} is a finite "
+                             "number", where)  # fmt: skip
+    if kind is INTEGER:
+        if not np.array_equal(values, np.round(values)):
+            allowed = (f"from, to and steps giving whole numbers (this axis sets an integer "
+                       f"option; e.g. steps = {int(abs(high - low)) + 1})")  # fmt: skip
+            raise ParameterError("steps", steps, allowed, where)
+        return GridAxis(name, tuple(int(v) for v in values))
     return GridAxis(name, tuple(float(v) for v in values))
 
 
@@ -517,6 +572,9 @@ def _random_axis(where: str, name: str, table: dict[str, object]) -> RandomAxis:
         allowed = f"the keys of {kind}: " + ", ".join(("distribution", *own, *bounds))
         raise ParameterError(unknown[0], table[unknown[0]], allowed, where)
     parameters = {key: float(table[key]) for key in own}  # type: ignore[arg-type]
+    if axis_kind(name) is not NUMBER:
+        allowed = f"an axis that sets a number ({name} sets {axis_kind(name)[0]}: use [grid])"
+        raise ParameterError("axis", name, allowed, where)
     for key in ("std", "sigma", "median"):
         if key in parameters and not parameters[key] > 0:
             raise ParameterError(key, parameters[key], "a number > 0", where)
@@ -524,10 +582,23 @@ def _random_axis(where: str, name: str, table: dict[str, object]) -> RandomAxis:
     high = float(table.get("high", math.inf))  # type: ignore[arg-type]
     if not low < high:
         raise ParameterError("high", high, f"a number > low = {low}", where)
+    if kind == "uniform" and not math.isfinite(parameters["high"] - parameters["low"]):
+        raise ParameterError("high", parameters["high"], "a number whose distance from low is "
+                             "a finite number", where)  # fmt: skip
     axis = RandomAxis(name, kind, parameters, low, high)  # type: ignore[arg-type]
-    law = axis.frozen
-    if not law.cdf(high) - law.cdf(low) > 1e-9:
-        raise ParameterError("low", low, f"bounds that hold some probability of {kind}", where)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        law = axis.frozen
+        mass = law.cdf(high) - law.cdf(low)
+    if not mass > 1e-9:
+        key = "low" if "low" in table else "high" if "high" in table else own[0]
+        raise ParameterError(key, table[key], f"bounds that hold some probability of {kind}",
+                             where)  # fmt: skip
+    spread = axis.values(np.array([1e-9, 0.5, 1.0 - 1e-9]))
+    if not np.isfinite(spread).all():
+        key = own[-1]
+        raise ParameterError(key, table[key], f"a value for which {kind}'s samples are finite "
+                             "numbers (set low and high)", where)  # fmt: skip
     return axis
 
 

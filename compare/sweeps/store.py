@@ -51,8 +51,7 @@ def row_schema(spec: SweepSpec, simulators: Sequence[str], reference: str) -> pa
     fields = [pa.field("hash", pa.string()), pa.field("point", pa.int64()),
               pa.field("name", pa.string())]  # fmt: skip
     for axis in spec.grid:
-        text = any(isinstance(v, str) for v in axis.values)
-        fields.append(pa.field(axis.name, pa.string() if text else pa.float64()))
+        fields.append(pa.field(axis.name, _axis_type(axis.values)))
     fields += [pa.field(axis.name, pa.float64()) for axis in spec.random_axes]
     fields += [pa.field("failed", pa.bool_()), pa.field("failure", pa.string())]
     for simulator in simulators:
@@ -72,6 +71,17 @@ def row_schema(spec: SweepSpec, simulators: Sequence[str], reference: str) -> pa
     fields += [pa.field(f"{simulator}.wall_s", pa.float64()) for simulator in simulators]
     return pa.schema(fields, metadata={"ddxval": json.dumps({"format": FORMAT,
                                                               "sweep": spec.name})})  # fmt: skip
+
+
+def _axis_type(values: Sequence[object]) -> pa.DataType:
+    """The column type of a grid axis: text, booleans, integers (an integer option) or floats."""
+    if any(isinstance(v, str) for v in values):
+        return pa.string()
+    if all(isinstance(v, bool) for v in values):
+        return pa.bool_()
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        return pa.int64()
+    return pa.float64()
 
 
 def metric_column(simulator: str, metric: str) -> str:
