@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -31,6 +32,8 @@ REPORT = "report"
 RECORDING = "ddxval.rrd"
 SCREENSHOT = "rerun_viewer.png"
 SCREENSHOT_SCENARIO = "paper_10_15"
+CHECK_NOTE_VALUES = 10_000
+"""Axis values past which ``ddxval sweep`` says it is trying them (about 1 ms each)."""
 
 EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
@@ -288,17 +291,29 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from ddxval.compare.sweeps.run import run_sweep, sweep_status
-    from ddxval.compare.sweeps.spec import load_sweep
+    from ddxval.compare.sweeps.spec import check_axis_values, duration_text, read_sweep
     from ddxval.compare.sweeps.store import SweepStore
 
-    spec = load_sweep(args.spec)
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "an integer >= 1")
+    if args.max_points < 1:
+        raise ParameterError("--max-points", args.max_points, "an integer >= 1")
+    spec = read_sweep(args.spec, max_points=args.max_points)
+    cores = 1 if args.local else args.workers or os.cpu_count() or 1
+    estimate = duration_text(spec.estimated_core_seconds() / cores)
+    unit = ("core" if args.local else "worker") + ("s" if cores > 1 else "")
+    _say(f"sweep {spec.name}: {spec.size} points ({spec.shape}), roughly {estimate} on "
+         f"{cores} {unit} if none is done yet")  # fmt: skip
+    values = sum(len(a.values) for a in spec.grid)
+    if values > CHECK_NOTE_VALUES:
+        _say(f"checking {values} axis values on the base scenario")
+    check_axis_values(spec)
     out = Path(args.out or DEFAULT_OUT / "sweeps" / spec.name)
-    store = SweepStore(out)
     if not args.status:
         output_directory(out, "--out")
-        _say(f"ddxval {_version()}: sweep {spec.name}, {spec.size} points, into {out}")
+    store = SweepStore(out)
+    if not args.status:
+        _say(f"ddxval {_version()}: sweep {spec.name} into {out}")
         outcome = run_sweep(spec, store, local=args.local, workers=args.workers,
                             scheduler=args.scheduler)  # fmt: skip
         _say(outcome.summary())
@@ -422,6 +437,8 @@ def _add_reference_commands(sub: Subcommands) -> None:
 
 def _add_sweep(sub: Subcommands) -> None:
     """``sweep``: run a sweep file."""
+    from ddxval.compare.sweeps.spec import DEFAULT_MAX_POINTS
+
     sweep = sub.add_parser("sweep", help="run a sweep file: agreement maps over many scenarios")
     sweep.add_argument("spec", help="a sweep TOML file (e.g. compare/sweeps/voltage_friction.toml)")
     sweep.add_argument("--out", help="sweep directory (default: out/sweeps/<name>)")
@@ -432,6 +449,10 @@ def _add_sweep(sub: Subcommands) -> None:
     where.add_argument("--workers", type=int, help="LocalCluster worker processes (default: cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler to use")
     where.add_argument("--local", action="store_true", help="run in this process, without Dask")
+    sweep.add_argument(
+        "--max-points", type=int, default=DEFAULT_MAX_POINTS, metavar="N",
+        help=f"refuse a design of more points (default {DEFAULT_MAX_POINTS})",
+    )  # fmt: skip
     sweep.add_argument("--no-report", action="store_true", help="skip the report")
     sweep.add_argument("--no-recording", action="store_true", help="skip the Rerun recording")
     sweep.set_defaults(handler=cmd_sweep)

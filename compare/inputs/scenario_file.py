@@ -69,6 +69,7 @@ reads one with the same checks: results bundles store their scenarios that way.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -216,10 +217,18 @@ def kind_of(hint: object) -> Kind:
     raise TypeError(f"options field type {hint!r} has no TOML form")
 
 
+@functools.cache
+def _fields_of(options_type: type) -> tuple[dict[str, object], dict[str, Kind]]:
+    """An options record's type hints and TOML kinds by field (resolved once: resolving the
+    annotations costs more than the rest of reading a scenario)."""
+    hints = typing.get_type_hints(options_type)
+    kinds = {f.name: kind_of(hints[f.name]) for f in dataclasses.fields(options_type)}
+    return hints, kinds
+
+
 def _options(where: str, section: str, options_type: type[T], table: dict[str, object]) -> T:
     """An options record from its table: every key checked, nested records read recursively."""
-    hints = typing.get_type_hints(options_type)
-    kinds = {f.name: kind_of(hints[f.name]) for f in dataclasses.fields(options_type)}  # type: ignore[arg-type]
+    hints, kinds = _fields_of(options_type)
     check_keys(where, section, table, kinds)
     arguments: dict[str, object] = {}
     for key, value in table.items():

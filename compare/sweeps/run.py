@@ -19,10 +19,11 @@ again by the next run of the sweep.
 
 from __future__ import annotations
 
+import itertools
 import os
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 
@@ -112,54 +113,63 @@ def run_sweep(
     with store.lock():
         store.remove_partial_files()
         stored = set(store.hashes())
-        total, todo = _counts(spec, stored)
+        design: set[str] = set()
+        bar = _progress_bar(spec.size, progress)
+        pending = _pending(spec, stored, design, skipped=bar.update)  # type: ignore[attr-defined]
         jobs = (Job(tuple(chunk), spec.point_options, names, schema)
-                for chunk in chunks(_pending(spec, stored), spec.chunk_size))  # fmt: skip
-        context: AbstractContextManager[object]
-        if local:
-            where, context = f"here, {os.cpu_count()} rollout threads", nullcontext(None)
-        elif client is not None:
-            where, context = "on the given Dask client", nullcontext(client)
-        else:
-            count = workers or os.cpu_count() or 1
-            where = f"Dask at {scheduler}" if scheduler else f"Dask LocalCluster, {count} workers"
-            context = dask_client(count, scheduler)
+                for chunk in chunks(pending, spec.chunk_size))  # fmt: skip
         ran = failed = lost = 0
-        bar = _progress_bar(todo, progress)
         try:
-            with context as active:
-                outcomes = _run_here(jobs) if local else run_on(active, jobs)
-                for job, outcome in outcomes:
-                    if isinstance(outcome, BaseException):
-                        lost += len(job.points)
-                        bar.write(f"sweep: a chunk of {len(job.points)} points was lost: "  # type: ignore[attr-defined]
-                                  f"{type(outcome).__name__}: {outcome}")  # fmt: skip
-                    else:
-                        store.write(outcome, schema)
-                        ran += len(outcome)
-                        failed += sum(bool(row["failed"]) for row in outcome)
-                    bar.update(len(job.points))  # type: ignore[attr-defined]
-                    bar.set_postfix(failed=failed, refresh=False)  # type: ignore[attr-defined]
+            first = next(jobs, None)  # hashes up to the first point to run
+            if first is None:
+                where = "nothing to run"
+            else:
+                where, context = _executor(local, client, workers, scheduler)
+                with context as active:
+                    queued = itertools.chain([first], jobs)
+                    outcomes = _run_here(queued) if local else run_on(active, queued)
+                    for job, outcome in outcomes:
+                        if isinstance(outcome, BaseException):
+                            lost += len(job.points)
+                            bar.write(f"sweep: a chunk of {len(job.points)} points was lost: "  # type: ignore[attr-defined]
+                                      f"{type(outcome).__name__}: {outcome}")  # fmt: skip
+                        else:
+                            store.write(outcome, schema)
+                            ran += len(outcome)
+                            failed += sum(bool(row["failed"]) for row in outcome)
+                        bar.update(len(job.points))  # type: ignore[attr-defined]
+                        bar.set_postfix(failed=failed, refresh=False)  # type: ignore[attr-defined]
         finally:
             bar.close()  # type: ignore[attr-defined]
     wall = time.perf_counter() - start
-    return SweepOutcome(total, total - todo, ran, failed, lost, wall, where)
+    before = len(design & stored)
+    return SweepOutcome(len(design), before, ran, failed, lost, wall, where)
 
 
-def _pending(spec: SweepSpec, stored: set[str]) -> Iterator[Point]:
-    """The design's points the store does not hold, each distinct hash once, in order."""
-    seen: set[str] = set()
+def _executor(local: bool, client: object | None, workers: int | None,
+              scheduler: str | None) -> tuple[str, AbstractContextManager[object]]:  # fmt: skip
+    """Where chunks run (one line) and the context that provides it (a Dask client or None)."""
+    if local:
+        return f"here, {os.cpu_count()} rollout threads", nullcontext(None)
+    if client is not None:
+        return "on the given Dask client", nullcontext(client)
+    count = workers or os.cpu_count() or 1
+    where = f"Dask at {scheduler}" if scheduler else f"Dask LocalCluster, {count} workers"
+    return where, dask_client(count, scheduler)
+
+
+def _pending(spec: SweepSpec, stored: set[str], design: set[str],
+             skipped: Callable[[int], object]) -> Iterator[Point]:  # fmt: skip
+    """The design's points the store does not hold, each distinct hash once, in order, built
+    and hashed one at a time as they are needed (``design`` collects every hash seen;
+    ``skipped`` is told of each point not to run)."""
     for point in spec.points():
-        if point.hash in stored or point.hash in seen:
+        if point.hash in stored or point.hash in design:
+            design.add(point.hash)
+            skipped(1)
             continue
-        seen.add(point.hash)
+        design.add(point.hash)
         yield point
-
-
-def _counts(spec: SweepSpec, stored: set[str]) -> tuple[int, int]:
-    """Distinct points of the design, and how many of them the store does not hold."""
-    design = {point.hash for point in spec.points()}
-    return len(design), len(design - stored)
 
 
 @dataclass(frozen=True)

@@ -73,17 +73,17 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import typing
 import warnings
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import stats
-from scipy.stats import qmc
 
 from ddxval.compare.inputs.reading import read_toml
 from ddxval.compare.inputs.scenario_file import (
@@ -104,6 +104,9 @@ from ddxval.compare.simulators import registered
 from ddxval.errors import ParameterError
 from ddxval.scenario import Scenario
 
+if TYPE_CHECKING:
+    from scipy.stats._distn_infrastructure import rv_continuous_frozen
+
 DEFAULT_CHUNK_SIZE = 50
 FRECHET_METRICS = ("frechet_m", "frechet_partial_m")
 DEFAULT_METRICS = tuple(key for key in METRICS if key not in FRECHET_METRICS)
@@ -123,6 +126,20 @@ DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
 """Distribution -> its required keys (``low`` and ``high`` are optional bounds for all)."""
 HASHED_VERSIONS = ("ddxval", "mujoco")
 """Packages whose versions enter every point's hash (a new version computes afresh)."""
+
+MEASURED_DURATION_S = 20.0
+"""Simulated time of the points whose cost ``benchmarks/bench_sweep.py`` measured, s."""
+CORE_S_DEFAULT = 0.153
+"""Core-seconds a 20 s point costs with the default metrics (bench_sweep.py, this 2-core
+machine; every cost scales with the simulated time)."""
+CORE_S_FRECHET = 0.321 - 0.153
+"""What the two Frechet distances add to a 20 s point, core-s."""
+CORE_S_UNCERTAINTY = 1.05 - 0.153
+"""What each simulator's numerical uncertainty adds (MuJoCo at dt/2 and dt/4...), core-s."""
+CORE_S_BUDGET = 1.53 - 1.05
+"""What the error budget adds on top of the uncertainties, core-s."""
+DEFAULT_MAX_POINTS = 100_000
+"""The largest sweep run without ``--max-points`` (about 2 h of 20 s points on 2 cores)."""
 
 BOOL: Kind = ("true or false", lambda v: isinstance(v, bool))
 INTEGER_KIND: Kind = ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool))
@@ -202,7 +219,9 @@ class RandomAxis:
     high: float = math.inf
 
     @property
-    def frozen(self) -> stats.rv_continuous:
+    def frozen(self) -> rv_continuous_frozen:
+        from scipy import stats  # imported when needed: it takes most of the CLI's start-up
+
         p = self.parameters
         if self.distribution == "uniform":
             return stats.uniform(loc=p["low"], scale=p["high"] - p["low"])
@@ -231,6 +250,8 @@ class RandomDesign:
     @cached_property
     def samples(self) -> np.ndarray:
         """The design's values, shape (points, len(axes)), in the axes' units."""
+        from scipy.stats import qmc
+
         d = len(self.axes)
         engine = (
             qmc.LatinHypercube(d, rng=self.seed)
@@ -324,6 +345,27 @@ class SweepSpec:
     def size(self) -> int:
         """Number of points."""
         return math.prod(len(a.values) for a in self.grid) * self.n_random
+
+    @property
+    def shape(self) -> str:
+        """The design's shape, e.g. "7 x 7 x 6" or "7 x 32 samples"."""
+        parts = [str(len(a.values)) for a in self.grid]
+        if self.random:
+            parts.append(f"{self.random.points} samples")
+        return " x ".join(parts)
+
+    def estimated_core_seconds(self) -> float:
+        """A rough cost of the whole design, core-s (``core_seconds_per_point`` at the mean
+        simulated time of the points)."""
+        duration = float(self.base["duration_s"])  # type: ignore[arg-type]
+        for axis in self.grid:
+            if axis.name == "duration_s":
+                duration = float(np.mean(axis.values))  # type: ignore[arg-type]
+        for j, axis in enumerate(self.random_axes):
+            if axis.name == "duration_s":
+                duration = float(np.mean(self.random.samples[:, j]))  # type: ignore[union-attr]
+        per_point = core_seconds_per_point(duration, self.metrics, self.uncertainty, self.budget)
+        return per_point * self.size
 
     @property
     def point_options(self) -> PointOptions:
@@ -676,8 +718,80 @@ def _map(where: str, table: object, grid: Sequence[GridAxis], metrics: Sequence[
     return MapSpec(table["x"], table["y"], at, chosen)
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """The validated sweep of a sweep file (module docstring).
+def core_seconds_per_point(duration_s: float, metrics: Sequence[str], uncertainty: bool,
+                           budget: bool) -> float:  # fmt: skip
+    """A rough cost of one point, core-s: the benchmark's costs scaled to its simulated time."""
+    cost = CORE_S_DEFAULT
+    cost += CORE_S_FRECHET * (sum(m in FRECHET_METRICS for m in metrics) / len(FRECHET_METRICS))
+    cost += CORE_S_UNCERTAINTY * uncertainty + CORE_S_BUDGET * budget
+    return cost * duration_s / MEASURED_DURATION_S
+
+
+def duration_text(seconds: float) -> str:
+    """A duration as people say it: "40 s", "12 min", "3.5 h", "2.1 days"."""
+    if seconds < 1:
+        return "under 1 s"
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 90 * 60:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 48 * 3600:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"
+
+
+def _axis_length(table: Mapping[str, object]) -> int:
+    """How many values a grid axis table declares (0 if it is malformed: refused later)."""
+    values, steps = table.get("values"), table.get("steps")
+    if isinstance(values, list):
+        return len(values)
+    return steps if isinstance(steps, int) and not isinstance(steps, bool) and steps > 0 else 0
+
+
+def _check_size(source: str, points: int, max_points: int | None, duration_s: float,
+                metrics: Sequence[str], uncertainty: bool, budget: bool) -> None:  # fmt: skip
+    """Refuse a design of more than ``max_points`` points, saying how long it would take."""
+    if max_points is None or points <= max_points:
+        return
+    seconds = core_seconds_per_point(duration_s, metrics, uncertainty, budget) * points
+    cores = os.cpu_count() or 1
+    allowed = (f"at most {max_points} points (--max-points; this design would take roughly "
+               f"{duration_text(seconds / cores)} on {cores} cores: pass --max-points {points} "
+               "to run it anyway)")  # fmt: skip
+    raise ParameterError("points", points, allowed, source)
+
+
+def load_sweep(path: str | Path, max_points: int | None = None) -> SweepSpec:
+    """The validated sweep of a sweep file (module docstring): ``read_sweep``, then every axis
+    value tried on the base (``check_axis_values``).
+
+    Raises:
+        ParameterError: naming the file, the section or axis, the field and what is allowed.
+    """
+    spec = read_sweep(path, max_points)
+    check_axis_values(spec)
+    return spec
+
+
+def check_axis_values(spec: SweepSpec) -> None:
+    """Each value of each grid axis, and each random axis' extremes, tried on the base scenario
+    once (not per point): a bad value raises naming the axis and the value."""
+    for axis in spec.grid:
+        _try_values(spec.source, spec.base, axis.name, axis.values, "grid axis")
+    if spec.random is not None:
+        for j, axis in enumerate(spec.random.axes):
+            column = spec.random.samples[:, j]
+            extremes = sorted({float(column.min()), float(column.max())})
+            _try_values(spec.source, spec.base, axis.name, extremes, "random axis")
+
+
+def read_sweep(path: str | Path, max_points: int | None = None) -> SweepSpec:
+    """A sweep file read and checked except for trying each axis value on the base, which
+    ``check_axis_values`` does: fast whatever the size, so the size can be told first.
+
+    Args:
+        max_points: refuse a design of more points (its size known before any axis is
+            expanded or sampled); None: no limit.
 
     Raises:
         ParameterError: naming the file, the section or axis, the field and what is allowed.
@@ -692,10 +806,15 @@ def load_sweep(path: str | Path) -> SweepSpec:
         scenario_from_table(f"{source}: [base]", {**base, "budget": "report"})  # type: ignore[dict-item]
     known = axis_names(base)  # type: ignore[arg-type]
     grid_tables = _flatten(f"{source}: [grid]", document.get("grid", {}), set(GRID_KEYS))  # type: ignore[arg-type]
-    grid = _grid(source, base, grid_tables, known)  # type: ignore[arg-type]
+    def check_size(points: int) -> None:
+        _check_size(source, points, max_points, base_scenario.duration_s, settings.metrics,
+                    settings.uncertainty, settings.budget)  # fmt: skip
+
+    grid = _grid(source, grid_tables, known, check_size)  # type: ignore[arg-type]
     random = None
     if "random" in document:
-        random = _random(source, base, document["random"], grid_tables, known)  # type: ignore[arg-type]
+        size = math.prod(len(a.values) for a in grid)
+        random = _random(source, document["random"], grid_tables, known, size, check_size)  # type: ignore[arg-type]
     if not grid and random is None:
         raise ParameterError("grid", None, "a [grid] or a [random] design (or both)", source)
     computed = settings.metrics + ((BUDGET_RESIDUAL,) if settings.budget else ())
@@ -759,34 +878,37 @@ def _sweep_settings(source: str, settings: dict[str, object]) -> _Settings:
     return _Settings(name, description, chunk_size, metrics, uncertainty, budget)  # type: ignore[arg-type]
 
 
-def _grid(source: str, base: dict[str, object], grid_tables: dict[str, dict[str, object]],
-          known: Sequence[str]) -> list[GridAxis]:  # fmt: skip
+def _grid(source: str, grid_tables: dict[str, dict[str, object]], known: Sequence[str],
+          check_size: Callable[[int], None]) -> list[GridAxis]:  # fmt: skip
+    """The grid's axes, the design's size checked before each axis is expanded."""
     grid = []
+    size = 1
     for axis_name, table in grid_tables.items():
-        axis_where = f"{source}: grid axis {axis_name!r}"
         _check_axis_name(f"{source}: [grid]", axis_name, known)
-        grid.append(_grid_axis(axis_where, axis_name, table))
-        _try_values(source, base, axis_name, grid[-1].values, "grid axis")
+        size *= _axis_length(table)
+        check_size(size)
+        grid.append(_grid_axis(f"{source}: grid axis {axis_name!r}", axis_name, table))
     return grid
 
 
 def _random(
     source: str,
-    base: dict[str, object],
     table: dict[str, object],
     grid_tables: dict[str, dict[str, object]],
     known: Sequence[str],
+    grid_size: int,
+    check_size: Callable[[int], None],
 ) -> RandomDesign:
+    """The random design, the design's size checked before anything is sampled."""
+    draws = table.get("points") if isinstance(table, dict) else None
+    if isinstance(draws, int) and draws > 0:
+        check_size(grid_size * draws)
     random = _random_design(source, table)
     for axis in random.axes:
         _check_axis_name(f"{source}: [random.axes]", axis.name, known)
         if axis.name in grid_tables:
             raise ParameterError("axis", axis.name, "an axis not also on the grid",
                                  f"{source}: [random.axes]")  # fmt: skip
-    for j, axis in enumerate(random.axes):
-        column = random.samples[:, j]
-        extremes = sorted({float(column.min()), float(column.max())})
-        _try_values(source, base, axis.name, extremes, "random axis")
     return random
 
 
