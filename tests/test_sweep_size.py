@@ -107,3 +107,50 @@ def test_a_sweep_with_nothing_left_to_do_starts_no_cluster(
     monkeypatch.setattr(sweep_run, "dask_client", no_cluster)
     again = run_sweep(spec, store, workers=2, progress=False)
     assert (again.ran, again.before, again.total, again.workers) == (0, 2, 2, "nothing to run")
+
+
+def test_files_that_are_not_chunks_of_the_sweep_are_named_set_aside_and_rerun(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = _file(tmp_path, "[grid]\nU1_V = { values = [4.0, 8.0] }", duration=0.5)
+    out = tmp_path / "out"
+    args = ["sweep", str(path), "--out", str(out), "--local", "--no-report", "--no-recording"]
+    assert main(args) == EXIT_OK
+    points = out / "points"
+    (chunk,) = points.glob("chunk-*.parquet")
+    rows = pq.read_table(chunk)
+    # garbage, a foreign table, a table without our metadata, a chunk of another sweep
+    (points / "junk.parquet").write_bytes(b"not parquet at all")
+    pq.write_table(pa.table({"a": [1, 2]}), points / "chunk-foreign.parquet")
+    pq.write_table(rows.replace_schema_metadata({}), points / "chunk-bare.parquet")
+    other = rows.replace_schema_metadata({"ddxval": '{"format": "ddxval-sweep/1", "sweep": "x"}'})
+    pq.write_table(other, points / "chunk-other.parquet")
+    chunk.rename(points / "quarantine-me.parquet")  # this design's rows, under another name
+    chunk.write_bytes(chunk.with_name("quarantine-me.parquet").read_bytes()[:100])  # truncated
+    capsys.readouterr()
+    assert main(["sweep", str(path), "--out", str(out), "--status"]) == EXIT_OK
+    status = capsys.readouterr().out
+    for name in ("junk", "chunk-foreign", "chunk-bare", "chunk-other", chunk.stem):
+        assert f"{name}.parquet is not used" in status
+    assert "2 of 2 points done" in status  # the renamed chunk still counts: it is whole
+    (points / "quarantine-me.parquet").unlink()
+    assert main(args) == EXIT_OK
+    err = capsys.readouterr().err
+    assert err.count("set aside") == 5 and "Traceback" not in err
+    assert sorted(p.name for p in (points / "quarantine").iterdir()) == sorted(
+        ["junk.parquet", "chunk-foreign.parquet", "chunk-bare.parquet", "chunk-other.parquet",
+         chunk.name])  # fmt: skip
+    store = SweepStore(out)
+    assert sorted(store.hashes()) == sorted(rows.column("hash").to_pylist())  # run again
+
+
+def test_a_second_writer_is_refused_without_emptying_the_first_ones_lock(tmp_path: Path) -> None:
+    store = SweepStore(tmp_path / "out")
+    with store.lock():
+        held = (tmp_path / "out" / ".lock").read_text()
+        with pytest.raises(BlockingIOError), SweepStore(tmp_path / "out").lock():
+            pass
+        assert (tmp_path / "out" / ".lock").read_text() == held != ""

@@ -110,8 +110,13 @@ def run_sweep(
     start = time.perf_counter()
     names = tuple(registered())
     schema = row_schema(spec, names, REFERENCE)
+    if store.schema is None:
+        store.schema = schema  # so that chunks of another design are never read as this one's
     with store.lock():
         store.remove_partial_files()
+        for path, why in store.set_aside():
+            print(f"sweep: set aside {path} ({why}); its points run again", file=sys.stderr,
+                  flush=True)  # fmt: skip
         stored = set(store.hashes())
         design: set[str] = set()
         bar = _progress_bar(spec.size, progress)
@@ -174,24 +179,29 @@ def _pending(spec: SweepSpec, stored: set[str], design: set[str],
 
 @dataclass(frozen=True)
 class SweepStatus:
-    """How far a sweep is: design points, stored rows, failures."""
+    """How far a sweep is: design points, stored rows, failures, files that are not its."""
 
     total: int
     done: int
     failed: int
     files: int
     foreign_rows: int
+    unusable: tuple[tuple[str, str], ...] = ()
 
     def summary(self) -> str:
         line = (f"{self.done} of {self.total} points done ({self.failed} failed), "
                 f"{self.total - self.done} to run; {self.files} chunk files")  # fmt: skip
         if self.foreign_rows:
             line += f", {self.foreign_rows} rows of points not in this design (kept, unused)"
+        for path, why in self.unusable:
+            line += f"; {path} is not used ({why}): the next run sets it aside"
         return line
 
 
 def sweep_status(spec: SweepSpec, store: SweepStore) -> SweepStatus:
     """The status of ``spec``'s sweep in ``store`` (reads hashes and failure flags only)."""
+    if store.schema is None:
+        store.schema = row_schema(spec, tuple(registered()), REFERENCE)
     design = {point.hash for point in spec.points()}
     failed = done = foreign = 0
     if store.files():
@@ -203,4 +213,5 @@ def sweep_status(spec: SweepSpec, store: SweepStore) -> SweepStatus:
                 failed += bool(flag)
             else:
                 foreign += 1
-    return SweepStatus(len(design), done, failed, len(store.files()), foreign)
+    unusable = tuple((str(path), why) for path, why in store.unusable())
+    return SweepStatus(len(design), done, failed, len(store.files()), foreign, unusable)

@@ -5,6 +5,8 @@ Layout of a sweep directory::
     points/chunk-<id>.parquet    the rows of one chunk of points (pyarrow, zstd); written under
                                  a temporary name and renamed, so a killed run leaves whole
                                  files only; <id> is a hash of the chunk's point hashes
+    points/quarantine/           files found in points/ that are not chunks of this sweep,
+                                 set aside by the next run (their points are run again)
     .lock                        held (flock) by the run writing the store: one at a time
 
 A row (``row_schema``) holds the point (``hash``, ``point`` index, ``name``), its inputs (one
@@ -37,11 +39,14 @@ import pyarrow.parquet as pq
 
 from ddxval.compare.pipeline.results import ScenarioResult
 from ddxval.compare.sweeps.spec import BUDGET_RESIDUAL, Point, PointOptions, SweepSpec
+from ddxval.errors import ParameterError
 from ddxval.files import atomic_file
 from ddxval.simulator import Failure
 
 POINTS = "points"
-CHUNK_GLOB = "chunk-*.parquet"
+CHUNK_GLOB = "*.parquet"
+"""Every Parquet file of ``points/`` is taken for a chunk until checked (``SweepStore``)."""
+QUARANTINE = "quarantine"
 FORMAT = "ddxval-sweep/1"
 Row = dict[str, object]
 
@@ -138,15 +143,69 @@ def result_row(
 
 
 class SweepStore:
-    """The Parquet rows of one sweep under ``directory`` (module docstring)."""
+    """The Parquet rows of one sweep under ``directory`` (module docstring).
 
-    def __init__(self, directory: str | Path) -> None:
+    A file of ``points/`` that is not a chunk of this sweep (not Parquet, damaged, of another
+    sweep or of another design: its columns differ from ``schema``) is never read as one:
+    ``unusable`` names it and why, ``set_aside`` moves it to ``points/quarantine/`` (its
+    points are then run again), so nothing is lost and nothing foreign is mixed in.
+    """
+
+    def __init__(self, directory: str | Path, schema: pa.Schema | None = None) -> None:
         self.directory = Path(directory)
         self.points = self.directory / POINTS
+        self.schema = schema
+        self._checked: dict[tuple[Path, int, int], str] = {}
+
+    def _chunk_files(self) -> list[Path]:
+        return sorted(self.points.glob(CHUNK_GLOB)) if self.points.is_dir() else []
+
+    def problem(self, path: Path) -> str:
+        """Why ``path`` is not a chunk of this sweep ("" if it is one); each file read once."""
+        stat = path.stat()
+        key = (path, stat.st_mtime_ns, stat.st_size)
+        if key not in self._checked:
+            self._checked[key] = self._problem(path)
+        return self._checked[key]
+
+    def _problem(self, path: Path) -> str:
+        try:
+            schema = pq.read_schema(path)
+            meta = json.loads((schema.metadata or {}).get(b"ddxval", b"null"))
+            pq.read_table(path, columns=["hash", "failed"])
+        except (OSError, pa.ArrowException, ValueError, KeyError) as error:
+            return f"not a Parquet file with hash and failed columns ({type(error).__name__})"
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            return f"no {FORMAT} metadata (not written by ddxval sweep)"
+        if self.schema is None:
+            return ""
+        wanted = json.loads(self.schema.metadata[b"ddxval"])["sweep"]
+        if meta.get("sweep") != wanted:
+            return f"a chunk of sweep {meta.get('sweep')!r}, not of {wanted!r}"
+        if not schema.remove_metadata().equals(self.schema.remove_metadata()):
+            return "its columns are not this design's (axes, metrics or options changed)"
+        return ""
 
     def files(self) -> list[Path]:
-        """The chunk files, in name order (temporary files of a killed run excluded)."""
-        return sorted(self.points.glob(CHUNK_GLOB)) if self.points.is_dir() else []
+        """The chunk files of this sweep, in name order (temporary files of a killed run and
+        ``unusable`` files excluded)."""
+        return [path for path in self._chunk_files() if not self.problem(path)]
+
+    def unusable(self) -> list[tuple[Path, str]]:
+        """Files of ``points/`` that are not chunks of this sweep, and why."""
+        found = [(path, self.problem(path)) for path in self._chunk_files()]
+        return [(path, why) for path, why in found if why]
+
+    def set_aside(self) -> list[tuple[Path, str]]:
+        """Move ``unusable`` files to ``points/quarantine/`` (only while holding the lock);
+        returns where each went and why."""
+        moved = []
+        for path, why in self.unusable():
+            target = self.points / QUARANTINE / path.name
+            target.parent.mkdir(exist_ok=True)
+            os.replace(path, target)
+            moved.append((target, why))
+        return moved
 
     def hashes(self) -> list[str]:
         """The point hash of every stored row (a point written twice would appear twice)."""
@@ -163,9 +222,18 @@ class SweepStore:
         return path
 
     def read(self, columns: Sequence[str] | None = None) -> pa.Table:
-        """Every stored row (``columns`` only, if given), in file order."""
-        tables = [pq.read_table(path, columns=list(columns) if columns else None)
-                  for path in self.files()]  # fmt: skip
+        """Every stored row (``columns`` only, if given), in file order.
+
+        Raises:
+            ParameterError: naming a chunk file that cannot be read after all.
+        """
+        tables = []
+        for path in self.files():
+            try:
+                tables.append(pq.read_table(path, columns=list(columns) if columns else None))
+            except (OSError, pa.ArrowException) as error:
+                allowed = "a whole Parquet file (move it aside; its points run again)"
+                raise ParameterError("chunk file", str(path), allowed, str(path)) from error
         if not tables:
             raise FileNotFoundError(2, "no results yet: run the sweep first", str(self.points))
         return pa.concat_tables(tables, promote_options="none")
@@ -181,13 +249,15 @@ class SweepStore:
     def lock(self) -> Iterator[None]:
         """Hold the store's lock (released by the system even if the process is killed)."""
         self.points.mkdir(parents=True, exist_ok=True)
-        with open(self.directory / ".lock", "w") as handle:
+        # "a": opening must not empty the file of a run that holds the lock
+        with open(self.directory / ".lock", "a") as handle:
             try:
                 fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError as error:
                 raise BlockingIOError(
                     error.errno, "another run is writing this sweep", str(self.directory)
                 ) from error
+            handle.truncate(0)
             handle.write(str(os.getpid()))
             handle.flush()
             try:
