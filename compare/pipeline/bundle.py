@@ -95,30 +95,6 @@ def trajectory_bytes(trajectory: Trajectory) -> bytes:
     return sink.getvalue().to_pybytes()
 
 
-def read_trajectory(path: Path) -> Trajectory:
-    """A trajectory written by ``trajectory_bytes``.
-
-    Raises:
-        ParameterError: naming the file, if it is missing or not such a Parquet file.
-    """
-    try:
-        table = pq.read_table(path)
-        meta = json.loads(table.schema.metadata[b"ddxval"])
-    except (OSError, pa.ArrowException, KeyError, TypeError, ValueError) as error:
-        allowed = "a trajectory Parquet file written by ddxval run"
-        raise ParameterError("trajectory", str(path), allowed, str(path)) from error
-    data = {name: table.column(name).to_numpy() for name in table.column_names}
-    info = {k: v for k, v in meta["info"].items() if v is not None}
-    return Trajectory(
-        simulator=meta["simulator"],
-        scenario=meta["scenario"],
-        t=data["t"],
-        extras={name: data[name] for name in meta["extras"]},
-        info=info,
-        **{name: data[name] for name in SERIES},
-    )
-
-
 # -- writing --------------------------------------------------------------------------------
 
 
@@ -269,64 +245,233 @@ def write_checks(directory: str | Path, result: SuiteResult) -> Path:
 
 
 # -- reading --------------------------------------------------------------------------------
+#
+# Every value is checked as it is read: a bundle that is damaged or edited by hand is refused
+# with one ParameterError naming the file and the field (``scenarios[2].runs.mujoco.trajectory``)
+# and what belongs there, never a KeyError or TypeError from deep inside.
+
+Kind = tuple[str, type | tuple[type, ...]]
+TABLE: Kind = ("a table", dict)
+LIST: Kind = ("an array", list)
+TEXT: Kind = ("a string", str)
+FLAG: Kind = ("true or false", bool)
+MISSING = object()
 
 
-def _failure(record: Mapping[str, object]) -> Failure:
-    return Failure(str(record["simulator"]), str(record["scenario"]),
-                   _number(record["time_s"]), str(record["message"]))  # fmt: skip
+class _Reader:
+    """Typed access to results.json, each error naming the file and the field's path."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+
+    def refuse(self, field: str, value: object, allowed: str) -> ParameterError:
+        shown = value if not isinstance(value, dict | list) else type(value).__name__
+        return ParameterError(field, shown, allowed, self.where)
+
+    def get(self, table: Mapping[str, object], key: str, kind: Kind, field: str,
+            default: object = MISSING, optional: bool = False) -> object:  # fmt: skip
+        """``table[key]`` of ``kind`` (or None when ``optional``); ``default`` if absent."""
+        path = f"{field}.{key}" if field else key
+        if key not in table:
+            if default is MISSING:
+                raise self.refuse(path, None, f"{kind[0]} (required)")
+            return default
+        value = table[key]
+        if value is None and optional:
+            return None
+        if not isinstance(value, kind[1]) or (kind[1] is not bool and isinstance(value, bool)):
+            raise self.refuse(path, value, kind[0] + (" or null" if optional else ""))
+        return value
+
+    def number(self, table: Mapping[str, object], key: str, field: str) -> float:
+        """A number or null (NaN), as json_value wrote it."""
+        path = f"{field}.{key}" if field else key
+        value = table.get(key, MISSING)
+        if value is MISSING:
+            raise self.refuse(path, None, "a number or null (required)")
+        if value is None:
+            return math.nan
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.refuse(path, value, "a number or null")
+        return float(value)
+
+    def pair(self, table: Mapping[str, object], key: str, field: str) -> tuple[float, float]:
+        values = self.get(table, key, LIST, field)
+        path = f"{field}.{key}"
+        if len(values) != 2 or not all(  # type: ignore[arg-type]
+            isinstance(v, int | float) and not isinstance(v, bool) for v in values  # type: ignore[union-attr]
+        ):
+            raise self.refuse(path, values, "an array of two numbers")
+        return _pair(values)
+
+    def tables(self, table: Mapping[str, object], key: str, field: str) -> dict[str, dict]:
+        """A table of tables (runs by simulator, metrics by name...)."""
+        inner = self.get(table, key, TABLE, field)
+        for name, value in inner.items():  # type: ignore[union-attr]
+            if not isinstance(value, dict):
+                raise self.refuse(f"{field}.{key}.{name}", value, "a table")
+        return inner  # type: ignore[return-value]
+
+    def trajectory(self, directory: Path, table: Mapping[str, object], key: str,
+                   field: str) -> Trajectory:  # fmt: skip
+        relative = str(self.get(table, key, TEXT, field))
+        if Path(relative).is_absolute() or ".." in Path(relative).parts:
+            raise self.refuse(f"{field}.{key}", relative, "a path inside the bundle")
+        return read_trajectory(directory / relative)
 
 
-def _run(directory: Path, simulator: str, record: Mapping[str, object]) -> Run:
+def read_trajectory(path: Path) -> Trajectory:
+    """A trajectory written by ``trajectory_bytes``.
+
+    Raises:
+        ParameterError: naming the file (and the column or metadata field), if it is missing,
+            not such a Parquet file, or lacks a column or a metadata field.
+    """
+    where = str(path)
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as error:
+        allowed = "a trajectory Parquet file written by ddxval run"
+        raise ParameterError("trajectory", where, allowed, where) from error
+    raw = (table.schema.metadata or {}).get(b"ddxval")
+    try:
+        meta = json.loads(raw) if raw is not None else None
+    except ValueError:
+        meta = None
+    if not isinstance(meta, dict):
+        raise ParameterError("metadata", None, "the ddxval metadata of a trajectory file", where)
+    facts = _Reader(where)
+    simulator = facts.get(meta, "simulator", TEXT, "metadata")
+    scenario = facts.get(meta, "scenario", TEXT, "metadata")
+    extras = facts.get(meta, "extras", LIST, "metadata")
+    info = facts.get(meta, "info", TABLE, "metadata")
+    for name in ["t", *SERIES, *extras]:  # type: ignore[misc]
+        if not isinstance(name, str) or name not in table.column_names:
+            allowed = "every column: t, " + ", ".join(SERIES) + " and the extras named"
+            raise ParameterError(f"column {name!r}", "missing", allowed, where)
+    try:
+        data = {name: table.column(name).to_numpy().astype(float) for name in table.column_names}
+        return Trajectory(
+            simulator=simulator,  # type: ignore[arg-type]
+            scenario=scenario,  # type: ignore[arg-type]
+            t=data["t"],
+            extras={name: data[name] for name in extras},  # type: ignore[union-attr]
+            info={k: v for k, v in info.items() if v is not None},  # type: ignore[union-attr]
+            **{name: data[name] for name in SERIES},
+        )
+    except (ValueError, TypeError, pa.ArrowException) as error:
+        reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ParameterError("data", reason, "finite samples on increasing times", where) from error
+
+
+def _failure(read: _Reader, record: Mapping[str, object], field: str) -> Failure:
+    return Failure(str(read.get(record, "simulator", TEXT, field)),
+                   str(read.get(record, "scenario", TEXT, field)),
+                   read.number(record, "time_s", field),
+                   str(read.get(record, "message", TEXT, field)))  # fmt: skip
+
+
+def _run(read: _Reader, directory: Path, simulator: str, record: Mapping[str, object],
+         field: str) -> Run:  # fmt: skip
     trajectory = None
-    if record.get("trajectory"):
-        trajectory = read_trajectory(directory / str(record["trajectory"]))
-    failure = _failure(record["failure"]) if record.get("failure") else None  # type: ignore[arg-type]
+    if read.get(record, "trajectory", TEXT, field, default=None, optional=True):
+        trajectory = read.trajectory(directory, record, "trajectory", field)
+    failure_record = read.get(record, "failure", TABLE, field, default=None, optional=True)
+    failure = _failure(read, failure_record, f"{field}.failure") if failure_record else None  # type: ignore[arg-type]
     estimate: Convergence | Failure | None = None
-    convergence = record.get("convergence")
-    if isinstance(convergence, Mapping):
+    convergence = read.get(record, "convergence", TABLE, field, default=None, optional=True)
+    where = f"{field}.convergence"
+    if isinstance(convergence, dict):
         if "failure" in convergence:
-            estimate = _failure(convergence["failure"])
+            inner = read.get(convergence, "failure", TABLE, where)
+            estimate = _failure(read, inner, f"{where}.failure")  # type: ignore[arg-type]
         else:
+            info = read.get(convergence, "info", TABLE, where)
             estimate = Convergence(
-                method=str(convergence["method"]),
-                converged=read_trajectory(directory / str(convergence["trajectory"])),
-                uncertainty_m=_number(convergence["uncertainty_m"]),
-                info={k: v for k, v in convergence["info"].items() if v is not None},
+                method=str(read.get(convergence, "method", TEXT, where)),
+                converged=read.trajectory(directory, convergence, "trajectory", where),
+                uncertainty_m=read.number(convergence, "uncertainty_m", where),
+                info={k: v for k, v in info.items() if v is not None},  # type: ignore[union-attr]
             )
-    uncertainty = {k: _number(v) for k, v in dict(record.get("uncertainty", {})).items()}
+    table = read.get(record, "uncertainty", TABLE, field, default={})
+    uncertainty = {k: read.number(table, k, f"{field}.uncertainty") for k in table}  # type: ignore[union-attr, arg-type]
     return Run(simulator, trajectory, failure, estimate, uncertainty)
 
 
-def _budget(directory: Path, name: str, record: Mapping[str, object]) -> Budget:
-    steps = tuple(
-        BudgetStep(
-            name=str(s["name"]),
-            predicted_shift_m=None if s["predicted_shift_m"] is None
-            else _pair(s["predicted_shift_m"]),
-            modelled_shift_m=_pair(s["modelled_shift_m"]),
-            remaining_m=_pair(s["remaining_vector_m"]),
-            remaining_along_m=_number(s["remaining_along_m"]),
-            remaining_cross_m=_number(s["remaining_cross_m"]),
-            heading_gap_rad=_number(s["heading_gap_rad"]),
-        )
-        for s in record["steps"]  # type: ignore[union-attr]
-    )  # fmt: skip
+def _budget(read: _Reader, directory: Path, name: str, record: Mapping[str, object],
+            field: str) -> Budget:  # fmt: skip
+    steps = []
+    for i, s in enumerate(read.get(record, "steps", LIST, field)):  # type: ignore[arg-type]
+        where = f"{field}.steps[{i}]"
+        if not isinstance(s, dict):
+            raise read.refuse(where, s, "a table")
+        predicted = s.get("predicted_shift_m")
+        steps.append(BudgetStep(
+            name=str(read.get(s, "name", TEXT, where)),
+            predicted_shift_m=None if predicted is None
+            else read.pair(s, "predicted_shift_m", where),
+            modelled_shift_m=read.pair(s, "modelled_shift_m", where),
+            remaining_m=read.pair(s, "remaining_vector_m", where),
+            remaining_along_m=read.number(s, "remaining_along_m", where),
+            remaining_cross_m=read.number(s, "remaining_cross_m", where),
+            heading_gap_rad=read.number(s, "heading_gap_rad", where),
+        ))  # fmt: skip
     return Budget(
         scenario=name,
-        role=str(record["role"]),
-        divergence_m=_pair(record["divergence_m"]),
-        steps=steps,
-        residual_max_m=_number(record["residual_max_m"]),
-        uncertainty_m=_number(record["extrapolation_uncertainty_m"]),
-        aligned=read_trajectory(directory / str(record["aligned_trajectory"])),
+        role=str(read.get(record, "role", TEXT, field)),
+        divergence_m=read.pair(record, "divergence_m", field),
+        steps=tuple(steps),
+        residual_max_m=read.number(record, "residual_max_m", field),
+        uncertainty_m=read.number(record, "extrapolation_uncertainty_m", field),
+        aligned=read.trajectory(directory, record, "aligned_trajectory", field),
     )
 
 
+def _check(read: _Reader, record: object, field: str) -> Check:
+    if not isinstance(record, dict):
+        raise read.refuse(field, record, "a table")
+    text = {key: str(read.get(record, key, TEXT, field))
+            for key in ("scenario", "simulator", "name", "kind", "message")}  # fmt: skip
+    passed = bool(read.get(record, "passed", FLAG, field))
+    return Check(text["scenario"], text["simulator"], text["name"], text["kind"], passed,
+                 text["message"])  # fmt: skip
+
+
+def _scenario_result(read: _Reader, directory: Path, reference: str, record: object,
+                     field: str) -> ScenarioResult:  # fmt: skip
+    if not isinstance(record, dict):
+        raise read.refuse(field, record, "a table (one scenario's results)")
+    table = read.get(record, "scenario", TABLE, field)
+    scenario = scenario_from_table(f"{read.where}: {field}.scenario", table)  # type: ignore[arg-type]
+    field = f"scenarios[{scenario.name}]" if len(scenario.name) <= 40 else field
+    runs = {sim: _run(read, directory, sim, r, f"{field}.runs.{sim}")
+            for sim, r in read.tables(record, "runs", field).items()}  # fmt: skip
+    comparisons = {}
+    for sim, comparison in read.tables(record, "comparisons", field).items():
+        where = f"{field}.comparisons.{sim}"
+        metrics_table = read.tables(comparison, "metrics", where)
+        metrics, reasons = {}, {}
+        for key, entry in metrics_table.items():
+            metrics[key] = read.number(entry, "value", f"{where}.metrics.{key}")
+            reason = read.get(entry, "not_applicable", TEXT, f"{where}.metrics.{key}",
+                              default=None, optional=True)  # fmt: skip
+            if reason:
+                reasons[key] = reason
+        comparisons[sim] = Comparison(sim, metrics, reasons)
+    budget_record = read.get(record, "budget", TABLE, field, default=None, optional=True)
+    budget = None
+    if budget_record:
+        budget = _budget(read, directory, scenario.name, budget_record, f"{field}.budget")  # type: ignore[arg-type]
+    return ScenarioResult(scenario, reference, runs, comparisons, budget)
+
+
 def read_bundle(directory: str | Path) -> SuiteResult:
-    """The ``SuiteResult`` a bundle holds (checks included).
+    """The ``SuiteResult`` a bundle holds (checks included), every field checked.
 
     Raises:
-        ParameterError: naming the bundle, if it is missing, not a bundle or of another format.
+        ParameterError: naming the bundle's file and the field, if it is missing, not a bundle,
+            of another format, or any value of it is missing or of the wrong kind (a
+            trajectory file: a column or its metadata).
     """
     directory = Path(directory)
     where = str(directory / RESULTS)
@@ -335,28 +480,22 @@ def read_bundle(directory: str | Path) -> SuiteResult:
     except FileNotFoundError as error:
         allowed = f"a results bundle directory holding {RESULTS} (ddxval run writes one)"
         raise ParameterError("bundle", str(directory), allowed) from error
+    except NotADirectoryError as error:
+        raise ParameterError("bundle", str(directory), "a bundle directory, not a file") from error
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
         raise ParameterError(RESULTS, "unreadable", "the JSON ddxval run writes", where) from error
     if not isinstance(document, dict) or document.get("format") != FORMAT:
         found = document.get("format") if isinstance(document, dict) else None
         raise ParameterError("format", found, f"{FORMAT!r}", where)
-    scenarios = []
-    for record in document["scenarios"]:
-        table = record["scenario"]
-        scenario = scenario_from_table(f"{where}: scenario {table.get('name')!r}", table)
-        runs = {sim: _run(directory, sim, r) for sim, r in record["runs"].items()}
-        comparisons = {}
-        for sim, comparison in record["comparisons"].items():
-            metrics = {k: _number(v["value"]) for k, v in comparison["metrics"].items()}
-            reasons = {k: v["not_applicable"] for k, v in comparison["metrics"].items()
-                       if v.get("not_applicable")}  # fmt: skip
-            comparisons[sim] = Comparison(sim, metrics, reasons)
-        budget = None
-        if record.get("budget"):
-            budget = _budget(directory, scenario.name, record["budget"])
-        scenarios.append(ScenarioResult(scenario, document["reference"], runs, comparisons,
-                                        budget))  # fmt: skip
-    checks = [Check(c["scenario"], c["simulator"], c["name"], c["kind"], bool(c["passed"]),
-                    c["message"]) for c in document.get("checks", [])]  # fmt: skip
-    return SuiteResult(scenarios, list(document["simulators"]), document["reference"],
-                       dict(document["info"]), checks)  # fmt: skip
+    read = _Reader(where)
+    reference = str(read.get(document, "reference", TEXT, ""))
+    records = read.get(document, "scenarios", LIST, "")
+    scenarios = [_scenario_result(read, directory, reference, record, f"scenarios[{i}]")
+                 for i, record in enumerate(records)]  # type: ignore[arg-type]  # fmt: skip
+    checks = [_check(read, c, f"checks[{i}]")
+              for i, c in enumerate(read.get(document, "checks", LIST, "", default=[]))]  # type: ignore[arg-type]  # fmt: skip
+    simulators = read.get(document, "simulators", LIST, "")
+    if not all(isinstance(s, str) for s in simulators):  # type: ignore[union-attr]
+        raise read.refuse("simulators", simulators, "an array of simulator names")
+    info = read.get(document, "info", TABLE, "")
+    return SuiteResult(scenarios, list(simulators), reference, dict(info), checks)  # type: ignore[arg-type]
