@@ -22,15 +22,12 @@ from ddxval.compare.inputs.scenario_file import (
     check_scenario_set,
     load_scenario_file,
 )
+from ddxval.compare.pipeline.run_output import BUNDLE, RECORDING, REPORT, SCREENSHOT
 from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, Tolerances, load_tolerances
 from ddxval.errors import ParameterError, SimulationError
 from ddxval.scenario import Scenario
 
 DEFAULT_OUT = Path("out")
-BUNDLE = "bundle"
-REPORT = "report"
-RECORDING = "ddxval.rrd"
-SCREENSHOT = "rerun_viewer.png"
 SCREENSHOT_SCENARIO = "paper_10_15"
 CHECK_NOTE_VALUES = 10_000
 """Axis values past which ``ddxval sweep`` says it is trying them (about 1 ms each)."""
@@ -116,42 +113,51 @@ def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from ddxval.compare.pipeline.bundle import write_bundle, write_checks
+    from ddxval.compare.pipeline.bundle import with_bundle_id, write_bundle, write_checks
+    from ddxval.compare.pipeline.run_output import staged_output
     from ddxval.compare.pipeline.suite import run_suite
 
     scenarios = _select(args.file, args.scenario)
-    tolerances = _tolerances(args.tolerances, {s.name for s in scenarios})
+    tolerances = _tolerances(args.tolerances, scenarios)
     out = output_directory(args.out, "--out")
-    _say(f"ddxval {_version()}: {len(scenarios)} scenarios")
-    start = time.perf_counter()
-    result = run_suite(scenarios, uncertainty=not args.no_uncertainty,
-                       budgets=not args.no_budget, progress=_say)  # fmt: skip
-    bundle = write_bundle(result, out / BUNDLE)
-    _say(f"bundle: {bundle}")
-    result = _check_and_say(result, tolerances)
-    write_checks(bundle, result)
-    recording = None
-    if not args.no_recording:
-        from ddxval.compare.outputs.rerun_log import write_recording
+    with staged_output(out) as stage:
+        _say(f"ddxval {_version()}: {len(scenarios)} scenarios")
+        start = time.perf_counter()
+        result = run_suite(scenarios, uncertainty=not args.no_uncertainty,
+                           budgets=not args.no_budget, progress=_say)  # fmt: skip
+        result = with_bundle_id(result)
+        bundle = write_bundle(result, stage / BUNDLE)
+        result = _check_and_say(result, tolerances)
+        write_checks(bundle, result)
+        recording = None
+        if not args.no_recording:
+            from ddxval.compare.outputs.rerun_log import write_recording
 
-        recording = write_recording(result, out / RECORDING)
-        _say(f"recording: {recording}")
-    if not args.no_report:
+            recording = write_recording(result, stage / RECORDING)
         shot = None
-        if recording is not None and not args.no_screenshot:
-            shot = _screenshot(recording, out / SCREENSHOT, [s.name for s in scenarios])
-        _report(result, out / REPORT, shot, bundle)
+        if not args.no_report:
+            if recording is not None and not args.no_screenshot:
+                shot = _screenshot(recording, stage / SCREENSHOT, [s.name for s in scenarios])
+            _report(result, stage / REPORT, shot, bundle, say=False)
+    _say(f"bundle: {out / BUNDLE} (id {result.info['bundle id']})")  # type: ignore[attr-defined]
+    if recording is not None:
+        _say(f"recording: {out / RECORDING}")
+    if shot is not None:
+        _say(f"screenshot: {out / SCREENSHOT}")
+    if not args.no_report:
+        _say(f"report: {out / REPORT / 'report.md'}")
     _say(f"{time.perf_counter() - start:.1f} s")
     return _exit_code(result)
 
 
-def _report(result: object, out: Path, shot: Path | None, bundle: Path) -> None:
+def _report(result: object, out: Path, shot: Path | None, bundle: Path, say: bool = True) -> None:
     from ddxval.compare.outputs.findings import findings
     from ddxval.compare.outputs.report import write_report
 
     report = write_report(result, out, findings=findings(result), screenshot=shot,  # type: ignore[arg-type]
                           bundle=bundle)  # fmt: skip
-    _say(f"report: {report}")
+    if say:
+        _say(f"report: {report}")
 
 
 def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None:
@@ -163,7 +169,6 @@ def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None
     except (ViewerUnavailableError, TimeoutError) as exc:
         _say(f"note: no viewer screenshot ({exc}); the report goes without it")
         return None
-    _say(f"screenshot: {png}")
     return png
 
 

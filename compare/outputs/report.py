@@ -40,6 +40,7 @@ from ddxval.compare.outputs.tables import budget_table, markdown_table
 from ddxval.compare.pipeline.checks import KINDS
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import (
+    BUNDLE_ID,
     VERDICT_RULE,
     Check,
     ScenarioResult,
@@ -344,11 +345,13 @@ def _markdown(
         if (bundle_link)
         else ""
     )
+    made_from = (f" Made from the bundle `{result.info[BUNDLE_ID]}`."
+                 if BUNDLE_ID in result.info else "")  # fmt: skip
     lines = [
         "# ddxval cross-validation report",
         "",
         f"{len(result.scenarios)} scenarios on {len(result.simulators)} simulators, {passed} "
-        f"passed every check. {numbers}per metric: [results.csv](results.csv).",
+        f"passed every check. {numbers}per metric: [results.csv](results.csv).{made_from}",
         "",
     ]
     lines += _run_section(result)

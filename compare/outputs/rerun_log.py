@@ -37,7 +37,7 @@ import rerun.blueprint as rrb
 from ddxval.compare.outputs.plots import curves
 from ddxval.compare.outputs.styles import ALIGNED, style
 from ddxval.compare.outputs.tables import budget_table
-from ddxval.compare.pipeline.results import ScenarioResult, SuiteResult
+from ddxval.compare.pipeline.results import BUNDLE_ID, ScenarioResult, SuiteResult
 from ddxval.files import atomic_file
 from ddxval.parameters import RobotParameters
 from ddxval.trajectory import SERIES, Trajectory
@@ -108,16 +108,20 @@ def write_recording(result: SuiteResult, path: Path, *, application_id: str = "d
         raise ValueError(f"scenario names must be unique, got {names}")
     path = Path(path)
     with atomic_file(path) as tmp:
-        _save(items, tmp, application_id)
+        _save(items, tmp, application_id, str(result.info.get(BUNDLE_ID, "")))
     return path
 
 
-def _save(items: Sequence[ScenarioResult], file: Path, application_id: str) -> None:
-    """Log everything through a recording stream of our own (not the global one) into ``file``."""
+def _save(items: Sequence[ScenarioResult], file: Path, application_id: str,
+          bundle_id: str) -> None:  # fmt: skip
+    """Log everything through a recording stream of our own (not the global one) into ``file``;
+    the id of the bundle it shows is a property of the recording (``bundle``)."""
     recording = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
     try:
         recording.save(file, default_blueprint=suite_blueprint(items))
         recording.send_recording_name("ddxval comparison suite")
+        if bundle_id:
+            recording.send_property("bundle", rr.AnyValues(id=bundle_id))
         for item in items:
             _log_scenario(recording, item)
     finally:

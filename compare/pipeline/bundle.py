@@ -19,9 +19,11 @@ was; ``read_bundle`` checks every scenario again with the scenario-file rules.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import numbers
+import uuid
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -32,6 +34,7 @@ from ddxval.compare.analysis.budget import Budget, BudgetStep
 from ddxval.compare.inputs.scenario_file import scenario_from_table, scenario_table
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import (
+    BUNDLE_ID,
     VERDICT_RULE,
     Check,
     Comparison,
@@ -220,9 +223,17 @@ def _json_bytes(document: object) -> bytes:
     return (json.dumps(json_value(document), indent=2, allow_nan=False) + "\n").encode()
 
 
+def with_bundle_id(result: SuiteResult) -> SuiteResult:
+    """``result`` with a new bundle id in its ``info`` (``BUNDLE_ID``)."""
+    return dataclasses.replace(result, info={**result.info, BUNDLE_ID: uuid.uuid4().hex[:16]})
+
+
 def write_bundle(result: SuiteResult, directory: str | Path) -> Path:
-    """Write ``result`` as a bundle at ``directory`` (replacing any earlier one); its path."""
+    """Write ``result`` as a bundle at ``directory`` (replacing any earlier one); its path.
+    A result without a bundle id gets one (``with_bundle_id``)."""
     directory = Path(directory)
+    if BUNDLE_ID not in result.info:
+        result = with_bundle_id(result)
     with atomic_directory(directory) as built:
         files: dict[str, Trajectory] = {}
         document = results_document(result, files)

@@ -22,6 +22,11 @@ from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure
 from ddxval.trajectory import Array, Trajectory
 
+BUNDLE_ID = "bundle id"
+"""The key, in ``SuiteResult.info``, of the id of the bundle it was written to or read from:
+random, one per bundle written (``compare.bundle.with_bundle_id``); the report shows it and the
+recording stores it, so that each says which bundle it was made from."""
+
 MODEL_FORM_RATIO = 10.0
 """A divergence above this many times the larger numerical uncertainty is called model form."""
 

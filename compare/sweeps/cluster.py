@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -82,6 +84,23 @@ def _take(jobs: Iterator[Job], n: int) -> list[Job]:
 
 
 @contextmanager
+def _workers_ignore_interrupts() -> Iterator[None]:
+    """Start worker processes with SIGINT ignored, so that Ctrl-C (sent to the whole process
+    group) stops only this process, which then closes the cluster: the workers print no
+    KeyboardInterrupt tracebacks and lose no result that was on its way. An ignored signal is
+    the one disposition a new process inherits (and then Python and asyncio leave it alone);
+    while the workers start (a few seconds), Ctrl-C is ignored here too."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
 def dask_client(workers: int, scheduler: str | None) -> Iterator[Client]:
     """A Dask client: of the cluster at ``scheduler``, or of a new LocalCluster of ``workers``
     single-threaded processes (closed on exit)."""
@@ -89,7 +108,7 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Client]:
         client = Client(scheduler)
         cluster = None
     else:
-        with dask.config.set(QUIET):
+        with dask.config.set(QUIET), _workers_ignore_interrupts():
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=logging.ERROR)  # fmt: skip
         client = Client(cluster)
