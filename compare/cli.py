@@ -75,10 +75,10 @@ def _select(files: Sequence[str], names: Sequence[str]) -> list[Scenario]:
     return [by_name[n] for n in names]
 
 
-def _tolerances(argument: str, names: set[str]) -> list[Tolerances]:
+def _tolerances(argument: str, scenarios: Sequence[Scenario]) -> list[Tolerances]:
     if argument == "none":
         return []
-    known = {s.name for s in builtin_scenarios()} | names
+    known = {s.name for s in builtin_scenarios()} | {s.name for s in scenarios}
     return [load_tolerances(argument, scenario_names=known)]
 
 
@@ -94,6 +94,11 @@ def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
 
     names = [item.scenario.name for item in result.scenarios]  # type: ignore[attr-defined]
     for bands in tolerances:
+        for item in result.scenarios:  # type: ignore[attr-defined]
+            if not bands.applies_to(item.scenario):
+                _say(f"note: scenario {item.scenario.name!r} is not the one {bands.source} "
+                     "measured under that name (its content differs): none of its regression "
+                     "bands apply")  # fmt: skip
         uncovered = bands.unbounded(names)
         if uncovered:
             count = sum(map(len, uncovered.values()))
@@ -182,8 +187,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     from ddxval.compare.pipeline.bundle import write_checks
 
     result = _bundle(args.bundle)
-    names = {item.scenario.name for item in result.scenarios}  # type: ignore[attr-defined]
-    result = _check_and_say(result, _tolerances(args.tolerances, names))
+    scenarios = [item.scenario for item in result.scenarios]  # type: ignore[attr-defined]
+    result = _check_and_say(result, _tolerances(args.tolerances, scenarios))
     write_checks(args.bundle, result)
     return _exit_code(result)
 

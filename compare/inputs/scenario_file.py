@@ -70,6 +70,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
+import json
 import math
 import types
 import typing
@@ -427,6 +429,15 @@ def scenario_table(scenario: Scenario) -> dict[str, object]:
     for name, options in scenario.options.items():
         table[name] = _plain(options)
     return {key: value for key, value in table.items() if not _is_empty_default(key, value)}
+
+
+def scenario_content(scenario: Scenario) -> str:
+    """A content hash of a scenario: its table without name and description (what its results
+    depend on), 16 hex digits of a SHA-256. Tolerance files keep it per scenario, so that bands
+    measured on one scenario never bound another that only shares its name."""
+    table = {k: v for k, v in scenario_table(scenario).items() if k not in ("name", "description")}
+    text = json.dumps(table, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _is_empty_default(key: str, value: object) -> bool:

@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ddxval.compare.analysis.budget import Budget
+from ddxval.compare.outputs import fonts
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.outputs.styles import ALIGNED, style
 from ddxval.compare.pipeline.results import ScenarioResult
@@ -27,6 +28,7 @@ from ddxval.files import save_figure
 from ddxval.trajectory import SERIES, Trajectory
 
 DPI = 100
+fonts.configure()
 SIZE_SCENARIO_IN = (16.0, 9.0)
 SIZE_2X2_IN = (12.0, 9.0)
 SIZE_1X2_IN = (12.0, 5.0)
@@ -156,7 +158,7 @@ def _draw_residual(ax: Axes, item: ScenarioResult) -> None:
 
 def _title(item: ScenarioResult) -> str:
     s = item.scenario
-    return f"{s.name}: {s.description}" if s.description else s.name
+    return fonts.drawable(f"{s.name}: {s.description}" if s.description else s.name)
 
 
 def plot_scenario(item: ScenarioResult, path: Path) -> Path:
@@ -189,7 +191,7 @@ def plot_paper_fig4(item: ScenarioResult, path: Path) -> Path:
     draw_wheel_speeds(ax_wheels, shown, "(a) angular velocities")
     draw_paths(ax_xy, shown, "(b) trajectory")
     _figure_legend(fig, [name for name, _ in shown])
-    fig.suptitle(f"Paper Fig. 4, every simulator: {item.scenario.name}")
+    fig.suptitle(fonts.drawable(f"Paper Fig. 4, every simulator: {item.scenario.name}"))
     return save_figure(fig, path, dpi=DPI)
 
 
@@ -204,7 +206,7 @@ def plot_paper_fig5(item: ScenarioResult, path: Path) -> Path:
     draw_series(ax_theta, shown, "theta", "(c) orientation")
     draw_series(ax_v, shown, "v", "(d) velocity of the centre of mass")
     _figure_legend(fig, [name for name, _ in shown])
-    fig.suptitle(f"Paper Fig. 5, every simulator: {item.scenario.name}")
+    fig.suptitle(fonts.drawable(f"Paper Fig. 5, every simulator: {item.scenario.name}"))
     return save_figure(fig, path, dpi=DPI)
 
 
@@ -240,6 +242,6 @@ def plot_paper_fig6(items: Sequence[ScenarioResult], path: Path) -> Path:
     ax_xy.legend(handles=handles, loc="best", fontsize="x-small")
     _finish(ax_xy, "(a) trajectories", "x (m)", "y (m)", legend=False)
     _finish(ax_force, "(b) left wheel force", "time (s)", _axis_label("F1"), legend=False)
-    fig.suptitle("Paper Fig. 6, every simulator: " + ", ".join(i.scenario.name for i in ordered),
-                 wrap=True)  # fmt: skip
+    names = ", ".join(i.scenario.name for i in ordered)
+    fig.suptitle(fonts.drawable(f"Paper Fig. 6, every simulator: {names}"), wrap=True)
     return save_figure(fig, path, dpi=DPI)

@@ -61,7 +61,7 @@ def regression_checks(item: ScenarioResult, tolerances: Sequence[Tolerances]) ->
     checks: list[Check] = []
     for bands in tolerances:
         comparison = item.comparisons.get(bands.simulator)
-        if comparison is None:
+        if comparison is None or not bands.applies_to(item.scenario):
             continue
         checks += bands.check(item.scenario.name, comparison.metrics, comparison.not_applicable)
     return checks

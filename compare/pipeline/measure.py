@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from ddxval.compare.inputs.scenario_file import scenario_content
 from ddxval.compare.pipeline.results import MODEL_FORM_RATIO, SuiteResult
 from ddxval.files import write_bytes_atomically
 
@@ -66,6 +67,7 @@ def measured_tolerances(result: SuiteResult, simulator: str = "mujoco") -> str:
         if comparison is None:
             continue
         lines.append(f"# --- {item.scenario.name}: {item.scenario.description}")
+        lines += [f"[{item.scenario.name}]", f'content = "{scenario_content(item.scenario)}"', ""]
         for key in BOUNDED_METRICS:
             if key in comparison.not_applicable:
                 continue

@@ -17,23 +17,31 @@ A tolerance file is TOML with one table per (scenario, metric)::
     max = 0.05
     why = "..."
 
+    [paper_10_15]
+    content = "3f1c0a9e5b7d2468"   # optional: the content hash of the scenario measured
+
 Metric names are the keys of ``metrics.METRICS``; values are in their units. A
 scenario's own entry for a metric replaces the ``"*"`` entry for that metric. ``why`` is
 required: one line on where the numbers come from (e.g. the measured numerical uncertainty).
+``content`` (``scenario_file.scenario_content``, written by ``--measure``) ties a
+scenario's bands to what was measured: a scenario of that name with other content (a user's
+file reusing a built-in name) gets none of them (``Tolerances.applies_to``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Collection, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ddxval.compare.inputs.reading import display_path, read_toml
+from ddxval.compare.inputs.scenario_file import scenario_content
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import Check
 from ddxval.compare.simulators import TWIN
 from ddxval.errors import ParameterError
+from ddxval.scenario import Scenario
 
 BUILTIN_TOLERANCES = Path(__file__).with_name("tolerances.toml")
 """The regression bands of the built-in suite (made by ``ddxval tolerances --measure``)."""
@@ -42,6 +50,8 @@ DEFAULT = "*"
 """The pseudo-scenario whose bounds apply to every scenario without its own."""
 
 BOUND_KEYS = ("min", "max", "why")
+CONTENT = "content"
+"""The key, in a scenario's table, of the content hash of the scenario it was measured on."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +81,13 @@ class Tolerances:
     source: str
     bounds: Mapping[str, Mapping[str, Bound]]
     simulator: str = TWIN
+    contents: Mapping[str, str] = field(default_factory=dict)
+
+    def applies_to(self, scenario: Scenario) -> bool:
+        """Whether this file's own bands for ``scenario``'s name were measured on it: yes
+        unless the file records another content hash for that name."""
+        recorded = self.contents.get(scenario.name)
+        return recorded is None or recorded == scenario_content(scenario)
 
     def bound(self, scenario_name: str, metric: str) -> Bound | None:
         """The bound that applies: the scenario's own, else the ``"*"`` default, else ``None``."""
@@ -161,6 +178,7 @@ def load_tolerances(path: str | Path, scenario_names: Collection[str] | None = N
     where = str(path)
     document = read_toml(path, "tolerance")
     bounds: dict[str, dict[str, Bound]] = {}
+    contents: dict[str, str] = {}
     simulator = document.pop("simulator", TWIN)
     if not isinstance(simulator, str):
         raise ParameterError("simulator", simulator, "a simulator's name", where)
@@ -173,9 +191,16 @@ def load_tolerances(path: str | Path, scenario_names: Collection[str] | None = N
             raise ParameterError(scenario_name, metrics, allowed, where)
         for metric, table in metrics.items():
             field = f"{scenario_name}.{metric}"
+            if metric == CONTENT:
+                if not isinstance(table, str) or not table:
+                    allowed = "the scenario's content hash (ddxval tolerances --measure writes it)"
+                    raise ParameterError(field, table, allowed, where)
+                contents[scenario_name] = table
+                continue
             if metric not in METRICS:
                 raise ParameterError(
                     field, table, "one of the metrics " + ", ".join(METRICS), where
                 )
             bounds.setdefault(scenario_name, {})[metric] = _bound(where, field, table)
-    return Tolerances(source=display_path(path), bounds=bounds, simulator=simulator)
+    return Tolerances(source=display_path(path), bounds=bounds, simulator=simulator,
+                      contents=contents)  # fmt: skip

@@ -27,6 +27,7 @@ from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from ddxval.compare.outputs import fonts
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.suite import run_info
 from ddxval.compare.simulators import REFERENCE
@@ -105,10 +106,11 @@ def plot_map(maps: Sequence[AgreementMap], path: Path) -> Path:
         draw_map(ax, fig, item)
     first = maps[0]
     tolerances = ", ".join(f"{m.metric} <= {m.tolerance:g}" for m in maps if m.tolerance)
-    fig.suptitle(f"{first.simulator} vs {REFERENCE}: worst case per cell, {first.spec.title}\n"
+    fig.suptitle(fonts.drawable(
+                 f"{first.simulator} vs {REFERENCE}: worst case per cell, {first.spec.title}\n"
                  f"white outline: cells within tolerance ({tolerances or 'none given'}); red "
                  "dashed: v omega = mu g (no-side-slip assumption fails beyond); red x: failed "
-                 "points; grey: no value",
+                 "points; grey: no value"),
                  fontsize="small")  # fmt: skip
     fig.subplots_adjust(left=0.06, right=0.97, bottom=0.14, top=0.82, wspace=0.35)
     return save_figure(fig, path, dpi=DPI)
@@ -134,7 +136,8 @@ def plot_distributions(spec: SweepSpec, rows: Columns, simulator: str, path: Pat
         ax.set_ylabel("points")
     for ax in axes[len(metrics) :]:
         ax.set_visible(False)
-    fig.suptitle(f"{simulator} vs {REFERENCE}: distribution over {spec.name}'s points",
+    fig.suptitle(fonts.drawable(f"{simulator} vs {REFERENCE}: distribution over {spec.name}'s "
+                                "points"),
                  fontsize="medium")  # fmt: skip
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.08, top=0.88, hspace=0.6, wspace=0.3)
     return save_figure(fig, path, dpi=DPI)
