@@ -37,12 +37,15 @@ EXIT_CHECK_FAILED = 1
 EXIT_USAGE = 2
 EXIT_INPUT = 3
 EXIT_SIMULATION_FAILED = 4
+EXIT_INTERRUPTED = 130
 EXIT_CODES = {
     EXIT_OK: "every check passed",
     EXIT_CHECK_FAILED: "a physics or regression check failed",
     EXIT_USAGE: "the command line is wrong (argparse's usage error)",
-    EXIT_INPUT: "an input is wrong: a file missing, unreadable or invalid, a value out of range",
+    EXIT_INPUT: "an input is wrong: a file missing, unreadable or invalid (a damaged bundle "
+    "too), a value out of range, an output place that cannot be written",
     EXIT_SIMULATION_FAILED: "a simulator failed on a scenario (recorded; the rest ran)",
+    EXIT_INTERRUPTED: "interrupted (Ctrl-C): what was complete is kept, nothing half-written",
 }
 
 
@@ -483,7 +486,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INPUT
     except KeyboardInterrupt:
         _say("ddxval: interrupted")
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":
