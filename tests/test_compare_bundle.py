@@ -18,7 +18,7 @@ from ddxval.compare.pipeline.bundle import (
     write_bundle,
 )
 from ddxval.compare.pipeline.checks import check
-from ddxval.compare.pipeline.results import Run
+from ddxval.compare.pipeline.results import BUNDLE_ID, Run
 from ddxval.errors import ParameterError
 from ddxval.simulator import Failure
 from ddxval.trajectory import SERIES
@@ -69,7 +69,9 @@ def test_a_bundle_reads_back_what_was_written(tmp_path: Path) -> None:
     write_bundle(result, tmp_path / "bundle")
     back = read_bundle(tmp_path / "bundle")
     assert back.simulators == result.simulators and back.reference == result.reference
-    assert back.info == result.info
+    # every bundle written gets an id of its own (the report and recording name it)
+    assert back.info == {**result.info, BUNDLE_ID: back.info[BUNDLE_ID]}
+    assert len(back.info[BUNDLE_ID]) == 16
     assert back.checks == result.checks
     for before, after in zip(result.scenarios, back.scenarios, strict=True):
         assert after.scenario == before.scenario
