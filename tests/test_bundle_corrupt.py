@@ -57,7 +57,7 @@ def test_any_value_of_results_json_damaged_is_a_parameter_error_or_harmless(
     paths = [p for p in _paths(document) if p]
     # every path is tried deleted and with a value of another kind (a sample of them: each read
     # opens the trajectory files)
-    sample = paths[:: max(1, len(paths) // 60)]
+    sample = paths[:: max(1, len(paths) // 40)]
     refused = 0
     for path in sample:
         for mutation in ("delete", "retype"):

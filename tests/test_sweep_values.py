@@ -107,3 +107,11 @@ def test_integer_values_of_a_number_axis_are_the_same_points_as_floats(tmp_path:
     ints = _load(tmp_path, "[grid]\nmu = { values = [1, 0.5] }")
     floats = _load(tmp_path, "[grid]\nmu = { values = [1.0, 0.5] }")
     assert [p.hash for p in ints.points()] == [p.hash for p in floats.points()]
+
+
+def test_a_sweep_name_too_long_for_its_points_names_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(BASE.replace('name = "t"', f'name = "{"s" * 230}"', 1)
+                    + "[grid]\nmu = { values = [0.5] }")  # fmt: skip
+    with pytest.raises(ParameterError, match=r"230 bytes.*at most 220 bytes"):
+        load_sweep(path)

@@ -102,7 +102,7 @@ from ddxval.compare.inputs.scenario_file import (
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.simulators import registered
 from ddxval.errors import ParameterError
-from ddxval.scenario import Scenario
+from ddxval.scenario import MAX_NAME_BYTES, Scenario
 
 if TYPE_CHECKING:
     from scipy.stats._distn_infrastructure import rv_continuous_frozen
@@ -855,12 +855,23 @@ class _Settings:
     budget: bool
 
 
+def _check_name_length(where: str, name: str) -> None:
+    """Each point is a scenario named ``<name>-<index>``: the name leaves room for the index."""
+    longest = MAX_NAME_BYTES - len("-") - len(str(DEFAULT_MAX_POINTS * 10))
+    if len(name.encode()) > longest:
+        allowed = (f"at most {longest} bytes of UTF-8 (each point is a scenario named "
+                   f"<name>-<index>, and a scenario name holds {MAX_NAME_BYTES})")  # fmt: skip
+        raise ParameterError("name", f"{name[:24]}... ({len(name.encode())} bytes)", allowed,
+                             where)  # fmt: skip
+
+
 def _sweep_settings(source: str, settings: dict[str, object]) -> _Settings:
     check_keys(f"{source}: [sweep]", "", settings, SWEEP_KEYS, ("name",))
     where = f"{source}: [sweep]"
     name = settings["name"]
     if not name or not all(c.isalnum() or c in "_-" for c in name):  # type: ignore[union-attr]
         raise ParameterError("name", name, "letters, digits, '_' and '-' only", where)
+    _check_name_length(where, name)  # type: ignore[arg-type]
     chunk_size = settings.get("chunk_size", DEFAULT_CHUNK_SIZE)
     if chunk_size < 1:  # type: ignore[operator]
         raise ParameterError("chunk_size", chunk_size, "an integer >= 1", where)
