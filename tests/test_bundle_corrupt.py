@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from compare.bundle import RESULTS, read_bundle, write_bundle
-from compare.checks import check
 
-from compare.cli import EXIT_INPUT, main
+from ddxval.compare.cli import EXIT_INPUT, main
+from ddxval.compare.pipeline.bundle import RESULTS, read_bundle, write_bundle
+from ddxval.compare.pipeline.checks import check
 from ddxval.errors import ParameterError
 from tests.conftest import synthetic_item, synthetic_suite
 

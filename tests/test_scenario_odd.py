@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from ddxval import fonts
 from ddxval.compare.cli import EXIT_INPUT, main
 from ddxval.compare.inputs.scenario_file import (
     builtin_scenario,
@@ -17,7 +18,6 @@ from ddxval.compare.inputs.scenario_file import (
     load_scenario_file,
     scenario_content,
 )
-from ddxval.compare.outputs import fonts
 from ddxval.compare.pipeline.measure import measured_tolerances
 from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES as DEFAULT_TOLERANCES
 from ddxval.compare.pipeline.tolerances import load_tolerances

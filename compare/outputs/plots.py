@@ -19,8 +19,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ddxval import fonts
 from ddxval.compare.analysis.budget import Budget
-from ddxval.compare.outputs import fonts
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.outputs.styles import ALIGNED, style
 from ddxval.compare.pipeline.results import ScenarioResult

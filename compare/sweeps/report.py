@@ -27,7 +27,7 @@ from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from ddxval.compare.outputs import fonts
+from ddxval import fonts
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.suite import run_info
 from ddxval.compare.simulators import REFERENCE

@@ -27,6 +27,8 @@ from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 
+import pyarrow as pa
+
 from ddxval.compare.simulators import REFERENCE, registered
 from ddxval.compare.sweeps.chunk import Job, Outcome, run_chunk
 from ddxval.compare.sweeps.cluster import dask_client, run_on
@@ -133,22 +135,30 @@ def run_sweep(
                 with context as active:
                     queued = itertools.chain([first], jobs)
                     outcomes = _run_here(queued) if local else run_on(active, queued)
-                    for job, outcome in outcomes:
-                        if isinstance(outcome, BaseException):
-                            lost += len(job.points)
-                            bar.write(f"sweep: a chunk of {len(job.points)} points was lost: "  # type: ignore[attr-defined]
-                                      f"{type(outcome).__name__}: {outcome}")  # fmt: skip
-                        else:
-                            store.write(outcome, schema)
-                            ran += len(outcome)
-                            failed += sum(bool(row["failed"]) for row in outcome)
-                        bar.update(len(job.points))  # type: ignore[attr-defined]
-                        bar.set_postfix(failed=failed, refresh=False)  # type: ignore[attr-defined]
+                    ran, failed, lost = _store_outcomes(outcomes, store, schema, bar)
         finally:
             bar.close()  # type: ignore[attr-defined]
     wall = time.perf_counter() - start
     before = len(design & stored)
     return SweepOutcome(len(design), before, ran, failed, lost, wall, where)
+
+
+def _store_outcomes(outcomes: Iterator[Outcome], store: SweepStore, schema: pa.Schema,
+                    bar: object) -> tuple[int, int, int]:  # fmt: skip
+    """Write each chunk's rows as they come; points run, failed and lost with their task."""
+    ran = failed = lost = 0
+    for job, outcome in outcomes:
+        if isinstance(outcome, BaseException):
+            lost += len(job.points)
+            bar.write(f"sweep: a chunk of {len(job.points)} points was lost: "  # type: ignore[attr-defined]
+                      f"{type(outcome).__name__}: {outcome}")  # fmt: skip
+        else:
+            store.write(outcome, schema)
+            ran += len(outcome)
+            failed += sum(bool(row["failed"]) for row in outcome)
+        bar.update(len(job.points))  # type: ignore[attr-defined]
+        bar.set_postfix(failed=failed, refresh=False)  # type: ignore[attr-defined]
+    return ran, failed, lost
 
 
 def _executor(local: bool, client: object | None, workers: int | None,
