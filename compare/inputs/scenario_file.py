@@ -433,9 +433,17 @@ def scenario_table(scenario: Scenario) -> dict[str, object]:
 
 def scenario_content(scenario: Scenario) -> str:
     """A content hash of a scenario: its table without name and description (what its results
-    depend on), 16 hex digits of a SHA-256. Tolerance files keep it per scenario, so that bands
-    measured on one scenario never bound another that only shares its name."""
+    depend on), each simulator's options and the robot parameters only where they differ from
+    their defaults (so a new option with a default changes no hash), 16 hex digits of a
+    SHA-256. Tolerance files keep it per scenario, so that bands measured on one scenario never
+    bound another that only shares its name."""
     table = {k: v for k, v in scenario_table(scenario).items() if k not in ("name", "description")}
+    defaults = {name: _plain(simulator.options_type()) for name, simulator in registered().items()}
+    defaults["parameters"] = {k: v for k, v in _plain(PAPER_PARAMETERS).items()  # type: ignore[union-attr]
+                              if k != "friction_coefficient"}  # fmt: skip
+    for key, default in defaults.items():
+        if isinstance(table.get(key), dict) and isinstance(default, dict):
+            table[key] = {k: v for k, v in table[key].items() if default.get(k) != v}  # type: ignore[union-attr]
     text = json.dumps(table, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
