@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -21,28 +22,30 @@ from ddxval.compare.inputs.scenario_file import (
     check_scenario_set,
     load_scenario_file,
 )
+from ddxval.compare.pipeline.run_output import BUNDLE, RECORDING, REPORT, SCREENSHOT
 from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, Tolerances, load_tolerances
 from ddxval.errors import ParameterError, SimulationError
 from ddxval.scenario import Scenario
 
 DEFAULT_OUT = Path("out")
-BUNDLE = "bundle"
-REPORT = "report"
-RECORDING = "ddxval.rrd"
-SCREENSHOT = "rerun_viewer.png"
 SCREENSHOT_SCENARIO = "paper_10_15"
+CHECK_NOTE_VALUES = 10_000
+"""Axis values past which ``ddxval sweep`` says it is trying them (about 1 ms each)."""
 
 EXIT_OK = 0
 EXIT_CHECK_FAILED = 1
 EXIT_USAGE = 2
 EXIT_INPUT = 3
 EXIT_SIMULATION_FAILED = 4
+EXIT_INTERRUPTED = 130
 EXIT_CODES = {
     EXIT_OK: "every check passed",
     EXIT_CHECK_FAILED: "a physics or regression check failed",
     EXIT_USAGE: "the command line is wrong (argparse's usage error)",
-    EXIT_INPUT: "an input is wrong: a file missing, unreadable or invalid, a value out of range",
+    EXIT_INPUT: "an input is wrong: a file missing, unreadable or invalid (a damaged bundle "
+    "too), a value out of range, an output place that cannot be written",
     EXIT_SIMULATION_FAILED: "a simulator failed on a scenario (recorded; the rest ran)",
+    EXIT_INTERRUPTED: "interrupted (Ctrl-C): what was complete is kept, nothing half-written",
 }
 
 
@@ -75,10 +78,10 @@ def _select(files: Sequence[str], names: Sequence[str]) -> list[Scenario]:
     return [by_name[n] for n in names]
 
 
-def _tolerances(argument: str, names: set[str]) -> list[Tolerances]:
+def _tolerances(argument: str, scenarios: Sequence[Scenario]) -> list[Tolerances]:
     if argument == "none":
         return []
-    known = {s.name for s in builtin_scenarios()} | names
+    known = {s.name for s in builtin_scenarios()} | {s.name for s in scenarios}
     return [load_tolerances(argument, scenario_names=known)]
 
 
@@ -94,6 +97,11 @@ def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
 
     names = [item.scenario.name for item in result.scenarios]  # type: ignore[attr-defined]
     for bands in tolerances:
+        for item in result.scenarios:  # type: ignore[attr-defined]
+            if not bands.applies_to(item.scenario):
+                _say(f"note: scenario {item.scenario.name!r} is not the one {bands.source} "
+                     "measured under that name (its content differs): none of its regression "
+                     "bands apply")  # fmt: skip
         uncovered = bands.unbounded(names)
         if uncovered:
             count = sum(map(len, uncovered.values()))
@@ -113,42 +121,51 @@ def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from ddxval.compare.pipeline.bundle import write_bundle, write_checks
+    from ddxval.compare.pipeline.bundle import with_bundle_id, write_bundle, write_checks
+    from ddxval.compare.pipeline.run_output import staged_output
     from ddxval.compare.pipeline.suite import run_suite
 
     scenarios = _select(args.file, args.scenario)
-    tolerances = _tolerances(args.tolerances, {s.name for s in scenarios})
+    tolerances = _tolerances(args.tolerances, scenarios)
     out = output_directory(args.out, "--out")
-    _say(f"ddxval {_version()}: {len(scenarios)} scenarios")
-    start = time.perf_counter()
-    result = run_suite(scenarios, uncertainty=not args.no_uncertainty,
-                       budgets=not args.no_budget, progress=_say)  # fmt: skip
-    bundle = write_bundle(result, out / BUNDLE)
-    _say(f"bundle: {bundle}")
-    result = _check_and_say(result, tolerances)
-    write_checks(bundle, result)
-    recording = None
-    if not args.no_recording:
-        from ddxval.compare.outputs.rerun_log import write_recording
+    with staged_output(out) as stage:
+        _say(f"ddxval {_version()}: {len(scenarios)} scenarios")
+        start = time.perf_counter()
+        result = run_suite(scenarios, uncertainty=not args.no_uncertainty,
+                           budgets=not args.no_budget, progress=_say)  # fmt: skip
+        result = with_bundle_id(result)
+        bundle = write_bundle(result, stage / BUNDLE)
+        result = _check_and_say(result, tolerances)
+        write_checks(bundle, result)
+        recording = None
+        if not args.no_recording:
+            from ddxval.compare.outputs.rerun_log import write_recording
 
-        recording = write_recording(result, out / RECORDING)
-        _say(f"recording: {recording}")
-    if not args.no_report:
+            recording = write_recording(result, stage / RECORDING)
         shot = None
-        if recording is not None and not args.no_screenshot:
-            shot = _screenshot(recording, out / SCREENSHOT, [s.name for s in scenarios])
-        _report(result, out / REPORT, shot, bundle)
+        if not args.no_report:
+            if recording is not None and not args.no_screenshot:
+                shot = _screenshot(recording, stage / SCREENSHOT, [s.name for s in scenarios])
+            _report(result, stage / REPORT, shot, bundle, say=False)
+    _say(f"bundle: {out / BUNDLE} (id {result.info['bundle id']})")  # type: ignore[attr-defined]
+    if recording is not None:
+        _say(f"recording: {out / RECORDING}")
+    if shot is not None:
+        _say(f"screenshot: {out / SCREENSHOT}")
+    if not args.no_report:
+        _say(f"report: {out / REPORT / 'report.md'}")
     _say(f"{time.perf_counter() - start:.1f} s")
     return _exit_code(result)
 
 
-def _report(result: object, out: Path, shot: Path | None, bundle: Path) -> None:
+def _report(result: object, out: Path, shot: Path | None, bundle: Path, say: bool = True) -> None:
     from ddxval.compare.outputs.findings import findings
     from ddxval.compare.outputs.report import write_report
 
     report = write_report(result, out, findings=findings(result), screenshot=shot,  # type: ignore[arg-type]
                           bundle=bundle)  # fmt: skip
-    _say(f"report: {report}")
+    if say:
+        _say(f"report: {report}")
 
 
 def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None:
@@ -160,7 +177,6 @@ def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None
     except (ViewerUnavailableError, TimeoutError) as exc:
         _say(f"note: no viewer screenshot ({exc}); the report goes without it")
         return None
-    _say(f"screenshot: {png}")
     return png
 
 
@@ -174,8 +190,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     from ddxval.compare.pipeline.bundle import write_checks
 
     result = _bundle(args.bundle)
-    names = {item.scenario.name for item in result.scenarios}  # type: ignore[attr-defined]
-    result = _check_and_say(result, _tolerances(args.tolerances, names))
+    scenarios = [item.scenario for item in result.scenarios]  # type: ignore[attr-defined]
+    result = _check_and_say(result, _tolerances(args.tolerances, scenarios))
     write_checks(args.bundle, result)
     return _exit_code(result)
 
@@ -288,17 +304,29 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from ddxval.compare.sweeps.run import run_sweep, sweep_status
-    from ddxval.compare.sweeps.spec import load_sweep
+    from ddxval.compare.sweeps.spec import check_axis_values, duration_text, read_sweep
     from ddxval.compare.sweeps.store import SweepStore
 
-    spec = load_sweep(args.spec)
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "an integer >= 1")
+    if args.max_points < 1:
+        raise ParameterError("--max-points", args.max_points, "an integer >= 1")
+    spec = read_sweep(args.spec, max_points=args.max_points)
+    cores = 1 if args.local else args.workers or os.cpu_count() or 1
+    estimate = duration_text(spec.estimated_core_seconds() / cores)
+    unit = ("core" if args.local else "worker") + ("s" if cores > 1 else "")
+    _say(f"sweep {spec.name}: {spec.size} points ({spec.shape}), roughly {estimate} on "
+         f"{cores} {unit} if none is done yet")  # fmt: skip
+    values = sum(len(a.values) for a in spec.grid)
+    if values > CHECK_NOTE_VALUES:
+        _say(f"checking {values} axis values on the base scenario")
+    check_axis_values(spec)
     out = Path(args.out or DEFAULT_OUT / "sweeps" / spec.name)
-    store = SweepStore(out)
     if not args.status:
         output_directory(out, "--out")
-        _say(f"ddxval {_version()}: sweep {spec.name}, {spec.size} points, into {out}")
+    store = SweepStore(out)
+    if not args.status:
+        _say(f"ddxval {_version()}: sweep {spec.name} into {out}")
         outcome = run_sweep(spec, store, local=args.local, workers=args.workers,
                             scheduler=args.scheduler)  # fmt: skip
         _say(outcome.summary())
@@ -422,6 +450,8 @@ def _add_reference_commands(sub: Subcommands) -> None:
 
 def _add_sweep(sub: Subcommands) -> None:
     """``sweep``: run a sweep file."""
+    from ddxval.compare.sweeps.spec import DEFAULT_MAX_POINTS
+
     sweep = sub.add_parser("sweep", help="run a sweep file: agreement maps over many scenarios")
     sweep.add_argument("spec", help="a sweep TOML file (e.g. compare/sweeps/voltage_friction.toml)")
     sweep.add_argument("--out", help="sweep directory (default: out/sweeps/<name>)")
@@ -432,6 +462,10 @@ def _add_sweep(sub: Subcommands) -> None:
     where.add_argument("--workers", type=int, help="LocalCluster worker processes (default: cores)")
     where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler to use")
     where.add_argument("--local", action="store_true", help="run in this process, without Dask")
+    sweep.add_argument(
+        "--max-points", type=int, default=DEFAULT_MAX_POINTS, metavar="N",
+        help=f"refuse a design of more points (default {DEFAULT_MAX_POINTS})",
+    )  # fmt: skip
     sweep.add_argument("--no-report", action="store_true", help="skip the report")
     sweep.add_argument("--no-recording", action="store_true", help="skip the Rerun recording")
     sweep.set_defaults(handler=cmd_sweep)
@@ -452,7 +486,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INPUT
     except KeyboardInterrupt:
         _say("ddxval: interrupted")
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

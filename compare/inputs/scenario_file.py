@@ -69,6 +69,10 @@ reads one with the same checks: results bundles store their scenarios that way.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
+import json
+import math
 import types
 import typing
 from collections.abc import Callable, Mapping, Sequence
@@ -92,16 +96,19 @@ Kind = tuple[str, Callable[[object], bool]]
 
 
 def _is_number(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+    """A finite int or float (TOML's nan and inf are refused where the user wrote them)."""
+    return (
+        isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    )
 
 
-NUMBER: Kind = ("a number", _is_number)
+NUMBER: Kind = ("a finite number", _is_number)
 INTEGER: Kind = ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool))
 STRING: Kind = ("a string", lambda v: isinstance(v, str))
 BOOLEAN: Kind = ("true or false", lambda v: isinstance(v, bool))
 TABLE: Kind = ("a table", lambda v: isinstance(v, dict))
 NUMBERS: Kind = (
-    "an array of numbers",
+    "an array of finite numbers",
     lambda v: isinstance(v, list) and all(_is_number(x) for x in v),
 )
 STRINGS: Kind = (
@@ -212,10 +219,18 @@ def kind_of(hint: object) -> Kind:
     raise TypeError(f"options field type {hint!r} has no TOML form")
 
 
+@functools.cache
+def _fields_of(options_type: type) -> tuple[dict[str, object], dict[str, Kind]]:
+    """An options record's type hints and TOML kinds by field (resolved once: resolving the
+    annotations costs more than the rest of reading a scenario)."""
+    hints = typing.get_type_hints(options_type)
+    kinds = {f.name: kind_of(hints[f.name]) for f in dataclasses.fields(options_type)}
+    return hints, kinds
+
+
 def _options(where: str, section: str, options_type: type[T], table: dict[str, object]) -> T:
     """An options record from its table: every key checked, nested records read recursively."""
-    hints = typing.get_type_hints(options_type)
-    kinds = {f.name: kind_of(hints[f.name]) for f in dataclasses.fields(options_type)}  # type: ignore[arg-type]
+    hints, kinds = _fields_of(options_type)
     check_keys(where, section, table, kinds)
     arguments: dict[str, object] = {}
     for key, value in table.items():
@@ -298,7 +313,8 @@ def _check_timing(where: str, scenario: Scenario) -> None:
 
 def _label(index: int, table: dict[str, object]) -> str:
     name = table.get("name")
-    return f"scenario {name!r}" if isinstance(name, str) else f"scenario #{index + 1}"
+    short = isinstance(name, str) and len(name) <= 40
+    return f"scenario {name!r}" if short else f"scenario #{index + 1}"
 
 
 def load_scenario_file(path: str | Path) -> list[Scenario]:
@@ -413,6 +429,23 @@ def scenario_table(scenario: Scenario) -> dict[str, object]:
     for name, options in scenario.options.items():
         table[name] = _plain(options)
     return {key: value for key, value in table.items() if not _is_empty_default(key, value)}
+
+
+def scenario_content(scenario: Scenario) -> str:
+    """A content hash of a scenario: its table without name and description (what its results
+    depend on), each simulator's options and the robot parameters only where they differ from
+    their defaults (so a new option with a default changes no hash), 16 hex digits of a
+    SHA-256. Tolerance files keep it per scenario, so that bands measured on one scenario never
+    bound another that only shares its name."""
+    table = {k: v for k, v in scenario_table(scenario).items() if k not in ("name", "description")}
+    defaults = {name: _plain(simulator.options_type()) for name, simulator in registered().items()}
+    defaults["parameters"] = {k: v for k, v in _plain(PAPER_PARAMETERS).items()  # type: ignore[union-attr]
+                              if k != "friction_coefficient"}  # fmt: skip
+    for key, default in defaults.items():
+        if isinstance(table.get(key), dict) and isinstance(default, dict):
+            table[key] = {k: v for k, v in table[key].items() if default.get(k) != v}  # type: ignore[union-attr]
+    text = json.dumps(table, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _is_empty_default(key: str, value: object) -> bool:

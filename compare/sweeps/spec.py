@@ -73,19 +73,21 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import typing
-from collections.abc import Iterator, Mapping, Sequence
+import warnings
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import stats
-from scipy.stats import qmc
 
 from ddxval.compare.inputs.reading import read_toml
 from ddxval.compare.inputs.scenario_file import (
+    INTEGER,
     NUMBER,
     PARAMETER_KEYS,
     STRING,
@@ -93,13 +95,17 @@ from ddxval.compare.inputs.scenario_file import (
     VOLTAGE_TYPES,
     Kind,
     check_keys,
+    kind_of,
     scenario_from_table,
     scenario_table,
 )
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.simulators import registered
 from ddxval.errors import ParameterError
-from ddxval.scenario import Scenario
+from ddxval.scenario import MAX_NAME_BYTES, Scenario
+
+if TYPE_CHECKING:
+    from scipy.stats._distn_infrastructure import rv_continuous_frozen
 
 DEFAULT_CHUNK_SIZE = 50
 FRECHET_METRICS = ("frechet_m", "frechet_partial_m")
@@ -128,10 +134,24 @@ DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
 HASHED_VERSIONS = ("ddxval", "mujoco")
 """Packages whose versions enter every point's hash (a new version computes afresh)."""
 
+MEASURED_DURATION_S = 20.0
+"""Simulated time of the points whose cost ``benchmarks/bench_sweep.py`` measured, s."""
+CORE_S_DEFAULT = 0.153
+"""Core-seconds a 20 s point costs with the default metrics (bench_sweep.py, this 2-core
+machine; every cost scales with the simulated time)."""
+CORE_S_FRECHET = 0.321 - 0.153
+"""What the two Frechet distances add to a 20 s point, core-s."""
+CORE_S_UNCERTAINTY = 1.05 - 0.153
+"""What each simulator's numerical uncertainty adds (MuJoCo at dt/2 and dt/4...), core-s."""
+CORE_S_BUDGET = 1.53 - 1.05
+"""What the error budget adds on top of the uncertainties, core-s."""
+DEFAULT_MAX_POINTS = 100_000
+"""The largest sweep run without ``--max-points`` (about 2 h of 20 s points on 2 cores)."""
+
 BOOL: Kind = ("true or false", lambda v: isinstance(v, bool))
 INTEGER_KIND: Kind = ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool))
 SCALARS: Kind = (
-    "an array of numbers or strings",
+    "an array of numbers, strings or booleans",
     lambda v: isinstance(v, list) and all(isinstance(x, int | float | str) for x in v),
 )
 SWEEP_KEYS: dict[str, Kind] = {
@@ -206,7 +226,9 @@ class RandomAxis:
     high: float = math.inf
 
     @property
-    def frozen(self) -> stats.rv_continuous:
+    def frozen(self) -> rv_continuous_frozen:
+        from scipy import stats  # imported when needed: it takes most of the CLI's start-up
+
         p = self.parameters
         if self.distribution == "uniform":
             return stats.uniform(loc=p["low"], scale=p["high"] - p["low"])
@@ -217,8 +239,10 @@ class RandomAxis:
     def values(self, unit: np.ndarray) -> np.ndarray:
         """Samples from points ``unit`` of the unit interval, by the truncated inverse CDF."""
         law = self.frozen
-        lo, hi = law.cdf(self.low), law.cdf(self.high)
-        return np.asarray(law.ppf(lo + unit * (hi - lo)), dtype=float)
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            lo, hi = law.cdf(self.low), law.cdf(self.high)
+            return np.asarray(law.ppf(lo + unit * (hi - lo)), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -233,6 +257,8 @@ class RandomDesign:
     @cached_property
     def samples(self) -> np.ndarray:
         """The design's values, shape (points, len(axes)), in the axes' units."""
+        from scipy.stats import qmc
+
         d = len(self.axes)
         engine = (
             qmc.LatinHypercube(d, rng=self.seed)
@@ -326,6 +352,27 @@ class SweepSpec:
     def size(self) -> int:
         """Number of points."""
         return math.prod(len(a.values) for a in self.grid) * self.n_random
+
+    @property
+    def shape(self) -> str:
+        """The design's shape, e.g. "7 x 7 x 6" or "7 x 32 samples"."""
+        parts = [str(len(a.values)) for a in self.grid]
+        if self.random:
+            parts.append(f"{self.random.points} samples")
+        return " x ".join(parts)
+
+    def estimated_core_seconds(self) -> float:
+        """A rough cost of the whole design, core-s (``core_seconds_per_point`` at the mean
+        simulated time of the points)."""
+        duration = float(self.base["duration_s"])  # type: ignore[arg-type]
+        for axis in self.grid:
+            if axis.name == "duration_s":
+                duration = float(np.mean(axis.values))  # type: ignore[arg-type]
+        for j, axis in enumerate(self.random_axes):
+            if axis.name == "duration_s":
+                duration = float(np.mean(self.random.samples[:, j]))  # type: ignore[union-attr]
+        per_point = core_seconds_per_point(duration, self.metrics, self.uncertainty, self.budget)
+        return per_point * self.size
 
     @property
     def point_options(self) -> PointOptions:
@@ -461,6 +508,34 @@ def _option_fields(options_type: type, prefix: str = "") -> list[str]:
     return names
 
 
+def axis_kind(name: str) -> Kind:
+    """The TOML kind of the value an axis sets: a number, except for simulator options, whose
+    kind follows their field's type (``mujoco.noslip_iterations`` an integer...)."""
+    simulator, _, option = name.partition(".")
+    options_type = registered()[simulator].options_type if simulator in registered() else None
+    if options_type is None:
+        return NUMBER
+    *parents, leaf = option.split(".")
+    try:
+        for parent in parents:
+            options_type = typing.get_type_hints(options_type)[parent]
+        return kind_of(typing.get_type_hints(options_type)[leaf])
+    except (KeyError, TypeError):  # not an option: refused by name elsewhere
+        return NUMBER
+
+
+def _axis_value(where: str, key: str, value: object, kind: Kind) -> float | int | str | bool:
+    """One value of an axis, checked against the kind of what it sets (a number becomes a float,
+    so that 1 and 1.0 are one point; an integer option keeps its integers)."""
+    if kind is NUMBER:
+        if not NUMBER[1](value):
+            raise ParameterError(key, value, "a finite number (this axis sets a number)", where)
+        return float(value)  # type: ignore[arg-type]
+    if kind is INTEGER and not (isinstance(value, int) and not isinstance(value, bool)):
+        raise ParameterError(key, value, "an integer (this axis sets an integer option)", where)
+    return value  # type: ignore[return-value]
+
+
 def _check_axis_name(where: str, name: str, known: Sequence[str]) -> None:
     if name not in known:
         allowed = "a known axis: " + ", ".join(known)
@@ -469,6 +544,7 @@ def _check_axis_name(where: str, name: str, known: Sequence[str]) -> None:
 
 def _grid_axis(where: str, name: str, table: dict[str, object]) -> GridAxis:
     check_keys(where, "", table, GRID_KEYS)
+    kind = axis_kind(name)
     if "values" in table:
         extra = sorted(set(table) & {"from", "to", "steps", "scale"})
         if extra:
@@ -479,11 +555,22 @@ def _grid_axis(where: str, name: str, table: dict[str, object]) -> GridAxis:
             raise ParameterError("values", [], "at least one value", where)
         if len(set(map(repr, values))) != len(values):
             raise ParameterError("values", list(values), "distinct values", where)
-        return GridAxis(name, tuple(float(v) if isinstance(v, int) else v for v in values))
+        checked = tuple(
+            _axis_value(where, f"values[{i}]", v, kind) for i, v in enumerate(values)
+        )
+        if len(set(map(repr, checked))) != len(checked):
+            raise ParameterError("values", list(values), "distinct values", where)
+        return GridAxis(name, checked)
     for key in ("from", "to", "steps"):
         if key not in table:
             raise ParameterError(key, None, f"{GRID_KEYS[key][0]} (required without values)",
                                  where)  # fmt: skip
+    if kind is not NUMBER and kind is not INTEGER:
+        allowed = f"values = [...] (this axis sets {kind[0]}, not a number)"
+        raise ParameterError("from", table["from"], allowed, where)
+    if kind is INTEGER:
+        for key in ("from", "to"):
+            _axis_value(where, key, table[key], kind)
     steps, low, high = table["steps"], float(table["from"]), float(table["to"])  # type: ignore[arg-type]
     if steps < 2:  # type: ignore[operator]
         raise ParameterError("steps", steps, "an integer >= 2 (one value: values = [x])", where)
@@ -498,7 +585,17 @@ def _grid_axis(where: str, name: str, table: dict[str, object]) -> GridAxis:
                                  "a number > 0 (scale = 'log')", where)  # fmt: skip
         values = np.geomspace(low, high, steps)  # type: ignore[arg-type]
     else:
-        values = np.linspace(low, high, steps)  # type: ignore[arg-type]
+        with np.errstate(over="ignore", invalid="ignore"):
+            values = np.linspace(low, high, steps)  # type: ignore[arg-type]
+    if not np.isfinite(values).all():
+        raise ParameterError("to", high, f"a value whose distance from from = {low} is a finite "
+                             "number", where)  # fmt: skip
+    if kind is INTEGER:
+        if not np.array_equal(values, np.round(values)):
+            allowed = (f"from, to and steps giving whole numbers (this axis sets an integer "
+                       f"option; e.g. steps = {int(abs(high - low)) + 1})")  # fmt: skip
+            raise ParameterError("steps", steps, allowed, where)
+        return GridAxis(name, tuple(int(v) for v in values))
     return GridAxis(name, tuple(float(v) for v in values))
 
 
@@ -524,6 +621,9 @@ def _random_axis(where: str, name: str, table: dict[str, object]) -> RandomAxis:
         allowed = f"the keys of {kind}: " + ", ".join(("distribution", *own, *bounds))
         raise ParameterError(unknown[0], table[unknown[0]], allowed, where)
     parameters = {key: float(table[key]) for key in own}  # type: ignore[arg-type]
+    if axis_kind(name) is not NUMBER:
+        allowed = f"an axis that sets a number ({name} sets {axis_kind(name)[0]}: use [grid])"
+        raise ParameterError("axis", name, allowed, where)
     for key in ("std", "sigma", "median"):
         if key in parameters and not parameters[key] > 0:
             raise ParameterError(key, parameters[key], "a number > 0", where)
@@ -531,10 +631,23 @@ def _random_axis(where: str, name: str, table: dict[str, object]) -> RandomAxis:
     high = float(table.get("high", math.inf))  # type: ignore[arg-type]
     if not low < high:
         raise ParameterError("high", high, f"a number > low = {low}", where)
+    if kind == "uniform" and not math.isfinite(parameters["high"] - parameters["low"]):
+        raise ParameterError("high", parameters["high"], "a number whose distance from low is "
+                             "a finite number", where)  # fmt: skip
     axis = RandomAxis(name, kind, parameters, low, high)  # type: ignore[arg-type]
-    law = axis.frozen
-    if not law.cdf(high) - law.cdf(low) > 1e-9:
-        raise ParameterError("low", low, f"bounds that hold some probability of {kind}", where)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        law = axis.frozen
+        mass = law.cdf(high) - law.cdf(low)
+    if not mass > 1e-9:
+        key = "low" if "low" in table else "high" if "high" in table else own[0]
+        raise ParameterError(key, table[key], f"bounds that hold some probability of {kind}",
+                             where)  # fmt: skip
+    spread = axis.values(np.array([1e-9, 0.5, 1.0 - 1e-9]))
+    if not np.isfinite(spread).all():
+        key = own[-1]
+        raise ParameterError(key, table[key], f"a value for which {kind}'s samples are finite "
+                             "numbers (set low and high)", where)  # fmt: skip
     return axis
 
 
@@ -617,8 +730,80 @@ def point_metrics(metrics: tuple[str, ...], budget: bool) -> tuple[str, ...]:
     return (*metrics, OFF_CONTACT, *(BUDGET_METRICS if budget else ()))
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """The validated sweep of a sweep file (module docstring).
+def core_seconds_per_point(duration_s: float, metrics: Sequence[str], uncertainty: bool,
+                           budget: bool) -> float:  # fmt: skip
+    """A rough cost of one point, core-s: the benchmark's costs scaled to its simulated time."""
+    cost = CORE_S_DEFAULT
+    cost += CORE_S_FRECHET * (sum(m in FRECHET_METRICS for m in metrics) / len(FRECHET_METRICS))
+    cost += CORE_S_UNCERTAINTY * uncertainty + CORE_S_BUDGET * budget
+    return cost * duration_s / MEASURED_DURATION_S
+
+
+def duration_text(seconds: float) -> str:
+    """A duration as people say it: "40 s", "12 min", "3.5 h", "2.1 days"."""
+    if seconds < 1:
+        return "under 1 s"
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 90 * 60:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 48 * 3600:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"
+
+
+def _axis_length(table: Mapping[str, object]) -> int:
+    """How many values a grid axis table declares (0 if it is malformed: refused later)."""
+    values, steps = table.get("values"), table.get("steps")
+    if isinstance(values, list):
+        return len(values)
+    return steps if isinstance(steps, int) and not isinstance(steps, bool) and steps > 0 else 0
+
+
+def _check_size(source: str, points: int, max_points: int | None, duration_s: float,
+                metrics: Sequence[str], uncertainty: bool, budget: bool) -> None:  # fmt: skip
+    """Refuse a design of more than ``max_points`` points, saying how long it would take."""
+    if max_points is None or points <= max_points:
+        return
+    seconds = core_seconds_per_point(duration_s, metrics, uncertainty, budget) * points
+    cores = os.cpu_count() or 1
+    allowed = (f"at most {max_points} points (--max-points; this design would take roughly "
+               f"{duration_text(seconds / cores)} on {cores} cores: pass --max-points {points} "
+               "to run it anyway)")  # fmt: skip
+    raise ParameterError("points", points, allowed, source)
+
+
+def load_sweep(path: str | Path, max_points: int | None = None) -> SweepSpec:
+    """The validated sweep of a sweep file (module docstring): ``read_sweep``, then every axis
+    value tried on the base (``check_axis_values``).
+
+    Raises:
+        ParameterError: naming the file, the section or axis, the field and what is allowed.
+    """
+    spec = read_sweep(path, max_points)
+    check_axis_values(spec)
+    return spec
+
+
+def check_axis_values(spec: SweepSpec) -> None:
+    """Each value of each grid axis, and each random axis' extremes, tried on the base scenario
+    once (not per point): a bad value raises naming the axis and the value."""
+    for axis in spec.grid:
+        _try_values(spec.source, spec.base, axis.name, axis.values, "grid axis")
+    if spec.random is not None:
+        for j, axis in enumerate(spec.random.axes):
+            column = spec.random.samples[:, j]
+            extremes = sorted({float(column.min()), float(column.max())})
+            _try_values(spec.source, spec.base, axis.name, extremes, "random axis")
+
+
+def read_sweep(path: str | Path, max_points: int | None = None) -> SweepSpec:
+    """A sweep file read and checked except for trying each axis value on the base, which
+    ``check_axis_values`` does: fast whatever the size, so the size can be told first.
+
+    Args:
+        max_points: refuse a design of more points (its size known before any axis is
+            expanded or sampled); None: no limit.
 
     Raises:
         ParameterError: naming the file, the section or axis, the field and what is allowed.
@@ -633,10 +818,15 @@ def load_sweep(path: str | Path) -> SweepSpec:
         scenario_from_table(f"{source}: [base]", {**base, "budget": "report"})  # type: ignore[dict-item]
     known = axis_names(base)  # type: ignore[arg-type]
     grid_tables = _flatten(f"{source}: [grid]", document.get("grid", {}), set(GRID_KEYS))  # type: ignore[arg-type]
-    grid = _grid(source, base, grid_tables, known)  # type: ignore[arg-type]
+    def check_size(points: int) -> None:
+        _check_size(source, points, max_points, base_scenario.duration_s, settings.metrics,
+                    settings.uncertainty, settings.budget)  # fmt: skip
+
+    grid = _grid(source, grid_tables, known, check_size)  # type: ignore[arg-type]
     random = None
     if "random" in document:
-        random = _random(source, base, document["random"], grid_tables, known)  # type: ignore[arg-type]
+        size = math.prod(len(a.values) for a in grid)
+        random = _random(source, document["random"], grid_tables, known, size, check_size)  # type: ignore[arg-type]
     if not grid and random is None:
         raise ParameterError("grid", None, "a [grid] or a [random] design (or both)", source)
     computed = point_metrics(settings.metrics, settings.budget)
@@ -677,12 +867,23 @@ class _Settings:
     budget: bool
 
 
+def _check_name_length(where: str, name: str) -> None:
+    """Each point is a scenario named ``<name>-<index>``: the name leaves room for the index."""
+    longest = MAX_NAME_BYTES - len("-") - len(str(DEFAULT_MAX_POINTS * 10))
+    if len(name.encode()) > longest:
+        allowed = (f"at most {longest} bytes of UTF-8 (each point is a scenario named "
+                   f"<name>-<index>, and a scenario name holds {MAX_NAME_BYTES})")  # fmt: skip
+        raise ParameterError("name", f"{name[:24]}... ({len(name.encode())} bytes)", allowed,
+                             where)  # fmt: skip
+
+
 def _sweep_settings(source: str, settings: dict[str, object]) -> _Settings:
     check_keys(f"{source}: [sweep]", "", settings, SWEEP_KEYS, ("name",))
     where = f"{source}: [sweep]"
     name = settings["name"]
     if not name or not all(c.isalnum() or c in "_-" for c in name):  # type: ignore[union-attr]
         raise ParameterError("name", name, "letters, digits, '_' and '-' only", where)
+    _check_name_length(where, name)  # type: ignore[arg-type]
     chunk_size = settings.get("chunk_size", DEFAULT_CHUNK_SIZE)
     if chunk_size < 1:  # type: ignore[operator]
         raise ParameterError("chunk_size", chunk_size, "an integer >= 1", where)
@@ -700,34 +901,37 @@ def _sweep_settings(source: str, settings: dict[str, object]) -> _Settings:
     return _Settings(name, description, chunk_size, metrics, uncertainty, budget)  # type: ignore[arg-type]
 
 
-def _grid(source: str, base: dict[str, object], grid_tables: dict[str, dict[str, object]],
-          known: Sequence[str]) -> list[GridAxis]:  # fmt: skip
+def _grid(source: str, grid_tables: dict[str, dict[str, object]], known: Sequence[str],
+          check_size: Callable[[int], None]) -> list[GridAxis]:  # fmt: skip
+    """The grid's axes, the design's size checked before each axis is expanded."""
     grid = []
+    size = 1
     for axis_name, table in grid_tables.items():
-        axis_where = f"{source}: grid axis {axis_name!r}"
         _check_axis_name(f"{source}: [grid]", axis_name, known)
-        grid.append(_grid_axis(axis_where, axis_name, table))
-        _try_values(source, base, axis_name, grid[-1].values, "grid axis")
+        size *= _axis_length(table)
+        check_size(size)
+        grid.append(_grid_axis(f"{source}: grid axis {axis_name!r}", axis_name, table))
     return grid
 
 
 def _random(
     source: str,
-    base: dict[str, object],
     table: dict[str, object],
     grid_tables: dict[str, dict[str, object]],
     known: Sequence[str],
+    grid_size: int,
+    check_size: Callable[[int], None],
 ) -> RandomDesign:
+    """The random design, the design's size checked before anything is sampled."""
+    draws = table.get("points") if isinstance(table, dict) else None
+    if isinstance(draws, int) and draws > 0:
+        check_size(grid_size * draws)
     random = _random_design(source, table)
     for axis in random.axes:
         _check_axis_name(f"{source}: [random.axes]", axis.name, known)
         if axis.name in grid_tables:
             raise ParameterError("axis", axis.name, "an axis not also on the grid",
                                  f"{source}: [random.axes]")  # fmt: skip
-    for j, axis in enumerate(random.axes):
-        column = random.samples[:, j]
-        extremes = sorted({float(column.min()), float(column.max())})
-        _try_values(source, base, axis.name, extremes, "random axis")
     return random
 
 
