@@ -10,15 +10,14 @@ included) and total wheel spin inertia J (rotor armature plus the wheel body's o
 
 from __future__ import annotations
 
-import ctypes
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 
 from ddxval.errors import ParameterError
+from ddxval.mjcf.explicit import explicit_xml
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.parameters import RobotParameters
 
@@ -225,42 +224,9 @@ def _make_free(
         )
 
 
-XML_DIGITS = 17
-"""Significant digits of exported MJCF numbers: enough to round-trip every double exactly."""
-
-
 def export_xml(parameters: RobotParameters, options: MujocoOptions) -> str:
-    """The MJCF text of the exact model the twin runs for these parameters and options.
+    """The MJCF text of the exact model the twin runs, every default class written out.
 
-    MuJoCo writes XML numbers with 6 significant digits by default, which would move e.g. the
-    wheels' inertia 1.3166667e-4 by 3e-6 relative; its writer's precision is a private,
-    thread-local setting of libmujoco (``_mjPRIVATE__set_xml_precision``), raised here for the
-    export and restored after. Without it (another MuJoCo build), the text is MuJoCo's default.
+    Other MJCF readers need not implement MuJoCo's classes to read it (``mjcf/explicit.py``).
     """
-    spec = build_spec(parameters, options)
-    spec.compile()
-    setter, getter = _xml_precision_functions()
-    if setter is None or getter is None:
-        return spec.to_xml()
-    before = getter()
-    setter(XML_DIGITS)
-    try:
-        return spec.to_xml()
-    finally:
-        setter(before)
-
-
-def _xml_precision_functions() -> tuple[Callable[[int], None] | None, Callable[[], int] | None]:
-    """libmujoco's XML precision setter and getter, or (None, None) if this build has none."""
-    libraries = sorted(Path(mujoco.__file__).parent.glob("libmujoco.so*"))
-    if not libraries:
-        return None, None
-    library = ctypes.CDLL(str(libraries[0]))
-    try:
-        setter = library._mjPRIVATE__set_xml_precision
-        getter = library._mjPRIVATE__get_xml_precision
-    except AttributeError:
-        return None, None
-    setter.argtypes, setter.restype = [ctypes.c_int], None
-    getter.argtypes, getter.restype = [], ctypes.c_int
-    return setter, getter
+    return explicit_xml(build_spec(parameters, options))
