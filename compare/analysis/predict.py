@@ -39,6 +39,7 @@ Simpson's rule on the sample grid.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -179,9 +180,11 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
     after = _voltages(scenario, t)
     before = _voltages(scenario, np.nextafter(t, -np.inf))
     products = np.zeros((t.size, 4))
+    # The steps' widths and their exponentials do not change between passes: computed once.
+    which, holds = _holds(a, b, t)
     previous = None
     for _ in range(MAX_PASSES):
-        nu = _velocities(a, b, free, t, after, before, products)
+        nu = _velocities(b, free, which, holds, after, before, products)
         path = _integrate_pose(t, nu)
         moved = (
             np.inf
@@ -213,32 +216,46 @@ def _voltages(scenario: Scenario, t: Array) -> Array:
     return np.column_stack([scenario.left_voltage(t), scenario.right_voltage(t)])
 
 
+Hold = tuple[Array, Array, Array]
+
+
+def _holds(a: Array, b: Array, t: Array) -> tuple[Array, list[Hold]]:
+    """Which distinct width each step between the times ``t`` has, and each width's
+    first-order hold (``_first_order_hold``): one matrix exponential per distinct width."""
+    unique, which = np.unique(np.round(np.diff(t), 15), return_inverse=True)
+    return which, [_first_order_hold(a, b, float(h)) for h in unique]
+
+
 def _velocities(
-    a: Array, b: Array, free: Array, t: Array, after: Array, before: Array, products: Array
+    b: Array,
+    free: Array,
+    which: Array,
+    holds: Sequence[Hold],
+    after: Array,
+    before: Array,
+    products: Array,
 ) -> Array:
-    """nu at the times ``t``: the exact response of z' = A z + B w to inputs w linear within
+    """nu at the sample times: the exact response of z' = A z + B w to inputs w linear within
     each interval, from w(t_k) (voltages just after t_k) to w(t_k+1) (voltages just before).
 
     Per interval of length h, with the augmented exponential of ``scipy.signal.lsim``'s
-    first-order hold: z_k+1 = Ad z_k + Bd0 w_k + Bd1 w_k+1 (one matrix exponential per h).
+    first-order hold: z_k+1 = Ad z_k + Bd0 w_k + Bd1 w_k+1; step k's hold is
+    ``holds[which[k]]`` (``_holds``).
     """
     start = np.column_stack([after, products])
     end = np.column_stack([before, products])
-    widths = np.round(np.diff(t), 15)
-    unique, which = np.unique(widths, return_inverse=True)
-    holds = [_first_order_hold(a, b, float(h)) for h in unique]
-    drive = np.empty((t.size - 1, b.shape[0]))  # the inputs' share of each step, all at once
+    drive = np.empty((which.size, b.shape[0]))  # the inputs' share of each step, all at once
     for index, (_, bd0, bd1) in enumerate(holds):
         steps = which == index
         drive[steps] = start[:-1][steps] @ bd0.T + end[1:][steps] @ bd1.T
     transitions = [ad for ad, _, _ in holds]
-    z = np.zeros((t.size, b.shape[0]))
-    for k in range(t.size - 1):
-        z[k + 1] = transitions[which[k]] @ z[k] + drive[k]
+    z = np.zeros((which.size + 1, b.shape[0]))
+    for k, index in enumerate(which.tolist()):
+        z[k + 1] = transitions[index] @ z[k] + drive[k]
     return z[:, 2:] @ free.T
 
 
-def _first_order_hold(a: Array, b: Array, h: float) -> tuple[Array, Array, Array]:
+def _first_order_hold(a: Array, b: Array, h: float) -> Hold:
     """(Ad, Bd0, Bd1) of one interval h with inputs interpolated linearly across it."""
     n, m = b.shape
     block = np.zeros((n + 2 * m, n + 2 * m))
