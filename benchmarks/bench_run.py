@@ -132,8 +132,8 @@ def main() -> None:
             for label in order:
                 out = root / f"{label}_{index}"
                 runs[label].append(one_run(trees[label], out))
-                print(f"round {index + 1} {label}: {runs[label][-1]['total']:.1f} s",
-                      file=sys.stderr, flush=True)  # fmt: skip
+                stages = ", ".join(f"{k} {v:.2f}" for k, v in runs[label][-1].items())
+                print(f"round {index + 1} {label} (s): {stages}", file=sys.stderr, flush=True)
             if "baseline" in trees:
                 same = same_numbers(root / f"this_{index}" / "bundle",
                                     root / f"baseline_{index}" / "bundle")  # fmt: skip

@@ -12,7 +12,7 @@ import dataclasses
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from importlib import metadata
 from pathlib import Path
 
@@ -137,20 +137,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         bundle = write_bundle(result, stage / BUNDLE)
         result = _check_and_say(result, tolerances)
         write_checks(bundle, result)
-        recording = None
-        if not args.no_recording:
-            from ddxval.compare.outputs.rerun_log import write_recording
-
-            recording = write_recording(result, stage / RECORDING)
-        shot = None
-        if not args.no_report:
-            if recording is not None and not args.no_screenshot:
-                shot = _screenshot(recording, stage / SCREENSHOT, [s.name for s in scenarios])
-            _report(result, stage / REPORT, shot, bundle, say=False)
+        made: dict[str, Path | None] = {}
+        record_and_shoot = _recorder(args, result, stage, [s.name for s in scenarios], made)
+        if args.no_report:
+            record_and_shoot()
+        else:
+            # Recording and screenshot are made while the report's figures are drawn on forked
+            # workers (speed only: the same files as one after the other).
+            _report(result, stage / REPORT, record_and_shoot, bundle, say=False)
     _say(f"bundle: {out / BUNDLE} (id {result.info['bundle id']})")  # type: ignore[attr-defined]
-    if recording is not None:
+    if made.get("recording") is not None:
         _say(f"recording: {out / RECORDING}")
-    if shot is not None:
+    if made.get("screenshot") is not None:
         _say(f"screenshot: {out / SCREENSHOT}")
     if not args.no_report:
         _say(f"report: {out / REPORT / 'report.md'}")
@@ -158,7 +156,34 @@ def cmd_run(args: argparse.Namespace) -> int:
     return _exit_code(result)
 
 
-def _report(result: object, out: Path, shot: Path | None, bundle: Path, say: bool = True) -> None:
+def _recorder(
+    args: argparse.Namespace, result: object, stage: Path, names: Sequence[str],
+    made: dict[str, Path | None],
+) -> Callable[[], Path | None]:
+    """The recording, then the viewer's screenshot of it, as one call (returning the screenshot,
+    None if none); what it made is put into ``made``."""
+
+    def record_and_shoot() -> Path | None:
+        if args.no_recording:
+            return None
+        from ddxval.compare.outputs.rerun_log import write_recording
+
+        recording = made["recording"] = write_recording(result, stage / RECORDING)
+        if args.no_report or args.no_screenshot:
+            return None
+        made["screenshot"] = _screenshot(recording, stage / SCREENSHOT, names)
+        return made["screenshot"]
+
+    return record_and_shoot
+
+
+def _report(
+    result: object,
+    out: Path,
+    shot: Path | Callable[[], Path | None] | None,
+    bundle: Path,
+    say: bool = True,
+) -> None:
     from ddxval.compare.outputs.findings import findings
     from ddxval.compare.outputs.report import write_report
 

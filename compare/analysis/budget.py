@@ -34,6 +34,7 @@ extrapolation and the reference's solve).
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Hashable
 from dataclasses import dataclass, replace
@@ -272,6 +273,26 @@ def clear_caches() -> None:
 
 def _wrapped(angle: float) -> float:
     return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def prepare_budget(scenario: Scenario) -> None:
+    """Compute ahead, into this module's caches, the reference runs and predictions that
+    :func:`compute_budget` of ``scenario`` will ask for: all its work but what needs the
+    suite's own runs, so that it can be done while a simulator is still running.
+
+    Speed only: it takes the same steps as ``compute_budget`` (which computes whatever is not
+    cached), and a step that fails here is left for ``compute_budget`` to fail on, if the
+    budget is still wanted (it is not when a simulator failed on the scenario).
+    """
+    with contextlib.suppress(Exception):  # compute_budget meets (and raises) it again
+        model = _model_of(scenario)
+        _predicted_final_position(scenario, model)
+        for name, stage in budget_stages(scenario):
+            _reference_run(stage)
+            stage_model = _model_of(stage)
+            if name != "reference solver" and stage_model != model:
+                _predicted_final_position(stage, stage_model)
+                model = stage_model
 
 
 def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,

@@ -24,8 +24,9 @@ import math
 import multiprocessing
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
+from typing import TypeVar
 
 from ddxval.compare.analysis.budget import (
     CLOSURE_FACTOR,
@@ -59,6 +60,8 @@ CSV_COLUMNS = ("scenario", "simulator", "metric", "value", "reference_uncertaint
 FIGURES = "figures"
 Drawing = tuple[Callable[..., Path], tuple[object, ...]]
 """A figure to draw: a ``plots`` function and its arguments (the path last)."""
+Aside = TypeVar("Aside")
+"""The value of the work ``draw_all`` runs beside the drawing."""
 
 SHOWN_OPTIONS: dict[str, tuple[str, ...]] = {
     "reference": ("contact_law", "method", "rtol"),
@@ -308,24 +311,40 @@ def _draw_forked(index: int) -> None:
     draw(*arguments)
 
 
-def draw_all(drawings: Sequence[Drawing], workers: int | None = None) -> None:
+def draw_all(
+    drawings: Sequence[Drawing],
+    workers: int | None = None,
+    aside: Callable[[], Aside] | None = None,
+) -> Aside | None:
     """Draw every figure, on ``workers`` processes (default: one per core, at most one per
     figure). Each figure costs about half a second of matplotlib, which draws in one thread at
     a time: the figures were the report's slowest part. The processes are forked, so they see
     the drawings in this process's memory and write their PNGs themselves; where the platform
     cannot fork, or with one worker, the figures are drawn here one after the other. An
-    exception in any drawing is raised here."""
+    exception in any drawing is raised here.
+
+    ``aside`` (if given) runs meanwhile on a thread of this process, started once the workers
+    are forked (a fork then copies no thread in the middle of its work), and its value is
+    returned: work that leaves the drawing processes a core (writing the Rerun recording, the
+    viewer's screenshot) then costs no wall time of its own. Without workers it runs first.
+    """
     workers = min(len(drawings), workers or os.cpu_count() or 1)
     if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        value = aside() if aside is not None else None
         for draw, arguments in drawings:
             draw(*arguments)
-        return
+        return value
     _FORKED_DRAWINGS[:] = drawings  # before the pool forks its workers, at the first submit
     try:
         context = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(workers, mp_context=context) as pool:
-            for done in [pool.submit(_draw_forked, i) for i in range(len(drawings))]:
-                done.result()
+            # Python forks every worker of a fork-context pool at the first submit.
+            drawn = [pool.submit(_draw_forked, i) for i in range(len(drawings))]
+            with ThreadPoolExecutor(1) as thread:
+                beside = thread.submit(aside) if aside is not None else None
+                for done in drawn:
+                    done.result()
+                return beside.result() if beside is not None else None
     finally:
         _FORKED_DRAWINGS.clear()
 
@@ -383,7 +402,7 @@ def write_report(
     out_dir: Path,
     *,
     findings: Sequence[str] = (),
-    screenshot: Path | None = None,
+    screenshot: Path | Callable[[], Path | None] | None = None,
     bundle: Path | None = None,
     workers: int | None = None,
 ) -> Path:
@@ -393,7 +412,9 @@ def write_report(
         result: the run, its checks included (``ddxval.compare.pipeline.checks``).
         out_dir: the report directory; its parent is created if needed.
         findings: sentences listed under "Findings".
-        screenshot: a PNG of the Rerun viewer, copied into ``figures/``.
+        screenshot: a PNG of the Rerun viewer, copied into ``figures/``; or a function that
+            makes it (or returns None: no screenshot), run while the figures are drawn
+            (``draw_all``'s ``aside``: the viewer renders in a process of its own).
         bundle: the results bundle the run was written to, linked from the report.
         workers: processes drawing the figures (``draw_all``; default: one per core).
     """
@@ -404,7 +425,9 @@ def write_report(
         raise ValueError("write_report needs results with distinct scenario names")
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    shot = None if screenshot is None else (Path(screenshot).suffix, Path(screenshot).read_bytes())
+    shot = None
+    if screenshot is not None and not callable(screenshot):  # read first: fail before drawing
+        shot = (Path(screenshot).suffix, Path(screenshot).read_bytes())
     with atomic_directory(out_dir) as built:
         (built / FIGURES).mkdir()
         figures = {}
@@ -413,7 +436,9 @@ def write_report(
             figures[item.scenario.name] = f"{FIGURES}/scenario_{item.scenario.name}.png"
             drawings.append((plots.plot_scenario, (item, built / figures[item.scenario.name])))
         paper = _paper_figures(result, built, drawings)
-        draw_all(drawings, workers)
+        made = draw_all(drawings, workers, aside=screenshot if callable(screenshot) else None)
+        if made is not None:
+            shot = (made.suffix, made.read_bytes())
         shot_link = None
         if shot is not None:
             shot_link = f"{FIGURES}/rerun_viewer{shot[0]}"

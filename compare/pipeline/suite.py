@@ -16,10 +16,11 @@ import platform
 import subprocess
 import time
 from collections.abc import Callable, Collection, Hashable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from importlib import metadata
 from pathlib import Path
 
-from ddxval.compare.analysis.budget import Budget, compute_budget
+from ddxval.compare.analysis.budget import Budget, compute_budget, prepare_budget
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import Comparison, Run, ScenarioResult, SuiteResult
 from ddxval.compare.simulators import REFERENCE, TWIN, registered
@@ -88,6 +89,14 @@ def _simulate(simulator: Simulator, scenarios: Sequence[Scenario], uncertainty: 
     return runs
 
 
+def _timed_simulate(
+    simulator: Simulator, scenarios: Sequence[Scenario], uncertainty: bool
+) -> tuple[list[Run], float]:
+    """``_simulate`` and its wall time, s."""
+    mark = time.perf_counter()
+    return _simulate(simulator, scenarios, uncertainty), time.perf_counter() - mark
+
+
 def _budget(scenario: Scenario, runs: Mapping[str, Run]) -> Budget | None:
     """The scenario's error budget, if it asks for one and both runs and estimates exist."""
     reference, mujoco = runs.get(REFERENCE), runs.get(TWIN)
@@ -127,16 +136,23 @@ def run_suite(
         raise ValueError(f"the simulators must include the reference {REFERENCE!r}, got {names}")
     started = time.perf_counter()
     runs: dict[str, list[Run]] = {}
-    for simulator in chosen:
-        mark = time.perf_counter()
-        runs[simulator.name] = _simulate(simulator, scenarios, uncertainty)
-        failed = sum(not run.ok for run in runs[simulator.name])
-        say(
-            f"{simulator.label}: {len(scenarios)} scenarios"
-            + (" and their converged estimates" if uncertainty else "")
-            + f" in {time.perf_counter() - mark:.1f} s"
-            + (f", {failed} failed" if failed else "")
-        )
+    # The simulators run side by side, one thread each (speed only; each one's numbers are
+    # those it gives alone): the reference's solves hold the GIL on one core while MuJoCo's
+    # rollouts release it, so the twin's rollout threads take what the reference leaves.
+    with ThreadPoolExecutor(len(chosen)) as pool:
+        timed = [pool.submit(_timed_simulate, s, scenarios, uncertainty) for s in chosen]
+        if budgets and uncertainty:  # the budgets' own reference runs, on the first free thread
+            budgeted = [s for s in scenarios if s.budget]
+            pool.submit(lambda: [prepare_budget(s) for s in budgeted])
+        for simulator, future in zip(chosen, timed, strict=True):
+            runs[simulator.name], seconds = future.result()
+            failed = sum(not run.ok for run in runs[simulator.name])
+            say(
+                f"{simulator.label}: {len(scenarios)} scenarios"
+                + (" and their converged estimates" if uncertainty else "")
+                + f" in {seconds:.1f} s"
+                + (f", {failed} failed" if failed else "")
+            )
     results = []
     for index, scenario in enumerate(scenarios):
         by_simulator = {name: runs[name][index] for name in names}
