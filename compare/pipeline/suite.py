@@ -89,6 +89,38 @@ def _simulate(simulator: Simulator, scenarios: Sequence[Scenario], uncertainty: 
     return runs
 
 
+def _simulate_all(
+    chosen: Sequence[Simulator],
+    scenarios: Sequence[Scenario],
+    uncertainty: bool,
+    budgets: bool,
+    say: Progress,
+) -> dict[str, list[Run]]:
+    """Every simulator's runs (``_simulate``), by name, with one progress line each.
+
+    The simulators run side by side, one thread each (speed only; each one's numbers are those
+    it gives alone): the reference's solves hold the GIL on one core while MuJoCo's rollouts
+    release it, so the twin's rollout threads take what the reference leaves. With
+    ``budgets``, the budgets' own reference runs are computed ahead on the first free thread.
+    """
+    runs: dict[str, list[Run]] = {}
+    with ThreadPoolExecutor(len(chosen)) as pool:
+        timed = [pool.submit(_timed_simulate, s, scenarios, uncertainty) for s in chosen]
+        if budgets:
+            budgeted = [s for s in scenarios if s.budget]
+            pool.submit(lambda: [prepare_budget(s) for s in budgeted])
+        for simulator, future in zip(chosen, timed, strict=True):
+            runs[simulator.name], seconds = future.result()
+            failed = sum(not run.ok for run in runs[simulator.name])
+            say(
+                f"{simulator.label}: {len(scenarios)} scenarios"
+                + (" and their converged estimates" if uncertainty else "")
+                + f" in {seconds:.1f} s"
+                + (f", {failed} failed" if failed else "")
+            )
+    return runs
+
+
 def _timed_simulate(
     simulator: Simulator, scenarios: Sequence[Scenario], uncertainty: bool
 ) -> tuple[list[Run], float]:
@@ -135,24 +167,7 @@ def run_suite(
     if REFERENCE not in names:
         raise ValueError(f"the simulators must include the reference {REFERENCE!r}, got {names}")
     started = time.perf_counter()
-    runs: dict[str, list[Run]] = {}
-    # The simulators run side by side, one thread each (speed only; each one's numbers are
-    # those it gives alone): the reference's solves hold the GIL on one core while MuJoCo's
-    # rollouts release it, so the twin's rollout threads take what the reference leaves.
-    with ThreadPoolExecutor(len(chosen)) as pool:
-        timed = [pool.submit(_timed_simulate, s, scenarios, uncertainty) for s in chosen]
-        if budgets and uncertainty:  # the budgets' own reference runs, on the first free thread
-            budgeted = [s for s in scenarios if s.budget]
-            pool.submit(lambda: [prepare_budget(s) for s in budgeted])
-        for simulator, future in zip(chosen, timed, strict=True):
-            runs[simulator.name], seconds = future.result()
-            failed = sum(not run.ok for run in runs[simulator.name])
-            say(
-                f"{simulator.label}: {len(scenarios)} scenarios"
-                + (" and their converged estimates" if uncertainty else "")
-                + f" in {seconds:.1f} s"
-                + (f", {failed} failed" if failed else "")
-            )
+    runs = _simulate_all(chosen, scenarios, uncertainty, budgets and uncertainty, say)
     results = []
     for index, scenario in enumerate(scenarios):
         by_simulator = {name: runs[name][index] for name in names}
