@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Hashable
+from collections.abc import Hashable, Iterator
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -287,12 +287,25 @@ def prepare_budget(scenario: Scenario) -> None:
     with contextlib.suppress(Exception):  # compute_budget meets (and raises) it again
         model = _model_of(scenario)
         _predicted_final_position(scenario, model)
-        for name, stage in budget_stages(scenario):
-            _reference_run(stage)
+        for name, stage, run in _stage_runs(scenario):
             stage_model = _model_of(stage)
-            if name != "reference solver" and stage_model != model:
+            if run is not None and name != "reference solver" and stage_model != model:
                 _predicted_final_position(stage, stage_model)
                 model = stage_model
+
+
+def _stage_runs(scenario: Scenario) -> Iterator[tuple[str, Scenario, Trajectory | None]]:
+    """Each budget stage (``budget_stages``) with the reference's run on it, or None for a cone
+    step that the run before it never needs (``CONE_MARGIN``): the stages run as they are met."""
+    mu = scenario.parameters.friction_coefficient
+    previous: Trajectory | None = None
+    for name, stage in budget_stages(scenario):
+        if name in CONE_STEPS and previous is not None:
+            if friction_share_of_cone(previous, mu) <= CONE_MARGIN:
+                yield name, stage, None
+                continue
+        previous = _reference_run(stage)
+        yield name, stage, previous
 
 
 def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,
@@ -346,14 +359,12 @@ def _reference_steps(
     aligned = reference
     model = _model_of(scenario)
     prediction = _predicted_final_position(scenario, model)
-    mu = scenario.parameters.friction_coefficient
-    for name, stage in budget_stages(scenario):
-        if name in CONE_STEPS and friction_share_of_cone(aligned, mu) <= CONE_MARGIN:
+    for name, stage, trajectory in _stage_runs(scenario):
+        if trajectory is None:  # a cone step inside the cone: the same law, nothing moves
             steps.append(_step(name, np.zeros(2), np.zeros(2), mujoco.final_position_m
                                - aligned.final_position_m, mujoco.theta[-1] - aligned.theta[-1],
                                heading))  # fmt: skip
             continue
-        trajectory = _reference_run(stage)
         stage_model = _model_of(stage)
         if name == "reference solver":  # the reference's own estimate of its solver error
             converged = reference_convergence.converged.final_position_m
