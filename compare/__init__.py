@@ -11,7 +11,7 @@ and ``ddxval.mjcf``:
 =============== ================================================ ===============================
 part            job                                              may also import
 =============== ================================================ ===============================
-``simulators``  the registry: the simulators that run, by name   ``reference``, ``mjcf``
+``simulators``  the registry: which simulators run, from where   (entry points, no import)
 ``analysis``    the reference-vs-MuJoCo physics (``matching``,   ``reference``, ``mjcf``
                 ``predict``, ``budget``): the one part that
                 knows both built-in simulators

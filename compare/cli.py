@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
 
+from ddxval.compare import simulators
 from ddxval.compare.inputs.reading import output_directory
 from ddxval.compare.inputs.scenario_file import (
     builtin_scenarios,
@@ -22,6 +23,7 @@ from ddxval.compare.inputs.scenario_file import (
     load_scenario_file,
 )
 from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, Tolerances, load_tolerances
+from ddxval.compare.simulators import GROUP, HOW_TO_LOAD, SIMULATORS_VARIABLE, registered
 from ddxval.errors import ParameterError, SimulationError
 from ddxval.scenario import Scenario
 
@@ -75,11 +77,24 @@ def _select(files: Sequence[str], names: Sequence[str]) -> list[Scenario]:
     return [by_name[n] for n in names]
 
 
-def _tolerances(argument: str, names: set[str]) -> list[Tolerances]:
-    if argument == "none":
-        return []
+def _tolerances(arguments: list[str] | None, names: set[str]) -> list[Tolerances]:
+    """The regression bands of ``--tolerances`` (default: the built-in ones), one file per
+    simulator, each of a loaded simulator."""
     known = {s.name for s in builtin_scenarios()} | names
-    return [load_tolerances(argument, scenario_names=known)]
+    chosen: list[Tolerances] = []
+    for argument in arguments or ["builtin"]:
+        if argument == "none":
+            continue
+        path = BUILTIN_TOLERANCES if argument == "builtin" else Path(argument)
+        bands = load_tolerances(path, scenario_names=known)
+        if bands.simulator not in registered():
+            raise ParameterError("simulator", bands.simulator, HOW_TO_LOAD, bands.source)
+        twice = [b.source for b in chosen if b.simulator == bands.simulator]
+        if twice:
+            allowed = f"one file per simulator ({bands.simulator} is bound by {twice[0]} too)"
+            raise ParameterError("--tolerances", argument, allowed)
+        chosen.append(bands)
+    return chosen
 
 
 def _exit_code(result: object) -> int:
@@ -90,7 +105,7 @@ def _exit_code(result: object) -> int:
 
 
 def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
-    from ddxval.compare.pipeline.checks import check
+    from ddxval.compare.pipeline.checks import check, coverage_line
 
     names = [item.scenario.name for item in result.scenarios]  # type: ignore[attr-defined]
     for bands in tolerances:
@@ -101,14 +116,10 @@ def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
                  f"{bands.source} (regression checks cover what was measured)")  # fmt: skip
     checked = dataclasses.replace(result, checks=check(result, tolerances))  # type: ignore[type-var]
     failed = checked.failed_checks
-    kinds = ", ".join(
-        f"{sum(c.kind == k for c in checked.checks)} {k}"
-        for k in ("run", "physics", "regression")
-        if any(c.kind == k for c in checked.checks)
-    )
     for item in failed:
         _say(f"FAIL [{item.kind}] {item.scenario}: {item.message}")
-    _say(f"checks: {len(checked.checks) - len(failed)} of {len(checked.checks)} passed ({kinds})")
+    _say(f"checks: {len(checked.checks) - len(failed)} of {len(checked.checks)} passed "
+         f"({coverage_line(checked)})")  # fmt: skip
     return checked
 
 
@@ -338,14 +349,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+TOLERANCES_HELP = ("regression bands: a tolerance TOML file (its `simulator` key says whose), "
+                   "'builtin' (the built-in suite's, the default) or 'none'; repeatable, one "
+                   "file per simulator")
+
+
+def _loading() -> argparse.ArgumentParser:
+    """The ``--simulator`` option of the commands that run or read simulators' results."""
+    parent = argparse.ArgumentParser(add_help=False)
+    parent.add_argument(
+        "--simulator", action="append", default=[], metavar="SPEC",
+        help=f"load a simulator: module:attribute, or the name of an installed entry point of "
+        f"{GROUP} (repeatable; also {SIMULATORS_VARIABLE})",
+    )  # fmt: skip
+    return parent
+
+
 def _add_run(sub: Subcommands) -> None:
     """``run``: simulate, check, record and report."""
-    run = sub.add_parser("run", help="simulate, check, record and report (default: built-in suite)")
+    run = sub.add_parser("run", help="simulate, check, record and report (default: built-in suite)",
+                         parents=[_loading()])
     run.add_argument("--out", default=str(DEFAULT_OUT), help="output directory (default: out)")
     run.add_argument("--file", action="append", default=[], help="a scenario TOML file")
     run.add_argument("--scenario", action="append", default=[], help="only this scenario")
-    run.add_argument("--tolerances", default=str(BUILTIN_TOLERANCES),
-                     help="regression tolerance TOML file, or 'none'")  # fmt: skip
+    run.add_argument("--tolerances", action="append", metavar="F|builtin|none",
+                     help=TOLERANCES_HELP)  # fmt: skip
     run.add_argument("--no-recording", action="store_true", help="skip the Rerun recording")
     run.add_argument("--no-screenshot", action="store_true", help="skip the viewer screenshot")
     run.add_argument("--no-report", action="store_true", help="skip the report")
@@ -360,19 +388,22 @@ def _add_run(sub: Subcommands) -> None:
 
 def _add_bundle_commands(sub: Subcommands) -> None:
     """``check``, ``report``, ``record`` and ``tolerances``: work on a results bundle."""
-    check = sub.add_parser("check", help="check a results bundle (exit code)")
+    check = sub.add_parser("check", help="check a results bundle (exit code)",
+                           parents=[_loading()])
     check.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
-    check.add_argument("--tolerances", default=str(BUILTIN_TOLERANCES),
-                       help="regression tolerance TOML file, or 'none'")  # fmt: skip
+    check.add_argument("--tolerances", action="append", metavar="F|builtin|none",
+                       help=TOLERANCES_HELP)  # fmt: skip
     check.set_defaults(handler=cmd_check)
 
-    report = sub.add_parser("report", help="write the report of a results bundle")
+    report = sub.add_parser("report", help="write the report of a results bundle",
+                            parents=[_loading()])
     report.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
     report.add_argument("--out", help="report directory (default: beside the bundle)")
     report.add_argument("--screenshot", help="a viewer screenshot PNG to include")
     report.set_defaults(handler=cmd_report)
 
-    record = sub.add_parser("record", help="write the Rerun recording of a results bundle")
+    record = sub.add_parser("record", help="write the Rerun recording of a results bundle",
+                            parents=[_loading()])
     record.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
     record.add_argument("--out", help=f"recording file (default: {RECORDING} beside the bundle)")
     record.set_defaults(handler=cmd_record)
@@ -422,7 +453,8 @@ def _add_reference_commands(sub: Subcommands) -> None:
 
 def _add_sweep(sub: Subcommands) -> None:
     """``sweep``: run a sweep file."""
-    sweep = sub.add_parser("sweep", help="run a sweep file: agreement maps over many scenarios")
+    sweep = sub.add_parser("sweep", help="run a sweep file: agreement maps over many scenarios",
+                           parents=[_loading()])
     sweep.add_argument("spec", help="a sweep TOML file (e.g. compare/sweeps/voltage_friction.toml)")
     sweep.add_argument("--out", help="sweep directory (default: out/sweeps/<name>)")
     sweep.add_argument(
@@ -440,6 +472,10 @@ def _add_sweep(sub: Subcommands) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        specs = getattr(args, "simulator", []) if args.command != "tolerances" else []
+        for spec in specs:
+            simulators.load(spec)
+        simulators.export_to_environment(specs)  # for the processes it starts (Dask workers)
         return int(args.handler(args))
     except ParameterError as exc:
         _say(f"ddxval: error: {exc}")

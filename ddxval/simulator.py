@@ -11,14 +11,20 @@ defaults are a valid configuration), and three methods:
   engines with a faster batched path override it);
 - ``convergence(scenarios, trajectories) -> list[Convergence | Failure]``, its own numerical
   uncertainty: an estimate of the exact solution of its equations for each scenario, so that a
-  divergence between two simulators can be set beside each one's numerical error.
+  divergence between two simulators can be set beside each one's numerical error. A simulator
+  that cannot estimate it for a scenario returns a ``Failure`` in its place (with the reason):
+  the run goes on, the report says why the uncertainty is missing, the exit code is 4.
+
+Whatever these methods raise (not only ``SimulationError``) or return in the wrong shape is
+recorded by the suite as a ``Failure`` of that scenario, never the end of the run.
 
 ``run_key(scenario)`` says what a result depends on (by default the physics of the scenario and
 this simulator's own options, not its name or the other simulators' options), so that the
 suite simulates scenarios that differ only elsewhere once.
 
-Adding a simulator to the suite is one module defining such a class, plus its registration in
-``ddxval.compare.simulators``.
+Adding a simulator to the suite is one module defining such a class, and an entry point of
+the group ``ddxval.simulators`` naming an instance (or ``--simulator module:attribute``): see
+``ddxval.compare.simulators`` and the README's "Adding a simulator".
 """
 
 from __future__ import annotations

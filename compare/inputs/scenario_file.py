@@ -77,7 +77,7 @@ from typing import Literal, TypeVar
 
 from ddxval.compare.analysis.matching import with_twin_soft_default
 from ddxval.compare.inputs.reading import read_toml
-from ddxval.compare.simulators import REFERENCE, registered
+from ddxval.compare.simulators import HOW_TO_LOAD, REFERENCE, registered
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.scenario import Scenario
@@ -231,6 +231,10 @@ def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
     """One validated scenario from its table (module docstring); errors name ``where``."""
     simulators = registered()
     kinds = SCENARIO_KEYS | dict.fromkeys(simulators, TABLE)
+    for key, value in table.items():
+        if key not in kinds and isinstance(value, dict):
+            allowed = f"a known key, or the options of {HOW_TO_LOAD} ({key!r} is not)"
+            raise ParameterError(key, value, allowed, where)
     check_keys(where, "", table, kinds, REQUIRED_SCENARIO_KEYS)
     overrides = table.get("parameters", {})
     if "friction_coefficient" in overrides:

@@ -37,7 +37,7 @@ from ddxval.compare.outputs import plots
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.outputs.styles import style
 from ddxval.compare.outputs.tables import budget_table, markdown_table
-from ddxval.compare.pipeline.checks import KINDS
+from ddxval.compare.pipeline.checks import KINDS, coverage_line
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import (
     VERDICT_RULE,
@@ -184,6 +184,8 @@ def _checks_section(result: SuiteResult) -> list[str]:
     ]
     if counts:
         lines += markdown_table(["kind", "checks", "passed", "failed"], counts)
+    lines += [f"By simulator: {coverage_line(result)}. A simulator with 0 checks is compared "
+              "and shown, but nothing holds it to a band or a closing budget.", ""]  # fmt: skip
     failed = result.failed_checks
     if failed:
         lines += ["Failed checks:", ""]
@@ -348,7 +350,10 @@ def _markdown(
         "# ddxval cross-validation report",
         "",
         f"{len(result.scenarios)} scenarios on {len(result.simulators)} simulators, {passed} "
-        f"passed every check. {numbers}per metric: [results.csv](results.csv).",
+        f"passed every check they were held to. {numbers}per metric: "
+        "[results.csv](results.csv).",
+        "",
+        f"Checked: {coverage_line(result)}.",
         "",
     ]
     lines += _run_section(result)

@@ -16,7 +16,7 @@ class Style:
     """Colour (0-255 RGB), matplotlib line style, Rerun fill mode, legend label."""
 
     rgb: tuple[int, int, int]
-    linestyle: str
+    linestyle: str | tuple[int, tuple[int, ...]]
     fill_mode: str
     label: str
 
@@ -32,7 +32,12 @@ _FIXED = {
     "mujoco": ((255, 127, 14), "--", "densewireframe"),
     ALIGNED: ((44, 160, 44), ":", "majorwireframe"),
 }
-_SPARE = [((148, 103, 189), "-."), ((140, 86, 75), (0, (5, 1))), ((227, 119, 194), (0, (1, 1)))]
+_SPARE_COLORS = [(148, 103, 189), (140, 86, 75), (227, 119, 194), (127, 127, 127),
+                 (188, 189, 34), (23, 190, 207)]  # fmt: skip
+_SPARE_DASHES: list[str | tuple[int, tuple[int, ...]]] = [
+    "-.", (0, (5, 1)), (0, (1, 1)), (0, (3, 1, 1, 1, 1, 1)), (0, (8, 2, 2, 2)), (0, (2, 2))]
+"""Colours and line styles of the other simulators, in load order: every one of the first
+36 differs from all others in colour or dash (matplotlib's dash tuples: offset, on-off)."""
 
 
 def style(name: str) -> Style:
@@ -46,5 +51,6 @@ def style(name: str) -> Style:
         return Style(rgb, linestyle, fill, label)
     others = [n for n in simulators if n not in _FIXED]
     index = others.index(name) if name in others else len(others)
-    rgb, linestyle = _SPARE[index % len(_SPARE)]
-    return Style(rgb, linestyle if isinstance(linestyle, str) else "-.", "solid", label)
+    rgb = _SPARE_COLORS[index % len(_SPARE_COLORS)]
+    dashes = _SPARE_DASHES[(index + index // len(_SPARE_COLORS)) % len(_SPARE_DASHES)]
+    return Style(rgb, dashes, "solid", label)

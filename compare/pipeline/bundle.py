@@ -40,6 +40,7 @@ from ddxval.compare.pipeline.results import (
     SuiteResult,
     verdict,
 )
+from ddxval.compare.simulators import HOW_TO_LOAD, registered
 from ddxval.errors import ParameterError
 from ddxval.files import atomic_directory, write_bytes_atomically
 from ddxval.simulator import Convergence, Failure
@@ -340,6 +341,9 @@ def read_bundle(directory: str | Path) -> SuiteResult:
     if not isinstance(document, dict) or document.get("format") != FORMAT:
         found = document.get("format") if isinstance(document, dict) else None
         raise ParameterError("format", found, f"{FORMAT!r}", where)
+    for name in document["simulators"]:
+        if name not in registered():
+            raise ParameterError("simulators", name, HOW_TO_LOAD, where)
     scenarios = []
     for record in document["scenarios"]:
         table = record["scenario"]

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from ddxval.compare.analysis.budget import CLOSURE_FACTOR, CLOSURE_FLOOR_M, PREDICTION_TOLERANCE
 from ddxval.compare.pipeline.results import Check, ScenarioResult, SuiteResult
 from ddxval.compare.pipeline.tolerances import Tolerances
+from ddxval.compare.simulators import TWIN
 
 KINDS = ("run", "physics", "regression")
 
@@ -29,17 +30,18 @@ def run_checks(item: ScenarioResult) -> list[Check]:
 
 
 def physics_checks(item: ScenarioResult) -> list[Check]:
-    """The budget of a ``budget = "check"`` scenario closes, and its predictions hold."""
+    """The budget of a ``budget = "check"`` scenario closes, and its predictions hold (checks
+    of the twin: the budget explains its divergence)."""
     name = item.scenario.name
     if item.scenario.budget != "check":
         return []
     budget = item.budget
     if budget is None:
         why = "no budget: a simulator or its converged estimate is missing"
-        return [Check(name, "", "budget closes", "physics", False, why)]
+        return [Check(name, TWIN, "budget closes", "physics", False, why)]
     rule = f"max({CLOSURE_FLOOR_M * 1e6:g} micrometre, {CLOSURE_FACTOR:g} x uncertainty)"
     checks = [
-        Check(name, "", "budget closes", "physics", budget.closed,
+        Check(name, TWIN, "budget closes", "physics", budget.closed,
               f"residual {budget.residual_m * 1e6:.3g} micrometre "
               f"{'<=' if budget.closed else '>'} {budget.tolerance_m * 1e6:.3g} micrometre = "
               f"{rule}, uncertainty {budget.uncertainty_m * 1e6:.3g} micrometre")
@@ -48,7 +50,7 @@ def physics_checks(item: ScenarioResult) -> list[Check]:
         if not step.prediction_checked:
             continue
         checks.append(
-            Check(name, "", f"prediction: {step.name}", "physics", step.prediction_holds,
+            Check(name, TWIN, f"prediction: {step.name}", "physics", step.prediction_holds,
                   f"predicted {step.predicted_m * 1000:.6g} mm, modelled "
                   f"{step.modelled_m * 1000:.6g} mm: off by {step.prediction_error:.2%} of the "
                   f"step (allowed {PREDICTION_TOLERANCE:.0%})")
@@ -73,3 +75,28 @@ def check(result: SuiteResult, tolerances: Sequence[Tolerances] = ()) -> list[Ch
     for item in result.scenarios:
         checks += run_checks(item) + physics_checks(item) + regression_checks(item, tolerances)
     return checks
+
+
+def coverage(result: SuiteResult) -> dict[str, dict[str, int]]:
+    """For each simulator of the run, how many checks of each kind it was held to: every
+    compared simulator (none at all: empty), and the reference if a check names it."""
+    counts: dict[str, dict[str, int]] = {
+        name: {} for name in result.simulators if name != result.reference
+    }
+    for item in result.checks:
+        if item.simulator:
+            by_kind = counts.setdefault(item.simulator, {})
+            by_kind[item.kind] = by_kind.get(item.kind, 0) + 1
+    order = [n for n in result.simulators if n in counts] + [n for n in counts
+                                                             if n not in result.simulators]
+    return {name: counts[name] for name in order}
+
+
+def coverage_line(result: SuiteResult) -> str:
+    """Which simulator was checked by what, e.g. "mujoco: 95 physics, 146 regression;
+    unicycle: 0 checks"."""
+    parts = []
+    for name, by_kind in coverage(result).items():
+        kinds = ", ".join(f"{by_kind[k]} {k}" for k in KINDS if by_kind.get(k))
+        parts.append(f"{name}: {kinds or '0 checks'}")
+    return "; ".join(parts)

@@ -105,8 +105,11 @@ class ScenarioResult:
 
     @property
     def failures(self) -> list[Failure]:
-        """The simulators that could not simulate this scenario."""
-        return [run.failure for run in self.runs.values() if run.failure is not None]
+        """What failed on this scenario: a simulator that could not simulate it, or could not
+        estimate its own numerical uncertainty (its ``convergence`` failed)."""
+        failed = [run.failure for run in self.runs.values() if run.failure is not None]
+        return failed + [run.convergence for run in self.runs.values()
+                         if isinstance(run.convergence, Failure)]  # fmt: skip
 
     def trajectory(self, simulator: str) -> Trajectory | None:
         return self.runs[simulator].trajectory

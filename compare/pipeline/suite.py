@@ -12,6 +12,7 @@ their names) are simulated by it once (``Simulator.run_key``).
 from __future__ import annotations
 
 import dataclasses
+import math
 import platform
 import subprocess
 import time
@@ -22,7 +23,7 @@ from pathlib import Path
 from ddxval.compare.analysis.budget import Budget, compute_budget
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import Comparison, Run, ScenarioResult, SuiteResult
-from ddxval.compare.simulators import REFERENCE, TWIN, registered
+from ddxval.compare.simulators import REFERENCE, TWIN, provenance, registered
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory
@@ -57,21 +58,55 @@ def _renamed(result: object, name: str) -> object:
     return result
 
 
+def _guarded(
+    simulator: Simulator,
+    method: str,
+    call: Callable[[list[Scenario]], Sequence[object]],
+    allowed: tuple[type, ...],
+) -> Callable[[list[Scenario]], list[object]]:
+    """``call`` on a batch, with whatever it raises, or returns that is not one of ``allowed``
+    per scenario, recorded as each scenario's ``Failure``: a simulator's bug is a result of the
+    run (exit code 4), never the end of it."""
+
+    def run(batch: list[Scenario]) -> list[object]:
+        try:
+            outcomes = list(call(batch))
+        except Exception as error:  # a plugin's bug, whatever it is
+            why = f"{method} raised {type(error).__name__}: {error}"
+            return [Failure(simulator.name, s.name, math.nan, why) for s in batch]
+        if len(outcomes) != len(batch):
+            why = f"{method} returned {len(outcomes)} results for {len(batch)} scenarios"
+            return [Failure(simulator.name, s.name, math.nan, why) for s in batch]
+        return [
+            o if isinstance(o, allowed) else Failure(simulator.name, s.name, math.nan,
+                                                     f"{method} returned a {type(o).__name__}")
+            for s, o in zip(batch, outcomes, strict=True)
+        ]  # fmt: skip
+
+    return run
+
+
 def _simulate(simulator: Simulator, scenarios: Sequence[Scenario], uncertainty: bool) -> list[Run]:
     """One simulator on every scenario: trajectories, converged estimates, own uncertainty."""
-    outcomes = _deduplicated(simulator, scenarios, simulator.simulate_batch)
+    batch = _guarded(simulator, "simulate_batch", simulator.simulate_batch, (Trajectory, Failure))
+    outcomes = _deduplicated(simulator, scenarios, batch)
     done = [(s, o) for s, o in zip(scenarios, outcomes, strict=True) if isinstance(o, Trajectory)]
     converged: dict[str, Convergence | Failure] = {}
     if uncertainty and done:
         ok_scenarios = [s for s, _ in done]
         by_name = {s.name: t for s, t in done}
 
-        def estimates(batch: list[Scenario]) -> list[object]:
-            return list(simulator.convergence(batch, [by_name[s.name] for s in batch]))
+        def estimates(batch: list[Scenario]) -> Sequence[object]:
+            return simulator.convergence(batch, [by_name[s.name] for s in batch])
 
         for scenario, estimate in zip(
-            ok_scenarios, _deduplicated(simulator, ok_scenarios, estimates), strict=True
+            ok_scenarios,
+            _deduplicated(simulator, ok_scenarios,
+                          _guarded(simulator, "convergence", estimates, (Convergence, Failure))),
+            strict=True,
         ):
+            if isinstance(estimate, Failure) and not estimate.message.startswith("convergence"):
+                estimate = dataclasses.replace(estimate, message=f"convergence: {estimate.message}")
             converged[scenario.name] = estimate  # type: ignore[assignment]
     runs = []
     for scenario, outcome in zip(scenarios, outcomes, strict=True):
@@ -151,7 +186,7 @@ def run_suite(
         budget = _budget(scenario, by_simulator) if budgets else None
         results.append(ScenarioResult(scenario, REFERENCE, by_simulator, comparisons, budget))
         say(_progress_line(index, len(scenarios), results[-1]))
-    info = run_info() | {"simulation wall time (s)": f"{time.perf_counter() - started:.1f}"}
+    info = run_info(names) | {"simulation wall time (s)": f"{time.perf_counter() - started:.1f}"}
     return SuiteResult(results, names, REFERENCE, info)
 
 
@@ -168,8 +203,9 @@ def _progress_line(index: int, total: int, result: ScenarioResult) -> str:
     return f"[{index + 1}/{total}] {name}: final position divergence " + ", ".join(parts)
 
 
-def run_info() -> dict[str, str]:
-    """Facts that make a run reproducible: versions, the git commit, the date, the machine."""
+def run_info(simulators: Sequence[str] | None = None) -> dict[str, str]:
+    """Facts that make a run reproducible: versions, the git commit, the date, the machine, and
+    where each simulator (default: every loaded one) came from (``simulator_line``)."""
     info = {"date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "python": platform.python_version()}
     for package in VERSIONED_PACKAGES:
         try:
@@ -179,7 +215,22 @@ def run_info() -> dict[str, str]:
     commit = _git_commit()
     if commit:
         info["git commit"] = commit
+    for name in simulators if simulators is not None else registered():
+        if name in registered():
+            info[f"simulator {name}"] = simulator_line(name)
     return info
+
+
+def simulator_line(name: str) -> str:
+    """Where simulator ``name`` came from, in one line: distribution and version, origin, the
+    source digest of one from outside ddxval, its default options."""
+    record = provenance(name)
+    parts = [f"{record['distribution']} {record['version']}", record["origin"]]
+    if "source" in record:
+        parts.append(f"source sha256 {record['source']}")
+    if "defaults" in record:
+        parts.append(f"defaults {record['defaults']}")
+    return "; ".join(parts)
 
 
 def _git_commit() -> str:

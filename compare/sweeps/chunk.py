@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import pyarrow as pa
 
 from ddxval.compare.pipeline.suite import run_suite
-from ddxval.compare.simulators import registered
+from ddxval.compare.simulators import HOW_TO_LOAD, registered
 from ddxval.compare.sweeps.spec import Point, PointOptions
 from ddxval.compare.sweeps.store import Row, failed_row, result_row
 from ddxval.scenario import Scenario
@@ -73,8 +73,9 @@ def _simulators(names: Collection[str]) -> list[Simulator]:
     available = registered()
     missing = [name for name in names if name not in available]
     if missing:
-        raise RuntimeError(f"simulator {missing[0]!r} is not registered in this process "
-                           f"({socket.gethostname()}, pid {os.getpid()})")  # fmt: skip
+        raise RuntimeError(f"simulator {missing[0]!r} is not loaded in this process "
+                           f"({socket.gethostname()}, pid {os.getpid()}); allowed: "
+                           f"{HOW_TO_LOAD}")  # fmt: skip
     return [available[name] for name in names]
 
 

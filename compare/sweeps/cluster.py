@@ -5,7 +5,9 @@ memory stays bounded whatever the sweep's size; results come back as they comple
 worker's MuJoCo rollouts use that worker's own thread count (``RolloutThreads``), so workers do
 not compete for cores; models are compiled once per worker process (the reference's
 ``robot_model`` and MuJoCo's ``prepare`` caches). On a real cluster every worker needs this
-package installed (and any simulator plugin registered at import).
+package installed; each loads the simulators of its own installed entry points and of its
+``DDXVAL_SIMULATORS``, and the sweep sends it the ones this process loaded by SPEC
+(``LoadSimulators``).
 """
 
 from __future__ import annotations
@@ -18,8 +20,10 @@ from contextlib import contextmanager
 import dask
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 
+from ddxval.compare import simulators
 from ddxval.compare.sweeps.chunk import Job, Outcome, run_chunk
 from ddxval.compare.sweeps.store import Row
+from ddxval.errors import ParameterError
 from ddxval.simulator import THREADS_VARIABLE
 
 IN_FLIGHT_PER_THREAD = 2
@@ -41,6 +45,26 @@ class RolloutThreads(WorkerPlugin):
 
     def setup(self, worker: object) -> None:
         os.environ[THREADS_VARIABLE] = str(worker.state.nthreads)  # type: ignore[attr-defined]
+
+    def teardown(self, worker: object) -> None:
+        """Nothing to undo (the worker process ends)."""
+
+
+class LoadSimulators(WorkerPlugin):
+    """A Dask worker plugin: the worker loads the simulators this process loaded by SPEC
+    (``--simulator``), so that a cluster started elsewhere runs them too."""
+
+    name = "ddxval-simulators"
+
+    def __init__(self, specs: list[str]) -> None:
+        self.specs = list(specs)
+
+    def setup(self, worker: object) -> None:
+        for spec in self.specs:
+            try:
+                simulators.load(spec)
+            except ParameterError as error:  # its chunks then fail, saying it is not loaded
+                logging.getLogger(__name__).warning("worker could not load %s", error)
 
     def teardown(self, worker: object) -> None:
         """Nothing to undo (the worker process ends)."""
@@ -95,6 +119,8 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Client]:
         client = Client(cluster)
     try:
         client.register_plugin(RolloutThreads(), name=RolloutThreads.name)  # type: ignore[arg-type]
+        plugin = LoadSimulators(simulators.explicit_specs())
+        client.register_plugin(plugin, name=LoadSimulators.name)  # type: ignore[arg-type]
         yield client
     finally:
         client.close()

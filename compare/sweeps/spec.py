@@ -97,7 +97,12 @@ from ddxval.compare.inputs.scenario_file import (
     scenario_table,
 )
 from ddxval.compare.pipeline.metrics import METRICS
-from ddxval.compare.simulators import registered
+from ddxval.compare.simulators import (
+    HOW_TO_LOAD,
+    OWN_DISTRIBUTION,
+    provenance,
+    registered,
+)
 from ddxval.errors import ParameterError
 from ddxval.scenario import Scenario
 
@@ -330,9 +335,18 @@ class SweepSpec:
         return self.metrics + ((BUDGET_RESIDUAL,) if self.budget else ())
 
     def options(self) -> dict[str, object]:
-        """What, besides its scenario, a point's results depend on (it enters its hash)."""
-        return {"metrics": list(self.metrics), "uncertainty": self.uncertainty,
-                "budget": self.budget, "simulators": list(registered())}  # fmt: skip
+        """What, besides its scenario, a point's results depend on (it enters its hash): the
+        options, the simulators and, for each from outside ddxval (whose version is hashed
+        anyway), its distribution, version, source digest and default options."""
+        options: dict[str, object] = {"metrics": list(self.metrics),
+                                      "uncertainty": self.uncertainty, "budget": self.budget,
+                                      "simulators": list(registered())}  # fmt: skip
+        plugins = {name: {k: v for k, v in provenance(name).items() if k != "origin"}
+                   for name in registered()
+                   if provenance(name)["distribution"] != OWN_DISTRIBUTION}  # fmt: skip
+        if plugins:
+            options["plugins"] = plugins
+        return options
 
     def coordinates(self, index: int) -> dict[str, float | str]:
         """Axis values of point ``index``."""
@@ -455,6 +469,10 @@ def _option_fields(options_type: type, prefix: str = "") -> list[str]:
 
 
 def _check_axis_name(where: str, name: str, known: Sequence[str]) -> None:
+    prefix = name.split(".")[0]
+    if name not in known and "." in name and prefix not in {"parameters", "left_voltage",
+                                                             "right_voltage", *registered()}:
+        raise ParameterError("axis", name, f"an axis of {HOW_TO_LOAD} ({prefix!r} is not)", where)
     if name not in known:
         allowed = "a known axis: " + ", ".join(known)
         raise ParameterError("axis", name, allowed, where)
