@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 
 from ddxval.compare.analysis.budget import Budget, BudgetStep
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import Check, Comparison, Run, ScenarioResult, SuiteResult
+from ddxval.compare.simulators import NO_AUTOLOAD_VARIABLE
 from ddxval.scenario import paper_scenario
 from ddxval.simulator import Convergence
 from ddxval.trajectory import Trajectory
+
+# The tests run on the built-in simulators alone, whatever plugins this environment has
+# installed (CI installs examples/unicycle): plugin tests load theirs by name. Subprocesses
+# (the CLI, Dask workers) inherit it.
+os.environ.setdefault(NO_AUTOLOAD_VARIABLE, "1")
 
 
 def circle_trajectory(

@@ -32,7 +32,7 @@ ALLOWED: dict[str, set[str]] = {
     CORE: set(),
     "ddxval.reference": {CORE, "bgmodel"},
     "ddxval.mjcf": {CORE},
-    "ddxval.compare.simulators": {CORE, "ddxval.reference", "ddxval.mjcf"},
+    "ddxval.compare.simulators": {CORE},  # the built-in ones load as entry points
     "ddxval.compare.analysis": {CORE, "ddxval.reference", "ddxval.mjcf"},
     "ddxval.compare.inputs": {CORE, "ddxval.compare.simulators", "ddxval.compare.analysis"},
     "ddxval.compare.pipeline": {CORE, "ddxval.compare.simulators", "ddxval.compare.analysis",
