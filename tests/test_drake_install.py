@@ -19,9 +19,11 @@ def test_the_drake_extra_carries_a_python_marker() -> None:
     assert requirement.replace(" ", "") == "drake>=1.58;python_version>='3.12'"
 
 
-def test_the_drake_entry_point_names_the_simulator() -> None:
+def test_drake_is_loaded_on_request_not_declared_for_every_run() -> None:
+    # Declared as an entry point of ddxval, Drake would join every run where it is installed
+    # (about 30 s a scenario) and warn in every run on Python 3.11: it is loaded by name instead.
     project = tomllib.loads(PYPROJECT.read_text(encoding="utf-8"))["project"]
-    assert project["entry-points"]["ddxval.simulators"]["drake"] == "ddxval_drake:SIMULATOR"
+    assert "drake" not in project["entry-points"]["ddxval.simulators"]
 
 
 @pytest.mark.skipif(sys.version_info >= (3, 12), reason="the refusal is for Python < 3.12")
@@ -35,13 +37,13 @@ def test_python_3_11_is_refused_in_one_line() -> None:
 
 
 @pytest.mark.skipif(sys.version_info < (3, 12), reason="Drake needs Python >= 3.12")
-def test_the_entry_point_loads_the_drake_simulator() -> None:
+def test_the_suite_loads_the_drake_simulator_by_its_spec() -> None:
     pytest.importorskip("pydrake", reason="pydrake is not installed: pip install -e '.[drake]'")
-    from importlib.metadata import entry_points
+    from ddxval.compare import simulators
 
-    (point,) = [p for p in entry_points(group="ddxval.simulators") if p.name == "drake"]
-    simulator = point.load()
+    simulator = simulators.load("ddxval_drake:SIMULATOR")
     assert (simulator.name, simulator.label) == ("drake", "Drake twin")
+    assert simulators.registered()["drake"] is simulator
     assert simulator.options_type().time_step_s == 0.001
 
 

@@ -43,6 +43,7 @@ from ddxval.compare.pipeline.results import (
     SuiteResult,
     verdict,
 )
+from ddxval.compare.simulators import HOW_TO_LOAD, registered
 from ddxval.errors import ParameterError
 from ddxval.files import atomic_directory, write_bytes_atomically
 from ddxval.simulator import Convergence, Failure
@@ -500,13 +501,16 @@ def read_bundle(directory: str | Path) -> SuiteResult:
         raise ParameterError("format", found, f"{FORMAT!r}", where)
     read = _Reader(where)
     reference = str(read.get(document, "reference", TEXT, ""))
+    simulators = read.get(document, "simulators", LIST, "")
+    if not all(isinstance(s, str) for s in simulators):  # type: ignore[union-attr]
+        raise read.refuse("simulators", simulators, "an array of simulator names")
+    for name in simulators:  # type: ignore[union-attr]
+        if name not in registered():
+            raise ParameterError("simulators", name, HOW_TO_LOAD, where)
     records = read.get(document, "scenarios", LIST, "")
     scenarios = [_scenario_result(read, directory, reference, record, f"scenarios[{i}]")
                  for i, record in enumerate(records)]  # type: ignore[arg-type]  # fmt: skip
     checks = [_check(read, c, f"checks[{i}]")
               for i, c in enumerate(read.get(document, "checks", LIST, "", default=[]))]  # type: ignore[arg-type]  # fmt: skip
-    simulators = read.get(document, "simulators", LIST, "")
-    if not all(isinstance(s, str) for s in simulators):  # type: ignore[union-attr]
-        raise read.refuse("simulators", simulators, "an array of simulator names")
     info = read.get(document, "info", TABLE, "")
     return SuiteResult(scenarios, list(simulators), reference, dict(info), checks)  # type: ignore[arg-type]

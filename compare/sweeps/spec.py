@@ -100,7 +100,12 @@ from ddxval.compare.inputs.scenario_file import (
     scenario_table,
 )
 from ddxval.compare.pipeline.metrics import METRICS
-from ddxval.compare.simulators import registered
+from ddxval.compare.simulators import (
+    HOW_TO_LOAD,
+    OWN_DISTRIBUTION,
+    provenance,
+    registered,
+)
 from ddxval.errors import ParameterError
 from ddxval.scenario import MAX_NAME_BYTES, Scenario
 
@@ -384,9 +389,18 @@ class SweepSpec:
         return point_metrics(self.metrics, self.budget)
 
     def options(self) -> dict[str, object]:
-        """What, besides its scenario, a point's results depend on (it enters its hash)."""
-        return {"metrics": list(self.metrics), "uncertainty": self.uncertainty,
-                "budget": self.budget, "simulators": list(registered())}  # fmt: skip
+        """What, besides its scenario, a point's results depend on (it enters its hash): the
+        options, the simulators and, for each from outside ddxval (whose version is hashed
+        anyway), its distribution, version, source digest and default options."""
+        options: dict[str, object] = {"metrics": list(self.metrics),
+                                      "uncertainty": self.uncertainty, "budget": self.budget,
+                                      "simulators": list(registered())}  # fmt: skip
+        plugins = {name: {k: v for k, v in provenance(name).items() if k != "origin"}
+                   for name in registered()
+                   if provenance(name)["distribution"] != OWN_DISTRIBUTION}  # fmt: skip
+        if plugins:
+            options["plugins"] = plugins
+        return options
 
     def coordinates(self, index: int) -> dict[str, float | str]:
         """Axis values of point ``index``."""
@@ -537,6 +551,10 @@ def _axis_value(where: str, key: str, value: object, kind: Kind) -> float | int 
 
 
 def _check_axis_name(where: str, name: str, known: Sequence[str]) -> None:
+    prefix = name.split(".")[0]
+    if name not in known and "." in name and prefix not in {"parameters", "left_voltage",
+                                                             "right_voltage", *registered()}:
+        raise ParameterError("axis", name, f"an axis of {HOW_TO_LOAD} ({prefix!r} is not)", where)
     if name not in known:
         allowed = "a known axis: " + ", ".join(known)
         raise ParameterError("axis", name, allowed, where)
