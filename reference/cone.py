@@ -68,7 +68,8 @@ from scipy.integrate import solve_ivp
 
 from ddxval.errors import SimulationError
 from ddxval.parameters import RobotParameters
-from ddxval.reference.cone_solver import ConeSolveError, solve_cone_problem
+from ddxval.reference.cone_solver import ConeSolveError
+from ddxval.reference.robot_cone_solver import RobotConeProblem, solve_robot_cone
 from ddxval.soft_contact import SoftConstraint, soft_contact
 
 Array = NDArray[np.float64]
@@ -113,6 +114,7 @@ class ConeModel:
         self.mass = np.diag([p.mass_kg, p.mass_kg, p.mass_kg, p.yaw_inertia_kg_m2,
                              p.rotor_inertia_kg_m2, p.rotor_inertia_kg_m2])  # fmt: skip
         self.inverse_mass = 1.0 / np.diag(self.mass)
+        self.mass_diagonal = np.diag(self.mass).tolist()
         self.inverse_inertia = law.inverse_inertia_1_kg
         self.damping = law.constraint.damping_1_s
         self.stiffness = law.constraint.stiffness_1_s2
@@ -159,35 +161,31 @@ class ConeModel:
     def _solve_uncached(self, a0: Array, x: float, v: float, u: float, omega: float, w: Array,
                         vz: float) -> tuple[Array, Array]:  # fmt: skip
         p, law = self.p, self.law
-        d = law.constraint.impedance(x)
+        x = float(x)
+        d = float(law.constraint.impedance(x))
         r_normal = (1.0 - d) / d * self.inverse_inertia
         rho = p.wheel_radius_m - 0.5 * x
         arm = p.half_axle_m
         inside = self._inside_cone(a0, r_normal, rho, d * x, v, u, omega, w, vz)
         if inside is not None:
             return inside
-        jac = np.zeros((2, 3, 6))
-        aref = np.empty((2, 3))
-        for j, s in enumerate(SIDE_SIGNS):
-            if law.normal_dynamics:
-                jac[j, 0, 2] = 1.0
-            jac[j, 1, 0] = 1.0
-            jac[j, 1, 3] = -s * arm
-            jac[j, 1, 4 + j] = -rho
-            jac[j, 2, 1] = 1.0
-            aref[j, 0] = -self.damping * vz + self.stiffness * d * x  # dist = -x
-            aref[j, 1] = -self.damping * (v - s * arm * omega - rho * w[j])
-            aref[j, 2] = -self.damping * u
+        b, w1, w2 = self.damping, float(w[0]), float(w[1])
+        v, u, omega, vz = float(v), float(u), float(omega), float(vz)
+        problem = RobotConeProblem(
+            a0=a0.tolist(), mass=self.mass_diagonal, arm_m=arm, rho_m=rho,
+            normal_rows=law.normal_dynamics, aref_normal=-b * vz + self.stiffness * d * x,
+            aref_forward=(-b * (v - arm * omega - rho * w1), -b * (v + arm * omega - rho * w2)),
+            aref_lateral=-b * u, d_normal=1.0 / r_normal,
+            d_tangent=law.constraint.impratio * (1.0 / r_normal), mu_f=p.friction_coefficient,
+            mu=p.friction_coefficient / math.sqrt(law.constraint.impratio),
+        )  # fmt: skip
         try:
-            solution = solve_cone_problem(
-                a0, self.mass, jac, aref, np.array([r_normal, r_normal]),
-                law.constraint.impratio, p.friction_coefficient, start=self.previous,
-                try_inside=False,
-            )  # fmt: skip
+            start = a0 if self.previous is None else self.previous
+            solution = solve_robot_cone(problem, start.tolist())
         except ConeSolveError as error:
             raise SimulationError("reference", math.nan, str(error)) from error
-        self.previous = solution.acceleration
-        return solution.acceleration, solution.force
+        self.previous = np.array(solution.acceleration)
+        return self.previous, np.array(solution.force)
 
     def _inside_cone(
         self, a0: Array, r_normal: float, rho: float, dx: float, v: float, u: float,

@@ -74,7 +74,8 @@ def test_middle_zone_closed_form(mu: float, impratio: float, slide: float, angle
 @pytest.mark.parametrize("normal_dynamics", [True, False])
 def test_the_robots_inside_cone_closed_form_is_the_primal_minimiser(normal_dynamics) -> None:
     # reference.cone solves the bottom zone by eliminating the wheels (scalar closed form);
-    # wherever it claims the inside of the cone, the generic Newton solve must agree.
+    # wherever it claims the inside of the cone, its Newton solve (reference.robot_cone_solver,
+    # itself checked against this module's generic solver) must agree.
     from ddxval.parameters import PAPER_PARAMETERS
     from ddxval.reference.cone import ConeLaw, ConeModel
     from ddxval.soft_contact import SoftConstraint

@@ -1,0 +1,233 @@
+"""MuJoCo's elliptic-cone primal problem specialised to the robot's two wheel contacts.
+
+The same problem, the same Newton iteration and the same stopping rules as
+``reference.cone_solver`` (its module docstring derives the cost, its zones, gradient and
+Hessian), written in plain Python floats for the cone law's six accelerations
+a = (a_f, a_l, a_z, omega', w1', w2') (``reference.cone``): on arrays this small numpy's
+per-call overhead is most of the time of a right-hand side.
+
+The rows are sparse: wheel j's normal row is a_z (absent with the height held), its forward
+row a_f - s_j l omega' - rho w_j', its lateral row a_l. So J^T H_j J adds to the Hessian only
+where two rows' nonzeros meet, and each wheel's acceleration w_j' appears in its own forward
+row alone: the Hessian's wheel block is diagonal, H_ww = J + rho^2 H_j,ff. Newton's linear
+system is solved by eliminating the two wheels (their Schur complement on the other four) and a
+4 x 4 Cholesky factorisation of the rest (positive definite: M is, and J^T H_s J >= 0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ddxval.reference.cone_solver import (
+    BOTTOM,
+    COST_ROUNDOFF,
+    GRADIENT_ROUNDOFF,
+    MAX_ITERATIONS,
+    MIDDLE,
+    TOP,
+    ZONE_NAMES,
+    ConeSolveError,
+)
+
+Vector = list[float]
+SIDE_SIGNS = (1.0, -1.0)
+"""Wheel 1 on the left (+l), wheel 2 on the right (-l)."""
+
+
+@dataclass(frozen=True)
+class RobotConeProblem:
+    """One right-hand side's contact problem (accelerations in ``reference.cone``'s order).
+
+    Attributes:
+        a0: unconstrained accelerations (6).
+        mass: the diagonal of M: (m, m, m, Iz, J, J), kg and kg m^2.
+        arm_m: half axle l.  rho_m: the contact point's depth below the wheel centre.
+        normal_rows: whether the normal rows see a_z (False: the height is held).
+        aref_normal, aref_lateral: reference accelerations of both wheels' normal and lateral
+            rows (the wheels share z and u); aref_forward: each wheel's forward row.
+        d_normal, d_tangent: 1/R_n and 1/R_t.  mu_f: the friction coefficient; mu: the
+            regularised cone's mu_f / sqrt(impratio).
+    """
+
+    a0: Vector
+    mass: Vector
+    arm_m: float
+    rho_m: float
+    normal_rows: bool
+    aref_normal: float
+    aref_forward: tuple[float, float]
+    aref_lateral: float
+    d_normal: float
+    d_tangent: float
+    mu_f: float
+    mu: float
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """One contact at one point: jar, zone, force f = -ds/djar, cost s, and e, t."""
+
+    jar: tuple[float, float, float]
+    zone: int
+    force: tuple[float, float, float]
+    cost: float
+    e: float
+    t: float
+
+
+@dataclass(frozen=True)
+class RobotConeSolution:
+    """The minimiser: accelerations (6), each wheel's (normal, forward, lateral) force, zones."""
+
+    acceleration: Vector
+    force: tuple[tuple[float, float, float], tuple[float, float, float]]
+    zone: tuple[int, int]
+    iterations: int
+
+
+def contact_state(jn: float, jf: float, jl: float, p: RobotConeProblem) -> ContactState:
+    """The zone and force of one contact (``reference.cone_solver``'s module docstring)."""
+    t = math.hypot(jf, jl)
+    e = jn - p.mu_f * t
+    if e >= 0.0:
+        return ContactState((jn, jf, jl), TOP, (0.0, 0.0, 0.0), 0.0, e, t)
+    if p.mu * p.mu * jn + p.mu_f * t <= 0.0:
+        dn, dt = p.d_normal, p.d_tangent
+        force = (-dn * jn, -dt * jf, -dt * jl)
+        return ContactState((jn, jf, jl), BOTTOM, force, 0.5 * (dn * jn * jn + dt * t * t), e, t)
+    cm = p.d_normal / (1.0 + p.mu * p.mu)
+    fn = -cm * e
+    force = (fn, -p.mu_f * fn * jf / t, -p.mu_f * fn * jl / t)
+    return ContactState((jn, jf, jl), MIDDLE, force, 0.5 * cm * e * e, e, t)
+
+
+def evaluate(
+    a: Vector, p: RobotConeProblem
+) -> tuple[float, Vector, Vector, Vector, tuple[ContactState, ContactState]]:
+    """Cost, gradient, M (a - a0), J^T f and both contacts at the accelerations ``a``."""
+    a_z = a[2] if p.normal_rows else 0.0
+    contacts = tuple(
+        contact_state(a_z - p.aref_normal, a[0] - s * p.arm_m * a[3] - p.rho_m * a[4 + j]
+                      - p.aref_forward[j], a[1] - p.aref_lateral, p)
+        for j, s in enumerate(SIDE_SIGNS)
+    )  # fmt: skip
+    (n1, f1, l1), (n2, f2, l2) = contacts[0].force, contacts[1].force
+    pull = [f1 + f2, l1 + l2, n1 + n2 if p.normal_rows else 0.0,
+            -p.arm_m * (f1 - f2), -p.rho_m * f1, -p.rho_m * f2]  # fmt: skip
+    push = [m * (x - x0) for m, x, x0 in zip(p.mass, a, p.a0, strict=True)]
+    cost = 0.5 * sum(m * (x - x0) ** 2 for m, x, x0 in zip(p.mass, a, p.a0, strict=True))
+    cost += contacts[0].cost + contacts[1].cost
+    gradient = [q - r for q, r in zip(push, pull, strict=True)]
+    return cost, gradient, push, pull, contacts  # type: ignore[return-value]
+
+
+def zone_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...], ...] | None:
+    """d^2 s / d jar^2 of one contact in (normal, forward, lateral); None in the top zone."""
+    if c.zone == TOP:
+        return None
+    if c.zone == BOTTOM:
+        dn, dt = p.d_normal, p.d_tangent
+        return ((dn, 0.0, 0.0), (0.0, dt, 0.0), (0.0, 0.0, dt))
+    cm = p.d_normal / (1.0 + p.mu * p.mu)
+    j1, j2 = c.jar[1] / c.t, c.jar[2] / c.t
+    along = cm * p.mu_f * p.mu_f  # on j j^T
+    across = -cm * c.e * p.mu_f / c.t  # on I - j j^T
+    cross = (along - across) * j1 * j2
+    return (
+        (cm, -cm * p.mu_f * j1, -cm * p.mu_f * j2),
+        (-cm * p.mu_f * j1, along * j1 * j1 + across * (1.0 - j1 * j1), cross),
+        (-cm * p.mu_f * j2, cross, along * j2 * j2 + across * (1.0 - j2 * j2)),
+    )
+
+
+def newton_step(contacts: tuple[ContactState, ContactState], gradient: Vector,
+                p: RobotConeProblem) -> Vector:  # fmt: skip
+    """-H^-1 gradient, the wheels eliminated first (module docstring)."""
+    h = [[0.0] * 4 for _ in range(4)]  # on (a_f, a_l, a_z, omega')
+    for i in range(4):
+        h[i][i] = p.mass[i]
+    wheel = [p.mass[4], p.mass[5]]
+    coupling = [[0.0] * 4, [0.0] * 4]  # H[w_j, (a_f, a_l, a_z, omega')]
+    for j, s in enumerate(SIDE_SIGNS):
+        block = zone_hessian(contacts[j], p)
+        if block is None:
+            continue
+        rows = (((2, 1.0),) if p.normal_rows else (), ((0, 1.0), (3, -s * p.arm_m)), ((1, 1.0),))
+        for r, row in enumerate(rows):
+            for r2, row2 in enumerate(rows):
+                for q, vq in row:
+                    for q2, vq2 in row2:
+                        h[q][q2] += block[r][r2] * vq * vq2
+            for q, vq in row:
+                coupling[j][q] += -p.rho_m * block[1][r] * vq
+        wheel[j] += p.rho_m * p.rho_m * block[1][1]
+    rhs = list(gradient[:4])
+    for j in range(2):
+        for q in range(4):
+            rhs[q] -= coupling[j][q] * gradient[4 + j] / wheel[j]
+            for q2 in range(4):
+                h[q][q2] -= coupling[j][q] * coupling[j][q2] / wheel[j]
+    x = cholesky_solve(h, rhs)
+    w = [(gradient[4 + j] - sum(coupling[j][q] * x[q] for q in range(4))) / wheel[j]
+         for j in range(2)]  # fmt: skip
+    return [-v for v in (*x, *w)]
+
+
+def cholesky_solve(h: list[Vector], b: Vector) -> Vector:
+    """x with h x = b, h symmetric positive definite (Cholesky, plain floats)."""
+    n = len(b)
+    low = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        for k in range(i + 1):
+            s = h[i][k] - sum(low[i][q] * low[k][q] for q in range(k))
+            low[i][k] = math.sqrt(s) if i == k else s / low[k][k]
+    y = [0.0] * n
+    for i in range(n):
+        y[i] = (b[i] - sum(low[i][q] * y[q] for q in range(i))) / low[i][i]
+    x = [0.0] * n
+    for i in reversed(range(n)):
+        x[i] = (y[i] - sum(low[q][i] * x[q] for q in range(i + 1, n))) / low[i][i]
+    return x
+
+
+def solve_robot_cone(p: RobotConeProblem, start: Vector) -> RobotConeSolution:
+    """The accelerations minimising MuJoCo's primal cost: Newton from ``start`` with
+    ``reference.cone_solver``'s backtracking line search and stopping rules."""
+    a = list(start)
+    cost, gradient, push, pull, contacts = evaluate(a, p)
+    floor = math.sqrt(sum((m * x0) ** 2 for m, x0 in zip(p.mass, p.a0, strict=True)))
+    for iteration in range(MAX_ITERATIONS):
+        size = _norm(gradient)
+        if size <= GRADIENT_ROUNDOFF * (_norm(push) + _norm(pull) + floor):
+            return _solution(a, contacts, iteration)
+        step = newton_step(contacts, gradient, p)
+        decrement = -sum(g * d for g, d in zip(gradient, step, strict=True))
+        length = 1.0
+        while True:
+            trial = [x + length * d for x, d in zip(a, step, strict=True)]
+            trial_point = evaluate(trial, p)
+            if trial_point[0] <= cost - 1e-4 * length * decrement:
+                break  # Armijo's sufficient decrease
+            resolvable = decrement > COST_ROUNDOFF * (abs(cost) + 1e-300)
+            if not resolvable and _norm(trial_point[1]) < size:
+                break  # the cost is flat to round-off: Newton's own progress decides
+            length *= 0.5
+            if length < 1e-12:
+                return _solution(a, contacts, iteration)  # round-off floor reached
+        a = trial
+        cost, gradient, push, pull, contacts = trial_point
+    raise ConeSolveError(
+        f"elliptic-cone contact problem: Newton did not converge in {MAX_ITERATIONS} iterations "
+        f"(zones {[ZONE_NAMES[c.zone] for c in contacts]})"
+    )
+
+
+def _norm(x: Vector) -> float:
+    return math.sqrt(sum(v * v for v in x))
+
+
+def _solution(a: Vector, contacts: tuple[ContactState, ContactState],
+              iteration: int) -> RobotConeSolution:  # fmt: skip
+    return RobotConeSolution(a, (contacts[0].force, contacts[1].force),
+                             (contacts[0].zone, contacts[1].zone), iteration)  # fmt: skip

@@ -1,0 +1,107 @@
+"""The robot's specialised cone solver against the generic one and the cone's own conditions.
+
+``reference.robot_cone_solver`` solves the same primal problem as ``reference.cone_solver``
+(tested against hand-solved closed forms) on the robot's sparse rows in plain floats; both are
+minimisers of one strictly convex cost, so they must agree to round-off in every zone. Beyond
+the agreement, the minimiser's own optimality: the force is on or inside the cone (|f_t| <=
+mu_f f_n, equality while sliding), and M (a - a0) = J^T f (the gradient vanishes).
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from ddxval.parameters import PAPER_PARAMETERS
+from ddxval.reference.cone_solver import BOTTOM, MIDDLE, TOP, ConeSolveError, solve_cone_problem
+from ddxval.reference.robot_cone_solver import SIDE_SIGNS, RobotConeProblem, solve_robot_cone
+
+P = PAPER_PARAMETERS
+MASS = [P.mass_kg, P.mass_kg, P.mass_kg, P.yaw_inertia_kg_m2, P.rotor_inertia_kg_m2,
+        P.rotor_inertia_kg_m2]  # fmt: skip
+
+
+def generic_rows(problem: RobotConeProblem) -> tuple[np.ndarray, np.ndarray]:
+    """The rows J (2, 3, 6) and aref (2, 3) of ``reference.cone``'s docstring, written out."""
+    jac = np.zeros((2, 3, 6))
+    aref = np.empty((2, 3))
+    for j, s in enumerate(SIDE_SIGNS):
+        jac[j, 0, 2] = 1.0 if problem.normal_rows else 0.0
+        jac[j, 1, [0, 3, 4 + j]] = 1.0, -s * problem.arm_m, -problem.rho_m
+        jac[j, 2, 1] = 1.0
+        aref[j] = problem.aref_normal, problem.aref_forward[j], problem.aref_lateral
+    return jac, aref
+
+
+def robot_problem(wheels, forward, lateral, normal, r_normal, impratio, mu_f,
+                  normal_rows) -> RobotConeProblem:  # fmt: skip
+    return RobotConeProblem(
+        a0=[0.0, 0.0, -P.gravity_m_s2 if normal_rows else 0.0, 0.0, *wheels], mass=MASS,
+        arm_m=P.half_axle_m, rho_m=P.wheel_radius_m - 1e-4, normal_rows=normal_rows,
+        aref_normal=normal, aref_forward=forward, aref_lateral=lateral, d_normal=1.0 / r_normal,
+        d_tangent=impratio / r_normal, mu_f=mu_f, mu=mu_f / math.sqrt(impratio),
+    )  # fmt: skip
+
+
+def check_against_generic(problem: RobotConeProblem) -> tuple[int, int]:
+    """Assert agreement and optimality (module docstring); the zones found."""
+    a0, mass = np.array(problem.a0), np.diag(MASS)
+    jac, aref = generic_rows(problem)
+    impratio = problem.d_tangent / problem.d_normal
+    r_normal = 1.0 / problem.d_normal
+    try:  # Newton from a0, as the cone law calls it once its inside-cone closed form failed
+        generic = solve_cone_problem(a0, mass, jac, aref, np.array([r_normal, r_normal]),
+                                     impratio, problem.mu_f, try_inside=False)  # fmt: skip
+    except ConeSolveError:
+        assume(False)  # the generic Newton's own limit: nothing to compare
+    fast = solve_robot_cone(problem, problem.a0)
+    assert tuple(fast.zone) == tuple(generic.zone)
+    scale = np.abs(mass @ a0).max() + np.abs(generic.force).max()
+    a, f = np.array(fast.acceleration), np.array(fast.force)
+    assert np.allclose(mass @ a, mass @ generic.acceleration, rtol=0, atol=1e-11 * scale)
+    assert np.allclose(f, generic.force, rtol=0, atol=1e-11 * scale)
+    balance = mass @ (a - a0) - np.einsum("kri,kr->i", jac, f)  # the gradient vanishes
+    assert np.abs(balance).max() <= 1e-11 * scale
+    for zone, (fn, ft, fl) in zip(fast.zone, fast.force, strict=True):
+        assert math.hypot(ft, fl) <= problem.mu_f * fn + 1e-11 * scale
+        if zone == MIDDLE:  # sliding: on the cone's surface
+            assert math.hypot(ft, fl) == pytest.approx(problem.mu_f * fn, abs=1e-10 * scale)
+        if zone == TOP:  # separated: no force
+            assert (fn, ft, fl) == (0.0, 0.0, 0.0)
+    return fast.zone
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    wheels=st.tuples(st.floats(-400.0, 400.0), st.floats(-400.0, 400.0)),
+    forward=st.tuples(st.floats(-60.0, 60.0), st.floats(-60.0, 60.0)),
+    lateral=st.floats(-5.0, 5.0),
+    normal=st.floats(-20.0, 40.0),
+    r_normal=st.floats(1e-3, 0.2),
+    impratio=st.sampled_from([1.0, 2.0, 10.0]),
+    mu_f=st.floats(0.05, 1.0),
+    normal_rows=st.booleans(),
+)
+def test_specialised_and_generic_solvers_agree(wheels, forward, lateral, normal, r_normal,
+                                               impratio, mu_f, normal_rows) -> None:  # fmt: skip
+    check_against_generic(robot_problem(wheels, forward, lateral, normal, r_normal, impratio,
+                                        mu_f, normal_rows))  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("wheels", "normal", "zones"),
+    [
+        # Small wheel torques, the floor pushing up (aref_n = 20 > a0_z = -g): inside the cone.
+        ((1.0, -1.0), 20.0, (BOTTOM, BOTTOM)),
+        # Wheel accelerations of 400 rad/s^2 at mu 0.1 ask rho a0_w ~ 20 m/s^2 of the contact
+        # point, far more than mu_f f_n / m can give: both slide on the cone.
+        ((400.0, -400.0), 20.0, (MIDDLE, MIDDLE)),
+        # aref_n = -50 m/s^2 below free fall (a0_z = -g): the floor pulls away, no force.
+        ((1.0, -1.0), -50.0, (TOP, TOP)),
+    ],
+)
+def test_each_zone_agrees(wheels, normal, zones) -> None:
+    problem = robot_problem(wheels, (0.0, 0.0), 0.1, normal, 0.02, 1.0, 0.1, True)
+    assert tuple(check_against_generic(problem)) == zones
