@@ -73,11 +73,13 @@ from ddxval.reference.robot_cone_solver import RobotConeProblem, solve_robot_con
 from ddxval.soft_contact import SoftConstraint, soft_contact
 
 Array = NDArray[np.float64]
+Vector = list[float]
+Forces = tuple[tuple[float, float, float], tuple[float, float, float]]
+Solution = tuple[Vector, Forces]
+"""Accelerations (6) and each wheel's (normal, forward, lateral) contact force."""
 STATES = ("i1", "i2", "w1", "w2", "v", "u", "omega", "theta", "x", "y", "z", "vz")
 """The cone law's states: currents A, wheel speeds rad/s, chassis v, u m/s, omega rad/s,
 heading rad, position x, y m, height z m (0: the wheels touch the floor), vertical speed m/s."""
-SIDE_SIGNS = (1.0, -1.0)
-"""Wheel 1 on the left (+l), wheel 2 on the right (-l)."""
 CONTACT, FLIGHT, SLIDING = "contact", "flight", "sliding"
 START_GUARD_S = 1e-9
 """A contact entered at the floor's surface ignores crossings in its first nanosecond."""
@@ -111,68 +113,72 @@ class ConeModel:
         self.law = law
         self.p = p
         self.voltages = (left, right)
-        self.mass = np.diag([p.mass_kg, p.mass_kg, p.mass_kg, p.yaw_inertia_kg_m2,
-                             p.rotor_inertia_kg_m2, p.rotor_inertia_kg_m2])  # fmt: skip
-        self.inverse_mass = 1.0 / np.diag(self.mass)
-        self.mass_diagonal = np.diag(self.mass).tolist()
+        self.mass = [p.mass_kg, p.mass_kg, p.mass_kg, p.yaw_inertia_kg_m2,
+                     p.rotor_inertia_kg_m2, p.rotor_inertia_kg_m2]  # fmt: skip
         self.inverse_inertia = law.inverse_inertia_1_kg
         self.damping = law.constraint.damping_1_s
         self.stiffness = law.constraint.stiffness_1_s2
         self.sink = law.rest_sink_m
-        self.previous: Array | None = None
-        self.last_key: tuple[object, ...] | None = None
-        self.last_solution: tuple[Array, Array] = (np.zeros(6), np.zeros((2, 3)))
+        self.previous: Vector | None = None
+        self.last_key: tuple[float, ...] | None = None
+        self.last_solution: Solution = ([0.0] * 6, ((0.0,) * 3, (0.0,) * 3))
 
     def _penetration(self, z: float) -> float:
         return -z if self.law.normal_dynamics else self.sink
 
-    def forces_and_acceleration(self, t: float, y: Array, mode: str) -> tuple[Array, Array, float]:
-        """(accelerations a, contact forces (2, 3), contact share lam) in ``mode`` at (t, y)."""
+    def _free(self, i1: float, i2: float, w1: float, w2: float) -> Vector:
+        """a0 = M^-1 (smooth forces): gravity on z (with the normal dynamics), the motors."""
         p = self.p
-        i = y[0:2]
-        w = y[2:4]
-        v, u, omega, z, vz = y[4], y[5], y[6], y[10], y[11]
-        torque = p.motor_constant_Nm_per_A * i - p.viscous_friction_Nm_s_per_rad * w
-        smooth = np.array([0.0, 0.0, -p.mass_kg * p.gravity_m_s2, 0.0, torque[0], torque[1]])
-        a0 = smooth * self.inverse_mass
-        if not self.law.normal_dynamics:
-            a0[2] = 0.0
+        k, b = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad
+        fall = -p.mass_kg * p.gravity_m_s2 * (1.0 / p.mass_kg) if self.law.normal_dynamics else 0.0
+        spin = 1.0 / p.rotor_inertia_kg_m2
+        return [0.0, 0.0, fall, 0.0, (k * i1 - b * w1) * spin, (k * i2 - b * w2) * spin]
+
+    def accelerations(self, y: Vector, mode: str) -> tuple[Vector, Forces, float]:
+        """(accelerations a, contact forces per wheel, contact share lam) in ``mode`` at the
+        state ``y`` (plain floats: the right-hand side's hot path)."""
+        i1, i2, w1, w2, v, u, omega, _, _, _, z, vz = y
+        a0 = self._free(i1, i2, w1, w2)
         if mode == FLIGHT:
-            return a0, np.zeros((2, 3)), 0.0
-        x = 0.0 if mode == SLIDING else self._penetration(z)
+            return a0, ((0.0,) * 3, (0.0,) * 3), 0.0
         if mode == SLIDING:
-            vz = 0.0
-        solution = self._solve(a0, x, v, u, omega, w, vz)
-        a_on, force = solution
+            x, vz = 0.0, 0.0
+        else:
+            x = self._penetration(z)
+        a_on, force = self._solve(a0, x, v, u, omega, w1, w2, vz)
         if mode == CONTACT:
             return a_on, force, 1.0
-        share = p.gravity_m_s2 / (a_on[2] + p.gravity_m_s2)
-        return share * a_on + (1.0 - share) * a0, share * force, share
+        g = self.p.gravity_m_s2
+        share = g / (a_on[2] + g)
+        blend = [share * on + (1.0 - share) * free for on, free in zip(a_on, a0, strict=True)]
+        return blend, tuple(tuple(share * f for f in wheel) for wheel in force), share  # type: ignore[return-value]
 
-    def _solve(self, a0: Array, x: float, v: float, u: float, omega: float, w: Array,
-               vz: float) -> tuple[Array, Array]:  # fmt: skip
-        key = (a0.tobytes(), x, v, u, omega, w.tobytes(), vz)
+    def forces_and_acceleration(self, t: float, y: Array, mode: str) -> tuple[Array, Array, float]:
+        """(accelerations a, contact forces (2, 3), contact share lam) in ``mode`` at (t, y)."""
+        a, force, share = self.accelerations(np.asarray(y, dtype=float).tolist(), mode)
+        return np.array(a), np.array(force), share
+
+    def _solve(self, a0: Vector, x: float, v: float, u: float, omega: float, w1: float,
+               w2: float, vz: float) -> Solution:  # fmt: skip
+        key = (*a0, x, v, u, omega, w1, w2, vz)
         if key == self.last_key:  # the event function and the step share their end point
             return self.last_solution
         self.last_key = key
-        self.last_solution = self._solve_uncached(a0, x, v, u, omega, w, vz)
+        self.last_solution = self._solve_uncached(a0, x, v, u, omega, w1, w2, vz)
         return self.last_solution
 
-    def _solve_uncached(self, a0: Array, x: float, v: float, u: float, omega: float, w: Array,
-                        vz: float) -> tuple[Array, Array]:  # fmt: skip
+    def _solve_uncached(self, a0: Vector, x: float, v: float, u: float, omega: float,
+                        w1: float, w2: float, vz: float) -> Solution:  # fmt: skip
         p, law = self.p, self.law
-        x = float(x)
         d = float(law.constraint.impedance(x))
         r_normal = (1.0 - d) / d * self.inverse_inertia
         rho = p.wheel_radius_m - 0.5 * x
-        arm = p.half_axle_m
-        inside = self._inside_cone(a0, r_normal, rho, d * x, v, u, omega, w, vz)
+        arm, b = p.half_axle_m, self.damping
+        inside = self._inside_cone(a0, r_normal, rho, d * x, v, u, omega, w1, w2, vz)
         if inside is not None:
             return inside
-        b, w1, w2 = self.damping, float(w[0]), float(w[1])
-        v, u, omega, vz = float(v), float(u), float(omega), float(vz)
         problem = RobotConeProblem(
-            a0=a0.tolist(), mass=self.mass_diagonal, arm_m=arm, rho_m=rho,
+            a0=a0, mass=self.mass, arm_m=arm, rho_m=rho,
             normal_rows=law.normal_dynamics, aref_normal=-b * vz + self.stiffness * d * x,
             aref_forward=(-b * (v - arm * omega - rho * w1), -b * (v + arm * omega - rho * w2)),
             aref_lateral=-b * u, d_normal=1.0 / r_normal,
@@ -180,17 +186,16 @@ class ConeModel:
             mu=p.friction_coefficient / math.sqrt(law.constraint.impratio),
         )  # fmt: skip
         try:
-            start = a0 if self.previous is None else self.previous
-            solution = solve_robot_cone(problem, start.tolist())
+            solution = solve_robot_cone(problem, a0 if self.previous is None else self.previous)
         except ConeSolveError as error:
             raise SimulationError("reference", math.nan, str(error)) from error
-        self.previous = np.array(solution.acceleration)
-        return self.previous, np.array(solution.force)
+        self.previous = solution.acceleration
+        return solution.acceleration, solution.force
 
     def _inside_cone(
-        self, a0: Array, r_normal: float, rho: float, dx: float, v: float, u: float,
-        omega: float, w: Array, vz: float,
-    ) -> tuple[Array, Array] | None:  # fmt: skip
+        self, a0: Vector, r_normal: float, rho: float, dx: float, v: float, u: float,
+        omega: float, w1: float, w2: float, vz: float,
+    ) -> Solution | None:  # fmt: skip
         """The solution if both contacts are inside the cone (bottom zone), else None.
 
         There every row is its own damper, f = D (aref - J a), and the rows separate (scalar
@@ -215,8 +220,8 @@ class ConeModel:
         a_l = 2.0 * dt * aref_l / (m + 2.0 * dt)
         f_l = dt * (aref_l - a_l)
         g = dt / (1.0 + dt * rho * rho / jw)
-        h1 = rho * a0[4] - b * (v - arm * omega - rho * w[0])
-        h2 = rho * a0[5] - b * (v + arm * omega - rho * w[1])
+        h1 = rho * a0[4] - b * (v - arm * omega - rho * w1)
+        h2 = rho * a0[5] - b * (v + arm * omega - rho * w2)
         a_f = g * (h1 + h2) / (m + 2.0 * g)
         yaw = -g * arm * (h1 - h2) / (iz + 2.0 * g * arm * arm)
         f1 = -g * (a_f - arm * yaw - h1)
@@ -224,35 +229,35 @@ class ConeModel:
         cap = p.friction_coefficient * f_n
         if f_n <= 0.0 or math.hypot(f1, f_l) > cap or math.hypot(f2, f_l) > cap:
             return None
-        a = np.array([a_f, a_l, a_z, yaw, a0[4] - rho * f1 / jw, a0[5] - rho * f2 / jw])
-        force = np.array([[f_n, f1, f_l], [f_n, f2, f_l]])
+        a = [a_f, a_l, a_z, yaw, a0[4] - rho * f1 / jw, a0[5] - rho * f2 / jw]
         self.previous = a
-        return a, force
+        return a, ((f_n, f1, f_l), (f_n, f2, f_l))
 
     def derivative(self, t: float, y: Array, mode: str) -> Array:
         """dy/dt in ``mode``."""
         p = self.p
-        a, _, _ = self.forces_and_acceleration(t, y, mode)
-        i, w = y[0:2], y[2:4]
-        v, u, omega, theta = y[4], y[5], y[6], y[7]
-        volts = np.array([self.voltages[0](t), self.voltages[1](t)])
-        di = (volts - p.resistance_ohm * i - p.motor_constant_Nm_per_A * w) / p.inductance_H
+        state = y.tolist()
+        a, _, _ = self.accelerations(state, mode)
+        i1, i2, w1, w2, v, u, omega, theta, _, _, _, vz = state
+        k, r, inductance = p.motor_constant_Nm_per_A, p.resistance_ohm, p.inductance_H
         cos, sin = math.cos(theta), math.sin(theta)
-        vz = 0.0 if mode == SLIDING else y[11]
+        normal = self.law.normal_dynamics
         return np.array([
-            di[0], di[1], a[4], a[5], a[0] + u * omega, a[1] - v * omega, a[3], omega,
+            (self.voltages[0](t) - r * i1 - k * w1) / inductance,
+            (self.voltages[1](t) - r * i2 - k * w2) / inductance,
+            a[4], a[5], a[0] + u * omega, a[1] - v * omega, a[3], omega,
             v * cos - u * sin, v * sin + u * cos,
-            vz if self.law.normal_dynamics else 0.0,
-            a[2] if self.law.normal_dynamics and mode != SLIDING else 0.0,
+            vz if normal and mode != SLIDING else 0.0,
+            a[2] if normal and mode != SLIDING else 0.0,
         ])  # fmt: skip
 
     def lift(self, t: float, y: Array) -> float:
         """a_on,z at z = 0 = vz: > 0 while the sliding wheels' cone pushes the chassis up."""
         p = self.p
-        i, w = y[0:2], y[2:4]
-        torque = p.motor_constant_Nm_per_A * i - p.viscous_friction_Nm_s_per_rad * w
-        a0 = np.array([0.0, 0.0, -p.gravity_m_s2, 0.0, *(torque / p.rotor_inertia_kg_m2)])
-        a_on, _ = self._solve(a0, 0.0, y[4], y[5], y[6], w, 0.0)
+        i1, i2, w1, w2, v, u, omega = np.asarray(y, dtype=float).tolist()[:7]
+        k, b, jw = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad, p.rotor_inertia_kg_m2
+        a0 = [0.0, 0.0, -p.gravity_m_s2, 0.0, (k * i1 - b * w1) / jw, (k * i2 - b * w2) / jw]
+        a_on, _ = self._solve(a0, 0.0, v, u, omega, w1, w2, 0.0)
         return float(a_on[2])
 
 

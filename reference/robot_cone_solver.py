@@ -144,34 +144,42 @@ def zone_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...
 def newton_step(contacts: tuple[ContactState, ContactState], gradient: Vector,
                 p: RobotConeProblem) -> Vector:  # fmt: skip
     """-H^-1 gradient, the wheels eliminated first (module docstring)."""
-    h = [[0.0] * 4 for _ in range(4)]  # on (a_f, a_l, a_z, omega')
-    for i in range(4):
-        h[i][i] = p.mass[i]
-    wheel = [p.mass[4], p.mass[5]]
-    coupling = [[0.0] * 4, [0.0] * 4]  # H[w_j, (a_f, a_l, a_z, omega')]
+    m = p.mass
+    h = [[m[0], 0.0, 0.0, 0.0], [0.0, m[1], 0.0, 0.0], [0.0, 0.0, m[2], 0.0],
+         [0.0, 0.0, 0.0, m[3]]]  # on (a_f, a_l, a_z, omega')  # fmt: skip
+    rhs = gradient[:4]
+    wheel_parts = []
+    nz, rho = (1.0 if p.normal_rows else 0.0), p.rho_m
     for j, s in enumerate(SIDE_SIGNS):
         block = zone_hessian(contacts[j], p)
         if block is None:
+            wheel_parts.append((m[4 + j], gradient[4 + j]))
             continue
-        rows = (((2, 1.0),) if p.normal_rows else (), ((0, 1.0), (3, -s * p.arm_m)), ((1, 1.0),))
-        for r, row in enumerate(rows):
-            for r2, row2 in enumerate(rows):
-                for q, vq in row:
-                    for q2, vq2 in row2:
-                        h[q][q2] += block[r][r2] * vq * vq2
-            for q, vq in row:
-                coupling[j][q] += -p.rho_m * block[1][r] * vq
-        wheel[j] += p.rho_m * p.rho_m * block[1][1]
-    rhs = list(gradient[:4])
-    for j in range(2):
+        (bnn, bnf, bnl), (_, bff, bfl), (_, _, bll) = block
+        sl = -s * p.arm_m  # the forward row's yaw entry
+        # J^T B J on the four: rows N = nz e_z, F = e_f + sl e_yaw, L = e_l.
+        for q, q2, value in ((0, 0, bff), (0, 3, bff * sl), (3, 3, bff * sl * sl),
+                             (1, 1, bll), (2, 2, bnn * nz * nz), (0, 2, bnf * nz),
+                             (2, 3, bnf * nz * sl), (0, 1, bfl), (1, 3, bfl * sl),
+                             (1, 2, bnl * nz)):  # fmt: skip
+            h[q][q2] += value
+            if q != q2:
+                h[q2][q] += value
+        # The wheel: H[w_j, w_j] = J + rho^2 B_ff, H[w_j, q] = -rho (B_fn N + B_ff F + B_fl L).
+        coupling = (-rho * bff, -rho * bfl, -rho * bnf * nz, -rho * bff * sl)
+        wheel, g_wheel = m[4 + j] + rho * rho * bff, gradient[4 + j]
         for q in range(4):
-            rhs[q] -= coupling[j][q] * gradient[4 + j] / wheel[j]
+            rhs[q] -= coupling[q] * g_wheel / wheel
             for q2 in range(4):
-                h[q][q2] -= coupling[j][q] * coupling[j][q2] / wheel[j]
+                h[q][q2] -= coupling[q] * coupling[q2] / wheel
+        wheel_parts.append((wheel, g_wheel, coupling))
     x = cholesky_solve(h, rhs)
-    w = [(gradient[4 + j] - sum(coupling[j][q] * x[q] for q in range(4))) / wheel[j]
-         for j in range(2)]  # fmt: skip
-    return [-v for v in (*x, *w)]
+    step = [-v for v in x]
+    for part in wheel_parts:
+        back = part[1] - (sum(c * v for c, v in zip(part[2], x, strict=True)) if len(part) > 2
+                          else 0.0)  # fmt: skip
+        step.append(-back / part[0])
+    return step
 
 
 def cholesky_solve(h: list[Vector], b: Vector) -> Vector:
@@ -179,16 +187,22 @@ def cholesky_solve(h: list[Vector], b: Vector) -> Vector:
     n = len(b)
     low = [[0.0] * n for _ in range(n)]
     for i in range(n):
+        row = low[i]
         for k in range(i + 1):
-            s = h[i][k] - sum(low[i][q] * low[k][q] for q in range(k))
-            low[i][k] = math.sqrt(s) if i == k else s / low[k][k]
-    y = [0.0] * n
+            s, other = h[i][k], low[k]
+            for q in range(k):
+                s -= row[q] * other[q]
+            row[k] = math.sqrt(s) if i == k else s / other[k]
+    y = list(b)
     for i in range(n):
-        y[i] = (b[i] - sum(low[i][q] * y[q] for q in range(i))) / low[i][i]
-    x = [0.0] * n
+        for q in range(i):
+            y[i] -= low[i][q] * y[q]
+        y[i] /= low[i][i]
     for i in reversed(range(n)):
-        x[i] = (y[i] - sum(low[q][i] * x[q] for q in range(i + 1, n))) / low[i][i]
-    return x
+        for q in range(i + 1, n):
+            y[i] -= low[q][i] * y[q]
+        y[i] /= low[i][i]
+    return y
 
 
 def solve_robot_cone(p: RobotConeProblem, start: Vector) -> RobotConeSolution:

@@ -85,9 +85,9 @@ def test_the_robots_inside_cone_closed_form_is_the_primal_minimiser(normal_dynam
     rng = np.random.default_rng(7)
     compared = 0
     for _ in range(200):
-        a0 = np.array([0.0, 0.0, -9.81 if normal_dynamics else 0.0, 0.0, *rng.normal(0, 20, 2)])
+        a0 = [0.0, 0.0, -9.81 if normal_dynamics else 0.0, 0.0, *rng.normal(0, 20, 2).tolist()]
         v, u, omega = rng.normal(0, 0.5), rng.normal(0, 0.01), rng.normal(0, 1.0)
-        args = (a0, rng.uniform(0, 4e-4), v, u, omega, rng.normal(v / 0.05, 0.3, 2),
+        args = (a0, rng.uniform(0, 4e-4), v, u, omega, *rng.normal(v / 0.05, 0.3, 2).tolist(),
                 rng.normal(0, 0.002))  # fmt: skip
         fast = model._solve_uncached(*args)
         closed_form = model._inside_cone

@@ -58,7 +58,8 @@ def check_against_generic(problem: RobotConeProblem) -> tuple[int, int]:
         assume(False)  # the generic Newton's own limit: nothing to compare
     fast = solve_robot_cone(problem, problem.a0)
     assert tuple(fast.zone) == tuple(generic.zone)
-    scale = np.abs(mass @ a0).max() + np.abs(generic.force).max()
+    # Force scale of the problem (floored: a problem of zero forces has nothing to resolve).
+    scale = max(np.abs(mass @ a0).max() + np.abs(generic.force).max(), 1e-9)
     a, f = np.array(fast.acceleration), np.array(fast.force)
     assert np.allclose(mass @ a, mass @ generic.acceleration, rtol=0, atol=1e-11 * scale)
     assert np.allclose(f, generic.force, rtol=0, atol=1e-11 * scale)
