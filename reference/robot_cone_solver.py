@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from ddxval.reference.cone_solver import (
     BOTTOM,
@@ -35,8 +36,7 @@ SIDE_SIGNS = (1.0, -1.0)
 """Wheel 1 on the left (+l), wheel 2 on the right (-l)."""
 
 
-@dataclass(frozen=True)
-class RobotConeProblem:
+class RobotConeProblem(NamedTuple):
     """One right-hand side's contact problem (accelerations in ``reference.cone``'s order).
 
     Attributes:
@@ -64,9 +64,9 @@ class RobotConeProblem:
     mu: float
 
 
-@dataclass(frozen=True)
-class ContactState:
-    """One contact at one point: jar, zone, force f = -ds/djar, cost s, and e, t."""
+class ContactState(NamedTuple):
+    """One contact at one point: jar, zone, force f = -ds/djar, cost s, and e, t (named
+    tuples: built several times per right-hand side, where a frozen dataclass costs more)."""
 
     jar: tuple[float, float, float]
     zone: int
@@ -106,20 +106,20 @@ def evaluate(
     a: Vector, p: RobotConeProblem
 ) -> tuple[float, Vector, Vector, Vector, tuple[ContactState, ContactState]]:
     """Cost, gradient, M (a - a0), J^T f and both contacts at the accelerations ``a``."""
-    a_z = a[2] if p.normal_rows else 0.0
-    contacts = tuple(
-        contact_state(a_z - p.aref_normal, a[0] - s * p.arm_m * a[3] - p.rho_m * a[4 + j]
-                      - p.aref_forward[j], a[1] - p.aref_lateral, p)
-        for j, s in enumerate(SIDE_SIGNS)
-    )  # fmt: skip
-    (n1, f1, l1), (n2, f2, l2) = contacts[0].force, contacts[1].force
+    arm, rho, forward = p.arm_m, p.rho_m, p.aref_forward
+    jar_n = (a[2] if p.normal_rows else 0.0) - p.aref_normal
+    jar_l = a[1] - p.aref_lateral
+    first = contact_state(jar_n, a[0] - arm * a[3] - rho * a[4] - forward[0], jar_l, p)
+    second = contact_state(jar_n, a[0] + arm * a[3] - rho * a[5] - forward[1], jar_l, p)
+    (n1, f1, l1), (n2, f2, l2) = first.force, second.force
     pull = [f1 + f2, l1 + l2, n1 + n2 if p.normal_rows else 0.0,
-            -p.arm_m * (f1 - f2), -p.rho_m * f1, -p.rho_m * f2]  # fmt: skip
-    push = [m * (x - x0) for m, x, x0 in zip(p.mass, a, p.a0, strict=True)]
-    cost = 0.5 * sum(m * (x - x0) ** 2 for m, x, x0 in zip(p.mass, a, p.a0, strict=True))
-    cost += contacts[0].cost + contacts[1].cost
+            -arm * (f1 - f2), -rho * f1, -rho * f2]  # fmt: skip
+    offset = [x - x0 for x, x0 in zip(a, p.a0, strict=True)]
+    push = [m * d for m, d in zip(p.mass, offset, strict=True)]
+    cost = 0.5 * sum([q * d for q, d in zip(push, offset, strict=True)])
+    cost += first.cost + second.cost
     gradient = [q - r for q, r in zip(push, pull, strict=True)]
-    return cost, gradient, push, pull, contacts  # type: ignore[return-value]
+    return cost, gradient, push, pull, (first, second)
 
 
 def zone_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...], ...] | None:
@@ -148,61 +148,64 @@ def newton_step(contacts: tuple[ContactState, ContactState], gradient: Vector,
     h = [[m[0], 0.0, 0.0, 0.0], [0.0, m[1], 0.0, 0.0], [0.0, 0.0, m[2], 0.0],
          [0.0, 0.0, 0.0, m[3]]]  # on (a_f, a_l, a_z, omega')  # fmt: skip
     rhs = gradient[:4]
-    wheel_parts = []
+    wheels = []
     nz, rho = (1.0 if p.normal_rows else 0.0), p.rho_m
     for j, s in enumerate(SIDE_SIGNS):
         block = zone_hessian(contacts[j], p)
         if block is None:
-            wheel_parts.append((m[4 + j], gradient[4 + j]))
+            wheels.append((m[4 + j], gradient[4 + j], (0.0, 0.0, 0.0, 0.0)))
             continue
         (bnn, bnf, bnl), (_, bff, bfl), (_, _, bll) = block
         sl = -s * p.arm_m  # the forward row's yaw entry
         # J^T B J on the four: rows N = nz e_z, F = e_f + sl e_yaw, L = e_l.
-        for q, q2, value in ((0, 0, bff), (0, 3, bff * sl), (3, 3, bff * sl * sl),
-                             (1, 1, bll), (2, 2, bnn * nz * nz), (0, 2, bnf * nz),
-                             (2, 3, bnf * nz * sl), (0, 1, bfl), (1, 3, bfl * sl),
-                             (1, 2, bnl * nz)):  # fmt: skip
-            h[q][q2] += value
-            if q != q2:
-                h[q2][q] += value
-        # The wheel: H[w_j, w_j] = J + rho^2 B_ff, H[w_j, q] = -rho (B_fn N + B_ff F + B_fl L).
-        coupling = (-rho * bff, -rho * bfl, -rho * bnf * nz, -rho * bff * sl)
+        # The wheel: H[w_j, w_j] = J + rho^2 B_ff, H[w_j, q] = -rho (B_fn N + B_ff F + B_fl L),
+        # eliminated: H_qq -= c c^T / H_ww, rhs -= c g_w / H_ww.
         wheel, g_wheel = m[4 + j] + rho * rho * bff, gradient[4 + j]
-        for q in range(4):
-            rhs[q] -= coupling[q] * g_wheel / wheel
-            for q2 in range(4):
-                h[q][q2] -= coupling[q] * coupling[q2] / wheel
-        wheel_parts.append((wheel, g_wheel, coupling))
-    x = cholesky_solve(h, rhs)
+        coupling = c0, c1, c2, c3 = (-rho * bff, -rho * bfl, -rho * bnf * nz, -rho * bff * sl)
+        s0, s1, s2, s3 = c0 / wheel, c1 / wheel, c2 / wheel, c3 / wheel
+        h0, h1, h2, h3 = h
+        h0[0] += bff - c0 * s0
+        h0[1] += bfl - c0 * s1
+        h0[2] += bnf * nz - c0 * s2
+        h0[3] += bff * sl - c0 * s3
+        h1[1] += bll - c1 * s1
+        h1[2] += bnl * nz - c1 * s2
+        h1[3] += bfl * sl - c1 * s3
+        h2[2] += bnn * nz * nz - c2 * s2
+        h2[3] += bnf * nz * sl - c2 * s3
+        h3[3] += bff * sl * sl - c3 * s3
+        rhs[0] -= s0 * g_wheel
+        rhs[1] -= s1 * g_wheel
+        rhs[2] -= s2 * g_wheel
+        rhs[3] -= s3 * g_wheel
+        wheels.append((wheel, g_wheel, coupling))
+    x = cholesky_solve_4(h, rhs)  # the upper triangle was accumulated
     step = [-v for v in x]
-    for part in wheel_parts:
-        back = part[1] - (sum(c * v for c, v in zip(part[2], x, strict=True)) if len(part) > 2
-                          else 0.0)  # fmt: skip
-        step.append(-back / part[0])
+    for wheel, g_wheel, coupling in wheels:
+        c0, c1, c2, c3 = coupling
+        step.append((c0 * x[0] + c1 * x[1] + c2 * x[2] + c3 * x[3] - g_wheel) / wheel)
     return step
 
 
-def cholesky_solve(h: list[Vector], b: Vector) -> Vector:
-    """x with h x = b, h symmetric positive definite (Cholesky, plain floats)."""
-    n = len(b)
-    low = [[0.0] * n for _ in range(n)]
-    for i in range(n):
-        row = low[i]
-        for k in range(i + 1):
-            s, other = h[i][k], low[k]
-            for q in range(k):
-                s -= row[q] * other[q]
-            row[k] = math.sqrt(s) if i == k else s / other[k]
-    y = list(b)
-    for i in range(n):
-        for q in range(i):
-            y[i] -= low[i][q] * y[q]
-        y[i] /= low[i][i]
-    for i in reversed(range(n)):
-        for q in range(i + 1, n):
-            y[i] -= low[q][i] * y[q]
-        y[i] /= low[i][i]
-    return y
+def cholesky_solve_4(h: list[Vector], b: Vector) -> Vector:
+    """x with h x = b for a 4 x 4 symmetric positive definite h given by its upper triangle
+    (h = L L^T written out entry by entry: a loop's overhead would double the cost)."""
+    (h00, h01, h02, h03), (_, h11, h12, h13), (_, _, h22, h23), (_, _, _, h33) = h
+    l00 = math.sqrt(h00)
+    l10, l20, l30 = h01 / l00, h02 / l00, h03 / l00
+    l11 = math.sqrt(h11 - l10 * l10)
+    l21, l31 = (h12 - l20 * l10) / l11, (h13 - l30 * l10) / l11
+    l22 = math.sqrt(h22 - l20 * l20 - l21 * l21)
+    l32 = (h23 - l30 * l20 - l31 * l21) / l22
+    l33 = math.sqrt(h33 - l30 * l30 - l31 * l31 - l32 * l32)
+    y0 = b[0] / l00
+    y1 = (b[1] - l10 * y0) / l11
+    y2 = (b[2] - l20 * y0 - l21 * y1) / l22
+    y3 = (b[3] - l30 * y0 - l31 * y1 - l32 * y2) / l33
+    x3 = y3 / l33
+    x2 = (y2 - l32 * x3) / l22
+    x1 = (y1 - l21 * x2 - l31 * x3) / l11
+    return [(y0 - l10 * x1 - l20 * x2 - l30 * x3) / l00, x1, x2, x3]
 
 
 def solve_robot_cone(p: RobotConeProblem, start: Vector) -> RobotConeSolution:
@@ -210,13 +213,13 @@ def solve_robot_cone(p: RobotConeProblem, start: Vector) -> RobotConeSolution:
     ``reference.cone_solver``'s backtracking line search and stopping rules."""
     a = list(start)
     cost, gradient, push, pull, contacts = evaluate(a, p)
-    floor = math.sqrt(sum((m * x0) ** 2 for m, x0 in zip(p.mass, p.a0, strict=True)))
+    floor = math.hypot(*[m * x0 for m, x0 in zip(p.mass, p.a0, strict=True)])
     for iteration in range(MAX_ITERATIONS):
         size = _norm(gradient)
         if size <= GRADIENT_ROUNDOFF * (_norm(push) + _norm(pull) + floor):
             return _solution(a, contacts, iteration)
         step = newton_step(contacts, gradient, p)
-        decrement = -sum(g * d for g, d in zip(gradient, step, strict=True))
+        decrement = -sum([g * d for g, d in zip(gradient, step, strict=True)])
         length = 1.0
         while True:
             trial = [x + length * d for x, d in zip(a, step, strict=True)]
@@ -238,7 +241,7 @@ def solve_robot_cone(p: RobotConeProblem, start: Vector) -> RobotConeSolution:
 
 
 def _norm(x: Vector) -> float:
-    return math.sqrt(sum(v * v for v in x))
+    return math.hypot(*x)
 
 
 def _solution(a: Vector, contacts: tuple[ContactState, ContactState],
