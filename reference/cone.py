@@ -3,9 +3,12 @@
 The soft law's effects ``friction_cone`` and ``normal_dynamics`` (``reference.options``) make
 the reference reproduce MuJoCo's continuous-time limit (dt -> 0) where friction gives out. This
 module is a numerical law outside the bond graph: at every right-hand side the accelerations
-come from MuJoCo's convex primal contact problem (``reference.cone_solver``), a nonlinear
-algebraic loop that couples the chassis' height, both wheels' normal rows and their tangential
-rows (and so both motors' wheels) through the cone projection. The engine (``bgmodel``) has no
+come from MuJoCo's convex primal contact problem (derived in ``reference.cone_solver``, solved
+on the robot's rows by ``reference.robot_cone_solver``, warm-started from the previous right-hand
+side's solution; in plain floats, as is the rest of the right-hand side: with arrays of six,
+numpy's per-call overhead would be most of its cost), a nonlinear algebraic loop that couples
+the chassis' height, both wheels' normal rows and their tangential rows (and so both motors'
+wheels) through the cone projection. The engine (``bgmodel``) has no
 Newton-solved multiport laws, modes or sliding modes yet, so the motors and the chassis are
 written here in the same co-energy states as the graph's ``soft`` law (currents, wheel speeds,
 chassis v, u, omega), with the same equations where the contact is inside the cone.
