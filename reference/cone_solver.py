@@ -28,7 +28,8 @@ The gradient of c is M (a - a0) - J^T f(jar), its Hessian M + J^T H_s J with H_s
 diag(D_n, D_t, D_t) (bottom) and, in the middle zone, with j = jar_t / t,
 [[C, -C mu_f j^T], [-C mu_f j, C mu_f^2 j j^T - C e mu_f (I - j j^T) / t]] (positive
 semidefinite: e < 0 there). Newton's method with a backtracking line search on c converges to
-the unique minimiser; it ends when the gradient reaches round-off, and
+the unique minimiser; it ends when the gradient reaches round-off (or, once the cost is too flat
+to tell steps apart, when a step no longer shrinks the gradient: its round-off floor), and
 ``ConeSolveError`` is raised if it does not within ``MAX_ITERATIONS``.
 """
 
@@ -179,11 +180,14 @@ def _newton(
             trial = a + length * step
             trial_cost, trial_jar, trial_zone, trial_force, trial_e, trial_t = cost_of(trial)
             trial_gradient = mass @ (trial - a0) - rows.T @ trial_force.reshape(-1)
+            if decrement <= COST_ROUNDOFF * (abs(cost) + 1e-300):
+                # The cost is flat to round-off: Newton's own progress decides, and a step
+                # that no longer shrinks the gradient means its round-off floor is reached.
+                if math.sqrt(float(trial_gradient @ trial_gradient)) < size:
+                    break
+                return ConeSolution(a, force, zone, iteration)
             if trial_cost <= cost - 1e-4 * length * decrement:
                 break  # Armijo's sufficient decrease
-            resolvable = decrement > COST_ROUNDOFF * (abs(cost) + 1e-300)
-            if not resolvable and math.sqrt(float(trial_gradient @ trial_gradient)) < size:
-                break  # the cost is flat to round-off: Newton's own progress decides
             length *= 0.5
             if length < 1e-12:
                 return ConeSolution(a, force, zone, iteration)  # round-off floor reached

@@ -224,11 +224,14 @@ def solve_robot_cone(p: RobotConeProblem, start: Vector) -> RobotConeSolution:
         while True:
             trial = [x + length * d for x, d in zip(a, step, strict=True)]
             trial_point = evaluate(trial, p)
+            if decrement <= COST_ROUNDOFF * (abs(cost) + 1e-300):
+                # The cost is flat to round-off: Newton's own progress decides, and a step
+                # that no longer shrinks the gradient means its round-off floor is reached.
+                if _norm(trial_point[1]) < size:
+                    break
+                return _solution(a, contacts, iteration)
             if trial_point[0] <= cost - 1e-4 * length * decrement:
                 break  # Armijo's sufficient decrease
-            resolvable = decrement > COST_ROUNDOFF * (abs(cost) + 1e-300)
-            if not resolvable and _norm(trial_point[1]) < size:
-                break  # the cost is flat to round-off: Newton's own progress decides
             length *= 0.5
             if length < 1e-12:
                 return _solution(a, contacts, iteration)  # round-off floor reached

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from ddxval.parameters import PAPER_PARAMETERS
@@ -85,6 +85,11 @@ def check_against_generic(problem: RobotConeProblem) -> tuple[int, int]:
     mu_f=st.floats(0.05, 1.0),
     normal_rows=st.booleans(),
 )
+# Its gradient's round-off floor sits just above 1e-14 of the forces: the step that cannot
+# shrink it any more must end the iteration (it once ran to MAX_ITERATIONS, accepting steps
+# of no decrease).
+@example(wheels=(3.0, 0.0), forward=(2.5, 0.0), lateral=0.0, normal=1.0, r_normal=0.001,
+         impratio=1.0, mu_f=1.0, normal_rows=False)  # fmt: skip
 def test_specialised_and_generic_solvers_agree(wheels, forward, lateral, normal, r_normal,
                                                impratio, mu_f, normal_rows) -> None:  # fmt: skip
     check_against_generic(robot_problem(wheels, forward, lateral, normal, r_normal, impratio,
