@@ -1,0 +1,253 @@
+"""MuJoCo's elliptic-cone primal problem specialised to the robot's two wheel contacts.
+
+The same problem, the same Newton iteration and the same stopping rules as
+``reference.cone_solver`` (its module docstring derives the cost, its zones, gradient and
+Hessian), written in plain Python floats for the cone law's six accelerations
+a = (a_f, a_l, a_z, omega', w1', w2') (``reference.cone``): on arrays this small numpy's
+per-call overhead is most of the time of a right-hand side.
+
+The rows are sparse: wheel j's normal row is a_z (absent with the height held), its forward
+row a_f - s_j l omega' - rho w_j', its lateral row a_l. So J^T H_j J adds to the Hessian only
+where two rows' nonzeros meet, and each wheel's acceleration w_j' appears in its own forward
+row alone: the Hessian's wheel block is diagonal, H_ww = J + rho^2 H_j,ff. Newton's linear
+system is solved by eliminating the two wheels (their Schur complement on the other four) and a
+4 x 4 Cholesky factorisation of the rest (positive definite: M is, and J^T H_s J >= 0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from ddxval.reference.cone_solver import (
+    BOTTOM,
+    COST_ROUNDOFF,
+    GRADIENT_ROUNDOFF,
+    MAX_ITERATIONS,
+    MIDDLE,
+    TOP,
+    ZONE_NAMES,
+    ConeSolveError,
+)
+
+Vector = list[float]
+SIDE_SIGNS = (1.0, -1.0)
+"""Wheel 1 on the left (+l), wheel 2 on the right (-l)."""
+
+
+class RobotConeProblem(NamedTuple):
+    """One right-hand side's contact problem (accelerations in ``reference.cone``'s order).
+
+    Attributes:
+        a0: unconstrained accelerations (6).
+        mass: the diagonal of M: (m, m, m, Iz, J, J), kg and kg m^2.
+        arm_m: half axle l.  rho_m: the contact point's depth below the wheel centre.
+        normal_rows: whether the normal rows see a_z (False: the height is held).
+        aref_normal, aref_lateral: reference accelerations of both wheels' normal and lateral
+            rows (the wheels share z and u); aref_forward: each wheel's forward row.
+        d_normal, d_tangent: 1/R_n and 1/R_t.  mu_f: the friction coefficient; mu: the
+            regularised cone's mu_f / sqrt(impratio).
+    """
+
+    a0: Vector
+    mass: Vector
+    arm_m: float
+    rho_m: float
+    normal_rows: bool
+    aref_normal: float
+    aref_forward: tuple[float, float]
+    aref_lateral: float
+    d_normal: float
+    d_tangent: float
+    mu_f: float
+    mu: float
+
+
+class ContactState(NamedTuple):
+    """One contact at one point: jar, zone, force f = -ds/djar, cost s, and e, t (named
+    tuples: built several times per right-hand side, where a frozen dataclass costs more)."""
+
+    jar: tuple[float, float, float]
+    zone: int
+    force: tuple[float, float, float]
+    cost: float
+    e: float
+    t: float
+
+
+@dataclass(frozen=True)
+class RobotConeSolution:
+    """The minimiser: accelerations (6), each wheel's (normal, forward, lateral) force, zones."""
+
+    acceleration: Vector
+    force: tuple[tuple[float, float, float], tuple[float, float, float]]
+    zone: tuple[int, int]
+    iterations: int
+
+
+def contact_state(jn: float, jf: float, jl: float, p: RobotConeProblem) -> ContactState:
+    """The zone and force of one contact (``reference.cone_solver``'s module docstring)."""
+    t = math.hypot(jf, jl)
+    e = jn - p.mu_f * t
+    if e >= 0.0:
+        return ContactState((jn, jf, jl), TOP, (0.0, 0.0, 0.0), 0.0, e, t)
+    if p.mu * p.mu * jn + p.mu_f * t <= 0.0:
+        dn, dt = p.d_normal, p.d_tangent
+        force = (-dn * jn, -dt * jf, -dt * jl)
+        return ContactState((jn, jf, jl), BOTTOM, force, 0.5 * (dn * jn * jn + dt * t * t), e, t)
+    cm = p.d_normal / (1.0 + p.mu * p.mu)
+    fn = -cm * e
+    force = (fn, -p.mu_f * fn * jf / t, -p.mu_f * fn * jl / t)
+    return ContactState((jn, jf, jl), MIDDLE, force, 0.5 * cm * e * e, e, t)
+
+
+def evaluate(
+    a: Vector, p: RobotConeProblem
+) -> tuple[float, Vector, Vector, Vector, tuple[ContactState, ContactState]]:
+    """Cost, gradient, M (a - a0), J^T f and both contacts at the accelerations ``a``."""
+    arm, rho, forward = p.arm_m, p.rho_m, p.aref_forward
+    jar_n = (a[2] if p.normal_rows else 0.0) - p.aref_normal
+    jar_l = a[1] - p.aref_lateral
+    first = contact_state(jar_n, a[0] - arm * a[3] - rho * a[4] - forward[0], jar_l, p)
+    second = contact_state(jar_n, a[0] + arm * a[3] - rho * a[5] - forward[1], jar_l, p)
+    (n1, f1, l1), (n2, f2, l2) = first.force, second.force
+    pull = [f1 + f2, l1 + l2, n1 + n2 if p.normal_rows else 0.0,
+            -arm * (f1 - f2), -rho * f1, -rho * f2]  # fmt: skip
+    offset = [x - x0 for x, x0 in zip(a, p.a0, strict=True)]
+    push = [m * d for m, d in zip(p.mass, offset, strict=True)]
+    cost = 0.5 * sum([q * d for q, d in zip(push, offset, strict=True)])
+    cost += first.cost + second.cost
+    gradient = [q - r for q, r in zip(push, pull, strict=True)]
+    return cost, gradient, push, pull, (first, second)
+
+
+def zone_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...], ...] | None:
+    """d^2 s / d jar^2 of one contact in (normal, forward, lateral); None in the top zone."""
+    if c.zone == TOP:
+        return None
+    if c.zone == BOTTOM:
+        dn, dt = p.d_normal, p.d_tangent
+        return ((dn, 0.0, 0.0), (0.0, dt, 0.0), (0.0, 0.0, dt))
+    cm = p.d_normal / (1.0 + p.mu * p.mu)
+    j1, j2 = c.jar[1] / c.t, c.jar[2] / c.t
+    along = cm * p.mu_f * p.mu_f  # on j j^T
+    across = -cm * c.e * p.mu_f / c.t  # on I - j j^T
+    cross = (along - across) * j1 * j2
+    return (
+        (cm, -cm * p.mu_f * j1, -cm * p.mu_f * j2),
+        (-cm * p.mu_f * j1, along * j1 * j1 + across * (1.0 - j1 * j1), cross),
+        (-cm * p.mu_f * j2, cross, along * j2 * j2 + across * (1.0 - j2 * j2)),
+    )
+
+
+def newton_step(contacts: tuple[ContactState, ContactState], gradient: Vector,
+                p: RobotConeProblem) -> Vector:  # fmt: skip
+    """-H^-1 gradient, the wheels eliminated first (module docstring)."""
+    m = p.mass
+    h = [[m[0], 0.0, 0.0, 0.0], [0.0, m[1], 0.0, 0.0], [0.0, 0.0, m[2], 0.0],
+         [0.0, 0.0, 0.0, m[3]]]  # on (a_f, a_l, a_z, omega')  # fmt: skip
+    rhs = gradient[:4]
+    wheels = []
+    nz, rho = (1.0 if p.normal_rows else 0.0), p.rho_m
+    for j, s in enumerate(SIDE_SIGNS):
+        block = zone_hessian(contacts[j], p)
+        if block is None:
+            wheels.append((m[4 + j], gradient[4 + j], (0.0, 0.0, 0.0, 0.0)))
+            continue
+        (bnn, bnf, bnl), (_, bff, bfl), (_, _, bll) = block
+        sl = -s * p.arm_m  # the forward row's yaw entry
+        # J^T B J on the four: rows N = nz e_z, F = e_f + sl e_yaw, L = e_l.
+        # The wheel: H[w_j, w_j] = J + rho^2 B_ff, H[w_j, q] = -rho (B_fn N + B_ff F + B_fl L),
+        # eliminated: H_qq -= c c^T / H_ww, rhs -= c g_w / H_ww.
+        wheel, g_wheel = m[4 + j] + rho * rho * bff, gradient[4 + j]
+        coupling = c0, c1, c2, c3 = (-rho * bff, -rho * bfl, -rho * bnf * nz, -rho * bff * sl)
+        s0, s1, s2, s3 = c0 / wheel, c1 / wheel, c2 / wheel, c3 / wheel
+        h0, h1, h2, h3 = h
+        h0[0] += bff - c0 * s0
+        h0[1] += bfl - c0 * s1
+        h0[2] += bnf * nz - c0 * s2
+        h0[3] += bff * sl - c0 * s3
+        h1[1] += bll - c1 * s1
+        h1[2] += bnl * nz - c1 * s2
+        h1[3] += bfl * sl - c1 * s3
+        h2[2] += bnn * nz * nz - c2 * s2
+        h2[3] += bnf * nz * sl - c2 * s3
+        h3[3] += bff * sl * sl - c3 * s3
+        rhs[0] -= s0 * g_wheel
+        rhs[1] -= s1 * g_wheel
+        rhs[2] -= s2 * g_wheel
+        rhs[3] -= s3 * g_wheel
+        wheels.append((wheel, g_wheel, coupling))
+    x = cholesky_solve_4(h, rhs)  # the upper triangle was accumulated
+    step = [-v for v in x]
+    for wheel, g_wheel, coupling in wheels:
+        c0, c1, c2, c3 = coupling
+        step.append((c0 * x[0] + c1 * x[1] + c2 * x[2] + c3 * x[3] - g_wheel) / wheel)
+    return step
+
+
+def cholesky_solve_4(h: list[Vector], b: Vector) -> Vector:
+    """x with h x = b for a 4 x 4 symmetric positive definite h given by its upper triangle
+    (h = L L^T written out entry by entry: a loop's overhead would double the cost)."""
+    (h00, h01, h02, h03), (_, h11, h12, h13), (_, _, h22, h23), (_, _, _, h33) = h
+    l00 = math.sqrt(h00)
+    l10, l20, l30 = h01 / l00, h02 / l00, h03 / l00
+    l11 = math.sqrt(h11 - l10 * l10)
+    l21, l31 = (h12 - l20 * l10) / l11, (h13 - l30 * l10) / l11
+    l22 = math.sqrt(h22 - l20 * l20 - l21 * l21)
+    l32 = (h23 - l30 * l20 - l31 * l21) / l22
+    l33 = math.sqrt(h33 - l30 * l30 - l31 * l31 - l32 * l32)
+    y0 = b[0] / l00
+    y1 = (b[1] - l10 * y0) / l11
+    y2 = (b[2] - l20 * y0 - l21 * y1) / l22
+    y3 = (b[3] - l30 * y0 - l31 * y1 - l32 * y2) / l33
+    x3 = y3 / l33
+    x2 = (y2 - l32 * x3) / l22
+    x1 = (y1 - l21 * x2 - l31 * x3) / l11
+    return [(y0 - l10 * x1 - l20 * x2 - l30 * x3) / l00, x1, x2, x3]
+
+
+def solve_robot_cone(p: RobotConeProblem, start: Vector) -> RobotConeSolution:
+    """The accelerations minimising MuJoCo's primal cost: Newton from ``start`` with
+    ``reference.cone_solver``'s backtracking line search and stopping rules."""
+    a = list(start)
+    cost, gradient, push, pull, contacts = evaluate(a, p)
+    floor = math.hypot(*[m * x0 for m, x0 in zip(p.mass, p.a0, strict=True)])
+    for iteration in range(MAX_ITERATIONS):
+        size = _norm(gradient)
+        if size <= GRADIENT_ROUNDOFF * (_norm(push) + _norm(pull) + floor):
+            return _solution(a, contacts, iteration)
+        step = newton_step(contacts, gradient, p)
+        decrement = -sum([g * d for g, d in zip(gradient, step, strict=True)])
+        length = 1.0
+        while True:
+            trial = [x + length * d for x, d in zip(a, step, strict=True)]
+            trial_point = evaluate(trial, p)
+            if decrement <= COST_ROUNDOFF * (abs(cost) + 1e-300):
+                # The cost is flat to round-off: Newton's own progress decides, and a step
+                # that no longer shrinks the gradient means its round-off floor is reached.
+                if _norm(trial_point[1]) < size:
+                    break
+                return _solution(a, contacts, iteration)
+            if trial_point[0] <= cost - 1e-4 * length * decrement:
+                break  # Armijo's sufficient decrease
+            length *= 0.5
+            if length < 1e-12:
+                return _solution(a, contacts, iteration)  # round-off floor reached
+        a = trial
+        cost, gradient, push, pull, contacts = trial_point
+    raise ConeSolveError(
+        f"elliptic-cone contact problem: Newton did not converge in {MAX_ITERATIONS} iterations "
+        f"(zones {[ZONE_NAMES[c.zone] for c in contacts]})"
+    )
+
+
+def _norm(x: Vector) -> float:
+    return math.hypot(*x)
+
+
+def _solution(a: Vector, contacts: tuple[ContactState, ContactState],
+              iteration: int) -> RobotConeSolution:  # fmt: skip
+    return RobotConeSolution(a, (contacts[0].force, contacts[1].force),
+                             (contacts[0].zone, contacts[1].zone), iteration)  # fmt: skip
