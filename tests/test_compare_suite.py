@@ -236,10 +236,15 @@ def test_a_wrong_inertia_in_the_reference_fails_the_budgets_prediction(tolerance
 def test_budget_runs_are_tight_and_the_aligned_reference_is_the_soft_law(
     suite: SuiteResult,
 ) -> None:
+    # Inside the cone (mu = 0.6, no wheel near mu N) the cone steps are not re-simulated: the
+    # aligned reference is the soft law up to contact inertia; a skid's runs every effect.
     aligned = suite.by_name()["coulomb_10_15"].budget.aligned
     assert aligned.simulator == "reference_aligned"
     assert aligned.info["contact_law"] == "soft" and aligned.info["rtol"] == BUDGET_RTOL
-    assert aligned.info["soft_effects"] == ", ".join(SOFT_EFFECTS)
+    inside = [e for e in SOFT_EFFECTS if e not in ("friction_cone", "normal_dynamics")]
+    assert aligned.info["soft_effects"] == ", ".join(inside)
+    skid = suite.by_name()["skid_low_mu"].budget.aligned
+    assert skid.info["soft_effects"] == ", ".join(SOFT_EFFECTS)
 
 
 def test_compute_budget_uses_the_runs_it_is_given(suite: SuiteResult) -> None:
