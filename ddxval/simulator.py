@@ -29,10 +29,13 @@ the group ``ddxval.simulators`` naming an instance (or ``--simulator module:attr
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
+
+import numpy as np
 
 from ddxval.errors import SimulationError
 from ddxval.scenario import Scenario
@@ -87,6 +90,16 @@ class Convergence:
     converged: Trajectory
     uncertainty_m: float
     info: Mapping[str, float | int | str] = field(default_factory=dict)
+
+
+def observed_order(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> float:
+    """The observed order of convergence of runs at h, h/2, h/4: log2 of the ratio of their
+    successive final-position changes (NaN where a change is exactly 0)."""
+    first = np.linalg.norm(coarse.final_position_m - middle.final_position_m)
+    second = np.linalg.norm(middle.final_position_m - fine.final_position_m)
+    if first == 0.0 or second == 0.0:
+        return math.nan
+    return float(np.log2(first / second))
 
 
 class Simulator(ABC):

@@ -23,14 +23,13 @@ of Drake's equations with an exact solver; no run of Drake at any dt reaches it.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from ddxval.errors import SimulationError
 from ddxval.scenario import Scenario
-from ddxval.simulator import Convergence, Failure, Simulator
+from ddxval.simulator import Convergence, Failure, Simulator, observed_order
 from ddxval.trajectory import Trajectory, combine
 from ddxval_drake.options import DrakeOptions
 from ddxval_drake.simulate import SIMULATOR as NAME
@@ -41,15 +40,6 @@ REFINEMENTS = (2, 4)
 RICHARDSON_WEIGHTS = (-2.0, 5.0, -2.0)
 """Weights of y(dt), y(dt/2), y(dt/4) that cancel the dt and 1/dt error terms (they sum to 1):
 the solution of y(h) = y0 + C h + S / h at h = dt, dt/2, dt/4 for y0."""
-
-
-def observed_order(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> float:
-    """log2 of the ratio of successive final-position changes under time-step halving."""
-    first = np.linalg.norm(coarse.final_position_m - middle.final_position_m)
-    second = np.linalg.norm(middle.final_position_m - fine.final_position_m)
-    if first == 0.0 or second == 0.0:
-        return math.nan
-    return float(np.log2(first / second))
 
 
 def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Convergence:

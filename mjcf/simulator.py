@@ -37,7 +37,6 @@ Two things keep that estimate honest where friction gives out (issue 14):
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -46,7 +45,7 @@ from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.readout import SIMULATOR as NAME
 from ddxval.mjcf.simulate import mujoco_options, simulate, simulate_batch
 from ddxval.scenario import Scenario
-from ddxval.simulator import Convergence, Failure, Simulator
+from ddxval.simulator import Convergence, Failure, Simulator, observed_order
 from ddxval.trajectory import Trajectory, combine
 
 REFINEMENTS = (2, 4)
@@ -68,15 +67,6 @@ def refined(scenario: Scenario, factor: int) -> Scenario:
         options, timestep_s=options.timestep_s / factor, tolerance=EXACT_TOLERANCE
     )
     return scenario.with_options(NAME, finer)
-
-
-def observed_order(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> float:
-    """log2 of the ratio of successive final-position changes under timestep halving."""
-    first = np.linalg.norm(coarse.final_position_m - middle.final_position_m)
-    second = np.linalg.norm(middle.final_position_m - fine.final_position_m)
-    if first == 0.0 or second == 0.0:
-        return math.nan
-    return float(np.log2(first / second))
 
 
 def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Convergence:

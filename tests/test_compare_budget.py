@@ -11,9 +11,10 @@ import pytest
 from ddxval import PAPER_PARAMETERS, paper_scenario
 from ddxval.compare.analysis.budget import BUDGET_RTOL, budget_stages
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
-from ddxval.mjcf.simulator import RICHARDSON_WEIGHTS, observed_order, richardson
+from ddxval.mjcf.simulator import RICHARDSON_WEIGHTS, richardson
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
 from ddxval.reference.simulator import reference_options
+from ddxval.simulator import observed_order
 from ddxval.soft_contact import SoftConstraint, soft_contact
 from tests.conftest import circle_trajectory
 
