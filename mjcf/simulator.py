@@ -27,11 +27,16 @@ Two things keep that estimate honest where friction gives out (issue 14):
   twin's tolerance to 0 at dt is reported (``tolerance_shift_x_m``, ``_y_m``), for the budget's
   "MuJoCo solver tolerance" step.
 - When a wheel chatters on and off the floor, the error is no longer a smooth series in dt
-  (observed orders drop to 0.8-0.9) and the three-level estimate's own uncertainty grows. While
-  it exceeds ``TARGET_UNCERTAINTY_M``, one more level at half the finest step is run and the
-  estimate taken from the finest three, down to dt / ``MAX_REFINEMENT`` at most. The levels
-  run, every successive observed order and the cost (steps run, in units of the twin's own
-  run) are reported in ``info``.
+  (observed orders drift from 1, to 0.8-0.9 or 1.05), and the size of the second-order term
+  no longer bounds the estimate's error: on a skid at -15/7.5 V, mu = 0.1, the three-level
+  estimates from dt ... dt/4 and from dt/2 ... dt/8 differ by 6.4 um, 17 times that size. So
+  where the twin's run at dt has any step off the floor, the estimate takes a fourth level
+  (dt/8) and its uncertainty is the larger of that size and the ``drift`` between the
+  estimates of the finest two triples (reported as ``estimate_drift_m``). While the
+  uncertainty exceeds ``TARGET_UNCERTAINTY_M``, one more level at half the finest step is run
+  and the estimate taken from the finest three, down to dt / ``MAX_REFINEMENT`` at most. The
+  levels run and every successive observed order are reported in ``info``; a chattering
+  scenario's estimate costs 15 runs at dt instead of 7.
 """
 
 from __future__ import annotations
@@ -50,6 +55,8 @@ from ddxval.trajectory import Trajectory, combine
 
 REFINEMENTS = (2, 4)
 """The convergence runs use dt / 2 and dt / 4 at least ..."""
+CHATTER_REFINEMENT = 8
+"""... dt / 8 as well where the twin leaves the floor (module docstring) ..."""
 MAX_REFINEMENT = 32
 """... and halve the finest step while the uncertainty is above target, down to dt / 32."""
 TARGET_UNCERTAINTY_M = 1e-4
@@ -100,6 +107,13 @@ def refined_estimate(levels: Sequence[Trajectory], twin: Trajectory) -> Converge
         twin: the twin's own run at dt, at its configured tolerance.
     """
     estimate = richardson(*levels[-3:])
+    uncertainty = estimate.uncertainty_m
+    drift: dict[str, float] = {}
+    if len(levels) > 3:  # the estimate's drift from the triple one level coarser
+        coarser = richardson(*levels[-4:-1]).converged.final_position_m
+        drift["estimate_drift_m"] = float(np.linalg.norm(estimate.converged.final_position_m
+                                                         - coarser))  # fmt: skip
+        uncertainty = max(uncertainty, drift["estimate_drift_m"])
     orders = [observed_order(*levels[j : j + 3]) for j in range(len(levels) - 2)]
     shift = twin.final_position_m - levels[0].final_position_m
     leading = 2.0 * (levels[0].final_position_m - levels[1].final_position_m)
@@ -112,13 +126,16 @@ def refined_estimate(levels: Sequence[Trajectory], twin: Trajectory) -> Converge
         "tolerance_shift_x_m": float(shift[0]),
         "tolerance_shift_y_m": float(shift[1]),
         "tolerance_shift_theta_rad": float(twin.theta[-1] - levels[0].theta[-1]),
+        **drift,
     }
     finest = 2 ** (len(levels) - 1)
     method = (
         f"Richardson extrapolation of the finest three of dt ... dt/{finest} (error terms of "
         "order 1 and 2), every step solved exactly"
     )
-    return Convergence(method, estimate.converged, estimate.uncertainty_m, info)
+    if drift:
+        method += ", uncertain by the drift from the coarser triple's estimate"
+    return Convergence(method, estimate.converged, uncertainty, info)
 
 
 class MujocoSimulator(Simulator):
@@ -138,24 +155,38 @@ class MujocoSimulator(Simulator):
         self, scenarios: Sequence[Scenario], trajectories: Sequence[Trajectory]
     ) -> list[Convergence | Failure]:
         exact = [_solved_exactly(s, t) for s, t in zip(scenarios, trajectories, strict=True)]
+        finest = [CHATTER_REFINEMENT if _leaves_the_floor(t) else REFINEMENTS[-1]
+                  for t in trajectories]  # fmt: skip
         # Every level in one batch, so that its threads share out all the work at once.
         first = [(i, 1) for i, run in enumerate(exact) if run is None]
-        first += [(i, f) for f in REFINEMENTS for i in range(len(scenarios))]
+        first += [(i, f) for i in range(len(scenarios)) for f in _factors(finest[i])]
         runs: dict[tuple[int, int], Trajectory | Failure] = dict(
             zip(first, simulate_batch([refined(scenarios[i], f) for i, f in first]), strict=True)
         )
         for i, run in enumerate(exact):
             if run is not None:
                 runs[i, 1] = run
-        factor = REFINEMENTS[-1]
         while True:
-            estimates = [_estimate(runs, i, factor, trajectories[i]) for i in range(len(exact))]
-            wanted = [i for i, e in enumerate(estimates) if _needs_refinement(e)]
-            if not wanted or factor >= MAX_REFINEMENT:
+            estimates = [_estimate(runs, i, finest[i], trajectories[i]) for i in range(len(exact))]
+            wanted = [i for i, e in enumerate(estimates)
+                      if _needs_refinement(e) and finest[i] < MAX_REFINEMENT]  # fmt: skip
+            if not wanted:
                 return estimates
-            factor *= 2
-            finer = simulate_batch([refined(scenarios[i], factor) for i in wanted])
-            runs.update(((i, factor), run) for i, run in zip(wanted, finer, strict=True))
+            for i in wanted:
+                finest[i] *= 2
+            finer = simulate_batch([refined(scenarios[i], finest[i]) for i in wanted])
+            runs.update(((i, finest[i]), run) for i, run in zip(wanted, finer, strict=True))
+
+
+def _factors(finest: int) -> list[int]:
+    """The refinement factors 2, 4, ... up to ``finest``."""
+    return [2**j for j in range(1, finest.bit_length())]
+
+
+def _leaves_the_floor(trajectory: Trajectory) -> bool:
+    """Whether any wheel of the twin's run spends any step off the floor."""
+    return any(np.any(trajectory.extras.get(key, np.zeros(1)) > 0.0)
+               for key in ("off_contact1", "off_contact2"))  # fmt: skip
 
 
 def _solved_exactly(scenario: Scenario, trajectory: Trajectory) -> Trajectory | None:

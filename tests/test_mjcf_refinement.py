@@ -110,3 +110,50 @@ def test_a_skid_lifts_the_wheels_off_the_floor_for_a_fifth_of_the_time() -> None
     share = float(np.mean(run.extras["off_contact1"][:-1]))
     assert 0.05 < share < 0.6
     np.testing.assert_array_equal(run.extras["off_contact1"], run.extras["off_contact2"])
+
+
+def test_past_three_levels_the_uncertainty_covers_the_drift_between_triples() -> None:
+    # Errors E h^p with a non-integer order p = 0.9 (a chattering run), E = 8 mm at dt: the
+    # weights (1/3, -2, 8/3) of y(h), y(h/2), y(h/4) leave R_0 = E f, f = 1/3 - 2 2^-p +
+    # (8/3) 4^-p, from dt ... dt/4, and R_1 = 2^-p R_0 from dt/2 ... dt/8. The estimate is the
+    # finer one; its drift from the coarser is |R_0 - R_1| = E |f| (1 - 2^-p), here larger than
+    # the second-order size |R_1 - (2 e_3 - e_2)| = E 2^-p |f - (2 4^-p - 2^-p)|.
+    p, error = 0.9, 8e-3
+    levels = _levels([error * 2 ** (-p * j) for j in range(4)])
+    f = 1 / 3 - 2 * 2**-p + 8 / 3 * 4**-p
+    estimate = twin.refined_estimate(levels, levels[0])
+    exact_x = levels[0].x[-1] - error
+    assert estimate.converged.x[-1] - exact_x == pytest.approx(error * f * 2**-p, rel=1e-9)
+    drift = error * abs(f) * (1 - 2**-p)
+    size = error * 2**-p * abs(f - (2 * 4**-p - 2**-p))
+    assert drift > size
+    assert estimate.info["estimate_drift_m"] == pytest.approx(drift, rel=1e-9)
+    assert estimate.uncertainty_m == pytest.approx(drift, rel=1e-9)
+    # three levels only: no drift, the size of the second-order term as before
+    assert "estimate_drift_m" not in twin.refined_estimate(levels[:3], levels[0]).info
+
+
+def test_a_run_that_leaves_the_floor_is_estimated_from_four_levels(monkeypatch) -> None:
+    # The skid of the test below leaves the floor within its first half second; a rolling run
+    # never does (test_a_rolling_robot_never_leaves_the_floor): only the skid gets dt/8.
+    seen: list[tuple[str, float]] = []
+    real_batch = twin.simulate_batch
+
+    def recording_batch(scenarios):
+        seen.extend((s.name, s.options_for("mujoco", MujocoOptions).timestep_s) for s in scenarios)
+        return real_batch(scenarios)
+
+    skid = paper_scenario("skid", 0.0, 0.0, duration_s=0.5).replace(
+        left_voltage=Constant(-10.0), right_voltage=Constant(15.0),
+        parameters=P.replace(friction_coefficient=0.1),
+    )  # fmt: skip
+    rolling = paper_scenario("roll", 10.0, 15.0, duration_s=0.5)
+    runs = [simulate(skid), simulate(rolling)]
+    assert np.any(runs[0].extras["off_contact1"] > 0) and np.all(runs[1].extras["off_contact1"] == 0)
+    monkeypatch.setattr(twin, "simulate_batch", recording_batch)
+    monkeypatch.setattr(twin, "TARGET_UNCERTAINTY_M", float("inf"))
+    estimates = twin.SIMULATOR.convergence([skid, rolling], runs)
+    assert sorted(dt for name, dt in seen if name == "skid") == [1.25e-4, 2.5e-4, 5e-4, 1e-3]
+    assert sorted(dt for name, dt in seen if name == "roll") == [2.5e-4, 5e-4, 1e-3]
+    assert "estimate_drift_m" in estimates[0].info and "estimate_drift_m" not in estimates[1].info
+    assert estimates[0].uncertainty_m >= estimates[0].info["estimate_drift_m"]

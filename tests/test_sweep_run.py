@@ -22,7 +22,10 @@ from ddxval.compare.pipeline.bundle import read_bundle
 from ddxval.compare.sweeps.cluster import dask_client
 from ddxval.compare.sweeps.run import run_sweep
 from ddxval.compare.sweeps.spec import load_sweep
+from ddxval.compare.sweeps.report import write_sweep_report
 from ddxval.compare.sweeps.store import SweepStore
+from ddxval.mjcf import build as mjcf_build
+from ddxval.mjcf.simulate import prepare
 from ddxval.simulator import THREADS_VARIABLE
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -327,6 +330,8 @@ def test_uncertainty_and_budget_columns_when_asked(tmp_path: Path) -> None:
             row["mujoco.position_error_final_m"], rel=1e-9
         )
         assert 0 <= row["mujoco.uncertainty.position_error_final_m"] < 1e-3
+        assert row["budget.tolerance_m"] == max(1e-6, 10 * row["budget.uncertainty_m"])
+        assert (row["budget.open_cause"] == "") == closed
     grip = next(row for row in rows if row["mu"] == 0.6)
     assert grip["budget.closed"] and grip["budget.residual_m"] < 1e-6
     assert grip["mujoco.off_contact_share"] == 0.0
@@ -360,3 +365,38 @@ def test_the_recording_holds_one_entity_per_map_oriented_like_the_axes(grid_run:
     worst = max(rows, key=lambda row: row["mujoco.position_error_final_m"])
     column, row = [4.0, 12.0].index(worst["U1_V"]), [0.6, 0.1].index(worst["mu"])
     assert tuple(pixels[row, column]) == (253, 231, 37)
+
+
+def test_the_sweep_report_lists_every_open_budget_with_its_cause(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The twin's wheels made stiffer behind the budget's back (solref 0.01 in the MJCF only,
+    # as in test_a_twin_changed_behind_the_budgets_back_leaves_it_open): at mu = 0.6 every
+    # step's prediction holds on the options it is told, so the gap left is a cause no step
+    # models; the point is open and listed.
+    original = mjcf_build._set_wheel_geom
+
+    def stiffer(geom, parameters, options):  # type: ignore[no-untyped-def]
+        original(geom, parameters, options)
+        geom.solref = [0.01, 1.0]
+
+    monkeypatch.setattr(mjcf_build, "_set_wheel_geom", stiffer)
+    prepare.cache_clear()
+    text = GRID.replace("chunk_size = 4", "chunk_size = 1\nuncertainty = true\nbudget = true")
+    text = text.replace("U1_V = { values = [4.0, 12.0] }", "U1_V = { values = [12.0] }")
+    text = text.replace("mu = { values = [0.1, 0.6] }", "mu = { values = [0.6] }")
+    spec = load_sweep(_spec(tmp_path, text.replace("duration_s = 2.0", "duration_s = 1.0")))
+    store = SweepStore(tmp_path / "out")
+    try:
+        assert run_sweep(spec, store, local=True, progress=False).complete
+    finally:
+        prepare.cache_clear()
+    (row,) = store.read().to_pylist()
+    assert row["budget.closed"] is False
+    assert row["budget.open_cause"].startswith("a cause no step models")
+    report = write_sweep_report(spec, store, tmp_path / "report").read_text()
+    assert "closes at 0 of 1 points with a budget (0.0%)" in report
+    (line,) = [x for x in report.splitlines() if x.startswith("| U1_V = 12, mu = 0.6 |")]
+    assert "a cause no step models" in line
+    listed = (tmp_path / "report" / "open_budgets.csv").read_text().splitlines()
+    assert len(listed) == 2 and "a cause no step models" in listed[1]

@@ -43,6 +43,7 @@ import numpy as np
 
 from ddxval.compare.analysis.matching import with_matched_soft_law
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
+from ddxval.mjcf.simulator import TARGET_UNCERTAINTY_M
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options, simulate_reference
@@ -159,6 +160,15 @@ class BudgetStep:
     def prediction_holds(self) -> bool:
         return not self.prediction_checked or self.prediction_error <= PREDICTION_TOLERANCE
 
+    @property
+    def unverified_m(self) -> float:
+        """How much of this step's shift nothing checks, m: all of it without a prediction, the
+        miss where the prediction is off by more than ``PREDICTION_TOLERANCE``, else 0."""
+        if self.predicted_shift_m is None:
+            return self.modelled_m
+        miss = float(np.hypot(*np.subtract(self.predicted_shift_m, self.modelled_shift_m)))
+        return miss if miss > PREDICTION_TOLERANCE * self.modelled_m else 0.0
+
 
 @dataclass(frozen=True)
 class Budget:
@@ -197,6 +207,33 @@ class Budget:
     @property
     def closed(self) -> bool:
         return self.residual_m <= self.tolerance_m
+
+    @property
+    def largest_open_cause(self) -> str:
+        """Why an open budget is open, in one line ("" when closed): its largest remaining cause.
+
+        The residual is, by definition, what no step explains; what it most likely comes from
+        is, in this order: a comparison too uncertain to resolve it (the uncertainty above the
+        ``TARGET_UNCERTAINTY_M`` the twin's estimate refines towards); else the step with the
+        most unverified shift (``BudgetStep.unverified_m``) if that could be at least
+        ``CAUSE_SHARE`` of the residual; else a cause that no step models.
+        """
+        if self.closed:
+            return ""
+        if self.uncertainty_m > TARGET_UNCERTAINTY_M:
+            return (f"numerical uncertainty: {self.uncertainty_m:.3g} m, above the "
+                    f"{TARGET_UNCERTAINTY_M:.3g} m the estimate refines towards")  # fmt: skip
+        step = max(self.steps, key=lambda s: s.unverified_m, default=None)
+        if step is None or step.unverified_m < CAUSE_SHARE * self.residual_m:
+            return "a cause no step models: every step's shift is predicted, and holds"
+        why = ("its prediction misses by that much" if step.predicted_shift_m is not None
+               else "no closed-form prediction checks it")  # fmt: skip
+        return f"{step.name}: {step.unverified_m:.3g} m of its shift unverified ({why})"
+
+
+CAUSE_SHARE = 0.5
+"""A step is named an open budget's cause only if its unverified shift is at least this share
+of the residual: a smaller one cannot account for most of it."""
 
 
 def _key(scenario: Scenario, options: ReferenceOptions | None) -> Hashable:

@@ -146,7 +146,8 @@ def budget_sentence(budget: Budget) -> str:
     parts = [f"{format_length(s.modelled_m)} from {s.name}" for s in budget.steps
              if s.modelled_m >= SENTENCE_FLOOR_M]  # fmt: skip
     residual = format_length(budget.residual_m, 2)
-    state = "closed" if budget.closed else f"open: {residual} unexplained"
+    state = ("closed" if budget.closed else f"open: {residual} unexplained, its largest "
+             f"remaining cause {budget.largest_open_cause}")  # fmt: skip
     uncertainty = format_length(budget.uncertainty_m, 2)
     return (
         f"{budget.scenario}: of the {format_length(total)}, " + ", ".join(parts)

@@ -210,7 +210,7 @@ def _budget_summary(result: SuiteResult) -> list[str]:
     for b in budgets:
         lengths = (math.hypot(*b.divergence_m), b.residual_m, b.residual_max_m, b.uncertainty_m,
                    b.tolerance_m)  # fmt: skip
-        state = "closed" if b.closed else "**open**"
+        state = "closed" if b.closed else f"**open**: {b.largest_open_cause}"
         link = f"[`{b.scenario}`](#{_anchor(b.scenario)})"
         rows.append([link, b.role, *map(format_length, lengths), state])
     header = ["scenario", "role", "divergence", "residual (final)", "residual (max over run)",

@@ -41,7 +41,8 @@ def budget_table(item: ScenarioResult) -> list[str]:
     header = ["step", "cause", "predicted shift", "modelled shift", "prediction off by",
               "gap left", "along MuJoCo's heading", "across", "heading gap (rad)"]  # fmt: skip
     residual = format_length(budget.residual_m)
-    state = "closed" if budget.closed else f"open: {residual} unexplained"
+    state = ("closed" if budget.closed else f"open: {residual} unexplained, its largest "
+             f"remaining cause {budget.largest_open_cause}")  # fmt: skip
     unpredicted = [f"- {step.name}: no closed form, {step.unpredicted_because}."
                    for step in budget.steps if step.unpredicted_because]  # fmt: skip
     return [

@@ -6,6 +6,8 @@ builds, in a temporary directory renamed into place when complete (``ddxval.file
 - ``report.md``: the sweep (file, axes, options, versions), how much of the design is done and
   failed, for each tolerance the share of points within it, the maps, the metric summary, the
   sensitivity of each metric to each axis (Spearman's rank correlation), and the failures;
+- with budgets, the share of points whose budget closes and every open point with its largest
+  remaining cause (``budget.open_cause`` of the store), also as ``open_budgets.csv``;
 - ``summary.csv`` and ``sensitivity.csv``: those two tables;
 - ``figures/map_<axes>__<simulator>.png``: per map, one panel per metric: the worst case per
   cell, the user's tolerance as a solid contour, v omega = mu g (where the paper's no-side-slip
@@ -42,7 +44,7 @@ from ddxval.compare.sweeps.agreement import (
     sensitivities,
 )
 from ddxval.compare.sweeps.scales import COLORMAP, color_norm, metric_label, metric_unit
-from ddxval.compare.sweeps.spec import SweepSpec
+from ddxval.compare.sweeps.spec import OFF_CONTACT, SweepSpec
 from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.files import atomic_directory, save_figure, write_bytes_atomically
 
@@ -52,6 +54,8 @@ NO_VALUE = "#c8c8c8"
 DPI = 100
 PANEL_IN = (5.2, 4.2)
 MAX_FAILURES_LISTED = 20
+MAX_OPEN_LISTED = 200
+"""Open budgets listed in report.md (``open_budgets.csv`` has every one)."""
 
 
 def _positions(values: np.ndarray) -> tuple[np.ndarray, list[str] | None]:
@@ -216,6 +220,46 @@ def _failures(rows: Columns) -> list[str]:
             + (" ..." if failed.size > MAX_FAILURES_LISTED else ""), ""]  # fmt: skip
 
 
+OPEN_HEADER = ("point", "residual (m)", "closure tolerance (m)", "uncertainty (m)",
+               "off contact (MuJoCo)", "largest remaining cause")  # fmt: skip
+
+
+def _budget_lines(spec: SweepSpec, rows: Columns, built: Path) -> list[str]:
+    """Section "Where the budget closes": the closed share and every open point (and its CSV)."""
+    if not spec.budget:
+        return []
+    closed = np.array([c is True or c == 1 for c in rows["budget.closed"]], dtype=bool)
+    known = np.array([c is not None and not (isinstance(c, float) and math.isnan(c))
+                      for c in rows["budget.closed"]], dtype=bool)  # fmt: skip
+    count = int(known.sum())
+    share = 100.0 * closed.sum() / count if count else math.nan
+    lines = ["## Where the budget closes", "",
+             f"The error budget closes at {int(closed.sum())} of {count} points with a budget "
+             f"({share:.1f}%): its residual within its closure tolerance, the larger of a "
+             "floor and a multiple of the comparison's own uncertainty.", ""]  # fmt: skip
+    open_rows = [i for i in np.flatnonzero(known & ~closed)]
+    axes = [axis.name for axis in (*spec.grid, *spec.random_axes)]
+    off = rows.get(f"mujoco.{OFF_CONTACT}")
+    table = [[", ".join(f"{a} = {_value(rows[a][i])}" for a in axes),
+              _number(rows["budget.residual_m"][i]), _number(rows["budget.tolerance_m"][i]),
+              _number(rows["budget.uncertainty_m"][i]),
+              _number(off[i]) if off is not None else "n/a",
+              str(rows["budget.open_cause"][i])] for i in open_rows]  # fmt: skip
+    write_bytes_atomically(built / "open_budgets.csv", _csv(OPEN_HEADER, table))
+    if not table:
+        return [*lines, "No budget is open.", ""]
+    lines += [f"Open budgets ({len(table)}, also in [open_budgets.csv](open_budgets.csv)), "
+              "with the largest remaining cause of each:", ""]  # fmt: skip
+    lines += _table(OPEN_HEADER, table[:MAX_OPEN_LISTED])
+    if len(table) > MAX_OPEN_LISTED:
+        lines += [f"... and {len(table) - MAX_OPEN_LISTED} more in open_budgets.csv.", ""]
+    return lines
+
+
+def _value(value: object) -> str:
+    return f"{value:g}" if isinstance(value, float | np.floating) else str(value)
+
+
 def _agreement_lines(spec: SweepSpec, rows: Columns, simulators: list[str],
                      built: Path) -> list[str]:  # fmt: skip
     """Section "Where the twin agrees": the share within tolerance, and the maps drawn."""
@@ -282,6 +326,7 @@ def write_sweep_report(spec: SweepSpec, store: SweepStore, out_dir: Path) -> Pat
         lines += _table(("fact", "value"), [[k, f"`{v}`"] for k, v in info.items()
                                             if k != "date"])  # fmt: skip
         lines += _agreement_lines(spec, rows, simulators, built)
+        lines += _budget_lines(spec, rows, built)
         lines += ["## Metrics", ""]
         summary = summary_rows(spec, rows, simulators)
         lines += _table(SUMMARY_HEADER, summary)

@@ -16,8 +16,10 @@ each simulator compared with the reference every metric the sweep computes
 (``<simulator>.<metric>``, NaN where it does not apply, the reasons as JSON in
 ``<simulator>.not_applicable``), with uncertainties each simulator's own uncertainty of each
 metric (``<simulator>.uncertainty.<metric>``, the reference's too), with budgets the error
-budget's ``budget.residual_m``, ``budget.tolerance_m``, ``budget.closed`` (and as a number for
-maps, ``budget.open``: 1 open, 0 closed) and ``budget.divergence_m``, for every compared
+budget's ``budget.residual_m``, ``budget.tolerance_m``, ``budget.uncertainty_m``, ``budget.closed``
+(and as a number for maps, ``budget.open``: 1 open, 0 closed), ``budget.divergence_m`` and, where
+it is open, its largest remaining cause (``budget.open_cause``, ``Budget.largest_open_cause``;
+"" where closed), for every compared
 simulator its share of time off the floor (``<simulator>.off_contact_share``), and the wall
 times: ``wall_s`` (the point's share of its chunk's whole run) and ``<simulator>.wall_s`` (its
 share of that simulator's batch, convergence runs included). Metrics a sweep does not compute
@@ -56,7 +58,9 @@ POINTS = "points"
 CHUNK_GLOB = "*.parquet"
 """Every Parquet file of ``points/`` is taken for a chunk until checked (``SweepStore``)."""
 QUARANTINE = "quarantine"
-FORMAT = "ddxval-sweep/1"
+FORMAT = "ddxval-sweep/2"
+"""The store's format: 2 added the budget's uncertainty and open cause (a store of format 1
+is set aside and its points run again)."""
 Row = dict[str, object]
 
 
@@ -79,8 +83,10 @@ def row_schema(spec: SweepSpec, simulators: Sequence[str], reference: str) -> pa
                        for m in spec.metrics]  # fmt: skip
     if spec.budget:
         fields += [pa.field(f"budget.{name}", pa.float64())
-                   for name in ("residual_m", "tolerance_m", "divergence_m", "open")]  # fmt: skip
-        fields.append(pa.field("budget.closed", pa.bool_()))
+                   for name in ("residual_m", "tolerance_m", "uncertainty_m", "divergence_m",
+                                "open")]  # fmt: skip
+        fields += [pa.field("budget.closed", pa.bool_()),
+                   pa.field("budget.open_cause", pa.string())]  # fmt: skip
     fields.append(pa.field("wall_s", pa.float64()))
     fields += [pa.field(f"{simulator}.wall_s", pa.float64()) for simulator in simulators]
     return pa.schema(fields, metadata={"ddxval": json.dumps({"format": FORMAT,
@@ -153,11 +159,12 @@ def result_row(
     budget = result.budget
     if spec.budget and budget is not None:
         row |= {"budget.residual_m": budget.residual_m, "budget.tolerance_m": budget.tolerance_m,
+                "budget.uncertainty_m": budget.uncertainty_m,
                 "budget.divergence_m": math.hypot(*budget.divergence_m),
-                "budget.closed": budget.closed,
+                "budget.closed": budget.closed, "budget.open_cause": budget.largest_open_cause,
                 "budget.open": float(not budget.closed)}  # fmt: skip
     elif spec.budget:
-        row["budget.closed"] = None
+        row |= {"budget.closed": None, "budget.open_cause": ""}
     row["wall_s"] = wall_s
     for name, seconds in simulator_wall_s.items():
         row[f"{name}.wall_s"] = seconds
