@@ -8,13 +8,16 @@ the orders 1 and 2 of that expansion:
 
     y0 ~ (8 y(dt/4) - 6 y(dt/2) + y(dt)) / 3.
 
-The leading-order error of the run at dt, 2 (y(dt) - y(dt/2)) from the first-order term alone,
-is reported (``leading_error_x_m``, ``_y_m``) as the a-priori estimate of what extrapolating
-does. The observed order log2(|y(dt) - y(dt/2)| / |y(dt/2) - y(dt/4)|), reported beside it, is
+The observed order p = log2(|y(dt) - y(dt/2)| / |y(dt/2) - y(dt/4)|), reported beside it, is
 close to but not exactly 1 because of the D term (0.998 at the paper's 10/15 V case); a
-one-term extrapolation with that order leaves the D term in. The estimate's own uncertainty is
-taken as the size of its second-order correction, |y0 - (2 y(dt/4) - y(dt/2))| at the final
-position: the neglected O(dt^3) remainder is smaller than that by a further factor of order dt.
+one-term extrapolation with that order leaves the D term in. That one-term error of the run at
+dt, (y(dt) - y(dt/2)) / (1 - 2^-p) (2 (y(dt) - y(dt/2)) at p = 1; order 1 where p is outside
+``POWER_LAW_ORDERS``), is reported (``leading_error_x_m``, ``_y_m``) as an estimate of what
+extrapolating does, independent of the two-term one: where a wheel chatters p drifts from 1,
+and 2 (y(dt) - y(dt/2)) alone then misses by 5% on ``low_friction_step``. The estimate's own
+uncertainty is taken as the size of its second-order correction, |y0 - (2 y(dt/4) - y(dt/2))|
+at the final position: the neglected O(dt^3) remainder is smaller than that by a further
+factor of order dt.
 
 Two things keep that estimate honest where friction gives out (issue 14):
 
@@ -22,7 +25,8 @@ Two things keep that estimate honest where friction gives out (issue 14):
   ``opt.tolerance`` (1e-8 by default): inside the friction cone one iteration solves the
   step's problem exactly, but in a skid it leaves an error of its own (0.37 um on
   ``low_friction_step`` at 1 ms), which is not a time-step error and does not extrapolate. So
-  every level of the estimate runs at ``tolerance = 0`` (every step's problem solved exactly),
+  every level of the estimate runs at ``EXACT_TOLERANCE`` (every step's problem solved to
+  round-off),
   the twin's own run at dt included when it was run with another tolerance; the shift from the
   twin's tolerance to 0 at dt is reported (``tolerance_shift_x_m``, ``_y_m``), for the budget's
   "MuJoCo solver tolerance" step.
@@ -61,14 +65,33 @@ MAX_REFINEMENT = 32
 """... and halve the finest step while the uncertainty is above target, down to dt / 32."""
 TARGET_UNCERTAINTY_M = 1e-4
 """The extrapolation's uncertainty it refines towards (issue 14: below 100 um)."""
-EXACT_TOLERANCE = 0.0
-"""MuJoCo's solver tolerance of every convergence level: each step's problem solved exactly."""
+EXACT_TOLERANCE = 1e-15
+"""MuJoCo's solver tolerance of every convergence level: each step's problem solved to round-off.
+
+Newton stops once its cost improves by less than this relative amount, a few units of double
+precision's 2.2e-16. At 0 it would stop only on no improvement at all, which round-off may
+never give: on a skid (-15/7.5 V, mu = 0.1, 10 s) some steps then ran all 100 iterations
+(mean 2.83 a step, against 1.56 and at most 3 at 1e-15), twice the time, for trajectories that
+end 46 pm apart."""
 RICHARDSON_WEIGHTS = (1.0 / 3.0, -2.0, 8.0 / 3.0)
 """Weights of y(h), y(h/2), y(h/4) that cancel the h and h^2 error terms (they sum to 1)."""
 
 
+POWER_LAW_ORDERS = (0.5, 2.0)
+"""Observed orders taken for a power law in dt by the one-term error estimate."""
+
+
+def leading_error(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> np.ndarray:
+    """The one-term error estimate of ``coarse``'s final position (module docstring), m."""
+    order = observed_order(coarse, middle, fine)
+    low, high = POWER_LAW_ORDERS
+    factor = 1.0 / (1.0 - 2.0**-order) if low <= order <= high else 2.0
+    return factor * (coarse.final_position_m - middle.final_position_m)
+
+
 def refined(scenario: Scenario, factor: int) -> Scenario:
-    """The scenario with MuJoCo's timestep divided by ``factor``, solved exactly (tolerance 0)."""
+    """The scenario with MuJoCo's timestep divided by ``factor``, solved exactly
+    (``EXACT_TOLERANCE``)."""
     options = mujoco_options(scenario)
     finer = dataclasses.replace(
         options, timestep_s=options.timestep_s / factor, tolerance=EXACT_TOLERANCE
@@ -81,7 +104,7 @@ def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Conv
     levels = (coarse, middle, fine)
     timesteps = [float(level.info["timestep_s"]) for level in levels]
     order = observed_order(*levels)
-    leading = 2.0 * (coarse.final_position_m - middle.final_position_m)
+    leading = leading_error(coarse, middle, fine)
     info: dict[str, float | int | str] = {
         "timesteps_s": ", ".join(f"{dt:g}" for dt in timesteps),
         "observed_order": order,
@@ -116,7 +139,7 @@ def refined_estimate(levels: Sequence[Trajectory], twin: Trajectory) -> Converge
         uncertainty = max(uncertainty, drift["estimate_drift_m"])
     orders = [observed_order(*levels[j : j + 3]) for j in range(len(levels) - 2)]
     shift = twin.final_position_m - levels[0].final_position_m
-    leading = 2.0 * (levels[0].final_position_m - levels[1].final_position_m)
+    leading = leading_error(*levels[:3])
     info: dict[str, float | int | str] = {
         **estimate.info,
         "timesteps_s": ", ".join(f"{float(run.info['timestep_s']):g}" for run in levels),
@@ -191,7 +214,7 @@ def _leaves_the_floor(trajectory: Trajectory) -> bool:
 
 def _solved_exactly(scenario: Scenario, trajectory: Trajectory) -> Trajectory | None:
     """The twin's own run, if it already solved every step exactly (else None: run it so)."""
-    return trajectory if mujoco_options(scenario).tolerance == EXACT_TOLERANCE else None
+    return trajectory if mujoco_options(scenario).tolerance <= EXACT_TOLERANCE else None
 
 
 def _estimate(

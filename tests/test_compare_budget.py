@@ -114,8 +114,8 @@ def test_richardson_recovers_the_limit_of_a_first_order_method_exactly() -> None
     assert observed_order(*levels) == pytest.approx(expected, rel=1e-9)
     # its uncertainty: the size of the second-order correction, |D| (h/4)^2 * 2 at the end
     assert estimate.uncertainty_m == pytest.approx(2 * error_d * (h / 4) ** 2, rel=1e-6)
-    # and the a-priori leading error of the run at dt: 2 (y(dt) - y(dt/2))
-    leading = 2 * (error_c * h / 2 + 0.75 * error_d * h * h)
+    # and the one-term error of the run at dt at that order: (y(dt) - y(dt/2)) / (1 - 2^-p)
+    leading = (error_c * h / 2 + 0.75 * error_d * h * h) / (1 - 2**-expected)
     assert estimate.info["leading_error_x_m"] == pytest.approx(leading, rel=1e-9)
 
 

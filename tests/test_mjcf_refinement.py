@@ -69,7 +69,7 @@ def test_the_refined_estimate_uses_the_finest_three_levels_and_reports_every_ord
 
 def test_convergence_refines_only_the_scenarios_above_target(monkeypatch) -> None:
     # With a target of 0 m every scenario is refined to dt / MAX_REFINEMENT; with an infinite
-    # one, none past dt/4. Every level runs at tolerance 0.
+    # one, none past dt/4. Every level runs solved to round-off (EXACT_TOLERANCE).
     seen: list[tuple[float, float]] = []
     real_batch = twin.simulate_batch
 
@@ -86,14 +86,15 @@ def test_convergence_refines_only_the_scenarios_above_target(monkeypatch) -> Non
     run = simulate(scenario)
     monkeypatch.setattr(twin, "TARGET_UNCERTAINTY_M", float("inf"))
     (estimate,) = twin.SIMULATOR.convergence([scenario], [run])
-    assert sorted(seen) == [(0.0005, 0.0), (0.001, 0.0), (0.002, 0.0)]
+    exact = twin.EXACT_TOLERANCE
+    assert sorted(seen) == [(0.0005, exact), (0.001, exact), (0.002, exact)]
     assert estimate.info["timesteps_s"] == "0.002, 0.001, 0.0005"
     seen.clear()
     monkeypatch.setattr(twin, "TARGET_UNCERTAINTY_M", 0.0)
     monkeypatch.setattr(twin, "MAX_REFINEMENT", 8)
     (estimate,) = twin.SIMULATOR.convergence([scenario], [run])
     assert sorted(dt for dt, _ in seen) == [0.00025, 0.0005, 0.001, 0.002]
-    assert {tol for _, tol in seen} == {0.0}
+    assert {tol for _, tol in seen} == {exact}
     assert estimate.info["observed_orders"].count(",") == 1  # two orders from four levels
 
 
@@ -149,7 +150,8 @@ def test_a_run_that_leaves_the_floor_is_estimated_from_four_levels(monkeypatch) 
     )  # fmt: skip
     rolling = paper_scenario("roll", 10.0, 15.0, duration_s=0.5)
     runs = [simulate(skid), simulate(rolling)]
-    assert np.any(runs[0].extras["off_contact1"] > 0) and np.all(runs[1].extras["off_contact1"] == 0)
+    assert np.any(runs[0].extras["off_contact1"] > 0)
+    assert np.all(runs[1].extras["off_contact1"] == 0)
     monkeypatch.setattr(twin, "simulate_batch", recording_batch)
     monkeypatch.setattr(twin, "TARGET_UNCERTAINTY_M", float("inf"))
     estimates = twin.SIMULATOR.convergence([skid, rolling], runs)

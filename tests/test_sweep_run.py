@@ -20,9 +20,9 @@ from rerun.chunk import RrdReader
 from ddxval.compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main
 from ddxval.compare.pipeline.bundle import read_bundle
 from ddxval.compare.sweeps.cluster import dask_client
+from ddxval.compare.sweeps.report import write_sweep_report
 from ddxval.compare.sweeps.run import run_sweep
 from ddxval.compare.sweeps.spec import load_sweep
-from ddxval.compare.sweeps.report import write_sweep_report
 from ddxval.compare.sweeps.store import SweepStore
 from ddxval.mjcf import build as mjcf_build
 from ddxval.mjcf.simulate import prepare

@@ -23,7 +23,8 @@ dt -> 0:
 A step the reference already takes (a soft law with that effect) is left out. Every step
 records its shift of the gap (MuJoCo - reference final position) as modelled (re-simulated) and
 as predicted beforehand: for the physics steps by ``predict``'s closed-form solution,
-for the MuJoCo step by the leading-order error of dt against dt/2, for the reference's solver
+for the MuJoCo step by the one-term error of dt against dt/2 at the observed order
+(``ddxval.mjcf.simulator.leading_error``), for the reference's solver
 step by the reference's own convergence estimate (so a reference that is not the model the
 budget re-simulates shows up there, as a prediction that fails). The shifts of a budget add up, as
 vectors, to the divergence minus the residual; ``remaining`` is the gap after the step, also
