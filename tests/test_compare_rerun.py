@@ -18,7 +18,7 @@ from ddxval.compare.outputs import rerun_log
 from ddxval.compare.outputs.plots import curves
 from ddxval.compare.outputs.rerun_log import metrics_markdown, write_recording
 from ddxval.compare.outputs.styles import style
-from ddxval.compare.outputs.viewer import ViewerUnavailableError, screenshot
+from ddxval.compare.outputs.viewer import ViewerUnavailableError, screenshot, settled_frame
 from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import Run, ScenarioResult, SuiteResult
 from ddxval.simulator import Failure
@@ -261,3 +261,19 @@ def test_screenshot_without_vulkan_driver_says_so(
     with pytest.raises(ViewerUnavailableError, match="mesa-vulkan-drivers"):
         screenshot(rrd, tmp_path / "x.png")
     assert not list(tmp_path.iterdir())
+
+
+def test_the_capture_waits_until_frames_stop_changing() -> None:
+    frames = iter([b"empty", b"laid out", b"fitted", b"fitted", b"fitted", b"never taken"])
+    taken: list[bytes] = []
+
+    def take() -> bytes:
+        taken.append(next(frames))
+        return taken[-1]
+
+    assert settled_frame(take, max_frames=30, stable=3) == b"fitted"
+    assert taken == [b"empty", b"laid out", b"fitted", b"fitted", b"fitted"]
+    # A viewer that never settles is captured after max_frames, one frame more.
+    counter = iter(range(100))
+    assert settled_frame(lambda: str(next(counter)).encode(), max_frames=4) == b"4"
+    assert settled_frame(lambda: b"only", max_frames=0) == b"only"

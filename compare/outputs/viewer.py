@@ -15,6 +15,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import IO
 
@@ -30,6 +31,10 @@ VULKAN_ICD_DIRS: tuple[str, ...] = (
     "/etc/vulkan/icd.d",
 )
 """Where the Vulkan loader looks for driver manifests (ICDs) on Linux."""
+STABLE_FRAMES = 3
+"""The capture is taken once this many successive frames are identical, pixel for pixel (the
+plots' ranges fit and the layout settles within a few frames; a software renderer takes about
+a second per frame, so frames painted past that cost seconds and change nothing)."""
 
 
 class ViewerUnavailableError(RuntimeError):
@@ -100,7 +105,9 @@ def screenshot(
         scenario: the scenario whose tab to show; default: the blueprint's first tab.
         window_size: the viewer's size in logical points, (width, height).
         timeout_s: limit for the viewer to start and load the recording, s.
-        settle_frames: frames painted before the capture, so start-up notices fade.
+        settle_frames: at most this many frames painted before the capture, so that loading
+            and layout settle; it is taken earlier once ``STABLE_FRAMES`` successive frames
+            are identical.
 
     Raises:
         ViewerUnavailableError: no Vulkan driver here, or the viewer could not start.
@@ -220,7 +227,8 @@ def _capture(
     scenario: str | None,
     settle_frames: int,
 ) -> bytes:
-    """Wait for the recording, pick the tab, pause the cursor, let frames pass; the PNG bytes."""
+    """Wait for the recording, pick the tab, pause the cursor, let frames pass until the image
+    stops changing; the PNG bytes."""
     recording = _wait_until_loaded(client, viewer, deadline, log)
     if scenario is not None:
         _show_tab(client, recording, scenario)
@@ -231,9 +239,18 @@ def _capture(
         play_state="paused",
         recording=recording.store_id,
     )
-    for _ in range(settle_frames):
-        client.take_screenshot(max_size=64)
-    return client.take_screenshot()
+    return settled_frame(client.take_screenshot, settle_frames)
+
+
+def settled_frame(take: Callable[[], bytes], max_frames: int, stable: int = STABLE_FRAMES) -> bytes:
+    """The first frame ``take`` returns that is identical to the ``stable - 1`` before it, or,
+    if none is within ``max_frames``, the frame after them (at least one frame is taken)."""
+    frames: list[bytes] = []
+    for _ in range(max_frames):
+        frames.append(take())
+        if len(frames) >= stable and len(set(frames[-stable:])) == 1:
+            return frames[-1]
+    return take()
 
 
 def _show_tab(client: ViewerClient, recording: Recording, scenario: str) -> None:
