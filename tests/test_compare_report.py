@@ -268,3 +268,35 @@ def test_budget_chart_shows_picometre_gaps_and_the_tolerance() -> None:
     bottom, top = ax.get_ylim()
     assert bottom < 4e-15  # the smallest gap
     assert top > budget.tolerance_m == 1e-6
+
+
+@pytest.mark.parametrize("low, high", [(1e-12, 1e-4), (3e-6, 2e-4), (1e-10, 1e3)])
+def test_log_axes_label_the_default_ticks_in_plain_text(low: float, high: float) -> None:
+    """PowerOfTenFormatter labels exactly the ticks matplotlib's default formatter labels, with
+    the same numbers, but as plain text (no mathtext to parse)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    labels = {}
+    for formatter in (LogFormatterSciNotation, plots.PowerOfTenFormatter):
+        fig = Figure()
+        FigureCanvasAgg(fig)
+        ax = fig.subplots()
+        ax.set_yscale("log")
+        ax.set_ylim(low, high)
+        ax.yaxis.set_major_formatter(formatter())
+        ax.yaxis.set_minor_formatter(formatter(labelOnlyBase=False))
+        fig.canvas.draw()
+        ticks = [*ax.yaxis.get_major_ticks(), *ax.yaxis.get_minor_ticks()]
+        labels[formatter] = [t.label1.get_text() for t in ticks]
+    default, plain = labels.values()
+    assert any(default) and not any("$" in text for text in plain)
+    for mathtext, text in zip(default, plain, strict=True):
+        assert bool(mathtext) == bool(text)
+        if text:  # e.g. $\mathdefault{2\times10^{-5}}$ -> 2×10⁻⁵
+            digits = str.maketrans("⁻⁰¹²³⁴⁵⁶⁷⁸⁹", "-0123456789")
+            expected = re.sub(r"[^0-9\-.×]", "", mathtext.replace(r"\times", "×"))
+            assert text.translate(digits) == expected, (mathtext, text)
+    assert plots.PowerOfTenFormatter()(1e-5) == "10⁻⁵"
+    assert plots.PowerOfTenFormatter(labelOnlyBase=False)(2e-5) == "2×10⁻⁵"
+    assert plots.PowerOfTenFormatter()(1.0) == "10⁰"

@@ -10,6 +10,7 @@ are known; layouts are fixed fractions (no layout engine: it was the report's sl
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -18,6 +19,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import LogFormatterSciNotation
 
 from ddxval import fonts
 from ddxval.compare.analysis.budget import Budget
@@ -40,6 +42,32 @@ _LABELS: dict[str, str] = {
 }
 
 
+_SUPERSCRIPTS = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+_MATHTEXT = re.compile(r"^\$\\mathdefault\{(.*)\}\$$")
+
+
+class PowerOfTenFormatter(LogFormatterSciNotation):
+    """matplotlib's log-axis labels (10⁻⁵, 2×10⁻⁵, 10⁰) as plain text with Unicode superscripts
+    instead of mathtext: the same ticks labelled, drawn without mathtext's parser, which took a
+    tenth of every figure's drawing time."""
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        label = super().__call__(x, pos)
+        math = _MATHTEXT.match(label)
+        if math is None:
+            return label
+        text = math.group(1).replace(r"\times", "×")
+        text = re.sub(r"\^\{(-?\d+)\}", lambda power: power.group(1).translate(_SUPERSCRIPTS), text)
+        return text.replace("-", "\N{MINUS SIGN}", 1) if text.startswith("-") else text
+
+
+def _log_y(ax: Axes) -> None:
+    """A log-scale y axis labelled by ``PowerOfTenFormatter`` (major and minor ticks)."""
+    ax.set_yscale("log")
+    ax.yaxis.set_major_formatter(PowerOfTenFormatter())
+    ax.yaxis.set_minor_formatter(PowerOfTenFormatter(labelOnlyBase=False))
+
+
 def curves(item: ScenarioResult) -> list[tuple[str, Trajectory]]:
     """(name, trajectory) of every simulator that ran, then the budget's aligned reference."""
     shown = [
@@ -56,7 +84,9 @@ def _plot(ax: Axes, name: str, x: np.ndarray, y: np.ndarray, **extra: object) ->
 
 
 def _finish(ax: Axes, title: str, xlabel: str, ylabel: str, legend: bool = False) -> None:
-    ax.set_title(title, fontsize="medium")
+    # y given: the title sits on the top edge, where matplotlib's automatic placement puts it
+    # too (no tick labels are on top), without measuring the axes' extents for it on each draw.
+    ax.set_title(title, fontsize="medium", y=1.0)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
@@ -135,7 +165,7 @@ def draw_budget(ax: Axes, budget: Budget) -> None:
     ax.axhline(budget.tolerance_m, color="tab:red", linestyle="--", linewidth=1,
                label=f"closure tolerance {format_length(budget.tolerance_m)}")  # fmt: skip
     ax.legend(loc="upper right", fontsize="x-small")
-    ax.set_yscale("log")
+    _log_y(ax)
     ax.set_ylim(floor, max(*gaps, budget.tolerance_m) * 1e3)
     ax.set_xticks(positions, names, rotation=30, ha="right", fontsize="x-small")
     state = "closed" if budget.closed else "OPEN"
@@ -152,7 +182,7 @@ def _draw_residual(ax: Axes, item: ScenarioResult) -> None:
           label="MuJoCo (dt -> 0) - aligned reference")  # fmt: skip
     ax.axhline(item.budget.tolerance_m, color="tab:red", linestyle="--", linewidth=1,
                label="closure tolerance")  # fmt: skip
-    ax.set_yscale("log")
+    _log_y(ax)
     _finish(ax, "budget residual over the run", "time (s)", "distance (m)", legend=True)
 
 
