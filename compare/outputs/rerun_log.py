@@ -210,22 +210,25 @@ def _log_scenario(recording: rr.RecordingStream, item: ScenarioResult) -> None:
         base = f"/{scenario}/scene/{name}"
         _log_robot_geometry(recording, base, item.scenario.parameters, trajectory, s.rgb,
                             s.fill_mode)  # fmt: skip
-        _log_motion(recording, base, trajectory, s.rgb)
-        for series in LOGGED_SERIES:
-            _log_series(recording, f"/{scenario}/series/{series}/{name}", trajectory.t,
-                        trajectory.series(series), s.rgb, s.label)  # fmt: skip
-        for extra in LOGGED_EXTRAS:
-            if extra in trajectory.extras:
-                _log_series(recording, f"/{scenario}/series/{extra}/{name}", trajectory.t,
-                            trajectory.extras[extra], s.rgb, s.label)  # fmt: skip
+        times = sim_time(trajectory.t)
+        _log_motion(recording, base, trajectory, times, s.rgb)
+        # One line style and one time column for all of the robot's series (built once: Rerun
+        # converts each to Arrow when it is made).
+        lines = _series_lines(s.rgb, s.label)
+        shown = {series: trajectory.series(series) for series in LOGGED_SERIES}
+        shown |= {extra: trajectory.extras[extra] for extra in LOGGED_EXTRAS
+                  if extra in trajectory.extras}  # fmt: skip
+        for series, values in shown.items():
+            _log_series(recording, f"/{scenario}/series/{series}/{name}", times, values, lines)
     for name, (t, distance) in item.position_errors().items():
         label = f"{style(name).label} vs {style(item.reference).label}"
         path = f"/{scenario}/series/position_error/{name}"
-        _log_series(recording, path, t, distance, style(name).rgb, label)
+        _log_series(recording, path, sim_time(t), distance, _series_lines(style(name).rgb, label))
     residual = item.budget_residual()
     if residual is not None:
-        _log_series(recording, f"/{scenario}/series/budget_residual", *residual,
-                    style(ALIGNED).rgb, "MuJoCo dt -> 0 vs aligned reference")  # fmt: skip
+        t, distance = residual
+        lines = _series_lines(style(ALIGNED).rgb, "MuJoCo dt -> 0 vs aligned reference")
+        _log_series(recording, f"/{scenario}/series/budget_residual", sim_time(t), distance, lines)
     recording.log(
         f"/{scenario}/metrics",
         rr.TextDocument(metrics_markdown(item), media_type=rr.MediaType.MARKDOWN),
@@ -283,9 +286,14 @@ def _log_robot_geometry(
 
 
 def _log_motion(
-    recording: rr.RecordingStream, base: str, trajectory: Trajectory, color: Color
+    recording: rr.RecordingStream,
+    base: str,
+    trajectory: Trajectory,
+    times: rr.TimeColumn,
+    color: Color,
 ) -> None:
-    """Pose per sample, the static dimmed full path and the growing trail, all in columns."""
+    """Pose per sample (``times``: the trajectory's ``sim_time`` column), the static dimmed full
+    path and the growing trail, all in columns."""
     n = trajectory.t.size
     ground = np.zeros(n)
     points = np.column_stack([trajectory.x, trajectory.y, ground])
@@ -293,7 +301,7 @@ def _log_motion(
     quaternions = np.column_stack([ground, ground, np.sin(half), np.cos(half)])  # xyzw about z
     recording.send_columns(
         f"{base}/robot",
-        indexes=[sim_time(trajectory.t)],
+        indexes=[times],
         columns=rr.Transform3D.columns(translation=points, quaternion=quaternions),
     )
     recording.log(
@@ -314,16 +322,21 @@ def _log_motion(
     )
 
 
+def _series_lines(color: Color, label: str) -> rr.SeriesLines:
+    """How a robot's series are drawn: its colour, its label, 1.5 px wide."""
+    return rr.SeriesLines(colors=[color], names=[label], widths=[1.5])
+
+
 def _log_series(
     recording: rr.RecordingStream,
     path: str,
-    t: np.ndarray,
+    times: rr.TimeColumn,
     values: np.ndarray,
-    color: Color,
-    label: str,
+    lines: rr.SeriesLines,
 ) -> None:
-    recording.log(path, rr.SeriesLines(colors=[color], names=[label], widths=[1.5]), static=True)
-    recording.send_columns(path, indexes=[sim_time(t)], columns=rr.Scalars.columns(scalars=values))
+    """One series: its line style (static) and its values at ``times``, in one column."""
+    recording.log(path, lines, static=True)
+    recording.send_columns(path, indexes=[times], columns=rr.Scalars.columns(scalars=values))
 
 
 def metrics_markdown(item: ScenarioResult) -> str:
