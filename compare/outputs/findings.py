@@ -1,5 +1,6 @@
-"""Sentences worth reporting, computed from a run: budgets, declared groups and baselines, and
-contact effects visible in the trajectories.
+"""Sentences worth reporting, computed from a run: budgets, declared groups and baselines,
+contact effects visible in the trajectories, and, with three or more simulators, how the
+others agree with each other where they differ from the reference.
 
 Nothing here matches scenario names: which scenarios form a group (``group = "..."``) and which
 one varies another (``baseline = "..."``) is declared in the scenario files, and what differs
@@ -11,6 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,8 +20,9 @@ from ddxval.compare.analysis.budget import Budget
 from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
-from ddxval.compare.pipeline.results import ScenarioResult, SuiteResult
+from ddxval.compare.pipeline.results import PairComparison, ScenarioResult, SuiteResult, verdict
 from ddxval.scenario import Scenario
+from ddxval.trajectory import Trajectory
 
 STUDY_KEYS = ("name", "description", "budget", "group", "baseline", "paper_figures")
 """Scenario-table keys that say what a study does, not what is simulated."""
@@ -102,6 +105,16 @@ def baseline_findings(result: SuiteResult) -> list[str]:
     return sentences
 
 
+CREEP_FLOOR_M_S = 1e-9
+"""Wheel slip below this (m/s) is rounding, not creep: a simulator whose slip series never
+exceed it has wheels that roll without slipping (the kinematic unicycle reports 0)."""
+
+
+def creep_m_s(trajectory: Trajectory) -> float:
+    """The largest wheel slip |r w - wheel centre speed| of a run, m/s (``slip1``, ``slip2``)."""
+    return float(max(np.max(np.abs(trajectory.slip1)), np.max(np.abs(trajectory.slip2))))
+
+
 def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
     """Contact effects in one scenario: a turn friction cannot hold, wheels off the floor."""
     reference = item.trajectory(item.reference)
@@ -112,15 +125,19 @@ def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
     p = item.scenario.parameters
     sentences = []
     # The paper's model forbids side-slip with whatever lateral force it takes; a circle needs
-    # the centripetal force m v theta_dot, friction gives at most mu m g.
+    # the centripetal force m v theta_dot, friction gives at most mu m g. Only a simulator
+    # whose wheels creep on the floor can slide outwards: one without creep (a kinematic
+    # model) turns on the reference's circle whatever friction it would take.
     centripetal = p.mass_kg * float(np.max(np.abs(reference.v * reference.theta_dot)))
     available = p.friction_coefficient * p.mass_kg * p.gravity_m_s2
-    if centripetal > available:
+    creep = creep_m_s(other)
+    if centripetal > available and creep > CREEP_FLOOR_M_S:
         sentences.append(
             f"{name}: the reference's path needs up to {centripetal:.2f} N of centripetal force "
             f"(m v theta_dot) but friction provides at most mu m g = {available:.2f} N; its "
-            f"no-side-slip constraint supplies it anyway, {compared}'s robot slides outwards: a "
-            "model-form divergence of the reference."
+            f"no-side-slip constraint supplies it anyway, {compared}'s robot (its wheels "
+            f"creeping at up to {creep * 1000:.3g} mm/s) slides outwards: a model-form "
+            "divergence of the reference."
         )
     extras = other.extras
     shares = [float(np.mean(extras[key][:-1])) for key in ("off_contact1", "off_contact2")
@@ -133,6 +150,111 @@ def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
             f"{1.0 - share:.0%} of the friction it has while touching (on average still mu "
             "times its load: it presses harder while down)."
         )
+    return sentences
+
+
+FINAL = "position_error_final_m"
+STANDS_APART_RATIO = 2.0
+"""Of three simulators, one stands apart when the other two end closer to each other than
+1/``STANDS_APART_RATIO`` of its distance from either of them."""
+
+
+@dataclass(frozen=True)
+class Triangle:
+    """The final-position distances between the reference and two other simulators, m."""
+
+    pair: PairComparison
+    between_m: float
+    first_m: float
+    second_m: float
+
+    def stands_apart(self, reference: str) -> str:
+        """The simulator whose distance from both others exceeds ``STANDS_APART_RATIO`` times
+        theirs from each other ("" if none does): the odd one of the three."""
+        a, b = self.pair.first, self.pair.second
+        sides = ((self.between_m, reference, self.first_m, self.second_m),
+                 (self.second_m, a, self.between_m, self.first_m),
+                 (self.first_m, b, self.between_m, self.second_m))  # fmt: skip
+        for short, apart, *long in sides:
+            if STANDS_APART_RATIO * short < min(long):
+                return apart
+        return ""
+
+
+def triangles(item: ScenarioResult) -> list[Triangle]:
+    """One ``Triangle`` per pair of ``item`` whose two members were compared with the
+    reference (the pair's and the comparisons' final position errors)."""
+    out = []
+    for pair in item.pairs:
+        if pair.first in item.comparisons and pair.second in item.comparisons:
+            first, second = (item.comparisons[n].metrics.get(FINAL, math.nan)
+                             for n in (pair.first, pair.second))  # fmt: skip
+            out.append(Triangle(pair, pair.metrics.get(FINAL, math.nan), first, second))
+    return out
+
+
+def _triangle_sentence(item: ScenarioResult, triangle: Triangle) -> str:
+    a, b = triangle.pair.first, triangle.pair.second
+    own = [item.uncertainty(name, FINAL) for name in (a, b)]
+    said = verdict(triangle.between_m, own, triangle.pair.not_applicable.get(FINAL))
+    distances = (triangle.between_m, triangle.first_m, triangle.second_m)
+    between, first, second = (format_length(d, 3) for d in distances)
+    apart = triangle.stands_apart(item.reference)
+    if apart == item.reference:
+        text = (f"{a} and {b} agree to {between} where both differ from the reference, by "
+                f"{first} and {second}: the reference stands apart")  # fmt: skip
+    elif apart:
+        other = b if apart == a else a
+        near, far = (second, first) if apart == a else (first, second)
+        text = (f"{other} and the reference agree to {near} where {apart} differs from them "
+                f"by {between} and {far}: {apart} stands apart")  # fmt: skip
+    else:
+        text = (f"{a} and {b} end {between} apart, {first} and {second} from the reference: "
+                "none of the three stands apart")  # fmt: skip
+    return f"{item.scenario.name}: {text} (final positions; {a} - {b}: {said})."
+
+
+def _span(values: list[float]) -> str:
+    low, high = min(values), max(values)
+    if format_length(low, 3) == format_length(high, 3):
+        return format_length(low, 3)
+    return f"{format_length(low, 3)} to {format_length(high, 3)}"
+
+
+def _group_sentence(name: str, members: list[tuple[ScenarioResult, Triangle]]) -> str:
+    a, b = members[0][1].pair.first, members[0][1].pair.second
+    reference = members[0][0].reference
+    apart = [t.stands_apart(i.reference) for i, t in members]
+    counts = ", ".join(f"{label} in {apart.count(who)}" for who, label in
+                       ((reference, "the reference"), (a, a), (b, b), ("", "none")))  # fmt: skip
+    return (
+        f"group {name} ({len(members)} scenarios): {a} and {b} end "
+        f"{_span([t.between_m for _, t in members])} apart, "
+        f"{_span([t.first_m for _, t in members])} and "
+        f"{_span([t.second_m for _, t in members])} from the reference (final positions); "
+        f"standing apart: {counts}."
+    )
+
+
+def pair_findings(result: SuiteResult) -> list[str]:
+    """With three or more simulators: per pair of compared simulators, how closely they agree
+    with each other where they differ from the reference, and which of the three stands
+    apart; one sentence per declared group (ranges over its scenarios) and per other
+    scenario."""
+    grouped: dict[tuple[str, str, str], list[tuple[ScenarioResult, Triangle]]] = {}
+    sentences = []
+    for item in result.scenarios:
+        for triangle in triangles(item):
+            if item.scenario.group:
+                key = (item.scenario.group, triangle.pair.first, triangle.pair.second)
+                grouped.setdefault(key, []).append((item, triangle))
+            else:
+                sentences.append(_triangle_sentence(item, triangle))
+    for (name, _, _), members in grouped.items():
+        if len(members) == 1:
+            sentences.append(_triangle_sentence(*members[0]))
+        else:
+            sentences.append(_group_sentence(name, members))
     return sentences
 
 
@@ -159,6 +281,7 @@ def findings(result: SuiteResult) -> list[str]:
     sentences = [budget_sentence(i.budget) for i in result.scenarios if i.budget is not None]
     sentences += baseline_findings(result)
     sentences += group_findings(result)
+    sentences += pair_findings(result)
     for item in result.scenarios:
         for compared in item.comparisons:
             sentences += contact_findings(item, compared)

@@ -5,7 +5,9 @@ Layout of a bundle directory::
 
     results.json                 every scenario (as its scenario-file table), every run's
                                  status, failure and solver facts, every metric with both
-                                 numerical uncertainties, unit and verdict, every budget, checks
+                                 numerical uncertainties, unit and verdict, the same between
+                                 every two simulators other than the reference ("pairs",
+                                 with three or more), every budget, checks
     trajectories/<scenario>/<simulator>.parquet            the trajectory of each run
     trajectories/<scenario>/<simulator>.converged.parquet  its converged estimate
     trajectories/<scenario>/reference_aligned.parquet       the budget's fully aligned reference
@@ -38,6 +40,7 @@ from ddxval.compare.pipeline.results import (
     VERDICT_RULE,
     Check,
     Comparison,
+    PairComparison,
     Run,
     ScenarioResult,
     SuiteResult,
@@ -153,6 +156,30 @@ def check_record(check: Check) -> dict[str, object]:
             "kind": check.kind, "passed": check.passed, "message": check.message}  # fmt: skip
 
 
+def _metrics_record(
+    item: ScenarioResult,
+    simulators: tuple[str, str],
+    metrics: Mapping[str, float],
+    reasons: Mapping[str, str],
+    roles: tuple[str, str],
+) -> dict[str, object]:
+    """Each metric between two runs of ``item``: value, both runs' own uncertainty (under
+    ``<role>_uncertainty``), unit, verdict, and why it does not apply."""
+    table: dict[str, object] = {}
+    for key, value in metrics.items():
+        own = [item.uncertainty(simulator, key) for simulator in simulators]
+        reason = reasons.get(key)
+        table[key] = {
+            "value": value,
+            f"{roles[0]}_uncertainty": own[0],
+            f"{roles[1]}_uncertainty": own[1],
+            "unit": METRICS[key].unit if key in METRICS else "",
+            "verdict": verdict(value, own, reason),
+            "not_applicable": reason,
+        }
+    return table
+
+
 def _scenario_record(item: ScenarioResult, files: dict[str, Trajectory]) -> dict[str, object]:
     name = item.scenario.name
     runs: dict[str, object] = {}
@@ -174,27 +201,20 @@ def _scenario_record(item: ScenarioResult, files: dict[str, Trajectory]) -> dict
         }
     comparisons: dict[str, object] = {}
     for simulator, comparison in item.comparisons.items():
-        table: dict[str, object] = {}
-        for key, value in comparison.metrics.items():
-            ref_unc = item.uncertainty(item.reference, key)
-            sim_unc = item.uncertainty(simulator, key)
-            reason = comparison.not_applicable.get(key)
-            table[key] = {
-                "value": value,
-                "reference_uncertainty": ref_unc,
-                "simulator_uncertainty": sim_unc,
-                "unit": METRICS[key].unit if key in METRICS else "",
-                "verdict": verdict(value, [ref_unc, sim_unc], reason),
-                "not_applicable": reason,
-            }
+        table = _metrics_record(item, (item.reference, simulator), comparison.metrics,
+                                comparison.not_applicable, ("reference", "simulator"))  # fmt: skip
         comparisons[simulator] = {"metrics": table}
+    pairs = [{"simulators": [pair.first, pair.second],
+              "metrics": _metrics_record(item, (pair.first, pair.second), pair.metrics,
+                                         pair.not_applicable, ("first", "second"))}
+             for pair in item.pairs]  # fmt: skip
     budget = None
     if item.budget is not None:
         path = f"{TRAJECTORIES}/{name}/reference_aligned.parquet"
         files[path] = item.budget.aligned
         budget = _budget_record(item.budget, path)
     return {"scenario": scenario_table(item.scenario), "runs": runs,
-            "comparisons": comparisons, "budget": budget}  # fmt: skip
+            "comparisons": comparisons, "pairs": pairs, "budget": budget}  # fmt: skip
 
 
 def results_document(result: SuiteResult, files: dict[str, Trajectory]) -> dict[str, object]:
@@ -449,6 +469,36 @@ def _check(read: _Reader, record: object, field: str) -> Check:
                  text["message"])  # fmt: skip
 
 
+def _metrics(read: _Reader, record: Mapping[str, object],
+             where: str) -> tuple[dict[str, float], dict[str, str]]:  # fmt: skip
+    """The values and not-applicable reasons of a ``_metrics_record``."""
+    metrics, reasons = {}, {}
+    for key, entry in read.tables(record, "metrics", where).items():
+        metrics[key] = read.number(entry, "value", f"{where}.metrics.{key}")
+        reason = read.get(entry, "not_applicable", TEXT, f"{where}.metrics.{key}",
+                          default=None, optional=True)  # fmt: skip
+        if reason:
+            reasons[key] = reason
+    return metrics, reasons
+
+
+def _pairs(read: _Reader, record: Mapping[str, object], runs: set[str],
+           field: str) -> tuple[PairComparison, ...]:  # fmt: skip
+    """The comparisons between simulators (absent in bundles written before they existed)."""
+    pairs = []
+    for i, entry in enumerate(read.get(record, "pairs", LIST, field, default=[])):  # type: ignore[arg-type]
+        where = f"{field}.pairs[{i}]"
+        if not isinstance(entry, dict):
+            raise read.refuse(where, entry, "a table")
+        names = read.get(entry, "simulators", LIST, where)
+        if len(names) != 2 or not all(n in runs for n in names):  # type: ignore[arg-type, union-attr]
+            allowed = "two simulators of this scenario's runs"
+            raise read.refuse(f"{where}.simulators", names, allowed)
+        metrics, reasons = _metrics(read, entry, where)
+        pairs.append(PairComparison(str(names[0]), str(names[1]), metrics, reasons))  # type: ignore[index]
+    return tuple(pairs)
+
+
 def _scenario_result(read: _Reader, directory: Path, reference: str, record: object,
                      field: str) -> ScenarioResult:  # fmt: skip
     if not isinstance(record, dict):
@@ -460,21 +510,14 @@ def _scenario_result(read: _Reader, directory: Path, reference: str, record: obj
             for sim, r in read.tables(record, "runs", field).items()}  # fmt: skip
     comparisons = {}
     for sim, comparison in read.tables(record, "comparisons", field).items():
-        where = f"{field}.comparisons.{sim}"
-        metrics_table = read.tables(comparison, "metrics", where)
-        metrics, reasons = {}, {}
-        for key, entry in metrics_table.items():
-            metrics[key] = read.number(entry, "value", f"{where}.metrics.{key}")
-            reason = read.get(entry, "not_applicable", TEXT, f"{where}.metrics.{key}",
-                              default=None, optional=True)  # fmt: skip
-            if reason:
-                reasons[key] = reason
+        metrics, reasons = _metrics(read, comparison, f"{field}.comparisons.{sim}")
         comparisons[sim] = Comparison(sim, metrics, reasons)
+    pairs = _pairs(read, record, set(runs), field)
     budget_record = read.get(record, "budget", TABLE, field, default=None, optional=True)
     budget = None
     if budget_record:
         budget = _budget(read, directory, scenario.name, budget_record, f"{field}.budget")  # type: ignore[arg-type]
-    return ScenarioResult(scenario, reference, runs, comparisons, budget)
+    return ScenarioResult(scenario, reference, runs, comparisons, budget, pairs)
 
 
 def read_bundle(directory: str | Path) -> SuiteResult:

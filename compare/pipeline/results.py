@@ -2,15 +2,18 @@
 
 One ``SuiteResult`` holds a ``ScenarioResult`` per scenario; each has one ``Run`` per simulator
 (its trajectory or its failure, its converged estimate and its own numerical uncertainty), one
-``Comparison`` per simulator other than the reference, and the scenario's error budget if it
-asked for one. ``Check`` records are added by the check stage (``checks``). Everything
-here is plain data: ``bundle`` writes it to disk and reads it back.
+``Comparison`` per simulator other than the reference, one ``PairComparison`` per pair of those
+(with three or more simulators: whether the others agree with each other where they differ
+from the reference), and the scenario's error budget if it asked for one. ``Check`` records
+are added by the check stage (``checks``). Everything here is plain data: ``bundle`` writes
+it to disk and reads it back.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -78,6 +81,39 @@ class Comparison:
 
 
 @dataclass(frozen=True)
+class PairComparison:
+    """Two simulators compared with each other on one scenario, neither being the reference.
+
+    Attributes:
+        first, second: their names, in the run's order of simulators (``first``'s samples are
+            the common grid, ``metrics.common_grid``).
+        metrics: every metric of ``metrics.METRICS`` between the two (NaN where it does not
+            apply), as ``Comparison.metrics`` has them against the reference.
+        not_applicable: metric key -> why it means nothing here.
+    """
+
+    first: str
+    second: str
+    metrics: Mapping[str, float]
+    not_applicable: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def key(self) -> str:
+        """``pair.<first>.<second>``: its name in sweep rows and tables."""
+        return pair_key(self.first, self.second)
+
+
+def pair_key(first: str, second: str) -> str:
+    """The name of the pair (``first``, ``second``) in sweep rows: ``pair.<first>.<second>``."""
+    return f"pair.{first}.{second}"
+
+
+def simulator_pairs(compared: Sequence[str]) -> list[tuple[str, str]]:
+    """Every pair of the compared simulators (the reference left out), in their order."""
+    return list(itertools.combinations(compared, 2))
+
+
+@dataclass(frozen=True)
 class Check:
     """One check of a result: a physics requirement or a measured regression band.
 
@@ -107,6 +143,7 @@ class ScenarioResult:
     runs: Mapping[str, Run]
     comparisons: Mapping[str, Comparison]
     budget: Budget | None = None
+    pairs: tuple[PairComparison, ...] = ()
 
     @property
     def failures(self) -> list[Failure]:

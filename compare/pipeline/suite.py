@@ -2,8 +2,9 @@
 
 scenarios -> each simulator's batch (a failure is recorded, not raised) -> each simulator's
 converged estimate (its numerical uncertainty) -> metrics of every simulator against the
-reference -> error budgets of the scenarios that ask -> ``SuiteResult``. Checking, recording
-and reporting read that result (or a bundle of it on disk, ``ddxval.compare.pipeline.bundle``).
+reference, and between every two others (``compare_runs``) -> error budgets of the scenarios
+that ask -> ``SuiteResult``. Checking, recording and reporting read that result (or a bundle
+of it on disk, ``ddxval.compare.pipeline.bundle``).
 
 Scenarios that differ only in what a simulator does not read (another simulator's options,
 their names) are simulated by it once (``Simulator.run_key``).
@@ -23,7 +24,14 @@ from pathlib import Path
 
 from ddxval.compare.analysis.budget import Budget, compute_budget, prepare_budget
 from ddxval.compare.pipeline.metrics import divergence
-from ddxval.compare.pipeline.results import Comparison, Run, ScenarioResult, SuiteResult
+from ddxval.compare.pipeline.results import (
+    Comparison,
+    PairComparison,
+    Run,
+    ScenarioResult,
+    SuiteResult,
+    simulator_pairs,
+)
 from ddxval.compare.simulators import REFERENCE, TWIN, provenance, registered
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
@@ -176,6 +184,28 @@ def _budget(scenario: Scenario, runs: Mapping[str, Run]) -> Budget | None:
                           mujoco.trajectory, mujoco.convergence)  # fmt: skip
 
 
+def compare_runs(
+    scenario: Scenario, runs: Mapping[str, Run], metrics: Collection[str] | None = None
+) -> tuple[dict[str, Comparison], tuple[PairComparison, ...]]:
+    """Every metric (``metrics`` only, if given) of each simulator that ran against the
+    reference, and between every two of them (``results.simulator_pairs``): the same
+    ``metrics.divergence`` both ways, on the first one's samples."""
+    half_axle = scenario.parameters.half_axle_m
+    reference = runs[REFERENCE].trajectory if REFERENCE in runs else None
+    ran = [name for name, run in runs.items() if name != REFERENCE and run.ok]
+    comparisons = {}
+    if reference is not None:
+        for name in ran:
+            measured = divergence(reference, runs[name].trajectory, half_axle, keys=metrics)  # type: ignore[arg-type]
+            comparisons[name] = Comparison(name, measured.values, measured.not_applicable)
+    pairs = []
+    for first, second in simulator_pairs(ran):
+        measured = divergence(runs[first].trajectory, runs[second].trajectory, half_axle,  # type: ignore[arg-type]
+                              keys=metrics)  # fmt: skip
+        pairs.append(PairComparison(first, second, measured.values, measured.not_applicable))
+    return comparisons, tuple(pairs)
+
+
 def run_suite(
     scenarios: Sequence[Scenario],
     *,
@@ -206,16 +236,10 @@ def run_suite(
     results = []
     for index, scenario in enumerate(scenarios):
         by_simulator = {name: runs[name][index] for name in names}
-        reference = by_simulator[REFERENCE].trajectory
-        comparisons = {}
-        for name in names:
-            other = by_simulator[name].trajectory
-            if name == REFERENCE or reference is None or other is None:
-                continue
-            measured = divergence(reference, other, scenario.parameters.half_axle_m, keys=metrics)
-            comparisons[name] = Comparison(name, measured.values, measured.not_applicable)
+        comparisons, pairs = compare_runs(scenario, by_simulator, metrics)
         budget = _budget(scenario, by_simulator) if budgets else None
-        results.append(ScenarioResult(scenario, REFERENCE, by_simulator, comparisons, budget))
+        results.append(ScenarioResult(scenario, REFERENCE, by_simulator, comparisons, budget,
+                                      pairs))  # fmt: skip
         say(_progress_line(index, len(scenarios), results[-1]))
     info = run_info(names) | {"simulation wall time (s)": f"{time.perf_counter() - started:.1f}"}
     return SuiteResult(results, names, REFERENCE, info)

@@ -1,0 +1,185 @@
+"""Three or more simulators: comparisons between the non-reference simulators (pipeline,
+bundle, findings), and the centripetal finding only where the compared robot can slide.
+
+Every expected number follows from rigid shifts of one trajectory: a copy moved by a constant
+vector d lies |d| from the original at every sample, so two copies moved by d1 and d2 lie
+|d1 - d2| apart (and identical copies 0 apart).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from ddxval.compare.outputs.findings import contact_findings, findings, pair_findings
+from ddxval.compare.pipeline.bundle import read_bundle, write_bundle
+from ddxval.compare.pipeline.results import Run, ScenarioResult, SuiteResult
+from ddxval.compare.pipeline.suite import compare_runs, run_suite
+from ddxval.compare.simulators import register, unregister
+from ddxval.reference.simulator import SIMULATOR as REFERENCE_SIMULATOR
+from ddxval.scenario import paper_scenario
+from ddxval.simulator import Convergence, Simulator
+from ddxval.trajectory import Trajectory
+from tests.conftest import circle_trajectory
+
+POSITION_METRICS = ("position_error_rms_m", "position_error_max_m", "position_error_final_m")
+MEASURED = (*POSITION_METRICS, "final_heading_error_rad")
+"""The metrics these tests compute (the Frechet distances, 0.1 s a pair, left out)."""
+
+
+def shifted(trajectory: Trajectory, simulator: str, dx: float, dy: float) -> Trajectory:
+    """``trajectory`` moved by (dx, dy) m, as ``simulator``'s."""
+    return dataclasses.replace(trajectory, simulator=simulator, x=trajectory.x + dx,
+                               y=trajectory.y + dy)  # fmt: skip
+
+
+class Shifted(Simulator):
+    """The reference's trajectory moved by a fixed vector: a simulator whose divergence from
+    the reference is known exactly."""
+
+    options_type = type(None)
+
+    def __init__(self, name: str, dx: float, dy: float) -> None:
+        self.name, self.label, self.dx, self.dy = name, name.replace("_", " "), dx, dy  # type: ignore[misc]
+
+    def options(self, scenario):  # noqa: ANN001, ANN201
+        return None
+
+    def simulate(self, scenario):  # noqa: ANN001, ANN201
+        return shifted(REFERENCE_SIMULATOR.simulate(scenario), self.name, self.dx, self.dy)
+
+    def convergence(self, scenarios, trajectories):  # noqa: ANN001, ANN201
+        return [Convergence("exact", t, 0.0) for t in trajectories]
+
+
+@pytest.fixture
+def shifted_simulators() -> Iterator[list[Simulator]]:
+    """Three registered shifted copies: ``east`` and ``east_again`` 0.8 m east of the
+    reference (identical), ``north_east`` a further 14 mm north."""
+    made = [Shifted("east", 0.8, 0.0), Shifted("east_again", 0.8, 0.0),
+            Shifted("north_east", 0.8, 0.014)]  # fmt: skip
+    for simulator in made:
+        register(simulator)
+    try:
+        yield made
+    finally:
+        for simulator in made:
+            unregister(simulator.name)
+
+
+def test_the_suite_compares_every_pair_of_non_reference_simulators(
+    shifted_simulators: list[Simulator], tmp_path
+) -> None:
+    scenario = paper_scenario("turn", 10.0, 15.0, duration_s=1.0)
+    result = run_suite([scenario], simulators=[REFERENCE_SIMULATOR, *shifted_simulators],
+                       uncertainty=False, budgets=False, metrics=MEASURED)  # fmt: skip
+    (item,) = result.scenarios
+    assert [(p.first, p.second) for p in item.pairs] == [
+        ("east", "east_again"), ("east", "north_east"), ("east_again", "north_east")]  # fmt: skip
+    expected = {("east", "east_again"): 0.0, ("east", "north_east"): 0.014,
+                ("east_again", "north_east"): 0.014}  # fmt: skip
+    for pair in item.pairs:
+        for key in POSITION_METRICS:
+            assert pair.metrics[key] == pytest.approx(expected[(pair.first, pair.second)],
+                                                      abs=1e-12), key  # fmt: skip
+        assert pair.metrics["final_heading_error_rad"] == 0.0  # a shift does not turn
+    assert item.comparisons["north_east"].metrics["position_error_final_m"] == pytest.approx(
+        math.hypot(0.8, 0.014), abs=1e-12)  # fmt: skip
+    # the bundle stores the pairs and reads them back the same
+    again = read_bundle(write_bundle(result, tmp_path / "bundle")).scenarios[0]
+    assert [(p.first, p.second) for p in again.pairs] == [(p.first, p.second) for p in item.pairs]
+    for stored, computed in zip(again.pairs, item.pairs, strict=True):
+        assert stored.metrics == pytest.approx(computed.metrics, nan_ok=True)
+        assert stored.not_applicable == computed.not_applicable
+
+
+def test_two_simulators_alone_have_no_pairs() -> None:
+    scenario = paper_scenario("turn", 10.0, 15.0, duration_s=10.0)
+    reference = circle_trajectory("reference", "turn")
+    runs = {"reference": Run("reference", reference),
+            "mujoco": Run("mujoco", shifted(reference, "mujoco", 0.1, 0.0))}  # fmt: skip
+    comparisons, pairs = compare_runs(scenario, runs, MEASURED)
+    assert pairs == () and list(comparisons) == ["mujoco"]
+
+
+def _triangle(name: str, a: tuple[float, float], b: tuple[float, float],
+              group: str = "") -> ScenarioResult:  # fmt: skip
+    """A scenario whose simulators ``a`` and ``b`` are the reference's circle moved by the
+    vectors given, m; the reference's own uncertainty 1 µm, theirs 0.1 mm."""
+    scenario = paper_scenario(name, 10.0, 15.0, duration_s=10.0).replace(group=group)
+    reference = circle_trajectory("reference", name)
+    trajectories = {"reference": reference, "a": shifted(reference, "a", *a),
+                    "b": shifted(reference, "b", *b)}  # fmt: skip
+    noise = {"reference": 1e-6, "a": 1e-4, "b": 1e-4}
+    runs = {n: Run(n, t, uncertainty={"position_error_final_m": noise[n]})
+            for n, t in trajectories.items()}  # fmt: skip
+    comparisons, pairs = compare_runs(scenario, runs, MEASURED)
+    return ScenarioResult(scenario, "reference", runs, comparisons, pairs=pairs)
+
+
+def _suite(*items: ScenarioResult) -> SuiteResult:
+    return SuiteResult(list(items), ["reference", "a", "b"], "reference")
+
+
+def test_two_simulators_that_agree_where_both_differ_from_the_reference() -> None:
+    # a 0.8 m east, b 0.814 m east: 14 mm apart, 0.8 and 0.814 m from the reference; 2 x 14 mm
+    # is far below 0.8 m, so the reference is the odd one of the three. 14 mm is 140 x the
+    # larger uncertainty of a and b (0.1 mm): model form.
+    (sentence,) = pair_findings(_suite(_triangle("wide", (0.8, 0.0), (0.814, 0.0))))
+    assert sentence == (
+        "wide: a and b agree to 14 mm where both differ from the reference, by 800 mm and "
+        "814 mm: the reference stands apart (final positions; a - b: model form)."
+    )
+
+
+def test_the_simulator_that_stands_apart_is_named() -> None:
+    # a 1 mm from the reference, b 0.5 m: b lies 0.499 m from a, so b is the odd one
+    (sentence,) = pair_findings(_suite(_triangle("odd_b", (0.001, 0.0), (0.5, 0.0))))
+    assert sentence.startswith(
+        "odd_b: a and the reference agree to 1 mm where b differs from them by 499 mm and "
+        "500 mm: b stands apart")  # fmt: skip
+    # an equilateral triangle of side 1 m: nobody stands apart
+    side = (0.5, math.sqrt(3.0) / 2.0)
+    (even,) = pair_findings(_suite(_triangle("even", (1.0, 0.0), side)))
+    assert "a and b end 1 m apart, 1 m and 1 m from the reference: none of the three" in even
+
+
+def test_a_group_is_one_sentence_with_ranges_and_counts() -> None:
+    items = (_triangle("g1", (0.8, 0.0), (0.814, 0.0), "mu_sweep"),
+             _triangle("g2", (0.9, 0.0), (0.92, 0.0), "mu_sweep"),
+             _triangle("g3", (0.001, 0.0), (0.5, 0.0), "mu_sweep"))  # fmt: skip
+    (sentence,) = pair_findings(_suite(*items))
+    # a - b: 14, 20, 499 mm; a - reference: 0.8, 0.9 m, 1 mm; b: 0.814, 0.92, 0.5 m
+    assert sentence == (
+        "group mu_sweep (3 scenarios): a and b end 14 mm to 499 mm apart, 1 mm to 900 mm and "
+        "500 mm to 920 mm from the reference (final positions); standing apart: the reference "
+        "in 2, a in 0, b in 1, none in 0."
+    )
+    assert sentence in findings(_suite(*items))
+
+
+def _sliding_turn(slip_m_s: float) -> ScenarioResult:
+    """A circle of 0.75 m at 1 m/s on mu = 0.1: it needs m v omega = 5 x 1 x 1/0.75 = 6.67 N
+    of centripetal force, friction gives mu m g = 0.1 x 5 x 9.81 = 4.905 N. The compared
+    simulator drives the same circle with wheel slip ``slip_m_s`` on both wheels."""
+    scenario = paper_scenario("slippery", 10.0, 15.0, mu=0.1, duration_s=10.0)
+    reference = circle_trajectory("reference", "slippery")
+    other = dataclasses.replace(shifted(reference, "other", 0.01, 0.0),
+                                slip1=np.full_like(reference.t, slip_m_s),
+                                slip2=np.full_like(reference.t, -slip_m_s))  # fmt: skip
+    runs = {"reference": Run("reference", reference), "other": Run("other", other)}
+    comparisons, pairs = compare_runs(scenario, runs, MEASURED)
+    return ScenarioResult(scenario, "reference", runs, comparisons, pairs=pairs)
+
+
+def test_only_a_robot_whose_wheels_creep_slides_outwards() -> None:
+    (sentence,) = contact_findings(_sliding_turn(0.002), "other")
+    assert "needs up to 6.67 N" in sentence and "at most mu m g = 4.91 N" in sentence
+    assert "other's robot (its wheels creeping at up to 2 mm/s) slides outwards" in sentence
+    # a kinematic model (no slip at all, as the unicycle reports) turns on the reference's
+    # circle whatever friction that takes: nothing slides
+    assert contact_findings(_sliding_turn(0.0), "other") == []
