@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 import pytest
@@ -21,8 +21,8 @@ from ddxval.compare.pipeline.results import Run, ScenarioResult, SuiteResult
 from ddxval.compare.pipeline.suite import compare_runs, run_suite
 from ddxval.compare.simulators import register, unregister
 from ddxval.reference.simulator import SIMULATOR as REFERENCE_SIMULATOR
-from ddxval.scenario import paper_scenario
-from ddxval.simulator import Convergence, Simulator
+from ddxval.scenario import Scenario, paper_scenario
+from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory
 from tests.conftest import circle_trajectory
 
@@ -46,13 +46,14 @@ class Shifted(Simulator):
     def __init__(self, name: str, dx: float, dy: float) -> None:
         self.name, self.label, self.dx, self.dy = name, name.replace("_", " "), dx, dy  # type: ignore[misc]
 
-    def options(self, scenario):  # noqa: ANN001, ANN201
+    def options(self, scenario: Scenario) -> None:
         return None
 
-    def simulate(self, scenario):  # noqa: ANN001, ANN201
+    def simulate(self, scenario: Scenario) -> Trajectory:
         return shifted(REFERENCE_SIMULATOR.simulate(scenario), self.name, self.dx, self.dy)
 
-    def convergence(self, scenarios, trajectories):  # noqa: ANN001, ANN201
+    def convergence(self, scenarios: Sequence[Scenario],
+                    trajectories: Sequence[Trajectory]) -> list[Convergence | Failure]:  # fmt: skip
         return [Convergence("exact", t, 0.0) for t in trajectories]
 
 

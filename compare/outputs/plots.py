@@ -32,6 +32,8 @@ fonts.configure()
 SIZE_SCENARIO_IN = (16.0, 9.0)
 SIZE_2X2_IN = (12.0, 9.0)
 SIZE_1X2_IN = (12.0, 5.0)
+PAIR_GREY = (0.35, 0.35, 0.35)
+"""The colour of the distances between two non-reference simulators."""
 
 _LABELS: dict[str, str] = {
     "theta": "heading θ",
@@ -115,9 +117,16 @@ def draw_wheel_speeds(ax: Axes, shown: Sequence[tuple[str, Trajectory]], title: 
 
 
 def _draw_errors(ax: Axes, item: ScenarioResult) -> None:
+    """Each simulator's distance from the reference in its style; with three or more, the
+    distance between every two others in grey, dashed as the second of the pair."""
     for name, (t, distance) in item.position_errors().items():
         _plot(ax, name, t, distance)
-    _finish(ax, "distance from the reference", "time (s)", "position error (m)")
+    between = item.pair_errors()
+    for (first, second), (t, distance) in between.items():
+        ax.plot(t, distance, color=PAIR_GREY, linestyle=style(second).linestyle,
+                label=f"{style(first).label} - {style(second).label}")  # fmt: skip
+    title = "distance from the reference" + (" and between simulators" if between else "")
+    _finish(ax, title, "time (s)", "position error (m)", legend=bool(between))
 
 
 def draw_budget(ax: Axes, budget: Budget) -> None:

@@ -7,8 +7,9 @@ Layout of ``out_dir``:
 
 - ``report.md``: the run (versions, commit), what was compared, a summary, the checks (physics
   and regression told apart), the error budgets (a table per budget and a summary of
-  residuals), findings, the viewer screenshot, the paper's figures with every simulator, and
-  one section per scenario with its figure and metrics table;
+  residuals), with three or more simulators a table "Between simulators" (every two
+  compared simulators against each other), findings, the viewer screenshot, the paper's
+  figures with every simulator, and one section per scenario with its figure and metrics table;
 - ``results.csv``: one row per scenario, compared simulator and metric, columns ``CSV_COLUMNS``
   (every number of the run, with the rest, is in the bundle's ``results.json``);
 - ``figures/``: ``scenario_<name>.png`` per scenario (its budget's waterfall included),
@@ -35,6 +36,7 @@ from ddxval.compare.analysis.budget import (
     PREDICTION_TOLERANCE,
 )
 from ddxval.compare.outputs import plots
+from ddxval.compare.outputs.findings import STANDS_APART_RATIO, triangles
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.outputs.styles import style
 from ddxval.compare.outputs.tables import budget_table, markdown_table
@@ -44,6 +46,7 @@ from ddxval.compare.pipeline.results import (
     BUNDLE_ID,
     VERDICT_RULE,
     Check,
+    PairComparison,
     ScenarioResult,
     SuiteResult,
     metric_unit,
@@ -164,6 +167,56 @@ def _summary_section(result: SuiteResult) -> list[str]:
         cells.append(_status(result, item))
         rows.append(cells)
     return ["## Summary", "", *markdown_table(header, rows), f"Verdict rule: {VERDICT_RULE}.", ""]
+
+
+BETWEEN_METRICS = ("position_error_final_m", "frechet_m", "final_heading_error_rad")
+"""Metric keys shown for each pair of simulators in the table "Between simulators"."""
+
+
+def _pair_cells(item: ScenarioResult, pair: PairComparison) -> list[str]:
+    cells = []
+    for key in BETWEEN_METRICS:
+        value = float(pair.metrics.get(key, math.nan))
+        if key not in pair.metrics or key in pair.not_applicable:
+            cells.append("n/a")
+            continue
+        own = [item.uncertainty(pair.first, key), item.uncertainty(pair.second, key)]
+        cells.append(f"{_number(value)} ({verdict(value, own)})")
+    return cells
+
+
+def _between_section(result: SuiteResult) -> list[str]:
+    """With three or more simulators: every pair of the compared ones, against each other
+    beside each one's final distance from the reference, and which of the three stands apart
+    (``findings.Triangle``)."""
+    rows = []
+    for item in result.scenarios:
+        apart = {(t.pair.first, t.pair.second): t for t in triangles(item)}
+        for pair in item.pairs:
+            triangle = apart.get((pair.first, pair.second))
+            odd = triangle.stands_apart(item.reference) if triangle else ""
+            from_reference = [format_length(item.comparisons[n].metrics.get(
+                "position_error_final_m", math.nan)) if n in item.comparisons else "failed"
+                for n in (pair.first, pair.second)]  # fmt: skip
+            rows.append([f"[`{item.scenario.name}`](#{_anchor(item.scenario.name)})",
+                         f"{pair.first} - {pair.second}", *_pair_cells(item, pair),
+                         *from_reference, odd or ("none" if triangle else "-")])  # fmt: skip
+    if not rows:
+        return []
+    header = ["scenario", "pair", *(f"`{key}`" for key in BETWEEN_METRICS),
+              "first from the reference (final)", "second from the reference (final)",
+              "stands apart"]  # fmt: skip
+    return [
+        "## Between simulators",
+        "",
+        "Every two simulators other than the reference, measured against each other with the "
+        "same metrics (on the first one's samples; verdicts against the larger of their two "
+        "numerical uncertainties), beside each one's final distance from the reference. One of "
+        f"three stands apart when the other two end closer to each other than 1/"
+        f"{STANDS_APART_RATIO:g} of its distance from either.",
+        "",
+        *markdown_table(header, rows),
+    ]
 
 
 def _checks_section(result: SuiteResult) -> list[str]:
@@ -381,6 +434,7 @@ def _markdown(
     lines += _run_section(result)
     lines += _parameters_section(result)
     lines += _summary_section(result)
+    lines += _between_section(result)
     lines += _checks_section(result)
     lines += _budget_summary(result)
     if findings:

@@ -172,6 +172,17 @@ class ScenarioResult:
                 errors[name] = (a.t, np.hypot(a.x - b.x, a.y - b.y))
         return errors
 
+    def pair_errors(self) -> dict[tuple[str, str], tuple[Array, Array]]:
+        """Per pair of ``pairs``: (t, the distance between the two), on the first one's samples
+        within the span both cover, s and m."""
+        errors: dict[tuple[str, str], tuple[Array, Array]] = {}
+        for pair in self.pairs:
+            first, second = self.trajectory(pair.first), self.trajectory(pair.second)
+            if first is not None and second is not None:
+                a, b = common_grid(first, second)
+                errors[(pair.first, pair.second)] = (a.t, np.hypot(a.x - b.x, a.y - b.y))
+        return errors
+
     def budget_residual(self) -> tuple[Array, Array] | None:
         """(t, distance of the budget's aligned reference from MuJoCo's dt -> 0 limit), s and
         m, or None without a budget."""
