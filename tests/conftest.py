@@ -4,15 +4,18 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections.abc import Iterator, Sequence
 
 import numpy as np
+import pytest
 
 from ddxval.compare.analysis.budget import Budget, BudgetStep
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import Check, Comparison, Run, ScenarioResult, SuiteResult
-from ddxval.compare.simulators import NO_AUTOLOAD_VARIABLE
-from ddxval.scenario import paper_scenario
-from ddxval.simulator import Convergence
+from ddxval.compare.simulators import NO_AUTOLOAD_VARIABLE, register, unregister
+from ddxval.reference.simulator import SIMULATOR as REFERENCE_SIMULATOR
+from ddxval.scenario import Scenario, paper_scenario
+from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory
 
 # The tests run on the built-in simulators alone, whatever plugins this environment has
@@ -60,6 +63,49 @@ def circle_trajectory(
         N1=24.525 * ones,
         N2=24.525 * ones,
     )
+
+
+def shifted(trajectory: Trajectory, simulator: str, dx: float, dy: float) -> Trajectory:
+    """``trajectory`` moved by (dx, dy) m, as ``simulator``'s."""
+    return dataclasses.replace(trajectory, simulator=simulator, x=trajectory.x + dx,
+                               y=trajectory.y + dy)  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class NoOptions:
+    """A simulator without options."""
+
+
+class Shifted(Simulator):
+    """The reference's trajectory moved by a fixed vector: a simulator whose divergence from
+    the reference is known exactly."""
+
+    options_type = NoOptions
+
+    def __init__(self, name: str, dx: float, dy: float) -> None:
+        self.name, self.label, self.dx, self.dy = name, name.replace("_", " "), dx, dy  # type: ignore[misc]
+
+    def simulate(self, scenario: Scenario) -> Trajectory:
+        return shifted(REFERENCE_SIMULATOR.simulate(scenario), self.name, self.dx, self.dy)
+
+    def convergence(self, scenarios: Sequence[Scenario],
+                    trajectories: Sequence[Trajectory]) -> list[Convergence | Failure]:  # fmt: skip
+        return [Convergence("exact", t, 0.0) for t in trajectories]
+
+
+@pytest.fixture
+def shifted_simulators() -> Iterator[list[Simulator]]:
+    """Three registered shifted copies: ``east`` and ``east_again`` 0.8 m east of the
+    reference (identical), ``north_east`` a further 14 mm north."""
+    made = [Shifted("east", 0.8, 0.0), Shifted("east_again", 0.8, 0.0),
+            Shifted("north_east", 0.8, 0.014)]  # fmt: skip
+    for simulator in made:
+        register(simulator)
+    try:
+        yield made
+    finally:
+        for simulator in made:
+            unregister(simulator.name)
 
 
 def synthetic_item(

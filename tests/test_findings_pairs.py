@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator, Sequence
 
 import numpy as np
 import pytest
@@ -19,57 +18,14 @@ from ddxval.compare.outputs.findings import contact_findings, findings, pair_fin
 from ddxval.compare.pipeline.bundle import read_bundle, write_bundle
 from ddxval.compare.pipeline.results import Run, ScenarioResult, SuiteResult
 from ddxval.compare.pipeline.suite import compare_runs, run_suite
-from ddxval.compare.simulators import register, unregister
 from ddxval.reference.simulator import SIMULATOR as REFERENCE_SIMULATOR
-from ddxval.scenario import Scenario, paper_scenario
-from ddxval.simulator import Convergence, Failure, Simulator
-from ddxval.trajectory import Trajectory
-from tests.conftest import circle_trajectory
+from ddxval.scenario import paper_scenario
+from ddxval.simulator import Simulator
+from tests.conftest import circle_trajectory, shifted
 
 POSITION_METRICS = ("position_error_rms_m", "position_error_max_m", "position_error_final_m")
 MEASURED = (*POSITION_METRICS, "final_heading_error_rad")
 """The metrics these tests compute (the Frechet distances, 0.1 s a pair, left out)."""
-
-
-def shifted(trajectory: Trajectory, simulator: str, dx: float, dy: float) -> Trajectory:
-    """``trajectory`` moved by (dx, dy) m, as ``simulator``'s."""
-    return dataclasses.replace(trajectory, simulator=simulator, x=trajectory.x + dx,
-                               y=trajectory.y + dy)  # fmt: skip
-
-
-class Shifted(Simulator):
-    """The reference's trajectory moved by a fixed vector: a simulator whose divergence from
-    the reference is known exactly."""
-
-    options_type = type(None)
-
-    def __init__(self, name: str, dx: float, dy: float) -> None:
-        self.name, self.label, self.dx, self.dy = name, name.replace("_", " "), dx, dy  # type: ignore[misc]
-
-    def options(self, scenario: Scenario) -> None:
-        return None
-
-    def simulate(self, scenario: Scenario) -> Trajectory:
-        return shifted(REFERENCE_SIMULATOR.simulate(scenario), self.name, self.dx, self.dy)
-
-    def convergence(self, scenarios: Sequence[Scenario],
-                    trajectories: Sequence[Trajectory]) -> list[Convergence | Failure]:  # fmt: skip
-        return [Convergence("exact", t, 0.0) for t in trajectories]
-
-
-@pytest.fixture
-def shifted_simulators() -> Iterator[list[Simulator]]:
-    """Three registered shifted copies: ``east`` and ``east_again`` 0.8 m east of the
-    reference (identical), ``north_east`` a further 14 mm north."""
-    made = [Shifted("east", 0.8, 0.0), Shifted("east_again", 0.8, 0.0),
-            Shifted("north_east", 0.8, 0.014)]  # fmt: skip
-    for simulator in made:
-        register(simulator)
-    try:
-        yield made
-    finally:
-        for simulator in made:
-            unregister(simulator.name)
 
 
 def test_the_suite_compares_every_pair_of_non_reference_simulators(

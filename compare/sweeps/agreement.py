@@ -1,9 +1,10 @@
 """Where the simulators agree: agreement maps, the no-side-slip boundary, metric distributions
 and their sensitivity to each axis, computed from a sweep's stored rows.
 
-- ``agreement_map``: a metric over two grid axes, each cell the worst case (largest value) of
-  its points (the axes held by the map's ``at`` fixed, every other axis and random sample
-  reduced), with the number of failed points per cell;
+- ``agreement_map``: a metric of one compared simulator against the reference, or of one pair
+  of compared simulators against each other (``compared_pairs``), over two grid axes, each
+  cell the worst case (largest value) of its points (the axes held by the map's ``at`` fixed,
+  every other axis and random sample reduced), with the number of failed points per cell;
 - ``side_slip_ratio``: the steady circle's centripetal need over the friction available,
   v omega / (mu g): the paper's no-side-slip assumption fails where it exceeds 1. In the
   steady state L di/dt = U - R i - k w = 0 and J dw/dt = k i - B w - r F = 0 with F = 0 (a
@@ -24,6 +25,7 @@ import contourpy
 import numpy as np
 from scipy import stats
 
+from ddxval.compare.pipeline.results import pair_key, simulator_pairs
 from ddxval.compare.simulators import REFERENCE, registered
 from ddxval.compare.sweeps.spec import VOLTAGE_AXES, MapSpec, SweepSpec
 from ddxval.compare.sweeps.store import SweepStore, metric_column
@@ -49,6 +51,33 @@ def compared(spec: SweepSpec, rows: Columns) -> list[str]:
     """The simulators compared with the reference in the stored rows."""
     return [name for name in registered()
             if name != REFERENCE and metric_column(name, spec.metrics[0]) in rows]  # fmt: skip
+
+
+PAIR_PREFIX = "pair."
+
+
+def compared_pairs(spec: SweepSpec, rows: Columns) -> list[str]:
+    """The pairs of compared simulators (``pair.<first>.<second>``, ``results.pair_key``) whose
+    metrics between them are in the stored rows: with three or more simulators."""
+    names = compared(spec, rows)
+    return [pair_key(a, b) for a, b in simulator_pairs(names)
+            if metric_column(pair_key(a, b), spec.metrics[0]) in rows]  # fmt: skip
+
+
+def key_metrics(spec: SweepSpec, key: str, metrics: Sequence[str]) -> tuple[str, ...]:
+    """Those of ``metrics`` that ``key`` (a simulator, or a pair of them) has a column of: a
+    pair has the computed metrics only (no budget, no share off the floor)."""
+    if key.startswith(PAIR_PREFIX):
+        return tuple(m for m in metrics if m in spec.metrics)
+    return tuple(metrics)
+
+
+def versus(key: str) -> str:
+    """What a column set compares: "<simulator> vs reference", or "<first> vs <second>"."""
+    if key.startswith(PAIR_PREFIX):
+        first, second = key.removeprefix(PAIR_PREFIX).split(".")
+        return f"{first} vs {second}"
+    return f"{key} vs {REFERENCE}"
 
 
 def design_rows(spec: SweepSpec, store: SweepStore) -> Columns:
@@ -78,7 +107,8 @@ class AgreementMap:
 
     Attributes:
         spec: the map's declaration.
-        simulator: the simulator compared with the reference.
+        simulator: the simulator compared with the reference, or the pair of simulators
+            compared with each other (``pair.<first>.<second>``; ``versus`` says which).
         metric: the metric key.
         x, y: the axes' grid values, shapes (nx,), (ny,).
         values: the worst case per cell, shape (ny, nx); NaN where no point has a value.

@@ -2,7 +2,9 @@
 
 Entity tree (one entity per map and metric, all on one blueprint):
 
-- ``/sweep/maps/<map>/<simulator>/<metric>/cells``: the map as an image, one pixel per grid
+- ``/sweep/maps/<map>/<simulator>/<metric>/cells`` (with three or more simulators also
+  ``/sweep/maps/<map>/<first>-<second>/<metric>/cells``, two compared ones against each
+  other): the map as an image, one pixel per grid
   cell (worst case per cell, the report's colour scale; grey where no point has a value), the
   x axis to the right and the y axis up;
 - ``.../tolerance``: the user's tolerance contour (white), ``.../boundary``: where
@@ -27,10 +29,14 @@ import rerun.blueprint as rrb
 from matplotlib import colormaps
 
 from ddxval.compare.sweeps.agreement import (
+    PAIR_PREFIX,
     AgreementMap,
+    Columns,
     agreement_map,
     compared,
+    compared_pairs,
     design_rows,
+    key_metrics,
     metric_summary,
     outline,
 )
@@ -143,17 +149,28 @@ def _summary(spec: SweepSpec, maps: list[tuple[str, AgreementMap]], lines: list[
     return "\n".join(out)
 
 
+def _entity_name(key: str) -> str:
+    """A simulator's name, or a pair's as ``<first>-<second>`` (names have no "-")."""
+    return key.removeprefix(PAIR_PREFIX).replace(".", "-")
+
+
+def _maps(spec: SweepSpec, rows: Columns, keys: list[str]) -> list[tuple[str, AgreementMap]]:
+    """(entity, map) of every map, simulator or pair (``keys``) and metric it has."""
+    maps = []
+    for map_spec in spec.maps:
+        for key in keys:
+            for metric in key_metrics(spec, key, map_spec.metrics):
+                entity = f"/sweep/maps/{map_spec.slug}/{_entity_name(key)}/{metric}"
+                maps.append((entity, agreement_map(spec, rows, map_spec, key, metric)))
+    return maps
+
+
 def write_sweep_recording(spec: SweepSpec, store: SweepStore, path: Path) -> Path:
     """Write the sweep's recording to ``path`` (atomically) and return it."""
     rows = design_rows(spec, store)
     simulators = compared(spec, rows)
     recording = rr.RecordingStream("ddxval", recording_id=uuid.uuid4())
-    maps: list[tuple[str, AgreementMap]] = []
-    for map_spec in spec.maps:
-        for simulator in simulators:
-            for metric in map_spec.metrics:
-                entity = f"/sweep/maps/{map_spec.slug}/{simulator}/{metric}"
-                maps.append((entity, agreement_map(spec, rows, map_spec, simulator, metric)))
+    maps = _maps(spec, rows, [*simulators, *compared_pairs(spec, rows)])
     histograms = [
         (f"/sweep/distributions/{s}/{m}", s, m) for s in simulators for m in spec.map_metrics
     ]

@@ -7,7 +7,9 @@ builds, in a temporary directory renamed into place when complete (``ddxval.file
   failed, for each tolerance the share of points within it, the maps, the metric summary, the
   sensitivity of each metric to each axis (Spearman's rank correlation), and the failures;
 - ``summary.csv`` and ``sensitivity.csv``: those two tables;
-- ``figures/map_<axes>__<simulator>.png``: per map, one panel per metric: the worst case per
+- ``figures/map_<axes>__<simulator>.png``: per map and compared simulator (and, with three
+  or more simulators, per pair of compared ones, ``map_<axes>__pair_<first>_<second>.png``,
+  the metrics between the two), one panel per metric: the worst case per
   cell, the user's tolerance as a solid contour, v omega = mu g (where the paper's no-side-slip
   assumption fails) dashed, failed cells crossed;
 - ``figures/distribution__<simulator>.png``: a histogram per metric, its tolerance marked.
@@ -36,10 +38,13 @@ from ddxval.compare.sweeps.agreement import (
     Columns,
     agreement_map,
     compared,
+    compared_pairs,
     design_rows,
+    key_metrics,
     metric_summary,
     outline,
     sensitivities,
+    versus,
 )
 from ddxval.compare.sweeps.scales import COLORMAP, color_norm, metric_label, metric_unit
 from ddxval.compare.sweeps.spec import SweepSpec
@@ -107,7 +112,7 @@ def plot_map(maps: Sequence[AgreementMap], path: Path) -> Path:
     first = maps[0]
     tolerances = ", ".join(f"{m.metric} <= {m.tolerance:g}" for m in maps if m.tolerance)
     fig.suptitle(fonts.drawable(
-                 f"{first.simulator} vs {REFERENCE}: worst case per cell, {first.spec.title}\n"
+                 f"{versus(first.simulator)}: worst case per cell, {first.spec.title}\n"
                  f"white outline: cells within tolerance ({tolerances or 'none given'}); red "
                  "dashed: v omega = mu g (no-side-slip assumption fails beyond); red x: failed "
                  "points; grey: no value"),
@@ -166,9 +171,11 @@ def _csv(header: Sequence[str], rows: Sequence[Sequence[object]]) -> bytes:
 
 
 def summary_rows(spec: SweepSpec, rows: Columns, simulators: Sequence[str]) -> list[list[object]]:
+    """Per simulator (or pair of simulators, ``agreement.compared_pairs``) and metric: the
+    spread of its values and the share within tolerance."""
     out: list[list[object]] = []
     for simulator in simulators:
-        for metric in spec.map_metrics:
+        for metric in key_metrics(spec, simulator, spec.map_metrics):
             s = metric_summary(spec, rows, simulator, metric)
             share = f"{s.within} of {s.count}" if s.tolerance is not None else ""
             out.append([simulator, metric, metric_unit(metric), s.count, _number(s.minimum),
@@ -222,18 +229,22 @@ def _agreement_lines(spec: SweepSpec, rows: Columns, simulators: list[str],
     lines = ["## Where the twin agrees", ""]
     for simulator in simulators:
         for metric, tolerance in spec.tolerances.items():
+            if metric not in key_metrics(spec, simulator, (metric,)):
+                continue
             s = metric_summary(spec, rows, simulator, metric)
             share = 100.0 * s.within / s.count if s.count else math.nan
-            lines.append(f"- {simulator}: {metric} <= {tolerance:g} at {s.within} of "
+            lines.append(f"- {versus(simulator)}: {metric} <= {tolerance:g} at {s.within} of "
                          f"{s.count} points with a value ({share:.1f}%)")  # fmt: skip
     lines.append("")
     for map_spec in spec.maps:
         for simulator in simulators:
-            maps = [agreement_map(spec, rows, map_spec, simulator, metric)
-                    for metric in map_spec.metrics]  # fmt: skip
-            figure = f"{FIGURES}/map_{map_spec.slug}__{simulator}.png"
+            metrics = key_metrics(spec, simulator, map_spec.metrics)
+            if not metrics:
+                continue
+            maps = [agreement_map(spec, rows, map_spec, simulator, metric) for metric in metrics]
+            figure = f"{FIGURES}/map_{map_spec.slug}__{simulator.replace('.', '_')}.png"
             plot_map(maps, built / figure)
-            lines += [f"### {simulator}: {map_spec.title}", "", f"![map]({figure})", ""]
+            lines += [f"### {versus(simulator)}: {map_spec.title}", "", f"![map]({figure})", ""]
             notes = {m.boundary_note for m in maps if m.boundary_note}
             for note in sorted(notes):
                 lines.append(f"- no v omega = mu g boundary: {note}")
@@ -269,6 +280,7 @@ def write_sweep_report(spec: SweepSpec, store: SweepStore, out_dir: Path) -> Pat
     """Write the sweep's report into ``out_dir`` (replacing an earlier one); returns report.md."""
     rows = design_rows(spec, store)
     simulators = compared(spec, rows)
+    keys = [*simulators, *compared_pairs(spec, rows)]
     out_dir = Path(out_dir)
     with atomic_directory(out_dir) as built:
         (built / FIGURES).mkdir()
@@ -281,9 +293,9 @@ def write_sweep_report(spec: SweepSpec, store: SweepStore, out_dir: Path) -> Pat
         info = run_info()
         lines += _table(("fact", "value"), [[k, f"`{v}`"] for k, v in info.items()
                                             if k != "date"])  # fmt: skip
-        lines += _agreement_lines(spec, rows, simulators, built)
+        lines += _agreement_lines(spec, rows, keys, built)
         lines += ["## Metrics", ""]
-        summary = summary_rows(spec, rows, simulators)
+        summary = summary_rows(spec, rows, keys)
         lines += _table(SUMMARY_HEADER, summary)
         write_bytes_atomically(built / "summary.csv", _csv(SUMMARY_HEADER, summary))
         for simulator in simulators:

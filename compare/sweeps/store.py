@@ -14,7 +14,9 @@ column per axis, named after it), whether it ``failed`` and why (``failure``: ev
 failure, and the numerical-uncertainty runs' that failed, one line each, "" if none), then for
 each simulator compared with the reference every metric the sweep computes
 (``<simulator>.<metric>``, NaN where it does not apply, the reasons as JSON in
-``<simulator>.not_applicable``), with uncertainties each simulator's own uncertainty of each
+``<simulator>.not_applicable``), for every two of those simulators (with three or more) the
+same metrics between them (``pair.<first>.<second>.<metric>``, ``results.pair_key``, in the
+order the simulators are loaded), with uncertainties each simulator's own uncertainty of each
 metric (``<simulator>.uncertainty.<metric>``, the reference's too), with budgets the error
 budget's ``budget.residual_m``, ``budget.tolerance_m``, ``budget.closed`` (and as a number for
 maps, ``budget.open``: 1 open, 0 closed) and ``budget.divergence_m``, for every compared
@@ -39,7 +41,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ddxval.compare.pipeline.results import ScenarioResult
+from ddxval.compare.pipeline.results import ScenarioResult, pair_key, simulator_pairs
 from ddxval.compare.sweeps.spec import (
     BUDGET_OPEN,
     BUDGET_RESIDUAL,
@@ -68,11 +70,12 @@ def row_schema(spec: SweepSpec, simulators: Sequence[str], reference: str) -> pa
         fields.append(pa.field(axis.name, _axis_type(axis.values)))
     fields += [pa.field(axis.name, pa.float64()) for axis in spec.random_axes]
     fields += [pa.field("failed", pa.bool_()), pa.field("failure", pa.string())]
-    for simulator in simulators:
-        if simulator == reference:
-            continue
+    compared = [simulator for simulator in simulators if simulator != reference]
+    for simulator in compared:
         fields += [pa.field(f"{simulator}.{m}", pa.float64()) for m in (*spec.metrics, OFF_CONTACT)]
         fields.append(pa.field(f"{simulator}.not_applicable", pa.string()))
+    for first, second in simulator_pairs(compared):
+        fields += [pa.field(f"{pair_key(first, second)}.{m}", pa.float64()) for m in spec.metrics]
     if spec.uncertainty:
         for simulator in simulators:
             fields += [pa.field(f"{simulator}.uncertainty.{m}", pa.float64())
@@ -150,6 +153,9 @@ def result_row(
         reasons = {k: v for k, v in comparison.not_applicable.items() if k in spec.metrics}
         row[f"{name}.not_applicable"] = json.dumps(reasons, sort_keys=True) if reasons else ""
         row[f"{name}.{OFF_CONTACT}"] = off_contact_share(result.trajectory(name))
+    for pair in result.pairs:
+        for metric in spec.metrics:
+            row[f"{pair.key}.{metric}"] = float(pair.metrics[metric])
     budget = result.budget
     if spec.budget and budget is not None:
         row |= {"budget.residual_m": budget.residual_m, "budget.tolerance_m": budget.tolerance_m,
