@@ -136,7 +136,7 @@ def _sliding_turn(slip_m_s: float) -> ScenarioResult:
 def test_only_a_robot_whose_wheels_creep_slides_outwards() -> None:
     (sentence,) = contact_findings(_sliding_turn(0.002), "other")
     assert "needs up to 6.67 N" in sentence and "at most mu m g = 4.91 N" in sentence
-    assert "other's robot (its wheels creeping at up to 2 mm/s) slides outwards" in sentence
+    assert "other's robot (its wheels slipping at up to 2 mm/s) slides outwards" in sentence
     # a kinematic model (no slip at all, as the unicycle reports) turns on the reference's
     # circle whatever friction that takes: nothing slides
     assert contact_findings(_sliding_turn(0.0), "other") == []

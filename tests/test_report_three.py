@@ -6,11 +6,14 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import numpy as np
 import pytest
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
+from rerun.chunk import RrdReader
 
 from ddxval.compare.outputs import plots, report
+from ddxval.compare.outputs.rerun_log import metrics_markdown, write_recording
 from ddxval.compare.outputs.styles import style
 from ddxval.compare.pipeline.results import Run, ScenarioResult, SuiteResult
 from ddxval.compare.pipeline.suite import compare_runs
@@ -109,3 +112,20 @@ def test_the_scenario_figure_draws_the_distance_between_simulators(
     assert between.get_ydata() == pytest.approx(0.02, abs=1e-12)
     assert to_rgb(between.get_color()) == pytest.approx(plots.PAIR_GREY)
     assert set(lines) >= {style("mujoco").label, style(THIRD).label}
+
+
+def test_the_recording_logs_the_distance_between_simulators(tmp_path: Path) -> None:
+    item = three("paper_10_15", 0.6, ())
+    result = SuiteResult([item], ["reference", "mujoco", THIRD], "reference")
+    reader = RrdReader(write_recording(result, tmp_path / "three.rrd"))
+    values: list[float] = []
+    for chunk in reader.stream(store=reader.recordings()[0]).to_chunks():
+        if chunk.entity_path == f"/paper_10_15/series/position_error/mujoco-{THIRD}":
+            batch = chunk.to_record_batch()
+            if "Scalars:scalars" in batch.schema.names:
+                values += [v[0] for v in batch.column("Scalars:scalars").to_pylist()]
+    # MuJoCo's trajectory moved 2 cm: 2 cm at each of its samples
+    assert len(values) == item.trajectory("mujoco").t.size  # type: ignore[union-attr]
+    np.testing.assert_allclose(values, 0.02, rtol=0.0, atol=1e-12)
+    markdown = metrics_markdown(item)
+    assert f"| metric | {THIRD} vs mujoco | mujoco uncertainty | {THIRD} uncertainty |" in markdown

@@ -136,7 +136,7 @@ def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
             f"{name}: the reference's path needs up to {centripetal:.2f} N of centripetal force "
             f"(m v theta_dot) but friction provides at most mu m g = {available:.2f} N; its "
             f"no-side-slip constraint supplies it anyway, {compared}'s robot (its wheels "
-            f"creeping at up to {creep * 1000:.3g} mm/s) slides outwards: a model-form "
+            f"slipping at up to {creep * 1000:.3g} mm/s) slides outwards: a model-form "
             "divergence of the reference."
         )
     extras = other.extras
@@ -211,6 +211,8 @@ def _triangle_sentence(item: ScenarioResult, triangle: Triangle) -> str:
     else:
         text = (f"{a} and {b} end {between} apart, {first} and {second} from the reference: "
                 "none of the three stands apart")  # fmt: skip
+    if said == "no uncertainty":
+        said = "their numerical uncertainty not measured"
     return f"{item.scenario.name}: {text} (final positions; {a} - {b}: {said})."
 
 

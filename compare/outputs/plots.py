@@ -22,7 +22,7 @@ from matplotlib.lines import Line2D
 from ddxval import fonts
 from ddxval.compare.analysis.budget import Budget
 from ddxval.compare.outputs.formatting import format_length
-from ddxval.compare.outputs.styles import ALIGNED, style
+from ddxval.compare.outputs.styles import ALIGNED, PAIR_RGB, style
 from ddxval.compare.pipeline.results import ScenarioResult
 from ddxval.files import save_figure
 from ddxval.trajectory import SERIES, Trajectory
@@ -32,8 +32,8 @@ fonts.configure()
 SIZE_SCENARIO_IN = (16.0, 9.0)
 SIZE_2X2_IN = (12.0, 9.0)
 SIZE_1X2_IN = (12.0, 5.0)
-PAIR_GREY = (0.35, 0.35, 0.35)
-"""The colour of the distances between two non-reference simulators."""
+PAIR_GREY = tuple(channel / 255.0 for channel in PAIR_RGB)
+"""The colour of the distances between two non-reference simulators, for matplotlib."""
 
 _LABELS: dict[str, str] = {
     "theta": "heading θ",

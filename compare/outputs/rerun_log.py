@@ -15,7 +15,8 @@ Entity tree, for each scenario ``<s>`` and each robot ``<sim>`` (every simulator
 - ``/<s>/series/<name>/<sim>``: wheel speeds, currents, wheel forces, normal loads, slips,
   heading, and the extras both kinds of robot report where they have them (lateral velocity,
   contact sink, rolling radius).
-- ``/<s>/series/position_error/<sim>``: each compared simulator's distance from the reference.
+- ``/<s>/series/position_error/<sim>``: each compared simulator's distance from the reference;
+  with three or more simulators ``.../<first>-<second>`` (grey): between two compared ones.
 - ``/<s>/series/budget_residual``: MuJoCo's dt -> 0 limit against the aligned reference, m.
 - ``/<s>/metrics``: Markdown: the metrics beside both numerical uncertainties, and the budget.
 
@@ -35,7 +36,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ddxval.compare.outputs.plots import curves
-from ddxval.compare.outputs.styles import ALIGNED, style
+from ddxval.compare.outputs.styles import ALIGNED, PAIR_RGB, style
 from ddxval.compare.outputs.tables import budget_table
 from ddxval.compare.pipeline.results import BUNDLE_ID, ScenarioResult, SuiteResult
 from ddxval.files import atomic_file
@@ -222,6 +223,10 @@ def _log_scenario(recording: rr.RecordingStream, item: ScenarioResult) -> None:
         label = f"{style(name).label} vs {style(item.reference).label}"
         path = f"/{scenario}/series/position_error/{name}"
         _log_series(recording, path, t, distance, style(name).rgb, label)
+    for (first, second), (t, distance) in item.pair_errors().items():
+        label = f"{style(first).label} vs {style(second).label}"
+        path = f"/{scenario}/series/position_error/{first}-{second}"
+        _log_series(recording, path, t, distance, PAIR_RGB, label)
     residual = item.budget_residual()
     if residual is not None:
         _log_series(recording, f"/{scenario}/series/budget_residual", *residual,
@@ -334,16 +339,16 @@ def metrics_markdown(item: ScenarioResult) -> str:
         lines += [scenario.description, ""]
     for failure in item.failures:
         lines += [f"**FAILED**: {failure}", ""]
-    for simulator, comparison in item.comparisons.items():
-        lines += [
-            f"| metric | {simulator} vs {item.reference} | {item.reference} uncertainty | "
-            f"{simulator} uncertainty |",
-            "|---|---:|---:|---:|",
-        ]
-        for key, value in comparison.metrics.items():
-            shown = "n/a" if key in comparison.not_applicable else _number(value)
-            cells = [shown, _number(item.uncertainty(item.reference, key)),
-                     _number(item.uncertainty(simulator, key))]  # fmt: skip
+    compared = [(item.reference, s, c.metrics, c.not_applicable)
+                for s, c in item.comparisons.items()]  # fmt: skip
+    compared += [(p.first, p.second, p.metrics, p.not_applicable) for p in item.pairs]
+    for first, second, metrics, reasons in compared:
+        lines += [f"| metric | {second} vs {first} | {first} uncertainty | {second} uncertainty |",
+                  "|---|---:|---:|---:|"]  # fmt: skip
+        for key, value in metrics.items():
+            shown = "n/a" if key in reasons else _number(value)
+            cells = [shown, _number(item.uncertainty(first, key)),
+                     _number(item.uncertainty(second, key))]  # fmt: skip
             lines.append(f"| {key} | " + " | ".join(cells) + " |")
         lines.append("")
     lines += budget_table(item)

@@ -27,6 +27,10 @@ class Style:
         return (r / 255.0, g / 255.0, b / 255.0)
 
 
+PAIR_RGB = (89, 89, 89)
+"""The colour (0-255 RGB) of the distance between two compared simulators, in figures and in
+the viewer (dashed, in figures, as the second of the two)."""
+
 _FIXED = {
     "reference": ((31, 119, 180), "-", "solid"),
     "mujoco": ((255, 127, 14), "--", "densewireframe"),

@@ -252,6 +252,8 @@ def _progress_line(index: int, total: int, result: ScenarioResult) -> str:
     parts = [f"{sim} {c.metrics['position_error_final_m'] * 1000:.3g} mm"
              for sim, c in result.comparisons.items()
              if "position_error_final_m" in c.metrics]  # fmt: skip
+    parts += [f"{p.first} - {p.second} {p.metrics['position_error_final_m'] * 1000:.3g} mm"
+              for p in result.pairs if "position_error_final_m" in p.metrics]  # fmt: skip
     if result.budget is not None:
         state = "closed" if result.budget.closed else "open"
         parts.append(f"budget {state}, residual {result.budget.residual_m * 1e6:.2g} um")
