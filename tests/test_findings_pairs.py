@@ -9,7 +9,9 @@ vector d lies |d| from the original at every sample, so two copies moved by d1 a
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +20,7 @@ from ddxval.compare.outputs.findings import contact_findings, findings, pair_fin
 from ddxval.compare.pipeline.bundle import read_bundle, write_bundle
 from ddxval.compare.pipeline.results import Run, ScenarioResult, SuiteResult
 from ddxval.compare.pipeline.suite import compare_runs, run_suite
+from ddxval.errors import ParameterError
 from ddxval.reference.simulator import SIMULATOR as REFERENCE_SIMULATOR
 from ddxval.scenario import paper_scenario
 from ddxval.simulator import Simulator
@@ -52,6 +55,23 @@ def test_the_suite_compares_every_pair_of_non_reference_simulators(
     for stored, computed in zip(again.pairs, item.pairs, strict=True):
         assert stored.metrics == pytest.approx(computed.metrics, nan_ok=True)
         assert stored.not_applicable == computed.not_applicable
+
+
+def test_a_bundle_without_pairs_reads_as_none_and_a_damaged_one_is_refused(
+    shifted_simulators: list[Simulator], tmp_path: Path
+) -> None:
+    scenario = paper_scenario("turn", 10.0, 15.0, duration_s=1.0)
+    result = run_suite([scenario], simulators=[REFERENCE_SIMULATOR, *shifted_simulators[:2]],
+                       uncertainty=False, budgets=False, metrics=MEASURED)  # fmt: skip
+    bundle = write_bundle(result, tmp_path / "bundle")
+    document = json.loads((bundle / "results.json").read_text())
+    document["scenarios"][0]["pairs"][0]["simulators"] = ["east", "nobody"]
+    (bundle / "results.json").write_text(json.dumps(document))
+    with pytest.raises(ParameterError, match=r"scenarios\[turn\]\.pairs\[0\]\.simulators"):
+        read_bundle(bundle)
+    del document["scenarios"][0]["pairs"]  # as bundles written before pairs existed
+    (bundle / "results.json").write_text(json.dumps(document))
+    assert read_bundle(bundle).scenarios[0].pairs == ()
 
 
 def test_two_simulators_alone_have_no_pairs() -> None:

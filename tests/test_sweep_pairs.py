@@ -74,6 +74,9 @@ def test_a_sweep_stores_the_shift_between_two_shifted_copies(
     assert "### east vs north_east: U2_V over U1_V" in report
     assert (tmp_path / "report/figures/map_U1_V__U2_V__pair_east_north_east.png").is_file()
     assert "| pair.east.north_east | position_error_final_m | m | 4 | 0.014 |" in report
+    assert (tmp_path / "report/figures/distribution__pair_east_north_east.png").is_file()
+    # a constant metric correlates with nothing: no rank correlation (n/a) for the pair
+    assert "| pair.east.north_east | U1_V | n/a | n/a |" in report
 
 
 def _example_installed() -> bool:

@@ -27,6 +27,7 @@ from scipy import stats
 
 from ddxval.compare.pipeline.results import pair_key, simulator_pairs
 from ddxval.compare.simulators import REFERENCE, registered
+from ddxval.compare.sweeps.scales import constant
 from ddxval.compare.sweeps.spec import VOLTAGE_AXES, MapSpec, SweepSpec
 from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.parameters import PAPER_PARAMETERS
@@ -324,7 +325,7 @@ def sensitivities(spec: SweepSpec, rows: Columns, simulator: str,
             ok = np.isfinite(x) & np.isfinite(y)
             if axis in random and groups is not None:
                 out[axis][metric] = _within_groups(x, y, ok, groups)
-            elif ok.sum() < 3 or np.ptp(x[ok]) == 0 or np.ptp(y[ok]) == 0:
+            elif ok.sum() < 3 or constant(x[ok]) or constant(y[ok]):
                 out[axis][metric] = math.nan
             else:
                 out[axis][metric] = float(stats.spearmanr(x[ok], y[ok]).statistic)

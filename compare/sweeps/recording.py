@@ -40,7 +40,7 @@ from ddxval.compare.sweeps.agreement import (
     metric_summary,
     outline,
 )
-from ddxval.compare.sweeps.scales import COLORMAP, color_norm, metric_label
+from ddxval.compare.sweeps.scales import COLORMAP, color_norm, histogram_bins, metric_label
 from ddxval.compare.sweeps.spec import SweepSpec
 from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.files import atomic_file
@@ -204,7 +204,7 @@ def write_sweep_recording(spec: SweepSpec, store: SweepStore, path: Path) -> Pat
                 values = rows[metric_column(simulator, metric)].astype(float)
                 values = values[np.isfinite(values)]
                 if values.size:
-                    counts, edges = np.histogram(values, bins=min(30, max(5, values.size // 5)))
+                    counts, edges = np.histogram(values, bins=histogram_bins(values))
                     recording.log(
                         entity,
                         rr.BarChart(

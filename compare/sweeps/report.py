@@ -12,7 +12,8 @@ builds, in a temporary directory renamed into place when complete (``ddxval.file
   the metrics between the two), one panel per metric: the worst case per
   cell, the user's tolerance as a solid contour, v omega = mu g (where the paper's no-side-slip
   assumption fails) dashed, failed cells crossed;
-- ``figures/distribution__<simulator>.png``: a histogram per metric, its tolerance marked.
+- ``figures/distribution__<simulator>.png`` (and ``distribution__pair_<first>_<second>.png``):
+  a histogram per metric, its tolerance marked.
 """
 
 from __future__ import annotations
@@ -32,7 +33,6 @@ from matplotlib.figure import Figure
 from ddxval import fonts
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.suite import run_info
-from ddxval.compare.simulators import REFERENCE
 from ddxval.compare.sweeps.agreement import (
     AgreementMap,
     Columns,
@@ -46,7 +46,13 @@ from ddxval.compare.sweeps.agreement import (
     sensitivities,
     versus,
 )
-from ddxval.compare.sweeps.scales import COLORMAP, color_norm, metric_label, metric_unit
+from ddxval.compare.sweeps.scales import (
+    COLORMAP,
+    color_norm,
+    histogram_bins,
+    metric_label,
+    metric_unit,
+)
 from ddxval.compare.sweeps.spec import SweepSpec
 from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.files import atomic_directory, save_figure, write_bytes_atomically
@@ -122,8 +128,9 @@ def plot_map(maps: Sequence[AgreementMap], path: Path) -> Path:
 
 
 def plot_distributions(spec: SweepSpec, rows: Columns, simulator: str, path: Path) -> Path:
-    """A histogram of each computed metric over the successful points."""
-    metrics = list(spec.map_metrics)
+    """A histogram of each computed metric over the successful points (``simulator`` against
+    the reference, or a pair of simulators against each other)."""
+    metrics = list(key_metrics(spec, simulator, spec.map_metrics))
     columns = 4
     n_rows = math.ceil(len(metrics) / columns)
     fig = Figure(figsize=(4.0 * columns, 3.0 * n_rows + 0.6), dpi=DPI)
@@ -132,7 +139,7 @@ def plot_distributions(spec: SweepSpec, rows: Columns, simulator: str, path: Pat
         values = rows[metric_column(simulator, metric)].astype(float)
         values = values[np.isfinite(values)]
         if values.size:
-            ax.hist(values, bins=min(30, max(5, values.size // 5)), color="#4c72b0")
+            ax.hist(values, bins=histogram_bins(values), color="#4c72b0")
         tolerance = spec.tolerances.get(metric)
         if tolerance is not None:
             ax.axvline(tolerance, color="red", linestyle="--", label=f"tolerance {tolerance:g}")
@@ -141,8 +148,7 @@ def plot_distributions(spec: SweepSpec, rows: Columns, simulator: str, path: Pat
         ax.set_ylabel("points")
     for ax in axes[len(metrics) :]:
         ax.set_visible(False)
-    fig.suptitle(fonts.drawable(f"{simulator} vs {REFERENCE}: distribution over {spec.name}'s "
-                                "points"),
+    fig.suptitle(fonts.drawable(f"{versus(simulator)}: distribution over {spec.name}'s points"),
                  fontsize="medium")  # fmt: skip
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.08, top=0.88, hspace=0.6, wspace=0.3)
     return save_figure(fig, path, dpi=DPI)
@@ -266,9 +272,9 @@ def _sensitivity_lines(spec: SweepSpec, rows: Columns, simulators: list[str],
              "crossed with a grid within each grid point's samples.", ""]  # fmt: skip
     sensitivity_rows: list[list[object]] = []
     for simulator in simulators:
-        table = sensitivities(spec, rows, simulator, spec.map_metrics)
+        table = sensitivities(spec, rows, simulator, key_metrics(spec, simulator, spec.map_metrics))
         for axis, by_metric in table.items():
-            cells = [_number(by_metric[m]) for m in spec.map_metrics]
+            cells = [_number(by_metric[m]) if m in by_metric else "" for m in spec.map_metrics]
             sensitivity_rows.append([simulator, axis, *cells])
     header = ("simulator", "axis", *spec.map_metrics)
     lines += _table(header, sensitivity_rows)
@@ -298,11 +304,11 @@ def write_sweep_report(spec: SweepSpec, store: SweepStore, out_dir: Path) -> Pat
         summary = summary_rows(spec, rows, keys)
         lines += _table(SUMMARY_HEADER, summary)
         write_bytes_atomically(built / "summary.csv", _csv(SUMMARY_HEADER, summary))
-        for simulator in simulators:
-            figure = f"{FIGURES}/distribution__{simulator}.png"
-            plot_distributions(spec, rows, simulator, built / figure)
+        for key in keys:
+            figure = f"{FIGURES}/distribution__{key.replace('.', '_')}.png"
+            plot_distributions(spec, rows, key, built / figure)
             lines += [f"![distributions]({figure})", ""]
-        lines += _sensitivity_lines(spec, rows, simulators, built)
+        lines += _sensitivity_lines(spec, rows, keys, built)
         lines += ["## Failures", "", *_failures(rows)]
         write_bytes_atomically(built / "report.md", "\n".join(lines).encode())
     return out_dir / "report.md"

@@ -13,6 +13,24 @@ COLORMAP = "viridis"
 """The colour map of every agreement map."""
 
 
+CONSTANT_ULPS = 64
+"""Values spread over fewer than this many floating-point steps are one value: e.g. a rigid
+shift measured at every point, equal up to rounding. A histogram cannot make bins finer than
+the numbers resolve, and their ranks would correlate with an axis by chance."""
+
+
+def constant(values: np.ndarray) -> bool:
+    """Whether the finite, non-empty ``values`` differ by rounding only (``CONSTANT_ULPS``)."""
+    spread = float(np.max(values) - np.min(values))
+    return spread < CONSTANT_ULPS * float(np.spacing(np.max(np.abs(values))))
+
+
+def histogram_bins(values: np.ndarray) -> int:
+    """Bins of a histogram of ``values`` (finite, not empty): about 5 points a bin, 5 to 30,
+    one where they are ``constant``."""
+    return 1 if constant(values) else min(30, max(5, values.size // 5))
+
+
 def metric_unit(metric: str) -> str:
     """The unit of a metric column (a metric of ``METRICS``, or the budget residual)."""
     if metric == BUDGET_RESIDUAL:
