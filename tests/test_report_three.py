@@ -86,7 +86,7 @@ def test_the_report_has_a_table_between_simulators(tmp_path: Path) -> None:
     (row,) = [line for line in text.splitlines() if "| mujoco - third |" in line]
     # 2 cm apart at every sample (a shift along y), headings equal: the final heading error 0
     cells = [cell.strip() for cell in row.strip("|").split("|")]
-    assert cells[2].startswith("0.02 (") and cells[4].startswith("0 (")
+    assert cells[2].startswith("20 mm (") and cells[4].startswith("0 (")
     assert cells[3] == "n/a"  # the Frechet distance was not computed
     from_reference = item.comparisons["mujoco"].metrics["position_error_final_m"]
     assert cells[5] == report.format_length(from_reference)

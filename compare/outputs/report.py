@@ -181,7 +181,8 @@ def _pair_cells(item: ScenarioResult, pair: PairComparison) -> list[str]:
             cells.append("n/a")
             continue
         own = [item.uncertainty(pair.first, key), item.uncertainty(pair.second, key)]
-        cells.append(f"{_number(value)} ({verdict(value, own)})")
+        shown = format_length(value) if METRICS[key].unit == "m" else _number(value)
+        cells.append(f"{shown} ({verdict(value, own)})")
     return cells
 
 
