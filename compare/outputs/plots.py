@@ -24,7 +24,7 @@ from matplotlib.ticker import LogFormatterSciNotation
 from ddxval import fonts
 from ddxval.compare.analysis.budget import Budget
 from ddxval.compare.outputs.formatting import format_length
-from ddxval.compare.outputs.styles import ALIGNED, style
+from ddxval.compare.outputs.styles import ALIGNED, PAIR_RGB, style
 from ddxval.compare.pipeline.results import ScenarioResult
 from ddxval.files import save_figure
 from ddxval.trajectory import SERIES, Trajectory
@@ -34,6 +34,8 @@ fonts.configure()
 SIZE_SCENARIO_IN = (16.0, 9.0)
 SIZE_2X2_IN = (12.0, 9.0)
 SIZE_1X2_IN = (12.0, 5.0)
+PAIR_GREY = tuple(channel / 255.0 for channel in PAIR_RGB)
+"""The colour of the distances between two non-reference simulators, for matplotlib."""
 
 _LABELS: dict[str, str] = {
     "theta": "heading θ",
@@ -145,9 +147,16 @@ def draw_wheel_speeds(ax: Axes, shown: Sequence[tuple[str, Trajectory]], title: 
 
 
 def _draw_errors(ax: Axes, item: ScenarioResult) -> None:
+    """Each simulator's distance from the reference in its style; with three or more, the
+    distance between every two others in grey, dashed as the second of the pair."""
     for name, (t, distance) in item.position_errors().items():
         _plot(ax, name, t, distance)
-    _finish(ax, "distance from the reference", "time (s)", "position error (m)")
+    between = item.pair_errors()
+    for (first, second), (t, distance) in between.items():
+        ax.plot(t, distance, color=PAIR_GREY, linestyle=style(second).linestyle,
+                label=f"{style(first).label} - {style(second).label}")  # fmt: skip
+    title = "distance from the reference" + (" and between simulators" if between else "")
+    _finish(ax, title, "time (s)", "position error (m)", legend=bool(between))
 
 
 def draw_budget(ax: Axes, budget: Budget) -> None:

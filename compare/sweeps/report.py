@@ -9,10 +9,13 @@ builds, in a temporary directory renamed into place when complete (``ddxval.file
 - with budgets, the share of points whose budget closes and every open point with its largest
   remaining cause (``budget.open_cause`` of the store), also as ``open_budgets.csv``;
 - ``summary.csv`` and ``sensitivity.csv``: those two tables;
-- ``figures/map_<axes>__<simulator>.png``: per map, one panel per metric: the worst case per
+- ``figures/map_<axes>__<simulator>.png``: per map and compared simulator (and, with three
+  or more simulators, per pair of compared ones, ``map_<axes>__pair_<first>_<second>.png``,
+  the metrics between the two), one panel per metric: the worst case per
   cell, the user's tolerance as a solid contour, v omega = mu g (where the paper's no-side-slip
   assumption fails) dashed, failed cells crossed;
-- ``figures/distribution__<simulator>.png``: a histogram per metric, its tolerance marked.
+- ``figures/distribution__<simulator>.png`` (and ``distribution__pair_<first>_<second>.png``):
+  a histogram per metric, its tolerance marked.
 """
 
 from __future__ import annotations
@@ -32,18 +35,26 @@ from matplotlib.figure import Figure
 from ddxval import fonts
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.suite import run_info
-from ddxval.compare.simulators import REFERENCE
 from ddxval.compare.sweeps.agreement import (
     AgreementMap,
     Columns,
     agreement_map,
     compared,
+    compared_pairs,
     design_rows,
+    key_metrics,
     metric_summary,
     outline,
     sensitivities,
+    versus,
 )
-from ddxval.compare.sweeps.scales import COLORMAP, color_norm, metric_label, metric_unit
+from ddxval.compare.sweeps.scales import (
+    COLORMAP,
+    color_norm,
+    histogram_bins,
+    metric_label,
+    metric_unit,
+)
 from ddxval.compare.sweeps.spec import OFF_CONTACT, SweepSpec
 from ddxval.compare.sweeps.store import SweepStore, metric_column
 from ddxval.files import atomic_directory, save_figure, write_bytes_atomically
@@ -111,7 +122,7 @@ def plot_map(maps: Sequence[AgreementMap], path: Path) -> Path:
     first = maps[0]
     tolerances = ", ".join(f"{m.metric} <= {m.tolerance:g}" for m in maps if m.tolerance)
     fig.suptitle(fonts.drawable(
-                 f"{first.simulator} vs {REFERENCE}: worst case per cell, {first.spec.title}\n"
+                 f"{versus(first.simulator)}: worst case per cell, {first.spec.title}\n"
                  f"white outline: cells within tolerance ({tolerances or 'none given'}); red "
                  "dashed: v omega = mu g (no-side-slip assumption fails beyond); red x: failed "
                  "points; grey: no value"),
@@ -121,8 +132,9 @@ def plot_map(maps: Sequence[AgreementMap], path: Path) -> Path:
 
 
 def plot_distributions(spec: SweepSpec, rows: Columns, simulator: str, path: Path) -> Path:
-    """A histogram of each computed metric over the successful points."""
-    metrics = list(spec.map_metrics)
+    """A histogram of each computed metric over the successful points (``simulator`` against
+    the reference, or a pair of simulators against each other)."""
+    metrics = list(key_metrics(spec, simulator, spec.map_metrics))
     columns = 4
     n_rows = math.ceil(len(metrics) / columns)
     fig = Figure(figsize=(4.0 * columns, 3.0 * n_rows + 0.6), dpi=DPI)
@@ -131,7 +143,7 @@ def plot_distributions(spec: SweepSpec, rows: Columns, simulator: str, path: Pat
         values = rows[metric_column(simulator, metric)].astype(float)
         values = values[np.isfinite(values)]
         if values.size:
-            ax.hist(values, bins=min(30, max(5, values.size // 5)), color="#4c72b0")
+            ax.hist(values, bins=histogram_bins(values), color="#4c72b0")
         tolerance = spec.tolerances.get(metric)
         if tolerance is not None:
             ax.axvline(tolerance, color="red", linestyle="--", label=f"tolerance {tolerance:g}")
@@ -140,8 +152,7 @@ def plot_distributions(spec: SweepSpec, rows: Columns, simulator: str, path: Pat
         ax.set_ylabel("points")
     for ax in axes[len(metrics) :]:
         ax.set_visible(False)
-    fig.suptitle(fonts.drawable(f"{simulator} vs {REFERENCE}: distribution over {spec.name}'s "
-                                "points"),
+    fig.suptitle(fonts.drawable(f"{versus(simulator)}: distribution over {spec.name}'s points"),
                  fontsize="medium")  # fmt: skip
     fig.subplots_adjust(left=0.06, right=0.98, bottom=0.08, top=0.88, hspace=0.6, wspace=0.3)
     return save_figure(fig, path, dpi=DPI)
@@ -170,9 +181,11 @@ def _csv(header: Sequence[str], rows: Sequence[Sequence[object]]) -> bytes:
 
 
 def summary_rows(spec: SweepSpec, rows: Columns, simulators: Sequence[str]) -> list[list[object]]:
+    """Per simulator (or pair of simulators, ``agreement.compared_pairs``) and metric: the
+    spread of its values and the share within tolerance."""
     out: list[list[object]] = []
     for simulator in simulators:
-        for metric in spec.map_metrics:
+        for metric in key_metrics(spec, simulator, spec.map_metrics):
             s = metric_summary(spec, rows, simulator, metric)
             share = f"{s.within} of {s.count}" if s.tolerance is not None else ""
             out.append([simulator, metric, metric_unit(metric), s.count, _number(s.minimum),
@@ -266,18 +279,22 @@ def _agreement_lines(spec: SweepSpec, rows: Columns, simulators: list[str],
     lines = ["## Where the twin agrees", ""]
     for simulator in simulators:
         for metric, tolerance in spec.tolerances.items():
+            if metric not in key_metrics(spec, simulator, (metric,)):
+                continue
             s = metric_summary(spec, rows, simulator, metric)
             share = 100.0 * s.within / s.count if s.count else math.nan
-            lines.append(f"- {simulator}: {metric} <= {tolerance:g} at {s.within} of "
+            lines.append(f"- {versus(simulator)}: {metric} <= {tolerance:g} at {s.within} of "
                          f"{s.count} points with a value ({share:.1f}%)")  # fmt: skip
     lines.append("")
     for map_spec in spec.maps:
         for simulator in simulators:
-            maps = [agreement_map(spec, rows, map_spec, simulator, metric)
-                    for metric in map_spec.metrics]  # fmt: skip
-            figure = f"{FIGURES}/map_{map_spec.slug}__{simulator}.png"
+            metrics = key_metrics(spec, simulator, map_spec.metrics)
+            if not metrics:
+                continue
+            maps = [agreement_map(spec, rows, map_spec, simulator, metric) for metric in metrics]
+            figure = f"{FIGURES}/map_{map_spec.slug}__{simulator.replace('.', '_')}.png"
             plot_map(maps, built / figure)
-            lines += [f"### {simulator}: {map_spec.title}", "", f"![map]({figure})", ""]
+            lines += [f"### {versus(simulator)}: {map_spec.title}", "", f"![map]({figure})", ""]
             notes = {m.boundary_note for m in maps if m.boundary_note}
             for note in sorted(notes):
                 lines.append(f"- no v omega = mu g boundary: {note}")
@@ -299,9 +316,9 @@ def _sensitivity_lines(spec: SweepSpec, rows: Columns, simulators: list[str],
              "crossed with a grid within each grid point's samples.", ""]  # fmt: skip
     sensitivity_rows: list[list[object]] = []
     for simulator in simulators:
-        table = sensitivities(spec, rows, simulator, spec.map_metrics)
+        table = sensitivities(spec, rows, simulator, key_metrics(spec, simulator, spec.map_metrics))
         for axis, by_metric in table.items():
-            cells = [_number(by_metric[m]) for m in spec.map_metrics]
+            cells = [_number(by_metric[m]) if m in by_metric else "" for m in spec.map_metrics]
             sensitivity_rows.append([simulator, axis, *cells])
     header = ("simulator", "axis", *spec.map_metrics)
     lines += _table(header, sensitivity_rows)
@@ -313,6 +330,7 @@ def write_sweep_report(spec: SweepSpec, store: SweepStore, out_dir: Path) -> Pat
     """Write the sweep's report into ``out_dir`` (replacing an earlier one); returns report.md."""
     rows = design_rows(spec, store)
     simulators = compared(spec, rows)
+    keys = [*simulators, *compared_pairs(spec, rows)]
     out_dir = Path(out_dir)
     with atomic_directory(out_dir) as built:
         (built / FIGURES).mkdir()
@@ -325,17 +343,17 @@ def write_sweep_report(spec: SweepSpec, store: SweepStore, out_dir: Path) -> Pat
         info = run_info()
         lines += _table(("fact", "value"), [[k, f"`{v}`"] for k, v in info.items()
                                             if k != "date"])  # fmt: skip
-        lines += _agreement_lines(spec, rows, simulators, built)
+        lines += _agreement_lines(spec, rows, keys, built)
         lines += _budget_lines(spec, rows, built)
         lines += ["## Metrics", ""]
-        summary = summary_rows(spec, rows, simulators)
+        summary = summary_rows(spec, rows, keys)
         lines += _table(SUMMARY_HEADER, summary)
         write_bytes_atomically(built / "summary.csv", _csv(SUMMARY_HEADER, summary))
-        for simulator in simulators:
-            figure = f"{FIGURES}/distribution__{simulator}.png"
-            plot_distributions(spec, rows, simulator, built / figure)
+        for key in keys:
+            figure = f"{FIGURES}/distribution__{key.replace('.', '_')}.png"
+            plot_distributions(spec, rows, key, built / figure)
             lines += [f"![distributions]({figure})", ""]
-        lines += _sensitivity_lines(spec, rows, simulators, built)
+        lines += _sensitivity_lines(spec, rows, keys, built)
         lines += ["## Failures", "", *_failures(rows)]
         write_bytes_atomically(built / "report.md", "\n".join(lines).encode())
     return out_dir / "report.md"
