@@ -133,12 +133,12 @@ class SoftConstraint:
 
 @dataclass(frozen=True)
 class SoftContact:
-    """The coefficients of MuJoCo's contact on one wheel of the planar twin at rest.
+    """The coefficients of MuJoCo's contact on one wheel of the twin at rest.
 
     Attributes:
-        sink_m: the wheel's penetration into the floor under m g / 2.
+        sink_m: the wheel's penetration into the floor under its load (m g / 2: planar twin).
         impedance: d(sink).
-        inverse_inertia_1_kg: A = 1/m + l^2 / (3 Iz), MuJoCo's diagonal approximation.
+        inverse_inertia_1_kg: A, MuJoCo's diagonal approximation (1/m + l^2 / (3 Iz): planar).
         normal_regulariser_1_kg: R_n = (1 - d)/d * A.
         friction_regulariser_1_kg: R_f = R_n / impratio.
         damping_1_s: B of the reference acceleration.
@@ -164,23 +164,75 @@ class SoftContact:
         return 1.0 / self.friction_regulariser_1_kg
 
 
-def soft_contact(parameters: RobotParameters, constraint: SoftConstraint) -> SoftContact:
-    """MuJoCo's contact coefficients for the planar twin of ``parameters`` (module docstring)."""
+@dataclass(frozen=True)
+class WheelSupport:
+    """How each wheel of the twin rests on the floor, where that is not the planar twin's
+    m g / 2 and A = 1/m + l^2 / (3 Iz) (the free chassis on casters: ``ddxval.mjcf.support``).
+
+    Attributes:
+        normal_load_N: each wheel's normal load at rest, N.
+        inverse_inertia_1_kg: A, MuJoCo's diagonal approximation of the wheel contact's
+            inverse inertia (the wheel body's ``body_invweight0``), 1/kg.
+    """
+
+    normal_load_N: float
+    inverse_inertia_1_kg: float
+
+    def __post_init__(self) -> None:
+        where = "wheel support"
+        object.__setattr__(self, "normal_load_N", _positive(where, "normal_load_N",
+                                                            self.normal_load_N))  # fmt: skip
+        object.__setattr__(self, "inverse_inertia_1_kg", _positive(
+            where, "inverse_inertia_1_kg", self.inverse_inertia_1_kg))  # fmt: skip
+
+
+def planar_inverse_inertia_1_kg(parameters: RobotParameters) -> float:
+    """A = 1/m + l^2 / (3 Iz): a wheel contact's inverse inertia in the planar twin."""
     p = parameters
-    inverse_inertia = 1.0 / p.mass_kg + p.half_axle_m**2 / (3.0 * p.yaw_inertia_kg_m2)
-    stiffness = constraint.stiffness_1_s2
-    load = p.wheel_normal_load_N
+    return 1.0 / p.mass_kg + p.half_axle_m**2 / (3.0 * p.yaw_inertia_kg_m2)
+
+
+def planar_support(parameters: RobotParameters) -> WheelSupport:
+    """The planar twin's wheel support: m g / 2 on each wheel, A = 1/m + l^2 / (3 Iz)."""
+    return WheelSupport(parameters.wheel_normal_load_N, planar_inverse_inertia_1_kg(parameters))
+
+
+def rest_force_N(constraint: SoftConstraint, sink_m: float, inverse_inertia_1_kg: float) -> float:
+    """The normal force of a resting contact (J v = 0, qacc = 0) sunk by ``sink_m``:
+    f = aref / R = K d(s)^2 s / ((1 - d(s)) A); 0 where it does not touch (s <= 0)."""
+    if sink_m <= 0.0:
+        return 0.0
+    d = constraint.impedance(sink_m)
+    return constraint.stiffness_1_s2 * d * d * sink_m / ((1.0 - d) * inverse_inertia_1_kg)
+
+
+def rest_sink_m(constraint: SoftConstraint, load_N: float, inverse_inertia_1_kg: float,
+                limit_m: float) -> float:  # fmt: skip
+    """The sink s at which a resting contact of weight A carries ``load_N`` (``rest_force_N``
+    = load, increasing in s; solved by bracketing on (0, limit_m])."""
 
     def excess_force(sink: float) -> float:
-        d = constraint.impedance(sink)
-        return stiffness * d * d * sink / ((1.0 - d) * inverse_inertia) - load
+        return rest_force_N(constraint, sink, inverse_inertia_1_kg) - load_N
 
-    upper = p.wheel_radius_m
-    if excess_force(upper) <= 0.0:
+    if excess_force(limit_m) <= 0.0:
         raise ParameterError(
             "solref", constraint.solref, "a contact stiff enough to hold the wheel above its axle"
         )
-    sink = brentq(excess_force, 0.0, upper, xtol=1e-18, rtol=4 * 2.0**-52, maxiter=200)
+    return float(brentq(excess_force, 0.0, limit_m, xtol=1e-18, rtol=4 * 2.0**-52, maxiter=200))
+
+
+def soft_contact(
+    parameters: RobotParameters,
+    constraint: SoftConstraint,
+    support: WheelSupport | None = None,
+) -> SoftContact:
+    """MuJoCo's contact coefficients for the twin of ``parameters`` (module docstring): the
+    planar twin's, or those of a wheel resting as ``support`` says (its load sets the sink,
+    and with it d and the rolling radius; its A the regularisers)."""
+    p = parameters
+    support = planar_support(p) if support is None else support
+    inverse_inertia = support.inverse_inertia_1_kg
+    sink = rest_sink_m(constraint, support.normal_load_N, inverse_inertia, p.wheel_radius_m)
     d = constraint.impedance(sink)
     normal = (1.0 - d) / d * inverse_inertia
     return SoftContact(
@@ -198,9 +250,7 @@ def contact_regulariser_at_surface_1_kg(
     parameters: RobotParameters, constraint: SoftConstraint
 ) -> float:
     """R(0) = (1 - dmin)/dmin * A: a wheel's normal regulariser where it just touches the floor."""
-    inverse_inertia = 1.0 / parameters.mass_kg + parameters.half_axle_m**2 / (
-        3.0 * parameters.yaw_inertia_kg_m2
-    )
+    inverse_inertia = planar_inverse_inertia_1_kg(parameters)
     d = constraint.impedance(0.0)
     return (1.0 - d) / d * inverse_inertia
 

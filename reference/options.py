@@ -7,7 +7,7 @@ from typing import Literal, get_args
 
 from ddxval.errors import ParameterError
 from ddxval.scenario import check_one_of, check_positive
-from ddxval.soft_contact import SoftConstraint
+from ddxval.soft_contact import SoftConstraint, WheelSupport
 
 ContactLaw = Literal["paper", "coulomb", "rigid", "soft"]
 CONTACT_LAWS: tuple[str, ...] = get_args(ContactLaw)
@@ -27,6 +27,11 @@ EFFECT_NEEDS: dict[str, tuple[str, ...]] = {
 METHODS: tuple[str, ...] = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
+def _given(value: object) -> bool:
+    """Whether a support field is set (anything but the number 0, which means "planar")."""
+    return isinstance(value, bool) or value != 0.0
+
+
 @dataclass(frozen=True)
 class ReferenceOptions:
     """How the bond-graph reference simulates a scenario.
@@ -44,6 +49,14 @@ class ReferenceOptions:
             height held at the rest sink); ``normal_dynamics``: the chassis' height moves, the
             wheels may leave the floor, and MuJoCo's chatter is its sliding mode
             (``reference.cone``).
+        wheel_load_N, wheel_inverse_inertia_1_kg: how each wheel rests on the floor in the
+            twin the ``soft`` law reproduces, where it is not the planar twin's (m g / 2 and
+            A = 1/m + l^2 / (3 Iz)): each wheel's normal load at rest, which sets its sink (its
+            rolling radius r - s/2, the impedance d(s)), and MuJoCo's A of its contact, which
+            with d sets the regularisers R = (1 - d)/d A (creep B/R_f, contact mass 1/R_f). Both
+            0 (the default): the planar twin's; both > 0: the free chassis on casters
+            (``ddxval.mjcf.support``), for the graph's effects only (the cone law models the
+            planar chassis).
         bounce_speed_m_s: the cone law with normal dynamics enters the sliding mode when a
             contact reaches the floor's surface slower than this (shorter flights are a Zeno
             accumulation the sliding mode stands for).
@@ -55,6 +68,8 @@ class ReferenceOptions:
     slip_scale_m_s: float = 0.01
     soft: SoftConstraint = field(default_factory=SoftConstraint)
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS
+    wheel_load_N: float = 0.0
+    wheel_inverse_inertia_1_kg: float = 0.0
     bounce_speed_m_s: float = 1e-4
     method: str = "LSODA"
     rtol: float = 1e-8
@@ -81,3 +96,29 @@ class ReferenceOptions:
                 )  # fmt: skip
         ordered = tuple(e for e in SOFT_EFFECTS if e in effects)
         object.__setattr__(self, "soft_effects", ordered)
+        self._check_support(where)
+
+    def _check_support(self, where: str) -> None:
+        """Both support fields 0, or both > 0 on the soft law without the cone law's effects."""
+        names = ("wheel_load_N", "wheel_inverse_inertia_1_kg")
+        if not any(_given(getattr(self, name)) for name in names):
+            return
+        for name in names:
+            check_positive(where, name, getattr(self, name))
+        if self.contact_law != "soft":
+            allowed = "0 (the planar twin's) unless contact_law = soft"
+            raise ParameterError("wheel_load_N", self.wheel_load_N, allowed, where)
+        cone = [e for e in self.soft_effects if e in CONE_EFFECTS]
+        if cone:
+            raise ParameterError(
+                "soft_effects", self.soft_effects,
+                f"no {cone[0]} with a wheel support (the cone law models the planar chassis)",
+                where,
+            )  # fmt: skip
+
+    @property
+    def wheel_support(self) -> WheelSupport | None:
+        """The wheels' support the soft law reproduces, or None for the planar twin's."""
+        if self.wheel_load_N == 0.0:
+            return None
+        return WheelSupport(self.wheel_load_N, self.wheel_inverse_inertia_1_kg)

@@ -288,7 +288,7 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
     values = {name: getattr(parameters, field) for name, field in PARAMETER_FIELDS.items()}
     values["v_s"] = options.slip_scale_m_s
     if options.contact_law == "soft":
-        contact = soft_contact(parameters, options.soft)
+        contact = soft_contact(parameters, options.soft, options.wheel_support)
         radius = parameters.wheel_radius_m
         values["rho"] = (
             contact.rolling_radius_m if "rolling_radius" in options.soft_effects else radius

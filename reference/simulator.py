@@ -215,15 +215,19 @@ def _trajectory(
     normal: tuple[Array, Array] | None = None,
 ) -> Trajectory:
     """One scenario's trajectory from its solved states (x, y, theta) and output signals
-    (``normal``: the wheels' normal loads where the law computes them, else m g / 2)."""
+    (``normal``: the wheels' normal loads where the law computes them, else m g / 2 or the
+    soft law's wheel support)."""
     t = scenario.sample_times_s
     p = scenario.parameters
+    support = options.wheel_support
     if normal is None:
-        load = p.wheel_normal_load_N * np.ones_like(t)
+        load = (p.wheel_normal_load_N if support is None else support.normal_load_N) * np.ones_like(
+            t
+        )
         normal = (load, load.copy())
     extras = {name: values[name] for name in values if name not in TRAJECTORY_SIGNALS}
     if options.contact_law == "soft" and not uses_cone_law(options):
-        contact = soft_contact(p, options.soft)
+        contact = soft_contact(p, options.soft, support)
         radius = parameter_values(p, options)["rho"]
         for side in SIDES:
             extras[f"sink{side}_m"] = contact.sink_m * np.ones_like(t)

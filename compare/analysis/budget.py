@@ -12,12 +12,16 @@ dt -> 0:
 4. ``side-slip``: no lateral motion -> lateral creep B/R_f and the rotating chassis frame;
 5. ``contact inertia``: MuJoCo's friction rows also resist J qacc, J-dot v omitted (the
    outward creep -v omega / B of a turning wheel);
-6. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
-7. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
-8. ``MuJoCo solver tolerance``: the twin as run (its Newton solver stopping a step early at
+6. ``chassis load split`` (a free twin only): each wheel's rest load and MuJoCo's contact
+   weight A on the free chassis on its casters (``mjcf.support``) -> the soft law's sink,
+   rolling radius, creep and contact mass (the planar twin's m g / 2 and A before); the cone
+   law models the planar chassis, so a free twin's budget has no cone steps;
+7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
+8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
+9. ``MuJoCo solver tolerance``: the twin as run (its Newton solver stopping a step early at
    ``opt.tolerance``) -> the twin with every step's problem solved exactly (``mjcf.simulator``
    runs that for its estimate), at the same timestep;
-9. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
+10. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
    limit.
 
 A step the reference already takes (a soft law with that effect) is left out. Every step
@@ -41,9 +45,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ddxval.compare.analysis.matching import with_matched_soft_law
+from ddxval.compare.analysis.matching import twin_support, with_matched_soft_law
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
-from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
+from ddxval.reference.options import CONE_EFFECTS, SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
@@ -68,6 +72,9 @@ STEP_CAUSES: dict[str, str] = {
     "side-slip": "the chassis creeps sideways against lateral friction B/R_f in its turning frame",
     "contact inertia": "MuJoCo's friction rows resist J qacc, which (without J-dot v) carries "
     "the turn's centripetal v omega: the wheels creep outwards",
+    "chassis load split": "the free chassis rests on its casters too: each wheel carries its "
+    "share of m g (the contacts' 1/A) and MuJoCo's contact weight A of the free body, which set "
+    "its sink, rolling radius, creep and contact mass",
     "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
     "and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
@@ -239,10 +246,18 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
         effects = options.soft_effects
     else:
         stages.append(("linear creep", with_matched_soft_law(tight, ())))
+    support = twin_support(scenario)
     for effect in SOFT_EFFECTS:
+        if support is not None and effect in CONE_EFFECTS:
+            break  # the cone law models the planar chassis
         if effect not in effects:
             effects = tuple(e for e in SOFT_EFFECTS if e in effects or e == effect)
             stages.append((EFFECT_STEPS[effect], with_matched_soft_law(tight, effects)))
+    cone = any(e in CONE_EFFECTS for e in effects)
+    if support is not None and options.wheel_support is None and not cone:
+        stages.append(
+            ("chassis load split", with_matched_soft_law(tight, effects, support=support))
+        )
     return stages
 
 
@@ -315,9 +330,7 @@ def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,
     across = np.array([-np.sin(heading), np.cos(heading)])
     return BudgetStep(
         name=name,
-        predicted_shift_m=None
-        if predicted is None
-        else (float(predicted[0]), float(predicted[1])),
+        predicted_shift_m=None if predicted is None else (float(predicted[0]), float(predicted[1])),
         modelled_shift_m=(float(modelled[0]), float(modelled[1])),
         remaining_m=(float(gap[0]), float(gap[1])),
         remaining_along_m=float(gap @ along),

@@ -10,16 +10,26 @@ from __future__ import annotations
 from dataclasses import replace
 
 from ddxval.mjcf.simulate import mujoco_options
+from ddxval.mjcf.support import twin_wheel_support
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options
 from ddxval.scenario import Scenario
-from ddxval.soft_contact import SoftConstraint
+from ddxval.soft_contact import SoftConstraint, WheelSupport
 
 
 def twin_constraint(scenario: Scenario) -> SoftConstraint:
     """The wheel-floor constraint settings the MuJoCo twin runs this scenario with."""
     return mujoco_options(scenario).soft_constraint
+
+
+def twin_support(scenario: Scenario) -> WheelSupport | None:
+    """How the twin's wheels rest on the floor where it is not the planar twin's (the free
+    chassis on casters: ``ddxval.mjcf.support``), else None."""
+    options = mujoco_options(scenario)
+    if options.variant == "planar":
+        return None
+    return twin_wheel_support(scenario.parameters, options)
 
 
 def with_twin_soft_default(scenario: Scenario, soft_given: bool) -> Scenario:
@@ -39,9 +49,15 @@ def with_matched_soft_law(
     *,
     rtol: float | None = None,
     atol: float | None = None,
+    support: WheelSupport | None = None,
 ) -> Scenario:
-    """The scenario with the reference on the soft law matched to its MuJoCo options."""
+    """The scenario with the reference on the soft law matched to its MuJoCo options (and,
+    given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``)."""
     options = reference_options(scenario)
+    if support is not None:
+        options = replace(options, contact_law="soft", soft_effects=effects,
+                          wheel_load_N=support.normal_load_N,
+                          wheel_inverse_inertia_1_kg=support.inverse_inertia_1_kg)  # fmt: skip
     aligned: ReferenceOptions = replace(
         options,
         contact_law="soft",

@@ -90,7 +90,7 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         saturation = p.friction_coefficient * p.wheel_normal_load_N
         slope = saturation / options.slip_scale_m_s
         return ContactModel(slope, p.wheel_radius_m, saturation_N=saturation)
-    contact = soft_contact(p, options.soft)
+    contact = soft_contact(p, options.soft, options.wheel_support)
     effects = options.soft_effects
     return ContactModel(
         creep_N_s_per_m=contact.creep_damping_N_s_per_m,

@@ -1,0 +1,164 @@
+"""How the MuJoCo twin rests on the floor, in closed form: each contact's weight, load and sink.
+
+The planar twin's chassis cannot roll or pitch: each wheel carries m g / 2. The free chassis
+(``build._make_free``) stands on its two wheels and one or two frictionless casters, and MuJoCo
+decides the share of each contact from its soft-constraint law (``ddxval.soft_contact``): a
+resting contact sunk by s pushes with f(s) = K d(s)^2 s / ((1 - d(s)) A), so contacts at the
+same sink carry loads in the ratio of their 1/A, A being MuJoCo's diagonal approximation of the
+contact's inverse inertia (``mj_diagApprox``: the sum of the two bodies' translational
+``body_invweight0``, the floor's 0).
+
+``body_invweight0`` of a body (``engine_setconst.c``) is the mean diagonal of J M^-1 J^T for the
+translation of its centre of mass, at qpos0. For a point p (from the robot's CM) of the free
+chassis, the free joint's block of M^-1 is the rigid robot's with the wheels spinning freely on
+their hinges (the Schur complement of the wheel dofs): mass m, and about the CM the principal
+inertias (the robot is symmetric about its x-z plane, every CM at z = 0)
+
+    I_roll  = I_c,tilt + 2 (I_w,diameter + m_w l^2),
+    I_pitch = I_c,tilt + m_c (x_c - d)^2 + 2 m_w d^2 + 2 I_spin I_arm / (I_spin + I_arm),
+    I_yaw   = Iz (``build.mass_properties`` books it so),
+
+the pitch losing the wheels' spin inertia I_spin but for what its coupling through the rotor's
+armature I_arm leaves. With v_p = v_cm + omega x p,
+
+    A(p) = 1/m + (a (p_y^2 + p_z^2) + b (p_x^2 + p_z^2) + c (p_x^2 + p_y^2)) / 3,
+
+(a, b, c) = 1 / (I_roll, I_pitch, I_yaw). A wheel's centre is p = (-d, +-l, 0), the chassis'
+centre of mass p = (x_c - d, 0, 0): the casters, geoms of the chassis, take its A. In the
+planar twin only the yaw turns: A = 1/m + l^2 / (3 Iz).
+
+At rest (J v = 0, qacc = 0) the chassis, pitched by phi (nose down) with its origin at height
+z_o, sinks the wheels by s_w = r - z_o and a caster at (x_k, z_k) of the chassis frame by
+s_k = r_c - z_o - z_k cos(phi) + x_k sin(phi). Vertical balance and moments about the axle,
+
+    2 f_w(s_w) + sum_k f_k(s_k) = m g,   sum_k x_k f_k(s_k) = m g d,
+
+fix z_o and phi. Two casters at +-x_k with the CM on the axle (d = 0): phi = 0, every contact
+at the same sink, and each wheel carries m g / 2 * (1/A_w) / (1/A_w + 1/A_c), less than half
+the weight (the casters' A is the smaller, 1/m). One caster ahead of the CM: the moments alone
+give it m g d / x_k and each wheel m g (1 - d / x_k) / 2; the chassis pitches until each sink
+carries its load.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from scipy.optimize import brentq
+
+from ddxval.mjcf.build import CASTER_OFFSETS_M, CASTER_RADIUS_M, CM_OFFSET_M, mass_properties
+from ddxval.mjcf.options import MujocoOptions
+from ddxval.parameters import RobotParameters
+from ddxval.soft_contact import (
+    WheelSupport,
+    planar_inverse_inertia_1_kg,
+    rest_force_N,
+    rest_sink_m,
+)
+
+MAX_PITCH_RAD = 0.1
+"""The rest pitch is searched in [-MAX_PITCH_RAD, MAX_PITCH_RAD] (a sink of millimetres tilts
+the chassis by milliradians)."""
+
+
+@dataclass(frozen=True)
+class RestingTwin:
+    """The twin at rest on the floor, from its parameters and options (module docstring).
+
+    Attributes:
+        wheel_load_N: each wheel's normal load.
+        wheel_sink_m: each wheel's penetration into the floor.
+        wheel_inverse_inertia_1_kg: A of a wheel contact (the wheel body's body_invweight0).
+        caster_loads_N: each caster's normal load (none in the planar twin).
+        caster_sinks_m: each caster's penetration.
+        caster_inverse_inertia_1_kg: A of a caster contact (the chassis' body_invweight0; NaN
+            without casters).
+        pitch_rad: the chassis' pitch, nose down positive.
+    """
+
+    wheel_load_N: float
+    wheel_sink_m: float
+    wheel_inverse_inertia_1_kg: float
+    caster_loads_N: tuple[float, ...]
+    caster_sinks_m: tuple[float, ...]
+    caster_inverse_inertia_1_kg: float
+    pitch_rad: float
+
+    @property
+    def wheel_support(self) -> WheelSupport:
+        """What the reference's soft law needs of it: each wheel's load and A."""
+        return WheelSupport(self.wheel_load_N, self.wheel_inverse_inertia_1_kg)
+
+
+def inverse_inertias_1_kg(
+    parameters: RobotParameters, options: MujocoOptions
+) -> tuple[float, float]:
+    """(A of a wheel, A of the chassis): the two bodies' translational ``body_invweight0``."""
+    p = parameters
+    if options.variant == "planar":
+        return planar_inverse_inertia_1_kg(p), 1.0 / p.mass_kg
+    masses = mass_properties(p, CM_OFFSET_M[options.casters])
+    d, half_axle = masses.cm_offset_m, p.half_axle_m
+    m_w, tilt = masses.wheel_mass_kg, masses.chassis_inertia_kg_m2[0]
+    spin, armature = masses.wheel_spin_inertia_kg_m2, masses.armature_kg_m2
+    roll = tilt + 2.0 * (masses.wheel_diameter_inertia_kg_m2 + m_w * half_axle**2)
+    pitch = (tilt + masses.chassis_mass_kg * (masses.chassis_com_x_m - d) ** 2
+             + 2.0 * m_w * d * d + 2.0 * spin * armature / (spin + armature))  # fmt: skip
+    inverse = (1.0 / roll, 1.0 / pitch, 1.0 / p.yaw_inertia_kg_m2)
+
+    def at(px: float, py: float) -> float:
+        a, b, c = inverse
+        return 1.0 / p.mass_kg + (a * py * py + b * px * px + c * (px * px + py * py)) / 3.0
+
+    return at(-d, half_axle), at(masses.chassis_com_x_m - d, 0.0)
+
+
+def resting_twin(parameters: RobotParameters, options: MujocoOptions) -> RestingTwin:
+    """The twin's rest on the floor: loads, sinks and pitch (module docstring)."""
+    p = parameters
+    constraint = options.soft_constraint
+    wheel_a, chassis_a = inverse_inertias_1_kg(p, options)
+    if options.variant == "planar":
+        load = p.wheel_normal_load_N
+        sink = rest_sink_m(constraint, load, wheel_a, p.wheel_radius_m)
+        return RestingTwin(load, sink, wheel_a, (), (), math.nan, 0.0)
+    d = CM_OFFSET_M[options.casters]
+    casters = CASTER_OFFSETS_M[options.casters]
+    weight = p.mass_kg * p.gravity_m_s2
+    height = CASTER_RADIUS_M - p.wheel_radius_m  # z_k: the casters' centres in the chassis frame
+
+    def sinks(wheel_sink: float, pitch: float) -> list[float]:
+        return [CASTER_RADIUS_M - (p.wheel_radius_m - wheel_sink) - height * math.cos(pitch)
+                + x * math.sin(pitch) for x in casters]  # fmt: skip
+
+    def wheel_sink_at(pitch: float) -> float:  # vertical balance at this pitch (s_w < 0: lifted)
+        def excess(sink: float) -> float:
+            loads = [rest_force_N(constraint, s, chassis_a) for s in sinks(sink, pitch)]
+            return 2.0 * rest_force_N(constraint, sink, wheel_a) + sum(loads) - weight
+
+        r = p.wheel_radius_m
+        return float(brentq(excess, -r, r, xtol=1e-18, rtol=4 * 2.0**-52, maxiter=200))
+
+    def moment(pitch: float) -> float:  # about the axle: the casters' against the weight's
+        caster_sinks = sinks(wheel_sink_at(pitch), pitch)
+        loads = [rest_force_N(constraint, s, chassis_a) for s in caster_sinks]
+        return sum(x * f for x, f in zip(casters, loads, strict=True)) - weight * d
+
+    pitch = float(brentq(moment, -MAX_PITCH_RAD, MAX_PITCH_RAD, xtol=1e-15, rtol=4 * 2.0**-52))
+    wheel_sink = wheel_sink_at(pitch)
+    caster_sinks = tuple(sinks(wheel_sink, pitch))
+    return RestingTwin(
+        wheel_load_N=rest_force_N(constraint, wheel_sink, wheel_a),
+        wheel_sink_m=wheel_sink,
+        wheel_inverse_inertia_1_kg=wheel_a,
+        caster_loads_N=tuple(rest_force_N(constraint, s, chassis_a) for s in caster_sinks),
+        caster_sinks_m=caster_sinks,
+        caster_inverse_inertia_1_kg=chassis_a,
+        pitch_rad=pitch,
+    )
+
+
+def twin_wheel_support(parameters: RobotParameters, options: MujocoOptions) -> WheelSupport:
+    """Each wheel's rest load and contact weight A in the twin of these options."""
+    return resting_twin(parameters, options).wheel_support
