@@ -38,6 +38,12 @@ at the same sink, and each wheel carries m g / 2 * (1/A_w) / (1/A_w + 1/A_c), le
 the weight (the casters' A is the smaller, 1/m). One caster ahead of the CM: the moments alone
 give it m g d / x_k and each wheel m g (1 - d / x_k) / 2; the chassis pitches until each sink
 carries its load.
+
+Turning, the free chassis also rolls a little: the centripetal force m v omega acts at the
+wheels' contact points, h = r - s_w/2 below the centre of mass, and the spinning wheels'
+gyroscopic torque I_spin (w1 + w2) omega adds to that moment; the casters on the centre line
+resist no roll, so the outer wheel carries dN / 2 = (m h v + I_spin (w1 + w2)) omega / (2 l)
+more and the inner as much less (``roll_transfer``: h and I_spin).
 """
 
 from __future__ import annotations
@@ -157,6 +163,19 @@ def resting_twin(parameters: RobotParameters, options: MujocoOptions) -> Resting
         caster_inverse_inertia_1_kg=chassis_a,
         pitch_rad=pitch,
     )
+
+
+def roll_transfer(parameters: RobotParameters, options: MujocoOptions) -> tuple[float, float]:
+    """(h, I_spin) of the twin's roll load transfer (``ReferenceOptions.roll_lever_m``): the
+    centre of mass (at the axle's height r - s_w) above the wheels' contact points (half-way
+    into the sink s_w), h = r - s_w / 2, and each wheel body's spin inertia, whose gyroscopic
+    torque turning adds to the roll moment (the rotor's armature, a joint-space term, has none);
+    (0, 0) for the planar twin, which cannot roll."""
+    if options.variant == "planar":
+        return 0.0, 0.0
+    rest = resting_twin(parameters, options)
+    masses = mass_properties(parameters, CM_OFFSET_M[options.casters])
+    return parameters.wheel_radius_m - 0.5 * rest.wheel_sink_m, masses.wheel_spin_inertia_kg_m2
 
 
 def twin_wheel_support(parameters: RobotParameters, options: MujocoOptions) -> WheelSupport:

@@ -57,6 +57,14 @@ class ReferenceOptions:
             0 (the default): the planar twin's; both > 0: the free chassis on casters
             (``ddxval.mjcf.support``), for the graph's effects only (the cone law models the
             planar chassis).
+        roll_lever_m, wheel_spin_inertia_kg_m2: the roll load transfer of a chassis that can
+            roll (the free twin; 0, the default: none, the planar twin cannot roll). Turning,
+            the centripetal force m v omega acts at the contact points, ``roll_lever_m`` below
+            the centre of mass, and the spinning wheels' gyroscopic torque
+            I_spin (w1 + w2) omega adds to its moment: only the wheels resist roll, so the outer
+            wheel carries dN / 2 more and the inner dN / 2 less, dN = (m h v + I_spin (w1 + w2))
+            omega / l, and each wheel's rolling radius follows its own load (needs a wheel
+            support and the rolling radius effect).
         bounce_speed_m_s: the cone law with normal dynamics enters the sliding mode when a
             contact reaches the floor's surface slower than this (shorter flights are a Zeno
             accumulation the sliding mode stands for).
@@ -70,6 +78,8 @@ class ReferenceOptions:
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS
     wheel_load_N: float = 0.0
     wheel_inverse_inertia_1_kg: float = 0.0
+    roll_lever_m: float = 0.0
+    wheel_spin_inertia_kg_m2: float = 0.0
     bounce_speed_m_s: float = 1e-4
     method: str = "LSODA"
     rtol: float = 1e-8
@@ -97,6 +107,7 @@ class ReferenceOptions:
         ordered = tuple(e for e in SOFT_EFFECTS if e in effects)
         object.__setattr__(self, "soft_effects", ordered)
         self._check_support(where)
+        self._check_roll(where)
 
     def _check_support(self, where: str) -> None:
         """Both support fields 0, or both > 0 on the soft law without the cone law's effects."""
@@ -115,6 +126,24 @@ class ReferenceOptions:
                 f"no {cone[0]} with a wheel support (the cone law models the planar chassis)",
                 where,
             )  # fmt: skip
+
+    def _check_roll(self, where: str) -> None:
+        """No roll transfer (both 0), or a lever > 0 and a spin inertia >= 0 with a support."""
+        names = ("roll_lever_m", "wheel_spin_inertia_kg_m2")
+        if not any(_given(getattr(self, name)) for name in names):
+            return
+        check_positive(where, "roll_lever_m", self.roll_lever_m)
+        spin = self.wheel_spin_inertia_kg_m2
+        if spin != 0.0 or isinstance(spin, bool):
+            check_positive(where, "wheel_spin_inertia_kg_m2", spin)
+        if self.wheel_support is None or "rolling_radius" not in self.soft_effects:
+            allowed = "0 unless a wheel support is given and rolling_radius is an effect"
+            raise ParameterError("roll_lever_m", self.roll_lever_m, allowed, where)
+
+    @property
+    def roll_transfer(self) -> bool:
+        """Whether the wheels' loads shift with the turn (``roll_lever_m`` > 0)."""
+        return self.roll_lever_m > 0.0
 
     @property
     def wheel_support(self) -> WheelSupport | None:

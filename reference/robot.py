@@ -66,7 +66,7 @@ from ddxval.reference.options import (
     ReferenceOptions,
     SoftEffect,
 )
-from ddxval.soft_contact import soft_contact
+from ddxval.soft_contact import rest_sink_m, soft_contact
 
 # Graph parameter name -> RobotParameters field (one source of truth for the numbers). Both
 # motor-and-wheel parts and the chassis part are bound to these shared parameters.
@@ -175,10 +175,13 @@ def build_robot_graph(
     contact_law: ContactLaw = "paper",
     slip_scale_m_s: float = 0.01,
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
+    roll_transfer: bool = False,
 ) -> BondGraph:
     """The robot's bond graph (paper Fig. 2) with the chosen wheel-ground contact law: two
     motor-and-wheel parts and a chassis part, joined at each wheel's contact junction
     0_F (the ground force), which meets the chassis through 1_v and, through TF_l (+-l), 1_theta.
+    With ``roll_transfer`` (soft law with the rolling radius), each wheel's TF_r is modulated by
+    its own load (``rolling_levers``).
     """
     if contact_law not in CONTACT_LAWS:
         raise ValueError(f"contact_law = {contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}")
@@ -195,9 +198,12 @@ def build_robot_graph(
         contact_mass = g.param("m_c", 1.0)
     g.include(chassis(p, side_slip="side_slip" in effects), CHASSIS,
               bind={"m": shared["m"], "Iz": shared["Iz"]})  # fmt: skip
-    motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")} | {"r": lever}
+    levers: dict[str, Expr] = {side: lever for side in SIDES}
+    if contact_law == "soft" and roll_transfer and "rolling_radius" in effects:
+        levers = rolling_levers(g, lever)
+    motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
-        g.include(motor_and_wheel(p), part, bind=motor_bind)
+        g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side]})
         lever_arm = shared["l"] if side == "1" else -shared["l"]
         g.add(OneJunction(f"1_v{side}"), ZeroJunction(f"0_F{side}"), TF(f"TF_l{side}", lever_arm))
         g.bond(f"{part}.rim", f"1_v{side}")
@@ -213,6 +219,30 @@ def build_robot_graph(
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
     return g
+
+
+ROLL_PARAMETERS = ("rho_N", "rho_NN", "k_v", "k_w")
+"""The roll load transfer's coefficients (``rolling_levers``, ``parameter_values``)."""
+
+
+def rolling_levers(g: BondGraph, rho: Expr) -> dict[str, Expr]:
+    """Each wheel's lever arm under the turn's roll load transfer, by wheel index.
+
+    The load moves from the inner wheel to the outer, dN = (k_v v + k_w (w1 + w2)) theta_dot
+    between them (k_v = m h / l, the centripetal force at the contact points h below the centre
+    of mass; k_w = I_spin / l, the spinning wheels' gyroscopic torque): wheel 1 (left, inner in
+    a left turn) carries -dN/2 more, wheel 2 +dN/2. Its lever arm r - s(N)/2 follows its load,
+    to second order about the rest load: rho + rho_N dN_j + rho_NN dN_j^2.
+    """
+    slope, curve = g.param("rho_N", 0.0), g.param("rho_NN", 0.0)
+    k_v, k_w = g.param("k_v", 0.0), g.param("k_w", 0.0)
+    spin = signal_symbol(f"{SIDES['1']}.w") + signal_symbol(f"{SIDES['2']}.w")
+    transfer = (k_v * chassis_signal("v") + k_w * spin) * chassis_signal("theta_dot")
+    levers: dict[str, Expr] = {}
+    for side, share in (("1", -0.5), ("2", 0.5)):
+        load = share * transfer
+        levers[side] = rho + slope * load + curve * load * load
+    return levers
 
 
 def _graph_name(contact_law: str, effects: tuple[str, ...]) -> str:
@@ -255,13 +285,14 @@ def _soft_contact(
             g.bond(f"J_lat{side}", lateral, name=f"lat_j{side}")
 
 
-def model_key(options: ReferenceOptions) -> tuple[ContactLaw, tuple[SoftEffect, ...]]:
-    """What selects the compiled model: the law, and the soft effects for the soft law (the
-    graph's: the cone law's effects are simulated by ``reference.cone``)."""
+def model_key(options: ReferenceOptions) -> tuple[ContactLaw, tuple[SoftEffect, ...], bool]:
+    """What selects the compiled model: the law, and for the soft law its effects (the graph's:
+    the cone law's effects are simulated by ``reference.cone``) and the roll load transfer."""
     law = options.contact_law
     if law != "soft":
-        return law, ()
-    return law, tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
+        return law, (), False
+    effects = tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
+    return law, effects, options.roll_transfer
 
 
 def uses_cone_law(options: ReferenceOptions) -> bool:
@@ -271,7 +302,9 @@ def uses_cone_law(options: ReferenceOptions) -> bool:
 
 @cache
 def robot_model(
-    contact_law: ContactLaw, soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS
+    contact_law: ContactLaw,
+    soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
+    roll_transfer: bool = False,
 ) -> Model:
     """The compiled reference model for a contact law (parameters are set per simulation).
 
@@ -279,7 +312,9 @@ def robot_model(
     than the momenta: the same equations, better scaled for the solvers (LSODA takes 883
     right-hand sides for the paper's 20 s turn instead of 1097, and stays non-stiff).
     """
-    graph = build_robot_graph(contact_law=contact_law, soft_effects=soft_effects)
+    graph = build_robot_graph(
+        contact_law=contact_law, soft_effects=soft_effects, roll_transfer=roll_transfer
+    )
     return compile_model(derive_equations(graph, variables="co-energy"))
 
 
@@ -295,7 +330,34 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         )
         values["c"] = contact.creep_damping_N_s_per_m
         values["m_c"] = contact.contact_mass_kg
+        if options.roll_transfer:
+            values |= _roll_values(parameters, options)
     return values
+
+
+LOAD_STEP = 1e-3
+"""Relative load step of the central differences of the sink s(N) (``_roll_values``)."""
+
+
+def _roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
+    """``rolling_levers``' coefficients: rho_N = -s'(N)/2 and rho_NN = -s''(N)/4 at the rest
+    load (central differences of MuJoCo's rest sink, ``rest_sink_m``), k_v = m h / l and
+    k_w = I_spin / l."""
+    support = options.wheel_support
+    assert support is not None  # ReferenceOptions requires it with a roll lever
+    load, a = support.normal_load_N, support.inverse_inertia_1_kg
+    step = LOAD_STEP * load
+    sinks = [rest_sink_m(options.soft, load + k * step, a, parameters.wheel_radius_m)
+             for k in (-1, 0, 1)]  # fmt: skip
+    slope = (sinks[2] - sinks[0]) / (2.0 * step)
+    curve = (sinks[2] - 2.0 * sinks[1] + sinks[0]) / step**2
+    half_axle = parameters.half_axle_m
+    return {
+        "rho_N": -0.5 * slope,
+        "rho_NN": -0.25 * curve,
+        "k_v": parameters.mass_kg * options.roll_lever_m / half_axle,
+        "k_w": options.wheel_spin_inertia_kg_m2 / half_axle,
+    }
 
 
 def robot_layout(

@@ -16,6 +16,8 @@ dt -> 0:
    weight A on the free chassis on its casters (``mjcf.support``) -> the soft law's sink,
    rolling radius, creep and contact mass (the planar twin's m g / 2 and A before); the cone
    law models the planar chassis, so a free twin's budget has no cone steps;
+   ``roll load transfer`` (a free twin only): turning, the outer wheel carries more, the
+   inner less (``mjcf.support``), each wheel's rolling radius following its own load;
 7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
 9. ``MuJoCo solver tolerance``: the twin as run (its Newton solver stopping a step early at
@@ -45,7 +47,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ddxval.compare.analysis.matching import twin_support, with_matched_soft_law
+from ddxval.compare.analysis.matching import (
+    twin_roll_transfer,
+    twin_support,
+    with_matched_soft_law,
+)
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
 from ddxval.reference.options import CONE_EFFECTS, SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
@@ -75,6 +81,9 @@ STEP_CAUSES: dict[str, str] = {
     "chassis load split": "the free chassis rests on its casters too: each wheel carries its "
     "share of m g (the contacts' 1/A) and MuJoCo's contact weight A of the free body, which set "
     "its sink, rolling radius, creep and contact mass",
+    "roll load transfer": "turning, the free chassis' centripetal force at the floor and the "
+    "wheels' gyroscopic torque shift load to the outer wheel, whose rolling radius shrinks as "
+    "the inner wheel's grows",
     "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
     "and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
@@ -255,9 +264,12 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
             stages.append((EFFECT_STEPS[effect], with_matched_soft_law(tight, effects)))
     cone = any(e in CONE_EFFECTS for e in effects)
     if support is not None and options.wheel_support is None and not cone:
-        stages.append(
-            ("chassis load split", with_matched_soft_law(tight, effects, support=support))
-        )
+        split = with_matched_soft_law(tight, effects, support=support)
+        stages.append(("chassis load split", split))
+        if "rolling_radius" in effects:
+            roll = twin_roll_transfer(scenario)
+            rolled = with_matched_soft_law(tight, effects, support=support, roll=roll)
+            stages.append(("roll load transfer", rolled))
     return stages
 
 

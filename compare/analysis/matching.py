@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from ddxval.mjcf.simulate import mujoco_options
-from ddxval.mjcf.support import twin_wheel_support
+from ddxval.mjcf.support import roll_transfer, twin_wheel_support
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options
@@ -32,6 +32,12 @@ def twin_support(scenario: Scenario) -> WheelSupport | None:
     return twin_wheel_support(scenario.parameters, options)
 
 
+def twin_roll_transfer(scenario: Scenario) -> tuple[float, float]:
+    """(h, I_spin) of the twin's roll load transfer (``ddxval.mjcf.support.roll_transfer``;
+    (0, 0) for the planar twin, which cannot roll)."""
+    return roll_transfer(scenario.parameters, mujoco_options(scenario))
+
+
 def with_twin_soft_default(scenario: Scenario, soft_given: bool) -> Scenario:
     """A soft-law reference without its own ``soft`` settings (``soft_given`` false) takes the
     twin's constraint; any other scenario is returned as it is."""
@@ -50,14 +56,18 @@ def with_matched_soft_law(
     rtol: float | None = None,
     atol: float | None = None,
     support: WheelSupport | None = None,
+    roll: tuple[float, float] | None = None,
 ) -> Scenario:
     """The scenario with the reference on the soft law matched to its MuJoCo options (and,
-    given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``)."""
+    given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``; given
+    ``roll`` (h, I_spin) too, to its roll load transfer: ``twin_roll_transfer``)."""
     options = reference_options(scenario)
     if support is not None:
+        lever, spin = (0.0, 0.0) if roll is None else roll
         options = replace(options, contact_law="soft", soft_effects=effects,
                           wheel_load_N=support.normal_load_N,
-                          wheel_inverse_inertia_1_kg=support.inverse_inertia_1_kg)  # fmt: skip
+                          wheel_inverse_inertia_1_kg=support.inverse_inertia_1_kg,
+                          roll_lever_m=lever, wheel_spin_inertia_kg_m2=spin)  # fmt: skip
     aligned: ReferenceOptions = replace(
         options,
         contact_law="soft",
