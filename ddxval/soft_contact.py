@@ -221,6 +221,25 @@ def rest_sink_m(constraint: SoftConstraint, load_N: float, inverse_inertia_1_kg:
     return float(brentq(excess_force, 0.0, limit_m, xtol=1e-18, rtol=4 * 2.0**-52, maxiter=200))
 
 
+LOAD_STEP = 1e-3
+"""Relative load step of the central differences of the sink s(N) (``lever_load_coefficients``)."""
+
+
+def lever_load_coefficients(
+    constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float
+) -> tuple[float, float]:
+    """(rho_N, rho_NN): how a wheel's lever arm rho(N) = r - s(N)/2 follows its load about the
+    rest load N_0, rho = rho(N_0) + rho_N dN + rho_NN dN^2, i.e. rho_N = -s'(N_0)/2 and
+    rho_NN = -s''(N_0)/4, by central differences of ``rest_sink_m`` (a step of LOAD_STEP N_0:
+    the truncation error is of order LOAD_STEP^2)."""
+    load, a = support.normal_load_N, support.inverse_inertia_1_kg
+    step = LOAD_STEP * load
+    sinks = [rest_sink_m(constraint, load + k * step, a, wheel_radius_m) for k in (-1, 0, 1)]
+    slope = (sinks[2] - sinks[0]) / (2.0 * step)
+    curve = (sinks[2] - 2.0 * sinks[1] + sinks[0]) / step**2
+    return -0.5 * slope, -0.25 * curve
+
+
 def soft_contact(
     parameters: RobotParameters,
     constraint: SoftConstraint,

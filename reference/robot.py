@@ -66,7 +66,7 @@ from ddxval.reference.options import (
     ReferenceOptions,
     SoftEffect,
 )
-from ddxval.soft_contact import rest_sink_m, soft_contact
+from ddxval.soft_contact import lever_load_coefficients, soft_contact
 
 # Graph parameter name -> RobotParameters field (one source of truth for the numbers). Both
 # motor-and-wheel parts and the chassis part are bound to these shared parameters.
@@ -331,32 +331,29 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         values["c"] = contact.creep_damping_N_s_per_m
         values["m_c"] = contact.contact_mass_kg
         if options.roll_transfer:
-            values |= _roll_values(parameters, options)
+            values |= roll_values(parameters, options)
     return values
 
 
-LOAD_STEP = 1e-3
-"""Relative load step of the central differences of the sink s(N) (``_roll_values``)."""
-
-
-def _roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
-    """``rolling_levers``' coefficients: rho_N = -s'(N)/2 and rho_NN = -s''(N)/4 at the rest
-    load (central differences of MuJoCo's rest sink, ``rest_sink_m``), k_v = m h / l and
-    k_w = I_spin / l."""
+def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
+    """``rolling_levers``' coefficients: rho_N, rho_NN of the lever's load dependence
+    (``lever_load_coefficients``), k_v = m h / l and k_w = I_spin / l (0 without a roll lever)."""
     support = options.wheel_support
-    assert support is not None  # ReferenceOptions requires it with a roll lever
-    load, a = support.normal_load_N, support.inverse_inertia_1_kg
-    step = LOAD_STEP * load
-    sinks = [rest_sink_m(options.soft, load + k * step, a, parameters.wheel_radius_m)
-             for k in (-1, 0, 1)]  # fmt: skip
-    slope = (sinks[2] - sinks[0]) / (2.0 * step)
-    curve = (sinks[2] - 2.0 * sinks[1] + sinks[0]) / step**2
-    half_axle = parameters.half_axle_m
+    if support is None or not options.roll_transfer:
+        return dict.fromkeys(ROLL_PARAMETERS, 0.0)
+    p = parameters
+    slope, curve = lever_load_coefficients(options.soft, support, p.wheel_radius_m)
+    half_axle, lever = p.half_axle_m, options.roll_lever_m
+    # The roll itself, phi = (s2 - s1) / (2 l) = -rho_N dN / l, moves the centre of mass by
+    # h phi over the contact points: the weight's moment m g h phi adds to the turn's, so
+    # dN l = (m h v + I_spin (w1 + w2)) omega + m g h phi, i.e. dN is the turn's moment over
+    # l - m g h (-rho_N) / l... written as the gain 1 / (1 + m g h rho_N / l^2).
+    gain = 1.0 / (1.0 + p.mass_kg * p.gravity_m_s2 * lever * slope / half_axle**2)
     return {
-        "rho_N": -0.5 * slope,
-        "rho_NN": -0.25 * curve,
-        "k_v": parameters.mass_kg * options.roll_lever_m / half_axle,
-        "k_w": options.wheel_spin_inertia_kg_m2 / half_axle,
+        "rho_N": slope,
+        "rho_NN": curve,
+        "k_v": gain * p.mass_kg * lever / half_axle,
+        "k_w": gain * options.wheel_spin_inertia_kg_m2 / half_axle,
     }
 
 

@@ -49,6 +49,7 @@ from scipy.linalg import expm, null_space
 
 from ddxval.parameters import RobotParameters
 from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.robot import ROLL_PARAMETERS, roll_values
 from ddxval.scenario import Scenario
 from ddxval.soft_contact import soft_contact
 
@@ -70,6 +71,9 @@ class ContactModel:
         contact_mass_kg: m_c, the friction rows' weight on J qacc (0: none).
         saturation_N: the coulomb law's mu N (the longitudinal force saturates there as
             mu N tanh(s / v_s), v_s = saturation_N / creep); None: linear.
+        roll: the roll load transfer's coefficients (rho_N, rho_NN, k_v, k_w of
+            ``ddxval.reference.robot.rolling_levers``), or None: each wheel's lever arm is then
+            rho + rho_N dN_j + rho_NN dN_j^2, dN_j = -+(k_v v + k_w (w1 + w2)) omega / 2.
     """
 
     creep_N_s_per_m: float | None
@@ -77,6 +81,7 @@ class ContactModel:
     side_slip: bool = False
     contact_mass_kg: float = 0.0
     saturation_N: float | None = None
+    roll: tuple[float, float, float, float] | None = None
 
 
 def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
@@ -92,11 +97,13 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         return ContactModel(slope, p.wheel_radius_m, saturation_N=saturation)
     contact = soft_contact(p, options.soft, options.wheel_support)
     effects = options.soft_effects
+    roll = roll_values(p, options) if options.roll_transfer else None
     return ContactModel(
         creep_N_s_per_m=contact.creep_damping_N_s_per_m,
         lever_m=contact.rolling_radius_m if "rolling_radius" in effects else p.wheel_radius_m,
         side_slip="side_slip" in effects,
         contact_mass_kg=contact.contact_mass_kg if "contact_inertia" in effects else 0.0,
+        roll=None if roll is None else tuple(roll[name] for name in ROLL_PARAMETERS),  # type: ignore[arg-type]
     )
 
 
@@ -124,8 +131,9 @@ V, OMEGA, W1, W2, U = range(5)
 
 
 def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Array, Array]:
-    """(A, B, N, rows): z' = A z + B (U1, U2, u omega, v omega, d1, d2), z = (i1, i2, eta),
-    nu = N eta, and the longitudinal rows (the contact points' sliding velocities J nu)."""
+    """(A, B, N, rows): z' = A z + B (U1, U2, u omega, v omega, d1, d2, t1, t2),
+    z = (i1, i2, eta), nu = N eta, and the longitudinal rows (the contact points' sliding
+    velocities J nu); d_j are forces on the longitudinal rows, t_j torques on the wheels."""
     half_axle, rho = p.half_axle_m, model.lever_m
     rows_long = np.zeros((2, 5))
     rows_long[0, [V, OMEGA, W1]] = (1.0, -half_axle, -rho)
@@ -159,7 +167,7 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     n = free.shape[1]
     inverse = np.linalg.inv(reduced_mass)
     a = np.zeros((2 + n, 2 + n))
-    bmat = np.zeros((2 + n, 6))
+    bmat = np.zeros((2 + n, 8))
     a[:2, :2] = -p.resistance_ohm / p.inductance_H * np.eye(2)
     a[:2, 2:] = -k / p.inductance_H * select_w @ free
     bmat[:2, :2] = np.eye(2) / p.inductance_H
@@ -167,7 +175,8 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     a[2:, 2:] = -inverse @ free.T @ damping @ free
     bmat[2:, 2] = inverse @ free.T @ product_u_omega
     bmat[2:, 3] = inverse @ free.T @ product_v_omega
-    bmat[2:, 4:] = inverse @ free.T @ rows_long.T  # remainder forces on each row (coulomb)
+    bmat[2:, 4:6] = inverse @ free.T @ rows_long.T  # remainder forces on each row
+    bmat[2:, 6:] = inverse @ free.T @ select_w.T  # remainder torques on each wheel
     return a, bmat, free, rows_long
 
 
@@ -179,7 +188,7 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
     t = np.union1d(samples, [c for c in cuts if 0.0 < c < samples[-1]])
     after = _voltages(scenario, t)
     before = _voltages(scenario, np.nextafter(t, -np.inf))
-    products = np.zeros((t.size, 4))
+    products = np.zeros((t.size, 6))
     # The steps' widths and their exponentials do not change between passes: computed once.
     which, holds = _holds(a, b, t)
     previous = None
@@ -195,21 +204,40 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
             break
         previous = path
         products = np.column_stack([nu[:, U] * nu[:, OMEGA], nu[:, V] * nu[:, OMEGA],
-                                    _remainder(model, nu @ rows.T)])  # fmt: skip
+                                    *_remainders(model, nu, rows)])  # fmt: skip
     keep = np.isin(t, samples)
     return PredictedPath(*(getattr(path, f)[keep] for f in ("t", "x", "y", "theta", "v",
                                                             "omega", "u")),
                          converged=moved < TOLERANCE_M)  # fmt: skip
 
 
-def _remainder(model: ContactModel, sliding: Array) -> Array:
-    """Per wheel, the coulomb law's force beyond its linear part, as a row force (N)."""
-    if model.saturation_N is None or model.creep_N_s_per_m is None:
-        return np.zeros_like(sliding)
+def _remainders(model: ContactModel, nu: Array, rows: Array) -> tuple[Array, Array]:
+    """Per wheel, the force on its longitudinal row beyond the linear law (N) and the torque on
+    it beyond the lever rho (N m), columns (wheel 1, wheel 2) each.
+
+    The coulomb law's force saturates: mu N tanh(s / v_s) - c s. The roll load transfer moves
+    each lever by drho_j = rho_N dN_j + rho_NN dN_j^2: the slip grows by drho_j w_j, so the
+    force by c drho_j w_j, and the ground force F_j acts on the wheel through rho + drho_j,
+    a torque -drho_j F_j more (its contact inertia's share, m_c d(drho_j w_j)/dt, is left out:
+    it acts only while the turn builds up)."""
+    sliding = nu @ rows.T
     slip = -sliding  # slip = rho w - (wheel centre speed) = -(contact point's sliding velocity)
-    scale = model.saturation_N / model.creep_N_s_per_m
-    # the row's force is the forward ground force F = c s + (this remainder)
-    return model.saturation_N * np.tanh(slip / scale) - model.creep_N_s_per_m * slip
+    zeros = np.zeros_like(slip)
+    creep = model.creep_N_s_per_m
+    if creep is None:
+        return zeros, zeros
+    if model.saturation_N is not None:  # the row's force is F = c s + (this remainder)
+        scale = model.saturation_N / creep
+        return model.saturation_N * np.tanh(slip / scale) - creep * slip, zeros
+    if model.roll is None:
+        return zeros, zeros
+    slope, curve, k_v, k_w = model.roll
+    wheels = nu[:, [W1, W2]]
+    transfer = (k_v * nu[:, V] + k_w * wheels.sum(axis=1)) * nu[:, OMEGA]
+    loads = np.column_stack([-0.5 * transfer, 0.5 * transfer])
+    shift = slope * loads + curve * loads * loads
+    force = creep * shift * wheels
+    return force, -shift * (creep * slip + force)
 
 
 def _voltages(scenario: Scenario, t: Array) -> Array:
