@@ -16,11 +16,14 @@ from ddxval.compare.pipeline.results import SuiteResult
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, load_tolerances
 from ddxval.mjcf import build as mjcf_build
+from ddxval.mjcf.simulate import mujoco_options as mjcf_options
 from ddxval.mjcf.simulate import prepare
 from ddxval.mjcf.simulator import MujocoSimulator
+from ddxval.mjcf.support import resting_twin
 from ddxval.reference.options import SOFT_EFFECTS
 from ddxval.reference.simulator import ReferenceSimulator, simulate_reference
 from ddxval.scenario import Scenario
+from ddxval.soft_contact import lever_load_coefficients
 from ddxval.trajectory import Trajectory
 
 
@@ -119,6 +122,48 @@ def test_the_free_chassis_is_reported_and_the_skids_are_explained(suite: SuiteRe
     assert low.residual_m < 1e-3 < 1.0 < float(np.hypot(*low.divergence_m))
     paper = {s.name: s for s in suite.by_name()["paper_10_15"].budget.steps}
     assert paper["friction cone"].modelled_m == 0.0 == paper["normal dynamics"].modelled_m
+
+
+def test_the_free_chassis_load_split_and_roll_transfer_explain_the_two_caster_gap(
+    suite: SuiteResult,
+) -> None:
+    # Before these steps 6.85 mm were left open (the planar twin's steps alone). The casters
+    # take over half the weight, so each wheel sinks 0.111 mm, not 0.212: the lever r - s/2
+    # grows by 50 um, 0.1% of r, and the robot runs ~0.1% further along its ~20 m path (16 mm
+    # with the creep's change): "chassis load split". Turning, the outer wheel carries
+    # dN = (m h v + I_spin (w1 + w2)) omega / l ~ 2.5 N more than the inner: its lever shrinks
+    # by rho_N dN / 2 (~5.6 um), the inner's grows by as much, so the yaw rate drops by
+    # dw = (w2 drho2 - w1 drho1) / (2 l) ~ 8e-4 rad/s: "roll load transfer".
+    item = suite.by_name()["free_two_casters_10_15"]
+    budget = item.budget
+    steps = {step.name: step for step in budget.steps}
+    names = [step.name for step in budget.steps]
+    assert names.index("chassis load split") + 1 == names.index("roll load transfer")
+    for name in ("chassis load split", "roll load transfer"):
+        assert steps[name].prediction_checked and steps[name].prediction_holds, name
+    assert 10e-3 < steps["chassis load split"].modelled_m < 25e-3
+    # The roll step's heading shift against MuJoCo's own measured load transfer: the kinematic
+    # integral of dw over the run (each lever from its measured load, rho_N and rho_NN of
+    # ddxval.soft_contact.lever_load_coefficients, checked by hand in test_free_chassis). The
+    # yaw follows a lever change with the chassis' own lag (about 0.7 s here), so the
+    # reference's heading moves about dw * 0.7 s less than the integral: within 10%.
+    mujoco = item.trajectory("mujoco")
+    support = resting_twin(item.scenario.parameters, mjcf_options(item.scenario)).wheel_support
+    options = mjcf_options(item.scenario)
+    rho_n, rho_nn = lever_load_coefficients(options.soft_constraint, support, 0.05)
+    shares = np.array([-0.5, 0.5])[:, None] * (mujoco.N2 - mujoco.N1)
+    lever = rho_n * shares + rho_nn * shares**2
+    yaw_rate = (mujoco.w2 * lever[1] - mujoco.w1 * lever[0]) / (2 * 0.15)
+    before = budget.steps[names.index("roll load transfer") - 1].heading_gap_rad
+    shift = steps["roll load transfer"].heading_gap_rad - before
+    assert shift == pytest.approx(-np.trapezoid(yaw_rate, mujoco.t), rel=0.1)
+    # What is left is 40 um (a heading gap of 4e-5 rad over 26 rad turned): 0.5% of what
+    # was open. Not closed (10 x the uncertainty is 3 um): the budget stays "report".
+    assert budget.residual_m < 0.01 * 6.85e-3
+    assert abs(budget.steps[-1].heading_gap_rad) < 1e-4
+    # One caster: the same steps move it by ~15 and ~10 mm, but the CM 0.1 m ahead of the
+    # axle, which the reference cannot represent, leaves 1.5 m.
+    assert suite.by_name()["free_one_caster_10_15"].budget.residual_m > 1.0
 
 
 def test_divergences_stand_beside_each_simulators_own_noise(suite: SuiteResult) -> None:

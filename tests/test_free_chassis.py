@@ -1,0 +1,191 @@
+"""The free chassis on casters: its rest and its roll load transfer, by hand and in MuJoCo."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from ddxval import paper_scenario
+from ddxval.compare.analysis.budget import budget_stages
+from ddxval.compare.inputs.scenario_file import builtin_scenario
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.errors import ParameterError
+from ddxval.mjcf import build as mjcf_build
+from ddxval.mjcf import simulate
+from ddxval.mjcf.build import build_model
+from ddxval.mjcf.options import MujocoOptions
+from ddxval.mjcf.simulate import prepare
+from ddxval.mjcf.support import resting_twin, roll_transfer
+from ddxval.parameters import PAPER_PARAMETERS as P
+from ddxval.reference.options import ReferenceOptions
+from ddxval.soft_contact import SoftConstraint, WheelSupport, lever_load_coefficients
+
+TWO = MujocoOptions(variant="free", casters=2)
+ONE = MujocoOptions(variant="free", casters=1)
+
+# The paper's robot as the twin books it (mjcf/robot.xml's header): m = 5 kg, l = 0.15 m,
+# Iz = 1.5 kg m^2, r = 0.05 m; each wheel 0.2 kg, a disc 0.02 m wide: spin inertia
+# m_w r^2 / 2 = 2.5e-4, diameter inertia m_w (3 r^2 + w^2) / 12 = 1.31667e-4 kg m^2; chassis yaw
+# inertia Iz - 2 (1.31667e-4 + m_w l^2) = 1.4907367, its roll and pitch 0.6 of that.
+M, L, IZ, R = 5.0, 0.15, 1.5, 0.05
+SPIN, DIAMETER = 0.2 * R**2 / 2, 0.2 * (3 * R**2 + 0.02**2) / 12
+TILT = 0.6 * (IZ - 2 * (DIAMETER + 0.2 * L**2))
+WEIGHT = M * 9.81
+# Default contact: K = 1 / (dmax^2 tc^2 zeta^2); below the midpoint (0.5 mm) of the 1 mm width
+# d(s) = 0.9 + 0.05 * 2 (s / 1 mm)^2 (solimp 0.9, 0.95, 0.001, 0.5, 2).
+K = 1.0 / (0.95**2 * 0.02**2)
+
+
+def _d(s: float) -> float:
+    return 0.9 + 0.1 * (s / 1e-3) ** 2
+
+
+def _force(s: float, a: float) -> float:
+    """A resting contact's push, f = K d^2 s / ((1 - d) A) (aref / R at qacc = 0)."""
+    return K * _d(s) ** 2 * s / ((1 - _d(s)) * a)
+
+
+def _sink(load: float, a: float) -> float:
+    """The sink carrying ``load``, by bisection on the hand formula (increasing in s)."""
+    low, high = 0.0, 4e-4
+    for _ in range(200):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if _force(mid, a) < load else (low, mid)
+    return 0.5 * (low + high)
+
+
+def test_two_casters_share_the_weight_by_their_contacts_inverse_inertia() -> None:
+    # The casters are geoms of the chassis, whose centre of mass is the robot's: A_c = 1/m. A
+    # wheel's centre is (0, +-l, 0) from it: A_w = 1/m + (l^2 / I_roll + l^2 / Iz) / 3 (the
+    # translations along x (yaw, l) and z (roll, l)), I_roll = I_tilt + 2 (I_diam + m_w l^2).
+    # Level chassis, every contact at one sink: loads in the ratio 1/A, so each wheel carries
+    # (m g / 2) A_c / (A_c + A_w) = 11.868 N, not 24.525.
+    roll = TILT + 2 * (DIAMETER + 0.2 * L**2)
+    a_w, a_c = 1 / M + (L**2 / roll + L**2 / IZ) / 3, 1 / M
+    load = WEIGHT / 2 * a_c / (a_c + a_w)
+    rest = resting_twin(P, TWO)
+    assert rest.wheel_inverse_inertia_1_kg == pytest.approx(a_w, rel=1e-12)
+    assert rest.caster_inverse_inertia_1_kg == pytest.approx(a_c, rel=1e-12)
+    assert rest.wheel_load_N == pytest.approx(load, rel=1e-9)
+    assert rest.caster_loads_N == pytest.approx([WEIGHT / 2 - load] * 2, rel=1e-9)
+    assert rest.wheel_sink_m == pytest.approx(_sink(load, a_w), rel=1e-9)
+    assert rest.pitch_rad == pytest.approx(0.0, abs=1e-15)
+    # MuJoCo's own body_invweight0 and its settled loads and sinks say the same
+    model = build_model(P, TWO)
+    assert model.body_invweight0[model.body("wheel_left").id, 0] == pytest.approx(a_w, rel=1e-9)
+    assert model.body_invweight0[model.body("chassis").id, 0] == pytest.approx(a_c, rel=1e-9)
+    run = simulate(paper_scenario("rest", 0.0, 0.0, duration_s=0.1).with_options("mujoco", TWO))
+    np.testing.assert_allclose(run.N1, load, rtol=1e-4)
+    np.testing.assert_allclose(run.extras["sink2_m"], _sink(load, a_w), rtol=1e-4)
+
+
+def test_one_caster_carries_half_and_pitches_the_chassis_until_each_sink_holds_its_load() -> None:
+    # CM 0.1 m ahead of the axle, caster at 0.2 m: moments about the axle give the caster
+    # m g / 2 and each wheel m g / 4 whatever the contacts' A. Each sinks by its own load; the
+    # caster's contact point sits x_k sin(phi) + z_k (1 - cos(phi)) deeper than the wheels'
+    # (x_k = 0.2 m, z_k = r_c - r = -0.03 m): to second order in phi = D / x_k (1 - z_k D /
+    # (2 x_k^2)), D = s_c - s_w (the z_k term is 3.4e-5 of it, the next 1e-8).
+    rest = resting_twin(P, ONE)
+    model = build_model(P, ONE)
+    a_w = float(model.body_invweight0[model.body("wheel_left").id, 0])
+    a_c = float(model.body_invweight0[model.body("chassis").id, 0])
+    assert rest.wheel_inverse_inertia_1_kg == pytest.approx(a_w, rel=1e-9)
+    assert rest.caster_inverse_inertia_1_kg == pytest.approx(a_c, rel=1e-9)
+    assert rest.wheel_load_N == pytest.approx(WEIGHT / 4, rel=1e-9)
+    assert rest.caster_loads_N == pytest.approx([WEIGHT / 2], rel=1e-9)
+    s_w, s_c = _sink(WEIGHT / 4, a_w), _sink(WEIGHT / 2, a_c)
+    assert rest.wheel_sink_m == pytest.approx(s_w, rel=1e-9)
+    depth = s_c - s_w
+    assert rest.pitch_rad == pytest.approx(depth / 0.2 * (1 + 0.03 * depth / 0.08), rel=1e-7)
+    # MuJoCo's settled chassis pitches by as much (nose down: R[2, 0] = -sin(phi))
+    _, state = prepare(P, ONE)
+    free = model.joint("free").qposadr[0]
+    matrix = np.zeros(9)
+    mujoco.mju_quat2Mat(matrix, state[1 + free + 3 : 1 + free + 7])
+    assert -math.asin(matrix[6]) == pytest.approx(rest.pitch_rad, rel=2e-3)
+
+
+def test_the_lever_follows_the_load_by_the_implicit_derivative_of_the_sink() -> None:
+    # N = G(s) / A, G = K d^2 s / (1 - d), d = 0.9 + 0.1 (s / w)^2: s'(N) = A / G'(s), with
+    # G' = K [(2 d d' s + d^2)(1 - d) + d^2 s d'] / (1 - d)^2 and d' = 0.2 s / w^2; the lever
+    # r - s/2 moves by rho_N = -s'/2 per newton. Its curvature: rho_NN (the second-order
+    # coefficient) against a difference of the first derivative over +-1 N.
+    a, load = 0.21, 12.0
+    constraint = SoftConstraint()
+
+    def slope(n: float) -> float:
+        s = _sink(n, a)
+        d, dd = _d(s), 0.2 * s / 1e-6
+        g_prime = K * ((2 * d * dd * s + d * d) * (1 - d) + d * d * s * dd) / (1 - d) ** 2
+        return -0.5 * a / g_prime
+
+    rho_n, rho_nn = lever_load_coefficients(constraint, WheelSupport(load, a), R)
+    assert rho_n == pytest.approx(slope(load), rel=1e-6)
+    assert rho_nn == pytest.approx((slope(load + 1) - slope(load - 1)) / 2 / 2, rel=1e-3)
+
+
+def test_turning_moves_load_to_the_outer_wheel_by_the_roll_moment_balance() -> None:
+    # Steady left turn (10/15 V): the centripetal force m v omega acts at the wheels' contact
+    # points, h = r - s/2 below the CM, and the spinning wheels' angular momentum I_spin w about
+    # +y turns at omega: l (N2 - N1) = m h v omega + I_spin (w1 + w2) omega (the casters on the
+    # centre line take no roll). v omega = 1.44 m/s^2 here: about 2.5 N, a fifth of each load.
+    scenario = paper_scenario("turn", 10.0, 15.0, duration_s=8.0).with_options("mujoco", TWO)
+    run = simulate(scenario)
+    h, spin = roll_transfer(P, TWO)
+    assert h == pytest.approx(R - resting_twin(P, TWO).wheel_sink_m / 2, rel=1e-12)
+    assert spin == pytest.approx(SPIN, rel=1e-12)
+    late = run.t > 6.0
+    omega = run.theta_dot[late]
+    expected = (M * h * run.v[late] * omega + SPIN * (run.w1[late] + run.w2[late]) * omega) / L
+    np.testing.assert_allclose((run.N2 - run.N1)[late], expected, rtol=2e-3)
+    np.testing.assert_allclose(run.N1[late] + run.N2[late], 2 * resting_twin(P, TWO).wheel_load_N,
+                               rtol=2e-3)  # fmt: skip
+
+
+def test_the_wheel_support_options_are_checked_in_one_line() -> None:
+    with pytest.raises(ParameterError, match="wheel_inverse_inertia_1_kg"):
+        ReferenceOptions(contact_law="soft", soft_effects=("rolling_radius",), wheel_load_N=12.0)
+    with pytest.raises(ParameterError, match="cone law models the planar chassis"):
+        ReferenceOptions(contact_law="soft", wheel_load_N=12.0, wheel_inverse_inertia_1_kg=0.2)
+    with pytest.raises(ParameterError, match="roll_lever_m"):
+        ReferenceOptions(contact_law="soft", soft_effects=("rolling_radius",), roll_lever_m=0.05)
+    with pytest.raises(ParameterError, match="wheel_load_N"):
+        ReferenceOptions(wheel_load_N=True, wheel_inverse_inertia_1_kg=0.2)
+
+
+def test_a_free_twin_budget_aligns_its_support_and_no_cone_steps() -> None:
+    names = [name for name, _ in budget_stages(builtin_scenario("free_two_casters_10_15"))]
+    assert names[-2:] == ["chassis load split", "roll load transfer"]
+    assert "friction cone" not in names and "normal dynamics" not in names
+    planar = [name for name, _ in budget_stages(builtin_scenario("coulomb_10_15"))]
+    assert "chassis load split" not in planar and "friction cone" in planar
+
+
+def test_casters_changed_behind_the_budgets_back_leave_it_open(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # Casters twice as stiff in the MJCF only (solref 0.01: K four times larger) carry more of
+    # the weight than the options say: the wheels' loads and sinks drop, so the support the
+    # budget derives from the options is wrong and the free chassis' budget, which closes to
+    # tens of micrometres on the twin as built, stays open by millimetres.
+    scenario = dataclasses.replace(builtin_scenario("free_two_casters_10_15"), duration_s=6.0)
+    honest = run_suite([scenario]).scenarios[0].budget
+    original = mjcf_build._make_free
+
+    def stiffer(spec, chassis, parameters, options):  # type: ignore[no-untyped-def]
+        original(spec, chassis, parameters, options)
+        for index in range(options.casters):
+            spec.geom(f"caster{index + 1}").solref = [0.01, 1.0]
+
+    monkeypatch.setattr(mjcf_build, "_make_free", stiffer)
+    prepare.cache_clear()
+    try:
+        changed = run_suite([scenario]).scenarios[0].budget
+    finally:
+        prepare.cache_clear()
+    assert honest.residual_m < 5e-5
+    assert changed.residual_m > 1e-3 > 20 * honest.residual_m
