@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal, get_args
 
@@ -65,6 +66,11 @@ class ReferenceOptions:
             wheel carries dN / 2 more and the inner dN / 2 less, dN = (m h v + I_spin (w1 + w2))
             omega / l, and each wheel's rolling radius follows its own load (needs a wheel
             support and the rolling radius effect).
+        cm_ahead_of_axle_m: where the robot's centre of mass sits ahead of the axle midpoint
+            (0, the default: on it, as in the paper; the free twin on one caster needs it
+            ahead). The graph's chassis then carries its lateral inertia at the centre of mass
+            (``reference.robot.chassis``) and x, y are the centre of mass'; not with the cone
+            law.
         bounce_speed_m_s: the cone law with normal dynamics enters the sliding mode when a
             contact reaches the floor's surface slower than this (shorter flights are a Zeno
             accumulation the sliding mode stands for).
@@ -80,6 +86,7 @@ class ReferenceOptions:
     wheel_inverse_inertia_1_kg: float = 0.0
     roll_lever_m: float = 0.0
     wheel_spin_inertia_kg_m2: float = 0.0
+    cm_ahead_of_axle_m: float = 0.0
     bounce_speed_m_s: float = 1e-4
     method: str = "LSODA"
     rtol: float = 1e-8
@@ -108,6 +115,18 @@ class ReferenceOptions:
         object.__setattr__(self, "soft_effects", ordered)
         self._check_support(where)
         self._check_roll(where)
+        self._check_offset(where)
+
+    def _check_offset(self, where: str) -> None:
+        """A finite centre-of-mass offset, off the axle only without the cone law."""
+        offset = self.cm_ahead_of_axle_m
+        if isinstance(offset, bool) or not isinstance(offset, (int, float)):
+            raise ParameterError("cm_ahead_of_axle_m", offset, "a finite number, m", where)
+        if not math.isfinite(offset):
+            raise ParameterError("cm_ahead_of_axle_m", offset, "a finite number, m", where)
+        if offset != 0.0 and self.contact_law == "soft" and "friction_cone" in self.soft_effects:
+            allowed = "0 with the cone law (it models the paper's chassis)"
+            raise ParameterError("cm_ahead_of_axle_m", offset, allowed, where)
 
     def _check_support(self, where: str) -> None:
         """Both support fields 0, or both > 0 on the soft law without the cone law's effects."""

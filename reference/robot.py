@@ -120,14 +120,24 @@ def motor_and_wheel(parameters: RobotParameters = PAPER_PARAMETERS) -> BondGraph
     return part
 
 
-def chassis(parameters: RobotParameters = PAPER_PARAMETERS, side_slip: bool = False) -> BondGraph:
+def chassis(
+    parameters: RobotParameters = PAPER_PARAMETERS,
+    side_slip: bool = False,
+    cm_offset: bool = False,
+) -> BondGraph:
     """The chassis of Fig. 2 as a part: forward speed 1_v (I:m) and yaw rate 1_theta (I:Iz),
-    and the inertial-frame kinematics (MTF:cos, MTF:sin, integrators x, y, theta).
+    and the inertial-frame kinematics (MTF:cos, MTF:sin, integrators x, y, theta) of the axle
+    midpoint.
 
     Ports ``forward`` (1_v) and ``yaw`` (1_theta); with ``side_slip``, also ``lateral`` (1_u,
-    the lateral speed along the chassis' left axis, with its own I:m_u = m) and the rotating
-    frame's MGY of modulus -m theta_dot between 1_v and 1_u (module docstring).
-    Detectors v, theta_dot (and u); integrators theta, x, y.
+    the axle's lateral speed along the chassis' left axis, with its own I:m_u = m) and the
+    rotating frame's MGY of modulus -m theta_dot between 1_v and 1_u (module docstring).
+    With ``cm_offset``, the centre of mass sits d (parameter ``d``) ahead of the axle: its
+    lateral speed is u_c = u + d theta_dot, a junction 1_uc fed through 0_c by 1_u and by TF:d
+    from 1_theta (from 1_theta alone without side-slip), which holds I:m_u and the MGY instead of
+    1_u: m (dv/dt - u_c theta_dot) = F1 + F2, m (du_c/dt + v theta_dot) = the lateral forces,
+    Iz (about the CM) turning under the torques about the CM, the lateral forces' d included.
+    Detectors v, theta_dot (and u); integrators theta, x, y (of the axle midpoint).
     """
     p = parameters
     part = BondGraph("chassis")
@@ -146,10 +156,9 @@ def chassis(parameters: RobotParameters = PAPER_PARAMETERS, side_slip: bool = Fa
         part.bond(mtf, f"1_{axis}")
     moved = {axis: part.detect_flow(f"{axis}_dot", f"1_{axis}") for axis in ("x", "y")}
     if side_slip:
-        part.add(OneJunction("1_u"), I("m_u", mass), MGY("MGY_rot", -mass * theta_dot))
-        part.bond("1_u", "m_u")
-        part.bond("1_v", "MGY_rot")
-        part.bond("MGY_rot", "1_u")
+        part.add(OneJunction("1_u"))
+        if not cm_offset:  # the lateral inertia on the axle's own lateral speed
+            _lateral_inertia(part, "1_u", mass, theta_dot)
         part.detect_flow("u", "1_u")
         part.add(OneJunction("1_xu"), OneJunction("1_yu"))
         part.add(MTF("MTF_usin", -sin(theta)), MTF("MTF_ucos", cos(theta)))
@@ -158,11 +167,35 @@ def chassis(parameters: RobotParameters = PAPER_PARAMETERS, side_slip: bool = Fa
             part.bond(mtf, f"1_{axis}u")
             moved[axis] = moved[axis] + part.detect_flow(f"{axis}u_dot", f"1_{axis}u")
         part.port("lateral", "1_u")
+    if cm_offset:
+        _lateral_inertia(part, _centre_of_mass_junction(part, side_slip), mass, theta_dot)
     for axis in ("x", "y"):
         part.integrate(axis, moved[axis])
     part.port("forward", "1_v")
     part.port("yaw", "1_theta")
     return part
+
+
+def _lateral_inertia(part: BondGraph, junction: str, mass: Expr, theta_dot: Expr) -> None:
+    """I:m_u on the centre of mass' lateral junction, and the rotating frame's MGY to 1_v."""
+    part.add(I("m_u", mass), MGY("MGY_rot", -mass * theta_dot))
+    part.bond(junction, "m_u")
+    part.bond("1_v", "MGY_rot")
+    part.bond("MGY_rot", junction)
+
+
+def _centre_of_mass_junction(part: BondGraph, side_slip: bool) -> str:
+    """1_uc, the lateral speed u_c = u + d theta_dot of a centre of mass d ahead of the axle."""
+    part.add(OneJunction("1_uc"), TF("TF_d", part.param("d", 0.0)))
+    part.bond("1_theta", "TF_d")
+    if side_slip:
+        part.add(ZeroJunction("0_c"))
+        part.bond("1_u", "0_c")
+        part.bond("TF_d", "0_c")
+        part.bond("0_c", "1_uc")
+    else:
+        part.bond("TF_d", "1_uc")
+    return "1_uc"
 
 
 def chassis_signal(name: str) -> Sym:
@@ -176,12 +209,14 @@ def build_robot_graph(
     slip_scale_m_s: float = 0.01,
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
     roll_transfer: bool = False,
+    cm_offset: bool = False,
 ) -> BondGraph:
     """The robot's bond graph (paper Fig. 2) with the chosen wheel-ground contact law: two
     motor-and-wheel parts and a chassis part, joined at each wheel's contact junction
     0_F (the ground force), which meets the chassis through 1_v and, through TF_l (+-l), 1_theta.
     With ``roll_transfer`` (soft law with the rolling radius), each wheel's TF_r is modulated by
-    its own load (``rolling_levers``).
+    its own load (``rolling_levers``). With ``cm_offset`` the centre of mass sits ``d`` ahead of
+    the axle (``chassis``).
     """
     if contact_law not in CONTACT_LAWS:
         raise ValueError(f"contact_law = {contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}")
@@ -196,8 +231,11 @@ def build_robot_graph(
         lever = g.param("rho", p.wheel_radius_m)
         creep = g.param("c", 1.0)
         contact_mass = g.param("m_c", 1.0)
-    g.include(chassis(p, side_slip="side_slip" in effects), CHASSIS,
-              bind={"m": shared["m"], "Iz": shared["Iz"]})  # fmt: skip
+    bind = {"m": shared["m"], "Iz": shared["Iz"]}
+    if cm_offset:
+        bind["d"] = g.param("d", 0.0)
+    g.include(chassis(p, side_slip="side_slip" in effects, cm_offset=cm_offset), CHASSIS,
+              bind=bind)  # fmt: skip
     levers: dict[str, Expr] = {side: lever for side in SIDES}
     if contact_law == "soft" and roll_transfer and "rolling_radius" in effects:
         levers = rolling_levers(g, lever)
@@ -285,14 +323,18 @@ def _soft_contact(
             g.bond(f"J_lat{side}", lateral, name=f"lat_j{side}")
 
 
-def model_key(options: ReferenceOptions) -> tuple[ContactLaw, tuple[SoftEffect, ...], bool]:
-    """What selects the compiled model: the law, and for the soft law its effects (the graph's:
-    the cone law's effects are simulated by ``reference.cone``) and the roll load transfer."""
+def model_key(
+    options: ReferenceOptions,
+) -> tuple[ContactLaw, tuple[SoftEffect, ...], bool, bool]:
+    """What selects the compiled model: the law, for the soft law its effects (the graph's:
+    the cone law's effects are simulated by ``reference.cone``) and the roll load transfer, and
+    whether the centre of mass is off the axle."""
     law = options.contact_law
+    offset = options.cm_ahead_of_axle_m != 0.0
     if law != "soft":
-        return law, (), False
+        return law, (), False, offset
     effects = tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
-    return law, effects, options.roll_transfer
+    return law, effects, options.roll_transfer, offset
 
 
 def uses_cone_law(options: ReferenceOptions) -> bool:
@@ -305,6 +347,7 @@ def robot_model(
     contact_law: ContactLaw,
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
     roll_transfer: bool = False,
+    cm_offset: bool = False,
 ) -> Model:
     """The compiled reference model for a contact law (parameters are set per simulation).
 
@@ -312,9 +355,8 @@ def robot_model(
     than the momenta: the same equations, better scaled for the solvers (LSODA takes 883
     right-hand sides for the paper's 20 s turn instead of 1097, and stays non-stiff).
     """
-    graph = build_robot_graph(
-        contact_law=contact_law, soft_effects=soft_effects, roll_transfer=roll_transfer
-    )
+    graph = build_robot_graph(contact_law=contact_law, soft_effects=soft_effects,
+                              roll_transfer=roll_transfer, cm_offset=cm_offset)  # fmt: skip
     return compile_model(derive_equations(graph, variables="co-energy"))
 
 
@@ -322,6 +364,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
     """Graph parameter values from the shared parameter record and the reference's options."""
     values = {name: getattr(parameters, field) for name, field in PARAMETER_FIELDS.items()}
     values["v_s"] = options.slip_scale_m_s
+    if options.cm_ahead_of_axle_m != 0.0:
+        values["d"] = options.cm_ahead_of_axle_m
     if options.contact_law == "soft":
         contact = soft_contact(parameters, options.soft, options.wheel_support)
         radius = parameters.wheel_radius_m

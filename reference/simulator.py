@@ -233,12 +233,13 @@ def _trajectory(
             extras[f"sink{side}_m"] = contact.sink_m * np.ones_like(t)
             extras[f"rolling_radius{side}_m"] = radius * np.ones_like(t)
     v, theta_dot = values["v"], values["theta_dot"]
+    offset = options.cm_ahead_of_axle_m  # x, y: the centre of mass, d ahead of the axle
     return Trajectory(
         simulator=NAME,
         scenario=scenario.name,
         t=t,
-        x=states["x"],
-        y=states["y"],
+        x=states["x"] + offset * np.cos(states["theta"]),
+        y=states["y"] + offset * np.sin(states["theta"]),
         theta=states["theta"],
         v=v,
         theta_dot=theta_dot,
@@ -262,6 +263,7 @@ def _trajectory(
             "rtol": options.rtol,
             "atol": options.atol,
             **solver,
+            **({"cm_ahead_of_axle_m": offset} if offset else {}),
         },
     )
 

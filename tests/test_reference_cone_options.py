@@ -26,7 +26,8 @@ def test_an_effect_without_what_it_needs_is_refused(effects: tuple, missing: str
 def test_the_cone_law_runs_outside_the_graph() -> None:
     full = ReferenceOptions(contact_law="soft")
     assert uses_cone_law(full)
-    assert model_key(full) == ("soft", ("rolling_radius", "side_slip", "contact_inertia"), False)
+    effects = ("rolling_radius", "side_slip", "contact_inertia")
+    assert model_key(full) == ("soft", effects, False, False)  # no roll transfer, CM on the axle
     assert not uses_cone_law(ReferenceOptions(contact_law="soft", soft_effects=SOFT_EFFECTS[:3]))
     assert not uses_cone_law(ReferenceOptions(contact_law="coulomb"))
 

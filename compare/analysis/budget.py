@@ -18,6 +18,9 @@ dt -> 0:
    law models the planar chassis, so a free twin's budget has no cone steps;
    ``roll load transfer`` (a free twin only): turning, the outer wheel carries more, the
    inner less (``mjcf.support``), each wheel's rolling radius following its own load;
+   ``centre of mass offset`` (a free twin whose centre of mass is off the axle: one caster):
+   the reference's chassis with its centre of mass d ahead of the axle
+   (``reference.robot.chassis``);
 7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
 9. ``MuJoCo solver tolerance``: the twin as run (its Newton solver stopping a step early at
@@ -48,6 +51,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ddxval.compare.analysis.matching import (
+    twin_cm_offset_m,
     twin_roll_transfer,
     twin_support,
     with_matched_soft_law,
@@ -84,6 +88,8 @@ STEP_CAUSES: dict[str, str] = {
     "roll load transfer": "turning, the free chassis' centripetal force at the floor and the "
     "wheels' gyroscopic torque shift load to the outer wheel, whose rolling radius shrinks as "
     "the inner wheel's grows",
+    "centre of mass offset": "the free chassis on one caster has its centre of mass ahead of "
+    "the axle: it swings outwards in the turn, and the robot's position is the centre of mass'",
     "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
     "and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
@@ -270,6 +276,11 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
             roll = twin_roll_transfer(scenario)
             rolled = with_matched_soft_law(tight, effects, support=support, roll=roll)
             stages.append(("roll load transfer", rolled))
+            offset = twin_cm_offset_m(scenario)
+            if offset != options.cm_ahead_of_axle_m:
+                moved = with_matched_soft_law(tight, effects, support=support, roll=roll,
+                                              cm_offset_m=offset)  # fmt: skip
+                stages.append(("centre of mass offset", moved))
     return stages
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from ddxval.mjcf.build import CM_OFFSET_M
 from ddxval.mjcf.simulate import mujoco_options
 from ddxval.mjcf.support import roll_transfer, twin_wheel_support
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
@@ -38,6 +39,12 @@ def twin_roll_transfer(scenario: Scenario) -> tuple[float, float]:
     return roll_transfer(scenario.parameters, mujoco_options(scenario))
 
 
+def twin_cm_offset_m(scenario: Scenario) -> float:
+    """Where the twin's centre of mass sits ahead of the axle (``ddxval.mjcf.build``)."""
+    options = mujoco_options(scenario)
+    return CM_OFFSET_M[options.casters] if options.variant == "free" else 0.0
+
+
 def with_twin_soft_default(scenario: Scenario, soft_given: bool) -> Scenario:
     """A soft-law reference without its own ``soft`` settings (``soft_given`` false) takes the
     twin's constraint; any other scenario is returned as it is."""
@@ -57,10 +64,12 @@ def with_matched_soft_law(
     atol: float | None = None,
     support: WheelSupport | None = None,
     roll: tuple[float, float] | None = None,
+    cm_offset_m: float | None = None,
 ) -> Scenario:
     """The scenario with the reference on the soft law matched to its MuJoCo options (and,
     given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``; given
-    ``roll`` (h, I_spin) too, to its roll load transfer: ``twin_roll_transfer``)."""
+    ``roll`` (h, I_spin) too, to its roll load transfer: ``twin_roll_transfer``; given
+    ``cm_offset_m``, to where its centre of mass sits: ``twin_cm_offset_m``)."""
     options = reference_options(scenario)
     if support is not None:
         lever, spin = (0.0, 0.0) if roll is None else roll
@@ -68,6 +77,8 @@ def with_matched_soft_law(
                           wheel_load_N=support.normal_load_N,
                           wheel_inverse_inertia_1_kg=support.inverse_inertia_1_kg,
                           roll_lever_m=lever, wheel_spin_inertia_kg_m2=spin)  # fmt: skip
+    if cm_offset_m is not None:
+        options = replace(options, cm_ahead_of_axle_m=cm_offset_m)
     aligned: ReferenceOptions = replace(
         options,
         contact_law="soft",

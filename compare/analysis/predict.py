@@ -58,6 +58,11 @@ TOLERANCE_M = 1e-10
 """Picard iteration stops when the predicted final position moves by less than this (a tenth
 of a nanometre: the predictions are held to 5% of steps above 0.1 mm)."""
 MAX_PASSES = 12
+"""Picard passes before the iteration must contract to go on ..."""
+MAX_CONTRACTING_PASSES = 30
+"""... and the most it takes while each pass moves the final position less than half the last
+one did (the centre of mass ahead of the axle couples the yaw to v omega strongly: its passes
+contract about 10x each but need ~15)."""
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,7 @@ class ContactModel:
         roll: the roll load transfer's coefficients (rho_N, rho_NN, k_v, k_w of
             ``ddxval.reference.robot.rolling_levers``), or None: each wheel's lever arm is then
             rho + rho_N dN_j + rho_NN dN_j^2, dN_j = -+(k_v v + k_w (w1 + w2)) omega / 2.
+        cm_offset_m: the centre of mass ahead of the axle (``_mass_matrix``).
     """
 
     creep_N_s_per_m: float | None
@@ -82,19 +88,20 @@ class ContactModel:
     contact_mass_kg: float = 0.0
     saturation_N: float | None = None
     roll: tuple[float, float, float, float] | None = None
+    cm_offset_m: float = 0.0
 
 
 def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
     """The linear(ised) contact model of the reference's options, for ``predicted_path``."""
-    p = parameters
+    p, offset = parameters, options.cm_ahead_of_axle_m
     if options.contact_law == "rigid":
-        return ContactModel(None, p.wheel_radius_m)
+        return ContactModel(None, p.wheel_radius_m, cm_offset_m=offset)
     if options.contact_law == "paper":
-        return ContactModel(p.paper_contact_coefficient, p.wheel_radius_m)
+        return ContactModel(p.paper_contact_coefficient, p.wheel_radius_m, cm_offset_m=offset)
     if options.contact_law == "coulomb":  # slope d/ds mu N tanh(s / v_s) at s = 0, + remainder
         saturation = p.friction_coefficient * p.wheel_normal_load_N
         slope = saturation / options.slip_scale_m_s
-        return ContactModel(slope, p.wheel_radius_m, saturation_N=saturation)
+        return ContactModel(slope, p.wheel_radius_m, saturation_N=saturation, cm_offset_m=offset)
     contact = soft_contact(p, options.soft, options.wheel_support)
     effects = options.soft_effects
     roll = roll_values(p, options) if options.roll_transfer else None
@@ -104,6 +111,7 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         side_slip="side_slip" in effects,
         contact_mass_kg=contact.contact_mass_kg if "contact_inertia" in effects else 0.0,
         roll=None if roll is None else tuple(roll[name] for name in ROLL_PARAMETERS),  # type: ignore[arg-type]
+        cm_offset_m=offset,
     )
 
 
@@ -131,7 +139,7 @@ V, OMEGA, W1, W2, U = range(5)
 
 
 def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Array, Array]:
-    """(A, B, N, rows): z' = A z + B (U1, U2, u omega, v omega, d1, d2, t1, t2),
+    """(A, B, N, rows): z' = A z + B (U1, U2, u omega, v omega, d1, d2, t1, t2, omega^2),
     z = (i1, i2, eta), nu = N eta, and the longitudinal rows (the contact points' sliding
     velocities J nu); d_j are forces on the longitudinal rows, t_j torques on the wheels."""
     half_axle, rho = p.half_axle_m, model.lever_m
@@ -149,35 +157,58 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     rows = np.vstack(friction_rows) if friction_rows else np.zeros((0, 5))
     c = model.creep_N_s_per_m or 0.0
     m_c = model.contact_mass_kg
-    mass = np.diag([p.mass_kg, p.yaw_inertia_kg_m2, p.rotor_inertia_kg_m2,
-                    p.rotor_inertia_kg_m2, p.mass_kg])  # fmt: skip
+    mass = _mass_matrix(p, model.cm_offset_m)
     gram = rows.T @ rows
     reduced_mass = free.T @ (mass + m_c * gram) @ free
     select_w = np.zeros((2, 5))
     select_w[0, W1] = select_w[1, W2] = 1.0
     k, b = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad
     damping = b * select_w.T @ select_w + c * gram
-    # Columns of the products q1 = u omega and q2 = v omega in the generalised forces.
-    product_u_omega = np.zeros(5)
-    product_u_omega[V] = p.mass_kg
-    product_u_omega += m_c * rows_long.sum(axis=0) if model.side_slip else 0.0
-    product_v_omega = np.zeros(5)
-    product_v_omega[U] = -p.mass_kg
-    product_v_omega -= 2.0 * m_c * row_lat[0] if model.side_slip else 0.0
+    products = _product_columns(p, model, rows_long, row_lat)
     n = free.shape[1]
     inverse = np.linalg.inv(reduced_mass)
     a = np.zeros((2 + n, 2 + n))
-    bmat = np.zeros((2 + n, 8))
+    bmat = np.zeros((2 + n, 9))
     a[:2, :2] = -p.resistance_ohm / p.inductance_H * np.eye(2)
     a[:2, 2:] = -k / p.inductance_H * select_w @ free
     bmat[:2, :2] = np.eye(2) / p.inductance_H
     a[2:, :2] = inverse @ free.T @ (k * select_w.T)
     a[2:, 2:] = -inverse @ free.T @ damping @ free
-    bmat[2:, 2] = inverse @ free.T @ product_u_omega
-    bmat[2:, 3] = inverse @ free.T @ product_v_omega
+    bmat[2:, 2:4] = inverse @ free.T @ products[:, :2]
     bmat[2:, 4:6] = inverse @ free.T @ rows_long.T  # remainder forces on each row
-    bmat[2:, 6:] = inverse @ free.T @ select_w.T  # remainder torques on each wheel
+    bmat[2:, 6:8] = inverse @ free.T @ select_w.T  # remainder torques on each wheel
+    bmat[2:, 8] = inverse @ free.T @ products[:, 2]
     return a, bmat, free, rows_long
+
+
+def _mass_matrix(p: RobotParameters, offset_m: float) -> Array:
+    """M of nu = (v, omega, w1, w2, u) with the centre of mass d ahead of the axle: the kinetic
+    energy m (v^2 + (u + d omega)^2) / 2 + Iz omega^2 / 2 + J (w1^2 + w2^2) / 2."""
+    m, d = p.mass_kg, offset_m
+    mass = np.diag([m, p.yaw_inertia_kg_m2 + m * d * d, p.rotor_inertia_kg_m2,
+                    p.rotor_inertia_kg_m2, m])  # fmt: skip
+    mass[OMEGA, U] = mass[U, OMEGA] = m * d
+    return mass
+
+
+def _product_columns(p: RobotParameters, model: ContactModel, rows_long: Array,
+                     row_lat: Array) -> Array:  # fmt: skip
+    """The generalised forces per unit of the products u omega, v omega and omega^2, (5, 3).
+
+    The chassis' rotating frame gives m omega (u + d omega) along v, -m v omega along u and
+    -m d v omega about the axle (the centre of mass' centripetal force, d ahead of it); the
+    contact inertia's J qacc terms (``ddxval.reference.robot``) add -m_c sum J^T kappa.
+    """
+    m, d, m_c = p.mass_kg, model.cm_offset_m, model.contact_mass_kg
+    columns = np.zeros((5, 3))
+    columns[V, 0] = m
+    columns[U, 1] = -m
+    columns[OMEGA, 1] = -m * d
+    columns[V, 2] = m * d
+    if model.side_slip:
+        columns[:, 0] += m_c * rows_long.sum(axis=0)
+        columns[:, 1] -= 2.0 * m_c * row_lat[0]
+    return columns
 
 
 def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
@@ -188,23 +219,23 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
     t = np.union1d(samples, [c for c in cuts if 0.0 < c < samples[-1]])
     after = _voltages(scenario, t)
     before = _voltages(scenario, np.nextafter(t, -np.inf))
-    products = np.zeros((t.size, 6))
+    products = np.zeros((t.size, 7))
     # The steps' widths and their exponentials do not change between passes: computed once.
     which, holds = _holds(a, b, t)
-    previous = None
-    for _ in range(MAX_PASSES):
+    previous, last = None, np.inf
+    for index in range(MAX_CONTRACTING_PASSES):
         nu = _velocities(b, free, which, holds, after, before, products)
-        path = _integrate_pose(t, nu)
+        path = _integrate_pose(t, nu, model.cm_offset_m)
         moved = (
             np.inf
             if previous is None
             else np.linalg.norm(path.final_position_m - previous.final_position_m)
         )
-        if moved < TOLERANCE_M:
+        if moved < TOLERANCE_M or (index >= MAX_PASSES - 1 and moved > 0.5 * last):
             break
-        previous = path
+        previous, last = path, moved
         products = np.column_stack([nu[:, U] * nu[:, OMEGA], nu[:, V] * nu[:, OMEGA],
-                                    *_remainders(model, nu, rows)])  # fmt: skip
+                                    *_remainders(model, nu, rows), nu[:, OMEGA] ** 2])  # fmt: skip
     keep = np.isin(t, samples)
     return PredictedPath(*(getattr(path, f)[keep] for f in ("t", "x", "y", "theta", "v",
                                                             "omega", "u")),
@@ -295,10 +326,11 @@ def _first_order_hold(a: Array, b: Array, h: float) -> Hold:
     return exp[:n, :n], exp[:n, n : n + m] - bd1, bd1
 
 
-def _integrate_pose(t: Array, nu: Array) -> PredictedPath:
+def _integrate_pose(t: Array, nu: Array, offset_m: float) -> PredictedPath:
+    """The centre of mass' path: the axle's, integrated, and ``offset_m`` ahead of it."""
     theta = cumulative_simpson(nu[:, OMEGA], x=t, initial=0.0)
     cos, sin = np.cos(theta), np.sin(theta)
     v, u = nu[:, V], nu[:, U]
-    x = cumulative_simpson(v * cos - u * sin, x=t, initial=0.0)
-    y = cumulative_simpson(v * sin + u * cos, x=t, initial=0.0)
+    x = cumulative_simpson(v * cos - u * sin, x=t, initial=0.0) + offset_m * cos
+    y = cumulative_simpson(v * sin + u * cos, x=t, initial=0.0) + offset_m * sin
     return PredictedPath(t=t, x=x, y=y, theta=theta, v=v, omega=nu[:, OMEGA], u=u)
