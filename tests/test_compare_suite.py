@@ -161,9 +161,13 @@ def test_the_free_chassis_load_split_and_roll_transfer_explain_the_two_caster_ga
     # was open. Not closed (10 x the uncertainty is 3 um): the budget stays "report".
     assert budget.residual_m < 0.01 * 6.85e-3
     assert abs(budget.steps[-1].heading_gap_rad) < 1e-4
-    # One caster: the same steps move it by ~15 and ~10 mm, but the CM 0.1 m ahead of the
-    # axle, which the reference cannot represent, leaves 1.5 m.
-    assert suite.by_name()["free_one_caster_10_15"].budget.residual_m > 1.0
+    # One caster: the same steps move it by ~15 and ~10 mm; the CM 0.1 m ahead of the axle
+    # turns it at 1.114 rad/s instead of 1.386 (test_free_chassis: its steady circle by hand),
+    # the 1.5 m of its divergence, all but 0.1 mm of it explained by "centre of mass offset".
+    one = suite.by_name()["free_one_caster_10_15"].budget
+    offset = {step.name: step for step in one.steps}["centre of mass offset"]
+    assert offset.prediction_checked and offset.prediction_holds
+    assert offset.modelled_m > 1.0 > 1e-4 > one.residual_m
 
 
 def test_divergences_stand_beside_each_simulators_own_noise(suite: SuiteResult) -> None:

@@ -161,6 +161,8 @@ def test_a_free_twin_budget_aligns_its_support_and_no_cone_steps() -> None:
     names = [name for name, _ in budget_stages(builtin_scenario("free_two_casters_10_15"))]
     assert names[-2:] == ["chassis load split", "roll load transfer"]
     assert "friction cone" not in names and "normal dynamics" not in names
+    one = [name for name, _ in budget_stages(builtin_scenario("free_one_caster_10_15"))]
+    assert one[-3:] == ["chassis load split", "roll load transfer", "centre of mass offset"]
     planar = [name for name, _ in budget_stages(builtin_scenario("coulomb_10_15"))]
     assert "chassis load split" not in planar and "friction cone" in planar
 
@@ -189,3 +191,51 @@ def test_casters_changed_behind_the_budgets_back_leave_it_open(
         prepare.cache_clear()
     assert honest.residual_m < 5e-5
     assert changed.residual_m > 1e-3 > 20 * honest.residual_m
+
+
+def _steady_circle(offset_m: float) -> tuple[float, float]:
+    """(v, omega) of the steady 10/15 V circle without slip, CM ``offset_m`` ahead of the axle.
+
+    Each motor: i = (U - k w) / R, so the ground force on its wheel is
+    F_j = (k U_j / R - (k^2 / R + B) w_j) / r. Rolling: v = r (w1 + w2) / 2,
+    omega = r (w2 - w1) / (2 l). The CM d ahead moves on a circle: forward, the centripetal
+    force's share m d omega^2 points back to the axle, F1 + F2 = -m d omega^2; about the axle,
+    l (F2 - F1) = m d v omega (the CM's centripetal force m v omega, d ahead). With d = 0 the
+    wheels free-run at w = k U / (R B + k^2).
+    """
+    from scipy.optimize import fsolve
+
+    k, resistance, b = 0.1, 0.5, 0.1
+    c0 = k * k / resistance + b
+
+    def residual(w: np.ndarray) -> list[float]:
+        forces = [(k * u / resistance - c0 * wj) / R for u, wj in zip((10.0, 15.0), w, strict=True)]
+        v, omega = R * (w[0] + w[1]) / 2, R * (w[1] - w[0]) / (2 * L)
+        return [forces[0] + forces[1] + M * offset_m * omega**2,
+                L * (forces[1] - forces[0]) - M * offset_m * v * omega]  # fmt: skip
+
+    w = fsolve(residual, [16.0, 25.0], xtol=1e-13)
+    return R * (w[0] + w[1]) / 2, R * (w[1] - w[0]) / (2 * L)
+
+
+def test_a_centre_of_mass_ahead_of_the_axle_slows_the_turn_as_the_moment_balance_says() -> None:
+    # The rigid (no-slip) reference with the CM 0.1 m ahead settles on the hand's steady circle:
+    # omega drops from 1.389 to about 1.12 rad/s (the CM's centripetal force, d ahead of the
+    # axle, is a yaw moment against the turn); MuJoCo's one-caster twin turns as slowly (it
+    # creeps and rolls on r - s/2, a few per mille from the rigid law).
+    from ddxval.reference.simulator import simulate_reference
+
+    _, omega0 = _steady_circle(0.0)
+    assert omega0 == pytest.approx(R * (25.0 - 50.0 / 3.0) / (2 * L), rel=1e-9)
+    v, omega = _steady_circle(0.1)
+    turn = paper_scenario("turn", 10.0, 15.0, duration_s=20.0)
+    rigid = ReferenceOptions(contact_law="rigid", cm_ahead_of_axle_m=0.1, rtol=1e-10, atol=1e-12)
+    reference = simulate_reference(turn.with_options("reference", rigid))
+    # (settled to about e^(-20 s / 1.7 s) ~ 1e-5: J / (k^2 / R + B) = 1.7 s, the wheels' lag)
+    assert reference.theta_dot[-1] == pytest.approx(omega, rel=2e-5)
+    assert reference.v[-1] == pytest.approx(v, rel=2e-5)
+    # x, y are the CM's: d ahead of the axle along the heading, starting at (d, 0)
+    assert (reference.x[0], reference.y[0]) == pytest.approx((0.1, 0.0), abs=1e-12)
+    twin = simulate(turn.with_options("mujoco", ONE))
+    assert twin.theta_dot[-1] == pytest.approx(omega, rel=5e-3)
+    assert abs(twin.theta_dot[-1] - omega) < 0.05 * abs(omega0 - omega)
