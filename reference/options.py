@@ -50,6 +50,11 @@ class ReferenceOptions:
             height held at the rest sink); ``normal_dynamics``: the chassis' height moves, the
             wheels may leave the floor, and MuJoCo's chatter is its sliding mode
             (``reference.cone``).
+        bounce_speed_m_s: the cone law with normal dynamics enters the sliding mode when a
+            contact reaches the floor's surface slower than this (shorter flights are a Zeno
+            accumulation the sliding mode stands for).
+        method: a ``scipy.integrate.solve_ivp`` method name.
+        rtol, atol: solver tolerances.
         wheel_load_N, wheel_inverse_inertia_1_kg: how each wheel rests on the floor in the
             twin the ``soft`` law reproduces, where it is not the planar twin's (m g / 2 and
             A = 1/m + l^2 / (3 Iz)): each wheel's normal load at rest, which sets its sink (its
@@ -71,26 +76,21 @@ class ReferenceOptions:
             ahead). The graph's chassis then carries its lateral inertia at the centre of mass
             (``reference.robot.chassis``) and x, y are the centre of mass'; not with the cone
             law.
-        bounce_speed_m_s: the cone law with normal dynamics enters the sliding mode when a
-            contact reaches the floor's surface slower than this (shorter flights are a Zeno
-            accumulation the sliding mode stands for).
-        method: a ``scipy.integrate.solve_ivp`` method name.
-        rtol, atol: solver tolerances.
     """
 
     contact_law: ContactLaw = "paper"
     slip_scale_m_s: float = 0.01
     soft: SoftConstraint = field(default_factory=SoftConstraint)
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS
+    bounce_speed_m_s: float = 1e-4
+    method: str = "LSODA"
+    rtol: float = 1e-8
+    atol: float = 1e-10
     wheel_load_N: float = 0.0
     wheel_inverse_inertia_1_kg: float = 0.0
     roll_lever_m: float = 0.0
     wheel_spin_inertia_kg_m2: float = 0.0
     cm_ahead_of_axle_m: float = 0.0
-    bounce_speed_m_s: float = 1e-4
-    method: str = "LSODA"
-    rtol: float = 1e-8
-    atol: float = 1e-10
 
     def __post_init__(self) -> None:
         where = "reference options"

@@ -29,6 +29,11 @@ onto ``ddxval.scenario.Scenario``::
     method = "LSODA"
     rtol = 1e-8
     atol = 1e-10
+    wheel_load_N = 0.0                    # soft law: a wheel's rest load and its contact's A,
+    wheel_inverse_inertia_1_kg = 0.0      #   0: the planar twin's (m g / 2, 1/m + l^2/(3 Iz))
+    roll_lever_m = 0.0                    # soft law with a wheel load: the roll load transfer's
+    wheel_spin_inertia_kg_m2 = 0.0        #   CM height and wheel spin inertia (0: no roll)
+    cm_ahead_of_axle_m = 0.0              # the centre of mass ahead of the axle (not cone law)
 
     [scenario.reference.soft]             # optional, soft law: the MuJoCo settings it reproduces
     solref = [0.02, 1.0]                  # default: those of this scenario's [scenario.mujoco]
