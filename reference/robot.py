@@ -388,16 +388,14 @@ def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[
     p = parameters
     slope, curve = lever_load_coefficients(options.soft, support, p.wheel_radius_m)
     half_axle, lever = p.half_axle_m, options.roll_lever_m
-    # The roll itself, phi = (s2 - s1) / (2 l) = -rho_N dN / l, moves the centre of mass by
-    # h phi over the contact points: the weight's moment m g h phi adds to the turn's, so
-    # dN l = (m h v + I_spin (w1 + w2)) omega + m g h phi, i.e. dN is the turn's moment over
-    # l - m g h (-rho_N) / l... written as the gain 1 / (1 + m g h rho_N / l^2).
-    gain = 1.0 / (1.0 + p.mass_kg * p.gravity_m_s2 * lever * slope / half_axle**2)
+    # The roll itself, phi = (s2 - s1) / (2 l), does not move the weight over the wheels'
+    # contact points: the centre of mass is on the axle, and a sphere touches the floor right
+    # below its centre, so the contact points roll with the axle.
     return {
         "rho_N": slope,
         "rho_NN": curve,
-        "k_v": gain * p.mass_kg * lever / half_axle,
-        "k_w": gain * options.wheel_spin_inertia_kg_m2 / half_axle,
+        "k_v": p.mass_kg * lever / half_axle,
+        "k_w": options.wheel_spin_inertia_kg_m2 / half_axle,
     }
 
 
