@@ -238,7 +238,7 @@ def build_robot_graph(
               bind=bind)  # fmt: skip
     levers: dict[str, Expr] = {side: lever for side in SIDES}
     if contact_law == "soft" and roll_transfer and "rolling_radius" in effects:
-        levers = rolling_levers(g, lever)
+        levers = rolling_levers(g, lever, "side_slip" in effects)
     motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
         g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side]})
@@ -259,23 +259,30 @@ def build_robot_graph(
     return g
 
 
-ROLL_PARAMETERS = ("rho_N", "rho_NN", "k_v", "k_w")
+ROLL_PARAMETERS = ("rho_N", "rho_NN", "k_v", "k_u", "k_w")
 """The roll load transfer's coefficients (``rolling_levers``, ``parameter_values``)."""
 
 
-def rolling_levers(g: BondGraph, rho: Expr) -> dict[str, Expr]:
+def rolling_levers(g: BondGraph, rho: Expr, side_slip: bool) -> dict[str, Expr]:
     """Each wheel's lever arm under the turn's roll load transfer, by wheel index.
 
-    The load moves from the inner wheel to the outer, dN = (k_v v + k_w (w1 + w2)) theta_dot
-    between them (k_v = m h / l, the centripetal force at the contact points h below the centre
-    of mass; k_w = I_spin / l, the spinning wheels' gyroscopic torque): wheel 1 (left, inner in
-    a left turn) carries -dN/2 more, wheel 2 +dN/2. Its lever arm r - s(N)/2 follows its load,
-    to second order about the rest load: rho + rho_N dN_j + rho_NN dN_j^2.
+    The load moves from the inner wheel to the outer, dN = (h F_lat + I_spin (w1 + w2)
+    theta_dot) / l between them: the lateral ground force F_lat at the contact points, h below
+    the centre of mass, and the spinning wheels' gyroscopic torque. F_lat = m (du/dt + v
+    theta_dot) is k_v v theta_dot + k_u u, as ``roll_values`` sets them: with side-slip and
+    contact inertia (each wheel's lateral force -c u - m_c (du/dt + v theta_dot)),
+    F_lat = -2 c u m / (m + 2 m_c) exactly (the centre of mass on the axle), transients
+    included; else m v theta_dot, the steady turn's. Wheel 1 (left, inner in a left turn)
+    carries -dN/2 more, wheel 2 +dN/2. Its lever arm r - s(N)/2 follows its load, to second
+    order about the rest load: rho + rho_N dN_j + rho_NN dN_j^2.
     """
     slope, curve = g.param("rho_N", 0.0), g.param("rho_NN", 0.0)
-    k_v, k_w = g.param("k_v", 0.0), g.param("k_w", 0.0)
+    k_v, k_u, k_w = g.param("k_v", 0.0), g.param("k_u", 0.0), g.param("k_w", 0.0)
     spin = signal_symbol(f"{SIDES['1']}.w") + signal_symbol(f"{SIDES['2']}.w")
-    transfer = (k_v * chassis_signal("v") + k_w * spin) * chassis_signal("theta_dot")
+    theta_dot = chassis_signal("theta_dot")
+    transfer = (k_v * chassis_signal("v") + k_w * spin) * theta_dot
+    if side_slip:
+        transfer = transfer + k_u * chassis_signal("u")
     levers: dict[str, Expr] = {}
     for side, share in (("1", -0.5), ("2", 0.5)):
         load = share * transfer
@@ -381,7 +388,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
 
 def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
     """``rolling_levers``' coefficients: rho_N, rho_NN of the lever's load dependence
-    (``lever_load_coefficients``), k_v = m h / l and k_w = I_spin / l (0 without a roll lever)."""
+    (``lever_load_coefficients``), k_v = m h / l or k_u = -2 c m h / ((m + 2 m_c) l)
+    (``rolling_levers``), and k_w = I_spin / l (all 0 without a roll lever)."""
     support = options.wheel_support
     if support is None or not options.roll_transfer:
         return dict.fromkeys(ROLL_PARAMETERS, 0.0)
@@ -391,12 +399,16 @@ def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[
     # The roll itself, phi = (s2 - s1) / (2 l), does not move the weight over the wheels'
     # contact points: the centre of mass is on the axle, and a sphere touches the floor right
     # below its centre, so the contact points roll with the axle.
-    return {
-        "rho_N": slope,
-        "rho_NN": curve,
-        "k_v": p.mass_kg * lever / half_axle,
-        "k_w": options.wheel_spin_inertia_kg_m2 / half_axle,
-    }
+    values = {"rho_N": slope, "rho_NN": curve, "k_v": p.mass_kg * lever / half_axle, "k_u": 0.0,
+              "k_w": options.wheel_spin_inertia_kg_m2 / half_axle}  # fmt: skip
+    if {"side_slip", "contact_inertia"} <= set(options.soft_effects):
+        contact = soft_contact(p, options.soft, support)
+        m, m_c = p.mass_kg, contact.contact_mass_kg
+        values["k_v"] = 0.0
+        values["k_u"] = (
+            -2.0 * contact.creep_damping_N_s_per_m * m / (m + 2.0 * m_c) * lever / half_axle
+        )
+    return values
 
 
 def robot_layout(

@@ -76,9 +76,10 @@ class ContactModel:
         contact_mass_kg: m_c, the friction rows' weight on J qacc (0: none).
         saturation_N: the coulomb law's mu N (the longitudinal force saturates there as
             mu N tanh(s / v_s), v_s = saturation_N / creep); None: linear.
-        roll: the roll load transfer's coefficients (rho_N, rho_NN, k_v, k_w of
+        roll: the roll load transfer's coefficients (rho_N, rho_NN, k_v, k_u, k_w of
             ``ddxval.reference.robot.rolling_levers``), or None: each wheel's lever arm is then
-            rho + rho_N dN_j + rho_NN dN_j^2, dN_j = -+(k_v v + k_w (w1 + w2)) omega / 2.
+            rho + rho_N dN_j + rho_NN dN_j^2, dN_j = -+((k_v v + k_w (w1 + w2)) omega
+            + k_u u) / 2.
         cm_offset_m: the centre of mass ahead of the axle (``_mass_matrix``).
     """
 
@@ -87,7 +88,7 @@ class ContactModel:
     side_slip: bool = False
     contact_mass_kg: float = 0.0
     saturation_N: float | None = None
-    roll: tuple[float, float, float, float] | None = None
+    roll: tuple[float, float, float, float, float] | None = None
     cm_offset_m: float = 0.0
 
 
@@ -262,9 +263,9 @@ def _remainders(model: ContactModel, nu: Array, rows: Array) -> tuple[Array, Arr
         return model.saturation_N * np.tanh(slip / scale) - creep * slip, zeros
     if model.roll is None:
         return zeros, zeros
-    slope, curve, k_v, k_w = model.roll
+    slope, curve, k_v, k_u, k_w = model.roll
     wheels = nu[:, [W1, W2]]
-    transfer = (k_v * nu[:, V] + k_w * wheels.sum(axis=1)) * nu[:, OMEGA]
+    transfer = (k_v * nu[:, V] + k_w * wheels.sum(axis=1)) * nu[:, OMEGA] + k_u * nu[:, U]
     loads = np.column_stack([-0.5 * transfer, 0.5 * transfer])
     shift = slope * loads + curve * loads * loads
     force = creep * shift * wheels
