@@ -157,7 +157,7 @@ def test_the_free_chassis_load_split_and_roll_transfer_explain_the_two_caster_ga
     before = budget.steps[names.index("roll load transfer") - 1].heading_gap_rad
     shift = steps["roll load transfer"].heading_gap_rad - before
     assert shift == pytest.approx(-np.trapezoid(yaw_rate, mujoco.t), rel=0.1)
-    # What is left is 40 um (a heading gap of 4e-5 rad over 26 rad turned): 0.5% of what
+    # What is left is ~30 um (a heading gap of 3e-5 rad over 26 rad turned): 0.5% of what
     # was open. Not closed (10 x the uncertainty is 3 um): the budget stays "report".
     assert budget.residual_m < 0.01 * 6.85e-3
     assert abs(budget.steps[-1].heading_gap_rad) < 1e-4
