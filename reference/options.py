@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal, get_args
 
 from ddxval.errors import ParameterError
 from ddxval.scenario import check_one_of, check_positive
-from ddxval.soft_contact import SoftConstraint
+from ddxval.soft_contact import SoftConstraint, WheelSupport
 
 ContactLaw = Literal["paper", "coulomb", "rigid", "soft"]
 CONTACT_LAWS: tuple[str, ...] = get_args(ContactLaw)
@@ -25,6 +26,11 @@ EFFECT_NEEDS: dict[str, tuple[str, ...]] = {
 }
 """Effects that only exist on top of others."""
 METHODS: tuple[str, ...] = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+def _given(value: object) -> bool:
+    """Whether a support field is set (anything but the number 0, which means "planar")."""
+    return isinstance(value, bool) or value != 0.0
 
 
 @dataclass(frozen=True)
@@ -49,6 +55,27 @@ class ReferenceOptions:
             accumulation the sliding mode stands for).
         method: a ``scipy.integrate.solve_ivp`` method name.
         rtol, atol: solver tolerances.
+        wheel_load_N, wheel_inverse_inertia_1_kg: how each wheel rests on the floor in the
+            twin the ``soft`` law reproduces, where it is not the planar twin's (m g / 2 and
+            A = 1/m + l^2 / (3 Iz)): each wheel's normal load at rest, which sets its sink (its
+            rolling radius r - s/2, the impedance d(s)), and MuJoCo's A of its contact, which
+            with d sets the regularisers R = (1 - d)/d A (creep B/R_f, contact mass 1/R_f). Both
+            0 (the default): the planar twin's; both > 0: the free chassis on casters
+            (``ddxval.mjcf.support``), for the graph's effects only (the cone law models the
+            planar chassis).
+        roll_lever_m, wheel_spin_inertia_kg_m2: the roll load transfer of a chassis that can
+            roll (the free twin; 0, the default: none, the planar twin cannot roll). Turning,
+            the centripetal force m v omega acts at the contact points, ``roll_lever_m`` below
+            the centre of mass, and the spinning wheels' gyroscopic torque
+            I_spin (w1 + w2) omega adds to its moment: only the wheels resist roll, so the outer
+            wheel carries dN / 2 more and the inner dN / 2 less, dN = (m h v + I_spin (w1 + w2))
+            omega / l, and each wheel's rolling radius follows its own load (needs a wheel
+            support and the rolling radius effect).
+        cm_ahead_of_axle_m: where the robot's centre of mass sits ahead of the axle midpoint
+            (0, the default: on it, as in the paper; the free twin on one caster needs it
+            ahead). The graph's chassis then carries its lateral inertia at the centre of mass
+            (``reference.robot.chassis``) and x, y are the centre of mass'; not with the cone
+            law.
     """
 
     contact_law: ContactLaw = "paper"
@@ -59,6 +86,11 @@ class ReferenceOptions:
     method: str = "LSODA"
     rtol: float = 1e-8
     atol: float = 1e-10
+    wheel_load_N: float = 0.0
+    wheel_inverse_inertia_1_kg: float = 0.0
+    roll_lever_m: float = 0.0
+    wheel_spin_inertia_kg_m2: float = 0.0
+    cm_ahead_of_axle_m: float = 0.0
 
     def __post_init__(self) -> None:
         where = "reference options"
@@ -81,3 +113,60 @@ class ReferenceOptions:
                 )  # fmt: skip
         ordered = tuple(e for e in SOFT_EFFECTS if e in effects)
         object.__setattr__(self, "soft_effects", ordered)
+        self._check_support(where)
+        self._check_roll(where)
+        self._check_offset(where)
+
+    def _check_offset(self, where: str) -> None:
+        """A finite centre-of-mass offset, off the axle only without the cone law."""
+        offset = self.cm_ahead_of_axle_m
+        if isinstance(offset, bool) or not isinstance(offset, (int, float)):
+            raise ParameterError("cm_ahead_of_axle_m", offset, "a finite number, m", where)
+        if not math.isfinite(offset):
+            raise ParameterError("cm_ahead_of_axle_m", offset, "a finite number, m", where)
+        if offset != 0.0 and self.contact_law == "soft" and "friction_cone" in self.soft_effects:
+            allowed = "0 with the cone law (it models the paper's chassis)"
+            raise ParameterError("cm_ahead_of_axle_m", offset, allowed, where)
+
+    def _check_support(self, where: str) -> None:
+        """Both support fields 0, or both > 0 on the soft law without the cone law's effects."""
+        names = ("wheel_load_N", "wheel_inverse_inertia_1_kg")
+        if not any(_given(getattr(self, name)) for name in names):
+            return
+        for name in names:
+            check_positive(where, name, getattr(self, name))
+        if self.contact_law != "soft":
+            allowed = "0 (the planar twin's) unless contact_law = soft"
+            raise ParameterError("wheel_load_N", self.wheel_load_N, allowed, where)
+        cone = [e for e in self.soft_effects if e in CONE_EFFECTS]
+        if cone:
+            raise ParameterError(
+                "soft_effects", self.soft_effects,
+                f"no {cone[0]} with a wheel support (the cone law models the planar chassis)",
+                where,
+            )  # fmt: skip
+
+    def _check_roll(self, where: str) -> None:
+        """No roll transfer (both 0), or a lever > 0 and a spin inertia >= 0 with a support."""
+        names = ("roll_lever_m", "wheel_spin_inertia_kg_m2")
+        if not any(_given(getattr(self, name)) for name in names):
+            return
+        check_positive(where, "roll_lever_m", self.roll_lever_m)
+        spin = self.wheel_spin_inertia_kg_m2
+        if spin != 0.0 or isinstance(spin, bool):
+            check_positive(where, "wheel_spin_inertia_kg_m2", spin)
+        if self.wheel_support is None or "rolling_radius" not in self.soft_effects:
+            allowed = "0 unless a wheel support is given and rolling_radius is an effect"
+            raise ParameterError("roll_lever_m", self.roll_lever_m, allowed, where)
+
+    @property
+    def roll_transfer(self) -> bool:
+        """Whether the wheels' loads shift with the turn (``roll_lever_m`` > 0)."""
+        return self.roll_lever_m > 0.0
+
+    @property
+    def wheel_support(self) -> WheelSupport | None:
+        """The wheels' support the soft law reproduces, or None for the planar twin's."""
+        if self.wheel_load_N == 0.0:
+            return None
+        return WheelSupport(self.wheel_load_N, self.wheel_inverse_inertia_1_kg)

@@ -66,7 +66,7 @@ from ddxval.reference.options import (
     ReferenceOptions,
     SoftEffect,
 )
-from ddxval.soft_contact import soft_contact
+from ddxval.soft_contact import lever_load_coefficients, soft_contact
 
 # Graph parameter name -> RobotParameters field (one source of truth for the numbers). Both
 # motor-and-wheel parts and the chassis part are bound to these shared parameters.
@@ -120,14 +120,24 @@ def motor_and_wheel(parameters: RobotParameters = PAPER_PARAMETERS) -> BondGraph
     return part
 
 
-def chassis(parameters: RobotParameters = PAPER_PARAMETERS, side_slip: bool = False) -> BondGraph:
+def chassis(
+    parameters: RobotParameters = PAPER_PARAMETERS,
+    side_slip: bool = False,
+    cm_offset: bool = False,
+) -> BondGraph:
     """The chassis of Fig. 2 as a part: forward speed 1_v (I:m) and yaw rate 1_theta (I:Iz),
-    and the inertial-frame kinematics (MTF:cos, MTF:sin, integrators x, y, theta).
+    and the inertial-frame kinematics (MTF:cos, MTF:sin, integrators x, y, theta) of the axle
+    midpoint.
 
     Ports ``forward`` (1_v) and ``yaw`` (1_theta); with ``side_slip``, also ``lateral`` (1_u,
-    the lateral speed along the chassis' left axis, with its own I:m_u = m) and the rotating
-    frame's MGY of modulus -m theta_dot between 1_v and 1_u (module docstring).
-    Detectors v, theta_dot (and u); integrators theta, x, y.
+    the axle's lateral speed along the chassis' left axis, with its own I:m_u = m) and the
+    rotating frame's MGY of modulus -m theta_dot between 1_v and 1_u (module docstring).
+    With ``cm_offset``, the centre of mass sits d (parameter ``d``) ahead of the axle: its
+    lateral speed is u_c = u + d theta_dot, a junction 1_uc fed through 0_c by 1_u and by TF:d
+    from 1_theta (from 1_theta alone without side-slip), which holds I:m_u and the MGY instead of
+    1_u: m (dv/dt - u_c theta_dot) = F1 + F2, m (du_c/dt + v theta_dot) = the lateral forces,
+    Iz (about the CM) turning under the torques about the CM, the lateral forces' d included.
+    Detectors v, theta_dot (and u); integrators theta, x, y (of the axle midpoint).
     """
     p = parameters
     part = BondGraph("chassis")
@@ -146,10 +156,9 @@ def chassis(parameters: RobotParameters = PAPER_PARAMETERS, side_slip: bool = Fa
         part.bond(mtf, f"1_{axis}")
     moved = {axis: part.detect_flow(f"{axis}_dot", f"1_{axis}") for axis in ("x", "y")}
     if side_slip:
-        part.add(OneJunction("1_u"), I("m_u", mass), MGY("MGY_rot", -mass * theta_dot))
-        part.bond("1_u", "m_u")
-        part.bond("1_v", "MGY_rot")
-        part.bond("MGY_rot", "1_u")
+        part.add(OneJunction("1_u"))
+        if not cm_offset:  # the lateral inertia on the axle's own lateral speed
+            _lateral_inertia(part, "1_u", mass, theta_dot)
         part.detect_flow("u", "1_u")
         part.add(OneJunction("1_xu"), OneJunction("1_yu"))
         part.add(MTF("MTF_usin", -sin(theta)), MTF("MTF_ucos", cos(theta)))
@@ -158,11 +167,35 @@ def chassis(parameters: RobotParameters = PAPER_PARAMETERS, side_slip: bool = Fa
             part.bond(mtf, f"1_{axis}u")
             moved[axis] = moved[axis] + part.detect_flow(f"{axis}u_dot", f"1_{axis}u")
         part.port("lateral", "1_u")
+    if cm_offset:
+        _lateral_inertia(part, _centre_of_mass_junction(part, side_slip), mass, theta_dot)
     for axis in ("x", "y"):
         part.integrate(axis, moved[axis])
     part.port("forward", "1_v")
     part.port("yaw", "1_theta")
     return part
+
+
+def _lateral_inertia(part: BondGraph, junction: str, mass: Expr, theta_dot: Expr) -> None:
+    """I:m_u on the centre of mass' lateral junction, and the rotating frame's MGY to 1_v."""
+    part.add(I("m_u", mass), MGY("MGY_rot", -mass * theta_dot))
+    part.bond(junction, "m_u")
+    part.bond("1_v", "MGY_rot")
+    part.bond("MGY_rot", junction)
+
+
+def _centre_of_mass_junction(part: BondGraph, side_slip: bool) -> str:
+    """1_uc, the lateral speed u_c = u + d theta_dot of a centre of mass d ahead of the axle."""
+    part.add(OneJunction("1_uc"), TF("TF_d", part.param("d", 0.0)))
+    part.bond("1_theta", "TF_d")
+    if side_slip:
+        part.add(ZeroJunction("0_c"))
+        part.bond("1_u", "0_c")
+        part.bond("TF_d", "0_c")
+        part.bond("0_c", "1_uc")
+    else:
+        part.bond("TF_d", "1_uc")
+    return "1_uc"
 
 
 def chassis_signal(name: str) -> Sym:
@@ -175,10 +208,15 @@ def build_robot_graph(
     contact_law: ContactLaw = "paper",
     slip_scale_m_s: float = 0.01,
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
+    roll_transfer: bool = False,
+    cm_offset: bool = False,
 ) -> BondGraph:
     """The robot's bond graph (paper Fig. 2) with the chosen wheel-ground contact law: two
     motor-and-wheel parts and a chassis part, joined at each wheel's contact junction
     0_F (the ground force), which meets the chassis through 1_v and, through TF_l (+-l), 1_theta.
+    With ``roll_transfer`` (soft law with the rolling radius), each wheel's TF_r is modulated by
+    its own load (``rolling_levers``). With ``cm_offset`` the centre of mass sits ``d`` ahead of
+    the axle (``chassis``).
     """
     if contact_law not in CONTACT_LAWS:
         raise ValueError(f"contact_law = {contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}")
@@ -193,11 +231,17 @@ def build_robot_graph(
         lever = g.param("rho", p.wheel_radius_m)
         creep = g.param("c", 1.0)
         contact_mass = g.param("m_c", 1.0)
-    g.include(chassis(p, side_slip="side_slip" in effects), CHASSIS,
-              bind={"m": shared["m"], "Iz": shared["Iz"]})  # fmt: skip
-    motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")} | {"r": lever}
+    bind = {"m": shared["m"], "Iz": shared["Iz"]}
+    if cm_offset:
+        bind["d"] = g.param("d", 0.0)
+    g.include(chassis(p, side_slip="side_slip" in effects, cm_offset=cm_offset), CHASSIS,
+              bind=bind)  # fmt: skip
+    levers: dict[str, Expr] = {side: lever for side in SIDES}
+    if contact_law == "soft" and roll_transfer and "rolling_radius" in effects:
+        levers = rolling_levers(g, lever, "side_slip" in effects)
+    motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
-        g.include(motor_and_wheel(p), part, bind=motor_bind)
+        g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side]})
         lever_arm = shared["l"] if side == "1" else -shared["l"]
         g.add(OneJunction(f"1_v{side}"), ZeroJunction(f"0_F{side}"), TF(f"TF_l{side}", lever_arm))
         g.bond(f"{part}.rim", f"1_v{side}")
@@ -213,6 +257,37 @@ def build_robot_graph(
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
     return g
+
+
+ROLL_PARAMETERS = ("rho_N", "rho_NN", "k_v", "k_u", "k_w")
+"""The roll load transfer's coefficients (``rolling_levers``, ``parameter_values``)."""
+
+
+def rolling_levers(g: BondGraph, rho: Expr, side_slip: bool) -> dict[str, Expr]:
+    """Each wheel's lever arm under the turn's roll load transfer, by wheel index.
+
+    The load moves from the inner wheel to the outer, dN = (h F_lat + I_spin (w1 + w2)
+    theta_dot) / l between them: the lateral ground force F_lat at the contact points, h below
+    the centre of mass, and the spinning wheels' gyroscopic torque. F_lat = m (du/dt + v
+    theta_dot) is k_v v theta_dot + k_u u, as ``roll_values`` sets them: with side-slip and
+    contact inertia (each wheel's lateral force -c u - m_c (du/dt + v theta_dot)),
+    F_lat = -2 c u m / (m + 2 m_c) exactly (the centre of mass on the axle), transients
+    included; else m v theta_dot, the steady turn's. Wheel 1 (left, inner in a left turn)
+    carries -dN/2 more, wheel 2 +dN/2. Its lever arm r - s(N)/2 follows its load, to second
+    order about the rest load: rho + rho_N dN_j + rho_NN dN_j^2.
+    """
+    slope, curve = g.param("rho_N", 0.0), g.param("rho_NN", 0.0)
+    k_v, k_u, k_w = g.param("k_v", 0.0), g.param("k_u", 0.0), g.param("k_w", 0.0)
+    spin = signal_symbol(f"{SIDES['1']}.w") + signal_symbol(f"{SIDES['2']}.w")
+    theta_dot = chassis_signal("theta_dot")
+    transfer = (k_v * chassis_signal("v") + k_w * spin) * theta_dot
+    if side_slip:
+        transfer = transfer + k_u * chassis_signal("u")
+    levers: dict[str, Expr] = {}
+    for side, share in (("1", -0.5), ("2", 0.5)):
+        load = share * transfer
+        levers[side] = rho + slope * load + curve * load * load
+    return levers
 
 
 def _graph_name(contact_law: str, effects: tuple[str, ...]) -> str:
@@ -255,13 +330,18 @@ def _soft_contact(
             g.bond(f"J_lat{side}", lateral, name=f"lat_j{side}")
 
 
-def model_key(options: ReferenceOptions) -> tuple[ContactLaw, tuple[SoftEffect, ...]]:
-    """What selects the compiled model: the law, and the soft effects for the soft law (the
-    graph's: the cone law's effects are simulated by ``reference.cone``)."""
+def model_key(
+    options: ReferenceOptions,
+) -> tuple[ContactLaw, tuple[SoftEffect, ...], bool, bool]:
+    """What selects the compiled model: the law, for the soft law its effects (the graph's:
+    the cone law's effects are simulated by ``reference.cone``) and the roll load transfer, and
+    whether the centre of mass is off the axle."""
     law = options.contact_law
+    offset = options.cm_ahead_of_axle_m != 0.0
     if law != "soft":
-        return law, ()
-    return law, tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
+        return law, (), False, offset
+    effects = tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
+    return law, effects, options.roll_transfer, offset
 
 
 def uses_cone_law(options: ReferenceOptions) -> bool:
@@ -271,7 +351,10 @@ def uses_cone_law(options: ReferenceOptions) -> bool:
 
 @cache
 def robot_model(
-    contact_law: ContactLaw, soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS
+    contact_law: ContactLaw,
+    soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
+    roll_transfer: bool = False,
+    cm_offset: bool = False,
 ) -> Model:
     """The compiled reference model for a contact law (parameters are set per simulation).
 
@@ -279,7 +362,8 @@ def robot_model(
     than the momenta: the same equations, better scaled for the solvers (LSODA takes 883
     right-hand sides for the paper's 20 s turn instead of 1097, and stays non-stiff).
     """
-    graph = build_robot_graph(contact_law=contact_law, soft_effects=soft_effects)
+    graph = build_robot_graph(contact_law=contact_law, soft_effects=soft_effects,
+                              roll_transfer=roll_transfer, cm_offset=cm_offset)  # fmt: skip
     return compile_model(derive_equations(graph, variables="co-energy"))
 
 
@@ -287,14 +371,43 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
     """Graph parameter values from the shared parameter record and the reference's options."""
     values = {name: getattr(parameters, field) for name, field in PARAMETER_FIELDS.items()}
     values["v_s"] = options.slip_scale_m_s
+    if options.cm_ahead_of_axle_m != 0.0:
+        values["d"] = options.cm_ahead_of_axle_m
     if options.contact_law == "soft":
-        contact = soft_contact(parameters, options.soft)
+        contact = soft_contact(parameters, options.soft, options.wheel_support)
         radius = parameters.wheel_radius_m
         values["rho"] = (
             contact.rolling_radius_m if "rolling_radius" in options.soft_effects else radius
         )
         values["c"] = contact.creep_damping_N_s_per_m
         values["m_c"] = contact.contact_mass_kg
+        if options.roll_transfer:
+            values |= roll_values(parameters, options)
+    return values
+
+
+def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
+    """``rolling_levers``' coefficients: rho_N, rho_NN of the lever's load dependence
+    (``lever_load_coefficients``), k_v = m h / l or k_u = -2 c m h / ((m + 2 m_c) l)
+    (``rolling_levers``), and k_w = I_spin / l (all 0 without a roll lever)."""
+    support = options.wheel_support
+    if support is None or not options.roll_transfer:
+        return dict.fromkeys(ROLL_PARAMETERS, 0.0)
+    p = parameters
+    slope, curve = lever_load_coefficients(options.soft, support, p.wheel_radius_m)
+    half_axle, lever = p.half_axle_m, options.roll_lever_m
+    # The roll itself, phi = (s2 - s1) / (2 l), does not move the weight over the wheels'
+    # contact points: the centre of mass is on the axle, and a sphere touches the floor right
+    # below its centre, so the contact points roll with the axle.
+    values = {"rho_N": slope, "rho_NN": curve, "k_v": p.mass_kg * lever / half_axle, "k_u": 0.0,
+              "k_w": options.wheel_spin_inertia_kg_m2 / half_axle}  # fmt: skip
+    if {"side_slip", "contact_inertia"} <= set(options.soft_effects):
+        contact = soft_contact(p, options.soft, support)
+        m, m_c = p.mass_kg, contact.contact_mass_kg
+        values["k_v"] = 0.0
+        values["k_u"] = (
+            -2.0 * contact.creep_damping_N_s_per_m * m / (m + 2.0 * m_c) * lever / half_axle
+        )
     return values
 
 

@@ -9,17 +9,40 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from ddxval.mjcf.build import CM_OFFSET_M
 from ddxval.mjcf.simulate import mujoco_options
+from ddxval.mjcf.support import roll_transfer, twin_wheel_support
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options
 from ddxval.scenario import Scenario
-from ddxval.soft_contact import SoftConstraint
+from ddxval.soft_contact import SoftConstraint, WheelSupport
 
 
 def twin_constraint(scenario: Scenario) -> SoftConstraint:
     """The wheel-floor constraint settings the MuJoCo twin runs this scenario with."""
     return mujoco_options(scenario).soft_constraint
+
+
+def twin_support(scenario: Scenario) -> WheelSupport | None:
+    """How the twin's wheels rest on the floor where it is not the planar twin's (the free
+    chassis on casters: ``ddxval.mjcf.support``), else None."""
+    options = mujoco_options(scenario)
+    if options.variant == "planar":
+        return None
+    return twin_wheel_support(scenario.parameters, options)
+
+
+def twin_roll_transfer(scenario: Scenario) -> tuple[float, float]:
+    """(h, I_spin) of the twin's roll load transfer (``ddxval.mjcf.support.roll_transfer``;
+    (0, 0) for the planar twin, which cannot roll)."""
+    return roll_transfer(scenario.parameters, mujoco_options(scenario))
+
+
+def twin_cm_offset_m(scenario: Scenario) -> float:
+    """Where the twin's centre of mass sits ahead of the axle (``ddxval.mjcf.build``)."""
+    options = mujoco_options(scenario)
+    return CM_OFFSET_M[options.casters] if options.variant == "free" else 0.0
 
 
 def with_twin_soft_default(scenario: Scenario, soft_given: bool) -> Scenario:
@@ -39,9 +62,23 @@ def with_matched_soft_law(
     *,
     rtol: float | None = None,
     atol: float | None = None,
+    support: WheelSupport | None = None,
+    roll: tuple[float, float] | None = None,
+    cm_offset_m: float | None = None,
 ) -> Scenario:
-    """The scenario with the reference on the soft law matched to its MuJoCo options."""
+    """The scenario with the reference on the soft law matched to its MuJoCo options (and,
+    given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``; given
+    ``roll`` (h, I_spin) too, to its roll load transfer: ``twin_roll_transfer``; given
+    ``cm_offset_m``, to where its centre of mass sits: ``twin_cm_offset_m``)."""
     options = reference_options(scenario)
+    if support is not None:
+        lever, spin = (0.0, 0.0) if roll is None else roll
+        options = replace(options, contact_law="soft", soft_effects=effects,
+                          wheel_load_N=support.normal_load_N,
+                          wheel_inverse_inertia_1_kg=support.inverse_inertia_1_kg,
+                          roll_lever_m=lever, wheel_spin_inertia_kg_m2=spin)  # fmt: skip
+    if cm_offset_m is not None:
+        options = replace(options, cm_ahead_of_axle_m=cm_offset_m)
     aligned: ReferenceOptions = replace(
         options,
         contact_law="soft",
