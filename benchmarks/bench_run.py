@@ -17,7 +17,8 @@ stage lasts from the line before it to its own line:
     report       -> "report: ..." (the figures and report.md)
     exit         -> the process has ended
 
-A stage that the code under test overlaps with another shows only the time it adds.
+Stages are listed in the order their lines arrive; one that the code under test overlaps with
+another shows only the time it adds after the line before it.
 
 ``--baseline DIR`` names another source tree of ddxval with its own ``.venv`` (e.g. an older
 commit unpacked with ``git archive``): its rounds are interleaved with ours (A B, B A, A B...),
@@ -74,17 +75,22 @@ def one_run(tree: Path, out: Path) -> dict[str, float]:
 
 
 def _stages(arrivals: list[tuple[float, str]], ended: float) -> dict[str, float]:
+    """Each stage's seconds: from the line before its own, in the order the lines arrived
+    (the run overlaps stages, so the recording's line may come before the bundle's)."""
     first = next(line for _, line in arrivals if line.startswith("ddxval "))
     count = first.split(": ")[1].split()[0]  # "ddxval 0.1.0: 21 scenarios"
-    times: dict[str, float] = {}
-    previous = 0.0
+    ends: list[tuple[float, str]] = []
     for stage, starts in STAGES:
         prefixes = tuple(starts.format(n=count).split("|"))
         at = [t for t, line in arrivals if line.startswith(prefixes)]
         if not at:
             raise RuntimeError(f"no line for stage {stage} ({starts!r})")
-        times[stage] = at[-1] - previous
-        previous = at[-1]
+        ends.append((at[-1], stage))
+    times: dict[str, float] = {}
+    previous = 0.0
+    for at, stage in sorted(ends):
+        times[stage] = at - previous
+        previous = at
     times["exit"] = ended - previous
     times["total"] = ended
     return times
