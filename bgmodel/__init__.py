@@ -16,7 +16,10 @@ detectors, a diode in series with a resistor) and nonlinear eliminations of depe
 are solved by Newton inside the right-hand side (``implicit_solution`` is the same mechanism
 for a user's own implicit law); sources of t or profiles with ``derivative()`` may drive
 dependent storage; ``simulate`` switches which storage keeps the state where a choice turns
-singular, and names the law behind a NaN (``DomainError``).
+singular, and names the law behind a NaN (``DomainError``). Laws that change form along a run
+(contact made and lost, stick and slip) are hybrid systems: ``simulate_hybrid`` integrates
+named modes joined by guarded transitions with reset maps, and ``filippov_sliding`` gives the
+sliding mode on a surface both sides' fields push towards (``bgmodel.hybrid``).
 """
 
 from bgmodel.causality import CausalGraph, assign_causality
@@ -44,8 +47,10 @@ from bgmodel.errors import (
     DerivativeCausalityError,
     DomainError,
     ImplicitSolveError,
+    ModeChangeLimitError,
     SimulationFailedError,
     SingularReductionError,
+    SlidingModeError,
 )
 from bgmodel.expr import (
     TIME,
@@ -64,6 +69,7 @@ from bgmodel.expr import (
     user_function,
 )
 from bgmodel.graph import Bond, BondGraph
+from bgmodel.hybrid import Guard, HybridResult, Mode, filippov_sliding, simulate_hybrid, to_mode
 from bgmodel.implicit import implicit_solution
 from bgmodel.simulate import Model, SimulationResult, compile_model, simulate
 
@@ -83,9 +89,13 @@ __all__ = [
     "DerivativeCausalityError",
     "DomainError",
     "Element",
+    "Guard",
+    "HybridResult",
     "I",
     "ImplicitSolveError",
     "Input",
+    "Mode",
+    "ModeChangeLimitError",
     "Model",
     "OneJunction",
     "R",
@@ -95,6 +105,7 @@ __all__ = [
     "SimulationFailedError",
     "SimulationResult",
     "SingularReductionError",
+    "SlidingModeError",
     "StateEquations",
     "StateVariable",
     "ZeroJunction",
@@ -104,6 +115,7 @@ __all__ = [
     "cos",
     "derive_equations",
     "exp",
+    "filippov_sliding",
     "implicit_solution",
     "log",
     "maximum",
@@ -111,9 +123,11 @@ __all__ = [
     "piecewise",
     "sign",
     "simulate",
+    "simulate_hybrid",
     "sin",
     "sqrt",
     "symbol",
     "tanh",
+    "to_mode",
     "user_function",
 ]

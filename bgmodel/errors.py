@@ -116,3 +116,25 @@ class DomainError(SimulationFailedError):
             time_s,
             f"{where} left its domain: {operation} {detail}" + (f" (at {shown})" if shown else ""),
         )
+
+
+class ModeChangeLimitError(SimulationFailedError):
+    """A hybrid run (``bgmodel.hybrid``) that changed mode more often than allowed: usually a
+    Zeno accumulation (impacts ever closer together) or a chatter across a surface that a
+    sliding mode should hold.
+
+    Attributes:
+        limit: the number of mode changes allowed.
+    """
+
+    def __init__(self, time_s: float, limit: int) -> None:
+        self.limit = limit
+        super().__init__(
+            time_s,
+            f"more than {limit} mode changes (a Zeno accumulation, or a chatter that a sliding "
+            "mode would hold?)",
+        )
+
+
+class SlidingModeError(ValueError):
+    """No Filippov sliding mode on a surface that does not attract both vector fields."""
