@@ -8,10 +8,13 @@ on the robot's rows by ``reference.robot_cone_solver``, warm-started from the pr
 side's solution; in plain floats, as is the rest of the right-hand side: with arrays of six,
 numpy's per-call overhead would be most of its cost), a nonlinear algebraic loop that couples
 the chassis' height, both wheels' normal rows and their tangential rows (and so both motors'
-wheels) through the cone projection. The engine (``bgmodel``) has no
-Newton-solved multiport laws, modes or sliding modes yet, so the motors and the chassis are
-written here in the same co-energy states as the graph's ``soft`` law (currents, wheel speeds,
-chassis v, u, omega), with the same equations where the contact is inside the cone.
+wheels) through the cone projection. The motors and the chassis are written here in the same
+co-energy states as the graph's ``soft`` law (currents, wheel speeds, chassis v, u, omega),
+with the same equations where the contact is inside the cone. The engine provides the rest:
+the modes below, their guarded transitions, the known landing time and the sliding mode's
+Filippov combination are ``bgmodel.hybrid``'s (``simulate_hybrid``, ``filippov_sliding``); the
+MuJoCo primal cone problem at each right-hand side stays outside it, solved by
+``reference.robot_cone_solver`` in plain floats.
 
 Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones; C source
 ``engine_core_constraint.c``: ``getimpedance``, ``mj_makeImpedance``, ``mj_referenceConstraint``,
@@ -51,12 +54,13 @@ Modes (``normal_dynamics``):
   so only lam of the on-contact friction is transmitted. The mode ends when a_on,z falls to 0
   (the contact holds: back to ``contact``).
 
-Events (``solve_ivp``): contact -> flight when z crosses 0 upwards; a flight is ballistic in z
-(a_z = -g), so it lands after 2 vz / g, back in contact at the speed it left. A contact that
-reaches z = 0 at a speed below ``bounce_speed_m_s`` (the flights having shrunk geometrically, a
-Zeno accumulation) enters the sliding mode directly, at the cost of that small vertical speed.
-With ``friction_cone`` alone the chassis height is held at the rest sink (vz = 0, no normal
-motion): the cone with the wheels kept on the floor.
+Transitions (``cone_modes``, guards and a known end of ``bgmodel.hybrid``): contact -> flight
+when z crosses 0 upwards; a flight is ballistic in z (a_z = -g), so it lands after 2 vz / g,
+back in contact at the speed it left. A contact that reaches z = 0 at a speed below
+``bounce_speed_m_s`` (the flights having shrunk geometrically, a Zeno accumulation) enters the
+sliding mode directly, at the cost of that small vertical speed. With ``friction_cone`` alone
+the chassis height is held at the rest sink (vz = 0, no normal motion): the cone with the
+wheels kept on the floor, one mode.
 """
 
 from __future__ import annotations
@@ -67,8 +71,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
+from bgmodel.errors import ModeChangeLimitError, SimulationFailedError
+from bgmodel.hybrid import Guard, Jump, Mode, filippov_sliding, simulate_hybrid, to_mode
 from ddxval.errors import SimulationError
 from ddxval.parameters import RobotParameters
 from ddxval.reference.cone_solver import ConeSolveError
@@ -83,6 +88,7 @@ Solution = tuple[Vector, Forces]
 STATES = ("i1", "i2", "w1", "w2", "v", "u", "omega", "theta", "x", "y", "z", "vz")
 """The cone law's states: currents A, wheel speeds rad/s, chassis v, u m/s, omega rad/s,
 heading rad, position x, y m, height z m (0: the wheels touch the floor), vertical speed m/s."""
+Z, VZ = STATES.index("z"), STATES.index("vz")
 CONTACT, FLIGHT, SLIDING = "contact", "flight", "sliding"
 START_GUARD_S = 1e-9
 """A contact entered at the floor's surface ignores crossings in its first nanosecond."""
@@ -151,10 +157,13 @@ class ConeModel:
         a_on, force = self._solve(a0, x, v, u, omega, w1, w2, vz)
         if mode == CONTACT:
             return a_on, force, 1.0
+        # Filippov on z = 0: n . a_on = a_on,z (lifting), n . a_off = -g (falling), so
+        # lam = g / (a_on,z + g); continued past the exit (a_on,z < 0), which the step that
+        # locates the exit samples
         g = self.p.gravity_m_s2
-        share = g / (a_on[2] + g)
-        blend = [share * on + (1.0 - share) * free for on, free in zip(a_on, a0, strict=True)]
-        return blend, tuple(tuple(share * f for f in wheel) for wheel in force), share  # type: ignore[return-value]
+        blend, share = filippov_sliding(a_on, a0, a_on[2], -g, beyond_exit=True)
+        lifted = tuple(tuple(share * f for f in wheel) for wheel in force)
+        return blend.tolist(), lifted, share  # type: ignore[return-value]
 
     def forces_and_acceleration(self, t: float, y: Array, mode: str) -> tuple[Array, Array, float]:
         """(accelerations a, contact forces (2, 3), contact share lam) in ``mode`` at (t, y)."""
@@ -276,30 +285,50 @@ class ConeRun:
     nfev: int
 
 
-def _mode_events(model: ConeModel, entered: list[float]) -> dict[str, list[Callable[..., float]]]:
-    """Each mode's terminal events: contact ends when z crosses 0 upwards, the sliding mode when
-    the on-contact lift a_on,z falls through 0; a flight's end is known (ballistic)."""
+def cone_modes(model: ConeModel) -> dict[str, Mode]:
+    """The cone law's modes for ``bgmodel.hybrid`` (module docstring): with the normal dynamics,
+    contact ends when z crosses 0 upwards (guarded just after its entry, which may be at the
+    floor's surface going in), into a flight or, below the bounce speed, the sliding mode (or
+    contact again where nothing lifts); a flight's landing is known (ballistic); the sliding
+    mode ends when the on-contact lift a_on,z falls through 0. Without them: contact alone."""
+    law = model.law
 
-    def upward(t: float, y: Array) -> float:
-        # A contact entered at the floor's surface starts at z = 0 going in: the guard keeps
-        # the root finder from returning that start as a crossing.
-        return -1.0 if t - entered[0] < START_GUARD_S else y[10]
+    def field(mode: str) -> Callable[[float, Array], Array]:
+        return lambda t, y: model.derivative(t, y, mode)
 
-    upward.terminal = True  # type: ignore[attr-defined]
-    upward.direction = 1.0  # type: ignore[attr-defined]
+    if not law.normal_dynamics:
+        return {CONTACT: Mode(field(CONTACT))}
 
-    def holds(t: float, y: Array) -> float:
-        return model.lift(t, y)
+    def leave_floor(t: float, y: Array) -> tuple[str, Array]:
+        y[Z] = 0.0
+        if y[VZ] <= law.bounce_speed_m_s:
+            mode = SLIDING if model.lift(t, y) > 0.0 else CONTACT
+            y[VZ] = 0.0
+            return mode, y
+        return FLIGHT, y
 
-    holds.terminal = True  # type: ignore[attr-defined]
-    holds.direction = -1.0  # type: ignore[attr-defined]
-    return {CONTACT: [upward], SLIDING: [holds], FLIGHT: []}
+    def landing(t: float, y: Array) -> tuple[float, Jump]:
+        speed = float(y[VZ])  # ballistic: it lands after 2 vz / g at the speed it left
+
+        def land(t_land: float, y_land: Array) -> tuple[str, Array]:
+            y_land[Z], y_land[VZ] = 0.0, -speed
+            return CONTACT, y_land
+
+        return t + 2.0 * speed / law.parameters.gravity_m_s2, land
+
+    upward = Guard(lambda t, y: y[Z], 1.0, leave_floor, start_guard_s=START_GUARD_S)
+    holds = Guard(model.lift, -1.0, to_mode(CONTACT))
+    return {
+        CONTACT: Mode(field(CONTACT), [upward]),
+        FLIGHT: Mode(field(FLIGHT), end=landing),
+        SLIDING: Mode(field(SLIDING), [holds]),
+    }
 
 
 def _rest(law: ConeLaw) -> Array:
     """The robot at rest on the floor, sunk in by the rest sink."""
     y = np.zeros(len(STATES))
-    y[STATES.index("z")] = -law.rest_sink_m
+    y[Z] = -law.rest_sink_m
     return y
 
 
@@ -317,70 +346,21 @@ def run_cone_law(
     """Integrate the cone law over the sample grid (modes and events: module docstring), from
     rest on the floor at the rest sink unless ``initial_state`` (order ``STATES``) is given."""
     model = ConeModel(law, left, right)
-    y = _rest(law) if initial_state is None else np.array(initial_state, dtype=float)
-    t_end = float(sample_times_s[-1])
-    stops = sorted({b for b in breakpoints_s if 0.0 < b < t_end} | {t_end})
-    mode, t, nfev, changes = CONTACT, 0.0, 0, 0
-    pieces: list[tuple[float, float, object, str]] = []
-    bounce = law.bounce_speed_m_s
-    landing = lift_off_speed = 0.0
-    entered = [0.0]  # when the current mode began
-    events = _mode_events(model, entered)
-    g = law.parameters.gravity_m_s2
-    for stop in stops:
-        while t < stop:
-            end = stop
-            if mode == FLIGHT:  # ballistic: it lands after 2 vz / g (vz at lift-off)
-                end = min(stop, landing)
-            solution = solve_ivp(
-                lambda s, state, m=mode: model.derivative(s, state, m),
-                (t, end), y, method=method, rtol=rtol, atol=atol, dense_output=True,
-                events=events[mode] if law.normal_dynamics else None,
-            )  # fmt: skip
-            nfev += solution.nfev
-            if solution.status < 0:
-                raise SimulationError("reference", float(solution.t[-1]), solution.message)
-            pieces.append((t, float(solution.t[-1]), solution.sol, mode))
-            y = solution.y[:, -1].copy()
-            t = float(solution.t[-1])
-            if mode == FLIGHT and t >= landing:
-                y[10], y[11] = 0.0, -lift_off_speed
-                mode, changes = CONTACT, changes + 1
-            elif solution.status == 1 and mode == CONTACT:
-                y[10] = 0.0
-                changes += 1
-                if y[11] <= bounce:
-                    mode = SLIDING if model.lift(t, y) > 0.0 else CONTACT
-                    y[11] = 0.0
-                else:
-                    mode, lift_off_speed = FLIGHT, float(y[11])
-                    landing = t + 2.0 * lift_off_speed / g
-            elif solution.status == 1:
-                mode, changes = CONTACT, changes + 1
-            else:
-                continue
-            entered[0] = t
-            if changes > MAX_MODE_CHANGES:
-                raise SimulationError("reference", t, "cone law: too many contact mode changes")
-    return _sampled(model, pieces, sample_times_s, nfev, changes)
-
-
-def _sampled(model: ConeModel, pieces: list[tuple[float, float, object, str]],
-             times: Array, nfev: int, changes: int) -> ConeRun:  # fmt: skip
-    """States, forces and contact share at the sample times, from each piece's dense output."""
-    n = len(times)
-    states = np.empty((n, len(STATES)))
+    y0 = _rest(law) if initial_state is None else np.array(initial_state, dtype=float)
+    try:
+        run = simulate_hybrid(
+            cone_modes(model), CONTACT, y0, (0.0, float(sample_times_s[-1])), sample_times_s,
+            breakpoints=breakpoints_s, method=method, rtol=rtol, atol=atol,
+            max_mode_changes=MAX_MODE_CHANGES,
+        )  # fmt: skip
+    except ModeChangeLimitError as error:
+        raise SimulationError("reference", error.time_s,
+                              "cone law: too many contact mode changes") from error  # fmt: skip
+    except SimulationFailedError as error:
+        raise SimulationError("reference", error.time_s, error.reason) from error
+    n = len(run.t)
     force = np.empty((n, 2, 3))
     share = np.empty(n)
-    index = 0
-    for number, (start, stop, sol, mode) in enumerate(pieces):
-        last = number == len(pieces) - 1
-        while index < n and (times[index] < stop or (last and times[index] <= stop)):
-            if times[index] < start:
-                index += 1
-                continue
-            state = sol(times[index])  # type: ignore[operator]
-            _, f, lam = model.forces_and_acceleration(float(times[index]), state, mode)
-            states[index], force[index], share[index] = state, f, lam
-            index += 1
-    return ConeRun(times, states, force, share, changes, nfev)
+    for k, (t, mode) in enumerate(zip(run.t, run.modes, strict=True)):
+        _, force[k], share[k] = model.forces_and_acceleration(float(t), run.y[:, k], mode)
+    return ConeRun(run.t, np.ascontiguousarray(run.y.T), force, share, run.mode_changes, run.nfev)

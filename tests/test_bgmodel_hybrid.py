@@ -29,7 +29,7 @@ def _dropped_ball(e: float) -> dict[str, Mode]:
     def bounce(t: float, y: np.ndarray) -> tuple[str, np.ndarray]:
         return "fall", np.array([0.0, -e * y[1]])
 
-    floor = Guard(lambda t, y: y[0], -1.0, bounce, start_guard_s=1e-12)
+    floor = Guard(lambda t, y: y[0], -1.0, bounce)
     return {"fall": Mode(lambda t, y: [y[1], -G], [floor])}
 
 

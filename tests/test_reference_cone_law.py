@@ -8,7 +8,7 @@ import numpy as np
 from ddxval.compare.inputs.scenario_file import builtin_scenario
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
 from ddxval.reference.simulator import simulate_reference
-from ddxval.voltage import Constant
+from ddxval.voltage import Constant, Step
 
 
 def _skid(effects: tuple, duration_s: float = 1.0, mu: float = 0.1):
@@ -55,3 +55,19 @@ def test_with_the_height_held_the_cone_caps_friction_but_nothing_lifts() -> None
     # the cone's projection raises f_n above m g / 2 where a wheel slides (the normal row gains
     # + mu |jar_t| / (R (1 + mu^2))): the loads then hold more than the weight
     assert np.max(run.N1 + run.N2) > p.mass_kg * p.gravity_m_s2 * (1 + 1e-3)
+
+
+def test_the_sliding_mode_ends_when_the_slip_dies_down() -> None:
+    # Motors off at 1.5 s: the wheels' slip decays, the lift a_on,z falls through 0 and the
+    # sliding mode hands back to the contact (the step that locates that exit samples the
+    # sliding field just past it, where lam > 1): the contact holds to the end.
+    base = builtin_scenario("skid_low_mu")
+    scenario = dataclasses.replace(base, left_voltage=Step(-10.0, 0.0, 1.5),
+                                   right_voltage=Step(15.0, 0.0, 1.5))  # fmt: skip
+    options = ReferenceOptions(contact_law="soft", soft_effects=SOFT_EFFECTS, method="RK45")
+    run = simulate_reference(scenario.with_options("reference", options))
+    share = run.extras["contact_share"]
+    sliding = (share > 0) & (share < 1)
+    assert np.any(sliding[run.t > 1.5])
+    assert np.all(share[run.t > 3.5] == 1.0)
+    assert np.all(run.extras["z_m"][run.t > 3.5] < 0.0)
