@@ -215,6 +215,7 @@ def simulate_hybrid(
     Args:
         modes: the modes by name.
         mode: the mode at the start (its start guards and known end count from t_span[0]).
+        y0: the state at the start.
         t_eval: the sample times, s, nondecreasing, within ``t_span``.
         breakpoints: times where the inputs jump; each mode's solve restarts there.
         method, rtol, atol: passed to ``solve_ivp``.
