@@ -235,7 +235,10 @@ def simulate_batch(
     left a core idle behind every short group). ``nthread`` defaults to
     ``$DDXVAL_MUJOCO_THREADS``, else the CPU count. If a rollout diverges, that scenario is
     replayed with the step loop, and its ``Failure`` (warning name, failing step's time) takes
-    its place in the returned list; the others are unaffected.
+    its place in the returned list; the others are unaffected. Scenarios the twin cannot tell
+    apart (``_rollout_key``: the same robot, options, voltages and samples, e.g. one case under
+    two reference contact laws) share one rollout: MuJoCo is deterministic, so the numbers are
+    those of separate rollouts.
     """
     plans = [plan_scenario(s) for s in scenarios]
     if nthread is None:
@@ -245,15 +248,42 @@ def simulate_batch(
         nthread = int(given) if given else (os.cpu_count() or 1)
     if isinstance(nthread, bool) or not isinstance(nthread, int) or nthread < 1:
         raise ParameterError("nthread", nthread, "an integer >= 1")
-    longest_first = sorted(range(len(plans)), key=lambda i: plans[i].n_steps, reverse=True)
-    ordered = [plans[i] for i in longest_first]
-    if nthread == 1 or len(plans) <= 1:
+    keys = [_rollout_key(plan) for plan in plans]
+    first_of: dict[tuple[object, ...], int] = {}
+    for i, key in enumerate(keys):
+        first_of.setdefault(key, i)
+    unique = sorted(first_of.values(), key=lambda i: plans[i].n_steps, reverse=True)
+    ordered = [plans[i] for i in unique]
+    if nthread == 1 or len(ordered) <= 1:
         outcomes = [_rollout_one(plan) for plan in ordered]
     else:
-        with ThreadPoolExecutor(min(nthread, len(plans))) as threads:
+        with ThreadPoolExecutor(min(nthread, len(ordered))) as threads:
             outcomes = list(threads.map(_rollout_one, ordered))
-    results = dict(zip(longest_first, outcomes, strict=True))
-    return [results[i] for i in range(len(plans))]
+    results = dict(zip(unique, outcomes, strict=True))
+    return [results[i] if first_of[key] == i else _shared(results[first_of[key]], plans[i])
+            for i, key in enumerate(keys)]  # fmt: skip
+
+
+def _rollout_key(plan: Plan) -> tuple[object, ...]:
+    """Everything a rollout's numbers depend on: the model's inputs (parameters, options), the
+    voltages held over each step and the steps recorded. Scenarios that differ only in what
+    the twin does not see (their names, the reference's options) have the same key."""
+    return (plan.scenario.parameters, plan.options, plan.controls().tobytes(),
+            plan.sample_steps.tobytes())  # fmt: skip
+
+
+def _shared(outcome: Trajectory | Failure, plan: Plan) -> Trajectory | Failure:
+    """``plan``'s result from the rollout of another scenario with the same key: the same
+    numbers under its own name (its info says whose rollout it is); a failure is run again, so
+    that its message names this scenario."""
+    if isinstance(outcome, Failure):
+        return _rollout_one(plan)
+    copied = {f.name: getattr(outcome, f.name).copy() for f in dataclasses.fields(outcome)
+              if isinstance(getattr(outcome, f.name), np.ndarray)}  # fmt: skip
+    extras = {name: series.copy() for name, series in outcome.extras.items()}
+    info = {**outcome.info, "wall_time_s": 0.0, "rollout_of": outcome.scenario}
+    return dataclasses.replace(outcome, scenario=plan.scenario.name, extras=extras, info=info,
+                               **copied)  # fmt: skip
 
 
 def _rollout_one(plan: Plan) -> Trajectory | Failure:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+
 import mujoco
 import numpy as np
 import pytest
@@ -10,6 +12,7 @@ from mujoco import rollout
 from ddxval import SERIES, Failure, ParameterError, SimulationError, Trajectory, paper_scenario
 from ddxval.mjcf import mujoco_options, prepare, simulate, simulate_batch
 from ddxval.mjcf.options import MujocoOptions
+from ddxval.reference.options import ReferenceOptions
 from ddxval.voltage import Sine, Step
 
 SLALOM = paper_scenario("slalom", 0.0, 0.0, duration_s=3.0).replace(
@@ -92,6 +95,37 @@ def test_divergence_is_an_error_in_the_loop_and_a_recorded_failure_in_the_batch(
     assert isinstance(batched, Failure)
     assert batched.time_s == looped.value.time_s and batched.scenario == "runaway"
     assert "runaway" in batched.message and "mjWARN" in batched.message
+
+
+def test_scenarios_the_twin_cannot_tell_apart_share_one_rollout(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The same robot, MuJoCo options, voltages and samples under another name and another
+    # reference contact law: the twin sees the same inputs, so one rollout serves both, and
+    # its numbers are the step loop's for each (MuJoCo is deterministic). A changed friction
+    # coefficient is a different model and gets its own rollout; so does a repeated failure,
+    # whose message must name its own scenario.
+    module = importlib.import_module("ddxval.mjcf.simulate")
+    calls: list[str] = []
+    original = module._rollout_one
+    monkeypatch.setattr(module, "_rollout_one", lambda plan: calls.append(plan.scenario.name)
+                        or original(plan))  # fmt: skip
+    other_law = SLALOM.replace(name="slalom_rigid").with_options(
+        "reference", ReferenceOptions(contact_law="rigid")
+    )
+    icy_robot = SLALOM.parameters.replace(friction_coefficient=0.05)
+    icy = SLALOM.replace(name="icy", parameters=icy_robot)
+    runaway = paper_scenario("runaway", 9e9, 9e9, duration_s=4.0)
+    batch = simulate_batch([SLALOM, other_law, icy, runaway, runaway.replace(name="runaway2")])
+    assert sorted(calls) == ["icy", "runaway", "runaway2", "slalom"]
+    first, second, third, failed, failed_again = batch
+    assert isinstance(second, Trajectory) and second.scenario == "slalom_rigid"
+    assert second.info["rollout_of"] == "slalom"
+    _assert_identical(simulate(other_law), second)
+    assert isinstance(first, Trajectory) and isinstance(third, Trajectory)
+    assert not np.array_equal(first.x, third.x)
+    assert isinstance(failed, Failure) and isinstance(failed_again, Failure)
+    assert "runaway2" in failed_again.message and failed_again.scenario == "runaway2"
 
 
 def test_batch_rejects_a_bad_thread_count() -> None:
