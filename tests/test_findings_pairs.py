@@ -160,3 +160,17 @@ def test_only_a_robot_whose_wheels_creep_slides_outwards() -> None:
     # a kinematic model (no slip at all, as the unicycle reports) turns on the reference's
     # circle whatever friction that takes: nothing slides
     assert contact_findings(_sliding_turn(0.0), "other") == []
+
+
+def test_a_baseline_change_no_run_of_a_pair_sees_reads_unchanged(
+    shifted_simulators: list[Simulator],
+) -> None:
+    # A shifted copy lies |d| = 0.8 m east of the reference whatever the scenario, so the
+    # variant's divergence from "east" is the baseline's exactly: the finding says unchanged
+    # instead of "800 mm instead of 800 mm".
+    base = paper_scenario("turn", 10.0, 15.0, duration_s=1.0)
+    variant = paper_scenario("turn_harder", 10.0, 12.0, duration_s=1.0).replace(baseline="turn")
+    result = run_suite([base, variant], simulators=[REFERENCE_SIMULATOR, shifted_simulators[0]],
+                       uncertainty=False, budgets=False, metrics=MEASURED)  # fmt: skip
+    (sentence,) = [s for s in findings(result) if "against its baseline" in s]
+    assert sentence.endswith("final divergence from east unchanged at 800 mm.")

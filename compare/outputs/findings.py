@@ -97,10 +97,14 @@ def baseline_findings(result: SuiteResult) -> list[str]:
                 continue
             here = comparison.metrics["position_error_final_m"]
             there = base.comparisons[simulator].metrics["position_error_final_m"]
+            # A change no run of this pair sees (a MuJoCo option, for the unicycle) leaves
+            # the divergence exactly as it was: say so rather than "X instead of X".
+            change = (f"unchanged at {here * 1000:.4g} mm" if here == there
+                      else f"{here * 1000:.4g} mm instead of {there * 1000:.4g} mm")  # fmt: skip
             sentences.append(
                 f"{item.scenario.name} against its baseline {base.scenario.name} "
                 f"({_describe(base.scenario, item.scenario)}): final divergence from "
-                f"{simulator} {here * 1000:.4g} mm instead of {there * 1000:.4g} mm."
+                f"{simulator} {change}."
             )
     return sentences
 
