@@ -1,0 +1,254 @@
+"""The Drake twin's divergence from the reference on a turning run, explained step by step.
+
+With constant voltages U1 != U2 the robot turns, and both models reduce to one set of planar
+equations with different constants (wheel n at lateral offset -/+ l as in the readout:
+wheel 1 at y = +l rolls over the ground at v - l w_z, wheel 2 at v + l w_z):
+
+    L di_n/dt = U_n - R i_n - k w_n,        J dw_n/dt = k i_n - B w_n - r_c F_n,
+    F_1 = c (r_c w_1 - (v - l w_z)),        F_2 = c (r_c w_2 - (v + l w_z)),
+    m (dv/dt - u w_z) = F_1 + F_2,          Iz dw_z/dt = l (F_2 - F_1),
+    m (du/dt + v w_z) = -2 c_lat u          (side-slip; without it u = 0),
+
+v and u the chassis' forward and lateral (left) velocity in its own turning axes. The lateral
+row is Drake's regularised friction across the wheel: it is isotropic (the soft norm of the
+whole tangential velocity), so for slips << v_s its slope sideways is the same mu N / v_s as
+along the heading (``contact`` item 3), and the contact points, on the axle through the centre
+of mass, slide sideways at u. In a steady turn du/dt = 0, so u = -m v w_z / (2 c_lat): the
+wheels creep outwards, 1.8e-5 m/s at 10/15 V (v = 1.04 m/s, w_z = 1.04 rad/s).
+
+- The reference on its ``coulomb`` law (slips << v_ref, so linear): c = mu N / v_ref, r_c = r,
+  no side-slip (its chassis has no lateral velocity).
+- Drake: c = c_lat = mu N / v_s, r_c = r - sink / 2, and SAP's stopping tolerance. SAP checks
+  its optimality criterion first at the previous step's velocities, where the residual is the
+  step's momentum change, dt |A^(1/2) a| in the diag(A)^(-1/2) norm over Drake's generalised
+  velocities, and returns them unchanged once that is <= eps_r |A^(1/2) v| (``contact`` item
+  4). The planar joint's translational velocities are world-frame, so a turning chassis'
+  momentum keeps changing even in a steady turn: its centripetal part m v w_z per second. The
+  criterion then needs dt sqrt(m) v w_z <= eps_r |A^(1/2) v|, i.e. w_z below 5e-3 rad/s at 10/15
+  V and 1 ms, 150x less than the turn's: a turning robot never freezes. What SAP leaves
+  instead is the residual of its last Newton iterate, below the tolerance but set by how the
+  iterates land, which has no closed form; its size is measured (README).
+
+``turning_run`` integrates these equations with the freeze criterion as an event (on a
+straight run it is ``budget.straight_run``'s); ``turning_budget`` swaps one constant at a time:
+creep (c_ref -> c), rolling radius (r -> r_c), side-slip (u = 0 -> lateral creep), SAP's
+tolerance (the freeze test).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from ddxval.parameters import RobotParameters
+from ddxval_drake import contact
+from ddxval_drake.budget import SETTLED_S
+from ddxval_drake.options import DrakeOptions
+
+Array = NDArray[np.float64]
+
+
+Friction = Literal["coulomb", "drake"]
+
+
+@dataclass(frozen=True)
+class TurnModel:
+    """The laws and constants of the turning equations (module docstring), SI units.
+
+    Attributes:
+        friction: ``coulomb``, the reference's F = mu N tanh(slip / v); ``drake``, Drake's
+            regularised law on each contact's whole sliding velocity s (along the heading and
+            sideways), -mu N s / sqrt(|s|^2 + v^2) (``contact`` item 3: the soft norm plus
+            eps is exactly that root).
+        slip_scale_m_s: v of the law (the reference's v_ref, Drake's v_s).
+        radius_m: the radius r_c the wheels roll on.
+        side_slip: whether the chassis has a lateral velocity u (Drake's law only).
+        freeze_time_step_s: the dt of SAP's freeze test; None: no freeze.
+    """
+
+    friction: Friction
+    slip_scale_m_s: float
+    radius_m: float
+    side_slip: bool = False
+    freeze_time_step_s: float | None = None
+
+
+def _traction_N(p: RobotParameters, model: TurnModel, slip_m_s: Array, u_m_s: float) -> Array:
+    """Each wheel's (forward, lateral) force from its slip r_c w - v_n and the chassis' u."""
+    load, scale = p.friction_coefficient * p.wheel_normal_load_N, model.slip_scale_m_s
+    if model.friction == "coulomb":
+        return np.stack([load * np.tanh(slip_m_s / scale), np.zeros(2)])
+    return (
+        load * np.stack([slip_m_s, np.full(2, -u_m_s)]) / np.sqrt(slip_m_s**2 + u_m_s**2 + scale**2)
+    )
+
+
+@dataclass(frozen=True)
+class TurningRun:
+    """The turning equations' final state: position_m (x, y), path_m (the distance the
+    centre of mass travelled), theta_rad, the chassis' v_m_s, u_m_s (forward, lateral),
+    yaw_rate_rad_s, wheel_rad_s (w1, w2), and freeze_s (when SAP's freeze set in; the
+    duration if it never did)."""
+
+    position_m: Array
+    path_m: float
+    theta_rad: float
+    v_m_s: float
+    u_m_s: float
+    yaw_rate_rad_s: float
+    wheel_rad_s: Array
+    freeze_s: float
+
+
+def _rates(p: RobotParameters, voltages_V: Array, model: TurnModel, state: Array) -> Array:
+    """d/dt of (i1, i2, w1, w2, v, u, w_z, x, y, theta, path)."""
+    i, w, (v, u, yaw_rate, _, _, theta, _) = state[0:2], state[2:4], state[4:]
+    r_c, half_axle, m = model.radius_m, p.half_axle_m, p.mass_kg
+    ground = v + np.array([-half_axle, half_axle]) * yaw_rate
+    force, lateral = _traction_N(p, model, r_c * w - ground, u)
+    k = p.motor_constant_Nm_per_A
+    di = (voltages_V - p.resistance_ohm * i - k * w) / p.inductance_H
+    dw = (k * i - p.viscous_friction_Nm_s_per_rad * w - r_c * force) / p.rotor_inertia_kg_m2
+    dv = (force[0] + force[1]) / m + u * yaw_rate
+    du = (lateral[0] + lateral[1]) / m - v * yaw_rate if model.side_slip else 0.0
+    dyaw = half_axle * (force[1] - force[0]) / p.yaw_inertia_kg_m2
+    dx = v * np.cos(theta) - u * np.sin(theta)
+    dy = v * np.sin(theta) + u * np.cos(theta)
+    return np.concatenate([di, dw, [dv, du, dyaw, dx, dy, yaw_rate, np.hypot(v, u)]])
+
+
+def freeze_margin(
+    p: RobotParameters, dt: float, state: Array, rates: Array, centripetal: bool = True
+) -> float:
+    """dt |A^(1/2) a| - eps_r |A^(1/2) v| over Drake's generalised velocities (the planar
+    joint's world-frame ones): SAP returns the previous velocities where it is <= 0. Without
+    ``centripetal`` the momentum change leaves out the turn's m v w_z (``leftover_onset_s``)."""
+    wheel = p.rotor_inertia_kg_m2 + dt * p.viscous_friction_Nm_s_per_rad
+    w, (v, u, yaw_rate) = state[2:4], state[4:7]
+    dw, (dv, du, dyaw) = rates[2:4], rates[4:7]
+    # World-frame acceleration, resolved on the heading and the left axis.
+    heading, left = dv - u * yaw_rate, du + (v * yaw_rate if centripetal else 0.0)
+    step = np.sqrt(
+        p.mass_kg * (heading**2 + left**2) + p.yaw_inertia_kg_m2 * dyaw**2 + wheel * dw @ dw
+    )
+    scale = np.sqrt(p.mass_kg * (v * v + u * u) + p.yaw_inertia_kg_m2 * yaw_rate**2 + wheel * w @ w)
+    return float(dt * step - contact.SAP_RELATIVE_TOLERANCE * scale)
+
+
+def turning_run(
+    parameters: RobotParameters, voltages_V: tuple[float, float], duration_s: float,
+    model: TurnModel,
+) -> TurningRun:  # fmt: skip
+    """Integrate the turning equations from rest; freeze as SAP does if the model says so."""
+    p, volts = parameters, np.asarray(voltages_V, dtype=float)
+
+    def rates(_: float, state: Array) -> Array:
+        return _rates(p, volts, model, state)
+
+    events = []
+    if model.freeze_time_step_s is not None:
+        dt = model.freeze_time_step_s
+
+        def freeze(t: float, state: Array) -> float:
+            return 1.0 if t < SETTLED_S else freeze_margin(p, dt, state, rates(t, state))
+
+        freeze.terminal = True  # type: ignore[attr-defined]
+        freeze.direction = -1  # type: ignore[attr-defined]
+        events.append(freeze)
+    solution = solve_ivp(
+        rates, (0.0, duration_s), np.zeros(11), method="Radau", rtol=1e-10, atol=1e-12,
+        events=events,
+    )  # fmt: skip
+    t_end, state = float(solution.t[-1]), solution.y[:, -1]
+    v, u, yaw_rate, x, y, theta, path = state[4:]
+    # Frozen, Drake keeps its generalised velocities: the world-frame ones and the yaw rate.
+    held = duration_s - t_end
+    world = np.array([v * np.cos(theta) - u * np.sin(theta), v * np.sin(theta) + u * np.cos(theta)])
+    return TurningRun(
+        position_m=np.array([x, y]) + world * held,
+        path_m=float(path + np.hypot(v, u) * held),
+        theta_rad=float(theta + yaw_rate * held),
+        v_m_s=float(v),
+        u_m_s=float(u),
+        yaw_rate_rad_s=float(yaw_rate),
+        wheel_rad_s=state[2:4].copy(),
+        freeze_s=t_end,
+    )
+
+
+@dataclass(frozen=True)
+class TurningBudget:
+    """The steps from the reference to Drake on a turning run: each step's move of the final
+    (x, y), m, and the chain's runs (``TurningRun``: reference, creep, rolling radius,
+    side-slip, Drake with SAP's freeze test)."""
+
+    creep_m: Array
+    rolling_radius_m: Array
+    side_slip_m: Array
+    sap_tolerance_m: Array
+    runs: tuple[TurningRun, ...]
+
+    @property
+    def reference(self) -> TurningRun:
+        """The reference's run (its coulomb law)."""
+        return self.runs[0]
+
+    @property
+    def drake(self) -> TurningRun:
+        """Drake's equations with SAP's freeze test, the end of the chain."""
+        return self.runs[-1]
+
+
+def turning_budget(
+    parameters: RobotParameters, options: DrakeOptions, voltages_V: tuple[float, float],
+    duration_s: float, reference_slip_scale_m_s: float,
+) -> TurningBudget:  # fmt: skip
+    """The chain reference -> creep -> rolling radius -> side-slip -> SAP tolerance."""
+    p = parameters
+    v_s, r = options.stiction_tolerance_m_s, p.wheel_radius_m
+    r_e = contact.rolling_radius_m(p, options)
+    models = (
+        TurnModel("coulomb", reference_slip_scale_m_s, r),
+        TurnModel("drake", v_s, r),
+        TurnModel("drake", v_s, r_e),
+        TurnModel("drake", v_s, r_e, side_slip=True),
+        TurnModel("drake", v_s, r_e, side_slip=True, freeze_time_step_s=options.time_step_s),
+    )
+    runs = tuple(turning_run(p, voltages_V, duration_s, model) for model in models)
+    steps = [after.position_m - before.position_m for before, after in itertools.pairwise(runs)]
+    return TurningBudget(*steps, runs=runs)
+
+
+def leftover_onset_s(
+    parameters: RobotParameters, options: DrakeOptions, voltages_V: tuple[float, float],
+    duration_s: float,
+) -> float:  # fmt: skip
+    """When the turn's momentum change without its centripetal part falls to SAP's tolerance
+    (``freeze_margin`` without it), s; the duration if it never does. Measured: SAP's
+    leftover sets in within 0.5 s of it (module docstring)."""
+    p, dt = parameters, options.time_step_s
+    model = TurnModel(
+        "drake", options.stiction_tolerance_m_s, contact.rolling_radius_m(p, options), True
+    )
+    volts = np.asarray(voltages_V, dtype=float)
+
+    def rates(_: float, state: Array) -> Array:
+        return _rates(p, volts, model, state)
+
+    def onset(t: float, state: Array) -> float:
+        if t < SETTLED_S:
+            return 1.0
+        return freeze_margin(p, dt, state, rates(t, state), centripetal=False)
+
+    onset.terminal = True  # type: ignore[attr-defined]
+    onset.direction = -1  # type: ignore[attr-defined]
+    solution = solve_ivp(
+        rates, (0.0, duration_s), np.zeros(11), method="Radau", rtol=1e-10, atol=1e-12,
+        events=[onset],
+    )  # fmt: skip
+    return float(solution.t[-1])
