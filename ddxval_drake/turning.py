@@ -1,38 +1,50 @@
 """The Drake twin's divergence from the reference on a turning run, explained step by step.
 
 With constant voltages U1 != U2 the robot turns, and both models reduce to one set of planar
-equations with different constants (wheel n at lateral offset -/+ l as in the readout:
-wheel 1 at y = +l rolls over the ground at v - l w_z, wheel 2 at v + l w_z):
+equations (wheel 1 at y = +l rolls over the ground at v - l w_z, wheel 2 at v + l w_z, as in
+the readout; v, u the chassis' forward and lateral (left) velocity in its own turning axes):
 
     L di_n/dt = U_n - R i_n - k w_n,        J dw_n/dt = k i_n - B w_n - r_c F_n,
-    F_1 = c (r_c w_1 - (v - l w_z)),        F_2 = c (r_c w_2 - (v + l w_z)),
     m (dv/dt - u w_z) = F_1 + F_2,          Iz dw_z/dt = l (F_2 - F_1),
-    m (du/dt + v w_z) = -2 c_lat u          (side-slip; without it u = 0),
+    m (du/dt + v w_z) = G_1 + G_2           (side-slip; without it u = 0),
 
-v and u the chassis' forward and lateral (left) velocity in its own turning axes. The lateral
-row is Drake's regularised friction across the wheel: it is isotropic (the soft norm of the
-whole tangential velocity), so for slips << v_s its slope sideways is the same mu N / v_s as
-along the heading (``contact`` item 3), and the contact points, on the axle through the centre
-of mass, slide sideways at u. In a steady turn du/dt = 0, so u = -m v w_z / (2 c_lat): the
-wheels creep outwards, 1.8e-5 m/s at 10/15 V (v = 1.04 m/s, w_z = 1.04 rad/s).
+F_n, G_n the floor's forward and lateral force on wheel n, functions of its slip
+s_n = r_c w_n - (v -/+ l w_z) and of u (the contact points lie on the axle through the centre
+of mass, so they slide sideways at u):
 
-- The reference on its ``coulomb`` law (slips << v_ref, so linear): c = mu N / v_ref, r_c = r,
-  no side-slip (its chassis has no lateral velocity).
-- Drake: c = c_lat = mu N / v_s, r_c = r - sink / 2, and SAP's stopping tolerance. SAP checks
-  its optimality criterion first at the previous step's velocities, where the residual is the
-  step's momentum change, dt |A^(1/2) a| in the diag(A)^(-1/2) norm over Drake's generalised
-  velocities, and returns them unchanged once that is <= eps_r |A^(1/2) v| (``contact`` item
-  4). The planar joint's translational velocities are world-frame, so a turning chassis'
-  momentum keeps changing even in a steady turn: its centripetal part m v w_z per second. The
-  criterion then needs dt sqrt(m) v w_z <= eps_r |A^(1/2) v|, i.e. w_z below 5e-3 rad/s at 10/15
-  V and 1 ms, 150x less than the turn's: a turning robot never freezes. What SAP leaves
-  instead is the residual of its last Newton iterate, below the tolerance but set by how the
-  iterates land, which has no closed form; its size is measured (README).
+- the reference on its ``coulomb`` law: F_n = mu N tanh(s_n / v_ref), r_c = r, u = 0 (its
+  chassis has no lateral velocity);
+- Drake: its regularised friction acts on each contact's whole sliding velocity (``contact``
+  item 3, the soft norm plus eps being sqrt(|v_t|^2 + v_s^2)): (F_n, G_n) = mu N (s_n, -u) /
+  sqrt(s_n^2 + u^2 + v_s^2), isotropic, slope mu N / v_s both ways at zero slip; r_c = r -
+  sink / 2. In a steady turn (F_n ~ 0) the lateral row gives 2 mu N |u| / sqrt(u^2 + v_s^2)
+  = m v w_z, so u = -v_s q / sqrt(1 - q^2), q = m v w_z / (2 mu N): the wheels creep outwards,
+  2.53e-5 m/s at 10/15 V (v = 1.041 m/s, w_z = 1.388 rad/s; the linear slope alone gives
+  -m v w_z / (2 mu N / v_s), 3% less).
 
-``turning_run`` integrates these equations with the freeze criterion as an event (on a
-straight run it is ``budget.straight_run``'s); ``turning_budget`` swaps one constant at a time:
-creep (c_ref -> c), rolling radius (r -> r_c), side-slip (u = 0 -> lateral creep), SAP's
-tolerance (the freeze test).
+SAP's stopping tolerance (``contact`` item 4) does not freeze a turning robot. SAP checks its
+criterion first at the previous step's velocities, where the residual is the step's momentum
+change, dt |A^(1/2) a| over Drake's generalised velocities, and returns them unchanged if that
+is <= eps_r |A^(1/2) v|. The planar joint's translational velocities are world-frame, so a
+turning chassis' momentum keeps changing in a steady turn, by m v w_z per second (centripetal),
+and the criterion would need w_z <= eps_r |A^(1/2) v| / (dt sqrt(m) v): 5.9e-3 rad/s at 10/15 V
+and 1 ms, 235x less than the turn's. ``freeze_margin`` is that test (on a straight run
+``budget.straight_run``'s), and it never passes in a turn: the chain's SAP step is zero.
+
+What SAP does leave in a turn has no closed form: it must iterate every step, and it stops at
+the first Newton iterate whose residual is below the tolerance. That iterate resolves the
+large centripetal part of the momentum change but not, to within the tolerance, the small
+remainder along the chassis' forward and yaw velocities; how much it leaves depends on where
+the iterates land (seen as the wheels' traction jumping between levels from step to step).
+Measured on the Drake twin (README): it sets in within 0.5 s of the time the momentum change
+without its centripetal part falls to the tolerance (``leftover_onset_s``: 11.6 s at 10/15 V
+and 1 ms, seen at 11.3 s), after which the chassis lags as if damped, by an amount growing as
+dt shrinks; before it, the chain closes Drake's run to its first-order time-step error.
+
+``turning_budget`` swaps one law or constant at a time: creep (the coulomb law -> Drake's
+regularised law along the heading), rolling radius (r -> r_c), side-slip (u = 0 -> Drake's law
+sideways), SAP's tolerance (the freeze test), each run integrated again (a stiff solver at
+tight tolerances, so the steps' sizes are the models', not the integrator's).
 """
 
 from __future__ import annotations
