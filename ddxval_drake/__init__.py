@@ -9,8 +9,9 @@ mistaken for Drake's own ``pydrake``.
 The model (``build``), the run and its readout (``simulate``), the simulator with its
 Richardson uncertainty (``simulator``), Drake's contact and SAP solver in closed form
 (``contact``: sink, rolling radius, creep, and the stopping tolerance behind the 0.17%
-wheel-speed loss), and the straight-run budget against the reference built on them
-(``budget``).
+wheel-speed loss), and the budgets against the reference built on them: straight runs
+(``budget``) and turning runs (``turning``: side-slip, and why SAP's turning leftover is
+measured, not derived).
 """
 
 from __future__ import annotations
