@@ -57,13 +57,14 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
+from ddxval.errors import ParameterError
 from ddxval.parameters import RobotParameters
 from ddxval_drake import contact
 from ddxval_drake.budget import SETTLED_S
 from ddxval_drake.options import DrakeOptions
 
 Array = NDArray[np.float64]
-
+WHERE = "turning budget"
 
 Friction = Literal["coulomb", "drake"]
 
@@ -88,6 +89,11 @@ class TurnModel:
     radius_m: float
     side_slip: bool = False
     freeze_time_step_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.side_slip and self.friction != "drake":
+            # The coulomb law has no lateral row: u would drift unresisted.
+            raise ParameterError("side_slip", self.side_slip, "only with friction = drake", WHERE)
 
 
 def _traction_N(p: RobotParameters, model: TurnModel, slip_m_s: Array, u_m_s: float) -> Array:

@@ -18,6 +18,7 @@ if sys.version_info < (3, 12):
     pytest.skip("Drake needs Python >= 3.12 (no 3.11 wheel)", allow_module_level=True)
 pytest.importorskip("pydrake", reason="pydrake is not installed: pip install -e '.[drake]'")
 
+from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.simulator import SIMULATOR as REFERENCE
@@ -174,3 +175,9 @@ def test_saps_leftover_sets_in_with_the_non_centripetal_change() -> None:
     k = int(np.searchsorted(run.t, 12.0 - 1e-9))
     assert abs(run.theta_dot[k] - before.yaw_rate_rad_s) < 1.0e-4
     assert after.yaw_rate_rad_s - run.theta_dot[-1] > 5.0e-4
+
+
+def test_side_slip_needs_drakes_lateral_friction() -> None:
+    # The coulomb law has no lateral row, so a lateral velocity would drift unresisted.
+    with pytest.raises(ParameterError, match="side_slip"):
+        TurnModel("coulomb", 0.01, 0.05, side_slip=True)
