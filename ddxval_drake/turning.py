@@ -32,11 +32,12 @@ and 1 ms, 235x less than the turn's. ``freeze_margin`` is that test (on a straig
 ``budget.straight_run``'s), and it never passes in a turn: the chain's SAP step is zero.
 
 What SAP does leave in a turn has no closed form: it must iterate every step, and it stops at
-the first Newton iterate whose residual is below the tolerance. That iterate resolves the
-large centripetal part of the momentum change but not, to within the tolerance, the small
-remainder along the chassis' forward and yaw velocities; how much it leaves depends on where
-the iterates land (seen as the wheels' traction jumping between levels from step to step).
-Measured on the Drake twin (README): it sets in within 0.5 s of the time the momentum change
+the first Newton iterate whose residual is below the tolerance, so each step keeps an error
+up to that size whose direction and size depend on where the iterates land, not on the
+equations. The runs show it along the chassis' forward and yaw velocities (the centripetal
+part, far above the tolerance, is resolved), with the wheels' traction jumping between levels
+from sample to sample (presumably as the number of iterations changes; pydrake does not report
+it). Measured on the Drake twin (README): it sets in within 0.5 s of the time the momentum change
 without its centripetal part falls to the tolerance (``leftover_onset_s``: 11.6 s at 10/15 V
 and 1 ms, seen at 11.3 s), after which the chassis lags as if damped, by an amount growing as
 dt shrinks; before it, the chain closes Drake's run to its first-order time-step error.
