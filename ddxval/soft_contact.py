@@ -240,6 +240,25 @@ def lever_load_coefficients(
     return -0.5 * slope, -0.25 * curve
 
 
+def sink_lag_s(
+    parameters: RobotParameters, constraint: SoftConstraint, support: WheelSupport
+) -> float:
+    """tau_n = B / (R_n dN/ds): how long a wheel's sink takes to follow a change of its load.
+
+    The normal row's force is (aref - J qacc) / R_n with aref = B ds/dt + K d(s) s (s the sink,
+    J v = -ds/dt): N = G(s) / A + (B / R_n) ds/dt, the static law plus a damper (J qacc, the
+    sink's acceleration, is negligible at this pace). About the rest sink, a load change dN
+    moves the sink as dN / (dN/ds) through a first-order lag of time constant
+    (B / R_n) / (dN/ds); dN/ds by a central difference of ``rest_force_N`` (step LOAD_STEP s).
+    """
+    contact = soft_contact(parameters, constraint, support)
+    sink, a = contact.sink_m, support.inverse_inertia_1_kg
+    step = LOAD_STEP * sink
+    slope = (rest_force_N(constraint, sink + step, a)
+             - rest_force_N(constraint, sink - step, a)) / (2.0 * step)  # fmt: skip
+    return contact.damping_1_s / (contact.normal_regulariser_1_kg * slope)
+
+
 def soft_contact(
     parameters: RobotParameters,
     constraint: SoftConstraint,

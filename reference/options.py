@@ -71,6 +71,15 @@ class ReferenceOptions:
             wheel carries dN / 2 more and the inner dN / 2 less, dN = (m h v + I_spin (w1 + w2))
             omega / l, and each wheel's rolling radius follows its own load (needs a wheel
             support and the rolling radius effect).
+        sink_lag_s: how long each wheel's sink, and with it its rolling radius, takes to follow
+            its load under the roll transfer (0, the default: at once, the static sink). MuJoCo's
+            normal row damps the sink's rate, N = G(s)/A + (B/R_n) ds/dt, so the sink lags its
+            load by tau_n = B / (R_n dN/ds) (``ddxval.soft_contact.sink_lag_s``); needs a roll
+            transfer.
+        lever_rate: whether the contact inertia also resists the lever's rate: m_c d(rho w)/dt,
+            as the graph differentiates the slip rho w - v (True, the default), or m_c rho dw/dt
+            alone, MuJoCo's J qacc (J-dot v omitted; False needs a sink lag, whose rate is a
+            function of the state, and the contact inertia effect).
         cm_ahead_of_axle_m: where the robot's centre of mass sits ahead of the axle midpoint
             (0, the default: on it, as in the paper; the free twin on one caster needs it
             ahead). The graph's chassis then carries its lateral inertia at the centre of mass
@@ -90,6 +99,8 @@ class ReferenceOptions:
     wheel_inverse_inertia_1_kg: float = 0.0
     roll_lever_m: float = 0.0
     wheel_spin_inertia_kg_m2: float = 0.0
+    sink_lag_s: float = 0.0
+    lever_rate: bool = True
     cm_ahead_of_axle_m: float = 0.0
 
     def __post_init__(self) -> None:
@@ -115,7 +126,22 @@ class ReferenceOptions:
         object.__setattr__(self, "soft_effects", ordered)
         self._check_support(where)
         self._check_roll(where)
+        self._check_lag(where)
         self._check_offset(where)
+
+    def _check_lag(self, where: str) -> None:
+        """A sink lag >= 0 only with a roll transfer; the lever's rate dropped only with a lag
+        and the contact inertia."""
+        lag = self.sink_lag_s
+        if lag != 0.0 or isinstance(lag, bool):
+            check_positive(where, "sink_lag_s", lag)
+            if not self.roll_transfer:
+                raise ParameterError("sink_lag_s", lag, "0 without a roll transfer", where)
+        if not isinstance(self.lever_rate, bool):
+            raise ParameterError("lever_rate", self.lever_rate, "true or false", where)
+        if not self.lever_rate and (lag == 0.0 or "contact_inertia" not in self.soft_effects):
+            allowed = "true unless a sink lag is given and contact_inertia is an effect"
+            raise ParameterError("lever_rate", self.lever_rate, allowed, where)
 
     def _check_offset(self, where: str) -> None:
         """A finite centre-of-mass offset, off the axle only without the cone law."""

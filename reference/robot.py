@@ -210,13 +210,16 @@ def build_robot_graph(
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
     roll_transfer: bool = False,
     cm_offset: bool = False,
+    sink_lag: bool = False,
+    lever_rate: bool = True,
 ) -> BondGraph:
     """The robot's bond graph (paper Fig. 2) with the chosen wheel-ground contact law: two
     motor-and-wheel parts and a chassis part, joined at each wheel's contact junction
     0_F (the ground force), which meets the chassis through 1_v and, through TF_l (+-l), 1_theta.
     With ``roll_transfer`` (soft law with the rolling radius), each wheel's TF_r is modulated by
-    its own load (``rolling_levers``). With ``cm_offset`` the centre of mass sits ``d`` ahead of
-    the axle (``chassis``).
+    its own load (``rolling_levers``), through the sink's lag with ``sink_lag``; without
+    ``lever_rate`` the contact inertia resists rho dw/dt, not d(rho w)/dt (``_soft_contact``).
+    With ``cm_offset`` the centre of mass sits ``d`` ahead of the axle (``chassis``).
     """
     if contact_law not in CONTACT_LAWS:
         raise ValueError(f"contact_law = {contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}")
@@ -236,12 +239,12 @@ def build_robot_graph(
         bind["d"] = g.param("d", 0.0)
     g.include(chassis(p, side_slip="side_slip" in effects, cm_offset=cm_offset), CHASSIS,
               bind=bind)  # fmt: skip
-    levers: dict[str, Expr] = {side: lever for side in SIDES}
+    levers: dict[str, tuple[Expr, Expr | None]] = {side: (lever, None) for side in SIDES}
     if contact_law == "soft" and roll_transfer and "rolling_radius" in effects:
-        levers = rolling_levers(g, lever, "side_slip" in effects)
+        levers = rolling_levers(g, lever, "side_slip" in effects, sink_lag)
     motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
-        g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side]})
+        g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side][0]})
         lever_arm = shared["l"] if side == "1" else -shared["l"]
         g.add(OneJunction(f"1_v{side}"), ZeroJunction(f"0_F{side}"), TF(f"TF_l{side}", lever_arm))
         g.bond(f"{part}.rim", f"1_v{side}")
@@ -250,7 +253,8 @@ def build_robot_graph(
         g.bond(f"TF_l{side}", f"0_F{side}")
         g.bond(f"0_F{side}", f"{CHASSIS}.forward")
         if contact_law == "soft":
-            _soft_contact(g, side, creep, contact_mass, effects)
+            rate = None if lever_rate else levers[side][1]
+            _soft_contact(g, side, creep, contact_mass, effects, rate)
         elif contact_law != "rigid":
             max_force = shared["mu"] * shared["g"] * shared["m"] / 2  # mu N, N = m g / 2
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
@@ -263,8 +267,11 @@ ROLL_PARAMETERS = ("rho_N", "rho_NN", "k_v", "k_u", "k_w")
 """The roll load transfer's coefficients (``rolling_levers``, ``parameter_values``)."""
 
 
-def rolling_levers(g: BondGraph, rho: Expr, side_slip: bool) -> dict[str, Expr]:
-    """Each wheel's lever arm under the turn's roll load transfer, by wheel index.
+def rolling_levers(
+    g: BondGraph, rho: Expr, side_slip: bool, lagged: bool
+) -> dict[str, tuple[Expr, Expr | None]]:
+    """Each wheel's lever arm under the turn's roll load transfer, and with ``lagged`` its rate
+    of change (else None), by wheel index.
 
     The load moves from the inner wheel to the outer, dN = (h F_lat + I_spin (w1 + w2)
     theta_dot) / l between them: the lateral ground force F_lat at the contact points, h below
@@ -274,7 +281,10 @@ def rolling_levers(g: BondGraph, rho: Expr, side_slip: bool) -> dict[str, Expr]:
     F_lat = -2 c u m / (m + 2 m_c) exactly (the centre of mass on the axle), transients
     included; else m v theta_dot, the steady turn's. Wheel 1 (left, inner in a left turn)
     carries -dN/2 more, wheel 2 +dN/2. Its lever arm r - s(N)/2 follows its load, to second
-    order about the rest load: rho + rho_N dN_j + rho_NN dN_j^2.
+    order about the rest load: rho + rho_N dN_j + rho_NN dN_j^2. With ``lagged`` the sink
+    follows the load through a first-order lag (``ReferenceOptions.sink_lag_s``): dN_j is then
+    the state q_j, tau_n dq_j/dt = (its load's share) - q_j, and the lever's rate
+    (rho_N + 2 rho_NN q_j) dq_j/dt a function of the state.
     """
     slope, curve = g.param("rho_N", 0.0), g.param("rho_NN", 0.0)
     k_v, k_u, k_w = g.param("k_v", 0.0), g.param("k_u", 0.0), g.param("k_w", 0.0)
@@ -283,10 +293,16 @@ def rolling_levers(g: BondGraph, rho: Expr, side_slip: bool) -> dict[str, Expr]:
     transfer = (k_v * chassis_signal("v") + k_w * spin) * theta_dot
     if side_slip:
         transfer = transfer + k_u * chassis_signal("u")
-    levers: dict[str, Expr] = {}
+    lag = g.param("tau_n", 1.0) if lagged else None
+    levers: dict[str, tuple[Expr, Expr | None]] = {}
     for side, share in (("1", -0.5), ("2", 0.5)):
-        load = share * transfer
-        levers[side] = rho + slope * load + curve * load * load
+        load, rate = share * transfer, None
+        if lag is not None:
+            state = symbol(f"load{side}", "state")
+            load_rate = (load - state) / lag
+            g.integrate(f"load{side}", load_rate)
+            load, rate = state, (slope + 2.0 * curve * state) * load_rate
+        levers[side] = (rho + slope * load + curve * load * load, rate)
     return levers
 
 
@@ -301,10 +317,14 @@ def _slip_resistor(name: str, law: ContactLaw, max_force: Expr, slip_scale: Expr
     return R(name, effort_of_flow=lambda slip: max_force * tanh(slip / slip_scale))
 
 
-def _soft_contact(
-    g: BondGraph, side: str, creep: Expr, contact_mass: Expr, effects: tuple[str, ...]
-) -> None:
-    """One wheel's soft contact: longitudinal creep, and the effects chosen (module docstring)."""
+def _soft_contact(g: BondGraph, side: str, creep: Expr, contact_mass: Expr,
+                  effects: tuple[str, ...], lever_rate: Expr | None = None) -> None:  # fmt: skip
+    """One wheel's soft contact: longitudinal creep, and the effects chosen (module docstring).
+
+    Given the wheel's ``lever_rate`` (with contact inertia), Se:J_r = m_c (d rho/dt) w on 1_s
+    takes back the part of m_c d(slip)/dt that the lever's rate contributes: MuJoCo's J qacc
+    is m_c rho dw/dt, the J-dot v term (the contact point moving on the wheel) left out.
+    """
     g.add(R(f"S{side}", creep))
     theta_dot = chassis_signal("theta_dot")
     if "contact_inertia" not in effects:
@@ -319,6 +339,10 @@ def _soft_contact(
         g.bond(f"1_s{side}", f"S{side}")
         g.bond(f"1_s{side}", f"M_c{side}")
         g.bond(f"J_c{side}", f"1_s{side}")
+        if lever_rate is not None:
+            wheel = signal_symbol(f"{SIDES[side]}.w")
+            g.add(Se(f"J_r{side}", contact_mass * lever_rate * wheel))
+            g.bond(f"J_r{side}", f"1_s{side}")
     if "side_slip" in effects:
         lateral = f"{CHASSIS}.lateral"
         g.add(R(f"S_lat{side}", creep))
@@ -332,16 +356,18 @@ def _soft_contact(
 
 def model_key(
     options: ReferenceOptions,
-) -> tuple[ContactLaw, tuple[SoftEffect, ...], bool, bool]:
+) -> tuple[ContactLaw, tuple[SoftEffect, ...], bool, bool, bool, bool]:
     """What selects the compiled model: the law, for the soft law its effects (the graph's:
-    the cone law's effects are simulated by ``reference.cone``) and the roll load transfer, and
-    whether the centre of mass is off the axle."""
+    the cone law's effects are simulated by ``reference.cone``) and the roll load transfer,
+    whether the centre of mass is off the axle, whether the sink lags its load and whether the
+    contact inertia sees the lever's rate."""
     law = options.contact_law
     offset = options.cm_ahead_of_axle_m != 0.0
     if law != "soft":
-        return law, (), False, offset
+        return law, (), False, offset, False, True
     effects = tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
-    return law, effects, options.roll_transfer, offset
+    lagged = options.sink_lag_s > 0.0
+    return law, effects, options.roll_transfer, offset, lagged, options.lever_rate
 
 
 def uses_cone_law(options: ReferenceOptions) -> bool:
@@ -355,6 +381,8 @@ def robot_model(
     soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
     roll_transfer: bool = False,
     cm_offset: bool = False,
+    sink_lag: bool = False,
+    lever_rate: bool = True,
 ) -> Model:
     """The compiled reference model for a contact law (parameters are set per simulation).
 
@@ -363,7 +391,8 @@ def robot_model(
     right-hand sides for the paper's 20 s turn instead of 1097, and stays non-stiff).
     """
     graph = build_robot_graph(contact_law=contact_law, soft_effects=soft_effects,
-                              roll_transfer=roll_transfer, cm_offset=cm_offset)  # fmt: skip
+                              roll_transfer=roll_transfer, cm_offset=cm_offset,
+                              sink_lag=sink_lag, lever_rate=lever_rate)  # fmt: skip
     return compile_model(derive_equations(graph, variables="co-energy"))
 
 
@@ -383,6 +412,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         values["m_c"] = contact.contact_mass_kg
         if options.roll_transfer:
             values |= roll_values(parameters, options)
+        if options.sink_lag_s > 0.0:
+            values["tau_n"] = options.sink_lag_s
     return values
 
 
