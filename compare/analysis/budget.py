@@ -20,7 +20,10 @@ dt -> 0:
    inner less (``mjcf.support``), each wheel's rolling radius following its own load;
    ``centre of mass offset`` (a free twin whose centre of mass is off the axle: one caster):
    the reference's chassis with its centre of mass d ahead of the axle
-   (``reference.robot.chassis``);
+   (``reference.robot.chassis``); ``sink lag`` (a free twin): each wheel's sink follows its
+   moving load through the normal row's damping, tau_n = B / (R_n dN/ds); ``lever rate``
+   (a free twin with contact inertia): the contact inertia resists rho dw/dt alone, as
+   MuJoCo's J qacc (J-dot v omitted), not the graph's d(rho w)/dt;
 7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
 9. ``MuJoCo solver tolerance``: the twin as run (its Newton solver stopping a step early at
@@ -48,12 +51,14 @@ import contextlib
 import math
 from collections.abc import Hashable, Iterator
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
 from ddxval.compare.analysis.matching import (
     twin_cm_offset_m,
     twin_roll_transfer,
+    twin_sink_lag_s,
     twin_support,
     with_matched_soft_law,
 )
@@ -92,6 +97,10 @@ STEP_CAUSES: dict[str, str] = {
     "the inner wheel's grows",
     "centre of mass offset": "the free chassis on one caster has its centre of mass ahead of "
     "the axle: it swings outwards in the turn, and the robot's position is the centre of mass'",
+    "sink lag": "MuJoCo's normal rows damp the sink's rate: each wheel's sink, and its rolling "
+    "radius, follows its moving load through a lag tau_n = B / (R_n dN/ds)",
+    "lever rate": "MuJoCo's J qacc has no J-dot v: its contact inertia resists rho dw/dt, not "
+    "the lever's rate of change d(rho w)/dt that the graph's slip derivative carries",
     "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
     "and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
@@ -308,17 +317,30 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
             stages.append((EFFECT_STEPS[effect], with_matched_soft_law(tight, effects)))
     cone = any(e in CONE_EFFECTS for e in effects)
     if support is not None and options.wheel_support is None and not cone:
-        split = with_matched_soft_law(tight, effects, support=support)
-        stages.append(("chassis load split", split))
-        if "rolling_radius" in effects:
-            roll = twin_roll_transfer(scenario)
-            rolled = with_matched_soft_law(tight, effects, support=support, roll=roll)
-            stages.append(("roll load transfer", rolled))
-            offset = twin_cm_offset_m(scenario)
-            if offset != options.cm_ahead_of_axle_m:
-                moved = with_matched_soft_law(tight, effects, support=support, roll=roll,
-                                              cm_offset_m=offset)  # fmt: skip
-                stages.append(("centre of mass offset", moved))
+        stages += _free_stages(scenario, tight, effects)
+    return stages
+
+
+def _free_stages(scenario: Scenario, tight: Scenario,
+                 effects: tuple[SoftEffect, ...]) -> list[tuple[str, Scenario]]:  # fmt: skip
+    """The free twin's steps (``budget_stages``): its load split, then with the rolling radius
+    its roll load transfer, centre of mass offset, sink lag and (with contact inertia) the
+    lever rate, each on the stage before it."""
+    support = twin_support(scenario)
+    stages = [("chassis load split", with_matched_soft_law(tight, effects, support=support))]
+    if "rolling_radius" not in effects:
+        return stages
+    match = partial(with_matched_soft_law, tight, effects, support=support,
+                    roll=twin_roll_transfer(scenario))  # fmt: skip
+    stages.append(("roll load transfer", match()))
+    offset = twin_cm_offset_m(scenario)
+    if offset != reference_options(scenario).cm_ahead_of_axle_m:
+        match = partial(match, cm_offset_m=offset)
+        stages.append(("centre of mass offset", match()))
+    match = partial(match, sink_lag_s=twin_sink_lag_s(scenario))
+    stages.append(("sink lag", match()))
+    if "contact_inertia" in effects:
+        stages.append(("lever rate", match(lever_rate=False)))
     return stages
 
 

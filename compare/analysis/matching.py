@@ -16,7 +16,7 @@ from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options
 from ddxval.scenario import Scenario
-from ddxval.soft_contact import SoftConstraint, WheelSupport
+from ddxval.soft_contact import SoftConstraint, WheelSupport, sink_lag_s
 
 
 def twin_constraint(scenario: Scenario) -> SoftConstraint:
@@ -37,6 +37,15 @@ def twin_roll_transfer(scenario: Scenario) -> tuple[float, float]:
     """(h, I_spin) of the twin's roll load transfer (``ddxval.mjcf.support.roll_transfer``;
     (0, 0) for the planar twin, which cannot roll)."""
     return roll_transfer(scenario.parameters, mujoco_options(scenario))
+
+
+def twin_sink_lag_s(scenario: Scenario) -> float:
+    """How long the free twin's wheel sinks take to follow their loads
+    (``ddxval.soft_contact.sink_lag_s``), or 0 for the planar twin (its loads never move)."""
+    support = twin_support(scenario)
+    if support is None:
+        return 0.0
+    return sink_lag_s(scenario.parameters, twin_constraint(scenario), support)
 
 
 def twin_cm_offset_m(scenario: Scenario) -> float:
@@ -65,18 +74,23 @@ def with_matched_soft_law(
     support: WheelSupport | None = None,
     roll: tuple[float, float] | None = None,
     cm_offset_m: float | None = None,
+    sink_lag_s: float = 0.0,
+    lever_rate: bool = True,
 ) -> Scenario:
     """The scenario with the reference on the soft law matched to its MuJoCo options (and,
     given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``; given
     ``roll`` (h, I_spin) too, to its roll load transfer: ``twin_roll_transfer``; given
-    ``cm_offset_m``, to where its centre of mass sits: ``twin_cm_offset_m``)."""
+    ``cm_offset_m``, to where its centre of mass sits: ``twin_cm_offset_m``; given
+    ``sink_lag_s``, to how its sinks follow their loads: ``twin_sink_lag_s``, and without
+    ``lever_rate`` to its contact inertia's J qacc, which has no lever rate)."""
     options = reference_options(scenario)
     if support is not None:
         lever, spin = (0.0, 0.0) if roll is None else roll
         options = replace(options, contact_law="soft", soft_effects=effects,
                           wheel_load_N=support.normal_load_N,
                           wheel_inverse_inertia_1_kg=support.inverse_inertia_1_kg,
-                          roll_lever_m=lever, wheel_spin_inertia_kg_m2=spin)  # fmt: skip
+                          roll_lever_m=lever, wheel_spin_inertia_kg_m2=spin,
+                          sink_lag_s=sink_lag_s, lever_rate=lever_rate)  # fmt: skip
     if cm_offset_m is not None:
         options = replace(options, cm_ahead_of_axle_m=cm_offset_m)
     aligned: ReferenceOptions = replace(

@@ -81,6 +81,10 @@ class ContactModel:
             rho + rho_N dN_j + rho_NN dN_j^2, dN_j = -+((k_v v + k_w (w1 + w2)) omega
             + k_u u) / 2.
         cm_offset_m: the centre of mass ahead of the axle (``_mass_matrix``).
+        sink_lag_s: each lever's load dN_j through a first-order lag of this time constant
+            (``ReferenceOptions.sink_lag_s``; 0: at once).
+        lever_rate: whether the contact inertia resists d(drho_j w_j)/dt (the graph's slip
+            derivative) or drho_j dw_j/dt alone (MuJoCo's J qacc).
     """
 
     creep_N_s_per_m: float | None
@@ -90,6 +94,8 @@ class ContactModel:
     saturation_N: float | None = None
     roll: tuple[float, float, float, float, float] | None = None
     cm_offset_m: float = 0.0
+    sink_lag_s: float = 0.0
+    lever_rate: bool = True
 
 
 def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
@@ -113,6 +119,8 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         contact_mass_kg=contact.contact_mass_kg if "contact_inertia" in effects else 0.0,
         roll=None if roll is None else tuple(roll[name] for name in ROLL_PARAMETERS),  # type: ignore[arg-type]
         cm_offset_m=offset,
+        sink_lag_s=options.sink_lag_s,
+        lever_rate=options.lever_rate,
     )
 
 
@@ -235,23 +243,25 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
         if moved < TOLERANCE_M or (index >= MAX_PASSES - 1 and moved > 0.5 * last):
             break
         previous, last = path, moved
+        remainders = _remainders(model, nu, rows, t)
         products = np.column_stack([nu[:, U] * nu[:, OMEGA], nu[:, V] * nu[:, OMEGA],
-                                    *_remainders(model, nu, rows), nu[:, OMEGA] ** 2])  # fmt: skip
+                                    *remainders, nu[:, OMEGA] ** 2])  # fmt: skip
     keep = np.isin(t, samples)
     return PredictedPath(*(getattr(path, f)[keep] for f in ("t", "x", "y", "theta", "v",
                                                             "omega", "u")),
                          converged=moved < TOLERANCE_M)  # fmt: skip
 
 
-def _remainders(model: ContactModel, nu: Array, rows: Array) -> tuple[Array, Array]:
+def _remainders(model: ContactModel, nu: Array, rows: Array, t: Array) -> tuple[Array, Array]:
     """Per wheel, the force on its longitudinal row beyond the linear law (N) and the torque on
     it beyond the lever rho (N m), columns (wheel 1, wheel 2) each.
 
     The coulomb law's force saturates: mu N tanh(s / v_s) - c s. The roll load transfer moves
-    each lever by drho_j = rho_N dN_j + rho_NN dN_j^2: the slip grows by drho_j w_j, so the
-    force by c drho_j w_j, and the ground force F_j acts on the wheel through rho + drho_j,
-    a torque -drho_j F_j more (its contact inertia's share, m_c d(drho_j w_j)/dt, is left out:
-    it acts only while the turn builds up)."""
+    each lever by drho_j = rho_N dN_j + rho_NN dN_j^2 (dN_j through the sink's lag, ``_lagged``):
+    the slip grows by drho_j w_j, so the force by c drho_j w_j and the contact inertia's by
+    m_c d(drho_j w_j)/dt (``lever_rate``) or m_c drho_j dw_j/dt (MuJoCo's J qacc, the rates by
+    differences on the time grid), and the ground force F_j acts on the wheel through
+    rho + drho_j, a torque -drho_j F_j more."""
     sliding = nu @ rows.T
     slip = -sliding  # slip = rho w - (wheel centre speed) = -(contact point's sliding velocity)
     zeros = np.zeros_like(slip)
@@ -266,10 +276,30 @@ def _remainders(model: ContactModel, nu: Array, rows: Array) -> tuple[Array, Arr
     slope, curve, k_v, k_u, k_w = model.roll
     wheels = nu[:, [W1, W2]]
     transfer = (k_v * nu[:, V] + k_w * wheels.sum(axis=1)) * nu[:, OMEGA] + k_u * nu[:, U]
-    loads = np.column_stack([-0.5 * transfer, 0.5 * transfer])
+    loads = _lagged(np.column_stack([-0.5 * transfer, 0.5 * transfer]), t, model.sink_lag_s)
     shift = slope * loads + curve * loads * loads
-    force = creep * shift * wheels
+    m_c = model.contact_mass_kg
+    if model.lever_rate:
+        inertia = m_c * np.gradient(shift * wheels, t, axis=0)
+    else:
+        inertia = m_c * shift * np.gradient(wheels, t, axis=0)
+    force = creep * shift * wheels + inertia
     return force, -shift * (creep * slip + force)
+
+
+def _lagged(x: Array, t: Array, lag_s: float) -> Array:
+    """y with lag_s dy/dt = x - y, y(0) = 0, exact for x linear between the times ``t``
+    (x itself for lag_s = 0): y_k+1 = a y_k + x_k+1 - a x_k - lag_s (1 - a) (x_k+1 - x_k) / h,
+    a = exp(-h / lag_s)."""
+    if lag_s == 0.0:
+        return x
+    h = np.diff(t)[:, None]
+    a = np.exp(-h / lag_s)
+    step = x[1:] - a * x[:-1] - lag_s * (1.0 - a) * np.diff(x, axis=0) / h
+    y = np.zeros_like(x)
+    for k in range(step.shape[0]):
+        y[k + 1] = a[k] * y[k] + step[k]
+    return y
 
 
 def _voltages(scenario: Scenario, t: Array) -> Array:
