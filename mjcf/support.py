@@ -178,6 +178,18 @@ def roll_transfer(parameters: RobotParameters, options: MujocoOptions) -> tuple[
     return parameters.wheel_radius_m - 0.5 * rest.wheel_sink_m, masses.wheel_spin_inertia_kg_m2
 
 
+def settled_start_m(parameters: RobotParameters, options: MujocoOptions) -> float:
+    """How far ahead of the reference's start the settled twin's centre of mass stands, m.
+
+    Settling, the free chassis pitches nose down by phi (``resting_twin``) about its axle; the
+    wheels, held to the chassis by their motors' damping, turn with it, and a wheel turning on
+    the floor rolls: its contact point does not slide, so friction does not resist it, and the
+    axle (with the whole robot) moves forward by the lever arm times the turn,
+    (r - s_w/2) phi. 0 for the planar twin, which cannot pitch."""
+    rest = resting_twin(parameters, options)
+    return (parameters.wheel_radius_m - 0.5 * rest.wheel_sink_m) * rest.pitch_rad
+
+
 def twin_wheel_support(parameters: RobotParameters, options: MujocoOptions) -> WheelSupport:
     """Each wheel's rest load and contact weight A in the twin of these options."""
     return resting_twin(parameters, options).wheel_support

@@ -23,7 +23,8 @@ dt -> 0:
    (``reference.robot.chassis``); ``sink lag`` (a free twin): each wheel's sink follows its
    moving load through the normal row's damping, tau_n = B / (R_n dN/ds); ``lever rate``
    (a free twin with contact inertia): the contact inertia resists rho dw/dt alone, as
-   MuJoCo's J qacc (J-dot v omitted), not the graph's d(rho w)/dt;
+   MuJoCo's J qacc (J-dot v omitted), not the graph's d(rho w)/dt; ``settled start`` (a free
+   twin): the reference moved to where the twin settled, pitched, before the run;
 7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
 9. ``MuJoCo solver tolerance``: the twin as run (its Newton solver stopping a step early at
@@ -58,6 +59,7 @@ import numpy as np
 from ddxval.compare.analysis.matching import (
     twin_cm_offset_m,
     twin_roll_transfer,
+    twin_settled_start_m,
     twin_sink_lag_s,
     twin_support,
     with_matched_soft_law,
@@ -105,6 +107,8 @@ STEP_CAUSES: dict[str, str] = {
     "and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
     "surface and MuJoCo chatters on and off the floor, transmitting only its share of friction",
+    "settled start": "the free twin settles pitched on its casters before the run: its wheels "
+    "turned with the chassis and rolled it forward, (r - s/2) phi",
     "MuJoCo solver tolerance": "MuJoCo's Newton solver stops a step early once its cost improves "
     "by less than opt.tolerance",
     "MuJoCo dt -> 0": "MuJoCo's first-order time stepping at its timestep",
@@ -481,6 +485,23 @@ def _reference_steps(
     return steps, aligned
 
 
+def _settled_start(
+    scenario: Scenario, aligned: Trajectory, target: Trajectory, mujoco: Trajectory,
+    heading: float,
+) -> tuple[BudgetStep, Trajectory]:
+    """The free twin's start where it settled: the aligned reference moved by the twin's own
+    start offset (the dynamics do not depend on where the robot stands), predicted as
+    ``twin_settled_start_m`` along the initial heading."""
+    shift = np.array([target.x[0] - aligned.x[0], target.y[0] - aligned.y[0]])
+    ahead = twin_settled_start_m(scenario)
+    predicted = ahead * np.array([np.cos(aligned.theta[0]), np.sin(aligned.theta[0])])
+    moved = replace(aligned, x=aligned.x + shift[0], y=aligned.y + shift[1])
+    gap = mujoco.final_position_m - moved.final_position_m
+    step = _step("settled start", predicted, shift, gap, mujoco.theta[-1] - moved.theta[-1],
+                 heading)  # fmt: skip
+    return step, moved
+
+
 def compute_budget(
     scenario: Scenario,
     reference: Trajectory,
@@ -501,6 +522,9 @@ def compute_budget(
     heading = float(target.theta[-1])
     start_gap = mujoco.final_position_m - reference.final_position_m
     steps, aligned = _reference_steps(scenario, reference, reference_convergence, mujoco, heading)
+    if twin_support(scenario) is not None:
+        start, aligned = _settled_start(scenario, aligned, target, mujoco, heading)
+        steps.append(start)
     info = mujoco_convergence.info
     solved = mujoco.final_position_m
     solved_theta = float(mujoco.theta[-1])

@@ -11,7 +11,7 @@ from dataclasses import replace
 
 from ddxval.mjcf.build import CM_OFFSET_M
 from ddxval.mjcf.simulate import mujoco_options
-from ddxval.mjcf.support import roll_transfer, twin_wheel_support
+from ddxval.mjcf.support import roll_transfer, settled_start_m, twin_wheel_support
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options
@@ -46,6 +46,12 @@ def twin_sink_lag_s(scenario: Scenario) -> float:
     if support is None:
         return 0.0
     return sink_lag_s(scenario.parameters, twin_constraint(scenario), support)
+
+
+def twin_settled_start_m(scenario: Scenario) -> float:
+    """How far ahead, along its initial heading, the settled twin starts
+    (``ddxval.mjcf.support.settled_start_m``)."""
+    return settled_start_m(scenario.parameters, mujoco_options(scenario))
 
 
 def twin_cm_offset_m(scenario: Scenario) -> float:
