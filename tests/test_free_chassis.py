@@ -11,6 +11,7 @@ import pytest
 
 from ddxval import paper_scenario
 from ddxval.compare.analysis.budget import budget_stages
+from ddxval.compare.analysis.predict import _lagged
 from ddxval.compare.inputs.scenario_file import builtin_scenario
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.errors import ParameterError
@@ -19,10 +20,15 @@ from ddxval.mjcf import simulate
 from ddxval.mjcf.build import build_model
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import prepare
-from ddxval.mjcf.support import resting_twin, roll_transfer
+from ddxval.mjcf.support import resting_twin, roll_transfer, settled_start_m
 from ddxval.parameters import PAPER_PARAMETERS as P
 from ddxval.reference.options import ReferenceOptions
-from ddxval.soft_contact import SoftConstraint, WheelSupport, lever_load_coefficients
+from ddxval.soft_contact import (
+    SoftConstraint,
+    WheelSupport,
+    lever_load_coefficients,
+    sink_lag_s,
+)
 
 TWO = MujocoOptions(variant="free", casters=2)
 ONE = MujocoOptions(variant="free", casters=1)
@@ -155,14 +161,19 @@ def test_the_wheel_support_options_are_checked_in_one_line() -> None:
         ReferenceOptions(contact_law="soft", soft_effects=("rolling_radius",), roll_lever_m=0.05)
     with pytest.raises(ParameterError, match="wheel_load_N"):
         ReferenceOptions(wheel_load_N=True, wheel_inverse_inertia_1_kg=0.2)
+    with pytest.raises(ParameterError, match="sink_lag_s"):
+        ReferenceOptions(contact_law="soft", sink_lag_s=0.04)
+    with pytest.raises(ParameterError, match="lever_rate"):
+        ReferenceOptions(contact_law="soft", lever_rate=False)
 
 
 def test_a_free_twin_budget_aligns_its_support_and_no_cone_steps() -> None:
     names = [name for name, _ in budget_stages(builtin_scenario("free_two_casters_10_15"))]
-    assert names[-2:] == ["chassis load split", "roll load transfer"]
+    free = ["chassis load split", "roll load transfer", "sink lag", "lever rate"]
+    assert names[-4:] == free
     assert "friction cone" not in names and "normal dynamics" not in names
     one = [name for name, _ in budget_stages(builtin_scenario("free_one_caster_10_15"))]
-    assert one[-3:] == ["chassis load split", "roll load transfer", "centre of mass offset"]
+    assert one[-5:] == [*free[:2], "centre of mass offset", *free[2:]]
     planar = [name for name, _ in budget_stages(builtin_scenario("coulomb_10_15"))]
     assert "chassis load split" not in planar and "friction cone" in planar
 
@@ -239,3 +250,64 @@ def test_a_centre_of_mass_ahead_of_the_axle_slows_the_turn_as_the_moment_balance
     twin = simulate(turn.with_options("mujoco", ONE))
     assert twin.theta_dot[-1] == pytest.approx(omega, rel=5e-3)
     assert abs(twin.theta_dot[-1] - omega) < 0.05 * abs(omega0 - omega)
+
+
+def test_a_sink_follows_its_load_through_the_normal_rows_damping() -> None:
+    # The normal row: N = (aref - J qacc) / R_n, aref = B ds/dt + K d(s) s, so beside the static
+    # G(s) / A it carries (B / R_n) ds/dt, R_n = (1 - d)/d A: a load change reaches the sink
+    # through a lag tau_n = (B / R_n) / (dN/ds), dN/ds = G'(s) / A (G as in the lever's test
+    # above; A cancels): tau_n = B d (1 - d) / (K [(2 d d' s + d^2)(1 - d) + d^2 s d']),
+    # B = 2 / (dmax tc) = 105.3 1/s: about 41 ms at the two-caster wheel's 11.87 N.
+    rest = resting_twin(P, TWO)
+    s, a = rest.wheel_sink_m, rest.wheel_inverse_inertia_1_kg
+    d, dd = _d(s), 0.2 * s / 1e-6
+    b = 2.0 / (0.95 * 0.02)
+    g_prime = K * ((2 * d * dd * s + d * d) * (1 - d) + d * d * s * dd) / (1 - d) ** 2
+    expected = b * d / ((1 - d) * g_prime)
+    lag = sink_lag_s(P, SoftConstraint(), WheelSupport(rest.wheel_load_N, a))
+    assert lag == pytest.approx(expected, rel=1e-6)
+    assert 0.040 < lag < 0.042
+
+
+def test_the_predictors_lag_is_exact_for_a_ramp() -> None:
+    # tau y' = x - y, y(0) = 0, x = t: y = t - tau (1 - exp(-t / tau)), whatever the grid.
+    t = np.concatenate([np.linspace(0.0, 0.1, 7), np.linspace(0.13, 1.0, 5)])
+    tau = 0.04
+    y = _lagged(np.column_stack([t, -2 * t]), t, tau)
+    exact = t - tau * (1 - np.exp(-t / tau))
+    np.testing.assert_allclose(y[:, 0], exact, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(y[:, 1], -2 * exact, rtol=1e-12, atol=1e-15)
+    ramp = np.column_stack([t, t])
+    np.testing.assert_array_equal(_lagged(ramp, t, 0.0), ramp)  # no lag: the load itself
+
+
+def test_the_one_caster_twin_settles_rolled_forward_by_its_pitch() -> None:
+    # Settling, the chassis pitches nose down by phi = 0.447 mrad (the test above) and the
+    # wheels, held by their motors' damping, turn with it: rolling, they move the axle forward
+    # by (r - s_w/2) phi = 22.3 um, less what the wheels' hinges give back while it settles
+    # (MuJoCo's: 21.8 um, 2.4% less). Two casters: level, no offset.
+    rest = resting_twin(P, ONE)
+    ahead = (R - rest.wheel_sink_m / 2) * rest.pitch_rad
+    assert settled_start_m(P, ONE) == pytest.approx(ahead, rel=1e-12)
+    assert settled_start_m(P, TWO) == 0.0
+    model, state = prepare(P, ONE)
+    free = model.joint("free").qposadr[0]
+    assert state[1 + free] == pytest.approx(ahead, rel=0.03)
+
+
+def test_the_free_budgets_close_with_the_sink_lag_lever_rate_and_settled_start() -> None:
+    # Measured (benchmarks/study_free_chassis.py): without these steps the residuals were
+    # 28.2 um (two casters) and 32.1 um (one caster). The sink lag and the lever rate each
+    # turn the lever's response to the growing load transfer by a lag (tau_n 41 ms and the
+    # contact inertia's 1 / B = 9.5 ms): about 20 and 5 um on two casters; the one caster's
+    # settled start is its 21.8 um along x.
+    two, one = (run_suite([builtin_scenario(name)]).scenarios[0].budget
+                for name in ("free_two_casters_10_15", "free_one_caster_10_15"))  # fmt: skip
+    for budget in (two, one):
+        steps = {step.name: step for step in budget.steps}
+        for name in ("sink lag", "lever rate"):
+            assert steps[name].prediction_error < 0.02
+    assert 15e-6 < {s.name: s for s in two.steps}["sink lag"].modelled_m < 25e-6
+    assert two.residual_m < 3e-6 and two.closed
+    assert {s.name: s for s in one.steps}["settled start"].prediction_error < 0.03
+    assert one.residual_m < 12e-6
