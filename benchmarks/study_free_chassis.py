@@ -13,8 +13,18 @@ run):
   rolling radius r - s/2 that follow from each wheel's load (``ddxval.soft_contact``);
 - the steady turn's roll load transfer, N2 - N1 against m a_lat h / l (the centripetal force
   at the floor, the CM at the axle's height h = r - s above it, only the wheels resisting roll);
-- with ``--budget``, the error budget of each scenario (steps, residual), which takes the
-  suite's runs (about a minute here).
+- the sink's lag behind its load while the turn builds up (0.5 to 3 s): MuJoCo's measured
+  (static sink of the measured load - measured sink) / (d sink/dt), beside the closed form
+  tau_n = B / (R_n dN/ds) (``ddxval.soft_contact.sink_lag_s``);
+- where the settled twin starts: its centre of mass' x at t = 0 beside (r - s/2) phi
+  (``ddxval.mjcf.support.settled_start_m``);
+- on one caster, the pitch load transfer the budget does not model: the wheels' total load
+  in the steady turn against the pitch balance's m h a_x / x_k, a_x = -omega (u + d omega)
+  the centre of mass' longitudinal acceleration;
+- with ``--budget``, the error budget of each scenario (steps, residual), and of the
+  two-caster one with the impedance held constant (``constant_impedance``: what is left when
+  the regularisers no longer follow the wheels' loads), which takes the suite's runs (about a
+  minute here).
 
     python benchmarks/study_free_chassis.py [--budget]
 """
@@ -22,15 +32,17 @@ run):
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import mujoco
 import numpy as np
 
 from ddxval.compare.inputs.scenario_file import builtin_scenario
+from ddxval.mjcf.build import CASTER_OFFSETS_M, CM_OFFSET_M
 from ddxval.mjcf.simulate import mujoco_options, plan_scenario
-from ddxval.mjcf.support import resting_twin
+from ddxval.mjcf.support import resting_twin, roll_transfer, settled_start_m
 from ddxval.scenario import Scenario
-from ddxval.soft_contact import rest_sink_m
+from ddxval.soft_contact import WheelSupport, rest_sink_m, sink_lag_s
 
 SCENARIOS = ("coulomb_10_15", "free_two_casters_10_15", "free_one_caster_10_15")
 FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -45,7 +57,7 @@ def _run(scenario: Scenario) -> dict[str, np.ndarray]:
     controls = plan.controls()
     geoms = [model.geom(i).name for i in range(model.ngeom)]
     contacts = [g for g in geoms if g.startswith(("wheel", "caster"))]
-    rows: dict[str, list[float]] = {k: [] for k in ["pitch", "roll", "v", "omega"]}
+    rows: dict[str, list[float]] = {k: [] for k in ["x", "pitch", "roll", "v", "u", "omega"]}
     for name in contacts:
         rows[f"N {name}"], rows[f"sink {name}"] = [], []
     samples = set(plan.sample_steps.tolist())
@@ -70,16 +82,19 @@ def _run(scenario: Scenario) -> dict[str, np.ndarray]:
 
 
 def _tilt(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, rows: dict) -> None:
-    """Pitch (nose down +) and roll (left side up +) of the chassis, v and yaw rate."""
+    """The chassis' x, pitch (nose down +), roll (left side up +), v, u (its axle midpoint's
+    lateral speed) and yaw rate."""
     free = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "free")
     if free < 0:
         yaw = qpos[model.joint("yaw").qposadr[0]]
+        rows["x"].append(qpos[model.joint("x").qposadr[0]])
         velocity = qvel[[model.joint("x").dofadr[0], model.joint("y").dofadr[0]]]
         rows["pitch"].append(0.0)
         rows["roll"].append(0.0)
         rows["omega"].append(qvel[model.joint("yaw").dofadr[0]])
     else:
         a, b = model.jnt_qposadr[free], model.jnt_dofadr[free]
+        rows["x"].append(qpos[a])
         matrix = np.zeros(9)
         mujoco.mju_quat2Mat(matrix, qpos[a + 3 : a + 7])
         matrix = matrix.reshape(3, 3)
@@ -89,6 +104,7 @@ def _tilt(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, rows: dict)
         velocity = qvel[b : b + 2]
         rows["omega"].append((matrix @ qvel[b + 3 : b + 6])[2])
     rows["v"].append(velocity @ np.array([np.cos(yaw), np.sin(yaw)]))
+    rows["u"].append(velocity @ np.array([-np.sin(yaw), np.cos(yaw)]))
 
 
 def _report(name: str) -> None:
@@ -129,6 +145,8 @@ def _report(name: str) -> None:
         f"  roll load transfer N2 - N1: measured {measured:.4f} N, m v omega h / l "
         f"{transfer:.4f} N (v {v:.4f} m/s, omega {omega:.4f} rad/s)"
     )
+    if options.variant == "free":
+        _free_findings(scenario, run, steady)
     model = plan_scenario(scenario).model
     for i in range(model.ngeom):
         if model.geom(i).name.startswith("caster"):
@@ -138,16 +156,62 @@ def _report(name: str) -> None:
             )
 
 
+def _free_findings(scenario: Scenario, run: dict[str, np.ndarray], steady: slice) -> None:
+    """The free twin's sink lag, settled start and (one caster) pitch load transfer."""
+    p, options = scenario.parameters, mujoco_options(scenario)
+    rest, constraint = resting_twin(p, options), options.soft_constraint
+    support = WheelSupport(rest.wheel_load_N, rest.wheel_inverse_inertia_1_kg)
+    t = scenario.sample_times_s[: len(run["v"])]
+    build_up = (t > 0.5) & (t < 3.0)
+    sink, load = run["sink wheel_right"], run["N wheel_right"]
+    static = np.array([rest_sink_m(constraint, n, support.inverse_inertia_1_kg, p.wheel_radius_m)
+                       for n in load[build_up]])  # fmt: skip
+    rate = np.gradient(sink, t)[build_up]
+    measured = np.sum((static - sink[build_up]) * rate) / np.sum(rate * rate)
+    print(f"  sink lag (outer wheel, 0.5-3 s): measured {measured * 1e3:.2f} ms, "
+          f"tau_n = B / (R_n dN/ds) {sink_lag_s(p, constraint, support) * 1e3:.2f} ms")
+    print(f"  settled start: x(0) {run['x'][0] * 1e6 - 1e6 * CM_OFFSET_M[options.casters]:.3f}"
+          f" um ahead (the axle), (r - s/2) phi {settled_start_m(p, options) * 1e6:.3f} um")
+    if options.casters != 1:
+        return
+    d, x_k = CM_OFFSET_M[1], CASTER_OFFSETS_M[1][0]
+    h, _ = roll_transfer(p, options)
+    omega, u = run["omega"][steady], run["u"][steady]
+    expected = p.mass_kg * h * np.mean(-omega * (u + d * omega)) / x_k
+    total = np.mean(run["N wheel_left"][steady] + run["N wheel_right"][steady])
+    moved = total - 2 * rest.wheel_load_N
+    print(f"  pitch load transfer (steady turn): wheels' total load {moved:+.4f} N from rest,"
+          f" m h a_x / x_k {expected:+.4f} N (not a budget step)")
+
+
+def constant_impedance(scenario: Scenario) -> Scenario:
+    """The scenario with MuJoCo's impedance held at the rest wheel's d(s_0) (solimp dmin = dmax
+    = d(s_0), timeconst scaled by dmax / d(s_0) so that B = 2 / (dmax tc) and K keep their
+    values): the regularisers R = (1 - d)/d A no longer follow each wheel's load, the rest is
+    unchanged (on two casters every contact rests at s_0). The reference follows, as it takes
+    the twin's settings."""
+    options = mujoco_options(scenario)
+    rest = resting_twin(scenario.parameters, options)
+    d0 = options.soft_constraint.impedance(rest.wheel_sink_m)
+    _, dmax, width, mid, power = options.solimp
+    timeconst, dampratio = options.solref
+    held = replace(options, solimp=(d0, d0, width, mid, power),
+                   solref=(timeconst * dmax / d0, dampratio))  # fmt: skip
+    return replace(scenario.with_options("mujoco", held), name=f"{scenario.name}_constant_d")
+
+
 def _budgets() -> None:
     from ddxval.compare.pipeline.suite import run_suite
 
-    result = run_suite([builtin_scenario(name) for name in SCENARIOS])
+    scenarios = [builtin_scenario(name) for name in SCENARIOS]
+    scenarios.append(constant_impedance(builtin_scenario("free_two_casters_10_15")))
+    result = run_suite(scenarios)
     for item in result.scenarios:
         budget = item.budget
         print(
             f"\n{item.scenario.name}: divergence {np.hypot(*budget.divergence_m) * 1e3:.4f} mm,"
-            f" residual {budget.residual_m * 1e3:.4f} mm (uncertainty "
-            f"{budget.uncertainty_m * 1e3:.2e} mm, closed: {budget.closed})"
+            f" residual {budget.residual_m * 1e6:.3f} um (max {budget.residual_max_m * 1e6:.3f}"
+            f" um, uncertainty {budget.uncertainty_m * 1e6:.3f} um, closed: {budget.closed})"
         )
         for step in budget.steps:
             print(
