@@ -108,8 +108,9 @@ def test_a_straight_run_has_no_side_slip_to_explain(suite: SuiteResult) -> None:
 
 def test_the_free_chassis_is_reported_and_the_skids_are_explained(suite: SuiteResult) -> None:
     for name in ("free_two_casters_10_15", "free_one_caster_10_15"):
-        budget = suite.by_name()[name].budget
-        assert budget.role == "report" and not budget.closed, name
+        assert suite.by_name()[name].budget.role == "report", name
+    # two casters close within 2% of their tolerance (README), one caster stays open
+    assert not suite.by_name()["free_one_caster_10_15"].budget.closed
     # the skids: the friction cone and the normal dynamics (lift, chatter) explain their
     # divergence; inside the cone (mu = 0.6) neither is re-simulated: both are exactly 0
     for name in ("low_friction_step", "skid_low_mu", "spin_low_mu"):
@@ -157,9 +158,9 @@ def test_the_free_chassis_load_split_and_roll_transfer_explain_the_two_caster_ga
     before = budget.steps[names.index("roll load transfer") - 1].heading_gap_rad
     shift = steps["roll load transfer"].heading_gap_rad - before
     assert shift == pytest.approx(-np.trapezoid(yaw_rate, mujoco.t), rel=0.1)
-    # What is left is ~30 um (a heading gap of 3e-5 rad over 26 rad turned): 0.5% of what
-    # was open. Not closed (10 x the uncertainty is 3 um): the budget stays "report".
-    assert budget.residual_m < 0.01 * 6.85e-3
+    # What is left after the sink lag and the lever rate (test_free_chassis) is ~3 um, 0.05%
+    # of what was open: 10 x the uncertainty is 3 um, too close to call the budget "check".
+    assert budget.residual_m < 0.001 * 6.85e-3
     assert abs(budget.steps[-1].heading_gap_rad) < 1e-4
     # One caster: the same steps move it by ~15 and ~10 mm; the CM 0.1 m ahead of the axle
     # turns it at 1.114 rad/s instead of 1.386 (test_free_chassis: its steady circle by hand),
