@@ -11,7 +11,7 @@ import pytest
 
 from ddxval import paper_scenario
 from ddxval.compare.analysis.budget import budget_stages
-from ddxval.compare.analysis.predict import _lagged
+from ddxval.compare.analysis.predict import first_order_lag
 from ddxval.compare.inputs.scenario_file import builtin_scenario
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.errors import ParameterError
@@ -273,12 +273,12 @@ def test_the_predictors_lag_is_exact_for_a_ramp() -> None:
     # tau y' = x - y, y(0) = 0, x = t: y = t - tau (1 - exp(-t / tau)), whatever the grid.
     t = np.concatenate([np.linspace(0.0, 0.1, 7), np.linspace(0.13, 1.0, 5)])
     tau = 0.04
-    y = _lagged(np.column_stack([t, -2 * t]), t, tau)
+    y = first_order_lag(np.column_stack([t, -2 * t]), t, tau)
     exact = t - tau * (1 - np.exp(-t / tau))
     np.testing.assert_allclose(y[:, 0], exact, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(y[:, 1], -2 * exact, rtol=1e-12, atol=1e-15)
     ramp = np.column_stack([t, t])
-    np.testing.assert_array_equal(_lagged(ramp, t, 0.0), ramp)  # no lag: the load itself
+    np.testing.assert_array_equal(first_order_lag(ramp, t, 0.0), ramp)  # no lag: the load itself
 
 
 def test_the_one_caster_twin_settles_rolled_forward_by_its_pitch() -> None:

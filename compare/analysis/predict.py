@@ -257,11 +257,11 @@ def _remainders(model: ContactModel, nu: Array, rows: Array, t: Array) -> tuple[
     it beyond the lever rho (N m), columns (wheel 1, wheel 2) each.
 
     The coulomb law's force saturates: mu N tanh(s / v_s) - c s. The roll load transfer moves
-    each lever by drho_j = rho_N dN_j + rho_NN dN_j^2 (dN_j through the sink's lag, ``_lagged``):
-    the slip grows by drho_j w_j, so the force by c drho_j w_j and the contact inertia's by
-    m_c d(drho_j w_j)/dt (``lever_rate``) or m_c drho_j dw_j/dt (MuJoCo's J qacc, the rates by
-    differences on the time grid), and the ground force F_j acts on the wheel through
-    rho + drho_j, a torque -drho_j F_j more."""
+    each lever by drho_j = rho_N dN_j + rho_NN dN_j^2 (dN_j through the sink's lag,
+    ``first_order_lag``): the slip grows by drho_j w_j, so the force by c drho_j w_j and the
+    contact inertia's by m_c d(drho_j w_j)/dt (``lever_rate``) or m_c drho_j dw_j/dt (MuJoCo's
+    J qacc; the rates by differences on the time grid), and the ground force F_j acts on the
+    wheel through rho + drho_j, a torque -drho_j F_j more."""
     sliding = nu @ rows.T
     slip = -sliding  # slip = rho w - (wheel centre speed) = -(contact point's sliding velocity)
     zeros = np.zeros_like(slip)
@@ -276,7 +276,8 @@ def _remainders(model: ContactModel, nu: Array, rows: Array, t: Array) -> tuple[
     slope, curve, k_v, k_u, k_w = model.roll
     wheels = nu[:, [W1, W2]]
     transfer = (k_v * nu[:, V] + k_w * wheels.sum(axis=1)) * nu[:, OMEGA] + k_u * nu[:, U]
-    loads = _lagged(np.column_stack([-0.5 * transfer, 0.5 * transfer]), t, model.sink_lag_s)
+    shares = np.column_stack([-0.5 * transfer, 0.5 * transfer])
+    loads = first_order_lag(shares, t, model.sink_lag_s)
     shift = slope * loads + curve * loads * loads
     m_c = model.contact_mass_kg
     if model.lever_rate:
@@ -287,7 +288,7 @@ def _remainders(model: ContactModel, nu: Array, rows: Array, t: Array) -> tuple[
     return force, -shift * (creep * slip + force)
 
 
-def _lagged(x: Array, t: Array, lag_s: float) -> Array:
+def first_order_lag(x: Array, t: Array, lag_s: float) -> Array:
     """y with lag_s dy/dt = x - y, y(0) = 0, exact for x linear between the times ``t``
     (x itself for lag_s = 0): y_k+1 = a y_k + x_k+1 - a x_k - lag_s (1 - a) (x_k+1 - x_k) / h,
     a = exp(-h / lag_s)."""
