@@ -23,6 +23,7 @@ modulated transformers they are moduli (or 1 + ratios of them) and compare natur
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -82,6 +83,17 @@ class _Pair:
     health: Compiled  # (own health, the target's health)
 
 
+def _finite_or_nan(health: Compiled, t: float, x: list[float], p: list[object],
+                   u: list[object]) -> tuple[float, float]:  # fmt: skip
+    """The two healths at (t, x) on floats; NaN where the floats' arithmetic fails (a zero
+    divisor, a root of a negative), as numpy's ignored errors gave."""
+    try:
+        own, other = health(t, x, p, u)
+    except (ArithmeticError, ValueError):
+        return math.nan, math.nan
+    return float(own), float(other)
+
+
 class Switcher:
     """The choices of independent storage of one graph, and how to move between them."""
 
@@ -100,17 +112,23 @@ class Switcher:
                     continue
                 symbols = [s.symbol for s in other.equations.states]
                 (their_health,) = substitute([theirs], dict(zip(symbols, mapped, strict=True)))
+                # health on Python floats: the solver evaluates it after every step, where
+                # numpy's per-call overhead (an implicit law's Newton on arrays of one) was
+                # most of a run's time
                 pairs.append(_Pair(j, model.function(f"to_{j}", mapped),
-                                   model.function(f"health_{j}", [own, their_health])))  # fmt: skip
+                                   model.function(f"health_{j}", [own, their_health],
+                                                  "scalar")))  # fmt: skip
             self.pairs[i] = pairs
 
     def margin(self, i: int, t: float, x: np.ndarray, p: list[object], u: list[object]) -> float:
-        """h_i(x) - SWITCH_RATIO * max over the others of their health: < 0 means switch."""
+        """h_i(x) - SWITCH_RATIO * max over the others of their health: < 0 means switch.
+        ``p`` and ``u`` are floats (the scalar flavour's arguments)."""
         best = -np.inf
         own = np.inf
+        state = np.asarray(x, dtype=float).reshape(-1).tolist()
         with np.errstate(all="ignore"):
             for pair in self.pairs[i]:
-                h_own, h_other = pair.health(t, x, p, u)
+                h_own, h_other = _finite_or_nan(pair.health, t, state, p, u)
                 own = float(h_own)
                 best = max(best, float(h_other) if np.isfinite(h_other) else -np.inf)
         return own - SWITCH_RATIO * best if np.isfinite(best) else np.inf
@@ -120,8 +138,9 @@ class Switcher:
         """The healthiest other choice at (t, x) and the state carried over into it."""
         best, chosen = -np.inf, None
         with np.errstate(all="ignore"):
+            state = np.asarray(x, dtype=float).reshape(-1).tolist()
             for pair in self.pairs[i]:
-                _, h_other = pair.health(t, x, p, u)
+                _, h_other = _finite_or_nan(pair.health, t, state, p, u)
                 if float(h_other) > best:
                     best, chosen = float(h_other), pair
         assert chosen is not None

@@ -116,3 +116,17 @@ def test_switching_on_the_solvers_own_steps_keeps_time_increasing() -> None:
     result = simulate(eq, (0.0, 3.0), method="DOP853", rtol=1e-12, atol=1e-12)
     assert result.switched and np.all(np.diff(result.t) > 0)
     np.testing.assert_allclose(result.state("theta"), exact_pendulum(2.0, result.t), atol=2e-8)
+
+
+def test_the_switchers_float_healths_give_nan_where_their_arithmetic_fails() -> None:
+    # The healths run on Python floats (the scalar flavour), where 1 / 0 raises instead of
+    # giving inf as numpy's ignored errors did: the margin then reads NaN, as it did before.
+    from bgmodel.codegen import compile_function
+    from bgmodel.expr import symbol
+    from bgmodel.switching import _finite_or_nan
+
+    x = symbol("x", "state")
+    healths = compile_function("health", [1 / x, x], ["x"], [], [], "scalar")
+    assert _finite_or_nan(healths, 0.0, [2.0], [], []) == (0.5, 2.0)
+    own, other = _finite_or_nan(healths, 0.0, [0.0], [], [])
+    assert np.isnan(own) and np.isnan(other)
