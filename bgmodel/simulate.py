@@ -505,7 +505,8 @@ def simulate(
             setups[k] = (_right_hand_side(chosen, energy, p, u, shape, n), options, watch)
         return setups[k]
 
-    inputs_now = _inputs_at(u, scalar=True)  # the switcher's healths take floats
+    # the switcher's healths take floats (a batch, whose inputs may be arrays, has no switcher)
+    inputs_now = _inputs_at(u, scalar=switcher is not None)
 
     def switch_event(k: int) -> Callable[[float, Array], float]:
         def margin(t: float, y: Array) -> float:

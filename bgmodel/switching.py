@@ -83,7 +83,7 @@ class _Pair:
     health: Compiled  # (own health, the target's health)
 
 
-def _finite_or_nan(health: Compiled, t: float, x: list[float], p: list[object],
+def float_healths(health: Compiled, t: float, x: list[float], p: list[object],
                    u: list[object]) -> tuple[float, float]:  # fmt: skip
     """The two healths at (t, x) on floats; NaN where the floats' arithmetic fails (a zero
     divisor, a root of a negative), as numpy's ignored errors gave."""
@@ -128,7 +128,7 @@ class Switcher:
         state = np.asarray(x, dtype=float).reshape(-1).tolist()
         with np.errstate(all="ignore"):
             for pair in self.pairs[i]:
-                h_own, h_other = _finite_or_nan(pair.health, t, state, p, u)
+                h_own, h_other = float_healths(pair.health, t, state, p, u)
                 own = float(h_own)
                 best = max(best, float(h_other) if np.isfinite(h_other) else -np.inf)
         return own - SWITCH_RATIO * best if np.isfinite(best) else np.inf
@@ -140,7 +140,7 @@ class Switcher:
         with np.errstate(all="ignore"):
             state = np.asarray(x, dtype=float).reshape(-1).tolist()
             for pair in self.pairs[i]:
-                _, h_other = _finite_or_nan(pair.health, t, state, p, u)
+                _, h_other = float_healths(pair.health, t, state, p, u)
                 if float(h_other) > best:
                     best, chosen = float(h_other), pair
         assert chosen is not None
@@ -148,4 +148,4 @@ class Switcher:
         return chosen.target, np.array([float(v) for v in states])
 
 
-__all__ = ["MAX_SWITCHES", "SWITCH_RATIO", "Switcher", "health", "state_map"]
+__all__ = ["MAX_SWITCHES", "SWITCH_RATIO", "Switcher", "float_healths", "health", "state_map"]

@@ -123,10 +123,10 @@ def test_the_switchers_float_healths_give_nan_where_their_arithmetic_fails() -> 
     # giving inf as numpy's ignored errors did: the margin then reads NaN, as it did before.
     from bgmodel.codegen import compile_function
     from bgmodel.expr import symbol
-    from bgmodel.switching import _finite_or_nan
+    from bgmodel.switching import float_healths
 
     x = symbol("x", "state")
     healths = compile_function("health", [1 / x, x], ["x"], [], [], "scalar")
-    assert _finite_or_nan(healths, 0.0, [2.0], [], []) == (0.5, 2.0)
-    own, other = _finite_or_nan(healths, 0.0, [0.0], [], [])
+    assert float_healths(healths, 0.0, [2.0], [], []) == (0.5, 2.0)
+    own, other = float_healths(healths, 0.0, [0.0], [], [])
     assert np.isnan(own) and np.isnan(other)
