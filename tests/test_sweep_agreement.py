@@ -164,3 +164,25 @@ points = 16
     assert table["parameters.mass_kg"]["position_error_final_m"] == pytest.approx(1.0)
     assert abs(table["parameters.yaw_inertia_kg_m2"]["position_error_final_m"]) < 0.6
     assert table["mu"]["position_error_final_m"] > 0.9
+
+
+def test_colour_scales_of_the_budget_flag_and_the_off_contact_share_start_at_zero() -> None:
+    # The flag is 0 (closed) or 1 (open): its scale is [0, 1] whatever the cells hold, so an
+    # all-closed map is drawn as 0. The share of time off the floor is linear from 0 to its
+    # largest value: 0 and 0.015 get different colours (on the log scale that the spread
+    # 0.015 .. 0.2 would otherwise choose, 0 would be clipped to 0.015's colour).
+    from matplotlib.colors import LogNorm
+
+    from ddxval.compare.sweeps.scales import color_norm
+    from ddxval.compare.sweeps.spec import BUDGET_OPEN, OFF_CONTACT
+
+    flag = color_norm(np.zeros(4), BUDGET_OPEN)
+    assert (flag.vmin, flag.vmax) == (0.0, 1.0)
+    share = color_norm(np.array([0.0, 0.015, 0.2, np.nan]), OFF_CONTACT)
+    assert not isinstance(share, LogNorm) and (share.vmin, share.vmax) == (0.0, 0.2)
+    assert share(0.0) == 0.0 and share(0.015) == pytest.approx(0.075)
+    never = color_norm(np.zeros(3), OFF_CONTACT)
+    assert (never.vmin, never.vmax) == (0.0, 0.01)
+    # a residual spanning five decades stays logarithmic, floored 4 decades below its top
+    residual = color_norm(np.array([1e-9, 1e-6, 1e-4]), "budget_residual_m")
+    assert isinstance(residual, LogNorm) and residual.vmin == pytest.approx(1e-8)

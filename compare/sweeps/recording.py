@@ -72,7 +72,7 @@ def _to_pixels(item: AgreementMap, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def _image(item: AgreementMap) -> np.ndarray:
     """The map's cells as RGB, shape (ny, nx, 3), row 0 the largest y."""
-    norm = color_norm(item.values)
+    norm = color_norm(item.values, item.metric)
     cmap = colormaps[COLORMAP]
     finite = np.isfinite(item.values)
     rgb = np.empty((*item.values.shape, 3), dtype=np.uint8)

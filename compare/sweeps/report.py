@@ -90,7 +90,7 @@ def draw_map(ax: Axes, fig: Figure, item: AgreementMap) -> None:
     x_edges, y_edges = _edges(x), _edges(y)
     cmap = colormaps[COLORMAP].with_extremes(bad=NO_VALUE)
     mesh = ax.pcolormesh(x_edges, y_edges, np.ma.masked_invalid(item.values), cmap=cmap,
-                         norm=color_norm(item.values), shading="flat")  # fmt: skip
+                         norm=color_norm(item.values, item.metric), shading="flat")  # fmt: skip
     fig.colorbar(mesh, ax=ax, label=metric_label(item.metric), shrink=0.9)
     for line in outline(item.within):
         ax.plot(np.interp(line[:, 0], np.arange(len(x_edges)), x_edges),

@@ -50,13 +50,25 @@ LOG_DECADES = 4
 """A colour scale spanning more than two decades is logarithmic, over at most this many."""
 
 
-def color_norm(values: np.ndarray) -> Normalize:
-    """The colour scale of a map: linear, or logarithmic for values spanning decades (values
-    more than ``LOG_DECADES`` below the largest share the lowest colour)."""
+def color_norm(values: np.ndarray, metric: str) -> Normalize:
+    """The colour scale of a map of ``metric``: linear, or logarithmic for values spanning
+    decades (values more than ``LOG_DECADES`` below the largest share the lowest colour). The
+    open/closed flag is on [0, 1] and the share of time off contact linear from 0: on a log
+    scale (or one spanning only the values met) a cell that never leaves the floor would take
+    the colour of one that leaves it 1.5% of the time, and an all-closed map a colour of "0.5"."""
     finite = values[np.isfinite(values)]
+    if metric == BUDGET_OPEN:
+        return Normalize(0.0, 1.0)
+    if metric == OFF_CONTACT:
+        return Normalize(0.0, max(float(finite.max()) if finite.size else 0.0, SHARE_SCALE_MIN))
     if finite.size and finite.max() > 0 and finite.max() / max(finite.min(), 1e-300) > 100:
         low = max(finite[finite > 0].min(), finite.max() * 10.0**-LOG_DECADES)
         return LogNorm(vmin=low, vmax=finite.max(), clip=True)
     if finite.size:
         return Normalize(vmin=finite.min(), vmax=max(finite.max(), finite.min() + 1e-300))
     return Normalize(0.0, 1.0)
+
+
+SHARE_SCALE_MIN = 0.01
+"""The smallest top of an off-contact map's scale: a map of wheels that never leave the floor
+shows 0 on a scale to 1%, not a degenerate one."""
