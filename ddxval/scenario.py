@@ -142,6 +142,21 @@ class Scenario:
         t[-1] = self.duration_s
         return t
 
+    def sample_steps(self, time_step_s: float, option: str) -> NDArray[np.int64]:
+        """The step count n_k of each sample time t_k = n_k dt of a fixed-step simulator;
+        ``ParameterError`` naming its ``option`` if dt does not divide every sample time."""
+        t = self.sample_times_s
+        steps = np.rint(t / time_step_s)
+        if np.any(np.abs(steps * time_step_s - t) > 1e-9 * np.maximum(1.0, t)):
+            raise ParameterError(
+                option,
+                time_step_s,
+                f"a divisor of every sample time (sample_period_s = {self.sample_period_s}, "
+                f"duration_s = {self.duration_s})",
+                f"scenario {self.name!r}",
+            )
+        return steps.astype(np.int64)
+
     def options_for(self, simulator: str, options_type: type[Options]) -> Options:
         """The options record of ``simulator``, or ``options_type()`` (its defaults) if none."""
         options = self.options.get(simulator)

@@ -36,7 +36,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context
 from pydrake.trajectories import PiecewisePolynomial
 
-from ddxval.errors import ParameterError, SimulationError
+from ddxval.errors import SimulationError
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
 from ddxval.trajectory import Trajectory
@@ -69,21 +69,6 @@ def drake_options(scenario: Scenario) -> DrakeOptions:
     return scenario.options_for(SIMULATOR, DrakeOptions)
 
 
-def sample_steps(scenario: Scenario, time_step_s: float) -> NDArray[np.int64]:
-    """The update count n_k of each sample time t_k = n_k dt (ParameterError if not whole)."""
-    t = scenario.sample_times_s
-    steps = np.rint(t / time_step_s)
-    if np.any(np.abs(steps * time_step_s - t) > 1e-9 * np.maximum(1.0, t)):
-        raise ParameterError(
-            "time_step_s",
-            time_step_s,
-            f"a divisor of every sample time (sample_period_s = {scenario.sample_period_s}, "
-            f"duration_s = {scenario.duration_s})",
-            f"scenario {scenario.name!r}",
-        )
-    return steps.astype(np.int64)
-
-
 def voltage_trajectory(scenario: Scenario, time_step_s: float, n_steps: int) -> PiecewisePolynomial:
     """U(j dt) held from (j - 1/2) dt to (j + 1/2) dt, j = 0..n_steps, runs merged (docstring)."""
     t = np.arange(n_steps + 1) * time_step_s
@@ -104,7 +89,7 @@ def simulate(scenario: Scenario, *, time_step_s: float | None = None) -> Traject
     if time_step_s is not None:
         options = dataclasses.replace(options, time_step_s=time_step_s)
     dt = options.time_step_s
-    steps = sample_steps(scenario, dt)
+    steps = scenario.sample_steps(dt, "time_step_s")
     twin, settled = prepare(scenario.parameters, options)
     start = time.perf_counter()
     twin.voltages.UpdateTrajectory(voltage_trajectory(scenario, dt, int(steps[-1])))

@@ -108,19 +108,9 @@ def plan_scenario(scenario: Scenario, timestep_s: float | None = None) -> Plan:
     options = mujoco_options(scenario)
     if timestep_s is not None:
         options = dataclasses.replace(options, timestep_s=timestep_s)
-    dt = options.timestep_s
-    t = scenario.sample_times_s
-    steps = np.rint(t / dt)
-    if np.any(np.abs(steps * dt - t) > 1e-9 * np.maximum(1.0, t)):
-        raise ParameterError(
-            "timestep_s",
-            dt,
-            f"a divisor of every sample time (sample_period_s = {scenario.sample_period_s}, "
-            f"duration_s = {scenario.duration_s})",
-            f"scenario {scenario.name!r}",
-        )
+    steps = scenario.sample_steps(options.timestep_s, "timestep_s")
     model, initial_state = prepare(scenario.parameters, options)
-    return Plan(scenario, options, model, initial_state, steps.astype(np.int64))
+    return Plan(scenario, options, model, initial_state, steps)
 
 
 def _info(plan: Plan, path: str, wall_s: float) -> dict[str, float | int | str]:
