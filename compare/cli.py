@@ -117,7 +117,12 @@ def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
                 _say(f"note: scenario {item.scenario.name!r} is not the one {bands.source} "
                      "measured under that name (its content differs): none of its regression "
                      "bands apply")  # fmt: skip
-        uncovered = bands.unbounded(names)
+        not_applicable = {
+            item.scenario.name: item.comparisons[bands.simulator].not_applicable
+            for item in result.scenarios  # type: ignore[attr-defined]
+            if bands.simulator in item.comparisons
+        }
+        uncovered = bands.unbounded(names, not_applicable)
         if uncovered:
             count = sum(map(len, uncovered.values()))
             _say(f"note: {count} metrics of {len(uncovered)} scenarios have no band in "

@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import tomllib
 from pathlib import Path
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ddxval.compare.pipeline.metrics import METRICS
-from ddxval.compare.pipeline.tolerances import Bound, load_tolerances
+from ddxval.compare.inputs.scenario_file import builtin_scenarios
+from ddxval.compare.pipeline.measure import FLOOR, measured_tolerances
+from ddxval.compare.pipeline.metrics import METRICS, Metric
+from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, Bound, load_tolerances
 from ddxval.errors import ParameterError
+from tests.conftest import synthetic_item, synthetic_suite
 
 FILE = """
 [paper_10_15.position_error_final_m]
@@ -191,3 +196,53 @@ def test_band_check_agrees_with_the_inequality(low: float, high: float, value: f
     assert (bound.violation(value) is None) == (low <= value <= high)
     assert (Bound(why="test", max=high).violation(value) is None) == (value <= high)
     assert (Bound(why="test", min=low).violation(value) is None) == (value >= low)
+
+
+def test_metrics_that_do_not_apply_are_not_uncovered(tmp_path: Path) -> None:
+    # spin in place: drift per path length does not apply, so no band is missing for it
+    tolerances = load_tolerances(write(tmp_path, FILE))
+    uncovered = tolerances.unbounded(["slalom"], {"slalom": {"drift_per_path_length": "short"}})
+    assert uncovered["slalom"] == [
+        m for m in METRICS if m not in ("frechet_m", "drift_per_path_length")
+    ]
+
+
+def test_the_builtin_bands_cover_every_metric_of_every_builtin_scenario() -> None:
+    # The shipped file is measured by `ddxval tolerances --measure`, which bands every metric
+    # that applies; only a metric with an applicability rule (drift per path length of a spin
+    # in place) may lack a band, so a run's "no band" note is never about a forgotten metric.
+    tolerances = load_tolerances(BUILTIN_TOLERANCES)
+    default_rule = Metric.__dataclass_fields__["not_applicable"].default
+    ruled = {key for key, metric in METRICS.items() if metric.not_applicable is not default_rule}
+    names = [scenario.name for scenario in builtin_scenarios()]
+    uncovered = tolerances.unbounded(names)
+    assert {name: [m for m in metrics if m not in ruled]
+            for name, metrics in uncovered.items()} == {name: [] for name in uncovered}  # fmt: skip
+
+
+def test_measured_bands_cover_every_metric_and_leave_round_off_unbanded() -> None:
+    # Two synthetic circles (conftest), each metric's uncertainty set to 1e-3 of its value:
+    # every metric that differs (value > MODEL_FORM_RATIO x noise) is model form and gets a
+    # two-sided band around its value. A metric at round-off (5e-15, against an uncertainty of
+    # 5e-18 the ratio alone would call model form) gets an upper bound only: a two-sided band at
+    # 1e-15 would be a coin flip on another machine. Metrics equal in both runs (0) likewise.
+    item = synthetic_item("circle", 10.0, 15.0, 0.6)
+    comparison = item.comparisons["mujoco"]
+    metrics = dict(comparison.metrics, final_heading_error_rad=5e-15)
+    uncertainty = {key: 1e-3 * value for key, value in metrics.items()}
+    runs = {name: dataclasses.replace(run, uncertainty=uncertainty)
+            for name, run in item.runs.items()}  # fmt: skip
+    item = dataclasses.replace(
+        item, comparisons={"mujoco": dataclasses.replace(comparison, metrics=metrics)}, runs=runs
+    )
+    bands = tomllib.loads(measured_tolerances(synthetic_suite([item])))["circle"]
+    applies = [key for key in METRICS if key not in comparison.not_applicable]
+    assert sorted(key for key in bands if key != "content") == sorted(applies)
+    for key in applies:
+        band, value = bands[key], metrics[key]
+        if value > FLOOR:
+            assert band["min"] < value < band["max"], key
+            assert "model form" in band["why"], key
+        else:
+            assert "min" not in band and band["max"] >= FLOOR, key
+            assert "noise level, upper bound only" in band["why"], key

@@ -2,14 +2,16 @@
 ``compare/pipeline/tolerances.toml``.
 
 ``ddxval tolerances --measure BUNDLE [--out F.toml]`` writes, for every scenario and every
-metric of ``BOUNDED_METRICS`` that applies to it, a band around the divergence measured in the
+metric (``metrics.METRICS``) that applies to it, a band around the divergence measured in the
 bundle, with the reason:
 
 - a divergence above ``MODEL_FORM_RATIO`` x the larger numerical uncertainty (model form) gets
   a band both ways, +-``RELATIVE_BAND`` of the value (at least +-10 x the uncertainty), so a
   change either way is noticed;
-- a smaller one (numerical noise) gets an upper bound only, max(2 x value, 10 x uncertainty,
-  ``FLOOR``): what is noise now must stay noise.
+- a smaller one (numerical noise), or one at most ``FLOOR`` (round-off: a straight run's
+  heading error of 5e-15 rad is not a model-form difference however small its own uncertainty
+  is, and a band around it would fail on another machine's rounding), gets an upper bound
+  only, max(2 x value, 10 x uncertainty, ``FLOOR``): what is noise now must stay noise.
 
 These are regression checks: they say "unchanged", not "right"; the physics checks are the
 error budgets' (``ddxval.compare.pipeline.checks``).
@@ -21,25 +23,17 @@ import math
 from pathlib import Path
 
 from ddxval.compare.inputs.scenario_file import scenario_content
+from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import MODEL_FORM_RATIO, SuiteResult
 from ddxval.files import write_bytes_atomically
 
-BOUNDED_METRICS = (
-    "position_error_final_m",
-    "frechet_m",
-    "final_heading_error_rad",
-    "drift_per_path_length",
-    "wheel_speed_rms_rad_s",
-    "current_rms_A",
-    "wheel_force_rms_N",
-)
 RELATIVE_BAND = 0.10
 FLOOR = 1e-9
 
 
 def _bound(value: float, noise: float) -> tuple[float | None, float, str]:
     """(min or None, max, rule) for a measured value and its numerical uncertainty."""
-    if math.isfinite(noise) and value > MODEL_FORM_RATIO * noise:
+    if math.isfinite(noise) and value > max(MODEL_FORM_RATIO * noise, FLOOR):
         half = max(RELATIVE_BAND * value, 10.0 * noise)
         return max(value - half, 0.0), value + half, f"model form, band +-{RELATIVE_BAND:.0%}"
     known = noise if math.isfinite(noise) else 0.0
@@ -68,7 +62,7 @@ def measured_tolerances(result: SuiteResult, simulator: str = "mujoco") -> str:
             continue
         lines.append(f"# --- {item.scenario.name}: {item.scenario.description}")
         lines += [f"[{item.scenario.name}]", f'content = "{scenario_content(item.scenario)}"', ""]
-        for key in BOUNDED_METRICS:
+        for key in METRICS:
             if key in comparison.not_applicable:
                 continue
             value = float(comparison.metrics[key])

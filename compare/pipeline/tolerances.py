@@ -127,12 +127,19 @@ class Tolerances:
             )
         return checks
 
-    def unbounded(self, scenario_names: Collection[str]) -> dict[str, list[str]]:
-        """For each scenario with a metric that no bound covers, those metrics, in METRICS order."""
+    def unbounded(
+        self,
+        scenario_names: Collection[str],
+        not_applicable: Mapping[str, Collection[str]] | None = None,
+    ) -> dict[str, list[str]]:
+        """For each scenario with a metric that no bound covers, those metrics, in METRICS order
+        (leaving out a scenario's metrics that do not apply to it, ``not_applicable``)."""
+        skip = not_applicable or {}
         missing = {
-            name: [metric for metric in METRICS if self.bound(name, metric) is None]
+            name: [metric for metric in METRICS
+                   if self.bound(name, metric) is None and metric not in skip.get(name, ())]
             for name in scenario_names
-        }
+        }  # fmt: skip
         return {name: metrics for name, metrics in missing.items() if metrics}
 
 
