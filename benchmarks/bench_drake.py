@@ -8,6 +8,8 @@ Prints
   settled beforehand: ``prepare`` is cached), and per step;
 - the same scenario through Drake's ``Simulator.AdvanceTo`` alone (one call, no readout): the
   part of the time that is Drake's own discrete update rather than our sampling loop;
+- Drake's floor: a lone sphere resting on a half space, the smallest contact problem its
+  discrete plant solves, stepped at 1 ms in each SAP approximation (CPU-us per step);
 - with ``--compare``: the final centre-of-mass distances after ``--duration`` s at 10/10 V and
   10/15 V between Drake, MuJoCo (planar, 1 ms) and the reference (coulomb law, the matched
   physics of the built-in suite), and Drake's steady wheel speed against the free-running
@@ -25,7 +27,16 @@ import statistics
 import time
 
 import numpy as np
+from pydrake.geometry import HalfSpace, Sphere
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import (
+    AddMultibodyPlantSceneGraph,
+    CoulombFriction,
+    DiscreteContactApproximation,
+)
+from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
 
 from ddxval import PAPER_PARAMETERS, Scenario, paper_scenario
 from ddxval.mjcf.simulator import SIMULATOR as MUJOCO
@@ -50,6 +61,38 @@ def drake_alone_s(scenario: Scenario) -> tuple[float, float]:
     start, cpu = time.perf_counter(), time.process_time()
     simulator.AdvanceTo(scenario.duration_s - 0.5 * options.time_step_s)
     return time.perf_counter() - start, time.process_time() - cpu
+
+
+def lone_sphere_us_per_step(approximation: str, duration_s: float, time_step_s: float) -> float:
+    """CPU-us per step of a 1 kg, 0.1 m sphere resting on a half space (Drake's floor)."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step_s)
+    plant.set_discrete_contact_approximation(getattr(DiscreteContactApproximation, approximation))
+    ball = plant.AddRigidBody("ball", SpatialInertia.SolidSphereWithMass(1.0, 0.1))
+    friction = CoulombFriction(0.6, 0.6)
+    plant.RegisterCollisionGeometry(ball, RigidTransform(), Sphere(0.1), "ball", friction)
+    plant.RegisterCollisionGeometry(
+        plant.world_body(), RigidTransform(), HalfSpace(), "floor", friction
+    )
+    plant.Finalize()
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant.SetFreeBodyPose(plant.GetMyContextFromRoot(context), ball, RigidTransform([0, 0, 0.0999]))
+    simulator = Simulator(diagram, context)
+    simulator.Initialize()
+    cpu = time.process_time()
+    simulator.AdvanceTo(duration_s)
+    return 1e6 * (time.process_time() - cpu) / round(duration_s / time_step_s)
+
+
+def floor(repeat: int, duration_s: float) -> None:
+    """Drake's own cost per step on the smallest contact problem, per SAP approximation."""
+    for approximation in ("kSap", "kLagged", "kSimilar"):
+        costs = [lone_sphere_us_per_step(approximation, duration_s, 1e-3) for _ in range(repeat)]
+        print(
+            f"lone sphere on a half space, {approximation}, 1 ms: median "
+            f"{statistics.median(costs):.0f} CPU-us per step ({min(costs):.0f}-{max(costs):.0f})"
+        )
 
 
 def distance_mm(a: Trajectory, b: Trajectory) -> float:
@@ -137,6 +180,7 @@ def main() -> None:
     parser.add_argument("--convergence", action="store_true")
     arguments = parser.parse_args()
     speed(arguments.repeat, arguments.duration)
+    floor(arguments.repeat, arguments.duration)
     if arguments.compare or arguments.convergence:
         compare(arguments.duration, arguments.convergence)
 
