@@ -15,8 +15,15 @@ defaults are a valid configuration), and three methods:
   that cannot estimate it for a scenario returns a ``Failure`` in its place (with the reason):
   the run goes on, the report says why the uncertainty is missing, the exit code is 4.
 
+A simulator may also explain itself: ``explain(scenario, run, estimate, reference,
+reference_estimate) -> Explanation | None`` (``ddxval.explanation``), its divergence from the
+reference step by step, for the scenarios with a ``budget`` role (the default: None, no
+explanation). It knows its own equations; the reference's are in the scenario's reference options
+and its run.
+
 Whatever these methods raise (not only ``SimulationError``) or return in the wrong shape is
-recorded by the suite as a ``Failure`` of that scenario, never the end of the run.
+recorded by the suite as a ``Failure`` of that scenario (of its explanation, for ``explain``),
+never the end of the run.
 
 ``run_key(scenario)`` says what a result depends on (by default the physics of the scenario and
 this simulator's own options, not its name or the other simulators' options), so that the
@@ -38,6 +45,7 @@ from typing import ClassVar
 import numpy as np
 
 from ddxval.errors import SimulationError
+from ddxval.explanation import Explanation
 from ddxval.scenario import Scenario
 from ddxval.trajectory import Trajectory
 
@@ -141,6 +149,18 @@ class Simulator(ABC):
         self, scenarios: Sequence[Scenario], trajectories: Sequence[Trajectory]
     ) -> list[Convergence | Failure]:
         """For each scenario and its trajectory, the estimate of the exact solution."""
+
+    def explain(
+        self,
+        scenario: Scenario,
+        run: Trajectory,
+        estimate: Convergence,
+        reference: Trajectory,
+        reference_estimate: Convergence,
+    ) -> Explanation | None:
+        """This simulator's divergence from the reference on ``scenario``, step by step, or None
+        where it has no explanation (the default)."""
+        return None
 
     def _attempt(self, scenario: Scenario) -> Trajectory | Failure:
         try:

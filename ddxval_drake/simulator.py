@@ -14,11 +14,13 @@ eliminates both terms of y(h) = y0 + C h + S / h:
 reporting the observed order log2(|y(dt) - y(dt/2)| / |y(dt/2) - y(dt/4)|) of the final
 position (1 for a pure first-order error, below 0 where the 1/h term dominates) and both fitted
 terms at dt, C dt = 2 (y(dt) - y(dt/2)) + 2 S / dt and S / dt = (y(dt) - 3 y(dt/2) + 2 y(dt/4)) / 3
-(``time_step_error_*_m``, ``solver_error_*_m``). Three runs fit three unknowns with nothing to
-spare, so the estimate's own uncertainty is taken as the smaller of the two fitted terms at the
-finest run, min(|C dt| / 4, 4 |S / dt|): an unmodelled term (dt^2, or the freeze not being
-exactly S / h) of that size would move the estimate by about as much. The estimate is the limit
-of Drake's equations with an exact solver; no run of Drake at any dt reaches it.
+(``time_step_error_*_m``, ``solver_error_*_m``), and the final positions of the finer runs
+(``final_*_dt2_m``, ``final_*_dt4_m``, for ``ddxval_drake.explain``). Three runs fit three
+unknowns with nothing to spare, so the estimate's own uncertainty is taken as the smaller of
+the two fitted terms at the finest run, min(|C dt| / 4, 4 |S / dt|): an unmodelled term (dt^2,
+or the freeze not being exactly S / h) of that size would move the estimate by about as much.
+The estimate is the limit of Drake's equations with an exact solver; no run of Drake at any dt
+reaches it.
 """
 
 from __future__ import annotations
@@ -28,9 +30,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from ddxval.errors import SimulationError
+from ddxval.explanation import Explanation
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator, observed_order
 from ddxval.trajectory import Trajectory, combine
+from ddxval_drake.explain import explain
 from ddxval_drake.options import DrakeOptions
 from ddxval_drake.simulate import SIMULATOR as NAME
 from ddxval_drake.simulate import drake_options, simulate
@@ -55,6 +59,10 @@ def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Conv
         "time_step_error_y_m": float(time_step[1]),
         "solver_error_x_m": float(solver[0]),
         "solver_error_y_m": float(solver[1]),
+        "final_x_dt2_m": float(y2[0]),
+        "final_y_dt2_m": float(y2[1]),
+        "final_x_dt4_m": float(y4[0]),
+        "final_y_dt4_m": float(y4[1]),
     }
     converged = combine(levels, RICHARDSON_WEIGHTS, simulator=NAME, info={**coarse.info, **info})
     uncertainty = min(np.linalg.norm(time_step) / 4.0, 4.0 * np.linalg.norm(solver))
@@ -89,6 +97,17 @@ class DrakeSimulator(Simulator):
                 continue
             out.append(richardson(coarse, *finer))
         return out
+
+    def explain(
+        self,
+        scenario: Scenario,
+        run: Trajectory,
+        estimate: Convergence,
+        reference: Trajectory,
+        reference_estimate: Convergence,
+    ) -> Explanation | None:
+        """Drake's own error budget (``ddxval_drake.explain``)."""
+        return explain(scenario, run, estimate, reference, reference_estimate)
 
 
 SIMULATOR = DrakeSimulator()

@@ -50,6 +50,7 @@ tight tolerances, so the steps' sizes are the models', not the integrator's).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass
 from typing import Literal
@@ -90,6 +91,10 @@ class TurnModel:
     radius_m: float
     side_slip: bool = False
     freeze_time_step_s: float | None = None
+
+    def with_time_step(self, time_step_s: float) -> TurnModel:
+        """The same model with SAP's freeze test at ``time_step_s``."""
+        return dataclasses.replace(self, freeze_time_step_s=time_step_s)
 
     def __post_init__(self) -> None:
         if self.side_slip and self.friction != "drake":
@@ -204,13 +209,14 @@ def turning_run(
 class TurningBudget:
     """The steps from the reference to Drake on a turning run: each step's move of the final
     (x, y), m, and the chain's runs (``TurningRun``: reference, creep, rolling radius,
-    side-slip, Drake with SAP's freeze test)."""
+    side-slip, Drake with SAP's freeze test) with the models they ran (``TurnModel``)."""
 
     creep_m: Array
     rolling_radius_m: Array
     side_slip_m: Array
     sap_tolerance_m: Array
     runs: tuple[TurningRun, ...]
+    models: tuple[TurnModel, ...]
 
     @property
     def reference(self) -> TurningRun:
@@ -240,7 +246,7 @@ def turning_budget(
     )
     runs = tuple(turning_run(p, voltages_V, duration_s, model) for model in models)
     steps = [after.position_m - before.position_m for before, after in itertools.pairwise(runs)]
-    return TurningBudget(*steps, runs=runs)
+    return TurningBudget(*steps, runs=runs, models=models)
 
 
 def leftover_onset_s(

@@ -254,18 +254,22 @@ def _trajectory(
         N1=normal[0],
         N2=normal[1],
         extras=extras,
-        info={
-            "contact_law": options.contact_law,
-            "soft_effects": ", ".join(options.soft_effects)
-            if options.contact_law == "soft"
-            else "",
-            "method": options.method,
-            "rtol": options.rtol,
-            "atol": options.atol,
-            **solver,
-            **({"cm_ahead_of_axle_m": offset} if offset else {}),
-        },
+        info={**_law_info(options), **solver, **({"cm_ahead_of_axle_m": offset} if offset else {})},
     )
+
+
+def _law_info(options: ReferenceOptions) -> dict[str, float | int | str]:
+    """What a run says of the law and solver it ran with (the coulomb law's slip scale too, for
+    whoever explains a divergence from the run)."""
+    law = options.contact_law
+    return {
+        "contact_law": law,
+        "soft_effects": ", ".join(options.soft_effects) if law == "soft" else "",
+        "method": options.method,
+        "rtol": options.rtol,
+        "atol": options.atol,
+        **({"slip_scale_m_s": options.slip_scale_m_s} if law == "coulomb" else {}),
+    }
 
 
 def _engine_input(profile: VoltageProfile) -> float | VoltageProfile:

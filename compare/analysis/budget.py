@@ -65,6 +65,7 @@ from ddxval.compare.analysis.matching import (
     with_matched_soft_law,
 )
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
+from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M
 from ddxval.mjcf.simulator import TARGET_UNCERTAINTY_M
 from ddxval.reference.options import CONE_EFFECTS, SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
@@ -76,8 +77,6 @@ from ddxval.trajectory import Array, Trajectory
 BUDGET_RTOL = 1e-10
 """Tolerances of the budget's reference solves: their own error stays near a nanometre."""
 BUDGET_ATOL = 1e-12
-CLOSURE_FLOOR_M = 1e-6
-CLOSURE_FACTOR = 10.0
 PREDICTION_TOLERANCE = 0.05
 """A step's prediction must be within this fraction of its modelled shift ..."""
 PREDICTION_FLOOR_M = 1e-4

@@ -39,7 +39,7 @@ from ddxval.compare.outputs import plots
 from ddxval.compare.outputs.findings import STANDS_APART_RATIO, triangles
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.outputs.styles import style
-from ddxval.compare.outputs.tables import budget_table, markdown_table
+from ddxval.compare.outputs.tables import budget_table, explanation_tables, markdown_table
 from ddxval.compare.pipeline.checks import KINDS, coverage_line
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import (
@@ -55,6 +55,7 @@ from ddxval.compare.pipeline.results import (
 from ddxval.files import atomic_directory, write_bytes_atomically
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
+from ddxval.simulator import Failure
 
 HEADLINE_METRICS = ("position_error_final_m", "drift_per_path_length", "frechet_m")
 """Metric keys shown in the summary table."""
@@ -259,7 +260,7 @@ def _checks_section(result: SuiteResult) -> list[str]:
 def _budget_summary(result: SuiteResult) -> list[str]:
     budgets = [item.budget for item in result.scenarios if item.budget is not None]
     if not budgets:
-        return []
+        return _explanation_summary(result)
     rows = []
     for b in budgets:
         lengths = (math.hypot(*b.divergence_m), b.residual_m, b.residual_max_m, b.uncertainty_m,
@@ -276,6 +277,31 @@ def _budget_summary(result: SuiteResult) -> list[str]:
         "modelling difference per step (re-simulated, and predicted beforehand in closed form), "
         "then moves MuJoCo from its timestep to its dt -> 0 limit; what is left is the residual. "
         "`check` budgets must close, `report` budgets show how far the explanation gets.",
+        "",
+        *markdown_table(header, rows),
+        *_explanation_summary(result),
+    ]
+
+
+def _explanation_summary(result: SuiteResult) -> list[str]:
+    """One row per other simulator's own explanation (``Simulator.explain``), if any."""
+    rows = []
+    for item in result.scenarios:
+        link = f"[`{item.scenario.name}`](#{_anchor(item.scenario.name)})"
+        for simulator, e in item.explanations.items():
+            if isinstance(e, Failure):
+                rows.append([link, simulator, "", "", "", "", f"**failed**: {e.message}"])
+                continue
+            lengths = (math.hypot(*e.divergence_m), e.residual_m, e.uncertainty_m, e.tolerance_m)
+            rows.append([link, simulator, *map(format_length, lengths),
+                         "closed" if e.closed else "**open**"])  # fmt: skip
+    if not rows:
+        return []
+    header = ["scenario", "simulator", "divergence", "residual", "uncertainty", "tolerance",
+              "state"]  # fmt: skip
+    return [
+        "Simulators that explain their own divergence from the reference (`Simulator.explain`: "
+        "each from its own equations, step by step, by the same closure rule):",
         "",
         *markdown_table(header, rows),
     ]
@@ -313,7 +339,7 @@ def _scenario_section(result: SuiteResult, item: ScenarioResult, figure: str) ->
         lines += ["All checks passed.", ""]
     for simulator in item.comparisons:
         lines += _metrics_table(item, simulator)
-    lines += budget_table(item)
+    lines += budget_table(item) + explanation_tables(item)
     return lines
 
 

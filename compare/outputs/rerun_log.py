@@ -37,7 +37,7 @@ import rerun.blueprint as rrb
 
 from ddxval.compare.outputs.plots import curves
 from ddxval.compare.outputs.styles import ALIGNED, PAIR_RGB, style
-from ddxval.compare.outputs.tables import budget_table
+from ddxval.compare.outputs.tables import budget_table, explanation_tables
 from ddxval.compare.pipeline.results import BUNDLE_ID, ScenarioResult, SuiteResult
 from ddxval.files import atomic_file
 from ddxval.parameters import RobotParameters
@@ -364,7 +364,7 @@ def metrics_markdown(item: ScenarioResult) -> str:
                      _number(item.uncertainty(second, key))]  # fmt: skip
             lines.append(f"| {key} | " + " | ".join(cells) + " |")
         lines.append("")
-    lines += budget_table(item)
+    lines += budget_table(item) + explanation_tables(item)
     return "\n".join(lines) + "\n"
 
 

@@ -7,6 +7,8 @@ from collections.abc import Sequence
 
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.results import ScenarioResult
+from ddxval.explanation import MAX_UNCERTAINTY_M
+from ddxval.simulator import Failure
 
 
 def _cell(text: object) -> str:
@@ -52,3 +54,34 @@ def budget_table(item: ScenarioResult) -> list[str]:
         *markdown_table(header, rows),
         *(["", *unpredicted] if unpredicted else []),
     ]
+
+
+def explanation_tables(item: ScenarioResult) -> list[str]:
+    """Each other simulator's own explanation of its divergence (``Simulator.explain``), as a
+    Markdown table of its steps (empty where none explained itself)."""
+    lines: list[str] = []
+    for simulator, explained in item.explanations.items():
+        if isinstance(explained, Failure):
+            lines += [f"{simulator}'s own error budget: none, {explained.message}.", ""]
+            continue
+        gap = explained.divergence_m
+        rows = [["start", "", "", format_length(math.hypot(*gap))]]
+        for step in explained.steps:
+            gap = (gap[0] - step.shift_m[0], gap[1] - step.shift_m[1])
+            rows.append([step.name, step.cause, format_length(step.shift_norm_m),
+                         format_length(math.hypot(*gap))])  # fmt: skip
+        residual = format_length(explained.residual_m)
+        state = "closed" if explained.closed else f"open: {residual} unexplained"
+        if explained.uncertainty_m > MAX_UNCERTAINTY_M:
+            state = (f"open: its uncertainty is above the {format_length(MAX_UNCERTAINTY_M)} a "
+                     "closure allows")  # fmt: skip
+        lines += [
+            f"{simulator}'s own error budget ({state}; residual {residual} beside an uncertainty "
+            f"of {format_length(explained.uncertainty_m)}, tolerance "
+            f"{format_length(explained.tolerance_m)}; {explained.method}):",
+            "",
+            *markdown_table(["step", "cause", "shift", "gap left"], rows),
+        ]
+        if explained.left_out:
+            lines += [f"Not modelled by its steps: {explained.left_out}", ""]
+    return lines

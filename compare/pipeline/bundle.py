@@ -7,7 +7,8 @@ Layout of a bundle directory::
                                  status, failure and solver facts, every metric with both
                                  numerical uncertainties, unit and verdict, the same between
                                  every two simulators other than the reference ("pairs",
-                                 with three or more), every budget, checks
+                                 with three or more), every budget, the other simulators'
+                                 own explanations ("explanations", by simulator), checks
     trajectories/<scenario>/<simulator>.parquet            the trajectory of each run
     trajectories/<scenario>/<simulator>.converged.parquet  its converged estimate
     trajectories/<scenario>/reference_aligned.parquet       the budget's fully aligned reference
@@ -48,6 +49,7 @@ from ddxval.compare.pipeline.results import (
 )
 from ddxval.compare.simulators import HOW_TO_LOAD, registered
 from ddxval.errors import ParameterError
+from ddxval.explanation import ExplainedStep, Explanation
 from ddxval.files import atomic_directory, write_bytes_atomically
 from ddxval.simulator import Convergence, Failure
 from ddxval.trajectory import SERIES, Trajectory
@@ -151,6 +153,23 @@ def _budget_record(budget: Budget, path: str) -> dict[str, object]:
     }
 
 
+def _explanation_record(explained: Explanation | Failure) -> dict[str, object]:
+    if isinstance(explained, Failure):
+        return {"failure": _failure_record(explained)}
+    steps = [{"name": s.name, "cause": s.cause, "shift_m": list(s.shift_m)}
+             for s in explained.steps]  # fmt: skip
+    return {
+        "method": explained.method,
+        "divergence_m": list(explained.divergence_m),
+        "steps": steps,
+        "uncertainty_m": explained.uncertainty_m,
+        "left_out": explained.left_out,
+        "residual_m": explained.residual_m,
+        "tolerance_m": explained.tolerance_m,
+        "closed": explained.closed,
+    }
+
+
 def check_record(check: Check) -> dict[str, object]:
     return {"scenario": check.scenario, "simulator": check.simulator, "name": check.name,
             "kind": check.kind, "passed": check.passed, "message": check.message}  # fmt: skip
@@ -213,8 +232,11 @@ def _scenario_record(item: ScenarioResult, files: dict[str, Trajectory]) -> dict
         path = f"{TRAJECTORIES}/{name}/reference_aligned.parquet"
         files[path] = item.budget.aligned
         budget = _budget_record(item.budget, path)
+    explanations = {simulator: _explanation_record(explained)
+                    for simulator, explained in item.explanations.items()}  # fmt: skip
     return {"scenario": scenario_table(item.scenario), "runs": runs,
-            "comparisons": comparisons, "pairs": pairs, "budget": budget}  # fmt: skip
+            "comparisons": comparisons, "pairs": pairs, "budget": budget,
+            "explanations": explanations}  # fmt: skip
 
 
 def results_document(result: SuiteResult, files: dict[str, Trajectory]) -> dict[str, object]:
@@ -336,9 +358,10 @@ class _Reader:
             raise self.refuse(path, values, "an array of two numbers")
         return _pair(values)
 
-    def tables(self, table: Mapping[str, object], key: str, field: str) -> dict[str, dict]:
-        """A table of tables (runs by simulator, metrics by name...)."""
-        inner = self.get(table, key, TABLE, field)
+    def tables(self, table: Mapping[str, object], key: str, field: str,
+               default: object = MISSING) -> dict[str, dict]:  # fmt: skip
+        """A table of tables (runs by simulator, metrics by name...); ``default`` if absent."""
+        inner = self.get(table, key, TABLE, field, default=default)
         for name, value in inner.items():  # type: ignore[union-attr]
             if not isinstance(value, dict):
                 raise self.refuse(f"{field}.{key}.{name}", value, "a table")
@@ -459,6 +482,28 @@ def _budget(read: _Reader, directory: Path, name: str, record: Mapping[str, obje
     )
 
 
+def _explanation(read: _Reader, simulator: str, record: Mapping[str, object],
+                 field: str) -> Explanation | Failure:  # fmt: skip
+    if "failure" in record:
+        return _failure(read, read.get(record, "failure", TABLE, field), f"{field}.failure")  # type: ignore[arg-type]
+    steps = []
+    for i, s in enumerate(read.get(record, "steps", LIST, field)):  # type: ignore[arg-type]
+        where = f"{field}.steps[{i}]"
+        if not isinstance(s, dict):
+            raise read.refuse(where, s, "a table")
+        steps.append(ExplainedStep(str(read.get(s, "name", TEXT, where)),
+                                   str(read.get(s, "cause", TEXT, where)),
+                                   read.pair(s, "shift_m", where)))  # fmt: skip
+    return Explanation(
+        simulator=simulator,
+        method=str(read.get(record, "method", TEXT, field)),
+        divergence_m=read.pair(record, "divergence_m", field),
+        steps=tuple(steps),
+        uncertainty_m=read.number(record, "uncertainty_m", field),
+        left_out=str(read.get(record, "left_out", TEXT, field, default="")),
+    )
+
+
 def _check(read: _Reader, record: object, field: str) -> Check:
     if not isinstance(record, dict):
         raise read.refuse(field, record, "a table")
@@ -517,7 +562,11 @@ def _scenario_result(read: _Reader, directory: Path, reference: str, record: obj
     budget = None
     if budget_record:
         budget = _budget(read, directory, scenario.name, budget_record, f"{field}.budget")  # type: ignore[arg-type]
-    return ScenarioResult(scenario, reference, runs, comparisons, budget, pairs)
+    explanations = {
+        sim: _explanation(read, sim, entry, f"{field}.explanations.{sim}")
+        for sim, entry in read.tables(record, "explanations", field, default={}).items()
+    }  # absent in bundles written before explanations existed
+    return ScenarioResult(scenario, reference, runs, comparisons, budget, pairs, explanations)
 
 
 def read_bundle(directory: str | Path) -> SuiteResult:

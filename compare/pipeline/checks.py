@@ -14,10 +14,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from ddxval.compare.analysis.budget import CLOSURE_FACTOR, CLOSURE_FLOOR_M, PREDICTION_TOLERANCE
+from ddxval.compare.analysis.budget import PREDICTION_TOLERANCE
 from ddxval.compare.pipeline.results import Check, ScenarioResult, SuiteResult
 from ddxval.compare.pipeline.tolerances import Tolerances
 from ddxval.compare.simulators import TWIN
+from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M, MAX_UNCERTAINTY_M
+from ddxval.simulator import Failure
 
 KINDS = ("run", "physics", "regression")
 
@@ -38,7 +40,8 @@ def physics_checks(item: ScenarioResult) -> list[Check]:
     budget = item.budget
     if budget is None:
         why = "no budget: a simulator or its converged estimate is missing"
-        return [Check(name, TWIN, "budget closes", "physics", False, why)]
+        return [Check(name, TWIN, "budget closes", "physics", False, why),
+                *explanation_checks(item)]  # fmt: skip
     rule = f"max({CLOSURE_FLOOR_M * 1e6:g} micrometre, {CLOSURE_FACTOR:g} x uncertainty)"
     checks = [
         Check(name, TWIN, "budget closes", "physics", budget.closed,
@@ -54,6 +57,34 @@ def physics_checks(item: ScenarioResult) -> list[Check]:
                   f"predicted {step.predicted_m * 1000:.6g} mm, modelled "
                   f"{step.modelled_m * 1000:.6g} mm: off by {step.prediction_error:.2%} of the "
                   f"step (allowed {PREDICTION_TOLERANCE:.0%})")
+        )  # fmt: skip
+    return checks + explanation_checks(item)
+
+
+def explanation_checks(item: ScenarioResult) -> list[Check]:
+    """Each other simulator's own explanation of a ``budget = "check"`` scenario closes, by the
+    same rule (``ddxval.explanation``); one whose ``explain`` failed fails. A simulator with
+    no explanation of the scenario is not held to one."""
+    name = item.scenario.name
+    if item.scenario.budget != "check":
+        return []
+    checks = []
+    rule = f"max({CLOSURE_FLOOR_M * 1e6:g} micrometre, {CLOSURE_FACTOR:g} x uncertainty)"
+    for simulator, explained in item.explanations.items():
+        if isinstance(explained, Failure):
+            checks.append(Check(name, simulator, "budget closes", "physics", False,
+                                f"no budget: {explained.message}"))  # fmt: skip
+            continue
+        relation = "<=" if explained.residual_m <= explained.tolerance_m else ">"
+        ceiling = ""
+        if explained.uncertainty_m > MAX_UNCERTAINTY_M:
+            ceiling = f", above the {MAX_UNCERTAINTY_M * 1e6:g} micrometre a closure allows"
+        checks.append(
+            Check(name, simulator, "budget closes", "physics", explained.closed,
+                  f"residual {explained.residual_m * 1e6:.3g} micrometre {relation} "
+                  f"{explained.tolerance_m * 1e6:.3g} micrometre = {rule}, uncertainty "
+                  f"{explained.uncertainty_m * 1e6:.3g} micrometre{ceiling} "
+                  f"({explained.method})")
         )  # fmt: skip
     return checks
 

@@ -4,7 +4,8 @@ One ``SuiteResult`` holds a ``ScenarioResult`` per scenario; each has one ``Run`
 (its trajectory or its failure, its converged estimate and its own numerical uncertainty), one
 ``Comparison`` per simulator other than the reference, one ``PairComparison`` per pair of those
 (with three or more simulators: whether the others agree with each other where they differ
-from the reference), and the scenario's error budget if it asked for one. ``Check`` records
+from the reference), and the scenario's error budget if it asked for one, with the other
+simulators' own explanations of their divergence (``ddxval.explanation``). ``Check`` records
 are added by the check stage (``checks``). Everything here is plain data: ``bundle`` writes
 it to disk and reads it back.
 """
@@ -21,6 +22,7 @@ import numpy as np
 from ddxval.compare.analysis.budget import Budget
 from ddxval.compare.pipeline.metrics import METRICS, common_grid
 from ddxval.compare.simulators import TWIN
+from ddxval.explanation import Explanation
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure
 from ddxval.trajectory import Array, Trajectory
@@ -144,6 +146,9 @@ class ScenarioResult:
     comparisons: Mapping[str, Comparison]
     budget: Budget | None = None
     pairs: tuple[PairComparison, ...] = ()
+    explanations: Mapping[str, Explanation | Failure] = field(default_factory=dict)
+    """By simulator: its own explanation of its divergence (``Simulator.explain``), or the
+    ``Failure`` of an ``explain`` that raised; simulators without one are absent."""
 
     @property
     def failures(self) -> list[Failure]:

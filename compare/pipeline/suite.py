@@ -3,8 +3,9 @@
 scenarios -> each simulator's batch (a failure is recorded, not raised) -> each simulator's
 converged estimate (its numerical uncertainty) -> metrics of every simulator against the
 reference, and between every two others (``compare_runs``) -> error budgets of the scenarios
-that ask -> ``SuiteResult``. Checking, recording and reporting read that result (or a bundle
-of it on disk, ``ddxval.compare.pipeline.bundle``).
+that ask, the twin's (``ddxval.compare.analysis.budget``) and any other simulator's own
+(``Simulator.explain``) -> ``SuiteResult``. Checking, recording and reporting read that result
+(or a bundle of it on disk, ``ddxval.compare.pipeline.bundle``).
 
 Scenarios that differ only in what a simulator does not read (another simulator's options,
 their names) are simulated by it once (``Simulator.run_key``).
@@ -33,6 +34,7 @@ from ddxval.compare.pipeline.results import (
     simulator_pairs,
 )
 from ddxval.compare.simulators import REFERENCE, TWIN, provenance, registered
+from ddxval.explanation import Explanation
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory
@@ -184,6 +186,37 @@ def _budget(scenario: Scenario, runs: Mapping[str, Run]) -> Budget | None:
                           mujoco.trajectory, mujoco.convergence)  # fmt: skip
 
 
+def _explanations(
+    scenario: Scenario, runs: Mapping[str, Run], simulators: Mapping[str, Simulator]
+) -> dict[str, Explanation | Failure]:
+    """Each other simulator's own explanation of its divergence (``Simulator.explain``), for a
+    scenario with a ``budget`` role where it and the reference both ran and converged; one
+    that raises or returns something else is recorded as its ``Failure``."""
+    reference = runs.get(REFERENCE)
+    if not scenario.budget or reference is None or not isinstance(reference.convergence,
+                                                                  Convergence):  # fmt: skip
+        return {}
+    explained: dict[str, Explanation | Failure] = {}
+    for name, run in runs.items():
+        if name == REFERENCE or not isinstance(run.convergence, Convergence):
+            continue
+        simulator = simulators[name]
+        try:
+            outcome = simulator.explain(scenario, run.trajectory, run.convergence,  # type: ignore[arg-type]
+                                        reference.trajectory, reference.convergence)  # type: ignore[arg-type]  # fmt: skip
+        except Exception as error:  # a plugin's bug, whatever it is
+            why = f"explain raised {type(error).__name__}: {error}"
+            explained[name] = Failure(name, scenario.name, math.nan, why)
+            continue
+        if outcome is None:
+            continue
+        if not isinstance(outcome, Explanation):
+            why = f"explain returned a {type(outcome).__name__}"
+            outcome = Failure(name, scenario.name, math.nan, why)  # type: ignore[assignment]
+        explained[name] = outcome  # type: ignore[assignment]
+    return explained
+
+
 def compare_runs(
     scenario: Scenario, runs: Mapping[str, Run], metrics: Collection[str] | None = None
 ) -> tuple[dict[str, Comparison], tuple[PairComparison, ...]]:
@@ -229,6 +262,7 @@ def run_suite(
     say = progress or (lambda _line: None)
     chosen = list(simulators) if simulators is not None else list(registered().values())
     names = [s.name for s in chosen]
+    by_name = {s.name: s for s in chosen}
     if REFERENCE not in names:
         raise ValueError(f"the simulators must include the reference {REFERENCE!r}, got {names}")
     started = time.perf_counter()
@@ -238,8 +272,9 @@ def run_suite(
         by_simulator = {name: runs[name][index] for name in names}
         comparisons, pairs = compare_runs(scenario, by_simulator, metrics)
         budget = _budget(scenario, by_simulator) if budgets else None
+        explained = _explanations(scenario, by_simulator, by_name) if budgets else {}
         results.append(ScenarioResult(scenario, REFERENCE, by_simulator, comparisons, budget,
-                                      pairs))  # fmt: skip
+                                      pairs, explained))  # fmt: skip
         say(_progress_line(index, len(scenarios), results[-1]))
     info = run_info(names) | {"simulation wall time (s)": f"{time.perf_counter() - started:.1f}"}
     return SuiteResult(results, names, REFERENCE, info)
@@ -257,6 +292,12 @@ def _progress_line(index: int, total: int, result: ScenarioResult) -> str:
     if result.budget is not None:
         state = "closed" if result.budget.closed else "open"
         parts.append(f"budget {state}, residual {result.budget.residual_m * 1e6:.2g} um")
+    for sim, explained in result.explanations.items():
+        if isinstance(explained, Explanation):
+            state = "closed" if explained.closed else "open"
+            parts.append(f"{sim}'s budget {state}, residual {explained.residual_m * 1e6:.2g} um")
+        else:
+            parts.append(f"{sim}'s budget failed ({explained.message})")
     return f"[{index + 1}/{total}] {name}: final position divergence " + ", ".join(parts)
 
 
