@@ -69,6 +69,11 @@ Array = NDArray[np.float64]
 WHERE = "turning budget"
 
 Friction = Literal["coulomb", "drake"]
+METHOD = "BDF"
+"""The chain's stiff integrator. Radau, on a spin in place under Drake's law, takes minutes for
+seconds (its finite-difference Jacobian's step factors overflow where columns have no effect,
+and its steps collapse); BDF takes 0.2 s there and agrees with Radau to every printed digit on
+a turn (10/15 V, 6 s)."""
 
 
 @dataclass(frozen=True)
@@ -185,7 +190,7 @@ def turning_run(
         freeze.direction = -1  # type: ignore[attr-defined]
         events.append(freeze)
     solution = solve_ivp(
-        rates, (0.0, duration_s), np.zeros(11), method="Radau", rtol=1e-10, atol=1e-12,
+        rates, (0.0, duration_s), np.zeros(11), method=METHOD, rtol=1e-10, atol=1e-12,
         events=events,
     )  # fmt: skip
     t_end, state = float(solution.t[-1]), solution.y[:, -1]
@@ -273,7 +278,7 @@ def leftover_onset_s(
     onset.terminal = True  # type: ignore[attr-defined]
     onset.direction = -1  # type: ignore[attr-defined]
     solution = solve_ivp(
-        rates, (0.0, duration_s), np.zeros(11), method="Radau", rtol=1e-10, atol=1e-12,
+        rates, (0.0, duration_s), np.zeros(11), method=METHOD, rtol=1e-10, atol=1e-12,
         events=[onset],
     )  # fmt: skip
     return float(solution.t[-1])
