@@ -240,6 +240,56 @@ def lever_load_coefficients(
     return -0.5 * slope, -0.25 * curve
 
 
+def lever_load_cubic_coefficient(
+    constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float
+) -> float:
+    """rho_NNN = -s3(N_0)/12, s3 the sink's third derivative in the load: the third-order term
+    of a wheel's lever arm r - s(N)/2 about its rest load (``lever_load_coefficients`` gives
+    the first two), by the central difference (s(N+2h) - 2 s(N+h) + 2 s(N-h) - s(N-2h)) /
+    (2 h^3), h = LOAD_STEP N_0.
+
+    The roll load transfer moves the two wheels' loads by -+dN/2: the even terms of the lever
+    cancel in the levers' difference, which turns the robot, and the odd ones add. Where the
+    sink's law is not linear (d(s) varies) the cubic term is 1e-4 of the linear one at 10/15 V
+    on two casters, which over the 20 s turn is about a micrometre of the final position.
+    """
+    load, a = support.normal_load_N, support.inverse_inertia_1_kg
+    step = LOAD_STEP * load
+    sinks = [rest_sink_m(constraint, load + k * step, a, wheel_radius_m) for k in (-2, -1, 1, 2)]
+    third = (sinks[3] - 2.0 * sinks[2] + 2.0 * sinks[1] - sinks[0]) / (2.0 * step**3)
+    return -third / 12.0
+
+
+def regulariser_ratio(constraint: SoftConstraint, rest_sink_m: float, sink_m: float) -> float:
+    """R(s_0) / R(s): how much stiffer a contact's friction rows are at sink ``sink_m`` than at
+    its rest sink, R = (1 - d)/d A (A cancels: the same contact), so the creep B/R_f and the
+    contact mass 1/R_f both scale by it (R_f = R_n / impratio)."""
+    d0, d = constraint.impedance(rest_sink_m), constraint.impedance(sink_m)
+    return d * (1.0 - d0) / ((1.0 - d) * d0)
+
+
+def creep_load_coefficients(
+    constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float
+) -> tuple[float, float]:
+    """(f_N, f_NN): the square root of a wheel's creep factor g(N) = R(s(N_0)) / R(s(N))
+    (``regulariser_ratio``) about its rest load N_0, sqrt(g) = 1 + f_N dN + f_NN dN^2, by
+    central differences (a step of LOAD_STEP N_0, as ``lever_load_coefficients``).
+
+    MuJoCo evaluates the impedance d at each contact's current sink, so its regularisers, and
+    with them the creep B/R_f and the contact mass 1/R_f, follow the wheel's load: a wheel
+    carrying more sinks deeper, where d is larger and R smaller. The reference scales each
+    wheel's friction rows by g = (1 + f_N dN + f_NN dN^2)^2 (``reference.robot``: a modulated
+    transformer of that root between the contact and its rows keeps the graph power-conserving).
+    """
+    load, a = support.normal_load_N, support.inverse_inertia_1_kg
+    step = LOAD_STEP * load
+    sinks = [rest_sink_m(constraint, load + k * step, a, wheel_radius_m) for k in (-1, 0, 1)]
+    roots = [math.sqrt(regulariser_ratio(constraint, sinks[1], s)) for s in sinks]
+    slope = (roots[2] - roots[0]) / (2.0 * step)
+    curve = (roots[2] - 2.0 * roots[1] + roots[0]) / step**2
+    return slope, 0.5 * curve
+
+
 def sink_lag_s(
     parameters: RobotParameters, constraint: SoftConstraint, support: WheelSupport
 ) -> float:

@@ -57,7 +57,9 @@ from ddxval.mjcf.build import CASTER_OFFSETS_M, CASTER_RADIUS_M, CM_OFFSET_M, ma
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.parameters import RobotParameters
 from ddxval.soft_contact import (
+    LOAD_STEP,
     WheelSupport,
+    lever_load_coefficients,
     planar_inverse_inertia_1_kg,
     rest_force_N,
     rest_sink_m,
@@ -167,15 +169,52 @@ def resting_twin(parameters: RobotParameters, options: MujocoOptions) -> Resting
 
 def roll_transfer(parameters: RobotParameters, options: MujocoOptions) -> tuple[float, float]:
     """(h, I_spin) of the twin's roll load transfer (``ReferenceOptions.roll_lever_m``): the
-    centre of mass (at the axle's height r - s_w) above the wheels' contact points (half-way
-    into the sink s_w), h = r - s_w / 2, and each wheel body's spin inertia, whose gyroscopic
-    torque turning adds to the roll moment (the rotor's armature, a joint-space term, has none);
-    (0, 0) for the planar twin, which cannot roll."""
+    centre of mass above the wheels' contact points (half-way into the sink s_w), and each
+    wheel body's spin inertia, whose gyroscopic torque turning adds to the roll moment (the
+    rotor's armature, a joint-space term, has none); (0, 0) for the planar twin, which cannot
+    roll. The centre of mass sits on the chassis frame's axle line, d ahead of the axle: at the
+    axle's height r - s_w on two casters, and lower by d sin(phi) on one, whose chassis rests
+    pitched nose down by phi, so h = r - s_w / 2 - d sin(phi) (on one caster 45 um lower, which
+    is 0.09% of the roll transfer: MuJoCo's steady turn carries 1.75 mN less than without it)."""
     if options.variant == "planar":
         return 0.0, 0.0
     rest = resting_twin(parameters, options)
-    masses = mass_properties(parameters, CM_OFFSET_M[options.casters])
-    return parameters.wheel_radius_m - 0.5 * rest.wheel_sink_m, masses.wheel_spin_inertia_kg_m2
+    offset = CM_OFFSET_M[options.casters]
+    masses = mass_properties(parameters, offset)
+    height = parameters.wheel_radius_m - 0.5 * rest.wheel_sink_m - offset * math.sin(rest.pitch_rad)
+    return height, masses.wheel_spin_inertia_kg_m2
+
+
+def roll_heave_1_N(parameters: RobotParameters, options: MujocoOptions) -> float:
+    """k_h of the roll heave: each wheel carries k_h dN^2 more under a roll transfer dN, 1/N.
+
+    On casters fore and aft (two) the twin stands on four contacts, and the share of the weight
+    the casters take depends on the chassis' height z (statically indeterminate, as the load
+    split above). Turning, the wheels' loads move to N_0 + delta -+ dN/2: their sinks s(N) are
+    curved in the load, so their mean, the axle's height, changes by s' delta + s'' dN^2 / 8,
+    and the casters on the centre line follow it: n_c casters change their loads by
+    n_c G_c' (s' delta + s'' dN^2 / 8), G_c' = df/ds of a caster at rest. The weight being
+    constant, 2 delta = -n_c G_c' (s' delta + s'' dN^2 / 8):
+
+        delta = -n_c G_c' s'' dN^2 / (8 (2 + n_c G_c' s')),
+
+    s' = -2 rho_N, s'' = -4 rho_NN (``lever_load_coefficients``): s'' < 0, so the wheels sink
+    less on average and take load back from the casters (2.95 mN each at 10/15 V, 2.5 N of
+    transfer; MuJoCo's steady turn: 2.96). One caster: the moments about the axle fix the
+    wheels' load whatever the sinks (statically determinate), k_h = 0; the planar twin: 0."""
+    if options.variant == "planar" or options.casters != 2:
+        return 0.0
+    rest = resting_twin(parameters, options)
+    constraint = options.soft_constraint
+    radius = parameters.wheel_radius_m
+    slope, curve = lever_load_coefficients(constraint, rest.wheel_support, radius)
+    first, second = -2.0 * slope, -4.0 * curve
+    sink, a = rest.caster_sinks_m[0], rest.caster_inverse_inertia_1_kg
+    step = LOAD_STEP * sink
+    stiffness = (rest_force_N(constraint, sink + step, a)
+                 - rest_force_N(constraint, sink - step, a)) / (2.0 * step)  # fmt: skip
+    casters = len(rest.caster_sinks_m)
+    return -casters * stiffness * second / (8.0 * (2.0 + casters * stiffness * first))
 
 
 def settled_start_m(parameters: RobotParameters, options: MujocoOptions) -> float:
