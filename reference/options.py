@@ -80,6 +80,33 @@ class ReferenceOptions:
             as the graph differentiates the slip rho w - v (True, the default), or m_c rho dw/dt
             alone, MuJoCo's J qacc (J-dot v omitted; False needs a sink lag, whose rate is a
             function of the state, and the contact inertia effect).
+        load_following_creep: whether each wheel's creep B/R_f and contact mass 1/R_f follow
+            its current (lagged) load (True), as MuJoCo's regularisers R = (1 - d)/d A do, d
+            being the impedance at the contact's current sink, or stay at the rest load's
+            (False, the default). Each wheel's friction rows then scale by
+            R(s_0) / R(s(N_0 + q)), q the lagged load change of the sink lag
+            (``ddxval.soft_contact.creep_load_coefficients``); needs a sink lag, whose rate is
+            a function of the state (the contact mass' own rate is taken back, as MuJoCo's
+            force (aref - J qacc) / R has none).
+        roll_heave_1_N: each wheel's load k_h dN^2 more under a roll transfer dN, 1/N (0, the
+            default: none): on four contacts the wheels' curved sinks lift the chassis and take
+            load back from the casters (``ddxval.mjcf.support.roll_heave_1_N``); needs a roll
+            transfer.
+        pitch_arm_m: the pitch load transfer's arm x_k, how far the caster's contact point sits
+            ahead of the wheels' (the free twin on one caster; 0, the default: none). The
+            caster, the one contact off the axle, takes the pitch moment: accelerating along
+            its heading (a_x, F1 + F2 = m a_x the ground's whole longitudinal force), the
+            chassis' inertial force at the centre of mass, ``roll_lever_m`` above the contact
+            points, and the rate of the wheels' spin angular momentum I_spin (dw1/dt + dw2/dt)
+            move load between the caster and the wheels: each wheel carries
+            (h (F1 + F2) + I_spin (dw1/dt + dw2/dt)) / (2 x_k) more (needs a sink lag: the load
+            then reaches the lever through a state's rate, which may hold accelerations).
+        roll_lateral_force: whether the roll transfer takes its lateral ground force from the
+            wheels' lateral rows themselves (True) or as the state function k_u u (False, the
+            default), which is exact only with the centre of mass on the axle: d ahead, the
+            ground force is m times the centre of mass' lateral acceleration, which carries
+            d theta_ddot more (needs a sink lag, side-slip, contact inertia and the
+            load-following creep, whose transformer carries each wheel's whole lateral force).
         cm_ahead_of_axle_m: where the robot's centre of mass sits ahead of the axle midpoint
             (0, the default: on it, as in the paper; the free twin on one caster needs it
             ahead). The graph's chassis then carries its lateral inertia at the centre of mass
@@ -102,6 +129,10 @@ class ReferenceOptions:
     sink_lag_s: float = 0.0
     lever_rate: bool = True
     cm_ahead_of_axle_m: float = 0.0
+    load_following_creep: bool = False
+    roll_heave_1_N: float = 0.0
+    pitch_arm_m: float = 0.0
+    roll_lateral_force: bool = False
 
     def __post_init__(self) -> None:
         where = "reference options"
@@ -130,8 +161,8 @@ class ReferenceOptions:
         self._check_offset(where)
 
     def _check_lag(self, where: str) -> None:
-        """A sink lag >= 0 only with a roll transfer; the lever's rate dropped only with a lag
-        and the contact inertia."""
+        """A sink lag >= 0 only with a roll transfer; the lever's rate dropped, and the creep
+        following the load, only with a lag (the first also with the contact inertia)."""
         lag = self.sink_lag_s
         if lag != 0.0 or isinstance(lag, bool):
             check_positive(where, "sink_lag_s", lag)
@@ -142,6 +173,30 @@ class ReferenceOptions:
         if not self.lever_rate and (lag == 0.0 or "contact_inertia" not in self.soft_effects):
             allowed = "true unless a sink lag is given and contact_inertia is an effect"
             raise ParameterError("lever_rate", self.lever_rate, allowed, where)
+        following = self.load_following_creep
+        if not isinstance(following, bool):
+            raise ParameterError("load_following_creep", following, "true or false", where)
+        if following and lag == 0.0:
+            allowed = "false unless a sink lag is given"
+            raise ParameterError("load_following_creep", following, allowed, where)
+        heave = self.roll_heave_1_N
+        if isinstance(heave, bool) or not isinstance(heave, (int, float)) or not math.isfinite(
+            heave
+        ):
+            raise ParameterError("roll_heave_1_N", heave, "a finite number, 1/N", where)
+        if heave != 0.0 and not self.roll_transfer:
+            raise ParameterError("roll_heave_1_N", heave, "0 without a roll transfer", where)
+        arm = self.pitch_arm_m
+        if arm != 0.0 or isinstance(arm, bool):
+            check_positive(where, "pitch_arm_m", arm)
+            if lag == 0.0:
+                raise ParameterError("pitch_arm_m", arm, "0 unless a sink lag is given", where)
+        lateral = self.roll_lateral_force
+        if not isinstance(lateral, bool):
+            raise ParameterError("roll_lateral_force", lateral, "true or false", where)
+        if lateral and not following:
+            allowed = "false unless the load-following creep is on"
+            raise ParameterError("roll_lateral_force", lateral, allowed, where)
 
     def _check_offset(self, where: str) -> None:
         """A finite centre-of-mass offset, off the axle only without the cone law."""

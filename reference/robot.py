@@ -50,11 +50,12 @@ Contact laws for the resistor S (``ReferenceOptions.contact_law``):
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from functools import cache
 
 from bgmodel.elements import GY, MGY, MTF, TF, I, Input, OneJunction, R, Se, ZeroJunction
 from bgmodel.equations import derive_equations
-from bgmodel.expr import Expr, Sym, cos, sin, symbol, tanh
+from bgmodel.expr import Expr, Sym, const, cos, sin, symbol, tanh
 from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
@@ -66,7 +67,12 @@ from ddxval.reference.options import (
     ReferenceOptions,
     SoftEffect,
 )
-from ddxval.soft_contact import lever_load_coefficients, soft_contact
+from ddxval.soft_contact import (
+    creep_load_coefficients,
+    lever_load_coefficients,
+    lever_load_cubic_coefficient,
+    soft_contact,
+)
 
 # Graph parameter name -> RobotParameters field (one source of truth for the numbers). Both
 # motor-and-wheel parts and the chassis part are bound to these shared parameters.
@@ -212,14 +218,22 @@ def build_robot_graph(
     cm_offset: bool = False,
     sink_lag: bool = False,
     lever_rate: bool = True,
+    load_following_creep: bool = False,
+    pitch_transfer: bool = False,
+    roll_lateral_force: bool = False,
+    roll_heave: bool = False,
 ) -> BondGraph:
     """The robot's bond graph (paper Fig. 2) with the chosen wheel-ground contact law: two
     motor-and-wheel parts and a chassis part, joined at each wheel's contact junction
     0_F (the ground force), which meets the chassis through 1_v and, through TF_l (+-l), 1_theta.
     With ``roll_transfer`` (soft law with the rolling radius), each wheel's TF_r is modulated by
     its own load (``rolling_levers``), through the sink's lag with ``sink_lag``; without
-    ``lever_rate`` the contact inertia resists rho dw/dt, not d(rho w)/dt (``_soft_contact``).
-    With ``cm_offset`` the centre of mass sits ``d`` ahead of the axle (``chassis``).
+    ``lever_rate`` the contact inertia resists rho dw/dt, not d(rho w)/dt (``_soft_contact``);
+    with ``load_following_creep`` (and a sink lag) each wheel's creep and contact mass follow
+    its lagged load (``_creep_root``); with ``pitch_transfer`` and ``roll_lateral_force`` (and a
+    sink lag) the loads also carry the pitch balance's share and the roll transfer the lateral
+    ground forces themselves (``rolling_levers``). With ``cm_offset`` the centre of mass sits
+    ``d`` ahead of the axle (``chassis``).
     """
     if contact_law not in CONTACT_LAWS:
         raise ValueError(f"contact_law = {contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}")
@@ -239,12 +253,17 @@ def build_robot_graph(
         bind["d"] = g.param("d", 0.0)
     g.include(chassis(p, side_slip="side_slip" in effects, cm_offset=cm_offset), CHASSIS,
               bind=bind)  # fmt: skip
-    levers: dict[str, tuple[Expr, Expr | None]] = {side: (lever, None) for side in SIDES}
+    levers = {side: WheelLoad(lever, None, const(0.0), None) for side in SIDES}
     if contact_law == "soft" and roll_transfer and "rolling_radius" in effects:
-        levers = rolling_levers(g, lever, "side_slip" in effects, sink_lag)
+        levers = rolling_levers(g, lever, "side_slip" in effects, sink_lag,
+                                pitch=pitch_transfer, lateral_force=roll_lateral_force,
+                                heave=roll_heave)
+    creep_coefficients: tuple[Expr, Expr] | tuple[()] = ()
+    if contact_law == "soft" and load_following_creep:
+        creep_coefficients = (g.param("f_N", 0.0), g.param("f_NN", 0.0))
     motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
-        g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side][0]})
+        g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side].lever})
         lever_arm = shared["l"] if side == "1" else -shared["l"]
         g.add(OneJunction(f"1_v{side}"), ZeroJunction(f"0_F{side}"), TF(f"TF_l{side}", lever_arm))
         g.bond(f"{part}.rim", f"1_v{side}")
@@ -253,25 +272,65 @@ def build_robot_graph(
         g.bond(f"TF_l{side}", f"0_F{side}")
         g.bond(f"0_F{side}", f"{CHASSIS}.forward")
         if contact_law == "soft":
-            rate = None if lever_rate else levers[side][1]
-            _soft_contact(g, side, creep, contact_mass, effects, rate)
+            rate = None if lever_rate else levers[side].lever_rate
+            following = (_creep_root(side, levers[side], creep_coefficients, shared["l"])
+                         if creep_coefficients else None)  # fmt: skip
+            _soft_contact(g, side, creep, contact_mass, effects, rate, following)
         elif contact_law != "rigid":
             max_force = shared["mu"] * shared["g"] * shared["m"] / 2  # mu N, N = m g / 2
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
+        if contact_law == "soft" and pitch_transfer:
+            g.detect_effort(f"wheel_torque{side}", f"{part}.J")
+        if contact_law == "soft" and roll_lateral_force:
+            g.detect_effort(f"lateral_force{side}", bond=_lateral_bond(side, effects, following))
     return g
 
 
-ROLL_PARAMETERS = ("rho_N", "rho_NN", "k_v", "k_u", "k_w")
+def _lateral_bond(side: str, effects: tuple[str, ...], following: CreepRoot | None) -> str:
+    """The bond whose effort is minus a wheel's whole lateral ground force: its rows'
+    transformer's (load-following creep) or, with its creep alone, the creep's."""
+    if "side_slip" not in effects or ("contact_inertia" in effects and following is None):
+        raise ValueError("the lateral force as one bond needs side-slip, and with contact "
+                         "inertia the load-following creep's transformer")  # fmt: skip
+    return f"lat{side}" if following is not None else f"lat_c{side}"
+
+
+ROLL_PARAMETERS = ("rho_N", "rho_NN", "rho_NNN", "k_v", "k_u", "k_w")
+PITCH_PARAMETERS = ("k_f", "k_p", "k_pw")
+"""The roll transfer's lateral force and the pitch transfer's coefficients (``pitch_values``)."""
 """The roll load transfer's coefficients (``rolling_levers``, ``parameter_values``)."""
 
 
+@dataclass(frozen=True)
+class WheelLoad:
+    """One wheel's lever under the roll load transfer (``rolling_levers``).
+
+    Attributes:
+        lever: its lever arm r - s(N)/2, m.
+        lever_rate: its rate of change, m/s (None without a sink lag).
+        load: its load change dN_j from rest as the sink follows it (the lag's state), N.
+        load_rate: d(load)/dt, N/s (None without a sink lag).
+    """
+
+    lever: Expr
+    lever_rate: Expr | None
+    load: Expr
+    load_rate: Expr | None
+
+
 def rolling_levers(
-    g: BondGraph, rho: Expr, side_slip: bool, lagged: bool
-) -> dict[str, tuple[Expr, Expr | None]]:
-    """Each wheel's lever arm under the turn's roll load transfer, and with ``lagged`` its rate
-    of change (else None), by wheel index.
+    g: BondGraph,
+    rho: Expr,
+    side_slip: bool,
+    lagged: bool,
+    pitch: bool = False,
+    lateral_force: bool = False,
+    heave: bool = False,
+) -> dict[str, WheelLoad]:
+    """Each wheel's lever arm under the turn's roll load transfer, its load change, and with
+    ``lagged`` their rates of change (else None), by wheel index.
 
     The load moves from the inner wheel to the outer, dN = (h F_lat + I_spin (w1 + w2)
     theta_dot) / l between them: the lateral ground force F_lat at the contact points, h below
@@ -280,29 +339,55 @@ def rolling_levers(
     contact inertia (each wheel's lateral force -c u - m_c (du/dt + v theta_dot)),
     F_lat = -2 c u m / (m + 2 m_c) exactly (the centre of mass on the axle), transients
     included; else m v theta_dot, the steady turn's. Wheel 1 (left, inner in a left turn)
-    carries -dN/2 more, wheel 2 +dN/2. Its lever arm r - s(N)/2 follows its load, to second
-    order about the rest load: rho + rho_N dN_j + rho_NN dN_j^2. With ``lagged`` the sink
-    follows the load through a first-order lag (``ReferenceOptions.sink_lag_s``): dN_j is then
-    the state q_j, tau_n dq_j/dt = (its load's share) - q_j, and the lever's rate
-    (rho_N + 2 rho_NN q_j) dq_j/dt a function of the state.
+    carries -dN/2 more, wheel 2 +dN/2. Its lever arm r - s(N)/2 follows its load, to third
+    order about the rest load: rho + rho_N dN_j + rho_NN dN_j^2 + rho_NNN dN_j^3 (the odd
+    terms add in the levers' difference, ``ddxval.soft_contact.lever_load_cubic_coefficient``).
+    With ``lagged`` the sink follows the load through a first-order lag
+    (``ReferenceOptions.sink_lag_s``): dN_j is then the state q_j, tau_n dq_j/dt = (its load's
+    share) - q_j, and the lever's rate (rho_N + 2 rho_NN q_j + 3 rho_NNN q_j^2) dq_j/dt a
+    function of the state.
+
+    With a lag, a load may carry accelerations (the state's rate holds them; the engine
+    eliminates them with the dependent storage): ``lateral_force`` takes F_lat as the wheels'
+    lateral ground forces themselves (signals ``lateral_force1``, ``lateral_force2``, which
+    ``build_robot_graph`` detects), exact whatever the centre of mass' offset, in place of
+    k_u u; ``pitch`` adds to each wheel the pitch balance's share k_p (F1 + F2) + k_pw
+    (J dw1/dt + J dw2/dt) (``pitch_values``; the torques on the wheels' rotor inertias are
+    the signals ``wheel_torque1``, ``wheel_torque2``). With ``heave`` each wheel also carries
+    k_h dN^2 (``ReferenceOptions.roll_heave_1_N``).
     """
+    if (pitch or lateral_force) and not lagged:
+        raise ValueError("a load with accelerations needs the sink lag (a state's rate)")
     slope, curve = g.param("rho_N", 0.0), g.param("rho_NN", 0.0)
+    cubic = g.param("rho_NNN", 0.0)
     k_v, k_u, k_w = g.param("k_v", 0.0), g.param("k_u", 0.0), g.param("k_w", 0.0)
     spin = signal_symbol(f"{SIDES['1']}.w") + signal_symbol(f"{SIDES['2']}.w")
     theta_dot = chassis_signal("theta_dot")
     transfer = (k_v * chassis_signal("v") + k_w * spin) * theta_dot
-    if side_slip:
+    if lateral_force:
+        forces = signal_symbol("lateral_force1") + signal_symbol("lateral_force2")
+        transfer = transfer + g.param("k_f", 0.0) * forces
+    elif side_slip:
         transfer = transfer + k_u * chassis_signal("u")
+    common: Expr = const(0.0)
+    if pitch:
+        k_p, k_pw = g.param("k_p", 0.0), g.param("k_pw", 0.0)
+        torques = signal_symbol("wheel_torque1") + signal_symbol("wheel_torque2")
+        common = k_p * (signal_symbol("F1") + signal_symbol("F2")) + k_pw * torques
+    if heave:
+        common = common + g.param("k_h", 0.0) * transfer * transfer
     lag = g.param("tau_n", 1.0) if lagged else None
-    levers: dict[str, tuple[Expr, Expr | None]] = {}
+    levers: dict[str, WheelLoad] = {}
     for side, share in (("1", -0.5), ("2", 0.5)):
-        load, rate = share * transfer, None
+        load, rate, load_rate = share * transfer + common, None, None
         if lag is not None:
             state = symbol(f"load{side}", "state")
             load_rate = (load - state) / lag
             g.integrate(f"load{side}", load_rate)
-            load, rate = state, (slope + 2.0 * curve * state) * load_rate
-        levers[side] = (rho + slope * load + curve * load * load, rate)
+            load, rate = state, (slope + 2.0 * curve * state
+                                 + 3.0 * cubic * state * state) * load_rate  # fmt: skip
+        arm = rho + slope * load + curve * load * load + cubic * load * load * load
+        levers[side] = WheelLoad(arm, rate, load, load_rate)
     return levers
 
 
@@ -317,57 +402,126 @@ def _slip_resistor(name: str, law: ContactLaw, max_force: Expr, slip_scale: Expr
     return R(name, effort_of_flow=lambda slip: max_force * tanh(slip / slip_scale))
 
 
+@dataclass(frozen=True)
+class CreepRoot:
+    """A wheel's load-following creep (``_creep_root``): its friction rows scale by root^2.
+
+    Attributes:
+        root: 1 + f_N q + f_NN q^2, q the wheel's lagged load change (``WheelLoad.load``).
+        rate: d(root)/dt, a function of the state (through the sink lag's rate).
+        slip: the wheel's longitudinal slip, rho w - (its centre's forward speed), m/s.
+    """
+
+    root: Expr
+    rate: Expr
+    slip: Expr
+
+
+def _creep_root(side: str, wheel: WheelLoad, coefficients: tuple[Expr, Expr],
+                half_axle: Expr) -> CreepRoot:  # fmt: skip
+    """The root of a wheel's creep factor R(s_0) / R(s) at its lagged load (``rolling_levers``;
+    ``coefficients`` the graph's f_N, f_NN of ``ddxval.soft_contact.creep_load_coefficients``)."""
+    if wheel.load_rate is None:
+        raise ValueError("load-following creep needs a sink lag (its load's rate)")
+    slope, curve = coefficients
+    q = wheel.load
+    arm = half_axle if side == "1" else -half_axle  # the wheel centre moves at v - (+-l) omega
+    centre = chassis_signal("v") - arm * chassis_signal("theta_dot")
+    return CreepRoot(root=1.0 + slope * q + curve * q * q,
+                     rate=(slope + 2.0 * curve * q) * wheel.load_rate,
+                     slip=wheel.lever * signal_symbol(f"{SIDES[side]}.w") - centre)  # fmt: skip
+
+
 def _soft_contact(g: BondGraph, side: str, creep: Expr, contact_mass: Expr,
-                  effects: tuple[str, ...], lever_rate: Expr | None = None) -> None:  # fmt: skip
+                  effects: tuple[str, ...], lever_rate: Expr | None = None,
+                  following: CreepRoot | None = None) -> None:  # fmt: skip
     """One wheel's soft contact: longitudinal creep, and the effects chosen (module docstring).
 
     Given the wheel's ``lever_rate`` (with contact inertia), Se:J_r = m_c (d rho/dt) w on 1_s
     takes back the part of m_c d(slip)/dt that the lever's rate contributes: MuJoCo's J qacc
     is m_c rho dw/dt, the J-dot v term (the contact point moving on the wheel) left out.
+
+    Given ``following`` (load-following creep), the wheel's rows hang from its contact through
+    a modulated transformer MTF:root (MTF_f on the longitudinal bond, MTF_lat on the lateral),
+    so that every row's force, as the contact feels it, is root^2 times the rest law's: the
+    rows see root times the flow and return root times their effort. The row sources (J_c,
+    J_r, J_lat) carry root once, so that they arrive as root^2; the contact inertia's
+    d(root flow)/dt = root flow' + root' flow has its root' part taken back by Se:J_f
+    (= m_c root' slip) and Se:J_flat (= m_c root' u), as MuJoCo's (aref - J qacc) / R has no
+    rate of R.
     """
-    g.add(R(f"S{side}", creep))
     theta_dot = chassis_signal("theta_dot")
+    scale: Expr = const(1.0) if following is None else following.root
+    contact = f"0_F{side}"
+    if following is not None:
+        g.add(MTF(f"MTF_f{side}", following.root))
+        g.bond(contact, f"MTF_f{side}", name=f"slip{side}")
+    g.add(R(f"S{side}", creep))
     if "contact_inertia" not in effects:
-        g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
+        if following is None:
+            g.bond(contact, f"S{side}", name=f"slip{side}")
+        else:
+            g.bond(f"MTF_f{side}", f"S{side}", name=f"slip_f{side}")
     else:
         g.add(
             OneJunction(f"1_s{side}"),
             I(f"M_c{side}", contact_mass),
-            Se(f"J_c{side}", -contact_mass * chassis_signal("u") * theta_dot),
+            Se(f"J_c{side}", -scale * contact_mass * chassis_signal("u") * theta_dot),
         )
-        g.bond(f"0_F{side}", f"1_s{side}", name=f"slip{side}")
+        if following is None:
+            g.bond(contact, f"1_s{side}", name=f"slip{side}")
+        else:
+            g.bond(f"MTF_f{side}", f"1_s{side}", name=f"slip_f{side}")
+            g.add(Se(f"J_f{side}", contact_mass * following.rate * following.slip))
+            g.bond(f"J_f{side}", f"1_s{side}")
         g.bond(f"1_s{side}", f"S{side}")
         g.bond(f"1_s{side}", f"M_c{side}")
         g.bond(f"J_c{side}", f"1_s{side}")
         if lever_rate is not None:
             wheel = signal_symbol(f"{SIDES[side]}.w")
-            g.add(Se(f"J_r{side}", contact_mass * lever_rate * wheel))
+            g.add(Se(f"J_r{side}", scale * contact_mass * lever_rate * wheel))
             g.bond(f"J_r{side}", f"1_s{side}")
     if "side_slip" in effects:
         lateral = f"{CHASSIS}.lateral"
+        if following is not None:
+            g.add(MTF(f"MTF_lat{side}", following.root), OneJunction(f"1_lat{side}"))
+            g.bond(lateral, f"MTF_lat{side}", name=f"lat{side}")
+            g.bond(f"MTF_lat{side}", f"1_lat{side}")
+            lateral = f"1_lat{side}"
         g.add(R(f"S_lat{side}", creep))
         g.bond(lateral, f"S_lat{side}", name=f"lat_c{side}")
         if "contact_inertia" in effects:
-            jdot = Se(f"J_lat{side}", -contact_mass * chassis_signal("v") * theta_dot)
+            jdot = Se(f"J_lat{side}", -scale * contact_mass * chassis_signal("v") * theta_dot)
             g.add(I(f"M_lat{side}", contact_mass), jdot)
             g.bond(lateral, f"M_lat{side}", name=f"lat_m{side}")
             g.bond(f"J_lat{side}", lateral, name=f"lat_j{side}")
+            if following is not None:
+                u = chassis_signal("u")
+                g.add(Se(f"J_flat{side}", contact_mass * following.rate * u))
+                g.bond(f"J_flat{side}", lateral)
 
 
-def model_key(
-    options: ReferenceOptions,
-) -> tuple[ContactLaw, tuple[SoftEffect, ...], bool, bool, bool, bool]:
+ModelKey = tuple[
+    ContactLaw, tuple[SoftEffect, ...], bool, bool, bool, bool, bool, bool, bool, bool
+]
+
+
+def model_key(options: ReferenceOptions) -> ModelKey:
     """What selects the compiled model: the law, for the soft law its effects (the graph's:
     the cone law's effects are simulated by ``reference.cone``) and the roll load transfer,
-    whether the centre of mass is off the axle, whether the sink lags its load and whether the
-    contact inertia sees the lever's rate."""
+    whether the centre of mass is off the axle, whether the sink lags its load, whether the
+    contact inertia sees the lever's rate, whether the creep follows the load, whether the
+    loads carry the pitch transfer, whether the roll transfer takes the lateral force and
+    whether the roll heaves the chassis."""
     law = options.contact_law
     offset = options.cm_ahead_of_axle_m != 0.0
     if law != "soft":
-        return law, (), False, offset, False, True
+        return law, (), False, offset, False, True, False, False, False, False
     effects = tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
     lagged = options.sink_lag_s > 0.0
-    return law, effects, options.roll_transfer, offset, lagged, options.lever_rate
+    return (law, effects, options.roll_transfer, offset, lagged, options.lever_rate,
+            options.load_following_creep, options.pitch_arm_m > 0.0,
+            options.roll_lateral_force, options.roll_heave_1_N != 0.0)  # fmt: skip
 
 
 def uses_cone_law(options: ReferenceOptions) -> bool:
@@ -383,6 +537,10 @@ def robot_model(
     cm_offset: bool = False,
     sink_lag: bool = False,
     lever_rate: bool = True,
+    load_following_creep: bool = False,
+    pitch_transfer: bool = False,
+    roll_lateral_force: bool = False,
+    roll_heave: bool = False,
 ) -> Model:
     """The compiled reference model for a contact law (parameters are set per simulation).
 
@@ -392,7 +550,11 @@ def robot_model(
     """
     graph = build_robot_graph(contact_law=contact_law, soft_effects=soft_effects,
                               roll_transfer=roll_transfer, cm_offset=cm_offset,
-                              sink_lag=sink_lag, lever_rate=lever_rate)  # fmt: skip
+                              sink_lag=sink_lag, lever_rate=lever_rate,
+                              load_following_creep=load_following_creep,
+                              pitch_transfer=pitch_transfer,
+                              roll_lateral_force=roll_lateral_force,
+                              roll_heave=roll_heave)  # fmt: skip
     return compile_model(derive_equations(graph, variables="co-energy"))
 
 
@@ -414,13 +576,21 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
             values |= roll_values(parameters, options)
         if options.sink_lag_s > 0.0:
             values["tau_n"] = options.sink_lag_s
+        if options.pitch_arm_m > 0.0 or options.roll_lateral_force:
+            values |= pitch_values(parameters, options)
+        if options.roll_heave_1_N != 0.0:
+            values["k_h"] = options.roll_heave_1_N
+        if options.load_following_creep and options.wheel_support is not None:
+            values["f_N"], values["f_NN"] = creep_load_coefficients(
+                options.soft, options.wheel_support, radius)
     return values
 
 
 def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
-    """``rolling_levers``' coefficients: rho_N, rho_NN of the lever's load dependence
-    (``lever_load_coefficients``), k_v = m h / l or k_u = -2 c m h / ((m + 2 m_c) l)
-    (``rolling_levers``), and k_w = I_spin / l (all 0 without a roll lever)."""
+    """``rolling_levers``' coefficients: rho_N, rho_NN, rho_NNN of the lever's load dependence
+    (``lever_load_coefficients``, ``lever_load_cubic_coefficient``), k_v = m h / l or
+    k_u = -2 c m h / ((m + 2 m_c) l) (``rolling_levers``), and k_w = I_spin / l (all 0 without
+    a roll lever)."""
     support = options.wheel_support
     if support is None or not options.roll_transfer:
         return dict.fromkeys(ROLL_PARAMETERS, 0.0)
@@ -430,7 +600,9 @@ def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[
     # The roll itself, phi = (s2 - s1) / (2 l), does not move the weight over the wheels'
     # contact points: the centre of mass is on the axle, and a sphere touches the floor right
     # below its centre, so the contact points roll with the axle.
-    values = {"rho_N": slope, "rho_NN": curve, "k_v": p.mass_kg * lever / half_axle, "k_u": 0.0,
+    cubic = lever_load_cubic_coefficient(options.soft, support, p.wheel_radius_m)
+    values = {"rho_N": slope, "rho_NN": curve, "rho_NNN": cubic,
+              "k_v": p.mass_kg * lever / half_axle, "k_u": 0.0,
               "k_w": options.wheel_spin_inertia_kg_m2 / half_axle}  # fmt: skip
     if {"side_slip", "contact_inertia"} <= set(options.soft_effects):
         contact = soft_contact(p, options.soft, support)
@@ -439,6 +611,23 @@ def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[
         values["k_u"] = (
             -2.0 * contact.creep_damping_N_s_per_m * m / (m + 2.0 * m_c) * lever / half_axle
         )
+    return values
+
+
+def pitch_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
+    """``rolling_levers``' coefficients of the accelerations' load terms: k_f = -h / l (the
+    lateral rows' efforts resist, so F_lat = -(e_1 + e_2); with ``roll_lateral_force``, else
+    0), k_p = h / (2 x_k) and k_pw = I_spin / (2 x_k J) (the rotor inertia J's torque is
+    J dw/dt, of which the wheel body's spin I_spin carries angular momentum; with a pitch
+    arm), each only where the graph has it."""
+    p, arm = parameters, options.pitch_arm_m
+    h, spin = options.roll_lever_m, options.wheel_spin_inertia_kg_m2
+    values: dict[str, float] = {}
+    if options.roll_lateral_force:
+        values["k_f"] = -h / p.half_axle_m
+    if arm > 0.0:
+        values["k_p"] = h / (2.0 * arm)
+        values["k_pw"] = spin / (2.0 * arm * p.rotor_inertia_kg_m2)
     return values
 
 

@@ -279,7 +279,10 @@ def _slip(radius_m: float, w: Array, wheel_centre_speed: Array) -> Array:
 
 
 def _lateral_force(efforts: dict[str, Expr], side: str) -> Expr:
-    """Ground force on a wheel along the chassis' left axis: jdot source - creep - inertia."""
+    """Ground force on a wheel along the chassis' left axis: jdot source - creep - inertia
+    (with load-following creep, what reaches the chassis through the rows' transformer)."""
+    if f"lat{side}" in efforts:
+        return -efforts[f"lat{side}"]
     force = -efforts[f"lat_c{side}"]
     if f"lat_j{side}" in efforts:
         force = force + efforts[f"lat_j{side}"] - efforts[f"lat_m{side}"]
