@@ -224,16 +224,12 @@ def build_robot_graph(
     roll_heave: bool = False,
 ) -> BondGraph:
     """The robot's bond graph (paper Fig. 2) with the chosen wheel-ground contact law: two
-    motor-and-wheel parts and a chassis part, joined at each wheel's contact junction
-    0_F (the ground force), which meets the chassis through 1_v and, through TF_l (+-l), 1_theta.
-    With ``roll_transfer`` (soft law with the rolling radius), each wheel's TF_r is modulated by
-    its own load (``rolling_levers``), through the sink's lag with ``sink_lag``; without
-    ``lever_rate`` the contact inertia resists rho dw/dt, not d(rho w)/dt (``_soft_contact``);
-    with ``load_following_creep`` (and a sink lag) each wheel's creep and contact mass follow
-    its lagged load (``_creep_root``); with ``pitch_transfer`` and ``roll_lateral_force`` (and a
-    sink lag) the loads also carry the pitch balance's share and the roll transfer the lateral
-    ground forces themselves (``rolling_levers``). With ``cm_offset`` the centre of mass sits
-    ``d`` ahead of the axle (``chassis``).
+    motor-and-wheel parts and a chassis part, joined at each wheel's 0_F (``_join_wheel``).
+    With ``roll_transfer`` (soft law with the rolling radius) each wheel's TF_r follows its
+    load (``rolling_levers``: ``sink_lag``, ``pitch_transfer``, ``roll_lateral_force``,
+    ``roll_heave``); without ``lever_rate`` the contact inertia resists rho dw/dt alone, with
+    ``load_following_creep`` the rows follow the load (``_soft_contact``). With ``cm_offset``
+    the centre of mass sits ``d`` ahead of the axle (``chassis``).
     """
     if contact_law not in CONTACT_LAWS:
         raise ValueError(f"contact_law = {contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}")
@@ -254,38 +250,70 @@ def build_robot_graph(
     g.include(chassis(p, side_slip="side_slip" in effects, cm_offset=cm_offset), CHASSIS,
               bind=bind)  # fmt: skip
     levers = {side: WheelLoad(lever, None, const(0.0), None) for side in SIDES}
-    if contact_law == "soft" and roll_transfer and "rolling_radius" in effects:
-        levers = rolling_levers(g, lever, "side_slip" in effects, sink_lag,
-                                pitch=pitch_transfer, lateral_force=roll_lateral_force,
-                                heave=roll_heave)
     creep_coefficients: tuple[Expr, Expr] | tuple[()] = ()
-    if contact_law == "soft" and load_following_creep:
-        creep_coefficients = (g.param("f_N", 0.0), g.param("f_NN", 0.0))
+    if contact_law == "soft":
+        levers, creep_coefficients = _soft_levers(
+            g, lever, effects, roll_transfer, (sink_lag, pitch_transfer, roll_lateral_force,
+                                               roll_heave, load_following_creep))  # fmt: skip
     motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
         g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side].lever})
-        lever_arm = shared["l"] if side == "1" else -shared["l"]
-        g.add(OneJunction(f"1_v{side}"), ZeroJunction(f"0_F{side}"), TF(f"TF_l{side}", lever_arm))
-        g.bond(f"{part}.rim", f"1_v{side}")
-        g.bond(f"1_v{side}", f"0_F{side}")
-        g.bond(f"{CHASSIS}.yaw", f"TF_l{side}")
-        g.bond(f"TF_l{side}", f"0_F{side}")
-        g.bond(f"0_F{side}", f"{CHASSIS}.forward")
+        _join_wheel(g, side, part, shared["l"])
         if contact_law == "soft":
-            rate = None if lever_rate else levers[side].lever_rate
-            following = (_creep_root(side, levers[side], creep_coefficients, shared["l"])
-                         if creep_coefficients else None)  # fmt: skip
-            _soft_contact(g, side, creep, contact_mass, effects, rate, following)
+            _soft_wheel(g, side, levers[side], (creep, contact_mass, shared["l"]),
+                        creep_coefficients, effects, (lever_rate, pitch_transfer,
+                                                      roll_lateral_force))  # fmt: skip
         elif contact_law != "rigid":
             max_force = shared["mu"] * shared["g"] * shared["m"] / 2  # mu N, N = m g / 2
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
-        if contact_law == "soft" and pitch_transfer:
-            g.detect_effort(f"wheel_torque{side}", f"{part}.J")
-        if contact_law == "soft" and roll_lateral_force:
-            g.detect_effort(f"lateral_force{side}", bond=_lateral_bond(side, effects, following))
     return g
+
+
+def _join_wheel(g: BondGraph, side: str, part: str, half_axle: Expr) -> None:
+    """A wheel's rim to the chassis: 1_v (the rim's ground speed) -> 0_F (the ground force),
+    which meets the chassis' forward junction and, through TF_l (+-l), its yaw."""
+    lever_arm = half_axle if side == "1" else -half_axle
+    g.add(OneJunction(f"1_v{side}"), ZeroJunction(f"0_F{side}"), TF(f"TF_l{side}", lever_arm))
+    g.bond(f"{part}.rim", f"1_v{side}")
+    g.bond(f"1_v{side}", f"0_F{side}")
+    g.bond(f"{CHASSIS}.yaw", f"TF_l{side}")
+    g.bond(f"TF_l{side}", f"0_F{side}")
+    g.bond(f"0_F{side}", f"{CHASSIS}.forward")
+
+
+def _soft_levers(
+    g: BondGraph, lever: Expr, effects: tuple[str, ...], roll: bool,
+    flags: tuple[bool, bool, bool, bool, bool],
+) -> tuple[dict[str, WheelLoad], tuple[Expr, Expr] | tuple[()]]:  # fmt: skip
+    """The soft law's levers (``rolling_levers`` with a roll transfer and the rolling radius,
+    else ``lever`` on both wheels) and the load-following creep's coefficients (or none);
+    ``flags``: the sink lag, pitch transfer, lateral force, roll heave, load-following creep."""
+    lagged, pitch, lateral, heave, following = flags
+    levers = {side: WheelLoad(lever, None, const(0.0), None) for side in SIDES}
+    if roll and "rolling_radius" in effects:
+        levers = rolling_levers(g, lever, "side_slip" in effects, lagged, pitch=pitch,
+                                lateral_force=lateral, heave=heave)  # fmt: skip
+    root = (g.param("f_N", 0.0), g.param("f_NN", 0.0)) if following else ()
+    return levers, root
+
+
+def _soft_wheel(g: BondGraph, side: str, wheel: WheelLoad, coefficients: tuple[Expr, Expr, Expr],
+                root: tuple[Expr, Expr] | tuple[()], effects: tuple[str, ...],
+                flags: tuple[bool, bool, bool]) -> None:  # fmt: skip
+    """One wheel's soft contact (``_soft_contact``; ``coefficients`` its creep, contact mass and
+    half axle, ``root`` the load-following creep's f_N, f_NN or none) and the signals its loads
+    read (``rolling_levers``); ``flags``: the lever rate, the pitch transfer, the lateral force."""
+    lever_rate, pitch, lateral = flags
+    creep, contact_mass, half_axle = coefficients
+    rate = None if lever_rate else wheel.lever_rate
+    following = _creep_root(side, wheel, root, half_axle) if root else None
+    _soft_contact(g, side, creep, contact_mass, effects, rate, following)
+    if pitch:
+        g.detect_effort(f"wheel_torque{side}", f"{SIDES[side]}.J")
+    if lateral:
+        g.detect_effort(f"lateral_force{side}", bond=_lateral_bond(side, effects, following))
 
 
 def _lateral_bond(side: str, effects: tuple[str, ...], following: CreepRoot | None) -> str:
@@ -360,22 +388,7 @@ def rolling_levers(
         raise ValueError("a load with accelerations needs the sink lag (a state's rate)")
     slope, curve = g.param("rho_N", 0.0), g.param("rho_NN", 0.0)
     cubic = g.param("rho_NNN", 0.0)
-    k_v, k_u, k_w = g.param("k_v", 0.0), g.param("k_u", 0.0), g.param("k_w", 0.0)
-    spin = signal_symbol(f"{SIDES['1']}.w") + signal_symbol(f"{SIDES['2']}.w")
-    theta_dot = chassis_signal("theta_dot")
-    transfer = (k_v * chassis_signal("v") + k_w * spin) * theta_dot
-    if lateral_force:
-        forces = signal_symbol("lateral_force1") + signal_symbol("lateral_force2")
-        transfer = transfer + g.param("k_f", 0.0) * forces
-    elif side_slip:
-        transfer = transfer + k_u * chassis_signal("u")
-    common: Expr = const(0.0)
-    if pitch:
-        k_p, k_pw = g.param("k_p", 0.0), g.param("k_pw", 0.0)
-        torques = signal_symbol("wheel_torque1") + signal_symbol("wheel_torque2")
-        common = k_p * (signal_symbol("F1") + signal_symbol("F2")) + k_pw * torques
-    if heave:
-        common = common + g.param("k_h", 0.0) * transfer * transfer
+    transfer, common = _load_terms(g, side_slip, pitch, lateral_force, heave)
     lag = g.param("tau_n", 1.0) if lagged else None
     levers: dict[str, WheelLoad] = {}
     for side, share in (("1", -0.5), ("2", 0.5)):
@@ -389,6 +402,27 @@ def rolling_levers(
         arm = rho + slope * load + curve * load * load + cubic * load * load * load
         levers[side] = WheelLoad(arm, rate, load, load_rate)
     return levers
+
+
+def _load_terms(g: BondGraph, side_slip: bool, pitch: bool, lateral_force: bool,
+                heave: bool) -> tuple[Expr, Expr]:  # fmt: skip
+    """(the roll transfer dN, the load both wheels carry more), N (``rolling_levers``)."""
+    k_v, k_u, k_w = g.param("k_v", 0.0), g.param("k_u", 0.0), g.param("k_w", 0.0)
+    spin = signal_symbol(f"{SIDES['1']}.w") + signal_symbol(f"{SIDES['2']}.w")
+    transfer = (k_v * chassis_signal("v") + k_w * spin) * chassis_signal("theta_dot")
+    if lateral_force:
+        forces = signal_symbol("lateral_force1") + signal_symbol("lateral_force2")
+        transfer = transfer + g.param("k_f", 0.0) * forces
+    elif side_slip:
+        transfer = transfer + k_u * chassis_signal("u")
+    common: Expr = const(0.0)
+    if pitch:
+        k_p, k_pw = g.param("k_p", 0.0), g.param("k_pw", 0.0)
+        torques = signal_symbol("wheel_torque1") + signal_symbol("wheel_torque2")
+        common = k_p * (signal_symbol("F1") + signal_symbol("F2")) + k_pw * torques
+    if heave:
+        common = common + g.param("k_h", 0.0) * transfer * transfer
+    return transfer, common
 
 
 def _graph_name(contact_law: str, effects: tuple[str, ...]) -> str:
@@ -482,23 +516,31 @@ def _soft_contact(g: BondGraph, side: str, creep: Expr, contact_mass: Expr,
             g.add(Se(f"J_r{side}", scale * contact_mass * lever_rate * wheel))
             g.bond(f"J_r{side}", f"1_s{side}")
     if "side_slip" in effects:
-        lateral = f"{CHASSIS}.lateral"
+        _lateral_rows(g, side, creep, contact_mass, "contact_inertia" in effects, following)
+
+
+def _lateral_rows(g: BondGraph, side: str, creep: Expr, contact_mass: Expr, inertia: bool,
+                  following: CreepRoot | None) -> None:  # fmt: skip
+    """A wheel's lateral creep (and with ``inertia`` its contact inertia and J-dot source) on
+    the chassis' lateral junction, behind MTF_lat with ``following`` (``_soft_contact``)."""
+    lateral = f"{CHASSIS}.lateral"
+    scale: Expr = const(1.0) if following is None else following.root
+    if following is not None:
+        g.add(MTF(f"MTF_lat{side}", following.root), OneJunction(f"1_lat{side}"))
+        g.bond(lateral, f"MTF_lat{side}", name=f"lat{side}")
+        g.bond(f"MTF_lat{side}", f"1_lat{side}")
+        lateral = f"1_lat{side}"
+    g.add(R(f"S_lat{side}", creep))
+    g.bond(lateral, f"S_lat{side}", name=f"lat_c{side}")
+    if inertia:
+        theta_dot = chassis_signal("theta_dot")
+        jdot = Se(f"J_lat{side}", -scale * contact_mass * chassis_signal("v") * theta_dot)
+        g.add(I(f"M_lat{side}", contact_mass), jdot)
+        g.bond(lateral, f"M_lat{side}", name=f"lat_m{side}")
+        g.bond(f"J_lat{side}", lateral, name=f"lat_j{side}")
         if following is not None:
-            g.add(MTF(f"MTF_lat{side}", following.root), OneJunction(f"1_lat{side}"))
-            g.bond(lateral, f"MTF_lat{side}", name=f"lat{side}")
-            g.bond(f"MTF_lat{side}", f"1_lat{side}")
-            lateral = f"1_lat{side}"
-        g.add(R(f"S_lat{side}", creep))
-        g.bond(lateral, f"S_lat{side}", name=f"lat_c{side}")
-        if "contact_inertia" in effects:
-            jdot = Se(f"J_lat{side}", -scale * contact_mass * chassis_signal("v") * theta_dot)
-            g.add(I(f"M_lat{side}", contact_mass), jdot)
-            g.bond(lateral, f"M_lat{side}", name=f"lat_m{side}")
-            g.bond(f"J_lat{side}", lateral, name=f"lat_j{side}")
-            if following is not None:
-                u = chassis_signal("u")
-                g.add(Se(f"J_flat{side}", contact_mass * following.rate * u))
-                g.bond(f"J_flat{side}", lateral)
+            g.add(Se(f"J_flat{side}", contact_mass * following.rate * chassis_signal("u")))
+            g.bond(f"J_flat{side}", lateral)
 
 
 ModelKey = tuple[
