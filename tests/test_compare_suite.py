@@ -106,11 +106,13 @@ def test_a_straight_run_has_no_side_slip_to_explain(suite: SuiteResult) -> None:
     assert steps["side-slip"].predicted_m < 1e-12  # the closed form has no noise
 
 
-def test_the_free_chassis_is_reported_and_the_skids_are_explained(suite: SuiteResult) -> None:
+def test_the_free_chassis_is_checked_and_the_skids_are_explained(suite: SuiteResult) -> None:
+    # both free budgets close with margin (~0.5 um beside tolerances of 2.95 and 1.92 um), so
+    # CI holds them
     for name in ("free_two_casters_10_15", "free_one_caster_10_15"):
-        assert suite.by_name()[name].budget.role == "report", name
-    # two casters close within 2% of their tolerance (README), one caster stays open
-    assert not suite.by_name()["free_one_caster_10_15"].budget.closed
+        budget = suite.by_name()[name].budget
+        assert budget.role == "check" and budget.closed, name
+        assert budget.residual_m < 0.5 * budget.tolerance_m, name
     # the skids: the friction cone and the normal dynamics (lift, chatter) explain their
     # divergence; inside the cone (mu = 0.6) neither is re-simulated: both are exactly 0
     for name in ("low_friction_step", "skid_low_mu", "spin_low_mu"):
@@ -158,17 +160,18 @@ def test_the_free_chassis_load_split_and_roll_transfer_explain_the_two_caster_ga
     before = budget.steps[names.index("roll load transfer") - 1].heading_gap_rad
     shift = steps["roll load transfer"].heading_gap_rad - before
     assert shift == pytest.approx(-np.trapezoid(yaw_rate, mujoco.t), rel=0.1)
-    # What is left after the sink lag and the lever rate (test_free_chassis) is ~3 um, 0.05%
-    # of what was open: 10 x the uncertainty is 3 um, too close to call the budget "check".
-    assert budget.residual_m < 0.001 * 6.85e-3
+    # What is left after the free chassis' later steps (test_free_chassis) is ~0.5 um, 0.01%
+    # of what was open, and the budget closes ("check").
+    assert budget.residual_m < 0.0002 * 6.85e-3 and budget.closed
     assert abs(budget.steps[-1].heading_gap_rad) < 1e-4
     # One caster: the same steps move it by ~15 and ~10 mm; the CM 0.1 m ahead of the axle
     # turns it at 1.114 rad/s instead of 1.386 (test_free_chassis: its steady circle by hand),
-    # the 1.5 m of its divergence, all but 0.1 mm of it explained by "centre of mass offset".
+    # the 1.5 m of its divergence, all but 0.1 mm of it explained by "centre of mass offset";
+    # the pitch load transfer and the steps after it close it to ~0.5 um.
     one = suite.by_name()["free_one_caster_10_15"].budget
     offset = {step.name: step for step in one.steps}["centre of mass offset"]
     assert offset.prediction_checked and offset.prediction_holds
-    assert offset.modelled_m > 1.0 > 1e-4 > one.residual_m
+    assert offset.modelled_m > 1.0 > 1e-4 > 2e-6 > one.residual_m and one.closed
 
 
 def test_divergences_stand_beside_each_simulators_own_noise(suite: SuiteResult) -> None:

@@ -20,13 +20,15 @@ from ddxval.mjcf import simulate
 from ddxval.mjcf.build import build_model
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import prepare
-from ddxval.mjcf.support import resting_twin, roll_transfer, settled_start_m
+from ddxval.mjcf.support import resting_twin, roll_heave_1_N, roll_transfer, settled_start_m
 from ddxval.parameters import PAPER_PARAMETERS as P
 from ddxval.reference.options import ReferenceOptions
 from ddxval.soft_contact import (
     SoftConstraint,
     WheelSupport,
+    creep_load_coefficients,
     lever_load_coefficients,
+    lever_load_cubic_coefficient,
     sink_lag_s,
 )
 
@@ -165,15 +167,25 @@ def test_the_wheel_support_options_are_checked_in_one_line() -> None:
         ReferenceOptions(contact_law="soft", sink_lag_s=0.04)
     with pytest.raises(ParameterError, match="lever_rate"):
         ReferenceOptions(contact_law="soft", lever_rate=False)
+    with pytest.raises(ParameterError, match="load_following_creep"):
+        ReferenceOptions(contact_law="soft", load_following_creep=True)
+    with pytest.raises(ParameterError, match="pitch_arm_m"):
+        ReferenceOptions(contact_law="soft", pitch_arm_m=0.2)
+    with pytest.raises(ParameterError, match="roll_lateral_force"):
+        ReferenceOptions(contact_law="soft", roll_lateral_force=True)
+    with pytest.raises(ParameterError, match="roll_heave_1_N"):
+        ReferenceOptions(contact_law="soft", roll_heave_1_N=5e-4)
 
 
 def test_a_free_twin_budget_aligns_its_support_and_no_cone_steps() -> None:
     names = [name for name, _ in budget_stages(builtin_scenario("free_two_casters_10_15"))]
-    free = ["chassis load split", "roll load transfer", "sink lag", "lever rate"]
-    assert names[-4:] == free
+    free = ["chassis load split", "roll load transfer", "sink lag", "lever rate",
+            "load-following creep"]  # fmt: skip
+    assert names[-6:] == [*free, "roll heave"]
     assert "friction cone" not in names and "normal dynamics" not in names
     one = [name for name, _ in budget_stages(builtin_scenario("free_one_caster_10_15"))]
-    assert one[-5:] == [*free[:2], "centre of mass offset", *free[2:]]
+    assert one[-8:] == [*free[:2], "centre of mass offset", *free[2:], "pitch load transfer",
+                        "offset lateral force"]  # fmt: skip
     planar = [name for name, _ in budget_stages(builtin_scenario("coulomb_10_15"))]
     assert "chassis load split" not in planar and "friction cone" in planar
 
@@ -295,19 +307,134 @@ def test_the_one_caster_twin_settles_rolled_forward_by_its_pitch() -> None:
     assert state[1 + free] == pytest.approx(ahead, rel=0.03)
 
 
-def test_the_free_budgets_close_with_the_sink_lag_lever_rate_and_settled_start() -> None:
-    # Measured (benchmarks/study_free_chassis.py): without these steps the residuals were
-    # 28.2 um (two casters) and 32.1 um (one caster). The sink lag and the lever rate each
-    # turn the lever's response to the growing load transfer by a lag (tau_n 41 ms and the
-    # contact inertia's 1 / B = 9.5 ms): about 20 and 5 um on two casters; the one caster's
-    # settled start is its 21.8 um along x.
+def test_the_free_budgets_close() -> None:
+    # Measured (benchmarks/study_free_chassis.py): without the sink lag, the lever rate and the
+    # settled start the residuals were 28.2 um (two casters) and 32.1 um (one caster); with
+    # them 2.9 and 9.9 um. The sink lag and the lever rate each turn the lever's response to
+    # the growing load transfer by a lag (tau_n 41 ms and the contact inertia's 1 / B =
+    # 9.5 ms): about 20 and 5 um on two casters; the one caster's settled start is its 21.8 um
+    # along x. The creep following each wheel's load moves 5 um (two casters) and 11 um (one);
+    # the roll heave, 3 mN more on each wheel, 3.7 um; the pitch load transfer 27 um and the
+    # offset CM's lateral force 15 um the other way (the ~20 um that opposed the pitch). What
+    # is left is ~0.5 um of each, below 10 x the comparison's uncertainty (~0.2-0.3 um) and
+    # the 1 um floor's double: both budgets close, with their every step predicted.
     two, one = (run_suite([builtin_scenario(name)]).scenarios[0].budget
                 for name in ("free_two_casters_10_15", "free_one_caster_10_15"))  # fmt: skip
-    for budget in (two, one):
+    for budget, new in ((two, ("roll heave",)),
+                        (one, ("pitch load transfer", "offset lateral force"))):  # fmt: skip
         steps = {step.name: step for step in budget.steps}
-        for name in ("sink lag", "lever rate"):
-            assert steps[name].prediction_error < 0.02
-    assert 15e-6 < {s.name: s for s in two.steps}["sink lag"].modelled_m < 25e-6
-    assert two.residual_m < 3e-6 and two.closed
-    assert {s.name: s for s in one.steps}["settled start"].prediction_error < 0.03
-    assert one.residual_m < 12e-6
+        for name in ("sink lag", "lever rate", "load-following creep", *new):
+            assert steps[name].prediction_error < 0.02, name
+        assert budget.closed and budget.residual_m < 2e-6
+    steps = {step.name: step for step in two.steps}
+    assert 15e-6 < steps["sink lag"].modelled_m < 25e-6
+    assert 3e-6 < steps["load-following creep"].modelled_m < 8e-6
+    assert 2e-6 < steps["roll heave"].modelled_m < 6e-6
+    steps = {step.name: step for step in one.steps}
+    assert steps["settled start"].prediction_error < 0.03
+    assert 20e-6 < steps["pitch load transfer"].modelled_m < 35e-6
+    assert 10e-6 < steps["offset lateral force"].modelled_m < 20e-6
+
+
+def _stiffness(s: float) -> float:
+    """G'(s) = d/ds [K d^2 s / (1 - d)] for d = 0.9 + 0.1 (s / w)^2, d' = 0.2 s / w^2."""
+    d, dd = _d(s), 0.2 * s / 1e-6
+    return K * ((2 * d * dd * s + d * d) * (1 - d) + d * d * s * dd) / (1 - d) ** 2
+
+
+def test_the_creep_follows_the_load_by_the_impedance_at_the_wheels_sink() -> None:
+    # MuJoCo's R = (1 - d)/d A takes d at the contact's current sink, so a wheel's creep B/R_f
+    # and contact mass 1/R_f scale by g(N) = R(s_0)/R(s(N)) = [d/(1-d)](s) / [d/(1-d)](s_0).
+    # The root's slope: d sqrt(g)/dN = g' / (2 sqrt(g)), g' = d'(s) (1 - d_0) / ((1 - d)^2 d_0)
+    # * s'(N) (d/ds [d/(1-d)] = d'/(1-d)^2), s'(N) = A / G'(s). At N_0 sqrt(g) = 1; the
+    # curvature f_NN (the second-order coefficient) is half the slope's derivative, against a
+    # difference of the hand's slope over +-1 N. Near 12 N: f_N ~ 1.1e-3 per N, so 1.25 N more
+    # carry 0.28% more creep.
+    a, load = 0.21, 12.0
+    d0 = _d(_sink(load, a))
+
+    def root_slope(n: float) -> float:
+        s = _sink(n, a)
+        d, dd = _d(s), 0.2 * s / 1e-6
+        g = d * (1 - d0) / ((1 - d) * d0)
+        return dd * (1 - d0) / ((1 - d) ** 2 * d0) * a / _stiffness(s) / (2 * math.sqrt(g))
+
+    f_n, f_nn = creep_load_coefficients(SoftConstraint(), WheelSupport(load, a), R)
+    assert f_n == pytest.approx(root_slope(load), rel=1e-6)
+    assert 1.0e-3 < f_n < 1.3e-3
+    assert f_nn == pytest.approx((root_slope(load + 1) - root_slope(load - 1)) / 2 / 2, rel=2e-3)
+
+
+def test_the_levers_third_order_term_is_the_sinks_third_derivative() -> None:
+    # rho(N) = r - s(N)/2: rho_NNN = -s'''/12 = (the lever slope -s'/2)'' / 6, against a second
+    # difference of the hand's slope (-A / (2 G'(s))) over +-0.5 N. The roll transfer moves the
+    # loads by -+dN/2: the even terms cancel in the levers' difference, so the cubic expansion
+    # must follow the exact lever at 12 -+ 1.25 N at least 20x closer than the quadratic one.
+    a, load = 0.21, 12.0
+    support = WheelSupport(load, a)
+
+    def slope(n: float) -> float:
+        return -0.5 * a / _stiffness(_sink(n, a))
+
+    cubic = lever_load_cubic_coefficient(SoftConstraint(), support, R)
+    h = 0.5
+    assert cubic == pytest.approx((slope(load + h) - 2 * slope(load) + slope(load - h))
+                                  / (6 * h * h), rel=1e-2)  # fmt: skip
+    rho_n, rho_nn = lever_load_coefficients(SoftConstraint(), support, R)
+    for dn in (-1.25, 1.25):
+        exact = (_sink(load, a) - _sink(load + dn, a)) / 2
+        quadratic = rho_n * dn + rho_nn * dn * dn
+        assert abs(exact - quadratic - cubic * dn**3) < abs(exact - quadratic) / 20
+
+
+def test_the_casters_hand_load_back_to_the_turning_wheels() -> None:
+    # Four contacts (two casters on the centre line): the wheels' loads N_0 + delta -+ dN/2
+    # sink them by s(N), whose mean s_0 + s' delta + s'' dN^2 / 8 is the chassis' height at the
+    # casters, which then carry 2 G_c' (s' delta + s'' dN^2 / 8) more (G_c' = G'(s_c) / A_c);
+    # the weight is constant, so 2 delta = -2 G_c' (s' delta + s'' dN^2 / 8):
+    # k_h = delta / dN^2 = -2 G_c' s'' / (8 (2 + 2 G_c' s')), with s' = A_w / G'(s_w) and s''
+    # by a difference of s' over +-1 N. s'' < 0: the mean sink drops, the chassis rises and
+    # each wheel takes ~3 mN back at 10/15 V's 2.5 N; MuJoCo's steady turn (the roll test's)
+    # carries as much on the wheels together, 2 k_h dN^2.
+    rest = resting_twin(P, TWO)
+    a_w, a_c = rest.wheel_inverse_inertia_1_kg, rest.caster_inverse_inertia_1_kg
+    n0 = rest.wheel_load_N
+
+    def first(n: float) -> float:
+        return a_w / _stiffness(_sink(n, a_w))
+
+    second = (first(n0 + 1) - first(n0 - 1)) / 2
+    caster = _stiffness(rest.caster_sinks_m[0]) / a_c
+    expected = -2 * caster * second / (8 * (2 + 2 * caster * first(n0)))
+    assert roll_heave_1_N(P, TWO) == pytest.approx(expected, rel=1e-3)
+    assert roll_heave_1_N(P, ONE) == 0.0
+    run = simulate(paper_scenario("turn", 10.0, 15.0, duration_s=8.0).with_options("mujoco", TWO))
+    late = run.t > 6.0
+    transfer = (run.N2 - run.N1)[late]
+    np.testing.assert_allclose((run.N1 + run.N2)[late] - 2 * n0, 2 * expected * transfer**2,
+                               rtol=1e-2)  # fmt: skip
+
+
+def test_one_caster_moves_load_by_the_pitch_and_roll_balances_of_its_lowered_centre() -> None:
+    # One caster, x_k = 0.2 m ahead of the wheels: the moments about the wheels' contact line
+    # give the caster (m g d - m h a_x - I_spin (dw1/dt + dw2/dt)) / x_k (the inertial force at
+    # the CM, h above the floor; the wheels' spin angular momentum's rate), so the wheels
+    # together carry (h (F1 + F2) + I_spin (dw1/dt + dw2/dt)) / x_k more than at rest
+    # (F1 + F2 = m a_x, the ground's whole longitudinal force; the caster has no friction):
+    # within 2% while the turn builds up (0.3 to 3 s; without the spin term 11% off). The CM
+    # sits d = 0.1 m ahead on the chassis' axle line, which rests pitched nose down by phi:
+    # h = r - s_w/2 - d sin(phi), 45 um lower than the axle's. The roll balance,
+    # l (N2 - N1) = h F_lat + I_spin (w1 + w2) omega (F_lat the wheels' lateral forces), then
+    # holds in the steady turn to 2e-4 (with the axle's height it would be 9e-4 off).
+    rest = resting_twin(P, ONE)
+    h, spin = roll_transfer(P, ONE)
+    assert h == pytest.approx(R - rest.wheel_sink_m / 2 - 0.1 * math.sin(rest.pitch_rad),
+                              rel=1e-12)  # fmt: skip
+    run = simulate(paper_scenario("turn", 10.0, 15.0, duration_s=8.0).with_options("mujoco", ONE))
+    build, late = (run.t > 0.3) & (run.t < 3.0), run.t > 6.0
+    pitch = (h * (run.F1 + run.F2) + spin * np.gradient(run.w1 + run.w2, run.t)) / 0.2
+    np.testing.assert_allclose((run.N1 + run.N2 - 2 * rest.wheel_load_N)[build], pitch[build],
+                               rtol=2e-2)  # fmt: skip
+    lateral = run.extras["lateral1_N"] + run.extras["lateral2_N"]
+    roll = (h * lateral + spin * (run.w1 + run.w2) * run.theta_dot) / L
+    np.testing.assert_allclose((run.N2 - run.N1)[late], roll[late], rtol=2e-4)

@@ -27,7 +27,9 @@ def test_the_cone_law_runs_outside_the_graph() -> None:
     full = ReferenceOptions(contact_law="soft")
     assert uses_cone_law(full)
     effects = ("rolling_radius", "side_slip", "contact_inertia")
-    assert model_key(full) == ("soft", effects, False, False, False, True)  # no roll, CM on axle
+    # no roll, CM on axle, no lag, the lever rate, no load-following, pitch, lateral force, heave
+    assert model_key(full) == ("soft", effects, False, False, False, True, False, False, False,
+                               False)  # fmt: skip
     assert not uses_cone_law(ReferenceOptions(contact_law="soft", soft_effects=SOFT_EFFECTS[:3]))
     assert not uses_cone_law(ReferenceOptions(contact_law="coulomb"))
 

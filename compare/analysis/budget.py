@@ -23,7 +23,15 @@ dt -> 0:
    (``reference.robot.chassis``); ``sink lag`` (a free twin): each wheel's sink follows its
    moving load through the normal row's damping, tau_n = B / (R_n dN/ds); ``lever rate``
    (a free twin with contact inertia): the contact inertia resists rho dw/dt alone, as
-   MuJoCo's J qacc (J-dot v omitted), not the graph's d(rho w)/dt; ``settled start`` (a free
+   MuJoCo's J qacc (J-dot v omitted), not the graph's d(rho w)/dt; ``load-following creep``
+   (a free twin): each wheel's creep B/R_f and contact mass 1/R_f at its current (lagged)
+   sink, as MuJoCo's impedance d(s) makes them; ``roll heave`` (two casters): each wheel
+   carries k_h dN^2 more, the load its curved sink takes back from the casters;
+   ``pitch load transfer`` (one caster): each
+   wheel's load also carries the pitch balance's (h (F1 + F2) + I_spin (dw1/dt + dw2/dt)) /
+   (2 x_k); ``offset lateral force`` (one caster): the roll transfer from the wheels'
+   lateral ground forces themselves, which carry m d theta_ddot with the centre of mass
+   d ahead; ``settled start`` (a free
    twin): the reference moved to where the twin settled, pitched, before the run;
 7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
@@ -58,6 +66,8 @@ import numpy as np
 
 from ddxval.compare.analysis.matching import (
     twin_cm_offset_m,
+    twin_pitch_arm_m,
+    twin_roll_heave_1_N,
     twin_roll_transfer,
     twin_settled_start_m,
     twin_sink_lag_s,
@@ -103,6 +113,18 @@ STEP_CAUSES: dict[str, str] = {
     "radius, follows its moving load through a lag tau_n = B / (R_n dN/ds)",
     "lever rate": "MuJoCo's J qacc has no J-dot v: its contact inertia resists rho dw/dt, not "
     "the lever's rate of change d(rho w)/dt that the graph's slip derivative carries",
+    "load-following creep": "MuJoCo's regularisers R = (1 - d)/d A take the impedance d at "
+    "each contact's current sink: a wheel's creep B/R_f and contact mass 1/R_f follow its "
+    "(lagged) load, larger on the loaded wheel",
+    "roll heave": "on two casters the chassis stands on four contacts: turning, the wheels' "
+    "curved sinks lift it, and the casters hand load back to the wheels, whose levers shrink",
+    "pitch load transfer": "on one caster the chassis pitches against it: accelerating along "
+    "its heading, the inertial force at the centre of mass and the wheels' spin moment move "
+    "load between the caster and the wheels, whose levers follow",
+    "offset lateral force": "with the centre of mass ahead of the axle, the lateral "
+    "ground force that rolls the chassis is m times the centre of mass' lateral acceleration, "
+    "d theta_ddot more than the axle's: the roll transfer takes the wheels' lateral forces "
+    "themselves",
     "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
     "and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
@@ -328,8 +350,10 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
 def _free_stages(scenario: Scenario, tight: Scenario,
                  effects: tuple[SoftEffect, ...]) -> list[tuple[str, Scenario]]:  # fmt: skip
     """The free twin's steps (``budget_stages``): its load split, then with the rolling radius
-    its roll load transfer, centre of mass offset, sink lag and (with contact inertia) the
-    lever rate, each on the stage before it."""
+    its roll load transfer, centre of mass offset, sink lag, (with contact inertia) the
+    lever rate and the load-following creep, on two casters the roll heave, on one caster
+    the pitch load transfer and
+    the offset centre of mass' lateral force, each on the stage before it."""
     support = twin_support(scenario)
     stages = [("chassis load split", with_matched_soft_law(tight, effects, support=support))]
     if "rolling_radius" not in effects:
@@ -344,7 +368,20 @@ def _free_stages(scenario: Scenario, tight: Scenario,
     match = partial(match, sink_lag_s=twin_sink_lag_s(scenario))
     stages.append(("sink lag", match()))
     if "contact_inertia" in effects:
-        stages.append(("lever rate", match(lever_rate=False)))
+        match = partial(match, lever_rate=False)
+        stages.append(("lever rate", match()))
+    match = partial(match, load_following_creep=True)
+    stages.append(("load-following creep", match()))
+    heave = twin_roll_heave_1_N(scenario)
+    if heave != 0.0:
+        match = partial(match, roll_heave_1_N=heave)
+        stages.append(("roll heave", match()))
+    arm = twin_pitch_arm_m(scenario)
+    if arm > 0.0:
+        match = partial(match, pitch_arm_m=arm)
+        stages.append(("pitch load transfer", match()))
+    if offset != 0.0:
+        stages.append(("offset lateral force", match(roll_lateral_force=True)))
     return stages
 
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from ddxval.mjcf.build import CM_OFFSET_M
+from ddxval.mjcf.build import CASTER_OFFSETS_M, CM_OFFSET_M
 from ddxval.mjcf.simulate import mujoco_options
-from ddxval.mjcf.support import roll_transfer, settled_start_m, twin_wheel_support
+from ddxval.mjcf.support import roll_heave_1_N, roll_transfer, settled_start_m, twin_wheel_support
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options
@@ -60,6 +60,22 @@ def twin_cm_offset_m(scenario: Scenario) -> float:
     return CM_OFFSET_M[options.casters] if options.variant == "free" else 0.0
 
 
+def twin_roll_heave_1_N(scenario: Scenario) -> float:
+    """The twin's roll heave k_h (``ddxval.mjcf.support.roll_heave_1_N``; 0 but on two casters)."""
+    return roll_heave_1_N(scenario.parameters, mujoco_options(scenario))
+
+
+def twin_pitch_arm_m(scenario: Scenario) -> float:
+    """How far ahead of the wheels' contact points the free twin's one caster touches the floor
+    (its pitch load transfer's arm, ``ReferenceOptions.pitch_arm_m``), or 0: the planar twin
+    cannot pitch, and on two casters (fore and aft of the axle) the casters share the pitch
+    moment between them, the wheels on the axle carrying none of it."""
+    options = mujoco_options(scenario)
+    if options.variant != "free" or options.casters != 1:
+        return 0.0
+    return CASTER_OFFSETS_M[1][0]
+
+
 def with_twin_soft_default(scenario: Scenario, soft_given: bool) -> Scenario:
     """A soft-law reference without its own ``soft`` settings (``soft_given`` false) takes the
     twin's constraint; any other scenario is returned as it is."""
@@ -82,13 +98,21 @@ def with_matched_soft_law(
     cm_offset_m: float | None = None,
     sink_lag_s: float = 0.0,
     lever_rate: bool = True,
+    load_following_creep: bool = False,
+    pitch_arm_m: float = 0.0,
+    roll_lateral_force: bool = False,
+    roll_heave_1_N: float = 0.0,
 ) -> Scenario:
     """The scenario with the reference on the soft law matched to its MuJoCo options (and,
     given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``; given
     ``roll`` (h, I_spin) too, to its roll load transfer: ``twin_roll_transfer``; given
     ``cm_offset_m``, to where its centre of mass sits: ``twin_cm_offset_m``; given
-    ``sink_lag_s``, to how its sinks follow their loads: ``twin_sink_lag_s``, and without
-    ``lever_rate`` to its contact inertia's J qacc, which has no lever rate)."""
+    ``sink_lag_s``, to how its sinks follow their loads: ``twin_sink_lag_s``, without
+    ``lever_rate`` to its contact inertia's J qacc, which has no lever rate, and with
+    ``load_following_creep`` to its regularisers, which follow each wheel's sink; given
+    ``pitch_arm_m``, to its pitch load transfer: ``twin_pitch_arm_m``; with
+    ``roll_lateral_force``, to its roll transfer's whole lateral ground force; given
+    ``roll_heave_1_N``, to its roll heave: ``twin_roll_heave_1_N``)."""
     options = reference_options(scenario)
     if support is not None:
         lever, spin = (0.0, 0.0) if roll is None else roll
@@ -96,7 +120,11 @@ def with_matched_soft_law(
                           wheel_load_N=support.normal_load_N,
                           wheel_inverse_inertia_1_kg=support.inverse_inertia_1_kg,
                           roll_lever_m=lever, wheel_spin_inertia_kg_m2=spin,
-                          sink_lag_s=sink_lag_s, lever_rate=lever_rate)  # fmt: skip
+                          sink_lag_s=sink_lag_s, lever_rate=lever_rate,
+                          load_following_creep=load_following_creep,
+                          pitch_arm_m=pitch_arm_m,
+                          roll_lateral_force=roll_lateral_force,
+                          roll_heave_1_N=roll_heave_1_N)  # fmt: skip
     if cm_offset_m is not None:
         options = replace(options, cm_ahead_of_axle_m=cm_offset_m)
     aligned: ReferenceOptions = replace(

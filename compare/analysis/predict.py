@@ -49,9 +49,9 @@ from scipy.linalg import expm, null_space
 
 from ddxval.parameters import RobotParameters
 from ddxval.reference.options import ReferenceOptions
-from ddxval.reference.robot import ROLL_PARAMETERS, roll_values
+from ddxval.reference.robot import PITCH_PARAMETERS, ROLL_PARAMETERS, pitch_values, roll_values
 from ddxval.scenario import Scenario
-from ddxval.soft_contact import soft_contact
+from ddxval.soft_contact import creep_load_coefficients, soft_contact
 
 Array = NDArray[np.float64]
 TOLERANCE_M = 1e-10
@@ -76,15 +76,25 @@ class ContactModel:
         contact_mass_kg: m_c, the friction rows' weight on J qacc (0: none).
         saturation_N: the coulomb law's mu N (the longitudinal force saturates there as
             mu N tanh(s / v_s), v_s = saturation_N / creep); None: linear.
-        roll: the roll load transfer's coefficients (rho_N, rho_NN, k_v, k_u, k_w of
+        roll: the roll load transfer's coefficients (rho_N, rho_NN, rho_NNN, k_v, k_u, k_w of
             ``ddxval.reference.robot.rolling_levers``), or None: each wheel's lever arm is then
-            rho + rho_N dN_j + rho_NN dN_j^2, dN_j = -+((k_v v + k_w (w1 + w2)) omega
-            + k_u u) / 2.
+            rho + rho_N dN_j + rho_NN dN_j^2 + rho_NNN dN_j^3,
+            dN_j = -+((k_v v + k_w (w1 + w2)) omega + k_u u) / 2.
         cm_offset_m: the centre of mass ahead of the axle (``_mass_matrix``).
         sink_lag_s: each lever's load dN_j through a first-order lag of this time constant
             (``ReferenceOptions.sink_lag_s``; 0: at once).
         lever_rate: whether the contact inertia resists d(drho_j w_j)/dt (the graph's slip
             derivative) or drho_j dw_j/dt alone (MuJoCo's J qacc).
+        creep_root: (f_N, f_NN) of the load-following creep, or None: each wheel's friction
+            rows (creep and contact mass) then scale by g_j = (1 + f_N q_j + f_NN q_j^2)^2,
+            q_j its lagged load dN_j (``ddxval.soft_contact.creep_load_coefficients``).
+        acceleration_loads: the loads' terms in accelerations, (-k_f m, k_p m, k_pw J) of
+            ``ddxval.reference.robot.pitch_values``, or None: with the first (not 0) the roll
+            transfer takes the lateral ground force F_lat = m (u' + d omega' + v omega) (the
+            centre of mass' lateral acceleration) in place of k_u u, and each wheel's load
+            carries k_p m a_x + k_pw J (w1' + w2'), a_x = v' - (u + d omega) omega the centre
+            of mass' longitudinal acceleration (F1 + F2 = m a_x).
+        roll_heave_1_N: each wheel's load carries k_h dN^2 more (dN the roll transfer).
     """
 
     creep_N_s_per_m: float | None
@@ -92,10 +102,13 @@ class ContactModel:
     side_slip: bool = False
     contact_mass_kg: float = 0.0
     saturation_N: float | None = None
-    roll: tuple[float, float, float, float, float] | None = None
+    roll: tuple[float, float, float, float, float, float] | None = None
     cm_offset_m: float = 0.0
     sink_lag_s: float = 0.0
     lever_rate: bool = True
+    creep_root: tuple[float, float] | None = None
+    acceleration_loads: tuple[float, float, float] | None = None
+    roll_heave_1_N: float = 0.0
 
 
 def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
@@ -112,6 +125,14 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
     contact = soft_contact(p, options.soft, options.wheel_support)
     effects = options.soft_effects
     roll = roll_values(p, options) if options.roll_transfer else None
+    accelerations: tuple[float, float, float] | None = None
+    if options.pitch_arm_m > 0.0 or options.roll_lateral_force:
+        values = pitch_values(p, options)
+        k_f, k_p, k_pw = (values.get(name, 0.0) for name in PITCH_PARAMETERS)
+        accelerations = (-k_f * p.mass_kg, k_p * p.mass_kg, k_pw * p.rotor_inertia_kg_m2)
+    root = None
+    if options.load_following_creep and options.wheel_support is not None:
+        root = creep_load_coefficients(options.soft, options.wheel_support, p.wheel_radius_m)
     return ContactModel(
         creep_N_s_per_m=contact.creep_damping_N_s_per_m,
         lever_m=contact.rolling_radius_m if "rolling_radius" in effects else p.wheel_radius_m,
@@ -121,6 +142,9 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         cm_offset_m=offset,
         sink_lag_s=options.sink_lag_s,
         lever_rate=options.lever_rate,
+        creep_root=root,
+        acceleration_loads=accelerations,
+        roll_heave_1_N=options.roll_heave_1_N,
     )
 
 
@@ -148,9 +172,10 @@ V, OMEGA, W1, W2, U = range(5)
 
 
 def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Array, Array]:
-    """(A, B, N, rows): z' = A z + B (U1, U2, u omega, v omega, d1, d2, t1, t2, omega^2),
+    """(A, B, N, rows): z' = A z + B (U1, U2, u omega, v omega, d1, d2, t1, t2, omega^2, e),
     z = (i1, i2, eta), nu = N eta, and the longitudinal rows (the contact points' sliding
-    velocities J nu); d_j are forces on the longitudinal rows, t_j torques on the wheels."""
+    velocities J nu); d_j are forces on the longitudinal rows, t_j torques on the wheels, e a
+    force on the lateral rows (both wheels' together)."""
     half_axle, rho = p.half_axle_m, model.lever_m
     rows_long = np.zeros((2, 5))
     rows_long[0, [V, OMEGA, W1]] = (1.0, -half_axle, -rho)
@@ -177,7 +202,7 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     n = free.shape[1]
     inverse = np.linalg.inv(reduced_mass)
     a = np.zeros((2 + n, 2 + n))
-    bmat = np.zeros((2 + n, 9))
+    bmat = np.zeros((2 + n, 10))
     a[:2, :2] = -p.resistance_ohm / p.inductance_H * np.eye(2)
     a[:2, 2:] = -k / p.inductance_H * select_w @ free
     bmat[:2, :2] = np.eye(2) / p.inductance_H
@@ -187,6 +212,7 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     bmat[2:, 4:6] = inverse @ free.T @ rows_long.T  # remainder forces on each row
     bmat[2:, 6:8] = inverse @ free.T @ select_w.T  # remainder torques on each wheel
     bmat[2:, 8] = inverse @ free.T @ products[:, 2]
+    bmat[2:, 9] = inverse @ free.T @ row_lat[0]  # remainder force on the lateral rows
     return a, bmat, free, rows_long
 
 
@@ -228,7 +254,7 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
     t = np.union1d(samples, [c for c in cuts if 0.0 < c < samples[-1]])
     after = _voltages(scenario, t)
     before = _voltages(scenario, np.nextafter(t, -np.inf))
-    products = np.zeros((t.size, 7))
+    products = np.zeros((t.size, 8))
     # The steps' widths and their exponentials do not change between passes: computed once.
     which, holds = _holds(a, b, t)
     previous, last = None, np.inf
@@ -243,49 +269,89 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
         if moved < TOLERANCE_M or (index >= MAX_PASSES - 1 and moved > 0.5 * last):
             break
         previous, last = path, moved
-        remainders = _remainders(model, nu, rows, t)
+        force, torque, lateral = _remainders(model, nu, rows, t)
         products = np.column_stack([nu[:, U] * nu[:, OMEGA], nu[:, V] * nu[:, OMEGA],
-                                    *remainders, nu[:, OMEGA] ** 2])  # fmt: skip
+                                    force, torque, nu[:, OMEGA] ** 2, lateral])  # fmt: skip
     keep = np.isin(t, samples)
     return PredictedPath(*(getattr(path, f)[keep] for f in ("t", "x", "y", "theta", "v",
                                                             "omega", "u")),
                          converged=moved < TOLERANCE_M)  # fmt: skip
 
 
-def _remainders(model: ContactModel, nu: Array, rows: Array, t: Array) -> tuple[Array, Array]:
+def _remainders(model: ContactModel, nu: Array, rows: Array,
+                t: Array) -> tuple[Array, Array, Array]:  # fmt: skip
     """Per wheel, the force on its longitudinal row beyond the linear law (N) and the torque on
-    it beyond the lever rho (N m), columns (wheel 1, wheel 2) each.
+    it beyond the lever rho (N m), columns (wheel 1, wheel 2) each; and the force on the
+    lateral rows beyond it (both wheels', N).
 
     The coulomb law's force saturates: mu N tanh(s / v_s) - c s. The roll load transfer moves
-    each lever by drho_j = rho_N dN_j + rho_NN dN_j^2 (dN_j through the sink's lag,
+    each lever by drho_j = rho_N dN_j + rho_NN dN_j^2 + rho_NNN dN_j^3 (dN_j through the sink's lag,
     ``first_order_lag``): the slip grows by drho_j w_j, so the force by c drho_j w_j and the
     contact inertia's by m_c d(drho_j w_j)/dt (``lever_rate``) or m_c drho_j dw_j/dt (MuJoCo's
     J qacc; the rates by differences on the time grid), and the ground force F_j acts on the
-    wheel through rho + drho_j, a torque -drho_j F_j more."""
+    wheel through rho + drho_j, a torque -drho_j F_j more. With the load-following creep
+    (``creep_root``) each wheel's rows scale by g_j: the longitudinal row's whole force
+    F_j = -c J_j nu - m_c (J_j nu' - u omega) + (the lever's remainder) by g_j, and the lateral
+    rows' -c u - m_c (u' + v omega) by g_j, summed over the wheels."""
     sliding = nu @ rows.T
     slip = -sliding  # slip = rho w - (wheel centre speed) = -(contact point's sliding velocity)
     zeros = np.zeros_like(slip)
+    lateral = np.zeros(nu.shape[0])
     creep = model.creep_N_s_per_m
     if creep is None:
-        return zeros, zeros
+        return zeros, zeros, lateral
     if model.saturation_N is not None:  # the row's force is F = c s + (this remainder)
         scale = model.saturation_N / creep
-        return model.saturation_N * np.tanh(slip / scale) - creep * slip, zeros
+        return model.saturation_N * np.tanh(slip / scale) - creep * slip, zeros, lateral
     if model.roll is None:
-        return zeros, zeros
-    slope, curve, k_v, k_u, k_w = model.roll
+        return zeros, zeros, lateral
+    slope, curve, cubic, k_v, k_u, k_w = model.roll
     wheels = nu[:, [W1, W2]]
-    transfer = (k_v * nu[:, V] + k_w * wheels.sum(axis=1)) * nu[:, OMEGA] + k_u * nu[:, U]
-    shares = np.column_stack([-0.5 * transfer, 0.5 * transfer])
+    transfer = (k_v * nu[:, V] + k_w * wheels.sum(axis=1)) * nu[:, OMEGA]
+    common = np.zeros(nu.shape[0])
+    if model.acceleration_loads is None:
+        transfer = transfer + k_u * nu[:, U]
+    else:
+        transfer, common = _acceleration_loads(model, nu, t, transfer)
+    common = common + model.roll_heave_1_N * transfer * transfer
+    shares = np.column_stack([common - 0.5 * transfer, common + 0.5 * transfer])
     loads = first_order_lag(shares, t, model.sink_lag_s)
-    shift = slope * loads + curve * loads * loads
+    shift = slope * loads + curve * loads * loads + cubic * loads**3
     m_c = model.contact_mass_kg
     if model.lever_rate:
         inertia = m_c * np.gradient(shift * wheels, t, axis=0)
     else:
         inertia = m_c * shift * np.gradient(wheels, t, axis=0)
     force = creep * shift * wheels + inertia
-    return force, -shift * (creep * slip + force)
+    if model.creep_root is not None:
+        root_slope, root_curve = model.creep_root
+        factor = (1.0 + root_slope * loads + root_curve * loads * loads) ** 2 - 1.0
+        omega, u = nu[:, OMEGA], nu[:, U]
+        rate = np.gradient(sliding, t, axis=0)
+        row = -creep * sliding - m_c * (rate - (u * omega)[:, None]) + force
+        force = force + factor * row
+        lateral_row = -creep * u - m_c * (np.gradient(u, t) + nu[:, V] * omega)
+        lateral = factor.sum(axis=1) * lateral_row
+    return force, -shift * (creep * slip + force), lateral
+
+
+def _acceleration_loads(model: ContactModel, nu: Array, t: Array,
+                        transfer: Array) -> tuple[Array, Array]:  # fmt: skip
+    """The roll transfer with the lateral ground force and each wheel's pitch share
+    (``ContactModel.acceleration_loads``), the accelerations by differences on the time grid;
+    without a lateral coefficient the roll transfer keeps its k_u u."""
+    assert model.acceleration_loads is not None and model.roll is not None
+    per_lateral, per_along, per_spin = model.acceleration_loads
+    v, omega, u = nu[:, V], nu[:, OMEGA], nu[:, U]
+    offset = model.cm_offset_m
+    if per_lateral != 0.0:  # the centre of mass' lateral acceleration
+        transfer = transfer + per_lateral * (
+            np.gradient(u, t) + offset * np.gradient(omega, t) + v * omega)  # fmt: skip
+    else:
+        transfer = transfer + model.roll[4] * u
+    along = np.gradient(v, t) - (u + offset * omega) * omega
+    spin = np.gradient(nu[:, W1] + nu[:, W2], t)
+    return transfer, per_along * along + per_spin * spin
 
 
 def first_order_lag(x: Array, t: Array, lag_s: float) -> Array:
