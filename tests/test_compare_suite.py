@@ -51,13 +51,20 @@ def test_every_check_budget_closes_below_a_micrometre_inside_the_cone(suite: Sui
     # The budget's target: below 1 micrometre on every case inside the friction cone (and here
     # also on the reversal and the slalom); the budget itself allows max(1 um, 10 x its
     # uncertainty), which is what the sliding cases get: MuJoCo's chatter converges slowly.
+    # The free chassis end below 1 um too, but their turn's first second leaves up to 1.9 um
+    # along the path (MuJoCo ahead by ~1 um/s while the loads first move), below their
+    # tolerances of 1.9 and 3 um (10 x uncertainties of 0.19 and 0.30 um).
     sliding = {"low_friction_step", "skid_low_mu", "spin_low_mu"}
+    free = {"free_two_casters_10_15", "free_one_caster_10_15"}
     budgets = [i.budget for i in suite.scenarios if i.scenario.budget == "check"]
-    assert len(budgets) == 21 and all(b is not None for b in budgets)
+    assert len(budgets) == 23 and all(b is not None for b in budgets)
     for budget in budgets:
         assert budget.closed, budget.scenario
         if budget.scenario in sliding:
             assert budget.uncertainty_m <= 1e-4, budget.scenario  # issue 14: below 100 um
+            continue
+        if budget.scenario in free:
+            assert budget.residual_m < 1e-6 and budget.residual_max_m < 2e-6, budget.scenario
             continue
         assert budget.residual_m < 1e-6, budget.scenario
         assert budget.residual_max_m < 1e-6, (
