@@ -34,6 +34,12 @@ onto ``ddxval.scenario.Scenario``::
     roll_lever_m = 0.0                    # soft law with a wheel load: the roll load transfer's
     wheel_spin_inertia_kg_m2 = 0.0        #   CM height and wheel spin inertia (0: no roll)
     cm_ahead_of_axle_m = 0.0              # the centre of mass ahead of the axle (not cone law)
+    sink_lag_s = 0.0                      # with a roll transfer: the sinks' lag behind the loads
+    lever_rate = true                     # false (with a lag): contact inertia on rho dw/dt alone
+    load_following_creep = false          # with a lag: creep, contact mass at each wheel's load
+    roll_heave_1_N = 0.0                  # with a roll transfer: each wheel's k_h dN^2 more
+    pitch_arm_m = 0.0                     # with a lag: the pitch load transfer's caster arm
+    roll_lateral_force = false            # with the load-following creep: F_lat from the rows
 
     [scenario.reference.soft]             # optional, soft law: the MuJoCo settings it reproduces
     solref = [0.02, 1.0]                  # default: those of this scenario's [scenario.mujoco]
