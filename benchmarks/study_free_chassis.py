@@ -18,13 +18,16 @@ run):
   tau_n = B / (R_n dN/ds) (``ddxval.soft_contact.sink_lag_s``);
 - where the settled twin starts: its centre of mass' x at t = 0 beside (r - s/2) phi
   (``ddxval.mjcf.support.settled_start_m``);
-- on one caster, the pitch load transfer the budget does not model: the wheels' total load
-  in the steady turn against the pitch balance's m h a_x / x_k, a_x = -omega (u + d omega)
-  the centre of mass' longitudinal acceleration;
-- with ``--budget``, the error budget of each scenario (steps, residual), and of the
-  two-caster one with the impedance held constant (``constant_impedance``: what is left when
-  the regularisers no longer follow the wheels' loads), which takes the suite's runs (about a
-  minute here).
+- on one caster, the pitch load transfer (the budget's "pitch load transfer"): the wheels'
+  total load in the steady turn against the pitch balance's m h a_x / x_k, a_x =
+  -omega (u + d omega) the centre of mass' longitudinal acceleration;
+- on two casters, the roll heave (the budget's "roll heave"): the wheels' total load in the
+  steady turn against 2 k_h (N2 - N1)^2 (``ddxval.mjcf.support.roll_heave_1_N``);
+- with ``--budget``, the error budget of each scenario (steps, residual, and the residual
+  along and across the heading over the run), and of the two-caster one with the impedance
+  held constant (``constant_impedance``: its load-following creep and roll heave are then 0,
+  the regularisers no longer following the wheels' loads, the sinks linear in them), which
+  takes the suite's runs (about a minute here).
 
     python benchmarks/study_free_chassis.py [--budget]
 """
@@ -40,7 +43,7 @@ import numpy as np
 from ddxval.compare.inputs.scenario_file import builtin_scenario
 from ddxval.mjcf.build import CASTER_OFFSETS_M, CM_OFFSET_M
 from ddxval.mjcf.simulate import mujoco_options, plan_scenario
-from ddxval.mjcf.support import resting_twin, roll_transfer, settled_start_m
+from ddxval.mjcf.support import resting_twin, roll_heave_1_N, roll_transfer, settled_start_m
 from ddxval.scenario import Scenario
 from ddxval.soft_contact import WheelSupport, rest_sink_m, sink_lag_s
 
@@ -173,6 +176,12 @@ def _free_findings(scenario: Scenario, run: dict[str, np.ndarray], steady: slice
     print(f"  settled start: x(0) {run['x'][0] * 1e6 - 1e6 * CM_OFFSET_M[options.casters]:.3f}"
           f" um ahead (the axle), (r - s/2) phi {settled_start_m(p, options) * 1e6:.3f} um")
     if options.casters != 1:
+        transfer = run["N wheel_right"][steady] - run["N wheel_left"][steady]
+        total = run["N wheel_left"][steady] + run["N wheel_right"][steady]
+        heave = 2 * roll_heave_1_N(p, options) * np.mean(transfer**2)
+        gained = np.mean(total) - 2 * rest.wheel_load_N
+        print(f"  roll heave (steady turn): wheels' total load {gained:+.5f} N from rest, "
+              f"2 k_h (N2 - N1)^2 {heave:+.5f} N")
         return
     d, x_k = CM_OFFSET_M[1], CASTER_OFFSETS_M[1][0]
     h, _ = roll_transfer(p, options)
@@ -181,7 +190,7 @@ def _free_findings(scenario: Scenario, run: dict[str, np.ndarray], steady: slice
     total = np.mean(run["N wheel_left"][steady] + run["N wheel_right"][steady])
     moved = total - 2 * rest.wheel_load_N
     print(f"  pitch load transfer (steady turn): wheels' total load {moved:+.4f} N from rest,"
-          f" m h a_x / x_k {expected:+.4f} N (not a budget step)")
+          f" m h a_x / x_k {expected:+.4f} N")
 
 
 def constant_impedance(scenario: Scenario) -> Scenario:
@@ -213,6 +222,16 @@ def _budgets() -> None:
             f" residual {budget.residual_m * 1e6:.3f} um (max {budget.residual_max_m * 1e6:.3f}"
             f" um, uncertainty {budget.uncertainty_m * 1e6:.3f} um, closed: {budget.closed})"
         )
+        target = item.runs["mujoco"].convergence.converged
+        aligned = budget.aligned
+        heading = target.theta
+        dx, dy = target.x - aligned.x, target.y - aligned.y
+        along = dx * np.cos(heading) + dy * np.sin(heading)
+        across = dy * np.cos(heading) - dx * np.sin(heading)
+        for time in (1.0, 3.0, 5.0, 10.0, 15.0, 20.0):
+            k = int(np.argmin(np.abs(aligned.t - time)))
+            print(f"  residual at {aligned.t[k]:5.1f} s: along {along[k] * 1e6:+8.3f} um, across "
+                  f"{across[k] * 1e6:+8.3f} um")
         for step in budget.steps:
             print(
                 f"  {step.name:25s} modelled {step.modelled_m * 1e3:10.4f} mm  predicted "
