@@ -94,6 +94,7 @@ class Model:
         self.rhs = self.function("rhs", eq.derivatives)
         self._cache: OrderedDict[tuple[object, ...], Compiled] = OrderedDict()
         self._jacobians: dict[tuple[bool, Flavour], tuple[list[tuple[int, int]], Compiled]] = {}
+        self._jacobian_exprs: dict[bool, tuple[list[tuple[int, int]], list[Expr]]] = {}
         self._switcher: Switcher | bool | None = False  # False: not looked for yet
 
     def function(
@@ -168,11 +169,9 @@ class Model:
         """
         key = (bool(energy), flavour)
         if key not in self._jacobians:
-            other = self._jacobians.get((bool(energy), "scalar" if flavour == "numpy" else "numpy"))
-            if other is not None:
-                entries, values = other[0], self._jacobian_values(energy, other[0])
-            else:
-                entries, values = self._jacobian_structure(energy)
+            if energy not in self._jacobian_exprs:  # both flavours compile the same derivatives
+                self._jacobian_exprs[energy] = self._jacobian_structure(energy)
+            entries, values = self._jacobian_exprs[energy]
             self._jacobians[key] = (entries, self.function("jacobian", values, flavour))
         return self._jacobians[key]
 
@@ -191,14 +190,6 @@ class Model:
                     entries.append((i, j))
                     values.append(dij)
         return entries, values
-
-    def _jacobian_values(self, energy: bool, entries: list[tuple[int, int]]) -> list[Expr]:
-        eq = self.equations
-        rows = list(eq.derivatives)
-        if energy:
-            rows += [*eq.source_power.values(), *eq.dissipated_power.values()]
-        symbols = [s.symbol for s in eq.states]
-        return [diff(rows[i], symbols[j]) for i, j in entries]
 
 
 def _translate(exprs: Sequence[Expr], first: StateEquations,
