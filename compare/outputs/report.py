@@ -52,6 +52,7 @@ from ddxval.compare.pipeline.results import (
     metric_unit,
     verdict,
 )
+from ddxval.explanation import MAX_UNCERTAINTY_M
 from ddxval.files import atomic_directory, write_bytes_atomically
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
@@ -301,7 +302,8 @@ def _explanation_summary(result: SuiteResult) -> list[str]:
               "state"]  # fmt: skip
     return [
         "Simulators that explain their own divergence from the reference (`Simulator.explain`: "
-        "each from its own equations, step by step, by the same closure rule):",
+        "each from its own equations, step by step, by the same closure rule, its uncertainty "
+        f"at most {format_length(MAX_UNCERTAINTY_M)}):",
         "",
         *markdown_table(header, rows),
     ]
