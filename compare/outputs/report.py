@@ -29,12 +29,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 from typing import TypeVar
 
-from ddxval.compare.analysis.budget import (
-    CLOSURE_FACTOR,
-    CLOSURE_FLOOR_M,
-    PREDICTION_FLOOR_M,
-    PREDICTION_TOLERANCE,
-)
+from ddxval.compare.analysis.budget import PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
 from ddxval.compare.outputs import plots
 from ddxval.compare.outputs.findings import STANDS_APART_RATIO, triangles
 from ddxval.compare.outputs.formatting import format_length
@@ -52,7 +47,7 @@ from ddxval.compare.pipeline.results import (
     metric_unit,
     verdict,
 )
-from ddxval.explanation import MAX_UNCERTAINTY_M
+from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M, MAX_UNCERTAINTY_M
 from ddxval.files import atomic_directory, write_bytes_atomically
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario

@@ -22,6 +22,8 @@ from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M, MAX_UNCERTAINTY_
 from ddxval.simulator import Failure
 
 KINDS = ("run", "physics", "regression")
+CLOSURE_RULE = f"max({CLOSURE_FLOOR_M * 1e6:g} micrometre, {CLOSURE_FACTOR:g} x uncertainty)"
+"""The closure rule as the checks' messages state it (the twin's budget and every explanation)."""
 
 
 def run_checks(item: ScenarioResult) -> list[Check]:
@@ -42,12 +44,11 @@ def physics_checks(item: ScenarioResult) -> list[Check]:
         why = "no budget: a simulator or its converged estimate is missing"
         return [Check(name, TWIN, "budget closes", "physics", False, why),
                 *explanation_checks(item)]  # fmt: skip
-    rule = f"max({CLOSURE_FLOOR_M * 1e6:g} micrometre, {CLOSURE_FACTOR:g} x uncertainty)"
     checks = [
         Check(name, TWIN, "budget closes", "physics", budget.closed,
               f"residual {budget.residual_m * 1e6:.3g} micrometre "
               f"{'<=' if budget.closed else '>'} {budget.tolerance_m * 1e6:.3g} micrometre = "
-              f"{rule}, uncertainty {budget.uncertainty_m * 1e6:.3g} micrometre")
+              f"{CLOSURE_RULE}, uncertainty {budget.uncertainty_m * 1e6:.3g} micrometre")
     ]  # fmt: skip
     for step in budget.steps:
         if not step.prediction_checked:
@@ -69,7 +70,6 @@ def explanation_checks(item: ScenarioResult) -> list[Check]:
     if item.scenario.budget != "check":
         return []
     checks = []
-    rule = f"max({CLOSURE_FLOOR_M * 1e6:g} micrometre, {CLOSURE_FACTOR:g} x uncertainty)"
     for simulator, explained in item.explanations.items():
         if isinstance(explained, Failure):
             checks.append(Check(name, simulator, "budget closes", "physics", False,
@@ -82,7 +82,7 @@ def explanation_checks(item: ScenarioResult) -> list[Check]:
         checks.append(
             Check(name, simulator, "budget closes", "physics", explained.closed,
                   f"residual {explained.residual_m * 1e6:.3g} micrometre {relation} "
-                  f"{explained.tolerance_m * 1e6:.3g} micrometre = {rule}, uncertainty "
+                  f"{explained.tolerance_m * 1e6:.3g} micrometre = {CLOSURE_RULE}, uncertainty "
                   f"{explained.uncertainty_m * 1e6:.3g} micrometre{ceiling} "
                   f"({explained.method})")
         )  # fmt: skip
