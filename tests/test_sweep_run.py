@@ -4,6 +4,7 @@ failed points recorded, the store, the report and the recording."""
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
 import signal
@@ -19,7 +20,7 @@ from rerun.chunk import RrdReader
 
 from ddxval.compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main
 from ddxval.compare.pipeline.bundle import read_bundle
-from ddxval.compare.sweeps.cluster import dask_client
+from ddxval.compare.sweeps.cluster import HEARTBEAT_LOST, dask_client
 from ddxval.compare.sweeps.report import write_sweep_report
 from ddxval.compare.sweeps.run import run_sweep
 from ddxval.compare.sweeps.spec import load_sweep
@@ -191,6 +192,12 @@ def test_a_sweep_killed_mid_way_resumes_to_exactly_every_row_once(tmp_path: Path
     assert not list(points.glob(".*"))  # no temporary file left behind
 
 
+def _worker_keeps_log(message: str) -> bool:
+    """Whether a worker's ``distributed.worker`` logger lets an ERROR record of MESSAGE out."""
+    record = logging.LogRecord("distributed.worker", logging.ERROR, "", 0, message, None, None)
+    return bool(logging.getLogger("distributed.worker").filter(record))
+
+
 def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_path: Path) -> None:
     path = _spec(tmp_path, GRID.replace("chunk_size = 4", "chunk_size = 2"))
     spec = load_sweep(path)
@@ -216,7 +223,11 @@ def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_pa
         )
         assert code == EXIT_OK
         threads = client.run(os.getenv, THREADS_VARIABLE)  # type: ignore[attr-defined]
+        kept = client.run(_worker_keeps_log, "Failed to send to scheduler")  # type: ignore[attr-defined]
+        dropped = client.run(_worker_keeps_log, HEARTBEAT_LOST + ".")  # type: ignore[attr-defined]
     assert list(threads.values()) == ["1", "1"]
+    # the workers of a cluster we own drop only the shutdown race's lost heartbeat
+    assert list(kept.values()) == [True, True] and list(dropped.values()) == [False, False]
     remote = SweepStore(tmp_path / "remote")
     assert [p.name for p in local.files()] == [p.name for p in dask.files()]
     assert [p.name for p in local.files()] == [p.name for p in remote.files()]

@@ -52,6 +52,31 @@ class RolloutThreads(WorkerPlugin):
         """Nothing to undo (the worker process ends)."""
 
 
+HEARTBEAT_LOST = "Failed to communicate with scheduler during heartbeat"
+"""How a Dask worker logs (at ERROR, with a traceback) a heartbeat that found the scheduler's
+connection closed."""
+
+
+class QuietShutdown(WorkerPlugin):
+    """A Dask worker plugin for a LocalCluster this process owns: its workers drop the log of a
+    lost heartbeat. Closing the cluster (at the end of a sweep, or after Ctrl-C) closes the
+    scheduler, which lives in this process, and a worker whose heartbeat was on its way then
+    logs a traceback although nothing was lost (distributed retries or closes the worker
+    either way). Seen as a rare race in CI; every other worker log is kept."""
+
+    name = "ddxval-quiet-shutdown"
+
+    def setup(self, worker: object) -> None:
+        logging.getLogger("distributed.worker").addFilter(_not_a_lost_heartbeat)
+
+    def teardown(self, worker: object) -> None:
+        logging.getLogger("distributed.worker").removeFilter(_not_a_lost_heartbeat)
+
+
+def _not_a_lost_heartbeat(record: logging.LogRecord) -> bool:
+    return not str(record.msg).startswith(HEARTBEAT_LOST)
+
+
 class LoadSimulators(WorkerPlugin):
     """A Dask worker plugin: the worker loads the simulators this process loaded by SPEC
     (``--simulator``), so that a cluster started elsewhere runs them too."""
@@ -138,6 +163,8 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Client]:
         client = Client(cluster)
     try:
         client.register_plugin(RolloutThreads(), name=RolloutThreads.name)  # type: ignore[arg-type]
+        if cluster is not None:
+            client.register_plugin(QuietShutdown(), name=QuietShutdown.name)  # type: ignore[arg-type]
         plugin = LoadSimulators(simulators.explicit_specs())
         client.register_plugin(plugin, name=LoadSimulators.name)  # type: ignore[arg-type]
         yield client
