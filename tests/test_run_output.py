@@ -149,6 +149,9 @@ def test_a_killed_run_never_leaves_a_false_complete_bundle_nor_loses_the_previou
     assert not list(out.glob(".run-*"))
 
 
+# 20 s points (about 0.3 s of work each): the 40 take several seconds on two workers, so the
+# interrupt, half a second after the first chunk is written, finds the sweep mid-way even on a
+# loaded machine (with 2 s points all 40 once finished before it).
 SWEEP = """
 [sweep]
 name = "sig"
@@ -156,7 +159,7 @@ chunk_size = 1
 
 [base]
 name = "base"
-duration_s = 2.0
+duration_s = 20.0
 left_voltage = { type = "constant", voltage_V = 10.0 }
 right_voltage = { type = "constant", voltage_V = 15.0 }
 
