@@ -39,7 +39,7 @@ from bgmodel.graph import BondGraph
 from bgmodel.simulate import Model, compile_model, simulate
 from ddxval import PAPER_PARAMETERS, paper_scenario
 from ddxval.reference.options import ReferenceOptions
-from ddxval.reference.robot import build_robot_graph, parameter_values, robot_model
+from ddxval.reference.robot import GraphStructure, build_robot_graph, parameter_values, robot_model
 from ddxval.reference.simulator import TRAJECTORY_SIGNALS, reference_options, simulate_reference
 
 Array = np.ndarray
@@ -97,7 +97,7 @@ def derivation_times(repeat: int) -> dict[str, float]:
         assert count == n, f"ladder of {n} states gave {count} equations"
         times[f"ladder {n}"] = median_time(repeat, lambda g=graph: derive_and_compile(g))
     for law in ("paper", "coulomb", "rigid"):
-        graph = build_robot_graph(contact_law=law)
+        graph = build_robot_graph(GraphStructure(law))
         times[f"robot {law}"] = median_time(repeat, lambda g=graph: derive_and_compile(g))
     return times
 
@@ -240,7 +240,7 @@ def bench_reference(repeat: int) -> None:
     scenario = paper_scenario("bench", 10.0, 15.0, duration_s=DURATION_S)
     t = scenario.sample_times_s
     values = parameter_values(PAPER_PARAMETERS, ReferenceOptions())
-    model = robot_model("paper")  # co-energy states, as the reference runs
+    model = robot_model(GraphStructure())  # co-energy states, as the reference runs
     hand = hand_written_flows(10.0, 15.0)
     y0 = np.zeros(len(FLOW_STATES))
     print(f"\n3. robot as the suite runs it: 20 s, 10/15 V, paper law, rtol 1e-8, atol 1e-10, "
@@ -287,7 +287,7 @@ def batch_grid() -> tuple[Array, Array, Array]:
 
 
 def bench_batch(repeat: int) -> None:
-    model = robot_model("paper")
+    model = robot_model(GraphStructure())
     u1, u2, mu = batch_grid()
     values = parameter_values(PAPER_PARAMETERS, ReferenceOptions()) | {"mu": mu}
     member = 617

@@ -317,9 +317,9 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
 
 def cmd_equations(args: argparse.Namespace) -> int:
-    from ddxval.reference.robot import robot_model
+    from ddxval.reference.robot import GraphStructure, robot_model
 
-    eq = robot_model(args.contact_law).equations
+    eq = robot_model(GraphStructure(args.contact_law)).equations
     print(eq.to_latex() if args.latex else eq.to_text())
     return EXIT_OK
 

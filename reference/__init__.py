@@ -7,10 +7,11 @@ redraws the paper's Figs. 2, 4, 5 and 6 from it.
 """
 
 from ddxval.reference.options import CONTACT_LAWS, SOFT_EFFECTS, ReferenceOptions
-from ddxval.reference.robot import build_robot_graph, robot_model
+from ddxval.reference.robot import GraphStructure, build_robot_graph, robot_model
 from ddxval.reference.simulator import SIMULATOR, ReferenceSimulator, simulate_reference
 
 __all__ = [
+    "GraphStructure",
     "CONTACT_LAWS",
     "SIMULATOR",
     "SOFT_EFFECTS",

@@ -20,7 +20,7 @@ from bgmodel.drawing import draw
 from ddxval import Trajectory, paper_scenario
 from ddxval.files import save_figure
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
-from ddxval.reference.robot import build_robot_graph, robot_layout
+from ddxval.reference.robot import GraphStructure, build_robot_graph, robot_layout
 from ddxval.reference.simulator import NAME, simulate_reference
 
 DURATION_S = 20.0
@@ -134,7 +134,7 @@ def write_robot_drawing(out_dir: Path) -> Path:
 
 def write_soft_robot_drawing(out_dir: Path) -> Path:
     """Draw the robot with MuJoCo's soft contact (every effect) to ``fig2_bond_graph_soft.png``."""
-    graph = build_robot_graph(contact_law="soft", soft_effects=SOFT_EFFECTS)
+    graph = build_robot_graph(GraphStructure("soft", SOFT_EFFECTS))
     return draw(graph, Path(out_dir) / "fig2_bond_graph_soft.png",
                 positions=robot_layout("soft", SOFT_EFFECTS),
                 title="The robot with MuJoCo's soft contact (soft law: creep, rolling radius, "

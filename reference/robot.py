@@ -209,32 +209,86 @@ def chassis_signal(name: str) -> Sym:
     return signal_symbol(f"{CHASSIS}.{name}")
 
 
-def build_robot_graph(
-    parameters: RobotParameters = PAPER_PARAMETERS,
-    contact_law: ContactLaw = "paper",
-    slip_scale_m_s: float = 0.01,
-    soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
-    roll_transfer: bool = False,
-    cm_offset: bool = False,
-    sink_lag: bool = False,
-    lever_rate: bool = True,
-    load_following_creep: bool = False,
-    pitch_transfer: bool = False,
-    roll_lateral_force: bool = False,
-    roll_heave: bool = False,
-) -> BondGraph:
-    """The robot's bond graph (paper Fig. 2) with the chosen wheel-ground contact law: two
-    motor-and-wheel parts and a chassis part, joined at each wheel's 0_F (``_join_wheel``).
-    With ``roll_transfer`` (soft law with the rolling radius) each wheel's TF_r follows its
-    load (``rolling_levers``: ``sink_lag``, ``pitch_transfer``, ``roll_lateral_force``,
-    ``roll_heave``); without ``lever_rate`` the contact inertia resists rho dw/dt alone, with
-    ``load_following_creep`` the rows follow the load (``_soft_contact``). With ``cm_offset``
-    the centre of mass sits ``d`` ahead of the axle (``chassis``).
+@dataclass(frozen=True)
+class GraphStructure:
+    """What selects the robot's bond graph, and so its compiled model (``robot_model`` keeps
+    one per structure): the contact law and, for the soft law, its effects in the graph and the
+    load transfers of its levers. ``of`` reads it from a scenario's options.
+
+    Attributes:
+        contact_law: the wheel-ground law (``CONTACT_LAWS``).
+        soft_effects: the soft law's effects (the cone law's are left out of the graph:
+            ``reference.cone`` simulates them).
+        roll_transfer: each wheel's TF_r follows its load (``rolling_levers``; the soft law
+            with the rolling radius).
+        cm_offset: the centre of mass sits ``d`` ahead of the axle (``chassis``).
+        sink_lag: the sink lags its load.
+        lever_rate: the contact inertia resists the lever's rate, m_c d(rho w)/dt (False:
+            rho dw/dt alone).
+        load_following_creep: the creep rows follow the load (``_soft_contact``).
+        pitch_transfer: the loads carry the pitch transfer.
+        roll_lateral_force: the roll transfer takes the lateral force.
+        roll_heave: the roll heaves the chassis.
     """
-    if contact_law not in CONTACT_LAWS:
-        raise ValueError(f"contact_law = {contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}")
-    graph_effects = tuple(e for e in soft_effects if e not in CONE_EFFECTS)
-    effects = graph_effects if contact_law == "soft" else ()
+
+    contact_law: ContactLaw = "paper"
+    soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS
+    roll_transfer: bool = False
+    cm_offset: bool = False
+    sink_lag: bool = False
+    lever_rate: bool = True
+    load_following_creep: bool = False
+    pitch_transfer: bool = False
+    roll_lateral_force: bool = False
+    roll_heave: bool = False
+
+    def __post_init__(self) -> None:
+        if self.contact_law not in CONTACT_LAWS:
+            raise ValueError(
+                f"contact_law = {self.contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}"
+            )
+
+    @property
+    def graph_effects(self) -> tuple[SoftEffect, ...]:
+        """The soft effects drawn in the graph (none for another law)."""
+        if self.contact_law != "soft":
+            return ()
+        return tuple(e for e in self.soft_effects if e not in CONE_EFFECTS)
+
+    @classmethod
+    def of(cls, options: ReferenceOptions) -> GraphStructure:
+        """The structure a scenario's reference options select, in one canonical form (the
+        soft law's switches only for the soft law), so that equal graphs share one model."""
+        offset = options.cm_ahead_of_axle_m != 0.0
+        if options.contact_law != "soft":
+            return cls(options.contact_law, (), cm_offset=offset)
+        return cls(
+            "soft",
+            tuple(e for e in options.soft_effects if e not in CONE_EFFECTS),
+            roll_transfer=options.roll_transfer,
+            cm_offset=offset,
+            sink_lag=options.sink_lag_s > 0.0,
+            lever_rate=options.lever_rate,
+            load_following_creep=options.load_following_creep,
+            pitch_transfer=options.pitch_arm_m > 0.0,
+            roll_lateral_force=options.roll_lateral_force,
+            roll_heave=options.roll_heave_1_N != 0.0,
+        )
+
+
+def build_robot_graph(
+    structure: GraphStructure = GraphStructure(),
+    parameters: RobotParameters = PAPER_PARAMETERS,
+    slip_scale_m_s: float = 0.01,
+) -> BondGraph:
+    """The robot's bond graph (paper Fig. 2) of ``structure``, with ``parameters``' values as
+    its defaults: two motor-and-wheel parts and a chassis part, joined at each wheel's 0_F
+    (``_join_wheel``). With ``roll_transfer`` each wheel's TF_r follows its load
+    (``rolling_levers``); without ``lever_rate`` the contact inertia resists rho dw/dt alone,
+    with ``load_following_creep`` the rows follow the load (``_soft_contact``). With
+    ``cm_offset`` the centre of mass sits ``d`` ahead of the axle (``chassis``).
+    """
+    contact_law, effects = structure.contact_law, structure.graph_effects
     p = parameters
     g = BondGraph(_graph_name(contact_law, effects))
     shared = {name: g.param(name, getattr(p, field)) for name, field in PARAMETER_FIELDS.items()}
@@ -245,24 +299,21 @@ def build_robot_graph(
         creep = g.param("c", 1.0)
         contact_mass = g.param("m_c", 1.0)
     bind = {"m": shared["m"], "Iz": shared["Iz"]}
-    if cm_offset:
+    if structure.cm_offset:
         bind["d"] = g.param("d", 0.0)
-    g.include(chassis(p, side_slip="side_slip" in effects, cm_offset=cm_offset), CHASSIS,
-              bind=bind)  # fmt: skip
+    g.include(chassis(p, side_slip="side_slip" in effects, cm_offset=structure.cm_offset),
+              CHASSIS, bind=bind)  # fmt: skip
     levers = {side: WheelLoad(lever, None, const(0.0), None) for side in SIDES}
     creep_coefficients: tuple[Expr, Expr] | tuple[()] = ()
     if contact_law == "soft":
-        levers, creep_coefficients = _soft_levers(
-            g, lever, effects, roll_transfer, (sink_lag, pitch_transfer, roll_lateral_force,
-                                               roll_heave, load_following_creep))  # fmt: skip
+        levers, creep_coefficients = _soft_levers(g, lever, structure)
     motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
         g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side].lever})
         _join_wheel(g, side, part, shared["l"])
         if contact_law == "soft":
             _soft_wheel(g, side, levers[side], (creep, contact_mass, shared["l"]),
-                        creep_coefficients, effects, (lever_rate, pitch_transfer,
-                                                      roll_lateral_force))  # fmt: skip
+                        creep_coefficients, structure)  # fmt: skip
         elif contact_law != "rigid":
             max_force = shared["mu"] * shared["g"] * shared["m"] / 2  # mu N, N = m g / 2
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
@@ -284,35 +335,41 @@ def _join_wheel(g: BondGraph, side: str, part: str, half_axle: Expr) -> None:
 
 
 def _soft_levers(
-    g: BondGraph, lever: Expr, effects: tuple[str, ...], roll: bool,
-    flags: tuple[bool, bool, bool, bool, bool],
-) -> tuple[dict[str, WheelLoad], tuple[Expr, Expr] | tuple[()]]:  # fmt: skip
+    g: BondGraph, lever: Expr, structure: GraphStructure
+) -> tuple[dict[str, WheelLoad], tuple[Expr, Expr] | tuple[()]]:
     """The soft law's levers (``rolling_levers`` with a roll transfer and the rolling radius,
-    else ``lever`` on both wheels) and the load-following creep's coefficients (or none);
-    ``flags``: the sink lag, pitch transfer, lateral force, roll heave, load-following creep."""
-    lagged, pitch, lateral, heave, following = flags
+    else ``lever`` on both wheels) and the load-following creep's coefficients (or none)."""
+    effects = structure.graph_effects
     levers = {side: WheelLoad(lever, None, const(0.0), None) for side in SIDES}
-    if roll and "rolling_radius" in effects:
-        levers = rolling_levers(g, lever, "side_slip" in effects, lagged, pitch=pitch,
-                                lateral_force=lateral, heave=heave)  # fmt: skip
+    if structure.roll_transfer and "rolling_radius" in effects:
+        levers = rolling_levers(g, lever, "side_slip" in effects, structure.sink_lag,
+                                pitch=structure.pitch_transfer,
+                                lateral_force=structure.roll_lateral_force,
+                                heave=structure.roll_heave)  # fmt: skip
+    following = structure.load_following_creep
     root = (g.param("f_N", 0.0), g.param("f_NN", 0.0)) if following else ()
     return levers, root
 
 
-def _soft_wheel(g: BondGraph, side: str, wheel: WheelLoad, coefficients: tuple[Expr, Expr, Expr],
-                root: tuple[Expr, Expr] | tuple[()], effects: tuple[str, ...],
-                flags: tuple[bool, bool, bool]) -> None:  # fmt: skip
+def _soft_wheel(
+    g: BondGraph,
+    side: str,
+    wheel: WheelLoad,
+    coefficients: tuple[Expr, Expr, Expr],
+    root: tuple[Expr, Expr] | tuple[()],
+    structure: GraphStructure,
+) -> None:
     """One wheel's soft contact (``_soft_contact``; ``coefficients`` its creep, contact mass and
     half axle, ``root`` the load-following creep's f_N, f_NN or none) and the signals its loads
-    read (``rolling_levers``); ``flags``: the lever rate, the pitch transfer, the lateral force."""
-    lever_rate, pitch, lateral = flags
+    read (``rolling_levers``)."""
     creep, contact_mass, half_axle = coefficients
-    rate = None if lever_rate else wheel.lever_rate
+    effects = structure.graph_effects
+    rate = None if structure.lever_rate else wheel.lever_rate
     following = _creep_root(side, wheel, root, half_axle) if root else None
     _soft_contact(g, side, creep, contact_mass, effects, rate, following)
-    if pitch:
+    if structure.pitch_transfer:
         g.detect_effort(f"wheel_torque{side}", f"{SIDES[side]}.J")
-    if lateral:
+    if structure.roll_lateral_force:
         g.detect_effort(f"lateral_force{side}", bond=_lateral_bond(side, effects, following))
 
 
@@ -543,60 +600,20 @@ def _lateral_rows(g: BondGraph, side: str, creep: Expr, contact_mass: Expr, iner
             g.bond(f"J_flat{side}", lateral)
 
 
-ModelKey = tuple[
-    ContactLaw, tuple[SoftEffect, ...], bool, bool, bool, bool, bool, bool, bool, bool
-]
-
-
-def model_key(options: ReferenceOptions) -> ModelKey:
-    """What selects the compiled model: the law, for the soft law its effects (the graph's:
-    the cone law's effects are simulated by ``reference.cone``) and the roll load transfer,
-    whether the centre of mass is off the axle, whether the sink lags its load, whether the
-    contact inertia sees the lever's rate, whether the creep follows the load, whether the
-    loads carry the pitch transfer, whether the roll transfer takes the lateral force and
-    whether the roll heaves the chassis."""
-    law = options.contact_law
-    offset = options.cm_ahead_of_axle_m != 0.0
-    if law != "soft":
-        return law, (), False, offset, False, True, False, False, False, False
-    effects = tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
-    lagged = options.sink_lag_s > 0.0
-    return (law, effects, options.roll_transfer, offset, lagged, options.lever_rate,
-            options.load_following_creep, options.pitch_arm_m > 0.0,
-            options.roll_lateral_force, options.roll_heave_1_N != 0.0)  # fmt: skip
-
-
 def uses_cone_law(options: ReferenceOptions) -> bool:
     """Whether the scenario runs on the numerical cone law (``reference.cone``)."""
     return options.contact_law == "soft" and "friction_cone" in options.soft_effects
 
 
 @cache
-def robot_model(
-    contact_law: ContactLaw,
-    soft_effects: tuple[SoftEffect, ...] = SOFT_EFFECTS,
-    roll_transfer: bool = False,
-    cm_offset: bool = False,
-    sink_lag: bool = False,
-    lever_rate: bool = True,
-    load_following_creep: bool = False,
-    pitch_transfer: bool = False,
-    roll_lateral_force: bool = False,
-    roll_heave: bool = False,
-) -> Model:
-    """The compiled reference model for a contact law (parameters are set per simulation).
+def robot_model(structure: GraphStructure) -> Model:
+    """The compiled reference model of a graph structure (parameters are set per simulation).
 
     Its states are co-energy variables, the currents and speeds (i, w, v, theta_dot, u) rather
     than the momenta: the same equations, better scaled for the solvers (LSODA takes 883
     right-hand sides for the paper's 20 s turn instead of 1097, and stays non-stiff).
     """
-    graph = build_robot_graph(contact_law=contact_law, soft_effects=soft_effects,
-                              roll_transfer=roll_transfer, cm_offset=cm_offset,
-                              sink_lag=sink_lag, lever_rate=lever_rate,
-                              load_following_creep=load_following_creep,
-                              pitch_transfer=pitch_transfer,
-                              roll_lateral_force=roll_lateral_force,
-                              roll_heave=roll_heave)  # fmt: skip
+    graph = build_robot_graph(structure)
     return compile_model(derive_equations(graph, variables="co-energy"))
 
 

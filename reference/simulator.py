@@ -22,7 +22,13 @@ from bgmodel.simulate import Model, SimulationResult, simulate
 from ddxval.errors import SimulationError
 from ddxval.reference.cone import STATES, ConeLaw, run_cone_law
 from ddxval.reference.options import ReferenceOptions
-from ddxval.reference.robot import SIDES, model_key, parameter_values, robot_model, uses_cone_law
+from ddxval.reference.robot import (
+    SIDES,
+    GraphStructure,
+    parameter_values,
+    robot_model,
+    uses_cone_law,
+)
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.soft_contact import soft_contact
@@ -62,7 +68,7 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
     options = reference_options(scenario)
     if uses_cone_law(options):
         return _simulate_cone(scenario, options)
-    model = robot_model(*model_key(options))
+    model = robot_model(GraphStructure.of(options))
     inputs = {name: _engine_input(getattr(scenario, profile)) for profile, name in INPUTS.items()}
     result = _solve(
         model,
@@ -134,7 +140,7 @@ def simulate_together(scenarios: Sequence[Scenario]) -> list[Trajectory]:
     options = reference_options(first)
     if any(_batch_key(s) != _batch_key(first) for s in scenarios):
         raise ValueError("simulate_together needs one model, solver, tolerance and time grid")
-    model = robot_model(*model_key(options))
+    model = robot_model(GraphStructure.of(options))
     rtol = max(options.rtol / math.sqrt(len(scenarios)), TIGHTEST_RTOL)
     per_member = [parameter_values(s.parameters, reference_options(s)) for s in scenarios]
     parameters = {name: np.array([v[name] for v in per_member]) for name in per_member[0]}
@@ -177,7 +183,7 @@ def _solve(model: Model, t_span: tuple[float, float], **arguments: object) -> Si
 def _batch_key(scenario: Scenario) -> Hashable:
     """What scenarios solved together must share."""
     options = reference_options(scenario)
-    return (model_key(options), options.method, options.rtol, options.atol,
+    return (GraphStructure.of(options), options.method, options.rtol, options.atol,
             scenario.duration_s, scenario.sample_period_s)  # fmt: skip
 
 

@@ -17,7 +17,7 @@ from bgmodel import C, I, OneJunction, R, Se, ZeroJunction
 from bgmodel.drawing import draw, render
 from bgmodel.graph import BondGraph
 from ddxval.reference.paper_figures import SOFT_EFFECTS
-from ddxval.reference.robot import build_robot_graph, robot_layout
+from ddxval.reference.robot import GraphStructure, build_robot_graph, robot_layout
 
 
 def ladder(sections: int) -> BondGraph:
@@ -64,7 +64,7 @@ def overlaps_in_figure(figure: object) -> tuple[list[tuple[str, str]], list[str]
 @pytest.mark.parametrize("law", ["paper", "soft"])
 def test_the_robot_drawing_has_no_overlapping_text(law: str) -> None:
     effects = SOFT_EFFECTS if law == "soft" else ()
-    graph = build_robot_graph(contact_law=law, soft_effects=effects)
+    graph = build_robot_graph(GraphStructure(law, effects))
     drawing = render(graph, positions=robot_layout(law, effects), title="A long title " * 8)
     pairs, crossed = overlaps_in_figure(drawing.figure)
     assert pairs == [] and crossed == []

@@ -4,7 +4,7 @@ import pytest
 
 from ddxval.errors import ParameterError
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
-from ddxval.reference.robot import model_key, uses_cone_law
+from ddxval.reference.robot import GraphStructure, uses_cone_law
 
 
 def test_the_cone_effects_come_last_in_budget_order() -> None:
@@ -27,9 +27,9 @@ def test_the_cone_law_runs_outside_the_graph() -> None:
     full = ReferenceOptions(contact_law="soft")
     assert uses_cone_law(full)
     effects = ("rolling_radius", "side_slip", "contact_inertia")
-    # no roll, CM on axle, no lag, the lever rate, no load-following, pitch, lateral force, heave
-    assert model_key(full) == ("soft", effects, False, False, False, True, False, False, False,
-                               False)  # fmt: skip
+    # the default structure: no roll, CM on the axle, no lag, the lever rate, no load-following,
+    # no pitch, no lateral force, no heave
+    assert GraphStructure.of(full) == GraphStructure("soft", effects)
     assert not uses_cone_law(ReferenceOptions(contact_law="soft", soft_effects=SOFT_EFFECTS[:3]))
     assert not uses_cone_law(ReferenceOptions(contact_law="coulomb"))
 

@@ -8,7 +8,7 @@ import pytest
 from bgmodel.simulate import simulate
 from ddxval import PAPER_PARAMETERS, paper_scenario
 from ddxval.reference.options import ReferenceOptions
-from ddxval.reference.robot import build_robot_graph, parameter_values, robot_model
+from ddxval.reference.robot import GraphStructure, build_robot_graph, parameter_values, robot_model
 from ddxval.reference.simulator import simulate_reference
 
 P = PAPER_PARAMETERS
@@ -92,7 +92,7 @@ def hand_written_rhs(law: str, x: np.ndarray, u1: float, u2: float) -> np.ndarra
 
 @pytest.mark.parametrize("law", LAWS)
 def test_derived_equations_equal_the_hand_written_ones(law: str) -> None:
-    model = robot_model(law)
+    model = robot_model(GraphStructure(law))
     values = parameter_values(P, ReferenceOptions())
     p = [values[name] for name in model.parameter_names]
     rng = np.random.default_rng(7)
@@ -107,7 +107,7 @@ def test_derived_equations_equal_the_hand_written_ones(law: str) -> None:
 
 
 def test_rigid_contact_makes_the_wheel_inertias_dependent() -> None:
-    eq = robot_model("rigid").equations
+    eq = robot_model(GraphStructure("rigid")).equations
     assert eq.dependent == ["left.J", "right.J"]
     assert [s.name for s in eq.states] == ["f_chassis.m", "f_chassis.Iz", "f_left.L",
                                            "f_right.L", "chassis.theta", "chassis.x",
@@ -117,7 +117,7 @@ def test_rigid_contact_makes_the_wheel_inertias_dependent() -> None:
 @pytest.mark.parametrize("law", LAWS)
 def test_energy_balance_closes(law: str) -> None:
     # Electrical energy in = stored (inductors, rotors, chassis) + dissipated (R, B, contact).
-    model = robot_model(law)
+    model = robot_model(GraphStructure(law))
     t = np.linspace(0, 20, 201)
     result = simulate(model, (0, 20), parameters=parameter_values(P, ReferenceOptions()),
                       inputs={"left.U": 10.0, "right.U": 15.0}, t_eval=t, method="LSODA",
@@ -185,7 +185,7 @@ def hand_written_soft_rhs(x: np.ndarray, u1: float, u2: float, lever: float, cre
 
 
 def test_soft_law_derived_equations_equal_the_hand_written_ones() -> None:
-    model = robot_model("soft")
+    model = robot_model(GraphStructure("soft"))
     values = parameter_values(P, ReferenceOptions(contact_law="soft"))
     assert [s.name for s in model.equations.states] == [
         "f_chassis.m", "f_chassis.Iz", "f_chassis.m_u", "f_left.L", "f_left.J", "f_right.L",
@@ -217,7 +217,7 @@ def test_soft_law_steady_turn_creeps_outwards_at_the_closed_form_rate() -> None:
 
 
 def test_soft_law_without_side_slip_has_no_lateral_state() -> None:
-    model = robot_model("soft", ("rolling_radius",))
+    model = robot_model(GraphStructure("soft", ("rolling_radius",)))
     assert [s.name for s in model.equations.states] == [
         "f_chassis.m", "f_chassis.Iz", "f_left.L", "f_left.J", "f_right.L", "f_right.J",
         "chassis.theta", "chassis.x", "chassis.y"]  # fmt: skip
