@@ -218,6 +218,10 @@ def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None
     except (ViewerUnavailableError, TimeoutError) as exc:
         _say(f"note: no viewer screenshot ({exc}); the report goes without it")
         return None
+    except Exception as exc:  # a picture of the recording must not cost the run its results
+        _say(f"note: no viewer screenshot ({type(exc).__name__}: {exc}); the report goes "
+             "without it")  # fmt: skip
+        return None
     return png
 
 

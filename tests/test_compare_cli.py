@@ -134,6 +134,23 @@ right_voltage = { type = "constant", voltage_V = 9e9 }
     assert "mujoco failed on runaway at t = " in text
 
 
+def test_a_screenshot_that_fails_costs_the_run_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def broken(*args: object, **kwargs: object) -> None:
+        raise RuntimeError("the viewer broke")
+
+    monkeypatch.setattr("ddxval.compare.outputs.viewer.screenshot", broken)
+    out = tmp_path / "out"
+    # without the budgets coulomb_10_15's "budget closes" check fails, and says why
+    assert main(["run", *ONE, "--no-budget", "--out", str(out)]) == EXIT_CHECK_FAILED
+    err = capsys.readouterr().err
+    assert "note: no viewer screenshot (RuntimeError: the viewer broke)" in err
+    assert "no budget: the run skipped the error budgets (ddxval run --no-budget)" in err
+    assert read_bundle(out / "bundle").scenarios[0].scenario.name == "coulomb_10_15"
+    assert "Rerun viewer screenshot" not in (out / "report" / "report.md").read_text()
+
+
 def test_input_errors_are_one_line_with_their_own_exit_code(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -247,6 +247,15 @@ def test_screenshot_of_the_real_viewer_is_not_blank(rrd: Path, tmp_path: Path) -
         assert np.count_nonzero(distance < 30) > 200, f"no {simulator} colour drawn"
 
 
+def test_a_recording_of_one_scenario_shows_its_tab(tmp_path: Path) -> None:
+    # the viewer sends a Tabs container's lone tab as a string, not a list: `ddxval run
+    # --scenario NAME` once failed here ("no tab named NAME"), losing the run
+    one = synthetic_suite([synthetic_item("circle", 10.0, 15.0, 0.6)])
+    rrd = write_recording(one, tmp_path / "one.rrd")
+    png = _screenshot_or_skip(rrd, tmp_path / "one.png", scenario="circle", settle_frames=0)
+    assert matplotlib.image.imread(png).shape[:2] == (700, 1200)
+
+
 def test_screenshot_unknown_scenario_fails_and_stops_viewer(rrd: Path, tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="no tab named 'nowhere'"):
         _screenshot_or_skip(rrd, tmp_path / "x.png", scenario="nowhere", settle_frames=0)

@@ -147,7 +147,9 @@ def suite_blueprint(items: Sequence[ScenarioResult], *, active: str | None = Non
 def scenario_tab(item: ScenarioResult) -> rrb.Container:
     """3D scene over the metrics on the left; the time-series views on the right."""
     scenario = item.scenario.name
-    robots = ", ".join(f"{style(n).label} {_colour_name(n)}" for n, _ in curves(item))
+    robots = ", ".join(
+        " ".join(filter(None, (style(n).label, _colour_name(n)))) for n, _ in curves(item)
+    )
     scene = rrb.Spatial3DView(
         name=f"robots ({robots})",
         origin=f"/{scenario}/scene",

@@ -261,7 +261,9 @@ def _show_tab(client: ViewerClient, recording: Recording, scenario: str) -> None
         container = entry.get("ContainerBlueprint", {})
         if container.get("container_kind") != "Tabs":
             continue
-        for tab in container.get("contents", []):
+        contents = container.get("contents", [])
+        # the viewer sends a lone tab as one string, not a list of one
+        for tab in [contents] if isinstance(contents, str) else contents:
             name = blueprint.get(f"/{tab}", {}).get("ContainerBlueprint", {}).get("display_name")
             names.append(str(name))
             if name == scenario:

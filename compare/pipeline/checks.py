@@ -15,7 +15,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from ddxval.compare.analysis.budget import PREDICTION_TOLERANCE
-from ddxval.compare.pipeline.results import Check, ScenarioResult, SuiteResult
+from ddxval.compare.pipeline.results import (
+    BUDGETS_INFO,
+    BUDGETS_SKIPPED,
+    Check,
+    ScenarioResult,
+    SuiteResult,
+)
 from ddxval.compare.pipeline.tolerances import Tolerances
 from ddxval.compare.simulators import TWIN
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M, MAX_UNCERTAINTY_M
@@ -33,15 +39,18 @@ def run_checks(item: ScenarioResult) -> list[Check]:
             for failure in item.failures]  # fmt: skip
 
 
-def physics_checks(item: ScenarioResult) -> list[Check]:
+def physics_checks(item: ScenarioResult, budgets_skipped: bool = False) -> list[Check]:
     """The budget of a ``budget = "check"`` scenario closes, and its predictions hold (checks
-    of the twin: the budget explains its divergence)."""
+    of the twin: the budget explains its divergence). A run that skipped the budgets
+    (``budgets_skipped``) fails them, saying so."""
     name = item.scenario.name
     if item.scenario.budget != "check":
         return []
     budget = item.budget
     if budget is None:
-        why = "no budget: a simulator or its converged estimate is missing"
+        why = ("no budget: the run skipped the error budgets (ddxval run --no-budget)"
+               if budgets_skipped else
+               "no budget: a simulator or its converged estimate is missing")  # fmt: skip
         return [Check(name, TWIN, "budget closes", "physics", False, why),
                 *explanation_checks(item)]  # fmt: skip
     checks = [
@@ -103,8 +112,10 @@ def regression_checks(item: ScenarioResult, tolerances: Sequence[Tolerances]) ->
 def check(result: SuiteResult, tolerances: Sequence[Tolerances] = ()) -> list[Check]:
     """Every check of the run, scenario by scenario, in the order of ``KINDS``."""
     checks: list[Check] = []
+    skipped = result.info.get(BUDGETS_INFO) == BUDGETS_SKIPPED
     for item in result.scenarios:
-        checks += run_checks(item) + physics_checks(item) + regression_checks(item, tolerances)
+        checks += run_checks(item) + physics_checks(item, skipped)
+        checks += regression_checks(item, tolerances)
     return checks
 
 

@@ -198,6 +198,12 @@ class ScenarioResult:
         return target.t, np.hypot(target.x - aligned.x, target.y - aligned.y)
 
 
+BUDGETS_INFO = "error budgets"
+BUDGETS_SKIPPED = "skipped"
+"""A run's info records under ``BUDGETS_INFO`` whether it computed the error budgets
+("computed") or ``BUDGETS_SKIPPED`` them (``run_suite(budgets=False)``)."""
+
+
 @dataclass(frozen=True)
 class SuiteResult:
     """A whole run: one result per scenario, the checks made, facts about the run."""

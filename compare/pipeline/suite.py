@@ -26,6 +26,8 @@ from pathlib import Path
 from ddxval.compare.analysis.budget import Budget, compute_budget, prepare_budget
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import (
+    BUDGETS_INFO,
+    BUDGETS_SKIPPED,
     Comparison,
     PairComparison,
     Run,
@@ -276,7 +278,10 @@ def run_suite(
         results.append(ScenarioResult(scenario, REFERENCE, by_simulator, comparisons, budget,
                                       pairs, explained))  # fmt: skip
         say(_progress_line(index, len(scenarios), results[-1]))
-    info = run_info(names) | {"simulation wall time (s)": f"{time.perf_counter() - started:.1f}"}
+    info = run_info(names) | {
+        "simulation wall time (s)": f"{time.perf_counter() - started:.1f}",
+        BUDGETS_INFO: "computed" if budgets else BUDGETS_SKIPPED,
+    }
     return SuiteResult(results, names, REFERENCE, info)
 
 
