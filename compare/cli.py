@@ -140,7 +140,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from ddxval.compare.pipeline.bundle import with_bundle_id, write_bundle, write_checks
     from ddxval.compare.pipeline.run_output import staged_output
     from ddxval.compare.pipeline.suite import run_suite
+    from ddxval.mjcf.simulate import quiet_mujoco_warnings
 
+    quiet_mujoco_warnings()  # each one is reported as its scenario's failure
     scenarios = _select(args.file, args.scenario)
     tolerances = _tolerances(args.tolerances, scenarios)
     out = output_directory(args.out, "--out")
@@ -351,7 +353,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ddxval.compare.sweeps.run import run_sweep, sweep_status
     from ddxval.compare.sweeps.spec import check_axis_values, duration_text, read_sweep
     from ddxval.compare.sweeps.store import SweepStore
+    from ddxval.mjcf.simulate import quiet_mujoco_warnings
 
+    quiet_mujoco_warnings()  # each one is reported as its point's failure
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "an integer >= 1")
     if args.max_points < 1:

@@ -60,6 +60,18 @@ _CHECKPOINT = _FULL | mujoco.mjtState.mjSTATE_WARMSTART.value
 
 
 @functools.lru_cache(maxsize=64)
+def quiet_mujoco_warnings() -> None:
+    """Stop MuJoCo printing each warning and appending it to MUJOCO_LOG.TXT in the working
+    directory: the twin reports every warning itself, as its scenario's failure with the
+    warning's name and the failing step's time. A process-wide setting, so the ``ddxval``
+    command and its sweep workers make it, not the library on import."""
+    mujoco.set_mju_user_warning(_ignore_warning)
+
+
+def _ignore_warning(text: str) -> None:
+    """MuJoCo's warning text, dropped (``quiet_mujoco_warnings``)."""
+
+
 def prepare(parameters: RobotParameters, options: MujocoOptions) -> tuple[mujoco.MjModel, Array]:
     """The compiled twin and its settled initial ``mjSTATE_FULLPHYSICS`` state, shape (nstate,).
 

@@ -104,8 +104,11 @@ def test_tolerances_measured_from_a_bundle_hold_on_it(run_dir: Path, tmp_path: P
     assert main(["check", str(copy), "--tolerances", str(bands)]) == EXIT_OK
 
 
-def test_a_simulation_failure_is_recorded_and_the_rest_runs(tmp_path: Path) -> None:
+def test_a_simulation_failure_is_recorded_and_the_rest_runs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+) -> None:
     # 9e9 V sends MuJoCo's wheels beyond mjMAXVAL within about 2 s; the calm scenario is fine.
+    monkeypatch.chdir(tmp_path)
     scenarios = tmp_path / "s.toml"
     scenarios.write_text("""
 [[scenario]]
@@ -132,6 +135,11 @@ right_voltage = { type = "constant", voltage_V = 9e9 }
     assert "mjWARN" in failure.message
     text = (out / "report" / "report.md").read_text()
     assert "mujoco failed on runaway at t = " in text
+    # MuJoCo's own warning text is neither printed (file descriptors 1 and 2, where its C code
+    # writes) nor logged to MUJOCO_LOG.TXT in the working directory: the failure says it
+    printed = capfd.readouterr()
+    assert "Nan, Inf or huge value" not in printed.out + printed.err
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
 def test_a_screenshot_that_fails_costs_the_run_nothing(

@@ -26,6 +26,7 @@ from ddxval.compare import simulators
 from ddxval.compare.sweeps.chunk import Job, Outcome, run_chunk
 from ddxval.compare.sweeps.store import Row
 from ddxval.errors import ParameterError
+from ddxval.mjcf.simulate import quiet_mujoco_warnings
 from ddxval.simulator import THREADS_VARIABLE
 
 IN_FLIGHT_PER_THREAD = 2
@@ -75,6 +76,20 @@ class QuietShutdown(WorkerPlugin):
 
 def _not_a_lost_heartbeat(record: logging.LogRecord) -> bool:
     return not str(record.msg).startswith(HEARTBEAT_LOST)
+
+
+class QuietMujoco(WorkerPlugin):
+    """A Dask worker plugin: MuJoCo's warnings are not printed nor logged to a file in the
+    worker's directory (``quiet_mujoco_warnings``); the sweep records each as a point's
+    failure."""
+
+    name = "ddxval-quiet-mujoco"
+
+    def setup(self, worker: object) -> None:
+        quiet_mujoco_warnings()
+
+    def teardown(self, worker: object) -> None:
+        """Nothing to undo (the worker process ends)."""
 
 
 class LoadSimulators(WorkerPlugin):
@@ -163,6 +178,7 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Client]:
         client = Client(cluster)
     try:
         client.register_plugin(RolloutThreads(), name=RolloutThreads.name)  # type: ignore[arg-type]
+        client.register_plugin(QuietMujoco(), name=QuietMujoco.name)  # type: ignore[arg-type]
         if cluster is not None:
             client.register_plugin(QuietShutdown(), name=QuietShutdown.name)  # type: ignore[arg-type]
         plugin = LoadSimulators(simulators.explicit_specs())
