@@ -364,8 +364,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     cores = 1 if args.local else args.workers or os.cpu_count() or 1
     estimate = duration_text(spec.estimated_core_seconds() / cores)
     unit = ("core" if args.local else "worker") + ("s" if cores > 1 else "")
-    _say(f"sweep {spec.name}: {spec.size} points ({spec.shape}), roughly {estimate} on "
-         f"{cores} {unit} if none is done yet")  # fmt: skip
+    start_up = "" if args.local else " plus their start-up"  # imports, models: seconds
+    _say(f"sweep {spec.name}: {spec.size} points ({spec.shape}), roughly {estimate} of "
+         f"simulation on {cores} {unit}{start_up}, if none is done yet")  # fmt: skip
     values = sum(len(a.values) for a in spec.grid)
     if values > CHECK_NOTE_VALUES:
         _say(f"checking {values} axis values on the base scenario")
