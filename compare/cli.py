@@ -378,7 +378,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.status:
         _say(f"ddxval {_version()}: sweep {spec.name} into {out}")
         outcome = run_sweep(spec, store, local=args.local, workers=args.workers,
-                            scheduler=args.scheduler)  # fmt: skip
+                            scheduler=args.scheduler,
+                            worker_setup=quiet_mujoco_warnings)  # fmt: skip
         _say(outcome.summary())
         if store.files() and not args.no_report:
             from ddxval.compare.sweeps.report import write_sweep_report

@@ -59,7 +59,6 @@ _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CHECKPOINT = _FULL | mujoco.mjtState.mjSTATE_WARMSTART.value
 
 
-@functools.lru_cache(maxsize=64)
 def quiet_mujoco_warnings() -> None:
     """Stop MuJoCo printing each warning and appending it to MUJOCO_LOG.TXT in the working
     directory: the twin reports every warning itself, as its scenario's failure with the
@@ -72,6 +71,7 @@ def _ignore_warning(text: str) -> None:
     """MuJoCo's warning text, dropped (``quiet_mujoco_warnings``)."""
 
 
+@functools.lru_cache(maxsize=64)
 def prepare(parameters: RobotParameters, options: MujocoOptions) -> tuple[mujoco.MjModel, Array]:
     """The compiled twin and its settled initial ``mjSTATE_FULLPHYSICS`` state, shape (nstate,).
 

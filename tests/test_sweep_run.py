@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
@@ -26,7 +27,7 @@ from ddxval.compare.sweeps.run import run_sweep
 from ddxval.compare.sweeps.spec import load_sweep
 from ddxval.compare.sweeps.store import SweepStore
 from ddxval.mjcf import build as mjcf_build
-from ddxval.mjcf.simulate import prepare
+from ddxval.mjcf.simulate import prepare, quiet_mujoco_warnings
 from ddxval.simulator import THREADS_VARIABLE
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -207,7 +208,7 @@ def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_pa
     assert outcome.complete and "LocalCluster, 2 workers" in outcome.workers
     # and a cluster that runs already, reached by its scheduler's address (`--scheduler`);
     # each worker's MuJoCo rollouts run on its own single thread
-    with dask_client(2, None) as client:
+    with dask_client(2, None, setup=quiet_mujoco_warnings) as client:
         address = client.scheduler.address  # type: ignore[attr-defined]
         code = main(
             [
@@ -225,9 +226,12 @@ def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_pa
         threads = client.run(os.getenv, THREADS_VARIABLE)  # type: ignore[attr-defined]
         kept = client.run(_worker_keeps_log, "Failed to send to scheduler")  # type: ignore[attr-defined]
         dropped = client.run(_worker_keeps_log, HEARTBEAT_LOST + ".")  # type: ignore[attr-defined]
+        handlers = client.run(mujoco.get_mju_user_warning)  # type: ignore[attr-defined]
     assert list(threads.values()) == ["1", "1"]
     # the workers of a cluster we own drop only the shutdown race's lost heartbeat
     assert list(kept.values()) == [True, True] and list(dropped.values()) == [False, False]
+    # the setup ran in each worker: MuJoCo's warnings there are not printed
+    assert [handler.__name__ for handler in handlers.values()] == ["_ignore_warning"] * 2
     remote = SweepStore(tmp_path / "remote")
     assert [p.name for p in local.files()] == [p.name for p in dask.files()]
     assert [p.name for p in local.files()] == [p.name for p in remote.files()]

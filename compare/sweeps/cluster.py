@@ -16,7 +16,7 @@ import logging
 import os
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 import dask
@@ -26,7 +26,6 @@ from ddxval.compare import simulators
 from ddxval.compare.sweeps.chunk import Job, Outcome, run_chunk
 from ddxval.compare.sweeps.store import Row
 from ddxval.errors import ParameterError
-from ddxval.mjcf.simulate import quiet_mujoco_warnings
 from ddxval.simulator import THREADS_VARIABLE
 
 IN_FLIGHT_PER_THREAD = 2
@@ -78,15 +77,19 @@ def _not_a_lost_heartbeat(record: logging.LogRecord) -> bool:
     return not str(record.msg).startswith(HEARTBEAT_LOST)
 
 
-class QuietMujoco(WorkerPlugin):
-    """A Dask worker plugin: MuJoCo's warnings are not printed nor logged to a file in the
-    worker's directory (``quiet_mujoco_warnings``); the sweep records each as a point's
-    failure."""
+class WorkerSetup(WorkerPlugin):
+    """A Dask worker plugin: a function of no arguments called once in each worker process,
+    the application's process-wide settings (``ddxval sweep``: MuJoCo's warnings not printed,
+    ``ddxval.mjcf.simulate.quiet_mujoco_warnings``). It travels by name, so it must be a
+    module-level function of an installed module."""
 
-    name = "ddxval-quiet-mujoco"
+    name = "ddxval-worker-setup"
+
+    def __init__(self, function: Callable[[], None]) -> None:
+        self.function = function
 
     def setup(self, worker: object) -> None:
-        quiet_mujoco_warnings()
+        self.function()
 
     def teardown(self, worker: object) -> None:
         """Nothing to undo (the worker process ends)."""
@@ -165,9 +168,12 @@ def _workers_ignore_interrupts() -> Iterator[None]:
 
 
 @contextmanager
-def dask_client(workers: int, scheduler: str | None) -> Iterator[Client]:
+def dask_client(
+    workers: int, scheduler: str | None, setup: Callable[[], None] | None = None
+) -> Iterator[Client]:
     """A Dask client: of the cluster at ``scheduler``, or of a new LocalCluster of ``workers``
-    single-threaded processes (closed on exit)."""
+    single-threaded processes (closed on exit); ``setup`` (if given) is called once in each
+    worker (``WorkerSetup``)."""
     if scheduler:
         client = Client(scheduler)
         cluster = None
@@ -178,7 +184,8 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Client]:
         client = Client(cluster)
     try:
         client.register_plugin(RolloutThreads(), name=RolloutThreads.name)  # type: ignore[arg-type]
-        client.register_plugin(QuietMujoco(), name=QuietMujoco.name)  # type: ignore[arg-type]
+        if setup is not None:
+            client.register_plugin(WorkerSetup(setup), name=WorkerSetup.name)  # type: ignore[arg-type]
         if cluster is not None:
             client.register_plugin(QuietShutdown(), name=QuietShutdown.name)  # type: ignore[arg-type]
         plugin = LoadSimulators(simulators.explicit_specs())

@@ -99,6 +99,7 @@ def run_sweep(
     scheduler: str | None = None,
     progress: bool | None = None,
     client: object | None = None,
+    worker_setup: Callable[[], None] | None = None,
 ) -> SweepOutcome:
     """Run every point of ``spec`` that ``store`` does not hold yet (module docstring).
 
@@ -108,6 +109,8 @@ def run_sweep(
         scheduler: address of a running Dask scheduler instead of a LocalCluster.
         progress: show a progress bar (None: only on a terminal).
         client: an existing Dask client to use (then ``workers`` and ``scheduler`` are unused).
+        worker_setup: called once in each worker of the cluster it starts or reaches
+            (``cluster.WorkerSetup``; not with ``local`` or ``client``).
     """
     start = time.perf_counter()
     names = tuple(registered())
@@ -131,7 +134,7 @@ def run_sweep(
             if first is None:
                 where = "nothing to run"
             else:
-                where, context = _executor(local, client, workers, scheduler)
+                where, context = _executor(local, client, workers, scheduler, worker_setup)
                 with context as active:
                     queued = itertools.chain([first], jobs)
                     outcomes = _run_here(queued) if local else run_on(active, queued)
@@ -161,8 +164,13 @@ def _store_outcomes(outcomes: Iterator[Outcome], store: SweepStore, schema: pa.S
     return ran, failed, lost
 
 
-def _executor(local: bool, client: object | None, workers: int | None,
-              scheduler: str | None) -> tuple[str, AbstractContextManager[object]]:  # fmt: skip
+def _executor(
+    local: bool,
+    client: object | None,
+    workers: int | None,
+    scheduler: str | None,
+    setup: Callable[[], None] | None,
+) -> tuple[str, AbstractContextManager[object]]:
     """Where chunks run (one line) and the context that provides it (a Dask client or None)."""
     if local:
         return f"here, {os.cpu_count()} rollout threads", nullcontext(None)
@@ -170,7 +178,7 @@ def _executor(local: bool, client: object | None, workers: int | None,
         return "on the given Dask client", nullcontext(client)
     count = workers or os.cpu_count() or 1
     where = f"Dask at {scheduler}" if scheduler else f"Dask LocalCluster, {count} workers"
-    return where, dask_client(count, scheduler)
+    return where, dask_client(count, scheduler, setup)
 
 
 def _pending(spec: SweepSpec, stored: set[str], design: set[str],
