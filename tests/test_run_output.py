@@ -185,7 +185,7 @@ def test_ctrl_c_to_the_process_group_of_a_dask_sweep_exits_130_without_traceback
     time.sleep(0.5)
     os.killpg(process.pid, signal.SIGINT)  # as Ctrl-C on a terminal: every process of the group
     _, err = process.communicate(timeout=120)
-    assert process.returncode == 130
+    assert process.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert err.strip().splitlines()[-1] == "ddxval: interrupted"
     done = len(list((out / "points").glob("chunk-*")))

@@ -415,3 +415,39 @@ def test_the_sweep_report_lists_every_open_budget_with_its_cause(
     assert "a cause no step models" in line
     listed = (tmp_path / "report" / "open_budgets.csv").read_text().splitlines()
     assert len(listed) == 2 and "a cause no step models" in listed[1]
+
+
+class _InterruptsInItsFinaliser:
+    """Ctrl-C arriving while Python runs this object's ``__del__``: the handler's
+    KeyboardInterrupt is raised there, where Python can only print it ("Exception ignored in"),
+    as it can be in a Dask future's finaliser."""
+
+    def __del__(self) -> None:
+        signal.raise_signal(signal.SIGINT)
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # the swallowed one
+def test_a_ctrl_c_swallowed_in_a_finaliser_still_stops_the_sweep_after_its_chunk(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # chunks of one point: the first chunk's task is interrupted in a finaliser and returns its
+    # rows; the sweep writes them and stops there (exit 130 from the CLI), the other three
+    # points left for the next run
+    from ddxval.compare.sweeps import run as sweep_run
+
+    real = sweep_run.run_chunk
+
+    def interrupted_once(job: object) -> object:
+        rows = real(job)  # type: ignore[arg-type]
+        if not getattr(interrupted_once, "done", False):
+            interrupted_once.done = True  # type: ignore[attr-defined]
+            _InterruptsInItsFinaliser()  # dropped at once: its __del__ runs here
+        return rows
+
+    monkeypatch.setattr(sweep_run, "run_chunk", interrupted_once)
+    spec = load_sweep(_spec(tmp_path, GRID.replace("chunk_size = 4", "chunk_size = 1")))
+    store = SweepStore(tmp_path / "out")
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(spec, store, local=True, progress=False)
+    assert len(store.files()) == 1
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back

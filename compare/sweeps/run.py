@@ -21,10 +21,12 @@ from __future__ import annotations
 
 import itertools
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
-from contextlib import AbstractContextManager, nullcontext
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from dataclasses import dataclass
 
 import pyarrow as pa
@@ -135,10 +137,11 @@ def run_sweep(
                 where = "nothing to run"
             else:
                 where, context = _executor(local, client, workers, scheduler, worker_setup)
-                with context as active:
+                with context as active, _interrupts_noted() as interrupted:
                     queued = itertools.chain([first], jobs)
                     outcomes = _run_here(queued) if local else run_on(active, queued)
-                    ran, failed, lost = _store_outcomes(outcomes, store, schema, bar)
+                    ran, failed, lost = _store_outcomes(outcomes, store, schema, bar,
+                                                        interrupted)  # fmt: skip
         finally:
             bar.close()  # type: ignore[attr-defined]
     wall = time.perf_counter() - start
@@ -146,9 +149,34 @@ def run_sweep(
     return SweepOutcome(len(design), before, ran, failed, lost, wall, where)
 
 
+@contextmanager
+def _interrupts_noted() -> Iterator[threading.Event]:
+    """An event set by Ctrl-C (SIGINT), which still raises KeyboardInterrupt as usual. Python
+    cannot raise it inside a finaliser (a Dask future's ``__del__``: "Exception ignored in"),
+    and a sweep interrupted there once ran on to its end (exit 0, not 130): the event stops it
+    at the next chunk. Only in the main thread, where Python runs signal handlers, and only in
+    place of Python's own handler (a process started with Ctrl-C ignored keeps ignoring it)."""
+    interrupted = threading.Event()
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):  # fmt: skip
+        yield interrupted
+        return
+
+    def note(signum: int, frame: object) -> None:
+        interrupted.set()
+        signal.default_int_handler(signum, frame)
+
+    previous = signal.signal(signal.SIGINT, note)
+    try:
+        yield interrupted
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _store_outcomes(outcomes: Iterator[Outcome], store: SweepStore, schema: pa.Schema,
-                    bar: object) -> tuple[int, int, int]:  # fmt: skip
-    """Write each chunk's rows as they come; points run, failed and lost with their task."""
+                    bar: object, interrupted: threading.Event) -> tuple[int, int, int]:  # fmt: skip
+    """Write each chunk's rows as they come; points run, failed and lost with their task.
+    Stops with KeyboardInterrupt after the chunk in hand once ``interrupted`` is set."""
     ran = failed = lost = 0
     for job, outcome in outcomes:
         if isinstance(outcome, BaseException):
@@ -161,6 +189,8 @@ def _store_outcomes(outcomes: Iterator[Outcome], store: SweepStore, schema: pa.S
             failed += sum(bool(row["failed"]) for row in outcome)
         bar.update(len(job.points))  # type: ignore[attr-defined]
         bar.set_postfix(failed=failed, refresh=False)  # type: ignore[attr-defined]
+        if interrupted.is_set():  # a Ctrl-C whose KeyboardInterrupt was swallowed
+            raise KeyboardInterrupt
     return ran, failed, lost
 
 
