@@ -14,7 +14,9 @@ Typical use::
 Beyond explicit equations: nonlinear algebraic loops (laws reading each other through
 detectors, a diode in series with a resistor) and nonlinear eliminations of dependent storage
 are solved by Newton inside the right-hand side (``implicit_solution`` is the same mechanism
-for a user's own implicit law); sources of t or profiles with ``derivative()`` may drive
+for a user's own implicit law), and so are the accelerations of a graph with an IR-field
+(``IR``: a multiport whose efforts are a law of its ports' flow derivatives, e.g. a contact
+force projected onto a friction cone); sources of t or profiles with ``derivative()`` may drive
 dependent storage; ``simulate`` switches which storage keeps the state where a choice turns
 singular, and names the law behind a NaN (``DomainError``). Laws that change form along a run
 (contact made and lost, stick and slip) are hybrid systems: ``simulate_hybrid`` integrates
@@ -25,6 +27,7 @@ sliding mode on a surface both sides' fields push towards (``bgmodel.hybrid``).
 from bgmodel.causality import CausalGraph, assign_causality
 from bgmodel.elements import (
     GY,
+    IR,
     MGY,
     MTF,
     TF,
@@ -75,6 +78,7 @@ from bgmodel.simulate import Model, SimulationResult, compile_model, simulate
 
 __all__ = [
     "GY",
+    "IR",
     "MGY",
     "MTF",
     "TF",

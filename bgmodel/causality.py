@@ -4,14 +4,17 @@ Each bond's causality is which of its two elements *receives the effort* (the en
 the causal stroke); the other end receives the flow. The rules: an Se gives effort, an Sf gives
 flow; a 0-junction has exactly one bond that brings its effort in, a 1-junction exactly one
 that brings its flow in; a TF passes effort through (exactly one port receives it), a GY turns
-it over (both ports or neither); a reaction resistor Re receives effort on both ports.
+it over (both ports or neither); a reaction resistor Re receives effort on both ports; an
+IR-field (``bgmodel.elements.IR``) gives effort on every port: its efforts are a law of its
+ports' flow derivatives, so the rest of the graph must impose their flows (derivative
+causality), and a graph that cannot is refused.
 
 The procedure, in textbook order of preference:
 
-1. requirements: sources, Re, resistors whose causality is fixed (by the user, or a one-way
-   law that cannot be inverted), and storage the user asked to keep a state, propagated through
-   junctions and two-ports. A conflict here can be avoided by no choice: it is reported with
-   the elements involved and the variable they over-determine;
+1. requirements: sources, Re, IR-fields, resistors whose causality is fixed (by the user, or
+   a one-way law that cannot be inverted), and storage the user asked to keep a state,
+   propagated through junctions and two-ports. A conflict here can be avoided by no choice:
+   it is reported with the elements involved and the variable they over-determine;
 2. storage elements in turn: integral causality if the rest of the graph still allows one,
    else derivative;
 3. resistors: their preferred causality (resistance for linear ones, the given law's for
@@ -231,6 +234,8 @@ def assign_causality(
             requirements.append((bonds[0], name, name))
         elif element.kind == "Re":
             requirements += [(b, name, name) for b in bonds]
+        elif element.kind == "IR":  # derivative causality on every port: it gives effort
+            requirements += [(b, b.other(name), name) for b in bonds]
         elif element.kind == "R":
             options, by_law = options_of[name]
             if len(options) == 1:
@@ -371,6 +376,19 @@ def _search(
     return None
 
 
+def _field_note(graph: BondGraph, origins: list[str]) -> str:
+    """Why the IR-fields among ``origins`` cannot give way (empty if there are none)."""
+    fields = [graph.elements[n].label for n in origins
+              if n in graph.elements and graph.elements[n].kind == "IR"]  # fmt: skip
+    if not fields:
+        return ""
+    return (
+        f"; {', '.join(fields)} needs derivative causality on every port (its efforts are a "
+        "law of its flows' rates): the rest of the graph must impose each port's flow, e.g. "
+        "an inertia in integral causality or a flow source on the port's 1-junction"
+    )
+
+
 def _conflict_error(
     graph: BondGraph,
     state: _Assignment,
@@ -420,6 +438,7 @@ def _conflict_error(
         message = f"the {variable} of {place} is imposed twice, by " + " and ".join(
             map(label, imposers or origins)
         )
+    message += _field_note(graph, origins)
     kept = [n for n in origins if n in keep]
     if kept:
         message += f" (keeping a state for {', '.join(map(label, kept))} requires it)"

@@ -8,17 +8,25 @@ Power conventions (Karnopp, Margolis & Rosenberg): bonds point *into* R, C and I
 *out of* sources. A two-port (TF, GY, MTF, MGY, Re) has one bond in (port 1) and one bond out
 (port 2); TF: e1 = m*e2, f2 = m*f1; GY: e1 = g*f2, e2 = g*f1; Re: f1 = f2 = v(e1, e2).
 Junction signs: a bond pointing into a junction counts +, out of it -.
+
+An IR-field (``IR``) is a multiport whose bonds all point into it: its efforts are a law of
+its ports' flow derivatives, flows and (optionally) the flows' integrals, the displacements,
+e.g. a contact whose force resists the acceleration it causes (``IR``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 from bgmodel.expr import Expr, Number, as_expr, exp, symbol
 
 Law = Callable[..., Expr]
+FieldLaw = Callable[
+    [tuple[Expr, ...], tuple[Expr, ...], tuple[Expr, ...]], Sequence[Expr | Number]
+]
+"""An IR-field's law: (flow derivatives, flows, displacements) -> efforts, one per port."""
 Orientation = Literal["in", "out", "through", "any"]
 
 
@@ -29,7 +37,8 @@ class Kind:
     Attributes:
         symbol: the kind's bond-graph symbol (``Se``, ``R``, ``TF``, ``0``...).
         description: one line for documentation and drawings.
-        ports: number of power bonds (None: any number >= 1, for junctions).
+        ports: number of power bonds (None: any number >= 1 for junctions, an IR-field's own
+            number).
         orientation: ``in`` (bond points at the element), ``out``, ``through`` (one in, one
             out) or ``any``.
     """
@@ -53,6 +62,7 @@ KINDS: dict[str, Kind] = {
         Kind("GY", "gyrator: e1 = g f2, e2 = g f1", 2, "through"),
         Kind("MGY", "modulated gyrator (g a signal)", 2, "through"),
         Kind("Re", "reaction resistor: f1 = f2 = v(e1, e2)", 2, "through"),
+        Kind("IR", "IR-field: efforts e = phi(df/dt, f, q) of its ports' flows", None, "in"),
         Kind("0", "0-junction: common effort, flows sum to zero", None, "any"),
         Kind("1", "1-junction: common flow, efforts sum to zero", None, "any"),
     )
@@ -76,6 +86,10 @@ class Element:
         initial: initial state of a C (displacement) or I (momentum).
         default: the number behind the element's own parameter symbol, or a source's default
             input function u(t); None otherwise.
+        field_law: an IR-field's law (``FieldLaw``), None for other elements.
+        ports: an IR-field's number of ports (None: the kind's).
+        displacements: whether an IR-field's law reads its ports' displacements (each a state
+            q = integral of the port's flow).
     """
 
     name: str
@@ -86,10 +100,18 @@ class Element:
     energy: Law | None = None
     initial: float = 0.0
     default: float | Callable[[float], float] | None = None
+    field_law: FieldLaw | None = None
+    ports: int | None = None
+    displacements: bool = False
 
     @property
     def info(self) -> Kind:
         return KINDS[self.kind]
+
+    @property
+    def port_count(self) -> int | None:
+        """How many bonds the element takes (None: any number >= 1, a junction)."""
+        return self.ports if self.ports is not None else self.info.ports
 
     @property
     def label(self) -> str:
@@ -233,6 +255,26 @@ def Re(
     return Element(
         name, "Re", expr, law=lambda e1, e2: expr * (exp(e1 / rt) - exp(e2 / rt)), default=default
     )
+
+
+def IR(name: str, ports: int, law: FieldLaw, *, displacements: bool = False) -> Element:
+    """IR-field: an n-port whose efforts are a law of its ports' motion,
+    ``law(rates, flows, displacements) -> efforts``, each a tuple in the order its bonds were
+    made (the bonds all point into it: e f is the power it takes). ``rates`` are the flows'
+    time derivatives, ``displacements`` their integrals (states ``q_<name>.<k>``, from 0;
+    an empty tuple unless ``displacements``). The law may read detector signals.
+
+    An inertia and a resistor on one port are ``e = m df/dt + c f``; a contact whose friction
+    projects ``m df/dt + c f`` onto a cone is not such a sum. The rates make the field take the
+    flows of all its ports from the graph (derivative causality), and the accelerations of the
+    graph then solve an algebraic system through its law (Newton inside the right-hand side
+    where the law is not affine in them).
+    """
+    if isinstance(ports, bool) or not isinstance(ports, int) or ports < 1:
+        raise TypeError(f"IR {name!r}: ports must be a positive integer, got {ports!r}")
+    if not callable(law):
+        raise TypeError(f"IR {name!r}: law must be a function (rates, flows, displacements)")
+    return Element(name, "IR", field_law=law, ports=ports, displacements=displacements)
 
 
 def ZeroJunction(name: str) -> Element:

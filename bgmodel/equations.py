@@ -18,6 +18,10 @@ substitution:
   zeta = df/dt; with f = f(x) known, zeta = grad f . dx/dt, which is affine in zeta when the
   laws are, and is then solved symbolically (else by Newton, as a nonlinear loop). The
   dependent element keeps no state: the independent state set remains.
+- **IR-fields**: a multiport whose efforts are a law of its ports' flow derivatives (and flows,
+  displacements) is in derivative causality on every port: each port's rate is an unknown
+  zeta solved with the dependent storage's, zeta = grad f . dx/dt, by Newton where the law is
+  not affine in the rates (a piecewise law: Newton on each piece, a semi-smooth Newton).
 - **Inverted laws**: a resistor given only as e = phi(f) whose causality needs f (or the other
   way round) is inverted numerically (``bgmodel.inverse``).
 
@@ -127,7 +131,8 @@ class StateEquations:
         signals: every detector's signal, by detector name.
         stored_energy: energy in each storage element (None if a nonlinear law gave none).
         source_power: power delivered by each source (out of it).
-        dissipated_power: power into each resistor (and reaction resistor).
+        dissipated_power: power into each resistor (and reaction resistor, and IR-field: the
+            power it takes, stored in its inertial part or dissipated).
         parameters: default values of every parameter.
         inputs: the input signals (source values supplied as functions of time) and defaults
             (None for the derivative of an input: ``simulate`` takes it from the input).
@@ -273,6 +278,8 @@ class _Derivation:
         self.loop_unknowns: dict[tuple[str, str], Sym] = {}
         self.loop_equations: dict[Sym, Expr] = {}
         self.accelerations: dict[str, Sym] = {}
+        self.field_rates: dict[str, tuple[Element, Sym]] = {}  # bond -> its IR-field, zeta
+        self.field_efforts: dict[str, dict[str, Expr]] = {}  # IR-field -> bond -> effort
         self.inverted: dict[str, Expr] = {}
         self.divisions: dict[Expr, tuple[tuple[str, ...], str]] = {}
         self.attached = {name: self.graph.bonds_of(name) for name in self.graph.elements}
@@ -318,6 +325,8 @@ class _Derivation:
             expr = self._storage(element, bond, var)
         elif kind == "Re":
             expr = self._reaction(element)
+        elif kind == "IR":  # its causality gives it every port's flow: it computes efforts
+            expr = self._field(element, bond)
         elif kind in ("TF", "MTF", "GY", "MGY"):
             expr = self._two_port(element, bond, var)
         else:
@@ -383,6 +392,28 @@ class _Derivation:
         self.accelerations[element.name] = zeta
         return element.value * zeta  # e = I df/dt, or f = C de/dt
 
+    def _field(self, element: Element, bond: Bond) -> Expr:
+        """An IR-field's effort on ``bond``: its law of every port's rate (an unknown, solved
+        with the dependent storage's accelerations), flow and displacement."""
+        if element.name not in self.field_efforts:
+            ports = self.attached[element.name]
+            rates = []
+            for k, port in enumerate(ports):
+                zeta = symbol(f"df_{element.name}.{k}/dt", "unknown")
+                self.field_rates[port.name] = (element, zeta)
+                rates.append(zeta)
+            flows = tuple(self.value(port, "f") for port in ports)
+            moved = tuple(self.field_displacement(element, k) for k in range(len(ports))
+                          if element.displacements)  # fmt: skip
+            law = element.field_law
+            efforts = [self.resolve(as_expr(e)) for e in law(tuple(rates), flows, moved)]  # type: ignore[misc]
+            if len(efforts) != len(ports):
+                raise BondGraphError(f"{element.label}: its law gives {len(efforts)} efforts "
+                                     f"for its {len(ports)} ports")  # fmt: skip
+            self.field_efforts[element.name] = dict(zip((p.name for p in ports), efforts,
+                                                        strict=True))  # fmt: skip
+        return self.field_efforts[element.name][bond.name]
+
     def _reaction(self, element: Element) -> Expr:
         port1, port2 = self._ports(element)
         law = element.law
@@ -447,6 +478,10 @@ class _Derivation:
             self.signal_values[name] = self.value(bond, "e" if detector.kind == "De" else "f")
         return self.signal_values[name]
 
+    def field_displacement(self, element: Element, port: int) -> Sym:
+        """The state q of an IR-field's port: the integral of its flow."""
+        return symbol(f"q_{element.name}.{port}", "state")
+
     def state_symbol(self, element: Element) -> Sym:
         prefix = "p" if element.kind == "I" else "q"
         return symbol(f"{prefix}_{element.name}", "state")
@@ -476,6 +511,12 @@ class _Derivation:
                 StateVariable(self.state_symbol(element).name, element.name, kind, element.initial)
             )
             derivatives.append(self.value(bond, "e" if element.kind == "I" else "f"))
+        for element in graph.elements.values():
+            if element.kind == "IR" and element.displacements:
+                for k, bond in enumerate(self.attached[element.name]):
+                    q = self.field_displacement(element, k)
+                    states.append(StateVariable(q.name, element.name, "displacement", 0.0))
+                    derivatives.append(self.value(bond, "f"))
         for name, (signal, initial) in graph.integrators.items():
             states.append(StateVariable(name, name, "integrator", initial))
             derivatives.append(self.resolve(signal))
@@ -486,6 +527,7 @@ class _Derivation:
         signals = {name: self.signal(name) for name in graph.detectors}
 
         imposed = [self._imposed(name) for name in self.accelerations]
+        imposed += [self.memo[(bond, "f")] for bond in self.field_rates]
         law_owners = [name for name, exprs in self.laws.items() for _ in exprs]
         laws = [expr for exprs in self.laws.values() for expr in exprs]
         everything = [*derivatives, *self.memo.values(), *signals.values(), *laws, *imposed]
@@ -521,7 +563,7 @@ class _Derivation:
             dissipated_power={
                 name: self._power(name, efforts, flows)
                 for name, e in graph.elements.items()
-                if e.kind in ("R", "Re")
+                if e.kind in ("R", "Re", "IR")
             },
             parameters=dict(graph.parameters),
             inputs={
@@ -548,7 +590,10 @@ class _Derivation:
 
     def _power(self, element: str, efforts: dict[str, Expr], flows: dict[str, Expr]) -> Expr:
         """Power into a one-port along its bond's half-arrow (out of a source); for a reaction
-        resistor, in through port 1 minus out through port 2."""
+        resistor, in through port 1 minus out through port 2; for an IR-field, in through all
+        its ports."""
+        if self.graph.elements[element].kind == "IR":
+            return add(*(efforts[b.name] * flows[b.name] for b in self.attached[element]))
         if self.graph.elements[element].kind == "Re":
             port1, port2 = self._ports(self.graph.elements[element])
             return efforts[port1.name] * flows[port1.name] - efforts[port2.name] * flows[port2.name]
@@ -642,14 +687,17 @@ class _Derivation:
     def _eliminate_dependent(
         self, states: list[StateVariable], exprs: list[Expr], imposed_all: list[Expr]
     ) -> list[Expr]:
-        names = tuple(sorted(self.accelerations))
+        rated = [(self.graph.elements[name], zeta) for name, zeta in self.accelerations.items()]
+        rated += list(self.field_rates.values())
+        names = tuple(sorted({element.name for element, _ in rated}))
+        what = " and ".join(kind for kind, there in (("the dependent storage", self.accelerations),
+                                                      ("the IR-fields", self.field_rates)) if there)
         state_symbols = [s.symbol for s in states]
         derivatives = exprs[: len(states)]
-        unknown_set = set(self.accelerations.values())
+        unknown_set = {zeta for _, zeta in rated}
         equations: list[Expr] = []
         zetas: list[Sym] = []
-        for (name, zeta), imposed in zip(self.accelerations.items(), imposed_all, strict=True):
-            element = self.graph.elements[name]
+        for (element, zeta), imposed in zip(rated, imposed_all, strict=True):
             if symbols_in(imposed, "unknown") & unknown_set:
                 raise DerivativeCausalityError(
                     f"the motion imposed on {element.label} depends on accelerations "
@@ -667,19 +715,19 @@ class _Derivation:
             solution = solve_affine(equations, zetas)
         except ZeroDivisionError:
             raise DerivativeCausalityError(
-                "the dependent storage elements " + ", ".join(names) + " cannot be eliminated "
+                f"{what} " + ", ".join(names) + " cannot be eliminated "
                 "(the system of their accelerations is singular)" + self._why_dependent(),
                 names,
             ) from None
         if solution is None:  # accelerations enter nonlinearly: Newton inside the RHS
-            where = f"the accelerations of the dependent storage {', '.join(names)}"
+            where = f"the accelerations of {what} {', '.join(names)}"
             residuals = [add(g, neg(z)) for g, z in zip(equations, zetas, strict=True)]
             solution = implicit_solution(_system_name("dependent"), residuals, zetas,
                                          description=where)  # fmt: skip
             self.newton_systems.append(where)
         for base in denominators(solution):
             self.divisions.setdefault(
-                base, (names, f"the elimination of the dependent storage {', '.join(names)}")
+                base, (names, f"the elimination of {what} {', '.join(names)}")
             )
         return substitute(exprs, dict(zip(zetas, solution, strict=True)))
 

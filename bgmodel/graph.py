@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, replace
 
-from bgmodel.elements import Element, ZeroJunction
+from bgmodel.elements import Element, FieldLaw, ZeroJunction
 from bgmodel.errors import BondGraphError
 from bgmodel.expr import Expr, Number, Sym, as_expr, substitute, symbol, symbols_in
 
@@ -261,9 +261,9 @@ class BondGraph:
         element = self.elements[name]
         info = element.info
         bonds = self._attached[name]
-        if info.ports is None:
+        if element.port_count is None:
             return {"in", "out"}
-        if len(bonds) >= info.ports:
+        if len(bonds) >= element.port_count:
             return set()
         if info.orientation == "through":
             taken = {"in" if b.head == name else "out" for b in bonds}
@@ -327,7 +327,7 @@ class BondGraph:
             at = self.ports.get(at, at)
             element = self.elements.get(at)
             common = "0" if kind == "De" else "1"
-            if element is None or not (element.kind == common or element.info.ports == 1):
+            if element is None or not (element.kind == common or element.port_count == 1):
                 what = "effort" if kind == "De" else "flow"
                 raise BondGraphError(
                     f"{kind} {name!r} must sit on a {common}-junction (its common {what}) or a "
@@ -369,15 +369,13 @@ class BondGraph:
         uses a name the graph does not define."""
         for element in self.elements.values():
             bonds = self._attached[element.name]
-            kind = element.info
-            if kind.ports is None:
+            ports = element.port_count
+            if ports is None:
                 if not bonds:
                     raise BondGraphError(f"junction {element.name!r} has no bonds")
                 continue
-            if len(bonds) != kind.ports:
-                raise BondGraphError(
-                    f"{element.label} needs {kind.ports} bond(s), has {len(bonds)}"
-                )
+            if len(bonds) != ports:
+                raise BondGraphError(f"{element.label} needs {ports} bond(s), has {len(bonds)}")
         known = {*self.parameters, *self.detectors, *self.integrators}
         for element in self.elements.values():
             value = element.value
@@ -422,6 +420,11 @@ class _PartRenaming:
             return None
         return lambda *args: self.expr(as_expr(law(*args)))
 
+    def field_law(self, law: FieldLaw | None) -> FieldLaw | None:
+        if law is None:
+            return None
+        return lambda *args: [self.expr(as_expr(e)) for e in law(*args)]
+
     def element(self, element: Element) -> Element:
         return replace(
             element,
@@ -430,5 +433,6 @@ class _PartRenaming:
             law=self.law(element.law),
             inverse_law=self.law(element.inverse_law),
             energy=self.law(element.energy),
+            field_law=self.field_law(element.field_law),
             default=None if element.name in self.bound else element.default,
         )

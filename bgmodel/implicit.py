@@ -239,7 +239,8 @@ class _Newton:
                 if n == 1:
                     step = [-r[0] / jac[0]]
                 else:
-                    step = list(np.linalg.solve(np.reshape(jac, (n, n)), np.negative(r)))
+                    solved = np.linalg.solve(np.reshape(jac, (n, n)), np.negative(r))
+                    step = solved.tolist()  # floats: the scalar code takes no numpy scalars
             except (ArithmeticError, np.linalg.LinAlgError):
                 return None
             if not all(math.isfinite(s) for s in step):

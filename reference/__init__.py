@@ -11,10 +11,10 @@ from ddxval.reference.robot import GraphStructure, build_robot_graph, robot_mode
 from ddxval.reference.simulator import SIMULATOR, ReferenceSimulator, simulate_reference
 
 __all__ = [
-    "GraphStructure",
     "CONTACT_LAWS",
     "SIMULATOR",
     "SOFT_EFFECTS",
+    "GraphStructure",
     "ReferenceOptions",
     "ReferenceSimulator",
     "build_robot_graph",
