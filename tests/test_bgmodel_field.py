@@ -70,6 +70,24 @@ def test_a_linear_field_has_its_law_on_its_bond_and_takes_its_power() -> None:
     assert eq.dependent == []  # the field keeps no state
 
 
+def test_a_field_reads_its_displacement_a_state_of_its_own() -> None:
+    # e = c f + k q on the block's junction: m x'' + c x' + k x = F, critically damped at
+    # m = 1 kg, k = 4 N/m, c = 4 N s/m (omega = 2 rad/s): from rest
+    # x = F/k (1 - (1 + omega t) exp(-omega t)).
+    g = BondGraph("spring")
+    g.add(Se("F", 1.0), OneJunction("1"), I("m", 1.0),
+          IR("spring", 1, lambda a, f, q: [4.0 * f[0] + 4.0 * q[0]], displacements=True))
+    g.bond("F", "1")
+    g.bond("1", "m")
+    g.bond("1", "spring")
+    eq = derive_equations(g)
+    assert [s.name for s in eq.states] == ["p_m", "q_spring.0"]
+    t = np.linspace(0.0, 4.0, 9)
+    result = simulate(eq, (0.0, 4.0), t_eval=t, rtol=1e-10, atol=1e-12)
+    expected = 0.25 * (1.0 - (1.0 + 2.0 * t) * np.exp(-2.0 * t))
+    assert np.max(np.abs(result.state("q_spring.0") - expected)) < 1e-9
+
+
 # A MuJoCo-like elliptic cone on (normal, tangential) ports (MuJoCo's "Computation" chapter,
 # soft constraints): jar = (a_n + B v_n - A0, a_t + B v_t), A0 = m g R_n the held sink's
 # spring (so that at rest f_n = D_n A0 = m g); D_n = 1/R_n, D_t = impratio D_n,
