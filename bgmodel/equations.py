@@ -56,6 +56,7 @@ from bgmodel.expr import (
     mul,
     neg,
     only_parameters,
+    positive,
     power,
     scale,
     solve_affine,
@@ -619,7 +620,7 @@ class _Derivation:
         where the states do not see it)."""
         result = []
         alternatives = self._alternatives()
-        bases = denominators(derivatives)
+        bases = [base for base in denominators(derivatives) if not positive(base)]
         seen = set(bases)
         bases += [d for d in self.divisions if only_parameters(d) and d not in seen]
         for base in bases:

@@ -870,6 +870,37 @@ def denominators(roots: Iterable[Expr]) -> list[Expr]:
     return list(seen)
 
 
+def positive(e: Expr) -> bool:
+    """Whether ``e`` > 0 whatever real values its symbols take, by its form alone: a positive
+    number, a sum of non-negative terms of which one is positive (x^2 + 1), products, powers,
+    square roots and exponentials of such: a denominator that is positive cannot vanish."""
+    return _lower_bound(e) == 1
+
+
+def _lower_bound(e: Expr) -> int:
+    """1: e > 0 by its form; 0: e >= 0; -1: not known."""
+    if isinstance(e, Const):
+        return 1 if e.value > 0 else 0 if e.value == 0 else -1
+    if isinstance(e, Pow):
+        base = _lower_bound(e.base)
+        if base == 1:
+            return 1
+        if isinstance(e.exponent, int) and e.exponent % 2 == 0:  # x^-2 > 0 wherever finite
+            return 0 if e.exponent > 0 else 1
+        return 0 if base == 0 and e.exponent > 0 else -1
+    if isinstance(e, (Add, Mul)):
+        bounds = [_lower_bound(part) for part in (e.terms if isinstance(e, Add) else e.factors)]
+        if min(bounds) < 0:
+            return -1
+        return max(bounds) if isinstance(e, Add) else min(bounds)
+    if isinstance(e, Func) and e.function.name == "exp":
+        return 1
+    if isinstance(e, Func) and e.function.name in ("sqrt", "abs"):
+        inner = _lower_bound(e.args[0])
+        return inner if e.function.name == "sqrt" else max(inner, 0)
+    return -1
+
+
 # ----------------------------------------------------------------------------- printing
 
 _GREEK = {
@@ -1078,6 +1109,7 @@ __all__ = [
     "neg",
     "only_parameters",
     "piecewise",
+    "positive",
     "postorder",
     "power",
     "sign",

@@ -27,8 +27,10 @@ from bgmodel.expr import (
     diff,
     exp,
     piecewise,
+    positive,
     sin,
     solve_affine,
+    sqrt,
     symbol,
     tanh,
     user_function,
@@ -217,3 +219,26 @@ def test_state_equations_to_sympy_equal_the_hand_derivation() -> None:
     p, U, r, L = (sympy.Symbol(n, real=True) for n in ("p_L", "U", "r", "L"))
     assert list(equations) == [p]
     assert sympy.simplify(equations[p] - (U - r * p / L)) == 0
+
+
+def test_positive_by_form_is_only_what_no_real_value_can_make_zero() -> None:
+    # x^2 + 1 >= 1 and sqrt(x^2 + y^2 + 1e-200) >= 1e-100 for every real x, y; exp > 0; a
+    # product or power of positive factors is positive. x^2, |x|, x + 1, x^2 - 1 and
+    # a x^2 + 1 (a may be negative) can each be zero.
+    for e in (x * x + 1.0, sqrt(x * x + y * y + 1e-200), exp(x), 2.0 * exp(x) * (x * x + 1.0),
+              (y * y + 3.0) ** -1.5):  # fmt: skip
+        assert positive(e), e
+    for e in (x * x, abs(x), x + 1.0, x * x - 1.0, a * x * x + 1.0, sqrt(x), const(0.0)):
+        assert not positive(e), e
+
+
+def test_a_denominator_positive_by_form_is_not_watched() -> None:
+    # e = F / (v^2 + 1) on the block's junction: m dv/dt = F - F / (v^2 + 1) divides by
+    # v^2 + 1 >= 1, which no state can make zero: nothing to watch along a run.
+    g = BondGraph("soft spot")
+    g.add(Se("F", 1.0), OneJunction("1"), I("m", 1.0),
+          R("r", effort_of_flow=lambda f: 1.0 / (f * f + 1.0)))
+    g.bond("F", "1")
+    g.bond("1", "m")
+    g.bond("1", "r")
+    assert [d.expr for d in derive_equations(g).denominators if d.varies] == []
