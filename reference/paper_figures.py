@@ -141,13 +141,25 @@ def write_soft_robot_drawing(out_dir: Path) -> Path:
                       "side-slip, contact inertia)")  # fmt: skip
 
 
+def write_cone_robot_drawing(out_dir: Path) -> Path:
+    """Draw the robot with MuJoCo's friction cone in the graph, one IR-field per wheel (the
+    height held, ``reference.cone_field``), to ``fig2_bond_graph_cone.png``."""
+    effects = SOFT_EFFECTS[:3]
+    graph = build_robot_graph(GraphStructure("soft", effects, cone_field=True))
+    return draw(graph, Path(out_dir) / "fig2_bond_graph_cone.png",
+                positions=robot_layout("soft", effects, cone_field=True),
+                title="The robot with MuJoCo's friction cone: each wheel's rows one IR-field "
+                      "(height held)")  # fmt: skip
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Command line: write Figs. 2, 4, 5, 6 to ``--out`` and print their paths."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out/paper_figures"),
                         help="output directory (default: out/paper_figures)")  # fmt: skip
     args = parser.parse_args(argv)
-    drawings = [write_robot_drawing(args.out), write_soft_robot_drawing(args.out)]
+    drawings = [write_robot_drawing(args.out), write_soft_robot_drawing(args.out),
+                write_cone_robot_drawing(args.out)]  # fmt: skip
     for path in [*drawings, *write_paper_figures(args.out)]:
         print(path)
 

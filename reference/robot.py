@@ -50,7 +50,7 @@ Contact laws for the resistor S (``ReferenceOptions.contact_law``):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 
 from bgmodel.elements import GY, MGY, MTF, TF, I, Input, OneJunction, R, Se, ZeroJunction
@@ -59,9 +59,11 @@ from bgmodel.expr import Expr, Sym, const, cos, sin, symbol, tanh
 from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
+from ddxval.reference.cone_field import wheel_cone
 from ddxval.reference.options import (
     CONE_EFFECTS,
     CONTACT_LAWS,
+    EFFECT_NEEDS,
     SOFT_EFFECTS,
     ContactLaw,
     ReferenceOptions,
@@ -229,6 +231,10 @@ class GraphStructure:
         pitch_transfer: the loads carry the pitch transfer.
         roll_lateral_force: the roll transfer takes the lateral force.
         roll_heave: the roll heaves the chassis.
+        cone_field: the soft law's friction cone in the graph, the chassis' height held: each
+            wheel's creep and contact inertia rows become one IR-field projecting their force
+            onto MuJoCo's elliptic cone (``reference.cone_field``; needs the rolling radius,
+            side-slip and contact inertia on the planar chassis).
     """
 
     contact_law: ContactLaw = "paper"
@@ -241,12 +247,20 @@ class GraphStructure:
     pitch_transfer: bool = False
     roll_lateral_force: bool = False
     roll_heave: bool = False
+    cone_field: bool = False
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
             raise ValueError(
                 f"contact_law = {self.contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}"
             )
+        if not self.cone_field:
+            return
+        needed = set(EFFECT_NEEDS["friction_cone"])
+        planar = replace(self, cone_field=False) == GraphStructure("soft", self.soft_effects)
+        if not (needed <= set(self.graph_effects) and planar):
+            raise ValueError("the cone field needs the soft law with "
+                             f"{', '.join(sorted(needed))} on the planar chassis")  # fmt: skip
 
     @property
     def graph_effects(self) -> tuple[SoftEffect, ...]:
@@ -290,7 +304,7 @@ def build_robot_graph(
     """
     contact_law, effects = structure.contact_law, structure.graph_effects
     p = parameters
-    g = BondGraph(_graph_name(contact_law, effects))
+    g = BondGraph(_graph_name(contact_law, effects, structure.cone_field))
     shared = {name: g.param(name, getattr(p, field)) for name, field in PARAMETER_FIELDS.items()}
     vs = g.param("v_s", slip_scale_m_s)
     lever = shared["r"]
@@ -298,6 +312,7 @@ def build_robot_graph(
         lever = g.param("rho", p.wheel_radius_m)
         creep = g.param("c", 1.0)
         contact_mass = g.param("m_c", 1.0)
+        cone = (contact_mass, creep, g.param("impratio", 1.0), shared["mu"], g.param("a_n", 0.0))
     bind = {"m": shared["m"], "Iz": shared["Iz"]}
     if structure.cm_offset:
         bind["d"] = g.param("d", 0.0)
@@ -311,7 +326,9 @@ def build_robot_graph(
     for side, part in SIDES.items():
         g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side].lever})
         _join_wheel(g, side, part, shared["l"])
-        if contact_law == "soft":
+        if structure.cone_field:
+            _cone_wheel(g, side, cone)
+        elif contact_law == "soft":
             _soft_wheel(g, side, levers[side], (creep, contact_mass, shared["l"]),
                         creep_coefficients, structure)  # fmt: skip
         elif contact_law != "rigid":
@@ -320,6 +337,17 @@ def build_robot_graph(
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
     return g
+
+
+def _cone_wheel(g: BondGraph, side: str, coefficients: tuple[Expr, ...]) -> None:
+    """One wheel's friction cone, an IR-field on its 0_F (port ``slip``) and the chassis' 1_u
+    (port ``lateral``) in place of its creep and contact inertia rows (``reference.cone_field``;
+    ``coefficients`` m_c, c, impratio, mu, a_n)."""
+    field = wheel_cone(f"cone{side}", coefficients, chassis_signal("v"),  # type: ignore[arg-type]
+                       chassis_signal("theta_dot"))  # fmt: skip
+    g.add(field)
+    g.bond(f"0_F{side}", field.name, name=f"slip{side}")
+    g.bond(f"{CHASSIS}.lateral", field.name, name=f"lat{side}")
 
 
 def _join_wheel(g: BondGraph, side: str, part: str, half_axle: Expr) -> None:
@@ -482,8 +510,9 @@ def _load_terms(g: BondGraph, side_slip: bool, pitch: bool, lateral_force: bool,
     return transfer, common
 
 
-def _graph_name(contact_law: str, effects: tuple[str, ...]) -> str:
+def _graph_name(contact_law: str, effects: tuple[str, ...], cone: bool = False) -> str:
     extra = f": creep + {', '.join(effects)}" if effects else ""
+    extra += ", friction cone (height held)" if cone else ""
     return f"differential-drive robot ({contact_law} contact{extra})"
 
 
@@ -631,6 +660,9 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         )
         values["c"] = contact.creep_damping_N_s_per_m
         values["m_c"] = contact.contact_mass_kg
+        if "friction_cone" in options.soft_effects:  # the cone field's (``cone_field``)
+            values["impratio"] = options.soft.impratio
+            values["a_n"] = options.soft.stiffness_1_s2 * contact.impedance * contact.sink_m
         if options.roll_transfer:
             values |= roll_values(parameters, options)
         if options.sink_lag_s > 0.0:
@@ -690,15 +722,19 @@ def pitch_values(parameters: RobotParameters, options: ReferenceOptions) -> dict
     return values
 
 
-def robot_layout(
-    contact_law: ContactLaw = "paper", soft_effects: tuple[SoftEffect, ...] = ()
-) -> dict[str, tuple[float, float]]:
+CONE_PLACES = ((11.8, -5.4), (12.6, -4.0))
+"""Where ``robot_layout`` draws the wheels' cone fields."""
+
+
+def robot_layout(contact_law: ContactLaw = "paper", soft_effects: tuple[SoftEffect, ...] = (),
+                 cone_field: bool = False) -> dict[str, tuple[float, float]]:  # fmt: skip
     """Drawing positions echoing the paper's Fig. 2: left motor-wheel chain on top, right
     below; between them the chassis, 1_theta on the left (reached from both contacts through
     TF:l) and 1_v on the right, so that no bond crosses another; inertial-frame outputs to
     the right of 1_v; the soft law's lateral junction 1_u below them, its six contact
-    elements on an arc beneath it."""
-    inertia = contact_law == "soft" and "contact_inertia" in soft_effects
+    elements on an arc beneath it; with ``cone_field`` each wheel's cone in their place, beneath
+    1_u (wheel 1's reached past the chassis' left)."""
+    inertia = contact_law == "soft" and "contact_inertia" in soft_effects and not cone_field
     where: dict[str, tuple[float, float]] = {}
     for (side, part), y in zip(SIDES.items(), (3.0, -3.0), strict=True):
         up = 1.0 if y > 0 else -1.0
@@ -743,6 +779,7 @@ def robot_layout(
     for name, degrees in arc:
         angle = math.radians(degrees)
         where[name] = (centre[0] + 2.0 * math.cos(angle), centre[1] + 1.7 * math.sin(angle))
+    where |= dict(zip(("cone1", "cone2"), CONE_PLACES, strict=True)) if cone_field else {}
     for axis, y in (("x", -2.7), ("y", -3.7)):
         where[f"chassis.MTF_u{'sin' if axis == 'x' else 'cos'}"] = (17.6, y)
         where[f"chassis.1_{axis}u"] = (19.2, y)

@@ -76,7 +76,8 @@ def test_main_writes_and_prints_every_figure(
 ) -> None:
     main(["--out", str(tmp_path)])
     printed = capsys.readouterr().out.split()
-    expected = ["fig2_bond_graph.png", "fig2_bond_graph_soft.png", *FIGURE_SIZES_IN]
+    expected = ["fig2_bond_graph.png", "fig2_bond_graph_soft.png", "fig2_bond_graph_cone.png",
+                *FIGURE_SIZES_IN]  # fmt: skip
     assert [Path(p).name for p in printed] == expected
     assert all(Path(p).is_file() for p in printed)
 
