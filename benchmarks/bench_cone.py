@@ -1,10 +1,13 @@
-"""Cost of the reference's cone law (``reference.cone``) against the graph's soft law.
+"""Cost of the reference's cone law (``reference.cone``) against the graph's soft law, and of
+the friction cone built in the graph (``reference.cone_field``) against the cone law.
 
 A budgeted sweep point re-simulates the reference once per budget step; the cone law adds two
 (``friction cone``, ``normal dynamics``). This times one 10 s scenario per case at the budget's
-tolerances (``compare.budget.BUDGET_RTOL``), the graph's soft law (three effects) and the cone
-law (all five), and prints the wall time, right-hand sides and their ratio. One run: the
-machine is shared, so the ratio (same load for both) says more than the seconds.
+tolerances (``compare.budget.BUDGET_RTOL``): the graph's soft law (three effects), the cone law
+with the height held (four) and the graph's cone field (the same equations, the height held),
+and the cone law (all five), and prints the wall time, right-hand sides and the ratios. The
+runs alternate, each law's median of ``--repeat``: the machine is shared, so the ratio (under
+the same load for both) says more than the seconds.
 
     python benchmarks/bench_cone.py [--method LSODA] [--repeat 3]
 """
@@ -15,11 +18,15 @@ import argparse
 import dataclasses
 import statistics
 import time
+from collections.abc import Callable
 
+from bgmodel import simulate
 from ddxval.compare.analysis.budget import BUDGET_ATOL, BUDGET_RTOL
 from ddxval.compare.inputs.scenario_file import builtin_scenario
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
+from ddxval.reference.robot import GraphStructure, parameter_values, robot_model
 from ddxval.reference.simulator import simulate_reference
+from ddxval.scenario import Scenario
 from ddxval.voltage import Constant
 
 CASES = {
@@ -27,6 +34,27 @@ CASES = {
     "skid (-10/15 V, mu 0.1)": (-10.0, 15.0, 0.1),
     "spin (-15/15 V, mu 0.1)": (-15.0, 15.0, 0.1),
 }
+CONE_FIELD = GraphStructure("soft", SOFT_EFFECTS[:3], cone_field=True)
+
+
+def _options(effects: tuple[str, ...], method: str) -> ReferenceOptions:
+    return ReferenceOptions(contact_law="soft", soft_effects=effects, method=method,  # type: ignore[arg-type]
+                            rtol=BUDGET_RTOL, atol=BUDGET_ATOL)  # fmt: skip
+
+
+def _reference(scenario: Scenario, options: ReferenceOptions) -> Callable[[], int]:
+    run = scenario.with_options("reference", options)
+    return lambda: simulate_reference(run).info["nfev"]
+
+
+def _cone_field(scenario: Scenario, options: ReferenceOptions) -> Callable[[], int]:
+    """The graph's cone field, run as ``simulate_reference`` runs the graph's laws."""
+    model = robot_model(CONE_FIELD)
+    values = parameter_values(scenario.parameters, options)
+    inputs = {"left.U": scenario.left_voltage, "right.U": scenario.right_voltage}
+    return lambda: simulate(model, (0.0, scenario.duration_s), parameters=values, inputs=inputs,
+                            t_eval=scenario.sample_times_s, method=options.method,
+                            rtol=options.rtol, atol=options.atol).nfev  # fmt: skip
 
 
 def main() -> None:
@@ -41,23 +69,26 @@ def main() -> None:
             parameters=base.parameters.replace(friction_coefficient=mu),
             left_voltage=Constant(left), right_voltage=Constant(right),
         )  # fmt: skip
-        timings = {}
-        for law, effects in (("graph soft law", SOFT_EFFECTS[:3]), ("cone law", SOFT_EFFECTS)):
-            options = ReferenceOptions(
-                contact_law="soft", soft_effects=effects, method=args.method,
-                rtol=BUDGET_RTOL, atol=BUDGET_ATOL,
-            )  # fmt: skip
-            run = scenario.with_options("reference", options)
-            walls = []
-            for _ in range(args.repeat):
+        runs = {
+            "graph soft law": _reference(scenario, _options(SOFT_EFFECTS[:3], args.method)),
+            "cone law, held": _reference(scenario, _options(SOFT_EFFECTS[:4], args.method)),
+            "cone field, held": _cone_field(scenario, _options(SOFT_EFFECTS[:4], args.method)),
+            "cone law": _reference(scenario, _options(SOFT_EFFECTS, args.method)),
+        }
+        walls: dict[str, list[float]] = {law: [] for law in runs}
+        nfev: dict[str, int] = {}
+        for _ in range(args.repeat):
+            for law, run in runs.items():
                 start = time.perf_counter()
-                trajectory = simulate_reference(run)
-                walls.append(time.perf_counter() - start)
-            timings[law] = statistics.median(walls)
-            print(f"{label:36s} {law:15s} median {timings[law]:6.2f} s  "
-                  f"nfev {trajectory.info['nfev']}", flush=True)  # fmt: skip
-        ratio = timings["cone law"] / timings["graph soft law"]
-        print(f"{label:36s} cone / graph: {ratio:.2f}")
+                nfev[law] = run()
+                walls[law].append(time.perf_counter() - start)
+        timings = {law: statistics.median(w) for law, w in walls.items()}
+        for law in runs:
+            print(f"{label:36s} {law:17s} median {timings[law]:6.2f} s  nfev {nfev[law]}",
+                  flush=True)  # fmt: skip
+        print(f"{label:36s} cone law / graph soft law: "
+              f"{timings['cone law'] / timings['graph soft law']:.2f}; cone field / cone law, "
+              f"held: {timings['cone field, held'] / timings['cone law, held']:.2f}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -279,7 +279,7 @@ class _Derivation:
         self.loop_unknowns: dict[tuple[str, str], Sym] = {}
         self.loop_equations: dict[Sym, Expr] = {}
         self.accelerations: dict[str, Sym] = {}
-        self.field_rates: dict[str, tuple[Element, Sym]] = {}  # bond -> its IR-field, zeta
+        self.field_rates: dict[Sym, tuple[Element, Expr]] = {}  # zeta -> IR-field, its flow
         self.field_efforts: dict[str, dict[str, Expr]] = {}  # IR-field -> bond -> effort
         self.inverted: dict[str, Expr] = {}
         self.divisions: dict[Expr, tuple[tuple[str, ...], str]] = {}
@@ -398,12 +398,14 @@ class _Derivation:
         with the dependent storage's accelerations), flow and displacement."""
         if element.name not in self.field_efforts:
             ports = self.attached[element.name]
-            rates = []
-            for k, port in enumerate(ports):
-                zeta = symbol(f"df_{element.name}.{k}/dt", "unknown")
-                self.field_rates[port.name] = (element, zeta)
-                rates.append(zeta)
             flows = tuple(self.value(port, "f") for port in ports)
+            rates = []
+            for k, flow in enumerate(flows):  # ports of one flow (any field's) share its rate
+                zeta = next((z for z, (_, f) in self.field_rates.items() if f is flow), None)
+                if zeta is None:
+                    zeta = symbol(f"df_{element.name}.{k}/dt", "unknown")
+                    self.field_rates[zeta] = (element, flow)
+                rates.append(zeta)
             moved = tuple(self.field_displacement(element, k) for k in range(len(ports))
                           if element.displacements)  # fmt: skip
             law = element.field_law
@@ -528,7 +530,7 @@ class _Derivation:
         signals = {name: self.signal(name) for name in graph.detectors}
 
         imposed = [self._imposed(name) for name in self.accelerations]
-        imposed += [self.memo[(bond, "f")] for bond in self.field_rates]
+        imposed += [flow for _, flow in self.field_rates.values()]
         law_owners = [name for name, exprs in self.laws.items() for _ in exprs]
         laws = [expr for exprs in self.laws.values() for expr in exprs]
         everything = [*derivatives, *self.memo.values(), *signals.values(), *laws, *imposed]
@@ -689,7 +691,7 @@ class _Derivation:
         self, states: list[StateVariable], exprs: list[Expr], imposed_all: list[Expr]
     ) -> list[Expr]:
         rated = [(self.graph.elements[name], zeta) for name, zeta in self.accelerations.items()]
-        rated += list(self.field_rates.values())
+        rated += [(element, zeta) for zeta, (element, _) in self.field_rates.items()]
         names = tuple(sorted({element.name for element, _ in rated}))
         what = " and ".join(kind for kind, there in (("the dependent storage", self.accelerations),
                                                       ("the IR-fields", self.field_rates)) if there)

@@ -13,10 +13,10 @@ output grids, analytic Jacobians, further differentiation) treats them as ordina
   right-hand side calls ask for nearby roots), with a backtracking line search on the scaled
   residual (a step that makes F non-finite, e.g. exp overflowing, or larger is halved), and one
   cold restart from the guess. Converged when every |F_i| is within 64 machine epsilons of the
-  sum of the magnitudes of its terms (the rounding level of F_i itself; no absolute scale is
-  assumed, so currents of pA and forces of kN converge alike), or the step is at the rounding
-  level of z. Otherwise ``ImplicitSolveError`` names the system (and, from ``simulate``, the
-  time).
+  sum of the magnitudes of its terms, through products and piecewise laws (the rounding level
+  of F_i itself; no absolute scale is assumed, so currents of pA and forces of kN converge
+  alike), or the step is at the rounding level of z. Otherwise ``ImplicitSolveError`` names
+  the system (and, from ``simulate``, the time).
 - **derivatives** (implicit function theorem): dz/da = -(dF/dz)^-1 dF/da at the root, as
   expressions of the Z_i themselves, so Jacobians of the state equations stay analytic.
 
@@ -38,12 +38,16 @@ from bgmodel.expr import (
     Add,
     Expr,
     Function,
+    Mul,
+    Piecewise,
     Sym,
     absolute,
     add,
     apply,
     diff,
     gauss_jordan,
+    mul,
+    piecewise,
     substitute,
     symbol,
     symbols_in,
@@ -153,9 +157,25 @@ class _Partials:
 
 
 def _magnitude(residual: Expr) -> Expr:
-    """The sum of the magnitudes of a residual's terms: the scale of its rounding."""
-    terms = residual.terms if isinstance(residual, Add) else (residual,)
-    return add(*(absolute(t) for t in terms))
+    """The scale of a residual's rounding: the magnitudes of its terms summed, through the
+    factors of products and the pieces of piecewise laws (terms that cancel inside a factor,
+    (a - b) / m, round at the scale of a and b, not of their difference)."""
+    memo: dict[Expr, Expr] = {}
+
+    def scale(e: Expr) -> Expr:
+        if e not in memo:
+            if isinstance(e, Add):
+                memo[e] = add(*(scale(t) for t in e.terms))
+            elif isinstance(e, Mul):
+                memo[e] = mul(*(scale(f) for f in e.factors))
+            elif isinstance(e, Piecewise):
+                memo[e] = piecewise(*((scale(v), c) for v, c in zip(e.values, e.conditions,
+                                      strict=True)), otherwise=scale(e.otherwise))  # fmt: skip
+            else:
+                memo[e] = absolute(e)
+        return memo[e]
+
+    return scale(residual)
 
 
 def _solve_symbolic(matrix: list[list[Expr]], rhs: list[Expr]) -> list[Expr]:
@@ -163,6 +183,26 @@ def _solve_symbolic(matrix: list[list[Expr]], rhs: list[Expr]) -> list[Expr]:
     if len(rhs) == 1:
         return [rhs[0] / matrix[0][0]]
     return gauss_jordan(matrix, rhs)
+
+
+def _newton_step(jac: list[float], r: list[float], n: int) -> list[float]:
+    """-J^-1 r on floats (J row by row in ``jac``): Gaussian elimination with partial pivoting,
+    in Python, as these systems are small and numpy's per-call overhead would be most of the
+    cost; raises ZeroDivisionError where J is singular."""
+    rows = [[*jac[i * n : (i + 1) * n], -r[i]] for i in range(n)]
+    for col in range(n):
+        pivot = max(range(col, n), key=lambda i: abs(rows[i][col]))
+        rows[col], rows[pivot] = rows[pivot], rows[col]
+        head = rows[col]
+        for row in rows[col + 1 :]:
+            factor = row[col] / head[col]
+            for k in range(col, n + 1):
+                row[k] -= factor * head[k]
+    step = [0.0] * n
+    for i in reversed(range(n)):
+        row = rows[i]
+        step[i] = (row[n] - sum(row[k] * step[k] for k in range(i + 1, n))) / row[i]
+    return step
 
 
 class _Newton:
@@ -236,12 +276,8 @@ class _Newton:
             if not math.isfinite(merit):
                 return None
             try:
-                if n == 1:
-                    step = [-r[0] / jac[0]]
-                else:
-                    solved = np.linalg.solve(np.reshape(jac, (n, n)), np.negative(r))
-                    step = solved.tolist()  # floats: the scalar code takes no numpy scalars
-            except (ArithmeticError, np.linalg.LinAlgError):
+                step = _newton_step(jac, r, n)
+            except ArithmeticError:  # a singular Jacobian
                 return None
             if not all(math.isfinite(s) for s in step):
                 return None

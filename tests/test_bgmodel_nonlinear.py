@@ -147,6 +147,16 @@ def test_a_two_unknown_system_is_solved_jointly() -> None:
     assert xs == pytest.approx(np.sqrt(w), rel=1e-14) and ys == pytest.approx(w**1.5, rel=1e-14)
 
 
+def test_a_system_whose_jacobian_needs_pivoting_is_solved_on_floats() -> None:
+    # z2 = a, z1^3 + z1 = 2 z2 + 8 (a = 1: z1^3 + z1 = 10, z1 = 2): dF/dz has a zero on its
+    # diagonal, [[0, 1], [3 z1^2 + 1, -2]], so the elimination must swap its rows.
+    a = symbol("a", "param")
+    z1, z2 = symbol("z1", "unknown"), symbol("z2", "unknown")
+    roots = implicit_solution("pivot", [z2 - a, z1**3 + z1 - 2.0 * z2 - 8.0], [z1, z2])
+    f = compile_function("h", roots, [], ["a"], [], "scalar")
+    assert f(0.0, [], [1.0], []) == pytest.approx((2.0, 1.0), rel=1e-15)
+
+
 def test_a_multiport_law_of_coupled_resistors_is_solved_inside_the_rhs() -> None:
     # A contact-like law in two resistors that read each other through detectors: friction
     # F_t = mu N tanh(v / v_s) on the sliding mass, and a normal load N = m g + k F_t^2 that
