@@ -169,6 +169,39 @@ def test_above_the_cone_the_block_slides_on_it() -> None:
     assert np.allclose(normal, C_MID * (MU_F * jar_t + A0), rtol=1e-9)
 
 
+def test_on_a_free_normal_row_the_sliding_block_decelerates_by_mu_m_g() -> None:
+    # The block's height now moves: 1_n holds I:m and its weight Se:-m g, and the normal row's
+    # reference acceleration has a spring, jar_n = a_n + B v_n + K z (z the normal port's
+    # displacement, from the rest sink z0 = -m g R_n / K where -D_n jar_n = m g). Pushed by
+    # F = 2 mu_f m g it slides on the cone: m a_t = F - mu_f f_n and m a_n = f_n - m g give
+    # a_t = (F - mu_f m g)/m - mu_f a_n. The middle zone is linear, so the transient decays
+    # (time constant about 30 ms) to the regime a_n = 0: f_n = m g, a_t = (F - mu_f m g)/m
+    # = 4.905 m/s^2 exactly, and f_n = C (mu_f (a_t + B v_t) - B v_n - K z) constant needs
+    # mu_f B a_t = K v_n: the block rises at v_n = mu_f B a_t / K = 98.1 mm/s (MuJoCo's lift).
+    stiffness = 2500.0  # 1/s^2
+
+    def cone(a: tuple[Expr, ...], f: tuple[Expr, ...], q: tuple[Expr, ...]) -> list[Expr]:
+        # _cone's law with the spring K z in place of its held row's -A0
+        return _cone((a[0] + stiffness * q[0] + A0, a[1]), f, q)
+
+    force = 2.0 * MU_F * MASS * GRAVITY
+    g = BondGraph("sliding block")
+    g.add(Se("W", -MASS * GRAVITY), OneJunction("1_n"), I("m_n", MASS), Se("F", force),
+          OneJunction("1_t"), I("m", MASS), IR("floor", 2, cone, displacements=True))  # fmt: skip
+    for tail, head, name in (("W", "1_n", None), ("1_n", "m_n", None), ("1_n", "floor", "normal"),
+                             ("F", "1_t", None), ("1_t", "m", None),
+                             ("1_t", "floor", "tangent")):  # fmt: skip
+        g.bond(tail, head, name)
+    t = np.linspace(0.0, 1.0, 11)
+    rest = -MASS * GRAVITY * R_N / stiffness
+    run = simulate(derive_equations(g), (0.0, 1.0), x0={"q_floor.0": rest}, t_eval=t,
+                   rtol=1e-11, atol=1e-14)  # fmt: skip
+    sliding = (force - MU_F * MASS * GRAVITY) / MASS
+    assert (run.flow("m")[-1] - run.flow("m")[-2]) / 0.1 == pytest.approx(sliding, rel=1e-8)
+    assert run.flow("m_n")[-1] == pytest.approx(MU_F * DAMPING * sliding / stiffness, rel=1e-8)
+    assert -run.effort("normal")[-1] == pytest.approx(MASS * GRAVITY, rel=1e-8)
+
+
 def test_a_field_whose_port_flows_nothing_imposes_is_refused() -> None:
     # Se:F -> 1 -> IR: both bonds give the junction an effort, none its flow.
     g = BondGraph("unheld")
