@@ -116,7 +116,8 @@ def implicit_solution(
 def _newton_solver(name: str, description: str, residuals: Sequence[Expr],
                    unknowns: Sequence[Sym], args: list[Sym],
                    guess: Sequence[float] | None) -> _Newton:  # fmt: skip
-    """Residuals, their magnitudes and dF/dz compiled on positional variables (z..., a...)."""
+    """Residuals, their magnitudes and dF/dz compiled on positional variables (z..., a...): on
+    arrays in one function, on floats dF/dz apart (a converged point needs none)."""
     n = len(unknowns)
     jacobian = [diff(r, z) for r in residuals for z in unknowns]
     magnitudes = [_magnitude(r) for r in residuals]
@@ -124,10 +125,12 @@ def _newton_solver(name: str, description: str, residuals: Sequence[Expr],
     renamed = substitute([*residuals, *magnitudes, *jacobian],
                          dict(zip((*unknowns, *args), plain, strict=True)))  # fmt: skip
     names = [s.name for s in plain]
-    scalar = compile_function(f"newton_{name}", renamed, names, [], [], "scalar")
+    values = compile_function(f"newton_{name}", renamed[: 2 * n], names, [], [], "scalar")
+    slopes = compile_function(f"newton_{name}_dz", renamed[2 * n :], names, [], [], "scalar")
     vector = compile_function(f"newton_{name}", renamed, names, [], [], "numpy")
-    return _Newton(name, description, n, [a.name for a in args], scalar.evaluate,
-                   vector.evaluate, [0.0] * n if guess is None else [float(g) for g in guess])
+    return _Newton(name, description, n, [a.name for a in args], (values.evaluate,
+                   slopes.evaluate), vector.evaluate,
+                   [0.0] * n if guess is None else [float(g) for g in guess])  # fmt: skip
 
 
 class _Partials:
@@ -209,7 +212,8 @@ class _Newton:
     """Newton's method for one implicit system, on floats and on arrays."""
 
     def __init__(self, name: str, description: str, n: int, arg_names: list[str],
-                 scalar: object, vector: object, guess: list[float]) -> None:  # fmt: skip
+                 scalar: tuple[object, object], vector: object,
+                 guess: list[float]) -> None:  # fmt: skip
         self.name = name
         self.description = description
         self.n = n
@@ -234,10 +238,15 @@ class _Newton:
         value.__name__ = f"{self.name}_z{i}"
         return value
 
-    def _floats(self, z: list[float], args: tuple[float, ...]) -> tuple[list, list, list]:
+    def _floats(self, z: list[float], args: tuple[float, ...]) -> tuple[list, list]:
+        """The residuals and their magnitudes at z."""
         n = self.n
-        out = self.scalar(0.0, [*z, *args], (), ())  # type: ignore[operator]
-        return list(out[:n]), list(out[n : 2 * n]), list(out[2 * n :])
+        out = self.scalar[0](0.0, [*z, *args], (), ())  # type: ignore[operator]
+        return list(out[:n]), list(out[n:])
+
+    def _jacobian(self, z: list[float], args: tuple[float, ...]) -> list[float]:
+        """dF/dz at z, row by row."""
+        return list(self.scalar[1](0.0, [*z, *args], (), ()))  # type: ignore[operator]
 
     @staticmethod
     def _measures(r: list[float], mag: list[float], weight: list[float]) -> tuple[float, bool]:
@@ -265,7 +274,7 @@ class _Newton:
     def _newton_floats(self, z: list[float], args: tuple[float, ...]) -> list[float] | None:
         n = self.n
         try:
-            r, mag, jac = self._floats(z, args)
+            r, mag = self._floats(z, args)
         except (ArithmeticError, ValueError):
             return None
         weight = [m if m > 0.0 and math.isfinite(m) else 1.0 for m in mag]
@@ -276,8 +285,8 @@ class _Newton:
             if not math.isfinite(merit):
                 return None
             try:
-                step = _newton_step(jac, r, n)
-            except ArithmeticError:  # a singular Jacobian
+                step = _newton_step(self._jacobian(z, args), r, n)
+            except (ArithmeticError, ValueError):  # a singular or non-finite Jacobian
                 return None
             if not all(math.isfinite(s) for s in step):
                 return None
@@ -287,7 +296,7 @@ class _Newton:
             for _ in range(MAX_HALVINGS):
                 trial = [zi + lam * si for zi, si in zip(z, step, strict=True)]
                 try:
-                    r_t, mag_t, jac_t = self._floats(trial, args)
+                    r_t, mag_t = self._floats(trial, args)
                     merit_t, converged_t = self._measures(r_t, mag_t, weight)
                 except (ArithmeticError, ValueError):
                     merit_t, converged_t = math.inf, False
@@ -300,7 +309,7 @@ class _Newton:
                 return None
             small = all(abs(lam * s) <= STEP_TOLERANCE * abs(zi)
                         for s, zi in zip(step, trial, strict=True))  # fmt: skip
-            z, r, mag, jac, merit, converged = trial, r_t, mag_t, jac_t, merit_t, converged_t
+            z, r, mag, merit, converged = trial, r_t, mag_t, merit_t, converged_t
             if small:
                 return z
         return z if converged else None
