@@ -14,7 +14,9 @@ with the same equations where the contact is inside the cone. The engine provide
 the modes below, their guarded transitions, the known landing time and the sliding mode's
 Filippov combination are ``bgmodel.hybrid``'s (``simulate_hybrid``, ``filippov_sliding``); the
 MuJoCo primal cone problem at each right-hand side stays outside it, solved by
-``reference.robot_cone_solver`` in plain floats.
+``reference.robot_cone_solver`` in plain floats. With the height held the same law is also
+built in the bond graph, one IR-field per wheel (``reference.cone_field``: the same right-hand
+side to round-off); the normal dynamics are this module's alone.
 
 Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones; C source
 ``engine_core_constraint.c``: ``getimpedance``, ``mj_makeImpedance``, ``mj_referenceConstraint``,
