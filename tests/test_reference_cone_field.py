@@ -105,10 +105,10 @@ def test_the_graphs_cone_runs_the_cone_laws_trajectory(name: str, duration_s: fl
     # The same equations (above) integrated by RK45 at rtol 1e-10: the cone law carries the
     # held height and its speed as two more (constant) states, which enter solve_ivp's RMS
     # error norm, so the two take different steps and agree to their integrators' error, not
-    # to round-off. Measured: final positions 3.7 pm (skid), 12.5 pm (spin), at most 5.8 pm,
-    # 13.8 pm along the runs, and 100 times that at rtol 1e-8 (0.92 nm, 0.41 nm: the error's
-    # scaling with rtol, which a difference of the equations would not have); the 15 s
-    # low-friction step 2.8 nm at most. Bound: 1e-10 m, rtol times the 1 m scale of the runs.
+    # to round-off. Measured, at most along the runs: 5.8 pm (skid), 12.6 pm (spin), 72 pm
+    # (the step's first 3 s, 1.05 m travelled), and about 100 times that at rtol 1e-8 (0.92 nm,
+    # 0.41 nm, 11 nm: the integrators' error scaling with rtol, which a difference of the
+    # equations would not have). Bound: 3e-10 m, a few times rtol times the metre travelled.
     scenario = dataclasses.replace(builtin_scenario(name), duration_s=duration_s)
     options = _options(rtol=1e-10)
     reference = simulate_reference(scenario.with_options("reference", options))
@@ -119,7 +119,7 @@ def test_the_graphs_cone_runs_the_cone_laws_trajectory(name: str, duration_s: fl
                    t_eval=scenario.sample_times_s, method="RK45", rtol=1e-10, atol=1e-12,
                    breakpoints=[b for b in breaks if 0.0 < b < duration_s])  # fmt: skip
     apart = np.hypot(run.state("chassis.x") - reference.x, run.state("chassis.y") - reference.y)
-    assert np.max(apart) < 1e-10
+    assert np.max(apart) < 3e-10
     travelled = np.hypot(reference.x[-1], reference.y[-1])
     assert travelled > 5e-3  # a run that moves: the skid drifts 41 mm, the spin 9.6 mm
 
