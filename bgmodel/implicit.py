@@ -13,10 +13,10 @@ output grids, analytic Jacobians, further differentiation) treats them as ordina
   right-hand side calls ask for nearby roots), with a backtracking line search on the scaled
   residual (a step that makes F non-finite, e.g. exp overflowing, or larger is halved), and one
   cold restart from the guess. Converged when every |F_i| is within 64 machine epsilons of the
-  sum of the magnitudes of its terms (the rounding level of F_i itself; no absolute scale is
-  assumed, so currents of pA and forces of kN converge alike), or the step is at the rounding
-  level of z. Otherwise ``ImplicitSolveError`` names the system (and, from ``simulate``, the
-  time).
+  sum of the magnitudes of its terms, through products and piecewise laws (the rounding level
+  of F_i itself; no absolute scale is assumed, so currents of pA and forces of kN converge
+  alike), or the step is at the rounding level of z. Otherwise ``ImplicitSolveError`` names
+  the system (and, from ``simulate``, the time).
 - **derivatives** (implicit function theorem): dz/da = -(dF/dz)^-1 dF/da at the root, as
   expressions of the Z_i themselves, so Jacobians of the state equations stay analytic.
 
@@ -38,12 +38,16 @@ from bgmodel.expr import (
     Add,
     Expr,
     Function,
+    Mul,
+    Piecewise,
     Sym,
     absolute,
     add,
     apply,
     diff,
     gauss_jordan,
+    mul,
+    piecewise,
     substitute,
     symbol,
     symbols_in,
@@ -112,7 +116,8 @@ def implicit_solution(
 def _newton_solver(name: str, description: str, residuals: Sequence[Expr],
                    unknowns: Sequence[Sym], args: list[Sym],
                    guess: Sequence[float] | None) -> _Newton:  # fmt: skip
-    """Residuals, their magnitudes and dF/dz compiled on positional variables (z..., a...)."""
+    """Residuals, their magnitudes and dF/dz compiled on positional variables (z..., a...): on
+    arrays in one function, on floats dF/dz apart (a converged point needs none)."""
     n = len(unknowns)
     jacobian = [diff(r, z) for r in residuals for z in unknowns]
     magnitudes = [_magnitude(r) for r in residuals]
@@ -120,10 +125,12 @@ def _newton_solver(name: str, description: str, residuals: Sequence[Expr],
     renamed = substitute([*residuals, *magnitudes, *jacobian],
                          dict(zip((*unknowns, *args), plain, strict=True)))  # fmt: skip
     names = [s.name for s in plain]
-    scalar = compile_function(f"newton_{name}", renamed, names, [], [], "scalar")
+    values = compile_function(f"newton_{name}", renamed[: 2 * n], names, [], [], "scalar")
+    slopes = compile_function(f"newton_{name}_dz", renamed[2 * n :], names, [], [], "scalar")
     vector = compile_function(f"newton_{name}", renamed, names, [], [], "numpy")
-    return _Newton(name, description, n, [a.name for a in args], scalar.evaluate,
-                   vector.evaluate, [0.0] * n if guess is None else [float(g) for g in guess])
+    return _Newton(name, description, n, [a.name for a in args], (values.evaluate,
+                   slopes.evaluate), vector.evaluate,
+                   [0.0] * n if guess is None else [float(g) for g in guess])  # fmt: skip
 
 
 class _Partials:
@@ -153,9 +160,25 @@ class _Partials:
 
 
 def _magnitude(residual: Expr) -> Expr:
-    """The sum of the magnitudes of a residual's terms: the scale of its rounding."""
-    terms = residual.terms if isinstance(residual, Add) else (residual,)
-    return add(*(absolute(t) for t in terms))
+    """The scale of a residual's rounding: the magnitudes of its terms summed, through the
+    factors of products and the pieces of piecewise laws (terms that cancel inside a factor,
+    (a - b) / m, round at the scale of a and b, not of their difference)."""
+    memo: dict[Expr, Expr] = {}
+
+    def scale(e: Expr) -> Expr:
+        if e not in memo:
+            if isinstance(e, Add):
+                memo[e] = add(*(scale(t) for t in e.terms))
+            elif isinstance(e, Mul):
+                memo[e] = mul(*(scale(f) for f in e.factors))
+            elif isinstance(e, Piecewise):
+                memo[e] = piecewise(*((scale(v), c) for v, c in zip(e.values, e.conditions,
+                                      strict=True)), otherwise=scale(e.otherwise))  # fmt: skip
+            else:
+                memo[e] = absolute(e)
+        return memo[e]
+
+    return scale(residual)
 
 
 def _solve_symbolic(matrix: list[list[Expr]], rhs: list[Expr]) -> list[Expr]:
@@ -165,11 +188,32 @@ def _solve_symbolic(matrix: list[list[Expr]], rhs: list[Expr]) -> list[Expr]:
     return gauss_jordan(matrix, rhs)
 
 
+def _newton_step(jac: list[float], r: list[float], n: int) -> list[float]:
+    """-J^-1 r on floats (J row by row in ``jac``): Gaussian elimination with partial pivoting,
+    in Python, as these systems are small and numpy's per-call overhead would be most of the
+    cost; raises ZeroDivisionError where J is singular."""
+    rows = [[*jac[i * n : (i + 1) * n], -r[i]] for i in range(n)]
+    for col in range(n):
+        pivot = max(range(col, n), key=lambda i: abs(rows[i][col]))
+        rows[col], rows[pivot] = rows[pivot], rows[col]
+        head = rows[col]
+        for row in rows[col + 1 :]:
+            factor = row[col] / head[col]
+            for k in range(col, n + 1):
+                row[k] -= factor * head[k]
+    step = [0.0] * n
+    for i in reversed(range(n)):
+        row = rows[i]
+        step[i] = (row[n] - sum(row[k] * step[k] for k in range(i + 1, n))) / row[i]
+    return step
+
+
 class _Newton:
     """Newton's method for one implicit system, on floats and on arrays."""
 
     def __init__(self, name: str, description: str, n: int, arg_names: list[str],
-                 scalar: object, vector: object, guess: list[float]) -> None:  # fmt: skip
+                 scalar: tuple[object, object], vector: object,
+                 guess: list[float]) -> None:  # fmt: skip
         self.name = name
         self.description = description
         self.n = n
@@ -194,10 +238,15 @@ class _Newton:
         value.__name__ = f"{self.name}_z{i}"
         return value
 
-    def _floats(self, z: list[float], args: tuple[float, ...]) -> tuple[list, list, list]:
+    def _floats(self, z: list[float], args: tuple[float, ...]) -> tuple[list, list]:
+        """The residuals and their magnitudes at z."""
         n = self.n
-        out = self.scalar(0.0, [*z, *args], (), ())  # type: ignore[operator]
-        return list(out[:n]), list(out[n : 2 * n]), list(out[2 * n :])
+        out = self.scalar[0](0.0, [*z, *args], (), ())  # type: ignore[operator]
+        return list(out[:n]), list(out[n:])
+
+    def _jacobian(self, z: list[float], args: tuple[float, ...]) -> list[float]:
+        """dF/dz at z, row by row."""
+        return list(self.scalar[1](0.0, [*z, *args], (), ()))  # type: ignore[operator]
 
     @staticmethod
     def _measures(r: list[float], mag: list[float], weight: list[float]) -> tuple[float, bool]:
@@ -225,7 +274,7 @@ class _Newton:
     def _newton_floats(self, z: list[float], args: tuple[float, ...]) -> list[float] | None:
         n = self.n
         try:
-            r, mag, jac = self._floats(z, args)
+            r, mag = self._floats(z, args)
         except (ArithmeticError, ValueError):
             return None
         weight = [m if m > 0.0 and math.isfinite(m) else 1.0 for m in mag]
@@ -236,11 +285,8 @@ class _Newton:
             if not math.isfinite(merit):
                 return None
             try:
-                if n == 1:
-                    step = [-r[0] / jac[0]]
-                else:
-                    step = list(np.linalg.solve(np.reshape(jac, (n, n)), np.negative(r)))
-            except (ArithmeticError, np.linalg.LinAlgError):
+                step = _newton_step(self._jacobian(z, args), r, n)
+            except (ArithmeticError, ValueError):  # a singular or non-finite Jacobian
                 return None
             if not all(math.isfinite(s) for s in step):
                 return None
@@ -250,7 +296,7 @@ class _Newton:
             for _ in range(MAX_HALVINGS):
                 trial = [zi + lam * si for zi, si in zip(z, step, strict=True)]
                 try:
-                    r_t, mag_t, jac_t = self._floats(trial, args)
+                    r_t, mag_t = self._floats(trial, args)
                     merit_t, converged_t = self._measures(r_t, mag_t, weight)
                 except (ArithmeticError, ValueError):
                     merit_t, converged_t = math.inf, False
@@ -263,7 +309,7 @@ class _Newton:
                 return None
             small = all(abs(lam * s) <= STEP_TOLERANCE * abs(zi)
                         for s, zi in zip(step, trial, strict=True))  # fmt: skip
-            z, r, mag, jac, merit, converged = trial, r_t, mag_t, jac_t, merit_t, converged_t
+            z, r, mag, merit, converged = trial, r_t, mag_t, merit_t, converged_t
             if small:
                 return z
         return z if converged else None
