@@ -434,7 +434,10 @@ class _Derivation:
         assert expr is not None
         if not depends_on(expr, "signal"):
             return expr
-        signals = symbols_in(expr, "signal")
+        # in the order of their names, not of the set's hashes (addresses, which change from
+        # run to run): the first signal resolved walks the graph first, and where that walk
+        # meets an algebraic loop decides which bond's variable becomes the loop's unknown
+        signals = sorted(symbols_in(expr, "signal"), key=lambda s: s.key)
         mapping: dict[Expr, Expr] = {s: self.signal(s.name) for s in signals}
         return substitute([expr], mapping)[0]
 
