@@ -1,0 +1,110 @@
+"""Speed of the engine's symbolic work for the free chassis' error budgets.
+
+    python benchmarks/bench_derive.py [--repeat 5] [--profile FILE]
+
+The budgets of ``free_two_casters_10_15`` and ``free_one_caster_10_15`` (the built-in suite)
+build a new bond graph for most of their stages; each is derived (causality, state equations),
+compiled and, on its first solve, differentiated (the analytic Jacobian) and given its other
+storage choices. That symbolic work, not the numerical solve, was most of those budgets' cost.
+
+Each round starts a fresh process (nothing derived is cached from a round before) that, for
+every distinct model of those stages (``reference.robot.model_key``), times
+``robot_model`` (graph, equations, compiled right-hand side) and a 20 ms solve of the stage
+(the Jacobian, the storage switcher and the watches, compiled on the first solve, and a few
+steps). Prints each model's median and the medians of the total. ``--profile FILE`` writes
+one round's cProfile statistics instead (``python -m pstats FILE``). ``--fingerprint`` prints,
+instead of times, a SHA-256 of every source the round's code generation produced, in order:
+a faster engine must print the same (the same expressions compiled to the same code), e.g.
+``other/.venv/bin/python benchmarks/bench_derive.py --fingerprint`` for another tree's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import hashlib
+import json
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import replace
+
+SCENARIOS = ("free_two_casters_10_15", "free_one_caster_10_15")
+SOLVE_S = 0.02
+"""Simulated time of each stage's solve: enough for the first solve's compilation, a few
+steps of numerics."""
+
+
+def one_round() -> dict[str, float]:
+    """Each distinct stage model's seconds (derive + compile + a short first solve), in the
+    order the budgets meet them."""
+    from ddxval.compare.analysis.budget import budget_stages
+    from ddxval.compare.inputs.scenario_file import builtin_scenario
+    from ddxval.reference.robot import model_key, robot_model
+    from ddxval.reference.simulator import reference_options, simulate_reference
+
+    times: dict[str, float] = {}
+    for name in SCENARIOS:
+        for step, stage in budget_stages(builtin_scenario(name)):
+            key = model_key(reference_options(stage))
+            start = time.perf_counter()
+            robot_model(*key)
+            simulate_reference(replace(stage, duration_s=SOLVE_S, sample_period_s=SOLVE_S))
+            times[f"{name}: {step}"] = time.perf_counter() - start
+    return times
+
+
+def fingerprint() -> str:
+    """One round's generated sources (``bgmodel.codegen``), hashed in the order made."""
+    from bgmodel import codegen
+
+    digest = hashlib.sha256()
+    count = 0
+    run = codegen._Generator.run
+
+    def recorded(self: codegen._Generator, outputs: list) -> codegen.Compiled:
+        nonlocal count
+        compiled = run(self, outputs)
+        digest.update(compiled.source.encode())
+        count += 1
+        return compiled
+
+    codegen._Generator.run = recorded  # type: ignore[method-assign]
+    one_round()
+    return f"{count} sources, sha256 {digest.hexdigest()}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--profile", help="write one round's cProfile statistics to this file")
+    parser.add_argument("--fingerprint", action="store_true",
+                        help="print a hash of the generated code instead of times")
+    parser.add_argument("--round", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.fingerprint:
+        print(fingerprint())
+        return
+    if args.round:
+        print(json.dumps(one_round()))
+        return
+    if args.profile:
+        cProfile.runctx("one_round()", globals(), {}, args.profile)
+        return
+    rounds = []
+    for _ in range(args.repeat):
+        output = subprocess.run([sys.executable, __file__, "--round"], check=True,
+                                capture_output=True, text=True).stdout  # fmt: skip
+        rounds.append(json.loads(output.splitlines()[-1]))
+        print(f"round {len(rounds)}: {sum(rounds[-1].values()):.2f} s", file=sys.stderr)
+    print(f"free chassis budget stages, median of {args.repeat} fresh processes (s):")
+    for label in rounds[0]:
+        print(f"  {label:60s}{statistics.median(r[label] for r in rounds):8.2f}")
+    total = statistics.median(sum(r.values()) for r in rounds)
+    print(f"  {'total':60s}{total:8.2f}")
+
+
+if __name__ == "__main__":
+    main()
