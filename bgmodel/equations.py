@@ -42,6 +42,7 @@ from bgmodel.expr import (
     Expr,
     Mul,
     Pow,
+    Substitution,
     Sym,
     add,
     apply,
@@ -745,17 +746,16 @@ def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
         scales.append(value)
     if not mapping:
         return eq
+    swapped = Substitution(mapping)  # one substitution for all: the outputs share their nodes
     derivatives = [
         d if scale is None else d / scale
-        for d, scale in zip(substitute(eq.derivatives, mapping), scales, strict=True)
+        for d, scale in zip(swapped(eq.derivatives), scales, strict=True)
     ]
 
     def swap(values: dict[str, Expr]) -> dict[str, Expr]:
-        return dict(zip(values, substitute(list(values.values()), mapping), strict=True))
+        return dict(zip(values, swapped(list(values.values())), strict=True))
 
-    energies = {
-        k: None if v is None else substitute([v], mapping)[0] for k, v in eq.stored_energy.items()
-    }
+    energies = {k: None if v is None else swapped([v])[0] for k, v in eq.stored_energy.items()}
     return StateEquations(
         name=eq.name,
         states=states,
@@ -769,7 +769,7 @@ def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
         parameters=eq.parameters,
         inputs=eq.inputs,
         input_rates=eq.input_rates,
-        laws={k: tuple(substitute(list(v), mapping)) for k, v in eq.laws.items()},
+        laws={k: tuple(swapped(list(v))) for k, v in eq.laws.items()},
         storage=swap(eq.storage),
         dependent=eq.dependent,
         loops=eq.loops,

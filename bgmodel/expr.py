@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Container, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -666,13 +666,16 @@ def children(e: Expr) -> tuple[Expr, ...]:
     return ()
 
 
-def postorder(roots: Iterable[Expr], within: int = -1) -> list[Expr]:
+def postorder(
+    roots: Iterable[Expr], within: int = -1, known: Container[Expr] = ()
+) -> list[Expr]:
     """Every node reachable from ``roots``, each once, children before parents; with
-    ``within`` (a mask of ``KIND_BITS``), only nodes containing a symbol of those kinds."""
+    ``within`` (a mask of ``KIND_BITS``), only nodes containing a symbol of those kinds; nodes
+    in ``known`` are left out with everything below them (a memo's nodes, already done)."""
     order: list[Expr] = []
     seen: set[int] = set()
     for root in roots:
-        if not root.kinds & within and within != -1:
+        if (not root.kinds & within and within != -1) or root in known:
             continue
         stack: list[tuple[Expr, bool]] = [(root, False)]
         while stack:
@@ -687,7 +690,7 @@ def postorder(roots: Iterable[Expr], within: int = -1) -> list[Expr]:
             stack.extend(
                 (child, False)
                 for child in reversed(children(node))
-                if within == -1 or child.kinds & within
+                if (within == -1 or child.kinds & within) and child not in known
             )
     return order
 
@@ -741,26 +744,29 @@ def user_function(
 
 def substitute(roots: list[Expr], mapping: Mapping[Expr, Expr]) -> list[Expr]:
     """Each root with the keys of ``mapping`` replaced (memoised over shared nodes)."""
-    done: dict[Expr, Expr] = dict(mapping)
-    for node in postorder(roots):
-        if node in done:
-            continue
-        kids = children(node)
-        new_kids = tuple(done.get(k, k) for k in kids)
-        done[node] = node if new_kids == kids else rebuild(node, new_kids)
-    return [done.get(r, r) for r in roots]
+    return Substitution(mapping)(roots)
+
+
+class Substitution:
+    """One mapping substituted into expressions given in several calls, each node rebuilt
+    once over all of them (``substitute`` is one call): a model's groups of outputs (rows,
+    bond variables, laws, energies) share most of their nodes."""
+
+    def __init__(self, mapping: Mapping[Expr, Expr]) -> None:
+        self.done: dict[Expr, Expr] = dict(mapping)
+
+    def __call__(self, roots: list[Expr]) -> list[Expr]:
+        """Each root with the mapping's keys replaced."""
+        done = self.done
+        for node in postorder(roots, known=done):
+            kids = children(node)
+            new_kids = tuple(done.get(k, k) for k in kids)
+            done[node] = node if new_kids == kids else rebuild(node, new_kids)
+        return [done.get(r, r) for r in roots]
 
 
 class NoDerivativeError(ValueError):
     """Differentiation met a function defined without a derivative."""
-
-
-def diff(e: Expr, var: Sym) -> Expr:
-    """d e / d var (the jumps of piecewise expressions are ignored)."""
-    memo: _Derivatives = _Derivatives()
-    for node in postorder([e], within=var.kinds):  # nodes without var's kind: derivative 0
-        memo[node] = _diff_node(node, var, memo)
-    return memo[e]
 
 
 class _Derivatives(dict):  # type: ignore[type-arg]
@@ -768,6 +774,27 @@ class _Derivatives(dict):  # type: ignore[type-arg]
 
     def __missing__(self, node: Expr) -> Expr:
         return ZERO
+
+
+_DERIVATIVES: dict[Sym, _Derivatives] = {}
+"""Every derivative taken so far, by variable and node: a Jacobian differentiates each row
+by every state, rows share most of their nodes, and the graphs derived for each choice of
+storage (and each stage of a study) share most of theirs, so each node's derivative is
+computed once (nodes are interned: the same node is the same expression)."""
+MAX_DERIVATIVES = 1_000_000
+"""Remembered derivatives (``_DERIVATIVES``, all variables) beyond which they are forgotten,
+so that a long session does not grow without bound."""
+
+
+def diff(e: Expr, var: Sym) -> Expr:
+    """d e / d var (the jumps of piecewise expressions are ignored)."""
+    if sum(map(len, _DERIVATIVES.values())) > MAX_DERIVATIVES:
+        _DERIVATIVES.clear()
+    memo = _DERIVATIVES.setdefault(var, _Derivatives())
+    # nodes without var's kind have derivative 0; those in the memo are done
+    for node in postorder([e], within=var.kinds, known=memo):
+        memo[node] = _diff_node(node, var, memo)
+    return memo[e]
 
 
 def _diff_node(node: Expr, var: Sym, memo: dict[Expr, Expr]) -> Expr:
@@ -1059,6 +1086,7 @@ __all__ = [
     "Piecewise",
     "Pow",
     "Relation",
+    "Substitution",
     "Sym",
     "absolute",
     "add",

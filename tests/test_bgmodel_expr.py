@@ -22,6 +22,7 @@ from bgmodel.expr import (
     ZERO,
     Const,
     Expr,
+    Substitution,
     const,
     cos,
     diff,
@@ -29,6 +30,7 @@ from bgmodel.expr import (
     piecewise,
     sin,
     solve_affine,
+    substitute,
     symbol,
     tanh,
     user_function,
@@ -67,6 +69,27 @@ def test_rounding_residues_cancel() -> None:
     assert 0.1 * x + 0.2 * x - 0.3 * x is ZERO  # 0.1 + 0.2 - 0.3 = 5.55e-17 in floats
     assert const(0.1) + 0.2 - 0.3 is ZERO
     assert x * (1 / 3) * 3 is x
+
+
+def test_derivatives_are_remembered_and_forgotten_past_their_limit(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    f = sin(x * y) * exp(a * x) + x * y
+    first = diff(f, x)
+    assert diff(f, x) is first
+    assert diff(f * y, x) is first * y  # f's nodes remembered, f * y's new
+    monkeypatch.setattr(bgmodel.expr, "MAX_DERIVATIVES", 0)  # forgotten at every call
+    assert diff(f, x) is first and diff(f, y) is diff(f, y)
+    assert evaluate(first, x=0.5, y=2.0) == pytest.approx(
+        2.0 * math.cos(1.0) * math.exp(0.5) + math.sin(1.0) * math.exp(0.5) + 2.0
+    )
+
+
+def test_a_substitution_over_several_calls_is_substitute_of_each() -> None:
+    mapping = {x: a * y + 1}
+    groups = [[sin(x) * y, x * x], [exp(x) + sin(x) * y], [a], [x]]
+    swapped = Substitution(mapping)
+    assert [swapped(g) for g in groups] == [substitute(g, mapping) for g in groups]
 
 
 def test_pickled_and_copied_expressions_are_the_same_nodes() -> None:
