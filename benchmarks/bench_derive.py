@@ -1,6 +1,6 @@
 """Speed of the engine's symbolic work for the free chassis' error budgets.
 
-    python benchmarks/bench_derive.py [--repeat 5] [--profile FILE]
+    python benchmarks/bench_derive.py [--repeat 5] [--profile FILE] [--sources FILE]
 
 The budgets of ``free_two_casters_10_15`` and ``free_one_caster_10_15`` (the built-in suite)
 build a new bond graph for most of their stages; each is derived (causality, state equations),
@@ -8,27 +8,29 @@ compiled and, on its first solve, differentiated (the analytic Jacobian) and giv
 storage choices. That symbolic work, not the numerical solve, was most of those budgets' cost.
 
 Each round starts a fresh process (nothing derived is cached from a round before) that, for
-every distinct model of those stages (``reference.robot.model_key``), times
-``robot_model`` (graph, equations, compiled right-hand side) and a 20 ms solve of the stage
-(the Jacobian, the storage switcher and the watches, compiled on the first solve, and a few
-steps). Prints each model's median and the medians of the total. ``--profile FILE`` writes
-one round's cProfile statistics instead (``python -m pstats FILE``). ``--fingerprint`` prints,
-instead of times, a SHA-256 of every source the round's code generation produced, in order:
-a faster engine must print the same (the same expressions compiled to the same code), e.g.
-``other/.venv/bin/python benchmarks/bench_derive.py --fingerprint`` for another tree's.
+every stage of those budgets in order, times ``robot_model`` of its model (graph, equations,
+compiled right-hand side: once per distinct ``reference.robot.model_key``, as in the suite)
+and a 20 ms solve of the stage (the Jacobian, the storage switcher and the watches, compiled
+on a model's first solve, and a few steps). Prints each stage's median and the median of the
+total. ``--profile FILE`` writes
+one round's cProfile statistics instead (``python -m pstats FILE``). ``--sources FILE`` writes,
+instead of times, every source the round's code generation produced (a JSON list, in order):
+a faster engine must generate the same code, or (where it compiles less) a subset of it, e.g.
+against ``other/.venv/bin/python benchmarks/bench_derive.py --sources theirs.json`` for
+another tree's.
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
-import hashlib
 import json
 import statistics
 import subprocess
 import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 
 SCENARIOS = ("free_two_casters_10_15", "free_one_caster_10_15")
 SOLVE_S = 0.02
@@ -37,8 +39,8 @@ steps of numerics."""
 
 
 def one_round() -> dict[str, float]:
-    """Each distinct stage model's seconds (derive + compile + a short first solve), in the
-    order the budgets meet them."""
+    """Each budget stage's seconds (its model derived and compiled if new, and a short solve),
+    in the order the budgets meet them."""
     from ddxval.compare.analysis.budget import budget_stages
     from ddxval.compare.inputs.scenario_file import builtin_scenario
     from ddxval.reference.robot import model_key, robot_model
@@ -55,24 +57,21 @@ def one_round() -> dict[str, float]:
     return times
 
 
-def fingerprint() -> str:
-    """One round's generated sources (``bgmodel.codegen``), hashed in the order made."""
+def generated_sources() -> list[str]:
+    """One round's generated sources (``bgmodel.codegen``), in the order made."""
     from bgmodel import codegen
 
-    digest = hashlib.sha256()
-    count = 0
+    sources: list[str] = []
     run = codegen._Generator.run
 
     def recorded(self: codegen._Generator, outputs: list) -> codegen.Compiled:
-        nonlocal count
         compiled = run(self, outputs)
-        digest.update(compiled.source.encode())
-        count += 1
+        sources.append(compiled.source)
         return compiled
 
     codegen._Generator.run = recorded  # type: ignore[method-assign]
     one_round()
-    return f"{count} sources, sha256 {digest.hexdigest()}"
+    return sources
 
 
 def main() -> None:
@@ -80,12 +79,11 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--profile", help="write one round's cProfile statistics to this file")
-    parser.add_argument("--fingerprint", action="store_true",
-                        help="print a hash of the generated code instead of times")
+    parser.add_argument("--sources", help="write one round's generated code to this file")
     parser.add_argument("--round", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.fingerprint:
-        print(fingerprint())
+    if args.sources:
+        Path(args.sources).write_text(json.dumps(generated_sources()))
         return
     if args.round:
         print(json.dumps(one_round()))
