@@ -29,6 +29,7 @@ import math
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -91,11 +92,16 @@ class Model:
         self.state_names = [s.name for s in eq.states]
         self.parameter_names = list(eq.parameters)
         self.input_names = list(eq.inputs)
-        self.rhs = self.function("rhs", eq.derivatives)
         self._cache: OrderedDict[tuple[object, ...], Compiled] = OrderedDict()
         self._jacobians: dict[tuple[bool, Flavour], tuple[list[tuple[int, int]], Compiled]] = {}
         self._jacobian_exprs: dict[bool, tuple[list[tuple[int, int]], list[Expr]]] = {}
         self._switcher: Switcher | bool | None = False  # False: not looked for yet
+
+    @cached_property
+    def rhs(self) -> Compiled:
+        """dx/dt, compiled on first use: a switcher's other choices of storage are models
+        too, and most are never solved."""
+        return self.function("rhs", self.equations.derivatives)
 
     def function(
         self, name: str, outputs: Sequence[Expr], flavour: Flavour = "numpy"

@@ -99,17 +99,21 @@ class Switcher:
 
     def __init__(self, models: list[Model]) -> None:
         self.models = models
-        self.pairs: dict[int, list[_Pair]] = {}
-        for i, model in enumerate(models):
-            own = health(model.equations)
+        self.healths = [health(model.equations) for model in models]
+        self._pairs: dict[int, list[_Pair]] = {}
+
+    def pairs(self, i: int) -> list[_Pair]:
+        """From choice ``i`` to each other choice, compiled on first use: a run that never
+        switches needs the first choice's alone (compiling every choice's up front was most
+        of the cost of a model's first solve)."""
+        if i not in self._pairs:
+            model, own = self.models[i], self.healths[i]
             pairs = []
-            for j, other in enumerate(models):
-                if j == i:
+            for j, other in enumerate(self.models):
+                theirs = self.healths[j]
+                if j == i or own is None or theirs is None:
                     continue
                 mapped = state_map(model.equations, other.equations)
-                theirs = health(other.equations)
-                if own is None or theirs is None:
-                    continue
                 symbols = [s.symbol for s in other.equations.states]
                 (their_health,) = substitute([theirs], dict(zip(symbols, mapped, strict=True)))
                 # health on Python floats: the solver evaluates it after every step, where
@@ -118,7 +122,8 @@ class Switcher:
                 pairs.append(_Pair(j, model.function(f"to_{j}", mapped),
                                    model.function(f"health_{j}", [own, their_health],
                                                   "scalar")))  # fmt: skip
-            self.pairs[i] = pairs
+            self._pairs[i] = pairs
+        return self._pairs[i]
 
     def margin(self, i: int, t: float, x: np.ndarray, p: list[object], u: list[object]) -> float:
         """h_i(x) - SWITCH_RATIO * max over the others of their health: < 0 means switch.
@@ -127,7 +132,7 @@ class Switcher:
         own = np.inf
         state = np.asarray(x, dtype=float).reshape(-1).tolist()
         with np.errstate(all="ignore"):
-            for pair in self.pairs[i]:
+            for pair in self.pairs(i):
                 h_own, h_other = float_healths(pair.health, t, state, p, u)
                 own = float(h_own)
                 best = max(best, float(h_other) if np.isfinite(h_other) else -np.inf)
@@ -139,7 +144,7 @@ class Switcher:
         best, chosen = -np.inf, None
         with np.errstate(all="ignore"):
             state = np.asarray(x, dtype=float).reshape(-1).tolist()
-            for pair in self.pairs[i]:
+            for pair in self.pairs(i):
                 _, h_other = float_healths(pair.health, t, state, p, u)
                 if float(h_other) > best:
                     best, chosen = float(h_other), pair
