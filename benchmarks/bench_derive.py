@@ -1,6 +1,7 @@
 """Speed of the engine's symbolic work for the free chassis' error budgets.
 
-    python benchmarks/bench_derive.py [--repeat 5] [--profile FILE] [--sources FILE]
+    python benchmarks/bench_derive.py [--repeat 5] [--baseline DIR] [--profile FILE]
+                                      [--sources FILE]
 
 The budgets of ``free_two_casters_10_15`` and ``free_one_caster_10_15`` (the built-in suite)
 build a new bond graph for most of their stages; each is derived (causality, state equations),
@@ -12,7 +13,9 @@ every stage of those budgets in order, times ``robot_model`` of its model (graph
 compiled right-hand side: once per distinct ``reference.robot.model_key``, as in the suite)
 and a 20 ms solve of the stage (the Jacobian, the storage switcher and the watches, compiled
 on a model's first solve, and a few steps). Prints each stage's median and the median of the
-total. ``--profile FILE`` writes
+total; with ``--baseline DIR`` (another source tree with its own ``.venv``, e.g. an older
+commit unpacked with ``git archive``), also that tree's, in alternating rounds (the same load
+for both on this shared machine). ``--profile FILE`` writes
 one round's cProfile statistics instead (``python -m pstats FILE``). ``--sources FILE`` writes,
 instead of times, every source the round's code generation produced (a JSON list, in order):
 a faster engine must generate the same code, or (where it compiles less) a subset of it, e.g.
@@ -25,6 +28,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -80,6 +84,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--profile", help="write one round's cProfile statistics to this file")
     parser.add_argument("--sources", help="write one round's generated code to this file")
+    parser.add_argument("--baseline", type=Path, help="another ddxval source tree with a .venv")
     parser.add_argument("--round", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.sources:
@@ -91,18 +96,29 @@ def main() -> None:
     if args.profile:
         cProfile.runctx("one_round()", globals(), {}, args.profile)
         return
-    rounds = []
-    for _ in range(args.repeat):
-        output = subprocess.run([sys.executable, __file__, "--round"], check=True,
-                                capture_output=True, text=True).stdout  # fmt: skip
-        rounds.append(json.loads(output.splitlines()[-1]))
-        print(f"round {len(rounds)}: {sum(rounds[-1].values()):.2f} s", file=sys.stderr)
-    print(f"free chassis budget stages, median of {args.repeat} fresh processes (s):")
-    for label in rounds[0]:
-        print(f"  {label:60s}{statistics.median(r[label] for r in rounds):8.2f}")
-    total = statistics.median(sum(r.values()) for r in rounds)
-    print(f"  {'total':60s}{total:8.2f}")
-
+    pythons = {"this": sys.executable}
+    if args.baseline is not None:
+        pythons = {"baseline": str(args.baseline.resolve() / ".venv" / "bin" / "python"),
+                   "this": sys.executable}  # fmt: skip
+    rounds: dict[str, list[dict[str, float]]] = {label: [] for label in pythons}
+    for index in range(args.repeat):
+        order = list(pythons) if index % 2 == 0 else list(reversed(pythons))
+        for label in order:
+            output = subprocess.run([pythons[label], __file__, "--round"], check=True,
+                                    capture_output=True, text=True).stdout  # fmt: skip
+            rounds[label].append(json.loads(output.splitlines()[-1]))
+            spent = sum(rounds[label][-1].values())
+            print(f"round {index + 1} {label}: {spent:.2f} s", file=sys.stderr, flush=True)
+    print(f"free chassis budget stages, {os.cpu_count()} cores, median of {args.repeat} fresh "
+          "processes" + (", interleaved with the baseline" if args.baseline else "") + " (s):")
+    print(f"  {'stage':60s}" + "".join(f"{label:>10s}" for label in pythons))
+    medians = {label: {stage: statistics.median(r[stage] for r in runs) for stage in runs[0]}
+               for label, runs in rounds.items()}  # fmt: skip
+    medians_total = {label: statistics.median(sum(r.values()) for r in runs)
+                     for label, runs in rounds.items()}  # fmt: skip
+    for stage in rounds["this"][0]:
+        print(f"  {stage:60s}" + "".join(f"{medians[label][stage]:10.2f}" for label in pythons))
+    print(f"  {'total':60s}" + "".join(f"{medians_total[label]:10.2f}" for label in pythons))
 
 if __name__ == "__main__":
     main()

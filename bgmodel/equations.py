@@ -50,6 +50,7 @@ from bgmodel.expr import (
     denominators,
     depends_on,
     diff,
+    jacobian,
     mul,
     neg,
     only_parameters,
@@ -660,9 +661,8 @@ class _Derivation:
                     "(a higher-index problem); it cannot be eliminated" + self._why_dependent(),
                     names,
                 )
-            rate = [
-                mul(diff(imposed, x), d) for x, d in zip(state_symbols, derivatives, strict=True)
-            ]
+            (slopes,) = jacobian([imposed], state_symbols)
+            rate = [mul(slope, d) for slope, d in zip(slopes, derivatives, strict=True)]
             for u in sorted(symbols_in(imposed, "input"), key=lambda s: s.key):
                 rate.append(mul(diff(imposed, u), self._input_rate(u, element)))
             equations.append(add(diff(imposed, TIME), *rate))

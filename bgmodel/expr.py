@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from collections.abc import Callable, Container, Iterable, Mapping
+from collections.abc import Callable, Container, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -797,6 +797,33 @@ def diff(e: Expr, var: Sym) -> Expr:
     return memo[e]
 
 
+def jacobian(rows: Sequence[Expr], variables: Sequence[Sym]) -> list[list[Expr]]:
+    """d rows[i] / d variables[j] for every i and j, as ``diff`` gives each.
+
+    ``diff`` visits every node holding a symbol of the variable's kind, and a model's rows
+    hold every state: here each node is visited once per variable it contains (found in one
+    pass over the rows), and its derivative is remembered as ``diff`` remembers it.
+    """
+    if sum(map(len, _DERIVATIVES.values())) > MAX_DERIVATIVES:
+        _DERIVATIVES.clear()
+    bits = {var: 1 << j for j, var in enumerate(variables)}
+    order = postorder(rows, within=_kinds_of(variables))
+    contains: dict[Expr, int] = {}
+    for node in order:
+        mask = bits.get(node, 0)  # type: ignore[call-overload]
+        for child in children(node):
+            mask |= contains.get(child, 0)
+        contains[node] = mask
+    columns = []
+    for var, bit in bits.items():
+        memo = _DERIVATIVES.setdefault(var, _Derivatives())
+        for node in order:  # a node without var has derivative 0: left out, as diff finds
+            if contains[node] & bit and node not in memo:
+                memo[node] = _diff_node(node, var, memo)
+        columns.append([memo[row] for row in rows])
+    return [list(row) for row in zip(*columns, strict=True)] if columns else [[] for _ in rows]
+
+
 def _diff_node(node: Expr, var: Sym, memo: dict[Expr, Expr]) -> Expr:
     if isinstance(node, Const):
         return ZERO
@@ -1099,6 +1126,7 @@ __all__ = [
     "diff",
     "exp",
     "gauss_jordan",
+    "jacobian",
     "log",
     "maximum",
     "minimum",

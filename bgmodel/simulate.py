@@ -46,7 +46,7 @@ from bgmodel.errors import (
     SimulationFailedError,
     SingularReductionError,
 )
-from bgmodel.expr import ZERO, Expr, NoDerivativeError, diff, substitute
+from bgmodel.expr import ZERO, Expr, NoDerivativeError, jacobian, substitute
 from bgmodel.switching import MAX_SWITCHES, Switcher, state_map
 
 Array = NDArray[np.float64]
@@ -186,12 +186,10 @@ class Model:
         rows = list(eq.derivatives)
         if energy:
             rows += [*eq.source_power.values(), *eq.dissipated_power.values()]
-        symbols = [s.symbol for s in eq.states]
         entries: list[tuple[int, int]] = []
         values: list[Expr] = []
-        for i, d in enumerate(rows):
-            for j, x in enumerate(symbols):
-                dij = diff(d, x)
+        for i, row in enumerate(jacobian(rows, [s.symbol for s in eq.states])):
+            for j, dij in enumerate(row):
                 if dij is not ZERO:
                     entries.append((i, j))
                     values.append(dij)

@@ -27,6 +27,7 @@ from bgmodel.expr import (
     cos,
     diff,
     exp,
+    jacobian,
     piecewise,
     sin,
     solve_affine,
@@ -83,6 +84,17 @@ def test_derivatives_are_remembered_and_forgotten_past_their_limit(
     assert evaluate(first, x=0.5, y=2.0) == pytest.approx(
         2.0 * math.cos(1.0) * math.exp(0.5) + math.sin(1.0) * math.exp(0.5) + 2.0
     )
+
+
+def test_a_jacobian_is_each_rows_derivative_by_each_variable(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(bgmodel.expr, "MAX_DERIVATIVES", 0)  # no derivative remembered between
+    z = symbol("z", "state")
+    rows = [sin(x * y) * exp(a * x) + x * y, tanh(y) + c, a * b, piecewise((x, y < 0), otherwise=z)]
+    expected = [[diff(r, v) for v in (x, y, z)] for r in rows]
+    assert jacobian(rows, [x, y, z]) == expected
+    assert jacobian(rows, []) == [[], [], [], []] and jacobian([], [x]) == []
 
 
 def test_a_substitution_over_several_calls_is_substitute_of_each() -> None:
