@@ -23,6 +23,7 @@ import math
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from types import CodeType
 from typing import Literal
 
 import numpy as np
@@ -65,6 +66,24 @@ def _real_power(base: float, exponent: float) -> float:
     if base == 0.0 and exponent < 0.0:
         return math.inf
     return math.pow(base, exponent)
+
+
+_BYTECODE: dict[str, CodeType] = {}
+"""Python's compilation of each generated source, by its text: a model's two flavours are the
+same text where nothing differs between them (no real power, no piecewise; a function's
+implementation is bound in the namespace, not the text), and Python's compiler took almost
+half of the time of code generation."""
+MAX_BYTECODE = 256
+"""Compiled sources kept (``_BYTECODE``) beyond which they are forgotten."""
+
+
+def _bytecode(source: str, name: str) -> CodeType:
+    code = _BYTECODE.get(source)
+    if code is None:
+        if len(_BYTECODE) >= MAX_BYTECODE:
+            _BYTECODE.clear()
+        code = _BYTECODE[source] = compile(source, f"<bgmodel {name}>", "exec")
+    return code
 
 
 def compile_function(
@@ -229,7 +248,7 @@ class _Generator:
         eval_lines += self.body
         eval_lines.append(f"    return ({', '.join(results)},)" if results else "    return ()")
         source = "\n".join(prep_lines) + "\n\n\n" + "\n".join(eval_lines)
-        exec(compile(source, f"<bgmodel {self.name}>", "exec"), self.namespace)
+        exec(_bytecode(source, self.name), self.namespace)
         return Compiled(
             self.namespace[f"prepare_{self.name}"],  # type: ignore[arg-type]
             self.namespace[self.name],  # type: ignore[arg-type]
