@@ -869,7 +869,7 @@ def solve_affine(equations: list[Expr], unknowns: list[Sym]) -> list[Expr] | Non
     singular. ``solve_affine.pivots`` lists the pivots divided by (for conditioning checks).
     """
     unknown_set = set(unknowns)
-    zero_map: dict[Expr, Expr] = dict.fromkeys(unknowns, ZERO)
+    at_zero = Substitution(dict.fromkeys(unknowns, ZERO))  # b's equations share their nodes
     matrix: list[list[Expr]] = []
     rhs: list[Expr] = []
     for i, g in enumerate(equations):
@@ -880,7 +880,7 @@ def solve_affine(equations: list[Expr], unknowns: list[Sym]) -> list[Expr] | Non
                 return None
             row.append(add(ONE if i == j else ZERO, neg(a)))
         matrix.append(row)
-        rhs.append(substitute([g], zero_map)[0])
+        rhs.append(at_zero([g])[0])
     return gauss_jordan(matrix, rhs)
 
 
