@@ -79,8 +79,9 @@ def generated_sources() -> list[str]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--profile", help="write one round's cProfile statistics to this file")
     parser.add_argument("--sources", help="write one round's generated code to this file")
@@ -109,8 +110,10 @@ def main() -> None:
             rounds[label].append(json.loads(output.splitlines()[-1]))
             spent = sum(rounds[label][-1].values())
             print(f"round {index + 1} {label}: {spent:.2f} s", file=sys.stderr, flush=True)
-    print(f"free chassis budget stages, {os.cpu_count()} cores, median of {args.repeat} fresh "
-          "processes" + (", interleaved with the baseline" if args.baseline else "") + " (s):")
+    print(
+        f"free chassis budget stages, {os.cpu_count()} cores, median of {args.repeat} fresh "
+        "processes" + (", interleaved with the baseline" if args.baseline else "") + " (s):"
+    )
     print(f"  {'stage':60s}" + "".join(f"{label:>10s}" for label in pythons))
     medians = {label: {stage: statistics.median(r[stage] for r in runs) for stage in runs[0]}
                for label, runs in rounds.items()}  # fmt: skip
@@ -119,6 +122,7 @@ def main() -> None:
     for stage in rounds["this"][0]:
         print(f"  {stage:60s}" + "".join(f"{medians[label][stage]:10.2f}" for label in pythons))
     print(f"  {'total':60s}" + "".join(f"{medians_total[label]:10.2f}" for label in pythons))
+
 
 if __name__ == "__main__":
     main()
