@@ -46,6 +46,7 @@ from bgmodel.expr import (
     Expr,
     Mul,
     Pow,
+    Substitution,
     Sym,
     add,
     apply,
@@ -53,6 +54,7 @@ from bgmodel.expr import (
     denominators,
     depends_on,
     diff,
+    jacobian,
     mul,
     neg,
     only_parameters,
@@ -468,7 +470,10 @@ class _Derivation:
         assert expr is not None
         if not depends_on(expr, "signal"):
             return expr
-        signals = symbols_in(expr, "signal")
+        # in the order of their names, not of the set's hashes (addresses, which change from
+        # run to run): the first signal resolved walks the graph first, and where that walk
+        # meets an algebraic loop decides which bond's variable becomes the loop's unknown
+        signals = sorted(symbols_in(expr, "signal"), key=lambda s: s.key)
         mapping: dict[Expr, Expr] = {s: self.signal(s.name) for s in signals}
         return substitute([expr], mapping)[0]
 
@@ -707,9 +712,8 @@ class _Derivation:
                     "(a higher-index problem); it cannot be eliminated" + self._why_dependent(),
                     names,
                 )
-            rate = [
-                mul(diff(imposed, x), d) for x, d in zip(state_symbols, derivatives, strict=True)
-            ]
+            (slopes,) = jacobian([imposed], state_symbols)
+            rate = [mul(slope, d) for slope, d in zip(slopes, derivatives, strict=True)]
             for u in sorted(symbols_in(imposed, "input"), key=lambda s: s.key):
                 rate.append(mul(diff(imposed, u), self._input_rate(u, element)))
             equations.append(add(diff(imposed, TIME), *rate))
@@ -793,17 +797,16 @@ def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
         scales.append(value)
     if not mapping:
         return eq
+    swapped = Substitution(mapping)  # one substitution for all: the outputs share their nodes
     derivatives = [
         d if scale is None else d / scale
-        for d, scale in zip(substitute(eq.derivatives, mapping), scales, strict=True)
+        for d, scale in zip(swapped(eq.derivatives), scales, strict=True)
     ]
 
     def swap(values: dict[str, Expr]) -> dict[str, Expr]:
-        return dict(zip(values, substitute(list(values.values()), mapping), strict=True))
+        return dict(zip(values, swapped(list(values.values())), strict=True))
 
-    energies = {
-        k: None if v is None else substitute([v], mapping)[0] for k, v in eq.stored_energy.items()
-    }
+    energies = {k: None if v is None else swapped([v])[0] for k, v in eq.stored_energy.items()}
     return StateEquations(
         name=eq.name,
         states=states,
@@ -817,7 +820,7 @@ def _to_co_energy(eq: StateEquations, graph: BondGraph) -> StateEquations:
         parameters=eq.parameters,
         inputs=eq.inputs,
         input_rates=eq.input_rates,
-        laws={k: tuple(substitute(list(v), mapping)) for k, v in eq.laws.items()},
+        laws={k: tuple(swapped(list(v))) for k, v in eq.laws.items()},
         storage=swap(eq.storage),
         dependent=eq.dependent,
         loops=eq.loops,

@@ -29,6 +29,7 @@ import math
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -45,7 +46,7 @@ from bgmodel.errors import (
     SimulationFailedError,
     SingularReductionError,
 )
-from bgmodel.expr import ZERO, Expr, NoDerivativeError, diff, substitute
+from bgmodel.expr import ZERO, Expr, NoDerivativeError, jacobian, substitute
 from bgmodel.switching import MAX_SWITCHES, Switcher, state_map
 
 Array = NDArray[np.float64]
@@ -91,11 +92,16 @@ class Model:
         self.state_names = [s.name for s in eq.states]
         self.parameter_names = list(eq.parameters)
         self.input_names = list(eq.inputs)
-        self.rhs = self.function("rhs", eq.derivatives)
         self._cache: OrderedDict[tuple[object, ...], Compiled] = OrderedDict()
         self._jacobians: dict[tuple[bool, Flavour], tuple[list[tuple[int, int]], Compiled]] = {}
         self._jacobian_exprs: dict[bool, tuple[list[tuple[int, int]], list[Expr]]] = {}
         self._switcher: Switcher | bool | None = False  # False: not looked for yet
+
+    @cached_property
+    def rhs(self) -> Compiled:
+        """dx/dt, compiled on first use: a switcher's other choices of storage are models
+        too, and most are never solved."""
+        return self.function("rhs", self.equations.derivatives)
 
     def function(
         self, name: str, outputs: Sequence[Expr], flavour: Flavour = "numpy"
@@ -180,12 +186,10 @@ class Model:
         rows = list(eq.derivatives)
         if energy:
             rows += [*eq.source_power.values(), *eq.dissipated_power.values()]
-        symbols = [s.symbol for s in eq.states]
         entries: list[tuple[int, int]] = []
         values: list[Expr] = []
-        for i, d in enumerate(rows):
-            for j, x in enumerate(symbols):
-                dij = diff(d, x)
+        for i, row in enumerate(jacobian(rows, [s.symbol for s in eq.states])):
+            for j, dij in enumerate(row):
                 if dij is not ZERO:
                     entries.append((i, j))
                     values.append(dij)
