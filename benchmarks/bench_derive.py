@@ -10,7 +10,7 @@ storage choices. That symbolic work, not the numerical solve, was most of those 
 
 Each round starts a fresh process (nothing derived is cached from a round before) that, for
 every stage of those budgets in order, times ``robot_model`` of its model (graph, equations,
-compiled right-hand side: once per distinct ``reference.robot.model_key``, as in the suite)
+compiled right-hand side: once per distinct ``reference.robot.GraphStructure``, as in the suite)
 and a 20 ms solve of the stage (the Jacobian, the storage switcher and the watches, compiled
 on a model's first solve, and a few steps). Prints each stage's median and the median of the
 total; with ``--baseline DIR`` (another source tree with its own ``.venv``, e.g. an older
@@ -47,15 +47,15 @@ def one_round() -> dict[str, float]:
     in the order the budgets meet them."""
     from ddxval.compare.analysis.budget import budget_stages
     from ddxval.compare.inputs.scenario_file import builtin_scenario
-    from ddxval.reference.robot import model_key, robot_model
+    from ddxval.reference.robot import GraphStructure, robot_model
     from ddxval.reference.simulator import reference_options, simulate_reference
 
     times: dict[str, float] = {}
     for name in SCENARIOS:
         for step, stage in budget_stages(builtin_scenario(name)):
-            key = model_key(reference_options(stage))
+            structure = GraphStructure.of(reference_options(stage))
             start = time.perf_counter()
-            robot_model(*key)
+            robot_model(structure)
             simulate_reference(replace(stage, duration_s=SOLVE_S, sample_period_s=SOLVE_S))
             times[f"{name}: {step}"] = time.perf_counter() - start
     return times

@@ -18,6 +18,7 @@ definition) and ``Piecewise``. Build expressions with Python operators on ``Expr
 
 from __future__ import annotations
 
+import functools
 import math
 import weakref
 from collections.abc import Callable, Container, Iterable, Mapping, Sequence
@@ -931,8 +932,11 @@ def positive(e: Expr) -> bool:
     return _lower_bound(e) == 1
 
 
+@functools.lru_cache(maxsize=1 << 16)
 def _lower_bound(e: Expr) -> int:
-    """1: e > 0 by its form; 0: e >= 0; -1: not known."""
+    """1: e > 0 by its form; 0: e >= 0; -1: not known. Remembered per node (nodes are
+    interned): the denominators of a model share their subexpressions, and walking each
+    denominator's tree anew took 15 s of a ``ddxval run``'s derivations."""
     if isinstance(e, Const):
         return 1 if e.value > 0 else 0 if e.value == 0 else -1
     if isinstance(e, Pow):
