@@ -457,151 +457,212 @@ def simulate(
     """
     if isinstance(model, StateEquations):
         model = compile_model(model)
-    eq = model.equations
-    n = len(eq.states)
-    t0, t_end = float(t_span[0]), float(t_span[1])
-    p = _parameter_values(model, parameters or {})
-    u = _input_signals(model, inputs or {}, t0)
-    y0 = _initial_states(model, x0, p)
-    input_shapes = [np.shape(s.at(t0)) for s in u]
-    batch = np.broadcast_shapes(y0.shape[1:], *map(np.shape, p), *input_shapes)
-    if len(batch) > 1:
-        raise ValueError(f"only one trailing batch axis is supported, got batch shape {batch}")
-    if y0.ndim == 1:
-        y0 = y0.reshape(n, *[1] * len(batch))
-    y0 = np.broadcast_to(y0, (n, *batch)).astype(float)
-    extra = (len(eq.source_power) + len(eq.dissipated_power)) if energy else 0
-    m = n + extra
-    if energy:
-        y0 = np.concatenate([y0, np.zeros((extra, *batch))])
-    shape = (m, *batch)
-    if method == "LSODA" and batch:
-        raise ValueError(
-            "LSODA takes only dense Jacobians, too large for a batch: use BDF or Radau for a "
-            "stiff batch, RK45 or DOP853 otherwise"
-        )
-    switcher = model.switcher() if switch_storage and not batch else None
-    choices = switcher.models if switcher is not None else [model]
-    setups: dict[int, tuple[Callable[[float, Array], Array], dict[str, object], _Watch | None]] = {}
+    run = _Run(model, t_span, x0, parameters, inputs, method, energy, switch_storage)
+    edges, t_out = _edges_and_samples(run.t0, run.t_end, breakpoints, t_eval)
+    pieces, counters, sol = run.integrate(edges, t_out, rtol, atol, max_step)
+    return run.result(pieces, counters, sol)
 
-    def setup(k: int, x: Array, t: float) -> tuple:
-        if k not in setups:
-            chosen = choices[k]
+
+Setup = tuple[Callable[[float, Array], Array], dict[str, object], "_Watch | None"]
+"""A storage choice's right-hand side, its solver options (Jacobian) and its denominators'
+watch (or None)."""
+
+
+class _Run:
+    """One ``simulate`` call: its values, shapes and storage choices, and the solves between
+    breakpoints and switches of storage."""
+
+    def __init__(self, model: Model, t_span: tuple[float, float],
+                 x0: ArrayLike | Mapping[str, float] | None,
+                 parameters: Mapping[str, ArrayLike] | None,
+                 inputs: Mapping[str, InputValue] | None, method: str, energy: bool,
+                 switch_storage: bool) -> None:  # fmt: skip
+        self.model, self.method, self.energy = model, method, energy
+        eq = self.eq = model.equations
+        n = self.n = len(eq.states)
+        self.t0, self.t_end = float(t_span[0]), float(t_span[1])
+        p = self.p = _parameter_values(model, parameters or {})
+        u = self.u = _input_signals(model, inputs or {}, self.t0)
+        y0 = _initial_states(model, x0, p)
+        input_shapes = [np.shape(s.at(self.t0)) for s in u]
+        batch = self.batch = np.broadcast_shapes(y0.shape[1:], *map(np.shape, p), *input_shapes)
+        if len(batch) > 1:
+            raise ValueError(f"only one trailing batch axis is supported, got batch shape {batch}")
+        if y0.ndim == 1:
+            y0 = y0.reshape(n, *[1] * len(batch))
+        y0 = np.broadcast_to(y0, (n, *batch)).astype(float)
+        extra = (len(eq.source_power) + len(eq.dissipated_power)) if energy else 0
+        self.m = n + extra
+        if energy:
+            y0 = np.concatenate([y0, np.zeros((extra, *batch))])
+        self.shape = (self.m, *batch)
+        if method == "LSODA" and batch:
+            raise ValueError(
+                "LSODA takes only dense Jacobians, too large for a batch: use BDF or Radau for a "
+                "stiff batch, RK45 or DOP853 otherwise"
+            )
+        self.switcher = model.switcher() if switch_storage and not batch else None
+        self.choices = self.switcher.models if self.switcher is not None else [model]
+        self.setups: dict[int, Setup] = {}
+        # the switcher's healths take floats (a batch, whose inputs may be arrays, has none)
+        self.inputs_now = _inputs_at(u, scalar=self.switcher is not None)
+        self.current = 0  # the storage choice being solved
+        self.switches = 0  # switches of storage so far
+        self.y0 = self._first_choice(y0)
+
+    def _first_choice(self, y0: Array) -> Array:
+        """The initial state in the storage choice it starts on (and that choice set up)."""
+        n, p, t0, switcher = self.n, self.p, self.t0, self.switcher
+        if switcher is not None and switcher.margin(0, t0, y0[:n].reshape(-1), p,
+                                                    self.inputs_now(t0)) < 0:  # fmt: skip
+            self.current, x_new = switcher.switch(0, t0, y0[:n].reshape(-1), p,
+                                                  self.inputs_now(t0))  # fmt: skip
+            y0 = np.concatenate([x_new, y0[n:].reshape(-1)]).reshape(self.shape)
+        self.setup(self.current, y0[:n], t0)
+        return y0
+
+    def setup(self, k: int, x: Array, t: float) -> Setup:
+        """Choice ``k``'s right-hand side, solver options and watch, made on first use."""
+        if k not in self.setups:
+            chosen, p, u, shape, n = self.choices[k], self.p, self.u, self.shape, self.n
             options: dict[str, object] = {}
-            if method in IMPLICIT_METHODS:
+            if self.method in IMPLICIT_METHODS:
                 try:
-                    options["jac"] = _jacobian(chosen, p, u, shape, n, energy)
+                    options["jac"] = _jacobian(chosen, p, u, shape, n, self.energy)
                 except NoDerivativeError:  # a user function without a derivative: FD
-                    if batch:  # ... grouped by the block-diagonal structure of a batch
-                        block = scipy.sparse.kron(np.ones((m, m)),
-                                                  scipy.sparse.identity(batch[0]))  # fmt: skip
+                    if self.batch:  # ... grouped by the block-diagonal structure of a batch
+                        block = scipy.sparse.kron(np.ones((self.m, self.m)),
+                                                  scipy.sparse.identity(self.batch[0]))  # fmt: skip
                         options["jac_sparsity"] = block
             watch = _watch_denominators(chosen, p, u, x, t, shape, n)
-            setups[k] = (_right_hand_side(chosen, energy, p, u, shape, n), options, watch)
-        return setups[k]
+            self.setups[k] = (_right_hand_side(chosen, self.energy, p, u, shape, n), options,
+                              watch)  # fmt: skip
+        return self.setups[k]
 
-    # the switcher's healths take floats (a batch, whose inputs may be arrays, has no switcher)
-    inputs_now = _inputs_at(u, scalar=switcher is not None)
+    def switch_event(self, k: int) -> Callable[[float, Array], float]:
+        """A terminal event where choice ``k`` stops being the healthiest storage."""
 
-    def switch_event(k: int) -> Callable[[float, Array], float]:
         def margin(t: float, y: Array) -> float:
-            return switcher.margin(k, t, y[:n], p, inputs_now(t))  # type: ignore[union-attr]
+            return self.switcher.margin(k, t, y[: self.n], self.p, self.inputs_now(t))  # type: ignore[union-attr]
 
         margin.terminal = True  # type: ignore[attr-defined]
         margin.direction = -1  # type: ignore[attr-defined]
         return margin
 
-    current = 0
-    if switcher is not None and switcher.margin(0, t0, y0[:n].reshape(-1), p, inputs_now(t0)) < 0:
-        current, x_new = switcher.switch(0, t0, y0[:n].reshape(-1), p, inputs_now(t0))
-        y0 = np.concatenate([x_new, y0[n:].reshape(-1)]).reshape(shape)
-    setup(current, y0[:n], t0)
+    def integrate(self, edges: list[float], t_out: Array | None, rtol: float, atol: float,
+                  max_step: float) -> tuple[list[Piece], Array, object]:  # fmt: skip
+        """Every segment between breakpoints solved in turn; the pieces (times, states in their
+        choice, choice), the solvers' (nfev, njev, nlu) and the last solve."""
+        pieces: list[Piece] = []
+        counters = np.zeros(3, dtype=int)
+        y_start = self.y0.reshape(-1)
+        solver = {"method": self.method, "rtol": rtol, "atol": atol, "max_step": max_step}
+        for a, b in itertools.pairwise(edges):
+            last = b == self.t_end
+            seg_eval = None
+            if t_out is not None:  # a sample at a breakpoint belongs to the segment it starts
+                inside = t_out[(t_out >= a) & ((t_out <= b) if last else (t_out < b))]
+                seg_eval = inside if last else np.append(inside, b)  # b: where the next starts
+            sol = self._segment(a, b, y_start, seg_eval, last, t_out is not None, solver,
+                                pieces, counters)  # fmt: skip
+            if not sol.success:
+                break
+            y_start = sol.y[:, -1]
+        return pieces, counters, sol
+
+    def _segment(self, a: float, b: float, y_start: Array, seg_eval: Array | None, last: bool,
+                 sampled: bool, solver: dict[str, object], pieces: list[Piece],
+                 counters: Array) -> object:  # fmt: skip
+        """One segment [a, b], restarted at each switch of storage; its pieces appended."""
+        start = a
+        while True:
+            fun, options, watch = self.setup(self.current, y_start.reshape(self.shape)[: self.n],
+                                             start)  # fmt: skip
+            events = [watch.event] if watch is not None else []
+            if self.switcher is not None:
+                events.append(self.switch_event(self.current))
+            piece_eval = None if seg_eval is None else seg_eval[seg_eval >= start]
+            sol = solve_ivp(fun, (start, b), y_start, t_eval=piece_eval, events=events or None,
+                            **solver, **options)  # fmt: skip
+            counters += (sol.nfev, sol.njev, sol.nlu)
+            fired = [len(te) > 0 for te in sol.t_events] if sol.status == 1 else []
+            if watch is not None and fired and fired[0]:  # a denominator reached zero
+                raise watch.error(float(sol.t_events[0][0]), sol.y_events[0][0])
+            if not (fired and fired[-1]):
+                keep = slice(None) if last or not sol.success else slice(0, -1)
+                pieces.append((sol.t[keep], sol.y[:, keep], self.current))
+                return sol
+            # the other choice of storage is now the healthier
+            self.switches += 1
+            if self.switches > MAX_SWITCHES:
+                raise SimulationFailedError(start, "the choice of storage keeps switching")
+            t_switch, y_switch = float(sol.t_events[-1][0]), sol.y_events[-1][0]
+            keep = slice(None) if sampled else slice(0, -1)
+            pieces.append((sol.t[keep], sol.y[:, keep], self.current))
+            self.current, x_new = self.switcher.switch(self.current, t_switch,  # type: ignore[union-attr]
+                                                       y_switch[: self.n], self.p,
+                                                       self.inputs_now(t_switch))  # fmt: skip
+            y_start = np.concatenate([x_new, y_switch[self.n :]])
+            start = t_switch
+            if piece_eval is not None:
+                seg_eval = seg_eval[seg_eval > t_switch]  # type: ignore[index]
+
+    def result(self, pieces: list[Piece], counters: Array, sol: object) -> SimulationResult:
+        """The pieces joined in the first choice's states, with the solve's outcome."""
+        eq, n, p, u = self.eq, self.n, self.p, self.u
+        t = np.concatenate([piece[0] for piece in pieces]) if len(pieces) > 1 else pieces[0][0]
+        others: list[tuple[slice, Model, Array]] = []
+        rows = []
+        offset = 0
+        for times, states, k in pieces:
+            if k != 0:  # in the first choice's states, and kept as solved for outputs
+                others.append((slice(offset, offset + times.size), self.choices[k], states))
+                chosen = self.choices[k]
+                mapped = chosen.cached("to_first", state_map(chosen.equations, eq))
+                with np.errstate(all="ignore"):
+                    values = mapped(times, states[:n], p, [s.on_grid(times) for s in u])
+                states = np.concatenate([np.array([np.broadcast_to(v, times.shape)
+                                                   for v in values]).reshape(n, times.size),
+                                         states[n:]])  # fmt: skip
+            rows.append(states)
+            offset += times.size
+        joined = rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1)
+        y = joined.reshape(*self.shape, t.size)
+        names = [*eq.source_power, *eq.dissipated_power] if self.energy else []
+        quadratures = {name: y[n + i] for i, name in enumerate(names)}
+        return SimulationResult(
+            t=t,
+            y=y[:n],
+            state_names=self.model.state_names,
+            success=bool(sol.success),  # type: ignore[attr-defined]
+            status=0 if sol.success else int(sol.status),  # type: ignore[attr-defined]
+            message=str(sol.message),  # type: ignore[attr-defined]
+            nfev=int(counters[0]),
+            njev=int(counters[1]),
+            nlu=int(counters[2]),
+            model=self.model,
+            parameters=tuple(p),
+            inputs=tuple(u),
+            energy_in={k: v for k, v in quadratures.items() if k in eq.source_power},
+            dissipated={k: v for k, v in quadratures.items() if k in eq.dissipated_power},
+            switched=others,
+        )
+
+
+Piece = tuple[Array, Array, int]
+"""Times, states (in the storage choice they were solved in), that choice."""
+
+
+def _edges_and_samples(t0: float, t_end: float, breakpoints: Sequence[float],
+                       t_eval: ArrayLike | None) -> tuple[list[float], Array | None]:  # fmt: skip
+    """The segments' edges (t0, the breakpoints inside, t_end) and the output times, checked."""
     cuts = sorted({float(b) for b in breakpoints if t0 < b < t_end})
     if cuts and t_eval is None:
         raise ValueError("t_eval is required when breakpoints are given")
     t_out = None if t_eval is None else np.asarray(t_eval, dtype=float)
     if t_out is not None and (np.any(t_out < t0) or np.any(t_out > t_end)):
         raise ValueError(f"t_eval must lie within t_span = ({t0}, {t_end})")
-    edges = [t0, *cuts, t_end]
-    pieces: list[tuple[Array, Array, int]] = []  # times, states (in their choice), choice
-    counters = np.zeros(3, dtype=int)
-    y_start = y0.reshape(-1)
-    switches = 0
-    for a, b in itertools.pairwise(edges):
-        last = b == t_end
-        seg_eval = None
-        if t_out is not None:  # a sample at a breakpoint belongs to the segment it starts
-            inside = t_out[(t_out >= a) & ((t_out <= b) if last else (t_out < b))]
-            seg_eval = inside if last else np.append(inside, b)  # b: where the next starts
-        start = a
-        while True:
-            fun, options, watch = setup(current, y_start.reshape(shape)[:n], start)
-            events = [watch.event] if watch is not None else []
-            if switcher is not None:
-                events.append(switch_event(current))
-            piece_eval = None if seg_eval is None else seg_eval[seg_eval >= start]
-            sol = solve_ivp(fun, (start, b), y_start, method=method, t_eval=piece_eval,
-                            rtol=rtol, atol=atol, max_step=max_step, events=events or None,
-                            **options)  # fmt: skip
-            counters += (sol.nfev, sol.njev, sol.nlu)
-            fired = [len(te) > 0 for te in sol.t_events] if sol.status == 1 else []
-            if watch is not None and fired and fired[0]:  # a denominator reached zero
-                raise watch.error(float(sol.t_events[0][0]), sol.y_events[0][0])
-            if fired and fired[-1]:  # the other choice of storage is now the healthier
-                switches += 1
-                if switches > MAX_SWITCHES:
-                    raise SimulationFailedError(start, "the choice of storage keeps switching")
-                t_switch, y_switch = float(sol.t_events[-1][0]), sol.y_events[-1][0]
-                keep = slice(None) if t_out is not None else slice(0, -1)
-                pieces.append((sol.t[keep], sol.y[:, keep], current))
-                old = current
-                current, x_new = switcher.switch(old, t_switch, y_switch[:n], p,  # type: ignore[union-attr]
-                                                 inputs_now(t_switch))  # fmt: skip
-                y_start = np.concatenate([x_new, y_switch[n:]])
-                start = t_switch
-                if piece_eval is not None:
-                    seg_eval = seg_eval[seg_eval > t_switch]  # type: ignore[index]
-                continue
-            keep = slice(None) if last or not sol.success else slice(0, -1)
-            pieces.append((sol.t[keep], sol.y[:, keep], current))
-            break
-        if not sol.success:
-            break
-        y_start = sol.y[:, -1]
-    t = np.concatenate([piece[0] for piece in pieces]) if len(pieces) > 1 else pieces[0][0]
-    others: list[tuple[slice, Model, Array]] = []
-    rows = []
-    offset = 0
-    for times, states, k in pieces:
-        if k != 0:  # in the first choice's states, and kept as solved for outputs
-            others.append((slice(offset, offset + times.size), choices[k], states))
-            mapped = choices[k].cached("to_first", state_map(choices[k].equations, eq))
-            with np.errstate(all="ignore"):
-                values = mapped(times, states[:n], p, [s.on_grid(times) for s in u])
-            states = np.concatenate([np.array([np.broadcast_to(v, times.shape) for v in values])
-                                     .reshape(n, times.size), states[n:]])  # fmt: skip
-        rows.append(states)
-        offset += times.size
-    y = (rows[0] if len(rows) == 1 else np.concatenate(rows, axis=1)).reshape(*shape, t.size)
-    names = [*eq.source_power, *eq.dissipated_power] if energy else []
-    quadratures = {name: y[n + i] for i, name in enumerate(names)}
-    return SimulationResult(
-        t=t,
-        y=y[:n],
-        state_names=model.state_names,
-        success=bool(sol.success),
-        status=0 if sol.success else int(sol.status),
-        message=str(sol.message),
-        nfev=int(counters[0]),
-        njev=int(counters[1]),
-        nlu=int(counters[2]),
-        model=model,
-        parameters=tuple(p),
-        inputs=tuple(u),
-        energy_in={k: v for k, v in quadratures.items() if k in eq.source_power},
-        dissipated={k: v for k, v in quadratures.items() if k in eq.dissipated_power},
-        switched=others,
-    )
+    return [t0, *cuts, t_end], t_out
 
 
 def _inputs_at(u: Sequence[InputSignal], scalar: bool) -> Callable[[float], Sequence[object]]:

@@ -48,7 +48,6 @@ ALLOWED: dict[str, set[str]] = {
 
 MAX_FUNCTION_LINES = 60
 LONG_FUNCTIONS_LEFT = {
-    "bgmodel/simulate.py:simulate",
     "bgmodel/causality.py:assign_causality",
     "bgmodel/equations.py:run",
 }
