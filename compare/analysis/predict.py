@@ -47,6 +47,7 @@ from numpy.typing import NDArray
 from scipy.integrate import cumulative_simpson
 from scipy.linalg import expm, null_space
 
+from ddxval.compare.analysis.recurrence import affine_recurrence
 from ddxval.parameters import RobotParameters
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import PITCH_PARAMETERS, ROLL_PARAMETERS, pitch_values, roll_values
@@ -57,6 +58,9 @@ Array = NDArray[np.float64]
 TOLERANCE_M = 1e-10
 """Picard iteration stops when the predicted final position moves by less than this (a tenth
 of a nanometre: the predictions are held to 5% of steps above 0.1 mm)."""
+WIDTH_DECIMALS = 12
+"""Step widths are told apart to 1e-12 s (``step_widths``): far above the round-off of sample
+times (ulp(20 s) = 3.6e-15 s), far below any step a scenario samples or a breakpoint cuts."""
 MAX_PASSES = 12
 """Picard passes before the iteration must contract to go on ..."""
 MAX_CONTRACTING_PASSES = 30
@@ -360,13 +364,22 @@ def first_order_lag(x: Array, t: Array, lag_s: float) -> Array:
     a = exp(-h / lag_s)."""
     if lag_s == 0.0:
         return x
-    h = np.diff(t)[:, None]
-    a = np.exp(-h / lag_s)
+    widths, which = step_widths(t)
+    decays = np.exp(-widths / lag_s)
+    h, a = widths[which][:, None], decays[which][:, None]
     step = x[1:] - a * x[:-1] - lag_s * (1.0 - a) * np.diff(x, axis=0) / h
-    y = np.zeros_like(x)
-    for k in range(step.shape[0]):
-        y[k + 1] = a[k] * y[k] + step[k]
-    return y
+    return affine_recurrence([value * np.eye(x.shape[1]) for value in decays], which, step)
+
+
+def step_widths(t: Array) -> tuple[Array, NDArray[np.intp]]:
+    """The distinct widths of the steps between the times ``t``, s, and each step's index
+    into them. Widths equal to ``WIDTH_DECIMALS`` decimals are one, represented by the first
+    of them: sample times carry round-off (a grid of 0.01 s steps to 20 s has four widths at
+    1e-15 s), and each change of width starts a new run of ``affine_recurrence``."""
+    h = np.diff(t)
+    _, first, which = np.unique(np.round(h, WIDTH_DECIMALS), return_index=True,
+                                return_inverse=True)  # fmt: skip
+    return h[first], which
 
 
 def _voltages(scenario: Scenario, t: Array) -> Array:
@@ -379,8 +392,8 @@ Hold = tuple[Array, Array, Array]
 def _holds(a: Array, b: Array, t: Array) -> tuple[Array, list[Hold]]:
     """Which distinct width each step between the times ``t`` has, and each width's
     first-order hold (``_first_order_hold``): one matrix exponential per distinct width."""
-    unique, which = np.unique(np.round(np.diff(t), 15), return_inverse=True)
-    return which, [_first_order_hold(a, b, float(h)) for h in unique]
+    widths, which = step_widths(t)
+    return which, [_first_order_hold(a, b, float(h)) for h in widths]
 
 
 def _velocities(
@@ -405,15 +418,7 @@ def _velocities(
     for index, (_, bd0, bd1) in enumerate(holds):
         steps = which == index
         drive[steps] = start[:-1][steps] @ bd0.T + end[1:][steps] @ bd1.T
-    transitions = [ad.dot for ad, _, _ in holds]
-    z = np.zeros((which.size + 1, b.shape[0]))
-    # z_k+1 = Ad z_k + drive_k, each product written straight into the row views made once:
-    # the same products and sums as `z[k + 1] = Ad @ z[k] + drive[k]`, a third faster.
-    rows, drives = list(z), list(drive)
-    for k, index in enumerate(which.tolist()):
-        following = rows[k + 1]
-        transitions[index](rows[k], following)
-        following += drives[k]
+    z = affine_recurrence([ad for ad, _, _ in holds], which, drive)
     return z[:, 2:] @ free.T
 
 
