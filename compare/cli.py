@@ -136,13 +136,34 @@ def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
     return checked
 
 
+def process_settings() -> None:
+    """The process-wide settings of a command that simulates and of each sweep worker, made by
+    the application, never by the library on import:
+
+    - MuJoCo's warnings are not printed (``quiet_mujoco_warnings``): each one is reported as
+      its scenario's (or point's) failure;
+    - numpy's and scipy's BLAS run on one thread each (``threadpoolctl``). Their products here
+      are of matrices with at most a few hundred entries, where OpenBLAS' worker threads cost
+      more than they give: they spin waiting for work on the cores that MuJoCo's rollout
+      threads and the reference's solves need. One closed-form prediction of a 20 s path took
+      122 ms with them and 16 ms without (``benchmarks/bench_run.py`` has the whole run).
+    """
+    import numpy  # noqa: F401  (both BLAS libraries loaded, so that the limit reaches them)
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    from ddxval.mjcf.simulate import quiet_mujoco_warnings
+
+    quiet_mujoco_warnings()
+    threadpool_limits(limits=1, user_api="blas")
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from ddxval.compare.pipeline.bundle import with_bundle_id, write_bundle, write_checks
     from ddxval.compare.pipeline.run_output import staged_output
     from ddxval.compare.pipeline.suite import run_suite
-    from ddxval.mjcf.simulate import quiet_mujoco_warnings
 
-    quiet_mujoco_warnings()  # each one is reported as its scenario's failure
+    process_settings()
     scenarios = _select(args.file, args.scenario)
     tolerances = _tolerances(args.tolerances, scenarios)
     out = output_directory(args.out, "--out")
@@ -355,9 +376,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ddxval.compare.sweeps.run import run_sweep, sweep_status
     from ddxval.compare.sweeps.spec import check_axis_values, duration_text, read_sweep
     from ddxval.compare.sweeps.store import SweepStore
-    from ddxval.mjcf.simulate import quiet_mujoco_warnings
 
-    quiet_mujoco_warnings()  # each one is reported as its point's failure
+    process_settings()
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "an integer >= 1")
     if args.max_points < 1:
@@ -381,7 +401,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         _say(f"ddxval {_version()}: sweep {spec.name} into {out}")
         outcome = run_sweep(spec, store, local=args.local, workers=args.workers,
                             scheduler=args.scheduler,
-                            worker_setup=quiet_mujoco_warnings)  # fmt: skip
+                            worker_setup=process_settings)  # fmt: skip
         _say(outcome.summary())
         if store.files() and not args.no_report:
             from ddxval.compare.sweeps.report import write_sweep_report

@@ -18,8 +18,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from rerun.chunk import RrdReader
+from threadpoolctl import threadpool_info
 
-from ddxval.compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main
+from ddxval.compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main, process_settings
 from ddxval.compare.pipeline.bundle import read_bundle
 from ddxval.compare.sweeps.cluster import HEARTBEAT_LOST, dask_client
 from ddxval.compare.sweeps.report import write_sweep_report
@@ -27,7 +28,7 @@ from ddxval.compare.sweeps.run import run_sweep
 from ddxval.compare.sweeps.spec import load_sweep
 from ddxval.compare.sweeps.store import SweepStore
 from ddxval.mjcf import build as mjcf_build
-from ddxval.mjcf.simulate import prepare, quiet_mujoco_warnings
+from ddxval.mjcf.simulate import prepare
 from ddxval.simulator import THREADS_VARIABLE
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -199,6 +200,11 @@ def _worker_keeps_log(message: str) -> bool:
     return bool(logging.getLogger("distributed.worker").filter(record))
 
 
+def _blas_threads() -> set[int]:
+    """The thread counts of the BLAS libraries loaded in this process."""
+    return {info["num_threads"] for info in threadpool_info() if info["user_api"] == "blas"}
+
+
 def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_path: Path) -> None:
     path = _spec(tmp_path, GRID.replace("chunk_size = 4", "chunk_size = 2"))
     spec = load_sweep(path)
@@ -208,7 +214,7 @@ def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_pa
     assert outcome.complete and "LocalCluster, 2 workers" in outcome.workers
     # and a cluster that runs already, reached by its scheduler's address (`--scheduler`);
     # each worker's MuJoCo rollouts run on its own single thread
-    with dask_client(2, None, setup=quiet_mujoco_warnings) as client:
+    with dask_client(2, None, setup=process_settings) as client:
         address = client.scheduler.address  # type: ignore[attr-defined]
         code = main(
             [
@@ -227,11 +233,13 @@ def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_pa
         kept = client.run(_worker_keeps_log, "Failed to send to scheduler")  # type: ignore[attr-defined]
         dropped = client.run(_worker_keeps_log, HEARTBEAT_LOST + ".")  # type: ignore[attr-defined]
         handlers = client.run(mujoco.get_mju_user_warning)  # type: ignore[attr-defined]
+        blas = client.run(_blas_threads)  # type: ignore[attr-defined]
     assert list(threads.values()) == ["1", "1"]
     # the workers of a cluster we own drop only the shutdown race's lost heartbeat
     assert list(kept.values()) == [True, True] and list(dropped.values()) == [False, False]
     # the setup ran in each worker: MuJoCo's warnings there are not printed
     assert [handler.__name__ for handler in handlers.values()] == ["_ignore_warning"] * 2
+    assert list(blas.values()) == [{1}, {1}]  # and numpy's and scipy's BLAS run on one thread
     remote = SweepStore(tmp_path / "remote")
     assert [p.name for p in local.files()] == [p.name for p in dask.files()]
     assert [p.name for p in local.files()] == [p.name for p in remote.files()]

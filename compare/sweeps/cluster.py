@@ -79,9 +79,9 @@ def _not_a_lost_heartbeat(record: logging.LogRecord) -> bool:
 
 class WorkerSetup(WorkerPlugin):
     """A Dask worker plugin: a function of no arguments called once in each worker process,
-    the application's process-wide settings (``ddxval sweep``: MuJoCo's warnings not printed,
-    ``ddxval.mjcf.simulate.quiet_mujoco_warnings``). It travels by name, so it must be a
-    module-level function of an installed module."""
+    the application's process-wide settings (``ddxval sweep``'s: MuJoCo's warnings not
+    printed, BLAS on one thread; ``ddxval.compare.cli.process_settings``). It travels by name,
+    so it must be a module-level function of an installed module."""
 
     name = "ddxval-worker-setup"
 
