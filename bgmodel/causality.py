@@ -43,6 +43,10 @@ from bgmodel.graph import Bond, BondGraph
 StorageCausality = Literal["integral", "derivative"]
 ResistorCausality = Literal["resistance", "conductance"]
 TWO_PORTS = ("TF", "MTF", "GY", "MGY", "Re")
+_Requirement = tuple[Bond, str, str]
+"""A bond, the element that must receive its effort, and the requirement's origin."""
+_Decision = tuple[Bond, list[str], str]
+"""A bond, its allowed receivers in preference order, and the choice's label."""
 
 
 @dataclass(frozen=True)
@@ -216,16 +220,37 @@ def assign_causality(
     choices = dict(resistor_causality or {})
     _check_options(graph, keep, choices)
     state = _Assignment(graph)
-
-    # 1. Requirements.
-    requirements: list[tuple[Bond, str, str]] = []
-    decisions: list[tuple[Bond, list[str], str]] = []
-    fixed: list[str] = []
     options_of = {
         name: _resistor_options(element, state.attached[name][0], choices.get(name))
         for name, element in graph.elements.items()
         if element.kind == "R"
     }
+    fixed = _impose_requirements(graph, state, keep, options_of)
+    decisions = [
+        *_storage_decisions(graph, state),
+        *_resistor_decisions(state, options_of),
+        *_free_bond_decisions(graph),
+    ]
+    arbitrary = _search_each_part(graph, state, decisions, keep, fixed)
+    storage = _storage_causality(graph, state)
+    resistors = _resistor_causality(graph, state)
+    return CausalGraph(
+        graph, dict(state.receiver), storage, tuple(arbitrary), resistors, tuple(fixed)
+    )
+
+
+def _requirements(
+    graph: BondGraph,
+    state: _Assignment,
+    keep: list[str],
+    options_of: Mapping[str, tuple[list[str], bool]],
+) -> tuple[list[_Requirement], list[str]]:
+    """Step 1's causalities that no choice can avoid, in the graph's order of elements, then
+    the states to keep, and the resistors whose one-way law fixed theirs: sources (an Se
+    gives effort, an Sf flow), Re and IR-fields on every port, resistors with one option, a
+    junction with one bond (it alone determines itself), storage asked to keep a state."""
+    requirements: list[_Requirement] = []
+    fixed: list[str] = []
     for name, element in graph.elements.items():
         bonds = state.attached[name]
         if element.kind == "Se":
@@ -247,20 +272,61 @@ def assign_causality(
     for name in keep:
         (bond,) = state.attached[name]
         requirements.append((bond, _integral_receiver(graph.elements[name], bond), name))
+    return requirements, fixed
+
+
+def _impose_requirements(
+    graph: BondGraph,
+    state: _Assignment,
+    keep: list[str],
+    options_of: Mapping[str, tuple[list[str], bool]],
+) -> list[str]:
+    """Step 1: assign and propagate the requirements (``_requirements``) in order; returns the
+    resistors fixed by a one-way law. A conflict here can be avoided by no later choice, so it
+    is refused at once, naming the requirements that meet."""
+    requirements, fixed = _requirements(graph, state, keep, options_of)
     for bond, receiver, origin in requirements:
         conflict = state.attempt(bond, receiver, origin)
         if conflict is not None:
             raise _conflict_error(graph, state, conflict, origin, keep, fixed)
+    return fixed
 
-    # 2-4. Storage, resistors, free bonds: a search over the remaining choices.
+
+def _storage_decisions(graph: BondGraph, state: _Assignment) -> list[_Decision]:
+    """Step 2: each storage element prefers integral causality (it keeps a state), else takes
+    derivative causality; in the graph's order, so the first storage wins a state first."""
+    decisions: list[_Decision] = []
     for element in graph.storage():
         (bond,) = state.attached[element.name]
         integral = _integral_receiver(element, bond)
         decisions.append((bond, [integral, bond.other(integral)], element.name))
-    for name, (options, _) in options_of.items():
-        decisions.append((state.attached[name][0], options, name))
-    for bond in graph.bonds.values():
-        decisions.append((bond, [bond.head, bond.tail], f"bond {bond.name}"))
+    return decisions
+
+
+def _resistor_decisions(
+    state: _Assignment, options_of: Mapping[str, tuple[list[str], bool]]
+) -> list[_Decision]:
+    """Step 3: each resistor's causality, its preferred one first (``_resistor_options``)."""
+    return [(state.attached[name][0], options, name) for name, (options, _) in options_of.items()]
+
+
+def _free_bond_decisions(graph: BondGraph) -> list[_Decision]:
+    """Step 4: any bond left free by steps 1-3 takes an arbitrary causality (where algebraic
+    loops can appear; the equation builder solves them)."""
+    return [(bond, [bond.head, bond.tail], f"bond {bond.name}") for bond in graph.bonds.values()]
+
+
+def _search_each_part(
+    graph: BondGraph,
+    state: _Assignment,
+    decisions: list[_Decision],
+    keep: list[str],
+    fixed: list[str],
+) -> list[str]:
+    """Steps 2-4 as one search with backtracking (``_search``), on each part of the graph the
+    requirements leave unconnected; returns the free choices made (the ``arbitrary`` of
+    ``CausalGraph``). A part with no valid completion is refused with its junctions and the
+    last conflict met."""
     arbitrary: list[str] = []
     for part in _parts(graph, state, decisions):
         failure = _search(state, part, arbitrary)
@@ -274,20 +340,29 @@ def assign_causality(
                 + str(error).removeprefix("no valid causality: "),
                 error.elements,
             )
+    return arbitrary
 
+
+def _storage_causality(graph: BondGraph, state: _Assignment) -> dict[str, StorageCausality]:
+    """What step 2's search gave each storage element: ``integral``, or ``derivative`` where
+    the rest of the graph imposes its flow (I) or effort (C) and it keeps no state."""
     storage: dict[str, StorageCausality] = {}
     for element in graph.storage():
         (bond,) = state.attached[element.name]
         is_integral = state.receiver[bond.name] == _integral_receiver(element, bond)
         storage[element.name] = "integral" if is_integral else "derivative"
-    resistors: dict[str, ResistorCausality] = {
+    return storage
+
+
+def _resistor_causality(graph: BondGraph, state: _Assignment) -> dict[str, ResistorCausality]:
+    """Each resistor's causality: ``conductance`` where it receives the effort, else
+    ``resistance``."""
+    return {
         name: "conductance" if state.receiver[state.attached[name][0].name] == name
         else "resistance"
         for name, element in graph.elements.items()
         if element.kind == "R"
     }  # fmt: skip
-    return CausalGraph(graph, dict(state.receiver), storage, tuple(arbitrary), resistors,
-                       tuple(fixed))  # fmt: skip
 
 
 def _integral_receiver(element: Element, bond: Bond) -> str:
@@ -311,8 +386,8 @@ def _check_options(graph: BondGraph, keep: list[str], choices: dict[str, str]) -
 
 
 def _parts(
-    graph: BondGraph, state: _Assignment, decisions: list[tuple[Bond, list[str], str]]
-) -> list[list[tuple[Bond, list[str], str]]]:
+    graph: BondGraph, state: _Assignment, decisions: list[_Decision]
+) -> list[list[_Decision]]:
     """The decisions grouped by the part of the graph (connected through bonds still free)
     they belong to, each part in preference order."""
     parent = {name: name for name in graph.elements}
@@ -326,7 +401,7 @@ def _parts(
     for bond in graph.bonds.values():
         if bond.name not in state.receiver:
             parent[find(bond.tail)] = find(bond.head)
-    groups: dict[str, list[tuple[Bond, list[str], str]]] = {}
+    groups: dict[str, list[_Decision]] = {}
     for decision in decisions:
         if decision[0].name not in state.receiver:
             groups.setdefault(find(decision[0].tail), []).append(decision)
@@ -334,7 +409,7 @@ def _parts(
 
 
 def _search(
-    state: _Assignment, decisions: list[tuple[Bond, list[str], str]], arbitrary: list[str]
+    state: _Assignment, decisions: list[_Decision], arbitrary: list[str]
 ) -> tuple[_ConflictError, str] | None:
     """Depth-first search over ``decisions`` (options in preference order) with propagation.
 
