@@ -507,10 +507,31 @@ class _Derivation:
     # -- the whole derivation -------------------------------------------------------------
 
     def run(self) -> StateEquations:
-        graph = self.graph
+        """The state equations: the states' derivatives and every other output in the graph's
+        variables, then the algebraic loops and the accelerations of dependent storage and
+        IR-fields solved for in all of them at once, assembled (in co-energy variables if
+        asked) with what they divide by."""
+        states, derivatives = self._states()
+        signals = self._outputs()
+        imposed = [self._imposed(name) for name in self.accelerations]
+        imposed += [flow for _, flow in self.field_rates.values()]
+        laws = [expr for exprs in self.laws.values() for expr in exprs]
+        everything = [*derivatives, *self.memo.values(), *signals.values(), *laws, *imposed]
+        everything = self._solve_unknowns(states, everything, len(imposed))
+        equations = self._assemble(states, everything, list(signals))
+        if self.variables == "co-energy":
+            equations = _to_co_energy(equations, self.graph)
+        equations.denominators = self._denominators(equations.derivatives)
+        return equations
+
+    def _states(self) -> tuple[list[StateVariable], list[Expr]]:
+        """The independent states and their derivatives, in this order: integral storage (dp/dt
+        = e of an I, dq/dt = f of a C), IR-fields' port displacements (dq/dt = the port's
+        flow), integrators (d/dt = their signal). Deriving them first walks the graph from the
+        states, which decides which bond's variable becomes an algebraic loop's unknown."""
         states: list[StateVariable] = []
         derivatives: list[Expr] = []
-        for element in graph.storage():
+        for element in self.graph.storage():
             if self.causal.storage[element.name] != "integral":
                 continue
             (bond,) = self.attached[element.name]
@@ -519,71 +540,63 @@ class _Derivation:
                 StateVariable(self.state_symbol(element).name, element.name, kind, element.initial)
             )
             derivatives.append(self.value(bond, "e" if element.kind == "I" else "f"))
-        for element in graph.elements.values():
+        for element in self.graph.elements.values():
             if element.kind == "IR" and element.displacements:
                 for k, bond in enumerate(self.attached[element.name]):
                     q = self.field_displacement(element, k)
                     states.append(StateVariable(q.name, element.name, "displacement", 0.0))
                     derivatives.append(self.value(bond, "f"))
-        for name, (signal, initial) in graph.integrators.items():
+        for name, (signal, initial) in self.graph.integrators.items():
             states.append(StateVariable(name, name, "integrator", initial))
             derivatives.append(self.resolve(signal))
-        # Every bond variable, so that outputs and energies are available too.
-        for bond in graph.bonds.values():
+        return states, derivatives
+
+    def _outputs(self) -> dict[str, Expr]:
+        """Derive every bond variable (kept in ``memo``), so that outputs and energies are
+        available too; returns every detector's signal."""
+        for bond in self.graph.bonds.values():
             self.value(bond, "e")
             self.value(bond, "f")
-        signals = {name: self.signal(name) for name in graph.detectors}
+        return {name: self.signal(name) for name in self.graph.detectors}
 
-        imposed = [self._imposed(name) for name in self.accelerations]
-        imposed += [flow for _, flow in self.field_rates.values()]
-        law_owners = [name for name, exprs in self.laws.items() for _ in exprs]
-        laws = [expr for exprs in self.laws.values() for expr in exprs]
-        everything = [*derivatives, *self.memo.values(), *signals.values(), *laws, *imposed]
+    def _solve_unknowns(
+        self, states: list[StateVariable], everything: list[Expr], imposed: int
+    ) -> list[Expr]:
+        """``everything`` with the algebraic loops' unknowns solved for, then (if the last
+        ``imposed`` expressions, the motions imposed on dependent storage and IR-fields, are
+        any) their accelerations: one substitution over the whole list, so the outputs keep
+        sharing their nodes."""
         everything = self._solve_loops(everything)
         if imposed:
-            solved_imposed = everything[len(everything) - len(imposed) :]
+            solved_imposed = everything[len(everything) - imposed :]
             everything = self._eliminate_dependent(states, everything, solved_imposed)
-        solved_laws: dict[str, tuple[Expr, ...]] = {}
-        start = len(everything) - len(imposed) - len(laws)
-        for owner, expr in zip(law_owners, everything[start : start + len(laws)], strict=True):
-            solved_laws[owner] = (*solved_laws.get(owner, ()), expr)
+        return everything
 
-        n = len(derivatives)
-        derivatives = everything[:n]
-        bond_values = dict(zip(self.memo, everything[n : n + len(self.memo)], strict=True))
-        start = n + len(self.memo)
-        signals = dict(zip(signals, everything[start : start + len(signals)], strict=True))
+    def _assemble(
+        self, states: list[StateVariable], everything: list[Expr], signal_names: list[str]
+    ) -> StateEquations:
+        """The state equations from the solved list of ``run``: the derivatives, then the bond
+        variables (in ``memo``'s order), the signals and the laws (in ``laws``' order)."""
+        graph = self.graph
+        n, m, k = len(states), len(self.memo), len(signal_names)
+        bond_values = dict(zip(self.memo, everything[n : n + m], strict=True))
+        signals = dict(zip(signal_names, everything[n + m : n + m + k], strict=True))
         efforts = {b: bond_values[(b, "e")] for b in graph.bonds}
         flows = {b: bond_values[(b, "f")] for b in graph.bonds}
-        equations = StateEquations(
+        return StateEquations(
             name=graph.name,
             states=states,
-            derivatives=derivatives,
+            derivatives=everything[:n],
             efforts=efforts,
             flows=flows,
             signals=signals,
             stored_energy=self._energies(efforts, flows),
-            source_power={
-                name: self._power(name, efforts, flows)
-                for name, e in graph.elements.items()
-                if e.kind in ("Se", "Sf")
-            },
-            dissipated_power={
-                name: self._power(name, efforts, flows)
-                for name, e in graph.elements.items()
-                if e.kind in ("R", "Re", "IR")
-            },
+            source_power=self._powers(("Se", "Sf"), efforts, flows),
+            dissipated_power=self._powers(("R", "Re", "IR"), efforts, flows),
             parameters=dict(graph.parameters),
-            inputs={
-                **{
-                    e.name: e.default
-                    for e in graph.elements.values()
-                    if isinstance(e.value, Sym) and e.value.kind == "input"
-                },
-                **{rate: None for rate in self.input_rates.values()},
-            },
+            inputs=self._inputs(),
             input_rates={rate: u for u, rate in self.input_rates.items()},
-            laws=solved_laws,
+            laws=self._solved_laws(everything[n + m + k :]),
             storage=self._storage_variables(flows, efforts),
             dependent=sorted(self.accelerations),
             loops=sorted({bond for bond, _ in self.loop_unknowns}),
@@ -591,10 +604,38 @@ class _Derivation:
             newton=list(self.newton_systems),
             causality=self.causal,
         )
-        if self.variables == "co-energy":
-            equations = _to_co_energy(equations, graph)
-        equations.denominators = self._denominators(equations.derivatives)
-        return equations
+
+    def _solved_laws(self, solved: list[Expr]) -> dict[str, tuple[Expr, ...]]:
+        """Each element's laws (what ``output`` computed for it, in order), solved: ``solved``
+        begins with them in the order of ``laws``; what follows them is not theirs."""
+        owners = [name for name, exprs in self.laws.items() for _ in exprs]
+        laws: dict[str, tuple[Expr, ...]] = {}
+        for owner, expr in zip(owners, solved[: len(owners)], strict=True):
+            laws[owner] = (*laws.get(owner, ()), expr)
+        return laws
+
+    def _powers(
+        self, kinds: tuple[str, ...], efforts: dict[str, Expr], flows: dict[str, Expr]
+    ) -> dict[str, Expr]:
+        """The power (``_power``) of each element of one of ``kinds``, in the graph's order."""
+        return {
+            name: self._power(name, efforts, flows)
+            for name, e in self.graph.elements.items()
+            if e.kind in kinds
+        }
+
+    def _inputs(self) -> dict[str, object]:
+        """The input signals (sources whose value is an input) with their defaults, then the
+        derivatives of inputs the dependent storage needs (None: ``simulate`` takes them from
+        their input)."""
+        return {
+            **{
+                e.name: e.default
+                for e in self.graph.elements.values()
+                if isinstance(e.value, Sym) and e.value.kind == "input"
+            },
+            **{rate: None for rate in self.input_rates.values()},
+        }
 
     def _power(self, element: str, efforts: dict[str, Expr], flows: dict[str, Expr]) -> Expr:
         """Power into a one-port along its bond's half-arrow (out of a source); for a reaction
