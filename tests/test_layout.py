@@ -47,11 +47,6 @@ ALLOWED: dict[str, set[str]] = {
 ``ddxval.compare``'s docstring."""
 
 MAX_FUNCTION_LINES = 60
-LONG_FUNCTIONS_LEFT = {
-    "bgmodel/causality.py:assign_causality",
-    "bgmodel/equations.py:run",
-}
-"""Functions over the limit left for the engine's own rework (issue 18), not for this one."""
 
 
 def _module_name(path: Path) -> str:
@@ -185,6 +180,6 @@ def test_no_product_function_is_over_the_limit() -> None:
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 lines = node.end_lineno - node.lineno + 1  # type: ignore[operator]
                 where = f"{path.relative_to(ROOT).as_posix()}:{node.name}"
-                if lines > MAX_FUNCTION_LINES and where not in LONG_FUNCTIONS_LEFT:
+                if lines > MAX_FUNCTION_LINES:
                     long.append(f"{where}: {lines} lines")
     assert not long, "\n".join(long)
