@@ -21,6 +21,7 @@ import time
 from collections.abc import Callable
 
 from ddxval.compare.analysis.budget import budget_stages, clear_caches
+from ddxval.compare.cli import process_settings
 from ddxval.compare.inputs.scenario_file import builtin_scenario
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import REFERENCE, TWIN, registered
@@ -70,6 +71,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0, help="s simulated per point")
     args = parser.parse_args()
+    process_settings()  # as the ddxval command runs: BLAS on one thread, MuJoCo quiet
     simulators = [registered()[REFERENCE], registered()[TWIN]]
     for label, (left, right, mu) in CASES.items():
         scenario = _point(left, right, mu, args.duration)

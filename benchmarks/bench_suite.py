@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from ddxval.compare.analysis.budget import clear_caches
+from ddxval.compare.cli import process_settings
 from ddxval.compare.inputs.scenario_file import builtin_scenarios
 from ddxval.compare.outputs.findings import findings
 from ddxval.compare.outputs.report import write_report
@@ -62,6 +63,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--no-budget", action="store_true", help="time the suite without budgets")
     args = parser.parse_args()
+    process_settings()  # as the ddxval command runs: BLAS on one thread, MuJoCo quiet
     runs = []
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(args.repeat):

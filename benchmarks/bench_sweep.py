@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 import psutil
 
+from ddxval.compare.cli import process_settings
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.simulators import registered
 from ddxval.compare.sweeps.cluster import dask_client
@@ -169,6 +170,7 @@ def main() -> None:
     parser.add_argument("--scaling-rounds", type=int, default=3)
     parser.add_argument("--chunk-size", type=int, default=50)
     args = parser.parse_args()
+    process_settings()  # as the ddxval command runs: BLAS on one thread, MuJoCo quiet
     print(
         f"{os.cpu_count()} cores, simulators {', '.join(registered())}; "
         f"{args.duration:g} s scenarios at dt = 1 ms, chunks of {args.chunk_size}"
@@ -177,7 +179,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         directory = Path(tmp)
         start = time.perf_counter()
-        with dask_client(args.workers, None) as client:
+        with dask_client(args.workers, None, setup=process_settings) as client:
             startup = time.perf_counter() - start
             engines, sweeps = [], []
             with PeakRss() as rss:
@@ -223,7 +225,8 @@ def main() -> None:
             )
             walls = {}
             for workers in (1, 2):
-                with dask_client(workers, None) as client, PeakRss() as small_rss:
+                cluster = dask_client(workers, None, setup=process_settings)
+                with cluster as client, PeakRss() as small_rss:
                     walls[workers] = timed_sweep(
                         path, directory / f"scale{r}_{workers}", workers, client
                     )
@@ -234,7 +237,7 @@ def main() -> None:
                 f"{small_rss.peak / 2**20:.0f} MiB"
             )
         print(f"scaling 1 -> 2 workers: median {statistics.median(scaling):.2f}x (target >= 1.7x)")
-        with dask_client(args.workers, None) as client:
+        with dask_client(args.workers, None, setup=process_settings) as client:
             for label, options in OPTIONS.items():  # 2 x 2 voltages x 10 mu
                 path = spec_file(
                     directory,

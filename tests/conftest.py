@@ -8,6 +8,7 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 import pytest
+from threadpoolctl import threadpool_limits
 
 from ddxval.compare.analysis.budget import Budget, BudgetStep
 from ddxval.compare.pipeline.metrics import divergence
@@ -22,6 +23,10 @@ from ddxval.trajectory import Trajectory
 # installed (CI installs examples/unicycle): plugin tests load theirs by name. Subprocesses
 # (the CLI, Dask workers) inherit it.
 os.environ.setdefault(NO_AUTOLOAD_VARIABLE, "1")
+# BLAS on one thread, as in the ddxval command (``ddxval.compare.cli.process_settings``): with
+# its worker threads, OpenBLAS spins on the cores the simulators need. Processes the tests
+# start make their own settings.
+threadpool_limits(limits=1, user_api="blas")
 
 
 def circle_trajectory(
