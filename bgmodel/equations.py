@@ -71,6 +71,7 @@ from bgmodel.expr import (
 from bgmodel.graph import Bond, BondGraph
 from bgmodel.implicit import implicit_solution
 from bgmodel.inverse import inverse_function
+from bgmodel.shared import share_subexpressions
 
 Variables = Literal["energy", "co-energy"]
 _SYSTEMS = itertools.count()
@@ -180,13 +181,18 @@ class StateEquations:
     options: dict[str, object] = field(default_factory=dict)
 
     def to_text(self) -> str:
-        """The equations in plain text, one line per state."""
+        """The equations in plain text, one line per state, with the large sub-expressions
+        they repeat named once below them (``bgmodel.shared``)."""
         lines = [f"State equations of {self.name!r} ({len(self.states)} states):"]
         order = [s.symbol for s in self.states]
+        shared = share_subexpressions(self.derivatives)
         lines += [
             f"  d{s.name}/dt = {to_text(d, order)}"
-            for s, d in zip(self.states, self.derivatives, strict=True)
+            for s, d in zip(self.states, shared.roots, strict=True)
         ]
+        if shared.definitions:
+            lines.append("where (sub-expressions the equations share):")
+            lines += [f"  {name.name} = {to_text(d, order)}" for name, d in shared.definitions]
         if self.dependent:
             lines.append(
                 "Derivative causality (dependent, eliminated): " + ", ".join(self.dependent)
@@ -201,12 +207,15 @@ class StateEquations:
         return "\n".join(lines)
 
     def to_latex(self) -> str:
-        """The equations as a LaTeX ``aligned`` block."""
+        """The equations as a LaTeX ``aligned`` block, the shared sub-expressions' definitions
+        after them (as ``to_text``)."""
         order = [s.symbol for s in self.states]
+        shared = share_subexpressions(self.derivatives)
         rows = [
             rf"\dot{{{to_latex(s.symbol)}}} &= {to_latex(d, order)}"
-            for s, d in zip(self.states, self.derivatives, strict=True)
+            for s, d in zip(self.states, shared.roots, strict=True)
         ]
+        rows += [f"{to_latex(name)} &= {to_latex(d, order)}" for name, d in shared.definitions]
         return "\\begin{aligned}\n" + " \\\\\n".join(rows) + "\n\\end{aligned}"
 
 

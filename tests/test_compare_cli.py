@@ -228,7 +228,12 @@ def test_cli_prints_the_derived_equations(capsys: pytest.CaptureFixture[str]) ->
     # L di/dt = U - R i - k w, in the co-energy states (the flows) of the left motor part
     assert "df_left.L/dt = (left.U - R*f_left.L - f_left.J*k)/L" in capsys.readouterr().out
     assert main(["equations", "--contact-law", "soft"]) == EXIT_OK
-    assert "df_chassis.m_u/dt" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "df_chassis.m_u/dt" in out
+    # the eliminated contact inertias' repeated sums are named once (bgmodel.shared): each
+    # line readable, where written out the longest was 3 kB
+    assert "where (sub-expressions the equations share):" in out
+    assert max(len(line) for line in out.splitlines()) < 300
 
 
 def test_cli_writes_the_papers_figures_from_the_reference(
