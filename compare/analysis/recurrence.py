@@ -40,8 +40,10 @@ def affine_recurrence(transitions: Sequence[Array], which: NDArray[np.intp], dri
     """
     n_steps, n = drive.shape
     z = np.zeros((n_steps + 1, n))
+    if n_steps == 0:
+        return z
     changes = (np.flatnonzero(np.diff(which)) + 1).tolist()
-    for lo, hi in zip([0, *changes], [*changes, n_steps], strict=True) if n_steps else ():
+    for lo, hi in zip([0, *changes], [*changes, n_steps], strict=True):
         z[lo + 1 : hi + 1] = _constant_run(transitions[int(which[lo])], z[lo], drive[lo:hi])
     return z
 
