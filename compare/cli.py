@@ -308,6 +308,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 def cmd_figures(args: argparse.Namespace) -> int:
     from ddxval.reference.paper_figures import (
         write_cone_robot_drawing,
+        write_normal_robot_drawing,
         write_paper_figures,
         write_robot_drawing,
         write_soft_robot_drawing,
@@ -319,6 +320,7 @@ def cmd_figures(args: argparse.Namespace) -> int:
         write_robot_drawing(out),
         write_soft_robot_drawing(out),
         write_cone_robot_drawing(out),
+        write_normal_robot_drawing(out),
     ]:
         print(path)
     return EXIT_OK

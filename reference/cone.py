@@ -16,7 +16,10 @@ Filippov combination are ``bgmodel.hybrid``'s (``simulate_hybrid``, ``filippov_s
 MuJoCo primal cone problem at each right-hand side stays outside it, solved by
 ``reference.robot_cone_solver`` in plain floats. With the height held the same law is also
 built in the bond graph, one IR-field per wheel (``reference.cone_field``: the same right-hand
-side to round-off); the normal dynamics are this module's alone.
+side to round-off), and so are the normal dynamics: ``GraphConeModel`` takes every mode's
+right-hand side from the graph's generated equations (contact: the cone fields on the free
+height; flight: the same graph with the fields' zero law; sliding: their Filippov combination),
+in place of ``ConeModel``'s plain floats (``ConeLaw.in_graph``).
 
 Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones; C source
 ``engine_core_constraint.c``: ``getimpedance``, ``mj_makeImpedance``, ``mj_referenceConstraint``,
@@ -74,11 +77,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from bgmodel.codegen import Compiled
 from bgmodel.errors import ModeChangeLimitError, SimulationFailedError
 from bgmodel.hybrid import Guard, Jump, Mode, filippov_sliding, simulate_hybrid, to_mode
 from ddxval.errors import SimulationError
 from ddxval.parameters import RobotParameters
 from ddxval.reference.cone_solver import ConeSolveError
+from ddxval.reference.options import SOFT_EFFECTS
+from ddxval.reference.robot import PARAMETER_FIELDS, GraphStructure, normal_values, robot_model
 from ddxval.reference.robot_cone_solver import RobotConeProblem, solve_robot_cone
 from ddxval.soft_contact import SoftConstraint, soft_contact
 
@@ -99,12 +105,19 @@ MAX_MODE_CHANGES = 1_000_000
 
 @dataclass(frozen=True)
 class ConeLaw:
-    """Every coefficient of the cone law, from the robot parameters and MuJoCo's settings."""
+    """Every coefficient of the cone law, from the robot parameters and MuJoCo's settings, and
+    whether its modes' right-hand sides come from the bond graph (``in_graph``:
+    ``GraphConeModel``, the normal dynamics only) or from plain floats (``ConeModel``)."""
 
     parameters: RobotParameters
     constraint: SoftConstraint
     normal_dynamics: bool
     bounce_speed_m_s: float
+    in_graph: bool = False
+
+    def __post_init__(self) -> None:
+        if self.in_graph and not self.normal_dynamics:
+            raise ValueError("the cone law in the graph has the normal dynamics")
 
     @property
     def rest_sink_m(self) -> float:
@@ -275,6 +288,106 @@ class ConeModel:
         return float(a_on[2])
 
 
+GRAPH_STATES = {"f_left.L": "i1", "f_right.L": "i2", "f_left.J": "w1", "f_right.J": "w2",
+                "f_chassis.m": "v", "f_chassis.m_u": "u", "f_chassis.Iz": "omega",
+                "chassis.theta": "theta", "chassis.x": "x", "chassis.y": "y", "chassis.z": "z",
+                "f_chassis.m_z": "vz"}  # fmt: skip
+"""The robot graph's co-energy states with the normal dynamics, by the cone law's names."""
+FLOOR = GraphStructure("soft", SOFT_EFFECTS, cone_field=True)
+AIRBORNE = GraphStructure("soft", SOFT_EFFECTS, cone_field=True, airborne=True)
+FIELD_BONDS = ("normal1", "slip1", "lat1", "normal2", "slip2", "lat2")
+FIELD_SIGNS = (-1.0, 1.0, -1.0, -1.0, 1.0, -1.0)
+"""Each wheel's (normal, forward, lateral) force is its field's (-e, e, -e) on these bonds."""
+
+
+class GraphConeModel:
+    """The cone law's right-hand sides per mode from the robot's bond graph with the normal
+    dynamics (``reference.robot``'s ``_floor_graph``): contact the cone fields' graph, flight
+    its airborne graph (the fields' zero law), the sliding mode their Filippov combination at
+    z = 0 = vz (module docstring). States in ``STATES``' order, as ``ConeModel``'s."""
+
+    def __init__(self, law: ConeLaw, left: Callable[[float], float],
+                 right: Callable[[float], float]) -> None:  # fmt: skip
+        p = law.parameters
+        self.law = law
+        self.voltages = (left, right)
+        contact, flight = robot_model(FLOOR), robot_model(AIRBORNE)
+        values = {n: getattr(p, f) for n, f in PARAMETER_FIELDS.items()}
+        values |= normal_values(p, law.constraint)
+        given = [values[name] for name in contact.parameter_names]
+        self.contact = _prepared(contact.right_hand_side(False, "scalar"), given)
+        self.flight = _prepared(flight.right_hand_side(False, "scalar"), given)
+        efforts = [contact.equations.efforts[bond] for bond in FIELD_BONDS]
+        self.efforts = _prepared(contact.cached("cone_forces", efforts, "scalar"), given)
+        names = [GRAPH_STATES[name] for name in contact.state_names]
+        self.to_graph = [STATES.index(name) for name in names]
+        self.from_graph = [names.index(name) for name in STATES]
+        self.gravity = p.gravity_m_s2
+        self.vz = names.index("vz")
+        self.floor_key: tuple[float, ...] | None = None
+        self.floor_rates: Vector = []
+
+    def _at(self, t: float, y: Array, mode: str) -> tuple[Vector, Vector]:
+        """(the graph's state, its inputs) at (t, y); at the floor's surface in ``SLIDING``."""
+        state = np.asarray(y, dtype=float).tolist()
+        if mode == SLIDING:
+            state[Z] = state[VZ] = 0.0
+        return [state[k] for k in self.to_graph], [self.voltages[0](t), self.voltages[1](t)]
+
+    def _floor(self, t: float, x: Vector, u: Vector) -> Vector:
+        """The contact's rates at the floor's surface, kept for the guard at the same point."""
+        key = (t, *x)
+        if key != self.floor_key:
+            self.floor_key, self.floor_rates = key, list(self.contact(t, x, u))
+        return self.floor_rates
+
+    def _sliding(self, t: float, x: Vector, u: Vector) -> tuple[Vector, float]:
+        """Filippov's lam f_on + (1 - lam) f_off at the floor's surface (graph order), and lam
+        = g / (a_on,z + g), continued past the exit as ``ConeModel.accelerations`` does."""
+        on = self._floor(t, x, u)
+        off = list(self.flight(t, x, u))
+        blend, share = filippov_sliding(on, off, on[self.vz], -self.gravity, beyond_exit=True)
+        return blend.tolist(), share
+
+    def _rates(self, t: float, y: Array, mode: str) -> tuple[Vector, float]:
+        """(dy/dt in the graph's order, the contact share lam) in ``mode``."""
+        x, u = self._at(t, y, mode)
+        if mode == FLIGHT:
+            return list(self.flight(t, x, u)), 0.0
+        if mode == SLIDING:
+            return self._sliding(t, x, u)
+        return list(self.contact(t, x, u)), 1.0
+
+    def derivative(self, t: float, y: Array, mode: str) -> Array:
+        """dy/dt in ``mode`` (z and vz held at 0 in ``SLIDING``)."""
+        rates, _ = self._rates(t, y, mode)
+        out = np.array([rates[k] for k in self.from_graph])
+        if mode == SLIDING:
+            out[Z] = out[VZ] = 0.0
+        return out
+
+    def lift(self, t: float, y: Array) -> float:
+        """a_on,z at z = 0 = vz (``ConeModel.lift``)."""
+        x, u = self._at(t, y, SLIDING)
+        return self._floor(t, x, u)[self.vz]
+
+    def forces_and_acceleration(self, t: float, y: Array, mode: str) -> tuple[Array, Array, float]:
+        """(dy/dt, contact forces (2, 3), contact share lam) in ``mode`` at (t, y): the fields'
+        efforts, times lam in ``SLIDING``, none in ``FLIGHT``."""
+        rates = self.derivative(t, y, mode)
+        _, share = self._rates(t, y, mode)
+        x, u = self._at(t, y, mode)
+        force = np.array(self.efforts(t, x, u)) * FIELD_SIGNS * share
+        return rates, force.reshape(2, 3), share
+
+
+def _prepared(compiled: Compiled, parameters: list[float]) -> Callable[..., tuple]:
+    """``compiled`` as f(t, x, u), its parameters prepared once."""
+    constants = compiled.prepare(parameters)
+    evaluate = compiled.evaluate
+    return lambda t, x, u: evaluate(t, x, constants, u)
+
+
 @dataclass(frozen=True)
 class ConeRun:
     """The cone law's solution on the sample grid."""
@@ -287,7 +400,7 @@ class ConeRun:
     nfev: int
 
 
-def cone_modes(model: ConeModel) -> dict[str, Mode]:
+def cone_modes(model: ConeModel | GraphConeModel) -> dict[str, Mode]:
     """The cone law's modes for ``bgmodel.hybrid`` (module docstring): with the normal dynamics,
     contact ends when z crosses 0 upwards (guarded just after its entry, which may be at the
     floor's surface going in), into a flight or, below the bounce speed, the sliding mode (or
@@ -347,7 +460,7 @@ def run_cone_law(
 ) -> ConeRun:
     """Integrate the cone law over the sample grid (modes and events: module docstring), from
     rest on the floor at the rest sink unless ``initial_state`` (order ``STATES``) is given."""
-    model = ConeModel(law, left, right)
+    model = (GraphConeModel if law.in_graph else ConeModel)(law, left, right)
     y0 = _rest(law) if initial_state is None else np.array(initial_state, dtype=float)
     try:
         run = simulate_hybrid(

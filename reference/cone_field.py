@@ -24,12 +24,36 @@ and impedance d): it does no work and is no port; its force f_n = -D_n jar_n = m
 the cone, and rises with the slip on the cone's surface. Coefficients, all graph parameters:
 D_t = m_c = 1/R_t, B = c / m_c, D_n = m_c / impratio, mu_f = mu and the regularised cone's
 mu_f / sqrt(impratio).
+
+With the normal dynamics (``wheel_cone_on_floor``; the graph of ``reference.robot``'s
+``_floor_graph``) the height is free: the chassis gains its vertical junction 1_z (flow vz, I:m_z
+= m, Se:weight = -m g, integrator z: the height above the wheels' touching the floor, the
+penetration x = -z; margin 0) and each field a third port:
+
+- ``normal``, on 1_z: flow vz. MuJoCo's normal row is J_n a = vz' with aref_n = -B vz - K d(x)
+  dist, dist = z (``mj_referenceConstraint``): jar_n = vz' + B vz + K d(x) z; the port's effort
+  resists, -f_n, so m vz' = -m g + f_n1 + f_n2.
+- Every coefficient follows the penetration, as MuJoCo evaluates it at each step: d(x) the
+  impedance of solimp (``getimpedance``: ``impedance``), R_n = (1 - d)/d A (``mj_makeImpedance``,
+  A = 1/m + l^2 / (3 Iz), ``ddxval.soft_contact``), D_n = 1/R_n, D_t = impratio D_n; B and K
+  from solref after refsafe (K = 0 on the friction rows).
+- The contact point sits half-way in, rho = r - x/2 = r + z/2: each wheel's TF_r has that
+  modulus, so the slip's rate the engine derives, d(rho w - v + s l omega)/dt, holds rho' w =
+  vz w / 2, which MuJoCo's J a = a_f - s l omega' - rho w' leaves out (no J-dot v): the forward
+  row's jar_f = -(slip' - vz w / 2 + u omega) - B slip.
+
+The fields then solve MuJoCo's primal stationarity M (a - a0) = J^T f(J a - aref) on all six rows
+of both wheels at once, the cone projection coupling each wheel's normal and tangential rows.
+Off the floor (``airborne_wheel``) the fields exert nothing: the chassis falls, the wheels spin
+freely, the flight mode of ``reference.cone``.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from bgmodel.elements import IR, Element
-from bgmodel.expr import Expr, piecewise, sqrt
+from bgmodel.expr import Expr, absolute, exp, log, minimum, piecewise, sqrt
 
 TANGENT_FLOOR_M2_S4 = 1e-200
 """Added under |jar_t|^2: the middle zone divides by |jar_t|, and every piece of a piecewise law
@@ -58,13 +82,47 @@ def elliptic_cone_force(
             zoned(-d_tangent * j2, -slide * j2))  # fmt: skip
 
 
+def impedance(x: Expr, solimp: tuple[Expr, Expr, Expr, Expr, Expr]) -> Expr:
+    """MuJoCo's impedance d(x) at violation x, m (``ddxval.soft_contact.SoftConstraint``'s
+    ``impedance``, from getimpedance) of the graph's solimp = (dmin, dmax, width, mid, power):
+    with h = min(|x| / width, 1), y = h^p / mid^(p - 1) for h <= mid, else
+    1 - (1 - h)^p / (1 - mid)^(p - 1), and d = dmin + y (dmax - dmin). The powers of a
+    parameter p are written exp(p log h) (a power's exponent is a number in ``bgmodel.expr``):
+    exp(-inf) = 0 at h = 0, and h <= 1 keeps log(1 - h) off negative numbers."""
+    dmin, dmax, width, mid, p = solimp
+    h = minimum(absolute(x) / width, 1.0)
+    low = exp(p * log(h) - (p - 1.0) * log(mid))
+    high = 1.0 - exp(p * log(1.0 - h) - (p - 1.0) * log(1.0 - mid))
+    return dmin + piecewise((low, h <= mid), otherwise=high) * (dmax - dmin)
+
+
+@dataclass(frozen=True)
+class NormalRow:
+    """A wheel's normal row with the chassis' height free (module docstring).
+
+    Attributes:
+        height: the chassis' height z, m (a state; the penetration is x = -z).
+        impedance: d(x) (``impedance``).
+        inverse_inertia: A, 1/kg: the regulariser R_n = (1 - d)/d A.
+        damping, stiffness: solref's B (1/s) and K (1/s^2) after refsafe.
+        wheel: the wheel's speed w, rad/s (its lever's rate vz / 2 times w is taken back).
+    """
+
+    height: Expr
+    impedance: Expr
+    inverse_inertia: Expr
+    damping: Expr
+    stiffness: Expr
+    wheel: Expr
+
+
 def wheel_cone(
     name: str,
     coefficients: tuple[Expr, Expr, Expr, Expr, Expr],
     v: Expr,
     omega: Expr,
 ) -> Element:
-    """A wheel's cone as an IR-field on (slip, lateral) (module docstring).
+    """A wheel's cone as an IR-field on (slip, lateral), the height held (module docstring).
 
     Args:
         name: the field's name.
@@ -82,3 +140,31 @@ def wheel_cone(
         return [forward, -lateral]
 
     return IR(name, 2, law)
+
+
+def wheel_cone_on_floor(
+    name: str, normal: NormalRow, cone: tuple[Expr, Expr], v: Expr, omega: Expr
+) -> Element:
+    """A wheel's cone as an IR-field on (slip, lateral, normal), the height free (module
+    docstring); ``cone`` is (impratio, mu_f), ``v``, ``omega`` as ``wheel_cone``'s."""
+    impratio, mu_f = cone
+    d = normal.impedance
+    d_normal = d / ((1.0 - d) * normal.inverse_inertia)
+    b = normal.damping
+
+    def law(rates: tuple[Expr, ...], flows: tuple[Expr, ...], _: tuple[Expr, ...]) -> list[Expr]:
+        (slip_rate, u_rate, vz_rate), (slip, u, vz) = rates, flows
+        jar = (vz_rate + b * vz + normal.stiffness * d * normal.height,
+               -(slip_rate - 0.5 * vz * normal.wheel + u * omega) - b * slip,
+               u_rate + v * omega + b * u)  # fmt: skip
+        force = elliptic_cone_force(jar, d_normal, impratio * d_normal, mu_f,
+                                    mu_f / sqrt(impratio))  # fmt: skip
+        return [force[1], -force[2], -force[0]]
+
+    return IR(name, 3, law)
+
+
+def airborne_wheel(name: str) -> Element:
+    """A wheel off the floor: the field of ``wheel_cone_on_floor`` with no force on any port
+    (the flight mode: the chassis falls freely, the wheels spin freely)."""
+    return IR(name, 3, lambda rates, flows, _: [0.0, 0.0, 0.0])

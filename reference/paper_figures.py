@@ -152,6 +152,18 @@ def write_cone_robot_drawing(out_dir: Path) -> Path:
                       "(height held)")  # fmt: skip
 
 
+def write_normal_robot_drawing(out_dir: Path) -> Path:
+    """Draw the robot with MuJoCo's friction cone and normal dynamics in the graph (each wheel's
+    field on its slip, the lateral and the chassis' vertical junction, ``reference.cone_field``)
+    to ``fig2_bond_graph_normal.png``."""
+    effects = SOFT_EFFECTS
+    graph = build_robot_graph(GraphStructure("soft", effects, cone_field=True))
+    return draw(graph, Path(out_dir) / "fig2_bond_graph_normal.png",
+                positions=robot_layout("soft", effects, cone_field=True),
+                title="The robot with MuJoCo's friction cone and normal dynamics: each wheel's "
+                      "rows one IR-field, the chassis' height free")  # fmt: skip
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     """Command line: write Figs. 2, 4, 5, 6 to ``--out`` and print their paths."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -159,7 +171,8 @@ def main(argv: Sequence[str] | None = None) -> None:
                         help="output directory (default: out/paper_figures)")  # fmt: skip
     args = parser.parse_args(argv)
     drawings = [write_robot_drawing(args.out), write_soft_robot_drawing(args.out),
-                write_cone_robot_drawing(args.out)]  # fmt: skip
+                write_cone_robot_drawing(args.out),
+                write_normal_robot_drawing(args.out)]  # fmt: skip
     for path in [*drawings, *write_paper_figures(args.out)]:
         print(path)
 

@@ -59,7 +59,13 @@ from bgmodel.expr import Expr, Sym, const, cos, sin, symbol, tanh
 from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
-from ddxval.reference.cone_field import wheel_cone
+from ddxval.reference.cone_field import (
+    NormalRow,
+    airborne_wheel,
+    impedance,
+    wheel_cone,
+    wheel_cone_on_floor,
+)
 from ddxval.reference.options import (
     CONE_EFFECTS,
     CONTACT_LAWS,
@@ -70,6 +76,7 @@ from ddxval.reference.options import (
     SoftEffect,
 )
 from ddxval.soft_contact import (
+    SoftConstraint,
     creep_load_coefficients,
     lever_load_coefficients,
     lever_load_cubic_coefficient,
@@ -132,6 +139,7 @@ def chassis(
     parameters: RobotParameters = PAPER_PARAMETERS,
     side_slip: bool = False,
     cm_offset: bool = False,
+    normal: bool = False,
 ) -> BondGraph:
     """The chassis of Fig. 2 as a part: forward speed 1_v (I:m) and yaw rate 1_theta (I:Iz),
     and the inertial-frame kinematics (MTF:cos, MTF:sin, integrators x, y, theta) of the axle
@@ -145,7 +153,10 @@ def chassis(
     from 1_theta (from 1_theta alone without side-slip), which holds I:m_u and the MGY instead of
     1_u: m (dv/dt - u_c theta_dot) = F1 + F2, m (du_c/dt + v theta_dot) = the lateral forces,
     Iz (about the CM) turning under the torques about the CM, the lateral forces' d included.
-    Detectors v, theta_dot (and u); integrators theta, x, y (of the axle midpoint).
+    With ``normal``, also ``normal`` (1_z, the vertical speed vz, with I:m_z = m and its weight
+    Se:weight = -m g, parameter ``g``; integrator z, the height above the wheels' touching the
+    floor).
+    Detectors v, theta_dot (and u, vz); integrators theta, x, y (of the axle midpoint).
     """
     p = parameters
     part = BondGraph("chassis")
@@ -179,9 +190,20 @@ def chassis(
         _lateral_inertia(part, _centre_of_mass_junction(part, side_slip), mass, theta_dot)
     for axis in ("x", "y"):
         part.integrate(axis, moved[axis])
+    if normal:
+        _vertical(part, mass, part.param("g", p.gravity_m_s2))
     part.port("forward", "1_v")
     part.port("yaw", "1_theta")
     return part
+
+
+def _vertical(part: BondGraph, mass: Expr, gravity: Expr) -> None:
+    """The chassis' vertical motion: 1_z with I:m_z, Se:weight = -m g, the height z."""
+    part.add(OneJunction("1_z"), I("m_z", mass), Se("weight", -mass * gravity))
+    part.bond("weight", "1_z")
+    part.bond("1_z", "m_z")
+    part.integrate("z", part.detect_flow("vz", "1_z"))
+    part.port("normal", "1_z")
 
 
 def _lateral_inertia(part: BondGraph, junction: str, mass: Expr, theta_dot: Expr) -> None:
@@ -234,7 +256,11 @@ class GraphStructure:
         cone_field: the soft law's friction cone in the graph, the chassis' height held: each
             wheel's creep and contact inertia rows become one IR-field projecting their force
             onto MuJoCo's elliptic cone (``reference.cone_field``; needs the rolling radius,
-            side-slip and contact inertia on the planar chassis).
+            side-slip and contact inertia on the planar chassis). With ``normal_dynamics``
+            among the soft effects the height is free: the chassis gains its vertical motion and
+            each field a third port on it (``reference.cone_field``, ``wheel_cone_on_floor``).
+        airborne: with the normal dynamics, the wheels off the floor: the fields exert nothing
+            (the flight mode of ``reference.cone``: free fall, free wheels).
     """
 
     contact_law: ContactLaw = "paper"
@@ -248,19 +274,28 @@ class GraphStructure:
     roll_lateral_force: bool = False
     roll_heave: bool = False
     cone_field: bool = False
+    airborne: bool = False
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
             raise ValueError(
                 f"contact_law = {self.contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}"
             )
+        if self.airborne and not self.normal_dynamics:
+            raise ValueError("airborne wheels need the cone field with the normal dynamics")
         if not self.cone_field:
             return
         needed = set(EFFECT_NEEDS["friction_cone"])
-        planar = replace(self, cone_field=False) == GraphStructure("soft", self.soft_effects)
+        planar = (replace(self, cone_field=False, airborne=False)
+                  == GraphStructure("soft", self.soft_effects))  # fmt: skip
         if not (needed <= set(self.graph_effects) and planar):
             raise ValueError("the cone field needs the soft law with "
                              f"{', '.join(sorted(needed))} on the planar chassis")  # fmt: skip
+
+    @property
+    def normal_dynamics(self) -> bool:
+        """Whether the cone field has the chassis' height free (``reference.cone_field``)."""
+        return self.cone_field and "normal_dynamics" in self.soft_effects
 
     @property
     def graph_effects(self) -> tuple[SoftEffect, ...]:
@@ -304,8 +339,10 @@ def build_robot_graph(
     """
     contact_law, effects = structure.contact_law, structure.graph_effects
     p = parameters
-    g = BondGraph(_graph_name(contact_law, effects, structure.cone_field))
+    g = BondGraph(_graph_name(contact_law, effects, structure))
     shared = {name: g.param(name, getattr(p, field)) for name, field in PARAMETER_FIELDS.items()}
+    if structure.normal_dynamics:
+        return _floor_graph(g, structure, shared, p)
     vs = g.param("v_s", slip_scale_m_s)
     lever = shared["r"]
     if contact_law == "soft":
@@ -335,6 +372,40 @@ def build_robot_graph(
             max_force = shared["mu"] * shared["g"] * shared["m"] / 2  # mu N, N = m g / 2
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
+        g.detect_effort(f"F{side}", f"0_F{side}")
+    return g
+
+
+NORMAL_PARAMETERS = ("impratio", "A_n", "b_n", "k_n", "d_min", "d_max", "d_width", "d_mid",
+                     "d_power")
+"""The normal dynamics' coefficients (``normal_values``)."""
+
+
+def _floor_graph(g: BondGraph, structure: GraphStructure, shared: dict[str, Sym],
+                 p: RobotParameters) -> BondGraph:  # fmt: skip
+    """The robot with the cone field and the chassis' height free (``reference.cone_field``):
+    the chassis' vertical junction 1_z (I:m_z = m, Se:weight = -m g, integrator z), each
+    wheel's lever rho = r - x/2 = r + z/2 and its field on (slip, lateral, normal), or with
+    ``airborne`` the fields' zero law."""
+    g.include(chassis(p, side_slip=True, normal=True), CHASSIS,
+              bind={name: shared[name] for name in ("m", "Iz", "g")})  # fmt: skip
+    height = symbol(f"{CHASSIS}.z", "state")
+    impratio, inverse_inertia, damping, stiffness, *solimp = (g.param(name, 1.0)
+                                                              for name in NORMAL_PARAMETERS)
+    d = impedance(-height, tuple(solimp))  # type: ignore[arg-type]
+    motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
+    for side, part in SIDES.items():
+        g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": shared["r"] + 0.5 * height})
+        _join_wheel(g, side, part, shared["l"])
+        row = NormalRow(height, d, inverse_inertia, damping, stiffness,
+                        signal_symbol(f"{part}.w"))  # fmt: skip
+        name = f"cone{side}"
+        field = airborne_wheel(name) if structure.airborne else wheel_cone_on_floor(
+            name, row, (impratio, shared["mu"]), chassis_signal("v"), chassis_signal("theta_dot"))
+        g.add(field)
+        g.bond(f"0_F{side}", name, name=f"slip{side}")
+        g.bond(f"{CHASSIS}.lateral", name, name=f"lat{side}")
+        g.bond(f"{CHASSIS}.normal", name, name=f"normal{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
     return g
 
@@ -510,9 +581,13 @@ def _load_terms(g: BondGraph, side_slip: bool, pitch: bool, lateral_force: bool,
     return transfer, common
 
 
-def _graph_name(contact_law: str, effects: tuple[str, ...], cone: bool = False) -> str:
+def _graph_name(contact_law: str, effects: tuple[str, ...], structure: GraphStructure) -> str:
     extra = f": creep + {', '.join(effects)}" if effects else ""
-    extra += ", friction cone (height held)" if cone else ""
+    if structure.normal_dynamics:
+        extra += ", wheels off the floor" if structure.airborne else (
+            ", friction cone, normal dynamics")
+    elif structure.cone_field:
+        extra += ", friction cone (height held)"
     return f"differential-drive robot ({contact_law} contact{extra})"
 
 
@@ -663,6 +738,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         if "friction_cone" in options.soft_effects:  # the cone field's (``cone_field``)
             values["impratio"] = options.soft.impratio
             values["a_n"] = options.soft.stiffness_1_s2 * contact.impedance * contact.sink_m
+        if "normal_dynamics" in options.soft_effects:
+            values |= normal_values(parameters, options.soft)
         if options.roll_transfer:
             values |= roll_values(parameters, options)
         if options.sink_lag_s > 0.0:
@@ -675,6 +752,15 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
             values["f_N"], values["f_NN"] = creep_load_coefficients(
                 options.soft, options.wheel_support, radius)
     return values
+
+
+def normal_values(parameters: RobotParameters, constraint: SoftConstraint) -> dict[str, float]:
+    """The normal dynamics' coefficients (``_floor_graph``): impratio, A (``soft_contact``'s
+    inverse inertia), solref's B and K after refsafe, and solimp, all MuJoCo's settings'."""
+    inverse_inertia = soft_contact(parameters, constraint).inverse_inertia_1_kg
+    own = (constraint.impratio, inverse_inertia, constraint.damping_1_s,
+           constraint.stiffness_1_s2, *constraint.solimp)  # fmt: skip
+    return dict(zip(NORMAL_PARAMETERS, own, strict=True))
 
 
 def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
@@ -724,6 +810,9 @@ def pitch_values(parameters: RobotParameters, options: ReferenceOptions) -> dict
 
 CONE_PLACES = ((11.8, -5.4), (12.6, -4.0))
 """Where ``robot_layout`` draws the wheels' cone fields."""
+VERTICAL_PLACES = {"chassis.1_z": (14.4, -6.0), "chassis.m_z": (16.0, -6.0),
+                   "chassis.weight": (14.4, -7.3), "chassis.vz": (15.8, -5.0)}  # fmt: skip
+"""Where ``robot_layout`` draws the chassis' vertical motion (the normal dynamics)."""
 
 
 def robot_layout(contact_law: ContactLaw = "paper", soft_effects: tuple[SoftEffect, ...] = (),
@@ -733,7 +822,8 @@ def robot_layout(contact_law: ContactLaw = "paper", soft_effects: tuple[SoftEffe
     TF:l) and 1_v on the right, so that no bond crosses another; inertial-frame outputs to
     the right of 1_v; the soft law's lateral junction 1_u below them, its six contact
     elements on an arc beneath it; with ``cone_field`` each wheel's cone in their place, beneath
-    1_u (wheel 1's reached past the chassis' left)."""
+    1_u (wheel 1's reached past the chassis' left), and with the normal dynamics among the
+    effects the chassis' vertical junction 1_z beneath both cones."""
     inertia = contact_law == "soft" and "contact_inertia" in soft_effects and not cone_field
     where: dict[str, tuple[float, float]] = {}
     for (side, part), y in zip(SIDES.items(), (3.0, -3.0), strict=True):
@@ -780,6 +870,8 @@ def robot_layout(contact_law: ContactLaw = "paper", soft_effects: tuple[SoftEffe
         angle = math.radians(degrees)
         where[name] = (centre[0] + 2.0 * math.cos(angle), centre[1] + 1.7 * math.sin(angle))
     where |= dict(zip(("cone1", "cone2"), CONE_PLACES, strict=True)) if cone_field else {}
+    if cone_field and "normal_dynamics" in soft_effects:
+        where |= VERTICAL_PLACES
     for axis, y in (("x", -2.7), ("y", -3.7)):
         where[f"chassis.MTF_u{'sin' if axis == 'x' else 'cos'}"] = (17.6, y)
         where[f"chassis.1_{axis}u"] = (19.2, y)

@@ -239,6 +239,7 @@ def test_cli_writes_the_papers_figures_from_the_reference(
     assert sorted(Path(p).name for p in written) == [
         "fig2_bond_graph.png",
         "fig2_bond_graph_cone.png",
+        "fig2_bond_graph_normal.png",
         "fig2_bond_graph_soft.png",
         "fig4_equal_voltages.png",
         "fig5_different_voltages.png",

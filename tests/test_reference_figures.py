@@ -77,7 +77,7 @@ def test_main_writes_and_prints_every_figure(
     main(["--out", str(tmp_path)])
     printed = capsys.readouterr().out.split()
     expected = ["fig2_bond_graph.png", "fig2_bond_graph_soft.png", "fig2_bond_graph_cone.png",
-                *FIGURE_SIZES_IN]  # fmt: skip
+                "fig2_bond_graph_normal.png", *FIGURE_SIZES_IN]  # fmt: skip
     assert [Path(p).name for p in printed] == expected
     assert all(Path(p).is_file() for p in printed)
 
