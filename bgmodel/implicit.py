@@ -36,6 +36,7 @@ from bgmodel.codegen import compile_function
 from bgmodel.errors import ImplicitSolveError
 from bgmodel.expr import (
     Add,
+    Const,
     Expr,
     Function,
     Mul,
@@ -44,13 +45,15 @@ from bgmodel.expr import (
     absolute,
     add,
     apply,
+    children,
     diff,
     gauss_jordan,
     mul,
     piecewise,
+    postorder,
     substitute,
     symbol,
-    symbols_in,
+    to_text,
 )
 
 MAX_ITERATIONS = 2000
@@ -93,12 +96,17 @@ def implicit_solution(
                          f"{len(residuals)} and {n}")  # fmt: skip
     if not name.isidentifier():
         raise ValueError(f"implicit system name {name!r} must be an identifier")
-    args = sorted(set().union(*(symbols_in(r) for r in residuals)) - set(unknowns),
-                  key=lambda s: s.key)  # fmt: skip
-    solver = _newton_solver(name, description or f"the implicit system {name}", residuals,
+    jacobian = [diff(r, z) for r in residuals for z in unknowns]
+    magnitudes = [_magnitude(r) for r in residuals]
+    outputs = [*residuals, *magnitudes, *jacobian]
+    parts = _unknown_free_parts(outputs, unknowns)
+    args = [symbol(f"{name}.a{k}", "unknown") for k in range(len(parts))]
+    lifted = substitute(outputs, dict(zip(parts, args, strict=True)))
+    solver = _newton_solver(name, description or f"the implicit system {name}", lifted,
                             unknowns, args, guess)  # fmt: skip
+    solver.arg_names = [to_text(part) for part in parts]
     functions: list[Function] = []
-    partials = _Partials(residuals, unknowns, args, functions)
+    partials = _Partials(lifted[:n], unknowns, args, functions)
     for i in range(n):
         functions.append(Function(
             f"{name}_z{i}",
@@ -110,20 +118,41 @@ def implicit_solution(
         ))  # fmt: skip
     if not args:  # nothing varies: a constant, folded at once
         return [apply(f, 0.0) for f in functions]
-    return [apply(f, *args) for f in functions]
+    return [apply(f, *parts) for f in functions]
 
 
-def _newton_solver(name: str, description: str, residuals: Sequence[Expr],
+def _unknown_free_parts(exprs: Sequence[Expr], unknowns: Sequence[Sym]) -> list[Expr]:
+    """The largest parts of ``exprs`` free of ``unknowns`` (constants aside), each once, in a
+    fixed order: the solve's arguments. A coefficient of the states and parameters alone (a
+    contact's impedance, a magnitude's |m g|) is then computed once per solve, by the code
+    that calls it, not at every Newton iteration and line-search trial."""
+    targets = {id(u) for u in unknowns}
+    free: dict[int, bool] = {}
+    order = postorder(exprs)
+    for node in order:
+        free[id(node)] = id(node) not in targets and all(free[id(c)] for c in children(node))
+    parts: dict[int, Expr] = {}
+    for node in order:
+        if free[id(node)]:
+            continue
+        for child in children(node):
+            if free[id(child)] and not isinstance(child, Const):
+                parts.setdefault(id(child), child)
+    for root in exprs:  # an output free of the unknowns is a part whole
+        if free[id(root)] and not isinstance(root, Const):
+            parts.setdefault(id(root), root)
+    return list(parts.values())
+
+
+def _newton_solver(name: str, description: str, outputs: Sequence[Expr],
                    unknowns: Sequence[Sym], args: list[Sym],
                    guess: Sequence[float] | None) -> _Newton:  # fmt: skip
-    """Residuals, their magnitudes and dF/dz compiled on positional variables (z..., a...): on
-    arrays in one function, on floats dF/dz apart (a converged point needs none)."""
+    """The residuals, their magnitudes and dF/dz (``outputs``, in that order) compiled on
+    positional variables (z..., a...): on arrays in one function, on floats dF/dz apart (a
+    converged point needs none)."""
     n = len(unknowns)
-    jacobian = [diff(r, z) for r in residuals for z in unknowns]
-    magnitudes = [_magnitude(r) for r in residuals]
     plain = [symbol(f"_v{i}", "state") for i in range(n + len(args))]
-    renamed = substitute([*residuals, *magnitudes, *jacobian],
-                         dict(zip((*unknowns, *args), plain, strict=True)))  # fmt: skip
+    renamed = substitute(list(outputs), dict(zip((*unknowns, *args), plain, strict=True)))
     names = [s.name for s in plain]
     values = compile_function(f"newton_{name}", renamed[: 2 * n], names, [], [], "scalar")
     slopes = compile_function(f"newton_{name}_dz", renamed[2 * n :], names, [], [], "scalar")
@@ -191,20 +220,31 @@ def _solve_symbolic(matrix: list[list[Expr]], rhs: list[Expr]) -> list[Expr]:
 def _newton_step(jac: list[float], r: list[float], n: int) -> list[float]:
     """-J^-1 r on floats (J row by row in ``jac``): Gaussian elimination with partial pivoting,
     in Python, as these systems are small and numpy's per-call overhead would be most of the
-    cost; raises ZeroDivisionError where J is singular."""
-    rows = [[*jac[i * n : (i + 1) * n], -r[i]] for i in range(n)]
+    cost (plain loops on floats, no slices or generators: a third of the time of a solve was
+    here); raises ZeroDivisionError where J is singular."""
+    rows = [jac[i * n : (i + 1) * n] for i in range(n)]
+    rhs = [-x for x in r]
     for col in range(n):
-        pivot = max(range(col, n), key=lambda i: abs(rows[i][col]))
+        pivot, largest = col, abs(rows[col][col])
+        for i in range(col + 1, n):
+            size = abs(rows[i][col])
+            if size > largest:
+                pivot, largest = i, size
         rows[col], rows[pivot] = rows[pivot], rows[col]
-        head = rows[col]
-        for row in rows[col + 1 :]:
-            factor = row[col] / head[col]
-            for k in range(col, n + 1):
+        rhs[col], rhs[pivot] = rhs[pivot], rhs[col]
+        head, diagonal, b = rows[col], rows[col][col], rhs[col]
+        for i in range(col + 1, n):
+            row = rows[i]
+            factor = row[col] / diagonal
+            for k in range(col + 1, n):
                 row[k] -= factor * head[k]
+            rhs[i] -= factor * b
     step = [0.0] * n
-    for i in reversed(range(n)):
-        row = rows[i]
-        step[i] = (row[n] - sum(row[k] * step[k] for k in range(i + 1, n))) / row[i]
+    for i in range(n - 1, -1, -1):
+        row, total = rows[i], rhs[i]
+        for k in range(i + 1, n):
+            total -= row[k] * step[k]
+        step[i] = total / row[i]
     return step
 
 

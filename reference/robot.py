@@ -812,7 +812,8 @@ CONE_PLACES = ((11.8, -5.4), (12.6, -4.0))
 """Where ``robot_layout`` draws the wheels' cone fields."""
 VERTICAL_PLACES = {"chassis.1_z": (14.4, -6.0), "chassis.m_z": (16.0, -6.0),
                    "chassis.weight": (14.4, -7.3), "chassis.vz": (15.8, -5.0)}  # fmt: skip
-"""Where ``robot_layout`` draws the chassis' vertical motion (the normal dynamics)."""
+"""Where ``robot_layout`` draws the chassis' vertical motion, 1_z beneath both cones (the normal
+dynamics)."""
 
 
 def robot_layout(contact_law: ContactLaw = "paper", soft_effects: tuple[SoftEffect, ...] = (),
@@ -822,8 +823,7 @@ def robot_layout(contact_law: ContactLaw = "paper", soft_effects: tuple[SoftEffe
     TF:l) and 1_v on the right, so that no bond crosses another; inertial-frame outputs to
     the right of 1_v; the soft law's lateral junction 1_u below them, its six contact
     elements on an arc beneath it; with ``cone_field`` each wheel's cone in their place, beneath
-    1_u (wheel 1's reached past the chassis' left), and with the normal dynamics among the
-    effects the chassis' vertical junction 1_z beneath both cones."""
+    1_u (wheel 1's reached past the chassis' left; ``VERTICAL_PLACES`` its normal dynamics)."""
     inertia = contact_law == "soft" and "contact_inertia" in soft_effects and not cone_field
     where: dict[str, tuple[float, float]] = {}
     for (side, part), y in zip(SIDES.items(), (3.0, -3.0), strict=True):
@@ -870,8 +870,7 @@ def robot_layout(contact_law: ContactLaw = "paper", soft_effects: tuple[SoftEffe
         angle = math.radians(degrees)
         where[name] = (centre[0] + 2.0 * math.cos(angle), centre[1] + 1.7 * math.sin(angle))
     where |= dict(zip(("cone1", "cone2"), CONE_PLACES, strict=True)) if cone_field else {}
-    if cone_field and "normal_dynamics" in soft_effects:
-        where |= VERTICAL_PLACES
+    where |= VERTICAL_PLACES if cone_field and "normal_dynamics" in soft_effects else {}
     for axis, y in (("x", -2.7), ("y", -3.7)):
         where[f"chassis.MTF_u{'sin' if axis == 'x' else 'cos'}"] = (17.6, y)
         where[f"chassis.1_{axis}u"] = (19.2, y)

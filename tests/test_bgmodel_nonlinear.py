@@ -26,7 +26,7 @@ from bgmodel import (
     tanh,
 )
 from bgmodel.codegen import compile_function
-from bgmodel.expr import diff
+from bgmodel.expr import const, diff, user_function
 
 R_S, I_S, U_T = 1.0e3, 1.0e-12, 0.025852  # series resistor (ohm), diode saturation (A), kT/q (V)
 
@@ -183,3 +183,23 @@ def test_a_multiport_law_of_coupled_resistors_is_solved_inside_the_rhs() -> None
         friction = 0.0 if a == 0 else (1 - np.sqrt(1 - 4 * k * a**2 * mass * g_)) / (2 * k * a)
         (dp,) = model.rhs(0.0, [p], parameters, [])
         assert dp == pytest.approx(force - friction, rel=1e-13, abs=1e-13)
+
+
+def test_a_solve_computes_the_parts_free_of_its_unknowns_once() -> None:
+    # z^3 + z = f(a) with f(a) = 2 a, at a = 1.5: z^3 + z = 3, z = 1.2134... (Cardano). Newton
+    # from 0 takes several iterations (z = 3, 2.04, 1.45, ...), but f(a), free of the unknown,
+    # is an argument of the solve: computed once, not at every iteration and trial.
+    calls = []
+
+    def counted(u: float) -> float:
+        calls.append(u)
+        return 2.0 * u
+
+    f = user_function("counted_double", lambda u: 2.0 * u, lambda u: const(2.0),
+                      scalar=counted)  # fmt: skip
+    a, z = symbol("a", "state"), symbol("z", "unknown")
+    (root,) = implicit_solution("cubic_of_a", [z * z * z + z - f(a)], [z])
+    (value,) = compile_function("root", [root], ["a"], [], [], "scalar")(0.0, [1.5], [], [])
+    cardano = np.cbrt(1.5 + np.sqrt(2.25 + 1 / 27)) + np.cbrt(1.5 - np.sqrt(2.25 + 1 / 27))
+    assert value == pytest.approx(cardano, rel=1e-14)
+    assert calls == [1.5]

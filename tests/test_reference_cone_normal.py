@@ -29,7 +29,7 @@ from ddxval.reference.cone import (
 from ddxval.reference.cone_field import impedance
 from ddxval.reference.options import SOFT_EFFECTS
 from ddxval.reference.robot import GraphStructure, build_robot_graph, robot_layout
-from ddxval.reference.simulator import _breakpoints, reference_options
+from ddxval.reference.simulator import reference_options
 from ddxval.soft_contact import SoftConstraint
 from tests.test_bgmodel_drawing import overlaps_in_figure
 
@@ -208,11 +208,12 @@ def test_the_graphs_modes_run_the_cone_laws_trajectory(name: str, bound_m: float
     # integrator's error (measured 1.75e-8 m over 4.8 m travelled).
     scenario = builtin_scenario(name)
     options = reference_options(scenario)
+    breaks = sorted({*scenario.left_voltage.breakpoints_s, *scenario.right_voltage.breakpoints_s})
     runs = []
     for in_graph in (True, False):
         law = _law(scenario.parameters, options.soft, in_graph)
         runs.append(run_cone_law(law, scenario.left_voltage, scenario.right_voltage,
-                                 scenario.sample_times_s, _breakpoints([scenario]),
+                                 scenario.sample_times_s, breaks,
                                  options.method, options.rtol, options.atol))  # fmt: skip
     graph, cone = runs
     x, y = STATES.index("x"), STATES.index("y")
