@@ -1,11 +1,14 @@
-"""Cost of the reference's cone law (``reference.cone``) against the graph's soft law, and of
-the friction cone built in the graph (``reference.cone_field``) against the cone law.
+"""Cost of the reference's cone law (``reference.cone``) against the graph's soft law, of the
+friction cone built in the graph (``reference.cone_field``) against the cone law, and of the
+cone law's modes taken from the graph with the normal dynamics (``GraphConeModel``) against
+its plain floats (``ConeModel``).
 
 A budgeted sweep point re-simulates the reference once per budget step; the cone law adds two
 (``friction cone``, ``normal dynamics``). This times one 10 s scenario per case at the budget's
 tolerances (``compare.budget.BUDGET_RTOL``): the graph's soft law (three effects), the cone law
 with the height held (four) and the graph's cone field (the same equations, the height held),
-and the cone law (all five), and prints the wall time, right-hand sides and the ratios. The
+the cone law (all five) and the same modes from the graph, and prints the wall time,
+right-hand sides and the ratios. The
 runs alternate, each law's median of ``--repeat``: the machine is shared, so the ratio (under
 the same load for both) says more than the seconds.
 
@@ -23,6 +26,7 @@ from collections.abc import Callable
 from bgmodel import simulate
 from ddxval.compare.analysis.budget import BUDGET_ATOL, BUDGET_RTOL
 from ddxval.compare.inputs.scenario_file import builtin_scenario
+from ddxval.reference.cone import ConeLaw, run_cone_law
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
 from ddxval.reference.robot import GraphStructure, parameter_values, robot_model
 from ddxval.reference.simulator import simulate_reference
@@ -57,6 +61,15 @@ def _cone_field(scenario: Scenario, options: ReferenceOptions) -> Callable[[], i
                             rtol=options.rtol, atol=options.atol).nfev  # fmt: skip
 
 
+def _cone_law_in_graph(scenario: Scenario, options: ReferenceOptions) -> Callable[[], int]:
+    """The cone law with every mode's right-hand side from the graph, run as
+    ``simulate_reference`` runs the cone law."""
+    law = ConeLaw(scenario.parameters, options.soft, True, options.bounce_speed_m_s, in_graph=True)
+    return lambda: run_cone_law(law, scenario.left_voltage, scenario.right_voltage,
+                                scenario.sample_times_s, [], options.method, options.rtol,
+                                options.atol).nfev  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--method", default="LSODA")
@@ -74,6 +87,7 @@ def main() -> None:
             "cone law, held": _reference(scenario, _options(SOFT_EFFECTS[:4], args.method)),
             "cone field, held": _cone_field(scenario, _options(SOFT_EFFECTS[:4], args.method)),
             "cone law": _reference(scenario, _options(SOFT_EFFECTS, args.method)),
+            "cone law, graph": _cone_law_in_graph(scenario, _options(SOFT_EFFECTS, args.method)),
         }
         walls: dict[str, list[float]] = {law: [] for law in runs}
         nfev: dict[str, int] = {}
@@ -86,10 +100,11 @@ def main() -> None:
         for law in runs:
             print(f"{label:36s} {law:17s} median {timings[law]:6.2f} s  nfev {nfev[law]}",
                   flush=True)  # fmt: skip
-        print(f"{label:36s} cone law / graph soft law: "
-              f"{timings['cone law'] / timings['graph soft law']:.2f}; cone field / cone law, "
-              f"held: {timings['cone field, held'] / timings['cone law, held']:.2f}")  # fmt: skip
-
+        ratios = {"cone law / graph soft law": ("cone law", "graph soft law"),
+                  "cone field / cone law, held": ("cone field, held", "cone law, held"),
+                  "cone law, graph / cone law": ("cone law, graph", "cone law")}  # fmt: skip
+        print(f"{label:36s} " + "; ".join(f"{name}: {timings[a] / timings[b]:.2f}"
+                                          for name, (a, b) in ratios.items()))  # fmt: skip
 
 if __name__ == "__main__":
     main()

@@ -185,6 +185,11 @@ class ConeModel:
         a, force, share = self.accelerations(np.asarray(y, dtype=float).tolist(), mode)
         return np.array(a), np.array(force), share
 
+    def forces(self, t: float, y: Array, mode: str) -> tuple[Array, float]:
+        """(contact forces (2, 3), contact share lam) in ``mode`` at (t, y)."""
+        _, force, share = self.forces_and_acceleration(t, y, mode)
+        return force, share
+
     def _solve(self, a0: Vector, x: float, v: float, u: float, omega: float, w1: float,
                w2: float, vz: float) -> Solution:  # fmt: skip
         key = (*a0, x, v, u, omega, w1, w2, vz)
@@ -371,14 +376,15 @@ class GraphConeModel:
         x, u = self._at(t, y, SLIDING)
         return self._floor(t, x, u)[self.vz]
 
-    def forces_and_acceleration(self, t: float, y: Array, mode: str) -> tuple[Array, Array, float]:
-        """(dy/dt, contact forces (2, 3), contact share lam) in ``mode`` at (t, y): the fields'
+    def forces(self, t: float, y: Array, mode: str) -> tuple[Array, float]:
+        """(contact forces (2, 3), contact share lam) in ``mode`` at (t, y): the fields'
         efforts, times lam in ``SLIDING``, none in ``FLIGHT``."""
-        rates = self.derivative(t, y, mode)
-        _, share = self._rates(t, y, mode)
+        if mode == FLIGHT:
+            return np.zeros((2, 3)), 0.0
         x, u = self._at(t, y, mode)
+        share = self._sliding(t, x, u)[1] if mode == SLIDING else 1.0
         force = np.array(self.efforts(t, x, u)) * FIELD_SIGNS * share
-        return rates, force.reshape(2, 3), share
+        return force.reshape(2, 3), share
 
 
 def _prepared(compiled: Compiled, parameters: list[float]) -> Callable[..., tuple]:
@@ -477,5 +483,5 @@ def run_cone_law(
     force = np.empty((n, 2, 3))
     share = np.empty(n)
     for k, (t, mode) in enumerate(zip(run.t, run.modes, strict=True)):
-        _, force[k], share[k] = model.forces_and_acceleration(float(t), run.y[:, k], mode)
+        force[k], share[k] = model.forces(float(t), run.y[:, k], mode)
     return ConeRun(run.t, np.ascontiguousarray(run.y.T), force, share, run.mode_changes, run.nfev)

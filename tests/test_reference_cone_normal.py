@@ -100,7 +100,8 @@ def test_at_rest_each_wheel_carries_half_the_weight_at_the_impedance_laws_sink()
     graph, _ = _models(p)
     graph.voltages = (lambda t: 0.0, lambda t: 0.0)
     sink = _hand_sink(p)
-    rates, force, share = graph.forces_and_acceleration(0.0, _state(z=-sink), CONTACT)
+    rates = graph.derivative(0.0, _state(z=-sink), CONTACT)
+    force, share = graph.forces(0.0, _state(z=-sink), CONTACT)
     assert abs(rates[STATES.index("vz")]) < 1e-9 * p.gravity_m_s2
     assert force[:, 0] == pytest.approx([p.mass_kg * p.gravity_m_s2 / 2] * 2, rel=1e-9)
     assert np.all(force[:, 1:] == 0.0) and share == 1.0
@@ -149,8 +150,8 @@ def test_the_graphs_modes_are_the_cone_laws_right_hand_sides(mu: float, spread: 
     for y in _random_states(30, spread, graph.law.rest_sink_m, seed=7):
         for mode in (CONTACT, FLIGHT, SLIDING):
             assert _mismatch(graph.derivative(0.0, y, mode), cone.derivative(0.0, y, mode)) < 1e-12
-        _, force, share = graph.forces_and_acceleration(0.0, y, SLIDING)
-        _, cone_force, cone_share = cone.forces_and_acceleration(0.0, y, SLIDING)
+        force, share = graph.forces(0.0, y, SLIDING)
+        cone_force, cone_share = cone.forces(0.0, y, SLIDING)
         assert share == pytest.approx(cone_share, rel=1e-12)
         assert np.max(np.abs(force - cone_force)) < 1e-10 * (1 + np.max(np.abs(cone_force)))
 
