@@ -465,7 +465,9 @@ def run_cone_law(
     initial_state: Array | None = None,
 ) -> ConeRun:
     """Integrate the cone law over the sample grid (modes and events: module docstring), from
-    rest on the floor at the rest sink unless ``initial_state`` (order ``STATES``) is given."""
+    rest on the floor at the rest sink unless ``initial_state`` (order ``STATES``) is given;
+    its right-hand sides ``ConeModel``'s plain floats, or with ``law.in_graph`` the graph's
+    (``GraphConeModel``)."""
     model = (GraphConeModel if law.in_graph else ConeModel)(law, left, right)
     y0 = _rest(law) if initial_state is None else np.array(initial_state, dtype=float)
     try:

@@ -390,8 +390,9 @@ def _floor_graph(g: BondGraph, structure: GraphStructure, shared: dict[str, Sym]
     g.include(chassis(p, side_slip=True, normal=True), CHASSIS,
               bind={name: shared[name] for name in ("m", "Iz", "g")})  # fmt: skip
     height = symbol(f"{CHASSIS}.z", "state")
-    impratio, inverse_inertia, damping, stiffness, *solimp = (g.param(name, 1.0)
-                                                              for name in NORMAL_PARAMETERS)
+    defaults = normal_values(p, SoftConstraint())  # MuJoCo's defaults; set per simulation
+    impratio, inverse_inertia, damping, stiffness, *solimp = (
+        g.param(name, value) for name, value in defaults.items())
     d = impedance(-height, tuple(solimp))  # type: ignore[arg-type]
     motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
