@@ -242,7 +242,8 @@ class GraphStructure:
     Attributes:
         contact_law: the wheel-ground law (``CONTACT_LAWS``).
         soft_effects: the soft law's effects (the cone law's are left out of the graph:
-            ``reference.cone`` simulates them; ``cone_field`` builds the friction cone in it).
+            ``reference.cone`` simulates them; ``cone_field`` builds the friction cone in it,
+            and with ``normal_dynamics`` among them the normal dynamics too).
         roll_transfer: each wheel's TF_r follows its load (``rolling_levers``; the soft law
             with the rolling radius).
         cm_offset: the centre of mass sits ``d`` ahead of the axle (``chassis``).
