@@ -80,6 +80,7 @@ from numpy.typing import NDArray
 from bgmodel.codegen import Compiled
 from bgmodel.errors import ModeChangeLimitError, SimulationFailedError
 from bgmodel.hybrid import Guard, Jump, Mode, filippov_sliding, simulate_hybrid, to_mode
+from bgmodel.simulate import Model
 from ddxval.errors import SimulationError
 from ddxval.parameters import RobotParameters
 from ddxval.reference.cone_solver import ConeSolveError
@@ -299,7 +300,8 @@ GRAPH_STATES = {"f_left.L": "i1", "f_right.L": "i2", "f_left.J": "w1", "f_right.
                 "f_chassis.m_z": "vz"}  # fmt: skip
 """The robot graph's co-energy states with the normal dynamics, by the cone law's names."""
 FLOOR = GraphStructure("soft", SOFT_EFFECTS, cone_field=True)
-AIRBORNE = GraphStructure("soft", SOFT_EFFECTS, cone_field=True, airborne=True)
+INSIDE = GraphStructure("soft", SOFT_EFFECTS, cone_field=True, zone="bottom")
+AIRBORNE = GraphStructure("soft", SOFT_EFFECTS, cone_field=True, zone="top")
 FIELD_BONDS = ("normal1", "slip1", "lat1", "normal2", "slip2", "lat2")
 FIELD_SIGNS = (-1.0, 1.0, -1.0, -1.0, 1.0, -1.0)
 """Each wheel's (normal, forward, lateral) force is its field's (-e, e, -e) on these bonds."""
@@ -307,30 +309,34 @@ FIELD_SIGNS = (-1.0, 1.0, -1.0, -1.0, 1.0, -1.0)
 
 class GraphConeModel:
     """The cone law's right-hand sides per mode from the robot's bond graph with the normal
-    dynamics (``reference.robot``'s ``_floor_graph``): contact the cone fields' graph, flight
-    its airborne graph (the fields' zero law), the sliding mode their Filippov combination at
-    z = 0 = vz (module docstring). States in ``STATES``' order, as ``ConeModel``'s."""
+    dynamics (``reference.robot``'s ``_floor_graph``): contact the cone fields' graph, or where
+    both wheels' forces lie inside the cone the same graph with the fields' bottom zone alone
+    (the primal problem's solution there, in closed form: ``ConeModel._inside_cone``'s
+    shortcut); flight the graph of their top zone (no force); the sliding mode the Filippov
+    combination at z = 0 = vz (module docstring). States in ``STATES``' order, as
+    ``ConeModel``'s."""
 
     def __init__(self, law: ConeLaw, left: Callable[[float], float],
                  right: Callable[[float], float]) -> None:  # fmt: skip
         p = law.parameters
         self.law = law
         self.voltages = (left, right)
-        contact, flight = robot_model(FLOOR), robot_model(AIRBORNE)
+        contact, inside = robot_model(FLOOR), robot_model(INSIDE)
         values = {n: getattr(p, f) for n, f in PARAMETER_FIELDS.items()}
         values |= normal_values(p, law.constraint)
         given = [values[name] for name in contact.parameter_names]
-        self.contact = _prepared(contact.right_hand_side(False, "scalar"), given)
-        self.flight = _prepared(flight.right_hand_side(False, "scalar"), given)
-        efforts = [contact.equations.efforts[bond] for bond in FIELD_BONDS]
-        self.efforts = _prepared(contact.cached("cone_forces", efforts, "scalar"), given)
+        self.cone = _prepared(_with_efforts(contact, "on_cone"), given)
+        self.inside = _prepared(_with_efforts(inside, "inside_cone"), given)
+        self.flight = _prepared(robot_model(AIRBORNE).right_hand_side(False, "scalar"), given)
+        self.mu = p.friction_coefficient
+        self.inside_last = True
         names = [GRAPH_STATES[name] for name in contact.state_names]
         self.to_graph = [STATES.index(name) for name in names]
         self.from_graph = [names.index(name) for name in STATES]
         self.gravity = p.gravity_m_s2
         self.vz = names.index("vz")
-        self.floor_key: tuple[float, ...] | None = None
-        self.floor_rates: Vector = []
+        self.last_key: tuple[float, ...] | None = None
+        self.last_contact: tuple[Vector, Vector] = ([], [])
 
     def _at(self, t: float, y: Array, mode: str) -> tuple[Vector, Vector]:
         """(the graph's state, its inputs) at (t, y); at the floor's surface in ``SLIDING``."""
@@ -339,17 +345,33 @@ class GraphConeModel:
             state[Z] = state[VZ] = 0.0
         return [state[k] for k in self.to_graph], [self.voltages[0](t), self.voltages[1](t)]
 
-    def _floor(self, t: float, x: Vector, u: Vector) -> Vector:
-        """The contact's rates at the floor's surface, kept for the guard at the same point."""
+    def _contact(self, t: float, x: Vector, u: Vector) -> tuple[Vector, Vector]:
+        """(the contact's rates, its fields' efforts) in the graph's order: the bottom zone's
+        where both wheels' forces lie inside the cone, else the cone fields'. Each is the
+        primal problem's solution where it applies; the bottom zone is tried first while the
+        last contact's forces were inside the cone (then it is the one that applies, mostly).
+        Kept for the next call at the same point (a step's end, its guards, its sample)."""
         key = (t, *x)
-        if key != self.floor_key:
-            self.floor_key, self.floor_rates = key, list(self.contact(t, x, u))
-        return self.floor_rates
+        if key == self.last_key:
+            return self.last_contact
+        n = len(x)
+        values = self.inside(t, x, u) if self.inside_last else ()
+        if not (values and self._within(values[n:])):
+            values = self.cone(t, x, u)
+            self.inside_last = self._within(values[n:])
+        self.last_key, self.last_contact = key, (list(values[:n]), list(values[n:]))
+        return self.last_contact
+
+    def _within(self, efforts: tuple[float, ...]) -> bool:
+        """Whether both wheels' forces, from their fields' efforts (normal, forward, lateral:
+        -f_n, f_f, -f_l), lie inside the cone: f_n > 0 and |f_t| <= mu f_n."""
+        return all(-normal > 0.0 and math.hypot(forward, lateral) <= -self.mu * normal
+                   for normal, forward, lateral in (efforts[:3], efforts[3:]))  # fmt: skip
 
     def _sliding(self, t: float, x: Vector, u: Vector) -> tuple[Vector, float]:
         """Filippov's lam f_on + (1 - lam) f_off at the floor's surface (graph order), and lam
         = g / (a_on,z + g), continued past the exit as ``ConeModel.accelerations`` does."""
-        on = self._floor(t, x, u)
+        on = self._contact(t, x, u)[0]
         off = list(self.flight(t, x, u))
         blend, share = filippov_sliding(on, off, on[self.vz], -self.gravity, beyond_exit=True)
         return blend.tolist(), share
@@ -361,7 +383,7 @@ class GraphConeModel:
             return list(self.flight(t, x, u)), 0.0
         if mode == SLIDING:
             return self._sliding(t, x, u)
-        return list(self.contact(t, x, u)), 1.0
+        return self._contact(t, x, u)[0], 1.0
 
     def derivative(self, t: float, y: Array, mode: str) -> Array:
         """dy/dt in ``mode`` (z and vz held at 0 in ``SLIDING``)."""
@@ -374,7 +396,7 @@ class GraphConeModel:
     def lift(self, t: float, y: Array) -> float:
         """a_on,z at z = 0 = vz (``ConeModel.lift``)."""
         x, u = self._at(t, y, SLIDING)
-        return self._floor(t, x, u)[self.vz]
+        return self._contact(t, x, u)[0][self.vz]
 
     def forces(self, t: float, y: Array, mode: str) -> tuple[Array, float]:
         """(contact forces (2, 3), contact share lam) in ``mode`` at (t, y): the fields'
@@ -383,8 +405,15 @@ class GraphConeModel:
             return np.zeros((2, 3)), 0.0
         x, u = self._at(t, y, mode)
         share = self._sliding(t, x, u)[1] if mode == SLIDING else 1.0
-        force = np.array(self.efforts(t, x, u)) * FIELD_SIGNS * share
+        force = np.array(self._contact(t, x, u)[1]) * FIELD_SIGNS * share
         return force.reshape(2, 3), share
+
+
+def _with_efforts(model: Model, name: str) -> Compiled:
+    """A robot graph's dx/dt followed by its cone fields' efforts on ``FIELD_BONDS``."""
+    eq = model.equations
+    outputs = [*eq.derivatives, *(eq.efforts[bond] for bond in FIELD_BONDS)]
+    return model.cached(name, outputs, "scalar")
 
 
 def _prepared(compiled: Compiled, parameters: list[float]) -> Callable[..., tuple]:

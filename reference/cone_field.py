@@ -44,17 +44,24 @@ penetration x = -z; margin 0) and each field a third port:
 
 The fields then solve MuJoCo's primal stationarity M (a - a0) = J^T f(J a - aref) on all six rows
 of both wheels at once, the cone projection coupling each wheel's normal and tangential rows.
-Off the floor (``airborne_wheel``) the fields exert nothing: the chassis falls, the wheels spin
-freely, the flight mode of ``reference.cone``.
+A field may also carry one zone of the projection alone (``ZONES``): the bottom zone, every row
+its own damper f = -D jar (affine in the rates: the engine eliminates it without Newton; where
+its forces lie inside both cones it is the primal problem's solution, the problem being convex),
+or the top zone, no force (off the floor: the chassis falls, the wheels spin freely, the flight
+mode of ``reference.cone``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from bgmodel.elements import IR, Element
 from bgmodel.expr import Expr, absolute, exp, log, minimum, piecewise, sqrt
 
+Zone = Literal["cone", "bottom", "top"]
+ZONES: tuple[str, ...] = ("cone", "bottom", "top")
+"""A field's law: the whole projection onto the cone, or its bottom or top zone alone."""
 TANGENT_FLOOR_M2_S4 = 1e-200
 """Added under |jar_t|^2: the middle zone divides by |jar_t|, and every piece of a piecewise law
 is evaluated (at rest jar_t = 0, in the bottom zone). The middle zone needs
@@ -142,11 +149,22 @@ def wheel_cone(
     return IR(name, 2, law)
 
 
-def wheel_cone_on_floor(
-    name: str, normal: NormalRow, cone: tuple[Expr, Expr], v: Expr, omega: Expr
-) -> Element:
+def zone_force(zone: Zone, jar: tuple[Expr, Expr, Expr], d_normal: Expr, d_tangent: Expr,
+               mu_f: Expr, mu: Expr) -> tuple[Expr, ...]:  # fmt: skip
+    """A contact's force (normal, tangent 1, tangent 2), N, in ``zone``: the projection
+    (``elliptic_cone_force``), its bottom zone -D jar alone, or its top zone, none."""
+    if zone == "bottom":
+        return (-d_normal * jar[0], -d_tangent * jar[1], -d_tangent * jar[2])
+    if zone == "top":
+        return (0.0, 0.0, 0.0)  # type: ignore[return-value]
+    return elliptic_cone_force(jar, d_normal, d_tangent, mu_f, mu)
+
+
+def wheel_cone_on_floor(name: str, normal: NormalRow, cone: tuple[Expr, Expr], v: Expr,
+                        omega: Expr, zone: Zone = "cone") -> Element:  # fmt: skip
     """A wheel's cone as an IR-field on (slip, lateral, normal), the height free (module
-    docstring); ``cone`` is (impratio, mu_f), ``v``, ``omega`` as ``wheel_cone``'s."""
+    docstring), its law the projection or one zone of it (``zone_force``); ``cone`` is
+    (impratio, mu_f), ``v``, ``omega`` as ``wheel_cone``'s."""
     impratio, mu_f = cone
     d = normal.impedance
     d_normal = d / ((1.0 - d) * normal.inverse_inertia)
@@ -157,14 +175,8 @@ def wheel_cone_on_floor(
         jar = (vz_rate + b * vz + normal.stiffness * d * normal.height,
                -(slip_rate - 0.5 * vz * normal.wheel + u * omega) - b * slip,
                u_rate + v * omega + b * u)  # fmt: skip
-        force = elliptic_cone_force(jar, d_normal, impratio * d_normal, mu_f,
-                                    mu_f / sqrt(impratio))  # fmt: skip
+        force = zone_force(zone, jar, d_normal, impratio * d_normal, mu_f,
+                           mu_f / sqrt(impratio))  # fmt: skip
         return [force[1], -force[2], -force[0]]
 
     return IR(name, 3, law)
-
-
-def airborne_wheel(name: str) -> Element:
-    """A wheel off the floor: the field of ``wheel_cone_on_floor`` with no force on any port
-    (the flight mode: the chassis falls freely, the wheels spin freely)."""
-    return IR(name, 3, lambda rates, flows, _: [0.0, 0.0, 0.0])

@@ -60,8 +60,9 @@ from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.reference.cone_field import (
+    ZONES,
     NormalRow,
-    airborne_wheel,
+    Zone,
     impedance,
     wheel_cone,
     wheel_cone_on_floor,
@@ -260,8 +261,10 @@ class GraphStructure:
             side-slip and contact inertia on the planar chassis). With ``normal_dynamics``
             among the soft effects the height is free: the chassis gains its vertical motion and
             each field a third port on it (``reference.cone_field``, ``wheel_cone_on_floor``).
-        airborne: with the normal dynamics, the wheels off the floor: the fields exert nothing
-            (the flight mode of ``reference.cone``: free fall, free wheels).
+        zone: with the normal dynamics, the fields' law (``reference.cone_field.ZONES``): the
+            projection onto the cone ("cone"), its bottom zone alone ("bottom": every row a
+            damper, inside the cone) or its top zone ("top": no force, the wheels off the
+            floor, the flight mode of ``reference.cone``: free fall, free wheels).
     """
 
     contact_law: ContactLaw = "paper"
@@ -275,19 +278,21 @@ class GraphStructure:
     roll_lateral_force: bool = False
     roll_heave: bool = False
     cone_field: bool = False
-    airborne: bool = False
+    zone: Zone = "cone"
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
             raise ValueError(
                 f"contact_law = {self.contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}"
             )
-        if self.airborne and not self.normal_dynamics:
-            raise ValueError("airborne wheels need the cone field with the normal dynamics")
+        if self.zone not in ZONES:
+            raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
+        if self.zone != "cone" and not self.normal_dynamics:
+            raise ValueError("a zone alone needs the cone field with the normal dynamics")
         if not self.cone_field:
             return
         needed = set(EFFECT_NEEDS["friction_cone"])
-        planar = (replace(self, cone_field=False, airborne=False)
+        planar = (replace(self, cone_field=False, zone="cone")
                   == GraphStructure("soft", self.soft_effects))  # fmt: skip
         if not (needed <= set(self.graph_effects) and planar):
             raise ValueError("the cone field needs the soft law with "
@@ -386,8 +391,8 @@ def _floor_graph(g: BondGraph, structure: GraphStructure, shared: dict[str, Sym]
                  p: RobotParameters) -> BondGraph:  # fmt: skip
     """The robot with the cone field and the chassis' height free (``reference.cone_field``):
     the chassis' vertical junction 1_z (I:m_z = m, Se:weight = -m g, integrator z), each
-    wheel's lever rho = r - x/2 = r + z/2 and its field on (slip, lateral, normal), or with
-    ``airborne`` the fields' zero law."""
+    wheel's lever rho = r - x/2 = r + z/2 and its field on (slip, lateral, normal), its law
+    the structure's ``zone``."""
     g.include(chassis(p, side_slip=True, normal=True), CHASSIS,
               bind={name: shared[name] for name in ("m", "Iz", "g")})  # fmt: skip
     height = symbol(f"{CHASSIS}.z", "state")
@@ -402,9 +407,8 @@ def _floor_graph(g: BondGraph, structure: GraphStructure, shared: dict[str, Sym]
         row = NormalRow(height, d, inverse_inertia, damping, stiffness,
                         signal_symbol(f"{part}.w"))  # fmt: skip
         name = f"cone{side}"
-        field = airborne_wheel(name) if structure.airborne else wheel_cone_on_floor(
-            name, row, (impratio, shared["mu"]), chassis_signal("v"), chassis_signal("theta_dot"))
-        g.add(field)
+        g.add(wheel_cone_on_floor(name, row, (impratio, shared["mu"]), chassis_signal("v"),
+                                  chassis_signal("theta_dot"), structure.zone))  # fmt: skip
         g.bond(f"0_F{side}", name, name=f"slip{side}")
         g.bond(f"{CHASSIS}.lateral", name, name=f"lat{side}")
         g.bond(f"{CHASSIS}.normal", name, name=f"normal{side}")
@@ -586,8 +590,9 @@ def _load_terms(g: BondGraph, side_slip: bool, pitch: bool, lateral_force: bool,
 def _graph_name(contact_law: str, effects: tuple[str, ...], structure: GraphStructure) -> str:
     extra = f": creep + {', '.join(effects)}" if effects else ""
     if structure.normal_dynamics:
-        extra += ", wheels off the floor" if structure.airborne else (
-            ", friction cone, normal dynamics")
+        extra += {"cone": ", friction cone, normal dynamics",
+                  "bottom": ", normal dynamics inside the friction cone",
+                  "top": ", wheels off the floor"}[structure.zone]
     elif structure.cone_field:
         extra += ", friction cone (height held)"
     return f"differential-drive robot ({contact_law} contact{extra})"

@@ -19,6 +19,7 @@ from ddxval.reference.cone import (
     CONTACT,
     FLIGHT,
     FLOOR,
+    INSIDE,
     SLIDING,
     STATES,
     ConeLaw,
@@ -28,7 +29,7 @@ from ddxval.reference.cone import (
 )
 from ddxval.reference.cone_field import impedance
 from ddxval.reference.options import SOFT_EFFECTS
-from ddxval.reference.robot import GraphStructure, build_robot_graph, robot_layout
+from ddxval.reference.robot import GraphStructure, build_robot_graph, robot_layout, robot_model
 from ddxval.reference.simulator import reference_options
 from ddxval.soft_contact import SoftConstraint
 from tests.test_bgmodel_drawing import overlaps_in_figure
@@ -156,6 +157,25 @@ def test_the_graphs_modes_are_the_cone_laws_right_hand_sides(mu: float, spread: 
         assert np.max(np.abs(force - cone_force)) < 1e-10 * (1 + np.max(np.abs(cone_force)))
 
 
+def test_inside_the_cone_the_bottom_zone_graph_is_the_cone_graph_without_newton() -> None:
+    # Inside both cones the projection is its bottom zone -D jar, affine in the rates: the
+    # engine eliminates it symbolically (no Newton system) and its rates are the cone fields'
+    # Newton solution to round-off (mu = 1, states a hundredth of the robot's size).
+    assert robot_model(INSIDE).equations.newton == [] and robot_model(FLOOR).equations.newton
+    p = builtin_scenario("skid_low_mu").parameters.replace(friction_coefficient=1.0)
+    graph, _ = _models(p)
+    checked = 0
+    for y in _random_states(20, 0.01, graph.law.rest_sink_m, seed=11):
+        x = [float(y[k]) for k in graph.to_graph]
+        values = graph.inside(0.0, x, list(VOLTAGES))
+        forces = np.array(values[len(x):]).reshape(2, 3) * [-1.0, 1.0, -1.0]
+        if np.all(np.hypot(forces[:, 1], forces[:, 2]) < forces[:, 0]):
+            checked += 1
+            cone = np.array(graph.cone(0.0, x, list(VOLTAGES))[: len(x)])
+            assert _mismatch(np.array(values[: len(x)]), cone) < 1e-12
+    assert checked >= 15
+
+
 # The prescribed slip (as tests/test_reference_cone_lift.py): wheels of a huge rotor inertia J
 # spun at w0 with the chassis at rest on the floor's surface (x = 0: d = dmin, rho = r), so
 # the contact point slides at u = r w0 and both wheels' rows are alike. jar_t = B u + kappa
@@ -223,16 +243,18 @@ def test_the_graphs_modes_run_the_cone_laws_trajectory(name: str, bound_m: float
     assert graph.mode_changes == cone.mode_changes > 0
 
 
-def test_airborne_wheels_need_the_normal_dynamics() -> None:
-    with pytest.raises(ValueError, match="airborne wheels need"):
-        GraphStructure("soft", SOFT_EFFECTS[:4], cone_field=True, airborne=True)
+def test_a_zone_alone_needs_the_normal_dynamics() -> None:
+    with pytest.raises(ValueError, match="a zone alone needs"):
+        GraphStructure("soft", SOFT_EFFECTS[:4], cone_field=True, zone="top")
+    with pytest.raises(ValueError, match="allowed: cone, bottom, top"):
+        GraphStructure("soft", SOFT_EFFECTS, cone_field=True, zone="middle")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="normal dynamics"):
         ConeLaw(PAPER_PARAMETERS, CONSTRAINT, False, 1e-4, in_graph=True)
-    assert FLOOR.normal_dynamics and AIRBORNE.normal_dynamics
+    assert FLOOR.normal_dynamics and AIRBORNE.normal_dynamics and INSIDE.normal_dynamics
     assert not dataclasses.replace(FLOOR, soft_effects=SOFT_EFFECTS[:3]).normal_dynamics
 
 
-@pytest.mark.parametrize("structure", [FLOOR, AIRBORNE])
+@pytest.mark.parametrize("structure", [FLOOR, INSIDE, AIRBORNE])
 def test_the_normal_dynamics_graph_is_drawn_without_overlaps(structure: GraphStructure) -> None:
     graph = build_robot_graph(structure)
     drawing = render(graph, positions=robot_layout("soft", SOFT_EFFECTS, cone_field=True))
