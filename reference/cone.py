@@ -18,8 +18,9 @@ MuJoCo primal cone problem at each right-hand side stays outside it, solved by
 built in the bond graph, one IR-field per wheel (``reference.cone_field``: the same right-hand
 side to round-off), and so are the normal dynamics: ``GraphConeModel`` takes every mode's
 right-hand side from the graph's generated equations (contact: the cone fields on the free
-height; flight: the same graph with the fields' zero law; sliding: their Filippov combination),
-in place of ``ConeModel``'s plain floats (``ConeLaw.in_graph``).
+height, or inside the cone the fields' bottom zone alone; flight: their top zone, no force;
+sliding: the Filippov combination), in place of ``ConeModel``'s plain floats
+(``ConeLaw.in_graph``; the simulator keeps the plain floats, 1.3-1.7x faster).
 
 Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones; C source
 ``engine_core_constraint.c``: ``getimpedance``, ``mj_makeImpedance``, ``mj_referenceConstraint``,
