@@ -16,7 +16,11 @@ Filippov combination are ``bgmodel.hybrid``'s (``simulate_hybrid``, ``filippov_s
 MuJoCo primal cone problem at each right-hand side stays outside it, solved by
 ``reference.robot_cone_solver`` in plain floats. With the height held the same law is also
 built in the bond graph, one IR-field per wheel (``reference.cone_field``: the same right-hand
-side to round-off); the normal dynamics are this module's alone.
+side to round-off), and so are the normal dynamics: ``GraphConeModel`` takes every mode's
+right-hand side from the graph's generated equations (contact: the cone fields on the free
+height, or inside the cone the fields' bottom zone alone; flight: their top zone, no force;
+sliding: the Filippov combination), in place of ``ConeModel``'s plain floats
+(``ConeLaw.in_graph``; the simulator keeps the plain floats, 1.3-1.7x faster).
 
 Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones; C source
 ``engine_core_constraint.c``: ``getimpedance``, ``mj_makeImpedance``, ``mj_referenceConstraint``,
@@ -74,11 +78,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from bgmodel.codegen import Compiled
 from bgmodel.errors import ModeChangeLimitError, SimulationFailedError
 from bgmodel.hybrid import Guard, Jump, Mode, filippov_sliding, simulate_hybrid, to_mode
+from bgmodel.simulate import Model
 from ddxval.errors import SimulationError
 from ddxval.parameters import RobotParameters
 from ddxval.reference.cone_solver import ConeSolveError
+from ddxval.reference.options import SOFT_EFFECTS
+from ddxval.reference.robot import PARAMETER_FIELDS, GraphStructure, normal_values, robot_model
 from ddxval.reference.robot_cone_solver import RobotConeProblem, solve_robot_cone
 from ddxval.soft_contact import SoftConstraint, soft_contact
 
@@ -99,12 +107,19 @@ MAX_MODE_CHANGES = 1_000_000
 
 @dataclass(frozen=True)
 class ConeLaw:
-    """Every coefficient of the cone law, from the robot parameters and MuJoCo's settings."""
+    """Every coefficient of the cone law, from the robot parameters and MuJoCo's settings, and
+    whether its modes' right-hand sides come from the bond graph (``in_graph``:
+    ``GraphConeModel``, the normal dynamics only) or from plain floats (``ConeModel``)."""
 
     parameters: RobotParameters
     constraint: SoftConstraint
     normal_dynamics: bool
     bounce_speed_m_s: float
+    in_graph: bool = False
+
+    def __post_init__(self) -> None:
+        if self.in_graph and not self.normal_dynamics:
+            raise ValueError("the cone law in the graph has the normal dynamics")
 
     @property
     def rest_sink_m(self) -> float:
@@ -171,6 +186,11 @@ class ConeModel:
         """(accelerations a, contact forces (2, 3), contact share lam) in ``mode`` at (t, y)."""
         a, force, share = self.accelerations(np.asarray(y, dtype=float).tolist(), mode)
         return np.array(a), np.array(force), share
+
+    def forces(self, t: float, y: Array, mode: str) -> tuple[Array, float]:
+        """(contact forces (2, 3), contact share lam) in ``mode`` at (t, y)."""
+        _, force, share = self.forces_and_acceleration(t, y, mode)
+        return force, share
 
     def _solve(self, a0: Vector, x: float, v: float, u: float, omega: float, w1: float,
                w2: float, vz: float) -> Solution:  # fmt: skip
@@ -275,6 +295,135 @@ class ConeModel:
         return float(a_on[2])
 
 
+GRAPH_STATES = {"f_left.L": "i1", "f_right.L": "i2", "f_left.J": "w1", "f_right.J": "w2",
+                "f_chassis.m": "v", "f_chassis.m_u": "u", "f_chassis.Iz": "omega",
+                "chassis.theta": "theta", "chassis.x": "x", "chassis.y": "y", "chassis.z": "z",
+                "f_chassis.m_z": "vz"}  # fmt: skip
+"""The robot graph's co-energy states with the normal dynamics, by the cone law's names."""
+FLOOR = GraphStructure("soft", SOFT_EFFECTS, cone_field=True)
+INSIDE = GraphStructure("soft", SOFT_EFFECTS, cone_field=True, zone="bottom")
+AIRBORNE = GraphStructure("soft", SOFT_EFFECTS, cone_field=True, zone="top")
+FIELD_BONDS = ("normal1", "slip1", "lat1", "normal2", "slip2", "lat2")
+FIELD_SIGNS = (-1.0, 1.0, -1.0, -1.0, 1.0, -1.0)
+"""Each wheel's (normal, forward, lateral) force is its field's (-e, e, -e) on these bonds."""
+
+
+class GraphConeModel:
+    """The cone law's right-hand sides per mode from the robot's bond graph with the normal
+    dynamics (``reference.robot``'s ``_floor_graph``): contact the cone fields' graph, or where
+    both wheels' forces lie inside the cone the same graph with the fields' bottom zone alone
+    (the primal problem's solution there, in closed form: ``ConeModel._inside_cone``'s
+    shortcut); flight the graph of their top zone (no force); the sliding mode the Filippov
+    combination at z = 0 = vz (module docstring). States in ``STATES``' order, as
+    ``ConeModel``'s."""
+
+    def __init__(self, law: ConeLaw, left: Callable[[float], float],
+                 right: Callable[[float], float]) -> None:  # fmt: skip
+        p = law.parameters
+        self.law = law
+        self.voltages = (left, right)
+        contact, inside = robot_model(FLOOR), robot_model(INSIDE)
+        values = {n: getattr(p, f) for n, f in PARAMETER_FIELDS.items()}
+        values |= normal_values(p, law.constraint)
+        given = [values[name] for name in contact.parameter_names]
+        self.cone = _prepared(_with_efforts(contact, "on_cone"), given)
+        self.inside = _prepared(_with_efforts(inside, "inside_cone"), given)
+        self.flight = _prepared(robot_model(AIRBORNE).right_hand_side(False, "scalar"), given)
+        self.mu = p.friction_coefficient
+        self.inside_last = True
+        names = [GRAPH_STATES[name] for name in contact.state_names]
+        self.to_graph = [STATES.index(name) for name in names]
+        self.from_graph = [names.index(name) for name in STATES]
+        self.gravity = p.gravity_m_s2
+        self.vz = names.index("vz")
+        self.last_key: tuple[float, ...] | None = None
+        self.last_contact: tuple[Vector, Vector] = ([], [])
+
+    def _at(self, t: float, y: Array, mode: str) -> tuple[Vector, Vector]:
+        """(the graph's state, its inputs) at (t, y); at the floor's surface in ``SLIDING``."""
+        state = np.asarray(y, dtype=float).tolist()
+        if mode == SLIDING:
+            state[Z] = state[VZ] = 0.0
+        return [state[k] for k in self.to_graph], [self.voltages[0](t), self.voltages[1](t)]
+
+    def _contact(self, t: float, x: Vector, u: Vector) -> tuple[Vector, Vector]:
+        """(the contact's rates, its fields' efforts) in the graph's order: the bottom zone's
+        where both wheels' forces lie inside the cone, else the cone fields'. Each is the
+        primal problem's solution where it applies; the bottom zone is tried first while the
+        last contact's forces were inside the cone (then it is the one that applies, mostly).
+        Kept for the next call at the same point (a step's end, its guards, its sample)."""
+        key = (t, *x)
+        if key == self.last_key:
+            return self.last_contact
+        n = len(x)
+        values = self.inside(t, x, u) if self.inside_last else ()
+        if not (values and self._within(values[n:])):
+            values = self.cone(t, x, u)
+            self.inside_last = self._within(values[n:])
+        self.last_key, self.last_contact = key, (list(values[:n]), list(values[n:]))
+        return self.last_contact
+
+    def _within(self, efforts: tuple[float, ...]) -> bool:
+        """Whether both wheels' forces, from their fields' efforts (normal, forward, lateral:
+        -f_n, f_f, -f_l), lie inside the cone: f_n > 0 and |f_t| <= mu f_n."""
+        return all(-normal > 0.0 and math.hypot(forward, lateral) <= -self.mu * normal
+                   for normal, forward, lateral in (efforts[:3], efforts[3:]))  # fmt: skip
+
+    def _sliding(self, t: float, x: Vector, u: Vector) -> tuple[Vector, float]:
+        """Filippov's lam f_on + (1 - lam) f_off at the floor's surface (graph order), and lam
+        = g / (a_on,z + g), continued past the exit as ``ConeModel.accelerations`` does."""
+        on = self._contact(t, x, u)[0]
+        off = list(self.flight(t, x, u))
+        blend, share = filippov_sliding(on, off, on[self.vz], -self.gravity, beyond_exit=True)
+        return blend.tolist(), share
+
+    def _rates(self, t: float, y: Array, mode: str) -> tuple[Vector, float]:
+        """(dy/dt in the graph's order, the contact share lam) in ``mode``."""
+        x, u = self._at(t, y, mode)
+        if mode == FLIGHT:
+            return list(self.flight(t, x, u)), 0.0
+        if mode == SLIDING:
+            return self._sliding(t, x, u)
+        return self._contact(t, x, u)[0], 1.0
+
+    def derivative(self, t: float, y: Array, mode: str) -> Array:
+        """dy/dt in ``mode`` (z and vz held at 0 in ``SLIDING``)."""
+        rates, _ = self._rates(t, y, mode)
+        out = np.array([rates[k] for k in self.from_graph])
+        if mode == SLIDING:
+            out[Z] = out[VZ] = 0.0
+        return out
+
+    def lift(self, t: float, y: Array) -> float:
+        """a_on,z at z = 0 = vz (``ConeModel.lift``)."""
+        x, u = self._at(t, y, SLIDING)
+        return self._contact(t, x, u)[0][self.vz]
+
+    def forces(self, t: float, y: Array, mode: str) -> tuple[Array, float]:
+        """(contact forces (2, 3), contact share lam) in ``mode`` at (t, y): the fields'
+        efforts, times lam in ``SLIDING``, none in ``FLIGHT``."""
+        if mode == FLIGHT:
+            return np.zeros((2, 3)), 0.0
+        x, u = self._at(t, y, mode)
+        share = self._sliding(t, x, u)[1] if mode == SLIDING else 1.0
+        force = np.array(self._contact(t, x, u)[1]) * FIELD_SIGNS * share
+        return force.reshape(2, 3), share
+
+
+def _with_efforts(model: Model, name: str) -> Compiled:
+    """A robot graph's dx/dt followed by its cone fields' efforts on ``FIELD_BONDS``."""
+    eq = model.equations
+    outputs = [*eq.derivatives, *(eq.efforts[bond] for bond in FIELD_BONDS)]
+    return model.cached(name, outputs, "scalar")
+
+
+def _prepared(compiled: Compiled, parameters: list[float]) -> Callable[..., tuple]:
+    """``compiled`` as f(t, x, u), its parameters prepared once."""
+    constants = compiled.prepare(parameters)
+    evaluate = compiled.evaluate
+    return lambda t, x, u: evaluate(t, x, constants, u)
+
+
 @dataclass(frozen=True)
 class ConeRun:
     """The cone law's solution on the sample grid."""
@@ -287,7 +436,7 @@ class ConeRun:
     nfev: int
 
 
-def cone_modes(model: ConeModel) -> dict[str, Mode]:
+def cone_modes(model: ConeModel | GraphConeModel) -> dict[str, Mode]:
     """The cone law's modes for ``bgmodel.hybrid`` (module docstring): with the normal dynamics,
     contact ends when z crosses 0 upwards (guarded just after its entry, which may be at the
     floor's surface going in), into a flight or, below the bounce speed, the sliding mode (or
@@ -346,8 +495,10 @@ def run_cone_law(
     initial_state: Array | None = None,
 ) -> ConeRun:
     """Integrate the cone law over the sample grid (modes and events: module docstring), from
-    rest on the floor at the rest sink unless ``initial_state`` (order ``STATES``) is given."""
-    model = ConeModel(law, left, right)
+    rest on the floor at the rest sink unless ``initial_state`` (order ``STATES``) is given;
+    its right-hand sides ``ConeModel``'s plain floats, or with ``law.in_graph`` the graph's
+    (``GraphConeModel``)."""
+    model = (GraphConeModel if law.in_graph else ConeModel)(law, left, right)
     y0 = _rest(law) if initial_state is None else np.array(initial_state, dtype=float)
     try:
         run = simulate_hybrid(
@@ -364,5 +515,5 @@ def run_cone_law(
     force = np.empty((n, 2, 3))
     share = np.empty(n)
     for k, (t, mode) in enumerate(zip(run.t, run.modes, strict=True)):
-        _, force[k], share[k] = model.forces_and_acceleration(float(t), run.y[:, k], mode)
+        force[k], share[k] = model.forces(float(t), run.y[:, k], mode)
     return ConeRun(run.t, np.ascontiguousarray(run.y.T), force, share, run.mode_changes, run.nfev)
