@@ -61,8 +61,10 @@ REFINEMENTS = (2, 4)
 """The convergence runs use dt / 2 and dt / 4 at least ..."""
 CHATTER_REFINEMENT = 8
 """... dt / 8 as well where the twin leaves the floor (module docstring) ..."""
-MAX_REFINEMENT = 32
-"""... and halve the finest step while the uncertainty is above target, down to dt / 32."""
+MAX_REFINEMENT = 64
+"""... and halve the finest step while the uncertainty is above target, down to dt / 64: a hard
+skid (-15/7.5 V, mu = 0.1, 10 s) stops at dt / 32 with 197 um and reaches 32 um at dt / 64, its
+levels then 127 runs' worth at dt (14 s on this machine, against 5 s to dt / 32)."""
 TARGET_UNCERTAINTY_M = 1e-4
 """The extrapolation's uncertainty it refines towards (issue 14: below 100 um)."""
 EXACT_TOLERANCE = 1e-15

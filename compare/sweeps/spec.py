@@ -153,7 +153,8 @@ round-off, finer where a wheel leaves the floor), core-s: the CPU time of
 20 s. Points that slide cost more, points inside the friction cone less."""
 CORE_S_BUDGET = 16.2 - 4.6
 """What the error budget adds on top of the uncertainties, core-s: the same sweep with
-``budget = true`` too (2377 CPU-s; MuJoCo refined to dt/32 in hard skids), scaled to 20 s."""
+``budget = true`` too (2377 CPU-s, when MuJoCo was refined to dt/32 at most; hard skids now
+go to dt/64 and cost more), scaled to 20 s."""
 DEFAULT_MAX_POINTS = 100_000
 """The largest sweep run without ``--max-points`` (about 2 h of 20 s points on 2 cores)."""
 
