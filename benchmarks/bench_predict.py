@@ -25,9 +25,10 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 import ddxval.compare.analysis.predict as predict
-from ddxval.compare.analysis.budget import _model_of, budget_stages
+from ddxval.compare.analysis.budget import budget_stages
 from ddxval.compare.analysis.recurrence import affine_recurrence
 from ddxval.compare.inputs.scenario_file import builtin_scenarios
+from ddxval.reference.simulator import reference_options
 
 Array = np.ndarray
 
@@ -51,7 +52,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
-    stages = [(stage, _model_of(stage)) for scenario in builtin_scenarios()
+    stages = [(stage, predict.contact_model(stage.parameters, reference_options(stage)))
+              for scenario in builtin_scenarios()
               for stage in [scenario, *(s for _, s in budget_stages(scenario))]]  # fmt: skip
     ways = {
         "blocks, BLAS on one thread": (affine_recurrence, 1),
