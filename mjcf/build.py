@@ -45,6 +45,15 @@ _INTEGRATORS: dict[str, mujoco.mjtIntegrator] = {
     "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
     "rk4": mujoco.mjtIntegrator.mjINT_RK4,
 }
+_CONES: dict[str, mujoco.mjtCone] = {
+    "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC,
+    "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL,
+}
+_SOLVERS: dict[str, mujoco.mjtSolver] = {
+    "newton": mujoco.mjtSolver.mjSOL_NEWTON,
+    "cg": mujoco.mjtSolver.mjSOL_CG,
+    "pgs": mujoco.mjtSolver.mjSOL_PGS,
+}
 _PLANAR_JOINTS = ("x", "y", "z", "yaw")
 WHEELS = ("left", "right")
 """Wheel 1 is the left wheel (y = +l), wheel 2 the right (y = -l)."""
@@ -136,7 +145,10 @@ def build_spec(parameters: RobotParameters, options: MujocoOptions) -> mujoco.Mj
 
     spec.option.timestep = options.timestep_s
     spec.option.integrator = _INTEGRATORS[options.integrator]
-    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.cone = _CONES[options.cone]
+    spec.option.solver = _SOLVERS[options.solver]
+    spec.option.iterations = options.iterations
+    spec.option.ls_iterations = options.ls_iterations
     spec.option.impratio = options.impratio
     spec.option.noslip_iterations = options.noslip_iterations
     spec.option.tolerance = options.tolerance
@@ -182,20 +194,33 @@ def _set_wheel_geom(
 ) -> None:
     """Wheel collision shape, friction and softness.
 
-    A sphere touches the floor at one point: no scrub torque, the paper's point contact. A
-    cylinder (axis along y) touches along a line of width WHEEL_WIDTH_M: turning twists the
-    contact patch and the friction resists it (scrub torque), as a real tyre's would.
+    A sphere touches the floor at one point: no scrub torque, the paper's point contact; so does
+    an ellipsoid of semi-axes (r, w/2, r), its lowest point found by MuJoCo's convex collision.
+    A cylinder (axis along y) touches along a line of width WHEEL_WIDTH_M, which MuJoCo's
+    plane-cylinder collision represents by the line's two end points; a capsule of radius r and
+    half-length w/2 touches at the same two points (its end spheres'). Turning twists the pair
+    of points about the wheel and their friction resists it (scrub torque). ``condim`` and the
+    wheel's three friction coefficients (sliding, torsional, rolling) are the contact's, the
+    wheel having the higher priority.
     """
     r = parameters.wheel_radius_m
+    half_width = WHEEL_WIDTH_M / 2.0
+    axis_z_to_y = [math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0]
     if options.wheel_geometry == "sphere":
         geom.type = mujoco.mjtGeom.mjGEOM_SPHERE
         geom.size = [r, 0.0, 0.0]
+    elif options.wheel_geometry == "ellipsoid":
+        geom.type = mujoco.mjtGeom.mjGEOM_ELLIPSOID
+        geom.size = [r, half_width, r]
     else:
-        geom.type = mujoco.mjtGeom.mjGEOM_CYLINDER
-        geom.size = [r, WHEEL_WIDTH_M / 2.0, 0.0]
-        half = math.sqrt(0.5)
-        geom.quat = [half, half, 0.0, 0.0]  # cylinder axis z -> y
-    geom.friction = [parameters.friction_coefficient, 0.0, 0.0]
+        kind = "CYLINDER" if options.wheel_geometry == "cylinder" else "CAPSULE"
+        geom.type = getattr(mujoco.mjtGeom, f"mjGEOM_{kind}")
+        geom.size = [r, half_width, 0.0]
+        geom.quat = axis_z_to_y
+    geom.condim = options.condim
+    geom.friction = [
+        parameters.friction_coefficient, options.torsional_friction_m, options.rolling_friction_m
+    ]
     geom.solref = list(options.solref)
     geom.solimp = list(options.solimp)
 

@@ -184,6 +184,7 @@ def _write_option(element: ET.Element, option: mujoco.MjOption) -> None:
         cone=mujoco.mjtCone(option.cone),
         solver=SOLVER_KEYWORDS[mujoco.mjtSolver(option.solver)],
         iterations=option.iterations,
+        ls_iterations=option.ls_iterations,
         tolerance=option.tolerance,
         impratio=option.impratio,
         noslip_iterations=option.noslip_iterations,

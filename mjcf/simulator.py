@@ -19,17 +19,20 @@ uncertainty is taken as the size of its second-order correction, |y0 - (2 y(dt/4
 at the final position: the neglected O(dt^3) remainder is smaller than that by a further
 factor of order dt.
 
-Two things keep that estimate honest where friction gives out (issue 14):
+Two things keep that estimate honest where friction gives out:
 
-- MuJoCo's Newton solver stops a step early once its cost improves by less than
-  ``opt.tolerance`` (1e-8 by default): inside the friction cone one iteration solves the
-  step's problem exactly, but in a skid it leaves an error of its own (0.37 um on
+- MuJoCo's solver stops a step before its problem is solved: the Newton solver once its cost
+  improves by less than ``opt.tolerance`` (1e-8 by default), any solver at its iteration cap
+  (``iterations``, and ``ls_iterations`` for the line search), and CG or PGS wherever they
+  converge more slowly than Newton. Inside the friction cone one Newton iteration solves the
+  step's problem exactly, but in a skid the early stop leaves an error of its own (0.37 um on
   ``low_friction_step`` at 1 ms), which is not a time-step error and does not extrapolate. So
-  every level of the estimate runs at ``EXACT_TOLERANCE`` (every step's problem solved to
-  round-off),
-  the twin's own run at dt included when it was run with another tolerance; the shift from the
-  twin's tolerance to 0 at dt is reported (``tolerance_shift_x_m``, ``_y_m``), for the budget's
-  "MuJoCo solver tolerance" step.
+  every level of the estimate runs the Newton solver at ``EXACT_TOLERANCE`` with at least
+  MuJoCo's default caps (``exact_solver``: every step's problem solved to round-off; its
+  problem is convex and, its constraints being soft, has one solution, whichever solver finds
+  it), the twin's own run at dt included when it was run otherwise; the shift from the twin's
+  solver settings to the exact solve at dt is reported (``solver_shift_x_m``, ``_y_m``), for the
+  budget's "MuJoCo solver stopping" step.
 - When a wheel chatters on and off the floor, the error is no longer a smooth series in dt
   (observed orders drift from 1, to 0.8-0.9 or 1.05), and the size of the second-order term
   no longer bounds the estimate's error: on a skid at -15/7.5 V, mu = 0.1, the three-level
@@ -75,6 +78,11 @@ precision's 2.2e-16. At 0 it would stop only on no improvement at all, which rou
 never give: on a skid (-15/7.5 V, mu = 0.1, 10 s) some steps then ran all 100 iterations
 (mean 2.83 a step, against 1.56 and at most 3 at 1e-15), twice the time, for trajectories that
 end 46 pm apart."""
+EXACT_ITERATIONS = 100
+"""The iteration cap of the exact solves (MuJoCo's default; Newton at ``EXACT_TOLERANCE`` needs at
+most a few a step here) ..."""
+EXACT_LS_ITERATIONS = 50
+"""... and of their line search (MuJoCo's default)."""
 RICHARDSON_WEIGHTS = (1.0 / 3.0, -2.0, 8.0 / 3.0)
 """Weights of y(h), y(h/2), y(h/4) that cancel the h and h^2 error terms (they sum to 1)."""
 
@@ -91,13 +99,31 @@ def leading_error(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> n
     return factor * (coarse.final_position_m - middle.final_position_m)
 
 
+def exact_solver(options: MujocoOptions) -> MujocoOptions:
+    """``options`` with every step's constraint problem solved to round-off: Newton at
+    ``EXACT_TOLERANCE``, its caps at least MuJoCo's defaults (module docstring)."""
+    return dataclasses.replace(
+        options,
+        solver="newton",
+        tolerance=EXACT_TOLERANCE,
+        iterations=max(options.iterations, EXACT_ITERATIONS),
+        ls_iterations=max(options.ls_iterations, EXACT_LS_ITERATIONS),
+    )
+
+
+def solves_exactly(options: MujocoOptions) -> bool:
+    """Whether a twin with ``options`` already solves every step to round-off: Newton at
+    ``EXACT_TOLERANCE`` or below, with at least ``exact_solver``'s caps."""
+    return (options.solver == "newton" and options.tolerance <= EXACT_TOLERANCE
+            and options.iterations >= EXACT_ITERATIONS
+            and options.ls_iterations >= EXACT_LS_ITERATIONS)  # fmt: skip
+
+
 def refined(scenario: Scenario, factor: int) -> Scenario:
     """The scenario with MuJoCo's timestep divided by ``factor``, solved exactly
-    (``EXACT_TOLERANCE``)."""
-    options = mujoco_options(scenario)
-    finer = dataclasses.replace(
-        options, timestep_s=options.timestep_s / factor, tolerance=EXACT_TOLERANCE
-    )
+    (``exact_solver``)."""
+    options = exact_solver(mujoco_options(scenario))
+    finer = dataclasses.replace(options, timestep_s=options.timestep_s / factor)
     return scenario.with_options(NAME, finer)
 
 
@@ -125,11 +151,11 @@ def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Conv
 
 def refined_estimate(levels: Sequence[Trajectory], twin: Trajectory) -> Convergence:
     """The estimate from the finest three of ``levels`` (runs at dt, dt/2, dt/4, ... solved
-    exactly), with the whole refinement and the twin's tolerance shift in its info.
+    exactly), with the whole refinement and the twin's solver shift in its info.
 
     Args:
         levels: the exact-solve runs at dt / 2^j, j = 0, 1, ..., at least three.
-        twin: the twin's own run at dt, at its configured tolerance.
+        twin: the twin's own run at dt, with its configured solver settings.
     """
     estimate = richardson(*levels[-3:])
     uncertainty = estimate.uncertainty_m
@@ -148,9 +174,9 @@ def refined_estimate(levels: Sequence[Trajectory], twin: Trajectory) -> Converge
         "observed_orders": ", ".join(f"{order:.3f}" for order in orders),
         "leading_error_x_m": float(leading[0]),
         "leading_error_y_m": float(leading[1]),
-        "tolerance_shift_x_m": float(shift[0]),
-        "tolerance_shift_y_m": float(shift[1]),
-        "tolerance_shift_theta_rad": float(twin.theta[-1] - levels[0].theta[-1]),
+        "solver_shift_x_m": float(shift[0]),
+        "solver_shift_y_m": float(shift[1]),
+        "solver_shift_theta_rad": float(twin.theta[-1] - levels[0].theta[-1]),
         **drift,
     }
     finest = 2 ** (len(levels) - 1)
@@ -216,7 +242,7 @@ def _leaves_the_floor(trajectory: Trajectory) -> bool:
 
 def _solved_exactly(scenario: Scenario, trajectory: Trajectory) -> Trajectory | None:
     """The twin's own run, if it already solved every step exactly (else None: run it so)."""
-    return trajectory if mujoco_options(scenario).tolerance <= EXACT_TOLERANCE else None
+    return trajectory if solves_exactly(mujoco_options(scenario)) else None
 
 
 def _estimate(

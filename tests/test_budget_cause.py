@@ -49,7 +49,7 @@ def test_the_step_with_most_unverified_shift_is_named() -> None:
 def test_a_residual_no_step_can_account_for_is_a_cause_no_step_models() -> None:
     # 1 mm left; every prediction holds but the solver step's 1 nm, unpredicted and far less
     # than half of 1 mm: no step can account for the residual.
-    steps = (_step("linear creep", 0.5, 0.5, 1e-3), _step("MuJoCo solver tolerance", None, 1e-9,
+    steps = (_step("linear creep", 0.5, 0.5, 1e-3), _step("MuJoCo solver stopping", None, 1e-9,
                                                           1e-3))  # fmt: skip
     budget = _budget(steps, 1e-6)
     assert budget.largest_open_cause.startswith("a cause no step models")

@@ -76,6 +76,13 @@ solref = [0.01, 0.9]
 solimp = [0.8, 0.9, 0.002, 0.4, 3.0]
 impratio = 10.0
 noslip_iterations = 5
+cone = "pyramidal"
+condim = 6
+torsional_friction_m = 0.02
+rolling_friction_m = 0.001
+solver = "pgs"
+iterations = 9
+ls_iterations = 7
 """
 
 
@@ -123,7 +130,16 @@ def test_every_key_reaches_its_field(tmp_path: Path) -> None:
         solimp=(0.8, 0.9, 0.002, 0.4, 3.0),
         impratio=10.0,
         noslip_iterations=5,
+        cone="pyramidal",
+        condim=6,
+        torsional_friction_m=0.02,
+        rolling_friction_m=0.001,
+        solver="pgs",
+        iterations=9,
+        ls_iterations=7,
     )
+    # and back: the scenario's table reads to the same scenario
+    assert scenario_from_table("again", scenario_table(scenario)) == scenario
 
 
 @pytest.mark.parametrize(
@@ -303,6 +319,14 @@ BAD_CASES = [
         ["reference.soft.solref[1] = -1.0", "> 0"],
     ),
     ("duration_s = 5.0", "duration_s = 5.0\nthird = { speed = 1 }", ["third", "a known key"]),
+    ("voltage_V = 15.0 }", 'voltage_V = 15.0 }\nmujoco = { cone = "round" }',
+     ["mujoco.cone = 'round'", "'elliptic', 'pyramidal'"]),
+    ("voltage_V = 15.0 }", "voltage_V = 15.0 }\nmujoco = { condim = 5 }",
+     ["mujoco.condim = 5", "3, 4 or 6"]),
+    ("voltage_V = 15.0 }", "voltage_V = 15.0 }\nmujoco = { iterations = 0 }",
+     ["mujoco.iterations = 0", ">= 1"]),
+    ("voltage_V = 15.0 }", "voltage_V = 15.0 }\nmujoco = { solver = 1 }",
+     ["mujoco.solver", "a string"]),
 ]
 
 

@@ -91,7 +91,7 @@ def test_the_paper_law_divergence_is_almost_all_contact_law(suite: SuiteResult) 
     steps = {step.name: step for step in budget.steps}
     assert list(steps) == ["reference solver", "linear creep", "rolling radius", "side-slip",
                            "contact inertia", "friction cone", "normal dynamics",
-                           "MuJoCo solver tolerance", "MuJoCo dt -> 0"]  # fmt: skip
+                           "MuJoCo solver stopping", "MuJoCo dt -> 0"]  # fmt: skip
     # mu = 0.6 keeps both wheels inside the cone: the cone law is the soft law there
     assert steps["friction cone"].modelled_m < 1e-6 and steps["normal dynamics"].modelled_m < 1e-6
     assert steps["linear creep"].modelled_m > 2.0
@@ -101,7 +101,7 @@ def test_the_paper_law_divergence_is_almost_all_contact_law(suite: SuiteResult) 
     assert steps["reference solver"].modelled_m < 1e-5
     # Inside the friction cone every row is in the quadratic zone: MuJoCo's Newton step solves
     # that exactly in one iteration, so stopping "early" costs nothing (floating-point noise).
-    assert steps["MuJoCo solver tolerance"].modelled_m < 1e-9
+    assert steps["MuJoCo solver stopping"].modelled_m < 1e-9
 
 
 def test_a_straight_run_has_no_side_slip_to_explain(suite: SuiteResult) -> None:

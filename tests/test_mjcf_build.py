@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from ddxval import PAPER_PARAMETERS, ParameterError
 from ddxval.mjcf import build_model, mass_properties, robot_xml_path
+from ddxval.mjcf.build import WHEEL_WIDTH_M
 from ddxval.mjcf.options import MujocoOptions
 
 P = PAPER_PARAMETERS
@@ -146,6 +147,58 @@ def test_options_are_applied() -> None:
     wheel = model.geom("wheel_left")
     np.testing.assert_allclose(wheel.solref, [0.01, 0.8])
     np.testing.assert_allclose(wheel.solimp, [0.8, 0.9, 0.002, 0.4, 3.0])
+
+
+def test_mujoco_settings_reach_the_compiled_model_and_its_contacts() -> None:
+    """Cone, solver and caps on mjOption; condim and the three friction coefficients on each
+    wheel's contact (the wheel has the higher priority: its values are the contact's, MuJoCo
+    unpacking friction (slide, torsion, roll) to (mu, mu, torsion, roll, roll))."""
+    options = MujocoOptions(cone="pyramidal", solver="cg", iterations=5, ls_iterations=4,
+                            condim=6, torsional_friction_m=0.01, rolling_friction_m=0.002)
+    model = build_model(P.replace(friction_coefficient=0.4), options)
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    assert model.opt.solver == mujoco.mjtSolver.mjSOL_CG
+    assert (model.opt.iterations, model.opt.ls_iterations) == (5, 4)
+    data = _forward(model)
+    wheels = [c for c in data.contact if c.geom2 in {model.geom("wheel_left").id,
+                                                        model.geom("wheel_right").id}]
+    assert len(wheels) == 2
+    for contact in wheels:
+        assert contact.dim == 6
+        np.testing.assert_array_equal(contact.friction, [0.4, 0.4, 0.01, 0.002, 0.002])
+
+
+@pytest.mark.parametrize(("geometry", "points"),
+                         [("sphere", 1), ("ellipsoid", 1), ("cylinder", 2), ("capsule", 2)])
+def test_wheel_shapes_touch_the_floor_where_their_geometry_says(geometry: str,
+                                                                points: int) -> None:
+    """At the rest pose (wheel centres at height r, before any sink) a sphere or an ellipsoid of
+    semi-axes (r, w/2, r) touches the floor at one point below the wheel centre; a cylinder of
+    radius r and half-width w/2 with its axis along y, or a capsule of radius r and half-length
+    w/2, at the two ends of its bottom line, y = +-w/2 from the wheel centre. Every point at
+    distance 0 from the floor, x = 0."""
+    model = build_model(P, MujocoOptions(wheel_geometry=geometry))
+    data = _forward(model)
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        geom = model.geom(f"wheel_{side}").id
+        contacts = [c for c in data.contact if geom in (c.geom1, c.geom2)]
+        assert len(contacts) == points
+        offsets = sorted(c.pos[1] - sign * P.half_axle_m for c in contacts)
+        expected = [0.0] if points == 1 else [-WHEEL_WIDTH_M / 2, WHEEL_WIDTH_M / 2]
+        np.testing.assert_allclose(offsets, expected, atol=1e-12)
+        for contact in contacts:
+            assert contact.pos[0] == pytest.approx(0.0, abs=1e-12)
+            assert contact.dist == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize(("field", "value"), [
+    ("cone", "round"), ("solver", "newton2"), ("wheel_geometry", "box"), ("condim", 5),
+    ("condim", True), ("torsional_friction_m", -1e-3), ("rolling_friction_m", float("nan")),
+    ("iterations", 0), ("ls_iterations", 2.5), ("noslip_iterations", -1),
+])  # fmt: skip
+def test_bad_mujoco_settings_are_refused_naming_the_field(field: str, value: object) -> None:
+    with pytest.raises(ParameterError, match=field):
+        MujocoOptions(**{field: value})
 
 
 def test_mass_properties_reject_impossible_splits() -> None:

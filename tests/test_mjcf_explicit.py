@@ -164,7 +164,9 @@ def test_joint_and_geom_types_friction_and_contact_are_explicit(exported: ET.Ele
         assert numbers(geom, "size")[:2] == pytest.approx([r, WHEEL_WIDTH_M / 2], rel=1e-15)
         half = math.sqrt(0.5)  # a quarter turn about x takes the cylinder's axis z to y
         assert numbers(geom, "quat") == pytest.approx([half, half, 0.0, 0.0], rel=1e-15)
-        assert numbers(geom, "friction") == [MU, 0.0, 0.0]
+        # sliding mu; torsional and rolling at the options' defaults, MuJoCo's 0.005 and 1e-4
+        # (they act only with condim 4 or 6)
+        assert numbers(geom, "friction") == [MU, 0.005, 0.0001]
         assert geom.get("condim") == "3" and geom.get("priority") == "1"
         assert numbers(geom, "solref") == list(SOLREF)
         assert numbers(geom, "solimp") == list(SOLIMP)
@@ -212,11 +214,17 @@ OPTION_SETS = [
     MujocoOptions(variant="free", casters=1, wheel_geometry="cylinder", solref=SOLREF,
                   solimp=SOLIMP, timestep_s=TIMESTEP_S, impratio=IMPRATIO, integrator="rk4",
                   noslip_iterations=3),
+    MujocoOptions(cone="pyramidal", wheel_geometry="capsule", condim=6,
+                  torsional_friction_m=0.02, rolling_friction_m=0.003, solver="pgs",
+                  iterations=7, ls_iterations=3, integrator="euler", timestep_s=0.002),
+    MujocoOptions(variant="free", wheel_geometry="ellipsoid", condim=4, solver="cg"),
 ]
 # fmt: on
 
 
-@pytest.mark.parametrize("options", OPTION_SETS, ids=["planar", "free2", "free1_cylinder"])
+@pytest.mark.parametrize("options", OPTION_SETS,
+                         ids=["planar", "free2", "free1_cylinder", "pyramidal_capsule_condim6",
+                              "free2_ellipsoid_condim4_cg"])  # fmt: skip
 def test_mujoco_loads_the_export_to_the_twins_model(options: MujocoOptions) -> None:
     """Every array of the compiled model (masses, inertias, friction, solref/solimp, dof
     armature and damping, actuator parameters, names...) and every option is the same."""
@@ -234,7 +242,7 @@ def test_mujoco_loads_the_export_to_the_twins_model(options: MujocoOptions) -> N
         assert ours.shape == theirs.shape, name
         assert np.array_equal(ours, theirs, equal_nan=ours.dtype.kind == "f"), name
     for name in ("timestep", "gravity", "integrator", "cone", "impratio", "noslip_iterations",
-                 "solver", "iterations", "tolerance"):  # fmt: skip
+                 "solver", "iterations", "ls_iterations", "tolerance"):  # fmt: skip
         assert np.array_equal(getattr(twin.opt, name), getattr(loaded.opt, name)), name
 
 

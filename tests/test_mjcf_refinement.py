@@ -61,7 +61,7 @@ def test_the_refined_estimate_uses_the_finest_three_levels_and_reports_every_ord
     estimate = twin.refined_estimate(levels, twin_run)
     assert estimate.converged.x[-1] == pytest.approx(levels[0].x[-1] - 8e-3, abs=1e-15)
     assert estimate.info["observed_orders"] == "1.000, 1.000"
-    assert estimate.info["tolerance_shift_x_m"] == pytest.approx(1e-7, rel=1e-6)
+    assert estimate.info["solver_shift_x_m"] == pytest.approx(1e-7, rel=1e-6)
     assert "dt/8" in estimate.method
     # the leading error stays the one of the run at dt: 2 (y(dt) - y(dt/2)) = 8 mm
     assert estimate.info["leading_error_x_m"] == pytest.approx(8e-3, rel=1e-9)

@@ -35,21 +35,24 @@ dt -> 0:
    twin): the reference moved to where the twin settled, pitched, before the run;
 7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
-9. ``MuJoCo solver tolerance``: the twin as run (its Newton solver stopping a step early at
-   ``opt.tolerance``) -> the twin with every step's problem solved exactly (``mjcf.simulator``
-   runs that for its estimate), at the same timestep;
+9. ``MuJoCo solver stopping``: the twin as run (its solver stopping a step before its problem
+   is solved: Newton at ``opt.tolerance``, any solver at its iteration caps, CG or PGS where
+   they converge slowly) -> the twin with every step's problem solved exactly
+   (``mjcf.simulator.exact_solver``, which it runs for its estimate), at the same timestep;
 10. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
    limit.
 
-A step the reference already takes (a soft law with that effect) is left out. Every step
-records its shift of the gap (MuJoCo - reference final position) as modelled (re-simulated) and
-as predicted beforehand: for the physics steps by ``predict``'s closed-form solution,
-for the MuJoCo step by the one-term error of dt against dt/2 at the observed order
-(``ddxval.mjcf.simulator.leading_error``), for the reference's solver
-step by the reference's own convergence estimate (so a reference that is not the model the
-budget re-simulates shows up there, as a prediction that fails). The shifts of a budget add up, as
-vectors, to the divergence minus the residual; ``remaining`` is the gap after the step, also
-along and across MuJoCo's final heading. The budget is closed when the final residual is within
+A step the reference already takes (a soft law with that effect) is left out. A twin setting
+that no step models yet (``unexplained_settings``) is named by the budget, which cannot close
+for a cause it leaves out: the scenario files refuse ``budget = "check"`` on such a scenario.
+Every step records its shift of the gap (MuJoCo - reference final position) as modelled
+(re-simulated) and as predicted beforehand: for the physics steps by ``predict``'s closed-form
+solution, for the MuJoCo step by the one-term error of dt against dt/2 at the observed order
+(``ddxval.mjcf.simulator.leading_error``), for the reference's solver step by the reference's
+own convergence estimate (so a reference that is not the model the budget re-simulates shows up
+there, as a prediction that fails). The shifts of a budget add up, as vectors, to the
+divergence minus the residual; ``remaining`` is the gap after the step, also along and across
+MuJoCo's final heading. The budget is closed when the final residual is within
 max(``CLOSURE_FLOOR_M``, ``CLOSURE_FACTOR`` x the uncertainty of the comparison itself: MuJoCo's
 extrapolation and the reference's solve).
 """
@@ -76,6 +79,7 @@ from ddxval.compare.analysis.matching import (
 )
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M
+from ddxval.mjcf.simulate import mujoco_options
 from ddxval.mjcf.simulator import TARGET_UNCERTAINTY_M
 from ddxval.reference.options import CONE_EFFECTS, SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
@@ -130,8 +134,9 @@ STEP_CAUSES: dict[str, str] = {
     "surface and MuJoCo chatters on and off the floor, transmitting only its share of friction",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
     "turned with the chassis and rolled it forward, (r - s/2) phi",
-    "MuJoCo solver tolerance": "MuJoCo's Newton solver stops a step early once its cost improves "
-    "by less than opt.tolerance",
+    "MuJoCo solver stopping": "MuJoCo's solver stops a step before its constraint problem is "
+    "solved: Newton once its cost improves by less than opt.tolerance, any solver at its "
+    "iteration caps, CG and PGS where they converge slowly",
     "MuJoCo dt -> 0": "MuJoCo's first-order time stepping at its timestep",
 }
 """What each step aligns, one line each, in budget order."""
@@ -142,8 +147,8 @@ UNPREDICTED: dict[str, str] = {
     "(ddxval.soft_contact.straight_skid) are held to MuJoCo by the tests instead)",
     "normal dynamics": "contact is lost and regained along the run (flights and a sliding mode "
     "on the floor), events no closed-form solution of the planar equations has",
-    "MuJoCo solver tolerance": "how early MuJoCo's Newton solver stops depends on the path of "
-    "its iterations, not on a law of the robot",
+    "MuJoCo solver stopping": "where MuJoCo's solver stops depends on the path of its "
+    "iterations, not on a law of the robot",
 }
 """Why a step has no closed-form prediction (steps not named here have one) ..."""
 NOT_CONVERGED = (
@@ -239,6 +244,7 @@ class Budget:
         residual_max_m: the largest residual distance over the whole run, m.
         uncertainty_m: the comparison's own uncertainty (extrapolation and reference solve).
         aligned: the fully aligned reference's trajectory.
+        unexplained: the twin's settings that no step models (``unexplained_settings``).
     """
 
     scenario: str
@@ -248,6 +254,7 @@ class Budget:
     residual_max_m: float
     uncertainty_m: float
     aligned: Trajectory
+    unexplained: tuple[str, ...] = ()
 
     @property
     def residual_m(self) -> float:
@@ -270,13 +277,16 @@ class Budget:
         """Why an open budget is open, in one line ("" when closed): its largest remaining cause.
 
         The residual is, by definition, what no step explains; what it most likely comes from
-        is, in this order: a comparison too uncertain to resolve it (the uncertainty above the
+        is, in this order: a twin setting that no step models; a comparison too uncertain to
+        resolve it (the uncertainty above the
         ``TARGET_UNCERTAINTY_M`` the twin's estimate refines towards); else the step with the
         most unverified shift (``BudgetStep.unverified_m``) if that could be at least
         ``CAUSE_SHARE`` of the residual; else a cause that no step models.
         """
         if self.closed:
             return ""
+        if self.unexplained:
+            return "a setting no step models: " + ", ".join(self.unexplained)
         if self.uncertainty_m > TARGET_UNCERTAINTY_M:
             return (f"numerical uncertainty: {self.uncertainty_m:.3g} m, above the "
                     f"{TARGET_UNCERTAINTY_M:.3g} m the estimate refines towards")  # fmt: skip
@@ -286,6 +296,20 @@ class Budget:
         why = ("its prediction misses by that much" if step.predicted_shift_m is not None
                else "no closed-form prediction checks it")  # fmt: skip
         return f"{step.name}: {step.unverified_m:.3g} m of its shift unverified ({why})"
+
+
+def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
+    """The twin's settings of ``scenario`` that no budget step models yet, each as
+    ``mujoco.<option> = <value>``: the budget leaves their effect in its residual."""
+    options = mujoco_options(scenario)
+    unmodelled = {
+        "cone": options.cone != "elliptic",
+        "wheel_geometry": options.wheel_geometry != "sphere",
+        "condim": options.condim != 3,
+        "noslip_iterations": options.noslip_iterations != 0,
+    }
+    return tuple(f"mujoco.{name} = {getattr(options, name)!r}"
+                 for name, unmodelled_here in unmodelled.items() if unmodelled_here)  # fmt: skip
 
 
 CAUSE_SHARE = 0.5
@@ -564,12 +588,12 @@ def compute_budget(
     info = mujoco_convergence.info
     solved = mujoco.final_position_m
     solved_theta = float(mujoco.theta[-1])
-    if "tolerance_shift_x_m" in info:  # the twin as run -> every step solved exactly
-        shift = np.array([info["tolerance_shift_x_m"], info["tolerance_shift_y_m"]], dtype=float)
+    if "solver_shift_x_m" in info:  # the twin as run -> every step solved exactly
+        shift = np.array([info["solver_shift_x_m"], info["solver_shift_y_m"]], dtype=float)
         solved = solved - shift
-        solved_theta -= float(info["tolerance_shift_theta_rad"])
+        solved_theta -= float(info["solver_shift_theta_rad"])
         gap = solved - aligned.final_position_m
-        steps.append(_step("MuJoCo solver tolerance", None, shift, gap,
+        steps.append(_step("MuJoCo solver stopping", None, shift, gap,
                            solved_theta - aligned.theta[-1], heading))  # fmt: skip
     leading = (info.get("leading_error_x_m"), info.get("leading_error_y_m"))
     predicted_dt = None if None in leading else np.array(leading, dtype=float)
@@ -587,4 +611,5 @@ def compute_budget(
         residual_max_m=float(np.max(residual_path)),
         uncertainty_m=uncertainty,
         aligned=replace(aligned, simulator="reference_aligned"),
+        unexplained=unexplained_settings(scenario),
     )

@@ -50,12 +50,19 @@ onto ``ddxval.scenario.Scenario``::
     [scenario.mujoco]                     # optional: the MuJoCo twin's options
     variant = "planar"                    # planar | free
     casters = 2
-    wheel_geometry = "sphere"             # sphere | cylinder
+    wheel_geometry = "sphere"             # sphere | cylinder | capsule | ellipsoid
     timestep_s = 0.001
     integrator = "implicitfast"           # euler | implicit | implicitfast | rk4
     solref = [0.02, 1.0]
     solimp = [0.9, 0.95, 0.001, 0.5, 2.0]
     impratio = 1.0
+    cone = "elliptic"                     # elliptic | pyramidal (MuJoCo's own default)
+    condim = 3                            # 3 | 4 (torsional friction too) | 6 (and rolling)
+    torsional_friction_m = 0.005          # the wheels' friction[1] (condim 4 and 6)
+    rolling_friction_m = 0.0001           # the wheels' friction[2] (condim 6)
+    solver = "newton"                     # newton | cg | pgs
+    iterations = 100                      # the solver's iteration cap
+    ls_iterations = 50                    # its line search's cap (newton, cg)
     noslip_iterations = 0
     tolerance = 1e-8                      # Newton stops early below this; 0: exact
 
@@ -67,6 +74,9 @@ Voltage profiles (``ddxval.voltage``), chosen by ``type``:
 start_s, end_s), ``table`` (times_s, voltages_V: equal-length arrays, times strictly
 increasing), ``sine`` (offset_V, amplitude_V, frequency_Hz, optional phase_rad). Every time at
 which a profile changes must lie within the run, [0, duration_s].
+
+A scenario with ``budget = "check"`` whose twin has a setting no budget step models yet is
+refused, naming the setting: its budget could not close.
 
 Every key of every table is checked; an unknown or missing key, a value of the wrong type or out
 of range raises ``ParameterError`` naming the file, the scenario, the field and what is allowed.
@@ -90,6 +100,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Literal, TypeVar
 
+from ddxval.compare.analysis.budget import unexplained_settings
 from ddxval.compare.analysis.matching import with_twin_soft_default
 from ddxval.compare.inputs.reading import read_toml
 from ddxval.compare.simulators import HOW_TO_LOAD, REFERENCE, registered
@@ -302,7 +313,18 @@ def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
     soft_given = isinstance(reference_table, dict) and "soft" in reference_table
     scenario = with_twin_soft_default(scenario, soft_given)
     _check_timing(where, scenario)
+    _check_budget_explains(where, scenario)
     return scenario
+
+
+def _check_budget_explains(where: str, scenario: Scenario) -> None:
+    """A ``budget = "check"`` must be able to close: refused where the twin has a setting that no
+    budget step models (``unexplained_settings``), naming it."""
+    unexplained = unexplained_settings(scenario)
+    if scenario.budget == "check" and unexplained:
+        allowed = (f"'report' or none: no budget step models {', '.join(unexplained)} yet, so "
+                   "the budget could not close")  # fmt: skip
+        raise ParameterError("budget", scenario.budget, allowed, where)
 
 
 def _check_timing(where: str, scenario: Scenario) -> None:

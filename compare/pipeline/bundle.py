@@ -149,6 +149,7 @@ def _budget_record(budget: Budget, path: str) -> dict[str, object]:
         "extrapolation_uncertainty_m": budget.uncertainty_m,
         "tolerance_m": budget.tolerance_m,
         "closed": budget.closed,
+        "unexplained_settings": list(budget.unexplained),
         "aligned_trajectory": path,
     }
 
@@ -471,6 +472,9 @@ def _budget(read: _Reader, directory: Path, name: str, record: Mapping[str, obje
             remaining_cross_m=read.number(s, "remaining_cross_m", where),
             heading_gap_rad=read.number(s, "heading_gap_rad", where),
         ))  # fmt: skip
+    unexplained = read.get(record, "unexplained_settings", LIST, field, default=[])
+    if not all(isinstance(setting, str) for setting in unexplained):  # type: ignore[union-attr]
+        raise read.refuse(f"{field}.unexplained_settings", unexplained, "an array of strings")
     return Budget(
         scenario=name,
         role=str(read.get(record, "role", TEXT, field)),
@@ -479,6 +483,7 @@ def _budget(read: _Reader, directory: Path, name: str, record: Mapping[str, obje
         residual_max_m=read.number(record, "residual_max_m", field),
         uncertainty_m=read.number(record, "extrapolation_uncertainty_m", field),
         aligned=read.trajectory(directory, record, "aligned_trajectory", field),
+        unexplained=tuple(unexplained),  # type: ignore[arg-type]
     )
 
 
