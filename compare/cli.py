@@ -374,6 +374,26 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_import_mjcf(args: argparse.Namespace) -> int:
+    from ddxval.compare.inputs.robot_toml import robot_toml
+    from ddxval.files import write_bytes_atomically
+    from ddxval.mjcf.importer import import_mjcf
+
+    source = Path(args.mjcf)
+    out = Path(args.out) if args.out else Path(source.stem + ".toml")
+    if out.is_dir():
+        raise ParameterError("--out", str(out), "a .toml file path (this is a directory)")
+    if out.resolve() == source.resolve():
+        raise ParameterError("--out", str(out), "another file than the MJCF it reads")
+    output_directory(out.parent, "--out")
+    imported = import_mjcf(source)
+    for line in imported.summary:
+        print(line)
+    text = robot_toml(imported.robot, imported.sources)
+    _say(f"robot file: {write_bytes_atomically(out, text.encode())}")
+    return EXIT_OK
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from ddxval.compare.sweeps.run import run_sweep, sweep_status
     from ddxval.compare.sweeps.spec import check_axis_values, duration_text, read_sweep
@@ -526,6 +546,14 @@ def _add_scenario_commands(sub: Subcommands) -> None:
     export.add_argument("--file", action="append", default=[], help="a scenario TOML file")
     export.add_argument("--out", help="the .xml file to write (default: print)")
     export.set_defaults(handler=cmd_export_mjcf)
+
+    imported = sub.add_parser("import-mjcf", help="read a two-wheel differential-drive MJCF "
+                              "into a robot file")  # fmt: skip
+    imported.add_argument("mjcf", help="the MJCF file (compiled by MuJoCo: includes and default "
+                          "classes resolved)")  # fmt: skip
+    imported.add_argument("--out", help="the robot file to write (default: the MJCF's name "
+                          "with .toml, in the current directory)")  # fmt: skip
+    imported.set_defaults(handler=cmd_import_mjcf)
 
 
 def _add_reference_commands(sub: Subcommands) -> None:

@@ -18,6 +18,20 @@ class ParameterError(ValueError):
         super().__init__(f"{prefix}{field} = {value!r} is invalid; allowed: {allowed}")
 
 
+class ModelError(ParameterError):
+    """A model file the software cannot represent: names the file, the element and why.
+
+    A ``ParameterError``, so that commands refuse it as any invalid input (exit code 3).
+    """
+
+    def __init__(self, path: object, element: str, reason: str) -> None:
+        ValueError.__init__(self, f"{path}: {element}: {reason}")
+        self.field = element
+        self.value = None
+        self.allowed = reason
+        self.where = str(path)
+
+
 class SimulationError(RuntimeError):
     """A simulation that could not produce a trustworthy trajectory.
 
