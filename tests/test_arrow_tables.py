@@ -145,7 +145,6 @@ def test_tables_of_a_bundle_read_back_equal_the_run_s(tmp_path: Path) -> None:
 
 
 def test_to_pandas() -> None:
-    pytest.importorskip("pandas")
     frame = metrics_table(_result()).to_pandas()
     assert list(frame.columns) == METRICS_SCHEMA.names and len(frame) == 4
     assert frame.loc[frame["against"] == "drake", "verdict"].item() == "unclear"
