@@ -31,7 +31,7 @@ suite simulates scenarios that differ only elsewhere once.
 
 Adding a simulator to the suite is one module defining such a class, and an entry point of
 the group ``ddxval.simulators`` naming an instance (or ``--simulator module:attribute``): see
-``ddxval.compare.simulators`` and the README's "Adding a simulator".
+``ddxval.compare.simulators`` and ``docs/adding-a-simulator.md``.
 """
 
 from __future__ import annotations

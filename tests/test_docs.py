@@ -1,5 +1,6 @@
-"""The documents' code blocks do what they say: every block of README.md, docs/ and
-benchmarks/README.md is run or validated by the project's own readers.
+"""The documents' code blocks do what they say: every block of README.md, docs/,
+benchmarks/README.md and examples/unicycle/README.md is run or validated by the project's own
+readers.
 
 - ``toml``: read by the reader of its kind (a scenario file by ``load_scenario_file``, a sweep
   file by ``load_sweep``, a tolerance file by ``load_tolerances``, a ``pyproject.toml``
@@ -39,7 +40,8 @@ from ddxval.compare.sweeps.spec import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-DOCUMENTS = [README, ROOT / "benchmarks" / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+DOCUMENTS = [README, ROOT / "benchmarks" / "README.md", ROOT / "examples/unicycle/README.md",
+             *sorted((ROOT / "docs").rglob("*.md"))]
 LANGUAGES = ("sh", "toml", "python", "text")
 FENCE = re.compile(r"^(?P<indent>[ ]*)(?P<fence>```+|~~~+)\s*(?P<language>[\w+-]*)\s*$")
 ENVIRONMENT = {"DDXVAL_SIMULATORS", "DDXVAL_DISABLE_PLUGIN_AUTOLOAD", "DDXVAL_MUJOCO_THREADS"}
