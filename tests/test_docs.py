@@ -35,7 +35,7 @@ import pytest
 from ddxval.compare import cli
 from ddxval.compare.inputs.scenario_file import load_scenario_file
 from ddxval.compare.pipeline.tolerances import load_tolerances
-from ddxval.compare.simulators import GROUP, registered, unregister
+from ddxval.compare.simulators import GROUP, SIMULATORS_VARIABLE, registered, unregister
 from ddxval.compare.sweeps.spec import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -163,7 +163,8 @@ def _repository_paths(arguments: list[str]) -> list[str]:
     return [v for v in values if v.startswith(REPOSITORY_FOLDERS) or v == ".ci/run"]
 
 
-def _check_ddxval(arguments: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+def _check_ddxval(arguments: list[str], capsys: pytest.CaptureFixture[str],
+                  monkeypatch: pytest.MonkeyPatch) -> None:  # fmt: skip
     parser = cli.build_parser()
     try:
         args = parser.parse_args(arguments)
@@ -175,6 +176,8 @@ def _check_ddxval(arguments: list[str], capsys: pytest.CaptureFixture[str]) -> N
         assert (ROOT / path).exists(), f"no such file: {path}"
     files = [*getattr(args, "file", []), getattr(args, "out", None) or ""]
     if args.command in CHEAP_COMMANDS and all(Path(f).is_file() for f in files if f):
+        loaded = os.environ.get(SIMULATORS_VARIABLE)  # main() exports its --simulator specs
+        monkeypatch.setenv(SIMULATORS_VARIABLE, loaded or "")  # restored after the test
         assert cli.main(arguments) == cli.EXIT_OK
         assert capsys.readouterr().out
 
@@ -262,7 +265,7 @@ def test_shell_block_commands_are_valid(
         program, arguments = _program(list(words))
         assert arguments or program == "ddxval", f"{block}: {words}"
         if program == "ddxval":
-            _check_ddxval(arguments, capsys)
+            _check_ddxval(arguments, capsys, monkeypatch)
         else:
             assert program in SHELL_RULES, f"{block}: no rule checks {program!r} ({words})"
             SHELL_RULES[program](arguments)
@@ -292,6 +295,7 @@ def test_python_blocks_run(path: Path, tmp_path: Path, monkeypatch: pytest.Monke
     import matplotlib
 
     matplotlib.use("Agg")  # a snippet's pyplot draws off screen
+    import matplotlib.pyplot as plt
     monkeypatch.chdir(tmp_path)
     module = types.ModuleType("ddxval_docs_snippets")  # a module, as a notebook's __main__ is:
     monkeypatch.setitem(sys.modules, module.__name__, module)  # dataclasses look it up
@@ -304,6 +308,7 @@ def test_python_blocks_run(path: Path, tmp_path: Path, monkeypatch: pytest.Monke
     finally:
         for name in set(registered()) - before:  # a snippet that registers a simulator
             unregister(name)
+        plt.close("all")
 
 
 # --- what the documents say -------------------------------------------------------------------
