@@ -313,14 +313,26 @@ def soft_contact(
     parameters: RobotParameters,
     constraint: SoftConstraint,
     support: WheelSupport | None = None,
+    points: int = 1,
 ) -> SoftContact:
     """MuJoCo's contact coefficients for the twin of ``parameters`` (module docstring): the
     planar twin's, or those of a wheel resting as ``support`` says (its load sets the sink,
-    and with it d and the rolling radius; its A the regularisers)."""
+    and with it d and the rolling radius; its A the regularisers).
+
+    With ``points`` > 1, those of each of the wheel's contact points, all at one depth below
+    its centre (a cylinder's or a capsule's two on the level planar twin:
+    ``ddxval.mjcf.contact_points``): at rest every point's normal row holds G(s)/A at the
+    common sink s, A the wheel body's (MuJoCo's diagonal approximation takes the body's
+    ``body_invweight0``, the same for each of its contacts), so each carries load / points and
+    sinks by ``rest_sink_m`` of that share; its impedance d(s), its regularisers and its
+    rolling radius r - s/2 follow from that sink."""
     p = parameters
     support = planar_support(p) if support is None else support
+    if isinstance(points, bool) or not isinstance(points, int) or points < 1:
+        raise ParameterError("points", points, "an integer >= 1", "soft contact")
     inverse_inertia = support.inverse_inertia_1_kg
-    sink = rest_sink_m(constraint, support.normal_load_N, inverse_inertia, p.wheel_radius_m)
+    load = support.normal_load_N / points
+    sink = rest_sink_m(constraint, load, inverse_inertia, p.wheel_radius_m)
     d = constraint.impedance(sink)
     normal = (1.0 - d) / d * inverse_inertia
     return SoftContact(

@@ -87,14 +87,16 @@ from ddxval.parameters import RobotParameters
 from ddxval.reference.cone_solver import ConeSolveError
 from ddxval.reference.options import SOFT_EFFECTS
 from ddxval.reference.robot import PARAMETER_FIELDS, GraphStructure, normal_values, robot_model
-from ddxval.reference.robot_cone_solver import RobotConeProblem, solve_robot_cone
+from ddxval.reference.robot_cone_points import PointConeProblem, solve_point_cone
+from ddxval.reference.robot_cone_solver import SIDE_SIGNS, RobotConeProblem, solve_robot_cone
 from ddxval.soft_contact import SoftConstraint, soft_contact
 
 Array = NDArray[np.float64]
 Vector = list[float]
-Forces = tuple[tuple[float, float, float], tuple[float, float, float]]
+Forces = tuple[tuple[float, float, float], ...]
 Solution = tuple[Vector, Forces]
-"""Accelerations (6) and each wheel's (normal, forward, lateral) contact force."""
+"""Accelerations (6) and each contact's (normal, forward, lateral) force: one contact per wheel,
+or each wheel's contact points (``ConeLaw.contact_offsets_m``), wheel 1's first."""
 STATES = ("i1", "i2", "w1", "w2", "v", "u", "omega", "theta", "x", "y", "z", "vz")
 """The cone law's states: currents A, wheel speeds rad/s, chassis v, u m/s, omega rad/s,
 heading rad, position x, y m, height z m (0: the wheels touch the floor), vertical speed m/s."""
@@ -116,18 +118,35 @@ class ConeLaw:
     normal_dynamics: bool
     bounce_speed_m_s: float
     in_graph: bool = False
+    contact_offsets_m: tuple[float, ...] = (0.0,)
+    """Each wheel's contact points (``ReferenceOptions.contact_offsets_m``): with several, every
+    point is a contact of its own (``reference.robot_cone_points``)."""
 
     def __post_init__(self) -> None:
         if self.in_graph and not self.normal_dynamics:
             raise ValueError("the cone law in the graph has the normal dynamics")
+        if self.in_graph and self.points_per_wheel > 1:
+            raise ValueError("the cone law in the graph has one contact point per wheel")
+
+    @property
+    def points_per_wheel(self) -> int:
+        return len(self.contact_offsets_m)
 
     @property
     def rest_sink_m(self) -> float:
-        return soft_contact(self.parameters, self.constraint).sink_m
+        """Each contact point's sink at rest (the wheel's load shared by its points)."""
+        return soft_contact(self.parameters, self.constraint, points=self.points_per_wheel).sink_m
 
     @property
     def inverse_inertia_1_kg(self) -> float:
         return soft_contact(self.parameters, self.constraint).inverse_inertia_1_kg
+
+    @property
+    def positions_m(self) -> tuple[float, ...]:
+        """Every contact point's lateral position on the chassis' left axis, s_j (l + offset),
+        wheel 1's (left, s = +1) first."""
+        arm = self.parameters.half_axle_m
+        return tuple(s * (arm + offset) for s in SIDE_SIGNS for offset in self.contact_offsets_m)
 
 
 class ConeModel:
@@ -166,7 +185,7 @@ class ConeModel:
         i1, i2, w1, w2, v, u, omega, _, _, _, z, vz = y
         a0 = self._free(i1, i2, w1, w2)
         if mode == FLIGHT:
-            return a0, ((0.0,) * 3, (0.0,) * 3), 0.0
+            return a0, ((0.0,) * 3,) * (2 * self.law.points_per_wheel), 0.0
         if mode == SLIDING:
             x, vz = 0.0, 0.0
         else:
@@ -183,12 +202,13 @@ class ConeModel:
         return blend.tolist(), lifted, share  # type: ignore[return-value]
 
     def forces_and_acceleration(self, t: float, y: Array, mode: str) -> tuple[Array, Array, float]:
-        """(accelerations a, contact forces (2, 3), contact share lam) in ``mode`` at (t, y)."""
+        """(accelerations a, contact forces (k, 3), contact share lam) in ``mode`` at (t, y)
+        (k contacts: ``Solution``)."""
         a, force, share = self.accelerations(np.asarray(y, dtype=float).tolist(), mode)
         return np.array(a), np.array(force), share
 
     def forces(self, t: float, y: Array, mode: str) -> tuple[Array, float]:
-        """(contact forces (2, 3), contact share lam) in ``mode`` at (t, y)."""
+        """(contact forces (k, 3), contact share lam) in ``mode`` at (t, y)."""
         _, force, share = self.forces_and_acceleration(t, y, mode)
         return force, share
 
@@ -208,6 +228,8 @@ class ConeModel:
         r_normal = (1.0 - d) / d * self.inverse_inertia
         rho = p.wheel_radius_m - 0.5 * x
         arm, b = p.half_axle_m, self.damping
+        if law.points_per_wheel > 1:
+            return self._solve_points(a0, (d * x, r_normal, rho), (v, u, omega, w1, w2, vz))
         inside = self._inside_cone(a0, r_normal, rho, d * x, v, u, omega, w1, w2, vz)
         if inside is not None:
             return inside
@@ -221,6 +243,31 @@ class ConeModel:
         )  # fmt: skip
         try:
             solution = solve_robot_cone(problem, a0 if self.previous is None else self.previous)
+        except ConeSolveError as error:
+            raise SimulationError("reference", math.nan, str(error)) from error
+        self.previous = solution.acceleration
+        return solution.acceleration, solution.force
+
+    def _solve_points(self, a0: Vector, contact: tuple[float, float, float],
+                      speeds: tuple[float, ...]) -> Solution:  # fmt: skip
+        """The problem on every contact point (``reference.robot_cone_points``; ``contact``
+        d x, R_n and rho at the penetration x): each point's forces, wheel 1's points first."""
+        p, law, b = self.p, self.law, self.damping
+        dx, r_normal, rho = contact
+        v, u, omega, w1, w2, vz = speeds
+        wheels = tuple(j for j in (0, 1) for _ in law.contact_offsets_m)
+        positions = law.positions_m
+        problem = PointConeProblem(
+            a0=a0, mass=self.mass, positions_m=positions, wheels=wheels, rho_m=rho,
+            normal_rows=law.normal_dynamics, aref_normal=-b * vz + self.stiffness * dx,
+            aref_forward=tuple(-b * (v - y * omega - rho * (w1, w2)[j])
+                               for y, j in zip(positions, wheels, strict=True)),
+            aref_lateral=-b * u, d_normal=1.0 / r_normal,
+            d_tangent=law.constraint.impratio * (1.0 / r_normal), mu_f=p.friction_coefficient,
+            mu=p.friction_coefficient / math.sqrt(law.constraint.impratio),
+        )  # fmt: skip
+        try:
+            solution = solve_point_cone(problem, a0 if self.previous is None else self.previous)
         except ConeSolveError as error:
             raise SimulationError("reference", math.nan, str(error)) from error
         self.previous = solution.acceleration
@@ -426,7 +473,8 @@ def _prepared(compiled: Compiled, parameters: list[float]) -> Callable[..., tupl
 
 @dataclass(frozen=True)
 class ConeRun:
-    """The cone law's solution on the sample grid."""
+    """The cone law's solution on the sample grid: states (n, 12) in ``STATES``' order, every
+    contact's (normal, forward, lateral) force (n, k, 3) (``Solution``), the contact share."""
 
     t: Array
     states: Array
@@ -434,6 +482,12 @@ class ConeRun:
     share: Array
     mode_changes: int
     nfev: int
+
+    @property
+    def wheel_force(self) -> Array:
+        """Each wheel's force, its contact points' summed, shape (n, 2, 3)."""
+        n, k, _ = self.force.shape
+        return self.force.reshape(n, 2, k // 2, 3).sum(axis=2)
 
 
 def cone_modes(model: ConeModel | GraphConeModel) -> dict[str, Mode]:
@@ -512,7 +566,7 @@ def run_cone_law(
     except SimulationFailedError as error:
         raise SimulationError("reference", error.time_s, error.reason) from error
     n = len(run.t)
-    force = np.empty((n, 2, 3))
+    force = np.empty((n, 2 * law.points_per_wheel, 3))
     share = np.empty(n)
     for k, (t, mode) in enumerate(zip(run.t, run.modes, strict=True)):
         force[k], share[k] = model.forces(float(t), run.y[:, k], mode)

@@ -107,6 +107,18 @@ class ReferenceOptions:
             ground force is m times the centre of mass' lateral acceleration, which carries
             d theta_ddot more (needs a sink lag, side-slip, contact inertia and the
             load-following creep, whose transformer carries each wheel's whole lateral force).
+        contact_offsets_m: the soft law's contact points on each wheel, by their lateral
+            offsets from the wheel's centre plane along the axle (outwards positive, mirrored
+            on the right wheel), m: one point at 0, the default, is the sphere's (and the
+            paper's) point contact. Several points, at one depth below the wheel's centre (a
+            cylinder's or a capsule's two ends of its line contact, +-w/2, on the planar twin,
+            whose axle stays level: ``ddxval.mjcf.contact_points``), share the wheel's load
+            equally, each sunk by its share (``ddxval.soft_contact.soft_contact``'s
+            ``points``), with its own creep and contact inertia rows, its lever l + offset to
+            the chassis' yaw (a turning wheel's points slide forward and back by
+            +-offset omega: the scrub) and its own lateral row. Needs the soft law on the
+            planar chassis (no wheel support, no centre of mass offset); a single point sits
+            at 0.
         cm_ahead_of_axle_m: where the robot's centre of mass sits ahead of the axle midpoint
             (0, the default: on it, as in the paper; the free twin on one caster needs it
             ahead). The graph's chassis then carries its lateral inertia at the centre of mass
@@ -133,6 +145,7 @@ class ReferenceOptions:
     roll_heave_1_N: float = 0.0
     pitch_arm_m: float = 0.0
     roll_lateral_force: bool = False
+    contact_offsets_m: tuple[float, ...] = (0.0,)
 
     def __post_init__(self) -> None:
         where = "reference options"
@@ -159,6 +172,35 @@ class ReferenceOptions:
         self._check_roll(where)
         self._check_lag(where)
         self._check_offset(where)
+        self._check_points(where)
+
+    def _check_points(self, where: str) -> None:
+        """One or more finite offsets (a single point at 0); several only on the soft law's
+        planar chassis."""
+        name, offsets = "contact_offsets_m", self.contact_offsets_m
+        allowed = "an array of one or more finite numbers, m"
+        if not isinstance(offsets, (tuple, list)) or not offsets or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+            for x in offsets
+        ):
+            raise ParameterError(name, offsets, allowed, where)
+        offsets = tuple(float(x) for x in offsets)
+        object.__setattr__(self, name, offsets)
+        if offsets == (0.0,):
+            return
+        if len(offsets) == 1:
+            raise ParameterError(name, offsets, "a single point at 0 (the wheel's centre plane)",
+                                 where)  # fmt: skip
+        if self.contact_law != "soft":
+            raise ParameterError(name, offsets, "(0.0,) unless contact_law = soft", where)
+        if self.wheel_support is not None or self.cm_ahead_of_axle_m != 0.0:
+            raise ParameterError(name, offsets, "(0.0,) off the planar chassis (a wheel support "
+                                 "or a centre of mass offset)", where)  # fmt: skip
+
+    @property
+    def points_per_wheel(self) -> int:
+        """How many contact points each wheel has (``contact_offsets_m``)."""
+        return len(self.contact_offsets_m)
 
     def _check_lag(self, where: str) -> None:
         """A sink lag >= 0 only with a roll transfer; the lever's rate dropped, and the creep

@@ -58,6 +58,7 @@ from bgmodel.equations import derive_equations
 from bgmodel.expr import Expr, Sym, const, cos, sin, symbol, tanh
 from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
+from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.reference.cone_field import (
     ZONES,
@@ -265,6 +266,10 @@ class GraphStructure:
             projection onto the cone ("cone"), its bottom zone alone ("bottom": every row a
             damper, inside the cone) or its top zone ("top": no force, the wheels off the
             floor, the flight mode of ``reference.cone``: free fall, free wheels).
+        contact_points: how many contact points each wheel of the soft law has
+            (``ReferenceOptions.contact_offsets_m``; their offsets are the graph's parameters
+            ``dy_a``, ``dy_b``, ...: ``_point_wheel``), 1 the point contact. Not with the cone
+            field, whose IR-fields are one point each.
     """
 
     contact_law: ContactLaw = "paper"
@@ -279,6 +284,7 @@ class GraphStructure:
     roll_heave: bool = False
     cone_field: bool = False
     zone: Zone = "cone"
+    contact_points: int = 1
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
@@ -289,6 +295,9 @@ class GraphStructure:
             raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
         if self.zone != "cone" and not self.normal_dynamics:
             raise ValueError("a zone alone needs the cone field with the normal dynamics")
+        if self.contact_points > 1 and (self.contact_law != "soft" or self.cone_field):
+            raise ValueError("several contact points per wheel need the soft law without the "
+                             "cone field (its IR-fields are one point each)")  # fmt: skip
         if not self.cone_field:
             return
         needed = set(EFFECT_NEEDS["friction_cone"])
@@ -328,6 +337,7 @@ class GraphStructure:
             pitch_transfer=options.pitch_arm_m > 0.0,
             roll_lateral_force=options.roll_lateral_force,
             roll_heave=options.roll_heave_1_N != 0.0,
+            contact_points=options.points_per_wheel,
         )
 
 
@@ -366,8 +376,13 @@ def build_robot_graph(
     if contact_law == "soft":
         levers, creep_coefficients = _soft_levers(g, lever, structure)
     motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
+    points = structure.contact_points  # their offsets' parameters (none for one point)
+    offsets = [g.param(f"dy_{letter}", 0.0) for letter in POINT_LETTERS[:points] if points > 1]
     for side, part in SIDES.items():
         g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side].lever})
+        if points > 1:
+            _point_wheel(g, side, part, shared["l"], offsets, (creep, contact_mass, effects))
+            continue
         _join_wheel(g, side, part, shared["l"])
         if structure.cone_field:
             _cone_wheel(g, side, cone)
@@ -437,6 +452,45 @@ def _join_wheel(g: BondGraph, side: str, part: str, half_axle: Expr) -> None:
     g.bond(f"{CHASSIS}.yaw", f"TF_l{side}")
     g.bond(f"TF_l{side}", f"0_F{side}")
     g.bond(f"0_F{side}", f"{CHASSIS}.forward")
+
+
+POINT_LETTERS = "abcdefghijklmnopqrstuvwxyz"
+"""The letters naming a wheel's contact points in the graph (``point_labels``)."""
+
+
+def point_labels(side: str, points: int) -> list[str]:
+    """The graph's names of wheel ``side``'s contact points: its index and a letter ("1a",
+    "1b", ...), in the order of ``ReferenceOptions.contact_offsets_m``."""
+    if points > len(POINT_LETTERS):
+        raise ValueError(f"at most {len(POINT_LETTERS)} contact points per wheel")
+    return [f"{side}{letter}" for letter in POINT_LETTERS[:points]]
+
+
+def _point_wheel(g: BondGraph, side: str, part: str, half_axle: Expr, offsets: list[Sym],
+                 rows: tuple[Expr, Expr, tuple[str, ...]]) -> None:  # fmt: skip
+    """A wheel on several contact points (``GraphStructure.contact_points``; ``rows`` each
+    point's creep, contact mass and the soft effects): the rim's ground speed 1_v (its bond
+    ``rim``) feeds each point's own 0_F (``point_labels``: 0_F1a, 0_F1b, ...), which meets the
+    chassis' forward junction and, through its own TF_l of modulus +-(l + offset) (mirrored on
+    the right wheel), the chassis' yaw, and carries the point's own creep, contact inertia and
+    lateral rows (``_soft_contact``). At 0_F the flows balance as rho w + (l + offset) omega =
+    slip + v: each point's slip is the rim speed minus its ground speed v - (l + offset) omega,
+    so a turning wheel's points slide against each other by their offsets' difference times
+    omega (the scrub). F (the wheel's ground force) is the rim bond's effort, the points'
+    forces summed at 1_v; each point's own force is F1a, F1b, ..."""
+    creep, contact_mass, effects = rows
+    g.add(OneJunction(f"1_v{side}"))
+    g.bond(f"{part}.rim", f"1_v{side}", name=f"rim{side}")
+    sign = 1.0 if side == "1" else -1.0
+    for label, offset in zip(point_labels(side, len(offsets)), offsets, strict=True):
+        g.add(ZeroJunction(f"0_F{label}"), TF(f"TF_l{label}", sign * (half_axle + offset)))
+        g.bond(f"1_v{side}", f"0_F{label}")
+        g.bond(f"{CHASSIS}.yaw", f"TF_l{label}")
+        g.bond(f"TF_l{label}", f"0_F{label}")
+        g.bond(f"0_F{label}", f"{CHASSIS}.forward")
+        _soft_contact(g, label, creep, contact_mass, effects)
+        g.detect_effort(f"F{label}", f"0_F{label}")
+    g.detect_effort(f"F{side}", bond=f"rim{side}")
 
 
 def _soft_levers(
@@ -735,8 +789,11 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
     if options.cm_ahead_of_axle_m != 0.0:
         values["d"] = options.cm_ahead_of_axle_m
     if options.contact_law == "soft":
-        contact = soft_contact(parameters, options.soft, options.wheel_support)
+        points = options.points_per_wheel
+        contact = soft_contact(parameters, options.soft, options.wheel_support, points)
         radius = parameters.wheel_radius_m
+        if points > 1:
+            values |= point_values(parameters, options)
         values["rho"] = (
             contact.rolling_radius_m if "rolling_radius" in options.soft_effects else radius
         )
@@ -759,6 +816,18 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
             values["f_N"], values["f_NN"] = creep_load_coefficients(
                 options.soft, options.wheel_support, radius)
     return values
+
+
+def point_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
+    """The contact points' offsets dy_a, dy_b, ... (``_point_wheel``), each inside the half
+    axle (a point beyond the axle's midpoint would sit on the other wheel's side)."""
+    offsets = options.contact_offsets_m
+    if any(abs(offset) >= parameters.half_axle_m for offset in offsets):
+        raise ParameterError("contact_offsets_m", offsets,
+                             f"|offset| < the half axle {parameters.half_axle_m} m",
+                             "reference options")  # fmt: skip
+    letters = POINT_LETTERS[: len(offsets)]
+    return {f"dy_{letter}": offset for letter, offset in zip(letters, offsets, strict=True)}
 
 
 def normal_values(parameters: RobotParameters, constraint: SoftConstraint) -> dict[str, float]:

@@ -17,8 +17,9 @@ system is solved by eliminating the two wheels (their Schur complement on the ot
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from ddxval.reference.cone_solver import (
     BOTTOM,
@@ -211,30 +212,49 @@ def cholesky_solve_4(h: list[Vector], b: Vector) -> Vector:
 def solve_robot_cone(p: RobotConeProblem, start: Vector) -> RobotConeSolution:
     """The accelerations minimising MuJoCo's primal cost: Newton from ``start`` with
     ``reference.cone_solver``'s backtracking line search and stopping rules."""
+    a, contacts, iteration = newton_minimum(p, start, evaluate, newton_step)
+    return _solution(a, contacts, iteration)  # type: ignore[arg-type]
+
+
+Evaluation = tuple[float, Vector, Vector, Vector, tuple[ContactState, ...]]
+"""Cost, gradient, M (a - a0), J^T f and the contacts at some accelerations (``evaluate``)."""
+
+
+def newton_minimum(
+    p: Any,
+    start: Vector,
+    evaluate_at: Callable[[Vector, Any], Evaluation],
+    step_at: Callable[[Any, Vector, Any], Vector],
+) -> tuple[Vector, tuple[ContactState, ...], int]:
+    """(accelerations, contacts, iterations) at the minimum of a robot's contact problem ``p``
+    (anything with the cost's ``a0`` and ``mass``: ``RobotConeProblem`` and
+    ``reference.robot_cone_points``' problem): Newton from ``start`` with
+    ``reference.cone_solver``'s backtracking line search and stopping rules, the problem's
+    cost, gradient and contacts from ``evaluate_at`` and its Newton step from ``step_at``."""
     a = list(start)
-    cost, gradient, push, pull, contacts = evaluate(a, p)
+    cost, gradient, push, pull, contacts = evaluate_at(a, p)
     floor = math.hypot(*[m * x0 for m, x0 in zip(p.mass, p.a0, strict=True)])
     for iteration in range(MAX_ITERATIONS):
         size = _norm(gradient)
         if size <= GRADIENT_ROUNDOFF * (_norm(push) + _norm(pull) + floor):
-            return _solution(a, contacts, iteration)
-        step = newton_step(contacts, gradient, p)
+            return a, contacts, iteration
+        step = step_at(contacts, gradient, p)
         decrement = -sum([g * d for g, d in zip(gradient, step, strict=True)])
         length = 1.0
         while True:
             trial = [x + length * d for x, d in zip(a, step, strict=True)]
-            trial_point = evaluate(trial, p)
+            trial_point = evaluate_at(trial, p)
             if decrement <= COST_ROUNDOFF * (abs(cost) + 1e-300):
                 # The cost is flat to round-off: Newton's own progress decides, and a step
                 # that no longer shrinks the gradient means its round-off floor is reached.
                 if _norm(trial_point[1]) < size:
                     break
-                return _solution(a, contacts, iteration)
+                return a, contacts, iteration
             if trial_point[0] <= cost - 1e-4 * length * decrement:
                 break  # Armijo's sufficient decrease
             length *= 0.5
             if length < 1e-12:
-                return _solution(a, contacts, iteration)  # round-off floor reached
+                return a, contacts, iteration  # round-off floor reached
         a = trial
         cost, gradient, push, pull, contacts = trial_point
     raise ConeSolveError(

@@ -26,6 +26,7 @@ from ddxval.reference.robot import (
     SIDES,
     GraphStructure,
     parameter_values,
+    point_labels,
     robot_model,
     uses_cone_law,
 )
@@ -81,7 +82,7 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
         atol=options.atol,
         breakpoints=_breakpoints([scenario]),
     )
-    outputs = _outputs(model.equations.signals, model.equations.efforts)
+    outputs = _outputs(model.equations.signals, model.equations.efforts, options)
     values = dict(zip(outputs, result.evaluate(list(outputs.values())), strict=True))
     states = {name: result.state(f"chassis.{name}") for name in ("x", "y", "theta")}
     return _trajectory(scenario, options, states, values, {"nfev": result.nfev})
@@ -95,6 +96,7 @@ def _simulate_cone(scenario: Scenario, options: ReferenceOptions) -> Trajectory:
         constraint=options.soft,
         normal_dynamics="normal_dynamics" in options.soft_effects,
         bounce_speed_m_s=options.bounce_speed_m_s,
+        contact_offsets_m=options.contact_offsets_m,
     )
     run = run_cone_law(
         law,
@@ -106,7 +108,7 @@ def _simulate_cone(scenario: Scenario, options: ReferenceOptions) -> Trajectory:
         options.rtol,
         options.atol,
     )
-    y, force = run.states, run.force
+    y, force = run.states, run.wheel_force
     column = {name: y[:, k] for k, name in enumerate(STATES)}
     values = {
         "v": column["v"], "theta_dot": column["omega"], "w1": column["w1"], "w2": column["w2"],
@@ -121,6 +123,11 @@ def _simulate_cone(scenario: Scenario, options: ReferenceOptions) -> Trajectory:
         values[f"rolling_radius{side}_m"] = p.wheel_radius_m - 0.5 * penetration
     values["z_m"] = column["z"]
     values["contact_share"] = run.share
+    if law.points_per_wheel > 1:
+        labels = [label for side in SIDES for label in point_labels(side, law.points_per_wheel)]
+        for k, label in enumerate(labels):
+            for index, part in enumerate(("normal", "forward", "lateral")):
+                values[f"point{label}_{part}_N"] = run.force[:, k, index]
     states = {"x": column["x"], "y": column["y"], "theta": column["theta"]}
     normal = (force[:, 0, 0], force[:, 1, 0])
     info = {"nfev": run.nfev, "mode_changes": run.mode_changes}
@@ -157,7 +164,7 @@ def simulate_together(scenarios: Sequence[Scenario]) -> list[Trajectory]:
         atol=options.atol * rtol / options.rtol,
         breakpoints=_breakpoints(scenarios),
     )
-    outputs = _outputs(model.equations.signals, model.equations.efforts)
+    outputs = _outputs(model.equations.signals, model.equations.efforts, options)
     evaluated = result.evaluate(list(outputs.values()))
     info = {"nfev": result.nfev, "batch_size": len(scenarios), "batch_rtol": rtol}
     return [
@@ -202,13 +209,27 @@ def _stacked(profiles: Sequence[VoltageProfile]) -> Array | Callable[[float], Ar
     return lambda t: np.array([p(t) for p in profiles], dtype=float)
 
 
-def _outputs(signals: dict[str, Expr], efforts: dict[str, Expr]) -> dict[str, Expr]:
-    """The signals a trajectory is read from (and the lateral ones where the model has them)."""
+def _outputs(signals: dict[str, Expr], efforts: dict[str, Expr],
+             options: ReferenceOptions) -> dict[str, Expr]:  # fmt: skip
+    """The signals a trajectory is read from (and the lateral ones where the model has them);
+    on several contact points per wheel, also each point's forward and lateral force
+    (extras ``point1a_forward_N``, ``point1a_lateral_N``, ...; ``reference.robot.point_labels``),
+    a wheel's lateral force their sum."""
     outputs: dict[str, Expr] = {key: signals[name] for key, name in TRAJECTORY_SIGNALS.items()}
+    points = {side: point_labels(side, options.points_per_wheel) for side in SIDES}
+    if options.points_per_wheel > 1:
+        for label in (label for labels in points.values() for label in labels):
+            outputs[f"point{label}_forward_N"] = signals[f"F{label}"]
     if "chassis.u" in signals:
         outputs["lateral_velocity_m_s"] = signals["chassis.u"]
         for side in SIDES:
-            outputs[f"lateral{side}_N"] = _lateral_force(efforts, side)
+            if options.points_per_wheel == 1:
+                outputs[f"lateral{side}_N"] = _lateral_force(efforts, side)
+                continue
+            lateral = [_lateral_force(efforts, label) for label in points[side]]
+            for label, force in zip(points[side], lateral, strict=True):
+                outputs[f"point{label}_lateral_N"] = force
+            outputs[f"lateral{side}_N"] = sum(lateral[1:], lateral[0])
     return outputs
 
 
@@ -233,11 +254,16 @@ def _trajectory(
         normal = (load, load.copy())
     extras = {name: values[name] for name in values if name not in TRAJECTORY_SIGNALS}
     if options.contact_law == "soft" and not uses_cone_law(options):
-        contact = soft_contact(p, options.soft, support)
+        contact = soft_contact(p, options.soft, support, options.points_per_wheel)
         radius = parameter_values(p, options)["rho"]
         for side in SIDES:
             extras[f"sink{side}_m"] = contact.sink_m * np.ones_like(t)
             extras[f"rolling_radius{side}_m"] = radius * np.ones_like(t)
+        if options.points_per_wheel > 1:  # each point's share of its wheel's load
+            share = normal[0] / options.points_per_wheel
+            for side in SIDES:
+                for label in point_labels(side, options.points_per_wheel):
+                    extras[f"point{label}_normal_N"] = share.copy()
     v, theta_dot = values["v"], values["theta_dot"]
     offset = options.cm_ahead_of_axle_m  # x, y: the centre of mass, d ahead of the axle
     return Trajectory(
