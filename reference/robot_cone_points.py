@@ -103,40 +103,50 @@ def evaluate(a: Vector, p: PointConeProblem) -> Evaluation:
 def newton_step(contacts: tuple[ContactState, ...], gradient: Vector,
                 p: PointConeProblem) -> Vector:  # fmt: skip
     """-H^-1 gradient, the wheels eliminated first (module docstring). Each contact adds
-    J^T B J on (a_f, a_l, a_z, omega', w_j) with its rows N = nz e_z, F = e_f - y_p e_yaw -
-    rho e_wj, L = e_l."""
+    J^T B J with its rows N = nz e_z, F = e_f - y_p e_yaw - rho e_wj, L = e_l (B its zone's
+    Hessian): on (a_f, a_l, a_z, omega') as ``robot_cone_solver.newton_step`` writes it out,
+    its wheel's coupling H[w_j, q] = -rho (B_fn N + B_ff F + B_fl L) and diagonal rho^2 B_ff;
+    each wheel is eliminated once its points are summed."""
     nz, rho = (1.0 if p.normal_rows else 0.0), p.rho_m
-    h = [[0.0] * 4 for _ in range(4)]  # on (a_f, a_l, a_z, omega'), upper triangle
-    for i in range(4):
-        h[i][i] = p.mass[i]
-    coupling = [[0.0] * 4 for _ in range(2)]  # H[w_j, q] per wheel
-    wheel_block = [p.mass[4], p.mass[5]]
+    m = p.mass
+    h = [[m[0], 0.0, 0.0, 0.0], [0.0, m[1], 0.0, 0.0], [0.0, 0.0, m[2], 0.0],
+         [0.0, 0.0, 0.0, m[3]]]  # on (a_f, a_l, a_z, omega'), upper triangle  # fmt: skip
+    h0, h1, h2, h3 = h
+    couplings = [[0.0] * 4, [0.0] * 4]
+    wheels = [m[4], m[5]]
     for contact, y, wheel in zip(contacts, p.positions_m, p.wheels, strict=True):
         block = zone_hessian(contact, p)  # type: ignore[arg-type]
         if block is None:
             continue
-        rows = ((0.0, 0.0, nz, 0.0, 0.0), (1.0, 0.0, 0.0, -y, -rho), (0.0, 1.0, 0.0, 0.0, 0.0))
-        for first, second in ((i, k) for i in range(3) for k in range(3)):
-            weight = block[first][second]
-            left, right = rows[first], rows[second]
-            for i in range(4):
-                if left[i] != 0.0:
-                    for k in range(i, 4):
-                        h[i][k] += weight * left[i] * right[k]
-                    coupling[wheel][i] += weight * left[i] * right[4]
-            wheel_block[wheel] += weight * left[4] * right[4]
+        (bnn, bnf, bnl), (_, bff, bfl), (_, _, bll) = block
+        sl = -y  # the forward row's yaw entry
+        h0[0] += bff
+        h0[1] += bfl
+        h0[2] += bnf * nz
+        h0[3] += bff * sl
+        h1[1] += bll
+        h1[2] += bnl * nz
+        h1[3] += bfl * sl
+        h2[2] += bnn * nz * nz
+        h2[3] += bnf * nz * sl
+        h3[3] += bff * sl * sl
+        c = couplings[wheel]
+        c[0] -= rho * bff
+        c[1] -= rho * bfl
+        c[2] -= rho * bnf * nz
+        c[3] -= rho * bff * sl
+        wheels[wheel] += rho * rho * bff
     rhs = gradient[:4]
-    for wheel in range(2):
-        c, hw, gw = coupling[wheel], wheel_block[wheel], gradient[4 + wheel]
+    for c, hw, gw in zip(couplings, wheels, gradient[4:], strict=True):
         for i in range(4):
+            row, scale = h[i], c[i] / hw
             for k in range(i, 4):
-                h[i][k] -= c[i] * c[k] / hw
-            rhs[i] -= c[i] * gw / hw
+                row[k] -= scale * c[k]
+            rhs[i] -= scale * gw
     x = cholesky_solve_4(h, rhs)
     step = [-v for v in x]
-    for wheel in range(2):
-        c, hw, gw = coupling[wheel], wheel_block[wheel], gradient[4 + wheel]
-        step.append((sum(ci * xi for ci, xi in zip(c, x, strict=True)) - gw) / hw)
+    for c, hw, gw in zip(couplings, wheels, gradient[4:], strict=True):
+        step.append((c[0] * x[0] + c[1] * x[1] + c[2] * x[2] + c[3] * x[3] - gw) / hw)
     return step
 
 

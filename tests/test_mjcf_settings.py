@@ -82,15 +82,17 @@ def test_bad_axis_values_are_refused_naming_the_axis(tmp_path: Path, axis: str, 
 
 @pytest.mark.parametrize(("setting", "named"), [
     ('cone = "pyramidal"', "mujoco.cone = 'pyramidal'"),
-    ('wheel_geometry = "capsule"', "mujoco.wheel_geometry = 'capsule'"),
+    ('variant = "free", wheel_geometry = "capsule"',
+     "mujoco.wheel_geometry = 'capsule' on the free chassis"),
+    ('wheel_geometry = "cylinder", condim = 4', "mujoco.wheel_geometry = 'cylinder' with this"),
     ("condim = 4", "mujoco.condim = 4"),
     ("noslip_iterations = 10", "mujoco.noslip_iterations = 10"),
 ])  # fmt: skip
 def test_a_check_budget_is_refused_where_no_step_models_a_setting(tmp_path: Path, setting: str,
                                                                   named: str) -> None:  # fmt: skip
     """``budget = "check"`` must be able to close; ``report`` shows how far it gets."""
-    if named not in unexplained_settings(paper_scenario("p", 10, 15).with_options(
-            "mujoco", MujocoOptions(**_option(setting)))):  # fmt: skip
+    if not any(named in entry for entry in unexplained_settings(paper_scenario(
+            "p", 10, 15).with_options("mujoco", MujocoOptions(**_option(setting))))):  # fmt: skip
         pytest.skip(f"{named} is explained by the budget")
     text = f"""
 [[scenario]]
@@ -109,12 +111,15 @@ mujoco = {{ {setting} }}
     assert "budget = 'check'" in message and named in message and str(path) in message
     path.write_text(text.replace('"check"', '"report"'))
     (scenario,) = load_scenario_file(path)
-    assert named in unexplained_settings(scenario)
+    assert any(named in entry for entry in unexplained_settings(scenario))
 
 
 def _option(setting: str) -> dict[str, object]:
-    key, _, value = setting.partition(" = ")
-    return {key: value.strip('"') if value.startswith('"') else int(value)}
+    options: dict[str, object] = {}
+    for pair in setting.split(", "):
+        key, _, value = pair.partition(" = ")
+        options[key] = value.strip('"') if value.startswith('"') else int(value)
+    return options
 
 
 def test_solver_settings_alone_need_no_new_step() -> None:

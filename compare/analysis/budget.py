@@ -35,6 +35,14 @@ dt -> 0:
    twin): the reference moved to where the twin settled, pitched, before the run;
 7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
+   ``contact points`` (a planar twin's cylinder or capsule wheels): each wheel on the two
+   points MuJoCo's collision gives it (``mjcf.contact_points``), at its centre plane: they
+   share its load, each sunk by its share, with its own creep and contact inertia rows (the
+   wheel's rows together: twice a point's) and rolling radius r - s/2;
+   ``wheel scrub``: the points at their offsets +-w/2 along the axle: a turning wheel's points
+   slide forward and back by +-(w/2) omega against its centre line, and their friction resists
+   the turn. Each runs on the linear law where every point stays inside the friction cone
+   (``CONE_MARGIN``), where the cone law is that law, else on the cone law with its points;
 9. ``MuJoCo solver stopping``: the twin as run (its solver stopping a step before its problem
    is solved: Newton at ``opt.tolerance``, any solver at its iteration caps, CG or PGS where
    they converge slowly) -> the twin with every step's problem solved exactly
@@ -69,6 +77,7 @@ import numpy as np
 
 from ddxval.compare.analysis.matching import (
     twin_cm_offset_m,
+    twin_contact_offsets_m,
     twin_pitch_arm_m,
     twin_roll_heave_1_N,
     twin_roll_transfer,
@@ -79,9 +88,11 @@ from ddxval.compare.analysis.matching import (
 )
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M
+from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import mujoco_options
 from ddxval.mjcf.simulator import TARGET_UNCERTAINTY_M
 from ddxval.reference.options import CONE_EFFECTS, SOFT_EFFECTS, ReferenceOptions, SoftEffect
+from ddxval.reference.robot import uses_cone_law
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
@@ -132,6 +143,12 @@ STEP_CAUSES: dict[str, str] = {
     "and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
     "surface and MuJoCo chatters on and off the floor, transmitting only its share of friction",
+    "contact points": "MuJoCo's cylinder or capsule wheel touches the floor at the two ends of "
+    "its line contact, which share its load: each sinks by its share, so the wheel rolls on a "
+    "larger r - s/2, and has its own creep and contact inertia rows, the wheel's rows together",
+    "wheel scrub": "a wheel's two contact points sit +-w/2 along the axle: turning, they slide "
+    "forward and back by +-(w/2) omega against the wheel's centre line, and their friction "
+    "resists the turn (scrub torque)",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
     "turned with the chassis and rolled it forward, (r - s/2) phi",
     "MuJoCo solver stopping": "MuJoCo's solver stops a step before its constraint problem is "
@@ -151,11 +168,20 @@ UNPREDICTED: dict[str, str] = {
     "iterations, not on a law of the robot",
 }
 """Why a step has no closed-form prediction (steps not named here have one) ..."""
+ON_THE_CONE = (
+    "its contact points reach MuJoCo's friction cone (a turning wheel's points slide by "
+    "+-(w/2) omega, far faster than the creep mu N / (B/R_f) the cone allows), so it runs on "
+    "the cone law, which the linear predictor does not have"
+)
+"""... why a step that runs on the cone law (``SHAPE_STEPS`` on the cone, or any step after
+such a one) has none ..."""
 NOT_CONVERGED = (
     "the predictor's iteration on the configured law's saturating part did not converge: "
     "friction saturates along the run (a skid), where only the cone steps below explain it"
 )
 """... and why another step has none: its closed-form solution did not converge."""
+SHAPE_STEPS = ("contact points", "wheel scrub")
+"""The steps of the twin's wheel shape (``shape_stages``)."""
 
 
 @dataclass(frozen=True)
@@ -189,7 +215,9 @@ class BudgetStep:
         """Why this step has no closed-form prediction, or None if it has one."""
         if self.predicted_shift_m is not None:
             return None
-        return UNPREDICTED.get(self.name, NOT_CONVERGED)
+        if self.name in UNPREDICTED:
+            return UNPREDICTED[self.name]
+        return ON_THE_CONE if self.name in SHAPE_STEPS else NOT_CONVERGED
 
     @property
     def modelled_m(self) -> float:
@@ -304,12 +332,30 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     options = mujoco_options(scenario)
     unmodelled = {
         "cone": options.cone != "elliptic",
-        "wheel_geometry": options.wheel_geometry != "sphere",
+        "wheel_geometry": options.wheel_geometry != "sphere" and not _shape_explained(options),
         "condim": options.condim != 3,
         "noslip_iterations": options.noslip_iterations != 0,
     }
-    return tuple(f"mujoco.{name} = {getattr(options, name)!r}"
+    return tuple(f"mujoco.{name} = {getattr(options, name)!r}{_why_unmodelled(options, name)}"
                  for name, unmodelled_here in unmodelled.items() if unmodelled_here)  # fmt: skip
+
+
+def _shape_explained(options: MujocoOptions) -> bool:
+    """Whether the shape steps (``SHAPE_STEPS``) model the twin's wheel shape: on the planar
+    twin, whose axle stays level (a free chassis rolls, which moves a shaped wheel's contact
+    points: ``ddxval.mjcf.contact_points``), with the friction the steps model each point's
+    contact with (the elliptic cone, condim 3, no noslip)."""
+    return (options.variant == "planar" and options.cone == "elliptic" and options.condim == 3
+            and options.noslip_iterations == 0)  # fmt: skip
+
+
+def _why_unmodelled(options: MujocoOptions, name: str) -> str:
+    """Why a wheel shape is not modelled, where the budget models that shape elsewhere."""
+    if name != "wheel_geometry":
+        return ""
+    if options.variant != "planar":
+        return " on the free chassis (its roll moves the wheels' contact points)"
+    return " with this cone, condim or noslip (the shape steps model the elliptic cone's condim 3)"
 
 
 CAUSE_SHARE = 0.5
@@ -367,6 +413,28 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     cone = any(e in CONE_EFFECTS for e in effects)
     if support is not None and options.wheel_support is None and not cone:
         stages += _free_stages(scenario, tight, effects)
+    return stages + shape_stages(scenario, tight, effects)
+
+
+def shape_stages(scenario: Scenario, tight: Scenario,
+                 effects: tuple[SoftEffect, ...]) -> list[tuple[str, Scenario]]:  # fmt: skip
+    """The planar twin's wheel shape (``SHAPE_STEPS``) on the stage ``tight`` with ``effects``:
+    each wheel on the twin's number of contact points at its centre plane (``contact points``:
+    their load split, sinks, creep and contact inertia), then at their offsets (``wheel
+    scrub``), each where the reference's own points differ; none on the free twin, whose
+    points move with its roll (``unexplained_settings`` names its shape)."""
+    if twin_support(scenario) is not None:
+        return []
+    twin = twin_contact_offsets_m(scenario)
+    own = reference_options(tight).contact_offsets_m
+    centred = (0.0,) * len(twin)
+    stages: list[tuple[str, Scenario]] = []
+    match = partial(with_matched_soft_law, tight, effects)
+    if len(own) != len(twin):
+        stages.append(("contact points", match(contact_offsets_m=centred)))
+        own = centred
+    if own != twin:
+        stages.append(("wheel scrub", match(contact_offsets_m=twin)))
     return stages
 
 
@@ -466,8 +534,22 @@ def _stage_runs(scenario: Scenario) -> Iterator[tuple[str, Scenario, Trajectory 
             if friction_share_of_cone(previous, mu) <= CONE_MARGIN:
                 yield name, stage, None
                 continue
+        if name in SHAPE_STEPS:
+            stage = _inside_or_on_the_cone(stage, mu)
         previous = _reference_run(stage)
         yield name, stage, previous
+
+
+def _inside_or_on_the_cone(stage: Scenario, mu: float) -> Scenario:
+    """A shape step's stage as it runs: on the graph's linear law, its cone effects left out,
+    where every contact point stays inside the friction cone (``CONE_MARGIN``: the cone law is
+    the same law there, as for the cone steps), else as it is, on the cone law."""
+    options = reference_options(stage)
+    graph = tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
+    if graph == options.soft_effects:
+        return stage
+    linear = stage.with_options(REFERENCE, replace(options, soft_effects=graph))
+    return linear if friction_share_of_cone(_reference_run(linear), mu) <= CONE_MARGIN else stage
 
 
 def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,
@@ -495,13 +577,23 @@ CONE_STEPS = ("friction cone", "normal dynamics")
 
 
 def friction_share_of_cone(trajectory: Trajectory, mu: float) -> float:
-    """The largest |friction| / (mu N) of any wheel at any sample (forward and lateral force;
-    inf where a wheel carries no load), or NaN if the trajectory has no lateral forces."""
+    """The largest |friction| / (mu N) of any contact at any sample (forward and lateral force;
+    inf where a contact carries no load), or NaN if the trajectory has no lateral forces: each
+    wheel's, or on several contact points per wheel each point's (the reference's extras
+    ``point1a_forward_N``, ... ``_lateral_N``, ... ``_normal_N``)."""
     if "lateral1_N" not in trajectory.extras:
         return math.nan
+    extras = trajectory.extras
+    points = sorted(key.removesuffix("_forward_N") for key in extras
+                    if key.startswith("point") and key.endswith("_forward_N"))  # fmt: skip
+    contacts = [(extras[f"{point}_forward_N"], extras[f"{point}_lateral_N"],
+                 extras[f"{point}_normal_N"]) for point in points]  # fmt: skip
+    if not contacts:
+        contacts = [(trajectory.F1, extras["lateral1_N"], trajectory.N1),
+                    (trajectory.F2, extras["lateral2_N"], trajectory.N2)]  # fmt: skip
     shares = []
-    for side, normal in (("1", trajectory.N1), ("2", trajectory.N2)):
-        friction = np.hypot(getattr(trajectory, f"F{side}"), trajectory.extras[f"lateral{side}_N"])
+    for forward, lateral, normal in contacts:
+        friction = np.hypot(forward, lateral)
         with np.errstate(divide="ignore", invalid="ignore"):
             shares.append(np.max(np.where(normal > 0, friction / (mu * normal), np.inf)))
     return float(max(shares))
@@ -519,6 +611,7 @@ def _reference_steps(
     aligned = reference
     model = _model_of(scenario)
     prediction = _predicted_final_position(scenario, model)
+    on_the_cone = False  # a shape step ran on the cone law: no linear prediction from there
     for name, stage, trajectory in _stage_runs(scenario):
         if trajectory is None:  # a cone step inside the cone: the same law, nothing moves
             steps.append(_step(name, np.zeros(2), np.zeros(2), mujoco.final_position_m
@@ -526,10 +619,11 @@ def _reference_steps(
                                heading))  # fmt: skip
             continue
         stage_model = _model_of(stage)
+        on_the_cone |= name in SHAPE_STEPS and uses_cone_law(reference_options(stage))
         if name == "reference solver":  # the reference's own estimate of its solver error
             converged = reference_convergence.converged.final_position_m
             predicted = converged - reference.final_position_m
-        elif name in UNPREDICTED:
+        elif name in UNPREDICTED or on_the_cone:
             predicted = None
         elif stage_model != model:
             later = _predicted_final_position(stage, stage_model)

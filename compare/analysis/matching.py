@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from ddxval.mjcf.build import CASTER_OFFSETS_M, CM_OFFSET_M
+from ddxval.mjcf.contact_points import wheel_contact_points
 from ddxval.mjcf.simulate import mujoco_options
 from ddxval.mjcf.support import roll_heave_1_N, roll_transfer, settled_start_m, twin_wheel_support
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
@@ -52,6 +53,17 @@ def twin_settled_start_m(scenario: Scenario) -> float:
     """How far ahead, along its initial heading, the settled twin starts
     (``ddxval.mjcf.support.settled_start_m``)."""
     return settled_start_m(scenario.parameters, mujoco_options(scenario))
+
+
+def twin_contact_offsets_m(scenario: Scenario) -> tuple[float, ...]:
+    """Each twin wheel's contact points, by their lateral offsets from its centre plane
+    (outwards), for the reference's ``contact_offsets_m`` (``ddxval.mjcf.contact_points`` at the
+    level pose: the planar twin's; a free chassis' roll moves them). Points at one depth, as
+    the reference's share the wheel's load equally: ValueError if MuJoCo's are not."""
+    points = wheel_contact_points(scenario.parameters, mujoco_options(scenario))
+    if len({point.depth_m for point in points}) != 1:
+        raise ValueError("the reference's contact points share one depth below the wheel")
+    return tuple(point.lateral_offset_m for point in points)
 
 
 def twin_cm_offset_m(scenario: Scenario) -> float:
@@ -102,6 +114,7 @@ def with_matched_soft_law(
     pitch_arm_m: float = 0.0,
     roll_lateral_force: bool = False,
     roll_heave_1_N: float = 0.0,
+    contact_offsets_m: tuple[float, ...] | None = None,
 ) -> Scenario:
     """The scenario with the reference on the soft law matched to its MuJoCo options (and,
     given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``; given
@@ -112,7 +125,8 @@ def with_matched_soft_law(
     ``load_following_creep`` to its regularisers, which follow each wheel's sink; given
     ``pitch_arm_m``, to its pitch load transfer: ``twin_pitch_arm_m``; with
     ``roll_lateral_force``, to its roll transfer's whole lateral ground force; given
-    ``roll_heave_1_N``, to its roll heave: ``twin_roll_heave_1_N``)."""
+    ``roll_heave_1_N``, to its roll heave: ``twin_roll_heave_1_N``; given
+    ``contact_offsets_m``, to its wheels' contact points: ``twin_contact_offsets_m``)."""
     options = reference_options(scenario)
     if support is not None:
         lever, spin = (0.0, 0.0) if roll is None else roll
@@ -132,6 +146,7 @@ def with_matched_soft_law(
         contact_law="soft",
         soft=twin_constraint(scenario),
         soft_effects=effects,
+        contact_offsets_m=contact_offsets_m or options.contact_offsets_m,
         rtol=options.rtol if rtol is None else rtol,
         atol=options.atol if atol is None else atol,
     )

@@ -99,6 +99,12 @@ class ContactModel:
             carries k_p m a_x + k_pw J (w1' + w2'), a_x = v' - (u + d omega) omega the centre
             of mass' longitudinal acceleration (F1 + F2 = m a_x).
         roll_heave_1_N: each wheel's load carries k_h dN^2 more (dN the roll transfer).
+        point_offsets_m: each wheel's contact points, by their lateral offsets from its centre
+            plane (outwards; ``ReferenceOptions.contact_offsets_m``): every point has its own
+            longitudinal row v -+ (l + offset) omega - rho w_j and lateral row u, each with
+            the creep and contact mass above (a point's own). A turning wheel's points slide
+            against each other by their offsets' difference times omega, and their rows'
+            creep damps the yaw by c sum (l + offset)^2 instead of c l^2 per point: the scrub.
     """
 
     creep_N_s_per_m: float | None
@@ -113,6 +119,7 @@ class ContactModel:
     creep_root: tuple[float, float] | None = None
     acceleration_loads: tuple[float, float, float] | None = None
     roll_heave_1_N: float = 0.0
+    point_offsets_m: tuple[float, ...] = (0.0,)
 
 
 def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
@@ -126,7 +133,7 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         saturation = p.friction_coefficient * p.wheel_normal_load_N
         slope = saturation / options.slip_scale_m_s
         return ContactModel(slope, p.wheel_radius_m, saturation_N=saturation, cm_offset_m=offset)
-    contact = soft_contact(p, options.soft, options.wheel_support)
+    contact = soft_contact(p, options.soft, options.wheel_support, options.points_per_wheel)
     effects = options.soft_effects
     roll = roll_values(p, options) if options.roll_transfer else None
     accelerations: tuple[float, float, float] | None = None
@@ -149,6 +156,7 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         creep_root=root,
         acceleration_loads=accelerations,
         roll_heave_1_N=options.roll_heave_1_N,
+        point_offsets_m=options.contact_offsets_m,
     )
 
 
@@ -177,21 +185,21 @@ V, OMEGA, W1, W2, U = range(5)
 
 def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Array, Array]:
     """(A, B, N, rows): z' = A z + B (U1, U2, u omega, v omega, d1, d2, t1, t2, omega^2, e),
-    z = (i1, i2, eta), nu = N eta, and the longitudinal rows (the contact points' sliding
+    z = (i1, i2, eta), nu = N eta, and the longitudinal rows (the wheel centres' sliding
     velocities J nu); d_j are forces on the longitudinal rows, t_j torques on the wheels, e a
-    force on the lateral rows (both wheels' together)."""
+    force on the lateral rows (both wheels' together). The friction rows are each contact
+    point's (``ContactModel.point_offsets_m``), at the wheel centre for the point contact."""
     half_axle, rho = p.half_axle_m, model.lever_m
-    rows_long = np.zeros((2, 5))
-    rows_long[0, [V, OMEGA, W1]] = (1.0, -half_axle, -rho)
-    rows_long[1, [V, OMEGA, W2]] = (1.0, half_axle, -rho)
+    rows_long = _longitudinal_rows(half_axle, rho, (0.0,))
+    point_rows = _longitudinal_rows(half_axle, rho, model.point_offsets_m)
     row_lat = np.zeros((1, 5))
     row_lat[0, U] = 1.0
     free = np.eye(5) if model.side_slip else np.eye(5)[:, :U]  # u = 0 without side-slip
     if model.creep_N_s_per_m is None:  # rigid: nu in the null space of the longitudinal rows
         free = free @ null_space(rows_long @ free)
-    friction_rows = [] if model.creep_N_s_per_m is None else [rows_long]
-    if model.side_slip:  # one lateral row per wheel, both J nu = u
-        friction_rows += [row_lat, row_lat]
+    friction_rows = [] if model.creep_N_s_per_m is None else [point_rows]
+    if model.side_slip:  # one lateral row per point, each J nu = u
+        friction_rows += [row_lat] * len(point_rows)
     rows = np.vstack(friction_rows) if friction_rows else np.zeros((0, 5))
     c = model.creep_N_s_per_m or 0.0
     m_c = model.contact_mass_kg
@@ -202,7 +210,7 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     select_w[0, W1] = select_w[1, W2] = 1.0
     k, b = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad
     damping = b * select_w.T @ select_w + c * gram
-    products = _product_columns(p, model, rows_long, row_lat)
+    products = _product_columns(p, model, point_rows, row_lat)
     n = free.shape[1]
     inverse = np.linalg.inv(reduced_mass)
     a = np.zeros((2 + n, 2 + n))
@@ -218,6 +226,16 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     bmat[2:, 8] = inverse @ free.T @ products[:, 2]
     bmat[2:, 9] = inverse @ free.T @ row_lat[0]  # remainder force on the lateral rows
     return a, bmat, free, rows_long
+
+
+def _longitudinal_rows(half_axle: float, rho: float, offsets: tuple[float, ...]) -> Array:
+    """Each contact point's longitudinal row, v - s_j (l + offset) omega - rho w_j (wheel 1's
+    points first, s_1 = +1 left, s_2 = -1 right), shape (2 len(offsets), 5)."""
+    rows = np.zeros((2 * len(offsets), 5))
+    for k, (sign, wheel, offset) in enumerate((s, w, o) for s, w in ((1.0, W1), (-1.0, W2))
+                                                 for o in offsets):  # fmt: skip
+        rows[k, [V, OMEGA, wheel]] = (1.0, -sign * (half_axle + offset), -rho)
+    return rows
 
 
 def _mass_matrix(p: RobotParameters, offset_m: float) -> Array:
@@ -236,7 +254,8 @@ def _product_columns(p: RobotParameters, model: ContactModel, rows_long: Array,
 
     The chassis' rotating frame gives m omega (u + d omega) along v, -m v omega along u and
     -m d v omega about the axle (the centre of mass' centripetal force, d ahead of it); the
-    contact inertia's J qacc terms (``ddxval.reference.robot``) add -m_c sum J^T kappa.
+    contact inertia's J qacc terms (``ddxval.reference.robot``) add -m_c sum J^T kappa over
+    the contact points' rows (``rows_long``, one lateral row each).
     """
     m, d, m_c = p.mass_kg, model.cm_offset_m, model.contact_mass_kg
     columns = np.zeros((5, 3))
@@ -246,7 +265,7 @@ def _product_columns(p: RobotParameters, model: ContactModel, rows_long: Array,
     columns[V, 2] = m * d
     if model.side_slip:
         columns[:, 0] += m_c * rows_long.sum(axis=0)
-        columns[:, 1] -= 2.0 * m_c * row_lat[0]
+        columns[:, 1] -= len(rows_long) * m_c * row_lat[0]
     return columns
 
 
