@@ -6,7 +6,8 @@ configured and at the budget's tolerances, the reference once per budget stage
 MuJoCo at dt, dt/2, dt/4 solved to round-off (dt/8 as well where a wheel leaves the floor, and
 finer while the estimate is uncertain: ``ddxval.mjcf.simulator``). This times each of those
 runs one after the other on one core, for a 10 s point inside the friction cone and two where
-the wheels slide, then the point as the suite runs it (``run_suite``: both simulators on
+the wheels slide, two on cylinder wheels (inside the cone, and turning with their scrub's points
+on it), then the point as the suite runs it (``run_suite``: both simulators on
 threads side by side), and prints the shares. Issue 14's target: a budgeted 10 s point in at
 most 1 s of wall time.
 
@@ -20,22 +21,32 @@ import dataclasses
 import time
 from collections.abc import Callable
 
-from ddxval.compare.analysis.budget import budget_stages, clear_caches
+from ddxval.compare.analysis.budget import (
+    SHAPE_STEPS,
+    budget_stages,
+    clear_caches,
+    shape_stage_as_run,
+)
 from ddxval.compare.cli import process_settings
 from ddxval.compare.inputs.scenario_file import builtin_scenario
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import REFERENCE, TWIN, registered
+from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import simulate
 from ddxval.mjcf.simulator import SIMULATOR as MUJOCO
-from ddxval.reference.simulator import simulate_reference
+from ddxval.reference.robot import uses_cone_law
+from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
 from ddxval.voltage import Constant
 
 CASES = {
-    "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6),
-    "skid (-15/7.5 V, mu 0.1)": (-15.0, 7.5, 0.1),
-    "spin (-15/15 V, mu 0.05)": (-15.0, 15.0, 0.05),
+    "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, "sphere"),
+    "skid (-15/7.5 V, mu 0.1)": (-15.0, 7.5, 0.1, "sphere"),
+    "spin (-15/15 V, mu 0.05)": (-15.0, 15.0, 0.05, "sphere"),
+    "cylinder wheels inside the cone (10/10.5 V, mu 0.6)": (10.0, 10.5, 0.6, "cylinder"),
+    "cylinder wheels' scrub on the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, "cylinder"),
 }
+"""label -> (U1 V, U2 V, mu, the twin's wheel geometry)."""
 
 
 def _timed(call: Callable[[], object]) -> tuple[object, float]:
@@ -44,13 +55,14 @@ def _timed(call: Callable[[], object]) -> tuple[object, float]:
     return value, time.perf_counter() - start
 
 
-def _point(left_V: float, right_V: float, mu: float, duration_s: float) -> Scenario:
+def _point(left_V: float, right_V: float, mu: float, geometry: str,
+           duration_s: float) -> Scenario:  # fmt: skip
     base = builtin_scenario("coulomb_10_15")
     return dataclasses.replace(
         base, name="bench", duration_s=duration_s, budget="report",
         left_voltage=Constant(left_V), right_voltage=Constant(right_V),
         parameters=base.parameters.replace(friction_coefficient=mu),
-    )  # fmt: skip
+    ).with_options(MUJOCO.name, MujocoOptions(wheel_geometry=geometry))  # fmt: skip
 
 
 def _parts(scenario: Scenario) -> dict[str, float]:
@@ -63,7 +75,14 @@ def _parts(scenario: Scenario) -> dict[str, float]:
     seconds["  levels: " + estimate.info["timesteps_s"]] = 0.0  # type: ignore[attr-defined]
     _, seconds["reference as configured"] = _timed(lambda: simulate_reference(scenario))
     for name, stage in budget_stages(scenario):
-        _, seconds[f"reference stage: {name}"] = _timed(lambda s=stage: simulate_reference(s))
+        if name not in SHAPE_STEPS:
+            _, seconds[f"reference stage: {name}"] = _timed(lambda s=stage: simulate_reference(s))
+            continue
+        clear_caches()  # its linear run, and where a point reaches the cone its cone law's
+        _, seconds[f"reference stage: {name}"] = _timed(
+            lambda s=stage: simulate_reference(shape_stage_as_run(s)))  # fmt: skip
+        if uses_cone_law(reference_options(shape_stage_as_run(stage))):
+            seconds[f"  {name}: its points reach the cone, the cone law ran"] = 0.0
     return seconds
 
 
@@ -73,8 +92,8 @@ def main() -> None:
     args = parser.parse_args()
     process_settings()  # as the ddxval command runs: BLAS on one thread, MuJoCo quiet
     simulators = [registered()[REFERENCE], registered()[TWIN]]
-    for label, (left, right, mu) in CASES.items():
-        scenario = _point(left, right, mu, args.duration)
+    for label, (left, right, mu, geometry) in CASES.items():
+        scenario = _point(left, right, mu, geometry, args.duration)
         parts = _parts(scenario)
         clear_caches()
         result, wall = _timed(lambda s=scenario: run_suite([s], simulators=simulators))

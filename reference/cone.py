@@ -86,7 +86,13 @@ from ddxval.errors import SimulationError
 from ddxval.parameters import RobotParameters
 from ddxval.reference.cone_solver import ConeSolveError
 from ddxval.reference.options import SOFT_EFFECTS
-from ddxval.reference.robot import PARAMETER_FIELDS, GraphStructure, normal_values, robot_model
+from ddxval.reference.robot import (
+    PARAMETER_FIELDS,
+    GraphStructure,
+    check_point_offsets,
+    normal_values,
+    robot_model,
+)
 from ddxval.reference.robot_cone_points import PointConeProblem, solve_point_cone
 from ddxval.reference.robot_cone_solver import SIDE_SIGNS, RobotConeProblem, solve_robot_cone
 from ddxval.soft_contact import SoftConstraint, soft_contact
@@ -127,6 +133,7 @@ class ConeLaw:
             raise ValueError("the cone law in the graph has the normal dynamics")
         if self.in_graph and self.points_per_wheel > 1:
             raise ValueError("the cone law in the graph has one contact point per wheel")
+        check_point_offsets(self.parameters, self.contact_offsets_m)
 
     @property
     def points_per_wheel(self) -> int:

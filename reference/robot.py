@@ -818,14 +818,20 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
     return values
 
 
-def point_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
-    """The contact points' offsets dy_a, dy_b, ... (``_point_wheel``), each inside the half
-    axle (a point beyond the axle's midpoint would sit on the other wheel's side)."""
-    offsets = options.contact_offsets_m
+def check_point_offsets(parameters: RobotParameters, offsets: tuple[float, ...]) -> None:
+    """Each contact point inside the half axle (``ReferenceOptions.contact_offsets_m``; one
+    beyond the axle's midpoint would sit on the other wheel's side), else ParameterError."""
     if any(abs(offset) >= parameters.half_axle_m for offset in offsets):
         raise ParameterError("contact_offsets_m", offsets,
                              f"|offset| < the half axle {parameters.half_axle_m} m",
                              "reference options")  # fmt: skip
+
+
+def point_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
+    """The contact points' offsets dy_a, dy_b, ... (``_point_wheel``), each inside the half
+    axle (``check_point_offsets``)."""
+    offsets = options.contact_offsets_m
+    check_point_offsets(parameters, offsets)
     letters = POINT_LETTERS[: len(offsets)]
     return {f"dy_{letter}": offset for letter, offset in zip(letters, offsets, strict=True)}
 

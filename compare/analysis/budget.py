@@ -535,15 +535,17 @@ def _stage_runs(scenario: Scenario) -> Iterator[tuple[str, Scenario, Trajectory 
                 yield name, stage, None
                 continue
         if name in SHAPE_STEPS:
-            stage = _inside_or_on_the_cone(stage, mu)
+            stage = shape_stage_as_run(stage)
         previous = _reference_run(stage)
         yield name, stage, previous
 
 
-def _inside_or_on_the_cone(stage: Scenario, mu: float) -> Scenario:
-    """A shape step's stage as it runs: on the graph's linear law, its cone effects left out,
-    where every contact point stays inside the friction cone (``CONE_MARGIN``: the cone law is
-    the same law there, as for the cone steps), else as it is, on the cone law."""
+def shape_stage_as_run(stage: Scenario) -> Scenario:
+    """A shape step's stage (``shape_stages``) as the budget runs it: on the graph's linear
+    law, its cone effects left out, where every contact point stays inside the friction cone
+    (``CONE_MARGIN``: the cone law is the same law there, as for the cone steps), else as it
+    is, on the cone law."""
+    mu = stage.parameters.friction_coefficient
     options = reference_options(stage)
     graph = tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
     if graph == options.soft_effects:
