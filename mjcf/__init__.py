@@ -13,9 +13,11 @@ Known MuJoCo behaviour that shows in the results:
 - MuJoCo's convex contact model lets sliding contacts separate (normal velocity of order
   mu times the slip speed): a skidding wheel lifts and chatters, so N1, N2 fluctuate (down to 0
   at some samples) around m g / 2 while the friction force stays mu N;
-- the cylinder wheel's line contact slides sideways when turning (scrub), which both slows the
-  turn and triggers that chatter; the sphere (one contact point, the paper's model) is the
-  default.
+- a cylinder or capsule wheel touches the floor at the two ends of its line contact
+  (``ddxval.mjcf.contact_points``): turning, they slide forward and back by +-(w/2) omega
+  (scrub), which slows the turn and, once they slide on the friction cone, triggers that
+  chatter; the sphere (one contact point, the paper's model) is the default, the ellipsoid
+  touches at the sphere's one point.
 """
 
 from ddxval.mjcf.build import (

@@ -5,6 +5,7 @@ and the reference and its budget steps built on those points (``ddxval.mjcf.cont
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
@@ -21,6 +22,7 @@ from ddxval.compare.analysis.budget import (
     unexplained_settings,
 )
 from ddxval.compare.analysis.predict import contact_model, predicted_path
+from ddxval.compare.outputs.findings import shape_findings
 from ddxval.mjcf.build import WHEEL_WIDTH_M
 from ddxval.mjcf.contact_points import wheel_contact_points
 from ddxval.mjcf.options import WHEEL_GEOMETRIES, MujocoOptions
@@ -30,6 +32,7 @@ from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
 from ddxval.reference.robot_cone_points import PointConeProblem, solve_point_cone
 from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.soft_contact import SoftConstraint, soft_contact
+from tests.conftest import synthetic_item
 
 P = PAPER_PARAMETERS
 HALF_WIDTH = WHEEL_WIDTH_M / 2.0  # 0.01 m
@@ -358,3 +361,27 @@ def test_points_beyond_the_half_axle_are_refused(effects: tuple) -> None:
     scenario = paper_scenario("wide", 10.0, 10.0, duration_s=0.1)
     with pytest.raises(ValueError, match="half axle"):
         simulate_reference(scenario.with_options("reference", options))
+
+
+def test_the_findings_say_what_the_scrub_does_to_the_turn_with_its_size() -> None:
+    # By hand, each cylinder point carries m g / 4 = 12.26 N and sinks 0.110 mm (the twin's,
+    # above), where d = 0.9 + 0.05 (0.1104)^2 / 0.5 = 0.90122 and its creep c = B / R_f =
+    # 105.26 / ((1 - d)/d A) = 4685 N s/m: the scrub per wheel 2 c (w/2)^2 = 0.937 N m s x omega,
+    # a point's creep force c (w/2) omega reaching mu m g / 4 = 7.36 N at omega = 0.157 rad/s,
+    # and on the cone about mu (m g / 2) (w/2) = 0.147 N m per wheel. The budget's steps here
+    # are chosen by hand: the scrub, unpredicted (on the cone), moves the end 858 mm and the
+    # reference's heading from 1.03 rad behind MuJoCo's to 0.001 rad: on an anticlockwise
+    # circle the robot turns 1.03 rad less.
+    item = synthetic_item("cylinder", 10.0, 15.0, 0.6, budget=True)
+    scenario = item.scenario.with_options("mujoco", MujocoOptions(wheel_geometry="cylinder"))
+    steps = (
+        BudgetStep("contact inertia", (0.016, 0.0), (0.016, 0.0), (0.85, 0.0), 0.85, 0.0, -1.01),
+        BudgetStep("contact points", (0.0116, 0.0), (0.0116, 0.0), (0.86, 0.0), 0.86, 0.0, -1.03),
+        BudgetStep("wheel scrub", None, (0.858, 0.0), (2e-4, 0.0), 2e-4, 0.0, -0.001),
+    )  # fmt: skip
+    budget = dataclasses.replace(item.budget, steps=steps)  # type: ignore[type-var]
+    (sentence,) = shape_findings(dataclasses.replace(item, scenario=scenario, budget=budget))
+    for fragment in ("2 points each, -10, +10 mm", "12.26 N each, sunk 0.11 mm", "0.937 N m s",
+                     "to 0.157 rad/s", "0.147 N m per wheel", "sliding on the cone",
+                     "moves the end 858 mm", "turns 1.03 rad less", "moves the end 11.6 mm"):
+        assert fragment in sentence, fragment

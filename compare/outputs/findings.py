@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ddxval.compare.analysis.budget import Budget
+from ddxval.compare.analysis.budget import SHAPE_STEPS, Budget
+from ddxval.compare.analysis.wheel_shape import twin_wheel_shape
 from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
@@ -157,6 +158,53 @@ def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
     return sentences
 
 
+def shape_findings(item: ScenarioResult) -> list[str]:
+    """What the twin's wheel shape does to the robot, where the budget has its steps: the
+    points and their load split, the scrub torque in closed form (``compare.analysis.
+    wheel_shape``), and the shift of the end and the heading each shape step makes."""
+    budget = item.budget
+    if budget is None:
+        return []
+    shifts = {}
+    for before, step in zip(budget.steps, budget.steps[1:], strict=False):
+        if step.name in SHAPE_STEPS:
+            shifts[step.name] = (step, before.heading_gap_rad - step.heading_gap_rad)
+    if "wheel scrub" not in shifts:
+        return []
+    shape = twin_wheel_shape(item.scenario)
+    offsets = ", ".join(f"{delta * 1000:+.3g}" for delta in shape.offsets_m)
+    text = (
+        f"{item.scenario.name}: MuJoCo's {shape.geometry} wheels touch the floor at "
+        f"{len(shape.offsets_m)} points each, {offsets} mm along the axle, sharing the wheel's "
+        f"load ({shape.point_load_N:.4g} N each, sunk {shape.point_sink_m * 1000:.3g} mm). "
+        f"Turning at omega, the points slide forward and back by their offsets times omega and "
+        f"their friction resists the turn: a scrub torque of {shape.scrub_damping_N_m_s:.3g} N m "
+        f"s x omega per wheel inside the friction cone (to {shape.cone_yaw_rate_rad_s:.3g} "
+        f"rad/s), near mu N w/2 = {shape.saturated_scrub_N_m:.3g} N m per wheel once the points "
+        f"slide on it. Here "
+    )
+    scrub, turned = shifts["wheel scrub"]
+    if scrub.modelled_m < SENTENCE_FLOOR_M:
+        text += "the robot does not turn, and the scrub does nothing"
+    else:
+        where = ("its points sliding on the cone" if scrub.predicted_shift_m is None
+                 else "its points creeping inside the cone")  # fmt: skip
+        less = "less" if turned * _turn_sign(item) < 0 else "more"
+        text += (f"({where}) the scrub moves the end {format_length(scrub.modelled_m)} and the "
+                 f"heading {turned:+.3g} rad: the robot turns {abs(turned):.3g} rad {less} over "
+                 "the run")  # fmt: skip
+    if "contact points" in shifts:
+        moved = format_length(shifts["contact points"][0].modelled_m)
+        text += f"; the points' load split (rolling radius, creep) moves the end {moved}"
+    return [text + "."]
+
+
+def _turn_sign(item: ScenarioResult) -> float:
+    """+1 for a run that turns anticlockwise (the reference's final heading > 0), else -1."""
+    reference = item.trajectory(item.reference)
+    return 1.0 if reference is None or reference.theta[-1] >= 0.0 else -1.0
+
+
 FINAL = "position_error_final_m"
 STANDS_APART_RATIO = 2.0
 """Of three simulators, one stands apart when the other two end closer to each other than
@@ -290,6 +338,7 @@ def findings(result: SuiteResult) -> list[str]:
     sentences += group_findings(result)
     sentences += pair_findings(result)
     for item in result.scenarios:
+        sentences += shape_findings(item)
         for compared in item.comparisons:
             sentences += contact_findings(item, compared)
     return sentences
