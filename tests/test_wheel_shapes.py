@@ -19,6 +19,7 @@ from ddxval.compare.analysis.budget import (
     ON_THE_CONE,
     BudgetStep,
     budget_stages,
+    power_law_in_dt,
     unexplained_settings,
 )
 from ddxval.compare.analysis.predict import contact_model, predicted_path
@@ -31,8 +32,9 @@ from ddxval.reference.cone_solver import MIDDLE, ConeSolveError, solve_cone_prob
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
 from ddxval.reference.robot_cone_points import PointConeProblem, solve_point_cone
 from ddxval.reference.simulator import reference_options, simulate_reference
+from ddxval.simulator import Convergence
 from ddxval.soft_contact import SoftConstraint, soft_contact
-from tests.conftest import synthetic_item
+from tests.conftest import circle_trajectory, synthetic_item
 
 P = PAPER_PARAMETERS
 HALF_WIDTH = WHEEL_WIDTH_M / 2.0  # 0.01 m
@@ -385,3 +387,16 @@ def test_the_findings_say_what_the_scrub_does_to_the_turn_with_its_size() -> Non
                      "to 0.157 rad/s", "0.147 N m per wheel", "sliding on the cone",
                      "moves the end 858 mm", "turns 1.03 rad less", "moves the end 11.6 mm"):
         assert fragment in sentence, fragment
+
+
+@pytest.mark.parametrize(("orders", "power_law"), [
+    ("0.998", True), ("0.930, 0.837, 1.049", True),
+    ("1.726, -0.751, 1.098", False), ("2.336, 1.873, 2.245, 0.754", False),
+])  # fmt: skip
+def test_the_dt_step_is_predicted_only_where_its_error_is_a_power_law(orders: str,
+                                                                      power_law: bool) -> None:
+    # The one-term estimate (y(dt) - y(dt/2)) / (1 - 2^-p) assumes y(h) - y0 ~ h^p on every
+    # level; a successive order outside 0.5-2 (the cylinder's chattering turn at 10/15 V:
+    # 1.73 then -0.75, the differences growing as dt shrinks) says the error is no power law.
+    estimate = Convergence("levels", circle_trajectory(), 1e-5, {"observed_orders": orders})
+    assert power_law_in_dt(estimate) is power_law

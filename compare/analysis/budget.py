@@ -56,7 +56,8 @@ for a cause it leaves out: the scenario files refuse ``budget = "check"`` on suc
 Every step records its shift of the gap (MuJoCo - reference final position) as modelled
 (re-simulated) and as predicted beforehand: for the physics steps by ``predict``'s closed-form
 solution, for the MuJoCo step by the one-term error of dt against dt/2 at the observed order
-(``ddxval.mjcf.simulator.leading_error``), for the reference's solver step by the reference's
+(``ddxval.mjcf.simulator.leading_error``, where the error is a power law in dt:
+``power_law_in_dt``), for the reference's solver step by the reference's
 own convergence estimate (so a reference that is not the model the budget re-simulates shows up
 there, as a prediction that fails). The shifts of a budget add up, as vectors, to the
 divergence minus the residual; ``remaining`` is the gap after the step, also along and across
@@ -90,7 +91,7 @@ from ddxval.compare.analysis.predict import ContactModel, contact_model, predict
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import mujoco_options
-from ddxval.mjcf.simulator import TARGET_UNCERTAINTY_M
+from ddxval.mjcf.simulator import POWER_LAW_ORDERS, TARGET_UNCERTAINTY_M
 from ddxval.reference.options import CONE_EFFECTS, SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.robot import uses_cone_law
 from ddxval.reference.simulator import NAME as REFERENCE
@@ -166,8 +167,13 @@ UNPREDICTED: dict[str, str] = {
     "on the floor), events no closed-form solution of the planar equations has",
     "MuJoCo solver stopping": "where MuJoCo's solver stops depends on the path of its "
     "iterations, not on a law of the robot",
+    "MuJoCo dt -> 0": "MuJoCo's time-step error is no power law in dt here (an observed order "
+    "between its levels leaves 0.5-2: contacts chatter on and off the floor), the premise of "
+    "the one-term estimate; the extrapolation's drift between its finest triples is its "
+    "uncertainty instead",
 }
-"""Why a step has no closed-form prediction (steps not named here have one) ..."""
+"""Why a step has no closed-form prediction (steps not named here have one; the MuJoCo dt step
+has none only where its error is no power law: ``power_law_in_dt``) ..."""
 ON_THE_CONE = (
     "its contact points reach MuJoCo's friction cone (a turning wheel's points slide by "
     "+-(w/2) omega, far faster than the creep mu N / (B/R_f) the cone allows), so it runs on "
@@ -658,6 +664,17 @@ def _settled_start(
     return step, moved
 
 
+def power_law_in_dt(convergence: Convergence) -> bool:
+    """Whether the twin's error is a power law in dt over its estimate's levels, the premise of
+    its one-term error estimate (``ddxval.mjcf.simulator.leading_error``): every successive
+    observed order (info ``observed_orders``) within ``POWER_LAW_ORDERS``. Where a wheel's
+    contacts chatter on and off the floor fast enough, the orders wander (a cylinder's turn at
+    10/15 V: 1.7, -0.75, 1.1): its error at dt is then no closed form's to predict."""
+    low, high = POWER_LAW_ORDERS
+    orders = str(convergence.info.get("observed_orders", ""))
+    return all(low <= float(order) <= high for order in orders.split(",") if order.strip())
+
+
 def compute_budget(
     scenario: Scenario,
     reference: Trajectory,
@@ -692,7 +709,8 @@ def compute_budget(
         steps.append(_step("MuJoCo solver stopping", None, shift, gap,
                            solved_theta - aligned.theta[-1], heading))  # fmt: skip
     leading = (info.get("leading_error_x_m"), info.get("leading_error_y_m"))
-    predicted_dt = None if None in leading else np.array(leading, dtype=float)
+    predicted_dt = (None if None in leading or not power_law_in_dt(mujoco_convergence)
+                    else np.array(leading, dtype=float))  # fmt: skip
     modelled_dt = solved - target.final_position_m
     gap = target.final_position_m - aligned.final_position_m
     steps.append(_step("MuJoCo dt -> 0", predicted_dt, modelled_dt, gap,
