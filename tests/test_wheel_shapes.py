@@ -390,13 +390,15 @@ def test_the_findings_say_what_the_scrub_does_to_the_turn_with_its_size() -> Non
 
 
 @pytest.mark.parametrize(("orders", "power_law"), [
-    ("0.998", True), ("0.930, 0.837, 1.049", True),
+    ("0.998", True), ("0.930, 0.837, 1.049", True), ("-1.120", True),
     ("1.726, -0.751, 1.098", False), ("2.336, 1.873, 2.245, 0.754", False),
 ])  # fmt: skip
 def test_the_dt_step_is_predicted_only_where_its_error_is_a_power_law(orders: str,
                                                                       power_law: bool) -> None:
     # The one-term estimate (y(dt) - y(dt/2)) / (1 - 2^-p) assumes y(h) - y0 ~ h^p on every
-    # level; a successive order outside 0.5-2 (the cylinder's chattering turn at 10/15 V:
-    # 1.73 then -0.75, the differences growing as dt shrinks) says the error is no power law.
+    # level, p the coarsest triple's order (order 1 where that is outside 0.5-2: a spin in
+    # place's round-off, -1.1); a finer triple's order outside 0.5-2 (the cylinder's
+    # chattering turn at 10/15 V: 1.73 then -0.75, the differences growing as dt shrinks) says
+    # the error is no power law down to the finest level.
     estimate = Convergence("levels", circle_trajectory(), 1e-5, {"observed_orders": orders})
     assert power_law_in_dt(estimate) is power_law

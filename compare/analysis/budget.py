@@ -168,9 +168,9 @@ UNPREDICTED: dict[str, str] = {
     "MuJoCo solver stopping": "where MuJoCo's solver stops depends on the path of its "
     "iterations, not on a law of the robot",
     "MuJoCo dt -> 0": "MuJoCo's time-step error is no power law in dt here (an observed order "
-    "between its levels leaves 0.5-2: contacts chatter on and off the floor), the premise of "
-    "the one-term estimate; the extrapolation's drift between its finest triples is its "
-    "uncertainty instead",
+    "between its finer levels leaves 0.5-2: contacts chatter on and off the floor), the "
+    "premise of the one-term estimate; the extrapolation's drift between its finest triples "
+    "is its uncertainty instead",
 }
 """Why a step has no closed-form prediction (steps not named here have one; the MuJoCo dt step
 has none only where its error is no power law: ``power_law_in_dt``) ..."""
@@ -665,14 +665,17 @@ def _settled_start(
 
 
 def power_law_in_dt(convergence: Convergence) -> bool:
-    """Whether the twin's error is a power law in dt over its estimate's levels, the premise of
-    its one-term error estimate (``ddxval.mjcf.simulator.leading_error``): every successive
-    observed order (info ``observed_orders``) within ``POWER_LAW_ORDERS``. Where a wheel's
-    contacts chatter on and off the floor fast enough, the orders wander (a cylinder's turn at
-    10/15 V: 1.7, -0.75, 1.1): its error at dt is then no closed form's to predict."""
+    """Whether the twin's error is a power law in dt down to its estimate's finest level, the
+    premise of its one-term error estimate (``ddxval.mjcf.simulator.leading_error``, from the
+    coarsest triple's observed order, itself falling back to order 1 outside
+    ``POWER_LAW_ORDERS``): every later successive observed order (info ``observed_orders``)
+    within ``POWER_LAW_ORDERS``. Where a wheel's contacts chatter on and off the floor fast
+    enough the orders wander (a cylinder's turn at 10/15 V: 1.73, then -0.75, 1.10): its
+    error at dt is then no closed form's to predict."""
     low, high = POWER_LAW_ORDERS
-    orders = str(convergence.info.get("observed_orders", ""))
-    return all(low <= float(order) <= high for order in orders.split(",") if order.strip())
+    orders = [order for order in str(convergence.info.get("observed_orders", "")).split(",")
+              if order.strip()]  # fmt: skip
+    return all(low <= float(order) <= high for order in orders[1:])
 
 
 def compute_budget(
