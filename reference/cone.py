@@ -39,7 +39,9 @@ Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones;
   in, at rho = r - x/2 below the wheel centre. Its rows (contact frame: normal +z, tangents
   forward and left): J_n a = a_z; J_f a = a_f - s_j l omega' - rho w_j'; J_l a = a_l, with the
   same rows on nu for the velocities (MuJoCo's J-dot v left out: the turn's centripetal
-  acceleration v omega sits in J_l a).
+  acceleration v omega sits in J_l a). A wheel on several contact points (a cylinder's two,
+  ``ConeLaw.contact_offsets_m``) has these rows at each point, its forward row's lever l + offset
+  instead of l, every point at the one penetration x (``reference.robot_cone_points``).
 - Impedance d(x) (``SoftConstraint.impedance``, d(0) = dmin), regulariser R_n = (1 - d)/d A
   (A = 1/m + l^2 / (3 Iz), ``soft_contact``), R_t = R_n / impratio; reference accelerations
   aref_n = -B vz - K d(x) dist, aref_t = -B (J_t nu) (K = 0 for an elliptic cone's friction

@@ -45,6 +45,12 @@ Contact laws for the resistor S (``ReferenceOptions.contact_law``):
     I:M_lat = m_c on 1_u (both dependent, derivative causality), and modulated effort sources
     Se:J_c = -m_c u theta_dot on 1_s and Se:J_lat = -m_c v theta_dot on 1_u. In steady turning
     the lateral balance gives u = -v theta_dot (1 + m R_f / 2) / B: the wheels creep outwards.
+
+  With several contact points per wheel (``ReferenceOptions.contact_offsets_m``: a cylinder's or
+  a capsule's two ends of its line contact, +-w/2 along the axle), each point is a contact of
+  its own: its own 0_F behind its own TF_l of modulus +-(l + offset) (``_point_wheel``), with
+  its own creep, contact inertia and lateral rows, the points sharing the wheel's load at one
+  sink (each rolls at r - s/2 of that sink and creeps with B/R_f of its impedance).
 """
 
 from __future__ import annotations
@@ -649,6 +655,8 @@ def _graph_name(contact_law: str, effects: tuple[str, ...], structure: GraphStru
                   "top": ", wheels off the floor"}[structure.zone]
     elif structure.cone_field:
         extra += ", friction cone (height held)"
+    if structure.contact_points > 1:
+        extra += f", {structure.contact_points} points per wheel"
     return f"differential-drive robot ({contact_law} contact{extra})"
 
 
