@@ -27,7 +27,7 @@ from ddxval.compare.outputs.findings import shape_findings
 from ddxval.mjcf.build import WHEEL_WIDTH_M
 from ddxval.mjcf.contact_points import wheel_contact_points
 from ddxval.mjcf.options import WHEEL_GEOMETRIES, MujocoOptions
-from ddxval.mjcf.simulate import prepare
+from ddxval.mjcf.simulate import prepare, simulate
 from ddxval.reference.cone_solver import MIDDLE, ConeSolveError, solve_cone_problem
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions
 from ddxval.reference.robot_cone_points import PointConeProblem, solve_point_cone
@@ -402,3 +402,18 @@ def test_the_dt_step_is_predicted_only_where_its_error_is_a_power_law(orders: st
     # the error is no power law down to the finest level.
     estimate = Convergence("levels", circle_trajectory(), 1e-5, {"observed_orders": orders})
     assert power_law_in_dt(estimate) is power_law
+
+
+def test_capsule_wheels_run_the_cylinders_path() -> None:
+    # The capsule's two points are the cylinder's (same place, same sink); only their contact
+    # frames differ, turned about the normal (the capsule's first tangent is its axis), which
+    # the elliptic cone's isotropic friction (mu on both tangents, one R_f) does not see: the
+    # same forces, the same path, but for round-off. An ellipsoid's one point is the sphere's.
+    turn = paper_scenario("turn", 10.0, 15.0, duration_s=1.0)
+    runs = {shape: simulate(turn.with_options("mujoco", MujocoOptions(wheel_geometry=shape)))
+            for shape in WHEEL_GEOMETRIES}  # fmt: skip
+    for one, other in (("capsule", "cylinder"), ("ellipsoid", "sphere")):
+        a, b = runs[one], runs[other]
+        assert np.max(np.hypot(a.x - b.x, a.y - b.y)) < 1e-9, one
+    cylinder, sphere = runs["cylinder"], runs["sphere"]
+    assert np.max(np.hypot(cylinder.x - sphere.x, cylinder.y - sphere.y)) > 1e-3
