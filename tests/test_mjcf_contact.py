@@ -108,8 +108,9 @@ def test_cylinder_wheel_is_a_line_contact_with_scrub() -> None:
     expected = _resting_sink_m(options.solref, options.solimp, load_N=5.0 * 9.81 / 4.0)
     np.testing.assert_allclose(rest.extras["sink1_m"], expected, rtol=1e-6)
     np.testing.assert_allclose(rest.N1, 24.525, rtol=1e-6)  # the wheel's total is still m g / 2
-    # Turning, the rims 0.02 m apart must slide sideways: friction resists the yaw (scrub
-    # torque), so the cylinder robot turns more slowly than the point-contact one.
+    # Turning, the rims 0.02 m apart slide forward and back against each other by 0.02 m x
+    # omega: their friction resists the yaw (scrub torque), so the cylinder robot turns more
+    # slowly than the point-contact one.
     turn = paper_scenario("turn", 10.0, 15.0, duration_s=5.0)
     sphere = simulate(turn)
     cylinder = simulate(turn.with_options("mujoco", options))
