@@ -23,6 +23,7 @@ from ddxval.compare.analysis.budget import (
     unexplained_settings,
 )
 from ddxval.compare.analysis.predict import contact_model, predicted_path
+from ddxval.compare.inputs.scenario_file import load_scenario_file
 from ddxval.compare.outputs.findings import shape_findings
 from ddxval.mjcf.build import WHEEL_WIDTH_M
 from ddxval.mjcf.contact_points import wheel_contact_points
@@ -417,3 +418,20 @@ def test_capsule_wheels_run_the_cylinders_path() -> None:
         assert np.max(np.hypot(a.x - b.x, a.y - b.y)) < 1e-9, one
     cylinder, sphere = runs["cylinder"], runs["sphere"]
     assert np.max(np.hypot(cylinder.x - sphere.x, cylinder.y - sphere.y)) > 1e-3
+
+
+def test_a_scenario_file_gives_the_reference_its_contact_points(tmp_path) -> None:
+    text = """
+[[scenario]]
+name = "points"
+duration_s = 1.0
+left_voltage = { type = "constant", voltage_V = 10.0 }
+right_voltage = { type = "constant", voltage_V = 15.0 }
+reference = { contact_law = "soft", contact_offsets_m = [-0.01, 0.01] }
+mujoco = { wheel_geometry = "cylinder" }
+"""
+    path = tmp_path / "points.toml"
+    path.write_text(text)
+    (scenario,) = load_scenario_file(path)
+    assert reference_options(scenario).contact_offsets_m == (-0.01, 0.01)
+    assert [name for name, _ in budget_stages(scenario)] == ["reference solver"]
