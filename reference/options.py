@@ -112,6 +112,14 @@ class ReferenceOptions:
             ahead). The graph's chassis then carries its lateral inertia at the centre of mass
             (``reference.robot.chassis``) and x, y are the centre of mass'; not with the cone
             law.
+        torsional_friction_m, rolling_friction_m: the soft law's torsional and rolling rows
+            (0, the default: none), MuJoCo's contact friction mu_s and mu_r of a condim-4 and a
+            condim-6 contact (``ddxval.rotational_friction``): the torsional row resists each
+            wheel's turning about the floor's normal, the chassis' yaw rate, the rolling row its
+            spin, each a sliding row of lever mu_j / mu (creep c and contact mass m_c times the
+            lever squared inside the cone; with the cone law its torque shares the elliptic cone
+            with the wheel's sliding friction, sum (f_j / mu_j)^2 <= f_n^2). Only on the soft
+            law of the planar chassis (no wheel support).
     """
 
     contact_law: ContactLaw = "paper"
@@ -133,6 +141,8 @@ class ReferenceOptions:
     roll_heave_1_N: float = 0.0
     pitch_arm_m: float = 0.0
     roll_lateral_force: bool = False
+    torsional_friction_m: float = 0.0
+    rolling_friction_m: float = 0.0
 
     def __post_init__(self) -> None:
         where = "reference options"
@@ -159,6 +169,25 @@ class ReferenceOptions:
         self._check_roll(where)
         self._check_lag(where)
         self._check_offset(where)
+        self._check_rotational(where)
+
+    def _check_rotational(self, where: str) -> None:
+        """Torsional and rolling friction finite and >= 0, other than 0 only on the soft law
+        of the planar chassis."""
+        for name in ("torsional_friction_m", "rolling_friction_m"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                math.isfinite(value) and value >= 0.0
+            ):
+                raise ParameterError(name, value, "a finite number >= 0, m", where)
+            if value == 0.0:
+                continue
+            if self.contact_law != "soft":
+                raise ParameterError(name, value, "0 unless contact_law = soft", where)
+            if self.wheel_support is not None:
+                allowed = "0 with a wheel support (the rows are the planar chassis')"
+                raise ParameterError(name, value, allowed, where)
+            object.__setattr__(self, name, float(value))
 
     def _check_lag(self, where: str) -> None:
         """A sink lag >= 0 only with a roll transfer; the lever's rate dropped, and the creep

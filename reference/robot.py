@@ -45,6 +45,14 @@ Contact laws for the resistor S (``ReferenceOptions.contact_law``):
     I:M_lat = m_c on 1_u (both dependent, derivative causality), and modulated effort sources
     Se:J_c = -m_c u theta_dot on 1_s and Se:J_lat = -m_c v theta_dot on 1_u. In steady turning
     the lateral balance gives u = -v theta_dot (1 + m R_f / 2) / B: the wheels creep outwards.
+
+  Beside the effects, MuJoCo's torsional and rolling rows of a condim-4 or condim-6 contact
+  (``ReferenceOptions.torsional_friction_m``, ``rolling_friction_m``;
+  ``ddxval.rotational_friction``): each a sliding row of lever l_j = mu_j / mu, drawn as such,
+  TF:l_j from the junction whose flow is the row's J nu to a row junction with the sliding rows'
+  own R:c and (with contact inertia) I:m_c, so that its torque is l_j^2 (c J nu + m_c J qacc):
+  the torsional row on the chassis' 1_theta (J nu = theta_dot, the wheel turning about the
+  floor's normal with the chassis), the rolling row on the wheel's 1_w (J nu = w).
 """
 
 from __future__ import annotations
@@ -76,6 +84,7 @@ from ddxval.reference.options import (
     ReferenceOptions,
     SoftEffect,
 )
+from ddxval.rotational_friction import row_lever_m
 from ddxval.soft_contact import (
     SoftConstraint,
     creep_load_coefficients,
@@ -101,6 +110,10 @@ PARAMETER_FIELDS: dict[str, str] = {
 }
 SOFT_PARAMETERS = ("rho", "c", "m_c")
 """The soft law's coefficients: lever arm, creep damping, contact mass (``parameter_values``)."""
+ROTATIONAL_ROWS: dict[str, tuple[str, str]] = {"spin": ("l_s", "chassis.1_theta"),
+                                               "roll": ("l_r", "1_w")}  # fmt: skip
+"""A wheel's rotational rows: row name -> (its lever's parameter, the junction whose flow is its
+J nu: the chassis' yaw rate; the wheel's spin, in the wheel's part)."""
 SIDES: dict[str, str] = {"1": "left", "2": "right"}
 """Wheel index (the paper's) -> the name of its motor-and-wheel part."""
 CHASSIS = "chassis"
@@ -265,6 +278,8 @@ class GraphStructure:
             projection onto the cone ("cone"), its bottom zone alone ("bottom": every row a
             damper, inside the cone) or its top zone ("top": no force, the wheels off the
             floor, the flight mode of ``reference.cone``: free fall, free wheels).
+        torsional_rows, rolling_rows: the soft law's torsional and rolling rows (module
+            docstring; not with the cone field, whose cone is condim 3's).
     """
 
     contact_law: ContactLaw = "paper"
@@ -279,12 +294,18 @@ class GraphStructure:
     roll_heave: bool = False
     cone_field: bool = False
     zone: Zone = "cone"
+    torsional_rows: bool = False
+    rolling_rows: bool = False
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
             raise ValueError(
                 f"contact_law = {self.contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}"
             )
+        if (self.torsional_rows or self.rolling_rows) and (
+            self.contact_law != "soft" or self.cone_field
+        ):
+            raise ValueError("torsional and rolling rows need the soft law without the cone field")
         if self.zone not in ZONES:
             raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
         if self.zone != "cone" and not self.normal_dynamics:
@@ -328,6 +349,8 @@ class GraphStructure:
             pitch_transfer=options.pitch_arm_m > 0.0,
             roll_lateral_force=options.roll_lateral_force,
             roll_heave=options.roll_heave_1_N != 0.0,
+            torsional_rows=options.torsional_friction_m > 0.0,
+            rolling_rows=options.rolling_friction_m > 0.0,
         )
 
 
@@ -379,6 +402,8 @@ def build_robot_graph(
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
+    if contact_law == "soft":
+        _rotational_rows(g, structure, creep, contact_mass)
     return g
 
 
@@ -425,6 +450,29 @@ def _cone_wheel(g: BondGraph, side: str, coefficients: tuple[Expr, ...]) -> None
     g.add(field)
     g.bond(f"0_F{side}", field.name, name=f"slip{side}")
     g.bond(f"{CHASSIS}.lateral", field.name, name=f"lat{side}")
+
+
+def _rotational_rows(g: BondGraph, structure: GraphStructure, creep: Expr,
+                     contact_mass: Expr) -> None:  # fmt: skip
+    """Each wheel's torsional and rolling rows where the structure has them (module docstring):
+    per row, TF:l_j from its junction to 1_<row><side> with R:c and, with the contact inertia,
+    I:m_c; the bond into the TF is named <row><side> (its effort the torque the row takes)."""
+    wanted = {"spin": structure.torsional_rows, "roll": structure.rolling_rows}
+    inertia = "contact_inertia" in structure.graph_effects
+    for row, (lever, junction) in ROTATIONAL_ROWS.items():
+        if not wanted[row]:
+            continue
+        modulus = g.param(lever, 1.0)
+        for side, part in SIDES.items():
+            name = f"{row}{side}"
+            source = junction if junction.startswith(f"{CHASSIS}.") else f"{part}.{junction}"
+            g.add(TF(f"TF_{name}", modulus), OneJunction(f"1_{name}"), R(f"S_{name}", creep))
+            g.bond(source, f"TF_{name}", name=name)
+            g.bond(f"TF_{name}", f"1_{name}")
+            g.bond(f"1_{name}", f"S_{name}")
+            if inertia:
+                g.add(I(f"M_{name}", contact_mass))
+                g.bond(f"1_{name}", f"M_{name}")
 
 
 def _join_wheel(g: BondGraph, side: str, part: str, half_axle: Expr) -> None:
@@ -595,6 +643,9 @@ def _graph_name(contact_law: str, effects: tuple[str, ...], structure: GraphStru
                   "top": ", wheels off the floor"}[structure.zone]
     elif structure.cone_field:
         extra += ", friction cone (height held)"
+    rows = [name for name, wanted in (("torsional", structure.torsional_rows),
+                                      ("rolling", structure.rolling_rows)) if wanted]  # fmt: skip
+    extra += f", {' and '.join(rows)} rows" if rows else ""
     return f"differential-drive robot ({contact_law} contact{extra})"
 
 
@@ -755,6 +806,11 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
             values |= pitch_values(parameters, options)
         if options.roll_heave_1_N != 0.0:
             values["k_h"] = options.roll_heave_1_N
+        mu = parameters.friction_coefficient
+        for lever, friction in (("l_s", options.torsional_friction_m),
+                                ("l_r", options.rolling_friction_m)):  # fmt: skip
+            if friction > 0.0:
+                values[lever] = row_lever_m(friction, mu)
         if options.load_following_creep and options.wheel_support is not None:
             values["f_N"], values["f_NN"] = creep_load_coefficients(
                 options.soft, options.wheel_support, radius)
