@@ -48,6 +48,11 @@ Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones;
   with mu_f the geom friction and the regularised cone's mu = mu_f / sqrt(impratio)
   (``reference.cone_solver``): in the middle zone f_n = (mu_f |jar_t| - jar_n) /
   (R_n (1 + mu^2)), f_t = -mu_f f_n jar_t / |jar_t|.
+- A condim-4 or condim-6 contact (``ConeLaw.torsional_friction_m``, ``rolling_friction_m``)
+  adds each wheel's torsional row J a = omega' and rolling row J a = w_j', aref = -B (J nu),
+  which the cone sees as sliding rows of levers l_j = mu_j / mu_f (``ddxval.rotational_friction``;
+  ``reference.robot_cone_solver``): jar_t gains the components l_j jar_j, and sum_j (f_j /
+  mu_j)^2 <= f_n^2 caps the torques and the sliding friction together.
 
 Modes (``normal_dynamics``):
 
@@ -88,13 +93,15 @@ from ddxval.reference.cone_solver import ConeSolveError
 from ddxval.reference.options import SOFT_EFFECTS
 from ddxval.reference.robot import PARAMETER_FIELDS, GraphStructure, normal_values, robot_model
 from ddxval.reference.robot_cone_solver import RobotConeProblem, solve_robot_cone
+from ddxval.rotational_friction import row_lever_m
 from ddxval.soft_contact import SoftConstraint, soft_contact
 
 Array = NDArray[np.float64]
 Vector = list[float]
-Forces = tuple[tuple[float, float, float], tuple[float, float, float]]
+Forces = tuple[tuple[float, ...], tuple[float, ...]]
 Solution = tuple[Vector, Forces]
-"""Accelerations (6) and each wheel's (normal, forward, lateral) contact force."""
+"""Accelerations (6) and each wheel's (normal, forward, lateral) contact force, N, and with
+rotational rows its (torsional, rolling) torque, N m (``ConeLaw.rotational``)."""
 STATES = ("i1", "i2", "w1", "w2", "v", "u", "omega", "theta", "x", "y", "z", "vz")
 """The cone law's states: currents A, wheel speeds rad/s, chassis v, u m/s, omega rad/s,
 heading rad, position x, y m, height z m (0: the wheels touch the floor), vertical speed m/s."""
@@ -109,17 +116,35 @@ MAX_MODE_CHANGES = 1_000_000
 class ConeLaw:
     """Every coefficient of the cone law, from the robot parameters and MuJoCo's settings, and
     whether its modes' right-hand sides come from the bond graph (``in_graph``:
-    ``GraphConeModel``, the normal dynamics only) or from plain floats (``ConeModel``)."""
+    ``GraphConeModel``, the normal dynamics only) or from plain floats (``ConeModel``).
+    ``torsional_friction_m`` and ``rolling_friction_m`` are the contacts' mu_s and mu_r (0: no
+    such row; module docstring)."""
 
     parameters: RobotParameters
     constraint: SoftConstraint
     normal_dynamics: bool
     bounce_speed_m_s: float
     in_graph: bool = False
+    torsional_friction_m: float = 0.0
+    rolling_friction_m: float = 0.0
 
     def __post_init__(self) -> None:
         if self.in_graph and not self.normal_dynamics:
             raise ValueError("the cone law in the graph has the normal dynamics")
+        if self.in_graph and self.rotational:
+            raise ValueError("the cone law in the graph has no torsional or rolling rows")
+
+    @property
+    def rotational(self) -> bool:
+        """Whether the contacts have torsional or rolling rows."""
+        return self.torsional_friction_m > 0.0 or self.rolling_friction_m > 0.0
+
+    @property
+    def levers_m(self) -> tuple[float, float]:
+        """(l_s, l_r): the rotational rows' levers mu_j / mu_f (0 for a row it has not)."""
+        mu = self.parameters.friction_coefficient
+        return (row_lever_m(self.torsional_friction_m, mu),
+                row_lever_m(self.rolling_friction_m, mu))  # fmt: skip
 
     @property
     def rest_sink_m(self) -> float:
@@ -145,6 +170,8 @@ class ConeModel:
         self.damping = law.constraint.damping_1_s
         self.stiffness = law.constraint.stiffness_1_s2
         self.sink = law.rest_sink_m
+        self.levers = law.levers_m
+        self.force_width = 5 if law.rotational else 3  # per wheel: forces, then torques
         self.previous: Vector | None = None
         self.last_key: tuple[float, ...] | None = None
         self.last_solution: Solution = ([0.0] * 6, ((0.0,) * 3, (0.0,) * 3))
@@ -166,12 +193,12 @@ class ConeModel:
         i1, i2, w1, w2, v, u, omega, _, _, _, z, vz = y
         a0 = self._free(i1, i2, w1, w2)
         if mode == FLIGHT:
-            return a0, ((0.0,) * 3, (0.0,) * 3), 0.0
+            return a0, ((0.0,) * self.force_width,) * 2, 0.0
         if mode == SLIDING:
             x, vz = 0.0, 0.0
         else:
             x = self._penetration(z)
-        a_on, force = self._solve(a0, x, v, u, omega, w1, w2, vz)
+        a_on, force = self.solve(a0, x, v, u, omega, w1, w2, vz)
         if mode == CONTACT:
             return a_on, force, 1.0
         # Filippov on z = 0: n . a_on = a_on,z (lifting), n . a_off = -g (falling), so
@@ -192,8 +219,11 @@ class ConeModel:
         _, force, share = self.forces_and_acceleration(t, y, mode)
         return force, share
 
-    def _solve(self, a0: Vector, x: float, v: float, u: float, omega: float, w1: float,
-               w2: float, vz: float) -> Solution:  # fmt: skip
+    def solve(self, a0: Vector, x: float, v: float, u: float, omega: float, w1: float,
+              w2: float, vz: float) -> Solution:  # fmt: skip
+        """The contact problem's solution (accelerations, forces) at the free accelerations
+        ``a0``, the penetration ``x`` (m) and the velocities (chassis axes), kept for a second
+        call at the same point."""
         key = (*a0, x, v, u, omega, w1, w2, vz)
         if key == self.last_key:  # the event function and the step share their end point
             return self.last_solution
@@ -218,13 +248,20 @@ class ConeModel:
             aref_lateral=-b * u, d_normal=1.0 / r_normal,
             d_tangent=law.constraint.impratio * (1.0 / r_normal), mu_f=p.friction_coefficient,
             mu=p.friction_coefficient / math.sqrt(law.constraint.impratio),
+            spin_lever_m=self.levers[0], roll_lever_m=self.levers[1],
+            aref_spin=-b * self.levers[0] * omega,
+            aref_roll=(-b * self.levers[1] * w1, -b * self.levers[1] * w2),
         )  # fmt: skip
         try:
             solution = solve_robot_cone(problem, a0 if self.previous is None else self.previous)
         except ConeSolveError as error:
             raise SimulationError("reference", math.nan, str(error)) from error
         self.previous = solution.acceleration
-        return solution.acceleration, solution.force
+        if not law.rotational:
+            return solution.acceleration, solution.force
+        spin, roll = self.levers  # the scaled rows' forces g_j -> torques l_j g_j
+        torques = tuple((*f[:3], spin * f[3], roll * f[4]) for f in solution.force)
+        return solution.acceleration, torques  # type: ignore[return-value]
 
     def _inside_cone(
         self, a0: Vector, r_normal: float, rho: float, dx: float, v: float, u: float,
@@ -238,6 +275,13 @@ class ConeModel:
         f_j = -G (a_f - s_j l omega' - h_j) with G = D_t / (1 + D_t rho^2 / J),
         h_j = rho a0_wj + aref_fj, so a_f = G (h_1 + h_2) / (m + 2 G) and
         omega' = -G l (h_1 - h_2) / (Iz + 2 G l^2). Inside iff |f_t| <= mu_f f_n for both.
+
+        With rotational rows (weights W_j = D_t l_j^2, their torques -W_j (J_j a + B J_j nu)):
+        the rolling row makes each wheel's inertia J' = J + W_r and its free acceleration
+        (J a0_wj - W_r B w_j) / J' (then as above with J'), the torsional rows the yaw's inertia
+        Iz + 2 W_s and add -2 W_s B omega to its torque; inside iff
+        sum_j (f_j / mu_j)^2 <= f_n^2, i.e. |(f_t, g_s, g_r)| <= mu_f f_n with g_j the scaled
+        rows' forces, torque / l_j. Without them W_j = 0 and every added term is an exact 0.
         """
         p, law = self.p, self.law
         m, iz, jw, arm = p.mass_kg, p.yaw_inertia_kg_m2, p.rotor_inertia_kg_m2, p.half_axle_m
@@ -253,19 +297,44 @@ class ConeModel:
         aref_l = -b * u
         a_l = 2.0 * dt * aref_l / (m + 2.0 * dt)
         f_l = dt * (aref_l - a_l)
+        spin, roll = self.levers
+        w_spin, w_roll = dt * spin * spin, dt * roll * roll
+        jw = jw + w_roll
+        free1 = a0[4] - w_roll * (a0[4] + b * w1) / jw  # (J a0_w - W_r B w) / J'
+        free2 = a0[5] - w_roll * (a0[5] + b * w2) / jw
         g = dt / (1.0 + dt * rho * rho / jw)
-        h1 = rho * a0[4] - b * (v - arm * omega - rho * w1)
-        h2 = rho * a0[5] - b * (v + arm * omega - rho * w2)
+        h1 = rho * free1 - b * (v - arm * omega - rho * w1)
+        h2 = rho * free2 - b * (v + arm * omega - rho * w2)
         a_f = g * (h1 + h2) / (m + 2.0 * g)
-        yaw = -g * arm * (h1 - h2) / (iz + 2.0 * g * arm * arm)
+        yaw = (-g * arm * (h1 - h2) - 2.0 * w_spin * b * omega) / (
+            iz + 2.0 * w_spin + 2.0 * g * arm * arm)
         f1 = -g * (a_f - arm * yaw - h1)
         f2 = -g * (a_f + arm * yaw - h2)
+        a = [a_f, a_l, a_z, yaw, free1 - rho * f1 / jw, free2 - rho * f2 / jw]
         cap = p.friction_coefficient * f_n
+        if self.law.rotational:
+            return self._inside_with_rows(a, (f_n, f1, f2, f_l), dt, (omega, w1, w2))
         if f_n <= 0.0 or math.hypot(f1, f_l) > cap or math.hypot(f2, f_l) > cap:
             return None
-        a = [a_f, a_l, a_z, yaw, a0[4] - rho * f1 / jw, a0[5] - rho * f2 / jw]
         self.previous = a
         return a, ((f_n, f1, f_l), (f_n, f2, f_l))
+
+    def _inside_with_rows(self, a: Vector, forces: tuple[float, float, float, float], dt: float,
+                          rates: tuple[float, float, float]) -> Solution | None:  # fmt: skip
+        """``_inside_cone``'s solution ``a`` with its forces (f_n, f_1, f_2, f_l) and the
+        rotational rows' torques, if every wheel's forces and torques lie inside the cone
+        (rates: omega, w1, w2; the scaled rows' forces g_j = -D_t l_j (J_j a + B J_j nu))."""
+        f_n, f1, f2, f_l = forces
+        omega, w1, w2 = rates
+        (spin, roll), b = self.levers, self.damping
+        g_s = -dt * spin * (a[3] + b * omega)
+        g_r = [-dt * roll * (a[4 + j] + b * w) for j, w in enumerate((w1, w2))]
+        wheels = tuple(zip((f1, f2), g_r, strict=True))
+        cap = self.p.friction_coefficient * f_n
+        if f_n <= 0.0 or any(math.hypot(f, f_l, g_s, r) > cap for f, r in wheels):
+            return None
+        self.previous = a
+        return a, tuple((f_n, f, f_l, spin * g_s, roll * r) for f, r in wheels)
 
     def derivative(self, t: float, y: Array, mode: str) -> Array:
         """dy/dt in ``mode``."""
@@ -291,7 +360,7 @@ class ConeModel:
         i1, i2, w1, w2, v, u, omega = np.asarray(y, dtype=float).tolist()[:7]
         k, b, jw = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad, p.rotor_inertia_kg_m2
         a0 = [0.0, 0.0, -p.gravity_m_s2, 0.0, (k * i1 - b * w1) / jw, (k * i2 - b * w2) / jw]
-        a_on, _ = self._solve(a0, 0.0, v, u, omega, w1, w2, 0.0)
+        a_on, _ = self.solve(a0, 0.0, v, u, omega, w1, w2, 0.0)
         return float(a_on[2])
 
 
@@ -330,6 +399,7 @@ class GraphConeModel:
         self.inside = _prepared(_with_efforts(inside, "inside_cone"), given)
         self.flight = _prepared(robot_model(AIRBORNE).right_hand_side(False, "scalar"), given)
         self.mu = p.friction_coefficient
+        self.force_width = 3
         self.inside_last = True
         names = [GRAPH_STATES[name] for name in contact.state_names]
         self.to_graph = [STATES.index(name) for name in names]
@@ -426,7 +496,9 @@ def _prepared(compiled: Compiled, parameters: list[float]) -> Callable[..., tupl
 
 @dataclass(frozen=True)
 class ConeRun:
-    """The cone law's solution on the sample grid."""
+    """The cone law's solution on the sample grid: states (n, 12), each wheel's contact forces
+    (n, 2, 3: normal, forward, lateral, N; with rotational rows (n, 2, 5): and its torsional and
+    rolling torques, N m), the contact share lam, the mode changes and right-hand sides."""
 
     t: Array
     states: Array
@@ -512,7 +584,7 @@ def run_cone_law(
     except SimulationFailedError as error:
         raise SimulationError("reference", error.time_s, error.reason) from error
     n = len(run.t)
-    force = np.empty((n, 2, 3))
+    force = np.empty((n, 2, model.force_width))
     share = np.empty(n)
     for k, (t, mode) in enumerate(zip(run.t, run.modes, strict=True)):
         force[k], share[k] = model.forces(float(t), run.y[:, k], mode)

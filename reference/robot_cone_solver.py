@@ -12,6 +12,14 @@ where two rows' nonzeros meet, and each wheel's acceleration w_j' appears in its
 row alone: the Hessian's wheel block is diagonal, H_ww = J + rho^2 H_j,ff. Newton's linear
 system is solved by eliminating the two wheels (their Schur complement on the other four) and a
 4 x 4 Cholesky factorisation of the rest (positive definite: M is, and J^T H_s J >= 0).
+
+With a condim-4 or condim-6 contact each wheel also has a torsional row (J a = omega') and a
+rolling row (J a = w_j'; its partner about the heading has J = 0 on the planar chassis and
+carries nothing), written as MuJoCo's cone sees them (``ddxval.rotational_friction``): scaled by
+their levers l_j = mu_j / mu_f, so that every tangential row has weight D_t and the cone is the
+same isotropic one with four tangential components, t = |(jar_f, jar_l, l_s jar_s, l_r jar_r)|.
+The scaled rows' forces g_j make the torques l_j g_j. The torsional row adds to the yaw's rows,
+the rolling row to its own wheel's: the wheel block stays diagonal and is eliminated as before.
 """
 
 from __future__ import annotations
@@ -48,6 +56,11 @@ class RobotConeProblem(NamedTuple):
             rows (the wheels share z and u); aref_forward: each wheel's forward row.
         d_normal, d_tangent: 1/R_n and 1/R_t.  mu_f: the friction coefficient; mu: the
             regularised cone's mu_f / sqrt(impratio).
+        spin_lever_m, roll_lever_m: the torsional and rolling rows' levers l_s, l_r = mu_j /
+            mu_f (0: no such row; module docstring).
+        aref_spin: the scaled torsional rows' reference acceleration (both wheels: they turn
+            with the chassis), -B l_s omega; aref_roll: each wheel's scaled rolling row's,
+            -B l_r w_j.
     """
 
     a0: Vector
@@ -62,15 +75,26 @@ class RobotConeProblem(NamedTuple):
     d_tangent: float
     mu_f: float
     mu: float
+    spin_lever_m: float = 0.0
+    roll_lever_m: float = 0.0
+    aref_spin: float = 0.0
+    aref_roll: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def rotational(self) -> bool:
+        """Whether the contacts have torsional or rolling rows (five rows each, else three)."""
+        return self.spin_lever_m > 0.0 or self.roll_lever_m > 0.0
 
 
 class ContactState(NamedTuple):
     """One contact at one point: jar, zone, force f = -ds/djar, cost s, and e, t (named
-    tuples: built several times per right-hand side, where a frozen dataclass costs more)."""
+    tuples: built several times per right-hand side, where a frozen dataclass costs more).
+    jar and force are (normal, forward, lateral), and with rotational rows (torsional,
+    rolling) too, scaled (module docstring)."""
 
-    jar: tuple[float, float, float]
+    jar: tuple[float, ...]
     zone: int
-    force: tuple[float, float, float]
+    force: tuple[float, ...]
     cost: float
     e: float
     t: float
@@ -78,10 +102,11 @@ class ContactState(NamedTuple):
 
 @dataclass(frozen=True)
 class RobotConeSolution:
-    """The minimiser: accelerations (6), each wheel's (normal, forward, lateral) force, zones."""
+    """The minimiser: accelerations (6), each wheel's (normal, forward, lateral) force (and
+    with rotational rows its scaled (torsional, rolling) rows' forces g_j), zones."""
 
     acceleration: Vector
-    force: tuple[tuple[float, float, float], tuple[float, float, float]]
+    force: tuple[tuple[float, ...], tuple[float, ...]]
     zone: tuple[int, int]
     iterations: int
 
@@ -102,6 +127,26 @@ def contact_state(jn: float, jf: float, jl: float, p: RobotConeProblem) -> Conta
     return ContactState((jn, jf, jl), MIDDLE, force, 0.5 * cm * e * e, e, t)
 
 
+def rotational_contact_state(jar: tuple[float, float, float, float, float],
+                             p: RobotConeProblem) -> ContactState:  # fmt: skip
+    """``contact_state`` of a contact with its scaled torsional and rolling rows: the same
+    zones, its four tangential components alike (module docstring)."""
+    jn, jf, jl, js, jr = jar
+    t = math.hypot(jf, jl, js, jr)
+    e = jn - p.mu_f * t
+    if e >= 0.0:
+        return ContactState(jar, TOP, (0.0,) * 5, 0.0, e, t)
+    if p.mu * p.mu * jn + p.mu_f * t <= 0.0:
+        dn, dt = p.d_normal, p.d_tangent
+        force = (-dn * jn, -dt * jf, -dt * jl, -dt * js, -dt * jr)
+        return ContactState(jar, BOTTOM, force, 0.5 * (dn * jn * jn + dt * t * t), e, t)
+    cm = p.d_normal / (1.0 + p.mu * p.mu)
+    fn = -cm * e
+    slide = p.mu_f * fn / t
+    force = (fn, -slide * jf, -slide * jl, -slide * js, -slide * jr)
+    return ContactState(jar, MIDDLE, force, 0.5 * cm * e * e, e, t)
+
+
 def evaluate(
     a: Vector, p: RobotConeProblem
 ) -> tuple[float, Vector, Vector, Vector, tuple[ContactState, ContactState]]:
@@ -109,11 +154,14 @@ def evaluate(
     arm, rho, forward = p.arm_m, p.rho_m, p.aref_forward
     jar_n = (a[2] if p.normal_rows else 0.0) - p.aref_normal
     jar_l = a[1] - p.aref_lateral
-    first = contact_state(jar_n, a[0] - arm * a[3] - rho * a[4] - forward[0], jar_l, p)
-    second = contact_state(jar_n, a[0] + arm * a[3] - rho * a[5] - forward[1], jar_l, p)
-    (n1, f1, l1), (n2, f2, l2) = first.force, second.force
-    pull = [f1 + f2, l1 + l2, n1 + n2 if p.normal_rows else 0.0,
-            -arm * (f1 - f2), -rho * f1, -rho * f2]  # fmt: skip
+    if p.rotational:
+        first, second, pull = _rotational_pull(a, jar_n, jar_l, p)
+    else:
+        first = contact_state(jar_n, a[0] - arm * a[3] - rho * a[4] - forward[0], jar_l, p)
+        second = contact_state(jar_n, a[0] + arm * a[3] - rho * a[5] - forward[1], jar_l, p)
+        (n1, f1, l1), (n2, f2, l2) = first.force, second.force
+        pull = [f1 + f2, l1 + l2, n1 + n2 if p.normal_rows else 0.0,
+                -arm * (f1 - f2), -rho * f1, -rho * f2]  # fmt: skip
     offset = [x - x0 for x, x0 in zip(a, p.a0, strict=True)]
     push = [m * d for m, d in zip(p.mass, offset, strict=True)]
     cost = 0.5 * sum([q * d for q, d in zip(push, offset, strict=True)])
@@ -122,10 +170,30 @@ def evaluate(
     return cost, gradient, push, pull, (first, second)
 
 
+def _rotational_pull(a: Vector, jar_n: float, jar_l: float, p: RobotConeProblem
+                     ) -> tuple[ContactState, ContactState, Vector]:  # fmt: skip
+    """Both contacts with their rotational rows at ``a``, and J^T f: the torsional rows' forces
+    on the yaw, the rolling rows' on their wheels, each through its lever."""
+    arm, rho, forward = p.arm_m, p.rho_m, p.aref_forward
+    spin, roll = p.spin_lever_m, p.roll_lever_m
+    jar_s = spin * a[3] - p.aref_spin
+    first = rotational_contact_state((jar_n, a[0] - arm * a[3] - rho * a[4] - forward[0], jar_l,
+                                      jar_s, roll * a[4] - p.aref_roll[0]), p)  # fmt: skip
+    second = rotational_contact_state((jar_n, a[0] + arm * a[3] - rho * a[5] - forward[1], jar_l,
+                                       jar_s, roll * a[5] - p.aref_roll[1]), p)  # fmt: skip
+    (n1, f1, l1, s1, r1), (n2, f2, l2, s2, r2) = first.force, second.force
+    pull = [f1 + f2, l1 + l2, n1 + n2 if p.normal_rows else 0.0,
+            -arm * (f1 - f2) + spin * (s1 + s2), -rho * f1 + roll * r1, -rho * f2 + roll * r2]
+    return first, second, pull
+
+
 def zone_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...], ...] | None:
-    """d^2 s / d jar^2 of one contact in (normal, forward, lateral); None in the top zone."""
+    """d^2 s / d jar^2 of one contact in (normal, forward, lateral) (and its scaled rotational
+    rows: ``rotational_hessian``); None in the top zone."""
     if c.zone == TOP:
         return None
+    if len(c.jar) == 5:
+        return rotational_hessian(c, p)
     if c.zone == BOTTOM:
         dn, dt = p.d_normal, p.d_tangent
         return ((dn, 0.0, 0.0), (0.0, dt, 0.0), (0.0, 0.0, dt))
@@ -139,6 +207,24 @@ def zone_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...
         (-cm * p.mu_f * j1, along * j1 * j1 + across * (1.0 - j1 * j1), cross),
         (-cm * p.mu_f * j2, cross, along * j2 * j2 + across * (1.0 - j2 * j2)),
     )
+
+
+def rotational_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...], ...]:
+    """``zone_hessian`` of a contact with its scaled rotational rows (5 x 5, the bottom or
+    middle zone): the condim-3 blocks with j = jar_t / t of four components."""
+    if c.zone == BOTTOM:
+        dn, dt = p.d_normal, p.d_tangent
+        return tuple(tuple((dn if k == 0 else dt) if k == i else 0.0 for k in range(5))
+                     for i in range(5))  # fmt: skip
+    cm = p.d_normal / (1.0 + p.mu * p.mu)
+    j = [x / c.t for x in c.jar[1:]]
+    along = cm * p.mu_f * p.mu_f  # on j j^T
+    across = -cm * c.e * p.mu_f / c.t  # on I - j j^T
+    rows = [(cm, *(-cm * p.mu_f * x for x in j))]
+    for a, ja in enumerate(j):
+        rows.append((-cm * p.mu_f * ja, *((along - across) * ja * jb + (across if a == b else 0.0)
+                                          for b, jb in enumerate(j))))  # fmt: skip
+    return tuple(rows)
 
 
 def newton_step(contacts: tuple[ContactState, ContactState], gradient: Vector,
@@ -155,13 +241,19 @@ def newton_step(contacts: tuple[ContactState, ContactState], gradient: Vector,
         if block is None:
             wheels.append((m[4 + j], gradient[4 + j], (0.0, 0.0, 0.0, 0.0)))
             continue
-        (bnn, bnf, bnl), (_, bff, bfl), (_, _, bll) = block
         sl = -s * p.arm_m  # the forward row's yaw entry
         # J^T B J on the four: rows N = nz e_z, F = e_f + sl e_yaw, L = e_l.
         # The wheel: H[w_j, w_j] = J + rho^2 B_ff, H[w_j, q] = -rho (B_fn N + B_ff F + B_fl L),
         # eliminated: H_qq -= c c^T / H_ww, rhs -= c g_w / H_ww.
-        wheel, g_wheel = m[4 + j] + rho * rho * bff, gradient[4 + j]
-        coupling = c0, c1, c2, c3 = (-rho * bff, -rho * bfl, -rho * bnf * nz, -rho * bff * sl)
+        if len(block) == 5:
+            (bnn, bnf, bnl, _, _), (_, bff, bfl, _, _), (_, _, bll, _, _) = block[:3]
+            wheel, coupling = _rotational_coupling(block, m[4 + j], sl, nz, p)
+        else:
+            (bnn, bnf, bnl), (_, bff, bfl), (_, _, bll) = block
+            wheel = m[4 + j] + rho * rho * bff
+            coupling = (-rho * bff, -rho * bfl, -rho * bnf * nz, -rho * bff * sl)
+        g_wheel = gradient[4 + j]
+        c0, c1, c2, c3 = coupling
         s0, s1, s2, s3 = c0 / wheel, c1 / wheel, c2 / wheel, c3 / wheel
         h0, h1, h2, h3 = h
         h0[0] += bff - c0 * s0
@@ -174,6 +266,13 @@ def newton_step(contacts: tuple[ContactState, ContactState], gradient: Vector,
         h2[2] += bnn * nz * nz - c2 * s2
         h2[3] += bnf * nz * sl - c2 * s3
         h3[3] += bff * sl * sl - c3 * s3
+        if len(block) == 5:  # the torsional row's own entries, all on the yaw
+            spin = p.spin_lever_m
+            bfs, bls, bns, bss = block[1][3], block[2][3], block[0][3], block[3][3]
+            h0[3] += bfs * spin
+            h1[3] += bls * spin
+            h2[3] += bns * nz * spin
+            h3[3] += (2.0 * bfs * sl + bss * spin) * spin
         rhs[0] -= s0 * g_wheel
         rhs[1] -= s1 * g_wheel
         rhs[2] -= s2 * g_wheel
@@ -185,6 +284,20 @@ def newton_step(contacts: tuple[ContactState, ContactState], gradient: Vector,
         c0, c1, c2, c3 = coupling
         step.append((c0 * x[0] + c1 * x[1] + c2 * x[2] + c3 * x[3] - g_wheel) / wheel)
     return step
+
+
+def _rotational_coupling(block: tuple[tuple[float, ...], ...], inertia: float, sl: float,
+                         nz: float, p: RobotConeProblem) -> tuple[float, Vector]:  # fmt: skip
+    """(H_ww, H_wq) of a wheel whose contact has rotational rows: its acceleration enters the
+    forward row with -rho and the rolling row with l_r, so with v_b = -rho B_fb + l_r B_rb,
+    H_ww = J + rho^2 B_ff - 2 rho l_r B_fr + l_r^2 B_rr and H_wq = (v_f, v_l, v_n nz,
+    v_f sl + v_s l_s) on (a_f, a_l, a_z, omega') (the torsional row l_s e_yaw)."""
+    rho, roll, spin = p.rho_m, p.roll_lever_m, p.spin_lever_m
+    forward, rolling = block[1], block[4]
+    v = [-rho * bf + roll * br for bf, br in zip(forward, rolling, strict=True)]
+    wheel = inertia + rho * rho * forward[1] - 2.0 * rho * roll * forward[4] \
+        + roll * roll * rolling[4]
+    return wheel, [v[1], v[2], v[0] * nz, v[1] * sl + v[3] * spin]
 
 
 def cholesky_solve_4(h: list[Vector], b: Vector) -> Vector:

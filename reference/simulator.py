@@ -23,6 +23,7 @@ from ddxval.errors import SimulationError
 from ddxval.reference.cone import STATES, ConeLaw, run_cone_law
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import (
+    ROTATIONAL_ROWS,
     SIDES,
     GraphStructure,
     parameter_values,
@@ -47,6 +48,9 @@ TRAJECTORY_SIGNALS: dict[str, str] = {
     "F2": "F2",
 }
 """Trajectory series -> the robot graph's detector signal (``ddxval.reference.robot``)."""
+ROTATIONAL_TORQUES = {"torsion": 3, "rolling": 4}
+"""A wheel's rotational rows' torques on the robot, N m (trajectory extras ``torsion1_N_m``,
+``rolling2_N_m``, ...), and where the cone law's forces hold them."""
 INPUTS = {"left_voltage": "left.U", "right_voltage": "right.U"}
 """Scenario voltage profile -> the robot graph's input (the motor parts' effort sources)."""
 TIGHTENING = 100.0
@@ -95,6 +99,8 @@ def _simulate_cone(scenario: Scenario, options: ReferenceOptions) -> Trajectory:
         constraint=options.soft,
         normal_dynamics="normal_dynamics" in options.soft_effects,
         bounce_speed_m_s=options.bounce_speed_m_s,
+        torsional_friction_m=options.torsional_friction_m,
+        rolling_friction_m=options.rolling_friction_m,
     )
     run = run_cone_law(
         law,
@@ -121,6 +127,11 @@ def _simulate_cone(scenario: Scenario, options: ReferenceOptions) -> Trajectory:
         values[f"rolling_radius{side}_m"] = p.wheel_radius_m - 0.5 * penetration
     values["z_m"] = column["z"]
     values["contact_share"] = run.share
+    frictions = (law.torsional_friction_m, law.rolling_friction_m)
+    for (key, k), friction in zip(ROTATIONAL_TORQUES.items(), frictions, strict=True):
+        if friction > 0.0:
+            for j, side in enumerate(SIDES):
+                values[f"{key}{side}_N_m"] = force[:, j, k]
     states = {"x": column["x"], "y": column["y"], "theta": column["theta"]}
     normal = (force[:, 0, 0], force[:, 1, 0])
     info = {"nfev": run.nfev, "mode_changes": run.mode_changes}
@@ -209,6 +220,10 @@ def _outputs(signals: dict[str, Expr], efforts: dict[str, Expr]) -> dict[str, Ex
         outputs["lateral_velocity_m_s"] = signals["chassis.u"]
         for side in SIDES:
             outputs[f"lateral{side}_N"] = _lateral_force(efforts, side)
+    for key, row in zip(ROTATIONAL_TORQUES, ROTATIONAL_ROWS, strict=True):
+        for side in SIDES:
+            if f"{row}{side}" in efforts:  # the bond into the row takes the row's torque
+                outputs[f"{key}{side}_N_m"] = -efforts[f"{row}{side}"]
     return outputs
 
 
