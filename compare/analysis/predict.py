@@ -17,7 +17,10 @@ minus the slip) and, with side-slip, a lateral row J nu = u. A row's friction fo
 c the creep damping, m_c the contact mass (MuJoCo's J qacc in chassis axes, see
 ``ddxval.reference.robot``; m_c = 0 without contact inertia). The chassis' own rotating-frame
 terms are
-g = (m u omega, 0, 0, 0, -m v omega). With the motors' torques tau = k i - B w on w1, w2:
+g = (m u omega, 0, 0, 0, -m v omega). MuJoCo's torsional and rolling rows (condim 4 and 6) are
+rows of the same law (``ddxval.rotational_friction``): each wheel's torsional row J nu = l_s omega
+and rolling row J nu = l_r w_j, l_j = mu_j / mu, with kappa = 0. With the motors' torques
+tau = k i - B w on w1, w2:
 
     (M + m_c sum J^T J) nu' = tau - c sum J^T J nu + g - m_c sum J^T kappa,
     L i' = U - R i - k w.
@@ -51,6 +54,7 @@ from ddxval.compare.analysis.recurrence import affine_recurrence
 from ddxval.parameters import RobotParameters
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import PITCH_PARAMETERS, ROLL_PARAMETERS, pitch_values, roll_values
+from ddxval.rotational_friction import row_lever_m
 from ddxval.scenario import Scenario
 from ddxval.soft_contact import creep_load_coefficients, soft_contact
 
@@ -99,6 +103,8 @@ class ContactModel:
             carries k_p m a_x + k_pw J (w1' + w2'), a_x = v' - (u + d omega) omega the centre
             of mass' longitudinal acceleration (F1 + F2 = m a_x).
         roll_heave_1_N: each wheel's load carries k_h dN^2 more (dN the roll transfer).
+        spin_lever_m, roll_lever_m: the torsional and rolling rows' levers l_s, l_r (module
+            docstring; 0: no such row).
     """
 
     creep_N_s_per_m: float | None
@@ -113,6 +119,8 @@ class ContactModel:
     creep_root: tuple[float, float] | None = None
     acceleration_loads: tuple[float, float, float] | None = None
     roll_heave_1_N: float = 0.0
+    spin_lever_m: float = 0.0
+    roll_lever_m: float = 0.0
 
 
 def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
@@ -149,6 +157,8 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         creep_root=root,
         acceleration_loads=accelerations,
         roll_heave_1_N=options.roll_heave_1_N,
+        spin_lever_m=row_lever_m(options.torsional_friction_m, p.friction_coefficient),
+        roll_lever_m=row_lever_m(options.rolling_friction_m, p.friction_coefficient),
     )
 
 
@@ -192,6 +202,7 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     friction_rows = [] if model.creep_N_s_per_m is None else [rows_long]
     if model.side_slip:  # one lateral row per wheel, both J nu = u
         friction_rows += [row_lat, row_lat]
+    friction_rows += _rotational_rows(model)
     rows = np.vstack(friction_rows) if friction_rows else np.zeros((0, 5))
     c = model.creep_N_s_per_m or 0.0
     m_c = model.contact_mass_kg
@@ -218,6 +229,21 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     bmat[2:, 8] = inverse @ free.T @ products[:, 2]
     bmat[2:, 9] = inverse @ free.T @ row_lat[0]  # remainder force on the lateral rows
     return a, bmat, free, rows_long
+
+
+def _rotational_rows(model: ContactModel) -> list[Array]:
+    """Each wheel's torsional row l_s omega and rolling row l_r w_j, where the model has them
+    (they carry no J-dot term: kappa = 0)."""
+    rows = []
+    if model.spin_lever_m > 0.0:
+        spin = np.zeros((2, 5))
+        spin[:, OMEGA] = model.spin_lever_m
+        rows.append(spin)
+    if model.roll_lever_m > 0.0:
+        roll = np.zeros((2, 5))
+        roll[0, W1] = roll[1, W2] = model.roll_lever_m
+        rows.append(roll)
+    return rows
 
 
 def _mass_matrix(p: RobotParameters, offset_m: float) -> Array:
