@@ -57,7 +57,7 @@ def test_every_check_budget_closes_below_a_micrometre_inside_the_cone(suite: Sui
     sliding = {"low_friction_step", "skid_low_mu", "spin_low_mu"}
     free = {"free_two_casters_10_15", "free_one_caster_10_15"}
     budgets = [i.budget for i in suite.scenarios if i.scenario.budget == "check"]
-    assert len(budgets) == 23 and all(b is not None for b in budgets)
+    assert len(budgets) == 27 and all(b is not None for b in budgets)
     for budget in budgets:
         assert budget.closed, budget.scenario
         if budget.scenario in sliding:
@@ -315,3 +315,31 @@ def test_compute_budget_uses_the_runs_it_is_given(suite: SuiteResult) -> None:
                            runs["reference"].convergence, runs["mujoco"].trajectory,
                            runs["mujoco"].convergence)  # fmt: skip
     assert dataclasses.replace(again, aligned=item.budget.aligned) == item.budget
+
+
+def test_the_twins_torsional_and_rolling_friction_are_budget_steps(suite: SuiteResult) -> None:
+    # condim 4 and 6 on the 10/15 V turn: the torsional row saturates (the yaw rate, ~1 rad/s,
+    # is above the 0.36 rad/s where its damper reaches mu_s N), so its step is the cone law's,
+    # without a closed form; on the slow turn (yaw rate 0.1 rad/s, wheels at 14 rad/s, below
+    # the rolling damper's 18 rad/s) both rows stay dampers and their steps are predicted.
+    named = suite.by_name()
+    for name, rows in (("condim4_10_15", ["torsional friction"]),
+                       ("condim6_10_15", ["torsional friction", "rolling friction"])):  # fmt: skip
+        steps = {s.name: s for s in named[name].budget.steps}
+        assert [n for n in steps if n.endswith("friction")] == rows
+        assert all(steps[n].predicted_shift_m is None for n in rows)
+        assert steps["torsional friction"].modelled_m > 0.5  # the turn braked: 686 mm
+    slow = {s.name: s for s in named["condim6_slow_turn"].budget.steps}
+    for row in ("torsional friction", "rolling friction"):
+        assert slow[row].prediction_checked and slow[row].prediction_holds, row
+    assert slow["torsional friction"].modelled_m > 0.3  # the turn a quarter slower
+    # In words: the torsional damper B/R_s = B (mu_s / mu)^2 / R_f = 105.26 x 6.94e-5 / 0.02165
+    # = 0.338 N m s/rad (R_f as MuJoCo's efc_R reports it at rest), its cap mu_s m g / 2 =
+    # 0.005 x 24.525 = 0.123 N m, its step's shift.
+    sentences = findings(suite)
+    (torsional,) = [s for s in sentences
+                    if s.startswith("condim6_10_15: MuJoCo's torsional friction")]  # fmt: skip
+    shift = {s.name: s for s in named["condim6_10_15"].budget.steps}["torsional friction"]
+    assert "0.338 N m s/rad" in torsional and "mu_s N = 0.123 N m" in torsional
+    assert torsional.endswith(f"moves by {format_length(shift.modelled_m)}.")
+    assert any(s.startswith("condim6_slow_turn: MuJoCo's rolling friction") for s in sentences)

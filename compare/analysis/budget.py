@@ -35,6 +35,12 @@ dt -> 0:
    twin): the reference moved to where the twin settled, pitched, before the run;
 7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
+   ``torsional friction`` (a planar twin of condim 4 or 6): each wheel's torsional row
+   (``ddxval.rotational_friction``), a damper on the yaw rate sharing the elliptic cone with the
+   wheel's sliding friction; ``rolling friction`` (condim 6): each wheel's rolling row, a damper
+   on its spin in the same cone. Each is the cone law with the row, or, where the run before it
+   and its linear law (the row a damper, ``reference.robot``) both stay inside the cone
+   (``CONE_MARGIN``), that linear law, which the cone law equals there and ``predict`` solves;
 9. ``MuJoCo solver stopping``: the twin as run (its solver stopping a step before its problem
    is solved: Newton at ``opt.tolerance``, any solver at its iteration caps, CG or PGS where
    they converge slowly) -> the twin with every step's problem solved exactly
@@ -72,6 +78,7 @@ from ddxval.compare.analysis.matching import (
     twin_pitch_arm_m,
     twin_roll_heave_1_N,
     twin_roll_transfer,
+    twin_rotational_friction_m,
     twin_settled_start_m,
     twin_sink_lag_s,
     twin_support,
@@ -132,6 +139,13 @@ STEP_CAUSES: dict[str, str] = {
     "and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
     "surface and MuJoCo chatters on and off the floor, transmitting only its share of friction",
+    "torsional friction": "condim 4 and 6: each wheel's torsional row resists its turning "
+    "about the floor's normal, the chassis' yaw rate, as a damper B/R_s (R_s = R_f mu^2 / "
+    "mu_s^2) up to mu_s f_n, and the torque it carries shares the elliptic cone with the "
+    "wheel's sliding friction, (f_t / mu)^2 + (f_s / mu_s)^2 <= f_n^2",
+    "rolling friction": "condim 6: each wheel's rolling row resists its spin as a damper B/R_r "
+    "(R_r = R_f mu^2 / mu_r^2) up to mu_r f_n, in the same elliptic cone as its sliding and "
+    "torsional friction",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
     "turned with the chassis and rolled it forward, (r - s/2) phi",
     "MuJoCo solver stopping": "MuJoCo's solver stops a step before its constraint problem is "
@@ -151,6 +165,16 @@ UNPREDICTED: dict[str, str] = {
     "iterations, not on a law of the robot",
 }
 """Why a step has no closed-form prediction (steps not named here have one) ..."""
+SATURATING: dict[str, str] = {
+    "torsional friction": "the torsional torque reaches the elliptic cone along the run (alone "
+    "above the yaw rate mu_s f_n / (c l_s^2), l_s = mu_s / mu), where the cone law carries it "
+    "and no linear solution does",
+    "rolling friction": "the rolling torque, with the torque and forces it shares the cone with, "
+    "reaches the elliptic cone along the run, where the cone law carries it and no linear "
+    "solution does",
+}
+"""Why a rotational step has no closed-form prediction: its run leaves the cone (inside it the
+step is its linear law's, which ``predict`` solves)."""
 NOT_CONVERGED = (
     "the predictor's iteration on the configured law's saturating part did not converge: "
     "friction saturates along the run (a skid), where only the cone steps below explain it"
@@ -189,7 +213,7 @@ class BudgetStep:
         """Why this step has no closed-form prediction, or None if it has one."""
         if self.predicted_shift_m is not None:
             return None
-        return UNPREDICTED.get(self.name, NOT_CONVERGED)
+        return UNPREDICTED.get(self.name) or SATURATING.get(self.name, NOT_CONVERGED)
 
     @property
     def modelled_m(self) -> float:
@@ -302,10 +326,12 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     """The twin's settings of ``scenario`` that no budget step models yet, each as
     ``mujoco.<option> = <value>``: the budget leaves their effect in its residual."""
     options = mujoco_options(scenario)
+    rows_modelled = (options.variant == "planar" and options.cone == "elliptic"
+                     and options.wheel_geometry == "sphere")  # fmt: skip
     unmodelled = {
         "cone": options.cone != "elliptic",
         "wheel_geometry": options.wheel_geometry != "sphere",
-        "condim": options.condim != 3,
+        "condim": options.condim != 3 and not rows_modelled,
         "noslip_iterations": options.noslip_iterations != 0,
     }
     return tuple(f"mujoco.{name} = {getattr(options, name)!r}"
@@ -367,7 +393,44 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     cone = any(e in CONE_EFFECTS for e in effects)
     if support is not None and options.wheel_support is None and not cone:
         stages += _free_stages(scenario, tight, effects)
+    if support is None:
+        stages += _rotational_stages(scenario, stages[-1][1])
     return stages
+
+
+ROTATIONAL_STEPS = ("torsional friction", "rolling friction")
+
+
+def _rotational_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scenario]]:
+    """The planar twin's torsional and rolling rows (``twin_rotational_friction_m``), each on
+    the stage before it (``last``: the reference aligned to MuJoCo's condim-3 contact), where
+    the reference does not take them already."""
+    stages = []
+    options = reference_options(last)
+    fields = ("torsional_friction_m", "rolling_friction_m")
+    frictions = twin_rotational_friction_m(scenario)
+    for name, field, friction in zip(ROTATIONAL_STEPS, fields, frictions, strict=True):
+        if getattr(options, field) != friction:
+            options = replace(options, **{field: friction})
+            stages.append((name, last.with_options(REFERENCE, options)))
+    return stages
+
+
+def _within_cone(trajectory: Trajectory, scenario: Scenario) -> bool:
+    """Whether ``trajectory`` of the stage ``scenario`` stays inside the cone by
+    ``CONE_MARGIN`` (its rotational rows' torques counted)."""
+    options = reference_options(scenario)
+    rows = (options.torsional_friction_m, options.rolling_friction_m)
+    share = friction_share_of_cone(trajectory, scenario.parameters.friction_coefficient, rows)
+    return share <= CONE_MARGIN
+
+
+def _linear_law(scenario: Scenario) -> Scenario:
+    """The stage ``scenario`` with its soft law's cone effects left out: its law inside the
+    cone, where the cone law equals it."""
+    options = reference_options(scenario)
+    effects = tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
+    return scenario.with_options(REFERENCE, replace(options, soft_effects=effects))
 
 
 def _free_stages(scenario: Scenario, tight: Scenario,
@@ -449,25 +512,37 @@ def prepare_budget(scenario: Scenario) -> None:
     with contextlib.suppress(Exception):  # compute_budget meets (and raises) it again
         model = _model_of(scenario)
         _predicted_final_position(scenario, model)
-        for name, stage, run in _stage_runs(scenario):
+        for name, stage, run, inside in _stage_runs(scenario):
             stage_model = _model_of(stage)
-            if run is not None and name != "reference solver" and stage_model != model:
+            predicted = name not in ROTATIONAL_STEPS or inside
+            if run is not None and name != "reference solver" and stage_model != model and (
+                predicted
+            ):
                 _predicted_final_position(stage, stage_model)
                 model = stage_model
 
 
-def _stage_runs(scenario: Scenario) -> Iterator[tuple[str, Scenario, Trajectory | None]]:
+def _stage_runs(
+    scenario: Scenario,
+) -> Iterator[tuple[str, Scenario, Trajectory | None, bool]]:
     """Each budget stage (``budget_stages``) with the reference's run on it, or None for a cone
-    step that the run before it never needs (``CONE_MARGIN``): the stages run as they are met."""
-    mu = scenario.parameters.friction_coefficient
-    previous: Trajectory | None = None
+    step that the run before it never needs (``CONE_MARGIN``), and whether that run stays inside
+    the cone on the stage's linear law (a rotational step whose run before it and whose own
+    linear law both stay inside takes the linear law's run: ``_linear_law``). The stages run as
+    they are met."""
+    previous: tuple[Trajectory, Scenario] | None = None  # the last run and its stage
     for name, stage in budget_stages(scenario):
-        if name in CONE_STEPS and previous is not None:
-            if friction_share_of_cone(previous, mu) <= CONE_MARGIN:
-                yield name, stage, None
+        if name in CONE_STEPS and previous is not None and _within_cone(*previous):
+            yield name, stage, None, True
+            continue
+        if name in ROTATIONAL_STEPS and previous is not None and _within_cone(*previous):
+            linear = _reference_run(_linear_law(stage))
+            if _within_cone(linear, stage):
+                previous = (linear, stage)
+                yield name, stage, linear, True
                 continue
-        previous = _reference_run(stage)
-        yield name, stage, previous
+        previous = (_reference_run(stage), stage)
+        yield name, stage, previous[0], False
 
 
 def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,
@@ -494,14 +569,22 @@ as predicted and modelled 0, and not re-simulated. The margin covers the samples
 CONE_STEPS = ("friction cone", "normal dynamics")
 
 
-def friction_share_of_cone(trajectory: Trajectory, mu: float) -> float:
-    """The largest |friction| / (mu N) of any wheel at any sample (forward and lateral force;
-    inf where a wheel carries no load), or NaN if the trajectory has no lateral forces."""
+def friction_share_of_cone(trajectory: Trajectory, mu: float,
+                           rotational_m: tuple[float, float] = (0.0, 0.0)) -> float:  # fmt: skip
+    """The largest share of MuJoCo's elliptic cone any wheel takes at any sample,
+    |(F, F_lat, mu tau_s / mu_s, mu tau_r / mu_r)| / (mu N): its forward and lateral force and,
+    given their frictions ``rotational_m`` (mu_s, mu_r; 0: no such row), its torsional and
+    rolling torques (``reference.simulator``'s extras); inf where a wheel carries no load, NaN
+    if the trajectory has no lateral forces."""
     if "lateral1_N" not in trajectory.extras:
         return math.nan
     shares = []
+    rows = [(key, mu / friction) for key, friction in zip(("torsion", "rolling"), rotational_m,
+                                                           strict=True) if friction > 0.0]
     for side, normal in (("1", trajectory.N1), ("2", trajectory.N2)):
         friction = np.hypot(getattr(trajectory, f"F{side}"), trajectory.extras[f"lateral{side}_N"])
+        for key, scale in rows:
+            friction = np.hypot(friction, scale * trajectory.extras[f"{key}{side}_N_m"])
         with np.errstate(divide="ignore", invalid="ignore"):
             shares.append(np.max(np.where(normal > 0, friction / (mu * normal), np.inf)))
     return float(max(shares))
@@ -519,7 +602,7 @@ def _reference_steps(
     aligned = reference
     model = _model_of(scenario)
     prediction = _predicted_final_position(scenario, model)
-    for name, stage, trajectory in _stage_runs(scenario):
+    for name, stage, trajectory, inside in _stage_runs(scenario):
         if trajectory is None:  # a cone step inside the cone: the same law, nothing moves
             steps.append(_step(name, np.zeros(2), np.zeros(2), mujoco.final_position_m
                                - aligned.final_position_m, mujoco.theta[-1] - aligned.theta[-1],
@@ -529,7 +612,7 @@ def _reference_steps(
         if name == "reference solver":  # the reference's own estimate of its solver error
             converged = reference_convergence.converged.final_position_m
             predicted = converged - reference.final_position_m
-        elif name in UNPREDICTED:
+        elif name in UNPREDICTED or (name in ROTATIONAL_STEPS and not inside):
             predicted = None
         elif stage_model != model:
             later = _predicted_final_position(stage, stage_model)

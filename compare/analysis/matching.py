@@ -15,8 +15,9 @@ from ddxval.mjcf.support import roll_heave_1_N, roll_transfer, settled_start_m, 
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options
+from ddxval.rotational_friction import RotationalRow, contact_frictions_m, rotational_row
 from ddxval.scenario import Scenario
-from ddxval.soft_contact import SoftConstraint, WheelSupport, sink_lag_s
+from ddxval.soft_contact import SoftConstraint, WheelSupport, sink_lag_s, soft_contact
 
 
 def twin_constraint(scenario: Scenario) -> SoftConstraint:
@@ -46,6 +47,27 @@ def twin_sink_lag_s(scenario: Scenario) -> float:
     if support is None:
         return 0.0
     return sink_lag_s(scenario.parameters, twin_constraint(scenario), support)
+
+
+def twin_rotational_friction_m(scenario: Scenario) -> tuple[float, float]:
+    """(mu_s, mu_r): the torsional and rolling friction of the twin's wheel contacts as MuJoCo
+    uses them (``ddxval.rotational_friction.contact_frictions_m``: 0 where its condim has no
+    such row)."""
+    options = mujoco_options(scenario)
+    return contact_frictions_m(options.condim, options.torsional_friction_m,
+                               options.rolling_friction_m)  # fmt: skip
+
+
+def twin_rotational_rows(scenario: Scenario) -> tuple[RotationalRow | None, RotationalRow | None]:
+    """The planar twin's torsional and rolling rows of a wheel at its rest load m g / 2
+    (``ddxval.rotational_friction.rotational_row``), None where its condim has no such row."""
+    p = scenario.parameters
+    contact = soft_contact(p, twin_constraint(scenario))
+    return tuple(  # type: ignore[return-value]
+        rotational_row(contact, friction, p.friction_coefficient, p.wheel_normal_load_N)
+        if friction > 0.0 else None
+        for friction in twin_rotational_friction_m(scenario)
+    )  # fmt: skip
 
 
 def twin_settled_start_m(scenario: Scenario) -> float:
