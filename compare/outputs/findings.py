@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ddxval.compare.analysis.budget import Budget
+from ddxval.compare.analysis.budget import ROTATIONAL_STEPS, Budget
+from ddxval.compare.analysis.matching import twin_rotational_rows
 from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
@@ -157,6 +158,52 @@ def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
     return sentences
 
 
+ROTATIONAL_MOTIONS: dict[str, tuple[str, str, str]] = {
+    "torsional friction": ("torsion", "turning about the floor's normal, the chassis' yaw rate",
+                           "yaw rate"),
+    "rolling friction": ("rolling", "spin about its axle", "wheel speed"),
+}
+"""Per rotational budget step: its torques' extras key, what the row resists, and its rate."""
+
+
+def rotational_friction_findings(item: ScenarioResult) -> list[str]:
+    """What the twin's torsional and rolling friction do to the robot, one sentence per budget
+    step of theirs: the row's damper (B/R_j per wheel), its cap mu_j N and the rate above which
+    it reaches it alone, the rate and torque the aligned reference reaches, the share of sliding
+    friction mu N the torque leaves the wheel (the elliptic cone, (f_t / mu)^2 + (tau / mu_j)^2
+    <= N^2), and the step's shift of the final position."""
+    budget = item.budget
+    if budget is None:
+        return []
+    rows = dict(zip(ROTATIONAL_STEPS, twin_rotational_rows(item.scenario), strict=True))
+    aligned = budget.aligned
+    sentences = []
+    for step in budget.steps:
+        row = rows.get(step.name)
+        key, motion, rate_name = ROTATIONAL_MOTIONS.get(step.name, ("", "", ""))
+        if row is None or f"{key}1_N_m" not in aligned.extras:
+            continue
+        rates = [aligned.theta_dot] if key == "torsion" else [aligned.w1, aligned.w2]
+        rate = max(float(np.max(np.abs(r))) for r in rates)
+        shares = np.concatenate([np.abs(aligned.extras[f"{key}{side}_N_m"])
+                                 / (row.friction_m * normal)
+                                 for side, normal in (("1", aligned.N1), ("2", aligned.N2))])
+        peak = float(np.max(shares))
+        left = math.sqrt(max(0.0, 1.0 - peak * peak))
+        symbol = "mu_s" if key == "torsion" else "mu_r"
+        sentences.append(
+            f"{item.scenario.name}: MuJoCo's {step.name} ({symbol} = {row.friction_m:g} m) "
+            f"resists each wheel's {motion}, as a damper of {row.damping_N_m_s:.3g} N m s/rad "
+            f"(B/R_j, R_j = R_f mu^2 / {symbol}^2) up to {symbol} N = "
+            f"{row.torque_cap_N_m:.3g} N m at rest, which it reaches alone above "
+            f"{row.saturation_rate_rad_s:.3g} rad/s; here the {rate_name} reaches "
+            f"{rate:.3g} rad/s and the torque {peak:.0%} of its cap, leaving the wheel "
+            f"{left:.0%} of its sliding friction mu N at least: the final position moves by "
+            f"{format_length(step.modelled_m)}."
+        )
+    return sentences
+
+
 FINAL = "position_error_final_m"
 STANDS_APART_RATIO = 2.0
 """Of three simulators, one stands apart when the other two end closer to each other than
@@ -286,6 +333,7 @@ def budget_sentence(budget: Budget) -> str:
 def findings(result: SuiteResult) -> list[str]:
     """Every finding of the run, budgets first."""
     sentences = [budget_sentence(i.budget) for i in result.scenarios if i.budget is not None]
+    sentences += [s for item in result.scenarios for s in rotational_friction_findings(item)]
     sentences += baseline_findings(result)
     sentences += group_findings(result)
     sentences += pair_findings(result)

@@ -65,7 +65,7 @@ Aside = TypeVar("Aside")
 
 SHOWN_OPTIONS: dict[str, tuple[str, ...]] = {
     "reference": ("contact_law", "method", "rtol"),
-    "mujoco": ("variant", "integrator", "timestep_s"),
+    "mujoco": ("variant", "integrator", "timestep_s", "condim"),
 }
 """The options that tell runs apart, per simulator, in the scenario table (all for others)."""
 
