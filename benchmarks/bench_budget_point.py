@@ -6,9 +6,12 @@ configured and at the budget's tolerances, the reference once per budget stage
 MuJoCo at dt, dt/2, dt/4 solved to round-off (dt/8 as well where a wheel leaves the floor, and
 finer while the estimate is uncertain: ``ddxval.mjcf.simulator``). This times each of those
 runs one after the other on one core, for a 10 s point inside the friction cone and two where
-the wheels slide, then the point as the suite runs it (``run_suite``: both simulators on
-threads side by side), and prints the shares. Issue 14's target: a budgeted 10 s point in at
-most 1 s of wall time.
+the wheels slide, and for a twin of condim 6 (MuJoCo's torsional and rolling friction at its
+defaults: the budget's torsional and rolling friction steps) on a slow turn inside the cone and
+on the 10/15 V turn, where both rows reach the cone, then the point as the suite runs it
+(``run_suite``: both simulators on threads side by side), and prints the shares. Issue 14's
+target: a budgeted 10 s point in at most 1 s of wall time (condim 6: 1 s inside the cone, 3 s
+outside it).
 
     python benchmarks/bench_budget_point.py [--duration 10]
 """
@@ -20,22 +23,27 @@ import dataclasses
 import time
 from collections.abc import Callable
 
-from ddxval.compare.analysis.budget import budget_stages, clear_caches
+from ddxval.compare.analysis.budget import ROTATIONAL_STEPS, budget_stages, clear_caches
 from ddxval.compare.cli import process_settings
 from ddxval.compare.inputs.scenario_file import builtin_scenario
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import REFERENCE, TWIN, registered
+from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import simulate
 from ddxval.mjcf.simulator import SIMULATOR as MUJOCO
-from ddxval.reference.simulator import simulate_reference
+from ddxval.reference.options import CONE_EFFECTS
+from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
 from ddxval.voltage import Constant
 
 CASES = {
-    "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6),
-    "skid (-15/7.5 V, mu 0.1)": (-15.0, 7.5, 0.1),
-    "spin (-15/15 V, mu 0.05)": (-15.0, 15.0, 0.05),
+    "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, 3),
+    "skid (-15/7.5 V, mu 0.1)": (-15.0, 7.5, 0.1, 3),
+    "spin (-15/15 V, mu 0.05)": (-15.0, 15.0, 0.05, 3),
+    "condim 6 inside the cone (8/8.5 V, mu 0.6)": (8.0, 8.5, 0.6, 6),
+    "condim 6 on the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, 6),
 }
+"""Voltages (V), mu and the twin's condim of each point."""
 
 
 def _timed(call: Callable[[], object]) -> tuple[object, float]:
@@ -44,13 +52,15 @@ def _timed(call: Callable[[], object]) -> tuple[object, float]:
     return value, time.perf_counter() - start
 
 
-def _point(left_V: float, right_V: float, mu: float, duration_s: float) -> Scenario:
+def _point(left_V: float, right_V: float, mu: float, condim: int,
+           duration_s: float) -> Scenario:  # fmt: skip
     base = builtin_scenario("coulomb_10_15")
-    return dataclasses.replace(
+    point = dataclasses.replace(
         base, name="bench", duration_s=duration_s, budget="report",
         left_voltage=Constant(left_V), right_voltage=Constant(right_V),
         parameters=base.parameters.replace(friction_coefficient=mu),
     )  # fmt: skip
+    return point.with_options("mujoco", MujocoOptions(condim=condim))
 
 
 def _parts(scenario: Scenario) -> dict[str, float]:
@@ -64,6 +74,12 @@ def _parts(scenario: Scenario) -> dict[str, float]:
     _, seconds["reference as configured"] = _timed(lambda: simulate_reference(scenario))
     for name, stage in budget_stages(scenario):
         _, seconds[f"reference stage: {name}"] = _timed(lambda s=stage: simulate_reference(s))
+        if name in ROTATIONAL_STEPS:  # inside the cone the budget takes its linear law's run
+            options = reference_options(stage)
+            linear = stage.with_options(REFERENCE, dataclasses.replace(options, soft_effects=tuple(
+                e for e in options.soft_effects if e not in CONE_EFFECTS)))  # fmt: skip
+            run = _timed(lambda s=linear: simulate_reference(s))
+            seconds[f"  {name}: its linear law instead"] = run[1]
     return seconds
 
 
@@ -73,8 +89,8 @@ def main() -> None:
     args = parser.parse_args()
     process_settings()  # as the ddxval command runs: BLAS on one thread, MuJoCo quiet
     simulators = [registered()[REFERENCE], registered()[TWIN]]
-    for label, (left, right, mu) in CASES.items():
-        scenario = _point(left, right, mu, args.duration)
+    for label, (left, right, mu, condim) in CASES.items():
+        scenario = _point(left, right, mu, condim, args.duration)
         parts = _parts(scenario)
         clear_caches()
         result, wall = _timed(lambda s=scenario: run_suite([s], simulators=simulators))

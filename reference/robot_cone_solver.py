@@ -211,20 +211,25 @@ def zone_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...
 
 def rotational_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...], ...]:
     """``zone_hessian`` of a contact with its scaled rotational rows (5 x 5, the bottom or
-    middle zone): the condim-3 blocks with j = jar_t / t of four components."""
+    middle zone): the condim-3 blocks with j = jar_t / t of four components (written out: built
+    for every contact at every Newton step)."""
     if c.zone == BOTTOM:
         dn, dt = p.d_normal, p.d_tangent
-        return tuple(tuple((dn if k == 0 else dt) if k == i else 0.0 for k in range(5))
-                     for i in range(5))  # fmt: skip
+        return ((dn, 0.0, 0.0, 0.0, 0.0), (0.0, dt, 0.0, 0.0, 0.0), (0.0, 0.0, dt, 0.0, 0.0),
+                (0.0, 0.0, 0.0, dt, 0.0), (0.0, 0.0, 0.0, 0.0, dt))  # fmt: skip
     cm = p.d_normal / (1.0 + p.mu * p.mu)
-    j = [x / c.t for x in c.jar[1:]]
-    along = cm * p.mu_f * p.mu_f  # on j j^T
+    _, j1, j2, j3, j4 = c.jar
+    j1, j2, j3, j4 = j1 / c.t, j2 / c.t, j3 / c.t, j4 / c.t
     across = -cm * c.e * p.mu_f / c.t  # on I - j j^T
-    rows = [(cm, *(-cm * p.mu_f * x for x in j))]
-    for a, ja in enumerate(j):
-        rows.append((-cm * p.mu_f * ja, *((along - across) * ja * jb + (across if a == b else 0.0)
-                                          for b, jb in enumerate(j))))  # fmt: skip
-    return tuple(rows)
+    d = cm * p.mu_f * p.mu_f - across  # on j j^T: along - across
+    k = -cm * p.mu_f
+    return (
+        (cm, k * j1, k * j2, k * j3, k * j4),
+        (k * j1, d * j1 * j1 + across, d * j1 * j2, d * j1 * j3, d * j1 * j4),
+        (k * j2, d * j2 * j1, d * j2 * j2 + across, d * j2 * j3, d * j2 * j4),
+        (k * j3, d * j3 * j1, d * j3 * j2, d * j3 * j3 + across, d * j3 * j4),
+        (k * j4, d * j4 * j1, d * j4 * j2, d * j4 * j3, d * j4 * j4 + across),
+    )
 
 
 def newton_step(contacts: tuple[ContactState, ContactState], gradient: Vector,
@@ -293,11 +298,11 @@ def _rotational_coupling(block: tuple[tuple[float, ...], ...], inertia: float, s
     H_ww = J + rho^2 B_ff - 2 rho l_r B_fr + l_r^2 B_rr and H_wq = (v_f, v_l, v_n nz,
     v_f sl + v_s l_s) on (a_f, a_l, a_z, omega') (the torsional row l_s e_yaw)."""
     rho, roll, spin = p.rho_m, p.roll_lever_m, p.spin_lever_m
-    forward, rolling = block[1], block[4]
-    v = [-rho * bf + roll * br for bf, br in zip(forward, rolling, strict=True)]
-    wheel = inertia + rho * rho * forward[1] - 2.0 * rho * roll * forward[4] \
-        + roll * roll * rolling[4]
-    return wheel, [v[1], v[2], v[0] * nz, v[1] * sl + v[3] * spin]
+    (fn, ff, fl, fs, fr), (rn, rf, rl, rs, rr) = block[1], block[4]
+    v_f = -rho * ff + roll * rf
+    wheel = inertia + rho * rho * ff - 2.0 * rho * roll * fr + roll * roll * rr
+    return wheel, [v_f, -rho * fl + roll * rl, (-rho * fn + roll * rn) * nz,
+                   v_f * sl + (-rho * fs + roll * rs) * spin]  # fmt: skip
 
 
 def cholesky_solve_4(h: list[Vector], b: Vector) -> Vector:
