@@ -329,8 +329,9 @@ def test_the_budget_takes_the_rows_the_twins_condim_has() -> None:
     for other in (MujocoOptions(variant="free", condim=4), MujocoOptions(cone="pyramidal",
                                                                          condim=6),
                   MujocoOptions(wheel_geometry="cylinder", condim=4)):  # fmt: skip
-        assert any(s.startswith("mujoco.condim") for s in unexplained_settings(
-            base.with_options("mujoco", other)))  # fmt: skip
+        elsewhere = base.with_options("mujoco", other)
+        assert any(s.startswith("mujoco.condim") for s in unexplained_settings(elsewhere))
+        assert "torsional friction" not in {name for name, _ in budget_stages(elsewhere)}
     # a reference that already has the twin's rows takes no step for them
     taken = base.with_options("reference", ReferenceOptions(
         contact_law="soft", torsional_friction_m=0.005, rolling_friction_m=1e-4))  # fmt: skip

@@ -326,16 +326,24 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     """The twin's settings of ``scenario`` that no budget step models yet, each as
     ``mujoco.<option> = <value>``: the budget leaves their effect in its residual."""
     options = mujoco_options(scenario)
-    rows_modelled = (options.variant == "planar" and options.cone == "elliptic"
-                     and options.wheel_geometry == "sphere")  # fmt: skip
     unmodelled = {
         "cone": options.cone != "elliptic",
         "wheel_geometry": options.wheel_geometry != "sphere",
-        "condim": options.condim != 3 and not rows_modelled,
+        "condim": options.condim != 3 and not rotational_rows_modelled(scenario),
         "noslip_iterations": options.noslip_iterations != 0,
     }
     return tuple(f"mujoco.{name} = {getattr(options, name)!r}"
                  for name, unmodelled_here in unmodelled.items() if unmodelled_here)  # fmt: skip
+
+
+def rotational_rows_modelled(scenario: Scenario) -> bool:
+    """Whether the budget's torsional and rolling friction steps model the twin's rows: those
+    of the planar twin's sphere wheels in MuJoCo's elliptic cone (``ddxval.rotational_friction``
+    derives them there; a free chassis, a pyramidal cone or a wheel touching at two points has
+    rows of other Jacobians and regularisers)."""
+    options = mujoco_options(scenario)
+    return (options.variant == "planar" and options.cone == "elliptic"
+            and options.wheel_geometry == "sphere")  # fmt: skip
 
 
 CAUSE_SHARE = 0.5
@@ -393,7 +401,7 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     cone = any(e in CONE_EFFECTS for e in effects)
     if support is not None and options.wheel_support is None and not cone:
         stages += _free_stages(scenario, tight, effects)
-    if support is None:
+    if rotational_rows_modelled(scenario):
         stages += _rotational_stages(scenario, stages[-1][1])
     return stages
 
