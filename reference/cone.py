@@ -311,9 +311,9 @@ class ConeModel:
         f1 = -g * (a_f - arm * yaw - h1)
         f2 = -g * (a_f + arm * yaw - h2)
         a = [a_f, a_l, a_z, yaw, free1 - rho * f1 / jw, free2 - rho * f2 / jw]
-        cap = p.friction_coefficient * f_n
         if self.law.rotational:
             return self._inside_with_rows(a, (f_n, f1, f2, f_l), dt, (omega, w1, w2))
+        cap = p.friction_coefficient * f_n
         if f_n <= 0.0 or math.hypot(f1, f_l) > cap or math.hypot(f2, f_l) > cap:
             return None
         self.previous = a

@@ -341,5 +341,8 @@ def test_the_twins_torsional_and_rolling_friction_are_budget_steps(suite: SuiteR
                     if s.startswith("condim6_10_15: MuJoCo's torsional friction")]  # fmt: skip
     shift = {s.name: s for s in named["condim6_10_15"].budget.steps}["torsional friction"]
     assert "0.338 N m s/rad" in torsional and "mu_s N = 0.123 N m" in torsional
-    assert torsional.endswith(f"moves by {format_length(shift.modelled_m)}.")
+    assert torsional.endswith(f"final position by {format_length(shift.modelled_m)}.")
+    assert "rad less by the end" in torsional  # it brakes the turn
+    # on the cone the torques' share of the projection carries load: the wheels sink less
+    assert any(s.startswith("condim6_10_15: on the cone") for s in sentences)
     assert any(s.startswith("condim6_slow_turn: MuJoCo's rolling friction") for s in sentences)

@@ -35,17 +35,18 @@ dt -> 0:
    twin): the reference moved to where the twin settled, pitched, before the run;
 7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
-   ``torsional friction`` (a planar twin of condim 4 or 6): each wheel's torsional row
-   (``ddxval.rotational_friction``), a damper on the yaw rate sharing the elliptic cone with the
-   wheel's sliding friction; ``rolling friction`` (condim 6): each wheel's rolling row, a damper
-   on its spin in the same cone. Each is the cone law with the row, or, where the run before it
-   and its linear law (the row a damper, ``reference.robot``) both stay inside the cone
-   (``CONE_MARGIN``), that linear law, which the cone law equals there and ``predict`` solves;
-9. ``MuJoCo solver stopping``: the twin as run (its solver stopping a step before its problem
+9. ``torsional friction`` (a planar twin of condim 4 or 6 on sphere wheels, elliptic cone): each
+   wheel's torsional row (``ddxval.rotational_friction``), a damper on the yaw rate sharing the
+   elliptic cone with the wheel's sliding friction; ``rolling friction`` (condim 6): each
+   wheel's rolling row, a damper on its spin in the same cone. Each is the cone law with the
+   row, or, where the run before it and its linear law (the row a damper, ``reference.robot``)
+   both stay inside the cone (``CONE_MARGIN``), that linear law, which the cone law equals
+   there and ``predict`` solves;
+10. ``MuJoCo solver stopping``: the twin as run (its solver stopping a step before its problem
    is solved: Newton at ``opt.tolerance``, any solver at its iteration caps, CG or PGS where
    they converge slowly) -> the twin with every step's problem solved exactly
    (``mjcf.simulator.exact_solver``, which it runs for its estimate), at the same timestep;
-10. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
+11. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
    limit.
 
 A step the reference already takes (a soft law with that effect) is left out. A twin setting
@@ -522,10 +523,8 @@ def prepare_budget(scenario: Scenario) -> None:
         _predicted_final_position(scenario, model)
         for name, stage, run, inside in _stage_runs(scenario):
             stage_model = _model_of(stage)
-            predicted = name not in ROTATIONAL_STEPS or inside
-            if run is not None and name != "reference solver" and stage_model != model and (
-                predicted
-            ):
+            predicted = name != "reference solver" and (name not in ROTATIONAL_STEPS or inside)
+            if run is not None and predicted and stage_model != model:
                 _predicted_final_position(stage, stage_model)
                 model = stage_model
 

@@ -17,12 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ddxval.compare.analysis.budget import ROTATIONAL_STEPS, Budget
-from ddxval.compare.analysis.matching import twin_rotational_rows
+from ddxval.compare.analysis.matching import twin_constraint, twin_rotational_rows
 from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import PairComparison, ScenarioResult, SuiteResult, verdict
 from ddxval.scenario import Scenario
+from ddxval.soft_contact import soft_contact
 from ddxval.trajectory import Trajectory
 
 STUDY_KEYS = ("name", "description", "budget", "group", "baseline", "paper_figures")
@@ -171,37 +172,52 @@ def rotational_friction_findings(item: ScenarioResult) -> list[str]:
     step of theirs: the row's damper (B/R_j per wheel), its cap mu_j N and the rate above which
     it reaches it alone, the rate and torque the aligned reference reaches, the share of sliding
     friction mu N the torque leaves the wheel (the elliptic cone, (f_t / mu)^2 + (tau / mu_j)^2
-    <= N^2), and the step's shift of the final position."""
+    <= N^2), the heading and the final position the step moves; and where the rows' torques
+    reach the cone, how much less the wheels sink (its projection raises f_n with them)."""
     budget = item.budget
     if budget is None:
         return []
     rows = dict(zip(ROTATIONAL_STEPS, twin_rotational_rows(item.scenario), strict=True))
-    aligned = budget.aligned
+    aligned, name = budget.aligned, item.scenario.name
     sentences = []
-    for step in budget.steps:
+    for before, step in itertools.pairwise(budget.steps):
         row = rows.get(step.name)
         key, motion, rate_name = ROTATIONAL_MOTIONS.get(step.name, ("", "", ""))
         if row is None or f"{key}1_N_m" not in aligned.extras:
             continue
         rates = [aligned.theta_dot] if key == "torsion" else [aligned.w1, aligned.w2]
         rate = max(float(np.max(np.abs(r))) for r in rates)
-        shares = np.concatenate([np.abs(aligned.extras[f"{key}{side}_N_m"])
-                                 / (row.friction_m * normal)
-                                 for side, normal in (("1", aligned.N1), ("2", aligned.N2))])
-        peak = float(np.max(shares))
+        peak = max(float(np.max(np.abs(aligned.extras[f"{key}{side}_N_m"])
+                                / (row.friction_m * getattr(aligned, f"N{side}"))))
+                   for side in ("1", "2"))  # fmt: skip
         left = math.sqrt(max(0.0, 1.0 - peak * peak))
+        # the reference's own heading at the end moves by the fall of MuJoCo's lead over it
+        turned = (before.heading_gap_rad - step.heading_gap_rad + math.pi) % (2 * math.pi) - math.pi
         symbol = "mu_s" if key == "torsion" else "mu_r"
         sentences.append(
-            f"{item.scenario.name}: MuJoCo's {step.name} ({symbol} = {row.friction_m:g} m) "
-            f"resists each wheel's {motion}, as a damper of {row.damping_N_m_s:.3g} N m s/rad "
-            f"(B/R_j, R_j = R_f mu^2 / {symbol}^2) up to {symbol} N = "
-            f"{row.torque_cap_N_m:.3g} N m at rest, which it reaches alone above "
-            f"{row.saturation_rate_rad_s:.3g} rad/s; here the {rate_name} reaches "
-            f"{rate:.3g} rad/s and the torque {peak:.0%} of its cap, leaving the wheel "
-            f"{left:.0%} of its sliding friction mu N at least: the final position moves by "
-            f"{format_length(step.modelled_m)}."
+            f"{name}: MuJoCo's {step.name} ({symbol} = {row.friction_m:g} m) resists each "
+            f"wheel's {motion}, as a damper of {row.damping_N_m_s:.3g} N m s/rad (B/R_j, R_j = "
+            f"R_f mu^2 / {symbol}^2) up to {symbol} N = {row.torque_cap_N_m:.3g} N m at rest, "
+            f"which it reaches alone above {row.saturation_rate_rad_s:.3g} rad/s; here the "
+            f"{rate_name} reaches {rate:.3g} rad/s and its torque up to {peak:.0%} of that "
+            f"cap, leaving the wheel at least {left:.0%} of its sliding friction mu N: it turns "
+            f"the robot {abs(turned):.3g} rad {'less' if turned < 0 else 'more'} by the end and "
+            f"moves its final position by {format_length(step.modelled_m)}."
+        )
+    rest = soft_contact(item.scenario.parameters, twin_constraint(item.scenario)).sink_m
+    sink = float(np.min(aligned.extras.get("sink1_m", [rest])))
+    if sentences and sink < SINK_CHANGE * rest:
+        sentences.append(
+            f"{name}: on the cone the rows' torques raise each wheel's normal force with them "
+            f"(the cone's projection), so the wheels sink as little as {format_length(sink, 3)} "
+            f"instead of {format_length(rest, 3)} at rest and roll on a radius up to "
+            f"{format_length(0.5 * (rest - sink), 3)} larger."
         )
     return sentences
+
+
+SINK_CHANGE = 0.9
+"""The sink a budget's rows leave below this share of the rest sink is worth a sentence."""
 
 
 FINAL = "position_error_final_m"
