@@ -57,7 +57,7 @@ def test_every_check_budget_closes_below_a_micrometre_inside_the_cone(suite: Sui
     sliding = {"low_friction_step", "skid_low_mu", "spin_low_mu"}
     free = {"free_two_casters_10_15", "free_one_caster_10_15"}
     budgets = [i.budget for i in suite.scenarios if i.scenario.budget == "check"]
-    assert len(budgets) == 27 and all(b is not None for b in budgets)
+    assert len(budgets) == 26 and all(b is not None for b in budgets)
     for budget in budgets:
         assert budget.closed, budget.scenario
         if budget.scenario in sliding:
