@@ -110,10 +110,8 @@ PARAMETER_FIELDS: dict[str, str] = {
 }
 SOFT_PARAMETERS = ("rho", "c", "m_c")
 """The soft law's coefficients: lever arm, creep damping, contact mass (``parameter_values``)."""
-ROTATIONAL_ROWS: dict[str, tuple[str, str]] = {"spin": ("l_s", "chassis.1_theta"),
-                                               "roll": ("l_r", "1_w")}  # fmt: skip
-"""A wheel's rotational rows: row name -> (its lever's parameter, the junction whose flow is its
-J nu: the chassis' yaw rate; the wheel's spin, in the wheel's part)."""
+ROTATIONAL_ROWS: dict[str, str] = {"spin": "l_s", "roll": "l_r"}
+"""A wheel's rotational rows, torsional and rolling: row name -> its lever's parameter."""
 SIDES: dict[str, str] = {"1": "left", "2": "right"}
 """Wheel index (the paper's) -> the name of its motor-and-wheel part."""
 CHASSIS = "chassis"
@@ -459,13 +457,14 @@ def _rotational_rows(g: BondGraph, structure: GraphStructure, creep: Expr,
     I:m_c; the bond into the TF is named <row><side> (its effort the torque the row takes)."""
     wanted = {"spin": structure.torsional_rows, "roll": structure.rolling_rows}
     inertia = "contact_inertia" in structure.graph_effects
-    for row, (lever, junction) in ROTATIONAL_ROWS.items():
+    for row, lever in ROTATIONAL_ROWS.items():
         if not wanted[row]:
             continue
         modulus = g.param(lever, 1.0)
         for side, part in SIDES.items():
             name = f"{row}{side}"
-            source = junction if junction.startswith(f"{CHASSIS}.") else f"{part}.{junction}"
+            # J nu: the chassis' yaw rate (torsional), the wheel's spin (rolling)
+            source = f"{CHASSIS}.1_theta" if row == "spin" else f"{part}.1_w"
             g.add(TF(f"TF_{name}", modulus), OneJunction(f"1_{name}"), R(f"S_{name}", creep))
             g.bond(source, f"TF_{name}", name=name)
             g.bond(f"TF_{name}", f"1_{name}")
