@@ -7,9 +7,11 @@ MuJoCo at dt, dt/2, dt/4 solved to round-off (dt/8 as well where a wheel leaves 
 finer while the estimate is uncertain: ``ddxval.mjcf.simulator``). This times each of those
 runs one after the other on one core, for a 10 s point inside the friction cone and two where
 the wheels slide, two on cylinder wheels (inside the cone, and turning with their scrub's points
-on it), then the point as the suite runs it (``run_suite``: both simulators on
-threads side by side), and prints the shares. Issue 14's target: a budgeted 10 s point in at
-most 1 s of wall time.
+on it), two on a twin of condim 6 (MuJoCo's torsional and rolling friction at its defaults: the
+budget's torsional and rolling friction steps) on a slow turn inside the cone and on the 10/15 V
+turn, where both rows reach the cone, then the point as the suite runs it (``run_suite``: both
+simulators on threads side by side), and prints the shares. The target: a budgeted 10 s point in
+at most 1 s of wall time inside the cone, 3 s outside it.
 
     python benchmarks/bench_budget_point.py [--duration 10]
 """
@@ -22,6 +24,7 @@ import time
 from collections.abc import Callable
 
 from ddxval.compare.analysis.budget import (
+    ROTATIONAL_STEPS,
     SHAPE_STEPS,
     budget_stages,
     clear_caches,
@@ -34,19 +37,24 @@ from ddxval.compare.simulators import REFERENCE, TWIN, registered
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import simulate
 from ddxval.mjcf.simulator import SIMULATOR as MUJOCO
+from ddxval.reference.options import CONE_EFFECTS
 from ddxval.reference.robot import uses_cone_law
 from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
 from ddxval.voltage import Constant
 
 CASES = {
-    "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, "sphere"),
-    "skid (-15/7.5 V, mu 0.1)": (-15.0, 7.5, 0.1, "sphere"),
-    "spin (-15/15 V, mu 0.05)": (-15.0, 15.0, 0.05, "sphere"),
-    "cylinder wheels inside the cone (10/10.5 V, mu 0.6)": (10.0, 10.5, 0.6, "cylinder"),
-    "cylinder wheels' scrub on the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, "cylinder"),
+    "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, {}),
+    "skid (-15/7.5 V, mu 0.1)": (-15.0, 7.5, 0.1, {}),
+    "spin (-15/15 V, mu 0.05)": (-15.0, 15.0, 0.05, {}),
+    "cylinder wheels inside the cone (10/10.5 V, mu 0.6)": (10.0, 10.5, 0.6,
+                                                            {"wheel_geometry": "cylinder"}),
+    "cylinder wheels' scrub on the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6,
+                                                             {"wheel_geometry": "cylinder"}),
+    "condim 6 inside the cone (8/8.5 V, mu 0.6)": (8.0, 8.5, 0.6, {"condim": 6}),
+    "condim 6 on the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, {"condim": 6}),
 }
-"""label -> (U1 V, U2 V, mu, the twin's wheel geometry)."""
+"""label -> (U1 V, U2 V, mu, the twin's settings beside its defaults)."""
 
 
 def _timed(call: Callable[[], object]) -> tuple[object, float]:
@@ -55,14 +63,14 @@ def _timed(call: Callable[[], object]) -> tuple[object, float]:
     return value, time.perf_counter() - start
 
 
-def _point(left_V: float, right_V: float, mu: float, geometry: str,
+def _point(left_V: float, right_V: float, mu: float, settings: dict[str, object],
            duration_s: float) -> Scenario:  # fmt: skip
     base = builtin_scenario("coulomb_10_15")
     return dataclasses.replace(
         base, name="bench", duration_s=duration_s, budget="report",
         left_voltage=Constant(left_V), right_voltage=Constant(right_V),
         parameters=base.parameters.replace(friction_coefficient=mu),
-    ).with_options(MUJOCO.name, MujocoOptions(wheel_geometry=geometry))  # fmt: skip
+    ).with_options(MUJOCO.name, MujocoOptions(**settings))  # type: ignore[arg-type]
 
 
 def _parts(scenario: Scenario) -> dict[str, float]:
@@ -75,14 +83,20 @@ def _parts(scenario: Scenario) -> dict[str, float]:
     seconds["  levels: " + estimate.info["timesteps_s"]] = 0.0  # type: ignore[attr-defined]
     _, seconds["reference as configured"] = _timed(lambda: simulate_reference(scenario))
     for name, stage in budget_stages(scenario):
-        if name not in SHAPE_STEPS:
-            _, seconds[f"reference stage: {name}"] = _timed(lambda s=stage: simulate_reference(s))
+        if name in SHAPE_STEPS:
+            clear_caches()  # its linear run, and where a point reaches the cone its cone law's
+            _, seconds[f"reference stage: {name}"] = _timed(
+                lambda s=stage: simulate_reference(shape_stage_as_run(s)))  # fmt: skip
+            if uses_cone_law(reference_options(shape_stage_as_run(stage))):
+                seconds[f"  {name}: its points reach the cone, the cone law ran"] = 0.0
             continue
-        clear_caches()  # its linear run, and where a point reaches the cone its cone law's
-        _, seconds[f"reference stage: {name}"] = _timed(
-            lambda s=stage: simulate_reference(shape_stage_as_run(s)))  # fmt: skip
-        if uses_cone_law(reference_options(shape_stage_as_run(stage))):
-            seconds[f"  {name}: its points reach the cone, the cone law ran"] = 0.0
+        _, seconds[f"reference stage: {name}"] = _timed(lambda s=stage: simulate_reference(s))
+        if name in ROTATIONAL_STEPS:  # inside the cone the budget takes its linear law's run
+            options = reference_options(stage)
+            linear = stage.with_options(REFERENCE, dataclasses.replace(options, soft_effects=tuple(
+                e for e in options.soft_effects if e not in CONE_EFFECTS)))  # fmt: skip
+            run = _timed(lambda s=linear: simulate_reference(s))
+            seconds[f"  {name}: its linear law instead"] = run[1]
     return seconds
 
 
@@ -92,8 +106,8 @@ def main() -> None:
     args = parser.parse_args()
     process_settings()  # as the ddxval command runs: BLAS on one thread, MuJoCo quiet
     simulators = [registered()[REFERENCE], registered()[TWIN]]
-    for label, (left, right, mu, geometry) in CASES.items():
-        scenario = _point(left, right, mu, geometry, args.duration)
+    for label, (left, right, mu, settings) in CASES.items():
+        scenario = _point(left, right, mu, settings, args.duration)
         parts = _parts(scenario)
         clear_caches()
         result, wall = _timed(lambda s=scenario: run_suite([s], simulators=simulators))

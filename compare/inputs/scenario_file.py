@@ -42,6 +42,8 @@ onto ``ddxval.scenario.Scenario``::
     roll_lateral_force = false            # with the load-following creep: F_lat from the rows
     contact_offsets_m = [0.0]             # soft law: each wheel's contact points, offsets along
                                           #   the axle, m ([-0.01, 0.01]: a cylinder's two ends)
+    torsional_friction_m = 0.0            # soft law, planar: MuJoCo's torsional row (0: none)
+    rolling_friction_m = 0.0              # soft law, planar: MuJoCo's rolling row (0: none)
 
     [scenario.reference.soft]             # optional, soft law: the MuJoCo settings it reproduces
     solref = [0.02, 1.0]                  # default: those of this scenario's [scenario.mujoco]
