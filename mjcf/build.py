@@ -151,6 +151,7 @@ def build_spec(parameters: RobotParameters, options: MujocoOptions) -> mujoco.Mj
     spec.option.ls_iterations = options.ls_iterations
     spec.option.impratio = options.impratio
     spec.option.noslip_iterations = options.noslip_iterations
+    spec.option.noslip_tolerance = options.noslip_tolerance
     spec.option.tolerance = options.tolerance
     spec.option.gravity = [0.0, 0.0, -p.gravity_m_s2]
 

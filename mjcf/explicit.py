@@ -188,6 +188,7 @@ def _write_option(element: ET.Element, option: mujoco.MjOption) -> None:
         tolerance=option.tolerance,
         impratio=option.impratio,
         noslip_iterations=option.noslip_iterations,
+        noslip_tolerance=option.noslip_tolerance,
     )
 
 

@@ -53,7 +53,13 @@ class MujocoOptions:
         iterations: the solver's iteration cap (``mjOption.iterations``, default 100).
         ls_iterations: the line search's iteration cap of the Newton and CG solvers
             (``mjOption.ls_iterations``, default 50).
-        noslip_iterations: MuJoCo noslip solver iterations (0 disables it).
+        noslip_iterations: the cap on MuJoCo's noslip sweeps (0 disables it): after the main
+            solver, Gauss-Seidel sweeps over the contacts' friction rows with their regularisers
+            R set to 0, from the main solver's forces, so that the wheels' contact points do
+            not creep (``mjOption.noslip_iterations``).
+        noslip_tolerance: the noslip sweeps stop once one improves the friction rows' cost by
+            less than this (scaled as the main solver's; ``mjOption.noslip_tolerance``, MuJoCo's
+            default 1e-6).
         tolerance: MuJoCo's solver tolerance (``mjOption.tolerance``, its default 1e-8): the
             Newton solver stops early once a step's cost improves by less than this. 0 solves
             every step's constraint problem exactly (the error budget's runs; about 1.5x the
@@ -76,6 +82,7 @@ class MujocoOptions:
     iterations: int = 100
     ls_iterations: int = 50
     noslip_iterations: int = 0
+    noslip_tolerance: float = 1e-6
     tolerance: float = 1e-8
 
     def __post_init__(self) -> None:
@@ -88,12 +95,7 @@ class MujocoOptions:
         if self.condim not in CONDIMS or isinstance(self.condim, bool):
             raise ParameterError("condim", self.condim, "3, 4 or 6", where)
         for name in ("torsional_friction_m", "rolling_friction_m"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(name, value, "a finite number >= 0", where)
-            if not math.isfinite(value) or value < 0:
-                raise ParameterError(name, value, "a finite number >= 0", where)
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, _non_negative(where, name, getattr(self, name)))
         for name, least in (("iterations", 1), ("ls_iterations", 1), ("noslip_iterations", 0)):
             _check_count(where, name, getattr(self, name), least)
         if self.casters not in (1, 2) or isinstance(self.casters, bool):
@@ -107,17 +109,22 @@ class MujocoOptions:
             raise ParameterError("timestep_s", self.timestep_s, allowed, where)
         object.__setattr__(self, "solref", constraint.solref)
         object.__setattr__(self, "solimp", constraint.solimp)
-        tolerance = self.tolerance
-        if isinstance(tolerance, bool) or not isinstance(tolerance, (int, float)):
-            raise ParameterError("tolerance", tolerance, "a finite number >= 0", where)
-        if not math.isfinite(tolerance) or tolerance < 0:
-            raise ParameterError("tolerance", tolerance, "a finite number >= 0", where)
-        object.__setattr__(self, "tolerance", float(tolerance))
+        for name in ("tolerance", "noslip_tolerance"):
+            object.__setattr__(self, name, _non_negative(where, name, getattr(self, name)))
 
     @property
     def soft_constraint(self) -> SoftConstraint:
         """The wheel-floor contact's constraint settings, as MuJoCo reads them."""
         return SoftConstraint(self.solref, self.solimp, self.impratio, self.timestep_s)
+
+
+def _non_negative(where: str, name: str, value: object) -> float:
+    """A finite number >= 0 (not a bool) as a float, else ParameterError naming the field."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(name, value, "a finite number >= 0", where)
+    if not math.isfinite(value) or value < 0:
+        raise ParameterError(name, value, "a finite number >= 0", where)
+    return float(value)
 
 
 def _check_count(where: str, name: str, value: object, least: int) -> None:

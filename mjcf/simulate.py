@@ -137,6 +137,7 @@ def _info(plan: Plan, path: str, wall_s: float) -> dict[str, float | int | str]:
         "solver": o.solver,
         "iterations": o.iterations,
         "noslip_iterations": o.noslip_iterations,
+        "noslip_tolerance": o.noslip_tolerance,
         "integrator": o.integrator,
         "timestep_s": o.timestep_s,
         "steps": plan.n_steps,

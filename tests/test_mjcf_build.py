@@ -137,6 +137,7 @@ def test_options_are_applied() -> None:
     options = MujocoOptions(
         timestep_s=0.0005, integrator="rk4", solref=(0.01, 0.8),
         solimp=(0.8, 0.9, 0.002, 0.4, 3.0), impratio=2.0, noslip_iterations=3,
+        noslip_tolerance=1e-9,
     )  # fmt: skip
     model = build_model(P, options)
     assert model.opt.timestep == 0.0005
@@ -144,6 +145,7 @@ def test_options_are_applied() -> None:
     assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
     assert model.opt.impratio == 2.0
     assert model.opt.noslip_iterations == 3
+    assert model.opt.noslip_tolerance == 1e-9
     wheel = model.geom("wheel_left")
     np.testing.assert_allclose(wheel.solref, [0.01, 0.8])
     np.testing.assert_allclose(wheel.solimp, [0.8, 0.9, 0.002, 0.4, 3.0])
@@ -195,6 +197,7 @@ def test_wheel_shapes_touch_the_floor_where_their_geometry_says(geometry: str,
     ("cone", "round"), ("solver", "newton2"), ("wheel_geometry", "box"), ("condim", 5),
     ("condim", True), ("torsional_friction_m", -1e-3), ("rolling_friction_m", float("nan")),
     ("iterations", 0), ("ls_iterations", 2.5), ("noslip_iterations", -1),
+    ("noslip_tolerance", -1e-6), ("noslip_tolerance", float("inf")), ("noslip_tolerance", True),
 ])  # fmt: skip
 def test_bad_mujoco_settings_are_refused_naming_the_field(field: str, value: object) -> None:
     with pytest.raises(ParameterError, match=field):

@@ -213,7 +213,7 @@ OPTION_SETS = [
     MujocoOptions(variant="free", casters=2),
     MujocoOptions(variant="free", casters=1, wheel_geometry="cylinder", solref=SOLREF,
                   solimp=SOLIMP, timestep_s=TIMESTEP_S, impratio=IMPRATIO, integrator="rk4",
-                  noslip_iterations=3),
+                  noslip_iterations=3, noslip_tolerance=1e-9),
     MujocoOptions(cone="pyramidal", wheel_geometry="capsule", condim=6,
                   torsional_friction_m=0.02, rolling_friction_m=0.003, solver="pgs",
                   iterations=7, ls_iterations=3, integrator="euler", timestep_s=0.002),
@@ -242,7 +242,8 @@ def test_mujoco_loads_the_export_to_the_twins_model(options: MujocoOptions) -> N
         assert ours.shape == theirs.shape, name
         assert np.array_equal(ours, theirs, equal_nan=ours.dtype.kind == "f"), name
     for name in ("timestep", "gravity", "integrator", "cone", "impratio", "noslip_iterations",
-                 "solver", "iterations", "ls_iterations", "tolerance"):  # fmt: skip
+                 "noslip_tolerance", "solver", "iterations", "ls_iterations",
+                 "tolerance"):  # fmt: skip
         assert np.array_equal(getattr(twin.opt, name), getattr(loaded.opt, name)), name
 
 

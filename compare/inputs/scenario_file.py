@@ -63,7 +63,8 @@ onto ``ddxval.scenario.Scenario``::
     solver = "newton"                     # newton | cg | pgs
     iterations = 100                      # the solver's iteration cap
     ls_iterations = 50                    # its line search's cap (newton, cg)
-    noslip_iterations = 0
+    noslip_iterations = 0                 # noslip's sweeps over the friction rows (0: off)
+    noslip_tolerance = 1e-6               # they stop once a sweep improves less than this
     tolerance = 1e-8                      # Newton stops early below this; 0: exact
 
 A table named after any other registered simulator (``ddxval.compare.simulators``) holds that
