@@ -33,6 +33,15 @@ Two things keep that estimate honest where friction gives out:
   it), the twin's own run at dt included when it was run otherwise; the shift from the twin's
   solver settings to the exact solve at dt is reported (``solver_shift_x_m``, ``_y_m``), for the
   budget's "MuJoCo solver stopping" step.
+- MuJoCo's noslip sweeps (``noslip_iterations`` > 0) stop at ``noslip_tolerance`` (1e-6 by
+  default) or at their cap before the friction rows are hard: on a 10/15 V turn the stop comes
+  after 8 sweeps, each shrinking the longitudinal rows' error by (b/a)^2 = 0.66
+  (``ddxval.noslip.NoslipRows.sweep_contraction``), and leaves 0.32 mm of the final position at
+  10 s. So the exact levels also iterate the noslip to round-off (``exact_noslip``: sweeps to
+  ``EXACT_NOSLIP_TOLERANCE``), and the shift from the twin as run to the same twin with only
+  its noslip converged is reported (``noslip_shift_x_m``, ``_y_m``: one more run at dt where
+  the main solver is not exact either), for the budget's "noslip stopping" step; the solver
+  shift is then the rest, from that run to the exact solve.
 - When a wheel chatters on and off the floor, the error is no longer a smooth series in dt
   (observed orders drift from 1, to 0.8-0.9 or 1.05), and the size of the second-order term
   no longer bounds the estimate's error: on a skid at -15/7.5 V, mu = 0.1, the three-level
@@ -83,6 +92,15 @@ EXACT_ITERATIONS = 100
 most a few a step here) ..."""
 EXACT_LS_ITERATIONS = 50
 """... and of their line search (MuJoCo's default)."""
+EXACT_NOSLIP_TOLERANCE = 1e-20
+"""The noslip's tolerance in the exact solves: its sweeps go on until one improves the rows' cost
+by less than this. The cost being quadratic in the forces' error, that leaves them about 1e-9 of
+themselves from converged; on a 10/15 V turn (10 s) the final position is 3e-11 m from 1000
+sweeps a step at tolerance 0 and 1e-8 m from 1e-15, for 48 sweeps a step (median; in a skid at
+mu = 0.1 at most 253). Much lower, the improvements' round-off keeps the sweeps going to their
+cap (at 1e-30, 1000 sweeps on most steps of the turn)."""
+EXACT_NOSLIP_ITERATIONS = 1000
+"""The noslip's sweep cap in the exact solves, far above what ``EXACT_NOSLIP_TOLERANCE`` needs."""
 RICHARDSON_WEIGHTS = (1.0 / 3.0, -2.0, 8.0 / 3.0)
 """Weights of y(h), y(h/2), y(h/4) that cancel the h and h^2 error terms (they sum to 1)."""
 
@@ -101,22 +119,37 @@ def leading_error(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> n
 
 def exact_solver(options: MujocoOptions) -> MujocoOptions:
     """``options`` with every step's constraint problem solved to round-off: Newton at
-    ``EXACT_TOLERANCE``, its caps at least MuJoCo's defaults (module docstring)."""
-    return dataclasses.replace(
+    ``EXACT_TOLERANCE``, its caps at least MuJoCo's defaults, and a noslip the twin runs
+    iterated to round-off too (``exact_noslip``; module docstring)."""
+    return exact_noslip(dataclasses.replace(
         options,
         solver="newton",
         tolerance=EXACT_TOLERANCE,
         iterations=max(options.iterations, EXACT_ITERATIONS),
         ls_iterations=max(options.ls_iterations, EXACT_LS_ITERATIONS),
+    ))  # fmt: skip
+
+
+def exact_noslip(options: MujocoOptions) -> MujocoOptions:
+    """``options`` with its noslip (if on) swept to round-off: ``EXACT_NOSLIP_TOLERANCE``, at
+    least ``EXACT_NOSLIP_ITERATIONS`` sweeps; the main solver as it is."""
+    if options.noslip_iterations == 0:
+        return options
+    return dataclasses.replace(
+        options,
+        noslip_iterations=max(options.noslip_iterations, EXACT_NOSLIP_ITERATIONS),
+        noslip_tolerance=EXACT_NOSLIP_TOLERANCE,
     )
 
 
 def solves_exactly(options: MujocoOptions) -> bool:
     """Whether a twin with ``options`` already solves every step to round-off: Newton at
-    ``EXACT_TOLERANCE`` or below, with at least ``exact_solver``'s caps."""
+    ``EXACT_TOLERANCE`` or below, with at least ``exact_solver``'s caps, and its noslip (if on)
+    as ``exact_noslip`` runs it."""
     return (options.solver == "newton" and options.tolerance <= EXACT_TOLERANCE
             and options.iterations >= EXACT_ITERATIONS
-            and options.ls_iterations >= EXACT_LS_ITERATIONS)  # fmt: skip
+            and options.ls_iterations >= EXACT_LS_ITERATIONS
+            and exact_noslip(options) == options)  # fmt: skip
 
 
 def refined(scenario: Scenario, factor: int) -> Scenario:
@@ -149,13 +182,17 @@ def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Conv
     )
 
 
-def refined_estimate(levels: Sequence[Trajectory], twin: Trajectory) -> Convergence:
+def refined_estimate(levels: Sequence[Trajectory], twin: Trajectory,
+                     converged_noslip: Trajectory | None = None) -> Convergence:  # fmt: skip
     """The estimate from the finest three of ``levels`` (runs at dt, dt/2, dt/4, ... solved
-    exactly), with the whole refinement and the twin's solver shift in its info.
+    exactly), with the whole refinement and the twin's solver shift in its info (and, given
+    ``converged_noslip``, its noslip shift, the solver shift then counted from that run).
 
     Args:
         levels: the exact-solve runs at dt / 2^j, j = 0, 1, ..., at least three.
         twin: the twin's own run at dt, with its configured solver settings.
+        converged_noslip: for a twin with noslip, the same twin at dt with its noslip alone
+            swept to round-off (``exact_noslip``), or None without noslip.
     """
     estimate = richardson(*levels[-3:])
     uncertainty = estimate.uncertainty_m
@@ -166,7 +203,13 @@ def refined_estimate(levels: Sequence[Trajectory], twin: Trajectory) -> Converge
                                                          - coarser))  # fmt: skip
         uncertainty = max(uncertainty, drift["estimate_drift_m"])
     orders = [observed_order(*levels[j : j + 3]) for j in range(len(levels) - 2)]
-    shift = twin.final_position_m - levels[0].final_position_m
+    solved = twin if converged_noslip is None else converged_noslip
+    shift = solved.final_position_m - levels[0].final_position_m
+    noslip: dict[str, float] = {}
+    if converged_noslip is not None:
+        moved = twin.final_position_m - converged_noslip.final_position_m
+        noslip = {"noslip_shift_x_m": float(moved[0]), "noslip_shift_y_m": float(moved[1]),
+                  "noslip_shift_theta_rad": float(twin.theta[-1] - converged_noslip.theta[-1])}
     leading = leading_error(*levels[:3])
     info: dict[str, float | int | str] = {
         **estimate.info,
@@ -176,7 +219,8 @@ def refined_estimate(levels: Sequence[Trajectory], twin: Trajectory) -> Converge
         "leading_error_y_m": float(leading[1]),
         "solver_shift_x_m": float(shift[0]),
         "solver_shift_y_m": float(shift[1]),
-        "solver_shift_theta_rad": float(twin.theta[-1] - levels[0].theta[-1]),
+        "solver_shift_theta_rad": float(solved.theta[-1] - levels[0].theta[-1]),
+        **noslip,
         **drift,
     }
     finest = 2 ** (len(levels) - 1)
@@ -208,17 +252,23 @@ class MujocoSimulator(Simulator):
         exact = [_solved_exactly(s, t) for s, t in zip(scenarios, trajectories, strict=True)]
         finest = [CHATTER_REFINEMENT if _leaves_the_floor(t) else REFINEMENTS[-1]
                   for t in trajectories]  # fmt: skip
+        noslip = [_noslip_run(s) for s in scenarios]
         # Every level in one batch, so that its threads share out all the work at once.
         first = [(i, 1) for i, run in enumerate(exact) if run is None]
         first += [(i, f) for i in range(len(scenarios)) for f in _factors(finest[i])]
+        first += [(i, NOSLIP_RUN) for i, run in enumerate(noslip) if run is not None]
+        planned = [noslip[i] if f == NOSLIP_RUN else refined(scenarios[i], f) for i, f in first]
         runs: dict[tuple[int, int], Trajectory | Failure] = dict(
-            zip(first, simulate_batch([refined(scenarios[i], f) for i, f in first]), strict=True)
+            zip(first, simulate_batch(planned), strict=True)  # type: ignore[arg-type]
         )
         for i, run in enumerate(exact):
             if run is not None:
                 runs[i, 1] = run
+        converged = [_converged_noslip(runs, i, scenarios[i], trajectories[i])
+                     for i in range(len(scenarios))]  # fmt: skip
         while True:
-            estimates = [_estimate(runs, i, finest[i], trajectories[i]) for i in range(len(exact))]
+            estimates = [_estimate(runs, i, finest[i], trajectories[i], converged[i])
+                         for i in range(len(exact))]  # fmt: skip
             wanted = [i for i, e in enumerate(estimates)
                       if _needs_refinement(e) and finest[i] < MAX_REFINEMENT]  # fmt: skip
             if not wanted:
@@ -227,6 +277,37 @@ class MujocoSimulator(Simulator):
                 finest[i] *= 2
             finer = simulate_batch([refined(scenarios[i], finest[i]) for i in wanted])
             runs.update(((i, finest[i]), run) for i, run in zip(wanted, finer, strict=True))
+
+
+NOSLIP_RUN = 0
+"""The key (in place of a refinement factor) of a scenario's run at dt with only its noslip
+converged (``_noslip_run``)."""
+
+
+def _noslip_run(scenario: Scenario) -> Scenario | None:
+    """The twin at dt with its noslip alone swept to round-off (``exact_noslip``), where that
+    is neither the twin itself (no noslip, or already converged) nor its exact solve (a main
+    solver that already solves exactly); else None."""
+    options = mujoco_options(scenario)
+    converged = exact_noslip(options)
+    if converged == options or solves_exactly(converged):
+        return None
+    return scenario.with_options(NAME, converged)
+
+
+def _converged_noslip(
+    runs: dict[tuple[int, int], Trajectory | Failure], index: int, scenario: Scenario,
+    twin: Trajectory,
+) -> Trajectory | Failure | None:
+    """The twin at dt with its noslip converged (``refined_estimate``): its own run where
+    its noslip already converges, the exact solve where its main solver is exact, else the run
+    ``_noslip_run`` planned; None without noslip."""
+    options = mujoco_options(scenario)
+    if options.noslip_iterations == 0:
+        return None
+    if exact_noslip(options) == options:
+        return twin
+    return runs.get((index, NOSLIP_RUN), runs[index, 1])
 
 
 def _factors(finest: int) -> list[int]:
@@ -246,18 +327,20 @@ def _solved_exactly(scenario: Scenario, trajectory: Trajectory) -> Trajectory | 
 
 
 def _estimate(
-    runs: dict[tuple[int, int], Trajectory | Failure], index: int, finest: int, twin: Trajectory
+    runs: dict[tuple[int, int], Trajectory | Failure], index: int, finest: int, twin: Trajectory,
+    converged_noslip: Trajectory | Failure | None = None,
 ) -> Convergence | Failure:
-    """Scenario ``index``'s estimate from its levels dt ... dt/``finest`` run so far."""
+    """Scenario ``index``'s estimate from its levels dt ... dt/``finest`` run so far (and its
+    run with the noslip converged, ``_converged_noslip``)."""
     levels = []
     factor = 1
     while factor <= finest and (index, factor) in runs:
         levels.append(runs[index, factor])
         factor *= 2
-    failed = [run for run in levels if isinstance(run, Failure)]
+    failed = [run for run in [*levels, converged_noslip] if isinstance(run, Failure)]
     if failed:
         return failed[0]
-    return refined_estimate(levels, twin)  # type: ignore[arg-type]
+    return refined_estimate(levels, twin, converged_noslip)  # type: ignore[arg-type]
 
 
 def _needs_refinement(estimate: Convergence | Failure) -> bool:
