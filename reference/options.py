@@ -112,6 +112,12 @@ class ReferenceOptions:
             ahead). The graph's chassis then carries its lateral inertia at the centre of mass
             (``reference.robot.chassis``) and x, y are the centre of mass'; not with the cone
             law.
+        noslip: whether the soft law's friction rows are hard, as MuJoCo's noslip sweeps make
+            them once converged (``ddxval.noslip``): R_f = 0, so that every row holds
+            J qacc = -B J v (J-dot v omitted) and each contact point's sliding is a state,
+            d slip/dt = -B slip - u theta_dot, du/dt = -B u - v theta_dot, the rows' forces
+            whatever that needs (``reference.noslip_rows``; needs the soft law with side-slip and
+            contact inertia on the planar chassis, without the cone law's effects).
     """
 
     contact_law: ContactLaw = "paper"
@@ -133,6 +139,7 @@ class ReferenceOptions:
     roll_heave_1_N: float = 0.0
     pitch_arm_m: float = 0.0
     roll_lateral_force: bool = False
+    noslip: bool = False
 
     def __post_init__(self) -> None:
         where = "reference options"
@@ -159,6 +166,22 @@ class ReferenceOptions:
         self._check_roll(where)
         self._check_lag(where)
         self._check_offset(where)
+        self._check_noslip(where)
+
+    def _check_noslip(self, where: str) -> None:
+        """noslip only on the soft law with side-slip and contact inertia, without the cone law's
+        effects, on the planar chassis (no wheel support, centre of mass on the axle)."""
+        if not isinstance(self.noslip, bool):
+            raise ParameterError("noslip", self.noslip, "true or false", where)
+        if not self.noslip:
+            return
+        effects = set(self.soft_effects)
+        allowed = ("false unless contact_law = soft with side_slip and contact_inertia, "
+                   "without friction_cone, on the planar chassis")  # fmt: skip
+        if (self.contact_law != "soft" or not {"side_slip", "contact_inertia"} <= effects
+                or effects & set(CONE_EFFECTS) or self.wheel_support is not None
+                or self.cm_ahead_of_axle_m != 0.0):  # fmt: skip
+            raise ParameterError("noslip", self.noslip, allowed, where)
 
     def _check_lag(self, where: str) -> None:
         """A sink lag >= 0 only with a roll transfer; the lever's rate dropped, and the creep

@@ -67,6 +67,7 @@ from ddxval.reference.cone_field import (
     wheel_cone,
     wheel_cone_on_floor,
 )
+from ddxval.reference.noslip_rows import noslip_lateral, noslip_wheel
 from ddxval.reference.options import (
     CONE_EFFECTS,
     CONTACT_LAWS,
@@ -265,6 +266,9 @@ class GraphStructure:
             projection onto the cone ("cone"), its bottom zone alone ("bottom": every row a
             damper, inside the cone) or its top zone ("top": no force, the wheels off the
             floor, the flight mode of ``reference.cone``: free fall, free wheels).
+        noslip: the soft law's friction rows hard, as MuJoCo's converged noslip makes them
+            (``reference.noslip_rows``; needs side-slip and contact inertia on the planar
+            chassis).
     """
 
     contact_law: ContactLaw = "paper"
@@ -279,12 +283,19 @@ class GraphStructure:
     roll_heave: bool = False
     cone_field: bool = False
     zone: Zone = "cone"
+    noslip: bool = False
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
             raise ValueError(
                 f"contact_law = {self.contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}"
             )
+        if self.noslip and not (
+            {"side_slip", "contact_inertia"} <= set(self.graph_effects)
+            and replace(self, noslip=False) == GraphStructure("soft", self.soft_effects)
+        ):
+            raise ValueError("noslip needs the soft law with side_slip and contact_inertia on "
+                             "the planar chassis, without the cone field")  # fmt: skip
         if self.zone not in ZONES:
             raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
         if self.zone != "cone" and not self.normal_dynamics:
@@ -328,6 +339,7 @@ class GraphStructure:
             pitch_transfer=options.pitch_arm_m > 0.0,
             roll_lateral_force=options.roll_lateral_force,
             roll_heave=options.roll_heave_1_N != 0.0,
+            noslip=options.noslip,
         )
 
 
@@ -365,12 +377,15 @@ def build_robot_graph(
     creep_coefficients: tuple[Expr, Expr] | tuple[()] = ()
     if contact_law == "soft":
         levers, creep_coefficients = _soft_levers(g, lever, structure)
+    hard_rows = g.param("b_f", 1.0) if structure.noslip else None  # their damping B, 1/s
     motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
         g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side].lever})
         _join_wheel(g, side, part, shared["l"])
         if structure.cone_field:
             _cone_wheel(g, side, cone)
+        elif structure.noslip:
+            noslip_wheel(g, side, hard_rows)
         elif contact_law == "soft":
             _soft_wheel(g, side, levers[side], (creep, contact_mass, shared["l"]),
                         creep_coefficients, structure)  # fmt: skip
@@ -379,6 +394,8 @@ def build_robot_graph(
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
+    if structure.noslip:
+        noslip_lateral(g, hard_rows)
     return g
 
 
@@ -595,6 +612,8 @@ def _graph_name(contact_law: str, effects: tuple[str, ...], structure: GraphStru
                   "top": ", wheels off the floor"}[structure.zone]
     elif structure.cone_field:
         extra += ", friction cone (height held)"
+    if structure.noslip:
+        extra += ", hard friction rows (noslip)"
     return f"differential-drive robot ({contact_law} contact{extra})"
 
 
@@ -742,6 +761,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         )
         values["c"] = contact.creep_damping_N_s_per_m
         values["m_c"] = contact.contact_mass_kg
+        if options.noslip:  # the hard rows' reference damping B (``noslip_rows``)
+            values["b_f"] = contact.damping_1_s
         if "friction_cone" in options.soft_effects:  # the cone field's (``cone_field``)
             values["impratio"] = options.soft.impratio
             values["a_n"] = options.soft.stiffness_1_s2 * contact.impedance * contact.sink_m

@@ -21,6 +21,7 @@ from bgmodel.expr import Expr
 from bgmodel.simulate import Model, SimulationResult, simulate
 from ddxval.errors import SimulationError
 from ddxval.reference.cone import STATES, ConeLaw, run_cone_law
+from ddxval.reference.noslip_rows import LATERAL_BOND
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import (
     SIDES,
@@ -291,6 +292,8 @@ def _slip(radius_m: float, w: Array, wheel_centre_speed: Array) -> Array:
 def _lateral_force(efforts: dict[str, Expr], side: str) -> Expr:
     """Ground force on a wheel along the chassis' left axis: jdot source - creep - inertia
     (with load-following creep, what reaches the chassis through the rows' transformer)."""
+    if LATERAL_BOND in efforts:  # the hard lateral row's force, half on each wheel
+        return 0.5 * efforts[LATERAL_BOND]
     if f"lat{side}" in efforts:
         return -efforts[f"lat{side}"]
     force = -efforts[f"lat_c{side}"]

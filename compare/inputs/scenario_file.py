@@ -40,6 +40,7 @@ onto ``ddxval.scenario.Scenario``::
     roll_heave_1_N = 0.0                  # with a roll transfer: each wheel's k_h dN^2 more
     pitch_arm_m = 0.0                     # with a lag: the pitch load transfer's caster arm
     roll_lateral_force = false            # with the load-following creep: F_lat from the rows
+    noslip = false                        # soft law, planar: hard friction rows (MuJoCo noslip)
 
     [scenario.reference.soft]             # optional, soft law: the MuJoCo settings it reproduces
     solref = [0.02, 1.0]                  # default: those of this scenario's [scenario.mujoco]
