@@ -84,7 +84,8 @@ def test_bad_axis_values_are_refused_naming_the_axis(tmp_path: Path, axis: str, 
     ('cone = "pyramidal"', "mujoco.cone = 'pyramidal'"),
     ('wheel_geometry = "capsule"', "mujoco.wheel_geometry = 'capsule'"),
     ("condim = 4", "mujoco.condim = 4"),
-    ("noslip_iterations = 10", "mujoco.noslip_iterations = 10"),
+    ('variant = "free", noslip_iterations = 10', "mujoco.noslip_iterations = 10"),
+    ('cone = "pyramidal", noslip_iterations = 10', "mujoco.noslip_iterations = 10"),
 ])  # fmt: skip
 def test_a_check_budget_is_refused_where_no_step_models_a_setting(tmp_path: Path, setting: str,
                                                                   named: str) -> None:  # fmt: skip
@@ -113,8 +114,9 @@ mujoco = {{ {setting} }}
 
 
 def _option(setting: str) -> dict[str, object]:
-    key, _, value = setting.partition(" = ")
-    return {key: value.strip('"') if value.startswith('"') else int(value)}
+    pairs = [pair.partition(" = ") for pair in setting.split(", ")]
+    return {key: value.strip('"') if value.startswith('"') else int(value)
+            for key, _, value in pairs}  # fmt: skip
 
 
 def test_solver_settings_alone_need_no_new_step() -> None:

@@ -33,12 +33,21 @@ dt -> 0:
    lateral ground forces themselves, which carry m d theta_ddot with the centre of mass
    d ahead; ``settled start`` (a free
    twin): the reference moved to where the twin settled, pitched, before the run;
+   ``noslip`` (a planar twin with noslip): MuJoCo's noslip sweeps, converged, make the friction
+   rows hard (``reference.noslip_rows``, ``ddxval.noslip``): no creep B/R_f and no contact mass
+   1/R_f, each contact point's sliding a lag of rate B driven by the turn's J qacc terms; the
+   cone law models soft rows, so such a budget has no cone steps, and explains the run only
+   while its friction stays inside the cone (``noslip_outside_cone``);
 7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
-9. ``MuJoCo solver stopping``: the twin as run (its solver stopping a step before its problem
-   is solved: Newton at ``opt.tolerance``, any solver at its iteration caps, CG or PGS where
-   they converge slowly) -> the twin with every step's problem solved exactly
-   (``mjcf.simulator.exact_solver``, which it runs for its estimate), at the same timestep;
+9. ``noslip stopping`` (a twin with noslip): the twin as run (its noslip sweeps stopping at
+   ``noslip_tolerance`` or ``noslip_iterations``) -> the same twin with its noslip swept to
+   round-off (``mjcf.simulator.exact_noslip``), at the same timestep;
+   ``MuJoCo solver stopping``: the twin as run (with its noslip converged, if any: its solver
+   stopping a step before its problem is solved: Newton at ``opt.tolerance``, any solver at
+   its iteration caps, CG or PGS where they converge slowly) -> the twin with every step's
+   problem solved exactly (``mjcf.simulator.exact_solver``, which it runs for its estimate), at
+   the same timestep;
 10. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
    limit.
 
@@ -69,6 +78,7 @@ import numpy as np
 
 from ddxval.compare.analysis.matching import (
     twin_cm_offset_m,
+    twin_noslip,
     twin_pitch_arm_m,
     twin_roll_heave_1_N,
     twin_roll_transfer,
@@ -128,12 +138,18 @@ STEP_CAUSES: dict[str, str] = {
     "ground force that rolls the chassis is m times the centre of mass' lateral acceleration, "
     "d theta_ddot more than the axle's: the roll transfer takes the wheels' lateral forces "
     "themselves",
+    "noslip": "MuJoCo's noslip sweeps make the friction rows hard: no creep B/R_f and no "
+    "contact mass 1/R_f, each contact point's sliding a lag of rate B, the turn's centripetal "
+    "v omega (J-dot v omitted) still creeping the wheels outwards at v omega / B",
     "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
     "and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
     "surface and MuJoCo chatters on and off the floor, transmitting only its share of friction",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
     "turned with the chassis and rolled it forward, (r - s/2) phi",
+    "noslip stopping": "MuJoCo's noslip sweeps stop (noslip_tolerance, noslip_iterations) "
+    "before the friction rows are hard: each sweep leaves (b/a)^2 of the longitudinal rows' "
+    "error, b/a = (1/m - l^2/Iz) / (1/m + l^2/Iz + rho^2/J), and some creep with it",
     "MuJoCo solver stopping": "MuJoCo's solver stops a step before its constraint problem is "
     "solved: Newton once its cost improves by less than opt.tolerance, any solver at its "
     "iteration caps, CG and PGS where they converge slowly",
@@ -147,6 +163,9 @@ UNPREDICTED: dict[str, str] = {
     "(ddxval.soft_contact.straight_skid) are held to MuJoCo by the tests instead)",
     "normal dynamics": "contact is lost and regained along the run (flights and a sliding mode "
     "on the floor), events no closed-form solution of the planar equations has",
+    "noslip stopping": "where the noslip's sweeps stop depends on each step's improvement "
+    "against noslip_tolerance, not on a law of the robot (the leftover after a given number of "
+    "sweeps, (b/a)^(2k) of the start, is held to MuJoCo by the tests: ddxval.noslip)",
     "MuJoCo solver stopping": "where MuJoCo's solver stops depends on the path of its "
     "iterations, not on a law of the robot",
 }
@@ -302,11 +321,13 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     """The twin's settings of ``scenario`` that no budget step models yet, each as
     ``mujoco.<option> = <value>``: the budget leaves their effect in its residual."""
     options = mujoco_options(scenario)
+    noslip_law = (options.variant == "planar" and options.cone == "elliptic"
+                  and options.condim == 3 and options.wheel_geometry == "sphere")  # fmt: skip
     unmodelled = {
         "cone": options.cone != "elliptic",
         "wheel_geometry": options.wheel_geometry != "sphere",
         "condim": options.condim != 3,
-        "noslip_iterations": options.noslip_iterations != 0,
+        "noslip_iterations": options.noslip_iterations != 0 and not noslip_law,
     }
     return tuple(f"mujoco.{name} = {getattr(options, name)!r}"
                  for name, unmodelled_here in unmodelled.items() if unmodelled_here)  # fmt: skip
@@ -358,16 +379,29 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     else:
         stages.append(("linear creep", with_matched_soft_law(tight, ())))
     support = twin_support(scenario)
+    hard = twin_noslip(scenario)
     for effect in SOFT_EFFECTS:
-        if support is not None and effect in CONE_EFFECTS:
-            break  # the cone law models the planar chassis
+        if effect == CONE_EFFECTS[0] and options.noslip and not hard:  # back to soft rows
+            stages.append(("noslip", with_matched_soft_law(tight, _graph_effects(effects))))
+        if effect in CONE_EFFECTS and (support is not None or hard):
+            break  # the cone law models the planar chassis' soft rows
         if effect not in effects:
             effects = tuple(e for e in SOFT_EFFECTS if e in effects or e == effect)
-            stages.append((EFFECT_STEPS[effect], with_matched_soft_law(tight, effects)))
+            noslip = options.noslip and effect not in CONE_EFFECTS
+            stages.append((EFFECT_STEPS[effect],
+                           with_matched_soft_law(tight, effects, noslip=noslip)))  # fmt: skip
+    if hard and not options.noslip:
+        stages.append(("noslip", with_matched_soft_law(tight, _graph_effects(effects),
+                                                       noslip=True)))  # fmt: skip
     cone = any(e in CONE_EFFECTS for e in effects)
     if support is not None and options.wheel_support is None and not cone:
         stages += _free_stages(scenario, tight, effects)
     return stages
+
+
+def _graph_effects(effects: tuple[SoftEffect, ...]) -> tuple[SoftEffect, ...]:
+    """``effects`` but the cone law's (the noslip law is drawn in the graph)."""
+    return tuple(e for e in effects if e not in CONE_EFFECTS)
 
 
 def _free_stages(scenario: Scenario, tight: Scenario,
@@ -588,13 +622,16 @@ def compute_budget(
     info = mujoco_convergence.info
     solved = mujoco.final_position_m
     solved_theta = float(mujoco.theta[-1])
-    if "solver_shift_x_m" in info:  # the twin as run -> every step solved exactly
-        shift = np.array([info["solver_shift_x_m"], info["solver_shift_y_m"]], dtype=float)
-        solved = solved - shift
-        solved_theta -= float(info["solver_shift_theta_rad"])
-        gap = solved - aligned.final_position_m
-        steps.append(_step("MuJoCo solver stopping", None, shift, gap,
-                           solved_theta - aligned.theta[-1], heading))  # fmt: skip
+    # the twin as run -> its noslip converged -> every step solved exactly
+    for name, key in (("noslip stopping", "noslip_shift"), ("MuJoCo solver stopping",
+                                                             "solver_shift")):  # fmt: skip
+        if f"{key}_x_m" in info:
+            shift = np.array([info[f"{key}_x_m"], info[f"{key}_y_m"]], dtype=float)
+            solved = solved - shift
+            solved_theta -= float(info[f"{key}_theta_rad"])
+            gap = solved - aligned.final_position_m
+            steps.append(_step(name, None, shift, gap, solved_theta - aligned.theta[-1],
+                               heading))  # fmt: skip
     leading = (info.get("leading_error_x_m"), info.get("leading_error_y_m"))
     predicted_dt = None if None in leading else np.array(leading, dtype=float)
     modelled_dt = solved - target.final_position_m
@@ -611,5 +648,20 @@ def compute_budget(
         residual_max_m=float(np.max(residual_path)),
         uncertainty_m=uncertainty,
         aligned=replace(aligned, simulator="reference_aligned"),
-        unexplained=unexplained_settings(scenario),
+        unexplained=unexplained_settings(scenario) + noslip_outside_cone(scenario, aligned),
     )
+
+
+def noslip_outside_cone(scenario: Scenario, aligned: Trajectory) -> tuple[str, ...]:
+    """The twin's noslip, named as a setting no step models (``unexplained_settings``), where
+    the noslip law's friction leaves MuJoCo's cone along the run (above ``CONE_MARGIN`` of
+    mu N at a sample: the hard rows' forces are not capped, MuJoCo's sweeps cap them at mu f_n
+    of the main solver's normal force); else nothing."""
+    if not twin_noslip(scenario):  # else the aligned reference is on the noslip law
+        return ()
+    share = friction_share_of_cone(aligned, scenario.parameters.friction_coefficient)
+    if not share > CONE_MARGIN:
+        return ()
+    iterations = mujoco_options(scenario).noslip_iterations
+    return (f"mujoco.noslip_iterations = {iterations} with the friction at {share:.0%} of "
+            "MuJoCo's cone (the noslip law holds inside it)",)  # fmt: skip

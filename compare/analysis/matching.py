@@ -76,6 +76,14 @@ def twin_pitch_arm_m(scenario: Scenario) -> float:
     return CASTER_OFFSETS_M[1][0]
 
 
+def twin_noslip(scenario: Scenario) -> bool:
+    """Whether the twin's noslip makes its friction rows hard the way the reference's noslip
+    law does (``ReferenceOptions.noslip``): noslip on, on the planar chassis (where the noslip
+    law models it; the free chassis' is not)."""
+    options = mujoco_options(scenario)
+    return options.noslip_iterations > 0 and options.variant == "planar"
+
+
 def with_twin_soft_default(scenario: Scenario, soft_given: bool) -> Scenario:
     """A soft-law reference without its own ``soft`` settings (``soft_given`` false) takes the
     twin's constraint; any other scenario is returned as it is."""
@@ -102,6 +110,7 @@ def with_matched_soft_law(
     pitch_arm_m: float = 0.0,
     roll_lateral_force: bool = False,
     roll_heave_1_N: float = 0.0,
+    noslip: bool = False,
 ) -> Scenario:
     """The scenario with the reference on the soft law matched to its MuJoCo options (and,
     given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``; given
@@ -112,7 +121,8 @@ def with_matched_soft_law(
     ``load_following_creep`` to its regularisers, which follow each wheel's sink; given
     ``pitch_arm_m``, to its pitch load transfer: ``twin_pitch_arm_m``; with
     ``roll_lateral_force``, to its roll transfer's whole lateral ground force; given
-    ``roll_heave_1_N``, to its roll heave: ``twin_roll_heave_1_N``)."""
+    ``roll_heave_1_N``, to its roll heave: ``twin_roll_heave_1_N``; with ``noslip``, its
+    friction rows hard, as its converged noslip makes them: ``twin_noslip``)."""
     options = reference_options(scenario)
     if support is not None:
         lever, spin = (0.0, 0.0) if roll is None else roll
@@ -132,6 +142,7 @@ def with_matched_soft_law(
         contact_law="soft",
         soft=twin_constraint(scenario),
         soft_effects=effects,
+        noslip=noslip,
         rtol=options.rtol if rtol is None else rtol,
         atol=options.atol if atol is None else atol,
     )

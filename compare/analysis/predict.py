@@ -99,6 +99,9 @@ class ContactModel:
             carries k_p m a_x + k_pw J (w1' + w2'), a_x = v' - (u + d omega) omega the centre
             of mass' longitudinal acceleration (F1 + F2 = m a_x).
         roll_heave_1_N: each wheel's load carries k_h dN^2 more (dN the roll transfer).
+        noslip_damping_1_s: B of the noslip law's hard rows (``ddxval.reference.noslip_rows``),
+            or 0: the rows' law above. With B > 0 every friction row holds
+            J nu' + kappa = -B J nu, its force whatever that needs (``_hard_rows``).
     """
 
     creep_N_s_per_m: float | None
@@ -113,6 +116,12 @@ class ContactModel:
     creep_root: tuple[float, float] | None = None
     acceleration_loads: tuple[float, float, float] | None = None
     roll_heave_1_N: float = 0.0
+    noslip_damping_1_s: float = 0.0
+
+    @property
+    def noslip(self) -> bool:
+        """Whether the friction rows are hard (``noslip_damping_1_s``)."""
+        return self.noslip_damping_1_s > 0.0
 
 
 def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
@@ -149,6 +158,7 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         creep_root=root,
         acceleration_loads=accelerations,
         roll_heave_1_N=options.roll_heave_1_N,
+        noslip_damping_1_s=contact.damping_1_s if options.noslip else 0.0,
     )
 
 
@@ -197,27 +207,46 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     m_c = model.contact_mass_kg
     mass = _mass_matrix(p, model.cm_offset_m)
     gram = rows.T @ rows
-    reduced_mass = free.T @ (mass + m_c * gram) @ free
     select_w = np.zeros((2, 5))
     select_w[0, W1] = select_w[1, W2] = 1.0
     k, b = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad
-    damping = b * select_w.T @ select_w + c * gram
     products = _product_columns(p, model, rows_long, row_lat)
+    if model.noslip:
+        response, feedback, cross = _hard_rows(model, mass, np.vstack([rows_long, row_lat]))
+        feedback = feedback - response @ (b * select_w.T @ select_w)
+        cross = cross + response @ products[:, :2]
+    else:  # each row's force -c J nu - m_c (J nu' + kappa), in the reduced mass and damping
+        response = np.linalg.inv(free.T @ (mass + m_c * gram) @ free) @ free.T
+        feedback = -response @ (b * select_w.T @ select_w + c * gram) @ free
+        cross = response @ products[:, :2]
     n = free.shape[1]
-    inverse = np.linalg.inv(reduced_mass)
     a = np.zeros((2 + n, 2 + n))
     bmat = np.zeros((2 + n, 10))
     a[:2, :2] = -p.resistance_ohm / p.inductance_H * np.eye(2)
     a[:2, 2:] = -k / p.inductance_H * select_w @ free
     bmat[:2, :2] = np.eye(2) / p.inductance_H
-    a[2:, :2] = inverse @ free.T @ (k * select_w.T)
-    a[2:, 2:] = -inverse @ free.T @ damping @ free
-    bmat[2:, 2:4] = inverse @ free.T @ products[:, :2]
-    bmat[2:, 4:6] = inverse @ free.T @ rows_long.T  # remainder forces on each row
-    bmat[2:, 6:8] = inverse @ free.T @ select_w.T  # remainder torques on each wheel
-    bmat[2:, 8] = inverse @ free.T @ products[:, 2]
-    bmat[2:, 9] = inverse @ free.T @ row_lat[0]  # remainder force on the lateral rows
+    a[2:, :2] = response @ (k * select_w.T)
+    a[2:, 2:] = feedback
+    bmat[2:, 2:4] = cross
+    bmat[2:, 4:6] = response @ rows_long.T  # remainder forces on each row
+    bmat[2:, 6:8] = response @ select_w.T  # remainder torques on each wheel
+    bmat[2:, 8] = response @ products[:, 2]
+    bmat[2:, 9] = response @ row_lat[0]  # remainder force on the lateral rows
     return a, bmat, free, rows_long
+
+
+def _hard_rows(model: ContactModel, mass: Array, rows: Array) -> tuple[Array, Array, Array]:
+    """The noslip law's motion (``ContactModel.noslip``): the friction ``rows`` (both wheels'
+    longitudinal, their one lateral) hard, J nu' + kappa = -B J nu, so that
+    M nu' = Q + J^T lam gives nu' = P M^-1 Q - M^-1 J^T W (B J nu + kappa),
+    W = (J M^-1 J^T)^-1, P = I - M^-1 J^T W J. Returns (P M^-1: nu' per generalised force,
+    -B M^-1 J^T W J: per nu, -M^-1 J^T W K: per (u omega, v omega), kappa = K (u omega,
+    v omega) = (-u omega, -u omega, v omega))."""
+    inverse = np.linalg.inv(mass)
+    pull = inverse @ rows.T @ np.linalg.inv(rows @ inverse @ rows.T)
+    response = (np.eye(mass.shape[0]) - pull @ rows) @ inverse
+    products = np.array([[-1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])
+    return response, -model.noslip_damping_1_s * pull @ rows, -pull @ products
 
 
 def _mass_matrix(p: RobotParameters, offset_m: float) -> Array:
