@@ -25,6 +25,7 @@ from ddxval.mjcf.simulator import (
     exact_solver,
     solves_exactly,
 )
+from ddxval.scenario import Scenario
 
 SWEEP = """
 [sweep]
@@ -156,3 +157,25 @@ def test_the_convergence_estimate_reports_the_shift_of_a_capped_solver() -> None
     np.testing.assert_allclose(shift, twin.final_position_m - exact.final_position_m,
                                rtol=0, atol=1e-15)  # fmt: skip
     assert np.hypot(*shift) > 1e-9  # three PGS iterations do not solve a skid's steps
+
+
+def _solver_shift_m(scenario: Scenario, options: MujocoOptions) -> float:
+    """The budget's "MuJoCo solver stopping" shift of ``scenario`` on a twin with ``options``."""
+    capped = scenario.with_options("mujoco", options)
+    (estimate,) = SIMULATOR.convergence([capped], [simulate(capped)])
+    return float(np.hypot(estimate.info["solver_shift_x_m"], estimate.info["solver_shift_y_m"]))
+
+
+def test_the_solver_step_vanishes_where_one_newton_step_solves_the_problem() -> None:
+    """Inside the friction cone every row of a step is in its quadratic zone, so the step's
+    cost (the Gauss term plus the rows' quadratics) is a quadratic in qacc: one Newton step,
+    its line search exact on a quadratic at its first evaluation, minimises it. Newton capped at
+    one iteration and one line-search iteration then leaves nothing to the solver step (round-
+    off over 1 s of a 10/15 V turn), while CG's first iteration (a steepest-descent step) does.
+    In a skid the cone's middle zone is not quadratic: the same Newton cap stops short."""
+    turn = paper_scenario("turn", 10.0, 15.0, duration_s=1.0)
+    one = MujocoOptions(iterations=1, ls_iterations=1)
+    assert _solver_shift_m(turn, one) < 1e-12
+    assert _solver_shift_m(turn, MujocoOptions(solver="cg", iterations=1)) > 1e-7
+    skid = paper_scenario("skid", -15.0, 7.5, mu=0.1, duration_s=1.0)
+    assert _solver_shift_m(skid, one) > 1e-7
