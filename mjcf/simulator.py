@@ -34,10 +34,11 @@ Two things keep that estimate honest where friction gives out:
   solver settings to the exact solve at dt is reported (``solver_shift_x_m``, ``_y_m``), for the
   budget's "MuJoCo solver stopping" step.
 - MuJoCo's noslip sweeps (``noslip_iterations`` > 0) stop at ``noslip_tolerance`` (1e-6 by
-  default) or at their cap before the friction rows are hard: on a 10/15 V turn the stop comes
-  after 8 sweeps, each shrinking the longitudinal rows' error by (b/a)^2 = 0.66
-  (``ddxval.noslip.NoslipRows.sweep_contraction``), and leaves 0.32 mm of the final position at
-  10 s. So the exact levels also iterate the noslip to round-off (``exact_noslip``: sweeps to
+  default) or at their cap before the friction rows are hard: on a 10/15 V turn with a cap of 10
+  they stop after 2 (the steady turn, its longitudinal forces small) to 10 sweeps a step, each
+  shrinking the longitudinal rows' error by (b/a)^2 = 0.66
+  (``ddxval.noslip.NoslipRows.sweep_contraction``), which leaves 0.32 mm of the final position
+  at 10 s. So the exact levels also iterate the noslip to round-off (``exact_noslip``: sweeps to
   ``EXACT_NOSLIP_TOLERANCE``), and the shift from the twin as run to the same twin with only
   its noslip converged is reported (``noslip_shift_x_m``, ``_y_m``: one more run at dt where
   the main solver is not exact either), for the budget's "noslip stopping" step; the solver

@@ -17,6 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ddxval.compare.analysis.budget import Budget
+from ddxval.compare.analysis.twin_settings import (
+    NoslipEffect,
+    SolverEffect,
+    noslip_effect,
+    solver_effect,
+)
 from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
@@ -283,9 +289,55 @@ def budget_sentence(budget: Budget) -> str:
     )  # fmt: skip
 
 
+def noslip_sentence(name: str, effect: NoslipEffect) -> str:
+    """What MuJoCo's noslip does to the robot, from its budget (``twin_settings``)."""
+    creep = effect.outward_creep_m_s
+    outwards = "" if creep is None else f" (up to {creep * 1e3:.3g} mm/s here)"
+    text = (
+        f"{name}: MuJoCo's noslip ({effect.iterations} sweeps at most, stopping below "
+        f"{effect.tolerance:g}) makes the wheels' friction rows hard: the soft rows' creep and "
+        "contact mass are gone, each contact point's sliding decays at "
+        f"B = {effect.damping_1_s:.4g} /s, and turning still creeps the wheels outwards at "
+        f"v omega / B{outwards}; on the reference that moves the path by "
+        f"{format_length(effect.hard_rows_m, 3)}"
+    )
+    if effect.stopping_m is not None:
+        text += (f", and its sweeps, each leaving {effect.sweep_contraction:.0%} of the "
+                 "wheels' longitudinal error, stop "
+                 f"{format_length(effect.stopping_m, 3)} short of converged")  # fmt: skip
+    return text + "."
+
+
+def solver_sentence(name: str, effect: SolverEffect) -> str:
+    """What the twin's main-solver settings do, from its budget (``twin_settings``)."""
+    settings = ", ".join(f"{key} {value}" for key, value in effect.settings)
+    share = (f" ({effect.stopping_m / effect.divergence_m:.2%} of the divergence)"
+             if effect.divergence_m > 0 else "")  # fmt: skip
+    return (f"{name}: with {settings}, MuJoCo's solver stops "
+            f"{format_length(effect.stopping_m, 3)} short of every step solved exactly{share}, "
+            "the budget's MuJoCo solver stopping step.")  # fmt: skip
+
+
+def settings_findings(result: SuiteResult) -> list[str]:
+    """Per budgeted scenario whose twin runs noslip or other solver settings than MuJoCo's
+    defaults: what they do to the robot, with their size."""
+    sentences = []
+    for item in result.scenarios:
+        if item.budget is None:
+            continue
+        noslip = noslip_effect(item.scenario, item.budget)
+        if noslip is not None:
+            sentences.append(noslip_sentence(item.scenario.name, noslip))
+        solver = solver_effect(item.scenario, item.budget)
+        if solver is not None:
+            sentences.append(solver_sentence(item.scenario.name, solver))
+    return sentences
+
+
 def findings(result: SuiteResult) -> list[str]:
     """Every finding of the run, budgets first."""
     sentences = [budget_sentence(i.budget) for i in result.scenarios if i.budget is not None]
+    sentences += settings_findings(result)
     sentences += baseline_findings(result)
     sentences += group_findings(result)
     sentences += pair_findings(result)
