@@ -54,10 +54,11 @@ def test_every_check_budget_closes_below_a_micrometre_inside_the_cone(suite: Sui
     # The free chassis end below 1 um too, but their turn's first second leaves up to 1.9 um
     # along the path (MuJoCo ahead by ~1 um/s while the loads first move), below their
     # tolerances of 1.9 and 3 um (10 x uncertainties of 0.19 and 0.30 um).
-    sliding = {"low_friction_step", "skid_low_mu", "spin_low_mu"}
+    sliding = {"low_friction_step", "skid_low_mu", "spin_low_mu", "pgs_skid_low_mu",
+               "caps_5_skid_low_mu"}  # fmt: skip
     free = {"free_two_casters_10_15", "free_one_caster_10_15"}
     budgets = [i.budget for i in suite.scenarios if i.scenario.budget == "check"]
-    assert len(budgets) == 23 and all(b is not None for b in budgets)
+    assert len(budgets) == 27 and all(b is not None for b in budgets)
     for budget in budgets:
         assert budget.closed, budget.scenario
         if budget.scenario in sliding:
@@ -132,6 +133,27 @@ def test_the_free_chassis_is_checked_and_the_skids_are_explained(suite: SuiteRes
     assert low.residual_m < 1e-3 < 1.0 < float(np.hypot(*low.divergence_m))
     paper = {s.name: s for s in suite.by_name()["paper_10_15"].budget.steps}
     assert paper["friction cone"].modelled_m == 0.0 == paper["normal dynamics"].modelled_m
+
+
+def test_the_solver_settings_scenarios_close_on_their_twin_side_steps(suite: SuiteResult) -> None:
+    # Noslip (10 sweeps at 1e-6) on the 10/15 V turn: the reference moves onto the hard rows
+    # (its closed-form prediction holding), the sweeps' stopping is measured on the twin, and
+    # the main solver leaves nothing (one Newton iteration inside the cone). Newton capped at 5
+    # and 5 in the skid never needs more than 2 iterations a step there: the twin is the
+    # baseline's, bit for bit. PGS in that skid stops far from the exact solve, and the budget
+    # still closes, its solver step carrying it.
+    named = suite.by_name()
+    noslip = {s.name: s for s in named["noslip_10_15"].budget.steps}
+    assert noslip["noslip"].modelled_m > 1e-3 and noslip["noslip"].prediction_error < 1e-4
+    assert noslip["noslip stopping"].modelled_m > 1e-5
+    assert noslip["MuJoCo solver stopping"].modelled_m < 1e-9
+    assert "friction cone" not in noslip
+    capped, skid = named["caps_5_skid_low_mu"].budget, named["skid_low_mu"].budget
+    assert capped.divergence_m == skid.divergence_m
+    pgs = {s.name: s for s in named["pgs_skid_low_mu"].budget.steps}
+    assert pgs["MuJoCo solver stopping"].modelled_m > 1e-4
+    cg = {s.name: s for s in named["cg_10_15"].budget.steps}
+    assert 1e-7 < cg["MuJoCo solver stopping"].modelled_m < 1e-4
 
 
 def test_the_free_chassis_load_split_and_roll_transfer_explain_the_two_caster_gap(
