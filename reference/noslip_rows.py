@@ -35,20 +35,21 @@ def _chassis(name: str) -> Expr:
     return signal_symbol(f"{CHASSIS}.{name}")
 
 
-def noslip_wheel(g: BondGraph, side: str, damping: Expr) -> None:
-    """Wheel ``side``'s hard longitudinal row: Sf on its 0_F of flow -slip (the bond points into
-    the junction, where the soft law's creep takes slip out), slip a state with
-    d slip/dt = -B slip - u theta_dot (``damping`` B, 1/s)."""
-    name = f"slip_ns{side}"
-    slip = symbol(name, "state")
-    g.integrate(name, -damping * slip - _chassis("u") * _chassis("theta_dot"))
-    g.add(Sf(f"Sf_slip{side}", -slip))
-    g.bond(f"Sf_slip{side}", f"0_F{side}", name=f"slip{side}")
+def hard_friction_rows(g: BondGraph, sides: tuple[str, ...], damping: Expr) -> None:
+    """The hard rows (module docstring) on a robot graph whose wheels ``sides`` are joined at
+    their 0_F and whose chassis has a lateral junction, ``damping`` B (1/s).
 
-
-def noslip_lateral(g: BondGraph, damping: Expr) -> None:
-    """Both wheels' hard lateral row: Sf on the chassis' lateral junction of flow u, a state
-    with du/dt = -B u - v theta_dot (``damping`` B, 1/s)."""
+    Each wheel: Sf on its 0_F of flow -slip (the bond points into the junction, where the soft
+    law's creep takes slip out), slip a state with d slip/dt = -B slip - u theta_dot. Both
+    wheels' lateral row: Sf on the chassis' lateral junction of flow u, a state with
+    du/dt = -B u - v theta_dot.
+    """
+    for side in sides:
+        name = f"slip_ns{side}"
+        slip = symbol(name, "state")
+        g.integrate(name, -damping * slip - _chassis("u") * _chassis("theta_dot"))
+        g.add(Sf(f"Sf_slip{side}", -slip))
+        g.bond(f"Sf_slip{side}", f"0_F{side}", name=f"slip{side}")
     lateral = symbol("u_ns", "state")
     g.integrate("u_ns", -damping * lateral - _chassis("v") * _chassis("theta_dot"))
     g.add(Sf("Sf_lat", lateral))

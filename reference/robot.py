@@ -67,7 +67,7 @@ from ddxval.reference.cone_field import (
     wheel_cone,
     wheel_cone_on_floor,
 )
-from ddxval.reference.noslip_rows import noslip_lateral, noslip_wheel
+from ddxval.reference.noslip_rows import hard_friction_rows
 from ddxval.reference.options import (
     CONE_EFFECTS,
     CONTACT_LAWS,
@@ -377,25 +377,22 @@ def build_robot_graph(
     creep_coefficients: tuple[Expr, Expr] | tuple[()] = ()
     if contact_law == "soft":
         levers, creep_coefficients = _soft_levers(g, lever, structure)
-    hard_rows = g.param("b_f", 1.0) if structure.noslip else None  # their damping B, 1/s
     motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
         g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side].lever})
         _join_wheel(g, side, part, shared["l"])
         if structure.cone_field:
             _cone_wheel(g, side, cone)
-        elif structure.noslip:
-            noslip_wheel(g, side, hard_rows)
-        elif contact_law == "soft":
+        elif contact_law == "soft" and not structure.noslip:  # noslip's rows: below
             _soft_wheel(g, side, levers[side], (creep, contact_mass, shared["l"]),
                         creep_coefficients, structure)  # fmt: skip
-        elif contact_law != "rigid":
+        elif contact_law not in ("rigid", "soft"):
             max_force = shared["mu"] * shared["g"] * shared["m"] / 2  # mu N, N = m g / 2
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
-    if structure.noslip:
-        noslip_lateral(g, hard_rows)
+    if structure.noslip:  # both wheels' hard rows, and the lateral row they share
+        hard_friction_rows(g, tuple(SIDES), g.param("b_f", 1.0))  # their damping B, 1/s
     return g
 
 
