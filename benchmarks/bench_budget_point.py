@@ -5,10 +5,10 @@ configured and at the budget's tolerances, the reference once per budget stage
 (``compare.analysis.budget.budget_stages``: up to seven, the cone law's two among them), and
 MuJoCo at dt, dt/2, dt/4 solved to round-off (dt/8 as well where a wheel leaves the floor, and
 finer while the estimate is uncertain: ``ddxval.mjcf.simulator``). This times each of those
-runs one after the other on one core, for a 10 s point inside the friction cone and two where
-the wheels slide, then the point as the suite runs it (``run_suite``: both simulators on
-threads side by side), and prints the shares. Issue 14's target: a budgeted 10 s point in at
-most 1 s of wall time.
+runs one after the other on one core, for a 10 s point inside the friction cone, two where
+the wheels slide and one inside the cone on a twin with noslip, then the point as the suite
+runs it (``run_suite``: both simulators on threads side by side), and prints the shares.
+Issue 14's target: a budgeted 10 s point in at most 1 s of wall time.
 
     python benchmarks/bench_budget_point.py [--duration 10]
 """
@@ -25,17 +25,23 @@ from ddxval.compare.cli import process_settings
 from ddxval.compare.inputs.scenario_file import builtin_scenario
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import REFERENCE, TWIN, registered
+from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import simulate
 from ddxval.mjcf.simulator import SIMULATOR as MUJOCO
 from ddxval.reference.simulator import simulate_reference
 from ddxval.scenario import Scenario
 from ddxval.voltage import Constant
 
-CASES = {
-    "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6),
-    "skid (-15/7.5 V, mu 0.1)": (-15.0, 7.5, 0.1),
-    "spin (-15/15 V, mu 0.05)": (-15.0, 15.0, 0.05),
+CASES: dict[str, tuple[float, float, float, MujocoOptions]] = {
+    "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, MujocoOptions()),
+    "skid (-15/7.5 V, mu 0.1)": (-15.0, 7.5, 0.1, MujocoOptions()),
+    "spin (-15/15 V, mu 0.05)": (-15.0, 15.0, 0.05, MujocoOptions()),
+    "noslip inside the cone (10/15 V, mu 0.6, 10 sweeps)": (
+        10.0, 15.0, 0.6, MujocoOptions(noslip_iterations=10)),
 }
+"""Each case's voltages, friction and twin options (the last: noslip, whose exact levels sweep
+it to round-off and whose budget runs the twin once more at dt with only its noslip
+converged)."""
 
 
 def _timed(call: Callable[[], object]) -> tuple[object, float]:
@@ -44,13 +50,14 @@ def _timed(call: Callable[[], object]) -> tuple[object, float]:
     return value, time.perf_counter() - start
 
 
-def _point(left_V: float, right_V: float, mu: float, duration_s: float) -> Scenario:
+def _point(left_V: float, right_V: float, mu: float, twin: MujocoOptions,
+           duration_s: float) -> Scenario:  # fmt: skip
     base = builtin_scenario("coulomb_10_15")
     return dataclasses.replace(
         base, name="bench", duration_s=duration_s, budget="report",
         left_voltage=Constant(left_V), right_voltage=Constant(right_V),
         parameters=base.parameters.replace(friction_coefficient=mu),
-    )  # fmt: skip
+    ).with_options(TWIN, twin)  # fmt: skip
 
 
 def _parts(scenario: Scenario) -> dict[str, float]:
@@ -73,8 +80,8 @@ def main() -> None:
     args = parser.parse_args()
     process_settings()  # as the ddxval command runs: BLAS on one thread, MuJoCo quiet
     simulators = [registered()[REFERENCE], registered()[TWIN]]
-    for label, (left, right, mu) in CASES.items():
-        scenario = _point(left, right, mu, args.duration)
+    for label, (left, right, mu, twin) in CASES.items():
+        scenario = _point(left, right, mu, twin, args.duration)
         parts = _parts(scenario)
         clear_caches()
         result, wall = _timed(lambda s=scenario: run_suite([s], simulators=simulators))
