@@ -23,9 +23,12 @@ g = (m u omega, 0, 0, 0, -m v omega). With the motors' torques tau = k i - B w o
     L i' = U - R i - k w.
 
 Without side-slip u is held at 0 (the paper's no-side-slip kinematics); with the rigid law the
-longitudinal rows are constraints J nu = 0 and nu lives in their null space. The coulomb law
-F = mu N tanh(s / v_s) is its slope at zero slip, c = mu N / v_s, plus the remainder
-d = mu N tanh(s / v_s) - c s acting on each wheel's longitudinal row. What remains is linear in
+longitudinal rows are constraints J nu = 0 and nu lives in their null space; with the noslip law
+(MuJoCo's converged noslip, R_f -> 0 at c / m_c = B) every friction row is a constraint on the
+acceleration, J nu' + kappa = -B J nu, and M nu' = Q + J^T lam solves for both
+(``_hard_rows``). The coulomb law F = mu N tanh(s / v_s) is its slope at zero slip,
+c = mu N / v_s, plus the remainder d = mu N tanh(s / v_s) - c s acting on each wheel's
+longitudinal row. What remains is linear in
 (i, nu) with inputs U1, U2, the two products q = (u omega, v omega) and the remainders d1, d2:
 the exact response of the linear part to inputs interpolated linearly between samples
 (first-order hold, restarting at voltage jumps) is a matrix exponential per interval. The
