@@ -247,7 +247,7 @@ def test_findings_come_from_budgets_groups_and_baselines(suite: SuiteResult) -> 
     assert spread < 1e-6
     # a baseline's sentence says what changed
     (free,) = [s for s in sentences if s.startswith("free_one_caster_10_15 against its baseline")]
-    assert "mujoco.variant default -> free" in free and "mujoco.casters default -> 1" in free
+    assert "(mujoco.casters 2 -> 1; mujoco.variant planar -> free)" in free  # nothing else
 
 
 def test_a_twin_changed_behind_the_budgets_back_leaves_it_open(

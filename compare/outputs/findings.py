@@ -9,6 +9,7 @@ between them is read off their definitions.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Mapping
@@ -27,6 +28,7 @@ from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import PairComparison, ScenarioResult, SuiteResult, verdict
+from ddxval.compare.simulators import registered
 from ddxval.scenario import Scenario
 from ddxval.trajectory import Trajectory
 
@@ -46,15 +48,31 @@ def _flat(table: Mapping[str, object], prefix: str = "") -> dict[str, object]:
     return flat
 
 
+def _completed(scenario: Scenario) -> Scenario:
+    """``scenario`` with the default options of each registered simulator it gives none for: it
+    runs that simulator at its defaults, so those are what it differs from another by."""
+    for name, simulator in registered().items():
+        options_type = getattr(simulator, "options_type", None)
+        if name not in scenario.options and dataclasses.is_dataclass(options_type):
+            scenario = scenario.with_options(name, options_type())  # type: ignore[operator]
+    return scenario
+
+
+def _tables(a: Scenario, b: Scenario) -> tuple[dict[str, object], dict[str, object]]:
+    fa, fb = (_flat(scenario_table(_completed(s))) for s in (a, b))
+    return fa, fb
+
+
 def differences(a: Scenario, b: Scenario) -> list[str]:
-    """The scenario-table fields (dotted) in which ``a`` and ``b`` differ, study keys aside."""
-    fa, fb = (_flat(scenario_table(s)) for s in (a, b))
+    """The scenario-table fields (dotted) in which ``a`` and ``b`` differ, study keys aside (a
+    simulator's options compared with its defaults where a scenario gives none)."""
+    fa, fb = _tables(a, b)
     keys = sorted((set(fa) | set(fb)) - set(STUDY_KEYS))
     return [key for key in keys if fa.get(key) != fb.get(key)]
 
 
 def _describe(a: Scenario, b: Scenario) -> str:
-    fa, fb = (_flat(scenario_table(s)) for s in (a, b))
+    fa, fb = _tables(a, b)
     changes = [f"{key} {fa.get(key, 'default')} -> {fb.get(key, 'default')}"
                for key in differences(a, b)]  # fmt: skip
     return "; ".join(changes) if changes else "nothing"
