@@ -112,6 +112,22 @@ def _chassis_forces(model: mujoco.MjModel, state: np.ndarray, iterations: int,
     return np.array(forces), data
 
 
+def test_noslip_takes_the_soft_rows_creep_out_of_a_pulling_turn() -> None:
+    """0.3 s into the turn the wheels pull (about 1 to 5 N each): MuJoCo's soft rows hold
+    J qacc - aref = -R f, the creep R f / B of each contact point's sliding beyond the lag's;
+    converged noslip holds J qacc - aref = 0 on every friction row (R = 0)."""
+    model, state = _turning_state()
+    for iterations, tolerance, soft in ((0, 1e-6, True),
+                                        (EXACT_NOSLIP_ITERATIONS, EXACT_NOSLIP_TOLERANCE, False)):
+        _, data = _chassis_forces(model, state, iterations, tolerance)
+        rows = _friction_rows(model, data)
+        jacobian = data.efc_J.reshape(data.nefc, model.nv)[rows]
+        residual = jacobian @ data.qacc - data.efc_aref[rows]
+        creep = -data.efc_R[rows] * data.efc_force[rows] if soft else np.zeros(rows.size)
+        assert np.max(np.abs(data.efc_R[rows] * data.efc_force[rows])) > 0.01  # m/s^2
+        np.testing.assert_allclose(residual, creep, rtol=0, atol=1e-9)
+
+
 @pytest.mark.parametrize("sweeps", [1, 3])
 def test_each_noslip_sweep_leaves_the_closed_form_share_of_the_creep(sweeps: int) -> None:
     """Gauss-Seidel over the two contacts, from the main solver's (soft) forces, with the rows'
