@@ -4,6 +4,7 @@ convergence estimate reports the shift of its stopping."""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import mujoco
@@ -82,8 +83,10 @@ def test_converged_noslip_makes_the_sliding_decay_at_the_reference_rate(noslip: 
 
 
 def _turning_state() -> tuple[mujoco.MjModel, np.ndarray]:
-    """The twin 0.3 s into a 10/15 V turn from rest (accelerating: the wheels pull)."""
-    model, rest = prepare(P, MujocoOptions(tolerance=1e-15))
+    """The twin 0.3 s into a 10/15 V turn from rest (accelerating: the wheels pull), on a copy
+    of the cached model (``_chassis_forces`` changes its noslip settings)."""
+    cached, rest = prepare(P, MujocoOptions(tolerance=1e-15))
+    model = copy.copy(cached)
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, rest, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     data.ctrl[:] = (10.0, 15.0)
@@ -96,8 +99,8 @@ def _turning_state() -> tuple[mujoco.MjModel, np.ndarray]:
 def _chassis_forces(model: mujoco.MjModel, state: np.ndarray, iterations: int,
                     tolerance: float) -> tuple[np.ndarray, mujoco.MjData]:  # fmt: skip
     """Each contact's friction (forward, left) in chassis axes, N, after mj_forward with the
-    given noslip settings (contacts in MuJoCo's order; rows 1, 2 along the contact frame's
-    tangents)."""
+    given noslip settings written into ``model`` (contacts in MuJoCo's order; rows 1, 2 along
+    the contact frame's tangents)."""
     model.opt.noslip_iterations, model.opt.noslip_tolerance = iterations, tolerance
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, state, STATE)
