@@ -14,8 +14,8 @@ of the soft law's creep and contact inertia; the chassis' lateral junction 1_u t
 source Sf:u of the state u in place of both wheels' lateral rows (the two rows are one and the
 same in the planar twin: the chassis' lateral speed). The sources impose the wheels' and the
 chassis' lateral motion: the engine eliminates the storage they make dependent (as for the
-rigid law, which is this at B slip = 0 for every wheel, u = 0), and each source's effort is the
-force its rows carry. The lateral pair's split between the wheels is left open by the
+rigid law, which this becomes as B grows without bound: slip = u = 0), and each source's effort
+is the force its rows carry. The lateral pair's split between the wheels is left open by the
 constraint (the twin's sweeps give the whole correction to the first wheel it visits): each
 wheel is given half.
 """

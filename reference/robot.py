@@ -45,6 +45,10 @@ Contact laws for the resistor S (``ReferenceOptions.contact_law``):
     I:M_lat = m_c on 1_u (both dependent, derivative causality), and modulated effort sources
     Se:J_c = -m_c u theta_dot on 1_s and Se:J_lat = -m_c v theta_dot on 1_u. In steady turning
     the lateral balance gives u = -v theta_dot (1 + m R_f / 2) / B: the wheels creep outwards.
+
+  With ``ReferenceOptions.noslip`` (MuJoCo's converged noslip) the rows are hard, R_f = 0: each
+  contact point's sliding is a state of its own lag (``reference.noslip_rows``), imposed by flow
+  sources in place of R:S, I:M_c and their sources, and u -> -v theta_dot / B.
 """
 
 from __future__ import annotations
