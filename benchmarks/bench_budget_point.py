@@ -9,9 +9,10 @@ runs one after the other on one core, for a 10 s point inside the friction cone 
 the wheels slide, two on cylinder wheels (inside the cone, and turning with their scrub's points
 on it), two on a twin of condim 6 (MuJoCo's torsional and rolling friction at its defaults: the
 budget's torsional and rolling friction steps) on a slow turn inside the cone and on the 10/15 V
-turn, where both rows reach the cone, then the point as the suite runs it (``run_suite``: both
-simulators on threads side by side), and prints the shares. The target: a budgeted 10 s point in
-at most 1 s of wall time inside the cone, 3 s outside it.
+turn, where both rows reach the cone, one inside the cone on a twin with noslip, then the point
+as the suite runs it (``run_suite``: both simulators on threads side by side), and prints the
+shares. The target: a budgeted 10 s point in at most 1 s of wall time inside the cone, 3 s
+outside it.
 
     python benchmarks/bench_budget_point.py [--duration 10]
 """
@@ -53,8 +54,12 @@ CASES = {
                                                              {"wheel_geometry": "cylinder"}),
     "condim 6 inside the cone (8/8.5 V, mu 0.6)": (8.0, 8.5, 0.6, {"condim": 6}),
     "condim 6 on the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, {"condim": 6}),
+    "noslip inside the cone (10/15 V, mu 0.6, 10 sweeps)": (10.0, 15.0, 0.6,
+                                                            {"noslip_iterations": 10}),
 }
-"""label -> (U1 V, U2 V, mu, the twin's settings beside its defaults)."""
+"""label -> (U1 V, U2 V, mu, the twin's settings beside its defaults; noslip's exact levels
+sweep it to round-off, and its budget runs the twin once more at dt with only its noslip
+converged)."""
 
 
 def _timed(call: Callable[[], object]) -> tuple[object, float]:

@@ -132,6 +132,12 @@ class ReferenceOptions:
             lever squared inside the cone; with the cone law its torque shares the elliptic cone
             with the wheel's sliding friction, sum (f_j / mu_j)^2 <= f_n^2). Only on the soft
             law of the planar chassis (no wheel support).
+        noslip: whether the soft law's friction rows are hard, as MuJoCo's noslip sweeps make
+            them once converged (``ddxval.noslip``): R_f = 0, so that every row holds
+            J qacc = -B J v (J-dot v omitted) and each contact point's sliding is a state,
+            d slip/dt = -B slip - u theta_dot, du/dt = -B u - v theta_dot, the rows' forces
+            whatever that needs (``reference.noslip_rows``; needs the soft law with side-slip and
+            contact inertia on the planar chassis, without the cone law's effects).
     """
 
     contact_law: ContactLaw = "paper"
@@ -156,6 +162,7 @@ class ReferenceOptions:
     contact_offsets_m: tuple[float, ...] = (0.0,)
     torsional_friction_m: float = 0.0
     rolling_friction_m: float = 0.0
+    noslip: bool = False
 
     def __post_init__(self) -> None:
         where = "reference options"
@@ -188,6 +195,7 @@ class ReferenceOptions:
         if self.contact_offsets_m != (0.0,) and rotational:
             raise ParameterError("contact_offsets_m", self.contact_offsets_m, "(0.0,) with "
                                  "torsional or rolling friction (a one-point wheel's rows)", where)
+        self._check_noslip(where)
 
     def _check_points(self, where: str) -> None:
         """One or more finite offsets (a single point at 0); several only on the soft law's
@@ -234,6 +242,24 @@ class ReferenceOptions:
                 allowed = "0 with a wheel support (the rows are the planar chassis')"
                 raise ParameterError(name, value, allowed, where)
             object.__setattr__(self, name, float(value))
+
+    def _check_noslip(self, where: str) -> None:
+        """noslip only on the soft law with side-slip and contact inertia, without the cone law's
+        effects, on the planar chassis (no wheel support, centre of mass on the axle)."""
+        if not isinstance(self.noslip, bool):
+            raise ParameterError("noslip", self.noslip, "true or false", where)
+        if not self.noslip:
+            return
+        effects = set(self.soft_effects)
+        allowed = ("false unless contact_law = soft with side_slip and contact_inertia, "
+                   "without friction_cone, on the planar chassis, one contact point per wheel "
+                   "without rotational rows")  # fmt: skip
+        one_point = self.contact_offsets_m == (0.0,) and not (
+            self.torsional_friction_m or self.rolling_friction_m)
+        if (self.contact_law != "soft" or not {"side_slip", "contact_inertia"} <= effects
+                or effects & set(CONE_EFFECTS) or self.wheel_support is not None
+                or self.cm_ahead_of_axle_m != 0.0 or not one_point):  # fmt: skip
+            raise ParameterError("noslip", self.noslip, allowed, where)
 
     def _check_lag(self, where: str) -> None:
         """A sink lag >= 0 only with a roll transfer; the lever's rate dropped, and the creep

@@ -58,6 +58,9 @@ Contact laws for the resistor S (``ReferenceOptions.contact_law``):
   own R:c and (with contact inertia) I:m_c, so that its torque is l_j^2 (c J nu + m_c J qacc):
   the torsional row on the chassis' 1_theta (J nu = theta_dot, the wheel turning about the
   floor's normal with the chassis), the rolling row on the wheel's 1_w (J nu = w).
+  With ``ReferenceOptions.noslip`` (MuJoCo's converged noslip) the rows are hard, R_f = 0: each
+  contact point's sliding is a state of its own lag (``reference.noslip_rows``), imposed by flow
+  sources in place of R:S, I:M_c and their sources, and u -> -v theta_dot / B.
 """
 
 from __future__ import annotations
@@ -81,6 +84,7 @@ from ddxval.reference.cone_field import (
     wheel_cone,
     wheel_cone_on_floor,
 )
+from ddxval.reference.noslip_rows import hard_friction_rows
 from ddxval.reference.options import (
     CONE_EFFECTS,
     CONTACT_LAWS,
@@ -288,6 +292,9 @@ class GraphStructure:
             field, whose IR-fields are one point each.
         torsional_rows, rolling_rows: the soft law's torsional and rolling rows (module
             docstring; not with the cone field, whose cone is condim 3's).
+        noslip: the soft law's friction rows hard, as MuJoCo's converged noslip makes them
+            (``reference.noslip_rows``; needs side-slip and contact inertia on the planar
+            chassis).
     """
 
     contact_law: ContactLaw = "paper"
@@ -305,6 +312,7 @@ class GraphStructure:
     contact_points: int = 1
     torsional_rows: bool = False
     rolling_rows: bool = False
+    noslip: bool = False
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
@@ -315,6 +323,12 @@ class GraphStructure:
             self.contact_law != "soft" or self.cone_field
         ):
             raise ValueError("torsional and rolling rows need the soft law without the cone field")
+        if self.noslip and not (
+            {"side_slip", "contact_inertia"} <= set(self.graph_effects)
+            and replace(self, noslip=False) == GraphStructure("soft", self.soft_effects)
+        ):
+            raise ValueError("noslip needs the soft law with side_slip and contact_inertia on "
+                             "the planar chassis, without the cone field")  # fmt: skip
         if self.zone not in ZONES:
             raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
         if self.zone != "cone" and not self.normal_dynamics:
@@ -364,6 +378,7 @@ class GraphStructure:
             contact_points=options.points_per_wheel,
             torsional_rows=options.torsional_friction_m > 0.0,
             rolling_rows=options.rolling_friction_m > 0.0,
+            noslip=options.noslip,
         )
 
 
@@ -412,16 +427,18 @@ def build_robot_graph(
         _join_wheel(g, side, part, shared["l"])
         if structure.cone_field:
             _cone_wheel(g, side, cone)
-        elif contact_law == "soft":
+        elif contact_law == "soft" and not structure.noslip:  # noslip's rows: below
             _soft_wheel(g, side, levers[side], (creep, contact_mass, shared["l"]),
                         creep_coefficients, structure)  # fmt: skip
-        elif contact_law != "rigid":
+        elif contact_law not in ("rigid", "soft"):
             max_force = shared["mu"] * shared["g"] * shared["m"] / 2  # mu N, N = m g / 2
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
     if contact_law == "soft":
         _rotational_rows(g, structure, creep, contact_mass)
+    if structure.noslip:  # both wheels' hard rows, and the lateral row they share
+        hard_friction_rows(g, tuple(SIDES), g.param("b_f", 1.0))  # their damping B, 1/s
     return g
 
 
@@ -706,6 +723,8 @@ def _graph_name(contact_law: str, effects: tuple[str, ...], structure: GraphStru
     rows = [name for name, wanted in (("torsional", structure.torsional_rows),
                                       ("rolling", structure.rolling_rows)) if wanted]  # fmt: skip
     extra += f", {' and '.join(rows)} rows" if rows else ""
+    if structure.noslip:
+        extra += ", hard friction rows (noslip)"
     return f"differential-drive robot ({contact_law} contact{extra})"
 
 
@@ -856,6 +875,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         )
         values["c"] = contact.creep_damping_N_s_per_m
         values["m_c"] = contact.contact_mass_kg
+        if options.noslip:  # the hard rows' reference damping B (``noslip_rows``)
+            values["b_f"] = contact.damping_1_s
         if "friction_cone" in options.soft_effects:  # the cone field's (``cone_field``)
             values["impratio"] = options.soft.impratio
             values["a_n"] = options.soft.stiffness_1_s2 * contact.impedance * contact.sink_m

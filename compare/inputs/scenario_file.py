@@ -44,6 +44,7 @@ onto ``ddxval.scenario.Scenario``::
                                           #   the axle, m ([-0.01, 0.01]: a cylinder's two ends)
     torsional_friction_m = 0.0            # soft law, planar: MuJoCo's torsional row (0: none)
     rolling_friction_m = 0.0              # soft law, planar: MuJoCo's rolling row (0: none)
+    noslip = false                        # soft law, planar: hard friction rows (MuJoCo noslip)
 
     [scenario.reference.soft]             # optional, soft law: the MuJoCo settings it reproduces
     solref = [0.02, 1.0]                  # default: those of this scenario's [scenario.mujoco]
@@ -67,7 +68,8 @@ onto ``ddxval.scenario.Scenario``::
     solver = "newton"                     # newton | cg | pgs
     iterations = 100                      # the solver's iteration cap
     ls_iterations = 50                    # its line search's cap (newton, cg)
-    noslip_iterations = 0
+    noslip_iterations = 0                 # noslip's sweeps over the friction rows (0: off)
+    noslip_tolerance = 1e-6               # they stop once a sweep improves less than this
     tolerance = 1e-8                      # Newton stops early below this; 0: exact
 
 A table named after any other registered simulator (``ddxval.compare.simulators``) holds that

@@ -9,6 +9,7 @@ between them is read off their definitions.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Mapping
@@ -18,11 +19,18 @@ import numpy as np
 
 from ddxval.compare.analysis.budget import ROTATIONAL_STEPS, SHAPE_STEPS, Budget
 from ddxval.compare.analysis.matching import twin_constraint, twin_rotational_rows
+from ddxval.compare.analysis.twin_settings import (
+    NoslipEffect,
+    SolverEffect,
+    noslip_effect,
+    solver_effect,
+)
 from ddxval.compare.analysis.wheel_shape import twin_wheel_shape
 from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import PairComparison, ScenarioResult, SuiteResult, verdict
+from ddxval.compare.simulators import registered
 from ddxval.scenario import Scenario
 from ddxval.soft_contact import soft_contact
 from ddxval.trajectory import Trajectory
@@ -43,15 +51,31 @@ def _flat(table: Mapping[str, object], prefix: str = "") -> dict[str, object]:
     return flat
 
 
+def _completed(scenario: Scenario) -> Scenario:
+    """``scenario`` with the default options of each registered simulator it gives none for: it
+    runs that simulator at its defaults, so those are what it differs from another by."""
+    for name, simulator in registered().items():
+        options_type = getattr(simulator, "options_type", None)
+        if name not in scenario.options and dataclasses.is_dataclass(options_type):
+            scenario = scenario.with_options(name, options_type())  # type: ignore[operator]
+    return scenario
+
+
+def _tables(a: Scenario, b: Scenario) -> tuple[dict[str, object], dict[str, object]]:
+    fa, fb = (_flat(scenario_table(_completed(s))) for s in (a, b))
+    return fa, fb
+
+
 def differences(a: Scenario, b: Scenario) -> list[str]:
-    """The scenario-table fields (dotted) in which ``a`` and ``b`` differ, study keys aside."""
-    fa, fb = (_flat(scenario_table(s)) for s in (a, b))
+    """The scenario-table fields (dotted) in which ``a`` and ``b`` differ, study keys aside (a
+    simulator's options compared with its defaults where a scenario gives none)."""
+    fa, fb = _tables(a, b)
     keys = sorted((set(fa) | set(fb)) - set(STUDY_KEYS))
     return [key for key in keys if fa.get(key) != fb.get(key)]
 
 
 def _describe(a: Scenario, b: Scenario) -> str:
-    fa, fb = (_flat(scenario_table(s)) for s in (a, b))
+    fa, fb = _tables(a, b)
     changes = [f"{key} {fa.get(key, 'default')} -> {fb.get(key, 'default')}"
                for key in differences(a, b)]  # fmt: skip
     return "; ".join(changes) if changes else "nothing"
@@ -392,10 +416,56 @@ def budget_sentence(budget: Budget) -> str:
     )  # fmt: skip
 
 
+def noslip_sentence(name: str, effect: NoslipEffect) -> str:
+    """What MuJoCo's noslip does to the robot, from its budget (``twin_settings``)."""
+    creep = effect.outward_creep_m_s
+    outwards = "" if creep is None else f" (up to {creep * 1e3:.3g} mm/s here)"
+    text = (
+        f"{name}: MuJoCo's noslip ({effect.iterations} sweeps at most, stopping below "
+        f"{effect.tolerance:g}) makes the wheels' friction rows hard: the soft rows' creep and "
+        "contact mass are gone, each contact point's sliding decays at "
+        f"B = {effect.damping_1_s:.4g} /s, and turning still creeps the wheels outwards at "
+        f"v omega / B{outwards}; on the reference that moves the path by "
+        f"{format_length(effect.hard_rows_m, 3)}"
+    )
+    if effect.stopping_m is not None:
+        text += (f", and its sweeps, each leaving {effect.sweep_contraction:.0%} of the "
+                 "wheels' longitudinal error, stop "
+                 f"{format_length(effect.stopping_m, 3)} short of converged")  # fmt: skip
+    return text + "."
+
+
+def solver_sentence(name: str, effect: SolverEffect) -> str:
+    """What the twin's main-solver settings do, from its budget (``twin_settings``)."""
+    settings = ", ".join(f"{key} {value}" for key, value in effect.settings)
+    share = (f" ({effect.stopping_m / effect.divergence_m:.2%} of the divergence)"
+             if effect.divergence_m > 0 else "")  # fmt: skip
+    return (f"{name}: with {settings}, MuJoCo's solver stops "
+            f"{format_length(effect.stopping_m, 3)} short of every step solved exactly{share}, "
+            "the budget's MuJoCo solver stopping step.")  # fmt: skip
+
+
+def settings_findings(result: SuiteResult) -> list[str]:
+    """Per budgeted scenario whose twin runs noslip or other solver settings than MuJoCo's
+    defaults: what they do to the robot, with their size."""
+    sentences = []
+    for item in result.scenarios:
+        if item.budget is None:
+            continue
+        noslip = noslip_effect(item.scenario, item.budget)
+        if noslip is not None:
+            sentences.append(noslip_sentence(item.scenario.name, noslip))
+        solver = solver_effect(item.scenario, item.budget)
+        if solver is not None:
+            sentences.append(solver_sentence(item.scenario.name, solver))
+    return sentences
+
+
 def findings(result: SuiteResult) -> list[str]:
     """Every finding of the run, budgets first."""
     sentences = [budget_sentence(i.budget) for i in result.scenarios if i.budget is not None]
     sentences += [s for item in result.scenarios for s in rotational_friction_findings(item)]
+    sentences += settings_findings(result)
     sentences += baseline_findings(result)
     sentences += group_findings(result)
     sentences += pair_findings(result)
