@@ -41,17 +41,59 @@ the centre of mass; total mass m and yaw inertia Iz booked exactly):
   plus an inertia-like term: the force also resists J qacc with weight 1 / R_f. MuJoCo leaves
   the J-dot v term out of contact rows, so J qacc is the acceleration of the wheel's material
   point at the contact, including the chassis' centripetal acceleration v omega while it turns.
+
+MuJoCo's pyramidal cone (``mjOption.cone``, MuJoCo's own default; ``SoftConstraint.cone``)
+replaces a condim-3 contact's normal and two friction rows (``mj_instantiateContact``,
+``mj_diagApprox``, ``mj_makeImpedance``):
+
+- by 2 (dim - 1) = 4 unilateral edges J_e = J_n +- mu J_tk (k = 1, 2 the contact frame's
+  tangents, mu the geom friction), each at the contact's distance: the normal's impedance d,
+  and in aref the normal's stiffness, aref_e = -B J_e v - K d dist = aref_n +- mu aref_tk, so
+  jar_e = J_e qacc - aref_e = jar_n +- mu jar_tk;
+- each edge's diagonal approximation is (1 + mu^2) A, the first edge's regulariser
+  R_0 = (1 - d)/d (1 + mu^2) A, and every edge gets R_e = 2 mu_r^2 R_0 with the regularised
+  cone's mu_r^2 = mu^2 / impratio;
+- an edge pushes only while its row is violated: f_e = max(0, -jar_e) / R_e (the primal cost
+  1/2 min(0, jar_e)^2 / R_e), and the contact's force is f_n = sum f_e, f_tk = mu (f_k+ - f_k-).
+
+While every edge is active the rows separate as the elliptic ones do: f_n = -2 (dim - 1) jar_n
+/ R_e and f_tk = -2 mu^2 jar_tk / R_e, i.e. a normal regulariser R_n = R_e / (2 (dim - 1)) =
+mu^2 (1 + mu^2) / ((dim - 1) impratio) (1 - d)/d A (the four edges share the normal: at
+mu = 0.6 a quarter of the elliptic's at the same d, so the wheel sinks about a quarter as
+deep) and a friction regulariser R_f = R_e / (2 mu^2) = (1 + mu^2) / impratio (1 - d)/d A,
+(1 + mu^2) times the elliptic's at the same d: the creep B/R_f is lower, the wheels creep more.
+The edge k- stays active while jar_n - mu jar_tk < 0; with the forces above that is
+|f_tk| < mu f_n / (dim - 1) = mu f_n / 2 for each tangent: the linear law holds up to half the
+friction limit along the frame's tangents. Beyond, edges go slack; the forces the four edges can
+make, f_e >= 0, span the pyramid |f_t1| + |f_t2| <= mu f_n, and a wheel sliding at the floor's
+surface, where only the edges opposing its slide push, has its friction on that face: along a
+tangent mu f_n (the elliptic's limit), at 45 degrees to both mu f_n / sqrt(2).
+
+The contact frame of a sphere on the floor is built from the normal (+z) alone
+(``mju_makeFrame``): t1 is the world's y axis made orthogonal to the normal, +y, and
+t2 = n x t1 = -x. It is fixed in the world: in the chassis' axes at heading theta, t1 = (sin,
+cos) and t2 = (-cos, sin) (forward, lateral components), which matters only once an edge goes
+slack.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal, TypeVar, get_args
 
 from scipy.optimize import brentq
 
 from ddxval.errors import ParameterError
 from ddxval.parameters import RobotParameters
+
+T = TypeVar("T")
+"""A float or an array of them (the frame's formulas hold elementwise)."""
+Cone = Literal["elliptic", "pyramidal"]
+CONES: tuple[str, ...] = get_args(Cone)
+PYRAMID_TANGENTS = 2
+"""The tangential directions of a condim-3 contact, dim - 1: its pyramid has 2 (dim - 1) = 4
+edges, a pair per tangent (``mj_instantiateContact``)."""
 
 
 def _positive(where: str, name: str, value: object) -> float:
@@ -71,12 +113,14 @@ class SoftConstraint:
         solimp: impedance (dmin, dmax, width_m, midpoint, power).
         impratio: ratio of frictional to normal constraint impedance (R_f = R_n / impratio).
         timestep_s: the simulation step; it enters through refsafe (timeconst >= 2 timestep).
+        cone: MuJoCo's friction cone, ``elliptic`` or ``pyramidal`` (module docstring).
     """
 
     solref: tuple[float, float] = (0.02, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     impratio: float = 1.0
     timestep_s: float = 0.001
+    cone: Cone = "elliptic"
 
     def __post_init__(self) -> None:
         where = "soft constraint"
@@ -99,6 +143,8 @@ class SoftConstraint:
         object.__setattr__(self, "solimp", solimp)
         object.__setattr__(self, "impratio", _positive(where, "impratio", self.impratio))
         object.__setattr__(self, "timestep_s", _positive(where, "timestep_s", self.timestep_s))
+        if self.cone not in CONES:
+            raise ParameterError("cone", self.cone, "one of " + ", ".join(map(repr, CONES)), where)
 
     @property
     def timeconst_s(self) -> float:
@@ -143,6 +189,9 @@ class SoftContact:
         friction_regulariser_1_kg: R_f = R_n / impratio.
         damping_1_s: B of the reference acceleration.
         rolling_radius_m: r - sink/2, the lever arm of the contact point.
+        edge_regulariser_1_kg: R_e of each edge of the pyramidal cone, or None (elliptic); the
+            normal and friction regularisers are then those every edge active gives, R_e / 4
+            and R_e / (2 mu^2) (module docstring).
     """
 
     sink_m: float
@@ -152,6 +201,7 @@ class SoftContact:
     friction_regulariser_1_kg: float
     damping_1_s: float
     rolling_radius_m: float
+    edge_regulariser_1_kg: float | None = None
 
     @property
     def creep_damping_N_s_per_m(self) -> float:
@@ -302,11 +352,27 @@ def sink_lag_s(
     (B / R_n) / (dN/ds); dN/ds by a central difference of ``rest_force_N`` (step LOAD_STEP s).
     """
     contact = soft_contact(parameters, constraint, support)
-    sink, a = contact.sink_m, support.inverse_inertia_1_kg
+    sink = contact.sink_m
+    a = normal_factor(constraint, parameters.friction_coefficient) * support.inverse_inertia_1_kg
     step = LOAD_STEP * sink
     slope = (rest_force_N(constraint, sink + step, a)
              - rest_force_N(constraint, sink - step, a)) / (2.0 * step)  # fmt: skip
     return contact.damping_1_s / (contact.normal_regulariser_1_kg * slope)
+
+
+def edge_factor(constraint: SoftConstraint, friction_coefficient: float) -> float:
+    """R_e / ((1 - d)/d A) of a pyramid edge: 2 mu_r^2 (1 + mu^2), mu_r^2 = mu^2 / impratio."""
+    mu2 = friction_coefficient * friction_coefficient
+    return 2.0 * mu2 / constraint.impratio * (1.0 + mu2)
+
+
+def normal_factor(constraint: SoftConstraint, friction_coefficient: float) -> float:
+    """R_n / ((1 - d)/d A) of a contact's normal: 1 on the elliptic cone, the pyramid's edge
+    factor shared by its 2 (dim - 1) edges, mu^2 (1 + mu^2) / ((dim - 1) impratio), on the
+    pyramidal (while every edge is active: module docstring)."""
+    if constraint.cone == "elliptic":
+        return 1.0
+    return edge_factor(constraint, friction_coefficient) / (2.0 * PYRAMID_TANGENTS)
 
 
 def soft_contact(
@@ -316,22 +382,57 @@ def soft_contact(
 ) -> SoftContact:
     """MuJoCo's contact coefficients for the twin of ``parameters`` (module docstring): the
     planar twin's, or those of a wheel resting as ``support`` says (its load sets the sink,
-    and with it d and the rolling radius; its A the regularisers)."""
+    and with it d and the rolling radius; its A the regularisers), on the constraint's cone
+    (the pyramidal's while every edge is active)."""
     p = parameters
     support = planar_support(p) if support is None else support
     inverse_inertia = support.inverse_inertia_1_kg
-    sink = rest_sink_m(constraint, support.normal_load_N, inverse_inertia, p.wheel_radius_m)
+    weight = normal_factor(constraint, p.friction_coefficient) * inverse_inertia
+    sink = rest_sink_m(constraint, support.normal_load_N, weight, p.wheel_radius_m)
     d = constraint.impedance(sink)
-    normal = (1.0 - d) / d * inverse_inertia
+    normal = (1.0 - d) / d * weight
+    friction, edge = normal / constraint.impratio, None
+    if constraint.cone == "pyramidal":
+        mu = p.friction_coefficient
+        edge = edge_factor(constraint, mu) * (1.0 - d) / d * inverse_inertia
+        friction = edge / (2.0 * mu * mu)
     return SoftContact(
         sink_m=sink,
         impedance=d,
         inverse_inertia_1_kg=inverse_inertia,
         normal_regulariser_1_kg=normal,
-        friction_regulariser_1_kg=normal / constraint.impratio,
+        friction_regulariser_1_kg=friction,
         damping_1_s=constraint.damping_1_s,
         rolling_radius_m=p.wheel_radius_m - 0.5 * sink,
+        edge_regulariser_1_kg=edge,
     )
+
+
+def frame_tangents(cos_heading: T, sin_heading: T) -> tuple[tuple[T, T], tuple[T, T]]:
+    """The wheel contact frame's tangents t1 = +y, t2 = -x of the world (module docstring) in
+    the chassis' axes at heading theta: ((sin, cos), (-cos, sin)) as (forward, lateral)
+    components; floats or arrays."""
+    return (sin_heading, cos_heading), (-cos_heading, sin_heading)
+
+
+def frame_forces(forward_N: T, lateral_N: T, cos_heading: T, sin_heading: T) -> tuple[T, T]:
+    """(f_t1, f_t2): a wheel's friction (forward, lateral in the chassis' axes) along the
+    contact frame's tangents (``frame_tangents``)."""
+    (t1f, t1l), (t2f, t2l) = frame_tangents(cos_heading, sin_heading)
+    return t1f * forward_N + t1l * lateral_N, t2f * forward_N + t2l * lateral_N
+
+
+def pyramid_active_limit_N(normal_N: T, friction_coefficient: float) -> T:
+    """mu f_n / (dim - 1): the friction along each frame tangent up to which every edge of the
+    pyramid stays active and its law is the linear one (module docstring)."""
+    return friction_coefficient * normal_N / PYRAMID_TANGENTS
+
+
+def pyramid_friction_limit_N(normal_N: float, friction_coefficient: float,
+                             angle_rad: float) -> float:  # fmt: skip
+    """The largest friction the pyramid transmits at ``angle_rad`` from the frame's first
+    tangent, on its face |f_t1| + |f_t2| = mu f_n: mu f_n / (|cos| + |sin|)."""
+    return friction_coefficient * normal_N / (abs(math.cos(angle_rad)) + abs(math.sin(angle_rad)))
 
 
 def contact_regulariser_at_surface_1_kg(
@@ -348,10 +449,24 @@ def cone_mu_squared(parameters: RobotParameters, constraint: SoftConstraint) -> 
     return parameters.friction_coefficient**2 / constraint.impratio
 
 
+def skid_regulariser_1_kg(parameters: RobotParameters, constraint: SoftConstraint) -> float:
+    """1/c of a wheel sliding at the floor's surface (``straight_skid``): the weight of
+    f_n = c (mu_f |jar_t| - jar_n) on the cone's surface. Elliptic (its middle zone):
+    R(0) (1 + mu^2), mu^2 = mu_f^2 / impratio. Pyramidal, sliding along a frame tangent: only
+    the edge opposing the slide pushes, f_n = (mu_f |jar_t| - jar_n) / R_e(0), so R_e(0) =
+    2 mu_f^2 (1 + mu_f^2) / impratio R(0) (at mu_f = 0.1, 0.02 R(0): the pyramid lifts a
+    sliding wheel at a 50th of the elliptic's slide)."""
+    regulariser = contact_regulariser_at_surface_1_kg(parameters, constraint)
+    if constraint.cone == "pyramidal":
+        return edge_factor(constraint, parameters.friction_coefficient) * regulariser
+    return regulariser * (1.0 + cone_mu_squared(parameters, constraint))
+
+
 @dataclass(frozen=True)
 class StraightSkid:
     """Both wheels sliding alike in a straight line at the floor's surface (x = 0, vz = 0),
-    in MuJoCo's elliptic cone (the middle zone; module docstring of ``reference.cone``).
+    on MuJoCo's elliptic cone (the middle zone; module docstring of ``reference.cone``) or its
+    pyramid with the heading along a frame tangent (the robot's start, theta = 0).
 
     Attributes:
         normal_force_N: each wheel's on-contact normal force f_n.
@@ -376,25 +491,26 @@ def straight_skid(
 ) -> StraightSkid:
     """The straight skid's normal force, lift and contact share, in closed form.
 
-    Derivation, at x = 0 (d = dmin, R_n = R(0), aref_n = 0) and vz = 0, every row of the two
-    wheels alike: jar_n = a_z; the tangential jar_t = q + kappa f_t, with q the value without
-    friction (``free_tangential_jar_m_s2``: the contact point's acceleration from the motors plus
-    B times its sliding velocity) and kappa = ``contact_point_inverse_mass_1_kg`` the contact
+    Derivation, at x = 0 (d = dmin, aref_n = 0) and vz = 0, every row of the two wheels alike:
+    jar_n = a_z; the tangential jar_t = q + kappa f_t, with q the value without friction
+    (``free_tangential_jar_m_s2``: the contact point's acceleration from the motors plus B
+    times its sliding velocity) and kappa = ``contact_point_inverse_mass_1_kg`` the contact
     point's acceleration per unit friction force of each wheel (2/m + rho^2/J on a straight
-    run: both wheels push the chassis). In the middle zone, with c = 1 / (R(0) (1 + mu^2)):
-    f_n = c (mu_f |jar_t| - a_z), f_t = -mu_f f_n sign(q), so |jar_t| = |q| - kappa mu_f f_n and
-    m a_z = 2 f_n - m g. Hence
+    run: both wheels push the chassis). On the cone's surface, with c = 1 /
+    ``skid_regulariser_1_kg`` (elliptic 1 / (R(0) (1 + mu^2)); the pyramid along a tangent
+    1 / R_e(0), its one pushing edge; the other tangent's edges have jar = a_z, slack once the
+    chassis lifts): f_n = c (mu_f |jar_t| - a_z), f_t = -mu_f f_n sign(q), so
+    |jar_t| = |q| - kappa mu_f f_n and m a_z = 2 f_n - m g. Hence
 
         f_n = c (mu_f |q| + g) / (1 + c mu_f^2 kappa + 2 c / m),
 
-    and the contact lifts (a_z > 0) iff mu_f |q| > N (R(0) (1 + mu^2) + mu_f^2 kappa),
-    N = m g / 2: with the contact point not accelerating (a steady slide at speed u_t,
-    |jar_t| = B |u_t|) iff mu_f B |u_t| > N R(0) (1 + mu^2). Inside the cone (the bottom zone:
-    mu^2 a_z + mu_f |jar_t| <= 0 at the solution) nothing lifts and this does not apply.
+    and the contact lifts (a_z > 0) iff mu_f |q| > N (1/c + mu_f^2 kappa), N = m g / 2: with
+    the contact point not accelerating (a steady slide at speed u_t, |jar_t| = B |u_t|) iff
+    mu_f B |u_t| > N / c. Inside the cone (the elliptic's bottom zone, the pyramid's every edge
+    active) nothing lifts and this does not apply.
     """
     p = parameters
-    c = 1.0 / (contact_regulariser_at_surface_1_kg(p, constraint)
-               * (1.0 + cone_mu_squared(p, constraint)))  # fmt: skip
+    c = 1.0 / skid_regulariser_1_kg(p, constraint)
     mu, g, m = p.friction_coefficient, p.gravity_m_s2, p.mass_kg
     kappa = contact_point_inverse_mass_1_kg
     fn = c * (mu * abs(free_tangential_jar_m_s2) + g) / (1.0 + c * mu * mu * kappa + 2.0 * c / m)
@@ -405,8 +521,8 @@ def straight_skid(
 
 def steady_lift_slip_speed_m_s(parameters: RobotParameters, constraint: SoftConstraint) -> float:
     """The sliding speed u_t above which a steady straight slide (contact point not
-    accelerating) lifts the wheels: u* = N R(0) (1 + mu^2) / (mu_f B) (``straight_skid``)."""
+    accelerating) lifts the wheels: u* = N / (c mu_f B) (``straight_skid``; elliptic
+    N R(0) (1 + mu^2) / (mu_f B))."""
     p = parameters
-    regulariser = contact_regulariser_at_surface_1_kg(p, constraint)
-    return (p.wheel_normal_load_N * regulariser * (1.0 + cone_mu_squared(p, constraint))
+    return (p.wheel_normal_load_N * skid_regulariser_1_kg(p, constraint)
             / (p.friction_coefficient * constraint.damping_1_s))  # fmt: skip

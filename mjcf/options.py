@@ -8,7 +8,7 @@ from typing import Literal, get_args
 
 from ddxval.errors import ParameterError
 from ddxval.scenario import check_one_of
-from ddxval.soft_contact import SoftConstraint
+from ddxval.soft_contact import CONES, Cone, SoftConstraint
 
 Variant = Literal["planar", "free"]
 VARIANTS: tuple[str, ...] = get_args(Variant)
@@ -16,8 +16,6 @@ Integrator = Literal["euler", "implicit", "implicitfast", "rk4"]
 INTEGRATORS: tuple[str, ...] = get_args(Integrator)
 WheelGeometry = Literal["sphere", "cylinder", "capsule", "ellipsoid"]
 WHEEL_GEOMETRIES: tuple[str, ...] = get_args(WheelGeometry)
-Cone = Literal["elliptic", "pyramidal"]
-CONES: tuple[str, ...] = get_args(Cone)
 Solver = Literal["newton", "cg", "pgs"]
 SOLVERS: tuple[str, ...] = get_args(Solver)
 CONDIMS: tuple[int, ...] = (3, 4, 6)
@@ -117,7 +115,7 @@ class MujocoOptions:
     @property
     def soft_constraint(self) -> SoftConstraint:
         """The wheel-floor contact's constraint settings, as MuJoCo reads them."""
-        return SoftConstraint(self.solref, self.solimp, self.impratio, self.timestep_s)
+        return SoftConstraint(self.solref, self.solimp, self.impratio, self.timestep_s, self.cone)
 
 
 def _check_count(where: str, name: str, value: object, least: int) -> None:
