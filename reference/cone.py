@@ -88,7 +88,13 @@ from ddxval.reference.cone_solver import ConeSolveError
 from ddxval.reference.options import SOFT_EFFECTS
 from ddxval.reference.robot import PARAMETER_FIELDS, GraphStructure, normal_values, robot_model
 from ddxval.reference.robot_cone_solver import RobotConeProblem, solve_robot_cone
-from ddxval.soft_contact import SoftConstraint, soft_contact
+from ddxval.soft_contact import (
+    SoftConstraint,
+    edge_factor,
+    frame_tangents,
+    pyramid_active_limit_N,
+    soft_contact,
+)
 
 Array = NDArray[np.float64]
 Vector = list[float]
@@ -120,6 +126,8 @@ class ConeLaw:
     def __post_init__(self) -> None:
         if self.in_graph and not self.normal_dynamics:
             raise ValueError("the cone law in the graph has the normal dynamics")
+        if self.in_graph and self.constraint.cone != "elliptic":
+            raise ValueError("the cone law in the graph has the elliptic cone")
 
     @property
     def rest_sink_m(self) -> float:
@@ -145,6 +153,8 @@ class ConeModel:
         self.damping = law.constraint.damping_1_s
         self.stiffness = law.constraint.stiffness_1_s2
         self.sink = law.rest_sink_m
+        self.pyramid = law.constraint.cone == "pyramidal"
+        self.edge_factor = edge_factor(law.constraint, p.friction_coefficient)
         self.previous: Vector | None = None
         self.last_key: tuple[float, ...] | None = None
         self.last_solution: Solution = ([0.0] * 6, ((0.0,) * 3, (0.0,) * 3))
@@ -163,7 +173,7 @@ class ConeModel:
     def accelerations(self, y: Vector, mode: str) -> tuple[Vector, Forces, float]:
         """(accelerations a, contact forces per wheel, contact share lam) in ``mode`` at the
         state ``y`` (plain floats: the right-hand side's hot path)."""
-        i1, i2, w1, w2, v, u, omega, _, _, _, z, vz = y
+        i1, i2, w1, w2, v, u, omega, theta, _, _, z, vz = y
         a0 = self._free(i1, i2, w1, w2)
         if mode == FLIGHT:
             return a0, ((0.0,) * 3, (0.0,) * 3), 0.0
@@ -171,7 +181,7 @@ class ConeModel:
             x, vz = 0.0, 0.0
         else:
             x = self._penetration(z)
-        a_on, force = self._solve(a0, x, v, u, omega, w1, w2, vz)
+        a_on, force = self._solve(a0, x, v, u, omega, w1, w2, vz, theta)
         if mode == CONTACT:
             return a_on, force, 1.0
         # Filippov on z = 0: n . a_on = a_on,z (lifting), n . a_off = -g (falling), so
@@ -193,31 +203,35 @@ class ConeModel:
         return force, share
 
     def _solve(self, a0: Vector, x: float, v: float, u: float, omega: float, w1: float,
-               w2: float, vz: float) -> Solution:  # fmt: skip
-        key = (*a0, x, v, u, omega, w1, w2, vz)
+               w2: float, vz: float, theta: float) -> Solution:  # fmt: skip
+        key = (*a0, x, v, u, omega, w1, w2, vz, theta if self.pyramid else 0.0)
         if key == self.last_key:  # the event function and the step share their end point
             return self.last_solution
         self.last_key = key
-        self.last_solution = self._solve_uncached(a0, x, v, u, omega, w1, w2, vz)
+        self.last_solution = self._solve_uncached(a0, x, v, u, omega, w1, w2, vz, theta)
         return self.last_solution
 
     def _solve_uncached(self, a0: Vector, x: float, v: float, u: float, omega: float,
-                        w1: float, w2: float, vz: float) -> Solution:  # fmt: skip
+                        w1: float, w2: float, vz: float, theta: float) -> Solution:  # fmt: skip
+        """The contact problem at penetration x (heading theta: the pyramid's frame)."""
         p, law = self.p, self.law
         d = float(law.constraint.impedance(x))
         r_normal = (1.0 - d) / d * self.inverse_inertia
         rho = p.wheel_radius_m - 0.5 * x
         arm, b = p.half_axle_m, self.damping
-        inside = self._inside_cone(a0, r_normal, rho, d * x, v, u, omega, w1, w2, vz)
+        frame = frame_tangents(math.cos(theta), math.sin(theta)) if self.pyramid else None
+        inside = self._inside_cone(a0, r_normal, rho, d * x, (v, u, omega, w1, w2, vz), frame)
         if inside is not None:
             return inside
+        mu_f = p.friction_coefficient
         problem = RobotConeProblem(
             a0=a0, mass=self.mass, arm_m=arm, rho_m=rho,
             normal_rows=law.normal_dynamics, aref_normal=-b * vz + self.stiffness * d * x,
             aref_forward=(-b * (v - arm * omega - rho * w1), -b * (v + arm * omega - rho * w2)),
             aref_lateral=-b * u, d_normal=1.0 / r_normal,
-            d_tangent=law.constraint.impratio * (1.0 / r_normal), mu_f=p.friction_coefficient,
-            mu=p.friction_coefficient / math.sqrt(law.constraint.impratio),
+            d_tangent=law.constraint.impratio * (1.0 / r_normal), mu_f=mu_f,
+            mu=mu_f / math.sqrt(law.constraint.impratio), frame=frame,
+            d_edge=1.0 / (self.edge_factor * r_normal),
         )  # fmt: skip
         try:
             solution = solve_robot_cone(problem, a0 if self.previous is None else self.previous)
@@ -227,8 +241,9 @@ class ConeModel:
         return solution.acceleration, solution.force
 
     def _inside_cone(
-        self, a0: Vector, r_normal: float, rho: float, dx: float, v: float, u: float,
-        omega: float, w1: float, w2: float, vz: float,
+        self, a0: Vector, r_normal: float, rho: float, dx: float,
+        speeds: tuple[float, float, float, float, float, float],
+        frame: tuple[tuple[float, float], tuple[float, float]] | None,
     ) -> Solution | None:  # fmt: skip
         """The solution if both contacts are inside the cone (bottom zone), else None.
 
@@ -237,12 +252,21 @@ class ConeModel:
         (m + 2 D_t); eliminating each wheel, w_j' = a0_wj - rho f_j / J, the forward rows give
         f_j = -G (a_f - s_j l omega' - h_j) with G = D_t / (1 + D_t rho^2 / J),
         h_j = rho a0_wj + aref_fj, so a_f = G (h_1 + h_2) / (m + 2 G) and
-        omega' = -G l (h_1 - h_2) / (Iz + 2 G l^2). Inside iff |f_t| <= mu_f f_n for both.
+        omega' = -G l (h_1 - h_2) / (Iz + 2 G l^2). Inside iff |f_t| <= mu_f f_n for both
+        (elliptic: D_n = 1/R_n, D_t = impratio D_n), or every edge active, |f_tk| <= mu_f f_n / 2
+        along each of the ``frame``'s tangents (pyramidal: D_n = 4 / R_e, D_t = 2 mu_f^2 / R_e,
+        ``ddxval.soft_contact``).
         """
         p, law = self.p, self.law
+        v, u, omega, w1, w2, vz = speeds
         m, iz, jw, arm = p.mass_kg, p.yaw_inertia_kg_m2, p.rotor_inertia_kg_m2, p.half_axle_m
-        dn = 1.0 / r_normal
-        dt = law.constraint.impratio * dn
+        mu_f = p.friction_coefficient
+        if frame is None:
+            dn = 1.0 / r_normal
+            dt = law.constraint.impratio * dn
+        else:
+            d_edge = 1.0 / (self.edge_factor * r_normal)
+            dn, dt = 4.0 * d_edge, 2.0 * mu_f * mu_f * d_edge
         b = self.damping
         aref_n = -b * vz + self.stiffness * dx
         if law.normal_dynamics:
@@ -260,8 +284,8 @@ class ConeModel:
         yaw = -g * arm * (h1 - h2) / (iz + 2.0 * g * arm * arm)
         f1 = -g * (a_f - arm * yaw - h1)
         f2 = -g * (a_f + arm * yaw - h2)
-        cap = p.friction_coefficient * f_n
-        if f_n <= 0.0 or math.hypot(f1, f_l) > cap or math.hypot(f2, f_l) > cap:
+        if f_n <= 0.0 or not (_inside(f1, f_l, f_n, mu_f, frame)
+                              and _inside(f2, f_l, f_n, mu_f, frame)):  # fmt: skip
             return None
         a = [a_f, a_l, a_z, yaw, a0[4] - rho * f1 / jw, a0[5] - rho * f2 / jw]
         self.previous = a
@@ -291,8 +315,20 @@ class ConeModel:
         i1, i2, w1, w2, v, u, omega = np.asarray(y, dtype=float).tolist()[:7]
         k, b, jw = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad, p.rotor_inertia_kg_m2
         a0 = [0.0, 0.0, -p.gravity_m_s2, 0.0, (k * i1 - b * w1) / jw, (k * i2 - b * w2) / jw]
-        a_on, _ = self._solve(a0, 0.0, v, u, omega, w1, w2, 0.0)
+        a_on, _ = self._solve(a0, 0.0, v, u, omega, w1, w2, 0.0, float(y[STATES.index("theta")]))
         return float(a_on[2])
+
+
+def _inside(forward: float, lateral: float, normal: float, mu_f: float,
+            frame: tuple[tuple[float, float], tuple[float, float]] | None) -> bool:  # fmt: skip
+    """Whether a wheel's force lies inside the cone: |f_t| <= mu_f f_n (elliptic), or every
+    edge active, |f_tk| <= mu_f f_n / 2 along both of the ``frame``'s tangents (pyramidal)."""
+    if frame is None:
+        return math.hypot(forward, lateral) <= mu_f * normal
+    limit = pyramid_active_limit_N(normal, mu_f)
+    (t1f, t1l), (t2f, t2l) = frame
+    return (abs(t1f * forward + t1l * lateral) <= limit
+            and abs(t2f * forward + t2l * lateral) <= limit)  # fmt: skip
 
 
 GRAPH_STATES = {"f_left.L": "i1", "f_right.L": "i2", "f_left.J": "w1", "f_right.J": "w2",

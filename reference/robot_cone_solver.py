@@ -1,4 +1,5 @@
-"""MuJoCo's elliptic-cone primal problem specialised to the robot's two wheel contacts.
+"""MuJoCo's primal contact problem specialised to the robot's two wheel contacts, on its
+elliptic or pyramidal cone.
 
 The same problem, the same Newton iteration and the same stopping rules as
 ``reference.cone_solver`` (its module docstring derives the cost, its zones, gradient and
@@ -12,6 +13,12 @@ where two rows' nonzeros meet, and each wheel's acceleration w_j' appears in its
 row alone: the Hessian's wheel block is diagonal, H_ww = J + rho^2 H_j,ff. Newton's linear
 system is solved by eliminating the two wheels (their Schur complement on the other four) and a
 4 x 4 Cholesky factorisation of the rest (positive definite: M is, and J^T H_s J >= 0).
+
+On the pyramidal cone (``RobotConeProblem.frame`` given) each wheel's three rows make the four
+edges of ``reference.cone_solver.PyramidalCone`` along the contact frame's tangents, which are
+fixed in the world and so turn in the chassis' axes (``ddxval.soft_contact.frame_tangents``):
+jar_tk = t_kf jar_f + t_kl jar_l, and an edge's Hessian row g_e = (1, +-mu_f t_kf, +-mu_f t_kl)
+in (normal, forward, lateral); the same elimination solves Newton's system.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ from typing import NamedTuple
 from ddxval.reference.cone_solver import (
     BOTTOM,
     COST_ROUNDOFF,
+    FLAT_PROGRESS,
     GRADIENT_ROUNDOFF,
     MAX_ITERATIONS,
     MIDDLE,
@@ -48,6 +56,10 @@ class RobotConeProblem(NamedTuple):
             rows (the wheels share z and u); aref_forward: each wheel's forward row.
         d_normal, d_tangent: 1/R_n and 1/R_t.  mu_f: the friction coefficient; mu: the
             regularised cone's mu_f / sqrt(impratio).
+        frame: the pyramidal cone's contact frame tangents t1, t2 in the chassis' axes, each
+            (forward, lateral) (``ddxval.soft_contact.frame_tangents``); None: the elliptic
+            cone.  d_edge: the pyramid's 1/R_e (its edges' own D; d_normal, d_tangent, mu
+            unused).
     """
 
     a0: Vector
@@ -62,6 +74,8 @@ class RobotConeProblem(NamedTuple):
     d_tangent: float
     mu_f: float
     mu: float
+    frame: tuple[tuple[float, float], tuple[float, float]] | None = None
+    d_edge: float = 0.0
 
 
 class ContactState(NamedTuple):
@@ -88,6 +102,8 @@ class RobotConeSolution:
 
 def contact_state(jn: float, jf: float, jl: float, p: RobotConeProblem) -> ContactState:
     """The zone and force of one contact (``reference.cone_solver``'s module docstring)."""
+    if p.frame is not None:
+        return pyramid_state(jn, jf, jl, p)
     t = math.hypot(jf, jl)
     e = jn - p.mu_f * t
     if e >= 0.0:
@@ -100,6 +116,48 @@ def contact_state(jn: float, jf: float, jl: float, p: RobotConeProblem) -> Conta
     fn = -cm * e
     force = (fn, -p.mu_f * fn * jf / t, -p.mu_f * fn * jl / t)
     return ContactState((jn, jf, jl), MIDDLE, force, 0.5 * cm * e * e, e, t)
+
+
+def pyramid_state(jn: float, jf: float, jl: float, p: RobotConeProblem) -> ContactState:
+    """One contact on the pyramid (``reference.cone_solver.PyramidalCone``), its edges along
+    the frame's tangents: jar_tk = t_kf jar_f + t_kl jar_l; f_n the active edges' pushes,
+    f_tk = mu_f (push_k+ - push_k-), returned as (f_n, f_f, f_l). ``e`` and ``t`` carry
+    jar_t1 and jar_t2 (``pyramid_hessian``)."""
+    (t1f, t1l), (t2f, t2l) = p.frame  # type: ignore[misc]
+    mu, d = p.mu_f, p.d_edge
+    j1, j2 = t1f * jf + t1l * jl, t2f * jf + t2l * jl
+    pushes = []
+    cost = 0.0
+    for edge in (jn + mu * j1, jn - mu * j1, jn + mu * j2, jn - mu * j2):
+        if edge < 0.0:
+            pushes.append(-d * edge)
+            cost += 0.5 * d * edge * edge
+        else:
+            pushes.append(0.0)
+    active = sum(1 for push in pushes if push > 0.0)
+    zone = TOP if active == 0 else BOTTOM if active == 4 else MIDDLE
+    f1, f2 = mu * (pushes[0] - pushes[1]), mu * (pushes[2] - pushes[3])
+    force = (sum(pushes), t1f * f1 + t2f * f2, t1l * f1 + t2l * f2)
+    return ContactState((jn, jf, jl), zone, force, cost, j1, j2)
+
+
+def pyramid_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...], ...]:
+    """d^2 s / d jar^2 of one pyramid contact in (normal, forward, lateral): D_e g_e g_e^T over
+    its active edges, g_e = (1, s mu_f t_kf, s mu_f t_kl) (s = +-1; module docstring)."""
+    (t1f, t1l), (t2f, t2l) = p.frame  # type: ignore[misc]
+    mu, d, jn = p.mu_f, p.d_edge, c.jar[0]
+    nn = nf = nl = ff = fl = ll = 0.0
+    for tangent, (tf, tl) in ((c.e, (t1f, t1l)), (c.t, (t2f, t2l))):
+        for sign in (1.0, -1.0):
+            if jn + sign * mu * tangent < 0.0:
+                gf, gl = sign * mu * tf, sign * mu * tl
+                nn += d
+                nf += d * gf
+                nl += d * gl
+                ff += d * gf * gf
+                fl += d * gf * gl
+                ll += d * gl * gl
+    return ((nn, nf, nl), (nf, ff, fl), (nl, fl, ll))
 
 
 def evaluate(
@@ -126,6 +184,8 @@ def zone_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...
     """d^2 s / d jar^2 of one contact in (normal, forward, lateral); None in the top zone."""
     if c.zone == TOP:
         return None
+    if p.frame is not None:
+        return pyramid_hessian(c, p)
     if c.zone == BOTTOM:
         dn, dt = p.d_normal, p.d_tangent
         return ((dn, 0.0, 0.0), (0.0, dt, 0.0), (0.0, 0.0, dt))
@@ -227,7 +287,7 @@ def solve_robot_cone(p: RobotConeProblem, start: Vector) -> RobotConeSolution:
             if decrement <= COST_ROUNDOFF * (abs(cost) + 1e-300):
                 # The cost is flat to round-off: Newton's own progress decides, and a step
                 # that no longer shrinks the gradient means its round-off floor is reached.
-                if _norm(trial_point[1]) < size:
+                if _norm(trial_point[1]) < FLAT_PROGRESS * size:
                     break
                 return _solution(a, contacts, iteration)
             if trial_point[0] <= cost - 1e-4 * length * decrement:
@@ -237,8 +297,9 @@ def solve_robot_cone(p: RobotConeProblem, start: Vector) -> RobotConeSolution:
                 return _solution(a, contacts, iteration)  # round-off floor reached
         a = trial
         cost, gradient, push, pull, contacts = trial_point
+    cone = "elliptic" if p.frame is None else "pyramidal"
     raise ConeSolveError(
-        f"elliptic-cone contact problem: Newton did not converge in {MAX_ITERATIONS} iterations "
+        f"{cone}-cone contact problem: Newton did not converge in {MAX_ITERATIONS} iterations "
         f"(zones {[ZONE_NAMES[c.zone] for c in contacts]})"
     )
 

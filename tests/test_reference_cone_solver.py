@@ -71,8 +71,10 @@ def test_middle_zone_closed_form(mu: float, impratio: float, slide: float, angle
     assert np.allclose(solution.acceleration, a0 + f / MASS, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("cone", ["elliptic", "pyramidal"])
 @pytest.mark.parametrize("normal_dynamics", [True, False])
-def test_the_robots_inside_cone_closed_form_is_the_primal_minimiser(normal_dynamics) -> None:
+def test_the_robots_inside_cone_closed_form_is_the_primal_minimiser(normal_dynamics,
+                                                                    cone) -> None:  # fmt: skip
     # reference.cone solves the bottom zone by eliminating the wheels (scalar closed form);
     # wherever it claims the inside of the cone, its Newton solve (reference.robot_cone_solver,
     # itself checked against this module's generic solver) must agree.
@@ -80,15 +82,16 @@ def test_the_robots_inside_cone_closed_form_is_the_primal_minimiser(normal_dynam
     from ddxval.reference.cone import ConeLaw, ConeModel
     from ddxval.soft_contact import SoftConstraint
 
-    model = ConeModel(ConeLaw(PAPER_PARAMETERS, SoftConstraint(impratio=2.0), normal_dynamics,
-                              1e-4), lambda t: 0.0, lambda t: 0.0)  # fmt: skip
+    constraint = SoftConstraint(impratio=2.0, cone=cone)
+    model = ConeModel(ConeLaw(PAPER_PARAMETERS, constraint, normal_dynamics, 1e-4),
+                      lambda t: 0.0, lambda t: 0.0)  # fmt: skip
     rng = np.random.default_rng(7)
     compared = 0
     for _ in range(200):
         a0 = [0.0, 0.0, -9.81 if normal_dynamics else 0.0, 0.0, *rng.normal(0, 20, 2).tolist()]
         v, u, omega = rng.normal(0, 0.5), rng.normal(0, 0.01), rng.normal(0, 1.0)
         args = (a0, rng.uniform(0, 4e-4), v, u, omega, *rng.normal(v / 0.05, 0.3, 2).tolist(),
-                rng.normal(0, 0.002))  # fmt: skip
+                rng.normal(0, 0.002), rng.uniform(-math.pi, math.pi))  # fmt: skip
         fast = model._solve_uncached(*args)
         closed_form = model._inside_cone
         model._inside_cone = lambda *a: None  # type: ignore[method-assign]
