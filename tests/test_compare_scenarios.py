@@ -506,8 +506,10 @@ def test_paper_cases_and_their_coulomb_twins(law: str, suffix: str) -> None:
 def test_builtin_suite_sampling_and_durations() -> None:
     for scenario in builtin_scenarios():
         assert scenario.sample_period_s == 0.01
-        # 10 steps of the 1 ms MuJoCo timestep per output sample
-        assert mujoco_options(scenario).timestep_s == 0.001
+        # 10 steps of the 1 ms MuJoCo timestep per output sample (5 of the 2 ms of MuJoCo's own
+        # default, where a scenario runs the twin at MuJoCo's defaults)
+        timestep = mujoco_options(scenario).timestep_s
+        assert timestep == 0.001 or (timestep == 0.002 and "defaults" in scenario.name)
         assert scenario.description
     for name in BEYOND_PAPER:
         scenario = builtin_scenario(name)

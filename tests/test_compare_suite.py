@@ -54,10 +54,10 @@ def test_every_check_budget_closes_below_a_micrometre_inside_the_cone(suite: Sui
     # The free chassis end below 1 um too, but their turn's first second leaves up to 1.9 um
     # along the path (MuJoCo ahead by ~1 um/s while the loads first move), below their
     # tolerances of 1.9 and 3 um (10 x uncertainties of 0.19 and 0.30 um).
-    sliding = {"low_friction_step", "skid_low_mu", "spin_low_mu"}
+    sliding = {"low_friction_step", "skid_low_mu", "spin_low_mu", "pyramidal_skid_low_mu"}
     free = {"free_two_casters_10_15", "free_one_caster_10_15"}
     budgets = [i.budget for i in suite.scenarios if i.scenario.budget == "check"]
-    assert len(budgets) == 23 and all(b is not None for b in budgets)
+    assert len(budgets) == 26 and all(b is not None for b in budgets)
     for budget in budgets:
         assert budget.closed, budget.scenario
         if budget.scenario in sliding:

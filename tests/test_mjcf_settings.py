@@ -81,7 +81,7 @@ def test_bad_axis_values_are_refused_naming_the_axis(tmp_path: Path, axis: str, 
 
 
 @pytest.mark.parametrize(("setting", "named"), [
-    ('cone = "pyramidal"', "mujoco.cone = 'pyramidal'"),
+    ('cone = "pyramidal", variant = "free"', "mujoco.cone = 'pyramidal'"),
     ('wheel_geometry = "capsule"', "mujoco.wheel_geometry = 'capsule'"),
     ("condim = 4", "mujoco.condim = 4"),
     ("noslip_iterations = 10", "mujoco.noslip_iterations = 10"),
@@ -113,8 +113,21 @@ mujoco = {{ {setting} }}
 
 
 def _option(setting: str) -> dict[str, object]:
-    key, _, value = setting.partition(" = ")
-    return {key: value.strip('"') if value.startswith('"') else int(value)}
+    options: dict[str, object] = {}
+    for item in setting.split(", "):
+        key, _, value = item.partition(" = ")
+        options[key] = value.strip('"') if value.startswith('"') else int(value)
+    return options
+
+
+def test_the_pyramidal_cone_is_explained_on_the_planar_twin_only() -> None:
+    """The budget models the pyramid on the planar chassis (its cone law's); on the free chassis
+    the casters' rest and the load transfers are derived for the elliptic cone's normal."""
+    scenario = paper_scenario("p", 10, 15)
+    planar = scenario.with_options("mujoco", MujocoOptions(cone="pyramidal"))
+    free = scenario.with_options("mujoco", MujocoOptions(cone="pyramidal", variant="free"))
+    assert unexplained_settings(planar) == ()
+    assert unexplained_settings(free) == ("mujoco.cone = 'pyramidal'",)
 
 
 def test_solver_settings_alone_need_no_new_step() -> None:

@@ -33,7 +33,8 @@ dt -> 0:
    lateral ground forces themselves, which carry m d theta_ddot with the centre of mass
    d ahead; ``settled start`` (a free
    twin): the reference moved to where the twin settled, pitched, before the run;
-7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
+7. ``friction cone``: MuJoCo's cone projection (``reference.cone``: its elliptic cone, or the
+   pyramidal's four edges per wheel along the world-fixed contact frame), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
 9. ``MuJoCo solver stopping``: the twin as run (its solver stopping a step before its problem
    is solved: Newton at ``opt.tolerance``, any solver at its iteration caps, CG or PGS where
@@ -42,7 +43,11 @@ dt -> 0:
 10. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
    limit.
 
-A step the reference already takes (a soft law with that effect) is left out. A twin setting
+The soft law's coefficients are those of the twin's cone (``ddxval.soft_contact``): on the
+pyramidal cone the linear steps take the pyramid's sink, rolling radius, creep and contact mass
+(every edge active), and a stage's cone steps are skipped only while every wheel's friction
+stays inside that zone (``CONE_MARGIN``). A step the reference already takes (a soft law with
+that effect) is left out. A twin setting
 that no step models yet (``unexplained_settings``) is named by the budget, which cannot close
 for a cause it leaves out: the scenario files refuse ``budget = "check"`` on such a scenario.
 Every step records its shift of the gap (MuJoCo - reference final position) as modelled
@@ -86,6 +91,7 @@ from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence
+from ddxval.soft_contact import Cone, frame_forces, pyramid_active_limit_N
 from ddxval.trajectory import Array, Trajectory
 
 BUDGET_RTOL = 1e-10
@@ -128,8 +134,9 @@ STEP_CAUSES: dict[str, str] = {
     "ground force that rolls the chassis is m times the centre of mass' lateral acceleration, "
     "d theta_ddot more than the axle's: the roll transfer takes the wheels' lateral forces "
     "themselves",
-    "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
-    "and the cone's projection raises f_n with the sliding",
+    "friction cone": "MuJoCo's friction cone: a sliding wheel's friction is capped at mu f_n "
+    "(on the pyramidal cone, on its four edges along a contact frame fixed in the world, "
+    "|f_t1| + |f_t2| <= mu f_n), and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
     "surface and MuJoCo chatters on and off the floor, transmitting only its share of friction",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
@@ -303,7 +310,7 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     ``mujoco.<option> = <value>``: the budget leaves their effect in its residual."""
     options = mujoco_options(scenario)
     unmodelled = {
-        "cone": options.cone != "elliptic",
+        "cone": options.cone != "elliptic" and options.variant != "planar",
         "wheel_geometry": options.wheel_geometry != "sphere",
         "condim": options.condim != 3,
         "noslip_iterations": options.noslip_iterations != 0,
@@ -463,7 +470,7 @@ def _stage_runs(scenario: Scenario) -> Iterator[tuple[str, Scenario, Trajectory 
     previous: Trajectory | None = None
     for name, stage in budget_stages(scenario):
         if name in CONE_STEPS and previous is not None:
-            if friction_share_of_cone(previous, mu) <= CONE_MARGIN:
+            if friction_share_of_cone(previous, mu, stage_cone(stage)) <= CONE_MARGIN:
                 yield name, stage, None
                 continue
         previous = _reference_run(stage)
@@ -487,23 +494,40 @@ def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,
 
 
 CONE_MARGIN = 0.9
-"""A stage whose every wheel's friction stays below this share of mu N at every sample never
-reaches MuJoCo's cone, where the cone law is the linear law of the stage before it (the cone
-tests hold the two equal to round-off): its cone steps are then zero by that identity, recorded
-as predicted and modelled 0, and not re-simulated. The margin covers the samples' spacing."""
+"""A stage whose every wheel's friction stays below this share of the linear law's reach
+(``friction_share_of_cone``: mu N on the elliptic cone, mu N / 2 along each frame tangent on the
+pyramidal) at every sample never leaves the zone where MuJoCo's cone law is the linear law of
+the stage before it (the cone tests hold the two equal to round-off): its cone steps are then
+zero by that identity, recorded as predicted and modelled 0, and not re-simulated. The margin
+covers the samples' spacing."""
+
+
+def stage_cone(stage: Scenario) -> Cone:
+    """The cone of the MuJoCo settings a budget stage's soft law reproduces."""
+    return reference_options(stage).soft.cone
 CONE_STEPS = ("friction cone", "normal dynamics")
 
 
-def friction_share_of_cone(trajectory: Trajectory, mu: float) -> float:
-    """The largest |friction| / (mu N) of any wheel at any sample (forward and lateral force;
-    inf where a wheel carries no load), or NaN if the trajectory has no lateral forces."""
+def friction_share_of_cone(trajectory: Trajectory, mu: float, cone: Cone = "elliptic") -> float:
+    """The largest share of the linear law's reach that any wheel's friction takes at any
+    sample (inf where a wheel carries no load), or NaN if the trajectory has no lateral forces:
+    on the elliptic cone |friction| / (mu N) (forward and lateral force); on the pyramidal the
+    larger of |f_t1|, |f_t2| (the world-fixed contact frame's tangents, at the heading theta)
+    over mu N / 2, the friction up to which every edge stays active
+    (``ddxval.soft_contact.pyramid_active_limit_N``)."""
     if "lateral1_N" not in trajectory.extras:
         return math.nan
+    cos, sin = np.cos(trajectory.theta), np.sin(trajectory.theta)
     shares = []
     for side, normal in (("1", trajectory.N1), ("2", trajectory.N2)):
-        friction = np.hypot(getattr(trajectory, f"F{side}"), trajectory.extras[f"lateral{side}_N"])
+        forward, lateral = getattr(trajectory, f"F{side}"), trajectory.extras[f"lateral{side}_N"]
+        if cone == "elliptic":
+            friction, reach = np.hypot(forward, lateral), mu * normal
+        else:
+            friction = np.max(np.abs(frame_forces(forward, lateral, cos, sin)), axis=0)
+            reach = pyramid_active_limit_N(normal, mu)
         with np.errstate(divide="ignore", invalid="ignore"):
-            shares.append(np.max(np.where(normal > 0, friction / (mu * normal), np.inf)))
+            shares.append(np.max(np.where(normal > 0, friction / reach, np.inf)))
     return float(max(shares))
 
 
