@@ -4,6 +4,7 @@ and MuJoCo's Richardson extrapolation."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -133,3 +134,20 @@ def test_the_share_of_the_cone_is_the_largest_friction_over_mu_n_of_either_wheel
     # A wheel in the air (N = 0) carrying any force is outside every cone.
     lifted = dataclasses.replace(run, N2=np.where(run.t > 5.0, 0.0, 24.525))
     assert friction_share_of_cone(lifted, 0.5) == np.inf
+
+
+def test_the_pyramids_share_is_its_largest_frame_friction_over_mu_n_over_2() -> None:
+    from ddxval.compare.analysis.budget import friction_share_of_cone
+
+    # Every edge pushes while |f_tk| < mu N / 2 along the world's t1 = +y, t2 = -x. Wheel 1
+    # 3 N forward and 4 N sideways: headed along x (theta = 0) f_t1 = 4 N, f_t2 = -3 N; headed
+    # at 45 degrees f_t1 = (3 + 4) / sqrt(2) = 4.950 N, f_t2 = (4 - 3) / sqrt(2). mu N / 2 =
+    # 0.5 * 24.525 / 2 = 6.13125 N: shares 4 / 6.13125 = 0.652 and 4.950 / 6.13125 = 0.807
+    # (the elliptic's |f_t| / (mu N) = 5 / 12.2625 = 0.408 at any heading).
+    ones = np.ones_like(circle_trajectory().t)
+    for heading, share in ((0.0, 4.0 / 6.13125), (math.pi / 4, 7.0 / math.sqrt(2) / 6.13125)):
+        run = dataclasses.replace(circle_trajectory(), theta=heading * ones, F1=3.0 * ones,
+                                  F2=0.0 * ones,
+                                  extras={"lateral1_N": 4.0 * ones, "lateral2_N": 0.0 * ones})
+        assert friction_share_of_cone(run, 0.5, "pyramidal") == pytest.approx(share, rel=1e-12)
+        assert friction_share_of_cone(run, 0.5) == pytest.approx(5.0 / 12.2625, rel=1e-12)

@@ -5,7 +5,9 @@ The prescribed slip: wheels of a huge rotor inertia J spun at w0 with the chassi
 that the wheel speed stays put while friction acts; the contact point slides at u = rho w0 and
 its free tangential jar is q = B u (the motors' torques divided by a huge J vanish), with
 kappa = 2/m + rho^2/J the contact point's acceleration per unit friction of each wheel.
-``straight_skid`` says the wheels lift iff mu |q| > N (R(0) (1 + mu^2) + mu^2 kappa).
+``straight_skid`` says the wheels lift iff mu |q| > N (R(0) (1 + mu^2) + mu^2 kappa); on the
+pyramidal cone, sliding along a tangent of its contact frame (heading 0: t2 = -x), one edge per
+wheel pushes and R(0) (1 + mu^2) becomes that edge's R_e(0) = 2 mu^2 (1 + mu^2) R(0).
 """
 
 
@@ -31,11 +33,16 @@ CONSTRAINT = SoftConstraint()
 
 
 def lift_slip_speed(p=HEAVY, constraint=CONSTRAINT) -> float:
-    """u* with the contact point's own acceleration: mu B u* = N (R(0)(1 + mu^2) + mu^2 kappa)."""
+    """u* with the contact point's own acceleration: mu B u* = N (R(0)(1 + mu^2) + mu^2 kappa)
+    (the pyramid: R_e(0) + mu^2 kappa, impratio 1)."""
     kappa = 2 / p.mass_kg + p.wheel_radius_m**2 / p.rotor_inertia_kg_m2
     r0 = contact_regulariser_at_surface_1_kg(p, constraint)
+    weight = r0 * (1 + MU**2) if constraint.cone == "elliptic" else 2 * MU**2 * (1 + MU**2) * r0
     load = p.mass_kg * p.gravity_m_s2 / 2
-    return load * (r0 * (1 + MU**2) + MU**2 * kappa) / (MU * constraint.damping_1_s)
+    return load * (weight + MU**2 * kappa) / (MU * constraint.damping_1_s)
+
+
+CONES = [CONSTRAINT, SoftConstraint(cone="pyramidal")]
 
 
 def state(w0: float, z: float) -> np.ndarray:
@@ -54,14 +61,20 @@ def test_steady_lift_speed_is_the_rough_form_with_impratio() -> None:
         0.1 * 2 / (0.95 * 0.02)
     )
     assert steady_lift_slip_speed_m_s(p, c) == pytest.approx(expected, rel=1e-14)
+    # The pyramid along a frame tangent: R(0) (1 + mu^2 / impratio) becomes the pushing edge's
+    # R_e(0) = 2 mu^2 / impratio (1 + mu^2) R(0): 0.0101 R(0) here, a 99th of the elliptic's.
+    pyramid = SoftConstraint(impratio=2.0, cone="pyramidal")
+    ratio = (2 * 0.01 / 2 * 1.01) / (1 + 0.01 / 2)
+    assert steady_lift_slip_speed_m_s(p, pyramid) == pytest.approx(ratio * expected, rel=1e-14)
 
 
+@pytest.mark.parametrize("constraint", CONES)
 @pytest.mark.parametrize("factor", [0.98, 1.02])
-def test_cone_law_lifts_above_the_threshold_only(factor: float) -> None:
+def test_cone_law_lifts_above_the_threshold_only(factor: float, constraint) -> None:
     # At the floor's surface the on-contact vertical acceleration changes sign at u*.
     p = HEAVY
-    w0 = factor * lift_slip_speed() / p.wheel_radius_m
-    model = ConeModel(ConeLaw(p, CONSTRAINT, True, 1e-4), lambda t: 0.0, lambda t: 0.0)
+    w0 = factor * lift_slip_speed(p, constraint) / p.wheel_radius_m
+    model = ConeModel(ConeLaw(p, constraint, True, 1e-4), lambda t: 0.0, lambda t: 0.0)
     assert (model.lift(0.0, state(w0, 0.0)) > 0) == (factor > 1)
 
 
@@ -147,19 +160,21 @@ def test_mujoco_time_off_contact_in_a_steady_skid_is_one_minus_the_contact_share
     assert np.mean(off) == pytest.approx(expected, rel=0.05)
 
 
+@pytest.mark.parametrize("constraint", CONES)
 @pytest.mark.parametrize("factor", [0.99, 1.01])
-def test_mujocos_own_equations_lift_at_the_closed_form_threshold(factor: float) -> None:
+def test_mujocos_own_equations_lift_at_the_closed_form_threshold(factor: float,
+                                                                 constraint) -> None:  # fmt: skip
     # MuJoCo's forward dynamics at the floor's surface (penetration 1e-12 m, chassis at rest,
     # the heavy wheels spun at factor x u* / r, exact solve): its vertical acceleration changes
     # sign at the closed form's u*, as the cone law's does.
-    model = build_model(HEAVY, MujocoOptions(timestep_s=1e-4))
+    model = build_model(HEAVY, MujocoOptions(timestep_s=1e-4, cone=constraint.cone))
     model.opt.tolerance = 0.0
     data = mujoco.MjData(model)
     z = model.joint("z")
     data.qpos[z.qposadr[0]] = -1e-12
     for side in ("left", "right"):
         data.qvel[model.joint(f"wheel_{side}").dofadr[0]] = (
-            factor * lift_slip_speed() / HEAVY.wheel_radius_m
+            factor * lift_slip_speed(HEAVY, constraint) / HEAVY.wheel_radius_m
         )
     mujoco.mj_forward(model, data)
     assert data.ncon == 2

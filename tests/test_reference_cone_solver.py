@@ -101,3 +101,57 @@ def test_the_robots_inside_cone_closed_form_is_the_primal_minimiser(normal_dynam
         assert np.allclose(fast[1], generic[1], rtol=1e-12, atol=1e-10)
         compared += 1
     assert compared == 200
+
+
+def solve_pyramid(a0, aref, r_normal, impratio, mu):
+    return solve_cone_problem(
+        np.asarray(a0, float), MASS * np.eye(3), ROWS, np.asarray(aref, float)[None, :],
+        np.array([r_normal]), impratio, mu, cone="pyramidal",
+    )  # fmt: skip
+
+
+def test_pyramid_inside_every_edge_is_a_damper() -> None:
+    # Every edge active: f = sum_e D (-jar_e) (1, +-mu g_k) with jar_e = jar_n +- mu jar_tk, so
+    # f_n = -4 D jar_n, f_tk = -2 mu^2 D jar_tk, D = 1 / R_e, R_e = 2 mu^2/impratio (1 + mu^2) R:
+    # each row a damper, a = (m a0 + W aref) / (m + W) with W = (4 D, 2 mu^2 D, 2 mu^2 D).
+    mu, r, impratio = 0.6, 0.05, 2.0
+    d = 1 / (2 * mu**2 / impratio * (1 + mu**2) * r)
+    a0, aref = np.array([-9.81, 0.01, -0.02]), np.array([20.0, 0.0, 0.0])
+    w = np.array([4 * d, 2 * mu**2 * d, 2 * mu**2 * d])
+    solution = solve_pyramid(a0, aref, r, impratio, mu)
+    assert solution.zone[0] == BOTTOM
+    assert np.allclose(solution.acceleration, (MASS * a0 + w * aref) / (MASS + w), rtol=1e-13)
+
+
+@settings(max_examples=40, deadline=None)
+@given(mu=st.floats(0.05, 1.0), first=st.floats(5.0, 50.0), second=st.floats(-50.0, 50.0))
+def test_pyramid_face_closed_form(mu: float, first: float, second: float) -> None:
+    # Sliding with b = a0 - aref, b_t = (first, second): the edges opposing the slide, e_k =
+    # jar_n - mu |jar_tk|, push p_k = -D e_k along (1, -mu sign(b_tk)) (the others slack), and
+    # jar = b + f / m. With c_k = b_n - mu |b_tk| and s = p_1 + p_2 (the normal force):
+    # p_k (1 + D mu^2 / m) = -D (c_k + s / m), so s = -D (c_1 + c_2) / (1 + D mu^2 / m + 2 D / m)
+    # and |f_t1| + |f_t2| = mu s: the pyramid's face. Where one |b_tk| is too small for its edge
+    # to push (p_k <= 0) that edge is slack too: p_k = 0 and s = p_other = -D c / (1 + D (1 +
+    # mu^2) / m).
+    r, impratio = 0.05, 1.0
+    d = 1 / (2 * mu**2 / impratio * (1 + mu**2) * r)
+    a0, aref = np.array([-9.81, 0.0, 0.0]), np.array([0.0, -first, -second])
+    b = a0 - aref
+    c = [b[0] - mu * abs(b[1]), b[0] - mu * abs(b[2])]
+    s = -d * (c[0] + c[1]) / (1 + d * mu**2 / MASS + 2 * d / MASS)
+    pushes = [-d * (ck + s / MASS) / (1 + d * mu**2 / MASS) for ck in c]
+    for k in (0, 1):
+        if pushes[1 - k] <= 0:  # only edge k pushes
+            pushes = [0.0, 0.0]
+            pushes[k] = s = -d * c[k] / (1 + d * (1 + mu**2) / MASS)
+    force = np.array([s, -mu * np.sign(b[1]) * pushes[0], -mu * np.sign(b[2]) * pushes[1]])
+    jar = b + force / MASS
+    assume(s > 0 and jar[0] > 0)  # lifting: the edges along the slide are slack
+    for k, push in zip((1, 2), pushes, strict=True):  # and a slack opposing edge is slack
+        assume(push > 0 or jar[0] - mu * abs(jar[k]) >= 0)
+    assume(min(pushes) == 0 or min(pushes) > 1e-9 * s)  # off the kink between the cases
+    solution = solve_pyramid(a0, aref, r, impratio, mu)
+    assert solution.zone[0] == MIDDLE
+    assert np.allclose(solution.force[0], force, rtol=1e-10, atol=1e-10 * s)
+    f = solution.force[0]
+    assert abs(f[1]) + abs(f[2]) == pytest.approx(mu * f[0], rel=1e-10)

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from ddxval.parameters import PAPER_PARAMETERS
 from ddxval.reference.cone_solver import BOTTOM, MIDDLE, TOP, ConeSolveError, solve_cone_problem
 from ddxval.reference.robot_cone_solver import SIDE_SIGNS, RobotConeProblem, solve_robot_cone
+from ddxval.soft_contact import frame_tangents
 
 P = PAPER_PARAMETERS
 MASS = [P.mass_kg, P.mass_kg, P.mass_kg, P.yaw_inertia_kg_m2, P.rotor_inertia_kg_m2,
@@ -111,3 +112,53 @@ def test_specialised_and_generic_solvers_agree(wheels, forward, lateral, normal,
 def test_each_zone_agrees(wheels, normal, zones) -> None:
     problem = robot_problem(wheels, (0.0, 0.0), 0.1, normal, 0.02, 1.0, 0.1, True)
     assert tuple(check_against_generic(problem)) == zones
+
+
+def check_pyramid_against_generic(problem: RobotConeProblem, r_normal: float,
+                                  impratio: float) -> tuple[int, int]:  # fmt: skip
+    """The pyramid's specialised solve against the generic one, whose rows are the contact
+    frame's: J_tk = t_kf J_f + t_kl J_l (the frame's tangents in the chassis' axes), aref
+    likewise; its forces (f_n, f_t1, f_t2) back in the chassis' axes, f_f = t1f f_t1 + t2f f_t2,
+    f_l = t1l f_t1 + t2l f_t2; and the pyramid's own conditions: every edge's push >= 0 so
+    |f_t1| + |f_t2| <= mu f_n, with equality where only opposing edges push."""
+    a0, mass = np.array(problem.a0), np.diag(MASS)
+    jac, aref = generic_rows(problem)
+    rotation = np.array([[1.0, 0.0, 0.0], [0.0, *problem.frame[0]], [0.0, *problem.frame[1]]])
+    frame_jac = np.einsum("rs,ksi->kri", rotation, jac)
+    frame_aref = aref @ rotation.T
+    try:
+        generic = solve_cone_problem(a0, mass, frame_jac, frame_aref, np.array([r_normal] * 2),
+                                     impratio, problem.mu_f, try_inside=False, cone="pyramidal")
+    except ConeSolveError:
+        assume(False)
+    fast = solve_robot_cone(problem, problem.a0)
+    assert tuple(fast.zone) == tuple(generic.zone)
+    scale = max(np.abs(mass @ a0).max() + np.abs(generic.force).max(), 1e-9)
+    a, f = np.array(fast.acceleration), np.array(fast.force)
+    assert np.allclose(mass @ a, mass @ generic.acceleration, rtol=0, atol=1e-11 * scale)
+    assert np.allclose(f, generic.force @ rotation, rtol=0, atol=1e-11 * scale)
+    for fn, f1, f2 in generic.force:
+        assert abs(f1) + abs(f2) <= problem.mu_f * fn + 1e-11 * scale
+    return fast.zone
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    wheels=st.tuples(st.floats(-400.0, 400.0), st.floats(-400.0, 400.0)),
+    forward=st.tuples(st.floats(-60.0, 60.0), st.floats(-60.0, 60.0)),
+    lateral=st.floats(-5.0, 5.0),
+    normal=st.floats(-20.0, 40.0),
+    r_normal=st.floats(1e-3, 0.2),
+    impratio=st.sampled_from([1.0, 2.0]),
+    mu_f=st.floats(0.05, 1.0),
+    heading=st.floats(-math.pi, math.pi),
+    normal_rows=st.booleans(),
+)
+def test_specialised_and_generic_pyramids_agree(wheels, forward, lateral, normal, r_normal,
+                                                impratio, mu_f, heading,
+                                                normal_rows) -> None:  # fmt: skip
+    edge = 2 * mu_f**2 / impratio * (1 + mu_f**2) * r_normal
+    problem = robot_problem(wheels, forward, lateral, normal, r_normal, impratio, mu_f,
+                            normal_rows)._replace(
+        frame=frame_tangents(math.cos(heading), math.sin(heading)), d_edge=1 / edge)
+    check_pyramid_against_generic(problem, r_normal, impratio)
