@@ -22,7 +22,7 @@ height, or inside the cone the fields' bottom zone alone; flight: their top zone
 sliding: the Filippov combination), in place of ``ConeModel``'s plain floats
 (``ConeLaw.in_graph``; the simulator keeps the plain floats, 1.3-1.7x faster).
 
-Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones; C source
+Derivation (MuJoCo's "Computation" chapter, soft constraints and friction cones; C source
 ``engine_core_constraint.c``: ``getimpedance``, ``mj_makeImpedance``, ``mj_referenceConstraint``,
 ``mj_constraintUpdate_impl``; ``engine_solver.c``: Newton on the primal cost):
 
@@ -48,6 +48,13 @@ Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones;
   with mu_f the geom friction and the regularised cone's mu = mu_f / sqrt(impratio)
   (``reference.cone_solver``): in the middle zone f_n = (mu_f |jar_t| - jar_n) /
   (R_n (1 + mu^2)), f_t = -mu_f f_n jar_t / |jar_t|.
+- On MuJoCo's pyramidal cone (``SoftConstraint.cone``; ``ddxval.soft_contact`` derives it) s is
+  the four edges' cost: jar_e = jar_n +- mu_f jar_tk along the contact frame's tangents, which
+  are the world's +y and -x, so in the chassis' axes t1 = (sin theta, cos theta), t2 =
+  (-cos theta, sin theta): the accelerations depend on the heading theta; each edge
+  s_e = 1/2 min(0, jar_e)^2 / R_e, R_e = 2 mu_f^2 / impratio (1 + mu_f^2) (1 - d)/d A. Inside
+  (every edge active) the rows are the elliptic's dampers with D_n = 4 / R_e,
+  D_t = 2 mu_f^2 / R_e, while |f_tk| <= mu_f f_n / 2 along both tangents.
 
 Modes (``normal_dynamics``):
 

@@ -43,13 +43,14 @@ class ReferenceOptions:
             F = mu*N*tanh(slip/slip_scale_m_s). ``rigid``: no slip (derivative causality).
             ``soft``: MuJoCo's soft contact (``ddxval.reference.robot``), from ``soft``'s settings.
         slip_scale_m_s: the coulomb law's regularising velocity v_s.
-        soft: the MuJoCo constraint settings the ``soft`` law reproduces.
+        soft: the MuJoCo constraint settings the ``soft`` law reproduces (its cone too: on the
+            pyramidal every coefficient is the pyramid's, ``ddxval.soft_contact``).
         soft_effects: what the ``soft`` law models beyond linear longitudinal creep, a subset
             of ``SOFT_EFFECTS`` (``EFFECT_NEEDS`` says which need which). ``friction_cone``:
-            MuJoCo's elliptic cone couples each wheel's normal and friction rows (the chassis
-            height held at the rest sink); ``normal_dynamics``: the chassis' height moves, the
-            wheels may leave the floor, and MuJoCo's chatter is its sliding mode
-            (``reference.cone``).
+            MuJoCo's cone, elliptic or pyramidal, couples each wheel's normal and friction
+            rows (the chassis height held at the rest sink); ``normal_dynamics``: the
+            chassis' height moves, the wheels may leave the floor, and MuJoCo's chatter is its
+            sliding mode (``reference.cone``).
         bounce_speed_m_s: the cone law with normal dynamics enters the sliding mode when a
             contact reaches the floor's surface slower than this (shorter flights are a Zeno
             accumulation the sliding mode stands for).

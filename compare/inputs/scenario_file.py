@@ -46,6 +46,7 @@ onto ``ddxval.scenario.Scenario``::
     solimp = [0.9, 0.95, 0.001, 0.5, 2.0]
     impratio = 1.0
     timestep_s = 0.001
+    cone = "elliptic"                     # elliptic | pyramidal
 
     [scenario.mujoco]                     # optional: the MuJoCo twin's options
     variant = "planar"                    # planar | free
