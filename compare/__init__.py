@@ -13,8 +13,8 @@ part            job                                              may also import
 =============== ================================================ ===============================
 ``simulators``  the registry: which simulators run, from where   (entry points, no import)
 ``analysis``    the reference-vs-MuJoCo physics (``matching``,   ``reference``, ``mjcf``
-                ``predict``, ``budget``): the one part that
-                knows both built-in simulators
+                ``predict``, ``budget``, ``cone_effect``): the
+                one part that knows both built-in simulators
 ``inputs``      reading TOML, scenario files, the built-in suite ``simulators``, ``analysis``
 ``pipeline``    suite, metrics, results, checks, tolerances,     ``simulators``, ``analysis``,
                 bundle                                           ``inputs``

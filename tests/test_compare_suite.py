@@ -225,7 +225,28 @@ def test_findings_come_from_budgets_groups_and_baselines(suite: SuiteResult) -> 
     assert spread < 1e-6
     # a baseline's sentence says what changed
     (free,) = [s for s in sentences if s.startswith("free_one_caster_10_15 against its baseline")]
-    assert "mujoco.variant default -> free" in free and "mujoco.casters default -> 1" in free
+    assert "mujoco.variant planar -> free" in free and "mujoco.casters 2 -> 1" in free
+
+
+def test_the_pyramids_closed_form_shift_is_the_twins_own(suite: SuiteResult) -> None:
+    # Inside the cone the pyramid is the linear law with the pyramid's sink, rolling radius,
+    # creep and contact mass (ddxval.soft_contact, tested against MuJoCo's rows), so the closed
+    # form's shift of the final position from the elliptic cone's must be what the twin itself
+    # does: the dt -> 0 estimates of pyramidal_defaults_10_15 and of its baseline coulomb_10_15
+    # (the same turn on the elliptic cone, at 1 ms and implicitfast; each budget closes at a
+    # few nm). 23.3 mm at 20 s.
+    from ddxval.compare.analysis.cone_effect import pyramid_effect
+
+    named = suite.by_name()
+    pyramid, ellipse = named["pyramidal_defaults_10_15"], named["coulomb_10_15"]
+    effect = pyramid_effect(pyramid.scenario, pyramid.trajectory("mujoco"))
+    twins = [item.runs["mujoco"].convergence.converged.final_position_m  # type: ignore[union-attr]
+             for item in (pyramid, ellipse)]  # fmt: skip
+    assert np.allclose(effect.total_shift_m, twins[0] - twins[1], rtol=0, atol=1e-8)
+    assert np.hypot(*effect.total_shift_m) == pytest.approx(0.0233, abs=1e-4)
+    sentences = findings(suite)
+    (sentence,) = [s for s in sentences if s.startswith("pyramidal_defaults_10_15: MuJoCo's")]
+    assert f"all of them by {format_length(float(np.hypot(*effect.total_shift_m)), 3)}" in sentence
 
 
 def test_a_twin_changed_behind_the_budgets_back_leaves_it_open(

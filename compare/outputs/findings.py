@@ -17,10 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ddxval.compare.analysis.budget import Budget
+from ddxval.compare.analysis.cone_effect import ConeEffect, on_the_elliptic_cone, pyramid_effect
 from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import PairComparison, ScenarioResult, SuiteResult, verdict
+from ddxval.compare.simulators import TWIN, registered
 from ddxval.scenario import Scenario
 from ddxval.trajectory import Trajectory
 
@@ -40,15 +42,24 @@ def _flat(table: Mapping[str, object], prefix: str = "") -> dict[str, object]:
     return flat
 
 
+def _table(scenario: Scenario) -> dict[str, object]:
+    """The scenario's flat table, every loaded simulator's options given (an absent options
+    table is its defaults: a field set to its default is no difference)."""
+    for name, simulator in registered().items():
+        if name not in scenario.options:
+            scenario = scenario.with_options(name, simulator.options_type())
+    return _flat(scenario_table(scenario))
+
+
 def differences(a: Scenario, b: Scenario) -> list[str]:
     """The scenario-table fields (dotted) in which ``a`` and ``b`` differ, study keys aside."""
-    fa, fb = (_flat(scenario_table(s)) for s in (a, b))
+    fa, fb = _table(a), _table(b)
     keys = sorted((set(fa) | set(fb)) - set(STUDY_KEYS))
     return [key for key in keys if fa.get(key) != fb.get(key)]
 
 
 def _describe(a: Scenario, b: Scenario) -> str:
-    fa, fb = (_flat(scenario_table(s)) for s in (a, b))
+    fa, fb = _table(a), _table(b)
     changes = [f"{key} {fa.get(key, 'default')} -> {fb.get(key, 'default')}"
                for key in differences(a, b)]  # fmt: skip
     return "; ".join(changes) if changes else "nothing"
@@ -155,6 +166,63 @@ def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
             "times its load: it presses harder while down)."
         )
     return sentences
+
+
+def cone_findings(result: SuiteResult) -> list[str]:
+    """Per scenario whose planar twin runs MuJoCo's pyramidal cone: what it does to the robot
+    against the elliptic cone (``compare.analysis.cone_effect``), with its size, and how far
+    the twin ends from its baseline's where that differs only in the cone."""
+    named = result.by_name()
+    sentences = []
+    for item in result.scenarios:
+        twin = item.trajectory(TWIN) if TWIN in item.runs else None
+        effect = None if twin is None else pyramid_effect(item.scenario, twin)
+        if effect is None:
+            continue
+        sentence = f"{item.scenario.name}: " + _pyramid_sentence(effect)
+        base = named.get(item.scenario.baseline)
+        other = base.trajectory(TWIN) if base is not None and TWIN in base.runs else None
+        if other is not None and on_the_elliptic_cone(item.scenario, base.scenario):  # type: ignore[union-attr]
+            apart = float(np.hypot(*(twin.final_position_m - other.final_position_m)))  # type: ignore[union-attr]
+            sentence += (f" The twin ends {format_length(apart, 3)} from its baseline "
+                         f"{item.scenario.baseline}'s, on the elliptic cone.")  # fmt: skip
+        sentences.append(sentence)
+    return sentences
+
+
+def _pyramid_sentence(effect: ConeEffect) -> str:
+    pyramid, ellipse = effect.pyramidal, effect.elliptic
+    radius = pyramid.rolling_radius_m - ellipse.rolling_radius_m
+    text = (
+        "MuJoCo's pyramidal cone puts four edges under each wheel, which share its load: it "
+        f"sinks {format_length(pyramid.sink_m, 3)} instead of the elliptic cone's "
+        f"{format_length(ellipse.sink_m, 3)} and rolls on a radius {format_length(radius, 3)} "
+        f"longer; its creep is {pyramid.creep_damping_N_s_per_m:.0f} N s/m and its contact mass "
+        f"{pyramid.contact_mass_kg:.3g} kg instead of {ellipse.creep_damping_N_s_per_m:.0f} N s/m "
+        f"and {ellipse.contact_mass_kg:.3g} kg (the wheels creep "
+        f"{ellipse.creep_damping_N_s_per_m / pyramid.creep_damping_N_s_per_m:.3g}x as fast for "
+        "the same force). Every edge pushes while the friction along the world-fixed contact "
+        f"frame's tangents stays below mu N / 2 = {effect.active_limit_N:.3g} N"
+    )
+    if effect.total_shift_m is not None:
+        radius_m, friction_m, total_m = (float(np.hypot(*shift)) for shift in (
+            effect.radius_shift_m, effect.friction_shift_m, effect.total_shift_m))  # type: ignore[misc]
+        return text + (
+            f" (here at most {effect.share_of_zone:.0%} of it): in closed form the longer "
+            f"radius alone moves the robot's final position by {format_length(radius_m, 3)}, "
+            f"the softer creep and contact mass alone by {format_length(friction_m, 3)}, all of "
+            f"them by {format_length(total_m, 3)}."
+        )
+    lift = effect.lift_slip_speed_m_s
+    reach = ("the wheels slide off the floor part of the time" if math.isinf(effect.share_of_zone)
+             else f"it reaches {effect.share_of_zone:.3g} times that")  # fmt: skip
+    return text + (
+        f"; here {reach}, so edges go slack along "
+        "the run, where a sliding wheel's friction lies on the pyramid's face "
+        "|f_t1| + |f_t2| = mu f_n (mu f_n along a tangent, mu f_n / sqrt(2) at 45 degrees), and "
+        f"a wheel sliding along a tangent lifts above {format_length(lift[1], 3)}/s (the "
+        f"elliptic cone's {format_length(lift[0], 3)}/s)."
+    )
 
 
 FINAL = "position_error_final_m"
@@ -287,6 +355,7 @@ def findings(result: SuiteResult) -> list[str]:
     """Every finding of the run, budgets first."""
     sentences = [budget_sentence(i.budget) for i in result.scenarios if i.budget is not None]
     sentences += baseline_findings(result)
+    sentences += cone_findings(result)
     sentences += group_findings(result)
     sentences += pair_findings(result)
     for item in result.scenarios:
