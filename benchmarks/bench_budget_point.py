@@ -6,11 +6,12 @@ configured and at the budget's tolerances, the reference once per budget stage
 MuJoCo at dt, dt/2, dt/4 solved to round-off (dt/8 as well where a wheel leaves the floor, and
 finer while the estimate is uncertain: ``ddxval.mjcf.simulator``). This times each of those
 runs one after the other on one core, for a 10 s point inside the friction cone and two where
-the wheels slide, then the point as the suite runs it (``run_suite``: both simulators on
+the wheels slide, and three on the pyramidal cone (inside it, with edges going slack along the
+turn, and a skid), then the point as the suite runs it (``run_suite``: both simulators on
 threads side by side), and prints the shares. Issue 14's target: a budgeted 10 s point in at
 most 1 s of wall time.
 
-    python benchmarks/bench_budget_point.py [--duration 10]
+    python benchmarks/bench_budget_point.py [--duration 10] [--only pyramid]
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from ddxval.compare.cli import process_settings
 from ddxval.compare.inputs.scenario_file import builtin_scenario
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import REFERENCE, TWIN, registered
+from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import simulate
 from ddxval.mjcf.simulator import SIMULATOR as MUJOCO
 from ddxval.reference.simulator import simulate_reference
@@ -32,9 +34,12 @@ from ddxval.scenario import Scenario
 from ddxval.voltage import Constant
 
 CASES = {
-    "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6),
-    "skid (-15/7.5 V, mu 0.1)": (-15.0, 7.5, 0.1),
-    "spin (-15/15 V, mu 0.05)": (-15.0, 15.0, 0.05),
+    "inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, "elliptic"),
+    "skid (-15/7.5 V, mu 0.1)": (-15.0, 7.5, 0.1, "elliptic"),
+    "spin (-15/15 V, mu 0.05)": (-15.0, 15.0, 0.05, "elliptic"),
+    "pyramid inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, "pyramidal"),
+    "pyramid, edges slack (10/15 V, mu 0.25)": (10.0, 15.0, 0.25, "pyramidal"),
+    "pyramid skid (-10/15 V, mu 0.1)": (-10.0, 15.0, 0.1, "pyramidal"),
 }
 
 
@@ -44,13 +49,13 @@ def _timed(call: Callable[[], object]) -> tuple[object, float]:
     return value, time.perf_counter() - start
 
 
-def _point(left_V: float, right_V: float, mu: float, duration_s: float) -> Scenario:
+def _point(left_V: float, right_V: float, mu: float, cone: str, duration_s: float) -> Scenario:
     base = builtin_scenario("coulomb_10_15")
     return dataclasses.replace(
         base, name="bench", duration_s=duration_s, budget="report",
         left_voltage=Constant(left_V), right_voltage=Constant(right_V),
         parameters=base.parameters.replace(friction_coefficient=mu),
-    )  # fmt: skip
+    ).with_options("mujoco", MujocoOptions(cone=cone))  # fmt: skip
 
 
 def _parts(scenario: Scenario) -> dict[str, float]:
@@ -70,11 +75,14 @@ def _parts(scenario: Scenario) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0, help="s simulated per point")
+    parser.add_argument("--only", default="", help="only the cases whose label holds this")
     args = parser.parse_args()
     process_settings()  # as the ddxval command runs: BLAS on one thread, MuJoCo quiet
     simulators = [registered()[REFERENCE], registered()[TWIN]]
-    for label, (left, right, mu) in CASES.items():
-        scenario = _point(left, right, mu, args.duration)
+    for label, (left, right, mu, cone) in CASES.items():
+        if args.only and args.only not in label:
+            continue
+        scenario = _point(left, right, mu, cone, args.duration)
         parts = _parts(scenario)
         clear_caches()
         result, wall = _timed(lambda s=scenario: run_suite([s], simulators=simulators))

@@ -185,13 +185,13 @@ class SoftContact:
         sink_m: the wheel's penetration into the floor under its load (m g / 2: planar twin).
         impedance: d(sink).
         inverse_inertia_1_kg: A, MuJoCo's diagonal approximation (1/m + l^2 / (3 Iz): planar).
-        normal_regulariser_1_kg: R_n = (1 - d)/d * A.
-        friction_regulariser_1_kg: R_f = R_n / impratio.
+        normal_regulariser_1_kg: R_n = (1 - d)/d * A (pyramidal: R_e / 4).
+        friction_regulariser_1_kg: R_f = R_n / impratio (pyramidal: R_e / (2 mu^2)).
         damping_1_s: B of the reference acceleration.
         rolling_radius_m: r - sink/2, the lever arm of the contact point.
         edge_regulariser_1_kg: R_e of each edge of the pyramidal cone, or None (elliptic); the
-            normal and friction regularisers are then those every edge active gives, R_e / 4
-            and R_e / (2 mu^2) (module docstring).
+            normal and friction regularisers are then those every edge active gives (module
+            docstring).
     """
 
     sink_m: float
