@@ -503,13 +503,17 @@ def test_paper_cases_and_their_coulomb_twins(law: str, suffix: str) -> None:
     assert mujoco_options(scenario) == MujocoOptions()
 
 
+OWN_TIMESTEPS = {"pyramidal_defaults_10_15": 0.002, "pyramidal_skid_low_mu": 0.00025}
+
+
 def test_builtin_suite_sampling_and_durations() -> None:
     for scenario in builtin_scenarios():
         assert scenario.sample_period_s == 0.01
-        # 10 steps of the 1 ms MuJoCo timestep per output sample (5 of the 2 ms of MuJoCo's own
-        # default, where a scenario runs the twin at MuJoCo's defaults)
+        # 10 steps of the 1 ms MuJoCo timestep per output sample (5 of MuJoCo's own default
+        # 2 ms where the twin runs at MuJoCo's defaults, 40 of 0.25 ms where its 1 ms error is
+        # no power law of dt)
         timestep = mujoco_options(scenario).timestep_s
-        assert timestep == 0.001 or (timestep == 0.002 and "defaults" in scenario.name)
+        assert timestep == OWN_TIMESTEPS.get(scenario.name, 0.001)
         assert scenario.description
     for name in BEYOND_PAPER:
         scenario = builtin_scenario(name)

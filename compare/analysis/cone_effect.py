@@ -102,12 +102,20 @@ def _final(scenario: Scenario, model: ContactModel) -> Array | None:
     return path.final_position_m if path.converged else None
 
 
+NUMERICS = ("timestep_s", "integrator", "solver", "iterations", "ls_iterations", "tolerance")
+"""The twin's options that change how it solves its equations, not the equations: its dt -> 0
+estimate (each level solved exactly) is the same whatever they are."""
+
+
 def on_the_elliptic_cone(scenario: Scenario, other: Scenario) -> bool:
-    """Whether ``other`` simulates ``scenario``, whose twin runs the pyramidal cone, with the
-    twin on the elliptic cone and everything else alike."""
+    """Whether ``other``'s twin has the equations of ``scenario``'s, which runs the pyramidal
+    cone, but on the elliptic cone (its numerics aside: ``NUMERICS``, with the same contact
+    time constant after refsafe), everything else alike."""
     ours, theirs = mujoco_options(scenario), mujoco_options(other)
-    return (ours.cone == "pyramidal" and theirs == replace(ours, cone="elliptic")
-            and reference_options(scenario) == reference_options(other)
+    numerics = {name: getattr(theirs, name) for name in NUMERICS}
+    same_time_constant = ours.soft_constraint.timeconst_s == theirs.soft_constraint.timeconst_s
+    return (ours.cone == "pyramidal" and theirs == replace(ours, cone="elliptic", **numerics)
+            and same_time_constant and reference_options(scenario) == reference_options(other)
             and _physics(scenario) == _physics(other))  # fmt: skip
 
 

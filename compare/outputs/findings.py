@@ -24,6 +24,7 @@ from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import PairComparison, ScenarioResult, SuiteResult, verdict
 from ddxval.compare.simulators import TWIN, registered
 from ddxval.scenario import Scenario
+from ddxval.simulator import Convergence
 from ddxval.trajectory import Trajectory
 
 STUDY_KEYS = ("name", "description", "budget", "group", "baseline", "paper_figures")
@@ -171,7 +172,8 @@ def contact_findings(item: ScenarioResult, compared: str) -> list[str]:
 def cone_findings(result: SuiteResult) -> list[str]:
     """Per scenario whose planar twin runs MuJoCo's pyramidal cone: what it does to the robot
     against the elliptic cone (``compare.analysis.cone_effect``), with its size, and how far
-    the twin ends from its baseline's where that differs only in the cone."""
+    apart the dt -> 0 estimates of its twin and of its baseline's end where that is the same
+    twin on the elliptic cone."""
     named = result.by_name()
     sentences = []
     for item in result.scenarios:
@@ -181,13 +183,22 @@ def cone_findings(result: SuiteResult) -> list[str]:
             continue
         sentence = f"{item.scenario.name}: " + _pyramid_sentence(effect)
         base = named.get(item.scenario.baseline)
-        other = base.trajectory(TWIN) if base is not None and TWIN in base.runs else None
-        if other is not None and on_the_elliptic_cone(item.scenario, base.scenario):  # type: ignore[union-attr]
-            apart = float(np.hypot(*(twin.final_position_m - other.final_position_m)))  # type: ignore[union-attr]
-            sentence += (f" The twin ends {format_length(apart, 3)} from its baseline "
-                         f"{item.scenario.baseline}'s, on the elliptic cone.")  # fmt: skip
+        ours, theirs = _limit(item), _limit(base)
+        if (base is not None and ours is not None and theirs is not None
+                and on_the_elliptic_cone(item.scenario, base.scenario)):  # fmt: skip
+            apart = float(np.hypot(*(ours - theirs)))
+            sentence += (f" MuJoCo's dt -> 0 estimates of this twin and of its baseline "
+                         f"{item.scenario.baseline}'s, on the elliptic cone, end "
+                         f"{format_length(apart, 3)} apart.")  # fmt: skip
         sentences.append(sentence)
     return sentences
+
+
+def _limit(item: ScenarioResult | None) -> np.ndarray | None:
+    """The final position of the twin's dt -> 0 estimate, or None if it was not made."""
+    run = None if item is None else item.runs.get(TWIN)
+    estimate = None if run is None else run.convergence
+    return estimate.converged.final_position_m if isinstance(estimate, Convergence) else None
 
 
 def _pyramid_sentence(effect: ConeEffect) -> str:
