@@ -300,3 +300,14 @@ def test_log_axes_label_the_default_ticks_in_plain_text(low: float, high: float)
     assert plots.PowerOfTenFormatter()(1e-5) == "10⁻⁵"
     assert plots.PowerOfTenFormatter(labelOnlyBase=False)(2e-5) == "2×10⁻⁵"
     assert plots.PowerOfTenFormatter()(1.0) == "10⁰"
+
+
+def test_the_scenario_table_names_the_options_set_away_from_their_defaults() -> None:
+    from ddxval import paper_scenario
+    from ddxval.mjcf.options import MujocoOptions
+
+    pyramid = MujocoOptions(cone="pyramidal")
+    scenario = paper_scenario("p", 10.0, 15.0).with_options("mujoco", pyramid)
+    assert report._options_summary(scenario, "mujoco") == (
+        "mujoco: variant planar, integrator implicitfast, timestep_s 0.001, cone pyramidal")
+    assert report._options_summary(scenario, "reference") == "reference: defaults"

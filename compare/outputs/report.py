@@ -67,7 +67,8 @@ SHOWN_OPTIONS: dict[str, tuple[str, ...]] = {
     "reference": ("contact_law", "method", "rtol"),
     "mujoco": ("variant", "integrator", "timestep_s"),
 }
-"""The options that tell runs apart, per simulator, in the scenario table (all for others)."""
+"""The options that tell runs apart, per simulator, in the scenario table (all for others), and
+beside them every other option set away from its default (the twin's cone, say)."""
 
 
 def _number(value: float) -> str:
@@ -107,6 +108,9 @@ def _options_summary(scenario: Scenario, name: str) -> str:
         return f"{name}: defaults"
     fields = [f.name for f in dataclasses.fields(options)]  # type: ignore[arg-type]
     keys = [key for key in SHOWN_OPTIONS.get(name, tuple(fields)) if key in fields]
+    default = type(options)()
+    keys += [key for key in fields
+             if key not in keys and getattr(options, key) != getattr(default, key)]  # fmt: skip
     return f"{name}: " + ", ".join(f"{key} {getattr(options, key)}" for key in keys)
 
 
