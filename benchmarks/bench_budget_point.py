@@ -9,12 +9,13 @@ runs one after the other on one core, for a 10 s point inside the friction cone 
 the wheels slide, two on cylinder wheels (inside the cone, and turning with their scrub's points
 on it), two on a twin of condim 6 (MuJoCo's torsional and rolling friction at its defaults: the
 budget's torsional and rolling friction steps) on a slow turn inside the cone and on the 10/15 V
-turn, where both rows reach the cone, one inside the cone on a twin with noslip, then the point
-as the suite runs it (``run_suite``: both simulators on threads side by side), and prints the
+turn, where both rows reach the cone, one inside the cone on a twin with noslip, three on the
+pyramidal cone (inside it, with edges going slack along the turn, and a skid), then the point as
+the suite runs it (``run_suite``: both simulators on threads side by side), and prints the
 shares. The target: a budgeted 10 s point in at most 1 s of wall time inside the cone, 3 s
 outside it.
 
-    python benchmarks/bench_budget_point.py [--duration 10]
+    python benchmarks/bench_budget_point.py [--duration 10] [--only pyramid]
 """
 
 from __future__ import annotations
@@ -56,6 +57,9 @@ CASES = {
     "condim 6 on the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, {"condim": 6}),
     "noslip inside the cone (10/15 V, mu 0.6, 10 sweeps)": (10.0, 15.0, 0.6,
                                                             {"noslip_iterations": 10}),
+    "pyramid inside the cone (10/15 V, mu 0.6)": (10.0, 15.0, 0.6, {"cone": "pyramidal"}),
+    "pyramid, edges slack (10/15 V, mu 0.25)": (10.0, 15.0, 0.25, {"cone": "pyramidal"}),
+    "pyramid skid (-10/15 V, mu 0.1)": (-10.0, 15.0, 0.1, {"cone": "pyramidal"}),
 }
 """label -> (U1 V, U2 V, mu, the twin's settings beside its defaults; noslip's exact levels
 sweep it to round-off, and its budget runs the twin once more at dt with only its noslip
@@ -108,10 +112,13 @@ def _parts(scenario: Scenario) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0, help="s simulated per point")
+    parser.add_argument("--only", default="", help="only the cases whose label holds this")
     args = parser.parse_args()
     process_settings()  # as the ddxval command runs: BLAS on one thread, MuJoCo quiet
     simulators = [registered()[REFERENCE], registered()[TWIN]]
     for label, (left, right, mu, settings) in CASES.items():
+        if args.only and args.only not in label:
+            continue
         scenario = _point(left, right, mu, settings, args.duration)
         parts = _parts(scenario)
         clear_caches()

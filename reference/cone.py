@@ -22,7 +22,7 @@ height, or inside the cone the fields' bottom zone alone; flight: their top zone
 sliding: the Filippov combination), in place of ``ConeModel``'s plain floats
 (``ConeLaw.in_graph``; the simulator keeps the plain floats, 1.3-1.7x faster).
 
-Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones; C source
+Derivation (MuJoCo's "Computation" chapter, soft constraints and friction cones; C source
 ``engine_core_constraint.c``: ``getimpedance``, ``mj_makeImpedance``, ``mj_referenceConstraint``,
 ``mj_constraintUpdate_impl``; ``engine_solver.c``: Newton on the primal cost):
 
@@ -55,6 +55,13 @@ Derivation (MuJoCo's "Computation" chapter, soft constraints and elliptic cones;
   which the cone sees as sliding rows of levers l_j = mu_j / mu_f (``ddxval.rotational_friction``;
   ``reference.robot_cone_solver``): jar_t gains the components l_j jar_j, and sum_j (f_j /
   mu_j)^2 <= f_n^2 caps the torques and the sliding friction together.
+- On MuJoCo's pyramidal cone (``SoftConstraint.cone``; ``ddxval.soft_contact`` derives it) s is
+  the four edges' cost: jar_e = jar_n +- mu_f jar_tk along the contact frame's tangents, which
+  are the world's +y and -x, so in the chassis' axes t1 = (sin theta, cos theta), t2 =
+  (-cos theta, sin theta): the accelerations depend on the heading theta; each edge
+  s_e = 1/2 min(0, jar_e)^2 / R_e, R_e = 2 mu_f^2 / impratio (1 + mu_f^2) (1 - d)/d A. Inside
+  (every edge active) the rows are the elliptic's dampers with D_n = 4 / R_e,
+  D_t = 2 mu_f^2 / R_e, while |f_tk| <= mu_f f_n / 2 along both tangents.
 
 Modes (``normal_dynamics``):
 
@@ -103,7 +110,13 @@ from ddxval.reference.robot import (
 from ddxval.reference.robot_cone_points import PointConeProblem, solve_point_cone
 from ddxval.reference.robot_cone_solver import SIDE_SIGNS, RobotConeProblem, solve_robot_cone
 from ddxval.rotational_friction import row_lever_m
-from ddxval.soft_contact import SoftConstraint, soft_contact
+from ddxval.soft_contact import (
+    SoftConstraint,
+    edge_factor,
+    frame_tangents,
+    pyramid_active_limit_N,
+    soft_contact,
+)
 
 Array = NDArray[np.float64]
 Vector = list[float]
@@ -151,6 +164,12 @@ class ConeLaw:
             raise ValueError("the cone law in the graph has no torsional or rolling rows")
         if self.points_per_wheel > 1 and self.rotational:
             raise ValueError("torsional and rolling rows are a one-point wheel's")
+        if self.in_graph and self.constraint.cone != "elliptic":
+            raise ValueError("the cone law in the graph has the elliptic cone")
+        pyramid = self.constraint.cone != "elliptic"
+        if pyramid and (self.points_per_wheel > 1 or self.rotational):
+            raise ValueError("the pyramidal cone law has one contact point per wheel, no "
+                             "rotational rows")
 
     @property
     def points_per_wheel(self) -> int:
@@ -202,6 +221,8 @@ class ConeModel:
         self.sink = law.rest_sink_m
         self.levers = law.levers_m
         self.force_width = 5 if law.rotational else 3  # per wheel: forces, then torques
+        self.pyramid = law.constraint.cone == "pyramidal"
+        self.edge_factor = edge_factor(law.constraint, p.friction_coefficient)
         self.previous: Vector | None = None
         self.last_key: tuple[float, ...] | None = None
         self.last_solution: Solution = ([0.0] * 6, ((0.0,) * 3, (0.0,) * 3))
@@ -220,7 +241,7 @@ class ConeModel:
     def accelerations(self, y: Vector, mode: str) -> tuple[Vector, Forces, float]:
         """(accelerations a, contact forces per wheel, contact share lam) in ``mode`` at the
         state ``y`` (plain floats: the right-hand side's hot path)."""
-        i1, i2, w1, w2, v, u, omega, _, _, _, z, vz = y
+        i1, i2, w1, w2, v, u, omega, theta, _, _, z, vz = y
         a0 = self._free(i1, i2, w1, w2)
         if mode == FLIGHT:
             return a0, ((0.0,) * self.force_width,) * (2 * self.law.points_per_wheel), 0.0
@@ -228,7 +249,7 @@ class ConeModel:
             x, vz = 0.0, 0.0
         else:
             x = self._penetration(z)
-        a_on, force = self.solve(a0, x, v, u, omega, w1, w2, vz)
+        a_on, force = self.solve(a0, x, v, u, omega, w1, w2, vz, theta)
         if mode == CONTACT:
             return a_on, force, 1.0
         # Filippov on z = 0: n . a_on = a_on,z (lifting), n . a_off = -g (falling), so
@@ -251,19 +272,21 @@ class ConeModel:
         return force, share
 
     def solve(self, a0: Vector, x: float, v: float, u: float, omega: float, w1: float,
-              w2: float, vz: float) -> Solution:  # fmt: skip
+              w2: float, vz: float, theta: float = 0.0) -> Solution:  # fmt: skip
         """The contact problem's solution (accelerations, forces) at the free accelerations
-        ``a0``, the penetration ``x`` (m) and the velocities (chassis axes), kept for a second
-        call at the same point."""
-        key = (*a0, x, v, u, omega, w1, w2, vz)
+        ``a0``, the penetration ``x`` (m), the velocities (chassis axes) and the heading
+        ``theta`` (the pyramidal cone's frame turns in the chassis' axes; the elliptic cone is
+        isotropic), kept for a second call at the same point."""
+        key = (*a0, x, v, u, omega, w1, w2, vz, theta if self.pyramid else 0.0)
         if key == self.last_key:  # the event function and the step share their end point
             return self.last_solution
         self.last_key = key
-        self.last_solution = self._solve_uncached(a0, x, v, u, omega, w1, w2, vz)
+        self.last_solution = self._solve_uncached(a0, x, v, u, omega, w1, w2, vz, theta)
         return self.last_solution
 
     def _solve_uncached(self, a0: Vector, x: float, v: float, u: float, omega: float,
-                        w1: float, w2: float, vz: float) -> Solution:  # fmt: skip
+                        w1: float, w2: float, vz: float, theta: float) -> Solution:  # fmt: skip
+        """The contact problem at penetration x (heading theta: the pyramid's frame)."""
         p, law = self.p, self.law
         d = float(law.constraint.impedance(x))
         r_normal = (1.0 - d) / d * self.inverse_inertia
@@ -271,19 +294,22 @@ class ConeModel:
         arm, b = p.half_axle_m, self.damping
         if law.points_per_wheel > 1:
             return self._solve_points(a0, (d * x, r_normal, rho), (v, u, omega, w1, w2, vz))
-        inside = self._inside_cone(a0, r_normal, rho, d * x, v, u, omega, w1, w2, vz)
+        frame = frame_tangents(math.cos(theta), math.sin(theta)) if self.pyramid else None
+        inside = self._inside_cone(a0, r_normal, rho, d * x, (v, u, omega, w1, w2, vz), frame)
         if inside is not None:
             return inside
+        mu_f = p.friction_coefficient
         problem = RobotConeProblem(
             a0=a0, mass=self.mass, arm_m=arm, rho_m=rho,
             normal_rows=law.normal_dynamics, aref_normal=-b * vz + self.stiffness * d * x,
             aref_forward=(-b * (v - arm * omega - rho * w1), -b * (v + arm * omega - rho * w2)),
             aref_lateral=-b * u, d_normal=1.0 / r_normal,
-            d_tangent=law.constraint.impratio * (1.0 / r_normal), mu_f=p.friction_coefficient,
-            mu=p.friction_coefficient / math.sqrt(law.constraint.impratio),
+            d_tangent=law.constraint.impratio * (1.0 / r_normal), mu_f=mu_f,
+            mu=mu_f / math.sqrt(law.constraint.impratio),
             spin_lever_m=self.levers[0], roll_lever_m=self.levers[1],
             aref_spin=-b * self.levers[0] * omega,
             aref_roll=(-b * self.levers[1] * w1, -b * self.levers[1] * w2),
+            frame=frame, d_edge=1.0 / (self.edge_factor * r_normal),
         )  # fmt: skip
         try:
             solution = solve_robot_cone(problem, a0 if self.previous is None else self.previous)
@@ -322,8 +348,9 @@ class ConeModel:
         return solution.acceleration, solution.force
 
     def _inside_cone(
-        self, a0: Vector, r_normal: float, rho: float, dx: float, v: float, u: float,
-        omega: float, w1: float, w2: float, vz: float,
+        self, a0: Vector, r_normal: float, rho: float, dx: float,
+        speeds: tuple[float, float, float, float, float, float],
+        frame: tuple[tuple[float, float], tuple[float, float]] | None,
     ) -> Solution | None:  # fmt: skip
         """The solution if both contacts are inside the cone (bottom zone), else None.
 
@@ -332,19 +359,23 @@ class ConeModel:
         (m + 2 D_t); eliminating each wheel, w_j' = a0_wj - rho f_j / J, the forward rows give
         f_j = -G (a_f - s_j l omega' - h_j) with G = D_t / (1 + D_t rho^2 / J),
         h_j = rho a0_wj + aref_fj, so a_f = G (h_1 + h_2) / (m + 2 G) and
-        omega' = -G l (h_1 - h_2) / (Iz + 2 G l^2). Inside iff |f_t| <= mu_f f_n for both.
+        omega' = -G l (h_1 - h_2) / (Iz + 2 G l^2). Inside iff |f_t| <= mu_f f_n for both
+        (elliptic: D_n = 1/R_n, D_t = impratio D_n), or every edge active, |f_tk| <= mu_f f_n / 2
+        along each of the ``frame``'s tangents (pyramidal: D_n = 4 / R_e, D_t = 2 mu_f^2 / R_e,
+        ``ddxval.soft_contact``).
 
-        With rotational rows (weights W_j = D_t l_j^2, their torques -W_j (J_j a + B J_j nu)):
-        the rolling row makes each wheel's inertia J' = J + W_r and its free acceleration
-        (J a0_wj - W_r B w_j) / J' (then as above with J'), the torsional rows the yaw's inertia
-        Iz + 2 W_s and add -2 W_s B omega to its torque; inside iff
+        With rotational rows (weights W_j = D_t l_j^2, their torques -W_j (J_j a + B J_j nu);
+        elliptic only): the rolling row makes each wheel's inertia J' = J + W_r and its free
+        acceleration (J a0_wj - W_r B w_j) / J' (then as above with J'), the torsional rows the
+        yaw's inertia Iz + 2 W_s and add -2 W_s B omega to its torque; inside iff
         sum_j (f_j / mu_j)^2 <= f_n^2, i.e. |(f_t, g_s, g_r)| <= mu_f f_n with g_j the scaled
         rows' forces, torque / l_j. Without them W_j = 0 and every added term is an exact 0.
         """
         p, law = self.p, self.law
+        v, u, omega, w1, w2, vz = speeds
         m, iz, jw, arm = p.mass_kg, p.yaw_inertia_kg_m2, p.rotor_inertia_kg_m2, p.half_axle_m
-        dn = 1.0 / r_normal
-        dt = law.constraint.impratio * dn
+        mu_f = p.friction_coefficient
+        dn, dt = self._row_weights(r_normal, frame is not None)
         b = self.damping
         aref_n = -b * vz + self.stiffness * dx
         if law.normal_dynamics:
@@ -371,11 +402,21 @@ class ConeModel:
         a = [a_f, a_l, a_z, yaw, free1 - rho * f1 / jw, free2 - rho * f2 / jw]
         if self.law.rotational:
             return self._inside_with_rows(a, (f_n, f1, f2, f_l), dt, (omega, w1, w2))
-        cap = p.friction_coefficient * f_n
-        if f_n <= 0.0 or math.hypot(f1, f_l) > cap or math.hypot(f2, f_l) > cap:
+        if f_n <= 0.0 or not (_inside(f1, f_l, f_n, mu_f, frame)
+                              and _inside(f2, f_l, f_n, mu_f, frame)):  # fmt: skip
             return None
         self.previous = a
         return a, ((f_n, f1, f_l), (f_n, f2, f_l))
+
+    def _row_weights(self, r_normal: float, pyramid: bool) -> tuple[float, float]:
+        """(D_n, D_t) of a contact's rows inside the cone: the elliptic's 1/R_n and impratio
+        D_n, or the pyramid's 4 / R_e and 2 mu_f^2 / R_e (``ddxval.soft_contact``)."""
+        if not pyramid:
+            dn = 1.0 / r_normal
+            return dn, self.law.constraint.impratio * dn
+        mu_f = self.p.friction_coefficient
+        d_edge = 1.0 / (self.edge_factor * r_normal)
+        return 4.0 * d_edge, 2.0 * mu_f * mu_f * d_edge
 
     def _inside_with_rows(self, a: Vector, forces: tuple[float, float, float, float], dt: float,
                           rates: tuple[float, float, float]) -> Solution | None:  # fmt: skip
@@ -418,8 +459,20 @@ class ConeModel:
         i1, i2, w1, w2, v, u, omega = np.asarray(y, dtype=float).tolist()[:7]
         k, b, jw = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad, p.rotor_inertia_kg_m2
         a0 = [0.0, 0.0, -p.gravity_m_s2, 0.0, (k * i1 - b * w1) / jw, (k * i2 - b * w2) / jw]
-        a_on, _ = self.solve(a0, 0.0, v, u, omega, w1, w2, 0.0)
+        a_on, _ = self.solve(a0, 0.0, v, u, omega, w1, w2, 0.0, float(y[STATES.index("theta")]))
         return float(a_on[2])
+
+
+def _inside(forward: float, lateral: float, normal: float, mu_f: float,
+            frame: tuple[tuple[float, float], tuple[float, float]] | None) -> bool:  # fmt: skip
+    """Whether a wheel's force lies inside the cone: |f_t| <= mu_f f_n (elliptic), or every
+    edge active, |f_tk| <= mu_f f_n / 2 along both of the ``frame``'s tangents (pyramidal)."""
+    if frame is None:
+        return math.hypot(forward, lateral) <= mu_f * normal
+    limit = pyramid_active_limit_N(normal, mu_f)
+    (t1f, t1l), (t2f, t2l) = frame
+    return (abs(t1f * forward + t1l * lateral) <= limit
+            and abs(t2f * forward + t2l * lateral) <= limit)  # fmt: skip
 
 
 GRAPH_STATES = {"f_left.L": "i1", "f_right.L": "i2", "f_left.J": "w1", "f_right.J": "w2",

@@ -48,6 +48,9 @@ class PointConeProblem(NamedTuple):
             rows share; aref_forward: each point's forward row's.
         d_normal, d_tangent: 1/R_n and 1/R_t.  mu_f: the friction coefficient; mu: the
             regularised cone's mu_f / sqrt(impratio).
+        frame: None: the points' cone is the elliptic one (the shared Newton loop of
+            ``reference.robot_cone_solver`` reads it; several points per wheel are modelled on
+            the elliptic cone only).
     """
 
     a0: Vector
@@ -63,6 +66,7 @@ class PointConeProblem(NamedTuple):
     d_tangent: float
     mu_f: float
     mu: float
+    frame: None = None
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,5 @@
-"""MuJoCo's elliptic-cone primal problem specialised to the robot's two wheel contacts.
+"""MuJoCo's primal contact problem specialised to the robot's two wheel contacts, on its
+elliptic or pyramidal cone.
 
 The same problem, the same Newton iteration and the same stopping rules as
 ``reference.cone_solver`` (its module docstring derives the cost, its zones, gradient and
@@ -20,6 +21,11 @@ their levers l_j = mu_j / mu_f, so that every tangential row has weight D_t and 
 same isotropic one with four tangential components, t = |(jar_f, jar_l, l_s jar_s, l_r jar_r)|.
 The scaled rows' forces g_j make the torques l_j g_j. The torsional row adds to the yaw's rows,
 the rolling row to its own wheel's: the wheel block stays diagonal and is eliminated as before.
+On the pyramidal cone (``RobotConeProblem.frame`` given) each wheel's three rows make the four
+edges of ``reference.cone_solver.PyramidalCone`` along the contact frame's tangents, which are
+fixed in the world and so turn in the chassis' axes (``ddxval.soft_contact.frame_tangents``):
+jar_tk = t_kf jar_f + t_kl jar_l, and an edge's Hessian row g_e = (1, +-mu_f t_kf, +-mu_f t_kl)
+in (normal, forward, lateral); the same elimination solves Newton's system.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from typing import Any, NamedTuple
 from ddxval.reference.cone_solver import (
     BOTTOM,
     COST_ROUNDOFF,
+    FLAT_PROGRESS,
     GRADIENT_ROUNDOFF,
     MAX_ITERATIONS,
     MIDDLE,
@@ -62,6 +69,10 @@ class RobotConeProblem(NamedTuple):
         aref_spin: the scaled torsional rows' reference acceleration (both wheels: they turn
             with the chassis), -B l_s omega; aref_roll: each wheel's scaled rolling row's,
             -B l_r w_j.
+        frame: the pyramidal cone's contact frame tangents t1, t2 in the chassis' axes, each
+            (forward, lateral) (``ddxval.soft_contact.frame_tangents``); None: the elliptic
+            cone.  d_edge: the pyramid's 1/R_e (its edges' own D; d_normal, d_tangent, mu
+            unused).
     """
 
     a0: Vector
@@ -85,6 +96,8 @@ class RobotConeProblem(NamedTuple):
     def rotational(self) -> bool:
         """Whether the contacts have torsional or rolling rows (five rows each, else three)."""
         return self.spin_lever_m > 0.0 or self.roll_lever_m > 0.0
+    frame: tuple[tuple[float, float], tuple[float, float]] | None = None
+    d_edge: float = 0.0
 
 
 class ContactState(NamedTuple):
@@ -114,6 +127,8 @@ class RobotConeSolution:
 
 def contact_state(jn: float, jf: float, jl: float, p: RobotConeProblem) -> ContactState:
     """The zone and force of one contact (``reference.cone_solver``'s module docstring)."""
+    if p.frame is not None:
+        return pyramid_state(jn, jf, jl, p)
     t = math.hypot(jf, jl)
     e = jn - p.mu_f * t
     if e >= 0.0:
@@ -146,6 +161,46 @@ def rotational_contact_state(jar: tuple[float, float, float, float, float],
     slide = p.mu_f * fn / t
     force = (fn, -slide * jf, -slide * jl, -slide * js, -slide * jr)
     return ContactState(jar, MIDDLE, force, 0.5 * cm * e * e, e, t)
+def pyramid_state(jn: float, jf: float, jl: float, p: RobotConeProblem) -> ContactState:
+    """One contact on the pyramid (``reference.cone_solver.PyramidalCone``), its edges along
+    the frame's tangents: jar_tk = t_kf jar_f + t_kl jar_l; f_n the active edges' pushes,
+    f_tk = mu_f (push_k+ - push_k-), returned as (f_n, f_f, f_l). ``e`` and ``t`` carry
+    jar_t1 and jar_t2 (``pyramid_hessian``)."""
+    (t1f, t1l), (t2f, t2l) = p.frame  # type: ignore[misc]
+    mu, d = p.mu_f, p.d_edge
+    j1, j2 = t1f * jf + t1l * jl, t2f * jf + t2l * jl
+    pushes = []
+    cost = 0.0
+    for edge in (jn + mu * j1, jn - mu * j1, jn + mu * j2, jn - mu * j2):
+        if edge < 0.0:
+            pushes.append(-d * edge)
+            cost += 0.5 * d * edge * edge
+        else:
+            pushes.append(0.0)
+    active = sum(1 for push in pushes if push > 0.0)
+    zone = TOP if active == 0 else BOTTOM if active == 4 else MIDDLE
+    f1, f2 = mu * (pushes[0] - pushes[1]), mu * (pushes[2] - pushes[3])
+    force = (sum(pushes), t1f * f1 + t2f * f2, t1l * f1 + t2l * f2)
+    return ContactState((jn, jf, jl), zone, force, cost, j1, j2)
+
+
+def pyramid_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...], ...]:
+    """d^2 s / d jar^2 of one pyramid contact in (normal, forward, lateral): D_e g_e g_e^T over
+    its active edges, g_e = (1, s mu_f t_kf, s mu_f t_kl) (s = +-1; module docstring)."""
+    (t1f, t1l), (t2f, t2l) = p.frame  # type: ignore[misc]
+    mu, d, jn = p.mu_f, p.d_edge, c.jar[0]
+    nn = nf = nl = ff = fl = ll = 0.0
+    for tangent, (tf, tl) in ((c.e, (t1f, t1l)), (c.t, (t2f, t2l))):
+        for sign in (1.0, -1.0):
+            if jn + sign * mu * tangent < 0.0:
+                gf, gl = sign * mu * tf, sign * mu * tl
+                nn += d
+                nf += d * gf
+                nl += d * gl
+                ff += d * gf * gf
+                fl += d * gf * gl
+                ll += d * gl * gl
+    return ((nn, nf, nl), (nf, ff, fl), (nl, fl, ll))
 
 
 def evaluate(
@@ -195,6 +250,8 @@ def zone_hessian(c: ContactState, p: RobotConeProblem) -> tuple[tuple[float, ...
         return None
     if len(c.jar) == 5:
         return rotational_hessian(c, p)
+    if p.frame is not None:
+        return pyramid_hessian(c, p)
     if c.zone == BOTTOM:
         dn, dt = p.d_normal, p.d_tangent
         return ((dn, 0.0, 0.0), (0.0, dt, 0.0), (0.0, 0.0, dt))
@@ -365,7 +422,7 @@ def newton_minimum(
             if decrement <= COST_ROUNDOFF * (abs(cost) + 1e-300):
                 # The cost is flat to round-off: Newton's own progress decides, and a step
                 # that no longer shrinks the gradient means its round-off floor is reached.
-                if _norm(trial_point[1]) < size:
+                if _norm(trial_point[1]) < FLAT_PROGRESS * size:
                     break
                 return a, contacts, iteration
             if trial_point[0] <= cost - 1e-4 * length * decrement:
@@ -375,8 +432,9 @@ def newton_minimum(
                 return a, contacts, iteration  # round-off floor reached
         a = trial
         cost, gradient, push, pull, contacts = trial_point
+    cone = "elliptic" if p.frame is None else "pyramidal"
     raise ConeSolveError(
-        f"elliptic-cone contact problem: Newton did not converge in {MAX_ITERATIONS} iterations "
+        f"{cone}-cone contact problem: Newton did not converge in {MAX_ITERATIONS} iterations "
         f"(zones {[ZONE_NAMES[c.zone] for c in contacts]})"
     )
 

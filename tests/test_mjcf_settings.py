@@ -88,6 +88,7 @@ def test_bad_axis_values_are_refused_naming_the_axis(tmp_path: Path, axis: str, 
     ('variant = "free", condim = 4', "mujoco.condim = 4"),
     ('variant = "free", noslip_iterations = 10', "mujoco.noslip_iterations = 10"),
     ('condim = 6, noslip_iterations = 10', "mujoco.noslip_iterations = 10"),
+    ('cone = "pyramidal", variant = "free"', "mujoco.cone = 'pyramidal'"),
 ])  # fmt: skip
 def test_a_check_budget_is_refused_where_no_step_models_a_setting(tmp_path: Path, setting: str,
                                                                   named: str) -> None:  # fmt: skip
@@ -113,6 +114,16 @@ mujoco = {{ {setting} }}
     path.write_text(text.replace('"check"', '"report"'))
     (scenario,) = load_scenario_file(path)
     assert any(named in entry for entry in unexplained_settings(scenario))
+
+
+def test_the_pyramidal_cone_is_explained_on_the_planar_twin_only() -> None:
+    """The budget models the pyramid on the planar chassis (its cone law's); on the free chassis
+    the casters' rest and the load transfers are derived for the elliptic cone's normal."""
+    scenario = paper_scenario("p", 10, 15)
+    planar = scenario.with_options("mujoco", MujocoOptions(cone="pyramidal"))
+    free = scenario.with_options("mujoco", MujocoOptions(cone="pyramidal", variant="free"))
+    assert unexplained_settings(planar) == ()
+    assert unexplained_settings(free) == ("mujoco.cone = 'pyramidal'",)
 
 
 def test_solver_settings_alone_need_no_new_step() -> None:

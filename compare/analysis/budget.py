@@ -38,7 +38,8 @@ dt -> 0:
    1/R_f, each contact point's sliding a lag of rate B driven by the turn's J qacc terms; the
    cone law models soft rows, so such a budget has no cone steps, and explains the run only
    while its friction stays inside the cone (``noslip_outside_cone``);
-7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
+7. ``friction cone``: MuJoCo's cone projection (``reference.cone``: its elliptic cone, or the
+   pyramidal's four edges per wheel along the world-fixed contact frame), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
    ``contact points`` (a planar twin's cylinder or capsule wheels): each wheel on the two
    points MuJoCo's collision gives it (``mjcf.contact_points``), at its centre plane: they
@@ -66,7 +67,11 @@ dt -> 0:
 10. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
    limit.
 
-A step the reference already takes (a soft law with that effect) is left out. A twin setting
+The soft law's coefficients are those of the twin's cone (``ddxval.soft_contact``): on the
+pyramidal cone the linear steps take the pyramid's sink, rolling radius, creep and contact mass
+(every edge active), and a stage's cone steps are skipped only while every wheel's friction
+stays inside that zone (``CONE_MARGIN``). A step the reference already takes (a soft law with
+that effect) is left out. A twin setting
 that no step models yet (``unexplained_settings``) is named by the budget, which cannot close
 for a cause it leaves out: the scenario files refuse ``budget = "check"`` on such a scenario.
 Every step records its shift of the gap (MuJoCo - reference final position) as modelled
@@ -116,6 +121,7 @@ from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence
+from ddxval.soft_contact import Cone, frame_forces, pyramid_active_limit_N
 from ddxval.trajectory import Array, Trajectory
 
 BUDGET_RTOL = 1e-10
@@ -161,8 +167,9 @@ STEP_CAUSES: dict[str, str] = {
     "noslip": "MuJoCo's noslip sweeps make the friction rows hard: no creep B/R_f and no "
     "contact mass 1/R_f, each contact point's sliding a lag of rate B, the turn's centripetal "
     "v omega (J-dot v omitted) still creeping the wheels outwards at v omega / B",
-    "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
-    "and the cone's projection raises f_n with the sliding",
+    "friction cone": "MuJoCo's friction cone: a sliding wheel's friction is capped at mu f_n "
+    "(on the pyramidal cone, on its four edges along a contact frame fixed in the world, "
+    "|f_t1| + |f_t2| <= mu f_n), and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
     "surface and MuJoCo chatters on and off the floor, transmitting only its share of friction",
     "contact points": "MuJoCo's cylinder or capsule wheel touches the floor at the two ends of "
@@ -385,7 +392,7 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     noslip_law = (options.variant == "planar" and options.cone == "elliptic"
                   and options.condim == 3 and options.wheel_geometry == "sphere")  # fmt: skip
     unmodelled = {
-        "cone": options.cone != "elliptic",
+        "cone": options.cone != "elliptic" and options.variant != "planar",
         "wheel_geometry": options.wheel_geometry != "sphere" and not _shape_explained(options),
         "condim": options.condim != 3 and not rotational_rows_modelled(scenario),
         "noslip_iterations": options.noslip_iterations != 0 and not noslip_law,
@@ -534,7 +541,8 @@ def _within_cone(trajectory: Trajectory, scenario: Scenario) -> bool:
     ``CONE_MARGIN`` (its rotational rows' torques counted)."""
     options = reference_options(scenario)
     rows = (options.torsional_friction_m, options.rolling_friction_m)
-    share = friction_share_of_cone(trajectory, scenario.parameters.friction_coefficient, rows)
+    share = friction_share_of_cone(trajectory, scenario.parameters.friction_coefficient,
+                                   stage_cone(scenario), rotational_m=rows)
     return share <= CONE_MARGIN
 
 
@@ -689,22 +697,32 @@ def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,
 
 
 CONE_MARGIN = 0.9
-"""A stage whose every wheel's friction stays below this share of mu N at every sample never
-reaches MuJoCo's cone, where the cone law is the linear law of the stage before it (the cone
-tests hold the two equal to round-off): its cone steps are then zero by that identity, recorded
-as predicted and modelled 0, and not re-simulated. The margin covers the samples' spacing."""
+"""A stage whose every wheel's friction stays below this share of the linear law's reach
+(``friction_share_of_cone``: mu N on the elliptic cone, mu N / 2 along each frame tangent on the
+pyramidal) at every sample never leaves the zone where MuJoCo's cone law is the linear law of
+the stage before it (the cone tests hold the two equal to round-off): its cone steps are then
+zero by that identity, recorded as predicted and modelled 0, and not re-simulated. The margin
+covers the samples' spacing."""
+
+
+def stage_cone(stage: Scenario) -> Cone:
+    """The cone of the MuJoCo settings a budget stage's soft law reproduces."""
+    return reference_options(stage).soft.cone
 CONE_STEPS = ("friction cone", "normal dynamics")
 
 
-def friction_share_of_cone(trajectory: Trajectory, mu: float,
+def friction_share_of_cone(trajectory: Trajectory, mu: float, cone: Cone = "elliptic",
                            rotational_m: tuple[float, float] = (0.0, 0.0)) -> float:  # fmt: skip
-    """The largest share of MuJoCo's elliptic cone any contact takes at any sample,
-    |(F, F_lat, mu tau_s / mu_s, mu tau_r / mu_r)| / (mu N): its forward and lateral force and,
-    given their frictions ``rotational_m`` (mu_s, mu_r; 0: no such row), its torsional and
-    rolling torques (``reference.simulator``'s extras); each wheel's, or on several contact
+    """The largest share of the linear law's reach that any contact's friction takes at any
+    sample (inf where a contact carries no load), or NaN if the trajectory has no lateral
+    forces: on the elliptic cone |(F, F_lat, mu tau_s / mu_s, mu tau_r / mu_r)| / (mu N), its
+    forward and lateral force and, given their frictions ``rotational_m`` (mu_s, mu_r; 0: no
+    such row), its torsional and rolling torques (``reference.simulator``'s extras); on the
+    pyramidal the larger of |f_t1|, |f_t2| (the world-fixed contact frame's tangents, at the
+    heading theta) over mu N / 2, the friction up to which every edge stays active
+    (``ddxval.soft_contact.pyramid_active_limit_N``). Each wheel's, or on several contact
     points per wheel each point's (the reference's extras ``point1a_forward_N``, ...
-    ``_lateral_N``, ... ``_normal_N``; such wheels have no rotational rows); inf where a contact
-    carries no load, NaN if the trajectory has no lateral forces."""
+    ``_lateral_N``, ... ``_normal_N``; such wheels have no rotational rows)."""
     if "lateral1_N" not in trajectory.extras:
         return math.nan
     extras = trajectory.extras
@@ -715,16 +733,21 @@ def friction_share_of_cone(trajectory: Trajectory, mu: float,
     if not contacts:
         contacts = [(trajectory.F1, extras["lateral1_N"], trajectory.N1),
                     (trajectory.F2, extras["lateral2_N"], trajectory.N2)]  # fmt: skip
-    shares = []
+    cos, sin = np.cos(trajectory.theta), np.sin(trajectory.theta)
     rows = [(key, mu / friction) for key, friction in zip(("torsion", "rolling"), rotational_m,
                                                            strict=True) if friction > 0.0]
+    shares = []
     for index, (forward, lateral, normal) in enumerate(contacts):
-        friction = np.hypot(forward, lateral)
-        if not points:  # a wheel on one point: its rotational rows share its cone
-            for key, scale in rows:
-                friction = np.hypot(friction, scale * extras[f"{key}{index + 1}_N_m"])
+        if cone == "pyramidal":
+            friction = np.max(np.abs(frame_forces(forward, lateral, cos, sin)), axis=0)
+            reach = pyramid_active_limit_N(normal, mu)
+        else:
+            friction, reach = np.hypot(forward, lateral), mu * normal
+            if not points:  # a wheel on one point: its rotational rows share its cone
+                for key, scale in rows:
+                    friction = np.hypot(friction, scale * extras[f"{key}{index + 1}_N_m"])
         with np.errstate(divide="ignore", invalid="ignore"):
-            shares.append(np.max(np.where(normal > 0, friction / (mu * normal), np.inf)))
+            shares.append(np.max(np.where(normal > 0, friction / reach, np.inf)))
     return float(max(shares))
 
 

@@ -9,7 +9,6 @@ between them is read off their definitions.
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import math
 from collections.abc import Mapping
@@ -18,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ddxval.compare.analysis.budget import ROTATIONAL_STEPS, SHAPE_STEPS, Budget
+from ddxval.compare.analysis.cone_effect import ConeEffect, on_the_elliptic_cone, pyramid_effect
 from ddxval.compare.analysis.matching import twin_constraint, twin_rotational_rows
 from ddxval.compare.analysis.twin_settings import (
     NoslipEffect,
@@ -30,8 +30,9 @@ from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import PairComparison, ScenarioResult, SuiteResult, verdict
-from ddxval.compare.simulators import registered
+from ddxval.compare.simulators import TWIN, registered
 from ddxval.scenario import Scenario
+from ddxval.simulator import Convergence
 from ddxval.soft_contact import soft_contact
 from ddxval.trajectory import Trajectory
 
@@ -51,31 +52,24 @@ def _flat(table: Mapping[str, object], prefix: str = "") -> dict[str, object]:
     return flat
 
 
-def _completed(scenario: Scenario) -> Scenario:
-    """``scenario`` with the default options of each registered simulator it gives none for: it
-    runs that simulator at its defaults, so those are what it differs from another by."""
+def _table(scenario: Scenario) -> dict[str, object]:
+    """The scenario's flat table, every loaded simulator's options given (an absent options
+    table is its defaults: a field set to its default is no difference)."""
     for name, simulator in registered().items():
-        options_type = getattr(simulator, "options_type", None)
-        if name not in scenario.options and dataclasses.is_dataclass(options_type):
-            scenario = scenario.with_options(name, options_type())  # type: ignore[operator]
-    return scenario
-
-
-def _tables(a: Scenario, b: Scenario) -> tuple[dict[str, object], dict[str, object]]:
-    fa, fb = (_flat(scenario_table(_completed(s))) for s in (a, b))
-    return fa, fb
+        if name not in scenario.options:
+            scenario = scenario.with_options(name, simulator.options_type())
+    return _flat(scenario_table(scenario))
 
 
 def differences(a: Scenario, b: Scenario) -> list[str]:
-    """The scenario-table fields (dotted) in which ``a`` and ``b`` differ, study keys aside (a
-    simulator's options compared with its defaults where a scenario gives none)."""
-    fa, fb = _tables(a, b)
+    """The scenario-table fields (dotted) in which ``a`` and ``b`` differ, study keys aside."""
+    fa, fb = _table(a), _table(b)
     keys = sorted((set(fa) | set(fb)) - set(STUDY_KEYS))
     return [key for key in keys if fa.get(key) != fb.get(key)]
 
 
 def _describe(a: Scenario, b: Scenario) -> str:
-    fa, fb = _tables(a, b)
+    fa, fb = _table(a), _table(b)
     changes = [f"{key} {fa.get(key, 'default')} -> {fb.get(key, 'default')}"
                for key in differences(a, b)]  # fmt: skip
     return "; ".join(changes) if changes else "nothing"
@@ -229,6 +223,8 @@ def _turn_sign(item: ScenarioResult) -> float:
     """+1 for a run that turns anticlockwise (the reference's final heading > 0), else -1."""
     reference = item.trajectory(item.reference)
     return 1.0 if reference is None or reference.theta[-1] >= 0.0 else -1.0
+
+
 ROTATIONAL_MOTIONS: dict[str, tuple[str, str, str]] = {
     "torsional friction": ("torsion", "turning about the floor's normal, the chassis' yaw rate",
                            "yaw rate"),
@@ -288,6 +284,73 @@ def rotational_friction_findings(item: ScenarioResult) -> list[str]:
 
 SINK_CHANGE = 0.9
 """The sink a budget's rows leave below this share of the rest sink is worth a sentence."""
+
+
+def cone_findings(result: SuiteResult) -> list[str]:
+    """Per scenario whose planar twin runs MuJoCo's pyramidal cone: what it does to the robot
+    against the elliptic cone (``compare.analysis.cone_effect``), with its size, and how far
+    apart the dt -> 0 estimates of its twin and of its baseline's end where that is the same
+    twin on the elliptic cone."""
+    named = result.by_name()
+    sentences = []
+    for item in result.scenarios:
+        twin = item.trajectory(TWIN) if TWIN in item.runs else None
+        effect = None if twin is None else pyramid_effect(item.scenario, twin)
+        if effect is None:
+            continue
+        sentence = f"{item.scenario.name}: " + _pyramid_sentence(effect)
+        base = named.get(item.scenario.baseline)
+        ours, theirs = _limit(item), _limit(base)
+        if (base is not None and ours is not None and theirs is not None
+                and on_the_elliptic_cone(item.scenario, base.scenario)):  # fmt: skip
+            apart = float(np.hypot(*(ours - theirs)))
+            sentence += (f" MuJoCo's dt -> 0 estimates of this twin and of its baseline "
+                         f"{item.scenario.baseline}'s, on the elliptic cone, end "
+                         f"{format_length(apart, 3)} apart.")  # fmt: skip
+        sentences.append(sentence)
+    return sentences
+
+
+def _limit(item: ScenarioResult | None) -> np.ndarray | None:
+    """The final position of the twin's dt -> 0 estimate, or None if it was not made."""
+    run = None if item is None else item.runs.get(TWIN)
+    estimate = None if run is None else run.convergence
+    return estimate.converged.final_position_m if isinstance(estimate, Convergence) else None
+
+
+def _pyramid_sentence(effect: ConeEffect) -> str:
+    pyramid, ellipse = effect.pyramidal, effect.elliptic
+    radius = pyramid.rolling_radius_m - ellipse.rolling_radius_m
+    text = (
+        "MuJoCo's pyramidal cone puts four edges under each wheel, which share its load: it "
+        f"sinks {format_length(pyramid.sink_m, 3)} instead of the elliptic cone's "
+        f"{format_length(ellipse.sink_m, 3)} and rolls on a radius {format_length(radius, 3)} "
+        f"longer; its creep is {pyramid.creep_damping_N_s_per_m:.0f} N s/m and its contact mass "
+        f"{pyramid.contact_mass_kg:.3g} kg instead of {ellipse.creep_damping_N_s_per_m:.0f} N s/m "
+        f"and {ellipse.contact_mass_kg:.3g} kg (the wheels creep "
+        f"{ellipse.creep_damping_N_s_per_m / pyramid.creep_damping_N_s_per_m:.3g}x as fast for "
+        "the same force). Every edge pushes while the friction along the world-fixed contact "
+        f"frame's tangents stays below mu N / 2 = {effect.active_limit_N:.3g} N"
+    )
+    if effect.total_shift_m is not None:
+        radius_m, friction_m, total_m = (float(np.hypot(*shift)) for shift in (
+            effect.radius_shift_m, effect.friction_shift_m, effect.total_shift_m))  # type: ignore[misc]
+        return text + (
+            f" (here at most {effect.share_of_zone:.0%} of it): in closed form the longer "
+            f"radius alone moves the robot's final position by {format_length(radius_m, 3)}, "
+            f"the softer creep and contact mass alone by {format_length(friction_m, 3)}, all of "
+            f"them by {format_length(total_m, 3)}."
+        )
+    lift = effect.lift_slip_speed_m_s
+    reach = ("the wheels slide off the floor part of the time" if math.isinf(effect.share_of_zone)
+             else f"it reaches {effect.share_of_zone:.3g} times that")  # fmt: skip
+    return text + (
+        f"; here {reach}, so edges go slack along "
+        "the run, where a sliding wheel's friction lies on the pyramid's face "
+        "|f_t1| + |f_t2| = mu f_n (mu f_n along a tangent, mu f_n / sqrt(2) at 45 degrees), and "
+        f"a wheel sliding along a tangent lifts above {format_length(lift[1], 3)}/s (the "
+        f"elliptic cone's {format_length(lift[0], 3)}/s)."
+    )
 
 
 FINAL = "position_error_final_m"
@@ -467,6 +530,7 @@ def findings(result: SuiteResult) -> list[str]:
     sentences += [s for item in result.scenarios for s in rotational_friction_findings(item)]
     sentences += settings_findings(result)
     sentences += baseline_findings(result)
+    sentences += cone_findings(result)
     sentences += group_findings(result)
     sentences += pair_findings(result)
     for item in result.scenarios:
