@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import logging
 import os
-import signal
-import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from multiprocessing import resource_tracker
 
 import dask
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed
@@ -26,6 +25,7 @@ from ddxval.compare import simulators
 from ddxval.compare.sweeps.chunk import Job, Outcome, run_chunk
 from ddxval.compare.sweeps.store import Row
 from ddxval.errors import ParameterError
+from ddxval.interrupts import sigint_held
 from ddxval.simulator import THREADS_VARIABLE
 
 IN_FLIGHT_PER_THREAD = 2
@@ -151,47 +151,48 @@ def _take(jobs: Iterator[Job], n: int) -> list[Job]:
 
 
 @contextmanager
-def _workers_ignore_interrupts() -> Iterator[None]:
-    """Start worker processes with SIGINT ignored, so that Ctrl-C (sent to the whole process
-    group) stops only this process, which then closes the cluster: the workers print no
-    KeyboardInterrupt tracebacks and lose no result that was on its way. An ignored signal is
-    the one disposition a new process inherits (and then Python and asyncio leave it alone);
-    while the workers start (a few seconds), Ctrl-C is ignored here too."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-@contextmanager
 def dask_client(
     workers: int, scheduler: str | None, setup: Callable[[], None] | None = None
 ) -> Iterator[Client]:
     """A Dask client: of the cluster at ``scheduler``, or of a new LocalCluster of ``workers``
-    single-threaded processes (closed on exit); ``setup`` (if given) is called once in each
-    worker (``WorkerSetup``)."""
-    if scheduler:
-        client = Client(scheduler)
-        cluster = None
-    else:
-        with dask.config.set(QUIET), _workers_ignore_interrupts():
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)  # fmt: skip
-        client = Client(cluster)
+    single-threaded processes (closed on exit, after a Ctrl-C too); ``setup`` (if given) is
+    called once in each worker (``WorkerSetup``).
+
+    A LocalCluster is started with SIGINT held (``ddxval.interrupts``): its worker processes,
+    started from the cluster's threads, inherit SIGINT blocked and never see a Ctrl-C (sent to
+    the whole process group), and one that comes while they start is raised here once the
+    cluster is whole (a Dask call interrupted half-way can leave the cluster unable to close).
+    This process alone answers it and closes the cluster: the workers print no tracebacks and
+    lose no result that was on its way. multiprocessing's resource tracker is started first:
+    the thread that starts it unblocks SIGINT in itself, and would start the first worker."""
+    cluster: LocalCluster | None = None
+    client: Client | None = None
     try:
-        client.register_plugin(RolloutThreads(), name=RolloutThreads.name)  # type: ignore[arg-type]
-        if setup is not None:
-            client.register_plugin(WorkerSetup(setup), name=WorkerSetup.name)  # type: ignore[arg-type]
-        if cluster is not None:
-            client.register_plugin(QuietShutdown(), name=QuietShutdown.name)  # type: ignore[arg-type]
-        plugin = LoadSimulators(simulators.explicit_specs())
-        client.register_plugin(plugin, name=LoadSimulators.name)  # type: ignore[arg-type]
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            resource_tracker.ensure_running()
+        with sigint_held():
+            if client is None:
+                with dask.config.set(QUIET):
+                    cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                           processes=True, dashboard_address=None,
+                                           silence_logs=logging.ERROR)  # fmt: skip
+                client = Client(cluster)
+            _register_plugins(client, setup, own_cluster=cluster is not None)
         yield client
     finally:
-        client.close()
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _register_plugins(client: Client, setup: Callable[[], None] | None, own_cluster: bool) -> None:
+    client.register_plugin(RolloutThreads(), name=RolloutThreads.name)  # type: ignore[arg-type]
+    if setup is not None:
+        client.register_plugin(WorkerSetup(setup), name=WorkerSetup.name)  # type: ignore[arg-type]
+    if own_cluster:
+        client.register_plugin(QuietShutdown(), name=QuietShutdown.name)  # type: ignore[arg-type]
+    plugin = LoadSimulators(simulators.explicit_specs())
+    client.register_plugin(plugin, name=LoadSimulators.name)  # type: ignore[arg-type]
