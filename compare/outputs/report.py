@@ -49,6 +49,7 @@ from ddxval.compare.pipeline.results import (
 )
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M, MAX_UNCERTAINTY_M
 from ddxval.files import atomic_directory, write_bytes_atomically
+from ddxval.interrupts import sigint_held
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
 from ddxval.simulator import Failure
@@ -414,17 +415,19 @@ def draw_all(
             draw(*arguments)
         return value
     _FORKED_DRAWINGS[:] = drawings  # before the pool forks its workers, at the first submit
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
     try:
-        context = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(workers, mp_context=context) as pool:
-            # Python forks every worker of a fork-context pool at the first submit.
+        # Python forks every worker of a fork-context pool at the first submit: with SIGINT
+        # held, the workers never see a Ctrl-C (ddxval.interrupts), which this process answers.
+        with sigint_held():
             drawn = [pool.submit(_draw_forked, i) for i in range(len(drawings))]
-            with ThreadPoolExecutor(1) as thread:
-                beside = thread.submit(aside) if aside is not None else None
-                for done in drawn:
-                    done.result()
-                return beside.result() if beside is not None else None
+        with ThreadPoolExecutor(1) as thread:
+            beside = thread.submit(aside) if aside is not None else None
+            for done in drawn:
+                done.result()
+            return beside.result() if beside is not None else None
     finally:
+        pool.shutdown(cancel_futures=True)  # after an error or Ctrl-C: no drawing started anew
         _FORKED_DRAWINGS.clear()
 
 
