@@ -22,7 +22,8 @@ part            job                                              may also import
                 recording, viewer, styles                        ``inputs``, ``pipeline``
 ``sweeps``      sweep files, chunks on Dask, the Parquet store,  ``simulators``, ``inputs``,
                 agreement maps, sweep report and recording       ``pipeline``
-``cli``         the ``ddxval`` command                           everything
+``cli``         the ``ddxval`` command; ``__main__``, its entry  everything
+                point, takes Ctrl-C over first
 =============== ================================================ ===============================
 
 Outside ``compare``: ``bgmodel`` (the bond-graph engine) imports nothing of the project;

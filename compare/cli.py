@@ -27,6 +27,7 @@ from ddxval.compare.pipeline.run_output import BUNDLE, RECORDING, REPORT, SCREEN
 from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, Tolerances, load_tolerances
 from ddxval.compare.simulators import GROUP, HOW_TO_LOAD, SIMULATORS_VARIABLE, registered
 from ddxval.errors import ParameterError, SimulationError
+from ddxval.interrupts import EXIT_INTERRUPTED, INTERRUPTED
 from ddxval.scenario import Scenario
 
 DEFAULT_OUT = Path("out")
@@ -39,7 +40,6 @@ EXIT_CHECK_FAILED = 1
 EXIT_USAGE = 2
 EXIT_INPUT = 3
 EXIT_SIMULATION_FAILED = 4
-EXIT_INTERRUPTED = 130
 EXIT_CODES = {
     EXIT_OK: "every check passed",
     EXIT_CHECK_FAILED: "a physics or regression check failed",
@@ -568,8 +568,11 @@ def _add_sweep(sub: Subcommands) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run the command line ``argv`` (default: this process's); the exit code (``EXIT_CODES``).
+    The ``ddxval`` executable enters through ``ddxval.compare.__main__``, which takes over
+    Ctrl-C before this module is imported."""
     try:
+        args = build_parser().parse_args(argv)
         specs = getattr(args, "simulator", []) if args.command != "tolerances" else []
         for spec in specs:
             simulators.load(spec)
@@ -585,9 +588,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         _say(f"ddxval: error: {exc.filename or ''}: {exc.strerror or exc}")
         return EXIT_INPUT
     except KeyboardInterrupt:
-        _say("ddxval: interrupted")
+        _say(INTERRUPTED)
         return EXIT_INTERRUPTED
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -110,7 +110,7 @@ def _cli(args: Sequence[str], cwd: Path, autoload: bool = False) -> subprocess.C
     env = dict(os.environ)
     if autoload:
         env.pop(simulators.NO_AUTOLOAD_VARIABLE, None)
-    return subprocess.run([sys.executable, "-m", "ddxval.compare.cli", *args], cwd=cwd, env=env,
+    return subprocess.run([sys.executable, "-m", "ddxval.compare", *args], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=900)  # fmt: skip
 
 

@@ -102,7 +102,7 @@ def _part(module: str) -> str:
     for part in sorted(PARTS, key=len, reverse=True):
         if module == part or module.startswith(part + "."):
             return part
-    if module == "ddxval.compare":
+    if module in ("ddxval.compare", "ddxval.compare.__main__"):  # the command's entry point
         return "ddxval.compare.cli"
     return CORE
 

@@ -129,7 +129,7 @@ def test_a_killed_run_never_leaves_a_false_complete_bundle_nor_loses_the_previou
     accepts the bundle there, which is the previous one or the new one whole, and the report
     and recording present are made from it."""
     scenarios, out = _scenarios(tmp_path), tmp_path / "out"
-    command = [sys.executable, "-m", "ddxval.compare.cli", *RUN, "--file", str(scenarios),
+    command = [sys.executable, "-m", "ddxval.compare", *RUN, "--file", str(scenarios),
                "--out", str(out)]  # fmt: skip
     start = time.perf_counter()
     subprocess.run(command, check=True, capture_output=True)
@@ -175,7 +175,7 @@ def test_ctrl_c_to_the_process_group_of_a_dask_sweep_exits_130_without_traceback
     spec.write_text(SWEEP)
     out = tmp_path / "out"
     process = subprocess.Popen(
-        [sys.executable, "-m", "ddxval.compare.cli", "sweep", str(spec), "--out", str(out),
+        [sys.executable, "-m", "ddxval.compare", "sweep", str(spec), "--out", str(out),
          "--workers", "2", "--no-report", "--no-recording"],
         stderr=subprocess.PIPE, text=True, start_new_session=True,
     )  # fmt: skip

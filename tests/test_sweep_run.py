@@ -162,7 +162,7 @@ def test_a_sweep_killed_mid_way_resumes_to_exactly_every_row_once(tmp_path: Path
         [
             sys.executable,
             "-m",
-            "ddxval.compare.cli",
+            "ddxval.compare",
             "sweep",
             str(spec),
             "--local",
