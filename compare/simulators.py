@@ -31,6 +31,8 @@ import json
 import os
 import sys
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from importlib import import_module, metadata
 from pathlib import Path
@@ -107,6 +109,23 @@ def provenance(name: str) -> dict[str, str]:
     """Where simulator ``name`` came from (``origin``), its distribution and version, for one
     outside ddxval a digest of its module's source, and its default options (as JSON)."""
     return dict(_PROVENANCE[name])
+
+
+@contextmanager
+def registry_kept() -> Iterator[None]:
+    """The registry as it is now is put back on exit: simulators registered, loaded or
+    unregistered meanwhile are forgotten or back (for a caller that tries plugins for a while,
+    as every test does through ``tests/conftest.py``)."""
+    registry, provenance, specs, loaded = dict(_REGISTRY), dict(_PROVENANCE), _SPECS[:], _LOADED[:]
+    try:
+        yield
+    finally:
+        _REGISTRY.clear()
+        _REGISTRY.update(registry)
+        _PROVENANCE.clear()
+        _PROVENANCE.update(provenance)
+        _SPECS[:] = specs
+        _LOADED[:] = loaded
 
 
 def explicit_specs() -> list[str]:

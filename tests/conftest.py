@@ -4,16 +4,27 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import signal
+import sys
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 
+import matplotlib
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
 from threadpoolctl import threadpool_limits
 
-from ddxval.compare.analysis.budget import Budget, BudgetStep
+from ddxval.compare.analysis.budget import Budget, BudgetStep, clear_caches
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import Check, Comparison, Run, ScenarioResult, SuiteResult
-from ddxval.compare.simulators import NO_AUTOLOAD_VARIABLE, register, unregister
+from ddxval.compare.simulators import (
+    NO_AUTOLOAD_VARIABLE,
+    register,
+    registered,
+    registry_kept,
+    unregister,
+)
 from ddxval.reference.simulator import SIMULATOR as REFERENCE_SIMULATOR
 from ddxval.scenario import Scenario, paper_scenario
 from ddxval.simulator import Convergence, Failure, Simulator
@@ -27,6 +38,76 @@ os.environ.setdefault(NO_AUTOLOAD_VARIABLE, "1")
 # its worker threads, OpenBLAS spins on the cores the simulators need. Processes the tests
 # start make their own settings.
 threadpool_limits(limits=1, user_api="blas")
+registered()  # the built-in simulators loaded once: every test starts from that registry
+# Hypothesis' timing checks off for every property (a loaded machine makes an example slow,
+# not wrong); the tests' own settings add to these.
+settings.register_profile("ddxval", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("ddxval")
+
+
+# -- every test starts from the same process state, and leaves it as it found it -----------
+
+
+def _handlers() -> dict[int, object]:
+    """The Python-level disposition of every signal that has one."""
+    found = {}
+    for number in signal.valid_signals():
+        try:
+            handler = signal.getsignal(number)
+        except (OSError, ValueError):
+            continue
+        if handler is not None:  # None: a handler set outside Python, which Python cannot set
+            found[number] = handler
+    return found
+
+
+@pytest.fixture(autouse=True)
+def signal_state() -> Iterator[None]:
+    """Ctrl-C as a process started from a terminal has it: SIGINT raising KeyboardInterrupt and
+    not blocked, whatever the test runner inherited (started with ``command &`` in a script,
+    it ignores SIGINT; the Ctrl-C tests would then find it ignored, and so would the commands
+    they start, which inherit it). Every disposition and the thread's mask are put back after."""
+    handlers = _handlers()
+    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        for number, handler in handlers.items():
+            if signal.getsignal(number) is not handler:
+                signal.signal(number, handler)  # type: ignore[arg-type]
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+
+@pytest.fixture(autouse=True)
+def process_state(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """The environment, working directory, import path and modules, simulator registry,
+    BLAS threads and matplotlib settings put back after each test, whatever it changed (a
+    Dask LocalCluster sets OMP_NUM_THREADS, PYTHONHASHSEED... in this process for its workers;
+    ``ddxval`` commands run here add to DDXVAL_SIMULATORS; loading a plugin by SPEC puts the
+    working directory on the path); no figure left open; the budgets' cached runs forgotten
+    (a test may have changed a simulator's code under them)."""
+    environment, cwd, path, modules = dict(os.environ), os.getcwd(), sys.path[:], set(sys.modules)
+    try:
+        with registry_kept(), threadpool_limits(limits=1, user_api="blas"):
+            with matplotlib.rc_context():
+                yield
+    finally:
+        for name in set(os.environ) - set(environment):
+            del os.environ[name]
+        for name, value in environment.items():
+            if os.environ.get(name) != value:
+                os.environ[name] = value
+        os.chdir(cwd)
+        sys.path[:] = path
+        made_here = Path(tmp_path_factory.getbasetemp())
+        for name in set(sys.modules) - modules:  # modules the test wrote (plugins) and imported
+            file = getattr(sys.modules[name], "__file__", None) or ""
+            if Path(file).is_relative_to(made_here):
+                del sys.modules[name]
+        if "matplotlib.pyplot" in sys.modules:
+            sys.modules["matplotlib.pyplot"].close("all")
+        clear_caches()
 
 
 def circle_trajectory(
