@@ -4,13 +4,13 @@ left to do starts no cluster."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import pytest
 
 from ddxval.compare.cli import EXIT_INPUT, EXIT_OK, main
 from ddxval.compare.sweeps import run as sweep_run
+from ddxval.compare.sweeps import spec as sweep_spec
 from ddxval.compare.sweeps.run import run_sweep
 from ddxval.compare.sweeps.spec import (
     CORE_S_BUDGET,
@@ -79,12 +79,16 @@ def test_the_time_estimate_scales_the_measured_cost_per_point(tmp_path: Path) ->
 
 
 def test_the_command_says_the_size_and_refuses_past_max_points(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     path = _file(tmp_path, "[grid]\nU1_V = { from = -15, to = 15, steps = 1000000 }")
-    start = time.perf_counter()
-    code = main(["sweep", str(path), "--status", "--max-points", "1000"])
-    assert time.perf_counter() - start < 30  # not the minutes of trying 10^6 values
+
+    def no_trying(spec: object) -> None:
+        raise AssertionError("tried the axis values (minutes for 10^6) before refusing")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(sweep_spec, "check_axis_values", no_trying)
+        code = main(["sweep", str(path), "--status", "--max-points", "1000"])
     err = capsys.readouterr().err
     assert code == EXIT_INPUT
     assert err.count("\n") == 1 and "points = 1000000" in err
