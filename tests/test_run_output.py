@@ -1,7 +1,7 @@
 """The output directory of ``ddxval run`` as a whole (issue 17, classes 6-8): staged and
 swapped in, each product naming its bundle, an unwritable place refused before simulating,
-Ctrl-C during a Dask sweep exits 130 without worker tracebacks, and kill -9 at random moments
-never leaves a directory that passes as complete when it is not, nor loses the previous bundle.
+and kill -9 at random moments never leaves a directory that passes as complete when it is not,
+nor loses the previous bundle (Ctrl-C: ``test_interrupts.py``).
 """
 
 from __future__ import annotations
@@ -147,46 +147,3 @@ def test_a_killed_run_never_leaves_a_false_complete_bundle_nor_loses_the_previou
     assert len(list(out.glob(".run-*"))) <= 1  # what the last kill left; the next run removes it
     assert main([*RUN, "--file", str(scenarios), "--out", str(out), "--no-report"]) == EXIT_OK
     assert not list(out.glob(".run-*"))
-
-
-# 20 s points (about 0.3 s of work each): the 40 take several seconds on two workers, so the
-# interrupt, half a second after the first chunk is written, finds the sweep mid-way even on a
-# loaded machine (with 2 s points all 40 once finished before it).
-SWEEP = """
-[sweep]
-name = "sig"
-chunk_size = 1
-
-[base]
-name = "base"
-duration_s = 20.0
-left_voltage = { type = "constant", voltage_V = 10.0 }
-right_voltage = { type = "constant", voltage_V = 15.0 }
-
-[grid]
-U1_V = { from = 0.0, to = 15.0, steps = 40 }
-"""
-
-
-def test_ctrl_c_to_the_process_group_of_a_dask_sweep_exits_130_without_tracebacks(
-    tmp_path: Path,
-) -> None:
-    spec = tmp_path / "sig.toml"
-    spec.write_text(SWEEP)
-    out = tmp_path / "out"
-    process = subprocess.Popen(
-        [sys.executable, "-m", "ddxval.compare", "sweep", str(spec), "--out", str(out),
-         "--workers", "2", "--no-report", "--no-recording"],
-        stderr=subprocess.PIPE, text=True, start_new_session=True,
-    )  # fmt: skip
-    deadline = time.monotonic() + 240
-    while time.monotonic() < deadline and not list((out / "points").glob("chunk-*")):
-        time.sleep(0.2)
-    time.sleep(0.5)
-    os.killpg(process.pid, signal.SIGINT)  # as Ctrl-C on a terminal: every process of the group
-    _, err = process.communicate(timeout=120)
-    assert process.returncode == 130, err
-    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
-    assert err.strip().splitlines()[-1] == "ddxval: interrupted"
-    done = len(list((out / "points").glob("chunk-*")))
-    assert 1 <= done < 40  # what finished is kept; the rerun resumes from there

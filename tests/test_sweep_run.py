@@ -200,6 +200,11 @@ def _worker_keeps_log(message: str) -> bool:
     return bool(logging.getLogger("distributed.worker").filter(record))
 
 
+def _sigint_blocked() -> bool:
+    """Whether SIGINT is blocked in the calling thread (a worker that never sees Ctrl-C)."""
+    return signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, set())
+
+
 def _blas_threads() -> set[int]:
     """The thread counts of the BLAS libraries loaded in this process."""
     return {info["num_threads"] for info in threadpool_info() if info["user_api"] == "blas"}
@@ -234,12 +239,15 @@ def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_pa
         dropped = client.run(_worker_keeps_log, HEARTBEAT_LOST + ".")  # type: ignore[attr-defined]
         handlers = client.run(mujoco.get_mju_user_warning)  # type: ignore[attr-defined]
         blas = client.run(_blas_threads)  # type: ignore[attr-defined]
+        deaf = client.run(_sigint_blocked)  # type: ignore[attr-defined]
     assert list(threads.values()) == ["1", "1"]
     # the workers of a cluster we own drop only the shutdown race's lost heartbeat
     assert list(kept.values()) == [True, True] and list(dropped.values()) == [False, False]
     # the setup ran in each worker: MuJoCo's warnings there are not printed
     assert [handler.__name__ for handler in handlers.values()] == ["_ignore_warning"] * 2
     assert list(blas.values()) == [{1}, {1}]  # and numpy's and scipy's BLAS run on one thread
+    assert list(deaf.values()) == [True, True]  # a Ctrl-C to the group is this process's alone
+    assert not _sigint_blocked()
     remote = SweepStore(tmp_path / "remote")
     assert [p.name for p in local.files()] == [p.name for p in dask.files()]
     assert [p.name for p in local.files()] == [p.name for p in remote.files()]
