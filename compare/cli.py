@@ -590,3 +590,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         _say(INTERRUPTED)
         return EXIT_INTERRUPTED
+
+
+# python -m ddxval.compare.cli; the entry point, python -m ddxval.compare, also takes Ctrl-C over
+# before this module's imports
+if __name__ == "__main__":
+    sys.exit(main())
