@@ -22,7 +22,7 @@ from threadpoolctl import threadpool_info
 
 from ddxval.compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main, process_settings
 from ddxval.compare.pipeline.bundle import read_bundle
-from ddxval.compare.sweeps.cluster import HEARTBEAT_LOST, dask_client
+from ddxval.compare.sweeps.cluster import HEARTBEAT_LOST, QuietShutdown, dask_client
 from ddxval.compare.sweeps.report import write_sweep_report
 from ddxval.compare.sweeps.run import run_sweep
 from ddxval.compare.sweeps.spec import load_sweep
@@ -198,6 +198,22 @@ def _worker_keeps_log(message: str) -> bool:
     """Whether a worker's ``distributed.worker`` logger lets an ERROR record of MESSAGE out."""
     record = logging.LogRecord("distributed.worker", logging.ERROR, "", 0, message, None, None)
     return bool(logging.getLogger("distributed.worker").filter(record))
+
+
+def test_a_closing_worker_still_drops_the_lost_heartbeat() -> None:
+    # A closing worker tears its plugins down before it stops its heartbeat: the filter must
+    # outlive the teardown (one heartbeat in flight as the scheduler closed printed its
+    # traceback after Ctrl-C on a loaded machine).
+    logger = logging.getLogger("distributed.worker")
+    filters = logger.filters[:]
+    try:
+        plugin = QuietShutdown()
+        plugin.setup(worker=None)
+        plugin.teardown(worker=None)
+        assert not _worker_keeps_log(HEARTBEAT_LOST + ".")
+        assert _worker_keeps_log("Failed to send to scheduler")
+    finally:
+        logger.filters[:] = filters
 
 
 def _sigint_blocked() -> bool:

@@ -62,7 +62,9 @@ class QuietShutdown(WorkerPlugin):
     lost heartbeat. Closing the cluster (at the end of a sweep, or after Ctrl-C) closes the
     scheduler, which lives in this process, and a worker whose heartbeat was on its way then
     logs a traceback although nothing was lost (distributed retries or closes the worker
-    either way). Seen as a rare race in CI; every other worker log is kept."""
+    either way). Every other worker log is kept. The filter stays until the process ends: a
+    closing worker tears its plugins down before it stops its heartbeat, and a heartbeat in
+    flight then fails as the scheduler closes (seen after Ctrl-C on a loaded machine)."""
 
     name = "ddxval-quiet-shutdown"
 
@@ -70,7 +72,7 @@ class QuietShutdown(WorkerPlugin):
         logging.getLogger("distributed.worker").addFilter(_not_a_lost_heartbeat)
 
     def teardown(self, worker: object) -> None:
-        logging.getLogger("distributed.worker").removeFilter(_not_a_lost_heartbeat)
+        """Nothing to undo (the filter is needed up to the worker process's end)."""
 
 
 def _not_a_lost_heartbeat(record: logging.LogRecord) -> bool:
