@@ -91,6 +91,13 @@ def _cmdline(child: psutil.Process) -> str:
         return ""
 
 
+def _tcp(child: psutil.Process) -> list[object]:
+    try:
+        return list(child.net_connections(kind="tcp"))
+    except psutil.Error:
+        return []
+
+
 def _alive(child: psutil.Process) -> bool:
     try:
         return child.is_running() and child.status() != psutil.STATUS_ZOMBIE
@@ -187,10 +194,11 @@ def test_ctrl_c_while_the_workers_start_stops_the_sweep_with_exit_130(tmp_path: 
     out = tmp_path / "out"
     process = _start(["sweep", str(_sweep_spec(tmp_path)), "--out", str(out), *SWEEP_ARGS])
 
-    def a_worker_starts() -> bool:
-        return any("spawn_main" in _cmdline(child) for child in _children(process))
+    def a_worker_starts() -> bool:  # a worker process not yet connected to the scheduler
+        return any("spawn_main" in _cmdline(child) and not _tcp(child)
+                   for child in _children(process))  # fmt: skip
 
-    _wait_for(a_worker_starts, "a worker process of its LocalCluster started", process)
+    _wait_for(a_worker_starts, "a worker process of its LocalCluster starting", process)
     err, children = _interrupt(process)
     _assert_stopped_cleanly(process, err, children)
     assert not list((out / "points").glob("*"))  # stopped before its first chunk
