@@ -22,7 +22,7 @@ from threadpoolctl import threadpool_info
 
 from ddxval.compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main, process_settings
 from ddxval.compare.pipeline.bundle import read_bundle
-from ddxval.compare.sweeps.cluster import HEARTBEAT_LOST, dask_client
+from ddxval.compare.sweeps.cluster import HEARTBEAT_LOST, QuietShutdown, dask_client
 from ddxval.compare.sweeps.report import write_sweep_report
 from ddxval.compare.sweeps.run import run_sweep
 from ddxval.compare.sweeps.spec import load_sweep
@@ -162,7 +162,7 @@ def test_a_sweep_killed_mid_way_resumes_to_exactly_every_row_once(tmp_path: Path
         [
             sys.executable,
             "-m",
-            "ddxval.compare.cli",
+            "ddxval.compare",
             "sweep",
             str(spec),
             "--local",
@@ -200,6 +200,27 @@ def _worker_keeps_log(message: str) -> bool:
     return bool(logging.getLogger("distributed.worker").filter(record))
 
 
+def test_a_closing_worker_still_drops_the_lost_heartbeat() -> None:
+    # A closing worker tears its plugins down before it stops its heartbeat: the filter must
+    # outlive the teardown (one heartbeat in flight as the scheduler closed printed its
+    # traceback after Ctrl-C on a loaded machine).
+    logger = logging.getLogger("distributed.worker")
+    filters = logger.filters[:]
+    try:
+        plugin = QuietShutdown()
+        plugin.setup(worker=None)
+        plugin.teardown(worker=None)
+        assert not _worker_keeps_log(HEARTBEAT_LOST + ".")
+        assert _worker_keeps_log("Failed to send to scheduler")
+    finally:
+        logger.filters[:] = filters
+
+
+def _sigint_blocked() -> bool:
+    """Whether SIGINT is blocked in the calling thread (a worker that never sees Ctrl-C)."""
+    return signal.SIGINT in signal.pthread_sigmask(signal.SIG_BLOCK, set())
+
+
 def _blas_threads() -> set[int]:
     """The thread counts of the BLAS libraries loaded in this process."""
     return {info["num_threads"] for info in threadpool_info() if info["user_api"] == "blas"}
@@ -234,12 +255,15 @@ def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_pa
         dropped = client.run(_worker_keeps_log, HEARTBEAT_LOST + ".")  # type: ignore[attr-defined]
         handlers = client.run(mujoco.get_mju_user_warning)  # type: ignore[attr-defined]
         blas = client.run(_blas_threads)  # type: ignore[attr-defined]
+        deaf = client.run(_sigint_blocked)  # type: ignore[attr-defined]
     assert list(threads.values()) == ["1", "1"]
     # the workers of a cluster we own drop only the shutdown race's lost heartbeat
     assert list(kept.values()) == [True, True] and list(dropped.values()) == [False, False]
     # the setup ran in each worker: MuJoCo's warnings there are not printed
     assert [handler.__name__ for handler in handlers.values()] == ["_ignore_warning"] * 2
     assert list(blas.values()) == [{1}, {1}]  # and numpy's and scipy's BLAS run on one thread
+    assert list(deaf.values()) == [True, True]  # a Ctrl-C to the group is this process's alone
+    assert not _sigint_blocked()
     remote = SweepStore(tmp_path / "remote")
     assert [p.name for p in local.files()] == [p.name for p in dask.files()]
     assert [p.name for p in local.files()] == [p.name for p in remote.files()]
