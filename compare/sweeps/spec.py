@@ -60,18 +60,16 @@ The points are the grid's cartesian product (the first axis varying slowest) cro
 random design's samples. Every key is checked, and every value of every axis is tried on the
 base scenario before anything runs: a bad file is refused with the file, the axis, the field and
 what is allowed named. A point that still cannot be built (two axes that clash) is recorded as a
-failed point. Each point has a content hash (``point_hash``): its scenario table without name
-and description, the options that change its results and the package versions.
+failed point. Each point has a content hash (``content_hash.point_hash``, the result cache's
+too): its scenario table without name and description, the options that change its results,
+the package versions and ddxval's source digest.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import functools
-import hashlib
 import itertools
-import json
 import math
 import os
 import typing
@@ -79,7 +77,6 @@ import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -99,13 +96,9 @@ from ddxval.compare.inputs.scenario_file import (
     scenario_from_table,
     scenario_table,
 )
+from ddxval.compare.pipeline.content_hash import point_hash, result_options
 from ddxval.compare.pipeline.metrics import METRICS
-from ddxval.compare.simulators import (
-    HOW_TO_LOAD,
-    OWN_DISTRIBUTION,
-    provenance,
-    registered,
-)
+from ddxval.compare.simulators import HOW_TO_LOAD, registered
 from ddxval.errors import ParameterError
 from ddxval.scenario import MAX_NAME_BYTES, Scenario
 
@@ -136,8 +129,6 @@ DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
     "lognormal": ("median", "sigma"),
 }
 """Distribution -> its required keys (``low`` and ``high`` are optional bounds for all)."""
-HASHED_VERSIONS = ("ddxval", "mujoco")
-"""Packages whose versions enter every point's hash (a new version computes afresh)."""
 
 MEASURED_DURATION_S = 20.0
 """Simulated time of the points whose cost ``benchmarks/bench_sweep.py`` measured, s."""
@@ -309,7 +300,7 @@ class Point:
         coordinates: axis name -> value.
         scenario: the validated scenario, or None if it could not be built.
         error: why it could not be built ("" if it could).
-        hash: its content hash (``point_hash``).
+        hash: its content hash (``content_hash.point_hash``).
     """
 
     index: int
@@ -394,18 +385,9 @@ class SweepSpec:
         return point_metrics(self.metrics, self.budget)
 
     def options(self) -> dict[str, object]:
-        """What, besides its scenario, a point's results depend on (it enters its hash): the
-        options, the simulators and, for each from outside ddxval (whose version is hashed
-        anyway), its distribution, version, source digest and default options."""
-        options: dict[str, object] = {"metrics": list(self.metrics),
-                                      "uncertainty": self.uncertainty, "budget": self.budget,
-                                      "simulators": list(registered())}  # fmt: skip
-        plugins = {name: {k: v for k, v in provenance(name).items() if k != "origin"}
-                   for name in registered()
-                   if provenance(name)["distribution"] != OWN_DISTRIBUTION}  # fmt: skip
-        if plugins:
-            options["plugins"] = plugins
-        return options
+        """What, besides its scenario, a point's results depend on (it enters its hash):
+        ``content_hash.result_options`` of this sweep's options and the loaded simulators."""
+        return result_options(self.metrics, self.uncertainty, self.budget, registered())
 
     def coordinates(self, index: int) -> dict[str, float | str]:
         """Axis values of point ``index``."""
@@ -456,30 +438,6 @@ def point_table(
             node = node.setdefault(key, {})  # type: ignore[assignment]
         node[leaf] = value
     return table
-
-
-def point_hash(table: Mapping[str, object], options: Mapping[str, object]) -> str:
-    """A stable content hash of a point: its table (name, description aside), the options and
-    the versions of ``HASHED_VERSIONS``; 32 hex digits of a SHA-256."""
-    physics = {k: v for k, v in table.items() if k not in ("name", "description")}
-    document = {"scenario": physics, "options": options, "versions": _versions()}
-    text = json.dumps(document, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:32]
-
-
-@functools.cache
-def _versions() -> dict[str, str]:
-    """The versions of ``HASHED_VERSIONS`` (read once: each look-up parses the metadata)."""
-    versions = {}
-    for package in HASHED_VERSIONS:
-        try:
-            versions[package] = metadata.version(package)
-        except metadata.PackageNotFoundError:
-            versions[package] = "unknown"
-    return versions
-
-
-# -- reading and validating ------------------------------------------------------------------
 
 
 def _flatten(where: str, table: Mapping[str, object], leaf_keys: set[str],
