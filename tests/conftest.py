@@ -5,12 +5,14 @@ from __future__ import annotations
 import dataclasses
 import os
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 
 import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
 from ddxval.compare.analysis.budget import Budget, BudgetStep
+from ddxval.compare.pipeline.cache import DIRECTORY_VARIABLE, SIZE_VARIABLE
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import Check, Comparison, Run, ScenarioResult, SuiteResult
 from ddxval.compare.simulators import NO_AUTOLOAD_VARIABLE, register, unregister
@@ -27,6 +29,17 @@ os.environ.setdefault(NO_AUTOLOAD_VARIABLE, "1")
 # its worker threads, OpenBLAS spins on the cores the simulators need. Processes the tests
 # start make their own settings.
 threadpool_limits(limits=1, user_api="blas")
+
+
+@pytest.fixture(autouse=True)
+def own_result_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Every test's result cache is its own, empty, under its tmp_path (the commands it runs,
+    in this process or in processes it starts, inherit it): no test reads or writes the
+    user's cache, and none sees another test's entries."""
+    directory = tmp_path / "ddxval-cache"
+    monkeypatch.setenv(DIRECTORY_VARIABLE, str(directory))
+    monkeypatch.delenv(SIZE_VARIABLE, raising=False)
+    return directory
 
 
 def circle_trajectory(

@@ -8,7 +8,10 @@ Layout of a bundle directory::
                                  numerical uncertainties, unit and verdict, the same between
                                  every two simulators other than the reference ("pairs",
                                  with three or more), every budget, the other simulators'
-                                 own explanations ("explanations", by simulator), checks
+                                 own explanations ("explanations", by simulator), checks,
+                                 each scenario's content hash and, where its results came
+                                 from the result cache, which run computed them
+                                 ("reused_from")
     trajectories/<scenario>/<simulator>.parquet            the trajectory of each run
     trajectories/<scenario>/<simulator>.converged.parquet  its converged estimate
     trajectories/<scenario>/reference_aligned.parquet       the budget's fully aligned reference
@@ -18,16 +21,22 @@ A trajectory file has a column ``t`` and one per series and extra (SI units, see
 ``write_bundle`` builds the whole directory under a temporary name beside the target and renames
 it into place (``ddxval.files.atomic_directory``), so a crash leaves the previous bundle as it
 was; ``read_bundle`` checks every scenario again with the scenario-file rules.
+
+A result-cache entry (``entry_bytes``, ``read_entry``) is one scenario's part of a bundle in
+one zip archive: its record and its trajectory files, with the run that computed it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 import numbers
+import time
 import uuid
-from collections.abc import Mapping
+import zipfile
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import pyarrow as pa
@@ -42,6 +51,7 @@ from ddxval.compare.pipeline.results import (
     Check,
     Comparison,
     PairComparison,
+    Reuse,
     Run,
     ScenarioResult,
     SuiteResult,
@@ -234,9 +244,13 @@ def _scenario_record(item: ScenarioResult, files: dict[str, Trajectory]) -> dict
         budget = _budget_record(item.budget, path)
     explanations = {simulator: _explanation_record(explained)
                     for simulator, explained in item.explanations.items()}  # fmt: skip
+    reused = None
+    if item.reused is not None:
+        reused = {"computed_by": item.reused.computed_by, "computed_at": item.reused.computed_at}
     return {"scenario": scenario_table(item.scenario), "runs": runs,
             "comparisons": comparisons, "pairs": pairs, "budget": budget,
-            "explanations": explanations}  # fmt: skip
+            "explanations": explanations, "content_hash": item.content_hash,
+            "reused_from": reused}  # fmt: skip
 
 
 def results_document(result: SuiteResult, files: dict[str, Trajectory]) -> dict[str, object]:
@@ -266,9 +280,15 @@ def _json_bytes(document: object) -> bytes:
     return (json.dumps(json_value(document), indent=2, allow_nan=False) + "\n").encode()
 
 
-def with_bundle_id(result: SuiteResult) -> SuiteResult:
-    """``result`` with a new bundle id in its ``info`` (``BUNDLE_ID``)."""
-    return dataclasses.replace(result, info={**result.info, BUNDLE_ID: uuid.uuid4().hex[:16]})
+def new_bundle_id() -> str:
+    """A new bundle id (``BUNDLE_ID``): 16 random hex digits."""
+    return uuid.uuid4().hex[:16]
+
+
+def with_bundle_id(result: SuiteResult, bundle_id: str | None = None) -> SuiteResult:
+    """``result`` with ``bundle_id`` (default: a new one) in its ``info`` (``BUNDLE_ID``)."""
+    return dataclasses.replace(result, info={**result.info,
+                                             BUNDLE_ID: bundle_id or new_bundle_id()})  # fmt: skip
 
 
 def write_bundle(result: SuiteResult, directory: str | Path) -> Path:
@@ -298,6 +318,31 @@ def write_checks(directory: str | Path, result: SuiteResult) -> Path:
     return directory / RESULTS
 
 
+# -- one scenario as a cache entry ---------------------------------------------------------
+
+ENTRY_FORMAT = "ddxval-cache-entry/1"
+ENTRY_RECORD = "entry.json"
+
+
+def entry_bytes(item: ScenarioResult, simulators: Sequence[str], computed_by: str) -> bytes:
+    """One scenario's results as an entry of the result cache: a zip archive (stored: the
+    Parquet files are compressed already) of ``entry.json`` (its record as results.json holds
+    it, the run's simulators, who computed it and when) and its trajectory files as a bundle
+    names them."""
+    files: dict[str, Trajectory] = {}
+    record = _scenario_record(dataclasses.replace(item, reused=None), files)
+    document = {"format": ENTRY_FORMAT, "reference": item.reference,
+                "simulators": list(simulators), "computed_by": computed_by,
+                "computed_at": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+                "scenario": record}  # fmt: skip
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_STORED) as archive:
+        archive.writestr(ENTRY_RECORD, _json_bytes(document))
+        for relative, trajectory in files.items():
+            archive.writestr(relative, trajectory_bytes(trajectory))
+    return buffer.getvalue()
+
+
 # -- reading --------------------------------------------------------------------------------
 #
 # Every value is checked as it is read: a bundle that is damaged or edited by hand is refused
@@ -305,6 +350,8 @@ def write_checks(directory: str | Path, result: SuiteResult) -> Path:
 # and what belongs there, never a KeyError or TypeError from deep inside.
 
 Kind = tuple[str, type | tuple[type, ...]]
+Files = Callable[[str], Trajectory]
+"""Reads the trajectory file at a path relative to the bundle (or within a cache entry)."""
 TABLE: Kind = ("a table", dict)
 LIST: Kind = ("an array", list)
 TEXT: Kind = ("a string", str)
@@ -367,16 +414,17 @@ class _Reader:
                 raise self.refuse(f"{field}.{key}.{name}", value, "a table")
         return inner  # type: ignore[return-value]
 
-    def trajectory(self, directory: Path, table: Mapping[str, object], key: str,
+    def trajectory(self, files: Files, table: Mapping[str, object], key: str,
                    field: str) -> Trajectory:  # fmt: skip
         relative = str(self.get(table, key, TEXT, field))
         if Path(relative).is_absolute() or ".." in Path(relative).parts:
             raise self.refuse(f"{field}.{key}", relative, "a path inside the bundle")
-        return read_trajectory(directory / relative)
+        return files(relative)
 
 
-def read_trajectory(path: Path) -> Trajectory:
-    """A trajectory written by ``trajectory_bytes``.
+def read_trajectory(path: Path, data: bytes | None = None) -> Trajectory:
+    """A trajectory written by ``trajectory_bytes``: the file at ``path``, or ``data`` (the
+    bytes of such a file, ``path`` naming it in messages).
 
     Raises:
         ParameterError: naming the file (and the column or metadata field), if it is missing,
@@ -384,7 +432,7 @@ def read_trajectory(path: Path) -> Trajectory:
     """
     where = str(path)
     try:
-        table = pq.read_table(path)
+        table = pq.read_table(path if data is None else pa.BufferReader(data))
     except (OSError, pa.ArrowException) as error:
         allowed = "a trajectory Parquet file written by ddxval run"
         raise ParameterError("trajectory", where, allowed, where) from error
@@ -426,11 +474,11 @@ def _failure(read: _Reader, record: Mapping[str, object], field: str) -> Failure
                    str(read.get(record, "message", TEXT, field)))  # fmt: skip
 
 
-def _run(read: _Reader, directory: Path, simulator: str, record: Mapping[str, object],
+def _run(read: _Reader, files: Files, simulator: str, record: Mapping[str, object],
          field: str) -> Run:  # fmt: skip
     trajectory = None
     if read.get(record, "trajectory", TEXT, field, default=None, optional=True):
-        trajectory = read.trajectory(directory, record, "trajectory", field)
+        trajectory = read.trajectory(files, record, "trajectory", field)
     failure_record = read.get(record, "failure", TABLE, field, default=None, optional=True)
     failure = _failure(read, failure_record, f"{field}.failure") if failure_record else None  # type: ignore[arg-type]
     estimate: Convergence | Failure | None = None
@@ -444,7 +492,7 @@ def _run(read: _Reader, directory: Path, simulator: str, record: Mapping[str, ob
             info = read.get(convergence, "info", TABLE, where)
             estimate = Convergence(
                 method=str(read.get(convergence, "method", TEXT, where)),
-                converged=read.trajectory(directory, convergence, "trajectory", where),
+                converged=read.trajectory(files, convergence, "trajectory", where),
                 uncertainty_m=read.number(convergence, "uncertainty_m", where),
                 info={k: v for k, v in info.items() if v is not None},  # type: ignore[union-attr]
             )
@@ -453,7 +501,7 @@ def _run(read: _Reader, directory: Path, simulator: str, record: Mapping[str, ob
     return Run(simulator, trajectory, failure, estimate, uncertainty)
 
 
-def _budget(read: _Reader, directory: Path, name: str, record: Mapping[str, object],
+def _budget(read: _Reader, files: Files, name: str, record: Mapping[str, object],
             field: str) -> Budget:  # fmt: skip
     steps = []
     for i, s in enumerate(read.get(record, "steps", LIST, field)):  # type: ignore[arg-type]
@@ -478,7 +526,7 @@ def _budget(read: _Reader, directory: Path, name: str, record: Mapping[str, obje
         steps=tuple(steps),
         residual_max_m=read.number(record, "residual_max_m", field),
         uncertainty_m=read.number(record, "extrapolation_uncertainty_m", field),
-        aligned=read.trajectory(directory, record, "aligned_trajectory", field),
+        aligned=read.trajectory(files, record, "aligned_trajectory", field),
     )
 
 
@@ -544,14 +592,14 @@ def _pairs(read: _Reader, record: Mapping[str, object], runs: set[str],
     return tuple(pairs)
 
 
-def _scenario_result(read: _Reader, directory: Path, reference: str, record: object,
+def _scenario_result(read: _Reader, files: Files, reference: str, record: object,
                      field: str) -> ScenarioResult:  # fmt: skip
     if not isinstance(record, dict):
         raise read.refuse(field, record, "a table (one scenario's results)")
     table = read.get(record, "scenario", TABLE, field)
     scenario = scenario_from_table(f"{read.where}: {field}.scenario", table)  # type: ignore[arg-type]
     field = f"scenarios[{scenario.name}]" if len(scenario.name) <= 40 else field
-    runs = {sim: _run(read, directory, sim, r, f"{field}.runs.{sim}")
+    runs = {sim: _run(read, files, sim, r, f"{field}.runs.{sim}")
             for sim, r in read.tables(record, "runs", field).items()}  # fmt: skip
     comparisons = {}
     for sim, comparison in read.tables(record, "comparisons", field).items():
@@ -561,12 +609,19 @@ def _scenario_result(read: _Reader, directory: Path, reference: str, record: obj
     budget_record = read.get(record, "budget", TABLE, field, default=None, optional=True)
     budget = None
     if budget_record:
-        budget = _budget(read, directory, scenario.name, budget_record, f"{field}.budget")  # type: ignore[arg-type]
+        budget = _budget(read, files, scenario.name, budget_record, f"{field}.budget")  # type: ignore[arg-type]
     explanations = {
         sim: _explanation(read, sim, entry, f"{field}.explanations.{sim}")
         for sim, entry in read.tables(record, "explanations", field, default={}).items()
     }  # absent in bundles written before explanations existed
-    return ScenarioResult(scenario, reference, runs, comparisons, budget, pairs, explanations)
+    content_hash = str(read.get(record, "content_hash", TEXT, field, default=""))
+    reused_record = read.get(record, "reused_from", TABLE, field, default=None, optional=True)
+    reused = None
+    if reused_record is not None:  # absent in bundles written before the result cache
+        reused = Reuse(str(read.get(reused_record, "computed_by", TEXT, f"{field}.reused_from")),  # type: ignore[arg-type]
+                       str(read.get(reused_record, "computed_at", TEXT, f"{field}.reused_from")))  # type: ignore[arg-type]  # fmt: skip
+    return ScenarioResult(scenario, reference, runs, comparisons, budget, pairs, explanations,
+                          content_hash, reused)  # fmt: skip
 
 
 def read_bundle(directory: str | Path) -> SuiteResult:
@@ -600,9 +655,47 @@ def read_bundle(directory: str | Path) -> SuiteResult:
         if name not in registered():
             raise ParameterError("simulators", name, HOW_TO_LOAD, where)
     records = read.get(document, "scenarios", LIST, "")
-    scenarios = [_scenario_result(read, directory, reference, record, f"scenarios[{i}]")
+
+    def files(relative: str) -> Trajectory:
+        return read_trajectory(directory / relative)
+
+    scenarios = [_scenario_result(read, files, reference, record, f"scenarios[{i}]")
                  for i, record in enumerate(records)]  # type: ignore[arg-type]  # fmt: skip
     checks = [_check(read, c, f"checks[{i}]")
               for i, c in enumerate(read.get(document, "checks", LIST, "", default=[]))]  # type: ignore[arg-type]  # fmt: skip
     info = read.get(document, "info", TABLE, "")
     return SuiteResult(scenarios, list(simulators), reference, dict(info), checks)  # type: ignore[arg-type]
+
+
+def read_entry(data: bytes, where: str) -> ScenarioResult:
+    """The scenario results of an ``entry_bytes`` entry, every field checked as ``read_bundle``
+    checks a bundle's, ``reused`` saying which run computed them and when.
+
+    Raises:
+        ParameterError: naming ``where`` (and the field), if it is not such an archive, of
+            another format, or any value of it is missing or of the wrong kind.
+    """
+    try:
+        archive = zipfile.ZipFile(io.BytesIO(data))
+        document = json.loads(archive.read(ENTRY_RECORD).decode("utf-8"))
+    except (zipfile.BadZipFile, KeyError, UnicodeDecodeError, ValueError) as error:
+        allowed = f"a zip archive holding {ENTRY_RECORD} (the result cache writes one)"
+        raise ParameterError("entry", type(error).__name__, allowed, where) from error
+    if not isinstance(document, dict) or document.get("format") != ENTRY_FORMAT:
+        found = document.get("format") if isinstance(document, dict) else None
+        raise ParameterError("format", found, f"{ENTRY_FORMAT!r}", where)
+    read = _Reader(where)
+
+    def files(relative: str) -> Trajectory:
+        try:
+            content = archive.read(relative)
+        except (KeyError, zipfile.BadZipFile) as error:
+            raise ParameterError("trajectory", relative, "a whole file of the entry",
+                                 where) from error  # fmt: skip
+        return read_trajectory(Path(where) / relative, content)
+
+    reference = str(read.get(document, "reference", TEXT, ""))
+    item = _scenario_result(read, files, reference, document.get("scenario"), "scenario")
+    reused = Reuse(str(read.get(document, "computed_by", TEXT, "")),
+                   str(read.get(document, "computed_at", TEXT, "")))  # fmt: skip
+    return dataclasses.replace(item, reused=reused)

@@ -83,31 +83,34 @@ def _versions() -> dict[str, str]:
     return versions
 
 
-def source_files() -> dict[Path, str]:
-    """The files of ``SOURCE_PACKAGES`` (``SOURCE_SUFFIXES``; ``PRESENTATION`` left out), each
-    with its name within its package, in a fixed order."""
+def source_files(presentation: bool = False) -> dict[Path, str]:
+    """The files of ``SOURCE_PACKAGES`` (``SOURCE_SUFFIXES``) that compute results, each with
+    its name within its package, in a fixed order; with ``presentation``, those of
+    ``PRESENTATION`` instead."""
     roots = {}
     for package in SOURCE_PACKAGES:
         spec = util.find_spec(package)
         if spec is not None and spec.submodule_search_locations:
             roots[package] = [Path(folder) for folder in spec.submodule_search_locations]
-    excluded = [folder / part for folder in roots.get("ddxval.compare", [])
-                for part in PRESENTATION]  # fmt: skip
+    shown = [folder / part for folder in roots.get("ddxval.compare", [])
+             for part in PRESENTATION]  # fmt: skip
     found: dict[Path, str] = {}
     for package, folders in roots.items():
         for folder in folders:
             for path in sorted(folder.rglob("*")):
-                if (path.suffix in SOURCE_SUFFIXES and path.is_file()
-                        and "__pycache__" not in path.parts
-                        and not any(path.is_relative_to(e) for e in excluded)):  # fmt: skip
+                presents = any(path.is_relative_to(place) for place in shown)
+                wanted = path.suffix in SOURCE_SUFFIXES and "__pycache__" not in path.parts
+                if wanted and presents == presentation and path.is_file():
                     found.setdefault(path.resolve(), f"{package}/{path.relative_to(folder)}")
     return found
 
 
-def source_digest() -> str:
-    """A SHA-256 (16 hex digits) of ddxval's own source that computes results
-    (``source_files``: each file's name within its package and its bytes)."""
+@functools.cache
+def source_digest(presentation: bool = False) -> str:
+    """A SHA-256 (16 hex digits) of ddxval's own source that computes results (with
+    ``presentation``: that presents them), ``source_files``: each file's name within its
+    package and its bytes. Read once per process."""
     digest = hashlib.sha256()
-    for path, name in source_files().items():
+    for path, name in source_files(presentation).items():
         digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()[:16]

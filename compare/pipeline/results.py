@@ -137,6 +137,24 @@ class Check:
 
 
 @dataclass(frozen=True)
+class Reuse:
+    """Where a scenario's results came from when this run did not compute them: an entry of
+    the result cache (``ddxval.compare.pipeline.cache``).
+
+    Attributes:
+        computed_by: the run that computed them, e.g. "ddxval run, bundle 0123456789abcdef"
+            or "ddxval sweep voltage_friction".
+        computed_at: when it stored them (local time, as the run info's date).
+    """
+
+    computed_by: str
+    computed_at: str
+
+    def __str__(self) -> str:
+        return f"from the result cache, computed by {self.computed_by} at {self.computed_at}"
+
+
+@dataclass(frozen=True)
 class ScenarioResult:
     """Everything measured on one scenario."""
 
@@ -149,6 +167,12 @@ class ScenarioResult:
     explanations: Mapping[str, Explanation | Failure] = field(default_factory=dict)
     """By simulator: its own explanation of its divergence (``Simulator.explain``), or the
     ``Failure`` of an ``explain`` that raised; simulators without one are absent."""
+    content_hash: str = ""
+    """The content hash of these results (``content_hash.point_hash``: what the result cache
+    files them under), "" where the run computed none (without a cache)."""
+    reused: Reuse | None = None
+    """Where the results came from if this run took them from the result cache (None: it
+    computed them)."""
 
     @property
     def failures(self) -> list[Failure]:
@@ -204,6 +228,12 @@ BUDGETS_SKIPPED = "skipped"
 ("computed") or ``BUDGETS_SKIPPED`` them (``run_suite(budgets=False)``)."""
 
 
+CACHE_INFO = "result cache"
+CACHE_OFF = "not used"
+"""A run's info records under ``CACHE_INFO`` how many scenarios it took from the result cache
+and from where, or ``CACHE_OFF``."""
+
+
 @dataclass(frozen=True)
 class SuiteResult:
     """A whole run: one result per scenario, the checks made, facts about the run."""
@@ -225,6 +255,11 @@ class SuiteResult:
     @property
     def failed_checks(self) -> list[Check]:
         return [check for check in self.checks if not check.passed]
+
+    @property
+    def reused(self) -> list[ScenarioResult]:
+        """The scenarios whose results came from the result cache, not from this run."""
+        return [item for item in self.scenarios if item.reused is not None]
 
 
 def verdict(divergence: float, uncertainties: list[float], reason: str | None = None) -> str:

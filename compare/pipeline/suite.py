@@ -8,7 +8,8 @@ that ask, the twin's (``ddxval.compare.analysis.budget``) and any other simulato
 (or a bundle of it on disk, ``ddxval.compare.pipeline.bundle``).
 
 Scenarios that differ only in what a simulator does not read (another simulator's options,
-their names) are simulated by it once (``Simulator.run_key``).
+their names) are simulated by it once (``Simulator.run_key``). With a result cache
+(``ddxval.compare.pipeline.cache``), a scenario it holds is read back and not simulated at all.
 """
 
 from __future__ import annotations
@@ -24,10 +25,13 @@ from importlib import metadata
 from pathlib import Path
 
 from ddxval.compare.analysis.budget import Budget, compute_budget, prepare_budget
-from ddxval.compare.pipeline.metrics import divergence
+from ddxval.compare.pipeline.cache import ResultCache, scenario_keys
+from ddxval.compare.pipeline.metrics import METRICS, divergence
 from ddxval.compare.pipeline.results import (
     BUDGETS_INFO,
     BUDGETS_SKIPPED,
+    CACHE_INFO,
+    CACHE_OFF,
     Comparison,
     PairComparison,
     Run,
@@ -249,17 +253,22 @@ def run_suite(
     budgets: bool = True,
     metrics: Collection[str] | None = None,
     progress: Progress | None = None,
+    cache: ResultCache | None = None,
 ) -> SuiteResult:
     """Simulate, measure and explain ``scenarios`` on ``simulators`` (default: all registered).
 
     Args:
         scenarios: distinct names.
-        simulators: must include the reference (``ddxval.compare.simulators.REFERENCE``).
+        simulators: must include the reference (``ddxval.compare.simulators.REFERENCE``); with
+            a ``cache``, registered ones (their provenance enters each result's key).
         uncertainty: also estimate each simulator's numerical uncertainty (needed by budgets).
         budgets: compute the error budgets of scenarios with a ``budget`` role.
         metrics: the ``metrics.METRICS`` keys of the comparisons (default: all); the
             others are left out of them, not computed (the Frechet distances cost 0.1 s a pair).
         progress: called with one line per stage and per scenario.
+        cache: the result cache: each scenario found in it (by its content hash) is read
+            back instead of simulated (``ScenarioResult.reused`` says so), and each one
+            computed is kept in it (``ddxval.compare.pipeline.cache``).
     """
     say = progress or (lambda _line: None)
     chosen = list(simulators) if simulators is not None else list(registered().values())
@@ -268,25 +277,85 @@ def run_suite(
     if REFERENCE not in names:
         raise ValueError(f"the simulators must include the reference {REFERENCE!r}, got {names}")
     started = time.perf_counter()
-    runs = _simulate_all(chosen, scenarios, uncertainty, budgets and uncertainty, say)
+    budgets = budgets and uncertainty
+    keys, reused = _cached(scenarios, names, uncertainty, budgets, metrics, cache, say)
+    fresh = {index: at for at, index in
+             enumerate(i for i in range(len(scenarios)) if i not in reused)}  # fmt: skip
+    to_run = [scenarios[index] for index in fresh]
+    runs = _simulate_all(chosen, to_run, uncertainty, budgets, say) if to_run else {}
     results = []
     for index, scenario in enumerate(scenarios):
-        by_simulator = {name: runs[name][index] for name in names}
-        comparisons, pairs = compare_runs(scenario, by_simulator, metrics)
-        budget = _budget(scenario, by_simulator) if budgets else None
-        explained = _explanations(scenario, by_simulator, by_name) if budgets else {}
-        results.append(ScenarioResult(scenario, REFERENCE, by_simulator, comparisons, budget,
-                                      pairs, explained))  # fmt: skip
+        if index in reused:
+            results.append(reused[index])
+        else:
+            by_simulator = {name: runs[name][fresh[index]] for name in names}
+            results.append(_measured(scenario, by_simulator, by_name, metrics, budgets,
+                                     keys[index]))  # fmt: skip
+            if cache is not None:
+                cache.store(results[-1], names)
         say(_progress_line(index, len(scenarios), results[-1]))
     info = run_info(names) | {
         "simulation wall time (s)": f"{time.perf_counter() - started:.1f}",
         BUDGETS_INFO: "computed" if budgets else BUDGETS_SKIPPED,
-    }
+        CACHE_INFO: (f"{len(reused)} of {len(scenarios)} scenarios reused from {cache.directory}"
+                     if cache is not None else CACHE_OFF),
+    }  # fmt: skip
+    if cache is not None:
+        cache.evict()
+        _say_problems(cache, say)
     return SuiteResult(results, names, REFERENCE, info)
+
+
+def _measured(
+    scenario: Scenario,
+    runs: Mapping[str, Run],
+    simulators: Mapping[str, Simulator],
+    metrics: Collection[str] | None,
+    budgets: bool,
+    key: str,
+) -> ScenarioResult:
+    """One scenario's results from its runs: metrics, pairs, budget, explanations."""
+    comparisons, pairs = compare_runs(scenario, runs, metrics)
+    budget = _budget(scenario, runs) if budgets else None
+    explained = _explanations(scenario, runs, simulators) if budgets else {}
+    return ScenarioResult(scenario, REFERENCE, runs, comparisons, budget, pairs, explained, key)
+
+
+def _cached(
+    scenarios: Sequence[Scenario],
+    names: Sequence[str],
+    uncertainty: bool,
+    budgets: bool,
+    metrics: Collection[str] | None,
+    cache: ResultCache | None,
+    say: Progress,
+) -> tuple[list[str], dict[int, ScenarioResult]]:
+    """Each scenario's content hash ("" without a cache) and, by index, those the cache holds."""
+    if cache is None:
+        return [""] * len(scenarios), {}
+    unknown = [name for name in names if name not in registered()]
+    if unknown:
+        raise ValueError(f"a cached run needs registered simulators, not {unknown[0]!r}")
+    keys = scenario_keys(scenarios, metrics or METRICS, uncertainty, budgets, names)
+    reused = {}
+    for index, (scenario, key) in enumerate(zip(scenarios, keys, strict=True)):
+        found = cache.result(scenario, key)
+        if found is not None:
+            reused[index] = found
+    _say_problems(cache, say)
+    return keys, reused
+
+
+def _say_problems(cache: ResultCache, say: Progress) -> None:
+    for problem in cache.problems:
+        say(f"note: {problem}")
+    cache.problems.clear()
 
 
 def _progress_line(index: int, total: int, result: ScenarioResult) -> str:
     name = result.scenario.name
+    if result.reused is not None:
+        name += f" (from the cache, computed by {result.reused.computed_by})"
     if result.failures:
         return f"[{index + 1}/{total}] {name}: FAILED ({'; '.join(map(str, result.failures))})"
     parts = [f"{sim} {c.metrics['position_error_final_m'] * 1000:.3g} mm"

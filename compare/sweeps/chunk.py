@@ -7,6 +7,7 @@ wherever it is sent, in the sweep's own process or on a Dask worker, and returns
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import socket
 import time
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 
 import pyarrow as pa
 
+from ddxval.compare.pipeline.cache import ResultCache
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import HOW_TO_LOAD, registered
 from ddxval.compare.sweeps.spec import Point, PointOptions
@@ -32,6 +34,8 @@ class Job:
     options: PointOptions
     simulators: tuple[str, ...]
     schema: pa.Schema
+    cache: ResultCache | None = None
+    """The result cache its points are looked up in and kept in (None: none)."""
 
 
 class _Timed(Simulator):
@@ -100,7 +104,7 @@ def run_chunk(job: Job) -> list[Row]:
             rows[runnable[0].index] = failed_row(runnable[0], message, job.schema)
         else:
             for point in runnable:
-                (row,) = run_chunk(Job((point,), job.options, job.simulators, job.schema))
+                (row,) = run_chunk(dataclasses.replace(job, points=(point,)))
                 rows[point.index] = row
     return [rows[point.index] for point in job.points]
 
@@ -113,7 +117,7 @@ def _run_points(job: Job, points: Sequence[Point]) -> dict[int, Row]:
     start = time.perf_counter()
     result = run_suite([p.scenario for p in points], simulators=timed,  # type: ignore[misc]
                        uncertainty=spec.uncertainty, budgets=spec.budget,
-                       metrics=spec.metrics)  # fmt: skip
+                       metrics=spec.metrics, cache=job.cache)  # fmt: skip
     share = 1.0 / len(points)
     wall = (time.perf_counter() - start) * share
     walls = {t.name: t.wall_s * share for t in timed}

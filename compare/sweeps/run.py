@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import pyarrow as pa
 
+from ddxval.compare.pipeline.cache import ResultCache
 from ddxval.compare.simulators import REFERENCE, registered
 from ddxval.compare.sweeps.chunk import Job, Outcome, run_chunk
 from ddxval.compare.sweeps.cluster import dask_client, run_on
@@ -102,6 +103,7 @@ def run_sweep(
     progress: bool | None = None,
     client: object | None = None,
     worker_setup: Callable[[], None] | None = None,
+    cache: ResultCache | None = None,
 ) -> SweepOutcome:
     """Run every point of ``spec`` that ``store`` does not hold yet (module docstring).
 
@@ -113,6 +115,8 @@ def run_sweep(
         client: an existing Dask client to use (then ``workers`` and ``scheduler`` are unused).
         worker_setup: called once in each worker of the cluster it starts or reaches
             (``cluster.WorkerSetup``; not with ``local`` or ``client``).
+        cache: the result cache each point is looked up in before it runs, and kept in
+            (``ddxval.compare.pipeline.cache``; every worker needs to reach its directory).
     """
     start = time.perf_counter()
     names = tuple(registered())
@@ -128,7 +132,7 @@ def run_sweep(
         design: set[str] = set()
         bar = _progress_bar(spec.size, progress)
         pending = _pending(spec, stored, design, skipped=bar.update)  # type: ignore[attr-defined]
-        jobs = (Job(tuple(chunk), spec.point_options, names, schema)
+        jobs = (Job(tuple(chunk), spec.point_options, names, schema, cache)
                 for chunk in chunks(pending, spec.chunk_size))  # fmt: skip
         ran = failed = lost = 0
         try:
