@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable, Sequence
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ddxval.compare import simulators
 from ddxval.compare.inputs.reading import output_directory
@@ -28,6 +29,9 @@ from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, Tolerances, l
 from ddxval.compare.simulators import GROUP, HOW_TO_LOAD, SIMULATORS_VARIABLE, registered
 from ddxval.errors import ParameterError, SimulationError
 from ddxval.scenario import Scenario
+
+if TYPE_CHECKING:
+    from ddxval.compare.pipeline.cache import ResultCache
 
 DEFAULT_OUT = Path("out")
 SCREENSHOT_SCENARIO = "paper_10_15"
@@ -158,8 +162,41 @@ def process_settings() -> None:
     threadpool_limits(limits=1, user_api="blas")
 
 
+def _cache(args: argparse.Namespace, computed_by: str) -> ResultCache | None:
+    """The result cache of ``--cache`` / ``--cache-size`` (default: the user's cache directory,
+    ``DDXVAL_CACHE_DIR``), None with ``--no-cache``. A default place that cannot be made is
+    noted and the run goes on without a cache; a ``--cache`` that cannot is refused."""
+    from ddxval.compare.pipeline.cache import (
+        ENTRIES,
+        ResultCache,
+        default_directory,
+        default_max_bytes,
+        parse_size,
+    )
+
+    if args.no_cache:
+        return None
+    size = parse_size(args.cache_size) if args.cache_size else default_max_bytes()
+    directory = Path(args.cache) if args.cache else default_directory()
+    try:
+        (directory / ENTRIES).mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        if args.cache:
+            allowed = f"a directory this user can write ({error.strerror or error})"
+            raise ParameterError("--cache", args.cache, allowed) from error
+        _say(f"note: no result cache ({directory}: {error.strerror or error})")
+        return None
+    return ResultCache(directory, size, computed_by)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from ddxval.compare.pipeline.bundle import with_bundle_id, write_bundle, write_checks
+    from ddxval.compare.pipeline.bundle import (
+        new_bundle_id,
+        with_bundle_id,
+        write_bundle,
+        write_checks,
+    )
+    from ddxval.compare.pipeline.results import CACHE_INFO
     from ddxval.compare.pipeline.run_output import staged_output
     from ddxval.compare.pipeline.suite import run_suite
 
@@ -167,12 +204,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenarios = _select(args.file, args.scenario)
     tolerances = _tolerances(args.tolerances, scenarios)
     out = output_directory(args.out, "--out")
+    bundle_id = new_bundle_id()
+    cache = _cache(args, f"ddxval run, bundle {bundle_id}")
     with staged_output(out) as stage:
         _say(f"ddxval {_version()}: {len(scenarios)} scenarios")
         start = time.perf_counter()
         result = run_suite(scenarios, uncertainty=not args.no_uncertainty,
-                           budgets=not args.no_budget, progress=_say)  # fmt: skip
-        result = with_bundle_id(result)
+                           budgets=not args.no_budget, progress=_say, cache=cache)  # fmt: skip
+        _say(f"result cache: {result.info[CACHE_INFO]}")
+        result = with_bundle_id(result, bundle_id)
         bundle = write_bundle(result, stage / BUNDLE)
         result = _check_and_say(result, tolerances)
         write_checks(bundle, result)
@@ -183,7 +223,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         else:
             # Recording and screenshot are made while the report's figures are drawn on forked
             # workers (speed only: the same files as one after the other).
-            _report(result, stage / REPORT, record_and_shoot, bundle, say=False)
+            _report(result, stage / REPORT, record_and_shoot, bundle, say=False, cache=cache)
     _say(f"bundle: {out / BUNDLE} (id {result.info['bundle id']})")  # type: ignore[attr-defined]
     if made.get("recording") is not None:
         _say(f"recording: {out / RECORDING}")
@@ -208,7 +248,7 @@ def _recorder(
         from ddxval.compare.outputs.rerun_log import write_recording
 
         recording = made["recording"] = write_recording(result, stage / RECORDING)
-        if args.no_report or args.no_screenshot:
+        if args.no_report or not args.screenshot:
             return None
         made["screenshot"] = _screenshot(recording, stage / SCREENSHOT, names)
         return made["screenshot"]
@@ -222,12 +262,13 @@ def _report(
     shot: Path | Callable[[], Path | None] | None,
     bundle: Path,
     say: bool = True,
+    cache: ResultCache | None = None,
 ) -> None:
     from ddxval.compare.outputs.findings import findings
     from ddxval.compare.outputs.report import write_report
 
     report = write_report(result, out, findings=findings(result), screenshot=shot,  # type: ignore[arg-type]
-                          bundle=bundle)  # fmt: skip
+                          bundle=bundle, cache=cache)  # fmt: skip
     if say:
         _say(f"report: {report}")
 
@@ -248,7 +289,18 @@ def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None
     return png
 
 
-def _bundle(path: str) -> object:
+def bundle_path(argument: str) -> Path:
+    """The bundle a command names: a bundle directory, or the output directory of ``ddxval
+    run`` that holds one (``bundle/``)."""
+    from ddxval.compare.pipeline.bundle import RESULTS
+
+    path = Path(argument)
+    if not (path / RESULTS).exists() and (path / BUNDLE / RESULTS).is_file():
+        return path / BUNDLE
+    return path
+
+
+def _bundle(path: Path) -> object:
     from ddxval.compare.pipeline.bundle import read_bundle
 
     return read_bundle(path)
@@ -257,29 +309,32 @@ def _bundle(path: str) -> object:
 def cmd_check(args: argparse.Namespace) -> int:
     from ddxval.compare.pipeline.bundle import write_checks
 
-    result = _bundle(args.bundle)
+    bundle = bundle_path(args.bundle)
+    result = _bundle(bundle)
     scenarios = [item.scenario for item in result.scenarios]  # type: ignore[attr-defined]
     result = _check_and_say(result, _tolerances(args.tolerances, scenarios))
-    write_checks(args.bundle, result)
+    write_checks(bundle, result)
     return _exit_code(result)
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    result = _bundle(args.bundle)
-    out = Path(args.out) if args.out else Path(args.bundle).parent / REPORT
+    bundle = bundle_path(args.bundle)
+    result = _bundle(bundle)
+    out = Path(args.out) if args.out else bundle.parent / REPORT
     output_directory(out.parent, "--out")
     shot = Path(args.screenshot) if args.screenshot else None
     if shot is not None and not shot.is_file():
         raise ParameterError("--screenshot", str(shot), "an existing PNG file")
-    _report(result, out, shot, Path(args.bundle))
+    _report(result, out, shot, bundle)
     return EXIT_OK
 
 
 def cmd_record(args: argparse.Namespace) -> int:
     from ddxval.compare.outputs.rerun_log import write_recording
 
-    result = _bundle(args.bundle)
-    out = Path(args.out) if args.out else Path(args.bundle).parent / RECORDING
+    bundle = bundle_path(args.bundle)
+    result = _bundle(bundle)
+    out = Path(args.out) if args.out else bundle.parent / RECORDING
     if out.is_dir():
         raise ParameterError("--out", str(out), "a .rrd file path (this is a directory)")
     output_directory(out.parent, "--out")
@@ -290,7 +345,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 def cmd_tolerances(args: argparse.Namespace) -> int:
     from ddxval.compare.pipeline.measure import measured_tolerances, write_measured_tolerances
 
-    result = _bundle(args.measure)
+    result = _bundle(bundle_path(args.measure))
     if args.out:
         out = Path(args.out)
         if out.is_dir():
@@ -402,8 +457,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.status:
         _say(f"ddxval {_version()}: sweep {spec.name} into {out}")
         outcome = run_sweep(spec, store, local=args.local, workers=args.workers,
-                            scheduler=args.scheduler,
-                            worker_setup=process_settings)  # fmt: skip
+                            scheduler=args.scheduler, worker_setup=process_settings,
+                            cache=_cache(args, f"ddxval sweep {spec.name}"))  # fmt: skip
         _say(outcome.summary())
         if store.files() and not args.no_report:
             from ddxval.compare.sweeps.report import write_sweep_report
@@ -441,6 +496,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+BUNDLE_HELP = ("a results bundle, or the output directory of `ddxval run` that holds one "
+               f"(default: {DEFAULT_OUT / BUNDLE})")
 TOLERANCES_HELP = ("regression bands: a tolerance TOML file (its `simulator` key says whose), "
                    "'builtin' (the built-in suite's, the default) or 'none'; repeatable, one "
                    "file per simulator")
@@ -457,17 +514,36 @@ def _loading() -> argparse.ArgumentParser:
     return parent
 
 
+def _caching() -> argparse.ArgumentParser:
+    """The result cache's options of the commands that simulate."""
+    from ddxval.compare.pipeline.cache import DIRECTORY_VARIABLE, SIZE_VARIABLE
+
+    parent = argparse.ArgumentParser(add_help=False)
+    where = parent.add_mutually_exclusive_group()
+    where.add_argument("--cache", metavar="DIR",
+                       help="the result cache's directory (default: the user's cache directory, "
+                       f"e.g. ~/.cache/ddxval; also {DIRECTORY_VARIABLE})")  # fmt: skip
+    where.add_argument("--no-cache", action="store_true",
+                       help="compute everything, and keep nothing in the result cache")  # fmt: skip
+    parent.add_argument("--cache-size", metavar="SIZE",
+                        help="the cache's bound, least recently used entries evicted first "
+                        f"(e.g. 500MB, 2GiB; default 1GiB; also {SIZE_VARIABLE})")  # fmt: skip
+    return parent
+
+
 def _add_run(sub: Subcommands) -> None:
     """``run``: simulate, check, record and report."""
     run = sub.add_parser("run", help="simulate, check, record and report (default: built-in suite)",
-                         parents=[_loading()])
+                         parents=[_loading(), _caching()])
     run.add_argument("--out", default=str(DEFAULT_OUT), help="output directory (default: out)")
     run.add_argument("--file", action="append", default=[], help="a scenario TOML file")
     run.add_argument("--scenario", action="append", default=[], help="only this scenario")
     run.add_argument("--tolerances", action="append", metavar="F|builtin|none",
                      help=TOLERANCES_HELP)  # fmt: skip
     run.add_argument("--no-recording", action="store_true", help="skip the Rerun recording")
-    run.add_argument("--no-screenshot", action="store_true", help="skip the viewer screenshot")
+    run.add_argument("--screenshot", action=argparse.BooleanOptionalAction, default=False,
+                     help=f"also render the viewer headless to {SCREENSHOT} for the report "
+                     "(needs a Vulkan driver; slow where it renders in software)")  # fmt: skip
     run.add_argument("--no-report", action="store_true", help="skip the report")
     run.add_argument(
         "--no-uncertainty",
@@ -482,26 +558,26 @@ def _add_bundle_commands(sub: Subcommands) -> None:
     """``check``, ``report``, ``record`` and ``tolerances``: work on a results bundle."""
     check = sub.add_parser("check", help="check a results bundle (exit code)",
                            parents=[_loading()])
-    check.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
+    check.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE), help=BUNDLE_HELP)
     check.add_argument("--tolerances", action="append", metavar="F|builtin|none",
                        help=TOLERANCES_HELP)  # fmt: skip
     check.set_defaults(handler=cmd_check)
 
     report = sub.add_parser("report", help="write the report of a results bundle",
                             parents=[_loading()])
-    report.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
+    report.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE), help=BUNDLE_HELP)
     report.add_argument("--out", help="report directory (default: beside the bundle)")
     report.add_argument("--screenshot", help="a viewer screenshot PNG to include")
     report.set_defaults(handler=cmd_report)
 
     record = sub.add_parser("record", help="write the Rerun recording of a results bundle",
                             parents=[_loading()])
-    record.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE))
+    record.add_argument("bundle", nargs="?", default=str(DEFAULT_OUT / BUNDLE), help=BUNDLE_HELP)
     record.add_argument("--out", help=f"recording file (default: {RECORDING} beside the bundle)")
     record.set_defaults(handler=cmd_record)
 
     tolerances = sub.add_parser("tolerances", help="measure regression bands from a bundle")
-    tolerances.add_argument("--measure", required=True, metavar="BUNDLE")
+    tolerances.add_argument("--measure", required=True, metavar="BUNDLE", help=BUNDLE_HELP)
     tolerances.add_argument("--out", help="tolerance file to write (default: print)")
     tolerances.add_argument("--simulator", default="mujoco", help="the comparison to bound")
     tolerances.set_defaults(handler=cmd_tolerances)
@@ -548,7 +624,7 @@ def _add_sweep(sub: Subcommands) -> None:
     from ddxval.compare.sweeps.spec import DEFAULT_MAX_POINTS
 
     sweep = sub.add_parser("sweep", help="run a sweep file: agreement maps over many scenarios",
-                           parents=[_loading()])
+                           parents=[_loading(), _caching()])
     sweep.add_argument("spec", help="a sweep TOML file (e.g. compare/sweeps/voltage_friction.toml)")
     sweep.add_argument("--out", help="sweep directory (default: out/sweeps/<name>)")
     sweep.add_argument(

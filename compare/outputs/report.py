@@ -14,13 +14,20 @@ Layout of ``out_dir``:
   (every number of the run, with the rest, is in the bundle's ``results.json``);
 - ``figures/``: ``scenario_<name>.png`` per scenario (its budget's waterfall included),
   ``paper_fig4.png`` ... for the scenarios that declare ``paper_figures``, and the screenshot.
+
+With a result cache, a figure drawn before from the same results is copied from it instead of
+drawn again (``figure_key``: the content hashes of the results it shows, the scenarios' names
+and descriptions, the simulators' styles, the source that draws it, matplotlib's version and
+the fonts); the report says which scenarios' results came from the cache, and from which run.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import io
+import json
 import math
 import multiprocessing
 import os
@@ -29,13 +36,18 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 from typing import TypeVar
 
+import matplotlib
+
+from ddxval import fonts
 from ddxval.compare.analysis.budget import PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
 from ddxval.compare.outputs import plots
 from ddxval.compare.outputs.findings import STANDS_APART_RATIO, triangles
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.outputs.styles import style
 from ddxval.compare.outputs.tables import budget_table, explanation_tables, markdown_table
+from ddxval.compare.pipeline.cache import FIGURE, ResultCache
 from ddxval.compare.pipeline.checks import KINDS, coverage_line
+from ddxval.compare.pipeline.content_hash import source_digest
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import (
     BUNDLE_ID,
@@ -92,6 +104,22 @@ def _checks_of(result: SuiteResult, name: str) -> list[Check]:
 def _status(result: SuiteResult, item: ScenarioResult) -> str:
     failed = [c for c in _checks_of(result, item.scenario.name) if not c.passed]
     return f"FAIL ({len(failed)})" if failed or item.failures else "pass"
+
+
+def _computed_section(result: SuiteResult) -> list[str]:
+    """Which scenarios this run computed, and which it read back from the result cache."""
+    reused = result.reused
+    total = len(result.scenarios)
+    if not reused:
+        return [f"Computed by this run: all {total} scenarios.", ""]
+    lines = [f"Computed by this run: {total - len(reused)} of {total} scenarios. Read back from "
+             f"the result cache ({len(reused)}), as earlier runs computed them with the same "
+             "content hash (scenario, options, simulators, package versions and source):",
+             ""]  # fmt: skip
+    for item in reused:
+        lines.append(f"- [`{item.scenario.name}`](#{_anchor(item.scenario.name)}): computed by "
+                     f"{item.reused.computed_by} at {item.reused.computed_at}")  # type: ignore[union-attr]  # fmt: skip
+    return [*lines, ""]
 
 
 def _run_section(result: SuiteResult) -> list[str]:
@@ -327,6 +355,8 @@ def _scenario_section(result: SuiteResult, item: ScenarioResult, figure: str) ->
     s = item.scenario
     lines = [f"### Scenario `{s.name}`", "", s.description or "(no description)", "",
              f"![{s.name}: every simulator, errors and budget]({figure})", ""]  # fmt: skip
+    if item.reused is not None:
+        lines += [f"Results {item.reused} (not simulated by this run).", ""]
     if item.failures:
         lines += ["Simulations that failed:", "", *(f"- {f}" for f in item.failures), ""]
     failed = [c for c in _checks_of(result, s.name) if not c.passed]
@@ -378,6 +408,53 @@ def _paper_figures(
         caption = f"Fig. 6 (friction coefficients), scenarios {names}: colour is mu, line style "
         drawn.append((path, caption + "the simulator."))
     return drawn
+
+
+def figure_key(drawing: Drawing) -> str:
+    """The content hash of what a figure draws: its function, the content hashes of the
+    results it shows (a scenario's, or every scenario of a paper figure), their names and
+    descriptions, the simulators' styles, the source that draws it (``content_hash``'s
+    presentation digest), matplotlib's version and the fonts; "" if a result shown has no
+    content hash (then it is drawn each time)."""
+    draw, arguments = drawing
+    shown = arguments[0]
+    items: list[ScenarioResult] = list(shown) if isinstance(shown, list | tuple) else [shown]  # type: ignore[arg-type]
+    if not all(item.content_hash for item in items):
+        return ""
+    names = sorted({name for item in items for name, _ in plots.curves(item)})
+    document = {
+        "figure": draw.__name__,
+        "results": [[i.content_hash, i.scenario.name, i.scenario.description] for i in items],
+        "styles": {name: dataclasses.astuple(style(name)) for name in names},
+        "source": source_digest(presentation=True),
+        "matplotlib": matplotlib.__version__,
+        "fonts": fonts.families(),
+    }
+    text = json.dumps(document, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _from_cache(drawings: Sequence[Drawing], cache: ResultCache | None) -> list[Drawing]:
+    """Write each figure the cache holds (its PNG copied); the drawings still to draw."""
+    if cache is None:
+        return list(drawings)
+    missing = []
+    for drawing in drawings:
+        key = figure_key(drawing)
+        data = cache.read(FIGURE, key) if key else None
+        if data is None:
+            missing.append(drawing)
+        else:
+            write_bytes_atomically(drawing[1][-1], data)  # type: ignore[arg-type]
+    return missing
+
+
+def _into_cache(drawings: Sequence[Drawing], cache: ResultCache | None) -> None:
+    """Keep each figure drawn in the cache (those whose results have a content hash)."""
+    for drawing in drawings if cache is not None else ():
+        key = figure_key(drawing)
+        if key:
+            cache.write(FIGURE, key, Path(drawing[1][-1]).read_bytes())  # type: ignore[union-attr, arg-type]
 
 
 _FORKED_DRAWINGS: list[Drawing] = []
@@ -454,6 +531,7 @@ def _markdown(
         "",
         f"Checked: {coverage_line(result)}.",
         "",
+        *_computed_section(result),
     ]
     lines += _run_section(result)
     lines += _parameters_section(result)
@@ -488,6 +566,7 @@ def write_report(
     screenshot: Path | Callable[[], Path | None] | None = None,
     bundle: Path | None = None,
     workers: int | None = None,
+    cache: ResultCache | None = None,
 ) -> Path:
     """Write the report into ``out_dir`` (replacing any earlier one) and return its report.md.
 
@@ -500,6 +579,8 @@ def write_report(
             (``draw_all``'s ``aside``: the viewer renders in a process of its own).
         bundle: the results bundle the run was written to, linked from the report.
         workers: processes drawing the figures (``draw_all``; default: one per core).
+        cache: the result cache: figures it holds are copied, not drawn, and those drawn are
+            kept in it (module docstring).
     """
     if not result.scenarios:
         raise ValueError("write_report needs at least one scenario")
@@ -519,7 +600,9 @@ def write_report(
             figures[item.scenario.name] = f"{FIGURES}/scenario_{item.scenario.name}.png"
             drawings.append((plots.plot_scenario, (item, built / figures[item.scenario.name])))
         paper = _paper_figures(result, built, drawings)
-        made = draw_all(drawings, workers, aside=screenshot if callable(screenshot) else None)
+        missing = _from_cache(drawings, cache)
+        made = draw_all(missing, workers, aside=screenshot if callable(screenshot) else None)
+        _into_cache(missing, cache)
         if made is not None:
             shot = (made.suffix, made.read_bytes())
         shot_link = None
