@@ -21,6 +21,7 @@ from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import PairComparison, ScenarioResult, SuiteResult, verdict
+from ddxval.compare.simulators import registered
 from ddxval.scenario import Scenario
 from ddxval.trajectory import Trajectory
 
@@ -40,15 +41,26 @@ def _flat(table: Mapping[str, object], prefix: str = "") -> dict[str, object]:
     return flat
 
 
+def _filled(scenario: Scenario) -> dict[str, object]:
+    """The scenario's table, flat (dotted keys), with every loaded simulator's options: those
+    it leaves out at their defaults, so that an option left at its default and the same value
+    written out read the same."""
+    for name, simulator in registered().items():
+        if name not in scenario.options:
+            scenario = scenario.with_options(name, simulator.options(scenario))
+    return _flat(scenario_table(scenario))
+
+
 def differences(a: Scenario, b: Scenario) -> list[str]:
-    """The scenario-table fields (dotted) in which ``a`` and ``b`` differ, study keys aside."""
-    fa, fb = (_flat(scenario_table(s)) for s in (a, b))
+    """The scenario-table fields (dotted) in which ``a`` and ``b`` differ, study keys aside
+    (options left at their defaults counted at their default values)."""
+    fa, fb = _filled(a), _filled(b)
     keys = sorted((set(fa) | set(fb)) - set(STUDY_KEYS))
     return [key for key in keys if fa.get(key) != fb.get(key)]
 
 
 def _describe(a: Scenario, b: Scenario) -> str:
-    fa, fb = (_flat(scenario_table(s)) for s in (a, b))
+    fa, fb = _filled(a), _filled(b)
     changes = [f"{key} {fa.get(key, 'default')} -> {fb.get(key, 'default')}"
                for key in differences(a, b)]  # fmt: skip
     return "; ".join(changes) if changes else "nothing"
@@ -265,14 +277,23 @@ def pair_findings(result: SuiteResult) -> list[str]:
 
 
 SENTENCE_FLOOR_M = 1e-7
-"""Steps that shift the gap by less than this are left out of a budget's sentence."""
+"""Steps that shift the gap by less than this are left out of a budget's sentence..."""
+SENTENCE_SHARE = 0.01
+"""... unless the whole divergence is so small that this share of it is less: a spin in place
+ends picometres apart, and its steps are what the sentence is about."""
 
 
 def budget_sentence(budget: Budget) -> str:
-    """The budget in one sentence: the divergence, each step's shift, the residual."""
+    """The budget in one sentence: the divergence, each step's shift (those above
+    ``SENTENCE_FLOOR_M``, or ``SENTENCE_SHARE`` of the divergence if that is less), the
+    residual."""
     total = float(np.hypot(*budget.divergence_m))
+    floor = min(SENTENCE_FLOOR_M, SENTENCE_SHARE * total)
     parts = [f"{format_length(s.modelled_m)} from {s.name}" for s in budget.steps
-             if s.modelled_m >= SENTENCE_FLOOR_M]  # fmt: skip
+             if s.modelled_m >= floor and s.modelled_m > 0.0]  # fmt: skip
+    if not parts:
+        parts = [f"no step shifts it by {format_length(floor)} or more" if floor > 0.0
+                 else "no step shifts it"]  # fmt: skip
     residual = format_length(budget.residual_m, 2)
     state = ("closed" if budget.closed else f"open: {residual} unexplained, its largest "
              f"remaining cause {budget.largest_open_cause}")  # fmt: skip
