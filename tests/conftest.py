@@ -31,6 +31,17 @@ os.environ.setdefault(NO_AUTOLOAD_VARIABLE, "1")
 threadpool_limits(limits=1, user_api="blas")
 
 
+@pytest.fixture(autouse=True, scope="session")
+def session_result_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """The result cache of fixtures wider than a test (they are set up before any test's
+    own): a temporary directory, never the user's cache."""
+    directory = tmp_path_factory.mktemp("session-cache")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv(DIRECTORY_VARIABLE, str(directory))
+        patch.delenv(SIZE_VARIABLE, raising=False)
+        yield directory
+
+
 @pytest.fixture(autouse=True)
 def own_result_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """Every test's result cache is its own, empty, under its tmp_path (the commands it runs,
@@ -38,7 +49,6 @@ def own_result_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     user's cache, and none sees another test's entries."""
     directory = tmp_path / "ddxval-cache"
     monkeypatch.setenv(DIRECTORY_VARIABLE, str(directory))
-    monkeypatch.delenv(SIZE_VARIABLE, raising=False)
     return directory
 
 
