@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import multiprocessing
 import os
 import sys
 import time
 from collections.abc import Callable, Sequence
 from importlib import metadata
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 from ddxval.compare import simulators
 from ddxval.compare.inputs.reading import output_directory
@@ -213,21 +214,22 @@ def cmd_run(args: argparse.Namespace) -> int:
                            budgets=not args.no_budget, progress=_say, cache=cache)  # fmt: skip
         _say(f"result cache: {result.info[CACHE_INFO]}")
         result = with_bundle_id(result, bundle_id)
+        # The recording (and the screenshot) in a forked process while the bundle, the checks
+        # and the report's figures are written here: speed only, the same files either way.
+        recorded = _started(_recorder(args, result, stage, [s.name for s in scenarios]))
         bundle = write_bundle(result, stage / BUNDLE)
         result = _check_and_say(result, tolerances)
         write_checks(bundle, result)
-        made: dict[str, Path | None] = {}
-        record_and_shoot = _recorder(args, result, stage, [s.name for s in scenarios], made)
-        if args.no_report:
-            record_and_shoot()
-        else:
-            # Recording and screenshot are made while the report's figures are drawn on forked
-            # workers (speed only: the same files as one after the other).
-            _report(result, stage / REPORT, record_and_shoot, bundle, say=False, cache=cache)
+        if not args.no_report:
+            _report(result, stage / REPORT, lambda: recorded()[1], bundle, say=False,
+                    cache=cache)  # fmt: skip
+        recording, shot, note = recorded()
+        if note:
+            _say(note)
     _say(f"bundle: {out / BUNDLE} (id {result.info['bundle id']})")  # type: ignore[attr-defined]
-    if made.get("recording") is not None:
+    if recording is not None:
         _say(f"recording: {out / RECORDING}")
-    if made.get("screenshot") is not None:
+    if shot is not None:
         _say(f"screenshot: {out / SCREENSHOT}")
     if not args.no_report:
         _say(f"report: {out / REPORT / 'report.md'}")
@@ -235,23 +237,70 @@ def cmd_run(args: argparse.Namespace) -> int:
     return _exit_code(result)
 
 
-def _recorder(
-    args: argparse.Namespace, result: object, stage: Path, names: Sequence[str],
-    made: dict[str, Path | None],
-) -> Callable[[], Path | None]:
-    """The recording, then the viewer's screenshot of it, as one call (returning the screenshot,
-    None if none); what it made is put into ``made``."""
+Value = TypeVar("Value")
 
-    def record_and_shoot() -> Path | None:
+
+def _started(call: Callable[[], Value]) -> Callable[[], Value]:
+    """``call`` started in a forked process, and a function that waits for its value (raising
+    what it raised; called again, it returns the same). Where the platform cannot fork,
+    ``call`` runs when its value is first asked for."""
+    done: list[tuple[bool, object]] = []
+    if "fork" not in multiprocessing.get_all_start_methods():
+
+        def run_here() -> Value:
+            if not done:
+                done.append((True, call()))
+            return done[0][1]  # type: ignore[return-value]
+
+        return run_here
+    context = multiprocessing.get_context("fork")
+    receive, send = context.Pipe(duplex=False)
+
+    def child() -> None:
+        try:
+            send.send((True, call()))
+        except BaseException as error:  # handed to the parent, which raises it
+            send.send((False, error))
+
+    process = context.Process(target=child, daemon=True)
+    process.start()
+    send.close()
+
+    def wait() -> Value:
+        if not done:
+            try:
+                done.append(receive.recv())
+            except EOFError:
+                done.append((False, RuntimeError(f"the process making the recording ended "
+                                                 f"with code {process.exitcode}")))  # fmt: skip
+            finally:
+                process.join()
+        succeeded, value = done[0]
+        if not succeeded:
+            raise value  # type: ignore[misc]
+        return value  # type: ignore[return-value]
+
+    return wait
+
+
+Recorded = tuple[Path | None, Path | None, str]
+"""The recording, the screenshot (None where not made) and a note for the user ("" if none)."""
+
+
+def _recorder(
+    args: argparse.Namespace, result: object, stage: Path, names: Sequence[str]
+) -> Callable[[], Recorded]:
+    """The recording, then the viewer's screenshot of it, as one call (``Recorded``)."""
+
+    def record_and_shoot() -> Recorded:
         if args.no_recording:
-            return None
+            return None, None, ""
         from ddxval.compare.outputs.rerun_log import write_recording
 
-        recording = made["recording"] = write_recording(result, stage / RECORDING)
+        recording = write_recording(result, stage / RECORDING)  # type: ignore[arg-type]
         if args.no_report or not args.screenshot:
-            return None
-        made["screenshot"] = _screenshot(recording, stage / SCREENSHOT, names)
-        return made["screenshot"]
+            return recording, None, ""
+        return recording, *_screenshot(recording, stage / SCREENSHOT, names)
 
     return record_and_shoot
 
@@ -273,20 +322,19 @@ def _report(
         _say(f"report: {report}")
 
 
-def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> Path | None:
+def _screenshot(recording: Path, png: Path, names: Sequence[str]) -> tuple[Path | None, str]:
+    """The viewer's screenshot of ``recording``, or None and a note saying why there is none."""
     from ddxval.compare.outputs.viewer import ViewerUnavailableError, screenshot
 
     scenario = SCREENSHOT_SCENARIO if SCREENSHOT_SCENARIO in names else names[0]
     try:
         screenshot(recording, png, scenario=scenario)
     except (ViewerUnavailableError, TimeoutError) as exc:
-        _say(f"note: no viewer screenshot ({exc}); the report goes without it")
-        return None
+        return None, f"note: no viewer screenshot ({exc}); the report goes without it"
     except Exception as exc:  # a picture of the recording must not cost the run its results
-        _say(f"note: no viewer screenshot ({type(exc).__name__}: {exc}); the report goes "
-             "without it")  # fmt: skip
-        return None
-    return png
+        return None, (f"note: no viewer screenshot ({type(exc).__name__}: {exc}); the report "
+                      "goes without it")  # fmt: skip
+    return png, ""
 
 
 def bundle_path(argument: str) -> Path:

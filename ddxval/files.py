@@ -18,9 +18,10 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 FILE_MODE = 0o644
 """Permissions of written files (temporary files start private)."""
@@ -54,6 +55,8 @@ def write_bytes_atomically(path: str | Path, data: bytes) -> Path:
 
 def save_figure(fig: Figure, path: str | Path, dpi: float = 100) -> Path:
     """Render a matplotlib figure in the format of ``path``'s suffix and write it atomically."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # here: matplotlib loads slowly
+
     path = Path(path)
     FigureCanvasAgg(fig)
     buffer = io.BytesIO()
