@@ -35,6 +35,7 @@ import math
 import numbers
 import time
 import uuid
+import weakref
 import zipfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -97,8 +98,24 @@ def _pair(values: object) -> tuple[float, float]:
 # -- trajectories ---------------------------------------------------------------------------
 
 
+_ENCODED: dict[int, bytes] = {}
+"""The Parquet bytes of each live trajectory object that was read from them or encoded to
+them (by ``id``, dropped when the object goes): a run writes each trajectory twice, into its
+cache entry and its bundle, and a reused one was read from its entry; each is encoded once."""
+
+
+def _remember(trajectory: Trajectory, data: bytes) -> None:
+    key = id(trajectory)
+    if key not in _ENCODED:
+        weakref.finalize(trajectory, _ENCODED.pop, key, None)
+    _ENCODED[key] = data
+
+
 def trajectory_bytes(trajectory: Trajectory) -> bytes:
     """A trajectory as Parquet (zstd), columns t, series, extras; facts in the metadata."""
+    known = _ENCODED.get(id(trajectory))
+    if known is not None:
+        return known
     columns = {"t": trajectory.t} | {name: trajectory.series(name) for name in SERIES}
     columns |= dict(trajectory.extras)
     table = pa.table(columns)
@@ -111,7 +128,9 @@ def trajectory_bytes(trajectory: Trajectory) -> bytes:
     table = table.replace_schema_metadata({"ddxval": json.dumps(meta)})
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink, compression="zstd")
-    return sink.getvalue().to_pybytes()
+    data = sink.getvalue().to_pybytes()
+    _remember(trajectory, data)
+    return data
 
 
 # -- writing --------------------------------------------------------------------------------
@@ -453,18 +472,22 @@ def read_trajectory(path: Path, data: bytes | None = None) -> Trajectory:
             allowed = "every column: t, " + ", ".join(SERIES) + " and the extras named"
             raise ParameterError(f"column {name!r}", "missing", allowed, where)
     try:
-        data = {name: table.column(name).to_numpy().astype(float) for name in table.column_names}
-        return Trajectory(
+        columns = {name: table.column(name).to_numpy().astype(float)
+                   for name in table.column_names}  # fmt: skip
+        trajectory = Trajectory(
             simulator=simulator,  # type: ignore[arg-type]
             scenario=scenario,  # type: ignore[arg-type]
-            t=data["t"],
-            extras={name: data[name] for name in extras},  # type: ignore[union-attr]
+            t=columns["t"],
+            extras={name: columns[name] for name in extras},  # type: ignore[union-attr]
             info={k: v for k, v in info.items() if v is not None},  # type: ignore[union-attr]
-            **{name: data[name] for name in SERIES},
+            **{name: columns[name] for name in SERIES},
         )
     except (ValueError, TypeError, pa.ArrowException) as error:
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise ParameterError("data", reason, "finite samples on increasing times", where) from error
+    if data is not None:
+        _remember(trajectory, data)
+    return trajectory
 
 
 def _failure(read: _Reader, record: Mapping[str, object], field: str) -> Failure:

@@ -295,7 +295,10 @@ def scenario_keys(
 
 
 def _renamed(trajectory: Trajectory | None, name: str) -> Trajectory | None:
-    return None if trajectory is None else dataclasses.replace(trajectory, scenario=name)
+    """``trajectory`` under the scenario name ``name`` (itself if it has that name already)."""
+    if trajectory is None or trajectory.scenario == name:
+        return trajectory
+    return dataclasses.replace(trajectory, scenario=name)
 
 
 def as_scenario(item: ScenarioResult, scenario: Scenario) -> ScenarioResult:
