@@ -300,3 +300,18 @@ def test_log_axes_label_the_default_ticks_in_plain_text(low: float, high: float)
     assert plots.PowerOfTenFormatter()(1e-5) == "10⁻⁵"
     assert plots.PowerOfTenFormatter(labelOnlyBase=False)(2e-5) == "2×10⁻⁵"
     assert plots.PowerOfTenFormatter()(1.0) == "10⁰"
+
+
+def test_a_log_axis_over_many_decades_has_no_minor_ticks() -> None:
+    # 2 ... 9 times each power of ten up to six decades, as matplotlib's own locator places
+    # them (within the view: 8 a decade); none over seven decades.
+    locator = plots.FewMinorTicks(10.0, subs=None)
+    narrow = locator.tick_values(1e-6, 1e-4)
+    inside = narrow[(narrow >= 1e-6) & (narrow <= 1e-4)]
+    np.testing.assert_allclose(inside, [m * 10.0**e for e in (-6, -5) for m in range(2, 10)])
+    assert locator.tick_values(1e-13, 1e-6).size == 0
+    fig = Figure()
+    ax = fig.subplots()
+    plots._log_y(ax)
+    ax.set_ylim(1e-13, 1e-5)
+    assert ax.yaxis.get_minorticklocs().size == 0

@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.ticker import LogFormatterSciNotation
+from matplotlib.ticker import LogFormatterSciNotation, LogLocator
 
 from ddxval import fonts
 from ddxval.compare.analysis.budget import Budget
@@ -63,10 +63,26 @@ class PowerOfTenFormatter(LogFormatterSciNotation):
         return text.replace("-", "\N{MINUS SIGN}", 1) if text.startswith("-") else text
 
 
+MINOR_TICK_DECADES = 6.0
+"""A log axis spanning more decades than this has no minor ticks (matplotlib's own limit is 10)."""
+
+
+class FewMinorTicks(LogLocator):
+    """matplotlib's minor log ticks (2 ... 9 times each power of ten) on an axis spanning at
+    most ``MINOR_TICK_DECADES`` decades, none on a wider one: there they crowd the axis, 8 a
+    decade and none labelled, and making them took a sixth of a scenario figure's drawing."""
+
+    def tick_values(self, vmin: float, vmax: float) -> np.ndarray:
+        if vmin > 0.0 and vmax > 0.0 and abs(np.log10(vmax / vmin)) > MINOR_TICK_DECADES:
+            return np.array([])
+        return super().tick_values(vmin, vmax)
+
+
 def _log_y(ax: Axes) -> None:
     """A log-scale y axis labelled by ``PowerOfTenFormatter`` (major and minor ticks)."""
     ax.set_yscale("log")
     ax.yaxis.set_major_formatter(PowerOfTenFormatter())
+    ax.yaxis.set_minor_locator(FewMinorTicks(10.0, subs=None))
     ax.yaxis.set_minor_formatter(PowerOfTenFormatter(labelOnlyBase=False))
 
 
