@@ -1,30 +1,39 @@
-"""Time ``ddxval run``, the README's first command, end to end and stage by stage.
+"""Time ``ddxval run``, the README's first command, end to end and stage by stage: with an empty
+result cache (cold), again with nothing changed (warm), and after one scenario changed.
 
-    python benchmarks/bench_run.py [--repeat 3] [--baseline DIR ...] [--keep DIR]
+    python benchmarks/bench_run.py [--mode cold|warm|changed|all] [--repeat 3]
+                                   [--baseline DIR] [--keep DIR]
 
 Each round starts ``ddxval run`` in a fresh process (interpreter start-up and imports included,
 as a user pays them) and timestamps every progress line it writes to stderr as it arrives; a
-stage lasts from the line before it to its own line:
+stage lasts from the line before it to its own line (a stage whose line does not come, e.g. the
+simulators' when every scenario comes from the cache, is left out of that round):
 
     start-up     process start -> "ddxval <version>: N scenarios" (imports, scenario files)
     reference    -> "bond-graph reference: ..." (its runs and converged estimates)
     mujoco       -> "MuJoCo twin: ..." (its runs at dt, dt/2, dt/4)
     budgets      -> the last "[i/N] ..." line (metrics and error budgets, scenario by scenario)
-    bundle       -> "bundle: ..."
+    cache        -> "result cache: ..." (the entries written, the least recent evicted)
     checks       -> "checks: ..."
-    recording    -> "recording: ..."
-    screenshot   -> "screenshot: ..." or the note that there is none (no Vulkan driver)
-    report       -> "report: ..." (the figures and report.md)
+    bundle       -> "bundle: ..." (printed once the report and recording are written too)
     exit         -> the process has ended
 
-Stages are listed in the order their lines arrive; one that the code under test overlaps with
-another shows only the time it adds after the line before it.
+Modes (each round's load average is printed beside it; 1-minute, at its start):
 
-``--baseline DIR`` names another source tree of ddxval with its own ``.venv`` (e.g. an older
-commit unpacked with ``git archive``): its rounds are interleaved with ours (A B, B A, A B...),
-so that both see the same load of this shared machine, and each round's ``results.json`` is
-compared with ours once the run info (dates, wall times, commit) is set aside: the numbers must
-be identical. Prints each stage's median over the rounds and, with a baseline, the ratios.
+- ``cold``: every round with a new, empty cache directory (the entries written included);
+- ``warm``: one untimed run fills a cache, then every round runs again with nothing changed;
+- ``changed``: one untimed run fills a cache, then every round runs the built-in scenarios
+  from a file (``--file``) in which ``CHANGED`` has another duration (a new one each round, so
+  exactly one scenario is computed); beside it, that scenario's own cost: the simulation wall
+  time of a run of it alone with ``--no-cache`` (its ``results.json`` info), so that the rest,
+  the total minus its own cost, is what the cache leaves to pay.
+
+``--baseline DIR`` (cold only) names another source tree of ddxval with its own ``.venv`` (e.g.
+an older commit unpacked with ``git archive``): its rounds are interleaved with ours (A B, B A,
+A B...), so that both see the same load of this shared machine, and each round's
+``results.json`` is compared with ours once what says where results came from (run info, wall
+times, content hashes, reuse marks) is set aside: the numbers must be identical. Prints each
+stage's median over the rounds and, with a baseline, the ratios.
 """
 
 from __future__ import annotations
@@ -37,6 +46,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -46,19 +56,22 @@ STAGES: tuple[tuple[str, str], ...] = (
     ("reference", "bond-graph reference:"),
     ("mujoco", "MuJoCo twin:"),
     ("budgets", "[{n}/{n}]"),
-    ("bundle", "bundle:"),
+    ("cache", "result cache:"),
     ("checks", "checks:"),
-    ("recording", "recording:"),
-    ("screenshot", "screenshot:|note: no viewer screenshot"),
-    ("report", "report:"),
+    ("bundle", "bundle:"),
 )
 """Each stage and the start of the stderr line that ends it ('|' separates alternatives)."""
 HERE = Path(__file__).resolve().parent.parent
+SCENARIOS = HERE / "compare" / "inputs" / "scenarios"
+CHANGED = "coulomb_10_15"
+"""The scenario the ``changed`` mode changes: a budgeted 20 s turn, the suite's typical case."""
+IGNORED = ("wall_time_s", "content_hash", "reused_from")
+"""Keys of results.json that say how a run went, not what it found."""
 
 
-def one_run(tree: Path, out: Path) -> dict[str, float]:
+def one_run(tree: Path, out: Path, extra: list[str]) -> dict[str, float]:
     """One ``ddxval run`` of the source tree ``tree`` into ``out``; each stage's seconds."""
-    command = [str(tree / ".venv" / "bin" / "ddxval"), "run", "--out", str(out)]
+    command = [str(tree / ".venv" / "bin" / "ddxval"), "run", "--out", str(out), *extra]
     start = time.perf_counter()
     process = subprocess.Popen(command, cwd=tree, stderr=subprocess.PIPE, text=True,
                                stdout=subprocess.DEVNULL)  # fmt: skip
@@ -75,17 +88,16 @@ def one_run(tree: Path, out: Path) -> dict[str, float]:
 
 
 def _stages(arrivals: list[tuple[float, str]], ended: float) -> dict[str, float]:
-    """Each stage's seconds: from the line before its own, in the order the lines arrived
-    (the run overlaps stages, so the recording's line may come before the bundle's)."""
+    """Each stage's seconds: from the line before its own, in the order the lines arrived;
+    a stage without its line is left out."""
     first = next(line for _, line in arrivals if line.startswith("ddxval "))
     count = first.split(": ")[1].split()[0]  # "ddxval 0.1.0: 21 scenarios"
     ends: list[tuple[float, str]] = []
     for stage, starts in STAGES:
         prefixes = tuple(starts.format(n=count).split("|"))
         at = [t for t, line in arrivals if line.startswith(prefixes)]
-        if not at:
-            raise RuntimeError(f"no line for stage {stage} ({starts!r})")
-        ends.append((at[-1], stage))
+        if at:
+            ends.append((at[-1], stage))
     times: dict[str, float] = {}
     previous = 0.0
     for at, stage in sorted(ends):
@@ -97,10 +109,10 @@ def _stages(arrivals: list[tuple[float, str]], ended: float) -> dict[str, float]
 
 
 def _without_times(document: object) -> object:
-    """A results.json document without the run info and any run's wall time."""
+    """A results.json document without the run info and what says how a run went."""
     if isinstance(document, dict):
         return {k: _without_times(v) for k, v in document.items()
-                if k != "wall_time_s" and not (k == "info" and "date" in v)}  # fmt: skip
+                if k not in IGNORED and not (k == "info" and "date" in v)}  # fmt: skip
     if isinstance(document, list):
         return [_without_times(v) for v in document]
     return document
@@ -108,7 +120,7 @@ def _without_times(document: object) -> object:
 
 def same_numbers(ours: Path, theirs: Path) -> bool:
     """Whether two bundles hold the same results: results.json without its run info (date,
-    commit, versions) and wall times, and every trajectory's Parquet table."""
+    commit, versions), wall times and cache marks, and every trajectory's Parquet table."""
     documents = [
         _without_times(json.loads((b / "results.json").read_text())) for b in (ours, theirs)
     ]
@@ -120,44 +132,121 @@ def same_numbers(ours: Path, theirs: Path) -> bool:
     return all(pq.read_table(ours / t).equals(pq.read_table(theirs / t)) for t in tables)
 
 
+def changed_suite(directory: Path, duration_s: float) -> Path:
+    """The built-in scenarios in one file, ``CHANGED`` lasting ``duration_s``."""
+    lines = []
+    for path in sorted(SCENARIOS.glob("*.toml")):
+        text = path.read_text()
+        tables = tomllib.loads(text)["scenario"]
+        if any(t["name"] == CHANGED for t in tables):
+            at = text.index(f'name = "{CHANGED}"')
+            end = text.find("[[scenario]]", at)
+            block = text[at: end if end >= 0 else None]
+            old = f"duration_s = {next(t for t in tables if t['name'] == CHANGED)['duration_s']}"
+            text = text[:at] + block.replace(old, f"duration_s = {duration_s}", 1) + (
+                text[end:] if end >= 0 else "")  # fmt: skip
+        lines.append(text)
+    target = directory / f"suite_{duration_s:g}.toml"
+    target.write_text("\n".join(lines))
+    return target
+
+
+def _say(label: str, index: int, times: dict[str, float], load: float) -> None:
+    stages = ", ".join(f"{k} {v:.2f}" for k, v in times.items())
+    print(f"round {index + 1} {label} (load {load:.2f}; s): {stages}", file=sys.stderr,
+          flush=True)  # fmt: skip
+
+
+def _summary(title: str, runs: dict[str, list[dict[str, float]]]) -> None:
+    labels = list(runs)
+    print(title)
+    print(f"  {'stage':12s}" + "".join(f"{label:>10s}" for label in labels)
+          + ("     ratio" if "baseline" in runs else ""))  # fmt: skip
+    stages = [s for s in (*(name for name, _ in STAGES), "exit", "total")
+              if any(s in r for rounds in runs.values() for r in rounds)]  # fmt: skip
+    for stage in stages:
+        medians = {label: statistics.median(r.get(stage, 0.0) for r in runs[label])
+                   for label in labels}  # fmt: skip
+        row = "".join(f"{medians[label]:9.2f}s" for label in labels)
+        if "baseline" in runs and medians["baseline"] > 0:
+            row += f"{medians['this'] / medians['baseline']:9.2f}x"
+        print(f"  {stage:12s}{row}")
+    for label in labels:
+        totals = ", ".join(f"{r['total']:.1f}" for r in runs[label])
+        print(f"  {label} totals by round: {totals} s")
+
+
+def cold(root: Path, repeat: int, baseline: Path | None) -> None:
+    trees = {"this": HERE} if baseline is None else {"baseline": baseline.resolve(), "this": HERE}
+    runs: dict[str, list[dict[str, float]]] = {label: [] for label in trees}
+    for index in range(repeat):
+        for label in (list(trees) if index % 2 == 0 else list(reversed(trees))):
+            out = root / f"cold_{label}_{index}"
+            cache = ["--cache", str(root / f"cache_{label}_{index}")] if label == "this" else []
+            load = os.getloadavg()[0]
+            runs[label].append(one_run(trees[label], out, cache))
+            _say(f"cold {label}", index, runs[label][-1], load)
+        if baseline is not None:
+            same = same_numbers(root / f"cold_this_{index}" / "bundle",
+                                root / f"cold_baseline_{index}" / "bundle")  # fmt: skip
+            print(f"round {index + 1}: bundle numbers {'identical' if same else 'DIFFERENT'}",
+                  file=sys.stderr)  # fmt: skip
+    _summary(f"ddxval run, empty cache, {os.cpu_count()} cores, median of {repeat} rounds"
+             + (", interleaved with the baseline" if baseline else "") + ":", runs)  # fmt: skip
+
+
+def warm(root: Path, repeat: int) -> None:
+    cache = ["--cache", str(root / "cache_warm")]
+    one_run(HERE, root / "warm_fill", cache)
+    runs: list[dict[str, float]] = []
+    for index in range(repeat):
+        load = os.getloadavg()[0]
+        runs.append(one_run(HERE, root / f"warm_{index}", cache))
+        _say("warm", index, runs[-1], load)
+    _summary(f"ddxval run, nothing changed, median of {repeat} rounds:", {"this": runs})
+
+
+def changed(root: Path, repeat: int) -> None:
+    cache = ["--cache", str(root / "cache_changed")]
+    one_run(HERE, root / "changed_fill", cache)
+    runs: list[dict[str, float]] = []
+    own: list[float] = []
+    for index in range(repeat):
+        suite = changed_suite(root, 19.5 - 0.5 * index)
+        load = os.getloadavg()[0]
+        runs.append(one_run(HERE, root / f"changed_{index}", [*cache, "--file", str(suite)]))
+        _say(f"changed ({CHANGED})", index, runs[-1], load)
+        alone = root / f"alone_{index}"
+        one_run(HERE, alone, ["--file", str(suite), "--scenario", CHANGED, "--no-cache",
+                              "--no-report", "--no-recording"])  # fmt: skip
+        info = json.loads((alone / "bundle" / "results.json").read_text())["info"]
+        own.append(float(info["simulation wall time (s)"]))
+        print(f"round {index + 1}: {CHANGED} alone simulates in {own[-1]:.2f} s; the rest of "
+              f"the changed run: {runs[-1]['total'] - own[-1]:.2f} s", file=sys.stderr)  # fmt: skip
+    _summary(f"ddxval run, {CHANGED} changed, median of {repeat} rounds:", {"this": runs})
+    rest = [r["total"] - o for r, o in zip(runs, own, strict=True)]
+    print(f"  {CHANGED}'s own cost (alone, simulation wall time): median "
+          f"{statistics.median(own):.2f} s; total minus it: median {statistics.median(rest):.2f} s "
+          f"({', '.join(f'{r:.2f}' for r in rest)})")  # fmt: skip
+
+
 def main() -> None:
     formatter = argparse.RawDescriptionHelpFormatter
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=formatter)
+    parser.add_argument("--mode", choices=("cold", "warm", "changed", "all"), default="all")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--baseline", type=Path, help="another ddxval source tree with a .venv")
     parser.add_argument("--keep", type=Path, help="keep each run's outputs under this directory")
     args = parser.parse_args()
-    trees = {"this": HERE}
-    if args.baseline is not None:
-        trees = {"baseline": args.baseline.resolve(), "this": HERE}
-    runs: dict[str, list[dict[str, float]]] = {label: [] for label in trees}
     with tempfile.TemporaryDirectory() as tmp:
         root = args.keep or Path(tmp)
-        for index in range(args.repeat):
-            order = list(trees) if index % 2 == 0 else list(reversed(trees))
-            for label in order:
-                out = root / f"{label}_{index}"
-                runs[label].append(one_run(trees[label], out))
-                stages = ", ".join(f"{k} {v:.2f}" for k, v in runs[label][-1].items())
-                print(f"round {index + 1} {label} (s): {stages}", file=sys.stderr, flush=True)
-            if "baseline" in trees:
-                same = same_numbers(root / f"this_{index}" / "bundle",
-                                    root / f"baseline_{index}" / "bundle")  # fmt: skip
-                verdict = "identical" if same else "DIFFERENT"
-                print(f"round {index + 1}: bundle numbers {verdict}", file=sys.stderr)
-    print(f"ddxval run (built-in suite), {os.cpu_count()} cores, median of {args.repeat} rounds"
-          + (", interleaved with the baseline" if "baseline" in trees else "") + ":")  # fmt: skip
-    header = "".join(f"{label:>10s}" for label in trees)
-    print(f"  {'stage':12s}{header}" + ("     ratio" if "baseline" in trees else ""))
-    for stage in runs["this"][0]:
-        medians = {label: statistics.median(r[stage] for r in runs[label]) for label in trees}
-        row = "".join(f"{medians[label]:9.2f}s" for label in trees)
-        if "baseline" in trees and medians["baseline"] > 0:
-            row += f"{medians['this'] / medians['baseline']:9.2f}x"
-        print(f"  {stage:12s}{row}")
-    for label in trees:
-        totals = ", ".join(f"{r['total']:.1f}" for r in runs[label])
-        print(f"  {label} totals by round: {totals} s")
+        root.mkdir(parents=True, exist_ok=True)
+        if args.mode in ("cold", "all"):
+            cold(root, args.repeat, args.baseline)
+        if args.mode in ("warm", "all"):
+            warm(root, args.repeat)
+        if args.mode in ("changed", "all"):
+            changed(root, args.repeat)
 
 
 if __name__ == "__main__":
