@@ -151,7 +151,8 @@ def test_a_screenshot_that_fails_costs_the_run_nothing(
     monkeypatch.setattr("ddxval.compare.outputs.viewer.screenshot", broken)
     out = tmp_path / "out"
     # without the budgets coulomb_10_15's "budget closes" check fails, and says why
-    assert main(["run", *ONE, "--no-budget", "--screenshot", "--out", str(out)]) == EXIT_CHECK_FAILED
+    run = ["run", *ONE, "--no-budget", "--screenshot", "--out", str(out)]
+    assert main(run) == EXIT_CHECK_FAILED
     err = capsys.readouterr().err
     assert "note: no viewer screenshot (RuntimeError: the viewer broke)" in err
     assert "no budget: the run skipped the error budgets (ddxval run --no-budget)" in err

@@ -8,7 +8,6 @@ was asked to simulate: zero on a run the cache answers whole."""
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import multiprocessing
 import os
@@ -440,7 +439,6 @@ def test_the_command_line_reuses_marks_and_bypasses_the_cache(
     first = read_bundle(out / "bundle")
     assert not first.reused and len(list((own_result_cache / ENTRIES).iterdir())) == 2  # + figure
 
-    @functools.wraps(plots.plot_scenario)  # its name, which the figure's key holds
     def no_drawing(*args: object) -> None:
         raise AssertionError("a figure the cache holds was drawn again")
 

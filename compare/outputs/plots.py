@@ -24,7 +24,7 @@ from matplotlib.ticker import LogFormatterSciNotation, LogLocator
 from ddxval import fonts
 from ddxval.compare.analysis.budget import Budget
 from ddxval.compare.outputs.formatting import format_length
-from ddxval.compare.outputs.styles import ALIGNED, PAIR_RGB, style
+from ddxval.compare.outputs.styles import ALIGNED, PAIR_RGB, curves, style
 from ddxval.compare.pipeline.results import ScenarioResult
 from ddxval.files import save_figure
 from ddxval.trajectory import SERIES, Trajectory
@@ -84,16 +84,6 @@ def _log_y(ax: Axes) -> None:
     ax.yaxis.set_major_formatter(PowerOfTenFormatter())
     ax.yaxis.set_minor_locator(FewMinorTicks(10.0, subs=None))
     ax.yaxis.set_minor_formatter(PowerOfTenFormatter(labelOnlyBase=False))
-
-
-def curves(item: ScenarioResult) -> list[tuple[str, Trajectory]]:
-    """(name, trajectory) of every simulator that ran, then the budget's aligned reference."""
-    shown = [
-        (name, run.trajectory) for name, run in item.runs.items() if run.trajectory is not None
-    ]
-    if item.budget is not None:
-        shown.append((ALIGNED, item.budget.aligned))
-    return shown
 
 
 def _plot(ax: Axes, name: str, x: np.ndarray, y: np.ndarray, **extra: object) -> None:

@@ -33,17 +33,14 @@ import multiprocessing
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from importlib import metadata
 from pathlib import Path
 from typing import TypeVar
 
-import matplotlib
-
-from ddxval import fonts
 from ddxval.compare.analysis.budget import PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
-from ddxval.compare.outputs import plots
 from ddxval.compare.outputs.findings import STANDS_APART_RATIO, triangles
 from ddxval.compare.outputs.formatting import format_length
-from ddxval.compare.outputs.styles import style
+from ddxval.compare.outputs.styles import curves, style
 from ddxval.compare.outputs.tables import budget_table, explanation_tables, markdown_table
 from ddxval.compare.pipeline.cache import FIGURE, ResultCache
 from ddxval.compare.pipeline.checks import KINDS, coverage_line
@@ -70,8 +67,9 @@ HEADLINE_METRICS = ("position_error_final_m", "drift_per_path_length", "frechet_
 CSV_COLUMNS = ("scenario", "simulator", "metric", "value", "reference_uncertainty",
                "simulator_uncertainty", "unit", "verdict")  # fmt: skip
 FIGURES = "figures"
-Drawing = tuple[Callable[..., Path], tuple[object, ...]]
-"""A figure to draw: a ``plots`` function and its arguments (the path last)."""
+Drawing = tuple[str, tuple[object, ...]]
+"""A figure to draw: the name of a ``plots`` function and its arguments (the path last);
+``plots`` (and matplotlib, a second to load) is loaded only where a figure is drawn."""
 Aside = TypeVar("Aside")
 """The value of the work ``draw_all`` runs beside the drawing."""
 
@@ -396,14 +394,14 @@ def _paper_figures(
             for number in item.scenario.paper_figures:
                 by_figure.setdefault(number, []).append(item)
     drawn = []
-    for number, draw in ((4, plots.plot_paper_fig4), (5, plots.plot_paper_fig5)):
+    for number, draw in ((4, "plot_paper_fig4"), (5, "plot_paper_fig5")):
         for item in by_figure.get(number, [])[:1]:
             path = f"{FIGURES}/paper_fig{number}.png"
             drawings.append((draw, (item, directory / path)))
             drawn.append((path, f"Fig. {number}, scenario `{item.scenario.name}`."))
     if by_figure.get(6):
         path = f"{FIGURES}/paper_fig6.png"
-        drawings.append((plots.plot_paper_fig6, (by_figure[6], directory / path)))
+        drawings.append(("plot_paper_fig6", (by_figure[6], directory / path)))
         names = ", ".join(f"`{i.scenario.name}`" for i in by_figure[6])
         caption = f"Fig. 6 (friction coefficients), scenarios {names}: colour is mu, line style "
         drawn.append((path, caption + "the simulator."))
@@ -414,22 +412,27 @@ def figure_key(drawing: Drawing) -> str:
     """The content hash of what a figure draws: its function, the content hashes of the
     results it shows (a scenario's, or every scenario of a paper figure), their names and
     descriptions, the simulators' styles, the source that draws it (``content_hash``'s
-    presentation digest), matplotlib's version and the fonts; "" if a result shown has no
-    content hash (then it is drawn each time)."""
-    draw, arguments = drawing
+    presentation digest), matplotlib's version and, where a name or description is not
+    ASCII, the fonts that may draw it (``ddxval.fonts``: DejaVu Sans draws the rest); "" if a
+    result shown has no content hash (then it is drawn each time)."""
+    name, arguments = drawing
     shown = arguments[0]
     items: list[ScenarioResult] = list(shown) if isinstance(shown, list | tuple) else [shown]  # type: ignore[arg-type]
     if not all(item.content_hash for item in items):
         return ""
-    names = sorted({name for item in items for name, _ in plots.curves(item)})
-    document = {
-        "figure": draw.__name__,
-        "results": [[i.content_hash, i.scenario.name, i.scenario.description] for i in items],
-        "styles": {name: dataclasses.astuple(style(name)) for name in names},
+    texts = [[i.content_hash, i.scenario.name, i.scenario.description] for i in items]
+    names = sorted({robot for item in items for robot, _ in curves(item)})
+    document: dict[str, object] = {
+        "figure": name,
+        "results": texts,
+        "styles": {robot: dataclasses.astuple(style(robot)) for robot in names},
         "source": source_digest(presentation=True),
-        "matplotlib": matplotlib.__version__,
-        "fonts": fonts.families(),
+        "matplotlib": metadata.version("matplotlib"),
     }
+    if not all(text.isascii() for entry in texts for text in entry):
+        from ddxval import fonts
+
+        document["fonts"] = fonts.families()
     text = json.dumps(document, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
@@ -462,9 +465,15 @@ _FORKED_DRAWINGS: list[Drawing] = []
 sent only indices into it (the figures' data is never pickled)."""
 
 
+def _draw(drawing: Drawing) -> None:
+    from ddxval.compare.outputs import plots
+
+    name, arguments = drawing
+    getattr(plots, name)(*arguments)
+
+
 def _draw_forked(index: int) -> None:
-    draw, arguments = _FORKED_DRAWINGS[index]
-    draw(*arguments)
+    _draw(_FORKED_DRAWINGS[index])
 
 
 def draw_all(
@@ -487,8 +496,8 @@ def draw_all(
     workers = min(len(drawings), workers or os.cpu_count() or 1)
     if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
         value = aside() if aside is not None else None
-        for draw, arguments in drawings:
-            draw(*arguments)
+        for drawing in drawings:
+            _draw(drawing)
         return value
     _FORKED_DRAWINGS[:] = drawings  # before the pool forks its workers, at the first submit
     try:
@@ -598,7 +607,7 @@ def write_report(
         drawings: list[Drawing] = []
         for item in result.scenarios:
             figures[item.scenario.name] = f"{FIGURES}/scenario_{item.scenario.name}.png"
-            drawings.append((plots.plot_scenario, (item, built / figures[item.scenario.name])))
+            drawings.append(("plot_scenario", (item, built / figures[item.scenario.name])))
         paper = _paper_figures(result, built, drawings)
         missing = _from_cache(drawings, cache)
         made = draw_all(missing, workers, aside=screenshot if callable(screenshot) else None)

@@ -35,8 +35,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ddxval.compare.outputs.plots import curves
-from ddxval.compare.outputs.styles import ALIGNED, PAIR_RGB, style
+from ddxval.compare.outputs.styles import ALIGNED, PAIR_RGB, curves, style
 from ddxval.compare.outputs.tables import budget_table, explanation_tables
 from ddxval.compare.pipeline.results import BUNDLE_ID, ScenarioResult, SuiteResult
 from ddxval.files import atomic_file

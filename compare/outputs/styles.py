@@ -5,7 +5,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ddxval.compare.pipeline.results import ScenarioResult
 from ddxval.compare.simulators import registered
+from ddxval.trajectory import Trajectory
 
 ALIGNED = "reference_aligned"
 """The error budget's fully aligned reference, drawn as a third robot."""
@@ -58,3 +60,14 @@ def style(name: str) -> Style:
     rgb = _SPARE_COLORS[index % len(_SPARE_COLORS)]
     dashes = _SPARE_DASHES[(index + index // len(_SPARE_COLORS)) % len(_SPARE_DASHES)]
     return Style(rgb, dashes, "solid", label)
+
+
+def curves(item: ScenarioResult) -> list[tuple[str, Trajectory]]:
+    """(name, trajectory) of every simulator that ran, then the budget's aligned reference:
+    every robot a figure or the viewer draws, each in its style."""
+    shown = [
+        (name, run.trajectory) for name, run in item.runs.items() if run.trajectory is not None
+    ]
+    if item.budget is not None:
+        shown.append((ALIGNED, item.budget.aligned))
+    return shown
