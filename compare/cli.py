@@ -216,7 +216,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         result = with_bundle_id(result, bundle_id)
         # The recording (and the screenshot) in a forked process while the bundle, the checks
         # and the report's figures are written here: speed only, the same files either way.
-        recorded = _started(_recorder(args, result, stage, [s.name for s in scenarios]))
+        recorded = _started(_recorder(args, result, stage, [s.name for s in scenarios], cache))
         bundle = write_bundle(result, stage / BUNDLE)
         result = _check_and_say(result, tolerances)
         write_checks(bundle, result)
@@ -288,7 +288,8 @@ Recorded = tuple[Path | None, Path | None, str]
 
 
 def _recorder(
-    args: argparse.Namespace, result: object, stage: Path, names: Sequence[str]
+    args: argparse.Namespace, result: object, stage: Path, names: Sequence[str],
+    cache: ResultCache | None,
 ) -> Callable[[], Recorded]:
     """The recording, then the viewer's screenshot of it, as one call (``Recorded``)."""
 
@@ -297,7 +298,7 @@ def _recorder(
             return None, None, ""
         from ddxval.compare.outputs.rerun_log import write_recording
 
-        recording = write_recording(result, stage / RECORDING)  # type: ignore[arg-type]
+        recording = write_recording(result, stage / RECORDING, cache=cache)  # type: ignore[arg-type]
         if args.no_report or not args.screenshot:
             return recording, None, ""
         return recording, *_screenshot(recording, stage / SCREENSHOT, names)
@@ -575,7 +576,7 @@ def _caching() -> argparse.ArgumentParser:
                        help="compute everything, and keep nothing in the result cache")  # fmt: skip
     parent.add_argument("--cache-size", metavar="SIZE",
                         help="the cache's bound, least recently used entries evicted first "
-                        f"(e.g. 500MB, 2GiB; default 1GiB; also {SIZE_VARIABLE})")  # fmt: skip
+                        f"(e.g. 500MB, 5GiB; default 2GiB; also {SIZE_VARIABLE})")  # fmt: skip
     return parent
 
 

@@ -19,6 +19,7 @@ from ddxval.compare.outputs.plots import curves
 from ddxval.compare.outputs.rerun_log import metrics_markdown, write_recording
 from ddxval.compare.outputs.styles import style
 from ddxval.compare.outputs.viewer import ViewerUnavailableError, screenshot, settled_frame
+from ddxval.compare.pipeline.cache import ResultCache
 from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import Run, ScenarioResult, SuiteResult
 from ddxval.simulator import Failure
@@ -286,3 +287,25 @@ def test_the_capture_waits_until_frames_stop_changing() -> None:
     counter = iter(range(100))
     assert settled_frame(lambda: str(next(counter)).encode(), max_frames=4) == b"4"
     assert settled_frame(lambda: b"only", max_frames=0) == b"only"
+
+
+def test_a_recording_from_cached_scenarios_holds_what_one_logged_afresh_holds(
+    results: SuiteResult, tmp_path: Path
+) -> None:
+    # Each scenario's part is logged into a recording of its own, kept in the cache, and its
+    # chunks sent into the suite's; the second time every part comes from the cache.
+    keyed = dataclasses.replace(results, scenarios=[
+        dataclasses.replace(item, content_hash=f"{i:032x}")
+        for i, item in enumerate(results.scenarios)])  # fmt: skip
+    cache = ResultCache(tmp_path / "cache")
+    direct = _read(write_recording(keyed, tmp_path / "direct.rrd"))
+    for name in ("first.rrd", "again.rrd"):
+        table = _read(write_recording(keyed, tmp_path / name, cache=cache))
+        assert table.keys() == direct.keys()
+        for key, columns in direct.items():
+            same = [c for c in columns if c != "RecordingInfo:start_time"]  # each its own
+            assert {c: sorted(map(repr, table[key][c])) for c in same} == {
+                c: sorted(map(repr, columns[c])) for c in same}, key  # fmt: skip
+    assert sorted(p.suffix for p, _, _ in cache.usage()) == [".rrd", ".rrd"]
+    assert [s.recording_id for s in RrdReader(tmp_path / "again.rrd").recordings()] != [
+        s.recording_id for s in RrdReader(tmp_path / "first.rrd").recordings()]  # fmt: skip

@@ -437,7 +437,8 @@ def test_the_command_line_reuses_marks_and_bypasses_the_cache(
     assert not own_result_cache.exists()  # --no-cache: nothing kept
     assert main(run) == EXIT_OK
     first = read_bundle(out / "bundle")
-    assert not first.reused and len(list((own_result_cache / ENTRIES).iterdir())) == 2  # + figure
+    kept = sorted(path.suffix for path in (own_result_cache / ENTRIES).iterdir())
+    assert not first.reused and kept == [".png", ".result", ".rrd"]  # + figure, recording
 
     def no_drawing(*args: object) -> None:
         raise AssertionError("a figure the cache holds was drawn again")

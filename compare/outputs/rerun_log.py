@@ -26,7 +26,11 @@ robot has one colour (``ddxval.compare.outputs.styles``) in the 3D scene and in 
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
+import json
 import math
+import tempfile
 import uuid
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,14 +38,20 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+from rerun.chunk import RrdReader
 
 from ddxval.compare.outputs.styles import ALIGNED, PAIR_RGB, curves, style
 from ddxval.compare.outputs.tables import budget_table, explanation_tables
+from ddxval.compare.pipeline.cache import RECORDING, ResultCache
+from ddxval.compare.pipeline.content_hash import source_digest
 from ddxval.compare.pipeline.results import BUNDLE_ID, ScenarioResult, SuiteResult
 from ddxval.files import atomic_file
 from ddxval.parameters import RobotParameters
 from ddxval.trajectory import SERIES, Trajectory
 
+PROPERTIES = rr.RECORDING_PROPERTIES_PATH
+"""Where a recording keeps its own properties (its start time...): a scenario's own recording
+sends everything else into the suite's."""
 TIMELINE = "sim_time"
 """The duration timeline every sample is logged on, seconds of simulated time."""
 
@@ -94,11 +104,19 @@ PLOT_TITLES: dict[str, str] = {
 UNITS: dict[str, str] = {**SERIES, **LOGGED_EXTRAS, "position_error": "m", "budget_residual": "m"}
 
 
-def write_recording(result: SuiteResult, path: Path, *, application_id: str = "ddxval") -> Path:
+def write_recording(
+    result: SuiteResult,
+    path: Path,
+    *,
+    application_id: str = "ddxval",
+    cache: ResultCache | None = None,
+) -> Path:
     """Write one .rrd holding every scenario of ``result`` and the default blueprint.
 
     The file is written under a temporary name next to ``path`` and renamed when complete.
-    Returns ``path``.
+    With a result cache, each scenario is logged once into a recording of its own, kept in the
+    cache under ``segment_key``, and its chunks are sent into this one (they take its identity):
+    a scenario logged before is not logged again. Returns ``path``.
     """
     items = result.scenarios
     if not items:
@@ -108,12 +126,27 @@ def write_recording(result: SuiteResult, path: Path, *, application_id: str = "d
         raise ValueError(f"scenario names must be unique, got {names}")
     path = Path(path)
     with atomic_file(path) as tmp:
-        _save(items, tmp, application_id, str(result.info.get(BUNDLE_ID, "")))
+        _save(items, tmp, application_id, str(result.info.get(BUNDLE_ID, "")), cache)
     return path
 
 
-def _save(items: Sequence[ScenarioResult], file: Path, application_id: str,
-          bundle_id: str) -> None:  # fmt: skip
+def segment_key(item: ScenarioResult) -> str:
+    """The content hash of what a scenario's part of the recording shows: its results' content
+    hash, its name and description, the robots' styles, the source that logs it and Rerun's
+    version; "" if its results have no content hash."""
+    if not item.content_hash:
+        return ""
+    robots = sorted(name for name, _ in curves(item))
+    document = {"segment": item.content_hash, "name": item.scenario.name,
+                "description": item.scenario.description,
+                "styles": {name: dataclasses.astuple(style(name)) for name in robots},
+                "source": source_digest(presentation=True), "rerun": rr.__version__}  # fmt: skip
+    text = json.dumps(document, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _save(items: Sequence[ScenarioResult], file: Path, application_id: str, bundle_id: str,
+          cache: ResultCache | None) -> None:  # fmt: skip
     """Log everything through a recording stream of our own (not the global one) into ``file``;
     the id of the bundle it shows is a property of the recording (``bundle``)."""
     recording = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
@@ -122,10 +155,34 @@ def _save(items: Sequence[ScenarioResult], file: Path, application_id: str,
         recording.send_recording_name("ddxval comparison suite")
         if bundle_id:
             recording.send_property("bundle", rr.AnyValues(id=bundle_id))
-        for item in items:
-            _log_scenario(recording, item)
+        with tempfile.TemporaryDirectory(dir=file.parent, prefix=".segments-") as segments:
+            for item in items:
+                key = segment_key(item) if cache is not None else ""
+                if not key:
+                    _log_scenario(recording, item)
+                    continue
+                segment = Path(segments) / f"{key}.rrd"
+                _segment(item, segment, application_id, key, cache)  # type: ignore[arg-type]
+                recording.send_chunks(chunk for chunk in RrdReader(segment).stream().to_chunks()
+                                      if not chunk.entity_path.startswith(PROPERTIES))  # fmt: skip
     finally:
         recording.disconnect()  # flushes and closes the file
+
+
+def _segment(item: ScenarioResult, segment: Path, application_id: str, key: str,
+             cache: ResultCache) -> None:  # fmt: skip
+    """Write ``item``'s own recording to ``segment``: from the cache, else logged and kept."""
+    data = cache.read(RECORDING, key)
+    if data is not None:
+        segment.write_bytes(data)
+        return
+    own = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
+    try:
+        own.save(segment)
+        _log_scenario(own, item)
+    finally:
+        own.disconnect()
+    cache.write(RECORDING, key, segment.read_bytes())
 
 
 def suite_blueprint(items: Sequence[ScenarioResult], *, active: str | None = None) -> rrb.Blueprint:

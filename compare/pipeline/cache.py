@@ -4,8 +4,9 @@
 (``run_suite(cache=...)``): a scenario whose content hash (``content_hash.point_hash``: its
 physics, the options that change results, the simulators' provenance, the package versions
 and ddxval's source digest) has an entry is read back instead of simulated, and marked as
-such (``ScenarioResult.reused``: the run that computed it, and when). The report's figures are
-kept the same way, keyed by what they draw (``report``).
+such (``ScenarioResult.reused``: the run that computed it, and when). The report's figures and
+each scenario's part of the recording are kept the same way, keyed by what they show
+(``report.figure_key``, ``rerun_log.segment_key``).
 
 Layout of a cache directory (``default_directory``)::
 
@@ -13,7 +14,8 @@ Layout of a cache directory (``default_directory``)::
                                     and the SHA-256 of its payload), then the payload
     .evict.lock                     held (flock) by the process evicting
 
-Kinds: ``result`` (one scenario's results, ``bundle.entry_bytes``), ``png`` (a figure).
+Kinds: ``result`` (one scenario's results, ``bundle.entry_bytes``), ``png`` (a report's
+figure), ``rrd`` (a scenario's part of the Rerun recording).
 
 - Writing: under a temporary name, renamed into place (``ddxval.files.atomic_file``), so a
   reader finds a whole entry or none. Two processes writing one key write the same results;
@@ -55,15 +57,17 @@ DIRECTORY_VARIABLE = "DDXVAL_CACHE_DIR"
 """Environment variable: the cache directory (default: the user's cache directory)."""
 SIZE_VARIABLE = "DDXVAL_CACHE_SIZE"
 """Environment variable: the cache's bound (``parse_size``), default ``DEFAULT_MAX_BYTES``."""
-DEFAULT_MAX_BYTES = 2**30
-"""1 GiB: about 25 runs of the built-in suite (36 MB of results and 6 MB of figures each)."""
+DEFAULT_MAX_BYTES = 2 * 2**30
+"""2 GiB: about 18 runs of the built-in suite (each 36 MB of results, 6 MB of figures and 66 MB
+of recording)."""
 ENTRIES = "ddxval-cache-1"
 """The folder of the entries, named after their format (another format, another folder)."""
 HEADER = b"ddxval-cache-entry "
 """How an entry starts: this, then a JSON line (key, kind, size, sha256), then the payload."""
 RESULT = "result"
 FIGURE = "png"
-KINDS = (RESULT, FIGURE)
+RECORDING = "rrd"
+KINDS = (RESULT, FIGURE, RECORDING)
 STALE_TEMPORARY_S = 3600.0
 """A temporary file older than this was left by a writer that was killed."""
 EVICT_LOCK = ".evict.lock"
