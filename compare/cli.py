@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import multiprocessing
 import os
 import sys
 import time
 from collections.abc import Callable, Sequence
 from importlib import metadata
 from pathlib import Path
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING
 
 from ddxval.compare import simulators
 from ddxval.compare.inputs.reading import output_directory
@@ -29,6 +28,7 @@ from ddxval.compare.pipeline.run_output import BUNDLE, RECORDING, REPORT, SCREEN
 from ddxval.compare.pipeline.tolerances import BUILTIN_TOLERANCES, Tolerances, load_tolerances
 from ddxval.compare.simulators import GROUP, HOW_TO_LOAD, SIMULATORS_VARIABLE, registered
 from ddxval.errors import ParameterError, SimulationError
+from ddxval.forking import start_forked
 from ddxval.scenario import Scenario
 
 if TYPE_CHECKING:
@@ -216,7 +216,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         result = with_bundle_id(result, bundle_id)
         # The recording (and the screenshot) in a forked process while the bundle, the checks
         # and the report's figures are written here: speed only, the same files either way.
-        recorded = _started(_recorder(args, result, stage, [s.name for s in scenarios], cache))
+        recorded = start_forked(_recorder(args, result, stage, [s.name for s in scenarios],
+                                          cache), "recording")  # fmt: skip
         bundle = write_bundle(result, stage / BUNDLE)
         result = _check_and_say(result, tolerances)
         write_checks(bundle, result)
@@ -235,52 +236,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         _say(f"report: {out / REPORT / 'report.md'}")
     _say(f"{time.perf_counter() - start:.1f} s")
     return _exit_code(result)
-
-
-Value = TypeVar("Value")
-
-
-def _started(call: Callable[[], Value]) -> Callable[[], Value]:
-    """``call`` started in a forked process, and a function that waits for its value (raising
-    what it raised; called again, it returns the same). Where the platform cannot fork,
-    ``call`` runs when its value is first asked for."""
-    done: list[tuple[bool, object]] = []
-    if "fork" not in multiprocessing.get_all_start_methods():
-
-        def run_here() -> Value:
-            if not done:
-                done.append((True, call()))
-            return done[0][1]  # type: ignore[return-value]
-
-        return run_here
-    context = multiprocessing.get_context("fork")
-    receive, send = context.Pipe(duplex=False)
-
-    def child() -> None:
-        try:
-            send.send((True, call()))
-        except BaseException as error:  # handed to the parent, which raises it
-            send.send((False, error))
-
-    process = context.Process(target=child, daemon=True)
-    process.start()
-    send.close()
-
-    def wait() -> Value:
-        if not done:
-            try:
-                done.append(receive.recv())
-            except EOFError:
-                done.append((False, RuntimeError(f"the process making the recording ended "
-                                                 f"with code {process.exitcode}")))  # fmt: skip
-            finally:
-                process.join()
-        succeeded, value = done[0]
-        if not succeeded:
-            raise value  # type: ignore[misc]
-        return value  # type: ignore[return-value]
-
-    return wait
 
 
 Recorded = tuple[Path | None, Path | None, str]

@@ -223,9 +223,10 @@ def test_findings_come_from_budgets_groups_and_baselines(suite: SuiteResult) -> 
     # MuJoCo's trajectories hardly move with mu: no wheel slips (J / r^2 = 80 kg per wheel keeps
     # the traction needed near 1 N, far below mu N >= 12 N)
     assert spread < 1e-6
-    # a baseline's sentence says what changed
+    # a baseline's sentence says what changed, and only that: the baseline leaves MuJoCo's
+    # options at their defaults (planar, two casters), which the variant writes out
     (free,) = [s for s in sentences if s.startswith("free_one_caster_10_15 against its baseline")]
-    assert "mujoco.variant default -> free" in free and "mujoco.casters default -> 1" in free
+    assert "(mujoco.casters 2 -> 1; mujoco.variant planar -> free)" in free
 
 
 def test_a_twin_changed_behind_the_budgets_back_leaves_it_open(

@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Hashable, Iterator
+from collections.abc import Hashable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
 
@@ -400,6 +400,41 @@ def _predicted_final_position(scenario: Scenario, model: ContactModel) -> Array:
         path = predicted_path(scenario, model)
         _PREDICTIONS[key] = path.final_position_m if path.converged else np.full(2, np.nan)
     return _PREDICTIONS[key]
+
+
+def budget_groups(scenarios: Sequence[Scenario]) -> list[list[Scenario]]:
+    """``scenarios`` in groups whose budgets share reference runs (the same physics: their
+    stages after the first coincide whatever the reference's configured law), the groups
+    likely to cost most first (stages x simulated time, a free twin's four times, whose stages
+    solve the normal dynamics and their symbolic work): for ``prepare_budget`` on several
+    processes, each taking the next group as it is free."""
+    groups: dict[Hashable, list[Scenario]] = {}
+    for scenario in scenarios:
+        groups.setdefault(_key(scenario, None), []).append(scenario)
+
+    def cost(group: list[Scenario]) -> float:
+        return sum(len(budget_stages(s)) * s.duration_s * (4.0 if twin_support(s) else 1.0)
+                   for s in group)  # fmt: skip
+
+    return sorted(groups.values(), key=cost, reverse=True)
+
+
+Prepared = tuple[dict[Hashable, Trajectory], dict[Hashable, Array]]
+"""What ``prepare_budget`` computed in a process: its reference runs and predictions."""
+
+
+def prepared() -> Prepared:
+    """The reference runs and predictions this process holds (``prepare_budget``), for another
+    process to ``adopt``."""
+    return dict(_RUNS), dict(_PREDICTIONS)
+
+
+def adopt(found: Prepared) -> None:
+    """Keep runs and predictions another process prepared (``prepared``) as if prepared here:
+    the same numbers, as each is a function of its key alone."""
+    runs, predictions = found
+    _RUNS.update(runs)
+    _PREDICTIONS.update(predictions)
 
 
 def clear_caches() -> None:

@@ -460,6 +460,20 @@ def _into_cache(drawings: Sequence[Drawing], cache: ResultCache | None) -> None:
             cache.write(FIGURE, key, Path(drawing[1][-1]).read_bytes())  # type: ignore[union-attr, arg-type]
 
 
+def _figures(
+    drawings: Sequence[Drawing],
+    workers: int | None,
+    screenshot: Path | Callable[[], Path | None] | None,
+    cache: ResultCache | None,
+) -> Path | None:
+    """Every figure, copied from the cache or drawn (and kept in it), a callable ``screenshot``
+    made meanwhile (``draw_all``); returns what it made."""
+    missing = _from_cache(drawings, cache)
+    made = draw_all(missing, workers, aside=screenshot if callable(screenshot) else None)
+    _into_cache(missing, cache)
+    return made
+
+
 _FORKED_DRAWINGS: list[Drawing] = []
 """The drawings of the ``draw_all`` call in progress: forked workers inherit the list and are
 sent only indices into it (the figures' data is never pickled)."""
@@ -609,9 +623,7 @@ def write_report(
             figures[item.scenario.name] = f"{FIGURES}/scenario_{item.scenario.name}.png"
             drawings.append(("plot_scenario", (item, built / figures[item.scenario.name])))
         paper = _paper_figures(result, built, drawings)
-        missing = _from_cache(drawings, cache)
-        made = draw_all(missing, workers, aside=screenshot if callable(screenshot) else None)
-        _into_cache(missing, cache)
+        made = _figures(drawings, workers, screenshot, cache)
         if made is not None:
             shot = (made.suffix, made.read_bytes())
         shot_link = None
@@ -622,13 +634,7 @@ def write_report(
         if bundle is not None:
             link = os.path.relpath(Path(bundle).resolve() / "results.json", out_dir.resolve())
         write_bytes_atomically(built / "results.csv", _csv(result))
-        markdown = _markdown(
-            result,
-            findings=findings,
-            screenshot=shot_link,
-            paper=paper,
-            figures=figures,
-            bundle_link=link,
-        )
+        markdown = _markdown(result, findings=findings, screenshot=shot_link, paper=paper,
+                             figures=figures, bundle_link=link)  # fmt: skip
         write_bytes_atomically(built / "report.md", markdown.encode())
     return out_dir / "report.md"

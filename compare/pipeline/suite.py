@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing
+import os
 import platform
 import subprocess
 import time
@@ -24,7 +26,15 @@ from concurrent.futures import ThreadPoolExecutor
 from importlib import metadata
 from pathlib import Path
 
-from ddxval.compare.analysis.budget import Budget, compute_budget, prepare_budget
+from ddxval.compare.analysis.budget import (
+    Budget,
+    Prepared,
+    adopt,
+    budget_groups,
+    compute_budget,
+    prepare_budget,
+    prepared,
+)
 from ddxval.compare.pipeline.cache import ResultCache, scenario_keys
 from ddxval.compare.pipeline.metrics import METRICS, divergence
 from ddxval.compare.pipeline.results import (
@@ -41,6 +51,7 @@ from ddxval.compare.pipeline.results import (
 )
 from ddxval.compare.simulators import REFERENCE, TWIN, provenance, registered
 from ddxval.explanation import Explanation
+from ddxval.forking import can_fork, start_forked
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory
@@ -152,13 +163,15 @@ def _simulate_all(
     The simulators run side by side, one thread each (speed only; each one's numbers are those
     it gives alone): the reference's solves hold the GIL on one core while MuJoCo's rollouts
     release it, so the twin's rollout threads take what the reference leaves. With
-    ``budgets``, the budgets' own reference runs are computed ahead on the first free thread.
+    ``budgets``, the budgets' own reference runs are computed ahead, in forked processes
+    (``_prepare_forked``) or, where this process cannot fork, on the first free thread.
     """
     runs: dict[str, list[Run]] = {}
+    budgeted = [s for s in scenarios if s.budget] if budgets else []
+    forked = _prepare_forked(budgeted)  # before any thread starts: forks only then
     with ThreadPoolExecutor(len(chosen)) as pool:
         timed = [pool.submit(_timed_simulate, s, scenarios, uncertainty) for s in chosen]
-        if budgets:
-            budgeted = [s for s in scenarios if s.budget]
+        if budgeted and forked is None:
             pool.submit(lambda: [prepare_budget(s) for s in budgeted])
         for simulator, future in zip(chosen, timed, strict=True):
             runs[simulator.name], seconds = future.result()
@@ -169,7 +182,42 @@ def _simulate_all(
                 + f" in {seconds:.1f} s"
                 + (f", {failed} failed" if failed else "")
             )
+    if forked is not None:
+        forked()
     return runs
+
+
+def _prepare_forked(budgeted: Sequence[Scenario]) -> Callable[[], None] | None:
+    """The budgets' own reference runs and predictions (``prepare_budget``) started in forked
+    processes, one per core, each taking the next group of scenarios that share runs
+    (``budget_groups``) as it is free; and a function that waits for them and adopts what they
+    computed. None where this process cannot fork (then a thread of it prepares them). Speed
+    only: the budgets' solves hold the GIL, which the reference's solves and MuJoCo's readouts
+    need too; in processes of their own the three share both cores."""
+    if not budgeted or not can_fork():
+        return None
+    groups = budget_groups(budgeted)
+    context = multiprocessing.get_context("fork")
+    taken = context.Value("i", 0)
+
+    def prepare_groups() -> Prepared:
+        while True:
+            with taken.get_lock():
+                index = taken.value
+                taken.value += 1
+            if index >= len(groups):
+                return prepared()
+            for scenario in groups[index]:
+                prepare_budget(scenario)
+
+    workers = min(len(groups), os.cpu_count() or 1)
+    waits = [start_forked(prepare_groups, "budgets' reference runs") for _ in range(workers)]
+
+    def adopt_all() -> None:
+        for wait in waits:
+            adopt(wait())
+
+    return adopt_all
 
 
 def _timed_simulate(

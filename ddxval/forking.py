@@ -1,0 +1,72 @@
+"""Work started in a forked process while this one goes on: for work that holds the GIL (or
+would wait for it), so that it runs on another core beside this process's own.
+
+``start_forked(call)`` forks a process that runs ``call`` and sends its value back (pickled
+through a pipe), and returns a function that waits for that value. The child sees this
+process's memory as it was at the fork, so ``call`` and what it reads are never pickled, only
+its value. Fork only where no other thread runs (``can_fork``): a thread that holds a lock at
+the fork leaves it held forever in the child. Where the platform cannot fork, ``call`` runs in
+this process when its value is first asked for.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+import threading
+from collections.abc import Callable
+from typing import TypeVar
+
+Value = TypeVar("Value")
+
+
+def can_fork() -> bool:
+    """Whether this process can fork safely: the platform forks, and only this thread runs."""
+    return ("fork" in multiprocessing.get_all_start_methods()
+            and threading.active_count() == 1)  # fmt: skip
+
+
+def start_forked(call: Callable[[], Value], what: str = "work") -> Callable[[], Value]:
+    """``call`` started in a forked process (module docstring), and a function that waits for
+    its value, raising what it raised (called again, it answers the same). The child ignores
+    Ctrl-C: this process handles it, and the child, a daemon, ends with it. ``what`` names the
+    work in the error raised if the child dies without an answer."""
+    done: list[tuple[bool, object]] = []
+    if not can_fork():
+
+        def run_here() -> Value:
+            if not done:
+                done.append((True, call()))
+            return done[0][1]  # type: ignore[return-value]
+
+        return run_here
+    context = multiprocessing.get_context("fork")
+    receive, send = context.Pipe(duplex=False)
+
+    def child() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            send.send((True, call()))
+        except BaseException as error:  # handed to the parent, which raises it
+            send.send((False, error))
+
+    process = context.Process(target=child, daemon=True)
+    process.start()
+    send.close()
+
+    def wait() -> Value:
+        if not done:
+            try:
+                done.append(receive.recv())
+            except EOFError:
+                why = RuntimeError(f"the process doing the {what} ended with code "
+                                   f"{process.exitcode} before it answered")  # fmt: skip
+                done.append((False, why))
+            finally:
+                process.join()
+        succeeded, value = done[0]
+        if not succeeded:
+            raise value  # type: ignore[misc]
+        return value  # type: ignore[return-value]
+
+    return wait
