@@ -5,7 +5,7 @@ recording and sweeps.
 
 Its parts from the bottom up, each with what it may import besides itself and the shared
 vocabulary of ``ddxval`` (parameters, scenario, simulator, trajectory, voltage, soft_contact,
-errors, files); ``reference`` and ``mjcf`` are the built-in simulators, ``ddxval.reference``
+errors, files, forking); ``reference`` and ``mjcf`` are the built-in simulators, ``ddxval.reference``
 and ``ddxval.mjcf``:
 
 =============== ================================================ ===============================

@@ -6,8 +6,9 @@ One ``SuiteResult`` holds a ``ScenarioResult`` per scenario; each has one ``Run`
 (with three or more simulators: whether the others agree with each other where they differ
 from the reference), and the scenario's error budget if it asked for one, with the other
 simulators' own explanations of their divergence (``ddxval.explanation``). ``Check`` records
-are added by the check stage (``checks``). Everything here is plain data: ``bundle`` writes
-it to disk and reads it back.
+are added by the check stage (``checks``). A scenario whose results came from the result cache
+says so (``ScenarioResult.reused``: which run computed them, and when). Everything here is plain
+data: ``bundle`` writes it to disk and reads it back.
 """
 
 from __future__ import annotations
