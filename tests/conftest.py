@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, settings
 from threadpoolctl import threadpool_limits
 
 from ddxval.compare.analysis.budget import Budget, BudgetStep, clear_caches
+from ddxval.compare.pipeline.cache import DIRECTORY_VARIABLE, SIZE_VARIABLE
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import Check, Comparison, Run, ScenarioResult, SuiteResult
 from ddxval.compare.simulators import (
@@ -108,6 +109,27 @@ def process_state(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
         if "matplotlib.pyplot" in sys.modules:
             sys.modules["matplotlib.pyplot"].close("all")
         clear_caches()
+
+
+@pytest.fixture(autouse=True, scope="session")
+def session_result_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """The result cache of fixtures wider than a test (they are set up before any test's
+    own): a temporary directory, never the user's cache."""
+    directory = tmp_path_factory.mktemp("session-cache")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv(DIRECTORY_VARIABLE, str(directory))
+        patch.delenv(SIZE_VARIABLE, raising=False)
+        yield directory
+
+
+@pytest.fixture(autouse=True)
+def own_result_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Every test's result cache is its own, empty, under its tmp_path (the commands it runs,
+    in this process or in processes it starts, inherit it): no test reads or writes the
+    user's cache, and none sees another test's entries."""
+    directory = tmp_path / "ddxval-cache"
+    monkeypatch.setenv(DIRECTORY_VARIABLE, str(directory))
+    return directory
 
 
 def circle_trajectory(

@@ -265,8 +265,14 @@ def _record_mask(path: Path) -> None:
     path.write_text(str(_mask_blocks_sigint()))
 
 
-def test_the_reports_drawing_processes_never_see_a_ctrl_c(tmp_path: Path) -> None:
+def test_the_reports_drawing_processes_never_see_a_ctrl_c(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A drawing names a function of the plots module; the forked workers inherit this one.
+    from ddxval.compare.outputs import plots
+
+    monkeypatch.setattr(plots, "record_mask", _record_mask, raising=False)
     paths = [tmp_path / f"{i}.txt" for i in range(3)]
-    draw_all([(_record_mask, (path,)) for path in paths], workers=2)
+    draw_all([("record_mask", (path,)) for path in paths], workers=2)
     assert [path.read_text() for path in paths] == ["True"] * 3
     assert not _mask_blocks_sigint()

@@ -14,28 +14,37 @@ Layout of ``out_dir``:
   (every number of the run, with the rest, is in the bundle's ``results.json``);
 - ``figures/``: ``scenario_<name>.png`` per scenario (its budget's waterfall included),
   ``paper_fig4.png`` ... for the scenarios that declare ``paper_figures``, and the screenshot.
+
+With a result cache, a figure drawn before from the same results is copied from it instead of
+drawn again (``figure_key``: the content hashes of the results it shows, the scenarios' names
+and descriptions, the simulators' styles, the source that draws it, matplotlib's version and
+the fonts); the report says which scenarios' results came from the cache, and from which run.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import io
+import json
 import math
 import multiprocessing
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from importlib import metadata
 from pathlib import Path
 from typing import TypeVar
 
 from ddxval.compare.analysis.budget import PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
-from ddxval.compare.outputs import plots
 from ddxval.compare.outputs.findings import STANDS_APART_RATIO, triangles
 from ddxval.compare.outputs.formatting import format_length
-from ddxval.compare.outputs.styles import style
+from ddxval.compare.outputs.styles import curves, style
 from ddxval.compare.outputs.tables import budget_table, explanation_tables, markdown_table
+from ddxval.compare.pipeline.cache import FIGURE, ResultCache
 from ddxval.compare.pipeline.checks import KINDS, coverage_line
+from ddxval.compare.pipeline.content_hash import source_digest
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import (
     BUNDLE_ID,
@@ -59,8 +68,9 @@ HEADLINE_METRICS = ("position_error_final_m", "drift_per_path_length", "frechet_
 CSV_COLUMNS = ("scenario", "simulator", "metric", "value", "reference_uncertainty",
                "simulator_uncertainty", "unit", "verdict")  # fmt: skip
 FIGURES = "figures"
-Drawing = tuple[Callable[..., Path], tuple[object, ...]]
-"""A figure to draw: a ``plots`` function and its arguments (the path last)."""
+Drawing = tuple[str, tuple[object, ...]]
+"""A figure to draw: the name of a ``plots`` function and its arguments (the path last);
+``plots`` (and matplotlib, a second to load) is loaded only where a figure is drawn."""
 Aside = TypeVar("Aside")
 """The value of the work ``draw_all`` runs beside the drawing."""
 
@@ -94,6 +104,22 @@ def _checks_of(result: SuiteResult, name: str) -> list[Check]:
 def _status(result: SuiteResult, item: ScenarioResult) -> str:
     failed = [c for c in _checks_of(result, item.scenario.name) if not c.passed]
     return f"FAIL ({len(failed)})" if failed or item.failures else "pass"
+
+
+def _computed_section(result: SuiteResult) -> list[str]:
+    """Which scenarios this run computed, and which it read back from the result cache."""
+    reused = result.reused
+    total = len(result.scenarios)
+    if not reused:
+        return [f"Computed by this run: all {total} scenarios.", ""]
+    lines = [f"Computed by this run: {total - len(reused)} of {total} scenarios. Read back from "
+             f"the result cache ({len(reused)}), as earlier runs computed them with the same "
+             "content hash (scenario, options, simulators, package versions and source):",
+             ""]  # fmt: skip
+    for item in reused:
+        lines.append(f"- [`{item.scenario.name}`](#{_anchor(item.scenario.name)}): computed by "
+                     f"{item.reused.computed_by} at {item.reused.computed_at}")  # type: ignore[union-attr]  # fmt: skip
+    return [*lines, ""]
 
 
 def _run_section(result: SuiteResult) -> list[str]:
@@ -332,6 +358,8 @@ def _scenario_section(result: SuiteResult, item: ScenarioResult, figure: str) ->
     s = item.scenario
     lines = [f"### Scenario `{s.name}`", "", s.description or "(no description)", "",
              f"![{s.name}: every simulator, errors and budget]({figure})", ""]  # fmt: skip
+    if item.reused is not None:
+        lines += [f"Results {item.reused} (not simulated by this run).", ""]
     if item.failures:
         lines += ["Simulations that failed:", "", *(f"- {f}" for f in item.failures), ""]
     failed = [c for c in _checks_of(result, s.name) if not c.passed]
@@ -371,18 +399,84 @@ def _paper_figures(
             for number in item.scenario.paper_figures:
                 by_figure.setdefault(number, []).append(item)
     drawn = []
-    for number, draw in ((4, plots.plot_paper_fig4), (5, plots.plot_paper_fig5)):
+    for number, draw in ((4, "plot_paper_fig4"), (5, "plot_paper_fig5")):
         for item in by_figure.get(number, [])[:1]:
             path = f"{FIGURES}/paper_fig{number}.png"
             drawings.append((draw, (item, directory / path)))
             drawn.append((path, f"Fig. {number}, scenario `{item.scenario.name}`."))
     if by_figure.get(6):
         path = f"{FIGURES}/paper_fig6.png"
-        drawings.append((plots.plot_paper_fig6, (by_figure[6], directory / path)))
+        drawings.append(("plot_paper_fig6", (by_figure[6], directory / path)))
         names = ", ".join(f"`{i.scenario.name}`" for i in by_figure[6])
         caption = f"Fig. 6 (friction coefficients), scenarios {names}: colour is mu, line style "
         drawn.append((path, caption + "the simulator."))
     return drawn
+
+
+def figure_key(drawing: Drawing) -> str:
+    """The content hash of what a figure draws: its function, the content hashes of the
+    results it shows (a scenario's, or every scenario of a paper figure), their names and
+    descriptions, the simulators' styles, the source that draws it (``content_hash``'s
+    presentation digest), matplotlib's version and, where a name or description is not
+    ASCII, the fonts that may draw it (``ddxval.fonts``: DejaVu Sans draws the rest); "" if a
+    result shown has no content hash (then it is drawn each time)."""
+    name, arguments = drawing
+    shown = arguments[0]
+    items: list[ScenarioResult] = list(shown) if isinstance(shown, list | tuple) else [shown]  # type: ignore[arg-type]
+    if not all(item.content_hash for item in items):
+        return ""
+    texts = [[i.content_hash, i.scenario.name, i.scenario.description] for i in items]
+    names = sorted({robot for item in items for robot, _ in curves(item)})
+    document: dict[str, object] = {
+        "figure": name,
+        "results": texts,
+        "styles": {robot: dataclasses.astuple(style(robot)) for robot in names},
+        "source": source_digest(presentation=True),
+        "matplotlib": metadata.version("matplotlib"),
+    }
+    if not all(text.isascii() for entry in texts for text in entry):
+        from ddxval import fonts
+
+        document["fonts"] = fonts.families()
+    text = json.dumps(document, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _from_cache(drawings: Sequence[Drawing], cache: ResultCache | None) -> list[Drawing]:
+    """Write each figure the cache holds (its PNG copied); the drawings still to draw."""
+    if cache is None:
+        return list(drawings)
+    missing = []
+    for drawing in drawings:
+        key = figure_key(drawing)
+        data = cache.read(FIGURE, key) if key else None
+        if data is None:
+            missing.append(drawing)
+        else:
+            write_bytes_atomically(drawing[1][-1], data)  # type: ignore[arg-type]
+    return missing
+
+
+def _into_cache(drawings: Sequence[Drawing], cache: ResultCache | None) -> None:
+    """Keep each figure drawn in the cache (those whose results have a content hash)."""
+    for drawing in drawings if cache is not None else ():
+        key = figure_key(drawing)
+        if key:
+            cache.write(FIGURE, key, Path(drawing[1][-1]).read_bytes())  # type: ignore[union-attr, arg-type]
+
+
+def _figures(
+    drawings: Sequence[Drawing],
+    workers: int | None,
+    screenshot: Path | Callable[[], Path | None] | None,
+    cache: ResultCache | None,
+) -> Path | None:
+    """Every figure, copied from the cache or drawn (and kept in it), a callable ``screenshot``
+    made meanwhile (``draw_all``); returns what it made."""
+    missing = _from_cache(drawings, cache)
+    made = draw_all(missing, workers, aside=screenshot if callable(screenshot) else None)
+    _into_cache(missing, cache)
+    return made
 
 
 _FORKED_DRAWINGS: list[Drawing] = []
@@ -390,9 +484,15 @@ _FORKED_DRAWINGS: list[Drawing] = []
 sent only indices into it (the figures' data is never pickled)."""
 
 
+def _draw(drawing: Drawing) -> None:
+    from ddxval.compare.outputs import plots
+
+    name, arguments = drawing
+    getattr(plots, name)(*arguments)
+
+
 def _draw_forked(index: int) -> None:
-    draw, arguments = _FORKED_DRAWINGS[index]
-    draw(*arguments)
+    _draw(_FORKED_DRAWINGS[index])
 
 
 def draw_all(
@@ -415,8 +515,8 @@ def draw_all(
     workers = min(len(drawings), workers or os.cpu_count() or 1)
     if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
         value = aside() if aside is not None else None
-        for draw, arguments in drawings:
-            draw(*arguments)
+        for drawing in drawings:
+            _draw(drawing)
         return value
     _FORKED_DRAWINGS[:] = drawings  # before the pool forks its workers, at the first submit
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
@@ -461,6 +561,7 @@ def _markdown(
         "",
         f"Checked: {coverage_line(result)}.",
         "",
+        *_computed_section(result),
     ]
     lines += _run_section(result)
     lines += _parameters_section(result)
@@ -495,6 +596,7 @@ def write_report(
     screenshot: Path | Callable[[], Path | None] | None = None,
     bundle: Path | None = None,
     workers: int | None = None,
+    cache: ResultCache | None = None,
 ) -> Path:
     """Write the report into ``out_dir`` (replacing any earlier one) and return its report.md.
 
@@ -507,6 +609,8 @@ def write_report(
             (``draw_all``'s ``aside``: the viewer renders in a process of its own).
         bundle: the results bundle the run was written to, linked from the report.
         workers: processes drawing the figures (``draw_all``; default: one per core).
+        cache: the result cache: figures it holds are copied, not drawn, and those drawn are
+            kept in it (module docstring).
     """
     if not result.scenarios:
         raise ValueError("write_report needs at least one scenario")
@@ -524,9 +628,9 @@ def write_report(
         drawings: list[Drawing] = []
         for item in result.scenarios:
             figures[item.scenario.name] = f"{FIGURES}/scenario_{item.scenario.name}.png"
-            drawings.append((plots.plot_scenario, (item, built / figures[item.scenario.name])))
+            drawings.append(("plot_scenario", (item, built / figures[item.scenario.name])))
         paper = _paper_figures(result, built, drawings)
-        made = draw_all(drawings, workers, aside=screenshot if callable(screenshot) else None)
+        made = _figures(drawings, workers, screenshot, cache)
         if made is not None:
             shot = (made.suffix, made.read_bytes())
         shot_link = None
@@ -537,13 +641,7 @@ def write_report(
         if bundle is not None:
             link = os.path.relpath(Path(bundle).resolve() / "results.json", out_dir.resolve())
         write_bytes_atomically(built / "results.csv", _csv(result))
-        markdown = _markdown(
-            result,
-            findings=findings,
-            screenshot=shot_link,
-            paper=paper,
-            figures=figures,
-            bundle_link=link,
-        )
+        markdown = _markdown(result, findings=findings, screenshot=shot_link, paper=paper,
+                             figures=figures, bundle_link=link)  # fmt: skip
         write_bytes_atomically(built / "report.md", markdown.encode())
     return out_dir / "report.md"

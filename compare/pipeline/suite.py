@@ -8,13 +8,16 @@ that ask, the twin's (``ddxval.compare.analysis.budget``) and any other simulato
 (or a bundle of it on disk, ``ddxval.compare.pipeline.bundle``).
 
 Scenarios that differ only in what a simulator does not read (another simulator's options,
-their names) are simulated by it once (``Simulator.run_key``).
+their names) are simulated by it once (``Simulator.run_key``). With a result cache
+(``ddxval.compare.pipeline.cache``), a scenario it holds is read back and not simulated at all.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing
+import os
 import platform
 import subprocess
 import time
@@ -23,11 +26,22 @@ from concurrent.futures import ThreadPoolExecutor
 from importlib import metadata
 from pathlib import Path
 
-from ddxval.compare.analysis.budget import Budget, compute_budget, prepare_budget
-from ddxval.compare.pipeline.metrics import divergence
+from ddxval.compare.analysis.budget import (
+    Budget,
+    Prepared,
+    adopt,
+    budget_groups,
+    compute_budget,
+    prepare_budget,
+    prepared,
+)
+from ddxval.compare.pipeline.cache import ResultCache, scenario_keys
+from ddxval.compare.pipeline.metrics import METRICS, divergence
 from ddxval.compare.pipeline.results import (
     BUDGETS_INFO,
     BUDGETS_SKIPPED,
+    CACHE_INFO,
+    CACHE_OFF,
     Comparison,
     PairComparison,
     Run,
@@ -37,6 +51,7 @@ from ddxval.compare.pipeline.results import (
 )
 from ddxval.compare.simulators import REFERENCE, TWIN, provenance, registered
 from ddxval.explanation import Explanation
+from ddxval.forking import can_fork, start_forked
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator
 from ddxval.trajectory import Trajectory
@@ -148,13 +163,15 @@ def _simulate_all(
     The simulators run side by side, one thread each (speed only; each one's numbers are those
     it gives alone): the reference's solves hold the GIL on one core while MuJoCo's rollouts
     release it, so the twin's rollout threads take what the reference leaves. With
-    ``budgets``, the budgets' own reference runs are computed ahead on the first free thread.
+    ``budgets``, the budgets' own reference runs are computed ahead, in forked processes
+    (``_prepare_forked``) or, where this process cannot fork, on the first free thread.
     """
     runs: dict[str, list[Run]] = {}
+    budgeted = [s for s in scenarios if s.budget] if budgets else []
+    forked = _prepare_forked(budgeted)  # before any thread starts: forks only then
     with ThreadPoolExecutor(len(chosen)) as pool:
         timed = [pool.submit(_timed_simulate, s, scenarios, uncertainty) for s in chosen]
-        if budgets:
-            budgeted = [s for s in scenarios if s.budget]
+        if budgeted and forked is None:
             pool.submit(lambda: [prepare_budget(s) for s in budgeted])
         for simulator, future in zip(chosen, timed, strict=True):
             runs[simulator.name], seconds = future.result()
@@ -165,7 +182,42 @@ def _simulate_all(
                 + f" in {seconds:.1f} s"
                 + (f", {failed} failed" if failed else "")
             )
+    if forked is not None:
+        forked()
     return runs
+
+
+def _prepare_forked(budgeted: Sequence[Scenario]) -> Callable[[], None] | None:
+    """The budgets' own reference runs and predictions (``prepare_budget``) started in forked
+    processes, one per core, each taking the next group of scenarios that share runs
+    (``budget_groups``) as it is free; and a function that waits for them and adopts what they
+    computed. None where this process cannot fork (then a thread of it prepares them). Speed
+    only: the budgets' solves hold the GIL, which the reference's solves and MuJoCo's readouts
+    need too; in processes of their own the three share both cores."""
+    if not budgeted or not can_fork():
+        return None
+    groups = budget_groups(budgeted)
+    context = multiprocessing.get_context("fork")
+    taken = context.Value("i", 0)
+
+    def prepare_groups() -> Prepared:
+        while True:
+            with taken.get_lock():
+                index = taken.value
+                taken.value += 1
+            if index >= len(groups):
+                return prepared()
+            for scenario in groups[index]:
+                prepare_budget(scenario)
+
+    workers = min(len(groups), os.cpu_count() or 1)
+    waits = [start_forked(prepare_groups, "budgets' reference runs") for _ in range(workers)]
+
+    def adopt_all() -> None:
+        for wait in waits:
+            adopt(wait())
+
+    return adopt_all
 
 
 def _timed_simulate(
@@ -249,17 +301,22 @@ def run_suite(
     budgets: bool = True,
     metrics: Collection[str] | None = None,
     progress: Progress | None = None,
+    cache: ResultCache | None = None,
 ) -> SuiteResult:
     """Simulate, measure and explain ``scenarios`` on ``simulators`` (default: all registered).
 
     Args:
         scenarios: distinct names.
-        simulators: must include the reference (``ddxval.compare.simulators.REFERENCE``).
+        simulators: must include the reference (``ddxval.compare.simulators.REFERENCE``); with
+            a ``cache``, registered ones (their provenance enters each result's key).
         uncertainty: also estimate each simulator's numerical uncertainty (needed by budgets).
         budgets: compute the error budgets of scenarios with a ``budget`` role.
         metrics: the ``metrics.METRICS`` keys of the comparisons (default: all); the
             others are left out of them, not computed (the Frechet distances cost 0.1 s a pair).
         progress: called with one line per stage and per scenario.
+        cache: the result cache: each scenario found in it (by its content hash) is read
+            back instead of simulated (``ScenarioResult.reused`` says so), and each one
+            computed is kept in it (``ddxval.compare.pipeline.cache``).
     """
     say = progress or (lambda _line: None)
     chosen = list(simulators) if simulators is not None else list(registered().values())
@@ -268,25 +325,85 @@ def run_suite(
     if REFERENCE not in names:
         raise ValueError(f"the simulators must include the reference {REFERENCE!r}, got {names}")
     started = time.perf_counter()
-    runs = _simulate_all(chosen, scenarios, uncertainty, budgets and uncertainty, say)
+    budgets = budgets and uncertainty
+    keys, reused = _cached(scenarios, names, uncertainty, budgets, metrics, cache, say)
+    fresh = {index: at for at, index in
+             enumerate(i for i in range(len(scenarios)) if i not in reused)}  # fmt: skip
+    to_run = [scenarios[index] for index in fresh]
+    runs = _simulate_all(chosen, to_run, uncertainty, budgets, say) if to_run else {}
     results = []
     for index, scenario in enumerate(scenarios):
-        by_simulator = {name: runs[name][index] for name in names}
-        comparisons, pairs = compare_runs(scenario, by_simulator, metrics)
-        budget = _budget(scenario, by_simulator) if budgets else None
-        explained = _explanations(scenario, by_simulator, by_name) if budgets else {}
-        results.append(ScenarioResult(scenario, REFERENCE, by_simulator, comparisons, budget,
-                                      pairs, explained))  # fmt: skip
+        if index in reused:
+            results.append(reused[index])
+        else:
+            by_simulator = {name: runs[name][fresh[index]] for name in names}
+            results.append(_measured(scenario, by_simulator, by_name, metrics, budgets,
+                                     keys[index]))  # fmt: skip
+            if cache is not None:
+                cache.store(results[-1], names)
         say(_progress_line(index, len(scenarios), results[-1]))
     info = run_info(names) | {
         "simulation wall time (s)": f"{time.perf_counter() - started:.1f}",
         BUDGETS_INFO: "computed" if budgets else BUDGETS_SKIPPED,
-    }
+        CACHE_INFO: (f"{len(reused)} of {len(scenarios)} scenarios reused from {cache.directory}"
+                     if cache is not None else CACHE_OFF),
+    }  # fmt: skip
+    if cache is not None:
+        cache.evict()
+        _say_problems(cache, say)
     return SuiteResult(results, names, REFERENCE, info)
+
+
+def _measured(
+    scenario: Scenario,
+    runs: Mapping[str, Run],
+    simulators: Mapping[str, Simulator],
+    metrics: Collection[str] | None,
+    budgets: bool,
+    key: str,
+) -> ScenarioResult:
+    """One scenario's results from its runs: metrics, pairs, budget, explanations."""
+    comparisons, pairs = compare_runs(scenario, runs, metrics)
+    budget = _budget(scenario, runs) if budgets else None
+    explained = _explanations(scenario, runs, simulators) if budgets else {}
+    return ScenarioResult(scenario, REFERENCE, runs, comparisons, budget, pairs, explained, key)
+
+
+def _cached(
+    scenarios: Sequence[Scenario],
+    names: Sequence[str],
+    uncertainty: bool,
+    budgets: bool,
+    metrics: Collection[str] | None,
+    cache: ResultCache | None,
+    say: Progress,
+) -> tuple[list[str], dict[int, ScenarioResult]]:
+    """Each scenario's content hash ("" without a cache) and, by index, those the cache holds."""
+    if cache is None:
+        return [""] * len(scenarios), {}
+    unknown = [name for name in names if name not in registered()]
+    if unknown:
+        raise ValueError(f"a cached run needs registered simulators, not {unknown[0]!r}")
+    keys = scenario_keys(scenarios, metrics or METRICS, uncertainty, budgets, names)
+    reused = {}
+    for index, (scenario, key) in enumerate(zip(scenarios, keys, strict=True)):
+        found = cache.result(scenario, key)
+        if found is not None:
+            reused[index] = found
+    _say_problems(cache, say)
+    return keys, reused
+
+
+def _say_problems(cache: ResultCache, say: Progress) -> None:
+    for problem in cache.problems:
+        say(f"note: {problem}")
+    cache.problems.clear()
 
 
 def _progress_line(index: int, total: int, result: ScenarioResult) -> str:
     name = result.scenario.name
+    if result.reused is not None:
+        name += f" (from the cache, computed by {result.reused.computed_by})"
     if result.failures:
         return f"[{index + 1}/{total}] {name}: FAILED ({'; '.join(map(str, result.failures))})"
     parts = [f"{sim} {c.metrics['position_error_final_m'] * 1000:.3g} mm"
