@@ -20,7 +20,11 @@ The motors are one discrete ``LinearSystem`` with the plant's period dt: its sta
 currents, updated by the exact zero-order-hold solution of L di/dt = U - R i - k w over one step
 with U and w held, i+ = a i + (1 - a) (U - k w) / R, a = exp(-R dt / L); its output, the torques
 k i, drives the plant's actuation input; its inputs are the voltages (a ``TrajectorySource``)
-and the plant's state (for w). Everything steps in C++: no Python runs per step.
+and the plant's state (for w). Everything steps in C++: no Python runs per step. The plant's
+update is an unrestricted one (it samples its results for its output ports), which Drake's
+simulator applies before the discrete ones of the same time, so the w the motors hold is the
+one the plant's step just produced: the plant steps with the currents of the step's start and
+the motors with the wheel speeds of its end (``sap`` replicates both, and its tests show it).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Drake's discrete plant steps with a fixed dt: SAP solves for the velocities at the end of the
 step with the configuration-dependent terms at its start (first order), and the motors' current
-update sees the wheel speed of the step's start (first order again): an error C dt. Unlike
+update holds the wheel speed of the step's end over the step (first order again): an error C dt. Unlike
 MuJoCo's, Drake's solver adds an error that grows as dt shrinks: SAP stops iterating when the
 momentum residual falls below a fixed fraction of the momentum, and the step's own momentum
 change scales with dt, so near a steady state the robot freezes at an error of order S / dt

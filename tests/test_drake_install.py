@@ -14,9 +14,12 @@ PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
 
 
 def test_the_drake_extra_carries_a_python_marker() -> None:
+    # Drake and numba (which compiles the replica of its SAP step), both for Python >= 3.12
+    # only, so that the extra installs nothing on 3.11.
     project = tomllib.loads(PYPROJECT.read_text(encoding="utf-8"))["project"]
-    (requirement,) = project["optional-dependencies"]["drake"]
-    assert requirement.replace(" ", "") == "drake>=1.58;python_version>='3.12'"
+    drake, numba = project["optional-dependencies"]["drake"]
+    assert drake.replace(" ", "") == "drake>=1.58;python_version>='3.12'"
+    assert numba.replace(" ", "") == "numba>=0.61;python_version>='3.12'"
 
 
 def test_drake_is_loaded_on_request_not_declared_for_every_run() -> None:
