@@ -1,4 +1,4 @@
-"""The Drake twin's own error budget in the suite: ``turning`` chain as an ``Explanation``.
+"""The Drake twin's own error budget in the suite: the ``turning`` chain as an ``Explanation``.
 
 For a scenario the chain models (constant voltages, the reference on its ``coulomb`` law, as
 the reference's run says of itself in its ``info``: the plugin imports nothing of the reference;
@@ -8,23 +8,22 @@ G = Drake - reference, final (x, y)):
 
 1. ``reference's equations``: the suite's reference run -> the chain's own solve of the same
    equations (its tanh law, tight tolerances): the reference's solver error, near zero;
-2. ``creep``, ``rolling radius``, ``side-slip``, ``SAP tolerance``: the chain's steps
+2. ``creep``, ``rolling radius``, ``side-slip``: the chain's steps
    (``turning.turning_budget``), each an integration of the equations with one more of Drake's
-   laws or constants;
-3. ``Drake time step``: what separates Drake's run from the chain's end is Drake's time
-   stepping, e(h) = y_Drake(h) - y_chain(h) at its step h (the chain's SAP freeze taken at the
-   same h, so that the step-dependent solver error is the chain's, not e's), first order in h:
-   e(h) = e0 + C h + D h^2. From Drake's runs at dt, dt/2, dt/4 (its convergence runs, whose
-   final positions ``simulator.richardson`` keeps) and the chain at the same steps,
-   e0 = (8 e(dt/4) - 6 e(dt/2) + e(dt)) / 3 (Richardson with the orders 1 and 2, as the MuJoCo
-   twin's), and the step removes e(dt) - e0. Drake's own fit of y(h) = y0 + C h + S / h does not
-   serve here: on a straight run the freeze is not S / h from the start (it sets in at a time
-   that moves with h), and the fit puts 4.6 mm into C dt where the runs show 0.35 mm.
+   laws or constants, the last Drake's equations in continuous time;
+3. ``SAP's stopping``: the replica of Drake's run (``sap``) with Drake's stopping test minus
+   the replica with every step solved to round-off, both at Drake's dt: the straight run's
+   freeze, the turning run's leftover;
+4. ``Drake time step``: the replica solved to round-off at Drake's dt minus its dt -> 0 limit.
+   Its time-step error alone, e(h) = y_exact(h) - y_chain, is first order,
+   e(h) = e0 + C h + D h^2, so from the exact replicas at dt, dt/2, dt/4 (Drake's
+   ``convergence`` runs them and keeps their final positions)
+   e0 = (e(dt) - 6 e(dt/2) + 8 e(dt/4)) / 3, and the step removes e(dt) - e0.
 
-The residual is then e0, Drake's dt -> 0 difference from the chain, and its uncertainty the size
-of e0's second-order correction, |e0 - (2 e(dt/4) - e(dt/2))|, beside the reference's. On a
-turning run e(h) includes SAP's leftover, which no step models and which grows as h shrinks
-(``turning``'s docstring: it sets in near ``turning.leftover_onset_s``); ``left_out`` says so.
+The residual is then e0, the exact replica's dt -> 0 difference from the chain's continuous
+equations, plus whatever separates Drake's run from its replica (round-off, 1e-13 m on the
+built-in turns); its uncertainty is the size of e0's order-2 correction,
+|e0 - (2 e(dt/4) - e(dt/2))|, beside the reference's.
 """
 
 from __future__ import annotations
@@ -39,7 +38,7 @@ from ddxval.simulator import Convergence
 from ddxval.trajectory import Trajectory
 from ddxval.voltage import Constant
 from ddxval_drake.simulate import drake_options
-from ddxval_drake.turning import leftover_onset_s, turning_budget, turning_run
+from ddxval_drake.turning import turning_budget
 
 CAUSES = {
     "reference's equations": "the chain's own solve of the reference's equations (coulomb law, "
@@ -49,12 +48,15 @@ CAUSES = {
     "rolling radius": "Drake's contact point sits half-way into the point contact's sink: the "
     "wheel rolls on r - sink/2",
     "side-slip": "the chassis creeps sideways against Drake's lateral friction in the turn",
-    "SAP tolerance": "SAP returns the previous step's velocities once the step's momentum "
-    "change is within its relative tolerance: a straight run freezes at that speed",
-    "Drake time step": "Drake's time stepping at its dt: its run minus the chain's end, "
-    "extrapolated to dt -> 0 from dt, dt/2, dt/4",
+    "SAP's stopping": "SAP returns the first Newton iterate within its tolerance (1e-6 of the "
+    "momentum): the replica of Drake's step with that test minus the replica solved to "
+    "round-off, at Drake's dt",
+    "Drake time step": "Drake's time stepping at its dt: the replica solved to round-off minus "
+    "its limit extrapolated from dt, dt/2, dt/4",
 }
 """What each step aligns, in order."""
+EXACT_LEVELS = ("exact", "exact_dt2", "exact_dt4")
+"""The estimate's final positions of the exact replicas at dt, dt/2, dt/4 (``simulator``)."""
 
 
 def explains(scenario: Scenario, reference_info: Mapping[str, object]) -> bool:
@@ -67,6 +69,11 @@ def explains(scenario: Scenario, reference_info: Mapping[str, object]) -> bool:
     return constant and coulomb and isinstance(reference_info.get("slip_scale_m_s"), float)
 
 
+def _final(estimate: Convergence, label: str) -> np.ndarray:
+    return np.array([estimate.info[f"final_x_{label}_m"], estimate.info[f"final_y_{label}_m"]],
+                    dtype=float)  # fmt: skip
+
+
 def explain(
     scenario: Scenario,
     run: Trajectory,
@@ -75,51 +82,33 @@ def explain(
     reference_estimate: Convergence,
 ) -> Explanation | None:
     """Drake's divergence from the reference, step by step (module docstring); None where the
-    chain does not model the scenario or Drake's finer runs are not in ``estimate``."""
-    if not explains(scenario, reference.info) or "final_x_dt4_m" not in estimate.info:
+    chain does not model the scenario or the exact replicas are not in ``estimate``."""
+    if not explains(scenario, reference.info) or "final_x_exact_dt4_m" not in estimate.info:
         return None
     p, options = scenario.parameters, drake_options(scenario)
     slip_scale = float(reference.info["slip_scale_m_s"])  # type: ignore[arg-type]
     voltages = (scenario.left_voltage.voltage_V, scenario.right_voltage.voltage_V)  # type: ignore[attr-defined]
     chain = turning_budget(p, options, voltages, scenario.duration_s, slip_scale)
-    errors = [run.final_position_m - chain.drake.position_m]  # e(h) at h = dt, dt/2, dt/4
-    for factor in (2, 4):
-        finer = chain.models[-1].with_time_step(options.time_step_s / factor)
-        drake = np.array([estimate.info[f"final_x_dt{factor}_m"],
-                          estimate.info[f"final_y_dt{factor}_m"]], dtype=float)  # fmt: skip
-        errors.append(drake - turning_run(p, voltages, scenario.duration_s, finer).position_m)
-    limit = (8.0 * errors[2] - 6.0 * errors[1] + errors[0]) / 3.0
+    e1, e2, e4 = (_final(estimate, label) - chain.drake.position_m for label in EXACT_LEVELS)
+    limit = (e1 - 6.0 * e2 + 8.0 * e4) / 3.0
     shifts = [
         chain.reference.position_m - reference.final_position_m,
         chain.creep_m,
         chain.rolling_radius_m,
         chain.side_slip_m,
-        chain.sap_tolerance_m,
-        errors[0] - limit,
+        chain.sap_stopping_m,
+        e1 - limit,
     ]
     steps = tuple(ExplainedStep(name, CAUSES[name], (float(shift[0]), float(shift[1])))
                   for name, shift in zip(CAUSES, shifts, strict=True))  # fmt: skip
     gap = run.final_position_m - reference.final_position_m
-    extrapolation = float(np.linalg.norm(limit - (2.0 * errors[2] - errors[1])))
+    extrapolation = float(np.linalg.norm(limit - (2.0 * e4 - e2)))
     return Explanation(
         simulator=run.simulator,
-        method="the turning chain of ddxval_drake.turning, then Drake's time-step error "
-        "extrapolated from its runs at dt, dt/2, dt/4 beside the chain's",
+        method="the turning chain of ddxval_drake.turning, SAP's stopping from the replica of "
+        "Drake's step (ddxval_drake.sap), then Drake's time-step error extrapolated from the "
+        "replica solved to round-off at dt, dt/2, dt/4",
         divergence_m=(float(gap[0]), float(gap[1])),
         steps=steps,
         uncertainty_m=float(np.hypot(extrapolation, reference_estimate.uncertainty_m)),
-        left_out=_left_out(scenario, voltages),
-    )
-
-
-def _left_out(scenario: Scenario, voltages: tuple[float, float]) -> str:
-    """What a turning run's steps leave out, one line ("" on a straight run)."""
-    onset = leftover_onset_s(scenario.parameters, drake_options(scenario), voltages,
-                             scenario.duration_s)  # fmt: skip
-    if voltages[0] == voltages[1] or onset >= scenario.duration_s:
-        return ""
-    return (
-        "SAP's turning leftover (its Newton iterates stop anywhere below its tolerance, an error "
-        f"that grows as dt shrinks), predicted to set in at {onset:.3g} s of this "
-        f"{scenario.duration_s:g} s run"
     )

@@ -1,30 +1,35 @@
 """The Drake twin as a simulator of the suite, and its numerical uncertainty.
 
-Drake's discrete plant steps with a fixed dt: SAP solves for the velocities at the end of the
-step with the configuration-dependent terms at its start (first order), and the motors' current
-update holds the wheel speed of the step's end over the step (first order again): an error C dt. Unlike
-MuJoCo's, Drake's solver adds an error that grows as dt shrinks: SAP stops iterating when the
-momentum residual falls below a fixed fraction of the momentum, and the step's own momentum
-change scales with dt, so near a steady state the robot freezes at an error of order S / dt
-(``ddxval_drake.contact``, item 4). ``convergence`` runs each scenario again at dt/2 and dt/4 and
-eliminates both terms of y(h) = y0 + C h + S / h:
+Drake's run has two numerical errors. Its time stepping: SAP solves for the velocities at the
+end of the step with the configuration-dependent terms at its start, and the motors' current
+update holds the wheel speed of the step's end over the step: first order, C dt. And SAP's
+stopping test: each step is solved only until the momentum residual is within 1e-6 of the
+momentum, and what the iterate keeps acts like a force of order 1e-6 / dt (``turning``'s
+docstring): the straight run's freeze, the turning run's leftover, growing as dt shrinks.
 
-    y0 ~ -2 y(dt) + 5 y(dt/2) - 2 y(dt/4),
+``convergence`` measures both with the replica of Drake's step (``sap``, checked against
+Drake's own steps to round-off) instead of running Drake again: the replica with Drake's
+stopping test at dt (which must reproduce the run: how far it ends from it is part of the
+uncertainty), and the replica with every step solved to round-off at dt, dt/2 and dt/4, whose
+time-step error alone is C h + D h^2 + ...; the estimate is their Richardson extrapolation
+with orders 1 and 2,
 
-reporting the observed order log2(|y(dt) - y(dt/2)| / |y(dt/2) - y(dt/4)|) of the final
-position (1 for a pure first-order error, below 0 where the 1/h term dominates) and both fitted
-terms at dt, C dt = 2 (y(dt) - y(dt/2)) + 2 S / dt and S / dt = (y(dt) - 3 y(dt/2) + 2 y(dt/4)) / 3
-(``time_step_error_*_m``, ``solver_error_*_m``), and the final positions of the finer runs
-(``final_*_dt2_m``, ``final_*_dt4_m``, for ``ddxval_drake.explain``). Three runs fit three
-unknowns with nothing to spare, so the estimate's own uncertainty is taken as the smaller of
-the two fitted terms at the finest run, min(|C dt| / 4, 4 |S / dt|): an unmodelled term (dt^2,
-or the freeze not being exactly S / h) of that size would move the estimate by about as much.
-The estimate is the limit of Drake's equations with an exact solver; no run of Drake at any dt
-reaches it.
+    y0 = (y(dt) - 6 y(dt/2) + 8 y(dt/4)) / 3,
+
+the limit of Drake's equations solved exactly as dt -> 0, and its uncertainty the size of the
+order-2 term at the final position, |y0 - (2 y(dt/4) - y(dt/2))|, beside the replica's
+distance from the run. ``info`` keeps the replicas' final positions (``final_*_stopping_m``
+with Drake's test, ``final_*_exact_m``, ``final_*_exact_dt2_m``, ``final_*_exact_dt4_m``) for
+``ddxval_drake.explain``, the observed order, and SAP's stopping: its shift of the final
+position at dt (``sap_stopping_*_m``) and how the run's steps ended (``newton_steps_mean``,
+the share of steps SAP returned after a single Newton step, ``single_newton_step_share``,
+and after none, ``frozen_share``). The replica costs a few microseconds a step, a tenth of
+Drake's own cost, so the three exact runs cost less than one run of Drake.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
@@ -34,42 +39,61 @@ from ddxval.explanation import Explanation
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence, Failure, Simulator, observed_order
 from ddxval.trajectory import Trajectory, combine
+from ddxval_drake import sap
 from ddxval_drake.explain import explain
 from ddxval_drake.options import DrakeOptions
 from ddxval_drake.simulate import SIMULATOR as NAME
 from ddxval_drake.simulate import drake_options, simulate
 
-REFINEMENTS = (2, 4)
-"""The convergence runs use dt / 2 and dt / 4."""
-RICHARDSON_WEIGHTS = (-2.0, 5.0, -2.0)
-"""Weights of y(dt), y(dt/2), y(dt/4) that cancel the dt and 1/dt error terms (they sum to 1):
-the solution of y(h) = y0 + C h + S / h at h = dt, dt/2, dt/4 for y0."""
+REFINEMENTS = (1, 2, 4)
+"""The exact replicas run at dt, dt / 2 and dt / 4."""
+RICHARDSON_WEIGHTS = (1.0 / 3.0, -2.0, 8.0 / 3.0)
+"""Weights of y(dt), y(dt/2), y(dt/4) that cancel the dt and dt^2 error terms (they sum to 1)."""
 
 
-def richardson(coarse: Trajectory, middle: Trajectory, fine: Trajectory) -> Convergence:
-    """The exact-solver dt -> 0 estimate from runs at dt, dt/2, dt/4 (module docstring)."""
-    levels = (coarse, middle, fine)
+def estimate(scenario: Scenario, run: Trajectory) -> Convergence:
+    """The exact-solver dt -> 0 estimate of ``scenario`` and its uncertainty (module
+    docstring), ``run`` Drake's own run at its dt. Raises ``SimulationError`` if the replica's
+    solver fails."""
+    options = drake_options(scenario)
+    dt = options.time_step_s
+    try:
+        stopping = sap.replicate(scenario, options)
+        levels = []
+        for factor in REFINEMENTS:
+            finer = dataclasses.replace(options, time_step_s=dt / factor)
+            replica = sap.replicate(scenario, finer, sap.ROUND_OFF_TOLERANCE)
+            levels.append(sap.trajectory(scenario, finer, replica))
+    except RuntimeError as error:  # raised by the compiled solver
+        raise SimulationError(NAME, float("nan"), f"{scenario.name}: replica: {error}") from error
+    replica_run = sap.trajectory(scenario, options, stopping)
+    apart = float(np.max(np.hypot(replica_run.x - run.x, replica_run.y - run.y)))
     y1, y2, y4 = (level.final_position_m for level in levels)
-    solver = (y1 - 3.0 * y2 + 2.0 * y4) / 3.0
-    time_step = 2.0 * (y1 - y2) + 2.0 * solver
+    y0 = (y1 - 6.0 * y2 + 8.0 * y4) / 3.0
+    extrapolation = float(np.linalg.norm(y0 - (2.0 * y4 - y2)))
+    shift = replica_run.final_position_m - y1
+    iterations = stopping.iterations
     info: dict[str, float | int | str] = {
-        "timesteps_s": ", ".join(f"{float(level.info['timestep_s']):g}" for level in levels),
+        "timesteps_s": ", ".join(f"{dt / f:g}" for f in REFINEMENTS),
         "observed_order": observed_order(*levels),
-        "time_step_error_x_m": float(time_step[0]),
-        "time_step_error_y_m": float(time_step[1]),
-        "solver_error_x_m": float(solver[0]),
-        "solver_error_y_m": float(solver[1]),
-        "final_x_dt2_m": float(y2[0]),
-        "final_y_dt2_m": float(y2[1]),
-        "final_x_dt4_m": float(y4[0]),
-        "final_y_dt4_m": float(y4[1]),
+        "replica_distance_m": apart,
+        "sap_stopping_x_m": float(shift[0]),
+        "sap_stopping_y_m": float(shift[1]),
+        "newton_steps_mean": float(np.mean(iterations)),
+        "single_newton_step_share": float(np.mean(iterations == 1)),
+        "frozen_share": float(np.mean(iterations == 0)),
     }
-    converged = combine(levels, RICHARDSON_WEIGHTS, simulator=NAME, info={**coarse.info, **info})
-    uncertainty = min(np.linalg.norm(time_step) / 4.0, 4.0 * np.linalg.norm(solver))
+    finals = {"stopping": replica_run.final_position_m, "exact": y1, "exact_dt2": y2,
+              "exact_dt4": y4}  # fmt: skip
+    for label, position in finals.items():
+        info[f"final_x_{label}_m"] = float(position[0])
+        info[f"final_y_{label}_m"] = float(position[1])
+    converged = combine(levels, RICHARDSON_WEIGHTS, simulator=NAME, info={**run.info, **info})
     return Convergence(
-        method="Richardson extrapolation of dt, dt/2, dt/4 (error terms dt and 1/dt)",
+        method="Richardson extrapolation (orders 1, 2) of Drake's step replicated and solved "
+        "to round-off at dt, dt/2, dt/4",
         converged=converged,
-        uncertainty_m=float(uncertainty),
+        uncertainty_m=float(np.hypot(extrapolation, apart)),
         info=info,
     )
 
@@ -88,14 +112,11 @@ class DrakeSimulator(Simulator):
         self, scenarios: Sequence[Scenario], trajectories: Sequence[Trajectory]
     ) -> list[Convergence | Failure]:
         out: list[Convergence | Failure] = []
-        for scenario, coarse in zip(scenarios, trajectories, strict=True):
-            dt = drake_options(scenario).time_step_s
+        for scenario, run in zip(scenarios, trajectories, strict=True):
             try:
-                finer = [simulate(scenario, time_step_s=dt / f) for f in REFINEMENTS]
+                out.append(estimate(scenario, run))
             except SimulationError as error:
                 out.append(Failure.from_error(NAME, scenario.name, error))
-                continue
-            out.append(richardson(coarse, *finer))
         return out
 
     def explain(

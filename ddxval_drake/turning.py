@@ -22,35 +22,30 @@ of mass, so they slide sideways at u):
   2.53e-5 m/s at 10/15 V (v = 1.041 m/s, w_z = 1.388 rad/s; the linear slope alone gives
   -m v w_z / (2 mu N / v_s), 3% less).
 
-SAP's stopping tolerance (``contact`` item 4) does not freeze a turning robot. SAP checks its
-criterion first at the previous step's velocities, where the residual is the step's momentum
-change, dt |A^(1/2) a| over Drake's generalised velocities, and returns them unchanged if that
-is <= eps_r |A^(1/2) v|. The planar joint's translational velocities are world-frame, so a
-turning chassis' momentum keeps changing in a steady turn, by m v w_z per second (centripetal),
-and the criterion would need w_z <= eps_r |A^(1/2) v| / (dt sqrt(m) v): 5.9e-3 rad/s at 10/15 V
-and 1 ms, 235x less than the turn's. ``freeze_margin`` is that test (on a straight run
-``budget.straight_run``'s), and it never passes in a turn: the chain's SAP step is zero.
-
-What SAP does leave in a turn has no closed form: it must iterate every step, and it stops at
-the first Newton iterate whose residual is below the tolerance, so each step keeps an error
-up to that size whose direction and size depend on where the iterates land, not on the
-equations. The runs show it along the chassis' forward and yaw velocities (the centripetal
-part, far above the tolerance, is resolved), with the wheels' traction jumping between levels
-from sample to sample (presumably as the number of iterations changes; pydrake does not report
-it). Measured on the Drake twin (README): it sets in within 0.5 s of the time the momentum change
-without its centripetal part falls to the tolerance (``leftover_onset_s``: 11.6 s at 10/15 V
-and 1 ms, seen at 11.3 s), after which the chassis lags as if damped, by an amount growing as
-dt shrinks; before it, the chain closes Drake's run to its first-order time-step error.
+What SAP's stopping test leaves is not a law of the equations but of the solver's iterates
+(``sap``: the replica of Drake's step, checked against Drake's own steps to round-off). A
+straight run freezes: near its steady state the step's momentum change falls below eps_r of
+the momentum at the previous velocities, and SAP returns them (``contact`` item 4; the closed
+form of ``budget``). A turning robot never freezes (the planar joint's velocities are
+world-frame, so a steady turn still changes the chassis' momentum by m v w_z per second, far
+above the tolerance) but, once one Newton step from the previous velocities lands within the
+tolerance, SAP returns that iterate with what it keeps: up to eps_r of the momentum each step,
+acting like a force of order eps_r / dt. In the replica it sets in where the exits turn from
+two Newton steps to one (13.5, 11.3, 9.7 s at 2, 1, 0.5 ms at 10/15 V), after which the
+chassis lags as if damped, by an amount growing as dt shrinks.
 
 ``turning_budget`` swaps one law or constant at a time: creep (the coulomb law -> Drake's
 regularised law along the heading), rolling radius (r -> r_c), side-slip (u = 0 -> Drake's law
-sideways), SAP's tolerance (the freeze test), each run integrated again (a stiff solver at
-tight tolerances, so the steps' sizes are the models', not the integrator's).
+sideways), each run integrated again (a stiff solver at tight tolerances, so the steps' sizes
+are the models', not the integrator's); the last is Drake's equations in continuous time. Then
+``SAP's stopping``: the replica of Drake's run with Drake's stopping test minus the replica
+with every step solved to round-off, both at Drake's dt. What remains between Drake's run and
+the chain's end plus that step is the replica solved to round-off minus the continuous
+equations: Drake's time stepping alone, first order in dt.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 from dataclasses import dataclass
 from typing import Literal
@@ -61,8 +56,9 @@ from scipy.integrate import solve_ivp
 
 from ddxval.errors import ParameterError
 from ddxval.parameters import RobotParameters
-from ddxval_drake import contact
-from ddxval_drake.budget import SETTLED_S
+from ddxval.scenario import Scenario
+from ddxval.voltage import Constant
+from ddxval_drake import contact, sap
 from ddxval_drake.options import DrakeOptions
 
 Array = NDArray[np.float64]
@@ -88,18 +84,12 @@ class TurnModel:
         slip_scale_m_s: v of the law (the reference's v_ref, Drake's v_s).
         radius_m: the radius r_c the wheels roll on.
         side_slip: whether the chassis has a lateral velocity u (Drake's law only).
-        freeze_time_step_s: the dt of SAP's freeze test; None: no freeze.
     """
 
     friction: Friction
     slip_scale_m_s: float
     radius_m: float
     side_slip: bool = False
-    freeze_time_step_s: float | None = None
-
-    def with_time_step(self, time_step_s: float) -> TurnModel:
-        """The same model with SAP's freeze test at ``time_step_s``."""
-        return dataclasses.replace(self, freeze_time_step_s=time_step_s)
 
     def __post_init__(self) -> None:
         if self.side_slip and self.friction != "drake":
@@ -121,8 +111,7 @@ def _traction_N(p: RobotParameters, model: TurnModel, slip_m_s: Array, u_m_s: fl
 class TurningRun:
     """The turning equations' final state: position_m (x, y), path_m (the distance the
     centre of mass travelled), theta_rad, the chassis' v_m_s, u_m_s (forward, lateral),
-    yaw_rate_rad_s, wheel_rad_s (w1, w2), and freeze_s (when SAP's freeze set in; the
-    duration if it never did)."""
+    yaw_rate_rad_s and wheel_rad_s (w1, w2)."""
 
     position_m: Array
     path_m: float
@@ -131,7 +120,6 @@ class TurningRun:
     u_m_s: float
     yaw_rate_rad_s: float
     wheel_rad_s: Array
-    freeze_s: float
 
 
 def _rates(p: RobotParameters, voltages_V: Array, model: TurnModel, state: Array) -> Array:
@@ -151,77 +139,47 @@ def _rates(p: RobotParameters, voltages_V: Array, model: TurnModel, state: Array
     return np.concatenate([di, dw, [dv, du, dyaw, dx, dy, yaw_rate, np.hypot(v, u)]])
 
 
-def freeze_margin(
-    p: RobotParameters, dt: float, state: Array, rates: Array, centripetal: bool = True
-) -> float:
-    """dt |A^(1/2) a| - eps_r |A^(1/2) v| over Drake's generalised velocities (the planar
-    joint's world-frame ones): SAP returns the previous velocities where it is <= 0. Without
-    ``centripetal`` the momentum change leaves out the turn's m v w_z (``leftover_onset_s``)."""
-    wheel = p.rotor_inertia_kg_m2 + dt * p.viscous_friction_Nm_s_per_rad
-    w, (v, u, yaw_rate) = state[2:4], state[4:7]
-    dw, (dv, du, dyaw) = rates[2:4], rates[4:7]
-    # World-frame acceleration, resolved on the heading and the left axis.
-    heading, left = dv - u * yaw_rate, du + (v * yaw_rate if centripetal else 0.0)
-    step = np.sqrt(
-        p.mass_kg * (heading**2 + left**2) + p.yaw_inertia_kg_m2 * dyaw**2 + wheel * dw @ dw
-    )
-    scale = np.sqrt(p.mass_kg * (v * v + u * u) + p.yaw_inertia_kg_m2 * yaw_rate**2 + wheel * w @ w)
-    return float(dt * step - contact.SAP_RELATIVE_TOLERANCE * scale)
-
-
 def turning_run(
     parameters: RobotParameters, voltages_V: tuple[float, float], duration_s: float,
     model: TurnModel,
 ) -> TurningRun:  # fmt: skip
-    """Integrate the turning equations from rest; freeze as SAP does if the model says so."""
+    """Integrate the turning equations from rest."""
     p, volts = parameters, np.asarray(voltages_V, dtype=float)
 
     def rates(_: float, state: Array) -> Array:
         return _rates(p, volts, model, state)
 
-    events = []
-    if model.freeze_time_step_s is not None:
-        dt = model.freeze_time_step_s
-
-        def freeze(t: float, state: Array) -> float:
-            return 1.0 if t < SETTLED_S else freeze_margin(p, dt, state, rates(t, state))
-
-        freeze.terminal = True  # type: ignore[attr-defined]
-        freeze.direction = -1  # type: ignore[attr-defined]
-        events.append(freeze)
     solution = solve_ivp(
         rates, (0.0, duration_s), np.zeros(11), method=METHOD, rtol=1e-10, atol=1e-12,
-        events=events,
     )  # fmt: skip
-    t_end, state = float(solution.t[-1]), solution.y[:, -1]
-    v, u, yaw_rate, x, y, theta, path = state[4:]
-    # Frozen, Drake keeps its generalised velocities: the world-frame ones and the yaw rate.
-    held = duration_s - t_end
-    world = np.array([v * np.cos(theta) - u * np.sin(theta), v * np.sin(theta) + u * np.cos(theta)])
+    v, u, yaw_rate, x, y, theta, path = solution.y[4:, -1]
     return TurningRun(
-        position_m=np.array([x, y]) + world * held,
-        path_m=float(path + np.hypot(v, u) * held),
-        theta_rad=float(theta + yaw_rate * held),
+        position_m=np.array([x, y]),
+        path_m=float(path),
+        theta_rad=float(theta),
         v_m_s=float(v),
         u_m_s=float(u),
         yaw_rate_rad_s=float(yaw_rate),
-        wheel_rad_s=state[2:4].copy(),
-        freeze_s=t_end,
+        wheel_rad_s=solution.y[2:4, -1].copy(),
     )
 
 
 @dataclass(frozen=True)
 class TurningBudget:
     """The steps from the reference to Drake on a turning run: each step's move of the final
-    (x, y), m, and the chain's runs (``TurningRun``: reference, creep, rolling radius,
-    side-slip, Drake with SAP's freeze test) with the models they ran (``TurnModel``)."""
+    (x, y), m; the chain's runs (``TurningRun``: reference, creep, rolling radius, side-slip)
+    with the models they ran (``TurnModel``); and the replicas of Drake's run at its dt
+    (``sap.ReplicaRun``) with Drake's stopping test (``stopping``) and with every step solved
+    to round-off (``exact``), whose difference is SAP's stopping step."""
 
     creep_m: Array
     rolling_radius_m: Array
     side_slip_m: Array
-    sap_tolerance_m: Array
+    sap_stopping_m: Array
     runs: tuple[TurningRun, ...]
     models: tuple[TurnModel, ...]
+    stopping: sap.ReplicaRun
+    exact: sap.ReplicaRun
 
     @property
     def reference(self) -> TurningRun:
@@ -230,15 +188,32 @@ class TurningBudget:
 
     @property
     def drake(self) -> TurningRun:
-        """Drake's equations with SAP's freeze test, the end of the chain."""
+        """Drake's equations in continuous time, the end of the chain's runs."""
         return self.runs[-1]
+
+    @property
+    def end_m(self) -> Array:
+        """Where the steps lead: the chain's end plus SAP's stopping step, (x, y), m."""
+        return self.drake.position_m + self.sap_stopping_m
+
+
+def constant_scenario(
+    parameters: RobotParameters, options: DrakeOptions, voltages_V: tuple[float, float],
+    duration_s: float,
+) -> Scenario:  # fmt: skip
+    """The constant-voltage scenario the budget's replicas run (sampled at its start and
+    end only)."""
+    return Scenario(
+        "turning_budget", duration_s, Constant(voltages_V[0]), Constant(voltages_V[1]),
+        parameters=parameters, sample_period_s=duration_s, options={"drake": options},
+    )  # fmt: skip
 
 
 def turning_budget(
     parameters: RobotParameters, options: DrakeOptions, voltages_V: tuple[float, float],
     duration_s: float, reference_slip_scale_m_s: float,
 ) -> TurningBudget:  # fmt: skip
-    """The chain reference -> creep -> rolling radius -> side-slip -> SAP tolerance."""
+    """The chain reference -> creep -> rolling radius -> side-slip -> SAP's stopping."""
     p = parameters
     v_s, r = options.stiction_tolerance_m_s, p.wheel_radius_m
     r_e = contact.rolling_radius_m(p, options)
@@ -247,38 +222,11 @@ def turning_budget(
         TurnModel("drake", v_s, r),
         TurnModel("drake", v_s, r_e),
         TurnModel("drake", v_s, r_e, side_slip=True),
-        TurnModel("drake", v_s, r_e, side_slip=True, freeze_time_step_s=options.time_step_s),
     )
     runs = tuple(turning_run(p, voltages_V, duration_s, model) for model in models)
     steps = [after.position_m - before.position_m for before, after in itertools.pairwise(runs)]
-    return TurningBudget(*steps, runs=runs, models=models)
-
-
-def leftover_onset_s(
-    parameters: RobotParameters, options: DrakeOptions, voltages_V: tuple[float, float],
-    duration_s: float,
-) -> float:  # fmt: skip
-    """When the turn's momentum change without its centripetal part falls to SAP's tolerance
-    (``freeze_margin`` without it), s; the duration if it never does. Measured: SAP's
-    leftover sets in within 0.5 s of it (module docstring)."""
-    p, dt = parameters, options.time_step_s
-    model = TurnModel(
-        "drake", options.stiction_tolerance_m_s, contact.rolling_radius_m(p, options), True
-    )
-    volts = np.asarray(voltages_V, dtype=float)
-
-    def rates(_: float, state: Array) -> Array:
-        return _rates(p, volts, model, state)
-
-    def onset(t: float, state: Array) -> float:
-        if t < SETTLED_S:
-            return 1.0
-        return freeze_margin(p, dt, state, rates(t, state), centripetal=False)
-
-    onset.terminal = True  # type: ignore[attr-defined]
-    onset.direction = -1  # type: ignore[attr-defined]
-    solution = solve_ivp(
-        rates, (0.0, duration_s), np.zeros(11), method=METHOD, rtol=1e-10, atol=1e-12,
-        events=[onset],
-    )  # fmt: skip
-    return float(solution.t[-1])
+    scenario = constant_scenario(p, options, voltages_V, duration_s)
+    stopping = sap.replicate(scenario, options)
+    exact = sap.replicate(scenario, options, sap.ROUND_OFF_TOLERANCE)
+    shift = stopping.final_position_m - exact.final_position_m
+    return TurningBudget(*steps, shift, runs=runs, models=models, stopping=stopping, exact=exact)

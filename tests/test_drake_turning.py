@@ -24,16 +24,11 @@ from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.simulator import SIMULATOR as REFERENCE
 from ddxval.scenario import paper_scenario
 from ddxval.trajectory import Trajectory
-from ddxval_drake import contact
+from ddxval_drake import sap
+from ddxval_drake.budget import straight_budget
 from ddxval_drake.options import DrakeOptions
 from ddxval_drake.simulate import simulate
-from ddxval_drake.turning import (
-    TurningBudget,
-    TurnModel,
-    leftover_onset_s,
-    turning_budget,
-    turning_run,
-)
+from ddxval_drake.turning import TurningBudget, TurnModel, constant_scenario, turning_budget
 
 MU_N = 0.6 * 24.525  # 14.715 N: each wheel's friction limit
 C_REF, C_DRAKE = MU_N / 0.01, MU_N / 1.0e-4  # 1471.5 and 147150 N s/m: the creep slopes
@@ -59,6 +54,11 @@ def budget_20s() -> TurningBudget:
 @pytest.fixture(scope="module")
 def turn_4s_1ms() -> Trajectory:
     return turn(4.0, 0.001)
+
+
+@pytest.fixture(scope="module")
+def turn_20s_1ms() -> Trajectory:
+    return turn(20.0, 0.001)
 
 
 def test_creep_step_is_the_traction_impulses_slip(budget_20s: TurningBudget) -> None:
@@ -113,68 +113,77 @@ def test_drakes_lateral_velocity_is_the_side_slip_a_step_behind(turn_4s_1ms: Tra
     assert lateral + v * yaw * 0.001 == pytest.approx(side_slip, rel=0.005)
 
 
-def test_a_turning_robot_never_passes_saps_freeze_test(budget_20s: TurningBudget) -> None:
-    # At the steady turn the step's momentum change is at least its centripetal part,
-    # dt sqrt(m) v w_z = 1e-3 * 2.236 * 1.041 * 1.388 = 3.23e-3, against eps_r |A^(1/2) v| =
-    # 1e-6 sqrt(5 * 1.084 + 1.5 * 1.926 + 0.2001 (16.667^2 + 25^2)) = 1.38e-5: no freeze.
-    assert budget_20s.drake.freeze_s == 20.0
-    np.testing.assert_array_equal(budget_20s.sap_tolerance_m, [0.0, 0.0])
+def test_a_turning_robot_never_freezes(budget_20s: TurningBudget) -> None:
+    # At the steady turn the step's momentum change at the previous velocities is at least
+    # its centripetal part, dt sqrt(m) v w_z = 1e-3 * 2.236 * 1.041 * 1.388 = 3.23e-3, against
+    # eps_r |A^(1/2) v| = 1e-6 sqrt(5 * 1.084 + 1.5 * 1.926 + 0.2001 (16.667^2 + 25^2))
+    # = 1.38e-5: SAP's test never passes at the warm start, so every step takes a Newton step.
+    t = np.arange(budget_20s.stopping.iterations.shape[0]) * 0.001
+    assert np.all(budget_20s.stopping.iterations[t > 0.5] >= 1)
+    # Solved to round-off, every step takes at least two.
+    assert np.all(budget_20s.exact.iterations[t > 0.5] >= 2)
 
 
-def test_the_freeze_test_is_the_straight_runs_on_a_straight_run() -> None:
-    # 10/10 V: with w_z = 0 the test is budget.straight_run's, so the freeze sets in where the
-    # deficit's rate delta / tau per step is eps_r of the speed, delta_f = eps_r w tau / dt,
-    # tau = (J + m r^2 / 2) R / (R B + k^2) = 1.719 s (0.0286 rad/s), and loses
-    # r_e delta_f ((T - t_f) - tau (1 - exp(-(T - t_f) / tau))) of distance.
-    r_e = contact.rolling_radius_m(PAPER_PARAMETERS, DrakeOptions())
-    model = TurnModel("drake", 1.0e-4, r_e, side_slip=True)
-    free = turning_run(PAPER_PARAMETERS, (10.0, 10.0), 20.0, model)
-    frozen = turning_run(PAPER_PARAMETERS, (10.0, 10.0), 20.0, TurnModel(
-        "drake", 1.0e-4, r_e, side_slip=True, freeze_time_step_s=0.001))  # fmt: skip
-    tau, t_f = (0.2 + 5.0 * 0.05**2 / 2.0) * MOTOR_GAIN_S, frozen.freeze_s
-    delta = 10.0 * 0.1 / (0.5 * 0.1 + 0.1**2) - frozen.wheel_rad_s[0]
-    assert delta == pytest.approx(1e-6 * frozen.wheel_rad_s[0] * tau / 0.001, rel=0.02)
-    lost = r_e * delta * ((20.0 - t_f) - tau * (1.0 - math.exp(-(20.0 - t_f) / tau)))
-    assert frozen.position_m[0] - free.position_m[0] == pytest.approx(-lost, rel=0.01)
-    assert abs(frozen.position_m[1]) < 1e-12
+def test_on_a_straight_run_saps_stopping_is_the_closed_form_freeze() -> None:
+    # 10/10 V: the replica's SAP step is the freeze of ``budget.straight_budget`` (the robot
+    # keeps its velocities from t_f on, once the deficit's rate delta / tau per step is eps_r
+    # of the speed: delta_f = eps_r w tau / dt, tau = (J + m r^2 / 2) R / (R B + k^2)
+    # = 1.719 s), which loses r_e delta_f ((T - t_f) - tau (1 - exp(-(T - t_f) / tau))).
+    budget = turning_budget(PAPER_PARAMETERS, DrakeOptions(), (10.0, 10.0), 20.0, 0.01)
+    straight = straight_budget(PAPER_PARAMETERS, DrakeOptions(), 10.0, 20.0, 0.01)
+    tau, t_f = (0.2 + 5.0 * 0.05**2 / 2.0) * MOTOR_GAIN_S, straight.drake.freeze_s
+    delta = 10.0 * 0.1 / (0.5 * 0.1 + 0.1**2) - straight.drake.w_rad_s
+    lost = 0.05 * delta * ((20.0 - t_f) - tau * (1.0 - math.exp(-(20.0 - t_f) / tau)))
+    assert budget.sap_stopping_m[0] == pytest.approx(-lost, rel=0.01)  # -10.40 mm
+    assert budget.sap_stopping_m[0] == pytest.approx(straight.sap_tolerance_m, rel=1e-3)
+    assert abs(budget.sap_stopping_m[1]) < 1e-12
+    # The replica freezes there too: no Newton step from about t_f on.
+    t = np.arange(budget.stopping.iterations.shape[0]) * 0.001
+    frozen = t[budget.stopping.iterations == 0]
+    assert frozen[1] == pytest.approx(t_f, abs=0.05)
+    assert np.all(budget.stopping.iterations[t > 12.0] == 0)
 
 
-def test_turning_budget_closes_on_drakes_time_step(turn_4s_1ms: Trajectory) -> None:
-    # 4 s at 10/15 V, before SAP's leftover sets in (11.6 s at 1 ms, 13.0 s at 2 ms): the
-    # chain's end is Drake's equations, so what remains is Drake's first-order time-step
-    # error, twice as large at 2 ms.
-    budget = turning_budget(PAPER_PARAMETERS, DrakeOptions(), (10.0, 15.0), 4.0, 0.01)
+def test_turning_budget_closes_on_drakes_time_step(
+    budget_20s: TurningBudget, turn_20s_1ms: Trajectory
+) -> None:
+    # 20 s at 10/15 V, SAP's leftover included: the chain's end plus SAP's stopping step is
+    # the replica solved to round-off, so what remains of Drake's run is its first-order
+    # time-step error, twice as large at 2 ms.
+    budget = budget_20s
     coulomb = ReferenceOptions(contact_law="coulomb", slip_scale_m_s=0.01, method="BDF")
-    scenario = paper_scenario("turn_10_15", 10.0, 15.0, duration_s=4.0)
+    scenario = paper_scenario("turn_10_15", 10.0, 15.0, duration_s=20.0)
     reference = REFERENCE.simulate(scenario.with_options("reference", coulomb))
     end = np.array([reference.x[-1], reference.y[-1]])
     assert np.linalg.norm(budget.reference.position_m - end) < 5e-6
-    drake = np.array([turn_4s_1ms.x[-1], turn_4s_1ms.y[-1]])
-    divergence = drake - end  # 26.7 mm
+    drake = np.array([turn_20s_1ms.x[-1], turn_20s_1ms.y[-1]])
+    divergence = drake - end  # 18.7 mm
     explained = budget.creep_m + budget.rolling_radius_m + budget.side_slip_m
-    residual = divergence - explained
-    assert np.linalg.norm(residual) < 0.05 * np.linalg.norm(divergence)
-    run_2ms = turn(4.0, 0.002)
-    residual_2ms = np.array([run_2ms.x[-1], run_2ms.y[-1]]) - budget.drake.position_m
-    assert np.linalg.norm(residual_2ms) / np.linalg.norm(residual) == pytest.approx(2.0, rel=0.1)
-
-
-def test_saps_leftover_sets_in_with_the_non_centripetal_change() -> None:
-    # At 2 ms the momentum change without its centripetal part meets SAP's tolerance near
-    # 13 s (at 1 ms near 11.6 s: like the straight run's freeze, earlier as dt shrinks). Before
-    # it Drake's yaw rate follows its equations to within its first-order error (7e-5 rad/s
-    # at 6 s and 1 ms, decaying with the yaw transient); after it the chassis lags: a leftover
-    # no closed form gives (``ddxval_drake.turning``), here only seen to be 5x larger.
+    residual = divergence - explained - budget.sap_stopping_m
+    # Without SAP's step the residual (25.9 mm) exceeds the divergence; with it, 0.9 mm.
+    assert np.linalg.norm(divergence - explained) > np.linalg.norm(divergence)
+    assert np.linalg.norm(residual) < 0.06 * np.linalg.norm(divergence)
     options = DrakeOptions(time_step_s=0.002)
-    onset = leftover_onset_s(PAPER_PARAMETERS, options, (10.0, 15.0), 20.0)
-    assert 12.5 < onset < 13.5
-    run = turn(17.0, 0.002)
-    model = TurnModel("drake", 1.0e-4, contact.rolling_radius_m(PAPER_PARAMETERS, options), True)
-    before = turning_run(PAPER_PARAMETERS, (10.0, 15.0), 12.0, model)
-    after = turning_run(PAPER_PARAMETERS, (10.0, 15.0), 17.0, model)
-    k = int(np.searchsorted(run.t, 12.0 - 1e-9))
-    assert abs(run.theta_dot[k] - before.yaw_rate_rad_s) < 1.0e-4
-    assert after.yaw_rate_rad_s - run.theta_dot[-1] > 5.0e-4
+    twin = constant_scenario(PAPER_PARAMETERS, options, (10.0, 15.0), 20.0)
+    stopping = sap.replicate(twin, options).final_position_m
+    exact = sap.replicate(twin, options, sap.ROUND_OFF_TOLERANCE).final_position_m
+    residual_2ms = turn(20.0, 0.002).final_position_m - budget.drake.position_m - (stopping - exact)
+    assert np.linalg.norm(residual_2ms) / np.linalg.norm(residual) == pytest.approx(2.0, rel=0.02)
+
+
+def test_saps_leftover_grows_as_the_step_shrinks(budget_20s: TurningBudget) -> None:
+    # What SAP keeps is up to eps_r of the momentum each step, a force of order eps_r / dt:
+    # at 0.5 ms the leftover sets in earlier (9.7 s instead of 11.3 s, the first single Newton
+    # step after the transients) and each step's is kept twice as often, so the shift grows.
+    options = DrakeOptions(time_step_s=0.0005)
+    twin = constant_scenario(PAPER_PARAMETERS, options, (10.0, 15.0), 20.0)
+    stopping = sap.replicate(twin, options)
+    exact = sap.replicate(twin, options, sap.ROUND_OFF_TOLERANCE)
+    shift = np.linalg.norm(stopping.final_position_m - exact.final_position_m)
+    assert shift > 2.0 * np.linalg.norm(budget_20s.sap_stopping_m)  # 66 mm against 25 mm
+    for run, onset in ((budget_20s.stopping, 11.3), (stopping, 9.7)):
+        t = np.arange(run.iterations.shape[0]) * run.time_step_s
+        assert t[(t > 5.0) & (run.iterations == 1)][0] == pytest.approx(onset, abs=0.05)
 
 
 def test_side_slip_needs_drakes_lateral_friction() -> None:
