@@ -9,6 +9,7 @@ v_s = 1e-4 m/s, dt = 1 ms; the reference's coulomb law at v_ref = 0.01 m/s.
 
 from __future__ import annotations
 
+import math
 import sys
 
 import pytest
@@ -67,23 +68,24 @@ def test_a_straight_run_is_explained_to_a_micrometre() -> None:
     assert steps["rolling radius"][0] == pytest.approx(expected, rel=2e-3)
     assert steps["side-slip"] == pytest.approx((0.0, 0.0), abs=1e-12)  # no turn, no side-slip
     # SAP freezes the velocities short of the steady speed, so the robot ends behind.
-    assert steps["SAP tolerance"][0] < -1e-4
+    assert steps["SAP's stopping"][0] < -1e-4
     assert explanation.closed and explanation.uncertainty_m <= MAX_UNCERTAINTY_M
-    assert explanation.residual_m < 1e-5  # 16.7 mm of divergence, explained to micrometres
-    assert explanation.left_out == ""
+    assert explanation.residual_m < 1e-7  # 16.7 mm of divergence, explained to 0.1 um
 
 
-def test_a_turn_before_sap_s_leftover_closes_and_never_freezes() -> None:
-    # 10/15 V for 6 s: SAP's leftover sets in near 11.6 s (``turning.leftover_onset_s``), and a
-    # turning robot's momentum keeps changing by m v w_z, far above SAP's tolerance, so the
-    # freeze never happens: that step is exactly zero.
+def test_a_20_s_turn_closes_with_saps_leftover() -> None:
+    # 10/15 V for 20 s (coulomb_10_15): from about 11.3 s on SAP returns the first Newton
+    # iterate within its tolerance, and what it keeps moves the end by 25 mm, more than the
+    # 18.7 mm divergence; the replica of Drake's step gives that step, and the rest closes to
+    # Drake's first-order time step (0.9 mm, halving with dt) and below a micrometre.
     explanation = explained(
-        paper_scenario("turn", 10.0, 15.0, duration_s=6.0).with_options("reference", COULOMB)
+        paper_scenario("turn", 10.0, 15.0, duration_s=20.0).with_options("reference", COULOMB)
     )
     steps = {step.name: step.shift_m for step in explanation.steps}
-    assert steps["SAP tolerance"] == (0.0, 0.0)
-    assert explanation.left_out == ""
-    assert explanation.closed
+    assert math.hypot(*steps["SAP's stopping"]) > math.hypot(*explanation.divergence_m)
+    assert 0.5e-3 < math.hypot(*steps["Drake time step"]) < 1.5e-3
+    assert explanation.closed and explanation.residual_m < 1e-6
+    assert explanation.uncertainty_m < 1e-6
 
 
 def test_what_the_chain_does_not_model_has_no_explanation() -> None:
