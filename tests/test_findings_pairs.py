@@ -21,9 +21,10 @@ from ddxval.compare.pipeline.bundle import read_bundle, write_bundle
 from ddxval.compare.pipeline.results import Run, ScenarioResult, SuiteResult
 from ddxval.compare.pipeline.suite import compare_runs, run_suite
 from ddxval.errors import ParameterError
+from ddxval.explanation import ExplainedStep, Explanation
 from ddxval.reference.simulator import SIMULATOR as REFERENCE_SIMULATOR
 from ddxval.scenario import paper_scenario
-from ddxval.simulator import Simulator
+from ddxval.simulator import Convergence, Simulator
 from tests.conftest import circle_trajectory, shifted
 
 POSITION_METRICS = ("position_error_rms_m", "position_error_max_m", "position_error_final_m")
@@ -130,13 +131,62 @@ def test_a_group_is_one_sentence_with_ranges_and_counts() -> None:
              _triangle("g2", (0.9, 0.0), (0.92, 0.0), "mu_sweep"),
              _triangle("g3", (0.001, 0.0), (0.5, 0.0), "mu_sweep"))  # fmt: skip
     (sentence,) = pair_findings(_suite(*items))
-    # a - b: 14, 20, 499 mm; a - reference: 0.8, 0.9 m, 1 mm; b: 0.814, 0.92, 0.5 m
+    # a - b: 14, 20, 499 mm; a - reference: 0.8, 0.9 m, 1 mm; b: 0.814, 0.92, 0.5 m; every
+    # scenario is named under the one that stands apart in it
     assert sentence == (
         "group mu_sweep (3 scenarios): a and b end 14 mm to 499 mm apart, 1 mm to 900 mm and "
         "500 mm to 920 mm from the reference (final positions); standing apart: the reference "
-        "in 2, a in 0, b in 1, none in 0."
+        "in g1, g2; b in g3."
     )
     assert sentence in findings(_suite(*items))
+
+
+def _estimated(item: ScenarioResult, moves: dict[str, tuple[float, float]]) -> ScenarioResult:
+    """``item`` with each simulator's converged estimate: its run moved by ``moves[name]``
+    (its numerical error, m)."""
+    runs = {}
+    for name, run in item.runs.items():
+        estimate = shifted(run.trajectory, name, *moves.get(name, (0.0, 0.0)))
+        runs[name] = dataclasses.replace(run, convergence=Convergence("moved", estimate, 1e-6))
+    return dataclasses.replace(item, runs=runs)
+
+
+def _explained(name: str, gap: tuple[float, float], steps: dict[str, tuple[float, float]],
+               uncertainty_m: float) -> Explanation:  # fmt: skip
+    return Explanation(name, "by hand", gap, tuple(ExplainedStep(step, "", shift)
+                                                   for step, shift in steps.items()),
+                       uncertainty_m)  # fmt: skip
+
+
+def test_solved_exactly_another_may_stand_apart_and_both_budgets_are_named() -> None:
+    # Runs: a 20 mm east, b 28 mm east: a - b 8 mm, and 2 x 8 mm < 20 mm, so the reference
+    # stands apart. b's numerical error is 41 mm east (its estimate lies 13 mm west of the
+    # reference), a's none: solved exactly a - b = 33 mm, a 20 mm and b 13 mm from the
+    # reference; no side is below half of both others (26 > 20, 40 > 13, 66 > 13): none
+    # stands apart.
+    item = _estimated(_triangle("moved", (0.02, 0.0), (0.028, 0.0)), {"b": (-0.041, 0.0)})
+    explanations = {
+        "a": _explained("a", (0.02, 0.0), {"creep": (0.012, 0.0), "radius": (0.008, 0.0)},
+                        1e-7),
+        "b": _explained("b", (0.028, 0.0), {"creep": (-0.013, 0.0), "solver": (0.041, 0.0)},
+                        1e-7),
+    }  # fmt: skip
+    item = dataclasses.replace(item, explanations=explanations)
+    (sentence,) = pair_findings(_suite(item))
+    assert sentence == (
+        "moved: a and b agree to 8 mm where both differ from the reference, by 20 mm and 28 mm: "
+        "the reference stands apart (final positions; a - b: model form); solved exactly "
+        "(their converged estimates), a and b end 33 mm apart, 20 mm and 13 mm from the "
+        "reference: none of the three stands apart; explained: a's 20 mm with its largest step "
+        "creep (12 mm), closed, b's 28 mm with its largest step solver (41 mm), closed."
+    )
+    # In a group every scenario is named twice: on the runs and solved exactly.
+    group = [dataclasses.replace(i, scenario=i.scenario.replace(group="g")) for i in
+             (item, _estimated(_triangle("plain", (0.001, 0.0), (0.5, 0.0)), {}))]  # fmt: skip
+    (line,) = pair_findings(_suite(*group))
+    assert "standing apart: the reference in moved; b in plain" in line
+    assert "solved exactly (their converged estimates): none in moved; b in plain" in line
+    assert "a's own budget closed in 1 of 1 (largest step: creep)" in line
 
 
 def _sliding_turn(slip_m_s: float) -> ScenarioResult:

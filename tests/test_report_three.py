@@ -17,6 +17,7 @@ from ddxval.compare.outputs.rerun_log import metrics_markdown, write_recording
 from ddxval.compare.outputs.styles import style
 from ddxval.compare.pipeline.results import Run, ScenarioResult, SuiteResult
 from ddxval.compare.pipeline.suite import compare_runs
+from ddxval.explanation import ExplainedStep, Explanation
 from tests.conftest import synthetic_item
 
 THIRD = "third"
@@ -90,6 +91,32 @@ def test_the_report_has_a_table_between_simulators(tmp_path: Path) -> None:
     assert cells[3] == "n/a"  # the Frechet distance was not computed
     from_reference = item.comparisons["mujoco"].metrics["position_error_final_m"]
     assert cells[5] == report.format_length(from_reference)
+
+
+def test_the_report_sets_both_twins_own_budgets_side_by_side(tmp_path: Path) -> None:
+    # The synthetic item carries no suite budget; each simulator explains itself here, with
+    # steps that add up to its divergence (residual 0) and a 0.1 um uncertainty.
+    item = three("paper_10_15", 0.6, ())
+    explained = {
+        "mujoco": Explanation("mujoco", "by hand", (0.03, 0.0), (
+            ExplainedStep("creep", "", (0.02, 0.0)), ExplainedStep("radius", "", (0.01, 0.0))),
+            1e-7),
+        THIRD: Explanation(THIRD, "by hand", (0.0, 0.02), (
+            ExplainedStep("solver", "", (0.0, 0.025)),), 1e-7),
+    }  # fmt: skip
+    item = dataclasses.replace(item, explanations=explained)
+    result = SuiteResult([item], ["reference", "mujoco", THIRD], "reference")
+    text = report.write_report(result, tmp_path / "report", workers=1).read_text()
+    lines = text.splitlines()
+    start = lines.index("|  | mujoco | third |")
+    assert lines[start + 2] == "| divergence | 30 mm | 20 mm |"
+    assert lines[start + 3] == "| step 1 | creep: 20 mm | solver: 25 mm |"
+    assert lines[start + 4] == "| step 2 | radius: 10 mm |  |"
+    assert lines[start + 5] == "| residual | 0 µm | 5 mm |"
+    assert lines[start + 7] == "| state | closed | **open** |"
+    # and the table between simulators names each one's largest step
+    (row,) = [line for line in lines if "| mujoco - third |" in line]
+    assert row.endswith("| 30 mm: creep 20 mm, closed | 20 mm: solver 25 mm, **open** |")
 
 
 def test_two_simulators_have_no_table_between_simulators(tmp_path: Path) -> None:

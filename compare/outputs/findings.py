@@ -21,7 +21,10 @@ from ddxval.compare.inputs.scenario_file import scenario_table
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.metrics import position_error_m
 from ddxval.compare.pipeline.results import PairComparison, ScenarioResult, SuiteResult, verdict
+from ddxval.compare.simulators import TWIN
+from ddxval.explanation import Explanation
 from ddxval.scenario import Scenario
+from ddxval.simulator import Convergence
 from ddxval.trajectory import Trajectory
 
 STUDY_KEYS = ("name", "description", "budget", "group", "baseline", "paper_figures")
@@ -197,27 +200,107 @@ def triangles(item: ScenarioResult) -> list[Triangle]:
     return out
 
 
+def _converged_end(item: ScenarioResult, simulator: str) -> np.ndarray | None:
+    convergence = item.runs[simulator].convergence if simulator in item.runs else None
+    if not isinstance(convergence, Convergence):
+        return None
+    return convergence.converged.final_position_m
+
+
+def estimate_triangle(item: ScenarioResult, pair: PairComparison) -> Triangle | None:
+    """The same triangle between the three simulators' converged estimates (each one's own
+    equations solved exactly, its numerical error removed), or None if one is missing."""
+    ends = [_converged_end(item, name) for name in (item.reference, pair.first, pair.second)]
+    if any(end is None for end in ends):
+        return None
+    reference, first, second = ends
+    distance = lambda a, b: float(np.linalg.norm(a - b))  # noqa: E731
+    return Triangle(pair, distance(first, second), distance(first, reference),
+                    distance(second, reference))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class OwnBudget:
+    """A simulator's divergence from the reference explained step by step: the suite's error
+    budget for the MuJoCo twin, a plugin's own ``Simulator.explain`` for the others.
+
+    Attributes:
+        simulator: whose.
+        divergence_m: the final-position gap it explains, m.
+        steps: (name, size of its shift, m), in order.
+        residual_m, uncertainty_m: what remains, and the comparison's own uncertainty, m.
+        closed: whether the residual is within the budget rule.
+    """
+
+    simulator: str
+    divergence_m: float
+    steps: tuple[tuple[str, float], ...]
+    residual_m: float
+    uncertainty_m: float
+    closed: bool
+
+    @property
+    def largest(self) -> tuple[str, float]:
+        """The step that moves the gap most (name, m)."""
+        return max(self.steps, key=lambda step: step[1], default=("no step", 0.0))
+
+
+def own_budget(item: ScenarioResult, simulator: str) -> OwnBudget | None:
+    """``simulator``'s explanation of its divergence on ``item`` (None without one)."""
+    if simulator == TWIN and item.budget is not None:
+        b = item.budget
+        return OwnBudget(simulator, float(np.hypot(*b.divergence_m)),
+                         tuple((s.name, s.modelled_m) for s in b.steps), b.residual_m,
+                         b.uncertainty_m, b.closed)  # fmt: skip
+    explained = item.explanations.get(simulator)
+    if not isinstance(explained, Explanation):
+        return None
+    return OwnBudget(simulator, math.hypot(*explained.divergence_m),
+                     tuple((s.name, s.shift_norm_m) for s in explained.steps),
+                     explained.residual_m, explained.uncertainty_m, explained.closed)  # fmt: skip
+
+
+def _apart_text(triangle: Triangle, reference: str) -> str:
+    """Who of the three stands apart, with the distances."""
+    a, b = triangle.pair.first, triangle.pair.second
+    distances = (triangle.between_m, triangle.first_m, triangle.second_m)
+    between, first, second = (format_length(d, 3) for d in distances)
+    apart = triangle.stands_apart(reference)
+    if apart == reference:
+        return (f"{a} and {b} agree to {between} where both differ from the reference, "
+                f"by {first} and {second}: the reference stands apart")  # fmt: skip
+    if apart:
+        other = b if apart == a else a
+        near, far = (second, first) if apart == a else (first, second)
+        return (f"{other} and the reference agree to {near} where {apart} differs from "
+                f"them by {between} and {far}: {apart} stands apart")  # fmt: skip
+    return (f"{a} and {b} end {between} apart, {first} and {second} from the reference: "
+            "none of the three stands apart")  # fmt: skip
+
+
+def _own_text(budget: OwnBudget) -> str:
+    name, size = budget.largest
+    state = "closed" if budget.closed else f"open ({format_length(budget.residual_m, 2)} left)"
+    return (f"{budget.simulator}'s {format_length(budget.divergence_m, 3)} with its largest "
+            f"step {name} ({format_length(size, 3)}), {state}")  # fmt: skip
+
+
 def _triangle_sentence(item: ScenarioResult, triangle: Triangle) -> str:
     a, b = triangle.pair.first, triangle.pair.second
     own = [item.uncertainty(name, FINAL) for name in (a, b)]
     said = verdict(triangle.between_m, own, triangle.pair.not_applicable.get(FINAL))
-    distances = (triangle.between_m, triangle.first_m, triangle.second_m)
-    between, first, second = (format_length(d, 3) for d in distances)
-    apart = triangle.stands_apart(item.reference)
-    if apart == item.reference:
-        text = (f"{a} and {b} agree to {between} where both differ from the reference, by "
-                f"{first} and {second}: the reference stands apart")  # fmt: skip
-    elif apart:
-        other = b if apart == a else a
-        near, far = (second, first) if apart == a else (first, second)
-        text = (f"{other} and the reference agree to {near} where {apart} differs from them "
-                f"by {between} and {far}: {apart} stands apart")  # fmt: skip
-    else:
-        text = (f"{a} and {b} end {between} apart, {first} and {second} from the reference: "
-                "none of the three stands apart")  # fmt: skip
     if said == "no uncertainty":
         said = "their numerical uncertainty not measured"
-    return f"{item.scenario.name}: {text} (final positions; {a} - {b}: {said})."
+    text = f"{item.scenario.name}: {_apart_text(triangle, item.reference)}"
+    text += f" (final positions; {a} - {b}: {said})"
+    exact = estimate_triangle(item, triangle.pair)
+    if exact is not None:
+        apart = _apart_text(exact, item.reference)
+        text += f"; solved exactly (their converged estimates), {apart}"
+    budgets = [budget for name in (a, b) if (budget := own_budget(item, name)) is not None]
+    if budgets:
+        text += "; explained: " + ", ".join(_own_text(budget) for budget in budgets)
+    return text + "."
 
 
 def _span(values: list[float]) -> str:
@@ -227,25 +310,43 @@ def _span(values: list[float]) -> str:
     return f"{format_length(low, 3)} to {format_length(high, 3)}"
 
 
+def _who_where(members: list[tuple[ScenarioResult, Triangle]]) -> str:
+    """"the reference in s1, s2; none in s3": which one stands apart in which scenario."""
+    where: dict[str, list[str]] = {}
+    for item, triangle in members:
+        apart = triangle.stands_apart(item.reference)
+        label = "the reference" if apart == item.reference else apart or "none"
+        where.setdefault(label, []).append(item.scenario.name)
+    return "; ".join(f"{label} in {', '.join(names)}" for label, names in where.items())
+
+
 def _group_sentence(name: str, members: list[tuple[ScenarioResult, Triangle]]) -> str:
     a, b = members[0][1].pair.first, members[0][1].pair.second
-    reference = members[0][0].reference
-    apart = [t.stands_apart(i.reference) for i, t in members]
-    counts = ", ".join(f"{label} in {apart.count(who)}" for who, label in
-                       ((reference, "the reference"), (a, a), (b, b), ("", "none")))  # fmt: skip
-    return (
+    text = (
         f"group {name} ({len(members)} scenarios): {a} and {b} end "
         f"{_span([t.between_m for _, t in members])} apart, "
         f"{_span([t.first_m for _, t in members])} and "
         f"{_span([t.second_m for _, t in members])} from the reference (final positions); "
-        f"standing apart: {counts}."
+        f"standing apart: {_who_where(members)}"
     )
+    exact = [(item, estimate_triangle(item, t.pair)) for item, t in members]
+    if all(triangle is not None for _, triangle in exact):
+        text += f"; solved exactly (their converged estimates): {_who_where(exact)}"  # type: ignore[arg-type]
+    for simulator in (a, b):
+        budgets = [own_budget(item, simulator) for item, _ in members]
+        known = [budget for budget in budgets if budget is not None]
+        if known:
+            steps = sorted({budget.largest[0] for budget in known})
+            text += (f"; {simulator}'s own budget closed in {sum(k.closed for k in known)} of "
+                     f"{len(known)} (largest step: {', '.join(steps)})")  # fmt: skip
+    return text + "."
 
 
 def pair_findings(result: SuiteResult) -> list[str]:
     """With three or more simulators: per pair of compared simulators, how closely they agree
     with each other where they differ from the reference, and which of the three stands
-    apart; one sentence per declared group (ranges over its scenarios) and per other
+    apart, on their runs and on their converged estimates, beside each one's own budget; one
+    sentence per declared group (naming its scenarios by who stands apart) and per other
     scenario."""
     grouped: dict[tuple[str, str, str], list[tuple[ScenarioResult, Triangle]]] = {}
     sentences = []

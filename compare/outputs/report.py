@@ -31,10 +31,20 @@ from typing import TypeVar
 
 from ddxval.compare.analysis.budget import PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
 from ddxval.compare.outputs import plots
-from ddxval.compare.outputs.findings import STANDS_APART_RATIO, triangles
+from ddxval.compare.outputs.findings import (
+    STANDS_APART_RATIO,
+    estimate_triangle,
+    own_budget,
+    triangles,
+)
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.outputs.styles import style
-from ddxval.compare.outputs.tables import budget_table, explanation_tables, markdown_table
+from ddxval.compare.outputs.tables import (
+    budget_table,
+    explanation_tables,
+    markdown_table,
+    own_budgets_table,
+)
 from ddxval.compare.pipeline.checks import KINDS, coverage_line
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import (
@@ -196,14 +206,18 @@ def _between_section(result: SuiteResult) -> list[str]:
             from_reference = [format_length(item.comparisons[n].metrics.get(
                 "position_error_final_m", math.nan)) if n in item.comparisons else "failed"
                 for n in (pair.first, pair.second)]  # fmt: skip
+            exact = estimate_triangle(item, pair) if triangle else None
+            exact_odd = "-" if exact is None else exact.stands_apart(item.reference) or "none"
             rows.append([f"[`{item.scenario.name}`](#{_anchor(item.scenario.name)})",
                          f"{pair.first} - {pair.second}", *_pair_cells(item, pair),
-                         *from_reference, odd or ("none" if triangle else "-")])  # fmt: skip
+                         *from_reference, odd or ("none" if triangle else "-"),
+                         exact_odd, *_own_cells(item, pair)])  # fmt: skip
     if not rows:
         return []
     header = ["scenario", "pair", *(f"`{key}`" for key in BETWEEN_METRICS),
               "first from the reference (final)", "second from the reference (final)",
-              "stands apart"]  # fmt: skip
+              "stands apart", "stands apart, solved exactly", "first's own budget",
+              "second's own budget"]  # fmt: skip
     return [
         "## Between simulators",
         "",
@@ -211,10 +225,27 @@ def _between_section(result: SuiteResult) -> list[str]:
         "same metrics (on the first one's samples; verdicts against the larger of their two "
         "numerical uncertainties), beside each one's final distance from the reference. One of "
         f"three stands apart when the other two end closer to each other than 1/"
-        f"{STANDS_APART_RATIO:g} of its distance from either.",
+        f"{STANDS_APART_RATIO:g} of its distance from either: on their runs, and solved "
+        "exactly (on their converged estimates, each one's numerical error removed). Each "
+        "one's own budget (the suite's for the MuJoCo twin, `Simulator.explain` for a plugin): "
+        "its divergence, its largest step and whether it closes.",
         "",
         *markdown_table(header, rows),
     ]
+
+
+def _own_cells(item: ScenarioResult, pair: PairComparison) -> list[str]:
+    cells = []
+    for name in (pair.first, pair.second):
+        budget = own_budget(item, name)
+        if budget is None:
+            cells.append("-")
+            continue
+        step, size = budget.largest
+        state = "closed" if budget.closed else "**open**"
+        cells.append(f"{format_length(budget.divergence_m)}: {step} {format_length(size)}, "
+                     f"{state}")  # fmt: skip
+    return cells
 
 
 def _checks_section(result: SuiteResult) -> list[str]:
@@ -337,6 +368,8 @@ def _scenario_section(result: SuiteResult, item: ScenarioResult, figure: str) ->
     for simulator in item.comparisons:
         lines += _metrics_table(item, simulator)
     lines += budget_table(item) + explanation_tables(item)
+    budgets = [b for name in result.simulators if (b := own_budget(item, name)) is not None]
+    lines += own_budgets_table(budgets)
     return lines
 
 

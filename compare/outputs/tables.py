@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from ddxval.compare.outputs.findings import OwnBudget
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.pipeline.results import ScenarioResult
 from ddxval.explanation import MAX_UNCERTAINTY_M
@@ -53,6 +54,29 @@ def budget_table(item: ScenarioResult) -> list[str]:
         "",
         *markdown_table(header, rows),
         *(["", *unpredicted] if unpredicted else []),
+    ]
+
+
+def own_budgets_table(budgets: Sequence[OwnBudget]) -> list[str]:
+    """Two or more simulators' own budgets side by side: a column of steps (name: shift) per
+    simulator, their divergences at the top and residuals, uncertainties and states at the
+    bottom (empty with fewer than two)."""
+    if len(budgets) < 2:
+        return []
+    depth = max(len(b.steps) for b in budgets)
+    rows = [["divergence", *(format_length(b.divergence_m) for b in budgets)]]
+    for n in range(depth):
+        rows.append([f"step {n + 1}", *(
+            f"{b.steps[n][0]}: {format_length(b.steps[n][1])}" if n < len(b.steps) else ""
+            for b in budgets)])  # fmt: skip
+    rows.append(["residual", *(format_length(b.residual_m) for b in budgets)])
+    rows.append(["uncertainty", *(format_length(b.uncertainty_m) for b in budgets)])
+    rows.append(["state", *("closed" if b.closed else "**open**" for b in budgets)])
+    return [
+        "Own budgets side by side (each simulator from the reference to its own run, its steps "
+        "in order with the size of each shift):",
+        "",
+        *markdown_table(["", *(b.simulator for b in budgets)], rows),
     ]
 
 
