@@ -6,12 +6,13 @@ The import name is ``ddxval_drake``, a top-level package of its own: ``compare``
 it, ``ddxval`` (which must import on 3.11 without Drake) does not contain it, and it cannot be
 mistaken for Drake's own ``pydrake``.
 
-The model (``build``), the run and its readout (``simulate``), the simulator with its
-Richardson uncertainty (``simulator``), Drake's contact and SAP solver in closed form
+The model (``build``), the run and its readout (``simulate``), the replica of Drake's discrete
+step, its SAP problem and Newton iterations (``sap``), the simulator with its uncertainty from
+the replica solved to round-off (``simulator``), Drake's contact and SAP solver in closed form
 (``contact``: sink, rolling radius, creep, and the stopping tolerance behind the 0.17%
 wheel-speed loss), and the budgets against the reference built on them: straight runs
-(``budget``) and turning runs (``turning``: side-slip, and why SAP's turning leftover is
-measured, not derived).
+(``budget``), turning runs (``turning``: side-slip, and SAP's stopping from the replica) and
+Drake's own explanation in the suite (``explain``).
 """
 
 from __future__ import annotations

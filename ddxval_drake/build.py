@@ -150,10 +150,11 @@ def _contact_properties(parameters: RobotParameters, options: DrakeOptions) -> P
     return properties
 
 
-def build_twin(parameters: RobotParameters, options: DrakeOptions) -> Twin:
-    """The plant, the motors and a voltage source wired into one diagram (module docstring)."""
+def add_plant(
+    builder: DiagramBuilder, parameters: RobotParameters, options: DrakeOptions
+) -> MultibodyPlant:
+    """The robot's plant and its scene graph in ``builder``, finalised (module docstring)."""
     p = parameters
-    builder = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(builder, options.time_step_s)
     plant.set_contact_model(ContactModel.kPoint)
     plant.set_discrete_contact_approximation(_APPROXIMATIONS[options.contact_approximation])
@@ -172,8 +173,15 @@ def build_twin(parameters: RobotParameters, options: DrakeOptions) -> Twin:
         properties,
     )
     plant.Finalize()
-    motors, source = _add_motors(builder, plant, p, options.time_step_s)
-    return Twin(builder.Build(), plant, motors, source, p, options)
+    return plant
+
+
+def build_twin(parameters: RobotParameters, options: DrakeOptions) -> Twin:
+    """The plant, the motors and a voltage source wired into one diagram (module docstring)."""
+    builder = DiagramBuilder()
+    plant = add_plant(builder, parameters, options)
+    motors, source = _add_motors(builder, plant, parameters, options.time_step_s)
+    return Twin(builder.Build(), plant, motors, source, parameters, options)
 
 
 def _add_chassis(plant: MultibodyPlant, masses: MassSplit) -> RigidBody:
