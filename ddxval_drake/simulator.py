@@ -51,6 +51,16 @@ RICHARDSON_WEIGHTS = (1.0 / 3.0, -2.0, 8.0 / 3.0)
 """Weights of y(dt), y(dt/2), y(dt/4) that cancel the dt and dt^2 error terms (they sum to 1)."""
 
 
+def extrapolate(coarse: Trajectory, middle: Trajectory, fine: Trajectory
+                ) -> tuple[Trajectory, float]:  # fmt: skip
+    """Runs at dt, dt/2, dt/4 -> their extrapolation with orders 1 and 2 (module docstring)
+    and the size of the order-2 term at the final position, m."""
+    y1, y2, y4 = (level.final_position_m for level in (coarse, middle, fine))
+    y0 = (y1 - 6.0 * y2 + 8.0 * y4) / 3.0
+    converged = combine((coarse, middle, fine), RICHARDSON_WEIGHTS, simulator=NAME)
+    return converged, float(np.linalg.norm(y0 - (2.0 * y4 - y2)))
+
+
 def estimate(scenario: Scenario, run: Trajectory) -> Convergence:
     """The exact-solver dt -> 0 estimate of ``scenario`` and its uncertainty (module
     docstring), ``run`` Drake's own run at its dt. Raises ``SimulationError`` if the replica's
@@ -69,8 +79,7 @@ def estimate(scenario: Scenario, run: Trajectory) -> Convergence:
     replica_run = sap.trajectory(scenario, options, stopping)
     apart = float(np.max(np.hypot(replica_run.x - run.x, replica_run.y - run.y)))
     y1, y2, y4 = (level.final_position_m for level in levels)
-    y0 = (y1 - 6.0 * y2 + 8.0 * y4) / 3.0
-    extrapolation = float(np.linalg.norm(y0 - (2.0 * y4 - y2)))
+    converged, extrapolation = extrapolate(*levels)
     shift = replica_run.final_position_m - y1
     iterations = stopping.iterations
     info: dict[str, float | int | str] = {
@@ -88,7 +97,7 @@ def estimate(scenario: Scenario, run: Trajectory) -> Convergence:
     for label, position in finals.items():
         info[f"final_x_{label}_m"] = float(position[0])
         info[f"final_y_{label}_m"] = float(position[1])
-    converged = combine(levels, RICHARDSON_WEIGHTS, simulator=NAME, info={**run.info, **info})
+    converged = dataclasses.replace(converged, info={**run.info, **info})
     return Convergence(
         method="Richardson extrapolation (orders 1, 2) of Drake's step replicated and solved "
         "to round-off at dt, dt/2, dt/4",

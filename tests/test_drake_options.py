@@ -54,36 +54,32 @@ def test_a_constant_voltage_is_one_segment() -> None:
     assert voltage_trajectory(scenario, 0.001, 20000).get_number_of_segments() == 1
 
 
-def test_richardson_weights_cancel_dt_and_one_over_dt() -> None:
-    # y(h) = y0 + C h + S / h at h = dt, dt/2, dt/4: the weights sum to 1, cancel h and 1/h.
+def test_richardson_weights_cancel_dt_and_dt_squared() -> None:
+    # y(h) = y0 + C h + D h^2 at h = dt, dt/2, dt/4: the weights sum to 1, cancel h and h^2.
     w = np.array(RICHARDSON_WEIGHTS)
     h = np.array([1.0, 0.5, 0.25])
     assert w.sum() == pytest.approx(1.0)
     assert w @ h == pytest.approx(0.0, abs=1e-15)
-    assert w @ (1.0 / h) == pytest.approx(0.0, abs=1e-15)
+    assert w @ h**2 == pytest.approx(0.0, abs=1e-15)
 
 
-def test_richardson_recovers_an_exact_c_h_plus_s_over_h_error() -> None:
-    # Synthetic runs y(h) = y0 + C h + S / h: the estimate is y0, and the fitted terms at dt are
-    # C dt and S / dt exactly.
+def test_the_extrapolation_recovers_an_exact_c_h_plus_d_h_squared_error() -> None:
+    # Synthetic runs y(h) = y0 + C h + D h^2: the estimate is y0, and its uncertainty the
+    # order-2 term left by the order-1 extrapolation of the two finer runs,
+    # |y0 - (2 y(1/4) - y(1/2))| = |D| (1/4 - 2/16) = |D| / 8.
     from ddxval.trajectory import Trajectory
-    from ddxval_drake.simulator import richardson
+    from ddxval_drake.simulator import extrapolate
 
     t = np.linspace(0.0, 1.0, 11)
-    y0, c, s = np.array([1.0, -2.0]), np.array([0.3, 0.1]), np.array([-0.02, 0.05])
+    y0, c, d = np.array([1.0, -2.0]), np.array([0.3, 0.1]), np.array([0.08, -0.04])
 
     def run(h: float) -> Trajectory:
-        x, y = y0 + c * h + s / h
+        x, y = y0 + c * h + d * h * h
         zero = np.zeros_like(t)
         series = {n: zero for n in ("theta", "v", "theta_dot", "w1", "w2", "i1", "i2")}
         series |= {n: zero for n in ("F1", "F2", "slip1", "slip2", "N1", "N2")}
-        return Trajectory(
-            "drake", "synthetic", t, x + zero, y + zero, info={"timestep_s": h}, **series
-        )
+        return Trajectory("drake", "synthetic", t, x + zero, y + zero, **series)
 
-    estimate = richardson(run(1.0), run(0.5), run(0.25))
-    np.testing.assert_allclose(estimate.converged.final_position_m, y0, atol=1e-12)
-    assert estimate.info["time_step_error_x_m"] == pytest.approx(0.3, abs=1e-12)
-    assert estimate.info["solver_error_y_m"] == pytest.approx(0.05, abs=1e-12)
-    # Smaller fitted term at the finest run: |C| / 4 = 0.0791, 4 |S| = 0.2154.
-    assert estimate.uncertainty_m == pytest.approx(np.hypot(0.3, 0.1) / 4.0, rel=1e-12)
+    converged, uncertainty = extrapolate(run(1.0), run(0.5), run(0.25))
+    np.testing.assert_allclose(converged.final_position_m, y0, atol=1e-12)
+    assert uncertainty == pytest.approx(np.hypot(0.08, 0.04) / 8.0, rel=1e-12)
