@@ -46,7 +46,6 @@ from ddxval import PAPER_PARAMETERS, paper_scenario
 from ddxval.compare.inputs.scenario_file import builtin_scenarios
 from ddxval.reference.simulator import SIMULATOR as REFERENCE
 from ddxval.scenario import Scenario
-from ddxval.voltage import Constant
 from ddxval_drake import sap
 from ddxval_drake.build import add_plant
 from ddxval_drake.explain import explains
@@ -182,7 +181,7 @@ def explanations(scenarios: list[Scenario]) -> None:
         (estimate,) = DRAKE.convergence([scenario], [run])
         reference = REFERENCE.simulate(scenario)
         (reference_estimate,) = REFERENCE.convergence([scenario], [reference])
-        if not explains(scenario, reference.info):
+        if not explains(reference.info):
             continue
         explained = DRAKE.explain(scenario, run, estimate, reference, reference_estimate)  # type: ignore[arg-type]
         wall = time.perf_counter() - start
@@ -199,11 +198,9 @@ def explanations(scenarios: list[Scenario]) -> None:
 
 
 def modelled(scenario: Scenario) -> bool:
-    """Whether Drake's chain models ``scenario`` (constant voltages, the reference on its
-    coulomb law): the others are not run."""
-    constant = all(isinstance(u, Constant) for u in (scenario.left_voltage,
-                                                     scenario.right_voltage))  # fmt: skip
-    return constant and REFERENCE.options(scenario).contact_law == "coulomb"  # type: ignore[attr-defined]
+    """Whether Drake's chain models ``scenario`` (the reference on its coulomb law): the
+    others are not run."""
+    return REFERENCE.options(scenario).contact_law == "coulomb"  # type: ignore[attr-defined]
 
 
 def main() -> None:

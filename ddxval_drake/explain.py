@@ -1,10 +1,10 @@
 """The Drake twin's own error budget in the suite: the ``turning`` chain as an ``Explanation``.
 
-For a scenario the chain models (constant voltages, the reference on its ``coulomb`` law, as
-the reference's run says of itself in its ``info``: the plugin imports nothing of the reference;
-a straight run is the turning equations with w_z = 0), the steps walk from the suite's reference
-run to Drake's run at its time step (``ddxval.explanation``: each step moves the gap
-G = Drake - reference, final (x, y)):
+For a scenario the chain models (the reference on its ``coulomb`` law, as the reference's run
+says of itself in its ``info``: the plugin imports nothing of the reference; any voltage
+profiles; a straight run is the turning equations with w_z = 0), the steps walk from the
+suite's reference run to Drake's run at its time step (``ddxval.explanation``: each step
+moves the gap G = Drake - reference, final (x, y)):
 
 1. ``reference's equations``: the suite's reference run -> the chain's own solve of the same
    equations (its tanh law, tight tolerances): the reference's solver error, near zero;
@@ -36,7 +36,6 @@ from ddxval.explanation import ExplainedStep, Explanation
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence
 from ddxval.trajectory import Trajectory
-from ddxval.voltage import Constant
 from ddxval_drake.simulate import drake_options
 from ddxval_drake.turning import turning_budget
 
@@ -59,14 +58,11 @@ EXACT_LEVELS = ("exact", "exact_dt2", "exact_dt4")
 """The estimate's final positions of the exact replicas at dt, dt/2, dt/4 (``simulator``)."""
 
 
-def explains(scenario: Scenario, reference_info: Mapping[str, object]) -> bool:
-    """Whether the chain models ``scenario``: constant voltages, and a reference run (its
-    ``info``) on the coulomb law with its slip scale."""
-    constant = isinstance(scenario.left_voltage, Constant) and isinstance(
-        scenario.right_voltage, Constant
-    )
+def explains(reference_info: Mapping[str, object]) -> bool:
+    """Whether the chain models a scenario whose reference run says ``reference_info`` of
+    itself: the coulomb law, with its slip scale."""
     coulomb = reference_info.get("contact_law") == "coulomb"
-    return constant and coulomb and isinstance(reference_info.get("slip_scale_m_s"), float)
+    return coulomb and isinstance(reference_info.get("slip_scale_m_s"), float)
 
 
 def _final(estimate: Convergence, label: str) -> np.ndarray:
@@ -83,11 +79,11 @@ def explain(
 ) -> Explanation | None:
     """Drake's divergence from the reference, step by step (module docstring); None where the
     chain does not model the scenario or the exact replicas are not in ``estimate``."""
-    if not explains(scenario, reference.info) or "final_x_exact_dt4_m" not in estimate.info:
+    if not explains(reference.info) or "final_x_exact_dt4_m" not in estimate.info:
         return None
     p, options = scenario.parameters, drake_options(scenario)
     slip_scale = float(reference.info["slip_scale_m_s"])  # type: ignore[arg-type]
-    voltages = (scenario.left_voltage.voltage_V, scenario.right_voltage.voltage_V)  # type: ignore[attr-defined]
+    voltages = (scenario.left_voltage, scenario.right_voltage)
     chain = turning_budget(p, options, voltages, scenario.duration_s, slip_scale)
     e1, e2, e4 = (_final(estimate, label) - chain.drake.position_m for label in EXACT_LEVELS)
     limit = (e1 - 6.0 * e2 + 8.0 * e4) / 3.0

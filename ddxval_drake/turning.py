@@ -1,8 +1,9 @@
 """The Drake twin's divergence from the reference on a turning run, explained step by step.
 
-With constant voltages U1 != U2 the robot turns, and both models reduce to one set of planar
-equations (wheel 1 at y = +l rolls over the ground at v - l w_z, wheel 2 at v + l w_z, as in
-the readout; v, u the chassis' forward and lateral (left) velocity in its own turning axes):
+With voltages U1(t), U2(t) (a scenario's profiles; U1 != U2 turns the robot) both models
+reduce to one set of planar equations (wheel 1 at y = +l rolls over the ground at v - l w_z,
+wheel 2 at v + l w_z, as in the readout; v, u the chassis' forward and lateral (left)
+velocity in its own turning axes):
 
     L di_n/dt = U_n - R i_n - k w_n,        J dw_n/dt = k i_n - B w_n - r_c F_n,
     m (dv/dt - u w_z) = F_1 + F_2,          Iz dw_z/dt = l (F_2 - F_1),
@@ -57,7 +58,7 @@ from scipy.integrate import solve_ivp
 from ddxval.errors import ParameterError
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
-from ddxval.voltage import Constant
+from ddxval.voltage import Constant, VoltageProfile
 from ddxval_drake import contact, sap
 from ddxval_drake.options import DrakeOptions
 
@@ -122,6 +123,15 @@ class TurningRun:
     wheel_rad_s: Array
 
 
+Voltages = tuple[VoltageProfile | float, VoltageProfile | float]
+"""The left and right motors' voltages: profiles, or constants in volts."""
+
+
+def _profiles(voltages: Voltages) -> tuple[VoltageProfile, VoltageProfile]:
+    left, right = (Constant(float(u)) if isinstance(u, (int, float)) else u for u in voltages)
+    return left, right  # type: ignore[return-value]
+
+
 def _rates(p: RobotParameters, voltages_V: Array, model: TurnModel, state: Array) -> Array:
     """d/dt of (i1, i2, w1, w2, v, u, w_z, x, y, theta, path)."""
     i, w, (v, u, yaw_rate, _, _, theta, _) = state[0:2], state[2:4], state[4:]
@@ -140,19 +150,25 @@ def _rates(p: RobotParameters, voltages_V: Array, model: TurnModel, state: Array
 
 
 def turning_run(
-    parameters: RobotParameters, voltages_V: tuple[float, float], duration_s: float,
-    model: TurnModel,
+    parameters: RobotParameters, voltages: Voltages, duration_s: float, model: TurnModel,
 ) -> TurningRun:  # fmt: skip
-    """Integrate the turning equations from rest."""
-    p, volts = parameters, np.asarray(voltages_V, dtype=float)
+    """Integrate the turning equations from rest, restarting at the voltages' breakpoints."""
+    p = parameters
+    left, right = _profiles(voltages)
 
-    def rates(_: float, state: Array) -> Array:
+    def rates(t: float, state: Array) -> Array:
+        volts = np.array([float(left(t)), float(right(t))])
         return _rates(p, volts, model, state)
 
-    solution = solve_ivp(
-        rates, (0.0, duration_s), np.zeros(11), method=METHOD, rtol=1e-10, atol=1e-12,
-    )  # fmt: skip
-    v, u, yaw_rate, x, y, theta, path = solution.y[4:, -1]
+    inner = {t for u in (left, right) for t in u.breakpoints_s if 0.0 < t < duration_s}
+    edges = [0.0, *sorted(inner), duration_s]
+    state = np.zeros(11)
+    for start, end in itertools.pairwise(edges):
+        solution = solve_ivp(
+            rates, (start, end), state, method=METHOD, rtol=1e-10, atol=1e-12,
+        )  # fmt: skip
+        state = solution.y[:, -1]
+    v, u, yaw_rate, x, y, theta, path = state[4:]
     return TurningRun(
         position_m=np.array([x, y]),
         path_m=float(path),
@@ -160,7 +176,7 @@ def turning_run(
         v_m_s=float(v),
         u_m_s=float(u),
         yaw_rate_rad_s=float(yaw_rate),
-        wheel_rad_s=solution.y[2:4, -1].copy(),
+        wheel_rad_s=state[2:4].copy(),
     )
 
 
@@ -197,20 +213,17 @@ class TurningBudget:
         return self.drake.position_m + self.sap_stopping_m
 
 
-def constant_scenario(
-    parameters: RobotParameters, options: DrakeOptions, voltages_V: tuple[float, float],
-    duration_s: float,
+def budget_scenario(
+    parameters: RobotParameters, options: DrakeOptions, voltages: Voltages, duration_s: float,
 ) -> Scenario:  # fmt: skip
-    """The constant-voltage scenario the budget's replicas run (sampled at its start and
-    end only)."""
-    return Scenario(
-        "turning_budget", duration_s, Constant(voltages_V[0]), Constant(voltages_V[1]),
-        parameters=parameters, sample_period_s=duration_s, options={"drake": options},
-    )  # fmt: skip
+    """The scenario the budget's replicas run (sampled at its start and end only)."""
+    left, right = _profiles(voltages)
+    return Scenario("turning_budget", duration_s, left, right, parameters=parameters,
+                    sample_period_s=duration_s, options={"drake": options})  # fmt: skip
 
 
 def turning_budget(
-    parameters: RobotParameters, options: DrakeOptions, voltages_V: tuple[float, float],
+    parameters: RobotParameters, options: DrakeOptions, voltages: Voltages,
     duration_s: float, reference_slip_scale_m_s: float,
 ) -> TurningBudget:  # fmt: skip
     """The chain reference -> creep -> rolling radius -> side-slip -> SAP's stopping."""
@@ -223,9 +236,9 @@ def turning_budget(
         TurnModel("drake", v_s, r_e),
         TurnModel("drake", v_s, r_e, side_slip=True),
     )
-    runs = tuple(turning_run(p, voltages_V, duration_s, model) for model in models)
+    runs = tuple(turning_run(p, voltages, duration_s, model) for model in models)
     steps = [after.position_m - before.position_m for before, after in itertools.pairwise(runs)]
-    scenario = constant_scenario(p, options, voltages_V, duration_s)
+    scenario = budget_scenario(p, options, voltages, duration_s)
     stopping = sap.replicate(scenario, options)
     exact = sap.replicate(scenario, options, sap.ROUND_OFF_TOLERANCE)
     shift = stopping.final_position_m - exact.final_position_m

@@ -23,7 +23,7 @@ from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.simulator import SIMULATOR as REFERENCE
 from ddxval.scenario import Scenario, paper_scenario
 from ddxval.simulator import Convergence
-from ddxval.voltage import Sine
+from ddxval.voltage import Step
 from ddxval_drake.explain import explains
 from ddxval_drake.simulator import SIMULATOR as DRAKE
 
@@ -88,14 +88,29 @@ def test_a_20_s_turn_closes_with_saps_leftover() -> None:
     assert explanation.uncertainty_m < 1e-6
 
 
+def test_a_reversal_closes_across_its_voltage_step() -> None:
+    # 10/15 V reversed to -10/-15 V at 3 s, 6 s in all: the chain restarts at the step, and
+    # Drake holds each step's voltage from its start, the step falling on the grid, so what
+    # remains after creep, rolling radius, side-slip and SAP's stopping is again Drake's
+    # first-order time step, extrapolated away.
+    reversal = paper_scenario("reversal", 10.0, 15.0, duration_s=6.0).replace(
+        left_voltage=Step(10.0, -10.0, 3.0), right_voltage=Step(15.0, -15.0, 3.0))
+    explanation = explained(reversal.with_options("reference", COULOMB))
+    assert explanation.closed and explanation.residual_m < 1e-6
+
+
 def test_what_the_chain_does_not_model_has_no_explanation() -> None:
-    # The paper's law (a damper mu m g / 2 per unit slip), and voltages that vary in time, are
-    # outside the chain's equations: no explanation, rather than a wrong one. The chain reads
-    # the reference's law from what its run says of itself (its info).
+    # The paper's law (a damper mu m g / 2 per unit slip) is outside the chain's equations:
+    # no explanation, rather than a wrong one. The chain reads the reference's law from what
+    # its run says of itself (its info).
     turn = paper_scenario("turn", 10.0, 15.0, duration_s=2.0)
-    slalom = turn.replace(left_voltage=Sine(10.0, 3.0, 0.2))
-    coulomb = {"contact_law": "coulomb", "slip_scale_m_s": 0.01}
-    assert explains(turn, coulomb)
-    assert not explains(turn, {"contact_law": "paper"}) and not explains(slalom, coulomb)
+    assert explains({"contact_law": "coulomb", "slip_scale_m_s": 0.01})
+    assert not explains({"contact_law": "paper"})
     info = REFERENCE.simulate(turn.with_options("reference", COULOMB)).info
     assert info["contact_law"] == "coulomb" and info["slip_scale_m_s"] == 0.01
+    paper = turn.with_options("reference", ReferenceOptions(contact_law="paper"))
+    run = DRAKE.simulate(paper)
+    (estimate,) = DRAKE.convergence([paper], [run])
+    reference = REFERENCE.simulate(paper)
+    (reference_estimate,) = REFERENCE.convergence([paper], [reference])
+    assert DRAKE.explain(paper, run, estimate, reference, reference_estimate) is None  # type: ignore[arg-type]

@@ -28,7 +28,7 @@ from ddxval_drake import sap
 from ddxval_drake.budget import straight_budget
 from ddxval_drake.options import DrakeOptions
 from ddxval_drake.simulate import simulate
-from ddxval_drake.turning import TurningBudget, TurnModel, constant_scenario, turning_budget
+from ddxval_drake.turning import TurningBudget, TurnModel, budget_scenario, turning_budget
 
 MU_N = 0.6 * 24.525  # 14.715 N: each wheel's friction limit
 C_REF, C_DRAKE = MU_N / 0.01, MU_N / 1.0e-4  # 1471.5 and 147150 N s/m: the creep slopes
@@ -164,7 +164,7 @@ def test_turning_budget_closes_on_drakes_time_step(
     assert np.linalg.norm(divergence - explained) > np.linalg.norm(divergence)
     assert np.linalg.norm(residual) < 0.06 * np.linalg.norm(divergence)
     options = DrakeOptions(time_step_s=0.002)
-    twin = constant_scenario(PAPER_PARAMETERS, options, (10.0, 15.0), 20.0)
+    twin = budget_scenario(PAPER_PARAMETERS, options, (10.0, 15.0), 20.0)
     stopping = sap.replicate(twin, options).final_position_m
     exact = sap.replicate(twin, options, sap.ROUND_OFF_TOLERANCE).final_position_m
     residual_2ms = turn(20.0, 0.002).final_position_m - budget.drake.position_m - (stopping - exact)
@@ -176,7 +176,7 @@ def test_saps_leftover_grows_as_the_step_shrinks(budget_20s: TurningBudget) -> N
     # at 0.5 ms the leftover sets in earlier (9.7 s instead of 11.3 s, the first single Newton
     # step after the transients) and each step's is kept twice as often, so the shift grows.
     options = DrakeOptions(time_step_s=0.0005)
-    twin = constant_scenario(PAPER_PARAMETERS, options, (10.0, 15.0), 20.0)
+    twin = budget_scenario(PAPER_PARAMETERS, options, (10.0, 15.0), 20.0)
     stopping = sap.replicate(twin, options)
     exact = sap.replicate(twin, options, sap.ROUND_OFF_TOLERANCE)
     shift = np.linalg.norm(stopping.final_position_m - exact.final_position_m)
