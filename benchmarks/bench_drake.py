@@ -9,7 +9,8 @@ Prints
 - the CPU time of ``ddxval_drake.simulate`` on a 10/15 V scenario of ``--duration`` s at 1 ms
   (twin built and settled beforehand: ``prepare`` is cached), of Drake's ``AdvanceTo`` alone
   over the same scenario (one call, no sampling or readout), of the twin's plant alone
-  (no motors, voltage source or multiplexer: its actuation fixed) at rest and in a steady turn,
+  (no motors, voltage source or multiplexer) fed the motors' torques of the same run (from the
+  replica: the same Newton steps) and with its actuation fixed, at rest and in a steady turn,
   and of Drake's floor, a lone sphere resting on a half space (point contact, SAP lagged, 1 ms,
   the same duration): medians of ``--repeat`` rounds, the cases alternated within each round,
   with the load average; and the Newton steps SAP takes per step in each (from the replica);
@@ -41,6 +42,8 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from ddxval import PAPER_PARAMETERS, paper_scenario
 from ddxval.compare.inputs.scenario_file import builtin_scenarios
@@ -100,6 +103,37 @@ def plant_alone(state: np.ndarray, torques: np.ndarray) -> tuple[Diagram, Contex
     return diagram, context
 
 
+def plant_replayed(scenario: Scenario) -> Callable[[], tuple[Diagram, Context]]:
+    """The twin's plant without the motors, driven by a ``TrajectorySource`` of the torques
+    k i the motors give it in ``scenario`` (each step's, from the replica): the twin's run,
+    its Newton steps included, without the motors' system and multiplexer (built once; the
+    function returned makes a fresh context for each round)."""
+    options = DrakeOptions(time_step_s=TIME_STEP_S)
+    twin, settled = prepare(scenario.parameters, options)
+    steps = round(scenario.duration_s / TIME_STEP_S)
+    t = np.arange(steps) * TIME_STEP_S
+    state = twin.plant.GetPositionsAndVelocities(twin.plant.GetMyContextFromRoot(settled))
+    currents = twin.motors.GetMyContextFromRoot(settled).get_discrete_state_vector().value()
+    voltages = np.stack([scenario.left_voltage(t), scenario.right_voltage(t)], axis=1)
+    replica = sap.run(scenario.parameters, options, state, currents, voltages,
+                      np.arange(steps + 1))  # fmt: skip
+    torques = scenario.parameters.motor_constant_Nm_per_A * replica.samples[:, 12:14].T
+    breaks = (np.arange(steps + 2) - 0.5) * TIME_STEP_S
+    builder = DiagramBuilder()
+    plant = add_plant(builder, scenario.parameters, options)
+    source = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
+        breaks, np.concatenate([torques, torques[:, -1:]], axis=1))))  # fmt: skip
+    builder.Connect(source.get_output_port(), plant.get_actuation_input_port())
+    diagram = builder.Build()
+
+    def fresh() -> tuple[Diagram, Context]:
+        context = diagram.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(plant.GetMyContextFromRoot(context), state)
+        return diagram, context
+
+    return fresh
+
+
 def turning_state(scenario: Scenario, at_s: float) -> tuple[np.ndarray, np.ndarray]:
     """The twin's plant state and motor torques at ``at_s`` of ``scenario``."""
     twin, settled = prepare(scenario.parameters, DrakeOptions())
@@ -118,6 +152,8 @@ def speed(repeat: int, duration_s: float) -> None:
     rest = twin.plant.GetPositionsAndVelocities(twin.plant.GetMyContextFromRoot(settled)).copy()
     turn, torques = turning_state(paper_scenario("turn", 10.0, 15.0, duration_s=15.0), 15.0)
 
+    replayed = plant_replayed(scenario)
+
     def drake_alone() -> None:
         twin.voltages.UpdateTrajectory(voltage_trajectory(scenario, TIME_STEP_S, steps))
         advance(twin.diagram, settled.Clone(), duration_s)
@@ -125,6 +161,7 @@ def speed(repeat: int, duration_s: float) -> None:
     cases: dict[str, Callable[[], object]] = {
         "simulate (the twin's run, sampled every 10 ms)": lambda: simulate(scenario),
         "AdvanceTo alone (the same diagram, one call)": drake_alone,
+        "the twin's plant fed the motors' torques": lambda: advance(*replayed(), duration_s),
         "the twin's plant alone, at rest": lambda: advance(*plant_alone(rest, np.zeros(2)),
                                                            duration_s),
         "the twin's plant alone, turning (15 s state)": lambda: advance(
