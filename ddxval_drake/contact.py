@@ -34,8 +34,9 @@ Derived from Drake 1.58's documentation and source (``SapHuntCrossleyConstraint`
    and a steady wheel speed w = (k U / R) / (k^2 / R + B + B_sap), 16.638 rad/s instead of
    16.667 at 10 V. It grows as 1/dt (16.653, 16.638, 16.610 rad/s at 2, 1, 0.5 ms) and vanishes
    with the wheels in the air, where there is no constraint and SAP returns the free motion
-   without iterating. So the Drake twin has no dt -> 0 limit at fixed eps_r: its error is
-   C dt + S / dt (``ddxval_drake.simulator``).
+   without iterating. So the Drake twin has no dt -> 0 limit at fixed eps_r: its error is its
+   time step's C dt plus what SAP's stopping test leaves, which grows as dt shrinks and which
+   the replica of its step computes (``ddxval_drake.sap``, ``ddxval_drake.simulator``).
 """
 
 from __future__ import annotations
