@@ -20,7 +20,11 @@ The motors are one discrete ``LinearSystem`` with the plant's period dt: its sta
 currents, updated by the exact zero-order-hold solution of L di/dt = U - R i - k w over one step
 with U and w held, i+ = a i + (1 - a) (U - k w) / R, a = exp(-R dt / L); its output, the torques
 k i, drives the plant's actuation input; its inputs are the voltages (a ``TrajectorySource``)
-and the plant's state (for w). Everything steps in C++: no Python runs per step.
+and the plant's state (for w). Everything steps in C++: no Python runs per step. The plant's
+update is an unrestricted one (it samples its results for its output ports), which Drake's
+simulator applies before the discrete ones of the same time, so the w the motors hold is the
+one the plant's step just produced: the plant steps with the currents of the step's start and
+the motors with the wheel speeds of its end (``sap`` replicates both, and its tests show it).
 """
 
 from __future__ import annotations
@@ -146,10 +150,11 @@ def _contact_properties(parameters: RobotParameters, options: DrakeOptions) -> P
     return properties
 
 
-def build_twin(parameters: RobotParameters, options: DrakeOptions) -> Twin:
-    """The plant, the motors and a voltage source wired into one diagram (module docstring)."""
+def add_plant(
+    builder: DiagramBuilder, parameters: RobotParameters, options: DrakeOptions
+) -> MultibodyPlant:
+    """The robot's plant and its scene graph in ``builder``, finalised (module docstring)."""
     p = parameters
-    builder = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(builder, options.time_step_s)
     plant.set_contact_model(ContactModel.kPoint)
     plant.set_discrete_contact_approximation(_APPROXIMATIONS[options.contact_approximation])
@@ -168,8 +173,15 @@ def build_twin(parameters: RobotParameters, options: DrakeOptions) -> Twin:
         properties,
     )
     plant.Finalize()
-    motors, source = _add_motors(builder, plant, p, options.time_step_s)
-    return Twin(builder.Build(), plant, motors, source, p, options)
+    return plant
+
+
+def build_twin(parameters: RobotParameters, options: DrakeOptions) -> Twin:
+    """The plant, the motors and a voltage source wired into one diagram (module docstring)."""
+    builder = DiagramBuilder()
+    plant = add_plant(builder, parameters, options)
+    motors, source = _add_motors(builder, plant, parameters, options.time_step_s)
+    return Twin(builder.Build(), plant, motors, source, parameters, options)
 
 
 def _add_chassis(plant: MultibodyPlant, masses: MassSplit) -> RigidBody:

@@ -9,6 +9,7 @@ v_s = 1e-4 m/s, dt = 1 ms; the reference's coulomb law at v_ref = 0.01 m/s.
 
 from __future__ import annotations
 
+import math
 import sys
 
 import pytest
@@ -22,7 +23,7 @@ from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.simulator import SIMULATOR as REFERENCE
 from ddxval.scenario import Scenario, paper_scenario
 from ddxval.simulator import Convergence
-from ddxval.voltage import Sine
+from ddxval.voltage import Step
 from ddxval_drake.explain import explains
 from ddxval_drake.simulator import SIMULATOR as DRAKE
 
@@ -67,33 +68,49 @@ def test_a_straight_run_is_explained_to_a_micrometre() -> None:
     assert steps["rolling radius"][0] == pytest.approx(expected, rel=2e-3)
     assert steps["side-slip"] == pytest.approx((0.0, 0.0), abs=1e-12)  # no turn, no side-slip
     # SAP freezes the velocities short of the steady speed, so the robot ends behind.
-    assert steps["SAP tolerance"][0] < -1e-4
+    assert steps["SAP's stopping"][0] < -1e-4
     assert explanation.closed and explanation.uncertainty_m <= MAX_UNCERTAINTY_M
-    assert explanation.residual_m < 1e-5  # 16.7 mm of divergence, explained to micrometres
-    assert explanation.left_out == ""
+    assert explanation.residual_m < 1e-7  # 16.7 mm of divergence, explained to 0.1 um
 
 
-def test_a_turn_before_sap_s_leftover_closes_and_never_freezes() -> None:
-    # 10/15 V for 6 s: SAP's leftover sets in near 11.6 s (``turning.leftover_onset_s``), and a
-    # turning robot's momentum keeps changing by m v w_z, far above SAP's tolerance, so the
-    # freeze never happens: that step is exactly zero.
+def test_a_20_s_turn_closes_with_saps_leftover() -> None:
+    # 10/15 V for 20 s (coulomb_10_15): from about 11.3 s on SAP returns the first Newton
+    # iterate within its tolerance, and what it keeps moves the end by 25 mm, more than the
+    # 18.7 mm divergence; the replica of Drake's step gives that step, and the rest closes to
+    # Drake's first-order time step (0.9 mm, halving with dt) and below a micrometre.
     explanation = explained(
-        paper_scenario("turn", 10.0, 15.0, duration_s=6.0).with_options("reference", COULOMB)
+        paper_scenario("turn", 10.0, 15.0, duration_s=20.0).with_options("reference", COULOMB)
     )
     steps = {step.name: step.shift_m for step in explanation.steps}
-    assert steps["SAP tolerance"] == (0.0, 0.0)
-    assert explanation.left_out == ""
-    assert explanation.closed
+    assert math.hypot(*steps["SAP's stopping"]) > math.hypot(*explanation.divergence_m)
+    assert 0.5e-3 < math.hypot(*steps["Drake time step"]) < 1.5e-3
+    assert explanation.closed and explanation.residual_m < 1e-6
+    assert explanation.uncertainty_m < 1e-6
+
+
+def test_a_reversal_closes_across_its_voltage_step() -> None:
+    # 10/15 V reversed to -10/-15 V at 3 s, 6 s in all: the chain restarts at the step, and
+    # Drake holds each step's voltage from its start, the step falling on the grid, so what
+    # remains after creep, rolling radius, side-slip and SAP's stopping is again Drake's
+    # first-order time step, extrapolated away.
+    reversal = paper_scenario("reversal", 10.0, 15.0, duration_s=6.0).replace(
+        left_voltage=Step(10.0, -10.0, 3.0), right_voltage=Step(15.0, -15.0, 3.0))
+    explanation = explained(reversal.with_options("reference", COULOMB))
+    assert explanation.closed and explanation.residual_m < 1e-6
 
 
 def test_what_the_chain_does_not_model_has_no_explanation() -> None:
-    # The paper's law (a damper mu m g / 2 per unit slip), and voltages that vary in time, are
-    # outside the chain's equations: no explanation, rather than a wrong one. The chain reads
-    # the reference's law from what its run says of itself (its info).
+    # The paper's law (a damper mu m g / 2 per unit slip) is outside the chain's equations:
+    # no explanation, rather than a wrong one. The chain reads the reference's law from what
+    # its run says of itself (its info).
     turn = paper_scenario("turn", 10.0, 15.0, duration_s=2.0)
-    slalom = turn.replace(left_voltage=Sine(10.0, 3.0, 0.2))
-    coulomb = {"contact_law": "coulomb", "slip_scale_m_s": 0.01}
-    assert explains(turn, coulomb)
-    assert not explains(turn, {"contact_law": "paper"}) and not explains(slalom, coulomb)
+    assert explains({"contact_law": "coulomb", "slip_scale_m_s": 0.01})
+    assert not explains({"contact_law": "paper"})
     info = REFERENCE.simulate(turn.with_options("reference", COULOMB)).info
     assert info["contact_law"] == "coulomb" and info["slip_scale_m_s"] == 0.01
+    paper = turn.with_options("reference", ReferenceOptions(contact_law="paper"))
+    run = DRAKE.simulate(paper)
+    (estimate,) = DRAKE.convergence([paper], [run])
+    reference = REFERENCE.simulate(paper)
+    (reference_estimate,) = REFERENCE.convergence([paper], [reference])
+    assert DRAKE.explain(paper, run, estimate, reference, reference_estimate) is None  # type: ignore[arg-type]
