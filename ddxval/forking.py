@@ -11,8 +11,11 @@ this process when its value is first asked for.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
+import os
 import signal
+import sys
 import threading
 from collections.abc import Callable
 from typing import TypeVar
@@ -46,9 +49,12 @@ def start_forked(call: Callable[[], Value], what: str = "work") -> Callable[[], 
     context = multiprocessing.get_context("fork")
     receive, send = context.Pipe(duplex=False)
 
+    parent = os.getpid()
+
     def child() -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        end_with_parent(parent)
         try:
             send.send((True, call()))
         except BaseException as error:  # handed to the parent, which raises it
@@ -75,3 +81,18 @@ def start_forked(call: Callable[[], Value], what: str = "work") -> Callable[[], 
         return value  # type: ignore[return-value]
 
     return wait
+
+
+_PR_SET_PDEATHSIG = 1
+"""Linux's prctl option: the signal a process gets when the thread that made it ends."""
+
+
+def end_with_parent(parent: int) -> None:
+    """End this forked child when ``parent`` ends, killed included (Linux: its parent-death
+    signal; elsewhere a daemon child ends only with its parent's normal exit). A child that
+    outlived a killed command would keep the files it inherited open, the output directory's
+    lock among them, and the next command would find the directory taken."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the parent ended before the signal was set
+        os._exit(1)

@@ -112,7 +112,7 @@ def test_the_report_sets_both_twins_own_budgets_side_by_side(tmp_path: Path) -> 
     assert lines[start + 2] == "| divergence | 30 mm | 20 mm |"
     assert lines[start + 3] == "| step 1 | creep: 20 mm | solver: 25 mm |"
     assert lines[start + 4] == "| step 2 | radius: 10 mm |  |"
-    assert lines[start + 5] == "| residual | 0 µm | 5 mm |"
+    assert lines[start + 5] == "| residual | 0 m | 5 mm |"
     assert lines[start + 7] == "| state | closed | **open** |"
     # and the table between simulators names each one's largest step
     (row,) = [line for line in lines if "| mujoco - third |" in line]

@@ -68,6 +68,7 @@ from ddxval.compare.pipeline.results import (
 )
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M, MAX_UNCERTAINTY_M
 from ddxval.files import atomic_directory, write_bytes_atomically
+from ddxval.forking import end_with_parent
 from ddxval.interrupts import sigint_held
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
@@ -552,7 +553,8 @@ def draw_all(
             _draw(drawing)
         return value
     _FORKED_DRAWINGS[:] = drawings  # before the pool forks its workers, at the first submit
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
+                               initializer=end_with_parent, initargs=(os.getpid(),))  # fmt: skip
     try:
         # Python forks every worker of a fork-context pool at the first submit: with SIGINT
         # held, the workers never see a Ctrl-C (ddxval.interrupts), which this process answers.
