@@ -14,6 +14,9 @@ from dataclasses import dataclass
 
 from ddxval.errors import ParameterError
 
+MAY_BE_ZERO = ("viscous_friction_Nm_s_per_rad",)
+"""Parameters that may be 0 (every other is > 0): a shaft without viscous friction."""
+
 
 @dataclass(frozen=True)
 class RobotParameters:
@@ -24,7 +27,8 @@ class RobotParameters:
         resistance_ohm: motor winding resistance R.
         motor_constant_Nm_per_A: torque constant k (equal to the back-EMF constant, V s/rad).
         rotor_inertia_kg_m2: rotary inertia J of the motor-wheel shaft (rotor plus wheel spin).
-        viscous_friction_Nm_s_per_rad: viscous friction B of the motor shaft.
+        viscous_friction_Nm_s_per_rad: viscous friction B of the motor shaft (>= 0: a user's
+            robot may have none).
         wheel_radius_m: wheel radius r.
         friction_coefficient: wheel-ground friction coefficient mu (dimensionless).
         mass_kg: total robot mass m (chassis and wheels).
@@ -48,10 +52,11 @@ class RobotParameters:
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
+            sign = ">= 0" if field.name in MAY_BE_ZERO else "> 0"
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(field.name, value, "a real number > 0")
-            if not math.isfinite(value) or value <= 0.0:
-                raise ParameterError(field.name, value, "a finite number > 0")
+                raise ParameterError(field.name, value, f"a real number {sign}")
+            if not math.isfinite(value) or value < 0.0 or (value == 0.0 and sign == "> 0"):
+                raise ParameterError(field.name, value, f"a finite number {sign}")
 
     def replace(self, **changes: float) -> RobotParameters:
         """A copy with some fields changed (validated again)."""

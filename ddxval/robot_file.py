@@ -25,9 +25,9 @@ from typing import Literal, get_args
 
 import numpy as np
 
+from ddxval.checks import check_one_of
 from ddxval.errors import ParameterError
-from ddxval.parameters import RobotParameters
-from ddxval.scenario import check_one_of
+from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 
 ActuatorKind = Literal["dcmotor", "motor", "velocity"]
 ACTUATOR_KINDS: tuple[str, ...] = get_args(ActuatorKind)
@@ -347,6 +347,25 @@ class Robot:
             motor_constant_Nm_per_A=a.motor_constant_Nm_per_A * abs(a.gear),
             rotor_inertia_kg_m2=self.spin_inertia_kg_m2,
             viscous_friction_Nm_s_per_rad=a.damping_Nm_s_per_rad,
+            wheel_radius_m=self.wheel.radius_m,
+            friction_coefficient=self.contact.friction[0],
+            mass_kg=self.mass_kg,
+            half_axle_m=self.half_track_m,
+            yaw_inertia_kg_m2=self.yaw_inertia_kg_m2,
+            gravity_m_s2=self.gravity_m_s2,
+        )
+
+    @property
+    def shared_parameters(self) -> RobotParameters:
+        """The numbers a scenario on this robot holds as its ``parameters``: ``parameters``
+        for a DC motor drive; for another actuator the same geometry, masses, J, B, mu and g,
+        and the paper's L, R, k, which nothing reads: both simulators of a robot drive its
+        wheels through ``actuator`` (``ddxval.reference.actuators``, the twin's own model)."""
+        if self.actuator.kind == "dcmotor":
+            return self.parameters
+        return PAPER_PARAMETERS.replace(
+            rotor_inertia_kg_m2=self.spin_inertia_kg_m2,
+            viscous_friction_Nm_s_per_rad=self.actuator.damping_Nm_s_per_rad,
             wheel_radius_m=self.wheel.radius_m,
             friction_coefficient=self.contact.friction[0],
             mass_kg=self.mass_kg,

@@ -6,6 +6,12 @@ keyed by the simulator's name (``options["mujoco"]``, ``options["reference"]``..
 simulator defines its own options record and reads only its own entry; none knows the others
 exist. A simulator without an entry runs on its defaults.
 
+A scenario may carry a user's own ``robot`` (``ddxval.scenario_robot.ScenarioRobot``): both
+simulators are then built from it, ``parameters`` holds its numbers
+(``ddxval.robot_file.Robot.shared_parameters``), and the two profiles are its actuators'
+commands, in their own control unit (``command_unit``: V for DC motors, N m before the gear for
+torque motors, rad/s for velocity servos).
+
 Four fields declare what a study does with the scenario (read by ``compare``, ignored by the
 simulators): ``budget`` (explain its divergence step by step: ``check`` when the explanation
 must close, ``report`` to show how far it gets), ``group`` (scenarios that share a group name
@@ -25,8 +31,10 @@ from typing import TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ddxval.checks import check_one_of, check_positive
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
+from ddxval.scenario_robot import ScenarioRobot
 from ddxval.voltage import Constant, VoltageProfile
 
 Options = TypeVar("Options")
@@ -42,20 +50,6 @@ NAME_DECORATION = ".scenario_.png.XXXXXXXX.tmp"
 MAX_NAME_BYTES = FILE_NAME_MAX_BYTES - len(NAME_DECORATION)
 """The longest scenario name, in UTF-8 bytes (228: 228 ASCII letters, 76 CJK characters), so
 that every file named after a scenario can be written."""
-
-
-def check_positive(where: str, name: str, value: object) -> None:
-    """A finite real number > 0 (not a bool), else ParameterError naming the field."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(name, value, "a real number > 0", where)
-    if not math.isfinite(value) or value <= 0:
-        raise ParameterError(name, value, "a finite number > 0", where)
-
-
-def check_one_of(where: str, name: str, value: object, allowed: tuple[str, ...]) -> None:
-    """``value`` is one of ``allowed``, else ParameterError listing them."""
-    if value not in allowed:
-        raise ParameterError(name, value, "one of " + ", ".join(map(repr, allowed)), where)
 
 
 def _check_name(where: str, field_name: str, value: object, *, empty_ok: bool = False) -> None:
@@ -78,8 +72,9 @@ class Scenario:
     Attributes:
         name: short identifier (letters, digits, ``_`` and ``-``).
         duration_s: simulated time, 0 < duration_s <= 3600.
-        left_voltage: U1(t), the left motor (wheel 1) terminal voltage.
-        right_voltage: U2(t), the right motor (wheel 2) terminal voltage.
+        left_voltage: U1(t), the left motor (wheel 1) terminal voltage (with a ``robot``, its
+            left actuator's command, in ``command_unit``).
+        right_voltage: U2(t), the right motor (wheel 2) terminal voltage (or command).
         description: one sentence for reports.
         parameters: the robot; ``parameters.friction_coefficient`` is the scenario's mu.
         sample_period_s: spacing of the common output time grid.
@@ -89,6 +84,7 @@ class Scenario:
         group: name of the finding group this scenario belongs to ("" for none).
         baseline: name of the scenario this one varies one assumption of ("" for none).
         paper_figures: which of the seed paper's Figs. 4, 5, 6 this scenario is part of.
+        robot: a user's own robot both simulators are built from, or None for the paper's.
     """
 
     name: str
@@ -103,6 +99,7 @@ class Scenario:
     group: str = ""
     baseline: str = ""
     paper_figures: tuple[int, ...] = ()
+    robot: ScenarioRobot | None = None
 
     def __post_init__(self) -> None:
         where = f"scenario {self.name!r}" if len(str(self.name)) <= 40 else "scenario"
@@ -126,6 +123,13 @@ class Scenario:
             raise ParameterError("paper_figures", list(figures), allowed, where)
         object.__setattr__(self, "paper_figures", tuple(sorted(set(figures))))
         object.__setattr__(self, "options", types.MappingProxyType(dict(self.options)))
+        if self.robot is not None and not isinstance(self.robot, ScenarioRobot):
+            raise ParameterError("robot", self.robot, "a ScenarioRobot, or None", where)
+
+    @property
+    def command_unit(self) -> str:
+        """The unit of the two command profiles: V, or the robot's actuators' control unit."""
+        return "V" if self.robot is None else self.robot.robot.actuator.command_unit
 
     @property
     def friction_coefficient(self) -> float:

@@ -134,6 +134,7 @@ class Simulator(ABC):
             scenario.duration_s,
             scenario.sample_period_s,
             self.options(scenario),
+            scenario.robot,
         )
 
     @abstractmethod

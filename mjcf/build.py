@@ -143,15 +143,7 @@ def build_spec(parameters: RobotParameters, options: MujocoOptions) -> mujoco.Mj
     cm_offset = CM_OFFSET_M[options.casters] if options.variant == "free" else 0.0
     masses = mass_properties(p, cm_offset)
 
-    spec.option.timestep = options.timestep_s
-    spec.option.integrator = _INTEGRATORS[options.integrator]
-    spec.option.cone = _CONES[options.cone]
-    spec.option.solver = _SOLVERS[options.solver]
-    spec.option.iterations = options.iterations
-    spec.option.ls_iterations = options.ls_iterations
-    spec.option.impratio = options.impratio
-    spec.option.noslip_iterations = options.noslip_iterations
-    spec.option.tolerance = options.tolerance
+    write_options(spec, options)
     spec.option.gravity = [0.0, 0.0, -p.gravity_m_s2]
 
     chassis = spec.body("chassis")
@@ -182,6 +174,20 @@ def build_spec(parameters: RobotParameters, options: MujocoOptions) -> mujoco.Mj
     if options.variant == "free":
         _make_free(spec, chassis, p, options)
     return spec
+
+
+def write_options(spec: mujoco.MjSpec, options: MujocoOptions) -> None:
+    """The twin's numerical options into a model's ``<option>``: time step, integrator, cone,
+    solver and its caps, impratio, noslip, tolerance."""
+    spec.option.timestep = options.timestep_s
+    spec.option.integrator = _INTEGRATORS[options.integrator]
+    spec.option.cone = _CONES[options.cone]
+    spec.option.solver = _SOLVERS[options.solver]
+    spec.option.iterations = options.iterations
+    spec.option.ls_iterations = options.ls_iterations
+    spec.option.impratio = options.impratio
+    spec.option.noslip_iterations = options.noslip_iterations
+    spec.option.tolerance = options.tolerance
 
 
 def build_model(parameters: RobotParameters, options: MujocoOptions) -> mujoco.MjModel:

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import mujoco
@@ -68,6 +68,26 @@ _CONES = {mujoco.mjtCone.mjCONE_ELLIPTIC: "elliptic", mujoco.mjtCone.mjCONE_PYRA
 
 
 @dataclass(frozen=True)
+class DriveParts:
+    """Where the drive's parts are in the compiled model, by index (left first): what the twin
+    running the file reads its trajectory from (``ddxval.mjcf.parts``).
+
+    Attributes:
+        floor_geom: the floor plane.
+        chassis_body: the chassis (the body its joints to the world end on).
+        chassis_joints: its joints to the world: the free joint, or the slides and the hinge.
+        wheel_joints, wheel_geoms, actuators: each wheel's hinge, round geom and actuator.
+    """
+
+    floor_geom: int
+    chassis_body: int
+    chassis_joints: tuple[int, ...]
+    wheel_joints: tuple[int, int]
+    wheel_geoms: tuple[int, int]
+    actuators: tuple[int, int]
+
+
+@dataclass(frozen=True)
 class ImportedRobot:
     """A robot read from an MJCF, and where each of its numbers came from.
 
@@ -76,20 +96,25 @@ class ImportedRobot:
         sources: robot file key (``chassis.mass_kg``, ``wheel.radius_m``...) -> where it was
             read (``body 'base' + 'plate' (welded)``, ``geom 'wl' (class 'wheel'): size[0]``).
         summary: a few lines for people.
+        parts: where its parts are in the compiled model.
     """
 
     robot: Robot
     sources: dict[str, str]
     summary: tuple[str, ...]
+    parts: DriveParts
 
 
 class _Model:
     """The compiled model at qpos0, with names and default classes to cite."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, text: str | None = None) -> None:
         self.path = path
         try:
-            self.spec = mujoco.MjSpec.from_file(str(path))
+            if text is None:
+                self.spec = mujoco.MjSpec.from_file(str(path))
+            else:
+                self.spec = mujoco.MjSpec.from_string(text)
             self.model = self.spec.compile()
         except (ValueError, RuntimeError) as error:  # MuJoCo's parse and compile errors
             message = " ".join(str(error).split())
@@ -143,16 +168,21 @@ class _Model:
         return bodies
 
 
-def import_mjcf(path: str | Path) -> ImportedRobot:
+def import_mjcf(path: str | Path, text: str | None = None) -> ImportedRobot:
     """The robot of the MJCF at ``path`` (module docstring); ``ModelError`` if it is not a
-    two-wheel differential drive the reference can represent."""
-    model = _Model(Path(path))
+    two-wheel differential drive the reference can represent. Given ``text``, the model is that
+    MJCF text (``path`` then only names it in messages and as the robot's source)."""
+    model = _Model(Path(path), text)
     floor = _floor(model)
     up = model.data.geom_xmat[floor].reshape(3, 3)[:, 2].copy()
-    chassis, chassis_joint = _chassis(model, up)
+    chassis, chassis_joint, chassis_joints = _chassis(model, up)
     wheels = _wheel_joints(model, chassis, up)
     _check_drive_constraints(model, wheels, chassis)
-    return _Reader(model, floor, up, chassis, chassis_joint, wheels).robot()
+    reader = _Reader(model, floor, up, chassis, chassis_joint, wheels)
+    imported = reader.robot()
+    parts = DriveParts(floor, chassis, chassis_joints, tuple(reader.joints),  # type: ignore[arg-type]
+                       tuple(reader.wheel_geoms), tuple(reader.actuators))  # type: ignore[arg-type]
+    return replace(imported, parts=parts)
 
 
 def _listed(elements: list[str], shown: int = 3) -> str:
@@ -178,8 +208,8 @@ def _axis(model: _Model, joint: int) -> Array:
     return model.data.xaxis[joint].copy()
 
 
-def _chassis(model: _Model, up: Array) -> tuple[int, str]:
-    """The chassis body and its joint to the world: ``free`` or ``planar``."""
+def _chassis(model: _Model, up: Array) -> tuple[int, str, tuple[int, ...]]:
+    """The chassis body, its joint to the world (``free`` or ``planar``) and those joints."""
     m = model.model
     roots = [b for b in range(1, m.nbody) if m.body_parentid[b] == 0]
     moving = [b for b in roots if _subtree_has_joints(model, b)]
@@ -190,7 +220,7 @@ def _chassis(model: _Model, up: Array) -> tuple[int, str]:
     body = moving[0]
     joints = model.joints_of(body)
     if len(joints) == 1 and m.jnt_type[joints[0]] == mujoco.mjtJoint.mjJNT_FREE:
-        return body, "free"
+        return body, "free", (joints[0],)
     chain = list(joints)  # the planar joints: on one body, or down a chain of massless ones
     while len(chain) < 4 and len(model.children(body)) == 1 and _massless(model, body):
         body = model.children(body)[0]
@@ -201,7 +231,7 @@ def _chassis(model: _Model, up: Array) -> tuple[int, str]:
         raise model.refuse(model.body(body), "its joints to the world are neither a free joint "
                            "nor three slides and a yaw hinge (on one body or a chain of "
                            "massless ones)")  # fmt: skip
-    return body, "planar"
+    return body, "planar", tuple(chain)
 
 
 def _massless(model: _Model, body: int) -> bool:
@@ -448,7 +478,8 @@ class _Reader:
             mujoco=mujoco_options,
             source=str(self.model.path),
         )
-        return ImportedRobot(robot, dict(self.sources), _summary(robot))
+        no_parts = DriveParts(self.floor, self.chassis, (), (-1, -1), (-1, -1), (-1, -1))
+        return ImportedRobot(robot, dict(self.sources), _summary(robot), no_parts)
 
     def _wheel_geom(self, body: int) -> int:
         model, m = self.model, self.model.model

@@ -27,6 +27,13 @@ Readout conventions (see ``ddxval.trajectory`` for the shared ones):
   share (0..1) of MuJoCo's steps from this sample to the next in which the wheel had no
   contact with the floor (a sliding wheel chatters on and off it: issue 14's contact chatter).
 - info ``cm_ahead_of_axle_m``: where x, y sit relative to the axle midpoint, for drawing.
+
+A user's own robot (``ddxval.mjcf.parts.TwinParts`` found by the importer) is read the same way
+in its own frame: x, y its whole centre of mass (the axle midpoint plus the centre of mass'
+offset along the robot's forward and left axes), theta its forward axis' heading, v and the
+lateral velocity the axle midpoint's, every pose and velocity from MuJoCo's kinematics of the
+recorded state (its chassis' joints may be any free joint or slides and hinge); each wheel's
+speed, current and forces in its forward sense (a mirrored wheel's negated).
 """
 
 from __future__ import annotations
@@ -35,7 +42,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from ddxval.mjcf.build import WHEELS
+from ddxval.mjcf.parts import TwinParts, builtin_parts
 from ddxval.parameters import RobotParameters
 from ddxval.trajectory import Trajectory
 
@@ -44,7 +51,7 @@ SIMULATOR = "mujoco"
 
 
 def _wheel_series(
-    model: mujoco.MjModel,
+    parts: TwinParts,
     parameters: RobotParameters,
     qvel: Array,
     act: Array,
@@ -60,13 +67,15 @@ def _wheel_series(
     half_axle = parameters.half_axle_m
     series: dict[str, Array] = {}
     extras: dict[str, Array] = {}
-    for n, (side, sign) in enumerate(zip(WHEELS, (-1.0, 1.0), strict=True), start=1):
-        w = qvel[:, model.joint(f"wheel_{side}").dofadr[0]]
-        force_adr = model.sensor(f"force_{side}").adr[0]
+    for n, sign in enumerate((-1.0, 1.0), start=1):
+        w = parts.wheel_senses[n - 1] * qvel[:, parts.wheel_dofs[n - 1]]
+        force_adr = parts.force_sensors[n - 1]
         force = sensors[:, force_adr + 1 : force_adr + 4]  # after the "found" count
-        sink = -sensors[:, model.sensor(f"dist_{side}").adr[0]]
+        sink = -sensors[:, parts.dist_sensors[n - 1]]
+        current = parts.current_addresses[n - 1]
         series[f"w{n}"] = w
-        series[f"i{n}"] = act[:, model.actuator(f"motor_{side}").actadr[0]]
+        series[f"i{n}"] = (parts.current_senses[n - 1] * act[:, current] if current >= 0
+                           else np.full(len(w), np.nan))  # fmt: skip
         series[f"F{n}"] = np.sum(force[:, :2] * heading, axis=1)
         series[f"N{n}"] = force[:, 2]
         series[f"slip{n}"] = r * w - (v + sign * half_axle * theta_dot)
@@ -85,6 +94,7 @@ def trajectory_from_rows(
     sensors: Array,
     off_contact: Array,
     info: dict[str, float | int | str],
+    parts: TwinParts | None = None,
 ) -> Trajectory:
     """A ``Trajectory`` from per-sample rows.
 
@@ -98,27 +108,30 @@ def trajectory_from_rows(
         off_contact: per sample and wheel, the share of steps to the next sample without
             contact (``off_contact_shares``), shape (n, 2).
         info: facts about the run, copied into ``Trajectory.info``.
+        parts: where the readout finds the robot's parts (the built-in twin's by default).
     """
+    parts = builtin_parts(model) if parts is None else parts
     nq, nv = model.nq, model.nv
     qpos = states[:, 1 : 1 + nq]
     qvel = states[:, 1 + nq : 1 + nq + nv]
     act = states[:, 1 + nq + nv : 1 + nq + nv + model.na]
 
-    x, y, z, theta, xdot, ydot, theta_dot = _chassis_motion(model, qpos, qvel)
+    motion = _chassis_motion(model, qpos, qvel) if parts.builtin else _robot_motion(
+        model, parts, qpos, qvel)  # fmt: skip
+    x, y, z, theta, xdot, ydot, theta_dot = motion
     heading = np.stack([np.cos(theta), np.sin(theta)], axis=1)
-    cm_ahead = _cm_ahead_of_axle_m(model)
-    x = x + cm_ahead * heading[:, 0]
-    y = y + cm_ahead * heading[:, 1]
     left = np.stack([-np.sin(theta), np.cos(theta)], axis=1)
+    cm_ahead, cm_left = parts.centre_of_mass_m[:2]  # x, y: the centre of mass
+    x, y = (x + cm_ahead * heading[:, 0] + cm_left * left[:, 0],
+            y + cm_ahead * heading[:, 1] + cm_left * left[:, 1])  # fmt: skip
     v = xdot * heading[:, 0] + ydot * heading[:, 1]
     lateral_velocity = xdot * left[:, 0] + ydot * left[:, 1]
 
-    series, extras = _wheel_series(model, parameters, qvel, act, sensors, heading, v, theta_dot)
+    series, extras = _wheel_series(parts, parameters, qvel, act, sensors, heading, v, theta_dot)
     for n in (1, 2):
         extras[f"off_contact{n}"] = off_contact[:, n - 1]
-    r = parameters.wheel_radius_m
     extras["lateral_velocity_m_s"] = lateral_velocity
-    extras["z_m"] = z - r
+    extras["z_m"] = z - parameters.wheel_radius_m
     return Trajectory(
         simulator=SIMULATOR,
         scenario=scenario_name,
@@ -134,10 +147,10 @@ def trajectory_from_rows(
     )
 
 
-def contact_counts(model: mujoco.MjModel, sensors: Array) -> Array:
+def contact_counts(model: mujoco.MjModel, sensors: Array, parts: TwinParts | None = None) -> Array:
     """Contacts found between each wheel and the floor, from ``sensordata`` rows, shape (n, 2)."""
-    columns = [model.sensor(f"force_{side}").adr[0] for side in WHEELS]
-    return sensors[:, columns]
+    parts = builtin_parts(model) if parts is None else parts
+    return sensors[:, list(parts.force_sensors)]
 
 
 def off_contact_shares(counts: Array, sample_steps: NDArray[np.int64]) -> Array:
@@ -155,14 +168,30 @@ def off_contact_shares(counts: Array, sample_steps: NDArray[np.int64]) -> Array:
     return sums / lengths[:, None]
 
 
-def _cm_ahead_of_axle_m(model: mujoco.MjModel) -> float:
-    """How far the whole robot's centre of mass lies ahead of the axle midpoint, m."""
+def _robot_motion(
+    model: mujoco.MjModel, parts: TwinParts, qpos: Array, qvel: Array
+) -> tuple[Array, Array, Array, Array, Array, Array, Array]:
+    """A user's robot's axle midpoint x, y, z (m), heading theta (rad, unwrapped), its world
+    xdot, ydot (m/s) and yaw rate (rad/s), from MuJoCo's kinematics of each recorded state."""
     data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    mujoco.mj_comPos(model, data)
-    chassis = model.body("chassis").id
-    offset = data.subtree_com[chassis] - data.xpos[chassis]
-    return float(offset @ data.xmat[chassis].reshape(3, 3)[:, 0])
+    n = len(qpos)
+    point, forward = np.empty((n, 3)), np.empty((n, 3))
+    velocity, spin = np.empty((n, 3)), np.empty(n)
+    jacp, jacr = np.empty((3, model.nv)), np.empty((3, model.nv))
+    body = parts.chassis_body
+    axle, ahead = np.array(parts.axle_in_chassis_m), np.array(parts.forward_in_chassis)
+    for k in range(n):
+        data.qpos[:] = qpos[k]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        frame = data.xmat[body].reshape(3, 3)
+        point[k] = data.xpos[body] + frame @ axle
+        forward[k] = frame @ ahead
+        mujoco.mj_jac(model, data, jacp, jacr, point[k], body)
+        velocity[k] = jacp @ qvel[k]
+        spin[k] = (jacr @ qvel[k])[2]
+    theta = np.unwrap(np.arctan2(forward[:, 1], forward[:, 0]))
+    return point[:, 0], point[:, 1], point[:, 2], theta, velocity[:, 0], velocity[:, 1], spin
 
 
 def _chassis_motion(

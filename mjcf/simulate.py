@@ -39,16 +39,19 @@ from mujoco import rollout
 from numpy.typing import NDArray
 
 from ddxval.errors import ParameterError, SimulationError
-from ddxval.mjcf.build import WHEELS, build_model
+from ddxval.mjcf.build import build_model
 from ddxval.mjcf.options import MujocoOptions
+from ddxval.mjcf.parts import TwinParts, builtin_parts
 from ddxval.mjcf.readout import (
     SIMULATOR,
     contact_counts,
     off_contact_shares,
     trajectory_from_rows,
 )
+from ddxval.mjcf.user_model import user_model
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
+from ddxval.scenario_robot import ScenarioRobot
 from ddxval.simulator import THREADS_VARIABLE, Failure
 from ddxval.trajectory import Trajectory
 
@@ -78,6 +81,20 @@ def prepare(parameters: RobotParameters, options: MujocoOptions) -> tuple[mujoco
     Cached: models are shared between calls and must not be modified.
     """
     model = build_model(parameters, options)
+    return model, _settled(model, options)
+
+
+@functools.lru_cache(maxsize=64)
+def prepare_robot(robot: ScenarioRobot,
+                  options: MujocoOptions) -> tuple[mujoco.MjModel, Array, TwinParts]:  # fmt: skip
+    """A user's robot's twin (``ddxval.mjcf.user_model``), its settled initial state and where
+    its readout finds its parts. Cached like ``prepare``."""
+    model, parts = user_model(robot, options)
+    return model, _settled(model, options), parts
+
+
+def _settled(model: mujoco.MjModel, options: MujocoOptions) -> Array:
+    """The model's ``mjSTATE_FULLPHYSICS`` state after settling at rest, time reset to 0."""
     data = mujoco.MjData(model)
     settle_s = max(SETTLE_S, 25.0 * options.solref[0])
     mujoco.mj_step(model, data, nstep=round(settle_s / options.timestep_s))
@@ -86,18 +103,20 @@ def prepare(parameters: RobotParameters, options: MujocoOptions) -> tuple[mujoco
     data.time = 0.0
     state = np.empty(mujoco.mj_stateSize(model, _FULL))
     mujoco.mj_getState(model, data, state, _FULL)
-    return model, state
+    return state
 
 
 @dataclass(frozen=True)
 class Plan:
-    """One scenario made ready to run: model, initial state and the step index of each sample."""
+    """One scenario made ready to run: model, initial state, the step index of each sample and
+    where the readout finds the robot's parts."""
 
     scenario: Scenario
     options: MujocoOptions
     model: mujoco.MjModel
     initial_state: Array
     sample_steps: NDArray[np.int64]
+    parts: TwinParts
 
     @property
     def n_steps(self) -> int:
@@ -121,8 +140,11 @@ def plan_scenario(scenario: Scenario, timestep_s: float | None = None) -> Plan:
     if timestep_s is not None:
         options = dataclasses.replace(options, timestep_s=timestep_s)
     steps = scenario.sample_steps(options.timestep_s, "timestep_s")
+    if scenario.robot is not None:
+        model, initial_state, parts = prepare_robot(scenario.robot, options)
+        return Plan(scenario, options, model, initial_state, steps, parts)
     model, initial_state = prepare(scenario.parameters, options)
-    return Plan(scenario, options, model, initial_state, steps)
+    return Plan(scenario, options, model, initial_state, steps, builtin_parts(model))
 
 
 def _info(plan: Plan, path: str, wall_s: float) -> dict[str, float | int | str]:
@@ -130,7 +152,8 @@ def _info(plan: Plan, path: str, wall_s: float) -> dict[str, float | int | str]:
     return {
         "path": path,
         "variant": o.variant,
-        "casters": o.casters if o.variant == "free" else 0,
+        "casters": (len(plan.scenario.robot.robot.casters) if plan.scenario.robot is not None
+                    else o.casters if o.variant == "free" else 0),
         "wheel_geometry": o.wheel_geometry,
         "cone": o.cone,
         "condim": o.condim,
@@ -165,6 +188,7 @@ def _finish(
         sensors,
         off_contact_shares(counts, plan.sample_steps),
         _info(plan, path, wall_s),
+        plan.parts,
     )
 
 
@@ -184,7 +208,7 @@ def simulate(scenario: Scenario, *, timestep_s: float | None = None) -> Trajecto
     sensors = np.empty((n, model.nsensordata))
     states[0] = plan.initial_state
     counts = np.empty((plan.n_steps, 2))
-    found = [model.sensor(f"force_{side}").adr[0] for side in WHEELS]
+    found = list(plan.parts.force_sensors)
     checkpoint = np.empty(mujoco.mj_stateSize(model, _CHECKPOINT))
     ctrl = data.ctrl
     step = mujoco.mj_step
@@ -275,8 +299,8 @@ def _rollout_key(plan: Plan) -> tuple[object, ...]:
     """Everything a rollout's numbers depend on: the model's inputs (parameters, options), the
     voltages held over each step and the steps recorded. Scenarios that differ only in what
     the twin does not see (their names, the reference's options) have the same key."""
-    return (plan.scenario.parameters, plan.options, plan.controls().tobytes(),
-            plan.sample_steps.tobytes())  # fmt: skip
+    return (plan.scenario.parameters, plan.scenario.robot, plan.options,
+            plan.controls().tobytes(), plan.sample_steps.tobytes())  # fmt: skip
 
 
 def _shared(outcome: Trajectory | Failure, plan: Plan) -> Trajectory | Failure:
@@ -319,7 +343,7 @@ def _rollout_one(plan: Plan) -> Trajectory | Failure:
         # Row j holds the state after step j + 1 and the sensors of the state before it.
         steps = plan.sample_steps
         states = np.concatenate([plan.initial_state[None, :], state[steps[1:] - 1]])
-        counts = contact_counts(plan.model, sensordata[: plan.n_steps])
+        counts = contact_counts(plan.model, sensordata[: plan.n_steps], plan.parts)
         return _finish(plan, states, sensordata[steps], counts, "rollout", wall)
     except SimulationError as error:
         return Failure.from_error(SIMULATOR, name, error)

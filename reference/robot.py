@@ -59,6 +59,7 @@ from bgmodel.expr import Expr, Sym, const, cos, sin, symbol, tanh
 from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
+from ddxval.reference.actuators import DRIVE_PARAMETERS, PAPER_DRIVE, Drive, drive_part
 from ddxval.reference.cone_field import (
     ZONES,
     NormalRow,
@@ -265,6 +266,8 @@ class GraphStructure:
             projection onto the cone ("cone"), its bottom zone alone ("bottom": every row a
             damper, inside the cone) or its top zone ("top": no force, the wheels off the
             floor, the flight mode of ``reference.cone``: free fall, free wheels).
+        drive: the wheels' drive part (``reference.actuators``): the paper's DC motor, or a
+            user's robot's actuator behind its gear.
     """
 
     contact_law: ContactLaw = "paper"
@@ -279,6 +282,7 @@ class GraphStructure:
     roll_heave: bool = False
     cone_field: bool = False
     zone: Zone = "cone"
+    drive: Drive = PAPER_DRIVE
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
@@ -289,6 +293,8 @@ class GraphStructure:
             raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
         if self.zone != "cone" and not self.normal_dynamics:
             raise ValueError("a zone alone needs the cone field with the normal dynamics")
+        if self.cone_field and self.drive != PAPER_DRIVE:
+            raise ValueError("the cone field's graph drives the paper's DC motors")
         if not self.cone_field:
             return
         needed = set(EFFECT_NEEDS["friction_cone"])
@@ -311,12 +317,13 @@ class GraphStructure:
         return tuple(e for e in self.soft_effects if e not in CONE_EFFECTS)
 
     @classmethod
-    def of(cls, options: ReferenceOptions) -> GraphStructure:
-        """The structure a scenario's reference options select, in one canonical form (the
-        soft law's switches only for the soft law), so that equal graphs share one model."""
+    def of(cls, options: ReferenceOptions, drive: Drive = PAPER_DRIVE) -> GraphStructure:
+        """The structure a scenario's reference options (and its robot's ``drive``) select, in
+        one canonical form (the soft law's switches only for the soft law), so that equal
+        graphs share one model."""
         offset = options.cm_ahead_of_axle_m != 0.0
         if options.contact_law != "soft":
-            return cls(options.contact_law, (), cm_offset=offset)
+            return cls(options.contact_law, (), cm_offset=offset, drive=drive)
         return cls(
             "soft",
             tuple(e for e in options.soft_effects if e not in CONE_EFFECTS),
@@ -328,6 +335,7 @@ class GraphStructure:
             pitch_transfer=options.pitch_arm_m > 0.0,
             roll_lateral_force=options.roll_lateral_force,
             roll_heave=options.roll_heave_1_N != 0.0,
+            drive=drive,
         )
 
 
@@ -365,9 +373,8 @@ def build_robot_graph(
     creep_coefficients: tuple[Expr, Expr] | tuple[()] = ()
     if contact_law == "soft":
         levers, creep_coefficients = _soft_levers(g, lever, structure)
-    motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
     for side, part in SIDES.items():
-        g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side].lever})
+        _include_drive(g, structure.drive, part, shared, levers[side].lever, p)
         _join_wheel(g, side, part, shared["l"])
         if structure.cone_field:
             _cone_wheel(g, side, cone)
@@ -380,6 +387,23 @@ def build_robot_graph(
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
     return g
+
+
+def _include_drive(g: BondGraph, drive: Drive, part: str, shared: dict[str, Sym], lever: Expr,
+                   p: RobotParameters) -> None:  # fmt: skip
+    """One wheel's drive part (the paper's motor-and-wheel, or ``reference.actuators``'), its
+    parameters bound to the robot's shared ones (the drive's own shared by both wheels)."""
+    if drive == PAPER_DRIVE:
+        bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
+        g.include(motor_and_wheel(p), part, bind=bind | {"r": lever})
+        return
+    own = drive_part(drive)
+    names = [name for name in ("L", "R", "k", "J", "B") if name in own.parameters]
+    for name in DRIVE_PARAMETERS[drive.kind]:
+        if name not in g.parameters:
+            shared[name] = g.param(name, 1.0)
+    bind = {name: shared[name] for name in (*names, *DRIVE_PARAMETERS[drive.kind])}
+    g.include(own, part, bind=bind | {"r": lever})
 
 
 NORMAL_PARAMETERS = ("impratio", "A_n", "b_n", "k_n", "d_min", "d_max", "d_width", "d_mid",

@@ -20,6 +20,7 @@ from bgmodel.errors import SimulationFailedError
 from bgmodel.expr import Expr
 from bgmodel.simulate import Model, SimulationResult, simulate
 from ddxval.errors import SimulationError
+from ddxval.reference.actuators import command_input, command_source, drive_of, drive_values
 from ddxval.reference.cone import STATES, ConeLaw, run_cone_law
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import (
@@ -63,17 +64,45 @@ def reference_options(scenario: Scenario) -> ReferenceOptions:
     return scenario.options_for(NAME, ReferenceOptions)
 
 
+def structure_of(scenario: Scenario) -> GraphStructure:
+    """The reference graph's structure for a scenario: its options' and its robot's drive."""
+    robot = None if scenario.robot is None else scenario.robot.robot
+    return GraphStructure.of(reference_options(scenario), drive_of(robot))
+
+
+def scenario_values(scenario: Scenario) -> dict[str, float]:
+    """The graph's parameter values for a scenario (its robot's drive's included)."""
+    values = parameter_values(scenario.parameters, reference_options(scenario))
+    if scenario.robot is not None:
+        values |= drive_values(scenario.robot.robot)
+    return values
+
+
+def scenario_inputs(scenario: Scenario) -> dict[str, object]:
+    """The graph's inputs: the scenario's two profiles, as the paper's motors' voltages or as
+    a robot's commands clamped and in each wheel's forward sense (``command_input``)."""
+    if scenario.robot is None:
+        return {name: _engine_input(getattr(scenario, profile))
+                for profile, name in INPUTS.items()}  # fmt: skip
+    robot = scenario.robot.robot
+    source = command_source(robot.actuator.kind)
+    sides = (("left", scenario.left_voltage, robot.left_direction),
+             ("right", scenario.right_voltage, robot.right_direction))  # fmt: skip
+    return {f"{part}.{source}": command_input(profile, robot.actuator, direction)
+            for part, profile, direction in sides}  # fmt: skip
+
+
 def simulate_reference(scenario: Scenario) -> Trajectory:
     """Simulate a scenario with the bond-graph reference; raises SimulationError on failure."""
     options = reference_options(scenario)
     if uses_cone_law(options):
         return _simulate_cone(scenario, options)
-    model = robot_model(GraphStructure.of(options))
-    inputs = {name: _engine_input(getattr(scenario, profile)) for profile, name in INPUTS.items()}
+    model = robot_model(structure_of(scenario))
+    inputs = scenario_inputs(scenario)
     result = _solve(
         model,
         (0.0, scenario.duration_s),
-        parameters=parameter_values(scenario.parameters, options),
+        parameters=scenario_values(scenario),
         inputs=inputs,
         t_eval=scenario.sample_times_s,
         method=options.method,
@@ -90,6 +119,11 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
 def _simulate_cone(scenario: Scenario, options: ReferenceOptions) -> Trajectory:
     """A scenario on the numerical cone law (``reference.cone``)."""
     p = scenario.parameters
+    if scenario.robot is not None and scenario.robot.robot.actuator.kind != "dcmotor":
+        kind = scenario.robot.robot.actuator.kind
+        raise SimulationError(NAME, 0.0, f"the cone law drives DC motors, not a {kind}")
+    left, right = scenario_inputs(scenario).values() if scenario.robot else (
+        scenario.left_voltage, scenario.right_voltage)  # fmt: skip
     law = ConeLaw(
         parameters=p,
         constraint=options.soft,
@@ -98,8 +132,8 @@ def _simulate_cone(scenario: Scenario, options: ReferenceOptions) -> Trajectory:
     )
     run = run_cone_law(
         law,
-        lambda t: float(scenario.left_voltage(t)),
-        lambda t: float(scenario.right_voltage(t)),
+        lambda t: float(left(t)),  # type: ignore[operator]
+        lambda t: float(right(t)),  # type: ignore[operator]
         scenario.sample_times_s,
         _breakpoints([scenario]),
         options.method,
@@ -140,12 +174,17 @@ def simulate_together(scenarios: Sequence[Scenario]) -> list[Trajectory]:
     options = reference_options(first)
     if any(_batch_key(s) != _batch_key(first) for s in scenarios):
         raise ValueError("simulate_together needs one model, solver, tolerance and time grid")
-    model = robot_model(GraphStructure.of(options))
+    model = robot_model(structure_of(first))
     rtol = max(options.rtol / math.sqrt(len(scenarios)), TIGHTEST_RTOL)
-    per_member = [parameter_values(s.parameters, reference_options(s)) for s in scenarios]
+    per_member = [scenario_values(s) for s in scenarios]
     parameters = {name: np.array([v[name] for v in per_member]) for name in per_member[0]}
-    inputs = {name: _stacked([getattr(s, profile) for s in scenarios])
-              for profile, name in INPUTS.items()}  # fmt: skip
+    if first.robot is None:
+        inputs = {name: _stacked([getattr(s, profile) for s in scenarios])
+                  for profile, name in INPUTS.items()}  # fmt: skip
+    else:
+        each = [scenario_inputs(s) for s in scenarios]
+        inputs = {name: _stacked_functions([given[name] for given in each])
+                  for name in each[0]}  # fmt: skip
     result = _solve(
         model,
         (0.0, first.duration_s),
@@ -183,7 +222,7 @@ def _solve(model: Model, t_span: tuple[float, float], **arguments: object) -> Si
 def _batch_key(scenario: Scenario) -> Hashable:
     """What scenarios solved together must share."""
     options = reference_options(scenario)
-    return (GraphStructure.of(options), options.method, options.rtol, options.atol,
+    return (structure_of(scenario), options.method, options.rtol, options.atol,
             scenario.duration_s, scenario.sample_period_s)  # fmt: skip
 
 
@@ -202,9 +241,16 @@ def _stacked(profiles: Sequence[VoltageProfile]) -> Array | Callable[[float], Ar
     return lambda t: np.array([p(t) for p in profiles], dtype=float)
 
 
+def _stacked_functions(functions: Sequence[Callable[[float], float]]) -> Callable[[float], Array]:
+    """k command functions as one batch input, shape (k,)."""
+    return lambda t: np.array([f(t) for f in functions], dtype=float)
+
+
 def _outputs(signals: dict[str, Expr], efforts: dict[str, Expr]) -> dict[str, Expr]:
-    """The signals a trajectory is read from (and the lateral ones where the model has them)."""
-    outputs: dict[str, Expr] = {key: signals[name] for key, name in TRAJECTORY_SIGNALS.items()}
+    """The signals a trajectory is read from (and the lateral ones where the model has them;
+    a drive without a current, a torque motor or a velocity servo, has none)."""
+    outputs: dict[str, Expr] = {key: signals[name] for key, name in TRAJECTORY_SIGNALS.items()
+                                if name in signals}  # fmt: skip
     if "chassis.u" in signals:
         outputs["lateral_velocity_m_s"] = signals["chassis.u"]
         for side in SIDES:
@@ -251,8 +297,8 @@ def _trajectory(
         theta_dot=theta_dot,
         w1=values["w1"],
         w2=values["w2"],
-        i1=values["i1"],
-        i2=values["i2"],
+        i1=values.get("i1", np.full_like(t, np.nan)),  # no current: a torque or velocity drive
+        i2=values.get("i2", np.full_like(t, np.nan)),
         F1=values["F1"],
         F2=values["F2"],
         slip1=_slip(p.wheel_radius_m, values["w1"], v - p.half_axle_m * theta_dot),

@@ -69,9 +69,9 @@ def test_velocity_servos_on_cylinder_wheels_with_a_ball_caster() -> None:
     assert robot.contact.friction == (1.0, 0.005, 0.0001) and robot.contact.condim == 3
 
 
-def test_geared_torque_motors_on_sphere_wheels_with_a_rolling_rear_caster() -> None:
+def test_geared_torque_motors_on_sphere_wheels_with_a_rolling_front_caster() -> None:
     robot = import_mjcf(ROBOTS / "geared_spheres.xml").robot
-    # the chassis' explicit inertial: 9 kg at (0.02, 0, 0.05), diagonal (0.12, 0.2, 0.25); the
+    # the chassis' explicit inertial: 9 kg at (0.05, 0, 0.05), diagonal (0.12, 0.2, 0.25); the
     # hull geom does not collide (and an explicit inertial makes its mass irrelevant)
     assert robot.chassis_mass_kg == 9.0
     np.testing.assert_allclose(robot.chassis_inertia_kg_m2, np.diag([0.12, 0.2, 0.25]),
@@ -87,13 +87,13 @@ def test_geared_torque_motors_on_sphere_wheels_with_a_rolling_rear_caster() -> N
     assert (a.kind, a.gear, a.gain, a.control_range) == ("motor", 20.0, 1.0, (-0.5, 0.5))
     assert (a.armature_kg_m2, a.damping_Nm_s_per_rad) == pytest.approx((0.002, 0.01))
     assert robot.spin_inertia_kg_m2 == pytest.approx(0.0024 + 0.002)
-    # the rear ball: 0.1 kg, r = 0.03, its bottom on the floor (0.0975 - 0.0675 - 0.03 = 0)
+    # the front ball: 0.1 kg, r = 0.03, its bottom on the floor (0.0975 - 0.0675 - 0.03 = 0)
     (caster,) = robot.casters
     assert caster.kind == "ball" and caster.radius_m == 0.03 and caster.mass_kg == 0.1
     assert caster.position_m[2] - caster.radius_m == pytest.approx(-w.radius_m, abs=1e-15)
     # equal priority: friction by maximum, the tyre's 0.9 over the floor's 0.8
     assert robot.contact.friction == (0.9, 0.005, 0.0001)
-    cm_x = (9.0 * 0.02 + 0.1 * -0.19) / 10.1
+    cm_x = (9.0 * 0.05 + 0.1 * 0.19) / 10.1
     assert robot.centre_of_mass_m[0] == pytest.approx(cm_x, rel=1e-12)
     assert robot.mujoco["cone"] == "elliptic" and robot.mujoco["timestep_s"] == 0.001
 

@@ -64,7 +64,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ddxval.compare.inputs.reading import read_toml
-from ddxval.compare.inputs.scenario_file import (
+from ddxval.compare.inputs.toml_kinds import (
     NUMBER,
     NUMBERS,
     STRING,
@@ -197,8 +197,37 @@ def load_robot_file(path: str | Path) -> Robot:
     """The robot of a robot file (module docstring), every key checked; ``ParameterError``
     naming the file, the key and what is allowed."""
     path = Path(path)
-    where = str(path)
-    table = read_toml(path, "robot")
+    return robot_from_table(str(path), read_toml(path, "robot"))
+
+
+def robot_table(robot: Robot) -> dict[str, object]:
+    """The robot as its robot file's table (``robot_from_table`` reads it back equal): how a
+    scenario stores a robot file's robot in a results bundle."""
+    table: dict[str, object] = {
+        "name": robot.name,
+        "source": robot.source,
+        "chassis_joint": robot.chassis_joint,
+        "half_track_m": robot.half_track_m,
+        "gravity_m_s2": robot.gravity_m_s2,
+        "left_direction": robot.left_direction,
+        "right_direction": robot.right_direction,
+        "chassis": {"mass_kg": robot.chassis_mass_kg,
+                    "centre_of_mass_m": list(robot.chassis_centre_of_mass_m),
+                    "inertia_kg_m2": [list(row) for row in robot.chassis_inertia_kg_m2]},
+    }  # fmt: skip
+    for name in ("wheel", "actuator", "contact"):
+        record = getattr(robot, name)
+        values = {f.name: _plain(getattr(record, f.name)) for f in dataclasses.fields(record)}
+        table[name] = {k: v for k, v in values.items() if v is not None}
+    if robot.casters:
+        table["casters"] = [{f.name: _plain(getattr(c, f.name)) for f in dataclasses.fields(c)}
+                            for c in robot.casters]  # fmt: skip
+    table["mujoco"] = dict(robot.mujoco)
+    return table
+
+
+def robot_from_table(where: str, table: Mapping[str, object]) -> Robot:
+    """The robot of a robot file's table, every key checked (``load_robot_file``)."""
     check_keys(where, "", table, TOP_KEYS, REQUIRED_TOP)
     sections = {}
     for name, record in (("wheel", Wheel), ("actuator", Actuator), ("contact", Contact)):

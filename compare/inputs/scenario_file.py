@@ -93,16 +93,26 @@ import dataclasses
 import functools
 import hashlib
 import json
-import math
 import types
 import typing
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Literal, TypeVar
 
 from ddxval.compare.analysis.budget import unexplained_settings
 from ddxval.compare.analysis.matching import with_twin_soft_default
 from ddxval.compare.inputs.reading import read_toml
+from ddxval.compare.inputs.toml_kinds import (
+    BOOLEAN,
+    INTEGER,
+    NUMBER,
+    NUMBERS,
+    STRING,
+    STRINGS,
+    TABLE,
+    Kind,
+    check_keys,
+)
 from ddxval.compare.simulators import HOW_TO_LOAD, REFERENCE, registered
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
@@ -113,31 +123,6 @@ BUILTIN_DIR = Path(__file__).with_name("scenarios")
 """The built-in suite: every ``*.toml`` here, read in file-name order."""
 
 T = TypeVar("T")
-Kind = tuple[str, Callable[[object], bool]]
-"""A TOML value kind: its description for error messages and a test."""
-
-
-def _is_number(value: object) -> bool:
-    """A finite int or float (TOML's nan and inf are refused where the user wrote them)."""
-    return (
-        isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    )
-
-
-NUMBER: Kind = ("a finite number", _is_number)
-INTEGER: Kind = ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool))
-STRING: Kind = ("a string", lambda v: isinstance(v, str))
-BOOLEAN: Kind = ("true or false", lambda v: isinstance(v, bool))
-TABLE: Kind = ("a table", lambda v: isinstance(v, dict))
-NUMBERS: Kind = (
-    "an array of finite numbers",
-    lambda v: isinstance(v, list) and all(_is_number(x) for x in v),
-)
-STRINGS: Kind = (
-    "an array of strings",
-    lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v),
-)
-
 SCENARIO_KEYS: dict[str, Kind] = {
     "name": STRING,
     "description": STRING,
@@ -176,27 +161,6 @@ VOLTAGE_TYPES: dict[str, tuple[Callable[..., VoltageProfile], tuple[str, ...], t
 
 VOLTAGE_KINDS: dict[str, Kind] = {"times_s": NUMBERS, "voltages_V": NUMBERS}
 """Kinds of voltage keys that are not a single number."""
-
-
-def check_keys(
-    where: str,
-    section: str,
-    table: Mapping[str, object],
-    kinds: Mapping[str, Kind],
-    required: tuple[str, ...] = (),
-) -> None:
-    """Unknown keys, missing required keys and values of the wrong kind raise ParameterError."""
-    prefix = f"{section}." if section else ""
-    allowed = ", ".join(kinds)
-    for key, value in table.items():
-        if key not in kinds:
-            raise ParameterError(f"{prefix}{key}", value, f"a known key: {allowed}", where)
-        description, is_kind = kinds[key]
-        if not is_kind(value):
-            raise ParameterError(f"{prefix}{key}", value, description, where)
-    for key in required:
-        if key not in table:
-            raise ParameterError(f"{prefix}{key}", None, f"{kinds[key][0]} (required key)", where)
 
 
 def _build(where: str, section: str, build: Callable[..., T], **arguments: object) -> T:
