@@ -23,25 +23,24 @@ class ScenarioRobot:
 
     Attributes:
         robot: the robot's numbers, in its own frame (``ddxval.robot_file``).
-        mjcf_xml: the MJCF text the twin runs as written ("" for a robot file: the twin is then
-            built from ``robot`` by ``ddxval.mjcf.robot_build``).
+        mjcf_xml: the MJCF text the twin runs as written: the user's own, or for a robot file
+            the one ``ddxval.mjcf.robot_build`` writes from ``robot``.
         source: the file the scenario named, as written there (for messages and reports).
+        robot_file: whether it was read from a robot file (its numbers, not its MJCF, are then
+            the source: a scenario may change them).
     """
 
     robot: Robot
-    mjcf_xml: str = ""
+    mjcf_xml: str
     source: str = ""
+    robot_file: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, Robot):
             raise ParameterError("robot", self.robot, "a Robot record", "scenario robot")
-        if not isinstance(self.mjcf_xml, str) or not isinstance(self.source, str):
+        if not isinstance(self.mjcf_xml, str) or not self.mjcf_xml or not isinstance(
+                self.source, str):  # fmt: skip
             raise ParameterError("robot", self.source, "MJCF text and a source name", "robot")
-
-    @property
-    def from_mjcf(self) -> bool:
-        """Whether the twin runs the user's own MJCF (else one built from the robot record)."""
-        return bool(self.mjcf_xml)
 
     @property
     def content_hash(self) -> str:

@@ -119,6 +119,9 @@ class Simulator(ABC):
     """For legends, reports and the viewer, e.g. "MuJoCo twin"."""
     options_type: ClassVar[type]
     """Its options record: a frozen dataclass whose defaults are a valid configuration."""
+    models_robots: ClassVar[bool] = False
+    """Whether it simulates a user's own robot (``Scenario.robot``); the suite records a
+    ``Failure`` of one that does not on such a scenario, instead of its run of the paper's."""
 
     def options(self, scenario: Scenario) -> object:
         """This simulator's options for ``scenario`` (its defaults if the scenario has none)."""

@@ -195,6 +195,7 @@ class MujocoSimulator(Simulator):
     name = NAME
     label = "MuJoCo twin"
     options_type = MujocoOptions
+    models_robots = True
 
     def simulate(self, scenario: Scenario) -> Trajectory:
         return simulate(scenario)

@@ -62,8 +62,6 @@ def robot_options(robot: Robot, given: Mapping[str, object]) -> MujocoOptions:
 def user_spec(robot: ScenarioRobot, options: MujocoOptions) -> tuple[mujoco.MjSpec, DriveParts]:
     """The robot's MJCF as an MjSpec with the readout's sensors and the scenario's options,
     and where the importer found its drive's parts (``DriveParts``)."""
-    if not robot.from_mjcf:
-        raise ValueError("a robot without MJCF text is built by ddxval.mjcf.robot_build")
     name = robot.source or f"{robot.robot.name}.xml"
     parts = import_mjcf(name, text=robot.mjcf_xml).parts
     try:

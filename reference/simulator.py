@@ -358,6 +358,7 @@ class ReferenceSimulator(Simulator):
     name = NAME
     label = "bond-graph reference"
     options_type = ReferenceOptions
+    models_robots = True
 
     def simulate(self, scenario: Scenario) -> Trajectory:
         return simulate_reference(scenario)

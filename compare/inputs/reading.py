@@ -16,6 +16,16 @@ def read_toml(path: str | Path, what: str) -> dict[str, object]:
         ParameterError: naming the file, if it is missing, a directory, unreadable, not UTF-8
             text, or not valid TOML.
     """
+    text = read_text(path, what, "in TOML")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ParameterError("TOML syntax", str(error), "valid TOML 1.0", str(path)) from error
+
+
+def read_text(path: str | Path, what: str, form: str = "") -> str:
+    """The text of ``path`` (a ``what`` file ``form``, for the messages); ``ParameterError``
+    naming the file if it is missing, a directory, unreadable or not UTF-8 text."""
     path = Path(path)
     where = str(path)
     try:
@@ -29,16 +39,12 @@ def read_toml(path: str | Path, what: str) -> dict[str, object]:
             "file", where, f"a readable {what} file ({error.strerror})", where
         ) from error
     try:
-        text = data.decode("utf-8")
+        return data.decode("utf-8")
     except UnicodeDecodeError as error:
-        allowed = f"UTF-8 text (a {what} file in TOML)"
+        allowed = f"UTF-8 text (a {what} file{' ' + form if form else ''})"
         raise ParameterError(
             "encoding", f"undecodable byte at offset {error.start}", allowed, where
         ) from error
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ParameterError("TOML syntax", str(error), "valid TOML 1.0", where) from error
 
 
 def output_directory(path: str | Path, what: str) -> Path:

@@ -101,7 +101,11 @@ from typing import Literal, TypeVar
 
 from ddxval.compare.analysis.budget import unexplained_settings
 from ddxval.compare.analysis.matching import with_twin_soft_default
+from ddxval.compare.analysis.user_robot import reference_options as robot_reference_options
+from ddxval.compare.analysis.user_robot import twin_options
+from ddxval.compare.inputs.commands import as_voltage_table, command_key, command_table
 from ddxval.compare.inputs.reading import read_toml
+from ddxval.compare.inputs.robot_key import robot_entry, scenario_robot
 from ddxval.compare.inputs.toml_kinds import (
     BOOLEAN,
     INTEGER,
@@ -113,10 +117,11 @@ from ddxval.compare.inputs.toml_kinds import (
     Kind,
     check_keys,
 )
-from ddxval.compare.simulators import HOW_TO_LOAD, REFERENCE, registered
+from ddxval.compare.simulators import HOW_TO_LOAD, REFERENCE, TWIN, registered
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.scenario import Scenario
+from ddxval.scenario_robot import ScenarioRobot
 from ddxval.voltage import Constant, PiecewiseLinear, Ramp, Sine, Step, VoltageProfile
 
 BUILTIN_DIR = Path(__file__).with_name("scenarios")
@@ -131,6 +136,10 @@ SCENARIO_KEYS: dict[str, Kind] = {
     "mu": NUMBER,
     "left_voltage": TABLE,
     "right_voltage": TABLE,
+    "left_command": TABLE,
+    "right_command": TABLE,
+    "robot": ("a file name, or a stored robot's table",
+              lambda v: isinstance(v, str) or isinstance(v, dict)),
     "parameters": TABLE,
     "budget": STRING,
     "group": STRING,
@@ -143,7 +152,8 @@ SCENARIO_KEYS: dict[str, Kind] = {
     ),
 }
 """Top-level keys of a scenario table besides the simulators' option tables."""
-REQUIRED_SCENARIO_KEYS: tuple[str, ...] = ("name", "duration_s", "left_voltage", "right_voltage")
+REQUIRED_SCENARIO_KEYS: tuple[str, ...] = ("name", "duration_s")
+"""Besides one of ``left_voltage`` and ``left_command``, and of the right ones (``_command``)."""
 
 PARAMETER_KEYS: dict[str, Kind] = {
     f.name: NUMBER for f in dataclasses.fields(RobotParameters) if f.name != "friction_coefficient"
@@ -170,6 +180,30 @@ def _build(where: str, section: str, build: Callable[..., T], **arguments: objec
     except ParameterError as error:
         field = f"{section}.{error.field}" if section else error.field
         raise ParameterError(field, error.value, error.allowed, where) from error
+
+
+def _command(where: str, side: str, table: dict[str, object],
+             robot: ScenarioRobot | None) -> VoltageProfile:  # fmt: skip
+    """One side's profile: its ``<side>_voltage`` (a DC motor's, in V) or its ``<side>_command``
+    (unit-free keys, ``commands``), exactly one of them."""
+    voltage, command = f"{side}_voltage", f"{side}_command"
+    if (voltage in table) == (command in table):
+        allowed = f"exactly one of {voltage} (V) and {command} (the actuator's own unit)"
+        raise ParameterError(voltage, table.get(voltage, table.get(command)), allowed, where)
+    if voltage in table:
+        if robot is not None and robot.robot.actuator.kind != "dcmotor":
+            unit = robot.robot.actuator.command_unit
+            allowed = (f"{command}: the robot's actuators are {robot.robot.actuator.kind}s, "
+                       f"commanded in {unit}, not V")  # fmt: skip
+            raise ParameterError(voltage, table[voltage], allowed, where)
+        return _voltage(where, voltage, table[voltage])  # type: ignore[arg-type]
+    given = table[command]
+    try:
+        return _voltage(where, command, as_voltage_table(given))  # type: ignore[arg-type]
+    except ParameterError as error:
+        kind = given.get("type")  # type: ignore[union-attr]
+        raise ParameterError(command_key(error.field, kind), error.value, error.allowed.replace(
+            "_V", ""), where) from error  # fmt: skip
 
 
 def _voltage(where: str, section: str, table: dict[str, object]) -> VoltageProfile:
@@ -216,6 +250,13 @@ def _fields_of(options_type: type) -> tuple[dict[str, object], dict[str, Kind]]:
 
 def _options(where: str, section: str, options_type: type[T], table: dict[str, object]) -> T:
     """An options record from its table: every key checked, nested records read recursively."""
+    return _build(where, section, options_type,
+                  **_option_arguments(where, section, options_type, table))  # fmt: skip
+
+
+def _option_arguments(where: str, section: str, options_type: type,
+                      table: dict[str, object]) -> dict[str, object]:  # fmt: skip
+    """An options record's arguments from its table (``_options``)."""
     hints, kinds = _fields_of(options_type)
     check_keys(where, section, table, kinds)
     arguments: dict[str, object] = {}
@@ -225,11 +266,13 @@ def _options(where: str, section: str, options_type: type[T], table: dict[str, o
             arguments[key] = _options(where, f"{section}.{key}", hint, value)  # type: ignore[arg-type]
         else:
             arguments[key] = tuple(value) if isinstance(value, list) else value
-    return _build(where, section, options_type, **arguments)
+    return arguments
 
 
-def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
-    """One validated scenario from its table (module docstring); errors name ``where``."""
+def scenario_from_table(where: str, table: dict[str, object],
+                        base_dir: Path | None = None) -> Scenario:  # fmt: skip
+    """One validated scenario from its table (module docstring); errors name ``where``; a
+    ``robot`` file is found relative to ``base_dir`` (the scenario file's folder)."""
     simulators = registered()
     kinds = SCENARIO_KEYS | dict.fromkeys(simulators, TABLE)
     for key, value in table.items():
@@ -243,20 +286,31 @@ def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
         allowed = "not here: set the scenario's top-level mu key"
         raise ParameterError("parameters.friction_coefficient", value, allowed, where)
     check_keys(where, "parameters", overrides, PARAMETER_KEYS)
-    voltages = {
-        side: _voltage(where, side, table[side]) for side in ("left_voltage", "right_voltage")
-    }
-    parameters = _build(where, "parameters", PAPER_PARAMETERS.replace, **overrides)
-    mu = table.get("mu", PAPER_PARAMETERS.friction_coefficient)
-    try:
-        parameters = parameters.replace(friction_coefficient=mu)
-    except ParameterError as error:
-        raise ParameterError("mu", mu, error.allowed, where) from error
+    robot = scenario_robot(where, table, base_dir)
+    voltages = {f"{side}_voltage": _command(where, side, table, robot)
+                for side in ("left", "right")}  # fmt: skip
+    if robot is None:
+        parameters = _build(where, "parameters", PAPER_PARAMETERS.replace, **overrides)
+        mu = table.get("mu", PAPER_PARAMETERS.friction_coefficient)
+        try:
+            parameters = parameters.replace(friction_coefficient=mu)
+        except ParameterError as error:
+            raise ParameterError("mu", mu, error.allowed, where) from error
+    else:
+        parameters = robot.robot.shared_parameters
     options = {
         name: _options(where, name, simulator.options_type, table[name])
         for name, simulator in simulators.items()
-        if name in table
+        if name in table and (robot is None or name != TWIN)
     }
+    if robot is not None:
+        given = _option_arguments(where, TWIN, registered()[TWIN].options_type,
+                                  table.get(TWIN, {}))  # type: ignore[arg-type]  # fmt: skip
+        options[TWIN] = _build(where, TWIN, twin_options, robot=robot.robot, given=given)
+        given = table.get(REFERENCE, {})  # type: ignore[assignment]
+        configured = options.get(REFERENCE, simulators[REFERENCE].options_type())
+        options[REFERENCE] = _build(where, REFERENCE, robot_reference_options,
+                                    robot=robot.robot, options=configured, given=given)
     scenario = _build(
         where,
         "",
@@ -271,6 +325,7 @@ def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
         group=table.get("group", ""),
         baseline=table.get("baseline", ""),
         paper_figures=tuple(table.get("paper_figures", ())),
+        robot=robot,
         **voltages,
     )
     reference_table = table.get(REFERENCE, {})
@@ -341,7 +396,8 @@ def _scenarios_of(path: Path) -> list[Scenario]:
     if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
         allowed = "one or more [[scenario]] tables (a TOML array of tables)"
         raise ParameterError("scenario", tables, allowed, str(path))
-    return [scenario_from_table(f"{path}: {_label(i, t)}", t) for i, t in enumerate(tables)]
+    return [scenario_from_table(f"{path}: {_label(i, t)}", t, path.parent)
+            for i, t in enumerate(tables)]  # fmt: skip
 
 
 def check_scenario_set(scenarios: Sequence[Scenario], where: str) -> None:
@@ -429,7 +485,28 @@ def scenario_table(scenario: Scenario) -> dict[str, object]:
     }
     for name, options in scenario.options.items():
         table[name] = _plain(options)
+    if scenario.robot is not None:
+        table = _robot_table(scenario, table)
     return {key: value for key, value in table.items() if not _is_empty_default(key, value)}
+
+
+def _robot_table(scenario: Scenario, table: dict[str, object]) -> dict[str, object]:
+    """A robot scenario's table: the robot stored in it (``robot_entry``), its commands with
+    unit-free keys, and of the options only what the scenario sets beyond the robot's own (its
+    parameters, friction and centre of mass are the robot's)."""
+    robot = scenario.robot
+    assert robot is not None
+    table = {key: value for key, value in table.items() if key not in ("parameters", "mu")}
+    table["robot"] = robot_entry(robot)
+    for side in ("left", "right"):
+        table[f"{side}_command"] = command_table(table.pop(f"{side}_voltage"))  # type: ignore[arg-type]
+    own = _plain(twin_options(robot.robot, {}))
+    if isinstance(table.get(TWIN), dict):
+        table[TWIN] = {k: v for k, v in table[TWIN].items() if own.get(k) != v}  # type: ignore[union-attr]
+    if isinstance(table.get(REFERENCE), dict):
+        table[REFERENCE] = {k: v for k, v in table[REFERENCE].items()  # type: ignore[union-attr]
+                            if k != "cm_ahead_of_axle_m"}  # fmt: skip
+    return table
 
 
 def scenario_content(scenario: Scenario) -> str:

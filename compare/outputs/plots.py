@@ -23,6 +23,7 @@ from matplotlib.ticker import LogFormatterSciNotation
 
 from ddxval import fonts
 from ddxval.compare.analysis.budget import Budget
+from ddxval.compare.outputs.commands import commands_text
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.outputs.styles import ALIGNED, PAIR_RGB, style
 from ddxval.compare.pipeline.results import ScenarioResult
@@ -197,7 +198,8 @@ def _draw_residual(ax: Axes, item: ScenarioResult) -> None:
 
 def _title(item: ScenarioResult) -> str:
     s = item.scenario
-    return fonts.drawable(f"{s.name}: {s.description}" if s.description else s.name)
+    title = f"{s.name}: {s.description}" if s.description else s.name
+    return fonts.drawable(title if s.robot is None else f"{title} ({commands_text(s)})")
 
 
 def plot_scenario(item: ScenarioResult, path: Path) -> Path:

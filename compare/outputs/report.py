@@ -31,6 +31,7 @@ from typing import TypeVar
 
 from ddxval.compare.analysis.budget import PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
 from ddxval.compare.outputs import plots
+from ddxval.compare.outputs.commands import commands_text, robot_text
 from ddxval.compare.outputs.findings import STANDS_APART_RATIO, triangles
 from ddxval.compare.outputs.formatting import format_length
 from ddxval.compare.outputs.styles import style
@@ -119,9 +120,11 @@ def _parameters_section(result: SuiteResult) -> list[str]:
     for item in result.scenarios:
         s = item.scenario
         options = "; ".join(_options_summary(s, name) for name in result.simulators)
-        scenario_rows.append([f"`{s.name}`", s.description, f"{s.duration_s:g}",
-                              f"{s.friction_coefficient:g}", options, s.budget or "-"])  # fmt: skip
-    header = ["scenario", "description", "duration (s)", "mu", "simulator options", "budget"]
+        scenario_rows.append([f"`{s.name}`", s.description, robot_text(s), commands_text(s),
+                              f"{s.duration_s:g}", f"{s.friction_coefficient:g}", options,
+                              s.budget or "-"])  # fmt: skip
+    header = ["scenario", "description", "robot", "commands", "duration (s)", "mu",
+              "simulator options", "budget"]  # fmt: skip
     simulators = ", ".join(f"**{style(n).label}** (`{n}`)" for n in result.simulators)
     return [
         "## What was compared",

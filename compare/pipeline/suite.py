@@ -82,6 +82,13 @@ def _guarded(
     run (exit code 4), never the end of it."""
 
     def run(batch: list[Scenario]) -> list[object]:
+        if not simulator.models_robots and any(s.robot is not None for s in batch):
+            modelled = [s for s in batch if s.robot is None]
+            done = iter(run(modelled) if modelled else [])
+            why = (f"{simulator.label} does not model a user's own robot (the scenario's robot "
+                   "key): it would simulate the paper's robot instead")  # fmt: skip
+            return [next(done) if s.robot is None else Failure(simulator.name, s.name, math.nan,
+                                                               why) for s in batch]  # fmt: skip
         try:
             outcomes = list(call(batch))
         except Exception as error:  # a plugin's bug, whatever it is
