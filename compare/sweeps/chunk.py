@@ -42,6 +42,7 @@ class _Timed(Simulator):
         self.name = inner.name  # type: ignore[misc]
         self.label = inner.label  # type: ignore[misc]
         self.options_type = inner.options_type  # type: ignore[misc]
+        self.models_robots = inner.models_robots  # type: ignore[misc]
         self.wall_s = 0.0
 
     def _timed(self, call: Callable[[], list]) -> list:

@@ -85,7 +85,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ddxval.compare.inputs.commands import UNIT_FREE_KEYS
 from ddxval.compare.inputs.reading import read_toml
+from ddxval.compare.inputs.robot_key import load_robot, robot_entry
 from ddxval.compare.inputs.scenario_file import (
     INTEGER,
     NUMBER,
@@ -498,6 +500,15 @@ def _flatten(where: str, table: Mapping[str, object], leaf_keys: set[str],
     return axes
 
 
+def _with_stored_robot(source: str, base: dict[str, object], folder: Path) -> dict[str, object]:
+    """The base with its ``robot`` file (relative to the sweep file's ``folder``) stored in it
+    (``robot_entry``): every point then carries the robot's content, and its hash follows it."""
+    if not isinstance(base.get("robot"), str):
+        return base
+    robot = load_robot(f"{source}: [base]", base["robot"], folder)
+    return {**base, "robot": robot_entry(robot)}
+
+
 def axis_names(base: Mapping[str, object]) -> list[str]:
     """The axes a base table can vary (module docstring)."""
     names = [*VOLTAGE_AXES, "mu", "duration_s", "sample_period_s"]
@@ -509,6 +520,11 @@ def axis_names(base: Mapping[str, object]) -> list[str]:
             _, required, optional = VOLTAGE_TYPES[kind]
             names += [f"{side}.{key}" for key in (*required, *optional)
                       if key not in ("times_s", "voltages_V")]  # fmt: skip
+    for side in ("left_command", "right_command"):
+        profile = base.get(side)
+        kind = profile.get("type") if isinstance(profile, dict) else None
+        names += [f"{side}.{key}" for key in UNIT_FREE_KEYS.get(kind, {})  # type: ignore[arg-type]
+                  if key not in ("times_s", "values")]  # fmt: skip
     for name, simulator in registered().items():
         names += [f"{name}.{key}" for key in _option_fields(simulator.options_type)]
     return names
@@ -835,8 +851,8 @@ def read_sweep(path: str | Path, max_points: int | None = None) -> SweepSpec:
     document = read_toml(path, "sweep")
     check_keys(source, "", document, TOP_KEYS, ("sweep", "base"))
     settings = _sweep_settings(source, document["sweep"])  # type: ignore[arg-type]
-    base = document["base"]
-    base_scenario = scenario_from_table(f"{source}: [base]", base)  # type: ignore[arg-type]
+    base = _with_stored_robot(source, document["base"], Path(path).parent)  # type: ignore[arg-type]
+    base_scenario = scenario_from_table(f"{source}: [base]", base)
     if settings.budget and not base_scenario.budget:
         scenario_from_table(f"{source}: [base]", {**base, "budget": "report"})  # type: ignore[dict-item]
     known = axis_names(base)  # type: ignore[arg-type]
