@@ -182,14 +182,32 @@ def _build(where: str, section: str, build: Callable[..., T], **arguments: objec
         raise ParameterError(field, error.value, error.allowed, where) from error
 
 
+def _robot_options(where: str, table: dict[str, object], robot: ScenarioRobot,
+                   options: dict[str, object]) -> dict[str, object]:  # fmt: skip
+    """The twin's and the reference's options on a robot: the robot's own, where the
+    scenario's tables set none (``twin_options``, ``robot_reference_options``)."""
+    simulators = registered()
+    given = _option_arguments(where, TWIN, simulators[TWIN].options_type,
+                              table.get(TWIN, {}))  # type: ignore[arg-type]  # fmt: skip
+    configured = options.get(REFERENCE, simulators[REFERENCE].options_type())
+    return {
+        TWIN: _build(where, TWIN, twin_options, robot=robot.robot, given=given),
+        REFERENCE: _build(where, REFERENCE, robot_reference_options, robot=robot.robot,
+                          options=configured, given=table.get(REFERENCE, {})),
+    }
+
+
 def _command(where: str, side: str, table: dict[str, object],
              robot: ScenarioRobot | None) -> VoltageProfile:  # fmt: skip
     """One side's profile: its ``<side>_voltage`` (a DC motor's, in V) or its ``<side>_command``
     (unit-free keys, ``commands``), exactly one of them."""
     voltage, command = f"{side}_voltage", f"{side}_command"
-    if (voltage in table) == (command in table):
+    if voltage not in table and command not in table:
+        allowed = f"a table (required key), or {command} in the actuator's own unit"
+        raise ParameterError(voltage, None, allowed, where)
+    if voltage in table and command in table:
         allowed = f"exactly one of {voltage} (V) and {command} (the actuator's own unit)"
-        raise ParameterError(voltage, table.get(voltage, table.get(command)), allowed, where)
+        raise ParameterError(voltage, table[voltage], allowed, where)
     if voltage in table:
         if robot is not None and robot.robot.actuator.kind != "dcmotor":
             unit = robot.robot.actuator.command_unit
@@ -304,13 +322,7 @@ def scenario_from_table(where: str, table: dict[str, object],
         if name in table and (robot is None or name != TWIN)
     }
     if robot is not None:
-        given = _option_arguments(where, TWIN, registered()[TWIN].options_type,
-                                  table.get(TWIN, {}))  # type: ignore[arg-type]  # fmt: skip
-        options[TWIN] = _build(where, TWIN, twin_options, robot=robot.robot, given=given)
-        given = table.get(REFERENCE, {})  # type: ignore[assignment]
-        configured = options.get(REFERENCE, simulators[REFERENCE].options_type())
-        options[REFERENCE] = _build(where, REFERENCE, robot_reference_options,
-                                    robot=robot.robot, options=configured, given=given)
+        options |= _robot_options(where, table, robot, options)
     scenario = _build(
         where,
         "",
