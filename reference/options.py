@@ -61,8 +61,9 @@ class ReferenceOptions:
             rolling radius r - s/2, the impedance d(s)), and MuJoCo's A of its contact, which
             with d sets the regularisers R = (1 - d)/d A (creep B/R_f, contact mass 1/R_f). Both
             0 (the default): the planar twin's; both > 0: the free chassis on casters
-            (``ddxval.mjcf.support``), for the graph's effects only (the cone law models the
-            planar chassis).
+            (``ddxval.mjcf.support``), or a user's robot (``ddxval.mjcf.robot_support``), for
+            the graph's effects only (the cone law models the planar chassis). The ``paper``
+            and ``coulomb`` laws take ``wheel_load_N`` as each wheel's N (else m g / 2).
         roll_lever_m, wheel_spin_inertia_kg_m2: the roll load transfer of a chassis that can
             roll (the free twin; 0, the default: none, the planar twin cannot roll). Turning,
             the centripetal force m v omega acts at the contact points, ``roll_lever_m`` below
@@ -210,17 +211,14 @@ class ReferenceOptions:
             raise ParameterError("cm_ahead_of_axle_m", offset, allowed, where)
 
     def _check_support(self, where: str) -> None:
-        """Both support fields 0, or both > 0 on the soft law without the cone law's effects."""
+        """Both support fields 0, or both > 0 (on the soft law without the cone law's effects)."""
         names = ("wheel_load_N", "wheel_inverse_inertia_1_kg")
         if not any(_given(getattr(self, name)) for name in names):
             return
         for name in names:
             check_positive(where, name, getattr(self, name))
-        if self.contact_law != "soft":
-            allowed = "0 (the planar twin's) unless contact_law = soft"
-            raise ParameterError("wheel_load_N", self.wheel_load_N, allowed, where)
         cone = [e for e in self.soft_effects if e in CONE_EFFECTS]
-        if cone:
+        if cone and self.contact_law == "soft":
             raise ParameterError(
                 "soft_effects", self.soft_effects,
                 f"no {cone[0]} with a wheel support (the cone law models the planar chassis)",

@@ -268,6 +268,9 @@ class GraphStructure:
             floor, the flight mode of ``reference.cone``: free fall, free wheels).
         drive: the wheels' drive part (``reference.actuators``): the paper's DC motor, or a
             user's robot's actuator behind its gear.
+        wheel_load: the paper's and coulomb laws' wheel load is the parameter N_w
+            (``ReferenceOptions.wheel_load_N``: a robot whose casters carry part of its
+            weight), not m g / 2.
     """
 
     contact_law: ContactLaw = "paper"
@@ -283,6 +286,7 @@ class GraphStructure:
     cone_field: bool = False
     zone: Zone = "cone"
     drive: Drive = PAPER_DRIVE
+    wheel_load: bool = False
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
@@ -323,7 +327,8 @@ class GraphStructure:
         graphs share one model."""
         offset = options.cm_ahead_of_axle_m != 0.0
         if options.contact_law != "soft":
-            return cls(options.contact_law, (), cm_offset=offset, drive=drive)
+            load = options.wheel_support is not None and options.contact_law != "rigid"
+            return cls(options.contact_law, (), cm_offset=offset, drive=drive, wheel_load=load)
         return cls(
             "soft",
             tuple(e for e in options.soft_effects if e not in CONE_EFFECTS),
@@ -373,6 +378,7 @@ def build_robot_graph(
     creep_coefficients: tuple[Expr, Expr] | tuple[()] = ()
     if contact_law == "soft":
         levers, creep_coefficients = _soft_levers(g, lever, structure)
+    load = g.param("N_w", 1.0) if structure.wheel_load else None
     for side, part in SIDES.items():
         _include_drive(g, structure.drive, part, shared, levers[side].lever, p)
         _join_wheel(g, side, part, shared["l"])
@@ -382,7 +388,8 @@ def build_robot_graph(
             _soft_wheel(g, side, levers[side], (creep, contact_mass, shared["l"]),
                         creep_coefficients, structure)  # fmt: skip
         elif contact_law != "rigid":
-            max_force = shared["mu"] * shared["g"] * shared["m"] / 2  # mu N, N = m g / 2
+            max_force = (shared["mu"] * shared["g"] * shared["m"] / 2 if load is None
+                         else shared["mu"] * load)  # mu N: N = m g / 2, or the wheel's load
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
@@ -756,6 +763,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
     """Graph parameter values from the shared parameter record and the reference's options."""
     values = {name: getattr(parameters, field) for name, field in PARAMETER_FIELDS.items()}
     values["v_s"] = options.slip_scale_m_s
+    if options.wheel_support is not None and options.contact_law in ("paper", "coulomb"):
+        values["N_w"] = options.wheel_load_N
     if options.cm_ahead_of_axle_m != 0.0:
         values["d"] = options.cm_ahead_of_axle_m
     if options.contact_law == "soft":

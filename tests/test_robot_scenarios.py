@@ -130,7 +130,7 @@ REFUSED = [
     ({"mujoco": {"condim": 6}}, "mujoco.condim", "its own file sets it"),
     ({"mujoco": {"variant": "free"}}, "mujoco.variant", "its own file sets it"),
     ({"reference": {"cm_ahead_of_axle_m": 0.0}}, "reference.cm_ahead_of_axle_m", "robot's"),
-    ({"reference": {"contact_law": "soft"}}, "reference.soft_effects", "mm ahead of it"),
+    ({"reference": {"contact_law": "soft"}}, "reference.soft_effects", "mm ahead of the axle"),
     ({"robot": "planar_dcmotors.urdf"}, "robot", ".xml (an MJCF)"),
     ({"left_command": {"type": "constant", "value": 1.0}}, "left_voltage", "exactly one"),
     ({"left_voltage": {"type": "constant"}}, "left_voltage.voltage_V", "required"),

@@ -78,6 +78,12 @@ from ddxval.compare.analysis.matching import (
     with_matched_soft_law,
 )
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
+from ddxval.compare.analysis.robot_budget import (
+    cone_law_applies,
+    cone_unexplained,
+    explained_wheel_shape,
+    robot_unexplained,
+)
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M
 from ddxval.mjcf.simulate import mujoco_options
 from ddxval.mjcf.simulator import TARGET_UNCERTAINTY_M
@@ -304,12 +310,14 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     options = mujoco_options(scenario)
     unmodelled = {
         "cone": options.cone != "elliptic",
-        "wheel_geometry": options.wheel_geometry != "sphere",
+        "wheel_geometry": options.wheel_geometry != "sphere" and not explained_wheel_shape(
+            scenario),
         "condim": options.condim != 3,
         "noslip_iterations": options.noslip_iterations != 0,
     }
     return tuple(f"mujoco.{name} = {getattr(options, name)!r}"
-                 for name, unmodelled_here in unmodelled.items() if unmodelled_here)  # fmt: skip
+                 for name, unmodelled_here in unmodelled.items()
+                 if unmodelled_here) + robot_unexplained(scenario)  # fmt: skip
 
 
 CAUSE_SHARE = 0.5
@@ -359,7 +367,7 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
         stages.append(("linear creep", with_matched_soft_law(tight, ())))
     support = twin_support(scenario)
     for effect in SOFT_EFFECTS:
-        if support is not None and effect in CONE_EFFECTS:
+        if (support is not None or not cone_law_applies(options)) and effect in CONE_EFFECTS:
             break  # the cone law models the planar chassis
         if effect not in effects:
             effects = tuple(e for e in SOFT_EFFECTS if e in effects or e == effect)
@@ -611,5 +619,16 @@ def compute_budget(
         residual_max_m=float(np.max(residual_path)),
         uncertainty_m=uncertainty,
         aligned=replace(aligned, simulator="reference_aligned"),
-        unexplained=unexplained_settings(scenario),
+        unexplained=unexplained_settings(scenario) + _cone_left_out(scenario, aligned),
     )
+
+
+def _cone_left_out(scenario: Scenario, aligned: Trajectory) -> tuple[str, ...]:
+    """The friction cone, where the budget left its steps out on a robot whose run needed them
+    (``robot_budget.cone_unexplained``)."""
+    options = reference_options(scenario)
+    share = friction_share_of_cone(aligned, scenario.parameters.friction_coefficient)
+    if not share > CONE_MARGIN:
+        return ()
+    reason = cone_unexplained(scenario, options, share)
+    return (reason,) if reason else ()

@@ -26,9 +26,10 @@ def twin_constraint(scenario: Scenario) -> SoftConstraint:
 
 def twin_support(scenario: Scenario) -> WheelSupport | None:
     """How the twin's wheels rest on the floor where it is not the planar twin's (the free
-    chassis on casters: ``ddxval.mjcf.support``), else None."""
+    chassis on casters: ``ddxval.mjcf.support``), else None; None for a user's robot too,
+    whose reference rests as its twin from the start (``user_robot.reference_options``)."""
     options = mujoco_options(scenario)
-    if options.variant == "planar":
+    if options.variant == "planar" or scenario.robot is not None:
         return None
     return twin_wheel_support(scenario.parameters, options)
 

@@ -49,6 +49,7 @@ from scipy.linalg import expm, null_space
 
 from ddxval.compare.analysis.recurrence import affine_recurrence
 from ddxval.parameters import RobotParameters
+from ddxval.reference.actuators import command_input
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import PITCH_PARAMETERS, ROLL_PARAMETERS, pitch_values, roll_values
 from ddxval.scenario import Scenario
@@ -123,7 +124,8 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
     if options.contact_law == "paper":
         return ContactModel(p.paper_contact_coefficient, p.wheel_radius_m, cm_offset_m=offset)
     if options.contact_law == "coulomb":  # slope d/ds mu N tanh(s / v_s) at s = 0, + remainder
-        saturation = p.friction_coefficient * p.wheel_normal_load_N
+        load = p.wheel_normal_load_N if options.wheel_support is None else options.wheel_load_N
+        saturation = p.friction_coefficient * load
         slope = saturation / options.slip_scale_m_s
         return ContactModel(slope, p.wheel_radius_m, saturation_N=saturation, cm_offset_m=offset)
     contact = soft_contact(p, options.soft, options.wheel_support)
@@ -383,7 +385,15 @@ def step_widths(t: Array) -> tuple[Array, NDArray[np.intp]]:
 
 
 def _voltages(scenario: Scenario, t: Array) -> Array:
-    return np.column_stack([scenario.left_voltage(t), scenario.right_voltage(t)])
+    """The two motors' voltages at ``t``, shape (n, 2): a robot's commands as its reference's
+    drives take them, clamped and in each wheel's forward sense (``command_input``)."""
+    if scenario.robot is None:
+        return np.column_stack([scenario.left_voltage(t), scenario.right_voltage(t)])
+    robot = scenario.robot.robot
+    sides = ((scenario.left_voltage, robot.left_direction),
+             (scenario.right_voltage, robot.right_direction))  # fmt: skip
+    return np.column_stack([[command_input(profile, robot.actuator, direction)(float(time))
+                             for time in t] for profile, direction in sides])  # fmt: skip
 
 
 Hold = tuple[Array, Array, Array]

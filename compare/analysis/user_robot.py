@@ -16,6 +16,7 @@ from ddxval.errors import ParameterError
 from ddxval.mjcf.importer import import_mjcf
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.robot_build import robot_xml
+from ddxval.mjcf.robot_support import robot_rest
 from ddxval.mjcf.user_model import MODEL_KEYS, robot_options
 from ddxval.reference.options import CONE_EFFECTS, ReferenceOptions
 from ddxval.robot_file import Robot
@@ -41,20 +42,31 @@ def twin_options(robot: Robot, given: Mapping[str, object]) -> MujocoOptions:
     return robot_options(robot, given)
 
 
-def reference_options(robot: Robot, options: ReferenceOptions,
-                      given: Mapping[str, object]) -> ReferenceOptions:  # fmt: skip
-    """The reference's options on ``robot``: a scenario's (``given`` its keys), with the
-    robot's geometry: its centre of mass ahead of the axle (``cm_ahead_of_axle_m``, which a
-    scenario on a robot may not set). ``ParameterError`` where the options cannot model it."""
-    if "cm_ahead_of_axle_m" in given:
-        raise ParameterError("cm_ahead_of_axle_m", given["cm_ahead_of_axle_m"], "not set with "
-                             "a robot: its centre of mass is the robot's", "reference")
+def reference_options(robot: Robot, options: ReferenceOptions, given: Mapping[str, object],
+                      twin: MujocoOptions) -> ReferenceOptions:  # fmt: skip
+    """The reference's options on ``robot``: a scenario's (``given`` its keys), with the robot's
+    geometry: its centre of mass ahead of the axle (``cm_ahead_of_axle_m``) and, where its
+    wheels do not rest as the planar twin's (a free chassis on casters, or the centre of mass
+    off the axle), each wheel's load and contact weight A in the ``twin``
+    (``ddxval.mjcf.robot_support``). A scenario on a robot may set neither; ``ParameterError``
+    where the options cannot model the robot (the cone law's planar chassis)."""
+    for key in ("cm_ahead_of_axle_m", "wheel_load_N", "wheel_inverse_inertia_1_kg"):
+        if key in given:
+            raise ParameterError(key, given[key], "not set with a robot: the robot's own "
+                                 "geometry sets it", "reference")  # fmt: skip
     ahead = float(robot.centre_of_mass_m[0])
+    changes: dict[str, object] = {"cm_ahead_of_axle_m": ahead}
+    if robot.chassis_joint == "free" or ahead != 0.0:
+        rest = robot_rest(robot, twin.soft_constraint)
+        changes |= {"wheel_load_N": rest.wheel_load_N,
+                    "wheel_inverse_inertia_1_kg": rest.wheel_inverse_inertia_1_kg}  # fmt: skip
     try:
-        return replace(options, cm_ahead_of_axle_m=ahead)
+        return replace(options, **changes)  # type: ignore[arg-type]
     except ParameterError as error:
         cone = ", ".join(e for e in options.soft_effects if e in CONE_EFFECTS)
-        allowed = (f"without {cone}: the cone law models a chassis whose centre of mass is on "
-                   f"the axle, and this robot's is {ahead * 1e3:.4g} mm ahead of it")
+        why = (f"its centre of mass is {ahead * 1e3:.4g} mm ahead of the axle" if ahead != 0.0
+               else "its chassis is free, on casters")  # fmt: skip
+        allowed = (f"without {cone}: the cone law models the paper's planar chassis, its "
+                   f"centre of mass on the axle, and this robot's {why}")  # fmt: skip
         raise ParameterError("soft_effects", list(options.soft_effects), allowed,
                              "reference") from error

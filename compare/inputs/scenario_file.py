@@ -190,10 +190,11 @@ def _robot_options(where: str, table: dict[str, object], robot: ScenarioRobot,
     given = _option_arguments(where, TWIN, simulators[TWIN].options_type,
                               table.get(TWIN, {}))  # type: ignore[arg-type]  # fmt: skip
     configured = options.get(REFERENCE, simulators[REFERENCE].options_type())
+    twin = _build(where, TWIN, twin_options, robot=robot.robot, given=given)
     return {
-        TWIN: _build(where, TWIN, twin_options, robot=robot.robot, given=given),
+        TWIN: twin,
         REFERENCE: _build(where, REFERENCE, robot_reference_options, robot=robot.robot,
-                          options=configured, given=table.get(REFERENCE, {})),
+                          options=configured, given=table.get(REFERENCE, {}), twin=twin),
     }
 
 
@@ -502,6 +503,10 @@ def scenario_table(scenario: Scenario) -> dict[str, object]:
     return {key: value for key, value in table.items() if not _is_empty_default(key, value)}
 
 
+ROBOT_GEOMETRY = ("cm_ahead_of_axle_m", "wheel_load_N", "wheel_inverse_inertia_1_kg")
+"""The reference's options a robot sets (``robot_reference_options``), not its scenario."""
+
+
 def _robot_table(scenario: Scenario, table: dict[str, object]) -> dict[str, object]:
     """A robot scenario's table: the robot stored in it (``robot_entry``), its commands with
     unit-free keys, and of the options only what the scenario sets beyond the robot's own (its
@@ -517,7 +522,7 @@ def _robot_table(scenario: Scenario, table: dict[str, object]) -> dict[str, obje
         table[TWIN] = {k: v for k, v in table[TWIN].items() if own.get(k) != v}  # type: ignore[union-attr]
     if isinstance(table.get(REFERENCE), dict):
         table[REFERENCE] = {k: v for k, v in table[REFERENCE].items()  # type: ignore[union-attr]
-                            if k != "cm_ahead_of_axle_m"}  # fmt: skip
+                            if k not in ROBOT_GEOMETRY}  # fmt: skip
     return table
 
 

@@ -1,0 +1,63 @@
+"""What the error budget explains on a user's own robot, and what it cannot yet.
+
+A robot's reference starts with the robot's own geometry (its centre of mass, its wheels'
+loads and contact weights: ``user_robot.reference_options``), so the budget's steps are the
+planar twin's (``budget``): the reference's solver, linear creep, rolling radius, side-slip,
+contact inertia, MuJoCo's solver and time step, each derived from the robot's numbers and its
+file's MuJoCo options. What no step models on a robot yet is named (``robot_unexplained``):
+
+- a free chassis (its roll and pitch load transfers on its own casters, the casters' own rows:
+  the built-in free twin's steps are derived for its fixed geometry, ``ddxval.mjcf.support``);
+- actuators other than DC motors (the budget's closed forms, ``predict``, drive DC motors);
+- the friction cone where the cone law cannot model the chassis (its centre of mass off the
+  axle) and the run reaches it (``cone_unexplained``, known once the run is in: a budget
+  without the cone steps, open if the run needed them).
+
+An ellipsoid wheel on a planar chassis is a sphere to MuJoCo's contact (its lowest point below
+its centre, at the same depth, whatever its width), so the planar twin's steps explain it.
+"""
+
+from __future__ import annotations
+
+from ddxval.reference.options import ReferenceOptions
+from ddxval.scenario import Scenario
+
+
+def robot_unexplained(scenario: Scenario) -> tuple[str, ...]:
+    """The robot's features no budget step models yet, each in one line (none without one)."""
+    if scenario.robot is None:
+        return ()
+    robot, source = scenario.robot.robot, scenario.robot.source
+    missing = []
+    if robot.chassis_joint == "free":
+        missing.append(f"robot = {source!r}: a free chassis on its own casters (its roll and "
+                       "pitch load transfers)")  # fmt: skip
+    if robot.actuator.kind != "dcmotor":
+        missing.append(f"robot = {source!r}: {robot.actuator.kind} actuators (the budget's "
+                       "closed forms drive DC motors)")  # fmt: skip
+    return tuple(missing)
+
+
+def explained_wheel_shape(scenario: Scenario) -> bool:
+    """Whether the robot's wheel shape is one the planar steps explain: an ellipsoid on a
+    planar chassis touches the floor as a sphere does (module docstring)."""
+    robot = None if scenario.robot is None else scenario.robot.robot
+    return robot is not None and robot.chassis_joint == "planar" and robot.wheel.shape in (
+        "sphere", "ellipsoid")  # fmt: skip
+
+
+def cone_law_applies(options: ReferenceOptions) -> bool:
+    """Whether the cone law can model the reference's chassis: the paper's planar one, its
+    centre of mass on the axle, each wheel carrying m g / 2."""
+    return options.wheel_support is None and options.cm_ahead_of_axle_m == 0.0
+
+
+def cone_unexplained(scenario: Scenario, options: ReferenceOptions, share: float) -> str:
+    """The friction cone in one line, where a robot's run reaches it (its wheels' largest
+    friction ``share`` of mu N above the budget's margin) and the cone law cannot model its
+    chassis (``cone_law_applies``); "" otherwise."""
+    if scenario.robot is None or cone_law_applies(options):
+        return ""
+    return (f"the friction cone on robot {scenario.robot.source!r}: its wheels reach "
+            f"{share:.0%} of mu N, and the cone law models a chassis whose centre of mass is on "
+            "the axle")
