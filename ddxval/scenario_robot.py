@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from functools import cached_property
 
 from ddxval.errors import ParameterError
 from ddxval.robot_file import Robot
@@ -42,9 +43,10 @@ class ScenarioRobot:
                 self.source, str):  # fmt: skip
             raise ParameterError("robot", self.source, "MJCF text and a source name", "robot")
 
-    @property
+    @cached_property
     def content_hash(self) -> str:
-        """A SHA-256 of what results depend on: the robot's numbers and the MJCF text."""
+        """A SHA-256 of what results depend on: the robot's numbers and the MJCF text (computed
+        once: caches and batches hash the robot at every look-up)."""
         text = repr(self.robot.__class__) + repr(_numbers(self.robot)) + "\0" + self.mjcf_xml
         return hashlib.sha256(text.encode()).hexdigest()
 

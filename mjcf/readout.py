@@ -172,7 +172,11 @@ def _robot_motion(
     model: mujoco.MjModel, parts: TwinParts, qpos: Array, qvel: Array
 ) -> tuple[Array, Array, Array, Array, Array, Array, Array]:
     """A user's robot's axle midpoint x, y, z (m), heading theta (rad, unwrapped), its world
-    xdot, ydot (m/s) and yaw rate (rad/s), from MuJoCo's kinematics of each recorded state."""
+    xdot, ydot (m/s) and yaw rate (rad/s): on a free joint from its position, quaternion and
+    velocities (the body's origin's world velocity, its angular velocity in its own axes), on
+    slides and a hinge from MuJoCo's kinematics of each recorded state."""
+    if parts.free_joint >= 0:
+        return _free_motion(model, parts, qpos, qvel)
     data = mujoco.MjData(model)
     n = len(qpos)
     point, forward = np.empty((n, 3)), np.empty((n, 3))
@@ -192,6 +196,26 @@ def _robot_motion(
         spin[k] = (jacr @ qvel[k])[2]
     theta = np.unwrap(np.arctan2(forward[:, 1], forward[:, 0]))
     return point[:, 0], point[:, 1], point[:, 2], theta, velocity[:, 0], velocity[:, 1], spin
+
+
+def _free_motion(
+    model: mujoco.MjModel, parts: TwinParts, qpos: Array, qvel: Array
+) -> tuple[Array, Array, Array, Array, Array, Array, Array]:
+    """``_robot_motion`` of a chassis on a free joint, every row at once."""
+    a, b = model.jnt_qposadr[parts.free_joint], model.jnt_dofadr[parts.free_joint]
+    w, x, y, z = (qpos[:, a + 3 + k] for k in range(4))
+    frame = np.stack([  # the chassis' rotation matrix of each row, (n, 3, 3)
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], 1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], 1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], 1),
+    ], axis=1)  # fmt: skip
+    arm = frame @ np.array(parts.axle_in_chassis_m)
+    point = qpos[:, a:a + 3] + arm
+    spin = np.einsum("nij,nj->ni", frame, qvel[:, b + 3:b + 6])  # in world axes
+    velocity = qvel[:, b:b + 3] + np.cross(spin, arm)
+    forward = frame @ np.array(parts.forward_in_chassis)
+    theta = np.unwrap(np.arctan2(forward[:, 1], forward[:, 0]))
+    return point[:, 0], point[:, 1], point[:, 2], theta, velocity[:, 0], velocity[:, 1], spin[:, 2]
 
 
 def _chassis_motion(

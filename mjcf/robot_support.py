@@ -3,7 +3,9 @@ weight A and each wheel's load (``ddxval.mjcf.support`` does the same for the bu
 
 MuJoCo's diagonal approximation of a contact's inverse inertia (``mj_diagApprox``) is the sum
 of the two bodies' translational ``body_invweight0``, the floor's 0: for a wheel, its body's;
-for a ball caster, its ball's; for a support geom, the chassis'. ``body_invweight0`` of a body
+for a ball caster, its ball's; for a support geom, the chassis' (taken at the chassis' centre
+of mass: MuJoCo weighs the geom's own body at its own, which differs where the chassis is
+several welded bodies). ``body_invweight0`` of a body
 (``engine_setconst.c``) is the mean diagonal of J M^-1 J^T for the translation of its centre of
 mass at the reference pose: here M is assembled from the robot file's bodies, each's velocity
 a linear map of the generalized velocities (the chassis' free joint, 3 translations and 3

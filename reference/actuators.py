@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from typing import Literal, get_args
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from bgmodel.elements import GY, TF, I, Input, OneJunction, R, Se, Sf, ZeroJunction
 from bgmodel.expr import Expr, maximum, minimum
@@ -141,17 +142,17 @@ def drive_values(robot: Robot) -> dict[str, float]:
 
 
 def command_input(profile: VoltageProfile, actuator: Actuator,
-                  direction: int) -> Callable[[float], float]:  # fmt: skip
-    """The command a drive part's source takes at t: the scenario's command clamped to the
-    actuator's ``ctrlrange``, then (a torque motor) its force gain u clamped to its force
-    range, in the wheel's forward sense (``direction``)."""
+                  direction: int) -> Callable[[ArrayLike], NDArray[np.float64]]:  # fmt: skip
+    """The command a drive part's source takes at t (a time or an array of them): the
+    scenario's command clamped to the actuator's ``ctrlrange``, then (a torque motor) its force
+    gain u clamped to its force range, in the wheel's forward sense (``direction``)."""
     low, high = actuator.control_range or (-math.inf, math.inf)
     force = actuator.force_range if actuator.kind == "motor" else None
 
-    def command(t: float) -> float:
-        u = float(np.clip(profile(t), low, high))
+    def command(t: ArrayLike) -> NDArray[np.float64]:
+        u = np.clip(profile(t), low, high)
         if force is not None:
-            u = float(np.clip(actuator.gain * u, *force)) / actuator.gain
+            u = np.clip(actuator.gain * u, *force) / actuator.gain
         return direction * u
 
     return command

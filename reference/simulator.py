@@ -241,7 +241,7 @@ def _stacked(profiles: Sequence[VoltageProfile]) -> Array | Callable[[float], Ar
     return lambda t: np.array([p(t) for p in profiles], dtype=float)
 
 
-def _stacked_functions(functions: Sequence[Callable[[float], float]]) -> Callable[[float], Array]:
+def _stacked_functions(functions: Sequence[Callable[[float], object]]) -> Callable[[float], Array]:
     """k command functions as one batch input, shape (k,)."""
     return lambda t: np.array([f(t) for f in functions], dtype=float)
 

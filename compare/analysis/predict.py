@@ -392,8 +392,8 @@ def _voltages(scenario: Scenario, t: Array) -> Array:
     robot = scenario.robot.robot
     sides = ((scenario.left_voltage, robot.left_direction),
              (scenario.right_voltage, robot.right_direction))  # fmt: skip
-    return np.column_stack([[command_input(profile, robot.actuator, direction)(float(time))
-                             for time in t] for profile, direction in sides])  # fmt: skip
+    return np.column_stack([command_input(profile, robot.actuator, direction)(t)
+                            for profile, direction in sides])  # fmt: skip
 
 
 Hold = tuple[Array, Array, Array]

@@ -1,0 +1,143 @@
+"""A user's robot in both simulators: each test robot's 10 s turn with its error budget, and its
+cost beside the same scenario on the paper's robot.
+
+For each robot of ``tests/robots`` (read with its own MJCF's options: the twin runs the file as
+written), a 10 s turn on the coulomb reference, its commands ramped over 2 s (a geared DC
+motor's stall torque would skid its wheels at once), with ``budget = "check"`` where no step is
+missing and ``"report"`` where the scenario file refuses the check (the line it refuses it with
+is printed). Printed: the steady wheel speeds and turning radius of the reference and the twin
+against the closed forms (``tests/test_robot_drives.py``), the budget's divergence, steps,
+residual and uncertainty, and the wall time of ``run_suite`` (both simulators, their
+uncertainties and the budget) beside the same scenario on the paper's robot: the paper's
+parameters with the robot's MuJoCo options (chassis joint, wheel shape and number of casters,
+time step, integrator, solver and its caps, cone, solref, solimp), the same duration, commands
+(in volts), reference options and budget role; the two robots' own dynamics differ (stiffer
+servos, lighter bodies take the reference's solver more steps), so each line also gives the
+reference's right-hand sides and the twin's time at dt alone.
+The target: the robot's run no dearer than 1.2 x the paper's. Medians of ``--rounds`` runs
+each, the two scenarios alternating, the budgets' caches cleared before each run.
+
+    python benchmarks/bench_robot.py [--rounds 3] [--only planar_dcmotors]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import statistics
+import time
+from pathlib import Path
+
+from ddxval.compare.analysis.budget import clear_caches
+from ddxval.compare.cli import process_settings
+from ddxval.compare.inputs.scenario_file import scenario_from_table
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.simulators import REFERENCE, TWIN, registered
+from ddxval.errors import ParameterError
+from ddxval.mjcf.options import MujocoOptions
+from ddxval.parameters import PAPER_PARAMETERS
+from ddxval.scenario import Scenario
+
+ROBOTS = Path(__file__).resolve().parents[1] / "tests" / "robots"
+COMMANDS = {  # robot: (left, right steady command, in its unit)
+    "geared_spheres": (0.004, 0.005),
+    "planar_dcmotors": (6.0, -4.0),
+    "velocity_cylinders": (3.0, 4.0),
+}
+DURATION_S = 10.0
+RAMP_S = 2.0
+
+
+def robot_scenario(name: str) -> tuple[Scenario, str]:
+    """The robot's turn, with a check budget where allowed (else a report, and why)."""
+    left, right = COMMANDS[name]
+    table = {
+        "name": name, "duration_s": DURATION_S, "robot": f"{name}.xml", "budget": "check",
+        "left_command": {"type": "ramp", "start": 0.0, "end": left, "start_s": 0.0,
+                         "end_s": RAMP_S},
+        "right_command": {"type": "ramp", "start": 0.0, "end": right, "start_s": 0.0,
+                          "end_s": RAMP_S},
+        "reference": {"contact_law": "coulomb"},
+    }  # fmt: skip
+    try:
+        return scenario_from_table(name, table, ROBOTS), ""
+    except ParameterError as error:
+        return scenario_from_table(name, {**table, "budget": "report"}, ROBOTS), str(error)
+
+
+def paper_scenario(robot: Scenario) -> Scenario:
+    """The same scenario on the paper's robot: its parameters, the robot's MuJoCo options (its
+    chassis joint, wheel shape, number of casters, contact and numerical settings on the
+    built-in twin), commands as volts."""
+    twin: MujocoOptions = robot.options[TWIN]  # type: ignore[assignment]
+    numerical = {f.name: getattr(twin, f.name) for f in dataclasses.fields(MujocoOptions)}
+    casters = len(robot.robot.robot.casters)  # type: ignore[union-attr]
+    numerical["casters"] = casters if casters in (1, 2) else 2
+    reference = dataclasses.replace(robot.options[REFERENCE], cm_ahead_of_axle_m=0.0,  # type: ignore[arg-type]
+                                    wheel_load_N=0.0, wheel_inverse_inertia_1_kg=0.0)
+    return Scenario(
+        name=f"paper_like_{robot.name}", duration_s=robot.duration_s,
+        left_voltage=robot.left_voltage, right_voltage=robot.right_voltage,
+        parameters=PAPER_PARAMETERS, budget="report",
+        options={REFERENCE: reference, TWIN: MujocoOptions(**numerical)},
+    )  # fmt: skip
+
+
+def _timed_suite(scenario: Scenario) -> tuple[object, float]:
+    clear_caches()
+    simulators = [registered()[name] for name in (REFERENCE, TWIN)]
+    start = time.perf_counter()
+    result = run_suite([scenario], simulators=simulators)
+    return result.scenarios[0], time.perf_counter() - start
+
+
+def _steady(item: object, scenario: Scenario) -> str:
+    runs = item.runs  # type: ignore[attr-defined]
+    lines = []
+    for name in (REFERENCE, TWIN):
+        run = runs[name].trajectory
+        p = scenario.parameters
+        radius = p.half_axle_m * (run.w1[-1] + run.w2[-1]) / (run.w2[-1] - run.w1[-1])
+        lines.append(f"{name}: w1 {run.w1[-1]:.6g}, w2 {run.w2[-1]:.6g} rad/s, axle radius "
+                     f"(kinematic, l (w1 + w2) / (w2 - w1)) {radius:.6g} m, measured "
+                     f"{run.v[-1] / run.theta_dot[-1]:.6g} m")  # fmt: skip
+    return "; ".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--only", choices=sorted(COMMANDS))
+    args = parser.parse_args()
+    process_settings()
+    for name in [args.only] if args.only else sorted(COMMANDS):
+        scenario, refused = robot_scenario(name)
+        paper = paper_scenario(scenario)
+        robot_s, paper_s = [], []
+        item = None
+        for _ in range(args.rounds):
+            item, seconds = _timed_suite(scenario)
+            robot_s.append(seconds)
+            paper_s.append(_timed_suite(paper)[1])
+        print(f"== {name} ({scenario.command_unit}): {scenario.budget} budget")
+        if refused:
+            print(f"   check refused: {refused}")
+        print(f"   steady: {_steady(item, scenario)}")
+        budget = item.budget  # type: ignore[union-attr]
+        steps = ", ".join(f"{s.name} {s.modelled_m * 1e3:.4g} mm" for s in budget.steps)
+        print(f"   divergence {math.hypot(*budget.divergence_m) * 1e3:.4g} mm; steps: {steps}")
+        print(f"   residual {budget.residual_m * 1e6:.3g} um, uncertainty "
+              f"{budget.uncertainty_m * 1e6:.3g} um, closed {budget.closed}"
+              + (f" (open: {budget.largest_open_cause})" if not budget.closed else ""))
+        robot_median, paper_median = statistics.median(robot_s), statistics.median(paper_s)
+        print(f"   run_suite: robot {robot_median:.2f} s, paper's robot {paper_median:.2f} s, "
+              f"ratio {robot_median / paper_median:.3f} (target <= 1.2; rounds "
+              f"{', '.join(f'{a:.2f}/{b:.2f}' for a, b in zip(robot_s, paper_s, strict=True))})")
+        runs = item.runs  # type: ignore[union-attr]
+        print(f"   reference right-hand sides {runs[REFERENCE].trajectory.info.get('nfev')}, "
+              f"the twin at dt {runs[TWIN].trajectory.info.get('wall_time_s', 0.0):.3f} s")
+
+
+if __name__ == "__main__":
+    main()
