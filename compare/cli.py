@@ -359,9 +359,13 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
     from ddxval.files import write_bytes_atomically
     from ddxval.mjcf.build import export_xml
     from ddxval.mjcf.simulate import mujoco_options
+    from ddxval.mjcf.user_model import export_robot_xml
 
     (scenario,) = _select(args.file, [args.scenario])
-    xml = export_xml(scenario.parameters, mujoco_options(scenario))
+    if scenario.robot is not None:
+        xml = export_robot_xml(scenario.robot, mujoco_options(scenario))
+    else:
+        xml = export_xml(scenario.parameters, mujoco_options(scenario))
     if args.out is None:
         print(xml)
         return EXIT_OK

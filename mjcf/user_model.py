@@ -18,6 +18,7 @@ import mujoco
 
 from ddxval.errors import ModelError, ParameterError
 from ddxval.mjcf.build import write_options
+from ddxval.mjcf.explicit import explicit_xml
 from ddxval.mjcf.importer import DriveParts, import_mjcf
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.parts import WHEELS, TwinParts, robot_parts, sensor_names
@@ -87,6 +88,12 @@ def user_model(robot: ScenarioRobot, options: MujocoOptions) -> tuple[mujoco.MjM
     found = robot_parts(model, robot.robot, parts.chassis_body, parts.chassis_joints,
                         parts.wheel_joints, parts.actuators)
     return model, found
+
+
+def export_robot_xml(robot: ScenarioRobot, options: MujocoOptions) -> str:
+    """The MJCF text of the exact model the twin runs for a robot, every default class written
+    out (``ddxval.mjcf.explicit``): the robot's file with its sensors and the options."""
+    return explicit_xml(user_spec(robot, options)[0])
 
 
 def _named(spec: mujoco.MjSpec, index: int, role: str) -> str:

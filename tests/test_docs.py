@@ -22,6 +22,7 @@ import io
 import os
 import re
 import shlex
+import shutil
 import sys
 import tomllib
 import types
@@ -33,10 +34,12 @@ from pathlib import Path
 import pytest
 
 from ddxval.compare import cli
+from ddxval.compare.inputs.robot_toml import robot_toml
 from ddxval.compare.inputs.scenario_file import load_scenario_file
 from ddxval.compare.pipeline.tolerances import load_tolerances
 from ddxval.compare.simulators import GROUP, SIMULATORS_VARIABLE, registered, unregister
 from ddxval.compare.sweeps.spec import load_sweep
+from ddxval.mjcf.importer import import_mjcf
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -113,9 +116,29 @@ def _check_pyproject_fragment(document: dict[str, object]) -> None:
         assert re.fullmatch(r"[\w.]+:\w+", target), target
 
 
+DOC_ROBOTS = {"my_robot.xml": "planar_dcmotors.xml", "servo_robot.toml": "velocity_cylinders.xml"}
+"""The robots the documents' scenario blocks name, made beside them from the test robots (an
+MJCF copied, a robot file imported)."""
+
+
+def _doc_robots(folder: Path) -> None:
+    for name, robot in DOC_ROBOTS.items():
+        source = ROOT / "tests" / "robots" / robot
+        if name.endswith(".xml"):
+            shutil.copy(source, folder / name)
+        else:
+            (folder / name).write_text(robot_toml(*_imported(source)), encoding="utf-8")
+
+
+def _imported(source: Path) -> tuple[object, dict[str, str]]:
+    imported = import_mjcf(source)
+    return imported.robot, imported.sources
+
+
 @pytest.mark.parametrize("block", _blocks("toml"), ids=str)
 def test_toml_block_is_valid(block: Block, tmp_path: Path) -> None:
     document = tomllib.loads(block.text)
+    _doc_robots(tmp_path)
     path = tmp_path / "block.toml"
     path.write_text(block.text, encoding="utf-8")
     if "scenario" in document:

@@ -8,6 +8,7 @@ import json
 import shutil
 from pathlib import Path
 
+import mujoco
 import pytest
 
 from ddxval.compare.cli import EXIT_OK, main
@@ -175,3 +176,15 @@ def test_an_mjcf_the_reference_cannot_represent_is_refused_by_the_importer(
              "right_command": {"type": "constant", "value": 1.0}}  # fmt: skip
     with pytest.raises(ParameterError, match="not round"):
         scenario_from_table("test", table, tmp_path)
+
+
+def test_export_mjcf_writes_the_robots_twin(folder: Path, tmp_path: Path) -> None:
+    # the user's own file, every class written out, with the readout's four contact sensors
+    # and the scenario's time step
+    out = tmp_path / "servo_twin.xml"
+    assert main(["export-mjcf", "servo_turn", "--file", str(folder / "robots.toml"), "--out",
+                 str(out)]) == EXIT_OK  # fmt: skip
+    model = mujoco.MjModel.from_xml_path(str(out))
+    own = mujoco.MjModel.from_xml_path(str(ROBOTS / "velocity_cylinders.xml"))
+    assert (model.nbody, model.nu, model.nsensor) == (own.nbody, own.nu, own.nsensor + 4)
+    assert model.opt.timestep == 0.001 and own.opt.timestep == 0.002
