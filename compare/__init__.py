@@ -5,16 +5,16 @@ recording and sweeps.
 
 Its parts from the bottom up, each with what it may import besides itself and the shared
 vocabulary of ``ddxval`` (parameters, scenario, simulator, trajectory, voltage, soft_contact,
-errors, files); ``reference`` and ``mjcf`` are the built-in simulators, ``ddxval.reference``
-and ``ddxval.mjcf``:
+noslip, errors, files, forking); ``reference`` and ``mjcf`` are the built-in simulators,
+``ddxval.reference`` and ``ddxval.mjcf``:
 
 =============== ================================================ ===============================
 part            job                                              may also import
 =============== ================================================ ===============================
 ``simulators``  the registry: which simulators run, from where   (entry points, no import)
 ``analysis``    the reference-vs-MuJoCo physics (``matching``,   ``reference``, ``mjcf``
-                ``predict``, ``budget``): the one part that
-                knows both built-in simulators
+                ``predict``, ``budget``, ``cone_effect``): the
+                one part that knows both built-in simulators
 ``inputs``      reading TOML, scenario files, the built-in suite ``simulators``, ``analysis``
 ``pipeline``    suite, metrics, results, checks, tolerances,     ``simulators``, ``analysis``,
                 bundle                                           ``inputs``
@@ -22,7 +22,8 @@ part            job                                              may also import
                 recording, viewer, styles                        ``inputs``, ``pipeline``
 ``sweeps``      sweep files, chunks on Dask, the Parquet store,  ``simulators``, ``inputs``,
                 agreement maps, sweep report and recording       ``pipeline``
-``cli``         the ``ddxval`` command                           everything
+``cli``         the ``ddxval`` command; ``__main__``, its entry  everything
+                point, takes Ctrl-C over first
 =============== ================================================ ===============================
 
 Outside ``compare``: ``bgmodel`` (the bond-graph engine) imports nothing of the project;

@@ -178,7 +178,7 @@ def build_spec(parameters: RobotParameters, options: MujocoOptions) -> mujoco.Mj
 
 def write_options(spec: mujoco.MjSpec, options: MujocoOptions) -> None:
     """The twin's numerical options into a model's ``<option>``: time step, integrator, cone,
-    solver and its caps, impratio, noslip, tolerance."""
+    solver and its caps, impratio, noslip and its tolerance, tolerance."""
     spec.option.timestep = options.timestep_s
     spec.option.integrator = _INTEGRATORS[options.integrator]
     spec.option.cone = _CONES[options.cone]
@@ -187,6 +187,7 @@ def write_options(spec: mujoco.MjSpec, options: MujocoOptions) -> None:
     spec.option.ls_iterations = options.ls_iterations
     spec.option.impratio = options.impratio
     spec.option.noslip_iterations = options.noslip_iterations
+    spec.option.noslip_tolerance = options.noslip_tolerance
     spec.option.tolerance = options.tolerance
 
 

@@ -43,13 +43,14 @@ class ReferenceOptions:
             F = mu*N*tanh(slip/slip_scale_m_s). ``rigid``: no slip (derivative causality).
             ``soft``: MuJoCo's soft contact (``ddxval.reference.robot``), from ``soft``'s settings.
         slip_scale_m_s: the coulomb law's regularising velocity v_s.
-        soft: the MuJoCo constraint settings the ``soft`` law reproduces.
+        soft: the MuJoCo constraint settings the ``soft`` law reproduces (its cone too: on the
+            pyramidal every coefficient is the pyramid's, ``ddxval.soft_contact``).
         soft_effects: what the ``soft`` law models beyond linear longitudinal creep, a subset
             of ``SOFT_EFFECTS`` (``EFFECT_NEEDS`` says which need which). ``friction_cone``:
-            MuJoCo's elliptic cone couples each wheel's normal and friction rows (the chassis
-            height held at the rest sink); ``normal_dynamics``: the chassis' height moves, the
-            wheels may leave the floor, and MuJoCo's chatter is its sliding mode
-            (``reference.cone``).
+            MuJoCo's cone, elliptic or pyramidal, couples each wheel's normal and friction
+            rows (the chassis height held at the rest sink); ``normal_dynamics``: the
+            chassis' height moves, the wheels may leave the floor, and MuJoCo's chatter is its
+            sliding mode (``reference.cone``).
         bounce_speed_m_s: the cone law with normal dynamics enters the sliding mode when a
             contact reaches the floor's surface slower than this (shorter flights are a Zeno
             accumulation the sliding mode stands for).
@@ -108,11 +109,37 @@ class ReferenceOptions:
             ground force is m times the centre of mass' lateral acceleration, which carries
             d theta_ddot more (needs a sink lag, side-slip, contact inertia and the
             load-following creep, whose transformer carries each wheel's whole lateral force).
+        contact_offsets_m: the soft law's contact points on each wheel, by their lateral
+            offsets from the wheel's centre plane along the axle (outwards positive, mirrored
+            on the right wheel), m: one point at 0, the default, is the sphere's (and the
+            paper's) point contact. Several points, at one depth below the wheel's centre (a
+            cylinder's or a capsule's two ends of its line contact, +-w/2, on the planar twin,
+            whose axle stays level: ``ddxval.mjcf.contact_points``), share the wheel's load
+            equally, each sunk by its share (``ddxval.soft_contact.soft_contact``'s
+            ``points``), with its own creep and contact inertia rows, its lever l + offset to
+            the chassis' yaw (a turning wheel's points slide forward and back by
+            +-offset omega: the scrub) and its own lateral row. Needs the soft law on the
+            planar chassis (no wheel support, no centre of mass offset); a single point sits
+            at 0.
         cm_ahead_of_axle_m: where the robot's centre of mass sits ahead of the axle midpoint
             (0, the default: on it, as in the paper; the free twin on one caster needs it
             ahead). The graph's chassis then carries its lateral inertia at the centre of mass
             (``reference.robot.chassis``) and x, y are the centre of mass'; not with the cone
             law.
+        torsional_friction_m, rolling_friction_m: the soft law's torsional and rolling rows
+            (0, the default: none), MuJoCo's contact friction mu_s and mu_r of a condim-4 and a
+            condim-6 contact (``ddxval.rotational_friction``): the torsional row resists each
+            wheel's turning about the floor's normal, the chassis' yaw rate, the rolling row its
+            spin, each a sliding row of lever mu_j / mu (creep c and contact mass m_c times the
+            lever squared inside the cone; with the cone law its torque shares the elliptic cone
+            with the wheel's sliding friction, sum (f_j / mu_j)^2 <= f_n^2). Only on the soft
+            law of the planar chassis (no wheel support).
+        noslip: whether the soft law's friction rows are hard, as MuJoCo's noslip sweeps make
+            them once converged (``ddxval.noslip``): R_f = 0, so that every row holds
+            J qacc = -B J v (J-dot v omitted) and each contact point's sliding is a state,
+            d slip/dt = -B slip - u theta_dot, du/dt = -B u - v theta_dot, the rows' forces
+            whatever that needs (``reference.noslip_rows``; needs the soft law with side-slip and
+            contact inertia on the planar chassis, without the cone law's effects).
     """
 
     contact_law: ContactLaw = "paper"
@@ -134,6 +161,10 @@ class ReferenceOptions:
     roll_heave_1_N: float = 0.0
     pitch_arm_m: float = 0.0
     roll_lateral_force: bool = False
+    contact_offsets_m: tuple[float, ...] = (0.0,)
+    torsional_friction_m: float = 0.0
+    rolling_friction_m: float = 0.0
+    noslip: bool = False
 
     def __post_init__(self) -> None:
         where = "reference options"
@@ -160,6 +191,77 @@ class ReferenceOptions:
         self._check_roll(where)
         self._check_lag(where)
         self._check_offset(where)
+        self._check_points(where)
+        self._check_rotational(where)
+        rotational = self.torsional_friction_m or self.rolling_friction_m
+        if self.contact_offsets_m != (0.0,) and rotational:
+            raise ParameterError("contact_offsets_m", self.contact_offsets_m, "(0.0,) with "
+                                 "torsional or rolling friction (a one-point wheel's rows)", where)
+        self._check_noslip(where)
+
+    def _check_points(self, where: str) -> None:
+        """One or more finite offsets (a single point at 0); several only on the soft law's
+        planar chassis."""
+        name, offsets = "contact_offsets_m", self.contact_offsets_m
+        allowed = "an array of one or more finite numbers, m"
+        if not isinstance(offsets, (tuple, list)) or not offsets or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+            for x in offsets
+        ):
+            raise ParameterError(name, offsets, allowed, where)
+        offsets = tuple(float(x) for x in offsets)
+        object.__setattr__(self, name, offsets)
+        if offsets == (0.0,):
+            return
+        if len(offsets) == 1:
+            raise ParameterError(name, offsets, "a single point at 0 (the wheel's centre plane)",
+                                 where)  # fmt: skip
+        if self.contact_law != "soft":
+            raise ParameterError(name, offsets, "(0.0,) unless contact_law = soft", where)
+        if self.wheel_support is not None or self.cm_ahead_of_axle_m != 0.0:
+            raise ParameterError(name, offsets, "(0.0,) off the planar chassis (a wheel support "
+                                 "or a centre of mass offset)", where)  # fmt: skip
+
+    @property
+    def points_per_wheel(self) -> int:
+        """How many contact points each wheel has (``contact_offsets_m``)."""
+        return len(self.contact_offsets_m)
+
+    def _check_rotational(self, where: str) -> None:
+        """Torsional and rolling friction finite and >= 0, other than 0 only on the soft law
+        of the planar chassis."""
+        for name in ("torsional_friction_m", "rolling_friction_m"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                math.isfinite(value) and value >= 0.0
+            ):
+                raise ParameterError(name, value, "a finite number >= 0, m", where)
+            if value == 0.0:
+                continue
+            if self.contact_law != "soft":
+                raise ParameterError(name, value, "0 unless contact_law = soft", where)
+            if self.wheel_support is not None:
+                allowed = "0 with a wheel support (the rows are the planar chassis')"
+                raise ParameterError(name, value, allowed, where)
+            object.__setattr__(self, name, float(value))
+
+    def _check_noslip(self, where: str) -> None:
+        """noslip only on the soft law with side-slip and contact inertia, without the cone law's
+        effects, on the planar chassis (no wheel support, centre of mass on the axle)."""
+        if not isinstance(self.noslip, bool):
+            raise ParameterError("noslip", self.noslip, "true or false", where)
+        if not self.noslip:
+            return
+        effects = set(self.soft_effects)
+        allowed = ("false unless contact_law = soft with side_slip and contact_inertia, "
+                   "without friction_cone, on the planar chassis, one contact point per wheel "
+                   "without rotational rows")  # fmt: skip
+        one_point = self.contact_offsets_m == (0.0,) and not (
+            self.torsional_friction_m or self.rolling_friction_m)
+        if (self.contact_law != "soft" or not {"side_slip", "contact_inertia"} <= effects
+                or effects & set(CONE_EFFECTS) or self.wheel_support is not None
+                or self.cm_ahead_of_axle_m != 0.0 or not one_point):  # fmt: skip
+            raise ParameterError("noslip", self.noslip, allowed, where)
 
     def _check_lag(self, where: str) -> None:
         """A sink lag >= 0 only with a roll transfer; the lever's rate dropped, and the creep

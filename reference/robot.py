@@ -45,6 +45,22 @@ Contact laws for the resistor S (``ReferenceOptions.contact_law``):
     I:M_lat = m_c on 1_u (both dependent, derivative causality), and modulated effort sources
     Se:J_c = -m_c u theta_dot on 1_s and Se:J_lat = -m_c v theta_dot on 1_u. In steady turning
     the lateral balance gives u = -v theta_dot (1 + m R_f / 2) / B: the wheels creep outwards.
+
+  With several contact points per wheel (``ReferenceOptions.contact_offsets_m``: a cylinder's or
+  a capsule's two ends of its line contact, +-w/2 along the axle), each point is a contact of
+  its own: its own 0_F behind its own TF_l of modulus +-(l + offset) (``_point_wheel``), with
+  its own creep, contact inertia and lateral rows, the points sharing the wheel's load at one
+  sink (each rolls at r - s/2 of that sink and creeps with B/R_f of its impedance).
+  Beside the effects, MuJoCo's torsional and rolling rows of a condim-4 or condim-6 contact
+  (``ReferenceOptions.torsional_friction_m``, ``rolling_friction_m``;
+  ``ddxval.rotational_friction``): each a sliding row of lever l_j = mu_j / mu, drawn as such,
+  TF:l_j from the junction whose flow is the row's J nu to a row junction with the sliding rows'
+  own R:c and (with contact inertia) I:m_c, so that its torque is l_j^2 (c J nu + m_c J qacc):
+  the torsional row on the chassis' 1_theta (J nu = theta_dot, the wheel turning about the
+  floor's normal with the chassis), the rolling row on the wheel's 1_w (J nu = w).
+  With ``ReferenceOptions.noslip`` (MuJoCo's converged noslip) the rows are hard, R_f = 0: each
+  contact point's sliding is a state of its own lag (``reference.noslip_rows``), imposed by flow
+  sources in place of R:S, I:M_c and their sources, and u -> -v theta_dot / B.
 """
 
 from __future__ import annotations
@@ -58,6 +74,7 @@ from bgmodel.equations import derive_equations
 from bgmodel.expr import Expr, Sym, const, cos, sin, symbol, tanh
 from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
+from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.reference.actuators import DRIVE_PARAMETERS, PAPER_DRIVE, Drive, drive_part
 from ddxval.reference.cone_field import (
@@ -68,6 +85,7 @@ from ddxval.reference.cone_field import (
     wheel_cone,
     wheel_cone_on_floor,
 )
+from ddxval.reference.noslip_rows import hard_friction_rows
 from ddxval.reference.options import (
     CONE_EFFECTS,
     CONTACT_LAWS,
@@ -77,6 +95,7 @@ from ddxval.reference.options import (
     ReferenceOptions,
     SoftEffect,
 )
+from ddxval.rotational_friction import row_lever_m
 from ddxval.soft_contact import (
     SoftConstraint,
     creep_load_coefficients,
@@ -102,6 +121,8 @@ PARAMETER_FIELDS: dict[str, str] = {
 }
 SOFT_PARAMETERS = ("rho", "c", "m_c")
 """The soft law's coefficients: lever arm, creep damping, contact mass (``parameter_values``)."""
+ROTATIONAL_ROWS: dict[str, str] = {"spin": "l_s", "roll": "l_r"}
+"""A wheel's rotational rows, torsional and rolling: row name -> its lever's parameter."""
 SIDES: dict[str, str] = {"1": "left", "2": "right"}
 """Wheel index (the paper's) -> the name of its motor-and-wheel part."""
 CHASSIS = "chassis"
@@ -271,6 +292,15 @@ class GraphStructure:
         wheel_load: the paper's and coulomb laws' wheel load is the parameter N_w
             (``ReferenceOptions.wheel_load_N``: a robot whose casters carry part of its
             weight), not m g / 2.
+        contact_points: how many contact points each wheel of the soft law has
+            (``ReferenceOptions.contact_offsets_m``; their offsets are the graph's parameters
+            ``dy_a``, ``dy_b``, ...: ``_point_wheel``), 1 the point contact. Not with the cone
+            field, whose IR-fields are one point each.
+        torsional_rows, rolling_rows: the soft law's torsional and rolling rows (module
+            docstring; not with the cone field, whose cone is condim 3's).
+        noslip: the soft law's friction rows hard, as MuJoCo's converged noslip makes them
+            (``reference.noslip_rows``; needs side-slip and contact inertia on the planar
+            chassis).
     """
 
     contact_law: ContactLaw = "paper"
@@ -287,18 +317,35 @@ class GraphStructure:
     zone: Zone = "cone"
     drive: Drive = PAPER_DRIVE
     wheel_load: bool = False
+    contact_points: int = 1
+    torsional_rows: bool = False
+    rolling_rows: bool = False
+    noslip: bool = False
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
             raise ValueError(
                 f"contact_law = {self.contact_law!r}; allowed: {', '.join(CONTACT_LAWS)}"
             )
+        if (self.torsional_rows or self.rolling_rows) and (
+            self.contact_law != "soft" or self.cone_field
+        ):
+            raise ValueError("torsional and rolling rows need the soft law without the cone field")
+        if self.noslip and not (
+            {"side_slip", "contact_inertia"} <= set(self.graph_effects)
+            and replace(self, noslip=False) == GraphStructure("soft", self.soft_effects)
+        ):
+            raise ValueError("noslip needs the soft law with side_slip and contact_inertia on "
+                             "the planar chassis, without the cone field")  # fmt: skip
         if self.zone not in ZONES:
             raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
         if self.zone != "cone" and not self.normal_dynamics:
             raise ValueError("a zone alone needs the cone field with the normal dynamics")
         if self.cone_field and self.drive != PAPER_DRIVE:
             raise ValueError("the cone field's graph drives the paper's DC motors")
+        if self.contact_points > 1 and (self.contact_law != "soft" or self.cone_field):
+            raise ValueError("several contact points per wheel need the soft law without the "
+                             "cone field (its IR-fields are one point each)")  # fmt: skip
         if not self.cone_field:
             return
         needed = set(EFFECT_NEEDS["friction_cone"])
@@ -341,6 +388,10 @@ class GraphStructure:
             roll_lateral_force=options.roll_lateral_force,
             roll_heave=options.roll_heave_1_N != 0.0,
             drive=drive,
+            contact_points=options.points_per_wheel,
+            torsional_rows=options.torsional_friction_m > 0.0,
+            rolling_rows=options.rolling_friction_m > 0.0,
+            noslip=options.noslip,
         )
 
 
@@ -379,20 +430,29 @@ def build_robot_graph(
     if contact_law == "soft":
         levers, creep_coefficients = _soft_levers(g, lever, structure)
     load = g.param("N_w", 1.0) if structure.wheel_load else None
+    points = structure.contact_points  # their offsets' parameters (none for one point)
+    offsets = [g.param(f"dy_{letter}", 0.0) for letter in POINT_LETTERS[:points] if points > 1]
     for side, part in SIDES.items():
         _include_drive(g, structure.drive, part, shared, levers[side].lever, p)
+        if points > 1:
+            _point_wheel(g, side, part, shared["l"], offsets, (creep, contact_mass, effects))
+            continue
         _join_wheel(g, side, part, shared["l"])
         if structure.cone_field:
             _cone_wheel(g, side, cone)
-        elif contact_law == "soft":
+        elif contact_law == "soft" and not structure.noslip:  # noslip's rows: below
             _soft_wheel(g, side, levers[side], (creep, contact_mass, shared["l"]),
                         creep_coefficients, structure)  # fmt: skip
-        elif contact_law != "rigid":
+        elif contact_law not in ("rigid", "soft"):
             max_force = (shared["mu"] * shared["g"] * shared["m"] / 2 if load is None
                          else shared["mu"] * load)  # mu N: N = m g / 2, or the wheel's load
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
+    if contact_law == "soft":
+        _rotational_rows(g, structure, creep, contact_mass)
+    if structure.noslip:  # both wheels' hard rows, and the lateral row they share
+        hard_friction_rows(g, tuple(SIDES), g.param("b_f", 1.0))  # their damping B, 1/s
     return g
 
 
@@ -458,6 +518,30 @@ def _cone_wheel(g: BondGraph, side: str, coefficients: tuple[Expr, ...]) -> None
     g.bond(f"{CHASSIS}.lateral", field.name, name=f"lat{side}")
 
 
+def _rotational_rows(g: BondGraph, structure: GraphStructure, creep: Expr,
+                     contact_mass: Expr) -> None:  # fmt: skip
+    """Each wheel's torsional and rolling rows where the structure has them (module docstring):
+    per row, TF:l_j from its junction to 1_<row><side> with R:c and, with the contact inertia,
+    I:m_c; the bond into the TF is named <row><side> (its effort the torque the row takes)."""
+    wanted = {"spin": structure.torsional_rows, "roll": structure.rolling_rows}
+    inertia = "contact_inertia" in structure.graph_effects
+    for row, lever in ROTATIONAL_ROWS.items():
+        if not wanted[row]:
+            continue
+        modulus = g.param(lever, 1.0)
+        for side, part in SIDES.items():
+            name = f"{row}{side}"
+            # J nu: the chassis' yaw rate (torsional), the wheel's spin (rolling)
+            source = f"{CHASSIS}.1_theta" if row == "spin" else f"{part}.1_w"
+            g.add(TF(f"TF_{name}", modulus), OneJunction(f"1_{name}"), R(f"S_{name}", creep))
+            g.bond(source, f"TF_{name}", name=name)
+            g.bond(f"TF_{name}", f"1_{name}")
+            g.bond(f"1_{name}", f"S_{name}")
+            if inertia:
+                g.add(I(f"M_{name}", contact_mass))
+                g.bond(f"1_{name}", f"M_{name}")
+
+
 def _join_wheel(g: BondGraph, side: str, part: str, half_axle: Expr) -> None:
     """A wheel's rim to the chassis: 1_v (the rim's ground speed) -> 0_F (the ground force),
     which meets the chassis' forward junction and, through TF_l (+-l), its yaw."""
@@ -468,6 +552,45 @@ def _join_wheel(g: BondGraph, side: str, part: str, half_axle: Expr) -> None:
     g.bond(f"{CHASSIS}.yaw", f"TF_l{side}")
     g.bond(f"TF_l{side}", f"0_F{side}")
     g.bond(f"0_F{side}", f"{CHASSIS}.forward")
+
+
+POINT_LETTERS = "abcdefghijklmnopqrstuvwxyz"
+"""The letters naming a wheel's contact points in the graph (``point_labels``)."""
+
+
+def point_labels(side: str, points: int) -> list[str]:
+    """The graph's names of wheel ``side``'s contact points: its index and a letter ("1a",
+    "1b", ...), in the order of ``ReferenceOptions.contact_offsets_m``."""
+    if points > len(POINT_LETTERS):
+        raise ValueError(f"at most {len(POINT_LETTERS)} contact points per wheel")
+    return [f"{side}{letter}" for letter in POINT_LETTERS[:points]]
+
+
+def _point_wheel(g: BondGraph, side: str, part: str, half_axle: Expr, offsets: list[Sym],
+                 rows: tuple[Expr, Expr, tuple[str, ...]]) -> None:  # fmt: skip
+    """A wheel on several contact points (``GraphStructure.contact_points``; ``rows`` each
+    point's creep, contact mass and the soft effects): the rim's ground speed 1_v (its bond
+    ``rim``) feeds each point's own 0_F (``point_labels``: 0_F1a, 0_F1b, ...), which meets the
+    chassis' forward junction and, through its own TF_l of modulus +-(l + offset) (mirrored on
+    the right wheel), the chassis' yaw, and carries the point's own creep, contact inertia and
+    lateral rows (``_soft_contact``). At 0_F the flows balance as rho w + (l + offset) omega =
+    slip + v: each point's slip is the rim speed minus its ground speed v - (l + offset) omega,
+    so a turning wheel's points slide against each other by their offsets' difference times
+    omega (the scrub). F (the wheel's ground force) is the rim bond's effort, the points'
+    forces summed at 1_v; each point's own force is F1a, F1b, ..."""
+    creep, contact_mass, effects = rows
+    g.add(OneJunction(f"1_v{side}"))
+    g.bond(f"{part}.rim", f"1_v{side}", name=f"rim{side}")
+    sign = 1.0 if side == "1" else -1.0
+    for label, offset in zip(point_labels(side, len(offsets)), offsets, strict=True):
+        g.add(ZeroJunction(f"0_F{label}"), TF(f"TF_l{label}", sign * (half_axle + offset)))
+        g.bond(f"1_v{side}", f"0_F{label}")
+        g.bond(f"{CHASSIS}.yaw", f"TF_l{label}")
+        g.bond(f"TF_l{label}", f"0_F{label}")
+        g.bond(f"0_F{label}", f"{CHASSIS}.forward")
+        _soft_contact(g, label, creep, contact_mass, effects)
+        g.detect_effort(f"F{label}", f"0_F{label}")
+    g.detect_effort(f"F{side}", bond=f"rim{side}")
 
 
 def _soft_levers(
@@ -626,6 +749,13 @@ def _graph_name(contact_law: str, effects: tuple[str, ...], structure: GraphStru
                   "top": ", wheels off the floor"}[structure.zone]
     elif structure.cone_field:
         extra += ", friction cone (height held)"
+    if structure.contact_points > 1:
+        extra += f", {structure.contact_points} points per wheel"
+    rows = [name for name, wanted in (("torsional", structure.torsional_rows),
+                                      ("rolling", structure.rolling_rows)) if wanted]  # fmt: skip
+    extra += f", {' and '.join(rows)} rows" if rows else ""
+    if structure.noslip:
+        extra += ", hard friction rows (noslip)"
     return f"differential-drive robot ({contact_law} contact{extra})"
 
 
@@ -768,13 +898,18 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
     if options.cm_ahead_of_axle_m != 0.0:
         values["d"] = options.cm_ahead_of_axle_m
     if options.contact_law == "soft":
-        contact = soft_contact(parameters, options.soft, options.wheel_support)
+        points = options.points_per_wheel
+        contact = soft_contact(parameters, options.soft, options.wheel_support, points)
         radius = parameters.wheel_radius_m
+        if points > 1:
+            values |= point_values(parameters, options)
         values["rho"] = (
             contact.rolling_radius_m if "rolling_radius" in options.soft_effects else radius
         )
         values["c"] = contact.creep_damping_N_s_per_m
         values["m_c"] = contact.contact_mass_kg
+        if options.noslip:  # the hard rows' reference damping B (``noslip_rows``)
+            values["b_f"] = contact.damping_1_s
         if "friction_cone" in options.soft_effects:  # the cone field's (``cone_field``)
             values["impratio"] = options.soft.impratio
             values["a_n"] = options.soft.stiffness_1_s2 * contact.impedance * contact.sink_m
@@ -788,10 +923,33 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
             values |= pitch_values(parameters, options)
         if options.roll_heave_1_N != 0.0:
             values["k_h"] = options.roll_heave_1_N
+        mu = parameters.friction_coefficient
+        for lever, friction in (("l_s", options.torsional_friction_m),
+                                ("l_r", options.rolling_friction_m)):  # fmt: skip
+            if friction > 0.0:
+                values[lever] = row_lever_m(friction, mu)
         if options.load_following_creep and options.wheel_support is not None:
             values["f_N"], values["f_NN"] = creep_load_coefficients(
                 options.soft, options.wheel_support, radius)
     return values
+
+
+def check_point_offsets(parameters: RobotParameters, offsets: tuple[float, ...]) -> None:
+    """Each contact point inside the half axle (``ReferenceOptions.contact_offsets_m``; one
+    beyond the axle's midpoint would sit on the other wheel's side), else ParameterError."""
+    if any(abs(offset) >= parameters.half_axle_m for offset in offsets):
+        raise ParameterError("contact_offsets_m", offsets,
+                             f"|offset| < the half axle {parameters.half_axle_m} m",
+                             "reference options")  # fmt: skip
+
+
+def point_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
+    """The contact points' offsets dy_a, dy_b, ... (``_point_wheel``), each inside the half
+    axle (``check_point_offsets``)."""
+    offsets = options.contact_offsets_m
+    check_point_offsets(parameters, offsets)
+    letters = POINT_LETTERS[: len(offsets)]
+    return {f"dy_{letter}": offset for letter, offset in zip(letters, offsets, strict=True)}
 
 
 def normal_values(parameters: RobotParameters, constraint: SoftConstraint) -> dict[str, float]:

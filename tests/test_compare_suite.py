@@ -54,10 +54,12 @@ def test_every_check_budget_closes_below_a_micrometre_inside_the_cone(suite: Sui
     # The free chassis end below 1 um too, but their turn's first second leaves up to 1.9 um
     # along the path (MuJoCo ahead by ~1 um/s while the loads first move), below their
     # tolerances of 1.9 and 3 um (10 x uncertainties of 0.19 and 0.30 um).
-    sliding = {"low_friction_step", "skid_low_mu", "spin_low_mu"}
+    sliding = {"low_friction_step", "skid_low_mu", "spin_low_mu", "pgs_skid_low_mu",
+               "caps_5_skid_low_mu", "pyramidal_skid_low_mu",
+               "cylinder_10_15", "cylinder_spin"}  # the last two: their scrub on the cone
     free = {"free_two_casters_10_15", "free_one_caster_10_15"}
     budgets = [i.budget for i in suite.scenarios if i.scenario.budget == "check"]
-    assert len(budgets) == 23 and all(b is not None for b in budgets)
+    assert len(budgets) == 37 and all(b is not None for b in budgets)
     for budget in budgets:
         assert budget.closed, budget.scenario
         if budget.scenario in sliding:
@@ -132,6 +134,27 @@ def test_the_free_chassis_is_checked_and_the_skids_are_explained(suite: SuiteRes
     assert low.residual_m < 1e-3 < 1.0 < float(np.hypot(*low.divergence_m))
     paper = {s.name: s for s in suite.by_name()["paper_10_15"].budget.steps}
     assert paper["friction cone"].modelled_m == 0.0 == paper["normal dynamics"].modelled_m
+
+
+def test_the_solver_settings_scenarios_close_on_their_twin_side_steps(suite: SuiteResult) -> None:
+    # Noslip (10 sweeps at 1e-6) on the 10/15 V turn: the reference moves onto the hard rows
+    # (its closed-form prediction holding), the sweeps' stopping is measured on the twin, and
+    # the main solver leaves nothing (one Newton iteration inside the cone). Newton capped at 5
+    # and 5 in the skid never needs more than 2 iterations a step there: the twin is the
+    # baseline's, bit for bit. PGS in that skid stops far from the exact solve, and the budget
+    # still closes, its solver step carrying it.
+    named = suite.by_name()
+    noslip = {s.name: s for s in named["noslip_10_15"].budget.steps}
+    assert noslip["noslip"].modelled_m > 1e-3 and noslip["noslip"].prediction_error < 1e-4
+    assert noslip["noslip stopping"].modelled_m > 1e-5
+    assert noslip["MuJoCo solver stopping"].modelled_m < 1e-9
+    assert "friction cone" not in noslip
+    capped, skid = named["caps_5_skid_low_mu"].budget, named["skid_low_mu"].budget
+    assert capped.divergence_m == skid.divergence_m
+    pgs = {s.name: s for s in named["pgs_skid_low_mu"].budget.steps}
+    assert pgs["MuJoCo solver stopping"].modelled_m > 1e-4
+    cg = {s.name: s for s in named["cg_10_15"].budget.steps}
+    assert 1e-7 < cg["MuJoCo solver stopping"].modelled_m < 1e-4
 
 
 def test_the_free_chassis_load_split_and_roll_transfer_explain_the_two_caster_gap(
@@ -223,9 +246,31 @@ def test_findings_come_from_budgets_groups_and_baselines(suite: SuiteResult) -> 
     # MuJoCo's trajectories hardly move with mu: no wheel slips (J / r^2 = 80 kg per wheel keeps
     # the traction needed near 1 N, far below mu N >= 12 N)
     assert spread < 1e-6
-    # a baseline's sentence says what changed
+    # a baseline's sentence says what changed, and only that: the baseline leaves MuJoCo's
+    # options at their defaults (planar, two casters), which the variant writes out
     (free,) = [s for s in sentences if s.startswith("free_one_caster_10_15 against its baseline")]
-    assert "mujoco.variant default -> free" in free and "mujoco.casters default -> 1" in free
+    assert "(mujoco.casters 2 -> 1; mujoco.variant planar -> free)" in free
+
+
+def test_the_pyramids_closed_form_shift_is_the_twins_own(suite: SuiteResult) -> None:
+    # Inside the cone the pyramid is the linear law with the pyramid's sink, rolling radius,
+    # creep and contact mass (ddxval.soft_contact, tested against MuJoCo's rows), so the closed
+    # form's shift of the final position from the elliptic cone's must be what the twin itself
+    # does: the dt -> 0 estimates of pyramidal_defaults_10_15 and of its baseline coulomb_10_15
+    # (the same turn on the elliptic cone, at 1 ms and implicitfast; each budget closes at a
+    # few nm). 23.3 mm at 20 s.
+    from ddxval.compare.analysis.cone_effect import pyramid_effect
+
+    named = suite.by_name()
+    pyramid, ellipse = named["pyramidal_defaults_10_15"], named["coulomb_10_15"]
+    effect = pyramid_effect(pyramid.scenario, pyramid.trajectory("mujoco"))
+    twins = [item.runs["mujoco"].convergence.converged.final_position_m  # type: ignore[union-attr]
+             for item in (pyramid, ellipse)]  # fmt: skip
+    assert np.allclose(effect.total_shift_m, twins[0] - twins[1], rtol=0, atol=1e-8)
+    assert np.hypot(*effect.total_shift_m) == pytest.approx(0.0233, abs=1e-4)
+    sentences = findings(suite)
+    (sentence,) = [s for s in sentences if s.startswith("pyramidal_defaults_10_15: MuJoCo's")]
+    assert f"all of them by {format_length(float(np.hypot(*effect.total_shift_m)), 3)}" in sentence
 
 
 def test_a_twin_changed_behind_the_budgets_back_leaves_it_open(
@@ -315,3 +360,34 @@ def test_compute_budget_uses_the_runs_it_is_given(suite: SuiteResult) -> None:
                            runs["reference"].convergence, runs["mujoco"].trajectory,
                            runs["mujoco"].convergence)  # fmt: skip
     assert dataclasses.replace(again, aligned=item.budget.aligned) == item.budget
+
+
+def test_the_twins_torsional_and_rolling_friction_are_budget_steps(suite: SuiteResult) -> None:
+    # condim 4 and 6 on the 10/15 V turn: the torsional row saturates (the yaw rate, ~1 rad/s,
+    # is above the 0.36 rad/s where its damper reaches mu_s N), so its step is the cone law's,
+    # without a closed form; on the slow turn (yaw rate 0.1 rad/s, wheels at 14 rad/s, below
+    # the rolling damper's 18 rad/s) both rows stay dampers and their steps are predicted.
+    named = suite.by_name()
+    for name, rows in (("condim4_10_15", ["torsional friction"]),
+                       ("condim6_10_15", ["torsional friction", "rolling friction"])):  # fmt: skip
+        steps = {s.name: s for s in named[name].budget.steps}
+        assert [n for n in steps if n.endswith("friction")] == rows
+        assert all(steps[n].predicted_shift_m is None for n in rows)
+        assert steps["torsional friction"].modelled_m > 0.5  # the turn braked: 686 mm
+    slow = {s.name: s for s in named["condim6_slow_turn"].budget.steps}
+    for row in ("torsional friction", "rolling friction"):
+        assert slow[row].prediction_checked and slow[row].prediction_holds, row
+    assert slow["torsional friction"].modelled_m > 0.3  # the turn a quarter slower
+    # In words: the torsional damper B/R_s = B (mu_s / mu)^2 / R_f = 105.26 x 6.94e-5 / 0.02165
+    # = 0.338 N m s/rad (R_f as MuJoCo's efc_R reports it at rest), its cap mu_s m g / 2 =
+    # 0.005 x 24.525 = 0.123 N m, its step's shift.
+    sentences = findings(suite)
+    (torsional,) = [s for s in sentences
+                    if s.startswith("condim6_10_15: MuJoCo's torsional friction")]  # fmt: skip
+    shift = {s.name: s for s in named["condim6_10_15"].budget.steps}["torsional friction"]
+    assert "0.338 N m s/rad" in torsional and "mu_s N = 0.123 N m" in torsional
+    assert torsional.endswith(f"final position by {format_length(shift.modelled_m)}.")
+    assert "rad less by the end" in torsional  # it brakes the turn
+    # on the cone the torques' share of the projection carries load: the wheels sink less
+    assert any(s.startswith("condim6_10_15: on the cone") for s in sentences)
+    assert any(s.startswith("condim6_slow_turn: MuJoCo's rolling friction") for s in sentences)

@@ -33,22 +33,52 @@ dt -> 0:
    lateral ground forces themselves, which carry m d theta_ddot with the centre of mass
    d ahead; ``settled start`` (a free
    twin): the reference moved to where the twin settled, pitched, before the run;
-7. ``friction cone``: MuJoCo's elliptic-cone projection (``reference.cone``), height held;
+   ``noslip`` (a planar twin with noslip): MuJoCo's noslip sweeps, converged, make the friction
+   rows hard (``reference.noslip_rows``, ``ddxval.noslip``): no creep B/R_f and no contact mass
+   1/R_f, each contact point's sliding a lag of rate B driven by the turn's J qacc terms; the
+   cone law models soft rows, so such a budget has no cone steps, and explains the run only
+   while its friction stays inside the cone (``noslip_outside_cone``);
+7. ``friction cone``: MuJoCo's cone projection (``reference.cone``: its elliptic cone, or the
+   pyramidal's four edges per wheel along the world-fixed contact frame), height held;
 8. ``normal dynamics``: the chassis' height, contact loss and the chatter's sliding mode;
-9. ``MuJoCo solver stopping``: the twin as run (its solver stopping a step before its problem
-   is solved: Newton at ``opt.tolerance``, any solver at its iteration caps, CG or PGS where
-   they converge slowly) -> the twin with every step's problem solved exactly
-   (``mjcf.simulator.exact_solver``, which it runs for its estimate), at the same timestep;
+   ``contact points`` (a planar twin's cylinder or capsule wheels): each wheel on the two
+   points MuJoCo's collision gives it (``mjcf.contact_points``), at its centre plane: they
+   share its load, each sunk by its share, with its own creep and contact inertia rows (the
+   wheel's rows together: twice a point's) and rolling radius r - s/2;
+   ``wheel scrub``: the points at their offsets +-w/2 along the axle: a turning wheel's points
+   slide forward and back by +-(w/2) omega against its centre line, and their friction resists
+   the turn. Each runs on the linear law where every point stays inside the friction cone
+   (``CONE_MARGIN``), where the cone law is that law, else on the cone law with its points;
+   ``torsional friction`` (a planar twin of condim 4 or 6 on sphere wheels, elliptic cone): each
+   wheel's torsional row (``ddxval.rotational_friction``), a damper on the yaw rate sharing the
+   elliptic cone with the wheel's sliding friction; ``rolling friction`` (condim 6): each
+   wheel's rolling row, a damper on its spin in the same cone. Each is the cone law with the
+   row, or, where the run before it and its linear law (the row a damper, ``reference.robot``)
+   both stay inside the cone (``CONE_MARGIN``), that linear law, which the cone law equals
+   there and ``predict`` solves;
+9. ``noslip stopping`` (a twin with noslip): the twin as run (its noslip sweeps stopping at
+   ``noslip_tolerance`` or ``noslip_iterations``) -> the same twin with its noslip swept to
+   round-off (``mjcf.simulator.exact_noslip``), at the same timestep;
+   ``MuJoCo solver stopping``: the twin as run (with its noslip converged, if any: its solver
+   stopping a step before its problem is solved: Newton at ``opt.tolerance``, any solver at
+   its iteration caps, CG or PGS where they converge slowly) -> the twin with every step's
+   problem solved exactly (``mjcf.simulator.exact_solver``, which it runs for its estimate), at
+   the same timestep;
 10. ``MuJoCo dt -> 0``: the exactly solved twin at its timestep -> its Richardson-extrapolated
    limit.
 
-A step the reference already takes (a soft law with that effect) is left out. A twin setting
+The soft law's coefficients are those of the twin's cone (``ddxval.soft_contact``): on the
+pyramidal cone the linear steps take the pyramid's sink, rolling radius, creep and contact mass
+(every edge active), and a stage's cone steps are skipped only while every wheel's friction
+stays inside that zone (``CONE_MARGIN``). A step the reference already takes (a soft law with
+that effect) is left out. A twin setting
 that no step models yet (``unexplained_settings``) is named by the budget, which cannot close
 for a cause it leaves out: the scenario files refuse ``budget = "check"`` on such a scenario.
 Every step records its shift of the gap (MuJoCo - reference final position) as modelled
 (re-simulated) and as predicted beforehand: for the physics steps by ``predict``'s closed-form
 solution, for the MuJoCo step by the one-term error of dt against dt/2 at the observed order
-(``ddxval.mjcf.simulator.leading_error``), for the reference's solver step by the reference's
+(``ddxval.mjcf.simulator.leading_error``, where the error is a power law in dt:
+``power_law_in_dt``), for the reference's solver step by the reference's
 own convergence estimate (so a reference that is not the model the budget re-simulates shows up
 there, as a prediction that fails). The shifts of a budget add up, as vectors, to the
 divergence minus the residual; ``remaining`` is the gap after the step, also along and across
@@ -61,7 +91,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Hashable, Iterator
+from collections.abc import Hashable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
 
@@ -69,9 +99,12 @@ import numpy as np
 
 from ddxval.compare.analysis.matching import (
     twin_cm_offset_m,
+    twin_contact_offsets_m,
+    twin_noslip,
     twin_pitch_arm_m,
     twin_roll_heave_1_N,
     twin_roll_transfer,
+    twin_rotational_friction_m,
     twin_settled_start_m,
     twin_sink_lag_s,
     twin_support,
@@ -85,13 +118,16 @@ from ddxval.compare.analysis.robot_budget import (
     robot_unexplained,
 )
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M
+from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import mujoco_options
-from ddxval.mjcf.simulator import TARGET_UNCERTAINTY_M
+from ddxval.mjcf.simulator import POWER_LAW_ORDERS, TARGET_UNCERTAINTY_M
 from ddxval.reference.options import CONE_EFFECTS, SOFT_EFFECTS, ReferenceOptions, SoftEffect
+from ddxval.reference.robot import uses_cone_law
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
 from ddxval.simulator import Convergence
+from ddxval.soft_contact import Cone, frame_forces, pyramid_active_limit_N
 from ddxval.trajectory import Array, Trajectory
 
 BUDGET_RTOL = 1e-10
@@ -134,12 +170,32 @@ STEP_CAUSES: dict[str, str] = {
     "ground force that rolls the chassis is m times the centre of mass' lateral acceleration, "
     "d theta_ddot more than the axle's: the roll transfer takes the wheels' lateral forces "
     "themselves",
-    "friction cone": "MuJoCo's elliptic cone: a sliding wheel's friction is capped at mu f_n, "
-    "and the cone's projection raises f_n with the sliding",
+    "noslip": "MuJoCo's noslip sweeps make the friction rows hard: no creep B/R_f and no "
+    "contact mass 1/R_f, each contact point's sliding a lag of rate B, the turn's centripetal "
+    "v omega (J-dot v omitted) still creeping the wheels outwards at v omega / B",
+    "friction cone": "MuJoCo's friction cone: a sliding wheel's friction is capped at mu f_n "
+    "(on the pyramidal cone, on its four edges along a contact frame fixed in the world, "
+    "|f_t1| + |f_t2| <= mu f_n), and the cone's projection raises f_n with the sliding",
     "normal dynamics": "the chassis moves vertically: sliding wheels lift it to the floor's "
     "surface and MuJoCo chatters on and off the floor, transmitting only its share of friction",
+    "contact points": "MuJoCo's cylinder or capsule wheel touches the floor at the two ends of "
+    "its line contact, which share its load: each sinks by its share, so the wheel rolls on a "
+    "larger r - s/2, and has its own creep and contact inertia rows, the wheel's rows together",
+    "wheel scrub": "a wheel's two contact points sit +-w/2 along the axle: turning, they slide "
+    "forward and back by +-(w/2) omega against the wheel's centre line, and their friction "
+    "resists the turn (scrub torque)",
+    "torsional friction": "condim 4 and 6: each wheel's torsional row resists its turning "
+    "about the floor's normal, the chassis' yaw rate, as a damper B/R_s (R_s = R_f mu^2 / "
+    "mu_s^2) up to mu_s f_n, and the torque it carries shares the elliptic cone with the "
+    "wheel's sliding friction, (f_t / mu)^2 + (f_s / mu_s)^2 <= f_n^2",
+    "rolling friction": "condim 6: each wheel's rolling row resists its spin as a damper B/R_r "
+    "(R_r = R_f mu^2 / mu_r^2) up to mu_r f_n, in the same elliptic cone as its sliding and "
+    "torsional friction",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
     "turned with the chassis and rolled it forward, (r - s/2) phi",
+    "noslip stopping": "MuJoCo's noslip sweeps stop (noslip_tolerance, noslip_iterations) "
+    "before the friction rows are hard: each sweep leaves (b/a)^2 of the longitudinal rows' "
+    "error, b/a = (1/m - l^2/Iz) / (1/m + l^2/Iz + rho^2/J), and some creep with it",
     "MuJoCo solver stopping": "MuJoCo's solver stops a step before its constraint problem is "
     "solved: Newton once its cost improves by less than opt.tolerance, any solver at its "
     "iteration caps, CG and PGS where they converge slowly",
@@ -153,15 +209,42 @@ UNPREDICTED: dict[str, str] = {
     "(ddxval.soft_contact.straight_skid) are held to MuJoCo by the tests instead)",
     "normal dynamics": "contact is lost and regained along the run (flights and a sliding mode "
     "on the floor), events no closed-form solution of the planar equations has",
+    "noslip stopping": "where the noslip's sweeps stop depends on each step's improvement "
+    "against noslip_tolerance, not on a law of the robot (the leftover after a given number of "
+    "sweeps, (b/a)^(2k) of the start, is held to MuJoCo by the tests: ddxval.noslip)",
     "MuJoCo solver stopping": "where MuJoCo's solver stops depends on the path of its "
     "iterations, not on a law of the robot",
+    "MuJoCo dt -> 0": "MuJoCo's time-step error is no power law in dt here (an observed order "
+    "between its finer levels leaves 0.5-2: contacts chatter on and off the floor), the "
+    "premise of the one-term estimate; the extrapolation's drift between its finest triples "
+    "is its uncertainty instead",
 }
-"""Why a step has no closed-form prediction (steps not named here have one) ..."""
+"""Why a step has no closed-form prediction (steps not named here have one; the MuJoCo dt step
+has none only where its error is no power law: ``power_law_in_dt``) ..."""
+ON_THE_CONE = (
+    "its contact points reach MuJoCo's friction cone (a turning wheel's points slide by "
+    "+-(w/2) omega, far faster than the creep mu N / (B/R_f) the cone allows), so it runs on "
+    "the cone law, which the linear predictor does not have"
+)
+"""... why a step that runs on the cone law (``SHAPE_STEPS`` on the cone, or any step after
+such a one) has none ..."""
+SATURATING: dict[str, str] = {
+    "torsional friction": "the torsional torque reaches the elliptic cone along the run (alone "
+    "above the yaw rate mu_s f_n / (c l_s^2), l_s = mu_s / mu), where the cone law carries it "
+    "and no linear solution does",
+    "rolling friction": "the rolling torque, with the torque and forces it shares the cone with, "
+    "reaches the elliptic cone along the run, where the cone law carries it and no linear "
+    "solution does",
+}
+"""... why a rotational step has none: its run leaves the cone (inside it the step is its
+linear law's, which ``predict`` solves) ..."""
 NOT_CONVERGED = (
     "the predictor's iteration on the configured law's saturating part did not converge: "
     "friction saturates along the run (a skid), where only the cone steps below explain it"
 )
 """... and why another step has none: its closed-form solution did not converge."""
+SHAPE_STEPS = ("contact points", "wheel scrub")
+"""The steps of the twin's wheel shape (``shape_stages``)."""
 
 
 @dataclass(frozen=True)
@@ -195,7 +278,11 @@ class BudgetStep:
         """Why this step has no closed-form prediction, or None if it has one."""
         if self.predicted_shift_m is not None:
             return None
-        return UNPREDICTED.get(self.name, NOT_CONVERGED)
+        if self.name in UNPREDICTED:
+            return UNPREDICTED[self.name]
+        if self.name in SHAPE_STEPS:
+            return ON_THE_CONE
+        return SATURATING.get(self.name, NOT_CONVERGED)
 
     @property
     def modelled_m(self) -> float:
@@ -308,16 +395,46 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     """The twin's settings of ``scenario`` that no budget step models yet, each as
     ``mujoco.<option> = <value>``: the budget leaves their effect in its residual."""
     options = mujoco_options(scenario)
+    robot = scenario.robot is not None  # a user's robot: the settings' steps are the paper's
+    noslip_law = (options.variant == "planar" and options.cone == "elliptic"
+                  and options.condim == 3 and options.wheel_geometry == "sphere")  # fmt: skip
     unmodelled = {
-        "cone": options.cone != "elliptic",
-        "wheel_geometry": options.wheel_geometry != "sphere" and not explained_wheel_shape(
-            scenario),
-        "condim": options.condim != 3,
-        "noslip_iterations": options.noslip_iterations != 0,
+        "cone": options.cone != "elliptic" and (options.variant != "planar" or robot),
+        "wheel_geometry": options.wheel_geometry != "sphere" and not (
+            explained_wheel_shape(scenario) if robot else _shape_explained(options)),
+        "condim": options.condim != 3 and (robot or not rotational_rows_modelled(scenario)),
+        "noslip_iterations": options.noslip_iterations != 0 and (robot or not noslip_law),
     }
     return tuple(f"mujoco.{name} = {getattr(options, name)!r}"
+                 f"{'' if robot else _why_unmodelled(options, name)}"
                  for name, unmodelled_here in unmodelled.items()
                  if unmodelled_here) + robot_unexplained(scenario)  # fmt: skip
+
+
+def _shape_explained(options: MujocoOptions) -> bool:
+    """Whether the shape steps (``SHAPE_STEPS``) model the twin's wheel shape: on the planar
+    twin, whose axle stays level (a free chassis rolls, which moves a shaped wheel's contact
+    points: ``ddxval.mjcf.contact_points``), with the friction the steps model each point's
+    contact with (the elliptic cone, condim 3, no noslip)."""
+    return (options.variant == "planar" and options.cone == "elliptic" and options.condim == 3
+            and options.noslip_iterations == 0)  # fmt: skip
+
+
+def _why_unmodelled(options: MujocoOptions, name: str) -> str:
+    """Why a wheel shape is not modelled, where the budget models that shape elsewhere."""
+    if name != "wheel_geometry":
+        return ""
+    if options.variant != "planar":
+        return " on the free chassis (its roll moves the wheels' contact points)"
+    return " with this cone, condim or noslip (the shape steps model the elliptic cone's condim 3)"
+def rotational_rows_modelled(scenario: Scenario) -> bool:
+    """Whether the budget's torsional and rolling friction steps model the twin's rows: those
+    of the planar twin's sphere wheels in MuJoCo's elliptic cone (``ddxval.rotational_friction``
+    derives them there; a free chassis, a pyramidal cone or a wheel touching at two points has
+    rows of other Jacobians and regularisers)."""
+    options = mujoco_options(scenario)
+    return (options.variant == "planar" and options.cone == "elliptic"
+            and options.wheel_geometry == "sphere")  # fmt: skip
 
 
 CAUSE_SHARE = 0.5
@@ -366,16 +483,89 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     else:
         stages.append(("linear creep", with_matched_soft_law(tight, ())))
     support = twin_support(scenario)
+    hard = twin_noslip(scenario)
     for effect in SOFT_EFFECTS:
-        if (support is not None or not cone_law_applies(options)) and effect in CONE_EFFECTS:
-            break  # the cone law models the planar chassis
+        if effect == CONE_EFFECTS[0] and options.noslip and not hard:  # back to soft rows
+            stages.append(("noslip", with_matched_soft_law(tight, _graph_effects(effects))))
+        if effect in CONE_EFFECTS and (support is not None or hard
+                                       or not cone_law_applies(options)):  # fmt: skip
+            break  # the cone law models the planar chassis' soft rows
         if effect not in effects:
             effects = tuple(e for e in SOFT_EFFECTS if e in effects or e == effect)
-            stages.append((EFFECT_STEPS[effect], with_matched_soft_law(tight, effects)))
+            noslip = options.noslip and effect not in CONE_EFFECTS
+            stages.append((EFFECT_STEPS[effect],
+                           with_matched_soft_law(tight, effects, noslip=noslip)))  # fmt: skip
+    if hard and not options.noslip:
+        stages.append(("noslip", with_matched_soft_law(tight, _graph_effects(effects),
+                                                       noslip=True)))  # fmt: skip
     cone = any(e in CONE_EFFECTS for e in effects)
     if support is not None and options.wheel_support is None and not cone:
         stages += _free_stages(scenario, tight, effects)
+    stages += shape_stages(scenario, tight, effects)
+    if rotational_rows_modelled(scenario):
+        stages += _rotational_stages(scenario, stages[-1][1])
     return stages
+
+
+def shape_stages(scenario: Scenario, tight: Scenario,
+                 effects: tuple[SoftEffect, ...]) -> list[tuple[str, Scenario]]:  # fmt: skip
+    """The planar twin's wheel shape (``SHAPE_STEPS``) on the stage ``tight`` with ``effects``:
+    each wheel on the twin's number of contact points at its centre plane (``contact points``:
+    their load split, sinks, creep and contact inertia), then at their offsets (``wheel
+    scrub``), each where the reference's own points differ; none on the free twin, whose
+    points move with its roll (``unexplained_settings`` names its shape)."""
+    if twin_support(scenario) is not None:
+        return []
+    twin = twin_contact_offsets_m(scenario)
+    own = reference_options(tight).contact_offsets_m
+    centred = (0.0,) * len(twin)
+    stages: list[tuple[str, Scenario]] = []
+    match = partial(with_matched_soft_law, tight, effects)
+    if len(own) != len(twin):
+        stages.append(("contact points", match(contact_offsets_m=centred)))
+        own = centred
+    if own != twin:
+        stages.append(("wheel scrub", match(contact_offsets_m=twin)))
+    return stages
+
+
+ROTATIONAL_STEPS = ("torsional friction", "rolling friction")
+
+
+def _rotational_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scenario]]:
+    """The planar twin's torsional and rolling rows (``twin_rotational_friction_m``), each on
+    the stage before it (``last``: the reference aligned to MuJoCo's condim-3 contact), where
+    the reference does not take them already."""
+    stages = []
+    options = reference_options(last)
+    fields = ("torsional_friction_m", "rolling_friction_m")
+    frictions = twin_rotational_friction_m(scenario)
+    for name, field, friction in zip(ROTATIONAL_STEPS, fields, frictions, strict=True):
+        if getattr(options, field) != friction:
+            options = replace(options, **{field: friction})
+            stages.append((name, last.with_options(REFERENCE, options)))
+    return stages
+
+
+def _within_cone(trajectory: Trajectory, scenario: Scenario) -> bool:
+    """Whether ``trajectory`` of the stage ``scenario`` stays inside the cone by
+    ``CONE_MARGIN`` (its rotational rows' torques counted)."""
+    options = reference_options(scenario)
+    rows = (options.torsional_friction_m, options.rolling_friction_m)
+    share = friction_share_of_cone(trajectory, scenario.parameters.friction_coefficient,
+                                   stage_cone(scenario), rotational_m=rows)
+    return share <= CONE_MARGIN
+
+
+def _linear_law(scenario: Scenario) -> Scenario:
+    """The stage ``scenario`` with its soft law's cone effects left out: its law inside the
+    cone, where the cone law equals it."""
+    options = reference_options(scenario)
+    effects = tuple(e for e in options.soft_effects if e not in CONE_EFFECTS)
+    return scenario.with_options(REFERENCE, replace(options, soft_effects=effects))
+def _graph_effects(effects: tuple[SoftEffect, ...]) -> tuple[SoftEffect, ...]:
+    """``effects`` but the cone law's (the noslip law is drawn in the graph)."""
+    return tuple(e for e in effects if e not in CONE_EFFECTS)
 
 
 def _free_stages(scenario: Scenario, tight: Scenario,
@@ -434,6 +624,41 @@ def _predicted_final_position(scenario: Scenario, model: ContactModel) -> Array:
     return _PREDICTIONS[key]
 
 
+def budget_groups(scenarios: Sequence[Scenario]) -> list[list[Scenario]]:
+    """``scenarios`` in groups whose budgets share reference runs (the same physics: their
+    stages after the first coincide whatever the reference's configured law), the groups
+    likely to cost most first (stages x simulated time, a free twin's four times, whose stages
+    solve the normal dynamics and their symbolic work): for ``prepare_budget`` on several
+    processes, each taking the next group as it is free."""
+    groups: dict[Hashable, list[Scenario]] = {}
+    for scenario in scenarios:
+        groups.setdefault(_key(scenario, None), []).append(scenario)
+
+    def cost(group: list[Scenario]) -> float:
+        return sum(len(budget_stages(s)) * s.duration_s * (4.0 if twin_support(s) else 1.0)
+                   for s in group)  # fmt: skip
+
+    return sorted(groups.values(), key=cost, reverse=True)
+
+
+Prepared = tuple[dict[Hashable, Trajectory], dict[Hashable, Array]]
+"""What ``prepare_budget`` computed in a process: its reference runs and predictions."""
+
+
+def prepared() -> Prepared:
+    """The reference runs and predictions this process holds (``prepare_budget``), for another
+    process to ``adopt``."""
+    return dict(_RUNS), dict(_PREDICTIONS)
+
+
+def adopt(found: Prepared) -> None:
+    """Keep runs and predictions another process prepared (``prepared``) as if prepared here:
+    the same numbers, as each is a function of its key alone."""
+    runs, predictions = found
+    _RUNS.update(runs)
+    _PREDICTIONS.update(predictions)
+
+
 def clear_caches() -> None:
     """Forget the budget's cached reference runs and predictions (a benchmark's every round
     pays for them)."""
@@ -457,25 +682,48 @@ def prepare_budget(scenario: Scenario) -> None:
     with contextlib.suppress(Exception):  # compute_budget meets (and raises) it again
         model = _model_of(scenario)
         _predicted_final_position(scenario, model)
-        for name, stage, run in _stage_runs(scenario):
+        for name, stage, run, inside in _stage_runs(scenario):
             stage_model = _model_of(stage)
-            if run is not None and name != "reference solver" and stage_model != model:
+            predicted = name != "reference solver" and (name not in ROTATIONAL_STEPS or inside)
+            if run is not None and predicted and stage_model != model:
                 _predicted_final_position(stage, stage_model)
                 model = stage_model
 
 
-def _stage_runs(scenario: Scenario) -> Iterator[tuple[str, Scenario, Trajectory | None]]:
+def _stage_runs(
+    scenario: Scenario,
+) -> Iterator[tuple[str, Scenario, Trajectory | None, bool]]:
     """Each budget stage (``budget_stages``) with the reference's run on it, or None for a cone
-    step that the run before it never needs (``CONE_MARGIN``): the stages run as they are met."""
-    mu = scenario.parameters.friction_coefficient
-    previous: Trajectory | None = None
+    step that the run before it never needs (``CONE_MARGIN``), and whether that run stays inside
+    the cone on the stage's linear law (a rotational step whose run before it and whose own
+    linear law both stay inside takes the linear law's run: ``_linear_law``). The stages run as
+    they are met."""
+    previous: tuple[Trajectory, Scenario] | None = None  # the last run and its stage
     for name, stage in budget_stages(scenario):
-        if name in CONE_STEPS and previous is not None:
-            if friction_share_of_cone(previous, mu) <= CONE_MARGIN:
-                yield name, stage, None
+        if name in CONE_STEPS and previous is not None and _within_cone(*previous):
+            yield name, stage, None, True
+            continue
+        if name in ROTATIONAL_STEPS and previous is not None and _within_cone(*previous):
+            linear = _reference_run(_linear_law(stage))
+            if _within_cone(linear, stage):
+                previous = (linear, stage)
+                yield name, stage, linear, True
                 continue
-        previous = _reference_run(stage)
-        yield name, stage, previous
+        if name in SHAPE_STEPS:
+            stage = shape_stage_as_run(stage)
+        previous = (_reference_run(stage), stage)
+        yield name, stage, previous[0], False
+
+
+def shape_stage_as_run(stage: Scenario) -> Scenario:
+    """A shape step's stage (``shape_stages``) as the budget runs it: on the graph's linear
+    law, its cone effects left out, where every contact point stays inside the friction cone
+    (``CONE_MARGIN``: the cone law is the same law there, as for the cone steps), else as it
+    is, on the cone law."""
+    linear = _linear_law(stage)
+    if reference_options(linear) == reference_options(stage):
+        return stage
+    return linear if _within_cone(_reference_run(linear), linear) else stage
 
 
 def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,
@@ -495,23 +743,57 @@ def _step(name: str, predicted: Array | None, modelled: Array, gap: Array,
 
 
 CONE_MARGIN = 0.9
-"""A stage whose every wheel's friction stays below this share of mu N at every sample never
-reaches MuJoCo's cone, where the cone law is the linear law of the stage before it (the cone
-tests hold the two equal to round-off): its cone steps are then zero by that identity, recorded
-as predicted and modelled 0, and not re-simulated. The margin covers the samples' spacing."""
+"""A stage whose every wheel's friction stays below this share of the linear law's reach
+(``friction_share_of_cone``: mu N on the elliptic cone, mu N / 2 along each frame tangent on the
+pyramidal) at every sample never leaves the zone where MuJoCo's cone law is the linear law of
+the stage before it (the cone tests hold the two equal to round-off): its cone steps are then
+zero by that identity, recorded as predicted and modelled 0, and not re-simulated. The margin
+covers the samples' spacing."""
+
+
+def stage_cone(stage: Scenario) -> Cone:
+    """The cone of the MuJoCo settings a budget stage's soft law reproduces."""
+    return reference_options(stage).soft.cone
 CONE_STEPS = ("friction cone", "normal dynamics")
 
 
-def friction_share_of_cone(trajectory: Trajectory, mu: float) -> float:
-    """The largest |friction| / (mu N) of any wheel at any sample (forward and lateral force;
-    inf where a wheel carries no load), or NaN if the trajectory has no lateral forces."""
+def friction_share_of_cone(trajectory: Trajectory, mu: float, cone: Cone = "elliptic",
+                           rotational_m: tuple[float, float] = (0.0, 0.0)) -> float:  # fmt: skip
+    """The largest share of the linear law's reach that any contact's friction takes at any
+    sample (inf where a contact carries no load), or NaN if the trajectory has no lateral
+    forces: on the elliptic cone |(F, F_lat, mu tau_s / mu_s, mu tau_r / mu_r)| / (mu N), its
+    forward and lateral force and, given their frictions ``rotational_m`` (mu_s, mu_r; 0: no
+    such row), its torsional and rolling torques (``reference.simulator``'s extras); on the
+    pyramidal the larger of |f_t1|, |f_t2| (the world-fixed contact frame's tangents, at the
+    heading theta) over mu N / 2, the friction up to which every edge stays active
+    (``ddxval.soft_contact.pyramid_active_limit_N``). Each wheel's, or on several contact
+    points per wheel each point's (the reference's extras ``point1a_forward_N``, ...
+    ``_lateral_N``, ... ``_normal_N``; such wheels have no rotational rows)."""
     if "lateral1_N" not in trajectory.extras:
         return math.nan
+    extras = trajectory.extras
+    points = sorted(key.removesuffix("_forward_N") for key in extras
+                    if key.startswith("point") and key.endswith("_forward_N"))  # fmt: skip
+    contacts = [(extras[f"{point}_forward_N"], extras[f"{point}_lateral_N"],
+                 extras[f"{point}_normal_N"]) for point in points]  # fmt: skip
+    if not contacts:
+        contacts = [(trajectory.F1, extras["lateral1_N"], trajectory.N1),
+                    (trajectory.F2, extras["lateral2_N"], trajectory.N2)]  # fmt: skip
+    cos, sin = np.cos(trajectory.theta), np.sin(trajectory.theta)
+    rows = [(key, mu / friction) for key, friction in zip(("torsion", "rolling"), rotational_m,
+                                                           strict=True) if friction > 0.0]
     shares = []
-    for side, normal in (("1", trajectory.N1), ("2", trajectory.N2)):
-        friction = np.hypot(getattr(trajectory, f"F{side}"), trajectory.extras[f"lateral{side}_N"])
+    for index, (forward, lateral, normal) in enumerate(contacts):
+        if cone == "pyramidal":
+            friction = np.max(np.abs(frame_forces(forward, lateral, cos, sin)), axis=0)
+            reach = pyramid_active_limit_N(normal, mu)
+        else:
+            friction, reach = np.hypot(forward, lateral), mu * normal
+            if not points:  # a wheel on one point: its rotational rows share its cone
+                for key, scale in rows:
+                    friction = np.hypot(friction, scale * extras[f"{key}{index + 1}_N_m"])
         with np.errstate(divide="ignore", invalid="ignore"):
-            shares.append(np.max(np.where(normal > 0, friction / (mu * normal), np.inf)))
+            shares.append(np.max(np.where(normal > 0, friction / reach, np.inf)))
     return float(max(shares))
 
 
@@ -527,17 +809,19 @@ def _reference_steps(
     aligned = reference
     model = _model_of(scenario)
     prediction = _predicted_final_position(scenario, model)
-    for name, stage, trajectory in _stage_runs(scenario):
+    on_the_cone = False  # a shape step ran on the cone law: no linear prediction from there
+    for name, stage, trajectory, inside in _stage_runs(scenario):
         if trajectory is None:  # a cone step inside the cone: the same law, nothing moves
             steps.append(_step(name, np.zeros(2), np.zeros(2), mujoco.final_position_m
                                - aligned.final_position_m, mujoco.theta[-1] - aligned.theta[-1],
                                heading))  # fmt: skip
             continue
         stage_model = _model_of(stage)
+        on_the_cone |= name in SHAPE_STEPS and uses_cone_law(reference_options(stage))
         if name == "reference solver":  # the reference's own estimate of its solver error
             converged = reference_convergence.converged.final_position_m
             predicted = converged - reference.final_position_m
-        elif name in UNPREDICTED:
+        elif name in UNPREDICTED or on_the_cone or (name in ROTATIONAL_STEPS and not inside):
             predicted = None
         elif stage_model != model:
             later = _predicted_final_position(stage, stage_model)
@@ -570,6 +854,20 @@ def _settled_start(
     return step, moved
 
 
+def power_law_in_dt(convergence: Convergence) -> bool:
+    """Whether the twin's error is a power law in dt down to its estimate's finest level, the
+    premise of its one-term error estimate (``ddxval.mjcf.simulator.leading_error``, from the
+    coarsest triple's observed order, itself falling back to order 1 outside
+    ``POWER_LAW_ORDERS``): every later successive observed order (info ``observed_orders``)
+    within ``POWER_LAW_ORDERS``. Where a wheel's contacts chatter on and off the floor fast
+    enough the orders wander (a cylinder's turn at 10/15 V: 1.73, then -0.75, 1.10): its
+    error at dt is then no closed form's to predict."""
+    low, high = POWER_LAW_ORDERS
+    orders = [order for order in str(convergence.info.get("observed_orders", "")).split(",")
+              if order.strip()]  # fmt: skip
+    return all(low <= float(order) <= high for order in orders[1:])
+
+
 def compute_budget(
     scenario: Scenario,
     reference: Trajectory,
@@ -596,15 +894,19 @@ def compute_budget(
     info = mujoco_convergence.info
     solved = mujoco.final_position_m
     solved_theta = float(mujoco.theta[-1])
-    if "solver_shift_x_m" in info:  # the twin as run -> every step solved exactly
-        shift = np.array([info["solver_shift_x_m"], info["solver_shift_y_m"]], dtype=float)
-        solved = solved - shift
-        solved_theta -= float(info["solver_shift_theta_rad"])
-        gap = solved - aligned.final_position_m
-        steps.append(_step("MuJoCo solver stopping", None, shift, gap,
-                           solved_theta - aligned.theta[-1], heading))  # fmt: skip
+    # the twin as run -> its noslip converged -> every step solved exactly
+    for name, key in (("noslip stopping", "noslip_shift"), ("MuJoCo solver stopping",
+                                                             "solver_shift")):  # fmt: skip
+        if f"{key}_x_m" in info:
+            shift = np.array([info[f"{key}_x_m"], info[f"{key}_y_m"]], dtype=float)
+            solved = solved - shift
+            solved_theta -= float(info[f"{key}_theta_rad"])
+            gap = solved - aligned.final_position_m
+            steps.append(_step(name, None, shift, gap, solved_theta - aligned.theta[-1],
+                               heading))  # fmt: skip
     leading = (info.get("leading_error_x_m"), info.get("leading_error_y_m"))
-    predicted_dt = None if None in leading else np.array(leading, dtype=float)
+    predicted_dt = (None if None in leading or not power_law_in_dt(mujoco_convergence)
+                    else np.array(leading, dtype=float))  # fmt: skip
     modelled_dt = solved - target.final_position_m
     gap = target.final_position_m - aligned.final_position_m
     steps.append(_step("MuJoCo dt -> 0", predicted_dt, modelled_dt, gap,
@@ -619,8 +921,24 @@ def compute_budget(
         residual_max_m=float(np.max(residual_path)),
         uncertainty_m=uncertainty,
         aligned=replace(aligned, simulator="reference_aligned"),
-        unexplained=unexplained_settings(scenario) + _cone_left_out(scenario, aligned),
+        unexplained=(unexplained_settings(scenario) + noslip_outside_cone(scenario, aligned)
+                     + _cone_left_out(scenario, aligned)),
     )
+
+
+def noslip_outside_cone(scenario: Scenario, aligned: Trajectory) -> tuple[str, ...]:
+    """The twin's noslip, named as a setting no step models (``unexplained_settings``), where
+    the noslip law's friction leaves MuJoCo's cone along the run (above ``CONE_MARGIN`` of
+    mu N at a sample: the hard rows' forces are not capped, MuJoCo's sweeps cap them at mu f_n
+    of the main solver's normal force); else nothing."""
+    if not twin_noslip(scenario):  # else the aligned reference is on the noslip law
+        return ()
+    share = friction_share_of_cone(aligned, scenario.parameters.friction_coefficient)
+    if not share > CONE_MARGIN:
+        return ()
+    iterations = mujoco_options(scenario).noslip_iterations
+    return (f"mujoco.noslip_iterations = {iterations} with the friction at {share:.0%} of "
+            "MuJoCo's cone (the noslip law holds inside it)",)  # fmt: skip
 
 
 def _cone_left_out(scenario: Scenario, aligned: Trajectory) -> tuple[str, ...]:

@@ -10,13 +10,15 @@ from __future__ import annotations
 from dataclasses import replace
 
 from ddxval.mjcf.build import CASTER_OFFSETS_M, CM_OFFSET_M
+from ddxval.mjcf.contact_points import wheel_contact_points
 from ddxval.mjcf.simulate import mujoco_options
 from ddxval.mjcf.support import roll_heave_1_N, roll_transfer, settled_start_m, twin_wheel_support
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options
+from ddxval.rotational_friction import RotationalRow, contact_frictions_m, rotational_row
 from ddxval.scenario import Scenario
-from ddxval.soft_contact import SoftConstraint, WheelSupport, sink_lag_s
+from ddxval.soft_contact import SoftConstraint, WheelSupport, sink_lag_s, soft_contact
 
 
 def twin_constraint(scenario: Scenario) -> SoftConstraint:
@@ -49,10 +51,42 @@ def twin_sink_lag_s(scenario: Scenario) -> float:
     return sink_lag_s(scenario.parameters, twin_constraint(scenario), support)
 
 
+def twin_rotational_friction_m(scenario: Scenario) -> tuple[float, float]:
+    """(mu_s, mu_r): the torsional and rolling friction of the twin's wheel contacts as MuJoCo
+    uses them (``ddxval.rotational_friction.contact_frictions_m``: 0 where its condim has no
+    such row)."""
+    options = mujoco_options(scenario)
+    return contact_frictions_m(options.condim, options.torsional_friction_m,
+                               options.rolling_friction_m)  # fmt: skip
+
+
+def twin_rotational_rows(scenario: Scenario) -> tuple[RotationalRow | None, RotationalRow | None]:
+    """The planar twin's torsional and rolling rows of a wheel at its rest load m g / 2
+    (``ddxval.rotational_friction.rotational_row``), None where its condim has no such row."""
+    p = scenario.parameters
+    contact = soft_contact(p, twin_constraint(scenario))
+    return tuple(  # type: ignore[return-value]
+        rotational_row(contact, friction, p.friction_coefficient, p.wheel_normal_load_N)
+        if friction > 0.0 else None
+        for friction in twin_rotational_friction_m(scenario)
+    )  # fmt: skip
+
+
 def twin_settled_start_m(scenario: Scenario) -> float:
     """How far ahead, along its initial heading, the settled twin starts
     (``ddxval.mjcf.support.settled_start_m``)."""
     return settled_start_m(scenario.parameters, mujoco_options(scenario))
+
+
+def twin_contact_offsets_m(scenario: Scenario) -> tuple[float, ...]:
+    """Each twin wheel's contact points, by their lateral offsets from its centre plane
+    (outwards), for the reference's ``contact_offsets_m`` (``ddxval.mjcf.contact_points`` at the
+    level pose: the planar twin's; a free chassis' roll moves them). Points at one depth, as
+    the reference's share the wheel's load equally: ValueError if MuJoCo's are not."""
+    points = wheel_contact_points(scenario.parameters, mujoco_options(scenario))
+    if len({point.depth_m for point in points}) != 1:
+        raise ValueError("the reference's contact points share one depth below the wheel")
+    return tuple(point.lateral_offset_m for point in points)
 
 
 def twin_cm_offset_m(scenario: Scenario) -> float:
@@ -75,6 +109,14 @@ def twin_pitch_arm_m(scenario: Scenario) -> float:
     if options.variant != "free" or options.casters != 1:
         return 0.0
     return CASTER_OFFSETS_M[1][0]
+
+
+def twin_noslip(scenario: Scenario) -> bool:
+    """Whether the twin's noslip makes its friction rows hard the way the reference's noslip
+    law does (``ReferenceOptions.noslip``): noslip on, on the planar chassis (where the noslip
+    law models it; the free chassis' is not)."""
+    options = mujoco_options(scenario)
+    return options.noslip_iterations > 0 and options.variant == "planar"
 
 
 def with_twin_soft_default(scenario: Scenario, soft_given: bool) -> Scenario:
@@ -103,6 +145,8 @@ def with_matched_soft_law(
     pitch_arm_m: float = 0.0,
     roll_lateral_force: bool = False,
     roll_heave_1_N: float = 0.0,
+    contact_offsets_m: tuple[float, ...] | None = None,
+    noslip: bool = False,
 ) -> Scenario:
     """The scenario with the reference on the soft law matched to its MuJoCo options (and,
     given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``; given
@@ -113,7 +157,9 @@ def with_matched_soft_law(
     ``load_following_creep`` to its regularisers, which follow each wheel's sink; given
     ``pitch_arm_m``, to its pitch load transfer: ``twin_pitch_arm_m``; with
     ``roll_lateral_force``, to its roll transfer's whole lateral ground force; given
-    ``roll_heave_1_N``, to its roll heave: ``twin_roll_heave_1_N``)."""
+    ``roll_heave_1_N``, to its roll heave: ``twin_roll_heave_1_N``; given
+    ``contact_offsets_m``, to its wheels' contact points: ``twin_contact_offsets_m``; with
+    ``noslip``, its friction rows hard, as its converged noslip makes them: ``twin_noslip``)."""
     options = reference_options(scenario)
     if support is not None:
         lever, spin = (0.0, 0.0) if roll is None else roll
@@ -133,6 +179,8 @@ def with_matched_soft_law(
         contact_law="soft",
         soft=twin_constraint(scenario),
         soft_effects=effects,
+        contact_offsets_m=contact_offsets_m or options.contact_offsets_m,
+        noslip=noslip,
         rtol=options.rtol if rtol is None else rtol,
         atol=options.atol if atol is None else atol,
     )

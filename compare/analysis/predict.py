@@ -17,15 +17,21 @@ minus the slip) and, with side-slip, a lateral row J nu = u. A row's friction fo
 c the creep damping, m_c the contact mass (MuJoCo's J qacc in chassis axes, see
 ``ddxval.reference.robot``; m_c = 0 without contact inertia). The chassis' own rotating-frame
 terms are
-g = (m u omega, 0, 0, 0, -m v omega). With the motors' torques tau = k i - B w on w1, w2:
+g = (m u omega, 0, 0, 0, -m v omega). MuJoCo's torsional and rolling rows (condim 4 and 6) are
+rows of the same law (``ddxval.rotational_friction``): each wheel's torsional row J nu = l_s omega
+and rolling row J nu = l_r w_j, l_j = mu_j / mu, with kappa = 0. With the motors' torques
+tau = k i - B w on w1, w2:
 
     (M + m_c sum J^T J) nu' = tau - c sum J^T J nu + g - m_c sum J^T kappa,
     L i' = U - R i - k w.
 
 Without side-slip u is held at 0 (the paper's no-side-slip kinematics); with the rigid law the
-longitudinal rows are constraints J nu = 0 and nu lives in their null space. The coulomb law
-F = mu N tanh(s / v_s) is its slope at zero slip, c = mu N / v_s, plus the remainder
-d = mu N tanh(s / v_s) - c s acting on each wheel's longitudinal row. What remains is linear in
+longitudinal rows are constraints J nu = 0 and nu lives in their null space; with the noslip law
+(MuJoCo's converged noslip, R_f -> 0 at c / m_c = B) every friction row is a constraint on the
+acceleration, J nu' + kappa = -B J nu, and M nu' = Q + J^T lam solves for both
+(``_hard_rows``). The coulomb law F = mu N tanh(s / v_s) is its slope at zero slip,
+c = mu N / v_s, plus the remainder d = mu N tanh(s / v_s) - c s acting on each wheel's
+longitudinal row. What remains is linear in
 (i, nu) with inputs U1, U2, the two products q = (u omega, v omega) and the remainders d1, d2:
 the exact response of the linear part to inputs interpolated linearly between samples
 (first-order hold, restarting at voltage jumps) is a matrix exponential per interval. The
@@ -52,6 +58,7 @@ from ddxval.parameters import RobotParameters
 from ddxval.reference.actuators import command_input
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import PITCH_PARAMETERS, ROLL_PARAMETERS, pitch_values, roll_values
+from ddxval.rotational_friction import row_lever_m
 from ddxval.scenario import Scenario
 from ddxval.soft_contact import creep_load_coefficients, soft_contact
 
@@ -100,6 +107,17 @@ class ContactModel:
             carries k_p m a_x + k_pw J (w1' + w2'), a_x = v' - (u + d omega) omega the centre
             of mass' longitudinal acceleration (F1 + F2 = m a_x).
         roll_heave_1_N: each wheel's load carries k_h dN^2 more (dN the roll transfer).
+        point_offsets_m: each wheel's contact points, by their lateral offsets from its centre
+            plane (outwards; ``ReferenceOptions.contact_offsets_m``): every point has its own
+            longitudinal row v -+ (l + offset) omega - rho w_j and lateral row u, each with
+            the creep and contact mass above (a point's own). A turning wheel's points slide
+            against each other by their offsets' difference times omega, and their rows'
+            creep damps the yaw by c sum (l + offset)^2 instead of c l^2 per point: the scrub.
+        spin_lever_m, roll_lever_m: the torsional and rolling rows' levers l_s, l_r (module
+            docstring; 0: no such row).
+        noslip_damping_1_s: B of the noslip law's hard rows (``ddxval.reference.noslip_rows``),
+            or 0: the rows' law above. With B > 0 every friction row holds
+            J nu' + kappa = -B J nu, its force whatever that needs (``_hard_rows``).
     """
 
     creep_N_s_per_m: float | None
@@ -114,6 +132,15 @@ class ContactModel:
     creep_root: tuple[float, float] | None = None
     acceleration_loads: tuple[float, float, float] | None = None
     roll_heave_1_N: float = 0.0
+    point_offsets_m: tuple[float, ...] = (0.0,)
+    spin_lever_m: float = 0.0
+    roll_lever_m: float = 0.0
+    noslip_damping_1_s: float = 0.0
+
+    @property
+    def noslip(self) -> bool:
+        """Whether the friction rows are hard (``noslip_damping_1_s``)."""
+        return self.noslip_damping_1_s > 0.0
 
 
 def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
@@ -128,7 +155,7 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         saturation = p.friction_coefficient * load
         slope = saturation / options.slip_scale_m_s
         return ContactModel(slope, p.wheel_radius_m, saturation_N=saturation, cm_offset_m=offset)
-    contact = soft_contact(p, options.soft, options.wheel_support)
+    contact = soft_contact(p, options.soft, options.wheel_support, options.points_per_wheel)
     effects = options.soft_effects
     roll = roll_values(p, options) if options.roll_transfer else None
     accelerations: tuple[float, float, float] | None = None
@@ -151,6 +178,10 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         creep_root=root,
         acceleration_loads=accelerations,
         roll_heave_1_N=options.roll_heave_1_N,
+        point_offsets_m=options.contact_offsets_m,
+        spin_lever_m=row_lever_m(options.torsional_friction_m, p.friction_coefficient),
+        roll_lever_m=row_lever_m(options.rolling_friction_m, p.friction_coefficient),
+        noslip_damping_1_s=contact.damping_1_s if options.noslip else 0.0,
     )
 
 
@@ -179,47 +210,92 @@ V, OMEGA, W1, W2, U = range(5)
 
 def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Array, Array]:
     """(A, B, N, rows): z' = A z + B (U1, U2, u omega, v omega, d1, d2, t1, t2, omega^2, e),
-    z = (i1, i2, eta), nu = N eta, and the longitudinal rows (the contact points' sliding
+    z = (i1, i2, eta), nu = N eta, and the longitudinal rows (the wheel centres' sliding
     velocities J nu); d_j are forces on the longitudinal rows, t_j torques on the wheels, e a
-    force on the lateral rows (both wheels' together)."""
+    force on the lateral rows (both wheels' together). The friction rows are each contact
+    point's (``ContactModel.point_offsets_m``), at the wheel centre for the point contact."""
     half_axle, rho = p.half_axle_m, model.lever_m
-    rows_long = np.zeros((2, 5))
-    rows_long[0, [V, OMEGA, W1]] = (1.0, -half_axle, -rho)
-    rows_long[1, [V, OMEGA, W2]] = (1.0, half_axle, -rho)
+    rows_long = _longitudinal_rows(half_axle, rho, (0.0,))
+    point_rows = _longitudinal_rows(half_axle, rho, model.point_offsets_m)
     row_lat = np.zeros((1, 5))
     row_lat[0, U] = 1.0
     free = np.eye(5) if model.side_slip else np.eye(5)[:, :U]  # u = 0 without side-slip
     if model.creep_N_s_per_m is None:  # rigid: nu in the null space of the longitudinal rows
         free = free @ null_space(rows_long @ free)
-    friction_rows = [] if model.creep_N_s_per_m is None else [rows_long]
-    if model.side_slip:  # one lateral row per wheel, both J nu = u
-        friction_rows += [row_lat, row_lat]
+    friction_rows = [] if model.creep_N_s_per_m is None else [point_rows]
+    if model.side_slip:  # one lateral row per point, each J nu = u
+        friction_rows += [row_lat] * len(point_rows)
+    friction_rows += _rotational_rows(model)
     rows = np.vstack(friction_rows) if friction_rows else np.zeros((0, 5))
     c = model.creep_N_s_per_m or 0.0
     m_c = model.contact_mass_kg
     mass = _mass_matrix(p, model.cm_offset_m)
     gram = rows.T @ rows
-    reduced_mass = free.T @ (mass + m_c * gram) @ free
     select_w = np.zeros((2, 5))
     select_w[0, W1] = select_w[1, W2] = 1.0
     k, b = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad
-    damping = b * select_w.T @ select_w + c * gram
-    products = _product_columns(p, model, rows_long, row_lat)
+    products = _product_columns(p, model, point_rows, row_lat)
+    if model.noslip:  # one point per wheel: the noslip law is a sphere wheel's
+        response, feedback, cross = _hard_rows(model, mass, np.vstack([rows_long, row_lat]))
+        feedback = feedback - response @ (b * select_w.T @ select_w)
+        cross = cross + response @ products[:, :2]
+    else:  # each row's force -c J nu - m_c (J nu' + kappa), in the reduced mass and damping
+        response = np.linalg.inv(free.T @ (mass + m_c * gram) @ free) @ free.T
+        feedback = -response @ (b * select_w.T @ select_w + c * gram) @ free
+        cross = response @ products[:, :2]
     n = free.shape[1]
-    inverse = np.linalg.inv(reduced_mass)
     a = np.zeros((2 + n, 2 + n))
     bmat = np.zeros((2 + n, 10))
     a[:2, :2] = -p.resistance_ohm / p.inductance_H * np.eye(2)
     a[:2, 2:] = -k / p.inductance_H * select_w @ free
     bmat[:2, :2] = np.eye(2) / p.inductance_H
-    a[2:, :2] = inverse @ free.T @ (k * select_w.T)
-    a[2:, 2:] = -inverse @ free.T @ damping @ free
-    bmat[2:, 2:4] = inverse @ free.T @ products[:, :2]
-    bmat[2:, 4:6] = inverse @ free.T @ rows_long.T  # remainder forces on each row
-    bmat[2:, 6:8] = inverse @ free.T @ select_w.T  # remainder torques on each wheel
-    bmat[2:, 8] = inverse @ free.T @ products[:, 2]
-    bmat[2:, 9] = inverse @ free.T @ row_lat[0]  # remainder force on the lateral rows
+    a[2:, :2] = response @ (k * select_w.T)
+    a[2:, 2:] = feedback
+    bmat[2:, 2:4] = cross
+    bmat[2:, 4:6] = response @ rows_long.T  # remainder forces on each row
+    bmat[2:, 6:8] = response @ select_w.T  # remainder torques on each wheel
+    bmat[2:, 8] = response @ products[:, 2]
+    bmat[2:, 9] = response @ row_lat[0]  # remainder force on the lateral rows
     return a, bmat, free, rows_long
+
+
+def _longitudinal_rows(half_axle: float, rho: float, offsets: tuple[float, ...]) -> Array:
+    """Each contact point's longitudinal row, v - s_j (l + offset) omega - rho w_j (wheel 1's
+    points first, s_1 = +1 left, s_2 = -1 right), shape (2 len(offsets), 5)."""
+    rows = np.zeros((2 * len(offsets), 5))
+    for k, (sign, wheel, offset) in enumerate((s, w, o) for s, w in ((1.0, W1), (-1.0, W2))
+                                                 for o in offsets):  # fmt: skip
+        rows[k, [V, OMEGA, wheel]] = (1.0, -sign * (half_axle + offset), -rho)
+    return rows
+
+
+def _rotational_rows(model: ContactModel) -> list[Array]:
+    """Each wheel's torsional row l_s omega and rolling row l_r w_j, where the model has them
+    (they carry no J-dot term: kappa = 0)."""
+    rows = []
+    if model.spin_lever_m > 0.0:
+        spin = np.zeros((2, 5))
+        spin[:, OMEGA] = model.spin_lever_m
+        rows.append(spin)
+    if model.roll_lever_m > 0.0:
+        roll = np.zeros((2, 5))
+        roll[0, W1] = roll[1, W2] = model.roll_lever_m
+        rows.append(roll)
+    return rows
+
+
+def _hard_rows(model: ContactModel, mass: Array, rows: Array) -> tuple[Array, Array, Array]:
+    """The noslip law's motion (``ContactModel.noslip``): the friction ``rows`` (both wheels'
+    longitudinal, their one lateral) hard, J nu' + kappa = -B J nu, so that
+    M nu' = Q + J^T lam gives nu' = P M^-1 Q - M^-1 J^T W (B J nu + kappa),
+    W = (J M^-1 J^T)^-1, P = I - M^-1 J^T W J. Returns (P M^-1: nu' per generalised force,
+    -B M^-1 J^T W J: per nu, -M^-1 J^T W K: per (u omega, v omega), kappa = K (u omega,
+    v omega) = (-u omega, -u omega, v omega))."""
+    inverse = np.linalg.inv(mass)
+    pull = inverse @ rows.T @ np.linalg.inv(rows @ inverse @ rows.T)
+    response = (np.eye(mass.shape[0]) - pull @ rows) @ inverse
+    products = np.array([[-1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])
+    return response, -model.noslip_damping_1_s * pull @ rows, -pull @ products
 
 
 def _mass_matrix(p: RobotParameters, offset_m: float) -> Array:
@@ -238,7 +314,8 @@ def _product_columns(p: RobotParameters, model: ContactModel, rows_long: Array,
 
     The chassis' rotating frame gives m omega (u + d omega) along v, -m v omega along u and
     -m d v omega about the axle (the centre of mass' centripetal force, d ahead of it); the
-    contact inertia's J qacc terms (``ddxval.reference.robot``) add -m_c sum J^T kappa.
+    contact inertia's J qacc terms (``ddxval.reference.robot``) add -m_c sum J^T kappa over
+    the contact points' rows (``rows_long``, one lateral row each).
     """
     m, d, m_c = p.mass_kg, model.cm_offset_m, model.contact_mass_kg
     columns = np.zeros((5, 3))
@@ -248,7 +325,7 @@ def _product_columns(p: RobotParameters, model: ContactModel, rows_long: Array,
     columns[V, 2] = m * d
     if model.side_slip:
         columns[:, 0] += m_c * rows_long.sum(axis=0)
-        columns[:, 1] -= 2.0 * m_c * row_lat[0]
+        columns[:, 1] -= len(rows_long) * m_c * row_lat[0]
     return columns
 
 

@@ -14,29 +14,48 @@ Layout of ``out_dir``:
   (every number of the run, with the rest, is in the bundle's ``results.json``);
 - ``figures/``: ``scenario_<name>.png`` per scenario (its budget's waterfall included),
   ``paper_fig4.png`` ... for the scenarios that declare ``paper_figures``, and the screenshot.
+
+With a result cache, a figure drawn before from the same results is copied from it instead of
+drawn again (``figure_key``: the content hashes of the results it shows, the scenarios' names
+and descriptions, the simulators' styles, the source that draws it, matplotlib's version and
+the fonts); the report says which scenarios' results came from the cache, and from which run.
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import io
+import json
 import math
 import multiprocessing
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from importlib import metadata
 from pathlib import Path
 from typing import TypeVar
 
 from ddxval.compare.analysis.budget import PREDICTION_FLOOR_M, PREDICTION_TOLERANCE
-from ddxval.compare.outputs import plots
 from ddxval.compare.outputs.commands import commands_text, robot_text
-from ddxval.compare.outputs.findings import STANDS_APART_RATIO, triangles
+from ddxval.compare.outputs.findings import (
+    STANDS_APART_RATIO,
+    estimate_triangle,
+    own_budget,
+    triangles,
+)
 from ddxval.compare.outputs.formatting import format_length
-from ddxval.compare.outputs.styles import style
-from ddxval.compare.outputs.tables import budget_table, explanation_tables, markdown_table
+from ddxval.compare.outputs.styles import curves, style
+from ddxval.compare.outputs.tables import (
+    budget_table,
+    explanation_tables,
+    markdown_table,
+    own_budgets_table,
+)
+from ddxval.compare.pipeline.cache import FIGURE, ResultCache
 from ddxval.compare.pipeline.checks import KINDS, coverage_line
+from ddxval.compare.pipeline.content_hash import source_digest
 from ddxval.compare.pipeline.metrics import METRICS
 from ddxval.compare.pipeline.results import (
     BUNDLE_ID,
@@ -50,6 +69,7 @@ from ddxval.compare.pipeline.results import (
 )
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M, MAX_UNCERTAINTY_M
 from ddxval.files import atomic_directory, write_bytes_atomically
+from ddxval.interrupts import sigint_held
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
 from ddxval.simulator import Failure
@@ -59,8 +79,9 @@ HEADLINE_METRICS = ("position_error_final_m", "drift_per_path_length", "frechet_
 CSV_COLUMNS = ("scenario", "simulator", "metric", "value", "reference_uncertainty",
                "simulator_uncertainty", "unit", "verdict")  # fmt: skip
 FIGURES = "figures"
-Drawing = tuple[Callable[..., Path], tuple[object, ...]]
-"""A figure to draw: a ``plots`` function and its arguments (the path last)."""
+Drawing = tuple[str, tuple[object, ...]]
+"""A figure to draw: the name of a ``plots`` function and its arguments (the path last);
+``plots`` (and matplotlib, a second to load) is loaded only where a figure is drawn."""
 Aside = TypeVar("Aside")
 """The value of the work ``draw_all`` runs beside the drawing."""
 
@@ -68,7 +89,8 @@ SHOWN_OPTIONS: dict[str, tuple[str, ...]] = {
     "reference": ("contact_law", "method", "rtol"),
     "mujoco": ("variant", "integrator", "timestep_s"),
 }
-"""The options that tell runs apart, per simulator, in the scenario table (all for others)."""
+"""The options that tell runs apart, per simulator, in the scenario table (all for others), and
+beside them every other option set away from its default (the twin's cone, say)."""
 
 
 def _number(value: float) -> str:
@@ -95,6 +117,22 @@ def _status(result: SuiteResult, item: ScenarioResult) -> str:
     return f"FAIL ({len(failed)})" if failed or item.failures else "pass"
 
 
+def _computed_section(result: SuiteResult) -> list[str]:
+    """Which scenarios this run computed, and which it read back from the result cache."""
+    reused = result.reused
+    total = len(result.scenarios)
+    if not reused:
+        return [f"Computed by this run: all {total} scenarios.", ""]
+    lines = [f"Computed by this run: {total - len(reused)} of {total} scenarios. Read back from "
+             f"the result cache ({len(reused)}), as earlier runs computed them with the same "
+             "content hash (scenario, options, simulators, package versions and source):",
+             ""]  # fmt: skip
+    for item in reused:
+        lines.append(f"- [`{item.scenario.name}`](#{_anchor(item.scenario.name)}): computed by "
+                     f"{item.reused.computed_by} at {item.reused.computed_at}")  # type: ignore[union-attr]  # fmt: skip
+    return [*lines, ""]
+
+
 def _run_section(result: SuiteResult) -> list[str]:
     if not result.info:
         return []
@@ -108,6 +146,9 @@ def _options_summary(scenario: Scenario, name: str) -> str:
         return f"{name}: defaults"
     fields = [f.name for f in dataclasses.fields(options)]  # type: ignore[arg-type]
     keys = [key for key in SHOWN_OPTIONS.get(name, tuple(fields)) if key in fields]
+    default = type(options)()
+    keys += [key for key in fields
+             if key not in keys and getattr(options, key) != getattr(default, key)]  # fmt: skip
     return f"{name}: " + ", ".join(f"{key} {getattr(options, key)}" for key in keys)
 
 
@@ -199,14 +240,18 @@ def _between_section(result: SuiteResult) -> list[str]:
             from_reference = [format_length(item.comparisons[n].metrics.get(
                 "position_error_final_m", math.nan)) if n in item.comparisons else "failed"
                 for n in (pair.first, pair.second)]  # fmt: skip
+            exact = estimate_triangle(item, pair) if triangle else None
+            exact_odd = "-" if exact is None else exact.stands_apart(item.reference) or "none"
             rows.append([f"[`{item.scenario.name}`](#{_anchor(item.scenario.name)})",
                          f"{pair.first} - {pair.second}", *_pair_cells(item, pair),
-                         *from_reference, odd or ("none" if triangle else "-")])  # fmt: skip
+                         *from_reference, odd or ("none" if triangle else "-"),
+                         exact_odd, *_own_cells(item, pair)])  # fmt: skip
     if not rows:
         return []
     header = ["scenario", "pair", *(f"`{key}`" for key in BETWEEN_METRICS),
               "first from the reference (final)", "second from the reference (final)",
-              "stands apart"]  # fmt: skip
+              "stands apart", "stands apart, solved exactly", "first's own budget",
+              "second's own budget"]  # fmt: skip
     return [
         "## Between simulators",
         "",
@@ -214,10 +259,27 @@ def _between_section(result: SuiteResult) -> list[str]:
         "same metrics (on the first one's samples; verdicts against the larger of their two "
         "numerical uncertainties), beside each one's final distance from the reference. One of "
         f"three stands apart when the other two end closer to each other than 1/"
-        f"{STANDS_APART_RATIO:g} of its distance from either.",
+        f"{STANDS_APART_RATIO:g} of its distance from either: on their runs, and solved "
+        "exactly (on their converged estimates, each one's numerical error removed). Each "
+        "one's own budget (the suite's for the MuJoCo twin, `Simulator.explain` for a plugin): "
+        "its divergence, its largest step and whether it closes.",
         "",
         *markdown_table(header, rows),
     ]
+
+
+def _own_cells(item: ScenarioResult, pair: PairComparison) -> list[str]:
+    cells = []
+    for name in (pair.first, pair.second):
+        budget = own_budget(item, name)
+        if budget is None:
+            cells.append("-")
+            continue
+        step, size = budget.largest
+        state = "closed" if budget.closed else "**open**"
+        cells.append(f"{format_length(budget.divergence_m)}: {step} {format_length(size)}, "
+                     f"{state}")  # fmt: skip
+    return cells
 
 
 def _checks_section(result: SuiteResult) -> list[str]:
@@ -330,6 +392,8 @@ def _scenario_section(result: SuiteResult, item: ScenarioResult, figure: str) ->
     s = item.scenario
     lines = [f"### Scenario `{s.name}`", "", s.description or "(no description)", "",
              f"![{s.name}: every simulator, errors and budget]({figure})", ""]  # fmt: skip
+    if item.reused is not None:
+        lines += [f"Results {item.reused} (not simulated by this run).", ""]
     if item.failures:
         lines += ["Simulations that failed:", "", *(f"- {f}" for f in item.failures), ""]
     failed = [c for c in _checks_of(result, s.name) if not c.passed]
@@ -340,6 +404,8 @@ def _scenario_section(result: SuiteResult, item: ScenarioResult, figure: str) ->
     for simulator in item.comparisons:
         lines += _metrics_table(item, simulator)
     lines += budget_table(item) + explanation_tables(item)
+    budgets = [b for name in result.simulators if (b := own_budget(item, name)) is not None]
+    lines += own_budgets_table(budgets)
     return lines
 
 
@@ -369,18 +435,84 @@ def _paper_figures(
             for number in item.scenario.paper_figures:
                 by_figure.setdefault(number, []).append(item)
     drawn = []
-    for number, draw in ((4, plots.plot_paper_fig4), (5, plots.plot_paper_fig5)):
+    for number, draw in ((4, "plot_paper_fig4"), (5, "plot_paper_fig5")):
         for item in by_figure.get(number, [])[:1]:
             path = f"{FIGURES}/paper_fig{number}.png"
             drawings.append((draw, (item, directory / path)))
             drawn.append((path, f"Fig. {number}, scenario `{item.scenario.name}`."))
     if by_figure.get(6):
         path = f"{FIGURES}/paper_fig6.png"
-        drawings.append((plots.plot_paper_fig6, (by_figure[6], directory / path)))
+        drawings.append(("plot_paper_fig6", (by_figure[6], directory / path)))
         names = ", ".join(f"`{i.scenario.name}`" for i in by_figure[6])
         caption = f"Fig. 6 (friction coefficients), scenarios {names}: colour is mu, line style "
         drawn.append((path, caption + "the simulator."))
     return drawn
+
+
+def figure_key(drawing: Drawing) -> str:
+    """The content hash of what a figure draws: its function, the content hashes of the
+    results it shows (a scenario's, or every scenario of a paper figure), their names and
+    descriptions, the simulators' styles, the source that draws it (``content_hash``'s
+    presentation digest), matplotlib's version and, where a name or description is not
+    ASCII, the fonts that may draw it (``ddxval.fonts``: DejaVu Sans draws the rest); "" if a
+    result shown has no content hash (then it is drawn each time)."""
+    name, arguments = drawing
+    shown = arguments[0]
+    items: list[ScenarioResult] = list(shown) if isinstance(shown, list | tuple) else [shown]  # type: ignore[arg-type]
+    if not all(item.content_hash for item in items):
+        return ""
+    texts = [[i.content_hash, i.scenario.name, i.scenario.description] for i in items]
+    names = sorted({robot for item in items for robot, _ in curves(item)})
+    document: dict[str, object] = {
+        "figure": name,
+        "results": texts,
+        "styles": {robot: dataclasses.astuple(style(robot)) for robot in names},
+        "source": source_digest(presentation=True),
+        "matplotlib": metadata.version("matplotlib"),
+    }
+    if not all(text.isascii() for entry in texts for text in entry):
+        from ddxval import fonts
+
+        document["fonts"] = fonts.families()
+    text = json.dumps(document, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _from_cache(drawings: Sequence[Drawing], cache: ResultCache | None) -> list[Drawing]:
+    """Write each figure the cache holds (its PNG copied); the drawings still to draw."""
+    if cache is None:
+        return list(drawings)
+    missing = []
+    for drawing in drawings:
+        key = figure_key(drawing)
+        data = cache.read(FIGURE, key) if key else None
+        if data is None:
+            missing.append(drawing)
+        else:
+            write_bytes_atomically(drawing[1][-1], data)  # type: ignore[arg-type]
+    return missing
+
+
+def _into_cache(drawings: Sequence[Drawing], cache: ResultCache | None) -> None:
+    """Keep each figure drawn in the cache (those whose results have a content hash)."""
+    for drawing in drawings if cache is not None else ():
+        key = figure_key(drawing)
+        if key:
+            cache.write(FIGURE, key, Path(drawing[1][-1]).read_bytes())  # type: ignore[union-attr, arg-type]
+
+
+def _figures(
+    drawings: Sequence[Drawing],
+    workers: int | None,
+    screenshot: Path | Callable[[], Path | None] | None,
+    cache: ResultCache | None,
+) -> Path | None:
+    """Every figure, copied from the cache or drawn (and kept in it), a callable ``screenshot``
+    made meanwhile (``draw_all``); returns what it made."""
+    missing = _from_cache(drawings, cache)
+    made = draw_all(missing, workers, aside=screenshot if callable(screenshot) else None)
+    _into_cache(missing, cache)
+    return made
 
 
 _FORKED_DRAWINGS: list[Drawing] = []
@@ -388,9 +520,15 @@ _FORKED_DRAWINGS: list[Drawing] = []
 sent only indices into it (the figures' data is never pickled)."""
 
 
+def _draw(drawing: Drawing) -> None:
+    from ddxval.compare.outputs import plots
+
+    name, arguments = drawing
+    getattr(plots, name)(*arguments)
+
+
 def _draw_forked(index: int) -> None:
-    draw, arguments = _FORKED_DRAWINGS[index]
-    draw(*arguments)
+    _draw(_FORKED_DRAWINGS[index])
 
 
 def draw_all(
@@ -413,21 +551,23 @@ def draw_all(
     workers = min(len(drawings), workers or os.cpu_count() or 1)
     if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
         value = aside() if aside is not None else None
-        for draw, arguments in drawings:
-            draw(*arguments)
+        for drawing in drawings:
+            _draw(drawing)
         return value
     _FORKED_DRAWINGS[:] = drawings  # before the pool forks its workers, at the first submit
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
     try:
-        context = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(workers, mp_context=context) as pool:
-            # Python forks every worker of a fork-context pool at the first submit.
+        # Python forks every worker of a fork-context pool at the first submit: with SIGINT
+        # held, the workers never see a Ctrl-C (ddxval.interrupts), which this process answers.
+        with sigint_held():
             drawn = [pool.submit(_draw_forked, i) for i in range(len(drawings))]
-            with ThreadPoolExecutor(1) as thread:
-                beside = thread.submit(aside) if aside is not None else None
-                for done in drawn:
-                    done.result()
-                return beside.result() if beside is not None else None
+        with ThreadPoolExecutor(1) as thread:
+            beside = thread.submit(aside) if aside is not None else None
+            for done in drawn:
+                done.result()
+            return beside.result() if beside is not None else None
     finally:
+        pool.shutdown(cancel_futures=True)  # after an error or Ctrl-C: no drawing started anew
         _FORKED_DRAWINGS.clear()
 
 
@@ -457,6 +597,7 @@ def _markdown(
         "",
         f"Checked: {coverage_line(result)}.",
         "",
+        *_computed_section(result),
     ]
     lines += _run_section(result)
     lines += _parameters_section(result)
@@ -491,6 +632,7 @@ def write_report(
     screenshot: Path | Callable[[], Path | None] | None = None,
     bundle: Path | None = None,
     workers: int | None = None,
+    cache: ResultCache | None = None,
 ) -> Path:
     """Write the report into ``out_dir`` (replacing any earlier one) and return its report.md.
 
@@ -503,6 +645,8 @@ def write_report(
             (``draw_all``'s ``aside``: the viewer renders in a process of its own).
         bundle: the results bundle the run was written to, linked from the report.
         workers: processes drawing the figures (``draw_all``; default: one per core).
+        cache: the result cache: figures it holds are copied, not drawn, and those drawn are
+            kept in it (module docstring).
     """
     if not result.scenarios:
         raise ValueError("write_report needs at least one scenario")
@@ -520,9 +664,9 @@ def write_report(
         drawings: list[Drawing] = []
         for item in result.scenarios:
             figures[item.scenario.name] = f"{FIGURES}/scenario_{item.scenario.name}.png"
-            drawings.append((plots.plot_scenario, (item, built / figures[item.scenario.name])))
+            drawings.append(("plot_scenario", (item, built / figures[item.scenario.name])))
         paper = _paper_figures(result, built, drawings)
-        made = draw_all(drawings, workers, aside=screenshot if callable(screenshot) else None)
+        made = _figures(drawings, workers, screenshot, cache)
         if made is not None:
             shot = (made.suffix, made.read_bytes())
         shot_link = None
@@ -533,13 +677,7 @@ def write_report(
         if bundle is not None:
             link = os.path.relpath(Path(bundle).resolve() / "results.json", out_dir.resolve())
         write_bytes_atomically(built / "results.csv", _csv(result))
-        markdown = _markdown(
-            result,
-            findings=findings,
-            screenshot=shot_link,
-            paper=paper,
-            figures=figures,
-            bundle_link=link,
-        )
+        markdown = _markdown(result, findings=findings, screenshot=shot_link, paper=paper,
+                             figures=figures, bundle_link=link)  # fmt: skip
         write_bytes_atomically(built / "report.md", markdown.encode())
     return out_dir / "report.md"
