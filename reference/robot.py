@@ -76,6 +76,7 @@ from bgmodel.graph import BondGraph, signal_symbol
 from bgmodel.simulate import Model, compile_model
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
+from ddxval.reference.actuators import DRIVE_PARAMETERS, PAPER_DRIVE, Drive, drive_part
 from ddxval.reference.cone_field import (
     ZONES,
     NormalRow,
@@ -286,6 +287,11 @@ class GraphStructure:
             projection onto the cone ("cone"), its bottom zone alone ("bottom": every row a
             damper, inside the cone) or its top zone ("top": no force, the wheels off the
             floor, the flight mode of ``reference.cone``: free fall, free wheels).
+        drive: the wheels' drive part (``reference.actuators``): the paper's DC motor, or a
+            user's robot's actuator behind its gear.
+        wheel_load: the paper's and coulomb laws' wheel load is the parameter N_w
+            (``ReferenceOptions.wheel_load_N``: a robot whose casters carry part of its
+            weight), not m g / 2.
         contact_points: how many contact points each wheel of the soft law has
             (``ReferenceOptions.contact_offsets_m``; their offsets are the graph's parameters
             ``dy_a``, ``dy_b``, ...: ``_point_wheel``), 1 the point contact. Not with the cone
@@ -309,6 +315,8 @@ class GraphStructure:
     roll_heave: bool = False
     cone_field: bool = False
     zone: Zone = "cone"
+    drive: Drive = PAPER_DRIVE
+    wheel_load: bool = False
     contact_points: int = 1
     torsional_rows: bool = False
     rolling_rows: bool = False
@@ -333,6 +341,8 @@ class GraphStructure:
             raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
         if self.zone != "cone" and not self.normal_dynamics:
             raise ValueError("a zone alone needs the cone field with the normal dynamics")
+        if self.cone_field and self.drive != PAPER_DRIVE:
+            raise ValueError("the cone field's graph drives the paper's DC motors")
         if self.contact_points > 1 and (self.contact_law != "soft" or self.cone_field):
             raise ValueError("several contact points per wheel need the soft law without the "
                              "cone field (its IR-fields are one point each)")  # fmt: skip
@@ -358,12 +368,14 @@ class GraphStructure:
         return tuple(e for e in self.soft_effects if e not in CONE_EFFECTS)
 
     @classmethod
-    def of(cls, options: ReferenceOptions) -> GraphStructure:
-        """The structure a scenario's reference options select, in one canonical form (the
-        soft law's switches only for the soft law), so that equal graphs share one model."""
+    def of(cls, options: ReferenceOptions, drive: Drive = PAPER_DRIVE) -> GraphStructure:
+        """The structure a scenario's reference options (and its robot's ``drive``) select, in
+        one canonical form (the soft law's switches only for the soft law), so that equal
+        graphs share one model."""
         offset = options.cm_ahead_of_axle_m != 0.0
         if options.contact_law != "soft":
-            return cls(options.contact_law, (), cm_offset=offset)
+            load = options.wheel_support is not None and options.contact_law != "rigid"
+            return cls(options.contact_law, (), cm_offset=offset, drive=drive, wheel_load=load)
         return cls(
             "soft",
             tuple(e for e in options.soft_effects if e not in CONE_EFFECTS),
@@ -375,6 +387,7 @@ class GraphStructure:
             pitch_transfer=options.pitch_arm_m > 0.0,
             roll_lateral_force=options.roll_lateral_force,
             roll_heave=options.roll_heave_1_N != 0.0,
+            drive=drive,
             contact_points=options.points_per_wheel,
             torsional_rows=options.torsional_friction_m > 0.0,
             rolling_rows=options.rolling_friction_m > 0.0,
@@ -416,11 +429,11 @@ def build_robot_graph(
     creep_coefficients: tuple[Expr, Expr] | tuple[()] = ()
     if contact_law == "soft":
         levers, creep_coefficients = _soft_levers(g, lever, structure)
-    motor_bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
+    load = g.param("N_w", 1.0) if structure.wheel_load else None
     points = structure.contact_points  # their offsets' parameters (none for one point)
     offsets = [g.param(f"dy_{letter}", 0.0) for letter in POINT_LETTERS[:points] if points > 1]
     for side, part in SIDES.items():
-        g.include(motor_and_wheel(p), part, bind=motor_bind | {"r": levers[side].lever})
+        _include_drive(g, structure.drive, part, shared, levers[side].lever, p)
         if points > 1:
             _point_wheel(g, side, part, shared["l"], offsets, (creep, contact_mass, effects))
             continue
@@ -431,7 +444,8 @@ def build_robot_graph(
             _soft_wheel(g, side, levers[side], (creep, contact_mass, shared["l"]),
                         creep_coefficients, structure)  # fmt: skip
         elif contact_law not in ("rigid", "soft"):
-            max_force = shared["mu"] * shared["g"] * shared["m"] / 2  # mu N, N = m g / 2
+            max_force = (shared["mu"] * shared["g"] * shared["m"] / 2 if load is None
+                         else shared["mu"] * load)  # mu N: N = m g / 2, or the wheel's load
             g.add(_slip_resistor(f"S{side}", contact_law, max_force, vs))
             g.bond(f"0_F{side}", f"S{side}", name=f"slip{side}")
         g.detect_effort(f"F{side}", f"0_F{side}")
@@ -440,6 +454,23 @@ def build_robot_graph(
     if structure.noslip:  # both wheels' hard rows, and the lateral row they share
         hard_friction_rows(g, tuple(SIDES), g.param("b_f", 1.0))  # their damping B, 1/s
     return g
+
+
+def _include_drive(g: BondGraph, drive: Drive, part: str, shared: dict[str, Sym], lever: Expr,
+                   p: RobotParameters) -> None:  # fmt: skip
+    """One wheel's drive part (the paper's motor-and-wheel, or ``reference.actuators``'), its
+    parameters bound to the robot's shared ones (the drive's own shared by both wheels)."""
+    if drive == PAPER_DRIVE:
+        bind = {name: shared[name] for name in ("L", "R", "k", "J", "B")}
+        g.include(motor_and_wheel(p), part, bind=bind | {"r": lever})
+        return
+    own = drive_part(drive)
+    names = [name for name in ("L", "R", "k", "J", "B") if name in own.parameters]
+    for name in DRIVE_PARAMETERS[drive.kind]:
+        if name not in g.parameters:
+            shared[name] = g.param(name, 1.0)
+    bind = {name: shared[name] for name in (*names, *DRIVE_PARAMETERS[drive.kind])}
+    g.include(own, part, bind=bind | {"r": lever})
 
 
 NORMAL_PARAMETERS = ("impratio", "A_n", "b_n", "k_n", "d_min", "d_max", "d_width", "d_mid",
@@ -862,6 +893,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
     """Graph parameter values from the shared parameter record and the reference's options."""
     values = {name: getattr(parameters, field) for name, field in PARAMETER_FIELDS.items()}
     values["v_s"] = options.slip_scale_m_s
+    if options.wheel_support is not None and options.contact_law in ("paper", "coulomb"):
+        values["N_w"] = options.wheel_load_N
     if options.cm_ahead_of_axle_m != 0.0:
         values["d"] = options.cm_ahead_of_axle_m
     if options.contact_law == "soft":

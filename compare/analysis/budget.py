@@ -111,6 +111,12 @@ from ddxval.compare.analysis.matching import (
     with_matched_soft_law,
 )
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
+from ddxval.compare.analysis.robot_budget import (
+    cone_law_applies,
+    cone_unexplained,
+    explained_wheel_shape,
+    robot_unexplained,
+)
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.mjcf.simulate import mujoco_options
@@ -389,16 +395,20 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     """The twin's settings of ``scenario`` that no budget step models yet, each as
     ``mujoco.<option> = <value>``: the budget leaves their effect in its residual."""
     options = mujoco_options(scenario)
+    robot = scenario.robot is not None  # a user's robot: the settings' steps are the paper's
     noslip_law = (options.variant == "planar" and options.cone == "elliptic"
                   and options.condim == 3 and options.wheel_geometry == "sphere")  # fmt: skip
     unmodelled = {
-        "cone": options.cone != "elliptic" and options.variant != "planar",
-        "wheel_geometry": options.wheel_geometry != "sphere" and not _shape_explained(options),
-        "condim": options.condim != 3 and not rotational_rows_modelled(scenario),
-        "noslip_iterations": options.noslip_iterations != 0 and not noslip_law,
+        "cone": options.cone != "elliptic" and (options.variant != "planar" or robot),
+        "wheel_geometry": options.wheel_geometry != "sphere" and not (
+            explained_wheel_shape(scenario) if robot else _shape_explained(options)),
+        "condim": options.condim != 3 and (robot or not rotational_rows_modelled(scenario)),
+        "noslip_iterations": options.noslip_iterations != 0 and (robot or not noslip_law),
     }
-    return tuple(f"mujoco.{name} = {getattr(options, name)!r}{_why_unmodelled(options, name)}"
-                 for name, unmodelled_here in unmodelled.items() if unmodelled_here)  # fmt: skip
+    return tuple(f"mujoco.{name} = {getattr(options, name)!r}"
+                 f"{'' if robot else _why_unmodelled(options, name)}"
+                 for name, unmodelled_here in unmodelled.items()
+                 if unmodelled_here) + robot_unexplained(scenario)  # fmt: skip
 
 
 def _shape_explained(options: MujocoOptions) -> bool:
@@ -477,7 +487,8 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     for effect in SOFT_EFFECTS:
         if effect == CONE_EFFECTS[0] and options.noslip and not hard:  # back to soft rows
             stages.append(("noslip", with_matched_soft_law(tight, _graph_effects(effects))))
-        if effect in CONE_EFFECTS and (support is not None or hard):
+        if effect in CONE_EFFECTS and (support is not None or hard
+                                       or not cone_law_applies(options)):  # fmt: skip
             break  # the cone law models the planar chassis' soft rows
         if effect not in effects:
             effects = tuple(e for e in SOFT_EFFECTS if e in effects or e == effect)
@@ -910,7 +921,8 @@ def compute_budget(
         residual_max_m=float(np.max(residual_path)),
         uncertainty_m=uncertainty,
         aligned=replace(aligned, simulator="reference_aligned"),
-        unexplained=unexplained_settings(scenario) + noslip_outside_cone(scenario, aligned),
+        unexplained=(unexplained_settings(scenario) + noslip_outside_cone(scenario, aligned)
+                     + _cone_left_out(scenario, aligned)),
     )
 
 
@@ -927,3 +939,14 @@ def noslip_outside_cone(scenario: Scenario, aligned: Trajectory) -> tuple[str, .
     iterations = mujoco_options(scenario).noslip_iterations
     return (f"mujoco.noslip_iterations = {iterations} with the friction at {share:.0%} of "
             "MuJoCo's cone (the noslip law holds inside it)",)  # fmt: skip
+
+
+def _cone_left_out(scenario: Scenario, aligned: Trajectory) -> tuple[str, ...]:
+    """The friction cone, where the budget left its steps out on a robot whose run needed them
+    (``robot_budget.cone_unexplained``)."""
+    options = reference_options(scenario)
+    share = friction_share_of_cone(aligned, scenario.parameters.friction_coefficient)
+    if not share > CONE_MARGIN:
+        return ()
+    reason = cone_unexplained(scenario, options, share)
+    return (reason,) if reason else ()

@@ -100,51 +100,41 @@ import dataclasses
 import functools
 import hashlib
 import json
-import math
 import types
 import typing
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Literal, TypeVar
 
 from ddxval.compare.analysis.budget import unexplained_settings
 from ddxval.compare.analysis.matching import with_twin_soft_default
+from ddxval.compare.analysis.user_robot import reference_options as robot_reference_options
+from ddxval.compare.analysis.user_robot import twin_options
+from ddxval.compare.inputs.commands import as_voltage_table, command_key, command_table
 from ddxval.compare.inputs.reading import read_toml
-from ddxval.compare.simulators import HOW_TO_LOAD, REFERENCE, registered
+from ddxval.compare.inputs.robot_key import robot_entry, scenario_robot
+from ddxval.compare.inputs.toml_kinds import (
+    BOOLEAN,
+    INTEGER,
+    NUMBER,
+    NUMBERS,
+    STRING,
+    STRINGS,
+    TABLE,
+    Kind,
+    check_keys,
+)
+from ddxval.compare.simulators import HOW_TO_LOAD, REFERENCE, TWIN, registered
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.scenario import Scenario
+from ddxval.scenario_robot import ScenarioRobot
 from ddxval.voltage import Constant, PiecewiseLinear, Ramp, Sine, Step, VoltageProfile
 
 BUILTIN_DIR = Path(__file__).with_name("scenarios")
 """The built-in suite: every ``*.toml`` here, read in file-name order."""
 
 T = TypeVar("T")
-Kind = tuple[str, Callable[[object], bool]]
-"""A TOML value kind: its description for error messages and a test."""
-
-
-def _is_number(value: object) -> bool:
-    """A finite int or float (TOML's nan and inf are refused where the user wrote them)."""
-    return (
-        isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    )
-
-
-NUMBER: Kind = ("a finite number", _is_number)
-INTEGER: Kind = ("an integer", lambda v: isinstance(v, int) and not isinstance(v, bool))
-STRING: Kind = ("a string", lambda v: isinstance(v, str))
-BOOLEAN: Kind = ("true or false", lambda v: isinstance(v, bool))
-TABLE: Kind = ("a table", lambda v: isinstance(v, dict))
-NUMBERS: Kind = (
-    "an array of finite numbers",
-    lambda v: isinstance(v, list) and all(_is_number(x) for x in v),
-)
-STRINGS: Kind = (
-    "an array of strings",
-    lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v),
-)
-
 SCENARIO_KEYS: dict[str, Kind] = {
     "name": STRING,
     "description": STRING,
@@ -153,6 +143,10 @@ SCENARIO_KEYS: dict[str, Kind] = {
     "mu": NUMBER,
     "left_voltage": TABLE,
     "right_voltage": TABLE,
+    "left_command": TABLE,
+    "right_command": TABLE,
+    "robot": ("a file name, or a stored robot's table",
+              lambda v: isinstance(v, str) or isinstance(v, dict)),
     "parameters": TABLE,
     "budget": STRING,
     "group": STRING,
@@ -165,7 +159,8 @@ SCENARIO_KEYS: dict[str, Kind] = {
     ),
 }
 """Top-level keys of a scenario table besides the simulators' option tables."""
-REQUIRED_SCENARIO_KEYS: tuple[str, ...] = ("name", "duration_s", "left_voltage", "right_voltage")
+REQUIRED_SCENARIO_KEYS: tuple[str, ...] = ("name", "duration_s")
+"""Besides one of ``left_voltage`` and ``left_command``, and of the right ones (``_command``)."""
 
 PARAMETER_KEYS: dict[str, Kind] = {
     f.name: NUMBER for f in dataclasses.fields(RobotParameters) if f.name != "friction_coefficient"
@@ -185,27 +180,6 @@ VOLTAGE_KINDS: dict[str, Kind] = {"times_s": NUMBERS, "voltages_V": NUMBERS}
 """Kinds of voltage keys that are not a single number."""
 
 
-def check_keys(
-    where: str,
-    section: str,
-    table: Mapping[str, object],
-    kinds: Mapping[str, Kind],
-    required: tuple[str, ...] = (),
-) -> None:
-    """Unknown keys, missing required keys and values of the wrong kind raise ParameterError."""
-    prefix = f"{section}." if section else ""
-    allowed = ", ".join(kinds)
-    for key, value in table.items():
-        if key not in kinds:
-            raise ParameterError(f"{prefix}{key}", value, f"a known key: {allowed}", where)
-        description, is_kind = kinds[key]
-        if not is_kind(value):
-            raise ParameterError(f"{prefix}{key}", value, description, where)
-    for key in required:
-        if key not in table:
-            raise ParameterError(f"{prefix}{key}", None, f"{kinds[key][0]} (required key)", where)
-
-
 def _build(where: str, section: str, build: Callable[..., T], **arguments: object) -> T:
     """``build(**arguments)``, its ParameterError restated with the file, scenario and section."""
     try:
@@ -213,6 +187,49 @@ def _build(where: str, section: str, build: Callable[..., T], **arguments: objec
     except ParameterError as error:
         field = f"{section}.{error.field}" if section else error.field
         raise ParameterError(field, error.value, error.allowed, where) from error
+
+
+def _robot_options(where: str, table: dict[str, object], robot: ScenarioRobot,
+                   options: dict[str, object]) -> dict[str, object]:  # fmt: skip
+    """The twin's and the reference's options on a robot: the robot's own, where the
+    scenario's tables set none (``twin_options``, ``robot_reference_options``)."""
+    simulators = registered()
+    given = _option_arguments(where, TWIN, simulators[TWIN].options_type,
+                              table.get(TWIN, {}))  # type: ignore[arg-type]  # fmt: skip
+    configured = options.get(REFERENCE, simulators[REFERENCE].options_type())
+    twin = _build(where, TWIN, twin_options, robot=robot.robot, given=given)
+    return {
+        TWIN: twin,
+        REFERENCE: _build(where, REFERENCE, robot_reference_options, robot=robot.robot,
+                          options=configured, given=table.get(REFERENCE, {}), twin=twin),
+    }
+
+
+def _command(where: str, side: str, table: dict[str, object],
+             robot: ScenarioRobot | None) -> VoltageProfile:  # fmt: skip
+    """One side's profile: its ``<side>_voltage`` (a DC motor's, in V) or its ``<side>_command``
+    (unit-free keys, ``commands``), exactly one of them."""
+    voltage, command = f"{side}_voltage", f"{side}_command"
+    if voltage not in table and command not in table:
+        allowed = f"a table (required key), or {command} in the actuator's own unit"
+        raise ParameterError(voltage, None, allowed, where)
+    if voltage in table and command in table:
+        allowed = f"exactly one of {voltage} (V) and {command} (the actuator's own unit)"
+        raise ParameterError(voltage, table[voltage], allowed, where)
+    if voltage in table:
+        if robot is not None and robot.robot.actuator.kind != "dcmotor":
+            unit = robot.robot.actuator.command_unit
+            allowed = (f"{command}: the robot's actuators are {robot.robot.actuator.kind}s, "
+                       f"commanded in {unit}, not V")  # fmt: skip
+            raise ParameterError(voltage, table[voltage], allowed, where)
+        return _voltage(where, voltage, table[voltage])  # type: ignore[arg-type]
+    given = table[command]
+    try:
+        return _voltage(where, command, as_voltage_table(given))  # type: ignore[arg-type]
+    except ParameterError as error:
+        kind = given.get("type")  # type: ignore[union-attr]
+        raise ParameterError(command_key(error.field, kind), error.value, error.allowed.replace(
+            "_V", ""), where) from error  # fmt: skip
 
 
 def _voltage(where: str, section: str, table: dict[str, object]) -> VoltageProfile:
@@ -259,6 +276,13 @@ def _fields_of(options_type: type) -> tuple[dict[str, object], dict[str, Kind]]:
 
 def _options(where: str, section: str, options_type: type[T], table: dict[str, object]) -> T:
     """An options record from its table: every key checked, nested records read recursively."""
+    return _build(where, section, options_type,
+                  **_option_arguments(where, section, options_type, table))  # fmt: skip
+
+
+def _option_arguments(where: str, section: str, options_type: type,
+                      table: dict[str, object]) -> dict[str, object]:  # fmt: skip
+    """An options record's arguments from its table (``_options``)."""
     hints, kinds = _fields_of(options_type)
     check_keys(where, section, table, kinds)
     arguments: dict[str, object] = {}
@@ -268,11 +292,13 @@ def _options(where: str, section: str, options_type: type[T], table: dict[str, o
             arguments[key] = _options(where, f"{section}.{key}", hint, value)  # type: ignore[arg-type]
         else:
             arguments[key] = tuple(value) if isinstance(value, list) else value
-    return _build(where, section, options_type, **arguments)
+    return arguments
 
 
-def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
-    """One validated scenario from its table (module docstring); errors name ``where``."""
+def scenario_from_table(where: str, table: dict[str, object],
+                        base_dir: Path | None = None) -> Scenario:  # fmt: skip
+    """One validated scenario from its table (module docstring); errors name ``where``; a
+    ``robot`` file is found relative to ``base_dir`` (the scenario file's folder)."""
     simulators = registered()
     kinds = SCENARIO_KEYS | dict.fromkeys(simulators, TABLE)
     for key, value in table.items():
@@ -286,20 +312,25 @@ def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
         allowed = "not here: set the scenario's top-level mu key"
         raise ParameterError("parameters.friction_coefficient", value, allowed, where)
     check_keys(where, "parameters", overrides, PARAMETER_KEYS)
-    voltages = {
-        side: _voltage(where, side, table[side]) for side in ("left_voltage", "right_voltage")
-    }
-    parameters = _build(where, "parameters", PAPER_PARAMETERS.replace, **overrides)
-    mu = table.get("mu", PAPER_PARAMETERS.friction_coefficient)
-    try:
-        parameters = parameters.replace(friction_coefficient=mu)
-    except ParameterError as error:
-        raise ParameterError("mu", mu, error.allowed, where) from error
+    robot = scenario_robot(where, table, base_dir)
+    voltages = {f"{side}_voltage": _command(where, side, table, robot)
+                for side in ("left", "right")}  # fmt: skip
+    if robot is None:
+        parameters = _build(where, "parameters", PAPER_PARAMETERS.replace, **overrides)
+        mu = table.get("mu", PAPER_PARAMETERS.friction_coefficient)
+        try:
+            parameters = parameters.replace(friction_coefficient=mu)
+        except ParameterError as error:
+            raise ParameterError("mu", mu, error.allowed, where) from error
+    else:
+        parameters = robot.robot.shared_parameters
     options = {
         name: _options(where, name, simulator.options_type, table[name])
         for name, simulator in simulators.items()
-        if name in table
+        if name in table and (robot is None or name != TWIN)
     }
+    if robot is not None:
+        options |= _robot_options(where, table, robot, options)
     scenario = _build(
         where,
         "",
@@ -314,6 +345,7 @@ def scenario_from_table(where: str, table: dict[str, object]) -> Scenario:
         group=table.get("group", ""),
         baseline=table.get("baseline", ""),
         paper_figures=tuple(table.get("paper_figures", ())),
+        robot=robot,
         **voltages,
     )
     reference_table = table.get(REFERENCE, {})
@@ -384,7 +416,8 @@ def _scenarios_of(path: Path) -> list[Scenario]:
     if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
         allowed = "one or more [[scenario]] tables (a TOML array of tables)"
         raise ParameterError("scenario", tables, allowed, str(path))
-    return [scenario_from_table(f"{path}: {_label(i, t)}", t) for i, t in enumerate(tables)]
+    return [scenario_from_table(f"{path}: {_label(i, t)}", t, path.parent)
+            for i, t in enumerate(tables)]  # fmt: skip
 
 
 def check_scenario_set(scenarios: Sequence[Scenario], where: str) -> None:
@@ -472,7 +505,32 @@ def scenario_table(scenario: Scenario) -> dict[str, object]:
     }
     for name, options in scenario.options.items():
         table[name] = _plain(options)
+    if scenario.robot is not None:
+        table = _robot_table(scenario, table)
     return {key: value for key, value in table.items() if not _is_empty_default(key, value)}
+
+
+ROBOT_GEOMETRY = ("cm_ahead_of_axle_m", "wheel_load_N", "wheel_inverse_inertia_1_kg")
+"""The reference's options a robot sets (``robot_reference_options``), not its scenario."""
+
+
+def _robot_table(scenario: Scenario, table: dict[str, object]) -> dict[str, object]:
+    """A robot scenario's table: the robot stored in it (``robot_entry``), its commands with
+    unit-free keys, and of the options only what the scenario sets beyond the robot's own (its
+    parameters, friction and centre of mass are the robot's)."""
+    robot = scenario.robot
+    assert robot is not None
+    table = {key: value for key, value in table.items() if key not in ("parameters", "mu")}
+    table["robot"] = robot_entry(robot)
+    for side in ("left", "right"):
+        table[f"{side}_command"] = command_table(table.pop(f"{side}_voltage"))  # type: ignore[arg-type]
+    own = _plain(twin_options(robot.robot, {}))
+    if isinstance(table.get(TWIN), dict):
+        table[TWIN] = {k: v for k, v in table[TWIN].items() if own.get(k) != v}  # type: ignore[union-attr]
+    if isinstance(table.get(REFERENCE), dict):
+        table[REFERENCE] = {k: v for k, v in table[REFERENCE].items()  # type: ignore[union-attr]
+                            if k not in ROBOT_GEOMETRY}  # fmt: skip
+    return table
 
 
 def scenario_content(scenario: Scenario) -> str:
