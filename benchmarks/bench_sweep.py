@@ -18,10 +18,10 @@
    times; with their peak RSS, which beside (2)'s shows whether memory grows with size.
 
 4. Options: the cost per point of the Frechet distances, of numerical uncertainties (MuJoCo at
-   dt/2 and dt/4, the reference at rtol / 100) and of error budgets, on ``--options-points``
-   points, each configuration on the same started cluster.
+   dt/2 and dt/4, the reference at rtol / 100) and of error budgets, on 40 points (2 x 2
+   voltages x 10 friction coefficients), each configuration on the same started cluster.
 
-Targets (issue "Sweeps at scale"): (2) >= 90% of (1)'s throughput, 10,000 points in under
+Targets: (2) >= 90% of (1)'s throughput, 10,000 points in under
 15 minutes; (3) >= 1.7x; peak RSS under 2 GB whatever the size. One run measures all three, so
 the ratios share the machine's load.
 """

@@ -1,16 +1,17 @@
-"""Does the error budget close over MuJoCo's settings? Four budgeted sweeps, 204 points.
+"""Does the error budget close over MuJoCo's settings? Four budgeted sweeps, 420 points.
 
     python benchmarks/sweep_settings.py [--workers 2] [--out DIR]
 
 The sweeps in ``benchmarks/sweeps/`` cross MuJoCo's settings with a Latin hypercube over both
 motor voltages (uniform in [-15, 15] V) and the friction coefficient (uniform in [0.2, 1.0]),
-4 s from rest, each point with both simulators' numerical uncertainties and its error budget:
+10 s from rest (each sweep its own seed), each point with both simulators' numerical
+uncertainties and its error budget:
 
 - ``cone_solver.toml``: elliptic and pyramidal cones x Newton, CG and PGS x 100 and 5
-  iterations (120 points);
-- ``wheel_shapes.toml``: cylinder, capsule and ellipsoid wheels (42 points);
-- ``condim.toml``: condim 4 and 6 at MuJoCo's default torsional and rolling friction (28);
-- ``noslip.toml``: 10 noslip iterations (14).
+  iterations (240 points);
+- ``wheel_shapes.toml``: cylinder, capsule and ellipsoid wheels (90 points);
+- ``condim.toml``: condim 4 and 6 at MuJoCo's default torsional and rolling friction (60);
+- ``noslip.toml``: 10 noslip iterations (30).
 
 Each runs through ``ddxval sweep`` (no cache, no recording); the store's rows are then read
 back and counted: how many points' budgets close, and for each one that does not, its axes,

@@ -29,7 +29,7 @@ CLOSURE_FLOOR_M = 1e-6
 CLOSURE_FACTOR = 10.0
 """... or this many times the comparison's own numerical uncertainty ..."""
 MAX_UNCERTAINTY_M = 1e-4
-"""... if that uncertainty is at most 100 um (issue 14's target for the budgets)."""
+"""... if that uncertainty is at most 100 um (the budgets' ceiling)."""
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ Readout conventions (see ``ddxval.trajectory`` for the shared ones):
   chassis' velocity along its left axis (side-slip); ``z_m``, the chassis height above its
   unloaded height r (negative: sunk into the floor); ``off_contact1``, ``off_contact2``, the
   share (0..1) of MuJoCo's steps from this sample to the next in which the wheel had no
-  contact with the floor (a sliding wheel chatters on and off it: issue 14's contact chatter).
+  contact with the floor (a sliding wheel chatters on and off it).
 - info ``cm_ahead_of_axle_m``: where x, y sit relative to the axle midpoint, for drawing.
 
 A user's own robot (``ddxval.mjcf.parts.TwinParts`` found by the importer) is read the same way

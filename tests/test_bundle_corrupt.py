@@ -1,4 +1,4 @@
-"""Corrupt bundles (issue 17, class 4): whatever is damaged in results.json or a trajectory
+"""Corrupt bundles: whatever is damaged in results.json or a trajectory
 file, reading the bundle is one ParameterError naming the file and the field, and the
 commands that read bundles exit 3 with one line, never a traceback."""
 

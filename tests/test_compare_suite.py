@@ -63,7 +63,7 @@ def test_every_check_budget_closes_below_a_micrometre_inside_the_cone(suite: Sui
     for budget in budgets:
         assert budget.closed, budget.scenario
         if budget.scenario in sliding:
-            assert budget.uncertainty_m <= 1e-4, budget.scenario  # issue 14: below 100 um
+            assert budget.uncertainty_m <= 1e-4, budget.scenario  # the closure's ceiling: 100 um
             continue
         if budget.scenario in free:
             assert budget.residual_m < 1e-6 and budget.residual_max_m < 2e-6, budget.scenario

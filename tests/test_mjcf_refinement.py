@@ -1,4 +1,4 @@
-"""The twin's estimate of its own dt -> 0 limit where friction gives out (issue 14): every level
+"""The twin's estimate of its own dt -> 0 limit where friction gives out: every level
 solved exactly, refined while uncertain, and the share of steps each wheel spends off the floor."""
 
 from __future__ import annotations
@@ -100,8 +100,8 @@ def test_convergence_refines_only_the_scenarios_above_target(monkeypatch) -> Non
 
 def test_a_skid_lifts_the_wheels_off_the_floor_for_a_fifth_of_the_time() -> None:
     # -10/15 V at mu = 0.1: both wheels slide from the start (the start-up torque alone needs
-    # more than mu m g / 2 = 2.45 N per wheel), so both chatter on and off the floor (issue
-    # 14, mechanism 2); a wheel that rolls never leaves it. Loose bound: the share is a fraction
+    # more than mu m g / 2 = 2.45 N per wheel), so both chatter on and off the floor; a
+    # wheel that rolls never leaves it. Loose bound: the share is a fraction
     # of the time, neither 0 nor 1, and the wheels, on one z slide, share it.
     skid = paper_scenario("skid", 0.0, 0.0, duration_s=2.0).replace(
         left_voltage=Constant(-10.0), right_voltage=Constant(15.0),

@@ -1,4 +1,4 @@
-"""The output directory of ``ddxval run`` as a whole (issue 17, classes 6-8): staged and
+"""The output directory of ``ddxval run`` as a whole: staged and
 swapped in, each product naming its bundle, an unwritable place refused before simulating,
 and kill -9 at random moments never leaves a directory that passes as complete when it is not,
 nor loses the previous bundle (Ctrl-C: ``test_interrupts.py``).

@@ -1,4 +1,4 @@
-"""Odd values in scenario files (issue 17, class 3): nan/inf under the key written, names too
+"""Odd values in scenario files: nan/inf under the key written, names too
 long for a file name refused before anything runs, a user's scenario that reuses a built-in
 name without its content gets none of its bands, and names in any script draw without
 missing-glyph warnings."""

@@ -1,4 +1,4 @@
-"""Huge sweeps (issue 17, class 2): the size and a rough time are known at once, a design past
+"""Huge sweeps: the size and a rough time are known at once, a design past
 the limit is refused before any axis is expanded, sampled or tried, and a sweep with nothing
 left to do starts no cluster."""
 

@@ -1,4 +1,4 @@
-"""Sweep-file values of the wrong kind (issue 17, class 1): booleans where numbers belong,
+"""Sweep-file values of the wrong kind: booleans where numbers belong,
 integer options swept with integers, nan/inf refused under the key the user wrote, never a
 numpy or scipy RuntimeWarning."""
 
