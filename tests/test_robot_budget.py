@@ -125,6 +125,21 @@ def test_a_check_is_refused_naming_what_no_step_models_on_the_robot(robot: str,
     assert len(unexplained_settings(report)) == len(missing)
 
 
+def test_a_report_budget_runs_on_a_robot_whose_settings_no_step_models() -> None:
+    # velocity_cylinders: cylinder wheels on a free chassis at MuJoCo's defaults. Its budget
+    # takes the planar steps alone (the wheel shapes' steps are derived for the paper's twin:
+    # two contact points per wheel on its chassis) and names the settings it leaves out.
+    table = _scenario("velocity_cylinders", budget="report", duration_s=2.0)
+    scenario = scenario_from_table("my.toml", table, ROBOTS)
+    simulators = [registered()[name] for name in ("reference", "mujoco")]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None
+    names = [step.name for step in budget.steps]
+    assert "contact points" not in names and "wheel scrub" not in names
+    assert "mujoco.wheel_geometry = 'cylinder'" in budget.unexplained
+
+
 def test_a_robots_skid_names_the_cone_it_leaves_out() -> None:
     # 6 V at once: the stalled geared motor's torque k G U / R = 1.25 N m pushes 31 N at the
     # wheel's 40 mm, three times its mu N = 10.3 N: the wheels skid at the start, where the

@@ -483,7 +483,7 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     else:
         stages.append(("linear creep", with_matched_soft_law(tight, ())))
     support = twin_support(scenario)
-    hard = twin_noslip(scenario)
+    hard = twin_noslip(scenario) and scenario.robot is None
     for effect in SOFT_EFFECTS:
         if effect == CONE_EFFECTS[0] and options.noslip and not hard:  # back to soft rows
             stages.append(("noslip", with_matched_soft_law(tight, _graph_effects(effects))))
@@ -501,6 +501,8 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     cone = any(e in CONE_EFFECTS for e in effects)
     if support is not None and options.wheel_support is None and not cone:
         stages += _free_stages(scenario, tight, effects)
+    if scenario.robot is not None:  # a user's robot: its settings' steps are not derived yet
+        return stages  # (``unexplained_settings`` names its shape, condim and noslip)
     stages += shape_stages(scenario, tight, effects)
     if rotational_rows_modelled(scenario):
         stages += _rotational_stages(scenario, stages[-1][1])
