@@ -79,7 +79,7 @@ MAX_REFINEMENT = 64
 skid (-15/7.5 V, mu = 0.1, 10 s) stops at dt / 32 with 197 um and reaches 32 um at dt / 64, its
 levels then 127 runs' worth at dt (14 s on this machine, against 5 s to dt / 32)."""
 TARGET_UNCERTAINTY_M = 1e-4
-"""The extrapolation's uncertainty it refines towards (the budgets' closure needs it below 100 um)."""
+"""The extrapolation's uncertainty it refines towards (a budget's closure needs it below)."""
 EXACT_TOLERANCE = 1e-15
 """MuJoCo's solver tolerance of every convergence level: each step's problem solved to round-off.
 
