@@ -239,10 +239,12 @@ SATURATING: dict[str, str] = {
 """... why a rotational step has none: its run leaves the cone (inside it the step is its
 linear law's, which ``predict`` solves) ..."""
 NOT_CONVERGED = (
-    "the predictor's iteration on the configured law's saturating part did not converge: "
-    "friction saturates along the run (a skid), where only the cone steps below explain it"
+    "the predictor's linear solution does not hold along the run: its iteration on the "
+    "configured law's saturating part did not converge (friction saturates: a skid, where only "
+    "the cone steps below explain it), or a velocity servo's force reached its forcerange"
 )
-"""... and why another step has none: its closed-form solution did not converge."""
+"""... and why another step has none: its closed-form solution did not converge, or left the
+drive's linear law (``PredictedPath.linear``)."""
 SHAPE_STEPS = ("contact points", "wheel scrub")
 """The steps of the twin's wheel shape (``shape_stages``)."""
 
@@ -622,7 +624,8 @@ def _predicted_final_position(scenario: Scenario, model: ContactModel) -> Array:
         if len(_PREDICTIONS) >= MAX_CACHED_RUNS:
             _PREDICTIONS.clear()
         path = predicted_path(scenario, model)
-        _PREDICTIONS[key] = path.final_position_m if path.converged else np.full(2, np.nan)
+        holds = path.converged and path.linear
+        _PREDICTIONS[key] = path.final_position_m if holds else np.full(2, np.nan)
     return _PREDICTIONS[key]
 
 

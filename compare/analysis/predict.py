@@ -25,6 +25,9 @@ tau = k i - B w on w1, w2:
     (M + m_c sum J^T J) nu' = tau - c sum J^T J nu + g - m_c sum J^T kappa,
     L i' = U - R i - k w.
 
+A user's robot driven by torque motors or velocity servos has no currents: its wheels' torques
+are tau = g_u U - (B + g_w) w, U its commands clamped as MuJoCo clamps them (``DriveLaw``).
+
 Without side-slip u is held at 0 (the paper's no-side-slip kinematics); with the rigid law the
 longitudinal rows are constraints J nu = 0 and nu lives in their null space; with the noslip law
 (MuJoCo's converged noslip, R_f -> 0 at c / m_c = B) every friction row is a constraint on the
@@ -199,6 +202,10 @@ class PredictedPath:
     converged: bool = True
     """Whether the Picard passes on the products and the coulomb remainder converged (they do
     not where the coulomb law saturates: a skid)."""
+    linear: bool = True
+    """Whether the drive's law stayed linear along the path: a velocity servo's force inside
+    its force range (``DriveLaw.force_range``; where it leaves it the path is not the
+    robot's)."""
 
     @property
     def final_position_m(self) -> Array:
@@ -208,10 +215,54 @@ class PredictedPath:
 V, OMEGA, W1, W2, U = range(5)
 
 
-def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Array, Array]:
+@dataclass(frozen=True)
+class DriveLaw:
+    """The wheels' drive as the predictions take it, each wheel in its forward sense.
+
+    Attributes:
+        currents: whether the drive is a DC motor with its current a state (L i' = U - R i -
+            k w, torque k i: the paper's, and a robot's ``dcmotor`` with k its motor constant
+            times the gear, ``Robot.parameters``); else a drive without states, its torque on
+            the wheel ``command_gain`` u - ``speed_gain`` w.
+        command_gain: g_u, N m per command unit: G gain for a torque motor and a velocity
+            servo (its force gain u at the actuator, through the gear G).
+        speed_gain: g_w, N m s: 0 for a torque motor, G^2 kv for a velocity servo (its bias
+            -kv on the actuator's velocity G w, through the gear again).
+        force_range: a velocity servo's force range (at the actuator, in the wheel's forward
+            sense: both wheels' alike, ``drive_values``), or None: outside it the law is
+            clamped, and no linear solution holds (``predicted_path`` then predicts nothing).
+    """
+
+    currents: bool = True
+    command_gain: float = 0.0
+    speed_gain: float = 0.0
+    force_range: tuple[float, float] | None = None
+
+
+DC_MOTOR = DriveLaw()
+
+
+def drive_law(scenario: Scenario) -> DriveLaw:
+    """The scenario's drive (``DriveLaw``), from its robot's actuator (the paper's DC motor
+    without a robot). A torque motor's force range clamps its command (``command_input``),
+    outside the linear law; a velocity servo's clamps the law itself."""
+    if scenario.robot is None or scenario.robot.robot.actuator.kind == "dcmotor":
+        return DC_MOTOR
+    a = scenario.robot.robot.actuator
+    gear = abs(a.gear)
+    if a.kind == "motor":
+        return DriveLaw(False, gear * a.gain, 0.0)
+    return DriveLaw(False, gear * a.gain, gear * gear * a.damping_gain_Nm_s_per_rad,
+                    None if a.force_range is None else (min(a.force_range),
+                                                        max(a.force_range)))  # fmt: skip
+
+
+def _system(p: RobotParameters, model: ContactModel,
+            drive: DriveLaw = DC_MOTOR) -> tuple[Array, Array, Array, Array]:  # fmt: skip
     """(A, B, N, rows): z' = A z + B (U1, U2, u omega, v omega, d1, d2, t1, t2, omega^2, e),
-    z = (i1, i2, eta), nu = N eta, and the longitudinal rows (the wheel centres' sliding
-    velocities J nu); d_j are forces on the longitudinal rows, t_j torques on the wheels, e a
+    z = (i1, i2, eta) (a DC motor's; z = eta for a drive without states, ``DriveLaw``),
+    nu = N eta, and the longitudinal rows (the wheel centres' sliding velocities J nu); U_j
+    are the commands, d_j forces on the longitudinal rows, t_j torques on the wheels, e a
     force on the lateral rows (both wheels' together). The friction rows are each contact
     point's (``ContactModel.point_offsets_m``), at the wheel centre for the point contact."""
     half_axle, rho = p.half_axle_m, model.lever_m
@@ -234,6 +285,7 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
     select_w = np.zeros((2, 5))
     select_w[0, W1] = select_w[1, W2] = 1.0
     k, b = p.motor_constant_Nm_per_A, p.viscous_friction_Nm_s_per_rad
+    b = b + drive.speed_gain  # a servo's bias damps the wheel as the joint's damping does
     products = _product_columns(p, model, point_rows, row_lat)
     if model.noslip:  # one point per wheel: the noslip law is a sphere wheel's
         response, feedback, cross = _hard_rows(model, mass, np.vstack([rows_long, row_lat]))
@@ -243,19 +295,22 @@ def _system(p: RobotParameters, model: ContactModel) -> tuple[Array, Array, Arra
         response = np.linalg.inv(free.T @ (mass + m_c * gram) @ free) @ free.T
         feedback = -response @ (b * select_w.T @ select_w + c * gram) @ free
         cross = response @ products[:, :2]
-    n = free.shape[1]
-    a = np.zeros((2 + n, 2 + n))
-    bmat = np.zeros((2 + n, 10))
-    a[:2, :2] = -p.resistance_ohm / p.inductance_H * np.eye(2)
-    a[:2, 2:] = -k / p.inductance_H * select_w @ free
-    bmat[:2, :2] = np.eye(2) / p.inductance_H
-    a[2:, :2] = response @ (k * select_w.T)
-    a[2:, 2:] = feedback
-    bmat[2:, 2:4] = cross
-    bmat[2:, 4:6] = response @ rows_long.T  # remainder forces on each row
-    bmat[2:, 6:8] = response @ select_w.T  # remainder torques on each wheel
-    bmat[2:, 8] = response @ products[:, 2]
-    bmat[2:, 9] = response @ row_lat[0]  # remainder force on the lateral rows
+    n, s = free.shape[1], 2 if drive.currents else 0
+    a = np.zeros((s + n, s + n))
+    bmat = np.zeros((s + n, 10))
+    if drive.currents:
+        a[:2, :2] = -p.resistance_ohm / p.inductance_H * np.eye(2)
+        a[:2, 2:] = -k / p.inductance_H * select_w @ free
+        bmat[:2, :2] = np.eye(2) / p.inductance_H
+        a[2:, :2] = response @ (k * select_w.T)
+    else:  # the command's torque g_u U_j on each wheel
+        bmat[:, :2] = response @ (drive.command_gain * select_w.T)
+    a[s:, s:] = feedback
+    bmat[s:, 2:4] = cross
+    bmat[s:, 4:6] = response @ rows_long.T  # remainder forces on each row
+    bmat[s:, 6:8] = response @ select_w.T  # remainder torques on each wheel
+    bmat[s:, 8] = response @ products[:, 2]
+    bmat[s:, 9] = response @ row_lat[0]  # remainder force on the lateral rows
     return a, bmat, free, rows_long
 
 
@@ -331,7 +386,8 @@ def _product_columns(p: RobotParameters, model: ContactModel, rows_long: Array,
 
 def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
     """The path of ``scenario`` under ``model``, from rest, on its sample times."""
-    a, b, free, rows = _system(scenario.parameters, model)
+    drive = drive_law(scenario)
+    a, b, free, rows = _system(scenario.parameters, model, drive)
     samples = scenario.sample_times_s
     cuts = {*scenario.left_voltage.breakpoints_s, *scenario.right_voltage.breakpoints_s}
     t = np.union1d(samples, [c for c in cuts if 0.0 < c < samples[-1]])
@@ -342,7 +398,7 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
     which, holds = _holds(a, b, t)
     previous, last = None, np.inf
     for index in range(MAX_CONTRACTING_PASSES):
-        nu = _velocities(b, free, which, holds, after, before, products)
+        nu = _velocities(b, free, which, holds, after, before, products, 2 if drive.currents else 0)
         path = _integrate_pose(t, nu, model.cm_offset_m)
         moved = (
             np.inf
@@ -356,9 +412,22 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
         products = np.column_stack([nu[:, U] * nu[:, OMEGA], nu[:, V] * nu[:, OMEGA],
                                     force, torque, nu[:, OMEGA] ** 2, lateral])  # fmt: skip
     keep = np.isin(t, samples)
+    inside = _within_force_range(drive, scenario, after, nu)
     return PredictedPath(*(getattr(path, f)[keep] for f in ("t", "x", "y", "theta", "v",
                                                             "omega", "u")),
-                         converged=moved < TOLERANCE_M)  # fmt: skip
+                         converged=moved < TOLERANCE_M, linear=inside)  # fmt: skip
+
+
+def _within_force_range(drive: DriveLaw, scenario: Scenario, commands: Array,
+                        nu: Array) -> bool:  # fmt: skip
+    """Whether a velocity servo's force stays inside its force range along the predicted
+    path (always, for a drive without one): at the actuator, (g_u U_j - g_w w_j) / G."""
+    if drive.force_range is None or scenario.robot is None:
+        return True
+    gear = abs(scenario.robot.robot.actuator.gear)
+    force = (drive.command_gain * commands - drive.speed_gain * nu[:, [W1, W2]]) / gear
+    low, high = drive.force_range
+    return bool(np.all((force >= low) & (force <= high)))
 
 
 def _remainders(model: ContactModel, nu: Array, rows: Array,
@@ -491,13 +560,14 @@ def _velocities(
     after: Array,
     before: Array,
     products: Array,
+    currents: int = 2,
 ) -> Array:
     """nu at the sample times: the exact response of z' = A z + B w to inputs w linear within
     each interval, from w(t_k) (voltages just after t_k) to w(t_k+1) (voltages just before).
 
     Per interval of length h, with the augmented exponential of ``scipy.signal.lsim``'s
     first-order hold: z_k+1 = Ad z_k + Bd0 w_k + Bd1 w_k+1; step k's hold is
-    ``holds[which[k]]`` (``_holds``).
+    ``holds[which[k]]`` (``_holds``); z's first ``currents`` entries are the motors' currents.
     """
     start = np.column_stack([after, products])
     end = np.column_stack([before, products])
@@ -506,7 +576,7 @@ def _velocities(
         steps = which == index
         drive[steps] = start[:-1][steps] @ bd0.T + end[1:][steps] @ bd1.T
     z = affine_recurrence([ad for ad, _, _ in holds], which, drive)
-    return z[:, 2:] @ free.T
+    return z[:, currents:] @ free.T
 
 
 def _first_order_hold(a: Array, b: Array, h: float) -> Hold:

@@ -8,10 +8,15 @@ file's MuJoCo options. What no step models on a robot yet is named (``robot_unex
 
 - a free chassis (its roll and pitch load transfers on its own casters, the casters' own rows:
   the built-in free twin's steps are derived for its fixed geometry, ``ddxval.mjcf.support``);
-- actuators other than DC motors (the budget's closed forms, ``predict``, drive DC motors);
 - the friction cone where the cone law cannot model the chassis (its centre of mass off the
   axle) and the run reaches it (``cone_unexplained``, known once the run is in: a budget
   without the cone steps, open if the run needed them).
+
+Every actuator kind the reference drives is the closed forms' (``predict.drive_law``): a DC
+motor with its currents, a torque motor and a velocity servo as the torque g_u u - g_w w on
+each wheel (g_u = G gain, g_w = 0 or G^2 kv), their commands clamped as MuJoCo clamps them;
+where a velocity servo's force reaches its forcerange along the run, the law is no longer
+linear and its steps have no prediction (``PredictedPath.linear``).
 
 An ellipsoid wheel on a planar chassis is a sphere to MuJoCo's contact (its lowest point below
 its centre, at the same depth, whatever its width), so the planar twin's steps explain it.
@@ -32,9 +37,6 @@ def robot_unexplained(scenario: Scenario) -> tuple[str, ...]:
     if robot.chassis_joint == "free":
         missing.append(f"robot = {source!r}: a free chassis on its own casters (its roll and "
                        "pitch load transfers)")  # fmt: skip
-    if robot.actuator.kind != "dcmotor":
-        missing.append(f"robot = {source!r}: {robot.actuator.kind} actuators (the budget's "
-                       "closed forms drive DC motors)")  # fmt: skip
     return tuple(missing)
 
 

@@ -1,0 +1,126 @@
+"""The error budget on planar robots driven by torque motors and velocity servos: the closed-form
+predictions' steady wheel speeds against hand derivations, their command and force clamps, and
+a 10 s turn on each robot accepted for ``budget = "check"`` and closing.
+
+Notation (each wheel, its forward sense): G the gear, g the actuator's gain, kv the servo's
+damping gain, B the joint's damping, r the wheel's radius, l half the track. The torque on the
+wheel: a torque motor's G g u, a velocity servo's G (g u - kv G w) (g = kv for MuJoCo's
+``velocity``: its command u the actuator's speed G w).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ddxval.compare.analysis.budget import unexplained_settings
+from ddxval.compare.analysis.predict import ContactModel, predicted_path
+from ddxval.compare.analysis.robot_budget import robot_unexplained
+from ddxval.compare.inputs.scenario_file import scenario_from_table
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.simulators import registered
+from ddxval.scenario import Scenario
+from ddxval.scenario_robot import ScenarioRobot
+
+ROBOTS = Path(__file__).resolve().parent / "robots"
+
+
+def _constant(robot: str, left: float, right: float, duration_s: float) -> Scenario:
+    table = {"name": "drive", "duration_s": duration_s, "robot": f"{robot}.xml",
+             "left_command": {"type": "constant", "value": left},
+             "right_command": {"type": "constant", "value": right},
+             "reference": {"contact_law": "rigid"}}  # fmt: skip
+    return scenario_from_table("test", table, ROBOTS)
+
+
+def _wheel_speeds(scenario: Scenario) -> tuple[float, float]:
+    """The predicted final wheel speeds on the rigid law with the centre of mass on the axle:
+    v = r (w1 + w2) / 2, omega = r (w2 - w1) / (2 l), so w1,2 = (v -+ l omega) / r. Steady,
+    such a chassis needs no ground force (m (-d omega^2) = 0 along, m d v omega / l = 0 across
+    with d = 0), so each wheel's drive balances its damping alone: tau(w) = B w."""
+    p = scenario.parameters
+    path = predicted_path(scenario, ContactModel(None, p.wheel_radius_m))
+    v, omega = path.v[-1], path.omega[-1]
+    return ((v - p.half_axle_m * omega) / p.wheel_radius_m,
+            (v + p.half_axle_m * omega) / p.wheel_radius_m)  # fmt: skip
+
+
+def test_a_torque_motors_predicted_steady_speed_is_G_g_u_over_B() -> None:
+    # planar_torque: G = 10, g = 1 (motor's default gain), B = 0.01 N m s:
+    # w = G g u / B = 1000 u: 12 rad/s at u = 0.012 N m, 8 rad/s at 0.008. The slowest mode
+    # is the yaw's, (J + (Iz + ...) r^2 / (4 l^2)) / B, under 1 s: 20 s is steady to 1e-8.
+    assert _wheel_speeds(_constant("planar_torque", 0.012, 0.008, 20.0)) == pytest.approx(
+        (12.0, 8.0), rel=1e-8)  # fmt: skip
+    # its ctrlrange is +-0.05 N m: a command of 0.08 drives as 0.05, w = 50 rad/s
+    assert _wheel_speeds(_constant("planar_torque", 0.08, -0.01, 20.0)) == pytest.approx(
+        (50.0, -10.0), rel=1e-8)  # fmt: skip
+
+
+def test_a_velocity_servos_predicted_steady_speed_balances_kv_and_the_damping() -> None:
+    # planar_servo: G = 2, kv = g = 0.05, B = 0.01: G (kv u - kv G w) = B w, so
+    # w = G kv u / (B + G^2 kv) = 0.1 u / 0.21: 7.6190476 rad/s at u = 16, 11.428571 at 24
+    # (the actuator's speeds 8 and 12 rad/s short of 16 and 24 by the damping's share). Its
+    # time constant J_eff / (B + G^2 kv) is tens of ms: 3 s is steady.
+    assert _wheel_speeds(_constant("planar_servo", 16.0, 24.0, 3.0)) == pytest.approx(
+        (1.6 / 0.21, 2.4 / 0.21), rel=1e-8)  # fmt: skip
+
+
+def test_a_servo_force_reaching_its_range_is_not_predicted() -> None:
+    # planar_servo at rest commanded 16: its force kv u = 0.8 N m at the start, inside the
+    # file's +-2 (the law is linear all along) but beyond a range of +-0.05, where the servo
+    # pushes its limit instead and the linear law's path is not the robot's.
+    scenario = _constant("planar_servo", 16.0, 16.0, 1.0)
+    model = ContactModel(None, scenario.parameters.wheel_radius_m)
+    assert predicted_path(scenario, model).linear
+    robot = scenario.robot
+    assert robot is not None
+    actuator = dataclasses.replace(robot.robot.actuator, force_range=(-0.05, 0.05))
+    limited = ScenarioRobot(dataclasses.replace(robot.robot, actuator=actuator),
+                            robot.mjcf_xml, robot.source)  # fmt: skip
+    assert not predicted_path(scenario.replace(robot=limited), model).linear
+
+
+def _turn(robot: str, left: float, right: float) -> dict[str, object]:
+    return {"name": "budget", "duration_s": 10.0, "robot": f"{robot}.xml", "budget": "check",
+            "left_command": {"type": "ramp", "start": 0.0, "end": left, "start_s": 0.0,
+                             "end_s": 2.0},
+            "right_command": {"type": "ramp", "start": 0.0, "end": right, "start_s": 0.0,
+                              "end_s": 2.0},
+            "reference": {"contact_law": "coulomb"}}  # fmt: skip
+
+
+TURNS = {
+    # robot: its commands' ends, ramped over 2 s so that the wheels stay inside the cone:
+    # planar_torque to 12 and 8 rad/s (G g u / B), planar_servo to 7.6 and 11.4 rad/s
+    "planar_torque": (0.012, 0.008),
+    "planar_servo": (16.0, 24.0),
+}
+
+
+@pytest.mark.parametrize("name", sorted(TURNS))
+def test_a_planar_robots_budget_closes_on_its_own_drives(name: str) -> None:
+    scenario = scenario_from_table("test", _turn(name, *TURNS[name]), ROBOTS)  # accepted
+    assert robot_unexplained(scenario) == () and unexplained_settings(scenario) == ()
+    simulators = [registered()[key] for key in ("reference", "mujoco")]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None and budget.closed, budget.largest_open_cause
+    assert budget.uncertainty_m <= 100e-6
+    assert budget.residual_m <= max(1e-6, 10.0 * budget.uncertainty_m)
+    steps = {step.name: step for step in budget.steps}
+    for physics in ("linear creep", "rolling radius", "side-slip", "contact inertia"):
+        assert steps[physics].predicted_shift_m is not None, physics  # the drive is linear
+        assert steps[physics].prediction_holds, physics
+    assert all(step.prediction_holds for step in budget.steps)
+    assert np.hypot(*budget.divergence_m) > 1e-3 > 1e3 * budget.residual_m
+
+
+def test_a_free_chassis_is_still_named_whatever_drives_it() -> None:
+    # geared_spheres has torque motors on a free chassis: the drive is explained, the chassis
+    # not
+    table = _turn("geared_spheres", 0.1, 0.2) | {"budget": "report"}
+    (line,) = robot_unexplained(scenario_from_table("test", table, ROBOTS))
+    assert "a free chassis on its own casters" in line
