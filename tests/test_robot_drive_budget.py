@@ -17,11 +17,12 @@ import numpy as np
 import pytest
 
 from ddxval.compare.analysis.budget import unexplained_settings
-from ddxval.compare.analysis.predict import ContactModel, predicted_path
+from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
 from ddxval.compare.analysis.robot_budget import robot_unexplained
 from ddxval.compare.inputs.scenario_file import scenario_from_table
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import registered
+from ddxval.reference.simulator import reference_options
 from ddxval.scenario import Scenario
 from ddxval.scenario_robot import ScenarioRobot
 
@@ -124,3 +125,60 @@ def test_a_free_chassis_is_still_named_whatever_drives_it() -> None:
     table = _turn("geared_spheres", 0.1, 0.2) | {"budget": "report"}
     (line,) = robot_unexplained(scenario_from_table("test", table, ROBOTS))
     assert "a free chassis on its own casters" in line
+
+
+def _variant(tmp_path: Path, robot: str, old: str, new: str) -> str:
+    """A copy of a test robot with its two actuators' ``old`` attributes written ``new``."""
+    text = (ROBOTS / f"{robot}.xml").read_text()
+    assert text.count(old) == 2
+    (tmp_path / f"{robot}_variant.xml").write_text(text.replace(old, new))
+    return f"{robot}_variant"
+
+
+def _constant_in(directory: Path, robot: str, left: float, right: float,
+                 duration_s: float) -> Scenario:  # fmt: skip
+    table = {"name": "drive", "duration_s": duration_s, "robot": f"{robot}.xml",
+             "left_command": {"type": "constant", "value": left},
+             "right_command": {"type": "constant", "value": right},
+             "reference": {"contact_law": "rigid"}}  # fmt: skip
+    return scenario_from_table("test", table, directory)
+
+
+def test_general_actuators_are_predicted_as_the_kinds_they_reduce_to(tmp_path: Path) -> None:
+    # planar_servo's servos written as MuJoCo's general actuator, gain g = 0.08 and bias
+    # -kv = -0.05 on the actuator's speed: a velocity servo whose set speed is (g / kv) u, so
+    # w = G g u / (B + G^2 kv) = 0.16 u / 0.21: 12.190476 rad/s at u = 16, 6.0952381 at 8.
+    servo = _variant(tmp_path, "planar_servo", 'kv="0.05" gear="2"',
+                     'gainprm="0.08" biastype="affine" biasprm="0 0 -0.05" gear="2"')  # fmt: skip
+    text = (tmp_path / f"{servo}.xml").read_text().replace("<velocity ", "<general ")
+    (tmp_path / f"{servo}.xml").write_text(text)
+    scenario = _constant_in(tmp_path, servo, 16.0, 8.0, 3.0)
+    assert scenario.robot is not None and scenario.robot.robot.actuator.kind == "velocity"
+    assert _wheel_speeds(scenario) == pytest.approx((2.56 / 0.21, 1.28 / 0.21), rel=1e-8)
+    # planar_torque's motors as general actuators of gain 0.5 without bias: torque motors,
+    # w = G g u / B = 10 x 0.5 u / 0.01 = 500 u: 6 rad/s at 0.012, 4 at 0.008
+    motor = _variant(tmp_path, "planar_torque", '<motor name=', '<general gainprm="0.5" name=')
+    scenario = _constant_in(tmp_path, motor, 0.012, 0.008, 20.0)
+    assert scenario.robot is not None and scenario.robot.robot.actuator.kind == "motor"
+    assert _wheel_speeds(scenario) == pytest.approx((6.0, 4.0), rel=1e-8)
+
+
+def test_a_servo_reaching_its_forcerange_leaves_its_steps_unpredicted(tmp_path: Path) -> None:
+    # planar_servo with forcerange +-0.02 N m: turning up its ramp the servo holds its wheel
+    # against its damping and accelerates the robot, (B w + J_eff w') / G = 0.04 N m and more
+    # at the ramp's end (w = 7.6 rad/s): beyond 0.02, the force is clamped there and the
+    # linear law's path is not the robot's. The budget (a report) predicts no physics step
+    # and says why.
+    robot = _variant(tmp_path, "planar_servo", 'forcerange="-2 2"', 'forcerange="-0.02 0.02"')
+    table = _turn(robot, *TURNS["planar_servo"]) | {"budget": "report", "duration_s": 4.0}
+    scenario = scenario_from_table("test", table, tmp_path)
+    path = predicted_path(scenario, contact_model(scenario.parameters, reference_options(scenario)))
+    assert path.converged and not path.linear  # the clamp, not the iteration, stops it
+    simulators = [registered()[key] for key in ("reference", "mujoco")]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None
+    steps = {step.name: step for step in budget.steps}
+    for physics in ("linear creep", "rolling radius", "side-slip", "contact inertia"):
+        assert steps[physics].predicted_shift_m is None, physics
+        assert "forcerange" in str(steps[physics].unpredicted_because)
