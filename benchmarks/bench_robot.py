@@ -43,6 +43,8 @@ ROBOTS = Path(__file__).resolve().parents[1] / "tests" / "robots"
 COMMANDS = {  # robot: (left, right steady command, in its unit)
     "geared_spheres": (0.004, 0.005),
     "planar_dcmotors": (6.0, -4.0),
+    "planar_servo": (16.0, 24.0),
+    "planar_torque": (0.012, 0.008),
     "velocity_cylinders": (3.0, 4.0),
 }
 DURATION_S = 10.0
