@@ -97,9 +97,10 @@ def pyramid_effect(scenario: Scenario, twin: Trajectory) -> ConeEffect | None:
 
 
 def _final(scenario: Scenario, model: ContactModel) -> Array | None:
-    """The closed-form path's final position, or None where it does not converge."""
+    """The closed-form path's final position, or None where it does not converge or its drive
+    leaves the linear law (``PredictedPath.linear``)."""
     path = predicted_path(scenario, model)
-    return path.final_position_m if path.converged else None
+    return path.final_position_m if path.converged and path.linear else None
 
 
 NUMERICS = ("timestep_s", "integrator", "solver", "iterations", "ls_iterations", "tolerance")
