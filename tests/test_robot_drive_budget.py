@@ -182,3 +182,24 @@ def test_a_servo_reaching_its_forcerange_leaves_its_steps_unpredicted(tmp_path: 
     for physics in ("linear creep", "rolling radius", "side-slip", "contact inertia"):
         assert steps[physics].predicted_shift_m is None, physics
         assert "forcerange" in str(steps[physics].unpredicted_because)
+
+
+def test_a_mirrored_servos_force_range_is_read_in_its_wheels_forward_sense(
+        tmp_path: Path) -> None:  # fmt: skip
+    # planar_servo with forcerange -0.02..2 N m, at rest commanded to drive forward at once:
+    # each servo pushes kv |u| = 0.05 x 16 = 0.8 N m forward. On the left wheel that is the
+    # actuator's +0.8, inside the range; with the right axle mirrored (axis -y, its command
+    # -16 to drive forward) the actuator pushes -0.8, beyond its -0.02: clamped.
+    text = (ROBOTS / "planar_servo.xml").read_text().replace('forcerange="-2 2"',
+                                                             'forcerange="-0.02 2"')  # fmt: skip
+    (tmp_path / "upright.xml").write_text(text)
+    mirrored = text.replace('name="axle_r" type="hinge" axis="0 1 0"',
+                            'name="axle_r" type="hinge" axis="0 -1 0"')  # fmt: skip
+    assert mirrored != text
+    (tmp_path / "mirrored.xml").write_text(mirrored)
+    upright = _constant_in(tmp_path, "upright", 16.0, 16.0, 0.5)
+    flipped = _constant_in(tmp_path, "mirrored", 16.0, -16.0, 0.5)
+    assert flipped.robot is not None and flipped.robot.robot.right_direction == -1
+    model = ContactModel(None, upright.parameters.wheel_radius_m)
+    assert predicted_path(upright, model).linear
+    assert not predicted_path(flipped, model).linear

@@ -228,9 +228,9 @@ class DriveLaw:
             servo (its force gain u at the actuator, through the gear G).
         speed_gain: g_w, N m s: 0 for a torque motor, G^2 kv for a velocity servo (its bias
             -kv on the actuator's velocity G w, through the gear again).
-        force_range: a velocity servo's force range (at the actuator, in the wheel's forward
-            sense: both wheels' alike, ``drive_values``), or None: outside it the law is
-            clamped, and no linear solution holds (``predicted_path`` then predicts nothing).
+        force_range: a velocity servo's force range (at the actuator, as the file gives it),
+            or None: outside it the law is clamped, and no linear solution holds
+            (``predicted_path`` then marks its path not ``linear``).
     """
 
     currents: bool = True
@@ -253,8 +253,7 @@ def drive_law(scenario: Scenario) -> DriveLaw:
     if a.kind == "motor":
         return DriveLaw(False, gear * a.gain, 0.0)
     return DriveLaw(False, gear * a.gain, gear * gear * a.damping_gain_Nm_s_per_rad,
-                    None if a.force_range is None else (min(a.force_range),
-                                                        max(a.force_range)))  # fmt: skip
+                    a.force_range)
 
 
 def _system(p: RobotParameters, model: ContactModel,
@@ -421,13 +420,19 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
 def _within_force_range(drive: DriveLaw, scenario: Scenario, commands: Array,
                         nu: Array) -> bool:  # fmt: skip
     """Whether a velocity servo's force stays inside its force range along the predicted
-    path (always, for a drive without one): at the actuator, (g_u U_j - g_w w_j) / G."""
+    path (always, for a drive without one): at the actuator, (g_u U_j - g_w w_j) / G in the
+    wheel's forward sense, against the range in that sense (a mirrored wheel's negated, as
+    ``drive_values`` gives the reference's)."""
     if drive.force_range is None or scenario.robot is None:
         return True
-    gear = abs(scenario.robot.robot.actuator.gear)
-    force = (drive.command_gain * commands - drive.speed_gain * nu[:, [W1, W2]]) / gear
-    low, high = drive.force_range
-    return bool(np.all((force >= low) & (force <= high)))
+    robot = scenario.robot.robot
+    force = (drive.command_gain * commands - drive.speed_gain * nu[:, [W1, W2]]) / abs(
+        robot.actuator.gear)  # fmt: skip
+    for side, sign in enumerate((robot.left_direction, robot.right_direction)):
+        low, high = sorted(sign * f for f in drive.force_range)
+        if np.any((force[:, side] < low) | (force[:, side] > high)):
+            return False
+    return True
 
 
 def _remainders(model: ContactModel, nu: Array, rows: Array,
