@@ -37,7 +37,13 @@ from scipy.optimize import brentq
 
 from ddxval.errors import ParameterError
 from ddxval.robot_file import Robot
-from ddxval.soft_contact import SoftConstraint, WheelSupport, rest_force_N
+from ddxval.soft_contact import (
+    LOAD_STEP,
+    SoftConstraint,
+    WheelSupport,
+    lever_load_coefficients,
+    rest_force_N,
+)
 
 CENTRE_LINE_TOLERANCE = 1e-9
 """A centre of mass or caster within this share of the half track of the centre line is on it."""
@@ -57,12 +63,21 @@ class RobotRest:
         wheel_inverse_inertia_1_kg: A of a wheel's contact.
         caster_loads_N: each caster's load, in the robot file's order.
         pitch_rad: the chassis' pitch, nose down positive (0 on a planar chassis).
+        wheel_sink_m: each wheel's penetration into the floor (NaN where not solved: a planar
+            chassis without casters).
+        caster_sinks_m: each caster's penetration.
+        caster_inverse_inertias_1_kg: A of each caster's contact.
+        caster_arms_m: how far ahead of the axle each caster's contact point lies, pitched.
     """
 
     wheel_load_N: float
     wheel_inverse_inertia_1_kg: float
     caster_loads_N: tuple[float, ...]
     pitch_rad: float
+    wheel_sink_m: float = math.nan
+    caster_sinks_m: tuple[float, ...] = ()
+    caster_inverse_inertias_1_kg: tuple[float, ...] = ()
+    caster_arms_m: tuple[float, ...] = ()
 
     @property
     def wheel_support(self) -> WheelSupport:
@@ -152,11 +167,14 @@ def robot_rest(robot: Robot, constraint: SoftConstraint) -> RobotRest:
 
     points = CONTACT_POINTS[robot.wheel.shape]
 
+    def caster_sinks(height: float, pitch: float) -> list[float]:
+        return [c.radius_m - height - c.position_m[2] * math.cos(pitch)
+                + c.position_m[0] * math.sin(pitch) for c in casters]  # fmt: skip
+
     def loads(height: float, pitch: float) -> tuple[float, list[float]]:
         wheel = points * rest_force_N(constraint, r - height, wheel_a)
-        others = [rest_force_N(constraint, c.radius_m - height - c.position_m[2] * math.cos(pitch)
-                               + c.position_m[0] * math.sin(pitch), a)
-                  for c, a in zip(casters, caster_a, strict=True)]  # fmt: skip
+        others = [rest_force_N(constraint, s, a)
+                  for s, a in zip(caster_sinks(height, pitch), caster_a, strict=True)]
         return wheel, others
 
     def height_at(pitch: float) -> float:  # the vertical balance at this pitch
@@ -167,21 +185,139 @@ def robot_rest(robot: Robot, constraint: SoftConstraint) -> RobotRest:
                                                      for c in casters), default=0.0),
                       xtol=1e-16, rtol=1e-15)  # fmt: skip
 
-    def ahead(point: tuple[float, float, float] | np.ndarray, pitch: float) -> float:
-        """How far ahead of the axle a point of the chassis lies, pitched by ``pitch``."""
-        return float(point[0] * math.cos(pitch) + point[2] * math.sin(pitch))
+    def arms(pitch: float) -> list[float]:  # the casters' contact points, below their centres
+        return [_ahead((c.position_m[0], 0.0, c.position_m[2] - c.radius_m), pitch)
+                for c in casters]  # fmt: skip
 
     def moment(pitch: float) -> float:  # about the axle: the casters' against the weight's
         _, others = loads(height_at(pitch), pitch)
-        arms = [ahead((c.position_m[0], 0.0, c.position_m[2] - c.radius_m), pitch)
-                for c in casters]  # their contact points, below their centres  # fmt: skip
-        return sum(arm * f for arm, f in zip(arms, others, strict=True)) - (
-            weight * ahead(robot.centre_of_mass_m, pitch))  # fmt: skip
+        return sum(arm * f for arm, f in zip(arms(pitch), others, strict=True)) - (
+            weight * _ahead(robot.centre_of_mass_m, pitch))  # fmt: skip
 
     pitch = 0.0 if robot.chassis_joint == "planar" else brentq(
         moment, -MAX_PITCH_RAD, MAX_PITCH_RAD, xtol=1e-16, rtol=1e-15)  # fmt: skip
-    wheel, others = loads(height_at(pitch), pitch)
-    return RobotRest(wheel, wheel_a, tuple(others), pitch)
+    height = height_at(pitch)
+    wheel, others = loads(height, pitch)
+    return RobotRest(wheel, wheel_a, tuple(others), pitch, r - height,
+                     tuple(caster_sinks(height, pitch)), caster_a, tuple(arms(pitch)))
+
+
+def _ahead(point: tuple[float, float, float] | np.ndarray, pitch: float) -> float:
+    """How far ahead of the axle a point (x, y, z) of the chassis lies, pitched by ``pitch``."""
+    return float(point[0] * math.cos(pitch) + point[2] * math.sin(pitch))
+
+
+def roll_transfer(robot: Robot, constraint: SoftConstraint) -> tuple[float, float]:
+    """(h, I_spin) of a free robot's roll load transfer (``ReferenceOptions.roll_lever_m``,
+    ``wheel_spin_inertia_kg_m2``; ``ddxval.mjcf.support.roll_transfer`` for the built-in twin).
+
+    Turning, the wheels' lateral ground forces F_lat (frictionless casters take none) act at
+    their contact points, half-way into the sink s_w below the floor's surface, and the robot's
+    centre of mass (x_cm, z_cm in its frame) stands above them, on the chassis pitched nose
+    down by phi, at z_o + z_cm cos(phi) - x_cm sin(phi) with the axle at z_o = r - s_w:
+
+        h = r - s_w / 2 + z_cm cos(phi) - x_cm sin(phi).
+
+    The casters on the centre line (``_check_symmetric``) resist no roll, so the two wheels'
+    loads differ by dN = (h F_lat + I_spin (w1 + w2) omega) / l, I_spin the wheel body's own
+    spin inertia (the rotor's armature is a joint-space term of MuJoCo's, without angular
+    momentum in the world); (0, 0) for a planar chassis, which cannot roll."""
+    if robot.chassis_joint == "planar":
+        return 0.0, 0.0
+    rest = robot_rest(robot, constraint)
+    x, _, z = robot.centre_of_mass_m
+    phi = rest.pitch_rad
+    height = robot.wheel.radius_m - 0.5 * rest.wheel_sink_m + z * math.cos(phi) - x * math.sin(phi)
+    return float(height), robot.wheel.spin_inertia_kg_m2
+
+
+def _stiffnesses(robot: Robot, constraint: SoftConstraint,
+                 rest: RobotRest) -> tuple[float, float, list[float]]:  # fmt: skip
+    """(s', s'', G_k): a wheel's sink's first and second derivatives in its load at rest
+    (``lever_load_coefficients``: s' = -2 rho_N, s'' = -4 rho_NN) and each caster's df/ds at
+    its rest sink (a central difference of ``rest_force_N``, step LOAD_STEP s_k)."""
+    slope, curve = lever_load_coefficients(constraint, rest.wheel_support, robot.wheel.radius_m)
+    stiffness = []
+    for sink, a in zip(rest.caster_sinks_m, rest.caster_inverse_inertias_1_kg, strict=True):
+        step = LOAD_STEP * sink
+        stiffness.append((rest_force_N(constraint, sink + step, a)
+                          - rest_force_N(constraint, sink - step, a)) / (2.0 * step))  # fmt: skip
+    return -2.0 * slope, -4.0 * curve, stiffness
+
+
+def roll_heave_1_N(robot: Robot, constraint: SoftConstraint) -> float:
+    """k_h of a free robot's roll heave: each wheel carries k_h dN^2 more under a roll transfer
+    dN, 1/N (``ddxval.mjcf.support.roll_heave_1_N`` for the built-in twin's two casters).
+
+    Turning, the wheels' loads move to N_0 + delta -+ dN/2. Their sinks s(N) are curved in the
+    load, so their mean, the axle's, changes by ds_w = s' delta + s'' dN^2 / 8, and the rigid
+    chassis moves its casters' contact points (arms a_k ahead of the axle) with it and a pitch
+    dphi: ds_k = ds_w + a_k dphi. The weight and its moment about the axle (where the wheels
+    stand) do not change:
+
+        2 delta + sum_k G_k (ds_w + a_k dphi) = 0,   sum_k a_k G_k (ds_w + a_k dphi) = 0,
+
+    G_k = df/ds of caster k at rest. The second gives dphi = -ds_w S_1 / S_2 (S_j = sum_k
+    a_k^j G_k), so the casters take G_e ds_w, G_e = S_0 - S_1^2 / S_2, and
+
+        delta = -G_e s'' dN^2 / (8 (2 + G_e s')),   k_h = -G_e s'' / (8 (2 + G_e s')).
+
+    Two casters alike fore and aft: S_1 = 0, G_e = 2 G_c, the built-in twin's; one caster:
+    G_e = 0 (the moments fix the wheels' load whatever the sinks), k_h = 0; 0 for a planar
+    chassis."""
+    if robot.chassis_joint == "planar" or len(robot.casters) < 2:
+        return 0.0
+    rest = robot_rest(robot, constraint)
+    first, second, stiffness = _stiffnesses(robot, constraint, rest)
+    arms = rest.caster_arms_m
+    sums = [sum(g * a**j for g, a in zip(stiffness, arms, strict=True)) for j in range(3)]
+    effective = sums[0] - sums[1] ** 2 / sums[2]
+    return -effective * second / (8.0 * (2.0 + effective * first))
+
+
+def pitch_arm_m(robot: Robot, constraint: SoftConstraint) -> float:
+    """x_e, the arm of a free robot's pitch load transfer (``ReferenceOptions.pitch_arm_m``):
+    a pitch moment M the contacts must add about the axle (the ground forces' h (F1 + F2) and
+    the wheels' I_spin (dw1/dt + dw2/dt)) moves -M / x_e onto the two wheels together; 0
+    where it moves none (``ddxval.compare.analysis.matching.twin_pitch_arm_m`` for the built-in
+    twin).
+
+    The rigid chassis heaves (the wheels' sinks by u) and pitches (dphi), each caster's sink
+    moving by u + a_k dphi; the weight is unchanged and the casters carry M:
+
+        2 G_w u + sum_k G_k (u + a_k dphi) = 0,   sum_k a_k G_k (u + a_k dphi) = M,
+
+    G_w = 1/s' of a wheel, G_k of caster k (``_stiffnesses``). The first gives
+    u = -dphi S_1 / (2 G_w + S_0) (S_j = sum_k a_k^j G_k), the second dphi (S_2 - S_1^2 /
+    (2 G_w + S_0)) = M, and the wheels' 2 G_w u = -M / x_e with
+
+        x_e = (S_2 (2 G_w + S_0) - S_1^2) / (2 G_w S_1).
+
+    One caster: x_e = a_1 (the moments alone: the built-in one-caster twin's); two casters
+    alike fore and aft: S_1 = 0, the casters share the moment and the wheels carry none (0).
+    Negative where the casters' stiffness lies behind the axle (S_1 < 0), which the reference's
+    arm cannot take (``robot_budget.robot_unexplained`` names it); 0 for a planar chassis."""
+    if robot.chassis_joint == "planar" or not robot.casters:
+        return 0.0
+    rest = robot_rest(robot, constraint)
+    first, _, stiffness = _stiffnesses(robot, constraint, rest)
+    arms = rest.caster_arms_m
+    sums = [sum(g * a**j for g, a in zip(stiffness, arms, strict=True)) for j in range(3)]
+    if abs(sums[1]) <= CENTRE_LINE_TOLERANCE * sums[0] * robot.half_track_m:
+        return 0.0
+    wheel = 2.0 / first
+    return (sums[2] * (wheel + sums[0]) - sums[1] ** 2) / (wheel * sums[1])
+
+
+def settled_start_m(robot: Robot, constraint: SoftConstraint) -> float:
+    """How far ahead of the reference's start the settled twin of a free robot stands, m:
+    settling, the chassis pitches by phi about its axle, and the wheels, held by their motors,
+    turn with it and roll it forward by (r - s_w / 2) phi (``ddxval.mjcf.support
+    .settled_start_m`` for the built-in twin); 0 for a planar chassis."""
+    if robot.chassis_joint == "planar":
+        return 0.0
+    rest = robot_rest(robot, constraint)
+    return (robot.wheel.radius_m - 0.5 * rest.wheel_sink_m) * rest.pitch_rad
 
 
 def _check_symmetric(robot: Robot) -> None:

@@ -98,6 +98,7 @@ from functools import partial
 import numpy as np
 
 from ddxval.compare.analysis.matching import (
+    free_robot,
     twin_cm_offset_m,
     twin_contact_offsets_m,
     twin_noslip,
@@ -499,7 +500,8 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
         stages.append(("noslip", with_matched_soft_law(tight, _graph_effects(effects),
                                                        noslip=True)))  # fmt: skip
     cone = any(e in CONE_EFFECTS for e in effects)
-    if support is not None and options.wheel_support is None and not cone:
+    robot_rests = free_robot(scenario) is not None  # its reference rests so from the start
+    if support is not None and (options.wheel_support is None or robot_rests) and not cone:
         stages += _free_stages(scenario, tight, effects)
     if scenario.robot is not None:  # a user's robot: its settings' steps are not derived yet
         return stages  # (``unexplained_settings`` names its shape, condim and noslip)
@@ -576,9 +578,12 @@ def _free_stages(scenario: Scenario, tight: Scenario,
     its roll load transfer, centre of mass offset, sink lag, (with contact inertia) the
     lever rate and the load-following creep, on two casters the roll heave, on one caster
     the pitch load transfer and
-    the offset centre of mass' lateral force, each on the stage before it."""
+    the offset centre of mass' lateral force, each on the stage before it. A user's free robot
+    takes them from its own geometry (``ddxval.mjcf.robot_support``) but the load split, with
+    which its reference starts (``user_robot.reference_options``)."""
     support = twin_support(scenario)
-    stages = [("chassis load split", with_matched_soft_law(tight, effects, support=support))]
+    stages = [] if free_robot(scenario) is not None else [
+        ("chassis load split", with_matched_soft_law(tight, effects, support=support))]
     if "rolling_radius" not in effects:
         return stages
     match = partial(with_matched_soft_law, tight, effects, support=support,

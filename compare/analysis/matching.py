@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from ddxval.mjcf import robot_support
 from ddxval.mjcf.build import CASTER_OFFSETS_M, CM_OFFSET_M
 from ddxval.mjcf.contact_points import wheel_contact_points
 from ddxval.mjcf.simulate import mujoco_options
@@ -16,6 +17,7 @@ from ddxval.mjcf.support import roll_heave_1_N, roll_transfer, settled_start_m, 
 from ddxval.reference.options import SOFT_EFFECTS, ReferenceOptions, SoftEffect
 from ddxval.reference.simulator import NAME as REFERENCE
 from ddxval.reference.simulator import reference_options
+from ddxval.robot_file import Robot
 from ddxval.rotational_friction import RotationalRow, contact_frictions_m, rotational_row
 from ddxval.scenario import Scenario
 from ddxval.soft_contact import SoftConstraint, WheelSupport, sink_lag_s, soft_contact
@@ -26,11 +28,21 @@ def twin_constraint(scenario: Scenario) -> SoftConstraint:
     return mujoco_options(scenario).soft_constraint
 
 
+def free_robot(scenario: Scenario) -> Robot | None:
+    """The scenario's user robot where its chassis is free (on its own casters), else None."""
+    robot = None if scenario.robot is None else scenario.robot.robot
+    return robot if robot is not None and robot.chassis_joint == "free" else None
+
+
 def twin_support(scenario: Scenario) -> WheelSupport | None:
     """How the twin's wheels rest on the floor where it is not the planar twin's (the free
-    chassis on casters: ``ddxval.mjcf.support``), else None; None for a user's robot too,
-    whose reference rests as its twin from the start (``user_robot.reference_options``)."""
+    chassis on casters: ``ddxval.mjcf.support``; a user's free robot on its own:
+    ``ddxval.mjcf.robot_support``, which its reference starts with,
+    ``user_robot.reference_options``), else None (a planar chassis, a user's planar robot)."""
     options = mujoco_options(scenario)
+    robot = free_robot(scenario)
+    if robot is not None:
+        return robot_support.robot_rest(robot, options.soft_constraint).wheel_support
     if options.variant == "planar" or scenario.robot is not None:
         return None
     return twin_wheel_support(scenario.parameters, options)
@@ -38,7 +50,13 @@ def twin_support(scenario: Scenario) -> WheelSupport | None:
 
 def twin_roll_transfer(scenario: Scenario) -> tuple[float, float]:
     """(h, I_spin) of the twin's roll load transfer (``ddxval.mjcf.support.roll_transfer``;
-    (0, 0) for the planar twin, which cannot roll)."""
+    (0, 0) for the planar twin, which cannot roll; a user's free robot's from its own geometry,
+    ``ddxval.mjcf.robot_support.roll_transfer``)."""
+    robot = free_robot(scenario)
+    if robot is not None:
+        return robot_support.roll_transfer(robot, twin_constraint(scenario))
+    if scenario.robot is not None:
+        return 0.0, 0.0
     return roll_transfer(scenario.parameters, mujoco_options(scenario))
 
 
@@ -74,7 +92,11 @@ def twin_rotational_rows(scenario: Scenario) -> tuple[RotationalRow | None, Rota
 
 def twin_settled_start_m(scenario: Scenario) -> float:
     """How far ahead, along its initial heading, the settled twin starts
-    (``ddxval.mjcf.support.settled_start_m``)."""
+    (``ddxval.mjcf.support.settled_start_m``; a user's robot's,
+    ``ddxval.mjcf.robot_support.settled_start_m``)."""
+    if scenario.robot is not None:
+        robot = scenario.robot.robot
+        return robot_support.settled_start_m(robot, twin_constraint(scenario))
     return settled_start_m(scenario.parameters, mujoco_options(scenario))
 
 
@@ -90,13 +112,19 @@ def twin_contact_offsets_m(scenario: Scenario) -> tuple[float, ...]:
 
 
 def twin_cm_offset_m(scenario: Scenario) -> float:
-    """Where the twin's centre of mass sits ahead of the axle (``ddxval.mjcf.build``)."""
+    """Where the twin's centre of mass sits ahead of the axle (``ddxval.mjcf.build``; a user's
+    robot's own, which its reference takes from the start: ``user_robot.reference_options``)."""
+    if scenario.robot is not None:
+        return float(scenario.robot.robot.centre_of_mass_m[0])
     options = mujoco_options(scenario)
     return CM_OFFSET_M[options.casters] if options.variant == "free" else 0.0
 
 
 def twin_roll_heave_1_N(scenario: Scenario) -> float:
-    """The twin's roll heave k_h (``ddxval.mjcf.support.roll_heave_1_N``; 0 but on two casters)."""
+    """The twin's roll heave k_h (``ddxval.mjcf.support.roll_heave_1_N``; 0 but on two casters;
+    a user's robot's from its casters, ``ddxval.mjcf.robot_support.roll_heave_1_N``)."""
+    if scenario.robot is not None:
+        return robot_support.roll_heave_1_N(scenario.robot.robot, twin_constraint(scenario))
     return roll_heave_1_N(scenario.parameters, mujoco_options(scenario))
 
 
@@ -104,7 +132,12 @@ def twin_pitch_arm_m(scenario: Scenario) -> float:
     """How far ahead of the wheels' contact points the free twin's one caster touches the floor
     (its pitch load transfer's arm, ``ReferenceOptions.pitch_arm_m``), or 0: the planar twin
     cannot pitch, and on two casters (fore and aft of the axle) the casters share the pitch
-    moment between them, the wheels on the axle carrying none of it."""
+    moment between them, the wheels on the axle carrying none of it. A user's robot's from
+    its casters' stiffnesses (``ddxval.mjcf.robot_support.pitch_arm_m``; 0 where that arm is
+    negative, which ``robot_budget.robot_unexplained`` names)."""
+    if scenario.robot is not None:
+        arm = robot_support.pitch_arm_m(scenario.robot.robot, twin_constraint(scenario))
+        return max(arm, 0.0)
     options = mujoco_options(scenario)
     if options.variant != "free" or options.casters != 1:
         return 0.0

@@ -6,8 +6,11 @@ planar twin's (``budget``): the reference's solver, linear creep, rolling radius
 contact inertia, MuJoCo's solver and time step, each derived from the robot's numbers and its
 file's MuJoCo options. What no step models on a robot yet is named (``robot_unexplained``):
 
-- a free chassis (its roll and pitch load transfers on its own casters, the casters' own rows:
-  the built-in free twin's steps are derived for its fixed geometry, ``ddxval.mjcf.support``);
+- a free chassis on ball casters (their friction rows and the balls' own spin: the free
+  steps, ``budget._free_stages``, derived from the robot's geometry by
+  ``ddxval.mjcf.robot_support``, model frictionless support casters), or on casters whose
+  stiffness lies behind the axle (a pitch load transfer of negative arm,
+  ``robot_support.pitch_arm_m``, which the reference's arm cannot take);
 - actuators other than DC motors (the budget's closed forms, ``predict``, drive DC motors);
 - the friction cone where the cone law cannot model the chassis (its centre of mass off the
   axle) and the run reaches it (``cone_unexplained``, known once the run is in: a budget
@@ -19,6 +22,8 @@ its centre, at the same depth, whatever its width), so the planar twin's steps e
 
 from __future__ import annotations
 
+from ddxval.compare.analysis.matching import twin_constraint
+from ddxval.mjcf.robot_support import pitch_arm_m
 from ddxval.reference.options import ReferenceOptions
 from ddxval.scenario import Scenario
 
@@ -29,9 +34,13 @@ def robot_unexplained(scenario: Scenario) -> tuple[str, ...]:
         return ()
     robot, source = scenario.robot.robot, scenario.robot.source
     missing = []
-    if robot.chassis_joint == "free":
-        missing.append(f"robot = {source!r}: a free chassis on its own casters (its roll and "
-                       "pitch load transfers)")  # fmt: skip
+    if robot.chassis_joint == "free" and any(c.kind == "ball" for c in robot.casters):
+        missing.append(f"robot = {source!r}: a free chassis on ball casters (their friction "
+                       "rows and the balls' spin; the free steps model frictionless support "
+                       "casters)")  # fmt: skip
+    elif robot.chassis_joint == "free" and pitch_arm_m(robot, twin_constraint(scenario)) < 0:
+        missing.append(f"robot = {source!r}: a free chassis whose casters carry its pitch "
+                       "behind the axle (a pitch load transfer of negative arm)")  # fmt: skip
     if robot.actuator.kind != "dcmotor":
         missing.append(f"robot = {source!r}: {robot.actuator.kind} actuators (the budget's "
                        "closed forms drive DC motors)")  # fmt: skip
