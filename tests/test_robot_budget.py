@@ -20,7 +20,7 @@ from ddxval.mjcf.robot_support import inverse_weights, robot_rest
 from ddxval.mjcf.user_model import robot_options
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
-NAMES = ("geared_spheres", "planar_dcmotors", "velocity_cylinders")
+NAMES = ("free_dcmotors", "geared_spheres", "planar_dcmotors", "velocity_cylinders")
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -41,7 +41,8 @@ def test_each_contacts_weight_is_mujocos_body_invweight0(name: str) -> None:
                                         rel=rel)  # at its own centre of mass  # fmt: skip
     balls = [b for b in range(model.nbody) if model.body_jntnum[b] == 1
              and model.jnt_type[model.body_jntadr[b]] == mujoco.mjtJoint.mjJNT_BALL]  # fmt: skip
-    assert casters == pytest.approx(tuple(model.body_invweight0[b, 0] for b in balls), rel=1e-12)
+    own = tuple(a for a, c in zip(casters, imported.robot.casters, strict=True) if c.kind == "ball")
+    assert own == pytest.approx(tuple(model.body_invweight0[b, 0] for b in balls), rel=1e-12)
 
 
 @pytest.mark.parametrize("name", ("geared_spheres", "velocity_cylinders"))

@@ -1,0 +1,208 @@
+"""A user's free robot on its own frictionless casters: each free step's coefficient against a
+hand computation from the robot file's numbers (and MuJoCo's own settled and turning model),
+and a turning DC-motor robot's budget closing with them.
+
+free_dcmotors.xml: chassis 3.5 kg, its centre of mass (0, 0, 0.03) m, inertia diag(0.015,
+0.02, 0.03); two sphere wheels r = 0.05 m, 0.3 kg, inertia 0.0003 about every axis, at
+y = +-0.13 m; each hinge's armature 2e-5 x 5^2 = 5e-4; two frictionless support spheres of
+0.015 m at x = +-0.12 m, z = -0.035 m (their bottoms at the wheels'); solref (0.015, 1), solimp
+(0.9, 0.95, 0.001, 0.5, 2) on every contact, g = 9.81.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from ddxval.compare.analysis.budget import unexplained_settings
+from ddxval.compare.inputs.scenario_file import scenario_from_table
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.simulators import registered
+from ddxval.mjcf.importer import import_mjcf
+from ddxval.mjcf.robot_support import (
+    inverse_weights,
+    pitch_arm_m,
+    robot_rest,
+    roll_heave_1_N,
+    roll_transfer,
+    settled_start_m,
+)
+from ddxval.mjcf.user_model import robot_options
+
+ROBOTS = Path(__file__).resolve().parent / "robots"
+FILE = ROBOTS / "free_dcmotors.xml"
+
+M = 3.5 + 2 * 0.3  # the whole robot, kg
+Z_CM = 3.5 * 0.03 / M  # its centre of mass above the axle, m
+L, R = 0.13, 0.05
+
+
+def _robot_and_constraint(name: str = "free_dcmotors"):  # type: ignore[no-untyped-def]
+    robot = import_mjcf(ROBOTS / f"{name}.xml").robot
+    return robot, robot_options(robot, {}).soft_constraint
+
+
+def _hand_weights() -> tuple[float, float]:
+    """(A of a wheel, A of the chassis) from the principal inertias about the robot's centre of
+    mass (no products: every centre at x = 0, the wheels mirrored in y), the wheels' spin
+    leaving the pitch but for its coupling through the armature, I_s I_a / (I_s + I_a):
+    A(p) = 1/m + (a (p_y^2 + p_z^2) + b (p_x^2 + p_z^2) + c (p_x^2 + p_y^2)) / 3."""
+    roll = 0.015 + 3.5 * (0.03 - Z_CM) ** 2 + 2 * (0.0003 + 0.3 * (L**2 + Z_CM**2))
+    pitch = 0.02 + 3.5 * (0.03 - Z_CM) ** 2 + 2 * 0.3 * Z_CM**2 + 2 * 0.0003 * 5e-4 / 8e-4
+    yaw = 0.03 + 2 * (0.0003 + 0.3 * L**2)
+    a, b, c = 1 / roll, 1 / pitch, 1 / yaw
+
+    def at(y: float, z: float) -> float:
+        return 1 / M + (a * (y * y + z * z) + b * z * z + c * y * y) / 3
+
+    return at(L, -Z_CM), at(0.0, 0.03 - Z_CM)
+
+
+def _settled() -> tuple[mujoco.MjModel, mujoco.MjData, dict[str, int]]:
+    model = mujoco.MjModel.from_xml_path(str(FILE))
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=2000)  # 2 s at rest
+    names = ("left_tyre", "right_tyre", "front_skid", "rear_skid")
+    return model, data, {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names}
+
+
+def _contacts(model: mujoco.MjModel, data: mujoco.MjData,
+              geoms: dict[str, int]) -> dict[str, tuple[float, float]]:  # fmt: skip
+    """Each named geom's (normal force, distance) in MuJoCo's contacts."""
+    force, found = np.zeros(6), {}
+    for index in range(data.ncon):
+        contact = data.contact[index]
+        for name, geom in geoms.items():
+            if geom in (contact.geom1, contact.geom2):
+                mujoco.mj_contactForce(model, data, index, force)
+                found[name] = (float(force[0]), float(contact.dist))
+    return found
+
+
+def test_the_free_robots_weights_and_load_split_are_its_inertias() -> None:
+    robot, constraint = _robot_and_constraint()
+    wheel_a, chassis_a = _hand_weights()
+    wheel, chassis, casters = inverse_weights(robot)
+    assert (wheel, chassis) == pytest.approx((wheel_a, chassis_a), rel=1e-12)
+    assert casters == (chassis, chassis)  # support geoms: the chassis' weight
+    # every contact at one sink (the casters' bottoms at the wheels', the centre of mass on the
+    # axle's vertical, no pitch): loads in the ratio of their 1/A
+    share = (1 / wheel_a) / (2 / wheel_a + 2 / chassis_a)
+    rest = robot_rest(robot, constraint)
+    assert rest.pitch_rad == 0.0
+    assert rest.wheel_load_N == pytest.approx(M * 9.81 * share, rel=1e-9)
+    model, data, geoms = _settled()
+    settled = _contacts(model, data, geoms)
+    assert settled["left_tyre"][0] == pytest.approx(M * 9.81 * share, rel=1e-6)
+    assert rest.wheel_sink_m == pytest.approx(-settled["left_tyre"][1], rel=1e-6)
+
+
+def _impedance_law(s: float, a: float) -> float:
+    """MuJoCo's resting force of a contact sunk by s, weight a: K d(s)^2 s / ((1 - d) a),
+    K = 1 / (dmax^2 tc^2 zeta^2) (solref 0.015, 1) and d(s) of solimp (0.9, 0.95, 0.001,
+    0.5, 2): x = s / width, y = x^2 / 0.5 below the midpoint, 1 - (1 - x)^2 / 0.5 above."""
+    dmin, dmax, width = 0.9, 0.95, 0.001
+    x = min(s / width, 1.0)
+    y = x * x / 0.5 if x <= 0.5 else 1 - (1 - x) ** 2 / 0.5
+    d = dmin + y * (dmax - dmin)
+    return d * d * s / ((1 - d) * a) / (dmax**2 * 0.015**2)
+
+
+def test_the_free_robots_roll_transfer_and_heave_hold_in_mujocos_turn() -> None:
+    robot, constraint = _robot_and_constraint()
+    model, data, geoms = _settled()
+    sink = -_contacts(model, data, geoms)["left_tyre"][1]
+    # h: the centre of mass above the wheels' contact points, half-way into the sink;
+    # I_spin: the wheel body's own 0.0003 (the armature has no angular momentum in the world)
+    height = R - sink / 2 + Z_CM
+    lever, spin = roll_transfer(robot, constraint)
+    assert (lever, spin) == pytest.approx((height, 0.0003), rel=1e-9)
+    # k_h = -G_e s'' / (8 (2 + G_e s')), G_e = 2 G_c (two casters alike, S_1 = 0); at one sink
+    # s' = A_w / g', s'' = -A_w^2 g'' / g'^3, G_c = g' / A_c for g(s) = A f(s), so
+    # k_h = A_w^2 g'' / (8 g'^2 (A_w + A_c)), g', g'' by differences of MuJoCo's law
+    wheel_a, chassis_a = _hand_weights()
+    step = 1e-3 * sink
+    g = [_impedance_law(sink + k * step, 1.0) for k in (-1, 0, 1)]
+    first, second = (g[2] - g[0]) / (2 * step), (g[2] - 2 * g[1] + g[0]) / step**2
+    heave = wheel_a**2 * second / (8 * first**2 * (wheel_a + chassis_a))
+    assert roll_heave_1_N(robot, constraint) == pytest.approx(heave, rel=1e-4)
+    # MuJoCo's own turn at 2 V / 3 V after 10 s: the outer wheel carries
+    # dN = (m h v + I_spin (w1 + w2)) omega / l more than the inner, and both k_h dN^2 more
+    # on average (0.53 mN)
+    data.ctrl[:] = [2.0, 3.0]
+    mujoco.mj_step(model, data, nstep=10000)
+    loads = _contacts(model, data, geoms)
+    rotation = data.xmat[1].reshape(3, 3)
+    v = float((rotation.T @ data.qvel[:3])[0])
+    omega = float(data.qvel[5])
+    wheels = float(data.qvel[6] + data.qvel[7])
+    transfer = (M * height * v + 0.0003 * wheels) * omega / L
+    outer, inner = loads["right_tyre"][0], loads["left_tyre"][0]
+    assert outer - inner == pytest.approx(transfer, rel=3e-3)
+    rest_load = _contacts(*_settled())["left_tyre"][0]
+    assert (outer + inner) / 2 - rest_load == pytest.approx(heave * (outer - inner) ** 2, rel=2e-2)
+
+
+def test_the_pitch_arm_is_the_casters_stiffness_ahead_of_the_axle() -> None:
+    # two casters alike at +-0.12 m: S_1 = G_c (0.12 - 0.12) = 0, the casters share a pitch
+    # moment and the wheels carry none; settled level, the robot starts where the reference
+    robot, constraint = _robot_and_constraint()
+    assert pitch_arm_m(robot, constraint) == 0.0
+    assert settled_start_m(robot, constraint) == 0.0
+    # one caster (geared_spheres: its ball's centre (0.19, 0, -0.0675), radius 0.03): the
+    # moments alone, x_e = its contact point's arm on the pitched chassis,
+    # 0.19 cos(phi) + (-0.0675 - 0.03) sin(phi), phi the settled pitch (nose down positive)
+    # MuJoCo's settled quaternion gives; settling, the wheels roll it (r - s/2) phi forward
+    robot, constraint = _robot_and_constraint("geared_spheres")
+    model = mujoco.MjModel.from_xml_path(str(ROBOTS / "geared_spheres.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=round(3.0 / model.opt.timestep))
+    w, _, y, _ = data.qpos[3:7]
+    phi = 2 * math.atan2(y, w)
+    arm = 0.19 * math.cos(phi) - 0.0975 * math.sin(phi)
+    assert pitch_arm_m(robot, constraint) == pytest.approx(arm, rel=1e-6)
+    wheel_sink = 0.0975 - data.qpos[2]  # the axle's height above the floor: r - s_w
+    assert settled_start_m(robot, constraint) == pytest.approx(
+        (0.0975 - wheel_sink / 2) * phi, rel=2e-3)  # fmt: skip
+    # one caster behind the axle (the centre of mass behind it too): a negative arm, -0.12 m
+    # to 1e-3 (the pitch's cosine and sine), which the reference cannot take
+    robot, constraint = _robot_and_constraint()
+    behind = replace(robot, casters=robot.casters[1:], chassis_centre_of_mass_m=(-0.02, 0.0, 0.03))
+    assert pitch_arm_m(behind, constraint) == pytest.approx(-0.12, rel=1e-2)
+
+
+def test_a_turning_free_dc_motor_robots_budget_closes() -> None:
+    # 10 s, the voltages ramped to 2 V and 3 V over 2 s (the wheels well inside the cone): its
+    # reference starts at the robot's rest (its wheels' 5.71 N and A), and the free steps
+    # explain the roll (a 0.79 N load transfer in the steady turn), the sinks' lag, the
+    # lever rate, the load-following creep and the roll heave
+    table = {"name": "free_turn", "duration_s": 10.0, "robot": "free_dcmotors.xml",
+             "budget": "check",
+             "left_command": {"type": "ramp", "start": 0.0, "end": 2.0, "start_s": 0.0,
+                              "end_s": 2.0},
+             "right_command": {"type": "ramp", "start": 0.0, "end": 3.0, "start_s": 0.0,
+                               "end_s": 2.0},
+             "reference": {"contact_law": "coulomb"}}  # fmt: skip
+    scenario = scenario_from_table("test", table, ROBOTS)
+    assert unexplained_settings(scenario) == ()
+    simulators = [registered()[name] for name in ("reference", "mujoco")]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None and budget.closed, budget.largest_open_cause
+    steps = {step.name: step for step in budget.steps}
+    assert list(steps) == ["reference solver", "linear creep", "rolling radius", "side-slip",
+                           "contact inertia", "roll load transfer", "sink lag", "lever rate",
+                           "load-following creep", "roll heave", "settled start",
+                           "MuJoCo solver stopping", "MuJoCo dt -> 0"]  # fmt: skip
+    assert all(step.prediction_holds for step in budget.steps)
+    assert budget.uncertainty_m <= 100e-6
+    assert budget.residual_m <= max(1e-6, 10.0 * budget.uncertainty_m)
+    # without the roll load transfer it could not close: its step is 100 tolerances
+    roll = steps["roll load transfer"].modelled_m
+    assert roll > 100.0 * budget.tolerance_m
+    assert np.hypot(*budget.divergence_m) > 1e-3
