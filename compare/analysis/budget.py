@@ -32,7 +32,9 @@ dt -> 0:
    (2 x_k); ``offset lateral force`` (one caster): the roll transfer from the wheels'
    lateral ground forces themselves, which carry m d theta_ddot with the centre of mass
    d ahead; ``settled start`` (a free
-   twin): the reference moved to where the twin settled, pitched, before the run;
+   twin): the reference moved to where the twin settled, pitched, before the run. A user's
+   free robot on frictionless support casters takes these steps but the load split (its
+   reference starts at its rest), each from its own geometry (``mjcf.robot_support``);
    ``noslip`` (a planar twin with noslip): MuJoCo's noslip sweeps, converged, make the friction
    rows hard (``reference.noslip_rows``, ``ddxval.noslip``): no creep B/R_f and no contact mass
    1/R_f, each contact point's sliding a lag of rate B driven by the turn's J qacc terms; the
