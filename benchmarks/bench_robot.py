@@ -42,6 +42,7 @@ from ddxval.scenario import Scenario
 ROBOTS = Path(__file__).resolve().parents[1] / "tests" / "robots"
 COMMANDS = {  # robot: (left, right steady command, in its unit)
     "free_dcmotors": (2.0, 3.0),
+    "free_one_skid": (2.0, 3.0),
     "geared_spheres": (0.004, 0.005),
     "planar_dcmotors": (6.0, -4.0),
     "velocity_cylinders": (3.0, 4.0),

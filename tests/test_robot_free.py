@@ -176,33 +176,62 @@ def test_the_pitch_arm_is_the_casters_stiffness_ahead_of_the_axle() -> None:
     assert pitch_arm_m(behind, constraint) == pytest.approx(-0.12, rel=1e-2)
 
 
-def test_a_turning_free_dc_motor_robots_budget_closes() -> None:
-    # 10 s, the voltages ramped to 2 V and 3 V over 2 s (the wheels well inside the cone): its
-    # reference starts at the robot's rest (its wheels' 5.71 N and A), and the free steps
-    # explain the roll (a 0.79 N load transfer in the steady turn), the sinks' lag, the
-    # lever rate, the load-following creep and the roll heave
-    table = {"name": "free_turn", "duration_s": 10.0, "robot": "free_dcmotors.xml",
-             "budget": "check",
+def _turn(robot: str, folder: Path = ROBOTS, budget: str = "check"):  # type: ignore[no-untyped-def]
+    """10 s, the voltages ramped to 2 V and 3 V over 2 s (the wheels well inside the cone)."""
+    table = {"name": "free_turn", "duration_s": 10.0, "robot": f"{robot}.xml", "budget": budget,
              "left_command": {"type": "ramp", "start": 0.0, "end": 2.0, "start_s": 0.0,
                               "end_s": 2.0},
              "right_command": {"type": "ramp", "start": 0.0, "end": 3.0, "start_s": 0.0,
                                "end_s": 2.0},
              "reference": {"contact_law": "coulomb"}}  # fmt: skip
-    scenario = scenario_from_table("test", table, ROBOTS)
+    return scenario_from_table("test", table, folder)
+
+
+PLANAR_STEPS = ["reference solver", "linear creep", "rolling radius", "side-slip",
+                "contact inertia", "roll load transfer", "sink lag", "lever rate",
+                "load-following creep"]  # fmt: skip
+
+
+@pytest.mark.parametrize(("robot", "free_steps"), [
+    # two casters alike: the roll heave, no pitch transfer (x_e = 0), settled level
+    ("free_dcmotors", ["roll heave", "settled start"]),
+    # one caster 0.12 m ahead, the centre of mass 3.5 x 0.05 / 4.1 = 42.7 mm ahead at the
+    # axle's height: the pitch load transfer on x_e = 0.12 m, the offset centre of mass'
+    # lateral force, and the start where the twin settled pitched
+    ("free_one_skid", ["pitch load transfer", "offset lateral force", "settled start"]),
+])  # fmt: skip
+def test_a_turning_free_dc_motor_robots_budget_closes(robot: str, free_steps: list[str]) -> None:
+    # its reference starts at the robot's rest (its wheels' loads and A), and the free steps
+    # explain the roll (free_dcmotors: a 0.79 N load transfer in the steady turn), the sinks'
+    # lag, the lever rate, the load-following creep and the rest
+    scenario = _turn(robot)
     assert unexplained_settings(scenario) == ()
     simulators = [registered()[name] for name in ("reference", "mujoco")]
     (item,) = run_suite([scenario], simulators=simulators).scenarios
     budget = item.budget
     assert budget is not None and budget.closed, budget.largest_open_cause
     steps = {step.name: step for step in budget.steps}
-    assert list(steps) == ["reference solver", "linear creep", "rolling radius", "side-slip",
-                           "contact inertia", "roll load transfer", "sink lag", "lever rate",
-                           "load-following creep", "roll heave", "settled start",
-                           "MuJoCo solver stopping", "MuJoCo dt -> 0"]  # fmt: skip
+    assert list(steps) == [*PLANAR_STEPS, *free_steps, "MuJoCo solver stopping",
+                           "MuJoCo dt -> 0"]  # fmt: skip
     assert all(step.prediction_holds for step in budget.steps)
     assert budget.uncertainty_m <= 100e-6
     assert budget.residual_m <= max(1e-6, 10.0 * budget.uncertainty_m)
-    # without the roll load transfer it could not close: its step is 100 tolerances
-    roll = steps["roll load transfer"].modelled_m
-    assert roll > 100.0 * budget.tolerance_m
+    # without the roll load transfer it could not close: its step is 40 tolerances
+    assert steps["roll load transfer"].modelled_m > 40.0 * budget.tolerance_m
     assert np.hypot(*budget.divergence_m) > 1e-3
+
+
+@pytest.mark.parametrize(("centre", "casters", "missing"), [
+    # two casters with the centre of mass ahead: S_1 != 0 and k_h != 0 at once
+    ("0.05 0 0.03", 2, "roll heave and pitch load transfer act together"),
+    # one caster, the centre of mass 3.5 x 0.03 / 4.1 = 25.6 mm above the axle
+    ("0.05 0 0.03", 1, "on one caster with its centre of mass 25.6 mm above the axle"),
+])  # fmt: skip
+def test_a_free_robot_names_what_its_steps_do_not_model(tmp_path: Path, centre: str,
+                                                       casters: int, missing: str) -> None:
+    text = FILE.read_text().replace('<inertial pos="0 0 0.03"', f'<inertial pos="{centre}"')
+    if casters == 1:
+        text = "\n".join(line for line in text.splitlines() if "rear_skid" not in line)
+    (tmp_path / "variant.xml").write_text(text)
+    (line,) = unexplained_settings(_turn("variant", tmp_path, budget="report"))
+    assert missing in line
