@@ -309,6 +309,18 @@ def pitch_arm_m(robot: Robot, constraint: SoftConstraint) -> float:
     return (sums[2] * (wheel + sums[0]) - sums[1] ** 2) / (wheel * sums[1])
 
 
+def cm_ahead_m(robot: Robot, constraint: SoftConstraint) -> float:
+    """How far ahead of the axle a free robot's centre of mass (x_cm, z_cm in its frame) stands
+    on the chassis at rest, pitched by phi: x_cm cos(phi) + z_cm sin(phi) (``_ahead``), the
+    lever of its lateral inertia about the wheels' contact line in a turn (the reference's
+    ``cm_ahead_of_axle_m``, which the robot file's x_cm sets level); x_cm for a planar
+    chassis, which cannot pitch."""
+    x = float(robot.centre_of_mass_m[0])
+    if robot.chassis_joint == "planar":
+        return x
+    return _ahead(robot.centre_of_mass_m, robot_rest(robot, constraint).pitch_rad)
+
+
 def settled_start_m(robot: Robot, constraint: SoftConstraint) -> float:
     """How far ahead of the reference's start the settled twin of a free robot stands, m:
     settling, the chassis pitches by phi about its axle, and the wheels, held by their motors,

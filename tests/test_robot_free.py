@@ -25,6 +25,7 @@ from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import registered
 from ddxval.mjcf.importer import import_mjcf
 from ddxval.mjcf.robot_support import (
+    cm_ahead_m,
     inverse_weights,
     pitch_arm_m,
     robot_rest,
@@ -188,17 +189,20 @@ def _turn(robot: str, folder: Path = ROBOTS, budget: str = "check"):  # type: ig
 
 
 PLANAR_STEPS = ["reference solver", "linear creep", "rolling radius", "side-slip",
-                "contact inertia", "roll load transfer", "sink lag", "lever rate",
-                "load-following creep"]  # fmt: skip
+                "contact inertia"]  # fmt: skip
+LAG_STEPS = ["sink lag", "lever rate", "load-following creep"]
 
 
 @pytest.mark.parametrize(("robot", "free_steps"), [
     # two casters alike: the roll heave, no pitch transfer (x_e = 0), settled level
-    ("free_dcmotors", ["roll heave", "settled start"]),
-    # one caster 0.12 m ahead, the centre of mass 3.5 x 0.05 / 4.1 = 42.7 mm ahead at the
-    # axle's height: the pitch load transfer on x_e = 0.12 m, the offset centre of mass'
-    # lateral force, and the start where the twin settled pitched
-    ("free_one_skid", ["pitch load transfer", "offset lateral force", "settled start"]),
+    ("free_dcmotors", ["roll load transfer", *LAG_STEPS, "roll heave", "settled start"]),
+    # one caster 0.12 m ahead, the centre of mass 3.5 x 0.05 / 4.1 = 42.7 mm ahead and
+    # 25.6 mm above the axle: settled pitched (nose up, the wheels sinking deeper than the
+    # caster), which moves the centre of mass z sin(phi) = -24 um back along the axle's
+    # forward axis (the centre of mass offset), the pitch load transfer on x_e = 0.12 m, the
+    # offset centre of mass' lateral force, and the start where the twin settled
+    ("free_one_skid", ["roll load transfer", "centre of mass offset", *LAG_STEPS,
+                       "pitch load transfer", "offset lateral force", "settled start"]),
 ])  # fmt: skip
 def test_a_turning_free_dc_motor_robots_budget_closes(robot: str, free_steps: list[str]) -> None:
     # its reference starts at the robot's rest (its wheels' loads and A), and the free steps
@@ -221,17 +225,25 @@ def test_a_turning_free_dc_motor_robots_budget_closes(robot: str, free_steps: li
     assert np.hypot(*budget.divergence_m) > 1e-3
 
 
-@pytest.mark.parametrize(("centre", "casters", "missing"), [
+def test_a_free_robot_names_what_its_steps_do_not_model(tmp_path: Path) -> None:
     # two casters with the centre of mass ahead: S_1 != 0 and k_h != 0 at once
-    ("0.05 0 0.03", 2, "roll heave and pitch load transfer act together"),
-    # one caster, the centre of mass 3.5 x 0.03 / 4.1 = 25.6 mm above the axle
-    ("0.05 0 0.03", 1, "on one caster with its centre of mass 25.6 mm above the axle"),
-])  # fmt: skip
-def test_a_free_robot_names_what_its_steps_do_not_model(tmp_path: Path, centre: str,
-                                                       casters: int, missing: str) -> None:
-    text = FILE.read_text().replace('<inertial pos="0 0 0.03"', f'<inertial pos="{centre}"')
-    if casters == 1:
-        text = "\n".join(line for line in text.splitlines() if "rear_skid" not in line)
+    text = FILE.read_text().replace('<inertial pos="0 0 0.03"', '<inertial pos="0.05 0 0.03"')
     (tmp_path / "variant.xml").write_text(text)
     (line,) = unexplained_settings(_turn("variant", tmp_path, budget="report"))
-    assert missing in line
+    assert "roll heave and pitch load transfer act together" in line
+
+
+def test_a_pitched_robots_centre_of_mass_offset_is_its_lever_at_rest() -> None:
+    # x_cm cos(phi) + z_cm sin(phi), phi MuJoCo's settled pitch (nose down positive)
+    robot, constraint = _robot_and_constraint("free_one_skid")
+    model = mujoco.MjModel.from_xml_path(str(ROBOTS / "free_one_skid.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=3000)
+    w, _, y, _ = data.qpos[3:7]
+    phi = 2 * math.atan2(y, w)
+    x, z = 3.5 * 0.05 / M, Z_CM
+    # (the 24 um shift to 1e-3: the balance's pitch is MuJoCo's settled one to 2e-4)
+    shift = cm_ahead_m(robot, constraint) - x
+    assert shift == pytest.approx(x * (math.cos(phi) - 1) + z * math.sin(phi), rel=1e-3)
+    assert shift == pytest.approx(-24e-6, rel=2e-2)
+    assert cm_ahead_m(*_robot_and_constraint()) == 0.0  # level on two casters alike

@@ -629,7 +629,10 @@ def _predicted_final_position(scenario: Scenario, model: ContactModel) -> Array:
         if len(_PREDICTIONS) >= MAX_CACHED_RUNS:
             _PREDICTIONS.clear()
         path = predicted_path(scenario, model)
-        _PREDICTIONS[key] = path.final_position_m if path.converged else np.full(2, np.nan)
+        heading = float(path.theta[-1])  # reported where the twin reports (``_as_twin_reports``)
+        reported = path.final_position_m + _report_shift_m(scenario) * np.array(
+            [math.cos(heading), math.sin(heading)])  # fmt: skip
+        _PREDICTIONS[key] = reported if path.converged else np.full(2, np.nan)
     return _PREDICTIONS[key]
 
 
@@ -720,8 +723,29 @@ def _stage_runs(
                 continue
         if name in SHAPE_STEPS:
             stage = shape_stage_as_run(stage)
-        previous = (_reference_run(stage), stage)
+        previous = (_as_twin_reports(stage, _reference_run(stage)), stage)
         yield name, stage, previous[0], False
+
+
+def _report_shift_m(stage: Scenario) -> float:
+    """How far ahead of the stage's reference's reported point (its centre of mass, d ahead of
+    the axle) a user's robot's twin reports the robot (the axle midpoint plus the robot file's
+    x_cm along the heading: ``mjcf.readout``): 0 but where the stage's d is not x_cm (the
+    ``centre of mass offset`` of a pitched free robot)."""
+    if stage.robot is None:
+        return 0.0
+    level = float(stage.robot.robot.centre_of_mass_m[0])
+    return level - reference_options(stage).cm_ahead_of_axle_m
+
+
+def _as_twin_reports(stage: Scenario, trajectory: Trajectory) -> Trajectory:
+    """The stage's reference run reported at the point the twin reports (``_report_shift_m``):
+    the same motion, its position moved along its heading."""
+    shift = _report_shift_m(stage)
+    if shift == 0.0:
+        return trajectory
+    return replace(trajectory, x=trajectory.x + shift * np.cos(trajectory.theta),
+                   y=trajectory.y + shift * np.sin(trajectory.theta))  # fmt: skip
 
 
 def shape_stage_as_run(stage: Scenario) -> Scenario:

@@ -113,9 +113,12 @@ def twin_contact_offsets_m(scenario: Scenario) -> tuple[float, ...]:
 
 def twin_cm_offset_m(scenario: Scenario) -> float:
     """Where the twin's centre of mass sits ahead of the axle (``ddxval.mjcf.build``; a user's
-    robot's own, which its reference takes from the start: ``user_robot.reference_options``)."""
+    robot's own on its chassis at rest, ``ddxval.mjcf.robot_support.cm_ahead_m``: its
+    reference takes the robot file's level x_cm from the start,
+    ``user_robot.reference_options``, which a free chassis pitched at rest moves by
+    z_cm sin(phi))."""
     if scenario.robot is not None:
-        return float(scenario.robot.robot.centre_of_mass_m[0])
+        return robot_support.cm_ahead_m(scenario.robot.robot, twin_constraint(scenario))
     options = mujoco_options(scenario)
     return CM_OFFSET_M[options.casters] if options.variant == "free" else 0.0
 

@@ -12,7 +12,7 @@ file's MuJoCo options. What no step models on a robot yet is named (``robot_unex
   stiffness lies behind the axle (a pitch load transfer of negative arm,
   ``robot_support.pitch_arm_m``, which the reference's arm cannot take), or whose roll heave
   and pitch load transfer act together (two casters uneven about the axle, or its centre of
-  mass off it), or on one caster with its centre of mass above or below the axle;
+  mass off it);
 - actuators other than DC motors (the budget's closed forms, ``predict``, drive DC motors);
 - the friction cone where the cone law cannot model the chassis (its centre of mass off the
   axle) and the run reaches it (``cone_unexplained``, known once the run is in: a budget
@@ -25,7 +25,7 @@ its centre, at the same depth, whatever its width), so the planar twin's steps e
 from __future__ import annotations
 
 from ddxval.compare.analysis.matching import twin_constraint
-from ddxval.mjcf.robot_support import CENTRE_LINE_TOLERANCE, pitch_arm_m, roll_heave_1_N
+from ddxval.mjcf.robot_support import pitch_arm_m, roll_heave_1_N
 from ddxval.reference.options import ReferenceOptions
 from ddxval.robot_file import Robot
 from ddxval.scenario import Scenario
@@ -51,10 +51,9 @@ def robot_unexplained(scenario: Scenario) -> tuple[str, ...]:
 
 def _free_unexplained(robot: Robot, scenario: Scenario) -> list[str]:
     """What the free steps do not model of a free chassis on support casters (module
-    docstring): a negative pitch arm, the roll heave and a pitch load transfer together (the
+    docstring): a negative pitch arm; the roll heave and a pitch load transfer together (the
     reference's graph has no solution of the two at once: its implicit accelerations do not
-    converge), and on one caster a centre of mass above or below the axle (its steady turn's
-    yaw rate drifts from the reference's by 8e-5 of it, which no step explains)."""
+    converge)."""
     constraint = twin_constraint(scenario)
     arm = pitch_arm_m(robot, constraint)
     missing = []
@@ -65,10 +64,6 @@ def _free_unexplained(robot: Robot, scenario: Scenario) -> list[str]:
         missing.append("a free chassis whose roll heave and pitch load transfer act together "
                        "(its centre of mass off the axle, or its casters uneven, on two or more "
                        "casters)")  # fmt: skip
-    height = robot.centre_of_mass_m[2]
-    if len(robot.casters) == 1 and abs(height) > CENTRE_LINE_TOLERANCE * robot.half_track_m:
-        missing.append(f"a free chassis on one caster with its centre of mass "
-                       f"{height * 1e3:.3g} mm above the axle (its steady turn's yaw drift)")
     return missing
 
 

@@ -1,6 +1,6 @@
 <!-- A small test robot on a free joint: sphere wheels behind 5:1 DC motors, one frictionless
      support sphere of the chassis ahead of the axle (condim 1 above the floor's by priority),
-     the chassis' centre of mass 50 mm ahead of the axle at its height, towards the caster;
+     the chassis' centre of mass 50 mm ahead of the axle, towards the caster, and 30 mm above it;
      Newton with an elliptic cone, RK4 at 1 ms. Written for ddxval's budget tests. -->
 <mujoco model="free_one_skid">
   <compiler angle="radian"/>
@@ -20,7 +20,7 @@
     <geom name="floor" type="plane" size="5 5 0.1"/>
     <body name="base" pos="0 0 0.05">
       <freejoint/>
-      <inertial pos="0.05 0 0" mass="3.5" diaginertia="0.015 0.02 0.03"/>
+      <inertial pos="0.05 0 0.03" mass="3.5" diaginertia="0.015 0.02 0.03"/>
       <geom name="shell" type="box" size="0.14 0.09 0.03" pos="0 0 0.03" contype="0"
             conaffinity="0"/>
       <geom name="front_skid" class="skid" pos="0.12 0 -0.035"/>
