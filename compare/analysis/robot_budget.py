@@ -4,7 +4,9 @@ A robot's reference starts with the robot's own geometry (its centre of mass, it
 loads and contact weights: ``user_robot.reference_options``), so the budget's steps are the
 planar twin's (``budget``): the reference's solver, linear creep, rolling radius, side-slip,
 contact inertia, MuJoCo's solver and time step, each derived from the robot's numbers and its
-file's MuJoCo options. What no step models on a robot yet is named (``robot_unexplained``):
+file's MuJoCo options, and on a free chassis on support casters the free twin's but its load
+split (``budget._free_stages``, from ``ddxval.mjcf.robot_support``). What no step models on a
+robot yet is named (``robot_unexplained``):
 
 - a free chassis on ball casters (their friction rows and the balls' own spin: the free
   steps, ``budget._free_stages``, derived from the robot's geometry by
