@@ -119,12 +119,12 @@ def test_a_planar_robots_budget_closes_on_its_own_drives(name: str) -> None:
     assert np.hypot(*budget.divergence_m) > 1e-3 > 1e3 * budget.residual_m
 
 
-def test_a_free_chassis_is_still_named_whatever_drives_it() -> None:
-    # geared_spheres has torque motors on a free chassis: the drive is explained, the chassis
-    # not
+def test_a_ball_caster_is_still_named_whatever_drives_it() -> None:
+    # geared_spheres has torque motors on a free chassis on a ball caster: the drive is
+    # explained, the ball caster's rows not (and nothing else is named)
     table = _turn("geared_spheres", 0.1, 0.2) | {"budget": "report"}
     (line,) = robot_unexplained(scenario_from_table("test", table, ROBOTS))
-    assert "a free chassis on its own casters" in line
+    assert "a free chassis on ball casters" in line
 
 
 def _variant(tmp_path: Path, robot: str, old: str, new: str) -> str:

@@ -32,7 +32,9 @@ dt -> 0:
    (2 x_k); ``offset lateral force`` (one caster): the roll transfer from the wheels'
    lateral ground forces themselves, which carry m d theta_ddot with the centre of mass
    d ahead; ``settled start`` (a free
-   twin): the reference moved to where the twin settled, pitched, before the run;
+   twin): the reference moved to where the twin settled, pitched, before the run. A user's
+   free robot on frictionless support casters takes these steps but the load split (its
+   reference starts at its rest), each from its own geometry (``mjcf.robot_support``);
    ``noslip`` (a planar twin with noslip): MuJoCo's noslip sweeps, converged, make the friction
    rows hard (``reference.noslip_rows``, ``ddxval.noslip``): no creep B/R_f and no contact mass
    1/R_f, each contact point's sliding a lag of rate B driven by the turn's J qacc terms; the
@@ -98,6 +100,7 @@ from functools import partial
 import numpy as np
 
 from ddxval.compare.analysis.matching import (
+    free_robot,
     twin_cm_offset_m,
     twin_contact_offsets_m,
     twin_noslip,
@@ -501,7 +504,8 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
         stages.append(("noslip", with_matched_soft_law(tight, _graph_effects(effects),
                                                        noslip=True)))  # fmt: skip
     cone = any(e in CONE_EFFECTS for e in effects)
-    if support is not None and options.wheel_support is None and not cone:
+    robot_rests = free_robot(scenario) is not None  # its reference rests so from the start
+    if support is not None and (options.wheel_support is None or robot_rests) and not cone:
         stages += _free_stages(scenario, tight, effects)
     if scenario.robot is not None:  # a user's robot: its settings' steps are not derived yet
         return stages  # (``unexplained_settings`` names its shape, condim and noslip)
@@ -578,9 +582,12 @@ def _free_stages(scenario: Scenario, tight: Scenario,
     its roll load transfer, centre of mass offset, sink lag, (with contact inertia) the
     lever rate and the load-following creep, on two casters the roll heave, on one caster
     the pitch load transfer and
-    the offset centre of mass' lateral force, each on the stage before it."""
+    the offset centre of mass' lateral force, each on the stage before it. A user's free robot
+    takes them from its own geometry (``ddxval.mjcf.robot_support``) but the load split, with
+    which its reference starts (``user_robot.reference_options``)."""
     support = twin_support(scenario)
-    stages = [("chassis load split", with_matched_soft_law(tight, effects, support=support))]
+    stages = [] if free_robot(scenario) is not None else [
+        ("chassis load split", with_matched_soft_law(tight, effects, support=support))]
     if "rolling_radius" not in effects:
         return stages
     match = partial(with_matched_soft_law, tight, effects, support=support,
@@ -624,8 +631,11 @@ def _predicted_final_position(scenario: Scenario, model: ContactModel) -> Array:
         if len(_PREDICTIONS) >= MAX_CACHED_RUNS:
             _PREDICTIONS.clear()
         path = predicted_path(scenario, model)
+        heading = float(path.theta[-1])  # reported where the twin reports (``_as_twin_reports``)
+        reported = path.final_position_m + _report_shift_m(scenario) * np.array(
+            [math.cos(heading), math.sin(heading)])  # fmt: skip
         holds = path.converged and path.linear
-        _PREDICTIONS[key] = path.final_position_m if holds else np.full(2, np.nan)
+        _PREDICTIONS[key] = reported if holds else np.full(2, np.nan)
     return _PREDICTIONS[key]
 
 
@@ -716,8 +726,29 @@ def _stage_runs(
                 continue
         if name in SHAPE_STEPS:
             stage = shape_stage_as_run(stage)
-        previous = (_reference_run(stage), stage)
+        previous = (_as_twin_reports(stage, _reference_run(stage)), stage)
         yield name, stage, previous[0], False
+
+
+def _report_shift_m(stage: Scenario) -> float:
+    """How far ahead of the stage's reference's reported point (its centre of mass, d ahead of
+    the axle) a user's robot's twin reports the robot (the axle midpoint plus the robot file's
+    x_cm along the heading: ``mjcf.readout``): 0 but where the stage's d is not x_cm (the
+    ``centre of mass offset`` of a pitched free robot)."""
+    if stage.robot is None:
+        return 0.0
+    level = float(stage.robot.robot.centre_of_mass_m[0])
+    return level - reference_options(stage).cm_ahead_of_axle_m
+
+
+def _as_twin_reports(stage: Scenario, trajectory: Trajectory) -> Trajectory:
+    """The stage's reference run reported at the point the twin reports (``_report_shift_m``):
+    the same motion, its position moved along its heading."""
+    shift = _report_shift_m(stage)
+    if shift == 0.0:
+        return trajectory
+    return replace(trajectory, x=trajectory.x + shift * np.cos(trajectory.theta),
+                   y=trajectory.y + shift * np.sin(trajectory.theta))  # fmt: skip
 
 
 def shape_stage_as_run(stage: Scenario) -> Scenario:

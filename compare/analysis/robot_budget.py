@@ -4,10 +4,17 @@ A robot's reference starts with the robot's own geometry (its centre of mass, it
 loads and contact weights: ``user_robot.reference_options``), so the budget's steps are the
 planar twin's (``budget``): the reference's solver, linear creep, rolling radius, side-slip,
 contact inertia, MuJoCo's solver and time step, each derived from the robot's numbers and its
-file's MuJoCo options. What no step models on a robot yet is named (``robot_unexplained``):
+file's MuJoCo options, and on a free chassis on support casters the free twin's but its load
+split (``budget._free_stages``, from ``ddxval.mjcf.robot_support``). What no step models on a
+robot yet is named (``robot_unexplained``):
 
-- a free chassis (its roll and pitch load transfers on its own casters, the casters' own rows:
-  the built-in free twin's steps are derived for its fixed geometry, ``ddxval.mjcf.support``);
+- a free chassis on ball casters (their friction rows and the balls' own spin: the free
+  steps, ``budget._free_stages``, derived from the robot's geometry by
+  ``ddxval.mjcf.robot_support``, model frictionless support casters), or on casters whose
+  stiffness lies behind the axle (a pitch load transfer of negative arm,
+  ``robot_support.pitch_arm_m``, which the reference's arm cannot take), or whose roll heave
+  and pitch load transfer act together (two casters uneven about the axle, or its centre of
+  mass off it);
 - the friction cone where the cone law cannot model the chassis (its centre of mass off the
   axle) and the run reaches it (``cone_unexplained``, known once the run is in: a budget
   without the cone steps, open if the run needed them).
@@ -24,7 +31,10 @@ its centre, at the same depth, whatever its width), so the planar twin's steps e
 
 from __future__ import annotations
 
+from ddxval.compare.analysis.matching import twin_constraint
+from ddxval.mjcf.robot_support import pitch_arm_m, roll_heave_1_N
 from ddxval.reference.options import ReferenceOptions
+from ddxval.robot_file import Robot
 from ddxval.scenario import Scenario
 
 
@@ -34,10 +44,31 @@ def robot_unexplained(scenario: Scenario) -> tuple[str, ...]:
         return ()
     robot, source = scenario.robot.robot, scenario.robot.source
     missing = []
-    if robot.chassis_joint == "free":
-        missing.append(f"robot = {source!r}: a free chassis on its own casters (its roll and "
-                       "pitch load transfers)")  # fmt: skip
+    if robot.chassis_joint == "free" and any(c.kind == "ball" for c in robot.casters):
+        missing.append(f"robot = {source!r}: a free chassis on ball casters (their friction "
+                       "rows and the balls' spin; the free steps model frictionless support "
+                       "casters)")  # fmt: skip
+    elif robot.chassis_joint == "free":
+        missing += [f"robot = {source!r}: {why}" for why in _free_unexplained(robot, scenario)]
     return tuple(missing)
+
+
+def _free_unexplained(robot: Robot, scenario: Scenario) -> list[str]:
+    """What the free steps do not model of a free chassis on support casters (module
+    docstring): a negative pitch arm; the roll heave and a pitch load transfer together (the
+    reference's graph has no solution of the two at once: its implicit accelerations do not
+    converge)."""
+    constraint = twin_constraint(scenario)
+    arm = pitch_arm_m(robot, constraint)
+    missing = []
+    if arm < 0.0:
+        missing.append("a free chassis whose casters carry its pitch behind the axle (a pitch "
+                       "load transfer of negative arm)")  # fmt: skip
+    if arm != 0.0 and roll_heave_1_N(robot, constraint) != 0.0:
+        missing.append("a free chassis whose roll heave and pitch load transfer act together "
+                       "(its centre of mass off the axle, or its casters uneven, on two or more "
+                       "casters)")  # fmt: skip
+    return missing
 
 
 def explained_wheel_shape(scenario: Scenario) -> bool:
