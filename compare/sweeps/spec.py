@@ -139,15 +139,14 @@ CORE_S_DEFAULT = 0.153
 machine; every cost scales with the simulated time)."""
 CORE_S_FRECHET = 0.321 - 0.153
 """What the two Frechet distances add to a 20 s point, core-s."""
-CORE_S_UNCERTAINTY = 4.6 - CORE_S_DEFAULT
+CORE_S_UNCERTAINTY = 2.12 - CORE_S_DEFAULT
 """What each simulator's numerical uncertainty adds (MuJoCo's levels dt ... dt/4 solved to
 round-off, finer where a wheel leaves the floor), core-s: the CPU time of
-``voltage_friction.toml`` with ``uncertainty = true`` (294 points of 10 s, 677 CPU-s), scaled to
+``voltage_friction.toml`` with ``uncertainty = true`` (294 points of 10 s, 312 CPU-s), scaled to
 20 s. Points that slide cost more, points inside the friction cone less."""
-CORE_S_BUDGET = 16.2 - 4.6
+CORE_S_BUDGET = 6.21 - 2.12
 """What the error budget adds on top of the uncertainties, core-s: the same sweep with
-``budget = true`` too (2377 CPU-s, when MuJoCo was refined to dt/32 at most; hard skids now
-go to dt/64 and cost more), scaled to 20 s."""
+``budget = true`` too (913 CPU-s), scaled to 20 s."""
 DEFAULT_MAX_POINTS = 100_000
 """The largest sweep run without ``--max-points`` (about 2 h of 20 s points on 2 cores)."""
 
