@@ -6,6 +6,7 @@ starting, a chunk written, the report's drawing processes forked), never for a t
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 import subprocess
@@ -20,6 +21,7 @@ import pytest
 
 from ddxval.compare.cli import EXIT_OK, main
 from ddxval.compare.outputs.report import draw_all
+from ddxval.compare.sweeps import cluster
 from ddxval.compare.sweeps.store import SweepStore
 from ddxval.interrupts import EXIT_INTERRUPTED, INTERRUPTED, sigint_held
 
@@ -276,3 +278,32 @@ def test_the_reports_drawing_processes_never_see_a_ctrl_c(
     draw_all([("record_mask", (path,)) for path in paths], workers=2)
     assert [path.read_text() for path in paths] == ["True"] * 3
     assert not _mask_blocks_sigint()
+
+
+def _error_record(source: str, filename: str) -> logging.LogRecord:
+    """The record tornado logs for an exception raised by ``cancel()`` of ``source``, compiled
+    as if it were ``filename``."""
+    namespace: dict[str, object] = {}
+    exec(compile(source, filename, "exec"), namespace)
+    try:
+        namespace["cancel"]()  # type: ignore[operator]
+    except Exception:
+        info = sys.exc_info()
+    return logging.LogRecord("tornado.application", logging.ERROR, filename, 1,
+                             "Exception in callback", None, info)  # fmt: skip
+
+
+def test_only_distributeds_cancel_before_its_future_is_dropped_from_the_log() -> None:
+    # distributed's utils.sync schedules cancel() when Ctrl-C interrupts its wait; before its
+    # coroutine has assigned the future, cancel() reads it unassigned: NameError, logged by
+    # tornado with a traceback. That record alone is dropped; the same error elsewhere, or
+    # another error from the same function, is kept.
+    race = "def cancel():\n    if future is not None:\n        pass\n"
+    other = "def cancel():\n    raise ValueError('kept')\n"
+    dropped = _error_record(race, "/site-packages/distributed/utils.py")
+    assert not cluster._not_a_cancel_before_its_future(dropped)
+    assert cluster._not_a_cancel_before_its_future(_error_record(race, "/mine/utils.py"))
+    assert cluster._not_a_cancel_before_its_future(
+        _error_record(other, "/site-packages/distributed/utils.py"))
+    plain = logging.LogRecord("tornado.application", logging.ERROR, "x", 1, "no error", None, None)
+    assert cluster._not_a_cancel_before_its_future(plain)

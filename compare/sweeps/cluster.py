@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import logging
 import os
+import traceback
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from multiprocessing import resource_tracker
+from pathlib import Path
 
 import dask
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed
@@ -77,6 +79,19 @@ class QuietShutdown(WorkerPlugin):
 
 def _not_a_lost_heartbeat(record: logging.LogRecord) -> bool:
     return not str(record.msg).startswith(HEARTBEAT_LOST)
+
+
+def _not_a_cancel_before_its_future(record: logging.LogRecord) -> bool:
+    """False for the one error distributed's ``utils.sync`` logs when Ctrl-C comes before its
+    coroutine has made the future it waits for: the cancel callback it then schedules reads
+    that future unassigned and raises NameError, which tornado logs with a traceback, although
+    the KeyboardInterrupt goes on and the sweep stops as it should. Every other record is kept."""
+    if record.exc_info is None or not isinstance(record.exc_info[1], NameError):
+        return True
+    frames = traceback.extract_tb(record.exc_info[2])
+    last = frames[-1] if frames else None
+    return not (last is not None and last.name == "cancel"
+                and Path(last.filename).parts[-2:] == ("distributed", "utils.py"))  # fmt: skip
 
 
 class WorkerSetup(WorkerPlugin):
@@ -166,9 +181,13 @@ def dask_client(
     cluster is whole (a Dask call interrupted half-way can leave the cluster unable to close).
     This process alone answers it and closes the cluster: the workers print no tracebacks and
     lose no result that was on its way. multiprocessing's resource tracker is started first:
-    the thread that starts it unblocks SIGINT in itself, and would start the first worker."""
+    the thread that starts it unblocks SIGINT in itself, and would start the first worker.
+    The traceback distributed logs for a Ctrl-C that came before its call had begun is dropped
+    (``_not_a_cancel_before_its_future``)."""
     cluster: LocalCluster | None = None
     client: Client | None = None
+    # kept for the process' life: the callback may run as the client closes, or after
+    logging.getLogger("tornado.application").addFilter(_not_a_cancel_before_its_future)
     try:
         if scheduler:
             client = Client(scheduler)
