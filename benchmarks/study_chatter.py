@@ -34,7 +34,8 @@ from ddxval.scenario import Scenario
 from ddxval.voltage import Constant
 
 
-def _case(left_V: float, right_V: float, mu: float, duration_s: float) -> Scenario:
+def study_case(left_V: float, right_V: float, mu: float, duration_s: float) -> Scenario:
+    """coulomb_10_15 with constant voltages, mu and a duration of the study's choosing."""
     base = builtin_scenario("coulomb_10_15")
     return dataclasses.replace(
         base, name="study", duration_s=duration_s,
@@ -44,7 +45,7 @@ def _case(left_V: float, right_V: float, mu: float, duration_s: float) -> Scenar
 
 
 CASES = {
-    "hard skid -15/7.5 V, mu 0.1, 10 s": _case(-15.0, 7.5, 0.1, 10.0),
+    "hard skid -15/7.5 V, mu 0.1, 10 s": study_case(-15.0, 7.5, 0.1, 10.0),
     "skid -10/15 V, mu 0.1, 4 s (skid_low_mu)": builtin_scenario("skid_low_mu"),
     "spin -14/15 V, mu 0.1, 4 s (spin_low_mu)": builtin_scenario("spin_low_mu"),
     "low_friction_step (15 s)": builtin_scenario("low_friction_step"),

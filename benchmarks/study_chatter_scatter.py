@@ -28,6 +28,7 @@ import dataclasses
 import time
 
 import numpy as np
+from study_chatter import study_case  # the sibling study's cases (this folder is on the path)
 
 from ddxval.compare.cli import process_settings
 from ddxval.compare.inputs.scenario_file import builtin_scenario
@@ -36,18 +37,8 @@ from ddxval.mjcf.simulator import RICHARDSON_WEIGHTS, refined, refined_estimate
 from ddxval.scenario import Scenario
 from ddxval.voltage import Constant
 
-
-def _case(left_V: float, right_V: float, mu: float, duration_s: float) -> Scenario:
-    base = builtin_scenario("coulomb_10_15")
-    return dataclasses.replace(
-        base, name="study", duration_s=duration_s,
-        left_voltage=Constant(left_V), right_voltage=Constant(right_V),
-        parameters=base.parameters.replace(friction_coefficient=mu),
-    )  # fmt: skip
-
-
 CASES = {
-    "hard skid -15/7.5 V, mu 0.1, 10 s": _case(-15.0, 7.5, 0.1, 10.0),
+    "hard skid -15/7.5 V, mu 0.1, 10 s": study_case(-15.0, 7.5, 0.1, 10.0),
     "skid_low_mu (-10/15 V, mu 0.1, 4 s)": builtin_scenario("skid_low_mu"),
     "pyramidal_skid_low_mu (the same on the pyramid, at 0.25 ms)": builtin_scenario(
         "pyramidal_skid_low_mu"),

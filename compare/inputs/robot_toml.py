@@ -127,15 +127,7 @@ def robot_toml(robot: Robot, sources: Mapping[str, str]) -> str:
         "# centres), x forward, y to the left, z up. Each comment says where a number was read.",
         "",
     ]
-    top = {
-        "name": robot.name,
-        "source": robot.source,
-        "chassis_joint": robot.chassis_joint,
-        "half_track_m": robot.half_track_m,
-        "gravity_m_s2": robot.gravity_m_s2,
-        "left_direction": robot.left_direction,
-        "right_direction": robot.right_direction,
-    }
+    top = _top_level(robot)
     drive = "the sign of a positive control's drive, by the joint's axis and the gear"
     top_sources = {"chassis_joint": sources.get("chassis.joint", ""),
                    "left_direction": drive, "right_direction": drive}  # fmt: skip
@@ -155,6 +147,13 @@ def robot_toml(robot: Robot, sources: Mapping[str, str]) -> str:
         lines += [_line(key, value, "") for key, value in values.items()]
     lines += _table("mujoco", dict(robot.mujoco), {f"mujoco.{k}": "option" for k in robot.mujoco})
     return "\n".join(lines) + "\n"
+
+
+def _top_level(robot: Robot) -> dict[str, object]:
+    """The robot file's keys outside its tables."""
+    return {"name": robot.name, "source": robot.source, "chassis_joint": robot.chassis_joint,
+            "half_track_m": robot.half_track_m, "gravity_m_s2": robot.gravity_m_s2,
+            "left_direction": robot.left_direction, "right_direction": robot.right_direction}
 
 
 def _plain(value: object) -> object:
@@ -204,13 +203,7 @@ def robot_table(robot: Robot) -> dict[str, object]:
     """The robot as its robot file's table (``robot_from_table`` reads it back equal): how a
     scenario stores a robot file's robot in a results bundle."""
     table: dict[str, object] = {
-        "name": robot.name,
-        "source": robot.source,
-        "chassis_joint": robot.chassis_joint,
-        "half_track_m": robot.half_track_m,
-        "gravity_m_s2": robot.gravity_m_s2,
-        "left_direction": robot.left_direction,
-        "right_direction": robot.right_direction,
+        **_top_level(robot),
         "chassis": {"mass_kg": robot.chassis_mass_kg,
                     "centre_of_mass_m": list(robot.chassis_centre_of_mass_m),
                     "inertia_kg_m2": [list(row) for row in robot.chassis_inertia_kg_m2]},
