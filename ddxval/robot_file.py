@@ -311,9 +311,11 @@ class Robot:
 
     @property
     def yaw_inertia_kg_m2(self) -> float:
-        """Iz: the whole robot's inertia about the vertical through its centre of mass (each
-        wheel's diameter inertia and its mass at (0, +-l); a ball's own and its mass at its
-        centre; the chassis' own and its mass at its centre of mass)."""
+        """Iz: what turns with the chassis about the vertical through the robot's centre of
+        mass (each wheel's diameter inertia and its mass at (0, +-l); the chassis' own and its
+        mass at its centre of mass; a ball caster's mass at its centre, not its own inertia:
+        neither its frictionless joint nor its point contact carries a torque about the
+        vertical, so its spin about it stays as it was while the chassis turns)."""
         cm = self.centre_of_mass_m[:2]
         total = self.chassis_inertia_kg_m2[2][2]
         total += self.chassis_mass_kg * float(np.sum((np.array(
@@ -322,7 +324,6 @@ class Robot:
             total += self.wheel.diameter_inertia_kg_m2
             total += self.wheel.mass_kg * float(np.sum((np.array([0.0, y]) - cm) ** 2))
         for caster in self.casters:
-            total += caster.inertia_kg_m2
             total += caster.mass_kg * float(np.sum((np.array(caster.position_m[:2]) - cm) ** 2))
         return total
 

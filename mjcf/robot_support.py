@@ -221,14 +221,25 @@ def roll_transfer(robot: Robot, constraint: SoftConstraint) -> tuple[float, floa
     The casters on the centre line (``_check_symmetric``) resist no roll, so the two wheels'
     loads differ by dN = (h F_lat + I_spin (w1 + w2) omega) / l, I_spin the wheel body's own
     spin inertia (the rotor's armature is a joint-space term of MuJoCo's, without angular
-    momentum in the world); (0, 0) for a planar chassis, which cannot roll."""
+    momentum in the world); (0, 0) for a planar chassis, which cannot roll. Ball casters' rolling
+    masses m_k (``ball_casters``) resist the turn at their centres' heights h_k
+    (``ddxval.reference.casters``), and the reference's chassis carries them in its inertial
+    mass M + sum m_k: its lever is then (M h + sum m_k h_k) / (M + sum m_k), the same moment."""
     if robot.chassis_joint == "planar":
         return 0.0, 0.0
     rest = robot_rest(robot, constraint)
-    x, _, z = robot.centre_of_mass_m
     phi = rest.pitch_rad
-    height = robot.wheel.radius_m - 0.5 * rest.wheel_sink_m + z * math.cos(phi) - x * math.sin(phi)
-    return float(height), robot.wheel.spin_inertia_kg_m2
+
+    def height(point: tuple[float, float, float] | np.ndarray) -> float:
+        x, _, z = point
+        above = z * math.cos(phi) - x * math.sin(phi)
+        return robot.wheel.radius_m - 0.5 * rest.wheel_sink_m + above
+
+    masses, _ = ball_casters(robot, constraint)
+    balls = [c for c in robot.casters if c.kind == "ball"]
+    moment = robot.mass_kg * height(robot.centre_of_mass_m) + sum(
+        m * height(c.position_m) for m, c in zip(masses, balls, strict=True))  # fmt: skip
+    return moment / (robot.mass_kg + sum(masses)), robot.wheel.spin_inertia_kg_m2
 
 
 def _stiffnesses(robot: Robot, constraint: SoftConstraint,
@@ -319,6 +330,68 @@ def cm_ahead_m(robot: Robot, constraint: SoftConstraint) -> float:
     if robot.chassis_joint == "planar":
         return x
     return _ahead(robot.centre_of_mass_m, robot_rest(robot, constraint).pitch_rad)
+
+
+def ball_casters(robot: Robot, constraint: SoftConstraint) -> tuple[tuple[float, ...],
+                                                                    tuple[float, ...]]:  # fmt: skip
+    """Each ball caster as it rolls in the twin (``ReferenceOptions.caster_rolling_masses_kg``,
+    ``caster_centres_ahead_m``; ``ddxval.reference.casters`` derives the rolling mass): MuJoCo
+    places its contact point half-way into its sink s_b, so the ball rolls on r_b - s_b / 2
+    and its rolling mass is I_b / (r_b - s_b / 2)^2; its centre (x, z) stands
+    x cos(phi) + z sin(phi) ahead of the axle on the chassis pitched by phi at rest
+    (``_ahead``). Both at rest; () for a robot without ball casters."""
+    if not any(c.kind == "ball" for c in robot.casters):
+        return (), ()
+    rest = robot_rest(robot, constraint)
+    balls = [(c, sink) for c, sink in zip(robot.casters, rest.caster_sinks_m, strict=True)
+             if c.kind == "ball"]  # fmt: skip
+    masses = tuple(c.inertia_kg_m2 / (c.radius_m - 0.5 * sink) ** 2 for c, sink in balls)
+    return masses, tuple(_ahead(c.position_m, rest.pitch_rad) for c, _ in balls)
+
+
+@dataclass(frozen=True)
+class Attitude:
+    """How a free robot's pitch and roll move its inertial centre (``ddxval.reference.attitude``;
+    ``ReferenceOptions.cm_height_m`` and the caster's fields).
+
+    Attributes:
+        cm_height_m: L, the inertial centre's height above the axle on the chassis at rest.
+        caster_arm_m: a_c = ds_c/dphi of one caster (0: not one caster, no pitch).
+        caster_sink_slope_m_per_N, caster_sink_curve_m_per_N2: its sink's slope and half
+            curvature in its load at rest.
+    """
+
+    cm_height_m: float
+    caster_arm_m: float = 0.0
+    caster_sink_slope_m_per_N: float = 0.0
+    caster_sink_curve_m_per_N2: float = 0.0
+
+
+def attitude(robot: Robot, constraint: SoftConstraint) -> Attitude:
+    """A free robot's attitude geometry (``Attitude``). The inertial centre: the robot's centre
+    of mass and its ball casters' rolling masses at their centres (``ball_casters``), (x_i, z_i)
+    in its frame, L = z_i cos(phi) - x_i sin(phi) on the chassis pitched by phi at rest. On one
+    caster (centre (x_c, z_c)): a_c = x_c cos(phi) + z_c sin(phi), and its sink s(N) the inverse
+    of its rest force f(s) (``rest_force_N``), s' = 1 / f', s''/2 = -f'' / (2 f'^3) at its rest
+    sink (central differences, step LOAD_STEP s). None for a planar chassis."""
+    rest = robot_rest(robot, constraint)
+    phi = rest.pitch_rad
+    masses, _ = ball_casters(robot, constraint)
+    balls = [c for c in robot.casters if c.kind == "ball"]
+    moment = robot.mass_kg * np.array(robot.centre_of_mass_m) + sum(
+        (m * np.array(c.position_m) for m, c in zip(masses, balls, strict=True)), np.zeros(3))
+    x, _, z = moment / (robot.mass_kg + sum(masses))
+    height = float(z * math.cos(phi) - x * math.sin(phi))
+    if len(robot.casters) != 1:
+        return Attitude(height)
+    (caster,) = robot.casters
+    sink, a = rest.caster_sinks_m[0], rest.caster_inverse_inertias_1_kg[0]
+    step = LOAD_STEP * sink
+    below, at, above = (rest_force_N(constraint, sink + k * step, a) for k in (-1, 0, 1))
+    slope = (above - below) / (2.0 * step)
+    curve = (above - 2.0 * at + below) / step**2
+    arm = caster.position_m[0] * math.cos(phi) + caster.position_m[2] * math.sin(phi)
+    return Attitude(height, float(arm), 1.0 / slope, -curve / (2.0 * slope**3))
 
 
 def settled_start_m(robot: Robot, constraint: SoftConstraint) -> float:

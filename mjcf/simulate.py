@@ -3,7 +3,9 @@
 Both paths share everything but the loop, and give identical numbers:
 - the model and its initial state (:func:`prepare`): the robot at rest on the floor, settled
   for ``SETTLE_S`` at zero voltage so the wheels start at their equilibrium sink, time reset
-  to 0, solver warm-start zero (rollout's default);
+  to 0, velocities zeroed (a robot whose wheels nothing holds at zero command, torque motors,
+  rolls on after its chassis has settled: a neutral mode that its joints' damping b stops only
+  over M r^2 / b, seconds), solver warm-start zero (rollout's default);
 - the controls: for step j (t_j -> t_j + dt) the terminal voltages U(t_j) = U(j dt) of the
   scenario's profiles (zero-order hold), shape (n_steps, 2), volts;
 - the recording: for every output sample at t = k dt, the full physics state at that instant
@@ -101,6 +103,7 @@ def _settled(model: mujoco.MjModel, options: MujocoOptions) -> Array:
     if data.warning.number.any():
         raise SimulationError(SIMULATOR, -settle_s, "MuJoCo warning while settling at rest")
     data.time = 0.0
+    data.qvel[:] = 0.0  # at rest (module docstring)
     state = np.empty(mujoco.mj_stateSize(model, _FULL))
     mujoco.mj_getState(model, data, state, _FULL)
     return state

@@ -126,6 +126,24 @@ class ReferenceOptions:
             ahead). The graph's chassis then carries its lateral inertia at the centre of mass
             (``reference.robot.chassis``) and x, y are the centre of mass'; not with the cone
             law.
+        caster_rolling_masses_kg, caster_centres_ahead_m: the robot's ball casters, each as
+            its ball's rolling mass I_b / r_b^2 (kg) and how far ahead of the axle its centre
+            sits (m), in the same order (none, the default: the paper's frictionless casters).
+            A ball rolling on the floor resists its centre's acceleration as that mass would
+            there, with no weight (``reference.casters``): the chassis' inertia, not its load.
+        ball_creep: whether each ball caster's contact creeps as MuJoCo's soft friction rows
+            let it (``reference.casters``): its slip s lags the rows' omitted J-dot v at their
+            damping B, and the floor pushes the ball by its rolling mass times the slip's rate
+            more (the soft law's side-slip, with ball casters).
+        attitude: whether the free chassis' pitch and roll on its contacts' sinks move its
+            inertial centre over the axle (``reference.attitude``; needs a sink lag and
+            side-slip): sideways by -L psi in its roll psi, and on one caster ahead by L dphi
+            in its pitch dphi, L = ``cm_height_m``.
+        cm_height_m: L, the inertial centre's height above the axle, m (the chassis pitched
+            at rest: z cos(phi) - x sin(phi)).
+        caster_arm_m, caster_sink_slope_m_per_N, caster_sink_curve_m_per_N2: on one caster,
+            how its sink moves the pitch (a_c = ds_c/dphi, m) and follows its load (its slope
+            s'_c and half curvature s''_c at rest; ``reference.attitude``); 0: no pitch.
         torsional_friction_m, rolling_friction_m: the soft law's torsional and rolling rows
             (0, the default: none), MuJoCo's contact friction mu_s and mu_r of a condim-4 and a
             condim-6 contact (``ddxval.rotational_friction``): the torsional row resists each
@@ -157,6 +175,14 @@ class ReferenceOptions:
     sink_lag_s: float = 0.0
     lever_rate: bool = True
     cm_ahead_of_axle_m: float = 0.0
+    caster_rolling_masses_kg: tuple[float, ...] = ()
+    caster_centres_ahead_m: tuple[float, ...] = ()
+    ball_creep: bool = False
+    attitude: bool = False
+    cm_height_m: float = 0.0
+    caster_arm_m: float = 0.0
+    caster_sink_slope_m_per_N: float = 0.0
+    caster_sink_curve_m_per_N2: float = 0.0
     load_following_creep: bool = False
     roll_heave_1_N: float = 0.0
     pitch_arm_m: float = 0.0
@@ -191,6 +217,8 @@ class ReferenceOptions:
         self._check_roll(where)
         self._check_lag(where)
         self._check_offset(where)
+        self._check_casters(where)
+        self._check_attitude(where)
         self._check_points(where)
         self._check_rotational(where)
         rotational = self.torsional_friction_m or self.rolling_friction_m
@@ -218,9 +246,9 @@ class ReferenceOptions:
                                  where)  # fmt: skip
         if self.contact_law != "soft":
             raise ParameterError(name, offsets, "(0.0,) unless contact_law = soft", where)
-        if self.wheel_support is not None or self.cm_ahead_of_axle_m != 0.0:
-            raise ParameterError(name, offsets, "(0.0,) off the planar chassis (a wheel support "
-                                 "or a centre of mass offset)", where)  # fmt: skip
+        if self.wheel_support is not None or self.cm_offset:
+            raise ParameterError(name, offsets, "(0.0,) off the planar chassis (a wheel support, "
+                                 "a centre of mass offset or ball casters)", where)  # fmt: skip
 
     @property
     def points_per_wheel(self) -> int:
@@ -260,7 +288,7 @@ class ReferenceOptions:
             self.torsional_friction_m or self.rolling_friction_m)
         if (self.contact_law != "soft" or not {"side_slip", "contact_inertia"} <= effects
                 or effects & set(CONE_EFFECTS) or self.wheel_support is not None
-                or self.cm_ahead_of_axle_m != 0.0 or not one_point):  # fmt: skip
+                or self.cm_offset or not one_point):  # fmt: skip
             raise ParameterError("noslip", self.noslip, allowed, where)
 
     def _check_lag(self, where: str) -> None:
@@ -311,6 +339,69 @@ class ReferenceOptions:
         if offset != 0.0 and self.contact_law == "soft" and "friction_cone" in self.soft_effects:
             allowed = "0 with the cone law (it models the paper's chassis)"
             raise ParameterError("cm_ahead_of_axle_m", offset, allowed, where)
+
+    def _check_casters(self, where: str) -> None:
+        """As many ball casters' positions as rolling masses, each mass > 0 and position
+        finite; only with a wheel support, not with the cone law (it models the paper's
+        chassis); their creep only with them, on the soft law with side-slip."""
+        masses, centres = self.caster_rolling_masses_kg, self.caster_centres_ahead_m
+        for name, values in (("caster_rolling_masses_kg", masses),
+                             ("caster_centres_ahead_m", centres)):  # fmt: skip
+            if not isinstance(values, (tuple, list)) or not all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                    for x in values):  # fmt: skip
+                raise ParameterError(name, values, "an array of finite numbers", where)
+            object.__setattr__(self, name, tuple(float(x) for x in values))
+        if any(mass <= 0.0 for mass in masses):
+            raise ParameterError("caster_rolling_masses_kg", masses, "each > 0, kg", where)
+        if len(centres) != len(masses):
+            raise ParameterError("caster_centres_ahead_m", centres, f"{len(masses)} numbers, m "
+                                 "(one per caster_rolling_masses_kg)", where)  # fmt: skip
+        if masses and self.wheel_support is None:
+            raise ParameterError("caster_rolling_masses_kg", masses, "none without a wheel "
+                                 "support (wheel_load_N: the wheels carry the robot's "
+                                 "weight, not its inertial mass)", where)  # fmt: skip
+        if masses and self.contact_law == "soft" and "friction_cone" in self.soft_effects:
+            raise ParameterError("caster_rolling_masses_kg", masses, "none with the cone law (it "
+                                 "models the paper's chassis)", where)  # fmt: skip
+        if not isinstance(self.ball_creep, bool):
+            raise ParameterError("ball_creep", self.ball_creep, "true or false", where)
+        if self.ball_creep and not (masses and self.contact_law == "soft"
+                                    and "side_slip" in self.soft_effects):  # fmt: skip
+            raise ParameterError("ball_creep", self.ball_creep, "false unless ball casters are "
+                                 "given on the soft law with side_slip", where)  # fmt: skip
+
+    def _check_attitude(self, where: str) -> None:
+        """The attitude only with a sink lag and side-slip; its numbers finite, the caster's
+        arm not 0 where its sink coefficients are given."""
+        if not isinstance(self.attitude, bool):
+            raise ParameterError("attitude", self.attitude, "true or false", where)
+        names = ("cm_height_m", "caster_arm_m", "caster_sink_slope_m_per_N",
+                 "caster_sink_curve_m_per_N2")  # fmt: skip
+        for name in names:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+                    value):  # fmt: skip
+                raise ParameterError(name, value, "a finite number", where)
+        if self.attitude and (self.sink_lag_s == 0.0 or "side_slip" not in self.soft_effects):
+            raise ParameterError("attitude", self.attitude, "false unless a sink lag is given "
+                                 "and side_slip is an effect", where)  # fmt: skip
+        given = [name for name in names if getattr(self, name) != 0.0]
+        if given and not self.attitude:
+            raise ParameterError(given[0], getattr(self, given[0]), "0 without the attitude",
+                                 where)  # fmt: skip
+        if (self.caster_sink_slope_m_per_N or self.caster_sink_curve_m_per_N2) and (
+                self.caster_arm_m == 0.0):  # fmt: skip
+            raise ParameterError("caster_arm_m", self.caster_arm_m, "not 0 with the caster's "
+                                 "sink coefficients", where)  # fmt: skip
+
+    @property
+    def cm_offset(self) -> bool:
+        """Whether the graph's chassis carries its inertia off the axle: its centre of mass
+        ahead of it, ball casters' rolling masses (``reference.casters``), or the chassis'
+        attitude moving it (``reference.attitude``)."""
+        return (self.cm_ahead_of_axle_m != 0.0 or bool(self.caster_rolling_masses_kg)
+                or self.attitude)  # fmt: skip
 
     def _check_support(self, where: str) -> None:
         """Both support fields 0, or both > 0 (on the soft law without the cone law's effects)."""

@@ -77,6 +77,15 @@ from bgmodel.simulate import Model, compile_model
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.reference.actuators import DRIVE_PARAMETERS, PAPER_DRIVE, Drive, drive_part
+from ddxval.reference.attitude import ATTITUDE_PARAMETERS, attitude_values
+from ddxval.reference.attitude import offsets as attitude_offsets
+from ddxval.reference.casters import (
+    BALL_CREEP_PARAMETERS,
+    ball_creep,
+    ball_creep_values,
+    chassis_inertia,
+    inertial_parameters,
+)
 from ddxval.reference.cone_field import (
     ZONES,
     NormalRow,
@@ -163,6 +172,7 @@ def chassis(
     side_slip: bool = False,
     cm_offset: bool = False,
     normal: bool = False,
+    attitude: bool = False,
 ) -> BondGraph:
     """The chassis of Fig. 2 as a part: forward speed 1_v (I:m) and yaw rate 1_theta (I:Iz),
     and the inertial-frame kinematics (MTF:cos, MTF:sin, integrators x, y, theta) of the axle
@@ -179,38 +189,31 @@ def chassis(
     With ``normal``, also ``normal`` (1_z, the vertical speed vz, with I:m_z = m and its weight
     Se:weight = -m g, parameter ``g``; integrator z, the height above the wheels' touching the
     floor).
+    With ``attitude`` (and ``cm_offset``, side-slip), the centre of mass moves over the axle as
+    the chassis pitches and rolls (``reference.attitude``): the parameters ``d`` and ``e`` are
+    expressions of states, d ahead and e to the left, MTF:d in place of TF:d, and I:m on the
+    centre's own forward junction 1_vc, v_c = v - e theta_dot, fed through 0_f by 1_v and by
+    MTF:-e from 1_theta, the MGY between 1_vc and 1_uc.
     Detectors v, theta_dot (and u, vz); integrators theta, x, y (of the axle midpoint).
     """
     p = parameters
     part = BondGraph("chassis")
     part.add(OneJunction("1_v"), I("m", p.mass_kg), OneJunction("1_theta"),
              I("Iz", p.yaw_inertia_kg_m2))  # fmt: skip
-    part.bond("1_v", "m")
+    forward = _forward_inertia_junction(part, attitude)
+    part.bond(forward, "m")
     part.bond("1_theta", "Iz")
     mass = symbol("m", "param")  # I:m owns the parameter m
     part.detect_flow("v", "1_v")
     theta_dot = part.detect_flow("theta_dot", "1_theta")
-    theta = part.integrate("theta", theta_dot)
-    part.add(OneJunction("1_x"), OneJunction("1_y"))
-    part.add(MTF("MTF_cos", cos(theta)), MTF("MTF_sin", sin(theta)))
-    for axis, mtf in (("x", "MTF_cos"), ("y", "MTF_sin")):
-        part.bond("1_v", mtf)
-        part.bond(mtf, f"1_{axis}")
-    moved = {axis: part.detect_flow(f"{axis}_dot", f"1_{axis}") for axis in ("x", "y")}
+    theta, moved = _heading_kinematics(part, theta_dot)
     if side_slip:
-        part.add(OneJunction("1_u"))
+        _side_slip(part, theta, moved)
         if not cm_offset:  # the lateral inertia on the axle's own lateral speed
-            _lateral_inertia(part, "1_u", mass, theta_dot)
-        part.detect_flow("u", "1_u")
-        part.add(OneJunction("1_xu"), OneJunction("1_yu"))
-        part.add(MTF("MTF_usin", -sin(theta)), MTF("MTF_ucos", cos(theta)))
-        for axis, mtf in (("x", "MTF_usin"), ("y", "MTF_ucos")):  # (-u sin, u cos)
-            part.bond("1_u", mtf)
-            part.bond(mtf, f"1_{axis}u")
-            moved[axis] = moved[axis] + part.detect_flow(f"{axis}u_dot", f"1_{axis}u")
-        part.port("lateral", "1_u")
+            _lateral_inertia(part, "1_u", mass, theta_dot, forward)
     if cm_offset:
-        _lateral_inertia(part, _centre_of_mass_junction(part, side_slip), mass, theta_dot)
+        lateral = _centre_of_mass_junction(part, side_slip, attitude)
+        _lateral_inertia(part, lateral, mass, theta_dot, forward)
     for axis in ("x", "y"):
         part.integrate(axis, moved[axis])
     if normal:
@@ -218,6 +221,32 @@ def chassis(
     part.port("forward", "1_v")
     part.port("yaw", "1_theta")
     return part
+
+
+def _side_slip(part: BondGraph, theta: Expr, moved: dict[str, Expr]) -> None:
+    """1_u, the axle's lateral speed u (port ``lateral``, detector u), resolved on the inertial
+    axes (-u sin, u cos) into ``moved``'s x, y rates."""
+    part.add(OneJunction("1_u"))
+    part.detect_flow("u", "1_u")
+    part.add(OneJunction("1_xu"), OneJunction("1_yu"))
+    part.add(MTF("MTF_usin", -sin(theta)), MTF("MTF_ucos", cos(theta)))
+    for axis, mtf in (("x", "MTF_usin"), ("y", "MTF_ucos")):  # (-u sin, u cos)
+        part.bond("1_u", mtf)
+        part.bond(mtf, f"1_{axis}u")
+        moved[axis] = moved[axis] + part.detect_flow(f"{axis}u_dot", f"1_{axis}u")
+    part.port("lateral", "1_u")
+
+
+def _heading_kinematics(part: BondGraph, theta_dot: Expr) -> tuple[Expr, dict[str, Expr]]:
+    """The heading theta (an integrator) and the axle's forward speed resolved on the inertial
+    axes (MTF:cos, MTF:sin from 1_v): theta and the detected x, y rates."""
+    theta = part.integrate("theta", theta_dot)
+    part.add(OneJunction("1_x"), OneJunction("1_y"))
+    part.add(MTF("MTF_cos", cos(theta)), MTF("MTF_sin", sin(theta)))
+    for axis, mtf in (("x", "MTF_cos"), ("y", "MTF_sin")):
+        part.bond("1_v", mtf)
+        part.bond(mtf, f"1_{axis}")
+    return theta, {axis: part.detect_flow(f"{axis}_dot", f"1_{axis}") for axis in ("x", "y")}
 
 
 def _vertical(part: BondGraph, mass: Expr, gravity: Expr) -> None:
@@ -229,17 +258,34 @@ def _vertical(part: BondGraph, mass: Expr, gravity: Expr) -> None:
     part.port("normal", "1_z")
 
 
-def _lateral_inertia(part: BondGraph, junction: str, mass: Expr, theta_dot: Expr) -> None:
-    """I:m_u on the centre of mass' lateral junction, and the rotating frame's MGY to 1_v."""
+def _lateral_inertia(part: BondGraph, junction: str, mass: Expr, theta_dot: Expr,
+                     forward: str) -> None:  # fmt: skip
+    """I:m_u on the centre of mass' lateral junction, and the rotating frame's MGY to its
+    forward junction (1_v, or 1_vc with the attitude)."""
     part.add(I("m_u", mass), MGY("MGY_rot", -mass * theta_dot))
     part.bond(junction, "m_u")
-    part.bond("1_v", "MGY_rot")
+    part.bond(forward, "MGY_rot")
     part.bond("MGY_rot", junction)
 
 
-def _centre_of_mass_junction(part: BondGraph, side_slip: bool) -> str:
-    """1_uc, the lateral speed u_c = u + d theta_dot of a centre of mass d ahead of the axle."""
-    part.add(OneJunction("1_uc"), TF("TF_d", part.param("d", 0.0)))
+def _forward_inertia_junction(part: BondGraph, attitude: bool) -> str:
+    """Where the chassis' forward inertia sits: 1_v, or with the attitude 1_vc, the centre of
+    mass' forward speed v_c = v - e theta_dot (``chassis``)."""
+    if not attitude:
+        return "1_v"
+    part.add(ZeroJunction("0_f"), OneJunction("1_vc"), MTF("MTF_e", -part.param("e", 0.0)))
+    part.bond("1_v", "0_f")
+    part.bond("1_theta", "MTF_e")
+    part.bond("MTF_e", "0_f")
+    part.bond("0_f", "1_vc")
+    return "1_vc"
+
+
+def _centre_of_mass_junction(part: BondGraph, side_slip: bool, attitude: bool = False) -> str:
+    """1_uc, the lateral speed u_c = u + d theta_dot of a centre of mass d ahead of the axle
+    (d an expression of states with the attitude: MTF:d)."""
+    offset = part.param("d", 0.0)
+    part.add(OneJunction("1_uc"), MTF("TF_d", offset) if attitude else TF("TF_d", offset))
     part.bond("1_theta", "TF_d")
     if side_slip:
         part.add(ZeroJunction("0_c"))
@@ -301,6 +347,10 @@ class GraphStructure:
         noslip: the soft law's friction rows hard, as MuJoCo's converged noslip makes them
             (``reference.noslip_rows``; needs side-slip and contact inertia on the planar
             chassis).
+        ball_creep: the ball casters' contacts creep (``reference.casters.ball_creep``; needs
+            the soft law's side-slip).
+        attitude: the chassis' pitch and roll move its centre of mass (``reference.attitude``;
+            needs the sink lag, side-slip and the centre of mass offset's junctions).
     """
 
     contact_law: ContactLaw = "paper"
@@ -321,6 +371,8 @@ class GraphStructure:
     torsional_rows: bool = False
     rolling_rows: bool = False
     noslip: bool = False
+    ball_creep: bool = False
+    attitude: bool = False
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
@@ -372,7 +424,7 @@ class GraphStructure:
         """The structure a scenario's reference options (and its robot's ``drive``) select, in
         one canonical form (the soft law's switches only for the soft law), so that equal
         graphs share one model."""
-        offset = options.cm_ahead_of_axle_m != 0.0
+        offset = options.cm_offset
         if options.contact_law != "soft":
             load = options.wheel_support is not None and options.contact_law != "rigid"
             return cls(options.contact_law, (), cm_offset=offset, drive=drive, wheel_load=load)
@@ -392,6 +444,8 @@ class GraphStructure:
             torsional_rows=options.torsional_friction_m > 0.0,
             rolling_rows=options.rolling_friction_m > 0.0,
             noslip=options.noslip,
+            ball_creep=options.ball_creep,
+            attitude=options.attitude,
         )
 
 
@@ -420,11 +474,9 @@ def build_robot_graph(
         creep = g.param("c", 1.0)
         contact_mass = g.param("m_c", 1.0)
         cone = (contact_mass, creep, g.param("impratio", 1.0), shared["mu"], g.param("a_n", 0.0))
-    bind = {"m": shared["m"], "Iz": shared["Iz"]}
-    if structure.cm_offset:
-        bind["d"] = g.param("d", 0.0)
-    g.include(chassis(p, side_slip="side_slip" in effects, cm_offset=structure.cm_offset),
-              CHASSIS, bind=bind)  # fmt: skip
+    g.include(chassis(p, side_slip="side_slip" in effects, cm_offset=structure.cm_offset,
+                      attitude=structure.attitude), CHASSIS,
+              bind=_chassis_binding(g, structure, shared))  # fmt: skip
     levers = {side: WheelLoad(lever, None, const(0.0), None) for side in SIDES}
     creep_coefficients: tuple[Expr, Expr] | tuple[()] = ()
     if contact_law == "soft":
@@ -453,7 +505,26 @@ def build_robot_graph(
         _rotational_rows(g, structure, creep, contact_mass)
     if structure.noslip:  # both wheels' hard rows, and the lateral row they share
         hard_friction_rows(g, tuple(SIDES), g.param("b_f", 1.0))  # their damping B, 1/s
+    if structure.ball_creep:
+        ball_creep(g, *(g.param(name, 0.0) for name in BALL_CREEP_PARAMETERS))
     return g
+
+
+def _chassis_binding(g: BondGraph, structure: GraphStructure,
+                     shared: dict[str, Sym]) -> dict[str, Expr]:  # fmt: skip
+    """The chassis part's parameters as the robot's graph binds them: its m and Iz, its centre
+    of mass' offset d, with the attitude moved by the pitch and roll, and e beside the axle
+    (``reference.attitude``)."""
+    bind: dict[str, Expr] = {"m": shared["m"], "Iz": shared["Iz"]}
+    if structure.cm_offset:
+        bind["d"] = g.param("d", 0.0)
+    if structure.attitude:
+        for name in ATTITUDE_PARAMETERS:
+            g.param(name, 0.0)
+        ahead, beside = attitude_offsets()
+        bind["d"] = bind["d"] + ahead
+        bind["e"] = beside
+    return bind
 
 
 def _include_drive(g: BondGraph, drive: Drive, part: str, shared: dict[str, Sym], lever: Expr,
@@ -756,6 +827,10 @@ def _graph_name(contact_law: str, effects: tuple[str, ...], structure: GraphStru
     extra += f", {' and '.join(rows)} rows" if rows else ""
     if structure.noslip:
         extra += ", hard friction rows (noslip)"
+    if structure.ball_creep:
+        extra += ", ball casters' creep"
+    if structure.attitude:
+        extra += ", the chassis' attitude"
     return f"differential-drive robot ({contact_law} contact{extra})"
 
 
@@ -891,12 +966,17 @@ def robot_model(structure: GraphStructure) -> Model:
 
 def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
     """Graph parameter values from the shared parameter record and the reference's options."""
-    values = {name: getattr(parameters, field) for name, field in PARAMETER_FIELDS.items()}
+    inertial = inertial_parameters(parameters, options)  # the ball casters' rolling inertia
+    values = {name: getattr(inertial, field) for name, field in PARAMETER_FIELDS.items()}
     values["v_s"] = options.slip_scale_m_s
     if options.wheel_support is not None and options.contact_law in ("paper", "coulomb"):
         values["N_w"] = options.wheel_load_N
-    if options.cm_ahead_of_axle_m != 0.0:
-        values["d"] = options.cm_ahead_of_axle_m
+    if options.cm_offset:
+        values["d"] = chassis_inertia(parameters, options).ahead_of_axle_m
+    if options.ball_creep:
+        values |= ball_creep_values(options)
+    if options.attitude:
+        values |= attitude_values(parameters, options)
     if options.contact_law == "soft":
         points = options.points_per_wheel
         contact = soft_contact(parameters, options.soft, options.wheel_support, points)
@@ -916,7 +996,7 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         if "normal_dynamics" in options.soft_effects:
             values |= normal_values(parameters, options.soft)
         if options.roll_transfer:
-            values |= roll_values(parameters, options)
+            values |= roll_values(inertial, options)
         if options.sink_lag_s > 0.0:
             values["tau_n"] = options.sink_lag_s
         if options.pitch_arm_m > 0.0 or options.roll_lateral_force:

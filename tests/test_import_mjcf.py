@@ -54,14 +54,15 @@ def test_velocity_servos_on_cylinder_wheels_with_a_ball_caster() -> None:
     assert caster.kind == "ball"
     np.testing.assert_allclose(caster.position_m, [-0.09, 0.0, -0.023], atol=1e-15)
     assert caster.inertia_kg_m2 == pytest.approx(0.4 * 0.005 * 0.01**2, rel=1e-12)
-    # totals: 1 + 2 x 0.05 + 0.005 kg, the centre of mass by moments, Iz by parallel axes
+    # totals: 1 + 2 x 0.05 + 0.005 kg, the centre of mass by moments, Iz by parallel axes (the
+    # ball's own inertia not: nothing turns it about the vertical with the chassis)
     assert robot.mass_kg == pytest.approx(1.105, rel=1e-12)
     cm_x = (1.0 * -0.01 + 0.005 * -0.09) / 1.105
     cm_z = (1.0 * 0.03 + 0.005 * -0.023) / 1.105
     np.testing.assert_allclose(robot.centre_of_mass_m, [cm_x, 0.0, cm_z], atol=1e-15)
     iz = (_box(1.0, (0.1, 0.08, 0.02))[2] + 1.0 * (-0.01 - cm_x) ** 2
           + 2 * (w.diameter_inertia_kg_m2 + 0.05 * (0.08**2 + cm_x**2))
-          + 0.4 * 0.005 * 0.01**2 + 0.005 * (-0.09 - cm_x) ** 2)  # fmt: skip
+          + 0.005 * (-0.09 - cm_x) ** 2)  # fmt: skip
     assert robot.yaw_inertia_kg_m2 == pytest.approx(iz, rel=1e-12)
     # MuJoCo's defaults: pyramidal cone, Euler at 2 ms; both geoms' default friction
     assert robot.mujoco["cone"] == "pyramidal" and robot.mujoco["integrator"] == "euler"

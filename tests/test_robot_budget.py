@@ -111,9 +111,9 @@ def test_a_planar_dc_motor_robots_budget_closes() -> None:
 
 
 @pytest.mark.parametrize(("robot", "missing"), [
-    ("geared_spheres", ["a free chassis on ball casters"]),
+    # MuJoCo's defaults on a free chassis, whose ball caster behind the axle carries its pitch
     ("velocity_cylinders", ["mujoco.cone = 'pyramidal'", "mujoco.wheel_geometry = 'cylinder'",
-                            "a free chassis on ball casters"]),
+                            "casters carry its pitch behind the axle"]),
 ])  # fmt: skip
 def test_a_check_is_refused_naming_what_no_step_models_on_the_robot(robot: str,
                                                                     missing: list[str]) -> None:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ddxval.compare.analysis.budget import unexplained_settings
+from ddxval.compare.analysis.budget import budget_stages, unexplained_settings
 from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
 from ddxval.compare.analysis.robot_budget import robot_unexplained
 from ddxval.compare.inputs.scenario_file import scenario_from_table
@@ -119,12 +119,14 @@ def test_a_planar_robots_budget_closes_on_its_own_drives(name: str) -> None:
     assert np.hypot(*budget.divergence_m) > 1e-3 > 1e3 * budget.residual_m
 
 
-def test_a_ball_caster_is_still_named_whatever_drives_it() -> None:
-    # geared_spheres has torque motors on a free chassis on a ball caster: the drive is
-    # explained, the ball caster's rows not (and nothing else is named)
+def test_a_ball_caster_takes_the_ball_steps_whatever_drives_it() -> None:
+    # geared_spheres has torque motors on a free chassis on a ball caster: the drive and the
+    # ball (its rolling radius and creep) are explained, nothing is named
     table = _turn("geared_spheres", 0.1, 0.2) | {"budget": "report"}
-    (line,) = robot_unexplained(scenario_from_table("test", table, ROBOTS))
-    assert "a free chassis on ball casters" in line
+    scenario = scenario_from_table("test", table, ROBOTS)
+    assert robot_unexplained(scenario) == ()
+    names = [name for name, _ in budget_stages(scenario)]
+    assert names[-3:] == ["ball rolling radius", "ball creep", "chassis attitude"]
 
 
 def _variant(tmp_path: Path, robot: str, old: str, new: str) -> str:

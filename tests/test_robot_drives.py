@@ -40,11 +40,20 @@ def robot_scenario(robot: str, left: float, right: float, duration_s: float,
     return scenario_from_table("test", table, ROBOTS)
 
 
+def rolling_mass(scenario: Scenario) -> float:
+    """sum I_b / r_b^2 over the robot's ball casters: a ball rolling without sliding spins at
+    |v_c| / r_b, so its spin's kinetic energy I_b v_c^2 / (2 r_b^2) is that of a mass I_b / r_b^2
+    moving with its centre (it carries no weight)."""
+    robot = scenario.robot.robot  # type: ignore[union-attr]
+    return sum(c.inertia_kg_m2 / c.radius_m**2 for c in robot.casters if c.kind == "ball")
+
+
 def straight_inertia(scenario: Scenario) -> float:
-    """J_eff = J + m r^2 / 2: driving straight without slip (the rigid law), each wheel also
-    accelerates half the robot, m dv/dt = F1 + F2 and v = r w (the caster's mass is in m)."""
+    """J_eff = J + (m + m_r) r^2 / 2: driving straight without slip (the rigid law), each wheel
+    also accelerates half the robot, (m + m_r) dv/dt = F1 + F2 and v = r w (the caster's mass
+    is in m, its ball's rolling mass m_r: ``rolling_mass``)."""
     p = scenario.parameters
-    return p.rotor_inertia_kg_m2 + p.mass_kg * p.wheel_radius_m**2 / 2.0
+    return p.rotor_inertia_kg_m2 + (p.mass_kg + rolling_mass(scenario)) * p.wheel_radius_m**2 / 2.0
 
 
 def test_a_torque_motor_drives_straight_to_G_g_u_over_B() -> None:
@@ -105,11 +114,16 @@ def _steady_turn(scenario: Scenario, torque: object) -> tuple[float, float]:
     heading, and about the centre of mass the lateral ground force m v omega, which acts at the
     axle, d behind it, balances the wheels' l (F2 - F1): F2 - F1 = m d v omega / l. Each wheel:
     tau(w) = B w + r F. Solved for (w1, w2) with v = r (w1 + w2) / 2, omega = r (w2 - w1)/(2 l).
+    A ball caster's rolling mass m_r (``rolling_mass``) at its centre x_b turns with the
+    chassis too: m and d are then the inertial m + m_r and (m d + m_r x_b) / (m + m_r).
     """
     p = scenario.parameters
     robot = scenario.robot.robot  # type: ignore[union-attr]
-    m, r, half, B = p.mass_kg, p.wheel_radius_m, p.half_axle_m, p.viscous_friction_Nm_s_per_rad
-    d = float(robot.centre_of_mass_m[0])
+    r, half, B = p.wheel_radius_m, p.half_axle_m, p.viscous_friction_Nm_s_per_rad
+    balls = [c for c in robot.casters if c.kind == "ball"]
+    rolled = [(c.inertia_kg_m2 / c.radius_m**2, c.position_m[0]) for c in balls]
+    m = p.mass_kg + sum(mass for mass, _ in rolled)
+    d = (p.mass_kg * float(robot.centre_of_mass_m[0]) + sum(mass * x for mass, x in rolled)) / m
 
     def balance(w: np.ndarray) -> list[float]:
         v, omega = r * (w[0] + w[1]) / 2.0, r * (w[1] - w[0]) / (2.0 * half)

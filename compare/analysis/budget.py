@@ -33,8 +33,13 @@ dt -> 0:
    lateral ground forces themselves, which carry m d theta_ddot with the centre of mass
    d ahead; ``settled start`` (a free
    twin): the reference moved to where the twin settled, pitched, before the run. A user's
-   free robot on frictionless support casters takes these steps but the load split (its
-   reference starts at its rest), each from its own geometry (``mjcf.robot_support``);
+   free robot takes these steps but the load split (its reference starts at its rest), each
+   from its own geometry (``mjcf.robot_support``), and after them: ``ball rolling radius``
+   (ball casters: the reference's rigid balls' rolling masses I_b / r_b^2, which it starts
+   with, ``reference.casters``, on MuJoCo's rolling radius r_b - s_b / 2 and at their pitched
+   centres), ``ball creep`` (the balls' contacts creeping as MuJoCo's soft rows without J-dot v
+   let them), ``chassis attitude`` (a free robot: its pitch and roll on the contacts' sinks
+   moving its inertial centre over the axle, ``reference.attitude``);
    ``noslip`` (a planar twin with noslip): MuJoCo's noslip sweeps, converged, make the friction
    rows hard (``reference.noslip_rows``, ``ddxval.noslip``): no creep B/R_f and no contact mass
    1/R_f, each contact point's sliding a lag of rate B driven by the turn's J qacc terms; the
@@ -101,6 +106,8 @@ import numpy as np
 
 from ddxval.compare.analysis.matching import (
     free_robot,
+    twin_attitude,
+    twin_ball_casters,
     twin_cm_offset_m,
     twin_contact_offsets_m,
     twin_noslip,
@@ -194,6 +201,17 @@ STEP_CAUSES: dict[str, str] = {
     "rolling friction": "condim 6: each wheel's rolling row resists its spin as a damper B/R_r "
     "(R_r = R_f mu^2 / mu_r^2) up to mu_r f_n, in the same elliptic cone as its sliding and "
     "torsional friction",
+    "ball rolling radius": "MuJoCo's ball caster rolls on its contact point, half-way into its "
+    "sink: its rolling mass is I_b / (r_b - s_b / 2)^2, more than the rigid ball's I_b / r_b^2, "
+    "and its centre stands where the chassis' rest pitch carries it",
+    "ball creep": "MuJoCo's ball caster rolls on soft friction rows without their J-dot v: "
+    "turning, its contact creeps at (about) omega v / B in the turning frame, and the floor "
+    "pushes the ball by its rolling mass times the creep's rate, m_r omega^2 v / B forward in a "
+    "steady turn",
+    "chassis attitude": "the free chassis rolls and pitches on its contacts' sinks as its loads "
+    "move: its inertial centre, L above the axle, swings sideways by -L psi and, on one caster, "
+    "ahead by L dphi, and the turn's lateral and the acceleration's longitudinal inertial "
+    "forces act there",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
     "turned with the chassis and rolled it forward, (r - s/2) phi",
     "noslip stopping": "MuJoCo's noslip sweeps stop (noslip_tolerance, noslip_iterations) "
@@ -508,7 +526,8 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     if support is not None and (options.wheel_support is None or robot_rests) and not cone:
         stages += _free_stages(scenario, tight, effects)
     if scenario.robot is not None:  # a user's robot: its settings' steps are not derived yet
-        return stages  # (``unexplained_settings`` names its shape, condim and noslip)
+        stages += _ball_stages(scenario, stages[-1][1])  # (``unexplained_settings`` names
+        return stages + _attitude_stages(scenario, stages[-1][1])  # its shape, condim, noslip)
     stages += shape_stages(scenario, tight, effects)
     if rotational_rows_modelled(scenario):
         stages += _rotational_stages(scenario, stages[-1][1])
@@ -535,6 +554,37 @@ def shape_stages(scenario: Scenario, tight: Scenario,
     if own != twin:
         stages.append(("wheel scrub", match(contact_offsets_m=twin)))
     return stages
+
+
+def _ball_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scenario]]:
+    """A user's robot's ball casters as they roll in its twin (``twin_ball_casters``: their
+    rolling masses on their rolling radii, their centres pitched with the chassis), on the
+    stage before (``last``), where the reference's (the rigid balls', level) differ."""
+    masses, centres = twin_ball_casters(scenario)
+    options = reference_options(last)
+    if (masses, centres) == (options.caster_rolling_masses_kg, options.caster_centres_ahead_m):
+        return []
+    rolled = replace(options, caster_rolling_masses_kg=masses, caster_centres_ahead_m=centres)
+    creeping = replace(rolled, ball_creep=True)
+    return [("ball rolling radius", last.with_options(REFERENCE, rolled)),
+            ("ball creep", last.with_options(REFERENCE, creeping))]
+
+
+def _attitude_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scenario]]:
+    """A user's free robot's attitude moving its inertial centre (``twin_attitude``), on the
+    stage before (``last``), where that stage has the sink lag and side-slip it needs."""
+    geometry = twin_attitude(scenario)
+    options = reference_options(last)
+    if geometry is None or options.sink_lag_s == 0.0 or "side_slip" not in options.soft_effects:
+        return []
+    if options.pitch_arm_m == 0.0:  # the wheels' loads do not carry the pitch: the roll alone
+        geometry = replace(geometry, caster_arm_m=0.0, caster_sink_slope_m_per_N=0.0,
+                           caster_sink_curve_m_per_N2=0.0)  # fmt: skip
+    moved = replace(options, attitude=True, cm_height_m=geometry.cm_height_m,
+                    caster_arm_m=geometry.caster_arm_m,
+                    caster_sink_slope_m_per_N=geometry.caster_sink_slope_m_per_N,
+                    caster_sink_curve_m_per_N2=geometry.caster_sink_curve_m_per_N2)  # fmt: skip
+    return [("chassis attitude", last.with_options(REFERENCE, moved))]
 
 
 ROTATIONAL_STEPS = ("torsional friction", "rolling friction")

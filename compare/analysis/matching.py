@@ -123,6 +123,22 @@ def twin_cm_offset_m(scenario: Scenario) -> float:
     return CM_OFFSET_M[options.casters] if options.variant == "free" else 0.0
 
 
+def twin_ball_casters(scenario: Scenario) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """A user's robot's ball casters as they roll in its twin (rolling masses, centres ahead of
+    the axle: ``ddxval.mjcf.robot_support.ball_casters``); () without a robot or balls (the
+    built-in twin's casters are frictionless supports)."""
+    if scenario.robot is None:
+        return (), ()
+    return robot_support.ball_casters(scenario.robot.robot, twin_constraint(scenario))
+
+
+def twin_attitude(scenario: Scenario) -> robot_support.Attitude | None:
+    """How a user's free robot's pitch and roll move its inertial centre in its twin
+    (``ddxval.mjcf.robot_support.attitude``), or None (a planar chassis, the built-in twin)."""
+    robot = free_robot(scenario)
+    return None if robot is None else robot_support.attitude(robot, twin_constraint(scenario))
+
+
 def twin_roll_heave_1_N(scenario: Scenario) -> float:
     """The twin's roll heave k_h (``ddxval.mjcf.support.roll_heave_1_N``; 0 but on two casters;
     a user's robot's from its casters, ``ddxval.mjcf.robot_support.roll_heave_1_N``)."""

@@ -59,6 +59,14 @@ from scipy.linalg import expm, null_space
 from ddxval.compare.analysis.recurrence import affine_recurrence
 from ddxval.parameters import RobotParameters
 from ddxval.reference.actuators import command_input
+from ddxval.reference.attitude import ATTITUDE_PARAMETERS, attitude_values
+from ddxval.reference.casters import (
+    BALL_CREEP_PARAMETERS,
+    ChassisInertia,
+    ball_creep_values,
+    chassis_inertia,
+    inertial_parameters,
+)
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import PITCH_PARAMETERS, ROLL_PARAMETERS, pitch_values, roll_values
 from ddxval.rotational_friction import row_lever_m
@@ -95,7 +103,17 @@ class ContactModel:
             ``ddxval.reference.robot.rolling_levers``), or None: each wheel's lever arm is then
             rho + rho_N dN_j + rho_NN dN_j^2 + rho_NNN dN_j^3,
             dN_j = -+((k_v v + k_w (w1 + w2)) omega + k_u u) / 2.
-        cm_offset_m: the centre of mass ahead of the axle (``_mass_matrix``).
+        cm_offset_m: the centre of mass ahead of the axle, where the path is reported
+            (``_mass_matrix`` without ball casters).
+        inertia: the chassis as it resists acceleration where ball casters' rolling masses add
+            to it (``ddxval.reference.casters``), or None: the parameters' m and Iz at
+            ``cm_offset_m``.
+        ball_creep: the ball casters' creep (``ddxval.reference.casters``) as (sum m_k, kg;
+            sum m_k x_k, kg m; B, 1/s), or None: none (``_with_ball_creep``).
+        attitude: the chassis' attitude (``ddxval.reference.attitude``) as its coefficients
+            ``ATTITUDE_PARAMETERS`` and the inertial mass and centre ahead of the axle, or
+            None: none (``_with_attitude``).
+        half_axle_m: l, where ``ball_creep`` or ``attitude`` needs it (0 otherwise).
         sink_lag_s: each lever's load dN_j through a first-order lag of this time constant
             (``ReferenceOptions.sink_lag_s``; 0: at once).
         lever_rate: whether the contact inertia resists d(drho_j w_j)/dt (the graph's slip
@@ -130,6 +148,10 @@ class ContactModel:
     saturation_N: float | None = None
     roll: tuple[float, float, float, float, float, float] | None = None
     cm_offset_m: float = 0.0
+    inertia: ChassisInertia | None = None
+    ball_creep: tuple[float, float, float] | None = None
+    attitude: tuple[float, float, float, float, float, float] | None = None
+    half_axle_m: float = 0.0
     sink_lag_s: float = 0.0
     lever_rate: bool = True
     creep_root: tuple[float, float] | None = None
@@ -141,6 +163,11 @@ class ContactModel:
     noslip_damping_1_s: float = 0.0
 
     @property
+    def inertial_ahead_m(self) -> float:
+        """Where the chassis' inertia centres, ahead of the axle (``inertia``)."""
+        return self.cm_offset_m if self.inertia is None else self.inertia.ahead_of_axle_m
+
+    @property
     def noslip(self) -> bool:
         """Whether the friction rows are hard (``noslip_damping_1_s``)."""
         return self.noslip_damping_1_s > 0.0
@@ -149,23 +176,37 @@ class ContactModel:
 def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
     """The linear(ised) contact model of the reference's options, for ``predicted_path``."""
     p, offset = parameters, options.cm_ahead_of_axle_m
+    inertia = chassis_inertia(p, options) if options.caster_rolling_masses_kg else None
     if options.contact_law == "rigid":
-        return ContactModel(None, p.wheel_radius_m, cm_offset_m=offset)
+        return ContactModel(None, p.wheel_radius_m, cm_offset_m=offset, inertia=inertia)
     if options.contact_law == "paper":
-        return ContactModel(p.paper_contact_coefficient, p.wheel_radius_m, cm_offset_m=offset)
+        return ContactModel(p.paper_contact_coefficient, p.wheel_radius_m, cm_offset_m=offset,
+                            inertia=inertia)  # fmt: skip
     if options.contact_law == "coulomb":  # slope d/ds mu N tanh(s / v_s) at s = 0, + remainder
         load = p.wheel_normal_load_N if options.wheel_support is None else options.wheel_load_N
         saturation = p.friction_coefficient * load
         slope = saturation / options.slip_scale_m_s
-        return ContactModel(slope, p.wheel_radius_m, saturation_N=saturation, cm_offset_m=offset)
+        return ContactModel(slope, p.wheel_radius_m, saturation_N=saturation, cm_offset_m=offset,
+                            inertia=inertia)  # fmt: skip
     contact = soft_contact(p, options.soft, options.wheel_support, options.points_per_wheel)
     effects = options.soft_effects
-    roll = roll_values(p, options) if options.roll_transfer else None
+    roll = roll_values(inertial_parameters(p, options), options) if options.roll_transfer else None
     accelerations: tuple[float, float, float] | None = None
     if options.pitch_arm_m > 0.0 or options.roll_lateral_force:
         values = pitch_values(p, options)
         k_f, k_p, k_pw = (values.get(name, 0.0) for name in PITCH_PARAMETERS)
-        accelerations = (-k_f * p.mass_kg, k_p * p.mass_kg, k_pw * p.rotor_inertia_kg_m2)
+        mass = inertial_parameters(p, options).mass_kg  # the ground's forces carry it all
+        accelerations = (-k_f * mass, k_p * mass, k_pw * p.rotor_inertia_kg_m2)
+    creep = None
+    if options.ball_creep:
+        values = ball_creep_values(options)
+        creep = tuple(values[name] for name in BALL_CREEP_PARAMETERS)
+    attitude = None
+    if options.attitude:
+        values = attitude_values(p, options)
+        centre = chassis_inertia(p, options)
+        attitude = (*(values[name] for name in ATTITUDE_PARAMETERS), centre.mass_kg,
+                    centre.ahead_of_axle_m)  # fmt: skip
     root = None
     if options.load_following_creep and options.wheel_support is not None:
         root = creep_load_coefficients(options.soft, options.wheel_support, p.wheel_radius_m)
@@ -176,6 +217,10 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         contact_mass_kg=contact.contact_mass_kg if "contact_inertia" in effects else 0.0,
         roll=None if roll is None else tuple(roll[name] for name in ROLL_PARAMETERS),  # type: ignore[arg-type]
         cm_offset_m=offset,
+        inertia=inertia,
+        ball_creep=creep,
+        attitude=attitude,
+        half_axle_m=p.half_axle_m if creep is not None or attitude is not None else 0.0,
         sink_lag_s=options.sink_lag_s,
         lever_rate=options.lever_rate,
         creep_root=root,
@@ -279,7 +324,7 @@ def _system(p: RobotParameters, model: ContactModel,
     rows = np.vstack(friction_rows) if friction_rows else np.zeros((0, 5))
     c = model.creep_N_s_per_m or 0.0
     m_c = model.contact_mass_kg
-    mass = _mass_matrix(p, model.cm_offset_m)
+    mass = _mass_matrix(p, model)
     gram = rows.T @ rows
     select_w = np.zeros((2, 5))
     select_w[0, W1] = select_w[1, W2] = 1.0
@@ -352,11 +397,21 @@ def _hard_rows(model: ContactModel, mass: Array, rows: Array) -> tuple[Array, Ar
     return response, -model.noslip_damping_1_s * pull @ rows, -pull @ products
 
 
-def _mass_matrix(p: RobotParameters, offset_m: float) -> Array:
-    """M of nu = (v, omega, w1, w2, u) with the centre of mass d ahead of the axle: the kinetic
-    energy m (v^2 + (u + d omega)^2) / 2 + Iz omega^2 / 2 + J (w1^2 + w2^2) / 2."""
-    m, d = p.mass_kg, offset_m
-    mass = np.diag([m, p.yaw_inertia_kg_m2 + m * d * d, p.rotor_inertia_kg_m2,
+def _inertia(p: RobotParameters, model: ContactModel) -> ChassisInertia:
+    """The chassis as it resists acceleration: ``model.inertia``, or m and Iz at its centre
+    of mass."""
+    if model.inertia is not None:
+        return model.inertia
+    return ChassisInertia(p.mass_kg, p.yaw_inertia_kg_m2, model.cm_offset_m)
+
+
+def _mass_matrix(p: RobotParameters, model: ContactModel) -> Array:
+    """M of nu = (v, omega, w1, w2, u) with the chassis' inertia (``_inertia``: m, Iz, d) d
+    ahead of the axle: the kinetic energy m (v^2 + (u + d omega)^2) / 2 + Iz omega^2 / 2
+    + J (w1^2 + w2^2) / 2."""
+    inertia = _inertia(p, model)
+    m, d = inertia.mass_kg, inertia.ahead_of_axle_m
+    mass = np.diag([m, inertia.yaw_inertia_kg_m2 + m * d * d, p.rotor_inertia_kg_m2,
                     p.rotor_inertia_kg_m2, m])  # fmt: skip
     mass[OMEGA, U] = mass[U, OMEGA] = m * d
     return mass
@@ -371,7 +426,8 @@ def _product_columns(p: RobotParameters, model: ContactModel, rows_long: Array,
     contact inertia's J qacc terms (``ddxval.reference.robot``) add -m_c sum J^T kappa over
     the contact points' rows (``rows_long``, one lateral row each).
     """
-    m, d, m_c = p.mass_kg, model.cm_offset_m, model.contact_mass_kg
+    inertia, m_c = _inertia(p, model), model.contact_mass_kg
+    m, d = inertia.mass_kg, inertia.ahead_of_axle_m
     columns = np.zeros((5, 3))
     columns[V, 0] = m
     columns[U, 1] = -m
@@ -408,6 +464,8 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
             break
         previous, last = path, moved
         force, torque, lateral = _remainders(model, nu, rows, t)
+        if model.ball_creep is not None:
+            force, torque, lateral = _with_ball_creep(model, nu, t, force, torque, lateral)
         products = np.column_stack([nu[:, U] * nu[:, OMEGA], nu[:, V] * nu[:, OMEGA],
                                     force, torque, nu[:, OMEGA] ** 2, lateral])  # fmt: skip
     keep = np.isin(t, samples)
@@ -433,6 +491,29 @@ def _within_force_range(drive: DriveLaw, scenario: Scenario, commands: Array,
         if np.any((force[:, side] < low) | (force[:, side] > high)):
             return False
     return True
+
+
+def _with_ball_creep(model: ContactModel, nu: Array, t: Array, force: Array, torque: Array,
+                     lateral: Array) -> tuple[Array, Array, Array]:  # fmt: skip
+    """The remainders with the ball casters' creep added (``ContactModel.ball_creep``), as
+    it stands to first order in 1 / B (``ddxval.reference.casters``): the slip s lags
+    kappa = omega (u, -v) through ds/dt = -B s + kappa - omega z x s, so s = kappa / B -
+    (dkappa/dt + omega z x kappa) / B^2 + ..., and the push m_r (kappa - B s) = (m_r / B)
+    (dkappa/dt + omega z x kappa): along the chassis (d(omega u)/dt + omega^2 v), across it
+    (-d(omega v)/dt + omega^2 u), times sum m_k / B, and the lateral part times sum m_k x_k / B
+    about its yaw (the rates by differences on the time grid). A chassis force F_x and torque
+    tau reach the generalised forces through the rows' remainders: each longitudinal row
+    (F_x -+ tau / l) / 2 (wheel 1 at +l) with its wheel's torque rho times that, which cancels
+    the row's pull on the wheel."""
+    assert model.ball_creep is not None
+    mass, moment, damping = model.ball_creep
+    v, omega, u = nu[:, V], nu[:, OMEGA], nu[:, U]
+    along = (np.gradient(omega * u, t) + omega * omega * v) / damping
+    across = (-np.gradient(omega * v, t) + omega * omega * u) / damping
+    push, turn = mass * along, moment * across
+    half_axle = model.half_axle_m
+    rows = np.column_stack([push - turn / half_axle, push + turn / half_axle]) / 2.0
+    return force + rows, torque + model.lever_m * rows, lateral + mass * across
 
 
 def _remainders(model: ContactModel, nu: Array, rows: Array,
@@ -489,7 +570,46 @@ def _remainders(model: ContactModel, nu: Array, rows: Array,
         force = force + factor * row
         lateral_row = -creep * u - m_c * (np.gradient(u, t) + nu[:, V] * omega)
         lateral = factor.sum(axis=1) * lateral_row
-    return force, -shift * (creep * slip + force), lateral
+    torque = -shift * (creep * slip + force)
+    if model.attitude is not None:
+        force, torque, lateral = _with_attitude(model, nu, t, (loads, shift),
+                                                (force, torque, lateral))  # fmt: skip
+    return force, torque, lateral
+
+
+Remainders = tuple[Array, Array, Array]
+"""The rows' remainders: per wheel the longitudinal rows' forces and torques, the lateral's."""
+
+
+def _with_attitude(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array, Array],
+                   remainders: Remainders) -> Remainders:  # fmt: skip
+    """The remainders with the chassis' attitude (``ContactModel.attitude``,
+    ``ddxval.reference.attitude``): its inertial centre at D = d + dD ahead of the axle and E
+    beside it, from the wheels' lagged loads and lever shifts (``lagged``). Its cm's
+    accelerations a_x = dv/dt - E domega/dt - u omega - D omega^2, a_y = du/dt + D domega/dt
+    + v omega - E omega^2, and the yaw about the axle Iz domega/dt + D M a_y - E M a_x = the
+    wheels' torque, against the model's d (E = 0), to first order in dD and E: along the
+    chassis M (E domega/dt + dD omega^2) more, across it -M (dD domega/dt - E omega^2), about
+    its yaw -(dD M (du/dt + 2 d domega/dt + v omega) - d M E omega^2 - E M (dv/dt - u omega
+    - d omega^2)); the rates by differences on the time grid, the chassis force and torque on
+    the rows as ``_with_ball_creep`` puts them."""
+    assert model.attitude is not None
+    k_e, k_d0, k_d1, k_d2, mass, ahead = model.attitude
+    loads, shift = lagged
+    force, torque, lateral = remainders
+    total = loads.sum(axis=1)
+    beside = k_e * (shift[:, 0] - shift[:, 1])
+    moved = k_d0 * (shift[:, 0] + shift[:, 1]) + k_d1 * total + k_d2 * total * total
+    v, omega, u = nu[:, V], nu[:, OMEGA], nu[:, U]
+    dv, domega, du = (np.gradient(x, t) for x in (v, omega, u))
+    along = mass * (beside * domega + moved * omega**2)
+    across = -mass * (moved * domega - beside * omega**2)
+    turn = -(moved * mass * (du + 2.0 * ahead * domega + v * omega)
+             - ahead * mass * beside * omega**2
+             - beside * mass * (dv - u * omega - ahead * omega**2))  # fmt: skip
+    rows = np.column_stack([along - turn / model.half_axle_m,
+                            along + turn / model.half_axle_m]) / 2.0  # fmt: skip
+    return force + rows, torque + model.lever_m * rows, lateral + across
 
 
 def _acceleration_loads(model: ContactModel, nu: Array, t: Array,
@@ -500,8 +620,8 @@ def _acceleration_loads(model: ContactModel, nu: Array, t: Array,
     assert model.acceleration_loads is not None and model.roll is not None
     per_lateral, per_along, per_spin = model.acceleration_loads
     v, omega, u = nu[:, V], nu[:, OMEGA], nu[:, U]
-    offset = model.cm_offset_m
-    if per_lateral != 0.0:  # the centre of mass' lateral acceleration
+    offset = model.inertial_ahead_m
+    if per_lateral != 0.0:  # the inertial centre's lateral acceleration
         transfer = transfer + per_lateral * (
             np.gradient(u, t) + offset * np.gradient(omega, t) + v * omega)  # fmt: skip
     else:

@@ -4,17 +4,16 @@ A robot's reference starts with the robot's own geometry (its centre of mass, it
 loads and contact weights: ``user_robot.reference_options``), so the budget's steps are the
 planar twin's (``budget``): the reference's solver, linear creep, rolling radius, side-slip,
 contact inertia, MuJoCo's solver and time step, each derived from the robot's numbers and its
-file's MuJoCo options, and on a free chassis on support casters the free twin's but its load
-split (``budget._free_stages``, from ``ddxval.mjcf.robot_support``). What no step models on a
-robot yet is named (``robot_unexplained``):
+file's MuJoCo options, on a free chassis the free twin's but its load split
+(``budget._free_stages``, from ``ddxval.mjcf.robot_support``) and its attitude, and on ball
+casters the balls' (``budget._ball_stages``: the reference starts with each ball's rolling mass,
+``ddxval.reference.casters``; the steps take it to MuJoCo's rolling radius and add its contact's
+creep). What no step models on a robot yet is named (``robot_unexplained``):
 
-- a free chassis on ball casters (their friction rows and the balls' own spin: the free
-  steps, ``budget._free_stages``, derived from the robot's geometry by
-  ``ddxval.mjcf.robot_support``, model frictionless support casters), or on casters whose
-  stiffness lies behind the axle (a pitch load transfer of negative arm,
-  ``robot_support.pitch_arm_m``, which the reference's arm cannot take), or whose roll heave
-  and pitch load transfer act together (two casters uneven about the axle, or its centre of
-  mass off it);
+- a free chassis on casters whose stiffness lies behind the axle (a pitch load transfer of
+  negative arm, ``robot_support.pitch_arm_m``, which the reference's arm cannot take), or
+  whose roll heave and pitch load transfer act together (two casters uneven about the axle,
+  or its centre of mass off it);
 - the friction cone where the cone law cannot model the chassis (its centre of mass off the
   axle) and the run reaches it (``cone_unexplained``, known once the run is in: a budget
   without the cone steps, open if the run needed them).
@@ -44,11 +43,7 @@ def robot_unexplained(scenario: Scenario) -> tuple[str, ...]:
         return ()
     robot, source = scenario.robot.robot, scenario.robot.source
     missing = []
-    if robot.chassis_joint == "free" and any(c.kind == "ball" for c in robot.casters):
-        missing.append(f"robot = {source!r}: a free chassis on ball casters (their friction "
-                       "rows and the balls' spin; the free steps model frictionless support "
-                       "casters)")  # fmt: skip
-    elif robot.chassis_joint == "free":
+    if robot.chassis_joint == "free":
         missing += [f"robot = {source!r}: {why}" for why in _free_unexplained(robot, scenario)]
     return tuple(missing)
 
@@ -82,7 +77,7 @@ def explained_wheel_shape(scenario: Scenario) -> bool:
 def cone_law_applies(options: ReferenceOptions) -> bool:
     """Whether the cone law can model the reference's chassis: the paper's planar one, its
     centre of mass on the axle, each wheel carrying m g / 2."""
-    return options.wheel_support is None and options.cm_ahead_of_axle_m == 0.0
+    return options.wheel_support is None and not options.cm_offset
 
 
 def cone_unexplained(scenario: Scenario, options: ReferenceOptions, share: float) -> str:

@@ -22,7 +22,8 @@ from ddxval.reference.options import CONE_EFFECTS, ReferenceOptions
 from ddxval.robot_file import Robot
 from ddxval.scenario_robot import ScenarioRobot
 
-__all__ = ["MODEL_KEYS", "from_mjcf", "from_robot", "reference_options", "twin_options"]
+__all__ = ["MODEL_KEYS", "ROBOT_GEOMETRY", "from_mjcf", "from_robot", "reference_options",
+           "twin_options"]
 
 
 def from_mjcf(source: str, text: str) -> ScenarioRobot:
@@ -42,21 +43,32 @@ def twin_options(robot: Robot, given: Mapping[str, object]) -> MujocoOptions:
     return robot_options(robot, given)
 
 
+ROBOT_GEOMETRY = ("cm_ahead_of_axle_m", "wheel_load_N", "wheel_inverse_inertia_1_kg",
+                  "caster_rolling_masses_kg", "caster_centres_ahead_m")
+"""The reference's options a robot sets (``reference_options``), not its scenario."""
+
+
 def reference_options(robot: Robot, options: ReferenceOptions, given: Mapping[str, object],
                       twin: MujocoOptions) -> ReferenceOptions:  # fmt: skip
     """The reference's options on ``robot``: a scenario's (``given`` its keys), with the robot's
-    geometry: its centre of mass ahead of the axle (``cm_ahead_of_axle_m``) and, where its
-    wheels do not rest as the planar twin's (a free chassis on casters, or the centre of mass
-    off the axle), each wheel's load and contact weight A in the ``twin``
+    geometry: its centre of mass ahead of the axle (``cm_ahead_of_axle_m``), its ball casters'
+    rolling masses I_b / r_b^2 at their centres (``ddxval.reference.casters``) and, where its
+    wheels do not rest as the planar twin's (a free chassis on casters, the centre of mass
+    off the axle, or ball casters), each wheel's load and contact weight A in the ``twin``
     (``ddxval.mjcf.robot_support``). A scenario on a robot may set neither; ``ParameterError``
     where the options cannot model the robot (the cone law's planar chassis)."""
-    for key in ("cm_ahead_of_axle_m", "wheel_load_N", "wheel_inverse_inertia_1_kg"):
+    for key in ROBOT_GEOMETRY:
         if key in given:
             raise ParameterError(key, given[key], "not set with a robot: the robot's own "
                                  "geometry sets it", "reference")  # fmt: skip
     ahead = float(robot.centre_of_mass_m[0])
-    changes: dict[str, object] = {"cm_ahead_of_axle_m": ahead}
-    if robot.chassis_joint == "free" or ahead != 0.0:
+    balls = [c for c in robot.casters if c.kind == "ball"]
+    changes: dict[str, object] = {
+        "cm_ahead_of_axle_m": ahead,
+        "caster_rolling_masses_kg": tuple(c.inertia_kg_m2 / c.radius_m**2 for c in balls),
+        "caster_centres_ahead_m": tuple(float(c.position_m[0]) for c in balls),
+    }
+    if robot.chassis_joint == "free" or ahead != 0.0 or balls:
         rest = robot_rest(robot, twin.soft_constraint)
         changes |= {"wheel_load_N": rest.wheel_load_N,
                     "wheel_inverse_inertia_1_kg": rest.wheel_inverse_inertia_1_kg}  # fmt: skip

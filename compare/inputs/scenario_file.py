@@ -108,8 +108,8 @@ from typing import Literal, TypeVar
 
 from ddxval.compare.analysis.budget import unexplained_settings
 from ddxval.compare.analysis.matching import with_twin_soft_default
+from ddxval.compare.analysis.user_robot import ROBOT_GEOMETRY, twin_options
 from ddxval.compare.analysis.user_robot import reference_options as robot_reference_options
-from ddxval.compare.analysis.user_robot import twin_options
 from ddxval.compare.inputs.commands import as_voltage_table, command_key, command_table
 from ddxval.compare.inputs.reading import read_toml
 from ddxval.compare.inputs.robot_key import robot_entry, scenario_robot
@@ -508,10 +508,6 @@ def scenario_table(scenario: Scenario) -> dict[str, object]:
     if scenario.robot is not None:
         table = _robot_table(scenario, table)
     return {key: value for key, value in table.items() if not _is_empty_default(key, value)}
-
-
-ROBOT_GEOMETRY = ("cm_ahead_of_axle_m", "wheel_load_N", "wheel_inverse_inertia_1_kg")
-"""The reference's options a robot sets (``robot_reference_options``), not its scenario."""
 
 
 def _robot_table(scenario: Scenario, table: dict[str, object]) -> dict[str, object]:

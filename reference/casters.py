@@ -1,0 +1,137 @@
+"""Ball casters in the reference: a rolling ball resists its centre's acceleration as a mass.
+
+A ball caster is a sphere (mass m_b, inertia I_b about its centre, radius r_b) on a frictionless
+ball joint whose centre moves with the chassis at velocity v_c. Rolling on the floor without
+sliding, its spin about the horizontal axes is fixed by v_c: v_c = r_b omega_b x z (omega_b,h
+= z x v_c / r_b), and the floor's horizontal force f at its contact point, r_b below the
+centre, is the only torque on it: I_b d(omega_b)/dt = (-r_b z) x f. Together,
+
+    f = -(I_b / r_b^2) a_c,
+
+a_c the centre's acceleration in the world (its centripetal part included); its spin about the
+vertical is free (no torque: a condim-3 contact has no torsional row) and takes no part. The
+joint then pushes the chassis with -(m_b + I_b / r_b^2) a_c at the ball's centre: the chassis
+moves as if a point mass m_b + I_b / r_b^2 sat there. Its m_b is the ball's own mass, already in
+the robot's mass (and weight); the rolling mass m_r = I_b / r_b^2 is inertia alone, without
+weight. Its horizontal angular momentum's rate, (I_b / r_b)(-a_c,y, a_c,x), is that of the same
+point mass at the centre's height r_b about the floor: the rolling mass carries pitch and roll
+moments at the ball's centre, where ``ddxval.mjcf.robot_support.roll_transfer`` takes it.
+
+The reference's chassis is one rigid body on the axle's line (the casters on the centre line,
+``ddxval.mjcf.robot_support``): its mass m at d ahead of the axle and its yaw inertia Iz about
+its centre of mass, with each ball's rolling mass m_k at x_k ahead, compose into
+
+    M = m + sum m_k,   d_i = (m d + sum m_k x_k) / M,
+    Iz_i = Iz + m (d - d_i)^2 + sum m_k (x_k - d_i)^2,
+
+the chassis as it resists acceleration (``chassis_inertia``). Its weight and its reported point
+stay the robot's: m g and its centre of mass at d.
+
+MuJoCo's ball rolls on soft friction rows (``ball_creep``). Inside the cone each row holds
+J qacc = -B s - R f, s = J v the contact point's slip, B the rows' damping, and R f negligible
+(the ball's translational weight A, in R = (1 - d)/d A, is the chassis', tiny beside the
+1 / m_r its spin gives the rows). J qacc omits J-dot v, so the slip's true rate is
+ds/dt = -B s + kappa, kappa = J-dot v. For the ball's contact point, r_b below the centre c
+of a ball spinning at omega_b on a chassis turning at omega z about its joint's origin O
+(free joint: O's velocity v_O and the chassis' angular velocity are the coordinates; the
+ball joint's angular velocity is relative, in a frame turning with the bodies):
+
+    kappa = omega z x (omega z x (c - O)) + (omega z x omega_b) x (-r_b z) = -omega z x v_O,
+
+the rolling spin omega_b = z x v_c / r_b (no vertical spin) making the second term
+-omega z x v_c, v_c = v_O + omega z x (c - O): the same for every ball, wherever it sits. With O
+on the axle midpoint (the robot's frame, where the twin's builder and the test robots place the
+chassis' joint), v_O = (v, u) in chassis axes, kappa = omega (u, -v), and the slip, in chassis
+axes, follows
+
+    ds_x/dt = -B s_x + omega u + omega s_y,    ds_y/dt = -B s_y - omega v - omega s_x.
+
+The ball's spin follows v_c - s, so the floor pushes it by -m_r d(v_c - s)/dt: the rigid
+ball's -m_r a_c and m_r (kappa - B s) more, which the chassis feels at the ball's centre,
+(x_k, 0): each ball's share m_k of sum m_k along the chassis' axes and sum m_k x_k times the
+lateral part about its yaw (``ball_creep``). In a steady turn the slip stands at
+s = kappa / B in the turning frame, and the extra push m_r omega z x s = m_r omega^2 v_O / B
+drives the robot forward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from bgmodel.elements import Se
+from bgmodel.expr import Expr, symbol
+from bgmodel.graph import BondGraph, signal_symbol
+from ddxval.parameters import RobotParameters
+from ddxval.reference.options import ReferenceOptions
+
+CHASSIS = "chassis"
+BALL_CREEP_PARAMETERS = ("m_rb", "q_rb", "b_b")
+"""The ball casters' creep parameters: their rolling masses' sum (kg) and moment about the axle
+(kg m), their rows' damping B (1/s)."""
+
+
+@dataclass(frozen=True)
+class ChassisInertia:
+    """The chassis as it resists acceleration (module docstring).
+
+    Attributes:
+        mass_kg: M, the robot's mass and its ball casters' rolling masses.
+        yaw_inertia_kg_m2: Iz_i, about the inertial centre.
+        ahead_of_axle_m: d_i, the inertial centre ahead of the axle midpoint.
+    """
+
+    mass_kg: float
+    yaw_inertia_kg_m2: float
+    ahead_of_axle_m: float
+
+
+def chassis_inertia(parameters: RobotParameters, options: ReferenceOptions) -> ChassisInertia:
+    """The robot's mass m and yaw inertia Iz with its centre of mass ``cm_ahead_of_axle_m``,
+    composed with the ball casters' rolling masses (``caster_rolling_masses_kg`` at
+    ``caster_centres_ahead_m``); m, Iz and d themselves without ball casters."""
+    m, iz, d = parameters.mass_kg, parameters.yaw_inertia_kg_m2, options.cm_ahead_of_axle_m
+    balls = tuple(zip(options.caster_rolling_masses_kg, options.caster_centres_ahead_m,
+                      strict=True))  # fmt: skip
+    total = m + sum(mass for mass, _ in balls)
+    ahead = (m * d + sum(mass * x for mass, x in balls)) / total
+    yaw = iz + m * (d - ahead) ** 2 + sum(mass * (x - ahead) ** 2 for mass, x in balls)
+    return ChassisInertia(total, yaw, ahead)
+
+
+def inertial_parameters(parameters: RobotParameters,
+                        options: ReferenceOptions) -> RobotParameters:  # fmt: skip
+    """``parameters`` with the chassis' inertial mass and yaw inertia (``chassis_inertia``),
+    for what resists acceleration (its weight is still ``parameters.mass_kg`` g)."""
+    if not options.caster_rolling_masses_kg:
+        return parameters
+    inertia = chassis_inertia(parameters, options)
+    return parameters.replace(mass_kg=inertia.mass_kg, yaw_inertia_kg_m2=inertia.yaw_inertia_kg_m2)
+
+
+def ball_creep_values(options: ReferenceOptions) -> dict[str, float]:
+    """``ball_creep``'s parameters (``BALL_CREEP_PARAMETERS``) of the options' ball casters and
+    the twin's soft constraint (its friction rows' damping B)."""
+    masses, centres = options.caster_rolling_masses_kg, options.caster_centres_ahead_m
+    return {"m_rb": sum(masses), "q_rb": sum(m * x for m, x in zip(masses, centres, strict=True)),
+            "b_b": options.soft.damping_1_s}
+
+
+def _chassis(name: str) -> Expr:
+    return signal_symbol(f"{CHASSIS}.{name}")
+
+
+def ball_creep(g: BondGraph, mass: Expr, moment: Expr, damping: Expr) -> None:
+    """The ball casters' creep (module docstring) on a robot graph whose chassis has a lateral
+    junction: the slip (s_x, s_y) as two states, and the floor's push on the balls beyond
+    their rolling, mass (kappa - B s), as efforts on the chassis' forward and lateral
+    junctions and, its lateral part times ``moment``, on its yaw."""
+    u, v, omega = _chassis("u"), _chassis("v"), _chassis("theta_dot")
+    s_x, s_y = symbol("s_bx", "state"), symbol("s_by", "state")
+    g.integrate("s_bx", -damping * s_x + omega * u + omega * s_y)
+    g.integrate("s_by", -damping * s_y - omega * v - omega * s_x)
+    along, across = omega * u - damping * s_x, -omega * v - damping * s_y
+    for name, effort, port in (("Se_ball_x", mass * along, "forward"),
+                               ("Se_ball_y", mass * across, "lateral"),
+                               ("Se_ball_yaw", moment * across, "yaw")):  # fmt: skip
+        g.add(Se(name, effort))
+        g.bond(name, f"{CHASSIS}.{port}")

@@ -1,0 +1,274 @@
+"""A ball caster and the free chassis' attitude, against hand derivations and MuJoCo's own model:
+the rolling ball's mass in the chassis' inertia, where MuJoCo puts its contact point, its
+contact's creep in a turn, the chassis' pitch and roll moving its centre of mass, a torque-driven
+robot starting at rest, and the budget of geared_spheres with these steps.
+
+geared_spheres.xml: chassis 9 kg, its centre of mass (0.05, 0, 0.05) m; sphere wheels r = 0.0975
+m, 0.5 kg, at y = +-0.165 m behind 20:1 torque motors; one ball caster, a 0.03 m sphere of 0.1 kg
+(inertia 2/5 m r^2 = 3.6e-5 kg m^2) on a ball joint centred at (0.19, 0, -0.0675) m; Newton,
+elliptic cone, 1 ms.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ddxval.compare.analysis.budget import budget_stages
+from ddxval.compare.inputs.scenario_file import scenario_from_table
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.simulators import registered
+from ddxval.errors import ParameterError
+from ddxval.mjcf.importer import import_mjcf
+from ddxval.mjcf.robot_support import attitude, ball_casters, robot_rest
+from ddxval.mjcf.simulate import prepare_robot
+from ddxval.mjcf.user_model import robot_options
+from ddxval.parameters import PAPER_PARAMETERS
+from ddxval.reference.casters import chassis_inertia
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.simulator import reference_options
+
+ROBOTS = Path(__file__).resolve().parent / "robots"
+FILE = ROBOTS / "geared_spheres.xml"
+BALL_INERTIA = 0.4 * 0.1 * 0.03**2
+"""I_b of the ball, 2/5 m r^2."""
+
+
+def _turn(budget: str = "report", duration_s: float = 10.0) -> object:
+    """geared_spheres' 10 s turn, its torques ramped over 2 s (``benchmarks/bench_robot.py``)."""
+    table = {"name": "turn", "duration_s": duration_s, "robot": "geared_spheres.xml",
+             "budget": budget, "reference": {"contact_law": "coulomb"},
+             "left_command": {"type": "ramp", "start": 0.0, "end": 0.004, "start_s": 0.0,
+                              "end_s": 2.0},
+             "right_command": {"type": "ramp", "start": 0.0, "end": 0.005, "start_s": 0.0,
+                               "end_s": 2.0}}  # fmt: skip
+    return scenario_from_table("test", table, ROBOTS)
+
+
+def test_the_chassis_inertia_composes_a_rolling_mass_by_hand() -> None:
+    # m = 10 kg at d = 0.05 m, Iz = 0.3 kg m^2, balls of 0.04 kg at 0.19 m and 0.01 kg at -0.1 m:
+    # M = 10.05 kg, d_i = (0.5 + 0.0076 - 0.001) / 10.05 = 0.0503980 m, and about it
+    # Iz + 10 (0.05 - d_i)^2 + 0.04 (0.19 - d_i)^2 + 0.01 (-0.1 - d_i)^2
+    options = ReferenceOptions(contact_law="coulomb", wheel_load_N=30.0,
+                               wheel_inverse_inertia_1_kg=0.2, cm_ahead_of_axle_m=0.05,
+                               caster_rolling_masses_kg=(0.04, 0.01),
+                               caster_centres_ahead_m=(0.19, -0.1))  # fmt: skip
+    p = PAPER_PARAMETERS.replace(mass_kg=10.0, yaw_inertia_kg_m2=0.3)
+    inertia = chassis_inertia(p, options)
+    ahead = 0.5066 / 10.05
+    assert inertia.mass_kg == pytest.approx(10.05, rel=1e-14)
+    assert inertia.ahead_of_axle_m == pytest.approx(ahead, rel=1e-13)
+    iz = 0.3 + 10 * (0.05 - ahead) ** 2 + 0.04 * (0.19 - ahead) ** 2 + 0.01 * (-0.1 - ahead) ** 2
+    assert inertia.yaw_inertia_kg_m2 == pytest.approx(iz, rel=1e-13)
+
+
+@given(mass=st.floats(0.5, 50.0), yaw=st.floats(0.01, 5.0), ahead=st.floats(-0.2, 0.2),
+       balls=st.lists(st.tuples(st.floats(1e-4, 0.5), st.floats(-0.5, 0.5)), max_size=3))
+def test_the_composed_chassis_keeps_its_inertia_about_the_axle(
+        mass: float, yaw: float, ahead: float, balls: list[tuple[float, float]]) -> None:
+    # parallel axes: Iz_i + M d_i^2 = Iz + m d^2 + sum m_k x_k^2 (the inertia about the axle
+    # midpoint is the sum of its parts'), and M d_i = m d + sum m_k x_k (the moments)
+    options = ReferenceOptions(contact_law="coulomb", wheel_load_N=30.0,
+                               wheel_inverse_inertia_1_kg=0.2, cm_ahead_of_axle_m=ahead,
+                               caster_rolling_masses_kg=tuple(m for m, _ in balls),
+                               caster_centres_ahead_m=tuple(x for _, x in balls))  # fmt: skip
+    inertia = chassis_inertia(PAPER_PARAMETERS.replace(mass_kg=mass, yaw_inertia_kg_m2=yaw),
+                              options)  # fmt: skip
+    about_axle = yaw + mass * ahead**2 + sum(m * x * x for m, x in balls)
+    total = inertia.mass_kg
+    assert inertia.yaw_inertia_kg_m2 + total * inertia.ahead_of_axle_m**2 == pytest.approx(
+        about_axle, rel=1e-9, abs=1e-12)  # fmt: skip
+    assert total * inertia.ahead_of_axle_m == pytest.approx(
+        mass * ahead + sum(m * x for m, x in balls), rel=1e-9, abs=1e-12)  # fmt: skip
+
+
+def test_a_rolling_ball_is_its_rolling_mass_in_mujocos_mass_matrix() -> None:
+    # The kinetic energy of MuJoCo's robot (its mass matrix M, the model's own) for two motions
+    # with the ball rolling and the wheels' joints held: turning about the vertical through the
+    # axle midpoint at 1 rad/s (the ball's centre, x_b = 0.19 m ahead, moves sideways at x_b and
+    # rolls at omega_b = -x_b / r_b about the chassis' x, its spin about the vertical unchanged:
+    # its joint turns at -1 about z) and driving forward at 1 m/s (omega_b = 1 / r_b about y).
+    # qv' M qv is the reference's inertia for each: Iz_i + M d_i^2 about the axle and M, with
+    # the ball's own inertia out of Iz and its rolling mass I_b / r_b^2 at its centre in.
+    model = mujoco.MjModel.from_xml_path(str(FILE))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    mass_matrix = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass_matrix)
+    ball = model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "front_ball")]
+    r_b, x_b = 0.03, 0.19
+    turning, forward = np.zeros(model.nv), np.zeros(model.nv)
+    turning[5] = 1.0
+    turning[ball:ball + 3] = (-x_b / r_b, 0.0, -1.0)
+    forward[0] = 1.0
+    forward[ball:ball + 3] = (0.0, 1.0 / r_b, 0.0)
+    scenario = _turn()
+    inertia = chassis_inertia(scenario.parameters, reference_options(scenario))
+    assert inertia.mass_kg == pytest.approx(10.1 + BALL_INERTIA / r_b**2, rel=1e-12)
+    assert forward @ mass_matrix @ forward == pytest.approx(inertia.mass_kg, rel=1e-12)
+    about_axle = inertia.yaw_inertia_kg_m2 + inertia.mass_kg * inertia.ahead_of_axle_m**2
+    assert turning @ mass_matrix @ turning == pytest.approx(about_axle, rel=1e-12)
+
+
+def test_mujocos_ball_rolls_on_its_contact_point_half_way_into_its_sink() -> None:
+    # Settled, MuJoCo's ball-floor contact sits -dist / 2 below the floor's surface: its
+    # distance from the ball's centre is r_b - s_b / 2 (s_b = -dist), so the ball rolls on that
+    # radius and its rolling mass is I_b / (r_b - s_b / 2)^2; the rest balance's sink of the
+    # ball is MuJoCo's to 1e-3
+    model = mujoco.MjModel.from_xml_path(str(FILE))
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=1000)
+    geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "front_ball")
+    (contact,) = [c for c in data.contact[:data.ncon] if geom in (c.geom1, c.geom2)]
+    sink = -contact.dist
+    centre = data.geom_xpos[geom]
+    assert np.linalg.norm(contact.pos - centre) == pytest.approx(0.03 - sink / 2, rel=1e-9)
+    robot = import_mjcf(FILE).robot
+    constraint = robot_options(robot, {}).soft_constraint
+    assert robot_rest(robot, constraint).caster_sinks_m[0] == pytest.approx(sink, rel=1e-3)
+    (mass,), (ahead,) = ball_casters(robot, constraint)
+    rest_sink = robot_rest(robot, constraint).caster_sinks_m[0]
+    assert mass == pytest.approx(BALL_INERTIA / (0.03 - rest_sink / 2) ** 2, rel=1e-12)
+    assert ahead == pytest.approx(0.19, abs=1e-4)  # pitched at rest by half a milliradian
+
+
+def _run_twin(left: float, right: float, seconds: float) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """geared_spheres' twin from its settled start, its motors' commands held."""
+    scenario = _turn()
+    model, state, _ = prepare_robot(scenario.robot, scenario.options["mujoco"])
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    data.ctrl[:] = (left, right)
+    mujoco.mj_step(model, data, nstep=round(seconds / model.opt.timestep))
+    mujoco.mj_forward(model, data)
+    return model, data
+
+
+def _heading_frame(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, int]:
+    """The world -> chassis heading frame rotation (z up) and the chassis body's id."""
+    chassis = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "chassis")
+    rotation = data.xmat[chassis].reshape(3, 3)
+    heading = math.atan2(rotation[1, 0], rotation[0, 0])
+    c, s = math.cos(heading), math.sin(heading)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]), chassis
+
+
+def test_a_turning_ball_caster_creeps_at_omega_v_over_b() -> None:
+    # Turning at omega, the ball's friction rows hold J qacc = -B s (R f is 1e-4 of it here),
+    # without J-dot v = kappa = -omega z x v_O (v_O the chassis joint's origin, the axle
+    # midpoint): the slip s of the ball's contact point follows ds/dt = -B s + kappa, so it
+    # stands at kappa / B = omega (u, -v) / B in chassis axes, to 1 / B (the turn's rates are
+    # below 1 / s, B = 2 / (0.95 0.02 s) = 105 / s). MuJoCo's own contact point velocity, the
+    # ball's at its contact: its sideways slip -omega v / B, within 3%.
+    model, data = _run_twin(0.004, 0.005, 4.0)
+    frame, chassis = _heading_frame(model, data)
+    ball = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "front")
+    geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "front_ball")
+    (contact,) = [c for c in data.contact[:data.ncon] if geom in (c.geom1, c.geom2)]
+    velocity = np.zeros(6)  # (angular, linear) at the ball's centre, world axes
+    mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, ball, velocity, 0)
+    slip = velocity[3:] + np.cross(velocity[:3], contact.pos - data.xpos[ball])
+    axle = np.zeros(6)
+    mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, chassis, axle, 0)
+    v, u = (frame @ axle[3:])[:2]
+    omega = axle[2]
+    damping = robot_options(import_mjcf(FILE).robot, {}).soft_constraint.damping_1_s
+    assert damping == pytest.approx(2.0 / (0.95 * 0.02), rel=1e-12)
+    along, across = (frame @ slip)[:2]
+    assert omega > 0.05 and v > 0.1  # a turn under way
+    assert across == pytest.approx(-omega * v / damping, rel=0.01)
+    assert along == pytest.approx(omega * u / damping, abs=0.02 * abs(across))  # u: tiny
+
+
+def test_the_chassis_attitude_moves_the_centre_of_mass_as_mujocos_does() -> None:
+    # Turning and accelerating, MuJoCo's wheels sink by s_1, s_2 and its caster by s_c: the
+    # chassis rolls by psi = (s_2 - s_1) / (2 l) (right side down) and pitches by
+    # dphi = (ds_c - mean ds_j) / a_c against its rest (``ddxval.reference.attitude``). Its
+    # whole centre of mass (subtree_com) then stands -h psi beside and h dphi ahead of where it
+    # rested over the axle, h = z cos(phi) - x sin(phi) its height above the axle: within 0.5%
+    # (5e-4 and 1e-5 here).
+    # The reference's inertial centre takes the ball's rolling mass m_r = 0.04 kg at the ball's
+    # centre too: L = (10.1 z + m_r z_b) / (10.1 + m_r), (x likewise), pitched the same.
+    robot = import_mjcf(FILE).robot
+    constraint = robot_options(robot, {}).soft_constraint
+    geometry = attitude(robot, constraint)
+    rest = robot_rest(robot, constraint)
+    phi = rest.pitch_rad
+    x, _, z = robot.centre_of_mass_m  # (9 x 0.05 + 0.1 x 0.19, 0, 9 x 0.05 - 0.1 x 0.0675) / 10.1
+    assert (x, z) == pytest.approx(((0.45 + 0.019) / 10.1, (0.45 - 0.00675) / 10.1), rel=1e-12)
+    (rolling,), _ = ball_casters(robot, constraint)
+    x_i, z_i = ((10.1 * x + rolling * 0.19) / (10.1 + rolling),
+                (10.1 * z - rolling * 0.0675) / (10.1 + rolling))  # fmt: skip
+    hand = z_i * math.cos(phi) - x_i * math.sin(phi)
+    assert geometry.cm_height_m == pytest.approx(hand, rel=1e-4)  # (the ball pitched at rest)
+    height = z * math.cos(phi) - x * math.sin(phi)
+    model, data = _run_twin(0.004, 0.005, 3.0)
+    frame, chassis = _heading_frame(model, data)
+    sinks = {}
+    for contact in data.contact[:data.ncon]:
+        names = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g)
+                 for g in (contact.geom1, contact.geom2)}  # fmt: skip
+        sinks[(names - {"floor"}).pop()] = -contact.dist
+    psi = (sinks["right_tyre"] - sinks["left_tyre"]) / (2 * robot.half_track_m)
+    wheel = 0.5 * (sinks["left_tyre"] + sinks["right_tyre"]) - rest.wheel_sink_m
+    pitch = (sinks["front_ball"] - rest.caster_sinks_m[0] - wheel) / geometry.caster_arm_m
+    centre = frame @ (data.subtree_com[chassis] - data.xpos[chassis])
+    ahead_at_rest = x * math.cos(phi) + z * math.sin(phi)
+    assert abs(psi) > 1e-6 and abs(pitch) > 1e-5  # rolled and pitched
+    assert centre[1] == pytest.approx(-height * psi, rel=0.005)
+    assert centre[0] - ahead_at_rest == pytest.approx(height * pitch, rel=0.005)
+
+
+def test_a_robot_whose_wheels_nothing_holds_starts_at_rest() -> None:
+    # Torque motors at zero command do not hold the wheels: settling, the chassis pitches and
+    # sets the robot rolling, a mode its joints' damping stops only over M r^2 / B = 10 s. The
+    # twin starts from the settled pose at rest: with zero commands nothing moves (the
+    # chassis' joint origin by under a nanometre in 2 s; rolling on, it moved 11 um/s).
+    model, data = _run_twin(0.0, 0.0, 0.0)
+    start = data.qpos[:3].copy()
+    mujoco.mj_step(model, data, nstep=2000)
+    assert np.linalg.norm(data.qpos[:3] - start) < 1e-9
+
+
+def test_a_ball_casters_budget_explains_its_ball_and_attitude() -> None:
+    # geared_spheres' 10 s turn: its ball steps (the rolling mass on MuJoCo's rolling radius,
+    # the contact's creep) and the chassis' attitude are each predicted in closed form within
+    # 5%, and the budget explains the 19 mm divergence to below 10 um
+    scenario = _turn()
+    assert [name for name, _ in budget_stages(scenario)][-3:] == [
+        "ball rolling radius", "ball creep", "chassis attitude"]  # fmt: skip
+    simulators = [registered()[name] for name in ("reference", "mujoco")]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None
+    steps = {step.name: step for step in budget.steps}
+    for name in ("ball rolling radius", "ball creep", "chassis attitude"):
+        assert steps[name].modelled_m > 10e-6
+        assert steps[name].prediction_error <= 0.05, name
+    assert np.hypot(*budget.divergence_m) > 1e-3
+    assert budget.residual_m < 10e-6
+
+
+@pytest.mark.parametrize(("changes", "field"), [
+    ({"caster_rolling_masses_kg": (0.04,), "caster_centres_ahead_m": (0.19,)},
+     "caster_rolling_masses_kg"),  # no wheel support: the load would be the inertial mass'
+    ({"wheel_load_N": 30.0, "wheel_inverse_inertia_1_kg": 0.2,
+      "caster_rolling_masses_kg": (0.04,), "caster_centres_ahead_m": ()},
+     "caster_centres_ahead_m"),
+    ({"wheel_load_N": 30.0, "wheel_inverse_inertia_1_kg": 0.2,
+      "caster_rolling_masses_kg": (-0.04,), "caster_centres_ahead_m": (0.19,)},
+     "caster_rolling_masses_kg"),
+    ({"contact_law": "soft", "ball_creep": True}, "ball_creep"),  # no balls
+    ({"contact_law": "soft", "attitude": True}, "attitude"),  # no sink lag
+    ({"cm_height_m": 0.04}, "cm_height_m"),  # without the attitude
+])  # fmt: skip
+def test_the_ball_and_attitude_options_are_checked(changes: dict[str, object], field: str) -> None:
+    with pytest.raises(ParameterError) as caught:
+        ReferenceOptions(**changes)  # type: ignore[arg-type]
+    assert caught.value.field == field
