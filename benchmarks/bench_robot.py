@@ -79,7 +79,8 @@ def paper_scenario(robot: Scenario) -> Scenario:
     casters = len(robot.robot.robot.casters)  # type: ignore[union-attr]
     numerical["casters"] = casters if casters in (1, 2) else 2
     reference = dataclasses.replace(robot.options[REFERENCE], cm_ahead_of_axle_m=0.0,  # type: ignore[arg-type]
-                                    wheel_load_N=0.0, wheel_inverse_inertia_1_kg=0.0)
+                                    wheel_load_N=0.0, wheel_inverse_inertia_1_kg=0.0,
+                                    caster_rolling_masses_kg=(), caster_centres_ahead_m=())
     return Scenario(
         name=f"paper_like_{robot.name}", duration_s=robot.duration_s,
         left_voltage=robot.left_voltage, right_voltage=robot.right_voltage,

@@ -239,7 +239,9 @@ def test_a_robot_whose_wheels_nothing_holds_starts_at_rest() -> None:
 def test_a_ball_casters_budget_explains_its_ball_and_attitude() -> None:
     # geared_spheres' 10 s turn: its ball steps (the rolling mass on MuJoCo's rolling radius,
     # the contact's creep) and the chassis' attitude are each predicted in closed form within
-    # 5%, and the budget explains the 19 mm divergence to below 10 um
+    # 5%, and the budget explains the 19 mm divergence to below 10 um (7.3 um; its tolerance is
+    # 1 um: what is left grows with the centre of mass' height above the axle, and no step
+    # models it yet)
     scenario = _turn()
     assert [name for name, _ in budget_stages(scenario)][-3:] == [
         "ball rolling radius", "ball creep", "chassis attitude"]  # fmt: skip
@@ -253,6 +255,11 @@ def test_a_ball_casters_budget_explains_its_ball_and_attitude() -> None:
         assert steps[name].prediction_error <= 0.05, name
     assert np.hypot(*budget.divergence_m) > 1e-3
     assert budget.residual_m < 10e-6
+    # its torque motors do not hold the wheels while it settles: no closed form of its start
+    assert steps["settled start"].predicted_shift_m is None
+    assert "torque motors" in (steps["settled start"].unpredicted_because or "")
+    # (its shift is the twin's own start: not what leaves the residual open)
+    assert budget.largest_open_cause.startswith("a cause no step models")
 
 
 @pytest.mark.parametrize(("changes", "field"), [

@@ -120,7 +120,12 @@ from ddxval.compare.analysis.matching import (
     twin_support,
     with_matched_soft_law,
 )
-from ddxval.compare.analysis.predict import ContactModel, contact_model, predicted_path
+from ddxval.compare.analysis.predict import (
+    ContactModel,
+    contact_model,
+    drive_law,
+    predicted_path,
+)
 from ddxval.compare.analysis.robot_budget import (
     cone_law_applies,
     cone_unexplained,
@@ -225,6 +230,9 @@ STEP_CAUSES: dict[str, str] = {
 """What each step aligns, one line each, in budget order."""
 
 UNPREDICTED: dict[str, str] = {
+    "settled start": "the robot's torque motors do not hold its wheels at zero command: settling, "
+    "its chassis pitches and the wheels turn with it only as far as their joints' damping "
+    "drags them in the settle's time, which no closed form of the rest gives",
     "friction cone": "a sliding wheel's force moves between the cone's zones along the run, and "
     "the predictor's linear solution holds only inside the cone (the steady skid's closed forms "
     "(ddxval.soft_contact.straight_skid) are held to MuJoCo by the tests instead)",
@@ -397,7 +405,9 @@ class Budget:
         resolve it (the uncertainty above the
         ``TARGET_UNCERTAINTY_M`` the twin's estimate refines towards); else the step with the
         most unverified shift (``BudgetStep.unverified_m``) if that could be at least
-        ``CAUSE_SHARE`` of the residual; else a cause that no step models.
+        ``CAUSE_SHARE`` of the residual; else a cause that no step models. The settled start
+        is no candidate: its shift is the twin's own start offset, which leaves nothing in the
+        residual whether or not its prediction holds.
         """
         if self.closed:
             return ""
@@ -406,7 +416,8 @@ class Budget:
         if self.uncertainty_m > TARGET_UNCERTAINTY_M:
             return (f"numerical uncertainty: {self.uncertainty_m:.3g} m, above the "
                     f"{TARGET_UNCERTAINTY_M:.3g} m the estimate refines towards")  # fmt: skip
-        step = max(self.steps, key=lambda s: s.unverified_m, default=None)
+        candidates = [s for s in self.steps if s.name != "settled start"]
+        step = max(candidates, key=lambda s: s.unverified_m, default=None)
         if step is None or step.unverified_m < CAUSE_SHARE * self.residual_m:
             return "a cause no step models: every step's shift is predicted, and holds"
         why = ("its prediction misses by that much" if step.predicted_shift_m is not None
@@ -929,15 +940,26 @@ def _settled_start(
 ) -> tuple[BudgetStep, Trajectory]:
     """The free twin's start where it settled: the aligned reference moved by the twin's own
     start offset (the dynamics do not depend on where the robot stands), predicted as
-    ``twin_settled_start_m`` along the initial heading."""
+    ``twin_settled_start_m`` along the initial heading where the drive holds the wheels
+    (``holds_its_wheels``), else not at all."""
     shift = np.array([target.x[0] - aligned.x[0], target.y[0] - aligned.y[0]])
     ahead = twin_settled_start_m(scenario)
     predicted = ahead * np.array([np.cos(aligned.theta[0]), np.sin(aligned.theta[0])])
+    if not holds_its_wheels(scenario):
+        predicted = None
     moved = replace(aligned, x=aligned.x + shift[0], y=aligned.y + shift[1])
     gap = mujoco.final_position_m - moved.final_position_m
     step = _step("settled start", predicted, shift, gap, mujoco.theta[-1] - moved.theta[-1],
                  heading)  # fmt: skip
     return step, moved
+
+
+def holds_its_wheels(scenario: Scenario) -> bool:
+    """Whether the drive holds the wheels to the chassis at zero command, as the settled start's
+    prediction (the wheels turning with the settling chassis) needs: a DC motor (its back-EMF)
+    and a velocity servo (its kv) do, a torque motor does not."""
+    law = drive_law(scenario)
+    return law.currents or law.speed_gain > 0.0
 
 
 def power_law_in_dt(convergence: Convergence) -> bool:
