@@ -112,7 +112,8 @@ def test_a_planar_dc_motor_robots_budget_closes() -> None:
 
 @pytest.mark.parametrize(("robot", "missing"), [
     # MuJoCo's defaults on a free chassis, whose ball caster behind the axle carries its pitch
-    ("velocity_cylinders", ["mujoco.cone = 'pyramidal'", "mujoco.wheel_geometry = 'cylinder'",
+    ("velocity_cylinders", ["mujoco.cone = 'pyramidal' on a free chassis",
+                            "mujoco.wheel_geometry = 'cylinder'",
                             "casters carry its pitch behind the axle"]),
 ])  # fmt: skip
 def test_a_check_is_refused_naming_what_no_step_models_on_the_robot(robot: str,
@@ -156,3 +157,27 @@ def test_a_robots_skid_names_the_cone_it_leaves_out() -> None:
     assert budget is not None
     assert any("the friction cone on robot" in line for line in budget.unexplained)
     assert "friction cone" not in [step.name for step in budget.steps]
+
+
+def test_a_planar_robot_on_mujocos_pyramidal_cone_closes(tmp_path: Path) -> None:
+    # planar_torque's file with MuJoCo's default cone: inside the cone every edge of each
+    # wheel's pyramid is active and the soft law is linear on the pyramid's coefficients
+    # (``ddxval.soft_contact``: R_e = 2 mu^2 (1 + mu^2) (1 - d)/d A per edge, R_f = R_e /
+    # (2 mu^2), R_n = R_e / 4), so the planar steps explain its turn as on the elliptic cone
+    text = (ROBOTS / "planar_torque.xml").read_text()
+    assert 'cone="elliptic"' in text
+    (tmp_path / "pyramid.xml").write_text(text.replace('cone="elliptic"', 'cone="pyramidal"'))
+    table = _scenario("pyramid", duration_s=4.0,
+                      left_command={"type": "ramp", "start": 0.0, "end": 0.012, "start_s": 0.0,
+                                    "end_s": 2.0},
+                      right_command={"type": "ramp", "start": 0.0, "end": 0.008, "start_s": 0.0,
+                                     "end_s": 2.0})  # fmt: skip
+    scenario = scenario_from_table("test", table, tmp_path)
+    assert scenario.options["mujoco"].cone == "pyramidal"
+    assert unexplained_settings(scenario) == ()
+    simulators = [registered()[name] for name in ("reference", "mujoco")]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None and budget.closed, budget.largest_open_cause
+    assert all(step.prediction_holds for step in budget.steps)
+    assert np.hypot(*budget.divergence_m) > 1e-3

@@ -433,14 +433,14 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     noslip_law = (options.variant == "planar" and options.cone == "elliptic"
                   and options.condim == 3 and options.wheel_geometry == "sphere")  # fmt: skip
     unmodelled = {
-        "cone": options.cone != "elliptic" and (options.variant != "planar" or robot),
+        "cone": options.cone != "elliptic" and options.variant != "planar",
         "wheel_geometry": options.wheel_geometry != "sphere" and not (
             explained_wheel_shape(scenario) if robot else _shape_explained(options)),
         "condim": options.condim != 3 and (robot or not rotational_rows_modelled(scenario)),
         "noslip_iterations": options.noslip_iterations != 0 and (robot or not noslip_law),
     }
     return tuple(f"mujoco.{name} = {getattr(options, name)!r}"
-                 f"{'' if robot else _why_unmodelled(options, name)}"
+                 f"{_why_unmodelled(options, name) if name == 'cone' or not robot else ''}"
                  for name, unmodelled_here in unmodelled.items()
                  if unmodelled_here) + robot_unexplained(scenario)  # fmt: skip
 
@@ -455,7 +455,11 @@ def _shape_explained(options: MujocoOptions) -> bool:
 
 
 def _why_unmodelled(options: MujocoOptions, name: str) -> str:
-    """Why a wheel shape is not modelled, where the budget models that shape elsewhere."""
+    """Why a wheel shape or the pyramidal cone is not modelled, where the budget models it
+    elsewhere."""
+    if name == "cone":
+        return (" on a free chassis (its rest loads on the pyramid's normal regulariser, R_e / 4"
+                " with mu, are not derived there)")  # fmt: skip
     if name != "wheel_geometry":
         return ""
     if options.variant != "planar":
