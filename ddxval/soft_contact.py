@@ -275,14 +275,23 @@ LOAD_STEP = 1e-3
 """Relative load step of the central differences of the sink s(N) (``lever_load_coefficients``)."""
 
 
+def _normal_weight_1_kg(constraint: SoftConstraint, support: WheelSupport,
+                        friction_coefficient: float) -> float:  # fmt: skip
+    """The weight a wheel's rest sink takes its load with: A, times the pyramid's normal factor
+    on the pyramidal cone (``normal_factor``: its normal row is its four edges')."""
+    return normal_factor(constraint, friction_coefficient) * support.inverse_inertia_1_kg
+
+
 def lever_load_coefficients(
-    constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float
+    constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float,
+    friction_coefficient: float,
 ) -> tuple[float, float]:
     """(rho_N, rho_NN): how a wheel's lever arm rho(N) = r - s(N)/2 follows its load about the
     rest load N_0, rho = rho(N_0) + rho_N dN + rho_NN dN^2, i.e. rho_N = -s'(N_0)/2 and
     rho_NN = -s''(N_0)/4, by central differences of ``rest_sink_m`` (a step of LOAD_STEP N_0:
-    the truncation error is of order LOAD_STEP^2)."""
-    load, a = support.normal_load_N, support.inverse_inertia_1_kg
+    the truncation error is of order LOAD_STEP^2), the contact's normal weight on its cone
+    (``_normal_weight_1_kg``, which takes its friction coefficient)."""
+    load, a = support.normal_load_N, _normal_weight_1_kg(constraint, support, friction_coefficient)
     step = LOAD_STEP * load
     sinks = [rest_sink_m(constraint, load + k * step, a, wheel_radius_m) for k in (-1, 0, 1)]
     slope = (sinks[2] - sinks[0]) / (2.0 * step)
@@ -291,7 +300,8 @@ def lever_load_coefficients(
 
 
 def lever_load_cubic_coefficient(
-    constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float
+    constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float,
+    friction_coefficient: float,
 ) -> float:
     """rho_NNN = -s3(N_0)/12, s3 the sink's third derivative in the load: the third-order term
     of a wheel's lever arm r - s(N)/2 about its rest load (``lever_load_coefficients`` gives
@@ -303,7 +313,7 @@ def lever_load_cubic_coefficient(
     sink's law is not linear (d(s) varies) the cubic term is 1e-4 of the linear one at 10/15 V
     on two casters, which over the 20 s turn is about a micrometre of the final position.
     """
-    load, a = support.normal_load_N, support.inverse_inertia_1_kg
+    load, a = support.normal_load_N, _normal_weight_1_kg(constraint, support, friction_coefficient)
     step = LOAD_STEP * load
     sinks = [rest_sink_m(constraint, load + k * step, a, wheel_radius_m) for k in (-2, -1, 1, 2)]
     third = (sinks[3] - 2.0 * sinks[2] + 2.0 * sinks[1] - sinks[0]) / (2.0 * step**3)
@@ -319,7 +329,8 @@ def regulariser_ratio(constraint: SoftConstraint, rest_sink_m: float, sink_m: fl
 
 
 def creep_load_coefficients(
-    constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float
+    constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float,
+    friction_coefficient: float,
 ) -> tuple[float, float]:
     """(f_N, f_NN): the square root of a wheel's creep factor g(N) = R(s(N_0)) / R(s(N))
     (``regulariser_ratio``) about its rest load N_0, sqrt(g) = 1 + f_N dN + f_NN dN^2, by
@@ -331,7 +342,7 @@ def creep_load_coefficients(
     wheel's friction rows by g = (1 + f_N dN + f_NN dN^2)^2 (``reference.robot``: a modulated
     transformer of that root between the contact and its rows keeps the graph power-conserving).
     """
-    load, a = support.normal_load_N, support.inverse_inertia_1_kg
+    load, a = support.normal_load_N, _normal_weight_1_kg(constraint, support, friction_coefficient)
     step = LOAD_STEP * load
     sinks = [rest_sink_m(constraint, load + k * step, a, wheel_radius_m) for k in (-1, 0, 1)]
     roots = [math.sqrt(regulariser_ratio(constraint, sinks[1], s)) for s in sinks]

@@ -42,6 +42,7 @@ from ddxval.soft_contact import (
     SoftConstraint,
     WheelSupport,
     lever_load_coefficients,
+    normal_factor,
     rest_force_N,
 )
 
@@ -152,10 +153,20 @@ def inverse_weights(robot: Robot) -> tuple[float, float, tuple[float, ...]]:
     return wheel, chassis, casters
 
 
+def wheel_normal_factor(robot: Robot, constraint: SoftConstraint) -> float:
+    """How much a wheel's normal regulariser exceeds (1 - d)/d A: 1 on the elliptic cone, the
+    pyramid's R_e / 4 over it on the pyramidal (``ddxval.soft_contact.normal_factor``, of the
+    wheel's friction). A support caster's frictionless condim-1 contact has its own normal row
+    (factor 1) on either cone."""
+    return normal_factor(constraint, robot.contact.friction[0])
+
+
 def robot_rest(robot: Robot, constraint: SoftConstraint) -> RobotRest:
-    """The robot's rest on the floor in its twin (module docstring)."""
+    """The robot's rest on the floor in its twin (module docstring); on the pyramidal cone each
+    wheel's rest force takes its normal factor (``wheel_normal_factor``)."""
     _check_symmetric(robot)
     wheel_a, _, caster_a = inverse_weights(robot)
+    wheel_n = wheel_normal_factor(robot, constraint) * wheel_a  # its normal row's weight
     weight = robot.mass_kg * robot.gravity_m_s2
     r = robot.wheel.radius_m
     casters = robot.casters
@@ -172,7 +183,7 @@ def robot_rest(robot: Robot, constraint: SoftConstraint) -> RobotRest:
                 + c.position_m[0] * math.sin(pitch) for c in casters]  # fmt: skip
 
     def loads(height: float, pitch: float) -> tuple[float, list[float]]:
-        wheel = points * rest_force_N(constraint, r - height, wheel_a)
+        wheel = points * rest_force_N(constraint, r - height, wheel_n)
         others = [rest_force_N(constraint, s, a)
                   for s, a in zip(caster_sinks(height, pitch), caster_a, strict=True)]
         return wheel, others
@@ -247,7 +258,8 @@ def _stiffnesses(robot: Robot, constraint: SoftConstraint,
     """(s', s'', G_k): a wheel's sink's first and second derivatives in its load at rest
     (``lever_load_coefficients``: s' = -2 rho_N, s'' = -4 rho_NN) and each caster's df/ds at
     its rest sink (a central difference of ``rest_force_N``, step LOAD_STEP s_k)."""
-    slope, curve = lever_load_coefficients(constraint, rest.wheel_support, robot.wheel.radius_m)
+    slope, curve = lever_load_coefficients(constraint, rest.wheel_support, robot.wheel.radius_m,
+                                           robot.contact.friction[0])  # fmt: skip
     stiffness = []
     for sink, a in zip(rest.caster_sinks_m, rest.caster_inverse_inertias_1_kg, strict=True):
         step = LOAD_STEP * sink
@@ -306,8 +318,8 @@ def pitch_arm_m(robot: Robot, constraint: SoftConstraint) -> float:
 
     One caster: x_e = a_1 (the moments alone: the built-in one-caster twin's); two casters
     alike fore and aft: S_1 = 0, the casters share the moment and the wheels carry none (0).
-    Negative where the casters' stiffness lies behind the axle (S_1 < 0), which the reference's
-    arm cannot take (``robot_budget.robot_unexplained`` names it); 0 for a planar chassis."""
+    Negative where the casters' stiffness lies behind the axle (S_1 < 0: a caster behind the
+    axle takes load as the robot brakes); 0 for a planar chassis."""
     if robot.chassis_joint == "planar" or not robot.casters:
         return 0.0
     rest = robot_rest(robot, constraint)

@@ -207,7 +207,8 @@ def roll_heave_1_N(parameters: RobotParameters, options: MujocoOptions) -> float
     rest = resting_twin(parameters, options)
     constraint = options.soft_constraint
     radius = parameters.wheel_radius_m
-    slope, curve = lever_load_coefficients(constraint, rest.wheel_support, radius)
+    slope, curve = lever_load_coefficients(constraint, rest.wheel_support, radius,
+                                           parameters.friction_coefficient)  # fmt: skip
     first, second = -2.0 * slope, -4.0 * curve
     sink, a = rest.caster_sinks_m[0], rest.caster_inverse_inertia_1_kg
     step = LOAD_STEP * sink

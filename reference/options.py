@@ -95,7 +95,8 @@ class ReferenceOptions:
             load back from the casters (``ddxval.mjcf.support.roll_heave_1_N``); needs a roll
             transfer.
         pitch_arm_m: the pitch load transfer's arm x_k, how far the caster's contact point sits
-            ahead of the wheels' (the free twin on one caster; 0, the default: none). The
+            ahead of the wheels' (behind them: negative; the free twin on one caster; 0, the
+            default: none). The
             caster, the one contact off the axle, takes the pitch moment: accelerating along
             its heading (a_x, F1 + F2 = m a_x the ground's whole longitudinal force), the
             chassis' inertial force at the centre of mass, ``roll_lever_m`` above the contact
@@ -319,7 +320,8 @@ class ReferenceOptions:
             raise ParameterError("roll_heave_1_N", heave, "0 without a roll transfer", where)
         arm = self.pitch_arm_m
         if arm != 0.0 or isinstance(arm, bool):
-            check_positive(where, "pitch_arm_m", arm)
+            if not isinstance(arm, (int, float)) or not math.isfinite(arm):
+                raise ParameterError("pitch_arm_m", arm, "a finite number, m", where)
             if lag == 0.0:
                 raise ParameterError("pitch_arm_m", arm, "0 unless a sink lag is given", where)
         lateral = self.roll_lateral_force

@@ -436,7 +436,7 @@ class GraphStructure:
             sink_lag=options.sink_lag_s > 0.0,
             lever_rate=options.lever_rate,
             load_following_creep=options.load_following_creep,
-            pitch_transfer=options.pitch_arm_m > 0.0,
+            pitch_transfer=options.pitch_arm_m != 0.0,
             roll_lateral_force=options.roll_lateral_force,
             roll_heave=options.roll_heave_1_N != 0.0,
             drive=drive,
@@ -999,7 +999,7 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
             values |= roll_values(inertial, options)
         if options.sink_lag_s > 0.0:
             values["tau_n"] = options.sink_lag_s
-        if options.pitch_arm_m > 0.0 or options.roll_lateral_force:
+        if options.pitch_arm_m != 0.0 or options.roll_lateral_force:
             values |= pitch_values(parameters, options)
         if options.roll_heave_1_N != 0.0:
             values["k_h"] = options.roll_heave_1_N
@@ -1010,7 +1010,7 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
                 values[lever] = row_lever_m(friction, mu)
         if options.load_following_creep and options.wheel_support is not None:
             values["f_N"], values["f_NN"] = creep_load_coefficients(
-                options.soft, options.wheel_support, radius)
+                options.soft, options.wheel_support, radius, mu)
     return values
 
 
@@ -1050,12 +1050,14 @@ def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[
     if support is None or not options.roll_transfer:
         return dict.fromkeys(ROLL_PARAMETERS, 0.0)
     p = parameters
-    slope, curve = lever_load_coefficients(options.soft, support, p.wheel_radius_m)
+    slope, curve = lever_load_coefficients(options.soft, support, p.wheel_radius_m,
+                                           p.friction_coefficient)  # fmt: skip
     half_axle, lever = p.half_axle_m, options.roll_lever_m
     # The roll itself, phi = (s2 - s1) / (2 l), does not move the weight over the wheels'
     # contact points: the centre of mass is on the axle, and a sphere touches the floor right
     # below its centre, so the contact points roll with the axle.
-    cubic = lever_load_cubic_coefficient(options.soft, support, p.wheel_radius_m)
+    cubic = lever_load_cubic_coefficient(options.soft, support, p.wheel_radius_m,
+                                         p.friction_coefficient)  # fmt: skip
     values = {"rho_N": slope, "rho_NN": curve, "rho_NNN": cubic,
               "k_v": p.mass_kg * lever / half_axle, "k_u": 0.0,
               "k_w": options.wheel_spin_inertia_kg_m2 / half_axle}  # fmt: skip
@@ -1080,7 +1082,7 @@ def pitch_values(parameters: RobotParameters, options: ReferenceOptions) -> dict
     values: dict[str, float] = {}
     if options.roll_lateral_force:
         values["k_f"] = -h / p.half_axle_m
-    if arm > 0.0:
+    if arm != 0.0:
         values["k_p"] = h / (2.0 * arm)
         values["k_pw"] = spin / (2.0 * arm * p.rotor_inertia_kg_m2)
     return values

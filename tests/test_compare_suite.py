@@ -183,7 +183,8 @@ def test_the_free_chassis_load_split_and_roll_transfer_explain_the_two_caster_ga
     mujoco = item.trajectory("mujoco")
     support = resting_twin(item.scenario.parameters, mjcf_options(item.scenario)).wheel_support
     options = mjcf_options(item.scenario)
-    rho_n, rho_nn = lever_load_coefficients(options.soft_constraint, support, 0.05)
+    rho_n, rho_nn = lever_load_coefficients(options.soft_constraint, support, 0.05,
+                                            item.scenario.parameters.friction_coefficient)
     shares = np.array([-0.5, 0.5])[:, None] * (mujoco.N2 - mujoco.N1)
     lever = rho_n * shares + rho_nn * shares**2
     yaw_rate = (mujoco.w2 * lever[1] - mujoco.w1 * lever[0]) / (2 * 0.15)

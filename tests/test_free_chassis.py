@@ -131,7 +131,8 @@ def test_the_lever_follows_the_load_by_the_implicit_derivative_of_the_sink() -> 
         g_prime = K * ((2 * d * dd * s + d * d) * (1 - d) + d * d * s * dd) / (1 - d) ** 2
         return -0.5 * a / g_prime
 
-    rho_n, rho_nn = lever_load_coefficients(constraint, WheelSupport(load, a), R)
+    rho_n, rho_nn = lever_load_coefficients(constraint, WheelSupport(load, a), R,
+                                            P.friction_coefficient)
     assert rho_n == pytest.approx(slope(load), rel=1e-6)
     assert rho_nn == pytest.approx((slope(load + 1) - slope(load - 1)) / 2 / 2, rel=1e-3)
 
@@ -359,7 +360,8 @@ def test_the_creep_follows_the_load_by_the_impedance_at_the_wheels_sink() -> Non
         g = d * (1 - d0) / ((1 - d) * d0)
         return dd * (1 - d0) / ((1 - d) ** 2 * d0) * a / _stiffness(s) / (2 * math.sqrt(g))
 
-    f_n, f_nn = creep_load_coefficients(SoftConstraint(), WheelSupport(load, a), R)
+    f_n, f_nn = creep_load_coefficients(SoftConstraint(), WheelSupport(load, a), R,
+                                        P.friction_coefficient)
     assert f_n == pytest.approx(root_slope(load), rel=1e-6)
     assert 1.0e-3 < f_n < 1.3e-3
     assert f_nn == pytest.approx((root_slope(load + 1) - root_slope(load - 1)) / 2 / 2, rel=2e-3)
@@ -376,11 +378,11 @@ def test_the_levers_third_order_term_is_the_sinks_third_derivative() -> None:
     def slope(n: float) -> float:
         return -0.5 * a / _stiffness(_sink(n, a))
 
-    cubic = lever_load_cubic_coefficient(SoftConstraint(), support, R)
+    cubic = lever_load_cubic_coefficient(SoftConstraint(), support, R, P.friction_coefficient)
     h = 0.5
     assert cubic == pytest.approx((slope(load + h) - 2 * slope(load) + slope(load - h))
                                   / (6 * h * h), rel=1e-2)  # fmt: skip
-    rho_n, rho_nn = lever_load_coefficients(SoftConstraint(), support, R)
+    rho_n, rho_nn = lever_load_coefficients(SoftConstraint(), support, R, P.friction_coefficient)
     for dn in (-1.25, 1.25):
         exact = (_sink(load, a) - _sink(load + dn, a)) / 2
         quadratic = rho_n * dn + rho_nn * dn * dn

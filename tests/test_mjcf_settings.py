@@ -117,13 +117,15 @@ mujoco = {{ {setting} }}
 
 
 def test_the_pyramidal_cone_is_explained_on_the_planar_twin_only() -> None:
-    """The budget models the pyramid on the planar chassis (its cone law's); on the free chassis
-    the casters' rest and the load transfers are derived for the elliptic cone's normal."""
+    """The budget models the pyramid on the planar chassis (its cone law's); on the built-in
+    free chassis the casters' rest and the load transfers are derived for the elliptic cone's
+    normal, and the line says so."""
     scenario = paper_scenario("p", 10, 15)
     planar = scenario.with_options("mujoco", MujocoOptions(cone="pyramidal"))
     free = scenario.with_options("mujoco", MujocoOptions(cone="pyramidal", variant="free"))
     assert unexplained_settings(planar) == ()
-    assert unexplained_settings(free) == ("mujoco.cone = 'pyramidal'",)
+    (line,) = unexplained_settings(free)
+    assert line.startswith("mujoco.cone = 'pyramidal' on the built-in free chassis")
 
 
 def test_solver_settings_alone_need_no_new_step() -> None:

@@ -111,10 +111,9 @@ def test_a_planar_dc_motor_robots_budget_closes() -> None:
 
 
 @pytest.mark.parametrize(("robot", "missing"), [
-    # MuJoCo's defaults on a free chassis, whose ball caster behind the axle carries its pitch
-    ("velocity_cylinders", ["mujoco.cone = 'pyramidal' on a free chassis",
-                            "mujoco.wheel_geometry = 'cylinder'",
-                            "casters carry its pitch behind the axle"]),
+    # MuJoCo's defaults on a free chassis on a ball caster, and cylinder wheels
+    ("velocity_cylinders", ["mujoco.cone = 'pyramidal' on a free chassis on ball casters",
+                            "mujoco.wheel_geometry = 'cylinder'"]),
 ])  # fmt: skip
 def test_a_check_is_refused_naming_what_no_step_models_on_the_robot(robot: str,
                                                                     missing: list[str]) -> None:

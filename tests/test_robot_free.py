@@ -251,3 +251,76 @@ def test_a_pitched_robots_centre_of_mass_offset_is_its_lever_at_rest() -> None:
     assert shift == pytest.approx(x * (math.cos(phi) - 1) + z * math.sin(phi), rel=1e-3)
     assert shift == pytest.approx(-24e-6, rel=2e-2)
     assert cm_ahead_m(*_robot_and_constraint()) == 0.0  # level on two casters alike
+
+
+def _pyramidal(tmp_path: Path, robot: str) -> Path:
+    """A copy of a test robot's file with MuJoCo's default cone, pyramidal."""
+    text = (ROBOTS / f"{robot}.xml").read_text()
+    assert text.count('cone="elliptic"') == 1
+    (tmp_path / f"{robot}.xml").write_text(text.replace('cone="elliptic"', 'cone="pyramidal"'))
+    return tmp_path
+
+
+def test_on_the_pyramidal_cone_a_free_robot_sinks_by_its_edges(tmp_path: Path) -> None:
+    # On the pyramid a wheel's normal force is its four edges' (J_n +- mu J_t), each of
+    # regulariser R_e = 2 mu^2 (1 + mu^2) (1 - d)/d A (impratio 1): the normal's R_e / 4 =
+    # 0.5248 (1 - d)/d A at mu = 0.8, so at rest a wheel pushes G(s) / (0.5248 A) and sinks
+    # less than on the elliptic cone. One caster: its load is the moments' whatever the cone
+    # (the caster's frictionless condim-1 contact has its own normal row), and the wheels'
+    # sinks are MuJoCo's settled ones within 1e-4 (1.3e-5 here; on the elliptic cone's law
+    # they would be 84% deeper).
+    folder = _pyramidal(tmp_path, "free_one_skid")
+    robot = import_mjcf(folder / "free_one_skid.xml").robot
+    constraint = robot_options(robot, {}).soft_constraint
+    assert constraint.cone == "pyramidal"
+    rest = robot_rest(robot, constraint)
+    elliptic = robot_rest(robot, replace(constraint, cone="elliptic"))
+    model = mujoco.MjModel.from_xml_path(str(folder / "free_one_skid.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=3000)
+    wheels = [-c.dist for c in data.contact[:data.ncon]
+              if model.geom_size[c.geom2 if model.geom_bodyid[c.geom1] == 0 else c.geom1, 0]
+              == pytest.approx(0.05)]  # fmt: skip
+    assert len(wheels) == 2
+    assert wheels[0] == pytest.approx(rest.wheel_sink_m, rel=1e-4)
+    assert abs(elliptic.wheel_sink_m / rest.wheel_sink_m - 1.0) > 0.2
+    assert rest.wheel_load_N == pytest.approx(elliptic.wheel_load_N, rel=1e-3)
+
+
+def test_a_free_robot_on_the_pyramidal_cone_closes(tmp_path: Path) -> None:
+    # free_one_skid at MuJoCo's default cone: the free steps take the pyramid's coefficients
+    # (its rest on the edges' normal, its creep R_f = R_e / (2 mu^2)), and its turn closes
+    folder = _pyramidal(tmp_path, "free_one_skid")
+    scenario = _turn("free_one_skid", folder)
+    assert unexplained_settings(scenario) == ()
+    simulators = [registered()[name] for name in ("reference", "mujoco")]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None and budget.closed, budget.largest_open_cause
+    assert all(step.prediction_holds for step in budget.steps)
+    assert np.hypot(*budget.divergence_m) > 1e-3
+
+
+def test_a_free_robot_on_a_caster_behind_its_axle_closes(tmp_path: Path) -> None:
+    # free_one_skid turned round: its caster 0.12 m behind the axle and its centre of mass
+    # 50 mm behind it. The moments about the axle give the caster m g x_cm / x_k again, and the
+    # pitch load transfer's arm is the caster's, now negative (x_e = -0.12 m: accelerating, the
+    # nose rises and the caster behind takes load from the wheels)
+    text = (ROBOTS / "free_one_skid.xml").read_text()
+    for old, new in (('<inertial pos="0.05 0 0.03"', '<inertial pos="-0.05 0 0.03"'),
+                     ('class="skid" pos="0.12 0 -0.035"', 'class="skid" pos="-0.12 0 -0.035"')):
+        assert text.count(old) == 1
+        text = text.replace(old, new)
+    (tmp_path / "rear_skid.xml").write_text(text)
+    robot = import_mjcf(tmp_path / "rear_skid.xml").robot
+    constraint = robot_options(robot, {}).soft_constraint
+    assert pitch_arm_m(robot, constraint) == pytest.approx(-0.12, rel=2e-3)  # pitched at rest
+    scenario = _turn("rear_skid", tmp_path)
+    assert unexplained_settings(scenario) == ()
+    simulators = [registered()[name] for name in ("reference", "mujoco")]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None and budget.closed, budget.largest_open_cause
+    steps = {step.name: step for step in budget.steps}
+    assert steps["pitch load transfer"].modelled_m > 10e-6
+    assert all(step.prediction_holds for step in budget.steps)

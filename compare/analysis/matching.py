@@ -152,11 +152,10 @@ def twin_pitch_arm_m(scenario: Scenario) -> float:
     (its pitch load transfer's arm, ``ReferenceOptions.pitch_arm_m``), or 0: the planar twin
     cannot pitch, and on two casters (fore and aft of the axle) the casters share the pitch
     moment between them, the wheels on the axle carrying none of it. A user's robot's from
-    its casters' stiffnesses (``ddxval.mjcf.robot_support.pitch_arm_m``; 0 where that arm is
-    negative, which ``robot_budget.robot_unexplained`` names)."""
+    its casters' stiffnesses (``ddxval.mjcf.robot_support.pitch_arm_m``; negative where they
+    carry the pitch behind the axle)."""
     if scenario.robot is not None:
-        arm = robot_support.pitch_arm_m(scenario.robot.robot, twin_constraint(scenario))
-        return max(arm, 0.0)
+        return robot_support.pitch_arm_m(scenario.robot.robot, twin_constraint(scenario))
     options = mujoco_options(scenario)
     if options.variant != "free" or options.casters != 1:
         return 0.0

@@ -192,7 +192,7 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
     effects = options.soft_effects
     roll = roll_values(inertial_parameters(p, options), options) if options.roll_transfer else None
     accelerations: tuple[float, float, float] | None = None
-    if options.pitch_arm_m > 0.0 or options.roll_lateral_force:
+    if options.pitch_arm_m != 0.0 or options.roll_lateral_force:
         values = pitch_values(p, options)
         k_f, k_p, k_pw = (values.get(name, 0.0) for name in PITCH_PARAMETERS)
         mass = inertial_parameters(p, options).mass_kg  # the ground's forces carry it all
@@ -209,7 +209,8 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
                     centre.ahead_of_axle_m)  # fmt: skip
     root = None
     if options.load_following_creep and options.wheel_support is not None:
-        root = creep_load_coefficients(options.soft, options.wheel_support, p.wheel_radius_m)
+        root = creep_load_coefficients(options.soft, options.wheel_support, p.wheel_radius_m,
+                                       p.friction_coefficient)  # fmt: skip
     return ContactModel(
         creep_N_s_per_m=contact.creep_damping_N_s_per_m,
         lever_m=contact.rolling_radius_m if "rolling_radius" in effects else p.wheel_radius_m,

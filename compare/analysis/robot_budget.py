@@ -10,10 +10,9 @@ casters the balls' (``budget._ball_stages``: the reference starts with each ball
 ``ddxval.reference.casters``; the steps take it to MuJoCo's rolling radius and add its contact's
 creep). What no step models on a robot yet is named (``robot_unexplained``):
 
-- a free chassis on casters whose stiffness lies behind the axle (a pitch load transfer of
-  negative arm, ``robot_support.pitch_arm_m``, which the reference's arm cannot take), or
-  whose roll heave and pitch load transfer act together (two casters uneven about the axle,
-  or its centre of mass off it);
+- a free chassis whose roll heave and pitch load transfer act together (two casters uneven
+  about the axle, or its centre of mass off it); its pitch load transfer's arm may be
+  negative (a caster behind the axle, ``robot_support.pitch_arm_m``);
 - the friction cone where the cone law cannot model the chassis (its centre of mass off the
   axle) and the run reaches it (``cone_unexplained``, known once the run is in: a budget
   without the cone steps, open if the run needed them).
@@ -49,16 +48,12 @@ def robot_unexplained(scenario: Scenario) -> tuple[str, ...]:
 
 
 def _free_unexplained(robot: Robot, scenario: Scenario) -> list[str]:
-    """What the free steps do not model of a free chassis on support casters (module
-    docstring): a negative pitch arm; the roll heave and a pitch load transfer together (the
-    reference's graph has no solution of the two at once: its implicit accelerations do not
-    converge)."""
+    """What the free steps do not model of a free chassis (module docstring): the roll heave
+    and a pitch load transfer together (the reference's graph has no solution of the two at
+    once: its implicit accelerations do not converge)."""
     constraint = twin_constraint(scenario)
     arm = pitch_arm_m(robot, constraint)
     missing = []
-    if arm < 0.0:
-        missing.append("a free chassis whose casters carry its pitch behind the axle (a pitch "
-                       "load transfer of negative arm)")  # fmt: skip
     if arm != 0.0 and roll_heave_1_N(robot, constraint) != 0.0:
         missing.append("a free chassis whose roll heave and pitch load transfer act together "
                        "(its centre of mass off the axle, or its casters uneven, on two or more "
