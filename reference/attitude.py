@@ -10,25 +10,29 @@ shift, ``reference.robot.rolling_levers``: the lever is r - s/2) the roll, right
 
     psi = (ds_2 - ds_1) / (2 l),
 
-which moves the chassis' inertial centre (``reference.casters``), z_i above the axle, sideways
-by E = -z_i psi (to the right in a left turn). On one caster (the pitch load transfer's chassis,
-``ReferenceOptions.pitch_arm_m``) the caster carries what the wheels give up, dN_c = -(q_1 +
-q_2) (q_j the wheels' lagged load changes: the weight is unchanged, the caster's sink taken to
-follow with the wheels' lag), and sinks by ds_c = s'_c dN_c + s''_c dN_c^2 (its sink's slope
-and half curvature in its load at rest). The caster's sink is s_c = r_c - z_o - z_c cos(phi) +
-x_c sin(phi) for the axle's height z_o = r - mean(s_j) and the pitch phi (nose down), so
+which moves the chassis' inertial centre (``reference.casters``: (x_i, z_i) in the chassis'
+frame) sideways by E = -L psi (to the right in a left turn), L = z_i cos(phi_0) - x_i
+sin(phi_0) its height above the axle on the chassis pitched by phi_0 at rest. On one caster
+(the pitch load transfer's chassis, ``ReferenceOptions.pitch_arm_m``) the caster carries what
+the wheels give up, dN_c = -(q_1 + q_2) (q_j the wheels' lagged load changes: the weight is
+unchanged, the caster's sink taken to follow with the wheels' lag), and sinks by
+ds_c = s'_c dN_c + s''_c dN_c^2 (its sink's slope and half curvature in its load at rest). The
+caster's sink is s_c = r_c - z_o - z_c cos(phi) + x_c sin(phi) for the axle's height
+z_o = r - mean(s_j) and the pitch phi (nose down), so
 
     dphi = (ds_c - mean(ds_j)) / a_c,   a_c = x_c cos(phi_0) + z_c sin(phi_0),
 
 and the inertial centre, x_i cos(phi) + z_i sin(phi) ahead of the axle, moves ahead by
-L_p dphi, L_p = z_i cos(phi_0) - x_i sin(phi_0). (Accelerating, the wheels take load from the
-caster ahead: the nose rises and a centre of mass above the axle moves back.)
+L dphi, the same L. (Accelerating, the wheels take load from a caster ahead: the nose rises
+and a centre of mass above the axle moves back; a caster behind has a negative a_c.)
 
-In the graph the chassis' inertial centre is then at D = d + L_p dphi ahead of the axle and
+In the graph the chassis' inertial centre is then at D = d + L dphi ahead of the axle and
 E beside it (``reference.robot.chassis`` with ``attitude``): its velocity (v - E omega,
 u + D omega) through modulated transformers, which hand the yaw D times the lateral and -E
 times the longitudinal force it takes, the turning chassis' whole coupling. The centre's own
-motion over the chassis (its rate dD/dt, dE/dt, micrometres per second) is left out.
+motion over the chassis (its rates dD/dt, dE/dt, micrometres per second, whose forces
+M (d2D/dt2 - omega dE/dt, d2E/dt2 + omega dD/dt) the closed form puts at 2.7 um of
+geared_spheres' 10 s turn) is left out.
 """
 
 from __future__ import annotations
@@ -53,8 +57,8 @@ def offsets() -> tuple[Expr, Expr]:
     """(D - d, E): the inertial centre's moves ahead of and beside its rest place (module
     docstring), as expressions of the wheels' lagged load changes (states ``load1``,
     ``load2`` of ``rolling_levers``) and the parameters ``ATTITUDE_PARAMETERS``: the lever
-    shift of wheel j is -ds_j / 2, so psi = (shift_1 - shift_2) / l, E = -z_i psi, and
-    dphi (shift_1 + shift_2 + ds_c) / a_c."""
+    shift of wheel j is -ds_j / 2, so psi = (shift_1 - shift_2) / l, E = -L psi, and
+    dphi = (shift_1 + shift_2 + ds_c) / a_c."""
     q1, q2 = symbol("load1", "state"), symbol("load2", "state")
     shift1, shift2 = _shift(q1), _shift(q2)
     k_e, k_d0, k_d1, k_d2 = (symbol(name, "param") for name in ATTITUDE_PARAMETERS)
