@@ -1,7 +1,8 @@
 """Fonts of the figures: names and descriptions in any script draw as their own glyphs.
 
 Matplotlib's DejaVu Sans has Latin, Greek and Cyrillic but no CJK ideographs, kana or hangul;
-``configure`` adds, as per-glyph fallbacks, whichever of ``FALLBACK_FAMILIES`` is installed
+a figure drawn by a function that ``drawing`` wraps has, as per-glyph fallbacks, whichever of
+``FALLBACK_FAMILIES`` is installed
 (Debian: ``fonts-noto-cjk``, which ``.ci/run`` installs). A character that no installed font
 has would draw as a box with a warning per glyph; ``drawable`` writes it as its code point
 instead (``<U+4E2D>``), so a title stays readable and the run stays quiet.
@@ -10,6 +11,8 @@ instead (``<U+4E2D>``), so a title stays readable and the run stays quiet.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
+from typing import ParamSpec, TypeVar
 
 import matplotlib
 from matplotlib import font_manager
@@ -27,9 +30,21 @@ def families() -> tuple[str, ...]:
     return (PRIMARY, *(name for name in FALLBACK_FAMILIES if name in installed))
 
 
-def configure() -> None:
-    """Make matplotlib draw with ``families`` (each glyph from the first font that has it)."""
-    matplotlib.rcParams["font.family"] = list(families())
+Arguments = ParamSpec("Arguments")
+Drawn = TypeVar("Drawn")
+
+
+def drawing(function: Callable[Arguments, Drawn]) -> Callable[Arguments, Drawn]:
+    """``function`` drawing its figure with ``families`` (each glyph from the first font that
+    has it), matplotlib's settings put back after it: a text takes its fonts when it is made,
+    and a setting made once, on import, would be lost to whatever restores them later."""
+
+    @functools.wraps(function)
+    def draw(*args: Arguments.args, **kwargs: Arguments.kwargs) -> Drawn:
+        with matplotlib.rc_context({"font.family": list(families())}):
+            return function(*args, **kwargs)
+
+    return draw
 
 
 @functools.cache

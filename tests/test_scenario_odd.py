@@ -8,6 +8,7 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import matplotlib
 import pytest
 
 from ddxval import fonts
@@ -120,6 +121,7 @@ def test_cjk_names_draw_with_their_own_glyphs_and_no_warning(tmp_path: Path) -> 
     from ddxval.compare.outputs import plots
 
     item = synthetic_item("速い_ロボット", 10.0, 15.0, 0.6)
+    matplotlib.rcdefaults()  # whatever restored matplotlib's settings since plots was imported
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # a missing-glyph warning fails the test
         plots.plot_scenario(item, tmp_path / "cjk.png")

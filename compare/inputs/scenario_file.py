@@ -40,6 +40,14 @@ onto ``ddxval.scenario.Scenario``::
     roll_heave_1_N = 0.0                  # with a roll transfer: each wheel's k_h dN^2 more
     pitch_arm_m = 0.0                     # with a lag: the pitch load transfer's caster arm
     roll_lateral_force = false            # with the load-following creep: F_lat from the rows
+    caster_rolling_masses_kg = []         # with a wheel load: ball casters' I_b / r_b^2, kg,
+    caster_centres_ahead_m = []           #   at their centres ahead of the axle, m
+    ball_creep = false                    # soft law with side-slip and balls: their contacts' creep
+    attitude = false                      # with a lag: the chassis' pitch and roll move its CM,
+    cm_height_m = 0.0                     #   L above the axle; on one caster its arm, its sink's
+    caster_arm_m = 0.0                    #   slope and half curvature in its load
+    caster_sink_slope_m_per_N = 0.0
+    caster_sink_curve_m_per_N2 = 0.0
     contact_offsets_m = [0.0]             # soft law: each wheel's contact points, offsets along
                                           #   the axle, m ([-0.01, 0.01]: a cylinder's two ends)
     torsional_friction_m = 0.0            # soft law, planar: MuJoCo's torsional row (0: none)

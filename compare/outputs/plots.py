@@ -31,7 +31,6 @@ from ddxval.files import save_figure
 from ddxval.trajectory import SERIES, Trajectory
 
 DPI = 100
-fonts.configure()
 SIZE_SCENARIO_IN = (16.0, 9.0)
 SIZE_2X2_IN = (12.0, 9.0)
 SIZE_1X2_IN = (12.0, 5.0)
@@ -208,6 +207,7 @@ def _title(item: ScenarioResult) -> str:
     return fonts.drawable(title if s.robot is None else f"{title} ({commands_text(s)})")
 
 
+@fonts.drawing
 def plot_scenario(item: ScenarioResult, path: Path) -> Path:
     """2x3 panel: path, heading, wheel speeds; errors, budget, budget residual over time."""
     fig = Figure(figsize=SIZE_SCENARIO_IN)
@@ -229,6 +229,7 @@ def plot_scenario(item: ScenarioResult, path: Path) -> Path:
     return save_figure(fig, path, dpi=DPI)
 
 
+@fonts.drawing
 def plot_paper_fig4(item: ScenarioResult, path: Path) -> Path:
     """The paper's Fig. 4 (U1 = U2 = 10 V): (a) wheel angular speeds, (b) trajectory."""
     fig = Figure(figsize=SIZE_1X2_IN)
@@ -242,6 +243,7 @@ def plot_paper_fig4(item: ScenarioResult, path: Path) -> Path:
     return save_figure(fig, path, dpi=DPI)
 
 
+@fonts.drawing
 def plot_paper_fig5(item: ScenarioResult, path: Path) -> Path:
     """The paper's Fig. 5 (U1 = 10 V, U2 = 15 V): wheel speeds, trajectory, heading, CM speed."""
     fig = Figure(figsize=SIZE_2X2_IN)
@@ -257,6 +259,7 @@ def plot_paper_fig5(item: ScenarioResult, path: Path) -> Path:
     return save_figure(fig, path, dpi=DPI)
 
 
+@fonts.drawing
 def plot_paper_fig6(items: Sequence[ScenarioResult], path: Path) -> Path:
     """The paper's Fig. 6: (a) trajectories, (b) left-wheel force F1, one colour per mu.
 

@@ -113,6 +113,7 @@ def draw_map(ax: Axes, fig: Figure, item: AgreementMap) -> None:
     ax.set_title(item.metric, fontsize="medium")
 
 
+@fonts.drawing
 def plot_map(maps: Sequence[AgreementMap], path: Path) -> Path:
     """One figure of a map's metrics, a panel each, with a legend of the lines."""
     fig = Figure(figsize=(PANEL_IN[0] * len(maps), PANEL_IN[1] + 0.8), dpi=DPI)
@@ -131,6 +132,7 @@ def plot_map(maps: Sequence[AgreementMap], path: Path) -> Path:
     return save_figure(fig, path, dpi=DPI)
 
 
+@fonts.drawing
 def plot_distributions(spec: SweepSpec, rows: Columns, simulator: str, path: Path) -> Path:
     """A histogram of each computed metric over the successful points (``simulator`` against
     the reference, or a pair of simulators against each other)."""
