@@ -235,22 +235,25 @@ def roll_transfer(robot: Robot, constraint: SoftConstraint) -> tuple[float, floa
     momentum in the world); (0, 0) for a planar chassis, which cannot roll. Ball casters' rolling
     masses m_k (``ball_casters``) resist the turn at their centres' heights h_k
     (``ddxval.reference.casters``), and the reference's chassis carries them in its inertial
-    mass M + sum m_k: its lever is then (M h + sum m_k h_k) / (M + sum m_k), the same moment."""
+    mass M + sum m_k: its lever is then (M h + sum m_k h_k) / (M + sum m_k), the height of the
+    inertial centre (``inertial_centre_m``: h is affine in the point), the same moment."""
     if robot.chassis_joint == "planar":
         return 0.0, 0.0
     rest = robot_rest(robot, constraint)
     phi = rest.pitch_rad
+    x, _, z = inertial_centre_m(robot, constraint)
+    height = robot.wheel.radius_m - 0.5 * rest.wheel_sink_m + z * math.cos(phi) - x * math.sin(phi)
+    return float(height), robot.wheel.spin_inertia_kg_m2
 
-    def height(point: tuple[float, float, float] | np.ndarray) -> float:
-        x, _, z = point
-        above = z * math.cos(phi) - x * math.sin(phi)
-        return robot.wheel.radius_m - 0.5 * rest.wheel_sink_m + above
 
+def inertial_centre_m(robot: Robot, constraint: SoftConstraint) -> np.ndarray:
+    """The centre of the robot's inertia in its frame, shape (3,), m: its centre of mass and its
+    ball casters' rolling masses at their centres (``ball_casters``), mass-weighted."""
     masses, _ = ball_casters(robot, constraint)
     balls = [c for c in robot.casters if c.kind == "ball"]
-    moment = robot.mass_kg * height(robot.centre_of_mass_m) + sum(
-        m * height(c.position_m) for m, c in zip(masses, balls, strict=True))  # fmt: skip
-    return moment / (robot.mass_kg + sum(masses)), robot.wheel.spin_inertia_kg_m2
+    moment = robot.mass_kg * np.array(robot.centre_of_mass_m) + sum(
+        (m * np.array(c.position_m) for m, c in zip(masses, balls, strict=True)), np.zeros(3))
+    return moment / (robot.mass_kg + sum(masses))
 
 
 def _stiffnesses(robot: Robot, constraint: SoftConstraint,
@@ -380,19 +383,14 @@ class Attitude:
 
 
 def attitude(robot: Robot, constraint: SoftConstraint) -> Attitude:
-    """A free robot's attitude geometry (``Attitude``). The inertial centre: the robot's centre
-    of mass and its ball casters' rolling masses at their centres (``ball_casters``), (x_i, z_i)
-    in its frame, L = z_i cos(phi) - x_i sin(phi) on the chassis pitched by phi at rest. On one
-    caster (centre (x_c, z_c)): a_c = x_c cos(phi) + z_c sin(phi), and its sink s(N) the inverse
-    of its rest force f(s) (``rest_force_N``), s' = 1 / f', s''/2 = -f'' / (2 f'^3) at its rest
-    sink (central differences, step LOAD_STEP s). None for a planar chassis."""
+    """A free robot's attitude geometry (``Attitude``). The inertial centre (x_i, z_i) in its
+    frame (``inertial_centre_m``), L = z_i cos(phi) - x_i sin(phi) on the chassis pitched by phi
+    at rest. On one caster (centre (x_c, z_c)): a_c = x_c cos(phi) + z_c sin(phi), and its sink
+    s(N) the inverse of its rest force f(s) (``rest_force_N``), s' = 1 / f', s''/2 = -f'' /
+    (2 f'^3) at its rest sink (central differences, step LOAD_STEP s)."""
     rest = robot_rest(robot, constraint)
     phi = rest.pitch_rad
-    masses, _ = ball_casters(robot, constraint)
-    balls = [c for c in robot.casters if c.kind == "ball"]
-    moment = robot.mass_kg * np.array(robot.centre_of_mass_m) + sum(
-        (m * np.array(c.position_m) for m, c in zip(masses, balls, strict=True)), np.zeros(3))
-    x, _, z = moment / (robot.mass_kg + sum(masses))
+    x, _, z = inertial_centre_m(robot, constraint)
     height = float(z * math.cos(phi) - x * math.sin(phi))
     if len(robot.casters) != 1:
         return Attitude(height)

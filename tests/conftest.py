@@ -15,12 +15,15 @@ import pytest
 from hypothesis import HealthCheck, settings
 from threadpoolctl import threadpool_limits
 
-from ddxval.compare.analysis.budget import Budget, BudgetStep, clear_caches
+from ddxval.compare.analysis.budget import Budget, BudgetStep, clear_caches, unexplained_settings
 from ddxval.compare.pipeline.cache import DIRECTORY_VARIABLE, SIZE_VARIABLE
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import Check, Comparison, Run, ScenarioResult, SuiteResult
+from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import (
     NO_AUTOLOAD_VARIABLE,
+    REFERENCE,
+    TWIN,
     register,
     registered,
     registry_kept,
@@ -271,3 +274,15 @@ def synthetic_suite(items: list[ScenarioResult], checks: list[Check] | None = No
     """A run of the two built-in simulators over synthetic scenarios."""
     return SuiteResult(items, ["reference", "mujoco"], "reference", {"git commit": "abc123"},
                        checks or [])  # fmt: skip
+
+
+def closed_budget(scenario: Scenario) -> Budget:
+    """The budget of ``scenario`` run on the reference and the MuJoCo twin, held to what a
+    ``check`` scenario must give: no setting left unexplained, closed, every prediction holding."""
+    assert unexplained_settings(scenario) == ()
+    simulators = [registered()[name] for name in (REFERENCE, TWIN)]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None and budget.closed, budget.largest_open_cause
+    assert all(step.prediction_holds for step in budget.steps)
+    return budget

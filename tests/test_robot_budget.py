@@ -18,6 +18,7 @@ from ddxval.errors import ParameterError
 from ddxval.mjcf.importer import import_mjcf
 from ddxval.mjcf.robot_support import inverse_weights, robot_rest
 from ddxval.mjcf.user_model import robot_options
+from tests.conftest import closed_budget
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
 NAMES = ("free_dcmotors", "geared_spheres", "planar_dcmotors", "velocity_cylinders")
@@ -173,10 +174,4 @@ def test_a_planar_robot_on_mujocos_pyramidal_cone_closes(tmp_path: Path) -> None
                                      "end_s": 2.0})  # fmt: skip
     scenario = scenario_from_table("test", table, tmp_path)
     assert scenario.options["mujoco"].cone == "pyramidal"
-    assert unexplained_settings(scenario) == ()
-    simulators = [registered()[name] for name in ("reference", "mujoco")]
-    (item,) = run_suite([scenario], simulators=simulators).scenarios
-    budget = item.budget
-    assert budget is not None and budget.closed, budget.largest_open_cause
-    assert all(step.prediction_holds for step in budget.steps)
-    assert np.hypot(*budget.divergence_m) > 1e-3
+    assert np.hypot(*closed_budget(scenario).divergence_m) > 1e-3

@@ -21,8 +21,6 @@ import pytest
 
 from ddxval.compare.analysis.budget import unexplained_settings
 from ddxval.compare.inputs.scenario_file import scenario_from_table
-from ddxval.compare.pipeline.suite import run_suite
-from ddxval.compare.simulators import registered
 from ddxval.mjcf.importer import import_mjcf
 from ddxval.mjcf.robot_support import (
     cm_ahead_m,
@@ -34,6 +32,7 @@ from ddxval.mjcf.robot_support import (
     settled_start_m,
 )
 from ddxval.mjcf.user_model import robot_options
+from tests.conftest import closed_budget
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
 FILE = ROBOTS / "free_dcmotors.xml"
@@ -212,16 +211,10 @@ def test_a_turning_free_dc_motor_robots_budget_closes(robot: str, free_steps: li
     # its reference starts at the robot's rest (its wheels' loads and A), and the free steps
     # explain the roll (free_dcmotors: a 0.79 N load transfer in the steady turn), the sinks'
     # lag, the lever rate, the load-following creep and the rest
-    scenario = _turn(robot)
-    assert unexplained_settings(scenario) == ()
-    simulators = [registered()[name] for name in ("reference", "mujoco")]
-    (item,) = run_suite([scenario], simulators=simulators).scenarios
-    budget = item.budget
-    assert budget is not None and budget.closed, budget.largest_open_cause
+    budget = closed_budget(_turn(robot))
     steps = {step.name: step for step in budget.steps}
     assert list(steps) == [*PLANAR_STEPS, *free_steps, "MuJoCo solver stopping",
                            "MuJoCo dt -> 0"]  # fmt: skip
-    assert all(step.prediction_holds for step in budget.steps)
     assert budget.uncertainty_m <= 100e-6
     assert budget.residual_m <= max(1e-6, 10.0 * budget.uncertainty_m)
     # without the roll load transfer it could not close: its step is 40 tolerances
@@ -291,14 +284,7 @@ def test_a_free_robot_on_the_pyramidal_cone_closes(tmp_path: Path) -> None:
     # free_one_skid at MuJoCo's default cone: the free steps take the pyramid's coefficients
     # (its rest on the edges' normal, its creep R_f = R_e / (2 mu^2)), and its turn closes
     folder = _pyramidal(tmp_path, "free_one_skid")
-    scenario = _turn("free_one_skid", folder)
-    assert unexplained_settings(scenario) == ()
-    simulators = [registered()[name] for name in ("reference", "mujoco")]
-    (item,) = run_suite([scenario], simulators=simulators).scenarios
-    budget = item.budget
-    assert budget is not None and budget.closed, budget.largest_open_cause
-    assert all(step.prediction_holds for step in budget.steps)
-    assert np.hypot(*budget.divergence_m) > 1e-3
+    assert np.hypot(*closed_budget(_turn("free_one_skid", folder)).divergence_m) > 1e-3
 
 
 def test_a_free_robot_on_a_caster_behind_its_axle_closes(tmp_path: Path) -> None:
@@ -315,12 +301,5 @@ def test_a_free_robot_on_a_caster_behind_its_axle_closes(tmp_path: Path) -> None
     robot = import_mjcf(tmp_path / "rear_skid.xml").robot
     constraint = robot_options(robot, {}).soft_constraint
     assert pitch_arm_m(robot, constraint) == pytest.approx(-0.12, rel=2e-3)  # pitched at rest
-    scenario = _turn("rear_skid", tmp_path)
-    assert unexplained_settings(scenario) == ()
-    simulators = [registered()[name] for name in ("reference", "mujoco")]
-    (item,) = run_suite([scenario], simulators=simulators).scenarios
-    budget = item.budget
-    assert budget is not None and budget.closed, budget.largest_open_cause
-    steps = {step.name: step for step in budget.steps}
+    steps = {step.name: step for step in closed_budget(_turn("rear_skid", tmp_path)).steps}
     assert steps["pitch load transfer"].modelled_m > 10e-6
-    assert all(step.prediction_holds for step in budget.steps)

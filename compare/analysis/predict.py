@@ -502,19 +502,23 @@ def _with_ball_creep(model: ContactModel, nu: Array, t: Array, force: Array, tor
     (dkappa/dt + omega z x kappa) / B^2 + ..., and the push m_r (kappa - B s) = (m_r / B)
     (dkappa/dt + omega z x kappa): along the chassis (d(omega u)/dt + omega^2 v), across it
     (-d(omega v)/dt + omega^2 u), times sum m_k / B, and the lateral part times sum m_k x_k / B
-    about its yaw (the rates by differences on the time grid). A chassis force F_x and torque
-    tau reach the generalised forces through the rows' remainders: each longitudinal row
-    (F_x -+ tau / l) / 2 (wheel 1 at +l) with its wheel's torque rho times that, which cancels
-    the row's pull on the wheel."""
+    about its yaw (the rates by differences on the time grid), on the rows as
+    ``_chassis_push`` puts a chassis force and torque."""
     assert model.ball_creep is not None
     mass, moment, damping = model.ball_creep
     v, omega, u = nu[:, V], nu[:, OMEGA], nu[:, U]
     along = (np.gradient(omega * u, t) + omega * omega * v) / damping
     across = (-np.gradient(omega * v, t) + omega * omega * u) / damping
-    push, turn = mass * along, moment * across
-    half_axle = model.half_axle_m
-    rows = np.column_stack([push - turn / half_axle, push + turn / half_axle]) / 2.0
+    rows = _chassis_push(model, mass * along, moment * across)
     return force + rows, torque + model.lever_m * rows, lateral + mass * across
+
+
+def _chassis_push(model: ContactModel, along: Array, turn: Array) -> Array:
+    """A force ``along`` the chassis and a torque ``turn`` about its yaw as the longitudinal
+    rows' remainders, (wheel 1, wheel 2): (F_x -+ tau / l) / 2 (wheel 1 at +l); the wheels'
+    torques, the lever times these, cancel the rows' pull on the wheels."""
+    half_axle = model.half_axle_m
+    return np.column_stack([along - turn / half_axle, along + turn / half_axle]) / 2.0
 
 
 def _remainders(model: ContactModel, nu: Array, rows: Array,
@@ -593,7 +597,7 @@ def _with_attitude(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array
     chassis M (E domega/dt + dD omega^2) more, across it -M (dD domega/dt - E omega^2), about
     its yaw -(dD M (du/dt + 2 d domega/dt + v omega) - d M E omega^2 - E M (dv/dt - u omega
     - d omega^2)); the rates by differences on the time grid, the chassis force and torque on
-    the rows as ``_with_ball_creep`` puts them."""
+    the rows as ``_chassis_push`` puts them."""
     assert model.attitude is not None
     k_e, k_d0, k_d1, k_d2, mass, ahead = model.attitude
     loads, shift = lagged
@@ -608,8 +612,7 @@ def _with_attitude(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array
     turn = -(moved * mass * (du + 2.0 * ahead * domega + v * omega)
              - ahead * mass * beside * omega**2
              - beside * mass * (dv - u * omega - ahead * omega**2))  # fmt: skip
-    rows = np.column_stack([along - turn / model.half_axle_m,
-                            along + turn / model.half_axle_m]) / 2.0  # fmt: skip
+    rows = _chassis_push(model, along, turn)
     return force + rows, torque + model.lever_m * rows, lateral + across
 
 
