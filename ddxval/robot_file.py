@@ -179,6 +179,9 @@ class Caster:
         radius_m: its sphere's radius.
         mass_kg: the ball's own mass (0 for a support geom, part of the chassis).
         inertia_kg_m2: the ball's own inertia about its centre (0 for a support geom).
+        friction_coefficient: the sliding friction of a ball's contact with the floor, as
+            MuJoCo combines the two geoms' (> 0; a support geom's contact is frictionless: 0).
+            On MuJoCo's pyramidal cone it sets the ball's normal regulariser, and so its sink.
     """
 
     kind: CasterKind
@@ -186,6 +189,7 @@ class Caster:
     radius_m: float
     mass_kg: float = 0.0
     inertia_kg_m2: float = 0.0
+    friction_coefficient: float = 0.0
 
     def __post_init__(self) -> None:
         where = "caster"
@@ -193,8 +197,15 @@ class Caster:
         object.__setattr__(self, "position_m", _vector(where, "position_m", self.position_m))
         object.__setattr__(self, "radius_m", _finite(where, "radius_m", self.radius_m,
                                                      positive=True))  # fmt: skip
-        for name in ("mass_kg", "inertia_kg_m2"):
+        for name in ("mass_kg", "inertia_kg_m2", "friction_coefficient"):
             object.__setattr__(self, name, _non_negative(where, name, getattr(self, name)))
+        mu = self.friction_coefficient
+        if self.kind == "support" and mu != 0.0:
+            raise ParameterError("friction_coefficient", mu, "0 for a support caster (a "
+                                 "frictionless contact)", where)  # fmt: skip
+        if self.kind == "ball" and mu == 0.0:
+            raise ParameterError("friction_coefficient", mu, "> 0 for a ball caster (it rolls "
+                                 "on its contact's friction)", where)  # fmt: skip
 
 
 @dataclass(frozen=True)

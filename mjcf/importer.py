@@ -449,7 +449,7 @@ class _Reader:
             raise model.refuse(f"{model.geom(self.wheel_geoms[0])} and "
                                f"{model.geom(self.wheel_geoms[1])}", "the two wheels' contacts "
                                "with the floor differ")  # fmt: skip
-        casters = self._casters(wheel.radius_m)
+        casters = self._casters(wheel.radius_m, contact)
         mass, centre, inertia = self._chassis()
         g = float(np.linalg.norm(model.model.opt.gravity))
         if g <= 0 or np.linalg.norm(np.cross(model.model.opt.gravity, self.up)) > (
@@ -659,8 +659,9 @@ class _Reader:
         symmetric = 0.5 * (local + local.T)
         return mass, self.to_robot_frame(centre), tuple(tuple(map(float, row)) for row in symmetric)
 
-    def _casters(self, wheel_radius: float) -> tuple[Caster, ...]:
-        """The chassis' frictionless sphere geoms reaching the floor, and balls on ball joints."""
+    def _casters(self, wheel_radius: float, wheels: Contact) -> tuple[Caster, ...]:
+        """The chassis' frictionless sphere geoms reaching the floor, and balls on ball joints
+        (their contacts' soft settings the ``wheels``' contact's: ``_ball``)."""
         model, m, d = self.model, self.model.model, self.model.data
         chassis_bodies = model.welded(self.chassis)
         level = -wheel_radius  # the floor in the robot frame, where the wheels stand
@@ -693,13 +694,19 @@ class _Reader:
                 kind = mujoco.mjtJoint(m.jnt_type[joints[0]]).name.removeprefix("mjJNT_").lower()
                 raise model.refuse(model.joint(joints[0]), f"a passive {kind} joint the reference "
                                                            "has no part for")  # fmt: skip
-            casters.append(self._ball(body, joints[0]))
+            ball, friction = self._ball(body, joints[0], wheels)
+            casters.append(ball)
             self.sources[f"casters[{len(casters) - 1}]"] = model.body(body)
+            self.sources[f"casters[{len(casters) - 1}].friction_coefficient"] = friction
         self.sources["casters"] = ("sphere geoms of the chassis reaching the floor, balls on ball "
                                    "joints")
         return tuple(casters)
 
-    def _ball(self, body: int, joint: int) -> Caster:
+    def _ball(self, body: int, joint: int, wheels: Contact) -> tuple[Caster, str]:
+        """A ball caster (its sphere, mass and inertia, and its contact's friction with the
+        floor) and where its friction comes from; refused where that contact is not a condim-3
+        one with the wheels' solref and solimp (the reference's ball rolls on such a contact,
+        its sink on the wheels' soft law)."""
         model, m, d = self.model, self.model.model, self.model.data
         bodies = model.welded(body)
         geoms = [g for b in bodies for g in range(m.ngeom)
@@ -710,9 +717,19 @@ class _Reader:
         geom = geoms[0]
         if np.linalg.norm(d.geom_xpos[geom] - d.xanchor[joint]) > ROUND_TOLERANCE:
             raise model.refuse(model.geom(geom), "a ball caster not centred on its ball joint")
+        contact, why = self._contact(geom)
+        if contact.condim != 3:
+            raise model.refuse(model.geom(geom), f"a ball caster's contact of condim "
+                                                 f"{contact.condim}: the reference's ball rolls "
+                                                 "on a condim-3 contact")  # fmt: skip
+        if (contact.solref, contact.solimp) != (wheels.solref, wheels.solimp):
+            raise model.refuse(model.geom(geom), "a ball caster's contact whose solref or "
+                                                 "solimp differ from the wheels': the "
+                                                 "reference sinks both by one soft law")
         mass, _, inertia = _composite(model, bodies)
-        return Caster("ball", self.to_robot_frame(d.geom_xpos[geom]), float(m.geom_size[geom, 0]),
-                      mass, float(np.trace(inertia) / 3.0))  # fmt: skip
+        ball = Caster("ball", self.to_robot_frame(d.geom_xpos[geom]), float(m.geom_size[geom, 0]),
+                      mass, float(np.trace(inertia) / 3.0), contact.friction[0])  # fmt: skip
+        return ball, why
 
     def _options(self) -> dict[str, object]:
         o = self.model.model.opt

@@ -10,9 +10,9 @@ reflected armature and damping on the joint, and one collision geom of the wheel
 contact's condim, friction, solref and solimp at priority 1 (so they are the contact's); each
 actuator MuJoCo's own (``dcmotor``, ``motor`` or a ``general`` velocity servo: gain g, bias
 -kv v) with its gear, control and force ranges; a support caster a frictionless sphere of the
-chassis (condim 1), a ball caster a sphere on a ball joint, with its mass and inertia, rolling
-on the wheels' contact (the robot file records no caster friction of its own); and the robot's
-MuJoCo options. ``ddxval import-mjcf`` reads the written file back to the same robot.
+chassis (condim 1), a ball caster a sphere on a ball joint, with its mass and inertia, on a
+condim-3 contact of its own friction and the wheels' solref and solimp; and the robot's MuJoCo
+options. ``ddxval import-mjcf`` reads the written file back to the same robot.
 """
 
 from __future__ import annotations
@@ -136,5 +136,5 @@ def _caster(chassis: mujoco.MjsBody, robot: Robot, index: int) -> None:
     contact = robot.contact
     ball.add_geom(name=f"caster{index + 1}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                   size=[c.radius_m, 0.0, 0.0], mass=0.0, priority=1, condim=3,
-                  friction=list(contact.friction), solref=list(contact.solref),
-                  solimp=list(contact.solimp))  # fmt: skip
+                  friction=[c.friction_coefficient, *contact.friction[1:]],
+                  solref=list(contact.solref), solimp=list(contact.solimp))  # fmt: skip

@@ -15,9 +15,10 @@ The result does not depend on where the joints' frames sit (any coordinates of t
 give the same J M^-1 J^T).
 
 At rest each contact sunk by s pushes f(s) = K d(s)^2 s / ((1 - d(s)) A)
-(``ddxval.soft_contact.rest_force_N``), and the chassis settles where the contacts carry the
-weight and, on a free chassis, its moment about the axle: 2 n f_w(s_w) + sum_k f_k(s_k) = m g
-(n the wheel's contact points, ``CONTACT_POINTS``),
+(``ddxval.soft_contact.rest_force_N``; on the pyramidal cone A times its normal factor, a
+wheel's or a ball caster's of its own friction: ``caster_normal_factor``), and the chassis
+settles where the contacts carry the weight and, on a free chassis, its moment about the
+axle: 2 n f_w(s_w) + sum_k f_k(s_k) = m g (n the wheel's contact points, ``CONTACT_POINTS``),
 sum_k a_k f_k(s_k) = m g a_cm, with s_w = r - z_o and s_k = r_k - z_o - z_k cos(phi) + x_k sin(phi)
 for the axle's height z_o and the pitch phi (nose down positive), a = x cos(phi) + z sin(phi)
 how far ahead of the axle the pitched chassis carries a point (x, z): the caster's contact
@@ -36,7 +37,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ddxval.errors import ParameterError
-from ddxval.robot_file import Robot
+from ddxval.robot_file import Caster, Robot
 from ddxval.soft_contact import (
     LOAD_STEP,
     SoftConstraint,
@@ -67,7 +68,8 @@ class RobotRest:
         wheel_sink_m: each wheel's penetration into the floor (NaN where not solved: a planar
             chassis without casters).
         caster_sinks_m: each caster's penetration.
-        caster_inverse_inertias_1_kg: A of each caster's contact.
+        caster_normal_weights_1_kg: the weight of each caster's normal row: A of its contact
+            times its normal factor (``caster_normal_factor``), with which it pushes at rest.
         caster_arms_m: how far ahead of the axle each caster's contact point lies, pitched.
     """
 
@@ -77,7 +79,7 @@ class RobotRest:
     pitch_rad: float
     wheel_sink_m: float = math.nan
     caster_sinks_m: tuple[float, ...] = ()
-    caster_inverse_inertias_1_kg: tuple[float, ...] = ()
+    caster_normal_weights_1_kg: tuple[float, ...] = ()
     caster_arms_m: tuple[float, ...] = ()
 
     @property
@@ -161,12 +163,24 @@ def wheel_normal_factor(robot: Robot, constraint: SoftConstraint) -> float:
     return normal_factor(constraint, robot.contact.friction[0])
 
 
+def caster_normal_factor(caster: Caster, constraint: SoftConstraint) -> float:
+    """How much a caster's normal regulariser exceeds (1 - d)/d A: a ball's, on its condim-3
+    contact, the wheel's law of its own friction (``wheel_normal_factor``); a support geom's
+    frictionless condim-1 contact has its own normal row (1) on either cone."""
+    if caster.kind == "support":
+        return 1.0
+    return normal_factor(constraint, caster.friction_coefficient)
+
+
 def robot_rest(robot: Robot, constraint: SoftConstraint) -> RobotRest:
     """The robot's rest on the floor in its twin (module docstring); on the pyramidal cone each
-    wheel's rest force takes its normal factor (``wheel_normal_factor``)."""
+    wheel's and each ball caster's rest force takes its normal factor (``wheel_normal_factor``,
+    ``caster_normal_factor``)."""
     _check_symmetric(robot)
     wheel_a, _, caster_a = inverse_weights(robot)
     wheel_n = wheel_normal_factor(robot, constraint) * wheel_a  # its normal row's weight
+    caster_a = tuple(caster_normal_factor(c, constraint) * a
+                     for c, a in zip(robot.casters, caster_a, strict=True))  # fmt: skip
     weight = robot.mass_kg * robot.gravity_m_s2
     r = robot.wheel.radius_m
     casters = robot.casters
@@ -264,7 +278,7 @@ def _stiffnesses(robot: Robot, constraint: SoftConstraint,
     slope, curve = lever_load_coefficients(constraint, rest.wheel_support, robot.wheel.radius_m,
                                            robot.contact.friction[0])  # fmt: skip
     stiffness = []
-    for sink, a in zip(rest.caster_sinks_m, rest.caster_inverse_inertias_1_kg, strict=True):
+    for sink, a in zip(rest.caster_sinks_m, rest.caster_normal_weights_1_kg, strict=True):
         step = LOAD_STEP * sink
         stiffness.append((rest_force_N(constraint, sink + step, a)
                           - rest_force_N(constraint, sink - step, a)) / (2.0 * step))  # fmt: skip
@@ -395,7 +409,7 @@ def attitude(robot: Robot, constraint: SoftConstraint) -> Attitude:
     if len(robot.casters) != 1:
         return Attitude(height)
     (caster,) = robot.casters
-    sink, a = rest.caster_sinks_m[0], rest.caster_inverse_inertias_1_kg[0]
+    sink, a = rest.caster_sinks_m[0], rest.caster_normal_weights_1_kg[0]
     step = LOAD_STEP * sink
     below, at, above = (rest_force_N(constraint, sink + k * step, a) for k in (-1, 0, 1))
     slope = (above - below) / (2.0 * step)

@@ -12,6 +12,7 @@ elliptic cone, 1 ms.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import mujoco
@@ -26,13 +27,15 @@ from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import registered
 from ddxval.errors import ParameterError
 from ddxval.mjcf.importer import import_mjcf
-from ddxval.mjcf.robot_support import attitude, ball_casters, robot_rest
+from ddxval.mjcf.robot_support import attitude, ball_casters, caster_normal_factor, robot_rest
 from ddxval.mjcf.simulate import prepare_robot
 from ddxval.mjcf.user_model import robot_options
 from ddxval.parameters import PAPER_PARAMETERS
 from ddxval.reference.casters import chassis_inertia
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.simulator import reference_options
+from ddxval.robot_file import Caster
+from tests.conftest import closed_budget
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
 FILE = ROBOTS / "geared_spheres.xml"
@@ -279,3 +282,68 @@ def test_the_ball_and_attitude_options_are_checked(changes: dict[str, object], f
     with pytest.raises(ParameterError) as caught:
         ReferenceOptions(**changes)  # type: ignore[arg-type]
     assert caught.value.field == field
+
+
+def _spheres_on_the_pyramid(tmp_path: Path) -> Path:
+    """velocity_cylinders (MuJoCo's default pyramidal cone) on sphere wheels of its radius,
+    every geom's friction 0.7 (a default class): ``velocity_spheres.xml`` in ``tmp_path``."""
+    text = (ROBOTS / "velocity_cylinders.xml").read_text()
+    for old, new in (('type="cylinder" size="0.033 0.009"', 'type="sphere" size="0.033"'),
+                     ("<worldbody>", '<default><geom friction="0.7 0.005 0.0001"/></default>'
+                                     "<worldbody>")):  # fmt: skip
+        assert old in text
+        text = text.replace(old, new)
+    (tmp_path / "velocity_spheres.xml").write_text(text)
+    return tmp_path / "velocity_spheres.xml"
+
+
+def test_a_ball_caster_sinks_on_the_pyramid_by_its_own_friction(tmp_path: Path) -> None:
+    # On the pyramidal cone the ball's normal force is its contact's four edges' (J_n +- mu
+    # J_t), each of regulariser R_e = 2 mu^2 (1 + mu^2) (1 - d)/d A at impratio 1: its normal
+    # regulariser R_e / 4 = 0.49 x 1.49 / 2 = 0.365 (1 - d)/d A at mu = 0.7, so at rest it
+    # pushes G(s) / (0.365 A) and sinks less than on the elliptic cone's (1 - d)/d A. At
+    # mu = 1 the factor is 2 x 2 / 4 = 1 exactly: the ball with friction 1 sinks as on the
+    # elliptic cone. MuJoCo's settled sinks agree within 2e-4 (1.5e-4 here).
+    path = _spheres_on_the_pyramid(tmp_path)
+    robot = import_mjcf(path).robot
+    (ball,) = robot.casters
+    assert ball.friction_coefficient == pytest.approx(0.7)
+    constraint = robot_options(robot, {}).soft_constraint
+    assert constraint.cone == "pyramidal"
+    rest = robot_rest(robot, constraint)
+    model = mujoco.MjModel.from_xml_path(str(path))
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=5000)
+    sinks = {model.geom(c.geom2).name: -c.dist for c in data.contact[:data.ncon]}
+    assert sinks["caster"] == pytest.approx(rest.caster_sinks_m[0], rel=2e-4)
+    assert sinks["wl"] == pytest.approx(rest.wheel_sink_m, rel=2e-4)
+    assert caster_normal_factor(ball, constraint) == pytest.approx(0.49 * 1.49 / 2, rel=1e-12)
+    unit = replace(ball, friction_coefficient=1.0)
+    assert caster_normal_factor(unit, constraint) == pytest.approx(1.0, rel=1e-12)
+    # at the elliptic cone's factor the ball would sink 2.7 times as deep as MuJoCo's does
+    as_elliptic = robot_rest(replace(robot, casters=(unit,)), constraint).caster_sinks_m[0]
+    assert as_elliptic > 2.0 * sinks["caster"]
+
+
+def test_a_robot_on_ball_casters_and_the_pyramid_closes(tmp_path: Path) -> None:
+    # velocity_spheres at MuJoCo's defaults (pyramidal cone, Euler at 2 ms): its free steps
+    # and its ball's take the pyramid's coefficients (the ball's rest on its own edges'
+    # normal), and its 10 s turn's 4 mm divergence closes (to 0.09 um)
+    path = _spheres_on_the_pyramid(tmp_path)
+    table = {"name": "turn", "duration_s": 10.0, "robot": path.name, "budget": "check",
+             "reference": {"contact_law": "coulomb"},
+             "left_command": {"type": "ramp", "start": 0.0, "end": 3.0, "start_s": 0.0,
+                              "end_s": 2.0},
+             "right_command": {"type": "ramp", "start": 0.0, "end": 4.0, "start_s": 0.0,
+                               "end_s": 2.0}}  # fmt: skip
+    budget = closed_budget(scenario_from_table("test", table, tmp_path))
+    assert np.hypot(*budget.divergence_m) > 1e-3
+    assert "ball rolling radius" in [step.name for step in budget.steps]
+
+
+@pytest.mark.parametrize(("kind", "mu"), [("support", 0.5), ("ball", 0.0), ("ball", -1.0)])
+def test_a_casters_friction_is_checked(kind: str, mu: float) -> None:
+    # a support caster is a frictionless contact; a ball rolls on its friction
+    with pytest.raises(ParameterError) as caught:
+        Caster(kind, (0.1, 0.0, -0.02), 0.01, friction_coefficient=mu)  # type: ignore[arg-type]
+    assert caught.value.field == "friction_coefficient"

@@ -92,6 +92,8 @@ def test_geared_torque_motors_on_sphere_wheels_with_a_rolling_front_caster() -> 
     (caster,) = robot.casters
     assert caster.kind == "ball" and caster.radius_m == 0.03 and caster.mass_kg == 0.1
     assert caster.position_m[2] - caster.radius_m == pytest.approx(-w.radius_m, abs=1e-15)
+    # its contact with the floor: equal priority, its default 1 over the floor's 0.8
+    assert caster.friction_coefficient == 1.0
     # equal priority: friction by maximum, the tyre's 0.9 over the floor's 0.8
     assert robot.contact.friction == (0.9, 0.005, 0.0001)
     cm_x = (9.0 * 0.05 + 0.1 * 0.19) / 10.1
@@ -192,6 +194,12 @@ def _wheel(name: str, y: float, x: float = 0.0, geom: str = 'type="sphere" size=
 
 
 MOTORS = '<motor joint="l"/><motor joint="r"/>'
+
+
+def _drive_on_a_ball(wheels: str, actuators: str, ball: str) -> str:
+    """``_drive`` with its skid frictionless (its settings winning by priority) and a ball."""
+    text = _drive(wheels, actuators, ball)
+    return text.replace('condim="1"/>', 'condim="1" priority="1"/>', 1)
 REFUSED = {
     "skid-steer": (_drive(_wheel("l", 0.1) + _wheel("r", -0.1) + _wheel("l2", 0.1, 0.1)
                           + _wheel("r2", -0.1, 0.1),
@@ -216,6 +224,14 @@ REFUSED = {
     "equality on the drive": (_drive(_wheel("l", 0.1) + _wheel("r", -0.1), MOTORS).replace(
         "<actuator>", '<equality><joint name="lock" joint1="l" joint2="r"/></equality>'
         "<actuator>"), "equality 'lock'"),
+    "sliding ball": (_drive_on_a_ball(_wheel("l", 0.1) + _wheel("r", -0.1), MOTORS,
+                            '<body pos="0.08 0 -0.04"><joint name="ball" type="ball"/><geom '
+                            'name="ball" size="0.01" condim="1" priority="1"/></body>'),
+                     "geom 'ball': a ball caster's contact of condim 1"),
+    "ball of its own solref": (_drive_on_a_ball(_wheel("l", 0.1) + _wheel("r", -0.1), MOTORS,
+                                      '<body pos="0.08 0 -0.04"><joint name="ball" type="ball"/>'
+                                      '<geom name="ball" size="0.01" solref="0.05 1"/></body>'),
+                               "geom 'ball': a ball caster's contact whose solref or solimp"),
     "position servo": (_drive(_wheel("l", 0.1) + _wheel("r", -0.1),
                               '<position joint="l" kp="1"/><position joint="r" kp="1"/>'),
                        "a position term"),

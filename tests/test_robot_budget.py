@@ -112,9 +112,9 @@ def test_a_planar_dc_motor_robots_budget_closes() -> None:
 
 
 @pytest.mark.parametrize(("robot", "missing"), [
-    # MuJoCo's defaults on a free chassis on a ball caster, and cylinder wheels
-    ("velocity_cylinders", ["mujoco.cone = 'pyramidal' on a free chassis on ball casters",
-                            "mujoco.wheel_geometry = 'cylinder'"]),
+    # cylinder wheels on a free chassis (MuJoCo's default pyramidal cone on its ball caster
+    # is explained: tests/test_ball_casters.py)
+    ("velocity_cylinders", ["mujoco.wheel_geometry = 'cylinder'"]),
 ])  # fmt: skip
 def test_a_check_is_refused_naming_what_no_step_models_on_the_robot(robot: str,
                                                                     missing: list[str]) -> None:

@@ -433,15 +433,14 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     noslip_law = (options.variant == "planar" and options.cone == "elliptic"
                   and options.condim == 3 and options.wheel_geometry == "sphere")  # fmt: skip
     unmodelled = {
-        "cone": options.cone != "elliptic" and options.variant != "planar" and not (
-            robot and not _ball_casters(scenario)),
+        "cone": options.cone != "elliptic" and options.variant != "planar" and not robot,
         "wheel_geometry": options.wheel_geometry != "sphere" and not (
             explained_wheel_shape(scenario) if robot else _shape_explained(options)),
         "condim": options.condim != 3 and (robot or not rotational_rows_modelled(scenario)),
         "noslip_iterations": options.noslip_iterations != 0 and (robot or not noslip_law),
     }
     return tuple(f"mujoco.{name} = {getattr(options, name)!r}"
-                 f"{_why_unmodelled(options, name, robot) if name == 'cone' or not robot else ''}"
+                 f"{'' if robot else _why_unmodelled(options, name)}"
                  for name, unmodelled_here in unmodelled.items()
                  if unmodelled_here) + robot_unexplained(scenario)  # fmt: skip
 
@@ -455,18 +454,9 @@ def _shape_explained(options: MujocoOptions) -> bool:
             and options.noslip_iterations == 0)  # fmt: skip
 
 
-def _ball_casters(scenario: Scenario) -> bool:
-    """Whether the scenario's robot has ball casters."""
-    return scenario.robot is not None and any(c.kind == "ball"
-                                              for c in scenario.robot.robot.casters)  # fmt: skip
-
-
-def _why_unmodelled(options: MujocoOptions, name: str, robot: bool = False) -> str:
+def _why_unmodelled(options: MujocoOptions, name: str) -> str:
     """Why a wheel shape or the pyramidal cone is not modelled, where the budget models it
     elsewhere."""
-    if name == "cone" and robot:
-        return (" on a free chassis on ball casters (the pyramid's normal regulariser, R_e / 4,"
-                " takes each contact's friction, and a ball's with the floor is not read)")
     if name == "cone":
         return (" on the built-in free chassis (its rest loads on the pyramid's normal "
                 "regulariser, R_e / 4 with mu, are not derived there)")  # fmt: skip

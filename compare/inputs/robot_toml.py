@@ -47,6 +47,7 @@ and read back with every key checked::
     radius_m = 0.01
     mass_kg = 0.005
     inertia_kg_m2 = 2e-7
+    friction_coefficient = 1.0            # a ball's contact with the floor (a support's: 0)
 
     [mujoco]                              # the file's MuJoCo options (the twin's option names)
     timestep_s = 0.002
@@ -144,7 +145,8 @@ def robot_toml(robot: Robot, sources: Mapping[str, str]) -> str:
     for index, caster in enumerate(robot.casters):
         values = {f.name: _plain(getattr(caster, f.name)) for f in dataclasses.fields(caster)}
         lines += ["", "[[casters]]" + _comment(sources.get(f"casters[{index}]", ""))]
-        lines += [_line(key, value, "") for key, value in values.items()]
+        lines += [_line(key, value, sources.get(f"casters[{index}].{key}", ""))
+                  for key, value in values.items()]  # fmt: skip
     lines += _table("mujoco", dict(robot.mujoco), {f"mujoco.{k}": "option" for k in robot.mujoco})
     return "\n".join(lines) + "\n"
 
