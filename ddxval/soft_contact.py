@@ -284,16 +284,18 @@ def _normal_weight_1_kg(constraint: SoftConstraint, support: WheelSupport,
 
 def lever_load_coefficients(
     constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float,
-    friction_coefficient: float,
+    friction_coefficient: float, points: int = 1,
 ) -> tuple[float, float]:
     """(rho_N, rho_NN): how a wheel's lever arm rho(N) = r - s(N)/2 follows its load about the
     rest load N_0, rho = rho(N_0) + rho_N dN + rho_NN dN^2, i.e. rho_N = -s'(N_0)/2 and
     rho_NN = -s''(N_0)/4, by central differences of ``rest_sink_m`` (a step of LOAD_STEP N_0:
     the truncation error is of order LOAD_STEP^2), the contact's normal weight on its cone
-    (``_normal_weight_1_kg``, which takes its friction coefficient)."""
+    (``_normal_weight_1_kg``, which takes its friction coefficient). A wheel on ``points``
+    contact points at one depth (``soft_contact``) sinks as each point under N / points."""
     load, a = support.normal_load_N, _normal_weight_1_kg(constraint, support, friction_coefficient)
     step = LOAD_STEP * load
-    sinks = [rest_sink_m(constraint, load + k * step, a, wheel_radius_m) for k in (-1, 0, 1)]
+    sinks = [rest_sink_m(constraint, (load + k * step) / points, a, wheel_radius_m)
+             for k in (-1, 0, 1)]  # fmt: skip
     slope = (sinks[2] - sinks[0]) / (2.0 * step)
     curve = (sinks[2] - 2.0 * sinks[1] + sinks[0]) / step**2
     return -0.5 * slope, -0.25 * curve
@@ -301,7 +303,7 @@ def lever_load_coefficients(
 
 def lever_load_cubic_coefficient(
     constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float,
-    friction_coefficient: float,
+    friction_coefficient: float, points: int = 1,
 ) -> float:
     """rho_NNN = -s3(N_0)/12, s3 the sink's third derivative in the load: the third-order term
     of a wheel's lever arm r - s(N)/2 about its rest load (``lever_load_coefficients`` gives
@@ -311,11 +313,13 @@ def lever_load_cubic_coefficient(
     The roll load transfer moves the two wheels' loads by -+dN/2: the even terms of the lever
     cancel in the levers' difference, which turns the robot, and the odd ones add. Where the
     sink's law is not linear (d(s) varies) the cubic term is 1e-4 of the linear one at 10/15 V
-    on two casters, which over the 20 s turn is about a micrometre of the final position.
+    on two casters, which over the 20 s turn is about a micrometre of the final position. On
+    ``points`` contact points, as ``lever_load_coefficients``.
     """
     load, a = support.normal_load_N, _normal_weight_1_kg(constraint, support, friction_coefficient)
     step = LOAD_STEP * load
-    sinks = [rest_sink_m(constraint, load + k * step, a, wheel_radius_m) for k in (-2, -1, 1, 2)]
+    sinks = [rest_sink_m(constraint, (load + k * step) / points, a, wheel_radius_m)
+             for k in (-2, -1, 1, 2)]  # fmt: skip
     third = (sinks[3] - 2.0 * sinks[2] + 2.0 * sinks[1] - sinks[0]) / (2.0 * step**3)
     return -third / 12.0
 
@@ -330,7 +334,7 @@ def regulariser_ratio(constraint: SoftConstraint, rest_sink_m: float, sink_m: fl
 
 def creep_load_coefficients(
     constraint: SoftConstraint, support: WheelSupport, wheel_radius_m: float,
-    friction_coefficient: float,
+    friction_coefficient: float, points: int = 1,
 ) -> tuple[float, float]:
     """(f_N, f_NN): the square root of a wheel's creep factor g(N) = R(s(N_0)) / R(s(N))
     (``regulariser_ratio``) about its rest load N_0, sqrt(g) = 1 + f_N dN + f_NN dN^2, by
@@ -341,10 +345,12 @@ def creep_load_coefficients(
     carrying more sinks deeper, where d is larger and R smaller. The reference scales each
     wheel's friction rows by g = (1 + f_N dN + f_NN dN^2)^2 (``reference.robot``: a modulated
     transformer of that root between the contact and its rows keeps the graph power-conserving).
+    On ``points`` contact points each point's, its load N / points (``lever_load_coefficients``).
     """
     load, a = support.normal_load_N, _normal_weight_1_kg(constraint, support, friction_coefficient)
     step = LOAD_STEP * load
-    sinks = [rest_sink_m(constraint, load + k * step, a, wheel_radius_m) for k in (-1, 0, 1)]
+    sinks = [rest_sink_m(constraint, (load + k * step) / points, a, wheel_radius_m)
+             for k in (-1, 0, 1)]  # fmt: skip
     roots = [math.sqrt(regulariser_ratio(constraint, sinks[1], s)) for s in sinks]
     slope = (roots[2] - roots[0]) / (2.0 * step)
     curve = (roots[2] - 2.0 * roots[1] + roots[0]) / step**2
@@ -352,7 +358,8 @@ def creep_load_coefficients(
 
 
 def sink_lag_s(
-    parameters: RobotParameters, constraint: SoftConstraint, support: WheelSupport
+    parameters: RobotParameters, constraint: SoftConstraint, support: WheelSupport,
+    points: int = 1,
 ) -> float:
     """tau_n = B / (R_n dN/ds): how long a wheel's sink takes to follow a change of its load.
 
@@ -361,8 +368,10 @@ def sink_lag_s(
     sink's acceleration, is negligible at this pace). About the rest sink, a load change dN
     moves the sink as dN / (dN/ds) through a first-order lag of time constant
     (B / R_n) / (dN/ds); dN/ds by a central difference of ``rest_force_N`` (step LOAD_STEP s).
+    On ``points`` contact points each point's (its share of the load through its own row): the
+    wheel's load follows with the same lag.
     """
-    contact = soft_contact(parameters, constraint, support)
+    contact = soft_contact(parameters, constraint, support, points)
     sink = contact.sink_m
     a = normal_factor(constraint, parameters.friction_coefficient) * support.inverse_inertia_1_kg
     step = LOAD_STEP * sink

@@ -276,7 +276,8 @@ def _stiffnesses(robot: Robot, constraint: SoftConstraint,
     (``lever_load_coefficients``: s' = -2 rho_N, s'' = -4 rho_NN) and each caster's df/ds at
     its rest sink (a central difference of ``rest_force_N``, step LOAD_STEP s_k)."""
     slope, curve = lever_load_coefficients(constraint, rest.wheel_support, robot.wheel.radius_m,
-                                           robot.contact.friction[0])  # fmt: skip
+                                           robot.contact.friction[0],
+                                           CONTACT_POINTS[robot.wheel.shape])  # fmt: skip
     stiffness = []
     for sink, a in zip(rest.caster_sinks_m, rest.caster_normal_weights_1_kg, strict=True):
         step = LOAD_STEP * sink

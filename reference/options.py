@@ -114,14 +114,14 @@ class ReferenceOptions:
             offsets from the wheel's centre plane along the axle (outwards positive, mirrored
             on the right wheel), m: one point at 0, the default, is the sphere's (and the
             paper's) point contact. Several points, at one depth below the wheel's centre (a
-            cylinder's or a capsule's two ends of its line contact, +-w/2, on the planar twin,
-            whose axle stays level: ``ddxval.mjcf.contact_points``), share the wheel's load
-            equally, each sunk by its share (``ddxval.soft_contact.soft_contact``'s
-            ``points``), with its own creep and contact inertia rows, its lever l + offset to
-            the chassis' yaw (a turning wheel's points slide forward and back by
-            +-offset omega: the scrub) and its own lateral row. Needs the soft law on the
-            planar chassis (no wheel support, no centre of mass offset); a single point sits
-            at 0.
+            cylinder's or a capsule's two ends of its line contact, +-w/2:
+            ``ddxval.mjcf.contact_points``), share the wheel's load equally at rest, each
+            sunk by its share (``ddxval.soft_contact.soft_contact``'s ``points``), with its own
+            creep and contact inertia rows, its lever l + offset to the chassis' yaw (a
+            turning wheel's points slide forward and back by +-offset omega: the scrub) and
+            its own lateral row; on a free chassis (a wheel support) the roll loads and sinks
+            each by its own place (``reference.robot``). Needs the soft law; a single point
+            sits at 0.
         cm_ahead_of_axle_m: where the robot's centre of mass sits ahead of the axle midpoint
             (0, the default: on it, as in the paper; the free twin on one caster needs it
             ahead). The graph's chassis then carries its lateral inertia at the centre of mass
@@ -247,9 +247,6 @@ class ReferenceOptions:
                                  where)  # fmt: skip
         if self.contact_law != "soft":
             raise ParameterError(name, offsets, "(0.0,) unless contact_law = soft", where)
-        if self.wheel_support is not None or self.cm_offset:
-            raise ParameterError(name, offsets, "(0.0,) off the planar chassis (a wheel support, "
-                                 "a centre of mass offset or ball casters)", where)  # fmt: skip
 
     @property
     def points_per_wheel(self) -> int:

@@ -50,7 +50,11 @@ Contact laws for the resistor S (``ReferenceOptions.contact_law``):
   a capsule's two ends of its line contact, +-w/2 along the axle), each point is a contact of
   its own: its own 0_F behind its own TF_l of modulus +-(l + offset) (``_point_wheel``), with
   its own creep, contact inertia and lateral rows, the points sharing the wheel's load at one
-  sink (each rolls at r - s/2 of that sink and creeps with B/R_f of its impedance).
+  sink (each rolls at r - s/2 of that sink and creeps with B/R_f of its impedance). On a free
+  chassis the roll psi sinks each point by its own depth, linear across the axle: of a roll
+  moment, the wheels' loads carry the share ``roll_share`` (a wheel's own width takes the
+  rest), each point's rows follow its own load (``_point_load``) and it rolls on its own lever
+  rho_j + (its place from the wheel's centre plane) psi / 2 (``_point_lever``).
   Beside the effects, MuJoCo's torsional and rolling rows of a condim-4 or condim-6 contact
   (``ReferenceOptions.torsional_friction_m``, ``rolling_friction_m``;
   ``ddxval.rotational_friction``): each a sliding row of lever l_j = mu_j / mu, drawn as such,
@@ -487,7 +491,8 @@ def build_robot_graph(
     for side, part in SIDES.items():
         _include_drive(g, structure.drive, part, shared, levers[side].lever, p)
         if points > 1:
-            _point_wheel(g, side, part, shared["l"], offsets, (creep, contact_mass, effects))
+            _point_wheel(g, side, part, shared["l"], offsets, (creep, contact_mass, effects),
+                         levers, creep_coefficients, structure)  # fmt: skip
             continue
         _join_wheel(g, side, part, shared["l"])
         if structure.cone_field:
@@ -638,7 +643,9 @@ def point_labels(side: str, points: int) -> list[str]:
 
 
 def _point_wheel(g: BondGraph, side: str, part: str, half_axle: Expr, offsets: list[Sym],
-                 rows: tuple[Expr, Expr, tuple[str, ...]]) -> None:  # fmt: skip
+                 rows: tuple[Expr, Expr, tuple[str, ...]], wheels: dict[str, WheelLoad],
+                 root: tuple[Expr, Expr] | tuple[()],
+                 structure: GraphStructure) -> None:  # fmt: skip
     """A wheel on several contact points (``GraphStructure.contact_points``; ``rows`` each
     point's creep, contact mass and the soft effects): the rim's ground speed 1_v (its bond
     ``rim``) feeds each point's own 0_F (``point_labels``: 0_F1a, 0_F1b, ...), which meets the
@@ -648,7 +655,12 @@ def _point_wheel(g: BondGraph, side: str, part: str, half_axle: Expr, offsets: l
     slip + v: each point's slip is the rim speed minus its ground speed v - (l + offset) omega,
     so a turning wheel's points slide against each other by their offsets' difference times
     omega (the scrub). F (the wheel's ground force) is the rim bond's effort, the points'
-    forces summed at 1_v; each point's own force is F1a, F1b, ..."""
+    forces summed at 1_v; each point's own force is F1a, F1b, ...
+
+    On a free chassis (``wheels``: both wheels' levers and loads, ``rolling_levers``; ``root``
+    the load-following creep's coefficients) the roll sinks each point by its own depth: each
+    point's rows follow its own load (``_point_load``), it rolls on its own lever
+    (``_point_lever``), and its lateral force is its own (``lateral_force1a``, ...)."""
     creep, contact_mass, effects = rows
     g.add(OneJunction(f"1_v{side}"))
     g.bond(f"{part}.rim", f"1_v{side}", name=f"rim{side}")
@@ -659,9 +671,52 @@ def _point_wheel(g: BondGraph, side: str, part: str, half_axle: Expr, offsets: l
         g.bond(f"{CHASSIS}.yaw", f"TF_l{label}")
         g.bond(f"TF_l{label}", f"0_F{label}")
         g.bond(f"0_F{label}", f"{CHASSIS}.forward")
-        _soft_contact(g, label, creep, contact_mass, effects)
+        wheel = _point_load(wheels, side, half_axle, offset, offsets)
+        rate = None if structure.lever_rate else wheel.lever_rate
+        following = _creep_root(side, wheel, root, half_axle + offset) if root else None
+        _soft_contact(g, label, creep, contact_mass, effects, rate, following, wheel_side=side)
         g.detect_effort(f"F{label}", f"0_F{label}")
+        if structure.roll_transfer:
+            _point_lever(g, label, part, sign * offset, wheels, half_axle)
+        if structure.roll_lateral_force:
+            g.detect_effort(f"lateral_force{label}",
+                            bond=_lateral_bond(label, effects, following))  # fmt: skip
     g.detect_effort(f"F{side}", bond=f"rim{side}")
+    if structure.pitch_transfer:
+        g.detect_effort(f"wheel_torque{side}", f"{SIDES[side]}.J")
+
+
+def _point_lever(g: BondGraph, label: str, part: str, lateral: Expr,
+                 wheels: dict[str, WheelLoad], half_axle: Expr) -> None:  # fmt: skip
+    """A contact point's own lever on the rolled chassis: the roll psi = (rho_1 - rho_2) / l
+    (the wheels' levers r - s_j/2, ``rolling_levers``; s_2 - s_1 = 2 l psi) sinks the point
+    at ``lateral`` (+-o: its offset, mirrored on the right wheel) from its wheel's centre
+    plane by -lateral psi more, so it rolls on rho_j + lateral psi / 2: MTF:lateral psi / 2
+    from the wheel's spin 1_w adds that to its 0_F's rim speed (and takes its torque)."""
+    roll = (wheels["1"].lever - wheels["2"].lever) / half_axle
+    g.add(MTF(f"MTF_r{label}", 0.5 * lateral * roll))
+    g.bond(f"{part}.1_w", f"MTF_r{label}")
+    g.bond(f"MTF_r{label}", f"0_F{label}")
+
+
+def _point_load(wheels: dict[str, WheelLoad], side: str, half_axle: Expr, offset: Expr,
+                offsets: list[Sym]) -> WheelLoad:  # fmt: skip
+    """A contact point's load change, as its wheel's would be were the wheel all such points
+    (the load-following creep's coefficients are the wheel's, ``creep_load_coefficients``):
+    the rigid chassis' roll loads each point by its distance l + o from the centre line
+    (``roll_share``), so of the roll's part of its wheel's change, (q_j - q_k) / 2, the point
+    takes n (l + o) / sum (l + o) of its even share; the part both wheels carry alike (pitch,
+    heave) it shares evenly: q_j + (n (l + o) / sum (l + o) - 1) (q_j - q_k) / 2. Its lever
+    is its wheel's (the points' sinks differ by w psi, their levers by half that: 1e-4 of the
+    scrub's slip on velocity_cylinders)."""
+    own, other = wheels[side], wheels["2" if side == "1" else "1"]
+    weight = len(offsets) * (half_axle + offset) / sum((half_axle + o for o in offsets[1:]),
+                                                       half_axle + offsets[0]) - 1.0  # fmt: skip
+    load = own.load + 0.5 * weight * (own.load - other.load)
+    rate = None
+    if own.load_rate is not None and other.load_rate is not None:
+        rate = own.load_rate + 0.5 * weight * (own.load_rate - other.load_rate)
+    return WheelLoad(own.lever, own.lever_rate, load, rate)
 
 
 def _soft_levers(
@@ -675,7 +730,8 @@ def _soft_levers(
         levers = rolling_levers(g, lever, "side_slip" in effects, structure.sink_lag,
                                 pitch=structure.pitch_transfer,
                                 lateral_force=structure.roll_lateral_force,
-                                heave=structure.roll_heave)  # fmt: skip
+                                heave=structure.roll_heave,
+                                points=structure.contact_points)  # fmt: skip
     following = structure.load_following_creep
     root = (g.param("f_N", 0.0), g.param("f_NN", 0.0)) if following else ()
     return levers, root
@@ -743,6 +799,7 @@ def rolling_levers(
     pitch: bool = False,
     lateral_force: bool = False,
     heave: bool = False,
+    points: int = 1,
 ) -> dict[str, WheelLoad]:
     """Each wheel's lever arm under the turn's roll load transfer, its load change, and with
     ``lagged`` their rates of change (else None), by wheel index.
@@ -775,7 +832,7 @@ def rolling_levers(
         raise ValueError("a load with accelerations needs the sink lag (a state's rate)")
     slope, curve = g.param("rho_N", 0.0), g.param("rho_NN", 0.0)
     cubic = g.param("rho_NNN", 0.0)
-    transfer, common = _load_terms(g, side_slip, pitch, lateral_force, heave)
+    transfer, common = _load_terms(g, side_slip, pitch, lateral_force, heave, points)
     lag = g.param("tau_n", 1.0) if lagged else None
     levers: dict[str, WheelLoad] = {}
     for side, share in (("1", -0.5), ("2", 0.5)):
@@ -792,13 +849,16 @@ def rolling_levers(
 
 
 def _load_terms(g: BondGraph, side_slip: bool, pitch: bool, lateral_force: bool,
-                heave: bool) -> tuple[Expr, Expr]:  # fmt: skip
+                heave: bool, points: int = 1) -> tuple[Expr, Expr]:  # fmt: skip
     """(the roll transfer dN, the load both wheels carry more), N (``rolling_levers``)."""
     k_v, k_u, k_w = g.param("k_v", 0.0), g.param("k_u", 0.0), g.param("k_w", 0.0)
     spin = signal_symbol(f"{SIDES['1']}.w") + signal_symbol(f"{SIDES['2']}.w")
     transfer = (k_v * chassis_signal("v") + k_w * spin) * chassis_signal("theta_dot")
     if lateral_force:
-        forces = signal_symbol("lateral_force1") + signal_symbol("lateral_force2")
+        labels = [label for side in SIDES for label in point_labels(side, points)] if (
+            points > 1) else list(SIDES)  # fmt: skip
+        forces = sum((signal_symbol(f"lateral_force{label}") for label in labels[1:]),
+                     signal_symbol(f"lateral_force{labels[0]}"))  # fmt: skip
         transfer = transfer + g.param("k_f", 0.0) * forces
     elif side_slip:
         transfer = transfer + k_u * chassis_signal("u")
@@ -872,7 +932,8 @@ def _creep_root(side: str, wheel: WheelLoad, coefficients: tuple[Expr, Expr],
 
 def _soft_contact(g: BondGraph, side: str, creep: Expr, contact_mass: Expr,
                   effects: tuple[str, ...], lever_rate: Expr | None = None,
-                  following: CreepRoot | None = None) -> None:  # fmt: skip
+                  following: CreepRoot | None = None,
+                  wheel_side: str | None = None) -> None:  # fmt: skip
     """One wheel's soft contact: longitudinal creep, and the effects chosen (module docstring).
 
     Given the wheel's ``lever_rate`` (with contact inertia), Se:J_r = m_c (d rho/dt) w on 1_s
@@ -916,7 +977,7 @@ def _soft_contact(g: BondGraph, side: str, creep: Expr, contact_mass: Expr,
         g.bond(f"1_s{side}", f"M_c{side}")
         g.bond(f"J_c{side}", f"1_s{side}")
         if lever_rate is not None:
-            wheel = signal_symbol(f"{SIDES[side]}.w")
+            wheel = signal_symbol(f"{SIDES[wheel_side or side]}.w")
             g.add(Se(f"J_r{side}", scale * contact_mass * lever_rate * wheel))
             g.bond(f"J_r{side}", f"1_s{side}")
     if "side_slip" in effects:
@@ -1010,7 +1071,7 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
                 values[lever] = row_lever_m(friction, mu)
         if options.load_following_creep and options.wheel_support is not None:
             values["f_N"], values["f_NN"] = creep_load_coefficients(
-                options.soft, options.wheel_support, radius, mu)
+                options.soft, options.wheel_support, radius, mu, points)
     return values
 
 
@@ -1041,6 +1102,18 @@ def normal_values(parameters: RobotParameters, constraint: SoftConstraint) -> di
     return dict(zip(NORMAL_PARAMETERS, own, strict=True))
 
 
+def roll_share(parameters: RobotParameters, options: ReferenceOptions) -> float:
+    """The share of a roll moment M that moves load between the wheels, as dN = share M / l:
+    1 on one point per wheel; on points at offsets o_j of each wheel's centre plane
+    (``ReferenceOptions.contact_offsets_m``), each as stiff (one depth, one load), the rigid
+    chassis rolled by psi sinks the point at y by y psi more, so its load changes k y psi,
+    and the moment 2 k psi sum_j (l + o_j)^2 = M moves 2 k psi sum_j (l + o_j) between the
+    wheels: share = l sum_j (l + o_j) / sum_j (l + o_j)^2 (4 l^2 / (4 l^2 + w^2) for a
+    cylinder's two ends, +-w/2: each wheel's own width resists some of the roll)."""
+    half, offsets = parameters.half_axle_m, options.contact_offsets_m
+    return half * sum(half + o for o in offsets) / sum((half + o) ** 2 for o in offsets)
+
+
 def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
     """``rolling_levers``' coefficients: rho_N, rho_NN, rho_NNN of the lever's load dependence
     (``lever_load_coefficients``, ``lever_load_cubic_coefficient``), k_v = m h / l or
@@ -1049,25 +1122,25 @@ def roll_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[
     support = options.wheel_support
     if support is None or not options.roll_transfer:
         return dict.fromkeys(ROLL_PARAMETERS, 0.0)
-    p = parameters
+    p, points = parameters, options.points_per_wheel
     slope, curve = lever_load_coefficients(options.soft, support, p.wheel_radius_m,
-                                           p.friction_coefficient)  # fmt: skip
+                                           p.friction_coefficient, points)  # fmt: skip
     half_axle, lever = p.half_axle_m, options.roll_lever_m
     # The roll itself, phi = (s2 - s1) / (2 l), does not move the weight over the wheels'
     # contact points: the centre of mass is on the axle, and a sphere touches the floor right
     # below its centre, so the contact points roll with the axle.
     cubic = lever_load_cubic_coefficient(options.soft, support, p.wheel_radius_m,
-                                         p.friction_coefficient)  # fmt: skip
+                                         p.friction_coefficient, points)  # fmt: skip
+    share = roll_share(p, options)
     values = {"rho_N": slope, "rho_NN": curve, "rho_NNN": cubic,
-              "k_v": p.mass_kg * lever / half_axle, "k_u": 0.0,
-              "k_w": options.wheel_spin_inertia_kg_m2 / half_axle}  # fmt: skip
+              "k_v": share * p.mass_kg * lever / half_axle, "k_u": 0.0,
+              "k_w": share * options.wheel_spin_inertia_kg_m2 / half_axle}  # fmt: skip
     if {"side_slip", "contact_inertia"} <= set(options.soft_effects):
-        contact = soft_contact(p, options.soft, support)
-        m, m_c = p.mass_kg, contact.contact_mass_kg
+        contact = soft_contact(p, options.soft, support, points)  # a wheel's rows: its points'
+        m, m_c = p.mass_kg, points * contact.contact_mass_kg
         values["k_v"] = 0.0
-        values["k_u"] = (
-            -2.0 * contact.creep_damping_N_s_per_m * m / (m + 2.0 * m_c) * lever / half_axle
-        )
+        values["k_u"] = (-2.0 * points * contact.creep_damping_N_s_per_m * m / (m + 2.0 * m_c)
+                         * share * lever / half_axle)  # fmt: skip
     return values
 
 
@@ -1081,7 +1154,7 @@ def pitch_values(parameters: RobotParameters, options: ReferenceOptions) -> dict
     h, spin = options.roll_lever_m, options.wheel_spin_inertia_kg_m2
     values: dict[str, float] = {}
     if options.roll_lateral_force:
-        values["k_f"] = -h / p.half_axle_m
+        values["k_f"] = -roll_share(p, options) * h / p.half_axle_m
     if arm != 0.0:
         values["k_p"] = h / (2.0 * arm)
         values["k_pw"] = spin / (2.0 * arm * p.rotor_inertia_kg_m2)

@@ -111,35 +111,38 @@ def test_a_planar_dc_motor_robots_budget_closes() -> None:
     assert np.hypot(*budget.divergence_m) > 1e-3 > 1e3 * budget.residual_m
 
 
-@pytest.mark.parametrize(("robot", "missing"), [
-    # cylinder wheels on a free chassis (MuJoCo's default pyramidal cone on its ball caster
-    # is explained: tests/test_ball_casters.py)
-    ("velocity_cylinders", ["mujoco.wheel_geometry = 'cylinder'"]),
-])  # fmt: skip
-def test_a_check_is_refused_naming_what_no_step_models_on_the_robot(robot: str,
-                                                                    missing: list[str]) -> None:
+def _rotational_rows(folder: Path) -> Path:
+    """velocity_cylinders with condim 4 on its wheels: each wheel contact's torsional row,
+    which no step models on a robot, in ``folder``."""
+    text = (ROBOTS / "velocity_cylinders.xml").read_text()
+    assert text.count('type="cylinder"') == 2
+    text = text.replace('type="cylinder"', 'condim="4" type="cylinder"')
+    (folder / "torsional.xml").write_text(text)
+    return folder
+
+
+def test_a_check_is_refused_naming_what_no_step_models_on_the_robot(tmp_path: Path) -> None:
+    folder = _rotational_rows(tmp_path)
     with pytest.raises(ParameterError) as caught:
-        scenario_from_table("my.toml", _scenario(robot), ROBOTS)
+        scenario_from_table("my.toml", _scenario("torsional"), folder)
     assert caught.value.field == "budget"
-    for words in missing:
-        assert words in str(caught.value)
-    report = scenario_from_table("my.toml", _scenario(robot, budget="report"), ROBOTS)
-    assert len(unexplained_settings(report)) == len(missing)
+    assert "mujoco.condim = 4" in str(caught.value)
+    report = scenario_from_table("my.toml", _scenario("torsional", budget="report"), folder)
+    assert unexplained_settings(report) == ("mujoco.condim = 4",)
 
 
-def test_a_report_budget_runs_on_a_robot_whose_settings_no_step_models() -> None:
-    # velocity_cylinders: cylinder wheels on a free chassis at MuJoCo's defaults. Its budget
-    # takes the planar steps alone (the wheel shapes' steps are derived for the paper's twin:
-    # two contact points per wheel on its chassis) and names the settings it leaves out.
-    table = _scenario("velocity_cylinders", budget="report", duration_s=2.0)
-    scenario = scenario_from_table("my.toml", table, ROBOTS)
+def test_a_report_budget_runs_on_a_robot_whose_settings_no_step_models(tmp_path: Path) -> None:
+    # condim 4 on a free robot: its budget takes the steps it has and names the setting it
+    # leaves out (the torsional rows' steps are derived for the planar twin's sphere wheels)
+    table = _scenario("torsional", budget="report", duration_s=2.0)
+    scenario = scenario_from_table("my.toml", table, _rotational_rows(tmp_path))
     simulators = [registered()[name] for name in ("reference", "mujoco")]
     (item,) = run_suite([scenario], simulators=simulators).scenarios
     budget = item.budget
     assert budget is not None
     names = [step.name for step in budget.steps]
-    assert "contact points" not in names and "wheel scrub" not in names
-    assert "mujoco.wheel_geometry = 'cylinder'" in budget.unexplained
+    assert "torsional friction" not in names and "wheel scrub" in names
+    assert "mujoco.condim = 4" in budget.unexplained
 
 
 def test_a_robots_skid_names_the_cone_it_leaves_out() -> None:

@@ -55,7 +55,10 @@ dt -> 0:
    ``wheel scrub``: the points at their offsets +-w/2 along the axle: a turning wheel's points
    slide forward and back by +-(w/2) omega against its centre line, and their friction resists
    the turn. Each runs on the linear law where every point stays inside the friction cone
-   (``CONE_MARGIN``), where the cone law is that law, else on the cone law with its points;
+   (``CONE_MARGIN``), where the cone law is that law, else on the cone law with its points. A
+   user's free robot on cylinder or capsule wheels takes the two steps last, after its
+   attitude, each point on the rolling chassis with its own load, lever and creep
+   (``reference.robot``: its run's friction inside the cone, ``_cone_left_out``, else named);
    ``torsional friction`` (a planar twin of condim 4 or 6 on sphere wheels, elliptic cone): each
    wheel's torsional row (``ddxval.rotational_friction``), a damper on the yaw rate sharing the
    elliptic cone with the wheel's sliding friction; ``rolling friction`` (condim 6): each
@@ -542,7 +545,8 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
         stages += _free_stages(scenario, tight, effects)
     if scenario.robot is not None:  # a user's robot: its settings' steps are not derived yet
         stages += _ball_stages(scenario, stages[-1][1])  # (``unexplained_settings`` names
-        return stages + _attitude_stages(scenario, stages[-1][1])  # its shape, condim, noslip)
+        stages += _attitude_stages(scenario, stages[-1][1])  # its condim, noslip)
+        return stages + _robot_shape_stages(scenario, stages[-1][1])
     stages += shape_stages(scenario, tight, effects)
     if rotational_rows_modelled(scenario):
         stages += _rotational_stages(scenario, stages[-1][1])
@@ -583,6 +587,25 @@ def _ball_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scenario
     creeping = replace(rolled, ball_creep=True)
     return [("ball rolling radius", last.with_options(REFERENCE, rolled)),
             ("ball creep", last.with_options(REFERENCE, creeping))]
+
+
+def _robot_shape_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scenario]]:
+    """A user's free robot's wheels on their twin's contact points (``SHAPE_STEPS``:
+    ``twin_contact_offsets_m``, a cylinder's or a capsule's two), on the stage before
+    (``last``): at their centre plane, then at their offsets, each where the reference's own
+    differ (its sink lag is the points' already: ``twin_sink_lag_s``)."""
+    if free_robot(scenario) is None:
+        return []
+    twin = twin_contact_offsets_m(scenario)
+    options = reference_options(last)
+    stages: list[tuple[str, Scenario]] = []
+    if options.points_per_wheel != len(twin):
+        options = replace(options, contact_offsets_m=(0.0,) * len(twin))
+        stages.append(("contact points", last.with_options(REFERENCE, options)))
+    if options.contact_offsets_m != twin:
+        options = replace(options, contact_offsets_m=twin)
+        stages.append(("wheel scrub", last.with_options(REFERENCE, options)))
+    return stages
 
 
 def _attitude_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scenario]]:
@@ -1055,9 +1078,11 @@ def noslip_outside_cone(scenario: Scenario, aligned: Trajectory) -> tuple[str, .
 
 def _cone_left_out(scenario: Scenario, aligned: Trajectory) -> tuple[str, ...]:
     """The friction cone, where the budget left its steps out on a robot whose run needed them
-    (``robot_budget.cone_unexplained``)."""
+    (``robot_budget.cone_unexplained``): its friction beyond the linear law's reach on the
+    twin's cone (on the pyramidal, where an edge of a contact's pyramid goes slack)."""
     options = reference_options(scenario)
-    share = friction_share_of_cone(aligned, scenario.parameters.friction_coefficient)
+    share = friction_share_of_cone(aligned, scenario.parameters.friction_coefficient,
+                                   mujoco_options(scenario).cone)  # fmt: skip
     if not share > CONE_MARGIN:
         return ()
     reason = cone_unexplained(scenario, options, share)

@@ -62,11 +62,15 @@ def twin_roll_transfer(scenario: Scenario) -> tuple[float, float]:
 
 def twin_sink_lag_s(scenario: Scenario) -> float:
     """How long the free twin's wheel sinks take to follow their loads
-    (``ddxval.soft_contact.sink_lag_s``), or 0 for the planar twin (its loads never move)."""
+    (``ddxval.soft_contact.sink_lag_s``; on a user's robot of each of its wheel's contact
+    points, ``robot_support.CONTACT_POINTS``), or 0 for the planar twin (its loads never
+    move)."""
     support = twin_support(scenario)
     if support is None:
         return 0.0
-    return sink_lag_s(scenario.parameters, twin_constraint(scenario), support)
+    robot = free_robot(scenario)  # a user's robot on its wheels' own contact points
+    points = 1 if robot is None else robot_support.CONTACT_POINTS[robot.wheel.shape]
+    return sink_lag_s(scenario.parameters, twin_constraint(scenario), support, points)
 
 
 def twin_rotational_friction_m(scenario: Scenario) -> tuple[float, float]:
@@ -103,8 +107,13 @@ def twin_settled_start_m(scenario: Scenario) -> float:
 def twin_contact_offsets_m(scenario: Scenario) -> tuple[float, ...]:
     """Each twin wheel's contact points, by their lateral offsets from its centre plane
     (outwards), for the reference's ``contact_offsets_m`` (``ddxval.mjcf.contact_points`` at the
-    level pose: the planar twin's; a free chassis' roll moves them). Points at one depth, as
-    the reference's share the wheel's load equally: ValueError if MuJoCo's are not."""
+    level pose: the planar twin's; a free chassis' roll moves them; a user's free robot's
+    +-w/2 of its own wheel on a cylinder or a capsule). Points at one depth, as the
+    reference's share the wheel's load equally at rest: ValueError if MuJoCo's are not."""
+    robot = free_robot(scenario)
+    if robot is not None:  # a user's robot: its own wheel's width
+        half = 0.5 * robot.wheel.width_m
+        return (-half, half) if robot_support.CONTACT_POINTS[robot.wheel.shape] == 2 else (0.0,)
     points = wheel_contact_points(scenario.parameters, mujoco_options(scenario))
     if len({point.depth_m for point in points}) != 1:
         raise ValueError("the reference's contact points share one depth below the wheel")

@@ -210,7 +210,8 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
     root = None
     if options.load_following_creep and options.wheel_support is not None:
         root = creep_load_coefficients(options.soft, options.wheel_support, p.wheel_radius_m,
-                                       p.friction_coefficient)  # fmt: skip
+                                       p.friction_coefficient,
+                                       options.points_per_wheel)  # fmt: skip
     return ContactModel(
         creep_N_s_per_m=contact.creep_damping_N_s_per_m,
         lever_m=contact.rolling_radius_m if "rolling_radius" in effects else p.wheel_radius_m,

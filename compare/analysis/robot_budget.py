@@ -24,7 +24,12 @@ where a velocity servo's force reaches its forcerange along the run, the law is 
 linear and its steps have no prediction (``PredictedPath.linear``).
 
 An ellipsoid wheel on a planar chassis is a sphere to MuJoCo's contact (its lowest point below
-its centre, at the same depth, whatever its width), so the planar twin's steps explain it.
+its centre, at the same depth, whatever its width), so the planar twin's steps explain it. On a
+free chassis every round wheel is explained: a cylinder's or capsule's two contact points by
+the shape steps (``budget._robot_shape_stages``), an ellipsoid's one point as a sphere's (the
+chassis' roll, micro-radians, moves it (r^2 - (w/2)^2) psi / r to the side: a fraction of a
+micrometre); on a planar robot cylinder and capsule wheels are not yet (their scrub may reach
+the cone, whose law models the paper's chassis).
 """
 
 from __future__ import annotations
@@ -62,11 +67,13 @@ def _free_unexplained(robot: Robot, scenario: Scenario) -> list[str]:
 
 
 def explained_wheel_shape(scenario: Scenario) -> bool:
-    """Whether the robot's wheel shape is one the planar steps explain: an ellipsoid on a
-    planar chassis touches the floor as a sphere does (module docstring)."""
+    """Whether the budget's steps explain the robot's wheel shape (module docstring): any on a
+    free chassis, a sphere or an ellipsoid (touching the floor as a sphere does) on a planar
+    one."""
     robot = None if scenario.robot is None else scenario.robot.robot
-    return robot is not None and robot.chassis_joint == "planar" and robot.wheel.shape in (
-        "sphere", "ellipsoid")  # fmt: skip
+    if robot is not None and robot.chassis_joint == "free":
+        return True
+    return robot is not None and robot.wheel.shape in ("sphere", "ellipsoid")
 
 
 def cone_law_applies(options: ReferenceOptions) -> bool:

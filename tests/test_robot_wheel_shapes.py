@@ -1,0 +1,158 @@
+"""A free robot's shaped wheels: a cylinder's or capsule's two contact points on the rolling
+chassis, against hand derivations and MuJoCo's own contacts, and the budgets they close.
+
+velocity_cylinders.xml: a free chassis on one ball caster, cylinder wheels r = 0.033 m of
+half-length 0.009 m (their two contact points +-0.009 m from each wheel's centre plane) at
+y = +-0.08 m on velocity servos, MuJoCo's default pyramidal cone and Euler at 2 ms.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ddxval.compare.analysis.budget import budget_stages
+from ddxval.compare.inputs.scenario_file import scenario_from_table
+from ddxval.parameters import PAPER_PARAMETERS
+from ddxval.reference.options import ReferenceOptions
+from ddxval.reference.robot import roll_share
+from ddxval.reference.simulator import reference_options, simulate_reference
+from ddxval.scenario import Scenario
+from tests.conftest import closed_budget
+
+ROBOTS = Path(__file__).resolve().parent / "robots"
+HALF_TRACK_M, HALF_WIDTH_M = 0.08, 0.009
+
+
+def _turn(folder: Path, name: str, duration_s: float = 10.0, budget: str = "check") -> Scenario:
+    """The robot's turn, its servos' speeds ramped to 3 and 4 rad/s over 2 s
+    (``benchmarks/bench_robot.py``)."""
+    table = {"name": "turn", "duration_s": duration_s, "robot": f"{name}.xml", "budget": budget,
+             "reference": {"contact_law": "coulomb"},
+             "left_command": {"type": "ramp", "start": 0.0, "end": 3.0, "start_s": 0.0,
+                              "end_s": 2.0},
+             "right_command": {"type": "ramp", "start": 0.0, "end": 4.0, "start_s": 0.0,
+                               "end_s": 2.0}}  # fmt: skip
+    return scenario_from_table("test", table, folder)
+
+
+def test_a_wheels_own_width_takes_a_share_of_the_roll_by_hand() -> None:
+    # Rolled by psi, the rigid chassis sinks its point at y by y psi more, each point alike
+    # stiff k: its load changes k y psi. Two points per wheel at l -+ w/2: the moment
+    # k psi (2 (l - w/2)^2 + 2 (l + w/2)^2) = k psi (4 l^2 + w^2) = M moves 2 k psi 2 l
+    # between the wheels, dN = (M / l) 4 l^2 / (4 l^2 + w^2): velocity_cylinders' 0.9875
+    p = PAPER_PARAMETERS.replace(half_axle_m=HALF_TRACK_M)
+    options = ReferenceOptions(contact_law="soft",
+                               contact_offsets_m=(-HALF_WIDTH_M, HALF_WIDTH_M))  # fmt: skip
+    expected = 4 * HALF_TRACK_M**2 / (4 * HALF_TRACK_M**2 + (2 * HALF_WIDTH_M) ** 2)
+    assert roll_share(p, options) == pytest.approx(expected, rel=1e-14)
+    assert roll_share(p, ReferenceOptions()) == 1.0  # one point at the centre plane
+
+
+@given(st.lists(st.floats(0.0, 0.07), min_size=1, max_size=4))
+def test_symmetric_points_share_the_roll_by_their_spread(spread: list[float]) -> None:
+    # points in pairs +-o_k: sum (l + o) = n l, sum (l + o)^2 = n l^2 + sum o^2, so the share
+    # is 1 / (1 + mean(o^2) / l^2), never above 1
+    p = PAPER_PARAMETERS.replace(half_axle_m=HALF_TRACK_M)
+    offsets = tuple(sign * o for o in spread for sign in (-1.0, 1.0))
+    options = ReferenceOptions(contact_law="soft", contact_offsets_m=offsets)
+    mean_square = sum(o * o for o in offsets) / len(offsets)
+    assert roll_share(p, options) == pytest.approx(1.0 / (1.0 + mean_square / HALF_TRACK_M**2),
+                                                   rel=1e-12)  # fmt: skip
+
+
+def _mujoco_points(timestep_s: float, seconds: float) -> dict[float, tuple[float, float]]:
+    """MuJoCo's velocity_cylinders at ``timestep_s``, settled for 4 s and started at rest, after
+    ``seconds`` of the turn: each wheel contact point's (forward force, normal force), N, in the
+    chassis' heading frame, by its lateral place y in the chassis frame (m, rounded to 0.1 mm)."""
+    text = (ROBOTS / "velocity_cylinders.xml").read_text().replace(
+        "<worldbody>", f'<option timestep="{timestep_s}"/><worldbody>', 1)  # fmt: skip
+    model = mujoco.MjModel.from_xml_string(text)
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=round(4.0 / timestep_s))
+    data.qvel[:] = 0.0
+    for step in range(round(seconds / timestep_s)):
+        ramp = min(step * timestep_s / 2.0, 1.0)
+        data.ctrl[:] = (3.0 * ramp, 4.0 * ramp)
+        mujoco.mj_step(model, data)
+    base = model.body("base").id
+    rotation = data.xmat[base].reshape(3, 3)
+    heading = math.atan2(rotation[1, 0], rotation[0, 0])
+    c, s = math.cos(heading), math.sin(heading)
+    frame = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    points, force = {}, np.zeros(6)
+    for index in range(data.ncon):
+        contact = data.contact[index]
+        if model.geom(contact.geom2).name not in ("wl", "wr"):
+            continue
+        mujoco.mj_contactForce(model, data, index, force)
+        world = contact.frame.reshape(3, 3).T @ force[:3]
+        local = frame @ world
+        y = (rotation.T @ (contact.pos - data.xpos[base]))[1]
+        points[round(float(y), 4)] = (float(local[0]), float(local[2]))
+    return points
+
+
+def test_mujocos_contact_points_load_as_the_rigid_chassis_rolls() -> None:
+    # Turning, the chassis rolls on its four contact points' sinks: every point's load is
+    # linear in its place y across the axle (one stiffness, one plane), so the slope between
+    # a wheel's own two points is the slope between the two wheels' centre planes
+    points = _mujoco_points(0.002, 8.0)
+    assert sorted(points) == [-0.089, -0.071, 0.071, 0.089]
+    normal = {y: n for y, (_, n) in points.items()}
+    within = [(normal[0.089] - normal[0.071]) / 0.018, (normal[-0.071] - normal[-0.089]) / 0.018]
+    between = ((normal[0.089] + normal[0.071]) - (normal[-0.089] + normal[-0.071])) / (2 * 0.16)
+    assert between < 0.0  # a left turn loads the right (outer) wheel
+    for slope in within:
+        assert slope == pytest.approx(between, rel=0.02)
+
+
+def test_each_contact_points_force_is_mujocos_on_the_rolling_chassis() -> None:
+    # The reference after the wheel scrub step, 8 s into the turn, against MuJoCo at 1 ms
+    # (its forces converged in dt to 2e-7 N): every point's forward force (0.38-0.48 N, the
+    # scrub's) within 1.2e-6 N. Each point rolls on its own lever, rho_j + lateral psi / 2
+    # (without it the four differ from MuJoCo's by 1.5-2e-5 N), carries its own share of the
+    # roll and follows its own load's creep (without them by up to 2.8e-6 N)
+    stages = dict(budget_stages(_turn(ROBOTS, "velocity_cylinders", duration_s=8.0,
+                                      budget="report")))  # fmt: skip
+    stage = stages["wheel scrub"]
+    assert reference_options(stage).contact_offsets_m == (-HALF_WIDTH_M, HALF_WIDTH_M)
+    extras = simulate_reference(stage).extras
+    twin = _mujoco_points(0.001, 8.0)
+    places = {"1a": 0.071, "1b": 0.089, "2a": -0.071, "2b": -0.089}  # offsets -+ outwards
+    for label, y in places.items():
+        ours = float(extras[f"point{label}_forward_N"][-1])
+        assert abs(ours) > 0.3
+        assert ours == pytest.approx(twin[y][0], abs=1.2e-6), label
+
+
+def test_a_free_robot_on_cylinder_wheels_closes() -> None:
+    # velocity_cylinders' 10 s turn at MuJoCo's defaults: its contact points (each wheel's
+    # load on two points, each sunk by its share: the wheel rolls on a larger r - s/2) and
+    # their scrub (the points sliding -+(w/2) omega, their creep resisting the turn) are
+    # predicted within 5%, and the 17 mm divergence closes (0.49 um)
+    budget = closed_budget(_turn(ROBOTS, "velocity_cylinders"))
+    steps = {step.name: step for step in budget.steps}
+    assert steps["wheel scrub"].modelled_m > 10e-3
+    assert steps["contact points"].modelled_m > 1e-3
+    assert np.hypot(*budget.divergence_m) > 10e-3
+
+
+@pytest.mark.parametrize(("shape", "size", "steps"), [
+    ("capsule", "0.033 0.009", {"contact points", "wheel scrub"}),  # its end spheres' points
+    ("ellipsoid", "0.033 0.033 0.009", set()),  # one point below its centre, as a sphere's
+])  # fmt: skip
+def test_a_free_robot_on_other_round_wheels_closes(tmp_path: Path, shape: str, size: str,
+                                                   steps: set[str]) -> None:  # fmt: skip
+    text = (ROBOTS / "velocity_cylinders.xml").read_text()
+    old = 'type="cylinder" size="0.033 0.009"'
+    assert text.count(old) == 2
+    (tmp_path / "shaped.xml").write_text(text.replace(old, f'type="{shape}" size="{size}"'))
+    budget = closed_budget(_turn(tmp_path, "shaped", duration_s=4.0))
+    assert steps <= {step.name for step in budget.steps}
