@@ -114,22 +114,23 @@ def test_mujocos_contact_points_load_as_the_rigid_chassis_rolls() -> None:
 
 
 def test_each_contact_points_force_is_mujocos_on_the_rolling_chassis() -> None:
-    # The reference after the wheel scrub step, 8 s into the turn, against MuJoCo at 1 ms
-    # (its forces converged in dt to 2e-7 N): every point's forward force (0.38-0.48 N, the
-    # scrub's) within 1.2e-6 N. Each point rolls on its own lever, rho_j + lateral psi / 2
-    # (without it the four differ from MuJoCo's by 1.5-2e-5 N), carries its own share of the
-    # roll and follows its own load's creep (without them by up to 2.8e-6 N)
+    # The reference after the wheel scrub step, 8 s into the turn, against MuJoCo's forces
+    # extrapolated to dt -> 0 (explicit Euler: first order, 2 f(dt/2) - f(dt) from 1 ms and
+    # 0.5 ms, which differ by up to 3e-7 N): every point's forward force (0.38-0.48 N, the
+    # scrub's) within 1.2e-6 N (8e-7 N here). Each point rolls on its own lever,
+    # rho_j + lateral psi / 2: without it the four differ from MuJoCo's by 1.5-2e-5 N.
     stages = dict(budget_stages(_turn(ROBOTS, "velocity_cylinders", duration_s=8.0,
                                       budget="report")))  # fmt: skip
     stage = stages["wheel scrub"]
     assert reference_options(stage).contact_offsets_m == (-HALF_WIDTH_M, HALF_WIDTH_M)
     extras = simulate_reference(stage).extras
-    twin = _mujoco_points(0.001, 8.0)
+    coarse, fine = _mujoco_points(0.001, 8.0), _mujoco_points(0.0005, 8.0)
     places = {"1a": 0.071, "1b": 0.089, "2a": -0.071, "2b": -0.089}  # offsets -+ outwards
     for label, y in places.items():
         ours = float(extras[f"point{label}_forward_N"][-1])
         assert abs(ours) > 0.3
-        assert ours == pytest.approx(twin[y][0], abs=1.2e-6), label
+        assert abs(fine[y][0] - coarse[y][0]) < 1e-6
+        assert ours == pytest.approx(2.0 * fine[y][0] - coarse[y][0], abs=1.2e-6), label
 
 
 def test_a_free_robot_on_cylinder_wheels_closes() -> None:
