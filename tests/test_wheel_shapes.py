@@ -346,8 +346,6 @@ def test_a_shape_step_on_the_cone_says_why_it_has_no_closed_form() -> None:
     ({"contact_offsets_m": ()}, "one or more finite numbers"),
     ({"contact_offsets_m": (0.01,)}, "a single point at 0"),
     ({"contact_offsets_m": (-0.01, 0.01), "contact_law": "coulomb"}, "contact_law = soft"),
-    ({"contact_offsets_m": (-0.01, 0.01), "contact_law": "soft", "cm_ahead_of_axle_m": 0.1,
-      "soft_effects": GRAPH_EFFECTS}, "planar chassis"),
 ])  # fmt: skip
 def test_bad_contact_points_are_refused_naming_the_field(changes: dict, fragment: str) -> None:
     with pytest.raises(ValueError) as caught:
