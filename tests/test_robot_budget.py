@@ -112,11 +112,11 @@ def test_a_planar_dc_motor_robots_budget_closes() -> None:
 
 
 def _rotational_rows(folder: Path) -> Path:
-    """velocity_cylinders with condim 4 on its wheels: each wheel contact's torsional row,
-    which no step models on a robot, in ``folder``."""
-    text = (ROBOTS / "velocity_cylinders.xml").read_text()
-    assert text.count('type="cylinder"') == 2
-    text = text.replace('type="cylinder"', 'condim="4" type="cylinder"')
+    """planar_dcmotors with condim 4 on its wheels (their default class): each wheel
+    contact's torsional row, which no step models on a robot, in ``folder``."""
+    text = (ROBOTS / "planar_dcmotors.xml").read_text()
+    assert text.count('condim="3"') == 1
+    text = text.replace('condim="3"', 'condim="4"')
     (folder / "torsional.xml").write_text(text)
     return folder
 
@@ -132,8 +132,8 @@ def test_a_check_is_refused_naming_what_no_step_models_on_the_robot(tmp_path: Pa
 
 
 def test_a_report_budget_runs_on_a_robot_whose_settings_no_step_models(tmp_path: Path) -> None:
-    # condim 4 on a free robot: its budget takes the steps it has and names the setting it
-    # leaves out (the torsional rows' steps are derived for the planar twin's sphere wheels)
+    # condim 4 on a robot: its budget takes the steps it has and names the setting it leaves
+    # out (the torsional rows' steps are derived for the paper's planar twin)
     table = _scenario("torsional", budget="report", duration_s=2.0)
     scenario = scenario_from_table("my.toml", table, _rotational_rows(tmp_path))
     simulators = [registered()[name] for name in ("reference", "mujoco")]
@@ -141,7 +141,7 @@ def test_a_report_budget_runs_on_a_robot_whose_settings_no_step_models(tmp_path:
     budget = item.budget
     assert budget is not None
     names = [step.name for step in budget.steps]
-    assert "torsional friction" not in names and "wheel scrub" in names
+    assert "torsional friction" not in names and "contact inertia" in names
     assert "mujoco.condim = 4" in budget.unexplained
 
 
