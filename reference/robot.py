@@ -707,8 +707,8 @@ def _point_load(wheels: dict[str, WheelLoad], side: str, half_axle: Expr, offset
     (``roll_share``), so of the roll's part of its wheel's change, (q_j - q_k) / 2, the point
     takes n (l + o) / sum (l + o) of its even share; the part both wheels carry alike (pitch,
     heave) it shares evenly: q_j + (n (l + o) / sum (l + o) - 1) (q_j - q_k) / 2. Its lever
-    is its wheel's (the points' sinks differ by w psi, their levers by half that: 1e-4 of the
-    scrub's slip on velocity_cylinders)."""
+    and the lever's rate are its wheel's (the point's own lever adds at its junction:
+    ``_point_lever``)."""
     own, other = wheels[side], wheels["2" if side == "1" else "1"]
     weight = len(offsets) * (half_axle + offset) / sum((half_axle + o for o in offsets[1:]),
                                                        half_axle + offsets[0]) - 1.0  # fmt: skip
@@ -822,8 +822,9 @@ def rolling_levers(
     With a lag, a load may carry accelerations (the state's rate holds them; the engine
     eliminates them with the dependent storage): ``lateral_force`` takes F_lat as the wheels'
     lateral ground forces themselves (signals ``lateral_force1``, ``lateral_force2``, which
-    ``build_robot_graph`` detects), exact whatever the centre of mass' offset, in place of
-    k_u u; ``pitch`` adds to each wheel the pitch balance's share k_p (F1 + F2) + k_pw
+    ``build_robot_graph`` detects; on ``points`` contact points per wheel each point's,
+    ``lateral_force1a``, ...), exact whatever the centre of mass' offset, in place of k_u u;
+    ``pitch`` adds to each wheel the pitch balance's share k_p (F1 + F2) + k_pw
     (J dw1/dt + J dw2/dt) (``pitch_values``; the torques on the wheels' rotor inertias are
     the signals ``wheel_torque1``, ``wheel_torque2``). With ``heave`` each wheel also carries
     k_h dN^2 (``ReferenceOptions.roll_heave_1_N``).
