@@ -29,7 +29,7 @@ import math
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cache, cached_property
 from typing import Protocol
 
 import numpy as np
@@ -875,19 +875,26 @@ def _jacobian(
     batch = int(np.prod(shape[1:], dtype=int))
     if len(shape) == 1:
         entries, scalar = model.jacobian_entries(energy, "scalar")
-        _, vector = model.jacobian_entries(energy, "numpy")
         rows = np.array([i for i, _ in entries], dtype=int)
         cols = np.array([j for _, j in entries], dtype=int)
-        c_scalar, c_vector = scalar.prepare(p), vector.prepare(p)
+        c_scalar = scalar.prepare(p)
         scalar_inputs, vector_inputs = _inputs_at(u, scalar=True), _inputs_at(u, scalar=False)
+
+        @cache
+        def vector() -> tuple[Compiled, object]:
+            """The numpy flavour and its prepared constants, compiled on first use: only where
+            the floats' arithmetic fails (most runs never need it)."""
+            _, function = model.jacobian_entries(energy, "numpy")
+            return function, function.prepare(p)
 
         def dense(t: float, y: Array) -> Array:
             jac = np.zeros((m, m))
             try:
                 jac[rows, cols] = scalar.evaluate(t, y.tolist(), c_scalar, scalar_inputs(t))
             except (ArithmeticError, ValueError):
+                function, c_vector = vector()
                 with np.errstate(all="ignore"):
-                    values = vector.evaluate(t, y[:n], c_vector, vector_inputs(t))
+                    values = function.evaluate(t, y[:n], c_vector, vector_inputs(t))
                 jac[rows, cols] = [np.broadcast_to(v, ()) for v in values]
             return jac
 

@@ -235,11 +235,11 @@ def _solve(model: Model, t_span: tuple[float, float], **arguments: object) -> Si
 
     Without the engine's storage switching (``bgmodel.switching``): the robot's dependent
     storage is its contacts' inertias (``reference.robot``), whose equations divide by masses
-    and inertias plus contact masses, perturbed by the loads' and the attitude's small terms
-    (1e-4 of them at most): never near zero, so no other choice of storage is ever better
-    conditioned, and watching every other choice's health after each step (and deriving their
-    equations) only cost half of a free robot's solve. Were a denominator to vanish, the
-    engine's watch stops the run with its time and why."""
+    and inertias plus contact masses, perturbed by the loads' and the attitude's terms (each a
+    lever's or a creep's relative change with the load, far below 1): never near zero, so no
+    other choice of storage is better conditioned, and watching every other choice's health
+    after each step (and deriving their equations) cost half of a free robot's solve. Were a
+    denominator to vanish, the engine's watch stops the run, saying when and why."""
     try:
         return simulate(model, t_span, switch_storage=False,  # type: ignore[arg-type]
                         **arguments).raise_for_status()
