@@ -132,8 +132,11 @@ def check_pyramid_against_generic(problem: RobotConeProblem, r_normal: float,
     except ConeSolveError:
         assume(False)
     fast = solve_robot_cone(problem, problem.a0)
-    assert tuple(fast.zone) == tuple(generic.zone)
     scale = max(np.abs(mass @ a0).max() + np.abs(generic.force).max(), 1e-9)
+    for ours, theirs, force in zip(fast.zone, generic.zone, generic.force, strict=True):
+        # a contact without force is in every zone at once (its edges neither push nor
+        # separate: a forward acceleration of 1e-219 on an unloaded wheel), else one
+        assert ours == theirs or np.abs(force).max() <= 1e-11 * scale
     a, f = np.array(fast.acceleration), np.array(fast.force)
     assert np.allclose(mass @ a, mass @ generic.acceleration, rtol=0, atol=1e-11 * scale)
     assert np.allclose(f, generic.force @ rotation, rtol=0, atol=1e-11 * scale)
@@ -154,6 +157,9 @@ def check_pyramid_against_generic(problem: RobotConeProblem, r_normal: float,
     heading=st.floats(-math.pi, math.pi),
     normal_rows=st.booleans(),
 )
+@example(wheels=(0.0, 0.0), forward=(0.0, 1.0236255557180708e-219), lateral=0.0, normal=0.0,
+         r_normal=0.125, impratio=1.0, mu_f=1.0, heading=0.0,
+         normal_rows=False)  # an unloaded wheel: its zone is any  # fmt: skip
 def test_specialised_and_generic_pyramids_agree(wheels, forward, lateral, normal, r_normal,
                                                 impratio, mu_f, heading,
                                                 normal_rows) -> None:  # fmt: skip
