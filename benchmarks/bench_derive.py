@@ -5,14 +5,15 @@
 
 The budgets of ``free_two_casters_10_15`` and ``free_one_caster_10_15`` (the built-in suite)
 build a new bond graph for most of their stages; each is derived (causality, state equations),
-compiled and, on its first solve, differentiated (the analytic Jacobian) and given its other
-storage choices. That symbolic work, not the numerical solve, was most of those budgets' cost.
+compiled and, on its first solve, differentiated (the analytic Jacobian; the reference solves
+without the engine's storage switching, so no other storage choice is derived). That symbolic
+work, not the numerical solve, was most of those budgets' cost.
 
 Each round starts a fresh process (nothing derived is cached from a round before) that, for
 every stage of those budgets in order, times ``robot_model`` of its model (graph, equations,
 compiled right-hand side: once per distinct ``reference.robot.GraphStructure``, as in the suite)
-and a 20 ms solve of the stage (the Jacobian, the storage switcher and the watches, compiled
-on a model's first solve, and a few steps). Prints each stage's median and the median of the
+and a 20 ms solve of the stage (the Jacobian and the watches, compiled on a model's first
+solve, and a few steps). Prints each stage's median and the median of the
 total; with ``--baseline DIR`` (another source tree with its own ``.venv``, e.g. an older
 commit unpacked with ``git archive``), also that tree's, in alternating rounds (the same load
 for both on this shared machine). ``--profile FILE`` writes
