@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, settings
 from threadpoolctl import threadpool_limits
 
 from ddxval.compare.analysis.budget import Budget, BudgetStep, clear_caches, unexplained_settings
+from ddxval.compare.inputs.scenario_file import scenario_from_table
 from ddxval.compare.pipeline.cache import DIRECTORY_VARIABLE, SIZE_VARIABLE
 from ddxval.compare.pipeline.metrics import divergence
 from ddxval.compare.pipeline.results import Check, Comparison, Run, ScenarioResult, SuiteResult
@@ -286,3 +287,15 @@ def closed_budget(scenario: Scenario) -> Budget:
     assert budget is not None and budget.closed, budget.largest_open_cause
     assert all(step.prediction_holds for step in budget.steps)
     return budget
+
+
+def ramped_turn(folder: Path, robot: str, left: float, right: float, duration_s: float = 10.0,
+                budget: str = "check") -> Scenario:
+    """A user's robot (``folder``/``robot``.xml) turning on the coulomb reference, its commands
+    (in its actuator's units) ramped from 0 to ``left`` and ``right`` over 2 s, as
+    ``benchmarks/bench_robot.py`` runs it."""
+    ramp = {"type": "ramp", "start": 0.0, "start_s": 0.0, "end_s": 2.0}
+    table = {"name": "turn", "duration_s": duration_s, "robot": f"{robot}.xml", "budget": budget,
+             "reference": {"contact_law": "coulomb"}, "left_command": ramp | {"end": left},
+             "right_command": ramp | {"end": right}}  # fmt: skip
+    return scenario_from_table("test", table, folder)

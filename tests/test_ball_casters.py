@@ -22,7 +22,6 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from ddxval.compare.analysis.budget import budget_stages
-from ddxval.compare.inputs.scenario_file import scenario_from_table
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import registered
 from ddxval.errors import ParameterError
@@ -35,7 +34,7 @@ from ddxval.reference.casters import chassis_inertia
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.simulator import reference_options
 from ddxval.robot_file import Caster
-from tests.conftest import closed_budget
+from tests.conftest import closed_budget, ramped_turn
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
 FILE = ROBOTS / "geared_spheres.xml"
@@ -44,14 +43,8 @@ BALL_INERTIA = 0.4 * 0.1 * 0.03**2
 
 
 def _turn(budget: str = "report", duration_s: float = 10.0) -> object:
-    """geared_spheres' 10 s turn, its torques ramped over 2 s (``benchmarks/bench_robot.py``)."""
-    table = {"name": "turn", "duration_s": duration_s, "robot": "geared_spheres.xml",
-             "budget": budget, "reference": {"contact_law": "coulomb"},
-             "left_command": {"type": "ramp", "start": 0.0, "end": 0.004, "start_s": 0.0,
-                              "end_s": 2.0},
-             "right_command": {"type": "ramp", "start": 0.0, "end": 0.005, "start_s": 0.0,
-                               "end_s": 2.0}}  # fmt: skip
-    return scenario_from_table("test", table, ROBOTS)
+    """geared_spheres' 10 s turn, its torques ramped over 2 s."""
+    return ramped_turn(ROBOTS, "geared_spheres", 0.004, 0.005, duration_s, budget)
 
 
 def test_the_chassis_inertia_composes_a_rolling_mass_by_hand() -> None:
@@ -330,13 +323,7 @@ def test_a_robot_on_ball_casters_and_the_pyramid_closes(tmp_path: Path) -> None:
     # and its ball's take the pyramid's coefficients (the ball's rest on its own edges'
     # normal), and its 10 s turn's 4 mm divergence closes (to 0.09 um)
     path = _spheres_on_the_pyramid(tmp_path)
-    table = {"name": "turn", "duration_s": 10.0, "robot": path.name, "budget": "check",
-             "reference": {"contact_law": "coulomb"},
-             "left_command": {"type": "ramp", "start": 0.0, "end": 3.0, "start_s": 0.0,
-                              "end_s": 2.0},
-             "right_command": {"type": "ramp", "start": 0.0, "end": 4.0, "start_s": 0.0,
-                               "end_s": 2.0}}  # fmt: skip
-    budget = closed_budget(scenario_from_table("test", table, tmp_path))
+    budget = closed_budget(ramped_turn(tmp_path, path.stem, 3.0, 4.0))
     assert np.hypot(*budget.divergence_m) > 1e-3
     assert "ball rolling radius" in [step.name for step in budget.steps]
 

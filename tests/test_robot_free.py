@@ -20,7 +20,6 @@ import numpy as np
 import pytest
 
 from ddxval.compare.analysis.budget import unexplained_settings
-from ddxval.compare.inputs.scenario_file import scenario_from_table
 from ddxval.mjcf.importer import import_mjcf
 from ddxval.mjcf.robot_support import (
     cm_ahead_m,
@@ -32,7 +31,8 @@ from ddxval.mjcf.robot_support import (
     settled_start_m,
 )
 from ddxval.mjcf.user_model import robot_options
-from tests.conftest import closed_budget
+from ddxval.scenario import Scenario
+from tests.conftest import closed_budget, ramped_turn
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
 FILE = ROBOTS / "free_dcmotors.xml"
@@ -176,15 +176,9 @@ def test_the_pitch_arm_is_the_casters_stiffness_ahead_of_the_axle() -> None:
     assert pitch_arm_m(behind, constraint) == pytest.approx(-0.12, rel=1e-2)
 
 
-def _turn(robot: str, folder: Path = ROBOTS, budget: str = "check"):  # type: ignore[no-untyped-def]
+def _turn(robot: str, folder: Path = ROBOTS, budget: str = "check") -> Scenario:
     """10 s, the voltages ramped to 2 V and 3 V over 2 s (the wheels well inside the cone)."""
-    table = {"name": "free_turn", "duration_s": 10.0, "robot": f"{robot}.xml", "budget": budget,
-             "left_command": {"type": "ramp", "start": 0.0, "end": 2.0, "start_s": 0.0,
-                              "end_s": 2.0},
-             "right_command": {"type": "ramp", "start": 0.0, "end": 3.0, "start_s": 0.0,
-                               "end_s": 2.0},
-             "reference": {"contact_law": "coulomb"}}  # fmt: skip
-    return scenario_from_table("test", table, folder)
+    return ramped_turn(folder, robot, 2.0, 3.0, budget=budget)
 
 
 PLANAR_STEPS = ["reference solver", "linear creep", "rolling radius", "side-slip",

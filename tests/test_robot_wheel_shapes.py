@@ -18,28 +18,20 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from ddxval.compare.analysis.budget import budget_stages
-from ddxval.compare.inputs.scenario_file import scenario_from_table
 from ddxval.parameters import PAPER_PARAMETERS
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import roll_share
 from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
-from tests.conftest import closed_budget
+from tests.conftest import closed_budget, ramped_turn
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
 HALF_TRACK_M, HALF_WIDTH_M = 0.08, 0.009
 
 
 def _turn(folder: Path, name: str, duration_s: float = 10.0, budget: str = "check") -> Scenario:
-    """The robot's turn, its servos' speeds ramped to 3 and 4 rad/s over 2 s
-    (``benchmarks/bench_robot.py``)."""
-    table = {"name": "turn", "duration_s": duration_s, "robot": f"{name}.xml", "budget": budget,
-             "reference": {"contact_law": "coulomb"},
-             "left_command": {"type": "ramp", "start": 0.0, "end": 3.0, "start_s": 0.0,
-                              "end_s": 2.0},
-             "right_command": {"type": "ramp", "start": 0.0, "end": 4.0, "start_s": 0.0,
-                               "end_s": 2.0}}  # fmt: skip
-    return scenario_from_table("test", table, folder)
+    """The robot's turn, its servos' speeds ramped to 3 and 4 rad/s over 2 s."""
+    return ramped_turn(folder, name, 3.0, 4.0, duration_s, budget)
 
 
 def test_a_wheels_own_width_takes_a_share_of_the_roll_by_hand() -> None:
