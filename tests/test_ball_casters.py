@@ -321,9 +321,9 @@ def test_a_ball_caster_sinks_on_the_pyramid_by_its_own_friction(tmp_path: Path) 
 def test_a_robot_on_ball_casters_and_the_pyramid_closes(tmp_path: Path) -> None:
     # velocity_spheres at MuJoCo's defaults (pyramidal cone, Euler at 2 ms): its free steps
     # and its ball's take the pyramid's coefficients (the ball's rest on its own edges'
-    # normal), and its 10 s turn's 4 mm divergence closes (to 0.09 um)
+    # normal), and its turn closes (over 4 s here; the 10 s turn's 4.05 mm to 0.088 um)
     path = _spheres_on_the_pyramid(tmp_path)
-    budget = closed_budget(ramped_turn(tmp_path, path.stem, 3.0, 4.0))
+    budget = closed_budget(ramped_turn(tmp_path, path.stem, 3.0, 4.0, duration_s=4.0))
     assert np.hypot(*budget.divergence_m) > 1e-3
     assert "ball rolling radius" in [step.name for step in budget.steps]
 

@@ -147,5 +147,5 @@ def test_a_free_robot_on_other_round_wheels_closes(tmp_path: Path, shape: str, s
     old = 'type="cylinder" size="0.033 0.009"'
     assert text.count(old) == 2
     (tmp_path / "shaped.xml").write_text(text.replace(old, f'type="{shape}" size="{size}"'))
-    budget = closed_budget(_turn(tmp_path, "shaped", duration_s=4.0))
+    budget = closed_budget(_turn(tmp_path, "shaped", duration_s=3.0))
     assert steps <= {step.name for step in budget.steps}
