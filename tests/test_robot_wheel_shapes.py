@@ -1,5 +1,6 @@
-"""A free robot's shaped wheels: a cylinder's or capsule's two contact points on the rolling
-chassis, against hand derivations and MuJoCo's own contacts, and the budgets they close.
+"""A robot's shaped wheels: a cylinder's or capsule's two contact points on the rolling
+chassis, against hand derivations and MuJoCo's own contacts, and the budgets they close (on a
+planar chassis too, or name the cone they reach).
 
 velocity_cylinders.xml: a free chassis on one ball caster, cylinder wheels r = 0.033 m of
 half-length 0.009 m (their two contact points +-0.009 m from each wheel's centre plane) at
@@ -17,7 +18,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ddxval.compare.analysis.budget import budget_stages
+from ddxval.compare.analysis.budget import budget_stages, unexplained_settings
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.simulators import registered
 from ddxval.parameters import PAPER_PARAMETERS
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import roll_share
@@ -149,3 +152,37 @@ def test_a_free_robot_on_other_round_wheels_closes(tmp_path: Path, shape: str, s
     (tmp_path / "shaped.xml").write_text(text.replace(old, f'type="{shape}" size="{size}"'))
     budget = closed_budget(_turn(tmp_path, "shaped", duration_s=3.0))
     assert steps <= {step.name for step in budget.steps}
+
+
+def test_a_planar_robot_on_cylinder_wheels_closes(tmp_path: Path) -> None:
+    # planar_torque (its centre of mass on the axle) on cylinder wheels of its radius, 20 mm
+    # wide: the points' scrub stays inside the cone in this gentle turn, and it takes the
+    # robot 3.6 m from the sphere-wheeled reference's path; the budget's shape steps, each
+    # predicted, close it (to 0.001 um)
+    text = (ROBOTS / "planar_torque.xml").read_text()
+    old = 'type="sphere" size="0.05" mass="0.15"'
+    assert text.count(old) == 2
+    (tmp_path / "rollers.xml").write_text(
+        text.replace(old, 'type="cylinder" size="0.05 0.01" zaxis="0 1 0" mass="0.15"'))
+    budget = closed_budget(ramped_turn(tmp_path, "rollers", 0.012, 0.008))
+    steps = {step.name: step for step in budget.steps}
+    assert steps["wheel scrub"].modelled_m > 1.0 and steps["contact points"].modelled_m > 1e-3
+
+
+def test_a_planar_robots_scrub_on_the_cone_names_it(tmp_path: Path) -> None:
+    # planar_dcmotors (its centre of mass 10 mm ahead of the axle) on cylinder wheels, spinning
+    # (6 V / -4 V): its points' scrub reaches the cone, whose law models a chassis with its
+    # centre of mass on the axle, so the budget names the cone as what it leaves out
+    text = (ROBOTS / "planar_dcmotors.xml").read_text()
+    old = 'type="ellipsoid" size="0.04 0.01 0.04"'
+    assert text.count(old) == 1
+    (tmp_path / "rollers.xml").write_text(
+        text.replace(old, 'type="cylinder" size="0.04 0.01" zaxis="0 1 0"'))
+    scenario = ramped_turn(tmp_path, "rollers", 6.0, -4.0, duration_s=3.0, budget="report")
+    assert unexplained_settings(scenario) == ()
+    simulators = [registered()[name] for name in ("reference", "mujoco")]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None and not budget.closed
+    assert any("the friction cone on robot" in line for line in budget.unexplained)
+    assert "wheel scrub" in [step.name for step in budget.steps]

@@ -56,9 +56,10 @@ dt -> 0:
    slide forward and back by +-(w/2) omega against its centre line, and their friction resists
    the turn. Each runs on the linear law where every point stays inside the friction cone
    (``CONE_MARGIN``), where the cone law is that law, else on the cone law with its points. A
-   user's free robot on cylinder or capsule wheels takes the two steps last, after its
-   attitude, each point on the rolling chassis with its own load, lever and creep
-   (``reference.robot``: its run's friction inside the cone, ``_cone_left_out``, else named);
+   user's robot on cylinder or capsule wheels takes the two steps last (a free one after its
+   attitude, each point on the rolling chassis with its own load, lever and creep:
+   ``reference.robot``), its run's friction inside the cone or on the cone law, else the
+   cone named (``_cone_left_out``);
    ``torsional friction`` (a planar twin of condim 4 or 6 on sphere wheels, elliptic cone): each
    wheel's torsional row (``ddxval.rotational_friction``), a damper on the yaw rate sharing the
    elliptic cone with the wheel's sliding friction; ``rolling friction`` (condim 6): each
@@ -132,7 +133,6 @@ from ddxval.compare.analysis.predict import (
 from ddxval.compare.analysis.robot_budget import (
     cone_law_applies,
     cone_unexplained,
-    explained_wheel_shape,
     robot_unexplained,
 )
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M
@@ -438,7 +438,7 @@ def unexplained_settings(scenario: Scenario) -> tuple[str, ...]:
     unmodelled = {
         "cone": options.cone != "elliptic" and options.variant != "planar" and not robot,
         "wheel_geometry": options.wheel_geometry != "sphere" and not (
-            explained_wheel_shape(scenario) if robot else _shape_explained(options)),
+            robot or _shape_explained(options)),  # a robot's every round wheel: its own steps
         "condim": options.condim != 3 and (robot or not rotational_rows_modelled(scenario)),
         "noslip_iterations": options.noslip_iterations != 0 and (robot or not noslip_law),
     }
@@ -590,11 +590,13 @@ def _ball_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scenario
 
 
 def _robot_shape_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scenario]]:
-    """A user's free robot's wheels on their twin's contact points (``SHAPE_STEPS``:
+    """A user's robot's wheels on their twin's contact points (``SHAPE_STEPS``:
     ``twin_contact_offsets_m``, a cylinder's or a capsule's two), on the stage before
     (``last``): at their centre plane, then at their offsets, each where the reference's own
-    differ (its sink lag is the points' already: ``twin_sink_lag_s``)."""
-    if free_robot(scenario) is None:
+    differ (a free robot's sink lag is the points' already: ``twin_sink_lag_s``). Where the
+    points' scrub reaches the cone on a chassis the cone law cannot model, the budget names
+    the cone (``_cone_left_out``)."""
+    if scenario.robot is None:
         return []
     twin = twin_contact_offsets_m(scenario)
     options = reference_options(last)

@@ -107,10 +107,10 @@ def twin_settled_start_m(scenario: Scenario) -> float:
 def twin_contact_offsets_m(scenario: Scenario) -> tuple[float, ...]:
     """Each twin wheel's contact points, by their lateral offsets from its centre plane
     (outwards), for the reference's ``contact_offsets_m`` (``ddxval.mjcf.contact_points`` at the
-    level pose: the planar twin's; a free chassis' roll moves them; a user's free robot's
-    +-w/2 of its own wheel on a cylinder or a capsule). Points at one depth, as the
+    level pose: the planar twin's; a free chassis' roll moves them; a user's robot's +-w/2 of
+    its own wheel on a cylinder or a capsule). Points at one depth, as the
     reference's share the wheel's load equally at rest: ValueError if MuJoCo's are not."""
-    robot = free_robot(scenario)
+    robot = None if scenario.robot is None else scenario.robot.robot
     if robot is not None:  # a user's robot: its own wheel's width
         half = 0.5 * robot.wheel.width_m
         return (-half, half) if robot_support.CONTACT_POINTS[robot.wheel.shape] == 2 else (0.0,)

@@ -23,13 +23,12 @@ each wheel (g_u = G gain, g_w = 0 or G^2 kv), their commands clamped as MuJoCo c
 where a velocity servo's force reaches its forcerange along the run, the law is no longer
 linear and its steps have no prediction (``PredictedPath.linear``).
 
-An ellipsoid wheel on a planar chassis is a sphere to MuJoCo's contact (its lowest point below
-its centre, at the same depth, whatever its width), so the planar twin's steps explain it. On a
-free chassis every round wheel is explained: a cylinder's or capsule's two contact points by
-the shape steps (``budget._robot_shape_stages``), an ellipsoid's one point as a sphere's (the
-chassis' roll, micro-radians, moves it (r^2 - (w/2)^2) psi / r to the side: a fraction of a
-micrometre); on a planar robot cylinder and capsule wheels are not yet (their scrub may reach
-the cone, whose law models the paper's chassis).
+Every round wheel is explained: a cylinder's or capsule's two contact points by the shape
+steps (``budget._robot_shape_stages``; where their scrub reaches the cone on a chassis the cone
+law cannot model, the budget names the cone), an ellipsoid's one point as a sphere's (its
+lowest point below its centre, at the same depth, whatever its width; on a free chassis its
+roll, micro-radians, moves it (r^2 - (w/2)^2) psi / r to the side: a fraction of a
+micrometre).
 """
 
 from __future__ import annotations
@@ -64,16 +63,6 @@ def _free_unexplained(robot: Robot, scenario: Scenario) -> list[str]:
                        "(its centre of mass off the axle, or its casters uneven, on two or more "
                        "casters)")  # fmt: skip
     return missing
-
-
-def explained_wheel_shape(scenario: Scenario) -> bool:
-    """Whether the budget's steps explain the robot's wheel shape (module docstring): any on a
-    free chassis, a sphere or an ellipsoid (touching the floor as a sphere does) on a planar
-    one."""
-    robot = None if scenario.robot is None else scenario.robot.robot
-    if robot is not None and robot.chassis_joint == "free":
-        return True
-    return robot is not None and robot.wheel.shape in ("sphere", "ellipsoid")
 
 
 def cone_law_applies(options: ReferenceOptions) -> bool:
