@@ -169,20 +169,37 @@ def test_a_planar_robot_on_cylinder_wheels_closes(tmp_path: Path) -> None:
     assert steps["wheel scrub"].modelled_m > 1.0 and steps["contact points"].modelled_m > 1e-3
 
 
-def test_a_planar_robots_scrub_on_the_cone_names_it(tmp_path: Path) -> None:
-    # planar_dcmotors (its centre of mass 10 mm ahead of the axle) on cylinder wheels, spinning
-    # (6 V / -4 V): its points' scrub reaches the cone, whose law models a chassis with its
-    # centre of mass on the axle, so the budget names the cone as what it leaves out
-    text = (ROBOTS / "planar_dcmotors.xml").read_text()
-    old = 'type="ellipsoid" size="0.04 0.01 0.04"'
-    assert text.count(old) == 1
-    (tmp_path / "rollers.xml").write_text(
-        text.replace(old, 'type="cylinder" size="0.04 0.01" zaxis="0 1 0"'))
-    scenario = ramped_turn(tmp_path, "rollers", 6.0, -4.0, duration_s=3.0, budget="report")
+ROLLERS = {  # a test robot's wheels made cylinders: (file, its wheel geom, the cylinder)
+    "planar_dcmotors": ('type="ellipsoid" size="0.04 0.01 0.04"',
+                        'type="cylinder" size="0.04 0.01" zaxis="0 1 0"'),
+    "planar_torque": ('type="sphere" size="0.05" mass="0.15"',
+                      'type="cylinder" size="0.05 0.01" zaxis="0 1 0" mass="0.15"'),
+}
+
+
+@pytest.mark.parametrize(("robot", "cone", "commands", "why"), [
+    # its centre of mass 10 mm ahead of the axle, spinning on 6 V / -4 V
+    ("planar_dcmotors", "elliptic", (6.0, -4.0), "the cone law models a chassis whose centre"),
+    # spinning on torque motors on the pyramid (the cone law's drive is the DC motor's, and on
+    # the pyramid it has one point per wheel)
+    ("planar_torque", "pyramidal", (0.05, -0.05), "the cone law drives DC motors, not a motor"),
+])  # fmt: skip
+def test_a_planar_robots_scrub_on_the_cone_names_it(tmp_path: Path, robot: str, cone: str,
+                                                    commands: tuple[float, float],
+                                                    why: str) -> None:  # fmt: skip
+    # The points' scrub reaches the cone, whose law cannot model this robot: the budget runs
+    # its steps on the linear law and names the cone as what it leaves out
+    text = (ROBOTS / f"{robot}.xml").read_text()
+    old, new = ROLLERS[robot]
+    assert text.count(old) in (1, 2) and text.count('cone="elliptic"') == 1
+    text = text.replace(old, new).replace('cone="elliptic"', f'cone="{cone}"')
+    (tmp_path / "rollers.xml").write_text(text)
+    scenario = ramped_turn(tmp_path, "rollers", *commands, duration_s=2.0, budget="report")
     assert unexplained_settings(scenario) == ()
     simulators = [registered()[name] for name in ("reference", "mujoco")]
     (item,) = run_suite([scenario], simulators=simulators).scenarios
     budget = item.budget
-    assert budget is not None and not budget.closed
-    assert any("the friction cone on robot" in line for line in budget.unexplained)
+    assert budget is not None
+    (line,) = [line for line in budget.unexplained if "the friction cone on robot" in line]
+    assert why in line
     assert "wheel scrub" in [step.name for step in budget.steps]

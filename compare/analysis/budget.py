@@ -131,7 +131,7 @@ from ddxval.compare.analysis.predict import (
     predicted_path,
 )
 from ddxval.compare.analysis.robot_budget import (
-    cone_law_applies,
+    cone_law_misses,
     cone_unexplained,
     robot_unexplained,
 )
@@ -529,7 +529,7 @@ def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
         if effect == CONE_EFFECTS[0] and options.noslip and not hard:  # back to soft rows
             stages.append(("noslip", with_matched_soft_law(tight, _graph_effects(effects))))
         if effect in CONE_EFFECTS and (support is not None or hard
-                                       or not cone_law_applies(options)):  # fmt: skip
+                                       or cone_law_misses(scenario, options)):  # fmt: skip
             break  # the cone law models the planar chassis' soft rows
         if effect not in effects:
             effects = tuple(e for e in SOFT_EFFECTS if e in effects or e == effect)

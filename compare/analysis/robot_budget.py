@@ -13,8 +13,9 @@ creep). What no step models on a robot yet is named (``robot_unexplained``):
 - a free chassis whose roll heave and pitch load transfer act together (two casters uneven
   about the axle, or its centre of mass off it); its pitch load transfer's arm may be
   negative (a caster behind the axle, ``robot_support.pitch_arm_m``);
-- the friction cone where the cone law cannot model the chassis (its centre of mass off the
-  axle) and the run reaches it (``cone_unexplained``, known once the run is in: a budget
+- the friction cone where the cone law cannot model the robot (its centre of mass off the
+  axle, a drive other than DC motors, or a cylinder's two points on the pyramidal cone) and
+  the run reaches it (``cone_unexplained``, known once the run is in: a budget
   without the cone steps, open if the run needed them).
 
 Every actuator kind the reference drives is the closed forms' (``predict.drive_law``): a DC
@@ -34,7 +35,7 @@ micrometre).
 from __future__ import annotations
 
 from ddxval.compare.analysis.matching import twin_constraint
-from ddxval.mjcf.robot_support import pitch_arm_m, roll_heave_1_N
+from ddxval.mjcf.robot_support import CONTACT_POINTS, pitch_arm_m, roll_heave_1_N
 from ddxval.reference.options import ReferenceOptions
 from ddxval.robot_file import Robot
 from ddxval.scenario import Scenario
@@ -65,18 +66,28 @@ def _free_unexplained(robot: Robot, scenario: Scenario) -> list[str]:
     return missing
 
 
-def cone_law_applies(options: ReferenceOptions) -> bool:
-    """Whether the cone law can model the reference's chassis: the paper's planar one, its
-    centre of mass on the axle, each wheel carrying m g / 2."""
-    return options.wheel_support is None and not options.cm_offset
+def cone_law_misses(scenario: Scenario, options: ReferenceOptions) -> str:
+    """Why the cone law cannot model the scenario's reference, or "" where it can: the paper's
+    planar chassis, its centre of mass on the axle, each wheel carrying m g / 2, driven by DC
+    motors, and on MuJoCo's pyramidal cone one contact point per wheel."""
+    if options.wheel_support is not None or options.cm_offset:
+        return "the cone law models a chassis whose centre of mass is on the axle"
+    robot = None if scenario.robot is None else scenario.robot.robot
+    if robot is None:
+        return ""
+    if robot.actuator.kind != "dcmotor":
+        return f"the cone law drives DC motors, not a {robot.actuator.kind}"
+    if twin_constraint(scenario).cone != "elliptic" and CONTACT_POINTS[robot.wheel.shape] > 1:
+        return "the pyramidal cone law has one contact point per wheel"
+    return ""
 
 
 def cone_unexplained(scenario: Scenario, options: ReferenceOptions, share: float) -> str:
     """The friction cone in one line, where a robot's run reaches it (its wheels' largest
-    friction ``share`` of mu N above the budget's margin) and the cone law cannot model its
-    chassis (``cone_law_applies``); "" otherwise."""
-    if scenario.robot is None or cone_law_applies(options):
+    friction ``share`` of mu N above the budget's margin) and the cone law cannot model it
+    (``cone_law_misses``); "" otherwise."""
+    why = cone_law_misses(scenario, options)
+    if scenario.robot is None or not why:
         return ""
     return (f"the friction cone on robot {scenario.robot.source!r}: its wheels reach "
-            f"{share:.0%} of mu N, and the cone law models a chassis whose centre of mass is on "
-            "the axle")
+            f"{share:.0%} of mu N, and {why}")
