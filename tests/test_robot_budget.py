@@ -18,7 +18,7 @@ from ddxval.errors import ParameterError
 from ddxval.mjcf.importer import import_mjcf
 from ddxval.mjcf.robot_support import inverse_weights, robot_rest
 from ddxval.mjcf.user_model import robot_options
-from tests.conftest import closed_budget
+from tests.conftest import closed_budget, ramped_turn
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
 NAMES = ("free_dcmotors", "geared_spheres", "planar_dcmotors", "velocity_cylinders")
@@ -159,6 +159,22 @@ def test_a_robots_skid_names_the_cone_it_leaves_out() -> None:
     budget = item.budget
     assert budget is not None
     assert any("the friction cone on robot" in line for line in budget.unexplained)
+    assert "friction cone" not in [step.name for step in budget.steps]
+
+
+def test_a_torque_driven_robots_skid_names_the_cone_it_leaves_out() -> None:
+    # planar_torque (its centre of mass on the axle) at its torque limit, 0.5 N m through the
+    # gear on its left wheel: pushing up to 0.5 / 0.05 = 10 N with the turn's lateral force
+    # beside it, the wheel's friction reaches the cone (mu N = 0.8 x 2.8 x 9.81 / 2 = 11 N),
+    # and the cone law drives DC motors alone: the budget leaves the cone's steps out and names
+    # them (the cone law used to be run, and stop the suite)
+    scenario = ramped_turn(ROBOTS, "planar_torque", 0.05, 0.02, duration_s=3.0, budget="report")
+    simulators = [registered()[name] for name in ("reference", "mujoco")]
+    (item,) = run_suite([scenario], simulators=simulators).scenarios
+    budget = item.budget
+    assert budget is not None
+    (line,) = [line for line in budget.unexplained if "the friction cone on robot" in line]
+    assert "the cone law drives DC motors, not a motor" in line
     assert "friction cone" not in [step.name for step in budget.steps]
 
 
