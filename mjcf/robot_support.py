@@ -179,7 +179,7 @@ def robot_rest(robot: Robot, constraint: SoftConstraint) -> RobotRest:
     _check_symmetric(robot)
     wheel_a, _, caster_a = inverse_weights(robot)
     wheel_n = wheel_normal_factor(robot, constraint) * wheel_a  # its normal row's weight
-    caster_a = tuple(caster_normal_factor(c, constraint) * a
+    caster_n = tuple(caster_normal_factor(c, constraint) * a  # their normal rows' weights
                      for c, a in zip(robot.casters, caster_a, strict=True))  # fmt: skip
     weight = robot.mass_kg * robot.gravity_m_s2
     r = robot.wheel.radius_m
@@ -199,7 +199,7 @@ def robot_rest(robot: Robot, constraint: SoftConstraint) -> RobotRest:
     def loads(height: float, pitch: float) -> tuple[float, list[float]]:
         wheel = points * rest_force_N(constraint, r - height, wheel_n)
         others = [rest_force_N(constraint, s, a)
-                  for s, a in zip(caster_sinks(height, pitch), caster_a, strict=True)]
+                  for s, a in zip(caster_sinks(height, pitch), caster_n, strict=True)]
         return wheel, others
 
     def height_at(pitch: float) -> float:  # the vertical balance at this pitch
@@ -224,7 +224,7 @@ def robot_rest(robot: Robot, constraint: SoftConstraint) -> RobotRest:
     height = height_at(pitch)
     wheel, others = loads(height, pitch)
     return RobotRest(wheel, wheel_a, tuple(others), pitch, r - height,
-                     tuple(caster_sinks(height, pitch)), caster_a, tuple(arms(pitch)))
+                     tuple(caster_sinks(height, pitch)), caster_n, tuple(arms(pitch)))
 
 
 def _ahead(point: tuple[float, float, float] | np.ndarray, pitch: float) -> float:

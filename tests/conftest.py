@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import signal
 import sys
@@ -10,6 +11,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import matplotlib
+import mujoco
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
@@ -299,3 +301,14 @@ def ramped_turn(folder: Path, robot: str, left: float, right: float, duration_s:
              "reference": {"contact_law": "coulomb"}, "left_command": ramp | {"end": left},
              "right_command": ramp | {"end": right}}  # fmt: skip
     return scenario_from_table("test", table, folder)
+
+
+def heading_frame(model: mujoco.MjModel, data: mujoco.MjData,
+                  body: str) -> tuple[np.ndarray, int]:  # fmt: skip
+    """The world -> heading frame rotation of a MuJoCo body (its yaw alone, z up: its pitch
+    and roll would tilt the floor's normal force into its axes) and the body's id."""
+    index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
+    rotation = data.xmat[index].reshape(3, 3)
+    heading = math.atan2(rotation[1, 0], rotation[0, 0])
+    c, s = math.cos(heading), math.sin(heading)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]), index

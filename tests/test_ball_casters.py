@@ -34,7 +34,7 @@ from ddxval.reference.casters import chassis_inertia
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.simulator import reference_options
 from ddxval.robot_file import Caster
-from tests.conftest import closed_budget, ramped_turn
+from tests.conftest import closed_budget, heading_frame, ramped_turn
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
 FILE = ROBOTS / "geared_spheres.xml"
@@ -146,15 +146,6 @@ def _run_twin(left: float, right: float, seconds: float) -> tuple[mujoco.MjModel
     return model, data
 
 
-def _heading_frame(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, int]:
-    """The world -> chassis heading frame rotation (z up) and the chassis body's id."""
-    chassis = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "chassis")
-    rotation = data.xmat[chassis].reshape(3, 3)
-    heading = math.atan2(rotation[1, 0], rotation[0, 0])
-    c, s = math.cos(heading), math.sin(heading)
-    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]), chassis
-
-
 def test_a_turning_ball_caster_creeps_at_omega_v_over_b() -> None:
     # Turning at omega, the ball's friction rows hold J qacc = -B s (R f is 1e-4 of it here),
     # without J-dot v = kappa = -omega z x v_O (v_O the chassis joint's origin, the axle
@@ -163,7 +154,7 @@ def test_a_turning_ball_caster_creeps_at_omega_v_over_b() -> None:
     # below 1 / s, B = 2 / (0.95 0.02 s) = 105 / s). MuJoCo's own contact point velocity, the
     # ball's at its contact: its sideways slip -omega v / B, within 3%.
     model, data = _run_twin(0.004, 0.005, 4.0)
-    frame, chassis = _heading_frame(model, data)
+    frame, chassis = heading_frame(model, data, "chassis")
     ball = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "front")
     geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "front_ball")
     (contact,) = [c for c in data.contact[:data.ncon] if geom in (c.geom1, c.geom2)]
@@ -205,7 +196,7 @@ def test_the_chassis_attitude_moves_the_centre_of_mass_as_mujocos_does() -> None
     assert geometry.cm_height_m == pytest.approx(hand, rel=1e-4)  # (the ball pitched at rest)
     height = z * math.cos(phi) - x * math.sin(phi)
     model, data = _run_twin(0.004, 0.005, 3.0)
-    frame, chassis = _heading_frame(model, data)
+    frame, chassis = heading_frame(model, data, "chassis")
     sinks = {}
     for contact in data.contact[:data.ncon]:
         names = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g)

@@ -9,7 +9,6 @@ y = +-0.08 m on velocity servos, MuJoCo's default pyramidal cone and Euler at 2 
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import mujoco
@@ -26,7 +25,7 @@ from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import roll_share
 from ddxval.reference.simulator import reference_options, simulate_reference
 from ddxval.scenario import Scenario
-from tests.conftest import closed_budget, ramped_turn
+from tests.conftest import closed_budget, heading_frame, ramped_turn
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
 HALF_TRACK_M, HALF_WIDTH_M = 0.08, 0.009
@@ -76,11 +75,8 @@ def _mujoco_points(timestep_s: float, seconds: float) -> dict[float, tuple[float
         ramp = min(step * timestep_s / 2.0, 1.0)
         data.ctrl[:] = (3.0 * ramp, 4.0 * ramp)
         mujoco.mj_step(model, data)
-    base = model.body("base").id
+    frame, base = heading_frame(model, data, "base")
     rotation = data.xmat[base].reshape(3, 3)
-    heading = math.atan2(rotation[1, 0], rotation[0, 0])
-    c, s = math.cos(heading), math.sin(heading)
-    frame = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
     points, force = {}, np.zeros(6)
     for index in range(data.ncon):
         contact = data.contact[index]
