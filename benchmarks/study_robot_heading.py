@@ -38,24 +38,22 @@ from bench_robot import COMMANDS, RAMP_S, robot_scenario
 from ddxval.compare.cli import process_settings
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import REFERENCE, TWIN, registered
+from ddxval.mjcf.parts import TwinParts
 from ddxval.mjcf.simulate import prepare_robot
 from ddxval.scenario import Scenario
 
-Cancel = Callable[[mujoco.MjModel, mujoco.MjData, int], np.ndarray]
+Cancel = Callable[[mujoco.MjModel, mujoco.MjData, TwinParts], np.ndarray]
 """A mechanism's momentum, linear and angular in world axes as MuJoCo orders ``xfrc_applied``
 (force, torque): its negative rate is applied to the chassis."""
 
 
-def _wheel_bodies(model: mujoco.MjModel) -> list[int]:
-    return [int(model.jnt_bodyid[model.actuator_trnid[i, 0]]) for i in range(model.nu)]
-
-
-def tilted_spin_momentum(model: mujoco.MjModel, data: mujoco.MjData, chassis: int) -> np.ndarray:
+def tilted_spin_momentum(model: mujoco.MjModel, data: mujoco.MjData,
+                         parts: TwinParts) -> np.ndarray:  # fmt: skip
     """The wheels' angular momentum about the vertical beyond their transverse inertia's at the
     chassis' yaw rate (module docstring), negated: the chassis is given back what it takes."""
-    yaw_rate = data.cvel[chassis][2]
+    yaw_rate = data.cvel[parts.chassis_body][2]
     extra = 0.0
-    for body in _wheel_bodies(model):
+    for body in model.dof_bodyid[list(parts.wheel_dofs)]:
         frame = data.ximat[body].reshape(3, 3)
         inertia = frame @ np.diag(model.body_inertia[body]) @ frame.T
         transverse = min(model.body_inertia[body])
@@ -65,9 +63,11 @@ def tilted_spin_momentum(model: mujoco.MjModel, data: mujoco.MjData, chassis: in
     return out
 
 
-def centre_of_mass_motion(model: mujoco.MjModel, data: mujoco.MjData, chassis: int) -> np.ndarray:
+def centre_of_mass_motion(model: mujoco.MjModel, data: mujoco.MjData,
+                          parts: TwinParts) -> np.ndarray:  # fmt: skip
     """The chassis' momentum in its centre of mass' motion over the yawing frame (module
     docstring), horizontal."""
+    chassis = parts.chassis_body
     velocity = np.zeros(6)
     mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_XBODY, chassis, velocity, 0)
     tilt = velocity[:3].copy()
@@ -89,17 +89,17 @@ def final_pose(scenario: Scenario, commands: tuple[float, float], dt_s: float,
     """(x, y, heading) of the chassis at the scenario's end, at time step ``dt_s``, its
     commands ramped over ``RAMP_S``, with ``cancel``'s mechanism cancelled."""
     options = dataclasses.replace(scenario.options[TWIN], timestep_s=dt_s)  # type: ignore[type-var]
-    model, state, _ = prepare_robot(scenario.robot, options)
+    model, state, parts = prepare_robot(scenario.robot, options)
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    chassis = int(model.body_rootid[_wheel_bodies(model)[0]])
+    chassis = parts.chassis_body
     previous = None
     for _ in range(round(scenario.duration_s / dt_s)):
         share = min(data.time / RAMP_S, 1.0)
         data.ctrl[:] = (commands[0] * share, commands[1] * share)
         if cancel is not None:
             mujoco.mj_forward(model, data)
-            now = cancel(model, data, chassis)
+            now = cancel(model, data, parts)
             rate = np.zeros(6) if previous is None else (now - previous) / dt_s
             data.xfrc_applied[chassis] = -rate
             previous = now
