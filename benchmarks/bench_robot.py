@@ -53,8 +53,9 @@ DURATION_S = 10.0
 RAMP_S = 2.0
 
 
-def robot_scenario(name: str) -> tuple[Scenario, str]:
-    """The robot's turn, with a check budget where allowed (else a report, and why)."""
+def robot_scenario(name: str, robots: Path = ROBOTS) -> tuple[Scenario, str]:
+    """The robot's turn (its file ``name``.xml in ``robots``), with a check budget where
+    allowed (else a report, and why)."""
     left, right = COMMANDS[name]
     table = {
         "name": name, "duration_s": DURATION_S, "robot": f"{name}.xml", "budget": "check",
@@ -65,9 +66,9 @@ def robot_scenario(name: str) -> tuple[Scenario, str]:
         "reference": {"contact_law": "coulomb"},
     }  # fmt: skip
     try:
-        return scenario_from_table(name, table, ROBOTS), ""
+        return scenario_from_table(name, table, robots), ""
     except ParameterError as error:
-        return scenario_from_table(name, {**table, "budget": "report"}, ROBOTS), str(error)
+        return scenario_from_table(name, {**table, "budget": "report"}, robots), str(error)
 
 
 def paper_scenario(robot: Scenario) -> Scenario:

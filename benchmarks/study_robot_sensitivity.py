@@ -1,0 +1,125 @@
+"""How a free robot's open budget residual responds to the robot's own properties: the budget
+of ``bench_robot``'s 10 s ramped turn on variants of the robot's MJCF file.
+
+Each variant changes one property of the file (through ``mujoco.MjSpec``, found by structure:
+the chassis is the body with a free joint, the casters the bodies on ball joints) and the
+whole budget runs again on it, reference built from the variant by the importer. A cause the
+budget leaves out shows how it scales: a yaw torque the reference misses moves the heading by
+torque / yaw inertia (the residual times the robot's yaw inertia I_z, the importer's about its
+centre of mass, then stays put as I_z changes), an effect of the centre of mass' height
+vanishes with it, and a caster that is not involved changes nothing when it becomes a
+frictionless slider.
+
+Variants: the file as written (its round trip through ``MjSpec`` must give the budget's own
+residual), the chassis' yaw inertia x1.2, its roll inertia x2, its centre of mass on the
+axle's height and twice as high above it, and each ball caster replaced by a frictionless
+sphere of the same size and mass fixed to its parent (condim 1, priority 1).
+
+    python benchmarks/study_robot_sensitivity.py [--robot geared_spheres]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import mujoco
+from bench_robot import COMMANDS, ROBOTS, robot_scenario
+
+from ddxval.compare.cli import process_settings
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.simulators import REFERENCE, TWIN, registered
+
+Variant = Callable[[mujoco.MjSpec], None]
+"""An edit of the robot's model specification, in place."""
+
+
+def _chassis(spec: mujoco.MjSpec) -> mujoco.MjsBody:
+    """The body on a free joint, with its inertia given explicitly (the variants scale it)."""
+    for body in spec.bodies:
+        if any(joint.type == mujoco.mjtJoint.mjJNT_FREE for joint in body.joints):
+            if not body.explicitinertial:
+                raise SystemExit(f"body {body.name!r}: the study needs its <inertial> given")
+            return body
+    raise SystemExit("no body on a free joint: the study varies a free robot")
+
+
+def _scaled(index: int, factor: float, what: str) -> Variant:
+    """The chassis' principal inertia ``index`` (0 roll, 2 yaw) times ``factor``."""
+
+    def edit(spec: mujoco.MjSpec) -> None:
+        inertia = _chassis(spec).inertia
+        inertia[index] *= factor
+        a, b, c = sorted(inertia)
+        if a + b < c:
+            raise SystemExit(f"{what} x{factor:g}: the inertia {list(inertia)} breaks A + B >= C")
+
+    return edit
+
+
+def _height(factor: float) -> Variant:
+    """The chassis' centre of mass at ``factor`` times its height above its frame's origin."""
+
+    def edit(spec: mujoco.MjSpec) -> None:
+        _chassis(spec).ipos[2] *= factor
+
+    return edit
+
+
+def _slider_casters(spec: mujoco.MjSpec) -> None:
+    """Each body on a ball joint (a ball caster) becomes a frictionless sphere of its geom's
+    size and mass fixed to its parent at the same place."""
+    balls = [b for b in spec.bodies if any(j.type == mujoco.mjtJoint.mjJNT_BALL for j in b.joints)]
+    if not balls:
+        raise SystemExit("no ball caster to replace")
+    for body in balls:
+        (geom,) = body.geoms
+        parent = body.parent
+        parent.add_geom(name=f"{body.name}_slider", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                        size=geom.size, pos=body.pos + geom.pos, mass=geom.mass,
+                        condim=1, priority=1)  # fmt: skip
+        spec.delete(body)
+
+
+VARIANTS: dict[str, Variant] = {
+    "as written": lambda spec: None,
+    "yaw inertia x1.2": _scaled(2, 1.2, "yaw inertia"),
+    "roll inertia x2": _scaled(0, 2.0, "roll inertia"),
+    "centre of mass at the axle's height": _height(0.0),
+    "centre of mass twice as high": _height(2.0),
+    "ball casters as frictionless sliders": _slider_casters,
+}
+
+
+def residual(robot: str, variant: Variant, directory: Path) -> tuple[float, float, float, float]:
+    """(residual, along, across, m; the robot's yaw inertia, kg m^2) of the robot's turn on
+    its file edited by ``variant`` (written to ``directory``)."""
+    spec = mujoco.MjSpec.from_file(str(ROBOTS / f"{robot}.xml"))
+    variant(spec)
+    (directory / f"{robot}.xml").write_text(spec.to_xml())
+    scenario, _ = robot_scenario(robot, directory)
+    simulators = [registered()[name] for name in (REFERENCE, TWIN)]
+    budget = run_suite([scenario], simulators=simulators).scenarios[0].budget
+    last = budget.steps[-1]
+    return (budget.residual_m, last.remaining_along_m, last.remaining_cross_m,
+            scenario.parameters.yaw_inertia_kg_m2)  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", choices=sorted(COMMANDS), default="geared_spheres")
+    args = parser.parse_args()
+    process_settings()
+    print(f"== {args.robot}: the budget's residual on variants of its file")
+    for name, variant in VARIANTS.items():
+        with tempfile.TemporaryDirectory() as directory:
+            total, along, across, yaw = residual(args.robot, variant, Path(directory))
+        print(f"   {name:38s} residual {total * 1e6:7.3f} um ({along * 1e6:+7.3f} along, "
+              f"{across * 1e6:+7.3f} across); I_z {yaw:.5f} kg m^2, across x I_z "
+              f"{across * yaw * 1e6:+.4f} um kg m^2")
+
+
+if __name__ == "__main__":
+    main()
