@@ -32,6 +32,7 @@ from pathlib import Path
 from ddxval.compare.analysis.budget import clear_caches
 from ddxval.compare.cli import process_settings
 from ddxval.compare.inputs.scenario_file import scenario_from_table
+from ddxval.compare.pipeline.results import ScenarioResult
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import REFERENCE, TWIN, registered
 from ddxval.errors import ParameterError
@@ -90,12 +91,17 @@ def paper_scenario(robot: Scenario) -> Scenario:
     )  # fmt: skip
 
 
-def _timed_suite(scenario: Scenario) -> tuple[object, float]:
-    clear_caches()
+def suite_item(scenario: Scenario) -> ScenarioResult:
+    """The scenario's suite item: both simulators' runs and its budget."""
     simulators = [registered()[name] for name in (REFERENCE, TWIN)]
+    return run_suite([scenario], simulators=simulators).scenarios[0]
+
+
+def _timed_suite(scenario: Scenario) -> tuple[ScenarioResult, float]:
+    clear_caches()
     start = time.perf_counter()
-    result = run_suite([scenario], simulators=simulators)
-    return result.scenarios[0], time.perf_counter() - start
+    item = suite_item(scenario)
+    return item, time.perf_counter() - start
 
 
 def _steady(item: object, scenario: Scenario) -> str:

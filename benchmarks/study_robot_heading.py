@@ -33,11 +33,10 @@ from collections.abc import Callable
 
 import mujoco
 import numpy as np
-from bench_robot import COMMANDS, RAMP_S, robot_scenario
+from bench_robot import COMMANDS, RAMP_S, robot_scenario, suite_item
 
 from ddxval.compare.cli import process_settings
-from ddxval.compare.pipeline.suite import run_suite
-from ddxval.compare.simulators import REFERENCE, TWIN, registered
+from ddxval.compare.simulators import TWIN
 from ddxval.mjcf.parts import TwinParts
 from ddxval.mjcf.simulate import prepare_robot
 from ddxval.scenario import Scenario
@@ -129,8 +128,7 @@ def main() -> None:
     process_settings()
     scenario, _ = robot_scenario(args.robot)
     commands = COMMANDS[args.robot]
-    simulators = [registered()[name] for name in (REFERENCE, TWIN)]
-    budget = run_suite([scenario], simulators=simulators).scenarios[0].budget
+    budget = suite_item(scenario).budget
     print(f"== {args.robot}: {scenario.duration_s:g} s turn, budget {scenario.budget}")
     last = budget.steps[-1]
     print(f"   residual {budget.residual_m * 1e6:.3f} um (uncertainty "

@@ -26,11 +26,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
-from bench_robot import COMMANDS, ROBOTS, robot_scenario
+from bench_robot import COMMANDS, ROBOTS, robot_scenario, suite_item
 
 from ddxval.compare.cli import process_settings
-from ddxval.compare.pipeline.suite import run_suite
-from ddxval.compare.simulators import REFERENCE, TWIN, registered
 
 Variant = Callable[[mujoco.MjSpec], None]
 """An edit of the robot's model specification, in place."""
@@ -100,8 +98,7 @@ def residual(robot: str, variant: Variant, directory: Path) -> tuple[float, floa
     variant(spec)
     (directory / f"{robot}.xml").write_text(spec.to_xml())
     scenario, _ = robot_scenario(robot, directory)
-    simulators = [registered()[name] for name in (REFERENCE, TWIN)]
-    budget = run_suite([scenario], simulators=simulators).scenarios[0].budget
+    budget = suite_item(scenario).budget
     last = budget.steps[-1]
     return (budget.residual_m, last.remaining_along_m, last.remaining_cross_m,
             scenario.parameters.yaw_inertia_kg_m2)  # fmt: skip
