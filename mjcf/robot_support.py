@@ -31,7 +31,7 @@ its centre line (its centre of mass or a caster beside it) or a free chassis on 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import brentq
@@ -360,6 +360,34 @@ def cm_ahead_m(robot: Robot, constraint: SoftConstraint) -> float:
     if robot.chassis_joint == "planar":
         return x
     return _ahead(robot.centre_of_mass_m, robot_rest(robot, constraint).pitch_rad)
+
+
+def pitched(robot: Robot, pitch_rad: float) -> Robot:
+    """``robot`` with its chassis turned nose down by ``pitch_rad`` about the axle: the
+    chassis' centre of mass, its inertia (R I R^T, R the turn about the axle) and its casters'
+    centres turn with it, the wheels on the axle do not."""
+    c, s = math.cos(pitch_rad), math.sin(pitch_rad)
+    turn = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # a point (x, z) to
+    inertia = turn @ np.array(robot.chassis_inertia_kg_m2) @ turn.T  # (x c + z s, z c - x s)
+    return replace(
+        robot,
+        chassis_centre_of_mass_m=tuple(float(v) for v in turn @ robot.chassis_centre_of_mass_m),
+        chassis_inertia_kg_m2=tuple(tuple(float(v) for v in row) for row in inertia),
+        casters=tuple(replace(caster, position_m=tuple(float(v) for v in
+                                                       turn @ caster.position_m))
+                      for caster in robot.casters),
+    )  # fmt: skip
+
+
+def yaw_inertia_at_rest_kg_m2(robot: Robot, constraint: SoftConstraint) -> float:
+    """A free robot's yaw inertia Iz on its chassis at rest, pitched by phi (``pitched``):
+    about the vertical through its centre of mass, which the pitch moves ahead by z_cm
+    sin(phi) (``cm_ahead_m``), so that the wheels' masses at (0, +-l) and the chassis' own
+    stand at other distances from it (the reference's ``yaw_inertia_kg_m2``; the robot
+    file's Iz is the level robot's); the level Iz for a planar chassis."""
+    if robot.chassis_joint == "planar":
+        return robot.yaw_inertia_kg_m2
+    return pitched(robot, robot_rest(robot, constraint).pitch_rad).yaw_inertia_kg_m2
 
 
 def ball_casters(robot: Robot, constraint: SoftConstraint) -> tuple[tuple[float, ...],

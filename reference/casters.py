@@ -86,10 +86,12 @@ class ChassisInertia:
 
 
 def chassis_inertia(parameters: RobotParameters, options: ReferenceOptions) -> ChassisInertia:
-    """The robot's mass m and yaw inertia Iz with its centre of mass ``cm_ahead_of_axle_m``,
-    composed with the ball casters' rolling masses (``caster_rolling_masses_kg`` at
-    ``caster_centres_ahead_m``); m, Iz and d themselves without ball casters."""
-    m, iz, d = parameters.mass_kg, parameters.yaw_inertia_kg_m2, options.cm_ahead_of_axle_m
+    """The robot's mass m and yaw inertia Iz (``yaw_inertia_kg_m2`` where the options set it,
+    else the parameters') with its centre of mass ``cm_ahead_of_axle_m``, composed with the
+    ball casters' rolling masses (``caster_rolling_masses_kg`` at ``caster_centres_ahead_m``);
+    m, Iz and d themselves without ball casters."""
+    m, d = parameters.mass_kg, options.cm_ahead_of_axle_m
+    iz = options.yaw_inertia_kg_m2 or parameters.yaw_inertia_kg_m2
     balls = tuple(zip(options.caster_rolling_masses_kg, options.caster_centres_ahead_m,
                       strict=True))  # fmt: skip
     total = m + sum(mass for mass, _ in balls)
@@ -102,7 +104,7 @@ def inertial_parameters(parameters: RobotParameters,
                         options: ReferenceOptions) -> RobotParameters:  # fmt: skip
     """``parameters`` with the chassis' inertial mass and yaw inertia (``chassis_inertia``),
     for what resists acceleration (its weight is still ``parameters.mass_kg`` g)."""
-    if not options.caster_rolling_masses_kg:
+    if not options.caster_rolling_masses_kg and not options.yaw_inertia_kg_m2:
         return parameters
     inertia = chassis_inertia(parameters, options)
     return parameters.replace(mass_kg=inertia.mass_kg, yaw_inertia_kg_m2=inertia.yaw_inertia_kg_m2)

@@ -127,6 +127,10 @@ class ReferenceOptions:
             ahead). The graph's chassis then carries its lateral inertia at the centre of mass
             (``reference.robot.chassis``) and x, y are the centre of mass'; not with the cone
             law.
+        yaw_inertia_kg_m2: the robot's yaw inertia about its centre of mass, kg m^2, where it
+            is not the parameters' Iz (0, the default: it is): a free chassis pitched at rest
+            carries its centre of mass and its own inertia turned with it, about the axle,
+            while its wheels stay where they are.
         caster_rolling_masses_kg, caster_centres_ahead_m: the robot's ball casters, each as
             its ball's rolling mass I_b / r_b^2 (kg) and how far ahead of the axle its centre
             sits (m), in the same order (none, the default: the paper's frictionless casters).
@@ -176,6 +180,7 @@ class ReferenceOptions:
     sink_lag_s: float = 0.0
     lever_rate: bool = True
     cm_ahead_of_axle_m: float = 0.0
+    yaw_inertia_kg_m2: float = 0.0
     caster_rolling_masses_kg: tuple[float, ...] = ()
     caster_centres_ahead_m: tuple[float, ...] = ()
     ball_creep: bool = False
@@ -329,7 +334,8 @@ class ReferenceOptions:
             raise ParameterError("roll_lateral_force", lateral, allowed, where)
 
     def _check_offset(self, where: str) -> None:
-        """A finite centre-of-mass offset, off the axle only without the cone law."""
+        """A finite centre-of-mass offset, off the axle only without the cone law; a yaw
+        inertia 0 or finite and positive."""
         offset = self.cm_ahead_of_axle_m
         if isinstance(offset, bool) or not isinstance(offset, (int, float)):
             raise ParameterError("cm_ahead_of_axle_m", offset, "a finite number, m", where)
@@ -338,6 +344,11 @@ class ReferenceOptions:
         if offset != 0.0 and self.contact_law == "soft" and "friction_cone" in self.soft_effects:
             allowed = "0 with the cone law (it models the paper's chassis)"
             raise ParameterError("cm_ahead_of_axle_m", offset, allowed, where)
+        inertia = self.yaw_inertia_kg_m2
+        if (isinstance(inertia, bool) or not isinstance(inertia, (int, float))
+                or not math.isfinite(inertia) or inertia < 0.0):  # fmt: skip
+            allowed = "0 (the parameters' Iz) or a finite yaw inertia > 0, kg m^2"
+            raise ParameterError("yaw_inertia_kg_m2", inertia, allowed, where)
 
     def _check_casters(self, where: str) -> None:
         """As many ball casters' positions as rolling masses, each mass > 0 and position

@@ -30,7 +30,7 @@ from ddxval.mjcf.robot_support import attitude, ball_casters, caster_normal_fact
 from ddxval.mjcf.simulate import prepare_robot
 from ddxval.mjcf.user_model import robot_options
 from ddxval.parameters import PAPER_PARAMETERS
-from ddxval.reference.casters import chassis_inertia
+from ddxval.reference.casters import chassis_inertia, inertial_parameters
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.simulator import reference_options
 from ddxval.robot_file import Caster
@@ -62,6 +62,14 @@ def test_the_chassis_inertia_composes_a_rolling_mass_by_hand() -> None:
     assert inertia.ahead_of_axle_m == pytest.approx(ahead, rel=1e-13)
     iz = 0.3 + 10 * (0.05 - ahead) ** 2 + 0.04 * (0.19 - ahead) ** 2 + 0.01 * (-0.1 - ahead) ** 2
     assert inertia.yaw_inertia_kg_m2 == pytest.approx(iz, rel=1e-13)
+    # the robot's own Iz given in the options (a pitched chassis'), 0.29 in place of the
+    # parameters' 0.3, composes the same way; without balls it is the chassis' Iz as given
+    pitched = chassis_inertia(p, replace(options, yaw_inertia_kg_m2=0.29))
+    assert pitched.yaw_inertia_kg_m2 == pytest.approx(iz - 0.01, rel=1e-13)
+    alone = replace(options, yaw_inertia_kg_m2=0.29, caster_rolling_masses_kg=(),
+                    caster_centres_ahead_m=())  # fmt: skip
+    assert inertial_parameters(p, alone).yaw_inertia_kg_m2 == 0.29
+    assert inertial_parameters(p, replace(alone, yaw_inertia_kg_m2=0.0)) is p
 
 
 @given(mass=st.floats(0.5, 50.0), yaw=st.floats(0.01, 5.0), ahead=st.floats(-0.2, 0.2),
@@ -261,6 +269,8 @@ def test_a_ball_casters_budget_explains_its_ball_and_attitude() -> None:
     ({"contact_law": "soft", "ball_creep": True}, "ball_creep"),  # no balls
     ({"contact_law": "soft", "attitude": True}, "attitude"),  # no sink lag
     ({"cm_height_m": 0.04}, "cm_height_m"),  # without the attitude
+    ({"yaw_inertia_kg_m2": -0.2}, "yaw_inertia_kg_m2"),
+    ({"yaw_inertia_kg_m2": float("inf")}, "yaw_inertia_kg_m2"),
 ])  # fmt: skip
 def test_the_ball_and_attitude_options_are_checked(changes: dict[str, object], field: str) -> None:
     with pytest.raises(ParameterError) as caught:

@@ -29,6 +29,7 @@ from ddxval.mjcf.robot_support import (
     roll_heave_1_N,
     roll_transfer,
     settled_start_m,
+    yaw_inertia_at_rest_kg_m2,
 )
 from ddxval.mjcf.user_model import robot_options
 from ddxval.scenario import Scenario
@@ -238,6 +239,52 @@ def test_a_pitched_robots_centre_of_mass_offset_is_its_lever_at_rest() -> None:
     assert shift == pytest.approx(x * (math.cos(phi) - 1) + z * math.sin(phi), rel=1e-3)
     assert shift == pytest.approx(-24e-6, rel=2e-2)
     assert cm_ahead_m(*_robot_and_constraint()) == 0.0  # level on two casters alike
+
+
+def _level_and_pitched_yaw_inertia(phi: float) -> tuple[float, float]:
+    """free_one_skid's Iz about its centre of mass, level and on its chassis pitched nose down
+    by phi about the axle: the chassis (3.5 kg at (0.05, 0.03), own Ixx 0.015, Izz 0.03)
+    moves its centre ahead to x' = 0.05 cos(phi) + 0.03 sin(phi) and turns its own inertia
+    to Izz cos^2 + Ixx sin^2 about the vertical; the wheels (0.3 kg, I_d 0.0003 at (0, +-L))
+    stay. With X = 3.5 x' / M the whole robot's centre ahead of the axle,
+    Iz = Izz_own + 3.5 (x' - X)^2 + 2 (I_d + 0.3 (L^2 + X^2))."""
+
+    def about_centre(x: float, own: float) -> float:
+        ahead = 3.5 * x / M
+        return own + 3.5 * (x - ahead) ** 2 + 2 * (0.0003 + 0.3 * (L**2 + ahead**2))
+
+    pitched_x = 0.05 * math.cos(phi) + 0.03 * math.sin(phi)
+    own = 0.03 * math.cos(phi) ** 2 + 0.015 * math.sin(phi) ** 2
+    return about_centre(0.05, 0.03), about_centre(pitched_x, own)
+
+
+def test_a_pitched_robots_yaw_inertia_is_about_its_centre_of_mass_at_rest() -> None:
+    # The pitch at rest moves the centre of mass ahead by -24 um (above), so the wheels' masses
+    # stand further from it: Iz about it differs from the level robot's by ~1e-6 kg m^2, which
+    # a 10 s turn's heading feels (on geared_spheres 1.6 um across). Checked against the hand
+    # form at MuJoCo's own settled pitch and against MuJoCo's composite inertia there.
+    robot, constraint = _robot_and_constraint("free_one_skid")
+    model = mujoco.MjModel.from_xml_path(str(ROBOTS / "free_one_skid.xml"))
+    data = mujoco.MjData(model)
+    mujoco.mj_step(model, data, nstep=3000)
+    w, _, y, _ = data.qpos[3:7]
+    phi = 2 * math.atan2(y, w)
+    level, at_rest = _level_and_pitched_yaw_inertia(phi)
+    assert robot.yaw_inertia_kg_m2 == pytest.approx(level, rel=1e-12)
+    assert level - at_rest == pytest.approx(1.4e-6, rel=0.1)  # the pitch's part is resolved
+    assert yaw_inertia_at_rest_kg_m2(robot, constraint) == pytest.approx(at_rest, abs=2e-9)
+    centre = data.subtree_com[1]
+    composite = 0.0
+    for body in range(1, model.nbody):
+        frame = data.ximat[body].reshape(3, 3)
+        own = (frame @ np.diag(model.body_inertia[body]) @ frame.T)[2, 2]
+        arm = data.xipos[body] - centre
+        composite += own + model.body_mass[body] * (arm[0] ** 2 + arm[1] ** 2)
+    assert yaw_inertia_at_rest_kg_m2(robot, constraint) == pytest.approx(composite, abs=2e-9)
+    # a chassis level at rest (two casters) or planar keeps the robot file's Iz
+    level_robot, level_constraint = _robot_and_constraint()
+    assert yaw_inertia_at_rest_kg_m2(level_robot, level_constraint) == pytest.approx(
+        level_robot.yaw_inertia_kg_m2, rel=1e-15)  # fmt: skip
 
 
 def _pyramidal(tmp_path: Path, robot: str) -> Path:

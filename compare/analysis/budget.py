@@ -20,7 +20,8 @@ dt -> 0:
    inner less (``mjcf.support``), each wheel's rolling radius following its own load;
    ``centre of mass offset`` (a free twin whose centre of mass is off the axle: one caster):
    the reference's chassis with its centre of mass d ahead of the axle
-   (``reference.robot.chassis``); ``sink lag`` (a free twin): each wheel's sink follows its
+   (``reference.robot.chassis``; a user's robot pitched at rest: where the pitch carries it,
+   with the yaw inertia about it there); ``sink lag`` (a free twin): each wheel's sink follows its
    moving load through the normal row's damping, tau_n = B / (R_n dN/ds); ``lever rate``
    (a free twin with contact inertia): the contact inertia resists rho dw/dt alone, as
    MuJoCo's J qacc (J-dot v omitted), not the graph's d(rho w)/dt; ``load-following creep``
@@ -122,6 +123,7 @@ from ddxval.compare.analysis.matching import (
     twin_settled_start_m,
     twin_sink_lag_s,
     twin_support,
+    twin_yaw_inertia_kg_m2,
     with_matched_soft_law,
 )
 from ddxval.compare.analysis.predict import (
@@ -171,7 +173,9 @@ STEP_CAUSES: dict[str, str] = {
     "wheels' gyroscopic torque shift load to the outer wheel, whose rolling radius shrinks as "
     "the inner wheel's grows",
     "centre of mass offset": "the free chassis on one caster has its centre of mass ahead of "
-    "the axle: it swings outwards in the turn, and the robot's position is the centre of mass'",
+    "the axle: it swings outwards in the turn, and the robot's position is the centre of mass'; "
+    "a user's robot pitched at rest carries it, and its yaw inertia about it, where the pitch "
+    "turns them",
     "sink lag": "MuJoCo's normal rows damp the sink's rate: each wheel's sink, and its rolling "
     "radius, follows its moving load through a lag tau_n = B / (R_n dN/ds)",
     "lever rate": "MuJoCo's J qacc has no J-dot v: its contact inertia resists rho dw/dt, not "
@@ -685,7 +689,8 @@ def _free_stages(scenario: Scenario, tight: Scenario,
     stages.append(("roll load transfer", match()))
     offset = twin_cm_offset_m(scenario)
     if offset != reference_options(scenario).cm_ahead_of_axle_m:
-        match = partial(match, cm_offset_m=offset)
+        match = partial(match, cm_offset_m=offset,
+                        yaw_inertia_kg_m2=twin_yaw_inertia_kg_m2(scenario))
         stages.append(("centre of mass offset", match()))
     match = partial(match, sink_lag_s=twin_sink_lag_s(scenario))
     stages.append(("sink lag", match()))

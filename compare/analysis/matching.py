@@ -132,6 +132,16 @@ def twin_cm_offset_m(scenario: Scenario) -> float:
     return CM_OFFSET_M[options.casters] if options.variant == "free" else 0.0
 
 
+def twin_yaw_inertia_kg_m2(scenario: Scenario) -> float:
+    """The twin's yaw inertia about its centre of mass where it is not the scenario's Iz: a
+    user's free robot's on its chassis at rest, pitched
+    (``ddxval.mjcf.robot_support.yaw_inertia_at_rest_kg_m2``); else 0 (the parameters')."""
+    robot = free_robot(scenario)
+    if robot is None:
+        return 0.0
+    return robot_support.yaw_inertia_at_rest_kg_m2(robot, twin_constraint(scenario))
+
+
 def twin_ball_casters(scenario: Scenario) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """A user's robot's ball casters as they roll in its twin (rolling masses, centres ahead of
     the axle: ``ddxval.mjcf.robot_support.ball_casters``); () without a robot or balls (the
@@ -199,6 +209,7 @@ def with_matched_soft_law(
     support: WheelSupport | None = None,
     roll: tuple[float, float] | None = None,
     cm_offset_m: float | None = None,
+    yaw_inertia_kg_m2: float = 0.0,
     sink_lag_s: float = 0.0,
     lever_rate: bool = True,
     load_following_creep: bool = False,
@@ -211,7 +222,8 @@ def with_matched_soft_law(
     """The scenario with the reference on the soft law matched to its MuJoCo options (and,
     given a ``support``, to how the twin's wheels rest on the floor: ``twin_support``; given
     ``roll`` (h, I_spin) too, to its roll load transfer: ``twin_roll_transfer``; given
-    ``cm_offset_m``, to where its centre of mass sits: ``twin_cm_offset_m``; given
+    ``cm_offset_m``, to where its centre of mass sits: ``twin_cm_offset_m``, and given
+    ``yaw_inertia_kg_m2``, to its yaw inertia about it there: ``twin_yaw_inertia_kg_m2``; given
     ``sink_lag_s``, to how its sinks follow their loads: ``twin_sink_lag_s``, without
     ``lever_rate`` to its contact inertia's J qacc, which has no lever rate, and with
     ``load_following_creep`` to its regularisers, which follow each wheel's sink; given
@@ -234,6 +246,8 @@ def with_matched_soft_law(
                           roll_heave_1_N=roll_heave_1_N)  # fmt: skip
     if cm_offset_m is not None:
         options = replace(options, cm_ahead_of_axle_m=cm_offset_m)
+    if yaw_inertia_kg_m2:
+        options = replace(options, yaw_inertia_kg_m2=yaw_inertia_kg_m2)
     aligned: ReferenceOptions = replace(
         options,
         contact_law="soft",

@@ -43,8 +43,9 @@ def twin_options(robot: Robot, given: Mapping[str, object]) -> MujocoOptions:
     return robot_options(robot, given)
 
 
-ROBOT_GEOMETRY = ("cm_ahead_of_axle_m", "wheel_load_N", "wheel_inverse_inertia_1_kg",
-                  "caster_rolling_masses_kg", "caster_centres_ahead_m")
+ROBOT_GEOMETRY = ("cm_ahead_of_axle_m", "yaw_inertia_kg_m2", "wheel_load_N",
+                  "wheel_inverse_inertia_1_kg", "caster_rolling_masses_kg",
+                  "caster_centres_ahead_m")
 """The reference's options a robot sets (``reference_options``), not its scenario."""
 
 

@@ -34,6 +34,7 @@ onto ``ddxval.scenario.Scenario``::
     roll_lever_m = 0.0                    # soft law with a wheel load: the roll load transfer's
     wheel_spin_inertia_kg_m2 = 0.0        #   CM height and wheel spin inertia (0: no roll)
     cm_ahead_of_axle_m = 0.0              # the centre of mass ahead of the axle (not cone law)
+    yaw_inertia_kg_m2 = 0.0               # Iz about the centre of mass (0: the parameters')
     sink_lag_s = 0.0                      # with a roll transfer: the sinks' lag behind the loads
     lever_rate = true                     # false (with a lag): contact inertia on rho dw/dt alone
     load_following_creep = false          # with a lag: creep, contact mass at each wheel's load
