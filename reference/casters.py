@@ -100,11 +100,17 @@ def chassis_inertia(parameters: RobotParameters, options: ReferenceOptions) -> C
     return ChassisInertia(total, yaw, ahead)
 
 
+def composes_inertia(options: ReferenceOptions) -> bool:
+    """Whether the chassis resists acceleration with more than the parameters' m and Iz: ball
+    casters' rolling masses, or the robot's own yaw inertia (``yaw_inertia_kg_m2``)."""
+    return bool(options.caster_rolling_masses_kg) or options.yaw_inertia_kg_m2 != 0.0
+
+
 def inertial_parameters(parameters: RobotParameters,
                         options: ReferenceOptions) -> RobotParameters:  # fmt: skip
     """``parameters`` with the chassis' inertial mass and yaw inertia (``chassis_inertia``),
     for what resists acceleration (its weight is still ``parameters.mass_kg`` g)."""
-    if not options.caster_rolling_masses_kg and not options.yaw_inertia_kg_m2:
+    if not composes_inertia(options):
         return parameters
     inertia = chassis_inertia(parameters, options)
     return parameters.replace(mass_kg=inertia.mass_kg, yaw_inertia_kg_m2=inertia.yaw_inertia_kg_m2)

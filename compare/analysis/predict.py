@@ -65,6 +65,7 @@ from ddxval.reference.casters import (
     ChassisInertia,
     ball_creep_values,
     chassis_inertia,
+    composes_inertia,
     inertial_parameters,
 )
 from ddxval.reference.options import ReferenceOptions
@@ -176,8 +177,7 @@ class ContactModel:
 def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> ContactModel:
     """The linear(ised) contact model of the reference's options, for ``predicted_path``."""
     p, offset = parameters, options.cm_ahead_of_axle_m
-    inertia = (chassis_inertia(p, options)
-               if options.caster_rolling_masses_kg or options.yaw_inertia_kg_m2 else None)
+    inertia = chassis_inertia(p, options) if composes_inertia(options) else None
     if options.contact_law == "rigid":
         return ContactModel(None, p.wheel_radius_m, cm_offset_m=offset, inertia=inertia)
     if options.contact_law == "paper":
