@@ -12,10 +12,14 @@ frictionless slider.
 
 Variants: the file as written (its round trip through ``MjSpec`` must give the budget's own
 residual), the chassis' yaw inertia x1.2, its roll inertia x2, its centre of mass on the
-axle's height and twice as high above it, and each ball caster replaced by a frictionless
-sphere of the same size and mass fixed to its parent (condim 1, priority 1).
+axle's height and twice as high above it, each ball caster replaced by a frictionless
+sphere of the same size and mass fixed to its parent (condim 1, priority 1), and each ball
+caster with its mass but nearly no inertia (its rolling mass gone, its contact as it was).
 
-    python benchmarks/study_robot_sensitivity.py [--robot geared_spheres]
+With ``--mechanisms`` each variant also gives the residual had the reference the four effects
+of ``study_robot_heading`` (MuJoCo's run with all of them given what they take).
+
+    python benchmarks/study_robot_sensitivity.py [--robot geared_spheres] [--mechanisms]
 """
 
 from __future__ import annotations
@@ -27,8 +31,10 @@ from pathlib import Path
 
 import mujoco
 from bench_robot import COMMANDS, ROBOTS, robot_scenario, suite_item
+from study_robot_heading import MECHANISMS, along_across, limit_pose
 
 from ddxval.compare.cli import process_settings
+from ddxval.scenario import Scenario
 
 Variant = Callable[[mujoco.MjSpec], None]
 """An edit of the robot's model specification, in place."""
@@ -81,6 +87,21 @@ def _slider_casters(spec: mujoco.MjSpec) -> None:
         spec.delete(body)
 
 
+def _spinless_balls(spec: mujoco.MjSpec) -> None:
+    """Each ball caster keeps its mass and place but nearly no inertia (``SPINLESS_KG_M2``):
+    its rolling mass I_b / r_b^2 all but vanishes, and with it what its spin does."""
+    balls = [b for b in spec.bodies if any(j.type == mujoco.mjtJoint.mjJNT_BALL for j in b.joints)]
+    if not balls:
+        raise SystemExit("no ball caster to make spinless")
+    for body in balls:
+        (geom,) = body.geoms
+        body.explicitinertial = True
+        body.mass, body.ipos, body.inertia = geom.mass, geom.pos, [SPINLESS_KG_M2] * 3
+
+
+SPINLESS_KG_M2 = 1e-7
+"""A spinless ball's inertia, kg m^2: 0.3% of geared_spheres' 3.6e-5."""
+
 VARIANTS: dict[str, Variant] = {
     "as written": lambda spec: None,
     "yaw inertia x1.2": _scaled(2, 1.2, "yaw inertia"),
@@ -88,34 +109,58 @@ VARIANTS: dict[str, Variant] = {
     "centre of mass at the axle's height": _height(0.0),
     "centre of mass twice as high": _height(2.0),
     "ball casters as frictionless sliders": _slider_casters,
+    "ball casters without spin inertia": _spinless_balls,
 }
 
 
-def residual(robot: str, variant: Variant, directory: Path) -> tuple[float, float, float, float]:
-    """(residual, along, across, m; the robot's yaw inertia, kg m^2) of the robot's turn on
-    its file edited by ``variant`` (written to ``directory``)."""
+def variant_scenario(robot: str, variant: Variant, directory: Path) -> Scenario:
+    """The robot's turn on its file edited by ``variant`` (written to ``directory``)."""
     spec = mujoco.MjSpec.from_file(str(ROBOTS / f"{robot}.xml"))
     variant(spec)
     (directory / f"{robot}.xml").write_text(spec.to_xml())
-    scenario, _ = robot_scenario(robot, directory)
+    return robot_scenario(robot, directory)[0]
+
+
+def residual(scenario: Scenario) -> tuple[float, float, float, float]:
+    """(residual, along, across, m; the robot's yaw inertia, kg m^2) of a turn's budget."""
     budget = suite_item(scenario).budget
     last = budget.steps[-1]
     return (budget.residual_m, last.remaining_along_m, last.remaining_cross_m,
             scenario.parameters.yaw_inertia_kg_m2)  # fmt: skip
 
 
+def without_mechanisms(scenario: Scenario, robot: str) -> tuple[float, float]:
+    """What all of ``study_robot_heading``'s mechanisms move MuJoCo's run by, along and across
+    its heading, m (sideways rolling on sphere wheels only)."""
+    mechanisms = tuple(mechanism for name, mechanism in MECHANISMS.items()
+                       if name != "sideways rolling"
+                       or scenario.robot.robot.wheel.shape == "sphere")  # type: ignore[union-attr]
+    plain = limit_pose(scenario, COMMANDS[robot])
+    shift = plain - limit_pose(scenario, COMMANDS[robot], mechanisms)
+    return along_across(shift[:2], plain[2])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", choices=sorted(COMMANDS), default="geared_spheres")
+    parser.add_argument("--mechanisms", action="store_true",
+                        help="also the residual with study_robot_heading's four mechanisms in "
+                             "the reference (MuJoCo's run without them; 14 s more a variant)")
     args = parser.parse_args()
     process_settings()
     print(f"== {args.robot}: the budget's residual on variants of its file")
     for name, variant in VARIANTS.items():
         with tempfile.TemporaryDirectory() as directory:
-            total, along, across, yaw = residual(args.robot, variant, Path(directory))
-        print(f"   {name:38s} residual {total * 1e6:7.3f} um ({along * 1e6:+7.3f} along, "
-              f"{across * 1e6:+7.3f} across); I_z {yaw:.5f} kg m^2, across x I_z "
-              f"{across * yaw * 1e6:+.4f} um kg m^2")
+            scenario = variant_scenario(args.robot, variant, Path(directory))
+            total, along, across, yaw = residual(scenario)
+            print(f"   {name:38s} residual {total * 1e6:7.3f} um ({along * 1e6:+7.3f} along, "
+                  f"{across * 1e6:+7.3f} across); I_z {yaw:.5f} kg m^2, across x I_z "
+                  f"{across * yaw * 1e6:+.4f} um kg m^2")
+            if args.mechanisms:
+                moved_along, moved_across = without_mechanisms(scenario, args.robot)
+                print(f"   {'':38s} with the mechanisms in the reference: "
+                      f"{(along - moved_along) * 1e6:+7.3f} along, "
+                      f"{(across - moved_across) * 1e6:+7.3f} across")
 
 
 if __name__ == "__main__":
