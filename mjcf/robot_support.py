@@ -362,6 +362,16 @@ def cm_ahead_m(robot: Robot, constraint: SoftConstraint) -> float:
     return _ahead(robot.centre_of_mass_m, robot_rest(robot, constraint).pitch_rad)
 
 
+def ball_rolling_radius_m(robot: Robot, constraint: SoftConstraint) -> float:
+    """A robot's one caster's rolling radius at rest where it is a ball, r_b - s_b/2 (MuJoCo's
+    contact point half-way into its sink, ``ball_casters``), else 0 (no caster, a support, or
+    several casters: the reference's attitude loads one)."""
+    if len(robot.casters) != 1 or robot.casters[0].kind != "ball":
+        return 0.0
+    sink = robot_rest(robot, constraint).caster_sinks_m[0]
+    return robot.casters[0].radius_m - 0.5 * sink
+
+
 def pitched(robot: Robot, pitch_rad: float) -> Robot:
     """``robot`` with its chassis turned nose down by ``pitch_rad`` about the axle: the
     chassis' centre of mass, its inertia (R I R^T, R the turn about the axle) and its casters'

@@ -52,6 +52,15 @@ ball's -m_r a_c and m_r (kappa - B s) more, which the chassis feels at the ball'
 lateral part about its yaw (``ball_creep``). In a steady turn the slip stands at
 s = kappa / B in the turning frame, and the extra push m_r omega z x s = m_r omega^2 v_O / B
 drives the robot forward.
+
+The ball rolls on its contact point, half-way into its sink s_b (``ddxval.mjcf.robot_support
+.ball_casters``), and the sink follows the caster's load: as the robot accelerates, the pitch
+load transfer unloads a ball ahead by dN, its sink changes by s' dN + s'' dN^2 and its rolling
+radius by minus half that, so its rolling mass I_b / rho^2 changes with the load (on
+geared_spheres 2.8e-4 lighter after 1 s of its turn's torques, the ball 1.07 N lighter). MuJoCo's
+rows resist rho times the spin's rate (the radius' own rate is in the omitted J-dot v), so the
+floor pushes the ball by its current rolling mass times the same accelerations
+(``ball_load``).
 """
 
 from __future__ import annotations
@@ -62,12 +71,16 @@ from bgmodel.elements import Se
 from bgmodel.expr import Expr, symbol
 from bgmodel.graph import BondGraph, signal_symbol
 from ddxval.parameters import RobotParameters
+from ddxval.reference.attitude import offsets
 from ddxval.reference.options import ReferenceOptions
 
 CHASSIS = "chassis"
 BALL_CREEP_PARAMETERS = ("m_rb", "q_rb", "b_b")
 """The ball casters' creep parameters: their rolling masses' sum (kg) and moment about the axle
 (kg m), their rows' damping B (1/s)."""
+BALL_LOAD_PARAMETERS = ("rho_b", "s_c1", "s_c2")
+"""The ball's load-following rolling mass: its rolling radius at rest (m) and its sink's slope
+(m/N) and half curvature (m/N^2) in its load (``ball_load``)."""
 
 
 @dataclass(frozen=True)
@@ -141,5 +154,59 @@ def ball_creep(g: BondGraph, mass: Expr, moment: Expr, damping: Expr) -> None:
     for name, effort, port in (("Se_ball_x", mass * along, "forward"),
                                ("Se_ball_y", mass * across, "lateral"),
                                ("Se_ball_yaw", moment * across, "yaw")):  # fmt: skip
+        g.add(Se(name, effort))
+        g.bond(name, f"{CHASSIS}.{port}")
+
+
+def ball_load_values(options: ReferenceOptions) -> dict[str, float]:
+    """``ball_load``'s parameters (``BALL_LOAD_PARAMETERS``): the one ball's rolling radius at
+    rest and the attitude's caster sink coefficients."""
+    return {"rho_b": options.ball_rolling_radius_m, "s_c1": options.caster_sink_slope_m_per_N,
+            "s_c2": options.caster_sink_curve_m_per_N2}
+
+
+def _inertia_effort(g: BondGraph, element: str, name: str) -> Expr:
+    """A detector of the effort on the chassis' storage ``element`` (its momentum's rate)."""
+    (bond,) = [b.name for b in g.bonds.values() if b.head == f"{CHASSIS}.{element}"]
+    g.detect_effort(name, bond=bond)
+    return signal_symbol(name)
+
+
+def ball_load(g: BondGraph, mass: Expr, moment: Expr, damping: Expr) -> None:
+    """The one ball caster's rolling mass following its load (``ReferenceOptions
+    .ball_rolling_radius_m``), on a robot graph with the ball's creep (``ball_creep``) and the
+    chassis' attitude on that caster.
+
+    The caster carries what the wheels give up, dN = -(q_1 + q_2) (``reference.attitude``), and
+    sinks by ds = s' dN + s'' dN^2 more, so the ball rolls on rho = rho_0 - ds/2 and its rolling
+    mass is m_r (rho_0 / rho)^2: dm = m_r ((rho_0 / rho)^2 - 1) more than the graph's chassis
+    holds. MuJoCo's rows resist the contact point's J qacc, rho times the spin's rate (J-dot v,
+    the lever's rate among it, omitted): the floor pushes the ball by its current rolling mass
+    times its centre's acceleration a_c less the creep's kappa - B s (``ball_creep``), so the
+    chassis feels -dm (a_c - kappa + B s) more at the ball's centre, x_c = q_rb / m_rb ahead of
+    the axle. a_c is the inertial centre's acceleration, (dp_x/dt / m - omega u_c,
+    dp_y/dt / m + omega v_c) from its storages' momentum rates, moved to the ball's centre by
+    the yaw's rate and the centripetal: the graph solves the accelerations this makes them
+    depend on."""
+    u, v, omega = _chassis("u"), _chassis("v"), _chassis("theta_dot")
+    radius, slope, curve = (g.param(name, 0.0) for name in BALL_LOAD_PARAMETERS)
+    load = -(symbol("load1", "state") + symbol("load2", "state"))
+    rolling = radius - 0.5 * (slope * load + curve * load * load)
+    extra = mass * (radius * radius / (rolling * rolling) - 1.0)
+    total, yaw_inertia = symbol("m", "param"), symbol("Iz", "param")
+    ahead, beside = offsets()
+    centre = symbol("d", "param") + ahead  # the inertial centre ahead of the axle
+    forward = _inertia_effort(g, "m", "chassis_momentum_rate_x") / total
+    lateral = _inertia_effort(g, "m_u", "chassis_momentum_rate_y") / total
+    turning = _inertia_effort(g, "Iz", "chassis_yaw_acceleration") / yaw_inertia
+    at = moment / mass  # the ball's centre, x_c
+    a_x = forward - omega * u - omega * omega * at + turning * beside
+    a_y = lateral + omega * v + turning * (at - centre)
+    s_x, s_y = symbol("s_bx", "state"), symbol("s_by", "state")
+    along = -extra * (a_x - (omega * u - damping * s_x))
+    across = -extra * (a_y - (-omega * v - damping * s_y))
+    for name, effort, port in (("Se_ball_load_x", along, "forward"),
+                               ("Se_ball_load_y", across, "lateral"),
+                               ("Se_ball_load_yaw", at * across, "yaw")):  # fmt: skip
         g.add(Se(name, effort))
         g.bond(name, f"{CHASSIS}.{port}")

@@ -140,6 +140,12 @@ class ReferenceOptions:
             let it (``reference.casters``): its slip s lags the rows' omitted J-dot v at their
             damping B, and the floor pushes the ball by its rolling mass times the slip's rate
             more (the soft law's side-slip, with ball casters).
+        ball_rolling_radius_m: on one caster that is a ball (one rolling mass, the attitude's
+            caster arm and sink coefficients given), its rolling radius at rest r_b - s_b/2, m
+            (0, the default: its rolling mass stays as it rests): MuJoCo puts the ball's
+            contact point half-way into its sink, which follows the caster's load, so its
+            rolling mass I_b / (r_b - s_b/2)^2 moves with the pitch load transfer
+            (``reference.casters.ball_load``; with the ball's creep).
         attitude: whether the free chassis' pitch and roll on its contacts' sinks move its
             inertial centre over the axle (``reference.attitude``; needs a sink lag and
             side-slip): sideways by -L psi in its roll psi, and on one caster ahead by L dphi
@@ -184,6 +190,7 @@ class ReferenceOptions:
     caster_rolling_masses_kg: tuple[float, ...] = ()
     caster_centres_ahead_m: tuple[float, ...] = ()
     ball_creep: bool = False
+    ball_rolling_radius_m: float = 0.0
     attitude: bool = False
     cm_height_m: float = 0.0
     caster_arm_m: float = 0.0
@@ -383,7 +390,8 @@ class ReferenceOptions:
 
     def _check_attitude(self, where: str) -> None:
         """The attitude only with a sink lag and side-slip; its numbers finite, the caster's
-        arm not 0 where its sink coefficients are given."""
+        arm not 0 where its sink coefficients are given; a ball's rolling radius only on one
+        creeping ball caster with that arm."""
         if not isinstance(self.attitude, bool):
             raise ParameterError("attitude", self.attitude, "true or false", where)
         names = ("cm_height_m", "caster_arm_m", "caster_sink_slope_m_per_N",
@@ -404,6 +412,15 @@ class ReferenceOptions:
                 self.caster_arm_m == 0.0):  # fmt: skip
             raise ParameterError("caster_arm_m", self.caster_arm_m, "not 0 with the caster's "
                                  "sink coefficients", where)  # fmt: skip
+        radius = self.ball_rolling_radius_m
+        if (isinstance(radius, bool) or not isinstance(radius, (int, float))
+                or not math.isfinite(radius) or radius < 0.0):  # fmt: skip
+            raise ParameterError("ball_rolling_radius_m", radius, "0 or a finite radius > 0, m",
+                                 where)  # fmt: skip
+        if radius and not (self.ball_creep and len(self.caster_rolling_masses_kg) == 1
+                           and self.caster_arm_m != 0.0):  # fmt: skip
+            raise ParameterError("ball_rolling_radius_m", radius, "0 unless one ball caster "
+                                 "creeps and the attitude has its arm (one caster)", where)
 
     @property
     def cm_offset(self) -> bool:

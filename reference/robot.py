@@ -87,6 +87,8 @@ from ddxval.reference.casters import (
     BALL_CREEP_PARAMETERS,
     ball_creep,
     ball_creep_values,
+    ball_load,
+    ball_load_values,
     chassis_inertia,
     inertial_parameters,
 )
@@ -353,6 +355,8 @@ class GraphStructure:
             chassis).
         ball_creep: the ball casters' contacts creep (``reference.casters.ball_creep``; needs
             the soft law's side-slip).
+        ball_load: the one ball caster's rolling mass follows its load
+            (``reference.casters.ball_load``; needs its creep and the attitude).
         attitude: the chassis' pitch and roll move its centre of mass (``reference.attitude``;
             needs the sink lag, side-slip and the centre of mass offset's junctions).
     """
@@ -376,6 +380,7 @@ class GraphStructure:
     rolling_rows: bool = False
     noslip: bool = False
     ball_creep: bool = False
+    ball_load: bool = False
     attitude: bool = False
 
     def __post_init__(self) -> None:
@@ -393,6 +398,9 @@ class GraphStructure:
         ):
             raise ValueError("noslip needs the soft law with side_slip and contact_inertia on "
                              "the planar chassis, without the cone field")  # fmt: skip
+        if self.ball_load and not (self.ball_creep and self.attitude):
+            raise ValueError("the ball's load-following rolling mass needs its creep and the "
+                             "attitude")  # fmt: skip
         if self.zone not in ZONES:
             raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
         if self.zone != "cone" and not self.normal_dynamics:
@@ -449,6 +457,7 @@ class GraphStructure:
             rolling_rows=options.rolling_friction_m > 0.0,
             noslip=options.noslip,
             ball_creep=options.ball_creep,
+            ball_load=options.ball_rolling_radius_m != 0.0,
             attitude=options.attitude,
         )
 
@@ -510,9 +519,17 @@ def build_robot_graph(
         _rotational_rows(g, structure, creep, contact_mass)
     if structure.noslip:  # both wheels' hard rows, and the lateral row they share
         hard_friction_rows(g, tuple(SIDES), g.param("b_f", 1.0))  # their damping B, 1/s
+    _ball_parts(g, structure)
+    return g
+
+
+def _ball_parts(g: BondGraph, structure: GraphStructure) -> None:
+    """The ball casters' creep and the one ball's load-following rolling mass, where the
+    structure has them (``reference.casters``)."""
     if structure.ball_creep:
         ball_creep(g, *(g.param(name, 0.0) for name in BALL_CREEP_PARAMETERS))
-    return g
+    if structure.ball_load:
+        ball_load(g, *(symbol(name, "param") for name in BALL_CREEP_PARAMETERS))
 
 
 def _chassis_binding(g: BondGraph, structure: GraphStructure,
@@ -890,6 +907,8 @@ def _graph_name(contact_law: str, effects: tuple[str, ...], structure: GraphStru
         extra += ", hard friction rows (noslip)"
     if structure.ball_creep:
         extra += ", ball casters' creep"
+    if structure.ball_load:
+        extra += ", the ball's load-following rolling mass"
     if structure.attitude:
         extra += ", the chassis' attitude"
     return f"differential-drive robot ({contact_law} contact{extra})"
@@ -1037,6 +1056,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         values["d"] = chassis_inertia(parameters, options).ahead_of_axle_m
     if options.ball_creep:
         values |= ball_creep_values(options)
+    if options.ball_rolling_radius_m:
+        values |= ball_load_values(options)
     if options.attitude:
         values |= attitude_values(parameters, options)
     if options.contact_law == "soft":

@@ -26,7 +26,13 @@ from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import registered
 from ddxval.errors import ParameterError
 from ddxval.mjcf.importer import import_mjcf
-from ddxval.mjcf.robot_support import attitude, ball_casters, caster_normal_factor, robot_rest
+from ddxval.mjcf.robot_support import (
+    attitude,
+    ball_casters,
+    ball_rolling_radius_m,
+    caster_normal_factor,
+    robot_rest,
+)
 from ddxval.mjcf.simulate import prepare_robot
 from ddxval.mjcf.user_model import robot_options
 from ddxval.parameters import PAPER_PARAMETERS
@@ -140,6 +146,42 @@ def test_mujocos_ball_rolls_on_its_contact_point_half_way_into_its_sink() -> Non
     rest_sink = robot_rest(robot, constraint).caster_sinks_m[0]
     assert mass == pytest.approx(BALL_INERTIA / (0.03 - rest_sink / 2) ** 2, rel=1e-12)
     assert ahead == pytest.approx(0.19, abs=1e-4)  # pitched at rest by half a milliradian
+    # the step that lets it follow its load starts from that radius; a support caster or two
+    # casters have none
+    assert ball_rolling_radius_m(robot, constraint) == pytest.approx(0.03 - sink / 2, rel=1e-6)
+    for other in ("free_one_skid", "free_dcmotors"):
+        other_robot = import_mjcf(ROBOTS / f"{other}.xml").robot
+        assert ball_rolling_radius_m(other_robot,
+                                     robot_options(other_robot, {}).soft_constraint) == 0.0
+
+
+def _ball_contact(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float]:
+    """(normal force, N; distance from the ball's centre to its contact point, m)."""
+    geom = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "front_ball")
+    (index,) = [k for k in range(data.ncon) if geom in (data.contact[k].geom1,
+                                                         data.contact[k].geom2)]  # fmt: skip
+    force = np.zeros(6)
+    mujoco.mj_contactForce(model, data, index, force)
+    return float(force[0]), float(np.linalg.norm(data.contact[index].pos - data.geom_xpos[geom]))
+
+
+def test_an_unloaded_ball_rolls_on_a_larger_radius() -> None:
+    # Accelerating, the pitch load transfer takes load off the ball ahead (dN < 0), its sink
+    # shrinks by s' dN + s'' dN^2 (the attitude's caster coefficients: the rest force law's
+    # inverse, its slope and half curvature at the rest sink) and its contact point, half-way
+    # into the sink, moves out by half that: its rolling mass I_b / rho^2 falls. MuJoCo after
+    # 1 s of its held commands: rho - rho_0 = -(s' dN + s'' dN^2) / 2 within 1% of the change,
+    # the rolling mass 1e-4 lighter or more (what the ball load step follows).
+    robot = import_mjcf(FILE).robot
+    geometry = attitude(robot, robot_options(robot, {}).soft_constraint)
+    start = _ball_contact(*_run_twin(0.0, 0.0, 0.0))
+    load, rho = _ball_contact(*_run_twin(0.004, 0.005, 1.0))
+    change = load - start[0]
+    sink = (geometry.caster_sink_slope_m_per_N * change
+            + geometry.caster_sink_curve_m_per_N2 * change**2)  # fmt: skip
+    assert change < -0.5  # the ball unloads by half a newton or more
+    assert rho - start[1] == pytest.approx(-0.5 * sink, rel=0.01)
+    assert (start[1] / rho) ** 2 - 1.0 < -1e-4
 
 
 def _run_twin(left: float, right: float, seconds: float) -> tuple[mujoco.MjModel, mujoco.MjData]:
@@ -233,23 +275,23 @@ def test_a_robot_whose_wheels_nothing_holds_starts_at_rest() -> None:
 
 def test_a_ball_casters_budget_explains_its_ball_and_attitude() -> None:
     # geared_spheres' 10 s turn: its ball steps (the rolling mass on MuJoCo's rolling radius,
-    # the contact's creep) and the chassis' attitude are each predicted in closed form within
-    # 5%, and the budget explains the 19 mm divergence to below 10 um (7.3 um; its tolerance is
-    # 1 um: what is left grows with the centre of mass' height above the axle, and no step
-    # models it yet)
+    # the contact's creep, the rolling mass following the ball's load) and the chassis'
+    # attitude are each predicted in closed form within 5%, and the budget explains the 19 mm
+    # divergence to below 5 um (3.9 um; its tolerance is 1 um: what is left grows with the
+    # centre of mass' height above the axle, and no step models it yet)
     scenario = _turn()
-    assert [name for name, _ in budget_stages(scenario)][-3:] == [
-        "ball rolling radius", "ball creep", "chassis attitude"]  # fmt: skip
+    assert [name for name, _ in budget_stages(scenario)][-4:] == [
+        "ball rolling radius", "ball creep", "chassis attitude", "ball load"]  # fmt: skip
     simulators = [registered()[name] for name in ("reference", "mujoco")]
     (item,) = run_suite([scenario], simulators=simulators).scenarios
     budget = item.budget
     assert budget is not None
     steps = {step.name: step for step in budget.steps}
-    for name in ("ball rolling radius", "ball creep", "chassis attitude"):
-        assert steps[name].modelled_m > 10e-6
+    for name in ("ball rolling radius", "ball creep", "chassis attitude", "ball load"):
+        assert steps[name].modelled_m > 1e-6
         assert steps[name].prediction_error <= 0.05, name
     assert np.hypot(*budget.divergence_m) > 1e-3
-    assert budget.residual_m < 10e-6
+    assert budget.residual_m < 5e-6
     # its torque motors do not hold the wheels while it settles: no closed form of its start
     assert steps["settled start"].predicted_shift_m is None
     assert "torque motors" in (steps["settled start"].unpredicted_because or "")
@@ -269,6 +311,8 @@ def test_a_ball_casters_budget_explains_its_ball_and_attitude() -> None:
     ({"contact_law": "soft", "ball_creep": True}, "ball_creep"),  # no balls
     ({"contact_law": "soft", "attitude": True}, "attitude"),  # no sink lag
     ({"cm_height_m": 0.04}, "cm_height_m"),  # without the attitude
+    ({"ball_rolling_radius_m": -0.03}, "ball_rolling_radius_m"),
+    ({"ball_rolling_radius_m": 0.03}, "ball_rolling_radius_m"),  # no creeping ball, no arm
     ({"yaw_inertia_kg_m2": -0.2}, "yaw_inertia_kg_m2"),
     ({"yaw_inertia_kg_m2": float("inf")}, "yaw_inertia_kg_m2"),
 ])  # fmt: skip

@@ -40,7 +40,8 @@ dt -> 0:
    with, ``reference.casters``, on MuJoCo's rolling radius r_b - s_b / 2 and at their pitched
    centres), ``ball creep`` (the balls' contacts creeping as MuJoCo's soft rows without J-dot v
    let them), ``chassis attitude`` (a free robot: its pitch and roll on the contacts' sinks
-   moving its inertial centre over the axle, ``reference.attitude``);
+   moving its inertial centre over the axle, ``reference.attitude``), ``ball load`` (on one
+   ball caster: its rolling mass following its load, ``reference.casters.ball_load``);
    ``noslip`` (a planar twin with noslip): MuJoCo's noslip sweeps, converged, make the friction
    rows hard (``reference.noslip_rows``, ``ddxval.noslip``): no creep B/R_f and no contact mass
    1/R_f, each contact point's sliding a lag of rate B driven by the turn's J qacc terms; the
@@ -113,6 +114,7 @@ from ddxval.compare.analysis.matching import (
     free_robot,
     twin_attitude,
     twin_ball_casters,
+    twin_ball_rolling_radius_m,
     twin_cm_offset_m,
     twin_contact_offsets_m,
     twin_noslip,
@@ -224,6 +226,9 @@ STEP_CAUSES: dict[str, str] = {
     "move: its inertial centre, L above the axle, swings sideways by -L psi and, on one caster, "
     "ahead by L dphi, and the turn's lateral and the acceleration's longitudinal inertial "
     "forces act there",
+    "ball load": "MuJoCo's ball caster rolls on its contact point half-way into its sink, which "
+    "follows the caster's load: as the robot accelerates the pitch load transfer unloads the "
+    "ball ahead, its sink shrinks and its rolling mass I_b / (r_b - s_b / 2)^2 with it",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
     "turned with the chassis and rolled it forward, (r - s/2) phi",
     "noslip stopping": "MuJoCo's noslip sweeps stop (noslip_tolerance, noslip_iterations) "
@@ -616,7 +621,9 @@ def _robot_shape_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, S
 
 def _attitude_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scenario]]:
     """A user's free robot's attitude moving its inertial centre (``twin_attitude``), on the
-    stage before (``last``), where that stage has the sink lag and side-slip it needs."""
+    stage before (``last``), where that stage has the sink lag and side-slip it needs; then, on
+    one creeping ball caster that the pitch loads, its rolling mass following its load
+    (``twin_ball_rolling_radius_m``)."""
     geometry = twin_attitude(scenario)
     options = reference_options(last)
     if geometry is None or options.sink_lag_s == 0.0 or "side_slip" not in options.soft_effects:
@@ -628,7 +635,12 @@ def _attitude_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scen
                     caster_arm_m=geometry.caster_arm_m,
                     caster_sink_slope_m_per_N=geometry.caster_sink_slope_m_per_N,
                     caster_sink_curve_m_per_N2=geometry.caster_sink_curve_m_per_N2)  # fmt: skip
-    return [("chassis attitude", last.with_options(REFERENCE, moved))]
+    stages = [("chassis attitude", last.with_options(REFERENCE, moved))]
+    radius = twin_ball_rolling_radius_m(scenario)
+    if radius and moved.ball_creep and moved.caster_arm_m != 0.0:
+        loaded = replace(moved, ball_rolling_radius_m=radius)
+        stages.append(("ball load", last.with_options(REFERENCE, loaded)))
+    return stages
 
 
 ROTATIONAL_STEPS = ("torsional friction", "rolling friction")

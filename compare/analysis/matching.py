@@ -151,6 +151,15 @@ def twin_ball_casters(scenario: Scenario) -> tuple[tuple[float, ...], tuple[floa
     return robot_support.ball_casters(scenario.robot.robot, twin_constraint(scenario))
 
 
+def twin_ball_rolling_radius_m(scenario: Scenario) -> float:
+    """A user's free robot's one ball caster's rolling radius at rest in its twin
+    (``ddxval.mjcf.robot_support.ball_rolling_radius_m``), or 0."""
+    robot = free_robot(scenario)
+    if robot is None:
+        return 0.0
+    return robot_support.ball_rolling_radius_m(robot, twin_constraint(scenario))
+
+
 def twin_attitude(scenario: Scenario) -> robot_support.Attitude | None:
     """How a user's free robot's pitch and roll move its inertial centre in its twin
     (``ddxval.mjcf.robot_support.attitude``), or None (a planar chassis, the built-in twin)."""

@@ -114,6 +114,9 @@ class ContactModel:
         attitude: the chassis' attitude (``ddxval.reference.attitude``) as its coefficients
             ``ATTITUDE_PARAMETERS`` and the inertial mass and centre ahead of the axle, or
             None: none (``_with_attitude``).
+        ball_load: the one ball caster's rolling mass following its load
+            (``ddxval.reference.casters.ball_load``) as (m_r, kg; x_c, m; rho_0, m; s', m/N;
+            s'', m/N^2), or None: none (``_with_ball_load``; with ``attitude``).
         half_axle_m: l, where ``ball_creep`` or ``attitude`` needs it (0 otherwise).
         sink_lag_s: each lever's load dN_j through a first-order lag of this time constant
             (``ReferenceOptions.sink_lag_s``; 0: at once).
@@ -152,6 +155,7 @@ class ContactModel:
     inertia: ChassisInertia | None = None
     ball_creep: tuple[float, float, float] | None = None
     attitude: tuple[float, float, float, float, float, float] | None = None
+    ball_load: tuple[float, float, float, float, float] | None = None
     half_axle_m: float = 0.0
     sink_lag_s: float = 0.0
     lever_rate: bool = True
@@ -202,12 +206,7 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
     if options.ball_creep:
         values = ball_creep_values(options)
         creep = tuple(values[name] for name in BALL_CREEP_PARAMETERS)
-    attitude = None
-    if options.attitude:
-        values = attitude_values(p, options)
-        centre = chassis_inertia(p, options)
-        attitude = (*(values[name] for name in ATTITUDE_PARAMETERS), centre.mass_kg,
-                    centre.ahead_of_axle_m)  # fmt: skip
+    attitude, ball_load = _attitude_terms(p, options)
     root = None
     if options.load_following_creep and options.wheel_support is not None:
         root = creep_load_coefficients(options.soft, options.wheel_support, p.wheel_radius_m,
@@ -223,6 +222,7 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         inertia=inertia,
         ball_creep=creep,
         attitude=attitude,
+        ball_load=ball_load,
         half_axle_m=p.half_axle_m if creep is not None or attitude is not None else 0.0,
         sink_lag_s=options.sink_lag_s,
         lever_rate=options.lever_rate,
@@ -288,6 +288,23 @@ class DriveLaw:
 
 
 DC_MOTOR = DriveLaw()
+
+
+def _attitude_terms(p: RobotParameters, options: ReferenceOptions) -> tuple[
+        tuple[float, float, float, float, float, float] | None,
+        tuple[float, float, float, float, float] | None]:  # fmt: skip
+    """``ContactModel.attitude`` and ``ContactModel.ball_load`` of the options (None: none)."""
+    if not options.attitude:
+        return None, None
+    values = attitude_values(p, options)
+    centre = chassis_inertia(p, options)
+    attitude = (*(values[name] for name in ATTITUDE_PARAMETERS), centre.mass_kg,
+                centre.ahead_of_axle_m)  # fmt: skip
+    if not options.ball_rolling_radius_m:
+        return attitude, None
+    (mass,), (ahead,) = options.caster_rolling_masses_kg, options.caster_centres_ahead_m
+    return attitude, (mass, ahead, options.ball_rolling_radius_m,
+                      options.caster_sink_slope_m_per_N, options.caster_sink_curve_m_per_N2)
 
 
 def drive_law(scenario: Scenario) -> DriveLaw:
@@ -578,14 +595,23 @@ def _remainders(model: ContactModel, nu: Array, rows: Array,
         lateral_row = -creep * u - m_c * (np.gradient(u, t) + nu[:, V] * omega)
         lateral = factor.sum(axis=1) * lateral_row
     torque = -shift * (creep * slip + force)
-    if model.attitude is not None:
-        force, torque, lateral = _with_attitude(model, nu, t, (loads, shift),
-                                                (force, torque, lateral))  # fmt: skip
-    return force, torque, lateral
+    return _moving_chassis(model, nu, t, (loads, shift), (force, torque, lateral))
 
 
 Remainders = tuple[Array, Array, Array]
 """The rows' remainders: per wheel the longitudinal rows' forces and torques, the lateral's."""
+
+
+def _moving_chassis(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array, Array],
+                    remainders: Remainders) -> Remainders:  # fmt: skip
+    """The remainders with what the wheels' lagged loads (``lagged``: loads, lever shifts) move
+    on the chassis: its attitude (``_with_attitude``) and its ball's rolling mass
+    (``_with_ball_load``), where the model has them."""
+    if model.attitude is not None:
+        remainders = _with_attitude(model, nu, t, lagged, remainders)
+    if model.ball_load is not None:
+        remainders = _with_ball_load(model, nu, t, lagged[0], remainders)
+    return remainders
 
 
 def _with_attitude(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array, Array],
@@ -615,6 +641,35 @@ def _with_attitude(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array
              - ahead * mass * beside * omega**2
              - beside * mass * (dv - u * omega - ahead * omega**2))  # fmt: skip
     rows = _chassis_push(model, along, turn)
+    return force + rows, torque + model.lever_m * rows, lateral + across
+
+
+def _with_ball_load(model: ContactModel, nu: Array, t: Array, loads: Array,
+                    remainders: Remainders) -> Remainders:  # fmt: skip
+    """The remainders with the ball's rolling mass following its load (``ContactModel
+    .ball_load``, ``ddxval.reference.casters.ball_load``), to first order in its change: the
+    caster takes dN = -(q_1 + q_2) (the wheels' lagged loads), sinks by ds = s' dN + s'' dN^2
+    and rolls on rho = rho_0 - ds/2, so its rolling mass is dm = m_r ((rho_0 / rho)^2 - 1) more,
+    and the floor pushes it by -dm times its centre's acceleration, (v' - u omega - x_c
+    omega^2, u' + v omega + x_c omega') at x_c ahead of the axle (u the axle's) less the creep's
+    kappa - B s (with the ball's creep: ``_with_ball_creep``'s, to first order in 1 / B), on
+    the rows as ``_chassis_push`` puts a chassis force and torque."""
+    assert model.ball_load is not None
+    mass, ahead, radius, slope, curve = model.ball_load
+    load = -loads.sum(axis=1)
+    rolling = radius - 0.5 * (slope * load + curve * load * load)
+    extra = mass * ((radius / rolling) ** 2 - 1.0)
+    v, omega, u = nu[:, V], nu[:, OMEGA], nu[:, U]
+    dv, domega, du = (np.gradient(x, t) for x in (v, omega, u))
+    creep_along = creep_across = np.zeros_like(v)
+    if model.ball_creep is not None:
+        damping = model.ball_creep[2]
+        creep_along = (np.gradient(omega * u, t) + omega * omega * v) / damping
+        creep_across = (-np.gradient(omega * v, t) + omega * omega * u) / damping
+    along = -extra * (dv - u * omega - ahead * omega**2 - creep_along)
+    across = -extra * (du + v * omega + ahead * domega - creep_across)
+    force, torque, lateral = remainders
+    rows = _chassis_push(model, along, ahead * across)
     return force + rows, torque + model.lever_m * rows, lateral + across
 
 

@@ -44,6 +44,8 @@ onto ``ddxval.scenario.Scenario``::
     caster_rolling_masses_kg = []         # with a wheel load: ball casters' I_b / r_b^2, kg,
     caster_centres_ahead_m = []           #   at their centres ahead of the axle, m
     ball_creep = false                    # soft law with side-slip and balls: their contacts' creep
+    ball_rolling_radius_m = 0.0           # one creeping ball on the attitude's caster: its rest
+                                          #   rolling radius (0: its rolling mass fixed)
     attitude = false                      # with a lag: the chassis' pitch and roll move its CM,
     cm_height_m = 0.0                     #   L above the axle; on one caster its arm, its sink's
     caster_arm_m = 0.0                    #   slope and half curvature in its load
