@@ -143,6 +143,13 @@ MECHANISMS: dict[str, Mechanism] = {
 }
 
 
+def mechanisms_of(scenario: Scenario) -> dict[str, Mechanism]:
+    """``MECHANISMS`` that the scenario's robot has: sideways rolling on sphere wheels only."""
+    spheres = scenario.robot.robot.wheel.shape == "sphere"  # type: ignore[union-attr]
+    return {name: mechanism for name, mechanism in MECHANISMS.items()
+            if spheres or name != "sideways rolling"}  # fmt: skip
+
+
 def final_pose(scenario: Scenario, commands: tuple[float, float], dt_s: float,
                cancelled: tuple[Mechanism, ...]) -> np.ndarray:  # fmt: skip
     """(x, y, heading) of the chassis at the scenario's end, at time step ``dt_s``, its
@@ -199,9 +206,8 @@ def main() -> None:
     print(f"   residual {budget.residual_m * 1e6:.3f} um (uncertainty "
           f"{budget.uncertainty_m * 1e6:.3g} um): {last.remaining_along_m * 1e6:+.3f} along, "
           f"{last.remaining_cross_m * 1e6:+.3f} um across")
-    mechanisms = dict(MECHANISMS)
-    if scenario.robot.robot.wheel.shape != "sphere":  # type: ignore[union-attr]
-        mechanisms.pop("sideways rolling")
+    mechanisms = mechanisms_of(scenario)
+    if "sideways rolling" not in mechanisms:
         print("   sideways rolling: not measured (the wheels are not spheres)")
     plain = limit_pose(scenario, commands)
     runs = [(name, (mechanism,)) for name, mechanism in mechanisms.items()]

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import mujoco
 from bench_robot import COMMANDS, ROBOTS, robot_scenario, suite_item
-from study_robot_heading import MECHANISMS, along_across, limit_pose
+from study_robot_heading import along_across, limit_pose, mechanisms_of
 
 from ddxval.compare.cli import process_settings
 from ddxval.scenario import Scenario
@@ -132,9 +132,7 @@ def residual(scenario: Scenario) -> tuple[float, float, float, float]:
 def without_mechanisms(scenario: Scenario, robot: str) -> tuple[float, float]:
     """What all of ``study_robot_heading``'s mechanisms move MuJoCo's run by, along and across
     its heading, m (sideways rolling on sphere wheels only)."""
-    mechanisms = tuple(mechanism for name, mechanism in MECHANISMS.items()
-                       if name != "sideways rolling"
-                       or scenario.robot.robot.wheel.shape == "sphere")  # type: ignore[union-attr]
+    mechanisms = tuple(mechanisms_of(scenario).values())
     plain = limit_pose(scenario, COMMANDS[robot])
     shift = plain - limit_pose(scenario, COMMANDS[robot], mechanisms)
     return along_across(shift[:2], plain[2])

@@ -225,14 +225,20 @@ def test_a_free_robot_names_what_its_steps_do_not_model(tmp_path: Path) -> None:
     assert "roll heave and pitch load transfer act together" in line
 
 
-def test_a_pitched_robots_centre_of_mass_offset_is_its_lever_at_rest() -> None:
-    # x_cm cos(phi) + z_cm sin(phi), phi MuJoCo's settled pitch (nose down positive)
-    robot, constraint = _robot_and_constraint("free_one_skid")
+def _settled_one_skid() -> tuple[mujoco.MjModel, mujoco.MjData, float]:
+    """free_one_skid settled in MuJoCo for 3 s, and its chassis' pitch there (nose down
+    positive), rad."""
     model = mujoco.MjModel.from_xml_path(str(ROBOTS / "free_one_skid.xml"))
     data = mujoco.MjData(model)
     mujoco.mj_step(model, data, nstep=3000)
     w, _, y, _ = data.qpos[3:7]
-    phi = 2 * math.atan2(y, w)
+    return model, data, 2 * math.atan2(y, w)
+
+
+def test_a_pitched_robots_centre_of_mass_offset_is_its_lever_at_rest() -> None:
+    # x_cm cos(phi) + z_cm sin(phi), phi MuJoCo's settled pitch (nose down positive)
+    robot, constraint = _robot_and_constraint("free_one_skid")
+    *_, phi = _settled_one_skid()
     x, z = 3.5 * 0.05 / M, Z_CM
     # (the 24 um shift to 1e-3: the balance's pitch is MuJoCo's settled one to 2e-4)
     shift = cm_ahead_m(robot, constraint) - x
@@ -264,11 +270,7 @@ def test_a_pitched_robots_yaw_inertia_is_about_its_centre_of_mass_at_rest() -> N
     # a 10 s turn's heading feels (on geared_spheres 1.6 um across). Checked against the hand
     # form at MuJoCo's own settled pitch and against MuJoCo's composite inertia there.
     robot, constraint = _robot_and_constraint("free_one_skid")
-    model = mujoco.MjModel.from_xml_path(str(ROBOTS / "free_one_skid.xml"))
-    data = mujoco.MjData(model)
-    mujoco.mj_step(model, data, nstep=3000)
-    w, _, y, _ = data.qpos[3:7]
-    phi = 2 * math.atan2(y, w)
+    model, data, phi = _settled_one_skid()
     level, at_rest = _level_and_pitched_yaw_inertia(phi)
     assert robot.yaw_inertia_kg_m2 == pytest.approx(level, rel=1e-12)
     assert level - at_rest == pytest.approx(1.4e-6, rel=0.1)  # the pitch's part is resolved
