@@ -30,7 +30,7 @@ from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache, cached_property
-from typing import Protocol
+from typing import Literal, Protocol, get_args
 
 import numpy as np
 import scipy.sparse
@@ -63,6 +63,8 @@ class DifferentiableInput(Protocol):
 
     def derivative(self) -> object: ...
 IMPLICIT_METHODS = ("Radau", "BDF", "LSODA")
+JacobianSource = Literal["analytic", "estimated"]
+"""Where an implicit method's Jacobian comes from (``simulate``'s ``jacobian``)."""
 CACHE_SIZE = 64
 """Compiled functions a model keeps (``Model.cached``): the right-hand sides, Jacobians and
 watches of a solve are a handful; the rest are outputs evaluated on results."""
@@ -430,6 +432,7 @@ def simulate(
     breakpoints: Sequence[float] = (),
     energy: bool = False,
     switch_storage: bool = True,
+    jacobian: JacobianSource = "analytic",
 ) -> SimulationResult:
     """Integrate a model over ``t_span``.
 
@@ -444,20 +447,26 @@ def simulate(
         t_eval: output times (default: the solver's own steps; with breakpoints, required).
         method, rtol, atol, max_step: passed to ``solve_ivp``; implicit methods get the
             analytic Jacobian (sparse, block-diagonal for a batch), or finite differences when a
-            user function has no derivative.
+            user function has no derivative (or ``jacobian`` says so).
         breakpoints: times where inputs jump; the solver restarts there.
         energy: also integrate each source's delivered and each resistor's dissipated energy.
         switch_storage: where the equations divide by an expression of the states through
             dependent storage, switch which storage keeps the state when another choice is
             better conditioned (``bgmodel.switching``; not for batches). Off, such a run stops
             with SingularReductionError where the denominator vanishes.
+        jacobian: for implicit methods, "analytic" (the equations differentiated and compiled,
+            once per model: its symbolic work can cost more than a short solve) or "estimated"
+            (the solver's own finite differences, one right-hand side per state each time it
+            needs a Jacobian: cheaper where a model is solved once and its Jacobians are few).
 
     Raises:
         SingularReductionError: a watched denominator of the state equations reached zero.
     """
     if isinstance(model, StateEquations):
         model = compile_model(model)
-    run = _Run(model, t_span, x0, parameters, inputs, method, energy, switch_storage)
+    if jacobian not in get_args(JacobianSource):
+        raise ValueError(f"jacobian must be one of {get_args(JacobianSource)}, got {jacobian!r}")
+    run = _Run(model, t_span, x0, parameters, inputs, method, energy, switch_storage, jacobian)
     edges, t_out = _edges_and_samples(run.t0, run.t_end, breakpoints, t_eval)
     pieces, counters, sol = run.integrate(edges, t_out, rtol, atol, max_step)
     return run.result(pieces, counters, sol)
@@ -476,8 +485,8 @@ class _Run:
                  x0: ArrayLike | Mapping[str, float] | None,
                  parameters: Mapping[str, ArrayLike] | None,
                  inputs: Mapping[str, InputValue] | None, method: str, energy: bool,
-                 switch_storage: bool) -> None:  # fmt: skip
-        self.model, self.method, self.energy = model, method, energy
+                 switch_storage: bool, jacobian: JacobianSource) -> None:  # fmt: skip
+        self.model, self.method, self.energy, self.jacobian = model, method, energy, jacobian
         eq = self.eq = model.equations
         n = self.n = len(eq.states)
         self.t0, self.t_end = float(t_span[0]), float(t_span[1])
@@ -527,13 +536,15 @@ class _Run:
             chosen, p, u, shape, n = self.choices[k], self.p, self.u, self.shape, self.n
             options: dict[str, object] = {}
             if self.method in IMPLICIT_METHODS:
-                try:
-                    options["jac"] = _jacobian(chosen, p, u, shape, n, self.energy)
-                except NoDerivativeError:  # a user function without a derivative: FD
-                    if self.batch:  # ... grouped by the block-diagonal structure of a batch
-                        block = scipy.sparse.kron(np.ones((self.m, self.m)),
-                                                  scipy.sparse.identity(self.batch[0]))  # fmt: skip
-                        options["jac_sparsity"] = block
+                jac = None
+                if self.jacobian == "analytic":
+                    with contextlib.suppress(NoDerivativeError):  # a user function without one
+                        jac = _jacobian(chosen, p, u, shape, n, self.energy)
+                if jac is not None:
+                    options["jac"] = jac
+                elif self.batch:  # FD grouped by the block-diagonal structure of a batch
+                    options["jac_sparsity"] = scipy.sparse.kron(
+                        np.ones((self.m, self.m)), scipy.sparse.identity(self.batch[0]))
             watch = _watch_denominators(chosen, p, u, x, t, shape, n)
             self.setups[k] = (_right_hand_side(chosen, self.energy, p, u, shape, n), options,
                               watch)  # fmt: skip
@@ -922,7 +933,9 @@ def _jacobian(
 @dataclass
 class _Watch:
     """The state-dependent denominators of the equations, as one solve_ivp event: the smallest
-    of d_i(x) / d_i(x0) falls through ``SINGULAR_FLOOR`` when any of them nears zero."""
+    of d_i(x) / d_i(x0) falls through ``SINGULAR_FLOOR`` when any of them nears zero. An
+    unbatched run evaluates them on floats (``scalar``, its flavour's compiled function and
+    constants), as its right-hand side does, and on arrays only where the floats fail."""
 
     watched: list[Denominator]
     compiled: Compiled
@@ -931,6 +944,7 @@ class _Watch:
     scale: Array
     shape: tuple[int, ...]
     n: int
+    scalar: tuple[Compiled, tuple, Callable[[float], Sequence[object]]] | None = None
 
     def values(self, t: float, y: Array) -> Array:
         x = y.reshape(self.shape)[: self.n]
@@ -939,8 +953,16 @@ class _Watch:
         return np.array([np.broadcast_to(v, self.shape[1:]) for v in raw], dtype=float)
 
     def event(self, t: float, y: Array) -> float:
-        ratio = self.values(t, y) / self.scale
-        return float(np.min(np.nan_to_num(ratio, nan=-1.0))) - SINGULAR_FLOOR
+        return float(np.min(np.nan_to_num(self._floats(t, y) / self.scale, nan=-1.0))
+                     ) - SINGULAR_FLOOR  # fmt: skip
+
+    def _floats(self, t: float, y: Array) -> Array:
+        """``values``, on floats where the run is unbatched and the floats' arithmetic holds."""
+        if self.scalar is not None:
+            compiled, prepared, inputs = self.scalar
+            with contextlib.suppress(ArithmeticError, ValueError):  # x/0, overflow: arrays
+                return np.array(compiled.evaluate(t, y[: self.n].tolist(), prepared, inputs(t)))
+        return self.values(t, y)
 
     event.terminal = True  # type: ignore[attr-defined]
     event.direction = -1  # type: ignore[attr-defined]
@@ -977,9 +999,14 @@ def _watch_denominators(
     watched = [i for i, d in enumerate(denominators) if d.varies]
     if not watched:
         return None
-    compiled = model.cached("watch", [denominators[i].expr for i in watched])
+    exprs = [denominators[i].expr for i in watched]
+    compiled = model.cached("watch", exprs)
+    scalar = None
+    if len(shape) == 1:
+        floats = model.cached("watch", exprs, "scalar")
+        scalar = (floats, floats.prepare(p), _inputs_at(u, scalar=True))
     return _Watch([denominators[i] for i in watched], compiled, compiled.prepare(p), inputs,
-                  start[watched], shape, n)  # fmt: skip
+                  start[watched], shape, n, scalar)  # fmt: skip
 
 
 __all__ = [

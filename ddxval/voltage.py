@@ -1,13 +1,15 @@
 """Motor voltage profiles U(t): constant, step, ramp, piecewise-linear table, sine.
 
 Each profile is a frozen dataclass, validated on construction, and callable on a float or a
-numpy array of times in seconds, returning volts of the same shape. ``breakpoints_s`` lists the
+numpy array of times in seconds, returning volts of the same shape (a float for a float, with
+no array made: a solver asks for one time at a time). ``breakpoints_s`` lists the
 times where the profile or its slope jumps, so ODE solvers can restart there instead of
 stepping blindly across a discontinuity.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from typing import Protocol
@@ -42,6 +44,8 @@ class Constant:
         _check_finite("voltage_V", self.voltage_V, "constant voltage")
 
     def __call__(self, t_s: ArrayLike) -> NDArray[np.float64]:
+        if isinstance(t_s, float):
+            return float(self.voltage_V)  # type: ignore[return-value]
         return np.full(np.shape(t_s), float(self.voltage_V))
 
     def derivative(self) -> Constant:
@@ -69,6 +73,8 @@ class Step:
             raise ParameterError("time_s", self.time_s, ">= 0", "step voltage")
 
     def __call__(self, t_s: ArrayLike) -> NDArray[np.float64]:
+        if isinstance(t_s, float):
+            return float(self.before_V if t_s < self.time_s else self.after_V)  # type: ignore[return-value]
         t = np.asarray(t_s, dtype=float)
         return np.where(t < self.time_s, float(self.before_V), float(self.after_V))
 
@@ -116,6 +122,13 @@ class PiecewiseLinear:
                 )
 
     def __call__(self, t_s: ArrayLike) -> NDArray[np.float64]:
+        if isinstance(t_s, float):  # np.interp's own formula, on floats
+            times, values = self.times_s, self.voltages_V
+            i = bisect.bisect_right(times, t_s)
+            if i == 0 or i == len(times):
+                return float(values[0 if i == 0 else -1])  # type: ignore[return-value]
+            slope = (values[i] - values[i - 1]) / (times[i] - times[i - 1])
+            return float(slope * (t_s - times[i - 1]) + values[i - 1])  # type: ignore[return-value]
         return np.interp(np.asarray(t_s, dtype=float), self.times_s, self.voltages_V)
 
     @property
@@ -171,6 +184,9 @@ class Sine:
             raise ParameterError("frequency_Hz", self.frequency_Hz, "> 0", "sine voltage")
 
     def __call__(self, t_s: ArrayLike) -> NDArray[np.float64]:
+        if isinstance(t_s, float):
+            phase = 2.0 * math.pi * self.frequency_Hz * t_s + self.phase_rad
+            return self.offset_V + self.amplitude_V * math.sin(phase)  # type: ignore[return-value]
         t = np.asarray(t_s, dtype=float)
         phase = 2.0 * np.pi * self.frequency_Hz * t + self.phase_rad
         return self.offset_V + self.amplitude_V * np.sin(phase)

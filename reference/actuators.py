@@ -150,6 +150,11 @@ def command_input(profile: VoltageProfile, actuator: Actuator,
     force = actuator.force_range if actuator.kind == "motor" else None
 
     def command(t: ArrayLike) -> NDArray[np.float64]:
+        if isinstance(t, float):  # one time, as a solver asks: floats, no arrays made
+            u = min(max(float(profile(t)), low), high)
+            if force is not None:
+                u = min(max(actuator.gain * u, force[0]), force[1]) / actuator.gain
+            return direction * u  # type: ignore[return-value]
         u = np.clip(profile(t), low, high)
         if force is not None:
             u = np.clip(actuator.gain * u, *force) / actuator.gain

@@ -26,6 +26,8 @@ EFFECT_NEEDS: dict[str, tuple[str, ...]] = {
 }
 """Effects that only exist on top of others."""
 METHODS: tuple[str, ...] = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+JACOBIANS: tuple[str, ...] = ("analytic", "estimated")
+"""Where an implicit method's Jacobian comes from (``bgmodel.simulate``'s ``jacobian``)."""
 
 
 def _given(value: object) -> bool:
@@ -56,6 +58,11 @@ class ReferenceOptions:
             accumulation the sliding mode stands for).
         method: a ``scipy.integrate.solve_ivp`` method name.
         rtol, atol: solver tolerances.
+        jacobian: an implicit method's Jacobian, one of ``JACOBIANS``: ``analytic`` (the
+            graph's equations differentiated and compiled; identical wheels keep identical
+            Jacobian rows, so a symmetric run stays symmetric to round-off) or ``estimated``
+            (the solver's own finite differences: no symbolic work, cheaper for a model solved
+            once, its run symmetric only to the solver's tolerance; the budget's re-simulations).
         wheel_load_N, wheel_inverse_inertia_1_kg: how each wheel rests on the floor in the
             twin the ``soft`` law reproduces, where it is not the planar twin's (m g / 2 and
             A = 1/m + l^2 / (3 Iz)): each wheel's normal load at rest, which sets its sink (its
@@ -179,6 +186,7 @@ class ReferenceOptions:
     method: str = "LSODA"
     rtol: float = 1e-8
     atol: float = 1e-10
+    jacobian: str = "analytic"
     wheel_load_N: float = 0.0
     wheel_inverse_inertia_1_kg: float = 0.0
     roll_lever_m: float = 0.0
@@ -209,6 +217,7 @@ class ReferenceOptions:
         where = "reference options"
         check_one_of(where, "contact_law", self.contact_law, CONTACT_LAWS)
         check_one_of(where, "method", self.method, METHODS)
+        check_one_of(where, "jacobian", self.jacobian, JACOBIANS)
         for name in ("slip_scale_m_s", "bounce_speed_m_s", "rtol", "atol"):
             check_positive(where, name, getattr(self, name))
         if not isinstance(self.soft, SoftConstraint):

@@ -115,6 +115,7 @@ def simulate_reference(scenario: Scenario) -> Trajectory:
         rtol=options.rtol,
         atol=options.atol,
         breakpoints=_breakpoints([scenario]),
+        jacobian=options.jacobian,  # type: ignore[arg-type]
     )
     outputs = _outputs(model.equations.signals, model.equations.efforts, options)
     values = dict(zip(outputs, result.evaluate(list(outputs.values())), strict=True))
@@ -371,6 +372,7 @@ def _law_info(options: ReferenceOptions) -> dict[str, float | int | str]:
         "method": options.method,
         "rtol": options.rtol,
         "atol": options.atol,
+        "jacobian": options.jacobian,
         **({"slip_scale_m_s": options.slip_scale_m_s} if law == "coulomb" else {}),
     }
 

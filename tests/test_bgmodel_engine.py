@@ -204,6 +204,36 @@ def test_stiff_batched_solve_uses_sparse_jacobian() -> None:
     np.testing.assert_allclose(result.y[1, :, -1] / 0.2, 10 * k / (0.05 + k**2), rtol=1e-6)
 
 
+@pytest.mark.parametrize("method", ["LSODA", "BDF", "Radau"])
+def test_an_estimated_jacobian_solves_the_stiff_motor_to_its_closed_form(method: str) -> None:
+    # The same stiff motor (electrical time constant L/R = 0.1 s beside a 40 s run) on the
+    # solver's own finite-difference Jacobian: the closed form w = U k / (R B + k^2) still
+    # holds, and no analytic Jacobian is derived or compiled for it (the model keeps none).
+    model = compile_model(derive_equations(dc_motor(10.0, 0.05, 0.5, 0.1, 0.2, 0.1)))
+    result = simulate(model, (0.0, 40.0), t_eval=[40.0], method=method, rtol=1e-10, atol=1e-12,
+                      jacobian="estimated")  # fmt: skip
+    assert result.state("p_J")[-1] / 0.2 == pytest.approx(10 * 0.1 / (0.05 + 0.01), rel=1e-7)
+    assert model._jacobians == {} and model._jacobian_exprs == {}
+    simulate(model, (0.0, 1.0), method=method)  # the analytic default derives one
+    assert model._jacobians
+
+
+def test_an_estimated_jacobian_on_a_stiff_batch_keeps_each_member_its_closed_form() -> None:
+    # A batch on finite differences: the block-diagonal sparsity groups its columns, and each
+    # member reaches its own w = U k / (R B + k^2).
+    k = np.array([0.05, 0.1, 0.2])
+    result = simulate(derive_equations(dc_motor(10.0, 0.05, 0.5, 0.1, 0.2, 0.1)), (0, 40),
+                      parameters={"k": k}, t_eval=[40.0], method="BDF", rtol=1e-9, atol=1e-11,
+                      jacobian="estimated")  # fmt: skip
+    np.testing.assert_allclose(result.y[1, :, -1] / 0.2, 10 * k / (0.05 + k**2), rtol=1e-6)
+
+
+def test_an_unknown_jacobian_source_is_refused_by_name() -> None:
+    eq = derive_equations(dc_motor(10.0, 0.05, 0.5, 0.1, 0.2, 0.1))
+    with pytest.raises(ValueError, match=r"jacobian must be one of .*'numeric'"):
+        simulate(eq, (0.0, 1.0), method="LSODA", jacobian="numeric")  # type: ignore[arg-type]
+
+
 def test_breakpoints_restart_the_solver_at_input_jumps() -> None:
     # RL circuit with a voltage step at t = 1: i(t) = U/R (1 - exp(-R (t - 1) / L)) after it.
     g = BondGraph("rl")

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from bgmodel import (
     TIME,
@@ -23,7 +25,9 @@ from bgmodel import (
     simulate,
     sin,
 )
-from ddxval.voltage import Constant, Ramp, Sine, Step
+from ddxval.reference.actuators import command_input
+from ddxval.robot_file import Actuator
+from ddxval.voltage import Constant, PiecewiseLinear, Ramp, Sine, Step
 
 M, A, W = 2.0, 0.3, 5.0  # kg, m/s, rad/s
 CAP, RES = 0.5, 4.0  # F, ohm
@@ -107,3 +111,34 @@ def test_voltage_profiles_give_their_derivatives() -> None:
     np.testing.assert_allclose(sine.derivative()(t), 2 * np.pi * np.cos(np.pi * t + 0.3),
                                atol=1e-12)  # fmt: skip
     assert Step(2.0, 2.0, 1.0).derivative()(1.0) == 0.0
+
+
+PROFILES = (Constant(2.5), Step(-1.0, 3.0, 1.25), Ramp(0.5, 4.0, 0.75, 2.0),
+            PiecewiseLinear((0.0, 1.0, 2.5), (0.0, 3.0, -1.0)),
+            Sine(1.0, 2.0, 0.7, 0.3))  # fmt: skip
+
+
+@given(st.floats(-1.0, 4.0))
+def test_a_profile_at_one_time_gives_what_it_gives_on_an_array_of_that_time(t: float) -> None:
+    # A solver asks one time at a time, answered on floats; the array form answers a grid.
+    # Both must be one function: the same value (the table's own interpolation formula, so
+    # equal to the bit; the sine through math.sin beside np.sin, to a few ulps).
+    for profile in PROFILES:
+        one, grid = profile(t), profile(np.array([t, t]))
+        assert isinstance(one, float)
+        assert one == pytest.approx(float(grid[0]), rel=1e-15, abs=1e-15)
+        if not isinstance(profile, Sine):
+            assert one == float(grid[1])
+
+
+@given(st.floats(-1.0, 4.0))
+def test_a_commands_clamps_are_the_same_at_one_time_and_on_an_array(t: float) -> None:
+    # A torque motor's command: the profile clamped to ctrlrange (+-0.5), then gain x u to
+    # forcerange (+-0.8 N m at gain 2: u within +-0.4), in the wheel's sense (-1 here).
+    motor = Actuator(kind="motor", gear=20.0, gain=2.0, control_range=(-0.5, 0.5),
+                     force_range=(-0.8, 0.8))  # fmt: skip
+    profile = PiecewiseLinear((0.0, 1.0, 3.0), (0.0, 0.3, -0.9))
+    command = command_input(profile, motor, -1)
+    expected = -float(np.clip(np.clip(profile(np.array(t)), -0.5, 0.5), -0.4, 0.4))
+    assert command(t) == pytest.approx(expected, rel=1e-15, abs=1e-15)
+    assert float(command(np.array([t]))[0]) == pytest.approx(expected, rel=1e-15, abs=1e-15)

@@ -7,6 +7,7 @@ import pytest
 
 from bgmodel.simulate import simulate
 from ddxval import PAPER_PARAMETERS, paper_scenario
+from ddxval.errors import ParameterError
 from ddxval.reference.options import ReferenceOptions
 from ddxval.reference.robot import GraphStructure, build_robot_graph, parameter_values, robot_model
 from ddxval.reference.simulator import simulate_reference
@@ -35,6 +36,24 @@ def test_equal_voltages_drive_straight_at_the_steady_wheel_speed(law: str) -> No
     assert traj.v[-1] == pytest.approx(0.05 * W10, rel=1e-5)
     assert np.max(np.abs(traj.y)) < 1e-12
     assert np.max(np.abs(traj.theta)) < 1e-12
+
+
+def test_the_solvers_own_jacobian_reaches_the_same_steady_speed_straight_to_its_tolerance() -> None:
+    # The same straight 10 V run on LSODA's finite-difference Jacobian (what the budget's
+    # re-simulations use): w = U k / (R B + k^2) as before; the identical wheels' Jacobian rows
+    # are now estimated one state at a time, so the run stays straight only to the solver's
+    # tolerance (rtol 1e-8 of the 40 s run's ~33 m: far below a micrometre), not to round-off.
+    scenario = paper_scenario("test", 10, 10, mu=0.6, duration_s=40.0)
+    options = ReferenceOptions(contact_law="coulomb", jacobian="estimated")
+    traj = simulate_reference(scenario.with_options("reference", options))
+    assert (traj.w1[-1], traj.w2[-1]) == pytest.approx((W10, W10), rel=1e-5)
+    assert np.max(np.abs(traj.y)) < 1e-7 and np.max(np.abs(traj.theta)) < 1e-8
+    assert traj.info["jacobian"] == "estimated"
+
+
+def test_an_unknown_jacobian_is_refused_naming_the_field_and_the_choices() -> None:
+    with pytest.raises(ParameterError, match=r"jacobian.*analytic.*estimated"):
+        ReferenceOptions(jacobian="numeric")
 
 
 @pytest.mark.parametrize("law", LAWS)

@@ -155,6 +155,11 @@ from ddxval.trajectory import Array, Trajectory
 BUDGET_RTOL = 1e-10
 """Tolerances of the budget's reference solves: their own error stays near a nanometre."""
 BUDGET_ATOL = 1e-12
+BUDGET_JACOBIAN = "estimated"
+"""The budget's reference solves take the solver's own Jacobian: each stage's graph is solved
+once, and differentiating and compiling its equations cost more than the solve (on a free
+robot's stages about half their time, ``benchmarks/bench_robot.py``); the step a stage adds is
+a difference of runs far above that Jacobian's share of the solver's error."""
 PREDICTION_TOLERANCE = 0.05
 """A step's prediction must be within this fraction of its modelled shift ..."""
 PREDICTION_FLOOR_M = 1e-4
@@ -525,7 +530,8 @@ EFFECT_STEPS: dict[str, str] = {
 def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     """(step name, scenario of the reference after that step), in budget order."""
     options = reference_options(scenario)
-    tight = scenario.with_options(REFERENCE, replace(options, rtol=BUDGET_RTOL, atol=BUDGET_ATOL))
+    tight = scenario.with_options(REFERENCE, replace(options, rtol=BUDGET_RTOL, atol=BUDGET_ATOL,
+                                                     jacobian=BUDGET_JACOBIAN))  # fmt: skip
     stages: list[tuple[str, Scenario]] = [("reference solver", tight)]
     effects: tuple[SoftEffect, ...] = ()
     if options.contact_law == "soft":
