@@ -13,7 +13,9 @@ parameters with the robot's MuJoCo options (chassis joint, wheel shape and numbe
 time step, integrator, solver and its caps, cone, solref, solimp), the same duration, commands
 (in volts), reference options and budget role; the two robots' own dynamics differ (stiffer
 servos, lighter bodies take the reference's solver more steps), so each line also gives the
-reference's right-hand sides and the twin's time at dt alone.
+reference's right-hand sides and the twin's time at dt alone, and the budget's stages on each
+(a user's robot has more to explain: its casters' balls, its centre of mass' offset), and the
+same two runs without their budgets (the simulators and their uncertainties alone).
 The target: the robot's run no dearer than 1.2 x the paper's. Medians of ``--rounds`` runs
 each, the two scenarios alternating, the budgets' caches cleared before each run.
 
@@ -29,7 +31,7 @@ import statistics
 import time
 from pathlib import Path
 
-from ddxval.compare.analysis.budget import clear_caches
+from ddxval.compare.analysis.budget import budget_stages, clear_caches
 from ddxval.compare.cli import process_settings
 from ddxval.compare.inputs.scenario_file import scenario_from_table
 from ddxval.compare.pipeline.results import ScenarioResult
@@ -91,16 +93,17 @@ def paper_scenario(robot: Scenario) -> Scenario:
     )  # fmt: skip
 
 
-def suite_item(scenario: Scenario) -> ScenarioResult:
-    """The scenario's suite item: both simulators' runs and its budget."""
+def suite_item(scenario: Scenario, budgets: bool = True) -> ScenarioResult:
+    """The scenario's suite item: both simulators' runs and their uncertainties, and (with
+    ``budgets``) its budget."""
     simulators = [registered()[name] for name in (REFERENCE, TWIN)]
-    return run_suite([scenario], simulators=simulators).scenarios[0]
+    return run_suite([scenario], simulators=simulators, budgets=budgets).scenarios[0]
 
 
-def _timed_suite(scenario: Scenario) -> tuple[ScenarioResult, float]:
+def _timed_suite(scenario: Scenario, budgets: bool = True) -> tuple[ScenarioResult, float]:
     clear_caches()
     start = time.perf_counter()
-    item = suite_item(scenario)
+    item = suite_item(scenario, budgets)
     return item, time.perf_counter() - start
 
 
@@ -126,12 +129,14 @@ def main() -> None:
     for name in [args.only] if args.only else sorted(COMMANDS):
         scenario, refused = robot_scenario(name)
         paper = paper_scenario(scenario)
-        robot_s, paper_s = [], []
+        robot_s, paper_s, robot_runs_s, paper_runs_s = [], [], [], []
         item = None
         for _ in range(args.rounds):
             item, seconds = _timed_suite(scenario)
             robot_s.append(seconds)
             paper_s.append(_timed_suite(paper)[1])
+            robot_runs_s.append(_timed_suite(scenario, budgets=False)[1])
+            paper_runs_s.append(_timed_suite(paper, budgets=False)[1])
         print(f"== {name} ({scenario.command_unit}): {scenario.budget} budget")
         if refused:
             print(f"   check refused: {refused}")
@@ -145,7 +150,12 @@ def main() -> None:
         robot_median, paper_median = statistics.median(robot_s), statistics.median(paper_s)
         print(f"   run_suite: robot {robot_median:.2f} s, paper's robot {paper_median:.2f} s, "
               f"ratio {robot_median / paper_median:.3f} (target <= 1.2; rounds "
-              f"{', '.join(f'{a:.2f}/{b:.2f}' for a, b in zip(robot_s, paper_s, strict=True))})")
+              f"{', '.join(f'{a:.2f}/{b:.2f}' for a, b in zip(robot_s, paper_s, strict=True))}; "
+              f"budget stages {len(budget_stages(scenario))} and {len(budget_stages(paper))})")
+        robot_runs, paper_runs = statistics.median(robot_runs_s), statistics.median(paper_runs_s)
+        print(f"   without the budget (the two simulators and their uncertainties): robot "
+              f"{robot_runs:.2f} s, paper's robot {paper_runs:.2f} s, ratio "
+              f"{robot_runs / paper_runs:.3f}")
         runs = item.runs  # type: ignore[union-attr]
         print(f"   reference right-hand sides {runs[REFERENCE].trajectory.info.get('nfev')}, "
               f"the twin at dt {runs[TWIN].trajectory.info.get('wall_time_s', 0.0):.3f} s")
