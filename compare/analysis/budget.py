@@ -156,10 +156,14 @@ BUDGET_RTOL = 1e-10
 """Tolerances of the budget's reference solves: their own error stays near a nanometre."""
 BUDGET_ATOL = 1e-12
 BUDGET_JACOBIAN = "estimated"
-"""The budget's reference solves take the solver's own Jacobian: each stage's graph is solved
-once, and differentiating and compiling its equations cost more than the solve (on a free
-robot's stages about half their time, ``benchmarks/bench_robot.py``); the step a stage adds is
-a difference of runs far above that Jacobian's share of the solver's error."""
+"""The Jacobian of the budget's reference solves (``ReferenceOptions.jacobian``): the solver's
+own finite differences. A free robot's stage graphs (its loads, attitude and casters) are
+large and each solved once, and differentiating and compiling their equations cost more than
+their solves (half of such a budget, ``benchmarks/bench_robot.py``); the planar robot's small
+graphs, shared by many scenarios, cost the same either way (the built-in suite's 37 budgets:
+10.9 s on finite differences, 10.3 s on the analytic Jacobian, medians of 4 within the
+machine's noise). A step is a difference of runs far above either one's share of the solver's
+error."""
 PREDICTION_TOLERANCE = 0.05
 """A step's prediction must be within this fraction of its modelled shift ..."""
 PREDICTION_FLOOR_M = 1e-4
@@ -530,8 +534,8 @@ EFFECT_STEPS: dict[str, str] = {
 def budget_stages(scenario: Scenario) -> list[tuple[str, Scenario]]:
     """(step name, scenario of the reference after that step), in budget order."""
     options = reference_options(scenario)
-    tight = scenario.with_options(REFERENCE, replace(options, rtol=BUDGET_RTOL, atol=BUDGET_ATOL,
-                                                     jacobian=BUDGET_JACOBIAN))  # fmt: skip
+    solver = replace(options, rtol=BUDGET_RTOL, atol=BUDGET_ATOL, jacobian=BUDGET_JACOBIAN)
+    tight = scenario.with_options(REFERENCE, solver)
     stages: list[tuple[str, Scenario]] = [("reference solver", tight)]
     effects: tuple[SoftEffect, ...] = ()
     if options.contact_law == "soft":
