@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal, get_args
 
+from bgmodel.simulate import JacobianSource
 from ddxval.errors import ParameterError
 from ddxval.scenario import check_one_of, check_positive
 from ddxval.soft_contact import SoftConstraint, WheelSupport
@@ -26,7 +27,7 @@ EFFECT_NEEDS: dict[str, tuple[str, ...]] = {
 }
 """Effects that only exist on top of others."""
 METHODS: tuple[str, ...] = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
-JACOBIANS: tuple[str, ...] = ("analytic", "estimated")
+JACOBIANS: tuple[str, ...] = get_args(JacobianSource)
 """Where an implicit method's Jacobian comes from (``bgmodel.simulate``'s ``jacobian``)."""
 
 
@@ -63,6 +64,7 @@ class ReferenceOptions:
             Jacobian rows, so a symmetric run stays symmetric to round-off) or ``estimated``
             (the solver's own finite differences: no symbolic work, cheaper for a model solved
             once, its run symmetric only to the solver's tolerance; the budget's re-simulations).
+            The graph's laws only: the cone law has its own solver.
         wheel_load_N, wheel_inverse_inertia_1_kg: how each wheel rests on the floor in the
             twin the ``soft`` law reproduces, where it is not the planar twin's (m g / 2 and
             A = 1/m + l^2 / (3 Iz)): each wheel's normal load at rest, which sets its sink (its
