@@ -525,11 +525,19 @@ def _with_ball_creep(model: ContactModel, nu: Array, t: Array, force: Array, tor
     ``_chassis_push`` puts a chassis force and torque."""
     assert model.ball_creep is not None
     mass, moment, damping = model.ball_creep
+    along, across = _creep_push_per_kg(nu, t, damping)
+    rows = _chassis_push(model, mass * along, moment * across)
+    return force + rows, torque + model.lever_m * rows, lateral + mass * across
+
+
+def _creep_push_per_kg(nu: Array, t: Array, damping: float) -> tuple[Array, Array]:
+    """A ball's creep push per kilogram of its rolling mass to first order in 1 / B
+    (``_with_ball_creep``): (kappa - B s) = (dkappa/dt + omega z x kappa) / B, along the
+    chassis (d(omega u)/dt + omega^2 v) / B and across it (-d(omega v)/dt + omega^2 u) / B."""
     v, omega, u = nu[:, V], nu[:, OMEGA], nu[:, U]
     along = (np.gradient(omega * u, t) + omega * omega * v) / damping
     across = (-np.gradient(omega * v, t) + omega * omega * u) / damping
-    rows = _chassis_push(model, mass * along, moment * across)
-    return force + rows, torque + model.lever_m * rows, lateral + mass * across
+    return along, across
 
 
 def _chassis_push(model: ContactModel, along: Array, turn: Array) -> Array:
@@ -663,9 +671,7 @@ def _with_ball_load(model: ContactModel, nu: Array, t: Array, loads: Array,
     dv, domega, du = (np.gradient(x, t) for x in (v, omega, u))
     creep_along = creep_across = np.zeros_like(v)
     if model.ball_creep is not None:
-        damping = model.ball_creep[2]
-        creep_along = (np.gradient(omega * u, t) + omega * omega * v) / damping
-        creep_across = (-np.gradient(omega * v, t) + omega * omega * u) / damping
+        creep_along, creep_across = _creep_push_per_kg(nu, t, model.ball_creep[2])
     along = -extra * (dv - u * omega - ahead * omega**2 - creep_along)
     across = -extra * (du + v * omega + ahead * domega - creep_across)
     force, torque, lateral = remainders
