@@ -589,12 +589,10 @@ class _Run:
         while True:
             fun, options, watch = self.setup(self.current, y_start.reshape(self.shape)[: self.n],
                                              start)  # fmt: skip
-            events = [watch.event] if watch is not None else []
-            if self.switcher is not None:
-                events.append(self.switch_event(self.current))
+            others = [] if self.switcher is None else [self.switch_event(self.current)]
             piece_eval = None if seg_eval is None else seg_eval[seg_eval >= start]
-            sol = solve_ivp(fun, (start, b), y_start, t_eval=piece_eval, events=events or None,
-                            **solver, **options)  # fmt: skip
+            sol = _solve_watched(fun, (start, b), y_start, piece_eval, watch, others,
+                                 {**solver, **options})  # fmt: skip
             counters += (sol.nfev, sol.njev, sol.nlu)
             fired = [len(te) > 0 for te in sol.t_events] if sol.status == 1 else []
             if watch is not None and fired and fired[0]:  # a denominator reached zero
@@ -930,12 +928,38 @@ def _jacobian(
     return sparse
 
 
+def _solve_watched(fun: Callable[[float, Array], Array], span: tuple[float, float],
+                   y_start: Array, t_eval: Array | None, watch: _Watch | None,
+                   others: list[Callable[[float, Array], float]],
+                   options: dict[str, object]) -> object:  # fmt: skip
+    """``solve_ivp`` on one piece, with the watch on the denominators (``_Watch``) first among
+    its events (then ``others``).
+
+    solve_ivp looks at an event only at the end of each step. An unbatched run therefore only
+    records the steps' ends and evaluates the denominators there afterwards, all at once; where
+    one of them comes near the floor, or the solve fails or raises, the piece is solved again
+    with the watch as a terminal event, which stops it where it would have stopped. Speed only:
+    evaluating the denominators on each step cost about as much as two of its right-hand
+    sides."""
+    if watch is not None and watch.scalar is not None:
+        watch.times.clear()
+        watch.states.clear()
+        with contextlib.suppress(Exception):  # solved again below, as it fails there
+            sol = solve_ivp(fun, span, y_start, t_eval=t_eval, events=[watch.record, *others],
+                            **options)  # fmt: skip
+            if sol.success and watch.clear_of_floor():
+                return sol
+    events = ([] if watch is None else [watch.event]) + others
+    return solve_ivp(fun, span, y_start, t_eval=t_eval, events=events or None, **options)
+
+
 @dataclass
 class _Watch:
     """The state-dependent denominators of the equations, as one solve_ivp event: the smallest
     of d_i(x) / d_i(x0) falls through ``SINGULAR_FLOOR`` when any of them nears zero. An
     unbatched run evaluates them on floats (``scalar``, its flavour's compiled function and
-    constants), as its right-hand side does, and on arrays only where the floats fail."""
+    constants), as its right-hand side does, and on arrays only where the floats fail; or it
+    records the steps' ends (``record``) and checks them all at once (``clear_of_floor``)."""
 
     watched: list[Denominator]
     compiled: Compiled
@@ -945,6 +969,9 @@ class _Watch:
     shape: tuple[int, ...]
     n: int
     scalar: tuple[Compiled, tuple, Callable[[float], Sequence[object]]] | None = None
+    grid: Callable[[Array], Sequence[object]] | None = None  # the inputs on an array of times
+    times: list[float] = field(default_factory=list)
+    states: list[Array] = field(default_factory=list)
 
     def values(self, t: float, y: Array) -> Array:
         x = y.reshape(self.shape)[: self.n]
@@ -966,6 +993,25 @@ class _Watch:
 
     event.terminal = True  # type: ignore[attr-defined]
     event.direction = -1  # type: ignore[attr-defined]
+
+    def record(self, t: float, y: Array) -> float:
+        """An event that never fires: it keeps each step's end for ``clear_of_floor``."""
+        self.times.append(t)
+        self.states.append(y[: self.n].copy())
+        return 1.0
+
+    def clear_of_floor(self) -> bool:
+        """Whether every recorded step's end keeps each denominator above twice the floor
+        (on arrays, whose round-off may differ from the floats' event: the margin leaves a
+        near miss to the event)."""
+        assert self.grid is not None
+        times = np.array(self.times)
+        with np.errstate(all="ignore"):
+            raw = self.compiled.evaluate(times, np.array(self.states).T, self.prepared,
+                                         self.grid(times))  # fmt: skip
+        values = np.array([np.broadcast_to(v, times.shape) for v in raw], dtype=float)
+        ratio = np.nan_to_num(values / self.scale[:, None], nan=-1.0)
+        return bool(np.all(ratio > 2.0 * SINGULAR_FLOOR))
 
     def error(self, t: float, y: Array) -> SingularReductionError:
         ratio = (self.values(t, y) / self.scale).reshape(len(self.scale), -1).min(axis=1)
@@ -1006,7 +1052,8 @@ def _watch_denominators(
         floats = model.cached("watch", exprs, "scalar")
         scalar = (floats, floats.prepare(p), _inputs_at(u, scalar=True))
     return _Watch([denominators[i] for i in watched], compiled, compiled.prepare(p), inputs,
-                  start[watched], shape, n, scalar)  # fmt: skip
+                  start[watched], shape, n, scalar,
+                  lambda times: [s.on_grid(times) for s in u])  # fmt: skip
 
 
 __all__ = [

@@ -3,6 +3,8 @@ pendulum with x and y inertias behind modulated transformers."""
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -76,6 +78,58 @@ def test_choosing_the_other_inertia_gives_the_exact_pendulum() -> None:
     np.testing.assert_allclose(energy, -M * G * L * np.cos(1.0), atol=1e-8)
     # the dependent inertia's momentum: p_y = m l sin(theta) w
     np.testing.assert_allclose(result.state("m_y"), M * L * np.sin(theta) * w, atol=1e-10)
+
+
+def test_the_default_state_is_solved_twice_only_where_it_nears_the_singular_point(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The watch is checked on the steps' ends after the solve: a run that stays clear of the
+    # floor is solved once, one that passes it is solved again to stop where it passes it.
+    # m_y keeps the state (w = p_y / (m l sin(theta))): from 1 rad the bob first reaches
+    # theta = 0 a quarter period after release, sqrt(l/g) K(sin^2(1/2)) = 0.5349 s.
+    engine = importlib.import_module("bgmodel.simulate")  # the package's simulate is a function
+
+    solves: list[object] = []
+
+    def counted(*args: object, **kwargs: object) -> object:
+        solves.append(kwargs.get("events"))
+        return solve_ivp(*args, **kwargs)
+
+    monkeypatch.setattr(engine, "solve_ivp", counted)
+    eq = derive_equations(pendulum(1.0))
+    clear = simulate(eq, (0.0, 0.5), t_eval=np.linspace(0.0, 0.5, 11), rtol=1e-10,
+                     atol=1e-12, switch_storage=False)  # fmt: skip
+    assert clear.success and len(solves) == 1
+    np.testing.assert_allclose(clear.state("theta"), exact_pendulum(1.0, clear.t), atol=1e-7)
+    solves.clear()
+    with pytest.raises(SingularReductionError):
+        simulate(eq, (0.0, 0.6), rtol=1e-10, atol=1e-12, switch_storage=False)
+    assert len(solves) == 2
+
+
+def test_the_watch_checked_after_the_solve_leaves_its_steps_as_the_stepwise_watch(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The same run watched at each step (the event solve_ivp evaluates as it goes, as a batch
+    # is watched) and checked after it: an event that does not fire moves no step, so the two
+    # trajectories are the same to the bit. m_x keeps the state (cos(theta) is watched).
+    engine = importlib.import_module("bgmodel.simulate")  # the package's simulate is a function
+
+    eq = derive_equations(pendulum(1.0), keep_states=["m_x"])
+    t = np.linspace(0.0, 2.0, 41)
+    after = simulate(eq, (0.0, 2.0), t_eval=t, rtol=1e-10, atol=1e-12)
+    watch = engine._watch_denominators
+
+    def stepwise(*args: object) -> object:
+        found = watch(*args)  # type: ignore[arg-type]
+        assert found is not None  # cos(theta) varies along the run
+        found.scalar = None  # the event on each step, as a batch has it
+        return found
+
+    monkeypatch.setattr(engine, "_watch_denominators", stepwise)
+    along = simulate(eq, (0.0, 2.0), t_eval=t, rtol=1e-10, atol=1e-12)
+    np.testing.assert_array_equal(after.y, along.y)
+    assert after.nfev == along.nfev
 
 
 def test_a_start_on_the_singular_point_is_refused_at_once() -> None:
