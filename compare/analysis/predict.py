@@ -85,8 +85,8 @@ MAX_PASSES = 12
 """Picard passes before the iteration must contract to go on ..."""
 MAX_CONTRACTING_PASSES = 30
 """... and the most it takes while each pass moves the final position less than half the last
-one did (the centre of mass ahead of the axle couples the yaw to v omega strongly: its passes
-contract about 10x each but need ~15)."""
+one did (the centre of mass ahead of the axle couples the yaw to v omega strongly: even with
+the speed's share of it in the linear system, ``_with_speed``, its passes need ~18)."""
 
 
 @dataclass(frozen=True)
@@ -469,9 +469,10 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
     after = _voltages(scenario, t)
     before = _voltages(scenario, np.nextafter(t, -np.inf))
     products = np.zeros((t.size, 8))
-    # The steps' widths and their exponentials do not change between passes: computed once.
+    # The steps' widths and their exponentials: computed for the first pass, and once more
+    # with the speed's share of v omega in A (``_with_speed``), for the others.
     which, holds = _holds(a, b, t)
-    previous, last = None, np.inf
+    previous, last, speed = None, np.inf, 0.0
     for index in range(MAX_CONTRACTING_PASSES):
         nu = _velocities(b, free, which, holds, after, before, products, 2 if drive.currents else 0)
         path = _integrate_pose(t, nu, model.cm_offset_m)
@@ -483,16 +484,33 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
         if moved < TOLERANCE_M or (index >= MAX_PASSES - 1 and moved > 0.5 * last):
             break
         previous, last = path, moved
+        if index == 0:
+            speed = float(nu[-1, V])
+            which, holds = _holds(_with_speed(a, b, free, speed), b, t)
         force, torque, lateral = _remainders(model, nu, rows, t)
         if model.ball_creep is not None:
             force, torque, lateral = _with_ball_creep(model, nu, t, force, torque, lateral)
-        products = np.column_stack([nu[:, U] * nu[:, OMEGA], nu[:, V] * nu[:, OMEGA],
+        products = np.column_stack([nu[:, U] * nu[:, OMEGA], (nu[:, V] - speed) * nu[:, OMEGA],
                                     force, torque, nu[:, OMEGA] ** 2, lateral])  # fmt: skip
     keep = np.isin(t, samples)
     inside = _within_force_range(drive, scenario, after, nu)
     return PredictedPath(*(getattr(path, f)[keep] for f in ("t", "x", "y", "theta", "v",
                                                             "omega", "u")),
                          converged=moved < TOLERANCE_M, linear=inside)  # fmt: skip
+
+
+def _with_speed(a: Array, b: Array, free: Array, speed_m_s: float) -> Array:
+    """A with the part ``speed_m_s`` omega of the product v omega moved into it (B's v omega
+    column times omega's row of z), which leaves the passes (v - speed) omega.
+
+    Speed only: the fixed point is the same. The product couples the yaw to the speed (m d
+    v omega about the axle, the centre of mass d ahead of it; m v omega across the chassis),
+    and iterated whole, it made the passes swing the yaw rate to and fro, growing, before they
+    contracted (28 passes to 0.1 nm with the centre of mass 47 mm ahead of the axle); with the
+    first pass' final speed in A, each pass contracts about 4x from the first (18 passes).
+    """
+    omega_row = np.concatenate([np.zeros(a.shape[0] - free.shape[1]), free[OMEGA]])
+    return a + speed_m_s * np.outer(b[:, 3], omega_row)
 
 
 def _within_force_range(drive: DriveLaw, scenario: Scenario, commands: Array,
