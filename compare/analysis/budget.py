@@ -104,7 +104,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Hashable, Iterator, Sequence
+from collections.abc import Callable, Hashable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
 
@@ -771,6 +771,47 @@ def budget_groups(scenarios: Sequence[Scenario]) -> list[list[Scenario]]:
                    for s in group)  # fmt: skip
 
     return sorted(groups.values(), key=cost, reverse=True)
+
+
+def budget_work(scenarios: Sequence[Scenario], workers: int) -> list[Callable[[], None]]:
+    """``prepare_budget``'s work on ``scenarios`` in parts, for ``workers`` processes each taking
+    the next part as it is free: a group of budgets that share runs (``budget_groups``) per
+    part; or, where there are fewer groups than workers (a lone budget) and no stage waits on
+    the run before it (cone and rotational steps do), each distinct stage's run and prediction
+    as a part of its own, the chains' last stages (their largest graphs) first, and the
+    scenarios' own predictions last. The same runs and predictions either way."""
+    groups = budget_groups(scenarios)
+    stages = [(name, stage) for group in groups for scenario in group
+              for name, stage in budget_stages(scenario)]  # fmt: skip
+    if len(groups) >= workers or any(name in CONE_STEPS + ROTATIONAL_STEPS
+                                     for name, _ in stages):  # fmt: skip
+        return [partial(_prepare_group, group) for group in groups]
+    parts: dict[Hashable, Callable[[], None]] = {}
+    for name, stage in reversed(stages):
+        run = shape_stage_as_run(stage) if name in SHAPE_STEPS else stage
+        key = (_key(run, reference_options(run)), name == "reference solver")
+        parts.setdefault(key, partial(_prepare_stage, run, name != "reference solver"))
+    own = [partial(_prepare_prediction, s) for group in groups for s in group]
+    return [*parts.values(), *own]
+
+
+def _prepare_group(group: Sequence[Scenario]) -> None:
+    for scenario in group:
+        prepare_budget(scenario)
+
+
+def _prepare_stage(stage: Scenario, predicted: bool) -> None:
+    """One stage's reference run and, but for the first stage's, its prediction (as
+    ``prepare_budget`` computes them; a failure is left for ``compute_budget``)."""
+    with contextlib.suppress(Exception):
+        _reference_run(stage)
+        if predicted:
+            _predicted_final_position(stage, _model_of(stage))
+
+
+def _prepare_prediction(scenario: Scenario) -> None:
+    with contextlib.suppress(Exception):
+        _predicted_final_position(scenario, _model_of(scenario))
 
 
 Prepared = tuple[dict[Hashable, Trajectory], dict[Hashable, Array]]

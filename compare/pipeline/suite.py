@@ -30,7 +30,7 @@ from ddxval.compare.analysis.budget import (
     Budget,
     Prepared,
     adopt,
-    budget_groups,
+    budget_work,
     compute_budget,
     prepare_budget,
     prepared,
@@ -196,29 +196,30 @@ def _simulate_all(
 
 def _prepare_forked(budgeted: Sequence[Scenario]) -> Callable[[], None] | None:
     """The budgets' own reference runs and predictions (``prepare_budget``) started in forked
-    processes, one per core, each taking the next group of scenarios that share runs
-    (``budget_groups``) as it is free; and a function that waits for them and adopts what they
-    computed. None where this process cannot fork (then a thread of it prepares them). Speed
-    only: the budgets' solves hold the GIL, which the reference's solves and MuJoCo's readouts
-    need too; in processes of their own the three share both cores."""
+    processes, one per core, each taking the next part of the work (``budget_work``: a group
+    of scenarios that share runs, or a lone budget's stages one by one) as it is free; and a
+    function that waits for them and adopts what they computed. None where this process
+    cannot fork (then a thread of it prepares them). Speed only: the budgets' solves hold the
+    GIL, which the reference's solves and MuJoCo's readouts need too; in processes of their
+    own the three share both cores."""
     if not budgeted or not can_fork():
         return None
-    groups = budget_groups(budgeted)
+    cores = os.cpu_count() or 1
+    parts = budget_work(budgeted, cores)
     context = multiprocessing.get_context("fork")
     taken = context.Value("i", 0)
 
-    def prepare_groups() -> Prepared:
+    def prepare_parts() -> Prepared:
         while True:
             with taken.get_lock():
                 index = taken.value
                 taken.value += 1
-            if index >= len(groups):
+            if index >= len(parts):
                 return prepared()
-            for scenario in groups[index]:
-                prepare_budget(scenario)
+            parts[index]()
 
-    workers = min(len(groups), os.cpu_count() or 1)
-    waits = [start_forked(prepare_groups, "budgets' reference runs") for _ in range(workers)]
+    workers = min(len(parts), cores)
+    waits = [start_forked(prepare_parts, "budgets' reference runs") for _ in range(workers)]
 
     def adopt_all() -> None:
         for wait in waits:
