@@ -68,6 +68,9 @@ JacobianSource = Literal["analytic", "estimated"]
 CACHE_SIZE = 64
 """Compiled functions a model keeps (``Model.cached``): the right-hand sides, Jacobians and
 watches of a solve are a handful; the rest are outputs evaluated on results."""
+RECORDED_STEPS = 1024
+"""Steps' ends an unbatched solve keeps before it checks their denominators (``_Watch.record``):
+enough that numpy's cost per call is shared, few enough that a long run's memory stays small."""
 SINGULAR_FLOOR = 1.5e-8
 """A watched denominator below this fraction of its initial size counts as singular
 (about the square root of machine precision: past it, half the digits of what it divides
@@ -936,14 +939,13 @@ def _solve_watched(fun: Callable[[float, Array], Array], span: tuple[float, floa
     its events (then ``others``).
 
     solve_ivp looks at an event only at the end of each step. An unbatched run therefore only
-    records the steps' ends and evaluates the denominators there afterwards, all at once; where
-    one of them comes near the floor, or the solve fails or raises, the piece is solved again
-    with the watch as a terminal event, which stops it where it would have stopped. Speed only:
-    evaluating the denominators on each step cost about as much as two of its right-hand
-    sides."""
+    records the steps' ends and evaluates the denominators there ``RECORDED_STEPS`` at a time
+    (``_Watch.record``); where one of them comes near the floor (which ends the solve), or the
+    solve fails or raises, the piece is solved again with the watch as the terminal event on
+    each step, which stops it where it stopped before. Speed only: on a free robot's budget
+    stages the watch on each step took a third of the solves' time."""
     if watch is not None and watch.scalar is not None:
-        watch.times.clear()
-        watch.states.clear()
+        watch.start_recording()
         with contextlib.suppress(Exception):  # solved again below, as it fails there
             sol = solve_ivp(fun, span, y_start, t_eval=t_eval, events=[watch.record, *others],
                             **options)  # fmt: skip
@@ -970,8 +972,10 @@ class _Watch:
     n: int
     scalar: tuple[Compiled, tuple, Callable[[float], Sequence[object]]] | None = None
     grid: Callable[[Array], Sequence[object]] | None = None  # the inputs on an array of times
-    times: list[float] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)  # steps' ends recorded (``record``)
     states: list[Array] = field(default_factory=list)
+    clear: bool = True  # whether every step's end checked so far was clear of the floor
+    fired_s: float = math.inf  # the step's end where ``record`` found it was not
 
     def values(self, t: float, y: Array) -> Array:
         x = y.reshape(self.shape)[: self.n]
@@ -994,24 +998,46 @@ class _Watch:
     event.terminal = True  # type: ignore[attr-defined]
     event.direction = -1  # type: ignore[attr-defined]
 
+    def start_recording(self) -> None:
+        """Forget what ``record`` kept: a new piece starts."""
+        self.times.clear()
+        self.states.clear()
+        self.clear, self.fired_s = True, math.inf
+
     def record(self, t: float, y: Array) -> float:
-        """An event that never fires: it keeps each step's end for ``clear_of_floor``."""
-        self.times.append(t)
-        self.states.append(y[: self.n].copy())
+        """An event on each step's end that keeps it for ``clear_of_floor``, which checks
+        every ``RECORDED_STEPS`` of them as they come; once one of them was not clear of the
+        floor it fires at that step's end (-1 from there on, +1 before it, where solve_ivp
+        looks for the crossing), which ends the solve early."""
+        if t >= self.fired_s:
+            return -1.0
+        if self.clear:
+            self.times.append(t)
+            self.states.append(y[: self.n].copy())
+            if len(self.times) >= RECORDED_STEPS and not self.clear_of_floor():
+                self.fired_s = t
+                return -1.0
         return 1.0
 
+    record.terminal = True  # type: ignore[attr-defined]
+    record.direction = -1  # type: ignore[attr-defined]
+
     def clear_of_floor(self) -> bool:
-        """Whether every recorded step's end keeps each denominator above twice the floor
-        (on arrays, whose round-off may differ from the floats' event: the margin leaves a
-        near miss to the event)."""
+        """Whether every step's end recorded so far keeps each denominator above twice the
+        floor (on arrays, whose round-off may differ from the floats' event: the margin leaves
+        a near miss to the event); the steps checked are forgotten."""
         assert self.grid is not None
-        times = np.array(self.times)
-        with np.errstate(all="ignore"):
-            raw = self.compiled.evaluate(times, np.array(self.states).T, self.prepared,
-                                         self.grid(times))  # fmt: skip
-        values = np.array([np.broadcast_to(v, times.shape) for v in raw], dtype=float)
-        ratio = np.nan_to_num(values / self.scale[:, None], nan=-1.0)
-        return bool(np.all(ratio > 2.0 * SINGULAR_FLOOR))
+        if self.clear and self.times:
+            times = np.array(self.times)
+            with np.errstate(all="ignore"):
+                raw = self.compiled.evaluate(times, np.array(self.states).T, self.prepared,
+                                             self.grid(times))  # fmt: skip
+            values = np.array([np.broadcast_to(v, times.shape) for v in raw], dtype=float)
+            ratio = np.nan_to_num(values / self.scale[:, None], nan=-1.0)
+            self.clear = bool(np.all(ratio > 2.0 * SINGULAR_FLOOR))
+        self.times.clear()
+        self.states.clear()
+        return self.clear
 
     def error(self, t: float, y: Array) -> SingularReductionError:
         ratio = (self.values(t, y) / self.scale).reshape(len(self.scale), -1).min(axis=1)

@@ -80,20 +80,24 @@ def test_choosing_the_other_inertia_gives_the_exact_pendulum() -> None:
     np.testing.assert_allclose(result.state("m_y"), M * L * np.sin(theta) * w, atol=1e-10)
 
 
+@pytest.mark.parametrize("recorded", [None, 4])
 def test_the_default_state_is_solved_twice_only_where_it_nears_the_singular_point(
-    monkeypatch: pytest.MonkeyPatch,
+    monkeypatch: pytest.MonkeyPatch, recorded: int | None
 ) -> None:
-    # The watch is checked on the steps' ends after the solve: a run that stays clear of the
-    # floor is solved once, one that passes it is solved again to stop where it passes it.
-    # m_y keeps the state (w = p_y / (m l sin(theta))): from 1 rad the bob first reaches
-    # theta = 0 a quarter period after release, sqrt(l/g) K(sin^2(1/2)) = 0.5349 s.
+    # The watch is checked on the steps' ends after the solve (or every 4 of them as they
+    # come): a run that stays clear of the floor is solved once, one that passes it is solved
+    # again to stop where it passes it. m_y keeps the state (w = p_y / (m l sin(theta))): from
+    # 1 rad the bob first reaches theta = 0 a quarter period after release,
+    # sqrt(l/g) K(sin^2(1/2)) = 0.5349 s.
     engine = importlib.import_module("bgmodel.simulate")  # the package's simulate is a function
+    if recorded is not None:
+        monkeypatch.setattr(engine, "RECORDED_STEPS", recorded)
 
     solves: list[object] = []
 
     def counted(*args: object, **kwargs: object) -> object:
-        solves.append(kwargs.get("events"))
-        return solve_ivp(*args, **kwargs)
+        solves.append(solve_ivp(*args, **kwargs))
+        return solves[-1]
 
     monkeypatch.setattr(engine, "solve_ivp", counted)
     eq = derive_equations(pendulum(1.0))
@@ -102,9 +106,13 @@ def test_the_default_state_is_solved_twice_only_where_it_nears_the_singular_poin
     assert clear.success and len(solves) == 1
     np.testing.assert_allclose(clear.state("theta"), exact_pendulum(1.0, clear.t), atol=1e-7)
     solves.clear()
-    with pytest.raises(SingularReductionError):
+    with pytest.raises(SingularReductionError) as info:
         simulate(eq, (0.0, 0.6), rtol=1e-10, atol=1e-12, switch_storage=False)
     assert len(solves) == 2
+    quarter = np.sqrt(L / G) * ellipk(np.sin(0.5) ** 2)
+    assert info.value.time_s == pytest.approx(quarter, abs=1e-6)
+    # checked as they come, the steps past the floor end the first solve within 4 steps
+    assert (solves[0].t[-1] < 0.55) == (recorded is not None)  # type: ignore[attr-defined]
 
 
 def test_the_watch_checked_after_the_solve_leaves_its_steps_as_the_stepwise_watch(
