@@ -35,7 +35,7 @@ from typing import Literal, Protocol, get_args
 import numpy as np
 import scipy.sparse
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, OdeSolver, Radau, solve_ivp
 
 from bgmodel.codegen import Compiled, Flavour, compile_function
 from bgmodel.domain import domain_error
@@ -938,21 +938,52 @@ def _solve_watched(fun: Callable[[float, Array], Array], span: tuple[float, floa
     """``solve_ivp`` on one piece, with the watch on the denominators (``_Watch``) first among
     its events (then ``others``).
 
-    solve_ivp looks at an event only at the end of each step. An unbatched run therefore only
-    records the steps' ends and evaluates the denominators there ``RECORDED_STEPS`` at a time
-    (``_Watch.record``); where one of them comes near the floor (which ends the solve), or the
-    solve fails or raises, the piece is solved again with the watch as the terminal event on
-    each step, which stops it where it stopped before. Speed only: on a free robot's budget
-    stages the watch on each step took a third of the solves' time."""
-    if watch is not None and watch.scalar is not None:
+    solve_ivp looks at an event only at the end of each step. An unbatched run on one of
+    scipy's solvers therefore only records the steps' ends (``_recording``) and evaluates the
+    denominators there ``RECORDED_STEPS`` at a time; where one of them comes near the floor
+    (which ends the solve), or the solve fails or raises, the piece is solved again with the
+    watch as the terminal event on each step, which stops it where it stopped before. Speed
+    only: on a free robot's budget stages the watch on each step took a third of the solves'
+    time.
+    """
+    method = options["method"]
+    if watch is not None and watch.scalar is not None and method in SOLVERS:
         watch.start_recording()
+        watch.record(span[0], y_start)
+        recording = {**options, "method": _recording(SOLVERS[method], watch)}  # type: ignore[index]
         with contextlib.suppress(Exception):  # solved again below, as it fails there
-            sol = solve_ivp(fun, span, y_start, t_eval=t_eval, events=[watch.record, *others],
-                            **options)  # fmt: skip
+            sol = solve_ivp(fun, span, y_start, t_eval=t_eval,
+                            events=[_in_the_watchs_place, *others] if others else None,
+                            **recording)  # fmt: skip
             if sol.success and watch.clear_of_floor():
                 return sol
     events = ([] if watch is None else [watch.event]) + others
     return solve_ivp(fun, span, y_start, t_eval=t_eval, events=events or None, **options)
+
+
+def _in_the_watchs_place(t: float, y: Array) -> float:
+    """An event that never fires, first where the watch's event would be (``_segment`` reads
+    the events by their place)."""
+    return 1.0
+
+
+SOLVERS: dict[str, type[OdeSolver]] = {solver.__name__: solver
+                                       for solver in (RK45, RK23, DOP853, Radau, BDF, LSODA)}
+"""scipy's solvers by the names ``solve_ivp`` takes."""
+
+
+def _recording(solver: type[OdeSolver], watch: _Watch) -> type[OdeSolver]:
+    """``solver`` with each step's end handed to ``watch.record`` (its ``_step_impl``, the
+    step scipy's solvers implement), and the step failed once one was not clear of the floor."""
+
+    class Recording(solver):  # type: ignore[valid-type, misc]
+        def _step_impl(self) -> tuple[bool, str | None]:
+            success, message = super()._step_impl()
+            if success and not watch.record(self.t, self.y):
+                return False, "a watched denominator came near zero"
+            return success, message
+
+    return Recording
 
 
 @dataclass
@@ -960,8 +991,8 @@ class _Watch:
     """The state-dependent denominators of the equations, as one solve_ivp event: the smallest
     of d_i(x) / d_i(x0) falls through ``SINGULAR_FLOOR`` when any of them nears zero. An
     unbatched run evaluates them on floats (``scalar``, its flavour's compiled function and
-    constants), as its right-hand side does, and on arrays only where the floats fail; or it
-    records the steps' ends (``record``) and checks them all at once (``clear_of_floor``)."""
+    constants), as its right-hand side does, and on arrays only where the floats fail; or its
+    solver records the steps' ends (``record``), checked in batches (``clear_of_floor``)."""
 
     watched: list[Denominator]
     compiled: Compiled
@@ -975,7 +1006,6 @@ class _Watch:
     times: list[float] = field(default_factory=list)  # steps' ends recorded (``record``)
     states: list[Array] = field(default_factory=list)
     clear: bool = True  # whether every step's end checked so far was clear of the floor
-    fired_s: float = math.inf  # the step's end where ``record`` found it was not
 
     def values(self, t: float, y: Array) -> Array:
         x = y.reshape(self.shape)[: self.n]
@@ -1002,25 +1032,17 @@ class _Watch:
         """Forget what ``record`` kept: a new piece starts."""
         self.times.clear()
         self.states.clear()
-        self.clear, self.fired_s = True, math.inf
+        self.clear = True
 
-    def record(self, t: float, y: Array) -> float:
-        """An event on each step's end that keeps it for ``clear_of_floor``, which checks
-        every ``RECORDED_STEPS`` of them as they come; once one of them was not clear of the
-        floor it fires at that step's end (-1 from there on, +1 before it, where solve_ivp
-        looks for the crossing), which ends the solve early."""
-        if t >= self.fired_s:
-            return -1.0
+    def record(self, t: float, y: Array) -> bool:
+        """Keep a step's end for ``clear_of_floor``, which checks every ``RECORDED_STEPS`` of
+        them as they come; whether all checked so far were clear of the floor."""
         if self.clear:
             self.times.append(t)
             self.states.append(y[: self.n].copy())
-            if len(self.times) >= RECORDED_STEPS and not self.clear_of_floor():
-                self.fired_s = t
-                return -1.0
-        return 1.0
-
-    record.terminal = True  # type: ignore[attr-defined]
-    record.direction = -1  # type: ignore[attr-defined]
+            if len(self.times) >= RECORDED_STEPS:
+                self.clear_of_floor()
+        return self.clear
 
     def clear_of_floor(self) -> bool:
         """Whether every step's end recorded so far keeps each denominator above twice the

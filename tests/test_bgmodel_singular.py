@@ -119,8 +119,9 @@ def test_the_watch_checked_after_the_solve_leaves_its_steps_as_the_stepwise_watc
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     # The same run watched at each step (the event solve_ivp evaluates as it goes, as a batch
-    # is watched) and checked after it: an event that does not fire moves no step, so the two
-    # trajectories are the same to the bit. m_x keeps the state (cos(theta) is watched).
+    # is watched) and with its steps' ends recorded by the solver and checked in batches: an
+    # event that does not fire moves no step, nor does recording one, so the two trajectories
+    # are the same to the bit. m_x keeps the state (cos(theta) is watched).
     engine = importlib.import_module("bgmodel.simulate")  # the package's simulate is a function
 
     eq = derive_equations(pendulum(1.0), keep_states=["m_x"])
