@@ -182,7 +182,7 @@ def cold(root: Path, repeat: int, baseline: Path | None) -> None:
     for index in range(repeat):
         for label in (list(trees) if index % 2 == 0 else list(reversed(trees))):
             out = root / f"cold_{label}_{index}"
-            cache = ["--cache", str(root / f"cache_{label}_{index}")] if label == "this" else []
+            cache = _fresh_cache(trees[label], root / f"cache_{label}_{index}")
             load = os.getloadavg()[0]
             runs[label].append(one_run(trees[label], out, cache))
             _say(f"cold {label}", index, runs[label][-1], load)
@@ -193,6 +193,14 @@ def cold(root: Path, repeat: int, baseline: Path | None) -> None:
                   file=sys.stderr)  # fmt: skip
     _summary(f"ddxval run, empty cache, {os.cpu_count()} cores, median of {repeat} rounds"
              + (", interleaved with the baseline" if baseline else "") + ":", runs)  # fmt: skip
+
+
+def _fresh_cache(tree: Path, directory: Path) -> list[str]:
+    """The options that give a run of ``tree`` the new, empty cache ``directory``: ``--cache``,
+    where its ``ddxval run`` takes it (a tree older than the cache has none to empty)."""
+    usage = subprocess.run([str(tree / ".venv" / "bin" / "ddxval"), "run", "--help"],
+                           capture_output=True, text=True, check=True).stdout  # fmt: skip
+    return ["--cache", str(directory)] if "--cache" in usage else []
 
 
 def warm(root: Path, repeat: int) -> None:
