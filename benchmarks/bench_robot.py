@@ -56,12 +56,13 @@ DURATION_S = 10.0
 RAMP_S = 2.0
 
 
-def robot_scenario(name: str, robots: Path = ROBOTS) -> tuple[Scenario, str]:
+def robot_scenario(name: str, robots: Path = ROBOTS,
+                   duration_s: float = DURATION_S) -> tuple[Scenario, str]:  # fmt: skip
     """The robot's turn (its file ``name``.xml in ``robots``), with a check budget where
     allowed (else a report, and why)."""
     left, right = COMMANDS[name]
     table = {
-        "name": name, "duration_s": DURATION_S, "robot": f"{name}.xml", "budget": "check",
+        "name": name, "duration_s": duration_s, "robot": f"{name}.xml", "budget": "check",
         "left_command": {"type": "ramp", "start": 0.0, "end": left, "start_s": 0.0,
                          "end_s": RAMP_S},
         "right_command": {"type": "ramp", "start": 0.0, "end": right, "start_s": 0.0,

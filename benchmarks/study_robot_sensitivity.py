@@ -14,12 +14,16 @@ Variants: the file as written (its round trip through ``MjSpec`` must give the b
 residual), the chassis' yaw inertia x1.2, its roll inertia x2, its centre of mass on the
 axle's height and twice as high above it, each ball caster replaced by a frictionless
 sphere of the same size and mass fixed to its parent (condim 1, priority 1), and each ball
-caster with its mass but nearly no inertia (its rolling mass gone, its contact as it was).
+caster with its mass but nearly no inertia (its rolling mass gone, its contact as it was), the
+wheel joints' damping halved and their armature removed, the wheels' inertia doubled, and the
+chassis' mass and inertia doubled. ``--duration`` runs the turn for another time than
+``bench_robot``'s 10 s (a cause that acts in the steady turn grows with it).
 
 With ``--mechanisms`` each variant also gives the residual had the reference the four effects
 of ``study_robot_heading`` (MuJoCo's run with all of them given what they take).
 
     python benchmarks/study_robot_sensitivity.py [--robot geared_spheres] [--mechanisms]
+                                                 [--duration 10] [--only NAME]
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
-from bench_robot import COMMANDS, ROBOTS, robot_scenario, suite_item
+from bench_robot import COMMANDS, DURATION_S, ROBOTS, robot_scenario, suite_item
 from study_robot_heading import along_across, limit_pose, mechanisms_of
 
 from ddxval.compare.cli import process_settings
@@ -99,6 +103,37 @@ def _spinless_balls(spec: mujoco.MjSpec) -> None:
         body.mass, body.ipos, body.inertia = geom.mass, geom.pos, [SPINLESS_KG_M2] * 3
 
 
+def _wheel_joints(field: str, factor: float) -> Variant:
+    """Each hinge's (the wheels' joints') ``field`` (damping, armature) times ``factor``."""
+
+    def edit(spec: mujoco.MjSpec) -> None:
+        for joint in spec.joints:
+            if joint.type == mujoco.mjtJoint.mjJNT_HINGE:
+                setattr(joint, field, getattr(joint, field) * factor)
+
+    return edit
+
+
+def _wheel_inertia(factor: float) -> Variant:
+    """Each wheel's (the bodies on hinges) principal inertia times ``factor``."""
+
+    def edit(spec: mujoco.MjSpec) -> None:
+        for body in spec.bodies:
+            if any(joint.type == mujoco.mjtJoint.mjJNT_HINGE for joint in body.joints):
+                if not body.explicitinertial:
+                    raise SystemExit(f"body {body.name!r}: the study needs its <inertial> given")
+                body.inertia = [value * factor for value in body.inertia]
+
+    return edit
+
+
+def _chassis_mass(spec: mujoco.MjSpec) -> None:
+    """The chassis' mass and inertia doubled (its shape, and so its radii of gyration, kept)."""
+    chassis = _chassis(spec)
+    chassis.mass *= 2.0
+    chassis.inertia = [2.0 * value for value in chassis.inertia]
+
+
 SPINLESS_KG_M2 = 1e-7
 """A spinless ball's inertia, kg m^2: 0.3% of geared_spheres' 3.6e-5."""
 
@@ -110,15 +145,20 @@ VARIANTS: dict[str, Variant] = {
     "centre of mass twice as high": _height(2.0),
     "ball casters as frictionless sliders": _slider_casters,
     "ball casters without spin inertia": _spinless_balls,
+    "wheel joints' damping x0.5": _wheel_joints("damping", 0.5),
+    "wheel joints without armature": _wheel_joints("armature", 0.0),
+    "wheels' inertia x2": _wheel_inertia(2.0),
+    "chassis' mass and inertia x2": _chassis_mass,
 }
 
 
-def variant_scenario(robot: str, variant: Variant, directory: Path) -> Scenario:
+def variant_scenario(robot: str, variant: Variant, directory: Path,
+                     duration_s: float = DURATION_S) -> Scenario:  # fmt: skip
     """The robot's turn on its file edited by ``variant`` (written to ``directory``)."""
     spec = mujoco.MjSpec.from_file(str(ROBOTS / f"{robot}.xml"))
     variant(spec)
     (directory / f"{robot}.xml").write_text(spec.to_xml())
-    return robot_scenario(robot, directory)[0]
+    return robot_scenario(robot, directory, duration_s)[0]
 
 
 def residual(scenario: Scenario) -> tuple[float, float, float, float]:
@@ -144,12 +184,19 @@ def main() -> None:
     parser.add_argument("--mechanisms", action="store_true",
                         help="also the residual with study_robot_heading's four mechanisms in "
                              "the reference (MuJoCo's run without them; 14 s more a variant)")
+    parser.add_argument("--duration", type=float, default=DURATION_S,
+                        help="the turn's duration, s (default: bench_robot's)")
+    parser.add_argument("--only", choices=sorted(VARIANTS), action="append",
+                        help="this variant alone (repeatable)")
     args = parser.parse_args()
     process_settings()
-    print(f"== {args.robot}: the budget's residual on variants of its file")
+    print(f"== {args.robot}: the budget's residual on variants of its file, "
+          f"{args.duration:g} s turn")
     for name, variant in VARIANTS.items():
+        if args.only and name not in args.only:
+            continue
         with tempfile.TemporaryDirectory() as directory:
-            scenario = variant_scenario(args.robot, variant, Path(directory))
+            scenario = variant_scenario(args.robot, variant, Path(directory), args.duration)
             total, along, across, yaw = residual(scenario)
             print(f"   {name:38s} residual {total * 1e6:7.3f} um ({along * 1e6:+7.3f} along, "
                   f"{across * 1e6:+7.3f} across); I_z {yaw:.5f} kg m^2, across x I_z "
