@@ -4,9 +4,11 @@ same reference runs and predictions as ``prepare_budget`` does."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from ddxval.compare.analysis.budget import (
     CONE_STEPS,
@@ -17,6 +19,10 @@ from ddxval.compare.analysis.budget import (
     prepared,
 )
 from ddxval.compare.inputs.scenario_file import builtin_scenario
+from ddxval.compare.pipeline import suite
+from ddxval.compare.pipeline.suite import run_suite
+from ddxval.compare.simulators import registered
+from ddxval.forking import can_fork
 from tests.conftest import ramped_turn
 
 ROBOTS = Path(__file__).resolve().parent / "robots"
@@ -61,3 +67,34 @@ def test_groups_stay_whole_where_there_are_enough_or_a_stage_waits_on_the_last_r
     assert any(name in CONE_STEPS for name, _ in budget_stages(planar))
     assert len(budget_work([planar], workers=2)) == 1
     assert len(budget_work([planar, scenario], workers=2)) == 2
+
+
+def test_a_lone_budget_prepared_on_forked_processes_is_the_budget_prepared_here(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The same 2 s turn of free_dcmotors through run_suite twice: its budget's stages prepared
+    # on the forked processes one by one (budget_work) and adopted, then with forking refused
+    # (prepared on a thread of this process). Each budget is a function of its runs alone, so
+    # every step comes out the same to the bit.
+    if not can_fork():
+        pytest.skip("this process cannot fork")
+    scenario = ramped_turn(ROBOTS, "free_dcmotors", 2.0, 3.0, duration_s=2.0)
+    simulators = [registered()[name] for name in ("reference", "mujoco")]
+    parts: list[int] = []
+
+    def counted(scenarios: list, workers: int) -> list:
+        parts.append(len(found := budget_work(scenarios, workers)))
+        return found
+
+    monkeypatch.setattr(suite, "budget_work", counted)
+    clear_caches()
+    (forked,) = run_suite([scenario], simulators=simulators).scenarios
+    assert parts == [len(budget_stages(scenario)) + 1] or os.cpu_count() == 1
+    clear_caches()
+    monkeypatch.setattr(suite, "can_fork", lambda: False)
+    (here,) = run_suite([scenario], simulators=simulators).scenarios
+    clear_caches()
+    assert forked.budget is not None and here.budget is not None
+    # the stages' steps, then the settled start and MuJoCo's solver stopping and dt -> 0
+    assert len(forked.budget.steps) == len(budget_stages(scenario)) + 3
+    assert forked.budget.steps == here.budget.steps
