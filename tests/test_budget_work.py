@@ -4,7 +4,11 @@ same reference runs and predictions as ``prepare_budget`` does."""
 
 from __future__ import annotations
 
+import json
+import multiprocessing
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -69,15 +73,11 @@ def test_groups_stay_whole_where_there_are_enough_or_a_stage_waits_on_the_last_r
     assert len(budget_work([planar, scenario], workers=2)) == 2
 
 
-def test_a_lone_budget_prepared_on_forked_processes_is_the_budget_prepared_here(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    # The same 2 s turn of free_dcmotors through run_suite twice: its budget's stages prepared
-    # on the forked processes one by one (budget_work) and adopted, then with forking refused
-    # (prepared on a thread of this process). Each budget is a function of its runs alone, so
-    # every step comes out the same to the bit.
-    if not can_fork():
-        pytest.skip("this process cannot fork")
+def forked_and_here() -> None:
+    """The lone budget of a 2 s turn of free_dcmotors through run_suite twice, in this process
+    (a fresh one: forking must not meet another thread, which a test process may hold): its
+    stages prepared on forked processes, then on a thread of this process. Prints a line of
+    JSON: whether it could fork, the parts handed out, the steps, whether they are the same."""
     scenario = ramped_turn(ROBOTS, "free_dcmotors", 2.0, 3.0, duration_s=2.0)
     simulators = [registered()[name] for name in ("reference", "mujoco")]
     parts: list[int] = []
@@ -86,15 +86,31 @@ def test_a_lone_budget_prepared_on_forked_processes_is_the_budget_prepared_here(
         parts.append(len(found := budget_work(scenarios, workers)))
         return found
 
-    monkeypatch.setattr(suite, "budget_work", counted)
-    clear_caches()
+    could_fork = can_fork()
+    suite.budget_work = counted  # type: ignore[assignment]
     (forked,) = run_suite([scenario], simulators=simulators).scenarios
-    assert parts == [len(budget_stages(scenario)) + 1] or os.cpu_count() == 1
     clear_caches()
-    monkeypatch.setattr(suite, "can_fork", lambda: False)
+    suite.can_fork = lambda: False  # type: ignore[assignment]
     (here,) = run_suite([scenario], simulators=simulators).scenarios
-    clear_caches()
     assert forked.budget is not None and here.budget is not None
-    # the stages' steps, then the settled start and MuJoCo's solver stopping and dt -> 0
-    assert len(forked.budget.steps) == len(budget_stages(scenario)) + 3
-    assert forked.budget.steps == here.budget.steps
+    print(json.dumps({"could_fork": could_fork, "parts": parts, "stages": len(budget_stages(
+        scenario)), "steps": len(forked.budget.steps),
+        "same": forked.budget.steps == here.budget.steps}))  # fmt: skip
+
+
+@pytest.mark.skipif(os.cpu_count() == 1, reason="one core: a lone budget stays whole")
+def test_a_lone_budget_prepared_on_forked_processes_is_the_budget_prepared_here() -> None:
+    # forked_and_here in a fresh process: the budget's stages were handed out one part each
+    # (and the scenario's own prediction), and each budget is a function of its runs alone, so
+    # every step comes out the same to the bit: the stages' steps, then the settled start and
+    # MuJoCo's solver stopping and dt -> 0.
+    if "fork" not in multiprocessing.get_all_start_methods():
+        pytest.skip("this platform cannot fork")
+    code = "from tests.test_budget_work import forked_and_here; forked_and_here()"
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROBOTS.parents[1], check=True,
+                         capture_output=True, text=True).stdout  # fmt: skip
+    found = json.loads(out.splitlines()[-1])
+    assert found["could_fork"]
+    assert found["parts"] == [found["stages"] + 1]
+    assert found["steps"] == found["stages"] + 3
+    assert found["same"]
