@@ -998,11 +998,11 @@ class _Watch:
     compiled: Compiled
     prepared: tuple
     inputs: Callable[[float], Sequence[object]]
+    grid: Callable[[Array], Sequence[object]]  # the inputs on an array of times
     scale: Array
     shape: tuple[int, ...]
     n: int
     scalar: tuple[Compiled, tuple, Callable[[float], Sequence[object]]] | None = None
-    grid: Callable[[Array], Sequence[object]] | None = None  # the inputs on an array of times
     times: list[float] = field(default_factory=list)  # steps' ends recorded (``record``)
     states: list[Array] = field(default_factory=list)
     clear: bool = True  # whether every step's end checked so far was clear of the floor
@@ -1048,7 +1048,6 @@ class _Watch:
         """Whether every step's end recorded so far keeps each denominator above twice the
         floor (on arrays, whose round-off may differ from the floats' event: the margin leaves
         a near miss to the event); the steps checked are forgotten."""
-        assert self.grid is not None
         if self.clear and self.times:
             times = np.array(self.times)
             with np.errstate(all="ignore"):
@@ -1100,8 +1099,8 @@ def _watch_denominators(
         floats = model.cached("watch", exprs, "scalar")
         scalar = (floats, floats.prepare(p), _inputs_at(u, scalar=True))
     return _Watch([denominators[i] for i in watched], compiled, compiled.prepare(p), inputs,
-                  start[watched], shape, n, scalar,
-                  lambda times: [s.on_grid(times) for s in u])  # fmt: skip
+                  lambda times: [s.on_grid(times) for s in u], start[watched], shape, n,
+                  scalar)  # fmt: skip
 
 
 __all__ = [

@@ -150,12 +150,25 @@ def ball_creep(g: BondGraph, mass: Expr, moment: Expr, damping: Expr) -> None:
     s_x, s_y = symbol("s_bx", "state"), symbol("s_by", "state")
     g.integrate("s_bx", -damping * s_x + omega * u + omega * s_y)
     g.integrate("s_by", -damping * s_y - omega * v - omega * s_x)
-    along, across = omega * u - damping * s_x, -omega * v - damping * s_y
-    for name, effort, port in (("Se_ball_x", mass * along, "forward"),
-                               ("Se_ball_y", mass * across, "lateral"),
-                               ("Se_ball_yaw", moment * across, "yaw")):  # fmt: skip
-        g.add(Se(name, effort))
-        g.bond(name, f"{CHASSIS}.{port}")
+    along, across = _creep_excess(damping)
+    _push_chassis(g, "Se_ball", mass * along, mass * across, moment * across)
+
+
+def _creep_excess(damping: Expr) -> tuple[Expr, Expr]:
+    """kappa - B s of the balls' slip (``ball_creep``'s states), along and across the chassis:
+    (omega u - B s_x, -omega v - B s_y)."""
+    u, v, omega = _chassis("u"), _chassis("v"), _chassis("theta_dot")
+    s_x, s_y = symbol("s_bx", "state"), symbol("s_by", "state")
+    return omega * u - damping * s_x, -omega * v - damping * s_y
+
+
+def _push_chassis(g: BondGraph, name: str, along: Expr, across: Expr, yaw: Expr) -> None:
+    """Efforts ``name``_x, _y and _yaw on the chassis' forward and lateral junctions and its
+    yaw."""
+    for suffix, effort, port in (("x", along, "forward"), ("y", across, "lateral"),
+                                 ("yaw", yaw, "yaw")):  # fmt: skip
+        g.add(Se(f"{name}_{suffix}", effort))
+        g.bond(f"{name}_{suffix}", f"{CHASSIS}.{port}")
 
 
 def ball_load_values(options: ReferenceOptions) -> dict[str, float]:
@@ -202,11 +215,6 @@ def ball_load(g: BondGraph, mass: Expr, moment: Expr, damping: Expr) -> None:
     at = moment / mass  # the ball's centre, x_c
     a_x = forward - omega * u - omega * omega * at + turning * beside
     a_y = lateral + omega * v + turning * (at - centre)
-    s_x, s_y = symbol("s_bx", "state"), symbol("s_by", "state")
-    along = -extra * (a_x - (omega * u - damping * s_x))
-    across = -extra * (a_y - (-omega * v - damping * s_y))
-    for name, effort, port in (("Se_ball_load_x", along, "forward"),
-                               ("Se_ball_load_y", across, "lateral"),
-                               ("Se_ball_load_yaw", at * across, "yaw")):  # fmt: skip
-        g.add(Se(name, effort))
-        g.bond(name, f"{CHASSIS}.{port}")
+    excess_along, excess_across = _creep_excess(damping)
+    along, across = -extra * (a_x - excess_along), -extra * (a_y - excess_across)
+    _push_chassis(g, "Se_ball_load", along, across, at * across)

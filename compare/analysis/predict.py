@@ -62,8 +62,10 @@ from ddxval.reference.actuators import command_input
 from ddxval.reference.attitude import ATTITUDE_PARAMETERS, attitude_values
 from ddxval.reference.casters import (
     BALL_CREEP_PARAMETERS,
+    BALL_LOAD_PARAMETERS,
     ChassisInertia,
     ball_creep_values,
+    ball_load_values,
     chassis_inertia,
     composes_inertia,
     inertial_parameters,
@@ -303,8 +305,8 @@ def _attitude_terms(p: RobotParameters, options: ReferenceOptions) -> tuple[
     if not options.ball_rolling_radius_m:
         return attitude, None
     (mass,), (ahead,) = options.caster_rolling_masses_kg, options.caster_centres_ahead_m
-    return attitude, (mass, ahead, options.ball_rolling_radius_m,
-                      options.caster_sink_slope_m_per_N, options.caster_sink_curve_m_per_N2)
+    load = ball_load_values(options)
+    return attitude, (mass, ahead, *(load[name] for name in BALL_LOAD_PARAMETERS))
 
 
 def drive_law(scenario: Scenario) -> DriveLaw:
