@@ -26,18 +26,19 @@ from threadpoolctl import threadpool_limits
 
 import ddxval.compare.analysis.predict as predict
 from ddxval.compare.analysis.budget import budget_stages
-from ddxval.compare.analysis.recurrence import affine_recurrence
+from ddxval.compare.analysis.recurrence import Transition, affine_recurrence
 from ddxval.compare.inputs.scenario_file import builtin_scenarios
 from ddxval.reference.simulator import reference_options
 
 Array = np.ndarray
 
 
-def _step_by_step(transitions: list[Array], which: Array, drive: Array) -> Array:
+def _step_by_step(transitions: list[Array | Transition], which: Array, drive: Array) -> Array:
     """z_k+1 = T z_k + d_k, one product per step (the loop ``affine_recurrence`` replaced)."""
+    matrices = [t.matrix if isinstance(t, Transition) else t for t in transitions]
     z = np.zeros((drive.shape[0] + 1, drive.shape[1]))
     for k in range(drive.shape[0]):
-        z[k + 1] = transitions[which[k]] @ z[k] + drive[k]
+        z[k + 1] = matrices[which[k]] @ z[k] + drive[k]
     return z
 
 

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ddxval.compare.analysis.recurrence import BLOCK, affine_recurrence
+from ddxval.compare.analysis.recurrence import BLOCK, Transition, affine_recurrence
 
 
 def test_scalar_geometric_series() -> None:
@@ -60,3 +60,18 @@ def test_equals_stepping_one_by_one(seed: int, n: int, steps: int, kinds: int,
     z = affine_recurrence(transitions, which, drive)
     scale = max(1.0, float(np.max(np.abs(expected))))
     np.testing.assert_allclose(z, expected, rtol=0.0, atol=1e-12 * scale)
+
+
+def test_a_kept_transition_gives_the_same_states_as_its_matrix() -> None:
+    # What a Transition keeps (its powers, their Toeplitz matrix, T^BLOCK's own) is what a
+    # fresh matrix's run computes again: reused over runs of other lengths (one level of
+    # blocks, then two, then under BLOCK steps), the states are the matrix's to the bit.
+    generator = np.random.default_rng(7)
+    matrix = _stable(generator, 3)
+    kept = Transition(matrix)
+    for steps in (3 * BLOCK + 5, BLOCK**2 + 2 * BLOCK + 1, BLOCK - 1, 3 * BLOCK + 5):
+        which = np.zeros(steps, dtype=np.intp)
+        drive = generator.normal(size=(steps, 3))
+        np.testing.assert_array_equal(affine_recurrence([kept], which, drive),
+                                      affine_recurrence([matrix], which, drive))  # fmt: skip
+    assert "above" in vars(kept)  # the level above was made, and kept

@@ -50,13 +50,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import cumulative_simpson
 from scipy.linalg import expm, null_space
 
-from ddxval.compare.analysis.recurrence import affine_recurrence
+from ddxval.compare.analysis.recurrence import Transition, affine_recurrence
 from ddxval.parameters import RobotParameters
 from ddxval.reference.actuators import command_input
 from ddxval.reference.attitude import ATTITUDE_PARAMETERS, attitude_values
@@ -728,7 +729,14 @@ def first_order_lag(x: Array, t: Array, lag_s: float) -> Array:
     decays = np.exp(-widths / lag_s)
     h, a = widths[which][:, None], decays[which][:, None]
     step = x[1:] - a * x[:-1] - lag_s * (1.0 - a) * np.diff(x, axis=0) / h
-    return affine_recurrence([value * np.eye(x.shape[1]) for value in decays], which, step)
+    return affine_recurrence(_decays(tuple(decays.tolist()), x.shape[1]), which, step)
+
+
+@lru_cache(maxsize=64)
+def _decays(decays: tuple[float, ...], size: int) -> tuple[Transition, ...]:
+    """The lag's transitions a I, one per step width: kept, as every Picard pass lags its
+    loads on the same grid."""
+    return tuple(Transition(value * np.eye(size)) for value in decays)
 
 
 def step_widths(t: Array) -> tuple[Array, NDArray[np.intp]]:
@@ -754,7 +762,7 @@ def _voltages(scenario: Scenario, t: Array) -> Array:
                             for profile, direction in sides])  # fmt: skip
 
 
-Hold = tuple[Array, Array, Array]
+Hold = tuple[Transition, Array, Array]
 
 
 def _holds(a: Array, b: Array, t: Array) -> tuple[Array, list[Hold]]:
@@ -792,7 +800,8 @@ def _velocities(
 
 
 def _first_order_hold(a: Array, b: Array, h: float) -> Hold:
-    """(Ad, Bd0, Bd1) of one interval h with inputs interpolated linearly across it."""
+    """(Ad, Bd0, Bd1) of one interval h with inputs interpolated linearly across it (Ad as a
+    ``Transition``: every pass steps it)."""
     n, m = b.shape
     block = np.zeros((n + 2 * m, n + 2 * m))
     block[:n, :n] = a * h
@@ -800,7 +809,7 @@ def _first_order_hold(a: Array, b: Array, h: float) -> Hold:
     block[n : n + m, n + m :] = np.eye(m)
     exp = expm(block)
     bd1 = exp[:n, n + m :]
-    return exp[:n, :n], exp[:n, n : n + m] - bd1, bd1
+    return Transition(exp[:n, :n]), exp[:n, n : n + m] - bd1, bd1
 
 
 def _integrate_pose(t: Array, nu: Array, offset_m: float) -> PredictedPath:
@@ -808,6 +817,6 @@ def _integrate_pose(t: Array, nu: Array, offset_m: float) -> PredictedPath:
     theta = cumulative_simpson(nu[:, OMEGA], x=t, initial=0.0)
     cos, sin = np.cos(theta), np.sin(theta)
     v, u = nu[:, V], nu[:, U]
-    x = cumulative_simpson(v * cos - u * sin, x=t, initial=0.0) + offset_m * cos
-    y = cumulative_simpson(v * sin + u * cos, x=t, initial=0.0) + offset_m * sin
+    x, y = cumulative_simpson([v * cos - u * sin, v * sin + u * cos], x=t, initial=0.0)
+    x, y = x + offset_m * cos, y + offset_m * sin
     return PredictedPath(t=t, x=x, y=y, theta=theta, v=v, omega=nu[:, OMEGA], u=u)

@@ -15,11 +15,16 @@ the work in a few large products:
 The result equals stepping one by one but for the order of the sums (the powers are repeated
 products): for transitions whose powers stay bounded, as every stable or marginally stable
 discretisation's do, it agrees to round-off relative to the states' size.
+
+A transition given as a ``Transition`` keeps its powers and block-Toeplitz matrix (and those of
+T^BLOCK, for the level above) from one recurrence to the next: a prediction's Picard passes step
+the same few transitions a dozen times or more.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,11 +35,37 @@ BLOCK = 16
 Python-level step per BLOCK steps; 16 balances them for n of 2-7 states."""
 
 
-def affine_recurrence(transitions: Sequence[Array], which: NDArray[np.intp], drive: Array) -> Array:
+class Transition:
+    """A transition matrix T with what a run of steps under it takes, each made on first use
+    and kept: its powers T^0 .. T^BLOCK, their block-Toeplitz matrix, and T^BLOCK's own
+    (the level of blocks above)."""
+
+    def __init__(self, matrix: Array) -> None:
+        self.matrix = matrix
+
+    @cached_property
+    def powers(self) -> Array:
+        """T^0 .. T^BLOCK, shape (BLOCK + 1, n, n)."""
+        return _powers(self.matrix, BLOCK)
+
+    @cached_property
+    def toeplitz(self) -> Array:
+        """The block-lower-triangular (BLOCK n, BLOCK n) matrix whose block (i, m) is T^(i-m)."""
+        return _toeplitz(self.powers)
+
+    @cached_property
+    def above(self) -> Transition:
+        """T^BLOCK, the transition from one block's start to the next."""
+        return Transition(self.powers[BLOCK])
+
+
+def affine_recurrence(transitions: Sequence[Array | Transition], which: NDArray[np.intp],
+                      drive: Array) -> Array:  # fmt: skip
     """z with z_0 = 0 and z_k+1 = transitions[which[k]] z_k + drive[k], shape (N + 1, n).
 
     Args:
-        transitions: the distinct transition matrices, each (n, n).
+        transitions: the distinct transitions, each an (n, n) matrix or a ``Transition``
+            (which keeps what it computed for the next call).
         which: step k's index into ``transitions``, shape (N,).
         drive: step k's drive d_k, shape (N, n).
     """
@@ -42,29 +73,31 @@ def affine_recurrence(transitions: Sequence[Array], which: NDArray[np.intp], dri
     z = np.zeros((n_steps + 1, n))
     if n_steps == 0:
         return z
+    steps = [t if isinstance(t, Transition) else Transition(t) for t in transitions]
     changes = (np.flatnonzero(np.diff(which)) + 1).tolist()
     for lo, hi in zip([0, *changes], [*changes, n_steps], strict=True):
-        z[lo + 1 : hi + 1] = _constant_run(transitions[int(which[lo])], z[lo], drive[lo:hi])
+        z[lo + 1 : hi + 1] = _constant_run(steps[int(which[lo])], z[lo], drive[lo:hi])
     return z
 
 
-def _constant_run(transition: Array, start: Array, drive: Array) -> Array:
-    """z_1 .. z_N of z_k+1 = transition z_k + drive[k] from z_0 = ``start``, shape (N, n)."""
+def _constant_run(transition: Transition, start: Array, drive: Array) -> Array:
+    """z_1 .. z_N of z_k+1 = T z_k + drive[k] from z_0 = ``start``, shape (N, n)."""
     n_steps, n = drive.shape
     if n_steps <= BLOCK:
-        states, z = np.empty_like(drive), start
+        states, z, matrix = np.empty_like(drive), start, transition.matrix
         for k in range(n_steps):
-            z = transition @ z + drive[k]
+            z = matrix @ z + drive[k]
             states[k] = z
         return states
     blocks = -(-n_steps // BLOCK)
     padded = np.zeros((blocks * BLOCK, n))
     padded[:n_steps] = drive  # steps past the end: zero drive, never read back
-    powers = _powers(transition, BLOCK)
-    zero_start = (padded.reshape(blocks, BLOCK * n) @ _toeplitz(powers).T).reshape(blocks, BLOCK, n)
+    powers = transition.powers
+    zero_start = padded.reshape(blocks, BLOCK * n) @ transition.toeplitz.T
+    zero_start = zero_start.reshape(blocks, BLOCK, n)
     starts = np.empty((blocks, n))
     starts[0] = start
-    starts[1:] = _constant_run(powers[BLOCK], start, zero_start[:-1, -1])
+    starts[1:] = _constant_run(transition.above, start, zero_start[:-1, -1])
     states = np.matmul(powers[1:], starts.T).transpose(2, 0, 1) + zero_start  # T^(i+1) z_start
     return states.reshape(blocks * BLOCK, n)[:n_steps]
 
