@@ -15,8 +15,9 @@ residual), the chassis' yaw inertia x1.2, its roll inertia x2, its centre of mas
 axle's height and twice as high above it, each ball caster replaced by a frictionless
 sphere of the same size and mass fixed to its parent (condim 1, priority 1), and each ball
 caster with its mass but nearly no inertia (its rolling mass gone, its contact as it was), the
-wheel joints' damping halved and their armature removed, the wheels' inertia doubled, and the
-chassis' mass and inertia doubled. ``--duration`` runs the turn for another time than
+wheel joints' damping halved and their armature removed, the wheels' inertia doubled, the
+chassis' mass and inertia doubled (together and each alone), the wheels' mass doubled, and
+every contact's time constant halved. ``--duration`` runs the turn for another time than
 ``bench_robot``'s 10 s (a cause that acts in the steady turn grows with it).
 
 With ``--mechanisms`` each variant also gives the residual had the reference the four effects
@@ -127,11 +128,32 @@ def _wheel_inertia(factor: float) -> Variant:
     return edit
 
 
-def _chassis_mass(spec: mujoco.MjSpec) -> None:
-    """The chassis' mass and inertia doubled (its shape, and so its radii of gyration, kept)."""
-    chassis = _chassis(spec)
-    chassis.mass *= 2.0
-    chassis.inertia = [2.0 * value for value in chassis.inertia]
+def _chassis_mass(mass: float, inertia: float) -> Variant:
+    """The chassis' mass times ``mass`` and its inertia times ``inertia`` (both: its shape,
+    and so its radii of gyration, kept)."""
+
+    def edit(spec: mujoco.MjSpec) -> None:
+        chassis = _chassis(spec)
+        chassis.mass *= mass
+        chassis.inertia = [inertia * value for value in chassis.inertia]
+
+    return edit
+
+
+def _wheel_mass(spec: mujoco.MjSpec) -> None:
+    """Each wheel's (the bodies on hinges) mass doubled, its inertia kept."""
+    for body in spec.bodies:
+        if any(joint.type == mujoco.mjtJoint.mjJNT_HINGE for joint in body.joints):
+            if not body.explicitinertial:
+                raise SystemExit(f"body {body.name!r}: the study needs its <inertial> given")
+            body.mass *= 2.0
+
+
+def _stiffer_contacts(spec: mujoco.MjSpec) -> None:
+    """Every geom's contact time constant (solref's first number) halved: the contacts sink
+    a quarter as deep and creep half as far; their damping ratio kept."""
+    for geom in spec.geoms:
+        geom.solref = [0.5 * geom.solref[0], geom.solref[1]]
 
 
 SPINLESS_KG_M2 = 1e-7
@@ -148,7 +170,11 @@ VARIANTS: dict[str, Variant] = {
     "wheel joints' damping x0.5": _wheel_joints("damping", 0.5),
     "wheel joints without armature": _wheel_joints("armature", 0.0),
     "wheels' inertia x2": _wheel_inertia(2.0),
-    "chassis' mass and inertia x2": _chassis_mass,
+    "chassis' mass and inertia x2": _chassis_mass(2.0, 2.0),
+    "chassis' mass x2": _chassis_mass(2.0, 1.0),
+    "chassis' inertia x2": _chassis_mass(1.0, 2.0),
+    "wheels' mass x2": _wheel_mass,
+    "contacts' time constant x0.5": _stiffer_contacts,
 }
 
 
