@@ -16,9 +16,10 @@ axle's height and twice as high above it, each ball caster replaced by a frictio
 sphere of the same size and mass fixed to its parent (condim 1, priority 1), and each ball
 caster with its mass but nearly no inertia (its rolling mass gone, its contact as it was), the
 wheel joints' damping halved and their armature removed, the wheels' inertia doubled, the
-chassis' mass and inertia doubled (together and each alone), the wheels' mass doubled, and
-every contact's time constant halved. ``--duration`` runs the turn for another time than
-``bench_robot``'s 10 s (a cause that acts in the steady turn grows with it).
+chassis' mass and inertia doubled (together and each alone), the wheels' mass doubled,
+every contact's time constant halved and made 1.5 times as long, and gravity halved.
+``--duration`` runs the turn for another time than ``bench_robot``'s 10 s (a cause that acts
+in the steady turn grows with it).
 
 With ``--mechanisms`` each variant also gives the residual had the reference the four effects
 of ``study_robot_heading`` (MuJoCo's run with all of them given what they take).
@@ -149,11 +150,25 @@ def _wheel_mass(spec: mujoco.MjSpec) -> None:
             body.mass *= 2.0
 
 
-def _stiffer_contacts(spec: mujoco.MjSpec) -> None:
-    """Every geom's contact time constant (solref's first number) halved: the contacts sink
-    a quarter as deep and creep half as far; their damping ratio kept."""
-    for geom in spec.geoms:
-        geom.solref = [0.5 * geom.solref[0], geom.solref[1]]
+def _time_constant(factor: float) -> Variant:
+    """Every geom's contact time constant (solref's first number) times ``factor``: the
+    contacts sink factor^2 as deep and creep factor as far; their damping ratio kept."""
+
+    def edit(spec: mujoco.MjSpec) -> None:
+        for geom in spec.geoms:
+            geom.solref = [factor * geom.solref[0], geom.solref[1]]
+
+    return edit
+
+
+def _gravity(factor: float) -> Variant:
+    """Gravity times ``factor``: every load and sink scales with it, MuJoCo's creep (force
+    over mass, times the time constant) does not."""
+
+    def edit(spec: mujoco.MjSpec) -> None:
+        spec.option.gravity = [factor * value for value in spec.option.gravity]
+
+    return edit
 
 
 SPINLESS_KG_M2 = 1e-7
@@ -174,7 +189,9 @@ VARIANTS: dict[str, Variant] = {
     "chassis' mass x2": _chassis_mass(2.0, 1.0),
     "chassis' inertia x2": _chassis_mass(1.0, 2.0),
     "wheels' mass x2": _wheel_mass,
-    "contacts' time constant x0.5": _stiffer_contacts,
+    "contacts' time constant x0.5": _time_constant(0.5),
+    "contacts' time constant x1.5": _time_constant(1.5),
+    "gravity x0.5": _gravity(0.5),
 }
 
 
