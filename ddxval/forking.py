@@ -11,18 +11,33 @@ this process when its value is first asked for.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import gc
 import multiprocessing
 import os
 import signal
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import TypeVar
 
 from ddxval.interrupts import sigint_held
 
 Value = TypeVar("Value")
+
+
+@contextlib.contextmanager
+def heap_frozen() -> Iterator[None]:
+    """This process' objects moved out of the garbage collector's reach while it forks, and
+    back after (``gc.freeze``): a child's collections then never walk what it inherited, which
+    they otherwise do page by page, each page they touch copied (a full collection in a child
+    forked after a budgeted run took 45 ms, 0.8 ms with the heap frozen)."""
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def can_fork() -> bool:
@@ -61,8 +76,8 @@ def start_forked(call: Callable[[], Value], what: str = "work") -> Callable[[], 
             send.send((False, error))
 
     process = context.Process(target=child, daemon=True)
-    with sigint_held():  # the child is born with SIGINT blocked, and ignores it before unblocking
-        process.start()
+    with sigint_held(), heap_frozen():  # the child is born with SIGINT blocked, and ignores it
+        process.start()  # before unblocking it
     send.close()
 
     def wait() -> Value:

@@ -69,7 +69,7 @@ from ddxval.compare.pipeline.results import (
 )
 from ddxval.explanation import CLOSURE_FACTOR, CLOSURE_FLOOR_M, MAX_UNCERTAINTY_M
 from ddxval.files import atomic_directory, write_bytes_atomically
-from ddxval.forking import end_with_parent
+from ddxval.forking import end_with_parent, heap_frozen
 from ddxval.interrupts import sigint_held
 from ddxval.parameters import RobotParameters
 from ddxval.scenario import Scenario
@@ -561,7 +561,7 @@ def draw_all(
     try:
         # Python forks every worker of a fork-context pool at the first submit: with SIGINT
         # held, the workers never see a Ctrl-C (ddxval.interrupts), which this process answers.
-        with sigint_held():
+        with sigint_held(), heap_frozen():
             drawn = [pool.submit(_draw_forked, i) for i in range(len(drawings))]
         with ThreadPoolExecutor(1) as thread:
             beside = thread.submit(aside) if aside is not None else None
