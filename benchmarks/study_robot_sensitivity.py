@@ -162,8 +162,8 @@ def _time_constant(factor: float) -> Variant:
 
 
 def _gravity(factor: float) -> Variant:
-    """Gravity times ``factor``: every load and sink scales with it, MuJoCo's creep (force
-    over mass, times the time constant) does not."""
+    """Gravity times ``factor``: every load and sink scales with it, MuJoCo's creep per unit
+    of force (the time constant over the contact's mass) does not."""
 
     def edit(spec: mujoco.MjSpec) -> None:
         spec.option.gravity = [factor * value for value in spec.option.gravity]

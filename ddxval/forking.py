@@ -76,8 +76,9 @@ def start_forked(call: Callable[[], Value], what: str = "work") -> Callable[[], 
             send.send((False, error))
 
     process = context.Process(target=child, daemon=True)
-    with sigint_held(), heap_frozen():  # the child is born with SIGINT blocked, and ignores it
-        process.start()  # before unblocking it
+    # The child is born with SIGINT blocked, and ignores it before unblocking it.
+    with sigint_held(), heap_frozen():
+        process.start()
     send.close()
 
     def wait() -> Value:
