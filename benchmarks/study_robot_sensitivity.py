@@ -116,15 +116,23 @@ def _wheel_joints(field: str, factor: float) -> Variant:
     return edit
 
 
+def _wheels(spec: mujoco.MjSpec) -> list[mujoco.MjsBody]:
+    """The bodies on hinges (the wheels), each with its inertia given explicitly (the variants
+    scale it)."""
+    wheels = [b for b in spec.bodies if any(j.type == mujoco.mjtJoint.mjJNT_HINGE
+                                            for j in b.joints)]  # fmt: skip
+    for body in wheels:
+        if not body.explicitinertial:
+            raise SystemExit(f"body {body.name!r}: the study needs its <inertial> given")
+    return wheels
+
+
 def _wheel_inertia(factor: float) -> Variant:
-    """Each wheel's (the bodies on hinges) principal inertia times ``factor``."""
+    """Each wheel's principal inertia times ``factor``."""
 
     def edit(spec: mujoco.MjSpec) -> None:
-        for body in spec.bodies:
-            if any(joint.type == mujoco.mjtJoint.mjJNT_HINGE for joint in body.joints):
-                if not body.explicitinertial:
-                    raise SystemExit(f"body {body.name!r}: the study needs its <inertial> given")
-                body.inertia = [value * factor for value in body.inertia]
+        for body in _wheels(spec):
+            body.inertia = [value * factor for value in body.inertia]
 
     return edit
 
@@ -142,12 +150,9 @@ def _chassis_mass(mass: float, inertia: float) -> Variant:
 
 
 def _wheel_mass(spec: mujoco.MjSpec) -> None:
-    """Each wheel's (the bodies on hinges) mass doubled, its inertia kept."""
-    for body in spec.bodies:
-        if any(joint.type == mujoco.mjtJoint.mjJNT_HINGE for joint in body.joints):
-            if not body.explicitinertial:
-                raise SystemExit(f"body {body.name!r}: the study needs its <inertial> given")
-            body.mass *= 2.0
+    """Each wheel's mass doubled, its inertia kept."""
+    for body in _wheels(spec):
+        body.mass *= 2.0
 
 
 def _time_constant(factor: float) -> Variant:

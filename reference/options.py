@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal, get_args
 
-from bgmodel.simulate import JacobianSource
+from bgmodel.simulate import SOLVERS, JacobianSource
 from ddxval.errors import ParameterError
 from ddxval.scenario import check_one_of, check_positive
 from ddxval.soft_contact import SoftConstraint, WheelSupport
@@ -26,7 +26,8 @@ EFFECT_NEEDS: dict[str, tuple[str, ...]] = {
     "normal_dynamics": ("friction_cone",),
 }
 """Effects that only exist on top of others."""
-METHODS: tuple[str, ...] = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+METHODS: tuple[str, ...] = tuple(SOLVERS)
+"""The ``solve_ivp`` methods the reference takes (scipy's solvers, ``bgmodel.simulate``)."""
 JACOBIANS: tuple[str, ...] = get_args(JacobianSource)
 """Where an implicit method's Jacobian comes from (``bgmodel.simulate``'s ``jacobian``)."""
 
