@@ -56,11 +56,13 @@ DURATION_S = 10.0
 RAMP_S = 2.0
 
 
-def robot_scenario(name: str, robots: Path = ROBOTS,
-                   duration_s: float = DURATION_S) -> tuple[Scenario, str]:  # fmt: skip
-    """The robot's turn (its file ``name``.xml in ``robots``), with a check budget where
-    allowed (else a report, and why)."""
-    left, right = COMMANDS[name]
+def robot_scenario(
+    name: str, robots: Path = ROBOTS, duration_s: float = DURATION_S,
+    commands: tuple[float, float] | None = None,
+) -> tuple[Scenario, str]:
+    """The robot's turn (its file ``name``.xml in ``robots``; its steady ``commands``,
+    ``COMMANDS``' by default), with a check budget where allowed (else a report, and why)."""
+    left, right = COMMANDS[name] if commands is None else commands
     table = {
         "name": name, "duration_s": duration_s, "robot": f"{name}.xml", "budget": "check",
         "left_command": {"type": "ramp", "start": 0.0, "end": left, "start_s": 0.0,

@@ -23,16 +23,26 @@ forces need not supply it, and the force it costs where it is not a momentum's:
   and the axle moves across at -rho psi-dot (rho the wheel's radius; the reference's axle moves
   only as its wheels creep); the whole robot's momentum M rho (Omega_x x z), Omega_x the
   chassis' rate about its horizontal forward axis, a force at the robot's centre of mass.
-- **wheel joints' rate**: each wheel's hinge turns at its spin less the chassis' rate about the
-  axle (its pitch rate and its yaw rate's part Omega_z psi along the rolled axle), and the
-  joint's damping c and armature a act on that rate, where the reference's act on the wheel's
-  spin: cancelled by the joint torques -c Omega_a and -a dOmega_a/dt (Omega_a the chassis'
-  angular velocity along the wheel's axis).
+- **wheel joints' rate**: a wheel rolls on the floor at its angular velocity about its axle's
+  horizontal direction, w = Omega_p + (its hinge's rate) cos psi (Omega_p the chassis' rate
+  about that direction, its pitch rate), and that rolling rate is the reference's wheel spin,
+  on which its damping, armature and actuator act; MuJoCo's act on the hinge's rate,
+  w - Omega_p: cancelled by the joint torques -c Omega_p and -a dOmega_p/dt (c and a the
+  joint's damping and armature with the actuator's, the importer's) and by the command the
+  actuator needs to feel w: a DC motor's voltage less its back-EMF k G Omega_p, a velocity
+  servo's speed less G Omega_p. The yaw rate's part Omega_z sin psi along the rolled axle
+  turns the wheel about its axle without rolling it, so it is no part of that spin
+  (cancelling it too would add a damping torque -c Omega_z psi that neither simulator has,
+  and slow the turn).
 
 The residual is the budget's (``budget = "check"`` or ``"report"``), along and across the
-MuJoCo run's final heading, with what it would be had the reference all four.
+MuJoCo run's final heading, with what it would be had the reference all four. ``--commands``
+runs other steady commands than ``bench_robot``'s (equal ones: a straight run); ``--series``
+prints what the budget and the four leave at ten times along the run (its position along and
+across the heading, its forward speed and yaw rate: where it grows, and in which motion).
 
-    python benchmarks/study_robot_heading.py [--robot geared_spheres]
+    python benchmarks/study_robot_heading.py [--robot geared_spheres] [--commands LEFT RIGHT]
+                                             [--series]
 """
 
 from __future__ import annotations
@@ -47,9 +57,11 @@ import numpy as np
 from bench_robot import COMMANDS, RAMP_S, robot_scenario, suite_item
 
 from ddxval.compare.cli import process_settings
+from ddxval.compare.pipeline.results import ScenarioResult
 from ddxval.compare.simulators import TWIN
 from ddxval.mjcf.parts import TwinParts
 from ddxval.mjcf.simulate import prepare_robot
+from ddxval.robot_file import Actuator
 from ddxval.scenario import Scenario
 
 
@@ -57,11 +69,13 @@ from ddxval.scenario import Scenario
 class Taken:
     """What a mechanism takes at one instant: momenta, whose rates the twin is given (on the
     chassis, linear and angular in world axes as MuJoCo orders ``xfrc_applied``, at its centre
-    of mass; on each wheel's joint), and wheel joint torques given as they are."""
+    of mass; on each wheel's joint), wheel joint torques given as they are, and what is added
+    to each actuator's command (in ``ctrl``'s order)."""
 
     chassis_momentum: np.ndarray
     wheel_momentum: np.ndarray
     wheel_torque: np.ndarray
+    command: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
 
 
 Mechanism = Callable[[mujoco.MjModel, mujoco.MjData, TwinParts], Taken]
@@ -125,42 +139,69 @@ def sideways_rolling(model: mujoco.MjModel, data: mujoco.MjData, parts: TwinPart
     return _on_chassis(out)
 
 
-def wheel_joint_rate(model: mujoco.MjModel, data: mujoco.MjData, parts: TwinParts) -> Taken:
-    """The joints' damping and armature on the chassis' rate about each wheel's axle (module
-    docstring): the armature's momentum -a Omega_a and the damping's torque -c Omega_a."""
-    dofs = list(parts.wheel_dofs)
-    along = np.array([data.cvel[parts.chassis_body][:3] @ data.xaxis[model.dof_jntid[dof]]
-                      for dof in dofs])  # fmt: skip
-    return Taken(np.zeros(6), -model.dof_armature[dofs] * along,
-                 -model.dof_damping[dofs] * along)
+def _pitch_rate(data: mujoco.MjData, parts: TwinParts, joint: int) -> float:
+    """The chassis' rate about the horizontal direction of ``joint``'s axis, rad/s."""
+    horizontal = data.xaxis[joint].copy()
+    horizontal[2] = 0.0
+    return float(data.cvel[parts.chassis_body][:3] @ horizontal / np.linalg.norm(horizontal))
 
 
-MECHANISMS: dict[str, Mechanism] = {
-    "tilted spin momentum": tilted_spin_momentum,
-    "centre of mass' own motion": centre_of_mass_motion,
-    "sideways rolling": sideways_rolling,
-    "wheel joints' rate": wheel_joint_rate,
-}
+def wheel_joint_rate(actuator: Actuator) -> Mechanism:
+    """The wheel joints' damping, armature and ``actuator`` on the chassis' pitch rate about
+    each wheel's axle (module docstring): the armature's momentum -a Omega_p, the damping's
+    torque -c Omega_p and the actuator's command less its response to G Omega_p."""
+    if actuator.kind == "dcmotor":
+        per_rate = actuator.motor_constant_Nm_per_A * actuator.gear  # V per rad/s
+    elif actuator.kind == "velocity":
+        per_rate = actuator.damping_gain_Nm_s_per_rad * actuator.gear / actuator.gain
+    else:
+        per_rate = 0.0
+
+    def taken(model: mujoco.MjModel, data: mujoco.MjData, parts: TwinParts) -> Taken:
+        joints = model.dof_jntid[list(parts.wheel_dofs)]
+        pitch = np.array([_pitch_rate(data, parts, joint) for joint in joints])
+        command = np.array([-per_rate * _pitch_rate(data, parts, joint)
+                            for joint in model.actuator_trnid[:, 0]])  # fmt: skip
+        return Taken(np.zeros(6), -actuator.armature_kg_m2 * pitch,
+                     -actuator.damping_Nm_s_per_rad * pitch, command)  # fmt: skip
+
+    return taken
 
 
 def mechanisms_of(scenario: Scenario) -> dict[str, Mechanism]:
-    """``MECHANISMS`` that the scenario's robot has: sideways rolling on sphere wheels only."""
-    spheres = scenario.robot.robot.wheel.shape == "sphere"  # type: ignore[union-attr]
-    return {name: mechanism for name, mechanism in MECHANISMS.items()
-            if spheres or name != "sideways rolling"}  # fmt: skip
+    """The module docstring's mechanisms that the scenario's robot has (sideways rolling on
+    sphere wheels only), by name."""
+    robot = scenario.robot.robot  # type: ignore[union-attr]
+    mechanisms: dict[str, Mechanism] = {
+        "tilted spin momentum": tilted_spin_momentum,
+        "centre of mass' own motion": centre_of_mass_motion,
+    }
+    if robot.wheel.shape == "sphere":
+        mechanisms["sideways rolling"] = sideways_rolling
+    mechanisms["wheel joints' rate"] = wheel_joint_rate(robot.actuator)
+    return mechanisms
 
 
-def final_pose(scenario: Scenario, commands: tuple[float, float], dt_s: float,
-               cancelled: tuple[Mechanism, ...]) -> np.ndarray:  # fmt: skip
-    """(x, y, heading) of the chassis at the scenario's end, at time step ``dt_s``, its
-    commands ramped over ``RAMP_S``, with the ``cancelled`` mechanisms given what they take."""
+def run_path(scenario: Scenario, commands: tuple[float, float], dt_s: float,
+             cancelled: tuple[Mechanism, ...]) -> np.ndarray:  # fmt: skip
+    """The chassis' (x, y, heading, forward speed, yaw rate) at the scenario's sample times,
+    shape (n, 5), at time step ``dt_s``, its commands ramped over ``RAMP_S``, with the
+    ``cancelled`` mechanisms given what they take."""
     options = dataclasses.replace(scenario.options[TWIN], timestep_s=dt_s)  # type: ignore[type-var]
     model, state, parts = prepare_robot(scenario.robot, options)
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     chassis, dofs = parts.chassis_body, list(parts.wheel_dofs)
+    samples = {int(step): k for k, step in enumerate(scenario.sample_steps(dt_s, "timestep_s"))}
+    path = np.empty((len(samples), 5))
+    last = max(samples)
     previous: list[Taken] | None = None
-    for _ in range(round(scenario.duration_s / dt_s)):
+    for step in range(last + 1):
+        if step in samples:
+            mujoco.mj_forward(model, data)  # the frame's pose and velocity at this state
+            path[samples[step]] = _pose(model, data, chassis)
+        if step == last:
+            break
         share = min(data.time / RAMP_S, 1.0)
         data.ctrl[:] = (commands[0] * share, commands[1] * share)
         if cancelled:
@@ -169,22 +210,38 @@ def final_pose(scenario: Scenario, commands: tuple[float, float], dt_s: float,
             data.xfrc_applied[chassis] = 0.0
             data.qfrc_applied[dofs] = 0.0
             for taken, before in zip(now, previous or now, strict=True):
+                data.ctrl[:] += taken.command
                 data.xfrc_applied[chassis] += (taken.chassis_momentum
                                                - before.chassis_momentum) / dt_s  # fmt: skip
                 data.qfrc_applied[dofs] += ((taken.wheel_momentum - before.wheel_momentum)
                                             / dt_s + taken.wheel_torque)  # fmt: skip
             previous = now
         mujoco.mj_step(model, data)
+    return path
+
+
+def _pose(model: mujoco.MjModel, data: mujoco.MjData, chassis: int) -> np.ndarray:
+    """(x, y, heading, forward speed, yaw rate) of the chassis' frame now."""
     frame = data.xmat[chassis].reshape(3, 3)
-    return np.array([*data.xpos[chassis][:2], math.atan2(frame[1, 0], frame[0, 0])])
+    heading = math.atan2(frame[1, 0], frame[0, 0])
+    velocity = np.empty(6)  # (angular, linear) at the frame's origin, world axes
+    mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, chassis, velocity, 0)
+    forward = velocity[3] * math.cos(heading) + velocity[4] * math.sin(heading)
+    return np.array([*data.xpos[chassis][:2], heading, forward, velocity[2]])
+
+
+def limit_path(scenario: Scenario, commands: tuple[float, float],
+               cancelled: tuple[Mechanism, ...] = ()) -> np.ndarray:  # fmt: skip
+    """``run_path`` extrapolated to dt -> 0 over dt and dt/2 (first order)."""
+    dt = scenario.options[TWIN].timestep_s  # type: ignore[attr-defined]
+    fine = run_path(scenario, commands, dt / 2, cancelled)
+    return 2.0 * fine - run_path(scenario, commands, dt, cancelled)
 
 
 def limit_pose(scenario: Scenario, commands: tuple[float, float],
                cancelled: tuple[Mechanism, ...] = ()) -> np.ndarray:  # fmt: skip
-    """``final_pose`` extrapolated to dt -> 0 over dt and dt/2 (first order)."""
-    dt = scenario.options[TWIN].timestep_s  # type: ignore[attr-defined]
-    fine = final_pose(scenario, commands, dt / 2, cancelled)
-    return 2.0 * fine - final_pose(scenario, commands, dt, cancelled)
+    """(x, y, heading) at the scenario's end of ``limit_path``."""
+    return limit_path(scenario, commands, cancelled)[-1, :3]
 
 
 def along_across(shift: np.ndarray, heading_rad: float) -> tuple[float, float]:
@@ -193,32 +250,69 @@ def along_across(shift: np.ndarray, heading_rad: float) -> tuple[float, float]:
             -shift[0] * math.sin(heading_rad) + shift[1] * math.cos(heading_rad))  # fmt: skip
 
 
+def print_shifts(scenario: Scenario, commands: tuple[float, float],
+                 plain: np.ndarray) -> np.ndarray:  # fmt: skip
+    """Print what each mechanism, and all at once, moves MuJoCo's run (its ``plain`` path) by at
+    the end; the path with all of them cancelled."""
+    mechanisms = mechanisms_of(scenario)
+    if "sideways rolling" not in mechanisms:
+        print("   sideways rolling: not measured (the wheels are not spheres)")
+    runs = [(name, (mechanism,)) for name, mechanism in mechanisms.items()]
+    for name, cancelled in [*runs, ("all of them", tuple(mechanisms.values()))]:
+        path = limit_path(scenario, commands, cancelled)
+        shift = plain[-1] - path[-1]
+        along, across = along_across(shift[:2], plain[-1, 2])
+        print(f"   {name}: moves MuJoCo's run {along * 1e6:+.3f} um along, {across * 1e6:+.3f} um "
+              f"across, its heading {shift[2] * 1e6:+.3f} urad")
+    return path
+
+
+def print_series(item: ScenarioResult, shift: np.ndarray, rows: int = 10) -> None:
+    """Print, at ``rows`` times along the run, what the budget leaves (the MuJoCo run's limit
+    less the aligned reference) less the mechanisms' ``shift`` of the run (``limit_path``'s
+    columns): its position along and across MuJoCo's heading, its forward speed, its yaw
+    rate."""
+    twin = item.runs[TWIN].convergence.converged  # type: ignore[union-attr]
+    aligned = item.budget.aligned  # type: ignore[union-attr]
+    print("   what the budget and the mechanisms leave along the run:")
+    for k in np.linspace(0, len(twin.t) - 1, rows + 1).round().astype(int)[1:]:
+        gap = np.array([twin.x[k] - aligned.x[k], twin.y[k] - aligned.y[k]]) - shift[k, :2]
+        along, across = along_across(gap, twin.theta[k])
+        speed = twin.v[k] - aligned.v[k] - shift[k, 3]
+        yaw_rate = twin.theta_dot[k] - aligned.theta_dot[k] - shift[k, 4]
+        print(f"   t {twin.t[k]:5.2f} s: {along * 1e6:+7.3f} um along, {across * 1e6:+7.3f} um "
+              f"across, speed {speed * 1e9:+8.2f} nm/s, yaw rate {yaw_rate * 1e9:+8.2f} nrad/s")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", choices=sorted(COMMANDS), default="geared_spheres")
+    parser.add_argument("--commands", type=float, nargs=2, metavar=("LEFT", "RIGHT"),
+                        help="the steady commands, in the actuators' unit (default: "
+                             "bench_robot's)")
+    parser.add_argument("--series", action="store_true",
+                        help="also what the budget and all the mechanisms leave along the run")
     args = parser.parse_args()
     process_settings()
-    scenario, _ = robot_scenario(args.robot)
-    commands = COMMANDS[args.robot]
-    budget = suite_item(scenario).budget
-    print(f"== {args.robot}: {scenario.duration_s:g} s turn, budget {scenario.budget}")
+    commands = COMMANDS[args.robot] if args.commands is None else tuple(args.commands)
+    scenario, _ = robot_scenario(args.robot, commands=commands)
+    item = suite_item(scenario)
+    budget = item.budget
+    print(f"== {args.robot}: {scenario.duration_s:g} s run, commands {commands[0]:g} and "
+          f"{commands[1]:g}, budget {scenario.budget}")
     last = budget.steps[-1]
     print(f"   residual {budget.residual_m * 1e6:.3f} um (uncertainty "
           f"{budget.uncertainty_m * 1e6:.3g} um): {last.remaining_along_m * 1e6:+.3f} along, "
           f"{last.remaining_cross_m * 1e6:+.3f} um across")
-    mechanisms = mechanisms_of(scenario)
-    if "sideways rolling" not in mechanisms:
-        print("   sideways rolling: not measured (the wheels are not spheres)")
-    plain = limit_pose(scenario, commands)
-    runs = [(name, (mechanism,)) for name, mechanism in mechanisms.items()]
-    for name, cancelled in [*runs, ("all of them", tuple(mechanisms.values()))]:
-        shift = plain - limit_pose(scenario, commands, cancelled)
-        along, across = along_across(shift[:2], plain[2])
-        print(f"   {name}: moves MuJoCo's run {along * 1e6:+.3f} um along, {across * 1e6:+.3f} um "
-              f"across, its heading {shift[2] * 1e6:+.3f} urad")
+    plain = limit_path(scenario, commands)
+    cancelled = print_shifts(scenario, commands, plain)
+    along, across = along_across(plain[-1, :2] - cancelled[-1, :2], plain[-1, 2])
     print(f"   residual with all of them in the reference: "
           f"{(last.remaining_along_m - along) * 1e6:+.3f} um along, "
           f"{(last.remaining_cross_m - across) * 1e6:+.3f} um across")
+    if args.series:
+        print_series(item, plain - cancelled)
+
 
 if __name__ == "__main__":
     main()

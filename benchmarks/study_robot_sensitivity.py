@@ -19,13 +19,15 @@ wheel joints' damping halved and their armature removed, the wheels' inertia dou
 chassis' mass and inertia doubled (together and each alone), the wheels' mass doubled,
 every contact's time constant halved and made 1.5 times as long, and gravity halved.
 ``--duration`` runs the turn for another time than ``bench_robot``'s 10 s (a cause that acts
-in the steady turn grows with it).
+in the steady turn grows with it), ``--commands`` with other steady commands (equal ones: a
+straight run).
 
 With ``--mechanisms`` each variant also gives the residual had the reference the four effects
 of ``study_robot_heading`` (MuJoCo's run with all of them given what they take).
 
     python benchmarks/study_robot_sensitivity.py [--robot geared_spheres] [--mechanisms]
-                                                 [--duration 10] [--only NAME]
+                                                 [--duration 10] [--commands LEFT RIGHT]
+                                                 [--only NAME]
 """
 
 from __future__ import annotations
@@ -201,12 +203,14 @@ VARIANTS: dict[str, Variant] = {
 
 
 def variant_scenario(robot: str, variant: Variant, directory: Path,
-                     duration_s: float = DURATION_S) -> Scenario:  # fmt: skip
-    """The robot's turn on its file edited by ``variant`` (written to ``directory``)."""
+                     duration_s: float = DURATION_S,
+                     commands: tuple[float, float] | None = None) -> Scenario:  # fmt: skip
+    """The robot's turn on its file edited by ``variant`` (written to ``directory``), at
+    ``commands`` (``bench_robot``'s by default)."""
     spec = mujoco.MjSpec.from_file(str(ROBOTS / f"{robot}.xml"))
     variant(spec)
     (directory / f"{robot}.xml").write_text(spec.to_xml())
-    return robot_scenario(robot, directory, duration_s)[0]
+    return robot_scenario(robot, directory, duration_s, commands)[0]
 
 
 def residual(scenario: Scenario) -> tuple[float, float, float, float]:
@@ -217,12 +221,12 @@ def residual(scenario: Scenario) -> tuple[float, float, float, float]:
             scenario.parameters.yaw_inertia_kg_m2)  # fmt: skip
 
 
-def without_mechanisms(scenario: Scenario, robot: str) -> tuple[float, float]:
-    """What all of ``study_robot_heading``'s mechanisms move MuJoCo's run by, along and across
-    its heading, m (sideways rolling on sphere wheels only)."""
+def without_mechanisms(scenario: Scenario, commands: tuple[float, float]) -> tuple[float, float]:
+    """What all of ``study_robot_heading``'s mechanisms move MuJoCo's run at ``commands`` by,
+    along and across its heading, m (sideways rolling on sphere wheels only)."""
     mechanisms = tuple(mechanisms_of(scenario).values())
-    plain = limit_pose(scenario, COMMANDS[robot])
-    shift = plain - limit_pose(scenario, COMMANDS[robot], mechanisms)
+    plain = limit_pose(scenario, commands)
+    shift = plain - limit_pose(scenario, commands, mechanisms)
     return along_across(shift[:2], plain[2])
 
 
@@ -231,26 +235,31 @@ def main() -> None:
     parser.add_argument("--robot", choices=sorted(COMMANDS), default="geared_spheres")
     parser.add_argument("--mechanisms", action="store_true",
                         help="also the residual with study_robot_heading's four mechanisms in "
-                             "the reference (MuJoCo's run without them; 14 s more a variant)")
+                             "the reference (MuJoCo's run without them; about 5 s more a variant)")
     parser.add_argument("--duration", type=float, default=DURATION_S,
                         help="the turn's duration, s (default: bench_robot's)")
+    parser.add_argument("--commands", type=float, nargs=2, metavar=("LEFT", "RIGHT"),
+                        help="the steady commands, in the actuators' unit (default: "
+                             "bench_robot's)")
     parser.add_argument("--only", choices=sorted(VARIANTS), action="append",
                         help="this variant alone (repeatable)")
     args = parser.parse_args()
     process_settings()
+    commands = COMMANDS[args.robot] if args.commands is None else tuple(args.commands)
     print(f"== {args.robot}: the budget's residual on variants of its file, "
-          f"{args.duration:g} s turn")
+          f"{args.duration:g} s run, commands {commands[0]:g} and {commands[1]:g}")
     for name, variant in VARIANTS.items():
         if args.only and name not in args.only:
             continue
         with tempfile.TemporaryDirectory() as directory:
-            scenario = variant_scenario(args.robot, variant, Path(directory), args.duration)
+            scenario = variant_scenario(args.robot, variant, Path(directory), args.duration,
+                                        commands)  # fmt: skip
             total, along, across, yaw = residual(scenario)
             print(f"   {name:38s} residual {total * 1e6:7.3f} um ({along * 1e6:+7.3f} along, "
                   f"{across * 1e6:+7.3f} across); I_z {yaw:.5f} kg m^2, across x I_z "
                   f"{across * yaw * 1e6:+.4f} um kg m^2")
             if args.mechanisms:
-                moved_along, moved_across = without_mechanisms(scenario, args.robot)
+                moved_along, moved_across = without_mechanisms(scenario, commands)
                 print(f"   {'':38s} with the mechanisms in the reference: "
                       f"{(along - moved_along) * 1e6:+7.3f} along, "
                       f"{(across - moved_across) * 1e6:+7.3f} across")
