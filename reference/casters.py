@@ -58,8 +58,9 @@ The ball rolls on its contact point, half-way into its sink s_b (``ddxval.mjcf.r
 load transfer unloads a ball ahead by dN, its sink changes by s' dN + s'' dN^2 and its rolling
 radius by minus half that, so its rolling mass I_b / rho^2 changes with the load (on
 geared_spheres 2.8e-4 lighter after 1 s of its turn's torques, the ball 1.07 N lighter). MuJoCo's
-rows resist rho times the spin's rate (the radius' own rate is in the omitted J-dot v), so the
-floor pushes the ball by its current rolling mass times the same accelerations
+rows resist rho times the spin's rate, so the floor pushes the ball by its current rolling mass
+times the same accelerations; the radius' own rate, in the J-dot v the slip takes up, slows the
+spin as the radius grows, and the floor pushes the ball by m_r v_c (drho/dt) / rho more
 (``ball_load``).
 """
 
@@ -193,14 +194,20 @@ def ball_load(g: BondGraph, mass: Expr, moment: Expr, damping: Expr) -> None:
     The caster carries what the wheels give up, dN = -(q_1 + q_2) (``reference.attitude``), and
     sinks by ds = s' dN + s'' dN^2 more, so the ball rolls on rho = rho_0 - ds/2 and its rolling
     mass is m_r (rho_0 / rho)^2: dm = m_r ((rho_0 / rho)^2 - 1) more than the graph's chassis
-    holds. MuJoCo's rows resist the contact point's J qacc, rho times the spin's rate (J-dot v,
-    the lever's rate among it, omitted): the floor pushes the ball by its current rolling mass
-    times its centre's acceleration a_c less the creep's kappa - B s (``ball_creep``), so the
-    chassis feels -dm (a_c - kappa + B s) more at the ball's centre, x_c = q_rb / m_rb ahead of
-    the axle. a_c is the inertial centre's acceleration, (dp_x/dt / m - omega u_c,
-    dp_y/dt / m + omega v_c) from its storages' momentum rates, moved to the ball's centre by
-    the yaw's rate and the centripetal: the graph solves the accelerations this makes them
-    depend on."""
+    holds. MuJoCo's rows resist the contact point's J qacc, rho times the spin's rate: the
+    floor pushes the ball by its current rolling mass times its centre's acceleration a_c less
+    the creep's kappa - B s (``ball_creep``), so the chassis feels -dm (a_c - kappa + B s) more
+    at the ball's centre, x_c = q_rb / m_rb ahead of the axle. a_c is the inertial centre's
+    acceleration, (dp_x/dt / m - omega u_c, dp_y/dt / m + omega v_c) from its storages'
+    momentum rates, moved to the ball's centre by the yaw's rate and the centripetal: the graph
+    solves the accelerations this makes them depend on.
+
+    The radius' own rate is in the rows' J-dot v, -(drho/dt) v_c / rho at the contact point,
+    which J qacc omits but the slip takes up (``ball_creep``: ds/dt = -B s + J-dot v), so the
+    ball still rolls on its current radius: its spin v_c / rho slows as rho grows, and the floor
+    pushes it by m_r (rho_0 / rho)^2 v_c (drho/dt) / rho more, v_c = (v, u + omega x_c) its
+    centre's velocity, drho/dt = -(s' + 2 s'' dN) d(dN)/dt / 2 from the lagged loads' rates
+    (the slip's lag 1/B left out: 1% of this push at the turn's pace)."""
     u, v, omega = _chassis("u"), _chassis("v"), _chassis("theta_dot")
     radius, slope, curve = (g.param(name, 0.0) for name in BALL_LOAD_PARAMETERS)
     load = -(symbol("load1", "state") + symbol("load2", "state"))
@@ -217,4 +224,8 @@ def ball_load(g: BondGraph, mass: Expr, moment: Expr, damping: Expr) -> None:
     a_y = lateral + omega * v + turning * (at - centre)
     excess_along, excess_across = _creep_excess(damping)
     along, across = -extra * (a_x - excess_along), -extra * (a_y - excess_across)
+    load_rate = -(g.integrators["load1"][0] + g.integrators["load2"][0])
+    radius_rate = -0.5 * (slope + 2.0 * curve * load) * load_rate
+    spin_down = mass * radius * radius / (rolling * rolling) * radius_rate / rolling
+    along, across = along + spin_down * v, across + spin_down * (u + omega * at)
     _push_chassis(g, "Se_ball_load", along, across, at * across)

@@ -21,6 +21,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from ddxval.compare.analysis import predict
 from ddxval.compare.analysis.budget import budget_stages
 from ddxval.compare.pipeline.suite import run_suite
 from ddxval.compare.simulators import registered
@@ -277,7 +278,7 @@ def test_a_ball_casters_budget_explains_its_ball_and_attitude() -> None:
     # geared_spheres' 10 s turn: its ball steps (the rolling mass on MuJoCo's rolling radius,
     # the contact's creep, the rolling mass following the ball's load) and the chassis'
     # attitude are each predicted in closed form within 5%, and the budget explains the 19 mm
-    # divergence to below 5 um (3.9 um; its tolerance is 1 um: what is left grows with the
+    # divergence to below 5 um (3.6 um; its tolerance is 1 um: what is left grows with the
     # centre of mass' height above the axle, and no step models it yet)
     scenario = _turn()
     assert [name for name, _ in budget_stages(scenario)][-4:] == [
@@ -379,3 +380,31 @@ def test_a_casters_friction_is_checked(kind: str, mu: float) -> None:
     with pytest.raises(ParameterError) as caught:
         Caster(kind, (0.1, 0.0, -0.02), 0.01, friction_coefficient=mu)  # type: ignore[arg-type]
     assert caught.value.field == "friction_coefficient"
+
+
+def test_a_ball_rolling_on_a_growing_radius_pushes_the_chassis_forward() -> None:
+    # A ball rolling without sliding, its centre at speed v, on the radius rho spins at v / rho;
+    # only the floor's force f at its contact point, rho below its centre, turns it (a forward
+    # f spins a forward-rolling ball down): I_b d(v / rho)/dt = -rho f. At a constant v with
+    # rho growing, f = I_b v (drho/dt) / rho^3 forward, pushed on through the ball's joint to
+    # the chassis. The ball load step's prediction on a run at v = 0.5 m/s held, no turn,
+    # the wheels' lagged loads each rising at 2 N/s (the caster's falling at 4 N/s: its sink
+    # shrinks by s' dN + s'' dN^2, the rolling radius rho_0 - (s' dN + s'' dN^2) / 2 grows):
+    # its push on the chassis (its rows' forces, both wheels') is that f, within 1e-6.
+    stage = dict(budget_stages(_turn()))["ball load"]
+    model = predict.contact_model(stage.parameters, reference_options(stage))
+    assert model.ball_load is not None
+    rolling_mass, _, radius, slope, curve = model.ball_load
+    t = np.linspace(0.0, 1.0, 1001)
+    nu = np.zeros((t.size, 5))
+    nu[:, predict.V] = 0.5
+    loads = np.column_stack([2.0 * t, 2.0 * t])
+    zeros = np.zeros((t.size, 2))
+    force, _, _ = predict._with_ball_load(model, nu, t, loads, (zeros, zeros, np.zeros(t.size)))
+    load = -4.0 * t
+    rho = radius - 0.5 * (slope * load + curve * load**2)
+    rho_rate = -0.5 * (slope + 2.0 * curve * load) * -4.0  # d(dN)/dt = -4 N/s
+    ball_inertia = rolling_mass * radius**2  # m_r = I_b / rho_0^2
+    hand = ball_inertia * 0.5 * rho_rate / rho**3
+    assert np.all(rho_rate > 0.0)  # the unloading ball's radius grows
+    assert force.sum(axis=1)[1:-1] == pytest.approx(hand[1:-1], rel=1e-6)

@@ -41,7 +41,8 @@ dt -> 0:
    centres), ``ball creep`` (the balls' contacts creeping as MuJoCo's soft rows without J-dot v
    let them), ``chassis attitude`` (a free robot: its pitch and roll on the contacts' sinks
    moving its inertial centre over the axle, ``reference.attitude``), ``ball load`` (on one
-   ball caster: its rolling mass following its load, ``reference.casters.ball_load``);
+   ball caster: its rolling mass and its spin following its load's rolling radius,
+   ``reference.casters.ball_load``);
    ``noslip`` (a planar twin with noslip): MuJoCo's noslip sweeps, converged, make the friction
    rows hard (``reference.noslip_rows``, ``ddxval.noslip``): no creep B/R_f and no contact mass
    1/R_f, each contact point's sliding a lag of rate B driven by the turn's J qacc terms; the
@@ -237,7 +238,9 @@ STEP_CAUSES: dict[str, str] = {
     "forces act there",
     "ball load": "MuJoCo's ball caster rolls on its contact point half-way into its sink, which "
     "follows the caster's load: as the robot accelerates the pitch load transfer unloads the "
-    "ball ahead, its sink shrinks and its rolling mass I_b / (r_b - s_b / 2)^2 with it",
+    "ball ahead, its sink shrinks and its rolling mass I_b / (r_b - s_b / 2)^2 with it, and "
+    "its spin v / rho follows the growing radius rho, the floor pushing it by m_r v (drho/dt) "
+    "/ rho",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
     "turned with the chassis and rolled it forward, (r - s/2) phi",
     "noslip stopping": "MuJoCo's noslip sweeps stop (noslip_tolerance, noslip_iterations) "

@@ -681,8 +681,10 @@ def _with_ball_load(model: ContactModel, nu: Array, t: Array, loads: Array,
     and rolls on rho = rho_0 - ds/2, so its rolling mass is dm = m_r ((rho_0 / rho)^2 - 1) more,
     and the floor pushes it by -dm times its centre's acceleration, (v' - u omega - x_c
     omega^2, u' + v omega + x_c omega') at x_c ahead of the axle (u the axle's) less the creep's
-    kappa - B s (with the ball's creep: ``_with_ball_creep``'s, to first order in 1 / B), on
-    the rows as ``_chassis_push`` puts a chassis force and torque."""
+    kappa - B s (with the ball's creep: ``_with_ball_creep``'s, to first order in 1 / B), and
+    by m_r (rho_0 / rho)^2 v_c (drho/dt) / rho more, its spin slowing as its radius grows (v_c =
+    (v, u + x_c omega) its centre's velocity, the rate by differences on the time grid), on the
+    rows as ``_chassis_push`` puts a chassis force and torque."""
     assert model.ball_load is not None
     mass, ahead, radius, slope, curve = model.ball_load
     load = -loads.sum(axis=1)
@@ -693,8 +695,10 @@ def _with_ball_load(model: ContactModel, nu: Array, t: Array, loads: Array,
     creep_along = creep_across = np.zeros_like(v)
     if model.ball_creep is not None:
         creep_along, creep_across = _creep_push_per_kg(nu, t, model.ball_creep[2])
-    along = -extra * (dv - u * omega - ahead * omega**2 - creep_along)
-    across = -extra * (du + v * omega + ahead * domega - creep_across)
+    spin_down = mass * (radius / rolling) ** 2 * np.gradient(rolling, t) / rolling
+    along = -extra * (dv - u * omega - ahead * omega**2 - creep_along) + spin_down * v
+    across = (-extra * (du + v * omega + ahead * domega - creep_across)
+              + spin_down * (u + ahead * omega))  # fmt: skip
     force, torque, lateral = remainders
     rows = _chassis_push(model, along, ahead * across)
     return force + rows, torque + model.lever_m * rows, lateral + across
