@@ -1,7 +1,8 @@
 """A ball caster and the free chassis' attitude, against hand derivations and MuJoCo's own model:
 the rolling ball's mass in the chassis' inertia, where MuJoCo puts its contact point, its
 contact's creep in a turn, the chassis' pitch and roll moving its centre of mass, a torque-driven
-robot starting at rest, and the budget of geared_spheres with these steps.
+robot starting at rest, the push of a ball rolling on a growing radius, and the budget of
+geared_spheres with these steps.
 
 geared_spheres.xml: chassis 9 kg, its centre of mass (0.05, 0, 0.05) m; sphere wheels r = 0.0975
 m, 0.5 kg, at y = +-0.165 m behind 20:1 torque motors; one ball caster, a 0.03 m sphere of 0.1 kg
