@@ -17,7 +17,8 @@ sphere of the same size and mass fixed to its parent (condim 1, priority 1), and
 caster with its mass but nearly no inertia (its rolling mass gone, its contact as it was), the
 wheel joints' damping halved and their armature removed, the wheels' inertia doubled, the
 chassis' mass and inertia doubled (together and each alone), the wheels' mass doubled,
-every contact's time constant halved and made 1.5 times as long, and gravity halved.
+every contact's time constant halved and made 1.5 times as long, every contact's damping ratio
+times 0.7 and 1.4, and gravity halved.
 ``--duration`` runs the turn for another time than ``bench_robot``'s 10 s (a cause that acts
 in the steady turn grows with it), ``--commands`` with other steady commands (equal ones: a
 straight run).
@@ -168,6 +169,18 @@ def _time_constant(factor: float) -> Variant:
     return edit
 
 
+def _damping_ratio(factor: float) -> Variant:
+    """Every geom's contact damping ratio (solref's second number) times ``factor``: their
+    stiffness, and with it their sinks and the sinks' lag, go as 1 / factor^2; their damping B,
+    creep and contact mass are kept."""
+
+    def edit(spec: mujoco.MjSpec) -> None:
+        for geom in spec.geoms:
+            geom.solref = [geom.solref[0], factor * geom.solref[1]]
+
+    return edit
+
+
 def _gravity(factor: float) -> Variant:
     """Gravity times ``factor``: every load and sink scales with it, MuJoCo's creep per unit
     of force (the time constant over the contact's mass) does not."""
@@ -198,6 +211,8 @@ VARIANTS: dict[str, Variant] = {
     "wheels' mass x2": _wheel_mass,
     "contacts' time constant x0.5": _time_constant(0.5),
     "contacts' time constant x1.5": _time_constant(1.5),
+    "contacts' damping ratio x0.7": _damping_ratio(0.7),
+    "contacts' damping ratio x1.4": _damping_ratio(1.4),
     "gravity x0.5": _gravity(0.5),
 }
 
