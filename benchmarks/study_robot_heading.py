@@ -22,7 +22,9 @@ forces need not supply it, and the force it costs where it is not a momentum's:
   as the chassis rolls at psi-dot about its forward axis the wheels roll sideways on the floor
   and the axle moves across at -rho psi-dot (rho the wheel's radius; the reference's axle moves
   only as its wheels creep); the whole robot's momentum M rho (Omega_x x z), Omega_x the
-  chassis' rate about its horizontal forward axis, a force at the robot's centre of mass.
+  chassis' rate about its horizontal forward axis, a force at the robot's centre of mass, and
+  the axle's own move, -rho psi across, taken back from the run's positions (giving the
+  momentum spares the floor's forces, the wheels still roll the axle across).
 - **wheel joints' rate**: a wheel rolls on the floor at its angular velocity about its axle's
   horizontal direction, w = Omega_p + (its hinge's rate) cos psi (Omega_p the chassis' rate
   about that direction, its pitch rate), and that rolling rate is the reference's wheel spin,
@@ -69,13 +71,15 @@ from ddxval.scenario import Scenario
 class Taken:
     """What a mechanism takes at one instant: momenta, whose rates the twin is given (on the
     chassis, linear and angular in world axes as MuJoCo orders ``xfrc_applied``, at its centre
-    of mass; on each wheel's joint), wheel joint torques given as they are, and what is added
-    to each actuator's command (in ``ctrl``'s order)."""
+    of mass; on each wheel's joint), wheel joint torques given as they are, what is added to
+    each actuator's command (in ``ctrl``'s order), and the drift: a horizontal velocity (world
+    x, y) that the mechanism's kinematics gives the chassis, taken back from its positions."""
 
     chassis_momentum: np.ndarray
     wheel_momentum: np.ndarray
     wheel_torque: np.ndarray
     command: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
+    drift: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
 
 
 Mechanism = Callable[[mujoco.MjModel, mujoco.MjData, TwinParts], Taken]
@@ -122,7 +126,8 @@ def centre_of_mass_motion(model: mujoco.MjModel, data: mujoco.MjData,
 
 def sideways_rolling(model: mujoco.MjModel, data: mujoco.MjData, parts: TwinParts) -> Taken:
     """The robot's momentum in its sphere wheels' rolling sideways with the chassis' roll
-    (module docstring), at the robot's centre of mass (a torque moves it from the chassis')."""
+    (module docstring), at the robot's centre of mass (a torque moves it from the chassis'),
+    and the axle's sideways velocity itself, the drift."""
     chassis = parts.chassis_body
     forward = data.xmat[chassis].reshape(3, 3)[:, 0].copy()
     forward[2] = 0.0
@@ -132,11 +137,12 @@ def sideways_rolling(model: mujoco.MjModel, data: mujoco.MjData, parts: TwinPart
     first = model.body_geomadr[wheel]
     radius = max(model.geom_size[g][0] for g in range(first, first + model.body_geomnum[wheel])
                  if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE)  # fmt: skip
-    momentum = model.body_subtreemass[chassis] * radius * np.cross(roll, [0.0, 0.0, 1.0])
+    sideways = radius * np.cross(roll, [0.0, 0.0, 1.0])  # the axle's velocity, -rho psi-dot
+    momentum = model.body_subtreemass[chassis] * sideways
     out = np.zeros(6)
     out[:3] = momentum
     out[3:] = np.cross(data.subtree_com[chassis] - data.xipos[chassis], momentum)
-    return _on_chassis(out)
+    return dataclasses.replace(_on_chassis(out), drift=sideways[:2])
 
 
 def _pitch_rate(data: mujoco.MjData, parts: TwinParts, joint: int) -> float:
@@ -196,10 +202,12 @@ def run_path(scenario: Scenario, commands: tuple[float, float], dt_s: float,
     path = np.empty((len(samples), 5))
     last = max(samples)
     previous: list[Taken] | None = None
+    drifted = np.zeros(2)  # how far the cancelled mechanisms' drifts moved the chassis, m
     for step in range(last + 1):
         if step in samples:
             mujoco.mj_forward(model, data)  # the frame's pose and velocity at this state
             path[samples[step]] = _pose(model, data, chassis)
+            path[samples[step], :2] -= drifted
         if step == last:
             break
         share = min(data.time / RAMP_S, 1.0)
@@ -211,6 +219,7 @@ def run_path(scenario: Scenario, commands: tuple[float, float], dt_s: float,
             data.qfrc_applied[dofs] = 0.0
             for taken, before in zip(now, previous or now, strict=True):
                 data.ctrl[:] += taken.command
+                drifted += taken.drift * dt_s
                 data.xfrc_applied[chassis] += (taken.chassis_momentum
                                                - before.chassis_momentum) / dt_s  # fmt: skip
                 data.qfrc_applied[dofs] += ((taken.wheel_momentum - before.wheel_momentum)
