@@ -165,9 +165,9 @@ def wheel_joint_rate(actuator: Actuator) -> Mechanism:
 
     def taken(model: mujoco.MjModel, data: mujoco.MjData, parts: TwinParts) -> Taken:
         joints = model.dof_jntid[list(parts.wheel_dofs)]
-        pitch = np.array([_pitch_rate(data, parts, joint) for joint in joints])
-        command = np.array([-per_rate * _pitch_rate(data, parts, joint)
-                            for joint in model.actuator_trnid[:, 0]])  # fmt: skip
+        rates = {int(joint): _pitch_rate(data, parts, joint) for joint in joints}
+        pitch = np.array([rates[int(joint)] for joint in joints])
+        command = -per_rate * np.array([rates[int(joint)] for joint in model.actuator_trnid[:, 0]])
         return Taken(np.zeros(6), -actuator.armature_kg_m2 * pitch,
                      -actuator.damping_Nm_s_per_rad * pitch, command)  # fmt: skip
 
@@ -266,14 +266,15 @@ def print_shifts(scenario: Scenario, commands: tuple[float, float],
     mechanisms = mechanisms_of(scenario)
     if "sideways rolling" not in mechanisms:
         print("   sideways rolling: not measured (the wheels are not spheres)")
-    runs = [(name, (mechanism,)) for name, mechanism in mechanisms.items()]
-    for name, cancelled in [*runs, ("all of them", tuple(mechanisms.values()))]:
-        path = limit_path(scenario, commands, cancelled)
+    runs = {name: (mechanism,) for name, mechanism in mechanisms.items()}
+    runs["all of them"] = tuple(mechanisms.values())
+    paths = {name: limit_path(scenario, commands, cancelled) for name, cancelled in runs.items()}
+    for name, path in paths.items():
         shift = plain[-1] - path[-1]
         along, across = along_across(shift[:2], plain[-1, 2])
         print(f"   {name}: moves MuJoCo's run {along * 1e6:+.3f} um along, {across * 1e6:+.3f} um "
               f"across, its heading {shift[2] * 1e6:+.3f} urad")
-    return path
+    return paths["all of them"]
 
 
 def print_series(item: ScenarioResult, shift: np.ndarray, rows: int = 10) -> None:

@@ -158,25 +158,17 @@ def _wheel_mass(spec: mujoco.MjSpec) -> None:
         body.mass *= 2.0
 
 
-def _time_constant(factor: float) -> Variant:
-    """Every geom's contact time constant (solref's first number) times ``factor``: the
-    contacts sink factor^2 as deep and creep factor as far; their damping ratio kept."""
-
-    def edit(spec: mujoco.MjSpec) -> None:
-        for geom in spec.geoms:
-            geom.solref = [factor * geom.solref[0], geom.solref[1]]
-
-    return edit
-
-
-def _damping_ratio(factor: float) -> Variant:
-    """Every geom's contact damping ratio (solref's second number) times ``factor``: their
+def _solref(index: int, factor: float) -> Variant:
+    """Every geom's contact solref number ``index`` times ``factor``: 0 its time constant (the
+    contacts sink factor^2 as deep and creep factor as far), 1 its damping ratio (their
     stiffness, and with it their sinks and the sinks' lag, go as 1 / factor^2; their damping B,
-    creep and contact mass are kept."""
+    creep and contact mass are kept)."""
 
     def edit(spec: mujoco.MjSpec) -> None:
         for geom in spec.geoms:
-            geom.solref = [geom.solref[0], factor * geom.solref[1]]
+            solref = list(geom.solref)
+            solref[index] *= factor
+            geom.solref = solref
 
     return edit
 
@@ -209,10 +201,10 @@ VARIANTS: dict[str, Variant] = {
     "chassis' mass x2": _chassis_mass(2.0, 1.0),
     "chassis' inertia x2": _chassis_mass(1.0, 2.0),
     "wheels' mass x2": _wheel_mass,
-    "contacts' time constant x0.5": _time_constant(0.5),
-    "contacts' time constant x1.5": _time_constant(1.5),
-    "contacts' damping ratio x0.7": _damping_ratio(0.7),
-    "contacts' damping ratio x1.4": _damping_ratio(1.4),
+    "contacts' time constant x0.5": _solref(0, 0.5),
+    "contacts' time constant x1.5": _solref(0, 1.5),
+    "contacts' damping ratio x0.7": _solref(1, 0.7),
+    "contacts' damping ratio x1.4": _solref(1, 1.4),
     "gravity x0.5": _gravity(0.5),
 }
 
