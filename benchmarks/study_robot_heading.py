@@ -1,13 +1,15 @@
-"""What a free robot's reference leaves out of its heading: MuJoCo's own run with each mechanism
-cancelled, one at a time and all at once, beside the budget's residual.
+"""What a free robot's pitch and roll rates do in MuJoCo, beside what the reference's
+``attitude rates`` step does with them: MuJoCo's own run with each mechanism cancelled, one at a
+time and all at once.
 
-A free chassis pitches and rolls a little as it accelerates and turns. Four of the effects this
-has are in MuJoCo but in no budget step; each is measured here by running the twin twice, as it
-is and with what cancels the mechanism applied to it, both Richardson-extrapolated over dt and
-dt/2 (first order, from ``bench_robot``'s 10 s ramped turn), and printing what the mechanism
-moves the robot by at the end, along and across its heading. A mechanism is cancelled by giving
-the twin what it takes: the rate (over one step) of the momentum it holds, so that the floor's
-forces need not supply it, and the force it costs where it is not a momentum's:
+A free chassis pitches and rolls a little as it accelerates and turns. Four effects of its
+pitch and roll rates are the budget's ``attitude rates`` step (``reference/attitude_rates.py``);
+each is measured here in MuJoCo itself, by running the twin twice, as it is and with what
+cancels the mechanism applied to it, both Richardson-extrapolated over dt and dt/2 (first order,
+from ``bench_robot``'s 10 s ramped turn), and printing what the mechanism moves the robot by at
+the end, along and across its heading. A mechanism is cancelled by giving the twin what it
+takes: the rate (over one step) of the momentum it holds, so that the floor's forces need not
+supply it, and the force it costs where it is not a momentum's:
 
 - **tilted spin momentum**: rolled by psi, each wheel's spin axis leans, so its spin momentum
   I_s w has a part I_s w psi about the vertical. The robot's yaw momentum is what the floor's
@@ -15,33 +17,31 @@ forces need not supply it, and the force it costs where it is not a momentum's:
   sum_j L_z,j - I_d,j Omega_z about the vertical (L_z,j wheel j's angular momentum, I_d,j its
   transverse inertia, Omega_z the chassis' yaw rate), a torque on the chassis.
 - **centre of mass' own motion**: the chassis' centre of mass, q from its joint's origin, moves
-  over the yawing frame at (Omega - Omega_z z) x q as the chassis pitches and rolls (the
-  reference moves it with the loads, ``reference/attitude.py``, without this rate); its
+  over the yawing frame at (Omega - Omega_z z) x q as the chassis pitches and rolls; its
   momentum m (Omega - Omega_z z) x q, horizontal, a force at the chassis' centre of mass.
-- **sideways rolling** (sphere wheels): a sphere touches the floor right below its centre, so
-  as the chassis rolls at psi-dot about its forward axis the wheels roll sideways on the floor
-  and the axle moves across at -rho psi-dot (rho the wheel's radius; the reference's axle moves
-  only as its wheels creep); the whole robot's momentum M rho (Omega_x x z), Omega_x the
-  chassis' rate about its horizontal forward axis, a force at the robot's centre of mass, and
-  the axle's own move, -rho psi across, taken back from the run's positions (giving the
-  momentum spares the floor's forces, the wheels still roll the axle across).
+- **sideways rolling**: each contact point lies about r below its wheel's centre (a sphere's,
+  a cylinder's two), so as the chassis rolls at psi-dot about its forward axis the wheels roll
+  sideways on the floor and the axle moves across at -r psi-dot; the whole robot's momentum
+  M r (Omega_x x z), Omega_x the chassis' rate about its horizontal forward axis, a force at
+  the robot's centre of mass, and the axle's own move, -r psi across, taken back from the run's
+  positions (giving the momentum spares the floor's forces, the wheels still roll the axle
+  across).
 - **wheel joints' rate**: a wheel rolls on the floor at its angular velocity about its axle's
   horizontal direction, w = Omega_p + (its hinge's rate) cos psi (Omega_p the chassis' rate
-  about that direction, its pitch rate), and that rolling rate is the reference's wheel spin,
-  on which its damping, armature and actuator act; MuJoCo's act on the hinge's rate,
-  w - Omega_p: cancelled by the joint torques -c Omega_p and -a dOmega_p/dt (c and a the
-  joint's damping and armature with the actuator's, the importer's) and by the command the
-  actuator needs to feel w: a DC motor's voltage less its back-EMF k G Omega_p, a velocity
-  servo's speed less G Omega_p. The yaw rate's part Omega_z sin psi along the rolled axle
-  turns the wheel about its axle without rolling it, so it is no part of that spin
-  (cancelling it too would add a damping torque -c Omega_z psi that neither simulator has,
-  and slow the turn).
+  about that direction, its pitch rate), and that rolling rate is the reference's wheel spin;
+  MuJoCo's damping, armature and actuator act on the hinge's rate, w - Omega_p: cancelled by
+  the joint torques -c Omega_p and -a dOmega_p/dt (c and a the joint's damping and armature
+  with the actuator's, the importer's) and by the command the actuator needs to feel w: a DC
+  motor's voltage less its back-EMF k G Omega_p, a velocity servo's speed less G Omega_p. The
+  yaw rate's part Omega_z sin psi along the rolled axle turns the wheel about its axle without
+  rolling it, so it is no part of that spin.
 
-The residual is the budget's (``budget = "check"`` or ``"report"``), along and across the
-MuJoCo run's final heading, with what it would be had the reference all four. ``--commands``
-runs other steady commands than ``bench_robot``'s (equal ones: a straight run); ``--series``
-prints what the budget and the four leave at ten times along the run (its position along and
-across the heading, its forward speed and yaw rate: where it grows, and in which motion).
+Printed beside them: the budget's residual (``budget = "check"`` or ``"report"``) and the
+``attitude rates`` step's move of the reference, along and across the MuJoCo run's final
+heading, and what the reference's step leaves of MuJoCo's four at once. ``--commands`` runs
+other steady commands than ``bench_robot``'s (equal ones: a straight run); ``--series`` prints
+what the budget leaves at ten times along the run (its position along and across the heading,
+its forward speed and yaw rate: where it grows, and in which motion).
 
     python benchmarks/study_robot_heading.py [--robot geared_spheres] [--commands LEFT RIGHT]
                                              [--series]
@@ -124,25 +124,25 @@ def centre_of_mass_motion(model: mujoco.MjModel, data: mujoco.MjData,
     return _on_chassis(out)
 
 
-def sideways_rolling(model: mujoco.MjModel, data: mujoco.MjData, parts: TwinParts) -> Taken:
-    """The robot's momentum in its sphere wheels' rolling sideways with the chassis' roll
-    (module docstring), at the robot's centre of mass (a torque moves it from the chassis'),
-    and the axle's sideways velocity itself, the drift."""
-    chassis = parts.chassis_body
-    forward = data.xmat[chassis].reshape(3, 3)[:, 0].copy()
-    forward[2] = 0.0
-    forward /= np.linalg.norm(forward)
-    roll = (_tilt_rate(data, chassis) @ forward) * forward
-    wheel = model.dof_bodyid[parts.wheel_dofs[0]]
-    first = model.body_geomadr[wheel]
-    radius = max(model.geom_size[g][0] for g in range(first, first + model.body_geomnum[wheel])
-                 if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE)  # fmt: skip
-    sideways = radius * np.cross(roll, [0.0, 0.0, 1.0])  # the axle's velocity, -rho psi-dot
-    momentum = model.body_subtreemass[chassis] * sideways
-    out = np.zeros(6)
-    out[:3] = momentum
-    out[3:] = np.cross(data.subtree_com[chassis] - data.xipos[chassis], momentum)
-    return dataclasses.replace(_on_chassis(out), drift=sideways[:2])
+def sideways_rolling(radius_m: float) -> Mechanism:
+    """The robot's momentum in its wheels (of radius ``radius_m``) rolling sideways with the
+    chassis' roll (module docstring), at the robot's centre of mass (a torque moves it from the
+    chassis'), and the axle's sideways velocity itself, the drift."""
+
+    def taken(model: mujoco.MjModel, data: mujoco.MjData, parts: TwinParts) -> Taken:
+        chassis = parts.chassis_body
+        forward = data.xmat[chassis].reshape(3, 3)[:, 0].copy()
+        forward[2] = 0.0
+        forward /= np.linalg.norm(forward)
+        roll = (_tilt_rate(data, chassis) @ forward) * forward
+        sideways = radius_m * np.cross(roll, [0.0, 0.0, 1.0])  # the axle's velocity, -r psi-dot
+        momentum = model.body_subtreemass[chassis] * sideways
+        out = np.zeros(6)
+        out[:3] = momentum
+        out[3:] = np.cross(data.subtree_com[chassis] - data.xipos[chassis], momentum)
+        return dataclasses.replace(_on_chassis(out), drift=sideways[:2])
+
+    return taken
 
 
 def _pitch_rate(data: mujoco.MjData, parts: TwinParts, joint: int) -> float:
@@ -175,17 +175,14 @@ def wheel_joint_rate(actuator: Actuator) -> Mechanism:
 
 
 def mechanisms_of(scenario: Scenario) -> dict[str, Mechanism]:
-    """The module docstring's mechanisms that the scenario's robot has (sideways rolling on
-    sphere wheels only), by name."""
+    """The module docstring's mechanisms on the scenario's robot, by name."""
     robot = scenario.robot.robot  # type: ignore[union-attr]
-    mechanisms: dict[str, Mechanism] = {
+    return {
         "tilted spin momentum": tilted_spin_momentum,
         "centre of mass' own motion": centre_of_mass_motion,
+        "sideways rolling": sideways_rolling(robot.wheel.radius_m),
+        "wheel joints' rate": wheel_joint_rate(robot.actuator),
     }
-    if robot.wheel.shape == "sphere":
-        mechanisms["sideways rolling"] = sideways_rolling
-    mechanisms["wheel joints' rate"] = wheel_joint_rate(robot.actuator)
-    return mechanisms
 
 
 def run_path(scenario: Scenario, commands: tuple[float, float], dt_s: float,
@@ -264,8 +261,6 @@ def print_shifts(scenario: Scenario, commands: tuple[float, float],
     """Print what each mechanism, and all at once, moves MuJoCo's run (its ``plain`` path) by at
     the end; the path with all of them cancelled."""
     mechanisms = mechanisms_of(scenario)
-    if "sideways rolling" not in mechanisms:
-        print("   sideways rolling: not measured (the wheels are not spheres)")
     runs = {name: (mechanism,) for name, mechanism in mechanisms.items()}
     runs["all of them"] = tuple(mechanisms.values())
     paths = {name: limit_path(scenario, commands, cancelled) for name, cancelled in runs.items()}
@@ -277,19 +272,18 @@ def print_shifts(scenario: Scenario, commands: tuple[float, float],
     return paths["all of them"]
 
 
-def print_series(item: ScenarioResult, shift: np.ndarray, rows: int = 10) -> None:
+def print_series(item: ScenarioResult, rows: int = 10) -> None:
     """Print, at ``rows`` times along the run, what the budget leaves (the MuJoCo run's limit
-    less the aligned reference) less the mechanisms' ``shift`` of the run (``limit_path``'s
-    columns): its position along and across MuJoCo's heading, its forward speed, its yaw
-    rate."""
+    less the aligned reference): its position along and across MuJoCo's heading, its forward
+    speed, its yaw rate."""
     twin = item.runs[TWIN].convergence.converged  # type: ignore[union-attr]
     aligned = item.budget.aligned  # type: ignore[union-attr]
-    print("   what the budget and the mechanisms leave along the run:")
+    print("   what the budget leaves along the run:")
     for k in np.linspace(0, len(twin.t) - 1, rows + 1).round().astype(int)[1:]:
-        gap = np.array([twin.x[k] - aligned.x[k], twin.y[k] - aligned.y[k]]) - shift[k, :2]
+        gap = np.array([twin.x[k] - aligned.x[k], twin.y[k] - aligned.y[k]])
         along, across = along_across(gap, twin.theta[k])
-        speed = twin.v[k] - aligned.v[k] - shift[k, 3]
-        yaw_rate = twin.theta_dot[k] - aligned.theta_dot[k] - shift[k, 4]
+        speed = twin.v[k] - aligned.v[k]
+        yaw_rate = twin.theta_dot[k] - aligned.theta_dot[k]
         print(f"   t {twin.t[k]:5.2f} s: {along * 1e6:+7.3f} um along, {across * 1e6:+7.3f} um "
               f"across, speed {speed * 1e9:+8.2f} nm/s, yaw rate {yaw_rate * 1e9:+8.2f} nrad/s")
 
@@ -317,11 +311,17 @@ def main() -> None:
     plain = limit_path(scenario, commands)
     cancelled = print_shifts(scenario, commands, plain)
     along, across = along_across(plain[-1, :2] - cancelled[-1, :2], plain[-1, 2])
-    print(f"   residual with all of them in the reference: "
-          f"{(last.remaining_along_m - along) * 1e6:+.3f} um along, "
-          f"{(last.remaining_cross_m - across) * 1e6:+.3f} um across")
+    steps = {step.name: step for step in budget.steps}
+    if "attitude rates" in steps:
+        step_along, step_across = along_across(np.array(steps["attitude rates"].modelled_shift_m),
+                                               plain[-1, 2])  # fmt: skip
+        print(f"   the reference's attitude rates step moves it {step_along * 1e6:+.3f} um along, "
+              f"{step_across * 1e6:+.3f} um across: it leaves {(along - step_along) * 1e6:+.3f} "
+              f"um along, {(across - step_across) * 1e6:+.3f} um across of MuJoCo's four")
+    else:
+        print("   the budget has no attitude rates step")
     if args.series:
-        print_series(item, plain - cancelled)
+        print_series(item)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
-"""How a free robot's open budget residual responds to the robot's own properties: the budget
-of ``bench_robot``'s 10 s ramped turn on variants of the robot's MJCF file.
+"""How a free robot's budget residual responds to the robot's own properties: the budget of
+``bench_robot``'s 10 s ramped turn on variants of the robot's MJCF file.
 
 Each variant changes one property of the file (through ``mujoco.MjSpec``, found by structure:
 the chassis is the body with a free joint, the casters the bodies on ball joints) and the
@@ -23,12 +23,8 @@ times 0.7 and 1.4, and gravity halved.
 in the steady turn grows with it), ``--commands`` with other steady commands (equal ones: a
 straight run).
 
-With ``--mechanisms`` each variant also gives the residual had the reference the four effects
-of ``study_robot_heading`` (MuJoCo's run with all of them given what they take).
-
-    python benchmarks/study_robot_sensitivity.py [--robot geared_spheres] [--mechanisms]
-                                                 [--duration 10] [--commands LEFT RIGHT]
-                                                 [--only NAME]
+    python benchmarks/study_robot_sensitivity.py [--robot geared_spheres] [--duration 10]
+                                                 [--commands LEFT RIGHT] [--only NAME]
 """
 
 from __future__ import annotations
@@ -40,7 +36,6 @@ from pathlib import Path
 
 import mujoco
 from bench_robot import COMMANDS, DURATION_S, ROBOTS, robot_scenario, suite_item
-from study_robot_heading import along_across, limit_pose, mechanisms_of
 
 from ddxval.compare.cli import process_settings
 from ddxval.scenario import Scenario
@@ -228,21 +223,9 @@ def residual(scenario: Scenario) -> tuple[float, float, float, float]:
             scenario.parameters.yaw_inertia_kg_m2)  # fmt: skip
 
 
-def without_mechanisms(scenario: Scenario, commands: tuple[float, float]) -> tuple[float, float]:
-    """What all of ``study_robot_heading``'s mechanisms move MuJoCo's run at ``commands`` by,
-    along and across its heading, m (sideways rolling on sphere wheels only)."""
-    mechanisms = tuple(mechanisms_of(scenario).values())
-    plain = limit_pose(scenario, commands)
-    shift = plain - limit_pose(scenario, commands, mechanisms)
-    return along_across(shift[:2], plain[2])
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", choices=sorted(COMMANDS), default="geared_spheres")
-    parser.add_argument("--mechanisms", action="store_true",
-                        help="also the residual with study_robot_heading's four mechanisms in "
-                             "the reference (MuJoCo's run without them; about 5 s more a variant)")
     parser.add_argument("--duration", type=float, default=DURATION_S,
                         help="the turn's duration, s (default: bench_robot's)")
     parser.add_argument("--commands", type=float, nargs=2, metavar=("LEFT", "RIGHT"),
@@ -265,11 +248,6 @@ def main() -> None:
             print(f"   {name:38s} residual {total * 1e6:7.3f} um ({along * 1e6:+7.3f} along, "
                   f"{across * 1e6:+7.3f} across); I_z {yaw:.5f} kg m^2, across x I_z "
                   f"{across * yaw * 1e6:+.4f} um kg m^2")
-            if args.mechanisms:
-                moved_along, moved_across = without_mechanisms(scenario, commands)
-                print(f"   {'':38s} with the mechanisms in the reference: "
-                      f"{(along - moved_along) * 1e6:+7.3f} along, "
-                      f"{(across - moved_across) * 1e6:+7.3f} across")
 
 
 if __name__ == "__main__":

@@ -41,9 +41,10 @@ from bgmodel.expr import Expr, symbol
 from ddxval.parameters import RobotParameters
 from ddxval.reference.options import ReferenceOptions
 
-ATTITUDE_PARAMETERS = ("k_e", "k_d0", "k_d1", "k_d2")
-"""The attitude's coefficients: E = k_e (shift_1 - shift_2) and D - d = k_d0 (shift_1 +
-shift_2) + k_d1 Q + k_d2 Q^2, Q = q_1 + q_2 (``offsets``)."""
+ATTITUDE_PARAMETERS = ("h_i", "k_psi", "k_phi0", "k_phi1", "k_phi2")
+"""The attitude's coefficients: the roll psi = k_psi (shift_1 - shift_2), the pitch dphi =
+k_phi0 (shift_1 + shift_2) + k_phi1 Q + k_phi2 Q^2 (Q = q_1 + q_2), and the inertial centre's
+height above the axle h_i = L, which moves it by D - d = L dphi and E = -L psi (``angles``)."""
 
 
 def _shift(load: Expr) -> Expr:
@@ -53,28 +54,59 @@ def _shift(load: Expr) -> Expr:
     return slope * load + curve * load * load + cubic * load * load * load
 
 
+def _shift_rate(load: Expr, rate: Expr) -> Expr:
+    """The rate of ``_shift`` at the load change ``load`` moving at ``rate``."""
+    slope, curve = symbol("rho_N", "param"), symbol("rho_NN", "param")
+    cubic = symbol("rho_NNN", "param")
+    return (slope + 2.0 * curve * load + 3.0 * cubic * load * load) * rate
+
+
+def _loads() -> tuple[Expr, Expr]:
+    """The wheels' lagged load changes q_1, q_2 (states ``load1``, ``load2``)."""
+    return symbol("load1", "state"), symbol("load2", "state")
+
+
+def angles() -> tuple[Expr, Expr]:
+    """(dphi, psi): the chassis' pitch (nose down) and roll (right side down) from rest, rad,
+    as expressions of the wheels' lagged load changes and ``ATTITUDE_PARAMETERS`` (module
+    docstring: the lever shift of wheel j is -ds_j / 2, so psi = (shift_1 - shift_2) / l and
+    dphi = (shift_1 + shift_2 + ds_c) / a_c)."""
+    q1, q2 = _loads()
+    shift1, shift2 = _shift(q1), _shift(q2)
+    k_psi, k_phi0, k_phi1, k_phi2 = (symbol(name, "param") for name in ATTITUDE_PARAMETERS[1:])
+    total = q1 + q2
+    return k_phi0 * (shift1 + shift2) + k_phi1 * total + k_phi2 * total * total, k_psi * (
+        shift1 - shift2)
+
+
+def angle_rates(rate1: Expr, rate2: Expr) -> tuple[Expr, Expr]:
+    """(d(dphi)/dt, d(psi)/dt), rad/s, the rates of ``angles`` with the lagged loads' rates
+    ``rate1``, ``rate2`` (the lag's dq_j/dt)."""
+    q1, q2 = _loads()
+    shift1, shift2 = _shift_rate(q1, rate1), _shift_rate(q2, rate2)
+    k_psi, k_phi0, k_phi1, k_phi2 = (symbol(name, "param") for name in ATTITUDE_PARAMETERS[1:])
+    return (k_phi0 * (shift1 + shift2) + (k_phi1 + 2.0 * k_phi2 * (q1 + q2)) * (rate1 + rate2),
+            k_psi * (shift1 - shift2))  # fmt: skip
+
+
 def offsets() -> tuple[Expr, Expr]:
     """(D - d, E): the inertial centre's moves ahead of and beside its rest place (module
-    docstring), as expressions of the wheels' lagged load changes (states ``load1``,
-    ``load2`` of ``rolling_levers``) and the parameters ``ATTITUDE_PARAMETERS``: the lever
-    shift of wheel j is -ds_j / 2, so psi = (shift_1 - shift_2) / l, E = -L psi, and
-    dphi = (shift_1 + shift_2 + ds_c) / a_c."""
-    q1, q2 = symbol("load1", "state"), symbol("load2", "state")
-    shift1, shift2 = _shift(q1), _shift(q2)
-    k_e, k_d0, k_d1, k_d2 = (symbol(name, "param") for name in ATTITUDE_PARAMETERS)
-    total = q1 + q2
-    ahead = k_d0 * (shift1 + shift2) + k_d1 * total + k_d2 * total * total
-    return ahead, k_e * (shift1 - shift2)
+    docstring), L dphi and -L psi of the chassis' ``angles``."""
+    pitch, roll = angles()
+    height = symbol("h_i", "param")
+    return height * pitch, -height * roll
 
 
 def attitude_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
-    """``ATTITUDE_PARAMETERS`` of the options' geometry (module docstring): k_e = -L / l;
-    with a caster arm a_c, k_d0 = L / a_c, k_d1 = -L s'_c / a_c, k_d2 = L s''_c / a_c."""
-    height, arm = options.cm_height_m, options.caster_arm_m
+    """``ATTITUDE_PARAMETERS`` of the options' geometry (module docstring): h_i = L,
+    k_psi = 1 / l; with a caster arm a_c, k_phi0 = 1 / a_c, k_phi1 = -s'_c / a_c,
+    k_phi2 = s''_c / a_c."""
+    arm = options.caster_arm_m
     values = dict.fromkeys(ATTITUDE_PARAMETERS, 0.0)
-    values["k_e"] = -height / parameters.half_axle_m
+    values["h_i"] = options.cm_height_m
+    values["k_psi"] = 1.0 / parameters.half_axle_m
     if arm != 0.0:
-        values["k_d0"] = height / arm
-        values["k_d1"] = -height * options.caster_sink_slope_m_per_N / arm
-        values["k_d2"] = height * options.caster_sink_curve_m_per_N2 / arm
+        values["k_phi0"] = 1.0 / arm
+        values["k_phi1"] = -options.caster_sink_slope_m_per_N / arm
+        values["k_phi2"] = options.caster_sink_curve_m_per_N2 / arm
     return values

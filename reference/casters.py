@@ -152,7 +152,7 @@ def ball_creep(g: BondGraph, mass: Expr, moment: Expr, damping: Expr) -> None:
     g.integrate("s_bx", -damping * s_x + omega * u + omega * s_y)
     g.integrate("s_by", -damping * s_y - omega * v - omega * s_x)
     along, across = _creep_excess(damping)
-    _push_chassis(g, "Se_ball", mass * along, mass * across, moment * across)
+    push_chassis(g, "Se_ball", mass * along, mass * across, moment * across)
 
 
 def _creep_excess(damping: Expr) -> tuple[Expr, Expr]:
@@ -163,7 +163,7 @@ def _creep_excess(damping: Expr) -> tuple[Expr, Expr]:
     return omega * u - damping * s_x, -omega * v - damping * s_y
 
 
-def _push_chassis(g: BondGraph, name: str, along: Expr, across: Expr, yaw: Expr) -> None:
+def push_chassis(g: BondGraph, name: str, along: Expr, across: Expr, yaw: Expr) -> None:
     """Efforts ``name``_x, _y and _yaw on the chassis' forward and lateral junctions and its
     yaw."""
     for suffix, effort, port in (("x", along, "forward"), ("y", across, "lateral"),
@@ -228,4 +228,4 @@ def ball_load(g: BondGraph, mass: Expr, moment: Expr, damping: Expr) -> None:
     radius_rate = -0.5 * (slope + 2.0 * curve * load) * load_rate
     spin_down = mass * radius * radius / (rolling * rolling) * radius_rate / rolling
     along, across = along + spin_down * v, across + spin_down * (u + omega * at)
-    _push_chassis(g, "Se_ball_load", along, across, at * across)
+    push_chassis(g, "Se_ball_load", along, across, at * across)

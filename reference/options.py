@@ -165,6 +165,12 @@ class ReferenceOptions:
         caster_arm_m, caster_sink_slope_m_per_N, caster_sink_curve_m_per_N2: on one caster,
             how its sink moves the pitch (a_c = ds_c/dphi, m) and follows its load (its slope
             s'_c and half curvature s''_c at rest; ``reference.attitude``); 0: no pitch.
+        attitude_rates: whether the attitude's pitch and roll rates act as in a rigid chassis
+            on its wheels (``reference.attitude_rates``; with the attitude): the inertial
+            centre's own motion over the axle, the wheels' spin momentum tilted with the roll
+            (``wheel_spin_inertia_kg_m2``), the wheel joints' damping and actuators on the
+            joint's rate (the wheel's less the pitch rate), each contact point sliding across
+            as the chassis rolls.
         torsional_friction_m, rolling_friction_m: the soft law's torsional and rolling rows
             (0, the default: none), MuJoCo's contact friction mu_s and mu_r of a condim-4 and a
             condim-6 contact (``ddxval.rotational_friction``): the torsional row resists each
@@ -207,6 +213,7 @@ class ReferenceOptions:
     caster_arm_m: float = 0.0
     caster_sink_slope_m_per_N: float = 0.0
     caster_sink_curve_m_per_N2: float = 0.0
+    attitude_rates: bool = False
     load_following_creep: bool = False
     roll_heave_1_N: float = 0.0
     pitch_arm_m: float = 0.0
@@ -424,6 +431,11 @@ class ReferenceOptions:
                 self.caster_arm_m == 0.0):  # fmt: skip
             raise ParameterError("caster_arm_m", self.caster_arm_m, "not 0 with the caster's "
                                  "sink coefficients", where)  # fmt: skip
+        if not isinstance(self.attitude_rates, bool):
+            raise ParameterError("attitude_rates", self.attitude_rates, "true or false", where)
+        if self.attitude_rates and not self.attitude:
+            raise ParameterError("attitude_rates", self.attitude_rates, "false without the "
+                                 "attitude", where)  # fmt: skip
         radius = self.ball_rolling_radius_m
         if (isinstance(radius, bool) or not isinstance(radius, (int, float))
                 or not math.isfinite(radius) or radius < 0.0):  # fmt: skip

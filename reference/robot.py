@@ -83,6 +83,7 @@ from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.reference.actuators import DRIVE_PARAMETERS, PAPER_DRIVE, Drive, drive_part
 from ddxval.reference.attitude import ATTITUDE_PARAMETERS, attitude_values
 from ddxval.reference.attitude import offsets as attitude_offsets
+from ddxval.reference.attitude_rates import attitude_rates, sideways_rolling_push
 from ddxval.reference.casters import (
     BALL_CREEP_PARAMETERS,
     ball_creep,
@@ -359,6 +360,8 @@ class GraphStructure:
             (``reference.casters.ball_load``; needs its creep and the attitude).
         attitude: the chassis' pitch and roll move its centre of mass (``reference.attitude``;
             needs the sink lag, side-slip and the centre of mass offset's junctions).
+        attitude_rates: the pitch and roll rates' forces, torques and commands
+            (``reference.attitude_rates``; needs the attitude).
     """
 
     contact_law: ContactLaw = "paper"
@@ -382,6 +385,7 @@ class GraphStructure:
     ball_creep: bool = False
     ball_load: bool = False
     attitude: bool = False
+    attitude_rates: bool = False
 
     def __post_init__(self) -> None:
         if self.contact_law not in CONTACT_LAWS:
@@ -401,6 +405,8 @@ class GraphStructure:
         if self.ball_load and not (self.ball_creep and self.attitude):
             raise ValueError("the ball's load-following rolling mass needs its creep and the "
                              "attitude")  # fmt: skip
+        if self.attitude_rates and not self.attitude:
+            raise ValueError("the attitude's rates need the attitude")
         if self.zone not in ZONES:
             raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
         if self.zone != "cone" and not self.normal_dynamics:
@@ -459,6 +465,7 @@ class GraphStructure:
             ball_creep=options.ball_creep,
             ball_load=options.ball_rolling_radius_m != 0.0,
             attitude=options.attitude,
+            attitude_rates=options.attitude_rates,
         )
 
 
@@ -519,17 +526,20 @@ def build_robot_graph(
         _rotational_rows(g, structure, creep, contact_mass)
     if structure.noslip:  # both wheels' hard rows, and the lateral row they share
         hard_friction_rows(g, tuple(SIDES), g.param("b_f", 1.0))  # their damping B, 1/s
-    _ball_parts(g, structure)
+    _chassis_parts(g, structure)
     return g
 
 
-def _ball_parts(g: BondGraph, structure: GraphStructure) -> None:
-    """The ball casters' creep and the one ball's load-following rolling mass, where the
-    structure has them (``reference.casters``)."""
+def _chassis_parts(g: BondGraph, structure: GraphStructure) -> None:
+    """The ball casters' creep and the one ball's load-following rolling mass
+    (``reference.casters``), and the attitude's rates (``reference.attitude_rates``), where
+    the structure has them."""
     if structure.ball_creep:
         ball_creep(g, *(g.param(name, 0.0) for name in BALL_CREEP_PARAMETERS))
     if structure.ball_load:
         ball_load(g, *(symbol(name, "param") for name in BALL_CREEP_PARAMETERS))
+    if structure.attitude_rates:
+        attitude_rates(g, structure.drive.kind)
 
 
 def _chassis_binding(g: BondGraph, structure: GraphStructure,
@@ -691,7 +701,8 @@ def _point_wheel(g: BondGraph, side: str, part: str, half_axle: Expr, offsets: l
         wheel = _point_load(wheels, side, half_axle, offset, offsets)
         rate = None if structure.lever_rate else wheel.lever_rate
         following = _creep_root(side, wheel, root, half_axle + offset) if root else None
-        _soft_contact(g, label, creep, contact_mass, effects, rate, following, wheel_side=side)
+        _soft_contact(g, label, creep, contact_mass, effects, rate, following, wheel_side=side,
+                      sideways=structure.attitude_rates)  # fmt: skip
         g.detect_effort(f"F{label}", f"0_F{label}")
         if structure.roll_transfer:
             _point_lever(g, label, part, sign * offset, wheels, half_axle)
@@ -769,7 +780,8 @@ def _soft_wheel(
     effects = structure.graph_effects
     rate = None if structure.lever_rate else wheel.lever_rate
     following = _creep_root(side, wheel, root, half_axle) if root else None
-    _soft_contact(g, side, creep, contact_mass, effects, rate, following)
+    _soft_contact(g, side, creep, contact_mass, effects, rate, following,
+                  sideways=structure.attitude_rates)
     if structure.pitch_transfer:
         g.detect_effort(f"wheel_torque{side}", f"{SIDES[side]}.J")
     if structure.roll_lateral_force:
@@ -952,8 +964,8 @@ def _creep_root(side: str, wheel: WheelLoad, coefficients: tuple[Expr, Expr],
 
 def _soft_contact(g: BondGraph, side: str, creep: Expr, contact_mass: Expr,
                   effects: tuple[str, ...], lever_rate: Expr | None = None,
-                  following: CreepRoot | None = None,
-                  wheel_side: str | None = None) -> None:  # fmt: skip
+                  following: CreepRoot | None = None, wheel_side: str | None = None,
+                  sideways: bool = False) -> None:  # fmt: skip
     """One wheel's soft contact: longitudinal creep, and the effects chosen (module docstring).
 
     Given the wheel's ``lever_rate`` (with contact inertia), Se:J_r = m_c (d rho/dt) w on 1_s
@@ -1001,13 +1013,16 @@ def _soft_contact(g: BondGraph, side: str, creep: Expr, contact_mass: Expr,
             g.add(Se(f"J_r{side}", scale * contact_mass * lever_rate * wheel))
             g.bond(f"J_r{side}", f"1_s{side}")
     if "side_slip" in effects:
-        _lateral_rows(g, side, creep, contact_mass, "contact_inertia" in effects, following)
+        _lateral_rows(g, side, creep, contact_mass, "contact_inertia" in effects, following,
+                      sideways)  # fmt: skip
 
 
 def _lateral_rows(g: BondGraph, side: str, creep: Expr, contact_mass: Expr, inertia: bool,
-                  following: CreepRoot | None) -> None:  # fmt: skip
+                  following: CreepRoot | None, sideways: bool = False) -> None:  # fmt: skip
     """A wheel's lateral creep (and with ``inertia`` its contact inertia and J-dot source) on
-    the chassis' lateral junction, behind MTF_lat with ``following`` (``_soft_contact``)."""
+    the chassis' lateral junction, behind MTF_lat with ``following`` (``_soft_contact``), and
+    with ``sideways`` the creep's push as the rolling chassis slides the contact point across
+    (``reference.attitude_rates``)."""
     lateral = f"{CHASSIS}.lateral"
     scale: Expr = const(1.0) if following is None else following.root
     if following is not None:
@@ -1017,6 +1032,9 @@ def _lateral_rows(g: BondGraph, side: str, creep: Expr, contact_mass: Expr, iner
         lateral = f"1_lat{side}"
     g.add(R(f"S_lat{side}", creep))
     g.bond(lateral, f"S_lat{side}", name=f"lat_c{side}")
+    if sideways:
+        g.add(Se(f"S_roll{side}", sideways_rolling_push(g, creep, scale)))
+        g.bond(f"S_roll{side}", lateral)
     if inertia:
         theta_dot = chassis_signal("theta_dot")
         jdot = Se(f"J_lat{side}", -scale * contact_mass * chassis_signal("v") * theta_dot)
@@ -1060,6 +1078,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         values |= ball_load_values(options)
     if options.attitude:
         values |= attitude_values(parameters, options)
+    if options.attitude_rates:
+        values["I_s"] = options.wheel_spin_inertia_kg_m2
     if options.contact_law == "soft":
         points = options.points_per_wheel
         contact = soft_contact(parameters, options.soft, options.wheel_support, points)

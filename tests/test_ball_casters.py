@@ -277,28 +277,31 @@ def test_a_robot_whose_wheels_nothing_holds_starts_at_rest() -> None:
 
 def test_a_ball_casters_budget_explains_its_ball_and_attitude() -> None:
     # geared_spheres' 10 s turn: its ball steps (the rolling mass on MuJoCo's rolling radius,
-    # the contact's creep, the rolling mass following the ball's load) and the chassis'
-    # attitude are each predicted in closed form within 5%, and the budget explains the 19 mm
-    # divergence to below 5 um (3.6 um; its tolerance is 1 um: what is left grows with the
-    # centre of mass' height above the axle, and no step models it yet)
+    # the contact's creep, the rolling mass following the ball's load), the chassis' attitude
+    # and its rates are each predicted in closed form within 5%, and the budget explains the
+    # 2.9 mm divergence to its 1 um tolerance (the attitude's rates move the reference by
+    # 3.6 um, which without them is left open)
     scenario = _turn()
-    assert [name for name, _ in budget_stages(scenario)][-4:] == [
-        "ball rolling radius", "ball creep", "chassis attitude", "ball load"]  # fmt: skip
+    names = ("ball rolling radius", "ball creep", "chassis attitude", "ball load",
+             "attitude rates")  # fmt: skip
+    assert tuple(name for name, _ in budget_stages(scenario))[-5:] == names
     simulators = [registered()[name] for name in ("reference", "mujoco")]
     (item,) = run_suite([scenario], simulators=simulators).scenarios
     budget = item.budget
     assert budget is not None
     steps = {step.name: step for step in budget.steps}
-    for name in ("ball rolling radius", "ball creep", "chassis attitude", "ball load"):
+    for name in names:
         assert steps[name].modelled_m > 1e-6
         assert steps[name].prediction_error <= 0.05, name
     assert np.hypot(*budget.divergence_m) > 1e-3
-    assert budget.residual_m < 5e-6
+    assert steps["attitude rates"].modelled_m > 2.0 * budget.tolerance_m
+    assert budget.residual_m <= budget.tolerance_m
     # its torque motors do not hold the wheels while it settles: no closed form of its start
     assert steps["settled start"].predicted_shift_m is None
     assert "torque motors" in (steps["settled start"].unpredicted_because or "")
-    # (its shift is the twin's own start: not what leaves the residual open)
-    assert budget.largest_open_cause.startswith("a cause no step models")
+    # (its shift is the twin's own start, which leaves nothing in the residual: the budget
+    # closes without its prediction)
+    assert budget.closed and budget.largest_open_cause == ""
 
 
 @pytest.mark.parametrize(("changes", "field"), [

@@ -53,3 +53,13 @@ def test_a_residual_no_step_can_account_for_is_a_cause_no_step_models() -> None:
                                                           1e-3))  # fmt: skip
     budget = _budget(steps, 1e-6)
     assert budget.largest_open_cause.startswith("a cause no step models")
+
+
+def test_the_settled_start_is_no_candidate_cause() -> None:
+    # 5 um left; the settled start's 12 um is unpredicted (more than half the residual), but
+    # its shift is the twin's own start offset, which leaves nothing in the residual: the
+    # other steps' predictions hold, so no step accounts for what is left.
+    steps = (_step("linear creep", 0.5, 0.5, 1e-3), _step("settled start", None, 1.2e-5, 5e-6))
+    budget = _budget(steps, 1e-8)
+    assert not budget.closed
+    assert budget.largest_open_cause.startswith("a cause no step models")

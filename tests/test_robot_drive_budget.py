@@ -121,12 +121,14 @@ def test_a_planar_robots_budget_closes_on_its_own_drives(name: str) -> None:
 
 def test_a_ball_caster_takes_the_ball_steps_whatever_drives_it() -> None:
     # geared_spheres has torque motors on a free chassis on a ball caster: the drive and the
-    # ball (its rolling radius, creep and load) are explained, nothing is named
+    # ball (its rolling radius, creep and load) and the attitude's rates are explained,
+    # nothing is named
     table = _turn("geared_spheres", 0.1, 0.2) | {"budget": "report"}
     scenario = scenario_from_table("test", table, ROBOTS)
     assert robot_unexplained(scenario) == ()
     names = [name for name, _ in budget_stages(scenario)]
-    assert names[-4:] == ["ball rolling radius", "ball creep", "chassis attitude", "ball load"]
+    assert names[-5:] == ["ball rolling radius", "ball creep", "chassis attitude", "ball load",
+                          "attitude rates"]  # fmt: skip
 
 
 def _variant(tmp_path: Path, robot: str, old: str, new: str) -> str:

@@ -189,18 +189,19 @@ LAG_STEPS = ["sink lag", "lever rate", "load-following creep"]
 
 @pytest.mark.parametrize(("robot", "free_steps"), [
     # two casters alike: the roll heave, no pitch transfer (x_e = 0), settled level
-    # and the chassis' roll on the wheels' sinks moving the centre of mass sideways
+    # and the chassis' roll on the wheels' sinks moving the centre of mass sideways, and the
+    # roll's rate
     ("free_dcmotors", ["roll load transfer", *LAG_STEPS, "roll heave", "chassis attitude",
-                       "settled start"]),
+                       "attitude rates", "settled start"]),
     # one caster 0.12 m ahead, the centre of mass 3.5 x 0.05 / 4.1 = 42.7 mm ahead and
     # 25.6 mm above the axle: settled pitched (nose up, the wheels sinking deeper than the
     # caster), which moves the centre of mass z sin(phi) = -24 um back along the axle's
     # forward axis (the centre of mass offset), the pitch load transfer on x_e = 0.12 m, the
     # offset centre of mass' lateral force, the chassis' pitch and roll moving the centre of
-    # mass, and the start where the twin settled
+    # mass, the pitch and roll rates, and the start where the twin settled
     ("free_one_skid", ["roll load transfer", "centre of mass offset", *LAG_STEPS,
                        "pitch load transfer", "offset lateral force", "chassis attitude",
-                       "settled start"]),
+                       "attitude rates", "settled start"]),
 ])  # fmt: skip
 def test_a_turning_free_dc_motor_robots_budget_closes(robot: str, free_steps: list[str]) -> None:
     # its reference starts at the robot's rest (its wheels' loads and A), and the free steps
@@ -214,6 +215,10 @@ def test_a_turning_free_dc_motor_robots_budget_closes(robot: str, free_steps: li
     assert budget.residual_m <= max(1e-6, 10.0 * budget.uncertainty_m)
     # without the roll load transfer it could not close: its step is 40 tolerances
     assert steps["roll load transfer"].modelled_m > 40.0 * budget.tolerance_m
+    # the attitude's rates (the DC motors' back-EMF on the pitch rate among them: ~2 um) are
+    # predicted within 5%
+    assert steps["attitude rates"].modelled_m > 1e-6
+    assert steps["attitude rates"].prediction_error <= 0.05
     assert np.hypot(*budget.divergence_m) > 1e-3
 
 

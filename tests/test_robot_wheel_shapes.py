@@ -128,11 +128,15 @@ def test_a_free_robot_on_cylinder_wheels_closes() -> None:
     # velocity_cylinders' 10 s turn at MuJoCo's defaults: its contact points (each wheel's
     # load on two points, each sunk by its share: the wheel rolls on a larger r - s/2) and
     # their scrub (the points sliding -+(w/2) omega, their creep resisting the turn) are
-    # predicted within 5%, and the 17 mm divergence closes (0.49 um)
+    # predicted within 5%, and so are the attitude's rates (0.2 um, on velocity servos, each
+    # point's lateral rows sliding as the chassis rolls), and the 17 mm divergence closes
+    # (0.30 um)
     budget = closed_budget(_turn(ROBOTS, "velocity_cylinders"))
     steps = {step.name: step for step in budget.steps}
     assert steps["wheel scrub"].modelled_m > 10e-3
     assert steps["contact points"].modelled_m > 1e-3
+    assert steps["attitude rates"].modelled_m > 0.1e-6
+    assert steps["attitude rates"].prediction_error <= 0.05
     assert np.hypot(*budget.divergence_m) > 10e-3
 
 

@@ -42,7 +42,10 @@ dt -> 0:
    let them), ``chassis attitude`` (a free robot: its pitch and roll on the contacts' sinks
    moving its inertial centre over the axle, ``reference.attitude``), ``ball load`` (on one
    ball caster: its rolling mass and its spin following its load's rolling radius,
-   ``reference.casters.ball_load``);
+   ``reference.casters.ball_load``), ``attitude rates`` (a free robot: what the pitch and roll
+   rates do, ``reference.attitude_rates``: the inertial centre's own motion, the wheels'
+   tilted spin, the joints turning at the wheel's rate less the pitch rate, the contact
+   points sliding across as the chassis rolls);
    ``noslip`` (a planar twin with noslip): MuJoCo's noslip sweeps, converged, make the friction
    rows hard (``reference.noslip_rows``, ``ddxval.noslip``): no creep B/R_f and no contact mass
    1/R_f, each contact point's sliding a lag of rate B driven by the turn's J qacc terms; the
@@ -241,6 +244,11 @@ STEP_CAUSES: dict[str, str] = {
     "ball ahead, its sink shrinks and its rolling mass I_b / (r_b - s_b / 2)^2 with it, and "
     "its spin v / rho follows the growing radius rho, the floor pushing it by m_r v (drho/dt) "
     "/ rho",
+    "attitude rates": "as the free chassis pitches and rolls, its inertial centre moves over "
+    "the axle and needs the floor's forces to, each wheel's spin momentum tilts with the roll "
+    "and turns the chassis, the wheels' joints (their damping and actuators) turn at the "
+    "wheel's rate less the pitch rate, and the rolling chassis slides its contact points "
+    "across at rho psi'",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
     "turned with the chassis and rolled it forward, (r - s/2) phi",
     "noslip stopping": "MuJoCo's noslip sweeps stop (noslip_tolerance, noslip_iterations) "
@@ -636,7 +644,8 @@ def _attitude_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scen
     """A user's free robot's attitude moving its inertial centre (``twin_attitude``), on the
     stage before (``last``), where that stage has the sink lag and side-slip it needs; then, on
     one creeping ball caster that the pitch loads, its rolling mass following its load
-    (``twin_ball_rolling_radius_m``)."""
+    (``twin_ball_rolling_radius_m``); then the attitude's rates
+    (``ddxval.reference.attitude_rates``)."""
     geometry = twin_attitude(scenario)
     options = reference_options(last)
     if geometry is None or options.sink_lag_s == 0.0 or "side_slip" not in options.soft_effects:
@@ -651,9 +660,10 @@ def _attitude_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scen
     stages = [("chassis attitude", last.with_options(REFERENCE, moved))]
     radius = twin_ball_rolling_radius_m(scenario)
     if radius and moved.ball_creep and moved.caster_arm_m != 0.0:
-        loaded = replace(moved, ball_rolling_radius_m=radius)
-        stages.append(("ball load", last.with_options(REFERENCE, loaded)))
-    return stages
+        moved = replace(moved, ball_rolling_radius_m=radius)
+        stages.append(("ball load", last.with_options(REFERENCE, moved)))
+    rated = replace(moved, attitude_rates=True)
+    return [*stages, ("attitude rates", last.with_options(REFERENCE, rated))]
 
 
 ROTATIONAL_STEPS = ("torsional friction", "rolling friction")

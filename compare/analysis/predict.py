@@ -146,6 +146,9 @@ class ContactModel:
         noslip_damping_1_s: B of the noslip law's hard rows (``ddxval.reference.noslip_rows``),
             or 0: the rows' law above. With B > 0 every friction row holds
             J nu' + kappa = -B J nu, its force whatever that needs (``_hard_rows``).
+        attitude_rates: whether the attitude's pitch and roll rates act
+            (``_with_attitude_rates``; with ``attitude``), the wheels' own spin inertia
+            ``wheel_spin_inertia_kg_m2`` tilting with the roll.
     """
 
     creep_N_s_per_m: float | None
@@ -157,7 +160,7 @@ class ContactModel:
     cm_offset_m: float = 0.0
     inertia: ChassisInertia | None = None
     ball_creep: tuple[float, float, float] | None = None
-    attitude: tuple[float, float, float, float, float, float] | None = None
+    attitude: tuple[float, float, float, float, float, float, float] | None = None
     ball_load: tuple[float, float, float, float, float] | None = None
     half_axle_m: float = 0.0
     sink_lag_s: float = 0.0
@@ -169,6 +172,8 @@ class ContactModel:
     spin_lever_m: float = 0.0
     roll_lever_m: float = 0.0
     noslip_damping_1_s: float = 0.0
+    attitude_rates: bool = False
+    wheel_spin_inertia_kg_m2: float = 0.0
 
     @property
     def inertial_ahead_m(self) -> float:
@@ -236,6 +241,8 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         spin_lever_m=row_lever_m(options.torsional_friction_m, p.friction_coefficient),
         roll_lever_m=row_lever_m(options.rolling_friction_m, p.friction_coefficient),
         noslip_damping_1_s=contact.damping_1_s if options.noslip else 0.0,
+        attitude_rates=options.attitude_rates,
+        wheel_spin_inertia_kg_m2=options.wheel_spin_inertia_kg_m2,
     )
 
 
@@ -294,7 +301,7 @@ DC_MOTOR = DriveLaw()
 
 
 def _attitude_terms(p: RobotParameters, options: ReferenceOptions) -> tuple[
-        tuple[float, float, float, float, float, float] | None,
+        tuple[float, float, float, float, float, float, float] | None,
         tuple[float, float, float, float, float] | None]:  # fmt: skip
     """``ContactModel.attitude`` and ``ContactModel.ball_load`` of the options (None: none)."""
     if not options.attitude:
@@ -476,8 +483,10 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
     # with the speed's share of v omega in A (``_with_speed``), for the others.
     which, holds = _holds(a, b, t)
     previous, last, speed = None, np.inf, 0.0
+    emf = np.zeros_like(after)  # the DC motors' back-EMF on the joints' rate, beyond k w
     for index in range(MAX_CONTRACTING_PASSES):
-        nu = _velocities(b, free, which, holds, after, before, products, 2 if drive.currents else 0)
+        nu = _velocities(b, free, which, holds, after + emf, before + emf, products,
+                         2 if drive.currents else 0)  # fmt: skip
         path = _integrate_pose(t, nu, model.cm_offset_m)
         moved = (
             np.inf
@@ -490,7 +499,8 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
         if index == 0:
             speed = float(nu[-1, V])
             which, holds = _holds(_with_speed(a, b, free, speed), b, t)
-        force, torque, lateral = _remainders(model, nu, rows, t)
+        force, torque, lateral, pitch_rate = _remainders(model, nu, rows, t)
+        torque, emf = _joint_rates(scenario.parameters, drive, torque, pitch_rate)
         if model.ball_creep is not None:
             force, torque, lateral = _with_ball_creep(model, nu, t, force, torque, lateral)
         products = np.column_stack([nu[:, U] * nu[:, OMEGA], (nu[:, V] - speed) * nu[:, OMEGA],
@@ -500,6 +510,18 @@ def predicted_path(scenario: Scenario, model: ContactModel) -> PredictedPath:
     return PredictedPath(*(getattr(path, f)[keep] for f in ("t", "x", "y", "theta", "v",
                                                             "omega", "u")),
                          converged=moved < TOLERANCE_M, linear=inside)  # fmt: skip
+
+
+def _joint_rates(p: RobotParameters, drive: DriveLaw, torque: Array,
+                 pitch_rate: Array) -> tuple[Array, Array]:  # fmt: skip
+    """The wheels' torque remainders with their joints turning at w - dphi' (``pitch_rate``,
+    ``ddxval.reference.attitude_rates``): the damping's B dphi' more and a velocity servo's
+    G^2 kv dphi' (``DriveLaw.speed_gain``); and each DC motor's voltage beyond its command,
+    its back-EMF's k dphi' (k its constant through the gear)."""
+    rate = pitch_rate[:, None]
+    back_emf = p.motor_constant_Nm_per_A if drive.currents else 0.0
+    damping = p.viscous_friction_Nm_s_per_rad + drive.speed_gain
+    return torque + damping * rate, np.repeat(back_emf * rate, 2, axis=1)
 
 
 def _with_speed(a: Array, b: Array, free: Array, speed_m_s: float) -> Array:
@@ -570,10 +592,12 @@ def _chassis_push(model: ContactModel, along: Array, turn: Array) -> Array:
 
 
 def _remainders(model: ContactModel, nu: Array, rows: Array,
-                t: Array) -> tuple[Array, Array, Array]:  # fmt: skip
+                t: Array) -> tuple[Array, Array, Array, Array]:  # fmt: skip
     """Per wheel, the force on its longitudinal row beyond the linear law (N) and the torque on
-    it beyond the lever rho (N m), columns (wheel 1, wheel 2) each; and the force on the
-    lateral rows beyond it (both wheels', N).
+    it beyond the lever rho (N m), columns (wheel 1, wheel 2) each; the force on the lateral
+    rows beyond it (both wheels', N); and the chassis' pitch rate, on which the wheels' joints
+    turn less than their wheels (rad/s: 0 but with the attitude's rates,
+    ``_with_attitude_rates``).
 
     The coulomb law's force saturates: mu N tanh(s / v_s) - c s. The roll load transfer moves
     each lever by drho_j = rho_N dN_j + rho_NN dN_j^2 + rho_NNN dN_j^3 (dN_j through the sink's lag,
@@ -590,12 +614,13 @@ def _remainders(model: ContactModel, nu: Array, rows: Array,
     lateral = np.zeros(nu.shape[0])
     creep = model.creep_N_s_per_m
     if creep is None:
-        return zeros, zeros, lateral
+        return zeros, zeros, lateral, lateral
     if model.saturation_N is not None:  # the row's force is F = c s + (this remainder)
         scale = model.saturation_N / creep
-        return model.saturation_N * np.tanh(slip / scale) - creep * slip, zeros, lateral
+        return (model.saturation_N * np.tanh(slip / scale) - creep * slip, zeros, lateral,
+                lateral)  # fmt: skip
     if model.roll is None:
-        return zeros, zeros, lateral
+        return zeros, zeros, lateral, lateral
     slope, curve, cubic, k_v, k_u, k_w = model.roll
     wheels = nu[:, [W1, W2]]
     transfer = (k_v * nu[:, V] + k_w * wheels.sum(axis=1)) * nu[:, OMEGA]
@@ -624,23 +649,91 @@ def _remainders(model: ContactModel, nu: Array, rows: Array,
         lateral_row = -creep * u - m_c * (np.gradient(u, t) + nu[:, V] * omega)
         lateral = factor.sum(axis=1) * lateral_row
     torque = -shift * (creep * slip + force)
-    return _moving_chassis(model, nu, t, (loads, shift), (force, torque, lateral))
+    return _moving_chassis(model, nu, t, (loads, shift, shares), (force, torque, lateral))
 
 
 Remainders = tuple[Array, Array, Array]
 """The rows' remainders: per wheel the longitudinal rows' forces and torques, the lateral's."""
 
 
-def _moving_chassis(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array, Array],
-                    remainders: Remainders) -> Remainders:  # fmt: skip
-    """The remainders with what the wheels' lagged loads (``lagged``: loads, lever shifts) move
-    on the chassis: its attitude (``_with_attitude``) and its ball's rolling mass
-    (``_with_ball_load``), where the model has them."""
+def _moving_chassis(model: ContactModel, nu: Array, t: Array,
+                    lagged: tuple[Array, Array, Array],
+                    remainders: Remainders) -> tuple[Array, Array, Array, Array]:  # fmt: skip
+    """The remainders with what the wheels' lagged loads (``lagged``: loads, lever shifts and
+    the loads the lag follows) move on the chassis: its attitude (``_with_attitude``), its
+    ball's rolling mass (``_with_ball_load``) and the attitude's rates
+    (``_with_attitude_rates``, with the pitch rate), where the model has them."""
+    pitch_rate = np.zeros(nu.shape[0])
     if model.attitude is not None:
-        remainders = _with_attitude(model, nu, t, lagged, remainders)
+        remainders = _with_attitude(model, nu, t, lagged[:2], remainders)
     if model.ball_load is not None:
         remainders = _with_ball_load(model, nu, t, lagged[0], remainders)
-    return remainders
+    if model.attitude_rates:
+        remainders, pitch_rate = _with_attitude_rates(model, nu, t, lagged, remainders)
+    return (*remainders, pitch_rate)
+
+
+def _with_attitude_rates(model: ContactModel, nu: Array, t: Array,
+                         lagged: tuple[Array, Array, Array],
+                         remainders: Remainders) -> tuple[Remainders, Array]:  # fmt: skip
+    """The remainders with the attitude's rates (``ddxval.reference.attitude_rates``), and the
+    chassis' pitch rate dphi' (the joints' rate, which ``predicted_path`` gives the drives):
+    the inertial centre's own motion (``_centre_motion``) along and across the chassis, d_i
+    times its lateral part and the tilted spin (``_tilted_spin_torque``) about its yaw, and
+    the contact points' sliding across (``_sideways_push``) on the lateral rows."""
+    assert model.attitude is not None
+    pitch_rate, roll, roll_rate = _attitude_motion(model, lagged)
+    along, across = _centre_motion(model, nu, t, pitch_rate, roll_rate)
+    turn = model.attitude[-1] * across + _tilted_spin_torque(model, nu, t, roll)
+    rows = _chassis_push(model, along, turn)
+    force, torque, lateral = remainders
+    lateral = lateral + across + _sideways_push(model, roll_rate)
+    return (force + rows, torque + model.lever_m * rows, lateral), pitch_rate
+
+
+def _attitude_motion(model: ContactModel,
+                     lagged: tuple[Array, Array, Array]) -> tuple[Array, Array, Array]:  # fmt: skip
+    """The chassis' pitch rate dphi', roll psi and roll rate psi' (rad/s, rad, rad/s) at the
+    wheels' lagged loads (``lagged``: loads, lever shifts, the loads they follow), the loads'
+    rates the lag's exact (q_target - q) / tau_n."""
+    assert model.attitude is not None and model.roll is not None
+    loads, shift, targets = lagged
+    slope, curve, cubic = model.roll[:3]
+    load_rates = (targets - loads) / model.sink_lag_s
+    shift_rates = (slope + 2.0 * curve * loads + 3.0 * cubic * loads * loads) * load_rates
+    pitch_rate, roll_rate = _angle_rates(model.attitude, loads, load_rates, shift_rates)
+    return pitch_rate, _angles(model.attitude, loads, shift)[1], roll_rate
+
+
+def _centre_motion(model: ContactModel, nu: Array, t: Array, pitch_rate: Array,
+                   roll_rate: Array) -> tuple[Array, Array]:  # fmt: skip
+    """The pushes along and across the chassis of its inertial centre's own motion: its
+    velocity over the axle (L dphi', -L psi') lagged by tau_n (``first_order_lag``) to r,
+    whose rate r' = ((L dphi', -L psi') - r) / tau_n stands for its acceleration, so
+    -M (r'_x - omega r_y) and -M (r'_y + omega r_x), N."""
+    assert model.attitude is not None
+    height, *_, mass, _ = model.attitude
+    lag = model.sink_lag_s
+    centre = np.column_stack([height * pitch_rate, -height * roll_rate])
+    lagged_centre = first_order_lag(centre, t, lag)
+    change = (centre - lagged_centre) / lag
+    omega = nu[:, OMEGA]
+    return (-mass * (change[:, 0] - omega * lagged_centre[:, 1]),
+            -mass * (change[:, 1] + omega * lagged_centre[:, 0]))  # fmt: skip
+
+
+def _tilted_spin_torque(model: ContactModel, nu: Array, t: Array, roll: Array) -> Array:
+    """-I_s d(psi (w1 + w2))/dt, N m: the wheels' spin momentum tilted with the roll, its rate
+    by differences on the time grid."""
+    spins = nu[:, [W1, W2]].sum(axis=1)
+    return -model.wheel_spin_inertia_kg_m2 * np.gradient(roll * spins, t)
+
+
+def _sideways_push(model: ContactModel, roll_rate: Array) -> Array:
+    """-c rho psi' on each lateral row (one per contact point, both wheels'), N: their contact
+    points sliding across as the chassis rolls."""
+    rows = 2 * len(model.point_offsets_m)
+    return -rows * (model.creep_N_s_per_m or 0.0) * model.lever_m * roll_rate
 
 
 def _with_attitude(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array, Array],
@@ -656,12 +749,11 @@ def _with_attitude(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array
     - d omega^2)); the rates by differences on the time grid, the chassis force and torque on
     the rows as ``_chassis_push`` puts them."""
     assert model.attitude is not None
-    k_e, k_d0, k_d1, k_d2, mass, ahead = model.attitude
+    height, *_, mass, ahead = model.attitude
     loads, shift = lagged
     force, torque, lateral = remainders
-    total = loads.sum(axis=1)
-    beside = k_e * (shift[:, 0] - shift[:, 1])
-    moved = k_d0 * (shift[:, 0] + shift[:, 1]) + k_d1 * total + k_d2 * total * total
+    pitch, roll = _angles(model.attitude, loads, shift)
+    beside, moved = -height * roll, height * pitch
     v, omega, u = nu[:, V], nu[:, OMEGA], nu[:, U]
     dv, domega, du = (np.gradient(x, t) for x in (v, omega, u))
     along = mass * (beside * domega + moved * omega**2)
@@ -671,6 +763,26 @@ def _with_attitude(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array
              - beside * mass * (dv - u * omega - ahead * omega**2))  # fmt: skip
     rows = _chassis_push(model, along, turn)
     return force + rows, torque + model.lever_m * rows, lateral + across
+
+
+def _angles(attitude: tuple[float, ...], loads: Array, shift: Array) -> tuple[Array, Array]:
+    """The chassis' pitch dphi and roll psi (``ddxval.reference.attitude.angles``) at the
+    wheels' lagged loads and lever shifts, rad."""
+    _, k_psi, k_phi0, k_phi1, k_phi2, *_ = attitude
+    total = loads.sum(axis=1)
+    pitch = k_phi0 * (shift[:, 0] + shift[:, 1]) + k_phi1 * total + k_phi2 * total * total
+    return pitch, k_psi * (shift[:, 0] - shift[:, 1])
+
+
+def _angle_rates(attitude: tuple[float, ...], loads: Array, load_rates: Array,
+                 shift_rates: Array) -> tuple[Array, Array]:  # fmt: skip
+    """The rates of ``_angles`` at the lagged loads moving at ``load_rates`` (their lever
+    shifts at ``shift_rates``), rad/s."""
+    _, k_psi, k_phi0, k_phi1, k_phi2, *_ = attitude
+    total, total_rate = loads.sum(axis=1), load_rates.sum(axis=1)
+    pitch = (k_phi0 * (shift_rates[:, 0] + shift_rates[:, 1])
+             + (k_phi1 + 2.0 * k_phi2 * total) * total_rate)  # fmt: skip
+    return pitch, k_psi * (shift_rates[:, 0] - shift_rates[:, 1])
 
 
 def _with_ball_load(model: ContactModel, nu: Array, t: Array, loads: Array,
