@@ -19,7 +19,12 @@ same two runs without their budgets (the simulators and their uncertainties alon
 The target: the robot's run no dearer than 1.2 x the paper's. Medians of ``--rounds`` runs
 each, the two scenarios alternating, the budgets' caches cleared before each run.
 
-    python benchmarks/bench_robot.py [--rounds 3] [--only planar_dcmotors]
+With ``--stages`` each budget's stages are timed one after the other in this process instead,
+on the robot and on the paper's robot: each stage's graph derived and compiled (its model
+uncached), its reference solve and its closed-form prediction, with the compiled right-hand
+side's length in lines and the solve's right-hand-side evaluations, where a budget's time goes.
+
+    python benchmarks/bench_robot.py [--rounds 3] [--only planar_dcmotors] [--stages]
 """
 
 from __future__ import annotations
@@ -31,6 +36,7 @@ import statistics
 import time
 from pathlib import Path
 
+from ddxval.compare.analysis import budget
 from ddxval.compare.analysis.budget import budget_stages, clear_caches
 from ddxval.compare.cli import process_settings
 from ddxval.compare.inputs.scenario_file import scenario_from_table
@@ -40,6 +46,9 @@ from ddxval.compare.simulators import REFERENCE, TWIN, registered
 from ddxval.errors import ParameterError
 from ddxval.mjcf.options import MujocoOptions
 from ddxval.parameters import PAPER_PARAMETERS
+from ddxval.reference.actuators import drive_of
+from ddxval.reference.robot import GraphStructure, robot_model
+from ddxval.reference.simulator import reference_options
 from ddxval.scenario import Scenario
 
 ROBOTS = Path(__file__).resolve().parents[1] / "tests" / "robots"
@@ -123,15 +132,48 @@ def _steady(item: object, scenario: Scenario) -> str:
     return "; ".join(lines)
 
 
+def print_stages(scenario: Scenario) -> None:
+    """Each budget stage of ``scenario`` timed alone, one after the other (module docstring):
+    its graph derived and compiled, its reference solve, its prediction; and the totals."""
+    drive = drive_of(None if scenario.robot is None else scenario.robot.robot)
+    totals = [0.0, 0.0, 0.0]
+    for name, stage in budget_stages(scenario):
+        structure = GraphStructure.of(reference_options(stage), drive)
+        robot_model.cache_clear()
+        start = time.perf_counter()
+        model = robot_model(structure)
+        derived = time.perf_counter()
+        clear_caches()
+        run = budget._reference_run(stage)
+        solved = time.perf_counter()
+        if name != "reference solver":
+            budget._predicted_final_position(stage, budget._model_of(stage))
+        seconds = (derived - start, solved - derived, time.perf_counter() - solved)
+        totals = [a + b for a, b in zip(totals, seconds, strict=True)]
+        lines = model.rhs.source.count("\n")
+        print(f"   {name:24s} derive {seconds[0] * 1e3:6.1f} ms, solve {seconds[1] * 1e3:6.1f} ms "
+              f"({run.info.get('nfev')} evaluations of {lines} lines), "
+              f"predict {seconds[2] * 1e3:5.1f} ms")  # fmt: skip
+    derive, solve, predict = totals
+    print(f"   in all: derive {derive:.2f} s, solve {solve:.2f} s, predict {predict:.2f} s")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--only", choices=sorted(COMMANDS))
+    parser.add_argument("--stages", action="store_true",
+                        help="time each budget stage alone instead (module docstring)")
     args = parser.parse_args()
     process_settings()
     for name in [args.only] if args.only else sorted(COMMANDS):
         scenario, refused = robot_scenario(name)
         paper = paper_scenario(scenario)
+        if args.stages:
+            for which, each in ((name, scenario), ("the paper's robot", paper)):
+                print(f"== {which}: {len(budget_stages(each))} stages")
+                print_stages(each)
+            continue
         robot_s, paper_s, robot_runs_s, paper_runs_s = [], [], [], []
         item = None
         for _ in range(args.rounds):

@@ -244,11 +244,11 @@ STEP_CAUSES: dict[str, str] = {
     "ball ahead, its sink shrinks and its rolling mass I_b / (r_b - s_b / 2)^2 with it, and "
     "its spin v / rho follows the growing radius rho, the floor pushing it by m_r v (drho/dt) "
     "/ rho",
-    "attitude rates": "as the free chassis pitches and rolls, its inertial centre moves over "
-    "the axle and needs the floor's forces to, each wheel's spin momentum tilts with the roll "
-    "and turns the chassis, the wheels' joints (their damping and actuators) turn at the "
-    "wheel's rate less the pitch rate, and the rolling chassis slides its contact points "
-    "across at rho psi'",
+    "attitude rates": "as the free chassis pitches and rolls, the floor's forces move its "
+    "inertial centre over the axle, each wheel's spin momentum tilts with the roll and turns "
+    "the chassis, the wheels' joints (their damping and actuators) turn at the wheel's rate "
+    "less the pitch rate, and the rolling chassis slides its contact points across at "
+    "rho psi'",
     "settled start": "the free twin settles pitched on its casters before the run: its wheels "
     "turned with the chassis and rolled it forward, (r - s/2) phi",
     "noslip stopping": "MuJoCo's noslip sweeps stop (noslip_tolerance, noslip_iterations) "

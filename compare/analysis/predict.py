@@ -611,16 +611,16 @@ def _remainders(model: ContactModel, nu: Array, rows: Array,
     sliding = nu @ rows.T
     slip = -sliding  # slip = rho w - (wheel centre speed) = -(contact point's sliding velocity)
     zeros = np.zeros_like(slip)
-    lateral = np.zeros(nu.shape[0])
+    lateral, level = np.zeros(nu.shape[0]), np.zeros(nu.shape[0])  # level: no pitch rate
     creep = model.creep_N_s_per_m
     if creep is None:
-        return zeros, zeros, lateral, lateral
+        return zeros, zeros, lateral, level
     if model.saturation_N is not None:  # the row's force is F = c s + (this remainder)
         scale = model.saturation_N / creep
         return (model.saturation_N * np.tanh(slip / scale) - creep * slip, zeros, lateral,
-                lateral)  # fmt: skip
+                level)  # fmt: skip
     if model.roll is None:
-        return zeros, zeros, lateral, lateral
+        return zeros, zeros, lateral, level
     slope, curve, cubic, k_v, k_u, k_w = model.roll
     wheels = nu[:, [W1, W2]]
     transfer = (k_v * nu[:, V] + k_w * wheels.sum(axis=1)) * nu[:, OMEGA]
