@@ -29,7 +29,7 @@ are the step ``attitude rates`` (``ReferenceOptions.attitude_rates``):
   chassis rolls at psi' its contact points slide across at u + rho psi' (u the axle's lateral
   speed): each lateral row's creep pushes the chassis by -c rho psi' more (times the
   load-following creep's root^2, as its own force), and the axle rolls across, -rho psi. The
-  contact mass' part, m_c rho psi'', is left out (a few nanonewtons).
+  contact mass' part, m_c rho psi'', is left out.
 """
 
 from __future__ import annotations
@@ -38,10 +38,10 @@ from bgmodel.elements import Se, Sf
 from bgmodel.expr import Expr, const, symbol
 from bgmodel.graph import BondGraph, signal_symbol
 from ddxval.reference.attitude import angle_rates, angles, offsets
-from ddxval.reference.casters import push_chassis
+from ddxval.reference.casters import CHASSIS, push_chassis
 
-CHASSIS = "chassis"
 SIDES: dict[str, str] = {"1": "left", "2": "right"}
+"""Wheel index -> its drive part's name, as ``reference.robot.SIDES`` (which imports this)."""
 
 
 def pitch_and_roll_rates(g: BondGraph) -> tuple[Expr, Expr]:
