@@ -350,6 +350,21 @@ def pitch_arm_m(robot: Robot, constraint: SoftConstraint) -> float:
     return (sums[2] * (wheel + sums[0]) - sums[1] ** 2) / (wheel * sums[1])
 
 
+def pitch_compliance_rad_per_N_m(robot: Robot, constraint: SoftConstraint) -> float:
+    """How far a free robot's chassis on two or more casters pitches (nose down) per moment
+    about its axle, rad/(N m) (``ReferenceOptions.caster_pitch_compliance_rad_per_N_m``):
+    ``pitch_arm_m``'s balance gives dphi (S_2 - S_1^2 / (2 G_w + S_0)) = M. 0 for a planar
+    chassis and on one caster, whose pitch the attitude takes from the caster's own sink
+    (``ddxval.reference.attitude``)."""
+    if robot.chassis_joint == "planar" or len(robot.casters) < 2:
+        return 0.0
+    rest = robot_rest(robot, constraint)
+    first, _, stiffness = _stiffnesses(robot, constraint, rest)
+    arms = rest.caster_arms_m
+    sums = [sum(g * a**j for g, a in zip(stiffness, arms, strict=True)) for j in range(3)]
+    return 1.0 / (sums[2] - sums[1] ** 2 / (2.0 / first + sums[0]))
+
+
 def cm_ahead_m(robot: Robot, constraint: SoftConstraint) -> float:
     """How far ahead of the axle a free robot's centre of mass (x_cm, z_cm in its frame) stands
     on the chassis at rest, pitched by phi: x_cm cos(phi) + z_cm sin(phi) (``_ahead``), the

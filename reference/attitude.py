@@ -26,6 +26,14 @@ and the inertial centre, x_i cos(phi) + z_i sin(phi) ahead of the axle, moves ah
 L dphi, the same L. (Accelerating, the wheels take load from a caster ahead: the nose rises
 and a centre of mass above the axle moves back; a caster behind has a negative a_c.)
 
+On two or more casters (no caster arm: the wheels' loads carry none of the pitch moment) the
+chassis still pitches, on the casters' sinks: the acceleration's moment P = h (F1 + F2) +
+I_spin (dw1/dt + dw2/dt) (the ground forces, h below the centre of mass, and the wheels' spin
+momentum's rate) pitches it nose up by C_p P, C_p its pitch compliance from the supports'
+stiffnesses (``ddxval.mjcf.robot_support.pitch_compliance_rad_per_N_m``; MuJoCo's settled
+chassis pitches so under a torque within 4e-4 on free_dcmotors), through the sink's lag: the
+state ``caster_pitch`` (``caster_pitch``), added to dphi.
+
 In the graph the chassis' inertial centre is then at D = d + L dphi ahead of the axle and
 E beside it (``reference.robot.chassis`` with ``attitude``): its velocity (v - E omega,
 u + D omega) through modulated transformers, which hand the yaw D times the lateral and -E
@@ -38,6 +46,7 @@ geared_spheres' 10 s turn) is left out.
 from __future__ import annotations
 
 from bgmodel.expr import Expr, symbol
+from bgmodel.graph import BondGraph, signal_symbol
 from ddxval.parameters import RobotParameters
 from ddxval.reference.options import ReferenceOptions
 
@@ -66,35 +75,63 @@ def _loads() -> tuple[Expr, Expr]:
     return symbol("load1", "state"), symbol("load2", "state")
 
 
-def angles() -> tuple[Expr, Expr]:
+def angles(pitched: bool = False) -> tuple[Expr, Expr]:
     """(dphi, psi): the chassis' pitch (nose down) and roll (right side down) from rest, rad,
     as expressions of the wheels' lagged load changes and ``ATTITUDE_PARAMETERS`` (module
     docstring: the lever shift of wheel j is -ds_j / 2, so psi = (shift_1 - shift_2) / l and
-    dphi = (shift_1 + shift_2 + ds_c) / a_c)."""
+    dphi = (shift_1 + shift_2 + ds_c) / a_c), and where ``pitched`` the casters' pitch (the
+    state ``caster_pitch``: ``caster_pitch``)."""
     q1, q2 = _loads()
     shift1, shift2 = _shift(q1), _shift(q2)
     k_psi, k_phi0, k_phi1, k_phi2 = (symbol(name, "param") for name in ATTITUDE_PARAMETERS[1:])
     total = q1 + q2
-    return k_phi0 * (shift1 + shift2) + k_phi1 * total + k_phi2 * total * total, k_psi * (
-        shift1 - shift2)
+    pitch = k_phi0 * (shift1 + shift2) + k_phi1 * total + k_phi2 * total * total
+    if pitched:
+        pitch = pitch + symbol(CASTER_PITCH, "state")
+    return pitch, k_psi * (shift1 - shift2)
 
 
-def angle_rates(rate1: Expr, rate2: Expr) -> tuple[Expr, Expr]:
+def angle_rates(rate1: Expr, rate2: Expr, caster_rate: Expr | None = None) -> tuple[Expr, Expr]:
     """(d(dphi)/dt, d(psi)/dt), rad/s, the rates of ``angles`` with the lagged loads' rates
-    ``rate1``, ``rate2`` (the lag's dq_j/dt)."""
+    ``rate1``, ``rate2`` (the lag's dq_j/dt) and the casters' pitch's ``caster_rate``."""
     q1, q2 = _loads()
     shift1, shift2 = _shift_rate(q1, rate1), _shift_rate(q2, rate2)
     k_psi, k_phi0, k_phi1, k_phi2 = (symbol(name, "param") for name in ATTITUDE_PARAMETERS[1:])
-    return (k_phi0 * (shift1 + shift2) + (k_phi1 + 2.0 * k_phi2 * (q1 + q2)) * (rate1 + rate2),
-            k_psi * (shift1 - shift2))  # fmt: skip
+    pitch = k_phi0 * (shift1 + shift2) + (k_phi1 + 2.0 * k_phi2 * (q1 + q2)) * (rate1 + rate2)
+    if caster_rate is not None:
+        pitch = pitch + caster_rate
+    return pitch, k_psi * (shift1 - shift2)
 
 
-def offsets() -> tuple[Expr, Expr]:
+def offsets(pitched: bool = False) -> tuple[Expr, Expr]:
     """(D - d, E): the inertial centre's moves ahead of and beside its rest place (module
     docstring), L dphi and -L psi of the chassis' ``angles``."""
-    pitch, roll = angles()
+    pitch, roll = angles(pitched)
     height = symbol("h_i", "param")
     return height * pitch, -height * roll
+
+
+CASTER_PITCH = "caster_pitch"
+"""The state of the chassis' pitch on two or more casters (``caster_pitch``)."""
+CASTER_PITCH_PARAMETERS = ("k_cf", "k_cw")
+"""The casters' pitch per ground force and per wheel torque (``caster_pitch_values``)."""
+
+
+def caster_pitch(g: BondGraph) -> None:
+    """The chassis' pitch on two or more casters, the state ``caster_pitch``: the wheels'
+    loads carry none of the acceleration's moment P = h (F1 + F2) + I_spin (dw1/dt + dw2/dt)
+    (the ground forces at the contacts, h below the centre of mass, and the wheels' spin
+    momentum's rate, the torques on their rotor inertias J times I_spin / J), which the casters
+    take on their sinks, so the chassis pitches nose up by C_p P (C_p its pitch compliance,
+    ``ddxval.mjcf.robot_support.pitch_compliance_rad_per_N_m``), through the sink's lag tau_n:
+    tau_n dphi_c/dt = -(k_cf (F1 + F2) + k_cw (tau_1 + tau_2)) - dphi_c (signals ``F1``,
+    ``F2``, ``wheel_torque1``, ``wheel_torque2``; the graph detects them)."""
+    k_cf, k_cw = (g.param(name, 0.0) for name in CASTER_PITCH_PARAMETERS)
+    forces = signal_symbol("F1") + signal_symbol("F2")
+    torques = signal_symbol("wheel_torque1") + signal_symbol("wheel_torque2")
+    state = symbol(CASTER_PITCH, "state")
+    g.integrate(CASTER_PITCH, (-(k_cf * forces + k_cw * torques) - state) / symbol("tau_n",
+                                                                                  "param"))
 
 
 def attitude_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
@@ -110,3 +147,20 @@ def attitude_values(parameters: RobotParameters, options: ReferenceOptions) -> d
         values["k_phi1"] = -options.caster_sink_slope_m_per_N / arm
         values["k_phi2"] = options.caster_sink_curve_m_per_N2 / arm
     return values
+
+
+def detect_wheel_torques(g: BondGraph) -> None:
+    """The signals ``wheel_torque1``, ``wheel_torque2`` (the torques on the wheels' rotor
+    inertias, J dw/dt), where the graph does not detect them yet."""
+    for side, part in (("1", "left"), ("2", "right")):
+        if f"wheel_torque{side}" not in g.detectors:
+            g.detect_effort(f"wheel_torque{side}", f"{part}.J")
+
+
+def caster_pitch_values(parameters: RobotParameters,
+                        options: ReferenceOptions) -> dict[str, float]:  # fmt: skip
+    """``CASTER_PITCH_PARAMETERS`` (``caster_pitch``): k_cf = C_p h, k_cw = C_p I_spin / J."""
+    compliance = options.caster_pitch_compliance_rad_per_N_m
+    return {"k_cf": compliance * options.roll_lever_m,
+            "k_cw": compliance * options.wheel_spin_inertia_kg_m2
+            / parameters.rotor_inertia_kg_m2}  # fmt: skip

@@ -37,17 +37,25 @@ from __future__ import annotations
 from bgmodel.elements import Se, Sf
 from bgmodel.expr import Expr, const, symbol
 from bgmodel.graph import BondGraph, signal_symbol
-from ddxval.reference.attitude import angle_rates, angles, offsets
+from ddxval.reference.attitude import (
+    CASTER_PITCH,
+    angle_rates,
+    angles,
+    detect_wheel_torques,
+    offsets,
+)
 from ddxval.reference.casters import CHASSIS, push_chassis
 
 SIDES: dict[str, str] = {"1": "left", "2": "right"}
 """Wheel index -> its drive part's name, as ``reference.robot.SIDES`` (which imports this)."""
 
 
-def pitch_and_roll_rates(g: BondGraph) -> tuple[Expr, Expr]:
+def pitch_and_roll_rates(g: BondGraph, pitched: bool = False) -> tuple[Expr, Expr]:
     """(dphi', psi'), rad/s, from the wheels' lagged loads' rates (``rolling_levers``'
-    integrators ``load1``, ``load2``)."""
-    return angle_rates(g.integrators["load1"][0], g.integrators["load2"][0])
+    integrators ``load1``, ``load2``) and where ``pitched`` the casters' pitch's
+    (``reference.attitude.caster_pitch``)."""
+    caster = g.integrators[CASTER_PITCH][0] if pitched else None
+    return angle_rates(g.integrators["load1"][0], g.integrators["load2"][0], caster)
 
 
 def sideways_rolling_push(g: BondGraph, creep: Expr, scale: Expr) -> Expr:
@@ -58,13 +66,14 @@ def sideways_rolling_push(g: BondGraph, creep: Expr, scale: Expr) -> Expr:
     return -scale * creep * symbol("rho", "param") * roll_rate
 
 
-def attitude_rates(g: BondGraph, drive_kind: str) -> None:
+def attitude_rates(g: BondGraph, drive_kind: str, pitched: bool = False) -> None:
     """The inertial centre's own motion, the tilted spin and the wheel joints' rate (module
-    docstring) on a robot graph with the chassis' attitude; ``drive_kind`` the wheels' drive
+    docstring) on a robot graph with the chassis' attitude (``pitched``: on two or more
+    casters, ``reference.attitude.caster_pitch``); ``drive_kind`` the wheels' drive
     (``reference.actuators.DRIVE_KINDS``)."""
-    pitch_rate, roll_rate = pitch_and_roll_rates(g)
+    pitch_rate, roll_rate = pitch_and_roll_rates(g, pitched)
     along, across = _centre_motion(g, pitch_rate, roll_rate)
-    ahead, beside = offsets()
+    ahead, beside = offsets(pitched)
     centre = symbol("d", "param") + ahead  # the inertial centre, ahead of the axle
     yaw = centre * across - beside * along + _tilted_spin_torque(g, roll_rate)
     push_chassis(g, "Se_attitude_rate", along, across, yaw)
@@ -94,9 +103,8 @@ def _tilted_spin_torque(g: BondGraph, roll_rate: Expr) -> Expr:
     spin_inertia, rotor = g.param("I_s", 0.0), symbol("J", "param")
     spins: Expr = const(0.0)
     accelerations: Expr = const(0.0)
+    detect_wheel_torques(g)
     for side, part in SIDES.items():
-        if f"wheel_torque{side}" not in g.detectors:
-            g.detect_effort(f"wheel_torque{side}", f"{part}.J")
         spins = spins + signal_symbol(f"{part}.w")
         accelerations = accelerations + signal_symbol(f"wheel_torque{side}") / rotor
     return -spin_inertia * (roll_rate * spins + roll * accelerations)

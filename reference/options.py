@@ -165,6 +165,12 @@ class ReferenceOptions:
         caster_arm_m, caster_sink_slope_m_per_N, caster_sink_curve_m_per_N2: on one caster,
             how its sink moves the pitch (a_c = ds_c/dphi, m) and follows its load (its slope
             s'_c and half curvature s''_c at rest; ``reference.attitude``); 0: no pitch.
+        caster_pitch_compliance_rad_per_N_m: on two or more casters (the wheels' loads
+            carrying none of the pitch: no caster arm), how far the chassis pitches nose down
+            per moment about the axle, rad/(N m) (0: it does not pitch); the acceleration's
+            moment P = h (F1 + F2) + I_spin (dw1/dt + dw2/dt) (h = ``roll_lever_m``, I_spin =
+            ``wheel_spin_inertia_kg_m2``) pitches it nose up by this times P, through the
+            sink's lag (``reference.attitude``).
         attitude_rates: whether the attitude's pitch and roll rates act as in a rigid chassis
             on its wheels (``reference.attitude_rates``; with the attitude): the inertial
             centre's own motion over the axle, the wheels' spin momentum tilted with the roll
@@ -213,6 +219,7 @@ class ReferenceOptions:
     caster_arm_m: float = 0.0
     caster_sink_slope_m_per_N: float = 0.0
     caster_sink_curve_m_per_N2: float = 0.0
+    caster_pitch_compliance_rad_per_N_m: float = 0.0
     attitude_rates: bool = False
     load_following_creep: bool = False
     roll_heave_1_N: float = 0.0
@@ -431,6 +438,13 @@ class ReferenceOptions:
                 self.caster_arm_m == 0.0):  # fmt: skip
             raise ParameterError("caster_arm_m", self.caster_arm_m, "not 0 with the caster's "
                                  "sink coefficients", where)  # fmt: skip
+        compliance = self.caster_pitch_compliance_rad_per_N_m
+        if compliance != 0.0 or isinstance(compliance, bool):
+            check_positive(where, "caster_pitch_compliance_rad_per_N_m", compliance)
+            if not self.attitude or self.caster_arm_m != 0.0:
+                raise ParameterError("caster_pitch_compliance_rad_per_N_m", compliance, "0 "
+                                     "unless the attitude is given without a caster arm",
+                                     where)  # fmt: skip
         if not isinstance(self.attitude_rates, bool):
             raise ParameterError("attitude_rates", self.attitude_rates, "true or false", where)
         if self.attitude_rates and not self.attitude:

@@ -81,7 +81,13 @@ from bgmodel.simulate import Model, compile_model
 from ddxval.errors import ParameterError
 from ddxval.parameters import PAPER_PARAMETERS, RobotParameters
 from ddxval.reference.actuators import DRIVE_PARAMETERS, PAPER_DRIVE, Drive, drive_part
-from ddxval.reference.attitude import ATTITUDE_PARAMETERS, attitude_values
+from ddxval.reference.attitude import (
+    ATTITUDE_PARAMETERS,
+    attitude_values,
+    caster_pitch,
+    caster_pitch_values,
+    detect_wheel_torques,
+)
 from ddxval.reference.attitude import offsets as attitude_offsets
 from ddxval.reference.attitude_rates import attitude_rates, sideways_rolling_push
 from ddxval.reference.casters import (
@@ -360,6 +366,9 @@ class GraphStructure:
             (``reference.casters.ball_load``; needs its creep and the attitude).
         attitude: the chassis' pitch and roll move its centre of mass (``reference.attitude``;
             needs the sink lag, side-slip and the centre of mass offset's junctions).
+        caster_pitch: on two or more casters, the chassis' pitch from the acceleration's
+            moment on the casters' sinks (``reference.attitude.caster_pitch``; needs the
+            attitude).
         attitude_rates: the pitch and roll rates' forces, torques and commands
             (``reference.attitude_rates``; needs the attitude).
     """
@@ -385,6 +394,7 @@ class GraphStructure:
     ball_creep: bool = False
     ball_load: bool = False
     attitude: bool = False
+    caster_pitch: bool = False
     attitude_rates: bool = False
 
     def __post_init__(self) -> None:
@@ -405,8 +415,8 @@ class GraphStructure:
         if self.ball_load and not (self.ball_creep and self.attitude):
             raise ValueError("the ball's load-following rolling mass needs its creep and the "
                              "attitude")  # fmt: skip
-        if self.attitude_rates and not self.attitude:
-            raise ValueError("the attitude's rates need the attitude")
+        if (self.attitude_rates or self.caster_pitch) and not self.attitude:
+            raise ValueError("the attitude's rates and the casters' pitch need the attitude")
         if self.zone not in ZONES:
             raise ValueError(f"zone = {self.zone!r}; allowed: {', '.join(ZONES)}")
         if self.zone != "cone" and not self.normal_dynamics:
@@ -465,6 +475,7 @@ class GraphStructure:
             ball_creep=options.ball_creep,
             ball_load=options.ball_rolling_radius_m != 0.0,
             attitude=options.attitude,
+            caster_pitch=options.caster_pitch_compliance_rad_per_N_m > 0.0,
             attitude_rates=options.attitude_rates,
         )
 
@@ -538,8 +549,10 @@ def _chassis_parts(g: BondGraph, structure: GraphStructure) -> None:
         ball_creep(g, *(g.param(name, 0.0) for name in BALL_CREEP_PARAMETERS))
     if structure.ball_load:
         ball_load(g, *(symbol(name, "param") for name in BALL_CREEP_PARAMETERS))
+    if structure.caster_pitch:
+        detect_wheel_torques(g)
     if structure.attitude_rates:
-        attitude_rates(g, structure.drive.kind)
+        attitude_rates(g, structure.drive.kind, structure.caster_pitch)
 
 
 def _chassis_binding(g: BondGraph, structure: GraphStructure,
@@ -553,7 +566,9 @@ def _chassis_binding(g: BondGraph, structure: GraphStructure,
     if structure.attitude:
         for name in ATTITUDE_PARAMETERS:
             g.param(name, 0.0)
-        ahead, beside = attitude_offsets()
+        if structure.caster_pitch:
+            caster_pitch(g)
+        ahead, beside = attitude_offsets(structure.caster_pitch)
         bind["d"] = bind["d"] + ahead
         bind["e"] = beside
     return bind
@@ -1078,6 +1093,8 @@ def parameter_values(parameters: RobotParameters, options: ReferenceOptions) -> 
         values |= ball_load_values(options)
     if options.attitude:
         values |= attitude_values(parameters, options)
+    if options.caster_pitch_compliance_rad_per_N_m > 0.0:
+        values |= caster_pitch_values(inertial, options)
     if options.attitude_rates:
         values["I_s"] = options.wheel_spin_inertia_kg_m2
     if options.contact_law == "soft":

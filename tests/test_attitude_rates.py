@@ -34,6 +34,32 @@ def _stage(robot: str = "geared_spheres") -> tuple[predict.ContactModel, Referen
     return predict.contact_model(stage["attitude rates"].parameters, options), options
 
 
+def test_on_two_casters_the_acceleration_pitches_the_chassis_nose_up() -> None:
+    # free_dcmotors' casters share the acceleration's moment P = h (F1 + F2) + I_spin (dw1/dt
+    # + dw2/dt), the ground forces F1 + F2 = M a_x: the chassis pitches nose up by C_p P,
+    # through the sink's lag tau_n. At a constant a_x = 0.3 m/s^2 (the wheels at a constant
+    # speed): dphi_c = -C_p h M a_x (1 - exp(-t / tau_n)), its rate -C_p h M a_x
+    # exp(-t / tau_n) / tau_n; the wheels alone accelerating at 2 rad/s^2 each (the chassis
+    # still): -C_p I_spin 4 (1 - exp(-t / tau_n)).
+    model, options = _stage("free_dcmotors")
+    compliance = options.caster_pitch_compliance_rad_per_N_m
+    mass = ramped_turn(ROBOTS, "free_dcmotors", 2.0, 3.0).parameters.mass_kg
+    t = np.linspace(0.0, 0.5, 5001)
+    decay = np.exp(-t / model.sink_lag_s)
+    nu = np.zeros((t.size, 5))
+    nu[:, predict.V] = 0.3 * t
+    pitch, rate = predict._caster_pitch(model, nu, t)
+    steady = -compliance * options.roll_lever_m * mass * 0.3
+    assert pitch == pytest.approx(steady * (1.0 - decay), rel=1e-9, abs=1e-18)
+    assert rate == pytest.approx(steady * decay / model.sink_lag_s, rel=1e-9)
+    spinning = np.zeros((t.size, 5))
+    spinning[:, [predict.W1, predict.W2]] = (2.0 * t)[:, None]
+    pitch, _ = predict._caster_pitch(model, spinning, t)
+    spin = -compliance * options.wheel_spin_inertia_kg_m2 * 4.0
+    assert pitch == pytest.approx(spin * (1.0 - decay), rel=1e-9, abs=1e-18)
+    assert compliance > 0.0 and options.caster_arm_m == 0.0
+
+
 def _shift(model: predict.ContactModel, load: np.ndarray) -> np.ndarray:
     slope, curve, cubic = model.roll[:3]  # type: ignore[index]
     return slope * load + curve * load**2 + cubic * load**3
@@ -155,12 +181,21 @@ def test_the_joints_turn_at_the_wheels_rate_less_the_pitch_rate() -> None:
     assert torque == pytest.approx(np.column_stack([pitch_rate, pitch_rate]) * 0.01)
 
 
-def test_the_rates_need_the_attitude() -> None:
+def test_the_rates_and_the_casters_pitch_need_the_attitude() -> None:
     with pytest.raises(ParameterError) as caught:
         ReferenceOptions(contact_law="soft", attitude_rates=True)
     assert caught.value.field == "attitude_rates"
     with pytest.raises(ValueError, match="attitude"):
         GraphStructure("soft", attitude_rates=True)
+    with pytest.raises(ValueError, match="attitude"):
+        GraphStructure("soft", caster_pitch=True)
+    with pytest.raises(ParameterError) as caught:  # no attitude
+        ReferenceOptions(contact_law="soft", caster_pitch_compliance_rad_per_N_m=1e-4)
+    assert caught.value.field == "caster_pitch_compliance_rad_per_N_m"
+    _, options = _stage()  # geared_spheres: the attitude pitched on its one caster's arm
+    with pytest.raises(ParameterError) as caught:
+        replace(options, caster_pitch_compliance_rad_per_N_m=1e-4)
+    assert caught.value.field == "caster_pitch_compliance_rad_per_N_m"
 
 
 @pytest.mark.parametrize(("kind", "response"), [("dcmotor", "Se_emf"), ("velocity", "Sf_set"),

@@ -25,6 +25,7 @@ from ddxval.mjcf.robot_support import (
     cm_ahead_m,
     inverse_weights,
     pitch_arm_m,
+    pitch_compliance_rad_per_N_m,
     robot_rest,
     roll_heave_1_N,
     roll_transfer,
@@ -177,6 +178,34 @@ def test_the_pitch_arm_is_the_casters_stiffness_ahead_of_the_axle() -> None:
     assert pitch_arm_m(behind, constraint) == pytest.approx(-0.12, rel=1e-2)
 
 
+def test_on_two_casters_the_chassis_pitches_by_their_stiffness() -> None:
+    # A torque T about the axle (nose down) on the settled chassis: the contacts take it, the
+    # rigid chassis heaving by u and pitching by dphi, each caster's sink moving u + a_k dphi,
+    # so that 2 G_w u + sum G_k (u + a_k dphi) = 0 and sum a_k G_k (u + a_k dphi) = T. Two
+    # casters alike at +-0.12 m: S_1 = 0, u = 0, dphi = T / (2 G_c 0.12^2) = T / S_2. MuJoCo's
+    # chassis, settled, then given T = 0.05 N m and settled again, pitches that much within
+    # 0.5% (4e-4 here); on one caster the compliance is 0 (the attitude takes its own sink).
+    robot, constraint = _robot_and_constraint()
+    compliance = pitch_compliance_rad_per_N_m(robot, constraint)
+    model = mujoco.MjModel.from_xml_path(str(FILE))
+    data = mujoco.MjData(model)
+    chassis = import_mjcf(FILE).parts.chassis_body
+
+    def pitch() -> float:  # nose down positive: the chassis' x axis tilting to -z
+        frame = data.xmat[chassis].reshape(3, 3)
+        return math.atan2(-frame[2, 0], frame[0, 0])
+
+    mujoco.mj_step(model, data, nstep=4000)
+    settled = pitch()
+    data.xfrc_applied[chassis, 4] = 0.05  # about the world's y axis, the axle's
+    mujoco.mj_step(model, data, nstep=4000)
+    assert pitch() - settled == pytest.approx(0.05 * compliance, rel=5e-3)
+    rest = robot_rest(robot, constraint)
+    assert rest.caster_arms_m == pytest.approx((0.12, -0.12), rel=1e-3)
+    one, one_constraint = _robot_and_constraint("geared_spheres")
+    assert pitch_compliance_rad_per_N_m(one, one_constraint) == 0.0
+
+
 def _turn(robot: str, folder: Path = ROBOTS, budget: str = "check") -> Scenario:
     """10 s, the voltages ramped to 2 V and 3 V over 2 s (the wheels well inside the cone)."""
     return ramped_turn(folder, robot, 2.0, 3.0, budget=budget)
@@ -189,8 +218,8 @@ LAG_STEPS = ["sink lag", "lever rate", "load-following creep"]
 
 @pytest.mark.parametrize(("robot", "free_steps"), [
     # two casters alike: the roll heave, no pitch transfer (x_e = 0), settled level
-    # and the chassis' roll on the wheels' sinks moving the centre of mass sideways, and the
-    # roll's rate
+    # and the chassis' roll on the wheels' sinks (and its pitch on the casters') moving the
+    # centre of mass, and their rates
     ("free_dcmotors", ["roll load transfer", *LAG_STEPS, "roll heave", "chassis attitude",
                        "attitude rates", "settled start"]),
     # one caster 0.12 m ahead, the centre of mass 3.5 x 0.05 / 4.1 = 42.7 mm ahead and
@@ -215,8 +244,8 @@ def test_a_turning_free_dc_motor_robots_budget_closes(robot: str, free_steps: li
     assert budget.residual_m <= max(1e-6, 10.0 * budget.uncertainty_m)
     # without the roll load transfer it could not close: its step is 40 tolerances
     assert steps["roll load transfer"].modelled_m > 40.0 * budget.tolerance_m
-    # the attitude's rates (the DC motors' back-EMF on the pitch rate among them: ~2 um) are
-    # predicted within 5%
+    # the attitude's rates (the DC motors' back-EMF on the pitch rate among them: 1.4 and
+    # 2.2 um) are predicted within 5%
     assert steps["attitude rates"].modelled_m > 1e-6
     assert steps["attitude rates"].prediction_error <= 0.05
     assert np.hypot(*budget.divergence_m) > 1e-3

@@ -123,6 +123,7 @@ from ddxval.compare.analysis.matching import (
     twin_contact_offsets_m,
     twin_noslip,
     twin_pitch_arm_m,
+    twin_pitch_compliance_rad_per_N_m,
     twin_roll_heave_1_N,
     twin_roll_transfer,
     twin_rotational_friction_m,
@@ -653,10 +654,12 @@ def _attitude_stages(scenario: Scenario, last: Scenario) -> list[tuple[str, Scen
     if options.pitch_arm_m == 0.0:  # the wheels' loads do not carry the pitch: the roll alone
         geometry = replace(geometry, caster_arm_m=0.0, caster_sink_slope_m_per_N=0.0,
                            caster_sink_curve_m_per_N2=0.0)  # fmt: skip
+    compliance = 0.0 if geometry.caster_arm_m else twin_pitch_compliance_rad_per_N_m(scenario)
     moved = replace(options, attitude=True, cm_height_m=geometry.cm_height_m,
                     caster_arm_m=geometry.caster_arm_m,
                     caster_sink_slope_m_per_N=geometry.caster_sink_slope_m_per_N,
-                    caster_sink_curve_m_per_N2=geometry.caster_sink_curve_m_per_N2)  # fmt: skip
+                    caster_sink_curve_m_per_N2=geometry.caster_sink_curve_m_per_N2,
+                    caster_pitch_compliance_rad_per_N_m=compliance)  # fmt: skip
     stages = [("chassis attitude", last.with_options(REFERENCE, moved))]
     radius = twin_ball_rolling_radius_m(scenario)
     if radius and moved.ball_creep and moved.caster_arm_m != 0.0:

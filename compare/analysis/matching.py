@@ -167,6 +167,15 @@ def twin_attitude(scenario: Scenario) -> robot_support.Attitude | None:
     return None if robot is None else robot_support.attitude(robot, twin_constraint(scenario))
 
 
+def twin_pitch_compliance_rad_per_N_m(scenario: Scenario) -> float:
+    """How far a user's free robot on two or more casters pitches per moment about its axle in
+    its twin (``ddxval.mjcf.robot_support.pitch_compliance_rad_per_N_m``), or 0."""
+    robot = free_robot(scenario)
+    if robot is None:
+        return 0.0
+    return robot_support.pitch_compliance_rad_per_N_m(robot, twin_constraint(scenario))
+
+
 def twin_roll_heave_1_N(scenario: Scenario) -> float:
     """The twin's roll heave k_h (``ddxval.mjcf.support.roll_heave_1_N``; 0 but on two casters;
     a user's robot's from its casters, ``ddxval.mjcf.robot_support.roll_heave_1_N``)."""

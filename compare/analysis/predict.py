@@ -149,6 +149,10 @@ class ContactModel:
         attitude_rates: whether the attitude's pitch and roll rates act
             (``_with_attitude_rates``; with ``attitude``), the wheels' own spin inertia
             ``wheel_spin_inertia_kg_m2`` tilting with the roll.
+        caster_pitch: on two or more casters, the chassis' pitch per the acceleration's
+            moment (``ddxval.reference.attitude.caster_pitch``) as (C_p h M, kg m; C_p I_spin,
+            s^2), M the inertial mass: dphi_c lags -(C_p h M a_x + C_p I_spin (dw1/dt +
+            dw2/dt)) by the sink's lag (``_caster_pitch``); or None: none.
     """
 
     creep_N_s_per_m: float | None
@@ -174,6 +178,7 @@ class ContactModel:
     noslip_damping_1_s: float = 0.0
     attitude_rates: bool = False
     wheel_spin_inertia_kg_m2: float = 0.0
+    caster_pitch: tuple[float, float] | None = None
 
     @property
     def inertial_ahead_m(self) -> float:
@@ -243,7 +248,19 @@ def contact_model(parameters: RobotParameters, options: ReferenceOptions) -> Con
         noslip_damping_1_s=contact.damping_1_s if options.noslip else 0.0,
         attitude_rates=options.attitude_rates,
         wheel_spin_inertia_kg_m2=options.wheel_spin_inertia_kg_m2,
+        caster_pitch=_caster_pitch_terms(p, options),
     )
+
+
+def _caster_pitch_terms(p: RobotParameters,
+                        options: ReferenceOptions) -> tuple[float, float] | None:  # fmt: skip
+    """``ContactModel.caster_pitch`` of the options (None: none)."""
+    compliance = options.caster_pitch_compliance_rad_per_N_m
+    if compliance == 0.0:
+        return None
+    mass = inertial_parameters(p, options).mass_kg  # the ground's forces carry it all
+    return (compliance * options.roll_lever_m * mass,
+            compliance * options.wheel_spin_inertia_kg_m2)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -664,25 +681,45 @@ def _moving_chassis(model: ContactModel, nu: Array, t: Array,
     ball's rolling mass (``_with_ball_load``) and the attitude's rates
     (``_with_attitude_rates``, with the pitch rate), where the model has them."""
     pitch_rate = np.zeros(nu.shape[0])
+    caster = _caster_pitch(model, nu, t)
     if model.attitude is not None:
-        remainders = _with_attitude(model, nu, t, lagged[:2], remainders)
+        remainders = _with_attitude(model, nu, t, lagged[:2], remainders, caster[0])
     if model.ball_load is not None:
         remainders = _with_ball_load(model, nu, t, lagged[0], remainders)
     if model.attitude_rates:
-        remainders, pitch_rate = _with_attitude_rates(model, nu, t, lagged, remainders)
+        remainders, pitch_rate = _with_attitude_rates(model, nu, t, lagged, remainders, caster)
     return (*remainders, pitch_rate)
 
 
+def _caster_pitch(model: ContactModel, nu: Array, t: Array) -> tuple[Array, Array]:
+    """The chassis' pitch on two or more casters and its rate (``ContactModel.caster_pitch``;
+    0 without it), rad and rad/s: the acceleration's moment through the sink's lag, the
+    inertial centre's forward acceleration a_x = dv/dt - (u + d_i omega) omega and the wheels'
+    by differences on the time grid."""
+    if model.caster_pitch is None:
+        zero = np.zeros(nu.shape[0])
+        return zero, zero
+    per_acceleration, per_spin = model.caster_pitch
+    v, omega, u = nu[:, V], nu[:, OMEGA], nu[:, U]
+    along = np.gradient(v, t) - (u + model.inertial_ahead_m * omega) * omega
+    spins = np.gradient(nu[:, W1] + nu[:, W2], t)
+    target = -(per_acceleration * along + per_spin * spins)
+    pitch = first_order_lag(target[:, None], t, model.sink_lag_s)[:, 0]
+    return pitch, (target - pitch) / model.sink_lag_s
+
+
 def _with_attitude_rates(model: ContactModel, nu: Array, t: Array,
-                         lagged: tuple[Array, Array, Array],
-                         remainders: Remainders) -> tuple[Remainders, Array]:  # fmt: skip
+                         lagged: tuple[Array, Array, Array], remainders: Remainders,
+                         caster: tuple[Array, Array]) -> tuple[Remainders, Array]:  # fmt: skip
     """The remainders with the attitude's rates (``ddxval.reference.attitude_rates``), and the
     chassis' pitch rate dphi' (the joints' rate, which ``predicted_path`` gives the drives):
     the inertial centre's own motion (``_centre_motion``) along and across the chassis, d_i
     times its lateral part and the tilted spin (``_tilted_spin_torque``) about its yaw, and
-    the contact points' sliding across (``_sideways_push``) on the lateral rows."""
+    the contact points' sliding across (``_sideways_push``) on the lateral rows; the casters'
+    pitch (``caster``: its angle and rate, ``_caster_pitch``) adds to the pitch rate."""
     assert model.attitude is not None
     pitch_rate, roll, roll_rate = _attitude_motion(model, lagged)
+    pitch_rate = pitch_rate + caster[1]
     along, across = _centre_motion(model, nu, t, pitch_rate, roll_rate)
     turn = model.attitude[-1] * across + _tilted_spin_torque(model, nu, t, roll)
     rows = _chassis_push(model, along, turn)
@@ -737,10 +774,11 @@ def _sideways_push(model: ContactModel, roll_rate: Array) -> Array:
 
 
 def _with_attitude(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array, Array],
-                   remainders: Remainders) -> Remainders:  # fmt: skip
+                   remainders: Remainders, caster_pitch: Array) -> Remainders:  # fmt: skip
     """The remainders with the chassis' attitude (``ContactModel.attitude``,
     ``ddxval.reference.attitude``): its inertial centre at D = d + dD ahead of the axle and E
-    beside it, from the wheels' lagged loads and lever shifts (``lagged``). Its cm's
+    beside it, from the wheels' lagged loads and lever shifts (``lagged``) and the casters'
+    pitch (``caster_pitch``, ``_caster_pitch``: the attitude's pitch on two casters). Its cm's
     accelerations a_x = dv/dt - E domega/dt - u omega - D omega^2, a_y = du/dt + D domega/dt
     + v omega - E omega^2, and the yaw about the axle Iz domega/dt + D M a_y - E M a_x = the
     wheels' torque, against the model's d (E = 0), to first order in dD and E: along the
@@ -753,7 +791,7 @@ def _with_attitude(model: ContactModel, nu: Array, t: Array, lagged: tuple[Array
     loads, shift = lagged
     force, torque, lateral = remainders
     pitch, roll = _angles(model.attitude, loads, shift)
-    beside, moved = -height * roll, height * pitch
+    beside, moved = -height * roll, height * (pitch + caster_pitch)
     v, omega, u = nu[:, V], nu[:, OMEGA], nu[:, U]
     dv, domega, du = (np.gradient(x, t) for x in (v, omega, u))
     along = mass * (beside * domega + moved * omega**2)
