@@ -286,6 +286,18 @@ def _stiffnesses(robot: Robot, constraint: SoftConstraint,
     return -2.0 * slope, -4.0 * curve, stiffness
 
 
+def _stiffness_moments(robot: Robot,
+                       constraint: SoftConstraint) -> tuple[float, float, list[float]]:
+    """(s', s'', [S_0, S_1, S_2]): a wheel's sink's derivatives in its load (``_stiffnesses``)
+    and the casters' stiffnesses' moments about the axle at rest, S_j = sum_k a_k^j G_k (a_k
+    their contact points' arms on the pitched chassis)."""
+    rest = robot_rest(robot, constraint)
+    first, second, stiffness = _stiffnesses(robot, constraint, rest)
+    arms = rest.caster_arms_m
+    sums = [sum(g * a**j for g, a in zip(stiffness, arms, strict=True)) for j in range(3)]
+    return first, second, sums
+
+
 def roll_heave_1_N(robot: Robot, constraint: SoftConstraint) -> float:
     """k_h of a free robot's roll heave: each wheel carries k_h dN^2 more under a roll transfer
     dN, 1/N (``ddxval.mjcf.support.roll_heave_1_N`` for the built-in twin's two casters).
@@ -308,10 +320,7 @@ def roll_heave_1_N(robot: Robot, constraint: SoftConstraint) -> float:
     chassis."""
     if robot.chassis_joint == "planar" or len(robot.casters) < 2:
         return 0.0
-    rest = robot_rest(robot, constraint)
-    first, second, stiffness = _stiffnesses(robot, constraint, rest)
-    arms = rest.caster_arms_m
-    sums = [sum(g * a**j for g, a in zip(stiffness, arms, strict=True)) for j in range(3)]
+    first, second, sums = _stiffness_moments(robot, constraint)
     effective = sums[0] - sums[1] ** 2 / sums[2]
     return -effective * second / (8.0 * (2.0 + effective * first))
 
@@ -340,10 +349,7 @@ def pitch_arm_m(robot: Robot, constraint: SoftConstraint) -> float:
     axle takes load as the robot brakes); 0 for a planar chassis."""
     if robot.chassis_joint == "planar" or not robot.casters:
         return 0.0
-    rest = robot_rest(robot, constraint)
-    first, _, stiffness = _stiffnesses(robot, constraint, rest)
-    arms = rest.caster_arms_m
-    sums = [sum(g * a**j for g, a in zip(stiffness, arms, strict=True)) for j in range(3)]
+    first, _, sums = _stiffness_moments(robot, constraint)
     if abs(sums[1]) <= CENTRE_LINE_TOLERANCE * sums[0] * robot.half_track_m:
         return 0.0
     wheel = 2.0 / first
@@ -358,10 +364,7 @@ def pitch_compliance_rad_per_N_m(robot: Robot, constraint: SoftConstraint) -> fl
     (``ddxval.reference.attitude``)."""
     if robot.chassis_joint == "planar" or len(robot.casters) < 2:
         return 0.0
-    rest = robot_rest(robot, constraint)
-    first, _, stiffness = _stiffnesses(robot, constraint, rest)
-    arms = rest.caster_arms_m
-    sums = [sum(g * a**j for g, a in zip(stiffness, arms, strict=True)) for j in range(3)]
+    first, _, sums = _stiffness_moments(robot, constraint)
     return 1.0 / (sums[2] - sums[1] ** 2 / (2.0 / first + sums[0]))
 
 
