@@ -129,9 +129,8 @@ def caster_pitch(g: BondGraph) -> None:
     k_cf, k_cw = (g.param(name, 0.0) for name in CASTER_PITCH_PARAMETERS)
     forces = signal_symbol("F1") + signal_symbol("F2")
     torques = signal_symbol("wheel_torque1") + signal_symbol("wheel_torque2")
-    state = symbol(CASTER_PITCH, "state")
-    g.integrate(CASTER_PITCH, (-(k_cf * forces + k_cw * torques) - state) / symbol("tau_n",
-                                                                                  "param"))
+    state, lag = symbol(CASTER_PITCH, "state"), symbol("tau_n", "param")
+    g.integrate(CASTER_PITCH, (-(k_cf * forces + k_cw * torques) - state) / lag)
 
 
 def attitude_values(parameters: RobotParameters, options: ReferenceOptions) -> dict[str, float]:
