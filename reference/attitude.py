@@ -148,14 +148,6 @@ def attitude_values(parameters: RobotParameters, options: ReferenceOptions) -> d
     return values
 
 
-def detect_wheel_torques(g: BondGraph) -> None:
-    """The signals ``wheel_torque1``, ``wheel_torque2`` (the torques on the wheels' rotor
-    inertias, J dw/dt), where the graph does not detect them yet."""
-    for side, part in (("1", "left"), ("2", "right")):
-        if f"wheel_torque{side}" not in g.detectors:
-            g.detect_effort(f"wheel_torque{side}", f"{part}.J")
-
-
 def caster_pitch_values(parameters: RobotParameters,
                         options: ReferenceOptions) -> dict[str, float]:  # fmt: skip
     """``CASTER_PITCH_PARAMETERS`` (``caster_pitch``): k_cf = C_p h, k_cw = C_p I_spin / J."""

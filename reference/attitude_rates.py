@@ -41,7 +41,6 @@ from ddxval.reference.attitude import (
     CASTER_PITCH,
     angle_rates,
     angles,
-    detect_wheel_torques,
     offsets,
 )
 from ddxval.reference.casters import CHASSIS, push_chassis
@@ -64,6 +63,14 @@ def sideways_rolling_push(g: BondGraph, creep: Expr, scale: Expr) -> Expr:
     1 without it: the row's transformer multiplies it by root once more)."""
     _, roll_rate = pitch_and_roll_rates(g)
     return -scale * creep * symbol("rho", "param") * roll_rate
+
+
+def detect_wheel_torques(g: BondGraph) -> None:
+    """The signals ``wheel_torque1``, ``wheel_torque2`` (the torques on the wheels' rotor
+    inertias, J dw/dt), where the graph does not detect them yet."""
+    for side, part in SIDES.items():
+        if f"wheel_torque{side}" not in g.detectors:
+            g.detect_effort(f"wheel_torque{side}", f"{part}.J")
 
 
 def attitude_rates(g: BondGraph, drive_kind: str, pitched: bool = False) -> None:

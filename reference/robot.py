@@ -86,10 +86,13 @@ from ddxval.reference.attitude import (
     attitude_values,
     caster_pitch,
     caster_pitch_values,
-    detect_wheel_torques,
 )
 from ddxval.reference.attitude import offsets as attitude_offsets
-from ddxval.reference.attitude_rates import attitude_rates, sideways_rolling_push
+from ddxval.reference.attitude_rates import (
+    attitude_rates,
+    detect_wheel_torques,
+    sideways_rolling_push,
+)
 from ddxval.reference.casters import (
     BALL_CREEP_PARAMETERS,
     ball_creep,
