@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import gc
 import os
 import sys
 import time
@@ -141,6 +142,12 @@ def _check_and_say(result: object, tolerances: list[Tolerances]) -> object:
     return checked
 
 
+GC_THRESHOLDS = (50_000, 20, 20)
+"""``gc.set_threshold``'s three thresholds for a process that simulates (``process_settings``):
+allocations before a young collection, young collections before a middle one, middle before a
+full one (Python's defaults: 700, 10, 10)."""
+
+
 def process_settings() -> None:
     """The process-wide settings of a command that simulates and of each sweep worker, made by
     the application, never by the library on import:
@@ -151,8 +158,14 @@ def process_settings() -> None:
       are of matrices with at most a few hundred entries, where OpenBLAS' worker threads cost
       more than they give: they spin waiting for work on the cores that MuJoCo's rollout
       threads and the reference's solves need. One closed-form prediction of a 20 s path took
-      122 ms with them and 16 ms without (``benchmarks/bench_run.py`` has the whole run).
+      122 ms with them and 16 ms without (``benchmarks/bench_run.py`` has the whole run);
+    - Python's cyclic garbage collector runs after ``GC_THRESHOLDS``' allocations rather than
+      its default 700: the reference's derivations build expression graphs of some hundred
+      thousand objects, and each full collection walked them all again (five of them took a
+      third of a second of a user robot's budget, ``benchmarks/bench_robot.py``). Almost
+      everything here is freed by reference counting; only cycles wait longer.
     """
+    gc.set_threshold(*GC_THRESHOLDS)
     import numpy  # noqa: F401  (both BLAS libraries loaded, so that the limit reaches them)
     import scipy.linalg  # noqa: F401
     from threadpoolctl import threadpool_limits

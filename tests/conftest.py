@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import os
 import signal
@@ -18,6 +19,7 @@ from hypothesis import HealthCheck, settings
 from threadpoolctl import threadpool_limits
 
 from ddxval.compare.analysis.budget import Budget, BudgetStep, clear_caches, unexplained_settings
+from ddxval.compare.cli import GC_THRESHOLDS
 from ddxval.compare.inputs.scenario_file import scenario_from_table
 from ddxval.compare.pipeline.cache import DIRECTORY_VARIABLE, SIZE_VARIABLE
 from ddxval.compare.pipeline.metrics import divergence
@@ -45,6 +47,7 @@ os.environ.setdefault(NO_AUTOLOAD_VARIABLE, "1")
 # its worker threads, OpenBLAS spins on the cores the simulators need. Processes the tests
 # start make their own settings.
 threadpool_limits(limits=1, user_api="blas")
+gc.set_threshold(*GC_THRESHOLDS)  # Python's collector as in the command, too
 registered()  # the built-in simulators loaded once: every test starts from that registry
 # Hypothesis' timing checks off for every property (a loaded machine makes an example slow,
 # not wrong); the tests' own settings add to these.

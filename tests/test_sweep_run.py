@@ -3,6 +3,7 @@ failed points recorded, the store, the report and the recording."""
 
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import math
@@ -20,7 +21,13 @@ import pytest
 from rerun.chunk import RrdReader
 from threadpoolctl import threadpool_info
 
-from ddxval.compare.cli import EXIT_OK, EXIT_SIMULATION_FAILED, main, process_settings
+from ddxval.compare.cli import (
+    EXIT_OK,
+    EXIT_SIMULATION_FAILED,
+    GC_THRESHOLDS,
+    main,
+    process_settings,
+)
 from ddxval.compare.pipeline.bundle import read_bundle
 from ddxval.compare.sweeps.cluster import HEARTBEAT_LOST, QuietShutdown, dask_client
 from ddxval.compare.sweeps.report import write_sweep_report
@@ -256,6 +263,7 @@ def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_pa
         handlers = client.run(mujoco.get_mju_user_warning)  # type: ignore[attr-defined]
         blas = client.run(_blas_threads)  # type: ignore[attr-defined]
         deaf = client.run(_sigint_blocked)  # type: ignore[attr-defined]
+        collector = client.run(gc.get_threshold)  # type: ignore[attr-defined]
     assert list(threads.values()) == ["1", "1"]
     # the workers of a cluster we own drop only the shutdown race's lost heartbeat
     assert list(kept.values()) == [True, True] and list(dropped.values()) == [False, False]
@@ -263,6 +271,7 @@ def test_a_local_cluster_of_two_workers_writes_what_the_local_path_writes(tmp_pa
     assert [handler.__name__ for handler in handlers.values()] == ["_ignore_warning"] * 2
     assert list(blas.values()) == [{1}, {1}]  # and numpy's and scipy's BLAS run on one thread
     assert list(deaf.values()) == [True, True]  # a Ctrl-C to the group is this process's alone
+    assert list(collector.values()) == [GC_THRESHOLDS] * 2  # and Python's collector less often
     assert not _sigint_blocked()
     remote = SweepStore(tmp_path / "remote")
     assert [p.name for p in local.files()] == [p.name for p in dask.files()]
