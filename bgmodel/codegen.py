@@ -46,6 +46,11 @@ class Compiled:
         """All in one call, from raw parameter values."""
         return self.evaluate(t, x, self.prepare(p), u)
 
+    @property
+    def evaluate_lines(self) -> int:
+        """Lines of the evaluate step's source (its cost per call, roughly)."""
+        return len(self.source.rsplit("\n\n\n", 1)[-1].splitlines())
+
 
 def _identifier(name: str, taken: set[str]) -> str:
     ident = re.sub(r"\W", "_", name)
@@ -59,7 +64,7 @@ def _identifier(name: str, taken: set[str]) -> str:
     return ident
 
 
-def _real_power(base: float, exponent: float) -> float:
+def real_power(base: float, exponent: float) -> float:
     """base ** exponent on floats, NaN (as numpy) where it is not real."""
     if base < 0.0:
         return math.nan
@@ -118,7 +123,7 @@ class _Generator:
             idents = [_identifier(n, self.taken) for n in group]
             self.names.update({(n, kind): i for n, i in zip(group, idents, strict=True)})
             self.unpack[source] = idents
-        self.namespace: dict[str, object] = {"_where": np.where, "_rpow": _real_power}
+        self.namespace: dict[str, object] = {"_where": np.where, "_rpow": real_power}
         self.prep_body: list[str] = []  # parameter-only temporaries
         self.body: list[str] = []  # the rest
         self.refs: dict[int, str] = {}

@@ -7,7 +7,9 @@ of scenarios is one solve: give any parameter or input as an array of shape (k,)
 states of shape (n, k)); states then carry a trailing batch axis.
 
 Unbatched solves run the right-hand side on Python floats (numpy's per-call overhead dominates
-small systems); parameter-only sub-expressions are computed once per solve.
+small systems), and a long one as machine code (``bgmodel.native``: the same values, bit for
+bit; ``BGMODEL_NATIVE=0`` in the environment keeps Python); parameter-only sub-expressions are
+computed once per solve.
 
 Where the state equations divide by an expression of the states (a modulated transformer
 inverted to give a dependent storage element its flow, a state-dependent pivot), the solve
@@ -26,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import math
+import os
 from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -47,6 +50,7 @@ from bgmodel.errors import (
     SingularReductionError,
 )
 from bgmodel.expr import ZERO, Expr, NoDerivativeError, jacobian, substitute
+from bgmodel.native import NativeFunction, native_function
 from bgmodel.switching import MAX_SWITCHES, Switcher, state_map
 
 Array = NDArray[np.float64]
@@ -71,6 +75,12 @@ watches of a solve are a handful; the rest are outputs evaluated on results."""
 RECORDED_STEPS = 1024
 """Steps' ends an unbatched solve keeps before it checks their denominators (``_Watch.record``):
 enough that numpy's cost per call is shared, few enough that a long run's memory stays small."""
+NATIVE_MIN_LINES = 120
+"""Generated lines of an unbatched right-hand side's evaluate step from which it runs as
+machine code. Measured (``benchmarks/bench_native.py``): Python costs about 1.5 µs a call and
+0.13 µs a line, a call into machine code 1.6 to 3 µs, its compilation about 3 ms and 0.035 ms a
+line; at 120 lines a solve of 500 calls repays it, and the budget's solves make a thousand or
+more."""
 SINGULAR_FLOOR = 1.5e-8
 """A watched denominator below this fraction of its initial size counts as singular
 (about the square root of machine precision: past it, half the digits of what it divides
@@ -100,6 +110,7 @@ class Model:
         self._cache: OrderedDict[tuple[object, ...], Compiled] = OrderedDict()
         self._jacobians: dict[tuple[bool, Flavour], tuple[list[tuple[int, int]], Compiled]] = {}
         self._jacobian_exprs: dict[bool, tuple[list[tuple[int, int]], list[Expr]]] = {}
+        self._native: dict[bool, NativeFunction | None] = {}
         self._switcher: Switcher | bool | None = False  # False: not looked for yet
 
     @cached_property
@@ -168,6 +179,18 @@ class Model:
         if energy:
             outputs += [*eq.source_power.values(), *eq.dissipated_power.values()]
         return self.cached("rhs_energy" if energy else "rhs", outputs, flavour)
+
+    def native_right_hand_side(self, energy: bool) -> NativeFunction | None:
+        """The scalar ``right_hand_side`` as machine code, compiled once per model; None where
+        it is shorter than ``NATIVE_MIN_LINES``, cannot be translated (a user's function),
+        llvmlite is missing or the environment says ``BGMODEL_NATIVE=0``."""
+        if os.environ.get("BGMODEL_NATIVE", "1") == "0":
+            return None
+        if energy not in self._native:
+            scalar = self.right_hand_side(energy, "scalar")
+            long = scalar.evaluate_lines >= NATIVE_MIN_LINES
+            self._native[energy] = native_function(scalar) if long else None
+        return self._native[energy]
 
     def jacobian_entries(
         self, energy: bool = False, flavour: Flavour = "numpy"
@@ -696,39 +719,41 @@ def _right_hand_side(
     n: int,
 ) -> Callable[[float, Array], Array]:
     """The function solve_ivp calls: floats for one scenario, arrays for a batch."""
-    vector = model.right_hand_side(energy, "numpy")
-    c_vector = vector.prepare(p)
-    vector_inputs = _inputs_at(u, scalar=False)
     if len(shape) > 1:
-
-        def batched(t: float, y: Array) -> Array:
-            x = y.reshape(shape)
-            try:
-                with np.errstate(all="ignore"):  # a non-finite value is diagnosed below
-                    values = vector.evaluate(t, x[:n], c_vector, vector_inputs(t))
-            except ImplicitSolveError as error:
-                raise error.at(t) from None
-            out = np.empty(shape)
-            for i, v in enumerate(values):
-                out[i] = v
-            if not np.isfinite(out).all():
-                _raise_domain_error(model, t, x[:n], p, u, shape)
-            return out.reshape(-1)
-
-        return batched
+        return _batched_right_hand_side(model, energy, p, u, shape, n)
     scalar = model.right_hand_side(energy, "scalar")
     c_scalar = scalar.prepare(p)
     scalar_inputs = _inputs_at(u, scalar=True)
+    isfinite = math.isfinite
+    native = model.native_right_hand_side(energy)
+    if native is not None:
+        machine = native.bind(c_scalar)
+
+        def single_native(t: float, y: Array) -> Array:
+            values, total = machine(t, y, scalar_inputs(t))
+            if not isfinite(total):  # NaN or infinite somewhere (their sum)
+                _raise_domain_error(model, t, y[:n], p, u, shape)
+            return values
+
+        return single_native
     evaluate = scalar.evaluate
     asarray = np.array
-    isfinite = math.isfinite
+    vector_inputs = _inputs_at(u, scalar=False)
+
+    @cache
+    def vector() -> tuple[Compiled, tuple]:
+        """The numpy flavour and its prepared constants, compiled on first use: only where
+        the floats' arithmetic fails (most runs never need it)."""
+        function = model.right_hand_side(energy, "numpy")
+        return function, function.prepare(p)
 
     def single(t: float, y: Array) -> Array:
         try:
-            values = evaluate(t, y.tolist(), c_scalar, scalar_inputs(t))
+            values = evaluate(t, y[:n].tolist(), c_scalar, scalar_inputs(t))
         except (ArithmeticError, ValueError):  # x/0, overflow: numpy gives inf/NaN instead
+            function, c_vector = vector()
             with np.errstate(all="ignore"):
-                values = vector.evaluate(t, y[:n], c_vector, vector_inputs(t))
+                values = function.evaluate(t, y[:n], c_vector, vector_inputs(t))
         except ImplicitSolveError as error:
             raise error.at(t) from None
         if not isfinite(sum(values)):  # NaN or infinite somewhere (one check, no array)
@@ -736,6 +761,36 @@ def _right_hand_side(
         return asarray(values, dtype=float)
 
     return single
+
+
+def _batched_right_hand_side(
+    model: Model,
+    energy: bool,
+    p: list[object],
+    u: list[InputSignal],
+    shape: tuple[int, ...],
+    n: int,
+) -> Callable[[float, Array], Array]:
+    """The right-hand side of a batch: numpy arrays with the batch on a trailing axis."""
+    vector = model.right_hand_side(energy, "numpy")
+    c_vector = vector.prepare(p)
+    vector_inputs = _inputs_at(u, scalar=False)
+
+    def batched(t: float, y: Array) -> Array:
+        x = y.reshape(shape)
+        try:
+            with np.errstate(all="ignore"):  # a non-finite value is diagnosed below
+                values = vector.evaluate(t, x[:n], c_vector, vector_inputs(t))
+        except ImplicitSolveError as error:
+            raise error.at(t) from None
+        out = np.empty(shape)
+        for i, v in enumerate(values):
+            out[i] = v
+        if not np.isfinite(out).all():
+            _raise_domain_error(model, t, x[:n], p, u, shape)
+        return out.reshape(-1)
+
+    return batched
 
 
 def _raise_domain_error(model: Model, t: float, x: Array, p: list[object],
@@ -902,7 +957,7 @@ def _jacobian(
         def dense(t: float, y: Array) -> Array:
             jac = np.zeros((m, m))
             try:
-                jac[rows, cols] = scalar.evaluate(t, y.tolist(), c_scalar, scalar_inputs(t))
+                jac[rows, cols] = scalar.evaluate(t, y[:n].tolist(), c_scalar, scalar_inputs(t))
             except (ArithmeticError, ValueError):
                 function, c_vector = vector()
                 with np.errstate(all="ignore"):
