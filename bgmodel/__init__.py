@@ -21,7 +21,9 @@ dependent storage; ``simulate`` switches which storage keeps the state where a c
 singular, and names the law behind a NaN (``DomainError``). Laws that change form along a run
 (contact made and lost, stick and slip) are hybrid systems: ``simulate_hybrid`` integrates
 named modes joined by guarded transitions with reset maps, and ``filippov_sliding`` gives the
-sliding mode on a surface both sides' fields push towards (``bgmodel.hybrid``).
+sliding mode on a surface both sides' fields push towards (``bgmodel.hybrid``). A long
+right-hand side runs as machine code (``bgmodel.native``, through LLVM), with the values of its
+Python to the bit.
 """
 
 from bgmodel.causality import CausalGraph, assign_causality

@@ -22,7 +22,8 @@ import keyword
 import math
 import re
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from types import CodeType
 from typing import Literal
 
@@ -36,11 +37,30 @@ CompiledFunction = Callable[..., tuple]
 
 @dataclass(frozen=True)
 class Compiled:
-    """Compiled expressions: ``evaluate(t, x, prepare(p), u)`` returns their values."""
+    """Compiled expressions: ``evaluate(t, x, prepare(p), u)`` returns their values.
+
+    The evaluate step is compiled by Python on first use: a right-hand side run as machine
+    code (``bgmodel.native``, which translates ``evaluate_source``) never needs it, and
+    Python's compiler costs about as much as generating the code."""
 
     prepare: Callable[[Sequence[object]], tuple]
-    evaluate: CompiledFunction
-    source: str
+    prepare_source: str
+    evaluate_source: str
+    name: str
+    """The evaluate step's function name in its source."""
+    namespace: dict[str, object] = field(repr=False, compare=False)
+    """What the sources' names refer to (the functions they call, and they themselves)."""
+
+    @cached_property
+    def evaluate(self) -> CompiledFunction:
+        """``evaluate(t, x, c, u)``, ``c`` what ``prepare`` returned."""
+        exec(_bytecode(self.evaluate_source, self.name), self.namespace)
+        return self.namespace[self.name]  # type: ignore[return-value]
+
+    @property
+    def source(self) -> str:
+        """Both steps' Python, for inspection."""
+        return self.prepare_source + "\n\n\n" + self.evaluate_source
 
     def __call__(self, t: object, x: object, p: Sequence[object], u: Sequence[object]) -> tuple:
         """All in one call, from raw parameter values."""
@@ -49,7 +69,7 @@ class Compiled:
     @property
     def evaluate_lines(self) -> int:
         """Lines of the evaluate step's source (its cost per call, roughly)."""
-        return len(self.source.rsplit("\n\n\n", 1)[-1].splitlines())
+        return len(self.evaluate_source.splitlines())
 
 
 def _identifier(name: str, taken: set[str]) -> str:
@@ -252,10 +272,9 @@ class _Generator:
                 eval_lines.append(f"    {', '.join(idents)}, = {source}")
         eval_lines += self.body
         eval_lines.append(f"    return ({', '.join(results)},)" if results else "    return ()")
-        source = "\n".join(prep_lines) + "\n\n\n" + "\n".join(eval_lines)
-        exec(_bytecode(source, self.name), self.namespace)
+        prepare_source = "\n".join(prep_lines)
+        exec(_bytecode(prepare_source, f"prepare_{self.name}"), self.namespace)
         return Compiled(
             self.namespace[f"prepare_{self.name}"],  # type: ignore[arg-type]
-            self.namespace[self.name],  # type: ignore[arg-type]
-            source,
+            prepare_source, "\n".join(eval_lines), self.name, self.namespace,
         )

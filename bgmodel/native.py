@@ -1,12 +1,13 @@
 """Machine code for a compiled function's scalar flavour, through LLVM (``llvmlite``).
 
 Solvers call an unbatched right-hand side thousands of times, and the scalar flavour's
-straight-line Python costs about a tenth of a microsecond per generated line: a large graph's
-thousand lines take ~100 µs a call. ``native_function`` translates that same generated source
-(``Compiled.source``), statement by statement, to LLVM IR and compiles it unoptimised (LLVM's
-optimiser would cost ten times the compilation and save little on straight-line code; measured
-in ``benchmarks/bench_native.py``). Its values are the scalar flavour's bit for bit: the same
-IEEE operations in the same order, the C library's functions where Python calls them.
+straight-line Python costs about 0.13 µs per generated line: a large graph's 800 lines take
+~110 µs a call. ``native_function`` translates that same generated source
+(``Compiled.evaluate_source``), statement by statement, to LLVM IR and compiles it unoptimised
+(30 ms for those 800 lines, ``benchmarks/bench_native.py``; a call then costs ~3 µs, most of it
+ctypes' own: LLVM's optimiser took ten times as long to compile 3200 instructions, 130 ms, for
+calls no faster). Its values are the scalar flavour's bit for bit: the same IEEE
+operations in the same order, the C library's functions where Python calls them.
 
 Where the scalar flavour raises (x/0, an overflowing power) and its caller falls back to numpy's
 inf/NaN, the machine code gives that inf/NaN directly. What cannot be translated (a user's own
@@ -143,9 +144,9 @@ class _Translator:
     ``double evaluate(double t, double* x, double* c, double* u, double* out)``."""
 
     def __init__(self, compiled: Compiled) -> None:
-        self.namespace = compiled.evaluate.__globals__
-        self.name = compiled.evaluate.__name__
-        self.source = compiled.source
+        self.namespace = compiled.namespace
+        self.name = compiled.name
+        self.source = compiled.evaluate_source
         self.known = _builtin_implementations()
         self.lines: list[str] = []
         self.values: dict[str, str] = {"t": "%t"}
@@ -154,10 +155,9 @@ class _Translator:
 
     def module(self) -> tuple[str, tuple[int, int, int]]:
         """The IR's text, and (outputs, states, inputs) counts."""
-        tree = ast.parse(self.source.rsplit("\n\n\n", 1)[-1])  # the evaluate step alone
-        function = tree.body[0]
+        function = ast.parse(self.source).body[0]
         if not (isinstance(function, ast.FunctionDef) and function.name == self.name):
-            raise UntranslatableError("the source's last function is not its evaluate step")
+            raise UntranslatableError("the source is not one function, the evaluate step")
         outputs = 0
         for statement in function.body:
             if isinstance(statement, ast.Assign) and isinstance(statement.targets[0], ast.Tuple):

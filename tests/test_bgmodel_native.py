@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib
 import math
 import struct
+import sys
 
 import numpy as np
 import pytest
@@ -215,3 +216,16 @@ def test_an_unbatched_solve_never_compiles_the_numpy_right_hand_side(
         result = simulate(model, (0.0, 1.0), energy=energy)
         assert result.success
     assert asked and set(asked) == {"scalar"}
+
+
+def test_without_llvmlite_everything_stays_in_python(monkeypatch: pytest.MonkeyPatch) -> None:
+    # A machine where llvmlite cannot be imported: no machine code, the same solve in Python.
+    native_module = importlib.import_module("bgmodel.native")
+    monkeypatch.setitem(sys.modules, "llvmlite.binding", None)  # its import raises ImportError
+    native_module._llvm.cache_clear()
+    try:
+        model = _long_model()
+        assert model.native_right_hand_side(False) is None
+        assert simulate(model, (0.0, 1.0)).success
+    finally:
+        native_module._llvm.cache_clear()  # found again by the next caller
