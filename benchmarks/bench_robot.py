@@ -17,7 +17,9 @@ reference's right-hand sides and the twin's time at dt alone, and the budget's s
 (a user's robot has more to explain: its casters' balls, its centre of mass' offset), and the
 same two runs without their budgets (the simulators and their uncertainties alone).
 The target: the robot's run no dearer than 1.2 x the paper's. Medians of ``--rounds`` runs
-each, the two scenarios alternating, the budgets' caches cleared before each run.
+each, the two scenarios alternating, the budgets' caches cleared before each run; each run's
+wall time, and its CPU time (this process and the forks that prepare its budget), steadier
+than the wall time on a shared machine.
 
 With ``--stages`` each budget's stages are timed one after the other in this process instead,
 on the robot and on the paper's robot: each stage's graph derived and compiled (its model
@@ -32,6 +34,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import resource
 import statistics
 import time
 from pathlib import Path
@@ -112,11 +115,20 @@ def suite_item(scenario: Scenario, budgets: bool = True) -> ScenarioResult:
     return run_suite([scenario], simulators=simulators, budgets=budgets).scenarios[0]
 
 
-def _timed_suite(scenario: Scenario, budgets: bool = True) -> tuple[ScenarioResult, float]:
+def _cpu_s() -> float:
+    """CPU time of this process and of its children that have ended (the budget's forks), s."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(
+        resource.RUSAGE_CHILDREN)  # fmt: skip
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def _timed_suite(scenario: Scenario,
+                 budgets: bool = True) -> tuple[ScenarioResult, float, float]:  # fmt: skip
+    """The suite item, its wall time and its CPU time (this process and its forks), s."""
     clear_caches()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), _cpu_s()
     item = suite_item(scenario, budgets)
-    return item, time.perf_counter() - start
+    return item, time.perf_counter() - start, _cpu_s() - cpu
 
 
 def _steady(item: object, scenario: Scenario) -> str:
@@ -175,11 +187,16 @@ def main() -> None:
                 print_stages(each)
             continue
         robot_s, paper_s, robot_runs_s, paper_runs_s = [], [], [], []
+        robot_cpu: list[float] = []
+        paper_cpu: list[float] = []
         item = None
         for _ in range(args.rounds):
-            item, seconds = _timed_suite(scenario)
+            item, seconds, cpu = _timed_suite(scenario)
             robot_s.append(seconds)
-            paper_s.append(_timed_suite(paper)[1])
+            robot_cpu.append(cpu)
+            _, seconds, cpu = _timed_suite(paper)
+            paper_s.append(seconds)
+            paper_cpu.append(cpu)
             robot_runs_s.append(_timed_suite(scenario, budgets=False)[1])
             paper_runs_s.append(_timed_suite(paper, budgets=False)[1])
         print(f"== {name} ({scenario.command_unit}): {scenario.budget} budget")
@@ -197,6 +214,9 @@ def main() -> None:
               f"ratio {robot_median / paper_median:.3f} (target <= 1.2; rounds "
               f"{', '.join(f'{a:.2f}/{b:.2f}' for a, b in zip(robot_s, paper_s, strict=True))}; "
               f"budget stages {len(budget_stages(scenario))} and {len(budget_stages(paper))})")
+        robot_cpu_s, paper_cpu_s = statistics.median(robot_cpu), statistics.median(paper_cpu)
+        print(f"   CPU time (this process and its forks): robot {robot_cpu_s:.2f} s, paper's "
+              f"robot {paper_cpu_s:.2f} s, ratio {robot_cpu_s / paper_cpu_s:.3f}")
         robot_runs, paper_runs = statistics.median(robot_runs_s), statistics.median(paper_runs_s)
         print(f"   without the budget (the two simulators and their uncertainties): robot "
               f"{robot_runs:.2f} s, paper's robot {paper_runs:.2f} s, ratio "
