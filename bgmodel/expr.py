@@ -754,12 +754,23 @@ class Substitution:
     bond variables, laws, energies) share most of their nodes."""
 
     def __init__(self, mapping: Mapping[Expr, Expr]) -> None:
-        self.done: dict[Expr, Expr] = dict(mapping)
+        self.done: dict[Expr, Expr] = {}
+        # A node holding a key holds a symbol of the key's kinds: the nodes without any of the
+        # keys' kinds are left as they are, unvisited (parameter-only parts, most often).
+        self.within = 0
+        for key, value in mapping.items():
+            self.add(key, value)
+
+    def add(self, key: Expr, value: Expr) -> None:
+        """Replace ``key`` by ``value`` too, from the next call on."""
+        self.done[key] = value
+        kinds = key.kinds & ~DIVIDES
+        self.within = self.within | kinds if kinds and self.within != -1 else -1
 
     def __call__(self, roots: list[Expr]) -> list[Expr]:
         """Each root with the mapping's keys replaced."""
         done = self.done
-        for node in postorder(roots, known=done):
+        for node in postorder(roots, within=self.within, known=done):
             kids = children(node)
             new_kids = tuple(done.get(k, k) for k in kids)
             done[node] = node if new_kids == kids else rebuild(node, new_kids)

@@ -65,7 +65,7 @@ def share_subexpressions(roots: Sequence[Expr], min_nodes: int = MIN_NODES) -> S
         (definition,) = rename([node])
         name = symbol(f"{prefix}{len(definitions) + 1}", "signal")
         definitions.append((name, definition))
-        rename.done[node] = name
+        rename.add(node, name)
     return SharedExpressions(tuple(definitions), tuple(rename(list(roots))))
 
 
