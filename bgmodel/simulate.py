@@ -1045,9 +1045,10 @@ def _recording(solver: type[OdeSolver], watch: _Watch) -> type[OdeSolver]:
 class _Watch:
     """The state-dependent denominators of the equations, as one solve_ivp event: the smallest
     of d_i(x) / d_i(x0) falls through ``SINGULAR_FLOOR`` when any of them nears zero. An
-    unbatched run evaluates them on floats (``scalar``, its flavour's compiled function and
-    constants), as its right-hand side does, and on arrays only where the floats fail; or its
-    solver records the steps' ends (``record``), checked in batches (``clear_of_floor``)."""
+    unbatched run evaluates them on floats (``scalar``, which gives its flavour's compiled
+    function and constants), as its right-hand side does, and on arrays only where the floats
+    fail; or its solver records the steps' ends (``record``), checked in batches
+    (``clear_of_floor``)."""
 
     watched: list[Denominator]
     compiled: Compiled
@@ -1057,7 +1058,7 @@ class _Watch:
     scale: Array
     shape: tuple[int, ...]
     n: int
-    scalar: tuple[Compiled, tuple, Callable[[float], Sequence[object]]] | None = None
+    scalar: Callable[[], tuple[Compiled, tuple, Callable[[float], Sequence[object]]]] | None = None
     times: list[float] = field(default_factory=list)  # steps' ends recorded (``record``)
     states: list[Array] = field(default_factory=list)
     clear: bool = True  # whether every step's end checked so far was clear of the floor
@@ -1075,7 +1076,7 @@ class _Watch:
     def _floats(self, t: float, y: Array) -> Array:
         """``values``, on floats where the run is unbatched and the floats' arithmetic holds."""
         if self.scalar is not None:
-            compiled, prepared, inputs = self.scalar
+            compiled, prepared, inputs = self.scalar()
             with contextlib.suppress(ArithmeticError, ValueError):  # x/0, overflow: arrays
                 return np.array(compiled.evaluate(t, y[: self.n].tolist(), prepared, inputs(t)))
         return self.values(t, y)
@@ -1148,11 +1149,17 @@ def _watch_denominators(
     if not watched:
         return None
     exprs = [denominators[i].expr for i in watched]
-    compiled = model.cached("watch", exprs)
+    compiled = model.cached("denominators", exprs)  # the same, where every one varies
     scalar = None
     if len(shape) == 1:
-        floats = model.cached("watch", exprs, "scalar")
-        scalar = (floats, floats.prepare(p), _inputs_at(u, scalar=True))
+
+        @cache
+        def scalar() -> tuple[Compiled, tuple, Callable[[float], Sequence[object]]]:
+            """The floats' flavour, compiled on first use: only the solve on each step's event
+            calls it (most solves only record their steps, ``_solve_watched``)."""
+            floats = model.cached("denominators", exprs, "scalar")
+            return floats, floats.prepare(p), _inputs_at(u, scalar=True)
+
     return _Watch([denominators[i] for i in watched], compiled, compiled.prepare(p), inputs,
                   lambda times: [s.on_grid(times) for s in u], start[watched], shape, n,
                   scalar)  # fmt: skip
