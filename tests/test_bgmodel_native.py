@@ -8,6 +8,7 @@ import importlib
 import math
 import struct
 import sys
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -229,3 +230,23 @@ def test_without_llvmlite_everything_stays_in_python(monkeypatch: pytest.MonkeyP
         assert simulate(model, (0.0, 1.0)).success
     finally:
         native_module._llvm.cache_clear()  # found again by the next caller
+
+
+def test_threads_compile_and_free_machine_code_side_by_side() -> None:
+    # A run's simulators solve on threads of one process (llvmlite serialises its own calls
+    # into LLVM; each binding has its own buffers): four threads each compile, call and drop
+    # twenty functions (x + k y, k their own), every value exact, none another's.
+    def work(k: int) -> list[float]:
+        got = []
+        for i in range(20):
+            scalar = compile_function("f", [X + (k * 100 + i) * Y], ["x", "y"], [], [],
+                                      flavour="scalar")  # fmt: skip
+            native = native_function(scalar)
+            assert native is not None
+            got.append(float(native.bind(())(0.0, np.array([1.0, 1.0]), [])[0][0]))
+            del native
+        return got
+
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(work, range(4)))
+    assert results == [[1.0 + k * 100 + i for i in range(20)] for k in range(4)]
